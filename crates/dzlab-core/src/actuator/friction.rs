@@ -1,0 +1,53 @@
+//! Joint friction `F(q̇) = F_c sgn(q̇) + F_v q̇` (seed 000 eq. 48: `F_i = 0.2 sign(q̇_i)`).
+//! `sgn(0) = 0`: a joint at rest feels no Coulomb friction (no stiction model).
+
+use crate::Vector;
+use crate::error::non_negative;
+use crate::math::sgn;
+use crate::ParamError;
+
+/// Coulomb + viscous friction per joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction<const N: usize> {
+    /// Coulomb level `F_c` per joint [N·m], ≥ 0.
+    pub coulomb: [f64; N],
+    /// Viscous coefficient `F_v` per joint [N·m·s/rad], ≥ 0.
+    pub viscous: [f64; N],
+}
+
+impl<const N: usize> Friction<N> {
+    /// No friction.
+    pub const NONE: Self = Self { coulomb: [0.0; N], viscous: [0.0; N] };
+
+    /// Validated constructor.
+    pub fn new(coulomb: [f64; N], viscous: [f64; N]) -> Result<Self, ParamError> {
+        for c in coulomb {
+            non_negative("coulomb", c, ">= 0 (N m)")?;
+        }
+        for v in viscous {
+            non_negative("viscous", v, ">= 0 (N m s/rad)")?;
+        }
+        Ok(Self { coulomb, viscous })
+    }
+
+    /// `F(q̇)`, the torque friction opposes the motion with (enters eq. 1 on the left side).
+    #[inline]
+    pub fn torque(&self, dq: &Vector<N>) -> Vector<N> {
+        Vector::<N>::from_fn(|i, _| self.coulomb[i] * sgn(dq[i]) + self.viscous[i] * dq[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coulomb_and_viscous() {
+        let f = Friction::new([0.2, 0.2], [0.0, 1.0]).unwrap();
+        let t = f.torque(&Vector::<2>::new(-3.0, 0.5));
+        assert_eq!(t[0], -0.2);
+        assert_eq!(t[1], 0.2 + 0.5);
+        assert_eq!(f.torque(&Vector::<2>::zeros()), Vector::<2>::zeros());
+        assert!(Friction::new([-0.1, 0.0], [0.0, 0.0]).is_err());
+    }
+}

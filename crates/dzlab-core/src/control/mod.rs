@@ -1,0 +1,77 @@
+//! # Controllers
+//!
+//! Every controller maps one [`Sample`] (measured state and reference at a sampling instant) to a
+//! command `u` that enters the actuator. Its gains are immutable; everything it adapts or
+//! remembers lives in [`Controller::State`], owned by the caller (simulator or firmware), so one
+//! configuration can drive many runs.
+//!
+//! - [`pd::Pd`]: PD, optionally with nominal gravity compensation (baseline of seed 000);
+//! - [`sliding_mode::Smc`]: sliding-mode control, seed 000 eq. (31) without the networks;
+//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator.
+
+pub mod pd;
+pub mod rasmc;
+pub mod sliding_mode;
+
+pub use pd::Pd;
+pub use rasmc::{Rasmc, RasmcState};
+pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
+
+use crate::Vector;
+
+/// What a controller sees at one sampling instant `t`: the measured joint state and the
+/// reference with its first two derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample<const N: usize> {
+    /// Sampling instant [s].
+    pub t: f64,
+    /// Joint angles `q` [rad].
+    pub q: Vector<N>,
+    /// Joint velocities `q̇` [rad/s].
+    pub dq: Vector<N>,
+    /// Reference `q_d` [rad].
+    pub q_ref: Vector<N>,
+    /// Reference velocity `q̇_d` [rad/s].
+    pub dq_ref: Vector<N>,
+    /// Reference acceleration `q̈_d` [rad/s²].
+    pub ddq_ref: Vector<N>,
+}
+
+impl<const N: usize> Sample<N> {
+    /// Tracking error `e = q_d − q` (seed 000 eq. 27).
+    #[inline]
+    pub fn error(&self) -> Vector<N> {
+        self.q_ref - self.q
+    }
+
+    /// Error rate `ė = q̇_d − q̇`.
+    #[inline]
+    pub fn error_rate(&self) -> Vector<N> {
+        self.dq_ref - self.dq
+    }
+}
+
+/// A discrete-time controller of an `N`-joint arm.
+///
+/// Only [`Controller::update`] and [`Controller::initial_state`] are required.
+pub trait Controller<const N: usize> {
+    /// Everything the controller adapts or remembers between samples.
+    type State: Clone;
+
+    /// State at `t = 0`.
+    fn initial_state(&self) -> Self::State;
+
+    /// The command `u` entering the actuator for sample `y` (advances `state` by one sample).
+    fn update(&self, state: &mut Self::State, y: &Sample<N>) -> Vector<N>;
+
+    /// Names of per-joint diagnostic channels (e.g. `"s"`), recorded as `name_j` trace columns.
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    /// Values of the diagnostic channels after the last `update`, joint-major:
+    /// `out[j * k + c]` is channel `c` of joint `j` (`k` channels).
+    fn diagnostics(&self, state: &Self::State, out: &mut [f64]) {
+        let _ = (state, out);
+    }
+}

@@ -1,0 +1,130 @@
+//! # Robust adaptive sliding-mode control, RASMC (seed 000, Section 3)
+//!
+//! The ideal law (31) `u = f₀ + K_g s + K_s sgn(s)` ([`SlidingModeLaw`]) followed, per joint, by
+//! the RBF compensator `û_NN = Ŵ_Cᵀ ζ_C(u)` and the command `u_C = u + û_NN` (eqs. 9, 26), while the
+//! estimator `D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C)` and both weight vectors adapt by eq. (25)
+//! ([`DeadZoneNn`]). The command returned to the actuator is `u_C`.
+
+use super::{Controller, Sample, SlidingModeLaw};
+use crate::dynamics::Manipulator;
+use crate::estimator::{DeadZoneNn, DeadZoneNnState, SNorm};
+use crate::{ParamError, Vector};
+
+/// RASMC configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rasmc<const N: usize, M> {
+    /// Ideal law (31).
+    pub law: SlidingModeLaw<N, M>,
+    /// Estimator/compensator pair per joint.
+    pub nn: [DeadZoneNn; N],
+    /// Meaning of `‖s‖` in eq. (25).
+    pub s_norm: SNorm,
+    /// Control sample period [s] over which eq. (25) is integrated, > 0.
+    pub dt: f64,
+}
+
+/// RASMC state: the weights and the last sample's signals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RasmcState<const N: usize> {
+    /// Weights per joint.
+    pub nn: [DeadZoneNnState; N],
+    /// Last ideal command `u`.
+    pub u_ideal: Vector<N>,
+    /// Last compensation `û_NN`.
+    pub u_nn: Vector<N>,
+    /// Last dead-zone estimate `D̂(u_C)`.
+    pub d_hat: Vector<N>,
+    /// Last sliding variable `s`.
+    pub s: Vector<N>,
+}
+
+impl<const N: usize, M: Manipulator<N>> Rasmc<N, M> {
+    /// Validated constructor.
+    pub fn new(law: SlidingModeLaw<N, M>, nn: [DeadZoneNn; N], s_norm: SNorm, dt: f64) -> Result<Self, ParamError> {
+        law.validate()?;
+        for n in &nn {
+            n.validate()?;
+        }
+        crate::error::positive("control_period", dt, "> 0 (s)")?;
+        Ok(Self { law, nn, s_norm, dt })
+    }
+}
+
+impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
+    type State = RasmcState<N>;
+
+    fn initial_state(&self) -> RasmcState<N> {
+        RasmcState {
+            nn: core::array::from_fn(|j| self.nn[j].initial_state()),
+            u_ideal: Vector::zeros(),
+            u_nn: Vector::zeros(),
+            d_hat: Vector::zeros(),
+            s: Vector::zeros(),
+        }
+    }
+
+    #[inline]
+    fn update(&self, st: &mut RasmcState<N>, y: &Sample<N>) -> Vector<N> {
+        let (u, s) = self.law.ideal(y);
+        let s_vec_norm = s.norm();
+        let mut u_c = Vector::<N>::zeros();
+        for j in 0..N {
+            let sn = match self.s_norm {
+                SNorm::Joint => s[j].abs(),
+                SNorm::Vector => s_vec_norm,
+            };
+            let out = self.nn[j].step(&mut st.nn[j], u[j], s[j], sn, self.dt);
+            u_c[j] = out.u_c;
+            st.u_nn[j] = out.u_nn;
+            st.d_hat[j] = out.d_hat;
+        }
+        st.u_ideal = u;
+        st.s = s;
+        u_c
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &["u_ideal", "u_nn", "dz_hat", "s"]
+    }
+
+    fn diagnostics(&self, st: &RasmcState<N>, out: &mut [f64]) {
+        for j in 0..N {
+            out[4 * j] = st.u_ideal[j];
+            out[4 * j + 1] = st.u_nn[j];
+            out[4 * j + 2] = st.d_hat[j];
+            out[4 * j + 3] = st.s[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::sliding_mode::tests::{law, sample};
+    use crate::control::SwitchingSign;
+    use crate::estimator::{RbfLayer, WidthConvention};
+
+    #[test]
+    fn command_is_ideal_law_plus_compensation() {
+        let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
+        let l = RbfLayer::new(&c, &[100.0], WidthConvention::TwoBSquared).unwrap();
+        let nn = DeadZoneNn { estimator: l, compensator: l, s_gain: 400.0, t_gain: 500.0, k1: 0.01, k2: 0.001, w_d0: 20.0, w_c0: 20.0 };
+        let r = Rasmc::new(law(SwitchingSign::Plus), [nn; 2], SNorm::Joint, 1e-3).unwrap();
+        let mut st = r.initial_state();
+        let y = sample();
+        let uc = r.update(&mut st, &y);
+        let (u, s) = law(SwitchingSign::Plus).ideal(&y);
+        for j in 0..2 {
+            // û_NN with initial weights 20: 20 Σ ζ_C(u).
+            let unn: f64 = c.iter().map(|&ci| 20.0 * (-(u[j] - ci) * (u[j] - ci) / 20000.0).exp()).sum();
+            assert!((uc[j] - (u[j] + unn)).abs() < 1e-10);
+            assert_eq!(st.u_ideal[j], u[j]);
+            assert_eq!(st.s[j], s[j]);
+        }
+        // With the networks' weights zero and no learning, RASMC is exactly SMC.
+        let nn0 = DeadZoneNn { w_d0: 0.0, w_c0: 0.0, ..nn };
+        let r0 = Rasmc::new(law(SwitchingSign::Plus), [nn0; 2], SNorm::Joint, 1e-3).unwrap();
+        let mut st0 = r0.initial_state();
+        assert_eq!(r0.update(&mut st0, &y), u);
+    }
+}

@@ -1,0 +1,241 @@
+//! # Sliding-mode control (seed 000, Section 3.2)
+//!
+//! Sliding surface (eq. 28) `s = c e + ė`, `e = q_d − q` (eq. 27). With the auxiliary reference
+//! `q̇_s = q̇_d + c e`, `q̈_s = q̈_d + c ė` (eq. 29), the ideal law is
+//!
+//! `u = f₀ + K_g s + K_s sgn(s)`,  `f₀ = M₀ q̈_s + C₀ q̇_s + G₀ + F₀(q̇)`  (eq. 31)
+//!
+//! SPEC typo fix: eq. (31) prints `− K_s sgn(s)`; the closed loop (33) and the proof need `+`.
+//! The printed sign is kept as [`SwitchingSign::AsPrinted`]. `sgn` may be replaced by a boundary
+//! layer `sat(s/φ)` ([`Switching::BoundaryLayer`]). The nominal disturbance `τ₀` of `f₀` is
+//! taken as zero (the controller is not told the disturbance).
+
+use super::{Controller, Sample};
+use crate::actuator::Friction;
+use crate::dynamics::Manipulator;
+use crate::math::{sat, sgn};
+use crate::{ParamError, Vector};
+
+/// Linear sliding surface `s = c e + ė` (eq. 28), `c` diagonal [1/s].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlidingSurface<const N: usize> {
+    /// Surface slopes (diagonal of `c`), > 0 [1/s].
+    pub c: Vector<N>,
+}
+
+impl<const N: usize> SlidingSurface<N> {
+    /// `s = c e + ė` [rad/s].
+    #[inline]
+    pub fn s(&self, y: &Sample<N>) -> Vector<N> {
+        self.c.component_mul(&y.error()) + y.error_rate()
+    }
+
+    /// `(q̇_s, q̈_s) = (q̇_d + c e, q̈_d + c ė)` (eq. 29).
+    #[inline]
+    pub fn auxiliary(&self, y: &Sample<N>) -> (Vector<N>, Vector<N>) {
+        (y.dq_ref + self.c.component_mul(&y.error()), y.ddq_ref + self.c.component_mul(&y.error_rate()))
+    }
+}
+
+/// Switching function of the robust term.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Switching<const N: usize> {
+    /// `sgn(s)` (eq. 31).
+    Sign,
+    /// `sat(s / φ)` with boundary-layer widths `φ > 0` [rad/s] per joint.
+    BoundaryLayer(Vector<N>),
+}
+
+impl<const N: usize> Switching<N> {
+    #[inline]
+    fn apply(&self, s: &Vector<N>) -> Vector<N> {
+        match self {
+            Self::Sign => s.map(sgn),
+            Self::BoundaryLayer(phi) => Vector::<N>::from_fn(|i, _| sat(s[i] / phi[i])),
+        }
+    }
+}
+
+/// Sign of the switching term of eq. (31) (SPEC typo fix).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SwitchingSign {
+    /// `+ K_s sgn(s)`: what the closed loop (33) and the Lyapunov proof need.
+    #[default]
+    Plus,
+    /// `− K_s sgn(s)`, as printed in eq. (31).
+    AsPrinted,
+}
+
+/// The model the controller believes: `M₀, C₀, G₀` and the nominal friction `F₀`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalModel<const N: usize, M> {
+    /// Nominal rigid-body model.
+    pub model: M,
+    /// Nominal friction `F₀(q̇)`.
+    pub friction: Friction<N>,
+}
+
+/// The ideal sliding-mode law of eq. (31), shared by [`Smc`] and [`super::Rasmc`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlidingModeLaw<const N: usize, M> {
+    /// Sliding surface (eq. 28).
+    pub surface: SlidingSurface<N>,
+    /// Linear gain `K_g` (diagonal) [N·m·s/rad], ≥ 0.
+    pub kg: Vector<N>,
+    /// Switching gain `K_s` (diagonal) [N·m], ≥ 0.
+    pub ks: Vector<N>,
+    /// `sgn` or boundary layer.
+    pub switching: Switching<N>,
+    /// Sign of the switching term.
+    pub sign: SwitchingSign,
+    /// Model used by `f₀`.
+    pub nominal: NominalModel<N, M>,
+}
+
+impl<const N: usize, M: Manipulator<N>> SlidingModeLaw<N, M> {
+    /// Checks gains: `c > 0`, `K_g ≥ 0`, `K_s ≥ 0`, `φ > 0`.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for &c in self.surface.c.iter() {
+            crate::error::positive("c", c, "> 0 (1/s)")?;
+        }
+        for &k in self.kg.iter() {
+            crate::error::non_negative("kg", k, ">= 0")?;
+        }
+        for &k in self.ks.iter() {
+            crate::error::non_negative("ks", k, ">= 0")?;
+        }
+        if let Switching::BoundaryLayer(phi) = &self.switching {
+            for &p in phi.iter() {
+                crate::error::positive("phi", p, "> 0 (rad/s)")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The ideal command `u` of eq. (31) and the sliding variable `s`.
+    #[inline]
+    pub fn ideal(&self, y: &Sample<N>) -> (Vector<N>, Vector<N>) {
+        let s = self.surface.s(y);
+        let (dqs, ddqs) = self.surface.auxiliary(y);
+        let t = self.nominal.model.terms(&y.q, &y.dq);
+        let f0 = t.mass * ddqs + t.coriolis * dqs + t.gravity + self.nominal.friction.torque(&y.dq);
+        let sw = self.ks.component_mul(&self.switching.apply(&s));
+        let u = match self.sign {
+            SwitchingSign::Plus => f0 + self.kg.component_mul(&s) + sw,
+            SwitchingSign::AsPrinted => f0 + self.kg.component_mul(&s) - sw,
+        };
+        (u, s)
+    }
+}
+
+/// Plain sliding-mode controller: eq. (31), no dead-zone compensation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Smc<const N: usize, M> {
+    /// The law.
+    pub law: SlidingModeLaw<N, M>,
+}
+
+/// State of [`Smc`]: only the last sliding variable, for the trace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SmcState<const N: usize> {
+    /// `s` at the last sample.
+    pub s: Vector<N>,
+}
+
+impl<const N: usize, M: Manipulator<N>> Controller<N> for Smc<N, M> {
+    type State = SmcState<N>;
+
+    fn initial_state(&self) -> SmcState<N> {
+        SmcState { s: Vector::zeros() }
+    }
+
+    #[inline]
+    fn update(&self, st: &mut SmcState<N>, y: &Sample<N>) -> Vector<N> {
+        let (u, s) = self.law.ideal(y);
+        st.s = s;
+        u
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        &["s"]
+    }
+
+    fn diagnostics(&self, st: &SmcState<N>, out: &mut [f64]) {
+        out[..N].copy_from_slice(st.s.as_slice());
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::dynamics::TwoLinkArm;
+
+    pub(crate) fn sample() -> Sample<2> {
+        Sample {
+            t: 0.5,
+            q: Vector::<2>::new(0.1, -0.2),
+            dq: Vector::<2>::new(1.0, 0.5),
+            q_ref: Vector::<2>::new(0.3, 0.1),
+            dq_ref: Vector::<2>::new(0.0, 2.0),
+            ddq_ref: Vector::<2>::new(-1.0, 0.25),
+        }
+    }
+
+    pub(crate) fn law(sign: SwitchingSign) -> SlidingModeLaw<2, TwoLinkArm> {
+        SlidingModeLaw {
+            surface: SlidingSurface { c: Vector::<2>::new(6.0, 6.0) },
+            kg: Vector::<2>::new(30.0, 30.0),
+            ks: Vector::<2>::new(1.0, 1.0),
+            switching: Switching::Sign,
+            sign,
+            nominal: NominalModel { model: TwoLinkArm::seed000(), friction: Friction::new([0.2, 0.2], [0.0, 0.0]).unwrap() },
+        }
+    }
+
+    /// Eq. (28), (29), (31) computed by hand with the explicit 2-link formulas.
+    #[test]
+    fn matches_hand_computed_law() {
+        let y = sample();
+        let (m1, m2, l1, l2, g) = (3.0f64, 2.0f64, 0.8f64, 1.0f64, 10.0f64);
+        let e = [0.2, 0.3];
+        let de = [-1.0, 1.5];
+        let s = [6.0 * e[0] + de[0], 6.0 * e[1] + de[1]];
+        let dqs = [0.0 + 6.0 * e[0], 2.0 + 6.0 * e[1]];
+        let ddqs = [-1.0 + 6.0 * de[0], 0.25 + 6.0 * de[1]];
+        let (q1, q2, v1, v2) = (0.1f64, -0.2f64, 1.0, 0.5);
+        let m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * m2 * l1 * l2 * q2.cos();
+        let m12 = m2 * l2 * l2 + m2 * l1 * l2 * q2.cos();
+        let m22 = m2 * l2 * l2;
+        let h = m2 * l1 * l2 * q2.sin();
+        let (c11, c12, c21) = (-h * v2, -h * (v1 + v2), h * v1);
+        let g1 = (m1 + m2) * l1 * g * q1.cos() + m2 * l2 * g * (q1 + q2).cos();
+        let g2 = m2 * l2 * g * (q1 + q2).cos();
+        let f0 = [
+            m11 * ddqs[0] + m12 * ddqs[1] + c11 * dqs[0] + c12 * dqs[1] + g1 + 0.2 * 1.0,
+            m12 * ddqs[0] + m22 * ddqs[1] + c21 * dqs[0] + g2 + 0.2 * 1.0,
+        ];
+        let want = [f0[0] + 30.0 * s[0] + s[0].signum(), f0[1] + 30.0 * s[1] + s[1].signum()];
+        let (u, sv) = law(SwitchingSign::Plus).ideal(&y);
+        for j in 0..2 {
+            assert!((sv[j] - s[j]).abs() < 1e-12);
+            assert!((u[j] - want[j]).abs() < 1e-10, "joint {j}: {} vs {}", u[j], want[j]);
+        }
+        let (up, _) = law(SwitchingSign::AsPrinted).ideal(&y);
+        for j in 0..2 {
+            assert!((up[j] - (want[j] - 2.0 * s[j].signum())).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn boundary_layer_is_linear_inside() {
+        let mut l = law(SwitchingSign::Plus);
+        let y = sample();
+        let (u_sign, s) = l.ideal(&y);
+        l.switching = Switching::BoundaryLayer(Vector::<2>::new(1e3, 1e3));
+        let (u_bl, _) = l.ideal(&y);
+        for j in 0..2 {
+            let expect = u_sign[j] - s[j].signum() + s[j] / 1e3;
+            assert!((u_bl[j] - expect).abs() < 1e-10);
+        }
+    }
+}

@@ -1,0 +1,172 @@
+//! # Planar two-link arm with point masses at the link ends
+//!
+//! Seed 000, eqs. (47)–(49) (the model of its reference [10]); also the arm of seed 002, eq. (53),
+//! with `g = 0`. Angles are measured from the horizontal (`q1`) and relative to link 1 (`q2`).
+//!
+//! ```text
+//! M11 = (m1+m2) l1² + m2 l2² + 2 m2 l1 l2 cos q2
+//! M12 = M21 = m2 l2² + m2 l1 l2 cos q2,   M22 = m2 l2²
+//! C11 = −h q̇2,  C12 = −h (q̇1 + q̇2),  C21 = h q̇1,  C22 = 0,   h = m2 l1 l2 sin q2
+//! G1  = (m1+m2) l1 g cos q1 + m2 l2 g cos(q1+q2),   G2 = m2 l2 g cos(q1+q2)
+//! ```
+//! SPEC typo fix: seed 000 prints `cos(q2)` in the first term of `G1`; the standard model (and the
+//! only one consistent with the potential energy of `M`) has `cos(q1)`. Both are available as
+//! [`G1Form`].
+
+use super::{DynamicsTerms, Manipulator};
+use crate::error::{non_negative, positive};
+use crate::math::sin_cos;
+use crate::{Matrix, ParamError, Vector};
+
+/// Which first term of `G1` to use (seed 000, eq. 48).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum G1Form {
+    /// `(m1+m2) l1 g cos(q1)`: the standard model, the gradient of the potential energy.
+    #[default]
+    Standard,
+    /// `(m1+m2) l1 g cos(q2)`, as printed in seed 000 eq. (48). Not a gradient field.
+    AsPrinted,
+}
+
+/// Planar 2-link arm (seed 000 eqs. 47–49).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoLinkArm {
+    /// Mass at the end of link 1 [kg], > 0.
+    pub m1: f64,
+    /// Mass at the end of link 2 [kg], > 0.
+    pub m2: f64,
+    /// Length of link 1 [m], > 0.
+    pub l1: f64,
+    /// Length of link 2 [m], > 0.
+    pub l2: f64,
+    /// Gravitational acceleration [m/s²], ≥ 0 (seed 000 uses 10, seed 002 uses 0).
+    pub g: f64,
+    /// First term of `G1` (SPEC typo fix).
+    pub g1_form: G1Form,
+}
+
+impl TwoLinkArm {
+    /// Validated constructor.
+    pub fn new(m1: f64, m2: f64, l1: f64, l2: f64, g: f64, g1_form: G1Form) -> Result<Self, ParamError> {
+        positive("m1", m1, "> 0 (kg)")?;
+        positive("m2", m2, "> 0 (kg)")?;
+        positive("l1", l1, "> 0 (m)")?;
+        positive("l2", l2, "> 0 (m)")?;
+        non_negative("g", g, ">= 0 (m/s^2)")?;
+        Ok(Self { m1, m2, l1, l2, g, g1_form })
+    }
+
+    /// The arm of seed 000 eq. (49): m1 = 3 kg, m2 = 2 kg, l1 = 0.8 m, l2 = 1 m, g = 10 m/s².
+    pub const fn seed000() -> Self {
+        Self { m1: 3.0, m2: 2.0, l1: 0.8, l2: 1.0, g: 10.0, g1_form: G1Form::Standard }
+    }
+}
+
+impl Manipulator<2> for TwoLinkArm {
+    #[inline]
+    fn terms(&self, q: &Vector<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
+        let Self { m1, m2, l1, l2, g, g1_form } = *self;
+        let (s1, c1) = sin_cos(q[0]);
+        let (s2, c2) = sin_cos(q[1]);
+        // cos(q1 + q2) from the two sincos pairs: one trig call fewer per evaluation.
+        let c12 = c1 * c2 - s1 * s2;
+        let a = m2 * l2 * l2;
+        let b = m2 * l1 * l2;
+        let m11 = (m1 + m2) * l1 * l1 + a + 2.0 * b * c2;
+        let m12 = a + b * c2;
+        let h = b * s2;
+        let mass = Matrix::<2>::new(m11, m12, m12, a);
+        let coriolis = Matrix::<2>::new(-h * dq[1], -h * (dq[0] + dq[1]), h * dq[0], 0.0);
+        let first = match g1_form {
+            G1Form::Standard => c1,
+            G1Form::AsPrinted => c2,
+        };
+        let g2 = m2 * l2 * g * c12;
+        let gravity = Vector::<2>::new((m1 + m2) * l1 * g * first + g2, g2);
+        DynamicsTerms { mass, coriolis, gravity }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn arm() -> TwoLinkArm {
+        TwoLinkArm::seed000()
+    }
+
+    #[test]
+    fn rejects_negative_mass() {
+        let e = TwoLinkArm::new(-1.0, 2.0, 0.8, 1.0, 10.0, G1Form::Standard).unwrap_err();
+        assert_eq!(e.field, "m1");
+    }
+
+    #[test]
+    fn gravity_at_horizontal_rest() {
+        // q = 0: both links horizontal, G1 = (m1+m2) l1 g + m2 l2 g = 5*0.8*10 + 2*1*10 = 60.
+        let g = arm().gravity(&Vector::<2>::zeros());
+        assert!((g[0] - 60.0).abs() < 1e-12);
+        assert!((g[1] - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn standard_gravity_is_gradient_of_potential() {
+        // P(q) = (m1+m2) g l1 sin q1 + m2 g l2 sin(q1+q2) for point masses, angles from horizontal.
+        let a = arm();
+        let p = |q: &Vector<2>| {
+            (a.m1 + a.m2) * a.g * a.l1 * q[0].sin() + a.m2 * a.g * a.l2 * (q[0] + q[1]).sin()
+        };
+        let q = Vector::<2>::new(0.3, -1.1);
+        let h = 1e-6;
+        for i in 0..2 {
+            let mut qp = q;
+            let mut qm = q;
+            qp[i] += h;
+            qm[i] -= h;
+            let fd = (p(&qp) - p(&qm)) / (2.0 * h);
+            assert!((fd - a.gravity(&q)[i]).abs() < 1e-6);
+        }
+    }
+
+    proptest! {
+        /// Property 1: M(q) symmetric positive definite.
+        #[test]
+        fn mass_matrix_spd(q1 in -10.0f64..10.0, q2 in -10.0f64..10.0,
+                           x0 in -1.0f64..1.0, x1 in -1.0f64..1.0) {
+            let m = arm().mass_matrix(&Vector::<2>::new(q1, q2));
+            prop_assert_eq!(m[(0, 1)], m[(1, 0)]);
+            prop_assert!(m[(0, 0)] > 0.0 && m.determinant() > 0.0);
+            let x = Vector::<2>::new(x0, x1);
+            if x.norm() > 1e-6 {
+                prop_assert!((x.transpose() * m * x)[0] > 0.0);
+            }
+        }
+
+        /// Property 2: Ṁ − 2C skew-symmetric, Ṁ by central finite differences along q̇.
+        #[test]
+        fn mdot_minus_2c_skew(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0,
+                              v1 in -5.0f64..5.0, v2 in -5.0f64..5.0) {
+            let a = arm();
+            let q = Vector::<2>::new(q1, q2);
+            let dq = Vector::<2>::new(v1, v2);
+            let h = 1e-6;
+            let mdot = (a.mass_matrix(&(q + dq * h)) - a.mass_matrix(&(q - dq * h))) / (2.0 * h);
+            let n = mdot - 2.0 * a.coriolis_matrix(&q, &dq);
+            let sk = n + n.transpose();
+            prop_assert!(sk.abs().max() < 1e-6, "Ṁ − 2C + (Ṁ − 2C)ᵀ = {}", sk);
+        }
+
+        /// Forward and inverse dynamics are inverses of each other.
+        #[test]
+        fn forward_inverse_roundtrip(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0,
+                                     v1 in -5.0f64..5.0, v2 in -5.0f64..5.0,
+                                     t1 in -50.0f64..50.0, t2 in -50.0f64..50.0) {
+            let a = arm();
+            let (q, dq, tau) = (Vector::<2>::new(q1, q2), Vector::<2>::new(v1, v2), Vector::<2>::new(t1, t2));
+            let ddq = a.forward_dynamics(&q, &dq, &tau);
+            let back = a.inverse_dynamics(&q, &dq, &ddq);
+            prop_assert!((back - tau).abs().max() < 1e-9);
+        }
+    }
+}

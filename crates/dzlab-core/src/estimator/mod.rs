@@ -1,0 +1,11 @@
+//! # Estimators
+//!
+//! - [`rbf`]: Gaussian radial-basis-function layers (seed 000 eq. 8–9).
+//! - [`dead_zone_nn`]: the dead-zone estimator `D̂(u_C)` and compensator `û_NN(u)` networks with
+//!   their adaptive law (seed 000 eqs. 9, 25, 26; the Selmic–Lewis compensator).
+
+pub mod dead_zone_nn;
+pub mod rbf;
+
+pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm};
+pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};

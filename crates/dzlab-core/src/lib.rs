@@ -1,0 +1,35 @@
+//! # dzlab-core
+//!
+//! Everything that runs once per control sample, in `no_std` Rust: manipulator dynamics, actuator
+//! models (dead zone, its inverse, saturation, friction), estimators (Gaussian RBF layers, the
+//! Selmic–Lewis dead-zone estimator/compensator pair) and controllers (PD, sliding mode, RASMC).
+//!
+//! The simulator (`dzlab-sim`) and firmware call exactly this code. Nothing here allocates on the
+//! hot path; configuration is immutable and the mutable part of a controller lives in a separate
+//! state value (`Controller::State`) that the caller owns.
+//!
+//! Conventions used throughout:
+//! - joint angles `q` in rad, velocities in rad/s, torques in N·m (or the actuator's command unit);
+//! - tracking error `e = q_d − q` (seed 000, eq. 27), so a positive error asks for positive torque;
+//! - diagonal gain matrices are stored as vectors of their diagonals.
+#![no_std]
+#![warn(missing_docs)]
+
+#[cfg(feature = "alloc")]
+extern crate alloc;
+#[cfg(feature = "std")]
+extern crate std;
+
+pub mod actuator;
+pub mod control;
+pub mod dynamics;
+pub mod error;
+pub mod estimator;
+pub mod math;
+
+pub use error::ParamError;
+
+/// Column vector of joint quantities (dimension `N`, the number of joints).
+pub type Vector<const N: usize> = nalgebra::SVector<f64, N>;
+/// `N × N` matrix of joint quantities.
+pub type Matrix<const N: usize> = nalgebra::SMatrix<f64, N, N>;

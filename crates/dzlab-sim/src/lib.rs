@@ -1,1 +1,20 @@
-//! sim
+//! # dzlab-sim
+//!
+//! The std side of dzlab: continuous plants and their integrator, the sampled-data simulator loop
+//! (zero-order hold, plant sub-steps, recording, termination), scenario files (TOML → validated
+//! runtime types), metrics over finished traces, and the built-in studies.
+//!
+//! Controllers and estimators come from `dzlab-core`, unchanged: the simulator calls exactly the
+//! code that firmware runs.
+
+pub mod metrics;
+pub mod plant;
+pub mod scenario;
+pub mod signal;
+pub mod simulator;
+pub mod studies;
+pub mod trace;
+
+pub use scenario::{Scenario, ScenarioError};
+pub use simulator::{RunOutput, SimConfig, Termination};
+pub use trace::Trace;

@@ -1,1 +1,179 @@
-fn main() {}
+//! `dzlab`: run, compare and reproduce dead-zone control studies.
+//!
+//! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
+//! - `dzlab compare A.toml B.toml ... --out DIR`
+//! - `dzlab reproduce ffsgr --out DIR`
+
+mod plots;
+mod report;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use dzlab_sim::Scenario;
+use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::scenario::JOINTS;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "dzlab", version, about = "Robust adaptive control of manipulators with actuator dead zones")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario: trace.csv, metrics.json, scenario.resolved.toml and SVG plots in DIR.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scenario value, e.g. `--set controller.sliding.ks=[2.0,2.0]` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Skip the SVG plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Run several scenarios: side-by-side metrics table, metrics.json and overlay plots in DIR.
+    Compare {
+        /// Scenario files.
+        #[arg(required = true, num_args = 2..)]
+        scenarios: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
+    Reproduce {
+        /// Study name: `ffsgr` (seed 000, grinding robot).
+        study: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folder holding the study's scenario files.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, out, set, no_plots } => cmd_run(&scenario, &out, &set, !no_plots),
+        Command::Compare { scenarios, out } => cmd_compare(&scenarios, &out),
+        Command::Reproduce { study, out, scenarios } => report::reproduce(&study, &out, &scenarios),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Loads a scenario; errors are one line naming file and field.
+fn load(path: &Path, set: &[String]) -> Result<Scenario> {
+    Scenario::load(path, set).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// A finished run with its metrics.
+pub struct Finished {
+    /// The scenario (after overrides).
+    pub scenario: Scenario,
+    /// Trace and termination.
+    pub output: dzlab_sim::RunOutput,
+    /// Metrics.
+    pub metrics: RunMetrics,
+}
+
+/// Runs a loaded scenario.
+pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
+    let built = scenario.build(file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let output = built.run();
+    let metrics = RunMetrics::compute(&scenario.name, built.kind.as_str(), output.termination.kind(), &output.trace, JOINTS, &built.metrics);
+    Ok(Finished { scenario, output, metrics })
+}
+
+/// Writes trace.csv, metrics.json and scenario.resolved.toml of a run into `dir`.
+pub fn write_run(dir: &Path, f: &Finished) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let trace_path = dir.join("trace.csv");
+    let file = std::fs::File::create(&trace_path).with_context(|| format!("cannot write {}", trace_path.display()))?;
+    f.output.trace.write_csv(file).with_context(|| format!("cannot write {}", trace_path.display()))?;
+    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&f.metrics)? + "\n")?;
+    std::fs::write(dir.join("scenario.resolved.toml"), f.scenario.to_toml())?;
+    Ok(())
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or("never".into(), |v| format!("{v:.3}"))
+}
+
+/// Prints the metrics table of several runs.
+pub fn print_table(runs: &[&RunMetrics]) {
+    println!(
+        "{:<28} {:>5} {:>10} {:>12} {:>10} {:>10} {:>12} {:>12}",
+        "run", "joint", "conv [s]", "ss max|e|", "rms e", "max|e|", "energy", "chattering"
+    );
+    for m in runs {
+        for j in &m.joints {
+            println!(
+                "{:<28} {:>5} {:>10} {:>12.5} {:>10.5} {:>10.4} {:>12.1} {:>12.1}",
+                m.scenario,
+                j.joint,
+                fmt_opt(j.convergence_time_s),
+                j.steady_state_max_abs_error,
+                j.rms_error,
+                j.max_abs_error,
+                j.control_energy,
+                j.chattering
+            );
+        }
+        if m.termination != "completed" {
+            println!("{:<28} stopped early: {}", m.scenario, m.termination);
+        }
+    }
+}
+
+fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    let sc = load(path, set)?;
+    let f = execute(sc, &path.display().to_string())?;
+    write_run(out, &f)?;
+    if plots {
+        plots::run_plots(out, &f.output.trace, JOINTS)?;
+    }
+    print_table(&[&f.metrics]);
+    println!("wrote {}", out.display());
+    if f.output.termination.kind() != "completed" {
+        bail!("{}: {} (trace kept in {})", path.display(), f.output.termination.describe(), out.join("trace.csv").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
+    let mut runs = Vec::new();
+    for p in paths {
+        let sc = load(p, &[])?;
+        runs.push(execute(sc, &p.display().to_string())?);
+    }
+    std::fs::create_dir_all(out)?;
+    for f in &runs {
+        write_run(&out.join(&f.scenario.name), f)?;
+    }
+    let metrics: Vec<&RunMetrics> = runs.iter().map(|f| &f.metrics).collect();
+    std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
+    let traces: Vec<(&str, &dzlab_sim::Trace)> = runs.iter().map(|f| (f.scenario.name.as_str(), &f.output.trace)).collect();
+    plots::overlay_plots(out, &traces, JOINTS)?;
+    print_table(&metrics);
+    println!("wrote {}", out.display());
+    let failed: Vec<&str> = runs.iter().filter(|f| f.output.termination.kind() != "completed").map(|f| f.scenario.name.as_str()).collect();
+    if !failed.is_empty() {
+        bail!("runs stopped early: {}", failed.join(", "));
+    }
+    Ok(ExitCode::SUCCESS)
+}

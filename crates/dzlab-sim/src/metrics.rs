@@ -1,0 +1,164 @@
+//! # Metrics: pure functions over a finished trace (SPEC contract)
+//!
+//! Per joint, with `e = q_ref − q` sampled at the control instants:
+//! - `convergence_time_s`: the first sample time after which `|e|` stays within the band for the
+//!   rest of the run (`null` if the last sample is outside the band);
+//! - `steady_state_max_abs_error`: `max |e|` over the steady-state window (from
+//!   `steady_state_start × duration` to the end);
+//! - `rms_error`, `max_abs_error`: over the whole run;
+//! - `control_energy`: `∫ u² dt`, exact for the held command (`Σ u_k² T` over applied commands);
+//! - `chattering`: `Σ |u_k − u_{k−1}| / duration` (total variation of the command per second).
+
+use crate::trace::Trace;
+use serde::Serialize;
+
+/// Metric settings (scenario `[metrics]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricSettings {
+    /// Convergence band on `|e|` [rad].
+    pub band: f64,
+    /// Start of the steady-state window as a fraction of the duration, in `[0, 1)`.
+    pub steady_state_start: f64,
+}
+
+/// Metrics of one joint.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct JointMetrics {
+    /// Joint number (from 1).
+    pub joint: usize,
+    /// See module docs; `None` = never converged.
+    pub convergence_time_s: Option<f64>,
+    /// Max `|e|` in the steady-state window [rad].
+    pub steady_state_max_abs_error: f64,
+    /// RMS of `e` [rad].
+    pub rms_error: f64,
+    /// Max `|e|` [rad].
+    pub max_abs_error: f64,
+    /// `∫ u² dt` [(command unit)²·s].
+    pub control_energy: f64,
+    /// `Σ |Δu| / duration` [command unit/s].
+    pub chattering: f64,
+}
+
+/// Computes the metrics of joint `j` (1-based) from a trace.
+pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetrics {
+    let t = trace.column("t");
+    let q = trace.column(&format!("q_{j}"));
+    let r = trace.column(&format!("qref_{j}"));
+    let u = trace.column(&format!("u_{j}"));
+    let n = t.len();
+    let e: Vec<f64> = r.iter().zip(&q).map(|(a, b)| a - b).collect();
+    let duration = if n > 1 { t[n - 1] - t[0] } else { 0.0 };
+    let period = if n > 1 { t[1] - t[0] } else { 0.0 };
+    let convergence_time_s = match e.iter().rposition(|v| v.abs() > s.band) {
+        None => t.first().copied(),
+        Some(k) if k + 1 < n => Some(t[k + 1]),
+        Some(_) => None,
+    };
+    let ss_from = t.first().copied().unwrap_or(0.0) + s.steady_state_start * duration;
+    let steady_state_max_abs_error =
+        t.iter().zip(&e).filter(|(tk, _)| **tk >= ss_from - 1e-12).map(|(_, v)| v.abs()).fold(0.0, f64::max);
+    let rms_error = if n > 0 { (e.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt() } else { 0.0 };
+    let max_abs_error = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let applied = n.saturating_sub(1);
+    let control_energy = u[..applied].iter().map(|v| v * v * period).sum();
+    let chattering = if duration > 0.0 { u.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 };
+    JointMetrics { joint: j, convergence_time_s, steady_state_max_abs_error, rms_error, max_abs_error, control_energy, chattering }
+}
+
+/// RMS of `a − b` over the rows with `t ≥ from` (for estimation errors such as `D̂ − D`).
+pub fn rms_difference(trace: &Trace, a: &str, b: &str, from: f64) -> Option<f64> {
+    let (t, x, y) = (trace.column("t"), trace.column(a), trace.column(b));
+    if x.is_empty() || y.is_empty() {
+        return None;
+    }
+    let d: Vec<f64> = t.iter().zip(x.iter().zip(&y)).filter(|(tk, _)| **tk >= from - 1e-12).map(|(_, (p, q))| p - q).collect();
+    if d.is_empty() {
+        return None;
+    }
+    Some((d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trace(errs: &[f64], us: &[f64]) -> Trace {
+        let names = ["t", "q_1", "qref_1", "u_1"].iter().map(|s| s.to_string()).collect();
+        let mut tr = Trace::with_capacity(names, errs.len());
+        for (k, (e, u)) in errs.iter().zip(us).enumerate() {
+            tr.push(&[k as f64 * 0.5, 0.0, *e, *u]);
+        }
+        tr
+    }
+
+    #[test]
+    fn hand_computed_metrics() {
+        let tr = trace(&[1.0, 0.2, 0.01, -0.02, 0.03], &[2.0, -1.0, 0.0, 0.0, 5.0]);
+        let m = joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 });
+        assert_eq!(m.convergence_time_s, Some(1.0));
+        // window from t = 1.0: |0.01|, |−0.02|, |0.03|
+        assert_eq!(m.steady_state_max_abs_error, 0.03);
+        assert_eq!(m.max_abs_error, 1.0);
+        let rms = ((1.0 + 0.04 + 0.0001 + 0.0004 + 0.0009) / 5.0f64).sqrt();
+        assert!((m.rms_error - rms).abs() < 1e-15);
+        // u applied on 4 intervals of 0.5 s: (4 + 1 + 0 + 0) * 0.5
+        assert_eq!(m.control_energy, 2.5);
+        // |−1−2| + |0+1| + 0 + |5| = 9 over 2 s
+        assert_eq!(m.chattering, 4.5);
+    }
+
+    #[test]
+    fn never_converged_is_none() {
+        let tr = trace(&[0.0, 0.0, 1.0], &[0.0; 3]);
+        let m = joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 });
+        assert_eq!(m.convergence_time_s, None);
+        let tr = trace(&[0.0, 0.0, 0.0], &[0.0; 3]);
+        assert_eq!(joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 }).convergence_time_s, Some(0.0));
+    }
+}
+
+/// `metrics.json` of one run (SPEC contract).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunMetrics {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller kind.
+    pub controller: String,
+    /// Simulated duration covered by the trace [s].
+    pub duration_s: f64,
+    /// `completed`, `non_finite` or `diverged`.
+    pub termination: String,
+    /// Per-joint metrics.
+    pub joints: Vec<JointMetrics>,
+    /// Study-specific metrics (e.g. `dead_zone_estimation`).
+    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    pub study: serde_json::Map<String, serde_json::Value>,
+}
+
+impl RunMetrics {
+    /// Metrics of a finished run with `joints` joints.
+    pub fn compute(scenario: &str, controller: &str, termination: &str, trace: &Trace, joints: usize, s: &MetricSettings) -> Self {
+        let t = trace.column("t");
+        let duration_s = t.last().copied().unwrap_or(0.0);
+        let js: Vec<JointMetrics> = (1..=joints).map(|j| joint_metrics(trace, j, s)).collect();
+        let mut study = serde_json::Map::new();
+        if trace.index("dz_hat_1").is_some() {
+            // Fig. 8 as a number: RMS of D̂(u_C) − D(u_C); D(u_C) is the actuator output τ.
+            let from = s.steady_state_start * duration_s;
+            let per_joint: Vec<serde_json::Value> = (1..=joints)
+                .map(|j| {
+                    let a = format!("dz_hat_{j}");
+                    let b = format!("tau_{j}");
+                    serde_json::json!({
+                        "joint": j,
+                        "rms_error": rms_difference(trace, &a, &b, 0.0),
+                        "steady_state_rms_error": rms_difference(trace, &a, &b, from),
+                    })
+                })
+                .collect();
+            study.insert("dead_zone_estimation".into(), serde_json::Value::Array(per_joint));
+        }
+        Self { scenario: scenario.into(), controller: controller.into(), duration_s, termination: termination.into(), joints: js, study }
+    }
+}

@@ -1,0 +1,168 @@
+//! # Sampled-data simulator
+//!
+//! A discrete controller drives a continuous plant through a zero-order hold. Per control tick
+//! `k` (period `T`, `t_k = k T`):
+//!
+//! 1. sample the plant state `x(t_k)` and the reference `q_d(t_k)` (with derivatives);
+//! 2. `u_k = controller.update(sample)`; the actuator output `τ_k = sat(D(u_k))`;
+//! 3. record the row `t_k, q, q̇, q_d, u_k, τ_k, diagnostics`;
+//! 4. hold `τ_k` over `[t_k, t_{k+1})` while the plant takes `T / h` RK4 steps of length `h`.
+//!
+//! **The t = 0 convention** (like Drake's `ZeroOrderHold` with zero offset): the first sample is
+//! taken at `t = 0` from the initial state, so the command computed from `x(0)` acts from the very
+//! start; there is no initial held value. The last row is the sample at `t = duration`, so a
+//! trace of a run of `n` periods has `n + 1` rows and its last command is never applied.
+//!
+//! Termination ([`Termination`]): `Completed`, `NonFinite` (a NaN/∞ in the state or in a command)
+//! or `Diverged` (|q| or |q̇| above the scenario's limits). The trace keeps every row recorded
+//! before the stop.
+
+use crate::plant::{Plant, State};
+use crate::signal::JointSignals;
+use crate::trace::Trace;
+use dzlab_core::Vector;
+use dzlab_core::actuator::Actuator;
+use dzlab_core::control::{Controller, Sample};
+use dzlab_core::dynamics::Manipulator;
+
+/// Timing and stopping rules of a run (validated by the scenario layer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// Controller sample period `T` [s].
+    pub control_period: f64,
+    /// Number of RK4 plant steps per control period (`T / h`), ≥ 1.
+    pub substeps: usize,
+    /// Number of control periods in the run.
+    pub periods: usize,
+    /// `|q_j|` above this stops the run as diverged [rad].
+    pub max_abs_q: f64,
+    /// `|q̇_j|` above this stops the run as diverged [rad/s].
+    pub max_abs_dq: f64,
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Termination {
+    /// Ran to the end.
+    Completed,
+    /// A non-finite value appeared in the state or the command.
+    NonFinite {
+        /// Time of detection [s].
+        t: f64,
+        /// What was non-finite.
+        what: &'static str,
+        /// Last state `q` (as recorded).
+        q: Vec<f64>,
+        /// Last state `q̇`.
+        dq: Vec<f64>,
+    },
+    /// The state left the allowed box.
+    Diverged {
+        /// Time of detection [s].
+        t: f64,
+        /// State `q` at detection.
+        q: Vec<f64>,
+        /// State `q̇` at detection.
+        dq: Vec<f64>,
+    },
+}
+
+impl Termination {
+    /// Short name for reports: `completed`, `non_finite`, `diverged`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::NonFinite { .. } => "non_finite",
+            Self::Diverged { .. } => "diverged",
+        }
+    }
+
+    /// One-line description.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Completed => "completed".into(),
+            Self::NonFinite { t, what, q, dq } => format!("stopped at t = {t} s: non-finite {what}; q = {q:?}, dq = {dq:?}"),
+            Self::Diverged { t, q, dq } => format!("stopped at t = {t} s: state diverged; q = {q:?}, dq = {dq:?}"),
+        }
+    }
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// Recorded rows.
+    pub trace: Trace,
+    /// Why it stopped.
+    pub termination: Termination,
+}
+
+/// Trace column names for `N` joints and the controller's diagnostic channels.
+pub fn column_names<const N: usize>(diagnostics: &[&str]) -> Vec<String> {
+    let mut names = vec!["t".to_string()];
+    for j in 1..=N {
+        for base in ["q", "dq", "qref", "u", "tau"] {
+            names.push(format!("{base}_{j}"));
+        }
+    }
+    for j in 1..=N {
+        for d in diagnostics {
+            names.push(format!("{d}_{j}"));
+        }
+    }
+    names
+}
+
+/// Runs the closed loop. Deterministic: the same inputs give a bit-identical trace.
+pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
+    cfg: &SimConfig,
+    plant: &Plant<N, M>,
+    actuators: &[Actuator; N],
+    controller: &C,
+    reference: &JointSignals<N>,
+    x0: State<N>,
+) -> RunOutput {
+    let diag_names = controller.diagnostic_names();
+    let nd = diag_names.len() * N;
+    let mut trace = Trace::with_capacity(column_names::<N>(diag_names), cfg.periods + 1);
+    let mut row = vec![0.0; trace.width()];
+    let mut diag = vec![0.0; nd];
+    let mut state = controller.initial_state();
+    let h = cfg.control_period / cfg.substeps as f64;
+    let mut x = x0;
+    let to_vec = |v: &Vector<N>| v.iter().copied().collect::<Vec<_>>();
+    for k in 0..=cfg.periods {
+        let t = k as f64 * cfg.control_period;
+        let (q_ref, dq_ref, ddq_ref) = reference.eval(t);
+        let y = Sample { t, q: x.q, dq: x.dq, q_ref, dq_ref, ddq_ref };
+        let u = controller.update(&mut state, &y);
+        let tau = Vector::<N>::from_fn(|j, _| actuators[j].output(u[j]));
+        controller.diagnostics(&state, &mut diag);
+        row[0] = t;
+        for j in 0..N {
+            let r = &mut row[1 + 5 * j..6 + 5 * j];
+            r.copy_from_slice(&[x.q[j], x.dq[j], q_ref[j], u[j], tau[j]]);
+        }
+        row[1 + 5 * N..].copy_from_slice(&diag);
+        trace.push(&row);
+        if !(u.iter().all(|v| v.is_finite()) && diag.iter().all(|v| v.is_finite())) {
+            let termination = Termination::NonFinite { t, what: "controller output", q: to_vec(&x.q), dq: to_vec(&x.dq) };
+            return RunOutput { trace, termination };
+        }
+        if k == cfg.periods {
+            break;
+        }
+        for i in 0..cfg.substeps {
+            x = plant.rk4_step(t + i as f64 * h, &x, &tau, h);
+            let ts = t + (i + 1) as f64 * h;
+            if !(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite())) {
+                let termination = Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&x.q), dq: to_vec(&x.dq) };
+                return RunOutput { trace, termination };
+            }
+            if x.q.amax() > cfg.max_abs_q || x.dq.amax() > cfg.max_abs_dq {
+                let termination = Termination::Diverged { t: ts, q: to_vec(&x.q), dq: to_vec(&x.dq) };
+                return RunOutput { trace, termination };
+            }
+        }
+    }
+    RunOutput { trace, termination: Termination::Completed }
+}

@@ -1,0 +1,120 @@
+//! # Trace: one row per control sample
+//!
+//! Columns (SPEC contract): `t`, then per joint `q_j`, `dq_j`, `qref_j`, `u_j` (the command that
+//! enters the actuator) and `tau_j` (actuator output), then the controller's diagnostic channels
+//! `name_j`. Joints are numbered from 1. Storage is row-major and preallocated for the whole run.
+
+use std::io::{self, Write};
+
+/// A recorded run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    names: Vec<String>,
+    data: Vec<f64>,
+}
+
+impl Trace {
+    /// Empty trace with the given column names and room for `rows` rows.
+    pub fn with_capacity(names: Vec<String>, rows: usize) -> Self {
+        let n = names.len();
+        Self { names, data: Vec::with_capacity(rows * n) }
+    }
+
+    /// Column names.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Number of columns.
+    pub fn width(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.data.len() / self.names.len().max(1)
+    }
+
+    /// True when no row was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Appends a row (`row.len()` must equal the width). Does not allocate within capacity.
+    #[inline]
+    pub fn push(&mut self, row: &[f64]) {
+        debug_assert_eq!(row.len(), self.names.len());
+        self.data.extend_from_slice(row);
+    }
+
+    /// Row `k`.
+    pub fn row(&self, k: usize) -> &[f64] {
+        let w = self.width();
+        &self.data[k * w..(k + 1) * w]
+    }
+
+    /// Index of column `name`.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// Values of column `name` (empty if absent).
+    pub fn column(&self, name: &str) -> Vec<f64> {
+        match self.index(name) {
+            Some(i) => self.data.iter().skip(i).step_by(self.width()).copied().collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// Writes the trace as CSV with a header line. Numbers use Rust's shortest round-trip
+    /// formatting, so the file is bit-exact and deterministic.
+    pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
+        let mut w = io::BufWriter::new(w);
+        writeln!(w, "{}", self.names.join(","))?;
+        let mut buf = ryu_like::Buffer::default();
+        for k in 0..self.len() {
+            for (i, v) in self.row(k).iter().enumerate() {
+                if i > 0 {
+                    w.write_all(b",")?;
+                }
+                w.write_all(buf.format(*v).as_bytes())?;
+            }
+            w.write_all(b"\n")?;
+        }
+        w.flush()
+    }
+}
+
+mod ryu_like {
+    //! Shortest round-trip float formatting into a reusable buffer (std's `Display` for f64 is
+    //! shortest-round-trip; this only avoids a fresh `String` per cell).
+    use std::fmt::Write;
+
+    #[derive(Default)]
+    pub struct Buffer(String);
+
+    impl Buffer {
+        pub fn format(&mut self, v: f64) -> &str {
+            self.0.clear();
+            let _ = write!(self.0, "{v}");
+            &self.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_and_csv() {
+        let mut t = Trace::with_capacity(vec!["t".into(), "q_1".into()], 2);
+        t.push(&[0.0, 1.5]);
+        t.push(&[0.001, -0.1]);
+        assert_eq!(t.len(), 2);
+        assert_eq!(t.column("q_1"), vec![1.5, -0.1]);
+        let mut out = Vec::new();
+        t.write_csv(&mut out).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), "t,q_1\n0,1.5\n0.001,-0.1\n");
+    }
+}

@@ -1,0 +1,149 @@
+//! SVG plots of traces (plotters, SVG backend only: no system fonts or C libraries needed).
+
+use anyhow::{Result, anyhow};
+use dzlab_sim::Trace;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One line: legend label and points.
+pub type Series = (String, Vec<(f64, f64)>);
+
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// Keeps at most `max` points by taking every k-th (plots stay small and fast).
+fn decimate(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max {
+        return points;
+    }
+    let k = points.len().div_ceil(max);
+    points.into_iter().step_by(k).collect()
+}
+
+/// Draws `series` as lines (or dots, `scatter`) into an SVG file.
+pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], scatter: bool) -> Result<()> {
+    let pts = series.iter().flat_map(|(_, p)| p.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return Ok(());
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    let pad = ((y1 - y0) * 0.05).max(1e-9);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| err(&e))?;
+    c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+    for (i, (label, p)) in series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let p = decimate(p.clone(), 3000);
+        if scatter {
+            c.draw_series(p.iter().map(|&xy| Circle::new(xy, 1, color.filled())))
+                .map_err(|e| err(&e))?
+                .label(label.as_str())
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+        } else {
+            c.draw_series(LineSeries::new(p, color.stroke_width(1)))
+                .map_err(|e| err(&e))?
+                .label(label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+    }
+    c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+fn xy(trace: &Trace, x: &str, y: &str) -> Vec<(f64, f64)> {
+    trace.column(x).into_iter().zip(trace.column(y)).collect()
+}
+
+fn error_series(trace: &Trace, j: usize) -> Vec<(f64, f64)> {
+    let t = trace.column("t");
+    let q = trace.column(&format!("q_{j}"));
+    let r = trace.column(&format!("qref_{j}"));
+    t.into_iter().zip(r.iter().zip(&q).map(|(a, b)| a - b)).collect()
+}
+
+/// Plots of one run: tracking, error, command vs actuator output, D̂ vs D, sliding variable.
+pub fn run_plots(dir: &Path, trace: &Trace, joints: usize) -> Result<()> {
+    for j in 1..=joints {
+        chart(
+            &dir.join(format!("tracking_{j}.svg")),
+            &format!("Joint {j}: q vs q_ref"),
+            "t [s]",
+            "angle [rad]",
+            &[(format!("q_{j}"), xy(trace, "t", &format!("q_{j}"))), (format!("qref_{j}"), xy(trace, "t", &format!("qref_{j}")))],
+            false,
+        )?;
+        chart(
+            &dir.join(format!("command_{j}.svg")),
+            &format!("Joint {j}: command u vs actuator output tau"),
+            "t [s]",
+            "torque [N m]",
+            &[(format!("u_{j}"), xy(trace, "t", &format!("u_{j}"))), (format!("tau_{j}"), xy(trace, "t", &format!("tau_{j}")))],
+            false,
+        )?;
+    }
+    let errors: Vec<Series> = (1..=joints).map(|j| (format!("e_{j}"), error_series(trace, j))).collect();
+    chart(&dir.join("error.svg"), "Tracking error e = q_ref - q", "t [s]", "error [rad]", &errors, false)?;
+    if trace.index("dz_hat_1").is_some() {
+        for j in 1..=joints {
+            chart(
+                &dir.join(format!("dead_zone_{j}.svg")),
+                &format!("Joint {j}: estimated D^(u_C) vs true D(u_C)"),
+                "u_C",
+                "dead-zone output",
+                &[
+                    ("D(u_C) (actuator)".into(), xy(trace, &format!("u_{j}"), &format!("tau_{j}"))),
+                    ("D^(u_C) (estimator)".into(), xy(trace, &format!("u_{j}"), &format!("dz_hat_{j}"))),
+                ],
+                true,
+            )?;
+        }
+    }
+    if trace.index("s_1").is_some() {
+        let s: Vec<Series> = (1..=joints).map(|j| (format!("s_{j}"), xy(trace, "t", &format!("s_{j}")))).collect();
+        chart(&dir.join("sliding.svg"), "Sliding variable s = c e + de", "t [s]", "s [rad/s]", &s, false)?;
+    }
+    Ok(())
+}
+
+/// Overlay plots of several runs: tracking, error and command per joint.
+pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Result<()> {
+    for j in 1..=joints {
+        let mut track: Vec<Series> = runs.iter().map(|(n, t)| (format!("{n}"), xy(t, "t", &format!("q_{j}")))).collect();
+        if let Some((_, t)) = runs.first() {
+            track.push(("q_ref".into(), xy(t, "t", &format!("qref_{j}"))));
+        }
+        chart(&dir.join(format!("tracking_{j}.svg")), &format!("Joint {j}: q"), "t [s]", "angle [rad]", &track, false)?;
+        let err: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), error_series(t, j))).collect();
+        chart(&dir.join(format!("error_{j}.svg")), &format!("Joint {j}: error e"), "t [s]", "error [rad]", &err, false)?;
+        let cmd: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), xy(t, "t", &format!("u_{j}")))).collect();
+        chart(&dir.join(format!("command_{j}.svg")), &format!("Joint {j}: command u"), "t [s]", "u [N m]", &cmd, false)?;
+    }
+    Ok(())
+}

@@ -1,9 +1,97 @@
-//! `dzlab reproduce STUDY`.
+//! `dzlab reproduce STUDY --out DIR`: runs a built-in study, writes every run's files and plots,
+//! overlay plots, and `report.json` (all runs' metrics, the `claims` list, the sensitivity section).
+
+use crate::plots;
 use anyhow::{Result, bail};
+use dzlab_sim::scenario::JOINTS;
+use dzlab_sim::studies::ffsgr;
+use dzlab_sim::{Trace, metrics::RunMetrics};
+use rayon_free::par_for_each;
+use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
+use std::time::Instant;
+
+mod rayon_free {
+    //! Writes run folders on scoped threads (the plots dominate the study's wall time).
+    pub fn par_for_each<T: Sync, F: Fn(&T) -> anyhow::Result<()> + Sync>(items: &[T], f: F) -> anyhow::Result<()> {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = items.iter().map(|it| s.spawn(|| f(it))).collect();
+            handles.into_iter().try_for_each(|h| h.join().expect("plot thread panicked"))
+        })
+    }
+}
 
 /// Runs a built-in study.
-pub fn reproduce(study: &str, _out: &Path, _scenarios: &Path) -> Result<ExitCode> {
-    bail!("unknown study `{study}`")
+pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
+    match study {
+        "ffsgr" => reproduce_ffsgr(out, scenarios),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`"),
+    }
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or("never".into(), |v| format!("{v:.3}"))
+}
+
+fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+    let start = Instant::now();
+    let study = ffsgr::run(scenarios).map_err(|e| anyhow::anyhow!("{e}"))?;
+    std::fs::create_dir_all(out)?;
+    par_for_each(&study.runs, |r| {
+        let dir = out.join(&r.scenario.name);
+        let f = crate::Finished { scenario: r.scenario.clone(), output: r.output.clone(), metrics: r.metrics.clone() };
+        crate::write_run(&dir, &f)?;
+        plots::run_plots(&dir, &r.output.trace, JOINTS)
+    })?;
+    let traces: Vec<(&str, &Trace)> = study.runs.iter().map(|r| (r.scenario.name.as_str(), &r.output.trace)).collect();
+    let cmp = out.join("compare");
+    std::fs::create_dir_all(&cmp)?;
+    plots::overlay_plots(&cmp, &traces, JOINTS)?;
+
+    let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
+    println!("Study A: grinding robot (seed 000, Section 4.1) — PD vs SMC vs ablation vs RASMC\n");
+    crate::print_table(&metrics);
+    println!("\nClaims (paper vs ours):");
+    for c in &study.claims {
+        println!("  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}", if c.holds { "holds" } else { "FAILS" }, c.claim, c.paper, c.ours, c.criterion);
+    }
+    let held = study.claims.iter().filter(|c| c.holds).count();
+    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    println!("\nSensitivity of RASMC (one choice changed at a time):");
+    println!("  {:<62} {:>9} {:>10} {:>9} {:>10} {:>10}", "variant", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1");
+    for v in &study.sensitivity {
+        println!(
+            "  {:<62} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}{}",
+            format!("{}{}", v.label, if v.is_default { " *" } else { "" }),
+            fmt_opt(v.joint1_convergence_time_s),
+            v.joint1_steady_state_max_abs_error,
+            fmt_opt(v.joint2_convergence_time_s),
+            v.joint2_steady_state_max_abs_error,
+            v.joint1_chattering,
+            if v.termination == "completed" { String::new() } else { format!("  ({})", v.termination) }
+        );
+    }
+    println!("  (* = the default scenario)");
+    let report = json!({
+        "study": "ffsgr",
+        "paper": "seed 000: A Robust Adaptive Trajectory Tracking Algorithm Using SMC and Machine Learning for FFSGRs with Actuator Dead Zones, Section 4.1",
+        "runs": metrics,
+        "claims": study.claims,
+        "claims_held": format!("{held} of {}", study.claims.len()),
+        "sensitivity": {
+            "base": "ffsgr_rasmc",
+            "what": "RASMC re-run with one open or misprinted choice changed at a time",
+            "variants": study.sensitivity,
+        },
+        "notes": [
+            "The paper gives no K1, K2, PD gains, SMC gain, nominal model, RBF width convention or exact reference; the scenario files state and justify each choice.",
+            "The adaptive law (25) has W_D = W_C = 0 as an equilibrium: where the leakage wins, both networks decay to zero and RASMC becomes its ablation (see the sensitivity rows).",
+            "D(u_C) in the dead-zone estimation metric is the actuator output tau (no saturation in this study)."
+        ],
+        "wall_time_s": start.elapsed().as_secs_f64(),
+    });
+    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
 }

@@ -15,7 +15,7 @@ use serde::Serialize;
 /// Metric settings (scenario `[metrics]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MetricSettings {
-    /// Convergence band on `|e|` [rad].
+    /// Convergence band on `|e|` \[rad\].
     pub band: f64,
     /// Start of the steady-state window as a fraction of the duration, in `[0, 1)`.
     pub steady_state_start: f64,
@@ -28,15 +28,15 @@ pub struct JointMetrics {
     pub joint: usize,
     /// See module docs; `None` = never converged.
     pub convergence_time_s: Option<f64>,
-    /// Max `|e|` in the steady-state window [rad].
+    /// Max `|e|` in the steady-state window \[rad\].
     pub steady_state_max_abs_error: f64,
-    /// RMS of `e` [rad].
+    /// RMS of `e` \[rad\].
     pub rms_error: f64,
-    /// Max `|e|` [rad].
+    /// Max `|e|` \[rad\].
     pub max_abs_error: f64,
-    /// `∫ u² dt` [(command unit)²·s].
+    /// `∫ u² dt` \[(command unit)²·s\].
     pub control_energy: f64,
-    /// `Σ |Δu| / duration` [command unit/s].
+    /// `Σ |Δu| / duration` \[command unit/s\].
     pub chattering: f64,
 }
 
@@ -125,7 +125,7 @@ pub struct RunMetrics {
     pub scenario: String,
     /// Controller kind.
     pub controller: String,
-    /// Simulated duration covered by the trace [s].
+    /// Simulated duration covered by the trace \[s\].
     pub duration_s: f64,
     /// `completed`, `non_finite` or `diverged`.
     pub termination: String,

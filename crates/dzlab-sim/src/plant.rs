@@ -13,9 +13,9 @@ use dzlab_core::dynamics::Manipulator;
 /// Joint state `(q, q̇)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct State<const N: usize> {
-    /// Angles [rad].
+    /// Angles \[rad\].
     pub q: Vector<N>,
-    /// Velocities [rad/s].
+    /// Velocities \[rad/s\].
     pub dq: Vector<N>,
 }
 
@@ -26,7 +26,7 @@ pub struct Plant<const N: usize, M> {
     pub model: M,
     /// Joint friction `F(q̇)`.
     pub friction: Friction<N>,
-    /// Disturbance `τ_d(t)` per joint [N·m], entering eq. (1) on the left side.
+    /// Disturbance `τ_d(t)` per joint \[N·m\], entering eq. (1) on the left side.
     pub disturbance: JointSignals<N>,
 }
 
@@ -38,7 +38,7 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
         self.model.forward_dynamics(&x.q, &x.dq, &rhs)
     }
 
-    /// One RK4 step of length `h` [s] from `(t, x)` with the held input `tau`.
+    /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`.
     #[inline]
     pub fn rk4_step(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         let f = |t: f64, s: &State<N>| (s.dq, self.acceleration(t, s, tau));

@@ -33,7 +33,7 @@ pub struct Scenario {
     /// Free text: what the run is and where its values come from.
     #[serde(default)]
     pub description: String,
-    /// Simulated time [s], a whole number of control periods.
+    /// Simulated time \[s\], a whole number of control periods.
     pub duration: f64,
     /// Random seed (for noise and randomised studies; unused by deterministic runs).
     pub seed: u64,
@@ -43,9 +43,9 @@ pub struct Scenario {
     pub plant: PlantSpec,
     /// The true joint friction.
     pub friction: FrictionSpec,
-    /// External disturbance `τ_d(t)` per joint [N·m].
+    /// External disturbance `τ_d(t)` per joint \[N·m\].
     pub disturbance: Vec<SignalSpec>,
-    /// Reference `q_d(t)` per joint [rad].
+    /// Reference `q_d(t)` per joint \[rad\].
     pub reference: Vec<SignalSpec>,
     /// Initial state.
     pub initial: InitialSpec,
@@ -63,9 +63,9 @@ pub struct Scenario {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Timing {
-    /// Controller sample period `T` [s], > 0.
+    /// Controller sample period `T` \[s\], > 0.
     pub control_period: f64,
-    /// RK4 step `h` [s], > 0, with `T / h` a whole number.
+    /// RK4 step `h` \[s\], > 0, with `T / h` a whole number.
     pub plant_step: f64,
 }
 
@@ -75,15 +75,15 @@ pub struct Timing {
 pub enum PlantSpec {
     /// Planar 2-link arm, seed 000 eqs. (47)–(49).
     TwoLink {
-        /// [kg] > 0
+        /// \[kg\] > 0
         m1: f64,
-        /// [kg] > 0
+        /// \[kg\] > 0
         m2: f64,
-        /// [m] > 0
+        /// \[m\] > 0
         l1: f64,
-        /// [m] > 0
+        /// \[m\] > 0
         l2: f64,
-        /// [m/s²] ≥ 0
+        /// \[m/s²\] ≥ 0
         g: f64,
         /// `standard` or `as_printed` (SPEC typo fix of eq. 48).
         g1_form: G1FormSpec,
@@ -104,9 +104,9 @@ pub enum G1FormSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
-    /// Coulomb level per joint [N·m] ≥ 0.
+    /// Coulomb level per joint \[N·m\] ≥ 0.
     pub coulomb: Vec<f64>,
-    /// Viscous coefficient per joint [N·m·s/rad] ≥ 0.
+    /// Viscous coefficient per joint \[N·m·s/rad\] ≥ 0.
     pub viscous: Vec<f64>,
 }
 
@@ -126,9 +126,9 @@ pub struct SignalSpec {
 pub struct SineSpec {
     /// Amplitude.
     pub amplitude: f64,
-    /// [rad/s]
+    /// \[rad/s\]
     pub omega: f64,
-    /// [rad]
+    /// \[rad\]
     pub phase: f64,
 }
 
@@ -136,9 +136,9 @@ pub struct SineSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
-    /// [rad]
+    /// \[rad\]
     pub q: Vec<f64>,
-    /// [rad/s]
+    /// \[rad/s\]
     pub dq: Vec<f64>,
 }
 
@@ -243,9 +243,9 @@ pub struct NominalSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PdSpec {
-    /// [N·m/rad] ≥ 0 per joint.
+    /// \[N·m/rad\] ≥ 0 per joint.
     pub kp: Vec<f64>,
-    /// [N·m·s/rad] ≥ 0 per joint.
+    /// \[N·m·s/rad\] ≥ 0 per joint.
     pub kd: Vec<f64>,
     /// Add the nominal `G₀(q)`.
     pub gravity_compensation: bool,
@@ -263,7 +263,7 @@ pub struct SlidingSpec {
     pub ks: Vec<f64>,
     /// `sign` or `boundary_layer`.
     pub switching: SwitchingKind,
-    /// Boundary-layer widths `φ` [rad/s] > 0 per joint (required for `boundary_layer`).
+    /// Boundary-layer widths `φ` \[rad/s\] > 0 per joint (required for `boundary_layer`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub boundary_layer: Option<Vec<f64>>,
     /// `plus` (SPEC fix) or `as_printed` (`−K_s sgn(s)`).
@@ -340,7 +340,7 @@ pub enum SNormSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
-    /// Convergence band [rad] > 0.
+    /// Convergence band \[rad\] > 0.
     pub band: f64,
     /// Steady-state window start as a fraction of the duration, in [0, 1).
     pub steady_state_start: f64,
@@ -350,9 +350,9 @@ pub struct MetricsSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
-    /// Stop as diverged when any `|q_j|` exceeds this [rad] > 0.
+    /// Stop as diverged when any `|q_j|` exceeds this \[rad\] > 0.
     pub max_abs_q: f64,
-    /// Stop as diverged when any `|q̇_j|` exceeds this [rad/s] > 0.
+    /// Stop as diverged when any `|q̇_j|` exceeds this \[rad/s\] > 0.
     pub max_abs_dq: f64,
 }
 
@@ -754,7 +754,9 @@ impl Validator<'_> {
     }
 }
 
-/// The runtime controller, dispatched by enum (no `Box<dyn>` in the loop).
+/// The runtime controller, dispatched by enum (no `Box<dyn>` in the loop). RASMC's inline weight
+/// storage makes it the large variant; one value exists per run, so it is not boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyController {
     /// PD.

@@ -9,9 +9,9 @@ use dzlab_core::Vector;
 pub struct Sine {
     /// Amplitude `a` (unit of the signal).
     pub amplitude: f64,
-    /// Angular frequency `ω` [rad/s].
+    /// Angular frequency `ω` \[rad/s\].
     pub omega: f64,
-    /// Phase `φ` [rad] (`π/2` turns sin into cos).
+    /// Phase `φ` \[rad\] (`π/2` turns sin into cos).
     pub phase: f64,
 }
 
@@ -25,7 +25,7 @@ pub struct SumOfSines {
 }
 
 impl SumOfSines {
-    /// `(x, ẋ, ẍ)` at time `t` [s].
+    /// `(x, ẋ, ẍ)` at time `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {
         let (mut x, mut dx, mut ddx) = (self.offset, 0.0, 0.0);

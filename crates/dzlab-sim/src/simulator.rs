@@ -28,15 +28,15 @@ use dzlab_core::dynamics::Manipulator;
 /// Timing and stopping rules of a run (validated by the scenario layer).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// Controller sample period `T` [s].
+    /// Controller sample period `T` \[s\].
     pub control_period: f64,
     /// Number of RK4 plant steps per control period (`T / h`), ≥ 1.
     pub substeps: usize,
     /// Number of control periods in the run.
     pub periods: usize,
-    /// `|q_j|` above this stops the run as diverged [rad].
+    /// `|q_j|` above this stops the run as diverged \[rad\].
     pub max_abs_q: f64,
-    /// `|q̇_j|` above this stops the run as diverged [rad/s].
+    /// `|q̇_j|` above this stops the run as diverged \[rad/s\].
     pub max_abs_dq: f64,
 }
 
@@ -47,7 +47,7 @@ pub enum Termination {
     Completed,
     /// A non-finite value appeared in the state or the command.
     NonFinite {
-        /// Time of detection [s].
+        /// Time of detection \[s\].
         t: f64,
         /// What was non-finite.
         what: &'static str,
@@ -58,7 +58,7 @@ pub enum Termination {
     },
     /// The state left the allowed box.
     Diverged {
-        /// Time of detection [s].
+        /// Time of detection \[s\].
         t: f64,
         /// State `q` at detection.
         q: Vec<f64>,

@@ -135,7 +135,7 @@ pub fn run_plots(dir: &Path, trace: &Trace, joints: usize) -> Result<()> {
 /// Overlay plots of several runs: tracking, error and command per joint.
 pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Result<()> {
     for j in 1..=joints {
-        let mut track: Vec<Series> = runs.iter().map(|(n, t)| (format!("{n}"), xy(t, "t", &format!("q_{j}")))).collect();
+        let mut track: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), xy(t, "t", &format!("q_{j}")))).collect();
         if let Some((_, t)) = runs.first() {
             track.push(("q_ref".into(), xy(t, "t", &format!("qref_{j}"))));
         }

@@ -36,19 +36,28 @@ pub enum NegativeBranch {
 }
 
 /// Asymmetric dead zone with smooth branches (see the module docs for the equation).
+///
+/// ```
+/// use dzlab_core::actuator::DeadZone;
+/// let dz = DeadZone::seed000(); // d+ = 13, d- = -15, unit slopes (seed 000 eq. 50, SPEC fix)
+/// assert_eq!(dz.apply(10.0), 0.0); // inside the band
+/// assert_eq!(dz.apply(20.0), 7.0); // m(u) = u - d+
+/// assert_eq!(dz.apply(-20.0), -5.0); // n(u) = u - d-
+/// assert_eq!(dz.inverse(-5.0), -20.0); // eq. (4)
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZone {
-    /// Right breakpoint `d⁺` [command unit], ≥ 0 and ≥ `d_minus`.
+    /// Right breakpoint `d⁺` \[command unit\], ≥ 0 and ≥ `d_minus`.
     pub d_plus: f64,
-    /// Left breakpoint `d⁻` [command unit], ≤ 0.
+    /// Left breakpoint `d⁻` \[command unit\], ≤ 0.
     pub d_minus: f64,
-    /// Right slope `m⁺` [output/command], > 0.
+    /// Right slope `m⁺` \[output/command\], > 0.
     pub slope_plus: f64,
-    /// Left slope `m⁻` [output/command], > 0.
+    /// Left slope `m⁻` \[output/command\], > 0.
     pub slope_minus: f64,
-    /// Right curvature `k⁺` [output/command²], ≥ 0.
+    /// Right curvature `k⁺` \[output/command²\], ≥ 0.
     pub curvature_plus: f64,
-    /// Left curvature `k⁻` [output/command²], ≥ 0.
+    /// Left curvature `k⁻` \[output/command²\], ≥ 0.
     pub curvature_minus: f64,
     /// Left-branch offset sign (SPEC typo fix of seed 000 eq. 50).
     pub negative_branch: NegativeBranch,
@@ -134,7 +143,7 @@ impl DeadZone {
         }
     }
 
-    /// Width of the dead band `d⁺ − d⁻` [command unit].
+    /// Width of the dead band `d⁺ − d⁻` \[command unit\].
     pub fn band_width(&self) -> f64 {
         self.d_plus - self.d_minus
     }

@@ -9,9 +9,9 @@ use crate::ParamError;
 /// Coulomb + viscous friction per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction<const N: usize> {
-    /// Coulomb level `F_c` per joint [N·m], ≥ 0.
+    /// Coulomb level `F_c` per joint \[N·m\], ≥ 0.
     pub coulomb: [f64; N],
-    /// Viscous coefficient `F_v` per joint [N·m·s/rad], ≥ 0.
+    /// Viscous coefficient `F_v` per joint \[N·m·s/rad\], ≥ 0.
     pub viscous: [f64; N],
 }
 

@@ -23,17 +23,17 @@ use crate::Vector;
 /// reference with its first two derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample<const N: usize> {
-    /// Sampling instant [s].
+    /// Sampling instant \[s\].
     pub t: f64,
-    /// Joint angles `q` [rad].
+    /// Joint angles `q` \[rad\].
     pub q: Vector<N>,
-    /// Joint velocities `q̇` [rad/s].
+    /// Joint velocities `q̇` \[rad/s\].
     pub dq: Vector<N>,
-    /// Reference `q_d` [rad].
+    /// Reference `q_d` \[rad\].
     pub q_ref: Vector<N>,
-    /// Reference velocity `q̇_d` [rad/s].
+    /// Reference velocity `q̇_d` \[rad/s\].
     pub dq_ref: Vector<N>,
-    /// Reference acceleration `q̈_d` [rad/s²].
+    /// Reference acceleration `q̈_d` \[rad/s²\].
     pub ddq_ref: Vector<N>,
 }
 

@@ -11,9 +11,9 @@ use crate::{ParamError, Vector};
 /// PD controller with optional nominal gravity compensation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pd<const N: usize, M> {
-    /// Proportional gains (diagonal) [N·m/rad], ≥ 0.
+    /// Proportional gains (diagonal) \[N·m/rad\], ≥ 0.
     pub kp: Vector<N>,
-    /// Derivative gains (diagonal) [N·m·s/rad], ≥ 0.
+    /// Derivative gains (diagonal) \[N·m·s/rad\], ≥ 0.
     pub kd: Vector<N>,
     /// Nominal model whose `G₀(q)` is added, or `None`.
     pub gravity_compensation: Option<M>,

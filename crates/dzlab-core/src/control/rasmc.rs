@@ -19,7 +19,7 @@ pub struct Rasmc<const N: usize, M> {
     pub nn: [DeadZoneNn; N],
     /// Meaning of `‖s‖` in eq. (25).
     pub s_norm: SNorm,
-    /// Control sample period [s] over which eq. (25) is integrated, > 0.
+    /// Control sample period \[s\] over which eq. (25) is integrated, > 0.
     pub dt: f64,
 }
 

@@ -24,7 +24,7 @@ pub struct SlidingSurface<const N: usize> {
 }
 
 impl<const N: usize> SlidingSurface<N> {
-    /// `s = c e + ė` [rad/s].
+    /// `s = c e + ė` \[rad/s\].
     #[inline]
     pub fn s(&self, y: &Sample<N>) -> Vector<N> {
         self.c.component_mul(&y.error()) + y.error_rate()
@@ -42,7 +42,7 @@ impl<const N: usize> SlidingSurface<N> {
 pub enum Switching<const N: usize> {
     /// `sgn(s)` (eq. 31).
     Sign,
-    /// `sat(s / φ)` with boundary-layer widths `φ > 0` [rad/s] per joint.
+    /// `sat(s / φ)` with boundary-layer widths `φ > 0` \[rad/s\] per joint.
     BoundaryLayer(Vector<N>),
 }
 
@@ -80,9 +80,9 @@ pub struct NominalModel<const N: usize, M> {
 pub struct SlidingModeLaw<const N: usize, M> {
     /// Sliding surface (eq. 28).
     pub surface: SlidingSurface<N>,
-    /// Linear gain `K_g` (diagonal) [N·m·s/rad], ≥ 0.
+    /// Linear gain `K_g` (diagonal) \[N·m·s/rad\], ≥ 0.
     pub kg: Vector<N>,
-    /// Switching gain `K_s` (diagonal) [N·m], ≥ 0.
+    /// Switching gain `K_s` (diagonal) \[N·m\], ≥ 0.
     pub ks: Vector<N>,
     /// `sgn` or boundary layer.
     pub switching: Switching<N>,

@@ -17,11 +17,11 @@ use crate::{Matrix, Vector};
 /// evaluated once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DynamicsTerms<const N: usize> {
-    /// Inertia matrix `M(q)` [kg·m²].
+    /// Inertia matrix `M(q)` \[kg·m²\].
     pub mass: Matrix<N>,
-    /// Coriolis/centripetal matrix `C(q, q̇)` [kg·m²/s], chosen so that `Ṁ − 2C` is skew.
+    /// Coriolis/centripetal matrix `C(q, q̇)` \[kg·m²/s\], chosen so that `Ṁ − 2C` is skew.
     pub coriolis: Matrix<N>,
-    /// Gravity torque `G(q)` [N·m].
+    /// Gravity torque `G(q)` \[N·m\].
     pub gravity: Vector<N>,
 }
 

@@ -31,15 +31,15 @@ pub enum G1Form {
 /// Planar 2-link arm (seed 000 eqs. 47–49).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoLinkArm {
-    /// Mass at the end of link 1 [kg], > 0.
+    /// Mass at the end of link 1 \[kg\], > 0.
     pub m1: f64,
-    /// Mass at the end of link 2 [kg], > 0.
+    /// Mass at the end of link 2 \[kg\], > 0.
     pub m2: f64,
-    /// Length of link 1 [m], > 0.
+    /// Length of link 1 \[m\], > 0.
     pub l1: f64,
-    /// Length of link 2 [m], > 0.
+    /// Length of link 2 \[m\], > 0.
     pub l2: f64,
-    /// Gravitational acceleration [m/s²], ≥ 0 (seed 000 uses 10, seed 002 uses 0).
+    /// Gravitational acceleration \[m/s²\], ≥ 0 (seed 000 uses 10, seed 002 uses 0).
     pub g: f64,
     /// First term of `G1` (SPEC typo fix).
     pub g1_form: G1Form,

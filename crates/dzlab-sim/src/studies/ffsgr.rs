@@ -36,15 +36,15 @@ pub struct Variant {
     pub overrides: Vec<String>,
     /// Termination kind.
     pub termination: String,
-    /// Joint-1 convergence time [s] (`null` = never within the band).
+    /// Joint-1 convergence time \[s\] (`null` = never within the band).
     pub joint1_convergence_time_s: Option<f64>,
-    /// Joint-1 steady-state max |e| [rad].
+    /// Joint-1 steady-state max |e| \[rad\].
     pub joint1_steady_state_max_abs_error: f64,
-    /// Joint-2 convergence time [s].
+    /// Joint-2 convergence time \[s\].
     pub joint2_convergence_time_s: Option<f64>,
-    /// Joint-2 steady-state max |e| [rad].
+    /// Joint-2 steady-state max |e| \[rad\].
     pub joint2_steady_state_max_abs_error: f64,
-    /// Joint-1 chattering [N·m/s].
+    /// Joint-1 chattering \[N·m/s\].
     pub joint1_chattering: f64,
     /// Joint-1 steady-state RMS of D̂ − D.
     pub joint1_dead_zone_rms_error: Option<f64>,

@@ -34,27 +34,15 @@ impl std::error::Error for ParamError {}
 
 /// Checks `value > 0` and finite.
 pub fn positive(field: &'static str, value: f64, allowed: &'static str) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, value, allowed))
-    }
+    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(ParamError::new(field, value, allowed)) }
 }
 
 /// Checks `value >= 0` and finite.
 pub fn non_negative(field: &'static str, value: f64, allowed: &'static str) -> Result<(), ParamError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, value, allowed))
-    }
+    if value.is_finite() && value >= 0.0 { Ok(()) } else { Err(ParamError::new(field, value, allowed)) }
 }
 
 /// Checks that `value` is finite.
 pub fn finite(field: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, value, "a finite number"))
-    }
+    if value.is_finite() { Ok(()) } else { Err(ParamError::new(field, value, "a finite number")) }
 }

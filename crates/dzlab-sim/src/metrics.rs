@@ -62,8 +62,17 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
     let max_abs_error = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
     let applied = n.saturating_sub(1);
     let control_energy = u[..applied].iter().map(|v| v * v * period).sum();
-    let chattering = if duration > 0.0 { u.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 };
-    JointMetrics { joint: j, convergence_time_s, steady_state_max_abs_error, rms_error, max_abs_error, control_energy, chattering }
+    let chattering =
+        if duration > 0.0 { u.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 };
+    JointMetrics {
+        joint: j,
+        convergence_time_s,
+        steady_state_max_abs_error,
+        rms_error,
+        max_abs_error,
+        control_energy,
+        chattering,
+    }
 }
 
 /// RMS of `a − b` over the rows with `t ≥ from` (for estimation errors such as `D̂ − D`).
@@ -72,7 +81,8 @@ pub fn rms_difference(trace: &Trace, a: &str, b: &str, from: f64) -> Option<f64>
     if x.is_empty() || y.is_empty() {
         return None;
     }
-    let d: Vec<f64> = t.iter().zip(x.iter().zip(&y)).filter(|(tk, _)| **tk >= from - 1e-12).map(|(_, (p, q))| p - q).collect();
+    let d: Vec<f64> =
+        t.iter().zip(x.iter().zip(&y)).filter(|(tk, _)| **tk >= from - 1e-12).map(|(_, (p, q))| p - q).collect();
     if d.is_empty() {
         return None;
     }
@@ -114,7 +124,10 @@ mod tests {
         let m = joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 });
         assert_eq!(m.convergence_time_s, None);
         let tr = trace(&[0.0, 0.0, 0.0], &[0.0; 3]);
-        assert_eq!(joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 }).convergence_time_s, Some(0.0));
+        assert_eq!(
+            joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 }).convergence_time_s,
+            Some(0.0)
+        );
     }
 }
 
@@ -138,7 +151,14 @@ pub struct RunMetrics {
 
 impl RunMetrics {
     /// Metrics of a finished run with `joints` joints.
-    pub fn compute(scenario: &str, controller: &str, termination: &str, trace: &Trace, joints: usize, s: &MetricSettings) -> Self {
+    pub fn compute(
+        scenario: &str,
+        controller: &str,
+        termination: &str,
+        trace: &Trace,
+        joints: usize,
+        s: &MetricSettings,
+    ) -> Self {
         let t = trace.column("t");
         let duration_s = t.last().copied().unwrap_or(0.0);
         let js: Vec<JointMetrics> = (1..=joints).map(|j| joint_metrics(trace, j, s)).collect();
@@ -159,6 +179,13 @@ impl RunMetrics {
                 .collect();
             study.insert("dead_zone_estimation".into(), serde_json::Value::Array(per_joint));
         }
-        Self { scenario: scenario.into(), controller: controller.into(), duration_s, termination: termination.into(), joints: js, study }
+        Self {
+            scenario: scenario.into(),
+            controller: controller.into(),
+            duration_s,
+            termination: termination.into(),
+            joints: js,
+            study,
+        }
     }
 }

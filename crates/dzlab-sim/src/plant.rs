@@ -50,10 +50,7 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
         let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
         let (k4q, k4v) = f(t + h, &x4);
         let w = h / 6.0;
-        State {
-            q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w,
-            dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w,
-        }
+        State { q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w }
     }
 }
 

@@ -418,27 +418,38 @@ impl Scenario {
     /// validates.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
         Self::from_toml_str(&text, &file, overrides)
     }
 
     /// As [`Scenario::load`], from text; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
         let parse_err = |e: toml::de::Error| {
-            let location = e.span().map(|s| line_col(text, s.start)).map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default();
-            ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) }
+            let (location, snippet) = match e.span() {
+                Some(s) => {
+                    let (l, c) = line_col(text, s.start);
+                    let src = text.lines().nth(l - 1).unwrap_or("").trim();
+                    (format!(":{l}:{c}"), format!(" (in `{src}`)"))
+                }
+                None => (String::new(), String::new()),
+            };
+            ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
         };
         let sc: Scenario = if overrides.is_empty() {
             toml::from_str(text).map_err(parse_err)?
         } else {
             let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
             for a in overrides {
-                apply_override(&mut table, a)
-                    .map_err(|message| ScenarioError::Override { file: file.to_string(), assignment: a.clone(), message })?;
+                apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
+                    file: file.to_string(),
+                    assignment: a.clone(),
+                    message,
+                })?;
             }
             Scenario::deserialize(table).map_err(|e| ScenarioError::Parse {
                 file: file.to_string(),
-                location: " (after --set)".into(),
+                location: format!(" (after --set {})", overrides.join(" --set ")),
                 message: one_line(e.message()),
             })?
         };
@@ -463,7 +474,10 @@ impl Scenario {
             return Err(v.invalid(
                 "timing.plant_step",
                 self.timing.plant_step,
-                &format!("a divisor of timing.control_period = {} (T/h a whole number >= 1)", self.timing.control_period),
+                &format!(
+                    "a divisor of timing.control_period = {} (T/h a whole number >= 1)",
+                    self.timing.control_period
+                ),
             ));
         }
         let periods = self.duration / self.timing.control_period;
@@ -499,7 +513,11 @@ impl Scenario {
                     negative_branch,
                 } => {
                     if d_plus.is_finite() && d_minus.is_finite() && d_plus < d_minus {
-                        return Err(v.invalid(&format!("{path}.dead_zone.d_plus"), d_plus, &format!(">= d_minus = {d_minus}")));
+                        return Err(v.invalid(
+                            &format!("{path}.dead_zone.d_plus"),
+                            d_plus,
+                            &format!(">= d_minus = {d_minus}"),
+                        ));
                     }
                     let nb = match negative_branch {
                         NegativeBranchSpec::Continuous => NegativeBranch::Continuous,
@@ -558,7 +576,8 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
         let last = i + 1 == segments.len();
         let (name, index) = match seg.split_once('[') {
             Some((n, rest)) => {
-                let idx: usize = rest.strip_suffix(']').and_then(|s| s.parse().ok()).ok_or(format!("bad index in `{seg}`"))?;
+                let idx: usize =
+                    rest.strip_suffix(']').and_then(|s| s.parse().ok()).ok_or(format!("bad index in `{seg}`"))?;
                 (n, Some(idx))
             }
             None => (*seg, None),
@@ -573,7 +592,8 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
                 cur = entry.as_table_mut().ok_or(format!("`{name}` is not a table"))?;
             }
             Some(idx) => {
-                let arr = cur.get_mut(name).and_then(|v| v.as_array_mut()).ok_or(format!("`{name}` is not an array"))?;
+                let arr =
+                    cur.get_mut(name).and_then(|v| v.as_array_mut()).ok_or(format!("`{name}` is not an array"))?;
                 let len = arr.len();
                 let slot = arr.get_mut(idx).ok_or(format!("index {idx} out of range for `{name}` (length {len})"))?;
                 if last {
@@ -594,7 +614,12 @@ struct Validator<'a> {
 
 impl Validator<'_> {
     fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
-        ScenarioError::Invalid { file: self.file.into(), field: field.into(), value: value.to_string(), allowed: allowed.into() }
+        ScenarioError::Invalid {
+            file: self.file.into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
 
     fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
@@ -677,8 +702,12 @@ impl Validator<'_> {
         let friction = self.friction("controller.nominal.friction", &c.nominal.friction)?;
         let nominal = NominalModel { model, friction };
         let kind = c.kind.as_str();
-        let unused = |section: &str| self.invalid(&format!("controller.{section}"), "a table", &format!("absent for kind = \"{kind}\""));
-        let missing = |section: &str| self.invalid(&format!("controller.{section}"), "missing", &format!("a table for kind = \"{kind}\""));
+        let unused = |section: &str| {
+            self.invalid(&format!("controller.{section}"), "a table", &format!("absent for kind = \"{kind}\""))
+        };
+        let missing = |section: &str| {
+            self.invalid(&format!("controller.{section}"), "missing", &format!("a table for kind = \"{kind}\""))
+        };
         match c.kind {
             ControllerKind::Pd => {
                 if c.sliding.is_some() {
@@ -690,7 +719,8 @@ impl Validator<'_> {
                 let p = c.pd.as_ref().ok_or_else(|| missing("pd"))?;
                 let kp = self.joint_vec("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
                 let kd = self.joint_vec("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
-                let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model)).map_err(|e| self.param("controller.pd", e))?;
+                let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model))
+                    .map_err(|e| self.param("controller.pd", e))?;
                 Ok(AnyController::Pd(pd))
             }
             ControllerKind::Smc | ControllerKind::Rasmc => {
@@ -710,7 +740,8 @@ impl Validator<'_> {
                     WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
                     WidthConventionSpec::BSquared => WidthConvention::BSquared,
                 };
-                let layer = RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| self.param("controller.estimator", e))?;
+                let layer =
+                    RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| self.param("controller.estimator", e))?;
                 let sg = self.positive_vec("controller.estimator.s_gain", &e.s_gain)?;
                 let tg = self.positive_vec("controller.estimator.t_gain", &e.t_gain)?;
                 let nn: [DeadZoneNn; JOINTS] = core::array::from_fn(|j| DeadZoneNn {
@@ -733,15 +764,25 @@ impl Validator<'_> {
         }
     }
 
-    fn sliding(&self, s: &SlidingSpec, nominal: NominalModel<JOINTS, TwoLinkArm>) -> Result<SlidingModeLaw<JOINTS, TwoLinkArm>, ScenarioError> {
+    fn sliding(
+        &self,
+        s: &SlidingSpec,
+        nominal: NominalModel<JOINTS, TwoLinkArm>,
+    ) -> Result<SlidingModeLaw<JOINTS, TwoLinkArm>, ScenarioError> {
         let c = self.positive_vec("controller.sliding.c", &s.c)?;
         let kg = self.joint_vec("controller.sliding.kg", &s.kg, 0.0, ">= 0")?;
         let ks = self.joint_vec("controller.sliding.ks", &s.ks, 0.0, ">= 0")?;
         let switching = match (s.switching, &s.boundary_layer) {
             (SwitchingKind::Sign, _) => Switching::Sign,
-            (SwitchingKind::BoundaryLayer, Some(phi)) => Switching::BoundaryLayer(self.positive_vec("controller.sliding.boundary_layer", phi)?),
+            (SwitchingKind::BoundaryLayer, Some(phi)) => {
+                Switching::BoundaryLayer(self.positive_vec("controller.sliding.boundary_layer", phi)?)
+            }
             (SwitchingKind::BoundaryLayer, None) => {
-                return Err(self.invalid("controller.sliding.boundary_layer", "missing", "one width > 0 per joint for switching = \"boundary_layer\""));
+                return Err(self.invalid(
+                    "controller.sliding.boundary_layer",
+                    "missing",
+                    "one width > 0 per joint for switching = \"boundary_layer\"",
+                ));
             }
         };
         let sign = match s.switching_sign {

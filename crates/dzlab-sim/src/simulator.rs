@@ -81,8 +81,10 @@ impl Termination {
     pub fn describe(&self) -> String {
         match self {
             Self::Completed => "completed".into(),
-            Self::NonFinite { t, what, q, dq } => format!("stopped at t = {t} s: non-finite {what}; q = {q:?}, dq = {dq:?}"),
-            Self::Diverged { t, q, dq } => format!("stopped at t = {t} s: state diverged; q = {q:?}, dq = {dq:?}"),
+            Self::NonFinite { t, what, q, dq } => {
+                format!("stopped at t = {t:.6} s: non-finite {what}; q = {q:?}, dq = {dq:?}")
+            }
+            Self::Diverged { t, q, dq } => format!("stopped at t = {t:.6} s: state diverged; q = {q:?}, dq = {dq:?}"),
         }
     }
 }
@@ -145,7 +147,8 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
         row[1 + 5 * N..].copy_from_slice(&diag);
         trace.push(&row);
         if !(u.iter().all(|v| v.is_finite()) && diag.iter().all(|v| v.is_finite())) {
-            let termination = Termination::NonFinite { t, what: "controller output", q: to_vec(&x.q), dq: to_vec(&x.dq) };
+            let termination =
+                Termination::NonFinite { t, what: "controller output", q: to_vec(&x.q), dq: to_vec(&x.dq) };
             return RunOutput { trace, termination };
         }
         if k == cfg.periods {
@@ -155,7 +158,8 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
             x = plant.rk4_step(t + i as f64 * h, &x, &tau, h);
             let ts = t + (i + 1) as f64 * h;
             if !(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite())) {
-                let termination = Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&x.q), dq: to_vec(&x.dq) };
+                let termination =
+                    Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&x.q), dq: to_vec(&x.dq) };
                 return RunOutput { trace, termination };
             }
             if x.q.amax() > cfg.max_abs_q || x.dq.amax() > cfg.max_abs_dq {

@@ -95,7 +95,14 @@ pub struct Finished {
 pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
     let built = scenario.build(file).map_err(|e| anyhow::anyhow!("{e}"))?;
     let output = built.run();
-    let metrics = RunMetrics::compute(&scenario.name, built.kind.as_str(), output.termination.kind(), &output.trace, JOINTS, &built.metrics);
+    let metrics = RunMetrics::compute(
+        &scenario.name,
+        built.kind.as_str(),
+        output.termination.kind(),
+        &output.trace,
+        JOINTS,
+        &built.metrics,
+    );
     Ok(Finished { scenario, output, metrics })
 }
 
@@ -150,7 +157,12 @@ fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
     if f.output.termination.kind() != "completed" {
-        bail!("{}: {} (trace kept in {})", path.display(), f.output.termination.describe(), out.join("trace.csv").display());
+        bail!(
+            "{}: {} (trace kept in {})",
+            path.display(),
+            f.output.termination.describe(),
+            out.join("trace.csv").display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -167,11 +179,13 @@ fn cmd_compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
     }
     let metrics: Vec<&RunMetrics> = runs.iter().map(|f| &f.metrics).collect();
     std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
-    let traces: Vec<(&str, &dzlab_sim::Trace)> = runs.iter().map(|f| (f.scenario.name.as_str(), &f.output.trace)).collect();
+    let traces: Vec<(&str, &dzlab_sim::Trace)> =
+        runs.iter().map(|f| (f.scenario.name.as_str(), &f.output.trace)).collect();
     plots::overlay_plots(out, &traces, JOINTS)?;
     print_table(&metrics);
     println!("wrote {}", out.display());
-    let failed: Vec<&str> = runs.iter().filter(|f| f.output.termination.kind() != "completed").map(|f| f.scenario.name.as_str()).collect();
+    let failed: Vec<&str> =
+        runs.iter().filter(|f| f.output.termination.kind() != "completed").map(|f| f.scenario.name.as_str()).collect();
     if !failed.is_empty() {
         bail!("runs stopped early: {}", failed.join(", "));
     }

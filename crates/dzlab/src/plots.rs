@@ -96,7 +96,10 @@ pub fn run_plots(dir: &Path, trace: &Trace, joints: usize) -> Result<()> {
             &format!("Joint {j}: q vs q_ref"),
             "t [s]",
             "angle [rad]",
-            &[(format!("q_{j}"), xy(trace, "t", &format!("q_{j}"))), (format!("qref_{j}"), xy(trace, "t", &format!("qref_{j}")))],
+            &[
+                (format!("q_{j}"), xy(trace, "t", &format!("q_{j}"))),
+                (format!("qref_{j}"), xy(trace, "t", &format!("qref_{j}"))),
+            ],
             false,
         )?;
         chart(
@@ -104,7 +107,10 @@ pub fn run_plots(dir: &Path, trace: &Trace, joints: usize) -> Result<()> {
             &format!("Joint {j}: command u vs actuator output tau"),
             "t [s]",
             "torque [N m]",
-            &[(format!("u_{j}"), xy(trace, "t", &format!("u_{j}"))), (format!("tau_{j}"), xy(trace, "t", &format!("tau_{j}")))],
+            &[
+                (format!("u_{j}"), xy(trace, "t", &format!("u_{j}"))),
+                (format!("tau_{j}"), xy(trace, "t", &format!("tau_{j}"))),
+            ],
             false,
         )?;
     }
@@ -141,9 +147,23 @@ pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Resu
         }
         chart(&dir.join(format!("tracking_{j}.svg")), &format!("Joint {j}: q"), "t [s]", "angle [rad]", &track, false)?;
         let err: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), error_series(t, j))).collect();
-        chart(&dir.join(format!("error_{j}.svg")), &format!("Joint {j}: error e"), "t [s]", "error [rad]", &err, false)?;
+        chart(
+            &dir.join(format!("error_{j}.svg")),
+            &format!("Joint {j}: error e"),
+            "t [s]",
+            "error [rad]",
+            &err,
+            false,
+        )?;
         let cmd: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), xy(t, "t", &format!("u_{j}")))).collect();
-        chart(&dir.join(format!("command_{j}.svg")), &format!("Joint {j}: command u"), "t [s]", "u [N m]", &cmd, false)?;
+        chart(
+            &dir.join(format!("command_{j}.svg")),
+            &format!("Joint {j}: command u"),
+            "t [s]",
+            "u [N m]",
+            &cmd,
+            false,
+        )?;
     }
     Ok(())
 }

@@ -54,12 +54,22 @@ fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     crate::print_table(&metrics);
     println!("\nClaims (paper vs ours):");
     for c in &study.claims {
-        println!("  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}", if c.holds { "holds" } else { "FAILS" }, c.claim, c.paper, c.ours, c.criterion);
+        println!(
+            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
+            if c.holds { "holds" } else { "FAILS" },
+            c.claim,
+            c.paper,
+            c.ours,
+            c.criterion
+        );
     }
     let held = study.claims.iter().filter(|c| c.holds).count();
     println!("  {held} of {} claims hold in this implementation.", study.claims.len());
     println!("\nSensitivity of RASMC (one choice changed at a time):");
-    println!("  {:<62} {:>9} {:>10} {:>9} {:>10} {:>10}", "variant", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1");
+    println!(
+        "  {:<62} {:>9} {:>10} {:>9} {:>10} {:>10}",
+        "variant", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1"
+    );
     for v in &study.sensitivity {
         println!(
             "  {:<62} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}{}",

@@ -1,10 +1,10 @@
 //! Joint friction `F(q̇) = F_c sgn(q̇) + F_v q̇` (seed 000 eq. 48: `F_i = 0.2 sign(q̇_i)`).
 //! `sgn(0) = 0`: a joint at rest feels no Coulomb friction (no stiction model).
 
+use crate::ParamError;
 use crate::Vector;
 use crate::error::non_negative;
 use crate::math::sgn;
-use crate::ParamError;
 
 /// Coulomb + viscous friction per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -15,11 +15,7 @@ impl Saturation {
 
     /// Validated constructor: `limit > 0` (infinity allowed).
     pub fn new(limit: f64) -> Result<Self, ParamError> {
-        if limit > 0.0 {
-            Ok(Self { limit })
-        } else {
-            Err(ParamError::new("saturation", limit, "> 0 (inf for none)"))
-        }
+        if limit > 0.0 { Ok(Self { limit }) } else { Err(ParamError::new("saturation", limit, "> 0 (inf for none)")) }
     }
 
     /// `clamp(v, −limit, limit)`.

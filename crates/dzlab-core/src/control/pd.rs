@@ -64,7 +64,7 @@ mod tests {
         };
         let pd = Pd::<2, TwoLinkArm>::new(Vector::<2>::new(100.0, 50.0), Vector::<2>::new(10.0, 5.0), None).unwrap();
         let u = pd.update(&mut (), &y);
-        assert!((u[0] - (100.0 * 0.2 + 10.0 * -1.0)).abs() < 1e-12);
+        assert!((u[0] - (100.0 * 0.2 - 10.0)).abs() < 1e-12);
         assert!((u[1] - (50.0 * 0.3 + 5.0 * 1.5)).abs() < 1e-12);
         let arm = TwoLinkArm::seed000();
         let pdg = Pd::new(pd.kp, pd.kd, Some(arm)).unwrap();

@@ -188,7 +188,10 @@ pub(crate) mod tests {
             ks: Vector::<2>::new(1.0, 1.0),
             switching: Switching::Sign,
             sign,
-            nominal: NominalModel { model: TwoLinkArm::seed000(), friction: Friction::new([0.2, 0.2], [0.0, 0.0]).unwrap() },
+            nominal: NominalModel {
+                model: TwoLinkArm::seed000(),
+                friction: Friction::new([0.2, 0.2], [0.0, 0.0]).unwrap(),
+            },
         }
     }
 

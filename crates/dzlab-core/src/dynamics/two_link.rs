@@ -114,9 +114,7 @@ mod tests {
     fn standard_gravity_is_gradient_of_potential() {
         // P(q) = (m1+m2) g l1 sin q1 + m2 g l2 sin(q1+q2) for point masses, angles from horizontal.
         let a = arm();
-        let p = |q: &Vector<2>| {
-            (a.m1 + a.m2) * a.g * a.l1 * q[0].sin() + a.m2 * a.g * a.l2 * (q[0] + q[1]).sin()
-        };
+        let p = |q: &Vector<2>| (a.m1 + a.m2) * a.g * a.l1 * q[0].sin() + a.m2 * a.g * a.l2 * (q[0] + q[1]).sin();
         let q = Vector::<2>::new(0.3, -1.1);
         let h = 1e-6;
         for i in 0..2 {

@@ -142,7 +142,16 @@ mod tests {
     fn nn() -> DeadZoneNn {
         let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
         let l = RbfLayer::new(&c, &[100.0], WidthConvention::TwoBSquared).unwrap();
-        DeadZoneNn { estimator: l, compensator: l, s_gain: 400.0, t_gain: 500.0, k1: 0.01, k2: 0.001, w_d0: 20.0, w_c0: 20.0 }
+        DeadZoneNn {
+            estimator: l,
+            compensator: l,
+            s_gain: 400.0,
+            t_gain: 500.0,
+            k1: 0.01,
+            k2: 0.001,
+            w_d0: 20.0,
+            w_c0: 20.0,
+        }
     }
 
     /// One step against eq. (9), (26) and (25) written out by hand.

@@ -66,7 +66,14 @@ pub struct Study {
 fn run_one(sc: Scenario, file: &str) -> Result<StudyRun, ScenarioError> {
     let built = sc.build(file)?;
     let output = built.run();
-    let metrics = RunMetrics::compute(&sc.name, built.kind.as_str(), output.termination.kind(), &output.trace, JOINTS, &built.metrics);
+    let metrics = RunMetrics::compute(
+        &sc.name,
+        built.kind.as_str(),
+        output.termination.kind(),
+        &output.trace,
+        JOINTS,
+        &built.metrics,
+    );
     Ok(StudyRun { scenario: sc, output, metrics })
 }
 
@@ -80,20 +87,35 @@ pub fn variants() -> Vec<(String, Vec<String>)> {
         }
     }
     let set = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    v.push(("no leakage (K1 = K2 = 0, outside the theorem)".into(), set(&["controller.estimator.k1=0.0", "controller.estimator.k2=0.0"])));
+    v.push((
+        "no leakage (K1 = K2 = 0, outside the theorem)".into(),
+        set(&["controller.estimator.k1=0.0", "controller.estimator.k2=0.0"]),
+    ));
     v.push(("estimator initial weights sign flipped (W_D0 = -20)".into(), set(&["controller.estimator.w_d0=-20.0"])));
     v.push(("initial weights zero".into(), set(&["controller.estimator.w_d0=0.0", "controller.estimator.w_c0=0.0"])));
-    v.push(("switching-term sign as printed (u = f0 + Kg s - Ks sgn s)".into(), set(&["controller.sliding.switching_sign=\"as_printed\""])));
+    v.push((
+        "switching-term sign as printed (u = f0 + Kg s - Ks sgn s)".into(),
+        set(&["controller.sliding.switching_sign=\"as_printed\""]),
+    ));
     v.push((
         "dead zone as printed (n(u) = u + d-, discontinuous)".into(),
-        set(&["actuator[0].dead_zone.negative_branch=\"as_printed\"", "actuator[1].dead_zone.negative_branch=\"as_printed\""]),
+        set(&[
+            "actuator[0].dead_zone.negative_branch=\"as_printed\"",
+            "actuator[1].dead_zone.negative_branch=\"as_printed\"",
+        ]),
     ));
     v.push((
         "G1 as printed (cos q2), plant and nominal model".into(),
         set(&["plant.g1_form=\"as_printed\"", "controller.nominal.plant.g1_form=\"as_printed\""]),
     ));
-    v.push(("RBF width convention exp(-(x-c)^2/b^2)".into(), set(&["controller.estimator.width_convention=\"b_squared\""])));
-    v.push(("||s|| as printed in (25): Euclidean norm of the whole s".into(), set(&["controller.estimator.s_norm=\"vector\""])));
+    v.push((
+        "RBF width convention exp(-(x-c)^2/b^2)".into(),
+        set(&["controller.estimator.width_convention=\"b_squared\""]),
+    ));
+    v.push((
+        "||s|| as printed in (25): Euclidean norm of the whole s".into(),
+        set(&["controller.estimator.s_norm=\"vector\""]),
+    ));
     v.push(("control period 1 ms (default)".into(), set(&["timing.control_period=0.001", "timing.plant_step=0.001"])));
     v.push(("control period 5 ms".into(), set(&["timing.control_period=0.005", "timing.plant_step=0.001"])));
     v.push(("control period 10 ms".into(), set(&["timing.control_period=0.01", "timing.plant_step=0.001"])));
@@ -170,7 +192,11 @@ pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
             claim: format!("joint-{} convergence time of {name} is {paper} s (Section 4.1)", joint + 1),
             paper: json!(paper),
             ours: json!(conv(m, joint)),
-            criterion: format!("within ±{:.0} % of the paper's value (band {} rad)", tol * 100.0, runs[0].scenario.metrics.band),
+            criterion: format!(
+                "within ±{:.0} % of the paper's value (band {} rad)",
+                tol * 100.0,
+                runs[0].scenario.metrics.band
+            ),
             holds: close(conv(m, joint), paper, tol),
         });
     }
@@ -204,7 +230,8 @@ pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
     let (ss_smc, ss_ras) = (max_ss(smc), max_ss(ras));
     c.push(Claim {
         id: "smaller_switching_gain".into(),
-        claim: "with compensation the robust (switching) gain is greatly reduced without losing tracking (Fig. 10)".into(),
+        claim: "with compensation the robust (switching) gain is greatly reduced without losing tracking (Fig. 10)"
+            .into(),
         paper: json!("Ks reduced; tracking kept"),
         ours: json!({"ks_smc": ks_smc, "ks_rasmc": ks_ras, "max_ss_error_smc": ss_smc, "max_ss_error_rasmc": ss_ras}),
         criterion: "RASMC's Ks < SMC's Ks and RASMC's max steady-state |e| <= 1.25 × SMC's".into(),

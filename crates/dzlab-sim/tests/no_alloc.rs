@@ -1,0 +1,148 @@
+//! The hot loop allocates nothing: `Controller::update` (PD, SMC, RASMC as built from the study
+//! scenarios), `Plant::rk4_step` and `Actuator::output`, each called 1000 times, perform zero heap
+//! allocations. A counting global allocator wraps `System`; counts are per thread, and everything
+//! runs in one test function, so nothing else is measured.
+
+// A `GlobalAlloc` implementation is `unsafe` by definition; this file only forwards to `System`.
+#![allow(unsafe_code)]
+
+use dzlab_core::Vector;
+use dzlab_core::control::{Controller, Sample};
+use dzlab_sim::Scenario;
+use dzlab_sim::plant::State;
+use dzlab_sim::scenario::{AnyController, Built};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::hint::black_box;
+use std::path::Path;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump() {
+    // `try_with`: the slot may already be gone while the thread is being torn down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to `System`; the counter is a const-initialised
+// thread-local `Cell`, which neither allocates nor re-enters the allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made on this thread by `f`.
+fn allocations_in(f: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.with(Cell::get);
+    f();
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+const CALLS: usize = 1000;
+
+fn build(name: &str) -> Built {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let file = path.display().to_string();
+    Scenario::load(&path, &[]).unwrap_or_else(|e| panic!("{e}")).build(&file).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The sample at tick `k` for a state that drifts along the reference (varied inputs, so every
+/// branch of the laws — both signs of `s`, both sides of the dead zone — is visited).
+fn sample(b: &Built, k: usize) -> Sample<2> {
+    let t = k as f64 * b.sim.control_period;
+    let (q_ref, dq_ref, ddq_ref) = b.reference.eval(t);
+    let wobble = Vector::<2>::new((7.0 * t).sin(), (5.0 * t).cos()) * 0.3;
+    Sample { t, q: q_ref + wobble, dq: dq_ref - wobble * 2.0, q_ref, dq_ref, ddq_ref }
+}
+
+/// Allocations of `CALLS` controller updates (state made before counting).
+fn controller_allocations<C: Controller<2>>(b: &Built, c: &C) -> u64 {
+    let mut state = c.initial_state();
+    let samples: Vec<Sample<2>> = (0..CALLS).map(|k| sample(b, k)).collect();
+    allocations_in(|| {
+        for y in &samples {
+            let u = c.update(&mut state, black_box(y));
+            black_box(u);
+        }
+    })
+}
+
+fn controller_allocations_any(b: &Built) -> u64 {
+    match &b.controller {
+        AnyController::Pd(c) => controller_allocations(b, c),
+        AnyController::Smc(c) => controller_allocations(b, c),
+        AnyController::Rasmc(c) => controller_allocations(b, c),
+    }
+}
+
+/// Allocations of `CALLS` RK4 steps, and the final state.
+fn plant_allocations(b: &Built) -> (u64, State<2>) {
+    let h = b.sim.control_period / b.sim.substeps as f64;
+    let tau = Vector::<2>::new(20.0, -5.0);
+    let mut x: State<2> = b.x0;
+    let n = allocations_in(|| {
+        for k in 0..CALLS {
+            x = b.plant.rk4_step(k as f64 * h, black_box(&x), black_box(&tau), h);
+        }
+    });
+    (n, x)
+}
+
+fn actuator_allocations(b: &Built) -> u64 {
+    allocations_in(|| {
+        for k in 0..CALLS {
+            // Commands from −50 to +50: both branches and the dead band.
+            let u = -50.0 + 100.0 * k as f64 / CALLS as f64;
+            for a in &b.actuators {
+                black_box(a.output(black_box(u)));
+            }
+        }
+    })
+}
+
+#[test]
+fn hot_loop_does_not_allocate() {
+    // Sanity check that the counter sees allocations at all.
+    assert!(allocations_in(|| drop(black_box(vec![1u8; 16]))) >= 1, "counting allocator is not active");
+
+    for name in ["ffsgr_rasmc.toml", "ffsgr_smc.toml", "ffsgr_pd.toml"] {
+        let b = build(name);
+        let expected = match name {
+            "ffsgr_rasmc.toml" => "rasmc",
+            "ffsgr_smc.toml" => "smc",
+            _ => "pd",
+        };
+        assert_eq!(b.kind.as_str(), expected);
+        assert_eq!(controller_allocations_any(&b), 0, "{name}: Controller::update allocates");
+        let (n, x) = plant_allocations(&b);
+        assert_eq!(n, 0, "{name}: Plant::rk4_step allocates");
+        assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()), "{name}: plant state went non-finite");
+        assert_eq!(actuator_allocations(&b), 0, "{name}: Actuator::output allocates");
+    }
+}

@@ -1,0 +1,339 @@
+//! Integration tests of the `dzlab` binary: bad input is one line on stderr naming the file and
+//! the field, `dzlab run` writes the SPEC outputs, runs are deterministic, divergence keeps the
+//! trace, and the first trace row follows the zero-order-hold `t = 0` convention.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
+const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+
+/// The per-joint base columns of every trace (SPEC contract).
+const BASE_HEADER: &str = "t,q_1,dq_1,qref_1,u_1,tau_1,q_2,dq_2,qref_2,u_2,tau_2";
+
+fn scenario(name: &str) -> PathBuf {
+    Path::new(SCENARIOS).join(name)
+}
+
+/// A fresh, unique folder under the system temp dir; removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        let dir = std::env::temp_dir().join(format!("dzlab-cli-{tag}-{}-{n}-{nanos}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("create temp dir");
+        Self(dir)
+    }
+
+    fn join(&self, p: &str) -> PathBuf {
+        self.0.join(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn dzlab(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("run dzlab")
+}
+
+/// `dzlab run FILE --out OUT --no-plots [--set S ...]`.
+fn run(file: &Path, out: &Path, sets: &[&str]) -> Output {
+    let (file, out) = (file.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["run", file, "--out", out, "--no-plots"];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    dzlab(&args)
+}
+
+/// A copy of `base` (from `scenarios/`) with the first occurrence of `from` replaced by `to`.
+fn edited_copy(dir: &TempDir, base: &str, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(scenario(base)).expect("read scenario");
+    assert!(text.contains(from), "`{from}` not in {base}");
+    let path = dir.join("edited.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).expect("write edited scenario");
+    path
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
+}
+
+/// Asserts a failed run whose stderr is exactly one line containing every `needle`; returns it.
+fn assert_one_line_error(o: &Output, needles: &[&str]) -> String {
+    let err = stderr(o);
+    assert!(!o.status.success(), "expected failure, got {:?}; stderr: {err}", o.status);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "stderr must be exactly one line, got {}: {err:?}", lines.len());
+    for n in needles {
+        assert!(lines[0].contains(n), "stderr does not contain `{n}`: {err:?}");
+    }
+    lines[0].to_string()
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
+}
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = String::from_utf8(read(path)).expect("trace is UTF-8");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").split(',').map(str::to_string).collect::<Vec<_>>();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("bad number `{v}` in {l}")))
+                .collect::<Vec<_>>()
+        })
+        .collect::<Vec<_>>();
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "row width differs from header");
+    }
+    (header, rows)
+}
+
+fn col(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: exit non-zero, one line on stderr, naming the file and the field (and the range).
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn malformed_toml_is_one_line_naming_file_and_field() {
+    let dir = TempDir::new("syntax");
+    // `m1 = 3.0.0` on line 14 of the PD scenario, in [plant].
+    let file = edited_copy(&dir, "ffsgr_pd.toml", "m1 = 3.0\n", "m1 = 3.0.0\n");
+    let line = std::fs::read_to_string(&file).unwrap().lines().position(|l| l.starts_with("m1 = 3.0.0")).unwrap() + 1;
+    let o = run(&file, &dir.join("out"), &[]);
+    let f = file.display().to_string();
+    let loc = format!("{f}:{line}:");
+    assert_one_line_error(&o, &[&loc, "m1"]);
+}
+
+#[test]
+fn unknown_key_is_one_line_naming_file_and_key() {
+    let dir = TempDir::new("unknown");
+    let file = edited_copy(&dir, "ffsgr_pd.toml", "m1 = 3.0\n", "masss = 3.0\n");
+    let o = run(&file, &dir.join("out"), &[]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "masss"]);
+}
+
+#[test]
+fn negative_mass_is_rejected_with_range() {
+    let dir = TempDir::new("mass");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["plant.m1=-3.0"]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "plant.m1", "allowed", "> 0"]);
+}
+
+#[test]
+fn non_positive_plant_step_is_rejected_with_range() {
+    let dir = TempDir::new("step");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["timing.plant_step=0.0"]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "timing.plant_step", "allowed", "> 0"]);
+}
+
+#[test]
+fn control_period_not_a_multiple_of_plant_step_is_rejected() {
+    let dir = TempDir::new("divisor");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["timing.control_period=0.001", "timing.plant_step=0.0003"]);
+    assert_one_line_error(
+        &o,
+        &[&file.display().to_string(), "timing.plant_step", "allowed", "whole number", "control_period"],
+    );
+}
+
+#[test]
+fn positive_d_minus_is_rejected_with_range() {
+    let dir = TempDir::new("dminus");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["actuator[0].dead_zone.d_minus=5.0"]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "actuator[0].dead_zone.d_minus", "allowed", "<= 0"]);
+}
+
+#[test]
+fn negative_d_plus_in_file_is_rejected_with_range() {
+    let dir = TempDir::new("dplus");
+    let file = edited_copy(&dir, "ffsgr_pd.toml", "d_plus = 13.0", "d_plus = -1.0");
+    let o = run(&file, &dir.join("out"), &[]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "actuator[0].dead_zone.d_plus", "allowed", ">= 0"]);
+}
+
+#[test]
+fn zero_slope_is_rejected_with_range() {
+    let dir = TempDir::new("slope");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["actuator[0].dead_zone.slope_plus=0.0"]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "actuator[0].dead_zone.slope_plus", "allowed", "> 0"]);
+}
+
+#[test]
+fn nan_override_is_rejected_with_range() {
+    let dir = TempDir::new("nanset");
+    let file = scenario("ffsgr_pd.toml");
+    let o = run(&file, &dir.join("out"), &["plant.m2=nan"]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "plant.m2", "NaN", "allowed", "> 0"]);
+}
+
+#[test]
+fn nan_in_file_is_rejected_with_range() {
+    let dir = TempDir::new("nanfile");
+    let file = edited_copy(&dir, "ffsgr_pd.toml", "m2 = 2.0\n", "m2 = nan\n");
+    let o = run(&file, &dir.join("out"), &[]);
+    assert_one_line_error(&o, &[&file.display().to_string(), "plant.m2", "NaN", "allowed", "> 0"]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs of `dzlab run`.
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn run_writes_spec_outputs_and_resolved_scenario_reproduces_trace() {
+    let dir = TempDir::new("outputs");
+    let out = dir.join("out");
+    let file = scenario("ffsgr_rasmc.toml");
+    // With plots (the default), to exercise the whole command.
+    let o = dzlab(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--set", "duration=1.0"]);
+    assert!(o.status.success(), "dzlab run failed: {}", stderr(&o));
+
+    // trace.csv: SPEC header, then the RASMC diagnostics, joint-major.
+    let trace = read(&out.join("trace.csv"));
+    let text = String::from_utf8(trace.clone()).unwrap();
+    let header = text.lines().next().unwrap();
+    let expected = format!("{BASE_HEADER},u_ideal_1,u_nn_1,dz_hat_1,s_1,u_ideal_2,u_nn_2,dz_hat_2,s_2");
+    assert_eq!(header, expected);
+    // 1 s at 1 kHz: samples at t = 0, 0.001, ..., 1.0.
+    assert_eq!(text.lines().count(), 1 + 1001);
+
+    // metrics.json.
+    let m: serde_json::Value = serde_json::from_slice(&read(&out.join("metrics.json"))).expect("metrics.json is JSON");
+    assert_eq!(m["scenario"], "ffsgr_rasmc");
+    assert_eq!(m["controller"], "rasmc");
+    assert_eq!(m["termination"], "completed");
+    assert!((m["duration_s"].as_f64().expect("duration_s is a number") - 1.0).abs() < 1e-12);
+    let joints = m["joints"].as_array().expect("joints is an array");
+    assert_eq!(joints.len(), 2);
+    for j in joints {
+        let c = &j["convergence_time_s"];
+        assert!(c.is_null() || c.is_f64(), "convergence_time_s is a number or null: {c}");
+        for key in ["steady_state_max_abs_error", "rms_error", "max_abs_error", "control_energy", "chattering"] {
+            let v = j[key].as_f64().unwrap_or_else(|| panic!("joints[*].{key} is a number: {j}"));
+            assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+        }
+    }
+
+    // scenario.resolved.toml loads and runs to a byte-identical trace.
+    let resolved = out.join("scenario.resolved.toml");
+    assert!(resolved.is_file());
+    let out2 = dir.join("out2");
+    let o2 = run(&resolved, &out2, &[]);
+    assert!(o2.status.success(), "resolved scenario failed: {}", stderr(&o2));
+    assert!(read(&out2.join("trace.csv")) == trace, "resolved scenario gives a different trace");
+    assert_eq!(read(&out2.join("scenario.resolved.toml")), read(&resolved), "resolving is not idempotent");
+}
+
+#[test]
+fn pd_and_smc_traces_have_spec_header() {
+    let dir = TempDir::new("headers");
+    for (name, extra) in [("ffsgr_pd.toml", ""), ("ffsgr_smc.toml", ",s_1,s_2")] {
+        let out = dir.join(name);
+        let o = run(&scenario(name), &out, &["duration=0.01"]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let text = String::from_utf8(read(&out.join("trace.csv"))).unwrap();
+        assert_eq!(text.lines().next().unwrap(), format!("{BASE_HEADER}{extra}"), "{name}");
+        assert_eq!(text.lines().count(), 1 + 11, "{name}");
+    }
+}
+
+#[test]
+fn same_scenario_twice_gives_identical_trace() {
+    let dir = TempDir::new("determinism");
+    for name in ["ffsgr_rasmc.toml", "ffsgr_smc.toml", "ffsgr_pd.toml"] {
+        let (a, b) = (dir.join(&format!("{name}-a")), dir.join(&format!("{name}-b")));
+        for out in [&a, &b] {
+            let o = run(&scenario(name), out, &["duration=2.0"]);
+            assert!(o.status.success(), "{name}: {}", stderr(&o));
+        }
+        let (ta, tb) = (read(&a.join("trace.csv")), read(&b.join("trace.csv")));
+        assert!(!ta.is_empty());
+        assert!(ta == tb, "{name}: two runs differ");
+        assert_eq!(read(&a.join("metrics.json")), read(&b.join("metrics.json")), "{name}: metrics differ");
+    }
+}
+
+#[test]
+fn divergence_exits_non_zero_and_keeps_partial_trace() {
+    let dir = TempDir::new("diverge");
+    let out = dir.join("out");
+    // The reference of joint 2 starts at 1 rad; a 0.01 rad box is left within the first periods.
+    let o = run(&scenario("ffsgr_pd.toml"), &out, &["duration=1.0", "limits.max_abs_q=0.01"]);
+    let err = assert_one_line_error(&o, &["diverged", "t = ", "q = ", "dq = "]);
+    // The stop time is printed and lies inside the run.
+    let t: f64 = err
+        .split("t = ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .expect("time on stderr");
+    assert!(t > 0.0 && t < 1.0, "stop time {t}");
+    let (header, rows) = read_csv(&out.join("trace.csv"));
+    assert!(!rows.is_empty(), "trace keeps at least the first row");
+    assert!(rows.len() < 1001, "trace has {} rows, a full run has 1001", rows.len());
+    // Rows are the samples before the stop.
+    let last_t = rows.last().unwrap()[col(&header, "t")];
+    assert!(last_t < t, "last row t = {last_t}, stop at {t}");
+    let m: serde_json::Value = serde_json::from_slice(&read(&out.join("metrics.json"))).expect("metrics.json is JSON");
+    assert_eq!(m["termination"], "diverged");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Zero-order hold, t = 0 convention.
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn first_row_is_initial_state_and_command_from_it() {
+    let dir = TempDir::new("zoh");
+    let out = dir.join("out");
+    let o = run(&scenario("ffsgr_pd.toml"), &out, &["duration=0.01"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (h, rows) = read_csv(&out.join("trace.csv"));
+    let r0 = &rows[0];
+    let c = |n: &str| col(&h, n);
+    assert_eq!(r0[c("t")], 0.0);
+    // Initial state of the scenario: q = dq = 0.
+    for n in ["q_1", "q_2", "dq_1", "dq_2"] {
+        assert_eq!(r0[c(n)], 0.0, "{n}");
+    }
+    // Reference at t = 0: q_d = [2 sin 0, cos 0] = [0, 1], q̇_d = [2 · 0.2π, 0].
+    assert!((r0[c("qref_1")] - 0.0).abs() < 1e-15);
+    assert!((r0[c("qref_2")] - 1.0).abs() < 1e-15);
+    let (kp, kd) = (180.0, 30.0);
+    let dqref = [2.0 * 0.2 * std::f64::consts::PI, 0.0];
+    // G(q = 0) for m1 = 3, m2 = 2, l1 = 0.8, l2 = 1, g = 10: G1 = (m1+m2) l1 g + m2 l2 g = 60, G2 = 20.
+    let u1 = kp * (0.0 - 0.0) + kd * (dqref[0] - 0.0) + 60.0;
+    let u2 = kp * (1.0 - 0.0) + kd * (dqref[1] - 0.0) + 20.0;
+    assert!((r0[c("u_1")] - u1).abs() < 1e-9, "u_1 = {}, expected {u1}", r0[c("u_1")]);
+    assert!((r0[c("u_2")] - u2).abs() < 1e-9, "u_2 = {}, expected {u2}", r0[c("u_2")]);
+    // Actuator output of that command: dead zone d+ = 13, slope 1, no curvature: τ = u − 13.
+    assert!((r0[c("tau_1")] - (u1 - 13.0)).abs() < 1e-9);
+    assert!((r0[c("tau_2")] - (u2 - 13.0)).abs() < 1e-9);
+    // The next sample is one control period later, and the state has moved.
+    assert!((rows[1][c("t")] - 0.001).abs() < 1e-15, "second row t = {}", rows[1][c("t")]);
+    assert!(rows[1][c("dq_1")] != 0.0 && rows[1][c("dq_2")] != 0.0);
+    // n periods give n + 1 rows; the last is the sample at t = duration.
+    assert_eq!(rows.len(), 11);
+    assert!((rows[10][c("t")] - 0.01).abs() < 1e-12);
+}

@@ -34,21 +34,31 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// `q̈ = M⁻¹ (u_D − C q̇ − G − F(q̇) − τ_d(t))`.
     #[inline]
     pub fn acceleration(&self, t: f64, x: &State<N>, tau: &Vector<N>) -> Vector<N> {
-        let rhs = tau - self.friction.torque(&x.dq) - self.disturbance.value(t);
+        self.acceleration_with(x, &(tau - self.disturbance.value(t)))
+    }
+
+    /// `q̈` for a net input `tau − τ_d` already evaluated.
+    #[inline(always)]
+    fn acceleration_with(&self, x: &State<N>, net: &Vector<N>) -> Vector<N> {
+        let rhs = net - self.friction.torque(&x.dq);
         self.model.forward_dynamics(&x.q, &x.dq, &rhs)
     }
 
-    /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`.
+    /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`. The disturbance
+    /// is evaluated once per distinct stage time (`t`, `t + h/2`, `t + h`).
     #[inline]
     pub fn rk4_step(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
-        let f = |t: f64, s: &State<N>| (s.dq, self.acceleration(t, s, tau));
-        let (k1q, k1v) = f(t, x);
+        let net0 = tau - self.disturbance.value(t);
+        let net_mid = tau - self.disturbance.value(t + 0.5 * h);
+        let net1 = tau - self.disturbance.value(t + h);
+        let f = |s: &State<N>, net: &Vector<N>| (s.dq, self.acceleration_with(s, net));
+        let (k1q, k1v) = f(x, &net0);
         let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
-        let (k2q, k2v) = f(t + 0.5 * h, &x2);
+        let (k2q, k2v) = f(&x2, &net_mid);
         let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
-        let (k3q, k3v) = f(t + 0.5 * h, &x3);
+        let (k3q, k3v) = f(&x3, &net_mid);
         let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
-        let (k4q, k4v) = f(t + h, &x4);
+        let (k4q, k4v) = f(&x4, &net1);
         let w = h / 6.0;
         State { q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w }
     }

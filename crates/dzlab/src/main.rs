@@ -147,6 +147,39 @@ pub fn print_table(runs: &[&RunMetrics]) {
     }
 }
 
+/// Prints metrics with one column per run and one row per metric and joint.
+pub fn print_side_by_side(runs: &[&RunMetrics]) {
+    let w = runs.iter().map(|m| m.scenario.len()).max().unwrap_or(8).max(12);
+    print!("{:<34}", "metric");
+    for m in runs {
+        print!(" {:>w$}", m.scenario);
+    }
+    println!();
+    type Get = fn(&dzlab_sim::metrics::JointMetrics) -> String;
+    let rows: [(&str, Get); 6] = [
+        ("convergence_time_s", |j| fmt_opt(j.convergence_time_s)),
+        ("steady_state_max_abs_error", |j| format!("{:.5}", j.steady_state_max_abs_error)),
+        ("rms_error", |j| format!("{:.5}", j.rms_error)),
+        ("max_abs_error", |j| format!("{:.4}", j.max_abs_error)),
+        ("control_energy", |j| format!("{:.1}", j.control_energy)),
+        ("chattering", |j| format!("{:.1}", j.chattering)),
+    ];
+    for joint in 0..JOINTS {
+        for (name, get) in &rows {
+            print!("{:<34}", format!("{name} (joint {})", joint + 1));
+            for m in runs {
+                print!(" {:>w$}", m.joints.get(joint).map_or("-".into(), get));
+            }
+            println!();
+        }
+    }
+    print!("{:<34}", "termination");
+    for m in runs {
+        print!(" {:>w$}", m.termination);
+    }
+    println!();
+}
+
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
     let sc = load(path, set)?;
     let f = execute(sc, &path.display().to_string())?;

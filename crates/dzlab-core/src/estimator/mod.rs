@@ -6,6 +6,8 @@
 
 pub mod dead_zone_nn;
 pub mod rbf;
+pub mod rls;
 
 pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm};
 pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};
+pub use rls::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Gate, Rls2, Rls2State};

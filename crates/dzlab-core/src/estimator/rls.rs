@@ -1,0 +1,251 @@
+//! # Recursive least squares for dead-zone slopes and offsets (seed 001, Section III)
+//!
+//! Per actuator and direction, the linear dead zone (eq. 4) is linear in its parameters outside
+//! the band: `y = m⁺ τ − m⁺h⁺` for `τ > h⁺`, `y = m⁻ τ + m⁻h⁻` for `τ < −h⁻`, so with the
+//! regressor `Φ± = [τ, ∓1]` and `Θ± = [m±, (m h)±]` (eqs. 7–10), `y = Φᵀ Θ`. `y` is the torque the
+//! joint actually received, `row_j(M q̈ + C q̇)` (eq. 8). Estimates by RLS with forgetting `λ`:
+//!
+//! ```text
+//! E = y − Φᵀ Θ,  H = λ + Φᵀ P Φ,  L = P Φ / H,  Θ ← Θ + L E,  P ← (P − L Φᵀ P) / λ
+//! ```
+//!
+//! SPEC fix: eq. (12) as printed, `P ← P/λ (I − L Φᵀ)`, multiplies in the other order; written with
+//! the standard order above (`(I − L Φᵀ) P / λ`, kept symmetric), the covariance stays positive
+//! definite.
+//!
+//! The paper splits the samples by the sign of `τ` alone ([`Gate::Literal`]); samples inside the
+//! dead band then have `y = 0` but a non-zero regressor, which biases both estimates. The default
+//! [`Gate::Gated`] learns only from samples whose command is outside the current estimated band and
+//! whose joint responds (`|q̇| ≥ min_speed`).
+//!
+//! Stop rule (Fig. 3): stop when `‖P‖_F < threshold`. Under forgetting `P` does not go to zero:
+//! for a stationary regressor with `R = E[Φ Φᵀ]` it settles near `(1 − λ) R⁻¹`
+//! ([`covariance_floor`]); a threshold below that floor is never reached.
+
+use crate::ParamError;
+
+/// RLS with exponential forgetting on two parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rls2 {
+    /// Forgetting factor `λ ∈ (0, 1]` (1 = no forgetting).
+    pub lambda: f64,
+}
+
+/// Estimate and covariance of an [`Rls2`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rls2State {
+    /// `Θ`.
+    pub theta: [f64; 2],
+    /// `P` (symmetric positive definite).
+    pub p: [[f64; 2]; 2],
+    /// Number of samples learnt from.
+    pub samples: u64,
+}
+
+impl Rls2 {
+    /// Validated constructor.
+    pub fn new(lambda: f64) -> Result<Self, ParamError> {
+        if lambda > 0.0 && lambda <= 1.0 {
+            Ok(Self { lambda })
+        } else {
+            Err(ParamError::new("lambda", lambda, "(0, 1]"))
+        }
+    }
+
+    /// State with estimate `theta0` and covariance `p0 · I`.
+    pub fn initial_state(theta0: [f64; 2], p0: f64) -> Rls2State {
+        Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0 }
+    }
+
+    /// One update with regressor `phi` and measurement `y`; returns the a-priori error `E`.
+    #[inline]
+    pub fn update(&self, st: &mut Rls2State, phi: [f64; 2], y: f64) -> f64 {
+        let e = y - (phi[0] * st.theta[0] + phi[1] * st.theta[1]);
+        let p = st.p;
+        let pphi = [p[0][0] * phi[0] + p[0][1] * phi[1], p[1][0] * phi[0] + p[1][1] * phi[1]];
+        let h = self.lambda + phi[0] * pphi[0] + phi[1] * pphi[1];
+        let l = [pphi[0] / h, pphi[1] / h];
+        st.theta[0] += l[0] * e;
+        st.theta[1] += l[1] * e;
+        // P ← (P − (PΦ)(PΦ)ᵀ / H) / λ: symmetric by construction.
+        for i in 0..2 {
+            for j in 0..2 {
+                st.p[i][j] = (p[i][j] - pphi[i] * pphi[j] / h) / self.lambda;
+            }
+        }
+        st.samples += 1;
+        e
+    }
+
+    /// Frobenius norm of `P` (the stop rule's figure).
+    pub fn covariance_norm(st: &Rls2State) -> f64 {
+        let p = &st.p;
+        crate::math::sqrt(p[0][0] * p[0][0] + p[0][1] * p[0][1] + p[1][0] * p[1][0] + p[1][1] * p[1][1])
+    }
+}
+
+/// `‖(1 − λ) R⁻¹‖_F`, the level the covariance settles at under forgetting for a stationary
+/// regressor with second-moment matrix `r = E[Φ Φᵀ]` (positive definite). For `λ = 1` the floor
+/// is 0: without forgetting the covariance keeps shrinking.
+pub fn covariance_floor(lambda: f64, r: [[f64; 2]; 2]) -> f64 {
+    let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
+    let s = (1.0 - lambda) / det;
+    let inv = [[r[1][1] * s, -r[0][1] * s], [-r[1][0] * s, r[0][0] * s]];
+    crate::math::sqrt(inv[0][0] * inv[0][0] + inv[0][1] * inv[0][1] + inv[1][0] * inv[1][0] + inv[1][1] * inv[1][1])
+}
+
+/// Which samples the dead-zone RLS learns from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gate {
+    /// Split by the sign of `τ` only (seed 001 as written): biased by in-band samples.
+    Literal,
+    /// Learn only when `τ` is outside the current estimated band and `|q̇| ≥ min_speed` [rad/s].
+    Gated {
+        /// Minimum joint speed for the joint to count as responding \[rad/s\].
+        min_speed: f64,
+    },
+}
+
+/// Sign-split RLS estimator of one actuator's linear dead zone (eqs. 7–15).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeadZoneRls {
+    /// The RLS (same forgetting factor for both directions).
+    pub rls: Rls2,
+    /// Sample selection.
+    pub gate: Gate,
+    /// Initial guess `[m, m h]` for both directions. The gate uses the current estimate, so start
+    /// from an over-estimate of the band (`h` above the true offsets): then no in-band sample is
+    /// ever admitted, and the band estimate shrinks onto the truth.
+    pub theta0: [f64; 2],
+    /// Initial covariance `p0 · I`, > 0.
+    pub p0: f64,
+}
+
+/// State of a [`DeadZoneRls`]: one RLS per direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeadZoneRlsState {
+    /// Positive direction `Θ⁺ = [m⁺, m⁺h⁺]`.
+    pub plus: Rls2State,
+    /// Negative direction `Θ⁻ = [m⁻, m⁻h⁻]`.
+    pub minus: Rls2State,
+}
+
+/// Slopes and offsets in the form of seed 001 eq. (4): `h⁺ ≥ 0`, `h⁻ ≥ 0` (band `[−h⁻, h⁺]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeadZoneEstimate {
+    /// `m⁺`.
+    pub slope_plus: f64,
+    /// `h⁺`.
+    pub offset_plus: f64,
+    /// `m⁻`.
+    pub slope_minus: f64,
+    /// `h⁻`.
+    pub offset_minus: f64,
+}
+
+impl DeadZoneRls {
+    /// Checks `p0 > 0`, gate speed ≥ 0.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        crate::error::positive("p0", self.p0, "> 0")?;
+        if let Gate::Gated { min_speed } = self.gate {
+            crate::error::non_negative("min_speed", min_speed, ">= 0 (rad/s)")?;
+        }
+        Rls2::new(self.rls.lambda).map(|_| ())
+    }
+
+    /// Initial state.
+    pub fn initial_state(&self) -> DeadZoneRlsState {
+        DeadZoneRlsState {
+            plus: Rls2::initial_state(self.theta0, self.p0),
+            minus: Rls2::initial_state(self.theta0, self.p0),
+        }
+    }
+
+    /// Current estimates.
+    pub fn estimate(st: &DeadZoneRlsState) -> DeadZoneEstimate {
+        let off = |t: [f64; 2]| if t[0] != 0.0 { t[1] / t[0] } else { 0.0 };
+        DeadZoneEstimate {
+            slope_plus: st.plus.theta[0],
+            offset_plus: off(st.plus.theta),
+            slope_minus: st.minus.theta[0],
+            offset_minus: off(st.minus.theta),
+        }
+    }
+
+    /// One sample: command `tau`, received torque `y` (eq. 8), joint speed `dq`. Returns whether
+    /// the sample was learnt from.
+    #[inline]
+    pub fn update(&self, st: &mut DeadZoneRlsState, tau: f64, y: f64, dq: f64) -> bool {
+        let est = Self::estimate(st);
+        let (plus, minus) = match self.gate {
+            Gate::Literal => (tau > 0.0, tau < 0.0),
+            Gate::Gated { min_speed } => {
+                let moving = dq.abs() >= min_speed;
+                (moving && tau > est.offset_plus.max(0.0), moving && tau < -est.offset_minus.max(0.0))
+            }
+        };
+        if plus {
+            self.rls.update(&mut st.plus, [tau, -1.0], y);
+        } else if minus {
+            self.rls.update(&mut st.minus, [tau, 1.0], y);
+        }
+        plus || minus
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actuator::DeadZone;
+
+    /// RLS recovers exact synthetic data of a line.
+    #[test]
+    fn recovers_exact_parameters() {
+        let rls = Rls2::new(1.0).unwrap();
+        let mut st = Rls2::initial_state([0.0, 0.0], 1e6);
+        for k in 0..200 {
+            let tau = 20.0 + (k as f64 * 0.37).sin() * 10.0;
+            rls.update(&mut st, [tau, -1.0], 0.84 * tau - 0.84 * 13.8);
+        }
+        assert!((st.theta[0] - 0.84).abs() < 1e-6, "{:?}", st.theta);
+        assert!((st.theta[1] / st.theta[0] - 13.8).abs() < 1e-5);
+        assert!(st.p[0][1] == st.p[1][0]);
+    }
+
+    /// Table 1-like dead zone: the gated estimator recovers both directions exactly, the literal
+    /// split is biased by in-band samples.
+    #[test]
+    fn gated_is_exact_literal_is_biased() {
+        let truth = DeadZone::linear(13.8, -15.25, 0.84, 0.81).unwrap();
+        let mk = |gate| DeadZoneRls { rls: Rls2::new(0.999).unwrap(), gate, theta0: [1.0, 30.0], p0: 1e3 };
+        let (g, l) = (mk(Gate::Gated { min_speed: 0.0 }), mk(Gate::Literal));
+        let (mut sg, mut sl) = (g.initial_state(), l.initial_state());
+        for k in 0..5000 {
+            let tau = 40.0 * (k as f64 * 0.01).sin();
+            let y = truth.apply(tau);
+            g.update(&mut sg, tau, y, 1.0);
+            l.update(&mut sl, tau, y, 1.0);
+        }
+        let eg = DeadZoneRls::estimate(&sg);
+        assert!((eg.slope_plus - 0.84).abs() < 1e-3 && (eg.offset_plus - 13.8).abs() < 1e-2, "{eg:?}");
+        assert!((eg.slope_minus - 0.81).abs() < 1e-3 && (eg.offset_minus - 15.25).abs() < 1e-2, "{eg:?}");
+        let el = DeadZoneRls::estimate(&sl);
+        assert!((el.offset_plus - 13.8).abs() > 0.5, "literal split should be biased: {el:?}");
+    }
+
+    #[test]
+    fn covariance_settles_at_the_forgetting_floor() {
+        let lambda = 0.99;
+        let rls = Rls2::new(lambda).unwrap();
+        let mut st = Rls2::initial_state([0.0, 0.0], 1e3);
+        // Alternating regressors [2, −1] and [3, −1]: R = [[6.5, −2.5], [−2.5, 1]].
+        for k in 0..20000 {
+            let tau = if k % 2 == 0 { 2.0 } else { 3.0 };
+            rls.update(&mut st, [tau, -1.0], tau);
+        }
+        let floor = covariance_floor(lambda, [[6.5, -2.5], [-2.5, 1.0]]);
+        let n = Rls2::covariance_norm(&st);
+        assert!((n / floor - 1.0).abs() < 0.05, "norm {n} floor {floor}");
+        assert!(Rls2::new(0.0).is_err() && Rls2::new(1.1).is_err());
+    }
+}

@@ -48,9 +48,17 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// is evaluated once per distinct stage time (`t`, `t + h/2`, `t + h`).
     #[inline]
     pub fn rk4_step(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
-        let net0 = tau - self.disturbance.value(t);
-        let net_mid = tau - self.disturbance.value(t + 0.5 * h);
-        let net1 = tau - self.disturbance.value(t + h);
+        let d = [self.disturbance.value(t), self.disturbance.value(t + 0.5 * h), self.disturbance.value(t + h)];
+        self.rk4_step_with(x, tau, h, &d)
+    }
+
+    /// [`Plant::rk4_step`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
+    /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank).
+    #[inline]
+    pub fn rk4_step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
+        let net0 = tau - d[0];
+        let net_mid = tau - d[1];
+        let net1 = tau - d[2];
         let f = |s: &State<N>, net: &Vector<N>| (s.dq, self.acceleration_with(s, net));
         let (k1q, k1v) = f(x, &net0);
         let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };

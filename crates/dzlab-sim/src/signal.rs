@@ -72,9 +72,139 @@ impl<const N: usize> JointSignals<N> {
     }
 }
 
+/// Re-anchor an [`Oscillators`] bank with exact `sin_cos` every this many steps.
+pub const REANCHOR_EVERY: u32 = 256;
+
+/// The signals of all joints evaluated along a uniform time grid `t_n = n Δ` by the exact rotation
+/// recurrence `(sin, cos)(θ + ωΔ) = (s c_Δ + c s_Δ, c c_Δ − s s_Δ)`, re-anchored with exact
+/// `sin_cos` every [`REANCHOR_EVERY`] steps. This replaces two transcendental calls per sinusoid and
+/// sample by four multiplications. It agrees with direct evaluation to 10⁻¹⁴ · (1 + |a ω t|), the
+/// last factor being the rounding of the phase `ω t` that direct evaluation itself incurs (tested).
+/// Deterministic: the same grid gives the same values.
+#[derive(Debug, Clone)]
+pub struct Oscillators<const N: usize> {
+    signals: JointSignals<N>,
+    dt: f64,
+    n: u64,
+    since_anchor: u32,
+    /// Per term (flattened over joints): current `(sin θ, cos θ)` and the rotation `(sin ωΔ, cos ωΔ)`.
+    state: Vec<[f64; 4]>,
+}
+
+impl<const N: usize> Oscillators<N> {
+    /// Bank positioned at `t = 0` on the grid of step `dt` \[s\].
+    pub fn new(signals: &JointSignals<N>, dt: f64) -> Self {
+        let state = signals.0.iter().flat_map(|s| s.terms.iter()).map(|t| {
+            let (sd, cd) = (t.omega * dt).sin_cos();
+            [0.0, 0.0, sd, cd]
+        });
+        let mut o = Self { signals: signals.clone(), dt, n: 0, since_anchor: 0, state: state.collect() };
+        o.anchor();
+        o
+    }
+
+    fn anchor(&mut self) {
+        let t = self.n as f64 * self.dt;
+        let mut k = 0;
+        for sig in &self.signals.0 {
+            for term in &sig.terms {
+                let (s, c) = (term.omega * t + term.phase).sin_cos();
+                self.state[k][0] = s;
+                self.state[k][1] = c;
+                k += 1;
+            }
+        }
+        self.since_anchor = 0;
+    }
+
+    /// Time of the current grid point \[s\].
+    pub fn time(&self) -> f64 {
+        self.n as f64 * self.dt
+    }
+
+    /// `(x, ẋ, ẍ)` of all joints at the current grid point.
+    #[inline]
+    pub fn eval(&self) -> (Vector<N>, Vector<N>, Vector<N>) {
+        let (mut x, mut dx, mut ddx) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
+        let mut k = 0;
+        for j in 0..N {
+            x[j] = self.signals.0[j].offset;
+            for term in &self.signals.0[j].terms {
+                let [s, c, _, _] = self.state[k];
+                x[j] += term.amplitude * s;
+                dx[j] += term.amplitude * term.omega * c;
+                ddx[j] -= term.amplitude * term.omega * term.omega * s;
+                k += 1;
+            }
+        }
+        (x, dx, ddx)
+    }
+
+    /// Values of all joints at the current grid point.
+    #[inline]
+    pub fn value(&self) -> Vector<N> {
+        let mut x = Vector::<N>::zeros();
+        let mut k = 0;
+        for j in 0..N {
+            x[j] = self.signals.0[j].offset;
+            for term in &self.signals.0[j].terms {
+                x[j] += term.amplitude * self.state[k][0];
+                k += 1;
+            }
+        }
+        x
+    }
+
+    /// Moves to the next grid point.
+    #[inline]
+    pub fn advance(&mut self) {
+        self.n += 1;
+        self.since_anchor += 1;
+        if self.since_anchor == REANCHOR_EVERY {
+            self.anchor();
+            return;
+        }
+        for st in &mut self.state {
+            let [s, c, sd, cd] = *st;
+            st[0] = s * cd + c * sd;
+            st[1] = c * cd - s * sd;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn oscillators_track_exact_evaluation() {
+        let a = SumOfSines {
+            offset: 0.25,
+            terms: vec![
+                Sine { amplitude: 2.0, omega: 0.6283185307179586, phase: 0.0 },
+                Sine { amplitude: 0.5, omega: 37.0, phase: 1.0 },
+            ],
+        };
+        let b = SumOfSines { offset: 0.0, terms: vec![Sine { amplitude: 1.0, omega: 1.0, phase: 1.5707963267948966 }] };
+        let sig = JointSignals([a, b]);
+        let dt = 5e-4;
+        let mut o = Oscillators::new(&sig, dt);
+        let mut worst: f64 = 0.0;
+        for n in 0..200_000u64 {
+            let t = n as f64 * dt;
+            assert_eq!(o.time(), t);
+            let (x, dx, ddx) = o.eval();
+            let (xe, dxe, ddxe) = sig.eval(t);
+            // Direct evaluation rounds the phase ω t itself (|ω t| ε): the comparison can be no
+            // tighter than that, so the error is measured in units of 1 + |a ω t|.
+            let scale = 1.0 + 0.5 * 37.0 * t;
+            let e = (x - xe).amax().max((dx - dxe).amax() / 40.0).max((ddx - ddxe).amax() / 700.0);
+            worst = worst.max(e / scale);
+            assert_eq!(o.value(), x);
+            o.advance();
+        }
+        assert!(worst < 1e-14, "worst scaled error {worst:e}");
+    }
 
     #[test]
     fn derivatives_are_analytic() {

@@ -13,12 +13,16 @@
 //! start; there is no initial held value. The last row is the sample at `t = duration`, so a
 //! trace of a run of `n` periods has `n + 1` rows and its last command is never applied.
 //!
+//! The reference (at the samples) and the disturbance (at the RK4 stage times) are evaluated along
+//! their uniform grids by [`crate::signal::Oscillators`] (exact rotation recurrence, as accurate as
+//! direct evaluation).
+//!
 //! Termination ([`Termination`]): `Completed`, `NonFinite` (a NaN/∞ in the state or in a command)
 //! or `Diverged` (|q| or |q̇| above the scenario's limits). The trace keeps every row recorded
 //! before the stop.
 
 use crate::plant::{Plant, State};
-use crate::signal::JointSignals;
+use crate::signal::{JointSignals, Oscillators};
 use crate::trace::Trace;
 use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
@@ -131,10 +135,13 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
     let mut state = controller.initial_state();
     let h = cfg.control_period / cfg.substeps as f64;
     let mut x = x0;
+    let mut refs = Oscillators::new(reference, cfg.control_period);
+    let mut dist = Oscillators::new(&plant.disturbance, 0.5 * h);
     let to_vec = |v: &Vector<N>| v.iter().copied().collect::<Vec<_>>();
     for k in 0..=cfg.periods {
         let t = k as f64 * cfg.control_period;
-        let (q_ref, dq_ref, ddq_ref) = reference.eval(t);
+        let (q_ref, dq_ref, ddq_ref) = refs.eval();
+        refs.advance();
         let y = Sample { t, q: x.q, dq: x.dq, q_ref, dq_ref, ddq_ref };
         let u = controller.update(&mut state, &y);
         let tau = Vector::<N>::from_fn(|j, _| actuators[j].output(u[j]));
@@ -155,7 +162,11 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
             break;
         }
         for i in 0..cfg.substeps {
-            x = plant.rk4_step(t + i as f64 * h, &x, &tau, h);
+            let d0 = dist.value();
+            dist.advance();
+            let d_mid = dist.value();
+            dist.advance();
+            x = plant.rk4_step_with(&x, &tau, h, &[d0, d_mid, dist.value()]);
             let ts = t + (i + 1) as f64 * h;
             if !(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite())) {
                 let termination =

@@ -7,6 +7,15 @@
 //!
 //! Storage is inline (at most [`MAX_NODES`] nodes), so a layer is `Copy`, lives on the stack or in
 //! a `static`, and evaluation never allocates.
+//!
+//! **Lattice factorisation.** When all nodes share one width and the centres lie on a lattice
+//! `c_i = c₀ + p_i δ` (integers `p_i`, ascending; seed 000's −50 −20 −10 0 10 20 40 is one, with
+//! `δ = 10`), `ζ_i(x) = A · Bᵖⁱ · K_i` with `A = exp(−a u²)`, `B = exp(2 a δ u)`, `u = x − c₀`,
+//! `a = 1/den` and the constants `K_i = exp(−a δ² p_i²)`: two `exp` per evaluation instead of one
+//! per node, the powers by multiplication. It is used where all three factors stay far from
+//! overflow (`a (|u| + δ p_max)² ≤ 600`), otherwise the direct formula is; both agree to 10⁻¹²
+//! relative (tested). The Gaussians use [`crate::math::exp_poly`]
+//! (≤ 2·10⁻¹⁶ relative error), whose branch-free form lets the node loops vectorise.
 
 use crate::ParamError;
 use crate::math::exp;
@@ -31,6 +40,71 @@ pub struct RbfLayer {
     centres: [f64; MAX_NODES],
     /// `1 / den_i`.
     inv_den: [f64; MAX_NODES],
+    lattice: Option<Lattice>,
+}
+
+/// Centres `c₀ + p_i δ` with one common `a = 1/den` (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lattice {
+    c0: f64,
+    delta: f64,
+    a: f64,
+    p: [u32; MAX_NODES],
+    k: [f64; MAX_NODES],
+    /// `δ p_max`.
+    reach: f64,
+}
+
+impl Lattice {
+    /// Detects the lattice structure of ascending centres with a common width.
+    fn detect(centres: &[f64], inv_den: &[f64]) -> Option<Self> {
+        let a = inv_den[0];
+        if centres.len() < 3 || inv_den.iter().any(|&x| x != a) || centres.windows(2).any(|w| w[1] <= w[0]) {
+            return None;
+        }
+        let c0 = centres[0];
+        let span = centres[centres.len() - 1] - c0;
+        let min_gap = centres.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        let tol = 1e-12 * centres.iter().fold(1.0f64, |m, c| m.max(c.abs()));
+        (1..=8u32).find_map(|m| {
+            let delta = min_gap / m as f64;
+            let p_max = (span / delta).round();
+            if p_max > 64.0 {
+                return None;
+            }
+            let mut l = Self { c0, delta, a, p: [0; MAX_NODES], k: [0.0; MAX_NODES], reach: delta * p_max };
+            for (i, &c) in centres.iter().enumerate() {
+                let p = ((c - c0) / delta).round();
+                if (c0 + p * delta - c).abs() > tol {
+                    return None;
+                }
+                l.p[i] = p as u32;
+                l.k[i] = exp(-a * delta * delta * p * p);
+            }
+            Some(l)
+        })
+    }
+
+    /// `ζ(x)` by the factorisation, or `false` where it could leave the floating-point range.
+    #[inline]
+    fn eval(&self, len: usize, x: f64, phi: &mut [f64]) -> bool {
+        let u = x - self.c0;
+        let r = u.abs() + self.reach;
+        if !(self.a * r * r <= 600.0) {
+            return false;
+        }
+        let big_a = exp(-self.a * u * u);
+        let b = exp(2.0 * self.a * self.delta * u);
+        let (mut pow, mut p) = (1.0, 0u32);
+        for i in 0..len {
+            while p < self.p[i] {
+                pow *= b;
+                p += 1;
+            }
+            phi[i] = big_a * pow * self.k[i];
+        }
+        true
+    }
 }
 
 impl RbfLayer {
@@ -43,7 +117,8 @@ impl RbfLayer {
         if widths.len() != 1 && widths.len() != centres.len() {
             return Err(ParamError::new("width", widths.len() as f64, "one width, or one per centre"));
         }
-        let mut layer = Self { len: centres.len(), centres: [0.0; MAX_NODES], inv_den: [0.0; MAX_NODES] };
+        let mut layer =
+            Self { len: centres.len(), centres: [0.0; MAX_NODES], inv_den: [0.0; MAX_NODES], lattice: None };
         for (i, &c) in centres.iter().enumerate() {
             crate::error::finite("centres", c)?;
             let b = if widths.len() == 1 { widths[0] } else { widths[i] };
@@ -55,6 +130,7 @@ impl RbfLayer {
             layer.centres[i] = c;
             layer.inv_den[i] = 1.0 / den;
         }
+        layer.lattice = Lattice::detect(&layer.centres[..layer.len], &layer.inv_den[..layer.len]);
         Ok(layer)
     }
 
@@ -75,37 +151,48 @@ impl RbfLayer {
         &self.centres[..self.len]
     }
 
+    /// Whether the lattice factorisation is in use (see the module docs).
+    pub fn is_lattice(&self) -> bool {
+        self.lattice.is_some()
+    }
+
     /// Hidden-layer outputs `ζ(x)` into `phi[..len]`.
     #[inline]
     pub fn eval(&self, x: f64, phi: &mut [f64]) {
         debug_assert!(phi.len() >= self.len);
+        if let Some(l) = &self.lattice {
+            if l.eval(self.len, x, phi) {
+                return;
+            }
+        }
+        self.eval_direct(x, phi);
+    }
+
+    /// `ζ(x)` by the direct formula, one `exp` per node.
+    #[inline]
+    pub fn eval_direct(&self, x: f64, phi: &mut [f64]) {
         for i in 0..self.len {
             let d = x - self.centres[i];
             phi[i] = exp(-d * d * self.inv_den[i]);
         }
     }
 
-    /// `ζ(x)` and `ζ'(x) = dζ/dx` into `phi` and `dphi`.
+    /// `ζ(x)` and `ζ'(x) = dζ/dx = −2 (x − c_i) / den_i · ζ_i` into `phi` and `dphi`.
     #[inline]
     pub fn eval_with_derivative(&self, x: f64, phi: &mut [f64], dphi: &mut [f64]) {
         debug_assert!(phi.len() >= self.len && dphi.len() >= self.len);
+        self.eval(x, phi);
         for i in 0..self.len {
-            let d = x - self.centres[i];
-            let z = exp(-d * d * self.inv_den[i]);
-            phi[i] = z;
-            dphi[i] = -2.0 * d * self.inv_den[i] * z;
+            dphi[i] = -2.0 * (x - self.centres[i]) * self.inv_den[i] * phi[i];
         }
     }
 
     /// Network output `Wᵀ ζ(x)` for weights `w[..len]`.
     #[inline]
     pub fn output(&self, w: &[f64], x: f64) -> f64 {
-        let mut acc = 0.0;
-        for i in 0..self.len {
-            let d = x - self.centres[i];
-            acc += w[i] * exp(-d * d * self.inv_den[i]);
-        }
-        acc
+        let mut phi = [0.0; MAX_NODES];
+        self.eval(x, &mut phi);
+        (0..self.len).map(|i| w[i] * phi[i]).sum()
     }
 }
 
@@ -134,7 +221,35 @@ mod tests {
         assert_eq!(RbfLayer::new(&[], &[1.0], WidthConvention::TwoBSquared).unwrap_err().field, "centres");
     }
 
+    #[test]
+    fn lattice_detection() {
+        let l = RbfLayer::new(&C, &[100.0], WidthConvention::TwoBSquared).unwrap();
+        assert!(l.is_lattice());
+        // Irrational spacing, unsorted centres or per-node widths: direct evaluation.
+        assert!(
+            !RbfLayer::new(&[0.0, 1.0, 1.0 + core::f64::consts::PI], &[1.0], WidthConvention::TwoBSquared)
+                .unwrap()
+                .is_lattice()
+        );
+        assert!(!RbfLayer::new(&[0.0, 2.0, 1.0], &[1.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
+        assert!(!RbfLayer::new(&[0.0, 1.0, 2.0], &[1.0, 2.0, 1.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
+    }
+
     proptest! {
+        /// The lattice factorisation matches the direct formula to 1e-12 relative.
+        #[test]
+        fn lattice_matches_direct(x in -5000.0f64..5000.0, b in 1.0f64..300.0, conv in any::<bool>()) {
+            let conv = if conv { WidthConvention::TwoBSquared } else { WidthConvention::BSquared };
+            let l = RbfLayer::new(&C, &[b], conv).unwrap();
+            prop_assert!(l.is_lattice());
+            let (mut f, mut d) = ([0.0; 7], [0.0; 7]);
+            l.eval(x, &mut f);
+            l.eval_direct(x, &mut d);
+            for i in 0..7 {
+                prop_assert!((f[i] - d[i]).abs() <= 1e-12 * d[i] + 1e-300, "node {i}: {} vs {}", f[i], d[i]);
+            }
+        }
+
         /// ζ'(x) against central finite differences.
         #[test]
         fn derivative_matches_finite_differences(x in -80.0f64..80.0, b in 5.0f64..150.0, conv in any::<bool>()) {

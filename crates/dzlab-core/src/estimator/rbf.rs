@@ -90,7 +90,8 @@ impl Lattice {
     fn eval(&self, len: usize, x: f64, phi: &mut [f64]) -> bool {
         let u = x - self.c0;
         let r = u.abs() + self.reach;
-        if !(self.a * r * r <= 600.0) {
+        // Written so that a NaN input also falls back to the direct formula.
+        if (self.a * r * r).partial_cmp(&600.0) != Some(core::cmp::Ordering::Less) {
             return false;
         }
         let big_a = exp(-self.a * u * u);
@@ -160,10 +161,10 @@ impl RbfLayer {
     #[inline]
     pub fn eval(&self, x: f64, phi: &mut [f64]) {
         debug_assert!(phi.len() >= self.len);
-        if let Some(l) = &self.lattice {
-            if l.eval(self.len, x, phi) {
-                return;
-            }
+        if let Some(l) = &self.lattice
+            && l.eval(self.len, x, phi)
+        {
+            return;
         }
         self.eval_direct(x, phi);
     }

@@ -185,7 +185,10 @@ mod tests {
                 Sine { amplitude: 0.5, omega: 37.0, phase: 1.0 },
             ],
         };
-        let b = SumOfSines { offset: 0.0, terms: vec![Sine { amplitude: 1.0, omega: 1.0, phase: 1.5707963267948966 }] };
+        let b = SumOfSines {
+            offset: 0.0,
+            terms: vec![Sine { amplitude: 1.0, omega: 1.0, phase: std::f64::consts::FRAC_PI_2 }],
+        };
         let sig = JointSignals([a, b]);
         let dt = 5e-4;
         let mut o = Oscillators::new(&sig, dt);

@@ -28,9 +28,49 @@ pub fn cos(x: f64) -> f64 {
     }
 }
 
-/// (sin x, cos x)
-#[inline(always)]
+/// `(sin x, cos x)` together, by Cody–Waite reduction to `|r| ≤ π/4` and fdlibm's minimax kernels
+/// (`__kernel_sin`, `__kernel_cos`): pure arithmetic, so the simulator and firmware get the same
+/// bits on every platform, and about half the cost of two libm calls. Error ≤ 1 ulp-ish (tested
+/// against the platform's libm to 3·10⁻¹⁶ for `|x| ≤ 10⁴`); `|x| > 10⁵` or non-finite inputs
+/// fall back to libm.
+#[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() <= 1e5) {
+        return sin_cos_libm(x);
+    }
+    // π/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_3): k·P1 and k·P2 are exact for |k| < 2²⁰.
+    const P1: f64 = 1.570_796_326_734_125_614_17;
+    const P2: f64 = 6.077_100_506_303_965_976_60e-11;
+    const P3: f64 = 2.022_266_248_711_166_455_80e-21;
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²: adding it rounds to an integer
+    let kf = x * core::f64::consts::FRAC_2_PI + SHIFT;
+    let n = kf.to_bits() & 3;
+    let k = kf - SHIFT;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    // Polynomials in z = r² by Estrin's scheme (shorter dependency chain than Horner: the RK4 stages
+    // of the plant wait on these values one after the other).
+    let z = r * r;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let sa = -1.666_666_666_666_663_243_48e-1 + z * 8.333_333_333_322_489_461_24e-3;
+    let sb = -1.984_126_982_985_794_931_34e-4 + z * 2.755_731_370_707_006_767_89e-6;
+    let sc = -2.505_076_025_340_686_341_95e-8 + z * 1.589_690_995_211_550_102_21e-10;
+    let s = r + r * z * ((sa + z2 * sb) + z4 * sc);
+    let ca = 4.166_666_666_666_660_190_37e-2 + z * -1.388_888_888_887_410_957_49e-3;
+    let cb = 2.480_158_728_947_672_941_78e-5 + z * -2.755_731_435_139_066_330_35e-7;
+    let cc = 2.087_572_321_298_174_827_90e-9 + z * -1.135_964_755_778_819_482_65e-11;
+    let c = (1.0 - 0.5 * z) + z2 * ((ca + z2 * cb) + z4 * cc);
+    match n {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+#[inline(never)]
+#[cold]
+fn sin_cos_libm(x: f64) -> (f64, f64) {
     #[cfg(feature = "std")]
     {
         x.sin_cos()
@@ -96,6 +136,33 @@ mod tests {
         assert_eq!(sgn(-0.0), 0.0);
         assert_eq!(sgn(2.5), 1.0);
         assert_eq!(sgn(-1e-300), -1.0);
+    }
+
+    #[test]
+    fn sin_cos_matches_libm() {
+        let mut worst: f64 = 0.0;
+        let mut x = -1e4;
+        while x < 1e4 {
+            let (s, c) = sin_cos(x);
+            worst = worst.max((s - libm::sin(x)).abs()).max((c - libm::cos(x)).abs());
+            x += 0.012_345_6;
+        }
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            0.785_398_163_397_448_3,
+            1.570_796_326_794_896_6,
+            3.141_592_653_589_793,
+            -2.356_194_490_192_345,
+        ] {
+            let (s, c) = sin_cos(x);
+            worst = worst.max((s - libm::sin(x)).abs()).max((c - libm::cos(x)).abs());
+        }
+        assert!(worst < 3e-16, "worst abs error {worst:e}");
+        let (s, c) = sin_cos(1e7);
+        assert!((s - libm::sin(1e7)).abs() < 1e-15 && (c - libm::cos(1e7)).abs() < 1e-15);
+        assert!(sin_cos(f64::NAN).0.is_nan());
     }
 
     #[test]

@@ -147,7 +147,15 @@ mod tests {
             worst = worst.max((s - libm::sin(x)).abs()).max((c - libm::cos(x)).abs());
             x += 0.0123456;
         }
-        for x in [0.0, -0.0, 1e-300, 0.7853981633974483, 1.5707963267948966, 3.141592653589793, -2.356194490192345] {
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            core::f64::consts::FRAC_PI_4,
+            core::f64::consts::FRAC_PI_2,
+            core::f64::consts::PI,
+            -3.0 * core::f64::consts::FRAC_PI_4,
+        ] {
             let (s, c) = sin_cos(x);
             worst = worst.max((s - libm::sin(x)).abs()).max((c - libm::cos(x)).abs());
         }

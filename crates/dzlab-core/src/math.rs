@@ -107,6 +107,12 @@ pub fn sqrt(x: f64) -> f64 {
     }
 }
 
+/// Round half away from zero.
+#[inline(always)]
+pub fn round(x: f64) -> f64 {
+    libm::round(x)
+}
+
 /// The signum used by sliding-mode laws and Coulomb friction: `sgn(0) = 0` (unlike
 /// `f64::signum`, which returns 1 for +0).
 #[inline(always)]

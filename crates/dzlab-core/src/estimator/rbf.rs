@@ -68,13 +68,13 @@ impl Lattice {
         let tol = 1e-12 * centres.iter().fold(1.0f64, |m, c| m.max(c.abs()));
         (1..=8u32).find_map(|m| {
             let delta = min_gap / m as f64;
-            let p_max = (span / delta).round();
+            let p_max = crate::math::round(span / delta);
             if p_max > 64.0 {
                 return None;
             }
             let mut l = Self { c0, delta, a, p: [0; MAX_NODES], k: [0.0; MAX_NODES], reach: delta * p_max };
             for (i, &c) in centres.iter().enumerate() {
-                let p = ((c - c0) / delta).round();
+                let p = crate::math::round((c - c0) / delta);
                 if (c0 + p * delta - c).abs() > tol {
                     return None;
                 }

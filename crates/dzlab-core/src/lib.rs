@@ -26,6 +26,7 @@ pub mod dynamics;
 pub mod error;
 pub mod estimator;
 pub mod math;
+pub mod sensor;
 
 pub use error::ParamError;
 

@@ -2,6 +2,19 @@
 //! vectorised where the platform offers it); without it the pure-Rust `libm` crate, so the same code
 //! builds for `thumbv7em-none-eabihf`.
 
+/// floor(x)
+#[inline(always)]
+pub fn floor(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.floor()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::floor(x)
+    }
+}
+
 /// sin(x)
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {

@@ -7,11 +7,14 @@
 //!
 //! - [`pd::Pd`]: PD, optionally with nominal gravity compensation (baseline of seed 000);
 //! - [`sliding_mode::Smc`]: sliding-mode control, seed 000 eq. (31) without the networks;
-//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator.
+//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator;
+//! - [`teleop`]: seed 001's PD excitation (16), passivity-based SMC in locked/shape coordinates
+//!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
 
 pub mod pd;
 pub mod rasmc;
 pub mod sliding_mode;
+pub mod teleop;
 
 pub use pd::Pd;
 pub use rasmc::{Rasmc, RasmcState};

@@ -40,6 +40,11 @@ pub struct Rls2State {
     pub p: [[f64; 2]; 2],
     /// Number of samples learnt from.
     pub samples: u64,
+    /// Forgetting-weighted sum of squared a-posteriori errors `Σ λ^(k−i) ε_i²` (for the noise
+    /// variance behind [`DeadZoneRls::confidence`]).
+    pub sse: f64,
+    /// Forgetting-weighted sample count `Σ λ^(k−i)`.
+    pub weight: f64,
 }
 
 impl Rls2 {
@@ -54,7 +59,7 @@ impl Rls2 {
 
     /// State with estimate `theta0` and covariance `p0 · I`.
     pub fn initial_state(theta0: [f64; 2], p0: f64) -> Rls2State {
-        Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0 }
+        Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0, sse: 0.0, weight: 0.0 }
     }
 
     /// One update with regressor `phi` and measurement `y`; returns the a-priori error `E`.
@@ -74,6 +79,10 @@ impl Rls2 {
             }
         }
         st.samples += 1;
+        // A-posteriori error ε = y − Φᵀ Θ_new = λ E / H.
+        let eps = self.lambda * e / h;
+        st.sse = self.lambda * st.sse + eps * eps;
+        st.weight = self.lambda * st.weight + 1.0;
         e
     }
 
@@ -190,6 +199,63 @@ impl DeadZoneRls {
             self.rls.update(&mut st.minus, [tau, 1.0], y);
         }
         plus || minus
+    }
+
+    /// One time-aligned window (see [`crate::sensor::Differentiator::aligned`]): weighted command
+    /// `tau` with the window's command range `[tau_min, tau_max]`, received torque `y`, speed
+    /// `dq`. The gated rule learns only when the *whole* window lies outside the current estimated
+    /// band on one side (so that `y` is linear in `τ̄`) and the joint moves; the literal rule splits
+    /// by the sign of `τ̄` alone. Returns whether the sample was learnt from.
+    #[inline]
+    pub fn update_window(
+        &self,
+        st: &mut DeadZoneRlsState,
+        tau: f64,
+        tau_min: f64,
+        tau_max: f64,
+        y: f64,
+        dq: f64,
+    ) -> bool {
+        let est = Self::estimate(st);
+        let (plus, minus) = match self.gate {
+            Gate::Literal => (tau > 0.0, tau < 0.0),
+            Gate::Gated { min_speed } => {
+                let moving = dq.abs() >= min_speed;
+                (moving && tau_min > est.offset_plus.max(0.0), moving && tau_max < -est.offset_minus.max(0.0))
+            }
+        };
+        if plus {
+            self.rls.update(&mut st.plus, [tau, -1.0], y);
+        } else if minus {
+            self.rls.update(&mut st.minus, [tau, 1.0], y);
+        }
+        plus || minus
+    }
+
+    /// Stop rule of Fig. 3: both directions' `‖P‖_F` below `threshold` (a direction never learnt
+    /// from keeps `P = p0 I` and never passes). Choose `threshold` above [`covariance_floor`].
+    pub fn converged(st: &DeadZoneRlsState, threshold: f64) -> bool {
+        Rls2::covariance_norm(&st.plus) < threshold && Rls2::covariance_norm(&st.minus) < threshold
+    }
+
+    /// Covariance-based 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` of the estimates: `σ̂² = sse / (weight −
+    /// 2)` (a-posteriori errors) times `P`, `h = (m h)/m` by the delta method. `None` per direction
+    /// with fewer than 3 samples.
+    pub fn confidence(st: &DeadZoneRlsState) -> [Option<f64>; 4] {
+        let one = |s: &Rls2State| -> (Option<f64>, Option<f64>) {
+            if s.samples < 3 || s.weight <= 2.0 {
+                return (None, None);
+            }
+            let var = s.sse / (s.weight - 2.0);
+            let m = s.theta[0];
+            let h = if m != 0.0 { s.theta[1] / m } else { 0.0 };
+            let vm = var * s.p[0][0];
+            let vh = var * (s.p[1][1] - 2.0 * h * s.p[0][1] + h * h * s.p[0][0]) / (m * m);
+            (Some(1.96 * crate::math::sqrt(vm.max(0.0))), Some(1.96 * crate::math::sqrt(vh.max(0.0))))
+        };
+        let (a, b) = one(&st.plus);
+        let (c, d) = one(&st.minus);
+        [a, b, c, d]
     }
 }
 

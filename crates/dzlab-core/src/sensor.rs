@@ -1,0 +1,262 @@
+//! # Sensors: encoder quantisation, differentiation of sampled angles, delay line
+//!
+//! Seed 001 measures joint angles with 5000-ppr incremental encoders at 200 Hz and obtains
+//! velocities and accelerations from them (SPEC: "accelerations come from differentiated encoder
+//! angles"). Everything here runs once per control sample and allocates nothing.
+//!
+//! - [`Encoder`]: `q_meas = Δ · floor(q / Δ)`, `Δ = 2π / (ppr · (4 if quadrature else 1))`.
+//! - [`Differentiator`]: keeps the last `2w + 1` measured angles and applied commands of `N`
+//!   joints (period `T`, window `w` samples) and gives
+//!   - **backward** (causal) estimates for control at the newest sample `k`:
+//!     `q̇ ≈ (q_k − q_{k−w}) / (w T)`, `q̈ ≈ (q_k − 2 q_{k−w} + q_{k−2w}) / (w T)²`;
+//!   - **centred, time-aligned** estimates for identification, at the sample `k − w`:
+//!     `q̇ ≈ (q_k − q_{k−2w}) / (2 w T)`, `q̈ ≈ (q_k − 2 q_{k−w} + q_{k−2w}) / (w T)²`, with the
+//!     command that produced them. The second difference is exactly the average of `q̈(t)` over
+//!     `[t_{k−2w}, t_k]` with the triangular (Peano) kernel `(w T − |t − t_{k−w}|) / (w T)²`; the
+//!     command held over sample interval `i` (`i = 0 … 2w−1` from `t_{k−2w}`) therefore enters
+//!     with the weight `(2 min(i, 2w−1−i) + 1) / (2 w²)` (weights sum to 1). The aligned command
+//!     `τ̄` is that weighted mean, so that `y = M q̈ + C q̇ ≈ D(τ̄)` holds exactly whenever every
+//!     command in the window lies on one linear branch of the dead zone; the window's command
+//!     range (`min`, `max`) is returned for the gate to check that.
+//! - [`DelayLine`]: a fixed-capacity FIFO that returns the value pushed exactly `d` samples ago.
+
+use crate::Vector;
+
+/// Incremental encoder: quantises an angle to whole counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Encoder {
+    /// Counts per revolution after decoding (`ppr`, or `4 ppr` with quadrature decoding), ≥ 1.
+    /// `0` means an ideal (exact) sensor.
+    pub counts_per_rev: u32,
+}
+
+impl Encoder {
+    /// Exact angles.
+    pub const EXACT: Self = Self { counts_per_rev: 0 };
+
+    /// An encoder of `ppr` pulses per revolution, ×4 with quadrature decoding.
+    pub const fn new(ppr: u32, quadrature: bool) -> Self {
+        Self { counts_per_rev: if quadrature { 4 * ppr } else { ppr } }
+    }
+
+    /// Resolution `Δ` \[rad\] (0 for an exact sensor).
+    pub fn resolution(&self) -> f64 {
+        if self.counts_per_rev == 0 { 0.0 } else { core::f64::consts::TAU / self.counts_per_rev as f64 }
+    }
+
+    /// Measured angle `Δ floor(q / Δ)` \[rad\].
+    #[inline]
+    pub fn measure(&self, q: f64) -> f64 {
+        if self.counts_per_rev == 0 {
+            q
+        } else {
+            let d = self.resolution();
+            d * crate::math::floor(q / d)
+        }
+    }
+}
+
+/// Largest window `w` a [`Differentiator`] accepts (it stores `2w + 1` samples).
+pub const MAX_WINDOW: usize = 31;
+const CAP: usize = 2 * MAX_WINDOW + 1;
+
+/// Angle and command history of `N` joints for finite-difference estimates (see module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Differentiator<const N: usize> {
+    /// Sample period `T` \[s\], > 0.
+    pub period: f64,
+    /// Window `w` \[samples\], `1 ..= MAX_WINDOW`.
+    pub window: usize,
+    q: [Vector<N>; CAP],
+    u: [Vector<N>; CAP],
+    head: usize,
+    filled: usize,
+}
+
+/// Centred, time-aligned estimates (identification).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aligned<const N: usize> {
+    /// Index of the aligned sample (`k − w`), counting pushes from 0.
+    pub lag: usize,
+    /// Angle at the aligned sample \[rad\].
+    pub q: Vector<N>,
+    /// Centred velocity \[rad/s\].
+    pub dq: Vector<N>,
+    /// Centred acceleration \[rad/s²\].
+    pub ddq: Vector<N>,
+    /// Kernel-weighted command `τ̄` of the window (command unit).
+    pub u: Vector<N>,
+    /// Smallest command of the window, per joint.
+    pub u_min: Vector<N>,
+    /// Largest command of the window, per joint.
+    pub u_max: Vector<N>,
+}
+
+impl<const N: usize> Differentiator<N> {
+    /// Empty history. Panics (at construction only) if `window` is outside `1..=MAX_WINDOW` or
+    /// `period` is not positive; scenario validation checks both first.
+    pub fn new(period: f64, window: usize) -> Self {
+        assert!((1..=MAX_WINDOW).contains(&window) && period > 0.0, "bad differentiator settings");
+        Self { period, window, q: [Vector::zeros(); CAP], u: [Vector::zeros(); CAP], head: 0, filled: 0 }
+    }
+
+    /// Forgets the history.
+    pub fn reset(&mut self) {
+        self.filled = 0;
+        self.head = 0;
+    }
+
+    /// Records the measured angle `q_k` of a new sample.
+    #[inline]
+    pub fn push_angle(&mut self, q: Vector<N>) {
+        self.head = (self.head + 1) % CAP;
+        self.q[self.head] = q;
+        self.u[self.head] = Vector::zeros();
+        self.filled = (self.filled + 1).min(CAP);
+    }
+
+    /// Records the command `u_k` applied (held) from the newest sample on.
+    #[inline]
+    pub fn set_command(&mut self, u: Vector<N>) {
+        self.u[self.head] = u;
+    }
+
+    #[inline(always)]
+    fn back(&self, i: usize) -> usize {
+        (self.head + CAP - i) % CAP
+    }
+
+    /// Backward (causal) `(q̇, q̈)` at the newest sample; zeros until `2w + 1` angles are in.
+    #[inline]
+    pub fn backward(&self) -> (Vector<N>, Vector<N>) {
+        let w = self.window;
+        if self.filled < 2 * w + 1 {
+            if self.filled > w {
+                let dq = (self.q[self.head] - self.q[self.back(w)]) / (w as f64 * self.period);
+                return (dq, Vector::zeros());
+            }
+            return (Vector::zeros(), Vector::zeros());
+        }
+        let (q0, q1, q2) = (self.q[self.head], self.q[self.back(w)], self.q[self.back(2 * w)]);
+        let wt = w as f64 * self.period;
+        ((q0 - q1) / wt, (q0 - q1 * 2.0 + q2) / (wt * wt))
+    }
+
+    /// Centred estimates at sample `k − w` with the aligned command, once `2w + 1` angles and the
+    /// commands of the `2w` intervals between them are in (the command of the newest sample is
+    /// not needed: it acts after `t_k`).
+    #[inline]
+    pub fn aligned(&self, pushes: usize) -> Option<Aligned<N>> {
+        let w = self.window;
+        if self.filled < 2 * w + 1 {
+            return None;
+        }
+        let (q0, q1, q2) = (self.q[self.head], self.q[self.back(w)], self.q[self.back(2 * w)]);
+        let wt = w as f64 * self.period;
+        let mut ub = Vector::<N>::zeros();
+        let mut umin = Vector::<N>::from_element(f64::INFINITY);
+        let mut umax = Vector::<N>::from_element(f64::NEG_INFINITY);
+        let norm = 1.0 / (2.0 * (w * w) as f64);
+        for i in 0..2 * w {
+            // Interval i from t_{k−2w}: its command was set at sample k−2w+i.
+            let u = self.u[self.back(2 * w - i)];
+            let weight = (2 * i.min(2 * w - 1 - i) + 1) as f64 * norm;
+            ub += u * weight;
+            umin = umin.inf(&u);
+            umax = umax.sup(&u);
+        }
+        Some(Aligned {
+            lag: pushes.saturating_sub(1 + w),
+            q: q1,
+            dq: (q0 - q2) / (2.0 * wt),
+            ddq: (q0 - q1 * 2.0 + q2) / (wt * wt),
+            u: ub,
+            u_min: umin,
+            u_max: umax,
+        })
+    }
+}
+
+/// Largest delay a [`DelayLine`] of capacity `CAPACITY` holds is `CAPACITY − 1` samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayLine<T: Copy, const CAPACITY: usize> {
+    buf: [T; CAPACITY],
+    head: usize,
+    delay: usize,
+}
+
+impl<T: Copy, const CAPACITY: usize> DelayLine<T, CAPACITY> {
+    /// A line delaying by `delay` samples, pre-filled with `initial` (what the receiver sees
+    /// before the first sample arrives). `None` if `delay ≥ CAPACITY`.
+    pub fn new(delay: usize, initial: T) -> Option<Self> {
+        (delay < CAPACITY).then_some(Self { buf: [initial; CAPACITY], head: 0, delay })
+    }
+
+    /// Delay \[samples\].
+    pub fn delay(&self) -> usize {
+        self.delay
+    }
+
+    /// Sends `x` (sample `k`) and returns what arrives now: the value sent at sample `k − d`
+    /// (the initial value for `k < d`).
+    #[inline]
+    pub fn push(&mut self, x: T) -> T {
+        self.head = (self.head + 1) % CAPACITY;
+        self.buf[self.head] = x;
+        self.buf[(self.head + CAPACITY - self.delay) % CAPACITY]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn delay_line_delays_by_exactly_d_samples() {
+        for d in 0..8 {
+            let mut line = DelayLine::<i64, 8>::new(d, -1).unwrap();
+            for k in 0..40i64 {
+                let got = line.push(k);
+                let want = if k >= d as i64 { k - d as i64 } else { -1 };
+                assert_eq!(got, want, "d = {d}, k = {k}");
+            }
+        }
+        assert!(DelayLine::<f64, 4>::new(4, 0.0).is_none());
+    }
+
+    #[test]
+    fn encoder_quantises_to_counts() {
+        let e = Encoder::new(5000, false);
+        let d = e.resolution();
+        assert!((d - core::f64::consts::TAU / 5000.0).abs() < 1e-15);
+        assert_eq!(e.measure(2.5 * d), 2.0 * d);
+        assert_eq!(e.measure(-0.5 * d), -d);
+        assert_eq!(Encoder::new(5000, true).counts_per_rev, 20000);
+        assert_eq!(Encoder::EXACT.measure(0.123), 0.123);
+    }
+
+    #[test]
+    fn differences_are_exact_on_a_parabola() {
+        // q(t) = 1 + 2t + 3t²: centred and backward differences of any window are exact.
+        let t_s = 0.005;
+        for w in [1usize, 3, 7] {
+            let mut d = Differentiator::<1>::new(t_s, w);
+            for k in 0..=2 * w + 5 {
+                let t = k as f64 * t_s;
+                d.push_angle(Vector::<1>::new(1.0 + 2.0 * t + 3.0 * t * t));
+                d.set_command(Vector::<1>::new(k as f64));
+                if let Some(a) = d.aligned(k + 1) {
+                    let ta = a.lag as f64 * t_s;
+                    assert!((a.dq[0] - (2.0 + 6.0 * ta)).abs() < 1e-9, "w {w}");
+                    assert!((a.ddq[0] - 6.0).abs() < 1e-6, "w {w}");
+                    // Commands k−2w … k−1 weighted symmetrically about k−w−1/2.
+                    assert!((a.u[0] - (k as f64 - w as f64 - 0.5)).abs() < 1e-12, "w {w}: {}", a.u[0]);
+                    assert_eq!((a.u_min[0], a.u_max[0]), ((k - 2 * w) as f64, (k - 1) as f64));
+                    let (v, acc) = d.backward();
+                    assert!((acc[0] - 6.0).abs() < 1e-6);
+                    assert!((v[0] - (2.0 + 3.0 * (2.0 * t - w as f64 * t_s))).abs() < 1e-9);
+                }
+            }
+        }
+    }
+}

@@ -13,6 +13,7 @@ pub mod scenario;
 pub mod signal;
 pub mod simulator;
 pub mod studies;
+pub mod teleop;
 pub mod trace;
 
 pub use scenario::{Scenario, ScenarioError};

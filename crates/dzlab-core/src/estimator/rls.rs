@@ -205,7 +205,8 @@ impl DeadZoneRls {
     /// `tau` with the window's command range `[tau_min, tau_max]`, received torque `y`, speed
     /// `dq`. The gated rule learns only when the *whole* window lies outside the current estimated
     /// band on one side (so that `y` is linear in `τ̄`) and the joint moves; the literal rule splits
-    /// by the sign of `τ̄` alone. Returns whether the sample was learnt from.
+    /// by the sign of `τ̄` alone. The gate's band is the current estimate clamped to `[0, h₀]` (`h₀` the
+    /// initial guess). Returns whether the sample was learnt from.
     #[inline]
     pub fn update_window(
         &self,
@@ -217,11 +218,15 @@ impl DeadZoneRls {
         dq: f64,
     ) -> bool {
         let est = Self::estimate(st);
+        // The band used by the gate stays within [0, initial guess]: an early wild estimate can
+        // neither admit in-band samples nor lock the gate shut.
+        let cap = if self.theta0[0] != 0.0 { (self.theta0[1] / self.theta0[0]).max(0.0) } else { f64::INFINITY };
+        let band = |h: f64| if h.is_finite() { h.clamp(0.0, cap) } else { cap };
         let (plus, minus) = match self.gate {
             Gate::Literal => (tau > 0.0, tau < 0.0),
             Gate::Gated { min_speed } => {
                 let moving = dq.abs() >= min_speed;
-                (moving && tau_min > est.offset_plus.max(0.0), moving && tau_max < -est.offset_minus.max(0.0))
+                (moving && tau_min > band(est.offset_plus), moving && tau_max < -band(est.offset_minus))
             }
         };
         if plus {

@@ -1,0 +1,1 @@
+//! Offline identification from a logged CSV (filled in below).

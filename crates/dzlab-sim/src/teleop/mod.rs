@@ -1,0 +1,727 @@
+//! # Study B: master–slave arms with dead zones (seed 001) — scenario schema and runs
+//!
+//! A teleoperation scenario (TOML, `deny_unknown_fields`, every value stated) describes two
+//! identical planar 2-DOF arms (seed 001: "the slave device including the motors is an exact
+//! replica of the master"; planar, so no gravity term, as in its eqs. 1–2), their motor drives
+//! and true dead zones, the encoders, and one of two modes:
+//!
+//! - `[mode] kind = "identification"` — stage 1 (Fig. 3): each arm tracks sinusoids under the PD
+//!   law (16) while the sign-split RLS (7–15) estimates every actuator's dead zone from encoder
+//!   angles; the result is a [`params::DeadZoneParams`] file;
+//! - `[mode] kind = "teleoperation"` — stage 2: an operator model drives the master, the slave
+//!   optionally touches a wall, the two sides exchange their states over a delayed channel and run
+//!   the passivity-based SMC (17–46) with or without the inverse dead zone (47–49).
+//!
+//! Loading is `parse → --set overrides → deserialize → validate`; every failure is a one-line
+//! [`ScenarioError`] naming the file, the field and the allowed range. Trace columns follow the
+//! SPEC contract with the prefixes `m_` (master) and `s_` (slave); see [`run`].
+
+pub mod identify;
+pub mod params;
+pub mod run;
+
+use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, apply_override};
+use crate::signal::{JointSignals, Sine, SumOfSines};
+use dzlab_core::actuator::DeadZone;
+use dzlab_core::control::teleop::{Drive, ExcitationPd, PassivitySmc, check_mc};
+use dzlab_core::dynamics::{G1Form, TwoLinkArm};
+use dzlab_core::estimator::{DeadZoneRls, Gate, Rls2};
+use dzlab_core::sensor::{Encoder, MAX_WINDOW};
+use dzlab_core::{ParamError, Vector};
+use params::DeadZoneParams;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Joints per arm.
+pub const JOINTS: usize = 2;
+
+/// A teleoperation-study scenario as written in the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopScenario {
+    /// Short identifier, used in reports.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time \[s\], a whole number of control periods.
+    pub duration: f64,
+    /// Seed of the encoder noise.
+    pub seed: u64,
+    /// Controller period (seed 001: 200 Hz) and RK4 step.
+    pub timing: Timing,
+    /// Both arms (identical).
+    pub arm: ArmSpec,
+    /// Motor driver of every joint.
+    pub drive: DriveSpec,
+    /// True dead zones of the master's drives, one per joint.
+    pub master: ArmDeadZones,
+    /// True dead zones of the slave's drives, one per joint.
+    pub slave: ArmDeadZones,
+    /// Encoders and differentiation.
+    pub sensor: SensorSpec,
+    /// Stage 1 or stage 2.
+    pub mode: ModeSpec,
+    /// Divergence limits.
+    pub limits: LimitsSpec,
+}
+
+/// `[arm]`: planar 2-link arm with point masses at the link ends (no gravity).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    /// \[kg\] > 0
+    pub m1: f64,
+    /// \[kg\] > 0
+    pub m2: f64,
+    /// \[m\] > 0
+    pub l1: f64,
+    /// \[m\] > 0
+    pub l2: f64,
+}
+
+/// `[drive]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    /// Joint torque per command unit \[N·m/%\] > 0.
+    pub gain: f64,
+    /// Command limit \[%\] > 0.
+    pub limit: f64,
+}
+
+/// One drive's linear dead zone in seed 001's notation (eq. 4): band `[−h⁻, h⁺]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearDeadZone {
+    /// `m⁺` > 0
+    pub slope_plus: f64,
+    /// `h⁺` ≥ 0 \[%\]
+    pub offset_plus: f64,
+    /// `m⁻` > 0
+    pub slope_minus: f64,
+    /// `h⁻` ≥ 0 \[%\]
+    pub offset_minus: f64,
+}
+
+impl LinearDeadZone {
+    /// The core model (`d⁺ = h⁺`, `d⁻ = −h⁻`).
+    pub fn to_dead_zone(&self) -> Result<DeadZone, ParamError> {
+        DeadZone::linear(self.offset_plus, -self.offset_minus, self.slope_plus, self.slope_minus)
+    }
+
+    /// `[m⁺, h⁺, m⁻, h⁻]`.
+    pub fn as_array(&self) -> [f64; 4] {
+        [self.slope_plus, self.offset_plus, self.slope_minus, self.offset_minus]
+    }
+}
+
+/// `[master]` / `[slave]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmDeadZones {
+    /// One per joint.
+    pub dead_zone: Vec<LinearDeadZone>,
+}
+
+/// `[sensor]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Encoder pulses per revolution (0 = exact angles).
+    pub ppr: u32,
+    /// Quadrature decoding (×4 counts).
+    pub quadrature: bool,
+    /// Standard deviation of white angle noise added before quantisation \[rad\] ≥ 0.
+    pub noise_std: f64,
+    /// Window `w` \[samples\] of the causal velocity `(q_k − q_{k−w})/(wT)` used by controllers.
+    pub velocity_window: usize,
+    /// Window `w` \[samples\] of the causal acceleration used by the feedback (19).
+    pub acceleration_window: usize,
+    /// Window `w` \[samples\] of the centred, time-aligned differences used by the RLS (8) and
+    /// by the interaction-torque estimates (50–51).
+    pub identification_window: usize,
+}
+
+/// `[mode]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ModeSpec {
+    /// Stage 1.
+    Identification(IdentificationSpec),
+    /// Stage 2.
+    Teleoperation(TeleoperationSpec),
+}
+
+/// Stage 1 settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentificationSpec {
+    /// `K_p` of eq. (16) per joint \[N·m/rad\] > 0.
+    pub kp: Vec<f64>,
+    /// `C_D` of eq. (16) per joint \[N·m·s/rad\] > 0.
+    pub cd: Vec<f64>,
+    /// Reference `q_d(t)` per joint \[rad\], the same for both arms.
+    pub reference: Vec<SignalSpec>,
+    /// Initial angles of both arms \[rad\] (at rest).
+    pub initial_q: Vec<f64>,
+    /// RLS settings.
+    pub rls: RlsSpec,
+}
+
+/// `[mode.rls]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlsSpec {
+    /// Forgetting factor `λ ∈ (0, 1]`.
+    pub lambda: f64,
+    /// Initial covariance `p0 I`, > 0.
+    pub p0: f64,
+    /// Initial slope guess (both directions) > 0.
+    pub slope0: f64,
+    /// Initial offset guess \[%\] ≥ 0 (above the true offsets, see `DeadZoneRls::theta0`).
+    pub offset0: f64,
+    /// `gated` (default of dzlab) or `literal` (split by the sign of τ as printed).
+    pub gate: GateSpec,
+    /// Minimum joint speed of the gate \[rad/s\] ≥ 0.
+    pub min_speed: f64,
+    /// Stop rule: `‖P‖_F` below this in both directions \[-\] > 0.
+    pub stop_threshold: f64,
+    /// Freeze an actuator's estimates once its stop rule is met (Fig. 3).
+    pub stop_on_convergence: bool,
+}
+
+/// RLS sample selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GateSpec {
+    /// Learn only outside the estimated band and while moving.
+    Gated,
+    /// Split by the sign of `τ` (seed 001 as printed; biased).
+    Literal,
+}
+
+/// Stage 2 settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleoperationSpec {
+    /// One-way delay of the channel in each direction \[s\], a whole number of control periods.
+    pub delay: f64,
+    /// Inverse dead zone.
+    pub idz: IdzSpec,
+    /// Dead-zone estimates used by the IDZ and by (50–51): a parameters file written by stage 1
+    /// (path relative to the scenario file) …
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates_file: Option<String>,
+    /// … or inline values (exactly one of the two).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<DeadZoneParams>,
+    /// The passivity-based SMC.
+    pub controller: SmcSpec,
+    /// Human operator on the master.
+    pub operator: OperatorSpec,
+    /// Environment on the slave.
+    pub environment: EnvironmentSpec,
+    /// Initial angles of both arms \[rad\] (at rest, synchronised).
+    pub initial_q: Vec<f64>,
+    /// Start of the window of the sync-error metrics, fraction of the duration in `[0, 1)`.
+    pub metrics_start: f64,
+}
+
+/// `[mode.idz]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdzSpec {
+    /// `off`, `on` or `switch` (off before `switch_time`, on after: Fig. 11).
+    pub mode: IdzMode,
+    /// Switch time \[s\] (used by `switch`).
+    pub switch_time: f64,
+}
+
+/// IDZ schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdzMode {
+    /// Never.
+    Off,
+    /// Always.
+    On,
+    /// From `switch_time` on.
+    Switch,
+}
+
+/// `[mode.controller]`: eqs. (29–34), (45).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmcSpec {
+    /// `α_Lock` per joint \[1/s\] > 0.
+    pub alpha_lock: Vec<f64>,
+    /// `α_shape` per joint \[1/s\] > 0.
+    pub alpha_shape: Vec<f64>,
+    /// `n` > 1.
+    pub n: f64,
+    /// `γ_L` \[rad/s²\] ≥ 0.
+    pub gamma_lock: f64,
+    /// `γ_S` \[rad/s²\] ≥ 0.
+    pub gamma_shape: f64,
+    /// `ε_L` \[rad/s\] > 0.
+    pub eps_lock: f64,
+    /// `ε_S` \[rad/s\] > 0.
+    pub eps_shape: f64,
+    /// `M_{m.c}` diagonal \[kg·m²\].
+    pub mc_master: Vec<f64>,
+    /// `M_{s.c}` diagonal \[kg·m²\].
+    pub mc_slave: Vec<f64>,
+    /// Apply the acceleration feedback (19–20).
+    pub acceleration_feedback: bool,
+}
+
+/// `[mode.operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
+/// active joints, with the intended motion `q_h(t)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorSpec {
+    /// Joints the hand acts on (seed 001 eq. 1: joint 2 only; Fig. 9: both).
+    pub active: Vec<bool>,
+    /// Hand stiffness per joint \[N·m/rad\] ≥ 0.
+    pub stiffness: Vec<f64>,
+    /// Hand damping per joint \[N·m·s/rad\] ≥ 0.
+    pub damping: Vec<f64>,
+    /// Torque bound `ρ₁` \[N·m\] > 0.
+    pub limit: f64,
+    /// Intended motion per joint \[rad\].
+    pub intent: Vec<SignalSpec>,
+}
+
+/// `[mode.environment]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EnvironmentSpec {
+    /// Free motion (`T_E = 0`).
+    None,
+    /// A passive, firm object: one-sided spring–damper on one slave joint, active while
+    /// `q_j > position`: `T_E = −min(0, …)`-clamped `−k (q − q_w) − b q̇` (never pulls).
+    Wall {
+        /// Joint, 1-based.
+        joint: usize,
+        /// Contact angle \[rad\].
+        position: f64,
+        /// \[N·m/rad\] > 0
+        stiffness: f64,
+        /// \[N·m·s/rad\] ≥ 0
+        damping: f64,
+    },
+}
+
+/// Runtime form of a validated scenario.
+#[derive(Debug, Clone)]
+pub struct TeleopBuilt {
+    /// Name.
+    pub name: String,
+    /// Arm model (both arms).
+    pub arm: TwoLinkArm,
+    /// Drive.
+    pub drive: Drive,
+    /// True dead zones `[master, slave][joint]`.
+    pub truth: [[DeadZone; JOINTS]; 2],
+    /// Encoder.
+    pub encoder: Encoder,
+    /// Noise std \[rad\].
+    pub noise_std: f64,
+    /// Windows `(velocity, acceleration, identification)`.
+    pub windows: (usize, usize, usize),
+    /// Control period \[s\].
+    pub period: f64,
+    /// RK4 steps per period.
+    pub substeps: usize,
+    /// Number of periods.
+    pub periods: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Divergence limits `(|q|, |q̇|)`.
+    pub limits: (f64, f64),
+    /// Mode.
+    pub mode: BuiltMode,
+}
+
+/// Built mode.
+#[derive(Debug, Clone)]
+pub enum BuiltMode {
+    /// Stage 1.
+    Identification {
+        /// Eq. (16).
+        pd: ExcitationPd<JOINTS>,
+        /// Reference.
+        reference: JointSignals<JOINTS>,
+        /// Initial angles.
+        q0: Vector<JOINTS>,
+        /// Estimator.
+        rls: DeadZoneRls,
+        /// Stop threshold.
+        stop_threshold: f64,
+        /// Freeze on convergence.
+        stop_on_convergence: bool,
+    },
+    /// Stage 2.
+    Teleoperation(Box<BuiltTeleop>),
+}
+
+/// Built stage 2.
+#[derive(Debug, Clone)]
+pub struct BuiltTeleop {
+    /// Delay \[samples\].
+    pub delay: usize,
+    /// IDZ schedule: on from this time (∞ = never).
+    pub idz_from: f64,
+    /// Estimates `[master, slave][joint]`.
+    pub estimates: [[DeadZone; JOINTS]; 2],
+    /// Controller.
+    pub smc: PassivitySmc<JOINTS>,
+    /// Acceleration feedback on.
+    pub acceleration_feedback: bool,
+    /// Operator active joints.
+    pub active: [bool; JOINTS],
+    /// Hand stiffness.
+    pub stiffness: Vector<JOINTS>,
+    /// Hand damping.
+    pub damping: Vector<JOINTS>,
+    /// Hand torque limit.
+    pub limit: f64,
+    /// Intended motion.
+    pub intent: JointSignals<JOINTS>,
+    /// Environment.
+    pub environment: EnvironmentSpec,
+    /// Initial angles.
+    pub q0: Vector<JOINTS>,
+    /// Metric window start fraction.
+    pub metrics_start: f64,
+}
+
+/// Validation context.
+struct V<'a> {
+    file: &'a str,
+}
+
+impl V<'_> {
+    fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
+        ScenarioError::Invalid {
+            file: self.file.into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+    fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
+        self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
+    }
+    fn pos(&self, field: &str, x: f64) -> Result<f64, ScenarioError> {
+        if x.is_finite() && x > 0.0 { Ok(x) } else { Err(self.invalid(field, x, "> 0 (finite)")) }
+    }
+    fn nonneg(&self, field: &str, x: f64) -> Result<f64, ScenarioError> {
+        if x.is_finite() && x >= 0.0 { Ok(x) } else { Err(self.invalid(field, x, ">= 0 (finite)")) }
+    }
+    fn vec(&self, field: &str, xs: &[f64], min: f64, strict: bool) -> Result<Vector<JOINTS>, ScenarioError> {
+        if xs.len() != JOINTS {
+            return Err(self.invalid(field, format!("{} entries", xs.len()), "exactly 2 (one per joint)"));
+        }
+        for (j, &x) in xs.iter().enumerate() {
+            let ok = x.is_finite() && if strict { x > min } else { x >= min };
+            if !ok {
+                let allowed = if min == f64::NEG_INFINITY {
+                    "a finite number".to_string()
+                } else {
+                    format!("{} {min} (finite)", if strict { ">" } else { ">=" })
+                };
+                return Err(self.invalid(&format!("{field}[{j}]"), x, &allowed));
+            }
+        }
+        Ok(Vector::<JOINTS>::from_column_slice(xs))
+    }
+    fn signals(&self, prefix: &str, s: &[SignalSpec]) -> Result<JointSignals<JOINTS>, ScenarioError> {
+        if s.len() != JOINTS {
+            return Err(self.invalid(prefix, format!("{} entries", s.len()), "exactly 2 (one per joint)"));
+        }
+        let mut out = JointSignals::zero();
+        for (j, sig) in s.iter().enumerate() {
+            let p = format!("{prefix}[{j}]");
+            if !sig.offset.is_finite() {
+                return Err(self.invalid(&format!("{p}.offset"), sig.offset, "a finite number"));
+            }
+            let mut terms = Vec::new();
+            for (i, t) in sig.sines.iter().enumerate() {
+                for (n, x) in [("amplitude", t.amplitude), ("omega", t.omega), ("phase", t.phase)] {
+                    if !x.is_finite() {
+                        return Err(self.invalid(&format!("{p}.sines[{i}].{n}"), x, "a finite number"));
+                    }
+                }
+                terms.push(Sine { amplitude: t.amplitude, omega: t.omega, phase: t.phase });
+            }
+            out.0[j] = SumOfSines { offset: sig.offset, terms };
+        }
+        Ok(out)
+    }
+    fn dead_zones(&self, prefix: &str, d: &[LinearDeadZone]) -> Result<[DeadZone; JOINTS], ScenarioError> {
+        if d.len() != JOINTS {
+            return Err(self.invalid(prefix, format!("{} entries", d.len()), "exactly 2 (one per joint)"));
+        }
+        let mut out = [DeadZone::seed000(); JOINTS];
+        for (j, z) in d.iter().enumerate() {
+            let p = format!("{prefix}[{j}]");
+            self.nonneg(&format!("{p}.offset_plus"), z.offset_plus)?;
+            self.nonneg(&format!("{p}.offset_minus"), z.offset_minus)?;
+            self.pos(&format!("{p}.slope_plus"), z.slope_plus)?;
+            self.pos(&format!("{p}.slope_minus"), z.slope_minus)?;
+            out[j] = z.to_dead_zone().map_err(|e| self.param(&p, e))?;
+        }
+        Ok(out)
+    }
+    fn window(&self, field: &str, w: usize) -> Result<usize, ScenarioError> {
+        if (1..=MAX_WINDOW).contains(&w) {
+            Ok(w)
+        } else {
+            Err(self.invalid(field, w, &format!("1 ..= {MAX_WINDOW} (samples)")))
+        }
+    }
+}
+
+impl TeleopScenario {
+    /// Reads `path`, applies `overrides`, deserializes and validates.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        let sc = Self::from_toml_str(&text, &file, overrides)?;
+        sc.build(path)?;
+        Ok(sc)
+    }
+
+    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]).
+    pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+        let one_line = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+        let parse_err = |e: toml::de::Error| {
+            let location = e
+                .span()
+                .map(|s| {
+                    let before = &text[..s.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let src = text.lines().nth(line - 1).unwrap_or("").trim();
+                    (format!(":{line}"), format!(" (in `{src}`)"))
+                })
+                .unwrap_or_default();
+            ScenarioError::Parse {
+                file: file.into(),
+                location: location.0,
+                message: one_line(e.message()) + &location.1,
+            }
+        };
+        let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
+        for a in overrides {
+            apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
+                file: file.into(),
+                assignment: a.clone(),
+                message,
+            })?;
+        }
+        Self::deserialize(table).map_err(|e| ScenarioError::Parse {
+            file: file.into(),
+            location: if overrides.is_empty() {
+                String::new()
+            } else {
+                format!(" (after --set {})", overrides.join(" --set "))
+            },
+            message: one_line(e.message()),
+        })
+    }
+
+    /// The scenario as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scenario serializes")
+    }
+
+    /// True when `text` is a teleoperation scenario (has a `[mode]` table with a `kind`).
+    pub fn looks_like(text: &str) -> bool {
+        toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("mode").and_then(|m| m.get("kind")).map(|_| ()))
+            .is_some()
+    }
+
+    /// Validates and builds. `path` locates the scenario (for `estimates_file`).
+    pub fn build(&self, path: &Path) -> Result<TeleopBuilt, ScenarioError> {
+        let file = path.display().to_string();
+        let v = V { file: &file };
+        v.pos("duration", self.duration)?;
+        let period = v.pos("timing.control_period", self.timing.control_period)?;
+        let h = v.pos("timing.plant_step", self.timing.plant_step)?;
+        let ratio = period / h;
+        if ratio.round() < 1.0 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
+            return Err(v.invalid(
+                "timing.plant_step",
+                h,
+                &format!("a divisor of timing.control_period = {period} (T/h a whole number >= 1)"),
+            ));
+        }
+        let periods = self.duration / period;
+        if (periods - periods.round()).abs() > 1e-6 * periods.max(1.0) {
+            return Err(v.invalid(
+                "duration",
+                self.duration,
+                &format!("a whole number of control periods ({period} s)"),
+            ));
+        }
+        let a = &self.arm;
+        let arm = TwoLinkArm::new(a.m1, a.m2, a.l1, a.l2, 0.0, G1Form::Standard).map_err(|e| v.param("arm", e))?;
+        let drive = Drive::new(self.drive.gain, self.drive.limit).map_err(|e| v.param("drive", e))?;
+        let truth = [
+            v.dead_zones("master.dead_zone", &self.master.dead_zone)?,
+            v.dead_zones("slave.dead_zone", &self.slave.dead_zone)?,
+        ];
+        let s = &self.sensor;
+        v.nonneg("sensor.noise_std", s.noise_std)?;
+        let windows = (
+            v.window("sensor.velocity_window", s.velocity_window)?,
+            v.window("sensor.acceleration_window", s.acceleration_window)?,
+            v.window("sensor.identification_window", s.identification_window)?,
+        );
+        let encoder = if s.ppr == 0 { Encoder::EXACT } else { Encoder::new(s.ppr, s.quadrature) };
+        let limits =
+            (v.pos("limits.max_abs_q", self.limits.max_abs_q)?, v.pos("limits.max_abs_dq", self.limits.max_abs_dq)?);
+        let mode = match &self.mode {
+            ModeSpec::Identification(m) => {
+                let kp = v.vec("mode.kp", &m.kp, 0.0, true)?;
+                let cd = v.vec("mode.cd", &m.cd, 0.0, true)?;
+                let reference = v.signals("mode.reference", &m.reference)?;
+                let q0 = v.vec("mode.initial_q", &m.initial_q, f64::NEG_INFINITY, false)?;
+                let r = &m.rls;
+                let rls2 = Rls2::new(r.lambda).map_err(|e| v.param("mode.rls", e))?;
+                v.pos("mode.rls.slope0", r.slope0)?;
+                v.nonneg("mode.rls.offset0", r.offset0)?;
+                v.nonneg("mode.rls.min_speed", r.min_speed)?;
+                let stop_threshold = v.pos("mode.rls.stop_threshold", r.stop_threshold)?;
+                let gate = match r.gate {
+                    GateSpec::Gated => Gate::Gated { min_speed: r.min_speed },
+                    GateSpec::Literal => Gate::Literal,
+                };
+                let rls = DeadZoneRls { rls: rls2, gate, theta0: [r.slope0, r.slope0 * r.offset0], p0: r.p0 };
+                rls.validate().map_err(|e| v.param("mode.rls", e))?;
+                BuiltMode::Identification {
+                    pd: ExcitationPd { kp, cd },
+                    reference,
+                    q0,
+                    rls,
+                    stop_threshold,
+                    stop_on_convergence: r.stop_on_convergence,
+                }
+            }
+            ModeSpec::Teleoperation(m) => {
+                let d = v.nonneg("mode.delay", m.delay)? / period;
+                if (d - d.round()).abs() > 1e-9 * d.max(1.0) {
+                    return Err(v.invalid(
+                        "mode.delay",
+                        m.delay,
+                        &format!("a whole number of control periods ({period} s)"),
+                    ));
+                }
+                let delay = d.round() as usize;
+                if delay >= run::MAX_DELAY {
+                    return Err(v.invalid("mode.delay", m.delay, &format!("< {} control periods", run::MAX_DELAY)));
+                }
+                let idz_from = match m.idz.mode {
+                    IdzMode::Off => f64::INFINITY,
+                    IdzMode::On => f64::NEG_INFINITY,
+                    IdzMode::Switch => v.nonneg("mode.idz.switch_time", m.idz.switch_time)?,
+                };
+                let est = match (&m.estimates_file, &m.estimates) {
+                    (Some(f), None) => {
+                        let p = resolve(path, f);
+                        DeadZoneParams::load(&p).map_err(|e| v.invalid("mode.estimates_file", f, &e))?
+                    }
+                    (None, Some(e)) => e.clone(),
+                    _ => {
+                        return Err(v.invalid(
+                            "mode.estimates",
+                            "both or neither of estimates / estimates_file",
+                            "exactly one of them",
+                        ));
+                    }
+                };
+                let estimates = [
+                    v.dead_zones("mode.estimates.master", &est.master)?,
+                    v.dead_zones("mode.estimates.slave", &est.slave)?,
+                ];
+                let c = &m.controller;
+                let smc = PassivitySmc {
+                    alpha_lock: v.vec("mode.controller.alpha_lock", &c.alpha_lock, 0.0, true)?,
+                    alpha_shape: v.vec("mode.controller.alpha_shape", &c.alpha_shape, 0.0, true)?,
+                    n: c.n,
+                    gamma_lock: c.gamma_lock,
+                    gamma_shape: c.gamma_shape,
+                    eps_lock: c.eps_lock,
+                    eps_shape: c.eps_shape,
+                    mc_master: v.vec("mode.controller.mc_master", &c.mc_master, 0.0, true)?,
+                    mc_slave: v.vec("mode.controller.mc_slave", &c.mc_slave, 0.0, true)?,
+                    period,
+                };
+                smc.validate().map_err(|e| v.param("mode.controller", e))?;
+                if c.acceleration_feedback {
+                    check_mc(&arm, &smc.mc_master, "mc_master").map_err(|e| v.param("mode.controller", e))?;
+                    check_mc(&arm, &smc.mc_slave, "mc_slave").map_err(|e| v.param("mode.controller", e))?;
+                }
+                let o = &m.operator;
+                if o.active.len() != JOINTS {
+                    return Err(v.invalid("mode.operator.active", format!("{} entries", o.active.len()), "exactly 2"));
+                }
+                let environment = m.environment;
+                if let EnvironmentSpec::Wall { joint, position, stiffness, damping } = environment {
+                    if !(1..=JOINTS).contains(&joint) {
+                        return Err(v.invalid("mode.environment.joint", joint, "1 or 2"));
+                    }
+                    if !position.is_finite() {
+                        return Err(v.invalid("mode.environment.position", position, "a finite angle (rad)"));
+                    }
+                    v.pos("mode.environment.stiffness", stiffness)?;
+                    v.nonneg("mode.environment.damping", damping)?;
+                }
+                if !(m.metrics_start.is_finite() && (0.0..1.0).contains(&m.metrics_start)) {
+                    return Err(v.invalid("mode.metrics_start", m.metrics_start, "[0, 1) (fraction of the duration)"));
+                }
+                BuiltMode::Teleoperation(Box::new(BuiltTeleop {
+                    delay,
+                    idz_from,
+                    estimates,
+                    smc,
+                    acceleration_feedback: c.acceleration_feedback,
+                    active: [o.active[0], o.active[1]],
+                    stiffness: v.vec("mode.operator.stiffness", &o.stiffness, 0.0, false)?,
+                    damping: v.vec("mode.operator.damping", &o.damping, 0.0, false)?,
+                    limit: v.pos("mode.operator.limit", o.limit)?,
+                    intent: v.signals("mode.operator.intent", &o.intent)?,
+                    environment,
+                    q0: v.vec("mode.initial_q", &m.initial_q, f64::NEG_INFINITY, false)?,
+                    metrics_start: m.metrics_start,
+                }))
+            }
+        };
+        Ok(TeleopBuilt {
+            name: self.name.clone(),
+            arm,
+            drive,
+            truth,
+            encoder,
+            noise_std: s.noise_std,
+            windows,
+            period,
+            substeps: ratio.round() as usize,
+            periods: periods.round() as usize,
+            seed: self.seed,
+            limits,
+            mode,
+        })
+    }
+}
+
+/// `f` relative to the folder of `scenario` (absolute paths unchanged).
+pub fn resolve(scenario: &Path, f: &str) -> PathBuf {
+    let p = Path::new(f);
+    if p.is_absolute() { p.to_path_buf() } else { scenario.parent().unwrap_or(Path::new(".")).join(p) }
+}

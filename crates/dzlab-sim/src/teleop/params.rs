@@ -1,0 +1,59 @@
+//! The dead-zone parameters file: what stage 1 and `dzlab identify` write and what stage 2 (or any
+//! teleoperation scenario, through `mode.estimates_file`) loads.
+//!
+//! ```toml
+//! source = "stage 1 of teleop_stage1.toml"
+//! [[master]]            # one per joint, seed 001 eq. (4) notation (band [-h-, h+], in %)
+//! slope_plus = 0.841
+//! offset_plus = 13.8
+//! slope_minus = 0.842
+//! offset_minus = 15.25
+//! [[master_confidence]] # optional: 95 % half-widths from the RLS covariance (nan = unknown)
+//! slope_plus = 0.002
+//! ...
+//! ```
+
+use super::LinearDeadZone;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Estimated (or true) dead zones of both arms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeadZoneParams {
+    /// Where the values come from.
+    #[serde(default)]
+    pub source: String,
+    /// Master, one per joint.
+    #[serde(default)]
+    pub master: Vec<LinearDeadZone>,
+    /// Slave, one per joint.
+    #[serde(default)]
+    pub slave: Vec<LinearDeadZone>,
+    /// 95 % half-widths of the master's estimates (same field names), if known.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub master_confidence: Vec<LinearDeadZone>,
+    /// 95 % half-widths of the slave's estimates, if known.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub slave_confidence: Vec<LinearDeadZone>,
+}
+
+impl DeadZoneParams {
+    /// Reads a parameters file; the error is one line.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| {
+            format!("{}: {}", path.display(), e.message().split_whitespace().collect::<Vec<_>>().join(" "))
+        })
+    }
+
+    /// TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("params serialize")
+    }
+
+    /// Writes the file.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        std::fs::write(path, self.to_toml())
+    }
+}

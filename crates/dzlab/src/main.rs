@@ -3,9 +3,11 @@
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
 //! - `dzlab reproduce ffsgr --out DIR`
+//! - `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml` (study B)
 
 mod plots;
 mod report;
+mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -49,7 +51,7 @@ enum Command {
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     Reproduce {
-        /// Study name: `ffsgr` (seed 000, grinding robot).
+        /// Study name: `ffsgr` (seed 000, grinding robot) or `teleop` (seed 001, master-slave arms).
         study: String,
         /// Output folder.
         #[arg(long)]
@@ -57,6 +59,34 @@ enum Command {
         /// Folder holding the study's scenario files.
         #[arg(long, default_value = "scenarios")]
         scenarios: PathBuf,
+    },
+    /// Identify dead zones offline from a logged CSV (time, command and angle per joint) with the
+    /// stage-1 RLS of study B; writes a parameters file.
+    Identify {
+        /// Logged CSV with a header row.
+        #[arg(long)]
+        log: PathBuf,
+        /// Parameters file to write (TOML).
+        #[arg(long)]
+        out: PathBuf,
+        /// Stage-1 scenario giving the arm, the drive gain, the RLS and the difference window.
+        #[arg(long, default_value = "scenarios/teleop_stage1.toml")]
+        scenario: PathBuf,
+        /// Which arm the log is of (`master` or `slave`): the key written and the default columns.
+        #[arg(long, default_value = "master")]
+        arm: String,
+        /// Column mapping file (TOML: `time = "t"`, `command = ["u1", "u2"]`, `angle = ["q1", "q2"]`).
+        #[arg(long)]
+        map: Option<PathBuf>,
+        /// Time column (default `t`).
+        #[arg(long)]
+        time: Option<String>,
+        /// Command columns, comma-separated (default `m_u_1,m_u_2` for the master).
+        #[arg(long)]
+        command: Option<String>,
+        /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master).
+        #[arg(long)]
+        angle: Option<String>,
     },
 }
 
@@ -66,6 +96,9 @@ fn main() -> ExitCode {
         Command::Run { scenario, out, set, no_plots } => cmd_run(&scenario, &out, &set, !no_plots),
         Command::Compare { scenarios, out } => cmd_compare(&scenarios, &out),
         Command::Reproduce { study, out, scenarios } => report::reproduce(&study, &out, &scenarios),
+        Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
+            teleop_cli::identify_cmd(&log, &out, &scenario, &arm, map.as_deref(), time, command, angle)
+        }
     };
     match result {
         Ok(code) => code,
@@ -181,6 +214,9 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 }
 
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    if teleop_cli::is_teleop(path) {
+        return teleop_cli::run(path, out, set, plots);
+    }
     let sc = load(path, set)?;
     let f = execute(sc, &path.display().to_string())?;
     write_run(out, &f)?;

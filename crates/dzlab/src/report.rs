@@ -26,7 +26,8 @@ mod rayon_free {
 pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`"),
+        "teleop" => crate::teleop_cli::reproduce(out, scenarios),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`, `teleop`"),
     }
 }
 

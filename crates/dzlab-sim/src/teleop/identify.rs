@@ -1,1 +1,265 @@
-//! Offline identification from a logged CSV (filled in below).
+//! # Offline dead-zone identification from a logged CSV (`dzlab identify`)
+//!
+//! The same estimator as stage 1, fed from a file: per row a time stamp, the drive command of each
+//! joint \[%\] and each joint's measured angle \[rad\]. The angles are differentiated with the
+//! centred, time-aligned window of [`dzlab_core::sensor::Differentiator`], `y = row_j(M q̈ + C q̇)
+//! / gain` goes to the sign-split RLS with the same gate and stop rule as stage 1, and the result
+//! is a [`DeadZoneParams`] with covariance-based 95 % half-widths.
+//!
+//! Bad input stops with a one-line message naming the row (1-based, the header is row 1) and
+//! the column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
+//! increasing, or sampling that is not uniform (the differences assume a fixed period). A direction
+//! never excited is a warning, not an error: its estimate is the initial guess.
+
+use super::JOINTS;
+use super::LinearDeadZone;
+use super::params::DeadZoneParams;
+use dzlab_core::Vector;
+use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
+use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState};
+use dzlab_core::sensor::Differentiator;
+use serde::Deserialize;
+
+/// Which CSV columns hold what (also the schema of a `--map` file).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogColumns {
+    /// Time \[s\].
+    pub time: String,
+    /// Drive command per joint \[%\].
+    pub command: Vec<String>,
+    /// Measured angle per joint \[rad\].
+    pub angle: Vec<String>,
+}
+
+impl LogColumns {
+    /// Reads a mapping file (`time = "t"`, `command = [..]`, `angle = [..]`); one-line errors.
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| {
+            format!("{}: {}", path.display(), e.message().split_whitespace().collect::<Vec<_>>().join(" "))
+        })
+    }
+}
+
+/// A parsed log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Log {
+    /// Time stamps.
+    pub t: Vec<f64>,
+    /// Commands per row.
+    pub u: Vec<[f64; JOINTS]>,
+    /// Angles per row.
+    pub q: Vec<[f64; JOINTS]>,
+    /// Sample period (median of the differences) \[s\].
+    pub period: f64,
+}
+
+/// Parses `text` (CSV with a header). `file` names the source in errors.
+pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, String> {
+    if cols.command.len() != JOINTS || cols.angle.len() != JOINTS {
+        return Err(format!(
+            "{file}: need {JOINTS} command and {JOINTS} angle columns (got {} and {})",
+            cols.command.len(),
+            cols.angle.len()
+        ));
+    }
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| format!("{file}: empty file (no header row)"))?;
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |c: &str| {
+        names.iter().position(|n| *n == c).ok_or_else(|| {
+            format!("{file}: row 1 (header): column `{c}` not found; the header has {}", names.join(","))
+        })
+    };
+    let it = find(&cols.time)?;
+    let iu: Vec<usize> = cols.command.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
+    let iq: Vec<usize> = cols.angle.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
+    let (mut t, mut u, mut q) = (Vec::new(), Vec::new(), Vec::new());
+    for (ln, line) in lines {
+        let row = ln + 1;
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != names.len() {
+            return Err(format!("{file}: row {row}: {} cells, the header has {}", cells.len(), names.len()));
+        }
+        let num = |i: usize| -> Result<f64, String> {
+            let c = cells[i];
+            match c.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => Err(format!(
+                    "{file}: row {row}, column `{}` (column {}): `{c}` is not a finite number",
+                    names[i],
+                    i + 1
+                )),
+            }
+        };
+        let tk = num(it)?;
+        if let Some(&prev) = t.last() {
+            if tk <= prev {
+                return Err(format!(
+                    "{file}: row {row}, column `{}`: time {tk} does not increase (previous row: {prev})",
+                    cols.time
+                ));
+            }
+        }
+        t.push(tk);
+        u.push([num(iu[0])?, num(iu[1])?]);
+        q.push([num(iq[0])?, num(iq[1])?]);
+    }
+    if t.len() < 3 {
+        return Err(format!("{file}: {} data rows; need at least 3", t.len()));
+    }
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut sorted = d.clone();
+    sorted.sort_by(f64::total_cmp);
+    let period = sorted[sorted.len() / 2];
+    if let Some(k) = d.iter_mut().position(|x| (*x - period).abs() > 0.05 * period) {
+        return Err(format!(
+            "{file}: row {}, column `{}`: step {} s differs from the sample period {period} s by more than 5 % (resample the log to a fixed rate)",
+            k + 3,
+            cols.time,
+            d[k]
+        ));
+    }
+    Ok(Log { t, u, q, period })
+}
+
+/// Settings of an offline identification.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentifySettings {
+    /// The arm model.
+    pub arm: TwoLinkArm,
+    /// Drive gain \[N·m/%\].
+    pub gain: f64,
+    /// The estimator (gate, forgetting, initial guess).
+    pub rls: DeadZoneRls,
+    /// Centred difference window \[samples\].
+    pub window: usize,
+    /// Stop rule threshold on `‖P‖_F`.
+    pub stop_threshold: f64,
+    /// Freeze each actuator once its stop rule holds.
+    pub stop_on_convergence: bool,
+}
+
+/// Result of an offline identification.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentifyResult {
+    /// Estimates per joint.
+    pub estimates: [DeadZoneEstimate; JOINTS],
+    /// 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` per joint.
+    pub confidence: [[Option<f64>; 4]; JOINTS],
+    /// First time the stop rule held, per joint.
+    pub converged_at: [Option<f64>; JOINTS],
+    /// Samples learnt `(plus, minus)` per joint.
+    pub samples: [(u64, u64); JOINTS],
+    /// Warnings (directions never excited, no convergence).
+    pub warnings: Vec<String>,
+}
+
+/// Runs the RLS over a log.
+pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
+    let mut d = Differentiator::<JOINTS>::new(log.period, s.window);
+    let mut st: [DeadZoneRlsState; JOINTS] = [s.rls.initial_state(); JOINTS];
+    let mut conv = [None; JOINTS];
+    for k in 0..log.t.len() {
+        d.push_angle(Vector::<JOINTS>::from(log.q[k]));
+        // The command logged at row k is the one held from t_k on.
+        d.set_command(Vector::<JOINTS>::from(log.u[k]));
+        if let Some(al) = d.aligned(k + 1) {
+            let tm = s.arm.terms(&al.q, &al.dq);
+            let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / s.gain;
+            for j in 0..JOINTS {
+                if s.stop_on_convergence && conv[j].is_some() {
+                    continue;
+                }
+                s.rls.update_window(&mut st[j], al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
+                if conv[j].is_none() && DeadZoneRls::converged(&st[j], s.stop_threshold) {
+                    conv[j] = Some(log.t[k]);
+                }
+            }
+        }
+    }
+    let mut warnings = Vec::new();
+    for j in 0..JOINTS {
+        for (dir, n) in [("positive", st[j].plus.samples), ("negative", st[j].minus.samples)] {
+            if n == 0 {
+                warnings.push(format!(
+                    "joint {}: the {dir} direction was never excited (no window with the command outside the band while the joint moved); its estimate is the initial guess",
+                    j + 1
+                ));
+            }
+        }
+        if conv[j].is_none() && st[j].plus.samples > 0 && st[j].minus.samples > 0 {
+            warnings.push(format!(
+                "joint {}: the stop rule (||P|| < {}) never held; the estimates are the last values",
+                j + 1,
+                s.stop_threshold
+            ));
+        }
+    }
+    IdentifyResult {
+        estimates: core::array::from_fn(|j| DeadZoneRls::estimate(&st[j])),
+        confidence: core::array::from_fn(|j| DeadZoneRls::confidence(&st[j])),
+        converged_at: conv,
+        samples: core::array::from_fn(|j| (st[j].plus.samples, st[j].minus.samples)),
+        warnings,
+    }
+}
+
+/// `DeadZoneEstimate` → file form.
+pub fn to_linear(e: &DeadZoneEstimate) -> LinearDeadZone {
+    LinearDeadZone {
+        slope_plus: e.slope_plus,
+        offset_plus: e.offset_plus,
+        slope_minus: e.slope_minus,
+        offset_minus: e.offset_minus,
+    }
+}
+
+/// Confidence half-widths → file form (`nan` = unknown).
+pub fn confidence_to_linear(c: &[Option<f64>; 4]) -> LinearDeadZone {
+    let g = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    LinearDeadZone { slope_plus: g(c[0]), offset_plus: g(c[1]), slope_minus: g(c[2]), offset_minus: g(c[3]) }
+}
+
+/// The parameters file of one arm (`master` or `slave`).
+pub fn to_params(r: &IdentifyResult, arm_is_master: bool, source: &str) -> DeadZoneParams {
+    let est: Vec<LinearDeadZone> = r.estimates.iter().map(to_linear).collect();
+    let conf: Vec<LinearDeadZone> = r.confidence.iter().map(confidence_to_linear).collect();
+    let mut p = DeadZoneParams {
+        source: source.into(),
+        master: vec![],
+        slave: vec![],
+        master_confidence: vec![],
+        slave_confidence: vec![],
+    };
+    if arm_is_master {
+        (p.master, p.master_confidence) = (est, conf);
+    } else {
+        (p.slave, p.slave_confidence) = (est, conf);
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cols() -> LogColumns {
+        LogColumns { time: "t".into(), command: vec!["u1".into(), "u2".into()], angle: vec!["q1".into(), "q2".into()] }
+    }
+
+    #[test]
+    fn bad_inputs_name_row_and_column() {
+        let e = read_log("t,u1,u2,q1\n0,1,2,3\n", "log.csv", &cols()).unwrap_err();
+        assert!(e.contains("row 1") && e.contains("`q2`"), "{e}");
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,x,3,4\n", "log.csv", &cols()).unwrap_err();
+        assert!(e.contains("row 3") && e.contains("`u2`") && e.contains("`x`"), "{e}");
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.004,1,2,3,4\n", "log.csv", &cols()).unwrap_err();
+        assert!(e.contains("row 4") && e.contains("`t`") && e.contains("does not increase"), "{e}");
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3\n", "log.csv", &cols()).unwrap_err();
+        assert!(e.contains("row 3"), "{e}");
+        let ok = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n", "log.csv", &cols()).unwrap();
+        assert!((ok.period - 0.005).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,502 @@
+//! Study B on the command line: `dzlab reproduce teleop`, `dzlab run` of a teleoperation scenario,
+//! and `dzlab identify` (offline RLS from a logged CSV).
+
+use crate::plots::{Series, chart};
+use anyhow::{Context, Result, anyhow, bail};
+use dzlab_sim::Trace;
+use dzlab_sim::studies::teleop::{self, Study};
+use dzlab_sim::teleop::identify::{IdentifySettings, LogColumns, identify, read_log, to_params};
+use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+fn write_trace(path: &Path, tr: &Trace) -> Result<()> {
+    let f = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+    tr.write_csv(f).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn xy(tr: &Trace, x: &str, y: &str, scale: f64) -> Vec<(f64, f64)> {
+    tr.column(x).into_iter().zip(tr.column(y).into_iter().map(|v| v * scale)).collect()
+}
+
+fn sync_err(tr: &Trace, j: usize) -> Vec<(f64, f64)> {
+    let (t, m, s) = (tr.column("t"), tr.column(&format!("m_q_{j}")), tr.column(&format!("s_q_{j}")));
+    (0..t.len()).map(|k| (t[k], (m[k] - s[k]).to_degrees())).collect()
+}
+
+/// Master vs slave angles and the sync error, per joint.
+fn stage2_plots(dir: &Path, tr: &Trace, title: &str) -> Result<()> {
+    for j in 1..=2 {
+        chart(
+            &dir.join(format!("angles_{j}.svg")),
+            &format!("{title}: joint {j}, master vs slave"),
+            "t [s]",
+            "angle [deg]",
+            &[
+                (format!("q_m.{j}"), xy(tr, "t", &format!("m_q_{j}"), 57.29577951308232)),
+                (format!("q_s.{j}"), xy(tr, "t", &format!("s_q_{j}"), 57.29577951308232)),
+            ],
+            false,
+        )?;
+    }
+    chart(
+        &dir.join("sync_error.svg"),
+        &format!("{title}: sync error q_m - q_s"),
+        "t [s]",
+        "error [deg]",
+        &[("joint 1".into(), sync_err(tr, 1)), ("joint 2".into(), sync_err(tr, 2))],
+        false,
+    )
+}
+
+fn stage1_plots(dir: &Path, tr: &Trace) -> Result<()> {
+    for (p, arm) in [("m", "master"), ("s", "slave")] {
+        for j in 1..=2 {
+            let s: Vec<Series> = [("mp", "m+"), ("mm", "m-")]
+                .iter()
+                .map(|(c, l)| (l.to_string(), xy(tr, "t", &format!("{p}_{c}_{j}"), 1.0)))
+                .collect();
+            chart(
+                &dir.join(format!("slopes_{arm}_{j}.svg")),
+                &format!("{arm} joint {j}: slope estimates"),
+                "t [s]",
+                "slope",
+                &s,
+                false,
+            )?;
+            let h: Vec<Series> = [("hp", "h+"), ("hm", "h-")]
+                .iter()
+                .map(|(c, l)| (l.to_string(), xy(tr, "t", &format!("{p}_{c}_{j}"), 1.0)))
+                .collect();
+            chart(
+                &dir.join(format!("offsets_{arm}_{j}.svg")),
+                &format!("{arm} joint {j}: offset estimates"),
+                "t [s]",
+                "offset [%]",
+                &h,
+                false,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Successive poses of both arms (like seed 001 Fig. 10), as a hand-written SVG.
+pub fn poses_svg(path: &Path, tr: &Trace, l1: f64, l2: f64, times: &[f64]) -> Result<()> {
+    let t = tr.column("t");
+    let cols = ["m_q_1", "m_q_2", "s_q_1", "s_q_2"].map(|c| tr.column(c));
+    let cell = 180.0;
+    let n = times.len();
+    let (w, h) = (cell * n as f64, cell + 40.0);
+    let scale = 0.42 * cell / (l1 + l2);
+    let mut s = String::new();
+    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#);
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="8" y="16" font-family="sans-serif" font-size="13">Successive poses: master (blue, solid) and slave (red, dashed)</text>"#
+    );
+    for (i, &ti) in times.iter().enumerate() {
+        let k = t.iter().position(|&x| x >= ti - 1e-9).unwrap_or(t.len().saturating_sub(1));
+        let (ox, oy) = (cell * i as f64 + cell / 2.0, 30.0 + cell / 2.0);
+        let _ = writeln!(s, r#"<circle cx="{ox}" cy="{oy}" r="3" fill="black"/>"#);
+        for (a, (color, dash)) in [("#1f77b4", ""), ("#d62728", r#" stroke-dasharray="5,3""#)].iter().enumerate() {
+            let (q1, q2) = (cols[2 * a][k], cols[2 * a + 1][k]);
+            let (x1, y1) = (ox + scale * l1 * q1.cos(), oy - scale * l1 * q1.sin());
+            let (x2, y2) = (x1 + scale * l2 * (q1 + q2).cos(), y1 - scale * l2 * (q1 + q2).sin());
+            let _ = writeln!(
+                s,
+                r#"<polyline points="{ox:.1},{oy:.1} {x1:.1},{y1:.1} {x2:.1},{y2:.1}" fill="none" stroke="{color}" stroke-width="2"{dash}/>"#
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" font-family="sans-serif" font-size="12">t = {:.1} s</text>"#,
+            ox - 22.0,
+            h - 8.0,
+            t[k]
+        );
+    }
+    s.push_str("</svg>\n");
+    std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn fmt2(a: [f64; 2]) -> String {
+    format!("{:>7.3} {:>7.3}", a[0], a[1])
+}
+
+/// `dzlab reproduce teleop --out DIR`.
+pub fn reproduce(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+    let start = Instant::now();
+    let study = teleop::run(scenarios).map_err(|e| anyhow!("{e}"))?;
+    let sim_s = start.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out)?;
+    let base2 = TeleopScenario::load(&scenarios.join("teleop_stage2.toml"), &[]).map_err(|e| anyhow!("{e}"))?;
+    write_outputs(out, &study, base2.arm.l1, base2.arm.l2)?;
+    print_report(&study);
+    let held = study.claims.iter().filter(|c| c.holds).count();
+    let report = json!({
+        "study": "teleop",
+        "paper": "seed 001: Jung & Jeon, Synchronous Control of 2-D.O.F Master-Slave Manipulators Using Actuators With Asymmetric Nonlinear Dead-Zone Characteristics, IEEE Access 2022",
+        "stage1": study.stage1,
+        "delays": study.delays,
+        "fig11": study.fig11,
+        "cases": study.cases,
+        "claims": study.claims,
+        "claims_held": format!("{held} of {}", study.claims.len()),
+        "sensitivity": {
+            "base": "teleop_stage2 (operator on joint 2, 5 ms, stage-1 estimates)",
+            "variants": study.sensitivity,
+        },
+        "notes": [
+            "Simulation, not the paper's hardware: a small geared-motor arm (scenarios/teleop_stage*.toml states masses, lengths, drive gain and every gain the paper omits, each with its reason).",
+            "Sync error = true q_m - q_s over the metric window (from 2 s); torque-sync error = T^_h + T^_E on joint 2 from the sensor-less estimates (50-51): in steady contact the operator and the wall push against each other through the pair, so perfect torque sync is T_h = -T_E.",
+            "The estimates of (50-51) come from centred differences and refer to sample k - w (w = identification window); the T^_h - T_h error removes that lag.",
+            "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
+            "Stage 2 uses the estimates of the default stage-1 run; nothing is tuned per claim."
+        ],
+        "simulation_wall_time_s": sim_s,
+        "wall_time_s": start.elapsed().as_secs_f64(),
+    });
+    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
+    let s1 = out.join("stage1");
+    std::fs::create_dir_all(&s1)?;
+    let st = &study.stage1[0];
+    std::thread::scope(|sc| -> Result<()> {
+        let h1 = sc.spawn(|| -> Result<()> {
+            write_trace(&s1.join("trace.csv"), &st.trace)?;
+            st.params.save(&s1.join("params.toml"))?;
+            stage1_plots(&s1, &st.trace)
+        });
+        let h2 = sc.spawn(|| -> Result<()> {
+            let c = &study.fig11_case;
+            let d = out.join(&c.name);
+            std::fs::create_dir_all(&d)?;
+            write_trace(&d.join("trace.csv"), &c.trace)?;
+            stage2_plots(&d, &c.trace, "IDZ off, then on from 20 s (5 ms)")?;
+            let f9 =
+                study.cases.iter().find(|c| !c.contact && c.delay_ms == 5 && c.operator == "both" && c.idz == "on");
+            if let Some(c) = f9 {
+                let d = out.join(&c.name);
+                std::fs::create_dir_all(&d)?;
+                write_trace(&d.join("trace.csv"), &c.trace)?;
+                stage2_plots(&d, &c.trace, "IDZ on, 5 ms, operator on both joints")?;
+                let times: Vec<f64> = (0..8).map(|i| 0.5 + 1.4 * i as f64).collect();
+                poses_svg(&out.join("poses.svg"), &c.trace, l1, l2, &times)?;
+            }
+            Ok(())
+        });
+        let h3 = sc.spawn(|| -> Result<()> {
+            let d = out.join("delay");
+            std::fs::create_dir_all(&d)?;
+            for j in 1..=2 {
+                let s: Vec<Series> = study
+                    .cases
+                    .iter()
+                    .filter(|c| !c.contact && c.operator == "joint2" && c.idz == "on")
+                    .map(|c| (format!("{} ms", c.delay_ms), sync_err(&c.trace, j)))
+                    .collect();
+                chart(
+                    &d.join(format!("sync_error_{j}.svg")),
+                    &format!("Effect of delay: joint {j}, IDZ on"),
+                    "t [s]",
+                    "q_m - q_s [deg]",
+                    &s,
+                    false,
+                )?;
+            }
+            let d = out.join("contact_10ms");
+            std::fs::create_dir_all(&d)?;
+            for idz in ["off", "on"] {
+                if let Some(c) = study.cases.iter().find(|c| c.contact && c.delay_ms == 10 && c.idz == idz) {
+                    write_trace(&d.join(format!("trace_idz_{idz}.csv")), &c.trace)?;
+                    let tr = &c.trace;
+                    let neg: Vec<(f64, f64)> = xy(tr, "t", "s_te_hat_2", -1.0);
+                    chart(
+                        &d.join(format!("torque_sync_idz_{idz}.svg")),
+                        &format!("Contact, 10 ms, IDZ {idz}: T^_h vs -T^_E (eqs. 50-51)"),
+                        "t [s]",
+                        "torque [N m]",
+                        &[
+                            ("T^_h".into(), xy(tr, "t", "m_th_hat_2", 1.0)),
+                            ("-T^_E".into(), neg),
+                            ("T_h (true)".into(), xy(tr, "t", "m_th_2", 1.0)),
+                        ],
+                        false,
+                    )?;
+                }
+            }
+            Ok(())
+        });
+        for h in [h1, h2, h3] {
+            h.join().map_err(|_| anyhow!("plot thread panicked"))??;
+        }
+        Ok(())
+    })
+}
+
+fn print_report(study: &Study) {
+    println!("Study B: master-slave arms with dead zones (seed 001) — RLS identification, passivity SMC, IDZ, delay\n");
+    println!("Stage 1: dead-zone estimates (truth = Table 1)");
+    for s in &study.stage1 {
+        println!("  {:<58} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
+    }
+    println!(
+        "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10}",
+        "arm", "joint", "parameter", "truth", "estimate", "err [%]", "±95 %", "conv [s]"
+    );
+    for r in &study.stage1[0].rows {
+        println!(
+            "  {:<7} {:>5} {:<13} {:>8.3} {:>9.4} {:>8.3} {:>9} {:>10}",
+            r.arm,
+            r.joint,
+            r.parameter,
+            r.truth,
+            r.estimate,
+            r.error_percent,
+            r.confidence_95.map_or("-".into(), |c| format!("{c:.4}")),
+            r.converged_at_s.map_or("never".into(), |c| format!("{c:.2}"))
+        );
+    }
+    println!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, from 2 s to the end");
+    println!(
+        "  {:<8} {:>6} {:>15} {:>15} {:>15} {:>15} {:>15}",
+        "operator", "delay", "max off", "max on", "reduction %", "rms off", "rms on"
+    );
+    for r in &study.delays {
+        println!(
+            "  {:<8} {:>4}ms {} {} {} {} {}",
+            r.operator,
+            r.delay_ms,
+            fmt2(r.off.max_deg),
+            fmt2(r.on.max_deg),
+            fmt2(r.reduction_max_percent),
+            fmt2(r.off.rms_deg),
+            fmt2(r.on.rms_deg)
+        );
+    }
+    let f = &study.fig11;
+    println!(
+        "\nFig. 11-like run (5 ms, IDZ on from {} s): max before {} deg, after {} deg, reduction {} %",
+        f.switch_time,
+        fmt2(f.before.max_deg),
+        fmt2(f.after.max_deg),
+        fmt2(f.reduction_max_percent)
+    );
+    println!("\nContact (wall on slave joint 2): torque sync T^_h + T^_E [N m]");
+    println!("  {:>6} {:>5} {:>9} {:>9} {:>10} {:>12}", "delay", "IDZ", "max", "rms", "true rms", "T^_h err rms");
+    for c in study.cases.iter().filter(|c| c.contact) {
+        if let Some(t) = c.torque {
+            println!(
+                "  {:>4}ms {:>5} {:>9.4} {:>9.4} {:>10.4} {:>12.4}",
+                c.delay_ms, c.idz, t.max_abs, t.rms, t.true_rms, t.th_estimation_rms
+            );
+        }
+    }
+    println!("\nSensitivity (operator on joint 2, 5 ms): max sync error [deg] off / on, reduction");
+    for v in &study.sensitivity {
+        println!(
+            "  {:<64} off {}  on {}  red {} %{}",
+            format!("{}{}", v.label, if v.is_default { " *" } else { "" }),
+            fmt2(v.off.max_deg),
+            fmt2(v.on.max_deg),
+            fmt2(v.reduction_max_percent),
+            if v.termination.0 == "completed" && v.termination.1 == "completed" {
+                String::new()
+            } else {
+                format!("  ({}, {})", v.termination.0, v.termination.1)
+            }
+        );
+    }
+    println!("  (* = the default scenario)");
+    println!("\nClaims (paper vs ours):");
+    for c in &study.claims {
+        println!(
+            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
+            if c.holds { "holds" } else { "FAILS" },
+            c.claim,
+            c.paper,
+            c.ours,
+            c.criterion
+        );
+    }
+    let held = study.claims.iter().filter(|c| c.holds).count();
+    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+}
+
+/// True when `path` holds a teleoperation scenario (so `dzlab run` hands it here).
+pub fn is_teleop(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| TeleopScenario::looks_like(&t))
+}
+
+/// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
+/// (stage 1) or metrics.json (stage 2), plots.
+pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    let sc = TeleopScenario::load(path, set).map_err(|e| anyhow!("{e}"))?;
+    let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
+    let r = b.run();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_trace(&out.join("trace.csv"), &r.trace)?;
+    std::fs::write(out.join("scenario.resolved.toml"), sc.to_toml())?;
+    match &b.mode {
+        BuiltMode::Identification { .. } => {
+            let id = r.identification.as_ref().expect("stage 1 result");
+            let p = dzlab_sim::teleop::params::DeadZoneParams {
+                source: format!("dzlab run {}", path.display()),
+                master: id.estimates[0].iter().map(dzlab_sim::teleop::identify::to_linear).collect(),
+                slave: id.estimates[1].iter().map(dzlab_sim::teleop::identify::to_linear).collect(),
+                master_confidence: id.confidence[0]
+                    .iter()
+                    .map(dzlab_sim::teleop::identify::confidence_to_linear)
+                    .collect(),
+                slave_confidence: id.confidence[1]
+                    .iter()
+                    .map(dzlab_sim::teleop::identify::confidence_to_linear)
+                    .collect(),
+            };
+            p.save(&out.join("params.toml"))?;
+            if plots {
+                stage1_plots(out, &r.trace)?;
+            }
+            for (a, arm) in ["master", "slave"].iter().enumerate() {
+                for j in 0..2 {
+                    let e = id.estimates[a][j];
+                    println!(
+                        "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (converged at {})",
+                        j + 1,
+                        e.slope_plus,
+                        e.offset_plus,
+                        e.slope_minus,
+                        e.offset_minus,
+                        id.converged_at[a][j].map_or("never".into(), |t| format!("{t:.2} s"))
+                    );
+                }
+            }
+        }
+        BuiltMode::Teleoperation(c) => {
+            let from = c.metrics_start * sc.duration;
+            let m = teleop::sync_metrics(&r.trace, from, sc.duration);
+            let mut metrics = json!({"scenario": sc.name, "termination": r.termination.kind(), "sync_error": m});
+            if !matches!(c.environment, dzlab_sim::teleop::EnvironmentSpec::None) {
+                metrics["torque_sync"] = json!(teleop::torque_sync(&r.trace, from, sc.duration, b.windows.2));
+            }
+            std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
+            if plots {
+                stage2_plots(out, &r.trace, &sc.name)?;
+            }
+            println!("sync error max [deg] {}  rms [deg] {}", fmt2(m.max_deg), fmt2(m.rms_deg));
+        }
+    }
+    println!("wrote {}", out.display());
+    if r.termination.kind() != "completed" {
+        bail!("{}: {} (trace kept in {})", path.display(), r.termination.describe(), out.join("trace.csv").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Column mapping from `--map`, or from flags, or the defaults for a dzlab stage-1 trace.
+fn columns(
+    map: Option<&Path>,
+    time: Option<String>,
+    command: Option<String>,
+    angle: Option<String>,
+    prefix: &str,
+) -> Result<LogColumns> {
+    let mut cols = match map {
+        Some(p) => LogColumns::load(p).map_err(|e| anyhow!(e))?,
+        None => LogColumns {
+            time: "t".into(),
+            command: vec![format!("{prefix}_u_1"), format!("{prefix}_u_2")],
+            angle: vec![format!("{prefix}_qmeas_1"), format!("{prefix}_qmeas_2")],
+        },
+    };
+    let split = |s: String| s.split(',').map(|x| x.trim().to_string()).collect::<Vec<_>>();
+    if let Some(t) = time {
+        cols.time = t;
+    }
+    if let Some(c) = command {
+        cols.command = split(c);
+    }
+    if let Some(a) = angle {
+        cols.angle = split(a);
+    }
+    Ok(cols)
+}
+
+/// `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml`.
+#[allow(clippy::too_many_arguments)]
+pub fn identify_cmd(
+    log: &Path,
+    out: &Path,
+    scenario: &Path,
+    arm: &str,
+    map: Option<&Path>,
+    time: Option<String>,
+    command: Option<String>,
+    angle: Option<String>,
+) -> Result<ExitCode> {
+    let master = match arm {
+        "master" => true,
+        "slave" => false,
+        other => bail!("--arm {other}: allowed `master` or `slave`"),
+    };
+    let sc = TeleopScenario::load(scenario, &[]).map_err(|e| anyhow!("{e}"))?;
+    let b = sc.build(scenario).map_err(|e| anyhow!("{e}"))?;
+    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
+        bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
+    };
+    let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
+    let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
+    let parsed = read_log(&text, &log.display().to_string(), &cols).map_err(|e| anyhow!(e))?;
+    let settings = IdentifySettings {
+        arm: b.arm,
+        gain: b.drive.gain,
+        rls,
+        window: b.windows.2,
+        stop_threshold,
+        stop_on_convergence,
+    };
+    let r = identify(&parsed, &settings);
+    println!(
+        "identify {} ({} rows, period {} s, window {} samples)",
+        log.display(),
+        parsed.t.len(),
+        parsed.period,
+        settings.window
+    );
+    println!(
+        "  {:>5} {:>9} {:>9} {:>9} {:>9}  {:>10} {:>12}",
+        "joint", "m+", "h+", "m-", "h-", "conv [s]", "samples +/-"
+    );
+    for j in 0..2 {
+        let e = r.estimates[j];
+        let c = r.confidence[j].map(|x| x.map_or("?".to_string(), |v| format!("{v:.3}")));
+        println!(
+            "  {:>5} {:>9.4} {:>9.3} {:>9.4} {:>9.3}  {:>10} {:>6}/{:<6}",
+            j + 1,
+            e.slope_plus,
+            e.offset_plus,
+            e.slope_minus,
+            e.offset_minus,
+            r.converged_at[j].map_or("never".into(), |t| format!("{t:.2}")),
+            r.samples[j].0,
+            r.samples[j].1
+        );
+        println!("  {:>5} ±{:>8} ±{:>8} ±{:>8} ±{:>8}  (95 % from the covariance)", "", c[0], c[1], c[2], c[3]);
+    }
+    for w in &r.warnings {
+        eprintln!("warning: {}: {w}", log.display());
+    }
+    let p = to_params(&r, master, &format!("dzlab identify --log {}", log.display()));
+    p.save(out).with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,128 @@
+//! `dzlab` on study B: `run` of a stage-1 scenario writes a log that `identify` turns back into the
+//! dead-zone parameters (within 5 %, with quantisation and noise); bad logs exit non-zero with a
+//! message naming the row and the column; a direction never excited is a warning.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
+const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+
+fn tmp(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let d = std::env::temp_dir().join(format!("dzlab-teleop-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn dzlab(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("run dzlab")
+}
+
+fn stage1() -> String {
+    Path::new(SCENARIOS).join("teleop_stage1.toml").display().to_string()
+}
+
+fn value(text: &str, key: &str, nth: usize) -> f64 {
+    text.lines()
+        .filter(|l| l.starts_with(&format!("{key} =")))
+        .nth(nth)
+        .unwrap()
+        .split('=')
+        .nth(1)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
+    let d = tmp("id");
+    let run = d.join("run");
+    let o =
+        dzlab(&["run", &stage1(), "--out", run.to_str().unwrap(), "--set", "sensor.noise_std=0.0002", "--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = run.join("trace.csv");
+    let out = d.join("params.toml");
+    let o =
+        dzlab(&["identify", "--log", log.to_str().unwrap(), "--out", out.to_str().unwrap(), "--scenario", &stage1()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = std::fs::read_to_string(&out).unwrap();
+    // Table 1, master: (m+, h+, m-, h-) per joint.
+    let truth = [[0.841, 13.8, 0.842, 15.25], [0.81, 13.1, 0.601, 5.7]];
+    for j in 0..2 {
+        for (i, k) in ["slope_plus", "offset_plus", "slope_minus", "offset_minus"].iter().enumerate() {
+            // [[master]] entries come first, then [[master_confidence]].
+            let v = value(&p, k, j);
+            assert!(((v - truth[j][i]) / truth[j][i]).abs() <= 0.05, "joint {} {k}: {v}", j + 1);
+        }
+    }
+    // The file loads as stage-2 estimates? (Only the master: stage 2 needs both arms.)
+    assert!(p.contains("[[master_confidence]]"));
+
+    let text = std::fs::read_to_string(&log).unwrap();
+    let bad = |name: &str, content: &str, extra: &[&str]| -> String {
+        let f = d.join(name);
+        std::fs::write(&f, content).unwrap();
+        let mut args = vec!["identify", "--log", f.to_str().unwrap(), "--out", "/dev/null", "--scenario"];
+        let s1 = stage1();
+        args.push(&s1);
+        args.extend_from_slice(extra);
+        let o = dzlab(&args);
+        assert!(!o.status.success(), "{name}: should fail");
+        let e = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(e.trim().lines().count(), 1, "{name}: one line: {e}");
+        e
+    };
+    // Missing column.
+    let e = bad("missing.csv", &text, &["--angle", "m_qmeas_1,nope"]);
+    assert!(e.contains("row 1") && e.contains("`nope`"), "{e}");
+    // Non-numeric cell in row 5 (header = row 1), column m_u_2.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let iu2 = header.iter().position(|c| *c == "m_u_2").unwrap();
+    let mut cells: Vec<String> = lines[4].split(',').map(String::from).collect();
+    cells[iu2] = "abc".into();
+    lines[4] = cells.join(",");
+    let e = bad("nonnumeric.csv", &(lines.join("\n") + "\n"), &[]);
+    assert!(e.contains("row 5") && e.contains("`m_u_2`") && e.contains("`abc`"), "{e}");
+    // Non-monotonic time: swap rows 10 and 11.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines.swap(9, 10);
+    let e = bad("time.csv", &(lines.join("\n") + "\n"), &[]);
+    assert!(e.contains("row 11") && e.contains("`t`"), "{e}");
+
+    // A direction never excited: the time column (never negative) as both commands.
+    let o = dzlab(&[
+        "identify",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        d.join("w.toml").to_str().unwrap(),
+        "--scenario",
+        &stage1(),
+        "--command",
+        "t,t",
+    ]);
+    assert!(o.status.success());
+    let w = String::from_utf8_lossy(&o.stderr);
+    assert!(w.contains("warning") && w.contains("negative direction was never excited"), "{w}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn reproduce_teleop_writes_report_with_claims() {
+    let d = tmp("rep");
+    let out = d.join("out");
+    let o = dzlab(&["reproduce", "teleop", "--out", out.to_str().unwrap(), "--scenarios", SCENARIOS]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(r["claims"].as_array().unwrap().len() >= 10);
+    assert!(r["claims"].as_array().unwrap().iter().all(|c| c["holds"].is_boolean()));
+    assert!(out.join("poses.svg").exists() && out.join("stage1/params.toml").exists());
+    let head = std::fs::read_to_string(out.join("stage1/trace.csv")).unwrap();
+    assert!(head.starts_with("t,m_q_1,m_dq_1,m_qref_1,m_u_1,m_tau_1,m_q_2"));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -160,10 +160,10 @@ pub fn check_mc<M: Manipulator<2>>(model: &M, mc: &Vector<2>, field: &'static st
         crate::error::positive(field, x, "> 0 (diagonal, kg m^2)")?;
     }
     let (lo, hi) = mc_eigen_range(model, mc);
-    if !(lo > 0.0) {
+    if lo.is_nan() || lo <= 0.0 {
         return Err(ParamError::new(field, lo, "eigenvalues of M(q)^-1 M_c in (0, 2) for all poses (eq. 19 stable)"));
     }
-    if !(hi < 2.0) {
+    if hi.is_nan() || hi >= 2.0 {
         return Err(ParamError::new(
             field,
             hi,

@@ -94,13 +94,13 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, String
             }
         };
         let tk = num(it)?;
-        if let Some(&prev) = t.last() {
-            if tk <= prev {
-                return Err(format!(
-                    "{file}: row {row}, column `{}`: time {tk} does not increase (previous row: {prev})",
-                    cols.time
-                ));
-            }
+        if let Some(&prev) = t.last()
+            && tk <= prev
+        {
+            return Err(format!(
+                "{file}: row {row}, column `{}`: time {tk} does not increase (previous row: {prev})",
+                cols.time
+            ));
         }
         t.push(tk);
         u.push([num(iu[0])?, num(iu[1])?]);

@@ -150,7 +150,7 @@ pub enum ModeSpec {
     /// Stage 1.
     Identification(IdentificationSpec),
     /// Stage 2.
-    Teleoperation(TeleoperationSpec),
+    Teleoperation(Box<TeleoperationSpec>),
 }
 
 /// Stage 1 settings.

@@ -250,12 +250,12 @@ fn print_report(study: &Study) {
         println!("  {:<58} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
     }
     println!(
-        "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10}",
-        "arm", "joint", "parameter", "truth", "estimate", "err [%]", "±95 %", "conv [s]"
+        "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10} {:>10}",
+        "arm", "joint", "parameter", "truth", "estimate", "err [%]", "±95 %", "dir ||P||", "stop [s]"
     );
     for r in &study.stage1[0].rows {
         println!(
-            "  {:<7} {:>5} {:<13} {:>8.3} {:>9.4} {:>8.3} {:>9} {:>10}",
+            "  {:<7} {:>5} {:<13} {:>8.3} {:>9.4} {:>8.3} {:>9} {:>10} {:>10}",
             r.arm,
             r.joint,
             r.parameter,
@@ -263,6 +263,7 @@ fn print_report(study: &Study) {
             r.estimate,
             r.error_percent,
             r.confidence_95.map_or("-".into(), |c| format!("{c:.4}")),
+            r.direction_converged_at_s.map_or("never".into(), |c| format!("{c:.2}")),
             r.converged_at_s.map_or("never".into(), |c| format!("{c:.2}"))
         );
     }

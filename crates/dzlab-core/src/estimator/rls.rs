@@ -304,6 +304,36 @@ mod tests {
         assert!((el.offset_plus - 13.8).abs() > 0.5, "literal split should be biased: {el:?}");
     }
 
+    /// The windowed update on exact synthetic windows recovers both directions; a window that
+    /// straddles the band edge is never admitted by the gate.
+    #[test]
+    fn windowed_gate_recovers_exact_synthetic_data() {
+        let truth = DeadZone::linear(13.1, -5.7, 0.81, 0.601).unwrap();
+        let est = DeadZoneRls {
+            rls: Rls2::new(1.0).unwrap(),
+            gate: Gate::Gated { min_speed: 0.1 },
+            theta0: [1.0, 25.0],
+            p0: 1e6,
+        };
+        let mut st = est.initial_state();
+        for k in 0..4000 {
+            let c = 45.0 * (k as f64 * 0.013).sin();
+            let (lo, hi) = (c - 2.0, c + 2.0);
+            // y of a window wholly on one branch is the branch at the mean command; a window
+            // reaching more than its half-width into the band would give garbage.
+            let y = if lo > 13.1 - 2.0 || hi < -5.7 + 2.0 { truth.apply(c) } else { 1e3 };
+            est.update_window(&mut st, c, lo, hi, y, 1.0);
+            // Not moving: never learnt from.
+            assert!(!est.update_window(&mut st, 30.0, 29.0, 31.0, 1e3, 0.0));
+        }
+        let e = DeadZoneRls::estimate(&st);
+        assert!((e.slope_plus - 0.81).abs() < 1e-6 && (e.offset_plus - 13.1).abs() < 1e-5, "{e:?}");
+        assert!((e.slope_minus - 0.601).abs() < 1e-6 && (e.offset_minus - 5.7).abs() < 1e-5, "{e:?}");
+        assert!(DeadZoneRls::converged(&st, 0.05));
+        let c = DeadZoneRls::confidence(&st);
+        assert!(c.iter().all(|x| x.is_some_and(|v| v < 1e-4)), "{c:?}");
+    }
+
     #[test]
     fn covariance_settles_at_the_forgetting_floor() {
         let lambda = 0.99;

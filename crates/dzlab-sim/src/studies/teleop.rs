@@ -100,7 +100,9 @@ pub struct EstimateRow {
     pub error_percent: f64,
     /// 95 % half-width from the covariance.
     pub confidence_95: Option<f64>,
-    /// Time the actuator's stop rule first held \[s\].
+    /// Time this direction's `‖P‖_F` first fell below the stop threshold \[s\].
+    pub direction_converged_at_s: Option<f64>,
+    /// Time the actuator's stop rule (both directions) first held \[s\].
     pub converged_at_s: Option<f64>,
 }
 
@@ -258,6 +260,7 @@ fn stage1_table(
                     estimate: ev[i],
                     error_percent: 100.0 * (ev[i] - tv[i]) / tv[i],
                     confidence_95: id.confidence[a][j][i],
+                    direction_converged_at_s: id.direction_converged_at[a][j][i / 2],
                     converged_at_s: id.converged_at[a][j],
                 });
             }

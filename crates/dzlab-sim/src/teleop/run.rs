@@ -42,8 +42,10 @@ pub struct Identification {
     pub estimates: [[DeadZoneEstimate; JOINTS]; 2],
     /// 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]`.
     pub confidence: [[[Option<f64>; 4]; JOINTS]; 2],
-    /// First time the stop rule held \[s\].
+    /// First time the stop rule held (both directions) \[s\].
     pub converged_at: [[Option<f64>; JOINTS]; 2],
+    /// First time each direction's `‖P‖_F` fell below the threshold `[arm][joint][plus, minus]`.
+    pub direction_converged_at: [[[Option<f64>; 2]; JOINTS]; 2],
     /// Samples learnt from `(plus, minus)`.
     pub samples: [[(u64, u64); JOINTS]; 2],
 }
@@ -217,6 +219,7 @@ impl TeleopBuilt {
         let mut did = [Differentiator::<JOINTS>::new(self.period, wid); 2];
         let mut st: [[DeadZoneRlsState; JOINTS]; 2] = [[rls.initial_state(); JOINTS]; 2];
         let mut conv: [[Option<f64>; JOINTS]; 2] = [[None; JOINTS]; 2];
+        let mut dconv: [[[Option<f64>; 2]; JOINTS]; 2] = [[[None; 2]; JOINTS]; 2];
         let mut termination = Termination::Completed;
         'outer: for k in 0..=self.periods {
             let t = k as f64 * self.period;
@@ -241,6 +244,11 @@ impl TeleopBuilt {
                         rls.update_window(&mut st[a][j], al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
                         if conv[a][j].is_none() && DeadZoneRls::converged(&st[a][j], *stop_threshold) {
                             conv[a][j] = Some(t);
+                        }
+                        for (d, s) in [&st[a][j].plus, &st[a][j].minus].into_iter().enumerate() {
+                            if dconv[a][j][d].is_none() && Rls2::covariance_norm(s) < *stop_threshold {
+                                dconv[a][j][d] = Some(t);
+                            }
                         }
                     }
                 }
@@ -275,6 +283,7 @@ impl TeleopBuilt {
             estimates: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::estimate(&st[a][j]))),
             confidence: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::confidence(&st[a][j]))),
             converged_at: conv,
+            direction_converged_at: dconv,
             samples: core::array::from_fn(|a| {
                 core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
             }),

@@ -2,7 +2,10 @@
 //!
 //! Everything that runs once per control sample, in `no_std` Rust: manipulator dynamics, actuator
 //! models (dead zone, its inverse, saturation, friction), estimators (Gaussian RBF layers, the
-//! Selmic–Lewis dead-zone estimator/compensator pair) and controllers (PD, sliding mode, RASMC).
+//! Selmic–Lewis dead-zone estimator/compensator pair, the sign-split dead-zone RLS), sensors
+//! (encoder quantisation, time-aligned differentiation, delay line) and controllers (PD, sliding
+//! mode, RASMC, and seed 001's PD excitation and passivity-based master–slave SMC with the inverse
+//! dead zone).
 //!
 //! The simulator (`dzlab-sim`) and firmware call exactly this code. Nothing here allocates on the
 //! hot path; configuration is immutable and the mutable part of a controller lives in a separate

@@ -156,7 +156,8 @@ pub fn reproduce(out: &Path, scenarios: &Path) -> Result<ExitCode> {
             "Sync error = true q_m - q_s over the metric window (from 2 s); torque-sync error = T^_h + T^_E on joint 2 from the sensor-less estimates (50-51): in steady contact the operator and the wall push against each other through the pair, so perfect torque sync is T_h = -T_E.",
             "The estimates of (50-51) come from centred differences and refer to sample k - w (w = identification window); the T^_h - T_h error removes that lag.",
             "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
-            "Stage 2 uses the estimates of the default stage-1 run; nothing is tuned per claim."
+            "Stage 2 uses the estimates of the default stage-1 run; nothing is tuned per claim. The gains were fixed (scenarios/teleop_stage2.toml) before the first stage-2 run; the sensitivity rows show that alpha_shape = 10 would give IDZ-on errors at the paper's 0.6/0.65 deg level at 5 ms, at the price of larger errors without IDZ.",
+            "Claims are evaluated separately for the two operator cases (ids ending op_joint2 / op_both); the stage-1 claims for the sensor options named in `ours`."
         ],
         "simulation_wall_time_s": sim_s,
         "wall_time_s": start.elapsed().as_secs_f64(),

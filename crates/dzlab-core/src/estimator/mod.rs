@@ -3,6 +3,8 @@
 //! - [`rbf`]: Gaussian radial-basis-function layers (seed 000 eq. 8–9).
 //! - [`dead_zone_nn`]: the dead-zone estimator `D̂(u_C)` and compensator `û_NN(u)` networks with
 //!   their adaptive law (seed 000 eqs. 9, 25, 26; the Selmic–Lewis compensator).
+//! - [`rls`]: sign-split recursive least squares of linear dead zones with forgetting, gate, stop
+//!   rule and covariance-based confidence (seed 001 eqs. 7–15).
 
 pub mod dead_zone_nn;
 pub mod rbf;

@@ -538,12 +538,11 @@ impl TeleopScenario {
         toml::to_string(self).expect("scenario serializes")
     }
 
-    /// True when `text` is a teleoperation scenario (has a `[mode]` table with a `kind`).
+    /// True when `text` is a teleoperation scenario: it has a top-level `mode` table (study-A
+    /// scenarios have none). Text that is not TOML at all is left to the study-A loader, which
+    /// reports the syntax error.
     pub fn looks_like(text: &str) -> bool {
-        toml::from_str::<toml::Table>(text)
-            .ok()
-            .and_then(|t| t.get("mode").and_then(|m| m.get("kind")).map(|_| ()))
-            .is_some()
+        toml::from_str::<toml::Table>(text).ok().is_some_and(|t| t.get("mode").is_some_and(|m| m.is_table()))
     }
 
     /// Validates and builds. `path` locates the scenario (for `estimates_file`).
@@ -634,7 +633,13 @@ impl TeleopScenario {
                 let est = match (&m.estimates_file, &m.estimates) {
                     (Some(f), None) => {
                         let p = resolve(path, f);
-                        DeadZoneParams::load(&p).map_err(|e| v.invalid("mode.estimates_file", f, &e))?
+                        DeadZoneParams::load(&p).map_err(|e| {
+                            v.invalid(
+                                "mode.estimates_file",
+                                f,
+                                &format!("a parameters file from stage 1 or `dzlab identify` ({e})"),
+                            )
+                        })?
                     }
                     (None, Some(e)) => e.clone(),
                     _ => {

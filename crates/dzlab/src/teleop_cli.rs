@@ -155,6 +155,7 @@ pub fn reproduce(out: &Path, scenarios: &Path) -> Result<ExitCode> {
             "Simulation, not the paper's hardware: a small geared-motor arm (scenarios/teleop_stage*.toml states masses, lengths, drive gain and every gain the paper omits, each with its reason).",
             "Sync error = true q_m - q_s over the metric window (from 2 s); torque-sync error = T^_h + T^_E on joint 2 from the sensor-less estimates (50-51): in steady contact the operator and the wall push against each other through the pair, so perfect torque sync is T_h = -T_E.",
             "The estimates of (50-51) come from centred differences and refer to sample k - w (w = identification window); the T^_h - T_h error removes that lag.",
+            "In contact the IDZ makes the joint-2 commands vary 2-3x more (its jumps across the band, eq. 5, at every sign change of the desired torque) at every delay; at 0 ms the torque-sync error still halves, from 5 ms on it does not, and at 10-15 ms it grows. The cause is not isolated here (a delay-driven oscillation of the contact force is the likely one); see command_variation_per_s of the contact cases.",
             "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
             "Stage 2 uses the estimates of the default stage-1 run; nothing is tuned per claim. The gains were fixed (scenarios/teleop_stage2.toml) before the first stage-2 run; the sensitivity rows show that alpha_shape = 10 would give IDZ-on errors at the paper's 0.6/0.65 deg level at 5 ms, at the price of larger errors without IDZ.",
             "Claims are evaluated separately for the two operator cases (ids ending op_joint2 / op_both); the stage-1 claims for the sensor options named in `ours`."
@@ -294,12 +295,16 @@ fn print_report(study: &Study) {
         fmt2(f.reduction_max_percent)
     );
     println!("\nContact (wall on slave joint 2): torque sync T^_h + T^_E [N m]");
-    println!("  {:>6} {:>5} {:>9} {:>9} {:>10} {:>12}", "delay", "IDZ", "max", "rms", "true rms", "T^_h err rms");
+    println!(
+        "  {:>6} {:>5} {:>9} {:>9} {:>10} {:>12} {:>16}",
+        "delay", "IDZ", "max", "rms", "true rms", "T^_h err rms", "sum|du|/s m2 s2"
+    );
     for c in study.cases.iter().filter(|c| c.contact) {
         if let Some(t) = c.torque {
+            let v = c.command_variation_per_s;
             println!(
-                "  {:>4}ms {:>5} {:>9.4} {:>9.4} {:>10.4} {:>12.4}",
-                c.delay_ms, c.idz, t.max_abs, t.rms, t.true_rms, t.th_estimation_rms
+                "  {:>4}ms {:>5} {:>9.4} {:>9.4} {:>10.4} {:>12.4} {:>8.0} {:>7.0}",
+                c.delay_ms, c.idz, t.max_abs, t.rms, t.true_rms, t.th_estimation_rms, v[1], v[3]
             );
         }
     }

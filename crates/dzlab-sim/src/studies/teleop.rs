@@ -50,6 +50,19 @@ pub fn sync_metrics(tr: &Trace, from: f64, to: f64) -> SyncMetrics {
     out
 }
 
+/// Command total variation per second `Σ |u_k − u_{k−1}| / duration` \[%/s\] of
+/// `[m_u_1, m_u_2, s_u_1, s_u_2]` over rows with `t ∈ [from, to]` (the IDZ's jumps across the band
+/// show here).
+pub fn command_variation(tr: &Trace, from: f64, to: f64) -> [f64; 4] {
+    let t = tr.column("t");
+    let rows: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= from - 1e-9 && t[k] <= to + 1e-9).collect();
+    let span = (to - from).max(1e-12);
+    core::array::from_fn(|i| {
+        let u = tr.column(["m_u_1", "m_u_2", "s_u_1", "s_u_2"][i]);
+        rows.windows(2).map(|w| (u[w[1]] - u[w[0]]).abs()).sum::<f64>() / span
+    })
+}
+
 /// Torque synchronisation on joint 2 in contact.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct TorqueSync {
@@ -148,6 +161,8 @@ pub struct Case {
     pub sync: SyncMetrics,
     /// Torque sync (contact cases).
     pub torque: Option<TorqueSync>,
+    /// Command total variation per second `[m_u_1, m_u_2, s_u_1, s_u_2]` \[%/s\].
+    pub command_variation_per_s: [f64; 4],
     /// Trace.
     #[serde(skip)]
     pub trace: Trace,
@@ -345,6 +360,7 @@ fn case(
         termination: r.termination.kind().into(),
         sync: sync_metrics(&r.trace, from, to),
         torque: contact.then(|| torque_sync(&r.trace, from, to, lag)),
+        command_variation_per_s: command_variation(&r.trace, from, to),
         trace: r.trace,
     })
 }
@@ -428,6 +444,7 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
         termination: r11.termination.kind().into(),
         sync: sync_metrics(&r11.trace, f0, f1),
         torque: None,
+        command_variation_per_s: command_variation(&r11.trace, f0, f1),
         trace: r11.trace,
     };
 

@@ -136,3 +136,30 @@ fn study_produces_tables_and_claims() {
     }
     assert!(s.cases.iter().filter(|c| c.contact).all(|c| c.torque.is_some()));
 }
+
+/// Stage 1's parameters file loads into a stage-2 scenario through `mode.estimates_file`
+/// (relative to the scenario), and gives the same run as the same values inline.
+#[test]
+fn stage1_params_file_loads_into_stage2() {
+    let s = teleop::run_stage1_only(&scenarios()).unwrap();
+    let dir = std::env::temp_dir().join(format!("dzlab-params-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    s.save(&dir.join("params.toml")).unwrap();
+    let text = std::fs::read_to_string(scenarios().join("teleop_stage2.toml")).unwrap();
+    let a = text.find("\n[mode.estimates]\n").unwrap();
+    let b = text.find("# The paper gives none").unwrap();
+    let file_text = format!("{}\n{}", &text[..a], &text[b..]).replace(
+        "[mode]\nkind = \"teleoperation\"\n",
+        "[mode]\nkind = \"teleoperation\"\nestimates_file = \"params.toml\"\n",
+    );
+    let p = dir.join("stage2.toml");
+    std::fs::write(&p, file_text).unwrap();
+    let from_file = TeleopScenario::load(&p, &[]).unwrap_or_else(|e| panic!("{e}")).build(&p).unwrap().run();
+    let mut inline = TeleopScenario::load(&scenarios().join("teleop_stage2.toml"), &[]).unwrap();
+    if let dzlab_sim::teleop::ModeSpec::Teleoperation(t) = &mut inline.mode {
+        t.estimates = Some(s.clone());
+    }
+    let inline_run = inline.build(&scenarios().join("teleop_stage2.toml")).unwrap().run();
+    assert_eq!(from_file.trace, inline_run.trace);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -369,6 +369,11 @@ fn reduction(off: &[f64; 2], on: &[f64; 2]) -> [f64; 2] {
     [100.0 * (1.0 - on[0] / off[0]), 100.0 * (1.0 - on[1] / off[1])]
 }
 
+/// Only the default stage 1 of `dir/teleop_stage1.toml`: its estimates as a parameters file.
+pub fn run_stage1_only(dir: &Path) -> Result<DeadZoneParams, ScenarioError> {
+    Ok(stage1_run(&dir.join("teleop_stage1.toml"), "default", &[])?.params)
+}
+
 /// Runs the study from the scenario files in `dir`.
 pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
     let p1: PathBuf = dir.join("teleop_stage1.toml");

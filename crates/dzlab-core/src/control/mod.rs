@@ -7,14 +7,25 @@
 //!
 //! - [`pd::Pd`]: PD, optionally with nominal gravity compensation (baseline of seed 000);
 //! - [`sliding_mode::Smc`]: sliding-mode control, seed 000 eq. (31) without the networks;
-//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator.
+//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator;
+//! - [`discrete_pd::DiscretePd`], [`robust_sat::RobustSat`] and (`alloc`) [`actor_critic::ActorCritic`]:
+//!   study C (seed 002), with [`sampled_loop`] for the stability of the sampled PD loop.
 
+#[cfg(feature = "alloc")]
+pub mod actor_critic;
+pub mod discrete_pd;
 pub mod pd;
 pub mod rasmc;
+pub mod robust_sat;
+pub mod sampled_loop;
 pub mod sliding_mode;
 
+#[cfg(feature = "alloc")]
+pub use actor_critic::{ActorCritic, ActorCriticState};
+pub use discrete_pd::{DiscretePd, Padding, PreviewController};
 pub use pd::Pd;
 pub use rasmc::{Rasmc, RasmcState};
+pub use robust_sat::{RobustSat, RobustSatState};
 pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
 
 use crate::Vector;

@@ -7,9 +7,12 @@
 //!
 //! `M` symmetric positive definite (Property 1), `Ṁ − 2C` skew-symmetric (Property 2).
 
+pub mod discrete;
 mod two_link;
+mod two_link_inertial;
 
 pub use two_link::{G1Form, TwoLinkArm};
+pub use two_link_inertial::TwoLinkInertial;
 
 use crate::{Matrix, Vector};
 

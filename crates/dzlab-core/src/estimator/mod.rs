@@ -1,13 +1,18 @@
 //! # Estimators
 //!
+//! - [`gaussian`] (`alloc`): Gaussian layers on a d-dimensional input with fast kernels (seed 002).
 //! - [`rbf`]: Gaussian radial-basis-function layers (seed 000 eq. 8–9).
 //! - [`dead_zone_nn`]: the dead-zone estimator `D̂(u_C)` and compensator `û_NN(u)` networks with
 //!   their adaptive law (seed 000 eqs. 9, 25, 26; the Selmic–Lewis compensator).
 
 pub mod dead_zone_nn;
+#[cfg(feature = "alloc")]
+pub mod gaussian;
 pub mod rbf;
 pub mod rls;
 
 pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm};
+#[cfg(feature = "alloc")]
+pub use gaussian::{CentreLayout, GaussianLayer, Kernel};
 pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};
 pub use rls::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Gate, Rls2, Rls2State};

@@ -1,0 +1,518 @@
+//! # Gaussian RBF layer on a d-dimensional input (seed 002, eqs. 4–5, 28)
+//!
+//! `S_i(z) = exp(−‖z − c_i‖² / den)`, `den = 2 b²` ([`WidthConvention::TwoBSquared`], SPEC's repair
+//! of the garbled eq. 5) or `den = b²`; the network output is `F = Wᵀ S(z)` with `W ∈ ℝ^{N × n_o}`.
+//!
+//! ## Centre layouts ([`CentreLayout`])
+//! Seed 002 Section 5 puts "all the centres evenly in \[−1, 1\]" for `N_τ = 4096` nodes on a
+//! 12-dimensional input and `N_d = 1024` on 10 inputs. `4096 = 2¹²` and `1024 = 2¹⁰`, so the reading
+//! that matches both counts is **the corners of the cube \[−1, 1\]^d** (default); the other reading,
+//! **centres spread along the diagonal** `c_i = (−1 + 2i/(N−1)) · 1`, is an option. Node `i` of the
+//! corner layout has `c_{i,k} = +1` when bit `k` of `i` is set, `−1` otherwise.
+//!
+//! ## Kernels
+//! Storage is contiguous and dimension-major (`centres[k · N + i]`), weights output-major
+//! (`w[r · N + i]`), so every inner loop runs over nodes with unit stride and the compiler
+//! vectorises it. The exponential is [`exp_vec`], a branch-free Cody–Waite + degree-13 polynomial
+//! exp (≤ 2 ulp on the range used) that vectorises, unlike libm's `exp`. With the `std` feature on
+//! x86-64 the same loop bodies are compiled three times — portable, `avx2,fma` and `avx512f` — and
+//! [`Kernel::detect`] picks the widest the CPU supports at construction. No FMA contraction happens
+//! (Rust never fuses `a * b + c`), so all kernels give bit-identical results.
+//!
+//! The corner layout with one common width factorises: `exp(−Σ_k (z_k − c_k)²/den) =
+//! Π_k exp(−(z_k − c_k)²/den)`, so `S` is built from `2d` exponentials by `d` doubling passes
+//! (`≈ 2N` multiplications instead of `N·d` distance terms and `N` exponentials). It agrees with
+//! the direct evaluation to a few ulp (tested to 1e-12 relative). Evaluation and update never
+//! allocate; the layer itself needs `alloc` for its centre table.
+
+use super::WidthConvention;
+use crate::ParamError;
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// How centres are placed in \[−1, 1\]^d.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CentreLayout {
+    /// The `2^d` corners of \[−1, 1\]^d (node count must be `2^d`). Default: the only reading of
+    /// "evenly in \[−1, 1\]" that matches both of the paper's node counts.
+    #[default]
+    Corners,
+    /// `N` centres evenly spaced on the diagonal from `(−1, …, −1)` to `(1, …, 1)`.
+    Diagonal,
+}
+
+/// Which compiled variant of the loops runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// Plain Rust, vectorised for the build's baseline target (SSE2 on x86-64).
+    Portable,
+    /// Compiled with `avx2,fma` enabled (x86-64 only, chosen when the CPU has them).
+    Avx2,
+    /// Compiled with `avx512f` enabled (x86-64 only, chosen when the CPU has it).
+    Avx512,
+}
+
+impl Kernel {
+    /// The widest kernel this CPU runs (always [`Kernel::Portable`] without `std` or off x86-64).
+    pub fn detect() -> Self {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                return Self::Avx2;
+            }
+        }
+        Self::Portable
+    }
+
+    /// Whether this CPU can run `self`.
+    pub fn available(self) -> bool {
+        match self {
+            Self::Portable => true,
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Self::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Self::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+            _ => false,
+        }
+    }
+}
+
+/// A layer of `N` Gaussian nodes on a `d`-dimensional input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaussianLayer {
+    dim: usize,
+    nodes: usize,
+    /// Dimension-major centres: `centres[k * nodes + i]` = `c_{i,k}`.
+    centres: Vec<f64>,
+    /// `1 / den` (common width).
+    inv_den: f64,
+    layout: CentreLayout,
+    /// Use the corner factorisation (corner layout only).
+    factorised: bool,
+    kernel: Kernel,
+}
+
+impl GaussianLayer {
+    /// Layer of `nodes` nodes on a `dim`-dimensional input, centres by `layout`, one width `b > 0`.
+    /// The corner layout is evaluated by its factorisation; see [`GaussianLayer::with_factorisation`].
+    ///
+    /// Errors: `dim` = 0 or > 30 (`"dim"`), `nodes` = 0 or ≠ `2^dim` for corners (`"nodes"`),
+    /// `width` not > 0 (`"width"`).
+    pub fn new(
+        dim: usize,
+        nodes: usize,
+        layout: CentreLayout,
+        width: f64,
+        convention: WidthConvention,
+    ) -> Result<Self, ParamError> {
+        if dim == 0 || dim > 30 {
+            return Err(ParamError::new("dim", dim as f64, "1..=30 inputs"));
+        }
+        if nodes == 0 {
+            return Err(ParamError::new("nodes", 0.0, ">= 1"));
+        }
+        if layout == CentreLayout::Corners && nodes != 1usize << dim {
+            return Err(ParamError::new("nodes", nodes as f64, "2^dim for the corner layout"));
+        }
+        crate::error::positive("width", width, "> 0")?;
+        let den = match convention {
+            WidthConvention::TwoBSquared => 2.0 * width * width,
+            WidthConvention::BSquared => width * width,
+        };
+        let mut centres = vec![0.0; dim * nodes];
+        for i in 0..nodes {
+            for k in 0..dim {
+                centres[k * nodes + i] = match layout {
+                    CentreLayout::Corners => {
+                        if (i >> k) & 1 == 1 {
+                            1.0
+                        } else {
+                            -1.0
+                        }
+                    }
+                    CentreLayout::Diagonal if nodes == 1 => 0.0,
+                    CentreLayout::Diagonal => -1.0 + 2.0 * i as f64 / (nodes - 1) as f64,
+                };
+            }
+        }
+        let factorised = layout == CentreLayout::Corners;
+        Ok(Self { dim, nodes, centres, inv_den: 1.0 / den, layout, factorised, kernel: Kernel::detect() })
+    }
+
+    /// Turns the corner factorisation on or off (off = direct evaluation, as for any layout).
+    /// Ignored (stays off) for layouts other than corners.
+    pub fn with_factorisation(mut self, on: bool) -> Self {
+        self.factorised = on && self.layout == CentreLayout::Corners;
+        self
+    }
+
+    /// Forces a kernel. Errors (`"kernel"`) if the CPU cannot run it.
+    pub fn with_kernel(mut self, kernel: Kernel) -> Result<Self, ParamError> {
+        if !kernel.available() {
+            return Err(ParamError::new("kernel", 0.0, "a kernel this CPU supports"));
+        }
+        self.kernel = kernel;
+        Ok(self)
+    }
+
+    /// Input dimension `d`.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Number of nodes `N`.
+    pub fn nodes(&self) -> usize {
+        self.nodes
+    }
+
+    /// The centre layout.
+    pub fn layout(&self) -> CentreLayout {
+        self.layout
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Whether the corner factorisation is used.
+    pub fn factorised(&self) -> bool {
+        self.factorised
+    }
+
+    /// Centre `k` of node `i`.
+    pub fn centre(&self, i: usize, k: usize) -> f64 {
+        self.centres[k * self.nodes + i]
+    }
+
+    /// `S(z)` into `s` (`z.len() == dim`, `s.len() == nodes`). Never allocates.
+    #[inline]
+    pub fn eval(&self, z: &[f64], s: &mut [f64]) {
+        debug_assert_eq!(z.len(), self.dim);
+        debug_assert_eq!(s.len(), self.nodes);
+        if self.factorised {
+            corner_basis(z, self.inv_den, s);
+            return;
+        }
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 => x86::basis_avx512(z, &self.centres, self.inv_den, s),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::basis_avx2(z, &self.centres, self.inv_den, s),
+            _ => direct_basis(z, &self.centres, self.inv_den, s),
+        }
+    }
+
+    /// `out_r = Σ_i w[r·N + i] s_i` for every output `r` (`w` output-major, `out.len()` outputs).
+    #[inline]
+    pub fn forward(&self, w: &[f64], s: &[f64], out: &mut [f64]) {
+        debug_assert_eq!(w.len(), self.nodes * out.len());
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 => x86::forward_avx512(w, s, out),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::forward_avx2(w, s, out),
+            _ => forward_body(w, s, out),
+        }
+    }
+
+    /// Gradient step `w[r·N + i] −= gain · s_i · err_r` (seed 002 eqs. 30, 33 with `Γ = γ I`).
+    #[inline]
+    pub fn update(&self, w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+        debug_assert_eq!(w.len(), self.nodes * err.len());
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 => x86::update_avx512(w, s, gain, err),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::update_avx2(w, s, gain, err),
+            _ => update_body(w, s, gain, err),
+        }
+    }
+}
+
+const LOG2E: f64 = core::f64::consts::LOG2_E;
+/// High part of ln 2 (fdlibm's `ln2_hi`, trailing zero bits so `n · LN2_HI` is exact).
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+/// ln 2 − `LN2_HI`.
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+/// `1.5 · 2^52`: adding it rounds to an integer held in the low mantissa bits.
+const SHIFTER: f64 = 6_755_399_441_055_744.0;
+
+/// `exp(x)` for `x ≤ 709`, branch-free so that loops over it vectorise. Below −708 the result is
+/// `exp(−708) ≈ 3.3e−308` instead of a subnormal or zero (absolute error < 1e−307). NaN in, NaN out.
+/// Range reduction `x = n ln 2 + r`, `|r| ≤ ln2/2`, with a two-part `ln 2`; `e^r` by its Taylor
+/// polynomial of degree 13 (truncation < 2e−17 relative); `2^n` by building the exponent bits.
+#[inline(always)]
+pub fn exp_vec(x: f64) -> f64 {
+    let x = if x < -708.0 { -708.0 } else { x };
+    let t = x * LOG2E + SHIFTER;
+    let n = t - SHIFTER;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+        1.0 / 362880.0,
+        1.0 / 3628800.0,
+        1.0 / 39916800.0,
+        1.0 / 479001600.0,
+        1.0 / 6227020800.0,
+    ];
+    let mut p = C[13];
+    let mut j = 13;
+    while j > 0 {
+        j -= 1;
+        p = p * r + C[j];
+    }
+    let ni = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
+    let scale = f64::from_bits((ni.wrapping_add(1023) as u64) << 52);
+    p * scale
+}
+
+#[inline(always)]
+fn direct_basis(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
+    let n = s.len();
+    s.fill(0.0);
+    for (k, &zk) in z.iter().enumerate() {
+        let c = &centres[k * n..(k + 1) * n];
+        for (si, &ci) in s.iter_mut().zip(c) {
+            let d = zk - ci;
+            *si += d * d;
+        }
+    }
+    let m = -inv_den;
+    for si in s.iter_mut() {
+        *si = exp_vec(*si * m);
+    }
+}
+
+/// Corner layout with a common width: `S_i = Π_k a_k^{bit_k(i)}`, `a_k^± = exp(−(z_k ∓ 1)²/den)`.
+#[inline]
+fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
+    s[0] = 1.0;
+    let mut len = 1;
+    for &zk in z {
+        let (dm, dp) = (zk + 1.0, zk - 1.0);
+        let am = exp_vec(-(dm * dm) * inv_den);
+        let ap = exp_vec(-(dp * dp) * inv_den);
+        let (lo, hi) = s[..2 * len].split_at_mut(len);
+        for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
+            *h = *l * ap;
+            *l *= am;
+        }
+        len *= 2;
+    }
+}
+
+/// Eight independent partial sums per output, added in a fixed order: vectorisable and the same
+/// bits on every kernel.
+#[inline(always)]
+fn forward_body(w: &[f64], s: &[f64], out: &mut [f64]) {
+    let n = s.len();
+    for (r, o) in out.iter_mut().enumerate() {
+        let wr = &w[r * n..(r + 1) * n];
+        let mut acc = [0.0f64; 8];
+        let (wc, sc) = (wr.chunks_exact(8), s.chunks_exact(8));
+        let (wt, st) = (wc.remainder(), sc.remainder());
+        for (a, b) in wc.zip(sc) {
+            for j in 0..8 {
+                acc[j] += a[j] * b[j];
+            }
+        }
+        let mut tail = 0.0;
+        for (a, b) in wt.iter().zip(st) {
+            tail += a * b;
+        }
+        *o = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail;
+    }
+}
+
+#[inline(always)]
+fn update_body(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    let n = s.len();
+    for (r, &e) in err.iter().enumerate() {
+        let g = gain * e;
+        for (wi, &si) in w[r * n..(r + 1) * n].iter_mut().zip(s) {
+            *wi -= g * si;
+        }
+    }
+}
+
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[allow(unsafe_code)]
+mod x86 {
+    //! The portable loop bodies recompiled with wider vector units enabled. Each `unsafe` call is
+    //! sound because a layer only holds [`super::Kernel::Avx2`] / [`super::Kernel::Avx512`] after
+    //! `Kernel::detect` or `Kernel::available` confirmed the CPU features at run time.
+    use super::*;
+
+    #[target_feature(enable = "avx2,fma")]
+    fn basis_avx2_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+        direct_basis(z, c, inv_den, s)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn basis_avx512_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+        direct_basis(z, c, inv_den, s)
+    }
+    #[target_feature(enable = "avx2,fma")]
+    fn forward_avx2_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
+        forward_body(w, s, out)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn forward_avx512_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
+        forward_body(w, s, out)
+    }
+    #[target_feature(enable = "avx2,fma")]
+    fn update_avx2_impl(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+        update_body(w, s, gain, err)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn update_avx512_impl(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+        update_body(w, s, gain, err)
+    }
+
+    pub(super) fn basis_avx2(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+        // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
+        unsafe { basis_avx2_impl(z, c, inv_den, s) }
+    }
+    pub(super) fn basis_avx512(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { basis_avx512_impl(z, c, inv_den, s) }
+    }
+    pub(super) fn forward_avx2(w: &[f64], s: &[f64], out: &mut [f64]) {
+        // SAFETY: as above.
+        unsafe { forward_avx2_impl(w, s, out) }
+    }
+    pub(super) fn forward_avx512(w: &[f64], s: &[f64], out: &mut [f64]) {
+        // SAFETY: as above.
+        unsafe { forward_avx512_impl(w, s, out) }
+    }
+    pub(super) fn update_avx2(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+        // SAFETY: as above.
+        unsafe { update_avx2_impl(w, s, gain, err) }
+    }
+    pub(super) fn update_avx512(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+        // SAFETY: as above.
+        unsafe { update_avx512_impl(w, s, gain, err) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input(d: usize, seed: u64) -> Vec<f64> {
+        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (0..d)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((x >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn exp_vec_matches_libm() {
+        let mut worst: f64 = 0.0;
+        for i in 0..20000 {
+            let x = -700.0 + 709.0 * i as f64 / 20000.0;
+            let (a, b) = (exp_vec(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+        }
+        assert!(worst < 1e-15, "worst relative error {worst}");
+        assert!(exp_vec(f64::NAN).is_nan());
+        assert_eq!(exp_vec(0.0), 1.0);
+    }
+
+    #[test]
+    fn corner_factorisation_matches_direct() {
+        for (d, b) in [(12usize, 1.0), (10, 1.0), (3, 0.4), (1, 2.0)] {
+            let f = GaussianLayer::new(d, 1 << d, CentreLayout::Corners, b, WidthConvention::TwoBSquared).unwrap();
+            assert!(f.factorised());
+            let g = f.clone().with_factorisation(false);
+            let (mut sf, mut sg) = (vec![0.0; 1 << d], vec![0.0; 1 << d]);
+            for seed in 0..20 {
+                let z = input(d, seed);
+                f.eval(&z, &mut sf);
+                g.eval(&z, &mut sg);
+                for i in 0..1 << d {
+                    // Also against libm and an explicit centre loop.
+                    let d2: f64 = (0..d).map(|k| (z[k] - g.centre(i, k)).powi(2)).sum();
+                    let exact = (-d2 / (2.0 * b * b)).exp();
+                    assert!(((sf[i] - sg[i]) / sg[i]).abs() < 1e-12, "d={d} i={i}: {} vs {}", sf[i], sg[i]);
+                    assert!(((sg[i] - exact) / exact).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn all_kernels_give_identical_bits() {
+        let base = GaussianLayer::new(12, 4096, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared)
+            .unwrap()
+            .with_factorisation(false);
+        let z = input(12, 7);
+        let mut w = vec![0.0; 2 * 4096];
+        for (i, wi) in w.iter_mut().enumerate() {
+            *wi = (i as f64 * 0.37).sin();
+        }
+        let mut results = Vec::new();
+        for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+            let Ok(l) = base.clone().with_kernel(k) else { continue };
+            let mut s = vec![0.0; 4096];
+            l.eval(&z, &mut s);
+            let mut out = [0.0; 2];
+            l.forward(&w, &s, &mut out);
+            let mut w2 = w.clone();
+            l.update(&mut w2, &s, 0.01, &[0.5, -2.0]);
+            results.push((s, out, w2));
+        }
+        for r in &results[1..] {
+            assert!(r.0.iter().zip(&results[0].0).all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert_eq!(r.1[0].to_bits(), results[0].1[0].to_bits());
+            assert!(r.2.iter().zip(&results[0].2).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn forward_and_update_match_hand_computation() {
+        let l = GaussianLayer::new(2, 5, CentreLayout::Diagonal, 1.0, WidthConvention::BSquared).unwrap();
+        assert_eq!(l.centre(0, 0), -1.0);
+        assert_eq!(l.centre(4, 1), 1.0);
+        let z = [0.2, -0.3];
+        let mut s = [0.0; 5];
+        l.eval(&z, &mut s);
+        for i in 0..5 {
+            let c = -1.0 + 0.5 * i as f64;
+            let want = (-((0.2 - c).powi(2) + (-0.3 - c).powi(2))).exp();
+            assert!((s[i] - want).abs() < 1e-15);
+        }
+        let mut w = vec![1.0; 10];
+        let mut out = [0.0; 2];
+        l.forward(&w, &s, &mut out);
+        assert!((out[0] - s.iter().sum::<f64>()).abs() < 1e-14);
+        l.update(&mut w, &s, 0.1, &[1.0, -2.0]);
+        assert!((w[3] - (1.0 - 0.1 * s[3])).abs() < 1e-15);
+        assert!((w[5 + 3] - (1.0 + 0.2 * s[3])).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_input_names_the_field() {
+        let e = GaussianLayer::new(12, 4000, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap_err();
+        assert_eq!(e.field, "nodes");
+        let e = GaussianLayer::new(3, 8, CentreLayout::Corners, 0.0, WidthConvention::TwoBSquared).unwrap_err();
+        assert_eq!(e.field, "width");
+        let e = GaussianLayer::new(3, 8, CentreLayout::Diagonal, -1.0, WidthConvention::TwoBSquared).unwrap_err();
+        assert_eq!(e.field, "width");
+    }
+}

@@ -10,6 +10,7 @@
 pub mod metrics;
 pub mod plant;
 pub mod scenario;
+pub mod scenario_ac;
 pub mod signal;
 pub mod simulator;
 pub mod studies;

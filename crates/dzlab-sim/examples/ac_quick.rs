@@ -13,7 +13,11 @@ fn main() {
     for name in ["u_1", "u_2", "nn_1", "qhat_1", "wtau_norm_1", "wd_norm_1"] {
         if tr.index(name).is_some() {
             let c = tr.column(name);
-            println!("{name}: max|.| {:.4e} last {:.4e}", c.iter().fold(0.0f64, |a, b| a.max(b.abs())), c.last().unwrap());
+            println!(
+                "{name}: max|.| {:.4e} last {:.4e}",
+                c.iter().fold(0.0f64, |a, b| a.max(b.abs())),
+                c.last().unwrap()
+            );
         }
     }
 }

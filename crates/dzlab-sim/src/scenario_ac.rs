@@ -593,7 +593,11 @@ impl AcScenario {
             let s = &self.reference[j];
             SumOfSines {
                 offset: s.offset,
-                terms: s.sines.iter().map(|x| Sine { amplitude: x.amplitude, omega: x.omega, phase: x.phase }).collect(),
+                terms: s
+                    .sines
+                    .iter()
+                    .map(|x| Sine { amplitude: x.amplitude, omega: x.omega, phase: x.phase })
+                    .collect(),
             }
         }));
         let x0 = (v.vec2("initial.q", &self.initial.q)?, v.vec2("initial.dq", &self.initial.dq)?);
@@ -608,7 +612,8 @@ impl AcScenario {
             PaddingSpec::Hold => Padding::Hold,
             PaddingSpec::Zero => Padding::Zero,
         };
-        let need = |field: &str| v.invalid(&format!("controller.{field}"), "missing", "required by this controller kind");
+        let need =
+            |field: &str| v.invalid(&format!("controller.{field}"), "missing", "required by this controller kind");
         let gains = || -> Result<(Vector<JOINTS>, Vector<JOINTS>), ScenarioError> {
             let kp = v.vec2("controller.kp", c.kp.as_deref().ok_or_else(|| need("kp"))?)?;
             let kd = v.vec2("controller.kd", c.kd.as_deref().ok_or_else(|| need("kd"))?)?;
@@ -774,7 +779,14 @@ impl AcBuilt {
     }
 
     /// One RK4 step of `M q̈ + C q̇ + G = τ + τ_d(t, q)` (τ held).
-    fn rk4(&self, t: f64, q: &Vector<JOINTS>, dq: &Vector<JOINTS>, tau: &Vector<JOINTS>, h: f64) -> [Vector<JOINTS>; 2] {
+    fn rk4(
+        &self,
+        t: f64,
+        q: &Vector<JOINTS>,
+        dq: &Vector<JOINTS>,
+        tau: &Vector<JOINTS>,
+        h: f64,
+    ) -> [Vector<JOINTS>; 2] {
         let f = |ts: f64, q: &Vector<JOINTS>, dq: &Vector<JOINTS>| {
             (*dq, self.arm.forward_dynamics(q, dq, &(tau + self.disturbance_at(ts, q))))
         };

@@ -3,9 +3,11 @@
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
 //! - `dzlab reproduce ffsgr --out DIR`
+//! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
 
 mod plots;
 mod report;
+mod report_ac;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -49,7 +51,7 @@ enum Command {
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     Reproduce {
-        /// Study name: `ffsgr` (seed 000, grinding robot).
+        /// Study name: `ffsgr` (seed 000, grinding robot), `actor-critic` (seed 002).
         study: String,
         /// Output folder.
         #[arg(long)]
@@ -181,6 +183,9 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 }
 
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    if dzlab_sim::scenario_ac::is_ac_file(path) {
+        return report_ac::run_ac(path, out, set, plots);
+    }
     let sc = load(path, set)?;
     let f = execute(sc, &path.display().to_string())?;
     write_run(out, &f)?;

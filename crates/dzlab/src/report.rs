@@ -26,7 +26,8 @@ mod rayon_free {
 pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`"),
+        "actor-critic" => crate::report_ac::reproduce_ac(out, scenarios),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`, `actor-critic`"),
     }
 }
 

@@ -195,7 +195,13 @@ impl GaussianLayer {
         debug_assert_eq!(z.len(), self.dim);
         debug_assert_eq!(s.len(), self.nodes);
         if self.factorised {
-            corner_basis(z, self.inv_den, s);
+            match self.kernel {
+                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                Kernel::Avx512 => x86::corner_avx512(z, self.inv_den, s),
+                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                Kernel::Avx2 => x86::corner_avx2(z, self.inv_den, s),
+                _ => corner_basis(z, self.inv_den, s),
+            }
             return;
         }
         match self.kernel {
@@ -279,25 +285,35 @@ pub fn exp_vec(x: f64) -> f64 {
     p * scale
 }
 
+/// Nodes per block of the direct evaluation: the block's distances (2 KiB) stay in L1 while the
+/// `d` centre rows stream past once.
+const BLOCK: usize = 256;
+
 #[inline(always)]
 fn direct_basis(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
     let n = s.len();
-    s.fill(0.0);
-    for (k, &zk) in z.iter().enumerate() {
-        let c = &centres[k * n..(k + 1) * n];
-        for (si, &ci) in s.iter_mut().zip(c) {
-            let d = zk - ci;
-            *si += d * d;
-        }
-    }
     let m = -inv_den;
-    for si in s.iter_mut() {
-        *si = exp_vec(*si * m);
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let blk = &mut s[start..end];
+        blk.fill(0.0);
+        for (k, &zk) in z.iter().enumerate() {
+            let c = &centres[k * n + start..k * n + end];
+            for (si, &ci) in blk.iter_mut().zip(c) {
+                let d = zk - ci;
+                *si += d * d;
+            }
+        }
+        for si in blk.iter_mut() {
+            *si = exp_vec(*si * m);
+        }
+        start = end;
     }
 }
 
 /// Corner layout with a common width: `S_i = Π_k a_k^{bit_k(i)}`, `a_k^± = exp(−(z_k ∓ 1)²/den)`.
-#[inline]
+#[inline(always)]
 fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
     s[0] = 1.0;
     let mut len = 1;
@@ -314,27 +330,39 @@ fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
     }
 }
 
-/// Eight independent partial sums per output, added in a fixed order: vectorisable and the same
-/// bits on every kernel.
+/// Sixteen independent partial sums per output (two vector registers of eight), added in a fixed
+/// order: vectorisable, latency hidden, and the same bits on every kernel.
 #[inline(always)]
 fn forward_body(w: &[f64], s: &[f64], out: &mut [f64]) {
     let n = s.len();
     for (r, o) in out.iter_mut().enumerate() {
         let wr = &w[r * n..(r + 1) * n];
-        let mut acc = [0.0f64; 8];
-        let (wc, sc) = (wr.chunks_exact(8), s.chunks_exact(8));
+        let mut acc = [0.0f64; 16];
+        let (wc, sc) = (wr.chunks_exact(16), s.chunks_exact(16));
         let (wt, st) = (wc.remainder(), sc.remainder());
         for (a, b) in wc.zip(sc) {
-            for j in 0..8 {
+            let a: &[f64; 16] = a.try_into().expect("chunk of 16");
+            let b: &[f64; 16] = b.try_into().expect("chunk of 16");
+            for j in 0..16 {
                 acc[j] += a[j] * b[j];
             }
         }
-        let mut tail = 0.0;
-        for (a, b) in wt.iter().zip(st) {
-            tail += a * b;
-        }
-        *o = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail;
+        *o = finish(&acc, wt, st);
     }
+}
+
+/// Folds the 16 partial sums in a fixed order and adds the tail (shared by every kernel).
+#[inline(always)]
+fn finish(acc: &[f64; 16], wt: &[f64], st: &[f64]) -> f64 {
+    let mut tail = 0.0;
+    for (a, b) in wt.iter().zip(st) {
+        tail += a * b;
+    }
+    let mut h = [0.0f64; 8];
+    for j in 0..8 {
+        h[j] = acc[j] + acc[j + 8];
+    }
+    ((h[0] + h[4]) + (h[1] + h[5])) + ((h[2] + h[6]) + (h[3] + h[7])) + tail
 }
 
 #[inline(always)]
@@ -364,13 +392,66 @@ mod x86 {
     fn basis_avx512_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
         direct_basis(z, c, inv_den, s)
     }
+    use core::arch::x86_64::*;
+
+    /// The 16-lane partial sums of [`forward_body`] with explicit vectors (the auto-vectoriser
+    /// turns that reduction into 128-bit shuffles). Lane `j` of the accumulator pair sums the
+    /// elements `i ≡ j (mod 16)` in order, with a separate multiply and add (no FMA), so the bits
+    /// equal the portable kernel's.
     #[target_feature(enable = "avx2,fma")]
     fn forward_avx2_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
-        forward_body(w, s, out)
+        let n = s.len();
+        let full = n / 16 * 16;
+        for (r, o) in out.iter_mut().enumerate() {
+            let wr = &w[r * n..(r + 1) * n];
+            let mut acc = [_mm256_setzero_pd(); 4];
+            let mut i = 0;
+            while i < full {
+                for (q, a) in acc.iter_mut().enumerate() {
+                    // SAFETY: i + 4q + 4 <= full <= n = wr.len() = s.len().
+                    let (x, y) = unsafe {
+                        (_mm256_loadu_pd(wr.as_ptr().add(i + 4 * q)), _mm256_loadu_pd(s.as_ptr().add(i + 4 * q)))
+                    };
+                    *a = _mm256_add_pd(*a, _mm256_mul_pd(x, y));
+                }
+                i += 16;
+            }
+            let mut lanes = [0.0f64; 16];
+            for (q, a) in acc.iter().enumerate() {
+                // SAFETY: lanes has 16 slots, 4 per register.
+                unsafe { _mm256_storeu_pd(lanes.as_mut_ptr().add(4 * q), *a) };
+            }
+            *o = finish(&lanes, &wr[full..], &s[full..]);
+        }
     }
+
+    /// As [`forward_avx2_impl`] with two 8-lane registers.
     #[target_feature(enable = "avx512f")]
     fn forward_avx512_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
-        forward_body(w, s, out)
+        let n = s.len();
+        let full = n / 16 * 16;
+        for (r, o) in out.iter_mut().enumerate() {
+            let wr = &w[r * n..(r + 1) * n];
+            let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+            let mut i = 0;
+            while i < full {
+                // SAFETY: i + 16 <= full <= n = wr.len() = s.len().
+                unsafe {
+                    let (x0, y0) = (_mm512_loadu_pd(wr.as_ptr().add(i)), _mm512_loadu_pd(s.as_ptr().add(i)));
+                    let (x1, y1) = (_mm512_loadu_pd(wr.as_ptr().add(i + 8)), _mm512_loadu_pd(s.as_ptr().add(i + 8)));
+                    a0 = _mm512_add_pd(a0, _mm512_mul_pd(x0, y0));
+                    a1 = _mm512_add_pd(a1, _mm512_mul_pd(x1, y1));
+                }
+                i += 16;
+            }
+            let mut lanes = [0.0f64; 16];
+            // SAFETY: lanes has 16 slots.
+            unsafe {
+                _mm512_storeu_pd(lanes.as_mut_ptr(), a0);
+                _mm512_storeu_pd(lanes.as_mut_ptr().add(8), a1);
+            }
+            *o = finish(&lanes, &wr[full..], &s[full..]);
+        }
     }
     #[target_feature(enable = "avx2,fma")]
     fn update_avx2_impl(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
@@ -381,6 +462,22 @@ mod x86 {
         update_body(w, s, gain, err)
     }
 
+    #[target_feature(enable = "avx2,fma")]
+    fn corner_avx2_impl(z: &[f64], inv_den: f64, s: &mut [f64]) {
+        corner_basis(z, inv_den, s)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn corner_avx512_impl(z: &[f64], inv_den: f64, s: &mut [f64]) {
+        corner_basis(z, inv_den, s)
+    }
+    pub(super) fn corner_avx2(z: &[f64], inv_den: f64, s: &mut [f64]) {
+        // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
+        unsafe { corner_avx2_impl(z, inv_den, s) }
+    }
+    pub(super) fn corner_avx512(z: &[f64], inv_den: f64, s: &mut [f64]) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { corner_avx512_impl(z, inv_den, s) }
+    }
     pub(super) fn basis_avx2(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { basis_avx2_impl(z, c, inv_den, s) }

@@ -1,6 +1,7 @@
 //! Built-in studies: each runs its scenarios, compares them with the paper's claims and returns a
 //! report (serialised to `report.json` by the CLI).
 
+pub mod actor_critic;
 pub mod ffsgr;
 
 use serde::Serialize;

@@ -1,0 +1,353 @@
+//! # Study C: discrete-time actor–critic RBF control (seed 002, Section 5)
+//!
+//! Runs the actor–critic (20), the discrete PD and the saturated robust baseline under the small
+//! and the large disturbance at the paper's settings (T = 10 ms, 60 s); the same at T = 1 ms with
+//! `k_d` scaled to keep `k_d T` (the continuous-time derivative gain; `k_p`, and the robust gains,
+//! which act on `e` and `ė`, unchanged); measures what the networks contribute (actor–critic minus
+//! PD, which is the actor–critic with its output forced to zero, bit for bit); checks the paper's
+//! claims; runs the sampled-loop check; and re-runs the actor–critic with one choice changed at a
+//! time (sensitivity). Nothing is tuned to make a claim hold.
+
+use super::Claim;
+use crate::metrics::RunMetrics;
+use crate::scenario::ScenarioError;
+use crate::scenario_ac::{AcRunOutput, AcScenario, SampledLoopCheck};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::json;
+use std::path::Path;
+
+/// Scenario files of the study, in report order (file stem = run name).
+pub const RUNS: [&str; 6] = [
+    "ac_actor_critic_small",
+    "ac_pd_small",
+    "ac_robust_small",
+    "ac_actor_critic_large",
+    "ac_pd_large",
+    "ac_robust_large",
+];
+
+/// Overrides that make the T = 1 ms variant of a run (`k_d` × 10 keeps `k_d T`).
+pub fn one_ms_overrides(name: &str) -> Vec<String> {
+    let mut o = vec!["timing.control_period=0.001".to_string(), "timing.plant_step=0.001".to_string()];
+    if !name.contains("robust") {
+        o.push("controller.kd=[1200.0, 1200.0]".into());
+    }
+    o
+}
+
+/// A run of the study.
+#[derive(Debug, Clone)]
+pub struct AcStudyRun {
+    /// Run name (scenario name, `_1ms` appended for the T = 1 ms variants).
+    pub name: String,
+    /// Scenario as run (after overrides).
+    pub scenario: AcScenario,
+    /// Trace and termination.
+    pub output: AcRunOutput,
+    /// Metrics (the project's contract).
+    pub metrics: RunMetrics,
+    /// Sampled-loop check of the PD part (`None` for the robust controller).
+    pub check: Option<SampledLoopCheck>,
+}
+
+/// What the networks contribute: actor–critic minus PD on the same plant, disturbance and period.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Contribution {
+    /// Which pair.
+    pub label: String,
+    /// max over time and joints of |q_AC − q_PD| \[rad\].
+    pub max_abs_dq_rad: f64,
+    /// max |τ_AC − τ_PD| \[N·m\].
+    pub max_abs_dtau: f64,
+    /// max |τ̂_n| (the actor output itself) \[N·m\].
+    pub max_abs_nn: f64,
+    /// RMS error difference AC − PD per joint \[rad\] (negative = the networks help).
+    pub rms_error_difference: Vec<f64>,
+    /// Relative RMS error difference per joint, (AC − PD) / PD.
+    pub rms_error_relative: Vec<f64>,
+    /// Some joint's RMS error differs by ≥ 1 % (relative). A large `max_abs_dq_rad` alone is not
+    /// counted: where the sampled PD loop is unstable, the response is chaotic and any perturbation,
+    /// however small, moves the trajectory.
+    pub measurable: bool,
+}
+
+/// One sensitivity variant of the actor–critic.
+#[derive(Debug, Clone, Serialize)]
+pub struct AcVariant {
+    /// What changed.
+    pub label: String,
+    /// Disturbance (`small`, `large`).
+    pub disturbance: String,
+    /// `--set` assignments.
+    pub overrides: Vec<String>,
+    /// Termination kind.
+    pub termination: String,
+    /// RMS error per joint \[rad\].
+    pub rms_error: Vec<f64>,
+    /// Steady-state max |e| per joint \[rad\].
+    pub steady_state_max_abs_error: Vec<f64>,
+    /// The networks' contribution against the PD on the same plant and period.
+    pub contribution: Contribution,
+    /// Final ‖Ŵ_τ,j‖ and ‖Ŵ_d,j‖ per joint.
+    pub final_weight_norms: serde_json::Value,
+}
+
+/// The whole study.
+#[derive(Debug, Clone)]
+pub struct AcStudy {
+    /// The six runs at the paper's settings, in [`RUNS`] order.
+    pub runs: Vec<AcStudyRun>,
+    /// The same at T = 1 ms.
+    pub runs_1ms: Vec<AcStudyRun>,
+    /// Contributions: small/large at 10 ms and 1 ms.
+    pub contributions: Vec<Contribution>,
+    /// Claims.
+    pub claims: Vec<Claim>,
+    /// Sensitivity variants.
+    pub sensitivity: Vec<AcVariant>,
+}
+
+fn run_one(dir: &Path, file: &str, name: String, overrides: &[String]) -> Result<AcStudyRun, ScenarioError> {
+    let path = dir.join(format!("{file}.toml"));
+    let f = path.display().to_string();
+    let mut scenario = AcScenario::load(&path, overrides)?;
+    scenario.name = name.clone();
+    let built = scenario.build(&f)?;
+    let (output, metrics) = built.run_with_metrics(&name);
+    Ok(AcStudyRun { name, scenario, output, metrics, check: built.check })
+}
+
+/// Column `name` of a run's trace.
+pub fn col(r: &AcStudyRun, name: &str) -> Vec<f64> {
+    r.output.trace.column(name)
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// The networks' contribution: `ac` minus `pd` (same plant, disturbance, period).
+pub fn contribution(label: &str, ac: &AcStudyRun, pd: &AcStudyRun) -> Contribution {
+    let (mut dq, mut dtau, mut nn) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut diff, mut rel) = (Vec::new(), Vec::new());
+    for j in 1..=2 {
+        dq = dq.max(max_abs_diff(&col(ac, &format!("q_{j}")), &col(pd, &format!("q_{j}"))));
+        dtau = dtau.max(max_abs_diff(&col(ac, &format!("tau_{j}")), &col(pd, &format!("tau_{j}"))));
+        nn = col(ac, &format!("nn_{j}")).iter().fold(nn, |m, x| m.max(x.abs()));
+        let (a, p) = (ac.metrics.joints[j - 1].rms_error, pd.metrics.joints[j - 1].rms_error);
+        diff.push(a - p);
+        rel.push((a - p) / p);
+    }
+    let measurable = rel.iter().any(|r| r.abs() >= 0.01);
+    Contribution {
+        label: label.into(),
+        max_abs_dq_rad: dq,
+        max_abs_dtau: dtau,
+        max_abs_nn: nn,
+        rms_error_difference: diff,
+        rms_error_relative: rel,
+        measurable,
+    }
+}
+
+/// The sensitivity variants: `(label, actor–critic overrides, PD overrides when the plant or
+/// period changes)`.
+pub fn variants() -> Vec<(String, Vec<String>, Option<Vec<String>>)> {
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let mut v = Vec::new();
+    for (f, gt, gd) in [("10", "0.001", "0.005"), ("100", "0.01", "0.05"), ("1000", "0.1", "0.5")] {
+        v.push((
+            format!("learning rates x{f} (gamma_tau = {gt}, gamma_d = {gd})"),
+            s(&[&format!("controller.actor.gamma={gt}"), &format!("controller.critic.gamma={gd}")]),
+            None,
+        ));
+    }
+    v.push((
+        "centres along the diagonal (direct evaluation)".into(),
+        s(&[
+            "controller.actor.layout=\"diagonal\"",
+            "controller.critic.layout=\"diagonal\"",
+            "controller.actor.factorised=false",
+            "controller.critic.factorised=false",
+        ]),
+        None,
+    ));
+    v.push(("actor base W^k instead of W^(k-2)".into(), s(&["controller.learning.actor_base=\"current\""]), None));
+    v.push((
+        "learning rates x1000 and actor base W^k".into(),
+        s(&["controller.actor.gamma=0.1", "controller.critic.gamma=0.5", "controller.learning.actor_base=\"current\""]),
+        None,
+    ));
+    let eq10 = s(&["plant.model=\"discrete_eq10\""]);
+    v.push(("plant: the paper's discrete model (10)".into(), eq10.clone(), Some(eq10)));
+    v
+}
+
+fn weight_norms(r: &AcStudyRun) -> serde_json::Value {
+    let last = |n: &str| col(r, n).last().copied();
+    json!({
+        "actor": [last("wtau_norm_1"), last("wtau_norm_2")],
+        "critic": [last("wd_norm_1"), last("wd_norm_2")],
+    })
+}
+
+/// Runs the study from the scenario files in `dir`.
+pub fn run(dir: &Path) -> Result<AcStudy, ScenarioError> {
+    // All runs are independent: one parallel batch.
+    let mut jobs: Vec<(String, String, Vec<String>)> = Vec::new();
+    for n in RUNS {
+        jobs.push((n.into(), n.into(), vec![]));
+    }
+    for n in RUNS {
+        jobs.push((n.into(), format!("{n}_1ms"), one_ms_overrides(n)));
+    }
+    let vars = variants();
+    for dist in ["small", "large"] {
+        for (i, (_, o, pd)) in vars.iter().enumerate() {
+            jobs.push((format!("ac_actor_critic_{dist}"), format!("ac_actor_critic_{dist}_var{i}"), o.clone()));
+            if let Some(p) = pd {
+                jobs.push((format!("ac_pd_{dist}"), format!("ac_pd_{dist}_var{i}"), p.clone()));
+            }
+        }
+    }
+    let mut done: Vec<AcStudyRun> =
+        jobs.into_par_iter().map(|(f, n, o)| run_one(dir, &f, n, &o)).collect::<Result<_, _>>()?;
+    let take = |done: &mut Vec<AcStudyRun>, name: &str| -> AcStudyRun {
+        let i = done.iter().position(|r| r.name == name).expect("run exists");
+        done.swap_remove(i)
+    };
+    let runs: Vec<AcStudyRun> = RUNS.iter().map(|n| take(&mut done, n)).collect();
+    let runs_1ms: Vec<AcStudyRun> = RUNS.iter().map(|n| take(&mut done, &format!("{n}_1ms"))).collect();
+    let contributions = vec![
+        contribution("small disturbance, T = 10 ms", &runs[0], &runs[1]),
+        contribution("large disturbance, T = 10 ms", &runs[3], &runs[4]),
+        contribution("small disturbance, T = 1 ms (k_d = 1200)", &runs_1ms[0], &runs_1ms[1]),
+        contribution("large disturbance, T = 1 ms (k_d = 1200)", &runs_1ms[3], &runs_1ms[4]),
+    ];
+    let mut sensitivity = Vec::new();
+    for (d, dist) in ["small", "large"].iter().enumerate() {
+        for (i, (label, o, pd)) in vars.iter().enumerate() {
+            let r = take(&mut done, &format!("ac_actor_critic_{dist}_var{i}"));
+            let base_pd = &runs[3 * d + 1];
+            let pd_run = pd.as_ref().map(|_| take(&mut done, &format!("ac_pd_{dist}_var{i}")));
+            let c = contribution(label, &r, pd_run.as_ref().unwrap_or(base_pd));
+            sensitivity.push(AcVariant {
+                label: label.clone(),
+                disturbance: dist.to_string(),
+                overrides: o.clone(),
+                termination: r.metrics.termination.clone(),
+                rms_error: r.metrics.joints.iter().map(|j| j.rms_error).collect(),
+                steady_state_max_abs_error: r.metrics.joints.iter().map(|j| j.steady_state_max_abs_error).collect(),
+                contribution: c,
+                final_weight_norms: weight_norms(&r),
+            });
+        }
+    }
+    let claims = claims(&runs, &contributions);
+    Ok(AcStudy { runs, runs_1ms, contributions, claims, sensitivity })
+}
+
+fn rms(m: &RunMetrics) -> Vec<f64> {
+    m.joints.iter().map(|j| j.rms_error).collect()
+}
+
+/// max |x| over the steady-state window (`from` = start time).
+fn max_after(r: &AcStudyRun, name: &str, from: f64) -> f64 {
+    let t = col(r, "t");
+    t.iter().zip(col(r, name)).filter(|(tk, _)| **tk >= from).map(|(_, x)| x.abs()).fold(0.0, f64::max)
+}
+
+/// Value of a column at the first sample with `t ≥ at`.
+fn value_at(r: &AcStudyRun, name: &str, at: f64) -> f64 {
+    let t = col(r, "t");
+    let i = t.iter().position(|x| *x >= at - 1e-12).unwrap_or(t.len() - 1);
+    col(r, name)[i]
+}
+
+/// The paper's claims, each with its criterion.
+pub fn claims(runs: &[AcStudyRun], contributions: &[Contribution]) -> Vec<Claim> {
+    let mut c = Vec::new();
+    for (d, dist) in ["small", "large"].iter().enumerate() {
+        let (ac, pd, rb) = (&runs[3 * d], &runs[3 * d + 1], &runs[3 * d + 2]);
+        for (other, name) in [(pd, "PD"), (rb, "the robust controller")] {
+            let (a, o) = (rms(&ac.metrics), rms(&other.metrics));
+            let holds = ac.metrics.termination == "completed" && a.iter().zip(&o).all(|(x, y)| x < y);
+            c.push(Claim {
+                id: format!("better_than_{}_{dist}", if name == "PD" { "pd" } else { "robust" }),
+                claim: format!(
+                    "the actor-critic tracks better than {name} under the {dist} disturbance (Section 5.2, Figs. 1-2)"
+                ),
+                paper: json!("smaller tracking error"),
+                ours: json!({
+                    "rms_error_actor_critic": a,
+                    "rms_error_other": o,
+                    "relative_difference": a.iter().zip(&o).map(|(x, y)| (x - y) / y).collect::<Vec<_>>(),
+                    "other_termination": other.metrics.termination,
+                }),
+                criterion: "actor-critic run completed and its RMS error is lower on both joints (any margin; see relative_difference for whether the margin means anything)".into(),
+                holds,
+            });
+        }
+    }
+    let ac_runs = [&runs[0], &runs[3]];
+    let max_u: Vec<f64> =
+        ac_runs.iter().map(|r| (1..=2).map(|j| max_after(r, &format!("u_{j}"), 0.0)).fold(0.0, f64::max)).collect();
+    let bounded = ac_runs.iter().all(|r| r.metrics.termination == "completed") && max_u.iter().all(|u| *u <= 1000.0);
+    c.push(Claim {
+        id: "bounded_inputs".into(),
+        claim: "the actor-critic's control inputs stay bounded under both disturbances (Figs. 3-4)".into(),
+        paper: json!("bounded tau"),
+        ours: json!({"max_abs_tau_small": max_u[0], "max_abs_tau_large": max_u[1]}),
+        criterion: "both runs complete (no divergence) and max |tau| <= 1000 N m".into(),
+        holds: bounded,
+    });
+    let half = |r: &AcStudyRun| r.scenario.metrics.steady_state_start * r.scenario.duration;
+    let qmax: Vec<f64> = ac_runs
+        .iter()
+        .map(|r| (1..=2).map(|j| max_after(r, &format!("qhat_{j}"), half(r))).fold(0.0, f64::max))
+        .collect();
+    c.push(Claim {
+        id: "critic_near_zero".into(),
+        claim: "the critic's strategic utility Q^ stays near zero (Figs. 5-6)".into(),
+        paper: json!("Q^ ≈ 0"),
+        ours: json!({"max_abs_qhat_second_half_small": qmax[0], "max_abs_qhat_second_half_large": qmax[1]}),
+        criterion: "max |Q^| over the second half <= 0.01 on both joints and disturbances".into(),
+        holds: qmax.iter().all(|q| *q <= 0.01),
+    });
+    let mut conv = Vec::new();
+    let mut all = true;
+    for r in ac_runs {
+        let end = r.scenario.duration;
+        for n in ["wtau_norm", "wd_norm"] {
+            for j in 1..=2 {
+                let name = format!("{n}_{j}");
+                let (a, b) = (value_at(r, &name, end - 10.0), value_at(r, &name, end));
+                let rel = if b > 0.0 { (b - a).abs() / b } else { 0.0 };
+                all &= rel <= 0.05 && b.is_finite();
+                conv.push(json!({"run": r.name, "norm": name, "at_50_s": a, "at_60_s": b, "relative_change": rel}));
+            }
+        }
+    }
+    c.push(Claim {
+        id: "weight_norms_converge".into(),
+        claim: "the critic and actor weight norms converge (Figs. 7-10)".into(),
+        paper: json!("||W_d||, ||W_tau|| settle"),
+        ours: json!(conv),
+        criterion: "each norm changes by <= 5 % of its final value over the last 10 s (both runs)".into(),
+        holds: all,
+    });
+    c.push(Claim {
+        id: "networks_contribute".into(),
+        claim: "the improvement comes from the networks (implicit in Section 5's comparison with PD)".into(),
+        paper: json!("actor-critic differs from PD"),
+        ours: json!(contributions[..2]),
+        criterion: "the RMS error differs by >= 1 % (relative) on some joint, under both disturbances at T = 10 ms"
+            .into(),
+        holds: contributions[..2].iter().all(|x| x.measurable),
+    });
+    c
+}

@@ -1,0 +1,213 @@
+//! Study C (seed 002): `dzlab reproduce actor-critic --out DIR` and `dzlab run` on an
+//! `ac_*.toml` scenario (recognised by its top-level `study = "actor_critic"`).
+
+use crate::plots::{self, Series, chart};
+use anyhow::{Context, Result, bail};
+use dzlab_sim::Trace;
+use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::scenario_ac::{AcScenario, JOINTS};
+use dzlab_sim::studies::actor_critic::{self, AcStudyRun};
+use serde_json::json;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+fn xy(trace: &Trace, y: &str) -> Vec<(f64, f64)> {
+    trace.column("t").into_iter().zip(trace.column(y)).collect()
+}
+
+/// Q̂ and weight-norm plots of an actor–critic trace (no-op for other controllers).
+fn ac_plots(dir: &Path, trace: &Trace) -> Result<()> {
+    if trace.index("qhat_1").is_none() {
+        return Ok(());
+    }
+    let per = |base: &str| -> Vec<Series> {
+        (1..=JOINTS).map(|j| (format!("{base}_{j}"), xy(trace, &format!("{base}_{j}")))).collect()
+    };
+    chart(&dir.join("qhat.svg"), "Critic output Q^ (strategic utility)", "t [s]", "Q^", &per("qhat"), false)?;
+    chart(
+        &dir.join("nn.svg"),
+        "Actor output tau^_n (added to the PD law)",
+        "t [s]",
+        "torque [N m]",
+        &per("nn"),
+        false,
+    )?;
+    let mut w = per("wtau_norm");
+    w.extend(per("wd_norm"));
+    chart(&dir.join("weight_norms.svg"), "Weight norms ||W_tau,j||, ||W_d,j||", "t [s]", "norm", &w, false)?;
+    Ok(())
+}
+
+fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &AcScenario, plots_on: bool) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let p = dir.join("trace.csv");
+    trace.write_csv(std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?)?;
+    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(metrics)? + "\n")?;
+    std::fs::write(dir.join("scenario.resolved.toml"), scenario.to_toml())?;
+    if plots_on {
+        plots::run_plots(dir, trace, JOINTS)?;
+        ac_plots(dir, trace)?;
+    }
+    Ok(())
+}
+
+/// `dzlab run` on a study-C scenario.
+pub fn run_ac(path: &Path, out: &Path, set: &[String], plots_on: bool) -> Result<ExitCode> {
+    let file = path.display().to_string();
+    let sc = AcScenario::load(path, set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(w) = built.check.and_then(|c| c.warning()) {
+        eprintln!("warning: {file}: {w}");
+    }
+    let (output, metrics) = built.run_with_metrics(&sc.name);
+    write_run(out, &output.trace, &metrics, &sc, plots_on)?;
+    crate::print_table(&[&metrics]);
+    println!("wrote {}", out.display());
+    if output.termination.kind() != "completed" {
+        bail!("{file}: {} (trace kept in {})", output.termination.describe(), out.join("trace.csv").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn overlay(dir: &Path, runs: &[&AcStudyRun]) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let traces: Vec<(&str, &Trace)> = runs.iter().map(|r| (r.name.as_str(), &r.output.trace)).collect();
+    plots::overlay_plots(dir, &traces, JOINTS)
+}
+
+/// `dzlab reproduce actor-critic --out DIR`.
+pub fn reproduce_ac(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+    let start = Instant::now();
+    let study = actor_critic::run(scenarios).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let sim_s = start.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out)?;
+    let all: Vec<&AcStudyRun> = study.runs.iter().chain(&study.runs_1ms).collect();
+    std::thread::scope(|s| {
+        let hs: Vec<_> = all
+            .iter()
+            .map(|r| {
+                s.spawn(|| {
+                    let dir = out.join(&r.name);
+                    if r.name.ends_with("_1ms") {
+                        // T = 1 ms variants: metrics and scenario only (60 001-row traces would
+                        // dominate the study's wall time and size; `dzlab run` writes them).
+                        std::fs::create_dir_all(&dir)?;
+                        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&r.metrics)? + "\n")?;
+                        std::fs::write(dir.join("scenario.resolved.toml"), r.scenario.to_toml())?;
+                        Ok(())
+                    } else {
+                        write_run(&dir, &r.output.trace, &r.metrics, &r.scenario, true)
+                    }
+                })
+            })
+            .collect();
+        hs.into_iter().try_for_each(|h| h.join().expect("plot thread panicked"))
+    })?;
+    for (d, dist) in ["small", "large"].iter().enumerate() {
+        let r = &study.runs;
+        overlay(&out.join(format!("compare_{dist}")), &[&r[3 * d], &r[3 * d + 1], &r[3 * d + 2]])?;
+    }
+    println!("Study C: discrete-time actor-critic RBF control (seed 002, Section 5)\n");
+    println!(
+        "Sampled-loop check of the discrete PD part (k_d (e^k - e^(k-1)) on inertia lambda_min of M(q) over q_d):"
+    );
+    for r in &all {
+        if let Some(c) = r.check {
+            println!(
+                "  {:<28} k_d T^2/lambda_min = {:>6.3}  {}  safe T < {:.2} ms",
+                r.name,
+                c.figure,
+                if c.stable { "stable  " } else { "UNSTABLE" },
+                c.safe_period * 1e3
+            );
+        }
+    }
+    println!();
+    let metrics: Vec<&RunMetrics> = all.iter().map(|r| &r.metrics).collect();
+    crate::print_table(&metrics);
+    println!("\nWhat the networks contribute (actor-critic minus PD, same plant, disturbance and period):");
+    for c in &study.contributions {
+        println!(
+            "  {:<44} max|dq| = {:.3e} rad  max|dtau| = {:.3e} N m  max|nn| = {:.3e} N m  dRMS = [{:+.2e}, {:+.2e}] rad  {}",
+            c.label,
+            c.max_abs_dq_rad,
+            c.max_abs_dtau,
+            c.max_abs_nn,
+            c.rms_error_difference[0],
+            c.rms_error_difference[1],
+            if c.measurable { "measurable" } else { "NOT measurable" }
+        );
+    }
+    println!("\nClaims (paper vs ours):");
+    for c in &study.claims {
+        println!("  [{}] {}\n        criterion: {}", if c.holds { "holds" } else { "FAILS" }, c.claim, c.criterion);
+    }
+    let held = study.claims.iter().filter(|c| c.holds).count();
+    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    println!("\nSensitivity of the actor-critic (one choice changed at a time):");
+    println!("  {:<58} {:>6} {:>10} {:>10} {:>11} {:>11}", "variant", "dist", "rms1", "rms2", "max|dq|", "max|nn|");
+    for v in &study.sensitivity {
+        println!(
+            "  {:<58} {:>6} {:>10.5} {:>10.5} {:>11.3e} {:>11.3e}{}",
+            v.label,
+            v.disturbance,
+            v.rms_error[0],
+            v.rms_error[1],
+            v.contribution.max_abs_dq_rad,
+            v.contribution.max_abs_nn,
+            if v.termination == "completed" { String::new() } else { format!("  ({})", v.termination) }
+        );
+    }
+    let any_measurable = study.contributions.iter().any(|c| c.measurable);
+    let verdict = if study.contributions[..2].iter().all(|c| !c.measurable) {
+        format!(
+            "At the paper's settings the networks contribute nothing measurable: the actor output is at most {:.2e} N m (the PD part reaches {:.0} N m) and the RMS tracking error of actor-critic and PD differs by at most {:.2} %. Where q differs more (max {:.2e} rad), it is because the sampled PD loop is outside its stability region and the response is chaotic: any perturbation, however small, moves it.",
+            study.contributions[..2].iter().map(|c| c.max_abs_nn).fold(0.0, f64::max),
+            study.runs[0].output.trace.column("u_2").iter().fold(0.0f64, |m, x| m.max(x.abs())),
+            100.0
+                * study.contributions[..2]
+                    .iter()
+                    .flat_map(|c| c.rms_error_relative.iter())
+                    .fold(0.0f64, |m, x| m.max(x.abs())),
+            study.contributions[..2].iter().map(|c| c.max_abs_dq_rad).fold(0.0, f64::max),
+        )
+    } else {
+        "At the paper's settings the networks change the RMS tracking error by 1 % or more on some joint (see network_contribution).".to_string()
+    };
+    let unstable: Vec<&str> =
+        all.iter().filter(|r| r.check.is_some_and(|c| !c.stable)).map(|r| r.name.as_str()).collect();
+    println!("\n{verdict}");
+    let report = json!({
+        "study": "actor-critic",
+        "paper": "seed 002: Yang, Yang, Chen, Annamalai (2017), Discrete-time Optimal Adaptive RBFNN Control for Robot Manipulators with Uncertain Dynamics, Neurocomputing, Section 5",
+        "runs": study.runs.iter().map(|r| &r.metrics).collect::<Vec<_>>(),
+        "runs_1ms": {
+            "what": "the same six runs at T = 1 ms with k_d = 1200 (k_d T kept = 1.2 N m s/rad); k_p and the robust gains unchanged",
+            "runs": study.runs_1ms.iter().map(|r| &r.metrics).collect::<Vec<_>>(),
+        },
+        "sampled_loop_check": all.iter().filter_map(|r| r.check.map(|c| json!({"run": r.name, "check": c}))).collect::<Vec<_>>(),
+        "sampled_loop_unstable_runs": unstable,
+        "network_contribution": study.contributions,
+        "networks_contribute_measurably": any_measurable,
+        "verdict": verdict,
+        "claims": study.claims,
+        "claims_held": format!("{held} of {}", study.claims.len()),
+        "sensitivity": {
+            "base": ["ac_actor_critic_small", "ac_actor_critic_large"],
+            "what": "the actor-critic re-run with one choice changed at a time; contribution against the PD on the same plant and period",
+            "variants": study.sensitivity,
+        },
+        "notes": [
+            "PD = the actor-critic with its network output forced to zero, bit for bit (tested), so actor-critic minus PD is exactly what the networks add.",
+            "The exact stability condition of the ZOH discrete PD on inertia lambda is 2a(2-a) > b(2+a), a = k_d T^2/lambda, b = k_p T^2/lambda (rough rule k_d T^2/lambda < 2).",
+            "The robust controller's saturation level, state x and observer f^ are not given in the paper; the scenario files state the choices.",
+            "Inputs of the actor and critic are raw (rad, rad/s, N m), as in the paper; with centres in [-1, 1] and width 1, large torques and angles of 1.5 rad put the input far from most centres.",
+        ],
+        "wall_time_s": start.elapsed().as_secs_f64(),
+        "simulation_wall_time_s": sim_s,
+    });
+    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}

@@ -363,7 +363,8 @@ pub enum AcController {
 /// The sampled-loop check of the discrete PD part (see [`sampled_loop`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SampledLoopCheck {
-    /// Smallest eigenvalue of the nominal `M(q)` over the reference (sampled every `T`) \[kg·m²\].
+    /// Smallest eigenvalue of the nominal `M(q)` over the reference (sampled every `T`) and the
+    /// initial state (where the arm starts) \[kg·m²\].
     pub lambda_min: f64,
     /// Largest `k_d` over the joints \[N·m/rad\].
     pub kd: f64,
@@ -700,12 +701,9 @@ impl AcScenario {
             (_, AcKind::Robust) => None,
             _ => {
                 let (kp, kd) = gains()?;
-                let lambda_min = (0..=periods)
-                    .map(|k| {
-                        let (q, _, _) = reference.eval(k as f64 * t);
-                        nominal.mass_matrix(&q).symmetric_eigenvalues().min()
-                    })
-                    .fold(f64::INFINITY, f64::min);
+                let lambda_at = |q: &Vector<JOINTS>| nominal.mass_matrix(q).symmetric_eigenvalues().min();
+                let lambda_min =
+                    (0..=periods).map(|k| lambda_at(&reference.eval(k as f64 * t).0)).fold(lambda_at(&x0.0), f64::min);
                 let (kp, kd) = (kp.max(), kd.max());
                 Some(SampledLoopCheck {
                     lambda_min,

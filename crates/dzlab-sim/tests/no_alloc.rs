@@ -126,8 +126,49 @@ fn actuator_allocations(b: &Built) -> u64 {
     })
 }
 
+/// Study C: `update_preview` of the actor–critic (paper sizes, factorised and direct evaluation),
+/// the discrete PD and the robust controller, 1000 calls each, allocate nothing.
+fn study_c_allocations() {
+    use dzlab_core::control::PreviewController;
+    use dzlab_sim::scenario_ac::{AcController, AcScenario};
+    fn count<C: PreviewController<2>>(c: &C) -> u64 {
+        let mut st = c.initial_state();
+        let ys: Vec<Sample<2>> = (0..CALLS)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let q = Vector::<2>::new(1.0 + 0.3 * (7.0 * t).sin(), 1.5 + 0.3 * (5.0 * t).cos());
+                Sample { t, q, dq: q * 0.2, q_ref: q * 1.05, dq_ref: q * 0.1, ddq_ref: q * 0.0 }
+            })
+            .collect();
+        allocations_in(|| {
+            for y in &ys {
+                black_box(c.update_preview(&mut st, black_box(y), &y.q_ref));
+            }
+        })
+    }
+    for (name, set) in [
+        ("ac_actor_critic_small.toml", vec![]),
+        (
+            "ac_actor_critic_small.toml",
+            vec!["controller.actor.factorised=false".to_string(), "controller.critic.factorised=false".into()],
+        ),
+        ("ac_pd_small.toml", vec![]),
+        ("ac_robust_small.toml", vec![]),
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+        let b = AcScenario::load(&path, &set).unwrap_or_else(|e| panic!("{e}")).build(name).unwrap();
+        let n = match &b.controller {
+            AcController::ActorCritic(c) => count(c.as_ref()),
+            AcController::Pd(c) => count(c),
+            AcController::Robust(c) => count(c),
+        };
+        assert_eq!(n, 0, "{name} {set:?}: update allocates");
+    }
+}
+
 #[test]
 fn hot_loop_does_not_allocate() {
+    study_c_allocations();
     // Sanity check that the counter sees allocations at all.
     assert!(allocations_in(|| drop(black_box(vec![1u8; 16]))) >= 1, "counting allocator is not active");
 

@@ -1,0 +1,129 @@
+//! Study C (seed 002) at the scenario level: the actor–critic with its network output forced to
+//! zero equals the PD bit for bit in closed loop; history padding as documented; the eq. (13)
+//! predictor agrees with an eq. (10) plant trace; the sampled-loop check; bad input names the field.
+
+use dzlab_core::Vector;
+use dzlab_core::dynamics::TwoLinkInertial;
+use dzlab_core::dynamics::discrete::predict_two_steps;
+use dzlab_sim::scenario_ac::{AcBuilt, AcScenario};
+use std::path::{Path, PathBuf};
+
+fn path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name)
+}
+
+fn load(name: &str, set: &[&str]) -> (AcScenario, AcBuilt) {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let p = path(name);
+    let sc = AcScenario::load(&p, &set).unwrap_or_else(|e| panic!("{e}"));
+    let b = sc.build(&p.display().to_string()).unwrap();
+    (sc, b)
+}
+
+fn err(name: &str, set: &[&str]) -> String {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    AcScenario::load(&path(name), &set).unwrap_err().to_string()
+}
+
+#[test]
+fn network_off_equals_pd_bit_for_bit_in_closed_loop() {
+    for dist in ["small", "large"] {
+        let (_, ac) =
+            load(&format!("ac_actor_critic_{dist}.toml"), &["duration=3.0", "controller.learning.network=\"off\""]);
+        let (_, pd) = load(&format!("ac_pd_{dist}.toml"), &["duration=3.0"]);
+        let (a, p) = (ac.run(), pd.run());
+        assert_eq!(a.trace.len(), p.trace.len());
+        for name in ["q_1", "q_2", "dq_1", "dq_2", "u_1", "u_2", "tau_1", "tau_2"] {
+            let (x, y) = (a.trace.column(name), p.trace.column(name));
+            assert!(x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()), "{dist}: {name} differs");
+        }
+        // With the network on, the networks did produce an output.
+        let (_, on) = load(&format!("ac_actor_critic_{dist}.toml"), &["duration=3.0"]);
+        assert!(on.run().trace.column("nn_1").iter().any(|x| *x != 0.0));
+    }
+}
+
+#[test]
+fn history_padding_as_documented() {
+    // q(0) = 0, q_d(0) = (1.5, 2.0): e⁰ = (−1.5, −2.0). Hold: τ⁰ = −k_p e⁰. Zero: τ⁰ = −k_p e⁰ − k_d e⁰.
+    for kind in ["pd", "actor_critic"] {
+        let (_, hold) = load(&format!("ac_{kind}_small.toml"), &["duration=0.02"]);
+        let (_, zero) = load(&format!("ac_{kind}_small.toml"), &["duration=0.02", "controller.padding=\"zero\""]);
+        let (h, z) = (hold.run().trace, zero.run().trace);
+        let (u_h, u_z) = (h.row(0)[4], z.row(0)[4]);
+        assert!((u_h - 0.75).abs() < 1e-12, "{kind} hold: {u_h}");
+        assert!((u_z - (0.75 + 180.0)).abs() < 1e-9, "{kind} zero: {u_z}");
+        let (u2_h, u2_z) = (h.row(0)[9], z.row(0)[9]);
+        assert!((u2_h - 1.0).abs() < 1e-12 && (u2_z - (1.0 + 240.0)).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn eq13_predictor_matches_an_eq10_plant_trace() {
+    // At the paper's gains the eq. (10) plant diverges within 0.2 s; the first samples suffice.
+    let (sc, b) = load("ac_pd_small.toml", &["duration=0.15", "plant.model=\"discrete_eq10\""]);
+    let tr = b.run().trace;
+    let arm = TwoLinkInertial::seed002();
+    let t_s = sc.timing.control_period;
+    let row = |k: usize| {
+        let r = tr.row(k);
+        let (p, v, tau) = (Vector::<2>::new(r[1], r[6]), Vector::<2>::new(r[2], r[7]), Vector::<2>::new(r[5], r[10]));
+        let td = p.map(|q| sc.disturbance.amplitude * (sc.disturbance.omega * r[0]).cos() * q.cos());
+        (p, v, tau, td)
+    };
+    let mut checked = 0;
+    for k in 1..tr.len().min(14) - 2 {
+        let (p0, v0, t0, d0) = row(k - 1);
+        let (p1, v1, t1, d1) = row(k);
+        let (p3, _, _, _) = row(k + 2);
+        let pred = predict_two_steps(&arm, (&p1, &v1), (&p0, &v0), (&t1, &t0), (&d1, &d0), t_s);
+        assert!((pred - p3).abs().max() <= 1e-9 * (1.0 + p3.abs().max()), "k = {k}: {pred} vs {p3}");
+        // First line of eq. (10): p^{k+1} = p^k + T v^k exactly as the plant steps.
+        let (p2, _, _, _) = row(k + 1);
+        assert!((p2 - (p1 + v1 * t_s)).abs().max() < 1e-12);
+        checked += 1;
+    }
+    assert!(checked >= 10, "{checked}");
+}
+
+#[test]
+fn sampled_loop_check_flags_the_papers_period() {
+    let (_, b) = load("ac_pd_small.toml", &[]);
+    let c = b.check.expect("PD has a check");
+    assert!(!c.stable && c.figure > 2.0, "{c:?}");
+    assert!(c.safe_period < 0.01 && c.safe_period > 0.005);
+    assert!(c.warning().unwrap().contains("safe period"));
+    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.001", "controller.kd=[1200.0, 1200.0]"]);
+    assert!(b.check.unwrap().stable);
+    let (_, b) = load("ac_robust_small.toml", &[]);
+    assert!(b.check.is_none());
+}
+
+#[test]
+fn bad_input_is_one_line_naming_the_field() {
+    let cases: [(&str, &[&str], &str); 8] = [
+        ("ac_actor_critic_small.toml", &["controller.actor.nodes=4000"], "controller.actor.nodes"),
+        ("ac_actor_critic_small.toml", &["controller.critic.nodes=1000"], "controller.critic.nodes"),
+        ("ac_actor_critic_small.toml", &["controller.actor.width=0.0"], "controller.actor.width"),
+        ("ac_actor_critic_small.toml", &["controller.critic.width=-1.0"], "controller.critic.width"),
+        ("ac_actor_critic_small.toml", &["controller.actor.gamma=0.0"], "controller.actor.gamma"),
+        ("ac_actor_critic_small.toml", &["controller.critic.gamma=-0.1"], "controller.critic.gamma"),
+        (
+            "ac_robust_small.toml",
+            &["controller.robust.k11=[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]"],
+            "controller.robust.k11",
+        ),
+        ("ac_robust_small.toml", &["controller.robust.k2=[[1.0, 2.0]]"], "controller.robust.k2"),
+    ];
+    for (file, set, field) in cases {
+        let e = err(file, set);
+        assert!(e.contains(field), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+        assert!(e.contains(file), "{e}");
+    }
+    assert!(
+        err("ac_actor_critic_small.toml", &["controller.learning.beta0=1.5"]).contains("controller.learning.beta0")
+    );
+    assert!(err("ac_robust_small.toml", &["controller.robust.k11=[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]"]).contains("2x3"));
+    assert!(err("ac_pd_small.toml", &["controller.bogus=1"]).contains("bogus"));
+}

@@ -2,16 +2,20 @@
 use dzlab_core::estimator::{CentreLayout, GaussianLayer, WidthConvention};
 use std::hint::black_box;
 use std::time::Instant;
+/// Best of 200 batches of 100 calls: the cost without interference from other processes.
 fn time(name: &str, mut f: impl FnMut()) {
     for _ in 0..2000 {
         f();
     }
-    let n = 20000;
-    let t = Instant::now();
-    for _ in 0..n {
-        f();
+    let mut best = f64::INFINITY;
+    for _ in 0..200 {
+        let t = Instant::now();
+        for _ in 0..100 {
+            f();
+        }
+        best = best.min(t.elapsed().as_secs_f64() / 100.0);
     }
-    println!("{name:<30} {:8.3} us", t.elapsed().as_secs_f64() / n as f64 * 1e6);
+    println!("{name:<30} {:8.3} us (best batch)", best * 1e6);
 }
 fn main() {
     let a = GaussianLayer::new(12, 4096, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap();
@@ -28,10 +32,28 @@ fn main() {
     time("m_tau", || {
         black_box(dzlab_core::dynamics::discrete::m_tau(&m, black_box(&p), &p, 0.01));
     });
-    time("pow", || {
-        black_box(libm_pow(black_box(0.5), 4.0));
-    });
-}
-fn libm_pow(a: f64, b: f64) -> f64 {
-    a.powf(b)
+    let sc = |set: &[&str]| {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ac_actor_critic_small.toml");
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        match dzlab_sim::scenario_ac::AcScenario::load(&p, &set).unwrap().build("x").unwrap().controller {
+            dzlab_sim::scenario_ac::AcController::ActorCritic(c) => *c,
+            _ => unreachable!(),
+        }
+    };
+    use dzlab_core::control::Controller;
+    for (name, set) in [
+        ("ac step corners", vec![]),
+        ("ac step general", vec!["controller.actor.factorised=false", "controller.critic.factorised=false"]),
+    ] {
+        let c = sc(&set);
+        let mut st = c.initial_state();
+        let mut k = 0usize;
+        time(name, || {
+            k += 1;
+            let t = k as f64 * 0.01;
+            let q = dzlab_core::Vector::<2>::new(0.8 + 0.3 * (3.0 * t).sin(), 1.2);
+            let y = dzlab_core::control::Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0 };
+            black_box(c.update(&mut st, &y));
+        });
+    }
 }

@@ -27,6 +27,28 @@ fn main() {
     time("direct eval", || g.eval(black_box(&z), &mut s));
     time("forward 2x4096", || a.forward(black_box(&w), &s, &mut out));
     time("update 2x4096", || a.update(&mut w, black_box(&s), 1e-4, &[1e-3, 2e-3]));
+    let table: Vec<f64> = (0..4096 * 12).map(|i| (i % 7) as f64).collect();
+    time("read 4096x12 centres (384 KiB)", || {
+        let mut acc = [0.0f64; 8];
+        for ch in black_box(&table).chunks_exact(8) {
+            for j in 0..8 {
+                acc[j] += ch[j];
+            }
+        }
+        black_box(acc);
+    });
+    let xs: Vec<f64> = (0..4096).map(|i| -(i as f64) * 0.003).collect();
+    let mut ys = vec![0.0; 4096];
+    time("4096 exp_vec (portable)", || {
+        for (y, x) in ys.iter_mut().zip(black_box(&xs)) {
+            *y = dzlab_core::estimator::gaussian::exp_vec(*x);
+        }
+        black_box(&ys);
+    });
+    let mut fac = a.new_factors();
+    time("corner factors eval", || a.eval_factors(black_box(&z), &mut fac));
+    time("forward_factors 2x4096", || a.forward_factors(black_box(&w), &fac, &mut out));
+    time("update_factors 2x4096", || a.update_factors(&mut w, black_box(&fac), 1e-4, &[1e-3, 2e-3]));
     let m = dzlab_core::dynamics::TwoLinkInertial::seed002();
     let p = dzlab_core::Vector::<2>::new(0.3, 0.4);
     time("m_tau", || {
@@ -43,6 +65,7 @@ fn main() {
     use dzlab_core::control::Controller;
     for (name, set) in [
         ("ac step corners", vec![]),
+        ("ac step corners, base W^k", vec!["controller.learning.actor_base=\"current\""]),
         ("ac step general", vec!["controller.actor.factorised=false", "controller.critic.factorised=false"]),
     ] {
         let c = sc(&set);
@@ -52,7 +75,8 @@ fn main() {
             k += 1;
             let t = k as f64 * 0.01;
             let q = dzlab_core::Vector::<2>::new(0.8 + 0.3 * (3.0 * t).sin(), 1.2);
-            let y = dzlab_core::control::Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0 };
+            let y =
+                dzlab_core::control::Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0 };
             black_box(c.update(&mut st, &y));
         });
     }

@@ -30,6 +30,7 @@ use super::{Controller, Sample};
 use crate::dynamics::Manipulator;
 use crate::dynamics::discrete::m_tau;
 use crate::estimator::GaussianLayer;
+use crate::estimator::gaussian::CornerFactors;
 use crate::{Matrix, ParamError, Vector};
 use alloc::vec;
 use alloc::vec::Vec;
@@ -220,6 +221,10 @@ pub struct ActorCriticState<const N: usize> {
     s_tau: Vec<f64>,
     /// Critic basis scratch.
     s_d: Vec<f64>,
+    /// Product-form actor basis ring (factorised corner layout), slot `k mod 3` = step `k`.
+    fac_tau: Vec<CornerFactors>,
+    /// Product-form critic basis (factorised corner layout).
+    fac_d: CornerFactors,
     z_actor: Vec<f64>,
     z_critic: Vec<f64>,
     /// `eᵏ⁻¹, eᵏ⁻², eᵏ⁻³`.
@@ -280,34 +285,55 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         st.z_actor[..5 * N].copy_from_slice(&st.z_critic);
         st.z_actor[5 * N..].copy_from_slice(pd_ahead.as_slice());
         // Critic (28–31).
-        self.critic.eval(&st.z_critic, &mut st.s_d);
         let mut q_hat = Vector::<N>::zeros();
-        self.critic.forward(&st.w_d, &st.s_d, q_hat.as_mut_slice());
+        let fc = self.critic.factorised();
+        if fc {
+            self.critic.eval_factors(&st.z_critic, &mut st.fac_d);
+            self.critic.forward_factors(&st.w_d, &st.fac_d, q_hat.as_mut_slice());
+        } else {
+            self.critic.eval(&st.z_critic, &mut st.s_d);
+            self.critic.forward(&st.w_d, &st.s_d, q_hat.as_mut_slice());
+        }
         let r = match self.utility {
             Utility::Delayed => (e + e2p * p.g1 - e3p * p.g2) * p.beta_d,
             Utility::ErrorOnly => e * p.beta_d,
         };
         let b_na1 = libm::pow(p.beta0, (p.na + 1) as f64);
         let e_d = q_hat - st.q_hat * p.beta0 + r * b_na1;
-        self.critic.update(&mut st.w_d, &st.s_d, p.gamma_d, e_d.as_slice());
+        if fc {
+            self.critic.update_factors(&mut st.w_d, &st.fac_d, p.gamma_d, e_d.as_slice());
+        } else {
+            self.critic.update(&mut st.w_d, &st.s_d, p.gamma_d, e_d.as_slice());
+        }
         // Actor error (32) and target.
         let kpd = self.kp + self.kd;
         let e1 = e + st.m_hist[1] * (kpd.component_mul(&e2p) - self.kd.component_mul(&e3p));
         let err = e1 - q_hat * (p.beta_d * b_na1);
         // Actor output with Ŵ_τᵏ (20).
         let slot_k = (st.k % 3) as usize;
-        let slot_s = slot_k * nt;
-        self.actor.eval(&st.z_actor, &mut st.s_tau[slot_s..slot_s + nt]);
+        let slot_old = ((st.k + 1) % 3) as usize;
         let w_slot = |k: u64| if self.slots() == 3 { (k % 3) as usize * N * nt } else { 0 };
         let wk = w_slot(st.k);
         let mut nn = Vector::<N>::zeros();
-        self.actor.forward(&st.w_tau[wk..wk + N * nt], &st.s_tau[slot_s..slot_s + nt], nn.as_mut_slice());
+        let fa = self.actor.factorised();
+        if fa {
+            self.actor.eval_factors(&st.z_actor, &mut st.fac_tau[slot_k]);
+            self.actor.forward_factors(&st.w_tau[wk..wk + N * nt], &st.fac_tau[slot_k], nn.as_mut_slice());
+        } else {
+            let slot_s = slot_k * nt;
+            self.actor.eval(&st.z_actor, &mut st.s_tau[slot_s..slot_s + nt]);
+            self.actor.forward(&st.w_tau[wk..wk + N * nt], &st.s_tau[slot_s..slot_s + nt], nn.as_mut_slice());
+        }
         // Actor update (33) from S_τᵏ⁻² (slot (k+1) mod 3), into Ŵ_τᵏ⁺¹.
         if st.k >= 2 {
-            let s_old = ((st.k + 1) % 3) as usize * nt;
             let w_next = w_slot(st.k + 1);
-            let (w, s) = (&mut st.w_tau[w_next..w_next + N * nt], &st.s_tau[s_old..s_old + nt]);
-            self.actor.update(w, s, p.gamma_tau, err.as_slice());
+            let w = &mut st.w_tau[w_next..w_next + N * nt];
+            if fa {
+                self.actor.update_factors(w, &st.fac_tau[slot_old], p.gamma_tau, err.as_slice());
+            } else {
+                let s_old = slot_old * nt;
+                self.actor.update(w, &st.s_tau[s_old..s_old + nt], p.gamma_tau, err.as_slice());
+            }
         }
         // Control (20).
         let pd = pd_law(&self.kp, &self.kd, &e, &e1p);
@@ -338,8 +364,10 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for ActorCritic<N, M> {
             k: 0,
             w_tau: vec![0.0; self.slots() * N * nt],
             w_d: vec![0.0; N * nd],
-            s_tau: vec![0.0; 3 * nt],
-            s_d: vec![0.0; nd],
+            s_tau: if self.actor.factorised() { Vec::new() } else { vec![0.0; 3 * nt] },
+            s_d: if self.critic.factorised() { Vec::new() } else { vec![0.0; nd] },
+            fac_tau: (0..3).map(|_| self.actor.new_factors()).collect(),
+            fac_d: self.critic.new_factors(),
             z_actor: vec![0.0; 6 * N],
             z_critic: vec![0.0; 5 * N],
             e_hist: [Vector::zeros(); 3],
@@ -524,6 +552,22 @@ mod tests {
         }
         assert!(wt.iter().zip(&st.w_tau).all(|(a, b)| (a - b).abs() < 1e-12));
         assert!(wt.iter().any(|w| *w != 0.0));
+    }
+
+    #[test]
+    fn factorised_and_direct_evaluation_agree() {
+        let f = paper(4096, 1024, CentreLayout::Corners);
+        let mut g = f.clone();
+        g.actor = g.actor.with_factorisation(false);
+        g.critic = g.critic.with_factorisation(false);
+        let (mut sf, mut sg) = (f.initial_state(), g.initial_state());
+        for k in 0..60 {
+            let y = sample(k);
+            let (a, b) = (f.update(&mut sf, &y), g.update(&mut sg, &y));
+            assert!((a - b).abs().max() <= 1e-12 * b.abs().max().max(1.0), "k = {k}");
+            assert!((sf.nn - sg.nn).abs().max() <= 1e-12 * sg.nn.abs().max().max(1e-6));
+        }
+        assert!(sf.w_tau.iter().zip(&sg.w_tau).all(|(a, b)| (a - b).abs() <= 1e-12 * b.abs().max(1e-9)));
     }
 
     #[test]

@@ -240,6 +240,127 @@ impl GaussianLayer {
     }
 }
 
+/// Node-index bits carried by the low table of [`CornerFactors`] (16 nodes per chunk).
+pub const LO_BITS: usize = 4;
+
+/// The corner-layout basis in product form: node `i = c · L + j` (`L = 2^{min(d, 4)}`) has
+/// `S_i = lo[j] · hi[c]`, `lo` the products over the first `min(d, 4)` dimensions and `hi` over the
+/// rest. `S` is never stored: forward and update form each `S_i` with one multiplication, so a
+/// step touches the weights and two small tables (16 + `2^{d−4}` values) instead of an
+/// `N`-vector written and read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CornerFactors {
+    lo: [f64; 16],
+    hi: Vec<f64>,
+}
+
+impl CornerFactors {
+    /// `S_i` of node `i`.
+    pub fn value(&self, i: usize, lo_len: usize) -> f64 {
+        self.lo[i % lo_len] * self.hi[i / lo_len]
+    }
+}
+
+/// Doubling passes of the corner product over `z` into `out[..2^{z.len()}]`.
+#[inline(always)]
+fn doubling(z: &[f64], inv_den: f64, out: &mut [f64]) {
+    out[0] = 1.0;
+    let mut len = 1;
+    for &zk in z {
+        let (dm, dp) = (zk + 1.0, zk - 1.0);
+        let am = exp_vec(-(dm * dm) * inv_den);
+        let ap = exp_vec(-(dp * dp) * inv_den);
+        let (lo, hi) = out[..2 * len].split_at_mut(len);
+        for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
+            *h = *l * ap;
+            *l *= am;
+        }
+        len *= 2;
+    }
+}
+
+impl GaussianLayer {
+    fn lo_bits(&self) -> usize {
+        self.dim.min(LO_BITS)
+    }
+
+    /// Length `L` of the low table (nodes per chunk).
+    pub fn lo_len(&self) -> usize {
+        1 << self.lo_bits()
+    }
+
+    /// Zeroed factor tables for this layer (corner layout).
+    pub fn new_factors(&self) -> CornerFactors {
+        CornerFactors { lo: [0.0; 16], hi: vec![0.0; 1 << (self.dim - self.lo_bits())] }
+    }
+
+    /// The product-form basis of `z` (corner layout; the centres' table is not used).
+    #[inline]
+    pub fn eval_factors(&self, z: &[f64], f: &mut CornerFactors) {
+        debug_assert_eq!(self.layout, CentreLayout::Corners);
+        let lb = self.lo_bits();
+        doubling(&z[..lb], self.inv_den, &mut f.lo[..1 << lb]);
+        doubling(&z[lb..], self.inv_den, &mut f.hi);
+    }
+
+    /// [`GaussianLayer::forward`] with `S` in product form.
+    #[inline]
+    pub fn forward_factors(&self, w: &[f64], f: &CornerFactors, out: &mut [f64]) {
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 if self.lo_len() == 16 => x86::forward_factors_avx512(w, &f.lo, &f.hi, out),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::forward_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, out),
+            _ => forward_factors_body(w, &f.lo[..self.lo_len()], &f.hi, out),
+        }
+    }
+
+    /// [`GaussianLayer::update`] with `S` in product form.
+    #[inline]
+    pub fn update_factors(&self, w: &mut [f64], f: &CornerFactors, gain: f64, err: &[f64]) {
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 => x86::update_factors_avx512(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::update_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
+            _ => update_factors_body(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
+        }
+    }
+}
+
+/// Forward with `S_{cL+j} = lo[j] · hi[c]`, sixteen partial sums per output as [`forward_body`]
+/// (lane `i mod 16`), so that [`finish`] folds them in the same order on every kernel.
+#[inline(always)]
+fn forward_factors_body(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+    let l = lo.len();
+    let n = l * hi.len();
+    for (r, o) in out.iter_mut().enumerate() {
+        let wr = &w[r * n..(r + 1) * n];
+        let mut acc = [0.0f64; 16];
+        for (c, &h) in hi.iter().enumerate() {
+            for j in 0..l {
+                let i = c * l + j;
+                acc[i % 16] += wr[i] * (lo[j] * h);
+            }
+        }
+        *o = finish(&acc, &[], &[]);
+    }
+}
+
+#[inline(always)]
+fn update_factors_body(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+    let l = lo.len();
+    let n = l * hi.len();
+    for (r, &e) in err.iter().enumerate() {
+        let g = gain * e;
+        for (wc, &h) in w[r * n..(r + 1) * n].chunks_exact_mut(l).zip(hi) {
+            for (wi, &lj) in wc.iter_mut().zip(lo) {
+                *wi -= g * (lj * h);
+            }
+        }
+    }
+}
+
 const LOG2E: f64 = core::f64::consts::LOG2_E;
 /// High part of ln 2 (fdlibm's `ln2_hi`, trailing zero bits so `n · LN2_HI` is exact).
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
@@ -315,19 +436,7 @@ fn direct_basis(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
 /// Corner layout with a common width: `S_i = Π_k a_k^{bit_k(i)}`, `a_k^± = exp(−(z_k ∓ 1)²/den)`.
 #[inline(always)]
 fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
-    s[0] = 1.0;
-    let mut len = 1;
-    for &zk in z {
-        let (dm, dp) = (zk + 1.0, zk - 1.0);
-        let am = exp_vec(-(dm * dm) * inv_den);
-        let ap = exp_vec(-(dp * dp) * inv_den);
-        let (lo, hi) = s[..2 * len].split_at_mut(len);
-        for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
-            *h = *l * ap;
-            *l *= am;
-        }
-        len *= 2;
-    }
+    doubling(z, inv_den, s)
 }
 
 /// Sixteen independent partial sums per output (two vector registers of eight), added in a fixed
@@ -478,6 +587,63 @@ mod x86 {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { corner_avx512_impl(z, inv_den, s) }
     }
+    /// [`super::forward_factors_body`] for 16-node chunks: `lo` in two registers, `hi[c]` broadcast.
+    #[target_feature(enable = "avx512f")]
+    fn forward_factors_avx512_impl(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
+        let n = 16 * hi.len();
+        // SAFETY: lo has 16 entries.
+        let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
+        for (r, o) in out.iter_mut().enumerate() {
+            let wr = &w[r * n..(r + 1) * n];
+            let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+            for (c, &h) in hi.iter().enumerate() {
+                let hv = _mm512_set1_pd(h);
+                // SAFETY: 16c + 16 <= n = wr.len().
+                unsafe {
+                    let (x0, x1) =
+                        (_mm512_loadu_pd(wr.as_ptr().add(16 * c)), _mm512_loadu_pd(wr.as_ptr().add(16 * c + 8)));
+                    a0 = _mm512_add_pd(a0, _mm512_mul_pd(x0, _mm512_mul_pd(l0, hv)));
+                    a1 = _mm512_add_pd(a1, _mm512_mul_pd(x1, _mm512_mul_pd(l1, hv)));
+                }
+            }
+            let mut lanes = [0.0f64; 16];
+            // SAFETY: lanes has 16 slots.
+            unsafe {
+                _mm512_storeu_pd(lanes.as_mut_ptr(), a0);
+                _mm512_storeu_pd(lanes.as_mut_ptr().add(8), a1);
+            }
+            *o = finish(&lanes, &[], &[]);
+        }
+    }
+    #[target_feature(enable = "avx2,fma")]
+    fn forward_factors_avx2_impl(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+        forward_factors_body(w, lo, hi, out)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn update_factors_avx512_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+        update_factors_body(w, lo, hi, gain, err)
+    }
+    #[target_feature(enable = "avx2,fma")]
+    fn update_factors_avx2_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+        update_factors_body(w, lo, hi, gain, err)
+    }
+    pub(super) fn forward_factors_avx512(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { forward_factors_avx512_impl(w, lo, hi, out) }
+    }
+    pub(super) fn forward_factors_avx2(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+        // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
+        unsafe { forward_factors_avx2_impl(w, lo, hi, out) }
+    }
+    pub(super) fn update_factors_avx512(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+        // SAFETY: as above.
+        unsafe { update_factors_avx512_impl(w, lo, hi, gain, err) }
+    }
+    pub(super) fn update_factors_avx2(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+        // SAFETY: as above.
+        unsafe { update_factors_avx2_impl(w, lo, hi, gain, err) }
+    }
+
     pub(super) fn basis_avx2(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { basis_avx2_impl(z, c, inv_den, s) }
@@ -550,6 +716,39 @@ mod tests {
                     assert!(((sg[i] - exact) / exact).abs() < 1e-12);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn product_form_matches_direct() {
+        for d in [12usize, 10, 3] {
+            let f = GaussianLayer::new(d, 1 << d, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap();
+            let g = f.clone().with_factorisation(false);
+            let mut fac = f.new_factors();
+            let mut s = vec![0.0; 1 << d];
+            let z = input(d, 3);
+            f.eval_factors(&z, &mut fac);
+            g.eval(&z, &mut s);
+            for i in 0..1 << d {
+                assert!(((fac.value(i, f.lo_len()) - s[i]) / s[i]).abs() < 1e-12);
+            }
+            let mut w: Vec<f64> = (0..2 << d).map(|i| (i as f64 * 0.77).cos()).collect();
+            let mut w2 = w.clone();
+            let (mut o1, mut o2) = ([0.0; 2], [0.0; 2]);
+            for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+                let Ok(fk) = f.clone().with_kernel(k) else { continue };
+                fk.forward_factors(&w, &fac, &mut o1);
+                g.forward(&w, &s, &mut o2);
+                for r in 0..2 {
+                    assert!((o1[r] - o2[r]).abs() < 1e-12 * o2[r].abs().max(1e-3), "{k:?} d={d}: {o1:?} vs {o2:?}");
+                }
+                let mut wa = w.clone();
+                fk.update_factors(&mut wa, &fac, 0.3, &[1.0, -0.5]);
+                g.update(&mut w2, &s, 0.3, &[1.0, -0.5]);
+                assert!(wa.iter().zip(&w2).all(|(a, b)| (a - b).abs() < 1e-12 * b.abs().max(1.0)));
+                w2.clone_from(&w);
+            }
+            w[0] += 0.0;
         }
     }
 

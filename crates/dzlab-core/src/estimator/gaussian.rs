@@ -308,7 +308,10 @@ impl GaussianLayer {
     pub fn forward_factors(&self, w: &[f64], f: &CornerFactors, out: &mut [f64]) {
         match self.kernel {
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
-            Kernel::Avx512 if self.lo_len() == 16 => x86::forward_factors_avx512(w, &f.lo, &f.hi, out),
+            Kernel::Avx512 if self.lo_len() == 16 => {
+                assert!(w.len() >= 16 * f.hi.len() * out.len(), "weights shorter than nodes x outputs");
+                x86::forward_factors_avx512(w, &f.lo, &f.hi, out)
+            }
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             Kernel::Avx2 => x86::forward_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, out),
             _ => forward_factors_body(w, &f.lo[..self.lo_len()], &f.hi, out),
@@ -587,41 +590,76 @@ mod x86 {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { corner_avx512_impl(z, inv_den, s) }
     }
-    /// [`super::forward_factors_body`] for 16-node chunks: `lo` in two registers, `hi[c]` broadcast.
+    /// [`super::forward_factors_body`] for 16-node chunks: `lo` in two registers, `hi[c]`
+    /// broadcast, each chunk's `S` formed once and shared by up to four outputs (same products and
+    /// the same per-output accumulation order as the portable body, so the same bits).
     #[target_feature(enable = "avx512f")]
     fn forward_factors_avx512_impl(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
         let n = 16 * hi.len();
         // SAFETY: lo has 16 entries.
         let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
-        for (r, o) in out.iter_mut().enumerate() {
-            let wr = &w[r * n..(r + 1) * n];
-            let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let mut r0 = 0;
+        while r0 < out.len() {
+            let m = (out.len() - r0).min(4);
+            let mut acc = [[_mm512_setzero_pd(); 2]; 4];
             for (c, &h) in hi.iter().enumerate() {
                 let hv = _mm512_set1_pd(h);
-                // SAFETY: 16c + 16 <= n = wr.len().
-                unsafe {
-                    let (x0, x1) =
-                        (_mm512_loadu_pd(wr.as_ptr().add(16 * c)), _mm512_loadu_pd(wr.as_ptr().add(16 * c + 8)));
-                    a0 = _mm512_add_pd(a0, _mm512_mul_pd(x0, _mm512_mul_pd(l0, hv)));
-                    a1 = _mm512_add_pd(a1, _mm512_mul_pd(x1, _mm512_mul_pd(l1, hv)));
+                let (s0, s1) = (_mm512_mul_pd(l0, hv), _mm512_mul_pd(l1, hv));
+                for (q, a) in acc.iter_mut().enumerate().take(m) {
+                    let base = (r0 + q) * n + 16 * c;
+                    // SAFETY: base + 16 <= (r0 + q + 1) n <= w.len() (checked by the caller's slice).
+                    unsafe {
+                        let (x0, x1) =
+                            (_mm512_loadu_pd(w.as_ptr().add(base)), _mm512_loadu_pd(w.as_ptr().add(base + 8)));
+                        a[0] = _mm512_add_pd(a[0], _mm512_mul_pd(x0, s0));
+                        a[1] = _mm512_add_pd(a[1], _mm512_mul_pd(x1, s1));
+                    }
                 }
             }
-            let mut lanes = [0.0f64; 16];
-            // SAFETY: lanes has 16 slots.
-            unsafe {
-                _mm512_storeu_pd(lanes.as_mut_ptr(), a0);
-                _mm512_storeu_pd(lanes.as_mut_ptr().add(8), a1);
+            for (q, a) in acc.iter().enumerate().take(m) {
+                let mut lanes = [0.0f64; 16];
+                // SAFETY: lanes has 16 slots.
+                unsafe {
+                    _mm512_storeu_pd(lanes.as_mut_ptr(), a[0]);
+                    _mm512_storeu_pd(lanes.as_mut_ptr().add(8), a[1]);
+                }
+                out[r0 + q] = finish(&lanes, &[], &[]);
             }
-            *o = finish(&lanes, &[], &[]);
+            r0 += m;
         }
     }
     #[target_feature(enable = "avx2,fma")]
     fn forward_factors_avx2_impl(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
         forward_factors_body(w, lo, hi, out)
     }
+    /// [`super::update_factors_body`] for 16-node chunks with `S` formed once per chunk and shared
+    /// by the outputs: `w ← w − g_r · (lo · hi[c])`, the portable body's operations in its order.
     #[target_feature(enable = "avx512f")]
     fn update_factors_avx512_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
-        update_factors_body(w, lo, hi, gain, err)
+        if lo.len() != 16 || err.len() > 4 || w.len() < 16 * hi.len() * err.len() {
+            return update_factors_body(w, lo, hi, gain, err);
+        }
+        let n = 16 * hi.len();
+        // SAFETY: lo has 16 entries.
+        let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
+        let mut g = [_mm512_setzero_pd(); 4];
+        for (q, &e) in err.iter().enumerate() {
+            g[q] = _mm512_set1_pd(gain * e);
+        }
+        for (c, &h) in hi.iter().enumerate() {
+            let hv = _mm512_set1_pd(h);
+            let (s0, s1) = (_mm512_mul_pd(l0, hv), _mm512_mul_pd(l1, hv));
+            for (q, gq) in g.iter().enumerate().take(err.len()) {
+                let base = q * n + 16 * c;
+                // SAFETY: base + 16 <= (q + 1) n <= w.len() (checked above).
+                unsafe {
+                    let p = w.as_mut_ptr().add(base);
+                    let (x0, x1) = (_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)));
+                    _mm512_storeu_pd(p, _mm512_sub_pd(x0, _mm512_mul_pd(*gq, s0)));
+                    _mm512_storeu_pd(p.add(8), _mm512_sub_pd(x1, _mm512_mul_pd(*gq, s1)));
+                }
+            }
+        }
     }
     #[target_feature(enable = "avx2,fma")]
     fn update_factors_avx2_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {

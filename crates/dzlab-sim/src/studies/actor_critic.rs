@@ -275,7 +275,9 @@ pub fn claims(runs: &[AcStudyRun], contributions: &[Contribution]) -> Vec<Claim>
         let (ac, pd, rb) = (&runs[3 * d], &runs[3 * d + 1], &runs[3 * d + 2]);
         for (other, name) in [(pd, "PD"), (rb, "the robust controller")] {
             let (a, o) = (rms(&ac.metrics), rms(&other.metrics));
-            let holds = ac.metrics.termination == "completed" && a.iter().zip(&o).all(|(x, y)| x < y);
+            // A margin of 1 %: below it the difference is of the size the chaotic (unstable
+            // sampled-loop) response produces from any perturbation, not an improvement.
+            let holds = ac.metrics.termination == "completed" && a.iter().zip(&o).all(|(x, y)| *x < 0.99 * y);
             c.push(Claim {
                 id: format!("better_than_{}_{dist}", if name == "PD" { "pd" } else { "robust" }),
                 claim: format!(
@@ -288,7 +290,7 @@ pub fn claims(runs: &[AcStudyRun], contributions: &[Contribution]) -> Vec<Claim>
                     "relative_difference": a.iter().zip(&o).map(|(x, y)| (x - y) / y).collect::<Vec<_>>(),
                     "other_termination": other.metrics.termination,
                 }),
-                criterion: "actor-critic run completed and its RMS error is lower on both joints (any margin; see relative_difference for whether the margin means anything)".into(),
+                criterion: "actor-critic run completed and its RMS error is at least 1 % lower on both joints".into(),
                 holds,
             });
         }

@@ -331,8 +331,10 @@ impl GaussianLayer {
     }
 }
 
-/// Forward with `S_{cL+j} = lo[j] · hi[c]`, sixteen partial sums per output as [`forward_body`]
-/// (lane `i mod 16`), so that [`finish`] folds them in the same order on every kernel.
+/// Forward with `S_{cL+j} = lo[j] · hi[c]`, using `Σ_c Σ_j w_{cj} lo_j hi_c = Σ_j lo_j Σ_c hi_c w_{cj}`:
+/// lane `j` accumulates `hi[c] · w[cL + j]` over the chunks and is scaled by `lo[j]` once at the
+/// end, so no `S` value is formed (one multiply and one add per weight). The lanes are folded by
+/// [`finish`]; every kernel does the same operations in the same order.
 #[inline(always)]
 fn forward_factors_body(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
     let l = lo.len();
@@ -340,16 +342,19 @@ fn forward_factors_body(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
     for (r, o) in out.iter_mut().enumerate() {
         let wr = &w[r * n..(r + 1) * n];
         let mut acc = [0.0f64; 16];
-        for (c, &h) in hi.iter().enumerate() {
+        for (wc, &h) in wr.chunks_exact(l).zip(hi) {
             for j in 0..l {
-                let i = c * l + j;
-                acc[i % 16] += wr[i] * (lo[j] * h);
+                acc[j] += wc[j] * h;
             }
+        }
+        for j in 0..l {
+            acc[j] *= lo[j];
         }
         *o = finish(&acc, &[], &[]);
     }
 }
 
+/// Update `w_{cj} −= (g_r hi_c) lo_j`: one multiply and one subtract per weight.
 #[inline(always)]
 fn update_factors_body(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
     let l = lo.len();
@@ -357,8 +362,9 @@ fn update_factors_body(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[
     for (r, &e) in err.iter().enumerate() {
         let g = gain * e;
         for (wc, &h) in w[r * n..(r + 1) * n].chunks_exact_mut(l).zip(hi) {
+            let gh = g * h;
             for (wi, &lj) in wc.iter_mut().zip(lo) {
-                *wi -= g * (lj * h);
+                *wi -= gh * lj;
             }
         }
     }
@@ -590,38 +596,36 @@ mod x86 {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { corner_avx512_impl(z, inv_den, s) }
     }
-    /// [`super::forward_factors_body`] for 16-node chunks: `lo` in two registers, `hi[c]`
-    /// broadcast, each chunk's `S` formed once and shared by up to four outputs (same products and
-    /// the same per-output accumulation order as the portable body, so the same bits).
+    /// [`super::forward_factors_body`] for 16-node chunks (lanes `j` in two registers, `hi[c]`
+    /// broadcast), up to four outputs per pass over `hi`: the portable body's operations in its order.
     #[target_feature(enable = "avx512f")]
     fn forward_factors_avx512_impl(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
         let n = 16 * hi.len();
-        // SAFETY: lo has 16 entries.
-        let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
         let mut r0 = 0;
         while r0 < out.len() {
             let m = (out.len() - r0).min(4);
             let mut acc = [[_mm512_setzero_pd(); 2]; 4];
             for (c, &h) in hi.iter().enumerate() {
                 let hv = _mm512_set1_pd(h);
-                let (s0, s1) = (_mm512_mul_pd(l0, hv), _mm512_mul_pd(l1, hv));
                 for (q, a) in acc.iter_mut().enumerate().take(m) {
                     let base = (r0 + q) * n + 16 * c;
-                    // SAFETY: base + 16 <= (r0 + q + 1) n <= w.len() (checked by the caller's slice).
+                    // SAFETY: base + 16 <= (r0 + q + 1) n <= w.len() (asserted by the caller).
                     unsafe {
                         let (x0, x1) =
                             (_mm512_loadu_pd(w.as_ptr().add(base)), _mm512_loadu_pd(w.as_ptr().add(base + 8)));
-                        a[0] = _mm512_add_pd(a[0], _mm512_mul_pd(x0, s0));
-                        a[1] = _mm512_add_pd(a[1], _mm512_mul_pd(x1, s1));
+                        a[0] = _mm512_add_pd(a[0], _mm512_mul_pd(x0, hv));
+                        a[1] = _mm512_add_pd(a[1], _mm512_mul_pd(x1, hv));
                     }
                 }
             }
+            // SAFETY: lo has 16 entries.
+            let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
             for (q, a) in acc.iter().enumerate().take(m) {
                 let mut lanes = [0.0f64; 16];
                 // SAFETY: lanes has 16 slots.
                 unsafe {
-                    _mm512_storeu_pd(lanes.as_mut_ptr(), a[0]);
-                    _mm512_storeu_pd(lanes.as_mut_ptr().add(8), a[1]);
+                    _mm512_storeu_pd(lanes.as_mut_ptr(), _mm512_mul_pd(a[0], l0));
+                    _mm512_storeu_pd(lanes.as_mut_ptr().add(8), _mm512_mul_pd(a[1], l1));
                 }
                 out[r0 + q] = finish(&lanes, &[], &[]);
             }
@@ -632,31 +636,26 @@ mod x86 {
     fn forward_factors_avx2_impl(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
         forward_factors_body(w, lo, hi, out)
     }
-    /// [`super::update_factors_body`] for 16-node chunks with `S` formed once per chunk and shared
-    /// by the outputs: `w ← w − g_r · (lo · hi[c])`, the portable body's operations in its order.
+    /// [`super::update_factors_body`] for 16-node chunks: `w ← w − (g_r hi_c) lo`, the portable
+    /// body's operations in its order.
     #[target_feature(enable = "avx512f")]
     fn update_factors_avx512_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
-        if lo.len() != 16 || err.len() > 4 || w.len() < 16 * hi.len() * err.len() {
+        if lo.len() != 16 || w.len() < 16 * hi.len() * err.len() {
             return update_factors_body(w, lo, hi, gain, err);
         }
         let n = 16 * hi.len();
         // SAFETY: lo has 16 entries.
         let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
-        let mut g = [_mm512_setzero_pd(); 4];
         for (q, &e) in err.iter().enumerate() {
-            g[q] = _mm512_set1_pd(gain * e);
-        }
-        for (c, &h) in hi.iter().enumerate() {
-            let hv = _mm512_set1_pd(h);
-            let (s0, s1) = (_mm512_mul_pd(l0, hv), _mm512_mul_pd(l1, hv));
-            for (q, gq) in g.iter().enumerate().take(err.len()) {
-                let base = q * n + 16 * c;
-                // SAFETY: base + 16 <= (q + 1) n <= w.len() (checked above).
+            let g = gain * e;
+            for (c, &h) in hi.iter().enumerate() {
+                let gh = _mm512_set1_pd(g * h);
+                // SAFETY: q n + 16 c + 16 <= (q + 1) n <= w.len() (checked above).
                 unsafe {
-                    let p = w.as_mut_ptr().add(base);
+                    let p = w.as_mut_ptr().add(q * n + 16 * c);
                     let (x0, x1) = (_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)));
-                    _mm512_storeu_pd(p, _mm512_sub_pd(x0, _mm512_mul_pd(*gq, s0)));
-                    _mm512_storeu_pd(p.add(8), _mm512_sub_pd(x1, _mm512_mul_pd(*gq, s1)));
+                    _mm512_storeu_pd(p, _mm512_sub_pd(x0, _mm512_mul_pd(gh, l0)));
+                    _mm512_storeu_pd(p.add(8), _mm512_sub_pd(x1, _mm512_mul_pd(gh, l1)));
                 }
             }
         }
@@ -773,9 +772,13 @@ mod tests {
             let mut w: Vec<f64> = (0..2 << d).map(|i| (i as f64 * 0.77).cos()).collect();
             let mut w2 = w.clone();
             let (mut o1, mut o2) = ([0.0; 2], [0.0; 2]);
+            let mut bits: Vec<(u64, Vec<u64>)> = Vec::new();
             for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
                 let Ok(fk) = f.clone().with_kernel(k) else { continue };
                 fk.forward_factors(&w, &fac, &mut o1);
+                let mut wb = w.clone();
+                fk.update_factors(&mut wb, &fac, 0.3, &[1.0, -0.5]);
+                bits.push((o1[0].to_bits(), wb.iter().map(|x| x.to_bits()).collect()));
                 g.forward(&w, &s, &mut o2);
                 for r in 0..2 {
                     assert!((o1[r] - o2[r]).abs() < 1e-12 * o2[r].abs().max(1e-3), "{k:?} d={d}: {o1:?} vs {o2:?}");
@@ -786,6 +789,8 @@ mod tests {
                 assert!(wa.iter().zip(&w2).all(|(a, b)| (a - b).abs() < 1e-12 * b.abs().max(1.0)));
                 w2.clone_from(&w);
             }
+            // Every kernel gives the same bits in product form too.
+            assert!(bits.iter().all(|b| *b == bits[0]));
             w[0] += 0.0;
         }
     }

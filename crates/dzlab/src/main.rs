@@ -3,10 +3,12 @@
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
 //! - `dzlab reproduce ffsgr --out DIR`
+//! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
 //! - `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml` (study B)
 
 mod plots;
 mod report;
+mod report_ac;
 mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
@@ -51,7 +53,8 @@ enum Command {
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     Reproduce {
-        /// Study name: `ffsgr` (seed 000, grinding robot) or `teleop` (seed 001, master-slave arms).
+        /// Study name: `ffsgr` (seed 000, grinding robot), `teleop` (seed 001, master-slave arms) or
+        /// `actor-critic` (seed 002).
         study: String,
         /// Output folder.
         #[arg(long)]
@@ -216,6 +219,9 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
     if teleop_cli::is_teleop(path) {
         return teleop_cli::run(path, out, set, plots);
+    }
+    if dzlab_sim::scenario_ac::is_ac_file(path) {
+        return report_ac::run_ac(path, out, set, plots);
     }
     let sc = load(path, set)?;
     let f = execute(sc, &path.display().to_string())?;

@@ -27,7 +27,8 @@ pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> 
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
         "teleop" => crate::teleop_cli::reproduce(out, scenarios),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`, `teleop`"),
+        "actor-critic" => crate::report_ac::reproduce_ac(out, scenarios),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`, `teleop`, `actor-critic`"),
     }
 }
 

@@ -10,14 +10,25 @@
 //! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator;
 //! - [`teleop`]: seed 001's PD excitation (16), passivity-based SMC in locked/shape coordinates
 //!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
+//! - [`discrete_pd::DiscretePd`], [`robust_sat::RobustSat`] and (`alloc`) [`actor_critic::ActorCritic`]:
+//!   study C (seed 002), with [`sampled_loop`] for the stability of the sampled PD loop.
 
+#[cfg(feature = "alloc")]
+pub mod actor_critic;
+pub mod discrete_pd;
 pub mod pd;
 pub mod rasmc;
+pub mod robust_sat;
+pub mod sampled_loop;
 pub mod sliding_mode;
 pub mod teleop;
 
+#[cfg(feature = "alloc")]
+pub use actor_critic::{ActorCritic, ActorCriticState};
+pub use discrete_pd::{DiscretePd, Padding, PreviewController};
 pub use pd::Pd;
 pub use rasmc::{Rasmc, RasmcState};
+pub use robust_sat::{RobustSat, RobustSatState};
 pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
 
 use crate::Vector;

@@ -7,8 +7,10 @@
 //!
 //! `M` symmetric positive definite (Property 1), `Ṁ − 2C` skew-symmetric (Property 2).
 
+pub mod chain;
 mod two_link;
 
+pub use chain::{ChainData, ChainModel};
 pub use two_link::{G1Form, TwoLinkArm};
 
 use crate::{Matrix, Vector};

@@ -1,0 +1,349 @@
+//! The rigid-body algorithms over a [`ChainModel`] and its [`ChainData`] workspace.
+//!
+//! Featherstone, *Rigid Body Dynamics Algorithms* (2008): RNEA §5.3, CRBA §6.2, ABA §7.3; the
+//! Coriolis matrix follows Echeandia & Wensing, "Numerical methods to compute the Coriolis matrix
+//! and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear Dyn. 16 (2021), which is
+//! also Pinocchio's `computeCoriolisMatrix`. RNEA and ABA work in the bodies' local frames, CRBA
+//! and the Coriolis matrix in the base frame (no transforms in their inner loops).
+
+use super::spatial::{Force, Inertia, Motion, Se3, V3, skew};
+use super::{ChainData, ChainModel, JointKind};
+use crate::{Matrix, Vector};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector6};
+
+/// Motion subspace `S_i` of joint `i` (a unit twist in the joint frame).
+#[inline(always)]
+fn subspace<const N: usize>(model: &ChainModel<N>, i: usize) -> Motion {
+    match model.kind[i] {
+        JointKind::Revolute => Motion { lin: V3::zeros(), ang: model.axis[i] },
+        JointKind::Prismatic => Motion { lin: model.axis[i], ang: V3::zeros() },
+    }
+}
+
+/// `S_iᵀ f` without forming the product.
+#[inline(always)]
+fn project<const N: usize>(model: &ChainModel<N>, i: usize, f: &Force) -> f64 {
+    match model.kind[i] {
+        JointKind::Revolute => model.axis[i].dot(&f.ang),
+        JointKind::Prismatic => model.axis[i].dot(&f.lin),
+    }
+}
+
+#[inline(always)]
+fn rnea_impl<const N: usize>(
+    model: &ChainModel<N>,
+    data: &mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    a: &Vector<N>,
+    use_v: bool,
+    use_a: bool,
+    use_g: bool,
+) {
+    let a0 = Motion { lin: if use_g { -model.gravity } else { V3::zeros() }, ang: V3::zeros() };
+    for i in 0..N {
+        let x = model.joint_placement(i, q[i]);
+        data.li_m_i[i] = x;
+        let s = subspace(model, i);
+        let (vp, ap) = match model.parent[i] {
+            Some(p) => (data.v[p], data.a[p]),
+            None => (Motion::ZERO, a0),
+        };
+        let mut ai = x.act_inv_motion(&ap);
+        if use_a {
+            ai = ai.add(&s.scale(a[i]));
+        }
+        let y = &model.inertia[i];
+        if use_v {
+            let vj = s.scale(v[i]);
+            let vi = x.act_inv_motion(&vp).add(&vj);
+            ai = ai.add(&vi.cross(&vj));
+            data.v[i] = vi;
+            data.f[i] = y.mul(&ai).add(&vi.cross_force(&y.mul(&vi)));
+        } else {
+            data.f[i] = y.mul(&ai);
+        }
+        data.a[i] = ai;
+    }
+    for i in (0..N).rev() {
+        let f = data.f[i];
+        data.tau[i] = project(model, i, &f) + if use_a { model.armature[i] * a[i] } else { 0.0 };
+        if let Some(p) = model.parent[i] {
+            let fp = data.li_m_i[i].act_force(&f);
+            data.f[p] = data.f[p].add(&fp);
+        }
+    }
+}
+
+/// Inverse dynamics by the recursive Newton–Euler algorithm:
+/// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (armature included, friction not). Result in `data.tau`.
+///
+/// `q`: joint positions \[rad | m\], `v`: velocities, `a`: accelerations (dimension `N`).
+#[inline]
+pub fn rnea<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    a: &Vector<N>,
+) -> &'d Vector<N> {
+    rnea_impl(model, data, q, v, a, true, true, true);
+    &data.tau
+}
+
+/// Nonlinear effects `C(q, q̇) q̇ + G(q)` (RNEA with `q̈ = 0`). Result in `data.tau`.
+#[inline]
+pub fn nonlinear_effects<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+) -> &'d Vector<N> {
+    rnea_impl(model, data, q, v, &Vector::<N>::zeros(), true, false, true);
+    &data.tau
+}
+
+/// Coriolis and centripetal torques `C(q, q̇) q̇` (RNEA without gravity and with `q̈ = 0`).
+#[inline]
+pub fn coriolis_torque<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+) -> &'d Vector<N> {
+    rnea_impl(model, data, q, v, &Vector::<N>::zeros(), true, false, false);
+    &data.tau
+}
+
+/// Gravity torques `G(q)` (RNEA with `q̇ = q̈ = 0`). Result in `data.tau`.
+#[inline]
+pub fn gravity<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Vector<N> {
+    let z = Vector::<N>::zeros();
+    rnea_impl(model, data, q, &z, &z, false, false, true);
+    &data.tau
+}
+
+/// Forward kinematics: `data.li_m_i` (body in parent) and `data.o_m_i` (body in base) at `q`.
+#[inline]
+pub fn forward_kinematics<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+    for i in 0..N {
+        let x = model.joint_placement(i, q[i]);
+        data.li_m_i[i] = x;
+        data.o_m_i[i] = match model.parent[i] {
+            Some(p) => data.o_m_i[p].compose(&x),
+            None => x,
+        };
+    }
+}
+
+/// Forward kinematics, then the placement of the tool frame of the model in the base frame.
+#[inline]
+pub fn tool_placement<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) -> Se3 {
+    forward_kinematics(model, data, q);
+    data.o_m_i[N - 1].compose(&model.tool)
+}
+
+/// Forward kinematics, then the base-frame twist columns `S_i` (`data.s_world`).
+#[inline(always)]
+fn world_columns<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+    forward_kinematics(model, data, q);
+    for i in 0..N {
+        data.s_world[i] = data.o_m_i[i].act_motion(&subspace(model, i));
+    }
+}
+
+/// Mass matrix `M(q)` by the composite-rigid-body algorithm (armature on the diagonal), full
+/// symmetric, in `data.mass`.
+#[inline]
+pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Matrix<N> {
+    world_columns(model, data, q);
+    for i in 0..N {
+        data.ycrb[i] = data.o_m_i[i].act_inertia(&model.inertia[i]);
+    }
+    for i in (0..N).rev() {
+        let f = data.ycrb[i].mul(&data.s_world[i]);
+        data.mass[(i, i)] = data.s_world[i].dot(&f) + model.armature[i];
+        let mut j = i;
+        while let Some(p) = model.parent[j] {
+            let mji = data.s_world[p].dot(&f);
+            data.mass[(p, i)] = mji;
+            data.mass[(i, p)] = mji;
+            j = p;
+        }
+        if let Some(p) = model.parent[i] {
+            let y = data.ycrb[i];
+            data.ycrb[p] = data.ycrb[p].add(&y);
+        }
+    }
+    &data.mass
+}
+
+#[inline(always)]
+fn m6(v: &Motion) -> Vector6<f64> {
+    Vector6::new(v.lin.x, v.lin.y, v.lin.z, v.ang.x, v.ang.y, v.ang.z)
+}
+
+#[inline(always)]
+fn blocks(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix6<f64> {
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(a);
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(b);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(c);
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(d);
+    m
+}
+
+#[inline(always)]
+fn inertia6(y: &Inertia) -> Matrix6<f64> {
+    let hx = skew(&y.h);
+    blocks(&(Matrix3::identity() * y.m), &(-hx), &hx, &y.i_o)
+}
+
+/// Coriolis matrix `C(q, q̇)` with `Ṁ − 2C` skew-symmetric and `C q̇` equal to the Coriolis and
+/// centripetal torques, in `data.coriolis`:
+///
+/// `C = Σ_k J_kᵀ (I_k J̇_k + B_k J_k)`, `B(I, v) = ½ [(v×*) I − I (v×) + (I v)×̄*]`,
+///
+/// all in the base frame (`J_k` the body Jacobian columns, `J̇_k` their rates `v_j × S_j`).
+pub fn coriolis_matrix<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+) -> &'d Matrix<N> {
+    world_columns(model, data, q);
+    for i in 0..N {
+        let vj = data.s_world[i].scale(v[i]);
+        let ov = match model.parent[i] {
+            Some(p) => data.v_world[p].add(&vj),
+            None => vj,
+        };
+        data.v_world[i] = ov;
+        data.ds_world[i] = ov.cross(&data.s_world[i]);
+        let y = data.o_m_i[i].act_inertia(&model.inertia[i]);
+        let i6 = inertia6(&y);
+        let (w, l) = (skew(&ov.ang), skew(&ov.lin));
+        let z = Matrix3::zeros();
+        let crm = blocks(&w, &l, &z, &w);
+        let crf = blocks(&w, &z, &l, &w);
+        let h = y.mul(&ov);
+        let (fx, nx) = (skew(&h.lin), skew(&h.ang));
+        let bar = blocks(&z, &(-fx), &(-fx), &(-nx));
+        data.icrb6[i] = i6;
+        data.bcrb6[i] = (crf * i6 - i6 * crm + bar) * 0.5;
+    }
+    for i in (0..N).rev() {
+        let si = m6(&data.s_world[i]);
+        let dsi = m6(&data.ds_world[i]);
+        let f = data.icrb6[i] * dsi + data.bcrb6[i] * si;
+        let g1 = data.icrb6[i] * si;
+        let g2 = data.bcrb6[i].tr_mul(&si);
+        data.coriolis[(i, i)] = si.dot(&f);
+        let mut j = i;
+        while let Some(p) = model.parent[j] {
+            let sp = m6(&data.s_world[p]);
+            let dsp = m6(&data.ds_world[p]);
+            data.coriolis[(p, i)] = sp.dot(&f);
+            data.coriolis[(i, p)] = g1.dot(&dsp) + g2.dot(&sp);
+            j = p;
+        }
+        if let Some(p) = model.parent[i] {
+            let (ic, bc) = (data.icrb6[i], data.bcrb6[i]);
+            data.icrb6[p] += ic;
+            data.bcrb6[p] += bc;
+        }
+    }
+    &data.coriolis
+}
+
+/// Forward dynamics by the articulated-body algorithm: `q̈ = M⁻¹ (τ − C q̇ − G)` (armature
+/// included), in `data.ddq`.
+#[inline]
+pub fn aba<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    tau: &Vector<N>,
+) -> &'d Vector<N> {
+    for i in 0..N {
+        let x = model.joint_placement(i, q[i]);
+        data.li_m_i[i] = x;
+        let vj = subspace(model, i).scale(v[i]);
+        let vi = match model.parent[i] {
+            Some(p) => x.act_inv_motion(&data.v[p]).add(&vj),
+            None => vj,
+        };
+        data.v[i] = vi;
+        data.c[i] = vi.cross(&vj);
+        let y = &model.inertia[i];
+        data.ia[i] = y.to_articulated();
+        data.pa[i] = vi.cross_force(&y.mul(&vi));
+    }
+    for i in (0..N).rev() {
+        let s = subspace(model, i);
+        let u_col = data.ia[i].mul(&s);
+        let d = project(model, i, &u_col) + model.armature[i];
+        let dinv = 1.0 / d;
+        let u = tau[i] - project(model, i, &data.pa[i]);
+        data.u_col[i] = u_col;
+        data.d_inv[i] = dinv;
+        data.u[i] = u;
+        if let Some(p) = model.parent[i] {
+            let ia_a = data.ia[i].sub_outer(&u_col, dinv);
+            let pa = data.pa[i].add(&ia_a.mul(&data.c[i])).add(&u_col.scale(u * dinv));
+            let x = data.li_m_i[i];
+            let ia_p = x.act_articulated(&ia_a);
+            data.ia[p].add_assign(&ia_p);
+            let pa_p = x.act_force(&pa);
+            data.pa[p] = data.pa[p].add(&pa_p);
+        }
+    }
+    let a0 = Motion { lin: -model.gravity, ang: V3::zeros() };
+    for i in 0..N {
+        let ap = match model.parent[i] {
+            Some(p) => data.a[p],
+            None => a0,
+        };
+        let ai = data.li_m_i[i].act_inv_motion(&ap).add(&data.c[i]);
+        let qdd = (data.u[i] - ai.dot(&data.u_col[i])) * data.d_inv[i];
+        data.ddq[i] = qdd;
+        data.a[i] = ai.add(&subspace(model, i).scale(qdd));
+    }
+    &data.ddq
+}
+
+/// Geometric Jacobian of a point of body `body` (coordinates `point` in the body frame), the
+/// frame "local world aligned": rows 0–2 map `q̇` to the point's linear velocity in the base
+/// frame \[m/s\], rows 3–5 to the body's angular velocity \[rad/s\]. Runs forward kinematics.
+pub fn jacobian<const N: usize>(
+    model: &ChainModel<N>,
+    data: &mut ChainData<N>,
+    q: &Vector<N>,
+    body: usize,
+    point: &V3,
+) -> SMatrix<f64, 6, N> {
+    world_columns(model, data, q);
+    let p = data.o_m_i[body].act_point(point);
+    let mut jac = SMatrix::<f64, 6, N>::zeros();
+    let mut j = Some(body);
+    while let Some(k) = j {
+        let s = &data.s_world[k];
+        let lin = s.lin + s.ang.cross(&p);
+        for r in 0..3 {
+            jac[(r, k)] = lin[r];
+            jac[(r + 3, k)] = s.ang[r];
+        }
+        j = model.parent[k];
+    }
+    jac
+}
+
+/// Jacobian of the model's tool frame origin (see [`jacobian`]).
+pub fn tool_jacobian<const N: usize>(
+    model: &ChainModel<N>,
+    data: &mut ChainData<N>,
+    q: &Vector<N>,
+) -> SMatrix<f64, 6, N> {
+    jacobian(model, data, q, N - 1, &model.tool.trans)
+}

@@ -1,0 +1,327 @@
+//! The chain model: flat per-joint arrays, validated once at construction.
+
+use super::spatial::{Inertia, M3, Se3, V3, axis_rotation};
+use crate::actuator::Friction;
+use crate::math::sin_cos;
+use core::fmt;
+
+/// Kind of a one-degree-of-freedom joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum JointKind {
+    /// Rotation about the joint axis by `q` \[rad\].
+    #[default]
+    Revolute,
+    /// Translation along the joint axis by `q` \[m\].
+    Prismatic,
+}
+
+/// A rigid-body tree of `N` one-DOF joints (a serial chain when `parent[i] = i − 1`), in the
+/// layout of Pinocchio's `Model`: every array is indexed by joint; body `i` is the body that joint
+/// `i` moves, and its frame is joint `i`'s frame after the joint motion.
+///
+/// Units: lengths \[m\], masses \[kg\], inertias \[kg·m²\], angles \[rad\]; a prismatic joint's
+/// `q` is in \[m\] and its "torque" is a force \[N\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainModel<const N: usize> {
+    /// Parent joint of joint `i` (`None` = the fixed base); parents come before children
+    /// (`parent[i] < i`).
+    pub parent: [Option<usize>; N],
+    /// Joint kinds.
+    pub kind: [JointKind; N],
+    /// Joint axes, unit vectors in the joint frame.
+    pub axis: [V3; N],
+    /// Placement of joint `i`'s frame (at `q_i = 0`) in its parent body's frame (in the base frame
+    /// for root joints).
+    pub placement: [Se3; N],
+    /// Spatial inertia of body `i` in its own frame.
+    pub inertia: [Inertia; N],
+    /// Armature (reflected rotor inertia) per joint \[kg·m²\] (or \[kg\] for prismatic), ≥ 0:
+    /// adds `armature_i q̈_i` to the joint's torque and to `M_ii`.
+    pub armature: [f64; N],
+    /// Viscous friction per joint \[N·m·s/rad\], ≥ 0 (used by plants, not by the rigid-body terms).
+    pub viscous: [f64; N],
+    /// Coulomb friction per joint \[N·m\], ≥ 0 (used by plants, not by the rigid-body terms).
+    pub coulomb: [f64; N],
+    /// Lower position limit \[rad\] or \[m\] (`−∞` for none).
+    pub lower: [f64; N],
+    /// Upper position limit (`+∞` for none), ≥ `lower`.
+    pub upper: [f64; N],
+    /// Effort limit \[N·m\] or \[N\] (`+∞` for none), > 0.
+    pub effort: [f64; N],
+    /// Velocity limit \[rad/s\] or \[m/s\] (`+∞` for none), > 0.
+    pub velocity: [f64; N],
+    /// Gravitational acceleration in the base frame \[m/s²\] (e.g. `(0, 0, −9.81)`).
+    pub gravity: V3,
+    /// Tool (end-effector) frame in the frame of the last body, `N − 1`.
+    pub tool: Se3,
+}
+
+/// A chain model that failed validation. Joints are numbered from 0 (the loaders map them to
+/// names).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ChainError {
+    /// `parent[joint]` is not an earlier joint.
+    BadParent {
+        /// Offending joint.
+        joint: usize,
+    },
+    /// The joint axis has (near) zero length or is not finite.
+    ZeroAxis {
+        /// Offending joint.
+        joint: usize,
+    },
+    /// A non-finite number in a joint's data.
+    NonFinite {
+        /// Offending joint.
+        joint: usize,
+        /// Which field.
+        field: &'static str,
+    },
+    /// Negative mass, or a rotational inertia (about the centre of mass) that is not positive
+    /// semi-definite (or violates the triangle inequality of principal moments).
+    BadInertia {
+        /// Offending joint (its body).
+        joint: usize,
+    },
+    /// A negative armature or friction coefficient, a non-positive effort or velocity limit, or
+    /// `lower > upper`.
+    BadJointParameter {
+        /// Offending joint.
+        joint: usize,
+        /// Which field.
+        field: &'static str,
+    },
+    /// The mass matrix is singular: no mass (and no armature) moves with this joint.
+    Massless {
+        /// Offending joint.
+        joint: usize,
+    },
+}
+
+impl fmt::Display for ChainError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::BadParent { joint } => write!(f, "joint {joint}: parent must be an earlier joint or the base"),
+            Self::ZeroAxis { joint } => write!(f, "joint {joint}: axis has zero length"),
+            Self::NonFinite { joint, field } => write!(f, "joint {joint}: `{field}` is not finite"),
+            Self::BadInertia { joint } => {
+                write!(f, "joint {joint}: body inertia is not physical (negative mass or not positive definite)")
+            }
+            Self::BadJointParameter { joint, field } => write!(f, "joint {joint}: `{field}` is out of range"),
+            Self::Massless { joint } => write!(f, "joint {joint}: moves no mass, the mass matrix is singular"),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for ChainError {}
+
+/// Eigen-free check that a symmetric 3 × 3 matrix is positive semi-definite and satisfies the
+/// triangle inequality of principal moments (within a relative tolerance).
+pub fn inertia_is_physical(m: f64, i_c: &M3) -> bool {
+    if m.is_nan() || m < 0.0 {
+        return false;
+    }
+    let tol = 1e-9 * (1.0 + i_c.abs().max());
+    if (i_c - i_c.transpose()).abs().max() > tol {
+        return false;
+    }
+    // Principal minors of a symmetric PSD matrix are all >= 0.
+    let (a, b, c) = (i_c[(0, 0)], i_c[(1, 1)], i_c[(2, 2)]);
+    let sq = |x: f64| x * x;
+    let minors2 = [a * b - sq(i_c[(0, 1)]), a * c - sq(i_c[(0, 2)]), b * c - sq(i_c[(1, 2)])];
+    let t2 = tol * (1.0 + i_c.abs().max());
+    if a < -tol
+        || b < -tol
+        || c < -tol
+        || minors2.iter().any(|&x| x < -t2)
+        || i_c.determinant() < -t2 * (1.0 + i_c.abs().max())
+    {
+        return false;
+    }
+    // Triangle inequality on the diagonal (holds in any frame for a physical body).
+    a + b >= c - tol && a + c >= b - tol && b + c >= a - tol
+}
+
+/// One row of a standard (distal) Denavit–Hartenberg table with the link's inertial data.
+///
+/// Frame `i` is reached from frame `i − 1` by `Rz(θ) Tz(d) Tx(a) Rx(α)`; a revolute joint adds
+/// `q` to `θ`, a prismatic joint adds `q` to `d`. The link's centre of mass and inertia are given
+/// in frame `i` (the usual convention of DH tables).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DhLink {
+    /// Joint kind.
+    pub kind: JointKind,
+    /// Link length `a` \[m\].
+    pub a: f64,
+    /// Link twist `α` \[rad\].
+    pub alpha: f64,
+    /// Link offset `d` \[m\] (the offset at `q = 0` for prismatic joints).
+    pub d: f64,
+    /// Joint angle offset `θ` \[rad\] at `q = 0`.
+    pub theta: f64,
+    /// Mass \[kg\].
+    pub mass: f64,
+    /// Centre of mass in frame `i` \[m\].
+    pub com: V3,
+    /// Rotational inertia about the centre of mass, axes of frame `i` \[kg·m²\].
+    pub inertia: M3,
+}
+
+fn rot_z(t: f64) -> M3 {
+    let (s, c) = sin_cos(t);
+    axis_rotation(&V3::z(), s, c)
+}
+
+fn rot_x(t: f64) -> M3 {
+    let (s, c) = sin_cos(t);
+    axis_rotation(&V3::x(), s, c)
+}
+
+impl<const N: usize> ChainModel<N> {
+    /// A serial chain (`parent[i] = i − 1`) with every joint revolute about its local `z`, unit
+    /// placements and massless bodies; fill in the arrays, then [`ChainModel::validate`].
+    pub fn serial_template() -> Self {
+        Self {
+            parent: core::array::from_fn(|i| i.checked_sub(1)),
+            kind: [JointKind::Revolute; N],
+            axis: [V3::z(); N],
+            placement: [Se3::IDENTITY; N],
+            inertia: [Inertia::ZERO; N],
+            armature: [0.0; N],
+            viscous: [0.0; N],
+            coulomb: [0.0; N],
+            lower: [f64::NEG_INFINITY; N],
+            upper: [f64::INFINITY; N],
+            effort: [f64::INFINITY; N],
+            velocity: [f64::INFINITY; N],
+            gravity: V3::new(0.0, 0.0, -9.81),
+            tool: Se3::IDENTITY,
+        }
+    }
+
+    /// The serial chain of a standard DH table, the base frame 0 at `base` in the world, gravity
+    /// `gravity`; the tool frame is frame `N` (then `tool`).
+    pub fn from_dh(links: &[DhLink; N], base: Se3, tool: Se3, gravity: V3) -> Result<Self, ChainError> {
+        let mut m = Self::serial_template();
+        m.gravity = gravity;
+        let mut prev_post = base;
+        for (i, l) in links.iter().enumerate() {
+            let rz = Se3 { rot: rot_z(l.theta), trans: V3::zeros() };
+            let tx_rx = Se3 { rot: rot_x(l.alpha), trans: V3::new(l.a, 0.0, 0.0) };
+            let tz = Se3 { rot: M3::identity(), trans: V3::new(0.0, 0.0, l.d) };
+            let (pre, post) = match l.kind {
+                JointKind::Revolute => (rz, tz.compose(&tx_rx)),
+                JointKind::Prismatic => (rz.compose(&tz), tx_rx),
+            };
+            m.kind[i] = l.kind;
+            m.axis[i] = V3::z();
+            m.placement[i] = prev_post.compose(&pre);
+            if !inertia_is_physical(l.mass, &l.inertia) {
+                return Err(ChainError::BadInertia { joint: i });
+            }
+            m.inertia[i] = post.act_inertia(&Inertia::from_com(l.mass, l.com, l.inertia));
+            prev_post = post;
+        }
+        m.tool = prev_post.compose(&tool);
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// Checks the arrays: parents before children, unit-able axes, physical inertias, ranges of the
+    /// joint parameters, and a mass matrix that is positive definite at `q = 0`.
+    pub fn validate(&self) -> Result<(), ChainError> {
+        for i in 0..N {
+            if self.parent[i].is_some_and(|p| p >= i) {
+                return Err(ChainError::BadParent { joint: i });
+            }
+            let n = self.axis[i].norm();
+            if !(n.is_finite() && n > 1e-12) {
+                return Err(ChainError::ZeroAxis { joint: i });
+            }
+            if (n - 1.0).abs() > 1e-9 {
+                return Err(ChainError::BadJointParameter { joint: i, field: "axis (not unit length)" });
+            }
+            let pl = &self.placement[i];
+            if !(pl.rot.iter().chain(pl.trans.iter()).all(|x| x.is_finite())) {
+                return Err(ChainError::NonFinite { joint: i, field: "placement" });
+            }
+            let y = &self.inertia[i];
+            if !(y.m.is_finite() && y.h.iter().chain(y.i_o.iter()).all(|x| x.is_finite())) {
+                return Err(ChainError::NonFinite { joint: i, field: "inertia" });
+            }
+            if !inertia_is_physical(y.m, &y.i_com()) || (y.m == 0.0 && y.h.norm() > 0.0) {
+                return Err(ChainError::BadInertia { joint: i });
+            }
+            let checks: [(&'static str, bool); 5] = [
+                ("armature", self.armature[i] >= 0.0 && self.armature[i].is_finite()),
+                ("viscous", self.viscous[i] >= 0.0 && self.viscous[i].is_finite()),
+                ("coulomb", self.coulomb[i] >= 0.0 && self.coulomb[i].is_finite()),
+                ("limits (lower > upper)", self.lower[i] <= self.upper[i]),
+                ("effort/velocity limit", self.effort[i] > 0.0 && self.velocity[i] > 0.0),
+            ];
+            if let Some((field, _)) = checks.iter().find(|(_, ok)| !ok) {
+                return Err(ChainError::BadJointParameter { joint: i, field });
+            }
+        }
+        if !self.gravity.iter().all(|x| x.is_finite()) {
+            return Err(ChainError::NonFinite { joint: 0, field: "gravity" });
+        }
+        // M(0) positive definite: Cholesky by hand on the stack.
+        let mut data = super::ChainData::<N>::new();
+        let mm = *super::crba(self, &mut data, &crate::Vector::<N>::zeros());
+        let mut l = mm;
+        for j in 0..N {
+            let mut d = l[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * l[(j, k)];
+            }
+            if d.is_nan() || d <= 1e-12 * (1.0 + mm[(j, j)].abs()) {
+                return Err(ChainError::Massless { joint: j });
+            }
+            let d = crate::math::sqrt(d);
+            l[(j, j)] = d;
+            for r in j + 1..N {
+                let mut s = l[(r, j)];
+                for k in 0..j {
+                    s -= l[(r, k)] * l[(j, k)];
+                }
+                l[(r, j)] = s / d;
+            }
+        }
+        Ok(())
+    }
+
+    /// The joint friction of the model as the plant's friction model.
+    pub fn friction(&self) -> Friction<N> {
+        Friction { coulomb: self.coulomb, viscous: self.viscous }
+    }
+
+    /// Joint `i`'s motion `(R, p)` relative to its frame at `q_i = 0`, composed with its placement:
+    /// the placement of body `i` in its parent body at position `q_i`.
+    #[inline(always)]
+    pub fn joint_placement(&self, i: usize, q: f64) -> Se3 {
+        let pl = &self.placement[i];
+        match self.kind[i] {
+            JointKind::Revolute => {
+                let (s, c) = sin_cos(q);
+                let a = &self.axis[i];
+                let r = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
+                    // z axis (URDF and DH default): the rotation touches two columns only.
+                    let r = &pl.rot;
+                    let mut out = *r;
+                    for k in 0..3 {
+                        out[(k, 0)] = c * r[(k, 0)] + s * r[(k, 1)];
+                        out[(k, 1)] = -s * r[(k, 0)] + c * r[(k, 1)];
+                    }
+                    return Se3 { rot: out, trans: pl.trans };
+                } else {
+                    pl.rot * axis_rotation(a, s, c)
+                };
+                Se3 { rot: r, trans: pl.trans }
+            }
+            JointKind::Prismatic => Se3 { rot: pl.rot, trans: pl.trans + pl.rot * (self.axis[i] * q) },
+        }
+    }
+}

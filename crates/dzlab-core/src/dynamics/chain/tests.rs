@@ -1,0 +1,259 @@
+//! Chains against the closed-form 2-link model, and model identities on random trees.
+
+use super::spatial::{Inertia, M3, Se3, V3, axis_rotation, rpy};
+use super::*;
+use crate::dynamics::{Manipulator, TwoLinkArm};
+use proptest::prelude::*;
+
+fn max_abs<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> f64 {
+    m.abs().max()
+}
+
+#[test]
+fn two_link_chain_matches_closed_form() {
+    for arm in
+        [TwoLinkArm::seed000(), TwoLinkArm { g: 0.0, m1: 1.3, m2: 0.7, l1: 0.5, l2: 0.4, ..TwoLinkArm::seed000() }]
+    {
+        let chain = ChainModel::from_two_link(&arm);
+        chain.validate().unwrap();
+        let mut d = ChainData::new();
+        for k in 0..50 {
+            let t = k as f64;
+            let q = Vector::<2>::new((1.3 * t).sin() * 3.0, (0.7 * t + 1.0).cos() * 3.0);
+            let v = Vector::<2>::new((2.1 * t).cos() * 4.0, (0.3 * t).sin() * 5.0);
+            let tau = Vector::<2>::new(30.0 * (0.9 * t).sin(), -10.0 * (1.9 * t).cos());
+            let want = arm.terms(&q, &v);
+            let m = *crba(&chain, &mut d, &q);
+            let c = *coriolis_matrix(&chain, &mut d, &q, &v);
+            let g = *gravity(&chain, &mut d, &q);
+            let scale = 1.0 + max_abs(&want.mass);
+            assert!(max_abs(&(m - want.mass)) < 1e-12 * scale, "M {m} vs {}", want.mass);
+            assert!(max_abs(&(c - want.coriolis)) < 1e-12 * scale * (1.0 + v.amax()), "C {c} vs {}", want.coriolis);
+            assert!(max_abs(&(g - want.gravity)) < 1e-12 * (1.0 + want.gravity.amax()), "G {g} vs {}", want.gravity);
+            let ddq = *aba(&chain, &mut d, &q, &v, &tau);
+            let ddq_ref = arm.forward_dynamics(&q, &v, &tau);
+            assert!(max_abs(&(ddq - ddq_ref)) < 1e-12 * (1.0 + ddq_ref.amax()), "ABA {ddq} vs {ddq_ref}");
+            let tau_back = *rnea(&chain, &mut d, &q, &v, &ddq_ref);
+            assert!(max_abs(&(tau_back - tau)) < 1e-12 * (1.0 + tau.amax()));
+            // The trait impl dispatches to the same algorithms.
+            assert_eq!(chain.terms(&q, &v).mass, m);
+            // Tool at the tip of link 2.
+            let tip = tool_placement(&chain, &mut d, &q).trans;
+            let x = arm.l1 * q[0].cos() + arm.l2 * (q[0] + q[1]).cos();
+            let y = arm.l1 * q[0].sin() + arm.l2 * (q[0] + q[1]).sin();
+            assert!((tip - V3::new(x, y, 0.0)).norm() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn dh_planar_arm_equals_two_link_chain_kinematics() {
+    let arm = TwoLinkArm::seed000();
+    let link = |a: f64, m: f64| DhLink {
+        kind: JointKind::Revolute,
+        a,
+        alpha: 0.0,
+        d: 0.0,
+        theta: 0.0,
+        mass: m,
+        com: V3::zeros(),
+        inertia: M3::zeros(),
+    };
+    // Point masses at the link ends = at the origin of DH frame i.
+    let dh = ChainModel::<2>::from_dh(
+        &[link(arm.l1, arm.m1), link(arm.l2, arm.m2)],
+        Se3::IDENTITY,
+        Se3::IDENTITY,
+        V3::new(0.0, -arm.g, 0.0),
+    )
+    .unwrap();
+    let q = Vector::<2>::new(0.4, -1.2);
+    let v = Vector::<2>::new(0.3, 2.0);
+    let t = arm.terms(&q, &v);
+    let mut d = ChainData::new();
+    assert!(max_abs(&(*crba(&dh, &mut d, &q) - t.mass)) < 1e-12);
+    assert!(max_abs(&(*gravity(&dh, &mut d, &q) - t.gravity)) < 1e-12);
+    assert!(max_abs(&(*coriolis_matrix(&dh, &mut d, &q, &v) - t.coriolis)) < 1e-12);
+}
+
+#[test]
+fn validation_names_the_joint() {
+    let arm = TwoLinkArm::seed000();
+    let mut c = ChainModel::from_two_link(&arm);
+    c.axis[1] = V3::zeros();
+    assert_eq!(c.validate(), Err(ChainError::ZeroAxis { joint: 1 }));
+    let mut c = ChainModel::from_two_link(&arm);
+    c.inertia[0] = Inertia::from_com(1.0, V3::zeros(), M3::from_diagonal(&V3::new(1.0, -1.0, 1.0)));
+    assert_eq!(c.validate(), Err(ChainError::BadInertia { joint: 0 }));
+    let mut c = ChainModel::from_two_link(&arm);
+    c.parent[1] = Some(1);
+    assert_eq!(c.validate(), Err(ChainError::BadParent { joint: 1 }));
+    let mut c = ChainModel::from_two_link(&arm);
+    c.inertia[1] = Inertia::ZERO;
+    assert_eq!(c.validate(), Err(ChainError::Massless { joint: 1 }));
+}
+
+/// A random physical inertia: principal moments from a random mass distribution, rotated.
+fn inertia_from(m: f64, com: [f64; 3], spread: [f64; 3], r: [f64; 3]) -> Inertia {
+    let (a, b, c) = (spread[0], spread[1], spread[2]);
+    let diag = M3::from_diagonal(&V3::new(b + c, a + c, a + b)) * m;
+    let rot = rpy(r[0], r[1], r[2]);
+    Inertia::from_com(m, V3::new(com[0], com[1], com[2]), rot * diag * rot.transpose())
+}
+
+const NR: usize = 5;
+
+prop_compose! {
+    fn joint()(kind in 0u8..5, ax in prop::array::uniform3(-1.0f64..1.0), rp in prop::array::uniform3(-3.0f64..3.0),
+               tr in prop::array::uniform3(-0.5f64..0.5), m in 0.2f64..5.0, com in prop::array::uniform3(-0.3f64..0.3),
+               spread in prop::array::uniform3(0.001f64..0.05), ir in prop::array::uniform3(-3.0f64..3.0),
+               arm in 0.0f64..0.1, par in 0usize..100)
+               -> (JointKind, V3, Se3, Inertia, f64, usize) {
+        let axis = V3::new(ax[0], ax[1], ax[2] + 1.5).normalize();
+        (if kind == 0 { JointKind::Prismatic } else { JointKind::Revolute }, axis,
+         Se3 { rot: rpy(rp[0], rp[1], rp[2]), trans: V3::new(tr[0], tr[1], tr[2]) },
+         inertia_from(m, com, spread, ir), arm, par)
+    }
+}
+
+prop_compose! {
+    /// A random tree of 5 joints (every third draw a branch), mixed revolute/prismatic.
+    fn random_chain()(js in prop::array::uniform5(joint()), g in prop::array::uniform3(-10.0f64..10.0)) -> ChainModel<NR> {
+        let mut m = ChainModel::<NR>::serial_template();
+        for (i, (k, ax, pl, y, arm, par)) in js.into_iter().enumerate() {
+            m.kind[i] = k;
+            m.axis[i] = ax;
+            m.placement[i] = pl;
+            m.inertia[i] = y;
+            m.armature[i] = arm;
+            if i > 0 && par % 3 == 0 { m.parent[i] = Some(par % i); }
+        }
+        m.gravity = V3::new(g[0], g[1], g[2]);
+        m.tool = Se3 { rot: M3::identity(), trans: V3::new(0.1, 0.05, 0.2) };
+        m.validate().unwrap();
+        m
+    }
+}
+
+fn vec5() -> impl Strategy<Value = Vector<NR>> {
+    prop::array::uniform5(-2.0f64..2.0).prop_map(|a| Vector::<NR>::from_column_slice(&a))
+}
+
+/// Total energy `½ vᵀ M v − Σ m_i g·c_i` of the chain.
+fn energy(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>) -> f64 {
+    let kin = 0.5 * (v.transpose() * *crba(m, d, q) * v)[0];
+    forward_kinematics(m, d, q);
+    let pot: f64 = (0..NR).map(|i| -m.inertia[i].m * m.gravity.dot(&d.o_m_i[i].act_point(&m.inertia[i].com()))).sum();
+    kin + pot
+}
+
+fn rk4(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: f64) -> (Vector<NR>, Vector<NR>) {
+    let z = Vector::<NR>::zeros();
+    let mut f = |q: &Vector<NR>, v: &Vector<NR>| (*v, *aba(m, d, q, v, &z));
+    let (k1q, k1v) = f(q, v);
+    let (k2q, k2v) = f(&(q + k1q * (h / 2.0)), &(v + k1v * (h / 2.0)));
+    let (k3q, k3v) = f(&(q + k2q * (h / 2.0)), &(v + k2v * (h / 2.0)));
+    let (k4q, k4v) = f(&(q + k3q * h), &(v + k3v * h));
+    (q + (k1q + (k2q + k3q) * 2.0 + k4q) * (h / 6.0), v + (k1v + (k2v + k3v) * 2.0 + k4v) * (h / 6.0))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// M symmetric positive definite; M a + C v + G = RNEA(q, v, a); C v = RNEA without gravity.
+    #[test]
+    fn mass_matrix_spd_and_rnea_consistent(m in random_chain(), q in vec5(), v in vec5(), a in vec5()) {
+        let mut d = ChainData::new();
+        let mm = *crba(&m, &mut d, &q);
+        prop_assert!(max_abs(&(mm - mm.transpose())) < 1e-12);
+        prop_assert!(mm.cholesky().is_some());
+        let c = *coriolis_matrix(&m, &mut d, &q, &v);
+        let g = *gravity(&m, &mut d, &q);
+        let tau = *rnea(&m, &mut d, &q, &v, &a);
+        let lhs = mm * a + c * v + g;
+        prop_assert!(max_abs(&(lhs - tau)) < 1e-10 * (1.0 + tau.amax()), "{} vs {}", lhs, tau);
+        let cv = *coriolis_torque(&m, &mut d, &q, &v);
+        prop_assert!(max_abs(&(c * v - cv)) < 1e-10 * (1.0 + cv.amax()));
+    }
+
+    /// Ṁ − 2C is skew-symmetric (Ṁ by central differences along v).
+    #[test]
+    fn mdot_minus_2c_is_skew(m in random_chain(), q in vec5(), v in vec5()) {
+        let mut d = ChainData::new();
+        let h = 1e-6;
+        let mp = *crba(&m, &mut d, &(q + v * h));
+        let mn = *crba(&m, &mut d, &(q - v * h));
+        let mdot = (mp - mn) / (2.0 * h);
+        let n = mdot - 2.0 * *coriolis_matrix(&m, &mut d, &q, &v);
+        prop_assert!(max_abs(&(n + n.transpose())) < 1e-6 * (1.0 + max_abs(&mdot)), "{}", n + n.transpose());
+    }
+
+    /// RNEA(q, v, ABA(q, v, τ)) = τ.
+    #[test]
+    fn aba_inverts_rnea(m in random_chain(), q in vec5(), v in vec5(), t in vec5()) {
+        let mut d = ChainData::new();
+        let tau = t * 10.0;
+        let ddq = *aba(&m, &mut d, &q, &v, &tau);
+        let back = *rnea(&m, &mut d, &q, &v, &ddq);
+        prop_assert!(max_abs(&(back - tau)) < 1e-9 * (1.0 + tau.amax() + ddq.amax()), "{} vs {}", back, tau);
+    }
+
+    /// The geometric Jacobian matches central differences of forward kinematics.
+    #[test]
+    fn jacobian_matches_finite_differences(m in random_chain(), q in vec5()) {
+        let mut d = ChainData::new();
+        let body = NR - 1;
+        let point = m.tool.trans;
+        let jac = jacobian(&m, &mut d, &q, body, &point);
+        let h = 1e-6;
+        for k in 0..NR {
+            let mut qp = q; qp[k] += h;
+            let mut qn = q; qn[k] -= h;
+            forward_kinematics(&m, &mut d, &qp);
+            let (pp, rp) = (d.o_m_i[body].act_point(&point), d.o_m_i[body].rot);
+            forward_kinematics(&m, &mut d, &qn);
+            let (pn, rn) = (d.o_m_i[body].act_point(&point), d.o_m_i[body].rot);
+            let lin = (pp - pn) / (2.0 * h);
+            let w = (rp - rn) / (2.0 * h) * ((rp + rn) * 0.5).transpose();
+            let ang = V3::new(w[(2, 1)] - w[(1, 2)], w[(0, 2)] - w[(2, 0)], w[(1, 0)] - w[(0, 1)]) * 0.5;
+            for r in 0..3 {
+                prop_assert!((jac[(r, k)] - lin[r]).abs() < 1e-7, "lin col {k}: {} vs {}", jac[(r, k)], lin[r]);
+                prop_assert!((jac[(r + 3, k)] - ang[r]).abs() < 1e-7, "ang col {k}");
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(8))]
+
+    /// With τ = 0 and no friction the total energy is conserved by RK4 to its order: the drift
+    /// over 0.5 s falls by about 2⁴ when the step is halved.
+    #[test]
+    fn energy_conserved_to_integrator_order(m in random_chain(), q in vec5(), v in vec5()) {
+        let mut d = ChainData::new();
+        let e0 = energy(&m, &mut d, &q, &v);
+        let drift = |h: f64, d: &mut ChainData<NR>| {
+            let (mut qq, mut vv) = (q, v);
+            for _ in 0..(0.5 / h).round() as usize {
+                (qq, vv) = rk4(&m, d, &qq, &vv, h);
+            }
+            (energy(&m, d, &qq, &vv) - e0).abs()
+        };
+        let d1 = drift(2e-3, &mut d);
+        let d2 = drift(1e-3, &mut d);
+        let scale = 1.0 + e0.abs();
+        // Either already at round-off, or fourth order (ratio ≈ 16; allow 6..40).
+        prop_assert!(d1 < 1e-3 * scale, "drift {d1}");
+        prop_assert!(d1 < 1e-10 * scale || (d1 / d2 > 6.0 && d1 / d2 < 40.0), "ratio {} ({d1} vs {d2})", d1 / d2);
+    }
+}
+
+#[test]
+fn z_axis_fast_path_equals_rodrigues() {
+    let mut m = ChainModel::<1>::serial_template();
+    m.placement[0] = Se3 { rot: rpy(0.3, 0.2, -0.4), trans: V3::new(0.1, 0.2, 0.3) };
+    let fast = m.joint_placement(0, 0.7);
+    let slow = m.placement[0].rot * axis_rotation(&V3::z(), 0.7f64.sin(), 0.7f64.cos());
+    assert!((fast.rot - slow).abs().max() < 1e-15);
+}

@@ -14,6 +14,7 @@ pub mod signal;
 pub mod simulator;
 pub mod studies;
 pub mod trace;
+pub mod urdf;
 
 pub use scenario::{Scenario, ScenarioError};
 pub use simulator::{RunOutput, SimConfig, Termination};

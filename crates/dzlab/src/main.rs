@@ -3,9 +3,11 @@
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
 //! - `dzlab reproduce ffsgr --out DIR`
+//! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
 
 mod plots;
 mod report;
+mod report_chain;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -49,7 +51,7 @@ enum Command {
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     Reproduce {
-        /// Study name: `ffsgr` (seed 000, grinding robot).
+        /// Study name: `ffsgr` (seed 000, grinding robot) or `ffsgr-6dof` (its 6-joint experiment).
         study: String,
         /// Output folder.
         #[arg(long)]

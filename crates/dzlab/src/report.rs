@@ -26,6 +26,7 @@ mod rayon_free {
 pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
+        "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, scenarios),
         other => bail!("unknown study `{other}`: allowed `ffsgr`"),
     }
 }

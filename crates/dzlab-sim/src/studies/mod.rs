@@ -2,6 +2,7 @@
 //! report (serialised to `report.json` by the CLI).
 
 pub mod ffsgr;
+pub mod ffsgr_6dof;
 
 use serde::Serialize;
 

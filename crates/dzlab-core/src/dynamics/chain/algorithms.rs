@@ -148,7 +148,12 @@ pub fn tool_placement<const N: usize>(model: &ChainModel<N>, data: &mut ChainDat
 fn world_columns<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
     forward_kinematics(model, data, q);
     for i in 0..N {
-        data.s_world[i] = data.o_m_i[i].act_motion(&subspace(model, i));
+        let x = &data.o_m_i[i];
+        let a = x.rot * model.axis[i];
+        data.s_world[i] = match model.kind[i] {
+            JointKind::Revolute => Motion { lin: x.trans.cross(&a), ang: a },
+            JointKind::Prismatic => Motion { lin: a, ang: V3::zeros() },
+        };
     }
 }
 

@@ -307,19 +307,25 @@ impl<const N: usize> ChainModel<N> {
             JointKind::Revolute => {
                 let (s, c) = sin_cos(q);
                 let a = &self.axis[i];
-                let r = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
-                    // z axis (URDF and DH default): the rotation touches two columns only.
-                    let r = &pl.rot;
-                    let mut out = *r;
-                    for k in 0..3 {
-                        out[(k, 0)] = c * r[(k, 0)] + s * r[(k, 1)];
-                        out[(k, 1)] = -s * r[(k, 0)] + c * r[(k, 1)];
-                    }
-                    return Se3 { rot: out, trans: pl.trans };
+                // An axis along ±x, ±y or ±z (the usual case) turns two columns of the placement.
+                let k = if a.y == 0.0 && a.z == 0.0 {
+                    0
+                } else if a.x == 0.0 && a.z == 0.0 {
+                    1
+                } else if a.x == 0.0 && a.y == 0.0 {
+                    2
                 } else {
-                    pl.rot * axis_rotation(a, s, c)
+                    return Se3 { rot: pl.rot * axis_rotation(a, s, c), trans: pl.trans };
                 };
-                Se3 { rot: r, trans: pl.trans }
+                let s = s * a[k];
+                let (ci, cj) = ((k + 1) % 3, (k + 2) % 3);
+                let r = &pl.rot;
+                let mut out = *r;
+                for row in 0..3 {
+                    out[(row, ci)] = c * r[(row, ci)] + s * r[(row, cj)];
+                    out[(row, cj)] = -s * r[(row, ci)] + c * r[(row, cj)];
+                }
+                Se3 { rot: out, trans: pl.trans }
             }
             JointKind::Prismatic => Se3 { rot: pl.rot, trans: pl.trans + pl.rot * (self.axis[i] * q) },
         }

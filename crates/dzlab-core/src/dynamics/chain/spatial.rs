@@ -161,15 +161,22 @@ impl Se3 {
         Force { lin, ang: self.rot * f.ang + self.trans.cross(&lin) }
     }
 
-    /// Rigid inertia of the child frame expressed in the parent frame.
+    /// Rigid inertia of the child frame expressed in the parent frame:
+    /// `I_O' = R I_O Rᵀ − (p hᵀ + h pᵀ) + 2 (h·p) 1 − m (p pᵀ − (p·p) 1)` with `h = R h_child`
+    /// (the parallel-axis theorem with `[a×][b×] = b aᵀ − (a·b) 1`).
     #[inline(always)]
     pub fn act_inertia(&self, y: &Inertia) -> Inertia {
         let rh = self.rot * y.h;
         let ri = self.rot * y.i_o * self.rot.transpose();
-        let p = skew(&self.trans);
-        let hx = skew(&rh);
-        let cross = hx * p;
-        Inertia { m: y.m, h: rh + self.trans * y.m, i_o: ri - cross - cross.transpose() - p * p * y.m }
+        let p = &self.trans;
+        let ph = p * rh.transpose();
+        let pp = p * p.transpose();
+        let diag = 2.0 * p.dot(&rh) + y.m * p.dot(p);
+        let mut i_o = ri - ph - ph.transpose() - pp * y.m;
+        for k in 0..3 {
+            i_o[(k, k)] += diag;
+        }
+        Inertia { m: y.m, h: rh + p * y.m, i_o }
     }
 
     /// Articulated (general symmetric 6 × 6) inertia of the child frame in the parent frame.

@@ -250,10 +250,13 @@ proptest! {
 }
 
 #[test]
-fn z_axis_fast_path_equals_rodrigues() {
+fn axis_fast_paths_equal_rodrigues() {
     let mut m = ChainModel::<1>::serial_template();
     m.placement[0] = Se3 { rot: rpy(0.3, 0.2, -0.4), trans: V3::new(0.1, 0.2, 0.3) };
-    let fast = m.joint_placement(0, 0.7);
-    let slow = m.placement[0].rot * axis_rotation(&V3::z(), 0.7f64.sin(), 0.7f64.cos());
-    assert!((fast.rot - slow).abs().max() < 1e-15);
+    for axis in [V3::x(), V3::y(), V3::z(), -V3::x(), -V3::y(), -V3::z(), V3::new(0.6, 0.0, 0.8)] {
+        m.axis[0] = axis;
+        let fast = m.joint_placement(0, 0.7);
+        let slow = m.placement[0].rot * axis_rotation(&axis, 0.7f64.sin(), 0.7f64.cos());
+        assert!((fast.rot - slow).abs().max() < 1e-15, "axis {axis}");
+    }
 }

@@ -1,0 +1,122 @@
+//! Criterion benches of the chain algorithms and of a closed loop on a 7-DOF chain.
+//!
+//! - `rnea_{6,7}dof`, `aba_{6,7}dof`, `crba_{6,7}dof`: one call on the MH-24-class (6) and
+//!   iiwa14-class (7) arms of `models/`, cycling through 64 random states;
+//! - `pd_loop_7dof_20s_1khz`: 20 s at 1 kHz of PD with gravity compensation (RNEA) on the 7-DOF
+//!   arm, one RK4 step (4 ABA) per control period, through `simulator::simulate` (trace recorded).
+//!   `benches/pinocchio_bench.py` runs the same loop against Pinocchio from Python.
+//!
+//! Run with `cargo bench -p dzlab-sim --bench chain`.
+
+#![allow(missing_docs)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use dzlab_core::Vector;
+use dzlab_core::actuator::Actuator;
+use dzlab_core::control::Pd;
+use dzlab_core::dynamics::chain::{self, ChainData, ChainModel};
+use dzlab_sim::plant::{Plant, State};
+use dzlab_sim::signal::{JointSignals, Sine, SumOfSines};
+use dzlab_sim::simulator::{SimConfig, simulate};
+use dzlab_sim::urdf::ChainDescription;
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+
+/// Armature of the 7-DOF arm in the closed loop (the same as in the Pinocchio fixtures).
+pub const IIWA_ARMATURE: [f64; 7] = [0.1, 0.1, 0.05, 0.05, 0.02, 0.02, 0.01];
+
+fn load<const N: usize>(file: &str) -> ChainModel<N> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(file);
+    ChainDescription::from_urdf_file(&p).unwrap_or_else(|e| panic!("{e}")).model().unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Deterministic pseudo-random states in [−1, 1] (xorshift).
+fn states<const N: usize>() -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut r = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    (0..64)
+        .map(|_| {
+            let q = Vector::<N>::from_fn(|_, _| 3.0 * r());
+            let v = Vector::<N>::from_fn(|_, _| 2.0 * r());
+            let a = Vector::<N>::from_fn(|_, _| 5.0 * r());
+            (q, v, a)
+        })
+        .collect()
+}
+
+fn algorithms<const N: usize>(c: &mut Criterion, file: &str) {
+    let m: ChainModel<N> = load(file);
+    let xs = states::<N>();
+    let mut d = ChainData::<N>::new();
+    let mut k = 0usize;
+    c.bench_function(&format!("rnea_{N}dof"), |b| {
+        b.iter(|| {
+            let (q, v, a) = &xs[k & 63];
+            k += 1;
+            black_box(*chain::rnea(&m, &mut d, black_box(q), black_box(v), black_box(a)));
+        })
+    });
+    c.bench_function(&format!("aba_{N}dof"), |b| {
+        b.iter(|| {
+            let (q, v, a) = &xs[k & 63];
+            k += 1;
+            black_box(*chain::aba(&m, &mut d, black_box(q), black_box(v), black_box(&(a * 10.0))));
+        })
+    });
+    c.bench_function(&format!("crba_{N}dof"), |b| {
+        b.iter(|| {
+            let (q, _, _) = &xs[k & 63];
+            k += 1;
+            black_box(chain::crba(&m, &mut d, black_box(q))[(0, 0)]);
+        })
+    });
+}
+
+/// The 7-DOF PD closed loop of the bench (also used by `pinocchio_bench.py`, which mirrors it).
+pub fn pd_loop_setup() -> (ChainModel<7>, Pd<7, ChainModel<7>>, JointSignals<7>, SimConfig, State<7>) {
+    let mut m: ChainModel<7> = load("iiwa14_class.urdf");
+    m.armature = IIWA_ARMATURE;
+    let kp = Vector::<7>::from_column_slice(&[300.0, 300.0, 150.0, 150.0, 50.0, 30.0, 10.0]);
+    let kd = Vector::<7>::from_column_slice(&[30.0, 30.0, 15.0, 15.0, 5.0, 3.0, 1.0]);
+    let pd = Pd::new(kp, kd, Some(m)).unwrap();
+    let reference = JointSignals(core::array::from_fn(|j| SumOfSines {
+        offset: 0.2,
+        terms: vec![Sine { amplitude: 0.5, omega: 1.0 + 0.1 * j as f64, phase: 0.0 }],
+    }));
+    let cfg = SimConfig { control_period: 1e-3, substeps: 1, periods: 20_000, max_abs_q: 1e3, max_abs_dq: 1e3 };
+    (m, pd, reference, cfg, State { q: Vector::zeros(), dq: Vector::zeros() })
+}
+
+fn pd_loop(c: &mut Criterion) {
+    let (m, pd, reference, cfg, x0) = pd_loop_setup();
+    let plant = Plant { model: m, friction: dzlab_core::actuator::Friction::NONE, disturbance: JointSignals::zero() };
+    let act = [Actuator::IDEAL; 7];
+    let out = simulate(&cfg, &plant, &act, &pd, &reference, x0);
+    assert_eq!(out.termination.kind(), "completed");
+    c.bench_function("pd_loop_7dof_20s_1khz", |b| {
+        b.iter(|| black_box(simulate(&cfg, &plant, &act, &pd, &reference, x0).trace.len()))
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    algorithms::<6>(c, "mh24_class.urdf");
+    algorithms::<7>(c, "iiwa14_class.urdf");
+    pd_loop(c);
+}
+
+fn config() -> Criterion {
+    Criterion::default().sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3))
+}
+
+criterion_group! {
+    name = chain_benches;
+    config = config();
+    targets = benches
+}
+criterion_main!(chain_benches);

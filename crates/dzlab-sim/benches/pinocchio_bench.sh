@@ -12,9 +12,9 @@ ROOT=$(cd "$(dirname "$0")/../../.." && pwd)
 PREFIX=$("$VENV/bin/python" -c "import cmeel, os; print(os.path.join(os.path.dirname(cmeel.__file__), '..', 'cmeel.prefix'))")
 PREFIX=$(cd "$PREFIX" && pwd)
 OUT=${TMPDIR:-/tmp}/pinocchio_bench
-g++ -std=c++17 -O3 -march=native -DNDEBUG -DPINOCCHIO_URDFDOM_TYPEDEF_SHARED_PTR \
+g++ -std=c++17 -O3 -march=native -DNDEBUG -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
   -I"$PREFIX/include" -I"$PREFIX/include/eigen3" "$ROOT/crates/dzlab-sim/benches/pinocchio_bench.cpp" -o "$OUT" \
-  -L"$PREFIX/lib" -Wl,-rpath,"$PREFIX/lib" -lpinocchio_default -lboost_serialization -w
+  -L"$PREFIX/lib" -Wl,-rpath,"$PREFIX/lib" -lpinocchio_default -lboost_serialization -w -fmax-errors=1
 for m in mh24_class iiwa14_class; do
   "$VENV/bin/python" -c "import pinocchio as pin, sys; pin.buildModelFromUrdf(sys.argv[1]).saveToText(sys.argv[2])" \
     "$ROOT/models/$m.urdf" "$(dirname "$OUT")/$m.txt"

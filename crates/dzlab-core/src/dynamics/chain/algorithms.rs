@@ -3,8 +3,8 @@
 //! Featherstone, *Rigid Body Dynamics Algorithms* (2008): RNEA §5.3, CRBA §6.2, ABA §7.3; the
 //! Coriolis matrix follows Echeandia & Wensing, "Numerical methods to compute the Coriolis matrix
 //! and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear Dyn. 16 (2021), which is
-//! also Pinocchio's `computeCoriolisMatrix`. RNEA and ABA work in the bodies' local frames, CRBA
-//! and the Coriolis matrix in the base frame (no transforms in their inner loops).
+//! also Pinocchio's `computeCoriolisMatrix`. RNEA, ABA and CRBA work in the bodies' local frames,
+//! the Coriolis matrix and the Jacobian in the base frame.
 
 use super::spatial::{Force, Inertia, Motion, Se3, V3, skew};
 use super::{ChainData, ChainModel, JointKind};
@@ -158,25 +158,27 @@ fn world_columns<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>,
 }
 
 /// Mass matrix `M(q)` by the composite-rigid-body algorithm (armature on the diagonal), full
-/// symmetric, in `data.mass`.
+/// symmetric, in `data.mass`. Composite inertias are accumulated in the bodies' local frames and
+/// each column's force is carried up to the root (Featherstone §6.2).
 #[inline]
 pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Matrix<N> {
-    world_columns(model, data, q);
     for i in 0..N {
-        data.ycrb[i] = data.o_m_i[i].act_inertia(&model.inertia[i]);
+        data.li_m_i[i] = model.joint_placement(i, q[i]);
+        data.ycrb[i] = model.inertia[i];
     }
     for i in (0..N).rev() {
-        let f = data.ycrb[i].mul(&data.s_world[i]);
-        data.mass[(i, i)] = data.s_world[i].dot(&f) + model.armature[i];
+        let mut f = data.ycrb[i].mul(&subspace(model, i));
+        data.mass[(i, i)] = project(model, i, &f) + model.armature[i];
         let mut j = i;
         while let Some(p) = model.parent[j] {
-            let mji = data.s_world[p].dot(&f);
+            f = data.li_m_i[j].act_force(&f);
+            let mji = project(model, p, &f);
             data.mass[(p, i)] = mji;
             data.mass[(i, p)] = mji;
             j = p;
         }
         if let Some(p) = model.parent[i] {
-            let y = data.ycrb[i];
+            let y = data.li_m_i[i].act_inertia(&data.ycrb[i]);
             data.ycrb[p] = data.ycrb[p].add(&y);
         }
     }

@@ -82,3 +82,36 @@ fn six_dof_matches_pinocchio() {
 fn seven_dof_matches_pinocchio() {
     run::<7>("pinocchio_iiwa14_class.json");
 }
+
+/// The closed loop of `benches/chain.rs` (7-DOF, PD + gravity compensation, 20 s at 1 kHz, RK4)
+/// ends where the same loop written against Pinocchio ends (C++ and Python, 6 decimals, printed by
+/// `benches/pinocchio_bench.sh`): the whole simulator path agrees with the reference library.
+#[test]
+fn pd_loop_ends_where_pinocchio_ends() {
+    use dzlab_core::actuator::{Actuator, Friction};
+    use dzlab_core::control::Pd;
+    use dzlab_sim::plant::{Plant, State};
+    use dzlab_sim::signal::{JointSignals, Sine, SumOfSines};
+    use dzlab_sim::simulator::{SimConfig, simulate};
+    let desc = ChainDescription::from_urdf_file(&root().join("models/iiwa14_class.urdf")).unwrap();
+    let mut m: ChainModel<7> = desc.model().unwrap();
+    m.armature = [0.1, 0.1, 0.05, 0.05, 0.02, 0.02, 0.01];
+    let kp = Vector::<7>::from_column_slice(&[300.0, 300.0, 150.0, 150.0, 50.0, 30.0, 10.0]);
+    let kd = Vector::<7>::from_column_slice(&[30.0, 30.0, 15.0, 15.0, 5.0, 3.0, 1.0]);
+    let pd = Pd::new(kp, kd, Some(m)).unwrap();
+    let reference = JointSignals(core::array::from_fn(|j| SumOfSines {
+        offset: 0.2,
+        terms: vec![Sine { amplitude: 0.5, omega: 1.0 + 0.1 * j as f64, phase: 0.0 }],
+    }));
+    let cfg = SimConfig { control_period: 1e-3, substeps: 1, periods: 20_000, max_abs_q: 1e3, max_abs_dq: 1e3 };
+    let plant = Plant { model: m, friction: Friction::NONE, disturbance: JointSignals::zero() };
+    let x0 = State { q: Vector::zeros(), dq: Vector::zeros() };
+    let out = simulate(&cfg, &plant, &[Actuator::IDEAL; 7], &pd, &reference, x0);
+    assert_eq!(out.termination.kind(), "completed");
+    let last = out.trace.row(out.trace.len() - 1);
+    let pin = [0.657295, 0.191604, -0.256689, 0.584996, 0.335317, -0.294958, 0.476356];
+    for j in 0..7 {
+        let q = last[1 + 5 * j];
+        assert!((q - pin[j]).abs() < 1e-6, "joint {}: {q} vs Pinocchio {}", j + 1, pin[j]);
+    }
+}

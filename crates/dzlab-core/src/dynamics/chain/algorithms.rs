@@ -7,7 +7,7 @@
 //! the Coriolis matrix and the Jacobian in the base frame.
 
 use super::spatial::{Force, Inertia, Motion, Se3, V3, skew};
-use super::{ChainData, ChainModel, JointKind};
+use super::{AbaData, ChainData, ChainModel, JointKind, RneaData};
 use crate::{Matrix, Vector};
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector6};
 
@@ -32,7 +32,7 @@ fn project<const N: usize>(model: &ChainModel<N>, i: usize, f: &Force) -> f64 {
 #[inline(always)]
 fn rnea_impl<const N: usize>(
     model: &ChainModel<N>,
-    data: &mut ChainData<N>,
+    data: &mut RneaData<N>,
     q: &Vector<N>,
     v: &Vector<N>,
     a: &Vector<N>,
@@ -76,7 +76,7 @@ fn rnea_impl<const N: usize>(
 }
 
 /// Inverse dynamics by the recursive Newton–Euler algorithm:
-/// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (armature included, friction not). Result in `data.tau`.
+/// `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (armature included, friction not). Result in `data.rnea.tau`.
 ///
 /// `q`: joint positions \[rad | m\], `v`: velocities, `a`: accelerations (dimension `N`).
 #[inline]
@@ -87,11 +87,11 @@ pub fn rnea<'d, const N: usize>(
     v: &Vector<N>,
     a: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, data, q, v, a, true, true, true);
-    &data.tau
+    rnea_impl(model, &mut data.rnea, q, v, a, true, true, true);
+    &data.rnea.tau
 }
 
-/// Nonlinear effects `C(q, q̇) q̇ + G(q)` (RNEA with `q̈ = 0`). Result in `data.tau`.
+/// Nonlinear effects `C(q, q̇) q̇ + G(q)` (RNEA with `q̈ = 0`). Result in `data.rnea.tau`.
 #[inline]
 pub fn nonlinear_effects<'d, const N: usize>(
     model: &ChainModel<N>,
@@ -99,8 +99,8 @@ pub fn nonlinear_effects<'d, const N: usize>(
     q: &Vector<N>,
     v: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, data, q, v, &Vector::<N>::zeros(), true, false, true);
-    &data.tau
+    rnea_impl(model, &mut data.rnea, q, v, &Vector::<N>::zeros(), true, false, true);
+    &data.rnea.tau
 }
 
 /// Coriolis and centripetal torques `C(q, q̇) q̇` (RNEA without gravity and with `q̈ = 0`).
@@ -111,15 +111,40 @@ pub fn coriolis_torque<'d, const N: usize>(
     q: &Vector<N>,
     v: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, data, q, v, &Vector::<N>::zeros(), true, false, false);
-    &data.tau
+    rnea_impl(model, &mut data.rnea, q, v, &Vector::<N>::zeros(), true, false, false);
+    &data.rnea.tau
 }
 
-/// Gravity torques `G(q)` (RNEA with `q̇ = q̈ = 0`). Result in `data.tau`.
+/// Gravity torques `G(q)` (RNEA with `q̇ = q̈ = 0`). Result in `data.rnea.tau`.
 #[inline]
 pub fn gravity<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Vector<N> {
     let z = Vector::<N>::zeros();
+    rnea_impl(model, &mut data.rnea, q, &z, &z, false, false, true);
+    &data.rnea.tau
+}
+
+/// [`gravity`] with only the RNEA's own workspace [`RneaData`].
+#[inline]
+pub fn gravity_with<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut RneaData<N>,
+    q: &Vector<N>,
+) -> &'d Vector<N> {
+    let z = Vector::<N>::zeros();
     rnea_impl(model, data, q, &z, &z, false, false, true);
+    &data.tau
+}
+
+/// [`rnea`] with only the RNEA's own workspace [`RneaData`].
+#[inline]
+pub fn rnea_with<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut RneaData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    a: &Vector<N>,
+) -> &'d Vector<N> {
+    rnea_impl(model, data, q, v, a, true, true, true);
     &data.tau
 }
 
@@ -219,6 +244,8 @@ pub fn coriolis_matrix<'d, const N: usize>(
     v: &Vector<N>,
 ) -> &'d Matrix<N> {
     world_columns(model, data, q);
+    let mut icrb6 = [Matrix6::<f64>::zeros(); N];
+    let mut bcrb6 = [Matrix6::<f64>::zeros(); N];
     for i in 0..N {
         let vj = data.s_world[i].scale(v[i]);
         let ov = match model.parent[i] {
@@ -236,15 +263,15 @@ pub fn coriolis_matrix<'d, const N: usize>(
         let h = y.mul(&ov);
         let (fx, nx) = (skew(&h.lin), skew(&h.ang));
         let bar = blocks(&z, &(-fx), &(-fx), &(-nx));
-        data.icrb6[i] = i6;
-        data.bcrb6[i] = (crf * i6 - i6 * crm + bar) * 0.5;
+        icrb6[i] = i6;
+        bcrb6[i] = (crf * i6 - i6 * crm + bar) * 0.5;
     }
     for i in (0..N).rev() {
         let si = m6(&data.s_world[i]);
         let dsi = m6(&data.ds_world[i]);
-        let f = data.icrb6[i] * dsi + data.bcrb6[i] * si;
-        let g1 = data.icrb6[i] * si;
-        let g2 = data.bcrb6[i].tr_mul(&si);
+        let f = icrb6[i] * dsi + bcrb6[i] * si;
+        let g1 = icrb6[i] * si;
+        let g2 = bcrb6[i].tr_mul(&si);
         data.coriolis[(i, i)] = si.dot(&f);
         let mut j = i;
         while let Some(p) = model.parent[j] {
@@ -255,20 +282,20 @@ pub fn coriolis_matrix<'d, const N: usize>(
             j = p;
         }
         if let Some(p) = model.parent[i] {
-            let (ic, bc) = (data.icrb6[i], data.bcrb6[i]);
-            data.icrb6[p] += ic;
-            data.bcrb6[p] += bc;
+            let (ic, bc) = (icrb6[i], bcrb6[i]);
+            icrb6[p] += ic;
+            bcrb6[p] += bc;
         }
     }
     &data.coriolis
 }
 
 /// Forward dynamics by the articulated-body algorithm: `q̈ = M⁻¹ (τ − C q̇ − G)` (armature
-/// included), in `data.ddq`.
+/// included), in `data.ddq`, with only the ABA's own workspace [`AbaData`].
 #[inline]
-pub fn aba<'d, const N: usize>(
+pub fn aba_with<'d, const N: usize>(
     model: &ChainModel<N>,
-    data: &'d mut ChainData<N>,
+    data: &'d mut AbaData<N>,
     q: &Vector<N>,
     v: &Vector<N>,
     tau: &Vector<N>,
@@ -318,6 +345,18 @@ pub fn aba<'d, const N: usize>(
         data.a[i] = ai.add(&subspace(model, i).scale(qdd));
     }
     &data.ddq
+}
+
+/// [`aba_with`] on the ABA part of a full workspace; the result is in `data.aba.ddq`.
+#[inline]
+pub fn aba<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    tau: &Vector<N>,
+) -> &'d Vector<N> {
+    aba_with(model, &mut data.aba, q, v, tau)
 }
 
 /// Geometric Jacobian of a point of body `body` (coordinates `point` in the body frame), the

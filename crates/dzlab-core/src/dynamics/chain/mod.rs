@@ -15,6 +15,9 @@
 //! | [`forward_kinematics`], [`tool_placement`] | body and tool placements |
 //! | [`jacobian`], [`tool_jacobian`] | the geometric Jacobian |
 //!
+//! [`rnea_with`], [`gravity_with`] and [`aba_with`] take only their own smaller workspaces
+//! ([`RneaData`], [`AbaData`]), which the `Manipulator` impl builds per call.
+//!
 //! Everything lives on the stack (`N` is a const generic): no call allocates. `ChainModel<N>`
 //! implements [`Manipulator<N>`](super::Manipulator), so PD, SMC and RASMC drive chains unchanged;
 //! it overrides the trait's defaults with the fast algorithms (ABA for forward dynamics, RNEA for
@@ -28,36 +31,113 @@ mod model;
 pub mod spatial;
 
 pub use algorithms::{
-    aba, coriolis_matrix, coriolis_torque, crba, forward_kinematics, gravity, jacobian, nonlinear_effects, rnea,
-    tool_jacobian, tool_placement,
+    aba, aba_with, coriolis_matrix, coriolis_torque, crba, forward_kinematics, gravity, gravity_with, jacobian,
+    nonlinear_effects, rnea, rnea_with, tool_jacobian, tool_placement,
 };
 pub use model::{ChainError, ChainModel, DhLink, JointKind, inertia_is_physical};
 use spatial::{ArticulatedInertia, Force, Inertia, Motion, Se3};
 
 use super::{DynamicsTerms, Manipulator};
 use crate::{Matrix, Vector};
-use nalgebra::Matrix6;
 
-/// Workspace of the chain algorithms for a model of `N` joints. Build it once with
-/// [`ChainData::new`]; the algorithms overwrite what they use. Public fields hold the results of
-/// the last call (e.g. `tau` after [`rnea`], `mass` after [`crba`], `o_m_i` after
-/// [`forward_kinematics`]).
+/// Workspace of the recursive Newton–Euler algorithm ([`rnea_with`], [`gravity_with`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ChainData<const N: usize> {
+pub struct RneaData<const N: usize> {
     /// Placement of body `i` in its parent body.
     pub li_m_i: [Se3; N],
-    /// Placement of body `i` in the base frame.
-    pub o_m_i: [Se3; N],
     /// Body twists, local frames.
     pub v: [Motion; N],
     /// Body spatial accelerations, local frames (gravity included as a base acceleration).
     pub a: [Motion; N],
-    /// Body forces of the RNEA, local frames.
+    /// Body forces, local frames.
     pub f: [Force; N],
-    /// Joint torques of the last [`rnea`], [`nonlinear_effects`] or [`gravity`].
+    /// Joint torques of the last call.
     pub tau: Vector<N>,
-    /// Joint accelerations of the last [`aba`].
+}
+
+impl<const N: usize> RneaData<N> {
+    /// A zeroed workspace.
+    pub fn new() -> Self {
+        Self {
+            li_m_i: [Se3::IDENTITY; N],
+            v: [Motion::ZERO; N],
+            a: [Motion::ZERO; N],
+            f: [Force::ZERO; N],
+            tau: Vector::zeros(),
+        }
+    }
+}
+
+impl<const N: usize> Default for RneaData<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Workspace of the articulated-body algorithm ([`aba_with`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AbaData<const N: usize> {
+    /// Placement of body `i` in its parent body.
+    pub li_m_i: [Se3; N],
+    /// Body twists, local frames.
+    pub v: [Motion; N],
+    /// Body spatial accelerations, local frames.
+    pub a: [Motion; N],
+    /// Articulated inertias.
+    pub ia: [ArticulatedInertia; N],
+    /// Articulated bias forces.
+    pub pa: [Force; N],
+    /// Velocity-product accelerations `v_i × S_i q̇_i`.
+    pub c: [Motion; N],
+    /// `U_i = I^A_i S_i`.
+    pub u_col: [Force; N],
+    /// `1 / D_i`.
+    pub d_inv: [f64; N],
+    /// `u_i = τ_i − S_iᵀ p^A_i`.
+    pub u: [f64; N],
+    /// Joint accelerations of the last call.
     pub ddq: Vector<N>,
+}
+
+impl<const N: usize> AbaData<N> {
+    /// A zeroed workspace.
+    pub fn new() -> Self {
+        Self {
+            li_m_i: [Se3::IDENTITY; N],
+            v: [Motion::ZERO; N],
+            a: [Motion::ZERO; N],
+            ia: [ArticulatedInertia::default(); N],
+            pa: [Force::ZERO; N],
+            c: [Motion::ZERO; N],
+            u_col: [Force::ZERO; N],
+            d_inv: [0.0; N],
+            u: [0.0; N],
+            ddq: Vector::zeros(),
+        }
+    }
+}
+
+impl<const N: usize> Default for AbaData<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Workspace of all chain algorithms for a model of `N` joints. Build it once with
+/// [`ChainData::new`]; the algorithms overwrite what they use. Public fields hold the results of
+/// the last call: `rnea.tau` after [`rnea`], [`nonlinear_effects`], [`coriolis_torque`] or
+/// [`gravity`]; `aba.ddq` after [`aba`]; `mass` after [`crba`]; `coriolis` after
+/// [`coriolis_matrix`]; `o_m_i` after [`forward_kinematics`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainData<const N: usize> {
+    /// RNEA workspace.
+    pub rnea: RneaData<N>,
+    /// ABA workspace.
+    pub aba: AbaData<N>,
+    /// Placement of body `i` in its parent body (kinematics, CRBA).
+    pub li_m_i: [Se3; N],
+    /// Placement of body `i` in the base frame.
+    pub o_m_i: [Se3; N],
     /// Mass matrix of the last [`crba`].
     pub mass: Matrix<N>,
     /// Coriolis matrix of the last [`coriolis_matrix`].
@@ -68,24 +148,8 @@ pub struct ChainData<const N: usize> {
     pub ds_world: [Motion; N],
     /// Body twists in the base frame (Coriolis matrix).
     pub v_world: [Motion; N],
-    /// Composite inertias, base frame (CRBA).
+    /// Composite inertias (CRBA).
     pub ycrb: [Inertia; N],
-    /// Composite 6 × 6 inertias, base frame (Coriolis matrix).
-    pub icrb6: [Matrix6<f64>; N],
-    /// Composite body Coriolis matrices `B`, base frame (Coriolis matrix).
-    pub bcrb6: [Matrix6<f64>; N],
-    /// Articulated inertias (ABA).
-    pub ia: [ArticulatedInertia; N],
-    /// Articulated bias forces (ABA).
-    pub pa: [Force; N],
-    /// Velocity-product accelerations `v_i × S_i q̇_i` (ABA).
-    pub c: [Motion; N],
-    /// `U_i = I^A_i S_i` (ABA).
-    pub u_col: [Force; N],
-    /// `1 / D_i` (ABA).
-    pub d_inv: [f64; N],
-    /// `u_i = τ_i − S_iᵀ p^A_i` (ABA).
-    pub u: [f64; N],
 }
 
 impl<const N: usize> Default for ChainData<N> {
@@ -98,27 +162,16 @@ impl<const N: usize> ChainData<N> {
     /// A zeroed workspace.
     pub fn new() -> Self {
         Self {
+            rnea: RneaData::new(),
+            aba: AbaData::new(),
             li_m_i: [Se3::IDENTITY; N],
             o_m_i: [Se3::IDENTITY; N],
-            v: [Motion::ZERO; N],
-            a: [Motion::ZERO; N],
-            f: [Force::ZERO; N],
-            tau: Vector::zeros(),
-            ddq: Vector::zeros(),
             mass: Matrix::zeros(),
             coriolis: Matrix::zeros(),
             s_world: [Motion::ZERO; N],
             ds_world: [Motion::ZERO; N],
             v_world: [Motion::ZERO; N],
             ycrb: [Inertia::ZERO; N],
-            icrb6: [Matrix6::zeros(); N],
-            bcrb6: [Matrix6::zeros(); N],
-            ia: [ArticulatedInertia::default(); N],
-            pa: [Force::ZERO; N],
-            c: [Motion::ZERO; N],
-            u_col: [Force::ZERO; N],
-            d_inv: [0.0; N],
-            u: [0.0; N],
         }
     }
 }
@@ -128,7 +181,7 @@ impl<const N: usize> Manipulator<N> for ChainModel<N> {
         let mut d = ChainData::new();
         let mass = *crba(self, &mut d, q);
         let coriolis = *coriolis_matrix(self, &mut d, q, dq);
-        let gravity = *gravity(self, &mut d, q);
+        let gravity = *gravity_with(self, &mut d.rnea, q);
         DynamicsTerms { mass, coriolis, gravity }
     }
 
@@ -141,15 +194,15 @@ impl<const N: usize> Manipulator<N> for ChainModel<N> {
     }
 
     fn gravity(&self, q: &Vector<N>) -> Vector<N> {
-        *gravity(self, &mut ChainData::new(), q)
+        *gravity_with(self, &mut RneaData::new(), q)
     }
 
     fn inverse_dynamics(&self, q: &Vector<N>, dq: &Vector<N>, ddq: &Vector<N>) -> Vector<N> {
-        *rnea(self, &mut ChainData::new(), q, dq, ddq)
+        *rnea_with(self, &mut RneaData::new(), q, dq, ddq)
     }
 
     fn forward_dynamics(&self, q: &Vector<N>, dq: &Vector<N>, tau: &Vector<N>) -> Vector<N> {
-        *aba(self, &mut ChainData::new(), q, dq, tau)
+        *aba_with(self, &mut AbaData::new(), q, dq, tau)
     }
 }
 

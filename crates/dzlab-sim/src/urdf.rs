@@ -10,7 +10,9 @@
 //! tool frame. `<dynamics damping friction>` become viscous and Coulomb friction; `<limit>` the
 //! position, effort and velocity limits (a zero effort or velocity means "none"). The base link is
 //! fixed to the world; gravity is `(0, 0, −9.81)` m/s². `floating`, `planar` and `spherical`
-//! joints are rejected. Every error names the link or joint at fault.
+//! joints are rejected. A link with mass needs a positive-definite rotational inertia (URDF point
+//! masses with a zero inertia are rejected; massless links need a zero inertia). Every error
+//! names the link or joint at fault.
 
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, DhLink, JointKind};
@@ -330,7 +332,8 @@ impl ChainDescription {
             ChainModel::from_dh(&arr, b, t, g)
         }
         let names: Vec<String> = (1..=links.len()).map(|i| format!("joint_{i}")).collect();
-        let map = |e: ChainError| chain_error(&names, &names, e);
+        let link_names: Vec<String> = (1..=links.len()).map(|i| format!("link_{i}")).collect();
+        let map = |e: ChainError| chain_error(&names, &link_names, e);
         macro_rules! go {
             ($($n:literal)*) => {
                 match links.len() {

@@ -115,3 +115,25 @@ fn pd_loop_ends_where_pinocchio_ends() {
         assert!((q - pin[j]).abs() < 1e-6, "joint {}: {q} vs Pinocchio {}", j + 1, pin[j]);
     }
 }
+
+/// `models/planar2_dh.toml` (DH/TOML) is the closed-form arm of seed 000 to 1e-12.
+#[test]
+fn dh_toml_arm_equals_closed_form_two_link() {
+    use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
+    let text = std::fs::read_to_string(root().join("models/planar2_dh.toml")).unwrap();
+    let m: ChainModel<2> = dzlab_sim::urdf::DhSpec::from_toml_str(&text, "planar2_dh.toml").unwrap().model().unwrap();
+    let arm = TwoLinkArm::seed000();
+    let mut d = ChainData::new();
+    for k in 0..20 {
+        let t = k as f64 * 0.37;
+        let q = Vector::<2>::new(2.0 * t.sin(), (1.3 * t).cos());
+        let v = Vector::<2>::new(t.cos(), -2.0 * t.sin());
+        let tau = Vector::<2>::new(40.0 * t.sin(), 10.0);
+        let want = arm.terms(&q, &v);
+        assert!((*crba(&m, &mut d, &q) - want.mass).abs().max() < 1e-12);
+        assert!((*coriolis_matrix(&m, &mut d, &q, &v) - want.coriolis).abs().max() < 1e-12);
+        assert!((*gravity(&m, &mut d, &q) - want.gravity).abs().max() < 1e-12);
+        let fd = arm.forward_dynamics(&q, &v, &tau);
+        assert!((*aba(&m, &mut d, &q, &v, &tau) - fd).abs().max() < 1e-12 * (1.0 + fd.amax()));
+    }
+}

@@ -27,7 +27,8 @@ pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> 
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
         "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, scenarios),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`"),
+        "teleop" => crate::teleop_cli::reproduce(out, scenarios),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`"),
     }
 }
 

@@ -40,6 +40,11 @@ pub struct Rls2State {
     pub p: [[f64; 2]; 2],
     /// Number of samples learnt from.
     pub samples: u64,
+    /// Forgetting-weighted sum of squared a-posteriori errors `Σ λ^(k−i) ε_i²` (for the noise
+    /// variance behind [`DeadZoneRls::confidence`]).
+    pub sse: f64,
+    /// Forgetting-weighted sample count `Σ λ^(k−i)`.
+    pub weight: f64,
 }
 
 impl Rls2 {
@@ -54,7 +59,7 @@ impl Rls2 {
 
     /// State with estimate `theta0` and covariance `p0 · I`.
     pub fn initial_state(theta0: [f64; 2], p0: f64) -> Rls2State {
-        Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0 }
+        Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0, sse: 0.0, weight: 0.0 }
     }
 
     /// One update with regressor `phi` and measurement `y`; returns the a-priori error `E`.
@@ -74,6 +79,10 @@ impl Rls2 {
             }
         }
         st.samples += 1;
+        // A-posteriori error ε = y − Φᵀ Θ_new = λ E / H.
+        let eps = self.lambda * e / h;
+        st.sse = self.lambda * st.sse + eps * eps;
+        st.weight = self.lambda * st.weight + 1.0;
         e
     }
 
@@ -191,6 +200,68 @@ impl DeadZoneRls {
         }
         plus || minus
     }
+
+    /// One time-aligned window (see [`crate::sensor::Differentiator::aligned`]): weighted command
+    /// `tau` with the window's command range `[tau_min, tau_max]`, received torque `y`, speed
+    /// `dq`. The gated rule learns only when the *whole* window lies outside the current estimated
+    /// band on one side (so that `y` is linear in `τ̄`) and the joint moves; the literal rule splits
+    /// by the sign of `τ̄` alone. The gate's band is the current estimate clamped to `[0, h₀]` (`h₀` the
+    /// initial guess). Returns whether the sample was learnt from.
+    #[inline]
+    pub fn update_window(
+        &self,
+        st: &mut DeadZoneRlsState,
+        tau: f64,
+        tau_min: f64,
+        tau_max: f64,
+        y: f64,
+        dq: f64,
+    ) -> bool {
+        let est = Self::estimate(st);
+        // The band used by the gate stays within [0, initial guess]: an early wild estimate can
+        // neither admit in-band samples nor lock the gate shut.
+        let cap = if self.theta0[0] != 0.0 { (self.theta0[1] / self.theta0[0]).max(0.0) } else { f64::INFINITY };
+        let band = |h: f64| if h.is_finite() { h.clamp(0.0, cap) } else { cap };
+        let (plus, minus) = match self.gate {
+            Gate::Literal => (tau > 0.0, tau < 0.0),
+            Gate::Gated { min_speed } => {
+                let moving = dq.abs() >= min_speed;
+                (moving && tau_min > band(est.offset_plus), moving && tau_max < -band(est.offset_minus))
+            }
+        };
+        if plus {
+            self.rls.update(&mut st.plus, [tau, -1.0], y);
+        } else if minus {
+            self.rls.update(&mut st.minus, [tau, 1.0], y);
+        }
+        plus || minus
+    }
+
+    /// Stop rule of Fig. 3: both directions' `‖P‖_F` below `threshold` (a direction never learnt
+    /// from keeps `P = p0 I` and never passes). Choose `threshold` above [`covariance_floor`].
+    pub fn converged(st: &DeadZoneRlsState, threshold: f64) -> bool {
+        Rls2::covariance_norm(&st.plus) < threshold && Rls2::covariance_norm(&st.minus) < threshold
+    }
+
+    /// Covariance-based 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` of the estimates: `σ̂² = sse / (weight −
+    /// 2)` (a-posteriori errors) times `P`, `h = (m h)/m` by the delta method. `None` per direction
+    /// with fewer than 3 samples.
+    pub fn confidence(st: &DeadZoneRlsState) -> [Option<f64>; 4] {
+        let one = |s: &Rls2State| -> (Option<f64>, Option<f64>) {
+            if s.samples < 3 || s.weight <= 2.0 {
+                return (None, None);
+            }
+            let var = s.sse / (s.weight - 2.0);
+            let m = s.theta[0];
+            let h = if m != 0.0 { s.theta[1] / m } else { 0.0 };
+            let vm = var * s.p[0][0];
+            let vh = var * (s.p[1][1] - 2.0 * h * s.p[0][1] + h * h * s.p[0][0]) / (m * m);
+            (Some(1.96 * crate::math::sqrt(vm.max(0.0))), Some(1.96 * crate::math::sqrt(vh.max(0.0))))
+        };
+        let (a, b) = one(&st.plus);
+        let (c, d) = one(&st.minus);
+        [a, b, c, d]
+    }
 }
 
 #[cfg(test)]
@@ -231,6 +302,36 @@ mod tests {
         assert!((eg.slope_minus - 0.81).abs() < 1e-3 && (eg.offset_minus - 15.25).abs() < 1e-2, "{eg:?}");
         let el = DeadZoneRls::estimate(&sl);
         assert!((el.offset_plus - 13.8).abs() > 0.5, "literal split should be biased: {el:?}");
+    }
+
+    /// The windowed update on exact synthetic windows recovers both directions; a window that
+    /// straddles the band edge is never admitted by the gate.
+    #[test]
+    fn windowed_gate_recovers_exact_synthetic_data() {
+        let truth = DeadZone::linear(13.1, -5.7, 0.81, 0.601).unwrap();
+        let est = DeadZoneRls {
+            rls: Rls2::new(1.0).unwrap(),
+            gate: Gate::Gated { min_speed: 0.1 },
+            theta0: [1.0, 25.0],
+            p0: 1e6,
+        };
+        let mut st = est.initial_state();
+        for k in 0..4000 {
+            let c = 45.0 * (k as f64 * 0.013).sin();
+            let (lo, hi) = (c - 2.0, c + 2.0);
+            // y of a window wholly on one branch is the branch at the mean command; a window
+            // reaching more than its half-width into the band would give garbage.
+            let y = if lo > 13.1 - 2.0 || hi < -5.7 + 2.0 { truth.apply(c) } else { 1e3 };
+            est.update_window(&mut st, c, lo, hi, y, 1.0);
+            // Not moving: never learnt from.
+            assert!(!est.update_window(&mut st, 30.0, 29.0, 31.0, 1e3, 0.0));
+        }
+        let e = DeadZoneRls::estimate(&st);
+        assert!((e.slope_plus - 0.81).abs() < 1e-6 && (e.offset_plus - 13.1).abs() < 1e-5, "{e:?}");
+        assert!((e.slope_minus - 0.601).abs() < 1e-6 && (e.offset_minus - 5.7).abs() < 1e-5, "{e:?}");
+        assert!(DeadZoneRls::converged(&st, 0.05));
+        let c = DeadZoneRls::confidence(&st);
+        assert!(c.iter().all(|x| x.is_some_and(|v| v < 1e-4)), "{c:?}");
     }
 
     #[test]

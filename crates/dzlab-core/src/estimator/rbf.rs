@@ -14,8 +14,7 @@
 //! `a = 1/den` and the constants `K_i = exp(−a δ² p_i²)`: two `exp` per evaluation instead of one
 //! per node, the powers by multiplication. It is used where all three factors stay far from
 //! overflow (`a (|u| + δ p_max)² ≤ 600`), otherwise the direct formula is; both agree to 10⁻¹²
-//! relative (tested). The Gaussians use [`crate::math::exp`]. (This line named `math::exp_poly`,
-//! which is not in this tree; the sentence on its error and vectorisation was dropped with it.)
+//! relative (tested). The Gaussians use [`crate::math::exp`].
 
 use crate::ParamError;
 use crate::math::exp;

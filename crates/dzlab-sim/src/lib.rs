@@ -16,6 +16,7 @@ pub mod simulator;
 pub mod studies;
 pub mod teleop;
 pub mod trace;
+pub mod urdf;
 
 pub use scenario::{Scenario, ScenarioError};
 pub use simulator::{RunOutput, SimConfig, Termination};

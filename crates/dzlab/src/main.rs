@@ -4,11 +4,13 @@
 //! - `dzlab compare A.toml B.toml ... --out DIR`
 //! - `dzlab reproduce ffsgr --out DIR`
 //! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
+//! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
 //! - `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml` (study B)
 
 mod plots;
 mod report;
 mod report_ac;
+mod report_chain;
 mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
@@ -53,8 +55,8 @@ enum Command {
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     Reproduce {
-        /// Study name: `ffsgr` (seed 000, grinding robot), `teleop` (seed 001, master-slave arms) or
-        /// `actor-critic` (seed 002).
+        /// Study name: `ffsgr` (seed 000, grinding robot), `ffsgr-6dof` (its 6-joint experiment),
+        /// `teleop` (seed 001, master-slave arms) or `actor-critic` (seed 002).
         study: String,
         /// Output folder.
         #[arg(long)]

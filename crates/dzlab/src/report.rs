@@ -26,9 +26,10 @@ mod rayon_free {
 pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
     match study {
         "ffsgr" => reproduce_ffsgr(out, scenarios),
+        "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, scenarios),
         "teleop" => crate::teleop_cli::reproduce(out, scenarios),
         "actor-critic" => crate::report_ac::reproduce_ac(out, scenarios),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`, `teleop`, `actor-critic`"),
+        other => bail!("unknown study `{other}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`"),
     }
 }
 

@@ -7,10 +7,12 @@
 //!
 //! `M` symmetric positive definite (Property 1), `Ṁ − 2C` skew-symmetric (Property 2).
 
+pub mod chain;
 pub mod discrete;
 mod two_link;
 mod two_link_inertial;
 
+pub use chain::{ChainData, ChainModel};
 pub use two_link::{G1Form, TwoLinkArm};
 pub use two_link_inertial::TwoLinkInertial;
 

@@ -3,6 +3,7 @@
 
 pub mod actor_critic;
 pub mod ffsgr;
+pub mod ffsgr_6dof;
 pub mod teleop;
 
 use serde::Serialize;

@@ -3,65 +3,17 @@
 //! controller plus an RK4 plant step on the 6-DOF arm, each called many times under a counting
 //! global allocator.
 
-// A `GlobalAlloc` implementation is `unsafe` by definition; this file only forwards to `System`.
-#![allow(unsafe_code)]
-
 use dzlab_core::Vector;
 use dzlab_core::control::{Controller, Pd, Sample};
 use dzlab_core::dynamics::chain::{self, ChainData, ChainModel};
 use dzlab_sim::plant::{Plant, State};
 use dzlab_sim::signal::JointSignals;
 use dzlab_sim::urdf::ChainDescription;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
 use std::path::Path;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn bump() {
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: every call is forwarded unchanged to `System`; the counter is a const-initialised
-// thread-local `Cell`, which neither allocates nor re-enters the allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_in(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
-}
+mod counting_alloc;
+use counting_alloc::allocations_in;
 
 fn load<const N: usize>(file: &str) -> ChainModel<N> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(file);

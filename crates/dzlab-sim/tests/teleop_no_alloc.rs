@@ -3,65 +3,16 @@
 //! sides, the acceleration feedback (19) and the interaction torque (50), each called 1000 times,
 //! perform zero heap allocations (counting global allocator, per thread).
 
-// A `GlobalAlloc` implementation is `unsafe` by definition; this file only forwards to `System`.
-#![allow(unsafe_code)]
-
 use dzlab_core::Vector;
 use dzlab_core::actuator::DeadZone;
 use dzlab_core::control::teleop::{Drive, PassivitySmc, Side, acceleration_feedback, interaction_torque};
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneRls, Gate, Rls2};
 use dzlab_core::sensor::{DelayLine, Differentiator, Encoder};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn bump() {
-    // `try_with`: the slot may already be gone while the thread is being torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: every call is forwarded unchanged to `System`; the counter is a const-initialised
-// thread-local `Cell`, which neither allocates nor re-enters the allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_in(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
-}
+mod counting_alloc;
+use counting_alloc::allocations_in;
 
 #[test]
 fn teleop_per_sample_code_does_not_allocate() {

@@ -22,6 +22,24 @@ mod rayon_free {
     }
 }
 
+/// Prints a study's claims (paper vs ours, the criterion) and returns how many hold.
+pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
+    println!("\nClaims (paper vs ours):");
+    for c in claims {
+        println!(
+            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
+            if c.holds { "holds" } else { "FAILS" },
+            c.claim,
+            c.paper,
+            c.ours,
+            c.criterion
+        );
+    }
+    let held = claims.iter().filter(|c| c.holds).count();
+    println!("  {held} of {} claims hold in this implementation.", claims.len());
+    held
+}
+
 /// Runs a built-in study.
 pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
     match study {
@@ -55,19 +73,7 @@ fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
     println!("Study A: grinding robot (seed 000, Section 4.1) — PD vs SMC vs ablation vs RASMC\n");
     crate::print_table(&metrics);
-    println!("\nClaims (paper vs ours):");
-    for c in &study.claims {
-        println!(
-            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
-            if c.holds { "holds" } else { "FAILS" },
-            c.claim,
-            c.paper,
-            c.ours,
-            c.criterion
-        );
-    }
-    let held = study.claims.iter().filter(|c| c.holds).count();
-    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    let held = crate::report::print_claims(&study.claims);
     println!("\nSensitivity of RASMC (one choice changed at a time):");
     println!(
         "  {:<62} {:>9} {:>10} {:>9} {:>10} {:>10}",

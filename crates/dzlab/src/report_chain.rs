@@ -50,19 +50,7 @@ pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
         let row: String = r.metrics.joints.iter().map(|j| format!("{:>10.5}", j.steady_state_max_abs_error)).collect();
         println!("  {:<14} {row}", r.name);
     }
-    println!("\nClaims (paper vs ours):");
-    for c in &study.claims {
-        println!(
-            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
-            if c.holds { "holds" } else { "FAILS" },
-            c.claim,
-            c.paper,
-            c.ours,
-            c.criterion
-        );
-    }
-    let held = study.claims.iter().filter(|c| c.holds).count();
-    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    crate::report::print_claims(&study.claims);
 
     // Sensitivity of RASMC to the initial weights of joint 1's networks.
     let mut sens = Vec::new();

@@ -324,19 +324,7 @@ fn print_report(study: &Study) {
         );
     }
     println!("  (* = the default scenario)");
-    println!("\nClaims (paper vs ours):");
-    for c in &study.claims {
-        println!(
-            "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
-            if c.holds { "holds" } else { "FAILS" },
-            c.claim,
-            c.paper,
-            c.ours,
-            c.criterion
-        );
-    }
-    let held = study.claims.iter().filter(|c| c.holds).count();
-    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    crate::report::print_claims(&study.claims);
 }
 
 /// True when `path` holds a teleoperation scenario (so `dzlab run` hands it here).

@@ -5,7 +5,7 @@ use std::path::Path;
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut cfg = ffsgr_6dof::Config::default();
+    let mut cfg = ffsgr_6dof::Config::load(&root.join("scenarios/ffsgr6_study.toml")).unwrap_or_else(|e| panic!("{e}"));
     // Optional: initial weight of joint 1's networks (`-- 10`).
     if let Some(w) = std::env::args().nth(1) {
         cfg.nn[4] = w.parse().expect("initial weight");

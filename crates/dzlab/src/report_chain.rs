@@ -17,7 +17,7 @@ use std::time::Instant;
 pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     let start = Instant::now();
     let root = scenarios.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let cfg = Config::default();
+    let cfg = Config::load(&scenarios.join("ffsgr6_study.toml")).map_err(|e| anyhow!("{e}"))?;
     let study = ffsgr_6dof::run(root, &cfg).map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     for r in &study.runs {

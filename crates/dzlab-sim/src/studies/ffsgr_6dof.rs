@@ -12,7 +12,8 @@
 //! and on joint 1 an asymmetric dead zone with the paper's limits read in units of
 //! [`Config::torque_unit`] N·m. PD, SMC and RASMC (networks on joint 1) run on the same plant.
 //!
-//! Every choice the paper leaves open is a field of [`Config`], written to `report.json`.
+//! Every value of the study is a field of [`Config`], read from `scenarios/ffsgr6_study.toml`
+//! (unknown keys are errors) and written back to `report.json`.
 
 use super::Claim;
 use crate::metrics::{MetricSettings, RunMetrics};
@@ -29,15 +30,16 @@ use dzlab_core::dynamics::chain::spatial::V3;
 use dzlab_core::dynamics::chain::{self, ChainData, ChainModel};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
 use dzlab_core::{Matrix, Vector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::Path;
 
 /// Joints of the arm.
 pub const J: usize = 6;
 
-/// Everything the run depends on. Defaults: [`Config::default`].
-#[derive(Debug, Clone, Serialize)]
+/// Everything the run depends on, as stated in `scenarios/ffsgr6_study.toml`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     /// URDF of the arm, relative to the repository root.
     pub urdf: String,
@@ -92,34 +94,54 @@ pub struct Config {
     pub nominal_friction: String,
 }
 
-impl Default for Config {
-    fn default() -> Self {
-        let (q2, q3) = (0.3, 0.2);
-        Self {
-            urdf: "models/mh24_class.urdf".into(),
-            armature: [2.0, 2.0, 1.0, 0.3, 0.3, 0.1],
-            dead_zone_limits: [0.8, -2.0],
-            torque_unit: 25.0,
-            control_period: 0.01,
-            plant_step: 0.001,
-            hold_before: 0.5,
-            pass_duration: 5.0,
-            hold_after: 1.0,
-            length: 0.3,
-            direction: [0.0, 1.0, 0.0],
-            q_start: [0.0, q2, q3, 0.0, q2 - q3 - std::f64::consts::FRAC_PI_2, 0.0],
-            ik_gains: [20.0, 20.0, 1e-3],
-            c: [6.0; J],
-            kg: [600.0, 600.0, 300.0, 20.0, 20.0, 5.0],
-            ks: [5.0, 5.0, 2.0, 0.5, 0.5, 0.2],
-            pd_note: "Kp = c Kg, Kd = Kg, gravity compensation from the nominal model".into(),
-            centres: [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0].iter().map(|c| c * 2.5).collect(),
-            width: 250.0,
-            nn: [400.0, 500.0, 0.0001, 0.00001, 5.0],
-            steady_state_start: 0.5,
-            band: 0.05,
-            nominal_friction: "none (F0 = 0)".into(),
+impl Config {
+    /// Reads and checks a study file; errors are one line naming the file and the field.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let file = path.display();
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+        let cfg: Self = toml::from_str(&text).map_err(|e| {
+            let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+            match e.span() {
+                Some(sp) => format!("{file}:{}: {msg}", text[..sp.start].matches('\n').count() + 1),
+                None => format!("{file}: {msg}"),
+            }
+        })?;
+        let positive = [
+            ("torque_unit", cfg.torque_unit),
+            ("control_period", cfg.control_period),
+            ("plant_step", cfg.plant_step),
+            ("pass_duration", cfg.pass_duration),
+            ("length", cfg.length),
+            ("width", cfg.width),
+            ("band", cfg.band),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{file}: `{field}` = {v}: allowed > 0 (finite)"));
+            }
         }
+        for (field, v) in [("hold_before", cfg.hold_before), ("hold_after", cfg.hold_after)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{file}: `{field}` = {v}: allowed >= 0 (finite)"));
+            }
+        }
+        let ratio = cfg.control_period / cfg.plant_step;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio || ratio.round() < 1.0 {
+            return Err(format!(
+                "{file}: `plant_step` = {}: allowed a divisor of control_period = {}",
+                cfg.plant_step, cfg.control_period
+            ));
+        }
+        if !(cfg.dead_zone_limits[0] >= 0.0 && cfg.dead_zone_limits[1] <= 0.0) {
+            return Err(format!(
+                "{file}: `dead_zone_limits` = {:?}: allowed [upper >= 0, lower <= 0]",
+                cfg.dead_zone_limits
+            ));
+        }
+        if !(0.0..1.0).contains(&cfg.steady_state_start) {
+            return Err(format!("{file}: `steady_state_start` = {}: allowed [0, 1)", cfg.steady_state_start));
+        }
+        Ok(cfg)
     }
 }
 
@@ -405,4 +427,44 @@ pub fn steady_state_table(s: &Study6) -> serde_json::Value {
         "run": r.name,
         "steady_state_max_abs_error": r.metrics.joints.iter().map(|j| j.steady_state_max_abs_error).collect::<Vec<_>>(),
     })).collect::<Vec<_>>())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Config;
+    use std::path::Path;
+
+    fn study_file() -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ffsgr6_study.toml")
+    }
+
+    fn with(edit: impl Fn(String) -> String) -> Result<Config, String> {
+        let text = edit(std::fs::read_to_string(study_file()).unwrap());
+        let p = std::env::temp_dir().join(format!(
+            "dzlab-ffsgr6-{}-{:?}.toml",
+            std::process::id(),
+            std::thread::current().id()
+        ));
+        std::fs::write(&p, text).unwrap();
+        let r = Config::load(&p);
+        let _ = std::fs::remove_file(&p);
+        r
+    }
+
+    #[test]
+    fn committed_study_file_loads() {
+        let c = Config::load(&study_file()).unwrap();
+        assert_eq!(c.control_period, 0.01);
+        assert_eq!(c.dead_zone_limits, [0.8, -2.0]);
+    }
+
+    #[test]
+    fn bad_study_files_name_the_field() {
+        let e = with(|t| t + "\nmasss = 1.0\n").unwrap_err();
+        assert!(e.contains("unknown field") && e.contains("masss") && !e.contains('\n'), "{e}");
+        let e = with(|t| t.replace("plant_step = 0.001", "plant_step = 0.003")).unwrap_err();
+        assert!(e.contains("`plant_step`") && e.contains("divisor"), "{e}");
+        let e = with(|t| t.replace("torque_unit = 25.0", "torque_unit = -25.0")).unwrap_err();
+        assert!(e.contains("`torque_unit`") && e.contains("> 0"), "{e}");
+    }
 }

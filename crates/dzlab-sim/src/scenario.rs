@@ -413,6 +413,44 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// Parses a scenario text into `T`: TOML syntax, then the `--set` overrides, then the schema
+/// (`deny_unknown_fields`). Errors are one line naming the file; without overrides they also give
+/// `line:col` and quote the offending line. Shared by every scenario kind.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+    overrides: &[String],
+) -> Result<T, ScenarioError> {
+    let parse_err = |e: toml::de::Error| {
+        let (location, snippet) = match e.span() {
+            Some(s) => {
+                let (l, c) = line_col(text, s.start);
+                let src = text.lines().nth(l - 1).unwrap_or("").trim();
+                (format!(":{l}:{c}"), format!(" (in `{src}`)"))
+            }
+            None => (String::new(), String::new()),
+        };
+        ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
+    };
+    if overrides.is_empty() {
+        // Straight from the text, so schema errors keep their position.
+        return toml::from_str(text).map_err(parse_err);
+    }
+    let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
+    for a in overrides {
+        apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
+            file: file.to_string(),
+            assignment: a.clone(),
+            message,
+        })?;
+    }
+    T::deserialize(table).map_err(|e| ScenarioError::Parse {
+        file: file.to_string(),
+        location: format!(" (after --set {})", overrides.join(" --set ")),
+        message: one_line(e.message()),
+    })
+}
+
 impl Scenario {
     /// Reads `path`, applies `overrides` (`key.path=value`, TOML values), deserializes and
     /// validates.
@@ -425,34 +463,7 @@ impl Scenario {
 
     /// As [`Scenario::load`], from text; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let parse_err = |e: toml::de::Error| {
-            let (location, snippet) = match e.span() {
-                Some(s) => {
-                    let (l, c) = line_col(text, s.start);
-                    let src = text.lines().nth(l - 1).unwrap_or("").trim();
-                    (format!(":{l}:{c}"), format!(" (in `{src}`)"))
-                }
-                None => (String::new(), String::new()),
-            };
-            ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
-        };
-        let sc: Scenario = if overrides.is_empty() {
-            toml::from_str(text).map_err(parse_err)?
-        } else {
-            let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
-            for a in overrides {
-                apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
-                    file: file.to_string(),
-                    assignment: a.clone(),
-                    message,
-                })?;
-            }
-            Scenario::deserialize(table).map_err(|e| ScenarioError::Parse {
-                file: file.to_string(),
-                location: format!(" (after --set {})", overrides.join(" --set ")),
-                message: one_line(e.message()),
-            })?
-        };
+        let sc: Scenario = parse_toml(text, file, overrides)?;
         sc.build(file)?;
         Ok(sc)
     }

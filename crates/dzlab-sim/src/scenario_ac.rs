@@ -13,7 +13,7 @@
 //! the sample (eq. 10 plant). The actuator is ideal (`tau = u`): seed 002 has no dead zone.
 
 use crate::metrics::{MetricSettings, RunMetrics};
-use crate::scenario::{LimitsSpec, MetricsSpec, ScenarioError, SignalSpec, apply_override};
+use crate::scenario::{LimitsSpec, MetricsSpec, ScenarioError, SignalSpec, parse_toml};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{Termination, column_names};
 use crate::trace::Trace;
@@ -434,10 +434,6 @@ pub fn is_ac_file(path: &Path) -> bool {
     std::fs::read_to_string(path).map(|t| is_ac_text(&t)).unwrap_or(false)
 }
 
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
 struct V<'a> {
     file: &'a str,
 }
@@ -516,40 +512,7 @@ impl AcScenario {
 
     /// As [`AcScenario::load`], from text.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let parse_err = |e: toml::de::Error, location: String| ScenarioError::Parse {
-            file: file.to_string(),
-            location,
-            message: one_line(e.message()),
-        };
-        let loc = |e: &toml::de::Error| match e.span() {
-            Some(s) => {
-                let before = &text[..s.start.min(text.len())];
-                let l = before.matches('\n').count() + 1;
-                let c = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                let src = text.lines().nth(l - 1).unwrap_or("").trim();
-                format!(":{l}:{c} (in `{src}`)")
-            }
-            None => String::new(),
-        };
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| {
-            let l = loc(&e);
-            parse_err(e, l)
-        })?;
-        for a in overrides {
-            apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
-                file: file.to_string(),
-                assignment: a.clone(),
-                message,
-            })?;
-        }
-        let sc = AcScenario::deserialize(table).map_err(|e| {
-            let l = if overrides.is_empty() {
-                String::new()
-            } else {
-                format!(" (after --set {})", overrides.join(" --set "))
-            };
-            parse_err(e, l)
-        })?;
+        let sc: AcScenario = parse_toml(text, file, overrides)?;
         sc.build(file)?;
         Ok(sc)
     }

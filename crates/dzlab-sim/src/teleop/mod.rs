@@ -20,7 +20,7 @@ pub mod identify;
 pub mod params;
 pub mod run;
 
-use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, apply_override};
+use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, parse_toml};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use dzlab_core::actuator::DeadZone;
 use dzlab_core::control::teleop::{Drive, ExcitationPd, PassivitySmc, check_mc};
@@ -497,40 +497,7 @@ impl TeleopScenario {
 
     /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]).
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let one_line = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
-        let parse_err = |e: toml::de::Error| {
-            let location = e
-                .span()
-                .map(|s| {
-                    let before = &text[..s.start.min(text.len())];
-                    let line = before.matches('\n').count() + 1;
-                    let src = text.lines().nth(line - 1).unwrap_or("").trim();
-                    (format!(":{line}"), format!(" (in `{src}`)"))
-                })
-                .unwrap_or_default();
-            ScenarioError::Parse {
-                file: file.into(),
-                location: location.0,
-                message: one_line(e.message()) + &location.1,
-            }
-        };
-        let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
-        for a in overrides {
-            apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
-                file: file.into(),
-                assignment: a.clone(),
-                message,
-            })?;
-        }
-        Self::deserialize(table).map_err(|e| ScenarioError::Parse {
-            file: file.into(),
-            location: if overrides.is_empty() {
-                String::new()
-            } else {
-                format!(" (after --set {})", overrides.join(" --set "))
-            },
-            message: one_line(e.message()),
-        })
+        parse_toml(text, file, overrides)
     }
 
     /// The scenario as TOML.

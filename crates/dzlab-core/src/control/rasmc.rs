@@ -102,22 +102,11 @@ mod tests {
     use super::*;
     use crate::control::SwitchingSign;
     use crate::control::sliding_mode::tests::{law, sample};
-    use crate::estimator::{RbfLayer, WidthConvention};
 
     #[test]
     fn command_is_ideal_law_plus_compensation() {
         let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
-        let l = RbfLayer::new(&c, &[100.0], WidthConvention::TwoBSquared).unwrap();
-        let nn = DeadZoneNn {
-            estimator: l,
-            compensator: l,
-            s_gain: 400.0,
-            t_gain: 500.0,
-            k1: 0.01,
-            k2: 0.001,
-            w_d0: 20.0,
-            w_c0: 20.0,
-        };
+        let nn = crate::estimator::dead_zone_nn::tests::nn();
         let r = Rasmc::new(law(SwitchingSign::Plus), [nn; 2], SNorm::Joint, 1e-3).unwrap();
         let mut st = r.initial_state();
         let y = sample();

@@ -135,11 +135,12 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::estimator::WidthConvention;
 
-    fn nn() -> DeadZoneNn {
+    /// Seed 000's networks (eq. 52) with small leakage, shared by the RASMC tests.
+    pub(crate) fn nn() -> DeadZoneNn {
         let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
         let l = RbfLayer::new(&c, &[100.0], WidthConvention::TwoBSquared).unwrap();
         DeadZoneNn {

@@ -2,6 +2,9 @@
 //! counts are repeatable on a shared machine where wall-clock benchmarks are noisy).
 //!
 //! `cargo run --release -p dzlab-sim --example repeat_run -- scenarios/ffsgr_rasmc.toml 3`
+//!
+//! Also prints the fastest run's wall time (the best of `n`: the cost of a run that no other
+//! process interrupted, useful beside criterion's mean on a shared machine).
 use dzlab_sim::Scenario;
 
 fn main() {
@@ -13,8 +16,11 @@ fn main() {
         std::process::exit(2)
     });
     let mut rows = 0;
+    let mut best = f64::INFINITY;
     for _ in 0..n {
+        let t0 = std::time::Instant::now();
         rows += std::hint::black_box(built.run()).trace.len();
+        best = best.min(t0.elapsed().as_secs_f64());
     }
-    println!("{rows} rows");
+    println!("{rows} rows; best of {n} runs: {:.3} ms", best * 1e3);
 }

@@ -153,7 +153,7 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
         }
         row[1 + 5 * N..].copy_from_slice(&diag);
         trace.push(&row);
-        if !(u.iter().all(|v| v.is_finite()) && diag.iter().all(|v| v.is_finite())) {
+        if !(all_finite(u.as_slice()) && all_finite(&diag)) {
             let termination =
                 Termination::NonFinite { t, what: "controller output", q: to_vec(&x.q), dq: to_vec(&x.dq) };
             return RunOutput { trace, termination };
@@ -167,17 +167,25 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
             let d_mid = dist.value();
             dist.advance();
             x = plant.rk4_step_with(&x, &tau, h, &[d0, d_mid, dist.value()]);
-            let ts = t + (i + 1) as f64 * h;
-            if !(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite())) {
-                let termination =
-                    Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&x.q), dq: to_vec(&x.dq) };
-                return RunOutput { trace, termination };
-            }
-            if x.q.amax() > cfg.max_abs_q || x.dq.amax() > cfg.max_abs_dq {
-                let termination = Termination::Diverged { t: ts, q: to_vec(&x.q), dq: to_vec(&x.dq) };
+            // One test on the common path: false for NaN, ±∞ and values beyond the limits alike.
+            let inside = x.q.iter().all(|v| v.abs() <= cfg.max_abs_q) & x.dq.iter().all(|v| v.abs() <= cfg.max_abs_dq);
+            if !inside {
+                let ts = t + (i + 1) as f64 * h;
+                let termination = if all_finite(x.q.as_slice()) && all_finite(x.dq.as_slice()) {
+                    Termination::Diverged { t: ts, q: to_vec(&x.q), dq: to_vec(&x.dq) }
+                } else {
+                    Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&x.q), dq: to_vec(&x.dq) }
+                };
                 return RunOutput { trace, termination };
             }
         }
     }
     RunOutput { trace, termination: Termination::Completed }
+}
+
+/// Whether every value is finite, without a branch per value: `0 · v` is `±0` for finite `v` and
+/// NaN for NaN or ±∞, and a sum of zeros is zero.
+#[inline(always)]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(0.0, |acc, &x| acc + 0.0 * x) == 0.0
 }

@@ -15,7 +15,7 @@
 
 use super::{DynamicsTerms, Manipulator};
 use crate::error::{non_negative, positive};
-use crate::math::sin_cos;
+use crate::math::sin_cos2;
 use crate::{Matrix, ParamError, Vector};
 
 /// Which first term of `G1` to use (seed 000, eq. 48).
@@ -63,11 +63,10 @@ impl TwoLinkArm {
 }
 
 impl Manipulator<2> for TwoLinkArm {
-    #[inline]
+    #[inline(always)]
     fn terms(&self, q: &Vector<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
         let Self { m1, m2, l1, l2, g, g1_form } = *self;
-        let (s1, c1) = sin_cos(q[0]);
-        let (s2, c2) = sin_cos(q[1]);
+        let ([s1, s2], [c1, c2]) = sin_cos2([q[0], q[1]]);
         // cos(q1 + q2) from the two sincos pairs: one trig call fewer per evaluation.
         let c12 = c1 * c2 - s1 * s2;
         let a = m2 * l2 * l2;
@@ -84,6 +83,19 @@ impl Manipulator<2> for TwoLinkArm {
         let g2 = m2 * l2 * g * c12;
         let gravity = Vector::<2>::new((m1 + m2) * l1 * g * first + g2, g2);
         DynamicsTerms { mass, coriolis, gravity }
+    }
+
+    /// `q̈ = M⁻¹ (τ − C q̇ − G)` with `C q̇` written out (`C₂₂ = 0`) and the 2 × 2 solve in closed
+    /// form; inlined into every RK4 stage.
+    #[inline(always)]
+    fn forward_dynamics(&self, q: &Vector<2>, dq: &Vector<2>, tau: &Vector<2>) -> Vector<2> {
+        let t = self.terms(q, dq);
+        let c = &t.coriolis;
+        let rhs = Vector::<2>::new(
+            (tau[0] - (c[(0, 0)] * dq[0] + c[(0, 1)] * dq[1])) - t.gravity[0],
+            (tau[1] - c[(1, 0)] * dq[0]) - t.gravity[1],
+        );
+        super::solve_spd(&t.mass, &rhs)
     }
 }
 

@@ -11,7 +11,7 @@
 
 use super::{DynamicsTerms, Manipulator};
 use crate::error::{non_negative, positive};
-use crate::math::sin_cos;
+use crate::math::sin_cos2;
 use crate::{Matrix, ParamError, Vector};
 
 /// Two-link arm with centres of mass at `lc1`, `lc2` and link inertias `I1`, `I2`.
@@ -72,8 +72,7 @@ impl Manipulator<2> for TwoLinkInertial {
     #[inline]
     fn terms(&self, q: &Vector<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
         let Self { m1, m2, l1, lc1, lc2, i1, i2, g, .. } = *self;
-        let (s1, c1) = sin_cos(q[0]);
-        let (s2, c2) = sin_cos(q[1]);
+        let ([s1, s2], [c1, c2]) = sin_cos2([q[0], q[1]]);
         let c12 = c1 * c2 - s1 * s2;
         let b = m2 * l1 * lc2;
         let m22 = m2 * lc2 * lc2 + i2;

@@ -17,7 +17,7 @@
 //! the Euclidean norm of the whole `s` as printed in eq. 25), and `‖Ŵ_C‖` is this joint's weight
 //! vector norm (the per-joint sum of the proof).
 
-use super::rbf::{MAX_NODES, RbfLayer};
+use super::rbf::{LANES, MAX_BLOCKS, MAX_NODES, RbfLayer};
 use crate::ParamError;
 use crate::error::{finite, non_negative, positive};
 use crate::math::sqrt;
@@ -84,9 +84,10 @@ impl DeadZoneNn {
         finite("w_c0", self.w_c0)
     }
 
-    /// Weights at t = 0.
+    /// Weights at t = 0 (the padding beyond each layer's nodes is 0 and stays 0).
     pub fn initial_state(&self) -> DeadZoneNnState {
-        DeadZoneNnState { w_d: [self.w_d0; MAX_NODES], w_c: [self.w_c0; MAX_NODES] }
+        let fill = |w0: f64, n: usize| core::array::from_fn(|i| if i < n { w0 } else { 0.0 });
+        DeadZoneNnState { w_d: fill(self.w_d0, self.estimator.len()), w_c: fill(self.w_c0, self.compensator.len()) }
     }
 
     /// One control sample: computes `û_NN`, `u_C` and `D̂(u_C)` from the current weights, then
@@ -94,31 +95,63 @@ impl DeadZoneNn {
     /// `s_norm` the value of `‖s‖` chosen by [`SNorm`].
     #[inline]
     pub fn step(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
-        let nc = self.compensator.len();
-        let nd = self.estimator.len();
-        let mut zc = [0.0; MAX_NODES];
-        let mut zd = [0.0; MAX_NODES];
-        let mut dzd = [0.0; MAX_NODES];
-        self.compensator.eval(u, &mut zc);
-        let u_nn = dot(&st.w_c[..nc], &zc[..nc]);
-        let u_c = u + u_nn;
-        self.estimator.eval_with_derivative(u_c, &mut zd, &mut dzd);
-        let d_hat = dot(&st.w_d[..nd], &zd[..nd]);
-        // D̂'(u_C) = Ŵ_Dᵀ ζ_D'(u_C)
-        let d_hat_slope = dot(&st.w_d[..nd], &dzd[..nd]);
-        let wc_norm = sqrt(dot(&st.w_c[..nc], &st.w_c[..nc]));
-
-        // Eq. (25), explicit Euler over one sample.
-        let (sg, tg) = (self.s_gain, self.t_gain);
-        for i in 0..nd {
-            let dw = -sg * dzd[i] * u_nn * s - self.k1 * sg * s_norm * st.w_d[i];
-            st.w_d[i] += dt * dw;
+        // One instance per block count, so that every loop below has a constant trip count.
+        match self.compensator.blocks().max(self.estimator.blocks()) {
+            1 => self.step_blocks::<1>(st, u, s, s_norm, dt),
+            2 => self.step_blocks::<2>(st, u, s, s_norm, dt),
+            3 => self.step_blocks::<3>(st, u, s, s_norm, dt),
+            4 => self.step_blocks::<4>(st, u, s, s_norm, dt),
+            5 => self.step_blocks::<5>(st, u, s, s_norm, dt),
+            6 => self.step_blocks::<6>(st, u, s, s_norm, dt),
+            7 => self.step_blocks::<7>(st, u, s, s_norm, dt),
+            _ => self.step_blocks::<MAX_BLOCKS>(st, u, s, s_norm, dt),
         }
-        for i in 0..nc {
-            let dw = tg * zc[i] * s * d_hat_slope
-                - self.k1 * tg * s_norm * st.w_c[i]
-                - self.k2 * tg * s_norm * wc_norm * st.w_c[i];
-            st.w_c[i] += dt * dw;
+    }
+
+    /// [`Self::step`] over `B` blocks of [`LANES`] nodes of both layers ([`RbfLayer::eval_blocks`]).
+    /// The estimator's forward pass and its weight update share one pass (each weight read once,
+    /// its old value feeding `D̂` and `D̂'` before it is overwritten). Padding nodes have
+    /// `ζ = ζ' = 0` and zero weights, which eq. (25) keeps at zero.
+    #[inline(always)]
+    fn step_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
+        let (sg, tg) = (self.s_gain, self.t_gain);
+        let (w_c, w_d) = (blocks_mut::<B>(&mut st.w_c), blocks_mut::<B>(&mut st.w_d));
+        // Compensator, eq. (9): û_NN = Ŵ_Cᵀ ζ_C(u), and ‖Ŵ_C‖ (old weights).
+        let zc = self.compensator.eval_blocks::<B>(u);
+        let (mut acc_u, mut acc_w) = ([0.0; LANES], [0.0; LANES]);
+        for b in 0..B {
+            for l in 0..LANES {
+                let w = w_c[b][l];
+                acc_u[l] += w * zc[b][l];
+                acc_w[l] += w * w;
+            }
+        }
+        let u_nn = hsum(acc_u);
+        let wc_norm = sqrt(hsum(acc_w));
+        // Eq. (26): the command.
+        let u_c = u + u_nn;
+        // Estimator, eq. (9): D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C), D̂'(u_C) = Ŵ_Dᵀ ζ_D'(u_C); and the first line
+        // of eq. (25), dŴ_D/dt = −S ζ_D'(u_C) û_NN s − K1 S ‖s‖ Ŵ_D, explicit Euler over dt.
+        let (zd, dzd) = self.estimator.eval_blocks_with_derivative::<B>(u_c);
+        let (g_d, leak_d) = (-sg * u_nn * s, self.k1 * sg * s_norm);
+        let (mut acc_d, mut acc_s) = ([0.0; LANES], [0.0; LANES]);
+        for b in 0..B {
+            for l in 0..LANES {
+                let w = &mut w_d[b][l];
+                acc_d[l] += *w * zd[b][l];
+                acc_s[l] += *w * dzd[b][l];
+                *w += dt * (g_d * dzd[b][l] - leak_d * *w);
+            }
+        }
+        let d_hat = hsum(acc_d);
+        let d_hat_slope = hsum(acc_s);
+        // Second line of eq. (25): dŴ_C/dt = T ζ_C(u) s D̂'(u_C) − K1 T ‖s‖ Ŵ_C − K2 T ‖s‖ ‖Ŵ_C‖ Ŵ_C.
+        let (g_c, leak_c) = (tg * s * d_hat_slope, self.k1 * tg * s_norm + self.k2 * tg * s_norm * wc_norm);
+        for b in 0..B {
+            for l in 0..LANES {
+                let w = &mut w_c[b][l];
+                *w += dt * (g_c * zc[b][l] - leak_c * *w);
+            }
         }
         NnOutput { u_nn, u_c, d_hat }
     }
@@ -129,9 +162,18 @@ impl DeadZoneNn {
     }
 }
 
+/// The first `B` blocks of a weight vector.
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+fn blocks_mut<const B: usize>(w: &mut [f64; MAX_NODES]) -> &mut [[f64; LANES]; B] {
+    let (blocks, _) = w.as_chunks_mut::<LANES>();
+    (&mut blocks[..B]).try_into().expect("B <= MAX_BLOCKS")
+}
+
+/// Sum of a block's lanes, pairwise.
+#[inline(always)]
+fn hsum(a: [f64; LANES]) -> f64 {
+    const { assert!(LANES == 4) };
+    (a[0] + a[1]) + (a[2] + a[3])
 }
 
 #[cfg(test)]

@@ -370,50 +370,7 @@ fn update_factors_body(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[
     }
 }
 
-const LOG2E: f64 = core::f64::consts::LOG2_E;
-/// High part of ln 2 (fdlibm's `ln2_hi`, trailing zero bits so `n · LN2_HI` is exact).
-const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-/// ln 2 − `LN2_HI`.
-const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-/// `1.5 · 2^52`: adding it rounds to an integer held in the low mantissa bits.
-const SHIFTER: f64 = 6_755_399_441_055_744.0;
-
-/// `exp(x)` for `x ≤ 709`, branch-free so that loops over it vectorise. Below −708 the result is
-/// `exp(−708) ≈ 3.3e−308` instead of a subnormal or zero (absolute error < 1e−307). NaN in, NaN out.
-/// Range reduction `x = n ln 2 + r`, `|r| ≤ ln2/2`, with a two-part `ln 2`; `e^r` by its Taylor
-/// polynomial of degree 13 (truncation < 2e−17 relative); `2^n` by building the exponent bits.
-#[inline(always)]
-pub fn exp_vec(x: f64) -> f64 {
-    let x = if x < -708.0 { -708.0 } else { x };
-    let t = x * LOG2E + SHIFTER;
-    let n = t - SHIFTER;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
-    const C: [f64; 14] = [
-        1.0,
-        1.0,
-        1.0 / 2.0,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0,
-        1.0 / 40320.0,
-        1.0 / 362880.0,
-        1.0 / 3628800.0,
-        1.0 / 39916800.0,
-        1.0 / 479001600.0,
-        1.0 / 6227020800.0,
-    ];
-    let mut p = C[13];
-    let mut j = 13;
-    while j > 0 {
-        j -= 1;
-        p = p * r + C[j];
-    }
-    let ni = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
-    let scale = f64::from_bits((ni.wrapping_add(1023) as u64) << 52);
-    p * scale
-}
+pub use crate::math::exp_vec;
 
 /// Nodes per block of the direct evaluation: the block's distances (2 KiB) stay in L1 while the
 /// `d` centre rows stream past once.

@@ -8,19 +8,37 @@
 //! Storage is inline (at most [`MAX_NODES`] nodes), so a layer is `Copy`, lives on the stack or in
 //! a `static`, and evaluation never allocates.
 //!
-//! **Lattice factorisation.** When all nodes share one width and the centres lie on a lattice
-//! `c_i = c₀ + p_i δ` (integers `p_i`, ascending; seed 000's −50 −20 −10 0 10 20 40 is one, with
-//! `δ = 10`), `ζ_i(x) = A · Bᵖⁱ · K_i` with `A = exp(−a u²)`, `B = exp(2 a δ u)`, `u = x − c₀`,
-//! `a = 1/den` and the constants `K_i = exp(−a δ² p_i²)`: two `exp` per evaluation instead of one
-//! per node, the powers by multiplication. It is used where all three factors stay far from
-//! overflow (`a (|u| + δ p_max)² ≤ 600`), otherwise the direct formula is; both agree to 10⁻¹²
-//! relative (tested).
+//! **Evaluation.** Nodes are evaluated in blocks of [`LANES`] (the compiler runs each block in
+//! vector registers); the nodes of the last block beyond `len` are padding with `ζ = ζ' = 0`
+//! exactly. Two paths, both branch-free inside:
+//!
+//! - **Lattice factorisation.** When all nodes share one width and the centres lie on a lattice
+//!   `c_i = c₀ + p_i δ` (integers `0 ≤ p_i ≤ 15`, ascending; seed 000's −50 −20 −10 0 10 20 40 is
+//!   one, with `δ = 10`), `ζ_i(x) = A · K_i · Bᵖⁱ` with `A = exp(−a u²)`, `B = exp(2 a δ u)`,
+//!   `u = x − c₀`, `a = 1/den` and the constants `K_i = exp(−a δ² p_i²)`: two exponentials per
+//!   evaluation (one 2-lane [`crate::math::exp_low_latency`]) instead of one per node, and the
+//!   powers `B⁰ … B¹⁵` by a balanced product tree (depth 4). Used where all factors stay far
+//!   from overflow (`a (|u| + δ p_max)² < 600`).
+//! - **Direct**, otherwise: `exp_low_latency(−(x − c_i)² a_i)` per node.
+//!
+//! [`RbfLayer::eval_reference`] is the reference: one libm `exp` per node. Both paths agree with it
+//! to 10⁻¹² relative (tested; the direct path to ~10⁻¹⁵, the factorisation's rounding of
+//! exponents up to 600 in magnitude costs up to ~10⁻¹³).
 
 use crate::ParamError;
-use crate::math::exp;
+use crate::math::{exp, exp_low_latency, exp_low_latency_lanes};
 
 /// Largest number of nodes of an [`RbfLayer`].
 pub const MAX_NODES: usize = 32;
+
+/// Blocks covering [`MAX_NODES`].
+pub const MAX_BLOCKS: usize = MAX_NODES / LANES;
+
+/// `B` blocks of [`LANES`] node values: node `LANES · b + l` is `[b][l]`.
+pub type Blocks<const B: usize> = [[f64; LANES]; B];
+
+/// Nodes per evaluation block (a multiple of every vector width in use: 2 for SSE2/NEON, 4 for AVX).
+pub const LANES: usize = 4;
 
 /// Which denominator the Gaussian uses for width `b`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -36,10 +54,29 @@ pub enum WidthConvention {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RbfLayer {
     len: usize,
+    /// Centres; 0 in the padding.
     centres: [f64; MAX_NODES],
-    /// `1 / den_i`.
+    /// `1 / den_i`; 0 in the padding.
     inv_den: [f64; MAX_NODES],
+    /// 1 for a node, 0 for padding.
+    mask: [f64; MAX_NODES],
     lattice: Option<Lattice>,
+}
+
+/// Largest lattice index `p_i` of the factorised evaluation.
+const LATTICE_MAX_P: usize = 15;
+
+/// `B⁰ … B¹⁵`, each as `B^(2^m) · B^(k − 2^m)` (`2^m` the highest power of two in `k`): fourteen
+/// multiplications, at most four in sequence.
+#[inline(always)]
+fn powers(b: f64) -> [f64; LATTICE_MAX_P + 1] {
+    let b2 = b * b;
+    let b3 = b2 * b;
+    let b4 = b2 * b2;
+    let (b5, b6, b7, b8) = (b4 * b, b4 * b2, b4 * b3, b4 * b4);
+    let (b9, b10, b11, b12) = (b8 * b, b8 * b2, b8 * b3, b8 * b4);
+    let (b13, b14, b15) = (b8 * b5, b8 * b6, b8 * b7);
+    [1.0, b, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12, b13, b14, b15]
 }
 
 /// Centres `c₀ + p_i δ` with one common `a = 1/den` (see the module docs).
@@ -48,7 +85,9 @@ struct Lattice {
     c0: f64,
     delta: f64,
     a: f64,
-    p: [u32; MAX_NODES],
+    /// Lattice index per node (0 in the padding).
+    p: [u8; MAX_NODES],
+    /// `K_i = exp(−a δ² p_i²)` (0 in the padding, which makes `ζ = 0` there).
     k: [f64; MAX_NODES],
     /// `δ p_max`.
     reach: f64,
@@ -68,7 +107,7 @@ impl Lattice {
         (1..=8u32).find_map(|m| {
             let delta = min_gap / m as f64;
             let p_max = crate::math::round(span / delta);
-            if p_max > 64.0 {
+            if p_max > LATTICE_MAX_P as f64 {
                 return None;
             }
             let mut l = Self { c0, delta, a, p: [0; MAX_NODES], k: [0.0; MAX_NODES], reach: delta * p_max };
@@ -77,33 +116,34 @@ impl Lattice {
                 if (c0 + p * delta - c).abs() > tol {
                     return None;
                 }
-                l.p[i] = p as u32;
+                l.p[i] = p as u8;
                 l.k[i] = exp(-a * delta * delta * p * p);
             }
             Some(l)
         })
     }
 
-    /// `ζ(x)` by the factorisation, or `false` where it could leave the floating-point range.
-    #[inline]
-    fn eval(&self, len: usize, x: f64, phi: &mut [f64]) -> bool {
+    /// `ζ` of the first `B` blocks by the factorisation, or `None` where a factor could leave the
+    /// floating-point range.
+    #[inline(always)]
+    fn eval<const B: usize>(&self, x: f64) -> Option<Blocks<B>> {
         let u = x - self.c0;
         let r = u.abs() + self.reach;
         // Written so that a NaN input also falls back to the direct formula.
         if (self.a * r * r).partial_cmp(&600.0) != Some(core::cmp::Ordering::Less) {
-            return false;
+            return None;
         }
-        let big_a = exp(-self.a * u * u);
-        let b = exp(2.0 * self.a * self.delta * u);
-        let (mut pow, mut p) = (1.0, 0u32);
-        for i in 0..len {
-            while p < self.p[i] {
-                pow *= b;
-                p += 1;
+        let [big_a, b] = exp_low_latency_lanes([-self.a * u * u, 2.0 * self.a * self.delta * u]);
+        let pw = powers(b);
+        let mut phi = [[0.0; LANES]; B];
+        for (blk, out) in phi.iter_mut().enumerate() {
+            for (l, o) in out.iter_mut().enumerate() {
+                let i = LANES * blk + l;
+                // `p_i ≤ 15` by construction; the mask only spares the bounds check.
+                *o = big_a * self.k[i] * pw[(self.p[i] & 15) as usize];
             }
-            phi[i] = big_a * pow * self.k[i];
         }
-        true
+        Some(phi)
     }
 }
 
@@ -117,8 +157,13 @@ impl RbfLayer {
         if widths.len() != 1 && widths.len() != centres.len() {
             return Err(ParamError::new("width", widths.len() as f64, "one width, or one per centre"));
         }
-        let mut layer =
-            Self { len: centres.len(), centres: [0.0; MAX_NODES], inv_den: [0.0; MAX_NODES], lattice: None };
+        let mut layer = Self {
+            len: centres.len(),
+            centres: [0.0; MAX_NODES],
+            inv_den: [0.0; MAX_NODES],
+            mask: [0.0; MAX_NODES],
+            lattice: None,
+        };
         for (i, &c) in centres.iter().enumerate() {
             crate::error::finite("centres", c)?;
             let b = if widths.len() == 1 { widths[0] } else { widths[i] };
@@ -129,6 +174,7 @@ impl RbfLayer {
             };
             layer.centres[i] = c;
             layer.inv_den[i] = 1.0 / den;
+            layer.mask[i] = 1.0;
         }
         layer.lattice = Lattice::detect(&layer.centres[..layer.len], &layer.inv_den[..layer.len]);
         Ok(layer)
@@ -156,21 +202,63 @@ impl RbfLayer {
         self.lattice.is_some()
     }
 
+    /// Number of [`LANES`]-node blocks covering the nodes.
+    #[inline]
+    pub fn blocks(&self) -> usize {
+        self.len.div_ceil(LANES)
+    }
+
+    /// `ζ(x)` of the first `B` blocks (`blocks() ≤ B ≤ MAX_NODES / LANES`), the padding 0: the
+    /// lattice path where valid, else the direct one. `B` is a constant so that the compiler
+    /// unrolls the blocks and keeps them in registers.
+    #[inline(always)]
+    pub fn eval_blocks<const B: usize>(&self, x: f64) -> Blocks<B> {
+        debug_assert!(self.blocks() <= B && LANES * B <= MAX_NODES);
+        if let Some(l) = &self.lattice
+            && let Some(phi) = l.eval::<B>(x)
+        {
+            return phi;
+        }
+        self.eval_blocks_direct::<B>(x)
+    }
+
+    /// `ζ(x)` by the direct formula with the vectorised exponential, padding 0.
+    #[inline(always)]
+    pub fn eval_blocks_direct<const B: usize>(&self, x: f64) -> Blocks<B> {
+        let mut phi = [[0.0; LANES]; B];
+        for (blk, out) in phi.iter_mut().enumerate() {
+            for (l, o) in out.iter_mut().enumerate() {
+                let i = LANES * blk + l;
+                let d = x - self.centres[i];
+                *o = exp_low_latency(-d * d * self.inv_den[i]) * self.mask[i];
+            }
+        }
+        phi
+    }
+
+    /// `ζ(x)` and `ζ'(x)`, `ζ'_i = −2 (x − c_i) / den_i · ζ_i`, in blocks (see [`Self::eval_blocks`]).
+    #[inline(always)]
+    pub fn eval_blocks_with_derivative<const B: usize>(&self, x: f64) -> (Blocks<B>, Blocks<B>) {
+        let phi = self.eval_blocks::<B>(x);
+        let mut dphi = [[0.0; LANES]; B];
+        for (blk, out) in dphi.iter_mut().enumerate() {
+            for (l, o) in out.iter_mut().enumerate() {
+                let i = LANES * blk + l;
+                *o = -2.0 * (x - self.centres[i]) * self.inv_den[i] * phi[blk][l];
+            }
+        }
+        (phi, dphi)
+    }
+
     /// Hidden-layer outputs `ζ(x)` into `phi[..len]`.
     #[inline]
     pub fn eval(&self, x: f64, phi: &mut [f64]) {
-        debug_assert!(phi.len() >= self.len);
-        if let Some(l) = &self.lattice
-            && l.eval(self.len, x, phi)
-        {
-            return;
-        }
-        self.eval_direct(x, phi);
+        let p = self.eval_blocks::<MAX_BLOCKS>(x);
+        phi[..self.len].copy_from_slice(&p.as_flattened()[..self.len]);
     }
 
-    /// `ζ(x)` by the direct formula, one `exp` per node.
-    #[inline]
-    pub fn eval_direct(&self, x: f64, phi: &mut [f64]) {
+    /// `ζ(x)` by the direct formula with libm's `exp`, one call per node (the reference).
+    pub fn eval_reference(&self, x: f64, phi: &mut [f64]) {
         for i in 0..self.len {
             let d = x - self.centres[i];
             phi[i] = exp(-d * d * self.inv_den[i]);
@@ -180,11 +268,9 @@ impl RbfLayer {
     /// `ζ(x)` and `ζ'(x) = dζ/dx = −2 (x − c_i) / den_i · ζ_i` into `phi` and `dphi`.
     #[inline]
     pub fn eval_with_derivative(&self, x: f64, phi: &mut [f64], dphi: &mut [f64]) {
-        debug_assert!(phi.len() >= self.len && dphi.len() >= self.len);
-        self.eval(x, phi);
-        for i in 0..self.len {
-            dphi[i] = -2.0 * (x - self.centres[i]) * self.inv_den[i] * phi[i];
-        }
+        let (p, d) = self.eval_blocks_with_derivative::<MAX_BLOCKS>(x);
+        phi[..self.len].copy_from_slice(&p.as_flattened()[..self.len]);
+        dphi[..self.len].copy_from_slice(&d.as_flattened()[..self.len]);
     }
 
     /// Network output `Wᵀ ζ(x)` for weights `w[..len]`.
@@ -222,31 +308,43 @@ mod tests {
     }
 
     #[test]
+    fn padding_is_exactly_zero() {
+        for c in [&C[..], &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + core::f64::consts::PI][..]] {
+            let l = RbfLayer::new(c, &[100.0], WidthConvention::TwoBSquared).unwrap();
+            assert_eq!(l.blocks(), 2);
+            let (v, dv) = l.eval_blocks_with_derivative::<MAX_BLOCKS>(40.0);
+            assert!(v.as_flattened()[7..].iter().chain(&dv.as_flattened()[7..]).all(|&z| z == 0.0));
+            assert!(v[1][2] > 0.99);
+        }
+    }
+
+    #[test]
     fn lattice_detection() {
-        let l = RbfLayer::new(&C, &[100.0], WidthConvention::TwoBSquared).unwrap();
-        assert!(l.is_lattice());
-        // Irrational spacing, unsorted centres or per-node widths: direct evaluation.
-        assert!(
-            !RbfLayer::new(&[0.0, 1.0, 1.0 + core::f64::consts::PI], &[1.0], WidthConvention::TwoBSquared)
-                .unwrap()
-                .is_lattice()
-        );
-        assert!(!RbfLayer::new(&[0.0, 2.0, 1.0], &[1.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
-        assert!(!RbfLayer::new(&[0.0, 1.0, 2.0], &[1.0, 2.0, 1.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
+        assert!(RbfLayer::new(&C, &[100.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
+        let not = |c: &[f64], w: &[f64]| !RbfLayer::new(c, w, WidthConvention::TwoBSquared).unwrap().is_lattice();
+        // Irrational spacing, unsorted centres, per-node widths, or p_max > 15: direct evaluation.
+        assert!(not(&[0.0, 1.0, 1.0 + core::f64::consts::PI], &[1.0]));
+        assert!(not(&[0.0, 2.0, 1.0], &[1.0]));
+        assert!(not(&[0.0, 1.0, 2.0], &[1.0, 2.0, 1.0]));
+        assert!(not(&[0.0, 1.0, 16.0], &[1.0]));
     }
 
     proptest! {
-        /// The lattice factorisation matches the direct formula to 1e-12 relative.
+        /// Both evaluation paths match libm's `exp` node by node to 1e-12 relative (the direct one to
+        /// 1e-15).
         #[test]
-        fn lattice_matches_direct(x in -5000.0f64..5000.0, b in 1.0f64..300.0, conv in any::<bool>()) {
+        fn eval_matches_reference(x in -5000.0f64..5000.0, b in 1.0f64..300.0, conv in any::<bool>(),
+                                  n in 1usize..=32, lattice in any::<bool>()) {
             let conv = if conv { WidthConvention::TwoBSquared } else { WidthConvention::BSquared };
-            let l = RbfLayer::new(&C, &[b], conv).unwrap();
-            prop_assert!(l.is_lattice());
-            let (mut f, mut d) = ([0.0; 7], [0.0; 7]);
+            let c: [f64; 32] = core::array::from_fn(|i| -160.0 + 10.0 * i as f64 + 0.37 * (i * i) as f64);
+            let l = if lattice { RbfLayer::new(&C, &[b], conv) } else { RbfLayer::new(&c[..n], &[b], conv) }.unwrap();
+            prop_assert_eq!(l.is_lattice(), lattice);
+            let (mut f, mut d) = ([0.0; 32], [0.0; 32]);
             l.eval(x, &mut f);
-            l.eval_direct(x, &mut d);
-            for i in 0..7 {
-                prop_assert!((f[i] - d[i]).abs() <= 1e-12 * d[i] + 1e-300, "node {i}: {} vs {}", f[i], d[i]);
+            l.eval_reference(x, &mut d);
+            let tol = if lattice { 1e-12 } else { 1e-15 };
+            for i in 0..l.len() {
+                prop_assert!((f[i] - d[i]).abs() <= tol * d[i] + 1e-300, "node {i}: {} vs {}", f[i], d[i]);
             }
         }
 

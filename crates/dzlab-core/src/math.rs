@@ -184,10 +184,17 @@ pub fn exp_low_latency(x: f64) -> f64 {
 /// vector registers (same bits as `L` scalar calls).
 #[inline(always)]
 pub fn exp_low_latency_lanes<const L: usize>(x: [f64; L]) -> [f64; L] {
+    exp_low_latency_in_range(x.map(|v| if v < -708.0 { -708.0 } else { v }))
+}
+
+/// [`exp_low_latency_lanes`] for arguments the caller keeps within `[−708, 709]` (no clamp, so no
+/// select: on SSE2 this is what lets the lanes share vector registers).
+#[inline(always)]
+pub fn exp_low_latency_in_range<const L: usize>(x: [f64; L]) -> [f64; L] {
     let c = &EXP_TAYLOR;
     let mut out = [0.0; L];
     for l in 0..L {
-        let (t, r) = exp_reduce(x[l]);
+        let (t, r) = exp_reduce_in_range(x[l]);
         let r2 = r * r;
         let r4 = r2 * r2;
         let r8 = r4 * r4;
@@ -228,7 +235,12 @@ const EXP_TAYLOR: [f64; 14] = [
 /// `x = n ln 2 + r`: returns `(n + SHIFTER, r)` (with `n` in the low mantissa bits of the first).
 #[inline(always)]
 fn exp_reduce(x: f64) -> (f64, f64) {
-    let x = if x < -708.0 { -708.0 } else { x };
+    exp_reduce_in_range(if x < -708.0 { -708.0 } else { x })
+}
+
+/// [`exp_reduce`] for `x ≥ −708`.
+#[inline(always)]
+fn exp_reduce_in_range(x: f64) -> (f64, f64) {
     let t = x * LOG2E + SHIFTER;
     let n = t - SHIFTER;
     (t, (x - n * LN2_HI) - n * LN2_LO)

@@ -128,10 +128,7 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
     x0: State<N>,
 ) -> RunOutput {
     let diag_names = controller.diagnostic_names();
-    let nd = diag_names.len() * N;
     let mut trace = Trace::with_capacity(column_names::<N>(diag_names), cfg.periods + 1);
-    let mut row = vec![0.0; trace.width()];
-    let mut diag = vec![0.0; nd];
     let mut state = controller.initial_state();
     let h = cfg.control_period / cfg.substeps as f64;
     let mut x = x0;
@@ -145,15 +142,14 @@ pub fn simulate<const N: usize, M: Manipulator<N>, C: Controller<N>>(
         let y = Sample { t, q: x.q, dq: x.dq, q_ref, dq_ref, ddq_ref };
         let u = controller.update(&mut state, &y);
         let tau = Vector::<N>::from_fn(|j, _| actuators[j].output(u[j]));
-        controller.diagnostics(&state, &mut diag);
-        row[0] = t;
-        for j in 0..N {
-            let r = &mut row[1 + 5 * j..6 + 5 * j];
+        let row = trace.push_zeroed();
+        let (head, diag) = row.split_at_mut(1 + 5 * N);
+        head[0] = t;
+        for (j, r) in head[1..].chunks_exact_mut(5).enumerate() {
             r.copy_from_slice(&[x.q[j], x.dq[j], q_ref[j], u[j], tau[j]]);
         }
-        row[1 + 5 * N..].copy_from_slice(&diag);
-        trace.push(&row);
-        if !(all_finite(u.as_slice()) && all_finite(&diag)) {
+        controller.diagnostics(&state, diag);
+        if !(all_finite(u.as_slice()) && all_finite(diag)) {
             let termination =
                 Termination::NonFinite { t, what: "controller output", q: to_vec(&x.q), dq: to_vec(&x.dq) };
             return RunOutput { trace, termination };

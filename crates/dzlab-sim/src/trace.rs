@@ -47,6 +47,15 @@ impl Trace {
         self.data.extend_from_slice(row);
     }
 
+    /// Appends a row of zeros and returns it for filling in place (no allocation within
+    /// capacity).
+    #[inline]
+    pub fn push_zeroed(&mut self) -> &mut [f64] {
+        let start = self.data.len();
+        self.data.resize(start + self.names.len(), 0.0);
+        &mut self.data[start..]
+    }
+
     /// Row `k`.
     pub fn row(&self, k: usize) -> &[f64] {
         let w = self.width();

@@ -26,7 +26,7 @@
 //! exponents up to 600 in magnitude costs up to ~10⁻¹³).
 
 use crate::ParamError;
-use crate::math::{exp, exp_low_latency, exp_low_latency_lanes};
+use crate::math::{exp, exp_low_latency, exp_low_latency_in_range};
 
 /// Largest number of nodes of an [`RbfLayer`].
 pub const MAX_NODES: usize = 32;
@@ -133,7 +133,8 @@ impl Lattice {
         if (self.a * r * r).partial_cmp(&600.0) != Some(core::cmp::Ordering::Less) {
             return None;
         }
-        let [big_a, b] = exp_low_latency_lanes([-self.a * u * u, 2.0 * self.a * self.delta * u]);
+        // Both exponents lie in (−600, 600) by the test above.
+        let [big_a, b] = exp_low_latency_in_range([-self.a * u * u, 2.0 * self.a * self.delta * u]);
         let pw = powers(b);
         let mut phi = [[0.0; LANES]; B];
         for (blk, out) in phi.iter_mut().enumerate() {

@@ -25,6 +25,17 @@ fn main() {
     println!("kernel {:?}", a.kernel());
     time("corner eval", || a.eval(black_box(&z), &mut s));
     time("direct eval", || g.eval(black_box(&z), &mut s));
+    let (mut s2, mut s3, mut w3) = (vec![0.0; 4096], vec![0.1; 4096], vec![0.0; 6 * 4096]);
+    time("fused eval+fwd+upd (actor)", || {
+        let upd = dzlab_core::estimator::gaussian::FusedUpdate {
+            offset: 2 * 4096,
+            s_old: &s3,
+            gain: 1e-4,
+            err: &[1e-3, 2e-3],
+        };
+        g.eval_forward_update(black_box(&z), &mut s2, &mut w3, 0, &mut out, Some(upd));
+    });
+    s3.copy_from_slice(&s2);
     time("forward 2x4096", || a.forward(black_box(&w), &s, &mut out));
     time("update 2x4096", || a.update(&mut w, black_box(&s), 1e-4, &[1e-3, 2e-3]));
     let table: Vec<f64> = (0..4096 * 12).map(|i| (i % 7) as f64).collect();
@@ -49,6 +60,23 @@ fn main() {
     time("corner factors eval", || a.eval_factors(black_box(&z), &mut fac));
     time("forward_factors 2x4096", || a.forward_factors(black_box(&w), &fac, &mut out));
     time("update_factors 2x4096", || a.update_factors(&mut w, black_box(&fac), 1e-4, &[1e-3, 2e-3]));
+    time("update_factors then forward", || {
+        a.update_factors(&mut w, black_box(&fac), 1e-4, &[1e-3, 2e-3]);
+        a.forward_factors(black_box(&w), &fac, &mut out);
+    });
+    let mut w6 = vec![0.0; 6 * 4096];
+    let mut kk = 0usize;
+    time("3-slot fwd k, upd k+1", || {
+        kk += 1;
+        let (f0, u0) = (kk % 3 * 8192, (kk + 1) % 3 * 8192);
+        a.forward_factors(black_box(&w6[f0..f0 + 8192]), &fac, &mut out);
+        a.update_factors(&mut w6[u0..u0 + 8192], black_box(&fac), 1e-4, &[1e-3, 2e-3]);
+    });
+    time("3-slot fused fwd k + upd k+1", || {
+        kk += 1;
+        let (f0, u0) = (kk % 3 * 8192, (kk + 1) % 3 * 8192);
+        a.forward_update_factors(&mut w6, f0, black_box(&fac), &mut out, u0, &fac, 1e-4, &[1e-3, 2e-3]);
+    });
     let m = dzlab_core::dynamics::TwoLinkInertial::seed002();
     let p = dzlab_core::Vector::<2>::new(0.3, 0.4);
     time("m_tau", || {

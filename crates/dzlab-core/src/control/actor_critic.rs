@@ -30,7 +30,7 @@ use super::{Controller, Sample};
 use crate::dynamics::Manipulator;
 use crate::dynamics::discrete::m_tau;
 use crate::estimator::GaussianLayer;
-use crate::estimator::gaussian::CornerFactors;
+use crate::estimator::gaussian::{CornerFactors, FusedUpdate};
 use crate::{Matrix, ParamError, Vector};
 use alloc::vec;
 use alloc::vec::Vec;
@@ -242,6 +242,18 @@ pub struct ActorCriticState<const N: usize> {
     pub e1: Vector<N>,
 }
 
+/// Slots `a` (mutable) and `b ≠ a` of a ring of `len`-value slots.
+fn ring_pair(v: &mut [f64], len: usize, a: usize, b: usize) -> (&mut [f64], &[f64]) {
+    debug_assert_ne!(a, b);
+    if a < b {
+        let (x, y) = v.split_at_mut(b * len);
+        (&mut x[a * len..(a + 1) * len], &y[..len])
+    } else {
+        let (x, y) = v.split_at_mut(a * len);
+        (&mut y[..len], &x[b * len..(b + 1) * len])
+    }
+}
+
 fn col_norm(w: &[f64], r: usize, n: usize) -> f64 {
     libm::sqrt(w[r * n..(r + 1) * n].iter().map(|x| x * x).sum::<f64>())
 }
@@ -284,6 +296,11 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         }
         st.z_actor[..5 * N].copy_from_slice(&st.z_critic);
         st.z_actor[5 * N..].copy_from_slice(pd_ahead.as_slice());
+        let slot_k = (st.k % 3) as usize;
+        let slot_old = ((st.k + 1) % 3) as usize;
+        let w_slot = |k: u64| if self.slots() == 3 { (k % 3) as usize * N * nt } else { 0 };
+        let (wk, w_next) = (w_slot(st.k), w_slot(st.k + 1));
+        let mut nn = Vector::<N>::zeros();
         // Critic (28–31).
         let mut q_hat = Vector::<N>::zeros();
         let fc = self.critic.factorised();
@@ -291,8 +308,8 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
             self.critic.eval_factors(&st.z_critic, &mut st.fac_d);
             self.critic.forward_factors(&st.w_d, &st.fac_d, q_hat.as_mut_slice());
         } else {
-            self.critic.eval(&st.z_critic, &mut st.s_d);
-            self.critic.forward(&st.w_d, &st.s_d, q_hat.as_mut_slice());
+            let out: &mut [f64; N] = q_hat.as_mut_slice().try_into().expect("N outputs");
+            self.critic.eval_forward_update(&st.z_critic, &mut st.s_d, &mut st.w_d, 0, out, None);
         }
         let r = match self.utility {
             Utility::Delayed => (e + e2p * p.g1 - e3p * p.g2) * p.beta_d,
@@ -309,31 +326,24 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         let kpd = self.kp + self.kd;
         let e1 = e + st.m_hist[1] * (kpd.component_mul(&e2p) - self.kd.component_mul(&e3p));
         let err = e1 - q_hat * (p.beta_d * b_na1);
-        // Actor output with Ŵ_τᵏ (20).
-        let slot_k = (st.k % 3) as usize;
-        let slot_old = ((st.k + 1) % 3) as usize;
-        let w_slot = |k: u64| if self.slots() == 3 { (k % 3) as usize * N * nt } else { 0 };
-        let wk = w_slot(st.k);
-        let mut nn = Vector::<N>::zeros();
-        let fa = self.actor.factorised();
-        if fa {
+        // Actor output with Ŵ_τᵏ (20) and update (33) from S_τᵏ⁻² (slot (k+1) mod 3) into Ŵ_τᵏ⁺¹,
+        // in one pass over the weights (same bits as the forward, then the update); with direct
+        // evaluation the actor's basis is formed in the same pass.
+        let err: &[f64; N] = err.as_slice().try_into().expect("N outputs");
+        if self.actor.factorised() {
             self.actor.eval_factors(&st.z_actor, &mut st.fac_tau[slot_k]);
-            self.actor.forward_factors(&st.w_tau[wk..wk + N * nt], &st.fac_tau[slot_k], nn.as_mut_slice());
-        } else {
-            let slot_s = slot_k * nt;
-            self.actor.eval(&st.z_actor, &mut st.s_tau[slot_s..slot_s + nt]);
-            self.actor.forward(&st.w_tau[wk..wk + N * nt], &st.s_tau[slot_s..slot_s + nt], nn.as_mut_slice());
-        }
-        // Actor update (33) from S_τᵏ⁻² (slot (k+1) mod 3), into Ŵ_τᵏ⁺¹.
-        if st.k >= 2 {
-            let w_next = w_slot(st.k + 1);
-            let w = &mut st.w_tau[w_next..w_next + N * nt];
-            if fa {
-                self.actor.update_factors(w, &st.fac_tau[slot_old], p.gamma_tau, err.as_slice());
+            let out: &mut [f64; N] = nn.as_mut_slice().try_into().expect("N outputs");
+            let (fk, fo) = (&st.fac_tau[slot_k], &st.fac_tau[slot_old]);
+            if st.k >= 2 {
+                self.actor.forward_update_factors(&mut st.w_tau, wk, fk, out, w_next, fo, p.gamma_tau, err);
             } else {
-                let s_old = slot_old * nt;
-                self.actor.update(w, &st.s_tau[s_old..s_old + nt], p.gamma_tau, err.as_slice());
+                self.actor.forward_factors(&st.w_tau[wk..wk + N * nt], fk, out);
             }
+        } else {
+            let (s_k, s_old) = ring_pair(&mut st.s_tau, nt, slot_k, slot_old);
+            let upd = (st.k >= 2).then_some(FusedUpdate { offset: w_next, s_old, gain: p.gamma_tau, err });
+            let out: &mut [f64; N] = nn.as_mut_slice().try_into().expect("N outputs");
+            self.actor.eval_forward_update(&st.z_actor, s_k, &mut st.w_tau, wk, out, upd);
         }
         // Control (20).
         let pd = pd_law(&self.kp, &self.kd, &e, &e1p);
@@ -477,11 +487,22 @@ mod tests {
     }
 
     /// Three steps of the law against a hand computation with a tiny corner network (N = 1 joint:
-    /// 6 actor inputs → 64 nodes, 5 critic inputs → 32 nodes), `M_τ` constant, `ActorBase::Current`.
+    /// 6 actor inputs → 64 nodes, 5 critic inputs → 32 nodes), `M_τ` constant, `ActorBase::Current`;
+    /// with the product form and with the fused direct pass.
     #[test]
     fn hand_computed_three_steps() {
-        let actor = GaussianLayer::new(6, 64, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap();
-        let critic = GaussianLayer::new(5, 32, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap();
+        for factorised in [true, false] {
+            hand_computed_three_steps_with(factorised);
+        }
+    }
+
+    fn hand_computed_three_steps_with(factorised: bool) {
+        let actor = GaussianLayer::new(6, 64, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared)
+            .unwrap()
+            .with_factorisation(factorised);
+        let critic = GaussianLayer::new(5, 32, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared)
+            .unwrap()
+            .with_factorisation(factorised);
         let prm = AcParams { gamma_tau: 0.1, gamma_d: 0.2, beta_d: 0.8, beta0: 0.5, na: 3, g1: 1.0, g2: 0.5 };
         let mt = 0.3;
         let mut ac = ActorCritic::<1, Mass1>::new(

@@ -11,19 +11,32 @@
 //! corner layout has `c_{i,k} = +1` when bit `k` of `i` is set, `−1` otherwise.
 //!
 //! ## Kernels
-//! Storage is contiguous and dimension-major (`centres[k · N + i]`), weights output-major
-//! (`w[r · N + i]`), so every inner loop runs over nodes with unit stride and the compiler
-//! vectorises it. The exponential is [`exp_vec`], a branch-free Cody–Waite + degree-13 polynomial
-//! exp (≤ 2 ulp on the range used) that vectorises, unlike libm's `exp`. With the `std` feature on
-//! x86-64 the same loop bodies are compiled three times — portable, `avx2,fma` and `avx512f` — and
-//! [`Kernel::detect`] picks the widest the CPU supports at construction. No FMA contraction happens
-//! (Rust never fuses `a * b + c`), so all kernels give bit-identical results.
+//! Centres are stored in blocks of [`CHUNK`] = 16 nodes, dimension-major inside a block
+//! (`centres[(b · d + k) · 16 + j]` = `c_{16b + j, k}`, the last block zero-padded), so a chunk's
+//! 16 squared distances stay in registers while its `16 · d` centre values stream past once;
+//! weights are output-major (`w[r · N + i]`), so every inner loop runs over nodes with unit stride
+//! and the compiler vectorises it. The exponential is [`exp_vec`], a branch-free Cody–Waite +
+//! degree-13 polynomial exp (≤ 2 ulp on the range used) that vectorises, unlike libm's `exp`.
+//! With the `std` feature on x86-64 the same loop bodies are compiled three times — portable,
+//! `avx2,fma` and `avx512f` — and [`Kernel::detect`] picks the widest the CPU supports at
+//! construction. No FMA contraction happens (Rust never fuses `a * b + c`, and the explicit
+//! AVX-512 loops use separate multiply and add), so all kernels give bit-identical results.
+//!
+//! **Fused passes** (used by the actor–critic step; each bit-identical to the separate calls,
+//! tested): [`GaussianLayer::eval_forward_update`] forms a chunk's `S`, adds it into the forward's
+//! lane sums and applies an update from a stored basis to the same chunk of another (or the same)
+//! weight set, in one pass over the nodes; [`GaussianLayer::forward_update_factors`] does the
+//! forward on one weight set and the update of another in one pass over the product-form chunks.
+//! The arithmetic of every value — subtract/square/add over `k` in order, the same `exp_vec`, the
+//! forward's 16 lane sums folded in a fixed order — is that of `eval`, `forward` and `update`;
+//! only the number of passes over memory changes. (Not used: the expansion `‖z‖² − 2zᵀc + ‖c‖²`,
+//! a cheaper table-driven exp, or FMA — each would change the last bits of `S`.)
 //!
 //! The corner layout with one common width factorises: `exp(−Σ_k (z_k − c_k)²/den) =
-//! Π_k exp(−(z_k − c_k)²/den)`, so `S` is built from `2d` exponentials by `d` doubling passes
-//! (`≈ 2N` multiplications instead of `N·d` distance terms and `N` exponentials). It agrees with
-//! the direct evaluation to a few ulp (tested to 1e-12 relative). Evaluation and update never
-//! allocate; the layer itself needs `alloc` for its centre table.
+//! Π_k exp(−(z_k − c_k)²/den)`, so `S` is built from `2d` exponentials (one vectorised loop) by
+//! `d` doubling passes (`≈ 2N` multiplications instead of `N·d` distance terms and `N`
+//! exponentials). It agrees with the direct evaluation to a few ulp (tested to 1e-12 relative).
+//! Evaluation and update never allocate; the layer itself needs `alloc` for its centre table.
 
 use super::WidthConvention;
 use crate::ParamError;
@@ -86,7 +99,8 @@ impl Kernel {
 pub struct GaussianLayer {
     dim: usize,
     nodes: usize,
-    /// Dimension-major centres: `centres[k * nodes + i]` = `c_{i,k}`.
+    /// Centres in blocks of [`CHUNK`] nodes, dimension-major inside a block:
+    /// `centres[(b · dim + k) · CHUNK + j]` = `c_{b·CHUNK + j, k}`; the last block is padded with zeros.
     centres: Vec<f64>,
     /// `1 / den` (common width).
     inv_den: f64,
@@ -123,10 +137,10 @@ impl GaussianLayer {
             WidthConvention::TwoBSquared => 2.0 * width * width,
             WidthConvention::BSquared => width * width,
         };
-        let mut centres = vec![0.0; dim * nodes];
+        let mut centres = vec![0.0; dim * nodes.div_ceil(CHUNK) * CHUNK];
         for i in 0..nodes {
             for k in 0..dim {
-                centres[k * nodes + i] = match layout {
+                centres[centre_index(dim, i, k)] = match layout {
                     CentreLayout::Corners => {
                         if (i >> k) & 1 == 1 {
                             1.0
@@ -186,7 +200,7 @@ impl GaussianLayer {
 
     /// Centre `k` of node `i`.
     pub fn centre(&self, i: usize, k: usize) -> f64 {
-        self.centres[k * self.nodes + i]
+        self.centres[centre_index(self.dim, i, k)]
     }
 
     /// `S(z)` into `s` (`z.len() == dim`, `s.len() == nodes`). Never allocates.
@@ -209,7 +223,7 @@ impl GaussianLayer {
             Kernel::Avx512 => x86::basis_avx512(z, &self.centres, self.inv_den, s),
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             Kernel::Avx2 => x86::basis_avx2(z, &self.centres, self.inv_den, s),
-            _ => direct_basis(z, &self.centres, self.inv_den, s),
+            _ => direct_basis::<GROUP_PORTABLE>(z, &self.centres, self.inv_den, s),
         }
     }
 
@@ -240,6 +254,43 @@ impl GaussianLayer {
     }
 }
 
+impl GaussianLayer {
+    /// Direct evaluation fused with the forward and, optionally, an update, in one pass over the
+    /// nodes (general layouts; also the corner layout when not factorised): `S(z)` into `s`
+    /// (`nodes` values), `out_r = Σ_i w[fwd + r·N + i] s_i`, then `upd`'s step on
+    /// `w[upd.offset..]`. Bit-identical to [`GaussianLayer::eval`], [`GaussianLayer::forward`] on
+    /// `w[fwd..]`, then [`GaussianLayer::update`] — also when `upd.offset == fwd` — but the node
+    /// values are formed once and the weight streams overlap the arithmetic. Never allocates.
+    #[inline]
+    pub fn eval_forward_update<const NO: usize>(
+        &self,
+        z: &[f64],
+        s: &mut [f64],
+        w: &mut [f64],
+        fwd: usize,
+        out: &mut [f64; NO],
+        upd: Option<FusedUpdate<'_, NO>>,
+    ) {
+        debug_assert_eq!(z.len(), self.dim);
+        debug_assert_eq!(s.len(), self.nodes);
+        assert!(w.len() >= fwd + NO * self.nodes, "forward weights out of range");
+        if let Some(u) = &upd {
+            assert!(w.len() >= u.offset + NO * self.nodes && u.s_old.len() == self.nodes, "update out of range");
+        }
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if self.kernel == Kernel::Avx512 {
+            return x86::fused_avx512(z, &self.centres, self.inv_den, s, w, fwd, out, upd);
+        }
+        // The other kernels run the three passes one after the other (the definition).
+        let n = self.nodes;
+        self.eval(z, s);
+        self.forward(&w[fwd..fwd + NO * n], s, out);
+        if let Some(u) = upd {
+            self.update(&mut w[u.offset..u.offset + NO * n], u.s_old, u.gain, u.err);
+        }
+    }
+}
+
 /// Node-index bits carried by the low table of [`CornerFactors`] (16 nodes per chunk).
 pub const LO_BITS: usize = 4;
 
@@ -261,15 +312,31 @@ impl CornerFactors {
     }
 }
 
-/// Doubling passes of the corner product over `z` into `out[..2^{z.len()}]`.
+/// The per-dimension factors of the corner product: `a[2k] = exp(−(z_k + 1)²/den)` (centre
+/// coordinate −1) and `a[2k + 1] = exp(−(z_k − 1)²/den)` (+1), all `2d` exponentials in one
+/// vectorised loop (`d ≤ 30`).
 #[inline(always)]
-fn doubling(z: &[f64], inv_den: f64, out: &mut [f64]) {
+fn corner_exps(z: &[f64], inv_den: f64, a: &mut [f64; 60]) {
+    let mut x = [0.0f64; 60];
+    for (k, &zk) in z.iter().enumerate() {
+        let (dm, dp) = (zk + 1.0, zk - 1.0);
+        x[2 * k] = -(dm * dm) * inv_den;
+        x[2 * k + 1] = -(dp * dp) * inv_den;
+    }
+    let m = 2 * z.len();
+    for (ai, &xi) in a[..m].iter_mut().zip(&x[..m]) {
+        *ai = exp_vec(xi);
+    }
+}
+
+/// Doubling passes of the corner product into `out[..2^{a.len()/2}]` from the factor pairs `a`
+/// of [`corner_exps`]: pass `k` maps `out[l]` to `out[l] · a⁻_k` and `out[l + 2^k]` to `out[l] · a⁺_k`.
+#[inline(always)]
+fn doubling(a: &[f64], out: &mut [f64]) {
     out[0] = 1.0;
     let mut len = 1;
-    for &zk in z {
-        let (dm, dp) = (zk + 1.0, zk - 1.0);
-        let am = exp_vec(-(dm * dm) * inv_den);
-        let ap = exp_vec(-(dp * dp) * inv_den);
+    for pair in a.chunks_exact(2) {
+        let (am, ap) = (pair[0], pair[1]);
         let (lo, hi) = out[..2 * len].split_at_mut(len);
         for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
             *h = *l * ap;
@@ -277,6 +344,15 @@ fn doubling(z: &[f64], inv_den: f64, out: &mut [f64]) {
         }
         len *= 2;
     }
+}
+
+/// The product-form tables of `z`: `lo` over the first `lb` dimensions, `hi` over the rest.
+#[inline(always)]
+fn factors_body(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+    let mut a = [0.0f64; 60];
+    corner_exps(z, inv_den, &mut a);
+    doubling(&a[..2 * lb], lo);
+    doubling(&a[2 * lb..2 * z.len()], hi);
 }
 
 impl GaussianLayer {
@@ -299,8 +375,14 @@ impl GaussianLayer {
     pub fn eval_factors(&self, z: &[f64], f: &mut CornerFactors) {
         debug_assert_eq!(self.layout, CentreLayout::Corners);
         let lb = self.lo_bits();
-        doubling(&z[..lb], self.inv_den, &mut f.lo[..1 << lb]);
-        doubling(&z[lb..], self.inv_den, &mut f.hi);
+        let lo = &mut f.lo[..1 << lb];
+        match self.kernel {
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx512 => x86::factors_avx512(z, self.inv_den, lb, lo, &mut f.hi),
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            Kernel::Avx2 => x86::factors_avx2(z, self.inv_den, lb, lo, &mut f.hi),
+            _ => factors_body(z, self.inv_den, lb, lo, &mut f.hi),
+        }
     }
 
     /// [`GaussianLayer::forward`] with `S` in product form.
@@ -328,6 +410,35 @@ impl GaussianLayer {
             Kernel::Avx2 => x86::update_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
             _ => update_factors_body(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
         }
+    }
+}
+
+impl GaussianLayer {
+    /// [`GaussianLayer::forward_factors`] on `w[fwd..]` with `f`, and
+    /// [`GaussianLayer::update_factors`] on `w[upd..]` with `f_old`, in one pass over the chunks
+    /// (chunk `c` read for the forward before the update writes chunk `c`, so `upd == fwd`
+    /// gives the sequential result). Bit-identical to the two calls one after the other.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward_update_factors<const NO: usize>(
+        &self,
+        w: &mut [f64],
+        fwd: usize,
+        f: &CornerFactors,
+        out: &mut [f64; NO],
+        upd: usize,
+        f_old: &CornerFactors,
+        gain: f64,
+        err: &[f64; NO],
+    ) {
+        let n = self.nodes;
+        assert!(w.len() >= fwd.max(upd) + NO * n, "weights out of range");
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if self.kernel == Kernel::Avx512 && self.lo_len() == 16 {
+            return x86::forward_update_factors_avx512(w, fwd, &f.lo, &f.hi, out, upd, &f_old.lo, &f_old.hi, gain, err);
+        }
+        self.forward_factors(&w[fwd..fwd + NO * n], f, out);
+        self.update_factors(&mut w[upd..upd + NO * n], f_old, gain, err);
     }
 }
 
@@ -415,37 +526,91 @@ pub fn exp_vec(x: f64) -> f64 {
     p * scale
 }
 
-/// Nodes per block of the direct evaluation: the block's distances (2 KiB) stay in L1 while the
-/// `d` centre rows stream past once.
-const BLOCK: usize = 256;
+/// Nodes per chunk of the direct evaluation: a chunk's 16 squared distances stay in registers
+/// while its `d` centre rows (contiguous, `16 · d` values) stream past once, and the 16 lanes are
+/// those of the forward's partial sums ([`GaussianLayer::forward`]), so a fused pass adds in the same order.
+pub const CHUNK: usize = 16;
 
+/// Index of `c_{i,k}` in the blocked centre table.
 #[inline(always)]
-fn direct_basis(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
-    let n = s.len();
-    let m = -inv_den;
-    let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        let blk = &mut s[start..end];
-        blk.fill(0.0);
-        for (k, &zk) in z.iter().enumerate() {
-            let c = &centres[k * n + start..k * n + end];
-            for (si, &ci) in blk.iter_mut().zip(c) {
-                let d = zk - ci;
-                *si += d * d;
+fn centre_index(dim: usize, i: usize, k: usize) -> usize {
+    (i / CHUNK * dim + k) * CHUNK + i % CHUNK
+}
+
+/// `S` of `G` consecutive chunks (`c`: their `G` blocks of the centre table): `exp(m · Σ_k (z_k −
+/// c_k)²)`, the sum from 0 over `k` in order (subtract, square, add: no FMA), `m = −1/den`. `G`
+/// chunks at once give `G` independent dependency chains per lane (the distance sums and the
+/// exponential's Horner steps are serial).
+#[inline(always)]
+fn chunk_basis<const G: usize>(z: &[f64], c: &[f64], m: f64) -> [[f64; CHUNK]; G] {
+    let block = CHUNK * z.len();
+    let mut acc = [[0.0f64; CHUNK]; G];
+    for (a, blk) in acc.iter_mut().zip(c.chunks_exact(block)) {
+        for (&zk, ck) in z.iter().zip(blk.chunks_exact(CHUNK)) {
+            for j in 0..CHUNK {
+                let t = zk - ck[j];
+                a[j] += t * t;
             }
         }
-        for si in blk.iter_mut() {
-            *si = exp_vec(*si * m);
-        }
-        start = end;
     }
+    let mut s = [[0.0f64; CHUNK]; G];
+    for (sq, a) in s.iter_mut().zip(&acc) {
+        for j in 0..CHUNK {
+            sq[j] = exp_vec(a[j] * m);
+        }
+    }
+    s
+}
+
+/// Chunks per group of [`chunk_basis`] for each kernel (enough independent chains to fill the
+/// pipelines without running out of vector registers: 8 zmm, 8 ymm, 4 xmm accumulators).
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+const GROUP_AVX512: usize = 4;
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+const GROUP_AVX2: usize = 2;
+const GROUP_PORTABLE: usize = 1;
+
+#[inline(always)]
+fn direct_basis<const G: usize>(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
+    let m = -inv_den;
+    let block = CHUNK * z.len();
+    let n = s.len();
+    let (full, groups) = (n / CHUNK, n / CHUNK / G);
+    for gi in 0..groups {
+        let v = chunk_basis::<G>(z, &centres[gi * G * block..(gi + 1) * G * block], m);
+        for (q, vq) in v.iter().enumerate() {
+            let i0 = (gi * G + q) * CHUNK;
+            s[i0..i0 + CHUNK].copy_from_slice(vq);
+        }
+    }
+    for b in groups * G..full {
+        let [v] = chunk_basis::<1>(z, &centres[b * block..(b + 1) * block], m);
+        s[b * CHUNK..(b + 1) * CHUNK].copy_from_slice(&v);
+    }
+    if full * CHUNK < n {
+        let [v] = chunk_basis::<1>(z, &centres[full * block..(full + 1) * block], m);
+        s[full * CHUNK..].copy_from_slice(&v[..n - full * CHUNK]);
+    }
+}
+
+/// The update half of a fused pass ([`GaussianLayer::eval_forward_update`]): `w[offset + r·N + i]
+/// −= (gain · err_r) · s_old_i`, the operations of [`GaussianLayer::update`].
+#[derive(Debug, Clone, Copy)]
+pub struct FusedUpdate<'a, const NO: usize> {
+    /// Start of the updated weights (`NO × N`, output-major) in the weight slice.
+    pub offset: usize,
+    /// The basis the update uses (`N` values; e.g. `S^{k−2}`).
+    pub s_old: &'a [f64],
+    /// Learning rate.
+    pub gain: f64,
+    /// Error per output.
+    pub err: &'a [f64; NO],
 }
 
 /// Corner layout with a common width: `S_i = Π_k a_k^{bit_k(i)}`, `a_k^± = exp(−(z_k ∓ 1)²/den)`.
 #[inline(always)]
 fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
-    doubling(z, inv_den, s)
+    factors_body(z, inv_den, 0, &mut [0.0], s)
 }
 
 /// Sixteen independent partial sums per output (two vector registers of eight), added in a fixed
@@ -504,11 +669,11 @@ mod x86 {
 
     #[target_feature(enable = "avx2,fma")]
     fn basis_avx2_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
-        direct_basis(z, c, inv_den, s)
+        direct_basis::<GROUP_AVX2>(z, c, inv_den, s)
     }
     #[target_feature(enable = "avx512f")]
     fn basis_avx512_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
-        direct_basis(z, c, inv_den, s)
+        direct_basis::<GROUP_AVX512>(z, c, inv_den, s)
     }
     use core::arch::x86_64::*;
 
@@ -681,6 +846,205 @@ mod x86 {
         unsafe { update_factors_avx2_impl(w, lo, hi, gain, err) }
     }
 
+    /// [`GaussianLayer::eval_forward_update`] on AVX-512F: [`chunk_basis`] on groups of
+    /// [`GROUP_AVX512`] chunks, then per chunk (two 8-lane registers) the store of `S`, the
+    /// forward's lane sums (`acc += w · s`, as [`forward_avx512_impl`]) and the update (`w −= g ·
+    /// s_old`, as [`update_body`]); the lane fold and the tail as [`forward_body`].
+    #[target_feature(enable = "avx512f")]
+    fn fused_avx512_impl<const NO: usize>(
+        z: &[f64],
+        c: &[f64],
+        inv_den: f64,
+        s: &mut [f64],
+        w: &mut [f64],
+        fwd: usize,
+        out: &mut [f64; NO],
+        upd: Option<FusedUpdate<'_, NO>>,
+    ) {
+        let n = s.len();
+        let m = -inv_den;
+        let block = CHUNK * z.len();
+        let (full, groups) = (n / CHUNK, n / CHUNK / GROUP_AVX512);
+        assert!(c.len() >= n.div_ceil(CHUNK) * block && w.len() >= fwd + NO * n, "fused pass out of range");
+        if let Some(u) = &upd {
+            assert!(w.len() >= u.offset + NO * n && u.s_old.len() >= n, "fused update out of range");
+        }
+        let g: [f64; NO] = core::array::from_fn(|r| upd.map_or(0.0, |u| u.gain * u.err[r]));
+        let gv: [__m512d; NO] = core::array::from_fn(|r| _mm512_set1_pd(g[r]));
+        let mut acc = [[_mm512_setzero_pd(); 2]; NO];
+        let wp = w.as_mut_ptr();
+        let sp = s.as_mut_ptr();
+        // One chunk at node `i0` with values `vq`.
+        macro_rules! chunk {
+            ($i0:expr, $vq:expr) => {{
+                let i0: usize = $i0;
+                let vq: &[f64; CHUNK] = $vq;
+                // SAFETY: i0 + 16 <= full · 16 <= n = s.len(); fwd + r n + i0 + 16 <= fwd + NO n
+                // <= w.len(), and likewise for the update (asserted above).
+                unsafe {
+                    let (v0, v1) = (_mm512_loadu_pd(vq.as_ptr()), _mm512_loadu_pd(vq.as_ptr().add(8)));
+                    _mm512_storeu_pd(sp.add(i0), v0);
+                    _mm512_storeu_pd(sp.add(i0 + 8), v1);
+                    for (r, a) in acc.iter_mut().enumerate() {
+                        let p = wp.add(fwd + r * n + i0);
+                        a[0] = _mm512_add_pd(a[0], _mm512_mul_pd(_mm512_loadu_pd(p), v0));
+                        a[1] = _mm512_add_pd(a[1], _mm512_mul_pd(_mm512_loadu_pd(p.add(8)), v1));
+                    }
+                    if let Some(u) = &upd {
+                        let so = u.s_old.as_ptr().add(i0);
+                        let (o0, o1) = (_mm512_loadu_pd(so), _mm512_loadu_pd(so.add(8)));
+                        for (r, gr) in gv.iter().enumerate() {
+                            let p = wp.add(u.offset + r * n + i0);
+                            _mm512_storeu_pd(p, _mm512_sub_pd(_mm512_loadu_pd(p), _mm512_mul_pd(*gr, o0)));
+                            _mm512_storeu_pd(
+                                p.add(8),
+                                _mm512_sub_pd(_mm512_loadu_pd(p.add(8)), _mm512_mul_pd(*gr, o1)),
+                            );
+                        }
+                    }
+                }
+            }};
+        }
+        for gi in 0..groups {
+            let c0 = gi * GROUP_AVX512 * block;
+            let v = chunk_basis::<GROUP_AVX512>(z, &c[c0..c0 + GROUP_AVX512 * block], m);
+            for (q, vq) in v.iter().enumerate() {
+                chunk!((gi * GROUP_AVX512 + q) * CHUNK, vq);
+            }
+        }
+        for b in groups * GROUP_AVX512..full {
+            let [v] = chunk_basis::<1>(z, &c[b * block..(b + 1) * block], m);
+            chunk!(b * CHUNK, &v);
+        }
+        let t0 = full * CHUNK;
+        if t0 < n {
+            let [v] = chunk_basis::<1>(z, &c[full * block..(full + 1) * block], m);
+            s[t0..].copy_from_slice(&v[..n - t0]);
+        }
+        for (r, o) in out.iter_mut().enumerate() {
+            let mut lanes = [0.0f64; 16];
+            // SAFETY: lanes has 16 slots.
+            unsafe {
+                _mm512_storeu_pd(lanes.as_mut_ptr(), acc[r][0]);
+                _mm512_storeu_pd(lanes.as_mut_ptr().add(8), acc[r][1]);
+            }
+            *o = finish(&lanes, &w[fwd + r * n + t0..fwd + (r + 1) * n], &s[t0..]);
+        }
+        if let Some(u) = &upd {
+            for (r, &gr) in g.iter().enumerate() {
+                let p = u.offset + r * n;
+                for (wi, &si) in w[p + t0..p + n].iter_mut().zip(&u.s_old[t0..n]) {
+                    *wi -= gr * si;
+                }
+            }
+        }
+    }
+    pub(super) fn fused_avx512<const NO: usize>(
+        z: &[f64],
+        c: &[f64],
+        inv_den: f64,
+        s: &mut [f64],
+        w: &mut [f64],
+        fwd: usize,
+        out: &mut [f64; NO],
+        upd: Option<FusedUpdate<'_, NO>>,
+    ) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { fused_avx512_impl(z, c, inv_den, s, w, fwd, out, upd) }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    fn factors_avx2_impl(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+        factors_body(z, inv_den, lb, lo, hi)
+    }
+    #[target_feature(enable = "avx512f")]
+    fn factors_avx512_impl(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+        factors_body(z, inv_den, lb, lo, hi)
+    }
+    pub(super) fn factors_avx2(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+        // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
+        unsafe { factors_avx2_impl(z, inv_den, lb, lo, hi) }
+    }
+    pub(super) fn factors_avx512(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { factors_avx512_impl(z, inv_den, lb, lo, hi) }
+    }
+
+    /// [`GaussianLayer::forward_update_factors`] on AVX-512F, 16-node chunks: per chunk `c` the
+    /// forward's lane sums (`acc += w · hi[c]`, as [`forward_factors_avx512_impl`]) for every output,
+    /// then the update (`w −= ((gain · err_r) · hi_old[c]) · lo_old`, as
+    /// [`update_factors_avx512_impl`]); the lanes scaled by `lo` and folded by [`finish`] at the end.
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    fn forward_update_factors_avx512_impl<const NO: usize>(
+        w: &mut [f64],
+        fwd: usize,
+        lo: &[f64; 16],
+        hi: &[f64],
+        out: &mut [f64; NO],
+        upd: usize,
+        lo_old: &[f64; 16],
+        hi_old: &[f64],
+        gain: f64,
+        err: &[f64; NO],
+    ) {
+        let n = 16 * hi.len();
+        assert!(hi_old.len() == hi.len() && w.len() >= fwd.max(upd) + NO * n, "weights out of range");
+        let g: [f64; NO] = core::array::from_fn(|r| gain * err[r]);
+        // SAFETY: lo and lo_old have 16 entries.
+        let (m0, m1) = unsafe { (_mm512_loadu_pd(lo_old.as_ptr()), _mm512_loadu_pd(lo_old.as_ptr().add(8))) };
+        let mut acc = [[_mm512_setzero_pd(); 2]; NO];
+        let wp = w.as_mut_ptr();
+        for (c, (&h, &ho)) in hi.iter().zip(hi_old).enumerate() {
+            let hv = _mm512_set1_pd(h);
+            for (q, a) in acc.iter_mut().enumerate() {
+                // SAFETY: fwd + q n + 16 c + 16 <= fwd + NO n <= w.len() (asserted above).
+                unsafe {
+                    let p = wp.add(fwd + q * n + 16 * c);
+                    a[0] = _mm512_add_pd(a[0], _mm512_mul_pd(_mm512_loadu_pd(p), hv));
+                    a[1] = _mm512_add_pd(a[1], _mm512_mul_pd(_mm512_loadu_pd(p.add(8)), hv));
+                }
+            }
+            for (q, &gq) in g.iter().enumerate() {
+                let gh = _mm512_set1_pd(gq * ho);
+                // SAFETY: upd + q n + 16 c + 16 <= upd + NO n <= w.len() (asserted above).
+                unsafe {
+                    let p = wp.add(upd + q * n + 16 * c);
+                    let (x0, x1) = (_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)));
+                    _mm512_storeu_pd(p, _mm512_sub_pd(x0, _mm512_mul_pd(gh, m0)));
+                    _mm512_storeu_pd(p.add(8), _mm512_sub_pd(x1, _mm512_mul_pd(gh, m1)));
+                }
+            }
+        }
+        // SAFETY: lo has 16 entries.
+        let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
+        for (o, a) in out.iter_mut().zip(&acc) {
+            let mut lanes = [0.0f64; 16];
+            // SAFETY: lanes has 16 slots.
+            unsafe {
+                _mm512_storeu_pd(lanes.as_mut_ptr(), _mm512_mul_pd(a[0], l0));
+                _mm512_storeu_pd(lanes.as_mut_ptr().add(8), _mm512_mul_pd(a[1], l1));
+            }
+            *o = finish(&lanes, &[], &[]);
+        }
+    }
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn forward_update_factors_avx512<const NO: usize>(
+        w: &mut [f64],
+        fwd: usize,
+        lo: &[f64; 16],
+        hi: &[f64],
+        out: &mut [f64; NO],
+        upd: usize,
+        lo_old: &[f64; 16],
+        hi_old: &[f64],
+        gain: f64,
+        err: &[f64; NO],
+    ) {
+        // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
+        unsafe { forward_update_factors_avx512_impl(w, fwd, lo, hi, out, upd, lo_old, hi_old, gain, err) }
+    }
+
     pub(super) fn basis_avx2(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { basis_avx2_impl(z, c, inv_den, s) }
@@ -820,6 +1184,91 @@ mod tests {
             assert!(r.0.iter().zip(&results[0].0).all(|(a, b)| a.to_bits() == b.to_bits()));
             assert_eq!(r.1[0].to_bits(), results[0].1[0].to_bits());
             assert!(r.2.iter().zip(&results[0].2).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    /// The fused direct pass (basis + forward + update) against the three separate passes, bit for
+    /// bit, on every kernel: node counts with and without a tail (`N mod 16 ≠ 0`), disjoint and
+    /// in-place (`upd.offset == fwd`) weights; and the blocked centre table against the layout's
+    /// formula with libm's `exp`.
+    #[test]
+    fn fused_pass_equals_three_passes_bit_for_bit() {
+        for (d, n, layout) in [
+            (12usize, 4096usize, CentreLayout::Corners),
+            (5, 100, CentreLayout::Diagonal),
+            (3, 40, CentreLayout::Diagonal),
+        ] {
+            let base =
+                GaussianLayer::new(d, n, layout, 0.7, WidthConvention::TwoBSquared).unwrap().with_factorisation(false);
+            let z = input(d, 11);
+            let s_old: Vec<f64> = (0..n).map(|i| (i as f64 * 0.13).cos().abs()).collect();
+            let w0: Vec<f64> = (0..4 * n).map(|i| (i as f64 * 0.37).sin()).collect();
+            for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+                let Ok(l) = base.clone().with_kernel(k) else { continue };
+                for offset in [2 * n, 0] {
+                    let (mut s1, mut s2) = (vec![0.0; n], vec![0.0; n]);
+                    let (mut o1, mut o2) = ([0.0; 2], [0.0; 2]);
+                    let (mut w1, mut w2) = (w0.clone(), w0.clone());
+                    let upd = FusedUpdate { offset, s_old: &s_old, gain: 0.3, err: &[0.5, -2.0] };
+                    l.eval_forward_update(&z, &mut s1, &mut w1, 0, &mut o1, Some(upd));
+                    l.eval(&z, &mut s2);
+                    l.forward(&w2[..2 * n], &s2, &mut o2);
+                    l.update(&mut w2[offset..offset + 2 * n], &s_old, 0.3, &[0.5, -2.0]);
+                    assert!(s1.iter().zip(&s2).all(|(a, b)| a.to_bits() == b.to_bits()), "{k:?} d={d} S");
+                    assert_eq!([o1[0].to_bits(), o1[1].to_bits()], [o2[0].to_bits(), o2[1].to_bits()], "{k:?} d={d}");
+                    assert!(w1.iter().zip(&w2).all(|(a, b)| a.to_bits() == b.to_bits()), "{k:?} d={d} W");
+                    assert!(w1 != w0);
+                    let mut o3 = [0.0; 2];
+                    l.eval_forward_update(&z, &mut s1, &mut w1, 0, &mut o3, None);
+                    l.forward(&w1[..2 * n], &s2, &mut o2);
+                    assert_eq!(o3, o2);
+                }
+                for i in 0..n {
+                    let c = |k: usize| match layout {
+                        CentreLayout::Corners => {
+                            if (i >> k) & 1 == 1 {
+                                1.0
+                            } else {
+                                -1.0
+                            }
+                        }
+                        CentreLayout::Diagonal => -1.0 + 2.0 * i as f64 / (n - 1) as f64,
+                    };
+                    let d2: f64 = (0..d).map(|k| (z[k] - c(k)).powi(2)).sum();
+                    let want = (-d2 / (2.0 * 0.49)).exp();
+                    let mut s = vec![0.0; n];
+                    l.eval(&z, &mut s);
+                    assert!(((s[i] - want) / want).abs() < 1e-13, "{k:?} d={d} i={i}: {} vs {want}", s[i]);
+                    assert_eq!((0..d).map(|k| l.centre(i, k)).collect::<Vec<_>>(), (0..d).map(c).collect::<Vec<_>>());
+                }
+            }
+        }
+    }
+
+    /// The fused product-form pass (forward on one weight set, update of another or the same)
+    /// against the two calls, bit for bit, on every kernel (`d = 3`: 8-node chunks, the fallback).
+    #[test]
+    fn fused_factor_pass_equals_two_calls_bit_for_bit() {
+        for d in [12usize, 10, 3] {
+            let n = 1 << d;
+            let base = GaussianLayer::new(d, n, CentreLayout::Corners, 1.0, WidthConvention::TwoBSquared).unwrap();
+            let (mut f, mut f_old) = (base.new_factors(), base.new_factors());
+            base.eval_factors(&input(d, 5), &mut f);
+            base.eval_factors(&input(d, 6), &mut f_old);
+            let w0: Vec<f64> = (0..6 * n).map(|i| (i as f64 * 0.61).cos()).collect();
+            for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+                let Ok(l) = base.clone().with_kernel(k) else { continue };
+                for (fwd, upd) in [(0, 4 * n), (4 * n, 2 * n), (2 * n, 2 * n)] {
+                    let (mut w1, mut w2) = (w0.clone(), w0.clone());
+                    let (mut o1, mut o2) = ([0.0; 2], [0.0; 2]);
+                    l.forward_update_factors(&mut w1, fwd, &f, &mut o1, upd, &f_old, 0.2, &[1.5, -0.25]);
+                    l.forward_factors(&w2[fwd..fwd + 2 * n], &f, &mut o2);
+                    l.update_factors(&mut w2[upd..upd + 2 * n], &f_old, 0.2, &[1.5, -0.25]);
+                    assert_eq!([o1[0].to_bits(), o1[1].to_bits()], [o2[0].to_bits(), o2[1].to_bits()], "{k:?} d={d}");
+                    assert!(w1.iter().zip(&w2).all(|(a, b)| a.to_bits() == b.to_bits()), "{k:?} d={d}");
+                    assert!(w1 != w0);
+                }
+            }
         }
     }
 

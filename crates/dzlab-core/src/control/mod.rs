@@ -68,6 +68,15 @@ impl<const N: usize> Sample<N> {
 /// A discrete-time controller of an `N`-joint arm.
 ///
 /// Only [`Controller::update`] and [`Controller::initial_state`] are required.
+///
+/// **Command first, adaptation after.** [`Controller::update`] is one whole sample. A controller
+/// with online adaptation may also split it: [`Controller::command`] computes everything the
+/// output needs and [`Controller::adapt`] then advances the estimates with the same sample;
+/// `command` followed by `adapt` is exactly `update` (same state, same bits). A loop can then
+/// issue the command before the adaptation: on a microcontroller the drives are written before
+/// the learning step (a shorter sample-to-actuation delay); in the simulator the adaptation runs
+/// after the plant step has been issued. The defaults (`command` = `update`, no `adapt`) suit
+/// controllers without that split.
 pub trait Controller<const N: usize> {
     /// Everything the controller adapts or remembers between samples.
     type State: Clone;
@@ -78,12 +87,25 @@ pub trait Controller<const N: usize> {
     /// The command `u` entering the actuator for sample `y` (advances `state` by one sample).
     fn update(&self, state: &mut Self::State, y: &Sample<N>) -> Vector<N>;
 
+    /// The command for sample `y`, with the adaptation of this sample left to
+    /// [`Controller::adapt`], which must follow before the next `command`. Default: `update`.
+    #[inline]
+    fn command(&self, state: &mut Self::State, y: &Sample<N>) -> Vector<N> {
+        self.update(state, y)
+    }
+
+    /// Completes the sample begun by [`Controller::command`]. Default: nothing to do.
+    #[inline]
+    fn adapt(&self, state: &mut Self::State, y: &Sample<N>) {
+        let _ = (state, y);
+    }
+
     /// Names of per-joint diagnostic channels (e.g. `"s"`), recorded as `name_j` trace columns.
     fn diagnostic_names(&self) -> &'static [&'static str] {
         &[]
     }
 
-    /// Values of the diagnostic channels after the last `update`, joint-major:
+    /// Values of the diagnostic channels after the last `update` (or `command` + `adapt`), joint-major:
     /// `out[j * k + c]` is channel `c` of joint `j` (`k` channels).
     fn diagnostics(&self, state: &Self::State, out: &mut [f64]) {
         let _ = (state, out);

@@ -65,22 +65,36 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
 
     #[inline]
     fn update(&self, st: &mut RasmcState<N>, y: &Sample<N>) -> Vector<N> {
+        let u_c = self.command(st, y);
+        self.adapt(st, y);
+        u_c
+    }
+
+    /// The law (31) and the compensators (9, 26): `u_C`, the weights untouched.
+    #[inline]
+    fn command(&self, st: &mut RasmcState<N>, y: &Sample<N>) -> Vector<N> {
         let (u, s) = self.law.ideal(y);
-        let s_vec_norm = s.norm();
         let mut u_c = Vector::<N>::zeros();
         for j in 0..N {
-            let sn = match self.s_norm {
-                SNorm::Joint => s[j].abs(),
-                SNorm::Vector => s_vec_norm,
-            };
-            let out = self.nn[j].step(&mut st.nn[j], u[j], s[j], sn, self.dt);
-            u_c[j] = out.u_c;
-            st.u_nn[j] = out.u_nn;
-            st.d_hat[j] = out.d_hat;
+            u_c[j] = self.nn[j].compensate(&mut st.nn[j], u[j]);
+            st.u_nn[j] = st.nn[j].u_nn;
         }
         st.u_ideal = u;
         st.s = s;
         u_c
+    }
+
+    /// The estimators (9) and the adaptive law (25) for the sample of the last `command`.
+    #[inline]
+    fn adapt(&self, st: &mut RasmcState<N>, _: &Sample<N>) {
+        let s_vec_norm = st.s.norm();
+        for j in 0..N {
+            let sn = match self.s_norm {
+                SNorm::Joint => st.s[j].abs(),
+                SNorm::Vector => s_vec_norm,
+            };
+            st.d_hat[j] = self.nn[j].adapt(&mut st.nn[j], st.s[j], sn, self.dt);
+        }
     }
 
     fn diagnostic_names(&self) -> &'static [&'static str] {

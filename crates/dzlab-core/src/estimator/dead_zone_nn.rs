@@ -53,13 +53,22 @@ pub struct DeadZoneNn {
     pub w_c0: f64,
 }
 
-/// Adapted weights of one joint.
+/// Adapted weights of one joint, and the compensator's side of the current sample (written by
+/// [`DeadZoneNn::compensate`], read by [`DeadZoneNn::adapt`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZoneNnState {
     /// Estimator weights `Ŵ_D`.
     pub w_d: [f64; MAX_NODES],
     /// Compensator weights `Ŵ_C`.
     pub w_c: [f64; MAX_NODES],
+    /// `ζ_C(u)` of the current sample (zero beyond the nodes).
+    pub zc: [f64; MAX_NODES],
+    /// `û_NN` of the current sample.
+    pub u_nn: f64,
+    /// `u_C` of the current sample.
+    pub u_c: f64,
+    /// `‖Ŵ_C‖` before the current sample's update.
+    pub wc_norm: f64,
 }
 
 /// Outputs of one sample.
@@ -87,37 +96,54 @@ impl DeadZoneNn {
     /// Weights at t = 0 (the padding beyond each layer's nodes is 0 and stays 0).
     pub fn initial_state(&self) -> DeadZoneNnState {
         let fill = |w0: f64, n: usize| core::array::from_fn(|i| if i < n { w0 } else { 0.0 });
-        DeadZoneNnState { w_d: fill(self.w_d0, self.estimator.len()), w_c: fill(self.w_c0, self.compensator.len()) }
+        DeadZoneNnState {
+            w_d: fill(self.w_d0, self.estimator.len()),
+            w_c: fill(self.w_c0, self.compensator.len()),
+            zc: [0.0; MAX_NODES],
+            u_nn: 0.0,
+            u_c: 0.0,
+            wc_norm: 0.0,
+        }
     }
 
     /// One control sample: computes `û_NN`, `u_C` and `D̂(u_C)` from the current weights, then
     /// advances the weights by eq. (25) over `dt` seconds. `s` is this joint's sliding variable,
-    /// `s_norm` the value of `‖s‖` chosen by [`SNorm`].
+    /// `s_norm` the value of `‖s‖` chosen by [`SNorm`]. Exactly [`Self::compensate`] followed by
+    /// [`Self::adapt`].
     #[inline]
     pub fn step(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
-        // One instance per block count, so that every loop below has a constant trip count.
-        match self.compensator.blocks().max(self.estimator.blocks()) {
-            1 => self.step_blocks::<1>(st, u, s, s_norm, dt),
-            2 => self.step_blocks::<2>(st, u, s, s_norm, dt),
-            3 => self.step_blocks::<3>(st, u, s, s_norm, dt),
-            4 => self.step_blocks::<4>(st, u, s, s_norm, dt),
-            5 => self.step_blocks::<5>(st, u, s, s_norm, dt),
-            6 => self.step_blocks::<6>(st, u, s, s_norm, dt),
-            7 => self.step_blocks::<7>(st, u, s, s_norm, dt),
-            _ => self.step_blocks::<MAX_BLOCKS>(st, u, s, s_norm, dt),
-        }
+        self.compensate(st, u);
+        let d_hat = self.adapt(st, s, s_norm, dt);
+        NnOutput { u_nn: st.u_nn, u_c: st.u_c, d_hat }
     }
 
-    /// [`Self::step`] over `B` blocks of [`LANES`] nodes of both layers ([`RbfLayer::eval_blocks`]).
-    /// The estimator's forward pass and its weight update share one pass (each weight read once,
-    /// its old value feeding `D̂` and `D̂'` before it is overwritten). Padding nodes have
-    /// `ζ = ζ' = 0` and zero weights, which eq. (25) keeps at zero.
+    /// The command side of a sample: `û_NN = Ŵ_Cᵀ ζ_C(u)` (eq. 9) and `u_C = u + û_NN` (eq. 26),
+    /// returned and kept in `st` with what [`Self::adapt`] needs. Weights unchanged.
+    #[inline]
+    pub fn compensate(&self, st: &mut DeadZoneNnState, u: f64) -> f64 {
+        with_blocks!(self.blocks(), B => self.compensate_blocks::<B>(st, u))
+    }
+
+    /// The learning side of the sample begun by [`Self::compensate`]: `D̂(u_C)` (returned) and
+    /// eq. (25) over `dt` seconds.
+    #[inline]
+    pub fn adapt(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64) -> f64 {
+        with_blocks!(self.blocks(), B => self.adapt_blocks::<B>(st, s, s_norm, dt))
+    }
+
+    /// Blocks of [`LANES`] nodes covering both layers.
+    #[inline]
+    fn blocks(&self) -> usize {
+        self.compensator.blocks().max(self.estimator.blocks())
+    }
+
+    /// [`Self::compensate`] over `B` blocks ([`RbfLayer::eval_blocks`]); padding nodes have
+    /// `ζ = 0` and zero weights.
     #[inline(always)]
-    fn step_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
-        let (sg, tg) = (self.s_gain, self.t_gain);
-        let (w_c, w_d) = (blocks_mut::<B>(&mut st.w_c), blocks_mut::<B>(&mut st.w_d));
+    fn compensate_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64) -> f64 {
         // Compensator, eq. (9): û_NN = Ŵ_Cᵀ ζ_C(u), and ‖Ŵ_C‖ (old weights).
         let zc = self.compensator.eval_blocks::<B>(u);
+        let w_c = blocks::<B>(&st.w_c);
         let (mut acc_u, mut acc_w) = ([0.0; LANES], [0.0; LANES]);
         for b in 0..B {
             for l in 0..LANES {
@@ -126,15 +152,26 @@ impl DeadZoneNn {
                 acc_w[l] += w * w;
             }
         }
-        let u_nn = hsum(acc_u);
-        let wc_norm = sqrt(hsum(acc_w));
+        st.u_nn = hsum(acc_u);
+        st.wc_norm = sqrt(hsum(acc_w));
+        *blocks_mut::<B>(&mut st.zc) = zc;
         // Eq. (26): the command.
-        let u_c = u + u_nn;
+        st.u_c = u + st.u_nn;
+        st.u_c
+    }
+
+    /// [`Self::adapt`] over `B` blocks. The estimator's forward pass and its weight update share
+    /// one pass (each weight read once, its old value feeding `D̂` and `D̂'` before it is
+    /// overwritten). Padding nodes have `ζ = ζ' = 0` and zero weights, which eq. (25) keeps at zero.
+    #[inline(always)]
+    fn adapt_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64) -> f64 {
+        let (sg, tg) = (self.s_gain, self.t_gain);
         // Estimator, eq. (9): D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C), D̂'(u_C) = Ŵ_Dᵀ ζ_D'(u_C); and the first line
         // of eq. (25), dŴ_D/dt = −S ζ_D'(u_C) û_NN s − K1 S ‖s‖ Ŵ_D, explicit Euler over dt.
-        let (zd, dzd) = self.estimator.eval_blocks_with_derivative::<B>(u_c);
-        let (g_d, leak_d) = (-sg * u_nn * s, self.k1 * sg * s_norm);
+        let (zd, dzd) = self.estimator.eval_blocks_with_derivative::<B>(st.u_c);
+        let (g_d, leak_d) = (-sg * st.u_nn * s, self.k1 * sg * s_norm);
         let (mut acc_d, mut acc_s) = ([0.0; LANES], [0.0; LANES]);
+        let w_d = blocks_mut::<B>(&mut st.w_d);
         for b in 0..B {
             for l in 0..LANES {
                 let w = &mut w_d[b][l];
@@ -143,17 +180,18 @@ impl DeadZoneNn {
                 *w += dt * (g_d * dzd[b][l] - leak_d * *w);
             }
         }
-        let d_hat = hsum(acc_d);
         let d_hat_slope = hsum(acc_s);
         // Second line of eq. (25): dŴ_C/dt = T ζ_C(u) s D̂'(u_C) − K1 T ‖s‖ Ŵ_C − K2 T ‖s‖ ‖Ŵ_C‖ Ŵ_C.
-        let (g_c, leak_c) = (tg * s * d_hat_slope, self.k1 * tg * s_norm + self.k2 * tg * s_norm * wc_norm);
+        let (g_c, leak_c) = (tg * s * d_hat_slope, self.k1 * tg * s_norm + self.k2 * tg * s_norm * st.wc_norm);
+        let zc = *blocks::<B>(&st.zc);
+        let w_c = blocks_mut::<B>(&mut st.w_c);
         for b in 0..B {
             for l in 0..LANES {
                 let w = &mut w_c[b][l];
                 *w += dt * (g_c * zc[b][l] - leak_c * *w);
             }
         }
-        NnOutput { u_nn, u_c, d_hat }
+        hsum(acc_d)
     }
 
     /// `D̂(v)` with the given weights (for plotting the learned dead zone).
@@ -162,7 +200,56 @@ impl DeadZoneNn {
     }
 }
 
-/// The first `B` blocks of a weight vector.
+/// Runs `$e` with the constant `$b` equal to the block count `$n` (1 ..= [`MAX_BLOCKS`]), so that
+/// every loop in `$e` has a constant trip count.
+macro_rules! with_blocks {
+    ($n:expr, $b:ident => $e:expr) => {
+        match $n {
+            1 => {
+                const $b: usize = 1;
+                $e
+            }
+            2 => {
+                const $b: usize = 2;
+                $e
+            }
+            3 => {
+                const $b: usize = 3;
+                $e
+            }
+            4 => {
+                const $b: usize = 4;
+                $e
+            }
+            5 => {
+                const $b: usize = 5;
+                $e
+            }
+            6 => {
+                const $b: usize = 6;
+                $e
+            }
+            7 => {
+                const $b: usize = 7;
+                $e
+            }
+            _ => {
+                const $b: usize = MAX_BLOCKS;
+                $e
+            }
+        }
+    };
+}
+use with_blocks;
+
+/// The first `B` blocks of a node vector.
+#[inline(always)]
+fn blocks<const B: usize>(w: &[f64; MAX_NODES]) -> &[[f64; LANES]; B] {
+    let (blocks, _) = w.as_chunks::<LANES>();
+    (&blocks[..B]).try_into().expect("B <= MAX_BLOCKS")
+}
+
+/// The first `B` blocks of a weight vector, mutable.
 #[inline(always)]
 fn blocks_mut<const B: usize>(w: &mut [f64; MAX_NODES]) -> &mut [[f64; LANES]; B] {
     let (blocks, _) = w.as_chunks_mut::<LANES>();
@@ -231,6 +318,7 @@ pub(crate) mod tests {
         let n = nn();
         let mut st = n.initial_state();
         n.step(&mut st, 3.0, 0.0, 0.0, 1e-3);
-        assert_eq!(st, n.initial_state());
+        let st0 = n.initial_state();
+        assert_eq!((st.w_d, st.w_c), (st0.w_d, st0.w_c));
     }
 }

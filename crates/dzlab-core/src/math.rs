@@ -274,15 +274,12 @@ pub fn round(x: f64) -> f64 {
 
 /// The signum used by sliding-mode laws and Coulomb friction: `sgn(0) = 0` (unlike
 /// `f64::signum`, which returns 1 for +0).
+///
+/// Branch-free (two comparisons turned into 0/1): a sliding variable that chatters around zero
+/// would otherwise make the processor mispredict a branch at almost every sample. NaN gives 0.
 #[inline(always)]
 pub fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    (x > 0.0) as u8 as f64 - (x < 0.0) as u8 as f64
 }
 
 /// Unit saturation `sat(x) = clamp(x, −1, 1)`, the boundary-layer replacement of `sgn`.

@@ -8,7 +8,7 @@
 use crate::signal::JointSignals;
 use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
-use dzlab_core::dynamics::Manipulator;
+use dzlab_core::dynamics::{JointTrig, Manipulator};
 
 /// Joint state `(q, q̇)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +44,13 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
         self.model.forward_dynamics(&x.q, &x.dq, &rhs)
     }
 
+    /// The same with the joint sines and cosines of `x.q` given.
+    #[inline(always)]
+    fn acceleration_trig(&self, trig: &JointTrig<N>, x: &State<N>, net: &Vector<N>) -> Vector<N> {
+        let rhs = net - self.friction.torque(&x.dq);
+        self.model.forward_dynamics_trig(trig, &x.dq, &rhs)
+    }
+
     /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`. The disturbance
     /// is evaluated once per distinct stage time (`t`, `t + h/2`, `t + h`).
     #[inline]
@@ -54,11 +61,32 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
 
     /// [`Plant::rk4_step`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
     /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank).
+    ///
+    /// For a model with [`Manipulator::USES_JOINT_TRIG`], the joint sines and cosines are
+    /// evaluated once at the step's start and shifted to each stage's angles
+    /// ([`JointTrig::at`], exact to a few ulp); the stages then wait on a short polynomial instead
+    /// of a full `sin_cos`.
     #[inline]
     pub fn rk4_step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
         let net0 = tau - d[0];
         let net_mid = tau - d[1];
         let net1 = tau - d[2];
+        if M::USES_JOINT_TRIG {
+            let base = JointTrig::new(&x.q);
+            let f = |s: &State<N>, trig: &JointTrig<N>, net: &Vector<N>| (s.dq, self.acceleration_trig(trig, s, net));
+            let (k1q, k1v) = f(x, &base, &net0);
+            let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
+            let (k2q, k2v) = f(&x2, &base.at(&x2.q), &net_mid);
+            let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
+            let (k3q, k3v) = f(&x3, &base.at(&x3.q), &net_mid);
+            let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
+            let (k4q, k4v) = f(&x4, &base.at(&x4.q), &net1);
+            let w = h / 6.0;
+            return State {
+                q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w,
+                dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w,
+            };
+        }
         let f = |s: &State<N>, net: &Vector<N>| (s.dq, self.acceleration_with(s, net));
         let (k1q, k1v) = f(x, &net0);
         let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };

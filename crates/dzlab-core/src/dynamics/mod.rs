@@ -30,12 +30,81 @@ pub struct DynamicsTerms<const N: usize> {
     pub gravity: Vector<N>,
 }
 
+/// Joint angles with the sine and cosine of each: what a model whose terms are trigonometric
+/// in the joint angles needs, computed once and shifted cheaply to nearby angles (the stages of
+/// one RK4 step) by [`crate::math::sin_cos_shift`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTrig<const N: usize> {
+    /// Angles `q` \[rad\].
+    pub q: Vector<N>,
+    /// `sin q_j`.
+    pub sin: Vector<N>,
+    /// `cos q_j`.
+    pub cos: Vector<N>,
+}
+
+impl<const N: usize> JointTrig<N> {
+    /// Direct evaluation at `q` ([`crate::math::sin_cos`]; both joints in one pass for `N = 2`).
+    #[inline(always)]
+    pub fn new(q: &Vector<N>) -> Self {
+        let (mut sin, mut cos) = (Vector::<N>::zeros(), Vector::<N>::zeros());
+        if N == 2 {
+            let (s, c) = crate::math::sin_cos2([q[0], q[1]]);
+            (sin[0], sin[1], cos[0], cos[1]) = (s[0], s[1], c[0], c[1]);
+        } else {
+            for j in 0..N {
+                (sin[j], cos[j]) = crate::math::sin_cos(q[j]);
+            }
+        }
+        Self { q: *q, sin, cos }
+    }
+
+    /// The same at `q`, shifted from `self` by the angle-addition formulas when every
+    /// `|q_j − self.q_j| ≤` [`crate::math::SHIFT_LIMIT`], else evaluated directly.
+    #[inline(always)]
+    pub fn at(&self, q: &Vector<N>) -> Self {
+        let d = q - self.q;
+        // Written so that NaN also takes the direct path.
+        if !d.iter().all(|v| v.abs() <= crate::math::SHIFT_LIMIT) {
+            return Self::new(q);
+        }
+        let (mut sin, mut cos) = (Vector::<N>::zeros(), Vector::<N>::zeros());
+        for j in 0..N {
+            (sin[j], cos[j]) = crate::math::sin_cos_shift(self.sin[j], self.cos[j], d[j]);
+        }
+        Self { q: *q, sin, cos }
+    }
+}
+
 /// An `N`-joint rigid manipulator. Angles in rad, torques in N·m.
 ///
 /// One required method, [`Manipulator::terms`]; the rest have defaults built on it.
 pub trait Manipulator<const N: usize> {
+    /// Whether [`Manipulator::terms_trig`] uses the sines and cosines it is given (models whose
+    /// terms are trigonometric in the joint angles). The RK4 integrator then evaluates them once
+    /// per step and shifts them to the stage angles ([`JointTrig::at`]). Default: `false`.
+    const USES_JOINT_TRIG: bool = false;
+
     /// `M(q)`, `C(q, q̇)` and `G(q)` at one state.
     fn terms(&self, q: &Vector<N>, dq: &Vector<N>) -> DynamicsTerms<N>;
+
+    /// [`Manipulator::terms`] at `trig.q` with the joint sines and cosines already evaluated.
+    /// Default: `terms(&trig.q, dq)`.
+    #[inline(always)]
+    fn terms_trig(&self, trig: &JointTrig<N>, dq: &Vector<N>) -> DynamicsTerms<N> {
+        self.terms(&trig.q, dq)
+    }
+
+    /// [`Manipulator::forward_dynamics`] at `trig.q` with the joint sines and cosines given.
+    #[inline(always)]
+    fn forward_dynamics_trig(&self, trig: &JointTrig<N>, dq: &Vector<N>, tau: &Vector<N>) -> Vector<N> {
+        if Self::USES_JOINT_TRIG {
+            let t = self.terms_trig(trig, dq);
+            solve_spd(&t.mass, &(tau - t.coriolis * dq - t.gravity))
+        } else {
+            self.forward_dynamics(&trig.q, dq, tau)
+        }
+    }
 
     /// `M(q)`.
     fn mass_matrix(&self, q: &Vector<N>) -> Matrix<N> {

@@ -13,9 +13,8 @@
 //! only one consistent with the potential energy of `M`) has `cos(q1)`. Both are available as
 //! [`G1Form`].
 
-use super::{DynamicsTerms, Manipulator};
+use super::{DynamicsTerms, JointTrig, Manipulator};
 use crate::error::{non_negative, positive};
-use crate::math::sin_cos2;
 use crate::{Matrix, ParamError, Vector};
 
 /// Which first term of `G1` to use (seed 000, eq. 48).
@@ -63,10 +62,17 @@ impl TwoLinkArm {
 }
 
 impl Manipulator<2> for TwoLinkArm {
+    const USES_JOINT_TRIG: bool = true;
+
     #[inline(always)]
     fn terms(&self, q: &Vector<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
+        self.terms_trig(&JointTrig::new(q), dq)
+    }
+
+    #[inline(always)]
+    fn terms_trig(&self, trig: &JointTrig<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
         let Self { m1, m2, l1, l2, g, g1_form } = *self;
-        let ([s1, s2], [c1, c2]) = sin_cos2([q[0], q[1]]);
+        let (s1, s2, c1, c2) = (trig.sin[0], trig.sin[1], trig.cos[0], trig.cos[1]);
         // cos(q1 + q2) from the two sincos pairs: one trig call fewer per evaluation.
         let c12 = c1 * c2 - s1 * s2;
         let a = m2 * l2 * l2;
@@ -85,11 +91,16 @@ impl Manipulator<2> for TwoLinkArm {
         DynamicsTerms { mass, coriolis, gravity }
     }
 
+    #[inline(always)]
+    fn forward_dynamics(&self, q: &Vector<2>, dq: &Vector<2>, tau: &Vector<2>) -> Vector<2> {
+        self.forward_dynamics_trig(&JointTrig::new(q), dq, tau)
+    }
+
     /// `q̈ = M⁻¹ (τ − C q̇ − G)` with `C q̇` written out (`C₂₂ = 0`) and the 2 × 2 solve in closed
     /// form; inlined into every RK4 stage.
     #[inline(always)]
-    fn forward_dynamics(&self, q: &Vector<2>, dq: &Vector<2>, tau: &Vector<2>) -> Vector<2> {
-        let t = self.terms(q, dq);
+    fn forward_dynamics_trig(&self, trig: &JointTrig<2>, dq: &Vector<2>, tau: &Vector<2>) -> Vector<2> {
+        let t = self.terms_trig(trig, dq);
         let c = &t.coriolis;
         let rhs = Vector::<2>::new(
             (tau[0] - (c[(0, 0)] * dq[0] + c[(0, 1)] * dq[1])) - t.gravity[0],

@@ -8,6 +8,7 @@
 use super::{Controller, Sample, SlidingModeLaw};
 use crate::dynamics::Manipulator;
 use crate::estimator::{DeadZoneNn, DeadZoneNnState, SNorm};
+use crate::math::exp_low_latency_in_range;
 use crate::{ParamError, Vector};
 
 /// RASMC configuration.
@@ -74,9 +75,10 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
     #[inline]
     fn command(&self, st: &mut RasmcState<N>, y: &Sample<N>) -> Vector<N> {
         let (u, s) = self.law.ideal(y);
+        let factors = lattice_factors::<N>(core::array::from_fn(|j| self.nn[j].compensator.lattice_exponents(u[j])));
         let mut u_c = Vector::<N>::zeros();
         for j in 0..N {
-            u_c[j] = self.nn[j].compensate(&mut st.nn[j], u[j]);
+            u_c[j] = self.nn[j].compensate(&mut st.nn[j], u[j], factors[j]);
             st.u_nn[j] = st.nn[j].u_nn;
         }
         st.u_ideal = u;
@@ -88,12 +90,14 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
     #[inline]
     fn adapt(&self, st: &mut RasmcState<N>, _: &Sample<N>) {
         let s_vec_norm = st.s.norm();
+        let factors =
+            lattice_factors::<N>(core::array::from_fn(|j| self.nn[j].estimator.lattice_exponents(st.nn[j].u_c)));
         for j in 0..N {
             let sn = match self.s_norm {
                 SNorm::Joint => st.s[j].abs(),
                 SNorm::Vector => s_vec_norm,
             };
-            st.d_hat[j] = self.nn[j].adapt(&mut st.nn[j], st.s[j], sn, self.dt);
+            st.d_hat[j] = self.nn[j].adapt(&mut st.nn[j], st.s[j], sn, self.dt, factors[j]);
         }
     }
 
@@ -109,6 +113,15 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
             out[4 * j + 3] = st.s[j];
         }
     }
+}
+
+/// The exponentials of every joint's lattice exponents in one vector pass per factor (`None`
+/// stays `None`: that joint's layer takes the direct path).
+#[inline(always)]
+fn lattice_factors<const N: usize>(e: [Option<[f64; 2]>; N]) -> [Option<[f64; 2]>; N] {
+    let a = exp_low_latency_in_range(e.map(|x| x.map_or(0.0, |v| v[0])));
+    let b = exp_low_latency_in_range(e.map(|x| x.map_or(0.0, |v| v[1])));
+    core::array::from_fn(|j| e[j].map(|_| [a[j], b[j]]))
 }
 
 #[cfg(test)]

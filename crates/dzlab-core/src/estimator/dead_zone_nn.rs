@@ -20,7 +20,7 @@
 use super::rbf::{LANES, MAX_BLOCKS, MAX_NODES, RbfLayer};
 use crate::ParamError;
 use crate::error::{finite, non_negative, positive};
-use crate::math::sqrt;
+use crate::math::{exp_low_latency_in_range, sqrt};
 
 /// What `‖s‖` means in eq. (25).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -112,23 +112,27 @@ impl DeadZoneNn {
     /// [`Self::adapt`].
     #[inline]
     pub fn step(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
-        self.compensate(st, u);
-        let d_hat = self.adapt(st, s, s_norm, dt);
+        self.compensate(st, u, self.compensator.lattice_exponents(u).map(exp_low_latency_in_range));
+        let d_hat =
+            self.adapt(st, s, s_norm, dt, self.estimator.lattice_exponents(st.u_c).map(exp_low_latency_in_range));
         NnOutput { u_nn: st.u_nn, u_c: st.u_c, d_hat }
     }
 
     /// The command side of a sample: `û_NN = Ŵ_Cᵀ ζ_C(u)` (eq. 9) and `u_C = u + û_NN` (eq. 26),
-    /// returned and kept in `st` with what [`Self::adapt`] needs. Weights unchanged.
+    /// returned and kept in `st` with what [`Self::adapt`] needs. Weights unchanged. `factors`:
+    /// the exponentials of `compensator.lattice_exponents(u)` ([`RbfLayer::eval_blocks_with_factors`]),
+    /// computed by the caller so that several joints share one vector pass.
     #[inline]
-    pub fn compensate(&self, st: &mut DeadZoneNnState, u: f64) -> f64 {
-        with_blocks!(self.blocks(), B => self.compensate_blocks::<B>(st, u))
+    pub fn compensate(&self, st: &mut DeadZoneNnState, u: f64, factors: Option<[f64; 2]>) -> f64 {
+        with_blocks!(self.blocks(), B => self.compensate_blocks::<B>(st, u, factors))
     }
 
     /// The learning side of the sample begun by [`Self::compensate`]: `D̂(u_C)` (returned) and
-    /// eq. (25) over `dt` seconds.
+    /// eq. (25) over `dt` seconds. `factors`: the exponentials of
+    /// `estimator.lattice_exponents(st.u_c)`, as for [`Self::compensate`].
     #[inline]
-    pub fn adapt(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64) -> f64 {
-        with_blocks!(self.blocks(), B => self.adapt_blocks::<B>(st, s, s_norm, dt))
+    pub fn adapt(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64, factors: Option<[f64; 2]>) -> f64 {
+        with_blocks!(self.blocks(), B => self.adapt_blocks::<B>(st, s, s_norm, dt, factors))
     }
 
     /// Blocks of [`LANES`] nodes covering both layers.
@@ -140,9 +144,9 @@ impl DeadZoneNn {
     /// [`Self::compensate`] over `B` blocks ([`RbfLayer::eval_blocks`]); padding nodes have
     /// `ζ = 0` and zero weights.
     #[inline(always)]
-    fn compensate_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64) -> f64 {
+    fn compensate_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64, factors: Option<[f64; 2]>) -> f64 {
         // Compensator, eq. (9): û_NN = Ŵ_Cᵀ ζ_C(u), and ‖Ŵ_C‖ (old weights).
-        let zc = self.compensator.eval_blocks::<B>(u);
+        let zc = self.compensator.eval_blocks_with_factors::<B>(u, factors);
         let w_c = blocks::<B>(&st.w_c);
         let (mut acc_u, mut acc_w) = ([0.0; LANES], [0.0; LANES]);
         for b in 0..B {
@@ -164,11 +168,18 @@ impl DeadZoneNn {
     /// one pass (each weight read once, its old value feeding `D̂` and `D̂'` before it is
     /// overwritten). Padding nodes have `ζ = ζ' = 0` and zero weights, which eq. (25) keeps at zero.
     #[inline(always)]
-    fn adapt_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64) -> f64 {
+    fn adapt_blocks<const B: usize>(
+        &self,
+        st: &mut DeadZoneNnState,
+        s: f64,
+        s_norm: f64,
+        dt: f64,
+        factors: Option<[f64; 2]>,
+    ) -> f64 {
         let (sg, tg) = (self.s_gain, self.t_gain);
         // Estimator, eq. (9): D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C), D̂'(u_C) = Ŵ_Dᵀ ζ_D'(u_C); and the first line
         // of eq. (25), dŴ_D/dt = −S ζ_D'(u_C) û_NN s − K1 S ‖s‖ Ŵ_D, explicit Euler over dt.
-        let (zd, dzd) = self.estimator.eval_blocks_with_derivative::<B>(st.u_c);
+        let (zd, dzd) = self.estimator.eval_blocks_with_derivative_factors::<B>(st.u_c, factors);
         let (g_d, leak_d) = (-sg * st.u_nn * s, self.k1 * sg * s_norm);
         let (mut acc_d, mut acc_s) = ([0.0; LANES], [0.0; LANES]);
         let w_d = blocks_mut::<B>(&mut st.w_d);

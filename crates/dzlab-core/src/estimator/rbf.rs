@@ -123,18 +123,22 @@ impl Lattice {
         })
     }
 
-    /// `ζ` of the first `B` blocks by the factorisation, or `None` where a factor could leave the
-    /// floating-point range.
+    /// The exponents `(−a u², 2 a δ u)` of `A` and `B` at `x`, or `None` where a factor could leave
+    /// the floating-point range (then both lie in (−600, 600)).
     #[inline(always)]
-    fn eval<const B: usize>(&self, x: f64) -> Option<Blocks<B>> {
+    fn exponents(&self, x: f64) -> Option<[f64; 2]> {
         let u = x - self.c0;
         let r = u.abs() + self.reach;
         // Written so that a NaN input also falls back to the direct formula.
         if (self.a * r * r).partial_cmp(&600.0) != Some(core::cmp::Ordering::Less) {
             return None;
         }
-        // Both exponents lie in (−600, 600) by the test above.
-        let [big_a, b] = exp_low_latency_in_range([-self.a * u * u, 2.0 * self.a * self.delta * u]);
+        Some([-self.a * u * u, 2.0 * self.a * self.delta * u])
+    }
+
+    /// `ζ` of the first `B` blocks from the factors `[A, B]`.
+    #[inline(always)]
+    fn eval_factored<const B: usize>(&self, [big_a, b]: [f64; 2]) -> Blocks<B> {
         let pw = powers(b);
         let mut phi = [[0.0; LANES]; B];
         for (blk, out) in phi.iter_mut().enumerate() {
@@ -144,7 +148,7 @@ impl Lattice {
                 *o = big_a * self.k[i] * pw[(self.p[i] & 15) as usize];
             }
         }
-        Some(phi)
+        phi
     }
 }
 
@@ -214,13 +218,28 @@ impl RbfLayer {
     /// unrolls the blocks and keeps them in registers.
     #[inline(always)]
     pub fn eval_blocks<const B: usize>(&self, x: f64) -> Blocks<B> {
+        let factors = self.lattice_exponents(x).map(exp_low_latency_in_range);
+        self.eval_blocks_with_factors::<B>(x, factors)
+    }
+
+    /// First half of [`Self::eval_blocks`] on the lattice path: the exponents of its two factors
+    /// at `x`, or `None` where the direct path applies. Split out so that a caller evaluating
+    /// several layers (the joints of an arm) computes all their exponentials in one vector pass
+    /// ([`crate::math::exp_low_latency_in_range`]; the exponents lie in (−600, 600)).
+    #[inline(always)]
+    pub fn lattice_exponents(&self, x: f64) -> Option<[f64; 2]> {
+        self.lattice.as_ref().and_then(|l| l.exponents(x))
+    }
+
+    /// Second half: `ζ(x)` from `factors` = the exponentials of [`Self::lattice_exponents`]`(x)`
+    /// (or `None`: the direct path).
+    #[inline(always)]
+    pub fn eval_blocks_with_factors<const B: usize>(&self, x: f64, factors: Option<[f64; 2]>) -> Blocks<B> {
         debug_assert!(self.blocks() <= B && LANES * B <= MAX_NODES);
-        if let Some(l) = &self.lattice
-            && let Some(phi) = l.eval::<B>(x)
-        {
-            return phi;
+        match (&self.lattice, factors) {
+            (Some(l), Some(f)) => l.eval_factored::<B>(f),
+            _ => self.eval_blocks_direct::<B>(x),
         }
-        self.eval_blocks_direct::<B>(x)
     }
 
     /// `ζ(x)` by the direct formula with the vectorised exponential, padding 0.
@@ -240,7 +259,19 @@ impl RbfLayer {
     /// `ζ(x)` and `ζ'(x)`, `ζ'_i = −2 (x − c_i) / den_i · ζ_i`, in blocks (see [`Self::eval_blocks`]).
     #[inline(always)]
     pub fn eval_blocks_with_derivative<const B: usize>(&self, x: f64) -> (Blocks<B>, Blocks<B>) {
-        let phi = self.eval_blocks::<B>(x);
+        let factors = self.lattice_exponents(x).map(exp_low_latency_in_range);
+        self.eval_blocks_with_derivative_factors::<B>(x, factors)
+    }
+
+    /// [`Self::eval_blocks_with_derivative`] with the lattice factors given (see
+    /// [`Self::eval_blocks_with_factors`]).
+    #[inline(always)]
+    pub fn eval_blocks_with_derivative_factors<const B: usize>(
+        &self,
+        x: f64,
+        factors: Option<[f64; 2]>,
+    ) -> (Blocks<B>, Blocks<B>) {
+        let phi = self.eval_blocks_with_factors::<B>(x, factors);
         let mut dphi = [[0.0; LANES]; B];
         for (blk, out) in dphi.iter_mut().enumerate() {
             for (l, o) in out.iter_mut().enumerate() {

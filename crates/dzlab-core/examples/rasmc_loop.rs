@@ -46,7 +46,10 @@ fn main() {
             dq_ref: Vector::<2>::new(2.0 * w * (w * t).cos(), -w * (w * t).sin()),
             ddq_ref: Vector::<2>::new(-2.0 * w * w * (w * t).sin(), -w * w * (w * t).cos()),
         };
-        let u = ctrl.update(&mut state, &y); // to the drives
+        // Command first (the law and the compensators), written to the drives at once; then the
+        // learning step of the same sample. `command` + `adapt` is exactly `update`.
+        let u = ctrl.command(&mut state, &y); // to the drives
+        ctrl.adapt(&mut state, &y);
         println!(
             "t = {t:.3} s  u_C = [{:8.3}, {:8.3}]  u_nn = [{:7.3}, {:7.3}]",
             u[0], u[1], state.u_nn[0], state.u_nn[1]

@@ -152,4 +152,44 @@ mod tests {
         let mut st0 = r0.initial_state();
         assert_eq!(r0.update(&mut st0, &y), u);
     }
+
+    /// The shared vector pass over the joints' exponentials (and the command/adapt split) gives
+    /// the same bits as stepping each joint's networks on its own, over many samples, including a
+    /// joint whose layer is not a lattice (direct path) and inputs that leave the lattice range.
+    #[test]
+    fn joint_shared_exponentials_equal_per_joint_steps() {
+        let nn = crate::estimator::dead_zone_nn::tests::nn();
+        let off = crate::estimator::RbfLayer::new(
+            &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + core::f64::consts::PI],
+            &[100.0],
+            crate::estimator::WidthConvention::TwoBSquared,
+        )
+        .unwrap();
+        let nn2 = DeadZoneNn { estimator: off, ..nn };
+        let law = law(SwitchingSign::Plus);
+        let r = Rasmc::new(law, [nn, nn2], SNorm::Joint, 1e-3).unwrap();
+        let mut st = r.initial_state();
+        let mut per_joint = [nn.initial_state(), nn2.initial_state()];
+        let (mut inside, mut outside) = (0, 0);
+        for k in 0..400 {
+            let mut y = sample();
+            // Sweep u through the lattice range and beyond it.
+            y.q_ref[0] += (k as f64 * 0.03).sin() * 60.0;
+            y.q_ref[1] += (k as f64 * 0.05).sin() * 30.0;
+            let uc = r.update(&mut st, &y);
+            let (u, s) = law.ideal(&y);
+            match nn.compensator.lattice_exponents(u[0]) {
+                Some(_) => inside += 1,
+                None => outside += 1,
+            }
+            for j in 0..2 {
+                let out = r.nn[j].step(&mut per_joint[j], u[j], s[j], s[j].abs(), 1e-3);
+                assert_eq!(uc[j].to_bits(), out.u_c.to_bits(), "u_C, joint {j}, sample {k}");
+                assert_eq!(st.d_hat[j].to_bits(), out.d_hat.to_bits(), "D̂, joint {j}, sample {k}");
+                assert_eq!(st.nn[j].w_c, per_joint[j].w_c);
+                assert_eq!(st.nn[j].w_d, per_joint[j].w_d);
+            }
+        }
+        assert!(inside > 50 && outside > 50, "both paths exercised: {inside} inside, {outside} outside");
+    }
 }

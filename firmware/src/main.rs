@@ -1,0 +1,103 @@
+//! # dzlab on a Cortex-M4F
+//!
+//! The RASMC of seed 000 (eq. 31 with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; the
+//! paper's gains, eqs. 51–52, and the leakage gains of `scenarios/ffsgr_rasmc.toml`) built from
+//! `dzlab-core` exactly as the simulator builds it, and run once per control sample: read the
+//! encoders, compute the command, write the drives, then adapt (`Controller::command` +
+//! `Controller::adapt` = `update`, so the drives get their command before the learning step).
+//!
+//! Board I/O is the two functions [`read_sample`] and [`write_drives`]: here a synthetic sample
+//! and a sink the optimiser cannot remove, to be replaced by the board's HAL (timer interrupt,
+//! encoder counters, PWM). Everything else is the core, unchanged. The controller state lives on
+//! the stack of `main`; nothing allocates (the core is built without `alloc`).
+//!
+//! Build from this folder (its `.cargo/config.toml` sets the target and the linker script):
+//! `cd firmware && cargo build --release`, after `rustup target add thumbv7em-none-eabihf`;
+//! `memory.x` describes an STM32F4-class part (512 KiB flash, 128 KiB RAM). Flash used
+//! (`.text`, measured): 147 KiB at `opt-level = 3` (the default here), 58 KiB at `"s"`, 45 KiB at
+//! `"z"` (`CARGO_PROFILE_RELEASE_OPT_LEVEL=z cargo build --release`). The M4F's FPU is single
+//! precision, so the core's `f64` arithmetic runs in software there; a Cortex-M7 with a
+//! double-precision FPU (also `thumbv7em-none-eabihf`) runs it in hardware.
+
+#![no_std]
+#![no_main]
+
+use cortex_m_rt::entry;
+use dzlab_core::Vector;
+use dzlab_core::actuator::Friction;
+use dzlab_core::control::{
+    Controller, NominalModel, Rasmc, Sample, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign,
+};
+use dzlab_core::dynamics::TwoLinkArm;
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use panic_halt as _;
+
+/// Control period \[s\] (1 kHz).
+const PERIOD: f64 = 1e-3;
+
+/// The controller of `scenarios/ffsgr_rasmc.toml`.
+fn controller() -> Rasmc<2, TwoLinkArm> {
+    let layer = RbfLayer::new(&[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0], &[100.0], WidthConvention::TwoBSquared)
+        .unwrap_or_else(|_| halt());
+    let nn = DeadZoneNn {
+        estimator: layer,
+        compensator: layer,
+        s_gain: 400.0,
+        t_gain: 500.0,
+        k1: 1e-4,
+        k2: 1e-5,
+        w_d0: 20.0,
+        w_c0: 20.0,
+    };
+    let law = SlidingModeLaw {
+        surface: SlidingSurface { c: Vector::<2>::new(6.0, 6.0) },
+        kg: Vector::<2>::new(30.0, 30.0),
+        ks: Vector::<2>::new(1.0, 1.0),
+        switching: Switching::Sign,
+        sign: SwitchingSign::Plus,
+        nominal: NominalModel { model: TwoLinkArm::seed000(), friction: Friction::NONE },
+    };
+    Rasmc::new(law, [nn; 2], SNorm::Joint, PERIOD).unwrap_or_else(|_| halt())
+}
+
+/// The measured joint state and the reference at sample `k` (board I/O: replace with the
+/// encoder reads; here the arm is held at rest and the reference is seed 000's, eq. 50).
+fn read_sample(k: u32) -> Sample<2> {
+    let t = k as f64 * PERIOD;
+    let w = 0.2 * core::f64::consts::PI;
+    let (s, c) = dzlab_core::math::sin_cos(w * t);
+    Sample {
+        t,
+        q: Vector::<2>::zeros(),
+        dq: Vector::<2>::zeros(),
+        q_ref: Vector::<2>::new(2.0 * s, c),
+        dq_ref: Vector::<2>::new(2.0 * w * c, -w * s),
+        ddq_ref: Vector::<2>::new(-2.0 * w * w * s, -w * w * c),
+    }
+}
+
+/// Sends the command to the drives (board I/O: replace with the PWM writes).
+fn write_drives(u: &Vector<2>) {
+    core::hint::black_box(u);
+}
+
+/// Stops here (a bad configuration is a build-time mistake on a board without a console).
+fn halt() -> ! {
+    loop {
+        core::hint::spin_loop();
+    }
+}
+
+#[entry]
+fn main() -> ! {
+    let ctrl = controller();
+    let mut state = ctrl.initial_state();
+    let mut k: u32 = 0;
+    loop {
+        let y = read_sample(k);
+        let u = ctrl.command(&mut state, &y);
+        write_drives(&u);
+        ctrl.adapt(&mut state, &y);
+        k = k.wrapping_add(1);
+    }
+}

@@ -1,9 +1,170 @@
-//! Puts `memory.x` where the linker (driven by cortex-m-rt's `link.x`) finds it.
+//! Build script of the firmware:
+//!
+//! 1. puts `memory.x` where the linker (driven by cortex-m-rt's `link.x`) finds it;
+//! 2. reads the RASMC scenario (default `../scenarios/ffsgr_rasmc.toml`, or the file named by the
+//!    `DZLAB_SCENARIO` environment variable) and writes `controller.rs` into `OUT_DIR`: the
+//!    controller of that file, with every gain, the nominal model and the control period taken
+//!    from it, so the board runs exactly what the simulator ran. A missing or malformed field stops
+//!    the build with the file and the field named; the values themselves are validated by the
+//!    core's constructors.
+
 use std::{env, fs, path::PathBuf};
+use toml::{Table, Value};
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x");
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
+
+    let path = env::var("DZLAB_SCENARIO").unwrap_or_else(|_| "../scenarios/ffsgr_rasmc.toml".into());
+    println!("cargo:rerun-if-env-changed=DZLAB_SCENARIO");
+    println!("cargo:rerun-if-changed={path}");
+    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: cannot read: {e}"));
+    let doc: Table = text.parse().unwrap_or_else(|e| panic!("{path}: not TOML: {e}"));
+    let f = Fields { path: &path, doc: &doc };
+    fs::write(out.join("controller.rs"), f.controller()).expect("write controller.rs");
+}
+
+struct Fields<'a> {
+    path: &'a str,
+    doc: &'a Table,
+}
+
+impl Fields<'_> {
+    fn get(&self, key: &str) -> &Value {
+        let mut v: Option<&Value> = None;
+        for part in key.split('.') {
+            v = match v {
+                None => self.doc.get(part),
+                Some(x) => x.get(part),
+            };
+            if v.is_none() {
+                panic!("{}: field `{key}` is missing", self.path);
+            }
+        }
+        v.expect("non-empty key")
+    }
+
+    /// A number, written as a Rust `f64` literal that parses back to the same bits.
+    fn num(&self, key: &str) -> String {
+        let x = match self.get(key) {
+            Value::Float(x) => *x,
+            Value::Integer(i) => *i as f64,
+            _ => panic!("{}: field `{key}` must be a number", self.path),
+        };
+        assert!(x.is_finite(), "{}: field `{key}` must be finite", self.path);
+        format!("{x:?}")
+    }
+
+    fn word(&self, key: &str, allowed: &[&str]) -> String {
+        match self.get(key) {
+            Value::String(s) if allowed.contains(&s.as_str()) => s.clone(),
+            _ => panic!("{}: field `{key}` must be one of {allowed:?}", self.path),
+        }
+    }
+
+    /// A per-joint array of the 2-link arm, as `[a, b]`.
+    fn pair(&self, key: &str) -> String {
+        self.list(key, Some(2))
+    }
+
+    fn list(&self, key: &str, len: Option<usize>) -> String {
+        let Value::Array(a) = self.get(key) else { panic!("{}: field `{key}` must be an array", self.path) };
+        if let Some(n) = len {
+            assert_eq!(a.len(), n, "{}: field `{key}` must have {n} entries (one per joint)", self.path);
+        }
+        let items: Vec<String> = a
+            .iter()
+            .map(|v| match v {
+                Value::Float(x) if x.is_finite() => format!("{x:?}"),
+                Value::Integer(i) => format!("{:?}", *i as f64),
+                _ => panic!("{}: field `{key}` must hold finite numbers", self.path),
+            })
+            .collect();
+        format!("[{}]", items.join(", "))
+    }
+
+    fn controller(&self) -> String {
+        self.word("controller.kind", &["rasmc"]);
+        self.word("controller.nominal.plant.kind", &["two_link"]);
+        let g1 = match self.word("controller.nominal.plant.g1_form", &["standard", "as_printed"]).as_str() {
+            "standard" => "G1Form::Standard",
+            _ => "G1Form::AsPrinted",
+        };
+        let switching = match self.word("controller.sliding.switching", &["sign", "boundary_layer"]).as_str() {
+            "sign" => "Switching::Sign".to_string(),
+            _ => format!("Switching::BoundaryLayer(v({}))", self.pair("controller.sliding.boundary_layer")),
+        };
+        let sign = match self.word("controller.sliding.switching_sign", &["plus", "as_printed"]).as_str() {
+            "plus" => "SwitchingSign::Plus",
+            _ => "SwitchingSign::AsPrinted",
+        };
+        let convention =
+            match self.word("controller.estimator.width_convention", &["two_b_squared", "b_squared"]).as_str() {
+                "two_b_squared" => "WidthConvention::TwoBSquared",
+                _ => "WidthConvention::BSquared",
+            };
+        let s_norm = match self.word("controller.estimator.s_norm", &["joint", "vector"]).as_str() {
+            "joint" => "SNorm::Joint",
+            _ => "SNorm::Vector",
+        };
+        format!(
+            r#"// Generated by build.rs from {path}: its controller, every value from the file.
+
+/// Control period \[s\] (`timing.control_period`).
+pub const PERIOD: f64 = {period};
+
+/// The controller of `{path}`, or the field the core's constructors reject.
+pub fn controller() -> Result<Rasmc<2, TwoLinkArm>, ParamError> {{
+    let v = |a: [f64; 2]| Vector::<2>::new(a[0], a[1]);
+    let nominal = NominalModel {{
+        model: TwoLinkArm::new({m1}, {m2}, {l1}, {l2}, {g}, {g1})?,
+        friction: Friction::new({coulomb}, {viscous})?,
+    }};
+    let law = SlidingModeLaw {{
+        surface: SlidingSurface {{ c: v({c}) }},
+        kg: v({kg}),
+        ks: v({ks}),
+        switching: {switching},
+        sign: {sign},
+        nominal,
+    }};
+    let layer = RbfLayer::new(&{centres}, &[{width}], {convention})?;
+    let (s_gain, t_gain) = ({s_gain}, {t_gain});
+    let nn = |j: usize| DeadZoneNn {{
+        estimator: layer,
+        compensator: layer,
+        s_gain: s_gain[j],
+        t_gain: t_gain[j],
+        k1: {k1},
+        k2: {k2},
+        w_d0: {w_d0},
+        w_c0: {w_c0},
+    }};
+    Rasmc::new(law, [nn(0), nn(1)], {s_norm}, PERIOD)
+}}
+"#,
+            path = self.path,
+            period = self.num("timing.control_period"),
+            m1 = self.num("controller.nominal.plant.m1"),
+            m2 = self.num("controller.nominal.plant.m2"),
+            l1 = self.num("controller.nominal.plant.l1"),
+            l2 = self.num("controller.nominal.plant.l2"),
+            g = self.num("controller.nominal.plant.g"),
+            coulomb = self.pair("controller.nominal.friction.coulomb"),
+            viscous = self.pair("controller.nominal.friction.viscous"),
+            c = self.pair("controller.sliding.c"),
+            kg = self.pair("controller.sliding.kg"),
+            ks = self.pair("controller.sliding.ks"),
+            centres = self.list("controller.estimator.centres", None),
+            width = self.num("controller.estimator.width"),
+            s_gain = self.pair("controller.estimator.s_gain"),
+            t_gain = self.pair("controller.estimator.t_gain"),
+            k1 = self.num("controller.estimator.k1"),
+            k2 = self.num("controller.estimator.k2"),
+            w_d0 = self.num("controller.estimator.w_d0"),
+            w_c0 = self.num("controller.estimator.w_c0"),
+        )
+    }
 }

@@ -1,8 +1,9 @@
 //! # dzlab on a Cortex-M4F
 //!
-//! The RASMC of seed 000 (eq. 31 with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; the
-//! paper's gains, eqs. 51–52, and the leakage gains of `scenarios/ffsgr_rasmc.toml`) built from
-//! `dzlab-core` exactly as the simulator builds it, and run once per control sample: read the
+//! The RASMC of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31 with the
+//! RBF dead-zone estimator/compensator, eqs. 9, 25, 26), built from `dzlab-core` exactly as the
+//! simulator builds it — `build.rs` reads every gain, the nominal model and the control period
+//! from the file (`DZLAB_SCENARIO=path` picks another) — and run once per control sample: read the
 //! encoders, compute the command, write the drives, then adapt (`Controller::command` +
 //! `Controller::adapt` = `update`, so the drives get their command before the learning step).
 //!
@@ -24,41 +25,18 @@
 
 use cortex_m_rt::entry;
 use dzlab_core::Vector;
-use dzlab_core::actuator::Friction;
-use dzlab_core::control::{
-    Controller, NominalModel, Rasmc, Sample, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign,
-};
-use dzlab_core::dynamics::TwoLinkArm;
-use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_core::control::{Controller, Sample};
 use panic_halt as _;
 
-/// Control period \[s\] (1 kHz).
-const PERIOD: f64 = 1e-3;
-
-/// The controller of `scenarios/ffsgr_rasmc.toml`.
-fn controller() -> Rasmc<2, TwoLinkArm> {
-    let layer = RbfLayer::new(&[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0], &[100.0], WidthConvention::TwoBSquared)
-        .unwrap_or_else(|_| halt());
-    let nn = DeadZoneNn {
-        estimator: layer,
-        compensator: layer,
-        s_gain: 400.0,
-        t_gain: 500.0,
-        k1: 1e-4,
-        k2: 1e-5,
-        w_d0: 20.0,
-        w_c0: 20.0,
-    };
-    let law = SlidingModeLaw {
-        surface: SlidingSurface { c: Vector::<2>::new(6.0, 6.0) },
-        kg: Vector::<2>::new(30.0, 30.0),
-        ks: Vector::<2>::new(1.0, 1.0),
-        switching: Switching::Sign,
-        sign: SwitchingSign::Plus,
-        nominal: NominalModel { model: TwoLinkArm::seed000(), friction: Friction::NONE },
-    };
-    Rasmc::new(law, [nn; 2], SNorm::Joint, PERIOD).unwrap_or_else(|_| halt())
+mod generated {
+    use dzlab_core::actuator::Friction;
+    use dzlab_core::control::{NominalModel, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+    use dzlab_core::dynamics::{G1Form, TwoLinkArm};
+    use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+    use dzlab_core::{ParamError, Vector};
+    include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }
+use generated::{PERIOD, controller};
 
 /// The measured joint state and the reference at sample `k` (board I/O: replace with the
 /// encoder reads; here the arm is held at rest and the reference is seed 000's, eq. 50).
@@ -90,7 +68,7 @@ fn halt() -> ! {
 
 #[entry]
 fn main() -> ! {
-    let ctrl = controller();
+    let ctrl = controller().unwrap_or_else(|_| halt());
     let mut state = ctrl.initial_state();
     let mut k: u32 = 0;
     loop {

@@ -11,6 +11,7 @@ mod plots;
 mod report;
 mod report_ac;
 mod report_chain;
+mod sweep;
 mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
@@ -43,6 +44,25 @@ enum Command {
         /// Skip the SVG plots.
         #[arg(long)]
         no_plots: bool,
+    },
+    /// Run one scenario over a grid of values (the product of every `--vary`), in parallel:
+    /// sweep.csv and sweep.json in DIR (per run: the values, the termination, the metrics).
+    Sweep {
+        /// Scenario file (TOML), of the kinds `dzlab run` takes for one arm (study A).
+        scenario: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// One grid axis: `KEY=V1,V2,...`, each value TOML as for `--set`, e.g.
+        /// `--vary controller.estimator.k1=0.0001,0.001,0.01` (repeatable; the first varies slowest).
+        #[arg(long = "vary", value_name = "KEY=V1,V2,...", required = true)]
+        vary: Vec<String>,
+        /// Override applied to every run, as for `dzlab run` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Also write every run's folder (trace.csv, metrics.json, scenario.resolved.toml).
+        #[arg(long)]
+        traces: bool,
     },
     /// Run several scenarios: side-by-side metrics table, metrics.json and overlay plots in DIR.
     Compare {
@@ -100,6 +120,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run { scenario, out, set, no_plots } => cmd_run(&scenario, &out, &set, !no_plots),
         Command::Compare { scenarios, out } => cmd_compare(&scenarios, &out),
+        Command::Sweep { scenario, out, vary, set, traces } => sweep::sweep(&scenario, &out, &set, &vary, traces),
         Command::Reproduce { study, out, scenarios } => report::reproduce(&study, &out, &scenarios),
         Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
             teleop_cli::identify_cmd(&log, &out, &scenario, &arm, map.as_deref(), time, command, angle)

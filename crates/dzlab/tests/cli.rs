@@ -337,3 +337,66 @@ fn first_row_is_initial_state_and_command_from_it() {
     assert_eq!(rows.len(), 11);
     assert!((rows[10][c("t")] - 0.01).abs() < 1e-12);
 }
+
+/// `dzlab sweep`: the grid's rows come in order, each equal to the `dzlab run` of the same values.
+#[test]
+fn sweep_rows_equal_single_runs() {
+    let dir = TempDir::new("sweep");
+    let out = dir.join("sw");
+    let file = scenario("ffsgr_rasmc.toml");
+    let o = dzlab(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "duration=1.0",
+        "--vary",
+        "controller.estimator.k1=0.0001,0.01",
+        "--vary",
+        "timing.control_period=0.001,0.002",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut rd = csv::Reader::from_path(out.join("sweep.csv")).expect("sweep.csv");
+    let header = rd.headers().expect("header").clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.expect("row")).collect();
+    assert_eq!(rows.len(), 4);
+    let expect = [("0.0001", "0.001"), ("0.0001", "0.002"), ("0.01", "0.001"), ("0.01", "0.002")];
+    for (row, (k1, period)) in rows.iter().zip(expect) {
+        assert_eq!((&row[col("controller.estimator.k1")], &row[col("timing.control_period")]), (k1, period));
+    }
+    // Row 3 against `dzlab run` with the same overrides.
+    let single = dir.join("single");
+    let o = run(&file, &single, &["duration=1.0", "controller.estimator.k1=0.01", "timing.control_period=0.002"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(single.join("metrics.json")).expect("metrics")).expect("json");
+    for (j, joint) in m["joints"].as_array().expect("joints").iter().enumerate() {
+        for key in ["rms_error", "steady_state_max_abs_error", "chattering"] {
+            let swept: f64 = rows[3][col(&format!("{key}_{}", j + 1))].parse().expect("number");
+            assert_eq!(swept, joint[key].as_f64().expect("number"), "{key}, joint {}", j + 1);
+        }
+    }
+}
+
+/// A bad grid value stops the sweep before any run, naming the field and the combination.
+#[test]
+fn sweep_rejects_a_bad_value_before_running() {
+    let dir = TempDir::new("sweep-bad");
+    let out = dir.join("sw");
+    let file = scenario("ffsgr_rasmc.toml");
+    let o = dzlab(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--vary",
+        "controller.estimator.k1=0.001,-1",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("controller.estimator.k1") && err.contains(">= 0") && err.contains("k1=-1"), "{err}");
+    assert!(!out.join("sweep.csv").exists());
+}

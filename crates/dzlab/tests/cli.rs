@@ -338,24 +338,31 @@ fn first_row_is_initial_state_and_command_from_it() {
     assert!((rows[10][c("t")] - 0.01).abs() < 1e-12);
 }
 
+/// `dzlab sweep FILE --out OUT ARGS...`.
+fn sweep(file: &Path, out: &Path, args: &[&str]) -> Output {
+    let mut all = vec!["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    dzlab(&all)
+}
+
 /// `dzlab sweep`: the grid's rows come in order, each equal to the `dzlab run` of the same values.
 #[test]
 fn sweep_rows_equal_single_runs() {
     let dir = TempDir::new("sweep");
     let out = dir.join("sw");
     let file = scenario("ffsgr_rasmc.toml");
-    let o = dzlab(&[
-        "sweep",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--set",
-        "duration=1.0",
-        "--vary",
-        "controller.estimator.k1=0.0001,0.01",
-        "--vary",
-        "timing.control_period=0.001,0.002",
-    ]);
+    let o = sweep(
+        &file,
+        &out,
+        &[
+            "--set",
+            "duration=1.0",
+            "--vary",
+            "controller.estimator.k1=0.0001,0.01",
+            "--vary",
+            "timing.control_period=0.001,0.002",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut rd = csv::Reader::from_path(out.join("sweep.csv")).expect("sweep.csv");
     let header = rd.headers().expect("header").clone();
@@ -385,15 +392,7 @@ fn sweep_rows_equal_single_runs() {
 fn sweep_rejects_a_bad_value_before_running() {
     let dir = TempDir::new("sweep-bad");
     let out = dir.join("sw");
-    let file = scenario("ffsgr_rasmc.toml");
-    let o = dzlab(&[
-        "sweep",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--vary",
-        "controller.estimator.k1=0.001,-1",
-    ]);
+    let o = sweep(&scenario("ffsgr_rasmc.toml"), &out, &["--vary", "controller.estimator.k1=0.001,-1"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");

@@ -618,13 +618,16 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
     Ok(())
 }
 
-/// Validation context: builds errors that name the file.
-struct Validator<'a> {
-    file: &'a str,
+/// Validation context: builds errors that name the file. Shared by every scenario kind (study A
+/// here, study B in `teleop`, study C in `scenario_ac`, which add their own checks in their own
+/// `impl Validator` blocks).
+pub(crate) struct Validator<'a> {
+    /// The source named in errors.
+    pub(crate) file: &'a str,
 }
 
 impl Validator<'_> {
-    fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
+    pub(crate) fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
         ScenarioError::Invalid {
             file: self.file.into(),
             field: field.into(),
@@ -633,19 +636,19 @@ impl Validator<'_> {
         }
     }
 
-    fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
+    pub(crate) fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
         self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
     }
 
-    fn count(&self, field: &str, len: usize) -> ScenarioError {
+    pub(crate) fn count(&self, field: &str, len: usize) -> ScenarioError {
         self.invalid(field, format!("{len} entries"), &format!("exactly {JOINTS} (one per joint)"))
     }
 
-    fn positive(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
+    pub(crate) fn positive(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
         if x.is_finite() && x > 0.0 { Ok(()) } else { Err(self.invalid(field, x, "> 0 (finite)")) }
     }
 
-    fn finite(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
+    pub(crate) fn finite(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
         if x.is_finite() { Ok(()) } else { Err(self.invalid(field, x, "a finite number")) }
     }
 
@@ -688,7 +691,7 @@ impl Validator<'_> {
         Friction::new(c.into(), v.into()).map_err(|e| self.param(prefix, e))
     }
 
-    fn signals(&self, prefix: &str, s: &[SignalSpec]) -> Result<JointSignals<JOINTS>, ScenarioError> {
+    pub(crate) fn signals(&self, prefix: &str, s: &[SignalSpec]) -> Result<JointSignals<JOINTS>, ScenarioError> {
         if s.len() != JOINTS {
             return Err(self.count(prefix, s.len()));
         }

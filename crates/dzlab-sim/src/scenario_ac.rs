@@ -13,6 +13,7 @@
 //! the sample (eq. 10 plant). The actuator is ideal (`tau = u`): seed 002 has no dead zone.
 
 use crate::metrics::{MetricSettings, RunMetrics};
+use crate::scenario::Validator as V;
 use crate::scenario::{LimitsSpec, MetricsSpec, ScenarioError, SignalSpec, parse_toml};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{Termination, column_names};
@@ -434,25 +435,7 @@ pub fn is_ac_file(path: &Path) -> bool {
     std::fs::read_to_string(path).map(|t| is_ac_text(&t)).unwrap_or(false)
 }
 
-struct V<'a> {
-    file: &'a str,
-}
-
 impl V<'_> {
-    fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
-        ScenarioError::Invalid {
-            file: self.file.into(),
-            field: field.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
-        }
-    }
-    fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
-        self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
-    }
-    fn positive(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
-        if x.is_finite() && x > 0.0 { Ok(()) } else { Err(self.invalid(field, x, "> 0 (finite)")) }
-    }
     fn vec2(&self, field: &str, v: &[f64]) -> Result<Vector<JOINTS>, ScenarioError> {
         if v.len() != JOINTS {
             return Err(self.invalid(field, format!("{} entries", v.len()), "exactly 2 (one per joint)"));

@@ -20,8 +20,9 @@ pub mod identify;
 pub mod params;
 pub mod run;
 
+use crate::scenario::Validator as V;
 use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, parse_toml};
-use crate::signal::{JointSignals, Sine, SumOfSines};
+use crate::signal::JointSignals;
 use dzlab_core::actuator::DeadZone;
 use dzlab_core::control::teleop::{Drive, ExcitationPd, PassivitySmc, check_mc};
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
@@ -397,23 +398,7 @@ pub struct BuiltTeleop {
     pub metrics_start: f64,
 }
 
-/// Validation context.
-struct V<'a> {
-    file: &'a str,
-}
-
 impl V<'_> {
-    fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
-        ScenarioError::Invalid {
-            file: self.file.into(),
-            field: field.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
-        }
-    }
-    fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
-        self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
-    }
     fn pos(&self, field: &str, x: f64) -> Result<f64, ScenarioError> {
         if x.is_finite() && x > 0.0 { Ok(x) } else { Err(self.invalid(field, x, "> 0 (finite)")) }
     }
@@ -436,29 +421,6 @@ impl V<'_> {
             }
         }
         Ok(Vector::<JOINTS>::from_column_slice(xs))
-    }
-    fn signals(&self, prefix: &str, s: &[SignalSpec]) -> Result<JointSignals<JOINTS>, ScenarioError> {
-        if s.len() != JOINTS {
-            return Err(self.invalid(prefix, format!("{} entries", s.len()), "exactly 2 (one per joint)"));
-        }
-        let mut out = JointSignals::zero();
-        for (j, sig) in s.iter().enumerate() {
-            let p = format!("{prefix}[{j}]");
-            if !sig.offset.is_finite() {
-                return Err(self.invalid(&format!("{p}.offset"), sig.offset, "a finite number"));
-            }
-            let mut terms = Vec::new();
-            for (i, t) in sig.sines.iter().enumerate() {
-                for (n, x) in [("amplitude", t.amplitude), ("omega", t.omega), ("phase", t.phase)] {
-                    if !x.is_finite() {
-                        return Err(self.invalid(&format!("{p}.sines[{i}].{n}"), x, "a finite number"));
-                    }
-                }
-                terms.push(Sine { amplitude: t.amplitude, omega: t.omega, phase: t.phase });
-            }
-            out.0[j] = SumOfSines { offset: sig.offset, terms };
-        }
-        Ok(out)
     }
     fn dead_zones(&self, prefix: &str, d: &[LinearDeadZone]) -> Result<[DeadZone; JOINTS], ScenarioError> {
         if d.len() != JOINTS {

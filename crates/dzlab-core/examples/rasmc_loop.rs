@@ -45,6 +45,7 @@ fn main() {
             q_ref: Vector::<2>::new(2.0 * (w * t).sin(), (w * t).cos()),
             dq_ref: Vector::<2>::new(2.0 * w * (w * t).cos(), -w * (w * t).sin()),
             ddq_ref: Vector::<2>::new(-2.0 * w * w * (w * t).sin(), -w * w * (w * t).cos()),
+            q_ref_ahead: None,
         };
         // Command first (the law and the compensators), written to the drives at once; then the
         // learning step of the same sample. `command` + `adapt` is exactly `update`.

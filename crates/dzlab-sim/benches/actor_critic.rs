@@ -50,7 +50,7 @@ fn samples() -> Vec<Sample<2>> {
         .map(|k| {
             let t = k as f64 * 0.01;
             let q = dzlab_core::Vector::<2>::new(0.8 + 0.3 * (3.0 * t).sin(), 1.2 + 0.2 * (2.0 * t).cos());
-            Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0 }
+            Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0, q_ref_ahead: None }
         })
         .collect()
 }

@@ -79,16 +79,17 @@ fn algorithms<const N: usize>(c: &mut Criterion, file: &str) {
 }
 
 /// The 7-DOF PD closed loop of the bench (also used by `pinocchio_bench.py`, which mirrors it).
-pub fn pd_loop_setup() -> (ChainModel<7>, Pd<7, ChainModel<7>>, JointSignals<7>, SimConfig, State<7>) {
+pub fn pd_loop_setup() -> (ChainModel<7>, Pd<7, ChainModel<7>>, dzlab_sim::reference::Reference<7>, SimConfig, State<7>)
+{
     let mut m: ChainModel<7> = load("iiwa14_class.urdf");
     m.armature = IIWA_ARMATURE;
     let kp = Vector::<7>::from_column_slice(&[300.0, 300.0, 150.0, 150.0, 50.0, 30.0, 10.0]);
     let kd = Vector::<7>::from_column_slice(&[30.0, 30.0, 15.0, 15.0, 5.0, 3.0, 1.0]);
     let pd = Pd::new(kp, kd, Some(m)).unwrap();
-    let reference = JointSignals(core::array::from_fn(|j| SumOfSines {
+    let reference = dzlab_sim::reference::Reference::Sines(JointSignals(core::array::from_fn(|j| SumOfSines {
         offset: 0.2,
         terms: vec![Sine { amplitude: 0.5, omega: 1.0 + 0.1 * j as f64, phase: 0.0 }],
-    }));
+    })));
     let cfg = SimConfig { control_period: 1e-3, substeps: 1, periods: 20_000, max_abs_q: 1e3, max_abs_dq: 1e3 };
     (m, pd, reference, cfg, State { q: Vector::zeros(), dq: Vector::zeros() })
 }

@@ -36,7 +36,7 @@ fn recorded_samples(b: &Built) -> Vec<Sample<2>> {
         .map(|k| {
             let r = tr.row(k);
             let t = r[it];
-            let (q_ref, dq_ref, ddq_ref) = b.reference.eval(t);
+            let (q_ref, dq_ref, ddq_ref) = b.reference.sample(k, b.sim.control_period);
             Sample {
                 t,
                 q: Vector::<2>::new(r[iq[0]], r[iq[1]]),
@@ -44,6 +44,7 @@ fn recorded_samples(b: &Built) -> Vec<Sample<2>> {
                 q_ref,
                 dq_ref,
                 ddq_ref,
+                q_ref_ahead: None,
             }
         })
         .collect()

@@ -103,8 +103,15 @@ fn main() {
             k += 1;
             let t = k as f64 * 0.01;
             let q = dzlab_core::Vector::<2>::new(0.8 + 0.3 * (3.0 * t).sin(), 1.2);
-            let y =
-                dzlab_core::control::Sample { t, q, dq: q * 0.5, q_ref: q * 1.1, dq_ref: q * 0.1, ddq_ref: q * 0.0 };
+            let y = dzlab_core::control::Sample {
+                t,
+                q,
+                dq: q * 0.5,
+                q_ref: q * 1.1,
+                dq_ref: q * 0.1,
+                ddq_ref: q * 0.0,
+                q_ref_ahead: None,
+            };
             black_box(c.update(&mut st, &y));
         });
     }

@@ -7,8 +7,10 @@
 //! Controllers and estimators come from `dzlab-core`, unchanged: the simulator calls exactly the
 //! code that firmware runs.
 
+pub mod engine;
 pub mod metrics;
 pub mod plant;
+pub mod reference;
 pub mod scenario;
 pub mod scenario_ac;
 pub mod signal;

@@ -5,10 +5,11 @@
 //! step (zero-order hold); friction `F(q̇)` and the disturbance `τ_d(t)` are evaluated inside every
 //! RK4 stage, at the stage's own state and time.
 
-use crate::signal::JointSignals;
+use crate::engine::rk4::{STAGE_TIME, rk4};
+use crate::signal::{JointSignals, Oscillators};
 use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
-use dzlab_core::dynamics::{JointTrig, Manipulator};
+use dzlab_core::dynamics::{JointTrig, Manipulator, discrete};
 
 /// Joint state `(q, q̇)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,7 +61,8 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     }
 
     /// [`Plant::rk4_step`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
-    /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank).
+    /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank), by the one
+    /// [`rk4`].
     ///
     /// For a model with [`Manipulator::USES_JOINT_TRIG`], the joint sines and cosines are
     /// evaluated once at the step's start and shifted to each stage's angles
@@ -68,35 +70,100 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// of a full `sin_cos`.
     #[inline]
     pub fn rk4_step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
-        let net0 = tau - d[0];
-        let net_mid = tau - d[1];
-        let net1 = tau - d[2];
+        let net = [tau - d[0], tau - d[1], tau - d[1], tau - d[2]];
         if M::USES_JOINT_TRIG {
             let base = JointTrig::new(&x.q);
-            let f = |s: &State<N>, trig: &JointTrig<N>, net: &Vector<N>| (s.dq, self.acceleration_trig(trig, s, net));
-            let (k1q, k1v) = f(x, &base, &net0);
-            let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
-            let (k2q, k2v) = f(&x2, &base.at(&x2.q), &net_mid);
-            let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
-            let (k3q, k3v) = f(&x3, &base.at(&x3.q), &net_mid);
-            let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
-            let (k4q, k4v) = f(&x4, &base.at(&x4.q), &net1);
-            let w = h / 6.0;
-            return State {
-                q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w,
-                dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w,
-            };
+            return rk4(x, h, |stage, s| {
+                let trig = if stage == 0 { base } else { base.at(&s.q) };
+                self.acceleration_trig(&trig, s, &net[stage])
+            });
         }
-        let f = |s: &State<N>, net: &Vector<N>| (s.dq, self.acceleration_with(s, net));
-        let (k1q, k1v) = f(x, &net0);
-        let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
-        let (k2q, k2v) = f(&x2, &net_mid);
-        let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
-        let (k3q, k3v) = f(&x3, &net_mid);
-        let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
-        let (k4q, k4v) = f(&x4, &net1);
-        let w = h / 6.0;
-        State { q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w }
+        rk4(x, h, |stage, s| self.acceleration_with(s, &net[stage]))
+    }
+}
+
+/// A continuous plant driven through a zero-order hold: the engine's plant trait. The input
+/// `tau` (actuator output) is held over a step; disturbances are the plant's own, evaluated at
+/// each stage's time and state.
+pub trait ContinuousPlant<const N: usize> {
+    /// Per-run evaluation state (e.g. a disturbance evaluated along the sub-step grid).
+    type Cursor;
+
+    /// The cursor at `t = 0` for steps of `h` \[s\].
+    fn cursor(&self, h: f64) -> Self::Cursor;
+
+    /// Advances `x` over `[t, t + h]` under the held input `tau`. Steps are taken in order.
+    fn step(&self, cursor: &mut Self::Cursor, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N>;
+}
+
+impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for Plant<N, M> {
+    /// The disturbance's oscillator bank on the half-step grid (RK4 stage times).
+    type Cursor = Oscillators<N>;
+
+    fn cursor(&self, h: f64) -> Oscillators<N> {
+        Oscillators::new(&self.disturbance, 0.5 * h)
+    }
+
+    #[inline]
+    fn step(&self, dist: &mut Oscillators<N>, _t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
+        let d0 = dist.value();
+        dist.advance();
+        let d_mid = dist.value();
+        dist.advance();
+        self.rk4_step_with(x, tau, h, &[d0, d_mid, dist.value()])
+    }
+}
+
+/// How a [`DisturbedArm`] advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integration {
+    /// The continuous arm, [`rk4`] sub-steps under the zero-order hold.
+    Continuous,
+    /// Seed 002's discrete model (eq. 10), one step per control period.
+    DiscreteEq10,
+}
+
+/// Seed 002's plant (eq. 1 with the arm of eq. 53): `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + τ_d(t, q)`,
+/// the disturbance `τ_d,j = a cos(ω t) cos(q_j)` entering on the **input** side (added to `τ`;
+/// seed 000's [`Plant`] subtracts its `τ_d(t)`), no friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisturbedArm<M> {
+    /// Rigid-body model.
+    pub model: M,
+    /// Disturbance amplitude `a` \[N·m\].
+    pub amplitude: f64,
+    /// Disturbance frequency `ω` \[rad/s\].
+    pub omega: f64,
+    /// Continuous (RK4) or the discrete eq. (10) map.
+    pub integration: Integration,
+}
+
+impl<M> DisturbedArm<M> {
+    /// `τ_d(t, q)`.
+    #[inline]
+    pub fn disturbance<const N: usize>(&self, t: f64, q: &Vector<N>) -> Vector<N> {
+        let c = self.amplitude * (self.omega * t).cos();
+        q.map(|x| c * x.cos())
+    }
+}
+
+impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for DisturbedArm<M> {
+    type Cursor = ();
+
+    fn cursor(&self, _h: f64) {}
+
+    #[inline]
+    fn step(&self, _: &mut (), t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
+        match self.integration {
+            Integration::Continuous => rk4(x, h, |stage, s| {
+                let ts = t + STAGE_TIME[stage] * h;
+                self.model.forward_dynamics(&s.q, &s.dq, &(tau + self.disturbance(ts, &s.q)))
+            }),
+            Integration::DiscreteEq10 => {
+                let (q, dq) = discrete::step(&self.model, &x.q, &x.dq, tau, &self.disturbance(t, &x.q), h);
+                State { q, dq }
+            }
+        }
     }
 }
 

@@ -11,6 +11,7 @@
 
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
+use crate::reference::Reference;
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig, simulate};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
@@ -563,7 +564,7 @@ impl Scenario {
             plant: Plant { model: plant_model, friction, disturbance },
             actuators,
             controller,
-            reference,
+            reference: Reference::Sines(reference),
             x0: State { q: q0, dq: dq0 },
             metrics: MetricSettings { band: self.metrics.band, steady_state_start: ss },
         })
@@ -838,7 +839,7 @@ pub struct Built {
     /// Controller.
     pub controller: AnyController,
     /// Reference.
-    pub reference: JointSignals<JOINTS>,
+    pub reference: Reference<JOINTS>,
     /// Initial state.
     pub x0: State<JOINTS>,
     /// Metric settings.

@@ -6,23 +6,26 @@
 //! are errors; every parameter is stated in the file; errors are one line naming file and field
 //! ([`ScenarioError`]). Loading is `parse → --set overrides → deserialize → validate → build`.
 //!
-//! The run loop ([`simulate_ac`]) follows [`crate::simulator`]'s conventions — sample at `t_k = kT`
-//! from `x(t_k)`, command held over `[t_k, t_{k+1})`, `n + 1` rows for `n` periods, the same
-//! [`Termination`] rules — and adds the reference preview `p_dᵏ⁺² = q_d(t_k + 2T)` and the
-//! disturbance `τ_d,j = a cos(ω t) cos(q_j)` evaluated at every RK4 stage (continuous plant) or at
-//! the sample (eq. 10 plant). The actuator is ideal (`tau = u`): seed 002 has no dead zone.
+//! A built scenario runs in the one loop of [`crate::engine`] as an
+//! [`ArmSystem`]: the plant is a [`DisturbedArm`] (the disturbance `τ_d,j = a cos(ω t) cos(q_j)`
+//! added to the input, evaluated at every RK4 stage, or at the sample for the eq. 10 plant), the
+//! reference preview `p_dᵏ⁺² = q_d(t_k + 2T)` reaches the actor–critic through
+//! `Sample::q_ref_ahead`, and the actuator is ideal (`tau = u`): seed 002 has no dead zone.
 
+use crate::engine::arm::{ArmSystem, Limits};
+use crate::engine::{self, RunOutput, Timing};
 use crate::metrics::{MetricSettings, RunMetrics};
+use crate::plant::{DisturbedArm, Integration, State};
+use crate::reference::Reference;
 use crate::scenario::Validator as V;
 use crate::scenario::{LimitsSpec, MetricsSpec, ScenarioError, SignalSpec, parse_toml};
 use crate::signal::{JointSignals, Sine, SumOfSines};
-use crate::simulator::{Termination, column_names};
-use crate::trace::Trace;
+use dzlab_core::actuator::Actuator;
 use dzlab_core::control::actor_critic::{AcParams, ActorBase, MTauSource, NetworkOutput, Preview, Utility};
 use dzlab_core::control::robust_sat::{FHat, RobustState};
 use dzlab_core::control::sampled_loop;
-use dzlab_core::control::{ActorCritic, DiscretePd, Padding, PreviewController, RobustSat, Sample};
-use dzlab_core::dynamics::{Manipulator, TwoLinkInertial, discrete};
+use dzlab_core::control::{ActorCritic, Controller, DiscretePd, Padding, RobustSat};
+use dzlab_core::dynamics::{Manipulator, TwoLinkInertial};
 use dzlab_core::estimator::{CentreLayout, GaussianLayer, WidthConvention};
 use dzlab_core::{Matrix, ParamError, Vector};
 use serde::{Deserialize, Serialize};
@@ -396,26 +399,18 @@ impl SampledLoopCheck {
 /// A validated, built study-C scenario.
 #[derive(Debug, Clone)]
 pub struct AcBuilt {
-    /// The arm.
-    pub arm: TwoLinkInertial,
-    /// Plant model.
-    pub model: PlantModel,
-    /// Disturbance `(a, ω)`.
-    pub disturbance: (f64, f64),
-    /// Reference.
-    pub reference: JointSignals<JOINTS>,
-    /// Initial `(q, q̇)`.
-    pub x0: (Vector<JOINTS>, Vector<JOINTS>),
+    /// The true plant: the arm, the input-side disturbance and how it is integrated.
+    pub plant: DisturbedArm<TwoLinkInertial>,
+    /// Reference (evaluated exactly at every sample).
+    pub reference: Reference<JOINTS>,
+    /// Initial state.
+    pub x0: State<JOINTS>,
     /// Controller.
     pub controller: AcController,
-    /// `T` \[s\].
-    pub period: f64,
-    /// RK4 sub-steps per period.
-    pub substeps: usize,
-    /// Control periods.
-    pub periods: usize,
+    /// Timing (one plant step per period for the eq. 10 plant).
+    pub timing: Timing,
     /// Limits.
-    pub limits: LimitsSpec,
+    pub limits: Limits,
     /// Metric settings.
     pub metrics: MetricSettings,
     /// Sampled-loop check (controllers with a PD part).
@@ -662,17 +657,26 @@ impl AcScenario {
                 })
             }
         };
+        let integration = match self.plant.model {
+            PlantModel::Continuous => Integration::Continuous,
+            PlantModel::DiscreteEq10 => Integration::DiscreteEq10,
+        };
         Ok(AcBuilt {
-            arm,
-            model: self.plant.model,
-            disturbance: (self.disturbance.amplitude, self.disturbance.omega),
-            reference,
-            x0,
+            plant: DisturbedArm {
+                model: arm,
+                amplitude: self.disturbance.amplitude,
+                omega: self.disturbance.omega,
+                integration,
+            },
+            reference: Reference::SinesExact(reference),
+            x0: State { q: x0.0, dq: x0.1 },
             controller,
-            period: t,
-            substeps,
-            periods,
-            limits: self.limits,
+            timing: Timing {
+                control_period: t,
+                substeps: if integration == Integration::DiscreteEq10 { 1 } else { substeps },
+                periods,
+            },
+            limits: Limits { max_abs_q: self.limits.max_abs_q, max_abs_dq: self.limits.max_abs_dq },
             metrics: MetricSettings { band: self.metrics.band, steady_state_start: self.metrics.steady_state_start },
             check,
         })
@@ -680,13 +684,7 @@ impl AcScenario {
 }
 
 /// A finished study-C run.
-#[derive(Debug, Clone)]
-pub struct AcRunOutput {
-    /// Trace (contract columns, then the controller's diagnostics).
-    pub trace: Trace,
-    /// Why it stopped.
-    pub termination: Termination,
-}
+pub type AcRunOutput = RunOutput;
 
 impl AcBuilt {
     /// Controller kind name.
@@ -698,109 +696,31 @@ impl AcBuilt {
         }
     }
 
-    /// Runs the closed loop (deterministic).
-    pub fn run(&self) -> AcRunOutput {
+    /// Runs the closed loop in the engine (deterministic).
+    pub fn run(&self) -> RunOutput {
+        fn go<C: Controller<JOINTS>>(b: &AcBuilt, controller: &C) -> RunOutput {
+            let system = ArmSystem {
+                plant: &b.plant,
+                actuators: &[Actuator::IDEAL; JOINTS],
+                controller,
+                reference: &b.reference,
+                x0: b.x0,
+                timing: b.timing,
+                limits: b.limits,
+            };
+            engine::simulate(&system)
+        }
         match &self.controller {
-            AcController::ActorCritic(c) => simulate_ac(self, c.as_ref()),
-            AcController::Pd(c) => simulate_ac(self, c),
-            AcController::Robust(c) => simulate_ac(self, c),
+            AcController::ActorCritic(c) => go(self, c.as_ref()),
+            AcController::Pd(c) => go(self, c),
+            AcController::Robust(c) => go(self, c),
         }
     }
 
     /// Runs and computes the metrics (`name` = scenario name).
-    pub fn run_with_metrics(&self, name: &str) -> (AcRunOutput, RunMetrics) {
+    pub fn run_with_metrics(&self, name: &str) -> (RunOutput, RunMetrics) {
         let out = self.run();
         let m = RunMetrics::compute(name, self.kind(), out.termination.kind(), &out.trace, JOINTS, &self.metrics);
         (out, m)
     }
-
-    /// `τ_d(t, q)`.
-    #[inline]
-    fn disturbance_at(&self, t: f64, q: &Vector<JOINTS>) -> Vector<JOINTS> {
-        let (a, w) = self.disturbance;
-        let c = a * (w * t).cos();
-        q.map(|x| c * x.cos())
-    }
-
-    /// One RK4 step of `M q̈ + C q̇ + G = τ + τ_d(t, q)` (τ held).
-    fn rk4(
-        &self,
-        t: f64,
-        q: &Vector<JOINTS>,
-        dq: &Vector<JOINTS>,
-        tau: &Vector<JOINTS>,
-        h: f64,
-    ) -> [Vector<JOINTS>; 2] {
-        let f = |ts: f64, q: &Vector<JOINTS>, dq: &Vector<JOINTS>| {
-            (*dq, self.arm.forward_dynamics(q, dq, &(tau + self.disturbance_at(ts, q))))
-        };
-        let (k1q, k1v) = f(t, q, dq);
-        let (k2q, k2v) = f(t + 0.5 * h, &(q + k1q * (0.5 * h)), &(dq + k1v * (0.5 * h)));
-        let (k3q, k3v) = f(t + 0.5 * h, &(q + k2q * (0.5 * h)), &(dq + k2v * (0.5 * h)));
-        let (k4q, k4v) = f(t + h, &(q + k3q * h), &(dq + k3v * h));
-        let w = h / 6.0;
-        [q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w]
-    }
-}
-
-/// The sampled loop of study C (conventions as [`crate::simulator::simulate`]).
-pub fn simulate_ac<C: PreviewController<JOINTS>>(b: &AcBuilt, c: &C) -> AcRunOutput {
-    let names = c.diagnostic_names();
-    let nd = names.len() * JOINTS;
-    let mut trace = Trace::with_capacity(column_names::<JOINTS>(names), b.periods + 1);
-    let mut row = vec![0.0; trace.width()];
-    let mut diag = vec![0.0; nd];
-    let mut st = c.initial_state();
-    let (mut q, mut dq) = b.x0;
-    let t_s = b.period;
-    let h = t_s / b.substeps as f64;
-    let to_vec = |v: &Vector<JOINTS>| v.iter().copied().collect::<Vec<_>>();
-    for k in 0..=b.periods {
-        let t = k as f64 * t_s;
-        let (q_ref, dq_ref, ddq_ref) = b.reference.eval(t);
-        let ahead = b.reference.value(t + 2.0 * t_s);
-        let y = Sample { t, q, dq, q_ref, dq_ref, ddq_ref };
-        let u = c.update_preview(&mut st, &y, &ahead);
-        let tau = u;
-        c.diagnostics(&st, &mut diag);
-        row[0] = t;
-        for j in 0..JOINTS {
-            row[1 + 5 * j..6 + 5 * j].copy_from_slice(&[q[j], dq[j], q_ref[j], u[j], tau[j]]);
-        }
-        row[1 + 5 * JOINTS..].copy_from_slice(&diag);
-        trace.push(&row);
-        if !(u.iter().all(|v| v.is_finite()) && diag.iter().all(|v| v.is_finite())) {
-            let termination = Termination::NonFinite { t, what: "controller output", q: to_vec(&q), dq: to_vec(&dq) };
-            return AcRunOutput { trace, termination };
-        }
-        if k == b.periods {
-            break;
-        }
-        let steps = match b.model {
-            PlantModel::Continuous => b.substeps,
-            PlantModel::DiscreteEq10 => 1,
-        };
-        for i in 0..steps {
-            let ts;
-            match b.model {
-                PlantModel::Continuous => {
-                    [q, dq] = b.rk4(t + i as f64 * h, &q, &dq, &tau, h);
-                    ts = t + (i + 1) as f64 * h;
-                }
-                PlantModel::DiscreteEq10 => {
-                    (q, dq) = discrete::step(&b.arm, &q, &dq, &tau, &b.disturbance_at(t, &q), t_s);
-                    ts = t + t_s;
-                }
-            }
-            if !(q.iter().chain(dq.iter()).all(|v| v.is_finite())) {
-                let termination = Termination::NonFinite { t: ts, what: "plant state", q: to_vec(&q), dq: to_vec(&dq) };
-                return AcRunOutput { trace, termination };
-            }
-            if q.amax() > b.limits.max_abs_q || dq.amax() > b.limits.max_abs_dq {
-                let termination = Termination::Diverged { t: ts, q: to_vec(&q), dq: to_vec(&dq) };
-                return AcRunOutput { trace, termination };
-            }
-        }
-    }
-    AcRunOutput { trace, termination: Termination::Completed }
 }

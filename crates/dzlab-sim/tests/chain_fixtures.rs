@@ -99,10 +99,10 @@ fn pd_loop_ends_where_pinocchio_ends() {
     let kp = Vector::<7>::from_column_slice(&[300.0, 300.0, 150.0, 150.0, 50.0, 30.0, 10.0]);
     let kd = Vector::<7>::from_column_slice(&[30.0, 30.0, 15.0, 15.0, 5.0, 3.0, 1.0]);
     let pd = Pd::new(kp, kd, Some(m)).unwrap();
-    let reference = JointSignals(core::array::from_fn(|j| SumOfSines {
+    let reference = dzlab_sim::reference::Reference::Sines(JointSignals(core::array::from_fn(|j| SumOfSines {
         offset: 0.2,
         terms: vec![Sine { amplitude: 0.5, omega: 1.0 + 0.1 * j as f64, phase: 0.0 }],
-    }));
+    })));
     let cfg = SimConfig { control_period: 1e-3, substeps: 1, periods: 20_000, max_abs_q: 1e3, max_abs_dq: 1e3 };
     let plant = Plant { model: m, friction: Friction::NONE, disturbance: JointSignals::zero() };
     let x0 = State { q: Vector::zeros(), dq: Vector::zeros() };

@@ -59,6 +59,7 @@ fn chain_algorithms_do_not_allocate() {
                 q_ref: Vector::zeros(),
                 dq_ref: Vector::zeros(),
                 ddq_ref: Vector::zeros(),
+                q_ref_ahead: None,
             };
             let u = pd.update(&mut (), black_box(&y));
             x = plant.rk4_step(t, &x, &u, 1e-3);

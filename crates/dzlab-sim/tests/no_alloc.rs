@@ -26,9 +26,9 @@ fn build(name: &str) -> Built {
 /// branch of the laws — both signs of `s`, both sides of the dead zone — is visited).
 fn sample(b: &Built, k: usize) -> Sample<2> {
     let t = k as f64 * b.sim.control_period;
-    let (q_ref, dq_ref, ddq_ref) = b.reference.eval(t);
+    let (q_ref, dq_ref, ddq_ref) = b.reference.sample(k, b.sim.control_period);
     let wobble = Vector::<2>::new((7.0 * t).sin(), (5.0 * t).cos()) * 0.3;
-    Sample { t, q: q_ref + wobble, dq: dq_ref - wobble * 2.0, q_ref, dq_ref, ddq_ref }
+    Sample { t, q: q_ref + wobble, dq: dq_ref - wobble * 2.0, q_ref, dq_ref, ddq_ref, q_ref_ahead: None }
 }
 
 /// Allocations of `CALLS` controller updates (state made before counting).
@@ -76,23 +76,31 @@ fn actuator_allocations(b: &Built) -> u64 {
     })
 }
 
-/// Study C: `update_preview` of the actor–critic (paper sizes, factorised and direct evaluation),
+/// Study C: `update` (with a reference preview) of the actor–critic (paper sizes, factorised and direct evaluation),
 /// the discrete PD and the robust controller, 1000 calls each, allocate nothing.
 fn study_c_allocations() {
-    use dzlab_core::control::PreviewController;
+    use dzlab_core::control::Controller;
     use dzlab_sim::scenario_ac::{AcController, AcScenario};
-    fn count<C: PreviewController<2>>(c: &C) -> u64 {
+    fn count<C: Controller<2>>(c: &C) -> u64 {
         let mut st = c.initial_state();
         let ys: Vec<Sample<2>> = (0..CALLS)
             .map(|k| {
                 let t = k as f64 * 0.01;
                 let q = Vector::<2>::new(1.0 + 0.3 * (7.0 * t).sin(), 1.5 + 0.3 * (5.0 * t).cos());
-                Sample { t, q, dq: q * 0.2, q_ref: q * 1.05, dq_ref: q * 0.1, ddq_ref: q * 0.0 }
+                Sample {
+                    t,
+                    q,
+                    dq: q * 0.2,
+                    q_ref: q * 1.05,
+                    dq_ref: q * 0.1,
+                    ddq_ref: q * 0.0,
+                    q_ref_ahead: Some(q * 1.05),
+                }
             })
             .collect();
         allocations_in(|| {
             for y in &ys {
-                black_box(c.update_preview(&mut st, black_box(y), &y.q_ref));
+                black_box(c.update(&mut st, black_box(y)));
             }
         })
     }

@@ -25,7 +25,7 @@
 //! Weights are output-major (`w[r · N + i]`). Evaluation and update never allocate: every buffer is
 //! in the state, made once by [`Controller::initial_state`].
 
-use super::discrete_pd::{Padding, PreviewController, pd_law};
+use super::discrete_pd::{Padding, pd_law};
 use super::{Controller, Sample};
 use crate::dynamics::Manipulator;
 use crate::dynamics::discrete::m_tau;
@@ -70,8 +70,8 @@ pub enum Utility {
     ErrorOnly,
 }
 
-/// Where `p_dᵏ⁺²` comes from in [`Controller::update`] (the simulator of study C passes the exact
-/// value through [`PreviewController::update_preview`], which ignores this).
+/// Where `p_dᵏ⁺²` comes from when the sample carries no preview (`Sample::q_ref_ahead = None`;
+/// the simulator passes the exact reference two samples ahead, which takes precedence).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Preview {
     /// Second-order Taylor step from the sample's reference derivatives:
@@ -394,11 +394,17 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for ActorCritic<N, M> {
     #[inline]
     fn update(&self, st: &mut Self::State, y: &Sample<N>) -> Vector<N> {
         let t = self.period;
-        let ahead = match self.preview {
-            Preview::Taylor => y.q_ref + y.dq_ref * (2.0 * t) + y.ddq_ref * (2.0 * t * t),
-            Preview::Hold => y.q_ref,
+        let ahead = match (y.q_ref_ahead, self.preview) {
+            (Some(a), _) => a,
+            (None, Preview::Taylor) => y.q_ref + y.dq_ref * (2.0 * t) + y.ddq_ref * (2.0 * t * t),
+            (None, Preview::Hold) => y.q_ref,
         };
         self.step(st, y, &ahead)
+    }
+
+    /// Seed 002's actor input needs `p_dᵏ⁺²`.
+    fn preview_samples(&self) -> usize {
+        2
     }
 
     fn diagnostic_names(&self) -> &'static [&'static str] {
@@ -410,12 +416,6 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for ActorCritic<N, M> {
         for j in 0..N {
             out[4 * j..4 * j + 4].copy_from_slice(&[st.q_hat[j], st.nn[j], wt[j], wd[j]]);
         }
-    }
-}
-
-impl<const N: usize, M: Manipulator<N>> PreviewController<N> for ActorCritic<N, M> {
-    fn update_preview(&self, st: &mut Self::State, y: &Sample<N>, q_ref_ahead: &Vector<N>) -> Vector<N> {
-        self.step(st, y, q_ref_ahead)
     }
 }
 
@@ -464,6 +464,7 @@ mod tests {
             q_ref: Vector::<2>::new(0.5, 0.4 + 0.1 * t),
             dq_ref: Vector::<2>::new(0.0, 0.1),
             ddq_ref: Vector::<2>::zeros(),
+            q_ref_ahead: None,
         }
     }
 
@@ -535,6 +536,7 @@ mod tests {
                 q_ref: Vector::<1>::new(r),
                 dq_ref: Vector::<1>::zeros(),
                 ddq_ref: Vector::<1>::zeros(),
+                q_ref_ahead: None,
             };
             let u = ac.step(&mut st, &y, &Vector::<1>::new(ahead));
             let e = q - r;

@@ -84,18 +84,6 @@ impl<const N: usize> Controller<N> for DiscretePd<N> {
     }
 }
 
-/// A controller that can use the reference two samples ahead, `p_dᵏ⁺²` (the actor input of
-/// seed 002). The default ignores it.
-pub trait PreviewController<const N: usize>: Controller<N> {
-    /// `update` with the reference `q_ref_ahead = p_dᵏ⁺²` supplied by the caller.
-    fn update_preview(&self, state: &mut Self::State, y: &Sample<N>, q_ref_ahead: &Vector<N>) -> Vector<N> {
-        let _ = q_ref_ahead;
-        self.update(state, y)
-    }
-}
-
-impl<const N: usize> PreviewController<N> for DiscretePd<N> {}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +96,7 @@ mod tests {
             q_ref: Vector::<2>::new(r[0], r[1]),
             dq_ref: Vector::<2>::zeros(),
             ddq_ref: Vector::<2>::zeros(),
+            q_ref_ahead: None,
         }
     }
 

@@ -25,7 +25,7 @@ pub mod teleop;
 
 #[cfg(feature = "alloc")]
 pub use actor_critic::{ActorCritic, ActorCriticState};
-pub use discrete_pd::{DiscretePd, Padding, PreviewController};
+pub use discrete_pd::{DiscretePd, Padding};
 pub use pd::Pd;
 pub use rasmc::{Rasmc, RasmcState};
 pub use robust_sat::{RobustSat, RobustSatState};
@@ -49,6 +49,10 @@ pub struct Sample<const N: usize> {
     pub dq_ref: Vector<N>,
     /// Reference acceleration `q̈_d` \[rad/s²\].
     pub ddq_ref: Vector<N>,
+    /// Preview: `q_d` at `t + n T` \[rad\] for a controller that asks for `n =`
+    /// [`Controller::preview_samples`] `> 0` samples ahead (seed 002's `p_dᵏ⁺²`); `None` when the
+    /// caller has no preview (the controller then falls back on its own rule).
+    pub q_ref_ahead: Option<Vector<N>>,
 }
 
 impl<const N: usize> Sample<N> {
@@ -98,6 +102,12 @@ pub trait Controller<const N: usize> {
     #[inline]
     fn adapt(&self, state: &mut Self::State, y: &Sample<N>) {
         let _ = (state, y);
+    }
+
+    /// How many samples ahead the controller wants the reference (`Sample::q_ref_ahead`); 0 (the
+    /// default) for none.
+    fn preview_samples(&self) -> usize {
+        0
     }
 
     /// Names of per-joint diagnostic channels (e.g. `"s"`), recorded as `name_j` trace columns.

@@ -61,6 +61,7 @@ mod tests {
             q_ref: Vector::<2>::new(0.3, 0.1),
             dq_ref: Vector::<2>::new(0.0, 2.0),
             ddq_ref: Vector::<2>::zeros(),
+            q_ref_ahead: None,
         };
         let pd = Pd::<2, TwoLinkArm>::new(Vector::<2>::new(100.0, 50.0), Vector::<2>::new(10.0, 5.0), None).unwrap();
         let u = pd.update(&mut (), &y);

@@ -6,7 +6,7 @@
 //! second error signal; it does not say which ([`RobustState`]), nor what observer gives `f̂`
 //! ([`FHat`]) nor the saturation level (a parameter). Error sign as in the paper, `e = p − p_d`.
 
-use super::discrete_pd::{Padding, PreviewController, padded};
+use super::discrete_pd::{Padding, padded};
 use super::{Controller, Sample};
 use crate::dynamics::Manipulator;
 use crate::{Matrix, ParamError, Vector};
@@ -137,8 +137,6 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for RobustSat<N, M> {
     }
 }
 
-impl<const N: usize, M: Manipulator<N>> PreviewController<N> for RobustSat<N, M> {}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +165,7 @@ mod tests {
             q_ref: Vector::<2>::new(1.1, 2.0),
             dq_ref: Vector::<2>::new(0.0, 0.0),
             ddq_ref: Vector::<2>::zeros(),
+            q_ref_ahead: None,
         };
         // e = (−0.1, −0.1), ė = (0.1, −0.2), f̂ = 0 at k = 0.
         // K11 e = (1.5, 2.7); K12 ė = (−1 + 1, −0.2 + 2) = (0, 1.8).

@@ -178,6 +178,7 @@ pub(crate) mod tests {
             q_ref: Vector::<2>::new(0.3, 0.1),
             dq_ref: Vector::<2>::new(0.0, 2.0),
             ddq_ref: Vector::<2>::new(-1.0, 0.25),
+            q_ref_ahead: None,
         }
     }
 

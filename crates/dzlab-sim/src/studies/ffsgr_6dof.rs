@@ -224,7 +224,7 @@ fn run_loop<C: Controller<J>>(
     let mut x = State { q: r.samples[0].0, dq: Vector::zeros() };
     for (k, (q_ref, dq_ref, ddq_ref)) in r.samples.iter().enumerate() {
         let t = k as f64 * cfg.control_period;
-        let y = Sample { t, q: x.q, dq: x.dq, q_ref: *q_ref, dq_ref: *dq_ref, ddq_ref: *ddq_ref };
+        let y = Sample { t, q: x.q, dq: x.dq, q_ref: *q_ref, dq_ref: *dq_ref, ddq_ref: *ddq_ref, q_ref_ahead: None };
         let u = ctrl.update(&mut st, &y);
         let tau = Vector::<J>::from_fn(|j, _| act[j].output(u[j]));
         ctrl.diagnostics(&st, &mut diag);

@@ -1,0 +1,267 @@
+//! # The engine: one sampled-data loop for every study
+//!
+//! ```text
+//!  reference ─┐
+//!             ▼
+//!  sensors → controller → actuator chain ─(zero-order hold)→ plant ─ RK4 sub-steps ─┐
+//!     ▲                                                                              │
+//!     └──────────────────────────────── state x(t) ◀─────────────────────────────────┘
+//!                      every sample: one row → observers (trace recorder, metrics, …)
+//! ```
+//!
+//! A [`System`] is the immutable configuration of a closed loop (plant, actuators, sensors,
+//! controller, reference; a whole master–slave rig with its delayed channel is one system) and
+//! its [`System::Context`] the state of one run (plant state, controller state, filters, delay
+//! lines), in the spirit of Drake's `System`/`Context`. [`run`] owns everything that is the same
+//! for every system (argmin's `Executor` is the model):
+//!
+//! - **time**: sample `k` at `t_k = k T`, `k = 0 … n` for `n` periods;
+//! - **the t = 0 convention** (as Drake's `ZeroOrderHold` with zero offset): the first sample is
+//!   taken at `t = 0` from the initial state, so the command computed from `x(0)` acts from the
+//!   very start; the last row is the sample at `t = n T`, whose command is never applied (a trace
+//!   of `n` periods has `n + 1` rows);
+//! - **zero-order hold and sub-steps**: after sample `k` the system's held command drives the
+//!   plant through `substeps` steps of `h = T / substeps` ([`System::advance`], which integrates
+//!   with the one [`rk4`](rk4::rk4) or a discrete plant map);
+//! - **termination**, checked on every recorded row (a NaN/∞ in the command, actuator output or a
+//!   diagnostic stops the run as [`Termination::NonFinite`] at `t_k`) and after **every plant
+//!   sub-step** (NaN/∞ in the state: `NonFinite` "plant state"; a finite state outside the
+//!   system's limits: [`Termination::Diverged`]), with the time of the sub-step and the state;
+//! - **recording through observers** ([`Observer`]): the [`TraceRecorder`] is one; each sees the
+//!   column names, every row, and the termination. Metrics are pure functions over the trace.
+//!
+//! The loop allocates once (the row buffer) before the first sample; a system's `sample` and
+//! `advance` allocate nothing.
+
+pub mod arm;
+pub mod rk4;
+
+use crate::trace::Trace;
+
+/// Why a run stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Termination {
+    /// Ran to the end.
+    Completed,
+    /// A non-finite value appeared in the state or in a recorded sample.
+    NonFinite {
+        /// Time of detection \[s\].
+        t: f64,
+        /// What was non-finite.
+        what: &'static str,
+        /// State `q` at detection (for a rig of several arms, all arms' joints in order).
+        q: Vec<f64>,
+        /// State `q̇` at detection.
+        dq: Vec<f64>,
+    },
+    /// The state left the allowed box.
+    Diverged {
+        /// Time of detection \[s\].
+        t: f64,
+        /// State `q` at detection.
+        q: Vec<f64>,
+        /// State `q̇` at detection.
+        dq: Vec<f64>,
+    },
+}
+
+impl Termination {
+    /// Short name for reports: `completed`, `non_finite`, `diverged`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::NonFinite { .. } => "non_finite",
+            Self::Diverged { .. } => "diverged",
+        }
+    }
+
+    /// One-line description.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Completed => "completed".into(),
+            Self::NonFinite { t, what, q, dq } => {
+                format!("stopped at t = {t:.6} s: non-finite {what}; q = {q:?}, dq = {dq:?}")
+            }
+            Self::Diverged { t, q, dq } => format!("stopped at t = {t:.6} s: state diverged; q = {q:?}, dq = {dq:?}"),
+        }
+    }
+}
+
+/// Timing of a run (validated by the scenario layer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Controller sample period `T` \[s\].
+    pub control_period: f64,
+    /// Plant steps per control period (`T / h`), ≥ 1.
+    pub substeps: usize,
+    /// Number of control periods in the run.
+    pub periods: usize,
+}
+
+/// Where the state stands after a plant sub-step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Check {
+    /// Finite and inside the limits.
+    Inside,
+    /// Finite, outside the limits.
+    Diverged,
+    /// NaN or ±∞ somewhere.
+    NonFinite,
+}
+
+/// A closed loop, as immutable configuration; its run state is [`System::Context`].
+pub trait System {
+    /// Everything one run changes: plant state, controller state, filters, delay lines, noise.
+    type Context;
+
+    /// Trace column names (the row width is their count).
+    fn columns(&self) -> Vec<String>;
+
+    /// Timing of the run.
+    fn timing(&self) -> Timing;
+
+    /// The context at `t = 0`.
+    fn context(&self) -> Self::Context;
+
+    /// Sample `k` at `t = t_k`: read the sensors, run the controller(s), pass the commands
+    /// through the actuator chain, hold the result in `ctx`, and write the trace row into `row`.
+    fn sample(&self, ctx: &mut Self::Context, k: usize, t: f64, row: &mut [f64]);
+
+    /// One plant sub-step `[t, t + h]` under the held command.
+    fn advance(&self, ctx: &mut Self::Context, t: f64, h: f64);
+
+    /// Finite and inside the limits? Called after every sub-step.
+    fn check(&self, ctx: &Self::Context) -> Check;
+
+    /// `(q, q̇)` of the plant(s), for termination reports.
+    fn state(&self, ctx: &Self::Context) -> (Vec<f64>, Vec<f64>);
+}
+
+/// Watches a run: sees the columns once, then every row, then the termination.
+pub trait Observer {
+    /// Called once before the first row.
+    fn start(&mut self, columns: &[String], rows: usize) {
+        let _ = (columns, rows);
+    }
+    /// One recorded sample.
+    fn row(&mut self, row: &[f64]);
+    /// Called once at the end.
+    fn finish(&mut self, termination: &Termination) {
+        let _ = termination;
+    }
+}
+
+/// Records every row into a [`Trace`] (preallocated for the whole run).
+#[derive(Debug, Clone, Default)]
+pub struct TraceRecorder {
+    trace: Option<Trace>,
+}
+
+impl TraceRecorder {
+    /// The recorded trace (empty before a run).
+    pub fn into_trace(self) -> Trace {
+        self.trace.unwrap_or_else(|| Trace::with_capacity(Vec::new(), 0))
+    }
+}
+
+impl Observer for TraceRecorder {
+    fn start(&mut self, columns: &[String], rows: usize) {
+        self.trace = Some(Trace::with_capacity(columns.to_vec(), rows));
+    }
+    #[inline]
+    fn row(&mut self, row: &[f64]) {
+        if let Some(t) = &mut self.trace {
+            t.push(row);
+        }
+    }
+}
+
+/// A finished run: its trace and why it stopped.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// Recorded rows.
+    pub trace: Trace,
+    /// Why it stopped.
+    pub termination: Termination,
+}
+
+/// Runs `system` to the end or to its termination, feeding every row to `observers`.
+/// Deterministic: the same system gives bit-identical rows.
+pub fn run<S: System>(system: &S, observers: &mut [&mut dyn Observer]) -> Termination {
+    let timing = system.timing();
+    let columns = system.columns();
+    for o in observers.iter_mut() {
+        o.start(&columns, timing.periods + 1);
+    }
+    let mut row = vec![0.0; columns.len()];
+    let mut ctx = system.context();
+    let h = timing.control_period / timing.substeps as f64;
+    let termination = 'run: {
+        for k in 0..=timing.periods {
+            let t = k as f64 * timing.control_period;
+            system.sample(&mut ctx, k, t, &mut row);
+            for o in observers.iter_mut() {
+                o.row(&row);
+            }
+            if !all_finite(&row) {
+                let (q, dq) = system.state(&ctx);
+                break 'run Termination::NonFinite {
+                    t,
+                    what: "sample (command, actuator output or diagnostic)",
+                    q,
+                    dq,
+                };
+            }
+            if k == timing.periods {
+                break;
+            }
+            for i in 0..timing.substeps {
+                system.advance(&mut ctx, t + i as f64 * h, h);
+                match system.check(&ctx) {
+                    Check::Inside => {}
+                    c => {
+                        let ts = t + (i + 1) as f64 * h;
+                        let (q, dq) = system.state(&ctx);
+                        break 'run match c {
+                            Check::Diverged => Termination::Diverged { t: ts, q, dq },
+                            _ => Termination::NonFinite { t: ts, what: "plant state", q, dq },
+                        };
+                    }
+                }
+            }
+        }
+        Termination::Completed
+    };
+    for o in observers.iter_mut() {
+        o.finish(&termination);
+    }
+    termination
+}
+
+/// [`run`] with a [`TraceRecorder`]: the trace and the termination.
+pub fn simulate<S: System>(system: &S) -> RunOutput {
+    let mut rec = TraceRecorder::default();
+    let termination = run(system, &mut [&mut rec]);
+    RunOutput { trace: rec.into_trace(), termination }
+}
+
+/// Whether every value is finite, without a branch per value: `0 · v` is `±0` for finite `v` and
+/// NaN for NaN or ±∞, and a sum of zeros is zero.
+#[inline(always)]
+pub fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(0.0, |acc, &x| acc + 0.0 * x) == 0.0
+}
+
+/// The box check shared by the arm systems: one test on the common path (false for NaN, ±∞ and
+/// values beyond the limits alike), then which of the two.
+#[inline(always)]
+pub fn check_box(q: &[f64], dq: &[f64], max_abs_q: f64, max_abs_dq: f64) -> Check {
+    let inside = q.iter().all(|v| v.abs() <= max_abs_q) & dq.iter().all(|v| v.abs() <= max_abs_dq);
+    if inside {
+        Check::Inside
+    } else if all_finite(q) && all_finite(dq) {
+        Check::Diverged
+    } else {
+        Check::NonFinite
+    }
+}

@@ -188,23 +188,29 @@ pub struct RunOutput {
 /// Runs `system` to the end or to its termination, feeding every row to `observers`.
 /// Deterministic: the same system gives bit-identical rows.
 pub fn run<S: System>(system: &S, observers: &mut [&mut dyn Observer]) -> Termination {
+    let mut ctx = system.context();
+    run_in(system, &mut ctx, observers)
+}
+
+/// [`run`] from a given context, left at its final value (for systems whose result is more
+/// than the trace, e.g. the identification rig's estimates).
+pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut dyn Observer]) -> Termination {
     let timing = system.timing();
     let columns = system.columns();
     for o in observers.iter_mut() {
         o.start(&columns, timing.periods + 1);
     }
     let mut row = vec![0.0; columns.len()];
-    let mut ctx = system.context();
     let h = timing.control_period / timing.substeps as f64;
     let termination = 'run: {
         for k in 0..=timing.periods {
             let t = k as f64 * timing.control_period;
-            system.sample(&mut ctx, k, t, &mut row);
+            system.sample(ctx, k, t, &mut row);
             for o in observers.iter_mut() {
                 o.row(&row);
             }
             if !all_finite(&row) {
-                let (q, dq) = system.state(&ctx);
+                let (q, dq) = system.state(ctx);
                 break 'run Termination::NonFinite {
                     t,
                     what: "sample (command, actuator output or diagnostic)",
@@ -216,12 +222,12 @@ pub fn run<S: System>(system: &S, observers: &mut [&mut dyn Observer]) -> Termin
                 break;
             }
             for i in 0..timing.substeps {
-                system.advance(&mut ctx, t + i as f64 * h, h);
-                match system.check(&ctx) {
+                system.advance(ctx, t + i as f64 * h, h);
+                match system.check(ctx) {
                     Check::Inside => {}
                     c => {
                         let ts = t + (i + 1) as f64 * h;
-                        let (q, dq) = system.state(&ctx);
+                        let (q, dq) = system.state(ctx);
                         break 'run match c {
                             Check::Diverged => Termination::Diverged { t: ts, q, dq },
                             _ => Termination::NonFinite { t: ts, what: "plant state", q, dq },

@@ -1,6 +1,9 @@
-//! # The two stages' simulation loops
+//! # The two stages as systems of the one loop
 //!
-//! Per control tick `k` (`t_k = k T`, the t = 0 convention of [`crate::simulator`]):
+//! Each stage is a [`System`] run by [`crate::engine::run`] (time, zero-order hold, sub-steps,
+//! termination after every sub-step, recording): [`IdentificationRig`] (stage 1: both arms under
+//! the excitation PD with their RLS) and [`TeleoperationRig`] (stage 2: the master, the slave and
+//! the delayed channel between them, one system). Per control tick `k` (`t_k = k T`, the t = 0 convention of [`crate::simulator`]):
 //!
 //! 1. every encoder is read: `q_meas = Encoder(q(t_k) + noise)`; the differentiators take it;
 //! 2. **stage 1**: eq. (16) with the measured angle and causal velocity gives `τ`, the drive
@@ -10,8 +13,9 @@
 //!    `d` samples old; it computes `τ_{i.1}` (locked/shape SMC) plus the acceleration feedback
 //!    (19–20) and the command `u = IDZ(τ / gain)` (IDZ on) or `τ / gain` (off);
 //! 3. the row is recorded;
-//! 4. the commands are held while both plants take `T / h` RK4 steps; the operator torque `T_h`
-//!    and the environment torque `T_E` are evaluated at every RK4 stage from the stage's state.
+//! 4. the commands are held while both plants take `T / h` steps of the one [`rk4`]; the operator
+//!    torque `T_h` and the environment torque `T_E` are evaluated at every RK4 stage from the
+//!    stage's state.
 //!
 //! Trace columns: `t`, then for `m_` and `s_` and each joint `q_j, dq_j, qref_j, u_j, tau_j`
 //! (true angle and velocity, reference, drive command \[%\], joint torque from the drive
@@ -23,11 +27,13 @@
 //! operator's intended motion, `s_qref` the master's angle.
 
 use super::{BuiltMode, BuiltTeleop, EnvironmentSpec, JOINTS, TeleopBuilt};
+use crate::engine::rk4::{STAGE_TIME, rk4};
+use crate::engine::{self, Check, System, Termination, Timing, TraceRecorder, check_box};
 use crate::plant::State;
-use crate::simulator::Termination;
+use crate::signal::JointSignals;
 use crate::trace::Trace;
 use dzlab_core::Vector;
-use dzlab_core::control::teleop::{Side, acceleration_feedback, interaction_torque};
+use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_feedback, interaction_torque};
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Rls2};
 use dzlab_core::sensor::{DelayLine, Differentiator};
@@ -127,9 +133,9 @@ pub fn columns(stage1: bool) -> Vec<String> {
 }
 
 /// One RK4 step of an arm with held drive torque `tau` and an external torque `ext(t, x)`
-/// evaluated at each stage.
+/// evaluated at each stage (added to the drive torque).
 #[inline]
-fn rk4<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
+fn arm_step<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
     arm: &TwoLinkArm,
     t: f64,
     x: &State<JOINTS>,
@@ -137,27 +143,20 @@ fn rk4<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
     h: f64,
     ext: F,
 ) -> State<JOINTS> {
-    let f = |tt: f64, s: &State<JOINTS>| (s.dq, arm.forward_dynamics(&s.q, &s.dq, &(tau + ext(tt, s))));
-    let (k1q, k1v) = f(t, x);
-    let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
-    let (k2q, k2v) = f(t + 0.5 * h, &x2);
-    let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
-    let (k3q, k3v) = f(t + 0.5 * h, &x3);
-    let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
-    let (k4q, k4v) = f(t + h, &x4);
-    let w = h / 6.0;
-    State { q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w }
+    rk4(x, h, |stage, s| {
+        let tt = t + STAGE_TIME[stage] * h;
+        arm.forward_dynamics(&s.q, &s.dq, &(tau + ext(tt, s)))
+    })
 }
 
-fn check(x: &State<JOINTS>, t: f64, limits: (f64, f64)) -> Option<Termination> {
-    let v = |a: &Vector<JOINTS>| a.iter().copied().collect::<Vec<_>>();
-    if !x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()) {
-        return Some(Termination::NonFinite { t, what: "plant state", q: v(&x.q), dq: v(&x.dq) });
-    }
-    if x.q.amax() > limits.0 || x.dq.amax() > limits.1 {
-        return Some(Termination::Diverged { t, q: v(&x.q), dq: v(&x.dq) });
-    }
-    None
+fn check_arms(x: &[State<JOINTS>; 2], limits: (f64, f64)) -> Check {
+    let q = [x[0].q[0], x[0].q[1], x[1].q[0], x[1].q[1]];
+    let dq = [x[0].dq[0], x[0].dq[1], x[1].dq[0], x[1].dq[1]];
+    check_box(&q, &dq, limits.0, limits.1)
+}
+
+fn arms_state(x: &[State<JOINTS>; 2]) -> (Vec<f64>, Vec<f64>) {
+    (x.iter().flat_map(|s| s.q.iter().copied()).collect(), x.iter().flat_map(|s| s.dq.iter().copied()).collect())
 }
 
 /// Operator torque on the master (see `OperatorSpec`).
@@ -196,194 +195,282 @@ impl TeleopBuilt {
         })
     }
 
-    /// Runs the scenario.
+    fn timing(&self) -> Timing {
+        Timing { control_period: self.period, substeps: self.substeps, periods: self.periods }
+    }
+
+    /// Runs the scenario in the engine.
     pub fn run(&self) -> TeleopRun {
         match &self.mode {
-            BuiltMode::Identification { .. } => self.run_identification(),
-            BuiltMode::Teleoperation(c) => self.run_teleoperation(c),
+            BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence } => {
+                let rig = IdentificationRig {
+                    b: self,
+                    pd,
+                    reference,
+                    q0: *q0,
+                    rls,
+                    stop_threshold: *stop_threshold,
+                    stop_on_convergence: *stop_on_convergence,
+                };
+                let mut ctx = rig.context();
+                let mut rec = TraceRecorder::default();
+                let termination = engine::run_in(&rig, &mut ctx, &mut [&mut rec]);
+                let st = &ctx.rls;
+                let identification = Identification {
+                    estimates: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::estimate(&st[a][j]))),
+                    confidence: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::confidence(&st[a][j]))),
+                    converged_at: ctx.converged_at,
+                    direction_converged_at: ctx.direction_converged_at,
+                    samples: core::array::from_fn(|a| {
+                        core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
+                    }),
+                };
+                TeleopRun { trace: rec.into_trace(), termination, identification: Some(identification) }
+            }
+            BuiltMode::Teleoperation(c) => {
+                let out = engine::simulate(&TeleoperationRig { b: self, c });
+                TeleopRun { trace: out.trace, termination: out.termination, identification: None }
+            }
+        }
+    }
+}
+
+/// Stage 1: both arms track the excitation reference under eq. (16) while each actuator's
+/// sign-split RLS (7–15) learns from the encoder angles (one system, two independent arms).
+#[derive(Debug)]
+pub struct IdentificationRig<'a> {
+    b: &'a TeleopBuilt,
+    pd: &'a ExcitationPd<JOINTS>,
+    reference: &'a JointSignals<JOINTS>,
+    q0: Vector<JOINTS>,
+    rls: &'a DeadZoneRls,
+    stop_threshold: f64,
+    stop_on_convergence: bool,
+}
+
+/// Run state of [`IdentificationRig`].
+#[derive(Debug)]
+pub struct IdentificationContext {
+    x: [State<JOINTS>; 2],
+    noise: Noise,
+    dv: [Differentiator<JOINTS>; 2],
+    did: [Differentiator<JOINTS>; 2],
+    rls: [[DeadZoneRlsState; JOINTS]; 2],
+    converged_at: [[Option<f64>; JOINTS]; 2],
+    direction_converged_at: [[[Option<f64>; 2]; JOINTS]; 2],
+    taus: [Vector<JOINTS>; 2],
+}
+
+impl System for IdentificationRig<'_> {
+    type Context = IdentificationContext;
+
+    fn columns(&self) -> Vec<String> {
+        columns(true)
+    }
+
+    fn timing(&self) -> Timing {
+        self.b.timing()
+    }
+
+    fn context(&self) -> IdentificationContext {
+        let (wv, _, wid) = self.b.windows;
+        let period = self.b.period;
+        IdentificationContext {
+            x: [State { q: self.q0, dq: Vector::zeros() }; 2],
+            noise: Noise::new(self.b.seed),
+            dv: [Differentiator::<JOINTS>::new(period, wv); 2],
+            did: [Differentiator::<JOINTS>::new(period, wid); 2],
+            rls: [[self.rls.initial_state(); JOINTS]; 2],
+            converged_at: [[None; JOINTS]; 2],
+            direction_converged_at: [[[None; 2]; JOINTS]; 2],
+            taus: [Vector::zeros(); 2],
         }
     }
 
-    fn run_identification(&self) -> TeleopRun {
-        let BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence } = &self.mode
-        else {
-            unreachable!("identification mode")
-        };
-        let mut trace = Trace::with_capacity(columns(true), self.periods + 1);
-        let mut row = vec![0.0; trace.width()];
-        let mut noise = Noise::new(self.seed);
-        let h = self.period / self.substeps as f64;
-        let (wv, _, wid) = self.windows;
-        let mut x = [State { q: *q0, dq: Vector::zeros() }; 2];
-        let mut dv = [Differentiator::<JOINTS>::new(self.period, wv); 2];
-        let mut did = [Differentiator::<JOINTS>::new(self.period, wid); 2];
-        let mut st: [[DeadZoneRlsState; JOINTS]; 2] = [[rls.initial_state(); JOINTS]; 2];
-        let mut conv: [[Option<f64>; JOINTS]; 2] = [[None; JOINTS]; 2];
-        let mut dconv: [[[Option<f64>; 2]; JOINTS]; 2] = [[[None; 2]; JOINTS]; 2];
-        let mut termination = Termination::Completed;
-        'outer: for k in 0..=self.periods {
-            let t = k as f64 * self.period;
-            let (qd, dqd, ddqd) = reference.eval(t);
-            row[0] = t;
-            let mut taus = [Vector::<JOINTS>::zeros(); 2];
-            for a in 0..2 {
-                let qm = self.measure(&x[a].q, &mut noise);
-                dv[a].push_angle(qm);
-                did[a].push_angle(qm);
-                let (dqm, _) = dv[a].backward();
-                let tau_des = pd.torque(&self.arm, &qm, &dqm, &qd, &dqd, &ddqd);
-                let u = Vector::<JOINTS>::from_fn(|j, _| self.drive.command(tau_des[j], None));
-                did[a].set_command(u);
-                if let Some(al) = did[a].aligned(k + 1) {
-                    let tm = self.arm.terms(&al.q, &al.dq);
-                    let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / self.drive.gain;
-                    for j in 0..JOINTS {
-                        if *stop_on_convergence && conv[a][j].is_some() {
-                            continue;
-                        }
-                        rls.update_window(&mut st[a][j], al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
-                        if conv[a][j].is_none() && DeadZoneRls::converged(&st[a][j], *stop_threshold) {
-                            conv[a][j] = Some(t);
-                        }
-                        for (d, s) in [&st[a][j].plus, &st[a][j].minus].into_iter().enumerate() {
-                            if dconv[a][j][d].is_none() && Rls2::covariance_norm(s) < *stop_threshold {
-                                dconv[a][j][d] = Some(t);
-                            }
-                        }
-                    }
-                }
-                let tau = Vector::<JOINTS>::from_fn(|j, _| self.drive.torque(&self.truth[a][j], u[j]));
-                taus[a] = tau;
+    fn sample(&self, ctx: &mut IdentificationContext, k: usize, t: f64, row: &mut [f64]) {
+        let b = self.b;
+        let (rls, stop_threshold) = (self.rls, self.stop_threshold);
+        let (qd, dqd, ddqd) = self.reference.eval(t);
+        row[0] = t;
+        for a in 0..2 {
+            let qm = b.measure(&ctx.x[a].q, &mut ctx.noise);
+            ctx.dv[a].push_angle(qm);
+            ctx.did[a].push_angle(qm);
+            let (dqm, _) = ctx.dv[a].backward();
+            let tau_des = self.pd.torque(&b.arm, &qm, &dqm, &qd, &dqd, &ddqd);
+            let u = Vector::<JOINTS>::from_fn(|j, _| b.drive.command(tau_des[j], None));
+            ctx.did[a].set_command(u);
+            if let Some(al) = ctx.did[a].aligned(k + 1) {
+                let tm = b.arm.terms(&al.q, &al.dq);
+                let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / b.drive.gain;
                 for j in 0..JOINTS {
-                    let b = 1 + a * 5 * JOINTS + 5 * j;
-                    row[b..b + 5].copy_from_slice(&[x[a].q[j], x[a].dq[j], qd[j], u[j], tau[j]]);
-                    row[1 + 10 * JOINTS + a * JOINTS + j] = qm[j];
-                    let e = DeadZoneRls::estimate(&st[a][j]);
-                    let pn = Rls2::covariance_norm(&st[a][j].plus).max(Rls2::covariance_norm(&st[a][j].minus));
-                    let c = 1 + 10 * JOINTS + 2 * JOINTS + (a * JOINTS + j) * 5;
-                    row[c..c + 5].copy_from_slice(&[e.slope_plus, e.offset_plus, e.slope_minus, e.offset_minus, pn]);
-                }
-            }
-            trace.push(&row);
-            if k == self.periods {
-                break;
-            }
-            for a in 0..2 {
-                for i in 0..self.substeps {
-                    let ts = t + i as f64 * h;
-                    x[a] = rk4(&self.arm, ts, &x[a], &taus[a], h, |_, _| Vector::zeros());
-                    if let Some(term) = check(&x[a], ts + h, self.limits) {
-                        termination = term;
-                        break 'outer;
+                    if self.stop_on_convergence && ctx.converged_at[a][j].is_some() {
+                        continue;
+                    }
+                    let st = &mut ctx.rls[a][j];
+                    rls.update_window(st, al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
+                    if ctx.converged_at[a][j].is_none() && DeadZoneRls::converged(st, stop_threshold) {
+                        ctx.converged_at[a][j] = Some(t);
+                    }
+                    for (d, s) in [&st.plus, &st.minus].into_iter().enumerate() {
+                        if ctx.direction_converged_at[a][j][d].is_none() && Rls2::covariance_norm(s) < stop_threshold {
+                            ctx.direction_converged_at[a][j][d] = Some(t);
+                        }
                     }
                 }
             }
+            let tau = Vector::<JOINTS>::from_fn(|j, _| b.drive.torque(&b.truth[a][j], u[j]));
+            ctx.taus[a] = tau;
+            let x = &ctx.x[a];
+            for j in 0..JOINTS {
+                let c0 = 1 + a * 5 * JOINTS + 5 * j;
+                row[c0..c0 + 5].copy_from_slice(&[x.q[j], x.dq[j], qd[j], u[j], tau[j]]);
+                row[1 + 10 * JOINTS + a * JOINTS + j] = qm[j];
+                let st = &ctx.rls[a][j];
+                let e = DeadZoneRls::estimate(st);
+                let pn = Rls2::covariance_norm(&st.plus).max(Rls2::covariance_norm(&st.minus));
+                let c = 1 + 10 * JOINTS + 2 * JOINTS + (a * JOINTS + j) * 5;
+                row[c..c + 5].copy_from_slice(&[e.slope_plus, e.offset_plus, e.slope_minus, e.offset_minus, pn]);
+            }
         }
-        let identification = Identification {
-            estimates: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::estimate(&st[a][j]))),
-            confidence: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::confidence(&st[a][j]))),
-            converged_at: conv,
-            direction_converged_at: dconv,
-            samples: core::array::from_fn(|a| {
-                core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
-            }),
-        };
-        TeleopRun { trace, termination, identification: Some(identification) }
     }
 
-    fn run_teleoperation(&self, c: &BuiltTeleop) -> TeleopRun {
-        let mut trace = Trace::with_capacity(columns(false), self.periods + 1);
-        let mut row = vec![0.0; trace.width()];
-        let mut noise = Noise::new(self.seed);
-        let h = self.period / self.substeps as f64;
-        let (wv, wa, wid) = self.windows;
-        let mut x = [State { q: c.q0, dq: Vector::zeros() }; 2];
-        let mut dv = [Differentiator::<JOINTS>::new(self.period, wv); 2];
-        let mut da = [Differentiator::<JOINTS>::new(self.period, wa); 2];
-        let mut did = [Differentiator::<JOINTS>::new(self.period, wid); 2];
+    fn advance(&self, ctx: &mut IdentificationContext, t: f64, h: f64) {
+        for a in 0..2 {
+            ctx.x[a] = arm_step(&self.b.arm, t, &ctx.x[a], &ctx.taus[a], h, |_, _| Vector::zeros());
+        }
+    }
+
+    fn check(&self, ctx: &IdentificationContext) -> Check {
+        check_arms(&ctx.x, self.b.limits)
+    }
+
+    fn state(&self, ctx: &IdentificationContext) -> (Vec<f64>, Vec<f64>) {
+        arms_state(&ctx.x)
+    }
+}
+
+/// Stage 2: the master (driven by the operator), the slave (possibly touching the wall) and the
+/// delayed channel between them, as one system.
+#[derive(Debug)]
+pub struct TeleoperationRig<'a> {
+    b: &'a TeleopBuilt,
+    c: &'a BuiltTeleop,
+}
+
+/// Run state of [`TeleoperationRig`].
+#[derive(Debug)]
+pub struct TeleoperationContext {
+    x: [State<JOINTS>; 2],
+    noise: Noise,
+    dv: [Differentiator<JOINTS>; 2],
+    da: [Differentiator<JOINTS>; 2],
+    did: [Differentiator<JOINTS>; 2],
+    m_to_s: DelayLine<[f64; 4], MAX_DELAY>,
+    s_to_m: DelayLine<[f64; 4], MAX_DELAY>,
+    sides: [SideState<JOINTS>; 2],
+    taus: [Vector<JOINTS>; 2],
+}
+
+impl System for TeleoperationRig<'_> {
+    type Context = TeleoperationContext;
+
+    fn columns(&self) -> Vec<String> {
+        columns(false)
+    }
+
+    fn timing(&self) -> Timing {
+        self.b.timing()
+    }
+
+    fn context(&self) -> TeleoperationContext {
+        let (b, c) = (self.b, self.c);
+        let (wv, wa, wid) = b.windows;
         let init = [c.q0[0], c.q0[1], 0.0, 0.0];
-        let mut m_to_s = DelayLine::<[f64; 4], MAX_DELAY>::new(c.delay, init).expect("delay validated");
-        let mut s_to_m = DelayLine::<[f64; 4], MAX_DELAY>::new(c.delay, init).expect("delay validated");
-        let mut sides = [c.smc.initial_state(), c.smc.initial_state()];
+        TeleoperationContext {
+            x: [State { q: c.q0, dq: Vector::zeros() }; 2],
+            noise: Noise::new(b.seed),
+            dv: [Differentiator::<JOINTS>::new(b.period, wv); 2],
+            da: [Differentiator::<JOINTS>::new(b.period, wa); 2],
+            did: [Differentiator::<JOINTS>::new(b.period, wid); 2],
+            m_to_s: DelayLine::new(c.delay, init).expect("delay validated"),
+            s_to_m: DelayLine::new(c.delay, init).expect("delay validated"),
+            sides: [c.smc.initial_state(), c.smc.initial_state()],
+            taus: [Vector::zeros(); 2],
+        }
+    }
+
+    fn sample(&self, ctx: &mut TeleoperationContext, k: usize, t: f64, row: &mut [f64]) {
+        let (b, c) = (self.b, self.c);
         let mc = [c.smc.mc_master, c.smc.mc_slave];
-        let mut termination = Termination::Completed;
         let base_meas = 1 + 10 * JOINTS;
         let base_ext = base_meas + 2 * JOINTS;
-        'outer: for k in 0..=self.periods {
-            let t = k as f64 * self.period;
-            row[0] = t;
-            let mut meas = [(Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros()); 2];
-            for a in 0..2 {
-                let qm = self.measure(&x[a].q, &mut noise);
-                dv[a].push_angle(qm);
-                da[a].push_angle(qm);
-                did[a].push_angle(qm);
-                meas[a] = (qm, dv[a].backward().0, da[a].backward().1);
+        row[0] = t;
+        let mut meas = [(Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros()); 2];
+        for a in 0..2 {
+            let qm = b.measure(&ctx.x[a].q, &mut ctx.noise);
+            ctx.dv[a].push_angle(qm);
+            ctx.da[a].push_angle(qm);
+            ctx.did[a].push_angle(qm);
+            meas[a] = (qm, ctx.dv[a].backward().0, ctx.da[a].backward().1);
+        }
+        let pack = |m: &(Vector<JOINTS>, Vector<JOINTS>, Vector<JOINTS>)| [m.0[0], m.0[1], m.1[0], m.1[1]];
+        let at_slave = ctx.m_to_s.push(pack(&meas[0]));
+        let at_master = ctx.s_to_m.push(pack(&meas[1]));
+        let idz_on = t >= c.idz_from;
+        let (qh, _, _) = c.intent.eval(t);
+        let th = operator_torque(c, t, &ctx.x[0]);
+        let te = environment_torque(&c.environment, &ctx.x[1]);
+        for a in 0..2 {
+            let (side, recv) = if a == 0 { (Side::Master, at_master) } else { (Side::Slave, at_slave) };
+            let (oq, odq) = (Vector::<JOINTS>::new(recv[0], recv[1]), Vector::<JOINTS>::new(recv[2], recv[3]));
+            let (q, dq, ddq) = meas[a];
+            let out = c.smc.side_update(side, &mut ctx.sides[a], &q, &dq, &oq, &odq);
+            let mut tau_des = out.tau1;
+            if c.acceleration_feedback {
+                tau_des += acceleration_feedback(&b.arm, &mc[a], &q, &dq, &ddq);
             }
-            let pack = |m: &(Vector<JOINTS>, Vector<JOINTS>, Vector<JOINTS>)| [m.0[0], m.0[1], m.1[0], m.1[1]];
-            let at_slave = m_to_s.push(pack(&meas[0]));
-            let at_master = s_to_m.push(pack(&meas[1]));
-            let idz_on = t >= c.idz_from;
-            let (qh, _, _) = c.intent.eval(t);
-            let th = operator_torque(c, t, &x[0]);
-            let te = environment_torque(&c.environment, &x[1]);
-            let mut taus = [Vector::<JOINTS>::zeros(); 2];
-            for a in 0..2 {
-                let (side, recv) = if a == 0 { (Side::Master, at_master) } else { (Side::Slave, at_slave) };
-                let (oq, odq) = (Vector::<JOINTS>::new(recv[0], recv[1]), Vector::<JOINTS>::new(recv[2], recv[3]));
-                let (q, dq, ddq) = meas[a];
-                let out = c.smc.side_update(side, &mut sides[a], &q, &dq, &oq, &odq);
-                let mut tau_des = out.tau1;
-                if c.acceleration_feedback {
-                    tau_des += acceleration_feedback(&self.arm, &mc[a], &q, &dq, &ddq);
+            let u = Vector::<JOINTS>::from_fn(|j, _| {
+                b.drive.command(tau_des[j], if idz_on { Some(&c.estimates[a][j]) } else { None })
+            });
+            let applied_est = Vector::<JOINTS>::from_fn(|j, _| b.drive.torque(&c.estimates[a][j], u[j]));
+            ctx.did[a].set_command(applied_est);
+            let that = match ctx.did[a].aligned(k + 1) {
+                Some(al) => {
+                    Vector::<JOINTS>::from_fn(|j, _| interaction_torque(&b.arm, &al.q, &al.dq, &al.ddq, j, al.u[j]))
                 }
-                let u = Vector::<JOINTS>::from_fn(|j, _| {
-                    self.drive.command(tau_des[j], if idz_on { Some(&c.estimates[a][j]) } else { None })
-                });
-                let applied_est = Vector::<JOINTS>::from_fn(|j, _| self.drive.torque(&c.estimates[a][j], u[j]));
-                did[a].set_command(applied_est);
-                let that = match did[a].aligned(k + 1) {
-                    Some(al) => Vector::<JOINTS>::from_fn(|j, _| {
-                        interaction_torque(&self.arm, &al.q, &al.dq, &al.ddq, j, al.u[j])
-                    }),
-                    None => Vector::zeros(),
-                };
-                let tau = Vector::<JOINTS>::from_fn(|j, _| self.drive.torque(&self.truth[a][j], u[j]));
-                taus[a] = tau;
-                for j in 0..JOINTS {
-                    let qref = if a == 0 { if c.active[j] { qh[j] } else { x[0].q[j] } } else { x[0].q[j] };
-                    let b = 1 + a * 5 * JOINTS + 5 * j;
-                    row[b..b + 5].copy_from_slice(&[x[a].q[j], x[a].dq[j], qref, u[j], tau[j]]);
-                    row[base_meas + a * JOINTS + j] = q[j];
-                    row[base_ext + (2 + a) * JOINTS + j] = that[j];
-                }
-            }
+                None => Vector::zeros(),
+            };
+            let tau = Vector::<JOINTS>::from_fn(|j, _| b.drive.torque(&b.truth[a][j], u[j]));
+            ctx.taus[a] = tau;
+            let x0 = &ctx.x[0];
+            let x = &ctx.x[a];
             for j in 0..JOINTS {
-                row[base_ext + j] = th[j];
-                row[base_ext + JOINTS + j] = te[j];
-            }
-            row[base_ext + 4 * JOINTS] = if idz_on { 1.0 } else { 0.0 };
-            trace.push(&row);
-            if !taus.iter().all(|v| v.iter().all(|x| x.is_finite())) {
-                let v = |a: &Vector<JOINTS>| a.iter().copied().collect::<Vec<_>>();
-                termination = Termination::NonFinite { t, what: "controller output", q: v(&x[0].q), dq: v(&x[0].dq) };
-                break;
-            }
-            if k == self.periods {
-                break;
-            }
-            for i in 0..self.substeps {
-                let ts = t + i as f64 * h;
-                x[0] = rk4(&self.arm, ts, &x[0], &taus[0], h, |tt, s| operator_torque(c, tt, s));
-                x[1] = rk4(&self.arm, ts, &x[1], &taus[1], h, |_, s| environment_torque(&c.environment, s));
-                for a in 0..2 {
-                    if let Some(term) = check(&x[a], ts + h, self.limits) {
-                        termination = term;
-                        break 'outer;
-                    }
-                }
+                let qref = if a == 0 { if c.active[j] { qh[j] } else { x0.q[j] } } else { x0.q[j] };
+                let c0 = 1 + a * 5 * JOINTS + 5 * j;
+                row[c0..c0 + 5].copy_from_slice(&[x.q[j], x.dq[j], qref, u[j], tau[j]]);
+                row[base_meas + a * JOINTS + j] = q[j];
+                row[base_ext + (2 + a) * JOINTS + j] = that[j];
             }
         }
-        TeleopRun { trace, termination, identification: None }
+        for j in 0..JOINTS {
+            row[base_ext + j] = th[j];
+            row[base_ext + JOINTS + j] = te[j];
+        }
+        row[base_ext + 4 * JOINTS] = if idz_on { 1.0 } else { 0.0 };
+    }
+
+    fn advance(&self, ctx: &mut TeleoperationContext, t: f64, h: f64) {
+        let (b, c) = (self.b, self.c);
+        ctx.x[0] = arm_step(&b.arm, t, &ctx.x[0], &ctx.taus[0], h, |tt, s| operator_torque(c, tt, s));
+        ctx.x[1] = arm_step(&b.arm, t, &ctx.x[1], &ctx.taus[1], h, |_, s| environment_torque(&c.environment, s));
+    }
+
+    fn check(&self, ctx: &TeleoperationContext) -> Check {
+        check_arms(&ctx.x, self.b.limits)
+    }
+
+    fn state(&self, ctx: &TeleoperationContext) -> (Vec<f64>, Vec<f64>) {
+        arms_state(&ctx.x)
     }
 }

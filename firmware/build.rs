@@ -1,15 +1,30 @@
 //! Build script of the firmware:
 //!
 //! 1. puts `memory.x` where the linker (driven by cortex-m-rt's `link.x`) finds it;
-//! 2. reads the RASMC scenario (default `../scenarios/ffsgr_rasmc.toml`, or the file named by the
-//!    `DZLAB_SCENARIO` environment variable) and writes `controller.rs` into `OUT_DIR`: the
-//!    controller of that file, with every gain, the nominal model and the control period taken
-//!    from it, so the board runs exactly what the simulator ran. A missing or malformed field stops
-//!    the build with the file and the field named; the values themselves are validated by the
-//!    core's constructors.
+//! 2. loads the scenario (default `../scenarios/ffsgr_rasmc.toml`, or the file named by the
+//!    `DZLAB_SCENARIO` environment variable) with the simulator's own code,
+//!    `dzlab_sim::Scenario::load` then `Scenario::build` (the same parsing and validation as
+//!    `dzlab run`), and writes `controller.rs` into `OUT_DIR`: the core constructor calls that
+//!    rebuild the validated RASMC the simulator would run (`AnyController::Rasmc`), every value read
+//!    from that runtime object (gains, RBF layers, nominal model, period), not from the file's
+//!    fields, so this script does not depend on the scenario schema. Floats are written with `{:?}`,
+//!    which parses back to the same bits. Before writing, the script rebuilds the controller on the
+//!    host by the very calls it writes and checks it equals the simulator's.
+//!
+//! A bad file stops the build with the simulator's one-line error (file and field), and so does a
+//! controller other than RASMC.
 
-use std::{env, fs, path::PathBuf};
-use toml::{Table, Value};
+use dzlab_core::Vector;
+use dzlab_core::actuator::Friction;
+use dzlab_core::control::{NominalModel, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+use dzlab_core::dynamics::{G1Form, TwoLinkArm};
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_sim::Scenario;
+use dzlab_sim::scenario::AnyController;
+use std::{env, fs, path::Path, path::PathBuf, process};
+
+/// The controller type the firmware runs (`main.rs` and the generated code use 2 joints).
+type Ctrl = Rasmc<2, TwoLinkArm>;
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
@@ -20,99 +35,195 @@ fn main() {
     let path = env::var("DZLAB_SCENARIO").unwrap_or_else(|_| "../scenarios/ffsgr_rasmc.toml".into());
     println!("cargo:rerun-if-env-changed=DZLAB_SCENARIO");
     println!("cargo:rerun-if-changed={path}");
-    let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: cannot read: {e}"));
-    let doc: Table = text.parse().unwrap_or_else(|e| panic!("{path}: not TOML: {e}"));
-    let f = Fields { path: &path, doc: &doc };
-    fs::write(out.join("controller.rs"), f.controller()).expect("write controller.rs");
+    let ctrl = load(&path).unwrap_or_else(|e| fail(&e));
+    let layers = layer_widths(&ctrl).unwrap_or_else(|e| fail(&format!("{path}: {e}")));
+    if rebuild(&ctrl, &layers).as_ref() != Ok(&ctrl) {
+        fail(&format!("{path}: build.rs cannot rebuild this controller by the core's constructors"));
+    }
+    fs::write(out.join("controller.rs"), source(&path, &ctrl, &layers)).expect("write controller.rs");
 }
 
-struct Fields<'a> {
-    path: &'a str,
-    doc: &'a Table,
+/// Stops the build with one line, which cargo prints first as `error: dzlab-firmware@…: message`
+/// (`cargo::error`, cargo ≥ 1.84).
+fn fail(message: &str) -> ! {
+    println!("cargo::error={message}");
+    process::exit(1)
 }
 
-impl Fields<'_> {
-    fn get(&self, key: &str) -> &Value {
-        let mut v: Option<&Value> = None;
-        for part in key.split('.') {
-            v = match v {
-                None => self.doc.get(part),
-                Some(x) => x.get(part),
+/// The scenario's controller, loaded and validated exactly as the simulator does.
+fn load(path: &str) -> Result<Ctrl, String> {
+    let scenario = Scenario::load(Path::new(path), &[]).map_err(|e| e.to_string())?;
+    let built = scenario.build(path).map_err(|e| e.to_string())?;
+    match built.controller {
+        AnyController::Rasmc(r) => Ok(r),
+        AnyController::Pd(_) | AnyController::Smc(_) => {
+            Err(format!("{path}: the controller is {}; the firmware runs rasmc only", built.kind.as_str()))
+        }
+    }
+}
+
+/// The arguments of `RbfLayer::new` for one layer: the centres, one width, the convention.
+#[derive(Debug, Clone, PartialEq)]
+struct LayerArgs {
+    centres: Vec<f64>,
+    width: f64,
+    convention: WidthConvention,
+}
+
+impl LayerArgs {
+    fn build(&self) -> Result<RbfLayer, dzlab_core::ParamError> {
+        RbfLayer::new(&self.centres, &[self.width], self.convention)
+    }
+}
+
+/// The layers of the controller in the order estimator, compensator of joint 0, then of joint 1.
+fn layers_of(c: &Ctrl) -> [&RbfLayer; 4] {
+    [&c.nn[0].estimator, &c.nn[0].compensator, &c.nn[1].estimator, &c.nn[1].compensator]
+}
+
+/// `RbfLayer::new` arguments reproducing each layer of the controller.
+///
+/// A layer keeps its centres but only `1/den` per node (`den = 2 b²` or `b²`), not the width `b`
+/// or the convention. So `1/den` is measured from the layer's public evaluation (at `x = c + d`,
+/// `ζ' = −2 d / den · ζ`, a few ulps off), and every width within 64 ulps of the one it implies,
+/// under both conventions, is tried: the arguments kept are those whose layer equals the
+/// controller's (`PartialEq`, so bit-exact), with the shortest decimal form (`100.0` under
+/// `two_b_squared` rather than `70.71067811865476` under `b_squared`, which gives the same layer).
+fn layer_widths(c: &Ctrl) -> Result<[LayerArgs; 4], String> {
+    let mut args = Vec::new();
+    for layer in layers_of(c) {
+        let centres = layer.centres().to_vec();
+        let a = inv_den_estimate(layer).ok_or("build.rs cannot measure the width of an RBF layer")?;
+        let mut best: Option<(String, LayerArgs)> = None;
+        for convention in [WidthConvention::TwoBSquared, WidthConvention::BSquared] {
+            let k = match convention {
+                WidthConvention::TwoBSquared => 2.0,
+                WidthConvention::BSquared => 1.0,
             };
-            if v.is_none() {
-                panic!("{}: field `{key}` is missing", self.path);
+            let b0 = (1.0 / (k * a)).sqrt();
+            for step in -64i64..=64 {
+                let width = f64::from_bits(b0.to_bits().wrapping_add_signed(step));
+                let cand = LayerArgs { centres: centres.clone(), width, convention };
+                let text = format!("{width:?}");
+                if cand.build().as_ref() == Ok(layer) && best.as_ref().is_none_or(|(t, _)| text.len() < t.len()) {
+                    best = Some((text, cand));
+                }
             }
         }
-        v.expect("non-empty key")
+        let (_, found) = best.ok_or("an RBF layer whose nodes have different widths (build.rs writes one width)")?;
+        args.push(found);
     }
+    Ok(args.try_into().expect("four layers"))
+}
 
-    /// A number, written as a Rust `f64` literal that parses back to the same bits.
-    fn num(&self, key: &str) -> String {
-        let x = match self.get(key) {
-            Value::Float(x) => *x,
-            Value::Integer(i) => *i as f64,
-            _ => panic!("{}: field `{key}` must be a number", self.path),
+/// `1/den` of node 0, from `ζ'(x) / ζ(x) = −2 (x − c) / den` at a point where `ζ > 1/2`.
+fn inv_den_estimate(layer: &RbfLayer) -> Option<f64> {
+    let c = layer.centres()[0];
+    let (mut phi, mut dphi) = (vec![0.0; layer.len()], vec![0.0; layer.len()]);
+    let mut d = 1.0f64;
+    for _ in 0..200 {
+        let x = c + d;
+        let dx = x - c;
+        layer.eval_with_derivative(x, &mut phi, &mut dphi);
+        if dx != 0.0 && phi[0] > 0.5 {
+            return Some(dphi[0] / (-2.0 * dx * phi[0])).filter(|a| a.is_finite() && *a > 0.0);
+        }
+        d *= 0.25;
+    }
+    None
+}
+
+/// The controller rebuilt on the host by the constructor calls [`source`] writes.
+fn rebuild(c: &Ctrl, layers: &[LayerArgs; 4]) -> Result<Ctrl, dzlab_core::ParamError> {
+    let (m, f, law) = (&c.law.nominal.model, &c.law.nominal.friction, &c.law);
+    let nominal = NominalModel {
+        model: TwoLinkArm::new(m.m1, m.m2, m.l1, m.l2, m.g, m.g1_form)?,
+        friction: Friction::new(f.coulomb, f.viscous)?,
+    };
+    let law = SlidingModeLaw {
+        surface: SlidingSurface { c: law.surface.c },
+        kg: law.kg,
+        ks: law.ks,
+        switching: law.switching,
+        sign: law.sign,
+        nominal,
+    };
+    let built: Vec<RbfLayer> = layers.iter().map(LayerArgs::build).collect::<Result<_, _>>()?;
+    let nn = |j: usize| DeadZoneNn { estimator: built[2 * j], compensator: built[2 * j + 1], ..c.nn[j] };
+    Rasmc::new(law, [nn(0), nn(1)], c.s_norm, c.dt)
+}
+
+/// A float as a Rust literal that parses back to the same bits (the runtime values are validated
+/// finite; the others are written as the named constants).
+fn num(x: f64) -> String {
+    match x {
+        x if x.is_nan() => "f64::NAN".into(),
+        f64::INFINITY => "f64::INFINITY".into(),
+        f64::NEG_INFINITY => "f64::NEG_INFINITY".into(),
+        x => format!("{x:?}"),
+    }
+}
+
+fn list(a: &[f64]) -> String {
+    format!("[{}]", a.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "))
+}
+
+fn vec2(v: &Vector<2>) -> String {
+    list(v.as_slice())
+}
+
+/// `a` where both joints have it, else `[a, b][j]`.
+fn per_joint(a: String, b: String) -> String {
+    if a == b { a } else { format!("[{a}, {b}][j]") }
+}
+
+/// The text of `controller.rs`: [`rebuild`], written out.
+fn source(path: &str, c: &Ctrl, layers: &[LayerArgs; 4]) -> String {
+    let (m, f, law) = (&c.law.nominal.model, &c.law.nominal.friction, &c.law);
+    let g1 = match m.g1_form {
+        G1Form::Standard => "G1Form::Standard",
+        G1Form::AsPrinted => "G1Form::AsPrinted",
+    };
+    let switching = match law.switching {
+        Switching::Sign => "Switching::Sign".to_string(),
+        Switching::BoundaryLayer(phi) => format!("Switching::BoundaryLayer(v({}))", vec2(&phi)),
+    };
+    let sign = match law.sign {
+        SwitchingSign::Plus => "SwitchingSign::Plus",
+        SwitchingSign::AsPrinted => "SwitchingSign::AsPrinted",
+    };
+    let s_norm = match c.s_norm {
+        SNorm::Joint => "SNorm::Joint",
+        SNorm::Vector => "SNorm::Vector",
+    };
+    let new_layer = |l: &LayerArgs| {
+        let convention = match l.convention {
+            WidthConvention::TwoBSquared => "WidthConvention::TwoBSquared",
+            WidthConvention::BSquared => "WidthConvention::BSquared",
         };
-        assert!(x.is_finite(), "{}: field `{key}` must be finite", self.path);
-        format!("{x:?}")
-    }
-
-    fn word(&self, key: &str, allowed: &[&str]) -> String {
-        match self.get(key) {
-            Value::String(s) if allowed.contains(&s.as_str()) => s.clone(),
-            _ => panic!("{}: field `{key}` must be one of {allowed:?}", self.path),
-        }
-    }
-
-    /// A per-joint array of the 2-link arm, as `[a, b]`.
-    fn pair(&self, key: &str) -> String {
-        self.list(key, Some(2))
-    }
-
-    fn list(&self, key: &str, len: Option<usize>) -> String {
-        let Value::Array(a) = self.get(key) else { panic!("{}: field `{key}` must be an array", self.path) };
-        if let Some(n) = len {
-            assert_eq!(a.len(), n, "{}: field `{key}` must have {n} entries (one per joint)", self.path);
-        }
-        let items: Vec<String> = a
-            .iter()
-            .map(|v| match v {
-                Value::Float(x) if x.is_finite() => format!("{x:?}"),
-                Value::Integer(i) => format!("{:?}", *i as f64),
-                _ => panic!("{}: field `{key}` must hold finite numbers", self.path),
+        format!("RbfLayer::new(&{}, &[{}], {convention})?", list(&l.centres), num(l.width))
+    };
+    // One `layer` when all four are the same arguments, else `layers[i]` for each distinct one.
+    let mut distinct: Vec<&LayerArgs> = Vec::new();
+    let index: Vec<usize> = layers
+        .iter()
+        .map(|l| {
+            distinct.iter().position(|d| *d == l).unwrap_or_else(|| {
+                distinct.push(l);
+                distinct.len() - 1
             })
-            .collect();
-        format!("[{}]", items.join(", "))
-    }
+        })
+        .collect();
+    let layers_let = match distinct[..] {
+        [one] => format!("let layer = {};", new_layer(one)),
+        _ => format!("let layers = [{}];", distinct.iter().map(|l| new_layer(l)).collect::<Vec<_>>().join(", ")),
+    };
+    let name = |i: usize| if distinct.len() == 1 { "layer".to_string() } else { format!("layers[{i}]") };
+    let nn = |field: fn(&DeadZoneNn) -> f64| per_joint(num(field(&c.nn[0])), num(field(&c.nn[1])));
+    format!(
+        r#"// Generated by build.rs from {path}: its controller, every value from the file.
 
-    fn controller(&self) -> String {
-        self.word("controller.kind", &["rasmc"]);
-        self.word("controller.nominal.plant.kind", &["two_link"]);
-        let g1 = match self.word("controller.nominal.plant.g1_form", &["standard", "as_printed"]).as_str() {
-            "standard" => "G1Form::Standard",
-            _ => "G1Form::AsPrinted",
-        };
-        let switching = match self.word("controller.sliding.switching", &["sign", "boundary_layer"]).as_str() {
-            "sign" => "Switching::Sign".to_string(),
-            _ => format!("Switching::BoundaryLayer(v({}))", self.pair("controller.sliding.boundary_layer")),
-        };
-        let sign = match self.word("controller.sliding.switching_sign", &["plus", "as_printed"]).as_str() {
-            "plus" => "SwitchingSign::Plus",
-            _ => "SwitchingSign::AsPrinted",
-        };
-        let convention =
-            match self.word("controller.estimator.width_convention", &["two_b_squared", "b_squared"]).as_str() {
-                "two_b_squared" => "WidthConvention::TwoBSquared",
-                _ => "WidthConvention::BSquared",
-            };
-        let s_norm = match self.word("controller.estimator.s_norm", &["joint", "vector"]).as_str() {
-            "joint" => "SNorm::Joint",
-            _ => "SNorm::Vector",
-        };
-        format!(
-            r#"// Generated by build.rs from {path}: its controller, every value from the file.
-
-/// Control period \[s\] (`timing.control_period`).
+/// Control period \[s\] (the controller's period, `Rasmc::dt`).
 pub const PERIOD: f64 = {period};
 
 /// The controller of `{path}`, or the field the core's constructors reject.
@@ -130,11 +241,11 @@ pub fn controller() -> Result<Rasmc<2, TwoLinkArm>, ParamError> {{
         sign: {sign},
         nominal,
     }};
-    let layer = RbfLayer::new(&{centres}, &[{width}], {convention})?;
+    {layers_let}
     let (s_gain, t_gain) = ({s_gain}, {t_gain});
     let nn = |j: usize| DeadZoneNn {{
-        estimator: layer,
-        compensator: layer,
+        estimator: {estimator},
+        compensator: {compensator},
         s_gain: s_gain[j],
         t_gain: t_gain[j],
         k1: {k1},
@@ -145,26 +256,24 @@ pub fn controller() -> Result<Rasmc<2, TwoLinkArm>, ParamError> {{
     Rasmc::new(law, [nn(0), nn(1)], {s_norm}, PERIOD)
 }}
 "#,
-            path = self.path,
-            period = self.num("timing.control_period"),
-            m1 = self.num("controller.nominal.plant.m1"),
-            m2 = self.num("controller.nominal.plant.m2"),
-            l1 = self.num("controller.nominal.plant.l1"),
-            l2 = self.num("controller.nominal.plant.l2"),
-            g = self.num("controller.nominal.plant.g"),
-            coulomb = self.pair("controller.nominal.friction.coulomb"),
-            viscous = self.pair("controller.nominal.friction.viscous"),
-            c = self.pair("controller.sliding.c"),
-            kg = self.pair("controller.sliding.kg"),
-            ks = self.pair("controller.sliding.ks"),
-            centres = self.list("controller.estimator.centres", None),
-            width = self.num("controller.estimator.width"),
-            s_gain = self.pair("controller.estimator.s_gain"),
-            t_gain = self.pair("controller.estimator.t_gain"),
-            k1 = self.num("controller.estimator.k1"),
-            k2 = self.num("controller.estimator.k2"),
-            w_d0 = self.num("controller.estimator.w_d0"),
-            w_c0 = self.num("controller.estimator.w_c0"),
-        )
-    }
+        period = num(c.dt),
+        m1 = num(m.m1),
+        m2 = num(m.m2),
+        l1 = num(m.l1),
+        l2 = num(m.l2),
+        g = num(m.g),
+        coulomb = list(&f.coulomb),
+        viscous = list(&f.viscous),
+        c = vec2(&law.surface.c),
+        kg = vec2(&law.kg),
+        ks = vec2(&law.ks),
+        s_gain = list(&[c.nn[0].s_gain, c.nn[1].s_gain]),
+        t_gain = list(&[c.nn[0].t_gain, c.nn[1].t_gain]),
+        estimator = per_joint(name(index[0]), name(index[2])),
+        compensator = per_joint(name(index[1]), name(index[3])),
+        k1 = nn(|n| n.k1),
+        k2 = nn(|n| n.k2),
+        w_d0 = nn(|n| n.w_d0),
+        w_c0 = nn(|n| n.w_c0),
+    )
 }

@@ -1,11 +1,14 @@
 //! # dzlab on a Cortex-M4F
 //!
 //! The RASMC of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31 with the
-//! RBF dead-zone estimator/compensator, eqs. 9, 25, 26), built from `dzlab-core` exactly as the
-//! simulator builds it — `build.rs` reads every gain, the nominal model and the control period
-//! from the file (`DZLAB_SCENARIO=path` picks another) — and run once per control sample: read the
-//! encoders, compute the command, write the drives, then adapt (`Controller::command` +
-//! `Controller::adapt` = `update`, so the drives get their command before the learning step).
+//! RBF dead-zone estimator/compensator, eqs. 9, 25, 26), exactly the controller the simulator
+//! builds from that file — `build.rs` loads and validates it with the simulator's own code
+//! (`dzlab_sim::Scenario`, a build-dependency compiled for the host) and writes the core
+//! constructor calls of the resulting controller, every gain, the nominal model and the control
+//! period taken from it (`DZLAB_SCENARIO=path` picks another file; a bad field stops the build
+//! naming the file and the field) — and run once per control sample: read the encoders, compute
+//! the command, write the drives, then adapt (`Controller::command` + `Controller::adapt` =
+//! `update`, so the drives get their command before the learning step).
 //!
 //! Board I/O is the two functions [`read_sample`] and [`write_drives`]: here a synthetic sample
 //! and a sink the optimiser cannot remove, to be replaced by the board's HAL (timer interrupt,

@@ -8,6 +8,7 @@
 //! code that firmware runs.
 
 pub mod engine;
+pub mod kind;
 pub mod metrics;
 pub mod plant;
 pub mod reference;
@@ -20,6 +21,7 @@ pub mod teleop;
 pub mod trace;
 pub mod urdf;
 
+pub use kind::ScenarioKind;
 pub use scenario::{Scenario, ScenarioError};
 pub use simulator::{RunOutput, SimConfig, Termination};
 pub use trace::Trace;

@@ -2,7 +2,7 @@
 //!
 //! A separate schema from [`crate::scenario`] (seed 002 has a state-dependent disturbance, a
 //! preview of the reference, no dead zone and its own controllers), marked by the top-level key
-//! `study = "actor_critic"` so that `dzlab run` can tell the two apart ([`is_ac_text`]). Unknown keys
+//! `study = "actor_critic"` so that every command can tell the kinds apart ([`crate::kind::ScenarioKind`]). Unknown keys
 //! are errors; every parameter is stated in the file; errors are one line naming file and field
 //! ([`ScenarioError`]). Loading is `parse → --set overrides → deserialize → validate → build`.
 //!
@@ -415,19 +415,6 @@ pub struct AcBuilt {
     pub metrics: MetricSettings,
     /// Sampled-loop check (controllers with a PD part).
     pub check: Option<SampledLoopCheck>,
-}
-
-/// Whether a TOML text is a study-C scenario (top-level `study = "actor_critic"`).
-pub fn is_ac_text(text: &str) -> bool {
-    toml::from_str::<toml::Table>(text)
-        .ok()
-        .and_then(|t| t.get("study").and_then(|v| v.as_str().map(|s| s == STUDY_KEY)))
-        .unwrap_or(false)
-}
-
-/// Whether the file at `path` is a study-C scenario (unreadable or unparsable files: `false`).
-pub fn is_ac_file(path: &Path) -> bool {
-    std::fs::read_to_string(path).map(|t| is_ac_text(&t)).unwrap_or(false)
 }
 
 impl V<'_> {

@@ -7,6 +7,7 @@
 //! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
 //! - `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml` (study B)
 
+mod any;
 mod plots;
 mod report;
 mod report_ac;
@@ -240,11 +241,10 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 }
 
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    if teleop_cli::is_teleop(path) {
-        return teleop_cli::run(path, out, set, plots);
-    }
-    if dzlab_sim::scenario_ac::is_ac_file(path) {
-        return report_ac::run_ac(path, out, set, plots);
+    match dzlab_sim::ScenarioKind::of_file(path).map_err(|e| anyhow::anyhow!("{e}"))? {
+        dzlab_sim::ScenarioKind::Teleop => return teleop_cli::run(path, out, set, plots),
+        dzlab_sim::ScenarioKind::ActorCritic => return report_ac::run_ac(path, out, set, plots),
+        dzlab_sim::ScenarioKind::Arm => {}
     }
     let sc = load(path, set)?;
     let f = execute(sc, &path.display().to_string())?;
@@ -268,22 +268,31 @@ fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
 fn cmd_compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
     let mut runs = Vec::new();
     for p in paths {
-        let sc = load(p, &[])?;
-        runs.push(execute(sc, &p.display().to_string())?);
+        runs.push(any::prepare(p, &[])?.run(&p.display().to_string())?);
+    }
+    let arms = runs.iter().filter(|r| r.run_metrics().is_some()).count();
+    if arms != 0 && arms != runs.len() {
+        bail!("compare takes scenarios of one family: arm and actor-critic runs (SPEC metrics) or teleoperation runs");
     }
     std::fs::create_dir_all(out)?;
-    for f in &runs {
-        write_run(&out.join(&f.scenario.name), f)?;
+    for r in &runs {
+        r.write(&out.join(r.name()))?;
     }
-    let metrics: Vec<&RunMetrics> = runs.iter().map(|f| &f.metrics).collect();
+    let metrics = runs.iter().map(any::AnyRun::metrics_json).collect::<Result<Vec<_>>>()?;
     std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
-    let traces: Vec<(&str, &dzlab_sim::Trace)> =
-        runs.iter().map(|f| (f.scenario.name.as_str(), &f.output.trace)).collect();
-    plots::overlay_plots(out, &traces, JOINTS)?;
-    print_table(&metrics);
+    if arms > 0 {
+        let traces: Vec<(&str, &dzlab_sim::Trace)> = runs.iter().map(|r| (r.name(), r.trace())).collect();
+        plots::overlay_plots(out, &traces, JOINTS)?;
+        let m: Vec<&RunMetrics> = runs.iter().filter_map(any::AnyRun::run_metrics).collect();
+        print_table(&m);
+    } else {
+        for r in &runs {
+            let cols: Vec<String> = r.summary_columns().iter().map(|(k, v)| format!("{k} {v}")).collect();
+            println!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
+        }
+    }
     println!("wrote {}", out.display());
-    let failed: Vec<&str> =
-        runs.iter().filter(|f| f.output.termination.kind() != "completed").map(|f| f.scenario.name.as_str()).collect();
+    let failed: Vec<&str> = runs.iter().filter(|r| r.termination().kind() != "completed").map(|r| r.name()).collect();
     if !failed.is_empty() {
         bail!("runs stopped early: {}", failed.join(", "));
     }

@@ -9,10 +9,8 @@
 //! `sweep.json` (the same with the full metrics) and, with `--traces`, every run's folder as
 //! `dzlab run` writes it (`run_0000/`, …). A run that stops early is a result, reported in its row.
 
-use crate::{execute, load, write_run};
+use crate::any::{AnyRun, prepare};
 use anyhow::{Context, Result, bail};
-use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario::JOINTS;
 use rayon::prelude::*;
 use std::path::Path;
 use std::process::ExitCode;
@@ -65,14 +63,9 @@ fn grid(axes: &[(String, Vec<String>)]) -> Vec<Vec<String>> {
     combos
 }
 
-/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`.
+/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
+/// scenario kind (arm, actor–critic, teleoperation).
 pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
-    if crate::teleop_cli::is_teleop(path) || dzlab_sim::scenario_ac::is_ac_file(path) {
-        bail!(
-            "{}: sweep runs the single-arm scenarios of `dzlab run` (study A kinds); not this file's kind",
-            path.display()
-        );
-    }
     let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
     let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
     if runs > MAX_RUNS {
@@ -86,40 +79,36 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: b
         .map(|combo| {
             let mut sets = set.to_vec();
             sets.extend(axes.iter().zip(combo).map(|((k, _), v)| format!("{k}={v}")));
-            let sc = load(path, &sets)?;
-            sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
-            Ok(sc)
+            prepare(path, &sets).with_context(|| format!("in the combination {}", describe(&axes, combo)))
         })
-        .zip(&combos)
-        .map(|(r, combo): (Result<_>, _)| r.with_context(|| format!("in the combination {}", describe(&axes, combo))))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let metrics: Vec<RunMetrics> = scenarios
+    let results: Vec<AnyRun> = scenarios
         .into_par_iter()
         .enumerate()
         .map(|(i, sc)| {
-            let f = execute(sc, &file)?;
+            let r = sc.run(&file)?;
             if traces {
-                write_run(&out.join(format!("run_{i:04}")), &f)?;
+                r.write(&out.join(format!("run_{i:04}")))?;
             }
-            Ok(f.metrics)
+            Ok(r)
         })
         .collect::<Result<Vec<_>>>()?;
-    write_csv(&out.join("sweep.csv"), &axes, &combos, &metrics)?;
-    let json: Vec<serde_json::Value> = combos
+    write_csv(&out.join("sweep.csv"), &axes, &combos, &results)?;
+    let json = combos
         .iter()
-        .zip(&metrics)
-        .map(|(combo, m)| {
+        .zip(&results)
+        .map(|(combo, r)| {
             let values: serde_json::Map<String, serde_json::Value> =
                 axes.iter().zip(combo).map(|((k, _), v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
-            serde_json::json!({ "values": values, "metrics": m })
+            Ok(serde_json::json!({ "values": values, "metrics": r.metrics_json()? }))
         })
-        .collect();
+        .collect::<Result<Vec<_>>>()?;
     std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&json)? + "\n")?;
-    print_summary(&axes, &combos, &metrics);
-    let stopped = metrics.iter().filter(|m| m.termination != "completed").count();
+    print_summary(&axes, &combos, &results);
+    let stopped = results.iter().filter(|r| r.termination().kind() != "completed").count();
     if stopped > 0 {
-        println!("{stopped} of {} runs stopped early (see the termination column)", metrics.len());
+        println!("{stopped} of {} runs stopped early (see the termination column)", results.len());
     }
     println!("wrote {}", out.display());
     Ok(ExitCode::SUCCESS)
@@ -129,34 +118,30 @@ fn describe(axes: &[(String, Vec<String>)], combo: &[String]) -> String {
     axes.iter().zip(combo).map(|((k, _), v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
 }
 
-/// Per-joint metric columns of `sweep.csv`, in this order.
-const METRICS: [&str; 6] =
-    ["convergence_time_s", "steady_state_max_abs_error", "rms_error", "max_abs_error", "control_energy", "chattering"];
-
-fn write_csv(
-    path: &Path,
-    axes: &[(String, Vec<String>)],
-    combos: &[Vec<String>],
-    metrics: &[RunMetrics],
-) -> Result<()> {
+/// One row per run: the values, the termination, then the kind's summary columns (for arm and
+/// actor–critic runs the SPEC metrics per joint; a column some run lacks is left empty).
+fn write_csv(path: &Path, axes: &[(String, Vec<String>)], combos: &[Vec<String>], results: &[AnyRun]) -> Result<()> {
+    let rows: Vec<Vec<(String, String)>> = results.iter().map(AnyRun::summary_columns).collect();
+    let mut names: Vec<String> = Vec::new();
+    for row in &rows {
+        for (k, _) in row {
+            if !names.contains(k) {
+                names.push(k.clone());
+            }
+        }
+    }
     let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut header = vec!["run".to_string()];
     header.extend(axes.iter().map(|(k, _)| k.clone()));
     header.push("termination".into());
-    for j in 1..=JOINTS {
-        header.extend(METRICS.iter().map(|m| format!("{m}_{j}")));
-    }
+    header.extend(names.iter().cloned());
     w.write_record(&header)?;
-    for (i, (combo, m)) in combos.iter().zip(metrics).enumerate() {
+    for (i, ((combo, r), cols)) in combos.iter().zip(results).zip(&rows).enumerate() {
         let mut row = vec![i.to_string()];
         row.extend(combo.iter().cloned());
-        row.push(m.termination.clone());
-        for jm in &m.joints {
-            let conv = jm.convergence_time_s.map_or(String::new(), |t| t.to_string());
-            row.push(conv);
-            for x in [jm.steady_state_max_abs_error, jm.rms_error, jm.max_abs_error, jm.control_energy, jm.chattering] {
-                row.push(x.to_string());
-            }
+        row.push(r.termination().kind().to_string());
+        for n in &names {
+            row.push(cols.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
         }
         w.write_record(&row)?;
     }
@@ -164,17 +149,17 @@ fn write_csv(
     Ok(())
 }
 
-fn print_summary(axes: &[(String, Vec<String>)], combos: &[Vec<String>], metrics: &[RunMetrics]) {
-    println!("{:>5}  {:<50} {:>12} {:>12} {:>12}", "run", "values", "ss_err_1", "rms_1", "termination");
-    for (i, (combo, m)) in combos.iter().zip(metrics).enumerate() {
-        let j1 = &m.joints[0];
-        println!(
-            "{i:>5}  {:<50} {:>12.5} {:>12.5} {:>12}",
-            describe(axes, combo),
-            j1.steady_state_max_abs_error,
-            j1.rms_error,
-            m.termination
-        );
+fn print_summary(axes: &[(String, Vec<String>)], combos: &[Vec<String>], results: &[AnyRun]) {
+    for (i, (combo, r)) in combos.iter().zip(results).enumerate() {
+        let cols = r.summary_columns();
+        let shown: Vec<String> = match r.run_metrics() {
+            Some(m) => {
+                let j1 = &m.joints[0];
+                vec![format!("ss_err_1 {:.5}", j1.steady_state_max_abs_error), format!("rms_1 {:.5}", j1.rms_error)]
+            }
+            None => cols.iter().take(2).map(|(k, v)| format!("{k} {v:.8}")).collect(),
+        };
+        println!("{i:>5}  {:<50} {}  {}", describe(axes, combo), shown.join("  "), r.termination().kind());
     }
 }
 

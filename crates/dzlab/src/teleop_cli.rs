@@ -327,11 +327,6 @@ fn print_report(study: &Study) {
     crate::report::print_claims(&study.claims);
 }
 
-/// True when `path` holds a teleoperation scenario (so `dzlab run` hands it here).
-pub fn is_teleop(path: &Path) -> bool {
-    std::fs::read_to_string(path).is_ok_and(|t| TeleopScenario::looks_like(&t))
-}
-
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
 pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {

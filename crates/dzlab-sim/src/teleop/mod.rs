@@ -467,13 +467,6 @@ impl TeleopScenario {
         toml::to_string(self).expect("scenario serializes")
     }
 
-    /// True when `text` is a teleoperation scenario: it has a top-level `mode` table (study-A
-    /// scenarios have none). Text that is not TOML at all is left to the study-A loader, which
-    /// reports the syntax error.
-    pub fn looks_like(text: &str) -> bool {
-        toml::from_str::<toml::Table>(text).ok().is_some_and(|t| t.get("mode").is_some_and(|m| m.is_table()))
-    }
-
     /// Validates and builds. `path` locates the scenario (for `estimates_file`).
     pub fn build(&self, path: &Path) -> Result<TeleopBuilt, ScenarioError> {
         let file = path.display().to_string();

@@ -1,0 +1,235 @@
+//! # Every scenario kind through one door: load, validate, run, write
+//!
+//! `compare` and `sweep` take any scenario `dzlab run` takes (arm scenarios of study A and the
+//! chains, study C's actor–critic files, study B's teleoperation files): [`prepare`] detects the
+//! kind ([`ScenarioKind`]), loads and validates; [`Prepared::run`] runs it in the engine and
+//! returns an [`AnyRun`], whose metrics, summary columns and output files follow the kind.
+
+use crate::{Finished, execute, load, write_run};
+use anyhow::{Context, Result, anyhow};
+use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::scenario_ac::AcScenario;
+use dzlab_sim::studies::teleop as teleop_study;
+use dzlab_sim::teleop::run::TeleopRun;
+use dzlab_sim::teleop::{BuiltMode, EnvironmentSpec, TeleopScenario};
+use dzlab_sim::{RunOutput, Scenario, ScenarioKind, Termination, Trace};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// A loaded and validated scenario of any kind.
+#[derive(Debug, Clone)]
+pub enum Prepared {
+    /// Study A / chains.
+    Arm(Scenario),
+    /// Study C.
+    ActorCritic(AcScenario),
+    /// Study B (either stage).
+    Teleop(TeleopScenario, PathBuf),
+}
+
+/// Detects the kind of `path`, loads it with `set` applied and validates it.
+pub fn prepare(path: &Path, set: &[String]) -> Result<Prepared> {
+    let e = |e: dzlab_sim::ScenarioError| anyhow!("{e}");
+    let file = path.display().to_string();
+    Ok(match ScenarioKind::of_file(path).map_err(e)? {
+        ScenarioKind::Arm => {
+            let sc = load(path, set)?;
+            sc.build(&file).map_err(e)?;
+            Prepared::Arm(sc)
+        }
+        ScenarioKind::ActorCritic => Prepared::ActorCritic(AcScenario::load(path, set).map_err(e)?),
+        ScenarioKind::Teleop => Prepared::Teleop(TeleopScenario::load(path, set).map_err(e)?, path.to_path_buf()),
+    })
+}
+
+/// A finished run of any kind.
+pub enum AnyRun {
+    /// Study A / chains.
+    Arm(Finished),
+    /// Study C.
+    ActorCritic {
+        /// Scenario after overrides.
+        scenario: AcScenario,
+        /// Trace and termination.
+        output: RunOutput,
+        /// SPEC metrics.
+        metrics: RunMetrics,
+    },
+    /// Study B.
+    Teleop {
+        /// Scenario after overrides.
+        scenario: TeleopScenario,
+        /// Trace, termination, identification.
+        run: TeleopRun,
+        /// Stage 2: sync (and torque-sync) metrics; stage 1: the estimates.
+        metrics: serde_json::Value,
+        /// One-line summary values for sweep.csv, in order.
+        summary: Vec<(String, f64)>,
+    },
+}
+
+impl Prepared {
+    /// Runs it (`file` names it in messages).
+    pub fn run(self, file: &str) -> Result<AnyRun> {
+        Ok(match self {
+            Self::Arm(sc) => AnyRun::Arm(execute(sc, file)?),
+            Self::ActorCritic(scenario) => {
+                let b = scenario.build(file).map_err(|e| anyhow!("{e}"))?;
+                let (output, metrics) = b.run_with_metrics(&scenario.name);
+                AnyRun::ActorCritic { scenario, output, metrics }
+            }
+            Self::Teleop(scenario, path) => {
+                let b = scenario.build(&path).map_err(|e| anyhow!("{e}"))?;
+                let run = b.run();
+                let (metrics, summary) = teleop_metrics(&scenario, &b, &run);
+                AnyRun::Teleop { scenario, run, metrics, summary }
+            }
+        })
+    }
+}
+
+fn teleop_metrics(
+    sc: &TeleopScenario,
+    b: &dzlab_sim::teleop::TeleopBuilt,
+    r: &TeleopRun,
+) -> (serde_json::Value, Vec<(String, f64)>) {
+    match &b.mode {
+        BuiltMode::Teleoperation(c) => {
+            let from = c.metrics_start * sc.duration;
+            let m = teleop_study::sync_metrics(&r.trace, from, sc.duration);
+            let mut metrics = json!({"scenario": sc.name, "termination": r.termination.kind(), "sync_error": m});
+            let mut summary = Vec::new();
+            for j in 0..2 {
+                summary.push((format!("sync_max_deg_{}", j + 1), m.max_deg[j]));
+                summary.push((format!("sync_rms_deg_{}", j + 1), m.rms_deg[j]));
+            }
+            if !matches!(c.environment, EnvironmentSpec::None) {
+                let t = teleop_study::torque_sync(&r.trace, from, sc.duration, b.windows.2);
+                metrics["torque_sync"] = json!(t);
+                summary.push(("torque_sync_max_abs".into(), t.max_abs));
+                summary.push(("torque_sync_rms".into(), t.rms));
+            }
+            (metrics, summary)
+        }
+        BuiltMode::Identification { .. } => {
+            let id = r.identification.as_ref().expect("stage 1 result");
+            let mut summary = Vec::new();
+            let mut arms = serde_json::Map::new();
+            for (a, arm) in ["master", "slave"].iter().enumerate() {
+                let mut joints = Vec::new();
+                for j in 0..2 {
+                    let e = id.estimates[a][j];
+                    let vals = [
+                        ("slope_plus", e.slope_plus),
+                        ("offset_plus", e.offset_plus),
+                        ("slope_minus", e.slope_minus),
+                        ("offset_minus", e.offset_minus),
+                    ];
+                    for (k, v) in vals {
+                        summary.push((format!("{arm}_{k}_{}", j + 1), v));
+                    }
+                    joints.push(json!({
+                        "joint": j + 1,
+                        "slope_plus": e.slope_plus, "offset_plus": e.offset_plus,
+                        "slope_minus": e.slope_minus, "offset_minus": e.offset_minus,
+                        "converged_at_s": id.converged_at[a][j],
+                    }));
+                }
+                arms.insert(arm.to_string(), serde_json::Value::Array(joints));
+            }
+            let metrics = json!({"scenario": sc.name, "termination": r.termination.kind(), "estimates": arms});
+            (metrics, summary)
+        }
+    }
+}
+
+/// Per-joint metric columns of the SPEC metrics, in this order.
+pub const METRICS: [&str; 6] =
+    ["convergence_time_s", "steady_state_max_abs_error", "rms_error", "max_abs_error", "control_energy", "chattering"];
+
+fn joint_columns(m: &RunMetrics) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (j, jm) in m.joints.iter().enumerate() {
+        let conv = jm.convergence_time_s.map_or(String::new(), |t| t.to_string());
+        let vals = [jm.steady_state_max_abs_error, jm.rms_error, jm.max_abs_error, jm.control_energy, jm.chattering];
+        out.push((format!("{}_{}", METRICS[0], j + 1), conv));
+        for (name, x) in METRICS[1..].iter().zip(vals) {
+            out.push((format!("{name}_{}", j + 1), x.to_string()));
+        }
+    }
+    out
+}
+
+impl AnyRun {
+    /// Scenario name.
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Arm(f) => &f.scenario.name,
+            Self::ActorCritic { scenario, .. } => &scenario.name,
+            Self::Teleop { scenario, .. } => &scenario.name,
+        }
+    }
+
+    /// Why it stopped.
+    pub fn termination(&self) -> &Termination {
+        match self {
+            Self::Arm(f) => &f.output.termination,
+            Self::ActorCritic { output, .. } => &output.termination,
+            Self::Teleop { run, .. } => &run.termination,
+        }
+    }
+
+    /// The trace.
+    pub fn trace(&self) -> &Trace {
+        match self {
+            Self::Arm(f) => &f.output.trace,
+            Self::ActorCritic { output, .. } => &output.trace,
+            Self::Teleop { run, .. } => &run.trace,
+        }
+    }
+
+    /// The SPEC metrics (arm and actor–critic runs).
+    pub fn run_metrics(&self) -> Option<&RunMetrics> {
+        match self {
+            Self::Arm(f) => Some(&f.metrics),
+            Self::ActorCritic { metrics, .. } => Some(metrics),
+            Self::Teleop { .. } => None,
+        }
+    }
+
+    /// metrics.json's content.
+    pub fn metrics_json(&self) -> Result<serde_json::Value> {
+        Ok(match self {
+            Self::Teleop { metrics, .. } => metrics.clone(),
+            _ => serde_json::to_value(self.run_metrics().expect("arm kinds have SPEC metrics"))?,
+        })
+    }
+
+    /// `(column, value)` of this run's row in sweep.csv (after the varied values and the
+    /// termination).
+    pub fn summary_columns(&self) -> Vec<(String, String)> {
+        match self {
+            Self::Teleop { summary, .. } => summary.iter().map(|(k, v)| (k.clone(), v.to_string())).collect(),
+            _ => joint_columns(self.run_metrics().expect("arm kinds have SPEC metrics")),
+        }
+    }
+
+    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        if let Self::Arm(f) = self {
+            return write_run(dir, f);
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let p = dir.join("trace.csv");
+        let file = std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?;
+        self.trace().write_csv(file).with_context(|| format!("cannot write {}", p.display()))?;
+        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&self.metrics_json()?)? + "\n")?;
+        let resolved = match self {
+            Self::ActorCritic { scenario, .. } => scenario.to_toml(),
+            Self::Teleop { scenario, .. } => scenario.to_toml(),
+            Self::Arm(_) => unreachable!("handled above"),
+        };
+        std::fs::write(dir.join("scenario.resolved.toml"), resolved)?;
+        Ok(())
+    }
+}

@@ -10,7 +10,7 @@ fn main() {
     if let Some(w) = std::env::args().nth(1) {
         cfg.nn[4] = w.parse().expect("initial weight");
     }
-    let s = ffsgr_6dof::run(&root, &cfg).unwrap_or_else(|e| panic!("{e}"));
+    let s = ffsgr_6dof::run(Some(&root), &cfg).unwrap_or_else(|e| panic!("{e}"));
     println!("IK max error {:.2e} m, dead band {:?} N m", s.max_ik_error_m, s.dead_band_nm);
     for r in &s.runs {
         let e: Vec<String> = r.metrics.joints.iter().map(|j| format!("{:.5}", j.steady_state_max_abs_error)).collect();

@@ -2,11 +2,13 @@
 //!
 //! The std side of dzlab: continuous plants and their integrator, the sampled-data simulator loop
 //! (zero-order hold, plant sub-steps, recording, termination), scenario files (TOML → validated
-//! runtime types), metrics over finished traces, and the built-in studies.
+//! runtime types), metrics over finished traces, the built-in studies and their embedded files
+//! ([`builtin`]).
 //!
 //! Controllers and estimators come from `dzlab-core`, unchanged: the simulator calls exactly the
 //! code that firmware runs.
 
+pub mod builtin;
 pub mod metrics;
 pub mod plant;
 pub mod scenario;

@@ -618,6 +618,34 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
     Ok(())
 }
 
+/// Whether the key path of a `--set` assignment (the part before `=`, or the whole string when it
+/// has none; segments as for [`apply_override`]) names a value present in `table`: every segment
+/// exists, `name[i]` with `i` in range. `controller.estimator.k2` is present in a RASMC scenario,
+/// not in a PD one (no `[controller.estimator]`).
+pub fn has_key(table: &toml::Table, assignment: &str) -> bool {
+    let key = assignment.split_once('=').map_or(assignment, |(k, _)| k).trim();
+    let mut cur = Some(table);
+    let mut value: Option<&toml::Value> = None;
+    for seg in key.split('.') {
+        let (name, index) = match seg.split_once('[') {
+            Some((n, rest)) => match rest.strip_suffix(']').and_then(|s| s.parse::<usize>().ok()) {
+                Some(i) => (n, Some(i)),
+                None => return false,
+            },
+            None => (seg, None),
+        };
+        let Some(t) = cur else { return false };
+        let mut v = t.get(name);
+        if let Some(i) = index {
+            v = v.and_then(|v| v.as_array()).and_then(|a| a.get(i));
+        }
+        let Some(v) = v else { return false };
+        value = Some(v);
+        cur = v.as_table();
+    }
+    value.is_some() && !key.is_empty()
+}
+
 /// Validation context: builds errors that name the file. Shared by every scenario kind (study A
 /// here, study B in `teleop`, study C in `scenario_ac`, which add their own checks in their own
 /// `impl Validator` blocks).

@@ -2,10 +2,11 @@
 //!
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
-//! - `dzlab reproduce ffsgr --out DIR`
+//! - `dzlab reproduce ffsgr --out DIR [--scenarios DIR] [--set key=value ...]` (the built-in
+//!   scenario files are embedded: it runs from any folder)
 //! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
 //! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
-//! - `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml` (study B)
+//! - `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (study B)
 
 mod plots;
 mod report;
@@ -74,6 +75,8 @@ enum Command {
         out: PathBuf,
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
+    /// The study's scenario files (and the arm models) are built into the binary, so this runs
+    /// from any folder; `--scenarios DIR` reads them from DIR instead.
     Reproduce {
         /// Study name: `ffsgr` (seed 000, grinding robot), `ffsgr-6dof` (its 6-joint experiment),
         /// `teleop` (seed 001, master-slave arms) or `actor-critic` (seed 002).
@@ -81,9 +84,19 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Folder holding the study's scenario files.
-        #[arg(long, default_value = "scenarios")]
-        scenarios: PathBuf,
+        /// Folder holding the study's scenario files (default: the built-in copies of
+        /// `scenarios/`; for `ffsgr-6dof` the URDF is then read relative to DIR's parent).
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
+        /// Override a scenario value in every run of the study whose scenario file has that key,
+        /// e.g. `--set controller.estimator.k2=1e-6` changes every RASMC run of `ffsgr` (main and
+        /// sensitivity rows) and no PD or SMC run (they have no `[controller.estimator]`); for
+        /// `ffsgr-6dof` the keys are those of `ffsgr6_study.toml`. The study's own per-run
+        /// variations (sensitivity/ablation rows, cases) are applied after it, so a row that sets
+        /// the same key keeps its own value. A key no scenario file of the study has is an error.
+        /// Repeatable, applied in order.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Identify dead zones offline from a logged CSV (time, command and angle per joint) with the
     /// stage-1 RLS of study B; writes a parameters file.
@@ -94,9 +107,10 @@ enum Command {
         /// Parameters file to write (TOML).
         #[arg(long)]
         out: PathBuf,
-        /// Stage-1 scenario giving the arm, the drive gain, the RLS and the difference window.
-        #[arg(long, default_value = "scenarios/teleop_stage1.toml")]
-        scenario: PathBuf,
+        /// Stage-1 scenario giving the arm, the drive gain, the RLS and the difference window
+        /// (default: the built-in `scenarios/teleop_stage1.toml`, the arm of study B).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
         /// Which arm the log is of (`master` or `slave`): the key written and the default columns.
         #[arg(long, default_value = "master")]
         arm: String,
@@ -121,9 +135,11 @@ fn main() -> ExitCode {
         Command::Run { scenario, out, set, no_plots } => cmd_run(&scenario, &out, &set, !no_plots),
         Command::Compare { scenarios, out } => cmd_compare(&scenarios, &out),
         Command::Sweep { scenario, out, vary, set, traces } => sweep::sweep(&scenario, &out, &set, &vary, traces),
-        Command::Reproduce { study, out, scenarios } => report::reproduce(&study, &out, &scenarios),
+        Command::Reproduce { study, out, scenarios, set } => {
+            report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
+        }
         Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
-            teleop_cli::identify_cmd(&log, &out, &scenario, &arm, map.as_deref(), time, command, angle)
+            teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, map.as_deref(), time, command, angle)
         }
     };
     match result {

@@ -4,7 +4,7 @@
 use crate::plots;
 use anyhow::{Result, bail};
 use dzlab_sim::scenario::JOINTS;
-use dzlab_sim::studies::ffsgr;
+use dzlab_sim::studies::{StudyInputs, ffsgr};
 use dzlab_sim::{Trace, metrics::RunMetrics};
 use rayon_free::par_for_each;
 use serde_json::json;
@@ -40,13 +40,14 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
     held
 }
 
-/// Runs a built-in study.
-pub fn reproduce(study: &str, out: &Path, scenarios: &Path) -> Result<ExitCode> {
+/// Runs a built-in study from `inputs` (the scenario files: a folder or the built-in copies; the
+/// user's `--set`).
+pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     match study {
-        "ffsgr" => reproduce_ffsgr(out, scenarios),
-        "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, scenarios),
-        "teleop" => crate::teleop_cli::reproduce(out, scenarios),
-        "actor-critic" => crate::report_ac::reproduce_ac(out, scenarios),
+        "ffsgr" => reproduce_ffsgr(out, inputs),
+        "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, inputs),
+        "teleop" => crate::teleop_cli::reproduce(out, inputs),
+        "actor-critic" => crate::report_ac::reproduce_ac(out, inputs),
         other => bail!("unknown study `{other}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`"),
     }
 }
@@ -55,9 +56,17 @@ fn fmt_opt(x: Option<f64>) -> String {
     x.map_or("never".into(), |v| format!("{v:.3}"))
 }
 
-fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+/// Records the user's `--set` in a report (only when there are some, so a plain run's report is
+/// unchanged).
+pub fn record_set(report: &mut serde_json::Value, inputs: &StudyInputs) {
+    if !inputs.set.is_empty() {
+        report["set"] = json!(inputs.set);
+    }
+}
+
+fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let study = ffsgr::run(scenarios).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let study = ffsgr::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     par_for_each(&study.runs, |r| {
         let dir = out.join(&r.scenario.name);
@@ -92,7 +101,7 @@ fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
         );
     }
     println!("  (* = the default scenario)");
-    let report = json!({
+    let mut report = json!({
         "study": "ffsgr",
         "paper": "seed 000: A Robust Adaptive Trajectory Tracking Algorithm Using SMC and Machine Learning for FFSGRs with Actuator Dead Zones, Section 4.1",
         "runs": metrics,
@@ -110,6 +119,7 @@ fn reproduce_ffsgr(out: &Path, scenarios: &Path) -> Result<ExitCode> {
         ],
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
+    record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)

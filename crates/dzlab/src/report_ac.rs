@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use dzlab_sim::Trace;
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::scenario_ac::{AcScenario, JOINTS};
+use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::actor_critic::{self, AcStudyRun};
 use serde_json::json;
 use std::path::Path;
@@ -77,9 +78,9 @@ fn overlay(dir: &Path, runs: &[&AcStudyRun]) -> Result<()> {
 }
 
 /// `dzlab reproduce actor-critic --out DIR`.
-pub fn reproduce_ac(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let study = actor_critic::run(scenarios).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let study = actor_critic::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(out)?;
     let all: Vec<&AcStudyRun> = study.runs.iter().chain(&study.runs_1ms).collect();
@@ -178,7 +179,7 @@ pub fn reproduce_ac(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     let unstable: Vec<&str> =
         all.iter().filter(|r| r.check.is_some_and(|c| !c.stable)).map(|r| r.name.as_str()).collect();
     println!("\n{verdict}");
-    let report = json!({
+    let mut report = json!({
         "study": "actor-critic",
         "paper": "seed 002: Yang, Yang, Chen, Annamalai (2017), Discrete-time Optimal Adaptive RBFNN Control for Robot Manipulators with Uncertain Dynamics, Neurocomputing, Section 5",
         "runs": study.runs.iter().map(|r| &r.metrics).collect::<Vec<_>>(),
@@ -207,6 +208,7 @@ pub fn reproduce_ac(out: &Path, scenarios: &Path) -> Result<ExitCode> {
         "wall_time_s": start.elapsed().as_secs_f64(),
         "simulation_wall_time_s": sim_s,
     });
+    crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)

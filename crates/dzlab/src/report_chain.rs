@@ -7,17 +7,24 @@ use crate::plots;
 use anyhow::{Result, anyhow};
 use dzlab_sim::Trace;
 use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::ffsgr_6dof::{self, Config, J};
 use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// Runs the study; the arm's URDF is found relative to the parent of the scenarios folder.
-pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+/// Runs the study from `ffsgr6_study.toml` with the user's `--set` (keys of that file; the W0
+/// sensitivity rows set W0 after them). With the built-in files the arm's URDF is the built-in
+/// copy; with `--scenarios DIR` it is read relative to the parent of DIR.
+pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let root = scenarios.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let cfg = Config::load(&scenarios.join("ffsgr6_study.toml")).map_err(|e| anyhow!("{e}"))?;
+    let root =
+        inputs.dir.as_deref().map(|d| d.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")));
+    let file = inputs.read("ffsgr6_study.toml").map_err(|e| anyhow!("{e}"))?;
+    inputs.check_set("ffsgr-6dof", &[&file]).map_err(|e| anyhow!("{e}"))?;
+    let cfg =
+        Config::from_toml_str(&file.text, &file.file, &inputs.overrides(&file, &[])).map_err(|e| anyhow!("{e}"))?;
     let study = ffsgr_6dof::run(root, &cfg).map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     for r in &study.runs {
@@ -73,6 +80,7 @@ pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     let mut report = ffsgr_6dof::report_json(&study);
     report["sensitivity"] = json!({"base": "ffsgr6_rasmc", "what": "RASMC re-run with another initial weight W0 of joint 1's networks", "variants": sens});
     report["wall_time_s"] = json!(start.elapsed().as_secs_f64());
+    crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)

@@ -4,6 +4,7 @@
 use crate::plots::{Series, chart};
 use anyhow::{Context, Result, anyhow, bail};
 use dzlab_sim::Trace;
+use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
 use dzlab_sim::teleop::identify::{IdentifySettings, LogColumns, identify, read_log, to_params};
 use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
@@ -129,16 +130,18 @@ fn fmt2(a: [f64; 2]) -> String {
 }
 
 /// `dzlab reproduce teleop --out DIR`.
-pub fn reproduce(out: &Path, scenarios: &Path) -> Result<ExitCode> {
+pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let study = teleop::run(scenarios).map_err(|e| anyhow!("{e}"))?;
+    let study = teleop::run_with(inputs).map_err(|e| anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(out)?;
-    let base2 = TeleopScenario::load(&scenarios.join("teleop_stage2.toml"), &[]).map_err(|e| anyhow!("{e}"))?;
+    let p2 = inputs.read("teleop_stage2.toml").map_err(|e| anyhow!("{e}"))?;
+    let base2 =
+        TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[])).map_err(|e| anyhow!("{e}"))?;
     write_outputs(out, &study, base2.arm.l1, base2.arm.l2)?;
     print_report(&study);
     let held = study.claims.iter().filter(|c| c.holds).count();
-    let report = json!({
+    let mut report = json!({
         "study": "teleop",
         "paper": "seed 001: Jung & Jeon, Synchronous Control of 2-D.O.F Master-Slave Manipulators Using Actuators With Asymmetric Nonlinear Dead-Zone Characteristics, IEEE Access 2022",
         "stage1": study.stage1,
@@ -163,6 +166,7 @@ pub fn reproduce(out: &Path, scenarios: &Path) -> Result<ExitCode> {
         "simulation_wall_time_s": sim_s,
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
+    crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
     Ok(ExitCode::SUCCESS)
@@ -426,12 +430,13 @@ fn columns(
     Ok(cols)
 }
 
-/// `dzlab identify --log FILE.csv --out params.toml --scenario STAGE1.toml`.
+/// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (default: the
+/// built-in `scenarios/teleop_stage1.toml`).
 #[allow(clippy::too_many_arguments)]
 pub fn identify_cmd(
     log: &Path,
     out: &Path,
-    scenario: &Path,
+    scenario: Option<&Path>,
     arm: &str,
     map: Option<&Path>,
     time: Option<String>,
@@ -443,8 +448,14 @@ pub fn identify_cmd(
         "slave" => false,
         other => bail!("--arm {other}: allowed `master` or `slave`"),
     };
-    let sc = TeleopScenario::load(scenario, &[]).map_err(|e| anyhow!("{e}"))?;
-    let b = sc.build(scenario).map_err(|e| anyhow!("{e}"))?;
+    let (sc, scenario) = match scenario {
+        Some(p) => (TeleopScenario::load(p, &[]).map_err(|e| anyhow!("{e}"))?, p.to_path_buf()),
+        None => {
+            let f = StudyInputs::builtin().read("teleop_stage1.toml").map_err(|e| anyhow!("{e}"))?;
+            (TeleopScenario::from_toml_str(&f.text, &f.file, &[]).map_err(|e| anyhow!("{e}"))?, f.file.into())
+        }
+    };
+    let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
     let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
         bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
     };

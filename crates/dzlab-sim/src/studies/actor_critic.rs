@@ -8,7 +8,7 @@
 //! claims; runs the sampled-loop check; and re-runs the actor–critic with one choice changed at a
 //! time (sensitivity). Nothing is tuned to make a claim hold.
 
-use super::Claim;
+use super::{Claim, ScenarioText, StudyInputs};
 use crate::metrics::RunMetrics;
 use crate::scenario::ScenarioError;
 use crate::scenario_ac::{AcRunOutput, AcScenario, SampledLoopCheck};
@@ -108,12 +108,15 @@ pub struct AcStudy {
     pub sensitivity: Vec<AcVariant>,
 }
 
-fn run_one(dir: &Path, file: &str, name: String, overrides: &[String]) -> Result<AcStudyRun, ScenarioError> {
-    let path = dir.join(format!("{file}.toml"));
-    let f = path.display().to_string();
-    let mut scenario = AcScenario::load(&path, overrides)?;
+fn run_one(
+    inputs: &StudyInputs,
+    file: &ScenarioText,
+    name: String,
+    overrides: &[String],
+) -> Result<AcStudyRun, ScenarioError> {
+    let mut scenario = AcScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     scenario.name = name.clone();
-    let built = scenario.build(&f)?;
+    let built = scenario.build(&file.file)?;
     let (output, metrics) = built.run_with_metrics(&name);
     Ok(AcStudyRun { name, scenario, output, metrics, check: built.check })
 }
@@ -197,6 +200,15 @@ fn weight_norms(r: &AcStudyRun) -> serde_json::Value {
 
 /// Runs the study from the scenario files in `dir`.
 pub fn run(dir: &Path) -> Result<AcStudy, ScenarioError> {
+    run_with(&StudyInputs::from_dir(dir))
+}
+
+/// Runs the study from `inputs` (a folder or the built-in files, and the user's `--set`: see
+/// [`StudyInputs`]; the T = 1 ms and sensitivity runs apply their own overrides after the user's).
+pub fn run_with(inputs: &StudyInputs) -> Result<AcStudy, ScenarioError> {
+    let files: Vec<ScenarioText> = RUNS.iter().map(|n| inputs.read(&format!("{n}.toml"))).collect::<Result<_, _>>()?;
+    inputs.check_set("actor-critic", &files.iter().collect::<Vec<_>>())?;
+    let file = |stem: &str| &files[RUNS.iter().position(|n| *n == stem).expect("a run of the study")];
     // All runs are independent: one parallel batch.
     let mut jobs: Vec<(String, String, Vec<String>)> = Vec::new();
     for n in RUNS {
@@ -215,7 +227,7 @@ pub fn run(dir: &Path) -> Result<AcStudy, ScenarioError> {
         }
     }
     let mut done: Vec<AcStudyRun> =
-        jobs.into_par_iter().map(|(f, n, o)| run_one(dir, &f, n, &o)).collect::<Result<_, _>>()?;
+        jobs.into_par_iter().map(|(f, n, o)| run_one(inputs, file(&f), n, &o)).collect::<Result<_, _>>()?;
     let take = |done: &mut Vec<AcStudyRun>, name: &str| -> AcStudyRun {
         let i = done.iter().position(|r| r.name == name).expect("run exists");
         done.swap_remove(i)

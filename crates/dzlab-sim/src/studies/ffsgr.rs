@@ -4,7 +4,7 @@
 //! without its networks" (SMC with RASMC's small switching gain) and RASMC; checks the paper's
 //! claims; and re-runs RASMC with one open or misprinted choice changed at a time (sensitivity).
 
-use super::{Claim, close};
+use super::{Claim, ScenarioText, StudyInputs, close};
 use crate::metrics::RunMetrics;
 use crate::scenario::{JOINTS, Scenario, ScenarioError};
 use crate::simulator::RunOutput;
@@ -124,22 +124,28 @@ pub fn variants() -> Vec<(String, Vec<String>)> {
 
 /// Runs the study from the scenario files in `dir`.
 pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
-    let loaded: Vec<(Scenario, String)> = RUNS
+    run_with(&StudyInputs::from_dir(dir))
+}
+
+/// Runs the study from `inputs` (a folder or the built-in files, and the user's `--set`: see
+/// [`StudyInputs`]; the sensitivity rows apply their own overrides after the user's).
+pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
+    let files: Vec<ScenarioText> =
+        RUNS.iter().map(|name| inputs.read(&format!("{name}.toml"))).collect::<Result<_, _>>()?;
+    inputs.check_set("ffsgr", &files.iter().collect::<Vec<_>>())?;
+    let loaded: Vec<(Scenario, &str)> = files
         .iter()
-        .map(|name| {
-            let p = dir.join(format!("{name}.toml"));
-            Scenario::load(&p, &[]).map(|s| (s, p.display().to_string()))
-        })
+        .map(|f| Scenario::from_toml_str(&f.text, &f.file, &inputs.overrides(f, &[])).map(|s| (s, f.file.as_str())))
         .collect::<Result<_, _>>()?;
-    let runs: Vec<StudyRun> = loaded.into_par_iter().map(|(s, f)| run_one(s, &f)).collect::<Result<_, _>>()?;
-    let rasmc_path = dir.join("ffsgr_rasmc.toml");
+    let runs: Vec<StudyRun> = loaded.into_par_iter().map(|(s, f)| run_one(s, f)).collect::<Result<_, _>>()?;
+    let rasmc = &files[3];
     let base = runs[3].scenario.clone();
     let sensitivity: Vec<Variant> = variants()
         .into_par_iter()
         .map(|(label, overrides)| {
-            let sc = Scenario::load(&rasmc_path, &overrides)?;
+            let sc = Scenario::from_toml_str(&rasmc.text, &rasmc.file, &inputs.overrides(rasmc, &overrides))?;
             let is_default = sc == base;
-            let r = run_one(sc, &rasmc_path.display().to_string())?;
+            let r = run_one(sc, &rasmc.file)?;
             let j = &r.metrics.joints;
             let dz = r.metrics.study.get("dead_zone_estimation").and_then(|v| v[0]["steady_state_rms_error"].as_f64());
             Ok(Variant {

@@ -97,15 +97,25 @@ pub struct Config {
 impl Config {
     /// Reads and checks a study file; errors are one line naming the file and the field.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let file = path.display();
+        let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-        let cfg: Self = toml::from_str(&text).map_err(|e| {
-            let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-            match e.span() {
-                Some(sp) => format!("{file}:{}: {msg}", text[..sp.start].matches('\n').count() + 1),
-                None => format!("{file}: {msg}"),
-            }
-        })?;
+        Self::from_toml_str(&text, &file, &[])
+    }
+
+    /// As [`Config::load`], from text (`file` names it in errors), with `--set` overrides
+    /// (`key=value`, as for scenarios) applied before the checks.
+    pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, String> {
+        let cfg: Self = if overrides.is_empty() {
+            toml::from_str(text).map_err(|e| {
+                let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+                match e.span() {
+                    Some(sp) => format!("{file}:{}: {msg}", text[..sp.start].matches('\n').count() + 1),
+                    None => format!("{file}: {msg}"),
+                }
+            })?
+        } else {
+            crate::scenario::parse_toml(text, file, overrides).map_err(|e| e.to_string())?
+        };
         let positive = [
             ("torque_unit", cfg.torque_unit),
             ("control_period", cfg.control_period),
@@ -142,6 +152,24 @@ impl Config {
             return Err(format!("{file}: `steady_state_start` = {}: allowed [0, 1)", cfg.steady_state_start));
         }
         Ok(cfg)
+    }
+}
+
+/// The arm's description from `urdf` (relative to `root`, or, without a root, the built-in copy of
+/// that path in [`crate::builtin`]).
+pub fn arm(root: Option<&Path>, urdf: &str) -> Result<ChainDescription, String> {
+    match root {
+        Some(r) => ChainDescription::from_urdf_file(&r.join(urdf)).map_err(|e| e.to_string()),
+        None => {
+            let text = crate::builtin::get(urdf).ok_or_else(|| {
+                format!(
+                    "{}: no such built-in model (built in: {}; read files from disk with --scenarios DIR)",
+                    crate::builtin::label(urdf),
+                    crate::builtin::list("models")
+                )
+            })?;
+            ChainDescription::from_urdf_str(text, &crate::builtin::label(urdf)).map_err(|e| e.to_string())
+        }
     }
 }
 
@@ -280,9 +308,9 @@ pub struct Study6 {
     pub dead_band_nm: [f64; 2],
 }
 
-/// Runs the study; `root` is the repository root (for the URDF).
-pub fn run(root: &Path, cfg: &Config) -> Result<Study6, String> {
-    let desc = ChainDescription::from_urdf_file(&root.join(&cfg.urdf)).map_err(|e| e.to_string())?;
+/// Runs the study; `root` is the repository root (for the URDF), `None` for the built-in models.
+pub fn run(root: Option<&Path>, cfg: &Config) -> Result<Study6, String> {
+    let desc = arm(root, &cfg.urdf)?;
     let mut model: ChainModel<J> = desc.model().map_err(|e| e.to_string())?;
     model.armature = cfg.armature;
     model.validate().map_err(|e| e.to_string())?;

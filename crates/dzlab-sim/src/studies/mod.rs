@@ -6,7 +6,9 @@ pub mod ffsgr;
 pub mod ffsgr_6dof;
 pub mod teleop;
 
+use crate::scenario::{ScenarioError, has_key};
 use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 /// One paper claim checked against our run.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -28,4 +30,147 @@ pub struct Claim {
 /// Relative closeness used by "≈" claims: `|ours − paper| ≤ tol · |paper|`.
 pub fn close(ours: Option<f64>, paper: f64, tol: f64) -> bool {
     ours.is_some_and(|o| (o - paper).abs() <= tol * paper.abs())
+}
+
+/// Where a built-in study reads its scenario files, and the user's `--set` overrides
+/// (`dzlab reproduce STUDY [--scenarios DIR] [--set KEY=VALUE ...]`).
+///
+/// An override applies to a run when its key path names a value present in that run's scenario
+/// file ([`has_key`]), e.g. `controller.estimator.k2` applies to every RASMC run of study A and not
+/// to its PD and SMC runs. The study's own variations of a run (sensitivity and ablation rows,
+/// operator cases, ...) are applied after the user's overrides, so where both set the same key the
+/// study's row wins: the rows stay the variations they are labelled as, around the modified base.
+/// A key present in none of the study's files is an error ([`StudyInputs::check_set`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StudyInputs {
+    /// Folder of the scenario files; `None`: the built-in copies ([`crate::builtin`]).
+    pub dir: Option<PathBuf>,
+    /// The user's `--set` assignments (`key.path=value`, TOML values), in order.
+    pub set: Vec<String>,
+}
+
+/// A scenario file's text and the name errors give it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioText {
+    /// The file's text.
+    pub text: String,
+    /// How errors name it: `DIR/NAME`, or `scenarios/NAME (built in)`.
+    pub file: String,
+    /// The parsed table (to decide which overrides apply).
+    table: Option<toml::Table>,
+}
+
+impl StudyInputs {
+    /// The built-in scenario files, no overrides.
+    pub fn builtin() -> Self {
+        Self::default()
+    }
+
+    /// The scenario files of `dir`, no overrides.
+    pub fn from_dir(dir: &Path) -> Self {
+        Self { dir: Some(dir.to_path_buf()), set: Vec::new() }
+    }
+
+    /// Reads the scenario file `name` (e.g. `ffsgr_pd.toml`) from the folder or the built-in
+    /// copies.
+    pub fn read(&self, name: &str) -> Result<ScenarioText, ScenarioError> {
+        let (text, file) = match &self.dir {
+            Some(d) => {
+                let p = d.join(name);
+                let file = p.display().to_string();
+                let text = std::fs::read_to_string(&p)
+                    .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+                (text, file)
+            }
+            None => {
+                let rel = format!("scenarios/{name}");
+                let text = crate::builtin::get(&rel).ok_or_else(|| ScenarioError::Io {
+                    file: crate::builtin::label(&rel),
+                    message: format!("no such built-in file (built in: {})", crate::builtin::list("scenarios")),
+                })?;
+                (text.to_string(), crate::builtin::label(&rel))
+            }
+        };
+        let table = toml::from_str(&text).ok();
+        Ok(ScenarioText { text, file, table })
+    }
+
+    /// The overrides of one run of `file`: the user's that apply to it (in order), then the
+    /// study's own `row`.
+    pub fn overrides(&self, file: &ScenarioText, row: &[String]) -> Vec<String> {
+        let mut o: Vec<String> = self.set.iter().filter(|a| file.has(a)).cloned().collect();
+        o.extend(row.iter().cloned());
+        o
+    }
+
+    /// Checks that every `--set` is `key=value` and that its key names a value of at least one of
+    /// the study's `files`; the error names the key and the files.
+    pub fn check_set(&self, study: &str, files: &[&ScenarioText]) -> Result<(), ScenarioError> {
+        for a in &self.set {
+            let bad = |message: String| ScenarioError::Override {
+                file: format!("reproduce {study}"),
+                assignment: a.clone(),
+                message,
+            };
+            let Some((key, _)) = a.split_once('=') else {
+                return Err(bad("expected key=value".into()));
+            };
+            if !files.iter().any(|f| f.has(a)) {
+                let names: Vec<&str> = files.iter().map(|f| f.file.as_str()).collect();
+                return Err(bad(format!(
+                    "`{}` names no field of any scenario file of the study ({})",
+                    key.trim(),
+                    names.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl ScenarioText {
+    /// Whether the key of `assignment` names a value of this file.
+    pub fn has(&self, assignment: &str) -> bool {
+        self.table.as_ref().is_some_and(|t| has_key(t, assignment))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs(set: &[&str]) -> StudyInputs {
+        StudyInputs { dir: None, set: set.iter().map(|s| s.to_string()).collect() }
+    }
+
+    #[test]
+    fn overrides_apply_where_the_key_exists_and_rows_come_last() {
+        let i = inputs(&["controller.estimator.k2=1e-6", "actuator[1].saturation=50.0", "duration=2.0"]);
+        let pd = i.read("ffsgr_pd.toml").unwrap();
+        let ras = i.read("ffsgr_rasmc.toml").unwrap();
+        assert_eq!(ras.file, "scenarios/ffsgr_rasmc.toml (built in)");
+        assert_eq!(i.overrides(&pd, &[]), ["actuator[1].saturation=50.0", "duration=2.0"]);
+        let row = vec!["controller.estimator.k2=0.0".to_string()];
+        assert_eq!(
+            i.overrides(&ras, &row),
+            [
+                "controller.estimator.k2=1e-6",
+                "actuator[1].saturation=50.0",
+                "duration=2.0",
+                "controller.estimator.k2=0.0"
+            ]
+        );
+        i.check_set("ffsgr", &[&pd, &ras]).unwrap();
+        // Out-of-range index, missing table, empty segment: present in no file.
+        for bad in ["actuator[2].saturation=1.0", "controller.estimatorr.k2=1", "controller..k2=1", "nokey"] {
+            let e = inputs(&[bad]).check_set("ffsgr", &[&pd, &ras]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("reproduce ffsgr: --set {bad}: ")), "{e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        let e = inputs(&["controller.estimator.k3=1"]).check_set("ffsgr", &[&pd]).unwrap_err().to_string();
+        assert!(e.contains("`controller.estimator.k3`") && e.contains("scenarios/ffsgr_pd.toml (built in)"), "{e}");
+        assert!(
+            inputs(&[]).read("nothing.toml").unwrap_err().to_string().contains("scenarios/nothing.toml (built in)")
+        );
+    }
 }

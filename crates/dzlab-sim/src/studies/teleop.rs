@@ -11,7 +11,7 @@
 //!
 //! Metrics are pure functions over the finished traces ([`sync_metrics`], [`torque_sync`]).
 
-use super::Claim;
+use super::{Claim, ScenarioText, StudyInputs};
 use crate::scenario::ScenarioError;
 use crate::simulator::Termination;
 use crate::teleop::identify::{confidence_to_linear, to_linear};
@@ -22,7 +22,7 @@ use crate::trace::Trace;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Delays of the study \[ms\].
 pub const DELAYS_MS: [u32; 4] = [0, 5, 10, 15];
@@ -242,8 +242,14 @@ fn err(e: String) -> ScenarioError {
     ScenarioError::Invalid { file: "teleop study".into(), field: "-".into(), value: "-".into(), allowed: e }
 }
 
-fn stage1_run(path: &Path, label: &str, overrides: &[String]) -> Result<Stage1, ScenarioError> {
-    let sc = TeleopScenario::load(path, overrides)?;
+fn stage1_run(
+    inputs: &StudyInputs,
+    file: &ScenarioText,
+    label: &str,
+    overrides: &[String],
+) -> Result<Stage1, ScenarioError> {
+    let path = Path::new(&file.file);
+    let sc = TeleopScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     let b = sc.build(path)?;
     let r = b.run();
     let id =
@@ -314,18 +320,30 @@ pub fn case_overrides(delay_ms: u32, operator: &str, idz: &str, contact: bool) -
     o
 }
 
-fn stage2_run(path: &Path, est: &DeadZoneParams, o: &[String]) -> Result<(TeleopScenario, TeleopRun), ScenarioError> {
-    let mut sc = TeleopScenario::from_toml_str(
-        &std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { file: path.display().to_string(), message: e.to_string() })?,
-        &path.display().to_string(),
-        o,
-    )?;
+/// The stage-2 scenario of a run: the file with the user's and the run's overrides, and `est` as
+/// its estimates.
+fn stage2_scenario(
+    inputs: &StudyInputs,
+    file: &ScenarioText,
+    est: &DeadZoneParams,
+    o: &[String],
+) -> Result<TeleopScenario, ScenarioError> {
+    let mut sc = TeleopScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, o))?;
     if let ModeSpec::Teleoperation(t) = &mut sc.mode {
         t.estimates = Some(est.clone());
         t.estimates_file = None;
     }
-    let b = sc.build(path)?;
+    Ok(sc)
+}
+
+fn stage2_run(
+    inputs: &StudyInputs,
+    file: &ScenarioText,
+    est: &DeadZoneParams,
+    o: &[String],
+) -> Result<(TeleopScenario, TeleopRun), ScenarioError> {
+    let sc = stage2_scenario(inputs, file, est, o)?;
+    let b = sc.build(Path::new(&file.file))?;
     let r = b.run();
     Ok((sc, r))
 }
@@ -339,7 +357,8 @@ fn window(sc: &TeleopScenario) -> (f64, f64) {
 }
 
 fn case(
-    path: &Path,
+    inputs: &StudyInputs,
+    file: &ScenarioText,
     est: &DeadZoneParams,
     delay_ms: u32,
     operator: &str,
@@ -348,7 +367,7 @@ fn case(
     lag: usize,
 ) -> Result<Case, ScenarioError> {
     let o = case_overrides(delay_ms, operator, idz, contact);
-    let (sc, r) = stage2_run(path, est, &o)?;
+    let (sc, r) = stage2_run(inputs, file, est, &o)?;
     let (from, to) = window(&sc);
     let name = format!("{}_{}ms_op_{}_idz_{}", if contact { "contact" } else { "free" }, delay_ms, operator, idz);
     Ok(Case {
@@ -371,13 +390,22 @@ fn reduction(off: &[f64; 2], on: &[f64; 2]) -> [f64; 2] {
 
 /// Only the default stage 1 of `dir/teleop_stage1.toml`: its estimates as a parameters file.
 pub fn run_stage1_only(dir: &Path) -> Result<DeadZoneParams, ScenarioError> {
-    Ok(stage1_run(&dir.join("teleop_stage1.toml"), "default", &[])?.params)
+    let inputs = StudyInputs::from_dir(dir);
+    Ok(stage1_run(&inputs, &inputs.read("teleop_stage1.toml")?, "default", &[])?.params)
 }
 
 /// Runs the study from the scenario files in `dir`.
 pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
-    let p1: PathBuf = dir.join("teleop_stage1.toml");
-    let p2: PathBuf = dir.join("teleop_stage2.toml");
+    run_with(&StudyInputs::from_dir(dir))
+}
+
+/// Runs the study from `inputs` (a folder or the built-in files, and the user's `--set`: see
+/// [`StudyInputs`]; a key applies to the stage whose file has it, and the study's own overrides of
+/// each run — stage-1 options, delay, operator, IDZ, contact, sensitivity — come after the user's).
+pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
+    let p1 = inputs.read("teleop_stage1.toml")?;
+    let p2 = inputs.read("teleop_stage2.toml")?;
+    inputs.check_set("teleop", &[&p1, &p2])?;
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     let stage1_variants: Vec<(String, Vec<String>)> = vec![
         ("default: gated RLS, 5000 ppr quadrature, window 6".into(), vec![]),
@@ -394,9 +422,10 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
         ),
     ];
     let stage1: Vec<Stage1> =
-        stage1_variants.par_iter().map(|(l, o)| stage1_run(&p1, l, o)).collect::<Result<_, _>>()?;
+        stage1_variants.par_iter().map(|(l, o)| stage1_run(inputs, &p1, l, o)).collect::<Result<_, _>>()?;
     let est = stage1[0].params.clone();
-    let base2 = TeleopScenario::load(&p2, &[])?;
+    let base2 = TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[]))?;
+    base2.build(Path::new(&p2.file))?;
     let lag = base2.sensor.identification_window;
 
     // The grid: delays × operator × IDZ, free motion and contact.
@@ -411,8 +440,10 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
             grid.push((d, "joint2", idz, true));
         }
     }
-    let cases: Vec<Case> =
-        grid.par_iter().map(|&(d, op, idz, c)| case(&p2, &est, d, op, idz, c, lag)).collect::<Result<_, _>>()?;
+    let cases: Vec<Case> = grid
+        .par_iter()
+        .map(|&(d, op, idz, c)| case(inputs, &p2, &est, d, op, idz, c, lag))
+        .collect::<Result<_, _>>()?;
     let find = |d: u32, op: &str, idz: &str, c: bool| {
         cases.iter().find(|x| x.delay_ms == d && x.operator == op && x.idz == idz && x.contact == c).expect("case")
     };
@@ -435,11 +466,11 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
     let switch_time = 20.0;
     let mut o = case_overrides(5, "joint2", "switch", false);
     o.extend(s(&["duration=40.0", "mode.idz.switch_time=20.0"]));
-    let (_, r11) = stage2_run(&p2, &est, &o)?;
+    let (sc11, r11) = stage2_run(inputs, &p2, &est, &o)?;
     let before = sync_metrics(&r11.trace, 2.0, switch_time - 0.005);
     let after = sync_metrics(&r11.trace, switch_time + 2.0, 40.0);
     let fig11 = Fig11 { switch_time, before, after, reduction_max_percent: reduction(&before.max_deg, &after.max_deg) };
-    let (f0, f1) = window(&TeleopScenario::load(&p2, &o)?);
+    let (f0, f1) = window(&sc11);
     let fig11_case = Case {
         name: "fig11_5ms_op_joint2_idz_switch".into(),
         delay_ms: 5,
@@ -454,7 +485,7 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
     };
 
     // Sensitivity: shape gain, physical dead-band size (stage 1 re-run on the scaled truth), gate.
-    let sens = sensitivity(&p1, &p2, &est, &stage1)?;
+    let sens = sensitivity(inputs, &p1, &p2, &est, &stage1)?;
     let claims = claims(&stage1, &delays, &fig11, &cases);
     Ok(Study { stage1, cases, delays, fig11, fig11_case, sensitivity: sens, claims, lag })
 }
@@ -472,7 +503,13 @@ fn scaled_truth(factor: f64) -> Vec<String> {
     o
 }
 
-fn sensitivity(p1: &Path, p2: &Path, est: &DeadZoneParams, stage1: &[Stage1]) -> Result<Vec<Variant>, ScenarioError> {
+fn sensitivity(
+    inputs: &StudyInputs,
+    p1: &ScenarioText,
+    p2: &ScenarioText,
+    est: &DeadZoneParams,
+    stage1: &[Stage1],
+) -> Result<Vec<Variant>, ScenarioError> {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     // (label, stage-2 overrides, estimates source: None = default stage 1, Some(stage-1 overrides))
     let mut v: Vec<(String, Vec<String>, Option<Vec<String>>)> = Vec::new();
@@ -491,25 +528,27 @@ fn sensitivity(p1: &Path, p2: &Path, est: &DeadZoneParams, stage1: &[Stage1]) ->
         None,
     ));
     v.push(("exact angles (no quantisation) in stage 2".into(), s(&["sensor.ppr=0"]), None));
+    // The default row is the one whose run is the base case (after the user's --set, if any).
+    let base = stage2_scenario(inputs, p2, est, &case_overrides(5, "joint2", "off", false))?;
     v.into_par_iter()
         .map(|(label, o2, est_src)| {
             let e = match &est_src {
                 None => est.clone(),
                 Some(o1) => match stage1.iter().find(|x| &x.overrides == o1) {
                     Some(x) => x.params.clone(),
-                    None => stage1_run(p1, &label, o1)?.params,
+                    None => stage1_run(inputs, p1, &label, o1)?.params,
                 },
             };
             let mut off_o = case_overrides(5, "joint2", "off", false);
             off_o.extend(o2.iter().cloned());
             let mut on_o = case_overrides(5, "joint2", "on", false);
             on_o.extend(o2.iter().cloned());
-            let (sc, roff) = stage2_run(p2, &e, &off_o)?;
-            let (_, ron) = stage2_run(p2, &e, &on_o)?;
+            let (sc, roff) = stage2_run(inputs, p2, &e, &off_o)?;
+            let (_, ron) = stage2_run(inputs, p2, &e, &on_o)?;
             let (from, to) = window(&sc);
             let (off, on) = (sync_metrics(&roff.trace, from, to), sync_metrics(&ron.trace, from, to));
             Ok(Variant {
-                is_default: label.starts_with("alpha_shape = 15.0"),
+                is_default: sc == base,
                 label,
                 overrides: o2,
                 off,

@@ -42,7 +42,8 @@ pub fn prepare(path: &Path, set: &[String]) -> Result<Prepared> {
     })
 }
 
-/// A finished run of any kind.
+/// A finished run of any kind (one value per run, so the variants are not boxed).
+#[allow(clippy::large_enum_variant)]
 pub enum AnyRun {
     /// Study A / chains.
     Arm(Finished),

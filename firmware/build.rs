@@ -6,8 +6,9 @@
 //!    `dzlab_sim::Scenario::load` then `Scenario::build` (the same parsing and validation as
 //!    `dzlab run`), and writes `controller.rs` into `OUT_DIR`: the core constructor calls that
 //!    rebuild the validated RASMC the simulator would run (`AnyController::Rasmc`), every value read
-//!    from that runtime object (gains, RBF layers, nominal model, period), not from the file's
-//!    fields, so this script does not depend on the scenario schema. Floats are written with `{:?}`,
+//!    from that runtime object (gains, RBF centres, nominal model, period) except the RBF width and
+//!    its convention, which a built layer does not keep (read from the validated
+//!    `[controller.estimator]`). Floats are written with `{:?}`,
 //!    which parses back to the same bits. Before writing, the script rebuilds the controller on the
 //!    host by the very calls it writes and checks it equals the simulator's.
 //!
@@ -20,7 +21,7 @@ use dzlab_core::control::{NominalModel, Rasmc, SlidingModeLaw, SlidingSurface, S
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
 use dzlab_sim::Scenario;
-use dzlab_sim::scenario::AnyController;
+use dzlab_sim::scenario::{AnyController, WidthConventionSpec};
 use std::{env, fs, path::Path, path::PathBuf, process};
 
 /// The controller type the firmware runs (`main.rs` and the generated code use 2 joints).
@@ -35,8 +36,7 @@ fn main() {
     let path = env::var("DZLAB_SCENARIO").unwrap_or_else(|_| "../scenarios/ffsgr_rasmc.toml".into());
     println!("cargo:rerun-if-env-changed=DZLAB_SCENARIO");
     println!("cargo:rerun-if-changed={path}");
-    let ctrl = load(&path).unwrap_or_else(|e| fail(&e));
-    let layers = layer_widths(&ctrl).unwrap_or_else(|e| fail(&format!("{path}: {e}")));
+    let (ctrl, layers) = load(&path).unwrap_or_else(|e| fail(&e.to_string()));
     if rebuild(&ctrl, &layers).as_ref() != Ok(&ctrl) {
         fail(&format!("{path}: build.rs cannot rebuild this controller by the core's constructors"));
     }
@@ -50,16 +50,39 @@ fn fail(message: &str) -> ! {
     process::exit(1)
 }
 
-/// The scenario's controller, loaded and validated exactly as the simulator does.
-fn load(path: &str) -> Result<Ctrl, String> {
-    let scenario = Scenario::load(Path::new(path), &[]).map_err(|e| e.to_string())?;
-    let built = scenario.build(path).map_err(|e| e.to_string())?;
-    match built.controller {
-        AnyController::Rasmc(r) => Ok(r),
-        AnyController::Pd(_) | AnyController::Smc(_) => {
-            Err(format!("{path}: the controller is {}; the firmware runs rasmc only", built.kind.as_str()))
-        }
-    }
+/// The scenario's controller, loaded and validated exactly as the simulator does, with the
+/// arguments of its RBF layers. A built `RbfLayer` keeps `1/den` per node, not the width `b` and
+/// its convention, so those two come from the validated scenario (`[controller.estimator]`);
+/// [`rebuild`] then checks that the layers they give equal the controller's, bit for bit.
+fn load(path: &str) -> Result<(Ctrl, [LayerArgs; 4]), BuildError> {
+    let scenario = Scenario::load(Path::new(path), &[])?;
+    let built = scenario.build(path)?;
+    let AnyController::Rasmc(ctrl) = built.controller else {
+        return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() });
+    };
+    let est = scenario.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
+    let convention = match est.width_convention {
+        WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+        WidthConventionSpec::BSquared => WidthConvention::BSquared,
+    };
+    let layers = layers_of(&ctrl).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width, convention });
+    Ok((ctrl, layers))
+}
+
+/// Why the build stops.
+#[derive(Debug, thiserror::Error)]
+enum BuildError {
+    /// The scenario failed to load or validate (the simulator's one-line message).
+    #[error(transparent)]
+    Scenario(#[from] dzlab_sim::ScenarioError),
+    /// Not a RASMC scenario.
+    #[error("{file}: the controller is {kind}; the firmware runs rasmc only")]
+    NotRasmc {
+        /// Scenario file.
+        file: String,
+        /// Its controller kind.
+        kind: &'static str,
+    },
 }
 
 /// The arguments of `RbfLayer::new` for one layer: the centres, one width, the convention.
@@ -79,58 +102,6 @@ impl LayerArgs {
 /// The layers of the controller in the order estimator, compensator of joint 0, then of joint 1.
 fn layers_of(c: &Ctrl) -> [&RbfLayer; 4] {
     [&c.nn[0].estimator, &c.nn[0].compensator, &c.nn[1].estimator, &c.nn[1].compensator]
-}
-
-/// `RbfLayer::new` arguments reproducing each layer of the controller.
-///
-/// A layer keeps its centres but only `1/den` per node (`den = 2 b²` or `b²`), not the width `b`
-/// or the convention. So `1/den` is measured from the layer's public evaluation (at `x = c + d`,
-/// `ζ' = −2 d / den · ζ`, a few ulps off), and every width within 64 ulps of the one it implies,
-/// under both conventions, is tried: the arguments kept are those whose layer equals the
-/// controller's (`PartialEq`, so bit-exact), with the shortest decimal form (`100.0` under
-/// `two_b_squared` rather than `70.71067811865476` under `b_squared`, which gives the same layer).
-fn layer_widths(c: &Ctrl) -> Result<[LayerArgs; 4], String> {
-    let mut args = Vec::new();
-    for layer in layers_of(c) {
-        let centres = layer.centres().to_vec();
-        let a = inv_den_estimate(layer).ok_or("build.rs cannot measure the width of an RBF layer")?;
-        let mut best: Option<(String, LayerArgs)> = None;
-        for convention in [WidthConvention::TwoBSquared, WidthConvention::BSquared] {
-            let k = match convention {
-                WidthConvention::TwoBSquared => 2.0,
-                WidthConvention::BSquared => 1.0,
-            };
-            let b0 = (1.0 / (k * a)).sqrt();
-            for step in -64i64..=64 {
-                let width = f64::from_bits(b0.to_bits().wrapping_add_signed(step));
-                let cand = LayerArgs { centres: centres.clone(), width, convention };
-                let text = format!("{width:?}");
-                if cand.build().as_ref() == Ok(layer) && best.as_ref().is_none_or(|(t, _)| text.len() < t.len()) {
-                    best = Some((text, cand));
-                }
-            }
-        }
-        let (_, found) = best.ok_or("an RBF layer whose nodes have different widths (build.rs writes one width)")?;
-        args.push(found);
-    }
-    Ok(args.try_into().expect("four layers"))
-}
-
-/// `1/den` of node 0, from `ζ'(x) / ζ(x) = −2 (x − c) / den` at a point where `ζ > 1/2`.
-fn inv_den_estimate(layer: &RbfLayer) -> Option<f64> {
-    let c = layer.centres()[0];
-    let (mut phi, mut dphi) = (vec![0.0; layer.len()], vec![0.0; layer.len()]);
-    let mut d = 1.0f64;
-    for _ in 0..200 {
-        let x = c + d;
-        let dx = x - c;
-        layer.eval_with_derivative(x, &mut phi, &mut dphi);
-        if dx != 0.0 && phi[0] > 0.5 {
-            return Some(dphi[0] / (-2.0 * dx * phi[0])).filter(|a| a.is_finite() && *a > 0.0);
-        }
-        d *= 0.25;
-    }
-    None
 }
 
 /// The controller rebuilt on the host by the constructor calls [`source`] writes.

@@ -53,7 +53,8 @@ fn read_sample(k: u32) -> Sample<2> {
         dq: Vector::<2>::zeros(),
         q_ref: Vector::<2>::new(2.0 * s, c),
         dq_ref: Vector::<2>::new(2.0 * w * c, -w * s),
-        ddq_ref: Vector::<2>::new(-2.0 * w * w * s, -w * w * c), q_ref_ahead: None,
+        ddq_ref: Vector::<2>::new(-2.0 * w * w * s, -w * w * c),
+        q_ref_ahead: None,
     }
 }
 

@@ -13,7 +13,7 @@
 //! `Sample::q_ref_ahead`, and the actuator is ideal (`tau = u`): seed 002 has no dead zone.
 
 use crate::engine::arm::{ArmSystem, Limits};
-use crate::engine::{self, RunOutput, Timing};
+use crate::engine::{self, Observer, RunOutput, Termination, Timing, TraceRecorder};
 use crate::metrics::{MetricSettings, RunMetrics};
 use crate::plant::{DisturbedArm, Integration, State};
 use crate::reference::Reference;
@@ -683,9 +683,16 @@ impl AcBuilt {
         }
     }
 
-    /// Runs the closed loop in the engine (deterministic).
+    /// Runs the closed loop in the engine (deterministic): the trace and the termination.
     pub fn run(&self) -> RunOutput {
-        fn go<C: Controller<JOINTS>>(b: &AcBuilt, controller: &C) -> RunOutput {
+        let mut rec = TraceRecorder::default();
+        let termination = self.run_observed(&mut [&mut rec]);
+        RunOutput { trace: rec.into_trace(), termination }
+    }
+
+    /// Runs the closed loop in the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        fn go<C: Controller<JOINTS>>(b: &AcBuilt, controller: &C, obs: &mut [&mut dyn Observer]) -> Termination {
             let system = ArmSystem {
                 plant: &b.plant,
                 actuators: &[Actuator::IDEAL; JOINTS],
@@ -695,12 +702,12 @@ impl AcBuilt {
                 timing: b.timing,
                 limits: b.limits,
             };
-            engine::simulate(&system)
+            engine::run(&system, obs)
         }
         match &self.controller {
-            AcController::ActorCritic(c) => go(self, c.as_ref()),
-            AcController::Pd(c) => go(self, c),
-            AcController::Robust(c) => go(self, c),
+            AcController::ActorCritic(c) => go(self, c.as_ref(), observers),
+            AcController::Pd(c) => go(self, c, observers),
+            AcController::Robust(c) => go(self, c, observers),
         }
     }
 

@@ -28,7 +28,7 @@
 
 use super::{BuiltMode, BuiltTeleop, EnvironmentSpec, JOINTS, TeleopBuilt};
 use crate::engine::rk4::{STAGE_TIME, rk4};
-use crate::engine::{self, Check, System, Termination, Timing, TraceRecorder, check_box};
+use crate::engine::{self, Check, Observer, System, Termination, Timing, TraceRecorder, check_box};
 use crate::plant::State;
 use crate::signal::JointSignals;
 use crate::trace::Trace;
@@ -201,6 +201,14 @@ impl TeleopBuilt {
 
     /// Runs the scenario in the engine.
     pub fn run(&self) -> TeleopRun {
+        let mut rec = TraceRecorder::default();
+        let (termination, identification) = self.run_observed(&mut [&mut rec]);
+        TeleopRun { trace: rec.into_trace(), termination, identification }
+    }
+
+    /// Runs the scenario in the engine, feeding every row to `observers`; stage 1 also returns
+    /// its identification result.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Option<Identification>) {
         match &self.mode {
             BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence } => {
                 let rig = IdentificationRig {
@@ -213,8 +221,7 @@ impl TeleopBuilt {
                     stop_on_convergence: *stop_on_convergence,
                 };
                 let mut ctx = rig.context();
-                let mut rec = TraceRecorder::default();
-                let termination = engine::run_in(&rig, &mut ctx, &mut [&mut rec]);
+                let termination = engine::run_in(&rig, &mut ctx, observers);
                 let st = &ctx.rls;
                 let identification = Identification {
                     estimates: core::array::from_fn(|a| core::array::from_fn(|j| DeadZoneRls::estimate(&st[a][j]))),
@@ -225,12 +232,9 @@ impl TeleopBuilt {
                         core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
                     }),
                 };
-                TeleopRun { trace: rec.into_trace(), termination, identification: Some(identification) }
+                (termination, Some(identification))
             }
-            BuiltMode::Teleoperation(c) => {
-                let out = engine::simulate(&TeleoperationRig { b: self, c });
-                TeleopRun { trace: out.trace, termination: out.termination, identification: None }
-            }
+            BuiltMode::Teleoperation(c) => (engine::run(&TeleoperationRig { b: self, c }, observers), None),
         }
     }
 }

@@ -14,6 +14,7 @@
 use super::JOINTS;
 use super::LinearDeadZone;
 use super::params::DeadZoneParams;
+use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::Vector;
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState};
@@ -33,13 +34,111 @@ pub struct LogColumns {
 }
 
 impl LogColumns {
-    /// Reads a mapping file (`time = "t"`, `command = [..]`, `angle = [..]`); one-line errors.
-    pub fn load(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| {
-            format!("{}: {}", path.display(), e.message().split_whitespace().collect::<Vec<_>>().join(" "))
-        })
+    /// Reads a mapping file (`time = "t"`, `command = [..]`, `angle = [..]`); one-line errors
+    /// naming the file (and `line:col` for a schema error).
+    pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        parse_toml(&text, &file, &[])
     }
+}
+
+/// A bad log file; `Display` is one line naming the file, the row (1-based, the header is row 1)
+/// and the column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LogError {
+    /// The column mapping does not give one command and one angle column per joint.
+    #[error("{file}: need {JOINTS} command and {JOINTS} angle columns (got {commands} and {angles})")]
+    Mapping {
+        /// Source.
+        file: String,
+        /// Command columns given.
+        commands: usize,
+        /// Angle columns given.
+        angles: usize,
+    },
+    /// No header row.
+    #[error("{file}: empty file (no header row)")]
+    Empty {
+        /// Source.
+        file: String,
+    },
+    /// A mapped column is not in the header.
+    #[error("{file}: row 1 (header): column `{column}` not found; the header has {header}")]
+    MissingColumn {
+        /// Source.
+        file: String,
+        /// The column looked for.
+        column: String,
+        /// The header as read.
+        header: String,
+    },
+    /// A row with another cell count than the header.
+    #[error("{file}: row {row}: {cells} cells, the header has {expected}")]
+    Ragged {
+        /// Source.
+        file: String,
+        /// Row (1-based).
+        row: usize,
+        /// Cells found.
+        cells: usize,
+        /// Cells of the header.
+        expected: usize,
+    },
+    /// A cell that is not a finite number.
+    #[error("{file}: row {row}, column `{column}` (column {index}): `{cell}` is not a finite number")]
+    NotANumber {
+        /// Source.
+        file: String,
+        /// Row (1-based).
+        row: usize,
+        /// Column name.
+        column: String,
+        /// Column index (1-based).
+        index: usize,
+        /// The cell's text.
+        cell: String,
+    },
+    /// Time does not strictly increase.
+    #[error("{file}: row {row}, column `{column}`: time {t} does not increase (previous row: {previous})")]
+    TimeNotIncreasing {
+        /// Source.
+        file: String,
+        /// Row (1-based).
+        row: usize,
+        /// Time column.
+        column: String,
+        /// This row's time.
+        t: f64,
+        /// The previous row's time.
+        previous: f64,
+    },
+    /// Fewer than three data rows.
+    #[error("{file}: {rows} data rows; need at least 3")]
+    TooShort {
+        /// Source.
+        file: String,
+        /// Data rows.
+        rows: usize,
+    },
+    /// Non-uniform sampling.
+    #[error(
+        "{file}: row {row}, column `{column}`: step {step} s differs from the sample period {period} s by more than 5 % (resample the log to a fixed rate)"
+    )]
+    Irregular {
+        /// Source.
+        file: String,
+        /// Row (1-based).
+        row: usize,
+        /// Time column.
+        column: String,
+        /// The step found \[s\].
+        step: f64,
+        /// The median step \[s\].
+        period: f64,
+    },
 }
 
 /// A parsed log.
@@ -56,20 +155,19 @@ pub struct Log {
 }
 
 /// Parses `text` (CSV with a header). `file` names the source in errors.
-pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, String> {
+pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogError> {
+    let file = file.to_string();
     if cols.command.len() != JOINTS || cols.angle.len() != JOINTS {
-        return Err(format!(
-            "{file}: need {JOINTS} command and {JOINTS} angle columns (got {} and {})",
-            cols.command.len(),
-            cols.angle.len()
-        ));
+        return Err(LogError::Mapping { file, commands: cols.command.len(), angles: cols.angle.len() });
     }
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| format!("{file}: empty file (no header row)"))?;
+    let (_, header) = lines.next().ok_or_else(|| LogError::Empty { file: file.clone() })?;
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
     let find = |c: &str| {
-        names.iter().position(|n| *n == c).ok_or_else(|| {
-            format!("{file}: row 1 (header): column `{c}` not found; the header has {}", names.join(","))
+        names.iter().position(|n| *n == c).ok_or_else(|| LogError::MissingColumn {
+            file: file.clone(),
+            column: c.to_string(),
+            header: names.join(","),
         })
     };
     let it = find(&cols.time)?;
@@ -80,46 +178,40 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, String
         let row = ln + 1;
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         if cells.len() != names.len() {
-            return Err(format!("{file}: row {row}: {} cells, the header has {}", cells.len(), names.len()));
+            return Err(LogError::Ragged { file, row, cells: cells.len(), expected: names.len() });
         }
-        let num = |i: usize| -> Result<f64, String> {
+        let num = |i: usize| -> Result<f64, LogError> {
             let c = cells[i];
             match c.parse::<f64>() {
                 Ok(x) if x.is_finite() => Ok(x),
-                _ => Err(format!(
-                    "{file}: row {row}, column `{}` (column {}): `{c}` is not a finite number",
-                    names[i],
-                    i + 1
-                )),
+                _ => Err(LogError::NotANumber {
+                    file: file.clone(),
+                    row,
+                    column: names[i].to_string(),
+                    index: i + 1,
+                    cell: c.to_string(),
+                }),
             }
         };
         let tk = num(it)?;
         if let Some(&prev) = t.last()
             && tk <= prev
         {
-            return Err(format!(
-                "{file}: row {row}, column `{}`: time {tk} does not increase (previous row: {prev})",
-                cols.time
-            ));
+            return Err(LogError::TimeNotIncreasing { file, row, column: cols.time.clone(), t: tk, previous: prev });
         }
         t.push(tk);
         u.push([num(iu[0])?, num(iu[1])?]);
         q.push([num(iq[0])?, num(iq[1])?]);
     }
     if t.len() < 3 {
-        return Err(format!("{file}: {} data rows; need at least 3", t.len()));
+        return Err(LogError::TooShort { file, rows: t.len() });
     }
     let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let mut sorted = d.clone();
     sorted.sort_by(f64::total_cmp);
     let period = sorted[sorted.len() / 2];
     if let Some(k) = d.iter_mut().position(|x| (*x - period).abs() > 0.05 * period) {
-        return Err(format!(
-            "{file}: row {}, column `{}`: step {} s differs from the sample period {period} s by more than 5 % (resample the log to a fixed rate)",
-            k + 3,
-            cols.time,
-            d[k]
-        ));
+        return Err(LogError::Irregular { file, row: k + 3, column: cols.time.clone(), step: d[k], period });
     }
     Ok(Log { t, u, q, period })
 }
@@ -251,13 +343,15 @@ mod tests {
 
     #[test]
     fn bad_inputs_name_row_and_column() {
-        let e = read_log("t,u1,u2,q1\n0,1,2,3\n", "log.csv", &cols()).unwrap_err();
+        let e = read_log("t,u1,u2,q1\n0,1,2,3\n", "log.csv", &cols()).unwrap_err().to_string();
         assert!(e.contains("row 1") && e.contains("`q2`"), "{e}");
-        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,x,3,4\n", "log.csv", &cols()).unwrap_err();
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,x,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
         assert!(e.contains("row 3") && e.contains("`u2`") && e.contains("`x`"), "{e}");
-        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.004,1,2,3,4\n", "log.csv", &cols()).unwrap_err();
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.004,1,2,3,4\n", "log.csv", &cols())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("row 4") && e.contains("`t`") && e.contains("does not increase"), "{e}");
-        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3\n", "log.csv", &cols()).unwrap_err();
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3\n", "log.csv", &cols()).unwrap_err().to_string();
         assert!(e.contains("row 3"), "{e}");
         let ok = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n", "log.csv", &cols()).unwrap();
         assert!((ok.period - 0.005).abs() < 1e-12);

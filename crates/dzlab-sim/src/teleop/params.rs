@@ -14,6 +14,7 @@
 //! ```
 
 use super::LinearDeadZone;
+use crate::scenario::{ScenarioError, parse_toml};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -39,12 +40,12 @@ pub struct DeadZoneParams {
 }
 
 impl DeadZoneParams {
-    /// Reads a parameters file; the error is one line.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| {
-            format!("{}: {}", path.display(), e.message().split_whitespace().collect::<Vec<_>>().join(" "))
-        })
+    /// Reads a parameters file; the error is one line naming the file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        parse_toml(&text, &file, &[])
     }
 
     /// TOML text.

@@ -11,14 +11,7 @@ use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
 use dzlab_core::dynamics::{JointTrig, Manipulator, discrete};
 
-/// Joint state `(q, q̇)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct State<const N: usize> {
-    /// Angles \[rad\].
-    pub q: Vector<N>,
-    /// Velocities \[rad/s\].
-    pub dq: Vector<N>,
-}
+pub use dzlab_core::dynamics::State;
 
 /// The true plant: rigid-body model, friction and external disturbance.
 #[derive(Debug, Clone, PartialEq)]

@@ -9,10 +9,12 @@
 
 pub mod chain;
 pub mod discrete;
+pub mod rk4;
 mod two_link;
 mod two_link_inertial;
 
 pub use chain::{ChainData, ChainModel};
+pub use rk4::State;
 pub use two_link::{G1Form, TwoLinkArm};
 pub use two_link_inertial::TwoLinkInertial;
 

@@ -2,7 +2,7 @@
 
 use super::spatial::{Inertia, M3, Se3, V3, axis_rotation, rpy};
 use super::*;
-use crate::dynamics::{Manipulator, TwoLinkArm};
+use crate::dynamics::{Manipulator, State, TwoLinkArm};
 use proptest::prelude::*;
 
 fn max_abs<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> f64 {
@@ -147,14 +147,11 @@ fn energy(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<
     kin + pot
 }
 
-fn rk4(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: f64) -> (Vector<NR>, Vector<NR>) {
+/// One RK4 step (the core's one integrator) of the unforced chain.
+fn step(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: f64) -> (Vector<NR>, Vector<NR>) {
     let z = Vector::<NR>::zeros();
-    let mut f = |q: &Vector<NR>, v: &Vector<NR>| (*v, *aba(m, d, q, v, &z));
-    let (k1q, k1v) = f(q, v);
-    let (k2q, k2v) = f(&(q + k1q * (h / 2.0)), &(v + k1v * (h / 2.0)));
-    let (k3q, k3v) = f(&(q + k2q * (h / 2.0)), &(v + k2v * (h / 2.0)));
-    let (k4q, k4v) = f(&(q + k3q * h), &(v + k3v * h));
-    (q + (k1q + (k2q + k3q) * 2.0 + k4q) * (h / 6.0), v + (k1v + (k2v + k3v) * 2.0 + k4v) * (h / 6.0))
+    let x = crate::dynamics::rk4::rk4(&State { q: *q, dq: *v }, h, |_, s| *aba(m, d, &s.q, &s.dq, &z));
+    (x.q, x.dq)
 }
 
 proptest! {
@@ -236,7 +233,7 @@ proptest! {
         let drift = |h: f64, d: &mut ChainData<NR>| {
             let (mut qq, mut vv) = (q, v);
             for _ in 0..(0.5 / h).round() as usize {
-                (qq, vv) = rk4(&m, d, &qq, &vv, h);
+                (qq, vv) = step(&m, d, &qq, &vv, h);
             }
             (energy(&m, d, &qq, &vv) - e0).abs()
         };

@@ -106,3 +106,184 @@ impl<'a, const N: usize> ReferenceCursor<'a, N> {
         }
     }
 }
+
+/// A straight Cartesian line of the tool point, turned into joint references by
+/// damped-least-squares differential IK (the 6-joint pass of seed 000, Section 4.2): rest for
+/// `hold_before`, then the tool point moves `length` along `direction` with a minimum-jerk profile
+/// `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵` over `pass_duration`, then rests for `hold_after`; the tool keeps its
+/// start orientation.
+///
+/// The IK integrates `q̇ = Jᵀ (J Jᵀ + λ² 1)⁻¹ [v_d + k_p e_p; k_o e_o]` (J the 6 × N tool Jacobian,
+/// `e_p` the position error \[m\], `e_o = ½ Σ_i r_i × r_d,i` the orientation error) with explicit
+/// Euler steps of `step` seconds; `q̈_d` is the central difference of `q̇_d` (zero at both ends).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartesianLine<const N: usize> {
+    /// Start configuration \[rad\].
+    pub start: Vector<N>,
+    /// Direction of the line in the base frame (normalised here).
+    pub direction: [f64; 3],
+    /// Length of the pass \[m\].
+    pub length: f64,
+    /// Rest before the pass \[s\].
+    pub hold_before: f64,
+    /// Duration of the pass \[s\].
+    pub pass_duration: f64,
+    /// Rest after the pass \[s\].
+    pub hold_after: f64,
+    /// Position gain `k_p` \[1/s\].
+    pub kp: f64,
+    /// Orientation gain `k_o` \[1/s\].
+    pub ko: f64,
+    /// Damping `λ` of the least-squares inverse.
+    pub lambda: f64,
+    /// IK integration step \[s\], dividing the control period.
+    pub step: f64,
+}
+
+fn min_jerk(s: f64) -> (f64, f64) {
+    let s = s.clamp(0.0, 1.0);
+    (s * s * s * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) * (1.0 - s))
+}
+
+impl<const N: usize> CartesianLine<N> {
+    /// The joint references on the control grid of period `control_period` \[s\] (one entry per
+    /// tick up to `hold_before + pass_duration + hold_after`), and the largest distance of the IK's
+    /// tool point from the desired point \[m\].
+    pub fn table(
+        &self,
+        model: &dzlab_core::dynamics::chain::ChainModel<N>,
+        control_period: f64,
+    ) -> (ReferenceTable<N>, f64) {
+        use dzlab_core::Matrix;
+        use dzlab_core::dynamics::chain::spatial::V3;
+        use dzlab_core::dynamics::chain::{self, ChainData};
+        let mut d = ChainData::<N>::new();
+        let mut q = self.start;
+        let x0 = chain::tool_placement(model, &mut d, &q);
+        let dir = V3::from(self.direction).normalize();
+        let h = self.step;
+        let total = self.hold_before + self.pass_duration + self.hold_after;
+        let n = (total / h).round() as usize;
+        let per = (control_period / h).round() as usize;
+        let (kp, ko, lambda) = (self.kp, self.ko, self.lambda);
+        let mut qs = Vec::with_capacity(n + 1);
+        let mut dqs = Vec::with_capacity(n + 1);
+        let mut max_err = 0.0f64;
+        for k in 0..=n {
+            let t = k as f64 * h;
+            let (s, ds) = min_jerk((t - self.hold_before) / self.pass_duration);
+            let p_d = x0.trans + dir * (self.length * s);
+            let v_d = dir * (self.length * ds / self.pass_duration);
+            let x = chain::tool_placement(model, &mut d, &q);
+            let e_p = p_d - x.trans;
+            max_err = max_err.max(e_p.norm());
+            let e_o = (0..3).map(|i| x.rot.column(i).cross(&x0.rot.column(i))).fold(V3::zeros(), |a, b| a + b) * 0.5;
+            let jac = chain::tool_jacobian(model, &mut d, &q);
+            let mut twist = Vector::<6>::zeros();
+            for r in 0..3 {
+                twist[r] = v_d[r] + kp * e_p[r];
+                twist[r + 3] = ko * e_o[r];
+            }
+            let jjt: Matrix<6> = jac * jac.transpose() + Matrix::<6>::identity() * (lambda * lambda);
+            let dq: Vector<N> = jac.transpose() * jjt.cholesky().expect("J Jᵀ + λ² 1 is SPD").solve(&twist);
+            qs.push(q);
+            dqs.push(dq);
+            q += dq * h;
+        }
+        let samples = (0..=n / per)
+            .map(|k| {
+                let i = k * per;
+                let ddq = if i == 0 || i >= n { Vector::zeros() } else { (dqs[i + 1] - dqs[i - 1]) / (2.0 * h) };
+                (qs[i], dqs[i], ddq)
+            })
+            .collect();
+        (ReferenceTable { samples }, max_err)
+    }
+}
+
+/// Natural cubic spline through `(t_i, y_i)` (strictly increasing `t`, at least 2 points): the
+/// second derivatives at the knots (zero at both ends).
+fn natural_spline(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = t.len();
+    let mut m = vec![0.0; n];
+    if n < 3 {
+        return m;
+    }
+    // Tridiagonal system for the interior second derivatives (Thomas algorithm).
+    let mut c = vec![0.0; n];
+    let mut r = vec![0.0; n];
+    for i in 1..n - 1 {
+        let (h0, h1) = (t[i] - t[i - 1], t[i + 1] - t[i]);
+        let a = h0 / 6.0;
+        let b = (h0 + h1) / 3.0;
+        let cc = h1 / 6.0;
+        let rhs = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
+        let den = b - a * c[i - 1];
+        c[i] = cc / den;
+        r[i] = (rhs - a * r[i - 1]) / den;
+    }
+    for i in (1..n - 1).rev() {
+        m[i] = r[i] - c[i] * m[i + 1];
+    }
+    m
+}
+
+/// Value, first and second derivative of the spline at `x` (clamped to the knots' range).
+fn spline_eval(t: &[f64], y: &[f64], m: &[f64], x: f64) -> (f64, f64, f64) {
+    let n = t.len();
+    let x = x.clamp(t[0], t[n - 1]);
+    let i = match t.partition_point(|&ti| ti <= x) {
+        0 => 0,
+        p => (p - 1).min(n - 2),
+    };
+    let h = t[i + 1] - t[i];
+    let (a, b) = ((t[i + 1] - x) / h, (x - t[i]) / h);
+    let v = a * y[i] + b * y[i + 1] + ((a * a * a - a) * m[i] + (b * b * b - b) * m[i + 1]) * h * h / 6.0;
+    let d = (y[i + 1] - y[i]) / h - (3.0 * a * a - 1.0) / 6.0 * h * m[i] + (3.0 * b * b - 1.0) / 6.0 * h * m[i + 1];
+    let dd = a * m[i] + b * m[i + 1];
+    (v, d, dd)
+}
+
+impl<const N: usize> ReferenceTable<N> {
+    /// Interpolates tabulated joint values onto the control grid `t_k = k T`, `k = 0 … periods`,
+    /// by a natural cubic spline per joint (so `q̇_d` and `q̈_d` are the spline's derivatives,
+    /// continuous). `time` is strictly increasing \[s\] and must cover `[0, periods T]`;
+    /// `joints[j]` holds joint `j`'s values \[rad\] at those times (checked by the scenario layer).
+    pub fn from_samples(time: &[f64], joints: &[Vec<f64>; N], control_period: f64, periods: usize) -> Self {
+        let ms: [Vec<f64>; N] = core::array::from_fn(|j| natural_spline(time, &joints[j]));
+        let samples = (0..=periods)
+            .map(|k| {
+                let x = k as f64 * control_period;
+                let (mut q, mut dq, mut ddq) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
+                for j in 0..N {
+                    (q[j], dq[j], ddq[j]) = spline_eval(time, &joints[j], &ms[j], x);
+                }
+                (q, dq, ddq)
+            })
+            .collect();
+        Self { samples }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spline_reproduces_a_cubic_inside_and_its_derivatives() {
+        // A natural spline is exact for straight lines; check a line and a smooth sine.
+        let t: Vec<f64> = (0..=40).map(|i| i as f64 * 0.05).collect();
+        let line: Vec<f64> = t.iter().map(|x| 0.3 + 2.0 * x).collect();
+        let sine: Vec<f64> = t.iter().map(|x| x.sin()).collect();
+        let tab = ReferenceTable::<2>::from_samples(&t, &[line, sine], 0.01, 200);
+        for (k, (q, dq, ddq)) in tab.samples.iter().enumerate() {
+            let x = k as f64 * 0.01;
+            assert!((q[0] - (0.3 + 2.0 * x)).abs() < 1e-12 && (dq[0] - 2.0).abs() < 1e-12 && ddq[0].abs() < 1e-12);
+            if (0.3..1.7).contains(&x) {
+                assert!((q[1] - x.sin()).abs() < 1e-5, "{x}");
+                assert!((dq[1] - x.cos()).abs() < 1e-3, "{x}");
+                assert!((ddq[1] + x.sin()).abs() < 2e-2, "{x}");
+            }
+        }
+    }
+}

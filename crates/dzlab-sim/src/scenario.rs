@@ -11,16 +11,18 @@
 
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
-use crate::reference::Reference;
+use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig, simulate};
+use crate::urdf::{ChainDescription, DhSpec};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
 use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign};
-use dzlab_core::dynamics::{G1Form, TwoLinkArm};
+use dzlab_core::dynamics::chain::ChainModel;
+use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
 use dzlab_core::{ParamError, Vector};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Number of joints of the built-in plants (2-link arm).
 pub const JOINTS: usize = 2;
@@ -46,8 +48,9 @@ pub struct Scenario {
     pub friction: FrictionSpec,
     /// External disturbance `τ_d(t)` per joint \[N·m\].
     pub disturbance: Vec<SignalSpec>,
-    /// Reference `q_d(t)` per joint \[rad\].
-    pub reference: Vec<SignalSpec>,
+    /// Reference `q_d(t)` \[rad\]: `[[reference]]` sums of sines per joint, or a `[reference]`
+    /// table with `kind = "table"` (CSV) or `kind = "cartesian_line"` (differential IK).
+    pub reference: ReferenceSpec,
     /// Initial state.
     pub initial: InitialSpec,
     /// Actuator per joint.
@@ -70,8 +73,14 @@ pub struct Timing {
     pub plant_step: f64,
 }
 
-/// `[plant]` (also the controller's nominal model).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[plant]` (also the controller's nominal model, `[controller.nominal] plant = {…}`).
+///
+/// A chain (`urdf`, `dh`) has as many joints as its file has movable joints; every per-joint
+/// vector of the scenario must then have that length. The file's own friction
+/// (`<dynamics damping friction>`) is not used: the plant's friction is `[friction]` and the
+/// controller's `[controller.nominal.friction]`, stated in the scenario. Its effort limits are not
+/// used either: each joint's saturation is `[[actuator]] saturation`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlantSpec {
     /// Planar 2-link arm, seed 000 eqs. (47)–(49).
@@ -89,6 +98,154 @@ pub enum PlantSpec {
         /// `standard` or `as_printed` (SPEC typo fix of eq. 48).
         g1_form: G1FormSpec,
     },
+    /// A chain from a URDF file (see [`crate::urdf`]), 1 to [`MAX_CHAIN_JOINTS`] movable joints.
+    Urdf {
+        /// URDF path, relative to the scenario file's folder ([`resolve_relative`]).
+        file: String,
+        /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
+        armature: Vec<f64>,
+        /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
+        gravity: [f64; 3],
+    },
+    /// A chain from a DH table in TOML (see [`crate::urdf::DhSpec`]).
+    Dh {
+        /// DH file path, relative to the scenario file's folder ([`resolve_relative`]).
+        file: String,
+        /// Armature per joint \[kg·m²\] ≥ 0.
+        armature: Vec<f64>,
+        /// Gravity in the base frame \[m/s²\] (replaces the DH file's).
+        gravity: [f64; 3],
+    },
+    /// Only in `[controller.nominal]`: the nominal rigid-body model is the plant's own.
+    SameAsPlant,
+}
+
+/// Largest joint count of a chain plant: chains are monomorphised for `N = 1 …` this (stack
+/// storage); a file with more joints is rejected with an error naming it.
+pub const MAX_CHAIN_JOINTS: usize = 7;
+
+/// Resolves a path written in a scenario file: relative paths are taken from the scenario file's
+/// folder, absolute ones as they are. The one place where scenario-relative files are found.
+pub fn resolve_relative(scenario_file: &Path, rel: &str) -> PathBuf {
+    let r = Path::new(rel);
+    if r.is_absolute() {
+        return r.to_path_buf();
+    }
+    scenario_file.parent().unwrap_or(Path::new("")).join(r)
+}
+
+/// `[reference]`: see [`Scenario::reference`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ReferenceSpec {
+    /// `[[reference]]`, one sum of sines per joint (study A's form).
+    Sines(Vec<SignalSpec>),
+    /// `[reference]` with a `kind`.
+    Tagged(ReferenceKindSpec),
+}
+
+impl<'de> Deserialize<'de> for ReferenceSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = ReferenceSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(
+                    "`[[reference]]` tables (one sum of sines per joint) or one `[reference]` table with \
+                     kind = \"table\" or \"cartesian_line\"",
+                )
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
+                Vec::<SignalSpec>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))
+                    .map(ReferenceSpec::Sines)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+                ReferenceKindSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(ReferenceSpec::Tagged)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[reference] kind = …`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceKindSpec {
+    /// A CSV file (header row, comma-separated numbers) of time and joint angles, interpolated
+    /// onto the control grid by a natural cubic spline per joint (`q̇_d`, `q̈_d` its derivatives).
+    Table {
+        /// CSV path, relative to the scenario file's folder.
+        file: String,
+        /// Name of the time column \[s\] (strictly increasing, covering `[0, duration]`).
+        time: String,
+        /// Names of the joint columns \[rad\], one per joint.
+        columns: Vec<String>,
+    },
+    /// A straight tool-point line through differential IK ([`crate::reference::CartesianLine`]);
+    /// chain plants only.
+    CartesianLine {
+        /// Start configuration \[rad\], one per joint (also the run's `[initial] q`).
+        start: Vec<f64>,
+        /// Direction in the base frame (any length > 0).
+        direction: [f64; 3],
+        /// Length \[m\] > 0.
+        length: f64,
+        /// Rest before the pass \[s\] ≥ 0.
+        hold_before: f64,
+        /// Pass duration \[s\] > 0.
+        pass_duration: f64,
+        /// Rest after the pass \[s\] ≥ 0; `hold_before + pass_duration + hold_after ≥ duration`.
+        hold_after: f64,
+        /// `[k_p, k_o, λ]`: position and orientation gains \[1/s\] ≥ 0, damping ≥ 0.
+        ik_gains: [f64; 3],
+        /// IK integration step \[s\] > 0, a divisor of the control period.
+        ik_step: f64,
+    },
+}
+
+/// A per-joint value written as one number for every joint or as a list.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum PerJoint {
+    /// The same for every joint.
+    All(f64),
+    /// One per joint.
+    Each(Vec<f64>),
+}
+
+impl PerJoint {
+    fn get(&self, j: usize) -> f64 {
+        match self {
+            Self::All(x) => *x,
+            Self::Each(v) => v[j],
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E>(self, x: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x))
+            }
+            fn visit_i64<E>(self, x: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PerJoint, A::Error> {
+                Vec::<f64>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(PerJoint::Each)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// First term of `G1`.
@@ -309,10 +466,11 @@ pub struct EstimatorSpec {
     pub k1: f64,
     /// Cubic leakage `K2` ≥ 0.
     pub k2: f64,
-    /// Initial estimator weights.
-    pub w_d0: f64,
-    /// Initial compensator weights.
-    pub w_c0: f64,
+    /// Initial estimator weights: one value for all joints or one per joint (0 on a joint without
+    /// a dead zone keeps its weights at zero, eq. 25: pure SMC there).
+    pub w_d0: PerJoint,
+    /// Initial compensator weights, as `w_d0`.
+    pub w_c0: PerJoint,
     /// `joint` or `vector`: meaning of `‖s‖` in eq. (25).
     pub s_norm: SNormSpec,
 }
@@ -391,6 +549,16 @@ pub enum ScenarioError {
         /// Allowed range.
         allowed: String,
     },
+    /// A model or data file referenced by the scenario was rejected.
+    #[error("{file}: `{field}`: {message}")]
+    File {
+        /// The scenario.
+        file: String,
+        /// Field naming the file.
+        field: String,
+        /// What is wrong (names the referenced file).
+        message: String,
+    },
     /// A bad `--set` assignment.
     #[error("{file}: --set {assignment}: {message}")]
     Override {
@@ -465,7 +633,7 @@ impl Scenario {
     /// As [`Scenario::load`], from text; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
         let sc: Scenario = parse_toml(text, file, overrides)?;
-        sc.build(file)?;
+        sc.build_arm(file)?;
         Ok(sc)
     }
 
@@ -474,10 +642,96 @@ impl Scenario {
         toml::to_string(self).expect("scenario serializes")
     }
 
-    /// Validates and builds the runtime objects. `file` names the source in errors.
+    /// Validates and builds the runtime objects of a 2-link scenario (`[plant] kind =
+    /// "two_link"`); a chain plant is an error here (use [`Scenario::build_arm`]). `file` names
+    /// the source in errors and locates files the scenario refers to.
     pub fn build(&self, file: &str) -> Result<Built, ScenarioError> {
+        match self.build_arm(file)? {
+            AnyBuilt::TwoLink(b) => Ok(b),
+            other => Err(Validator { file }.invalid(
+                "plant.kind",
+                format!("a chain of {} joints", other.joints()),
+                "\"two_link\" for this caller (chains run through build_arm)",
+            )),
+        }
+    }
+
+    /// Validates and builds any arm: the 2-link arm, or a chain whose joint count (from its file)
+    /// is dispatched onto a monomorphised `N = 1 …` [`MAX_CHAIN_JOINTS`].
+    pub fn build_arm(&self, file: &str) -> Result<AnyBuilt, ScenarioError> {
         let v = Validator { file };
-        let n = JOINTS;
+        let grid = self.grid(&v)?;
+        let nominal = &self.controller.nominal.plant;
+        match &self.plant {
+            PlantSpec::TwoLink { .. } => {
+                let model = v.plant("plant", &self.plant)?;
+                let nominal_model = match nominal {
+                    PlantSpec::SameAsPlant => model,
+                    PlantSpec::TwoLink { .. } => v.plant("controller.nominal.plant", nominal)?,
+                    other => {
+                        return Err(v.invalid(
+                            "controller.nominal.plant.kind",
+                            plant_kind(other),
+                            "\"two_link\" or \"same_as_plant\" for a two_link plant",
+                        ));
+                    }
+                };
+                Ok(AnyBuilt::TwoLink(self.build_with(&v, model, nominal_model, None, grid)?))
+            }
+            PlantSpec::SameAsPlant => Err(v.invalid(
+                "plant.kind",
+                "\"same_as_plant\"",
+                "\"two_link\", \"urdf\" or \"dh\" (same_as_plant is for controller.nominal.plant)",
+            )),
+            PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
+                let desc = v.chain("plant", &self.plant)?;
+                let nominal_desc = match nominal {
+                    PlantSpec::SameAsPlant => None,
+                    PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
+                        let d = v.chain("controller.nominal.plant", nominal)?;
+                        if d.dof() != desc.dof() {
+                            return Err(v.invalid(
+                                "controller.nominal.plant.file",
+                                format!("a chain of {} joints", d.dof()),
+                                &format!("a chain of the plant's {} joints", desc.dof()),
+                            ));
+                        }
+                        Some(d)
+                    }
+                    PlantSpec::TwoLink { .. } => {
+                        return Err(v.invalid(
+                            "controller.nominal.plant.kind",
+                            "\"two_link\"",
+                            "\"urdf\", \"dh\" or \"same_as_plant\" for a chain plant",
+                        ));
+                    }
+                };
+                macro_rules! dispatch {
+                    ($($n:literal => $var:ident),*) => {
+                        match desc.dof() {
+                            $($n => {
+                                let m = v.chain_model::<$n>("plant", &desc)?;
+                                let nm = match &nominal_desc {
+                                    Some(d) => v.chain_model::<$n>("controller.nominal.plant", d)?,
+                                    None => m,
+                                };
+                                Ok(AnyBuilt::$var(Box::new(self.build_with(&v, m, nm, Some(&m), grid)?)))
+                            })*
+                            k => Err(v.invalid(
+                                "plant.file",
+                                format!("{} with {k} joints", plant_file(&self.plant)),
+                                &format!("at most {MAX_CHAIN_JOINTS} movable joints"),
+                            )),
+                        }
+                    };
+                }
+                dispatch!(1 => Chain1, 2 => Chain2, 3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
+            }
+        }
+    }
+
+    /// `(substeps, periods)` after checking the timing.
+    fn grid(&self, v: &Validator) -> Result<(usize, usize), ScenarioError> {
         v.positive("duration", self.duration)?;
         v.positive("timing.control_period", self.timing.control_period)?;
         v.positive("timing.plant_step", self.timing.plant_step)?;
@@ -500,16 +754,28 @@ impl Scenario {
                 &format!("a whole number of control periods ({} s)", self.timing.control_period),
             ));
         }
-        let plant_model = v.plant("plant", &self.plant)?;
-        let friction = v.friction("friction", &self.friction)?;
-        let disturbance = v.signals("disturbance", &self.disturbance)?;
-        let reference = v.signals("reference", &self.reference)?;
-        let q0 = v.joint_vec("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)")?;
-        let dq0 = v.joint_vec("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)")?;
-        if self.actuator.len() != n {
-            return Err(v.count("actuator", self.actuator.len()));
+        Ok((ratio.round() as usize, periods.round() as usize))
+    }
+
+    /// Builds the runtime objects for `N` joints, true model `model`, nominal model `nominal`;
+    /// `chain` is the plant as a chain (for Cartesian references).
+    fn build_with<const N: usize, M: Manipulator<N> + Copy>(
+        &self,
+        v: &Validator,
+        model: M,
+        nominal: M,
+        chain: Option<&ChainModel<N>>,
+        (substeps, periods): (usize, usize),
+    ) -> Result<ArmBuilt<N, M>, ScenarioError> {
+        let friction = v.friction::<N>("friction", &self.friction)?;
+        let disturbance = v.signals::<N>("disturbance", &self.disturbance)?;
+        let (reference, ik_max_error_m) = self.reference::<N>(v, chain, periods)?;
+        let q0 = v.joint_vec::<N>("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)")?;
+        let dq0 = v.joint_vec::<N>("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)")?;
+        if self.actuator.len() != N {
+            return Err(v.count_of("actuator", self.actuator.len(), N));
         }
-        let mut actuators = [Actuator::IDEAL; JOINTS];
+        let mut actuators = [Actuator::IDEAL; N];
         for (j, a) in self.actuator.iter().enumerate() {
             let path = format!("actuator[{j}]");
             let saturation = Saturation::new(a.saturation).map_err(|e| v.param(&path, e))?;
@@ -550,25 +816,178 @@ impl Scenario {
         }
         v.positive("limits.max_abs_q", self.limits.max_abs_q)?;
         v.positive("limits.max_abs_dq", self.limits.max_abs_dq)?;
-        let controller = v.controller(&self.controller, self.timing.control_period)?;
-        Ok(Built {
+        let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
+        Ok(ArmBuilt {
             name: self.name.clone(),
             kind: self.controller.kind,
             sim: SimConfig {
                 control_period: self.timing.control_period,
-                substeps: ratio.round() as usize,
-                periods: periods.round() as usize,
+                substeps,
+                periods,
                 max_abs_q: self.limits.max_abs_q,
                 max_abs_dq: self.limits.max_abs_dq,
             },
-            plant: Plant { model: plant_model, friction, disturbance },
+            plant: Plant { model, friction, disturbance },
             actuators,
             controller,
-            reference: Reference::Sines(reference),
+            reference,
             x0: State { q: q0, dq: dq0 },
             metrics: MetricSettings { band: self.metrics.band, steady_state_start: ss },
+            ik_max_error_m,
         })
     }
+
+    /// The reference on the grid of `periods` control periods, and the IK's largest Cartesian
+    /// error \[m\] for a `cartesian_line`.
+    fn reference<const N: usize>(
+        &self,
+        v: &Validator,
+        chain: Option<&ChainModel<N>>,
+        periods: usize,
+    ) -> Result<(Reference<N>, Option<f64>), ScenarioError> {
+        let dt = self.timing.control_period;
+        match &self.reference {
+            ReferenceSpec::Sines(s) => Ok((Reference::Sines(v.signals::<N>("reference", s)?), None)),
+            ReferenceSpec::Tagged(ReferenceKindSpec::Table { file, time, columns }) => {
+                if columns.len() != N {
+                    return Err(v.count_of("reference.columns", columns.len(), N));
+                }
+                let path = resolve_relative(Path::new(v.file), file);
+                let (t, cols) = read_csv_columns(&path, time, columns).map_err(|message| ScenarioError::File {
+                    file: v.file.into(),
+                    field: "reference.file".into(),
+                    message,
+                })?;
+                let end = periods as f64 * dt;
+                if t.len() < 2 || t[0] > 0.0 || t[t.len() - 1] < end * (1.0 - 1e-12) {
+                    return Err(v.invalid(
+                        "reference.file",
+                        format!("{} with times {:?} … {:?}", path.display(), t.first(), t.last()),
+                        &format!("at least 2 rows covering [0, duration = {end}] s"),
+                    ));
+                }
+                if let Some(i) = t.windows(2).position(|w| !(w[1] > w[0])) {
+                    return Err(v.invalid(
+                        &format!("reference.file `{time}` row {}", i + 2),
+                        t[i + 1],
+                        "strictly increasing times",
+                    ));
+                }
+                let cols: [Vec<f64>; N] = core::array::from_fn(|j| cols[j].clone());
+                Ok((Reference::Table(ReferenceTable::from_samples(&t, &cols, dt, periods)), None))
+            }
+            ReferenceSpec::Tagged(ReferenceKindSpec::CartesianLine {
+                start,
+                direction,
+                length,
+                hold_before,
+                pass_duration,
+                hold_after,
+                ik_gains,
+                ik_step,
+            }) => {
+                let Some(model) = chain else {
+                    return Err(v.invalid(
+                        "reference.kind",
+                        "\"cartesian_line\"",
+                        "\"cartesian_line\" only with a chain plant (urdf, dh)",
+                    ));
+                };
+                let start = v.joint_vec::<N>("reference.start", start, f64::NEG_INFINITY, "a finite angle (rad)")?;
+                if !(direction.iter().all(|x| x.is_finite()) && direction.iter().any(|&x| x != 0.0)) {
+                    return Err(v.invalid("reference.direction", format!("{direction:?}"), "a finite non-zero vector"));
+                }
+                v.positive("reference.length", *length)?;
+                v.positive("reference.pass_duration", *pass_duration)?;
+                v.positive("reference.ik_step", *ik_step)?;
+                for (f, x) in [("reference.hold_before", *hold_before), ("reference.hold_after", *hold_after)] {
+                    if !(x.is_finite() && x >= 0.0) {
+                        return Err(v.invalid(f, x, ">= 0 (finite)"));
+                    }
+                }
+                for (i, &g) in ik_gains.iter().enumerate() {
+                    if !(g.is_finite() && g >= 0.0) {
+                        return Err(v.invalid(&format!("reference.ik_gains[{i}]"), g, ">= 0 (finite)"));
+                    }
+                }
+                let ratio = dt / ik_step;
+                if ratio.round() < 1.0 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
+                    return Err(v.invalid(
+                        "reference.ik_step",
+                        ik_step,
+                        &format!("a divisor of timing.control_period = {dt}"),
+                    ));
+                }
+                let total = hold_before + pass_duration + hold_after;
+                if total < self.duration * (1.0 - 1e-12) {
+                    return Err(v.invalid(
+                        "reference.hold_after",
+                        hold_after,
+                        &format!("hold_before + pass_duration + hold_after >= duration = {}", self.duration),
+                    ));
+                }
+                let line = CartesianLine {
+                    start,
+                    direction: *direction,
+                    length: *length,
+                    hold_before: *hold_before,
+                    pass_duration: *pass_duration,
+                    hold_after: *hold_after,
+                    kp: ik_gains[0],
+                    ko: ik_gains[1],
+                    lambda: ik_gains[2],
+                    step: *ik_step,
+                };
+                let (table, err) = line.table(model, dt);
+                Ok((Reference::Table(table), Some(err)))
+            }
+        }
+    }
+}
+
+fn plant_kind(p: &PlantSpec) -> &'static str {
+    match p {
+        PlantSpec::TwoLink { .. } => "\"two_link\"",
+        PlantSpec::Urdf { .. } => "\"urdf\"",
+        PlantSpec::Dh { .. } => "\"dh\"",
+        PlantSpec::SameAsPlant => "\"same_as_plant\"",
+    }
+}
+
+fn plant_file(p: &PlantSpec) -> &str {
+    match p {
+        PlantSpec::Urdf { file, .. } | PlantSpec::Dh { file, .. } => file,
+        _ => "",
+    }
+}
+
+/// Reads a CSV file with a header row: the `time` column and the `columns`, as numbers.
+fn read_csv_columns(path: &Path, time: &str, columns: &[String]) -> Result<(Vec<f64>, Vec<Vec<f64>>), String> {
+    let f = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{f}: cannot read: {e}"))?;
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().ok_or(format!("{f}: empty file"))?.split(',').map(str::trim).collect();
+    let find = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or(format!("{f}: no column `{name}` (header: {})", header.join(",")))
+    };
+    let it = find(time)?;
+    let ic: Vec<usize> = columns.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
+    let (mut t, mut cols) = (Vec::new(), vec![Vec::new(); columns.len()]);
+    for (r, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |i: usize| -> Result<f64, String> {
+            let c = cells.get(i).ok_or(format!("{f}: row {}: missing column {}", r + 2, i + 1))?;
+            c.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or(format!("{f}: row {}: `{c}` is not a finite number", r + 2))
+        };
+        t.push(num(it)?);
+        for (k, &i) in ic.iter().enumerate() {
+            cols[k].push(num(i)?);
+        }
+    }
+    Ok((t, cols))
 }
 
 /// Applies one `key.path=value` assignment to a TOML table. Path segments are table keys or
@@ -641,8 +1060,9 @@ impl Validator<'_> {
         self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
     }
 
-    pub(crate) fn count(&self, field: &str, len: usize) -> ScenarioError {
-        self.invalid(field, format!("{len} entries"), &format!("exactly {JOINTS} (one per joint)"))
+    /// `field` has `len` entries where `n` (one per joint) are needed.
+    pub(crate) fn count_of(&self, field: &str, len: usize, n: usize) -> ScenarioError {
+        self.invalid(field, format!("{len} entries"), &format!("exactly {n} (one per joint)"))
     }
 
     pub(crate) fn positive(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
@@ -654,23 +1074,43 @@ impl Validator<'_> {
     }
 
     /// A per-joint vector with every entry finite and ≥ `min`.
-    fn joint_vec(&self, field: &str, xs: &[f64], min: f64, allowed: &str) -> Result<Vector<JOINTS>, ScenarioError> {
-        if xs.len() != JOINTS {
-            return Err(self.count(field, xs.len()));
+    fn joint_vec<const N: usize>(
+        &self,
+        field: &str,
+        xs: &[f64],
+        min: f64,
+        allowed: &str,
+    ) -> Result<Vector<N>, ScenarioError> {
+        if xs.len() != N {
+            return Err(self.count_of(field, xs.len(), N));
         }
         for (j, &x) in xs.iter().enumerate() {
             if !(x.is_finite() && x >= min) {
                 return Err(self.invalid(&format!("{field}[{j}]"), x, allowed));
             }
         }
-        Ok(Vector::<JOINTS>::from_column_slice(xs))
+        Ok(Vector::<N>::from_column_slice(xs))
     }
 
-    fn positive_vec(&self, field: &str, xs: &[f64]) -> Result<Vector<JOINTS>, ScenarioError> {
-        let v = self.joint_vec(field, xs, 0.0, "> 0 (finite)")?;
+    fn positive_vec<const N: usize>(&self, field: &str, xs: &[f64]) -> Result<Vector<N>, ScenarioError> {
+        let v = self.joint_vec::<N>(field, xs, 0.0, "> 0 (finite)")?;
         match v.iter().position(|&x| x <= 0.0) {
             Some(j) => Err(self.invalid(&format!("{field}[{j}]"), v[j], "> 0 (finite)")),
             None => Ok(v),
+        }
+    }
+
+    /// A [`PerJoint`] value for `n` joints, every entry finite.
+    fn per_joint(&self, field: &str, p: &PerJoint, n: usize) -> Result<Vec<f64>, ScenarioError> {
+        if let PerJoint::Each(v) = p {
+            if v.len() != n {
+                return Err(self.count_of(field, v.len(), n));
+            }
+        }
+        let out: Vec<f64> = (0..n).map(|j| p.get(j)).collect();
+        match out.iter().position(|x| !x.is_finite()) {
+            Some(j) => Err(self.invalid(&format!("{field}[{j}]"), out[j], "a finite number")),
+            None => Ok(out),
         }
     }
 
@@ -683,18 +1123,75 @@ impl Validator<'_> {
                 };
                 TwoLinkArm::new(m1, m2, l1, l2, g, form).map_err(|e| self.param(prefix, e))
             }
+            ref other => Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"two_link\"")),
         }
     }
 
-    fn friction(&self, prefix: &str, f: &FrictionSpec) -> Result<Friction<JOINTS>, ScenarioError> {
-        let c = self.joint_vec(&format!("{prefix}.coulomb"), &f.coulomb, 0.0, ">= 0 (N m)")?;
-        let v = self.joint_vec(&format!("{prefix}.viscous"), &f.viscous, 0.0, ">= 0 (N m s/rad)")?;
+    /// A chain plant's description: the file (relative to the scenario's folder) read, its
+    /// armature and gravity replaced by the scenario's.
+    fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
+        let (file, armature, gravity, urdf) = match p {
+            PlantSpec::Urdf { file, armature, gravity } => (file, armature, gravity, true),
+            PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, false),
+            other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
+        };
+        let path = resolve_relative(Path::new(self.file), file);
+        let err = |message: String| ScenarioError::File {
+            file: self.file.into(),
+            field: format!("{prefix}.file"),
+            message: one_line(&message),
+        };
+        let mut desc = if urdf {
+            ChainDescription::from_urdf_file(&path).map_err(|e| err(format!("{}: {e}", path.display())))?
+        } else {
+            let text =
+                std::fs::read_to_string(&path).map_err(|e| err(format!("{}: cannot read: {e}", path.display())))?;
+            DhSpec::from_toml_str(&text, &path.display().to_string())
+                .map_err(|e| err(format!("{}: {e}", path.display())))?
+        };
+        let n = desc.dof();
+        if armature.len() != n {
+            return Err(self.invalid(
+                &format!("{prefix}.armature"),
+                format!("{} entries", armature.len()),
+                &format!("exactly {n} (one per joint of {})", path.display()),
+            ));
+        }
+        for (j, &a) in armature.iter().enumerate() {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(self.invalid(&format!("{prefix}.armature[{j}]"), a, ">= 0 (kg m^2)"));
+            }
+        }
+        for (i, &g) in gravity.iter().enumerate() {
+            self.finite(&format!("{prefix}.gravity[{i}]"), g)?;
+        }
+        desc.armature = armature.clone();
+        desc.gravity = (*gravity).into();
+        Ok(desc)
+    }
+
+    /// The fixed-size model of a chain whose joint count is `N`.
+    fn chain_model<const N: usize>(&self, prefix: &str, d: &ChainDescription) -> Result<ChainModel<N>, ScenarioError> {
+        d.model::<N>().map_err(|e| ScenarioError::File {
+            file: self.file.into(),
+            field: format!("{prefix}.file"),
+            message: e.to_string(),
+        })
+    }
+
+    fn friction<const N: usize>(&self, prefix: &str, f: &FrictionSpec) -> Result<Friction<N>, ScenarioError> {
+        let c = self.joint_vec::<N>(&format!("{prefix}.coulomb"), &f.coulomb, 0.0, ">= 0 (N m)")?;
+        let v = self.joint_vec::<N>(&format!("{prefix}.viscous"), &f.viscous, 0.0, ">= 0 (N m s/rad)")?;
         Friction::new(c.into(), v.into()).map_err(|e| self.param(prefix, e))
     }
 
-    pub(crate) fn signals(&self, prefix: &str, s: &[SignalSpec]) -> Result<JointSignals<JOINTS>, ScenarioError> {
-        if s.len() != JOINTS {
-            return Err(self.count(prefix, s.len()));
+    pub(crate) fn signals<const N: usize>(
+        &self,
+        prefix: &str,
+        s: &[SignalSpec],
+    ) -> Result<JointSignals<N>, ScenarioError> {
+        if s.len() != N {
+            return Err(self.count_of(prefix, s.len(), N));
         }
         let mut out = JointSignals::zero();
         for (j, sig) in s.iter().enumerate() {
@@ -712,9 +1209,13 @@ impl Validator<'_> {
         Ok(out)
     }
 
-    fn controller(&self, c: &ControllerSpec, dt: f64) -> Result<AnyController, ScenarioError> {
-        let model = self.plant("controller.nominal.plant", &c.nominal.plant)?;
-        let friction = self.friction("controller.nominal.friction", &c.nominal.friction)?;
+    fn controller<const N: usize, M: Manipulator<N> + Copy>(
+        &self,
+        c: &ControllerSpec,
+        dt: f64,
+        model: M,
+    ) -> Result<AnyController<N, M>, ScenarioError> {
+        let friction = self.friction::<N>("controller.nominal.friction", &c.nominal.friction)?;
         let nominal = NominalModel { model, friction };
         let kind = c.kind.as_str();
         let unused = |section: &str| {
@@ -732,8 +1233,8 @@ impl Validator<'_> {
                     return Err(unused("estimator"));
                 }
                 let p = c.pd.as_ref().ok_or_else(|| missing("pd"))?;
-                let kp = self.joint_vec("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
-                let kd = self.joint_vec("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
+                let kp = self.joint_vec::<N>("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
+                let kd = self.joint_vec::<N>("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
                 let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model))
                     .map_err(|e| self.param("controller.pd", e))?;
                 Ok(AnyController::Pd(pd))
@@ -743,7 +1244,7 @@ impl Validator<'_> {
                     return Err(unused("pd"));
                 }
                 let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
-                let law = self.sliding(s, nominal)?;
+                let law = self.sliding::<N, M>(s, nominal)?;
                 if c.kind == ControllerKind::Smc {
                     if c.estimator.is_some() {
                         return Err(unused("estimator"));
@@ -757,17 +1258,19 @@ impl Validator<'_> {
                 };
                 let layer =
                     RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| self.param("controller.estimator", e))?;
-                let sg = self.positive_vec("controller.estimator.s_gain", &e.s_gain)?;
-                let tg = self.positive_vec("controller.estimator.t_gain", &e.t_gain)?;
-                let nn: [DeadZoneNn; JOINTS] = core::array::from_fn(|j| DeadZoneNn {
+                let sg = self.positive_vec::<N>("controller.estimator.s_gain", &e.s_gain)?;
+                let tg = self.positive_vec::<N>("controller.estimator.t_gain", &e.t_gain)?;
+                let wd = self.per_joint("controller.estimator.w_d0", &e.w_d0, N)?;
+                let wc = self.per_joint("controller.estimator.w_c0", &e.w_c0, N)?;
+                let nn: [DeadZoneNn; N] = core::array::from_fn(|j| DeadZoneNn {
                     estimator: layer,
                     compensator: layer,
                     s_gain: sg[j],
                     t_gain: tg[j],
                     k1: e.k1,
                     k2: e.k2,
-                    w_d0: e.w_d0,
-                    w_c0: e.w_c0,
+                    w_d0: wd[j],
+                    w_c0: wc[j],
                 });
                 let s_norm = match e.s_norm {
                     SNormSpec::Joint => SNorm::Joint,
@@ -779,18 +1282,18 @@ impl Validator<'_> {
         }
     }
 
-    fn sliding(
+    fn sliding<const N: usize, M: Manipulator<N>>(
         &self,
         s: &SlidingSpec,
-        nominal: NominalModel<JOINTS, TwoLinkArm>,
-    ) -> Result<SlidingModeLaw<JOINTS, TwoLinkArm>, ScenarioError> {
-        let c = self.positive_vec("controller.sliding.c", &s.c)?;
-        let kg = self.joint_vec("controller.sliding.kg", &s.kg, 0.0, ">= 0")?;
-        let ks = self.joint_vec("controller.sliding.ks", &s.ks, 0.0, ">= 0")?;
+        nominal: NominalModel<N, M>,
+    ) -> Result<SlidingModeLaw<N, M>, ScenarioError> {
+        let c = self.positive_vec::<N>("controller.sliding.c", &s.c)?;
+        let kg = self.joint_vec::<N>("controller.sliding.kg", &s.kg, 0.0, ">= 0")?;
+        let ks = self.joint_vec::<N>("controller.sliding.ks", &s.ks, 0.0, ">= 0")?;
         let switching = match (s.switching, &s.boundary_layer) {
             (SwitchingKind::Sign, _) => Switching::Sign,
             (SwitchingKind::BoundaryLayer, Some(phi)) => {
-                Switching::BoundaryLayer(self.positive_vec("controller.sliding.boundary_layer", phi)?)
+                Switching::BoundaryLayer(self.positive_vec::<N>("controller.sliding.boundary_layer", phi)?)
             }
             (SwitchingKind::BoundaryLayer, None) => {
                 return Err(self.invalid(
@@ -814,18 +1317,18 @@ impl Validator<'_> {
 /// storage makes it the large variant; one value exists per run, so it is not boxed.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
-pub enum AnyController {
+pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
     /// PD.
-    Pd(Pd<JOINTS, TwoLinkArm>),
+    Pd(Pd<N, M>),
     /// SMC.
-    Smc(Smc<JOINTS, TwoLinkArm>),
+    Smc(Smc<N, M>),
     /// RASMC.
-    Rasmc(Rasmc<JOINTS, TwoLinkArm>),
+    Rasmc(Rasmc<N, M>),
 }
 
-/// A validated scenario, ready to run.
+/// A validated scenario of `N` joints on the rigid-body model `M`, ready to run.
 #[derive(Debug, Clone)]
-pub struct Built {
+pub struct ArmBuilt<const N: usize, M> {
     /// Scenario name.
     pub name: String,
     /// Controller kind.
@@ -833,21 +1336,26 @@ pub struct Built {
     /// Timing.
     pub sim: SimConfig,
     /// True plant.
-    pub plant: Plant<JOINTS, TwoLinkArm>,
+    pub plant: Plant<N, M>,
     /// Actuators.
-    pub actuators: [Actuator; JOINTS],
+    pub actuators: [Actuator; N],
     /// Controller.
-    pub controller: AnyController,
+    pub controller: AnyController<N, M>,
     /// Reference.
-    pub reference: Reference<JOINTS>,
+    pub reference: Reference<N>,
     /// Initial state.
-    pub x0: State<JOINTS>,
+    pub x0: State<N>,
     /// Metric settings.
     pub metrics: MetricSettings,
+    /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
+    pub ik_max_error_m: Option<f64>,
 }
 
-impl Built {
-    /// Runs the scenario.
+/// The 2-link arm's built scenario (study A).
+pub type Built = ArmBuilt<JOINTS, TwoLinkArm>;
+
+impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
+    /// Runs the scenario through the engine ([`simulate`]).
     pub fn run(&self) -> RunOutput {
         let (c, p, a, r, x0) = (&self.sim, &self.plant, &self.actuators, &self.reference, self.x0);
         match &self.controller {
@@ -855,5 +1363,74 @@ impl Built {
             AnyController::Smc(k) => simulate(c, p, a, k, r, x0),
             AnyController::Rasmc(k) => simulate(c, p, a, k, r, x0),
         }
+    }
+}
+
+/// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
+/// type parameter (boxed: the chain variants hold their models inline).
+#[derive(Debug, Clone)]
+pub enum AnyBuilt {
+    /// `[plant] kind = "two_link"`.
+    TwoLink(Built),
+    /// A 1-joint chain.
+    Chain1(Box<ArmBuilt<1, ChainModel<1>>>),
+    /// A 2-joint chain.
+    Chain2(Box<ArmBuilt<2, ChainModel<2>>>),
+    /// A 3-joint chain.
+    Chain3(Box<ArmBuilt<3, ChainModel<3>>>),
+    /// A 4-joint chain.
+    Chain4(Box<ArmBuilt<4, ChainModel<4>>>),
+    /// A 5-joint chain.
+    Chain5(Box<ArmBuilt<5, ChainModel<5>>>),
+    /// A 6-joint chain.
+    Chain6(Box<ArmBuilt<6, ChainModel<6>>>),
+    /// A 7-joint chain.
+    Chain7(Box<ArmBuilt<7, ChainModel<7>>>),
+}
+
+macro_rules! each_built {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            AnyBuilt::TwoLink($b) => $e,
+            AnyBuilt::Chain1($b) => $e,
+            AnyBuilt::Chain2($b) => $e,
+            AnyBuilt::Chain3($b) => $e,
+            AnyBuilt::Chain4($b) => $e,
+            AnyBuilt::Chain5($b) => $e,
+            AnyBuilt::Chain6($b) => $e,
+            AnyBuilt::Chain7($b) => $e,
+        }
+    };
+}
+
+impl AnyBuilt {
+    /// Runs the scenario.
+    pub fn run(&self) -> RunOutput {
+        each_built!(self, b => b.run())
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        each_built!(self, b => b.actuators.len())
+    }
+
+    /// Controller kind.
+    pub fn kind(&self) -> ControllerKind {
+        each_built!(self, b => b.kind)
+    }
+
+    /// Metric settings.
+    pub fn metrics(&self) -> &MetricSettings {
+        each_built!(self, b => &b.metrics)
+    }
+
+    /// Timing and limits.
+    pub fn sim(&self) -> &SimConfig {
+        each_built!(self, b => &b.sim)
+    }
+
+    /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
+    pub fn ik_max_error_m(&self) -> Option<f64> {
+        each_built!(self, b => b.ik_max_error_m)
     }
 }

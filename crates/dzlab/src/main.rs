@@ -18,7 +18,6 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario::JOINTS;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -150,17 +149,17 @@ pub struct Finished {
     pub metrics: RunMetrics,
 }
 
-/// Runs a loaded scenario.
+/// Runs a loaded scenario (any arm: the joint count comes from the plant).
 pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
-    let built = scenario.build(file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
     let output = built.run();
     let metrics = RunMetrics::compute(
         &scenario.name,
-        built.kind.as_str(),
+        built.kind().as_str(),
         output.termination.kind(),
         &output.trace,
-        JOINTS,
-        &built.metrics,
+        built.joints(),
+        built.metrics(),
     );
     Ok(Finished { scenario, output, metrics })
 }
@@ -223,7 +222,8 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
         ("control_energy", |j| format!("{:.1}", j.control_energy)),
         ("chattering", |j| format!("{:.1}", j.chattering)),
     ];
-    for joint in 0..JOINTS {
+    let joints = runs.iter().map(|m| m.joints.len()).max().unwrap_or(0);
+    for joint in 0..joints {
         for (name, get) in &rows {
             print!("{:<34}", format!("{name} (joint {})", joint + 1));
             for m in runs {
@@ -250,7 +250,7 @@ fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     let f = execute(sc, &path.display().to_string())?;
     write_run(out, &f)?;
     if plots {
-        plots::run_plots(out, &f.output.trace, JOINTS)?;
+        plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
     }
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
@@ -279,7 +279,8 @@ fn cmd_compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
     std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
     let traces: Vec<(&str, &dzlab_sim::Trace)> =
         runs.iter().map(|f| (f.scenario.name.as_str(), &f.output.trace)).collect();
-    plots::overlay_plots(out, &traces, JOINTS)?;
+    let joints = runs.iter().map(|f| f.metrics.joints.len()).max().unwrap_or(0);
+    plots::overlay_plots(out, &traces, joints)?;
     print_table(&metrics);
     println!("wrote {}", out.display());
     let failed: Vec<&str> =

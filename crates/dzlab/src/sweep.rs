@@ -12,7 +12,6 @@
 use crate::{execute, load, write_run};
 use anyhow::{Context, Result, bail};
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario::JOINTS;
 use rayon::prelude::*;
 use std::path::Path;
 use std::process::ExitCode;
@@ -87,7 +86,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: b
             let mut sets = set.to_vec();
             sets.extend(axes.iter().zip(combo).map(|((k, _), v)| format!("{k}={v}")));
             let sc = load(path, &sets)?;
-            sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+            sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
             Ok(sc)
         })
         .zip(&combos)
@@ -143,7 +142,8 @@ fn write_csv(
     let mut header = vec!["run".to_string()];
     header.extend(axes.iter().map(|(k, _)| k.clone()));
     header.push("termination".into());
-    for j in 1..=JOINTS {
+    let joints = metrics.iter().map(|m| m.joints.len()).max().unwrap_or(0);
+    for j in 1..=joints {
         header.extend(METRICS.iter().map(|m| format!("{m}_{j}")));
     }
     w.write_record(&header)?;

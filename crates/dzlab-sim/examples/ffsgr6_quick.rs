@@ -4,13 +4,8 @@ use dzlab_sim::studies::ffsgr_6dof;
 use std::path::Path;
 
 fn main() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut cfg = ffsgr_6dof::Config::load(&root.join("scenarios/ffsgr6_study.toml")).unwrap_or_else(|e| panic!("{e}"));
-    // Optional: initial weight of joint 1's networks (`-- 10`).
-    if let Some(w) = std::env::args().nth(1) {
-        cfg.nn[4] = w.parse().expect("initial weight");
-    }
-    let s = ffsgr_6dof::run(&root, &cfg).unwrap_or_else(|e| panic!("{e}"));
+    let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let s = ffsgr_6dof::run(&scenarios).unwrap_or_else(|e| panic!("{e}"));
     println!("IK max error {:.2e} m, dead band {:?} N m", s.max_ik_error_m, s.dead_band_nm);
     for r in &s.runs {
         let e: Vec<String> = r.metrics.joints.iter().map(|j| format!("{:.5}", j.steady_state_max_abs_error)).collect();

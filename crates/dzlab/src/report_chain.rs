@@ -7,18 +7,18 @@ use crate::plots;
 use anyhow::{Result, anyhow};
 use dzlab_sim::Trace;
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::studies::ffsgr_6dof::{self, Config, J};
+use dzlab_sim::scenario::PerJoint;
+use dzlab_sim::studies::ffsgr_6dof::{self, J, PAPER_DEAD_ZONE_LIMITS};
 use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// Runs the study; the arm's URDF is found relative to the parent of the scenarios folder.
+/// Runs the study from `scenarios/ffsgr6_{pd,smc,rasmc}.toml` (their model files are found
+/// relative to each scenario file).
 pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     let start = Instant::now();
-    let root = scenarios.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let cfg = Config::load(&scenarios.join("ffsgr6_study.toml")).map_err(|e| anyhow!("{e}"))?;
-    let study = ffsgr_6dof::run(root, &cfg).map_err(|e| anyhow!("{e}"))?;
+    let study = ffsgr_6dof::run(scenarios).map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     for r in &study.runs {
         let dir = out.join(&r.name);
@@ -35,11 +35,15 @@ pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     println!("Study A, experiment: 6-joint grinding pass (seed 000, Section 4.2) — PD vs SMC vs RASMC");
     println!(
         "arm {}, joint-1 dead band [{}, {}] N·m (paper limits {:?} × {} N·m), IK error ≤ {:.1e} m\n",
-        cfg.urdf,
+        match &study.runs[2].scenario.plant {
+            dzlab_sim::scenario::PlantSpec::Urdf { file, .. } | dzlab_sim::scenario::PlantSpec::Dh { file, .. } =>
+                file.as_str(),
+            _ => "?",
+        },
         study.dead_band_nm[0],
         study.dead_band_nm[1],
-        cfg.dead_zone_limits,
-        cfg.torque_unit,
+        PAPER_DEAD_ZONE_LIMITS,
+        study.torque_unit,
         study.max_ik_error_m
     );
     let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
@@ -55,20 +59,28 @@ pub fn reproduce_ffsgr_6dof(out: &Path, scenarios: &Path) -> Result<ExitCode> {
     // Sensitivity of RASMC to the initial weights of joint 1's networks.
     let mut sens = Vec::new();
     println!("\nSensitivity of RASMC to W0 (initial weights of joint 1's networks):");
+    let ras_file = ffsgr_6dof::RUNS[2];
+    let default_w0 = match &study.runs[2].scenario.controller.estimator {
+        Some(e) => match &e.w_d0 {
+            PerJoint::All(x) => *x,
+            PerJoint::Each(v) => v.first().copied().unwrap_or(f64::NAN),
+        },
+        None => f64::NAN,
+    };
     for w0 in [2.0, 5.0, 10.0, 50.0] {
-        let mut c = cfg.clone();
-        c.nn[4] = w0;
-        let s = ffsgr_6dof::run(root, &c).map_err(|e| anyhow!("{e}"))?;
-        let ras = &s.runs[2].metrics;
+        let w = format!("[{w0:?}, 0.0, 0.0, 0.0, 0.0, 0.0]");
+        let set = [format!("controller.estimator.w_d0={w}"), format!("controller.estimator.w_c0={w}")];
+        let r = ffsgr_6dof::run_one(scenarios, ras_file, &set).map_err(|e| anyhow!("{e}"))?;
+        let ras = &r.metrics;
         let ss: Vec<f64> = ras.joints.iter().map(|j| j.steady_state_max_abs_error).collect();
         println!(
             "  W0 = {w0:>5}{}: joint-1 ss {:.5} rad, joint-4 ss {:.6} rad ({})",
-            if w0 == cfg.nn[4] { " *" } else { "  " },
+            if w0 == default_w0 { " *" } else { "  " },
             ss[0],
             ss[3],
             ras.termination
         );
-        sens.push(json!({"w0": w0, "is_default": w0 == cfg.nn[4], "termination": ras.termination, "rasmc_steady_state_max_abs_error": ss}));
+        sens.push(json!({"w0": w0, "is_default": w0 == default_w0, "termination": ras.termination, "rasmc_steady_state_max_abs_error": ss}));
     }
     let mut report = ffsgr_6dof::report_json(&study);
     report["sensitivity"] = json!({"base": "ffsgr6_rasmc", "what": "RASMC re-run with another initial weight W0 of joint 1's networks", "variants": sens});

@@ -16,7 +16,7 @@ const HASHES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frozen_hashes.t
 
 /// Scenario files `dzlab run` takes (every `scenarios/*.toml` but the study-level ones listed
 /// here, which only `reproduce` reads).
-const NOT_RUNNABLE: &[&str] = &["ffsgr6_study.toml"];
+const NOT_RUNNABLE: &[&str] = &[];
 
 /// The built-in studies.
 const STUDIES: &[&str] = &["ffsgr", "ffsgr-6dof", "teleop", "actor-critic"];

@@ -68,3 +68,34 @@ fn chain_algorithms_do_not_allocate() {
     assert_eq!(n, 0, "PD on a chain or the chain plant's RK4 step allocates");
     assert!(x.q.iter().all(|v| v.is_finite()));
 }
+
+/// A URDF arm built from a scenario file (`scenarios/mh24_rasmc.toml`: RASMC on the 6-joint
+/// chain, actuators with a dead zone and saturation): its controller + actuators + plant hot loop
+/// allocates nothing.
+#[test]
+fn urdf_scenario_hot_loop_does_not_allocate() {
+    use dzlab_sim::Scenario;
+    use dzlab_sim::scenario::{AnyBuilt, AnyController};
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/mh24_rasmc.toml");
+    let b = Scenario::load(&p, &[]).unwrap().build_arm(&p.display().to_string()).unwrap();
+    let AnyBuilt::Chain6(b) = b else { panic!("a 6-joint chain expected") };
+    let AnyController::Rasmc(ctrl) = &b.controller else { panic!("RASMC expected") };
+    let samples: Vec<_> = (0..500).map(|k| b.reference.sample(k, b.sim.control_period)).collect();
+    let mut st = ctrl.initial_state();
+    let mut x = b.x0;
+    let h = b.sim.control_period / b.sim.substeps as f64;
+    let n = allocations_in(|| {
+        for (k, (q_ref, dq_ref, ddq_ref)) in samples.iter().enumerate() {
+            let t = k as f64 * b.sim.control_period;
+            let y =
+                Sample { t, q: x.q, dq: x.dq, q_ref: *q_ref, dq_ref: *dq_ref, ddq_ref: *ddq_ref, q_ref_ahead: None };
+            let u = ctrl.update(&mut st, black_box(&y));
+            let tau = Vector::<6>::from_fn(|j, _| b.actuators[j].output(u[j]));
+            for i in 0..b.sim.substeps {
+                x = b.plant.rk4_step(t + i as f64 * h, &x, &tau, h);
+            }
+        }
+    });
+    assert_eq!(n, 0, "the URDF scenario's controller, actuators or plant allocate");
+    assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()));
+}

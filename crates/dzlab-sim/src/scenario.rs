@@ -134,7 +134,8 @@ pub fn resolve_relative(scenario_file: &Path, rel: &str) -> PathBuf {
     scenario_file.parent().unwrap_or(Path::new("")).join(r)
 }
 
-/// `[reference]`: see [`Scenario::reference`].
+/// `[reference]`: `[[reference]]` sums of sines per joint, or one `[reference]` table with a
+/// `kind` ([`ReferenceKindSpec`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ReferenceSpec {
@@ -866,7 +867,7 @@ impl Scenario {
                         &format!("at least 2 rows covering [0, duration = {end}] s"),
                     ));
                 }
-                if let Some(i) = t.windows(2).position(|w| !(w[1] > w[0])) {
+                if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
                     return Err(v.invalid(
                         &format!("reference.file `{time}` row {}", i + 2),
                         t[i + 1],
@@ -1102,10 +1103,9 @@ impl Validator<'_> {
 
     /// A [`PerJoint`] value for `n` joints, every entry finite.
     fn per_joint(&self, field: &str, p: &PerJoint, n: usize) -> Result<Vec<f64>, ScenarioError> {
-        if let PerJoint::Each(v) = p {
-            if v.len() != n {
-                return Err(self.count_of(field, v.len(), n));
-            }
+        match p {
+            PerJoint::Each(v) if v.len() != n => return Err(self.count_of(field, v.len(), n)),
+            _ => {}
         }
         let out: Vec<f64> = (0..n).map(|j| p.get(j)).collect();
         match out.iter().position(|x| !x.is_finite()) {
@@ -1367,7 +1367,9 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
 }
 
 /// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
-/// type parameter (boxed: the chain variants hold their models inline).
+/// type parameter (boxed: the chain variants hold their models inline). The 2-link variant is kept
+/// inline, as [`Scenario::build`] hands it out by value; one value exists per run.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum AnyBuilt {
     /// `[plant] kind = "two_link"`.

@@ -82,7 +82,7 @@ fn run_mh24_rasmc_writes_six_joint_outputs() {
 #[test]
 fn run_mh24_file_on_the_seven_joint_arm() {
     let v = |x: f64| format!("[{x:?}, {x:?}, {x:?}, {x:?}, {x:?}, {x:?}, {x:?}]");
-    let many = |item: &str| format!("[{}]", vec![item; 7].join(", "));
+    let many = |item: &str| format!("[{}]", [item; 7].join(", "));
     let set = vec![
         "plant.file=\"../models/iiwa14_class.urdf\"".to_string(),
         "plant.armature=[0.1, 0.1, 0.05, 0.05, 0.02, 0.02, 0.01]".into(),
@@ -96,7 +96,7 @@ fn run_mh24_file_on_the_seven_joint_arm() {
             "actuator=[{{ saturation = 320.0, dead_zone = {{ kind = \"asymmetric\", d_plus = 2.0, d_minus = -5.0, \
              slope_plus = 1.0, slope_minus = 1.0, curvature_plus = 0.0, curvature_minus = 0.0, \
              negative_branch = \"continuous\" }} }}, {}]",
-            vec!["{ saturation = 320.0, dead_zone = { kind = \"none\" } }"; 6].join(", ")
+            ["{ saturation = 320.0, dead_zone = { kind = \"none\" } }"; 6].join(", ")
         ),
         format!("controller.nominal.friction={{ coulomb = {}, viscous = {} }}", v(0.0), v(0.0)),
         format!("controller.sliding.c={}", v(6.0)),

@@ -6,6 +6,29 @@
 //! and divergence limits. Unknown keys are errors; nothing has a hidden default except the free-text
 //! `description`.
 //!
+//! The arm is `[plant] kind = "two_link"` (the closed form of seed 000 eq. 49) or a chain read from a
+//! file, its joint count `N` taken from the file and dispatched onto a monomorphised
+//! `ChainModel<N>` ([`Scenario::build_arm`], `N = 1 …` [`MAX_CHAIN_JOINTS`]); every per-joint
+//! vector must then have `N` entries:
+//!
+//! ```toml
+//! [plant]
+//! kind = "urdf"                          # or "dh" (a DH table in TOML), or "two_link"
+//! file = "../models/mh24_class.urdf"     # relative to this scenario file
+//! armature = [2.0, 2.0, 1.0, 0.3, 0.3, 0.1]
+//! gravity = [0.0, 0.0, -9.81]
+//!
+//! [controller.nominal]
+//! plant = { kind = "same_as_plant" }     # or a model of the same kind and joint count
+//! friction = { coulomb = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], viscous = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] }
+//!
+//! [reference]                            # or [[reference]] sums of sines, one per joint
+//! kind = "table"                         # or "cartesian_line" (see ReferenceKindSpec)
+//! file = "pass.csv"
+//! time = "t"
+//! columns = ["q1", "q2", "q3", "q4", "q5", "q6"]
+//! ```
+//!
 //! Loading is `parse → override (--set) → deserialize → validate → build`. Every failure is a
 //! [`ScenarioError`] whose `Display` is one line naming the file, the field and the allowed range.
 

@@ -125,6 +125,10 @@ pub enum PlantSpec {
     Urdf {
         /// URDF path, relative to the scenario file's folder ([`resolve_relative`]).
         file: String,
+        /// Tool link (for Cartesian references): a link moving with the last joint's body.
+        /// Optional; absent = the last link of the chain.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tip: Option<String>,
         /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
         armature: Vec<f64>,
         /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
@@ -1153,9 +1157,9 @@ impl Validator<'_> {
     /// A chain plant's description: the file (relative to the scenario's folder) read, its
     /// armature and gravity replaced by the scenario's.
     fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
-        let (file, armature, gravity, urdf) = match p {
-            PlantSpec::Urdf { file, armature, gravity } => (file, armature, gravity, true),
-            PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, false),
+        let (file, armature, gravity, tip) = match p {
+            PlantSpec::Urdf { file, tip, armature, gravity } => (file, armature, gravity, Some(tip)),
+            PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, None),
             other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
         };
         let path = resolve_relative(Path::new(self.file), file);
@@ -1164,7 +1168,7 @@ impl Validator<'_> {
             field: format!("{prefix}.file"),
             message: one_line(&message),
         };
-        let mut desc = if urdf {
+        let mut desc = if tip.is_some() {
             ChainDescription::from_urdf_file(&path).map_err(|e| err(format!("{}: {e}", path.display())))?
         } else {
             let text =
@@ -1187,6 +1191,13 @@ impl Validator<'_> {
         }
         for (i, &g) in gravity.iter().enumerate() {
             self.finite(&format!("{prefix}.gravity[{i}]"), g)?;
+        }
+        if let Some(Some(link)) = tip {
+            desc.set_tip(link).map_err(|e| ScenarioError::File {
+                file: self.file.into(),
+                field: format!("{prefix}.tip"),
+                message: format!("{}: {e}", path.display()),
+            })?;
         }
         desc.armature = armature.clone();
         desc.gravity = (*gravity).into();

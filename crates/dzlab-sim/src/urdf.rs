@@ -140,6 +140,10 @@ pub struct ChainDescription {
     pub gravity: V3,
     /// Tool frame in the last body.
     pub tool: Se3,
+    /// Every link's frame: `(link name, moving body it belongs to (None = base), placement in that
+    /// body)` (URDF only; empty for DH tables and fixed-size models). [`ChainDescription::set_tip`]
+    /// picks the tool frame from it.
+    pub frames: Vec<(String, Option<usize>, Se3)>,
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
@@ -228,6 +232,7 @@ impl ChainDescription {
             velocity: vec![],
             gravity: V3::new(0.0, 0.0, -9.81),
             tool: Se3::IDENTITY,
+            frames: vec![],
         };
         // Depth-first from the root: (link, moving body it belongs to, placement of link in body).
         let mut stack: Vec<(&str, Option<usize>, Se3)> = vec![(root, None, Se3::IDENTITY)];
@@ -241,6 +246,7 @@ impl ChainDescription {
                 d.inertia[b] = d.inertia[b].add(&x.act_inertia(&y));
             }
             last_link = (body, x);
+            d.frames.push((name.to_string(), body, x));
             for &k in children.get(name).map(Vec::as_slice).unwrap_or(&[]).iter().rev() {
                 let j = &robot.joints[k];
                 let origin = x.compose(&pose(&j.origin));
@@ -366,7 +372,29 @@ impl ChainDescription {
             velocity: m.velocity.to_vec(),
             gravity: m.gravity,
             tool: m.tool,
+            frames: vec![],
         }
+    }
+
+    /// Makes the frame of link `link` the tool frame. The link must move with the last joint's
+    /// body (the link that joint moves, or one fixed to it), as the chain algorithms place the
+    /// tool in that body's frame. By default the tool is the last link of the chain.
+    pub fn set_tip(&mut self, link: &str) -> Result<(), UrdfError> {
+        let n = self.dof();
+        let Some((_, body, x)) = self.frames.iter().find(|(name, ..)| name == link) else {
+            return Err(UrdfError::BadJoint {
+                joint: String::new(),
+                what: format!("tip link `{link}` does not exist"),
+            });
+        };
+        if *body != Some(n - 1) {
+            return Err(UrdfError::BadJoint {
+                joint: self.joint_names[n - 1].clone(),
+                what: format!("tip link `{link}` does not move with this last joint's body"),
+            });
+        }
+        self.tool = *x;
+        Ok(())
     }
 
     /// Number of movable joints.

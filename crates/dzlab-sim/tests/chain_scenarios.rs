@@ -219,3 +219,20 @@ fn files_are_resolved_relative_to_the_scenario() {
     assert_eq!(resolve_relative(Path::new("a.toml"), "x.urdf"), Path::new("x.urdf"));
     assert_eq!(resolve_relative(Path::new("scenarios/a.toml"), "/abs/x.urdf"), Path::new("/abs/x.urdf"));
 }
+
+/// `tip`: the default is the last link; another link of the last body moves the tool frame; a
+/// link on another body is an error naming the field.
+#[test]
+fn tip_picks_the_tool_link() {
+    let p = scenario("ffsgr6_pd.toml");
+    let err = |b: AnyBuilt| b.ik_max_error_m().unwrap();
+    let base = build(&p, &[]).unwrap();
+    let same = build(&p, &["plant.tip=\"tool0\""]).unwrap();
+    assert_eq!(base.run().trace.row(650), same.run().trace.row(650));
+    let grinder = build(&p, &["plant.tip=\"grinder\""]).unwrap();
+    assert!(err(grinder) < 1e-3);
+    let e = build(&p, &["plant.tip=\"link_1_s\""]).unwrap_err();
+    assert!(e.contains("`plant.tip`") && e.contains("link_1_s"), "{e}");
+    let e = build(&p, &["plant.tip=\"nope\""]).unwrap_err();
+    assert!(e.contains("`plant.tip`") && e.contains("does not exist"), "{e}");
+}

@@ -881,11 +881,7 @@ impl Scenario {
                     return Err(v.count_of("reference.columns", columns.len(), N));
                 }
                 let path = resolve_relative(Path::new(v.file), file);
-                let (t, cols) = read_csv_columns(&path, time, columns).map_err(|message| ScenarioError::File {
-                    file: v.file.into(),
-                    field: "reference.file".into(),
-                    message,
-                })?;
+                let (t, cols) = read_csv_columns(v, "reference.file", &path, time, columns)?;
                 let end = periods as f64 * dt;
                 if t.len() < 2 || t[0] > 0.0 || t[t.len() - 1] < end * (1.0 - 1e-12) {
                     return Err(v.invalid(
@@ -989,26 +985,38 @@ fn plant_file(p: &PlantSpec) -> &str {
     }
 }
 
-/// Reads a CSV file with a header row: the `time` column and the `columns`, as numbers.
-fn read_csv_columns(path: &Path, time: &str, columns: &[String]) -> Result<(Vec<f64>, Vec<Vec<f64>>), String> {
+/// Reads a CSV file with a header row: the `time` column and the `columns`, as numbers. Errors
+/// name the scenario, `field` and the CSV file.
+fn read_csv_columns(
+    v: &Validator,
+    field: &str,
+    path: &Path,
+    time: &str,
+    columns: &[String],
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), ScenarioError> {
     let f = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{f}: cannot read: {e}"))?;
+    let err = |message: String| ScenarioError::File { file: v.file.into(), field: field.into(), message };
+    let text = std::fs::read_to_string(path).map_err(|e| err(format!("{f}: cannot read: {e}")))?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines.next().ok_or(format!("{f}: empty file"))?.split(',').map(str::trim).collect();
+    let header: Vec<&str> =
+        lines.next().ok_or_else(|| err(format!("{f}: empty file")))?.split(',').map(str::trim).collect();
     let find = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or(format!("{f}: no column `{name}` (header: {})", header.join(",")))
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| err(format!("{f}: no column `{name}` (header: {})", header.join(","))))
     };
     let it = find(time)?;
     let ic: Vec<usize> = columns.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
     let (mut t, mut cols) = (Vec::new(), vec![Vec::new(); columns.len()]);
     for (r, line) in lines.enumerate() {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let num = |i: usize| -> Result<f64, String> {
-            let c = cells.get(i).ok_or(format!("{f}: row {}: missing column {}", r + 2, i + 1))?;
+        let num = |i: usize| -> Result<f64, ScenarioError> {
+            let c = cells.get(i).ok_or_else(|| err(format!("{f}: row {}: missing column {}", r + 2, i + 1)))?;
             c.parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or(format!("{f}: row {}: `{c}` is not a finite number", r + 2))
+                .ok_or_else(|| err(format!("{f}: row {}: `{c}` is not a finite number", r + 2)))
         };
         t.push(num(it)?);
         for (k, &i) in ic.iter().enumerate() {

@@ -17,11 +17,15 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/ac_pd_small.toml", include_str!("../../../scenarios/ac_pd_small.toml")),
     ("scenarios/ac_robust_large.toml", include_str!("../../../scenarios/ac_robust_large.toml")),
     ("scenarios/ac_robust_small.toml", include_str!("../../../scenarios/ac_robust_small.toml")),
-    ("scenarios/ffsgr6_study.toml", include_str!("../../../scenarios/ffsgr6_study.toml")),
+    ("scenarios/ffsgr6_pd.toml", include_str!("../../../scenarios/ffsgr6_pd.toml")),
+    ("scenarios/ffsgr6_rasmc.toml", include_str!("../../../scenarios/ffsgr6_rasmc.toml")),
+    ("scenarios/ffsgr6_smc.toml", include_str!("../../../scenarios/ffsgr6_smc.toml")),
     ("scenarios/ffsgr_pd.toml", include_str!("../../../scenarios/ffsgr_pd.toml")),
     ("scenarios/ffsgr_rasmc.toml", include_str!("../../../scenarios/ffsgr_rasmc.toml")),
     ("scenarios/ffsgr_smc.toml", include_str!("../../../scenarios/ffsgr_smc.toml")),
     ("scenarios/ffsgr_smc_small_gain.toml", include_str!("../../../scenarios/ffsgr_smc_small_gain.toml")),
+    ("scenarios/iiwa_pd.toml", include_str!("../../../scenarios/iiwa_pd.toml")),
+    ("scenarios/mh24_rasmc.toml", include_str!("../../../scenarios/mh24_rasmc.toml")),
     ("scenarios/teleop_stage1.toml", include_str!("../../../scenarios/teleop_stage1.toml")),
     ("scenarios/teleop_stage2.toml", include_str!("../../../scenarios/teleop_stage2.toml")),
 ];
@@ -31,9 +35,34 @@ pub fn get(path: &str) -> Option<&'static str> {
     FILES.iter().find(|(p, _)| *p == path).map(|(_, text)| *text)
 }
 
+/// Suffix of a built-in file's name in messages.
+const LABEL_SUFFIX: &str = " (built in)";
+
 /// How errors name a built-in file: `scenarios/ffsgr_pd.toml (built in)`.
 pub fn label(path: &str) -> String {
-    format!("{path} (built in)")
+    format!("{path}{LABEL_SUFFIX}")
+}
+
+/// The built-in path behind a [`label`], if `name` is one.
+pub fn unlabel(name: &str) -> Option<&str> {
+    name.strip_suffix(LABEL_SUFFIX)
+}
+
+/// `rel` resolved against the folder of the built-in file `base` (`..` and `.` collapsed), e.g.
+/// `("scenarios/mh24_rasmc.toml", "../models/mh24_class.urdf")` → `models/mh24_class.urdf`.
+pub fn resolve(base: &str, rel: &str) -> String {
+    let mut parts: Vec<&str> = base.split('/').collect();
+    parts.pop();
+    for seg in rel.split('/') {
+        match seg {
+            "" | "." => {}
+            ".." => {
+                parts.pop();
+            }
+            s => parts.push(s),
+        }
+    }
+    parts.join("/")
 }
 
 /// The paths of the built-in files, comma-separated (for error messages).

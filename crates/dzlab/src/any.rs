@@ -16,7 +16,8 @@ use dzlab_sim::{RunOutput, Scenario, ScenarioKind, Termination, Trace};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-/// A loaded and validated scenario of any kind.
+/// A loaded and validated scenario of any kind (a few values per command, so not boxed).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Prepared {
     /// Study A / chains.
@@ -34,7 +35,7 @@ pub fn prepare(path: &Path, set: &[String]) -> Result<Prepared> {
     Ok(match ScenarioKind::of_file(path).map_err(e)? {
         ScenarioKind::Arm => {
             let sc = load(path, set)?;
-            sc.build(&file).map_err(e)?;
+            sc.build_arm(&file).map_err(e)?;
             Prepared::Arm(sc)
         }
         ScenarioKind::ActorCritic => Prepared::ActorCritic(AcScenario::load(path, set).map_err(e)?),

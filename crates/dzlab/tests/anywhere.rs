@@ -122,7 +122,7 @@ fn a_set_key_no_run_of_the_study_has_is_an_error_naming_it() {
         ("ffsgr", "controller.estimator.k3"),
         ("teleop", "mode.rls.lambdaa"),
         ("actor-critic", "controller.nope"),
-        ("ffsgr-6dof", "controller.estimator.k2"),
+        ("ffsgr-6dof", "controller.estimator.k3"),
     ] {
         let o = dzlab(&d.0, &["reproduce", study, "--out", "z", "--set", &format!("{key}=1.0")]);
         assert!(!o.status.success(), "{study}: should fail");
@@ -141,10 +141,12 @@ fn a_set_key_no_run_of_the_study_has_is_an_error_naming_it() {
 #[test]
 fn ffsgr_6dof_runs_from_outside_with_the_built_in_urdf_and_takes_set() {
     let d = TempDir::new("ffsgr6");
-    ok(&dzlab(&d.0, &["reproduce", "ffsgr-6dof", "--out", "x", "--set", "nn[4]=10.0"]));
+    let w = "[10.0, 0.0, 0.0, 0.0, 0.0, 0.0]";
+    let (wd, wc) = (format!("controller.estimator.w_d0={w}"), format!("controller.estimator.w_c0={w}"));
+    ok(&dzlab(&d.0, &["reproduce", "ffsgr-6dof", "--out", "x", "--set", &wd, "--set", &wc]));
     let r = report(&d.0.join("x"));
-    assert_eq!(r["config"]["urdf"], "models/mh24_class.urdf");
-    assert_eq!(r["config"]["nn"][4], 10.0);
+    let text = r["scenarios"].to_string();
+    assert!(text.contains("mh24_class.urdf"), "the built-in arm: {text}");
     let rows = r["sensitivity"]["variants"].as_array().unwrap();
     let default: Vec<f64> =
         rows.iter().filter(|v| v["is_default"] == true).map(|v| v["w0"].as_f64().unwrap()).collect();

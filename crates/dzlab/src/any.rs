@@ -5,7 +5,7 @@
 //! kind ([`ScenarioKind`]), loads and validates; [`Prepared::run`] runs it in the engine and
 //! returns an [`AnyRun`], whose metrics, summary columns and output files follow the kind.
 
-use crate::{Finished, execute, load, write_run};
+use crate::{Finished, execute, write_run};
 use anyhow::{Context, Result, anyhow};
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::scenario_ac::AcScenario;
@@ -27,19 +27,73 @@ pub enum Prepared {
     Teleop(TeleopScenario, PathBuf),
 }
 
-/// Detects the kind of `path`, loads it with `set` applied and validates it.
+/// Detects the kind of `path`, loads it with `set` applied and validates it. A `[montecarlo]`
+/// table (read by `dzlab montecarlo`) is ignored.
 pub fn prepare(path: &Path, set: &[String]) -> Result<Prepared> {
+    prepare_text(path, &scenario_text(path)?, set)
+}
+
+/// As [`prepare`], from the file's text as [`scenario_text`] returns it (`path` names it in
+/// messages and locates the files it refers to).
+pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared> {
     let e = |e: dzlab_sim::ScenarioError| anyhow!("{e}");
     let file = path.display().to_string();
-    Ok(match ScenarioKind::of_file(path).map_err(e)? {
-        ScenarioKind::Arm => {
-            let sc = load(path, set)?;
-            sc.build(&file).map_err(e)?;
-            Prepared::Arm(sc)
+    Ok(match ScenarioKind::detect(text, &file).map_err(e)? {
+        ScenarioKind::Arm => Prepared::Arm(Scenario::from_toml_str(text, &file, set).map_err(e)?),
+        ScenarioKind::ActorCritic => Prepared::ActorCritic(AcScenario::from_toml_str(text, &file, set).map_err(e)?),
+        ScenarioKind::Teleop => {
+            let sc = TeleopScenario::from_toml_str(text, &file, set).map_err(e)?;
+            sc.build(path).map_err(e)?;
+            Prepared::Teleop(sc, path.to_path_buf())
         }
-        ScenarioKind::ActorCritic => Prepared::ActorCritic(AcScenario::load(path, set).map_err(e)?),
-        ScenarioKind::Teleop => Prepared::Teleop(TeleopScenario::load(path, set).map_err(e)?, path.to_path_buf()),
     })
+}
+
+/// The text of the scenario file at `path` without its `[montecarlo]` table (the distributions of
+/// `dzlab montecarlo`, which no kind's loader knows). The table's lines are blanked, so the
+/// loaders' `line:col` positions still point into the file; where blanking lines cannot remove it
+/// exactly (a `montecarlo` key written inside another construct), the rest of the file is
+/// re-serialised instead. A file without the table is returned as it is.
+pub fn scenario_text(path: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(strip_montecarlo(&text))
+}
+
+/// See [`scenario_text`]. Text that is not valid TOML is returned as it is (the loader reports
+/// the syntax error with its position).
+pub fn strip_montecarlo(text: &str) -> String {
+    let Ok(mut table) = toml::from_str::<toml::Table>(text) else { return text.to_string() };
+    if table.remove(crate::montecarlo::TABLE).is_none() {
+        return text.to_string();
+    }
+    let is_mc = |name: &str| {
+        let n = name.trim().trim_matches('"');
+        n == crate::montecarlo::TABLE
+            || n.strip_prefix(crate::montecarlo::TABLE).is_some_and(|r| r.trim_start().starts_with('.'))
+    };
+    let (mut out, mut in_mc, mut at_root) = (String::with_capacity(text.len()), false, true);
+    for line in text.lines() {
+        let t = line.trim_start();
+        let header = t.strip_prefix('[').and_then(|h| {
+            let h = h.strip_prefix('[').unwrap_or(h);
+            h.split_once(']').map(|(name, _)| name)
+        });
+        if let Some(name) = header {
+            in_mc = is_mc(name);
+            at_root = false;
+        }
+        let root_key = at_root
+            && header.is_none()
+            && t.split_once('=').is_some_and(|(k, _)| is_mc(k.split('.').next().unwrap_or("")));
+        if !(in_mc || root_key) {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    match toml::from_str::<toml::Table>(&out) {
+        Ok(t) if t == table => out,
+        _ => toml::to_string(&table).expect("a parsed table serialises"),
+    }
 }
 
 /// A finished run of any kind (one value per run, so the variants are not boxed).

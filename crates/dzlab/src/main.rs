@@ -2,6 +2,8 @@
 //!
 //! - `dzlab run SCENARIO.toml --out DIR [--set key=value ...]`
 //! - `dzlab compare A.toml B.toml ... --out DIR`
+//! - `dzlab sweep SCENARIO.toml --out DIR --vary key=v1,v2,... [--set ...]`
+//! - `dzlab montecarlo SCENARIO.toml --draws N --seed S --out DIR [--draw key=normal(mu,sigma) ...]`
 //! - `dzlab reproduce ffsgr --out DIR [--scenarios DIR] [--set key=value ...]` (the built-in
 //!   scenario files are embedded: it runs from any folder)
 //! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
@@ -9,6 +11,7 @@
 //! - `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (study B)
 
 mod any;
+mod montecarlo;
 mod plots;
 mod report;
 mod report_ac;
@@ -63,6 +66,37 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         /// Also write every run's folder (trace.csv, metrics.json, scenario.resolved.toml).
+        #[arg(long)]
+        traces: bool,
+    },
+    /// Monte Carlo study: run one scenario (any kind) for draws K..K+N of random parameter values
+    /// (a `[montecarlo.draws]` table in the file and/or `--draw`), in parallel: montecarlo.csv,
+    /// montecarlo.json and summary.json (quantiles of every metric, rates with 95 % Wilson
+    /// intervals) in DIR. Draw i depends only on (seed, i, key).
+    Montecarlo {
+        /// Scenario file (TOML), of any kind `dzlab run` takes.
+        scenario: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// How many draws to run.
+        #[arg(long)]
+        draws: u64,
+        /// Seed of the study.
+        #[arg(long)]
+        seed: u64,
+        /// First draw index (draws START..START+N; split a study across machines with it).
+        #[arg(long, default_value_t = 0)]
+        start: u64,
+        /// A distributed value: `KEY=DIST`, DIST one of `uniform(a, b)`, `normal(mu, sigma)`,
+        /// `normal(mu, sigma, lo, hi)` (truncated), `lognormal(mu, sigma[, lo, hi])`, e.g.
+        /// `--draw plant.m2=uniform(1.5,2.5)` (repeatable; replaces the file's entry for KEY).
+        #[arg(long = "draw", value_name = "KEY=DIST")]
+        draw: Vec<String>,
+        /// Override applied to every draw, as for `dzlab run` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Also write every draw's run folder (draw_000000/, ...).
         #[arg(long)]
         traces: bool,
     },
@@ -136,6 +170,9 @@ fn main() -> ExitCode {
         Command::Run { scenario, out, set, no_plots } => cmd_run(&scenario, &out, &set, !no_plots),
         Command::Compare { scenarios, out } => cmd_compare(&scenarios, &out),
         Command::Sweep { scenario, out, vary, set, traces } => sweep::sweep(&scenario, &out, &set, &vary, traces),
+        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces } => {
+            montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, traces)
+        }
         Command::Reproduce { study, out, scenarios, set } => {
             report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
@@ -150,11 +187,6 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
-}
-
-/// Loads a scenario; errors are one line naming file and field.
-fn load(path: &Path, set: &[String]) -> Result<Scenario> {
-    Scenario::load(path, set).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// A finished run with its metrics.
@@ -257,12 +289,14 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 }
 
 fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    match dzlab_sim::ScenarioKind::of_file(path).map_err(|e| anyhow::anyhow!("{e}"))? {
+    let file = path.display().to_string();
+    let text = any::scenario_text(path)?;
+    match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
         dzlab_sim::ScenarioKind::Teleop => return teleop_cli::run(path, out, set, plots),
         dzlab_sim::ScenarioKind::ActorCritic => return report_ac::run_ac(path, out, set, plots),
         dzlab_sim::ScenarioKind::Arm => {}
     }
-    let sc = load(path, set)?;
+    let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
     let f = execute(sc, &path.display().to_string())?;
     write_run(out, &f)?;
     if plots {

@@ -56,7 +56,8 @@ fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &AcScena
 /// `dzlab run` on a study-C scenario.
 pub fn run_ac(path: &Path, out: &Path, set: &[String], plots_on: bool) -> Result<ExitCode> {
     let file = path.display().to_string();
-    let sc = AcScenario::load(path, set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let text = crate::any::scenario_text(path)?;
+    let sc = AcScenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
     let built = sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(w) = built.check.and_then(|c| c.warning()) {
         eprintln!("warning: {file}: {w}");

@@ -334,7 +334,8 @@ fn print_report(study: &Study) {
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
 pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    let sc = TeleopScenario::load(path, set).map_err(|e| anyhow!("{e}"))?;
+    let text = crate::any::scenario_text(path)?;
+    let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
     let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
     let r = b.run();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;

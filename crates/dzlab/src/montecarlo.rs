@@ -1,0 +1,780 @@
+//! # `dzlab montecarlo`: one scenario over random parameter draws
+//!
+//! `dzlab montecarlo FILE --draws N --seed S --out DIR [--start K] [--set …] [--draw KEY=DIST …]
+//! [--traces]` runs draws `K .. K+N` of FILE (every scenario kind: arm, actor–critic,
+//! teleoperation), each with every distributed key replaced by a value drawn from its
+//! distribution, and writes the study's statistics.
+//!
+//! ## The distributions
+//!
+//! In the scenario file, a `[montecarlo.draws]` table maps key paths (as for `--set`: `a.b`,
+//! `name[i]`, e.g. `actuator[0].dead_zone.d_plus`, `controller.sliding.ks[1]`) to a distribution,
+//! written either as a string or as an inline table:
+//!
+//! ```toml
+//! [montecarlo.draws]
+//! "plant.m2" = "uniform(1.5, 2.5)"                       # a < b
+//! "controller.sliding.ks[1]" = "normal(1.0, 0.1)"        # mu, sigma > 0
+//! "actuator[0].dead_zone.d_plus" = "normal(13, 2, 9, 17)" # truncated to [9, 17]
+//! "plant.l2" = { dist = "lognormal", mu = 0.0, sigma = 0.05, truncate = [0.9, 1.1] }
+//! ```
+//!
+//! `uniform(a, b)` (finite `a < b`), `normal(mu, sigma)` and `lognormal(mu, sigma)` (`mu`, `sigma`
+//! of the underlying normal; finite `mu`, finite `sigma > 0`). A normal or lognormal may be
+//! truncated to `[lo, hi]` (`lo < hi`, `lo >= 0` for a lognormal, and the interval must hold at
+//! least 0.1 % of the distribution) by two more arguments or `truncate = [lo, hi]`; values
+//! outside are redrawn. `--draw KEY=DIST` (the string form) adds or replaces one key (the command
+//! line wins over the file). Every key must name a number the scenario has (after `--set`).
+//! The `[montecarlo]` table is stripped before the scenario reaches its kind's loader, so `dzlab
+//! run`, `sweep` and `compare` take such a file too and ignore the table.
+//!
+//! ## Seeding
+//!
+//! Draw `i`'s value of key `k` depends on `(S, i, k)` only: it comes from a ChaCha12 stream
+//! ([`rand::rngs::ChaCha12Rng`], a counter-based generator) whose 256-bit key is
+//! `S` (8 bytes, little-endian) ‖ FNV-1a-64 of `k` (8 bytes, little-endian) ‖ `"dzlab-montecarlo"`
+//! and whose stream number is `i`. The thread count, `--start`, `N`, the order of the keys and the
+//! other keys change nothing.
+//!
+//! ## Invalid draws
+//!
+//! A malformed distribution (syntax, range, unknown key) stops the study before anything runs,
+//! with one line naming the file (or `--draw`), the field and the allowed range. Every draw is then
+//! validated (its scenario loaded and checked as `dzlab run` would) before any draw runs; a draw
+//! the scenario rejects (e.g. a negative mass, `d_plus < d_minus`) is not fatal: it is a result row
+//! with termination `invalid` and the loader's message, counted in the invalid rate. Robustness
+//! studies want to know how often a distribution leaves the valid region; truncation is the tool to
+//! keep draws inside it. If every draw is invalid the command fails (after writing the files).
+//!
+//! ## Outputs
+//!
+//! `montecarlo.csv` (one row per draw: `draw`, the drawn values, `termination`, the kind's summary
+//! columns as `sweep.csv` has, `error`), `montecarlo.json` (the same with the full metrics),
+//! `summary.json` (per summary column: count, min, 5/25/50/75/95 % quantiles, max, mean, std;
+//! the completion / divergence / non-finite rates over the draws that ran and the invalid rate over
+//! all draws, and for arm kinds the convergence rate per joint, each with a 95 % Wilson interval)
+//! and, with `--traces`, each draw's run folder (`draw_000000/`, …).
+
+use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
+use anyhow::{Context, Result, anyhow, bail};
+use rand::SeedableRng;
+use rand::rngs::ChaCha12Rng;
+use rand_distr::{Distribution, LogNormal, Normal, Uniform};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+use std::path::Path;
+use std::process::ExitCode;
+
+/// The scenario table holding the distributions.
+pub const TABLE: &str = "montecarlo";
+
+/// Most draws one invocation may ask for (every row is kept in memory until the files are written;
+/// split a larger study with `--start`).
+const MAX_DRAWS: u64 = 1_000_000;
+
+/// Least probability a truncation interval must hold (rejection sampling draws 1/p times on
+/// average).
+const MIN_MASS: f64 = 1e-3;
+
+/// Redraws before a truncated draw gives up (at `MIN_MASS` the chance of reaching it is e^-1000).
+const MAX_TRIES: usize = 1_000_000;
+
+/// The distributions' names and arguments, for messages.
+const ALLOWED: &str = "uniform(a, b), normal(mu, sigma[, lo, hi]), lognormal(mu, sigma[, lo, hi])";
+
+/// One parameter's distribution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dist {
+    /// Uniform on `[a, b)`.
+    Uniform {
+        /// Lower bound.
+        a: f64,
+        /// Upper bound.
+        b: f64,
+    },
+    /// Normal, optionally truncated to `[lo, hi]`.
+    Normal {
+        /// Mean.
+        mu: f64,
+        /// Standard deviation.
+        sigma: f64,
+        /// Truncation interval.
+        truncate: Option<(f64, f64)>,
+    },
+    /// `exp(N(mu, sigma))`, optionally truncated (on the value) to `[lo, hi]`.
+    LogNormal {
+        /// Mean of the underlying normal.
+        mu: f64,
+        /// Standard deviation of the underlying normal.
+        sigma: f64,
+        /// Truncation interval of the value.
+        truncate: Option<(f64, f64)>,
+    },
+}
+
+/// Standard normal CDF.
+fn phi(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
+impl Dist {
+    /// Checks the ranges; the message is `field = value: allowed …`.
+    fn validate(&self) -> Result<(), String> {
+        let finite = |name: &str, x: f64| {
+            if x.is_finite() { Ok(()) } else { Err(format!("{name} = {x}: allowed a finite number")) }
+        };
+        let (mu, sigma, truncate, log) = match *self {
+            Self::Uniform { a, b } => {
+                finite("a", a)?;
+                finite("b", b)?;
+                if a >= b {
+                    return Err(format!("b = {b}: allowed > a = {a}"));
+                }
+                return Ok(());
+            }
+            Self::Normal { mu, sigma, truncate } => (mu, sigma, truncate, false),
+            Self::LogNormal { mu, sigma, truncate } => (mu, sigma, truncate, true),
+        };
+        finite("mu", mu)?;
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Err(format!("sigma = {sigma}: allowed > 0 (finite)"));
+        }
+        if let Some((lo, hi)) = truncate {
+            if lo.is_nan() || hi.is_nan() || lo >= hi {
+                return Err(format!("truncate = [{lo}, {hi}]: allowed lo < hi"));
+            }
+            if log && lo < 0.0 {
+                return Err(format!("truncate = [{lo}, {hi}]: allowed 0 <= lo < hi (a lognormal is positive)"));
+            }
+            let (l, h) = if log { (lo.ln(), hi.ln()) } else { (lo, hi) };
+            let mass = phi((h - mu) / sigma) - phi((l - mu) / sigma);
+            if mass.is_nan() || mass < MIN_MASS {
+                return Err(format!(
+                    "truncate = [{lo}, {hi}]: holds {mass:.2e} of the distribution; allowed an interval holding at \
+                     least {MIN_MASS} of it"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// One value from `rng`.
+    fn sample(&self, rng: &mut ChaCha12Rng) -> Result<f64, String> {
+        enum Sampler {
+            U(Uniform<f64>),
+            N(Normal<f64>),
+            L(LogNormal<f64>),
+        }
+        let (truncate, sampler) = match *self {
+            Self::Uniform { a, b } => (None, Sampler::U(Uniform::new(a, b).map_err(|e| e.to_string())?)),
+            Self::Normal { mu, sigma, truncate } => {
+                (truncate, Sampler::N(Normal::new(mu, sigma).map_err(|e| e.to_string())?))
+            }
+            Self::LogNormal { mu, sigma, truncate } => {
+                (truncate, Sampler::L(LogNormal::new(mu, sigma).map_err(|e| e.to_string())?))
+            }
+        };
+        let value = |rng: &mut ChaCha12Rng| match &sampler {
+            Sampler::U(d) => d.sample(rng),
+            Sampler::N(d) => d.sample(rng),
+            Sampler::L(d) => d.sample(rng),
+        };
+        for _ in 0..MAX_TRIES {
+            let x = value(rng);
+            if x.is_finite() && truncate.is_none_or(|(lo, hi)| (lo..=hi).contains(&x)) {
+                return Ok(x);
+            }
+        }
+        Err(format!("no value inside the truncation interval after {MAX_TRIES} tries"))
+    }
+
+    /// The string form.
+    fn describe(&self) -> String {
+        let t = |t: Option<(f64, f64)>| t.map_or(String::new(), |(lo, hi)| format!(", {lo}, {hi}"));
+        match *self {
+            Self::Uniform { a, b } => format!("uniform({a}, {b})"),
+            Self::Normal { mu, sigma, truncate } => format!("normal({mu}, {sigma}{})", t(truncate)),
+            Self::LogNormal { mu, sigma, truncate } => format!("lognormal({mu}, {sigma}{})", t(truncate)),
+        }
+    }
+
+    /// Parses the string form `name(x, y[, lo, hi])` (not validated).
+    fn parse(s: &str) -> Result<Self, String> {
+        let s = s.trim();
+        let bad = || format!("`{s}`: expected one of {ALLOWED}");
+        let (name, rest) = s.split_once('(').ok_or_else(bad)?;
+        let args = rest.trim_end().strip_suffix(')').ok_or_else(bad)?;
+        let args = args
+            .split(',')
+            .map(|a| a.trim().parse::<f64>().map_err(|_| format!("`{s}`: `{}` is not a number", a.trim())))
+            .collect::<Result<Vec<f64>, String>>()?;
+        let name = name.trim();
+        let truncated = |args: &[f64]| match args.len() {
+            2 => Ok(None),
+            4 => Ok(Some((args[2], args[3]))),
+            n => Err(format!("`{s}`: {name} takes 2 or 4 arguments (mu, sigma[, lo, hi]), got {n}")),
+        };
+        match name {
+            "uniform" if args.len() == 2 => Ok(Self::Uniform { a: args[0], b: args[1] }),
+            "uniform" => Err(format!("`{s}`: uniform takes 2 arguments (a, b), got {}", args.len())),
+            "normal" => Ok(Self::Normal { mu: args[0], sigma: args[1], truncate: truncated(&args)? }),
+            "lognormal" => Ok(Self::LogNormal { mu: args[0], sigma: args[1], truncate: truncated(&args)? }),
+            _ => Err(format!("unknown distribution `{name}`: allowed {ALLOWED}")),
+        }
+    }
+
+    /// Parses a TOML value: the string form, or `{ dist = "…", a, b | mu, sigma[, truncate] }`.
+    fn from_toml(v: &toml::Value) -> Result<Self, String> {
+        let t = match v {
+            toml::Value::String(s) => return Self::parse(s),
+            toml::Value::Table(t) => t,
+            other => return Err(format!("{other}: expected a string such as \"normal(1.0, 0.1)\" or an inline table")),
+        };
+        let num = |k: &str| -> Result<f64, String> {
+            match t.get(k) {
+                Some(toml::Value::Float(x)) => Ok(*x),
+                Some(toml::Value::Integer(i)) => Ok(*i as f64),
+                Some(other) => Err(format!("{k} = {other}: allowed a number")),
+                None => Err(format!("{k}: missing")),
+            }
+        };
+        let name = match t.get("dist") {
+            Some(toml::Value::String(s)) => s.as_str(),
+            _ => return Err(format!("dist: missing or not a string; allowed {ALLOWED}")),
+        };
+        let allowed: &[&str] = match name {
+            "uniform" => &["dist", "a", "b"],
+            "normal" | "lognormal" => &["dist", "mu", "sigma", "truncate"],
+            _ => return Err(format!("dist = \"{name}\": unknown distribution; allowed {ALLOWED}")),
+        };
+        if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
+            return Err(format!("{k}: unknown field of a {name} distribution; allowed {}", allowed.join(", ")));
+        }
+        let truncate = match t.get("truncate") {
+            None => None,
+            Some(toml::Value::Array(a)) if a.len() == 2 => {
+                let x = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
+                match (x(&a[0]), x(&a[1])) {
+                    (Some(lo), Some(hi)) => Some((lo, hi)),
+                    _ => return Err("truncate: allowed [lo, hi], two numbers".into()),
+                }
+            }
+            Some(_) => return Err("truncate: allowed [lo, hi], two numbers".into()),
+        };
+        Ok(match name {
+            "uniform" => Self::Uniform { a: num("a")?, b: num("b")? },
+            "normal" => Self::Normal { mu: num("mu")?, sigma: num("sigma")?, truncate },
+            _ => Self::LogNormal { mu: num("mu")?, sigma: num("sigma")?, truncate },
+        })
+    }
+}
+
+/// FNV-1a, 64 bits (stable, so a key's stream never changes).
+fn fnv1a64(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// The generator of draw `draw`'s value of `key` (see the module doc).
+pub fn stream(seed: u64, draw: u64, key: &str) -> ChaCha12Rng {
+    let mut k = [0u8; 32];
+    k[..8].copy_from_slice(&seed.to_le_bytes());
+    k[8..16].copy_from_slice(&fnv1a64(key).to_le_bytes());
+    k[16..].copy_from_slice(b"dzlab-montecarlo");
+    let mut rng = ChaCha12Rng::from_seed(k);
+    rng.set_stream(draw);
+    rng
+}
+
+/// Reads `[montecarlo]` of a scenario text: the key paths and their distributions, in file order.
+fn file_dists(text: &str, file: &str) -> Result<Vec<(String, Dist)>> {
+    // Syntax errors are reported (with their position) by the loader afterwards.
+    let Ok(mut table) = toml::from_str::<toml::Table>(text) else { return Ok(Vec::new()) };
+    let Some(mc) = table.remove(TABLE) else { return Ok(Vec::new()) };
+    let toml::Value::Table(mut mc) = mc else { bail!("{file}: `{TABLE}`: allowed a table with a `draws` table") };
+    let draws = mc.remove("draws");
+    if let Some(k) = mc.keys().next() {
+        bail!("{file}: `{TABLE}.{k}`: unknown key; allowed draws");
+    }
+    let Some(draws) = draws else { return Ok(Vec::new()) };
+    let toml::Value::Table(draws) = draws else {
+        bail!("{file}: `{TABLE}.draws`: allowed a table of \"key.path\" = \"distribution\"")
+    };
+    draws
+        .iter()
+        .map(|(k, v)| {
+            let d = Dist::from_toml(v)
+                .and_then(|d| d.validate().map(|()| d))
+                .map_err(|m| anyhow!("{file}: `{TABLE}.draws.\"{k}\"`: {m}"))?;
+            Ok((k.trim().to_string(), d))
+        })
+        .collect()
+}
+
+/// Parses one `--draw KEY=DIST`.
+fn cli_dist(spec: &str) -> Result<(String, Dist)> {
+    let (key, dist) = spec.split_once('=').ok_or_else(|| {
+        anyhow!("--draw {spec}: expected KEY=DIST, e.g. plant.m2=uniform(1.5,2.5); DIST one of {ALLOWED}")
+    })?;
+    let key = key.trim();
+    if key.is_empty() {
+        bail!("--draw {spec}: empty key");
+    }
+    let d = Dist::parse(dist).and_then(|d| d.validate().map(|()| d)).map_err(|m| anyhow!("--draw {spec}: {m}"))?;
+    Ok((key.to_string(), d))
+}
+
+/// The file's distributions, then the command line's (replacing a key's, or added after).
+fn merge(mut dists: Vec<(String, Dist)>, cli: Vec<(String, Dist)>) -> Vec<(String, Dist)> {
+    for (k, d) in cli {
+        match dists.iter_mut().find(|(x, _)| *x == k) {
+            Some(slot) => slot.1 = d,
+            None => dists.push((k, d)),
+        }
+    }
+    dists
+}
+
+/// The values of draw `draw`, in the order of `dists`.
+pub fn draw_values(seed: u64, draw: u64, dists: &[(String, Dist)]) -> Result<Vec<f64>, String> {
+    dists.iter().map(|(k, d)| d.sample(&mut stream(seed, draw, k)).map_err(|m| format!("{k}: {m}"))).collect()
+}
+
+/// `Wilson` 95 % interval of `k` successes in `n` trials (`None` for `n = 0`).
+pub fn wilson(k: u64, n: u64) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (p, n) = (k as f64 / n as f64, n as f64);
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denom;
+    let half = z / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    // The bounds are exactly 0 and 1 at k = 0 and k = n (rounding would leave them a hair inside).
+    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if k as f64 == n { 1.0 } else { (centre + half).min(1.0) };
+    Some((lo, hi))
+}
+
+/// Quantile `p` of sorted values, linear between order statistics (`x[(n-1)p]`, NumPy's default).
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// The quantiles reported, with their names.
+const QUANTILES: [(&str, f64); 7] =
+    [("min", 0.0), ("p05", 0.05), ("p25", 0.25), ("p50", 0.5), ("p75", 0.75), ("p95", 0.95), ("max", 1.0)];
+
+/// Count, quantiles, mean and sample standard deviation of the finite values (`null` entries when
+/// there are none; std `null` below two values).
+pub fn stats(values: &[f64]) -> Value {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let mut m = serde_json::Map::new();
+    m.insert("count".into(), json!(v.len()));
+    m.insert("non_finite".into(), json!(values.len() - v.len()));
+    let n = v.len() as f64;
+    let mean = (!v.is_empty()).then(|| v.iter().sum::<f64>() / n);
+    for (name, p) in QUANTILES {
+        m.insert(name.into(), json!((!v.is_empty()).then(|| quantile(&v, p))));
+    }
+    m.insert("mean".into(), json!(mean));
+    let std =
+        mean.filter(|_| v.len() >= 2).map(|mu| (v.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    m.insert("std".into(), json!(std));
+    Value::Object(m)
+}
+
+/// A rate with its Wilson interval.
+fn rate(k: u64, n: u64) -> Value {
+    let ci = wilson(k, n);
+    json!({
+        "count": k,
+        "of": n,
+        "rate": (n > 0).then(|| k as f64 / n as f64),
+        "ci95": ci.map(|(a, b)| [a, b]),
+    })
+}
+
+/// What one draw gave.
+struct Row {
+    draw: u64,
+    values: Vec<f64>,
+    /// `completed`, `diverged`, `non_finite` or `invalid`.
+    termination: String,
+    /// The loader's message of an invalid draw.
+    error: Option<String>,
+    summary: Vec<(String, String)>,
+    metrics: Value,
+    /// Per joint: converged (arm kinds).
+    converged: Option<Vec<bool>>,
+}
+
+/// `dzlab montecarlo FILE --draws N --seed S --out DIR [--start K] [--set …] [--draw KEY=DIST …]
+/// [--traces]`.
+pub fn montecarlo(
+    path: &Path,
+    out: &Path,
+    set: &[String],
+    draw_specs: &[String],
+    draws: u64,
+    start: u64,
+    seed: u64,
+    traces: bool,
+) -> Result<ExitCode> {
+    if draws == 0 || draws > MAX_DRAWS {
+        bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
+    }
+    let end = start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
+    let file = path.display().to_string();
+    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    let cli = draw_specs.iter().map(|s| cli_dist(s)).collect::<Result<Vec<_>>>()?;
+    let dists = merge(file_dists(&raw, &file)?, cli);
+    if dists.is_empty() {
+        bail!("{file}: no distributions: give a [{TABLE}.draws] table or --draw KEY=DIST ({ALLOWED})");
+    }
+    let text = scenario_text(path)?;
+    // The nominal scenario must load, and every key must name a number in it.
+    prepare_text(path, &text, set)?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| anyhow!("{file}: {e}"))?;
+    for a in set {
+        dzlab_sim::scenario::apply_override(&mut table, a).map_err(|m| anyhow!("{file}: --set {a}: {m}"))?;
+    }
+    for (k, _) in &dists {
+        if !is_number(&table, k) {
+            bail!("{file}: montecarlo key `{k}`: allowed the path of a number of the scenario (as for --set)");
+        }
+    }
+    // Every draw's values and scenario, before anything runs.
+    let prepared: Vec<(u64, Vec<f64>, Result<Prepared, String>)> = (start..end)
+        .into_par_iter()
+        .map(|i| {
+            let values = draw_values(seed, i, &dists);
+            let sc = values.as_ref().map_err(String::clone).and_then(|v| {
+                let mut sets = set.to_vec();
+                sets.extend(dists.iter().zip(v).map(|((k, _), x)| format!("{k}={x:?}")));
+                prepare_text(path, &text, &sets).map_err(|e| format!("{e:#}").replace('\n', " "))
+            });
+            (i, values.unwrap_or_else(|_| vec![f64::NAN; dists.len()]), sc)
+        })
+        .collect();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let rows: Vec<Row> = prepared
+        .into_par_iter()
+        .map(|(draw, values, sc)| {
+            let run = match sc {
+                Ok(sc) => sc.run(&file).map_err(|e| format!("{e:#}").replace('\n', " ")),
+                Err(e) => Err(e),
+            };
+            let r = match run {
+                Err(error) => Row {
+                    draw,
+                    values,
+                    termination: "invalid".into(),
+                    error: Some(error),
+                    summary: Vec::new(),
+                    metrics: Value::Null,
+                    converged: None,
+                },
+                Ok(r) => {
+                    if traces {
+                        r.write(&out.join(format!("draw_{draw:06}")))?;
+                    }
+                    row(draw, values, &r)?
+                }
+            };
+            Ok(r)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    write_csv(&out.join("montecarlo.csv"), &dists, &rows)?;
+    let json_rows: Vec<Value> = rows
+        .iter()
+        .map(|r| {
+            let values: serde_json::Map<String, Value> =
+                dists.iter().zip(&r.values).map(|((k, _), x)| (k.clone(), json!(x))).collect();
+            json!({"draw": r.draw, "values": values, "termination": r.termination, "error": r.error, "metrics": r.metrics})
+        })
+        .collect();
+    let header = json!({
+        "scenario": file,
+        "seed": seed,
+        "start": start,
+        "draws": draws,
+        "set": set,
+        "distributions": dists.iter().map(|(k, d)| (k.clone(), json!(d.describe()))).collect::<serde_json::Map<_, _>>(),
+    });
+    let mut all = header.clone();
+    all["rows"] = Value::Array(json_rows);
+    std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&all)? + "\n")?;
+    let summary = summarize(header, &dists, &rows);
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    print_summary(&summary);
+    println!("wrote {}", out.display());
+    if rows.iter().all(|r| r.termination == "invalid") {
+        bail!("every draw is invalid; draw {}: {}", rows[0].draw, rows[0].error.as_deref().unwrap_or(""));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Whether `key` (segments as for `--set`) names a number (integer or float) in `table`.
+fn is_number(table: &toml::Table, key: &str) -> bool {
+    let (mut tab, mut cur) = (Some(table), None);
+    for seg in key.split('.') {
+        let (name, idx) = match seg.split_once('[') {
+            Some((n, rest)) => match rest.strip_suffix(']').and_then(|s| s.parse::<usize>().ok()) {
+                Some(i) => (n, Some(i)),
+                None => return false,
+            },
+            None => (seg, None),
+        };
+        let Some(t) = tab else { return false };
+        let mut v = t.get(name);
+        if let Some(i) = idx {
+            v = v.and_then(|v| v.as_array()).and_then(|a| a.get(i));
+        }
+        cur = v;
+        tab = v.and_then(|v| v.as_table());
+    }
+    matches!(cur, Some(toml::Value::Float(_) | toml::Value::Integer(_)))
+}
+
+fn row(draw: u64, values: Vec<f64>, r: &AnyRun) -> Result<Row> {
+    let converged = r.run_metrics().map(|m| m.joints.iter().map(|j| j.convergence_time_s.is_some()).collect());
+    Ok(Row {
+        draw,
+        values,
+        termination: r.termination().kind().to_string(),
+        error: None,
+        summary: r.summary_columns(),
+        metrics: r.metrics_json()?,
+        converged,
+    })
+}
+
+/// The union of the rows' summary column names, in first-seen order.
+fn column_names(rows: &[Row]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for r in rows {
+        for (k, _) in &r.summary {
+            if !names.contains(k) {
+                names.push(k.clone());
+            }
+        }
+    }
+    names
+}
+
+fn write_csv(path: &Path, dists: &[(String, Dist)], rows: &[Row]) -> Result<()> {
+    let names = column_names(rows);
+    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut header = vec!["draw".to_string()];
+    header.extend(dists.iter().map(|(k, _)| k.clone()));
+    header.push("termination".into());
+    header.extend(names.iter().cloned());
+    header.push("error".into());
+    w.write_record(&header)?;
+    for r in rows {
+        let mut rec = vec![r.draw.to_string()];
+        rec.extend(r.values.iter().map(f64::to_string));
+        rec.push(r.termination.clone());
+        for n in &names {
+            rec.push(r.summary.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
+        }
+        rec.push(r.error.clone().unwrap_or_default());
+        w.write_record(&rec)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn summarize(mut header: Value, dists: &[(String, Dist)], rows: &[Row]) -> Value {
+    let ran: Vec<&Row> = rows.iter().filter(|r| r.termination != "invalid").collect();
+    let (n_all, n_ran) = (rows.len() as u64, ran.len() as u64);
+    let count = |t: &str| ran.iter().filter(|r| r.termination == t).count() as u64;
+    let mut rates = serde_json::Map::new();
+    rates.insert("completion".into(), rate(count("completed"), n_ran));
+    rates.insert("divergence".into(), rate(count("diverged"), n_ran));
+    rates.insert("non_finite".into(), rate(count("non_finite"), n_ran));
+    rates.insert("invalid".into(), rate(n_all - n_ran, n_all));
+    header["rates"] = Value::Object(rates);
+    let joints = ran.iter().filter_map(|r| r.converged.as_ref().map(Vec::len)).max();
+    if let Some(nj) = joints {
+        let conv: serde_json::Map<String, Value> = (0..nj)
+            .map(|j| {
+                let k = ran.iter().filter(|r| r.converged.as_ref().is_some_and(|c| c.get(j) == Some(&true))).count();
+                (format!("joint_{}", j + 1), rate(k as u64, n_ran))
+            })
+            .collect();
+        header["convergence"] = Value::Object(conv);
+    }
+    let mut values = serde_json::Map::new();
+    for (i, (k, _)) in dists.iter().enumerate() {
+        let v: Vec<f64> = rows.iter().map(|r| r.values[i]).collect();
+        values.insert(k.clone(), stats(&v));
+    }
+    header["drawn"] = Value::Object(values);
+    let mut metrics = serde_json::Map::new();
+    for name in column_names(rows) {
+        let v: Vec<f64> = ran
+            .iter()
+            .filter_map(|r| r.summary.iter().find(|(k, _)| *k == name))
+            .filter_map(|(_, s)| s.parse::<f64>().ok())
+            .collect();
+        metrics.insert(name, stats(&v));
+    }
+    header["metrics"] = Value::Object(metrics);
+    header
+}
+
+/// A number in 10 characters or so: fixed between 1e-3 and 1e5, scientific outside.
+fn short(x: Option<f64>) -> String {
+    match x {
+        None => "-".into(),
+        Some(x) if x == 0.0 || (1e-3..1e5).contains(&x.abs()) => format!("{x:.4}"),
+        Some(x) => format!("{x:.3e}"),
+    }
+}
+
+fn print_summary(s: &Value) {
+    let rate_line = |name: &str, r: &Value| {
+        let ci = r["ci95"].as_array().map_or("-".to_string(), |a| {
+            format!("[{:.3}, {:.3}]", a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN))
+        });
+        let count = format!("{} / {}", r["count"], r["of"]);
+        let rate = r["rate"].as_f64().map_or("-".into(), |x| format!("{x:.3}"));
+        println!("{name:<30} {count:>13} {rate:>7}  {ci}");
+    };
+    println!("{:<30} {:>13} {:>7}  95 % Wilson interval", "rate", "count", "rate");
+    for k in ["completion", "divergence", "non_finite", "invalid"] {
+        rate_line(k, &s["rates"][k]);
+    }
+    for (k, r) in s["convergence"].as_object().into_iter().flatten() {
+        rate_line(&format!("convergence {k}"), r);
+    }
+    println!("{:<30} {:>6} {:>11} {:>11} {:>11} {:>11}", "value", "count", "p05", "p50", "p95", "mean");
+    for section in ["drawn", "metrics"] {
+        for (k, m) in s[section].as_object().into_iter().flatten() {
+            let q = |name: &str| short(m[name].as_f64());
+            println!(
+                "{k:<30} {:>6} {:>11} {:>11} {:>11} {:>11}",
+                m["count"].to_string(),
+                q("p05"),
+                q("p50"),
+                q("p95"),
+                q("mean")
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_hand_computed_values() {
+        // z = 1.959964, z^2 = 3.841459, 1 + z^2/n = 1.384146 at n = 10. 5/10: centre 0.5, half =
+        // (z / 1.384146) sqrt(0.025 + 0.009604) = 1.416004 * 0.186021 = 0.263407 → [0.236593,
+        // 0.763407]; 0/10: centre = half = 0.192073 / 1.384146 = 0.138767 → [0, 0.277533]; 8/10:
+        // centre (0.8 + 0.192073) / 1.384146 = 0.716740, half 0.226578 → [0.490162, 0.943318];
+        // 10/10: [1 - 0.277533, 1].
+        let close = |(a, b): (f64, f64), (x, y): (f64, f64)| (a - x).abs() < 1e-6 && (b - y).abs() < 1e-6;
+        assert!(close(wilson(5, 10).unwrap(), (0.236_593, 0.763_407)), "{:?}", wilson(5, 10));
+        assert!(close(wilson(0, 10).unwrap(), (0.0, 0.277_533)), "{:?}", wilson(0, 10));
+        assert!(close(wilson(8, 10).unwrap(), (0.490_162, 0.943_318)), "{:?}", wilson(8, 10));
+        let (a, b) = wilson(10, 10).unwrap();
+        assert!((b - 1.0).abs() < 1e-12 && (a - 0.722_467).abs() < 1e-6, "{a} {b}");
+        assert!(wilson(0, 0).is_none());
+    }
+
+    #[test]
+    fn quantiles_and_stats_match_hand_computed_values() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        // h = 3p: p = 0.25 → x[0.75] = 1.75; 0.5 → 2.5; 0.05 → 1.15; 0.95 → 3.85.
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert!((quantile(&v, 0.05) - 1.15).abs() < 1e-12);
+        assert!((quantile(&v, 0.25) - 1.75).abs() < 1e-12);
+        assert!((quantile(&v, 0.5) - 2.5).abs() < 1e-12);
+        assert!((quantile(&v, 0.95) - 3.85).abs() < 1e-12);
+        assert_eq!(quantile(&v, 1.0), 4.0);
+        assert_eq!(quantile(&[7.0], 0.3), 7.0);
+        let s = stats(&[4.0, f64::NAN, 1.0, 3.0, 2.0]);
+        assert_eq!(s["count"], 4);
+        assert_eq!(s["non_finite"], 1);
+        assert_eq!(s["p50"], 2.5);
+        assert_eq!(s["mean"], 2.5);
+        // sample variance: (2.25 + 0.25 + 0.25 + 2.25) / 3 = 5/3
+        assert!((s["std"].as_f64().unwrap() - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!(stats(&[]).get("p50").unwrap().is_null());
+    }
+
+    #[test]
+    fn distributions_parse_validate_and_name_the_range() {
+        assert_eq!(Dist::parse("uniform(1.5, 2.5)").unwrap(), Dist::Uniform { a: 1.5, b: 2.5 });
+        assert_eq!(
+            Dist::parse(" normal(13, 2, 9, 17) ").unwrap(),
+            Dist::Normal { mu: 13.0, sigma: 2.0, truncate: Some((9.0, 17.0)) }
+        );
+        let err = |s: &str| Dist::parse(s).and_then(|d| d.validate()).unwrap_err();
+        assert!(err("normal(1, -0.1)").contains("sigma = -0.1: allowed > 0"));
+        assert!(err("uniform(2, 1)").contains("allowed > a = 2"));
+        assert!(err("gauss(1, 2)").contains("allowed uniform(a, b), normal"));
+        assert!(err("normal(1, 2, 3)").contains("2 or 4 arguments"));
+        assert!(err("lognormal(0, 1, -1, 2)").contains("0 <= lo"));
+        assert!(err("normal(0, 1, 10, 11)").contains("holds"));
+        assert!(err("normal(0, x)").contains("`x` is not a number"));
+        let t: toml::Table =
+            toml::from_str("d = { dist = \"lognormal\", mu = 0, sigma = 0.05, truncate = [0.9, 1.1] }").unwrap();
+        assert_eq!(
+            Dist::from_toml(&t["d"]).unwrap(),
+            Dist::LogNormal { mu: 0.0, sigma: 0.05, truncate: Some((0.9, 1.1)) }
+        );
+        let t: toml::Table = toml::from_str("d = { dist = \"uniform\", a = 0, b = 1, mu = 2 }").unwrap();
+        assert!(Dist::from_toml(&t["d"]).unwrap_err().contains("mu: unknown field"));
+    }
+
+    #[test]
+    fn a_draw_depends_on_seed_draw_and_key_only() {
+        let d = Dist::Normal { mu: 0.0, sigma: 1.0, truncate: None };
+        let a = vec![("x".to_string(), d), ("y".to_string(), d)];
+        let b = vec![("y".to_string(), d)];
+        let va = draw_values(7, 3, &a).unwrap();
+        let vb = draw_values(7, 3, &b).unwrap();
+        assert_eq!(va[1], vb[0], "another key changes nothing");
+        assert_ne!(va[0], va[1], "keys have their own streams");
+        assert_ne!(draw_values(7, 4, &b).unwrap(), vb, "draws have their own streams");
+        assert_ne!(draw_values(8, 3, &b).unwrap(), vb, "seeds have their own streams");
+        // Truncated draws stay inside.
+        let t = Dist::Normal { mu: 0.0, sigma: 1.0, truncate: Some((-0.5, 0.2)) };
+        for i in 0..200 {
+            let x = t.sample(&mut stream(1, i, "k")).unwrap();
+            assert!((-0.5..=0.2).contains(&x));
+        }
+    }
+
+    #[test]
+    fn the_montecarlo_table_is_stripped_keeping_line_numbers() {
+        use crate::any::strip_montecarlo;
+        let text = "name = \"a\"\n[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\n[plant]\nm2 = 2.0\n\
+                    [[montecarlo.extra]]\nx = 1\n[limits]\nq = 1\n";
+        let s = strip_montecarlo(text);
+        assert_eq!(s, "name = \"a\"\n\n\n[plant]\nm2 = 2.0\n\n\n[limits]\nq = 1\n");
+        // A root-level dotted key, and a file without the table (returned as it is).
+        assert_eq!(strip_montecarlo("montecarlo.draws.x = \"normal(0, 1)\"\nname = 1\n"), "\nname = 1\n");
+        assert_eq!(strip_montecarlo("name = 1 # montecarlo\n"), "name = 1 # montecarlo\n");
+        // A multi-line inline table cannot be blanked line by line: the rest is re-serialised.
+        let s = strip_montecarlo("name = 1\nmontecarlo = { draws = {\n x = \"normal(0, 1)\" } }\n");
+        assert_eq!(toml::from_str::<toml::Table>(&s).unwrap(), toml::from_str::<toml::Table>("name = 1").unwrap());
+    }
+
+    #[test]
+    fn fnv_is_the_reference_function() {
+        // FNV-1a 64 test vectors.
+        assert_eq!(fnv1a64(""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64("a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64("foobar"), 0x8594_4171_f739_67e8);
+    }
+}

@@ -285,9 +285,9 @@ pub fn stream(seed: u64, draw: u64, key: &str) -> ChaCha12Rng {
     rng
 }
 
-/// Reads `[montecarlo]` of a scenario text: the key paths and their distributions, in file order.
+/// Reads `[montecarlo]` of a scenario text: the key paths and their distributions, sorted by key.
 fn file_dists(text: &str, file: &str) -> Result<Vec<(String, Dist)>> {
-    // Syntax errors are reported (with their position) by the loader afterwards.
+    // The loader has reported syntax errors already.
     let Ok(mut table) = toml::from_str::<toml::Table>(text) else { return Ok(Vec::new()) };
     let Some(mc) = table.remove(TABLE) else { return Ok(Vec::new()) };
     let toml::Value::Table(mut mc) = mc else { bail!("{file}: `{TABLE}`: allowed a table with a `draws` table") };
@@ -323,7 +323,8 @@ fn cli_dist(spec: &str) -> Result<(String, Dist)> {
     Ok((key.to_string(), d))
 }
 
-/// The file's distributions, then the command line's (replacing a key's, or added after).
+/// The file's distributions, then the command line's (replacing a key's, or added after): the
+/// order of the columns.
 fn merge(mut dists: Vec<(String, Dist)>, cli: Vec<(String, Dist)>) -> Vec<(String, Dist)> {
     for (k, d) in cli {
         match dists.iter_mut().find(|(x, _)| *x == k) {
@@ -430,15 +431,16 @@ pub fn montecarlo(
     }
     let end = start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     let file = path.display().to_string();
-    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
     let cli = draw_specs.iter().map(|s| cli_dist(s)).collect::<Result<Vec<_>>>()?;
+    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    let text = scenario_text(path)?;
+    // The nominal scenario must load (a syntax error is reported here, with its position).
+    prepare_text(path, &text, set)?;
     let dists = merge(file_dists(&raw, &file)?, cli);
     if dists.is_empty() {
         bail!("{file}: no distributions: give a [{TABLE}.draws] table or --draw KEY=DIST ({ALLOWED})");
     }
-    let text = scenario_text(path)?;
-    // The nominal scenario must load, and every key must name a number in it.
-    prepare_text(path, &text, set)?;
+    // Every key must name a number of the scenario.
     let mut table: toml::Table = toml::from_str(&text).map_err(|e| anyhow!("{file}: {e}"))?;
     for a in set {
         dzlab_sim::scenario::apply_override(&mut table, a).map_err(|m| anyhow!("{file}: --set {a}: {m}"))?;

@@ -329,4 +329,10 @@ fn bad_distributions_are_one_line_errors() {
     std::fs::write(&file, text + "\n[montecarlo.draws]\n\"plant.m2\" = { dist = \"normal\", mu = 2, sd = 1 }\n")
         .unwrap();
     one_line_error(&args, "sd: unknown field of a normal distribution; allowed dist, mu, sigma, truncate");
+    // A syntax error keeps its position, [montecarlo] table or not.
+    std::fs::write(&file, "name = \"x\"\n[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\nduration = \n").unwrap();
+    one_line_error(&args, &format!("{f}:4:"));
+    // A schema error after the table's lines are blanked still names the right line.
+    std::fs::write(&file, "[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\n[timing]\nbogus = 1\n").unwrap();
+    one_line_error(&args, &format!("{f}:4:"));
 }

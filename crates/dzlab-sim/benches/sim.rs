@@ -1,6 +1,6 @@
 //! Criterion benches of the simulator's hot parts and of whole study-A runs.
 //!
-//! - `rk4_step_2link`: one `Plant::rk4_step` of the 2-link arm (friction + disturbance inside);
+//! - `rk4_step_2link`: one `Plant::step_at` of the 2-link arm (friction + disturbance inside);
 //! - `rasmc_controller_step`, `pd_controller_step`: one `Controller::update`, along a recorded
 //!   closed-loop trajectory;
 //! - `rasmc_20s_1khz`, `pd_20s_1khz`, `smc_20s_1khz`: one whole `Built::run()` of the study
@@ -81,13 +81,13 @@ fn controller_steps(c: &mut Criterion) {
     }
 }
 
-fn rk4_step(c: &mut Criterion) {
+fn plant_step(c: &mut Criterion) {
     let b = build("ffsgr_rasmc.toml");
     let h = b.sim.control_period / b.sim.substeps as f64;
     let x = State { q: Vector::<2>::new(0.3, 0.9), dq: Vector::<2>::new(1.2, -0.4) };
     let tau = Vector::<2>::new(40.0, 12.0);
     c.bench_function("rk4_step_2link", |bch| {
-        bch.iter(|| b.plant.rk4_step(black_box(1.234), black_box(&x), black_box(&tau), black_box(h)))
+        bch.iter(|| b.plant.step_at(black_box(1.234), black_box(&x), black_box(&tau), black_box(h)))
     });
 }
 
@@ -110,6 +110,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = rk4_step, controller_steps, whole_runs
+    targets = plant_step, controller_steps, whole_runs
 }
 criterion_main!(benches);

@@ -48,12 +48,12 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`. The disturbance
     /// is evaluated once per distinct stage time (`t`, `t + h/2`, `t + h`).
     #[inline]
-    pub fn rk4_step(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
+    pub fn step_at(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         let d = [self.disturbance.value(t), self.disturbance.value(t + 0.5 * h), self.disturbance.value(t + h)];
-        self.rk4_step_with(x, tau, h, &d)
+        self.step_with(x, tau, h, &d)
     }
 
-    /// [`Plant::rk4_step`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
+    /// [`Plant::step_at`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
     /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank), by the one
     /// [`rk4`].
     ///
@@ -62,7 +62,7 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// ([`JointTrig::at`], exact to a few ulp); the stages then wait on a short polynomial instead
     /// of a full `sin_cos`.
     #[inline]
-    pub fn rk4_step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
+    pub fn step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
         let net = [tau - d[0], tau - d[1], tau - d[1], tau - d[2]];
         if M::USES_JOINT_TRIG {
             let base = JointTrig::new(&x.q);
@@ -103,7 +103,7 @@ impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for Plant<N, M> {
         dist.advance();
         let d_mid = dist.value();
         dist.advance();
-        self.rk4_step_with(x, tau, h, &[d0, d_mid, dist.value()])
+        self.step_with(x, tau, h, &[d0, d_mid, dist.value()])
     }
 }
 
@@ -167,7 +167,7 @@ mod tests {
 
     /// With no input, friction or gravity, total kinetic energy is conserved to RK4's order.
     #[test]
-    fn rk4_conserves_energy_without_input() {
+    fn integration_conserves_energy_without_input() {
         let arm = TwoLinkArm { g: 0.0, ..TwoLinkArm::seed000() };
         let p = Plant { model: arm, friction: Friction::NONE, disturbance: JointSignals::zero() };
         let energy = |x: &State<2>| 0.5 * (x.dq.transpose() * arm.mass_matrix(&x.q) * x.dq)[0];
@@ -178,7 +178,7 @@ mod tests {
             let mut y = x;
             let n = (1.0 / h).round() as usize;
             for k in 0..n {
-                y = p.rk4_step(k as f64 * h, &y, &tau, h);
+                y = p.step_at(k as f64 * h, &y, &tau, h);
             }
             (energy(&y) - e0).abs()
         };
@@ -186,7 +186,7 @@ mod tests {
         assert!(d1 < 1e-5 * e0, "drift {d1}");
         // Fourth order: halving h divides the error by about 16 (allow 8..32).
         assert!(d1 / d2 > 8.0 && d1 / d2 < 40.0, "ratio {}", d1 / d2);
-        x = p.rk4_step(0.0, &x, &tau, 1e-3);
+        x = p.step_at(0.0, &x, &tau, 1e-3);
         assert!(x.q.iter().all(|v| v.is_finite()));
     }
 }

@@ -32,6 +32,8 @@
 //! Loading is `parse → override (--set) → deserialize → validate → build`. Every failure is a
 //! [`ScenarioError`] whose `Display` is one line naming the file, the field and the allowed range.
 
+use crate::engine::arm::ArmSystem;
+use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
@@ -39,7 +41,9 @@ use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig, simulate};
 use crate::urdf::{ChainDescription, DhSpec};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
-use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign};
+use dzlab_core::control::{
+    Controller, NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign,
+};
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
@@ -165,17 +169,30 @@ pub fn resolve_relative(scenario_file: &Path, rel: &str) -> PathBuf {
 /// the scenario's folder ([`resolve_relative`]), or, for a built-in scenario (named
 /// `scenarios/NAME (built in)`, see [`crate::builtin`]), the built-in file it resolves to. Returns
 /// the text and the name to use in messages.
-pub fn read_relative(scenario_file: &str, rel: &str) -> Result<(String, String), String> {
+pub fn read_relative(scenario_file: &str, rel: &str) -> Result<(String, String), FileReadError> {
     if let Some(base) = crate::builtin::unlabel(scenario_file) {
         let path = crate::builtin::resolve(base, rel);
         return match crate::builtin::get(&path) {
             Some(text) => Ok((text.to_string(), crate::builtin::label(&path))),
-            None => Err(format!("{}: no such built-in file", crate::builtin::label(&path))),
+            None => Err(FileReadError { name: crate::builtin::label(&path), message: "no such built-in file".into() }),
         };
     }
     let path = resolve_relative(Path::new(scenario_file), rel);
     let name = path.display().to_string();
-    std::fs::read_to_string(&path).map(|t| (t, name.clone())).map_err(|e| format!("{name}: cannot read: {e}"))
+    match std::fs::read_to_string(&path) {
+        Ok(t) => Ok((t, name)),
+        Err(e) => Err(FileReadError { name, message: format!("cannot read: {e}") }),
+    }
+}
+
+/// A file named by a scenario could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{name}: {message}")]
+pub struct FileReadError {
+    /// The file as named in messages.
+    pub name: String,
+    /// What went wrong.
+    pub message: String,
 }
 
 /// `[reference]`: `[[reference]]` sums of sines per joint, or one `[reference]` table with a
@@ -652,10 +669,10 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     }
     let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
     for a in overrides {
-        apply_override(&mut table, a).map_err(|message| ScenarioError::Override {
+        apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
             file: file.to_string(),
             assignment: a.clone(),
-            message,
+            message: e.to_string(),
         })?;
     }
     T::deserialize(table).map_err(|e| ScenarioError::Parse {
@@ -1015,7 +1032,7 @@ fn read_csv_columns(
     columns: &[String],
 ) -> Result<CsvColumns, ScenarioError> {
     let err = |message: String| ScenarioError::File { file: v.file.into(), field: field.into(), message };
-    let (text, f) = read_relative(v.file, rel).map_err(err)?;
+    let (text, f) = read_relative(v.file, rel).map_err(|e| err(e.to_string()))?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     let header: Vec<&str> =
         lines.next().ok_or_else(|| err(format!("{f}: empty file")))?.split(',').map(str::trim).collect();
@@ -1045,25 +1062,58 @@ fn read_csv_columns(
     Ok((t, cols, f))
 }
 
+/// Why a `--set key.path=value` assignment cannot be applied.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OverrideError {
+    /// No `=`.
+    #[error("expected key=value")]
+    NoEquals,
+    /// An empty segment in the key path.
+    #[error("bad key path `{0}`")]
+    BadPath(String),
+    /// `name[i]` with a bad index.
+    #[error("bad index in `{0}`")]
+    BadIndex(String),
+    /// A path segment that is not a table.
+    #[error("`{0}` is not a table")]
+    NotATable(String),
+    /// An index into something that is not an array.
+    #[error("`{0}` is not an array")]
+    NotAnArray(String),
+    /// An index past the end.
+    #[error("index {index} out of range for `{name}` (length {len})")]
+    OutOfRange {
+        /// The array.
+        name: String,
+        /// The index given.
+        index: usize,
+        /// Its length.
+        len: usize,
+    },
+}
+
 /// Applies one `key.path=value` assignment to a TOML table. Path segments are table keys or
 /// `name[i]` for arrays; the value is parsed as TOML (a bare word is taken as a string).
-pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
-    let (key, raw) = assignment.split_once('=').ok_or("expected key=value")?;
+pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), OverrideError> {
+    let (key, raw) = assignment.split_once('=').ok_or(OverrideError::NoEquals)?;
     let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
         Ok(mut t) => t.remove("v").expect("parsed key"),
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let segments: Vec<&str> = key.trim().split('.').collect();
     if segments.iter().any(|s| s.is_empty()) {
-        return Err(format!("bad key path `{key}`"));
+        return Err(OverrideError::BadPath(key.to_string()));
     }
     let mut cur: &mut toml::Table = table;
     for (i, seg) in segments.iter().enumerate() {
         let last = i + 1 == segments.len();
         let (name, index) = match seg.split_once('[') {
             Some((n, rest)) => {
-                let idx: usize =
-                    rest.strip_suffix(']').and_then(|s| s.parse().ok()).ok_or(format!("bad index in `{seg}`"))?;
+                let idx: usize = rest
+                    .strip_suffix(']')
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| OverrideError::BadIndex(seg.to_string()))?;
                 (n, Some(idx))
             }
             None => (*seg, None),
@@ -1075,18 +1125,24 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
             }
             None => {
                 let entry = cur.entry(name.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-                cur = entry.as_table_mut().ok_or(format!("`{name}` is not a table"))?;
+                cur = entry.as_table_mut().ok_or_else(|| OverrideError::NotATable(name.to_string()))?;
             }
             Some(idx) => {
-                let arr =
-                    cur.get_mut(name).and_then(|v| v.as_array_mut()).ok_or(format!("`{name}` is not an array"))?;
+                let arr = cur
+                    .get_mut(name)
+                    .and_then(|v| v.as_array_mut())
+                    .ok_or_else(|| OverrideError::NotAnArray(name.to_string()))?;
                 let len = arr.len();
-                let slot = arr.get_mut(idx).ok_or(format!("index {idx} out of range for `{name}` (length {len})"))?;
+                let slot = arr.get_mut(idx).ok_or_else(|| OverrideError::OutOfRange {
+                    name: name.to_string(),
+                    index: idx,
+                    len,
+                })?;
                 if last {
                     *slot = value;
                     return Ok(());
                 }
-                cur = slot.as_table_mut().ok_or(format!("`{name}[{idx}]` is not a table"))?;
+                cur = slot.as_table_mut().ok_or_else(|| OverrideError::NotATable(format!("{name}[{idx}]")))?;
             }
         }
     }
@@ -1222,7 +1278,7 @@ impl Validator<'_> {
             field: format!("{prefix}.file"),
             message: one_line(&message),
         };
-        let (text, name) = read_relative(self.file, file).map_err(err)?;
+        let (text, name) = read_relative(self.file, file).map_err(|e| err(e.to_string()))?;
         let mut desc = if tip.is_some() {
             ChainDescription::from_urdf_str(&text, &name).map_err(|e| err(format!("{name}: {e}")))?
         } else {
@@ -1450,6 +1506,31 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
             AnyController::Rasmc(k) => simulate(c, p, a, k, r, x0),
         }
     }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        fn go<const N: usize, M: Manipulator<N>, C: Controller<N>>(
+            b: &ArmBuilt<N, M>,
+            controller: &C,
+            observers: &mut [&mut dyn Observer],
+        ) -> Termination {
+            let system = ArmSystem {
+                plant: &b.plant,
+                actuators: &b.actuators,
+                controller,
+                reference: &b.reference,
+                x0: b.x0,
+                timing: b.sim.timing(),
+                limits: b.sim.limits(),
+            };
+            engine::run(&system, observers)
+        }
+        match &self.controller {
+            AnyController::Pd(k) => go(self, k, observers),
+            AnyController::Smc(k) => go(self, k, observers),
+            AnyController::Rasmc(k) => go(self, k, observers),
+        }
+    }
 }
 
 /// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
@@ -1495,6 +1576,11 @@ impl AnyBuilt {
     /// Runs the scenario.
     pub fn run(&self) -> RunOutput {
         each_built!(self, b => b.run())
+    }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        each_built!(self, b => b.run_observed(observers))
     }
 
     /// Number of joints.

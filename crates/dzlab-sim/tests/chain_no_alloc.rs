@@ -62,7 +62,7 @@ fn chain_algorithms_do_not_allocate() {
                 q_ref_ahead: None,
             };
             let u = pd.update(&mut (), black_box(&y));
-            x = plant.rk4_step(t, &x, &u, 1e-3);
+            x = plant.step_at(t, &x, &u, 1e-3);
         }
     });
     assert_eq!(n, 0, "PD on a chain or the chain plant's RK4 step allocates");
@@ -92,7 +92,7 @@ fn urdf_scenario_hot_loop_does_not_allocate() {
             let u = ctrl.update(&mut st, black_box(&y));
             let tau = Vector::<6>::from_fn(|j, _| b.actuators[j].output(u[j]));
             for i in 0..b.sim.substeps {
-                x = b.plant.rk4_step(t + i as f64 * h, &x, &tau, h);
+                x = b.plant.step_at(t + i as f64 * h, &x, &tau, h);
             }
         }
     });

@@ -1,5 +1,5 @@
 //! The hot loop allocates nothing: `Controller::update` (PD, SMC, RASMC as built from the study
-//! scenarios), `Plant::rk4_step` and `Actuator::output`, each called 1000 times, perform zero heap
+//! scenarios), `Plant::step_at` and `Actuator::output`, each called 1000 times, perform zero heap
 //! allocations. A counting global allocator wraps `System`; counts are per thread, and everything
 //! runs in one test function, so nothing else is measured.
 
@@ -58,7 +58,7 @@ fn plant_allocations(b: &Built) -> (u64, State<2>) {
     let mut x: State<2> = b.x0;
     let n = allocations_in(|| {
         for k in 0..CALLS {
-            x = b.plant.rk4_step(k as f64 * h, black_box(&x), black_box(&tau), h);
+            x = b.plant.step_at(k as f64 * h, black_box(&x), black_box(&tau), h);
         }
     });
     (n, x)
@@ -140,7 +140,7 @@ fn hot_loop_does_not_allocate() {
         assert_eq!(b.kind.as_str(), expected);
         assert_eq!(controller_allocations_any(&b), 0, "{name}: Controller::update allocates");
         let (n, x) = plant_allocations(&b);
-        assert_eq!(n, 0, "{name}: Plant::rk4_step allocates");
+        assert_eq!(n, 0, "{name}: Plant::step_at allocates");
         assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()), "{name}: plant state went non-finite");
         assert_eq!(actuator_allocations(&b), 0, "{name}: Actuator::output allocates");
     }

@@ -5,7 +5,7 @@
 //! step (zero-order hold); friction `F(q̇)` and the disturbance `τ_d(t)` are evaluated inside every
 //! RK4 stage, at the stage's own state and time.
 
-use crate::engine::rk4::{STAGE_TIME, rk4};
+use crate::engine::rk4::{STAGE_TIME, Stages, rk4};
 use crate::signal::{JointSignals, Oscillators};
 use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
@@ -61,17 +61,45 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// evaluated once at the step's start and shifted to each stage's angles
     /// ([`JointTrig::at`], exact to a few ulp); the stages then wait on a short polynomial instead
     /// of a full `sin_cos`.
-    #[inline]
+    #[inline(never)]
     pub fn step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
-        let net = [tau - d[0], tau - d[1], tau - d[1], tau - d[2]];
+        let net = [tau - d[0], tau - d[1], tau - d[2]];
         if M::USES_JOINT_TRIG {
-            let base = JointTrig::new(&x.q);
-            return rk4(x, h, |stage, s| {
-                let trig = if stage == 0 { base } else { base.at(&s.q) };
-                self.acceleration_trig(&trig, s, &net[stage])
-            });
+            return rk4(x, h, TrigStages { plant: self, base: JointTrig::new(&x.q), net });
         }
-        rk4(x, h, |stage, s| self.acceleration_with(s, &net[stage]))
+        rk4(x, h, PlainStages { plant: self, net })
+    }
+}
+
+/// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
+const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
+
+/// The stages of [`Plant::step_with`] with the net inputs at `t`, `t + h/2`, `t + h`.
+struct PlainStages<'a, const N: usize, M> {
+    plant: &'a Plant<N, M>,
+    net: [Vector<N>; 3],
+}
+
+impl<const N: usize, M: Manipulator<N>> Stages<N> for PlainStages<'_, N, M> {
+    #[inline(always)]
+    fn accel<const S: usize>(&mut self, x: &State<N>) -> Vector<N> {
+        self.plant.acceleration_with(x, &self.net[NET_OF_STAGE[S]])
+    }
+}
+
+/// As [`PlainStages`], with the joint sines and cosines of the step's start shifted to each
+/// stage's angles.
+struct TrigStages<'a, const N: usize, M> {
+    plant: &'a Plant<N, M>,
+    base: JointTrig<N>,
+    net: [Vector<N>; 3],
+}
+
+impl<const N: usize, M: Manipulator<N>> Stages<N> for TrigStages<'_, N, M> {
+    #[inline(always)]
+    fn accel<const S: usize>(&mut self, x: &State<N>) -> Vector<N> {
+        let trig = if S == 0 { self.base } else { self.base.at(&x.q) };
+        self.plant.acceleration_trig(&trig, x, &self.net[NET_OF_STAGE[S]])
     }
 }
 
@@ -97,7 +125,7 @@ impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for Plant<N, M> {
         Oscillators::new(&self.disturbance, 0.5 * h)
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&self, dist: &mut Oscillators<N>, _t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         let d0 = dist.value();
         dist.advance();
@@ -148,7 +176,7 @@ impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for DisturbedArm<M> {
     #[inline]
     fn step(&self, _: &mut (), t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         match self.integration {
-            Integration::Continuous => rk4(x, h, |stage, s| {
+            Integration::Continuous => rk4(x, h, |stage: usize, s: &State<N>| {
                 let ts = t + STAGE_TIME[stage] * h;
                 self.model.forward_dynamics(&s.q, &s.dq, &(tau + self.disturbance(ts, &s.q)))
             }),

@@ -80,7 +80,7 @@ impl<'a, const N: usize> ReferenceCursor<'a, N> {
     }
 
     /// The sample at the current tick, then moves to the next one.
-    #[inline]
+    #[inline(always)]
     pub fn next_sample(&mut self) -> RefSample<N> {
         let k = self.k;
         self.k += 1;

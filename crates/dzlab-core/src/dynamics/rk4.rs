@@ -19,18 +19,33 @@ pub struct State<const N: usize> {
 /// Stage times of RK4 as fractions of the step: `t + STAGE_TIME[i] h`.
 pub const STAGE_TIME: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
 
+/// The right-hand side of an RK4 step: `q̈` at each of the four stages. A closure
+/// `FnMut(stage, &State) -> q̈` is one; a hot plant may implement it with the stage as a constant
+/// (`S = 0 … 3`), so each stage is its own inlined code.
+pub trait Stages<const N: usize> {
+    /// `q̈` at stage `S` (`0 … 3`, time `t + STAGE_TIME[S] h`) and the stage's state `x`.
+    fn accel<const S: usize>(&mut self, x: &State<N>) -> Vector<N>;
+}
+
+impl<const N: usize, F: FnMut(usize, &State<N>) -> Vector<N>> Stages<N> for F {
+    #[inline(always)]
+    fn accel<const S: usize>(&mut self, x: &State<N>) -> Vector<N> {
+        self(S, x)
+    }
+}
+
 /// One RK4 step of length `h` \[s\] from `x`:
 /// `k₁ = f(x)`, `k₂ = f(x + h/2 k₁)`, `k₃ = f(x + h/2 k₂)`, `k₄ = f(x + h k₃)`,
 /// `x⁺ = x + h/6 (k₁ + 2 k₂ + 2 k₃ + k₄)`, with `f(q, q̇) = (q̇, accel(stage, ·))`.
 #[inline(always)]
-pub fn rk4<const N: usize>(x: &State<N>, h: f64, mut accel: impl FnMut(usize, &State<N>) -> Vector<N>) -> State<N> {
-    let (k1q, k1v) = (x.dq, accel(0, x));
+pub fn rk4<const N: usize>(x: &State<N>, h: f64, mut accel: impl Stages<N>) -> State<N> {
+    let (k1q, k1v) = (x.dq, accel.accel::<0>(x));
     let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
-    let (k2q, k2v) = (x2.dq, accel(1, &x2));
+    let (k2q, k2v) = (x2.dq, accel.accel::<1>(&x2));
     let x3 = State { q: x.q + k2q * (0.5 * h), dq: x.dq + k2v * (0.5 * h) };
-    let (k3q, k3v) = (x3.dq, accel(2, &x3));
+    let (k3q, k3v) = (x3.dq, accel.accel::<2>(&x3));
     let x4 = State { q: x.q + k3q * h, dq: x.dq + k3v * h };
-    let (k4q, k4v) = (x4.dq, accel(3, &x4));
+    let (k4q, k4v) = (x4.dq, accel.accel::<3>(&x4));
     let w = h / 6.0;
     State { q: x.q + (k1q + (k2q + k3q) * 2.0 + k4q) * w, dq: x.dq + (k1v + (k2v + k3v) * 2.0 + k4v) * w }
 }
@@ -47,7 +62,7 @@ mod tests {
             let h = core::f64::consts::TAU / n as f64;
             let mut x = State { q: Vector::<1>::new(1.0), dq: Vector::<1>::new(0.0) };
             for _ in 0..n {
-                x = rk4(&x, h, |_, s| -s.q);
+                x = rk4(&x, h, |_: usize, s: &State<1>| -s.q);
             }
             libm::sqrt((x.q[0] - 1.0) * (x.q[0] - 1.0) + x.dq[0] * x.dq[0])
         };

@@ -143,7 +143,7 @@ fn arm_step<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
     h: f64,
     ext: F,
 ) -> State<JOINTS> {
-    rk4(x, h, |stage, s| {
+    rk4(x, h, |stage: usize, s: &State<JOINTS>| {
         let tt = t + STAGE_TIME[stage] * h;
         arm.forward_dynamics(&s.q, &s.dq, &(tau + ext(tt, s)))
     })

@@ -87,18 +87,44 @@ pub struct Oscillators<const N: usize> {
     dt: f64,
     n: u64,
     since_anchor: u32,
-    /// Per term (flattened over joints): current `(sin θ, cos θ)` and the rotation `(sin ωΔ, cos ωΔ)`.
-    state: Vec<[f64; 4]>,
+    /// Offset per joint.
+    offset: [f64; N],
+    /// End (exclusive) of each joint's terms in `terms`.
+    ends: [usize; N],
+    /// Per term, flattened over joints: the current `(sin θ, cos θ)`, the rotation
+    /// `(sin ωΔ, cos ωΔ)` and the coefficients `a`, `a ω`, `a ω ω` (the products evaluated once,
+    /// in the order direct evaluation multiplies them, so the bits are the same).
+    terms: Vec<OscTerm>,
+}
+
+/// One sinusoid of an [`Oscillators`] bank.
+#[derive(Debug, Clone, Copy)]
+struct OscTerm {
+    s: f64,
+    c: f64,
+    sd: f64,
+    cd: f64,
+    a: f64,
+    aw: f64,
+    aww: f64,
 }
 
 impl<const N: usize> Oscillators<N> {
     /// Bank positioned at `t = 0` on the grid of step `dt` \[s\].
     pub fn new(signals: &JointSignals<N>, dt: f64) -> Self {
-        let state = signals.0.iter().flat_map(|s| s.terms.iter()).map(|t| {
+        let terms = signals.0.iter().flat_map(|s| s.terms.iter()).map(|t| {
             let (sd, cd) = (t.omega * dt).sin_cos();
-            [0.0, 0.0, sd, cd]
+            let aw = t.amplitude * t.omega;
+            OscTerm { s: 0.0, c: 0.0, sd, cd, a: t.amplitude, aw, aww: aw * t.omega }
         });
-        let mut o = Self { signals: signals.clone(), dt, n: 0, since_anchor: 0, state: state.collect() };
+        let mut ends = [0; N];
+        let mut end = 0;
+        for j in 0..N {
+            end += signals.0[j].terms.len();
+            ends[j] = end;
+        }
+        let offset = core::array::from_fn(|j| signals.0[j].offset);
+        let mut o = Self { signals: signals.clone(), dt, n: 0, since_anchor: 0, offset, ends, terms: terms.collect() };
         o.anchor();
         o
     }
@@ -109,8 +135,8 @@ impl<const N: usize> Oscillators<N> {
         for sig in &self.signals.0 {
             for term in &sig.terms {
                 let (s, c) = (term.omega * t + term.phase).sin_cos();
-                self.state[k][0] = s;
-                self.state[k][1] = c;
+                self.terms[k].s = s;
+                self.terms[k].c = c;
                 k += 1;
             }
         }
@@ -126,16 +152,15 @@ impl<const N: usize> Oscillators<N> {
     #[inline]
     pub fn eval(&self) -> (Vector<N>, Vector<N>, Vector<N>) {
         let (mut x, mut dx, mut ddx) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
-        let mut k = 0;
+        let mut start = 0;
         for j in 0..N {
-            x[j] = self.signals.0[j].offset;
-            for term in &self.signals.0[j].terms {
-                let [s, c, _, _] = self.state[k];
-                x[j] += term.amplitude * s;
-                dx[j] += term.amplitude * term.omega * c;
-                ddx[j] -= term.amplitude * term.omega * term.omega * s;
-                k += 1;
+            x[j] = self.offset[j];
+            for t in &self.terms[start..self.ends[j]] {
+                x[j] += t.a * t.s;
+                dx[j] += t.aw * t.c;
+                ddx[j] -= t.aww * t.s;
             }
+            start = self.ends[j];
         }
         (x, dx, ddx)
     }
@@ -144,13 +169,13 @@ impl<const N: usize> Oscillators<N> {
     #[inline]
     pub fn value(&self) -> Vector<N> {
         let mut x = Vector::<N>::zeros();
-        let mut k = 0;
+        let mut start = 0;
         for j in 0..N {
-            x[j] = self.signals.0[j].offset;
-            for term in &self.signals.0[j].terms {
-                x[j] += term.amplitude * self.state[k][0];
-                k += 1;
+            x[j] = self.offset[j];
+            for t in &self.terms[start..self.ends[j]] {
+                x[j] += t.a * t.s;
             }
+            start = self.ends[j];
         }
         x
     }
@@ -164,10 +189,10 @@ impl<const N: usize> Oscillators<N> {
             self.anchor();
             return;
         }
-        for st in &mut self.state {
-            let [s, c, sd, cd] = *st;
-            st[0] = s * cd + c * sd;
-            st[1] = c * cd - s * sd;
+        for t in &mut self.terms {
+            let (s, c) = (t.s, t.c);
+            t.s = s * t.cd + c * t.sd;
+            t.c = c * t.cd - s * t.sd;
         }
     }
 }

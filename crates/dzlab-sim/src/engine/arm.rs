@@ -10,7 +10,7 @@
 //! 4. the row `t_k, (q_j, q̇_j, q_d,j, u_j, τ_j)_j, diagnostics` is recorded;
 //! 5. the plant ([`ContinuousPlant`]) takes the period's sub-steps.
 
-use super::{Check, System, Timing, check_box};
+use super::{Check, System, Timing, all_finite, check_box};
 use crate::plant::{ContinuousPlant, State};
 use crate::reference::{Reference, ReferenceCursor};
 use dzlab_core::Vector;
@@ -115,6 +115,15 @@ impl<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N>> System for Arm
             r.copy_from_slice(&[x.q[j], x.dq[j], q_ref[j], u[j], ctx.tau[j]]);
         }
         self.controller.diagnostics(&ctx.controller, diag);
+    }
+
+    /// The command `u_j`, the actuator output `τ_j` and the diagnostics (the state is checked
+    /// after every sub-step and the reference is finite by validation).
+    #[inline(always)]
+    fn sample_is_finite(&self, row: &[f64]) -> bool {
+        let (head, diag) = row.split_at(1 + 5 * N);
+        let acc = head[1..].chunks_exact(5).fold(0.0, |acc, r| acc + 0.0 * r[3] + 0.0 * r[4]);
+        acc == 0.0 && all_finite(diag)
     }
 
     #[inline]

@@ -130,6 +130,14 @@ pub trait System {
     /// One plant sub-step `[t, t + h]` under the held command.
     fn advance(&self, ctx: &mut Self::Context, t: f64, h: f64);
 
+    /// Whether the recorded sample is finite (default: every value of the row). A system whose
+    /// row holds values that are finite by construction (the state, checked after every
+    /// sub-step; a validated reference) may check only the others.
+    #[inline(always)]
+    fn sample_is_finite(&self, row: &[f64]) -> bool {
+        all_finite(row)
+    }
+
     /// Finite and inside the limits? Called after every sub-step.
     fn check(&self, ctx: &Self::Context) -> Check;
 
@@ -209,7 +217,7 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
             for o in observers.iter_mut() {
                 o.row(&row);
             }
-            if !all_finite(&row) {
+            if !system.sample_is_finite(&row) {
                 let (q, dq) = system.state(ctx);
                 break 'run Termination::NonFinite {
                     t,

@@ -1583,6 +1583,20 @@ impl AnyBuilt {
         each_built!(self, b => b.run_observed(observers))
     }
 
+    /// Runs and computes the SPEC metrics (`name` = the scenario's name).
+    pub fn run_with_metrics(&self, name: &str) -> (RunOutput, crate::metrics::RunMetrics) {
+        let output = self.run();
+        let metrics = crate::metrics::RunMetrics::compute(
+            name,
+            self.kind().as_str(),
+            output.termination.kind(),
+            &output.trace,
+            self.joints(),
+            self.metrics(),
+        );
+        (output, metrics)
+    }
+
     /// Number of joints.
     pub fn joints(&self) -> usize {
         each_built!(self, b => b.actuators.len())

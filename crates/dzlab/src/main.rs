@@ -201,15 +201,7 @@ pub struct Finished {
 /// Runs a loaded scenario (any arm: the joint count comes from the plant).
 pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
     let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let output = built.run();
-    let metrics = RunMetrics::compute(
-        &scenario.name,
-        built.kind().as_str(),
-        output.termination.kind(),
-        &output.trace,
-        built.joints(),
-        built.metrics(),
-    );
+    let (output, metrics) = built.run_with_metrics(&scenario.name);
     Ok(Finished { scenario, output, metrics })
 }
 

@@ -65,15 +65,7 @@ pub fn run_one(inputs: &StudyInputs, name: &str, row: &[String]) -> Result<Run6,
     let f = inputs.read(name)?;
     let sc = Scenario::from_toml_str(&f.text, &f.file, &inputs.overrides(&f, row))?;
     let built = sc.build_arm(&f.file)?;
-    let output = built.run();
-    let metrics = RunMetrics::compute(
-        &sc.name,
-        built.kind().as_str(),
-        output.termination.kind(),
-        &output.trace,
-        built.joints(),
-        built.metrics(),
-    );
+    let (output, metrics) = built.run_with_metrics(&sc.name);
     let max_ik_error_m = built.ik_max_error_m().unwrap_or(0.0);
     Ok(Run6 { name: sc.name.clone(), scenario: sc, output, metrics, max_ik_error_m })
 }

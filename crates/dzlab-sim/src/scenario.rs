@@ -1149,32 +1149,36 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), O
     Ok(())
 }
 
-/// Whether the key path of a `--set` assignment (the part before `=`, or the whole string when it
-/// has none; segments as for [`apply_override`]) names a value present in `table`: every segment
-/// exists, `name[i]` with `i` in range. `controller.estimator.k2` is present in a RASMC scenario,
-/// not in a PD one (no `[controller.estimator]`).
-pub fn has_key(table: &toml::Table, assignment: &str) -> bool {
-    let key = assignment.split_once('=').map_or(assignment, |(k, _)| k).trim();
+/// The value a `--set` key path names in `table` (segments as for [`apply_override`]:
+/// table keys, `name[i]` for array elements), if every segment exists and every index is in range.
+pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let key = key.trim();
+    if key.is_empty() {
+        return None;
+    }
     let mut cur = Some(table);
-    let mut value: Option<&toml::Value> = None;
+    let mut value = None;
     for seg in key.split('.') {
         let (name, index) = match seg.split_once('[') {
-            Some((n, rest)) => match rest.strip_suffix(']').and_then(|s| s.parse::<usize>().ok()) {
-                Some(i) => (n, Some(i)),
-                None => return false,
-            },
+            Some((n, rest)) => (n, Some(rest.strip_suffix(']').and_then(|s| s.parse::<usize>().ok())?)),
             None => (seg, None),
         };
-        let Some(t) = cur else { return false };
-        let mut v = t.get(name);
+        let mut v = cur?.get(name);
         if let Some(i) = index {
             v = v.and_then(|v| v.as_array()).and_then(|a| a.get(i));
         }
-        let Some(v) = v else { return false };
+        let v = v?;
         value = Some(v);
         cur = v.as_table();
     }
-    value.is_some() && !key.is_empty()
+    value
+}
+
+/// Whether the key path of a `--set` assignment (the part before `=`, or the whole string when it
+/// has none) names a value present in `table` ([`get_key`]). `controller.estimator.k2` is present
+/// in a RASMC scenario, not in a PD one (no `[controller.estimator]`).
+pub fn has_key(table: &toml::Table, assignment: &str) -> bool {
+    get_key(table, assignment.split_once('=').map_or(assignment, |(k, _)| k)).is_some()
 }
 
 /// Validation context: builds errors that name the file. Shared by every scenario kind (study A

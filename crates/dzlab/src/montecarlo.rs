@@ -523,24 +523,7 @@ pub fn montecarlo(
 
 /// Whether `key` (segments as for `--set`) names a number (integer or float) in `table`.
 fn is_number(table: &toml::Table, key: &str) -> bool {
-    let (mut tab, mut cur) = (Some(table), None);
-    for seg in key.split('.') {
-        let (name, idx) = match seg.split_once('[') {
-            Some((n, rest)) => match rest.strip_suffix(']').and_then(|s| s.parse::<usize>().ok()) {
-                Some(i) => (n, Some(i)),
-                None => return false,
-            },
-            None => (seg, None),
-        };
-        let Some(t) = tab else { return false };
-        let mut v = t.get(name);
-        if let Some(i) = idx {
-            v = v.and_then(|v| v.as_array()).and_then(|a| a.get(i));
-        }
-        cur = v;
-        tab = v.and_then(|v| v.as_table());
-    }
-    matches!(cur, Some(toml::Value::Float(_) | toml::Value::Integer(_)))
+    matches!(dzlab_sim::scenario::get_key(table, key), Some(toml::Value::Float(_) | toml::Value::Integer(_)))
 }
 
 fn row(draw: u64, values: Vec<f64>, r: &AnyRun) -> Result<Row> {

@@ -20,20 +20,22 @@ use dzlab_core::control::{ActorCritic, Controller, Sample};
 use dzlab_core::dynamics::TwoLinkInertial;
 use dzlab_core::estimator::gaussian::exp_vec;
 use dzlab_core::estimator::{GaussianLayer, Kernel};
-use dzlab_sim::scenario_ac::{AcController, AcScenario};
+use dzlab_sim::Scenario;
+use dzlab_sim::scenario::{AnyBuilt, AnyController};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
-fn scenario(set: &[String]) -> AcScenario {
+fn scenario(set: &[String]) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ac_actor_critic_small.toml");
-    AcScenario::load(&path, set).unwrap_or_else(|e| panic!("{e}"))
+    Scenario::load(&path, set).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn controller(general: bool) -> ActorCritic<2, TwoLinkInertial> {
     let sc = scenario(&[]);
-    match sc.build("bench").unwrap().controller {
-        AcController::ActorCritic(c) => {
+    let AnyBuilt::TwoLinkInertial(b) = sc.build_arm("bench").unwrap() else { unreachable!() };
+    match b.controller {
+        AnyController::ActorCritic(c) => {
             let mut c = *c;
             if general {
                 c.actor = c.actor.with_factorisation(false);
@@ -125,7 +127,7 @@ fn benches(c: &mut Criterion) {
             ],
         ),
     ] {
-        let b1 = scenario(&set).build("bench").unwrap();
+        let b1 = scenario(&set).build_arm("bench").unwrap();
         c.bench_function(name, |b| b.iter(|| black_box(b1.run().trace.len())));
     }
 }

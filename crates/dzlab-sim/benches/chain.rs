@@ -96,7 +96,7 @@ pub fn pd_loop_setup() -> (ChainModel<7>, Pd<7, ChainModel<7>>, dzlab_sim::refer
 
 fn pd_loop(c: &mut Criterion) {
     let (m, pd, reference, cfg, x0) = pd_loop_setup();
-    let plant = Plant { model: m, friction: dzlab_core::actuator::Friction::NONE, disturbance: JointSignals::zero() };
+    let plant = Plant::with_load_disturbance(m, dzlab_core::actuator::Friction::NONE, JointSignals::zero());
     let act = [Actuator::IDEAL; 7];
     let out = simulate(&cfg, &plant, &act, &pd, &reference, x0);
     assert_eq!(out.termination.kind(), "completed");

@@ -77,6 +77,9 @@ fn controller_steps(c: &mut Criterion) {
             AnyController::Pd(k) => bench_controller(c, id, k, &samples),
             AnyController::Smc(k) => bench_controller(c, id, k, &samples),
             AnyController::Rasmc(k) => bench_controller(c, id, k, &samples),
+            AnyController::DiscretePd(k) => bench_controller(c, id, k, &samples),
+            AnyController::RobustSat(k) => bench_controller(c, id, k, &samples),
+            AnyController::ActorCritic(k) => bench_controller(c, id, k.as_ref(), &samples),
         }
     }
 }

@@ -85,8 +85,11 @@ fn main() {
     let sc = |set: &[&str]| {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ac_actor_critic_small.toml");
         let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-        match dzlab_sim::scenario_ac::AcScenario::load(&p, &set).unwrap().build("x").unwrap().controller {
-            dzlab_sim::scenario_ac::AcController::ActorCritic(c) => *c,
+        match dzlab_sim::Scenario::load(&p, &set).unwrap().build_arm("x").unwrap() {
+            dzlab_sim::scenario::AnyBuilt::TwoLinkInertial(b) => match b.controller {
+                dzlab_sim::scenario::AnyController::ActorCritic(c) => *c,
+                _ => unreachable!(),
+            },
             _ => unreachable!(),
         }
     };

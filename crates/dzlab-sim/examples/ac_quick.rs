@@ -2,9 +2,9 @@
 fn main() {
     let p = std::env::args().nth(1).expect("scenario path");
     let set: Vec<String> = std::env::args().skip(2).collect();
-    let sc = dzlab_sim::scenario_ac::AcScenario::load(std::path::Path::new(&p), &set).unwrap_or_else(|e| panic!("{e}"));
-    let b = sc.build(&p).unwrap();
-    println!("{:?}", b.check);
+    let sc = dzlab_sim::Scenario::load(std::path::Path::new(&p), &set).unwrap_or_else(|e| panic!("{e}"));
+    let b = sc.build_arm(&p).unwrap();
+    println!("{:?}", b.loop_check());
     let t0 = std::time::Instant::now();
     let (out, m) = b.run_with_metrics(&sc.name);
     println!("{:.3} s  {}", t0.elapsed().as_secs_f64(), out.termination.describe());

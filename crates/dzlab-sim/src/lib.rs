@@ -9,13 +9,13 @@
 //! code that firmware runs.
 
 pub mod builtin;
+pub mod discrete_control;
 pub mod engine;
 pub mod kind;
 pub mod metrics;
 pub mod plant;
 pub mod reference;
 pub mod scenario;
-pub mod scenario_ac;
 pub mod signal;
 pub mod simulator;
 pub mod studies;

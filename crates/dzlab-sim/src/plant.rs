@@ -1,9 +1,15 @@
 //! # Continuous plant and its integrator
 //!
-//! Seed 000 eq. (1): `M(q) q̈ + C(q, q̇) q̇ + G(q) + F(q̇) + τ_d(t) = u_D`, integrated with the
-//! classical fixed-step Runge–Kutta 4 method. The actuator output `u_D` is held constant over a
-//! step (zero-order hold); friction `F(q̇)` and the disturbance `τ_d(t)` are evaluated inside every
-//! RK4 stage, at the stage's own state and time.
+//! One plant for every arm: `M(q) q̈ + C(q, q̇) q̇ + G(q) + F(q̇) = u_D ± τ_d`, the actuator output
+//! `u_D` held over a step (zero-order hold), integrated with the one fixed-step Runge–Kutta 4
+//! ([`rk4`]) or advanced by seed 002's discrete map (eq. 10). Friction `F(q̇)` and the
+//! disturbance are evaluated inside every RK4 stage, at the stage's own state and time.
+//!
+//! The papers disagree on where the disturbance enters, and the plant carries it as data
+//! ([`DisturbanceSign`]): seed 000 eq. (1) writes `τ_d(t)` on the left side (`u_D − τ_d`,
+//! [`DisturbanceSign::Minus`]); seed 002 eq. (1) adds its state-dependent `τ_d(t, q)` to the input
+//! (`τ + τ_d`, [`DisturbanceSign::Plus`]). Negating a floating-point number is exact, so either sign
+//! gives the bits of the form each paper prints.
 
 use crate::engine::rk4::{STAGE_TIME, Stages, rk4};
 use crate::signal::{JointSignals, Oscillators};
@@ -13,6 +19,69 @@ use dzlab_core::dynamics::{JointTrig, Manipulator, discrete};
 
 pub use dzlab_core::dynamics::State;
 
+/// Where a disturbance enters the joint equation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisturbanceSign {
+    /// `u_D − τ_d`: on the left side of the equation of motion, with the load (seed 000 eq. 1).
+    Minus,
+    /// `τ + τ_d`: added to the input (seed 002 eq. 1).
+    Plus,
+}
+
+/// An external joint disturbance \[N·m\].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Disturbance<const N: usize> {
+    /// A sum of sines per joint, `τ_d(t)` (seed 000 eq. 48).
+    Sines {
+        /// The signals.
+        signals: JointSignals<N>,
+        /// Where it enters.
+        sign: DisturbanceSign,
+    },
+    /// `τ_d,j = a cos(ω t) cos(q_j)` (seed 002 Section 5.1), state dependent.
+    StateCos {
+        /// Amplitude `a` \[N·m\].
+        amplitude: f64,
+        /// Frequency `ω` \[rad/s\].
+        omega: f64,
+        /// Where it enters.
+        sign: DisturbanceSign,
+    },
+}
+
+impl<const N: usize> Disturbance<N> {
+    /// No disturbance.
+    pub fn none() -> Self {
+        Self::Sines { signals: JointSignals::zero(), sign: DisturbanceSign::Minus }
+    }
+
+    /// `τ_d(t, q)` as it enters (already signed: the plant adds it to `u_D`).
+    #[inline]
+    pub fn signed(&self, t: f64, q: &Vector<N>) -> Vector<N> {
+        let (d, sign) = match self {
+            Self::Sines { signals, sign } => (signals.value(t), *sign),
+            Self::StateCos { amplitude, omega, sign } => {
+                let c = amplitude * (omega * t).cos();
+                (q.map(|x| c * x.cos()), *sign)
+            }
+        };
+        match sign {
+            DisturbanceSign::Plus => d,
+            DisturbanceSign::Minus => -d,
+        }
+    }
+}
+
+/// How a [`Plant`] advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integration {
+    /// The continuous arm, [`rk4`] sub-steps under the zero-order hold.
+    Continuous,
+    /// Seed 002's discrete model (eq. 10), one step per control period (the engine's sub-step is
+    /// the control period).
+    DiscreteEq10,
+}
+
 /// The true plant: rigid-body model, friction and external disturbance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant<const N: usize, M> {
@@ -20,18 +89,40 @@ pub struct Plant<const N: usize, M> {
     pub model: M,
     /// Joint friction `F(q̇)`.
     pub friction: Friction<N>,
-    /// Disturbance `τ_d(t)` per joint \[N·m\], entering eq. (1) on the left side.
-    pub disturbance: JointSignals<N>,
+    /// Disturbance and where it enters.
+    pub disturbance: Disturbance<N>,
+    /// Continuous (RK4) or the discrete eq. (10) map.
+    pub integration: Integration,
+}
+
+impl<const N: usize, M> Plant<N, M> {
+    /// Seed 000's form: `τ_d(t)` sums of sines on the left side (`u_D − τ_d`), RK4.
+    pub fn with_load_disturbance(model: M, friction: Friction<N>, disturbance: JointSignals<N>) -> Self {
+        Self {
+            model,
+            friction,
+            disturbance: Disturbance::Sines { signals: disturbance, sign: DisturbanceSign::Minus },
+            integration: Integration::Continuous,
+        }
+    }
+
+    /// The sines of a [`Disturbance::Sines`] (zero for the other kinds).
+    fn sines(&self) -> Option<(&JointSignals<N>, DisturbanceSign)> {
+        match &self.disturbance {
+            Disturbance::Sines { signals, sign } => Some((signals, *sign)),
+            Disturbance::StateCos { .. } => None,
+        }
+    }
 }
 
 impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
-    /// `q̈ = M⁻¹ (u_D − C q̇ − G − F(q̇) − τ_d(t))`.
+    /// `q̈ = M⁻¹ (u_D ± τ_d − C q̇ − G − F(q̇))` at `(t, x)`.
     #[inline]
     pub fn acceleration(&self, t: f64, x: &State<N>, tau: &Vector<N>) -> Vector<N> {
-        self.acceleration_with(x, &(tau - self.disturbance.value(t)))
+        self.acceleration_with(x, &(tau + self.disturbance.signed(t, &x.q)))
     }
 
-    /// `q̈` for a net input `tau − τ_d` already evaluated.
+    /// `q̈` for a net input `u_D ± τ_d` already evaluated.
     #[inline(always)]
     fn acceleration_with(&self, x: &State<N>, net: &Vector<N>) -> Vector<N> {
         let rhs = net - self.friction.torque(&x.dq);
@@ -45,17 +136,20 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
         self.model.forward_dynamics_trig(trig, &x.dq, &rhs)
     }
 
-    /// One RK4 step of length `h` \[s\] from `(t, x)` with the held input `tau`. The disturbance
-    /// is evaluated once per distinct stage time (`t`, `t + h/2`, `t + h`).
+    /// One step of length `h` \[s\] from `(t, x)` with the held input `tau` (an RK4 step, or
+    /// the eq. 10 map), evaluating the disturbance directly (no oscillator bank).
     #[inline]
     pub fn step_at(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
-        let d = [self.disturbance.value(t), self.disturbance.value(t + 0.5 * h), self.disturbance.value(t + h)];
-        self.step_with(x, tau, h, &d)
+        if let (Some(_), Integration::Continuous) = (self.sines(), self.integration) {
+            let d = [t, t + 0.5 * h, t + h].map(|ts| self.disturbance.signed(ts, &x.q));
+            return self.step_with(x, tau, h, &d);
+        }
+        self.step_state_dependent(t, x, tau, h)
     }
 
-    /// [`Plant::step_at`] with the disturbance already evaluated at `t`, `t + h/2` and `t + h`
-    /// (the simulator supplies them from an [`crate::signal::Oscillators`] bank), by the one
-    /// [`rk4`].
+    /// An RK4 step with a time-only disturbance already evaluated, as it enters (signed), at `t`,
+    /// `t + h/2` and `t + h` (the simulator supplies them from an [`crate::signal::Oscillators`]
+    /// bank), by the one [`rk4`].
     ///
     /// For a model with [`Manipulator::USES_JOINT_TRIG`], the joint sines and cosines are
     /// evaluated once at the step's start and shifted to each stage's angles
@@ -63,11 +157,32 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     /// of a full `sin_cos`.
     #[inline(never)]
     pub fn step_with(&self, x: &State<N>, tau: &Vector<N>, h: f64, d: &[Vector<N>; 3]) -> State<N> {
-        let net = [tau - d[0], tau - d[1], tau - d[2]];
+        let net = [tau + d[0], tau + d[1], tau + d[2]];
         if M::USES_JOINT_TRIG {
             return rk4(x, h, TrigStages { plant: self, base: JointTrig::new(&x.q), net });
         }
         rk4(x, h, PlainStages { plant: self, net })
+    }
+
+    /// A step whose disturbance is evaluated at each stage's own state (seed 002's
+    /// `τ_d(t, q)`), or the eq. (10) map. Friction that is exactly zero is not evaluated (seed 002's
+    /// arm has none; the bits are those of the frictionless form the paper prints).
+    #[inline]
+    fn step_state_dependent(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
+        let frictionless = self.friction == Friction::NONE;
+        let input = |dq: &Vector<N>, net: Vector<N>| if frictionless { net } else { net - self.friction.torque(dq) };
+        match self.integration {
+            Integration::Continuous => rk4(x, h, |stage: usize, s: &State<N>| {
+                let ts = t + STAGE_TIME[stage] * h;
+                self.model.forward_dynamics(&s.q, &s.dq, &input(&s.dq, tau + self.disturbance.signed(ts, &s.q)))
+            }),
+            Integration::DiscreteEq10 => {
+                // Seed 002 eq. (10): the disturbance at the sample, beside the held input.
+                let u = input(&x.dq, *tau);
+                let (q, dq) = discrete::step(&self.model, &x.q, &x.dq, &u, &self.disturbance.signed(t, &x.q), h);
+                State { q, dq }
+            }
+        }
     }
 }
 
@@ -118,72 +233,33 @@ pub trait ContinuousPlant<const N: usize> {
 }
 
 impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for Plant<N, M> {
-    /// The disturbance's oscillator bank on the half-step grid (RK4 stage times).
+    /// A time-only disturbance's oscillator bank on the half-step grid (RK4 stage times); empty
+    /// for the other kinds.
     type Cursor = Oscillators<N>;
 
     fn cursor(&self, h: f64) -> Oscillators<N> {
-        Oscillators::new(&self.disturbance, 0.5 * h)
+        match self.sines() {
+            Some((signals, _)) => Oscillators::new(signals, 0.5 * h),
+            None => Oscillators::new(&JointSignals::zero(), 0.5 * h),
+        }
     }
 
     #[inline(always)]
-    fn step(&self, dist: &mut Oscillators<N>, _t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
-        let d0 = dist.value();
-        dist.advance();
-        let d_mid = dist.value();
-        dist.advance();
-        self.step_with(x, tau, h, &[d0, d_mid, dist.value()])
-    }
-}
-
-/// How a [`DisturbedArm`] advances.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Integration {
-    /// The continuous arm, [`rk4`] sub-steps under the zero-order hold.
-    Continuous,
-    /// Seed 002's discrete model (eq. 10), one step per control period.
-    DiscreteEq10,
-}
-
-/// Seed 002's plant (eq. 1 with the arm of eq. 53): `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + τ_d(t, q)`,
-/// the disturbance `τ_d,j = a cos(ω t) cos(q_j)` entering on the **input** side (added to `τ`;
-/// seed 000's [`Plant`] subtracts its `τ_d(t)`), no friction.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DisturbedArm<M> {
-    /// Rigid-body model.
-    pub model: M,
-    /// Disturbance amplitude `a` \[N·m\].
-    pub amplitude: f64,
-    /// Disturbance frequency `ω` \[rad/s\].
-    pub omega: f64,
-    /// Continuous (RK4) or the discrete eq. (10) map.
-    pub integration: Integration,
-}
-
-impl<M> DisturbedArm<M> {
-    /// `τ_d(t, q)`.
-    #[inline]
-    pub fn disturbance<const N: usize>(&self, t: f64, q: &Vector<N>) -> Vector<N> {
-        let c = self.amplitude * (self.omega * t).cos();
-        q.map(|x| c * x.cos())
-    }
-}
-
-impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for DisturbedArm<M> {
-    type Cursor = ();
-
-    fn cursor(&self, _h: f64) {}
-
-    #[inline]
-    fn step(&self, _: &mut (), t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
-        match self.integration {
-            Integration::Continuous => rk4(x, h, |stage: usize, s: &State<N>| {
-                let ts = t + STAGE_TIME[stage] * h;
-                self.model.forward_dynamics(&s.q, &s.dq, &(tau + self.disturbance(ts, &s.q)))
-            }),
-            Integration::DiscreteEq10 => {
-                let (q, dq) = discrete::step(&self.model, &x.q, &x.dq, tau, &self.disturbance(t, &x.q), h);
-                State { q, dq }
+    fn step(&self, dist: &mut Oscillators<N>, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
+        match (self.integration, self.sines()) {
+            (Integration::Continuous, Some((_, sign))) => {
+                let d0 = dist.value();
+                dist.advance();
+                let d_mid = dist.value();
+                dist.advance();
+                let d1 = dist.value();
+                let d = match sign {
+                    DisturbanceSign::Minus => [-d0, -d_mid, -d1],
+                    DisturbanceSign::Plus => [d0, d_mid, d1],
+                };
+                self.step_with(x, tau, h, &d)
             }
+            _ => self.step_state_dependent(t, x, tau, h),
         }
     }
 }
@@ -197,7 +273,7 @@ mod tests {
     #[test]
     fn integration_conserves_energy_without_input() {
         let arm = TwoLinkArm { g: 0.0, ..TwoLinkArm::seed000() };
-        let p = Plant { model: arm, friction: Friction::NONE, disturbance: JointSignals::zero() };
+        let p = Plant::with_load_disturbance(arm, Friction::NONE, JointSignals::zero());
         let energy = |x: &State<2>| 0.5 * (x.dq.transpose() * arm.mass_matrix(&x.q) * x.dq)[0];
         let mut x = State { q: Vector::<2>::new(0.3, 1.0), dq: Vector::<2>::new(1.0, -2.0) };
         let e0 = energy(&x);

@@ -32,20 +32,25 @@
 //! Loading is `parse → override (--set) → deserialize → validate → build`. Every failure is a
 //! [`ScenarioError`] whose `Display` is one line naming the file, the field and the allowed range.
 
+use crate::discrete_control::{
+    DiscretePdSpec, LayerSpec, LearningSpec, RobustSpec, SampledLoopCheck, actor_critic, discrete_pd, pd_gains,
+    robust_sat,
+};
 use crate::engine::arm::ArmSystem;
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
-use crate::plant::{Plant, State};
+use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig, simulate};
 use crate::urdf::{ChainDescription, DhSpec};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
+use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
 use dzlab_core::control::{
     Controller, NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign,
 };
 use dzlab_core::dynamics::chain::ChainModel;
-use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm};
+use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
 use dzlab_core::{ParamError, Vector};
 use serde::{Deserialize, Serialize};
@@ -73,8 +78,10 @@ pub struct Scenario {
     pub plant: PlantSpec,
     /// The true joint friction.
     pub friction: FrictionSpec,
-    /// External disturbance `τ_d(t)` per joint \[N·m\].
-    pub disturbance: Vec<SignalSpec>,
+    /// External disturbance \[N·m\]: `[[disturbance]]` sums of sines per joint (seed 000's
+    /// `τ_d(t)`, on the left side of eq. 1), or one `[disturbance]` table with a `kind`
+    /// ([`DisturbanceKindSpec`]) that states where it enters.
+    pub disturbance: DisturbanceSpec,
     /// Reference `q_d(t)` \[rad\]: `[[reference]]` sums of sines per joint, or a `[reference]`
     /// table with `kind = "table"` (CSV) or `kind = "cartesian_line"` (differential IK).
     pub reference: ReferenceSpec,
@@ -96,8 +103,21 @@ pub struct Scenario {
 pub struct Timing {
     /// Controller sample period `T` \[s\], > 0.
     pub control_period: f64,
-    /// RK4 step `h` \[s\], > 0, with `T / h` a whole number.
+    /// RK4 step `h` \[s\], > 0, with `T / h` a whole number (the eq. 10 map steps once per `T`).
     pub plant_step: f64,
+    /// How the plant advances: `rk4` (the continuous arm under zero-order hold, sub-steps of
+    /// `plant_step`) or `discrete_eq10` (seed 002's discrete model, one step per control period).
+    pub integration: IntegrationSpec,
+}
+
+/// `[timing] integration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegrationSpec {
+    /// RK4 sub-steps of the continuous plant.
+    Rk4,
+    /// Seed 002 eq. (10), one step per control period.
+    DiscreteEq10,
 }
 
 /// `[plant]` (also the controller's nominal model, `[controller.nominal] plant = {…}`).
@@ -124,6 +144,27 @@ pub enum PlantSpec {
         g: f64,
         /// `standard` or `as_printed` (SPEC typo fix of eq. 48).
         g1_form: G1FormSpec,
+    },
+    /// Planar 2-link arm with link centres of mass and inertias, seed 002 eq. (53).
+    TwoLinkInertial {
+        /// \[kg\] > 0
+        m1: f64,
+        /// \[kg\] > 0
+        m2: f64,
+        /// \[m\] > 0
+        l1: f64,
+        /// \[m\] > 0
+        l2: f64,
+        /// Centre of mass of link 1 from joint 1 \[m\].
+        lc1: f64,
+        /// Centre of mass of link 2 from joint 2 \[m\].
+        lc2: f64,
+        /// Link 1 inertia about its centre of mass \[kg·m²\].
+        i1: f64,
+        /// Link 2 inertia about its centre of mass \[kg·m²\].
+        i2: f64,
+        /// \[m/s²\] ≥ 0
+        g: f64,
     },
     /// A chain from a URDF file (see [`crate::urdf`]), 1 to [`MAX_CHAIN_JOINTS`] movable joints.
     Urdf {
@@ -208,32 +249,126 @@ pub enum ReferenceSpec {
 
 impl<'de> Deserialize<'de> for ReferenceSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> serde::de::Visitor<'de> for V {
-            type Value = ReferenceSpec;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str(
-                    "`[[reference]]` tables (one sum of sines per joint) or one `[reference]` table with \
-                     kind = \"table\" or \"cartesian_line\"",
-                )
-            }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
-                Vec::<SignalSpec>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))
-                    .map(ReferenceSpec::Sines)
-            }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
-                ReferenceKindSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
-                    .map(ReferenceSpec::Tagged)
-            }
-        }
-        d.deserialize_any(V)
+        list_or_kind(
+            d,
+            "`[[reference]]` tables (one sum of sines per joint) or one `[reference]` table with \
+             kind = \"sines\", \"table\" or \"cartesian_line\"",
+            ReferenceSpec::Sines,
+            ReferenceSpec::Tagged,
+        )
     }
+}
+
+/// Deserializes a key written either as an array of tables (`[[name]]`, each a `L`) or as one
+/// table with a `kind` (a `K`), into `R`.
+fn list_or_kind<'de, D, L, K, R>(
+    d: D,
+    expecting: &'static str,
+    list: fn(Vec<L>) -> R,
+    kind: fn(K) -> R,
+) -> Result<R, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    L: Deserialize<'de>,
+    K: Deserialize<'de>,
+{
+    struct V<L, K, R> {
+        expecting: &'static str,
+        list: fn(Vec<L>) -> R,
+        kind: fn(K) -> R,
+    }
+    impl<'de, L: Deserialize<'de>, K: Deserialize<'de>, R> serde::de::Visitor<'de> for V<L, K, R> {
+        type Value = R;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str(self.expecting)
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<R, A::Error> {
+            Vec::<L>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(self.list)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<R, A::Error> {
+            K::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(self.kind)
+        }
+    }
+    d.deserialize_any(V { expecting, list, kind })
+}
+
+/// `[disturbance]`: `[[disturbance]]` sums of sines per joint, or one `[disturbance]` table with a
+/// `kind` ([`DisturbanceKindSpec`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum DisturbanceSpec {
+    /// `[[disturbance]]`, one sum of sines per joint: seed 000's `τ_d(t)`, on the left side of its
+    /// eq. (1) (`M q̈ + C q̇ + G + F + τ_d = u_D`), i.e. `sign = "minus"`.
+    Sines(Vec<SignalSpec>),
+    /// `[disturbance]` with a `kind`.
+    Tagged(DisturbanceKindSpec),
+}
+
+impl<'de> Deserialize<'de> for DisturbanceSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        list_or_kind(
+            d,
+            "`[[disturbance]]` tables (one sum of sines per joint) or one `[disturbance]` table with \
+             kind = \"sines\" or \"state_cos\"",
+            DisturbanceSpec::Sines,
+            DisturbanceSpec::Tagged,
+        )
+    }
+}
+
+/// `[disturbance] kind = …`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceKindSpec {
+    /// A sum of sines per joint, `τ_d(t)`.
+    Sines {
+        /// `minus` (`u_D − τ_d`, seed 000) or `plus` (`τ + τ_d`, seed 002).
+        sign: DisturbanceSignSpec,
+        /// One signal per joint.
+        joints: Vec<SignalSpec>,
+    },
+    /// `τ_d,j = amplitude cos(omega t) cos(q_j)`, seed 002 Section 5.1.
+    StateCos {
+        /// `minus` or `plus` (seed 002 adds it to the input).
+        sign: DisturbanceSignSpec,
+        /// Amplitude \[N·m\] (finite).
+        amplitude: f64,
+        /// Frequency \[rad/s\] (finite).
+        omega: f64,
+    },
+}
+
+/// Where a disturbance enters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceSignSpec {
+    /// `u_D − τ_d` (seed 000 eq. 1: on the left side, with the load).
+    Minus,
+    /// `τ + τ_d` (seed 002 eq. 1: added to the input).
+    Plus,
+}
+
+/// How `[reference] kind = "sines"` is evaluated along the control grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SinesEvaluationSpec {
+    /// `sin_cos` at every sample (study C's files).
+    Direct,
+    /// The exact rotation recurrence (as `[[reference]]`; agrees with `direct` to ~1e-14).
+    Recurrence,
 }
 
 /// `[reference] kind = …`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceKindSpec {
+    /// Sums of sines per joint, with the evaluation stated.
+    Sines {
+        /// `direct` or `recurrence`.
+        evaluation: SinesEvaluationSpec,
+        /// One signal per joint \[rad\].
+        joints: Vec<SignalSpec>,
+    },
     /// A CSV file (header row, comma-separated numbers) of time and joint angles, interpolated
     /// onto the control grid by a natural cubic spline per joint (`q̇_d`, `q̈_d` its derivatives).
     Table {
@@ -411,9 +546,10 @@ pub enum NegativeBranchSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// `pd`, `smc` or `rasmc`.
+    /// `pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat` or `actor_critic`.
     pub kind: ControllerKind,
-    /// The model the controller believes (`f₀` of eq. 31, gravity compensation of PD).
+    /// The model the controller believes (`f₀` of eq. 31, gravity compensation of PD, `M_τ` and
+    /// `f̂` of seed 002's controllers).
     pub nominal: NominalSpec,
     /// `[controller.pd]`, only for `kind = "pd"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -424,6 +560,21 @@ pub struct ControllerSpec {
     /// `[controller.estimator]`, only for `rasmc`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorSpec>,
+    /// `[controller.discrete_pd]`, for `discrete_pd` and `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discrete_pd: Option<DiscretePdSpec>,
+    /// `[controller.actor]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actor: Option<LayerSpec>,
+    /// `[controller.critic]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic: Option<LayerSpec>,
+    /// `[controller.learning]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning: Option<LearningSpec>,
+    /// `[controller.robust]`, only for `robust_sat`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustSpec>,
 }
 
 /// Controller kinds.
@@ -436,6 +587,12 @@ pub enum ControllerKind {
     Smc,
     /// SMC + RBF dead-zone estimator/compensator.
     Rasmc,
+    /// Seed 002's discrete PD `−k_p eᵏ − k_d (eᵏ − eᵏ⁻¹)`.
+    DiscretePd,
+    /// Seed 002's saturated robust law `sat(K₁ x + K₂ f̂)`.
+    RobustSat,
+    /// Seed 002's actor–critic RBF control, eq. (20).
+    ActorCritic,
 }
 
 impl ControllerKind {
@@ -445,6 +602,9 @@ impl ControllerKind {
             Self::Pd => "pd",
             Self::Smc => "smc",
             Self::Rasmc => "rasmc",
+            Self::DiscretePd => "discrete_pd",
+            Self::RobustSat => "robust_sat",
+            Self::ActorCritic => "actor_critic",
         }
     }
 }
@@ -740,10 +900,25 @@ impl Scenario {
                 };
                 Ok(AnyBuilt::TwoLink(self.build_with(&v, model, nominal_model, None, grid)?))
             }
+            PlantSpec::TwoLinkInertial { .. } => {
+                let model = v.plant_inertial("plant", &self.plant)?;
+                let nominal_model = match nominal {
+                    PlantSpec::SameAsPlant => model,
+                    PlantSpec::TwoLinkInertial { .. } => v.plant_inertial("controller.nominal.plant", nominal)?,
+                    other => {
+                        return Err(v.invalid(
+                            "controller.nominal.plant.kind",
+                            plant_kind(other),
+                            "\"two_link_inertial\" or \"same_as_plant\" for a two_link_inertial plant",
+                        ));
+                    }
+                };
+                Ok(AnyBuilt::TwoLinkInertial(Box::new(self.build_with(&v, model, nominal_model, None, grid)?)))
+            }
             PlantSpec::SameAsPlant => Err(v.invalid(
                 "plant.kind",
                 "\"same_as_plant\"",
-                "\"two_link\", \"urdf\" or \"dh\" (same_as_plant is for controller.nominal.plant)",
+                "\"two_link\", \"two_link_inertial\", \"urdf\" or \"dh\" (same_as_plant is for controller.nominal.plant)",
             )),
             PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
                 let desc = v.chain("plant", &self.plant)?;
@@ -760,10 +935,10 @@ impl Scenario {
                         }
                         Some(d)
                     }
-                    PlantSpec::TwoLink { .. } => {
+                    PlantSpec::TwoLink { .. } | PlantSpec::TwoLinkInertial { .. } => {
                         return Err(v.invalid(
                             "controller.nominal.plant.kind",
-                            "\"two_link\"",
+                            plant_kind(nominal),
                             "\"urdf\", \"dh\" or \"same_as_plant\" for a chain plant",
                         ));
                     }
@@ -830,7 +1005,11 @@ impl Scenario {
         (substeps, periods): (usize, usize),
     ) -> Result<ArmBuilt<N, M>, ScenarioError> {
         let friction = v.friction::<N>("friction", &self.friction)?;
-        let disturbance = v.signals::<N>("disturbance", &self.disturbance)?;
+        let disturbance = self.disturbance::<N>(v)?;
+        let integration = match self.timing.integration {
+            IntegrationSpec::Rk4 => Integration::Continuous,
+            IntegrationSpec::DiscreteEq10 => Integration::DiscreteEq10,
+        };
         let (reference, ik_max_error_m) = self.reference::<N>(v, chain, periods)?;
         let q0 = v.joint_vec::<N>("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)")?;
         let dq0 = v.joint_vec::<N>("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)")?;
@@ -879,6 +1058,18 @@ impl Scenario {
         v.positive("limits.max_abs_q", self.limits.max_abs_q)?;
         v.positive("limits.max_abs_dq", self.limits.max_abs_dq)?;
         let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
+        let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
+            (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
+                &nominal,
+                pd_gains::<N>(v, pd)?,
+                self.timing.control_period,
+                &q0,
+                (0..=periods).map(|k| reference.sample(k, self.timing.control_period).0),
+            )),
+            _ => None,
+        };
+        // The eq. (10) map is one step per control period.
+        let substeps = if integration == Integration::DiscreteEq10 { 1 } else { substeps };
         Ok(ArmBuilt {
             name: self.name.clone(),
             kind: self.controller.kind,
@@ -889,13 +1080,35 @@ impl Scenario {
                 max_abs_q: self.limits.max_abs_q,
                 max_abs_dq: self.limits.max_abs_dq,
             },
-            plant: Plant { model, friction, disturbance },
+            plant: Plant { model, friction, disturbance, integration },
             actuators,
             controller,
             reference,
             x0: State { q: q0, dq: dq0 },
             metrics: MetricSettings { band: self.metrics.band, steady_state_start: ss },
             ik_max_error_m,
+            loop_check,
+        })
+    }
+
+    /// The plant's disturbance.
+    fn disturbance<const N: usize>(&self, v: &Validator) -> Result<Disturbance<N>, ScenarioError> {
+        let sign = |s: DisturbanceSignSpec| match s {
+            DisturbanceSignSpec::Minus => DisturbanceSign::Minus,
+            DisturbanceSignSpec::Plus => DisturbanceSign::Plus,
+        };
+        Ok(match &self.disturbance {
+            DisturbanceSpec::Sines(s) => {
+                Disturbance::Sines { signals: v.signals::<N>("disturbance", s)?, sign: DisturbanceSign::Minus }
+            }
+            DisturbanceSpec::Tagged(DisturbanceKindSpec::Sines { sign: sg, joints }) => {
+                Disturbance::Sines { signals: v.signals::<N>("disturbance.joints", joints)?, sign: sign(*sg) }
+            }
+            DisturbanceSpec::Tagged(DisturbanceKindSpec::StateCos { sign: sg, amplitude, omega }) => {
+                v.finite("disturbance.amplitude", *amplitude)?;
+                v.finite("disturbance.omega", *omega)?;
+                Disturbance::StateCos { amplitude: *amplitude, omega: *omega, sign: sign(*sg) }
+            }
         })
     }
 
@@ -910,6 +1123,16 @@ impl Scenario {
         let dt = self.timing.control_period;
         match &self.reference {
             ReferenceSpec::Sines(s) => Ok((Reference::Sines(v.signals::<N>("reference", s)?), None)),
+            ReferenceSpec::Tagged(ReferenceKindSpec::Sines { evaluation, joints }) => {
+                let s = v.signals::<N>("reference.joints", joints)?;
+                Ok((
+                    match evaluation {
+                        SinesEvaluationSpec::Direct => Reference::SinesExact(s),
+                        SinesEvaluationSpec::Recurrence => Reference::Sines(s),
+                    },
+                    None,
+                ))
+            }
             ReferenceSpec::Tagged(ReferenceKindSpec::Table { file, time, columns }) => {
                 if columns.len() != N {
                     return Err(v.count_of("reference.columns", columns.len(), N));
@@ -1005,6 +1228,7 @@ impl Scenario {
 fn plant_kind(p: &PlantSpec) -> &'static str {
     match p {
         PlantSpec::TwoLink { .. } => "\"two_link\"",
+        PlantSpec::TwoLinkInertial { .. } => "\"two_link_inertial\"",
         PlantSpec::Urdf { .. } => "\"urdf\"",
         PlantSpec::Dh { .. } => "\"dh\"",
         PlantSpec::SameAsPlant => "\"same_as_plant\"",
@@ -1181,9 +1405,9 @@ pub fn has_key(table: &toml::Table, assignment: &str) -> bool {
     get_key(table, assignment.split_once('=').map_or(assignment, |(k, _)| k)).is_some()
 }
 
-/// Validation context: builds errors that name the file. Shared by every scenario kind (study A
-/// here, study B in `teleop`, study C in `scenario_ac`, which add their own checks in their own
-/// `impl Validator` blocks).
+/// Validation context: builds errors that name the file. Shared by every scenario kind (arms
+/// here and in [`crate::discrete_control`], study B in `teleop`, which adds its own checks in its
+/// own `impl Validator` block).
 pub(crate) struct Validator<'a> {
     /// The source named in errors.
     pub(crate) file: &'a str,
@@ -1217,7 +1441,7 @@ impl Validator<'_> {
     }
 
     /// A per-joint vector with every entry finite and ≥ `min`.
-    fn joint_vec<const N: usize>(
+    pub(crate) fn joint_vec<const N: usize>(
         &self,
         field: &str,
         xs: &[f64],
@@ -1271,6 +1495,15 @@ impl Validator<'_> {
 
     /// A chain plant's description: the file (relative to the scenario's folder) read, its
     /// armature and gravity replaced by the scenario's.
+    fn plant_inertial(&self, prefix: &str, p: &PlantSpec) -> Result<TwoLinkInertial, ScenarioError> {
+        match *p {
+            PlantSpec::TwoLinkInertial { m1, m2, l1, l2, lc1, lc2, i1, i2, g } => {
+                TwoLinkInertial::new(m1, m2, l1, l2, lc1, lc2, i1, i2, g).map_err(|e| self.param(prefix, e))
+            }
+            ref other => Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"two_link_inertial\"")),
+        }
+    }
+
     fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
         let (file, armature, gravity, tip) = match p {
             PlantSpec::Urdf { file, tip, armature, gravity } => (file, armature, gravity, Some(tip)),
@@ -1364,20 +1597,42 @@ impl Validator<'_> {
         let friction = self.friction::<N>("controller.nominal.friction", &c.nominal.friction)?;
         let nominal = NominalModel { model, friction };
         let kind = c.kind.as_str();
-        let unused = |section: &str| {
-            self.invalid(&format!("controller.{section}"), "a table", &format!("absent for kind = \"{kind}\""))
-        };
         let missing = |section: &str| {
             self.invalid(&format!("controller.{section}"), "missing", &format!("a table for kind = \"{kind}\""))
         };
+        // Each kind's tables; any other table present is an error naming it.
+        let present = [
+            ("pd", c.pd.is_some()),
+            ("sliding", c.sliding.is_some()),
+            ("estimator", c.estimator.is_some()),
+            ("discrete_pd", c.discrete_pd.is_some()),
+            ("actor", c.actor.is_some()),
+            ("critic", c.critic.is_some()),
+            ("learning", c.learning.is_some()),
+            ("robust", c.robust.is_some()),
+        ];
+        let used: &[&str] = match c.kind {
+            ControllerKind::Pd => &["pd"],
+            ControllerKind::Smc => &["sliding"],
+            ControllerKind::Rasmc => &["sliding", "estimator"],
+            ControllerKind::DiscretePd => &["discrete_pd"],
+            ControllerKind::RobustSat => &["robust"],
+            ControllerKind::ActorCritic => &["discrete_pd", "actor", "critic", "learning"],
+        };
+        if let Some((t, _)) = present.iter().find(|(t, p)| *p && !used.contains(t)) {
+            return Err(self.invalid(&format!("controller.{t}"), "a table", &format!("absent for kind = \"{kind}\"")));
+        }
+        let model_only =
+            matches!(c.kind, ControllerKind::DiscretePd | ControllerKind::RobustSat | ControllerKind::ActorCritic);
+        if model_only && friction != Friction::NONE {
+            return Err(self.invalid(
+                "controller.nominal.friction",
+                "non-zero",
+                &format!("zero coulomb and viscous for kind = \"{kind}\" (it uses the rigid-body model only)"),
+            ));
+        }
         match c.kind {
             ControllerKind::Pd => {
-                if c.sliding.is_some() {
-                    return Err(unused("sliding"));
-                }
-                if c.estimator.is_some() {
-                    return Err(unused("estimator"));
-                }
                 let p = c.pd.as_ref().ok_or_else(|| missing("pd"))?;
                 let kp = self.joint_vec::<N>("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
                 let kd = self.joint_vec::<N>("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
@@ -1385,18 +1640,13 @@ impl Validator<'_> {
                     .map_err(|e| self.param("controller.pd", e))?;
                 Ok(AnyController::Pd(pd))
             }
-            ControllerKind::Smc | ControllerKind::Rasmc => {
-                if c.pd.is_some() {
-                    return Err(unused("pd"));
-                }
+            ControllerKind::Smc => {
+                let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
+                Ok(AnyController::Smc(Smc { law: self.sliding::<N, M>(s, nominal)? }))
+            }
+            ControllerKind::Rasmc => {
                 let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
                 let law = self.sliding::<N, M>(s, nominal)?;
-                if c.kind == ControllerKind::Smc {
-                    if c.estimator.is_some() {
-                        return Err(unused("estimator"));
-                    }
-                    return Ok(AnyController::Smc(Smc { law }));
-                }
                 let e = c.estimator.as_ref().ok_or_else(|| missing("estimator"))?;
                 let conv = match e.width_convention {
                     WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
@@ -1424,6 +1674,21 @@ impl Validator<'_> {
                 };
                 let r = Rasmc::new(law, nn, s_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
                 Ok(AnyController::Rasmc(r))
+            }
+            ControllerKind::DiscretePd => {
+                let s = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
+                Ok(AnyController::DiscretePd(discrete_pd::<N>(self, s)?))
+            }
+            ControllerKind::RobustSat => {
+                let r = c.robust.as_ref().ok_or_else(|| missing("robust"))?;
+                Ok(AnyController::RobustSat(robust_sat::<N, M>(self, r, dt, model)?))
+            }
+            ControllerKind::ActorCritic => {
+                let pd = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
+                let a = c.actor.as_ref().ok_or_else(|| missing("actor"))?;
+                let cr = c.critic.as_ref().ok_or_else(|| missing("critic"))?;
+                let l = c.learning.as_ref().ok_or_else(|| missing("learning"))?;
+                Ok(AnyController::ActorCritic(Box::new(actor_critic::<N, M>(self, pd, a, cr, l, dt, model)?)))
             }
         }
     }
@@ -1470,6 +1735,29 @@ pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
     Smc(Smc<N, M>),
     /// RASMC.
     Rasmc(Rasmc<N, M>),
+    /// Seed 002's discrete PD.
+    DiscretePd(DiscretePd<N>),
+    /// Seed 002's saturated robust law.
+    RobustSat(RobustSat<N, M>),
+    /// Seed 002's actor–critic (boxed: its networks' state is large).
+    ActorCritic(Box<ActorCritic<N, M>>),
+}
+
+/// Calls `$e` with `$k` bound to the concrete controller of an [`AnyController`].
+macro_rules! each_controller {
+    ($c:expr, $k:ident => $e:expr) => {
+        match $c {
+            AnyController::Pd($k) => $e,
+            AnyController::Smc($k) => $e,
+            AnyController::Rasmc($k) => $e,
+            AnyController::DiscretePd($k) => $e,
+            AnyController::RobustSat($k) => $e,
+            AnyController::ActorCritic($k) => {
+                let $k = $k.as_ref();
+                $e
+            }
+        }
+    };
 }
 
 /// A validated scenario of `N` joints on the rigid-body model `M`, ready to run.
@@ -1495,6 +1783,9 @@ pub struct ArmBuilt<const N: usize, M> {
     pub metrics: MetricSettings,
     /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
     pub ik_max_error_m: Option<f64>,
+    /// For a controller with a discrete PD part (`discrete_pd`, `actor_critic`): the stability
+    /// check of that part under the zero-order hold.
+    pub loop_check: Option<SampledLoopCheck>,
 }
 
 /// The 2-link arm's built scenario (study A).
@@ -1504,11 +1795,7 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
     /// Runs the scenario through the engine ([`simulate`]).
     pub fn run(&self) -> RunOutput {
         let (c, p, a, r, x0) = (&self.sim, &self.plant, &self.actuators, &self.reference, self.x0);
-        match &self.controller {
-            AnyController::Pd(k) => simulate(c, p, a, k, r, x0),
-            AnyController::Smc(k) => simulate(c, p, a, k, r, x0),
-            AnyController::Rasmc(k) => simulate(c, p, a, k, r, x0),
-        }
+        each_controller!(&self.controller, k => simulate(c, p, a, k, r, x0))
     }
 
     /// Runs the scenario through the engine, feeding every row to `observers`.
@@ -1529,11 +1816,7 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
             };
             engine::run(&system, observers)
         }
-        match &self.controller {
-            AnyController::Pd(k) => go(self, k, observers),
-            AnyController::Smc(k) => go(self, k, observers),
-            AnyController::Rasmc(k) => go(self, k, observers),
-        }
+        each_controller!(&self.controller, k => go(self, k, observers))
     }
 }
 
@@ -1545,6 +1828,8 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
 pub enum AnyBuilt {
     /// `[plant] kind = "two_link"`.
     TwoLink(Built),
+    /// `[plant] kind = "two_link_inertial"` (seed 002's arm).
+    TwoLinkInertial(Box<ArmBuilt<2, TwoLinkInertial>>),
     /// A 1-joint chain.
     Chain1(Box<ArmBuilt<1, ChainModel<1>>>),
     /// A 2-joint chain.
@@ -1565,6 +1850,7 @@ macro_rules! each_built {
     ($self:expr, $b:ident => $e:expr) => {
         match $self {
             AnyBuilt::TwoLink($b) => $e,
+            AnyBuilt::TwoLinkInertial($b) => $e,
             AnyBuilt::Chain1($b) => $e,
             AnyBuilt::Chain2($b) => $e,
             AnyBuilt::Chain3($b) => $e,
@@ -1624,5 +1910,10 @@ impl AnyBuilt {
     /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
     pub fn ik_max_error_m(&self) -> Option<f64> {
         each_built!(self, b => b.ik_max_error_m)
+    }
+
+    /// The sampled-loop check of a discrete PD part (`discrete_pd`, `actor_critic`).
+    pub fn loop_check(&self) -> Option<&SampledLoopCheck> {
+        each_built!(self, b => b.loop_check.as_ref())
     }
 }

@@ -5,24 +5,26 @@
 use dzlab_core::Vector;
 use dzlab_core::dynamics::TwoLinkInertial;
 use dzlab_core::dynamics::discrete::predict_two_steps;
-use dzlab_sim::scenario_ac::{AcBuilt, AcScenario};
+use dzlab_sim::Scenario;
+use dzlab_sim::scenario::{AnyBuilt, DisturbanceKindSpec, DisturbanceSpec};
 use std::path::{Path, PathBuf};
 
 fn path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name)
 }
 
-fn load(name: &str, set: &[&str]) -> (AcScenario, AcBuilt) {
+fn load(name: &str, set: &[&str]) -> (Scenario, AnyBuilt) {
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
     let p = path(name);
-    let sc = AcScenario::load(&p, &set).unwrap_or_else(|e| panic!("{e}"));
-    let b = sc.build(&p.display().to_string()).unwrap();
+    let sc = Scenario::load(&p, &set).unwrap_or_else(|e| panic!("{e}"));
+    let b = sc.build_arm(&p.display().to_string()).unwrap();
+    assert!(matches!(b, AnyBuilt::TwoLinkInertial(_)), "{name}: seed 002's arm");
     (sc, b)
 }
 
 fn err(name: &str, set: &[&str]) -> String {
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    AcScenario::load(&path(name), &set).unwrap_err().to_string()
+    Scenario::load(&path(name), &set).unwrap_err().to_string()
 }
 
 #[test]
@@ -48,7 +50,8 @@ fn history_padding_as_documented() {
     // q(0) = 0, q_d(0) = (1.5, 2.0): e⁰ = (−1.5, −2.0). Hold: τ⁰ = −k_p e⁰. Zero: τ⁰ = −k_p e⁰ − k_d e⁰.
     for kind in ["pd", "actor_critic"] {
         let (_, hold) = load(&format!("ac_{kind}_small.toml"), &["duration=0.02"]);
-        let (_, zero) = load(&format!("ac_{kind}_small.toml"), &["duration=0.02", "controller.padding=\"zero\""]);
+        let (_, zero) =
+            load(&format!("ac_{kind}_small.toml"), &["duration=0.02", "controller.discrete_pd.padding=\"zero\""]);
         let (h, z) = (hold.run().trace, zero.run().trace);
         let (u_h, u_z) = (h.row(0)[4], z.row(0)[4]);
         assert!((u_h - 0.75).abs() < 1e-12, "{kind} hold: {u_h}");
@@ -61,14 +64,17 @@ fn history_padding_as_documented() {
 #[test]
 fn eq13_predictor_matches_an_eq10_plant_trace() {
     // At the paper's gains the eq. (10) plant diverges within 0.2 s; the first samples suffice.
-    let (sc, b) = load("ac_pd_small.toml", &["duration=0.15", "plant.model=\"discrete_eq10\""]);
+    let (sc, b) = load("ac_pd_small.toml", &["duration=0.15", "timing.integration=\"discrete_eq10\""]);
     let tr = b.run().trace;
     let arm = TwoLinkInertial::seed002();
     let t_s = sc.timing.control_period;
     let row = |k: usize| {
         let r = tr.row(k);
         let (p, v, tau) = (Vector::<2>::new(r[1], r[6]), Vector::<2>::new(r[2], r[7]), Vector::<2>::new(r[5], r[10]));
-        let td = p.map(|q| sc.disturbance.amplitude * (sc.disturbance.omega * r[0]).cos() * q.cos());
+        let DisturbanceSpec::Tagged(DisturbanceKindSpec::StateCos { amplitude, omega, .. }) = sc.disturbance else {
+            panic!("seed 002's disturbance")
+        };
+        let td = p.map(|q| amplitude * (omega * r[0]).cos() * q.cos());
         (p, v, tau, td)
     };
     let mut checked = 0;
@@ -89,14 +95,15 @@ fn eq13_predictor_matches_an_eq10_plant_trace() {
 #[test]
 fn sampled_loop_check_flags_the_papers_period() {
     let (_, b) = load("ac_pd_small.toml", &[]);
-    let c = b.check.expect("PD has a check");
+    let c = *b.loop_check().expect("PD has a check");
     assert!(!c.stable && c.figure > 2.0, "{c:?}");
     assert!(c.safe_period < 0.01 && c.safe_period > 0.005);
     assert!(c.warning().unwrap().contains("safe period"));
-    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.001", "controller.kd=[1200.0, 1200.0]"]);
-    assert!(b.check.unwrap().stable);
+    let (_, b) =
+        load("ac_pd_small.toml", &["timing.control_period=0.001", "controller.discrete_pd.kd=[1200.0, 1200.0]"]);
+    assert!(b.loop_check().unwrap().stable);
     let (_, b) = load("ac_robust_small.toml", &[]);
-    assert!(b.check.is_none());
+    assert!(b.loop_check().is_none());
 }
 
 #[test]

@@ -47,7 +47,7 @@ fn chain_algorithms_do_not_allocate() {
     let kp = Vector::<6>::from_column_slice(&[2000.0, 2000.0, 1000.0, 100.0, 100.0, 30.0]);
     let kd = Vector::<6>::from_column_slice(&[200.0, 200.0, 100.0, 5.0, 5.0, 1.0]);
     let pd = Pd::new(kp, kd, Some(arm)).unwrap();
-    let plant = Plant { model: arm, friction: arm.friction(), disturbance: JointSignals::zero() };
+    let plant = Plant::with_load_disturbance(arm, arm.friction(), JointSignals::zero());
     let mut x = State { q: Vector::<6>::from_element(0.1), dq: Vector::<6>::zeros() };
     let n = allocations_in(|| {
         for k in 0..500 {

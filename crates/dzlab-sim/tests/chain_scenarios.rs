@@ -53,7 +53,7 @@ fn iiwa_pd_file_reproduces_the_pinocchio_checked_loop() {
         terms: vec![Sine { amplitude: 0.5, omega: 1.0 + 0.1 * j as f64, phase: 0.0 }],
     })));
     let cfg = SimConfig { control_period: 1e-3, substeps: 1, periods: 20_000, max_abs_q: 1e3, max_abs_dq: 1e3 };
-    let plant = Plant { model: m, friction: Friction::NONE, disturbance: JointSignals::zero() };
+    let plant = Plant::with_load_disturbance(m, Friction::NONE, JointSignals::zero());
     let x0 = State { q: Vector::zeros(), dq: Vector::zeros() };
     let direct = simulate(&cfg, &plant, &[Actuator::IDEAL; 7], &pd, &reference, x0);
     assert_eq!(out.trace.len(), direct.trace.len());

@@ -9,7 +9,6 @@
 
 use dzlab_sim::Scenario;
 use dzlab_sim::engine::{Observer, Termination};
-use dzlab_sim::scenario_ac::AcScenario;
 use dzlab_sim::teleop::TeleopScenario;
 use std::path::{Path, PathBuf};
 
@@ -45,13 +44,13 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         ),
         ("ac_pd_small.toml", vec![]),
         ("ac_robust_small.toml", vec![]),
-        ("ac_robust_small.toml", vec!["plant.model=\"discrete_eq10\"".to_string()]),
+        ("ac_robust_small.toml", vec!["timing.integration=\"discrete_eq10\"".to_string()]),
     ] {
         let run = |periods: usize, t: &mut Tally| {
             let mut set = extra.clone();
             set.push(format!("duration={}", periods as f64 * 0.01));
-            let b = AcScenario::load(&path(name), &set).unwrap().build(name).unwrap();
-            assert_eq!(b.timing.periods, periods);
+            let b = Scenario::load(&path(name), &set).unwrap().build_arm(name).unwrap();
+            assert_eq!(b.sim().periods, periods);
             // Only the run itself is counted: building is setup.
             let mut term = Termination::Completed;
             let n = allocations_in(|| term = b.run_observed(&mut [t]));

@@ -48,6 +48,9 @@ fn controller_allocations_any(b: &Built) -> u64 {
         AnyController::Pd(c) => controller_allocations(b, c),
         AnyController::Smc(c) => controller_allocations(b, c),
         AnyController::Rasmc(c) => controller_allocations(b, c),
+        AnyController::DiscretePd(c) => controller_allocations(b, c),
+        AnyController::RobustSat(c) => controller_allocations(b, c),
+        AnyController::ActorCritic(c) => controller_allocations(b, c.as_ref()),
     }
 }
 
@@ -80,7 +83,8 @@ fn actuator_allocations(b: &Built) -> u64 {
 /// the discrete PD and the robust controller, 1000 calls each, allocate nothing.
 fn study_c_allocations() {
     use dzlab_core::control::Controller;
-    use dzlab_sim::scenario_ac::{AcController, AcScenario};
+    use dzlab_sim::Scenario;
+    use dzlab_sim::scenario::{AnyBuilt, AnyController};
     fn count<C: Controller<2>>(c: &C) -> u64 {
         let mut st = c.initial_state();
         let ys: Vec<Sample<2>> = (0..CALLS)
@@ -114,11 +118,13 @@ fn study_c_allocations() {
         ("ac_robust_small.toml", vec![]),
     ] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
-        let b = AcScenario::load(&path, &set).unwrap_or_else(|e| panic!("{e}")).build(name).unwrap();
+        let b = Scenario::load(&path, &set).unwrap_or_else(|e| panic!("{e}")).build_arm(name).unwrap();
+        let AnyBuilt::TwoLinkInertial(b) = b else { panic!("{name}: a two_link_inertial plant") };
         let n = match &b.controller {
-            AcController::ActorCritic(c) => count(c.as_ref()),
-            AcController::Pd(c) => count(c),
-            AcController::Robust(c) => count(c),
+            AnyController::ActorCritic(c) => count(c.as_ref()),
+            AnyController::DiscretePd(c) => count(c),
+            AnyController::RobustSat(c) => count(c),
+            _ => panic!("{name}: a seed-002 controller"),
         };
         assert_eq!(n, 0, "{name} {set:?}: update allocates");
     }

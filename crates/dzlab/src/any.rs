@@ -1,18 +1,17 @@
 //! # Every scenario kind through one door: load, validate, run, write
 //!
-//! `compare` and `sweep` take any scenario `dzlab run` takes (arm scenarios of study A and the
-//! chains, study C's actor–critic files, study B's teleoperation files): [`prepare`] detects the
+//! `compare` and `sweep` take any scenario `dzlab run` takes (arm scenarios: study A, the chains
+//! and study C; study B's teleoperation files): [`prepare`] detects the
 //! kind ([`ScenarioKind`]), loads and validates; [`Prepared::run`] runs it in the engine and
 //! returns an [`AnyRun`], whose metrics, summary columns and output files follow the kind.
 
 use crate::{Finished, execute, write_run};
 use anyhow::{Context, Result, anyhow};
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario_ac::AcScenario;
 use dzlab_sim::studies::teleop as teleop_study;
 use dzlab_sim::teleop::run::TeleopRun;
 use dzlab_sim::teleop::{BuiltMode, EnvironmentSpec, TeleopScenario};
-use dzlab_sim::{RunOutput, Scenario, ScenarioKind, Termination, Trace};
+use dzlab_sim::{Scenario, ScenarioKind, Termination, Trace};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -20,10 +19,8 @@ use std::path::{Path, PathBuf};
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Prepared {
-    /// Study A / chains.
+    /// Studies A and C, chains.
     Arm(Scenario),
-    /// Study C.
-    ActorCritic(AcScenario),
     /// Study B (either stage).
     Teleop(TeleopScenario, PathBuf),
 }
@@ -41,7 +38,6 @@ pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared>
     let file = path.display().to_string();
     Ok(match ScenarioKind::detect(text, &file).map_err(e)? {
         ScenarioKind::Arm => Prepared::Arm(Scenario::from_toml_str(text, &file, set).map_err(e)?),
-        ScenarioKind::ActorCritic => Prepared::ActorCritic(AcScenario::from_toml_str(text, &file, set).map_err(e)?),
         ScenarioKind::Teleop => {
             let sc = TeleopScenario::from_toml_str(text, &file, set).map_err(e)?;
             sc.build(path).map_err(e)?;
@@ -100,17 +96,8 @@ pub fn strip_montecarlo(text: &str) -> String {
 /// A finished run of any kind (one value per run, so the variants are not boxed).
 #[allow(clippy::large_enum_variant)]
 pub enum AnyRun {
-    /// Study A / chains.
+    /// Studies A and C, chains.
     Arm(Finished),
-    /// Study C.
-    ActorCritic {
-        /// Scenario after overrides.
-        scenario: AcScenario,
-        /// Trace and termination.
-        output: RunOutput,
-        /// SPEC metrics.
-        metrics: RunMetrics,
-    },
     /// Study B.
     Teleop {
         /// Scenario after overrides.
@@ -129,11 +116,6 @@ impl Prepared {
     pub fn run(self, file: &str) -> Result<AnyRun> {
         Ok(match self {
             Self::Arm(sc) => AnyRun::Arm(execute(sc, file)?),
-            Self::ActorCritic(scenario) => {
-                let b = scenario.build(file).map_err(|e| anyhow!("{e}"))?;
-                let (output, metrics) = b.run_with_metrics(&scenario.name);
-                AnyRun::ActorCritic { scenario, output, metrics }
-            }
             Self::Teleop(scenario, path) => {
                 let b = scenario.build(&path).map_err(|e| anyhow!("{e}"))?;
                 let run = b.run();
@@ -221,7 +203,6 @@ impl AnyRun {
     pub fn name(&self) -> &str {
         match self {
             Self::Arm(f) => &f.scenario.name,
-            Self::ActorCritic { scenario, .. } => &scenario.name,
             Self::Teleop { scenario, .. } => &scenario.name,
         }
     }
@@ -230,7 +211,6 @@ impl AnyRun {
     pub fn termination(&self) -> &Termination {
         match self {
             Self::Arm(f) => &f.output.termination,
-            Self::ActorCritic { output, .. } => &output.termination,
             Self::Teleop { run, .. } => &run.termination,
         }
     }
@@ -239,7 +219,6 @@ impl AnyRun {
     pub fn trace(&self) -> &Trace {
         match self {
             Self::Arm(f) => &f.output.trace,
-            Self::ActorCritic { output, .. } => &output.trace,
             Self::Teleop { run, .. } => &run.trace,
         }
     }
@@ -248,7 +227,6 @@ impl AnyRun {
     pub fn run_metrics(&self) -> Option<&RunMetrics> {
         match self {
             Self::Arm(f) => Some(&f.metrics),
-            Self::ActorCritic { metrics, .. } => Some(metrics),
             Self::Teleop { .. } => None,
         }
     }
@@ -281,7 +259,6 @@ impl AnyRun {
         self.trace().write_csv(file).with_context(|| format!("cannot write {}", p.display()))?;
         std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&self.metrics_json()?)? + "\n")?;
         let resolved = match self {
-            Self::ActorCritic { scenario, .. } => scenario.to_toml(),
             Self::Teleop { scenario, .. } => scenario.to_toml(),
             Self::Arm(_) => unreachable!("handled above"),
         };

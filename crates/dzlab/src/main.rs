@@ -196,13 +196,15 @@ pub struct Finished {
     pub output: dzlab_sim::RunOutput,
     /// Metrics.
     pub metrics: RunMetrics,
+    /// The sampled-loop check of a discrete PD part (`discrete_pd`, `actor_critic`).
+    pub loop_check: Option<dzlab_sim::discrete_control::SampledLoopCheck>,
 }
 
 /// Runs a loaded scenario (any arm: the joint count comes from the plant).
 pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
     let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
     let (output, metrics) = built.run_with_metrics(&scenario.name);
-    Ok(Finished { scenario, output, metrics })
+    Ok(Finished { scenario, output, metrics, loop_check: built.loop_check().copied() })
 }
 
 /// Writes trace.csv, metrics.json and scenario.resolved.toml of a run into `dir`.
@@ -285,14 +287,17 @@ fn cmd_run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     let text = any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
         dzlab_sim::ScenarioKind::Teleop => return teleop_cli::run(path, out, set, plots),
-        dzlab_sim::ScenarioKind::ActorCritic => return report_ac::run_ac(path, out, set, plots),
         dzlab_sim::ScenarioKind::Arm => {}
     }
     let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let f = execute(sc, &path.display().to_string())?;
+    let f = execute(sc, &file)?;
+    if let Some(w) = f.loop_check.and_then(|c| c.warning()) {
+        eprintln!("warning: {file}: {w}");
+    }
     write_run(out, &f)?;
     if plots {
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
+        report_ac::ac_plots(out, &f.output.trace)?;
     }
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());

@@ -70,7 +70,12 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     std::fs::create_dir_all(out)?;
     par_for_each(&study.runs, |r| {
         let dir = out.join(&r.scenario.name);
-        let f = crate::Finished { scenario: r.scenario.clone(), output: r.output.clone(), metrics: r.metrics.clone() };
+        let f = crate::Finished {
+            scenario: r.scenario.clone(),
+            output: r.output.clone(),
+            metrics: r.metrics.clone(),
+            loop_check: None,
+        };
         crate::write_run(&dir, &f)?;
         plots::run_plots(&dir, &r.output.trace, JOINTS)
     })?;

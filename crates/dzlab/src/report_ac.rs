@@ -1,11 +1,12 @@
-//! Study C (seed 002): `dzlab reproduce actor-critic --out DIR` and `dzlab run` on an
-//! `ac_*.toml` scenario (recognised by its top-level `study = "actor_critic"`).
+//! Study C (seed 002): `dzlab reproduce actor-critic --out DIR`, and the actor–critic's own plots
+//! (`dzlab run` draws them for any trace that has the critic's columns).
 
 use crate::plots::{self, Series, chart};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
+use dzlab_sim::Scenario;
 use dzlab_sim::Trace;
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario_ac::{AcScenario, JOINTS};
+use dzlab_sim::scenario::JOINTS;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::actor_critic::{self, AcStudyRun};
 use serde_json::json;
@@ -18,7 +19,7 @@ fn xy(trace: &Trace, y: &str) -> Vec<(f64, f64)> {
 }
 
 /// Q̂ and weight-norm plots of an actor–critic trace (no-op for other controllers).
-fn ac_plots(dir: &Path, trace: &Trace) -> Result<()> {
+pub fn ac_plots(dir: &Path, trace: &Trace) -> Result<()> {
     if trace.index("qhat_1").is_none() {
         return Ok(());
     }
@@ -40,7 +41,7 @@ fn ac_plots(dir: &Path, trace: &Trace) -> Result<()> {
     Ok(())
 }
 
-fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &AcScenario, plots_on: bool) -> Result<()> {
+fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &Scenario, plots_on: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let p = dir.join("trace.csv");
     trace.write_csv(std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?)?;
@@ -51,25 +52,6 @@ fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &AcScena
         ac_plots(dir, trace)?;
     }
     Ok(())
-}
-
-/// `dzlab run` on a study-C scenario.
-pub fn run_ac(path: &Path, out: &Path, set: &[String], plots_on: bool) -> Result<ExitCode> {
-    let file = path.display().to_string();
-    let text = crate::any::scenario_text(path)?;
-    let sc = AcScenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let built = sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
-    if let Some(w) = built.check.and_then(|c| c.warning()) {
-        eprintln!("warning: {file}: {w}");
-    }
-    let (output, metrics) = built.run_with_metrics(&sc.name);
-    write_run(out, &output.trace, &metrics, &sc, plots_on)?;
-    crate::print_table(&[&metrics]);
-    println!("wrote {}", out.display());
-    if output.termination.kind() != "completed" {
-        bail!("{file}: {} (trace kept in {})", output.termination.describe(), out.join("trace.csv").display());
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn overlay(dir: &Path, runs: &[&AcStudyRun]) -> Result<()> {

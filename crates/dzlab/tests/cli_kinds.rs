@@ -86,12 +86,15 @@ fn sweep_actor_critic_writes_spec_metrics() {
         "--set",
         "duration=1.0",
         "--vary",
-        "controller.kp=[0.5,0.5],[1.0,1.0]",
+        "controller.discrete_pd.kp=[0.5,0.5],[1.0,1.0]",
         "--traces",
     ]));
     let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let header = text.lines().next().unwrap();
-    assert!(header.starts_with("run,controller.kp,termination,convergence_time_s_1,steady_state_max_abs_error_1"));
+    assert!(
+        header
+            .starts_with("run,controller.discrete_pd.kp,termination,convergence_time_s_1,steady_state_max_abs_error_1")
+    );
     assert_eq!(text.lines().count(), 3);
     assert!(out.join("run_0001/trace.csv").is_file());
     let _ = std::fs::remove_dir_all(&out);
@@ -115,12 +118,12 @@ fn compare_takes_actor_critic_files() {
 }
 
 #[test]
-fn a_misspelt_study_is_one_line_naming_field_and_allowed_values() {
+fn an_old_study_key_is_one_line_naming_field_and_the_new_form() {
     let dir = temp("bad-study");
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(scenario("ac_pd_small.toml")).unwrap();
     let bad = dir.join("bad.toml");
-    std::fs::write(&bad, text.replace("study = \"actor_critic\"", "study = \"actor_critik\"")).unwrap();
+    std::fs::write(&bad, format!("study = \"actor_critik\"\n{text}")).unwrap();
     for cmd in [
         vec!["run", bad.to_str().unwrap(), "--out", "x"],
         vec!["compare", bad.to_str().unwrap(), bad.to_str().unwrap(), "--out", "x"],
@@ -129,7 +132,8 @@ fn a_misspelt_study_is_one_line_naming_field_and_allowed_values() {
         assert!(!o.status.success());
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains("bad.toml: `study` = \"actor_critik\": allowed \"actor_critic\""), "{err}");
+        assert!(err.contains("bad.toml: `study` = \"actor_critik\": allowed no `study` key"), "{err}");
+        assert!(err.contains("[controller] kind = \"actor_critic\""), "{err}");
     }
     // A misspelt controller kind lists the allowed kinds.
     let text = std::fs::read_to_string(scenario("ffsgr_pd.toml")).unwrap();

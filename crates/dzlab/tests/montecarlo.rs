@@ -252,7 +252,7 @@ fn teleop_and_actor_critic_files_work() {
             "--seed",
             "1",
             "--draw",
-            "plant.arm.m2=lognormal(0, 0.1)",
+            "plant.m2=lognormal(0, 0.1)",
             "--traces",
         ],
         None,

@@ -9,9 +9,10 @@
 //! time (sensitivity). Nothing is tuned to make a claim hold.
 
 use super::{Claim, ScenarioText, StudyInputs};
+use crate::discrete_control::SampledLoopCheck;
 use crate::metrics::RunMetrics;
-use crate::scenario::ScenarioError;
-use crate::scenario_ac::{AcRunOutput, AcScenario, SampledLoopCheck};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::simulator::RunOutput;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::json;
@@ -31,7 +32,7 @@ pub const RUNS: [&str; 6] = [
 pub fn one_ms_overrides(name: &str) -> Vec<String> {
     let mut o = vec!["timing.control_period=0.001".to_string(), "timing.plant_step=0.001".to_string()];
     if !name.contains("robust") {
-        o.push("controller.kd=[1200.0, 1200.0]".into());
+        o.push("controller.discrete_pd.kd=[1200.0, 1200.0]".into());
     }
     o
 }
@@ -42,9 +43,9 @@ pub struct AcStudyRun {
     /// Run name (scenario name, `_1ms` appended for the T = 1 ms variants).
     pub name: String,
     /// Scenario as run (after overrides).
-    pub scenario: AcScenario,
+    pub scenario: Scenario,
     /// Trace and termination.
-    pub output: AcRunOutput,
+    pub output: RunOutput,
     /// Metrics (the project's contract).
     pub metrics: RunMetrics,
     /// Sampled-loop check of the PD part (`None` for the robust controller).
@@ -114,11 +115,11 @@ fn run_one(
     name: String,
     overrides: &[String],
 ) -> Result<AcStudyRun, ScenarioError> {
-    let mut scenario = AcScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
+    let mut scenario = Scenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     scenario.name = name.clone();
-    let built = scenario.build(&file.file)?;
+    let built = scenario.build_arm(&file.file)?;
     let (output, metrics) = built.run_with_metrics(&name);
-    Ok(AcStudyRun { name, scenario, output, metrics, check: built.check })
+    Ok(AcStudyRun { name, scenario, output, metrics, check: built.loop_check().copied() })
 }
 
 /// Column `name` of a run's trace.
@@ -185,7 +186,7 @@ pub fn variants() -> Vec<(String, Vec<String>, Option<Vec<String>>)> {
         s(&["controller.actor.gamma=0.1", "controller.critic.gamma=0.5", "controller.learning.actor_base=\"current\""]),
         None,
     ));
-    let eq10 = s(&["plant.model=\"discrete_eq10\""]);
+    let eq10 = s(&["timing.integration=\"discrete_eq10\""]);
     v.push(("plant: the paper's discrete model (10)".into(), eq10.clone(), Some(eq10)));
     v
 }

@@ -474,6 +474,13 @@ impl TeleopScenario {
         v.pos("duration", self.duration)?;
         let period = v.pos("timing.control_period", self.timing.control_period)?;
         let h = v.pos("timing.plant_step", self.timing.plant_step)?;
+        if self.timing.integration != crate::scenario::IntegrationSpec::Rk4 {
+            return Err(v.invalid(
+                "timing.integration",
+                "\"discrete_eq10\"",
+                "\"rk4\" (the master-slave rig integrates both arms with RK4)",
+            ));
+        }
         let ratio = period / h;
         if ratio.round() < 1.0 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
             return Err(v.invalid(

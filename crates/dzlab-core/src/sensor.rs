@@ -19,6 +19,8 @@
 //!     command in the window lies on one linear branch of the dead zone; the window's command
 //!     range (`min`, `max`) is returned for the gate to check that.
 //! - [`DelayLine`]: a fixed-capacity FIFO that returns the value pushed exactly `d` samples ago.
+//! - [`JointSensors`]: the measurement stage of an arm in the loop (encoder → velocity → delay):
+//!   what the controller sees of the plant's state `(q, q̇)` at each sample.
 
 use crate::Vector;
 
@@ -207,6 +209,98 @@ impl<T: Copy, const CAPACITY: usize> DelayLine<T, CAPACITY> {
     }
 }
 
+/// Largest measurement delay of [`JointSensors`] \[samples\].
+pub const MAX_SENSOR_DELAY: usize = 63;
+
+/// Where the measured velocity comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VelocitySource {
+    /// The plant's velocity at the sample (a tachometer, or an ideal sensor).
+    Exact,
+    /// The backward difference of the measured angles over `window` samples,
+    /// `(q_k − q_{k−w}) / (w T)` ([`Differentiator::backward`]; zero until `w + 1` angles are in).
+    BackwardDifference {
+        /// Window `w` \[samples\], `1 ..= MAX_WINDOW`.
+        window: usize,
+    },
+}
+
+/// The measurement stage of an `N`-joint arm, the same on every joint: each sample the angles go
+/// through the [`Encoder`], the velocities come from [`VelocitySource`], and the pair reaches the
+/// controller `delay` samples later (before the first measurement arrives, the controller sees the
+/// measurement of the initial state: the arm at rest before `t = 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSensors {
+    /// Angle quantisation.
+    pub encoder: Encoder,
+    /// Velocity source.
+    pub velocity: VelocitySource,
+    /// Delay \[samples\], `0 ..= MAX_SENSOR_DELAY`.
+    pub delay: usize,
+}
+
+/// Per-run state of [`JointSensors`].
+#[derive(Debug, Clone, Copy)]
+pub struct JointSensorsState<const N: usize> {
+    diff: Option<Differentiator<N>>,
+    line: DelayLine<(Vector<N>, Vector<N>), { MAX_SENSOR_DELAY + 1 }>,
+}
+
+impl JointSensors {
+    /// Exact angles and velocities, no delay: the controller sees the plant's state.
+    pub const IDEAL: Self = Self { encoder: Encoder::EXACT, velocity: VelocitySource::Exact, delay: 0 };
+
+    /// `true` for [`JointSensors::IDEAL`] (the loop then skips the stage).
+    pub fn is_ideal(&self) -> bool {
+        *self == Self::IDEAL
+    }
+
+    /// Validated settings.
+    pub fn new(encoder: Encoder, velocity: VelocitySource, delay: usize) -> Result<Self, crate::ParamError> {
+        if let VelocitySource::BackwardDifference { window } = velocity
+            && !(1..=MAX_WINDOW).contains(&window)
+        {
+            return Err(crate::ParamError { field: "velocity_window", value: window as f64, allowed: "1 ..= 31" });
+        }
+        if delay > MAX_SENSOR_DELAY {
+            return Err(crate::ParamError { field: "delay_samples", value: delay as f64, allowed: "0 ..= 63" });
+        }
+        Ok(Self { encoder, velocity, delay })
+    }
+
+    /// The state at the start of a run with sample period `period` \[s\] and initial state
+    /// `(q0, dq0)`.
+    pub fn initial_state<const N: usize>(&self, period: f64, q0: &Vector<N>, dq0: &Vector<N>) -> JointSensorsState<N> {
+        let diff = match self.velocity {
+            VelocitySource::Exact => None,
+            VelocitySource::BackwardDifference { window } => Some(Differentiator::new(period, window)),
+        };
+        let q_m = q0.map(|q| self.encoder.measure(q));
+        let dq_m = if diff.is_some() { Vector::zeros() } else { *dq0 };
+        let line = DelayLine::new(self.delay, (q_m, dq_m)).expect("delay validated by JointSensors::new");
+        JointSensorsState { diff, line }
+    }
+
+    /// What the controller sees at this sample of the plant state `(q, q̇)`: `(q_meas, q̇_meas)`.
+    #[inline]
+    pub fn measure<const N: usize>(
+        &self,
+        st: &mut JointSensorsState<N>,
+        q: &Vector<N>,
+        dq: &Vector<N>,
+    ) -> (Vector<N>, Vector<N>) {
+        let q_m = q.map(|x| self.encoder.measure(x));
+        let dq_m = match &mut st.diff {
+            None => *dq,
+            Some(d) => {
+                d.push_angle(q_m);
+                d.backward().0
+            }
+        };
+        st.line.push((q_m, dq_m))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -258,5 +352,30 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn joint_sensors_quantise_differentiate_and_delay() {
+        let s =
+            JointSensors::new(Encoder::new(100, false), VelocitySource::BackwardDifference { window: 1 }, 2).unwrap();
+        let (t, q0, dq0) = (0.01, Vector::<1>::new(0.0), Vector::<1>::new(0.0));
+        let mut st = s.initial_state(t, &q0, &dq0);
+        let d = Encoder::new(100, false).resolution();
+        let mut seen = [(0.0, 0.0); 6];
+        for (k, slot) in seen.iter_mut().enumerate() {
+            let q = Vector::<1>::new(k as f64 * 0.1);
+            let (qm, dqm) = s.measure(&mut st, &q, &Vector::<1>::new(10.0));
+            *slot = (qm[0], dqm[0]);
+        }
+        // Two samples of delay: the initial measurement twice, then sample k - 2.
+        assert_eq!(seen[0], (0.0, 0.0));
+        assert_eq!(seen[1], (0.0, 0.0));
+        let meas = |k: usize| d * libm::floor(k as f64 * 0.1 / d);
+        assert_eq!(seen[2].0, meas(0));
+        assert_eq!(seen[4].0, meas(2));
+        assert_eq!(seen[4].1, (meas(2) - meas(1)) / t);
+        assert!(JointSensors::IDEAL.is_ideal() && !s.is_ideal());
+        assert!(JointSensors::new(Encoder::EXACT, VelocitySource::Exact, 64).is_err());
+        assert!(JointSensors::new(Encoder::EXACT, VelocitySource::BackwardDifference { window: 0 }, 0).is_err());
     }
 }

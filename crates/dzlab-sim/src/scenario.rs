@@ -36,13 +36,14 @@ use crate::discrete_control::{
     DiscretePdSpec, LayerSpec, LearningSpec, RobustSpec, SampledLoopCheck, actor_critic, discrete_pd, pd_gains,
     robust_sat,
 };
+use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
-use crate::simulator::{RunOutput, SimConfig, simulate};
+use crate::simulator::{RunOutput, SimConfig};
 use crate::urdf::{ChainDescription, DhSpec};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
 use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
@@ -52,6 +53,7 @@ use dzlab_core::control::{
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_core::sensor::{Encoder, JointSensors, VelocitySource};
 use dzlab_core::{ParamError, Vector};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -89,6 +91,9 @@ pub struct Scenario {
     pub initial: InitialSpec,
     /// Actuator per joint.
     pub actuator: Vec<ActuatorSpec>,
+    /// What the controller measures of the state (encoder, velocity, delay), the same on every
+    /// joint.
+    pub sensor: SensorSpec,
     /// Controller.
     pub controller: ControllerSpec,
     /// Metric settings.
@@ -495,6 +500,35 @@ pub struct InitialSpec {
     pub q: Vec<f64>,
     /// \[rad/s\]
     pub dq: Vec<f64>,
+}
+
+/// `[sensor]`: the measurement stage between the plant and the controller
+/// ([`dzlab_core::sensor::JointSensors`]). The ideal sensor is `ppr = 0`, `velocity = "exact"`,
+/// `delay_samples = 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Encoder pulses per revolution; `0` = exact angles.
+    pub ppr: u32,
+    /// Quadrature decoding (×4 counts).
+    pub quadrature: bool,
+    /// `exact` (the plant's velocity) or `backward_difference` of the measured angles.
+    pub velocity: VelocitySpec,
+    /// Window of the backward difference \[samples\], 1 ..= 31 (validated for every `velocity`,
+    /// used by `backward_difference`).
+    pub velocity_window: usize,
+    /// Measurement delay \[control samples\], 0 ..= 63.
+    pub delay_samples: usize,
+}
+
+/// `[sensor] velocity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocitySpec {
+    /// The plant's velocity at the sample.
+    Exact,
+    /// `(q_k − q_{k−w}) / (w T)` of the measured angles.
+    BackwardDifference,
 }
 
 /// `[[actuator]]`, one per joint.
@@ -1057,6 +1091,7 @@ impl Scenario {
         }
         v.positive("limits.max_abs_q", self.limits.max_abs_q)?;
         v.positive("limits.max_abs_dq", self.limits.max_abs_dq)?;
+        let sensors = v.sensors(&self.sensor)?;
         let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
         let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
             (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
@@ -1082,6 +1117,7 @@ impl Scenario {
             },
             plant: Plant { model, friction, disturbance, integration },
             actuators,
+            sensors,
             controller,
             reference,
             x0: State { q: q0, dq: dq0 },
@@ -1495,6 +1531,18 @@ impl Validator<'_> {
 
     /// A chain plant's description: the file (relative to the scenario's folder) read, its
     /// armature and gravity replaced by the scenario's.
+    fn sensors(&self, s: &SensorSpec) -> Result<JointSensors, ScenarioError> {
+        if !(1..=dzlab_core::sensor::MAX_WINDOW).contains(&s.velocity_window) {
+            return Err(self.invalid("sensor.velocity_window", s.velocity_window, "1 ..= 31 (samples)"));
+        }
+        let encoder = if s.ppr == 0 { Encoder::EXACT } else { Encoder::new(s.ppr, s.quadrature) };
+        let velocity = match s.velocity {
+            VelocitySpec::Exact => VelocitySource::Exact,
+            VelocitySpec::BackwardDifference => VelocitySource::BackwardDifference { window: s.velocity_window },
+        };
+        JointSensors::new(encoder, velocity, s.delay_samples).map_err(|e| self.param("sensor", e))
+    }
+
     fn plant_inertial(&self, prefix: &str, p: &PlantSpec) -> Result<TwoLinkInertial, ScenarioError> {
         match *p {
             PlantSpec::TwoLinkInertial { m1, m2, l1, l2, lc1, lc2, i1, i2, g } => {
@@ -1773,6 +1821,8 @@ pub struct ArmBuilt<const N: usize, M> {
     pub plant: Plant<N, M>,
     /// Actuators.
     pub actuators: [Actuator; N],
+    /// The measurement stage.
+    pub sensors: JointSensors,
     /// Controller.
     pub controller: AnyController<N, M>,
     /// Reference.
@@ -1792,10 +1842,11 @@ pub struct ArmBuilt<const N: usize, M> {
 pub type Built = ArmBuilt<JOINTS, TwoLinkArm>;
 
 impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
-    /// Runs the scenario through the engine ([`simulate`]).
+    /// Runs the scenario through the engine, recording the trace.
     pub fn run(&self) -> RunOutput {
-        let (c, p, a, r, x0) = (&self.sim, &self.plant, &self.actuators, &self.reference, self.x0);
-        each_controller!(&self.controller, k => simulate(c, p, a, k, r, x0))
+        let mut rec = TraceRecorder::default();
+        let termination = self.run_observed(&mut [&mut rec]);
+        RunOutput { trace: rec.into_trace(), termination }
     }
 
     /// Runs the scenario through the engine, feeding every row to `observers`.
@@ -1808,6 +1859,7 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
             let system = ArmSystem {
                 plant: &b.plant,
                 actuators: &b.actuators,
+                sensors: &b.sensors,
                 controller,
                 reference: &b.reference,
                 x0: b.x0,

@@ -20,6 +20,7 @@ use crate::plant::{ContinuousPlant, State};
 use crate::reference::Reference;
 use dzlab_core::actuator::Actuator;
 use dzlab_core::control::Controller;
+use dzlab_core::sensor::JointSensors;
 
 pub use crate::engine::arm::column_names;
 pub use crate::engine::{RunOutput, Termination};
@@ -51,7 +52,7 @@ impl SimConfig {
     }
 }
 
-/// Runs the closed loop of one arm. Deterministic: the same inputs give a bit-identical trace.
+/// Runs the closed loop of one arm with ideal sensors. Deterministic: the same inputs give a bit-identical trace.
 pub fn simulate<const N: usize, P: ContinuousPlant<N>, C: Controller<N>>(
     cfg: &SimConfig,
     plant: &P,
@@ -60,6 +61,15 @@ pub fn simulate<const N: usize, P: ContinuousPlant<N>, C: Controller<N>>(
     reference: &Reference<N>,
     x0: State<N>,
 ) -> RunOutput {
-    let system = ArmSystem { plant, actuators, controller, reference, x0, timing: cfg.timing(), limits: cfg.limits() };
+    let system = ArmSystem {
+        plant,
+        actuators,
+        sensors: &JointSensors::IDEAL,
+        controller,
+        reference,
+        x0,
+        timing: cfg.timing(),
+        limits: cfg.limits(),
+    };
     engine::simulate(&system)
 }

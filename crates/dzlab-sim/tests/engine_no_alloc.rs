@@ -2,10 +2,11 @@
 //! 2000 periods makes exactly as many heap allocations as a run of 20 (the setup's: the row
 //! buffer, the column names, the controller's state), so the hot path — sensors, controller,
 //! actuator chain, plant sub-steps, termination checks, observers — allocates zero times per
-//! sample. Covered: study A's PD, SMC and RASMC; RASMC on the 6-joint URDF arm and PD on the
-//! 7-joint one; study C's actor–critic (factorised and direct
-//! evaluation), discrete PD and saturated robust controller on both plant integrations; study B's
-//! identification rig and teleoperation rig. (Counting global allocator, per thread.)
+//! sample. Covered: study A's PD, SMC and RASMC (RASMC also behind an encoder, a differentiated
+//! velocity and a delay); RASMC on the 6-joint URDF arm and PD on the 7-joint one (behind
+//! sensors); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
+//! robust controller on both plant integrations; study B's identification rig and teleoperation
+//! rig. (Counting global allocator, per thread.)
 
 use dzlab_sim::Scenario;
 use dzlab_sim::engine::{Observer, Termination};
@@ -59,13 +60,30 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         };
         assert_flat_counted(&format!("{name} {extra:?}"), &run);
     }
-    for name in ["ffsgr_pd.toml", "ffsgr_smc.toml", "ffsgr_rasmc.toml", "mh24_rasmc.toml", "iiwa_pd.toml"] {
+    let sensing: Vec<String> = [
+        "sensor.ppr=5000",
+        "sensor.quadrature=true",
+        "sensor.velocity=\"backward_difference\"",
+        "sensor.velocity_window=2",
+        "sensor.delay_samples=3",
+    ]
+    .map(String::from)
+    .to_vec();
+    for (name, extra) in [
+        ("ffsgr_pd.toml", vec![]),
+        ("ffsgr_smc.toml", vec![]),
+        ("ffsgr_rasmc.toml", vec![]),
+        ("ffsgr_rasmc.toml", sensing.clone()),
+        ("mh24_rasmc.toml", vec![]),
+        ("iiwa_pd.toml", sensing),
+    ] {
         let run = |periods: usize, t: &mut Tally| {
             let p = path(name);
             let file = p.display().to_string();
             let sc = Scenario::load(&p, &[]).unwrap();
             let period = sc.timing.control_period;
-            let set = [format!("duration={}", periods as f64 * period)];
+            let mut set = extra.clone();
+            set.push(format!("duration={}", periods as f64 * period));
             let b = Scenario::load(&p, &set).unwrap().build_arm(&file).unwrap();
             assert_eq!(b.sim().periods, periods);
             let mut term = Termination::Completed;
@@ -73,7 +91,7 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
             COUNTED.with(|c| c.set(n));
             term
         };
-        assert_flat_counted(name, &run);
+        assert_flat_counted(&format!("{name} {extra:?}"), &run);
     }
     for name in ["teleop_stage1.toml", "teleop_stage2.toml"] {
         let run = |periods: usize, t: &mut Tally| {

@@ -4,10 +4,12 @@
 //!
 //! 1. the reference gives `(q_d, q̇_d, q̈_d)(t_k)` and, for a controller that looks ahead
 //!    ([`Controller::preview_samples`] `= n > 0`), `q_d(t_k + n T)`;
-//! 2. the controller maps the sample `(t_k, q, q̇, q_d, …)` to the command `u_k`
-//!    ([`Controller::command`], then [`Controller::adapt`]);
+//! 2. the sensor stage ([`JointSensors`]: encoder, velocity, delay) gives what the controller
+//!    sees of the state, and the controller maps the sample `(t_k, q, q̇, q_d, …)` to the command
+//!    `u_k` ([`Controller::command`], then [`Controller::adapt`]);
 //! 3. each joint's actuator chain gives the output `τ_k = sat(D(u_k))`, held over the period;
-//! 4. the row `t_k, (q_j, q̇_j, q_d,j, u_j, τ_j)_j, diagnostics` is recorded;
+//! 4. the row `t_k, (q_j, q̇_j, q_d,j, u_j, τ_j)_j, diagnostics` is recorded (`q`, `q̇`: the
+//!    plant's state, not the measurement);
 //! 5. the plant ([`ContinuousPlant`]) takes the period's sub-steps.
 
 use super::{Check, System, Timing, all_finite, check_box};
@@ -16,6 +18,7 @@ use crate::reference::{Reference, ReferenceCursor};
 use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
 use dzlab_core::control::{Controller, Sample};
+use dzlab_core::sensor::{JointSensors, JointSensorsState};
 
 /// Divergence limits of an arm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +53,8 @@ pub struct ArmSystem<'a, const N: usize, P, C> {
     pub plant: &'a P,
     /// Actuator chain per joint.
     pub actuators: &'a [Actuator; N],
+    /// The measurement stage ([`JointSensors::IDEAL`]: the controller sees the plant's state).
+    pub sensors: &'a JointSensors,
     /// The controller.
     pub controller: &'a C,
     /// The reference.
@@ -75,6 +80,8 @@ pub struct ArmContext<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N
     pub reference: ReferenceCursor<'a, N>,
     /// The held actuator output.
     pub tau: Vector<N>,
+    /// The sensor stage's state.
+    pub sensors: JointSensorsState<N>,
 }
 
 impl<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N>> System for ArmSystem<'a, N, P, C> {
@@ -96,6 +103,7 @@ impl<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N>> System for Arm
             plant: self.plant.cursor(h),
             reference: ReferenceCursor::new(self.reference, self.timing.control_period),
             tau: Vector::zeros(),
+            sensors: self.sensors.initial_state(self.timing.control_period, &self.x0.q, &self.x0.dq),
         }
     }
 
@@ -105,7 +113,9 @@ impl<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N>> System for Arm
         let n = self.controller.preview_samples();
         let q_ref_ahead = if n > 0 { Some(ctx.reference.ahead(n)) } else { None };
         let x = ctx.x;
-        let y = Sample { t, q: x.q, dq: x.dq, q_ref, dq_ref, ddq_ref, q_ref_ahead };
+        let (q, dq) =
+            if self.sensors.is_ideal() { (x.q, x.dq) } else { self.sensors.measure(&mut ctx.sensors, &x.q, &x.dq) };
+        let y = Sample { t, q, dq, q_ref, dq_ref, ddq_ref, q_ref_ahead };
         let u = self.controller.command(&mut ctx.controller, &y);
         ctx.tau = Vector::<N>::from_fn(|j, _| self.actuators[j].output(u[j]));
         self.controller.adapt(&mut ctx.controller, &y);

@@ -279,7 +279,12 @@ impl AnyRun {
         let p = dir.join("trace.csv");
         let file = std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?;
         self.trace().write_csv(file).with_context(|| format!("cannot write {}", p.display()))?;
-        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&self.metrics_json()?)? + "\n")?;
+        // The SPEC metrics as `dzlab run` writes them (the struct's field order).
+        let metrics = match self.run_metrics() {
+            Some(m) => serde_json::to_string_pretty(m)?,
+            None => serde_json::to_string_pretty(&self.metrics_json()?)?,
+        };
+        std::fs::write(dir.join("metrics.json"), metrics + "\n")?;
         let resolved = match self {
             Self::ActorCritic { scenario, .. } => scenario.to_toml(),
             Self::Teleop { scenario, .. } => scenario.to_toml(),

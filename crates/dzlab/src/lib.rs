@@ -7,10 +7,14 @@
 //! - [`run_cmd`] (`dzlab run`), [`compare`] (`dzlab compare`);
 //! - [`any`]: every scenario kind through one door ([`any::prepare`], [`any::prepare_text`],
 //!   [`any::Prepared::run`] → [`any::AnyRun`]);
-//! - [`sweep::sweep`]: `dzlab sweep`;
-//! - [`montecarlo::montecarlo`]: `dzlab montecarlo`;
+//! - [`sweep::sweep`]: `dzlab sweep`, and without files [`sweep::plan`] (validate a grid or a range
+//!   of it) then [`sweep::run_plan`] → [`sweep::Grid`] (the rows of sweep.csv and sweep.json);
+//! - [`montecarlo::montecarlo`]: `dzlab montecarlo`, and without files [`montecarlo::study`] →
+//!   [`montecarlo::Study`] (montecarlo.csv, montecarlo.json and summary.json's content; studies
+//!   of consecutive draw ranges merge into the whole study bit for bit);
 //! - [`report::reproduce`]: `dzlab reproduce STUDY`;
-//! - [`teleop_cli::identify_cmd`]: `dzlab identify` from a logged CSV.
+//! - [`teleop_cli::identify_cmd`]: `dzlab identify` from a logged CSV, and from arrays
+//!   [`teleop_cli::log_from_arrays`] with [`teleop_cli::identify_settings`].
 //!
 //! Errors are [`anyhow::Error`]s whose `{:#}` form, with newlines replaced by spaces, is the
 //! command line's one-line message ([`one_line`]).

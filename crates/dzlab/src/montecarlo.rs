@@ -55,12 +55,13 @@
 //! all draws, and for arm kinds the convergence rate per joint, each with a 95 % Wilson interval)
 //! and, with `--traces`, each draw's run folder (`draw_000000/`, …).
 
-use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
+use crate::any::{AnyRun, Prepared, prepare_text};
 use anyhow::{Context, Result, anyhow, bail};
 use rand::SeedableRng;
 use rand::rngs::ChaCha12Rng;
 use rand_distr::{Distribution, LogNormal, Normal, Uniform};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::path::Path;
 use std::process::ExitCode;
@@ -83,7 +84,7 @@ const MAX_TRIES: usize = 1_000_000;
 const ALLOWED: &str = "uniform(a, b), normal(mu, sigma[, lo, hi]), lognormal(mu, sigma[, lo, hi])";
 
 /// One parameter's distribution.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Dist {
     /// Uniform on `[a, b)`.
     Uniform {
@@ -401,42 +402,82 @@ fn rate(k: u64, n: u64) -> Value {
 }
 
 /// What one draw gave.
-struct Row {
-    draw: u64,
-    values: Vec<f64>,
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// Draw index.
+    pub draw: u64,
+    /// The drawn values, in the order of the study's distributions (NaN where drawing failed).
+    #[serde(with = "f64_bits")]
+    pub values: Vec<f64>,
     /// `completed`, `diverged`, `non_finite` or `invalid`.
-    termination: String,
+    pub termination: String,
     /// The loader's message of an invalid draw.
-    error: Option<String>,
-    summary: Vec<(String, String)>,
-    metrics: Value,
+    pub error: Option<String>,
+    /// The kind's summary columns (as `sweep.csv` has them), as written in the CSV.
+    pub summary: Vec<(String, String)>,
+    /// metrics.json of the run (`null` for an invalid draw).
+    pub metrics: Value,
     /// Per joint: converged (arm kinds).
-    converged: Option<Vec<bool>>,
+    pub converged: Option<Vec<bool>>,
 }
 
-/// `dzlab montecarlo FILE --draws N --seed S --out DIR [--start K] [--set …] [--draw KEY=DIST …]
-/// [--traces]`.
-pub fn montecarlo(
+mod f64_bits {
+    //! Floats as their bit patterns (exact, NaN included) for [`super::Study`]'s serialised form.
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|x| x.to_bits()))
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<u64>::deserialize(d)?.into_iter().map(f64::from_bits).collect())
+    }
+}
+
+/// A finished Monte Carlo study (draws `start .. start + draws`): everything the files hold.
+/// Studies of consecutive draw ranges of one setup [`merge`](Study::merge) into the study of the
+/// whole range, equal to it bit for bit (draw `i` depends on `(seed, i, key)` only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Study {
+    /// The scenario file as named on the command line.
+    pub file: String,
+    /// Seed.
+    pub seed: u64,
+    /// First draw.
+    pub start: u64,
+    /// Number of draws.
+    pub draws: u64,
+    /// The `--set` overrides.
+    pub set: Vec<String>,
+    /// The distributions, in column order.
+    pub dists: Vec<(String, Dist)>,
+    /// One row per draw, in draw order.
+    pub rows: Vec<Row>,
+}
+
+/// Runs draws `start .. start + draws` of the scenario at `path` whose text (with its
+/// `[montecarlo]` table) is `raw`: what `dzlab montecarlo` computes, without writing or printing.
+/// With `out`, the folder is created once every draw is validated and, with `traces`, each
+/// draw's run folder is written into it.
+pub fn study(
     path: &Path,
-    out: &Path,
+    raw: &str,
     set: &[String],
     draw_specs: &[String],
     draws: u64,
     start: u64,
     seed: u64,
+    out: Option<&Path>,
     traces: bool,
-) -> Result<ExitCode> {
+) -> Result<Study> {
     if draws == 0 || draws > MAX_DRAWS {
         bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
     }
     let end = start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     let file = path.display().to_string();
     let cli = draw_specs.iter().map(|s| cli_dist(s)).collect::<Result<Vec<_>>>()?;
-    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
-    let text = scenario_text(path)?;
+    let text = crate::any::strip_montecarlo(raw);
     // The nominal scenario must load (a syntax error is reported here, with its position).
     prepare_text(path, &text, set)?;
-    let dists = merge(file_dists(&raw, &file)?, cli);
+    let dists = merge(file_dists(raw, &file)?, cli);
     if dists.is_empty() {
         bail!("{file}: no distributions: give a [{TABLE}.draws] table or --draw KEY=DIST ({ALLOWED})");
     }
@@ -458,17 +499,19 @@ pub fn montecarlo(
             let sc = values.as_ref().map_err(String::clone).and_then(|v| {
                 let mut sets = set.to_vec();
                 sets.extend(dists.iter().zip(v).map(|((k, _), x)| format!("{k}={x:?}")));
-                prepare_text(path, &text, &sets).map_err(|e| format!("{e:#}").replace('\n', " "))
+                prepare_text(path, &text, &sets).map_err(|e| crate::one_line(&e))
             });
             (i, values.unwrap_or_else(|_| vec![f64::NAN; dists.len()]), sc)
         })
         .collect();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if let Some(out) = out {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    }
     let rows: Vec<Row> = prepared
         .into_par_iter()
         .map(|(draw, values, sc)| {
             let run = match sc {
-                Ok(sc) => sc.run(&file).map_err(|e| format!("{e:#}").replace('\n', " ")),
+                Ok(sc) => sc.run(&file).map_err(|e| crate::one_line(&e)),
                 Err(e) => Err(e),
             };
             let r = match run {
@@ -482,7 +525,7 @@ pub fn montecarlo(
                     converged: None,
                 },
                 Ok(r) => {
-                    if traces {
+                    if let (true, Some(out)) = (traces, out) {
                         r.write(&out.join(format!("draw_{draw:06}")))?;
                     }
                     row(draw, values, &r)?
@@ -491,30 +534,118 @@ pub fn montecarlo(
             Ok(r)
         })
         .collect::<Result<Vec<_>>>()?;
-    write_csv(&out.join("montecarlo.csv"), &dists, &rows)?;
-    let json_rows: Vec<Value> = rows
-        .iter()
-        .map(|r| {
-            let values: serde_json::Map<String, Value> =
-                dists.iter().zip(&r.values).map(|((k, _), x)| (k.clone(), json!(x))).collect();
-            json!({"draw": r.draw, "values": values, "termination": r.termination, "error": r.error, "metrics": r.metrics})
+    Ok(Study { file, seed, start, draws, set: set.to_vec(), dists, rows })
+}
+
+impl Study {
+    /// The header shared by montecarlo.json and summary.json.
+    fn header(&self) -> Value {
+        json!({
+            "scenario": self.file,
+            "seed": self.seed,
+            "start": self.start,
+            "draws": self.draws,
+            "set": self.set,
+            "distributions": self.dists.iter().map(|(k, d)| (k.clone(), json!(d.describe()))).collect::<serde_json::Map<_, _>>(),
         })
-        .collect();
-    let header = json!({
-        "scenario": file,
-        "seed": seed,
-        "start": start,
-        "draws": draws,
-        "set": set,
-        "distributions": dists.iter().map(|(k, d)| (k.clone(), json!(d.describe()))).collect::<serde_json::Map<_, _>>(),
-    });
-    let mut all = header.clone();
-    all["rows"] = Value::Array(json_rows);
-    std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&all)? + "\n")?;
-    let summary = summarize(header, &dists, &rows);
+    }
+
+    /// montecarlo.json's content.
+    pub fn json(&self) -> Value {
+        let json_rows: Vec<Value> = self
+            .rows
+            .iter()
+            .map(|r| {
+                let values: serde_json::Map<String, Value> =
+                    self.dists.iter().zip(&r.values).map(|((k, _), x)| (k.clone(), json!(x))).collect();
+                json!({"draw": r.draw, "values": values, "termination": r.termination, "error": r.error, "metrics": r.metrics})
+            })
+            .collect();
+        let mut all = self.header();
+        all["rows"] = Value::Array(json_rows);
+        all
+    }
+
+    /// summary.json's content.
+    pub fn summary(&self) -> Value {
+        summarize(self.header(), &self.dists, &self.rows)
+    }
+
+    /// montecarlo.csv's records, the header first (the cells exactly as written).
+    pub fn csv_records(&self) -> Vec<Vec<String>> {
+        let names = column_names(&self.rows);
+        let mut header = vec!["draw".to_string()];
+        header.extend(self.dists.iter().map(|(k, _)| k.clone()));
+        header.push("termination".into());
+        header.extend(names.iter().cloned());
+        header.push("error".into());
+        let mut out = vec![header];
+        for r in &self.rows {
+            let mut rec = vec![r.draw.to_string()];
+            rec.extend(r.values.iter().map(f64::to_string));
+            rec.push(r.termination.clone());
+            for n in &names {
+                rec.push(r.summary.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
+            }
+            rec.push(r.error.clone().unwrap_or_default());
+            out.push(rec);
+        }
+        out
+    }
+
+    /// Joins studies of consecutive draw ranges of one setup (same file, seed, overrides and
+    /// distributions; given in any order) into the study of the whole range.
+    pub fn merge(mut parts: Vec<Study>) -> Result<Study> {
+        parts.sort_by_key(|p| p.start);
+        let mut it = parts.into_iter();
+        let Some(mut all) = it.next() else { bail!("no studies to merge") };
+        for p in it {
+            if (&p.file, p.seed, &p.set, &p.dists) != (&all.file, all.seed, &all.set, &all.dists) {
+                bail!("cannot merge Monte Carlo studies of different setups (file, seed, --set or distributions)");
+            }
+            if p.start != all.start + all.draws {
+                bail!(
+                    "cannot merge draws {}..{} after {}..{}: the ranges must be consecutive",
+                    p.start,
+                    p.start + p.draws,
+                    all.start,
+                    all.start + all.draws
+                );
+            }
+            all.draws += p.draws;
+            all.rows.extend(p.rows);
+        }
+        Ok(all)
+    }
+}
+
+/// `dzlab montecarlo FILE --draws N --seed S --out DIR [--start K] [--set …] [--draw KEY=DIST …]
+/// [--traces]`.
+pub fn montecarlo(
+    path: &Path,
+    out: &Path,
+    set: &[String],
+    draw_specs: &[String],
+    draws: u64,
+    start: u64,
+    seed: u64,
+    traces: bool,
+) -> Result<ExitCode> {
+    let file = path.display().to_string();
+    if draws == 0 || draws > MAX_DRAWS {
+        bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
+    }
+    start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
+    draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop))?;
+    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    let s = study(path, &raw, set, draw_specs, draws, start, seed, Some(out), traces)?;
+    write_csv(&out.join("montecarlo.csv"), &s.csv_records())?;
+    std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
+    let summary = s.summary();
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-    print_summary(&summary);
+    print!("{}", summary_text(&summary));
     println!("wrote {}", out.display());
+    let rows = &s.rows;
     if rows.iter().all(|r| r.termination == "invalid") {
         bail!("every draw is invalid; draw {}: {}", rows[0].draw, rows[0].error.as_deref().unwrap_or(""));
     }
@@ -552,24 +683,10 @@ fn column_names(rows: &[Row]) -> Vec<String> {
     names
 }
 
-fn write_csv(path: &Path, dists: &[(String, Dist)], rows: &[Row]) -> Result<()> {
-    let names = column_names(rows);
+fn write_csv(path: &Path, records: &[Vec<String>]) -> Result<()> {
     let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-    let mut header = vec!["draw".to_string()];
-    header.extend(dists.iter().map(|(k, _)| k.clone()));
-    header.push("termination".into());
-    header.extend(names.iter().cloned());
-    header.push("error".into());
-    w.write_record(&header)?;
-    for r in rows {
-        let mut rec = vec![r.draw.to_string()];
-        rec.extend(r.values.iter().map(f64::to_string));
-        rec.push(r.termination.clone());
-        for n in &names {
-            rec.push(r.summary.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
-        }
-        rec.push(r.error.clone().unwrap_or_default());
-        w.write_record(&rec)?;
+    for rec in records {
+        w.write_record(rec)?;
     }
     w.flush()?;
     Ok(())
@@ -623,27 +740,32 @@ fn short(x: Option<f64>) -> String {
     }
 }
 
-fn print_summary(s: &Value) {
-    let rate_line = |name: &str, r: &Value| {
+/// The summary as `dzlab montecarlo` prints it: the rates with their 95 % Wilson intervals, then
+/// per drawn value and metric the count, 5/50/95 % quantiles and mean.
+pub fn summary_text(s: &Value) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
+    let rate_line = |o: &mut String, name: &str, r: &Value| {
         let ci = r["ci95"].as_array().map_or("-".to_string(), |a| {
             format!("[{:.3}, {:.3}]", a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN))
         });
         let count = format!("{} / {}", r["count"], r["of"]);
         let rate = r["rate"].as_f64().map_or("-".into(), |x| format!("{x:.3}"));
-        println!("{name:<30} {count:>13} {rate:>7}  {ci}");
+        let _ = writeln!(o, "{name:<30} {count:>13} {rate:>7}  {ci}");
     };
-    println!("{:<30} {:>13} {:>7}  95 % Wilson interval", "rate", "count", "rate");
+    let _ = writeln!(o, "{:<30} {:>13} {:>7}  95 % Wilson interval", "rate", "count", "rate");
     for k in ["completion", "divergence", "non_finite", "invalid"] {
-        rate_line(k, &s["rates"][k]);
+        rate_line(&mut o, k, &s["rates"][k]);
     }
     for (k, r) in s["convergence"].as_object().into_iter().flatten() {
-        rate_line(&format!("convergence {k}"), r);
+        rate_line(&mut o, &format!("convergence {k}"), r);
     }
-    println!("{:<30} {:>6} {:>11} {:>11} {:>11} {:>11}", "value", "count", "p05", "p50", "p95", "mean");
+    let _ = writeln!(o, "{:<30} {:>6} {:>11} {:>11} {:>11} {:>11}", "value", "count", "p05", "p50", "p95", "mean");
     for section in ["drawn", "metrics"] {
         for (k, m) in s[section].as_object().into_iter().flatten() {
             let q = |name: &str| short(m[name].as_f64());
-            println!(
+            let _ = writeln!(
+                o,
                 "{k:<30} {:>6} {:>11} {:>11} {:>11} {:>11}",
                 m["count"].to_string(),
                 q("p05"),
@@ -653,6 +775,7 @@ fn print_summary(s: &Value) {
             );
         }
     }
+    o
 }
 
 #[cfg(test)]

@@ -9,9 +9,11 @@
 //! `sweep.json` (the same with the full metrics) and, with `--traces`, every run's folder as
 //! `dzlab run` writes it (`run_0000/`, …). A run that stops early is a result, reported in its row.
 
-use crate::any::{AnyRun, prepare};
+use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -63,49 +65,190 @@ fn grid(axes: &[(String, Vec<String>)]) -> Vec<Vec<String>> {
     combos
 }
 
-/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
-/// scenario kind (arm, actor–critic, teleoperation).
-pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
+/// One run of a sweep, as its row of sweep.csv and its entry of sweep.json hold it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridRow {
+    /// Index in the grid.
+    pub run: usize,
+    /// The varied values (TOML, as given), in axis order.
+    pub values: Vec<String>,
+    /// Why it stopped.
+    pub termination: String,
+    /// The kind's summary columns, as written in the CSV.
+    pub summary: Vec<(String, String)>,
+    /// metrics.json of the run.
+    pub metrics: serde_json::Value,
+}
+
+impl GridRow {
+    fn of(run: usize, values: &[String], r: &AnyRun) -> Result<Self> {
+        Ok(Self {
+            run,
+            values: values.to_vec(),
+            termination: r.termination().kind().to_string(),
+            summary: r.summary_columns(),
+            metrics: r.metrics_json()?,
+        })
+    }
+}
+
+/// A finished sweep (runs `first .. first + rows.len()` of the grid). Sweeps of consecutive
+/// ranges of one grid [`merge`](Grid::merge) into the sweep of the whole range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    /// The axes: key and values.
+    pub axes: Vec<(String, Vec<String>)>,
+    /// One row per run, in grid order.
+    pub rows: Vec<GridRow>,
+}
+
+/// The number of runs of the grid of `vary` (`KEY=V1,V2,...` each).
+pub fn size(vary: &[String]) -> Result<usize> {
+    vary.iter().map(|s| parse_vary(s).map(|(_, v)| v.len())).product()
+}
+
+/// The validated runs of a grid: the axes, and per combination its values and prepared scenario.
+pub struct Plan {
+    /// The axes: key and values.
+    pub axes: Vec<(String, Vec<String>)>,
+    /// Per combination (grid order): the values and the prepared scenario.
+    pub runs: Vec<(Vec<String>, Prepared)>,
+}
+
+/// Parses every `--vary`, and loads and validates the combinations `range` (all by default) of
+/// the grid on top of the scenario at `path` with text `text` and the overrides `set`: a bad
+/// value names the file, the field and the allowed range, with the combination.
+pub fn plan(path: &Path, text: &str, set: &[String], vary: &[String], range: Option<Range<usize>>) -> Result<Plan> {
     let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
     let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
     if runs > MAX_RUNS {
         bail!("the grid has {runs} runs; at most {MAX_RUNS}");
     }
+    let range = range.unwrap_or(0..runs);
+    if range.start > range.end || range.end > runs {
+        bail!("runs {}..{}: the grid has {runs} runs", range.start, range.end);
+    }
     let combos = grid(&axes);
-    let file = path.display().to_string();
-    // Validate every combination before running any.
-    let scenarios = combos
+    let runs = combos[range]
         .iter()
         .map(|combo| {
             let mut sets = set.to_vec();
             sets.extend(axes.iter().zip(combo).map(|((k, _), v)| format!("{k}={v}")));
-            prepare(path, &sets).with_context(|| format!("in the combination {}", describe(&axes, combo)))
+            let p = prepare_text(path, text, &sets)
+                .with_context(|| format!("in the combination {}", describe(&axes, combo)))?;
+            Ok((combo.clone(), p))
         })
         .collect::<Result<Vec<_>>>()?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let results: Vec<AnyRun> = scenarios
+    Ok(Plan { axes, runs })
+}
+
+/// Runs a plan in parallel (`first` is the grid index of its first run; `file` names the
+/// scenario in messages; with `traces`, each run's folder is written into it as `run_NNNN/`).
+pub fn run_plan(plan: Plan, first: usize, file: &str, traces: Option<&Path>) -> Result<(Grid, Vec<AnyRun>)> {
+    let results: Vec<(GridRow, AnyRun)> = plan
+        .runs
         .into_par_iter()
         .enumerate()
-        .map(|(i, sc)| {
-            let r = sc.run(&file)?;
-            if traces {
-                r.write(&out.join(format!("run_{i:04}")))?;
+        .map(|(i, (values, sc))| {
+            let r = sc.run(file)?;
+            if let Some(out) = traces {
+                r.write(&out.join(format!("run_{:04}", first + i)))?;
             }
-            Ok(r)
+            Ok((GridRow::of(first + i, &values, &r)?, r))
         })
         .collect::<Result<Vec<_>>>()?;
-    write_csv(&out.join("sweep.csv"), &axes, &combos, &results)?;
-    let json = combos
-        .iter()
-        .zip(&results)
-        .map(|(combo, r)| {
-            let values: serde_json::Map<String, serde_json::Value> =
-                axes.iter().zip(combo).map(|((k, _), v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
-            Ok(serde_json::json!({ "values": values, "metrics": r.metrics_json()? }))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&json)? + "\n")?;
-    print_summary(&axes, &combos, &results);
+    let (rows, runs) = results.into_iter().unzip();
+    Ok((Grid { axes: plan.axes, rows }, runs))
+}
+
+impl Grid {
+    /// sweep.csv's records, the header first (the cells exactly as written).
+    pub fn csv_records(&self) -> Vec<Vec<String>> {
+        let mut names: Vec<String> = Vec::new();
+        for row in &self.rows {
+            for (k, _) in &row.summary {
+                if !names.contains(k) {
+                    names.push(k.clone());
+                }
+            }
+        }
+        let mut header = vec!["run".to_string()];
+        header.extend(self.axes.iter().map(|(k, _)| k.clone()));
+        header.push("termination".into());
+        header.extend(names.iter().cloned());
+        let mut out = vec![header];
+        for r in &self.rows {
+            let mut row = vec![r.run.to_string()];
+            row.extend(r.values.iter().cloned());
+            row.push(r.termination.clone());
+            for n in &names {
+                row.push(r.summary.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
+            }
+            out.push(row);
+        }
+        out
+    }
+
+    /// sweep.json's content.
+    pub fn json(&self) -> serde_json::Value {
+        let rows = self
+            .rows
+            .iter()
+            .map(|r| {
+                let values: serde_json::Map<String, serde_json::Value> = self
+                    .axes
+                    .iter()
+                    .zip(&r.values)
+                    .map(|((k, _), v)| (k.clone(), serde_json::Value::String(v.clone())))
+                    .collect();
+                serde_json::json!({ "values": values, "metrics": r.metrics })
+            })
+            .collect();
+        serde_json::Value::Array(rows)
+    }
+
+    /// Joins sweeps of consecutive run ranges of one grid (in any order) into the sweep of the
+    /// whole range.
+    pub fn merge(mut parts: Vec<Grid>) -> Result<Grid> {
+        parts.retain(|p| !p.rows.is_empty());
+        parts.sort_by_key(|p| p.rows[0].run);
+        let mut it = parts.into_iter();
+        let Some(mut all) = it.next() else { bail!("no sweeps to merge") };
+        for p in it {
+            if p.axes != all.axes {
+                bail!("cannot merge sweeps of different grids");
+            }
+            let next = all.rows.last().map_or(0, |r| r.run + 1);
+            if p.rows[0].run != next {
+                bail!(
+                    "cannot merge runs from {} after run {}: the ranges must be consecutive",
+                    p.rows[0].run,
+                    next - 1
+                );
+            }
+            all.rows.extend(p.rows);
+        }
+        Ok(all)
+    }
+}
+
+/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
+/// scenario kind (arm, actor–critic, teleoperation).
+pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
+    let file = path.display().to_string();
+    let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
+    let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
+    if runs > MAX_RUNS {
+        bail!("the grid has {runs} runs; at most {MAX_RUNS}");
+    }
+    // Validate every combination before running any.
+    let plan = plan(path, &scenario_text(path)?, set, vary, None)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let (grid, results) = run_plan(plan, 0, &file, traces.then_some(out))?;
+    write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
+    std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
+    let combos: Vec<Vec<String>> = grid.rows.iter().map(|r| r.values.clone()).collect();
+    print_summary(&grid.axes, &combos, &results);
     let stopped = results.iter().filter(|r| r.termination().kind() != "completed").count();
     if stopped > 0 {
         println!("{stopped} of {} runs stopped early (see the termination column)", results.len());
@@ -118,32 +261,11 @@ fn describe(axes: &[(String, Vec<String>)], combo: &[String]) -> String {
     axes.iter().zip(combo).map(|((k, _), v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
 }
 
-/// One row per run: the values, the termination, then the kind's summary columns (for arm and
-/// actor–critic runs the SPEC metrics per joint; a column some run lacks is left empty).
-fn write_csv(path: &Path, axes: &[(String, Vec<String>)], combos: &[Vec<String>], results: &[AnyRun]) -> Result<()> {
-    let rows: Vec<Vec<(String, String)>> = results.iter().map(AnyRun::summary_columns).collect();
-    let mut names: Vec<String> = Vec::new();
-    for row in &rows {
-        for (k, _) in row {
-            if !names.contains(k) {
-                names.push(k.clone());
-            }
-        }
-    }
+/// Writes CSV records.
+fn write_csv(path: &Path, records: &[Vec<String>]) -> Result<()> {
     let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-    let mut header = vec!["run".to_string()];
-    header.extend(axes.iter().map(|(k, _)| k.clone()));
-    header.push("termination".into());
-    header.extend(names.iter().cloned());
-    w.write_record(&header)?;
-    for (i, ((combo, r), cols)) in combos.iter().zip(results).zip(&rows).enumerate() {
-        let mut row = vec![i.to_string()];
-        row.extend(combo.iter().cloned());
-        row.push(r.termination().kind().to_string());
-        for n in &names {
-            row.push(cols.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| v.clone()));
-        }
-        w.write_record(&row)?;
+    for rec in records {
+        w.write_record(rec)?;
     }
     w.flush()?;
     Ok(())

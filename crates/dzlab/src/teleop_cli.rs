@@ -6,7 +6,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use dzlab_sim::Trace;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
-use dzlab_sim::teleop::identify::{IdentifySettings, LogColumns, identify, read_log, to_params};
+use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log, to_params};
 use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -426,6 +426,69 @@ fn columns(
     Ok(cols)
 }
 
+/// The identification settings of a stage-1 scenario (default: the built-in
+/// `scenarios/teleop_stage1.toml`): the arm, the drive gain, the RLS and the difference window.
+pub fn identify_settings(scenario: Option<&Path>) -> Result<IdentifySettings> {
+    let (sc, scenario) = match scenario {
+        Some(p) => (TeleopScenario::load(p, &[]).map_err(|e| anyhow!("{e}"))?, p.to_path_buf()),
+        None => {
+            let f = StudyInputs::builtin().read("teleop_stage1.toml").map_err(|e| anyhow!("{e}"))?;
+            (TeleopScenario::from_toml_str(&f.text, &f.file, &[]).map_err(|e| anyhow!("{e}"))?, f.file.into())
+        }
+    };
+    let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
+    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
+        bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
+    };
+    Ok(IdentifySettings {
+        arm: b.arm,
+        gain: b.drive.gain,
+        rls,
+        window: b.windows.2,
+        stop_threshold,
+        stop_on_convergence,
+    })
+}
+
+/// A log from arrays (time, and per row the command and the angle of both joints), checked as
+/// `dzlab identify` checks a CSV log: equal lengths, finite values, strictly increasing time, at
+/// least 3 rows, a fixed sample period (every step within 5 % of the median).
+pub fn log_from_arrays(t: &[f64], u: &[[f64; 2]], q: &[[f64; 2]]) -> Result<Log> {
+    if u.len() != t.len() || q.len() != t.len() {
+        bail!("identify: t has {} samples, u {} and q {}: allowed equal lengths", t.len(), u.len(), q.len());
+    }
+    for (name, rows) in [("u", u), ("q", q)] {
+        if let Some((k, j)) =
+            (0..rows.len()).flat_map(|k| (0..2).map(move |j| (k, j))).find(|&(k, j)| !rows[k][j].is_finite())
+        {
+            bail!("identify: {name}[{k}, {j}] = {}: allowed a finite number", rows[k][j]);
+        }
+    }
+    for k in 0..t.len() {
+        if !t[k].is_finite() {
+            bail!("identify: t[{k}] = {}: allowed a finite number", t[k]);
+        }
+        if k > 0 && t[k] <= t[k - 1] {
+            bail!("identify: t[{k}] = {} does not increase (t[{}] = {})", t[k], k - 1, t[k - 1]);
+        }
+    }
+    if t.len() < 3 {
+        bail!("identify: {} samples; need at least 3", t.len());
+    }
+    let d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut sorted = d.clone();
+    sorted.sort_by(f64::total_cmp);
+    let period = sorted[sorted.len() / 2];
+    if let Some(k) = d.iter().position(|x| (*x - period).abs() > 0.05 * period) {
+        bail!(
+            "identify: t[{}] - t[{k}] = {} s differs from the sample period {period} s by more than 5 % (resample to a fixed rate)",
+            k + 1,
+            d[k]
+        );
+    }
+    Ok(Log { t: t.to_vec(), u: u.to_vec(), q: q.to_vec(), period })
+}
+
 /// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (default: the
 /// built-in `scenarios/teleop_stage1.toml`).
 #[allow(clippy::too_many_arguments)]
@@ -444,28 +507,10 @@ pub fn identify_cmd(
         "slave" => false,
         other => bail!("--arm {other}: allowed `master` or `slave`"),
     };
-    let (sc, scenario) = match scenario {
-        Some(p) => (TeleopScenario::load(p, &[]).map_err(|e| anyhow!("{e}"))?, p.to_path_buf()),
-        None => {
-            let f = StudyInputs::builtin().read("teleop_stage1.toml").map_err(|e| anyhow!("{e}"))?;
-            (TeleopScenario::from_toml_str(&f.text, &f.file, &[]).map_err(|e| anyhow!("{e}"))?, f.file.into())
-        }
-    };
-    let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
-        bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
-    };
+    let settings = identify_settings(scenario)?;
     let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
     let parsed = read_log(&text, &log.display().to_string(), &cols).map_err(|e| anyhow!(e))?;
-    let settings = IdentifySettings {
-        arm: b.arm,
-        gain: b.drive.gain,
-        rls,
-        window: b.windows.2,
-        stop_threshold,
-        stop_on_convergence,
-    };
     let r = identify(&parsed, &settings);
     println!(
         "identify {} ({} rows, period {} s, window {} samples)",

@@ -1,0 +1,132 @@
+"""dzlab for Python: dead-zone control scenarios, runs, sweeps and Monte Carlo studies.
+
+Every function calls the same Rust code as the ``dzlab`` command line, so results equal the
+command's files bit for bit and errors are its one-line messages, raised as :class:`DzlabError`
+(a ``ValueError``)::
+
+    import dzlab
+    sc = dzlab.load("scenarios/ffsgr_rasmc.toml", set={"controller.estimator.k1": 0.001})
+    run = sc.run()                      # the GIL is released while it runs
+    run.trace["q_1"], run.metrics["joints"][0]["rms_error"], run.termination
+
+    mc = dzlab.montecarlo(sc, draws=200, seed=1, dist={"plant.m2": "uniform(1.5, 2.5)"})
+    print(mc.summary_text())            # rates with 95 % Wilson intervals, quantiles
+
+``dzlab.distributed`` runs sweeps and Monte Carlo studies on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Mapping, Sequence, Union
+
+from . import _dzlab
+from ._dzlab import (
+    DzlabError,
+    MonteCarlo,
+    Run,
+    Scenario,
+    SweepResult,
+    __version__,
+    builtin,
+    from_dict,
+    merge_montecarlo,
+    merge_sweeps,
+)
+
+__all__ = [
+    "DzlabError",
+    "MonteCarlo",
+    "Run",
+    "Scenario",
+    "SweepResult",
+    "__version__",
+    "builtin",
+    "from_dict",
+    "identify",
+    "load",
+    "loads",
+    "merge_montecarlo",
+    "merge_sweeps",
+    "montecarlo",
+    "reproduce",
+    "sweep",
+]
+
+Set = Union[Mapping[str, Any], Sequence[str], None]
+
+
+def load(source: Union[str, "os.PathLike[str]", Mapping[str, Any]], set: Set = None) -> Scenario:
+    """Loads and validates a scenario of any kind, with the overrides ``set``.
+
+    ``source`` is a path (``str`` or ``os.PathLike``), a dict of the TOML tables, or a TOML text
+    (a ``str`` that is not an existing file and contains ``=``). ``set`` maps key paths as
+    ``dzlab run --set`` takes them (``"actuator[0].dead_zone.d_plus"``) to values: numbers,
+    bools, lists and dicts become TOML, a ``str`` is taken as ``--set`` takes its text (TOML, or a
+    bare string). A list of ``"KEY=VALUE"`` strings works too.
+    """
+    if isinstance(source, Mapping):
+        return from_dict(dict(source), set=set)
+    if isinstance(source, str) and not os.path.exists(source) and "=" in source:
+        return _dzlab.load(text=source, set=set)
+    return _dzlab.load(path=os.fspath(source), set=set)
+
+
+def loads(text: str, set: Set = None, name: str = "<string>") -> Scenario:
+    """Loads a scenario from its TOML text (``name`` names it in messages)."""
+    return _dzlab.load(text=text, set=set, name=name)
+
+
+def sweep(scenario: Scenario, vary: Union[Mapping[str, Sequence[Any]], Sequence[str]]) -> SweepResult:
+    """``dzlab sweep``: the scenario over the product of ``vary`` (key → values; the first key
+    varies slowest), every combination validated first, the runs in parallel."""
+    return _dzlab.sweep(scenario, vary)
+
+
+def montecarlo(
+    scenario: Scenario,
+    draws: int,
+    seed: int,
+    dist: Union[Mapping[str, str], Sequence[str], None] = None,
+    start: int = 0,
+) -> MonteCarlo:
+    """``dzlab montecarlo``: draws ``start .. start + draws`` of the scenario with its
+    ``[montecarlo.draws]`` table and ``dist`` (key → ``"uniform(a, b)"``, ``"normal(mu, sigma[,
+    lo, hi])"`` or ``"lognormal(mu, sigma[, lo, hi])"``; it wins on the same key). Draw ``i``
+    depends on ``(seed, i, key)`` only."""
+    return _dzlab.montecarlo(scenario, draws, seed, dist, start)
+
+
+def identify(
+    t: Any,
+    u: Any,
+    q: Any,
+    scenario: Union[str, "os.PathLike[str]", None] = None,
+    arm: str = "master",
+    out: Union[str, "os.PathLike[str]", None] = None,
+) -> dict:
+    """Offline dead-zone identification from arrays (``dzlab identify``'s RLS): ``t`` (n,),
+    ``u`` and ``q`` (n, 2) the command held from each sample on and the measured angles. The
+    stage-1 ``scenario`` gives the arm, gain, RLS and window (default: the built-in
+    ``teleop_stage1.toml``); with ``out`` the parameters file is written as the command writes
+    it. Returns the estimates per joint, their 95 % half-widths, convergence and warnings."""
+    import numpy as np
+
+    t = np.ascontiguousarray(t, dtype=np.float64)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    sc = None if scenario is None else os.fspath(scenario)
+    o = None if out is None else os.fspath(out)
+    return _dzlab.identify(t, u, q, sc, arm, o)
+
+
+def reproduce(
+    study: str,
+    out: Union[str, "os.PathLike[str]"],
+    scenarios: Union[str, "os.PathLike[str]", None] = None,
+    set: Set = None,
+) -> dict:
+    """``dzlab reproduce STUDY --out OUT``: runs a built-in study (``ffsgr``, ``ffsgr-6dof``,
+    ``teleop``, ``actor-critic``), writes its files and returns ``report.json``."""
+    sc = None if scenarios is None else os.fspath(scenarios)
+    return _dzlab.reproduce(study, os.fspath(out), sc, set)

@@ -1,0 +1,745 @@
+//! # `dzlab._dzlab`: the Python extension module of dzlab (PyO3 + NumPy)
+//!
+//! A thin layer over the `dzlab` library: every function here calls the same function the command
+//! line calls ([`dzlab::any::prepare_text`], [`dzlab::sweep::plan`], [`dzlab::montecarlo::study`],
+//! [`dzlab::report::reproduce`], [`dzlab::teleop_cli::log_from_arrays`]), so a result is the
+//! command's result bit for bit and an error is the command's one-line message, raised as
+//! `dzlab.DzlabError` (a `ValueError`). Runs release the GIL ([`Python::detach`]). Trace columns
+//! are built once as owned `Vec<f64>`s and handed to NumPy without a further copy
+//! ([`IntoPyArray`]). The Python package `dzlab` (`python/dzlab/`) wraps this module.
+
+use dzlab::any::{AnyRun, Prepared, prepare_text, strip_montecarlo};
+use dzlab::montecarlo::Study;
+use dzlab::sweep::Grid;
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use serde_json::Value;
+use std::path::PathBuf;
+
+create_exception!(dzlab, DzlabError, PyValueError, "A dzlab error: the command line's one-line message.");
+
+/// anyhow → `DzlabError` with the command line's one-line text.
+fn err(e: anyhow::Error) -> PyErr {
+    DzlabError::new_err(dzlab::one_line(&e))
+}
+
+/// A JSON value as Python objects (dict, list, int, float, str, bool, None).
+fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => match (n.as_u64(), n.as_i64()) {
+            (Some(u), _) => u.into_pyobject(py)?.into_any(),
+            (_, Some(i)) => i.into_pyobject(py)?.into_any(),
+            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any(),
+        },
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Array(a) => PyList::new(py, a.iter().map(|x| to_py(py, x)).collect::<PyResult<Vec<_>>>()?)?.into_any(),
+        Value::Object(m) => {
+            let d = PyDict::new(py);
+            for (k, x) in m {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// A Python value as TOML (bool, int, float, str, list/tuple, dict).
+fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if let Ok(b) = v.cast::<PyBool>() {
+        return Ok(toml::Value::Boolean(b.is_true()));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if let Ok(s) = v.cast::<PyString>() {
+        return Ok(toml::Value::String(s.to_str()?.to_string()));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, x) in d.iter() {
+            t.insert(k.extract::<String>()?, to_toml(&x)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        return Ok(toml::Value::Array(v.try_iter()?.map(|x| to_toml(&x?)).collect::<PyResult<_>>()?));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    Err(DzlabError::new_err(format!("{}: allowed a bool, number, string, list or dict", v.repr()?)))
+}
+
+/// A value of `set=`/`vary=` as the text `--set KEY=VALUE` takes: a string as it is (TOML, or a
+/// bare string, as on the command line), anything else as its TOML form.
+fn toml_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    if let Ok(s) = v.cast::<PyString>() {
+        return Ok(s.to_str()?.to_string());
+    }
+    Ok(match to_toml(v)? {
+        // Shortest round-trip digits; TOML needs a point or an exponent in a float.
+        toml::Value::Float(x) if x.is_finite() => format!("{x:?}"),
+        toml::Value::Float(x) => (if x.is_nan() {
+            "nan"
+        } else if x > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        })
+        .to_string(),
+        other => other.to_string(),
+    })
+}
+
+/// `set=` as `KEY=VALUE` assignments: a dict (values as [`toml_text`]) or a list of strings.
+fn assignments(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
+    let Some(set) = set else { return Ok(Vec::new()) };
+    if set.is_none() {
+        return Ok(Vec::new());
+    }
+    if let Ok(d) = set.cast::<PyDict>() {
+        return d.iter().map(|(k, v)| Ok(format!("{}={}", k.extract::<String>()?, toml_text(&v)?))).collect();
+    }
+    set.try_iter()?.map(|a| a?.extract::<String>()).collect()
+}
+
+/// What `__reduce__` returns: the function that rebuilds the object, and its arguments.
+type Reduced<'py, A> = (Bound<'py, PyAny>, A);
+
+/// A loaded, validated scenario of any kind (arm, actor–critic, teleoperation).
+#[pyclass(frozen, module = "dzlab._dzlab")]
+struct Scenario {
+    path: PathBuf,
+    raw: String,
+    set: Vec<String>,
+    prepared: Prepared,
+}
+
+impl Scenario {
+    fn new(path: PathBuf, raw: String, set: Vec<String>) -> anyhow::Result<Self> {
+        let prepared = prepare_text(&path, &strip_montecarlo(&raw), &set)?;
+        Ok(Self { path, raw, set, prepared })
+    }
+
+    fn file(&self) -> String {
+        self.path.display().to_string()
+    }
+
+    fn text(&self) -> String {
+        strip_montecarlo(&self.raw)
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// The scenario's `name`.
+    #[getter]
+    fn name(&self) -> String {
+        match &self.prepared {
+            Prepared::Arm(s) => s.name.clone(),
+            Prepared::ActorCritic(s) => s.name.clone(),
+            Prepared::Teleop(s, _) => s.name.clone(),
+        }
+    }
+
+    /// `"arm"`, `"actor_critic"` or `"teleop"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match &self.prepared {
+            Prepared::Arm(_) => "arm",
+            Prepared::ActorCritic(_) => "actor_critic",
+            Prepared::Teleop(..) => "teleop",
+        }
+    }
+
+    /// The file as errors name it.
+    #[getter]
+    fn path(&self) -> String {
+        self.file()
+    }
+
+    /// The `KEY=VALUE` overrides applied.
+    #[getter]
+    fn set(&self) -> Vec<String> {
+        self.set.clone()
+    }
+
+    /// The file's text (with its `[montecarlo]` table, if any).
+    #[getter]
+    fn source(&self) -> String {
+        self.raw.clone()
+    }
+
+    /// Every parameter after the overrides, as `scenario.resolved.toml` has them.
+    fn to_toml(&self) -> String {
+        match &self.prepared {
+            Prepared::Arm(s) => s.to_toml(),
+            Prepared::ActorCritic(s) => s.to_toml(),
+            Prepared::Teleop(s, _) => s.to_toml(),
+        }
+    }
+
+    /// The same scenario with more overrides (applied after these).
+    #[pyo3(signature = (set))]
+    fn with_set(&self, set: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+        let mut all = self.set.clone();
+        all.extend(assignments(Some(set))?);
+        Scenario::new(self.path.clone(), self.raw.clone(), all).map_err(err)
+    }
+
+    /// Runs it (the GIL is released while it runs).
+    fn run(&self, py: Python<'_>) -> PyResult<Run> {
+        let (p, file) = (self.prepared.clone(), self.file());
+        let r = py.detach(move || p.run(&file)).map_err(err)?;
+        Ok(Run { file: self.file(), run: r, trace: PyOnceLock::new(), metrics: PyOnceLock::new() })
+    }
+
+    fn __repr__(&self) -> String {
+        format!("<dzlab.Scenario {} ({}, {})>", self.name(), self.kind(), self.file())
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, (String, String, Vec<String>)>> {
+        let f = py.import("dzlab._dzlab")?.getattr("_scenario")?;
+        Ok((f, (self.file(), self.raw.clone(), self.set.clone())))
+    }
+}
+
+/// A finished run: the trace, the metrics and why it stopped.
+#[pyclass(frozen, module = "dzlab._dzlab")]
+struct Run {
+    file: String,
+    run: AnyRun,
+    trace: PyOnceLock<Py<PyDict>>,
+    metrics: PyOnceLock<Py<PyAny>>,
+}
+
+#[pymethods]
+impl Run {
+    /// The columns of `trace.csv` (`t`, then per joint `q_j, dq_j, qref_j, u_j, tau_j`, then the
+    /// controller's channels) as a dict of 1-D float64 arrays, in column order.
+    #[getter]
+    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = self.trace.get_or_try_init(py, || -> PyResult<Py<PyDict>> {
+            let tr = self.run.trace();
+            let (w, n) = (tr.width(), tr.len());
+            let mut cols: Vec<Vec<f64>> = (0..w).map(|_| Vec::with_capacity(n)).collect();
+            for k in 0..n {
+                for (c, x) in cols.iter_mut().zip(tr.row(k)) {
+                    c.push(*x);
+                }
+            }
+            let d = PyDict::new(py);
+            for (name, c) in tr.names().iter().zip(cols) {
+                d.set_item(name, c.into_pyarray(py))?;
+            }
+            Ok(d.unbind())
+        })?;
+        Ok(d.bind(py).clone())
+    }
+
+    /// The column names, in order.
+    #[getter]
+    fn columns(&self) -> Vec<String> {
+        self.run.trace().names().to_vec()
+    }
+
+    /// metrics.json's content.
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.metrics.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
+            Ok(to_py(py, &self.run.metrics_json().map_err(err)?)?.unbind())
+        })?;
+        Ok(m.bind(py).clone())
+    }
+
+    /// `"completed"`, `"diverged"` or `"non_finite"`.
+    #[getter]
+    fn termination(&self) -> &'static str {
+        self.run.termination().kind()
+    }
+
+    /// Why it stopped, in words (with the time and state for an early stop).
+    #[getter]
+    fn message(&self) -> String {
+        self.run.termination().describe()
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.run.name().to_string()
+    }
+
+    /// Raises `DzlabError` (the command line's message) unless the run completed.
+    fn check(&self) -> PyResult<()> {
+        if self.termination() == "completed" {
+            return Ok(());
+        }
+        Err(DzlabError::new_err(format!("{}: {}", self.file, self.message())))
+    }
+
+    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run`.
+    fn write(&self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
+        py.detach(|| self.run.write(&out)).map_err(err)
+    }
+
+    /// The trace as a `pandas.DataFrame` (pandas must be installed).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = py.import("pandas")?;
+        let kw = PyDict::new(py);
+        kw.set_item("columns", self.columns())?;
+        pd.getattr("DataFrame")?.call((self.trace(py)?,), Some(&kw))
+    }
+
+    fn __len__(&self) -> usize {
+        self.run.trace().len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("<dzlab.Run {}: {} rows, {}>", self.run.name(), self.run.trace().len(), self.termination())
+    }
+}
+
+/// CSV cells as NumPy arrays: `int64` for `draw`/`run`, `float64` where every cell is a number or
+/// empty (NaN), else a list of strings.
+fn table<'py>(py: Python<'py>, records: &[Vec<String>], strings: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let Some((header, rows)) = records.split_first() else { return Ok(d) };
+    for (i, name) in header.iter().enumerate() {
+        let cells: Vec<&str> = rows.iter().map(|r| r[i].as_str()).collect();
+        if name == "draw" || name == "run" {
+            let v: Vec<i64> = cells.iter().map(|c| c.parse().unwrap_or(-1)).collect();
+            d.set_item(name, v.into_pyarray(py))?;
+            continue;
+        }
+        let floats: Option<Vec<f64>> = (!strings.contains(&name.as_str()))
+            .then(|| cells.iter().map(|c| if c.is_empty() { Some(f64::NAN) } else { c.parse().ok() }).collect())
+            .flatten();
+        match floats {
+            Some(v) => d.set_item(name, v.into_pyarray(py))?,
+            None => d.set_item(name, PyList::new(py, cells)?)?,
+        }
+    }
+    Ok(d)
+}
+
+fn to_pandas<'py>(py: Python<'py>, t: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
+    py.import("pandas")?.getattr("DataFrame")?.call1((t,))
+}
+
+/// A finished sweep: sweep.csv as arrays (`table`), sweep.json (`rows`).
+#[pyclass(frozen, module = "dzlab._dzlab")]
+struct SweepResult {
+    grid: Grid,
+}
+
+#[pymethods]
+impl SweepResult {
+    /// sweep.csv's columns: `run`, the varied keys (float64 when every value is a number, else
+    /// the TOML texts), `termination`, the metric columns (float64, NaN where empty).
+    #[getter]
+    fn table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        table(py, &self.grid.csv_records(), &["termination"])
+    }
+
+    /// sweep.json's content: per run `{"values": {...}, "metrics": {...}}`.
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.grid.json())
+    }
+
+    /// The varied keys and their values (TOML texts).
+    #[getter]
+    fn axes(&self) -> Vec<(String, Vec<String>)> {
+        self.grid.axes.clone()
+    }
+
+    /// `table` as a `pandas.DataFrame`.
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_pandas(py, self.table(py)?)
+    }
+
+    /// sweep.csv's text, as `dzlab sweep` writes it.
+    fn to_csv(&self) -> PyResult<String> {
+        csv_text(&self.grid.csv_records())
+    }
+
+    fn __len__(&self) -> usize {
+        self.grid.rows.len()
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, (Bound<'py, PyBytes>,)>> {
+        let state = serde_json::to_vec(&self.grid).map_err(|e| err(e.into()))?;
+        Ok((py.import("dzlab._dzlab")?.getattr("_sweep_state")?, (PyBytes::new(py, &state),)))
+    }
+}
+
+fn csv_text(records: &[Vec<String>]) -> PyResult<String> {
+    let mut w = csv_writer();
+    for r in records {
+        w.write_record(r).map_err(|e| err(e.into()))?;
+    }
+    String::from_utf8(w.into_inner().map_err(|e| err(anyhow::anyhow!("{e}")))?).map_err(|e| err(e.into()))
+}
+
+fn csv_writer() -> csv::Writer<Vec<u8>> {
+    csv::Writer::from_writer(Vec::new())
+}
+
+/// A finished Monte Carlo study: montecarlo.csv as arrays (`table`), montecarlo.json's rows
+/// (`rows`), summary.json (`summary`).
+#[pyclass(frozen, module = "dzlab._dzlab")]
+struct MonteCarlo {
+    study: Study,
+}
+
+#[pymethods]
+impl MonteCarlo {
+    /// montecarlo.csv's columns: `draw` (int64), the drawn values, `termination`, the metric
+    /// columns (float64, NaN where empty), `error` (strings).
+    #[getter]
+    fn table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        table(py, &self.study.csv_records(), &["termination", "error"])
+    }
+
+    /// montecarlo.json's `rows`: per draw its values, termination, error and full metrics.
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut j = self.study.json();
+        to_py(py, &j["rows"].take())
+    }
+
+    /// summary.json's content.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.study.summary())
+    }
+
+    /// The summary as `dzlab montecarlo` prints it (rates with their 95 % Wilson intervals, then
+    /// quantiles).
+    fn summary_text(&self) -> String {
+        dzlab::montecarlo::summary_text(&self.study.summary())
+    }
+
+    /// First draw.
+    #[getter]
+    fn start(&self) -> u64 {
+        self.study.start
+    }
+
+    /// Number of draws.
+    #[getter]
+    fn draws(&self) -> u64 {
+        self.study.draws
+    }
+
+    /// Seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.study.seed
+    }
+
+    /// `table` as a `pandas.DataFrame`.
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_pandas(py, self.table(py)?)
+    }
+
+    /// montecarlo.csv's text, as `dzlab montecarlo` writes it.
+    fn to_csv(&self) -> PyResult<String> {
+        csv_text(&self.study.csv_records())
+    }
+
+    /// Writes montecarlo.csv, montecarlo.json and summary.json into `out`, as the command does.
+    fn write(&self, out: PathBuf) -> PyResult<()> {
+        let w = || -> anyhow::Result<()> {
+            std::fs::create_dir_all(&out)?;
+            std::fs::write(
+                out.join("montecarlo.csv"),
+                csv_text(&self.study.csv_records()).map_err(|e| anyhow::anyhow!("{e}"))?,
+            )?;
+            std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&self.study.json())? + "\n")?;
+            std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&self.study.summary())? + "\n")?;
+            Ok(())
+        };
+        w().map_err(err)
+    }
+
+    fn __len__(&self) -> usize {
+        self.study.rows.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<dzlab.MonteCarlo {}: draws {}..{}, seed {}>",
+            self.study.file,
+            self.study.start,
+            self.study.start + self.study.draws,
+            self.study.seed
+        )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, (Bound<'py, PyBytes>,)>> {
+        let state = serde_json::to_vec(&self.study).map_err(|e| err(e.into()))?;
+        Ok((py.import("dzlab._dzlab")?.getattr("_montecarlo_state")?, (PyBytes::new(py, &state),)))
+    }
+}
+
+/// Loads a scenario file (`path`) or a scenario text (`text`, named `name` in messages; files it
+/// names are read relative to the current folder) with the overrides `set`.
+#[pyfunction]
+#[pyo3(signature = (path=None, text=None, set=None, name=None))]
+fn load(
+    path: Option<PathBuf>,
+    text: Option<String>,
+    set: Option<&Bound<'_, PyAny>>,
+    name: Option<String>,
+) -> PyResult<Scenario> {
+    let set = assignments(set)?;
+    let (path, raw) = match (path, text) {
+        (Some(p), None) => {
+            let raw = std::fs::read_to_string(&p)
+                .map_err(|e| DzlabError::new_err(format!("{}: cannot read: {e}", p.display())))?;
+            (p, raw)
+        }
+        (None, Some(t)) => (PathBuf::from(name.unwrap_or_else(|| "<string>".into())), t),
+        _ => return Err(DzlabError::new_err("load: give a path or a text (not both)")),
+    };
+    Scenario::new(path, raw, set).map_err(err)
+}
+
+/// A built-in scenario file (e.g. `ffsgr_rasmc.toml`; the same files as `scenarios/`).
+#[pyfunction]
+#[pyo3(signature = (name, set=None))]
+fn builtin(name: &str, set: Option<&Bound<'_, PyAny>>) -> PyResult<Scenario> {
+    let f = dzlab_sim::studies::StudyInputs::builtin().read(name).map_err(|e| DzlabError::new_err(e.to_string()))?;
+    Scenario::new(PathBuf::from(f.file), f.text, assignments(set)?).map_err(err)
+}
+
+/// A scenario from a dict (the TOML tables as nested dicts).
+#[pyfunction]
+#[pyo3(signature = (table, set=None, name=None))]
+fn from_dict(table: &Bound<'_, PyDict>, set: Option<&Bound<'_, PyAny>>, name: Option<String>) -> PyResult<Scenario> {
+    let toml::Value::Table(t) = to_toml(table.as_any())? else { unreachable!("a dict is a table") };
+    let text = toml::to_string(&t).map_err(|e| DzlabError::new_err(format!("from_dict: {e}")))?;
+    Scenario::new(PathBuf::from(name.unwrap_or_else(|| "<dict>".into())), text, assignments(set)?).map_err(err)
+}
+
+#[pyfunction]
+fn _scenario(path: PathBuf, raw: String, set: Vec<String>) -> PyResult<Scenario> {
+    Scenario::new(path, raw, set).map_err(err)
+}
+
+#[pyfunction]
+fn _sweep_state(state: &[u8]) -> PyResult<SweepResult> {
+    Ok(SweepResult { grid: serde_json::from_slice(state).map_err(|e| err(e.into()))? })
+}
+
+#[pyfunction]
+fn _montecarlo_state(state: &[u8]) -> PyResult<MonteCarlo> {
+    Ok(MonteCarlo { study: serde_json::from_slice(state).map_err(|e| err(e.into()))? })
+}
+
+/// `vary=` as `KEY=V1,V2,...` specs: a dict of key → list of values, or a list of strings.
+fn vary_specs(vary: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    if let Ok(d) = vary.cast::<PyDict>() {
+        return d
+            .iter()
+            .map(|(k, vs)| {
+                let vals = vs.try_iter()?.map(|v| toml_text(&v?)).collect::<PyResult<Vec<_>>>()?;
+                Ok(format!("{}={}", k.extract::<String>()?, vals.join(",")))
+            })
+            .collect();
+    }
+    vary.try_iter()?.map(|a| a?.extract::<String>()).collect()
+}
+
+/// The number of runs of a grid, every combination validated (as `dzlab sweep` does first).
+#[pyfunction]
+fn sweep_size(py: Python<'_>, scenario: &Scenario, vary: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let specs = vary_specs(vary)?;
+    let (path, text, set) = (scenario.path.clone(), scenario.text(), scenario.set.clone());
+    py.detach(move || dzlab::sweep::plan(&path, &text, &set, &specs, None)).map(|p| p.runs.len()).map_err(err)
+}
+
+/// `dzlab sweep`: the scenario over the product of `vary` (runs `start .. stop` of the grid, all
+/// by default), in parallel.
+#[pyfunction]
+#[pyo3(signature = (scenario, vary, start=None, stop=None))]
+fn sweep(
+    py: Python<'_>,
+    scenario: &Scenario,
+    vary: &Bound<'_, PyAny>,
+    start: Option<usize>,
+    stop: Option<usize>,
+) -> PyResult<SweepResult> {
+    let specs = vary_specs(vary)?;
+    let (path, text, set, file) = (scenario.path.clone(), scenario.text(), scenario.set.clone(), scenario.file());
+    let grid = py
+        .detach(move || -> anyhow::Result<Grid> {
+            let range = match (start, stop) {
+                (None, None) => None,
+                (a, b) => Some(a.unwrap_or(0)..b.map_or_else(|| dzlab::sweep::size(&specs), Ok)?),
+            };
+            let first = range.as_ref().map_or(0, |r| r.start);
+            let plan = dzlab::sweep::plan(&path, &text, &set, &specs, range)?;
+            Ok(dzlab::sweep::run_plan(plan, first, &file, None)?.0)
+        })
+        .map_err(err)?;
+    Ok(SweepResult { grid })
+}
+
+/// Joins sweeps of consecutive run ranges of one grid.
+#[pyfunction]
+fn merge_sweeps(parts: Vec<PyRef<'_, SweepResult>>) -> PyResult<SweepResult> {
+    Ok(SweepResult { grid: Grid::merge(parts.iter().map(|p| p.grid.clone()).collect()).map_err(err)? })
+}
+
+/// `dist=` as `--draw KEY=DIST` specs: a dict of key → distribution string, or a list of strings.
+fn draw_specs(dist: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
+    let Some(dist) = dist else { return Ok(Vec::new()) };
+    if dist.is_none() {
+        return Ok(Vec::new());
+    }
+    if let Ok(d) = dist.cast::<PyDict>() {
+        return d.iter().map(|(k, v)| Ok(format!("{}={}", k.extract::<String>()?, v.extract::<String>()?))).collect();
+    }
+    dist.try_iter()?.map(|a| a?.extract::<String>()).collect()
+}
+
+/// `dzlab montecarlo`: draws `start .. start + draws` with the scenario's `[montecarlo.draws]` and
+/// `dist` (which wins on the same key), in parallel.
+#[pyfunction]
+#[pyo3(signature = (scenario, draws, seed, dist=None, start=0))]
+fn montecarlo(
+    py: Python<'_>,
+    scenario: &Scenario,
+    draws: u64,
+    seed: u64,
+    dist: Option<&Bound<'_, PyAny>>,
+    start: u64,
+) -> PyResult<MonteCarlo> {
+    let specs = draw_specs(dist)?;
+    let (path, raw, set) = (scenario.path.clone(), scenario.raw.clone(), scenario.set.clone());
+    let study = py
+        .detach(move || dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false))
+        .map_err(err)?;
+    Ok(MonteCarlo { study })
+}
+
+/// Joins studies of consecutive draw ranges of one setup into the whole study.
+#[pyfunction]
+fn merge_montecarlo(parts: Vec<PyRef<'_, MonteCarlo>>) -> PyResult<MonteCarlo> {
+    Ok(MonteCarlo { study: Study::merge(parts.iter().map(|p| p.study.clone()).collect()).map_err(err)? })
+}
+
+/// Offline dead-zone identification (study B's stage-1 RLS) from arrays: `t` (n,), `u` and `q`
+/// (n, 2): the command held from each sample on and the measured angle of both joints.
+#[pyfunction]
+#[pyo3(signature = (t, u, q, scenario=None, arm="master", out=None))]
+fn identify<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    u: PyReadonlyArray2<'py, f64>,
+    q: PyReadonlyArray2<'py, f64>,
+    scenario: Option<PathBuf>,
+    arm: &str,
+    out: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let master = match arm {
+        "master" => true,
+        "slave" => false,
+        other => return Err(DzlabError::new_err(format!("arm = {other:?}: allowed \"master\" or \"slave\""))),
+    };
+    let pairs = |a: &PyReadonlyArray2<'py, f64>, name: &str| -> PyResult<Vec<[f64; 2]>> {
+        let v = a.as_array();
+        if v.ncols() != 2 {
+            return Err(DzlabError::new_err(format!("identify: {name} has shape {:?}: allowed (n, 2)", v.shape())));
+        }
+        Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
+    };
+    let (t, u, q) = (t.as_array().to_vec(), pairs(&u, "u")?, pairs(&q, "q")?);
+    let r = py
+        .detach(move || -> anyhow::Result<Value> {
+            let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
+            let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
+            let r = dzlab_sim::teleop::identify::identify(&log, &settings);
+            if let Some(out) = &out {
+                let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
+                p.save(out).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+            }
+            let joints: Vec<Value> = (0..2)
+                .map(|j| {
+                    let e = r.estimates[j];
+                    serde_json::json!({
+                        "joint": j + 1,
+                        "slope_plus": e.slope_plus, "offset_plus": e.offset_plus,
+                        "slope_minus": e.slope_minus, "offset_minus": e.offset_minus,
+                        "ci95": r.confidence[j],
+                        "converged_at_s": r.converged_at[j],
+                        "samples": [r.samples[j].0, r.samples[j].1],
+                    })
+                })
+                .collect();
+            Ok(serde_json::json!({"period": log.period, "window": settings.window, "joints": joints, "warnings": r.warnings}))
+        })
+        .map_err(err)?;
+    to_py(py, &r)
+}
+
+/// `dzlab reproduce STUDY --out OUT [--scenarios DIR] [--set ...]`: runs a built-in study (it prints
+/// the command's table), writes its files and returns report.json.
+#[pyfunction]
+#[pyo3(signature = (study, out, scenarios=None, set=None))]
+fn reproduce<'py>(
+    py: Python<'py>,
+    study: String,
+    out: PathBuf,
+    scenarios: Option<PathBuf>,
+    set: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let inputs = dzlab_sim::studies::StudyInputs { dir: scenarios, set: assignments(set)? };
+    let report = py
+        .detach(move || -> anyhow::Result<Value> {
+            dzlab::report::reproduce(&study, &out, &inputs)?;
+            let p = out.join("report.json");
+            let text = std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
+            Ok(serde_json::from_str(&text)?)
+        })
+        .map_err(err)?;
+    to_py(py, &report)
+}
+
+/// The extension module.
+#[pymodule]
+fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("DzlabError", m.py().get_type::<DzlabError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<Scenario>()?;
+    m.add_class::<Run>()?;
+    m.add_class::<SweepResult>()?;
+    m.add_class::<MonteCarlo>()?;
+    for f in [
+        wrap_pyfunction!(load, m)?,
+        wrap_pyfunction!(builtin, m)?,
+        wrap_pyfunction!(from_dict, m)?,
+        wrap_pyfunction!(_scenario, m)?,
+        wrap_pyfunction!(_sweep_state, m)?,
+        wrap_pyfunction!(_montecarlo_state, m)?,
+        wrap_pyfunction!(sweep_size, m)?,
+        wrap_pyfunction!(sweep, m)?,
+        wrap_pyfunction!(merge_sweeps, m)?,
+        wrap_pyfunction!(montecarlo, m)?,
+        wrap_pyfunction!(merge_montecarlo, m)?,
+        wrap_pyfunction!(identify, m)?,
+        wrap_pyfunction!(reproduce, m)?,
+    ] {
+        m.add_function(f)?;
+    }
+    Ok(())
+}

@@ -5,20 +5,23 @@
 //! [`dzlab::report::reproduce`], [`dzlab::teleop_cli::log_from_arrays`]), so a result is the
 //! command's result bit for bit and an error is the command's one-line message, raised as
 //! `dzlab.DzlabError` (a `ValueError`). Runs release the GIL ([`Python::detach`]). Trace columns
-//! are built once as owned `Vec<f64>`s and handed to NumPy without a further copy
-//! ([`IntoPyArray`]). The Python package `dzlab` (`python/dzlab/`) wraps this module.
+//! are not copied: the engine's row-major buffer becomes a NumPy array (rows × columns,
+//! [`IntoPyArray`]) and each column is a view into it. The Python package `dzlab` (`python/dzlab/`) wraps this module.
 
 use dzlab::any::{AnyRun, Prepared, prepare_text, strip_montecarlo};
 use dzlab::montecarlo::Study;
 use dzlab::sweep::Grid;
-use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use dzlab_sim::Trace;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PySlice, PyString, PyTuple};
 use serde_json::Value;
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 create_exception!(dzlab, DzlabError, PyValueError, "A dzlab error: the command line's one-line message.");
 
@@ -197,7 +200,7 @@ impl Scenario {
     fn run(&self, py: Python<'_>) -> PyResult<Run> {
         let (p, file) = (self.prepared.clone(), self.file());
         let r = py.detach(move || p.run(&file)).map_err(err)?;
-        Ok(Run { file: self.file(), run: r, trace: PyOnceLock::new(), metrics: PyOnceLock::new() })
+        Run::new(py, self.file(), r)
     }
 
     fn __repr__(&self) -> String {
@@ -214,46 +217,89 @@ impl Scenario {
 #[pyclass(frozen, module = "dzlab._dzlab")]
 struct Run {
     file: String,
-    run: AnyRun,
+    /// The run, its trace moved out into `array` (the column names stay).
+    run: Mutex<AnyRun>,
+    name: String,
+    termination: &'static str,
+    message: String,
+    names: Vec<String>,
+    /// The trace, rows × columns, owning the buffer the engine recorded into.
+    array: Py<PyArray2<f64>>,
     trace: PyOnceLock<Py<PyDict>>,
     metrics: PyOnceLock<Py<PyAny>>,
+}
+
+/// The trace of a run, moved out (an empty trace with the same columns is left).
+fn trace_mut(r: &mut AnyRun) -> &mut Trace {
+    match r {
+        AnyRun::Arm(f) => &mut f.output.trace,
+        AnyRun::ActorCritic { output, .. } => &mut output.trace,
+        AnyRun::Teleop { run, .. } => &mut run.trace,
+    }
+}
+
+impl Run {
+    fn new(py: Python<'_>, file: String, mut run: AnyRun) -> PyResult<Self> {
+        let tr = trace_mut(&mut run);
+        let names = tr.names().to_vec();
+        let (_, data) = std::mem::replace(tr, Trace::from_parts(names.clone(), Vec::new())).into_parts();
+        let rows = data.len() / names.len().max(1);
+        // Zero copy: NumPy takes the Vec the engine recorded into.
+        let array = Array2::from_shape_vec((rows, names.len()), data)
+            .map_err(|e| DzlabError::new_err(format!("trace shape: {e}")))?
+            .into_pyarray(py)
+            .unbind();
+        Ok(Run {
+            file,
+            name: run.name().to_string(),
+            termination: run.termination().kind(),
+            message: run.termination().describe(),
+            run: Mutex::new(run),
+            names,
+            array,
+            trace: PyOnceLock::new(),
+            metrics: PyOnceLock::new(),
+        })
+    }
 }
 
 #[pymethods]
 impl Run {
     /// The columns of `trace.csv` (`t`, then per joint `q_j, dq_j, qref_j, u_j, tau_j`, then the
-    /// controller's channels) as a dict of 1-D float64 arrays, in column order.
+    /// controller's channels) as a dict of 1-D float64 arrays, in column order: views into
+    /// `array` (no copy; strided, `numpy.ascontiguousarray` for a packed copy).
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = self.trace.get_or_try_init(py, || -> PyResult<Py<PyDict>> {
-            let tr = self.run.trace();
-            let (w, n) = (tr.width(), tr.len());
-            let mut cols: Vec<Vec<f64>> = (0..w).map(|_| Vec::with_capacity(n)).collect();
-            for k in 0..n {
-                for (c, x) in cols.iter_mut().zip(tr.row(k)) {
-                    c.push(*x);
-                }
-            }
+            let a = self.array.bind(py);
             let d = PyDict::new(py);
-            for (name, c) in tr.names().iter().zip(cols) {
-                d.set_item(name, c.into_pyarray(py))?;
+            let all = PySlice::full(py);
+            for (j, name) in self.names.iter().enumerate() {
+                d.set_item(name, a.get_item((&all, j))?)?;
             }
             Ok(d.unbind())
         })?;
         Ok(d.bind(py).clone())
     }
 
+    /// The whole trace as one float64 array, rows × columns (the engine's buffer, not a copy).
+    #[getter]
+    fn array<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.array.bind(py).clone()
+    }
+
     /// The column names, in order.
     #[getter]
     fn columns(&self) -> Vec<String> {
-        self.run.trace().names().to_vec()
+        self.names.clone()
     }
 
     /// metrics.json's content.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let m = self.metrics.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
-            Ok(to_py(py, &self.run.metrics_json().map_err(err)?)?.unbind())
+            let v = self.run.lock().map_err(|_| DzlabError::new_err("run poisoned"))?.metrics_json().map_err(err)?;
+            Ok(to_py(py, &v)?.unbind())
         })?;
         Ok(m.bind(py).clone())
     }
@@ -261,32 +307,41 @@ impl Run {
     /// `"completed"`, `"diverged"` or `"non_finite"`.
     #[getter]
     fn termination(&self) -> &'static str {
-        self.run.termination().kind()
+        self.termination
     }
 
     /// Why it stopped, in words (with the time and state for an early stop).
     #[getter]
     fn message(&self) -> String {
-        self.run.termination().describe()
+        self.message.clone()
     }
 
     /// The scenario's name.
     #[getter]
     fn name(&self) -> String {
-        self.run.name().to_string()
+        self.name.clone()
     }
 
     /// Raises `DzlabError` (the command line's message) unless the run completed.
     fn check(&self) -> PyResult<()> {
-        if self.termination() == "completed" {
+        if self.termination == "completed" {
             return Ok(());
         }
-        Err(DzlabError::new_err(format!("{}: {}", self.file, self.message())))
+        Err(DzlabError::new_err(format!("{}: {}", self.file, self.message)))
     }
 
     /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run`.
     fn write(&self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
-        py.detach(|| self.run.write(&out)).map_err(err)
+        let data = self.array.bind(py).readonly().as_slice().map_err(|e| err(anyhow::anyhow!("{e}")))?.to_vec();
+        let trace = Trace::from_parts(self.names.clone(), data);
+        py.detach(|| {
+            let mut run = self.run.lock().map_err(|_| anyhow::anyhow!("run poisoned"))?;
+            let empty = std::mem::replace(trace_mut(&mut run), trace);
+            let r = run.write(&out);
+            *trace_mut(&mut run) = empty;
+            r
+        })
+        .map_err(err)
     }
 
     /// The trace as a `pandas.DataFrame` (pandas must be installed).
@@ -294,15 +349,15 @@ impl Run {
         let pd = py.import("pandas")?;
         let kw = PyDict::new(py);
         kw.set_item("columns", self.columns())?;
-        pd.getattr("DataFrame")?.call((self.trace(py)?,), Some(&kw))
+        pd.getattr("DataFrame")?.call((self.array.bind(py),), Some(&kw))
     }
 
-    fn __len__(&self) -> usize {
-        self.run.trace().len()
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.array.bind(py).shape()[0]
     }
 
-    fn __repr__(&self) -> String {
-        format!("<dzlab.Run {}: {} rows, {}>", self.run.name(), self.run.trace().len(), self.termination())
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!("<dzlab.Run {}: {} rows, {}>", self.name, self.__len__(py), self.termination)
     }
 }
 

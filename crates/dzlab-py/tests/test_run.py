@@ -37,7 +37,9 @@ def test_run_equals_cli_trace_and_metrics(cli, tmp_path: Path, name: str, set_: 
         assert same_bits(run.trace[k], col), f"{name}: column {k} differs from dzlab run's trace.csv"
     assert run.metrics == json.loads((tmp_path / "metrics.json").read_text())
     assert run.termination == "completed"
-    assert len(run) == len(want["t"])
+    assert len(run) == len(want["t"]) and run.array.shape == (len(want["t"]), len(want))
+    # The columns are views of the one buffer the engine recorded into (no copy).
+    assert all(np.shares_memory(run.trace[k], run.array) for k in want)
     # Run.write writes the same files as the command.
     out = tmp_path / "py"
     run.write(out)

@@ -20,6 +20,24 @@ impl Trace {
         Self { names, data: Vec::with_capacity(rows * n) }
     }
 
+    /// A trace from its column names and its row-major values (`data.len()` must be a multiple
+    /// of `names.len()`): the inverse of [`into_parts`](Self::into_parts).
+    pub fn from_parts(names: Vec<String>, data: Vec<f64>) -> Self {
+        assert!(
+            data.len().is_multiple_of(names.len().max(1)),
+            "{} values do not fill rows of {} columns",
+            data.len(),
+            names.len()
+        );
+        Self { names, data }
+    }
+
+    /// The column names and the row-major values (`len() * width()` numbers, row `k` at
+    /// `k * width()`), moved out without a copy (the Python package hands them to NumPy so).
+    pub fn into_parts(self) -> (Vec<String>, Vec<f64>) {
+        (self.names, self.data)
+    }
+
     /// Column names.
     pub fn names(&self) -> &[String] {
         &self.names
@@ -125,5 +143,8 @@ mod tests {
         let mut out = Vec::new();
         t.write_csv(&mut out).unwrap();
         assert_eq!(String::from_utf8(out).unwrap(), "t,q_1\n0,1.5\n0.001,-0.1\n");
+        let (names, data) = t.clone().into_parts();
+        assert_eq!(data, [0.0, 1.5, 0.001, -0.1]);
+        assert_eq!(Trace::from_parts(names, data), t);
     }
 }

@@ -40,6 +40,9 @@ class Run:
     @property
     def trace(self) -> Dict[str, npt.NDArray[np.float64]]: ...
     @property
+    def array(self) -> npt.NDArray[np.float64]:
+        """The whole trace, rows x columns: the engine's buffer (``trace``'s columns are views of it)."""
+    @property
     def columns(self) -> List[str]: ...
     @property
     def metrics(self) -> Dict[str, Any]: ...

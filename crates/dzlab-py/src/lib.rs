@@ -330,7 +330,9 @@ impl Run {
         Err(DzlabError::new_err(format!("{}: {}", self.file, self.message)))
     }
 
-    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run`.
+    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run` (arm
+    /// and actor–critic runs, teleoperation stage 2) or `dzlab sweep --traces` (stage 1: its
+    /// metrics.json holds the estimates; `dzlab run` writes params.toml) write them.
     fn write(&self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
         let data = self.array.bind(py).readonly().as_slice().map_err(|e| err(anyhow::anyhow!("{e}")))?.to_vec();
         let trace = Trace::from_parts(self.names.clone(), data);

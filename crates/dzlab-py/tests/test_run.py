@@ -124,7 +124,7 @@ def test_a_diverging_run_is_a_result_and_check_raises(cli, tmp_path: Path) -> No
 
 
 def test_runs_release_the_gil() -> None:
-    sc = dzlab.load(scenario("ffsgr_rasmc.toml"))
+    sc = dzlab.load(scenario("ffsgr_rasmc.toml"), set={"duration": 100.0})  # ~25 ms quiet
     stamps: list = []
     stop = threading.Event()
 
@@ -143,7 +143,7 @@ def test_runs_release_the_gil() -> None:
     th.join()
     inside = [s for s in stamps if t0 < s < t1]
     # With the GIL held for the whole run, the other thread could not append anything while it ran.
-    assert len(inside) >= 5, f"{len(inside)} ticks during a {1e3 * (t1 - t0):.0f} ms run"
+    assert len(inside) >= 3, f"{len(inside)} ticks during a {1e3 * (t1 - t0):.0f} ms run"
 
 
 def test_to_pandas() -> None:

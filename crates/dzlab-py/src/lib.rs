@@ -115,7 +115,7 @@ fn assignments(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
 /// What `__reduce__` returns: the function that rebuilds the object, and its arguments.
 type Reduced<'py, A> = (Bound<'py, PyAny>, A);
 
-/// A loaded, validated scenario of any kind (arm, actor–critic, teleoperation).
+/// A loaded, validated scenario of any kind (arm, teleoperation).
 #[pyclass(frozen, module = "dzlab._dzlab")]
 struct Scenario {
     path: PathBuf,
@@ -146,17 +146,15 @@ impl Scenario {
     fn name(&self) -> String {
         match &self.prepared {
             Prepared::Arm(s) => s.name.clone(),
-            Prepared::ActorCritic(s) => s.name.clone(),
             Prepared::Teleop(s, _) => s.name.clone(),
         }
     }
 
-    /// `"arm"`, `"actor_critic"` or `"teleop"`.
+    /// `"arm"` (studies A and C, chains) or `"teleop"` (study B).
     #[getter]
     fn kind(&self) -> &'static str {
         match &self.prepared {
             Prepared::Arm(_) => "arm",
-            Prepared::ActorCritic(_) => "actor_critic",
             Prepared::Teleop(..) => "teleop",
         }
     }
@@ -183,7 +181,6 @@ impl Scenario {
     fn to_toml(&self) -> String {
         match &self.prepared {
             Prepared::Arm(s) => s.to_toml(),
-            Prepared::ActorCritic(s) => s.to_toml(),
             Prepared::Teleop(s, _) => s.to_toml(),
         }
     }
@@ -233,7 +230,6 @@ struct Run {
 fn trace_mut(r: &mut AnyRun) -> &mut Trace {
     match r {
         AnyRun::Arm(f) => &mut f.output.trace,
-        AnyRun::ActorCritic { output, .. } => &mut output.trace,
         AnyRun::Teleop { run, .. } => &mut run.trace,
     }
 }
@@ -331,7 +327,7 @@ impl Run {
     }
 
     /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run` (arm
-    /// and actor–critic runs, teleoperation stage 2) or `dzlab sweep --traces` (stage 1: its
+    /// runs, teleoperation stage 2) or `dzlab sweep --traces` (stage 1: its
     /// metrics.json holds the estimates; `dzlab run` writes params.toml) write them.
     fn write(&self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
         let data = self.array.bind(py).readonly().as_slice().map_err(|e| err(anyhow::anyhow!("{e}")))?.to_vec();

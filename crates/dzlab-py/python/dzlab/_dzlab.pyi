@@ -16,13 +16,13 @@ class DzlabError(ValueError):
     """A dzlab error: the command line's one-line message."""
 
 class Scenario:
-    """A loaded, validated scenario of any kind (arm, actor-critic, teleoperation)."""
+    """A loaded, validated scenario of any kind (arm, teleoperation)."""
 
     @property
     def name(self) -> str: ...
     @property
     def kind(self) -> str:
-        """``"arm"``, ``"actor_critic"`` or ``"teleop"``."""
+        """``"arm"`` (studies A and C, chains) or ``"teleop"`` (study B)."""
     @property
     def path(self) -> str: ...
     @property

@@ -1,0 +1,837 @@
+//! # dzlab-wire: one wire protocol between a plant and a controller
+//!
+//! `no_std`, no `alloc`: the same code encodes and decodes on the host (the simulator, a lab rig
+//! driven over UDP) and on the board (the firmware behind a UART). Two messages travel:
+//!
+//! - a **sample** (plant → controller): sample index `k`, time `t`, and per joint `q`, `q̇`, `q_d`,
+//!   `q̇_d`, `q̈_d` and optionally the preview `q_d(t + nT)` — the fields of
+//!   `dzlab_core::control::Sample`;
+//! - a **command** (controller → plant): the command `u` for sample `k`, the controller's
+//!   diagnostic channels, its link counters (bad frames, watchdog trips) and the cost of the step
+//!   on the controller's clock.
+//!
+//! ## Layout (the one place it is written down)
+//!
+//! A frame on the wire is `COBS(payload ‖ crc) 0x00`: the payload and its CRC, byte-stuffed with
+//! COBS (consistent overhead byte stuffing, via the `corncobs` crate) so that `0x00` occurs only
+//! as the frame delimiter — a receiver that loses bytes resynchronises at the next `0x00`. `crc` is
+//! CRC-32/ISO-HDLC (the zlib/Ethernet CRC, via the `crc` crate) of the payload, little-endian.
+//! Every multi-byte field is little-endian; `f64` is IEEE 754 binary64 (its bits, so NaN payloads
+//! and `-0.0` survive).
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 1 | version, [`VERSION`] (= 1) |
+//! | 1 | 1 | kind: `0x53` (`'S'`) sample, `0x43` (`'C'`) command |
+//! | 2 | 1 | `n`: joints, `1 ..=` [`MAX_JOINTS`] |
+//! | 3 | 1 | sample: flags (bit 0: preview present; other bits 0) · command: `d`, diagnostic channels per joint, `0 ..=` [`MAX_DIAG`] |
+//! | 4 | 4 | `seq` (u32): the sender's frame counter, +1 per frame it sends |
+//! | 8 | 4 | `k` (u32): the sample index (a command carries the `k` of the sample it answers) |
+//!
+//! Sample body (payload length `20 + 40 n`, `+ 8 n` with the preview):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 12 | 8 | `t` \[s\] |
+//! | 20 | 8 n | `q` \[rad\] |
+//! | 20 + 8 n | 8 n | `q̇` \[rad/s\] |
+//! | 20 + 16 n | 8 n | `q_d` \[rad\] |
+//! | 20 + 24 n | 8 n | `q̇_d` \[rad/s\] |
+//! | 20 + 32 n | 8 n | `q̈_d` \[rad/s²\] |
+//! | 20 + 40 n | 8 n | preview `q_d(t + nT)` \[rad\], only with flag bit 0 |
+//!
+//! Command body (payload length `32 + 8 n + 8 n d`):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 12 | 1 | status: bit 0 [`Status::SAFE`] (a watchdog's safe command, `u = 0`); other bits 0 |
+//! | 13 | 3 | reserved, 0 |
+//! | 16 | 4 | bad frames the controller has dropped (u32, wrapping) |
+//! | 20 | 4 | watchdog trips so far (u32, wrapping) |
+//! | 24 | 4 | cost of `command` (computing `u`) in controller clock ticks (u32) |
+//! | 28 | 4 | cost of the whole step (`command` + `adapt` + diagnostics), ticks (u32) |
+//! | 32 | 8 n | `u` (the command entering the actuator) |
+//! | 32 + 8 n | 8 n d | diagnostics, joint-major: channel `c` of joint `j` at index `j d + c` |
+//!
+//! A frame whose COBS is malformed, whose payload has another length than its header implies,
+//! whose CRC, version, kind, joint count, flags, status or reserved bytes are wrong, or that is
+//! longer than [`MAX_FRAME`] is rejected with a [`WireError`]; nothing in here panics on any
+//! input (property-tested and fuzzed, see `fuzz/`).
+//!
+//! ## The two ends
+//!
+//! [`ControllerLink`] is the controller's end: it turns received bytes into samples, drops and
+//! counts bad frames (and samples whose `seq` does not advance), and runs the [`Watchdog`]: when no
+//! good sample has arrived for one deadline it hands out the safe command (`u = 0`, status
+//! [`Status::SAFE`]), counted, and again after every further deadline of silence.
+//! [`PlantLink`] is the plant's end: it numbers the samples and decodes the commands.
+//! Time is a `u64` tick count of the caller's clock (SysTick on the board, `Instant` on the host).
+#![no_std]
+
+use crc::{CRC_32_ISO_HDLC, Crc};
+
+/// Protocol version written into every frame; a frame of another version is rejected.
+pub const VERSION: u8 = 1;
+/// Most joints a frame can carry.
+pub const MAX_JOINTS: usize = 7;
+/// Most diagnostic channels per joint a command can carry.
+pub const MAX_DIAG: usize = 4;
+/// Kind byte of a sample.
+pub const KIND_SAMPLE: u8 = b'S';
+/// Kind byte of a command.
+pub const KIND_COMMAND: u8 = b'C';
+
+const HEADER: usize = 12;
+const SAMPLE_FIXED: usize = HEADER + 8;
+const COMMAND_FIXED: usize = HEADER + 20;
+const CRC_LEN: usize = 4;
+
+/// Payload length of a sample of `n` joints (without the CRC).
+pub const fn sample_len(n: usize, preview: bool) -> usize {
+    SAMPLE_FIXED + 8 * n * (5 + preview as usize)
+}
+
+/// Payload length of a command of `n` joints with `d` diagnostic channels each (without the CRC).
+pub const fn command_len(n: usize, d: usize) -> usize {
+    COMMAND_FIXED + 8 * n + 8 * n * d
+}
+
+const fn max(a: usize, b: usize) -> usize {
+    if a > b { a } else { b }
+}
+
+/// Longest payload plus CRC.
+pub const MAX_RAW: usize = max(sample_len(MAX_JOINTS, true), command_len(MAX_JOINTS, MAX_DIAG)) + CRC_LEN;
+/// Longest frame on the wire, delimiter included.
+pub const MAX_FRAME: usize = corncobs::max_encoded_len(MAX_RAW);
+
+/// An encoded frame (the first `len` bytes of `bytes`, ending with the `0x00` delimiter).
+#[derive(Clone)]
+pub struct Frame {
+    bytes: [u8; MAX_FRAME],
+    len: usize,
+}
+
+impl Frame {
+    /// The bytes to send.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+}
+
+impl core::fmt::Debug for Frame {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "Frame({:02x?})", self.as_bytes())
+    }
+}
+
+const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+
+/// Why a frame was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum WireError {
+    /// The byte stuffing is malformed.
+    Cobs,
+    /// Longer than [`MAX_FRAME`] before a delimiter.
+    TooLong,
+    /// Shorter than a header and CRC.
+    TooShort,
+    /// The CRC does not match.
+    Crc,
+    /// Another protocol version.
+    Version(u8),
+    /// An unknown kind byte, or a message of the other kind than expected here.
+    Kind(u8),
+    /// Another joint count than this end runs.
+    Joints(u8),
+    /// More diagnostic channels than [`MAX_DIAG`].
+    Diagnostics(u8),
+    /// Unknown flag or status bits, or non-zero reserved bytes.
+    Reserved,
+    /// The payload length does not match the header.
+    Length(usize),
+    /// The sequence number did not advance (a stale or repeated frame).
+    Stale(u32),
+}
+
+impl core::fmt::Display for WireError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Cobs => f.write_str("malformed byte stuffing"),
+            Self::TooLong => write!(f, "frame longer than {MAX_FRAME} bytes"),
+            Self::TooShort => f.write_str("frame shorter than a header and CRC"),
+            Self::Crc => f.write_str("CRC mismatch"),
+            Self::Version(v) => write!(f, "protocol version {v}, expected {VERSION}"),
+            Self::Kind(k) => write!(f, "unexpected message kind 0x{k:02x}"),
+            Self::Joints(n) => write!(f, "frame for {n} joints"),
+            Self::Diagnostics(d) => write!(f, "{d} diagnostic channels per joint, at most {MAX_DIAG}"),
+            Self::Reserved => f.write_str("unknown flag/status bits or non-zero reserved bytes"),
+            Self::Length(l) => write!(f, "payload of {l} bytes does not match its header"),
+            Self::Stale(s) => write!(f, "stale sequence number {s}"),
+        }
+    }
+}
+
+/// Status bits of a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Status(pub u8);
+
+impl Status {
+    /// The watchdog's safe command (`u = 0`): no good sample arrived for one deadline.
+    pub const SAFE: u8 = 1;
+    /// Whether this is a safe command.
+    pub fn is_safe(self) -> bool {
+        self.0 & Self::SAFE != 0
+    }
+}
+
+/// A sample of an `N`-joint arm (plant → controller).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleMsg<const N: usize> {
+    /// Frame counter of the sender.
+    pub seq: u32,
+    /// Sample index.
+    pub k: u32,
+    /// Sampling instant \[s\].
+    pub t: f64,
+    /// Joint angles \[rad\].
+    pub q: [f64; N],
+    /// Joint velocities \[rad/s\].
+    pub dq: [f64; N],
+    /// Reference \[rad\].
+    pub q_ref: [f64; N],
+    /// Reference velocity \[rad/s\].
+    pub dq_ref: [f64; N],
+    /// Reference acceleration \[rad/s²\].
+    pub ddq_ref: [f64; N],
+    /// Reference preview \[rad\], if the plant sends one.
+    pub q_ref_ahead: Option<[f64; N]>,
+}
+
+/// A command of an `N`-joint controller (controller → plant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandMsg<const N: usize> {
+    /// Frame counter of the sender.
+    pub seq: u32,
+    /// Index of the sample this answers (for a safe command: of the last good sample).
+    pub k: u32,
+    /// Status bits.
+    pub status: Status,
+    /// Bad frames dropped by the controller so far.
+    pub bad_frames: u32,
+    /// Watchdog trips so far.
+    pub watchdog_trips: u32,
+    /// Ticks spent computing `u`.
+    pub cost_command: u32,
+    /// Ticks spent on the whole step.
+    pub cost_step: u32,
+    /// The command.
+    pub u: [f64; N],
+    /// Diagnostic channels per joint (`0 ..=` [`MAX_DIAG`]).
+    pub n_diag: u8,
+    /// Diagnostics, joint-major (`diag[j * n_diag + c]`); entries past `N * n_diag` are zero.
+    pub diag: [f64; MAX_JOINTS * MAX_DIAG],
+}
+
+/// Either message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Message<const N: usize> {
+    /// Plant → controller.
+    Sample(SampleMsg<N>),
+    /// Controller → plant.
+    Command(CommandMsg<N>),
+}
+
+struct Writer<'a> {
+    buf: &'a mut [u8],
+    at: usize,
+}
+
+impl Writer<'_> {
+    fn bytes(&mut self, b: &[u8]) {
+        self.buf[self.at..self.at + b.len()].copy_from_slice(b);
+        self.at += b.len();
+    }
+    fn u8(&mut self, v: u8) {
+        self.bytes(&[v]);
+    }
+    fn u32(&mut self, v: u32) {
+        self.bytes(&v.to_le_bytes());
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        for x in v {
+            self.bytes(&x.to_bits().to_le_bytes());
+        }
+    }
+}
+
+struct Reader<'a> {
+    buf: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn u8(&mut self) -> u8 {
+        self.at += 1;
+        self.buf[self.at - 1]
+    }
+    fn u32(&mut self) -> u32 {
+        let mut b = [0; 4];
+        b.copy_from_slice(&self.buf[self.at..self.at + 4]);
+        self.at += 4;
+        u32::from_le_bytes(b)
+    }
+    fn f64s(&mut self, out: &mut [f64]) {
+        for x in out {
+            let mut b = [0; 8];
+            b.copy_from_slice(&self.buf[self.at..self.at + 8]);
+            self.at += 8;
+            *x = f64::from_bits(u64::from_le_bytes(b));
+        }
+    }
+}
+
+/// Appends the CRC and COBS-encodes `raw[..len]` into a frame.
+fn finish(raw: &mut [u8; MAX_RAW], len: usize) -> Frame {
+    let crc = CRC32.checksum(&raw[..len]);
+    raw[len..len + CRC_LEN].copy_from_slice(&crc.to_le_bytes());
+    let mut frame = Frame { bytes: [0; MAX_FRAME], len: 0 };
+    frame.len = corncobs::encode_buf(&raw[..len + CRC_LEN], &mut frame.bytes);
+    frame
+}
+
+impl<const N: usize> SampleMsg<N> {
+    /// The frame of this sample.
+    pub fn encode(&self) -> Frame {
+        const { assert!(N >= 1 && N <= MAX_JOINTS) };
+        let mut raw = [0u8; MAX_RAW];
+        let mut w = Writer { buf: &mut raw, at: 0 };
+        w.u8(VERSION);
+        w.u8(KIND_SAMPLE);
+        w.u8(N as u8);
+        w.u8(self.q_ref_ahead.is_some() as u8);
+        w.u32(self.seq);
+        w.u32(self.k);
+        w.f64s(&[self.t]);
+        for v in [&self.q, &self.dq, &self.q_ref, &self.dq_ref, &self.ddq_ref] {
+            w.f64s(v);
+        }
+        if let Some(p) = &self.q_ref_ahead {
+            w.f64s(p);
+        }
+        let len = w.at;
+        finish(&mut raw, len)
+    }
+}
+
+impl<const N: usize> CommandMsg<N> {
+    /// A command with zero counters and costs, no diagnostics.
+    pub fn new(k: u32, u: [f64; N]) -> Self {
+        Self {
+            seq: 0,
+            k,
+            status: Status::default(),
+            bad_frames: 0,
+            watchdog_trips: 0,
+            cost_command: 0,
+            cost_step: 0,
+            u,
+            n_diag: 0,
+            diag: [0.0; MAX_JOINTS * MAX_DIAG],
+        }
+    }
+
+    /// The diagnostics in use (`N * n_diag` values, joint-major).
+    pub fn diagnostics(&self) -> &[f64] {
+        &self.diag[..N * self.n_diag as usize]
+    }
+
+    /// The frame of this command. `n_diag` must be `≤` [`MAX_DIAG`] (checked in debug builds;
+    /// larger values are written as [`MAX_DIAG`]).
+    pub fn encode(&self) -> Frame {
+        const { assert!(N >= 1 && N <= MAX_JOINTS) };
+        debug_assert!(self.n_diag as usize <= MAX_DIAG);
+        let d = (self.n_diag as usize).min(MAX_DIAG);
+        let mut raw = [0u8; MAX_RAW];
+        let mut w = Writer { buf: &mut raw, at: 0 };
+        w.u8(VERSION);
+        w.u8(KIND_COMMAND);
+        w.u8(N as u8);
+        w.u8(d as u8);
+        w.u32(self.seq);
+        w.u32(self.k);
+        w.bytes(&[self.status.0 & Status::SAFE, 0, 0, 0]);
+        for v in [self.bad_frames, self.watchdog_trips, self.cost_command, self.cost_step] {
+            w.u32(v);
+        }
+        w.f64s(&self.u);
+        w.f64s(&self.diag[..N * d]);
+        let len = w.at;
+        finish(&mut raw, len)
+    }
+}
+
+impl<const N: usize> Message<N> {
+    /// Decodes one un-stuffed payload with its CRC (what is between two delimiters, after COBS
+    /// decoding). Checks the CRC first, then every header field and the length.
+    pub fn decode(raw: &[u8]) -> Result<Self, WireError> {
+        if raw.len() < HEADER + CRC_LEN {
+            return Err(WireError::TooShort);
+        }
+        let (payload, crc) = raw.split_at(raw.len() - CRC_LEN);
+        if CRC32.checksum(payload).to_le_bytes() != crc {
+            return Err(WireError::Crc);
+        }
+        let mut r = Reader { buf: payload, at: 0 };
+        let (version, kind, n, x) = (r.u8(), r.u8(), r.u8(), r.u8());
+        if version != VERSION {
+            return Err(WireError::Version(version));
+        }
+        if n as usize != N {
+            return Err(WireError::Joints(n));
+        }
+        let (seq, k) = (r.u32(), r.u32());
+        match kind {
+            KIND_SAMPLE => {
+                if x > 1 {
+                    return Err(WireError::Reserved);
+                }
+                if payload.len() != sample_len(N, x == 1) {
+                    return Err(WireError::Length(payload.len()));
+                }
+                let mut t = [0.0];
+                r.f64s(&mut t);
+                let mut m = SampleMsg {
+                    seq,
+                    k,
+                    t: t[0],
+                    q: [0.0; N],
+                    dq: [0.0; N],
+                    q_ref: [0.0; N],
+                    dq_ref: [0.0; N],
+                    ddq_ref: [0.0; N],
+                    q_ref_ahead: None,
+                };
+                for v in [&mut m.q, &mut m.dq, &mut m.q_ref, &mut m.dq_ref, &mut m.ddq_ref] {
+                    r.f64s(v);
+                }
+                if x == 1 {
+                    let mut p = [0.0; N];
+                    r.f64s(&mut p);
+                    m.q_ref_ahead = Some(p);
+                }
+                Ok(Message::Sample(m))
+            }
+            KIND_COMMAND => {
+                if x as usize > MAX_DIAG {
+                    return Err(WireError::Diagnostics(x));
+                }
+                if payload.len() != command_len(N, x as usize) {
+                    return Err(WireError::Length(payload.len()));
+                }
+                let status = r.u8();
+                if status & !Status::SAFE != 0 || r.u8() != 0 || r.u8() != 0 || r.u8() != 0 {
+                    return Err(WireError::Reserved);
+                }
+                let mut m = CommandMsg::new(k, [0.0; N]);
+                m.seq = seq;
+                m.status = Status(status);
+                m.bad_frames = r.u32();
+                m.watchdog_trips = r.u32();
+                m.cost_command = r.u32();
+                m.cost_step = r.u32();
+                r.f64s(&mut m.u);
+                m.n_diag = x;
+                r.f64s(&mut m.diag[..N * x as usize]);
+                Ok(Message::Command(m))
+            }
+            other => Err(WireError::Kind(other)),
+        }
+    }
+}
+
+/// Splits a byte stream into frames at the `0x00` delimiters and decodes them (fixed buffer of
+/// [`MAX_FRAME`] bytes; empty frames, i.e. repeated delimiters, are skipped silently).
+#[derive(Clone)]
+pub struct FrameReader {
+    buf: [u8; MAX_FRAME],
+    len: usize,
+    overflow: bool,
+}
+
+impl Default for FrameReader {
+    fn default() -> Self {
+        Self { buf: [0; MAX_FRAME], len: 0, overflow: false }
+    }
+}
+
+impl core::fmt::Debug for FrameReader {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("FrameReader").field("len", &self.len).field("overflow", &self.overflow).finish()
+    }
+}
+
+impl FrameReader {
+    /// A reader with an empty buffer.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds one byte; at a delimiter returns the decoded message or why the frame was rejected.
+    pub fn push<const N: usize>(&mut self, byte: u8) -> Option<Result<Message<N>, WireError>> {
+        if byte != 0 {
+            if self.len < MAX_FRAME {
+                self.buf[self.len] = byte;
+                self.len += 1;
+            } else {
+                self.overflow = true;
+            }
+            return None;
+        }
+        let (len, overflow) = (self.len, self.overflow);
+        self.len = 0;
+        self.overflow = false;
+        if overflow {
+            return Some(Err(WireError::TooLong));
+        }
+        if len == 0 {
+            return None;
+        }
+        let raw = &mut self.buf[..len];
+        Some(match corncobs::decode_in_place(raw) {
+            Ok(n) => Message::decode(&raw[..n]),
+            Err(_) => Err(WireError::Cobs),
+        })
+    }
+}
+
+/// Counters of one end of a link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LinkStats {
+    /// Good frames received.
+    pub good: u32,
+    /// Frames dropped (malformed, wrong CRC/header/length, stale sequence number).
+    pub bad: u32,
+    /// Watchdog trips (controller end only).
+    pub watchdog_trips: u32,
+}
+
+/// A deadline on the time since the last good frame. Armed by the first [`Watchdog::feed`];
+/// [`Watchdog::poll`] trips once per deadline of silence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Watchdog {
+    deadline: u64,
+    since: Option<u64>,
+}
+
+impl Watchdog {
+    /// A watchdog with `deadline` ticks (≥ 1), disarmed until the first good frame.
+    pub fn new(deadline: u64) -> Self {
+        Self { deadline: deadline.max(1), since: None }
+    }
+
+    /// The deadline in ticks.
+    pub fn deadline(&self) -> u64 {
+        self.deadline
+    }
+
+    /// A good frame arrived at `now`.
+    pub fn feed(&mut self, now: u64) {
+        self.since = Some(now);
+    }
+
+    /// Whether a deadline has passed since the last good frame (or the last trip) at `now`; a
+    /// trip restarts the deadline, so silence trips it once per deadline.
+    pub fn poll(&mut self, now: u64) -> bool {
+        match self.since {
+            Some(t) if now.wrapping_sub(t) >= self.deadline => {
+                self.since = Some(now);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Ticks since the last good frame or trip (`None` while disarmed).
+    pub fn elapsed(&self, now: u64) -> Option<u64> {
+        self.since.map(|t| now.wrapping_sub(t))
+    }
+}
+
+/// The controller's end of a link: bytes in, samples out; commands (and the watchdog's safe
+/// commands) numbered and counted.
+#[derive(Debug, Clone)]
+pub struct ControllerLink<const N: usize> {
+    reader: FrameReader,
+    watchdog: Watchdog,
+    stats: LinkStats,
+    seq: u32,
+    last_seq: Option<u32>,
+    last_k: u32,
+}
+
+impl<const N: usize> ControllerLink<N> {
+    /// A link whose watchdog trips after `deadline` ticks without a good sample.
+    pub fn new(deadline: u64) -> Self {
+        Self {
+            reader: FrameReader::new(),
+            watchdog: Watchdog::new(deadline),
+            stats: LinkStats::default(),
+            seq: 0,
+            last_seq: None,
+            last_k: 0,
+        }
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    /// The watchdog.
+    pub fn watchdog(&self) -> &Watchdog {
+        &self.watchdog
+    }
+
+    /// Feeds one received byte at time `now`; returns a good sample when a frame completes. A bad
+    /// frame, a command, or a sample whose `seq` does not advance is dropped and counted.
+    pub fn push(&mut self, byte: u8, now: u64) -> Option<SampleMsg<N>> {
+        match self.reader.push::<N>(byte)? {
+            Ok(Message::Sample(s)) if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) => {
+                self.last_seq = Some(s.seq);
+                self.last_k = s.k;
+                self.stats.good = self.stats.good.wrapping_add(1);
+                self.watchdog.feed(now);
+                Some(s)
+            }
+            _ => {
+                self.stats.bad = self.stats.bad.wrapping_add(1);
+                None
+            }
+        }
+    }
+
+    /// The watchdog at `now`: the safe command to send when a deadline has passed without a good
+    /// sample (counted), else `None`.
+    pub fn poll(&mut self, now: u64) -> Option<CommandMsg<N>> {
+        if !self.watchdog.poll(now) {
+            return None;
+        }
+        self.stats.watchdog_trips = self.stats.watchdog_trips.wrapping_add(1);
+        let mut c = CommandMsg::new(self.last_k, [0.0; N]);
+        c.status = Status(Status::SAFE);
+        Some(self.stamp(c))
+    }
+
+    /// The reply to sample `k`: command `u`, diagnostics (joint-major, at most `N *`
+    /// [`MAX_DIAG`] values; `diag.len()` must be a multiple of `N`) and costs in ticks.
+    pub fn reply(&mut self, k: u32, u: [f64; N], diag: &[f64], cost_command: u32, cost_step: u32) -> CommandMsg<N> {
+        let mut c = CommandMsg::new(k, u);
+        let d = (diag.len() / N).min(MAX_DIAG);
+        c.n_diag = d as u8;
+        c.diag[..N * d].copy_from_slice(&diag[..N * d]);
+        c.cost_command = cost_command;
+        c.cost_step = cost_step;
+        self.stamp(c)
+    }
+
+    fn stamp(&mut self, mut c: CommandMsg<N>) -> CommandMsg<N> {
+        c.seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        c.bad_frames = self.stats.bad;
+        c.watchdog_trips = self.stats.watchdog_trips;
+        c
+    }
+}
+
+/// The plant's end of a link: samples numbered, commands decoded and counted.
+#[derive(Debug, Clone, Default)]
+pub struct PlantLink<const N: usize> {
+    reader: FrameReader,
+    stats: LinkStats,
+    seq: u32,
+    last_seq: Option<u32>,
+}
+
+impl<const N: usize> PlantLink<N> {
+    /// A fresh link.
+    pub fn new() -> Self {
+        Self { reader: FrameReader::new(), stats: LinkStats::default(), seq: 0, last_seq: None }
+    }
+
+    /// Counters so far (`bad`: commands dropped here).
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    /// Numbers a sample (`seq` is overwritten) and encodes it.
+    pub fn sample(&mut self, mut s: SampleMsg<N>) -> Frame {
+        s.seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        s.encode()
+    }
+
+    /// Feeds one received byte; returns a good command when a frame completes. A bad frame, a
+    /// sample, or a command whose `seq` does not advance is dropped and counted.
+    pub fn push(&mut self, byte: u8) -> Option<CommandMsg<N>> {
+        match self.reader.push::<N>(byte)? {
+            Ok(Message::Command(c)) if self.last_seq.is_none_or(|l| c.seq.wrapping_sub(l) as i32 > 0) => {
+                self.last_seq = Some(c.seq);
+                self.stats.good = self.stats.good.wrapping_add(1);
+                Some(c)
+            }
+            _ => {
+                self.stats.bad = self.stats.bad.wrapping_add(1);
+                None
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+extern crate std;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::vec::Vec;
+
+    fn sample() -> SampleMsg<2> {
+        SampleMsg {
+            seq: 7,
+            k: 42,
+            t: 0.042,
+            q: [0.1, -0.2],
+            dq: [1.5, -0.0],
+            q_ref: [2.0, 1.0],
+            dq_ref: [0.3, 0.4],
+            ddq_ref: [-1.0, f64::MIN_POSITIVE],
+            q_ref_ahead: None,
+        }
+    }
+
+    fn frames(bytes: &[u8]) -> [Option<Result<Message<2>, WireError>>; 1] {
+        let mut r = FrameReader::new();
+        let mut last = None;
+        for &b in bytes {
+            if let Some(m) = r.push::<2>(b) {
+                last = Some(m);
+            }
+        }
+        [last]
+    }
+
+    #[test]
+    fn layout_is_the_documented_one() {
+        let s = sample();
+        let f = s.encode();
+        let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
+        let n = corncobs::decode_in_place(&mut raw).unwrap();
+        let raw = &raw[..n];
+        assert_eq!(raw.len(), sample_len(2, false) + 4);
+        assert_eq!(&raw[..4], &[1, b'S', 2, 0]);
+        assert_eq!(&raw[4..8], &7u32.to_le_bytes());
+        assert_eq!(&raw[8..12], &42u32.to_le_bytes());
+        assert_eq!(&raw[12..20], &0.042f64.to_le_bytes());
+        assert_eq!(&raw[20..28], &0.1f64.to_le_bytes());
+        // dq_2 = -0.0 at 20 + 8·2 + 8
+        assert_eq!(&raw[44..52], &(-0.0f64).to_le_bytes());
+        let crc = CRC32.checksum(&raw[..raw.len() - 4]);
+        assert_eq!(&raw[raw.len() - 4..], &crc.to_le_bytes());
+        // CRC-32/ISO-HDLC check value.
+        assert_eq!(CRC32.checksum(b"123456789"), 0xCBF4_3926);
+        assert_eq!(*f.as_bytes().last().unwrap(), 0);
+        assert!(!f.as_bytes()[..f.as_bytes().len() - 1].contains(&0));
+    }
+
+    #[test]
+    fn command_layout_and_round_trip() {
+        let mut link = ControllerLink::<2>::new(10);
+        let c = link.reply(5, [1.25, -3.5], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], 100, 250);
+        assert_eq!(c.n_diag, 4);
+        let f = c.encode();
+        assert_eq!(frames(f.as_bytes()), [Some(Ok(Message::Command(c)))]);
+        let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
+        let n = corncobs::decode_in_place(&mut raw).unwrap();
+        assert_eq!(n, command_len(2, 4) + 4);
+        assert_eq!(&raw[..4], &[1, b'C', 2, 4]);
+        assert_eq!(&raw[24..28], &100u32.to_le_bytes());
+        assert_eq!(&raw[28..32], &250u32.to_le_bytes());
+        assert_eq!(&raw[32..40], &1.25f64.to_le_bytes());
+        assert_eq!(&raw[48..56], &1.0f64.to_le_bytes());
+    }
+
+    #[test]
+    fn wrong_joint_count_and_kind_are_rejected() {
+        let f = sample().encode();
+        let mut r = FrameReader::new();
+        let got = f.as_bytes().iter().filter_map(|&b| r.push::<3>(b)).next();
+        assert_eq!(got, Some(Err(WireError::Joints(2))));
+        // A command where the plant expects one is fine; a sample at the plant end is dropped.
+        let mut plant = PlantLink::<2>::new();
+        assert!(f.as_bytes().iter().all(|&b| plant.push(b).is_none()));
+        assert_eq!(plant.stats().bad, 1);
+    }
+
+    #[test]
+    fn stale_samples_are_dropped_and_counted() {
+        let mut plant = PlantLink::<2>::new();
+        let mut ctrl = ControllerLink::<2>::new(100);
+        let f0 = plant.sample(sample());
+        let f1 = plant.sample(sample());
+        let got = |ctrl: &mut ControllerLink<2>, f: &Frame| f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 0)).count();
+        assert_eq!(got(&mut ctrl, &f0), 1);
+        assert_eq!(got(&mut ctrl, &f1), 1);
+        assert_eq!(got(&mut ctrl, &f0), 0, "a replayed frame is stale");
+        assert_eq!(ctrl.stats(), LinkStats { good: 2, bad: 1, watchdog_trips: 0 });
+    }
+
+    #[test]
+    fn watchdog_trips_once_per_deadline_of_silence() {
+        let mut plant = PlantLink::<2>::new();
+        let mut ctrl = ControllerLink::<2>::new(5);
+        assert_eq!(ctrl.poll(1000), None, "disarmed before the first sample");
+        let f = plant.sample(sample());
+        let s = f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 10)).next().unwrap();
+        assert_eq!(s.k, 42);
+        assert_eq!(ctrl.poll(14), None);
+        let safe = ctrl.poll(15).expect("trips at one deadline");
+        assert!(safe.status.is_safe());
+        assert_eq!((safe.u, safe.k, safe.watchdog_trips), ([0.0, 0.0], 42, 1));
+        assert_eq!(ctrl.poll(19), None);
+        assert_eq!(ctrl.poll(20).map(|c| c.watchdog_trips), Some(2));
+        // A good sample re-arms it.
+        let f = plant.sample(sample());
+        assert!(f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 21)).next().is_some());
+        assert_eq!(ctrl.poll(25), None);
+        assert!(ctrl.poll(26).is_some());
+    }
+
+    #[test]
+    fn a_bad_frame_does_not_hide_the_next_good_one() {
+        let mut bytes = sample().encode().as_bytes().to_vec();
+        bytes[10] ^= 0x40;
+        bytes.extend_from_slice(sample().encode().as_bytes());
+        let mut r = FrameReader::new();
+        let got: Vec<_> = bytes.iter().filter_map(|&b| r.push::<2>(b)).collect();
+        assert_eq!(got.len(), 2);
+        assert!(got[0].is_err());
+        assert_eq!(got[1], Ok(Message::Sample(sample())));
+    }
+
+    #[test]
+    fn overlong_garbage_is_one_error() {
+        let mut r = FrameReader::new();
+        let mut errs = 0;
+        for _ in 0..3 * MAX_FRAME {
+            assert!(r.push::<2>(0x55).is_none());
+        }
+        if let Some(Err(WireError::TooLong)) = r.push::<2>(0) {
+            errs += 1;
+        }
+        assert_eq!(errs, 1);
+        let f = sample().encode();
+        assert_eq!(f.as_bytes().iter().filter_map(|&b| r.push::<2>(b)).next(), Some(Ok(Message::Sample(sample()))));
+    }
+}

@@ -1,44 +1,25 @@
-//! Scalar functions used by the core. With the `std` feature they use the platform's libm (fast,
-//! vectorised where the platform offers it); without it the pure-Rust `libm` crate, so the same code
-//! builds for `thumbv7em-none-eabihf`.
+//! Scalar functions used by the core: one implementation on every platform. Each is either pure
+//! arithmetic written here (`sin_cos`, `exp_low_latency`, …) or the pure-Rust `libm` crate, with
+//! or without the `std` feature, so the host (simulator) and the target (`thumbv7em-none-eabihf`
+//! firmware) compute the same bits: there is no std-vs-libm switch in the controller path
+//! (processor-in-the-loop runs compare the two traces bit for bit).
 
 /// floor(x)
 #[inline(always)]
 pub fn floor(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.floor()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::floor(x)
-    }
+    libm::floor(x)
 }
 
 /// sin(x)
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.sin()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sin(x)
-    }
+    libm::sin(x)
 }
 
 /// cos(x)
 #[inline(always)]
 pub fn cos(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.cos()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::cos(x)
-    }
+    libm::cos(x)
 }
 
 /// `(sin x, cos x)` together, by Cody–Waite reduction to `|r| ≤ π/4` and fdlibm's minimax kernels
@@ -142,27 +123,13 @@ fn select_quadrant((s, c, n): (f64, f64, u64)) -> (f64, f64) {
 #[inline(never)]
 #[cold]
 fn sin_cos_libm(x: f64) -> (f64, f64) {
-    #[cfg(feature = "std")]
-    {
-        x.sin_cos()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sincos(x)
-    }
+    libm::sincos(x)
 }
 
 /// e^x
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.exp()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::exp(x)
-    }
+    libm::exp(x)
 }
 
 const LOG2E: f64 = core::f64::consts::LOG2_E;
@@ -275,14 +242,7 @@ fn exp_scale(t: f64, p: f64) -> f64 {
 /// √x
 #[inline(always)]
 pub fn sqrt(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.sqrt()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sqrt(x)
-    }
+    libm::sqrt(x)
 }
 
 /// Round half away from zero.

@@ -1,6 +1,8 @@
 //! Build script of the firmware:
 //!
-//! 1. puts `memory.x` where the linker (driven by cortex-m-rt's `link.x`) finds it;
+//! 1. puts the board's memory layout where the linker (driven by cortex-m-rt's `link.x`) finds it
+//!    as `memory.x`: `memory-stm32f4.x` (an STM32F4-class part) by default (no file named `memory.x` lives in this folder: the linker would find it before `OUT_DIR`), `memory-mps2-an386.x` with the
+//!    `mps2-an386` feature (QEMU's MPS2-AN386 board, for processor-in-the-loop runs);
 //! 2. loads the scenario (default `../scenarios/ffsgr_rasmc.toml`, or the file named by the
 //!    `DZLAB_SCENARIO` environment variable) with the simulator's own code,
 //!    `dzlab_sim::Scenario::load` then `Scenario::build` (the same parsing and validation as
@@ -12,35 +14,57 @@
 //!    which parses back to the same bits. Before writing, the script rebuilds the controller on the
 //!    host by the very calls it writes and checks it equals the simulator's.
 //!
-//! A bad file stops the build with the simulator's one-line error (file and field), and so does a
-//! controller other than RASMC.
+//! A PD scenario (`kind = "pd"`, with or without gravity compensation) is written the same way
+//! (`Pd::new` with the gains and the nominal model). A bad file stops the build with the
+//! simulator's one-line error (file and field), and so does a controller other than RASMC or PD.
 
 use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
-use dzlab_core::control::{NominalModel, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
 use dzlab_sim::Scenario;
 use dzlab_sim::scenario::{AnyController, WidthConventionSpec};
 use std::{env, fs, path::Path, path::PathBuf, process};
 
-/// The controller type the firmware runs (`main.rs` and the generated code use 2 joints).
+/// The RASMC type the firmware runs (`main.rs` and the generated code use 2 joints).
 type Ctrl = Rasmc<2, TwoLinkArm>;
+/// The PD type the firmware runs.
+type PdCtrl = Pd<2, TwoLinkArm>;
+
+/// A scenario's controller, as loaded.
+enum Loaded {
+    Rasmc(Box<Ctrl>, [LayerArgs; 4]),
+    Pd(PdCtrl, f64),
+}
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x");
+    let memory =
+        if env::var_os("CARGO_FEATURE_MPS2_AN386").is_some() { "memory-mps2-an386.x" } else { "memory-stm32f4.x" };
+    fs::copy(memory, out.join("memory.x")).expect("copy the memory layout");
     println!("cargo:rustc-link-search={}", out.display());
-    println!("cargo:rerun-if-changed=memory.x");
+    println!("cargo:rerun-if-changed=memory-stm32f4.x");
+    println!("cargo:rerun-if-changed=memory-mps2-an386.x");
 
     let path = env::var("DZLAB_SCENARIO").unwrap_or_else(|_| "../scenarios/ffsgr_rasmc.toml".into());
     println!("cargo:rerun-if-env-changed=DZLAB_SCENARIO");
     println!("cargo:rerun-if-changed={path}");
-    let (ctrl, layers) = load(&path).unwrap_or_else(|e| fail(&e.to_string()));
-    if rebuild(&ctrl, &layers).as_ref() != Ok(&ctrl) {
-        fail(&format!("{path}: build.rs cannot rebuild this controller by the core's constructors"));
-    }
-    fs::write(out.join("controller.rs"), source(&path, &ctrl, &layers)).expect("write controller.rs");
+    let code = match load(&path).unwrap_or_else(|e| fail(&e.to_string())) {
+        Loaded::Rasmc(ctrl, layers) => {
+            if rebuild(&ctrl, &layers).as_ref() != Ok(&*ctrl) {
+                fail(&format!("{path}: build.rs cannot rebuild this controller by the core's constructors"));
+            }
+            source(&path, &ctrl, &layers)
+        }
+        Loaded::Pd(pd, period) => {
+            if rebuild_pd(&pd).as_ref() != Ok(&pd) {
+                fail(&format!("{path}: build.rs cannot rebuild this controller by the core's constructors"));
+            }
+            source_pd(&path, &pd, period)
+        }
+    };
+    fs::write(out.join("controller.rs"), code).expect("write controller.rs");
 }
 
 /// Stops the build with one line, which cargo prints first as `error: dzlab-firmware@…: message`
@@ -54,11 +78,13 @@ fn fail(message: &str) -> ! {
 /// arguments of its RBF layers. A built `RbfLayer` keeps `1/den` per node, not the width `b` and
 /// its convention, so those two come from the validated scenario (`[controller.estimator]`);
 /// [`rebuild`] then checks that the layers they give equal the controller's, bit for bit.
-fn load(path: &str) -> Result<(Ctrl, [LayerArgs; 4]), BuildError> {
+fn load(path: &str) -> Result<Loaded, BuildError> {
     let scenario = Scenario::load(Path::new(path), &[])?;
     let built = scenario.build(path)?;
-    let AnyController::Rasmc(ctrl) = built.controller else {
-        return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() });
+    let ctrl = match built.controller {
+        AnyController::Rasmc(ctrl) => ctrl,
+        AnyController::Pd(pd) => return Ok(Loaded::Pd(pd, built.sim.control_period)),
+        AnyController::Smc(_) => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
     };
     let est = scenario.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
     let convention = match est.width_convention {
@@ -66,7 +92,7 @@ fn load(path: &str) -> Result<(Ctrl, [LayerArgs; 4]), BuildError> {
         WidthConventionSpec::BSquared => WidthConvention::BSquared,
     };
     let layers = layers_of(&ctrl).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width, convention });
-    Ok((ctrl, layers))
+    Ok(Loaded::Rasmc(Box::new(ctrl), layers))
 }
 
 /// Why the build stops.
@@ -75,8 +101,8 @@ enum BuildError {
     /// The scenario failed to load or validate (the simulator's one-line message).
     #[error(transparent)]
     Scenario(#[from] dzlab_sim::ScenarioError),
-    /// Not a RASMC scenario.
-    #[error("{file}: the controller is {kind}; the firmware runs rasmc only")]
+    /// Neither a RASMC nor a PD scenario.
+    #[error("{file}: the controller is {kind}; the firmware runs rasmc or pd")]
     NotRasmc {
         /// Scenario file.
         file: String,
@@ -122,6 +148,51 @@ fn rebuild(c: &Ctrl, layers: &[LayerArgs; 4]) -> Result<Ctrl, dzlab_core::ParamE
     let built: Vec<RbfLayer> = layers.iter().map(LayerArgs::build).collect::<Result<_, _>>()?;
     let nn = |j: usize| DeadZoneNn { estimator: built[2 * j], compensator: built[2 * j + 1], ..c.nn[j] };
     Rasmc::new(law, [nn(0), nn(1)], c.s_norm, c.dt)
+}
+
+/// The model's constructor call, as written and as run.
+fn arm_source(m: &TwoLinkArm) -> String {
+    let g1 = match m.g1_form {
+        G1Form::Standard => "G1Form::Standard",
+        G1Form::AsPrinted => "G1Form::AsPrinted",
+    };
+    format!("TwoLinkArm::new({}, {}, {}, {}, {}, {g1})?", num(m.m1), num(m.m2), num(m.l1), num(m.l2), num(m.g))
+}
+
+/// The PD controller rebuilt on the host by the constructor calls [`source_pd`] writes.
+fn rebuild_pd(c: &PdCtrl) -> Result<PdCtrl, dzlab_core::ParamError> {
+    let gravity = match &c.gravity_compensation {
+        Some(m) => Some(TwoLinkArm::new(m.m1, m.m2, m.l1, m.l2, m.g, m.g1_form)?),
+        None => None,
+    };
+    Pd::new(c.kp, c.kd, gravity)
+}
+
+/// The text of `controller.rs` for a PD scenario: [`rebuild_pd`], written out.
+fn source_pd(path: &str, c: &PdCtrl, period: f64) -> String {
+    let gravity = match &c.gravity_compensation {
+        Some(m) => format!("Some({})", arm_source(m)),
+        None => "None".into(),
+    };
+    format!(
+        r#"// Generated by build.rs from {path}: its controller, every value from the file.
+
+/// Control period \[s\] (the scenario's `timing.control_period`).
+pub const PERIOD: f64 = {period};
+
+/// The controller type.
+pub type Ctrl = Pd<2, TwoLinkArm>;
+
+/// The controller of `{path}`, or the field the core's constructors reject.
+pub fn controller() -> Result<Ctrl, ParamError> {{
+    let v = |a: [f64; 2]| Vector::<2>::new(a[0], a[1]);
+    Pd::new(v({kp}), v({kd}), {gravity})
+}}
+"#,
+        period = num(period),
+        kp = vec2(&c.kp),
+        kd = vec2(&c.kd),
+    )
 }
 
 /// A float as a Rust literal that parses back to the same bits (the runtime values are validated
@@ -197,8 +268,11 @@ fn source(path: &str, c: &Ctrl, layers: &[LayerArgs; 4]) -> String {
 /// Control period \[s\] (the controller's period, `Rasmc::dt`).
 pub const PERIOD: f64 = {period};
 
+/// The controller type.
+pub type Ctrl = Rasmc<2, TwoLinkArm>;
+
 /// The controller of `{path}`, or the field the core's constructors reject.
-pub fn controller() -> Result<Rasmc<2, TwoLinkArm>, ParamError> {{
+pub fn controller() -> Result<Ctrl, ParamError> {{
     let v = |a: [f64; 2]| Vector::<2>::new(a[0], a[1]);
     let nominal = NominalModel {{
         model: TwoLinkArm::new({m1}, {m2}, {l1}, {l2}, {g}, {g1})?,

@@ -1,39 +1,50 @@
 //! # dzlab on a Cortex-M4F
 //!
-//! The RASMC of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31 with the
-//! RBF dead-zone estimator/compensator, eqs. 9, 25, 26), exactly the controller the simulator
-//! builds from that file — `build.rs` loads and validates it with the simulator's own code
-//! (`dzlab_sim::Scenario`, a build-dependency compiled for the host) and writes the core
-//! constructor calls of the resulting controller, every gain, the nominal model and the control
-//! period taken from it (`DZLAB_SCENARIO=path` picks another file; a bad field stops the build
-//! naming the file and the field) — and run once per control sample: read the encoders, compute
-//! the command, write the drives, then adapt (`Controller::command` + `Controller::adapt` =
-//! `update`, so the drives get their command before the learning step).
+//! The controller of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31
+//! with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; a PD scenario works too), exactly
+//! the controller the simulator builds from that file — `build.rs` loads and validates it with the
+//! simulator's own code (`dzlab_sim::Scenario`, a build-dependency compiled for the host) and
+//! writes the core constructor calls of the resulting controller, every gain, the nominal model
+//! and the control period taken from it (`DZLAB_SCENARIO=path` picks another file; a bad field
+//! stops the build naming the file and the field).
 //!
-//! Board I/O is the two functions [`read_sample`] and [`write_drives`]: here a synthetic sample
-//! and a sink the optimiser cannot remove, to be replaced by the board's HAL (timer interrupt,
-//! encoder counters, PWM). Everything else is the core, unchanged. The controller state lives on
-//! the stack of `main`; nothing allocates (the core is built without `alloc`).
+//! The board is the controller's end of a `dzlab-wire` link on a serial port: it reads sample
+//! frames (`k, t, q, q̇, q_d, q̇_d, q̈_d`), runs one control step per good sample — command, then
+//! adaptation, then the diagnostics (`Controller::command` + `Controller::adapt` = `update`) — and
+//! answers with a command frame holding `u`, the diagnostics, its link counters and the cost of the
+//! step in SysTick ticks (core clock). Bad frames are dropped and counted; when no good sample has
+//! arrived for [`WATCHDOG_PERIODS`] control periods the board sends the safe command (`u = 0`),
+//! counted, and again every further deadline (the controller state is left as it was). Everything
+//! is the core and the wire crate, unchanged; nothing allocates (the core is built without
+//! `alloc`).
 //!
-//! Build from this folder (its `.cargo/config.toml` sets the target and the linker script):
-//! `cd firmware && cargo build --release`, after `rustup target add thumbv7em-none-eabihf`;
-//! `memory.x` describes an STM32F4-class part (512 KiB flash, 128 KiB RAM). Flash used
-//! (`.text`, measured): 147 KiB at `opt-level = 3` (the default here), 58 KiB at `"s"`, 45 KiB at
-//! `"z"` (`CARGO_PROFILE_RELEASE_OPT_LEVEL=z cargo build --release`). The M4F's FPU is single
-//! precision, so the core's `f64` arithmetic runs in software there; a Cortex-M7 with a
-//! double-precision FPU (also `thumbv7em-none-eabihf`) runs it in hardware.
+//! Boards (build from this folder; its `.cargo/config.toml` sets the target and the linker script;
+//! `rustup target add thumbv7em-none-eabihf` first):
+//!
+//! - `cargo build --release --features mps2-an386`: QEMU's MPS2-AN386 (`qemu-system-arm -M
+//!   mps2-an386`, memory map in `memory-mps2-an386.x`), CMSDK UART0 at `0x4000_4000`, SysTick at
+//!   the 25-MHz system clock. `dzlab pil` runs this build (see the README).
+//! - `cargo build --release`: an STM32F4-class layout (`memory-stm32f4.x`: 512 KiB flash, 128 KiB RAM);
+//!   its serial port is the two functions of [`board`] to fill in with the board's UART (the
+//!   SysTick cost clock counts core cycles there). The M4F's FPU is single precision, so the core's
+//!   `f64` arithmetic runs in software; a Cortex-M7 with a double-precision FPU (also
+//!   `thumbv7em-none-eabihf`) runs it in hardware.
 
 #![no_std]
 #![no_main]
 
+use cortex_m::peripheral::SYST;
+use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use dzlab_core::Vector;
 use dzlab_core::control::{Controller, Sample};
+use dzlab_wire::{ControllerLink, MAX_DIAG, SampleMsg};
 use panic_halt as _;
 
 mod generated {
+    #![allow(unused_imports)]
     use dzlab_core::actuator::Friction;
-    use dzlab_core::control::{NominalModel, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+    use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
     use dzlab_core::dynamics::{G1Form, TwoLinkArm};
     use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
     use dzlab_core::{ParamError, Vector};
@@ -41,26 +52,130 @@ mod generated {
 }
 use generated::{PERIOD, controller};
 
-/// The measured joint state and the reference at sample `k` (board I/O: replace with the
-/// encoder reads; here the arm is held at rest and the reference is seed 000's, eq. 50).
-fn read_sample(k: u32) -> Sample<2> {
-    let t = k as f64 * PERIOD;
-    let w = 0.2 * core::f64::consts::PI;
-    let (s, c) = dzlab_core::math::sin_cos(w * t);
-    Sample {
-        t,
-        q: Vector::<2>::zeros(),
-        dq: Vector::<2>::zeros(),
-        q_ref: Vector::<2>::new(2.0 * s, c),
-        dq_ref: Vector::<2>::new(2.0 * w * c, -w * s),
-        ddq_ref: Vector::<2>::new(-2.0 * w * w * s, -w * w * c),
-        q_ref_ahead: None,
+/// Joints of the generated controller.
+const N: usize = 2;
+
+/// The watchdog's deadline in control periods: this long without a good sample and the board
+/// sends the safe command.
+pub const WATCHDOG_PERIODS: f64 = 5.0;
+
+#[cfg(feature = "mps2-an386")]
+mod board {
+    //! QEMU's MPS2-AN386: CMSDK APB UART0 (registers `DATA` 0x00, `STATE` 0x04 with bit 0 TX
+    //! full and bit 1 RX full, `CTRL` 0x08 with bit 0 TX enable and bit 1 RX enable, `BAUDDIV`
+    //! 0x10) and the 25-MHz system clock that drives SysTick.
+    use core::ptr::{read_volatile, write_volatile};
+
+    /// SysTick clock (the core clock) \[Hz\].
+    pub const CLOCK_HZ: f64 = 25_000_000.0;
+    const UART0: usize = 0x4000_4000;
+    const DATA: *mut u32 = UART0 as *mut u32;
+    const STATE: *mut u32 = (UART0 + 0x04) as *mut u32;
+    const CTRL: *mut u32 = (UART0 + 0x08) as *mut u32;
+    const BAUDDIV: *mut u32 = (UART0 + 0x10) as *mut u32;
+
+    /// The serial port.
+    pub struct Serial(());
+
+    impl Serial {
+        /// Enables UART0's transmitter and receiver (the divider is the smallest legal one; QEMU
+        /// does not model the baud rate).
+        pub fn new() -> Self {
+            // SAFETY: UART0's registers on this board; nothing else accesses them.
+            unsafe {
+                write_volatile(BAUDDIV, 16);
+                write_volatile(CTRL, 0b11);
+            }
+            Self(())
+        }
+
+        /// A received byte, if one is waiting.
+        #[inline]
+        pub fn read(&mut self) -> Option<u8> {
+            // SAFETY: as in `new`.
+            unsafe { (read_volatile(STATE) & 2 != 0).then(|| read_volatile(DATA) as u8) }
+        }
+
+        /// Sends `bytes`, waiting while the transmit buffer is full.
+        pub fn write(&mut self, bytes: &[u8]) {
+            for &b in bytes {
+                // SAFETY: as in `new`.
+                unsafe {
+                    while read_volatile(STATE) & 1 != 0 {}
+                    write_volatile(DATA, b as u32);
+                }
+            }
+        }
     }
 }
 
-/// Sends the command to the drives (board I/O: replace with the PWM writes).
-fn write_drives(u: &Vector<2>) {
-    core::hint::black_box(u);
+#[cfg(not(feature = "mps2-an386"))]
+mod board {
+    //! An STM32F4-class board: fill in the two functions with the board's UART (e.g. USART2 on
+    //! the ST-LINK virtual COM port of a Nucleo board, 921600 baud). As shipped they receive
+    //! nothing (through `black_box`, so the controller is still linked and its size counts).
+
+    /// SysTick clock (the core clock after the board's clock set-up) \[Hz\].
+    pub const CLOCK_HZ: f64 = 168_000_000.0;
+
+    /// The serial port.
+    pub struct Serial(());
+
+    impl Serial {
+        /// Set up the UART here.
+        pub fn new() -> Self {
+            Self(())
+        }
+
+        /// A received byte, if one is waiting (board I/O: read the UART's data register).
+        #[inline]
+        pub fn read(&mut self) -> Option<u8> {
+            core::hint::black_box(None)
+        }
+
+        /// Sends `bytes` (board I/O: write the UART's data register).
+        pub fn write(&mut self, bytes: &[u8]) {
+            core::hint::black_box(bytes);
+        }
+    }
+}
+
+/// SysTick (24-bit, counting down at the core clock) extended to a 64-bit tick count; call
+/// [`Clock::now`] at least once per 2²⁴ ticks.
+struct Clock {
+    last: u32,
+    total: u64,
+}
+
+impl Clock {
+    fn new(mut syst: SYST) -> Self {
+        syst.set_clock_source(SystClkSource::Core);
+        syst.set_reload(0x00FF_FFFF);
+        syst.clear_current();
+        syst.enable_counter();
+        Self { last: SYST::get_current(), total: 0 }
+    }
+
+    #[inline(always)]
+    fn now(&mut self) -> u64 {
+        let c = SYST::get_current();
+        self.total += u64::from(self.last.wrapping_sub(c) & 0x00FF_FFFF);
+        self.last = c;
+        self.total
+    }
+}
+
+/// The core's sample from a wire sample.
+fn sample(s: &SampleMsg<N>) -> Sample<N> {
+    Sample {
+        t: s.t,
+        q: Vector::<N>::from(s.q),
+        dq: Vector::<N>::from(s.dq),
+        q_ref: Vector::<N>::from(s.q_ref),
+        dq_ref: Vector::<N>::from(s.dq_ref),
+        ddq_ref: Vector::<N>::from(s.ddq_ref),
+        q_ref_ahead: s.q_ref_ahead.map(Vector::<N>::from),
+    }
 }
 
 /// Stops here (a bad configuration is a build-time mistake on a board without a console).
@@ -72,14 +187,31 @@ fn halt() -> ! {
 
 #[entry]
 fn main() -> ! {
+    let core = cortex_m::Peripherals::take().unwrap_or_else(|| halt());
+    let mut clock = Clock::new(core.SYST);
+    let mut serial = board::Serial::new();
     let ctrl = controller().unwrap_or_else(|_| halt());
     let mut state = ctrl.initial_state();
-    let mut k: u32 = 0;
+    let channels = ctrl.diagnostic_names().len().min(MAX_DIAG);
+    let mut diag = [0.0; N * MAX_DIAG];
+    let deadline = (WATCHDOG_PERIODS * PERIOD * board::CLOCK_HZ) as u64;
+    let mut link = ControllerLink::<N>::new(deadline);
     loop {
-        let y = read_sample(k);
+        let now = clock.now();
+        if let Some(safe) = link.poll(now) {
+            serial.write(safe.encode().as_bytes());
+            continue;
+        }
+        let Some(byte) = serial.read() else { continue };
+        let Some(s) = link.push(byte, now) else { continue };
+        let y = sample(&s);
+        let t0 = clock.now();
         let u = ctrl.command(&mut state, &y);
-        write_drives(&u);
+        let t1 = clock.now();
         ctrl.adapt(&mut state, &y);
-        k = k.wrapping_add(1);
+        ctrl.diagnostics(&state, &mut diag[..N * channels]);
+        let t2 = clock.now();
+        let reply = link.reply(s.k, [u[0], u[1]], &diag[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
+        serial.write(reply.encode().as_bytes());
     }
 }

@@ -9,9 +9,12 @@
 //! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
 //! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
 //! - `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (study B)
+//! - `dzlab pil SCENARIO.toml --out DIR [--set ...] [--port TTY --baud B | --udp ADDR]`
+//!   (processor-in-the-loop, see `pil.rs`) and `dzlab pil-serve SCENARIO.toml --udp ADDR`
 
 mod any;
 mod montecarlo;
+mod pil;
 mod plots;
 mod report;
 mod report_ac;
@@ -25,6 +28,7 @@ use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(name = "dzlab", version, about = "Robust adaptive control of manipulators with actuator dead zones")]
@@ -161,6 +165,68 @@ enum Command {
         #[arg(long)]
         angle: Option<String>,
     },
+    /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
+    /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
+    /// Writes what `dzlab run` writes, plus board_cost.csv and pil.json.
+    Pil {
+        /// Scenario file (TOML), a 2-link arm (study A) with a PD or RASMC controller for the firmware.
+        scenario: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scenario value, as for `dzlab run` (repeatable); the firmware is built from
+        /// the resolved scenario.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Skip the SVG plots.
+        #[arg(long)]
+        no_plots: bool,
+        /// A prebuilt MPS2-AN386 firmware ELF for QEMU (default: build firmware/ from the scenario).
+        #[arg(long)]
+        firmware: Option<PathBuf>,
+        /// The QEMU binary.
+        #[arg(long, default_value = "qemu-system-arm")]
+        qemu: String,
+        /// A board on this serial port instead of QEMU (e.g. /dev/ttyACM0).
+        #[arg(long, conflicts_with = "udp")]
+        port: Option<String>,
+        /// Baud rate of --port.
+        #[arg(long, default_value_t = 921_600)]
+        baud: u32,
+        /// A controller on UDP at HOST:PORT instead of QEMU (e.g. `dzlab pil-serve`).
+        #[arg(long)]
+        udp: Option<std::net::SocketAddr>,
+        /// Longest wait for one command [ms].
+        #[arg(long, default_value_t = 5000)]
+        timeout_ms: u64,
+        /// Fault injection: invert every N-th byte sent.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        flip_every: Option<u64>,
+        /// Fault injection: send no sample for --gap-ms from this time [s].
+        #[arg(long)]
+        gap_at: Option<f64>,
+        /// Length of the --gap-at outage [ms].
+        #[arg(long, default_value_t = 20.0)]
+        gap_ms: f64,
+    },
+    /// The host as the controller: answer samples on UDP with the scenario's controller (the
+    /// `dzlab-wire` framing of `dzlab pil`), with a watchdog that sends the safe command (u = 0).
+    PilServe {
+        /// Scenario file (TOML), a 2-link arm (study A).
+        scenario: PathBuf,
+        /// Address to listen on, e.g. 127.0.0.1:9000.
+        #[arg(long)]
+        udp: std::net::SocketAddr,
+        /// Override a scenario value (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Watchdog deadline [ms].
+        #[arg(long, default_value_t = 5.0)]
+        watchdog_ms: f64,
+        /// Exit after this many seconds without a sample (default: serve until killed).
+        #[arg(long)]
+        idle_exit_s: Option<f64>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -178,6 +244,37 @@ fn main() -> ExitCode {
         Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
             teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, map.as_deref(), time, command, angle)
         }
+        Command::Pil {
+            scenario,
+            out,
+            set,
+            no_plots,
+            firmware,
+            qemu,
+            port,
+            baud,
+            udp,
+            timeout_ms,
+            flip_every,
+            gap_at,
+            gap_ms,
+        } => {
+            let target = match (port, udp) {
+                (Some(port), _) => pil::Target::Serial { port, baud },
+                (None, Some(addr)) => pil::Target::Udp(addr),
+                (None, None) => pil::Target::Qemu { firmware, qemu },
+            };
+            let faults = pil::Faults { flip_every, gap_from: gap_at, gap: gap_ms / 1e3 };
+            let opts = pil::PilOptions { target, timeout: Duration::from_millis(timeout_ms), faults, plots: !no_plots };
+            pil::pil(&scenario, &out, &set, &opts)
+        }
+        Command::PilServe { scenario, udp, set, watchdog_ms, idle_exit_s } => pil::serve(
+            &scenario,
+            &set,
+            udp,
+            Duration::from_secs_f64(watchdog_ms / 1e3),
+            idle_exit_s.map(Duration::from_secs_f64),
+        ),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,840 @@
+//! # Processor-in-the-loop: the plant on the host, the controller on a board
+//!
+//! `dzlab pil SCENARIO --out DIR` runs the scenario's plant, actuators and reference in the one
+//! engine ([`dzlab_sim::simulator::simulate`]) with a controller whose step is a round trip over a
+//! `dzlab-wire` link ([`WireController`]): each sample goes out as a frame, the board's command
+//! comes back and enters the actuator chain; the board's diagnostics fill the trace's diagnostic
+//! columns, so `trace.csv` and `metrics.json` are those of `dzlab run`, plus `board_cost.csv`
+//! (per sample the board's SysTick ticks for the command and for the whole step) and `pil.json`
+//! (link counters, cost summary).
+//!
+//! The link is one of:
+//! - **QEMU** (default): `firmware/` is built for the MPS2-AN386 board from the resolved scenario
+//!   (`DZLAB_SCENARIO=DIR/scenario.resolved.toml cargo build --release --features mps2-an386`,
+//!   or `--firmware ELF` for a prebuilt one) and started as `qemu-system-arm -M mps2-an386
+//!   -icount shift=0` with UART0 on a Unix socket. Under `-icount shift=0` every instruction
+//!   takes 1 ns of virtual time and SysTick counts the 25-MHz system clock, so one tick is 40
+//!   instructions: the cost is reported in instructions (QEMU is not cycle-accurate: this is an
+//!   instruction count, not a cycle count). The board's time is virtual, so a watchdog trip of the
+//!   board (the host was slow) is counted, not applied.
+//! - **a serial port** (`--port /dev/ttyACM0 --baud 921600`): a board flashed with the same
+//!   firmware; set up with `stty` (raw, 100-ms read timeout). The board's watchdog runs in real
+//!   time, so its safe command is applied.
+//! - **UDP** (`--udp HOST:PORT`): a controller answering on UDP, e.g. `dzlab pil-serve` (the host as
+//!   the controller for a plant or lab rig that sends samples); safe commands are applied.
+//!
+//! `dzlab pil-serve SCENARIO --udp ADDR` is the other end on the host: the scenario's controller
+//! behind a `dzlab_wire::ControllerLink`, with its watchdog on the host's clock.
+//!
+//! A link that stays silent past `--timeout-ms` ends the run with a non-finite command (the engine
+//! stops it) and one error line naming the sample.
+
+use crate::{Finished, write_run};
+use anyhow::{Context, Result, bail};
+use dzlab_core::Vector;
+use dzlab_core::control::{Controller, Sample};
+use dzlab_sim::Scenario;
+use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::scenario::AnyController;
+use dzlab_wire::{CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_FRAME, PlantLink, SampleMsg};
+use std::cell::RefCell;
+use std::io::{self, Read, Write};
+use std::net::{SocketAddr, UdpSocket};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+/// Joints of the arms that run over the wire (the 2-link arm of study A; the firmware is 2-joint).
+pub const N: usize = 2;
+
+/// SysTick clock of QEMU's MPS2-AN386 (its 25-MHz system clock) \[Hz\].
+pub const QEMU_SYSTICK_HZ: f64 = 25e6;
+/// Instructions per SysTick tick under `-icount shift=0` (1 ns of virtual time per instruction).
+pub const QEMU_INSNS_PER_TICK: f64 = 1e9 / QEMU_SYSTICK_HZ;
+
+/// Bytes in, bytes out.
+pub trait Transport {
+    /// Sends all of `bytes`.
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()>;
+    /// Receives what is there within the transport's short read timeout (`Ok(0)` for none).
+    fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize>;
+}
+
+fn timeout_is_empty(r: io::Result<usize>) -> io::Result<usize> {
+    match r {
+        Err(e)
+            if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted) =>
+        {
+            Ok(0)
+        }
+        other => other,
+    }
+}
+
+impl Transport for UnixStream {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.write_all(bytes)
+    }
+    fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match timeout_is_empty(self.read(buf))? {
+            0 if self.peer_addr().is_err() => {
+                Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the board closed the link"))
+            }
+            n => Ok(n),
+        }
+    }
+}
+
+/// A serial port opened as a file, set raw with a 100-ms read timeout by `stty`.
+#[derive(Debug)]
+pub struct Tty(std::fs::File);
+
+impl Tty {
+    /// Opens `port` at `baud` (8N1, raw).
+    pub fn open(port: &str, baud: u32) -> Result<Self> {
+        let st = Command::new("stty")
+            .args([
+                "-F",
+                port,
+                &baud.to_string(),
+                "raw",
+                "-echo",
+                "-ixon",
+                "-ixoff",
+                "-crtscts",
+                "cs8",
+                "-cstopb",
+                "-parenb",
+            ])
+            .args(["min", "0", "time", "1"])
+            .status()
+            .with_context(|| format!("{port}: cannot run stty"))?;
+        if !st.success() {
+            bail!("{port}: stty could not set {baud} baud raw mode");
+        }
+        let f = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(port)
+            .with_context(|| format!("cannot open {port}"))?;
+        Ok(Self(f))
+    }
+}
+
+impl Transport for Tty {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.0.write_all(bytes)?;
+        self.0.flush()
+    }
+    fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        timeout_is_empty(self.0.read(buf))
+    }
+}
+
+/// A UDP socket connected to its peer (one frame per datagram; the framing is the same as on a
+/// byte stream).
+#[derive(Debug)]
+pub struct Udp(pub UdpSocket);
+
+impl Udp {
+    /// A socket on an ephemeral loopback or wildcard port, connected to `peer`.
+    pub fn connect(peer: SocketAddr) -> Result<Self> {
+        let local: SocketAddr = if peer.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" }.parse().expect("literal");
+        let s = UdpSocket::bind(local).context("cannot bind a UDP socket")?;
+        s.connect(peer).with_context(|| format!("cannot reach {peer}"))?;
+        s.set_read_timeout(Some(Duration::from_millis(1)))?;
+        Ok(Self(s))
+    }
+}
+
+impl Transport for Udp {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.0.send(bytes).map(|_| ())
+    }
+    fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match timeout_is_empty(self.0.recv(buf)) {
+            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(0), // nobody there yet
+            other => other,
+        }
+    }
+}
+
+/// Faults injected on the plant's sends, for the fault test and for trying a controller's
+/// handling of them: every `flip_every`-th byte sent is inverted, and the samples whose time lies
+/// in `[gap_from, gap_from + gap)` are not sent at all (the link is down).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Faults {
+    /// Invert every n-th byte sent (counting from 1), if set.
+    pub flip_every: Option<u64>,
+    /// Start of the outage \[s\], if any.
+    pub gap_from: Option<f64>,
+    /// Length of the outage \[s\].
+    pub gap: f64,
+}
+
+/// What happened to one sample, as the plant saw it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The controller's command for this sample was applied.
+    Applied,
+    /// The watchdog's safe command (`u = 0`) was applied.
+    Safe,
+}
+
+/// What to do with a safe command from the controller's watchdog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SafePolicy {
+    /// Apply it (the link runs in real time: a board or a UDP controller).
+    Apply,
+    /// Count it and wait for the answer to the sample (the board's clock is virtual: QEMU).
+    Count,
+}
+
+/// One sample's record of the link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepRecord {
+    /// Sample index.
+    pub k: u32,
+    /// Board ticks for the command, and for the whole step (0 for a safe command).
+    pub cost: (u32, u32),
+    /// What was applied.
+    pub outcome: Outcome,
+    /// Whether the sample's frame was sent corrupted or not at all (fault injection).
+    pub faulted: bool,
+    /// Host wall time from sending the sample to the command that was applied.
+    pub wait: Duration,
+}
+
+/// The plant's side of the link with its counters.
+struct Link<T> {
+    io: T,
+    plant: PlantLink<N>,
+    pending: [u8; 4096],
+    pending_at: usize,
+    pending_len: usize,
+    timeout: Duration,
+    policy: SafePolicy,
+    faults: Faults,
+    bytes_sent: u64,
+    /// A copy of the byte stream the controller received (after fault injection), read by a
+    /// reader of the controller's kind: the bad frames the controller must report.
+    sent_reader: FrameReader,
+    sent_bad: u32,
+    last: Option<CommandMsg<N>>,
+    diag: [f64; N * MAX_DIAG],
+    safe_ignored: u32,
+    stale: u32,
+    records: Vec<StepRecord>,
+    error: Option<String>,
+}
+
+impl<T: Transport> Link<T> {
+    /// Sends sample `s` (with faults) and waits for the command to apply.
+    fn round_trip(&mut self, s: SampleMsg<N>) -> Result<(CommandMsg<N>, bool), String> {
+        let frame = self.plant.sample(s);
+        let mut buf = [0u8; MAX_FRAME];
+        let bytes = &mut buf[..frame.as_bytes().len()];
+        bytes.copy_from_slice(frame.as_bytes());
+        let in_gap = self.faults.gap_from.is_some_and(|g| s.t >= g && s.t < g + self.faults.gap);
+        let mut faulted = in_gap;
+        if !in_gap {
+            for b in bytes.iter_mut() {
+                self.bytes_sent += 1;
+                if self.faults.flip_every.is_some_and(|n| self.bytes_sent % n.max(1) == 0) {
+                    *b = !*b;
+                    faulted = true;
+                }
+                if let Some(Err(_)) = self.sent_reader.push::<N>(*b) {
+                    self.sent_bad += 1;
+                }
+            }
+            self.io.send(bytes).map_err(|e| format!("sample {}: cannot send: {e}", s.k))?;
+        }
+        let start = Instant::now();
+        loop {
+            while self.pending_at < self.pending_len {
+                let b = self.pending[self.pending_at];
+                self.pending_at += 1;
+                let Some(c) = self.plant.push(b) else { continue };
+                if c.status.is_safe() {
+                    if self.policy == SafePolicy::Apply {
+                        return Ok((c, faulted));
+                    }
+                    self.safe_ignored += 1;
+                } else if c.k == s.k {
+                    return Ok((c, faulted));
+                } else {
+                    self.stale += 1; // an answer that came after its sample's safe command
+                }
+            }
+            if start.elapsed() > self.timeout {
+                return Err(format!(
+                    "sample {} (t = {} s): no command within {} ms",
+                    s.k,
+                    s.t,
+                    self.timeout.as_millis()
+                ));
+            }
+            let n = self.io.recv(&mut self.pending).map_err(|e| format!("sample {}: {e}", s.k))?;
+            self.pending_at = 0;
+            self.pending_len = n;
+        }
+    }
+}
+
+/// A controller whose step is a round trip over a `dzlab-wire` link: the command and the
+/// diagnostics are the remote controller's. Its own state is nothing; the link (I/O, counters,
+/// per-step record) sits behind a `RefCell`, as `Controller` takes `&self`. A failed link gives a
+/// NaN command, which stops the engine; the message is kept for [`WireController::error`].
+pub struct WireController<T> {
+    link: RefCell<Link<T>>,
+    names: &'static [&'static str],
+    preview: usize,
+}
+
+impl<T: Transport> WireController<T> {
+    /// A controller behind `io`, reporting the diagnostic channels `names` (those of the
+    /// controller on the other end) and asking for `preview` samples of reference preview.
+    pub fn new(
+        io: T,
+        names: &'static [&'static str],
+        preview: usize,
+        timeout: Duration,
+        policy: SafePolicy,
+        faults: Faults,
+        periods: usize,
+    ) -> Self {
+        Self {
+            link: RefCell::new(Link {
+                io,
+                plant: PlantLink::new(),
+                pending: [0; 4096],
+                pending_at: 0,
+                pending_len: 0,
+                timeout,
+                policy,
+                faults,
+                bytes_sent: 0,
+                sent_reader: FrameReader::new(),
+                sent_bad: 0,
+                last: None,
+                diag: [0.0; N * MAX_DIAG],
+                safe_ignored: 0,
+                stale: 0,
+                records: Vec::with_capacity(periods + 1),
+                error: None,
+            }),
+            names,
+            preview,
+        }
+    }
+
+    /// Why the link failed, if it did.
+    pub fn error(&self) -> Option<String> {
+        self.link.borrow().error.clone()
+    }
+
+    /// The per-sample record.
+    pub fn records(&self) -> Vec<StepRecord> {
+        self.link.borrow().records.clone()
+    }
+
+    /// The summary of the link for `pil.json`.
+    pub fn summary(&self) -> LinkSummary {
+        let l = self.link.borrow();
+        LinkSummary {
+            samples: l.records.len(),
+            board_bad_frames: l.last.map_or(0, |c| c.bad_frames),
+            board_watchdog_trips: l.last.map_or(0, |c| c.watchdog_trips),
+            expected_bad_frames: l.sent_bad,
+            host_bad_frames: l.plant.stats().bad,
+            safe_applied: l.records.iter().filter(|r| r.outcome == Outcome::Safe).count(),
+            safe_ignored: l.safe_ignored,
+            stale_answers: l.stale,
+            faulted_samples: l.records.iter().filter(|r| r.faulted).count(),
+        }
+    }
+}
+
+/// Link counters of a PIL run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkSummary {
+    /// Samples exchanged.
+    pub samples: usize,
+    /// Bad frames the controller end reported (in its last command).
+    pub board_bad_frames: u32,
+    /// Watchdog trips the controller end reported.
+    pub board_watchdog_trips: u32,
+    /// Bad frames in the byte stream the plant sent (after fault injection), by a reader of the
+    /// controller's kind: what `board_bad_frames` must equal.
+    pub expected_bad_frames: u32,
+    /// Commands the plant end dropped.
+    pub host_bad_frames: u32,
+    /// Samples whose safe command was applied.
+    pub safe_applied: usize,
+    /// Safe commands counted and not applied (virtual-time board).
+    pub safe_ignored: u32,
+    /// Answers that arrived after their sample's safe command (dropped).
+    pub stale_answers: u32,
+    /// Samples sent corrupted or not sent (fault injection).
+    pub faulted_samples: usize,
+}
+
+impl<T: Transport> Controller<N> for WireController<T> {
+    type State = ();
+
+    fn initial_state(&self) {}
+
+    fn update(&self, _: &mut (), y: &Sample<N>) -> Vector<N> {
+        let mut l = self.link.borrow_mut();
+        if l.error.is_some() {
+            return Vector::repeat(f64::NAN);
+        }
+        let k = l.records.len() as u32;
+        let s = SampleMsg {
+            seq: 0,
+            k,
+            t: y.t,
+            q: y.q.into(),
+            dq: y.dq.into(),
+            q_ref: y.q_ref.into(),
+            dq_ref: y.dq_ref.into(),
+            ddq_ref: y.ddq_ref.into(),
+            q_ref_ahead: y.q_ref_ahead.map(Into::into),
+        };
+        let start = Instant::now();
+        match l.round_trip(s) {
+            Ok((c, faulted)) => {
+                let safe = c.status.is_safe();
+                let d = c.diagnostics();
+                let width = self.names.len() * N;
+                l.diag = [0.0; N * MAX_DIAG];
+                if !safe {
+                    if d.len() != width {
+                        l.error = Some(format!(
+                            "sample {k}: the controller sent {} diagnostic values, this scenario's controller has {width}",
+                            d.len()
+                        ));
+                        return Vector::repeat(f64::NAN);
+                    }
+                    l.diag[..width].copy_from_slice(d);
+                }
+                l.records.push(StepRecord {
+                    k,
+                    cost: (c.cost_command, c.cost_step),
+                    outcome: if safe { Outcome::Safe } else { Outcome::Applied },
+                    faulted,
+                    wait: start.elapsed(),
+                });
+                l.last = Some(c);
+                Vector::from(c.u)
+            }
+            Err(e) => {
+                l.error = Some(e);
+                Vector::repeat(f64::NAN)
+            }
+        }
+    }
+
+    fn preview_samples(&self) -> usize {
+        self.preview
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        self.names
+    }
+
+    fn diagnostics(&self, _: &(), out: &mut [f64]) {
+        out.copy_from_slice(&self.link.borrow().diag[..out.len()]);
+    }
+}
+
+/// The resolved 2-link scenario of `path` with `set`, as `dzlab run` loads it.
+fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::Built)> {
+    let file = path.display().to_string();
+    let text = crate::any::scenario_text(path)?;
+    match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
+        dzlab_sim::ScenarioKind::Arm => {}
+        other => bail!("{file}: pil runs 2-link arm scenarios (study A), not {other:?} files"),
+    }
+    let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((sc, built))
+}
+
+fn names_and_preview(c: &AnyController) -> (&'static [&'static str], usize) {
+    match c {
+        AnyController::Pd(k) => (k.diagnostic_names(), k.preview_samples()),
+        AnyController::Smc(k) => (k.diagnostic_names(), k.preview_samples()),
+        AnyController::Rasmc(k) => (k.diagnostic_names(), k.preview_samples()),
+    }
+}
+
+/// Where the link goes.
+#[derive(Debug, Clone)]
+pub enum Target {
+    /// QEMU's MPS2-AN386 running the firmware (`None`: build it from the resolved scenario).
+    Qemu {
+        /// Prebuilt firmware ELF.
+        firmware: Option<PathBuf>,
+        /// The `qemu-system-arm` binary.
+        qemu: String,
+    },
+    /// A board on a serial port.
+    Serial {
+        /// Device, e.g. `/dev/ttyACM0`.
+        port: String,
+        /// Baud rate.
+        baud: u32,
+    },
+    /// A controller on UDP.
+    Udp(SocketAddr),
+}
+
+/// Options of `dzlab pil`.
+#[derive(Debug, Clone)]
+pub struct PilOptions {
+    /// The link.
+    pub target: Target,
+    /// Longest wait for one command.
+    pub timeout: Duration,
+    /// Injected faults.
+    pub faults: Faults,
+    /// SVG plots.
+    pub plots: bool,
+}
+
+/// The firmware folder of this checkout.
+fn firmware_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware")
+}
+
+/// Builds the MPS2-AN386 firmware from `scenario_file`; returns the ELF.
+pub fn build_firmware(scenario_file: &Path) -> Result<PathBuf> {
+    let dir = firmware_dir();
+    let abs =
+        std::fs::canonicalize(scenario_file).with_context(|| format!("cannot find {}", scenario_file.display()))?;
+    let out = Command::new("cargo")
+        .args(["build", "--release", "--quiet", "--features", "mps2-an386"])
+        .current_dir(&dir)
+        .env("DZLAB_SCENARIO", &abs)
+        .env_remove("CARGO_TARGET_DIR")
+        .stdin(Stdio::null())
+        .output()
+        .with_context(|| format!("cannot run cargo in {}", dir.display()))?;
+    if !out.status.success() {
+        let msg = String::from_utf8_lossy(&out.stderr);
+        let line = msg.lines().find(|l| l.starts_with("error")).unwrap_or("the firmware build failed");
+        bail!("firmware build from {}: {line}", abs.display());
+    }
+    Ok(dir.join("target/thumbv7em-none-eabihf/release/dzlab-firmware"))
+}
+
+/// QEMU running `elf` with UART0 on a Unix socket; killed when dropped.
+pub struct Qemu {
+    child: Child,
+    _dir: TempDir,
+}
+
+impl Drop for Qemu {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A private folder removed when dropped.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+impl Qemu {
+    /// Starts `qemu -M mps2-an386 -icount shift=0` on `elf` and returns it with the connected
+    /// link to its UART0.
+    pub fn start(qemu: &str, elf: &Path) -> Result<(Self, UnixStream)> {
+        static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("dzlab-pil-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let dir = TempDir(dir);
+        let sock = dir.0.join("uart0.sock");
+        let listener = UnixListener::bind(&sock).with_context(|| format!("cannot bind {}", sock.display()))?;
+        listener.set_nonblocking(true)?;
+        let child = Command::new(qemu)
+            .args(["-M", "mps2-an386", "-display", "none", "-monitor", "none", "-nodefaults", "-icount", "shift=0"])
+            .args(["-chardev", &format!("socket,id=uart0,path={}", sock.display()), "-serial", "chardev:uart0"])
+            .arg("-kernel")
+            .arg(elf)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("cannot start {qemu} (install it: apt-get install qemu-system-arm)"))?;
+        let mut q = Self { child, _dir: dir };
+        let start = Instant::now();
+        loop {
+            match listener.accept() {
+                Ok((s, _)) => {
+                    s.set_nonblocking(false)?;
+                    s.set_read_timeout(Some(Duration::from_millis(1)))?;
+                    return Ok((q, s));
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
+                Err(e) => return Err(e).context("QEMU's UART socket"),
+            }
+            if let Some(st) = q.child.try_wait()? {
+                let mut err = String::new();
+                if let Some(mut e) = q.child.stderr.take() {
+                    let _ = e.read_to_string(&mut err);
+                }
+                bail!("{qemu} exited ({st}) before connecting: {}", err.lines().next().unwrap_or(""));
+            }
+            if start.elapsed() > Duration::from_secs(20) {
+                bail!("{qemu} did not connect to its UART socket within 20 s");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// A finished PIL run.
+pub struct PilRun {
+    /// Trace, termination, metrics (as `dzlab run`).
+    pub finished: Finished,
+    /// Per sample: costs and outcomes.
+    pub records: Vec<StepRecord>,
+    /// Link counters.
+    pub summary: LinkSummary,
+    /// The link's failure, if any.
+    pub error: Option<String>,
+}
+
+/// Runs `built` with its controller at the other end of `io`.
+pub fn run_over<T: Transport>(
+    sc: Scenario,
+    built: &dzlab_sim::scenario::Built,
+    io: T,
+    policy: SafePolicy,
+    timeout: Duration,
+    faults: Faults,
+) -> PilRun {
+    let (names, preview) = names_and_preview(&built.controller);
+    let wire = WireController::new(io, names, preview, timeout, policy, faults, built.sim.periods);
+    let output =
+        dzlab_sim::simulator::simulate(&built.sim, &built.plant, &built.actuators, &wire, &built.reference, built.x0);
+    let metrics = RunMetrics::compute(
+        &sc.name,
+        built.kind.as_str(),
+        output.termination.kind(),
+        &output.trace,
+        built.actuators.len(),
+        &built.metrics,
+    );
+    PilRun {
+        records: wire.records(),
+        summary: wire.summary(),
+        error: wire.error(),
+        finished: Finished { scenario: sc, output, metrics },
+    }
+}
+
+/// Cost statistics over the answered samples, in board ticks.
+fn cost_stats(v: &mut [u32]) -> serde_json::Value {
+    if v.is_empty() {
+        return serde_json::Value::Null;
+    }
+    v.sort_unstable();
+    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    let mean = v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
+    serde_json::json!({ "min": v[0], "median": q(0.5), "p99": q(0.99), "max": v[v.len() - 1], "mean": mean })
+}
+
+/// `dzlab pil`.
+pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result<ExitCode> {
+    let (sc, built) = load(path, set)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let resolved = out.join("scenario.resolved.toml");
+    std::fs::write(&resolved, sc.to_toml())?;
+    let run = match &opts.target {
+        Target::Qemu { firmware, qemu } => {
+            let elf = match firmware {
+                Some(f) => f.clone(),
+                None => build_firmware(&resolved)?,
+            };
+            let (_qemu, sock) = Qemu::start(qemu, &elf)?;
+            run_over(sc, &built, sock, SafePolicy::Count, opts.timeout, opts.faults)
+        }
+        Target::Serial { port, baud } => {
+            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, opts.timeout, opts.faults)
+        }
+        Target::Udp(addr) => run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, opts.timeout, opts.faults),
+    };
+    write_run(out, &run.finished)?;
+    write_cost(out, &run, &opts.target)?;
+    if opts.plots {
+        crate::plots::run_plots(out, &run.finished.output.trace, run.finished.metrics.joints.len())?;
+    }
+    crate::print_table(&[&run.finished.metrics]);
+    let s = &run.summary;
+    println!(
+        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied",
+        s.samples, s.board_bad_frames, s.board_watchdog_trips, s.safe_applied
+    );
+    println!("wrote {}", out.display());
+    if let Some(e) = &run.error {
+        bail!("{}: {e} (trace kept in {})", path.display(), out.join("trace.csv").display());
+    }
+    if run.finished.output.termination.kind() != "completed" {
+        bail!(
+            "{}: {} (trace kept in {})",
+            path.display(),
+            run.finished.output.termination.describe(),
+            out.join("trace.csv").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `board_cost.csv` and `pil.json`.
+fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<()> {
+    let mut csv = String::from("k,outcome,command_ticks,step_ticks\n");
+    for r in &run.records {
+        let o = match r.outcome {
+            Outcome::Applied => "applied",
+            Outcome::Safe => "safe",
+        };
+        csv.push_str(&format!("{},{o},{},{}\n", r.k, r.cost.0, r.cost.1));
+    }
+    std::fs::write(out.join("board_cost.csv"), csv)?;
+    let answered: Vec<&StepRecord> = run.records.iter().filter(|r| r.outcome == Outcome::Applied).collect();
+    let mut cmd: Vec<u32> = answered.iter().map(|r| r.cost.0).collect();
+    let mut step: Vec<u32> = answered.iter().map(|r| r.cost.1).collect();
+    let s = &run.summary;
+    let (link, unit) = match target {
+        Target::Qemu { .. } => (
+            "qemu-system-arm -M mps2-an386 -icount shift=0",
+            serde_json::json!({
+                "tick": "SysTick at the 25-MHz system clock",
+                "instructions_per_tick": QEMU_INSNS_PER_TICK,
+                "note": "under -icount shift=0 one instruction is 1 ns of virtual time; QEMU is not cycle-accurate, so this counts instructions, not cycles",
+            }),
+        ),
+        Target::Serial { .. } => {
+            ("serial", serde_json::json!({ "tick": "SysTick at the board's core clock (cycles)" }))
+        }
+        Target::Udp(_) => ("udp", serde_json::json!({ "tick": "the controller's clock" })),
+    };
+    let json = serde_json::json!({
+        "link": link,
+        "cost_unit": unit,
+        "command_ticks": cost_stats(&mut cmd),
+        "step_ticks": cost_stats(&mut step),
+        "samples": s.samples,
+        "controller_bad_frames": s.board_bad_frames,
+        "controller_watchdog_trips": s.board_watchdog_trips,
+        "plant_bad_frames": s.host_bad_frames,
+        "safe_commands_applied": s.safe_applied,
+        "safe_commands_counted_not_applied": s.safe_ignored,
+        "stale_answers": s.stale_answers,
+        "faulted_samples": s.faulted_samples,
+        "error": run.error,
+    });
+    std::fs::write(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;
+    Ok(())
+}
+
+/// The host as the controller: answers samples on UDP at `addr` with the scenario's controller
+/// (watchdog deadline `deadline` on the host clock) until `stop` returns true or, with
+/// `idle_exit`, nothing has arrived for that long after the first sample. Returns the link's
+/// counters.
+pub fn serve_udp(
+    built: &dzlab_sim::scenario::Built,
+    socket: &UdpSocket,
+    deadline: Duration,
+    idle_exit: Option<Duration>,
+    stop: &dyn Fn() -> bool,
+) -> Result<dzlab_wire::LinkStats> {
+    match &built.controller {
+        AnyController::Pd(k) => serve_with(k, socket, deadline, idle_exit, stop),
+        AnyController::Smc(k) => serve_with(k, socket, deadline, idle_exit, stop),
+        AnyController::Rasmc(k) => serve_with(k, socket, deadline, idle_exit, stop),
+    }
+}
+
+fn serve_with<C: Controller<N>>(
+    ctrl: &C,
+    socket: &UdpSocket,
+    deadline: Duration,
+    idle_exit: Option<Duration>,
+    stop: &dyn Fn() -> bool,
+) -> Result<dzlab_wire::LinkStats> {
+    socket.set_read_timeout(Some(Duration::from_micros(200)))?;
+    let clock = Instant::now();
+    let now = || clock.elapsed().as_nanos() as u64;
+    let mut link = ControllerLink::<N>::new(deadline.as_nanos() as u64);
+    let mut state = ctrl.initial_state();
+    let channels = ctrl.diagnostic_names().len().min(MAX_DIAG);
+    let mut diag = [0.0; N * MAX_DIAG];
+    let mut buf = [0u8; 2048];
+    let mut peer: Option<SocketAddr> = None;
+    let mut last_sample: Option<Instant> = None;
+    while !stop() {
+        if let (Some(safe), Some(p)) = (link.poll(now()), peer) {
+            socket.send_to(safe.encode().as_bytes(), p)?;
+        }
+        if let (Some(idle), Some(since)) = (idle_exit, last_sample) {
+            if since.elapsed() > idle {
+                break;
+            }
+        }
+        let (n, from) = match socket.recv_from(&mut buf) {
+            Ok(x) => x,
+            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => continue,
+            Err(e) => return Err(e).context("UDP receive"),
+        };
+        peer = Some(from);
+        for &b in &buf[..n] {
+            let t = now();
+            let Some(s) = link.push(b, t) else { continue };
+            last_sample = Some(Instant::now());
+            let y = Sample {
+                t: s.t,
+                q: s.q.into(),
+                dq: s.dq.into(),
+                q_ref: s.q_ref.into(),
+                dq_ref: s.dq_ref.into(),
+                ddq_ref: s.ddq_ref.into(),
+                q_ref_ahead: s.q_ref_ahead.map(Into::into),
+            };
+            let u = ctrl.command(&mut state, &y);
+            let t1 = now();
+            ctrl.adapt(&mut state, &y);
+            ctrl.diagnostics(&state, &mut diag[..N * channels]);
+            let t2 = now();
+            let c = link.reply(s.k, u.into(), &diag[..N * channels], (t1 - t) as u32, (t2 - t) as u32);
+            socket.send_to(c.encode().as_bytes(), from)?;
+        }
+    }
+    Ok(link.stats())
+}
+
+/// `dzlab pil-serve`.
+pub fn serve(
+    path: &Path,
+    set: &[String],
+    addr: SocketAddr,
+    deadline: Duration,
+    idle_exit: Option<Duration>,
+) -> Result<ExitCode> {
+    let (_, built) = load(path, set)?;
+    let socket = UdpSocket::bind(addr).with_context(|| format!("cannot bind {addr}"))?;
+    println!("serving {} on udp {}", built.kind.as_str(), socket.local_addr()?);
+    let st = serve_udp(&built, &socket, deadline, idle_exit, &|| false)?;
+    println!("link: {} good frames, {} bad frames dropped, {} watchdog trips", st.good, st.bad, st.watchdog_trips);
+    Ok(ExitCode::SUCCESS)
+}

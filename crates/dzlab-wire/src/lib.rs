@@ -780,7 +780,8 @@ mod tests {
         let mut ctrl = ControllerLink::<2>::new(100);
         let f0 = plant.sample(sample());
         let f1 = plant.sample(sample());
-        let got = |ctrl: &mut ControllerLink<2>, f: &Frame| f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 0)).count();
+        let got =
+            |ctrl: &mut ControllerLink<2>, f: &Frame| f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 0)).count();
         assert_eq!(got(&mut ctrl, &f0), 1);
         assert_eq!(got(&mut ctrl, &f1), 1);
         assert_eq!(got(&mut ctrl, &f0), 0, "a replayed frame is stale");

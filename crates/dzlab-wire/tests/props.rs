@@ -1,7 +1,9 @@
 //! Property tests of the wire protocol: every message round-trips bit for bit, a corrupted frame
 //! is never accepted, and no byte stream makes the reader panic.
 
-use dzlab_wire::{CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_JOINTS, Message, PlantLink, SampleMsg, WireError};
+use dzlab_wire::{
+    CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_JOINTS, Message, PlantLink, SampleMsg, WireError,
+};
 use proptest::prelude::*;
 
 fn f64_bits() -> impl Strategy<Value = f64> {
@@ -13,7 +15,17 @@ fn arr<const N: usize>() -> impl Strategy<Value = [f64; N]> {
 }
 
 fn sample<const N: usize>() -> impl Strategy<Value = SampleMsg<N>> {
-    (any::<u32>(), any::<u32>(), f64_bits(), arr::<N>(), arr::<N>(), arr::<N>(), arr::<N>(), arr::<N>(), proptest::option::of(arr::<N>()))
+    (
+        any::<u32>(),
+        any::<u32>(),
+        f64_bits(),
+        arr::<N>(),
+        arr::<N>(),
+        arr::<N>(),
+        arr::<N>(),
+        arr::<N>(),
+        proptest::option::of(arr::<N>()),
+    )
         .prop_map(|(seq, k, t, q, dq, q_ref, dq_ref, ddq_ref, q_ref_ahead)| SampleMsg {
             seq,
             k,
@@ -65,10 +77,19 @@ fn same_sample<const N: usize>(a: &SampleMsg<N>, b: &SampleMsg<N>) -> bool {
 
 fn same_command<const N: usize>(a: &CommandMsg<N>, b: &CommandMsg<N>) -> bool {
     let bits = |c: &CommandMsg<N>| {
-        let mut v = vec![c.seq, c.k, c.status.0 as u32, c.bad_frames, c.watchdog_trips, c.cost_command, c.cost_step, c.n_diag as u32]
-            .into_iter()
-            .map(u64::from)
-            .collect::<Vec<_>>();
+        let mut v = vec![
+            c.seq,
+            c.k,
+            c.status.0 as u32,
+            c.bad_frames,
+            c.watchdog_trips,
+            c.cost_command,
+            c.cost_step,
+            c.n_diag as u32,
+        ]
+        .into_iter()
+        .map(u64::from)
+        .collect::<Vec<_>>();
         v.extend(c.u.iter().chain(c.diag.iter()).map(|f| f.to_bits()));
         v
     };

@@ -517,7 +517,8 @@ pub struct LinkStats {
     pub watchdog_trips: u32,
 }
 
-/// A deadline on the time since the last good frame. Armed by the first [`Watchdog::feed`];
+/// A deadline on the time since the last good frame. Armed by the first frame, good
+/// ([`Watchdog::feed`]) or bad ([`Watchdog::arm`]);
 /// [`Watchdog::poll`] trips once per deadline of silence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Watchdog {
@@ -534,6 +535,12 @@ impl Watchdog {
     /// The deadline in ticks.
     pub fn deadline(&self) -> u64 {
         self.deadline
+    }
+
+    /// Arms a disarmed watchdog at `now` (a frame arrived, even a bad one: the link is up);
+    /// an armed one is left as it is.
+    pub fn arm(&mut self, now: u64) {
+        self.since.get_or_insert(now);
     }
 
     /// A good frame arrived at `now`.
@@ -607,6 +614,7 @@ impl<const N: usize> ControllerLink<N> {
             }
             _ => {
                 self.stats.bad = self.stats.bad.wrapping_add(1);
+                self.watchdog.arm(now);
                 None
             }
         }
@@ -807,6 +815,18 @@ mod tests {
         assert!(f.as_bytes().iter().filter_map(|&b| ctrl.push(b, 21)).next().is_some());
         assert_eq!(ctrl.poll(25), None);
         assert!(ctrl.poll(26).is_some());
+    }
+
+    #[test]
+    fn a_bad_first_frame_arms_the_watchdog() {
+        let mut ctrl = ControllerLink::<2>::new(5);
+        let mut bytes = sample().encode().as_bytes().to_vec();
+        bytes[3] ^= 1;
+        assert!(bytes.iter().all(|&b| ctrl.push(b, 100).is_none()));
+        assert_eq!(ctrl.stats().bad, 1);
+        assert_eq!(ctrl.poll(104), None);
+        let safe = ctrl.poll(105).expect("armed by the bad frame");
+        assert_eq!((safe.k, safe.u, safe.bad_frames, safe.watchdog_trips), (0, [0.0; 2], 1, 1));
     }
 
     #[test]

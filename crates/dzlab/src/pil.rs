@@ -200,7 +200,8 @@ pub struct StepRecord {
     pub cost: (u32, u32),
     /// What was applied.
     pub outcome: Outcome,
-    /// Whether the sample's frame was sent corrupted or not at all (fault injection).
+    /// Whether the sample could not reach the controller intact: not sent (outage), or its frame
+    /// (or the delimiter before it) corrupted by fault injection.
     pub faulted: bool,
     /// Host wall time from sending the sample to the command that was applied.
     pub wait: Duration,
@@ -237,20 +238,24 @@ impl<T: Transport> Link<T> {
         let bytes = &mut buf[..frame.as_bytes().len()];
         bytes.copy_from_slice(frame.as_bytes());
         let in_gap = self.faults.gap_from.is_some_and(|g| s.t >= g && s.t < g + self.faults.gap);
-        let mut faulted = in_gap;
+        // Whether the controller can read this sample: the verdict of a reader of its kind on
+        // the bytes as sent (a flipped delimiter also loses the next, intact frame).
+        let mut readable = false;
         if !in_gap {
             for b in bytes.iter_mut() {
                 self.bytes_sent += 1;
                 if self.faults.flip_every.is_some_and(|n| self.bytes_sent % n.max(1) == 0) {
                     *b = !*b;
-                    faulted = true;
                 }
-                if let Some(Err(_)) = self.sent_reader.push::<N>(*b) {
-                    self.sent_bad += 1;
+                match self.sent_reader.push::<N>(*b) {
+                    Some(Err(_)) => self.sent_bad += 1,
+                    Some(Ok(_)) => readable = true,
+                    None => {}
                 }
             }
             self.io.send(bytes).map_err(|e| format!("sample {}: cannot send: {e}", s.k))?;
         }
+        let faulted = !readable;
         let start = Instant::now();
         loop {
             while self.pending_at < self.pending_len {
@@ -773,7 +778,9 @@ fn serve_with<C: Controller<N>>(
     idle_exit: Option<Duration>,
     stop: &dyn Fn() -> bool,
 ) -> Result<dzlab_wire::LinkStats> {
-    socket.set_read_timeout(Some(Duration::from_micros(200)))?;
+    // Non-blocking with a 100-µs sleep when idle: a socket read timeout is rounded to the kernel's
+    // tick (several ms), which would delay the watchdog by as much.
+    socket.set_nonblocking(true)?;
     let clock = Instant::now();
     let now = || clock.elapsed().as_nanos() as u64;
     let mut link = ControllerLink::<N>::new(deadline.as_nanos() as u64);
@@ -794,7 +801,10 @@ fn serve_with<C: Controller<N>>(
         }
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,
-            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => continue,
+            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
+                std::thread::sleep(Duration::from_micros(100));
+                continue;
+            }
             Err(e) => return Err(e).context("UDP receive"),
         };
         peer = Some(from);
@@ -837,4 +847,102 @@ pub fn serve(
     let st = serve_udp(&built, &socket, deadline, idle_exit, &|| false)?;
     println!("link: {} good frames, {} bad frames dropped, {} watchdog trips", st.good, st.bad, st.watchdog_trips);
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    fn scenario(duration: f64) -> (Scenario, dzlab_sim::scenario::Built) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ffsgr_rasmc.toml");
+        load(&path, &[format!("duration={duration}")]).unwrap()
+    }
+
+    /// Runs the plant over UDP against `serve_udp` on loopback; returns the run and the server's
+    /// counters.
+    fn over_udp(duration: f64, deadline: Duration, faults: Faults) -> (PilRun, dzlab_wire::LinkStats, dzlab_sim::RunOutput) {
+        let (sc, built) = scenario(duration);
+        let local = built.run();
+        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let addr = socket.local_addr().unwrap();
+        let stop = AtomicBool::new(false);
+        std::thread::scope(|scope| {
+            let server = scope.spawn(|| serve_udp(&built, &socket, deadline, None, &|| stop.load(Ordering::Relaxed)).unwrap());
+            let run = run_over(sc.clone(), &built, Udp::connect(addr).unwrap(), SafePolicy::Apply, Duration::from_secs(10), faults);
+            stop.store(true, Ordering::Relaxed);
+            (run, server.join().unwrap(), local)
+        })
+    }
+
+    #[test]
+    fn udp_loopback_run_equals_the_simulation_bit_for_bit() {
+        let (run, server, local) = over_udp(1.0, Duration::from_millis(200), Faults::default());
+        assert_eq!(run.error, None);
+        let trace = &run.finished.output.trace;
+        assert_eq!(trace.names(), local.trace.names());
+        assert_eq!(trace.len(), local.trace.len());
+        assert_eq!(trace.len(), 1001);
+        for k in 0..trace.len() {
+            let (a, b) = (trace.row(k), local.trace.row(k));
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}: {a:?} vs {b:?}");
+        }
+        assert_eq!(run.finished.output.termination, local.termination);
+        assert_eq!((server.good, server.bad, server.watchdog_trips), (1001, 0, 0));
+        assert_eq!(run.summary.safe_applied, 0);
+    }
+
+    /// The fault test: corrupted and missing samples are counted, never applied, and the watchdog
+    /// zeroes the command within one deadline; nothing panics.
+    fn fault_case(flip_every: u64) -> (PilRun, dzlab_wire::LinkStats) {
+        let deadline = Duration::from_millis(10);
+        let faults = Faults { flip_every: Some(flip_every), gap_from: Some(0.2), gap: 0.020 };
+        let (run, server, _) = over_udp(0.4, deadline, faults);
+        assert_eq!(run.error, None);
+        assert_eq!(run.finished.output.termination.kind(), "completed");
+        let s = run.summary;
+        // Counted: the controller dropped exactly the bad frames of the stream it received.
+        assert_eq!(s.board_bad_frames, s.expected_bad_frames, "{s:?}");
+        assert_eq!(server.bad, s.expected_bad_frames, "{s:?}");
+        assert!(s.expected_bad_frames > 0);
+        // Never applied: no command was applied for a sample that did not arrive intact.
+        for r in &run.records {
+            assert!(!(r.faulted && r.outcome == Outcome::Applied), "sample {} applied: {r:?}", r.k);
+        }
+        // The 20-ms outage (20 samples at 1 kHz) tripped the watchdog at least once per sample.
+        let gap: Vec<&StepRecord> = run.records.iter().filter(|r| (200..220).contains(&r.k)).collect();
+        assert!(gap.iter().all(|r| r.faulted && r.outcome == Outcome::Safe));
+        assert!(s.board_watchdog_trips as usize >= gap.len());
+        // Zeroed within one deadline of the last good sample; the wait also holds the server's
+        // poll period and the scheduling of two threads on a loaded machine (one more deadline
+        // allowed; the largest wait is printed).
+        let worst = run.records.iter().filter(|r| r.outcome == Outcome::Safe).map(|r| r.wait).max();
+        println!("flip every {flip_every}: {s:?}, largest wait for a safe command {worst:?}");
+        let trace = &run.finished.output.trace;
+        let u = (trace.index("u_1").unwrap(), trace.index("u_2").unwrap());
+        for r in run.records.iter().filter(|r| r.outcome == Outcome::Safe) {
+            assert!(r.wait <= 2 * deadline, "sample {}: safe command after {:?}", r.k, r.wait);
+            let row = trace.row(r.k as usize);
+            assert_eq!((row[u.0], row[u.1]), (0.0, 0.0), "sample {}", r.k);
+        }
+        (run, server)
+    }
+
+    #[test]
+    fn every_100th_byte_flipped_and_a_20_ms_gap() {
+        let (run, _) = fault_case(100);
+        // A sample frame is 106 bytes, so every frame is hit: every command is the safe one.
+        assert!(run.records.iter().all(|r| r.faulted && r.outcome == Outcome::Safe));
+        assert_eq!(run.summary.safe_applied, run.records.len());
+    }
+
+    #[test]
+    fn every_1000th_byte_flipped_and_a_20_ms_gap() {
+        let (run, _) = fault_case(1000);
+        // Intact samples keep being answered around the faults.
+        let intact = run.records.iter().filter(|r| !r.faulted).count();
+        let applied = run.records.iter().filter(|r| r.outcome == Outcome::Applied).count();
+        assert!(intact > 300, "{intact}");
+        assert!(applied + 4 >= intact, "intact {intact}, applied {applied}");
+    }
 }

@@ -16,7 +16,8 @@
 //!   takes 1 ns of virtual time and SysTick counts the 25-MHz system clock, so one tick is 40
 //!   instructions: the cost is reported in instructions (QEMU is not cycle-accurate: this is an
 //!   instruction count, not a cycle count). The board's time is virtual, so a watchdog trip of the
-//!   board (the host was slow) is counted, not applied.
+//!   board (the host was slow) is counted, not applied — unless faults are injected
+//!   (`--flip-every`, `--gap-at`), where the safe command is the answer to a lost sample.
 //! - **a serial port** (`--port /dev/ttyACM0 --baud 921600`): a board flashed with the same
 //!   firmware; set up with `stty` (raw, 100-ms read timeout). The board's watchdog runs in real
 //!   time, so its safe command is applied.
@@ -672,7 +673,11 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
                 None => build_firmware(&resolved)?,
             };
             let (_qemu, sock) = Qemu::start(qemu, &elf)?;
-            run_over(sc, &built, sock, SafePolicy::Count, opts.timeout, opts.faults)
+            // The board's clock is virtual: its watchdog trips when the host is slow, so its safe
+            // commands are counted, unless faults are injected on purpose (then they are the
+            // answer to a lost sample and are applied).
+            let policy = if opts.faults == Faults::default() { SafePolicy::Count } else { SafePolicy::Apply };
+            run_over(sc, &built, sock, policy, opts.timeout, opts.faults)
         }
         Target::Serial { port, baud } => {
             run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, opts.timeout, opts.faults)
@@ -742,6 +747,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<()> {
         "samples": s.samples,
         "controller_bad_frames": s.board_bad_frames,
         "controller_watchdog_trips": s.board_watchdog_trips,
+        "expected_bad_frames": s.expected_bad_frames,
         "plant_bad_frames": s.host_bad_frames,
         "safe_commands_applied": s.safe_applied,
         "safe_commands_counted_not_applied": s.safe_ignored,
@@ -861,15 +867,27 @@ mod tests {
 
     /// Runs the plant over UDP against `serve_udp` on loopback; returns the run and the server's
     /// counters.
-    fn over_udp(duration: f64, deadline: Duration, faults: Faults) -> (PilRun, dzlab_wire::LinkStats, dzlab_sim::RunOutput) {
+    fn over_udp(
+        duration: f64,
+        deadline: Duration,
+        faults: Faults,
+    ) -> (PilRun, dzlab_wire::LinkStats, dzlab_sim::RunOutput) {
         let (sc, built) = scenario(duration);
         let local = built.run();
         let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = socket.local_addr().unwrap();
         let stop = AtomicBool::new(false);
         std::thread::scope(|scope| {
-            let server = scope.spawn(|| serve_udp(&built, &socket, deadline, None, &|| stop.load(Ordering::Relaxed)).unwrap());
-            let run = run_over(sc.clone(), &built, Udp::connect(addr).unwrap(), SafePolicy::Apply, Duration::from_secs(10), faults);
+            let server =
+                scope.spawn(|| serve_udp(&built, &socket, deadline, None, &|| stop.load(Ordering::Relaxed)).unwrap());
+            let run = run_over(
+                sc.clone(),
+                &built,
+                Udp::connect(addr).unwrap(),
+                SafePolicy::Apply,
+                Duration::from_secs(10),
+                faults,
+            );
             stop.store(true, Ordering::Relaxed);
             (run, server.join().unwrap(), local)
         })

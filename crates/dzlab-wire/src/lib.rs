@@ -234,8 +234,9 @@ pub struct CommandMsg<const N: usize> {
     pub diag: [f64; MAX_JOINTS * MAX_DIAG],
 }
 
-/// Either message.
+/// Either message. Not boxed: the crate has no allocator, and one message exists at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum Message<const N: usize> {
     /// Plant → controller.
     Sample(SampleMsg<N>),

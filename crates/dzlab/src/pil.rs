@@ -245,7 +245,7 @@ impl<T: Transport> Link<T> {
         if !in_gap {
             for b in bytes.iter_mut() {
                 self.bytes_sent += 1;
-                if self.faults.flip_every.is_some_and(|n| self.bytes_sent % n.max(1) == 0) {
+                if self.faults.flip_every.is_some_and(|n| self.bytes_sent.is_multiple_of(n.max(1))) {
                     *b = !*b;
                 }
                 match self.sent_reader.push::<N>(*b) {
@@ -800,10 +800,10 @@ fn serve_with<C: Controller<N>>(
         if let (Some(safe), Some(p)) = (link.poll(now()), peer) {
             socket.send_to(safe.encode().as_bytes(), p)?;
         }
-        if let (Some(idle), Some(since)) = (idle_exit, last_sample) {
-            if since.elapsed() > idle {
-                break;
-            }
+        if let (Some(idle), Some(since)) = (idle_exit, last_sample)
+            && since.elapsed() > idle
+        {
+            break;
         }
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,

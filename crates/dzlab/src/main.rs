@@ -196,16 +196,16 @@ enum Command {
         /// A controller on UDP at HOST:PORT instead of QEMU (e.g. `dzlab pil-serve`).
         #[arg(long)]
         udp: Option<std::net::SocketAddr>,
-        /// Longest wait for one command [ms].
+        /// Longest wait for one command, in ms.
         #[arg(long, default_value_t = 5000)]
         timeout_ms: u64,
         /// Fault injection: invert every N-th byte sent.
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         flip_every: Option<u64>,
-        /// Fault injection: send no sample for --gap-ms from this time [s].
+        /// Fault injection: send no sample for --gap-ms from this time, in s.
         #[arg(long)]
         gap_at: Option<f64>,
-        /// Length of the --gap-at outage [ms].
+        /// Length of the --gap-at outage, in ms.
         #[arg(long, default_value_t = 20.0)]
         gap_ms: f64,
     },
@@ -220,7 +220,7 @@ enum Command {
         /// Override a scenario value (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Watchdog deadline [ms].
+        /// Watchdog deadline, in ms.
         #[arg(long, default_value_t = 5.0)]
         watchdog_ms: f64,
         /// Exit after this many seconds without a sample (default: serve until killed).

@@ -753,6 +753,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<()> {
         "safe_commands_counted_not_applied": s.safe_ignored,
         "stale_answers": s.stale_answers,
         "faulted_samples": s.faulted_samples,
+        "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
     });
     std::fs::write(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;

@@ -84,7 +84,7 @@ fn load(path: &str) -> Result<Loaded, BuildError> {
     let ctrl = match built.controller {
         AnyController::Rasmc(ctrl) => ctrl,
         AnyController::Pd(pd) => return Ok(Loaded::Pd(pd, built.sim.control_period)),
-        AnyController::Smc(_) => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+        _ => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
     };
     let est = scenario.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
     let convention = match est.width_convention {

@@ -470,10 +470,16 @@ fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::B
 }
 
 fn names_and_preview(c: &AnyController) -> (&'static [&'static str], usize) {
+    fn of<C: Controller<N>>(k: &C) -> (&'static [&'static str], usize) {
+        (k.diagnostic_names(), k.preview_samples())
+    }
     match c {
-        AnyController::Pd(k) => (k.diagnostic_names(), k.preview_samples()),
-        AnyController::Smc(k) => (k.diagnostic_names(), k.preview_samples()),
-        AnyController::Rasmc(k) => (k.diagnostic_names(), k.preview_samples()),
+        AnyController::Pd(k) => of(k),
+        AnyController::Smc(k) => of(k),
+        AnyController::Rasmc(k) => of(k),
+        AnyController::DiscretePd(k) => of(k),
+        AnyController::RobustSat(k) => of(k),
+        AnyController::ActorCritic(k) => of(k.as_ref()),
     }
 }
 
@@ -645,7 +651,7 @@ pub fn run_over<T: Transport>(
         records: wire.records(),
         summary: wire.summary(),
         error: wire.error(),
-        finished: Finished { scenario: sc, output, metrics },
+        finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
     }
 }
 
@@ -775,6 +781,9 @@ pub fn serve_udp(
         AnyController::Pd(k) => serve_with(k, socket, deadline, idle_exit, stop),
         AnyController::Smc(k) => serve_with(k, socket, deadline, idle_exit, stop),
         AnyController::Rasmc(k) => serve_with(k, socket, deadline, idle_exit, stop),
+        AnyController::DiscretePd(k) => serve_with(k, socket, deadline, idle_exit, stop),
+        AnyController::RobustSat(k) => serve_with(k, socket, deadline, idle_exit, stop),
+        AnyController::ActorCritic(k) => serve_with(k.as_ref(), socket, deadline, idle_exit, stop),
     }
 }
 

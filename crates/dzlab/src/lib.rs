@@ -21,6 +21,7 @@
 
 pub mod any;
 pub mod montecarlo;
+pub mod pil;
 pub mod plots;
 pub mod report;
 mod report_ac;

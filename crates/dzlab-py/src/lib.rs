@@ -692,9 +692,12 @@ fn merge_montecarlo(parts: Vec<PyRef<'_, MonteCarlo>>) -> PyResult<MonteCarlo> {
 }
 
 /// Offline dead-zone identification (study B's stage-1 RLS) from arrays: `t` (n,), `u` and `q`
-/// (n, 2): the command held from each sample on and the measured angle of both joints.
+/// (n, 2): the command held from each sample on and the measured angle of both joints. Raises
+/// `DzlabError` when a direction was not identified (not excited or not converged), as `dzlab
+/// identify` exits non-zero, unless `allow_partial=True` (the result's `unidentified` lists them,
+/// and so does the file written to `out`).
 #[pyfunction]
-#[pyo3(signature = (t, u, q, scenario=None, arm="master", out=None))]
+#[pyo3(signature = (t, u, q, scenario=None, arm="master", out=None, allow_partial=false))]
 fn identify<'py>(
     py: Python<'py>,
     t: PyReadonlyArray1<'py, f64>,
@@ -703,6 +706,7 @@ fn identify<'py>(
     scenario: Option<PathBuf>,
     arm: &str,
     out: Option<PathBuf>,
+    allow_partial: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let master = match arm {
         "master" => true,
@@ -722,8 +726,14 @@ fn identify<'py>(
             let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
             let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
             let r = dzlab_sim::teleop::identify::identify(&log, &settings);
+            let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
+            if !p.unidentified.is_empty() && !allow_partial {
+                anyhow::bail!(
+                    "identify: not identified: {} (allow_partial=True returns and writes them marked)",
+                    p.unidentified.join("; ")
+                );
+            }
             if let Some(out) = &out {
-                let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
                 p.save(out).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
             }
             let joints: Vec<Value> = (0..2)
@@ -736,10 +746,11 @@ fn identify<'py>(
                         "ci95": r.confidence[j],
                         "converged_at_s": r.converged_at[j],
                         "samples": [r.samples[j].0, r.samples[j].1],
+                        "status": [r.status[j][0].label(), r.status[j][1].label()],
                     })
                 })
                 .collect();
-            Ok(serde_json::json!({"period": log.period, "window": settings.window, "joints": joints, "warnings": r.warnings}))
+            Ok(serde_json::json!({"period": log.period, "window": settings.window, "joints": joints, "warnings": r.warnings, "unidentified": p.unidentified}))
         })
         .map_err(err)?;
     to_py(py, &r)

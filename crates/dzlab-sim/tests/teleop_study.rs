@@ -62,7 +62,9 @@ fn identify_recovers_a_logged_noisy_run() {
     let mut csv = Vec::new();
     r.trace.write_csv(&mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else { panic!() };
+    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
+        panic!()
+    };
     let s = IdentifySettings {
         arm: b.arm,
         gain: b.drive.gain,
@@ -70,6 +72,7 @@ fn identify_recovers_a_logged_noisy_run() {
         window: b.windows.2,
         stop_threshold,
         stop_on_convergence,
+        min_accel,
     };
     for (a, pre) in [(0, "m"), (1, "s")] {
         let cols = LogColumns {

@@ -151,6 +151,12 @@ enum Command {
         /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master).
         #[arg(long)]
         angle: Option<String>,
+        /// Write the parameters file even when a direction was not identified (not excited or
+        /// not converged), listing them under `unidentified` (stage 2 then refuses it unless
+        /// `mode.allow_unidentified = true`). Without it such a log exits with status 1 and
+        /// writes nothing.
+        #[arg(long)]
+        allow_partial: bool,
     },
     /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
     /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
@@ -230,8 +236,18 @@ fn main() -> ExitCode {
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
-        Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
-            dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, map.as_deref(), time, command, angle)
+        Command::Identify { log, out, scenario, arm, map, time, command, angle, allow_partial } => {
+            dzlab::teleop_cli::identify_cmd(
+                &log,
+                &out,
+                scenario.as_deref(),
+                &arm,
+                map.as_deref(),
+                time,
+                command,
+                angle,
+                allow_partial,
+            )
         }
         Command::Pil {
             scenario,

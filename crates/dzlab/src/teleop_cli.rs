@@ -356,6 +356,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
                     .iter()
                     .map(dzlab_sim::teleop::identify::confidence_to_linear)
                     .collect(),
+                unidentified: id.unidentified(),
             };
             p.save(&out.join("params.toml"))?;
             if plots {
@@ -365,13 +366,15 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
                 for j in 0..2 {
                     let e = id.estimates[a][j];
                     println!(
-                        "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (converged at {})",
+                        "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (converged at {}; positive {}, negative {})",
                         j + 1,
                         e.slope_plus,
                         e.offset_plus,
                         e.slope_minus,
                         e.offset_minus,
-                        id.converged_at[a][j].map_or("never".into(), |t| format!("{t:.2} s"))
+                        id.converged_at[a][j].map_or("never".into(), |t| format!("{t:.2} s")),
+                        id.status[a][j][0].label(),
+                        id.status[a][j][1].label()
                     );
                 }
             }
@@ -437,7 +440,7 @@ pub fn identify_settings(scenario: Option<&Path>) -> Result<IdentifySettings> {
         }
     };
     let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
+    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
         bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
     };
     Ok(IdentifySettings {
@@ -447,6 +450,7 @@ pub fn identify_settings(scenario: Option<&Path>) -> Result<IdentifySettings> {
         window: b.windows.2,
         stop_threshold,
         stop_on_convergence,
+        min_accel,
     })
 }
 
@@ -501,6 +505,7 @@ pub fn identify_cmd(
     time: Option<String>,
     command: Option<String>,
     angle: Option<String>,
+    allow_partial: bool,
 ) -> Result<ExitCode> {
     let master = match arm {
         "master" => true,
@@ -543,7 +548,19 @@ pub fn identify_cmd(
         eprintln!("warning: {}: {w}", log.display());
     }
     let p = to_params(&r, master, &format!("dzlab identify --log {}", log.display()));
+    if !p.unidentified.is_empty() && !allow_partial {
+        eprintln!(
+            "error: {}: not identified: {} (wrote nothing; --allow-partial writes the file with these directions marked unidentified)",
+            log.display(),
+            p.unidentified.join("; ")
+        );
+        return Ok(ExitCode::FAILURE);
+    }
     p.save(out).with_context(|| format!("cannot write {}", out.display()))?;
-    println!("wrote {}", out.display());
+    if p.unidentified.is_empty() {
+        println!("wrote {}", out.display());
+    } else {
+        println!("wrote {} (marked unidentified: {})", out.display(), p.unidentified.join("; "));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -17,4 +17,4 @@ pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm};
 #[cfg(feature = "alloc")]
 pub use gaussian::{CentreLayout, GaussianLayer, Kernel};
 pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};
-pub use rls::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Gate, Rls2, Rls2State};
+pub use rls::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Gate, Rls2, Rls2State};

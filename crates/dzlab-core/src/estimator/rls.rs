@@ -18,6 +18,11 @@
 //! [`Gate::Gated`] learns only from samples whose command is outside the current estimated band and
 //! whose joint responds (`|q̇| ≥ min_speed`).
 //!
+//! Both rules above depend on the band estimate or on `τ`'s sign; [`Gate::Evidence`] does not depend
+//! on the initial guess at all: it gates on a *proven* upper bound of the band, the lowest command
+//! at which the joint was seen to receive more torque than noise can fake (`|y| > y_floor`). Every sample
+//! it admits lies wholly on the linear branch, so the RLS is unbiased whatever `Θ₀` was.
+//!
 //! Stop rule (Fig. 3): stop when `‖P‖_F < threshold`. Under forgetting `P` does not go to zero:
 //! for a stationary regressor with `R = E[Φ Φᵀ]` it settles near `(1 − λ) R⁻¹`
 //! ([`covariance_floor`]); a threshold below that floor is never reached.
@@ -113,6 +118,45 @@ pub enum Gate {
         /// Minimum joint speed for the joint to count as responding \[rad/s\].
         min_speed: f64,
     },
+    /// Learn only when the whole window lies beyond the direction's *evidence bound* and
+    /// `|q̇| ≥ min_speed`. The evidence bound of the positive direction is the lowest window-top
+    /// command `τ_max` of any window whose received torque was `y > y_floor` (a window with
+    /// `y > 0` reaches beyond the band somewhere, so `h⁺ < τ_max`); the negative direction's is the
+    /// lowest `−τ_min` of any window with `y < −y_floor`. `y_floor` is the caller's bound on the
+    /// noise of `y` for that sample (see [`DeadZoneRls::update_window`]). Before the first proof
+    /// a direction learns nothing. The bound only ever decreases, towards `h± + y_floor/m±`, and
+    /// stays above the true offset as long as noise alone never pushes `|y|` past `y_floor`.
+    Evidence {
+        /// Minimum joint speed for the joint to count as responding \[rad/s\].
+        min_speed: f64,
+    },
+}
+
+/// What stage 1 learnt of one direction of one dead zone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DirectionStatus {
+    /// The stop rule held (`‖P‖_F` below the threshold).
+    Converged,
+    /// Samples were learnt from, but the stop rule never held.
+    NotConverged,
+    /// No sample was ever learnt from: the estimate is the initial guess.
+    NotExcited,
+}
+
+impl DirectionStatus {
+    /// Lower-case label (`converged`, `not converged`, `not excited`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::NotConverged => "not converged",
+            Self::NotExcited => "not excited",
+        }
+    }
+
+    /// True for [`Converged`](Self::Converged).
+    pub fn identified(self) -> bool {
+        self == Self::Converged
+    }
 }
 
 /// Sign-split RLS estimator of one actuator's linear dead zone (eqs. 7–15).
@@ -137,6 +181,9 @@ pub struct DeadZoneRlsState {
     pub plus: Rls2State,
     /// Negative direction `Θ⁻ = [m⁻, m⁻h⁻]`.
     pub minus: Rls2State,
+    /// Evidence bounds `[h⁺ bound, h⁻ bound]` of [`Gate::Evidence`] (`+∞` until the first proof;
+    /// the other gates leave them at `+∞`).
+    pub bound: [f64; 2],
 }
 
 /// Slopes and offsets in the form of seed 001 eq. (4): `h⁺ ≥ 0`, `h⁻ ≥ 0` (band `[−h⁻, h⁺]`).
@@ -156,8 +203,14 @@ impl DeadZoneRls {
     /// Checks `p0 > 0`, gate speed ≥ 0.
     pub fn validate(&self) -> Result<(), ParamError> {
         crate::error::positive("p0", self.p0, "> 0")?;
-        if let Gate::Gated { min_speed } = self.gate {
-            crate::error::non_negative("min_speed", min_speed, ">= 0 (rad/s)")?;
+        match self.gate {
+            Gate::Gated { min_speed } => {
+                crate::error::non_negative("min_speed", min_speed, ">= 0 (rad/s)")?;
+            }
+            Gate::Evidence { min_speed } => {
+                crate::error::non_negative("min_speed", min_speed, ">= 0 (rad/s)")?;
+            }
+            Gate::Literal => {}
         }
         Rls2::new(self.rls.lambda).map(|_| ())
     }
@@ -167,7 +220,22 @@ impl DeadZoneRls {
         DeadZoneRlsState {
             plus: Rls2::initial_state(self.theta0, self.p0),
             minus: Rls2::initial_state(self.theta0, self.p0),
+            bound: [f64::INFINITY; 2],
         }
+    }
+
+    /// Each direction's state `[positive, negative]` under the stop rule `threshold`.
+    pub fn status(st: &DeadZoneRlsState, threshold: f64) -> [DirectionStatus; 2] {
+        let one = |s: &Rls2State| {
+            if s.samples == 0 {
+                DirectionStatus::NotExcited
+            } else if Rls2::covariance_norm(s) < threshold {
+                DirectionStatus::Converged
+            } else {
+                DirectionStatus::NotConverged
+            }
+        };
+        [one(&st.plus), one(&st.minus)]
     }
 
     /// Current estimates.
@@ -182,7 +250,9 @@ impl DeadZoneRls {
     }
 
     /// One sample: command `tau`, received torque `y` (eq. 8), joint speed `dq`. Returns whether
-    /// the sample was learnt from.
+    /// the sample was learnt from. [`Gate::Evidence`] takes `y` as exact here (no noise floor:
+    /// any `y ≠ 0` proves the command left the band); noisy data goes through
+    /// [`update_window`](Self::update_window).
     #[inline]
     pub fn update(&self, st: &mut DeadZoneRlsState, tau: f64, y: f64, dq: f64) -> bool {
         let est = Self::estimate(st);
@@ -192,6 +262,7 @@ impl DeadZoneRls {
                 let moving = dq.abs() >= min_speed;
                 (moving && tau > est.offset_plus.max(0.0), moving && tau < -est.offset_minus.max(0.0))
             }
+            Gate::Evidence { min_speed } => Self::evidence(st, min_speed, 0.0, tau, tau, y, dq),
         };
         if plus {
             self.rls.update(&mut st.plus, [tau, -1.0], y);
@@ -206,7 +277,9 @@ impl DeadZoneRls {
     /// `dq`. The gated rule learns only when the *whole* window lies outside the current estimated
     /// band on one side (so that `y` is linear in `τ̄`) and the joint moves; the literal rule splits
     /// by the sign of `τ̄` alone. The gate's band is the current estimate clamped to `[0, h₀]` (`h₀` the
-    /// initial guess). Returns whether the sample was learnt from.
+    /// initial guess). The evidence rule admits the window when it lies wholly beyond the proven
+    /// bound; `y_floor` ≥ 0 is the largest `|y|` that noise alone can produce for this sample (same
+    /// units as `y`; the other gates ignore it). Returns whether the sample was learnt from.
     #[inline]
     pub fn update_window(
         &self,
@@ -215,6 +288,7 @@ impl DeadZoneRls {
         tau_min: f64,
         tau_max: f64,
         y: f64,
+        y_floor: f64,
         dq: f64,
     ) -> bool {
         let est = Self::estimate(st);
@@ -228,6 +302,7 @@ impl DeadZoneRls {
                 let moving = dq.abs() >= min_speed;
                 (moving && tau_min > band(est.offset_plus), moving && tau_max < -band(est.offset_minus))
             }
+            Gate::Evidence { min_speed } => Self::evidence(st, min_speed, y_floor, tau_min, tau_max, y, dq),
         };
         if plus {
             self.rls.update(&mut st.plus, [tau, -1.0], y);
@@ -235,6 +310,28 @@ impl DeadZoneRls {
             self.rls.update(&mut st.minus, [tau, 1.0], y);
         }
         plus || minus
+    }
+
+    /// [`Gate::Evidence`]: tightens the bounds with this window's proof, then admits the window
+    /// when it lies wholly beyond the bound (`τ_min > bound⁺` or `τ_max < −bound⁻`) and the joint
+    /// moves. Returns `(plus, minus)`.
+    #[inline]
+    fn evidence(
+        st: &mut DeadZoneRlsState,
+        min_speed: f64,
+        y_floor: f64,
+        tau_min: f64,
+        tau_max: f64,
+        y: f64,
+        dq: f64,
+    ) -> (bool, bool) {
+        if y > y_floor && tau_max > 0.0 {
+            st.bound[0] = st.bound[0].min(tau_max);
+        } else if y < -y_floor && tau_min < 0.0 {
+            st.bound[1] = st.bound[1].min(-tau_min);
+        }
+        let moving = dq.abs() >= min_speed;
+        (moving && tau_min > st.bound[0], moving && tau_max < -st.bound[1])
     }
 
     /// Stop rule of Fig. 3: both directions' `‖P‖_F` below `threshold` (a direction never learnt
@@ -322,9 +419,9 @@ mod tests {
             // y of a window wholly on one branch is the branch at the mean command; a window
             // reaching more than its half-width into the band would give garbage.
             let y = if lo > 13.1 - 2.0 || hi < -5.7 + 2.0 { truth.apply(c) } else { 1e3 };
-            est.update_window(&mut st, c, lo, hi, y, 1.0);
+            est.update_window(&mut st, c, lo, hi, y, 0.0, 1.0);
             // Not moving: never learnt from.
-            assert!(!est.update_window(&mut st, 30.0, 29.0, 31.0, 1e3, 0.0));
+            assert!(!est.update_window(&mut st, 30.0, 29.0, 31.0, 1e3, 0.0, 0.0));
         }
         let e = DeadZoneRls::estimate(&st);
         assert!((e.slope_plus - 0.81).abs() < 1e-6 && (e.offset_plus - 13.1).abs() < 1e-5, "{e:?}");
@@ -332,6 +429,57 @@ mod tests {
         assert!(DeadZoneRls::converged(&st, 0.05));
         let c = DeadZoneRls::confidence(&st);
         assert!(c.iter().all(|x| x.is_some_and(|v| v < 1e-4)), "{c:?}");
+    }
+
+    /// The evidence gate recovers an asymmetric dead zone from an initial guess below and far
+    /// above the truth alike; noise under `y_floor` inside the band never opens the gate there.
+    #[test]
+    fn evidence_gate_does_not_depend_on_the_guess() {
+        let truth = DeadZone::linear(31.0, -3.5, 1.45, 0.62).unwrap();
+        for theta0 in [[1.0, 0.0], [2.9, 2.9 * 62.0], [0.0, 0.0]] {
+            // p0 large: the prior's pull towards θ₀ (weight 1/p0) is negligible, so any error left
+            // would be the gate's.
+            let est =
+                DeadZoneRls { rls: Rls2::new(1.0).unwrap(), gate: Gate::Evidence { min_speed: 0.1 }, theta0, p0: 1e9 };
+            let mut st = est.initial_state();
+            for k in 0..6000 {
+                let c = 45.0 * (k as f64 * 0.011).sin();
+                let (lo, hi) = (c - 1.5, c + 1.5);
+                // In-band noise of ±0.4 (below the floor of 0.5); out of band the exact branch
+                // at the mean command (windows straddling an edge get an in-between value).
+                let wobble = 0.4 * (k as f64 * 1.7).sin();
+                let y = if lo > 31.0 || hi < -3.5 {
+                    truth.apply(c)
+                } else if hi > 31.0 || lo < -3.5 {
+                    0.5 * truth.apply(if c > 0.0 { hi } else { lo })
+                } else {
+                    wobble
+                };
+                est.update_window(&mut st, c, lo, hi, y, 0.5, 1.0);
+            }
+            let e = DeadZoneRls::estimate(&st);
+            assert!((e.slope_plus - 1.45).abs() < 1e-6 && (e.offset_plus - 31.0).abs() < 1e-5, "{theta0:?} {e:?}");
+            assert!((e.slope_minus - 0.62).abs() < 1e-6 && (e.offset_minus - 3.5).abs() < 1e-5, "{theta0:?} {e:?}");
+            assert!(
+                st.bound[0] > 31.0 && st.bound[0] < 33.0 && st.bound[1] > 3.5 && st.bound[1] < 6.0,
+                "{:?}",
+                st.bound
+            );
+            assert_eq!(DeadZoneRls::status(&st, 1.0), [DirectionStatus::Converged; 2]);
+        }
+        // Never driven past the band: nothing learnt, reported not excited.
+        let est = DeadZoneRls {
+            rls: Rls2::new(1.0).unwrap(),
+            gate: Gate::Evidence { min_speed: 0.0 },
+            theta0: [1.0, 0.0],
+            p0: 1e3,
+        };
+        let mut st = est.initial_state();
+        for k in 0..1000 {
+            let c = 20.0 * (k as f64 * 0.01).sin();
+            assert!(!est.update_window(&mut st, c, c - 1.0, c + 1.0, 0.3, 0.5, 1.0));
+        }
+        assert_eq!(DeadZoneRls::status(&st, 0.05), [DirectionStatus::NotExcited; 2]);
     }
 
     #[test]

@@ -109,5 +109,6 @@ def identify(
     scenario: Optional[str] = None,
     arm: str = "master",
     out: Optional[str] = None,
+    allow_partial: bool = False,
 ) -> Dict[str, Any]: ...
 def reproduce(study: str, out: str, scenarios: Optional[str] = None, set: _Set = None) -> Dict[str, Any]: ...

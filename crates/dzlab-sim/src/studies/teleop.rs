@@ -303,6 +303,7 @@ fn stage1_table(
             slave: lin(1),
             master_confidence: conf(0),
             slave_confidence: conf(1),
+            unidentified: id.unidentified(),
         },
         trace: r.trace.clone(),
     }
@@ -408,18 +409,32 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     inputs.check_set("teleop", &[&p1, &p2])?;
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     let stage1_variants: Vec<(String, Vec<String>)> = vec![
-        ("default: gated RLS, 5000 ppr quadrature, window 6".into(), vec![]),
+        ("default: evidence-gated RLS, 5000 ppr quadrature, window 6".into(), vec![]),
         ("exact sampled angles, window 1".into(), s(&["sensor.ppr=0", "sensor.identification_window=1"])),
         (
-            "5000 ppr without quadrature (x1), window 10".into(),
-            s(&["sensor.quadrature=false", "sensor.identification_window=10"]),
+            "5000 ppr without quadrature (x1), window 10, min_accel 1.5".into(),
+            s(&["sensor.quadrature=false", "sensor.identification_window=10", "mode.rls.min_accel=1.5"]),
         ),
-        ("5000 ppr without quadrature (x1), window 6".into(), s(&["sensor.quadrature=false"])),
+        (
+            "5000 ppr without quadrature (x1), window 6, min_accel 4".into(),
+            s(&["sensor.quadrature=false", "mode.rls.min_accel=4.0"]),
+        ),
         ("literal sign split (as printed), 5000 ppr quadrature".into(), s(&["mode.rls.gate=\"literal\""])),
         (
             "literal sign split, exact angles, window 1".into(),
             s(&["mode.rls.gate=\"literal\"", "sensor.ppr=0", "sensor.identification_window=1"]),
         ),
+        ("evidence gate, initial guess h = 0".into(), s(&["mode.rls.offset0=0"])),
+        ("evidence gate, initial guess h = 50".into(), s(&["mode.rls.offset0=50"])),
+        (
+            "estimate-capped gate (gated), initial guess h = 0".into(),
+            s(&["mode.rls.gate=\"gated\"", "mode.rls.offset0=0"]),
+        ),
+        (
+            "estimate-capped gate (gated), initial guess h = 50".into(),
+            s(&["mode.rls.gate=\"gated\"", "mode.rls.offset0=50"]),
+        ),
+        ("x1, window 6, min_accel 1 (below the x1 noise of 2.8 rad/s^2)".into(), s(&["sensor.quadrature=false"])),
     ];
     let stage1: Vec<Stage1> =
         stage1_variants.par_iter().map(|(l, o)| stage1_run(inputs, &p1, l, o)).collect::<Result<_, _>>()?;
@@ -573,7 +588,7 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
             "max_abs_error_percent_x1_window10": x1.max_abs_error_percent,
             "converged_at_s": d.rows.iter().step_by(4).map(|r| r.converged_at_s).collect::<Vec<_>>(),
         }),
-        criterion: "every estimate within 5 % of the truth with 5000-ppr quantisation and within 1 % with exact angles, gated RLS, stop rule met".into(),
+        criterion: "every estimate within 5 % of the truth with 5000-ppr quantisation and within 1 % with exact angles, evidence-gated RLS, stop rule met".into(),
         holds: d.max_abs_error_percent <= 5.0
             && exact.max_abs_error_percent <= 1.0
             && d.rows.iter().all(|r| r.converged_at_s.is_some()),

@@ -9,7 +9,8 @@
 //! Bad input stops with a one-line message naming the row (1-based, the header is row 1) and
 //! the column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
 //! increasing, or sampling that is not uniform (the differences assume a fixed period). A direction
-//! never excited is a warning, not an error: its estimate is the initial guess.
+//! never excited or never converged is reported per direction ([`IdentifyResult::status`]) and
+//! listed in the parameters file's `unidentified` (stage 2 refuses such a file unless told).
 
 use super::JOINTS;
 use super::LinearDeadZone;
@@ -17,7 +18,7 @@ use super::params::DeadZoneParams;
 use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::Vector;
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
-use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState};
+use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
 use dzlab_core::sensor::Differentiator;
 use serde::Deserialize;
 
@@ -231,6 +232,9 @@ pub struct IdentifySettings {
     pub stop_threshold: f64,
     /// Freeze each actuator once its stop rule holds.
     pub stop_on_convergence: bool,
+    /// Evidence gate's acceleration noise bound \[rad/s²\] (`mode.rls.min_accel`; 0 for the
+    /// other gates).
+    pub min_accel: f64,
 }
 
 /// Result of an offline identification.
@@ -244,6 +248,8 @@ pub struct IdentifyResult {
     pub converged_at: [Option<f64>; JOINTS],
     /// Samples learnt `(plus, minus)` per joint.
     pub samples: [(u64, u64); JOINTS],
+    /// What was learnt of each direction `[joint][plus, minus]`.
+    pub status: [[DirectionStatus; 2]; JOINTS],
     /// Warnings (directions never excited, no convergence).
     pub warnings: Vec<String>,
 }
@@ -253,6 +259,7 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
     let mut d = Differentiator::<JOINTS>::new(log.period, s.window);
     let mut st: [DeadZoneRlsState; JOINTS] = [s.rls.initial_state(); JOINTS];
     let mut conv = [None; JOINTS];
+    let mut dir_conv = [[None::<f64>; 2]; JOINTS];
     for k in 0..log.t.len() {
         d.push_angle(Vector::<JOINTS>::from(log.q[k]));
         // The command logged at row k is the one held from t_k on.
@@ -260,13 +267,19 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         if let Some(al) = d.aligned(k + 1) {
             let tm = s.arm.terms(&al.q, &al.dq);
             let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / s.gain;
+            let y_floor = super::run::received_torque_floor(&tm.mass, s.min_accel, s.gain);
             for j in 0..JOINTS {
                 if s.stop_on_convergence && conv[j].is_some() {
                     continue;
                 }
-                s.rls.update_window(&mut st[j], al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
+                s.rls.update_window(&mut st[j], al.u[j], al.u_min[j], al.u_max[j], y[j], y_floor[j], al.dq[j]);
                 if conv[j].is_none() && DeadZoneRls::converged(&st[j], s.stop_threshold) {
                     conv[j] = Some(log.t[k]);
+                }
+                for (d, r) in [&st[j].plus, &st[j].minus].into_iter().enumerate() {
+                    if dir_conv[j][d].is_none() && Rls2::covariance_norm(r) < s.stop_threshold {
+                        dir_conv[j][d] = Some(log.t[k]);
+                    }
                 }
             }
         }
@@ -294,6 +307,12 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         confidence: core::array::from_fn(|j| DeadZoneRls::confidence(&st[j])),
         converged_at: conv,
         samples: core::array::from_fn(|j| (st[j].plus.samples, st[j].minus.samples)),
+        status: core::array::from_fn(|j| {
+            [
+                super::run::direction_status(st[j].plus.samples, dir_conv[j][0]),
+                super::run::direction_status(st[j].minus.samples, dir_conv[j][1]),
+            ]
+        }),
         warnings,
     }
 }
@@ -324,6 +343,7 @@ pub fn to_params(r: &IdentifyResult, arm_is_master: bool, source: &str) -> DeadZ
         slave: vec![],
         master_confidence: vec![],
         slave_confidence: vec![],
+        unidentified: super::params::unidentified_lines(if arm_is_master { "master" } else { "slave" }, &r.status),
     };
     if arm_is_master {
         (p.master, p.master_confidence) = (est, conf);

@@ -182,10 +182,20 @@ pub struct RlsSpec {
     pub slope0: f64,
     /// Initial offset guess \[%\] ≥ 0 (above the true offsets, see `DeadZoneRls::theta0`).
     pub offset0: f64,
-    /// `gated` (default of dzlab) or `literal` (split by the sign of τ as printed).
+    /// `evidence` (default of dzlab: gate on a proven bound of the band, independent of the
+    /// initial guess), `gated` (gate on the current estimate, capped at the initial guess: needs
+    /// a guess above the true offsets) or `literal` (split by the sign of τ as printed).
     pub gate: GateSpec,
     /// Minimum joint speed of the gate \[rad/s\] ≥ 0.
     pub min_speed: f64,
+    /// `evidence` gate only: the acceleration noise the proof must beat \[rad/s²\] > 0. A window
+    /// proves that joint `j`'s command left the band when `|y_j| > min_accel · Σ_k |M_jk(q)| /
+    /// gain`, the largest received torque that an error of `min_accel` in every `q̈_k` can fake;
+    /// choose it above the peak quantisation noise of the differentiated `q̈`, `2 D / (w T)²` for
+    /// `D` rad per count and a `w`-sample window. Required with `gate = "evidence"`, ignored by
+    /// the other gates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_accel: Option<f64>,
     /// Stop rule: `‖P‖_F` below this in both directions \[-\] > 0.
     pub stop_threshold: f64,
     /// Freeze an actuator's estimates once its stop rule is met (Fig. 3).
@@ -196,6 +206,8 @@ pub struct RlsSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GateSpec {
+    /// Learn only beyond a proven bound of the band and while moving (`Gate::Evidence`).
+    Evidence,
     /// Learn only outside the estimated band and while moving.
     Gated,
     /// Split by the sign of `τ` (seed 001 as printed; biased).
@@ -217,6 +229,11 @@ pub struct TeleoperationSpec {
     /// … or inline values (exactly one of the two).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimates: Option<DeadZoneParams>,
+    /// Accept estimates whose `unidentified` list is not empty (directions stage 1 or `dzlab
+    /// identify` did not identify: their values are an initial guess or unconverged). Default
+    /// `false`: such estimates are refused, naming the directions.
+    #[serde(default)]
+    pub allow_unidentified: bool,
     /// The passivity-based SMC.
     pub controller: SmcSpec,
     /// Human operator on the master.
@@ -362,6 +379,8 @@ pub enum BuiltMode {
         stop_threshold: f64,
         /// Freeze on convergence.
         stop_on_convergence: bool,
+        /// Evidence gate's acceleration noise bound \[rad/s²\] (0 for the other gates).
+        min_accel: f64,
     },
     /// Stage 2.
     Teleoperation(Box<BuiltTeleop>),
@@ -526,9 +545,23 @@ impl TeleopScenario {
                 v.nonneg("mode.rls.offset0", r.offset0)?;
                 v.nonneg("mode.rls.min_speed", r.min_speed)?;
                 let stop_threshold = v.pos("mode.rls.stop_threshold", r.stop_threshold)?;
-                let gate = match r.gate {
-                    GateSpec::Gated => Gate::Gated { min_speed: r.min_speed },
-                    GateSpec::Literal => Gate::Literal,
+                let mut min_accel = 0.0;
+                let gate = match (r.gate, r.min_accel) {
+                    (GateSpec::Evidence, Some(a)) => {
+                        min_accel = v.pos("mode.rls.min_accel", a)?;
+                        Gate::Evidence { min_speed: r.min_speed }
+                    }
+                    (GateSpec::Evidence, None) => {
+                        return Err(v.invalid(
+                            "mode.rls.min_accel",
+                            "missing",
+                            "> 0 (rad/s^2, finite), required with gate = \"evidence\"",
+                        ));
+                    }
+                    // The other gates do not use `min_accel` (a file may keep it, so that a `--set
+                    // mode.rls.gate=...` variant of an evidence-gated file stays valid).
+                    (GateSpec::Gated, _) => Gate::Gated { min_speed: r.min_speed },
+                    (GateSpec::Literal, _) => Gate::Literal,
                 };
                 let rls = DeadZoneRls { rls: rls2, gate, theta0: [r.slope0, r.slope0 * r.offset0], p0: r.p0 };
                 rls.validate().map_err(|e| v.param("mode.rls", e))?;
@@ -539,6 +572,7 @@ impl TeleopScenario {
                     rls,
                     stop_threshold,
                     stop_on_convergence: r.stop_on_convergence,
+                    min_accel,
                 }
             }
             ModeSpec::Teleoperation(m) => {
@@ -579,6 +613,13 @@ impl TeleopScenario {
                         ));
                     }
                 };
+                if !est.unidentified.is_empty() && !m.allow_unidentified {
+                    return Err(v.invalid(
+                        "mode.estimates",
+                        format!("unidentified directions ({})", est.unidentified.join("; ")),
+                        "identified estimates (identify again with more excitation, or set mode.allow_unidentified = true)",
+                    ));
+                }
                 let estimates = [
                     v.dead_zones("mode.estimates.master", &est.master)?,
                     v.dead_zones("mode.estimates.slave", &est.slave)?,

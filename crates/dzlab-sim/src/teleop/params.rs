@@ -15,6 +15,7 @@
 
 use super::LinearDeadZone;
 use crate::scenario::{ScenarioError, parse_toml};
+use dzlab_core::estimator::DirectionStatus;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -37,6 +38,24 @@ pub struct DeadZoneParams {
     /// 95 % half-widths of the slave's estimates, if known.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub slave_confidence: Vec<LinearDeadZone>,
+    /// Directions the identification did not identify, one line each (`master joint 2 negative:
+    /// not excited`): their values are the initial guess or an unconverged estimate. Stage 2
+    /// refuses a file with any unless `mode.allow_unidentified = true`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unidentified: Vec<String>,
+}
+
+/// The `unidentified` lines of one arm's directions (`status[joint] = [positive, negative]`).
+pub fn unidentified_lines(arm: &str, status: &[[DirectionStatus; 2]]) -> Vec<String> {
+    let mut out = Vec::new();
+    for (j, s) in status.iter().enumerate() {
+        for (d, dir) in s.iter().zip(["positive", "negative"]) {
+            if !d.identified() {
+                out.push(format!("{arm} joint {} {dir}: {}", j + 1, d.label()));
+            }
+        }
+    }
+    out
 }
 
 impl DeadZoneParams {

@@ -35,7 +35,7 @@ use crate::trace::Trace;
 use dzlab_core::Vector;
 use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_feedback, interaction_torque};
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
-use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Rls2};
+use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
 use dzlab_core::sensor::{DelayLine, Differentiator};
 
 /// Capacity of the delay lines: delays up to `MAX_DELAY − 1` samples.
@@ -54,6 +54,27 @@ pub struct Identification {
     pub direction_converged_at: [[[Option<f64>; 2]; JOINTS]; 2],
     /// Samples learnt from `(plus, minus)`.
     pub samples: [[(u64, u64); JOINTS]; 2],
+    /// What stage 1 learnt of each direction `[arm][joint][plus, minus]`: converged when its
+    /// `‖P‖_F` ever fell below the threshold, not excited when no sample was admitted.
+    pub status: [[[DirectionStatus; 2]; JOINTS]; 2],
+}
+
+impl Identification {
+    /// The `unidentified` lines of both arms (empty when every direction converged).
+    pub fn unidentified(&self) -> Vec<String> {
+        let mut v = super::params::unidentified_lines("master", &self.status[0]);
+        v.extend(super::params::unidentified_lines("slave", &self.status[1]));
+        v
+    }
+}
+
+/// A direction's status from its sample count and the first time its stop rule held.
+pub fn direction_status(samples: u64, converged_at: Option<f64>) -> DirectionStatus {
+    match (samples, converged_at) {
+        (0, _) => DirectionStatus::NotExcited,
+        (_, Some(_)) => DirectionStatus::Converged,
+        (_, None) => DirectionStatus::NotConverged,
+    }
 }
 
 /// A finished run.
@@ -210,7 +231,7 @@ impl TeleopBuilt {
     /// its identification result.
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Option<Identification>) {
         match &self.mode {
-            BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence } => {
+            BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence, min_accel } => {
                 let rig = IdentificationRig {
                     b: self,
                     pd,
@@ -219,6 +240,7 @@ impl TeleopBuilt {
                     rls,
                     stop_threshold: *stop_threshold,
                     stop_on_convergence: *stop_on_convergence,
+                    min_accel: *min_accel,
                 };
                 let mut ctx = rig.context();
                 let termination = engine::run_in(&rig, &mut ctx, observers);
@@ -230,6 +252,15 @@ impl TeleopBuilt {
                     direction_converged_at: ctx.direction_converged_at,
                     samples: core::array::from_fn(|a| {
                         core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
+                    }),
+                    status: core::array::from_fn(|a| {
+                        core::array::from_fn(|j| {
+                            let c = ctx.direction_converged_at[a][j];
+                            [
+                                direction_status(st[a][j].plus.samples, c[0]),
+                                direction_status(st[a][j].minus.samples, c[1]),
+                            ]
+                        })
                     }),
                 };
                 (termination, Some(identification))
@@ -250,6 +281,7 @@ pub struct IdentificationRig<'a> {
     rls: &'a DeadZoneRls,
     stop_threshold: f64,
     stop_on_convergence: bool,
+    min_accel: f64,
 }
 
 /// Run state of [`IdentificationRig`].
@@ -307,12 +339,13 @@ impl System for IdentificationRig<'_> {
             if let Some(al) = ctx.did[a].aligned(k + 1) {
                 let tm = b.arm.terms(&al.q, &al.dq);
                 let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / b.drive.gain;
+                let y_floor = received_torque_floor(&tm.mass, self.min_accel, b.drive.gain);
                 for j in 0..JOINTS {
                     if self.stop_on_convergence && ctx.converged_at[a][j].is_some() {
                         continue;
                     }
                     let st = &mut ctx.rls[a][j];
-                    rls.update_window(st, al.u[j], al.u_min[j], al.u_max[j], y[j], al.dq[j]);
+                    rls.update_window(st, al.u[j], al.u_min[j], al.u_max[j], y[j], y_floor[j], al.dq[j]);
                     if ctx.converged_at[a][j].is_none() && DeadZoneRls::converged(st, stop_threshold) {
                         ctx.converged_at[a][j] = Some(t);
                     }
@@ -477,4 +510,11 @@ impl System for TeleoperationRig<'_> {
     fn state(&self, ctx: &TeleoperationContext) -> (Vec<f64>, Vec<f64>) {
         arms_state(&ctx.x)
     }
+}
+
+/// The largest received torque `|y_j|` (in command units) that an error of `min_accel` \[rad/s²\]
+/// in every differentiated `q̈_k` can fake: `min_accel · Σ_k |M_jk| / gain` (the noise floor of
+/// the evidence gate, [`dzlab_core::estimator::Gate::Evidence`]).
+pub fn received_torque_floor(mass: &dzlab_core::Matrix<JOINTS>, min_accel: f64, gain: f64) -> Vector<JOINTS> {
+    Vector::<JOINTS>::from_fn(|j, _| min_accel * (0..JOINTS).map(|k| mass[(j, k)].abs()).sum::<f64>() / gain)
 }

@@ -83,8 +83,18 @@ def test_identify_from_arrays_equals_cli(cli, tmp_path: Path) -> None:
     assert len(r["joints"]) == 2 and r["period"] > 0
     for j, e in enumerate(r["joints"]):
         assert e["slope_plus"] == want["master"][j]["slope_plus"]
+        assert e["status"] == ["converged", "converged"]
+    assert r["unidentified"] == []
     with pytest.raises(dzlab.DzlabError, match="does not increase"):
         dzlab.identify(tr["t"][::-1].copy(), u, q)
+    # Commands never negative: the negative directions are never excited, an error unless
+    # allow_partial, as `dzlab identify` exits 1 unless --allow-partial.
+    up = np.abs(u)
+    with pytest.raises(dzlab.DzlabError, match="master joint 1 negative: not excited"):
+        dzlab.identify(tr["t"], up, q)
+    r = dzlab.identify(tr["t"], up, q, allow_partial=True, out=tmp_path / "partial.toml")
+    assert "master joint 2 negative: not excited" in r["unidentified"]
+    assert "unidentified" in tomllib.loads((tmp_path / "partial.toml").read_text())
 
 
 @pytest.fixture(scope="module")

@@ -85,7 +85,7 @@ fn steps(c: &mut Criterion) {
         bch.iter(|| {
             k = k.wrapping_add(1);
             let u = if k.is_multiple_of(2) { 40.0 + (k % 17) as f64 } else { -40.0 - (k % 13) as f64 };
-            black_box(rls.update_window(&mut rs, black_box(u), u - 1.0, u + 1.0, 0.84 * u - 11.6, 1.0))
+            black_box(rls.update_window(&mut rs, black_box(u), u - 1.0, u + 1.0, 0.84 * u - 11.6, 0.3, 1.0))
         })
     });
     let enc = Encoder::new(5000, true);

@@ -23,7 +23,7 @@ fn teleop_per_sample_code_does_not_allocate() {
     let mut line = DelayLine::<[f64; 4], 64>::new(3, [0.0; 4]).unwrap();
     let rls = DeadZoneRls {
         rls: Rls2::new(0.999).unwrap(),
-        gate: Gate::Gated { min_speed: 0.05 },
+        gate: Gate::Evidence { min_speed: 0.05 },
         theta0: [1.0, 25.0],
         p0: 100.0,
     };
@@ -58,7 +58,15 @@ fn teleop_per_sample_code_does_not_allocate() {
                 Vector::<2>::new(drive.command(tau[0] + 0.5 * (3.0 * t).sin(), Some(&dz)), drive.command(tau[1], None));
             diff.set_command(u);
             if let Some(a) = diff.aligned(k + 1) {
-                black_box(rls.update_window(&mut st, a.u[0], a.u_min[0], a.u_max[0], 0.8 * a.u[0] - 11.0, a.dq[0]));
+                black_box(rls.update_window(
+                    &mut st,
+                    a.u[0],
+                    a.u_min[0],
+                    a.u_max[0],
+                    0.8 * a.u[0] - 11.0,
+                    0.3,
+                    a.dq[0],
+                ));
                 black_box(interaction_torque(&arm, &a.q, &a.dq, &a.ddq, 1, drive.torque(&dz, a.u[1])));
             }
             black_box(DeadZoneRls::converged(&st, 0.05));

@@ -1,6 +1,7 @@
 //! `dzlab` on study B: `run` of a stage-1 scenario writes a log that `identify` turns back into the
 //! dead-zone parameters (within 5 %, with quantisation and noise); bad logs exit non-zero with a
-//! message naming the row and the column; a direction never excited is a warning.
+//! message naming the row and the column; a direction not identified (never excited, or the stop
+//! rule never met) exits 1 unless `--allow-partial`, which writes the file with it marked.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -40,15 +41,42 @@ fn value(text: &str, key: &str, nth: usize) -> f64 {
 fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     let d = tmp("id");
     let run = d.join("run");
-    let o =
-        dzlab(&["run", &stage1(), "--out", run.to_str().unwrap(), "--set", "sensor.noise_std=0.0002", "--no-plots"]);
+    // Analogue encoder noise on top of quantisation: the evidence gate's floor goes up with it,
+    // in the run and in the stage-1 file `identify` takes its settings from.
+    let o = dzlab(&[
+        "run",
+        &stage1(),
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        "sensor.noise_std=0.0002",
+        "--set",
+        "mode.rls.min_accel=2",
+        "--no-plots",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let noisy_stage1 = d.join("stage1_noisy.toml");
+    let s1 = std::fs::read_to_string(stage1()).unwrap();
+    assert!(s1.contains("\nmin_accel = 1.0 "));
+    std::fs::write(&noisy_stage1, s1.replace("\nmin_accel = 1.0 ", "\nmin_accel = 2.0 ")).unwrap();
+    let noisy_stage1 = noisy_stage1.to_str().unwrap();
     let log = run.join("trace.csv");
     let out = d.join("params.toml");
-    let o =
-        dzlab(&["identify", "--log", log.to_str().unwrap(), "--out", out.to_str().unwrap(), "--scenario", &stage1()]);
+    // Master joint 2's positive direction does not meet the stop rule under this noise: exit 1,
+    // nothing written, the direction named.
+    let args = ["identify", "--log", log.to_str().unwrap(), "--out", out.to_str().unwrap(), "--scenario", noisy_stage1];
+    let o = dzlab(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("not identified: master joint 2 positive: not converged") && e.contains("--allow-partial"),
+        "{e}"
+    );
+    assert!(!out.exists());
+    let o = dzlab(&[&args[..], &["--allow-partial"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let p = std::fs::read_to_string(&out).unwrap();
+    assert!(p.contains("unidentified = [\"master joint 2 positive: not converged\"]"), "{p}");
     // Table 1, master: (m+, h+, m-, h-) per joint.
     let truth = [[0.841, 13.8, 0.842, 15.25], [0.81, 13.1, 0.601, 5.7]];
     for j in 0..2 {
@@ -93,21 +121,28 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     let e = bad("time.csv", &(lines.join("\n") + "\n"), &[]);
     assert!(e.contains("row 11") && e.contains("`t`"), "{e}");
 
-    // A direction never excited: the time column (never negative) as both commands.
-    let o = dzlab(&[
+    // A direction never excited: the time column (never negative) as both commands. An error
+    // (exit 1, nothing written) unless --allow-partial, which writes the file marked.
+    let w_toml = d.join("w.toml");
+    let args = [
         "identify",
         "--log",
         log.to_str().unwrap(),
         "--out",
-        d.join("w.toml").to_str().unwrap(),
+        w_toml.to_str().unwrap(),
         "--scenario",
-        &stage1(),
+        noisy_stage1,
         "--command",
         "t,t",
-    ]);
-    assert!(o.status.success());
+    ];
+    let o = dzlab(&args);
+    assert_eq!(o.status.code(), Some(1));
     let w = String::from_utf8_lossy(&o.stderr);
     assert!(w.contains("warning") && w.contains("negative direction was never excited"), "{w}");
+    assert!(w.contains("master joint 1 negative: not excited") && !w_toml.exists(), "{w}");
+    let o = dzlab(&[&args[..], &["--allow-partial"]].concat());
+    assert!(o.status.success());
+    assert!(std::fs::read_to_string(&w_toml).unwrap().contains("master joint 1 negative: not excited"));
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -22,7 +22,7 @@ use dzlab_core::Vector;
 use dzlab_core::actuator::Friction;
 use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
-use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
 use dzlab_sim::Scenario;
 use dzlab_sim::scenario::{AnyController, WidthConventionSpec};
 use std::{env, fs, path::Path, path::PathBuf, process};
@@ -147,7 +147,7 @@ fn rebuild(c: &Ctrl, layers: &[LayerArgs; 4]) -> Result<Ctrl, dzlab_core::ParamE
     };
     let built: Vec<RbfLayer> = layers.iter().map(LayerArgs::build).collect::<Result<_, _>>()?;
     let nn = |j: usize| DeadZoneNn { estimator: built[2 * j], compensator: built[2 * j + 1], ..c.nn[j] };
-    Rasmc::new(law, [nn(0), nn(1)], c.s_norm, c.dt)
+    Rasmc::new(law, [nn(0), nn(1)], c.s_norm, c.wc_norm, c.dt)
 }
 
 /// The model's constructor call, as written and as run.
@@ -238,6 +238,10 @@ fn source(path: &str, c: &Ctrl, layers: &[LayerArgs; 4]) -> String {
         SNorm::Joint => "SNorm::Joint",
         SNorm::Vector => "SNorm::Vector",
     };
+    let wc_norm = match c.wc_norm {
+        WcNorm::Matrix => "WcNorm::Matrix",
+        WcNorm::Joint => "WcNorm::Joint",
+    };
     let new_layer = |l: &LayerArgs| {
         let convention = match l.convention {
             WidthConvention::TwoBSquared => "WidthConvention::TwoBSquared",
@@ -298,7 +302,7 @@ pub fn controller() -> Result<Ctrl, ParamError> {{
         w_d0: {w_d0},
         w_c0: {w_c0},
     }};
-    Rasmc::new(law, [nn(0), nn(1)], {s_norm}, PERIOD)
+    Rasmc::new(law, [nn(0), nn(1)], {s_norm}, {wc_norm}, PERIOD)
 }}
 "#,
         period = num(c.dt),

@@ -46,7 +46,7 @@ mod generated {
     use dzlab_core::actuator::Friction;
     use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
     use dzlab_core::dynamics::{G1Form, TwoLinkArm};
-    use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+    use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dzlab_core::{ParamError, Vector};
     include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }

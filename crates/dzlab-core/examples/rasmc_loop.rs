@@ -10,7 +10,7 @@ use dzlab_core::control::{
     Controller, NominalModel, Rasmc, Sample, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign,
 };
 use dzlab_core::dynamics::TwoLinkArm;
-use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
 
 fn main() {
     let layer = RbfLayer::new(&[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0], &[100.0], WidthConvention::TwoBSquared)
@@ -33,7 +33,7 @@ fn main() {
         sign: SwitchingSign::Plus,
         nominal: NominalModel { model: TwoLinkArm::seed000(), friction: Friction::NONE },
     };
-    let ctrl = Rasmc::new(law, [nn; 2], SNorm::Joint, 1e-3).expect("valid gains");
+    let ctrl = Rasmc::new(law, [nn; 2], SNorm::Joint, WcNorm::Matrix, 1e-3).expect("valid gains");
     let mut state = ctrl.initial_state(); // lives in a `static` or on the stack on the target
     for k in 0..5 {
         let t = k as f64 * 1e-3;

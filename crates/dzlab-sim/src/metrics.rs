@@ -7,7 +7,11 @@
 //!   `steady_state_start × duration` to the end);
 //! - `rms_error`, `max_abs_error`: over the whole run;
 //! - `control_energy`: `∫ u² dt`, exact for the held command (`Σ u_k² T` over applied commands);
-//! - `chattering`: `Σ |u_k − u_{k−1}| / duration` (total variation of the command per second).
+//! - `chattering`: `Σ |u_k − u_{k−1}| / duration` (total variation of the command per second);
+//! - `chattering_tau`: the same of the actuator output `τ` (seed 000's figures show torque: a dead
+//!   zone hides command chatter inside the band, a saturation clips it);
+//! - `convergence`: `convergence_time_s` for each band of `[metrics] bands` (`[{band_rad,
+//!   time_s}]`, e.g. 0.05 and 0.02 rad).
 
 use crate::trace::Trace;
 use serde::Serialize;
@@ -19,6 +23,32 @@ pub struct MetricSettings {
     pub band: f64,
     /// Start of the steady-state window as a fraction of the duration, in `[0, 1)`.
     pub steady_state_start: f64,
+    /// Further convergence bands \[rad\] reported in `convergence` (at most
+    /// [`MAX_BANDS`]; unused entries are `NaN`).
+    pub bands: [f64; MAX_BANDS],
+}
+
+/// Most bands of `[metrics] bands`.
+pub const MAX_BANDS: usize = 4;
+
+impl MetricSettings {
+    /// Settings with one band, the steady-state start and the further `bands` (≤ [`MAX_BANDS`]).
+    pub fn new(band: f64, steady_state_start: f64, bands: &[f64]) -> Self {
+        let mut b = [f64::NAN; MAX_BANDS];
+        for (x, y) in b.iter_mut().zip(bands) {
+            *x = *y;
+        }
+        Self { band, steady_state_start, bands: b }
+    }
+}
+
+/// Convergence time within one band.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct BandConvergence {
+    /// The band on `|e|` \[rad\].
+    pub band_rad: f64,
+    /// See `convergence_time_s`; `None` = never converged.
+    pub time_s: Option<f64>,
 }
 
 /// Metrics of one joint.
@@ -38,6 +68,25 @@ pub struct JointMetrics {
     pub control_energy: f64,
     /// `Σ |Δu| / duration` \[command unit/s\].
     pub chattering: f64,
+    /// `Σ |Δτ| / duration` of the actuator output \[N·m/s\].
+    pub chattering_tau: f64,
+    /// Convergence time in each of `[metrics] bands`.
+    pub convergence: Vec<BandConvergence>,
+}
+
+/// First sample time after which `|e|` stays within `band` to the end (`None`: the last sample
+/// is outside).
+fn convergence_time(t: &[f64], e: &[f64], band: f64) -> Option<f64> {
+    match e.iter().rposition(|v| v.abs() > band) {
+        None => t.first().copied(),
+        Some(k) if k + 1 < t.len() => Some(t[k + 1]),
+        Some(_) => None,
+    }
+}
+
+/// Total variation per second of a sampled signal.
+fn variation_rate(x: &[f64], duration: f64) -> f64 {
+    if duration > 0.0 { x.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 }
 }
 
 /// Computes the metrics of joint `j` (1-based) from a trace.
@@ -46,15 +95,12 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
     let q = trace.column(&format!("q_{j}"));
     let r = trace.column(&format!("qref_{j}"));
     let u = trace.column(&format!("u_{j}"));
+    let tau = trace.column(&format!("tau_{j}"));
     let n = t.len();
     let e: Vec<f64> = r.iter().zip(&q).map(|(a, b)| a - b).collect();
     let duration = if n > 1 { t[n - 1] - t[0] } else { 0.0 };
     let period = if n > 1 { t[1] - t[0] } else { 0.0 };
-    let convergence_time_s = match e.iter().rposition(|v| v.abs() > s.band) {
-        None => t.first().copied(),
-        Some(k) if k + 1 < n => Some(t[k + 1]),
-        Some(_) => None,
-    };
+    let convergence_time_s = convergence_time(&t, &e, s.band);
     let ss_from = t.first().copied().unwrap_or(0.0) + s.steady_state_start * duration;
     let steady_state_max_abs_error =
         t.iter().zip(&e).filter(|(tk, _)| **tk >= ss_from - 1e-12).map(|(_, v)| v.abs()).fold(0.0, f64::max);
@@ -62,8 +108,14 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
     let max_abs_error = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
     let applied = n.saturating_sub(1);
     let control_energy = u[..applied].iter().map(|v| v * v * period).sum();
-    let chattering =
-        if duration > 0.0 { u.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 };
+    let chattering = variation_rate(&u, duration);
+    let chattering_tau = variation_rate(&tau, duration);
+    let convergence = s
+        .bands
+        .iter()
+        .filter(|b| !b.is_nan())
+        .map(|&band_rad| BandConvergence { band_rad, time_s: convergence_time(&t, &e, band_rad) })
+        .collect();
     JointMetrics {
         joint: j,
         convergence_time_s,
@@ -72,6 +124,8 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
         max_abs_error,
         control_energy,
         chattering,
+        chattering_tau,
+        convergence,
     }
 }
 
@@ -105,7 +159,7 @@ mod tests {
     #[test]
     fn hand_computed_metrics() {
         let tr = trace(&[1.0, 0.2, 0.01, -0.02, 0.03], &[2.0, -1.0, 0.0, 0.0, 5.0]);
-        let m = joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 });
+        let m = joint_metrics(&tr, 1, &MetricSettings::new(0.05, 0.5, &[0.05, 0.02]));
         assert_eq!(m.convergence_time_s, Some(1.0));
         // window from t = 1.0: |0.01|, |−0.02|, |0.03|
         assert_eq!(m.steady_state_max_abs_error, 0.03);
@@ -121,13 +175,10 @@ mod tests {
     #[test]
     fn never_converged_is_none() {
         let tr = trace(&[0.0, 0.0, 1.0], &[0.0; 3]);
-        let m = joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 });
+        let m = joint_metrics(&tr, 1, &MetricSettings::new(0.05, 0.5, &[0.05, 0.02]));
         assert_eq!(m.convergence_time_s, None);
         let tr = trace(&[0.0, 0.0, 0.0], &[0.0; 3]);
-        assert_eq!(
-            joint_metrics(&tr, 1, &MetricSettings { band: 0.05, steady_state_start: 0.5 }).convergence_time_s,
-            Some(0.0)
-        );
+        assert_eq!(joint_metrics(&tr, 1, &MetricSettings::new(0.05, 0.5, &[0.05, 0.02])).convergence_time_s, Some(0.0));
     }
 }
 

@@ -52,7 +52,7 @@ use dzlab_core::control::{
 };
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
-use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WidthConvention};
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
 use dzlab_core::sensor::{Encoder, JointSensors, VelocitySource};
 use dzlab_core::{ParamError, Vector};
 use serde::{Deserialize, Serialize};
@@ -729,6 +729,19 @@ pub struct EstimatorSpec {
     pub w_c0: PerJoint,
     /// `joint` or `vector`: meaning of `‖s‖` in eq. (25).
     pub s_norm: SNormSpec,
+    /// `matrix` (eq. 25 as printed: `‖Ŵ_C‖_F` of every joint's compensator weights) or `joint`
+    /// (each joint's own weight vector): meaning of `‖Ŵ_C‖` in eq. (25).
+    pub wc_norm: WcNormSpec,
+}
+
+/// `‖Ŵ_C‖` of eq. (25).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WcNormSpec {
+    /// `‖Ŵ_C‖_F` of the whole weight matrix (as printed).
+    Matrix,
+    /// This joint's weight vector.
+    Joint,
 }
 
 /// Gaussian denominator.
@@ -752,13 +765,21 @@ pub enum SNormSpec {
 }
 
 /// `[metrics]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
-    /// Convergence band \[rad\] > 0.
+    /// Convergence band \[rad\] > 0 (`convergence_time_s`).
     pub band: f64,
     /// Steady-state window start as a fraction of the duration, in [0, 1).
     pub steady_state_start: f64,
+    /// Bands \[rad\] (each > 0, at most 4) whose convergence times `metrics.json` lists per joint
+    /// under `convergence` (default `[0.05, 0.02]`).
+    #[serde(default = "default_bands")]
+    pub bands: Vec<f64>,
+}
+
+fn default_bands() -> Vec<f64> {
+    vec![0.05, 0.02]
 }
 
 /// `[limits]`.
@@ -1085,6 +1106,16 @@ impl Scenario {
             actuators[j] = Actuator { dead_zone, saturation };
         }
         v.positive("metrics.band", self.metrics.band)?;
+        if self.metrics.bands.len() > crate::metrics::MAX_BANDS {
+            return Err(v.invalid(
+                "metrics.bands",
+                format!("{} entries", self.metrics.bands.len()),
+                &format!("at most {} bands", crate::metrics::MAX_BANDS),
+            ));
+        }
+        for (i, &b) in self.metrics.bands.iter().enumerate() {
+            v.positive(&format!("metrics.bands[{i}]"), b)?;
+        }
         let ss = self.metrics.steady_state_start;
         if !(ss.is_finite() && (0.0..1.0).contains(&ss)) {
             return Err(v.invalid("metrics.steady_state_start", ss, "[0, 1) (fraction of the duration)"));
@@ -1121,7 +1152,7 @@ impl Scenario {
             controller,
             reference,
             x0: State { q: q0, dq: dq0 },
-            metrics: MetricSettings { band: self.metrics.band, steady_state_start: ss },
+            metrics: MetricSettings::new(self.metrics.band, ss, &self.metrics.bands),
             ik_max_error_m,
             loop_check,
         })
@@ -1720,7 +1751,11 @@ impl Validator<'_> {
                     SNormSpec::Joint => SNorm::Joint,
                     SNormSpec::Vector => SNorm::Vector,
                 };
-                let r = Rasmc::new(law, nn, s_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
+                let wc_norm = match e.wc_norm {
+                    WcNormSpec::Matrix => WcNorm::Matrix,
+                    WcNormSpec::Joint => WcNorm::Joint,
+                };
+                let r = Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
                 Ok(AnyController::Rasmc(r))
             }
             ControllerKind::DiscretePd => {

@@ -7,7 +7,7 @@
 
 use super::{Controller, Sample, SlidingModeLaw};
 use crate::dynamics::Manipulator;
-use crate::estimator::{DeadZoneNn, DeadZoneNnState, SNorm};
+use crate::estimator::{DeadZoneNn, DeadZoneNnState, SNorm, WcNorm};
 use crate::math::exp_low_latency_in_range;
 use crate::{ParamError, Vector};
 
@@ -20,6 +20,8 @@ pub struct Rasmc<const N: usize, M> {
     pub nn: [DeadZoneNn; N],
     /// Meaning of `‖s‖` in eq. (25).
     pub s_norm: SNorm,
+    /// Meaning of `‖Ŵ_C‖` in eq. (25).
+    pub wc_norm: WcNorm,
     /// Control sample period \[s\] over which eq. (25) is integrated, > 0.
     pub dt: f64,
 }
@@ -41,13 +43,19 @@ pub struct RasmcState<const N: usize> {
 
 impl<const N: usize, M: Manipulator<N>> Rasmc<N, M> {
     /// Validated constructor.
-    pub fn new(law: SlidingModeLaw<N, M>, nn: [DeadZoneNn; N], s_norm: SNorm, dt: f64) -> Result<Self, ParamError> {
+    pub fn new(
+        law: SlidingModeLaw<N, M>,
+        nn: [DeadZoneNn; N],
+        s_norm: SNorm,
+        wc_norm: WcNorm,
+        dt: f64,
+    ) -> Result<Self, ParamError> {
         law.validate()?;
         for n in &nn {
             n.validate()?;
         }
         crate::error::positive("control_period", dt, "> 0 (s)")?;
-        Ok(Self { law, nn, s_norm, dt })
+        Ok(Self { law, nn, s_norm, wc_norm, dt })
     }
 }
 
@@ -80,6 +88,17 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
         for j in 0..N {
             u_c[j] = self.nn[j].compensate(&mut st.nn[j], u[j], factors[j]);
             st.u_nn[j] = st.nn[j].u_nn;
+        }
+        // Eq. (25) as printed: the cubic leakage of every joint reads ‖Ŵ_C‖_F of the whole matrix.
+        if self.wc_norm == WcNorm::Matrix {
+            let mut sq = 0.0;
+            for j in 0..N {
+                sq += st.nn[j].wc_norm * st.nn[j].wc_norm;
+            }
+            let f = crate::math::sqrt(sq);
+            for j in 0..N {
+                st.nn[j].wc_norm = f;
+            }
         }
         st.u_ideal = u;
         st.s = s;
@@ -134,7 +153,7 @@ mod tests {
     fn command_is_ideal_law_plus_compensation() {
         let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
         let nn = crate::estimator::dead_zone_nn::tests::nn();
-        let r = Rasmc::new(law(SwitchingSign::Plus), [nn; 2], SNorm::Joint, 1e-3).unwrap();
+        let r = Rasmc::new(law(SwitchingSign::Plus), [nn; 2], SNorm::Joint, WcNorm::Joint, 1e-3).unwrap();
         let mut st = r.initial_state();
         let y = sample();
         let uc = r.update(&mut st, &y);
@@ -148,7 +167,7 @@ mod tests {
         }
         // With the networks' weights zero and no learning, RASMC is exactly SMC.
         let nn0 = DeadZoneNn { w_d0: 0.0, w_c0: 0.0, ..nn };
-        let r0 = Rasmc::new(law(SwitchingSign::Plus), [nn0; 2], SNorm::Joint, 1e-3).unwrap();
+        let r0 = Rasmc::new(law(SwitchingSign::Plus), [nn0; 2], SNorm::Joint, WcNorm::Joint, 1e-3).unwrap();
         let mut st0 = r0.initial_state();
         assert_eq!(r0.update(&mut st0, &y), u);
     }
@@ -167,7 +186,7 @@ mod tests {
         .unwrap();
         let nn2 = DeadZoneNn { estimator: off, ..nn };
         let law = law(SwitchingSign::Plus);
-        let r = Rasmc::new(law, [nn, nn2], SNorm::Joint, 1e-3).unwrap();
+        let r = Rasmc::new(law, [nn, nn2], SNorm::Joint, WcNorm::Joint, 1e-3).unwrap();
         let mut st = r.initial_state();
         let mut per_joint = [nn.initial_state(), nn2.initial_state()];
         let (mut inside, mut outside) = (0, 0);
@@ -191,5 +210,40 @@ mod tests {
             }
         }
         assert!(inside > 50 && outside > 50, "both paths exercised: {inside} inside, {outside} outside");
+    }
+
+    /// `WcNorm::Matrix`: eq. (25)'s cubic leakage of every joint reads the Frobenius norm of all
+    /// compensator weights; with one joint's weights at zero it equals the other joint's own norm,
+    /// so that joint adapts exactly as under `WcNorm::Joint`.
+    #[test]
+    fn matrix_norm_is_the_frobenius_norm_of_every_joints_weights() {
+        let nn = crate::estimator::dead_zone_nn::tests::nn();
+        let nn_zero = DeadZoneNn { w_c0: 0.0, w_d0: 0.0, ..nn };
+        let (m, j) = (WcNorm::Matrix, WcNorm::Joint);
+        let rm = Rasmc::new(law(SwitchingSign::Plus), [nn, nn], SNorm::Joint, m, 1e-3).unwrap();
+        let mut st = rm.initial_state();
+        let y = sample();
+        rm.command(&mut st, &y);
+        let own = |s: &DeadZoneNnState| s.w_c.iter().map(|w| w * w).sum::<f64>();
+        let f = (own(&st.nn[0]) + own(&st.nn[1])).sqrt();
+        assert!(f > 0.0 && st.nn.iter().all(|n| (n.wc_norm - f).abs() <= 1e-12 * f), "{f}");
+        // Joint 2 without weights: joint 1 adapts as with its own norm, bit for bit.
+        let (a, b) = (
+            Rasmc::new(law(SwitchingSign::Plus), [nn, nn_zero], SNorm::Joint, m, 1e-3).unwrap(),
+            Rasmc::new(law(SwitchingSign::Plus), [nn, nn_zero], SNorm::Joint, j, 1e-3).unwrap(),
+        );
+        let (mut sa, mut sb) = (a.initial_state(), b.initial_state());
+        for _ in 0..50 {
+            assert_eq!(a.update(&mut sa, &y), b.update(&mut sb, &y));
+        }
+        assert_eq!(sa.nn[0].w_c, sb.nn[0].w_c);
+        // Both joints with weights: the matrix norm leaks more, the weights differ.
+        let (mut s1, mut s2) = (rm.initial_state(), rm.initial_state());
+        let rj = Rasmc::new(law(SwitchingSign::Plus), [nn, nn], SNorm::Joint, j, 1e-3).unwrap();
+        for _ in 0..50 {
+            rm.update(&mut s1, &y);
+            rj.update(&mut s2, &y);
+        }
+        assert_ne!(s1.nn[0].w_c, s2.nn[0].w_c);
     }
 }

@@ -14,8 +14,11 @@
 //! the control sample period (the weights are held between samples, like the command).
 //!
 //! Open choices, named: what `‖s‖` is ([`SNorm`]: the joint's `|s_k|` as in the proof, eq. 37, or
-//! the Euclidean norm of the whole `s` as printed in eq. 25), and `‖Ŵ_C‖` is this joint's weight
-//! vector norm (the per-joint sum of the proof).
+//! the Euclidean norm of the whole `s` as printed in eq. 25), and what `‖Ŵ_C‖` is ([`WcNorm`]: the
+//! Frobenius norm of the whole weight matrix as printed in eq. 25 and kept inside the per-joint
+//! sum of eq. 39, or this joint's own weight vector). A single [`DeadZoneNn`] only knows its own
+//! weights; the controller that holds every joint's pair ([`crate::control::Rasmc`]) supplies the
+//! matrix norm (see [`DeadZoneNnState::wc_norm`]).
 
 use super::rbf::{LANES, MAX_BLOCKS, MAX_NODES, RbfLayer};
 use crate::ParamError;
@@ -30,6 +33,16 @@ pub enum SNorm {
     Joint,
     /// `‖s‖₂` over all joints (eq. 25 as printed).
     Vector,
+}
+
+/// What `‖Ŵ_C‖` means in eq. (25).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WcNorm {
+    /// `‖Ŵ_C‖_F`, the Frobenius norm of the compensator weights of every joint (eq. 25 as
+    /// printed, and inside the per-joint sum of eq. 39).
+    Matrix,
+    /// This joint's own weight vector norm `‖Ŵ_C,k‖`.
+    Joint,
 }
 
 /// Configuration of one joint's estimator/compensator pair (immutable while running).
@@ -67,7 +80,10 @@ pub struct DeadZoneNnState {
     pub u_nn: f64,
     /// `u_C` of the current sample.
     pub u_c: f64,
-    /// `‖Ŵ_C‖` before the current sample's update.
+    /// `‖Ŵ_C‖` before the current sample's update, as eq. (25)'s cubic leakage reads it:
+    /// [`DeadZoneNn::compensate`] writes this joint's own norm; a controller using
+    /// [`WcNorm::Matrix`] overwrites it with the Frobenius norm of every joint's weights before
+    /// [`DeadZoneNn::adapt`].
     pub wc_norm: f64,
 }
 

@@ -13,7 +13,7 @@ pub mod gaussian;
 pub mod rbf;
 pub mod rls;
 
-pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm};
+pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm, WcNorm};
 #[cfg(feature = "alloc")]
 pub use gaussian::{CentreLayout, GaussianLayer, Kernel};
 pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};

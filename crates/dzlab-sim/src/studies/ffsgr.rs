@@ -116,6 +116,7 @@ pub fn variants() -> Vec<(String, Vec<String>)> {
         "||s|| as printed in (25): Euclidean norm of the whole s".into(),
         set(&["controller.estimator.s_norm=\"vector\""]),
     ));
+    v.push(("||W_C|| per joint (dzlab before 2026-12-15)".into(), set(&["controller.estimator.wc_norm=\"joint\""])));
     v.push(("control period 1 ms (default)".into(), set(&["timing.control_period=0.001", "timing.plant_step=0.001"])));
     v.push(("control period 5 ms".into(), set(&["timing.control_period=0.005", "timing.plant_step=0.001"])));
     v.push(("control period 10 ms".into(), set(&["timing.control_period=0.01", "timing.plant_step=0.001"])));
@@ -244,13 +245,17 @@ pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
         holds: ks_ras < ks_smc && ss_ras <= 1.25 * ss_smc,
     });
     let ch = |m: &RunMetrics| m.joints.iter().map(|j| j.chattering).sum::<f64>();
+    // The paper's Fig. 10 shows torque: the actuator output's total variation is reported beside
+    // the command's (the dead zone hides command chatter inside the band).
+    let ch_tau = |m: &RunMetrics| m.joints.iter().map(|j| j.chattering_tau).sum::<f64>();
     c.push(Claim {
         id: "less_chattering".into(),
         claim: "chattering is significantly weakened with compensation (Fig. 10)".into(),
         paper: json!("RASMC chattering << SMC chattering"),
-        ours: json!({"smc": ch(smc), "rasmc": ch(ras), "ratio_smc_over_rasmc": ch(smc) / ch(ras)}),
-        criterion: "SMC's command total variation per second (both joints) >= 2 × RASMC's".into(),
-        holds: ch(smc) >= 2.0 * ch(ras),
+        ours: json!({"smc": ch(smc), "rasmc": ch(ras), "ratio_smc_over_rasmc": ch(smc) / ch(ras),
+                     "smc_tau": ch_tau(smc), "rasmc_tau": ch_tau(ras), "ratio_smc_over_rasmc_tau": ch_tau(smc) / ch_tau(ras)}),
+        criterion: "SMC's command total variation per second (both joints) >= 2 × RASMC's, and the same of the actuator torque".into(),
+        holds: ch(smc) >= 2.0 * ch(ras) && ch_tau(smc) >= 2.0 * ch_tau(ras),
     });
     let dz: Vec<Option<f64>> = (0..JOINTS)
         .map(|j| ras.study.get("dead_zone_estimation").and_then(|v| v[j]["steady_state_rms_error"].as_f64()))

@@ -199,9 +199,15 @@ pub enum FHatSpec {
 /// The sampled-loop check of the discrete PD part (see [`dzlab_core::control::sampled_loop`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SampledLoopCheck {
-    /// Smallest eigenvalue of the nominal `M(q)` over the reference (sampled every `T`) and the
-    /// initial state (where the arm starts) \[kg·m²\].
+    /// Smallest eigenvalue of the *plant's* `M(q)` (the loop that is simulated) over the reference
+    /// (sampled every `T`) and the initial state (where the arm starts) \[kg·m²\].
     pub lambda_min: f64,
+    /// The same of the controller's nominal model (differs when the nominal model is not the
+    /// plant) \[kg·m²\].
+    pub nominal_lambda_min: f64,
+    /// The plant map checked: `zoh` (the continuous arm under the zero-order hold) or
+    /// `euler_eq10` (seed 002's eq. 10 map, forward Euler: stable for about half the ZOH periods).
+    pub map: &'static str,
     /// Largest `k_d` over the joints \[N·m/rad\].
     pub kd: f64,
     /// Largest `k_p` \[N·m/rad\].
@@ -210,9 +216,10 @@ pub struct SampledLoopCheck {
     pub period: f64,
     /// `k_d T² / λ_min` (rough rule: unstable at ≥ 2).
     pub figure: f64,
-    /// Exact condition `2α(2 − α) > β(2 + α)` holds.
+    /// The exact condition of `map` holds (`2α(2 − α) > β(2 + α)` under the ZOH, `α(1 − α) > β`
+    /// through eq. 10).
     pub stable: bool,
-    /// Largest stable period at `λ_min` \[s\].
+    /// Largest stable period of `map` at `λ_min` \[s\].
     pub safe_period: f64,
 }
 
@@ -220,8 +227,14 @@ impl SampledLoopCheck {
     /// One-line warning, or `None` when the loop is stable.
     pub fn warning(&self) -> Option<String> {
         (!self.stable).then(|| {
+            let map = if self.map == "euler_eq10" { " through the eq. (10) map" } else { " under the ZOH" };
+            let nominal = if (self.nominal_lambda_min - self.lambda_min).abs() > 1e-9 * self.lambda_min.abs() {
+                format!(" (the plant's; the nominal model's is {:.5})", self.nominal_lambda_min)
+            } else {
+                String::new()
+            };
             format!(
-                "sampled PD loop outside its stability region: k_d T^2 / lambda_min = {:.3} (k_d = {}, T = {} s, lambda_min = {:.5} kg m^2); safe period T < {:.5} s",
+                "sampled PD loop outside its stability region{map}: k_d T^2 / lambda_min = {:.3} (k_d = {}, T = {} s, lambda_min = {:.5} kg m^2{nominal}); safe period T < {:.5} s",
                 self.figure, self.kd, self.period, self.lambda_min, self.safe_period
             )
         })
@@ -369,11 +382,15 @@ pub(crate) fn robust_sat<const N: usize, M: Manipulator<N> + Copy>(
 }
 
 impl SampledLoopCheck {
-    /// The check of a discrete PD part with gains `(kp, kd)` under period `period`, at the
-    /// smallest eigenvalue of the nominal `M(q)` over the reference samples `q_refs` and the
-    /// initial angles `q0`.
-    pub fn of<const N: usize, M: Manipulator<N>>(
+    /// The check of a discrete PD part with gains `(kp, kd)` under period `period` on the loop
+    /// that is simulated: the `plant`'s smallest eigenvalue of `M(q)` over the reference samples
+    /// `q_refs` and the initial angles `q0`, through the plant map `integration` (the continuous
+    /// arm under the zero-order hold, or the eq. 10 map). The nominal model's eigenvalue is
+    /// reported beside it.
+    pub fn of<const N: usize, P: Manipulator<N>, M: Manipulator<N>>(
+        plant: &P,
         nominal: &M,
+        integration: crate::plant::Integration,
         (kp, kd): (Vector<N>, Vector<N>),
         period: f64,
         q0: &Vector<N>,
@@ -381,20 +398,35 @@ impl SampledLoopCheck {
     ) -> Self {
         use dzlab_core::control::sampled_loop;
         // nalgebra's symmetric eigen-decomposition on a dynamic matrix (the same algorithm for any N).
-        let lambda_at = |q: &Vector<N>| {
-            let m = nominal.mass_matrix(q);
+        fn lambda_at<const N: usize>(m: &impl Manipulator<N>, q: &Vector<N>) -> f64 {
+            let m = m.mass_matrix(q);
             nalgebra::DMatrix::from_fn(N, N, |i, j| m[(i, j)]).symmetric_eigenvalues().min()
-        };
-        let lambda_min = q_refs.map(|q| lambda_at(&q)).fold(lambda_at(q0), f64::min);
+        }
+        let (mut lambda_min, mut nominal_lambda_min) = (lambda_at(plant, q0), lambda_at(nominal, q0));
+        for q in q_refs {
+            lambda_min = lambda_min.min(lambda_at(plant, &q));
+            nominal_lambda_min = nominal_lambda_min.min(lambda_at(nominal, &q));
+        }
         let (kp, kd) = (kp.max(), kd.max());
+        let euler = integration == crate::plant::Integration::DiscreteEq10;
         SampledLoopCheck {
             lambda_min,
+            nominal_lambda_min,
+            map: if euler { "euler_eq10" } else { "zoh" },
             kd,
             kp,
             period,
             figure: sampled_loop::figure(kd, period, lambda_min),
-            stable: sampled_loop::pd_zoh_stable(kp, kd, period, lambda_min),
-            safe_period: sampled_loop::safe_period(kp, kd, lambda_min),
+            stable: if euler {
+                sampled_loop::pd_euler_stable(kp, kd, period, lambda_min)
+            } else {
+                sampled_loop::pd_zoh_stable(kp, kd, period, lambda_min)
+            },
+            safe_period: if euler {
+                sampled_loop::euler_safe_period(kp, kd, lambda_min)
+            } else {
+                sampled_loop::safe_period(kp, kd, lambda_min)
+            },
         }
     }
 }

@@ -1126,7 +1126,9 @@ impl Scenario {
         let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
         let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
             (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
+                &model,
                 &nominal,
+                integration,
                 pd_gains::<N>(v, pd)?,
                 self.timing.control_period,
                 &q0,

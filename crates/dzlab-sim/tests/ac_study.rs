@@ -106,6 +106,37 @@ fn sampled_loop_check_flags_the_papers_period() {
     assert!(b.loop_check().is_none());
 }
 
+/// The check is of the loop that is simulated (issue 10): the eq. (10) map is stable for about
+/// half the ZOH periods, and the plant's inertia (not the nominal model's) sets the fastest mode.
+#[test]
+fn sampled_loop_check_checks_the_simulated_loop() {
+    let kd180 = "controller.discrete_pd.kd=[180.0, 180.0]";
+    // T = 6 ms, k_d = 120: stable under the ZOH, unstable through eq. (10).
+    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.006"]);
+    let zoh = *b.loop_check().unwrap();
+    assert!(zoh.stable && zoh.map == "zoh" && zoh.warning().is_none(), "{zoh:?}");
+    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.006", "timing.integration=\"discrete_eq10\""]);
+    let eq10 = *b.loop_check().unwrap();
+    assert!(!eq10.stable && eq10.map == "euler_eq10", "{eq10:?}");
+    let w = eq10.warning().unwrap();
+    assert!(w.contains("eq. (10)") && !w.contains('\n'), "{w}");
+    assert!(eq10.safe_period < 0.006 && eq10.safe_period < zoh.safe_period);
+    // And through eq. (10) at a period below its safe one: silent.
+    let t = 0.9 * eq10.safe_period;
+    let (_, b) =
+        load("ac_pd_small.toml", &[&format!("timing.control_period={t}"), "timing.integration=\"discrete_eq10\""]);
+    assert!(b.loop_check().unwrap().warning().is_none());
+    // Plant I2 = 0.0015 against a nominal model with 0.003, T = 5 ms, k_d = 180: the nominal loop
+    // is stable, the simulated one is not; the warning names both eigenvalues.
+    let nominal = "controller.nominal.plant={ kind = \"two_link_inertial\", m1 = 1.0, m2 = 1.0, l1 = 0.2, l2 = 0.2, lc1 = 0.1, lc2 = 0.1, i1 = 0.003, i2 = 0.003, g = 0.0 }";
+    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.005", kd180, nominal]);
+    assert!(b.loop_check().unwrap().stable, "{:?}", b.loop_check());
+    let (_, b) = load("ac_pd_small.toml", &["timing.control_period=0.005", kd180, nominal, "plant.i2=0.0015"]);
+    let c = *b.loop_check().unwrap();
+    assert!(!c.stable && c.lambda_min < c.nominal_lambda_min, "{c:?}");
+    assert!(c.warning().unwrap().contains("the nominal model's is"), "{:?}", c.warning());
+}
+
 #[test]
 fn bad_input_is_one_line_naming_the_field() {
     let cases: [(&str, &[&str], &str); 8] = [

@@ -17,6 +17,15 @@
 //! For `M(q)` with scalar gains the modes decouple along the eigenvectors of `M`, and the fastest
 //! mode is the smallest eigenvalue `λ_min` of `M(q)` over the states visited, so the loop is stable
 //! near the reference when the condition holds with `λ = λ_min`.
+//!
+//! **Seed 002's eq. (10) map** (forward Euler, `qᵏ⁺¹ = qᵏ + T q̇ᵏ`, `q̇ᵏ⁺¹ = q̇ᵏ + T M⁻¹ τᵏ`) is a
+//! different loop: eliminating `q̇`, `pᵏ⁺² − 2pᵏ⁺¹ + pᵏ = (T²/λ) τᵏ`, so with the same PD
+//!
+//! `z³ − 2z² + (1 + α + β) z − α`,
+//!
+//! and Jury's conditions (`P(1) = β > 0`, `−P(−1) = 4 + 2α + β > 0`, `|a₀| < 1 ⇔ α < 1`,
+//! `1 − α² > |1 − α + β|`) reduce to **`α(1 − α) > β`**, i.e. `T²/λ < (k_d − k_p)/k_d²`: about
+//! half the ZOH loop's period range ([`pd_euler_stable`], [`euler_safe_period`]).
 
 /// The figure `k_d T² / λ` (the rough rule says unstable at ≥ 2).
 pub fn figure(kd: f64, period: f64, lambda: f64) -> f64 {
@@ -38,6 +47,23 @@ pub fn safe_period(kp: f64, kd: f64, lambda: f64) -> f64 {
     }
     let s = (4.0 * kd - 2.0 * kp) / (kd * (2.0 * kd + kp));
     libm::sqrt(lambda * s)
+}
+
+/// Exact Schur stability of the PD loop on inertia `lambda` through seed 002's eq. (10) map
+/// (forward Euler): `α(1 − α) > β`.
+pub fn pd_euler_stable(kp: f64, kd: f64, period: f64, lambda: f64) -> bool {
+    let s = period * period / lambda;
+    let (alpha, beta) = (kd * s, kp * s);
+    beta > 0.0 && alpha * (1.0 - alpha) > beta
+}
+
+/// The largest stable period through the eq. (10) map, `T_max = sqrt(λ (k_d − k_p) / k_d²)` \[s\]
+/// (`0` when `k_d ≤ k_p`).
+pub fn euler_safe_period(kp: f64, kd: f64, lambda: f64) -> f64 {
+    if kd <= kp {
+        return if kd == 0.0 && kp == 0.0 { f64::INFINITY } else { 0.0 };
+    }
+    libm::sqrt(lambda * (kd - kp) / (kd * kd))
 }
 
 /// Coefficients `[a₀, a₁, a₂]` of the monic characteristic cubic.
@@ -85,6 +111,42 @@ mod tests {
             }
         }
         assert!(checked > 100);
+    }
+
+    /// Spectral radius through the eq. (10) map: p⁺ = p + T v, v⁺ = v + (T/λ) τ.
+    fn euler_spectral_radius(kp: f64, kd: f64, t: f64, lambda: f64) -> f64 {
+        let b = t / lambda;
+        let (tp, tq) = (-(kp + kd), kd);
+        let m = Matrix3::new(1.0, t, 0.0, b * tp, 1.0, b * tq, 1.0, 0.0, 0.0);
+        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn euler_condition_matches_eigenvalues() {
+        let mut checked = 0;
+        for &lambda in &[0.0015, 0.0025, 0.01, 0.1] {
+            for &kp in &[0.5, 5.0, 50.0] {
+                for &kd in &[1.0, 120.0, 180.0, 1200.0] {
+                    for &t in &[0.0005, 0.001, 0.003, 0.005, 0.006, 0.01, 0.02] {
+                        let rho = euler_spectral_radius(kp, kd, t, lambda);
+                        if (rho - 1.0).abs() < 1e-6 {
+                            continue;
+                        }
+                        assert_eq!(
+                            pd_euler_stable(kp, kd, t, lambda),
+                            rho < 1.0,
+                            "kp {kp} kd {kd} T {t} λ {lambda}: ρ {rho}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 200);
+        let (kp, kd, l) = (0.5, 120.0, 0.0025);
+        let ts = euler_safe_period(kp, kd, l);
+        assert!(pd_euler_stable(kp, kd, ts * 0.999, l) && !pd_euler_stable(kp, kd, ts * 1.001, l));
+        assert!(ts < safe_period(kp, kd, l));
     }
 
     #[test]

@@ -122,9 +122,10 @@ fn sampled_loop_check_checks_the_simulated_loop() {
     assert!(w.contains("eq. (10)") && !w.contains('\n'), "{w}");
     assert!(eq10.safe_period < 0.006 && eq10.safe_period < zoh.safe_period);
     // And through eq. (10) at a period below its safe one: silent.
-    let t = 0.9 * eq10.safe_period;
-    let (_, b) =
-        load("ac_pd_small.toml", &[&format!("timing.control_period={t}"), "timing.integration=\"discrete_eq10\""]);
+    // (a period that divides the 60-s duration)
+    let t = 60.0 / (60.0 / (0.9 * eq10.safe_period)).ceil();
+    let (period, step) = (format!("timing.control_period={t}"), format!("timing.plant_step={t}"));
+    let (_, b) = load("ac_pd_small.toml", &[&period, &step, "timing.integration=\"discrete_eq10\""]);
     assert!(b.loop_check().unwrap().warning().is_none());
     // Plant I2 = 0.0015 against a nominal model with 0.003, T = 5 ms, k_d = 180: the nominal loop
     // is stable, the simulated one is not; the warning names both eigenvalues.

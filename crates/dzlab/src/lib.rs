@@ -16,11 +16,15 @@
 //! - [`teleop_cli::identify_cmd`]: `dzlab identify` from a logged CSV, and from arrays
 //!   [`teleop_cli::log_from_arrays`] with [`teleop_cli::identify_settings`].
 //!
+//! Every command also writes `report.html` ([`html`]); printed numbers go through [`numfmt`].
+//!
 //! Errors are [`anyhow::Error`]s whose `{:#}` form, with newlines replaced by spaces, is the
 //! command line's one-line message ([`one_line`]).
 
 pub mod any;
+pub mod html;
 pub mod montecarlo;
+pub mod numfmt;
 pub mod pil;
 pub mod plots;
 pub mod report;
@@ -137,6 +141,7 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 /// `dzlab run FILE --out DIR [--set …] [--no-plots]`: runs one scenario of any kind and writes its
 /// files (trace.csv, metrics.json, scenario.resolved.toml, plots) into `out`.
 pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    let since = std::time::SystemTime::now();
     let file = path.display().to_string();
     let text = any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
@@ -153,6 +158,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
         report_ac::ac_plots(out, &f.output.trace)?;
     }
+    html::write_arm_run(out, &file, &f, since)?;
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
     if f.output.termination.kind() != "completed" {
@@ -169,6 +175,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
 /// `dzlab compare A.toml B.toml … --out DIR`: runs several scenarios and writes their folders, a
 /// side-by-side metrics.json and overlay plots.
 pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
+    let since = std::time::SystemTime::now();
     let mut runs = Vec::new();
     for p in paths {
         runs.push(any::prepare(p, &[])?.run(&p.display().to_string())?);
@@ -191,10 +198,12 @@ pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
         print_table(&m);
     } else {
         for r in &runs {
-            let cols: Vec<String> = r.summary_columns().iter().map(|(k, v)| format!("{k} {v}")).collect();
+            let cols: Vec<String> =
+                r.summary_columns().iter().map(|(k, v)| format!("{k} {}", numfmt::text(v))).collect();
             println!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
         }
     }
+    html::write_compare_runs(out, paths, &runs, &metrics, since)?;
     println!("wrote {}", out.display());
     let failed: Vec<&str> = runs.iter().filter(|r| r.termination().kind() != "completed").map(|r| r.name()).collect();
     if !failed.is_empty() {

@@ -643,7 +643,9 @@ pub fn montecarlo(
     std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
     let summary = s.summary();
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-    print!("{}", summary_text(&summary));
+    let text = summary_text(&summary);
+    print!("{text}");
+    crate::html::write_montecarlo(out, &file, &summary, &text)?;
     println!("wrote {}", out.display());
     let rows = &s.rows;
     if rows.iter().all(|r| r.termination == "invalid") {

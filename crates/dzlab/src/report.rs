@@ -30,8 +30,8 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
             "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
             if c.holds { "holds" } else { "FAILS" },
             c.claim,
-            c.paper,
-            c.ours,
+            crate::numfmt::json(&c.paper),
+            crate::numfmt::json(&c.ours),
             c.criterion
         );
     }
@@ -66,6 +66,7 @@ pub fn record_set(report: &mut serde_json::Value, inputs: &StudyInputs) {
 
 fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
+    let since = std::time::SystemTime::now();
     let study = ffsgr::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     par_for_each(&study.runs, |r| {
@@ -126,6 +127,8 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     });
     record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    let runs: Vec<_> = study.runs.iter().map(|r| (r.scenario.name.as_str(), &r.scenario, &r.output.trace)).collect();
+    crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, |_| String::new()), since)?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

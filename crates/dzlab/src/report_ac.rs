@@ -63,6 +63,7 @@ fn overlay(dir: &Path, runs: &[&AcStudyRun]) -> Result<()> {
 /// `dzlab reproduce actor-critic --out DIR`.
 pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
+    let since = std::time::SystemTime::now();
     let study = actor_critic::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(out)?;
@@ -193,6 +194,8 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     });
     crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    let runs: Vec<_> = study.runs.iter().map(|r| (r.name.as_str(), &r.scenario, &r.output.trace)).collect();
+    crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, |_| String::new()), since)?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

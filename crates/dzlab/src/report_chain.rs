@@ -20,6 +20,7 @@ use std::time::Instant;
 /// sensitivity rows set W0 after them).
 pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
+    let since = std::time::SystemTime::now();
     let study = ffsgr_6dof::run(inputs).map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(out)?;
     for r in &study.runs {
@@ -88,6 +89,9 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     report["sensitivity"] = json!({"base": "ffsgr6_rasmc", "what": "RASMC re-run with another initial weight W0 of joint 1's networks", "variants": sens});
     report["wall_time_s"] = json!(start.elapsed().as_secs_f64());
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    let runs: Vec<_> = study.runs.iter().map(|r| (r.name.as_str(), &r.scenario, &r.output.trace)).collect();
+    let file = |i: usize| inputs.read(ffsgr_6dof::RUNS[i]).map(|f| f.file).unwrap_or_default();
+    crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, file), since)?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

@@ -235,6 +235,7 @@ impl Grid {
 /// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
 /// scenario kind (arm, actor–critic, teleoperation).
 pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
+    let since = std::time::SystemTime::now();
     let file = path.display().to_string();
     let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
     let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
@@ -247,6 +248,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: b
     let (grid, results) = run_plan(plan, 0, &file, traces.then_some(out))?;
     write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
     std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
+    crate::html::write_sweep(out, &file, &grid, since)?;
     let combos: Vec<Vec<String>> = grid.rows.iter().map(|r| r.values.clone()).collect();
     print_summary(&grid.axes, &combos, &results);
     let stopped = results.iter().filter(|r| r.termination().kind() != "completed").count();
@@ -279,7 +281,7 @@ fn print_summary(axes: &[(String, Vec<String>)], combos: &[Vec<String>], results
                 let j1 = &m.joints[0];
                 vec![format!("ss_err_1 {:.5}", j1.steady_state_max_abs_error), format!("rms_1 {:.5}", j1.rms_error)]
             }
-            None => cols.iter().take(2).map(|(k, v)| format!("{k} {v:.8}")).collect(),
+            None => cols.iter().take(2).map(|(k, v)| format!("{k} {}", crate::numfmt::text(v))).collect(),
         };
         println!("{i:>5}  {:<50} {}  {}", describe(axes, combo), shown.join("  "), r.termination().kind());
     }

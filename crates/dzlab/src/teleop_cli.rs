@@ -132,6 +132,7 @@ fn fmt2(a: [f64; 2]) -> String {
 /// `dzlab reproduce teleop --out DIR`.
 pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
+    let since = std::time::SystemTime::now();
     let study = teleop::run_with(inputs).map_err(|e| anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(out)?;
@@ -168,6 +169,14 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     });
     crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    let mut shown = vec![(study.fig11_case.name.as_str(), &study.fig11_case.trace)];
+    if let Some(c) = study.cases.iter().find(|c| !c.contact && c.delay_ms == 5 && c.operator == "both" && c.idz == "on")
+    {
+        shown.push((c.name.as_str(), &c.trace));
+    }
+    let title = "Successive poses (as Fig. 10): master (blue) and slave (red, dashed)";
+    let poses: Vec<_> = crate::html::poses::teleop(title, base2.arm.l1, base2.arm.l2, &shown).into_iter().collect();
+    crate::html::write_study(out, &report, &poses, since)?;
     println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
     Ok(ExitCode::SUCCESS)
 }
@@ -334,11 +343,13 @@ fn print_report(study: &Study) {
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
 pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+    let since = std::time::SystemTime::now();
     let text = crate::any::scenario_text(path)?;
     let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
     let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
     let r = b.run();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let page_metrics;
     write_trace(&out.join("trace.csv"), &r.trace)?;
     std::fs::write(out.join("scenario.resolved.toml"), sc.to_toml())?;
     match &b.mode {
@@ -358,6 +369,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
                     .collect(),
             };
             p.save(&out.join("params.toml"))?;
+            page_metrics = serde_json::to_value(&p)?;
             if plots {
                 stage1_plots(out, &r.trace)?;
             }
@@ -387,9 +399,20 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
             if plots {
                 stage2_plots(out, &r.trace, &sc.name)?;
             }
+            page_metrics = metrics;
             println!("sync error max [deg] {}  rms [deg] {}", fmt2(m.max_deg), fmt2(m.rms_deg));
         }
     }
+    let title = "Successive poses: master (blue) and slave (red, dashed)";
+    let page = crate::html::RunPage {
+        name: &sc.name,
+        file: &path.display().to_string(),
+        resolved: &sc.to_toml(),
+        termination: r.termination.describe(),
+        metrics: page_metrics,
+        poses: crate::html::poses::teleop(title, sc.arm.l1, sc.arm.l2, &[(&sc.name, &r.trace)]),
+    };
+    crate::html::write_run(out, &page, since)?;
     println!("wrote {}", out.display());
     if r.termination.kind() != "completed" {
         bail!("{}: {} (trace kept in {})", path.display(), r.termination.describe(), out.join("trace.csv").display());
@@ -516,7 +539,7 @@ pub fn identify_cmd(
         "identify {} ({} rows, period {} s, window {} samples)",
         log.display(),
         parsed.t.len(),
-        parsed.period,
+        crate::numfmt::num(parsed.period),
         settings.window
     );
     println!(

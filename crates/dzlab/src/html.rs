@@ -21,12 +21,25 @@ use anyhow::{Context, Result};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, SystemTime};
+use std::time::SystemTime;
 
 pub use poses::Poses;
 
 /// The file name every command writes.
 pub const FILE: &str = "report.html";
+
+/// Marks the start of a command's writes into `dir` (created if missing): a placeholder
+/// `report.html` saying that the command has not finished (it stays if the command stops before
+/// its end), whose modification time, from the file system's own clock, is returned. The plots
+/// the finished page inlines are the SVG files modified at or after it ([`Page::plots`]), so a
+/// reused folder's older plots are left out.
+pub fn start(dir: &Path) -> Result<SystemTime> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join(FILE);
+    let page = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dzlab: not finished</title></head>\n<body><p>This dzlab command has not finished (or was stopped): the report is written when it completes.</p></body></html>\n";
+    std::fs::write(&path, page).with_context(|| format!("cannot write {}", path.display()))?;
+    std::fs::metadata(&path).and_then(|m| m.modified()).with_context(|| format!("cannot read {}", path.display()))
+}
 
 /// Escapes text for HTML element content and quoted attribute values.
 pub fn esc(s: &str) -> String {
@@ -238,9 +251,9 @@ impl Page {
         let _ = writeln!(self.body, "<details><summary>{}</summary><pre>{}</pre></details>", esc(summary), esc(text));
     }
 
-    /// Inlines the SVG plots under `dir` (any depth) that were written at or after `since` (the
-    /// command's start: a reused folder's older plots are not this run's), grouped by folder: the
-    /// top folder and the `compare*` folders open, the others folded. Returns how many.
+    /// Inlines the SVG plots under `dir` (any depth) modified at or after `since` (what [`start`]
+    /// returned: a reused folder's older plots are not this run's), grouped by folder: the top
+    /// folder and the `compare*` folders open, the others folded. Returns how many.
     pub fn plots(&mut self, dir: &Path, since: SystemTime) -> Result<usize> {
         let files = svg_files(dir, since)?;
         let mut groups: Vec<(String, Vec<PathBuf>)> = Vec::new();
@@ -333,10 +346,8 @@ fn strip_prolog(svg: &str) -> &str {
     svg.find("<svg").map_or(svg, |i| &svg[i..]).trim_end()
 }
 
-/// The SVG files under `dir` modified at or after `since` (less 100 ms: the kernel stamps files
-/// with a coarse clock), sorted by path.
+/// The SVG files under `dir` modified at or after `since`, sorted by path.
 fn svg_files(dir: &Path, since: SystemTime) -> Result<Vec<PathBuf>> {
-    let since = since.checked_sub(Duration::from_millis(100)).unwrap_or(SystemTime::UNIX_EPOCH);
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {

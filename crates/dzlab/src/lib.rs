@@ -141,7 +141,6 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 /// `dzlab run FILE --out DIR [--set …] [--no-plots]`: runs one scenario of any kind and writes its
 /// files (trace.csv, metrics.json, scenario.resolved.toml, plots) into `out`.
 pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    let since = std::time::SystemTime::now();
     let file = path.display().to_string();
     let text = any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
@@ -153,6 +152,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
     if let Some(w) = f.loop_check.and_then(|c| c.warning()) {
         eprintln!("warning: {file}: {w}");
     }
+    let since = html::start(out)?;
     write_run(out, &f)?;
     if plots {
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
@@ -175,7 +175,6 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
 /// `dzlab compare A.toml B.toml … --out DIR`: runs several scenarios and writes their folders, a
 /// side-by-side metrics.json and overlay plots.
 pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
-    let since = std::time::SystemTime::now();
     let mut runs = Vec::new();
     for p in paths {
         runs.push(any::prepare(p, &[])?.run(&p.display().to_string())?);
@@ -184,7 +183,7 @@ pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
     if arms != 0 && arms != runs.len() {
         bail!("compare takes scenarios of one family: arm and actor-critic runs (SPEC metrics) or teleoperation runs");
     }
-    std::fs::create_dir_all(out)?;
+    let since = html::start(out)?;
     for r in &runs {
         r.write(&out.join(r.name()))?;
     }

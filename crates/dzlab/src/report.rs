@@ -66,9 +66,8 @@ pub fn record_set(report: &mut serde_json::Value, inputs: &StudyInputs) {
 
 fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let since = std::time::SystemTime::now();
     let study = ffsgr::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
-    std::fs::create_dir_all(out)?;
+    let since = crate::html::start(out)?;
     par_for_each(&study.runs, |r| {
         let dir = out.join(&r.scenario.name);
         let f = crate::Finished {

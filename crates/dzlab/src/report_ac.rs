@@ -63,10 +63,9 @@ fn overlay(dir: &Path, runs: &[&AcStudyRun]) -> Result<()> {
 /// `dzlab reproduce actor-critic --out DIR`.
 pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let since = std::time::SystemTime::now();
     let study = actor_critic::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
-    std::fs::create_dir_all(out)?;
+    let since = crate::html::start(out)?;
     let all: Vec<&AcStudyRun> = study.runs.iter().chain(&study.runs_1ms).collect();
     std::thread::scope(|s| {
         let hs: Vec<_> = all

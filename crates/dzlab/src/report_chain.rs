@@ -20,9 +20,8 @@ use std::time::Instant;
 /// sensitivity rows set W0 after them).
 pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let since = std::time::SystemTime::now();
     let study = ffsgr_6dof::run(inputs).map_err(|e| anyhow!("{e}"))?;
-    std::fs::create_dir_all(out)?;
+    let since = crate::html::start(out)?;
     for r in &study.runs {
         let dir = out.join(&r.name);
         std::fs::create_dir_all(&dir)?;

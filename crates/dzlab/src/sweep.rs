@@ -235,7 +235,6 @@ impl Grid {
 /// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
 /// scenario kind (arm, actor–critic, teleoperation).
 pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
-    let since = std::time::SystemTime::now();
     let file = path.display().to_string();
     let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
     let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
@@ -244,7 +243,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: b
     }
     // Validate every combination before running any.
     let plan = plan(path, &scenario_text(path)?, set, vary, None)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let since = crate::html::start(out)?;
     let (grid, results) = run_plan(plan, 0, &file, traces.then_some(out))?;
     write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
     std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;

@@ -132,10 +132,9 @@ fn fmt2(a: [f64; 2]) -> String {
 /// `dzlab reproduce teleop --out DIR`.
 pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
-    let since = std::time::SystemTime::now();
     let study = teleop::run_with(inputs).map_err(|e| anyhow!("{e}"))?;
     let sim_s = start.elapsed().as_secs_f64();
-    std::fs::create_dir_all(out)?;
+    let since = crate::html::start(out)?;
     let p2 = inputs.read("teleop_stage2.toml").map_err(|e| anyhow!("{e}"))?;
     let base2 =
         TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[])).map_err(|e| anyhow!("{e}"))?;
@@ -343,12 +342,11 @@ fn print_report(study: &Study) {
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
 pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    let since = std::time::SystemTime::now();
     let text = crate::any::scenario_text(path)?;
     let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
     let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
     let r = b.run();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let since = crate::html::start(out)?;
     let page_metrics;
     write_trace(&out.join("trace.csv"), &r.trace)?;
     std::fs::write(out.join("scenario.resolved.toml"), sc.to_toml())?;

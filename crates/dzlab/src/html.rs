@@ -362,7 +362,7 @@ fn svg_files(dir: &Path, since: SystemTime) -> Result<Vec<PathBuf>> {
             }
         }
     }
-    out.sort_by(|a, b| natural_key(a).cmp(&natural_key(b)));
+    out.sort_by_key(|p| natural_key(p));
     Ok(out)
 }
 
@@ -486,6 +486,13 @@ fn table_of(items: &[Value]) -> String {
             })
             .collect();
     }
+    // A key that is an object in some rows and null in others (`torque`) shows as its `a.b`
+    // columns only.
+    let dotted: Vec<String> = cols.iter().filter_map(|c| c.rsplit_once('.').map(|(p, _)| p.to_string())).collect();
+    cols.retain(|c| {
+        !(dotted.iter().any(|p| p == c || p.starts_with(&format!("{c}.")))
+            && rows.iter().all(|r| r.iter().all(|(k, v)| k != c || v.is_null())))
+    });
     cols.sort_by_key(|c| column_rank(c));
     let mut s = String::from(r#"<div class="scroll"><table><thead><tr>"#);
     for c in &cols {
@@ -808,9 +815,7 @@ pub fn write_study(dir: &Path, report: &Value, poses: &[Poses], since: SystemTim
             if skip {
                 continue;
             }
-            if is_scalar(v) {
-                rows.push((k.clone(), numfmt::json(v)));
-            } else if matches!(v, Value::Array(a) if a.iter().all(is_scalar)) {
+            if is_scalar(v) || matches!(v, Value::Array(a) if a.iter().all(is_scalar)) {
                 rows.push((k.clone(), numfmt::json(v)));
             }
         }

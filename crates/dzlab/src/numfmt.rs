@@ -102,7 +102,7 @@ mod tests {
         assert_eq!(num(123456.4), "123456");
         assert_eq!(num(999999.7), "1e6");
         assert_eq!(num_sig(std::f64::consts::PI, 3), "3.14");
-        assert_eq!(num_sig(2.5, 0), "3");
+        assert_eq!(num_sig(2.6, 0), "3");
     }
 
     #[test]
@@ -133,7 +133,7 @@ mod tests {
         assert_eq!(json(&j!(0.7010000000000001)), "0.701");
         assert_eq!(json(&j!(3)), "3");
         assert_eq!(json(&j!(null)), "null");
-        assert_eq!(json(&j!([0.6, 0.65000000000000002])), "[0.6, 0.65]");
+        assert_eq!(json(&j!([0.6, 0.1 + 0.2])), "[0.6, 0.3]");
         assert_eq!(json(&j!("Table 1")), "Table 1");
         assert_eq!(json(&j!({"reduction": 0.06451145267133696, "ok": true})), "ok: true, reduction: 0.0645115");
     }

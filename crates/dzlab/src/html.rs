@@ -417,6 +417,20 @@ fn block(v: &Value) -> String {
     match v {
         Value::Array(a) if !a.is_empty() && a.iter().all(is_run_metrics) => metrics_table(a),
         Value::Array(a) if !a.is_empty() && a.iter().all(Value::is_object) => table_of(a),
+        // Rows of like records keyed by name (summary.json's `metrics`: per column its count,
+        // quantiles, …): one table, a row per key.
+        Value::Object(m) if m.len() > 1 && m.values().all(is_flat_record) => {
+            let rows: Vec<Value> = m
+                .iter()
+                .map(|(k, v)| {
+                    let mut row = serde_json::Map::new();
+                    row.insert("name".into(), Value::String(k.clone()));
+                    row.extend(v.as_object().into_iter().flatten().map(|(a, b)| (a.clone(), b.clone())));
+                    Value::Object(row)
+                })
+                .collect();
+            table_of(&rows)
+        }
         Value::Object(m) => {
             let mut s = String::from(r#"<table class="kv">"#);
             for (k, v) in m {
@@ -428,6 +442,13 @@ fn block(v: &Value) -> String {
         }
         other => format!("<p>{}</p>", inline(other)),
     }
+}
+
+/// An object of scalars and arrays of scalars.
+fn is_flat_record(v: &Value) -> bool {
+    v.as_object().is_some_and(|o| {
+        !o.is_empty() && o.values().all(|x| is_scalar(x) || matches!(x, Value::Array(a) if a.iter().all(is_scalar)))
+    })
 }
 
 /// Flattens an object into `(column, value)`: nested objects as `a.b` columns.
@@ -894,6 +915,13 @@ mod tests {
         let h = block(&m);
         assert_eq!(h.matches("<tr><td>a</td>").count(), 2);
         assert!(h.contains("never"));
+    }
+
+    #[test]
+    fn like_records_keyed_by_name_become_one_table() {
+        let h = block(&json!({"rms_1": {"count": 4, "p50": 0.5}, "rms_2": {"count": 4, "p50": 0.25}}));
+        assert!(h.contains("<th>name</th><th>count</th><th>p50</th>"), "{h}");
+        assert!(h.contains("<td>rms_2</td>"));
     }
 
     #[test]

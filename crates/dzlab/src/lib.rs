@@ -16,11 +16,15 @@
 //! - [`teleop_cli::identify_cmd`]: `dzlab identify` from a logged CSV, and from arrays
 //!   [`teleop_cli::log_from_arrays`] with [`teleop_cli::identify_settings`].
 //!
+//! Every command also writes `report.html` ([`html`]); printed numbers go through [`numfmt`].
+//!
 //! Errors are [`anyhow::Error`]s whose `{:#}` form, with newlines replaced by spaces, is the
 //! command line's one-line message ([`one_line`]).
 
 pub mod any;
+pub mod html;
 pub mod montecarlo;
+pub mod numfmt;
 pub mod pil;
 pub mod plots;
 pub mod report;
@@ -148,11 +152,13 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
     if let Some(w) = f.loop_check.and_then(|c| c.warning()) {
         eprintln!("warning: {file}: {w}");
     }
+    let since = html::start(out)?;
     write_run(out, &f)?;
     if plots {
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
         report_ac::ac_plots(out, &f.output.trace)?;
     }
+    html::write_arm_run(out, &file, &f, since)?;
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
     if f.output.termination.kind() != "completed" {
@@ -177,7 +183,7 @@ pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
     if arms != 0 && arms != runs.len() {
         bail!("compare takes scenarios of one family: arm and actor-critic runs (SPEC metrics) or teleoperation runs");
     }
-    std::fs::create_dir_all(out)?;
+    let since = html::start(out)?;
     for r in &runs {
         r.write(&out.join(r.name()))?;
     }
@@ -191,10 +197,12 @@ pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
         print_table(&m);
     } else {
         for r in &runs {
-            let cols: Vec<String> = r.summary_columns().iter().map(|(k, v)| format!("{k} {v}")).collect();
+            let cols: Vec<String> =
+                r.summary_columns().iter().map(|(k, v)| format!("{k} {}", numfmt::text(v))).collect();
             println!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
         }
     }
+    html::write_compare_runs(out, paths, &runs, &metrics, since)?;
     println!("wrote {}", out.display());
     let failed: Vec<&str> = runs.iter().filter(|r| r.termination().kind() != "completed").map(|r| r.name()).collect();
     if !failed.is_empty() {

@@ -9,6 +9,7 @@
 //! code that firmware runs.
 
 pub mod builtin;
+pub mod csv_input;
 pub mod discrete_control;
 pub mod engine;
 pub mod kind;

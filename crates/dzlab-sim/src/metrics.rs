@@ -8,6 +8,12 @@
 //! - `rms_error`, `max_abs_error`: over the whole run;
 //! - `control_energy`: `∫ u² dt`, exact for the held command (`Σ u_k² T` over applied commands);
 //! - `chattering`: `Σ |u_k − u_{k−1}| / duration` (total variation of the command per second).
+//!
+//! A run that stopped before its duration (termination other than `completed`: diverged,
+//! non-finite, interrupted) has not converged, whatever its last samples say: each joint's
+//! `convergence_time_s` is `null`, and two keys that a completed run does not carry say why,
+//! `"complete": false` and `"stopped_at_s"` (the last recorded time). The other metrics are those
+//! of the trace up to the stop.
 
 use crate::trace::Trace;
 use serde::Serialize;
@@ -38,6 +44,26 @@ pub struct JointMetrics {
     pub control_energy: f64,
     /// `Σ |Δu| / duration` \[command unit/s\].
     pub chattering: f64,
+    /// `false` when the run stopped before its duration (absent from a completed run's JSON).
+    #[serde(skip_serializing_if = "is_true")]
+    pub complete: bool,
+    /// Last recorded time of a run that stopped early \[s\] (absent when complete).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_at_s: Option<f64>,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
+}
+
+impl JointMetrics {
+    /// Marks the metrics of a run that stopped at `t` \[s\] before its duration: not converged,
+    /// `complete = false`, `stopped_at_s = t`.
+    pub fn mark_stopped(&mut self, t: f64) {
+        self.convergence_time_s = None;
+        self.complete = false;
+        self.stopped_at_s = Some(t);
+    }
 }
 
 /// Computes the metrics of joint `j` (1-based) from a trace.
@@ -61,7 +87,8 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
     let rms_error = if n > 0 { (e.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt() } else { 0.0 };
     let max_abs_error = e.iter().map(|v| v.abs()).fold(0.0, f64::max);
     let applied = n.saturating_sub(1);
-    let control_energy = u[..applied].iter().map(|v| v * v * period).sum();
+    // A left fold from +0 (`sum` starts from −0, which an empty run would print as "-0").
+    let control_energy = u[..applied].iter().fold(0.0, |acc, v| acc + v * v * period);
     let chattering =
         if duration > 0.0 { u.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration } else { 0.0 };
     JointMetrics {
@@ -72,6 +99,8 @@ pub fn joint_metrics(trace: &Trace, j: usize, s: &MetricSettings) -> JointMetric
         max_abs_error,
         control_energy,
         chattering,
+        complete: true,
+        stopped_at_s: None,
     }
 }
 
@@ -129,6 +158,25 @@ mod tests {
             Some(0.0)
         );
     }
+
+    #[test]
+    fn a_run_that_stopped_early_has_not_converged() {
+        // One sample at t = 0 inside the band: as a completed run it "converged at 0 s".
+        let tr = trace(&[0.0], &[0.0]);
+        let s = MetricSettings { band: 0.05, steady_state_start: 0.5 };
+        assert_eq!(RunMetrics::compute("x", "pd", "completed", &tr, 1, &s).joints[0].convergence_time_s, Some(0.0));
+        let m = RunMetrics::compute("x", "pd", "diverged", &tr, 1, &s);
+        let j = &m.joints[0];
+        assert_eq!((j.convergence_time_s, j.complete, j.stopped_at_s), (None, false, Some(0.0)));
+        let v = serde_json::to_value(&m).unwrap();
+        assert_eq!(v["joints"][0]["convergence_time_s"], serde_json::Value::Null);
+        assert_eq!(v["joints"][0]["complete"], false);
+        assert_eq!(v["joints"][0]["stopped_at_s"], 0.0);
+        assert!(j.control_energy.is_sign_positive(), "no command applied: +0, not -0");
+        // A completed run's JSON has exactly the contract's keys.
+        let v = serde_json::to_value(RunMetrics::compute("x", "pd", "completed", &tr, 1, &s)).unwrap();
+        assert!(v["joints"][0].get("complete").is_none() && v["joints"][0].get("stopped_at_s").is_none());
+    }
 }
 
 /// `metrics.json` of one run (SPEC contract).
@@ -150,7 +198,8 @@ pub struct RunMetrics {
 }
 
 impl RunMetrics {
-    /// Metrics of a finished run with `joints` joints.
+    /// Metrics of a finished run with `joints` joints. A `termination` other than `completed`
+    /// marks every joint as stopped ([`JointMetrics::mark_stopped`]).
     pub fn compute(
         scenario: &str,
         controller: &str,
@@ -161,7 +210,10 @@ impl RunMetrics {
     ) -> Self {
         let t = trace.column("t");
         let duration_s = t.last().copied().unwrap_or(0.0);
-        let js: Vec<JointMetrics> = (1..=joints).map(|j| joint_metrics(trace, j, s)).collect();
+        let mut js: Vec<JointMetrics> = (1..=joints).map(|j| joint_metrics(trace, j, s)).collect();
+        if termination != "completed" {
+            js.iter_mut().for_each(|m| m.mark_stopped(duration_s));
+        }
         let mut study = serde_json::Map::new();
         if trace.index("dz_hat_1").is_some() {
             // Fig. 8 as a number: RMS of D̂(u_C) − D(u_C); D(u_C) is the actuator output τ.

@@ -776,7 +776,7 @@ pub struct LimitsSpec {
 #[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {message}")]
+    #[error("{}: cannot read: {}", ol(.file), ol(.message))]
     Io {
         /// Path.
         file: String,
@@ -784,7 +784,7 @@ pub enum ScenarioError {
         message: String,
     },
     /// TOML syntax or schema error (unknown key, wrong type, missing field).
-    #[error("{file}{location}: {message}")]
+    #[error("{}{}: {}", ol(.file), ol(.location), ol(.message))]
     Parse {
         /// Path.
         file: String,
@@ -794,7 +794,7 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value outside its allowed range.
-    #[error("{file}: `{field}` = {value}: allowed {allowed}")]
+    #[error("{}: `{}` = {}: {}", ol(.file), ol(.field), ol(.value), ol(&dzlab_core::error::Allowed::of_text(.value, .allowed).to_string()))]
     Invalid {
         /// Path.
         file: String,
@@ -806,7 +806,7 @@ pub enum ScenarioError {
         allowed: String,
     },
     /// A model or data file referenced by the scenario was rejected.
-    #[error("{file}: `{field}`: {message}")]
+    #[error("{}: `{}`: {}", ol(.file), ol(.field), ol(.message))]
     File {
         /// The scenario.
         file: String,
@@ -816,7 +816,7 @@ pub enum ScenarioError {
         message: String,
     },
     /// A bad `--set` assignment.
-    #[error("{file}: --set {assignment}: {message}")]
+    #[error("{}: --set {}: {}", ol(.file), ol(.assignment), ol(.message))]
     Override {
         /// Path.
         file: String,
@@ -825,6 +825,13 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+}
+
+/// `s` with its line breaks as spaces: a [`ScenarioError`] is one line whatever its parts hold
+/// (a value written back from a multi-line TOML table, a file name with a newline). Text without
+/// line breaks is unchanged.
+fn ol(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains(['\n', '\r']) { s.replace(['\n', '\r'], " ").into() } else { s.into() }
 }
 
 fn one_line(s: &str) -> String {
@@ -1281,9 +1288,10 @@ fn plant_file(p: &PlantSpec) -> &str {
 /// `(time, columns, file name)` of a CSV table.
 type CsvColumns = (Vec<f64>, Vec<Vec<f64>>, String);
 
-/// Reads a CSV file (`rel` to the scenario, [`read_relative`]) with a header row: the `time`
-/// column and the `columns`, as numbers, and the file's name. Errors name the scenario, `field`
-/// and the CSV file.
+/// Reads a CSV file (`rel` to the scenario, [`read_relative`]) with a header row, through
+/// [`crate::csv_input`] (BOM, quoting, `,` separated): the `time` column and the `columns`, as
+/// numbers, and the file's name. Errors name the scenario, `field`, the CSV file, the line and
+/// the column.
 fn read_csv_columns(
     v: &Validator,
     field: &str,
@@ -1292,27 +1300,44 @@ fn read_csv_columns(
     columns: &[String],
 ) -> Result<CsvColumns, ScenarioError> {
     let err = |message: String| ScenarioError::File { file: v.file.into(), field: field.into(), message };
-    let (text, f) = read_relative(v.file, rel).map_err(|e| err(e.to_string()))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> =
-        lines.next().ok_or_else(|| err(format!("{f}: empty file")))?.split(',').map(str::trim).collect();
+    let (text, f) = read_relative(v.file, rel).map_err(|e| err(one_line(&e.to_string())))?;
+    let mut rd = crate::csv_input::reader(&text, b',');
+    let lines = crate::csv_input::Lines::new(&text);
+    let csv_err = |e: csv::Error| {
+        let (line, m) = crate::csv_input::describe(&e, &lines);
+        err(format!("{f}: line {line}: {m}"))
+    };
+    let header = rd.headers().map_err(csv_err)?.clone();
+    if header.iter().all(str::is_empty) {
+        return Err(err(format!("{f}: empty file")));
+    }
+    let names: Vec<&str> = header.iter().collect();
     let find = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| err(format!("{f}: no column `{name}` (header: {})", header.join(","))))
+        names.iter().position(|h| *h == name).ok_or_else(|| {
+            err(format!("{f}: no column `{name}` (header: {})", crate::csv_input::one_line(&names.join(","))))
+        })
     };
     let it = find(time)?;
     let ic: Vec<usize> = columns.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
     let (mut t, mut cols) = (Vec::new(), vec![Vec::new(); columns.len()]);
-    for (r, line) in lines.enumerate() {
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+    let mut record = csv::StringRecord::new();
+    while rd.read_record(&mut record).map_err(csv_err)? {
+        if record.len() == 1 && record[0].is_empty() {
+            continue;
+        }
+        let line = record.position().map_or(0, |p| lines.of(p));
         let num = |i: usize| -> Result<f64, ScenarioError> {
-            let c = cells.get(i).ok_or_else(|| err(format!("{f}: row {}: missing column {}", r + 2, i + 1)))?;
-            c.parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| err(format!("{f}: row {}: `{c}` is not a finite number", r + 2)))
+            let c = record
+                .get(i)
+                .ok_or_else(|| err(format!("{f}: line {line}: missing column `{}` (column {})", names[i], i + 1)))?;
+            c.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                err(format!(
+                    "{f}: line {line}, column `{}` (column {}): `{}` is not a finite number",
+                    names[i],
+                    i + 1,
+                    crate::csv_input::shown(c)
+                ))
+            })
         };
         t.push(num(it)?);
         for (k, &i) in ic.iter().enumerate() {

@@ -1,6 +1,7 @@
 //! Study B's per-sample code allocates nothing: the sensors (encoder, differentiator, delay
 //! line), the windowed dead-zone RLS, the drive with its inverse dead zone, the passivity-based SMC
-//! sides, the acceleration feedback (19) and the interaction torque (50), each called 1000 times,
+//! sides, the acceleration feedback (19), the interaction torque (50) and the encoder noise
+//! (ChaCha12 + `rand_distr`'s normal), each called 1000 times,
 //! perform zero heap allocations (counting global allocator, per thread).
 
 use dzlab_core::Vector;
@@ -43,10 +44,12 @@ fn teleop_per_sample_code_does_not_allocate() {
         period: 0.005,
     };
     let (mut sm, mut ss) = (smc.initial_state(), smc.initial_state());
+    let mut noise = dzlab_sim::teleop::run::Noise::new(1);
     let n = allocations_in(|| {
         for k in 0..1000 {
             let t = k as f64 * 0.005;
-            let q = Vector::<2>::new(enc.measure((2.0 * t).sin()), enc.measure(0.5 + (1.3 * t).cos()));
+            let (n1, n2) = (1e-4 * noise.normal(k % 2, 0), 1e-4 * noise.normal(k % 2, 1));
+            let q = Vector::<2>::new(enc.measure((2.0 * t).sin() + n1), enc.measure(0.5 + (1.3 * t).cos() + n2));
             diff.push_angle(q);
             let (dq, ddq) = diff.backward();
             let recv = line.push([q[0], q[1], dq[0], dq[1]]);

@@ -151,6 +151,10 @@ enum Command {
         /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master).
         #[arg(long)]
         angle: Option<String>,
+        /// Field delimiter of the log: one ASCII character (`';'` for a European spreadsheet's
+        /// CSV) or `tab`. A UTF-8 byte-order mark and quoted fields are read either way.
+        #[arg(long, default_value = ",")]
+        delimiter: String,
     },
     /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
     /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
@@ -230,8 +234,9 @@ fn main() -> ExitCode {
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
-        Command::Identify { log, out, scenario, arm, map, time, command, angle } => {
-            dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, map.as_deref(), time, command, angle)
+        Command::Identify { log, out, scenario, arm, map, time, command, angle, delimiter } => {
+            let cols = dzlab::teleop_cli::ColumnOptions { map, time, command, angle, delimiter };
+            dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols)
         }
         Command::Pil {
             scenario,

@@ -122,7 +122,7 @@ impl Dist {
     /// Checks the ranges; the message is `field = value: allowed …`.
     fn validate(&self) -> Result<(), String> {
         let finite = |name: &str, x: f64| {
-            if x.is_finite() { Ok(()) } else { Err(format!("{name} = {x}: allowed a finite number")) }
+            if x.is_finite() { Ok(()) } else { Err(format!("{name} = {x}: must be finite")) }
         };
         let (mu, sigma, truncate, log) = match *self {
             Self::Uniform { a, b } => {
@@ -138,7 +138,8 @@ impl Dist {
         };
         finite("mu", mu)?;
         if !(sigma.is_finite() && sigma > 0.0) {
-            return Err(format!("sigma = {sigma}: allowed > 0 (finite)"));
+            let allowed = dzlab_core::error::Allowed { finite: sigma.is_finite(), allowed: "> 0 (finite)" };
+            return Err(format!("sigma = {sigma}: {allowed}"));
         }
         if let Some((lo, hi)) = truncate {
             if lo.is_nan() || hi.is_nan() || lo >= hi {

@@ -6,11 +6,11 @@ use anyhow::{Context, Result, anyhow, bail};
 use dzlab_sim::Trace;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
-use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log, to_params};
+use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log_delimited, to_params};
 use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
 use serde_json::json;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -461,12 +461,12 @@ pub fn log_from_arrays(t: &[f64], u: &[[f64; 2]], q: &[[f64; 2]]) -> Result<Log>
         if let Some((k, j)) =
             (0..rows.len()).flat_map(|k| (0..2).map(move |j| (k, j))).find(|&(k, j)| !rows[k][j].is_finite())
         {
-            bail!("identify: {name}[{k}, {j}] = {}: allowed a finite number", rows[k][j]);
+            bail!("identify: {name}[{k}, {j}] = {}: must be finite", rows[k][j]);
         }
     }
     for k in 0..t.len() {
         if !t[k].is_finite() {
-            bail!("identify: t[{k}] = {}: allowed a finite number", t[k]);
+            bail!("identify: t[{k}] = {}: must be finite", t[k]);
         }
         if k > 0 && t[k] <= t[k - 1] {
             bail!("identify: t[{k}] = {} does not increase (t[{}] = {})", t[k], k - 1, t[k - 1]);
@@ -489,19 +489,34 @@ pub fn log_from_arrays(t: &[f64], u: &[[f64; 2]], q: &[[f64; 2]]) -> Result<Log>
     Ok(Log { t: t.to_vec(), u: u.to_vec(), q: q.to_vec(), period })
 }
 
-/// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (default: the
-/// built-in `scenarios/teleop_stage1.toml`).
-#[allow(clippy::too_many_arguments)]
-pub fn identify_cmd(
-    log: &Path,
-    out: &Path,
-    scenario: Option<&Path>,
-    arm: &str,
-    map: Option<&Path>,
-    time: Option<String>,
-    command: Option<String>,
-    angle: Option<String>,
-) -> Result<ExitCode> {
+/// How `dzlab identify` reads its log: the column mapping (`--map`, or `--time`, `--command`,
+/// `--angle`, or the defaults of a dzlab stage-1 trace) and the field delimiter (`--delimiter`).
+#[derive(Debug, Clone)]
+pub struct ColumnOptions {
+    /// `--map FILE`.
+    pub map: Option<PathBuf>,
+    /// `--time NAME`.
+    pub time: Option<String>,
+    /// `--command A,B`.
+    pub command: Option<String>,
+    /// `--angle A,B`.
+    pub angle: Option<String>,
+    /// `--delimiter C`: one ASCII character or `tab`.
+    pub delimiter: String,
+}
+
+impl Default for ColumnOptions {
+    fn default() -> Self {
+        Self { map: None, time: None, command: None, angle: None, delimiter: ",".into() }
+    }
+}
+
+/// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml] [--delimiter ';']`
+/// (default scenario: the built-in `scenarios/teleop_stage1.toml`).
+pub fn identify_cmd(log: &Path, out: &Path, scenario: Option<&Path>, arm: &str, o: ColumnOptions) -> Result<ExitCode> {
+    let ColumnOptions { map, time, command, angle, delimiter } = o;
+    let delimiter = dzlab_sim::csv_input::parse_delimiter(&delimiter).map_err(|e| anyhow!(e))?;
+    let map = map.as_deref();
     let master = match arm {
         "master" => true,
         "slave" => false,
@@ -510,7 +525,7 @@ pub fn identify_cmd(
     let settings = identify_settings(scenario)?;
     let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
-    let parsed = read_log(&text, &log.display().to_string(), &cols).map_err(|e| anyhow!(e))?;
+    let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
     let r = identify(&parsed, &settings);
     println!(
         "identify {} ({} rows, period {} s, window {} samples)",

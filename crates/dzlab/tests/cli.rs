@@ -196,6 +196,51 @@ fn nan_in_file_is_rejected_with_range() {
     assert_one_line_error(&o, &[&file.display().to_string(), "plant.m2", "NaN", "allowed", "> 0"]);
 }
 
+#[test]
+fn infinite_and_nan_gains_are_rejected_as_not_finite() {
+    let dir = TempDir::new("infkg");
+    // In the file (issue 11: "= inf: allowed >= 0" did not say what is wrong, inf is >= 0).
+    let file = edited_copy(&dir, "ffsgr_rasmc.toml", "kg = [30.0, 30.0]", "kg = [inf, inf]");
+    let e = assert_one_line_error(&run(&file, &dir.join("out"), &[]), &[]);
+    assert_eq!(
+        e,
+        format!("error: {}: `controller.sliding.kg[0]` = inf: must be finite (allowed >= 0)", file.display())
+    );
+    // From --set, NaN and -inf; a finite value out of range keeps the plain wording.
+    let file = scenario("ffsgr_rasmc.toml");
+    let f = file.display().to_string();
+    let e = assert_one_line_error(&run(&file, &dir.join("out"), &["controller.sliding.kg=[30, nan]"]), &[]);
+    assert_eq!(e, format!("error: {f}: `controller.sliding.kg[1]` = NaN: must be finite (allowed >= 0)"));
+    let e = assert_one_line_error(&run(&file, &dir.join("out"), &["plant.m2=-inf"]), &[]);
+    assert!(e.ends_with("`plant.m2` = -inf: must be finite (allowed > 0 (kg))"), "{e}");
+    let e = assert_one_line_error(&run(&file, &dir.join("out"), &["controller.sliding.kg=[-1, 30]"]), &[]);
+    assert!(e.ends_with("`controller.sliding.kg[0]` = -1: allowed >= 0"), "{e}");
+}
+
+#[test]
+fn a_run_stopped_at_t0_by_huge_gains_has_no_converged_joint() {
+    // Gains of 1e308 overflow the first command: the run stops at t = 0 (non-finite), and its
+    // one-sample trace is inside the band for joint 1. It must not read "converged at 0 s".
+    let dir = TempDir::new("hugekg");
+    let out = dir.join("out");
+    let o = run(
+        &scenario("ffsgr_rasmc.toml"),
+        &out,
+        &["controller.sliding.kg=[1e308, 1e308]", "controller.sliding.ks=[1e308, 1e308]"],
+    );
+    let e = assert_one_line_error(&o, &["stopped at t = 0", "non-finite"]);
+    assert!(e.contains("trace kept in"), "{e}");
+    let m: serde_json::Value = serde_json::from_slice(&read(&out.join("metrics.json"))).expect("metrics.json is JSON");
+    assert_eq!(m["termination"], "non_finite");
+    for j in m["joints"].as_array().unwrap() {
+        assert!(j["convergence_time_s"].is_null(), "{j}");
+        assert_eq!(j["complete"], false, "{j}");
+        assert_eq!(j["stopped_at_s"], 0.0, "{j}");
+    }
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(!table.contains("-0.0"), "{table}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Outputs of `dzlab run`.
 // ---------------------------------------------------------------------------------------------
@@ -297,6 +342,10 @@ fn divergence_exits_non_zero_and_keeps_partial_trace() {
     assert!(last_t < t, "last row t = {last_t}, stop at {t}");
     let m: serde_json::Value = serde_json::from_slice(&read(&out.join("metrics.json"))).expect("metrics.json is JSON");
     assert_eq!(m["termination"], "diverged");
+    for j in m["joints"].as_array().unwrap() {
+        assert!(j["convergence_time_s"].is_null() && j["complete"] == false, "{j}");
+        assert!((j["stopped_at_s"].as_f64().unwrap() - last_t).abs() < 1e-12, "{j}");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 //! `dzlab` on study B: `run` of a stage-1 scenario writes a log that `identify` turns back into the
 //! dead-zone parameters (within 5 %, with quantisation and noise); bad logs exit non-zero with a
-//! message naming the row and the column; a direction never excited is a warning.
+//! message naming the line and the column; a direction never excited is a warning; a byte-order
+//! mark, quoted fields and `--delimiter ';'` read the same log.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -77,8 +78,8 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     };
     // Missing column.
     let e = bad("missing.csv", &text, &["--angle", "m_qmeas_1,nope"]);
-    assert!(e.contains("row 1") && e.contains("`nope`"), "{e}");
-    // Non-numeric cell in row 5 (header = row 1), column m_u_2.
+    assert!(e.contains("line 1 (header)") && e.contains("`nope`"), "{e}");
+    // Non-numeric cell on line 5 (the header is line 1), column m_u_2.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let header: Vec<&str> = lines[0].split(',').collect();
     let iu2 = header.iter().position(|c| *c == "m_u_2").unwrap();
@@ -86,12 +87,12 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     cells[iu2] = "abc".into();
     lines[4] = cells.join(",");
     let e = bad("nonnumeric.csv", &(lines.join("\n") + "\n"), &[]);
-    assert!(e.contains("row 5") && e.contains("`m_u_2`") && e.contains("`abc`"), "{e}");
+    assert!(e.contains("line 5, column `m_u_2`") && e.contains("`abc`"), "{e}");
     // Non-monotonic time: swap rows 10 and 11.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     lines.swap(9, 10);
     let e = bad("time.csv", &(lines.join("\n") + "\n"), &[]);
-    assert!(e.contains("row 11") && e.contains("`t`"), "{e}");
+    assert!(e.contains("line 11, column `t`"), "{e}");
 
     // A direction never excited: the time column (never negative) as both commands.
     let o = dzlab(&[
@@ -108,6 +109,37 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     assert!(o.status.success());
     let w = String::from_utf8_lossy(&o.stderr);
     assert!(w.contains("warning") && w.contains("negative direction was never excited"), "{w}");
+
+    // The same log as a spreadsheet writes it gives the same parameters: a UTF-8 byte-order mark
+    // and quoted header names (issue 11: "column `time` not found; the header has \u{feff}t,…"),
+    // and `;` between fields with `--delimiter ';'`.
+    let params = |f: &Path, extra: &[&str]| -> String {
+        let o = d.join("same.toml");
+        let mut args = vec!["identify", "--log", f.to_str().unwrap(), "--out", o.to_str().unwrap(), "--scenario"];
+        let s1 = stage1();
+        args.push(&s1);
+        args.extend_from_slice(extra);
+        let r = dzlab(&args);
+        assert!(r.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&r.stderr));
+        std::fs::read_to_string(&o).unwrap().lines().filter(|l| !l.starts_with("source")).collect::<Vec<_>>().join("\n")
+    };
+    let plain = params(&log, &[]);
+    let quote = |l: &str, sep: &str| l.split(',').map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(sep);
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[0] = format!("\u{feff}{}", quote(&lines[0], ","));
+    lines[3] = quote(&lines[3], ",");
+    let f = d.join("bom_quoted.csv");
+    std::fs::write(&f, lines.join("\r\n") + "\r\n").unwrap();
+    assert_eq!(params(&f, &[]), plain);
+    let semi: Vec<String> = lines.iter().map(|l| l.replace(',', ";")).collect();
+    let f = d.join("semicolon.csv");
+    std::fs::write(&f, semi.join("\n") + "\n").unwrap();
+    assert_eq!(params(&f, &["--delimiter", ";"]), plain);
+    // Read with the default delimiter, the `;` file is one column: one line saying what was read.
+    let e = bad("semicolon2.csv", &(semi.join("\n") + "\n"), &[]);
+    assert!(e.contains("line 1 (header): column `t` not found; the header has t;\"m_q_1\";"), "{e}");
+    let e = bad("delim.csv", &text, &["--delimiter", ";;"]);
+    assert!(e.contains("--delimiter \";;\": allowed one ASCII character"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -6,8 +6,9 @@
 //! / gain` goes to the sign-split RLS with the same gate and stop rule as stage 1, and the result
 //! is a [`DeadZoneParams`] with covariance-based 95 % half-widths.
 //!
-//! Bad input stops with a one-line message naming the row (1-based, the header is row 1) and
-//! the column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
+//! The log is read with the `csv` crate: a UTF-8 byte-order mark, quoted headers and fields, and
+//! another delimiter (`dzlab identify --delimiter ';'`) are accepted. Bad input stops with a
+//! one-line message naming the file, the line (1-based, the header's line counts) and the column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
 //! increasing, or sampling that is not uniform (the differences assume a fixed period). A direction
 //! never excited is a warning, not an error: its estimate is the initial guess.
 
@@ -44,8 +45,8 @@ impl LogColumns {
     }
 }
 
-/// A bad log file; `Display` is one line naming the file, the row (1-based, the header is row 1)
-/// and the column.
+/// A bad log file; `Display` is one line naming the file, the line (1-based, the header's line
+/// counts) and the column. (The `row` fields hold that line.)
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum LogError {
@@ -66,21 +67,23 @@ pub enum LogError {
         file: String,
     },
     /// A mapped column is not in the header.
-    #[error("{file}: row 1 (header): column `{column}` not found; the header has {header}")]
+    #[error("{file}: line {row} (header): column `{column}` not found; the header has {header}")]
     MissingColumn {
         /// Source.
         file: String,
+        /// Line of the header (1-based).
+        row: usize,
         /// The column looked for.
         column: String,
         /// The header as read.
         header: String,
     },
     /// A row with another cell count than the header.
-    #[error("{file}: row {row}: {cells} cells, the header has {expected}")]
+    #[error("{file}: line {row}: {cells} cells, the header has {expected}")]
     Ragged {
         /// Source.
         file: String,
-        /// Row (1-based).
+        /// Line (1-based; the header's line counts).
         row: usize,
         /// Cells found.
         cells: usize,
@@ -88,11 +91,11 @@ pub enum LogError {
         expected: usize,
     },
     /// A cell that is not a finite number.
-    #[error("{file}: row {row}, column `{column}` (column {index}): `{cell}` is not a finite number")]
+    #[error("{file}: line {row}, column `{column}` (column {index}): `{cell}` is not a finite number")]
     NotANumber {
         /// Source.
         file: String,
-        /// Row (1-based).
+        /// Line (1-based; the header's line counts).
         row: usize,
         /// Column name.
         column: String,
@@ -102,11 +105,11 @@ pub enum LogError {
         cell: String,
     },
     /// Time does not strictly increase.
-    #[error("{file}: row {row}, column `{column}`: time {t} does not increase (previous row: {previous})")]
+    #[error("{file}: line {row}, column `{column}`: time {t} does not increase (previous row: {previous})")]
     TimeNotIncreasing {
         /// Source.
         file: String,
-        /// Row (1-based).
+        /// Line (1-based; the header's line counts).
         row: usize,
         /// Time column.
         column: String,
@@ -114,6 +117,16 @@ pub enum LogError {
         t: f64,
         /// The previous row's time.
         previous: f64,
+    },
+    /// Text that is not CSV (invalid UTF-8 in a field, a quote left open, …).
+    #[error("{file}: line {row}: {message}")]
+    Csv {
+        /// Source.
+        file: String,
+        /// Line (1-based) where the reader stopped.
+        row: usize,
+        /// What the CSV reader found, on one line.
+        message: String,
     },
     /// Fewer than three data rows.
     #[error("{file}: {rows} data rows; need at least 3")]
@@ -125,12 +138,12 @@ pub enum LogError {
     },
     /// Non-uniform sampling.
     #[error(
-        "{file}: row {row}, column `{column}`: step {step} s differs from the sample period {period} s by more than 5 % (resample the log to a fixed rate)"
+        "{file}: line {row}, column `{column}`: step {step} s differs from the sample period {period} s by more than 5 % (resample the log to a fixed rate)"
     )]
     Irregular {
         /// Source.
         file: String,
-        /// Row (1-based).
+        /// Line (1-based; the header's line counts).
         row: usize,
         /// Time column.
         column: String,
@@ -154,18 +167,38 @@ pub struct Log {
     pub period: f64,
 }
 
-/// Parses `text` (CSV with a header). `file` names the source in errors.
+/// Parses `text` (CSV with a header, `,`-separated). `file` names the source in errors. See
+/// [`read_log_delimited`].
 pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogError> {
+    read_log_delimited(text, file, cols, b',')
+}
+
+/// Parses `text`, CSV with a header row and `delimiter` between fields, read with the `csv`
+/// crate ([`crate::csv_input`]): a UTF-8 byte-order mark is skipped, fields (header included) may
+/// be quoted (`"m_u_1"`, `"1.5"`, a quoted delimiter), spaces around fields are trimmed, blank
+/// lines are skipped. Errors name the file, the line (1-based, the header's line counts) and the
+/// column.
+pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: u8) -> Result<Log, LogError> {
     let file = file.to_string();
     if cols.command.len() != JOINTS || cols.angle.len() != JOINTS {
         return Err(LogError::Mapping { file, commands: cols.command.len(), angles: cols.angle.len() });
     }
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| LogError::Empty { file: file.clone() })?;
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut rd = crate::csv_input::reader(text, delimiter);
+    let lines = crate::csv_input::Lines::new(text);
+    let bad = |file: &str, e: csv::Error| {
+        let (line, message) = crate::csv_input::describe(&e, &lines);
+        LogError::Csv { file: file.to_string(), row: line, message }
+    };
+    let header = rd.headers().map_err(|e| bad(&file, e))?.clone();
+    let names: Vec<&str> = header.iter().collect();
+    if names.iter().all(|n| n.is_empty()) {
+        return Err(LogError::Empty { file });
+    }
+    let header_line = header.position().map_or(1, |p| lines.of(p));
     let find = |c: &str| {
         names.iter().position(|n| *n == c).ok_or_else(|| LogError::MissingColumn {
             file: file.clone(),
+            row: header_line,
             column: c.to_string(),
             header: names.join(","),
         })
@@ -174,14 +207,23 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogErr
     let iu: Vec<usize> = cols.command.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
     let iq: Vec<usize> = cols.angle.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
     let (mut t, mut u, mut q) = (Vec::new(), Vec::new(), Vec::new());
-    for (ln, line) in lines {
-        let row = ln + 1;
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() != names.len() {
-            return Err(LogError::Ragged { file, row, cells: cells.len(), expected: names.len() });
+    let mut rows = Vec::new();
+    let mut record = csv::StringRecord::new();
+    loop {
+        match rd.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(bad(&file, e)),
+        }
+        let row = record.position().map_or(0, |p| lines.of(p));
+        if record.len() == 1 && record[0].is_empty() {
+            continue; // a line of spaces only
+        }
+        if record.len() != names.len() {
+            return Err(LogError::Ragged { file, row, cells: record.len(), expected: names.len() });
         }
         let num = |i: usize| -> Result<f64, LogError> {
-            let c = cells[i];
+            let c = &record[i];
             match c.parse::<f64>() {
                 Ok(x) if x.is_finite() => Ok(x),
                 _ => Err(LogError::NotANumber {
@@ -189,7 +231,7 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogErr
                     row,
                     column: names[i].to_string(),
                     index: i + 1,
-                    cell: c.to_string(),
+                    cell: crate::csv_input::shown(c),
                 }),
             }
         };
@@ -202,6 +244,7 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogErr
         t.push(tk);
         u.push([num(iu[0])?, num(iu[1])?]);
         q.push([num(iq[0])?, num(iq[1])?]);
+        rows.push(row);
     }
     if t.len() < 3 {
         return Err(LogError::TooShort { file, rows: t.len() });
@@ -211,7 +254,7 @@ pub fn read_log(text: &str, file: &str, cols: &LogColumns) -> Result<Log, LogErr
     sorted.sort_by(f64::total_cmp);
     let period = sorted[sorted.len() / 2];
     if let Some(k) = d.iter_mut().position(|x| (*x - period).abs() > 0.05 * period) {
-        return Err(LogError::Irregular { file, row: k + 3, column: cols.time.clone(), step: d[k], period });
+        return Err(LogError::Irregular { file, row: rows[k + 1], column: cols.time.clone(), step: d[k], period });
     }
     Ok(Log { t, u, q, period })
 }
@@ -342,18 +385,41 @@ mod tests {
     }
 
     #[test]
-    fn bad_inputs_name_row_and_column() {
+    fn bad_inputs_name_line_and_column() {
         let e = read_log("t,u1,u2,q1\n0,1,2,3\n", "log.csv", &cols()).unwrap_err().to_string();
-        assert!(e.contains("row 1") && e.contains("`q2`"), "{e}");
+        assert_eq!(e, "log.csv: line 1 (header): column `q2` not found; the header has t,u1,u2,q1");
         let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,x,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
-        assert!(e.contains("row 3") && e.contains("`u2`") && e.contains("`x`"), "{e}");
+        assert_eq!(e, "log.csv: line 3, column `u2` (column 3): `x` is not a finite number");
         let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.004,1,2,3,4\n", "log.csv", &cols())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("row 4") && e.contains("`t`") && e.contains("does not increase"), "{e}");
+        assert!(e.starts_with("log.csv: line 4, column `t`: time 0.004 does not increase"), "{e}");
         let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3\n", "log.csv", &cols()).unwrap_err().to_string();
-        assert!(e.contains("row 3"), "{e}");
+        assert_eq!(e, "log.csv: line 3: 4 cells, the header has 5");
+        // Blank lines count: the bad cell is on line 4 of the file.
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n\n0.005,1,inf,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
+        assert_eq!(e, "log.csv: line 4, column `u2` (column 3): `inf` is not a finite number");
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,\"1,2,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
+        assert!(e.starts_with("log.csv: line 3: 2 cells") && !e.contains('\n'), "{e}");
         let ok = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n", "log.csv", &cols()).unwrap();
         assert!((ok.period - 0.005).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_bom_quoted_headers_and_fields_and_semicolons_are_read() {
+        let plain = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n", "log.csv", &cols()).unwrap();
+        // Excel's "CSV UTF-8": a byte-order mark before the header.
+        let bom = "\u{feff}t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n";
+        assert_eq!(read_log(bom, "log.csv", &cols()).unwrap(), plain);
+        // Quoted header names and fields, CRLF line ends, spaces around fields.
+        let quoted =
+            "\"t\",\"u1\",\"u2\",\"q1\",\"q2\"\r\n\"0\", 1 ,2,3,4\r\n0.005,\"1\",2,3,4\r\n0.01,1,2,3,\"4\"\r\n";
+        assert_eq!(read_log(quoted, "log.csv", &cols()).unwrap(), plain);
+        // A European spreadsheet: `;` between fields (a quoted name may hold a `;`).
+        let semi = "\u{feff}\"t\";u1;u2;q1;q2\n0;1;2;3;4\n0.005;1;2;3;4\n0.01;1;2;3;4\n";
+        assert_eq!(read_log_delimited(semi, "log.csv", &cols(), b';').unwrap(), plain);
+        // Read with the wrong delimiter, the header is one column, and the message says what it read.
+        let e = read_log(semi, "log.csv", &cols()).unwrap_err().to_string();
+        assert_eq!(e, "log.csv: line 1 (header): column `t` not found; the header has t;u1;u2;q1;q2");
     }
 }

@@ -5,7 +5,8 @@
 //! the excitation PD with their RLS) and [`TeleoperationRig`] (stage 2: the master, the slave and
 //! the delayed channel between them, one system). Per control tick `k` (`t_k = k T`, the t = 0 convention of [`crate::simulator`]):
 //!
-//! 1. every encoder is read: `q_meas = Encoder(q(t_k) + noise)`; the differentiators take it;
+//! 1. every encoder is read: `q_meas = Encoder(q(t_k) + noise)` (noise: [`Noise`], one seeded
+//!    ChaCha12 stream per encoder); the differentiators take it;
 //! 2. **stage 1**: eq. (16) with the measured angle and causal velocity gives `τ`, the drive
 //!    command `u = τ / gain`; the identification differentiator's time-aligned window (sample
 //!    `k − w`) feeds `y = row_j(M q̈ + C q̇) / gain` and `τ̄` to each actuator's RLS.
@@ -37,6 +38,9 @@ use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_fe
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
 use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, Rls2};
 use dzlab_core::sensor::{DelayLine, Differentiator};
+use rand::SeedableRng;
+use rand::rngs::ChaCha12Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// Capacity of the delay lines: delays up to `MAX_DELAY − 1` samples.
 pub const MAX_DELAY: usize = 64;
@@ -67,34 +71,43 @@ pub struct TeleopRun {
     pub identification: Option<Identification>,
 }
 
-/// Deterministic xorshift64* with Box–Muller normals (encoder noise).
-#[derive(Debug, Clone)]
+/// Encoder noise of study B (`[sensor] noise_std` > 0): white normal noise on each of the four
+/// encoders, from `rand`'s ChaCha12 generator ([`ChaCha12Rng`], counter-based, its output fixed
+/// by the algorithm) through `rand_distr`'s [`StandardNormal`] (ziggurat), scaled by `noise_std`.
+///
+/// The stream is part of the reproducibility contract: the 256-bit key is the scenario's `seed`
+/// (8 bytes, little-endian), 8 zero bytes and the tag `dzlab-teleop-enc` (16 bytes); each encoder
+/// has its own stream number, `2 × arm + (joint − 1)` (master joint 1 → 0, master joint 2 → 1,
+/// slave joint 1 → 2, slave joint 2 → 3), and draws one normal per control sample, in sample
+/// order. So a channel's noise depends on `(seed, arm, joint)` only — not on the other channels,
+/// the stage, or `noise_std` (which scales it) — and no draw is made while `noise_std` = 0. The
+/// generators live in the run's context: drawing allocates nothing.
+#[derive(Debug)]
 pub struct Noise {
-    s: u64,
-    spare: Option<f64>,
+    channels: [[ChaCha12Rng; JOINTS]; 2],
 }
 
 impl Noise {
-    /// Seeded generator (seed 0 is remapped).
+    /// Tag in the key of every stream (see the type's doc).
+    pub const TAG: &[u8; 16] = b"dzlab-teleop-enc";
+
+    /// The four encoder streams of `seed`.
     pub fn new(seed: u64) -> Self {
-        Self { s: seed ^ 0x9E37_79B9_7F4A_7C15 | 1, spare: None }
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&seed.to_le_bytes());
+        key[16..].copy_from_slice(Self::TAG);
+        let stream = |n: u64| {
+            let mut rng = ChaCha12Rng::from_seed(key);
+            rng.set_stream(n);
+            rng
+        };
+        Self { channels: std::array::from_fn(|a| std::array::from_fn(|j| stream((JOINTS * a + j) as u64))) }
     }
-    fn uniform(&mut self) -> f64 {
-        self.s ^= self.s >> 12;
-        self.s ^= self.s << 25;
-        self.s ^= self.s >> 27;
-        ((self.s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    /// Standard normal.
-    pub fn normal(&mut self) -> f64 {
-        if let Some(x) = self.spare.take() {
-            return x;
-        }
-        let (u1, u2) = (self.uniform(), self.uniform());
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
+
+    /// The next standard normal of `arm` (0 master, 1 slave), joint `j` (0-based).
+    #[inline]
+    pub fn normal(&mut self, arm: usize, j: usize) -> f64 {
+        StandardNormal.sample(&mut self.channels[arm][j])
     }
 }
 
@@ -188,9 +201,9 @@ pub fn environment_torque(env: &EnvironmentSpec, x: &State<JOINTS>) -> Vector<JO
 }
 
 impl TeleopBuilt {
-    fn measure(&self, q: &Vector<JOINTS>, noise: &mut Noise) -> Vector<JOINTS> {
+    fn measure(&self, arm: usize, q: &Vector<JOINTS>, noise: &mut Noise) -> Vector<JOINTS> {
         Vector::<JOINTS>::from_fn(|j, _| {
-            let n = if self.noise_std > 0.0 { self.noise_std * noise.normal() } else { 0.0 };
+            let n = if self.noise_std > 0.0 { self.noise_std * noise.normal(arm, j) } else { 0.0 };
             self.encoder.measure(q[j] + n)
         })
     }
@@ -297,7 +310,7 @@ impl System for IdentificationRig<'_> {
         let (qd, dqd, ddqd) = self.reference.eval(t);
         row[0] = t;
         for a in 0..2 {
-            let qm = b.measure(&ctx.x[a].q, &mut ctx.noise);
+            let qm = b.measure(a, &ctx.x[a].q, &mut ctx.noise);
             ctx.dv[a].push_angle(qm);
             ctx.did[a].push_angle(qm);
             let (dqm, _) = ctx.dv[a].backward();
@@ -412,7 +425,7 @@ impl System for TeleoperationRig<'_> {
         row[0] = t;
         let mut meas = [(Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros(), Vector::<JOINTS>::zeros()); 2];
         for a in 0..2 {
-            let qm = b.measure(&ctx.x[a].q, &mut ctx.noise);
+            let qm = b.measure(a, &ctx.x[a].q, &mut ctx.noise);
             ctx.dv[a].push_angle(qm);
             ctx.da[a].push_angle(qm);
             ctx.did[a].push_angle(qm);
@@ -477,4 +490,39 @@ impl System for TeleoperationRig<'_> {
     fn state(&self, ctx: &TeleoperationContext) -> (Vec<f64>, Vec<f64>) {
         arms_state(&ctx.x)
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_streams_are_per_channel_and_pinned() {
+        let draws = |seed: u64, arm: usize, j: usize, n: usize| {
+            let mut g = Noise::new(seed);
+            (0..n).map(|_| g.normal(arm, j)).collect::<Vec<f64>>()
+        };
+        // Reproducible, and each channel's draws do not depend on the other channels' use.
+        let mut g = Noise::new(1);
+        let interleaved: Vec<f64> = (0..100).map(|_| (g.normal(1, 0), g.normal(0, 0)).1).collect();
+        assert_eq!(interleaved, draws(1, 0, 0, 100));
+        // Four distinct streams, and seeds have their own.
+        let all: Vec<Vec<f64>> = (0..4).map(|c| draws(1, c / 2, c % 2, 8)).collect();
+        for a in 0..4 {
+            for b in a + 1..4 {
+                assert_ne!(all[a], all[b], "channels {a} and {b}");
+            }
+        }
+        assert_ne!(draws(2, 0, 0, 8), all[0]);
+        // Roughly standard normal.
+        let x = draws(7, 1, 1, 20_000);
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (x.len() - 1) as f64;
+        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.04, "mean {mean} var {var}");
+        // The stream is pinned (README, "Study B"): a change of generator or of rand's ChaCha12
+        // would change noisy traces, and must be deliberate.
+        assert_eq!(draws(1, 0, 0, 3).iter().map(|v| v.to_bits()).collect::<Vec<_>>(), PINNED);
+    }
+
+    const PINNED: [u64; 3] = [4606012371820786490, 4605953284032622273, 13833323674440981369];
 }

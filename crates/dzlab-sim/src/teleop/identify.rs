@@ -199,8 +199,8 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
         names.iter().position(|n| *n == c).ok_or_else(|| LogError::MissingColumn {
             file: file.clone(),
             row: header_line,
-            column: c.to_string(),
-            header: names.join(","),
+            column: crate::csv_input::one_line(c),
+            header: crate::csv_input::one_line(&names.join(&char::from(delimiter).to_string())),
         })
     };
     let it = find(&cols.time)?;
@@ -229,7 +229,7 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
                 _ => Err(LogError::NotANumber {
                     file: file.clone(),
                     row,
-                    column: names[i].to_string(),
+                    column: crate::csv_input::one_line(names[i]),
                     index: i + 1,
                     cell: crate::csv_input::shown(c),
                 }),
@@ -239,7 +239,13 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
         if let Some(&prev) = t.last()
             && tk <= prev
         {
-            return Err(LogError::TimeNotIncreasing { file, row, column: cols.time.clone(), t: tk, previous: prev });
+            return Err(LogError::TimeNotIncreasing {
+                file,
+                row,
+                column: crate::csv_input::one_line(&cols.time),
+                t: tk,
+                previous: prev,
+            });
         }
         t.push(tk);
         u.push([num(iu[0])?, num(iu[1])?]);
@@ -254,7 +260,13 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
     sorted.sort_by(f64::total_cmp);
     let period = sorted[sorted.len() / 2];
     if let Some(k) = d.iter_mut().position(|x| (*x - period).abs() > 0.05 * period) {
-        return Err(LogError::Irregular { file, row: rows[k + 1], column: cols.time.clone(), step: d[k], period });
+        return Err(LogError::Irregular {
+            file,
+            row: rows[k + 1],
+            column: crate::csv_input::one_line(&cols.time),
+            step: d[k],
+            period,
+        });
     }
     Ok(Log { t, u, q, period })
 }

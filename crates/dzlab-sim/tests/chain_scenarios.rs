@@ -122,6 +122,17 @@ fn table_reference_interpolates_a_csv() {
     assert!(e.contains("`reference.file`") && e.contains("no column `c`"), "{e}");
     let e = build(&path, &[r#"reference.columns=["a"]"#]).unwrap_err();
     assert!(e.contains("`reference.columns`") && e.contains("exactly 2"), "{e}");
+    // The same table as a spreadsheet writes it (byte-order mark, quoted header, CRLF) gives the
+    // same trace; a bad cell names the CSV file, the line and the column.
+    let plain = std::fs::read_to_string(dir.join("ref.csv")).unwrap();
+    let mut rows: Vec<String> = plain.lines().map(String::from).collect();
+    rows[0] = "\u{feff}\"time\",\"a\",\"b\"".into();
+    std::fs::write(dir.join("ref.csv"), rows.join("\r\n") + "\r\n").unwrap();
+    assert!(build(&path, &[]).unwrap().run().trace == out.trace, "BOM/quoted table reads differently");
+    rows[5] = rows[5].replacen(',', ",x", 1);
+    std::fs::write(dir.join("ref.csv"), rows.join("\n") + "\n").unwrap();
+    let e = build(&path, &[]).unwrap_err();
+    assert!(e.contains("ref.csv: line 6, column `a` (column 2): `x") && !e.contains('\n'), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -8,7 +8,8 @@
 //!
 //! The log is read with the `csv` crate: a UTF-8 byte-order mark, quoted headers and fields, and
 //! another delimiter (`dzlab identify --delimiter ';'`) are accepted. Bad input stops with a
-//! one-line message naming the file, the line (1-based, the header's line counts) and the column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
+//! one-line message naming the file, the line (1-based, the header's line counts) and the
+//! column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
 //! increasing, or sampling that is not uniform (the differences assume a fixed period). A direction
 //! never excited is a warning, not an error: its estimate is the initial guess.
 
@@ -105,7 +106,7 @@ pub enum LogError {
         cell: String,
     },
     /// Time does not strictly increase.
-    #[error("{file}: line {row}, column `{column}`: time {t} does not increase (previous row: {previous})")]
+    #[error("{file}: line {row}, column `{column}`: time {t} does not increase (previous line: {previous})")]
     TimeNotIncreasing {
         /// Source.
         file: String,

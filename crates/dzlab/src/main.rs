@@ -157,6 +157,10 @@ enum Command {
         /// writes nothing.
         #[arg(long)]
         allow_partial: bool,
+        /// Field delimiter of the log: one ASCII character (`';'` for a European spreadsheet's
+        /// CSV) or `tab`. A UTF-8 byte-order mark and quoted fields are read either way.
+        #[arg(long, default_value = ",")]
+        delimiter: String,
     },
     /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
     /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
@@ -236,18 +240,9 @@ fn main() -> ExitCode {
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
-        Command::Identify { log, out, scenario, arm, map, time, command, angle, allow_partial } => {
-            dzlab::teleop_cli::identify_cmd(
-                &log,
-                &out,
-                scenario.as_deref(),
-                &arm,
-                map.as_deref(),
-                time,
-                command,
-                angle,
-                allow_partial,
-            )
+        Command::Identify { log, out, scenario, arm, map, time, command, angle, delimiter, allow_partial } => {
+            let cols = dzlab::teleop_cli::ColumnOptions { map, time, command, angle, delimiter };
+            dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols, allow_partial)
         }
         Command::Pil {
             scenario,

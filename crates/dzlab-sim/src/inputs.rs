@@ -86,10 +86,18 @@ pub fn stage1_settings() -> IdentifySettings {
     let label = builtin::label(path);
     let sc = TeleopScenario::from_toml_str(text, &label, &[]).expect("the built-in stage 1 loads");
     let b = sc.build(Path::new(&label)).expect("the built-in stage 1 builds");
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, .. } = b.mode else {
+    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
         unreachable!("the built-in stage 1 is an identification")
     };
-    IdentifySettings { arm: b.arm, gain: b.drive.gain, rls, window: b.windows.2, stop_threshold, stop_on_convergence }
+    IdentifySettings {
+        arm: b.arm,
+        gain: b.drive.gain,
+        rls,
+        window: b.windows.2,
+        stop_threshold,
+        stop_on_convergence,
+        min_accel,
+    }
 }
 
 /// Parses `text` as a `dzlab identify` log (columns `t`, `u1`, `u2`, `q1`, `q2`; `delimiter`

@@ -140,8 +140,11 @@ pub struct RunMetrics {
     pub controller: String,
     /// Simulated duration covered by the trace \[s\].
     pub duration_s: f64,
-    /// `completed`, `non_finite` or `diverged`.
+    /// `completed`, `non_finite`, `diverged` or `interrupted`.
     pub termination: String,
+    /// For an interrupted run: the time of its last sample \[s\] (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interrupted_at_s: Option<f64>,
     /// Per-joint metrics.
     pub joints: Vec<JointMetrics>,
     /// Study-specific metrics (e.g. `dead_zone_estimation`).
@@ -184,8 +187,222 @@ impl RunMetrics {
             controller: controller.into(),
             duration_s,
             termination: termination.into(),
+            interrupted_at_s: None,
             joints: js,
             study,
         }
+    }
+}
+
+/// One joint's running sums of [`OnlineMetrics`].
+#[derive(Debug, Clone)]
+struct JointAcc {
+    q: usize,
+    qref: usize,
+    u: usize,
+    last_bad: bool,
+    ever_bad: bool,
+    after_bad_t: Option<f64>,
+    sum_e2: f64,
+    max_abs: f64,
+    energy: f64,
+    chat: f64,
+    prev_u: f64,
+    /// Sliding-window maximum of `|e|` over `[ss_from(t_k), t_k]`: `(t, |e|)`, `|e|` decreasing.
+    window: std::collections::VecDeque<(f64, f64)>,
+    dz: Option<(usize, usize)>,
+    dz_sum: f64,
+    dz_ss_sum: f64,
+    dz_ss_n: usize,
+}
+
+/// The SPEC metrics computed row by row ([`crate::engine::Observer`]), bit-identical to
+/// [`RunMetrics::compute`] on the same rows, without keeping the trace: sums in the same order,
+/// the convergence time from the last sample outside the band, and the steady-state maximum as a
+/// sliding-window maximum (a deque of the decreasing `|e|` records since the window start; its
+/// length is the number of such records, small for a tracking error that oscillates).
+///
+/// One value is not a prefix quantity: the steady-state RMS of `D̂ − D` (RASMC's
+/// `dead_zone_estimation`) sums from `steady_state_start × duration`, and the duration is that
+/// of the trace. It is summed from the planned window start (the run's full duration); for a run
+/// that stops early, [`OnlineMetrics::window_known`] is false and the caller replays the run up
+/// to the same sample with [`OnlineMetrics::with_end`] (the engine is deterministic).
+#[derive(Debug, Clone)]
+pub struct OnlineMetrics {
+    settings: MetricSettings,
+    joints: usize,
+    end: f64,
+    rows: usize,
+    t_first: f64,
+    t_last: f64,
+    period: f64,
+    acc: Vec<JointAcc>,
+}
+
+impl OnlineMetrics {
+    /// Metrics of `joints` joints for a run whose last sample is at `end` \[s\] (the planned
+    /// duration, `periods · T`).
+    pub fn with_end(joints: usize, settings: MetricSettings, end: f64) -> Self {
+        Self { settings, joints, end, rows: 0, t_first: 0.0, t_last: 0.0, period: 0.0, acc: Vec::new() }
+    }
+
+    /// Rows seen.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Time of the last row seen \[s\].
+    pub fn last_time(&self) -> f64 {
+        self.t_last
+    }
+
+    /// Whether every metric is exact for the rows seen: true unless the trace has RASMC's
+    /// `dz_hat` channels and ended before the planned end (see the type's docs).
+    pub fn window_known(&self) -> bool {
+        self.acc.iter().all(|a| a.dz.is_none()) || self.rows == 0 || self.t_last == self.end
+    }
+
+    /// The metrics (`scenario`, `controller` and `termination` as for [`RunMetrics::compute`]).
+    pub fn finish_metrics(&self, scenario: &str, controller: &str, termination: &str) -> RunMetrics {
+        let n = self.rows;
+        let s = &self.settings;
+        let duration = if n > 1 { self.t_last - self.t_first } else { 0.0 };
+        let ss_from = if n > 0 { self.t_first } else { 0.0 } + s.steady_state_start * duration;
+        let mut js = Vec::with_capacity(self.joints);
+        for (j, a) in self.acc.iter().enumerate() {
+            let convergence_time_s = if !a.ever_bad {
+                (n > 0).then_some(self.t_first)
+            } else if a.last_bad {
+                None
+            } else {
+                a.after_bad_t
+            };
+            let steady_state_max_abs_error = a
+                .window
+                .iter()
+                .filter(|(tk, _)| *tk >= ss_from - 1e-12)
+                .map(|(_, v)| *v)
+                .fold(0.0, f64::max);
+            js.push(JointMetrics {
+                joint: j + 1,
+                convergence_time_s,
+                steady_state_max_abs_error,
+                rms_error: if n > 0 { (a.sum_e2 / n as f64).sqrt() } else { 0.0 },
+                max_abs_error: a.max_abs,
+                control_energy: a.energy,
+                chattering: if duration > 0.0 { a.chat / duration } else { 0.0 },
+            });
+        }
+        let mut study = serde_json::Map::new();
+        if self.acc.first().is_some_and(|a| a.dz.is_some()) {
+            let per_joint: Vec<serde_json::Value> = self
+                .acc
+                .iter()
+                .enumerate()
+                .map(|(j, a)| {
+                    let rms = (n > 0).then(|| (a.dz_sum / n as f64).sqrt());
+                    let ss = (a.dz_ss_n > 0).then(|| (a.dz_ss_sum / a.dz_ss_n as f64).sqrt());
+                    serde_json::json!({ "joint": j + 1, "rms_error": rms, "steady_state_rms_error": ss })
+                })
+                .collect();
+            study.insert("dead_zone_estimation".into(), serde_json::Value::Array(per_joint));
+        }
+        RunMetrics {
+            scenario: scenario.into(),
+            controller: controller.into(),
+            duration_s: if n > 0 { self.t_last } else { 0.0 },
+            termination: termination.into(),
+            interrupted_at_s: None,
+            joints: js,
+            study,
+        }
+    }
+}
+
+impl crate::engine::Observer for OnlineMetrics {
+    fn start(&mut self, columns: &[String], _rows: usize) {
+        let idx = |name: String| columns.iter().position(|c| *c == name);
+        let has_dz = columns.iter().any(|c| c == "dz_hat_1");
+        self.acc = (1..=self.joints)
+            .map(|j| JointAcc {
+                q: idx(format!("q_{j}")).expect("arm trace has q_j"),
+                qref: idx(format!("qref_{j}")).expect("arm trace has qref_j"),
+                u: idx(format!("u_{j}")).expect("arm trace has u_j"),
+                last_bad: false,
+                ever_bad: false,
+                after_bad_t: None,
+                sum_e2: -0.0,
+                max_abs: 0.0,
+                energy: -0.0,
+                chat: -0.0,
+                prev_u: 0.0,
+                window: std::collections::VecDeque::with_capacity(1024),
+                dz: if has_dz {
+                    Some((
+                        idx(format!("dz_hat_{j}")).expect("dz_hat_j"),
+                        idx(format!("tau_{j}")).expect("arm trace has tau_j"),
+                    ))
+                } else {
+                    None
+                },
+                dz_sum: -0.0,
+                dz_ss_sum: -0.0,
+                dz_ss_n: 0,
+            })
+            .collect();
+    }
+
+    #[inline]
+    fn row(&mut self, row: &[f64]) {
+        let t = row[0];
+        let k = self.rows;
+        if k == 0 {
+            self.t_first = t;
+        } else if k == 1 {
+            self.period = t - self.t_first;
+        }
+        let s = self.settings;
+        // The window start if this row were the last (non-decreasing in t).
+        let ss_from = self.t_first + s.steady_state_start * (t - self.t_first);
+        let dz_from = s.steady_state_start * self.end;
+        for a in &mut self.acc {
+            let e = row[a.qref] - row[a.q];
+            let abs = e.abs();
+            if a.last_bad {
+                a.after_bad_t = Some(t);
+            }
+            a.last_bad = abs > s.band;
+            if a.last_bad {
+                a.ever_bad = true;
+                a.after_bad_t = None;
+            }
+            a.sum_e2 += e * e;
+            a.max_abs = f64::max(a.max_abs, abs);
+            let u = row[a.u];
+            if k > 0 {
+                a.energy += a.prev_u * a.prev_u * self.period;
+                a.chat += (u - a.prev_u).abs();
+            }
+            a.prev_u = u;
+            while a.window.front().is_some_and(|(tk, _)| *tk < ss_from - 1e-12) {
+                a.window.pop_front();
+            }
+            if !abs.is_nan() {
+                while a.window.back().is_some_and(|(_, v)| *v <= abs) {
+                    a.window.pop_back();
+                }
+                a.window.push_back((t, abs));
+            }
+            if let Some((dz, tau)) = a.dz {
+                let d = row[dz] - row[tau];
+                a.dz_sum += d * d;
+                if t >= dz_from - 1e-12 {
+                    a.dz_ss_sum += d * d;
+                    a.dz_ss_n += 1;
+                }
+            }
+        }
+        self.t_last = t;
+        self.rows += 1;
     }
 }

@@ -100,6 +100,60 @@ pub struct Scenario {
     pub metrics: MetricsSpec,
     /// Divergence limits.
     pub limits: LimitsSpec,
+    /// How the trace is written (`[output]`, optional; absent = every sample, CSV). Recorded in
+    /// the resolved scenario when it is not the default.
+    #[serde(default, skip_serializing_if = "OutputSpec::is_default")]
+    pub output: OutputSpec,
+}
+
+/// `[output]`: how the commands write the trace of a run (the metrics are always computed from
+/// every sample).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write every N-th control sample (rows `0, N, 2N, …` and always the last one), `N` in
+    /// `1 ..= 1e9`; default 1 (every sample).
+    #[serde(default = "OutputSpec::one")]
+    pub trace_every: u64,
+    /// `csv` (`trace.csv`, the default) or `arrow` (`trace.arrow`, Arrow IPC file format, one
+    /// `Float64` column per trace column; pandas: `pd.read_feather`, polars: `pl.read_ipc`).
+    #[serde(default)]
+    pub format: TraceFormat,
+}
+
+/// `[output] format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TraceFormat {
+    /// `trace.csv`.
+    #[default]
+    Csv,
+    /// `trace.arrow` (Arrow IPC file).
+    Arrow,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { trace_every: 1, format: TraceFormat::Csv }
+    }
+}
+
+impl OutputSpec {
+    fn one() -> u64 {
+        1
+    }
+
+    /// Whether this is the default (every sample, CSV).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Rows of the trace written for a run of `periods` control periods (rows `0, N, 2N, …` and
+    /// the last).
+    pub fn rows(&self, periods: u64) -> u64 {
+        let n = self.trace_every.max(1);
+        periods / n + 1 + u64::from(!periods.is_multiple_of(n))
+    }
 }
 
 /// `[timing]`.
@@ -1003,6 +1057,13 @@ impl Scenario {
 
     /// `(substeps, periods)` after checking the timing.
     fn grid(&self, v: &Validator) -> Result<(usize, usize), ScenarioError> {
+        if !(1..=1_000_000_000).contains(&self.output.trace_every) {
+            return Err(v.invalid(
+                "output.trace_every",
+                self.output.trace_every,
+                "1 ..= 1000000000 (write every N-th control sample)",
+            ));
+        }
         v.positive("duration", self.duration)?;
         v.positive("timing.control_period", self.timing.control_period)?;
         v.positive("timing.plant_step", self.timing.plant_step)?;
@@ -1870,6 +1931,11 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
         }
         each_controller!(&self.controller, k => go(self, k, observers))
     }
+
+    /// The trace's column names (as the run's first call to [`Observer::start`] gives them).
+    pub fn columns(&self) -> Vec<String> {
+        each_controller!(&self.controller, k => crate::engine::arm::column_names::<N>(k.diagnostic_names()))
+    }
 }
 
 /// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
@@ -1923,6 +1989,11 @@ impl AnyBuilt {
     /// Runs the scenario through the engine, feeding every row to `observers`.
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
         each_built!(self, b => b.run_observed(observers))
+    }
+
+    /// The trace's column names.
+    pub fn columns(&self) -> Vec<String> {
+        each_built!(self, b => b.columns())
     }
 
     /// Runs and computes the SPEC metrics (`name` = the scenario's name).

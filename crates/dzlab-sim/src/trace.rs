@@ -96,19 +96,51 @@ impl Trace {
     /// Writes the trace as CSV with a header line. Numbers use Rust's shortest round-trip
     /// formatting, so the file is bit-exact and deterministic.
     pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
-        let mut w = io::BufWriter::new(w);
-        writeln!(w, "{}", self.names.join(","))?;
-        let mut buf = ryu_like::Buffer::default();
+        let mut w = CsvRows::new(io::BufWriter::new(w), &self.names)?;
         for k in 0..self.len() {
-            for (i, v) in self.row(k).iter().enumerate() {
-                if i > 0 {
-                    w.write_all(b",")?;
-                }
-                w.write_all(buf.format(*v).as_bytes())?;
-            }
-            w.write_all(b"\n")?;
+            w.row(self.row(k))?;
         }
-        w.flush()
+        w.into_inner()?.flush()
+    }
+}
+
+/// Writes trace rows as CSV one at a time, exactly as [`Trace::write_csv`] does (the header, then
+/// per row the values in Rust's shortest round-trip form, comma-separated): the streaming
+/// writer of long runs. A row allocates nothing once the formatting buffer has grown (the
+/// writer `W` is usually a `BufWriter`, whose flushes are the only system calls).
+#[derive(Debug)]
+pub struct CsvRows<W: Write> {
+    w: W,
+    buf: ryu_like::Buffer,
+}
+
+impl<W: Write> CsvRows<W> {
+    /// Writes the header line `names` joined by commas.
+    pub fn new(mut w: W, names: &[String]) -> io::Result<Self> {
+        writeln!(w, "{}", names.join(","))?;
+        Ok(Self { w, buf: ryu_like::Buffer::with_capacity(64) })
+    }
+
+    /// Writes one row.
+    #[inline]
+    pub fn row(&mut self, row: &[f64]) -> io::Result<()> {
+        for (i, v) in row.iter().enumerate() {
+            if i > 0 {
+                self.w.write_all(b",")?;
+            }
+            self.w.write_all(self.buf.format(*v).as_bytes())?;
+        }
+        self.w.write_all(b"\n")
+    }
+
+    /// The underlying writer (not flushed).
+    pub fn into_inner(self) -> io::Result<W> {
+        Ok(self.w)
+    }
+
+    /// The underlying writer, by reference.
+    pub fn get_mut(&mut self) -> &mut W {
+        &mut self.w
     }
 }
 
@@ -117,10 +149,14 @@ mod ryu_like {
     //! shortest-round-trip; this only avoids a fresh `String` per cell).
     use std::fmt::Write;
 
-    #[derive(Default)]
+    #[derive(Debug, Default)]
     pub struct Buffer(String);
 
     impl Buffer {
+        pub fn with_capacity(n: usize) -> Self {
+            Self(String::with_capacity(n))
+        }
+
         pub fn format(&mut self, v: f64) -> &str {
             self.0.clear();
             let _ = write!(self.0, "{v}");

@@ -63,15 +63,30 @@ pub enum Termination {
         /// State `q̇` at detection.
         dq: Vec<f64>,
     },
+    /// An observer asked the run to stop ([`Observer::stop`]: a SIGINT/SIGTERM, an output that
+    /// could not be written); the trace ends with the sample at `t`.
+    Interrupted {
+        /// Time of the last recorded sample \[s\].
+        t: f64,
+    },
 }
 
 impl Termination {
-    /// Short name for reports: `completed`, `non_finite`, `diverged`.
+    /// Short name for reports: `completed`, `non_finite`, `diverged`, `interrupted`.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Completed => "completed",
             Self::NonFinite { .. } => "non_finite",
             Self::Diverged { .. } => "diverged",
+            Self::Interrupted { .. } => "interrupted",
+        }
+    }
+
+    /// Time at which the run stopped early (`None` for a completed run) \[s\].
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            Self::Completed => None,
+            Self::NonFinite { t, .. } | Self::Diverged { t, .. } | Self::Interrupted { t } => Some(*t),
         }
     }
 
@@ -83,6 +98,7 @@ impl Termination {
                 format!("stopped at t = {t:.6} s: non-finite {what}; q = {q:?}, dq = {dq:?}")
             }
             Self::Diverged { t, q, dq } => format!("stopped at t = {t:.6} s: state diverged; q = {q:?}, dq = {dq:?}"),
+            Self::Interrupted { t } => format!("interrupted at t = {t:.6} s"),
         }
     }
 }
@@ -157,6 +173,39 @@ pub trait Observer {
     fn finish(&mut self, termination: &Termination) {
         let _ = termination;
     }
+    /// Asked after every recorded sample (but the last): `true` stops the run there as
+    /// [`Termination::Interrupted`] (a signal, an output that failed). Must not allocate.
+    #[inline]
+    fn stop(&self) -> bool {
+        false
+    }
+}
+
+/// Stops a run after a given number of recorded rows (as [`Termination::Interrupted`]): replays
+/// a run that was interrupted, up to the same sample.
+#[derive(Debug, Clone, Copy)]
+pub struct StopAfter {
+    /// Rows to record before stopping.
+    pub rows: usize,
+    seen: usize,
+}
+
+impl StopAfter {
+    /// Stops once `rows` rows were recorded.
+    pub fn new(rows: usize) -> Self {
+        Self { rows, seen: 0 }
+    }
+}
+
+impl Observer for StopAfter {
+    #[inline]
+    fn row(&mut self, _row: &[f64]) {
+        self.seen += 1;
+    }
+    #[inline]
+    fn stop(&self) -> bool {
+        self.seen >= self.rows
+    }
 }
 
 /// Records every row into a [`Trace`] (preallocated for the whole run).
@@ -228,6 +277,9 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
             }
             if k == timing.periods {
                 break;
+            }
+            if observers.iter().any(|o| o.stop()) {
+                break 'run Termination::Interrupted { t };
             }
             for i in 0..timing.substeps {
                 system.advance(ctx, t + i as f64 * h, h);

@@ -125,3 +125,40 @@ fn assert_flat_counted(what: &str, run: &dyn Fn(usize, &mut Tally) -> Terminatio
     assert_eq!((rows_short, rows_long), (21, 2001), "{what}: rows");
     assert_eq!(short, long, "{what}: {short} allocations in 20 periods, {long} in 2000");
 }
+
+/// The streaming observers of the `dzlab` commands: the SPEC metrics row by row and the CSV
+/// writer (into a `BufWriter`, here over `io::sink()`), beside the loop: still no allocation per
+/// sample (their buffers are set up before the first row).
+#[test]
+fn streaming_metrics_and_csv_rows_allocate_nothing_per_sample() {
+    use dzlab_sim::metrics::OnlineMetrics;
+    use dzlab_sim::trace::CsvRows;
+    use std::io::{BufWriter, Sink};
+
+    struct Csv(Option<CsvRows<BufWriter<Sink>>>);
+    impl Observer for Csv {
+        fn start(&mut self, columns: &[String], _rows: usize) {
+            self.0 = Some(CsvRows::new(BufWriter::new(std::io::sink()), columns).unwrap());
+        }
+        fn row(&mut self, row: &[f64]) {
+            self.0.as_mut().unwrap().row(row).unwrap();
+        }
+    }
+
+    for name in ["ffsgr_pd.toml", "ffsgr_smc.toml", "ffsgr_rasmc.toml", "mh24_rasmc.toml"] {
+        let run = |periods: usize, t: &mut Tally| {
+            let p = path(name);
+            let sc = Scenario::load(&p, &[]).unwrap();
+            let set = [format!("duration={}", periods as f64 * sc.timing.control_period)];
+            let b = Scenario::load(&p, &set).unwrap().build_arm(name).unwrap();
+            let mut m = OnlineMetrics::with_end(b.joints(), *b.metrics(), 1.0);
+            let mut csv = Csv(None);
+            let mut term = Termination::Completed;
+            let n = allocations_in(|| term = b.run_observed(&mut [t, &mut m, &mut csv]));
+            assert_eq!(m.rows(), periods + 1);
+            COUNTED.with(|c| c.set(n));
+            term
+        };
+        assert_flat_counted(&format!("{name} streamed"), &run);
+    }
+}

@@ -5,7 +5,7 @@
 //! kind ([`ScenarioKind`]), loads and validates; [`Prepared::run`] runs it in the engine and
 //! returns an [`AnyRun`], whose metrics, summary columns and output files follow the kind.
 
-use crate::{Finished, execute, write_run};
+use crate::{Finished, StreamOptions, execute, execute_streamed, write_run};
 use anyhow::{Context, Result, anyhow};
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::studies::teleop as teleop_study;
@@ -112,6 +112,47 @@ pub enum AnyRun {
 }
 
 impl Prepared {
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Arm(sc) => &sc.name,
+            Self::Teleop(sc, _) => &sc.name,
+        }
+    }
+
+    /// The shape of its trace: `(periods, columns, output settings)` (a teleoperation trace is
+    /// written as CSV, every sample).
+    pub fn trace_shape(&self, file: &str) -> Result<(usize, usize, dzlab_sim::scenario::OutputSpec)> {
+        Ok(match self {
+            Self::Arm(sc) => {
+                let b = sc.build_arm(file).map_err(|e| anyhow!("{e}"))?;
+                (b.sim().periods, b.columns().len(), sc.output)
+            }
+            Self::Teleop(sc, path) => {
+                let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
+                let stage1 = matches!(b.mode, BuiltMode::Identification { .. });
+                (b.periods, dzlab_sim::teleop::run::columns(stage1).len(), Default::default())
+            }
+        })
+    }
+
+    /// Runs it with bounded memory where the kind allows: an arm scenario through
+    /// [`execute_streamed`] (its folder written into `dir` when given, the trace streamed; the
+    /// returned run's trace is only the bounded plot copy, or empty), a teleoperation scenario in
+    /// memory (its folder then written into `dir`).
+    pub fn run_to(self, file: &str, dir: Option<&Path>, opts: &StreamOptions) -> Result<AnyRun> {
+        match self {
+            Self::Arm(sc) => Ok(AnyRun::Arm(execute_streamed(sc, file, dir, opts)?)),
+            t @ Self::Teleop(..) => {
+                let r = t.run(file)?;
+                if let Some(d) = dir {
+                    r.write(d)?;
+                }
+                Ok(r)
+            }
+        }
+    }
+
     /// Runs it (`file` names it in messages).
     pub fn run(self, file: &str) -> Result<AnyRun> {
         Ok(match self {
@@ -248,21 +289,23 @@ impl AnyRun {
         }
     }
 
-    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `dir`.
+    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `dir` (each under a
+    /// temporary name renamed when complete). For a run of [`Prepared::run`] (a streamed run has
+    /// written its folder already).
     pub fn write(&self, dir: &Path) -> Result<()> {
         if let Self::Arm(f) = self {
             return write_run(dir, f);
         }
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let p = dir.join("trace.csv");
-        let file = std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?;
-        self.trace().write_csv(file).with_context(|| format!("cannot write {}", p.display()))?;
-        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&self.metrics_json()?)? + "\n")?;
+        crate::stream::write_trace_atomic(&dir.join("trace.csv"), self.trace())?;
+        crate::stream::write_atomic(
+            &dir.join("metrics.json"),
+            serde_json::to_string_pretty(&self.metrics_json()?)? + "\n",
+        )?;
         let resolved = match self {
             Self::Teleop { scenario, .. } => scenario.to_toml(),
             Self::Arm(_) => unreachable!("handled above"),
         };
-        std::fs::write(dir.join("scenario.resolved.toml"), resolved)?;
-        Ok(())
+        crate::stream::write_atomic(&dir.join("scenario.resolved.toml"), resolved)
     }
 }

@@ -26,11 +26,12 @@ pub mod plots;
 pub mod report;
 mod report_ac;
 mod report_chain;
+pub mod stream;
 pub mod sweep;
 pub mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
-use dzlab_sim::Scenario;
+use dzlab_sim::{Scenario, Trace};
 use dzlab_sim::metrics::RunMetrics;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -59,15 +60,102 @@ pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
     Ok(Finished { scenario, output, metrics, loop_check: built.loop_check().copied() })
 }
 
-/// Writes trace.csv, metrics.json and scenario.resolved.toml of a run into `dir`.
+/// Writes trace.csv, metrics.json and scenario.resolved.toml of a run into `dir` (each under a
+/// temporary name renamed when complete).
 pub fn write_run(dir: &Path, f: &Finished) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let trace_path = dir.join("trace.csv");
-    let file = std::fs::File::create(&trace_path).with_context(|| format!("cannot write {}", trace_path.display()))?;
-    f.output.trace.write_csv(file).with_context(|| format!("cannot write {}", trace_path.display()))?;
-    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&f.metrics)? + "\n")?;
-    std::fs::write(dir.join("scenario.resolved.toml"), f.scenario.to_toml())?;
-    Ok(())
+    stream::write_trace_atomic(&dir.join("trace.csv"), &f.output.trace)?;
+    write_run_meta(dir, f)
+}
+
+/// Writes metrics.json and scenario.resolved.toml of a run into `dir` (atomically).
+pub fn write_run_meta(dir: &Path, f: &Finished) -> Result<()> {
+    stream::write_atomic(&dir.join("metrics.json"), serde_json::to_string_pretty(&f.metrics)? + "\n")?;
+    stream::write_atomic(&dir.join("scenario.resolved.toml"), f.scenario.to_toml())
+}
+
+/// How a streamed run writes and shows itself.
+#[derive(Debug, Clone, Copy)]
+pub struct StreamOptions {
+    /// Refuse a run whose estimated trace is over this many GB (`None`: no check).
+    pub max_output_gb: Option<f64>,
+    /// Keep a bounded copy of the trace for the plots ([`stream::PlotRows`]).
+    pub plot_rows: bool,
+    /// Show a progress bar over simulated time (stderr, when it is a terminal).
+    pub progress: bool,
+}
+
+/// Runs a loaded arm scenario with bounded memory: the trace is streamed into `dir` (when
+/// given: `trace.csv` or `trace.arrow` per `[output]`, then metrics.json and
+/// scenario.resolved.toml), the metrics are computed row by row
+/// ([`dzlab_sim::metrics::OnlineMetrics`]), and a SIGINT/SIGTERM stops the run at the next control
+/// sample ([`dzlab_sim::Termination::Interrupted`]; the files then hold the run up to it). The
+/// returned [`Finished`]'s trace is the bounded plot copy when `opts.plot_rows`, else empty.
+pub fn execute_streamed(scenario: Scenario, file: &str, dir: Option<&Path>, opts: &StreamOptions) -> Result<Finished> {
+    use dzlab_sim::engine::{Observer, StopAfter};
+    use dzlab_sim::metrics::OnlineMetrics;
+    let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let sim = *built.sim();
+    if let Some(max) = opts.max_output_gb.filter(|_| dir.is_some()) {
+        stream::check_size(file, sim.periods, built.columns().len(), &scenario.output, 1, max)?;
+    }
+    let end = sim.periods as f64 * sim.control_period;
+    let new_metrics = |end: f64| OnlineMetrics::with_end(built.joints(), *built.metrics(), end);
+    let mut online = new_metrics(end);
+    let mut sink = match dir {
+        Some(d) => {
+            std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+            Some(stream::TraceSink::create(d, &scenario.output)?)
+        }
+        None => None,
+    };
+    let mut plot = opts.plot_rows.then(stream::PlotRows::default);
+    let mut progress = opts
+        .progress
+        .then(|| stream::progress::SimProgress::new(stream::progress::sim_bar(sim.periods as u64, sim.control_period), sim.control_period));
+    let mut interrupt = stream::Interrupt;
+    let termination = {
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut online, &mut interrupt];
+        if let Some(s) = &mut sink {
+            obs.push(s);
+        }
+        if let Some(p) = &mut plot {
+            obs.push(p);
+        }
+        if let Some(p) = &mut progress {
+            obs.push(p);
+        }
+        built.run_observed(&mut obs)
+    };
+    if !online.window_known() {
+        // The steady-state window of D̂ − D starts at a fraction of the stop time: replay the run
+        // (deterministic) up to the same sample with that window.
+        let mut again = new_metrics(online.last_time());
+        let mut stop = StopAfter::new(online.rows());
+        built.run_observed(&mut [&mut again, &mut stop]);
+        debug_assert_eq!(again.rows(), online.rows());
+        online = again;
+    }
+    let mut metrics = online.finish_metrics(&scenario.name, built.kind().as_str(), termination.kind());
+    if let dzlab_sim::Termination::Interrupted { t } = termination {
+        metrics.interrupted_at_s = Some(t);
+    }
+    let trace = plot.map_or_else(|| Trace::with_capacity(Vec::new(), 0), stream::PlotRows::into_trace);
+    let f = Finished {
+        scenario,
+        output: dzlab_sim::RunOutput { trace, termination },
+        metrics,
+        loop_check: built.loop_check().copied(),
+    };
+    if let (Some(d), Some(s)) = (dir, sink) {
+        s.commit()?;
+        let other = d.join(stream::other_trace_file_name(f.scenario.output.format));
+        if other.is_file() {
+            std::fs::remove_file(&other).with_context(|| format!("cannot remove {}", other.display()))?;
+        }
+        write_run_meta(d, &f)?;
+    }
+    Ok(f)
 }
 
 fn fmt_opt(x: Option<f64>) -> String {
@@ -134,27 +222,54 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
     println!();
 }
 
-/// `dzlab run FILE --out DIR [--set …] [--no-plots]`: runs one scenario of any kind and writes its
-/// files (trace.csv, metrics.json, scenario.resolved.toml, plots) into `out`.
-pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
+/// `dzlab run FILE --out DIR [--set …] [--no-plots] [--max-output-gb X]`: runs one scenario of
+/// any kind and writes its files (trace.csv or trace.arrow, metrics.json, scenario.resolved.toml,
+/// plots, manifest.json) into `out`. An arm's trace is streamed (bounded memory); a run whose
+/// estimated trace is over `max_output_gb` is refused before it starts. SIGINT/SIGTERM stop the
+/// run at the next control sample: the files are finished and the exit status is 130.
+pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_gb: f64) -> Result<ExitCode> {
     let file = path.display().to_string();
     let text = any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
-        dzlab_sim::ScenarioKind::Teleop => return teleop_cli::run(path, out, set, plots),
+        dzlab_sim::ScenarioKind::Teleop => {
+            let od = stream::OutDir::begin(out)?;
+            let code = teleop_cli::run(path, out, set, plots)?;
+            od.finish(true)?;
+            stream::print_outputs(out);
+            return Ok(code);
+        }
         dzlab_sim::ScenarioKind::Arm => {}
     }
     let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let f = execute(sc, &file)?;
+    let opts = StreamOptions { max_output_gb: None, plot_rows: plots, progress: true };
+    // Refuse an oversized run before touching the folder.
+    {
+        let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+        stream::check_size(&file, built.sim().periods, built.columns().len(), &sc.output, 1, max_output_gb)?;
+    }
+    let od = stream::OutDir::begin(out)?;
+    let f = execute_streamed(sc, &file, Some(out), &opts)?;
     if let Some(w) = f.loop_check.and_then(|c| c.warning()) {
         eprintln!("warning: {file}: {w}");
     }
-    write_run(out, &f)?;
-    if plots {
+    let interrupted = matches!(f.output.termination, dzlab_sim::Termination::Interrupted { .. });
+    if plots && !interrupted {
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
         report_ac::ac_plots(out, &f.output.trace)?;
     }
+    od.finish(!interrupted)?;
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
+    stream::print_outputs(out);
+    if interrupted {
+        eprintln!(
+            "{}: {}; the files in {} hold the run up to that sample",
+            path.display(),
+            f.output.termination.describe(),
+            out.display()
+        );
+        return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));
+    }
     if f.output.termination.kind() != "completed" {
         bail!(
             "{}: {} (trace kept in {})",
@@ -167,22 +282,43 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<E
 }
 
 /// `dzlab compare A.toml B.toml … --out DIR`: runs several scenarios and writes their folders, a
-/// side-by-side metrics.json and overlay plots.
-pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
-    let mut runs = Vec::new();
+/// side-by-side metrics.json and overlay plots (arm traces streamed into their folders; refused
+/// before anything runs when the traces would be over `max_output_gb` GB in all).
+pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<ExitCode> {
+    let mut prepared = Vec::new();
+    let mut bytes = 0.0;
     for p in paths {
-        runs.push(any::prepare(p, &[])?.run(&p.display().to_string())?);
+        let file = p.display().to_string();
+        let pr = any::prepare(p, &[])?;
+        let (periods, cols, output) = pr.trace_shape(&file)?;
+        stream::check_size(&file, periods, cols, &output, 1, max_output_gb)?;
+        bytes += stream::trace_size(periods, cols, &output).2;
+        prepared.push((file, pr));
+    }
+    if bytes > max_output_gb * 1e9 {
+        bail!(
+            "the traces of the {} runs would be about {} in all, over the limit of {}: write every N-th sample (`[output] trace_every = N` in the files), or raise the limit with --max-output-gb",
+            paths.len(),
+            stream::fmt_bytes(bytes),
+            stream::fmt_bytes(max_output_gb * 1e9)
+        );
+    }
+    let od = stream::OutDir::begin(out)?;
+    let opts = StreamOptions { max_output_gb: None, plot_rows: true, progress: true };
+    let mut runs = Vec::new();
+    for (file, pr) in prepared {
+        if stream::interrupted() {
+            break;
+        }
+        let dir = out.join(pr.name());
+        runs.push(pr.run_to(&file, Some(&dir), &opts)?);
     }
     let arms = runs.iter().filter(|r| r.run_metrics().is_some()).count();
     if arms != 0 && arms != runs.len() {
         bail!("compare takes scenarios of one family: arm and actor-critic runs (SPEC metrics) or teleoperation runs");
     }
-    std::fs::create_dir_all(out)?;
-    for r in &runs {
-        r.write(&out.join(r.name()))?;
-    }
     let metrics = runs.iter().map(any::AnyRun::metrics_json).collect::<Result<Vec<_>>>()?;
-    std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
+    stream::write_atomic(&out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
     if arms > 0 {
         let traces: Vec<(&str, &dzlab_sim::Trace)> = runs.iter().map(|r| (r.name(), r.trace())).collect();
         let m: Vec<&RunMetrics> = runs.iter().filter_map(any::AnyRun::run_metrics).collect();
@@ -195,7 +331,15 @@ pub fn compare(paths: &[PathBuf], out: &Path) -> Result<ExitCode> {
             println!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
         }
     }
+    let interrupted = stream::interrupted()
+        || runs.iter().any(|r| matches!(r.termination(), dzlab_sim::Termination::Interrupted { .. }));
+    od.finish(!interrupted)?;
     println!("wrote {}", out.display());
+    stream::print_outputs(out);
+    if interrupted {
+        eprintln!("interrupted: the files in {} hold each run up to where it stopped", out.display());
+        return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));
+    }
     let failed: Vec<&str> = runs.iter().filter(|r| r.termination().kind() != "completed").map(|r| r.name()).collect();
     if !failed.is_empty() {
         bail!("runs stopped early: {}", failed.join(", "));

@@ -22,6 +22,9 @@ use std::time::Duration;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars and no hints on stderr (errors and warnings are still printed).
+    #[arg(long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -39,6 +42,10 @@ enum Command {
         /// Skip the SVG plots.
         #[arg(long)]
         no_plots: bool,
+        /// Refuse a run whose estimated trace is over this many GB (rows x columns x bytes per
+        /// value), before it starts.
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        max_output_gb: f64,
     },
     /// Run one scenario over a grid of values (the product of every `--vary`), in parallel:
     /// sweep.csv and sweep.json in DIR (per run: the values, the termination, the metrics).
@@ -58,6 +65,13 @@ enum Command {
         /// Also write every run's folder (trace.csv, metrics.json, scenario.resolved.toml).
         #[arg(long)]
         traces: bool,
+        /// Continue an interrupted sweep in DIR: run only the grid points its journal lacks (the
+        /// same scenario, --set and --vary).
+        #[arg(long)]
+        resume: bool,
+        /// With --traces: refuse a sweep whose estimated traces are over this many GB in all.
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        max_output_gb: f64,
     },
     /// Monte Carlo study: run one scenario (any kind) for draws K..K+N of random parameter values
     /// (a `[montecarlo.draws]` table in the file and/or `--draw`), in parallel: montecarlo.csv,
@@ -89,6 +103,9 @@ enum Command {
         /// Also write every draw's run folder (draw_000000/, ...).
         #[arg(long)]
         traces: bool,
+        /// With --traces: refuse a study whose estimated traces are over this many GB in all.
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        max_output_gb: f64,
     },
     /// Run several scenarios: side-by-side metrics table, metrics.json and overlay plots in DIR.
     Compare {
@@ -98,6 +115,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Refuse a comparison whose estimated traces are over this many GB in all.
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        max_output_gb: f64,
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
     /// The study's scenario files (and the arm models) are built into the binary, so this runs
@@ -216,16 +236,42 @@ enum Command {
     },
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Run { scenario, out, set, no_plots } => dzlab::run_cmd(&scenario, &out, &set, !no_plots),
-        Command::Compare { scenarios, out } => dzlab::compare(&scenarios, &out),
-        Command::Sweep { scenario, out, vary, set, traces } => {
-            dzlab::sweep::sweep(&scenario, &out, &set, &vary, traces)
+/// A closed stdout (`dzlab run … | head -1`) ends the process quietly instead of with the
+/// panic of `println!`.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("failed printing to stdout") {
+            std::process::exit(0);
         }
-        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces } => {
-            dzlab::montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, traces)
+        default(info);
+    }));
+}
+
+fn main() -> ExitCode {
+    quiet_on_closed_stdout();
+    let cli = Cli::parse();
+    dzlab::stream::progress::set_quiet(cli.quiet);
+    if let Err(e) = dzlab::stream::install_interrupt_handler() {
+        eprintln!("warning: {}", dzlab::one_line(&e));
+    }
+    let result = match cli.command {
+        Command::Run { scenario, out, set, no_plots, max_output_gb } => {
+            dzlab::run_cmd(&scenario, &out, &set, !no_plots, max_output_gb)
+        }
+        Command::Compare { scenarios, out, max_output_gb } => dzlab::compare(&scenarios, &out, max_output_gb),
+        Command::Sweep { scenario, out, vary, set, traces, resume, max_output_gb } => {
+            let opts = dzlab::sweep::SweepOptions { traces, resume, max_output_gb };
+            dzlab::sweep::sweep(&scenario, &out, &set, &vary, &opts)
+        }
+        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces, max_output_gb } => {
+            dzlab::montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, traces, max_output_gb)
         }
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })

@@ -507,13 +507,26 @@ pub fn study(
     if let Some(out) = out {
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     }
-    let rows: Vec<Row> = prepared
+    let bar = crate::stream::progress::bar(if out.is_some() { draws } else { 0 }, "draws");
+    if out.is_none() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let opts = crate::StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
+    let rows: Vec<Option<Row>> = prepared
         .into_par_iter()
         .map(|(draw, values, sc)| {
+            if crate::stream::interrupted() {
+                return Ok(None);
+            }
+            let dir = (traces && out.is_some()).then(|| out.unwrap_or(path).join(format!("draw_{draw:06}")));
             let run = match sc {
-                Ok(sc) => sc.run(&file).map_err(|e| crate::one_line(&e)),
+                Ok(sc) => sc.run_to(&file, dir.as_deref(), &opts).map_err(|e| crate::one_line(&e)),
                 Err(e) => Err(e),
             };
+            bar.inc(1);
+            if run.as_ref().is_ok_and(|r| matches!(r.termination(), dzlab_sim::Termination::Interrupted { .. })) {
+                return Ok(None);
+            }
             let r = match run {
                 Err(error) => Row {
                     draw,
@@ -524,16 +537,13 @@ pub fn study(
                     metrics: Value::Null,
                     converged: None,
                 },
-                Ok(r) => {
-                    if let (true, Some(out)) = (traces, out) {
-                        r.write(&out.join(format!("draw_{draw:06}")))?;
-                    }
-                    row(draw, values, &r)?
-                }
+                Ok(r) => row(draw, values, &r)?,
             };
-            Ok(r)
+            Ok(Some(r))
         })
         .collect::<Result<Vec<_>>>()?;
+    bar.finish_and_clear();
+    let rows: Vec<Row> = rows.into_iter().flatten().collect();
     Ok(Study { file, seed, start, draws, set: set.to_vec(), dists, rows })
 }
 
@@ -630,6 +640,7 @@ pub fn montecarlo(
     start: u64,
     seed: u64,
     traces: bool,
+    max_output_gb: f64,
 ) -> Result<ExitCode> {
     let file = path.display().to_string();
     if draws == 0 || draws > MAX_DRAWS {
@@ -638,13 +649,29 @@ pub fn montecarlo(
     start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop))?;
     let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    if traces {
+        let nominal = prepare_text(path, &crate::any::strip_montecarlo(&raw), set)?;
+        let (periods, cols, output) = nominal.trace_shape(&file)?;
+        crate::stream::check_size(&file, periods, cols, &output, draws as usize, max_output_gb)?;
+    }
+    let od = crate::stream::OutDir::begin(out)?;
     let s = study(path, &raw, set, draw_specs, draws, start, seed, Some(out), traces)?;
+    let complete = s.rows.len() as u64 == draws;
     write_csv(&out.join("montecarlo.csv"), &s.csv_records())?;
-    std::fs::write(out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
+    crate::stream::write_atomic(&out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
     let summary = s.summary();
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    crate::stream::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    od.finish(complete)?;
     print!("{}", summary_text(&summary));
     println!("wrote {}", out.display());
+    crate::stream::print_outputs(out);
+    if !complete {
+        eprintln!(
+            "interrupted: {} of {draws} draws finished; montecarlo.csv and summary.json hold those only (manifest.json says complete: false)",
+            s.rows.len()
+        );
+        return Ok(ExitCode::from(crate::stream::EXIT_INTERRUPTED));
+    }
     let rows = &s.rows;
     if rows.iter().all(|r| r.termination == "invalid") {
         bail!("every draw is invalid; draw {}: {}", rows[0].draw, rows[0].error.as_deref().unwrap_or(""));
@@ -684,12 +711,14 @@ fn column_names(rows: &[Row]) -> Vec<String> {
 }
 
 fn write_csv(path: &Path, records: &[Vec<String>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let tmp = crate::stream::temp_path(path);
+    let mut w = csv::Writer::from_path(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
     for rec in records {
         w.write_record(rec)?;
     }
     w.flush()?;
-    Ok(())
+    drop(w);
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn summarize(mut header: Value, dists: &[(String, Dist)], rows: &[Row]) -> Value {

@@ -43,13 +43,28 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
 /// Runs a built-in study from `inputs` (the scenario files: a folder or the built-in copies; the
 /// user's `--set`).
 pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
-    match study {
-        "ffsgr" => reproduce_ffsgr(out, inputs),
-        "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, inputs),
-        "teleop" => crate::teleop_cli::reproduce(out, inputs),
-        "actor-critic" => crate::report_ac::reproduce_ac(out, inputs),
-        other => bail!("unknown study `{other}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`"),
+    if !["ffsgr", "ffsgr-6dof", "teleop", "actor-critic"].contains(&study) {
+        bail!("unknown study `{study}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`");
     }
+    let od = crate::stream::OutDir::begin(out)?;
+    // The studies but ffsgr print as they go: a stage line rather than a live spinner for them.
+    let code = if study == "ffsgr" {
+        let stages = crate::stream::progress::stages("ffsgr: starting");
+        let code = reproduce_ffsgr(out, inputs, &stages);
+        stages.finish_and_clear();
+        code
+    } else {
+        crate::stream::progress::note(&format!("{study}: running the study (its tables follow when it is done)"));
+        match study {
+            "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, inputs),
+            "teleop" => crate::teleop_cli::reproduce(out, inputs),
+            _ => crate::report_ac::reproduce_ac(out, inputs),
+        }
+    };
+    let code = code?;
+    od.finish(true)?;
+    crate::stream::print_outputs(out);
+    Ok(code)
 }
 
 fn fmt_opt(x: Option<f64>) -> String {
@@ -64,9 +79,11 @@ pub fn record_set(report: &mut serde_json::Value, inputs: &StudyInputs) {
     }
 }
 
-fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
+fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::ProgressBar) -> Result<ExitCode> {
     let start = Instant::now();
+    stages.set_message("ffsgr: running PD, SMC, the ablation, RASMC and the sensitivity rows");
     let study = ffsgr::run_with(inputs).map_err(|e| anyhow::anyhow!("{e}"))?;
+    stages.set_message("ffsgr: writing the run folders and their plots");
     std::fs::create_dir_all(out)?;
     par_for_each(&study.runs, |r| {
         let dir = out.join(&r.scenario.name);
@@ -80,9 +97,11 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         plots::run_plots(&dir, &r.output.trace, JOINTS)
     })?;
     let traces: Vec<(&str, &Trace)> = study.runs.iter().map(|r| (r.scenario.name.as_str(), &r.output.trace)).collect();
+    stages.set_message("ffsgr: overlay plots and report.json");
     let cmp = out.join("compare");
     std::fs::create_dir_all(&cmp)?;
     plots::overlay_plots(&cmp, &traces, JOINTS)?;
+    stages.finish_and_clear();
 
     let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
     println!("Study A: grinding robot (seed 000, Section 4.1) — PD vs SMC vs ablation vs RASMC\n");
@@ -125,7 +144,7 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
     record_set(&mut report, inputs);
-    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::stream::write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

@@ -9,7 +9,9 @@
 //! `sweep.json` (the same with the full metrics) and, with `--traces`, every run's folder as
 //! `dzlab run` writes it (`run_0000/`, …). A run that stops early is a result, reported in its row.
 
+use crate::StreamOptions;
 use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
+use dzlab_sim::Termination;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -144,21 +146,26 @@ pub fn plan(path: &Path, text: &str, set: &[String], vary: &[String], range: Opt
 
 /// Runs a plan in parallel (`first` is the grid index of its first run; `file` names the
 /// scenario in messages; with `traces`, each run's folder is written into it as `run_NNNN/`).
+/// Arm runs are streamed ([`Prepared::run_to`]): the returned runs hold no trace.
 pub fn run_plan(plan: Plan, first: usize, file: &str, traces: Option<&Path>) -> Result<(Grid, Vec<AnyRun>)> {
+    let opts = StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
     let results: Vec<(GridRow, AnyRun)> = plan
         .runs
         .into_par_iter()
         .enumerate()
         .map(|(i, (values, sc))| {
-            let r = sc.run(file)?;
-            if let Some(out) = traces {
-                r.write(&out.join(format!("run_{:04}", first + i)))?;
-            }
+            let dir = traces.map(|out| out.join(run_dir(first + i)));
+            let r = sc.run_to(file, dir.as_deref(), &opts)?;
             Ok((GridRow::of(first + i, &values, &r)?, r))
         })
         .collect::<Result<Vec<_>>>()?;
     let (rows, runs) = results.into_iter().unzip();
     Ok((Grid { axes: plan.axes, rows }, runs))
+}
+
+/// The folder of run `i` under a sweep's output folder.
+fn run_dir(i: usize) -> String {
+    format!("run_{i:04}")
 }
 
 impl Grid {
@@ -232,9 +239,50 @@ impl Grid {
     }
 }
 
-/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces]`, for every
-/// scenario kind (arm, actor–critic, teleoperation).
-pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: bool) -> Result<ExitCode> {
+/// Options of `dzlab sweep`.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepOptions {
+    /// Also write every run's folder (`run_NNNN/`).
+    pub traces: bool,
+    /// Continue the interrupted sweep in the output folder (its journal).
+    pub resume: bool,
+    /// With `traces`: the limit on the estimated traces in all \[GB\].
+    pub max_output_gb: f64,
+}
+
+/// The journal of a sweep in progress: a first line with the sweep's identity, then one
+/// [`GridRow`] (JSON) per finished run, in the order they finished.
+pub const JOURNAL: &str = "sweep.journal.jsonl";
+
+/// Whether the sweep in a folder is complete: `{"complete": …, "finished": …, "total": …}`.
+pub const STATUS: &str = "sweep.status.json";
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// Reads a journal: its identity line and the rows of the finished runs (a last line cut short by
+/// a crash is ignored).
+fn read_journal(path: &Path) -> Result<(serde_json::Value, Vec<GridRow>)> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--resume: {}: cannot read (no interrupted sweep in this folder)", path.display()))?;
+    let mut lines = text.lines();
+    let id: serde_json::Value = lines
+        .next()
+        .and_then(|l| serde_json::from_str(l).ok())
+        .with_context(|| format!("--resume: {}: not a sweep journal", path.display()))?;
+    let rows = lines.filter_map(|l| serde_json::from_str::<GridRow>(l).ok()).collect();
+    Ok((id, rows))
+}
+
+/// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces] [--resume]`,
+/// for every scenario kind (arm, actor–critic, teleoperation). Each finished run is appended to
+/// the journal (`sweep.journal.jsonl`) as it completes; SIGINT/SIGTERM stop the runs in progress
+/// at their next control sample and start no more: `sweep.csv`/`sweep.json` then hold every
+/// finished run, `sweep.status.json` says `"complete": false`, and the same command with
+/// `--resume` runs the missing grid points only. The files of a completed sweep are in grid
+/// order and the same, resumed or not.
+pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &SweepOptions) -> Result<ExitCode> {
     let file = path.display().to_string();
     let axes = vary.iter().map(|s| parse_vary(s)).collect::<Result<Vec<_>>>()?;
     let runs: usize = axes.iter().map(|(_, v)| v.len()).product();
@@ -242,18 +290,127 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], traces: b
         bail!("the grid has {runs} runs; at most {MAX_RUNS}");
     }
     // Validate every combination before running any.
-    let plan = plan(path, &scenario_text(path)?, set, vary, None)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let (grid, results) = run_plan(plan, 0, &file, traces.then_some(out))?;
+    let text = scenario_text(path)?;
+    let plan = plan(path, &text, set, vary, None)?;
+    if opts.traces {
+        let mut largest = (0, 0, Default::default(), 0.0);
+        for (_, p) in &plan.runs {
+            let (periods, cols, output) = p.trace_shape(&file)?;
+            let bytes = crate::stream::trace_size(periods, cols, &output).2;
+            if bytes > largest.3 {
+                largest = (periods, cols, output, bytes);
+            }
+        }
+        crate::stream::check_size(&file, largest.0, largest.1, &largest.2, runs, opts.max_output_gb)?;
+    }
+    let id = serde_json::json!({
+        "dzlab_sweep_journal": 1,
+        "scenario_fnv1a": format!("{:016x}", fnv1a(text.as_bytes())),
+        "set": set,
+        "vary": vary,
+        "traces": opts.traces,
+    });
+    let journal_path = out.join(JOURNAL);
+    let mut done: Vec<GridRow> = Vec::new();
+    let od = if opts.resume {
+        let (old, rows) = read_journal(&journal_path)?;
+        if old != id {
+            bail!(
+                "--resume: {} was started with another scenario file, --set, --vary or --traces; run the same command, or start anew without --resume",
+                journal_path.display()
+            );
+        }
+        done = rows.into_iter().filter(|r| r.run < runs).collect();
+        done.sort_by_key(|r| r.run);
+        done.dedup_by_key(|r| r.run);
+        crate::stream::OutDir::resume(out)?
+    } else {
+        let od = crate::stream::OutDir::begin(out)?;
+        std::fs::write(&journal_path, serde_json::to_string(&id)? + "\n")
+            .with_context(|| format!("cannot write {}", journal_path.display()))?;
+        od
+    };
+    let journal = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&journal_path)
+        .with_context(|| format!("cannot write {}", journal_path.display()))?;
+    let journal = std::sync::Mutex::new(journal);
+    let have: std::collections::BTreeSet<usize> = done.iter().map(|r| r.run).collect();
+    let bar = crate::stream::progress::bar(runs as u64, "runs");
+    bar.set_position(have.len() as u64);
+    let stream_opts = StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
+    let todo: Vec<(usize, (Vec<String>, Prepared))> =
+        plan.runs.into_iter().enumerate().filter(|(i, _)| !have.contains(i)).collect();
+    let new_rows: Vec<GridRow> = todo
+        .into_par_iter()
+        .filter_map(|(i, (values, sc))| {
+            if crate::stream::interrupted() {
+                return None;
+            }
+            let dir = opts.traces.then(|| out.join(run_dir(i)));
+            let r = match sc.run_to(&file, dir.as_deref(), &stream_opts) {
+                Ok(r) => r,
+                Err(e) => return Some(Err(e)),
+            };
+            if matches!(r.termination(), Termination::Interrupted { .. }) {
+                return None;
+            }
+            let row = match GridRow::of(i, &values, &r) {
+                Ok(row) => row,
+                Err(e) => return Some(Err(e)),
+            };
+            let line = match serde_json::to_string(&row) {
+                Ok(l) => l + "\n",
+                Err(e) => return Some(Err(e.into())),
+            };
+            {
+                use std::io::Write;
+                let mut j = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if let Err(e) = j.write_all(line.as_bytes()).and_then(|()| j.flush()) {
+                    return Some(Err(anyhow::anyhow!("cannot write {}: {e}", journal_path.display())));
+                }
+            }
+            bar.inc(1);
+            Some(Ok(row))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    bar.finish_and_clear();
+    done.extend(new_rows);
+    done.sort_by_key(|r| r.run);
+    let complete = done.len() == runs;
+    let grid = Grid { axes, rows: done };
     write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
-    std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
-    let combos: Vec<Vec<String>> = grid.rows.iter().map(|r| r.values.clone()).collect();
-    print_summary(&grid.axes, &combos, &results);
-    let stopped = results.iter().filter(|r| r.termination().kind() != "completed").count();
+    crate::stream::write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
+    let missing: Vec<usize> = {
+        let have: std::collections::BTreeSet<usize> = grid.rows.iter().map(|r| r.run).collect();
+        (0..runs).filter(|i| !have.contains(i)).collect()
+    };
+    let status = serde_json::json!({
+        "complete": complete,
+        "finished": grid.rows.len(),
+        "total": runs,
+        "missing": missing,
+    });
+    crate::stream::write_atomic(&out.join(STATUS), serde_json::to_string_pretty(&status)? + "\n")?;
+    drop(journal);
+    if complete {
+        let _ = std::fs::remove_file(&journal_path);
+    }
+    od.finish(complete)?;
+    print_summary(&grid);
+    let stopped = grid.rows.iter().filter(|r| r.termination != "completed").count();
     if stopped > 0 {
-        println!("{stopped} of {} runs stopped early (see the termination column)", results.len());
+        println!("{stopped} of {} runs stopped early (see the termination column)", grid.rows.len());
     }
     println!("wrote {}", out.display());
+    crate::stream::print_outputs(out);
+    if !complete {
+        eprintln!(
+            "interrupted: {} of {runs} runs finished (sweep.csv holds them; sweep.status.json says complete: false); continue with the same command and --resume",
+            grid.rows.len()
+        );
+        return Ok(ExitCode::from(crate::stream::EXIT_INTERRUPTED));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -263,25 +420,28 @@ fn describe(axes: &[(String, Vec<String>)], combo: &[String]) -> String {
 
 /// Writes CSV records.
 fn write_csv(path: &Path, records: &[Vec<String>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let tmp = crate::stream::temp_path(path);
+    let mut w = csv::Writer::from_path(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
     for rec in records {
         w.write_record(rec)?;
     }
     w.flush()?;
-    Ok(())
+    drop(w);
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn print_summary(axes: &[(String, Vec<String>)], combos: &[Vec<String>], results: &[AnyRun]) {
-    for (i, (combo, r)) in combos.iter().zip(results).enumerate() {
-        let cols = r.summary_columns();
-        let shown: Vec<String> = match r.run_metrics() {
-            Some(m) => {
-                let j1 = &m.joints[0];
-                vec![format!("ss_err_1 {:.5}", j1.steady_state_max_abs_error), format!("rms_1 {:.5}", j1.rms_error)]
-            }
-            None => cols.iter().take(2).map(|(k, v)| format!("{k} {v:.8}")).collect(),
+fn print_summary(grid: &Grid) {
+    for r in &grid.rows {
+        let j1 = r.metrics.get("joints").and_then(|j| j.get(0));
+        let get = |k: &str| j1.and_then(|j| j.get(k)).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN);
+        let shown: Vec<String> = match j1 {
+            Some(_) => vec![
+                format!("ss_err_1 {:.5}", get("steady_state_max_abs_error")),
+                format!("rms_1 {:.5}", get("rms_error")),
+            ],
+            None => r.summary.iter().take(2).map(|(k, v)| format!("{k} {v:.8}")).collect(),
         };
-        println!("{i:>5}  {:<50} {}  {}", describe(axes, combo), shown.join("  "), r.termination().kind());
+        println!("{:>5}  {:<50} {}  {}", r.run, describe(&grid.axes, &r.values), shown.join("  "), r.termination);
     }
 }
 

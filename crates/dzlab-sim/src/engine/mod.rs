@@ -208,7 +208,12 @@ impl Observer for StopAfter {
     }
 }
 
-/// Records every row into a [`Trace`] (preallocated for the whole run).
+/// Most rows a [`TraceRecorder`] preallocates (beyond, the trace grows as a `Vec` does): a run too
+/// long to hold is refused by the commands before it starts, never by a failed allocation.
+pub const MAX_PREALLOCATED_ROWS: usize = 1 << 20;
+
+/// Records every row into a [`Trace`] in memory (preallocated for the whole run up to
+/// [`MAX_PREALLOCATED_ROWS`] rows). The `dzlab` commands stream long runs to disk instead.
 #[derive(Debug, Clone, Default)]
 pub struct TraceRecorder {
     trace: Option<Trace>,
@@ -223,7 +228,7 @@ impl TraceRecorder {
 
 impl Observer for TraceRecorder {
     fn start(&mut self, columns: &[String], rows: usize) {
-        self.trace = Some(Trace::with_capacity(columns.to_vec(), rows));
+        self.trace = Some(Trace::with_capacity(columns.to_vec(), rows.min(MAX_PREALLOCATED_ROWS)));
     }
     #[inline]
     fn row(&mut self, row: &[f64]) {

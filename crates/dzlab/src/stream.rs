@@ -1,0 +1,656 @@
+//! # Long runs: streamed traces, whole-or-marked outputs, interruption, progress
+//!
+//! - [`TraceSink`]: an engine [`Observer`] that writes the trace as it is produced (CSV or Arrow
+//!   IPC, every `[output] trace_every`-th sample and always the last), into a temporary file
+//!   (`.trace.csv.tmp`) renamed when complete: memory does not grow with the duration.
+//! - [`PlotRows`]: a bounded copy of the trace for the plots (every row up to
+//!   [`PLOT_VALUES`] values, then every 2nd, 4th, … row).
+//! - [`check_size`]: the output-size estimate, refused over `--max-output-gb` before anything runs.
+//! - [`install_interrupt_handler`] / [`Interrupt`]: SIGINT/SIGTERM set a flag that the engine
+//!   sees at the next control sample ([`Termination::Interrupted`]); a second signal exits at once.
+//! - [`write_atomic`] and [`OutDir`]: files written under a temporary name and renamed; a folder's
+//!   `manifest.json` lists what the last run wrote, and files an earlier manifest listed that this
+//!   run did not write are removed (anything else is left alone).
+//! - [`progress`]: `indicatif` bars on stderr (off when stderr is not a terminal, or `--quiet`).
+
+use anyhow::{Context, Result, bail};
+use dzlab_sim::Trace;
+use dzlab_sim::engine::{Observer, Termination};
+use dzlab_sim::scenario::{OutputSpec, TraceFormat};
+use dzlab_sim::trace::CsvRows;
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::SystemTime;
+
+/// Exit status of a command stopped by SIGINT/SIGTERM (128 + SIGINT).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Default limit on the estimated output of one command \[GB\].
+pub const DEFAULT_MAX_OUTPUT_GB: f64 = 2.0;
+
+/// Estimated bytes per value of a CSV trace (Rust's shortest round-trip form of a double is
+/// 17–22 characters for most simulated values, plus the separator; measured 19.4 on
+/// `ffsgr_rasmc`).
+pub const CSV_BYTES_PER_VALUE: f64 = 20.0;
+
+/// Bytes per value of an Arrow trace (`Float64`).
+pub const ARROW_BYTES_PER_VALUE: f64 = 8.0;
+
+fn flag() -> &'static Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
+}
+
+/// Makes SIGINT and SIGTERM set the interrupt flag (the running commands stop at their next
+/// control sample and finish their files); a second signal while the flag is set exits at once
+/// with status 130. Called by the `dzlab` binary; library callers without it are never
+/// interrupted.
+pub fn install_interrupt_handler() -> Result<()> {
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, i32::from(EXIT_INTERRUPTED), Arc::clone(flag()))
+            .context("cannot install the signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(flag())).context("cannot install the signal handler")?;
+    }
+    Ok(())
+}
+
+/// Whether a SIGINT/SIGTERM arrived.
+pub fn interrupted() -> bool {
+    flag().load(Ordering::Relaxed)
+}
+
+/// Sets the interrupt flag (as a signal does; for tests and embedding front ends).
+pub fn request_interrupt() {
+    flag().store(true, Ordering::Relaxed);
+}
+
+/// The engine observer that stops a run at the next control sample after a signal.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Interrupt;
+
+impl Observer for Interrupt {
+    #[inline]
+    fn row(&mut self, _row: &[f64]) {}
+    #[inline]
+    fn stop(&self) -> bool {
+        interrupted()
+    }
+}
+
+/// `dir/.NAME.tmp`: where `dir/NAME` is written before its rename.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp"))
+}
+
+/// Writes `bytes` to `path` through a temporary file renamed when complete (a reader sees the
+/// old file or the new one, never a part).
+pub fn write_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
+    let tmp = temp_path(path);
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Writes a trace through [`write_atomic`]'s scheme (CSV).
+pub fn write_trace_atomic(path: &Path, trace: &Trace) -> Result<()> {
+    let tmp = temp_path(path);
+    let file = File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+    trace.write_csv(file).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The file name of a trace in `format`.
+pub fn trace_file_name(format: TraceFormat) -> &'static str {
+    match format {
+        TraceFormat::Csv => "trace.csv",
+        TraceFormat::Arrow => "trace.arrow",
+    }
+}
+
+/// The trace file of the other format (removed when a run writes this one, so a folder never
+/// holds the traces of two runs).
+pub fn other_trace_file_name(format: TraceFormat) -> &'static str {
+    match format {
+        TraceFormat::Csv => "trace.arrow",
+        TraceFormat::Arrow => "trace.csv",
+    }
+}
+
+/// Rows per Arrow record batch.
+const ARROW_BATCH: usize = 65_536;
+
+struct ArrowRows {
+    writer: Option<arrow_ipc::writer::FileWriter<BufWriter<File>>>,
+    file: Option<BufWriter<File>>,
+    schema: Option<arrow_schema::SchemaRef>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl ArrowRows {
+    fn start(&mut self, columns: &[String]) -> io::Result<()> {
+        use arrow_schema::{DataType, Field, Schema};
+        let schema = Arc::new(Schema::new(
+            columns.iter().map(|c| Field::new(c, DataType::Float64, false)).collect::<Vec<_>>(),
+        ));
+        let file = self.file.take().expect("started once");
+        self.writer = Some(arrow_ipc::writer::FileWriter::try_new(file, &schema).map_err(io::Error::other)?);
+        self.schema = Some(schema);
+        self.cols = columns.iter().map(|_| Vec::with_capacity(ARROW_BATCH)).collect();
+        Ok(())
+    }
+
+    #[inline]
+    fn row(&mut self, row: &[f64]) -> io::Result<()> {
+        for (c, v) in self.cols.iter_mut().zip(row) {
+            c.push(*v);
+        }
+        if self.cols.first().is_some_and(|c| c.len() == ARROW_BATCH) { self.flush_batch() } else { Ok(()) }
+    }
+
+    fn flush_batch(&mut self) -> io::Result<()> {
+        let (Some(w), Some(schema)) = (&mut self.writer, &self.schema) else { return Ok(()) };
+        if self.cols.first().is_none_or(Vec::is_empty) {
+            return Ok(());
+        }
+        let arrays: Vec<arrow_array::ArrayRef> = self
+            .cols
+            .iter_mut()
+            .map(|c| {
+                let v = std::mem::replace(c, Vec::with_capacity(ARROW_BATCH));
+                Arc::new(arrow_array::Float64Array::from(v)) as arrow_array::ArrayRef
+            })
+            .collect();
+        let batch = arrow_array::RecordBatch::try_new(Arc::clone(schema), arrays).map_err(io::Error::other)?;
+        w.write(&batch).map_err(io::Error::other)
+    }
+
+    fn finish(&mut self) -> io::Result<()> {
+        self.flush_batch()?;
+        if let Some(w) = &mut self.writer {
+            w.finish().map_err(io::Error::other)?;
+            w.get_mut().flush()?;
+        }
+        Ok(())
+    }
+}
+
+enum Sink {
+    Csv(Option<BufWriter<File>>, Option<CsvRows<BufWriter<File>>>),
+    Arrow(Box<ArrowRows>),
+}
+
+/// Streams a run's trace to `dir/trace.csv` or `dir/trace.arrow` (see the module docs): every
+/// `trace_every`-th sample (rows `0, N, 2N, …`) and always the last one. Call
+/// [`commit`](Self::commit) after the run to rename the file into place. A write error stops the
+/// run ([`Observer::stop`]) and is returned by `commit`.
+pub struct TraceSink {
+    sink: Sink,
+    every: u64,
+    k: u64,
+    last: Vec<f64>,
+    last_written: bool,
+    error: Option<io::Error>,
+    tmp: PathBuf,
+    path: PathBuf,
+    rows_written: u64,
+}
+
+impl TraceSink {
+    /// Opens the temporary file for the trace of `dir` in the format and decimation of `output`.
+    pub fn create(dir: &Path, output: &OutputSpec) -> Result<Self> {
+        let path = dir.join(trace_file_name(output.format));
+        let tmp = temp_path(&path);
+        let file = File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+        let w = BufWriter::with_capacity(1 << 20, file);
+        let sink = match output.format {
+            TraceFormat::Csv => Sink::Csv(Some(w), None),
+            TraceFormat::Arrow => {
+                Sink::Arrow(Box::new(ArrowRows { writer: None, file: Some(w), schema: None, cols: Vec::new() }))
+            }
+        };
+        Ok(Self {
+            sink,
+            every: output.trace_every.max(1),
+            k: 0,
+            last: Vec::new(),
+            last_written: false,
+            error: None,
+            tmp,
+            path,
+            rows_written: 0,
+        })
+    }
+
+    fn write(&mut self, row: &[f64]) {
+        if self.error.is_some() {
+            return;
+        }
+        let r = match &mut self.sink {
+            Sink::Csv(_, Some(w)) => w.row(row),
+            Sink::Csv(_, None) => Ok(()),
+            Sink::Arrow(a) => a.row(row),
+        };
+        match r {
+            Ok(()) => self.rows_written += 1,
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Rows written so far.
+    pub fn rows_written(&self) -> u64 {
+        self.rows_written
+    }
+
+    /// Flushes, closes and renames the file into place; returns its path.
+    pub fn commit(mut self) -> Result<PathBuf> {
+        let r = match &mut self.sink {
+            Sink::Csv(_, Some(w)) => w.get_mut().flush(),
+            Sink::Csv(Some(w), None) => w.flush(),
+            Sink::Csv(None, None) => Ok(()),
+            Sink::Arrow(a) => a.finish(),
+        };
+        if let Some(e) = self.error.take() {
+            bail!("cannot write {}: {e}", self.tmp.display());
+        }
+        r.with_context(|| format!("cannot write {}", self.tmp.display()))?;
+        drop(self.sink);
+        std::fs::rename(&self.tmp, &self.path).with_context(|| format!("cannot write {}", self.path.display()))?;
+        Ok(self.path)
+    }
+}
+
+impl Observer for TraceSink {
+    fn start(&mut self, columns: &[String], _rows: usize) {
+        self.last = vec![0.0; columns.len()];
+        let r = match &mut self.sink {
+            Sink::Csv(w, rows) => match w.take() {
+                Some(w) => CsvRows::new(w, columns).map(|c| *rows = Some(c)),
+                None => Ok(()),
+            },
+            Sink::Arrow(a) => a.start(columns),
+        };
+        if let Err(e) = r {
+            self.error = Some(e);
+        }
+    }
+
+    #[inline]
+    fn row(&mut self, row: &[f64]) {
+        if self.k.is_multiple_of(self.every) {
+            self.write(row);
+            self.last_written = true;
+        } else {
+            self.last.copy_from_slice(row);
+            self.last_written = false;
+        }
+        self.k += 1;
+    }
+
+    fn finish(&mut self, _termination: &Termination) {
+        if !self.last_written && self.k > 0 {
+            let last = std::mem::take(&mut self.last);
+            self.write(&last);
+            self.last = last;
+            self.last_written = true;
+        }
+    }
+
+    #[inline]
+    fn stop(&self) -> bool {
+        self.error.is_some()
+    }
+}
+
+/// Most values [`PlotRows`] keeps (16 MB of doubles).
+pub const PLOT_VALUES: usize = 2_000_000;
+
+/// A bounded copy of the trace for the plots: every row while the copy holds at most
+/// [`PLOT_VALUES`] values, then every 2nd row, every 4th, … (the stride doubles each time the
+/// copy fills; the last row is always kept). A built-in study's trace is kept whole.
+pub struct PlotRows {
+    names: Vec<String>,
+    data: Vec<f64>,
+    stride: u64,
+    k: u64,
+    last: Vec<f64>,
+    last_kept: bool,
+}
+
+impl Default for PlotRows {
+    fn default() -> Self {
+        Self { names: Vec::new(), data: Vec::new(), stride: 1, k: 0, last: Vec::new(), last_kept: true }
+    }
+}
+
+impl PlotRows {
+    /// The kept rows as a trace.
+    pub fn into_trace(mut self) -> Trace {
+        if !self.last_kept && !self.names.is_empty() {
+            self.data.extend_from_slice(&self.last);
+        }
+        Trace::from_parts(self.names, self.data)
+    }
+}
+
+impl Observer for PlotRows {
+    fn start(&mut self, columns: &[String], rows: usize) {
+        self.names = columns.to_vec();
+        self.last = vec![0.0; columns.len()];
+        self.data = Vec::with_capacity(rows.saturating_mul(columns.len()).min(PLOT_VALUES + columns.len()));
+    }
+
+    #[inline]
+    fn row(&mut self, row: &[f64]) {
+        let w = self.names.len().max(1);
+        if self.k.is_multiple_of(self.stride) {
+            if self.data.len() + w > PLOT_VALUES {
+                // Keep every other kept row (rows 0, 2 stride, 4 stride, …) and double the stride.
+                let rows = self.data.len() / w;
+                let mut dst = 0;
+                for r in (0..rows).step_by(2) {
+                    self.data.copy_within(r * w..(r + 1) * w, dst * w);
+                    dst += 1;
+                }
+                self.data.truncate(dst * w);
+                self.stride *= 2;
+            }
+            if self.k.is_multiple_of(self.stride) {
+                self.data.extend_from_slice(row);
+                self.last_kept = true;
+                self.k += 1;
+                return;
+            }
+        }
+        self.last.copy_from_slice(row);
+        self.last_kept = false;
+        self.k += 1;
+    }
+}
+
+/// The estimated size of a run's trace: `(rows, columns, bytes)`.
+pub fn trace_size(periods: usize, columns: usize, output: &OutputSpec) -> (u64, usize, f64) {
+    let rows = output.rows(periods as u64);
+    let bpv = match output.format {
+        TraceFormat::Csv => CSV_BYTES_PER_VALUE,
+        TraceFormat::Arrow => ARROW_BYTES_PER_VALUE,
+    };
+    (rows, columns, rows as f64 * columns as f64 * bpv)
+}
+
+/// Refuses a command whose estimated output (`runs` traces of `periods` periods and `columns`
+/// columns each) is over `max_gb` GB, with one line: the size, the limit and how to decimate.
+pub fn check_size(
+    file: &str,
+    periods: usize,
+    columns: usize,
+    output: &OutputSpec,
+    runs: usize,
+    max_gb: f64,
+) -> Result<()> {
+    let (rows, cols, bytes) = trace_size(periods, columns, output);
+    let total = bytes * runs as f64;
+    let limit = max_gb * 1e9;
+    if total > limit {
+        let every = (output.trace_every as f64 * total / limit).ceil().max(2.0);
+        let runs_note = if runs > 1 { format!(" for {runs} runs") } else { String::new() };
+        bail!(
+            "{file}: the trace{} would be about {} ({rows} rows x {cols} columns x ~{} bytes{runs_note}), over the limit of {}: write every N-th sample with `--set output.trace_every={every:.0}` (or larger), use `--set output.format=\"arrow\"` (8 bytes a value), shorten the duration, or raise the limit with --max-output-gb",
+            if runs > 1 { "s" } else { "" },
+            fmt_bytes(total),
+            match output.format {
+                TraceFormat::Csv => CSV_BYTES_PER_VALUE,
+                TraceFormat::Arrow => ARROW_BYTES_PER_VALUE,
+            },
+            fmt_bytes(limit),
+        );
+    }
+    Ok(())
+}
+
+/// `1.2 GB`, `350 MB`, `4.0e5 GB`: a size for messages.
+pub fn fmt_bytes(b: f64) -> String {
+    if b >= 1e14 {
+        format!("{:.1e} GB", b / 1e9)
+    } else if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.0} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", (b / 1e3).max(1.0))
+    }
+}
+
+/// The marker of a folder being written.
+const MARKER: &str = ".dzlab-writing";
+
+/// The manifest file name.
+pub const MANIFEST: &str = "manifest.json";
+
+/// An output folder of one command: [`begin`](Self::begin) marks the start (a marker file, whose
+/// modification time is the reference), [`finish`](Self::finish) lists every file under the
+/// folder written since (recursively; temporary and marker files excluded) into `manifest.json`,
+/// and removes the files an earlier dzlab manifest listed that this command did not write.
+/// Anything else in the folder is left alone.
+pub struct OutDir {
+    dir: PathBuf,
+    since: SystemTime,
+    carry: Vec<String>,
+}
+
+impl OutDir {
+    /// Creates `dir` if needed and marks the start of the command.
+    pub fn begin(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let marker = dir.join(MARKER);
+        std::fs::write(&marker, format!("{}\n", std::process::id()))
+            .with_context(|| format!("cannot write {}", marker.display()))?;
+        let since = std::fs::metadata(&marker).and_then(|m| m.modified()).unwrap_or_else(|_| SystemTime::now());
+        Ok(Self { dir: dir.to_path_buf(), since, carry: Vec::new() })
+    }
+
+    /// As [`begin`](Self::begin), continuing the command whose manifest is in `dir` (`--resume`):
+    /// the files it listed that still exist count as written by this command.
+    pub fn resume(dir: &Path) -> Result<Self> {
+        let carry = read_manifest(&dir.join(MANIFEST)).unwrap_or_default();
+        let mut od = Self::begin(dir)?;
+        od.carry = carry.into_iter().filter(|f| is_plain_relative(f) && dir.join(f).is_file()).collect();
+        Ok(od)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Writes the manifest (`complete`: the command ran to its end) and removes the files of an
+    /// earlier manifest that this command did not write; returns the files written (relative).
+    pub fn finish(self, complete: bool) -> Result<Vec<String>> {
+        let mut written = Vec::new();
+        let mut stack = vec![self.dir.clone()];
+        while let Some(d) = stack.pop() {
+            let Ok(entries) = std::fs::read_dir(&d) else { continue };
+            for e in entries.flatten() {
+                let p = e.path();
+                let Ok(meta) = e.metadata() else { continue };
+                if meta.is_dir() {
+                    stack.push(p);
+                    continue;
+                }
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name == MARKER || name.ends_with(".tmp") || (d == self.dir && name == MANIFEST) {
+                    continue;
+                }
+                if meta.modified().is_ok_and(|m| m >= self.since) {
+                    let rel = p.strip_prefix(&self.dir).expect("under dir").to_string_lossy().replace('\\', "/");
+                    written.push(rel);
+                }
+            }
+        }
+        written.extend(self.carry.iter().cloned());
+        written.sort();
+        written.dedup();
+        let manifest_path = self.dir.join(MANIFEST);
+        if let Some(old) = read_manifest(&manifest_path) {
+            for f in old {
+                if written.contains(&f) || !is_plain_relative(&f) {
+                    continue;
+                }
+                let p = self.dir.join(&f);
+                if p.is_file() {
+                    let _ = std::fs::remove_file(&p);
+                    // Remove the folders this leaves empty (up to the output folder).
+                    let mut parent = p.parent();
+                    while let Some(d) = parent {
+                        if d == self.dir || std::fs::remove_dir(d).is_err() {
+                            break;
+                        }
+                        parent = d.parent();
+                    }
+                }
+            }
+        }
+        let m = serde_json::json!({
+            "written_by": "dzlab",
+            "version": env!("CARGO_PKG_VERSION"),
+            "complete": complete,
+            "files": written,
+        });
+        write_atomic(&manifest_path, serde_json::to_string_pretty(&m)? + "\n")?;
+        let _ = std::fs::remove_file(self.dir.join(MARKER));
+        Ok(written)
+    }
+}
+
+fn is_plain_relative(f: &str) -> bool {
+    let p = Path::new(f);
+    !f.is_empty() && p.components().all(|c| matches!(c, std::path::Component::Normal(_)))
+}
+
+/// The files of a dzlab manifest (`None` if absent or not one of dzlab's).
+fn read_manifest(path: &Path) -> Option<Vec<String>> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    if v.get("written_by")?.as_str()? != "dzlab" {
+        return None;
+    }
+    Some(v.get("files")?.as_array()?.iter().filter_map(|f| f.as_str().map(String::from)).collect())
+}
+
+/// The file to open first in an output folder: `report.html` when there is one, else
+/// `report.json`, else `metrics.json`, else `sweep.csv`/`montecarlo.csv`/`summary.json`.
+pub fn open_first(dir: &Path) -> Option<PathBuf> {
+    ["report.html", "report.json", "metrics.json", "summary.json", "sweep.csv"]
+        .iter()
+        .map(|f| dir.join(f))
+        .find(|p| p.is_file())
+}
+
+/// Prints (stderr, unless `--quiet`) where the outputs are and which file to open first.
+pub fn print_outputs(dir: &Path) {
+    if progress::quiet() {
+        return;
+    }
+    match open_first(dir) {
+        Some(f) => eprintln!("outputs in {}; open first: {}", dir.display(), f.display()),
+        None => eprintln!("outputs in {}", dir.display()),
+    }
+}
+
+pub mod progress {
+    //! Progress bars on stderr (`indicatif`): hidden when stderr is not a terminal or with the
+    //! global `--quiet`.
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    use std::io::IsTerminal;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    static QUIET: AtomicBool = AtomicBool::new(false);
+
+    /// `--quiet`: no bars, no hints on stderr.
+    pub fn set_quiet(q: bool) {
+        QUIET.store(q, Ordering::Relaxed);
+    }
+
+    /// Whether `--quiet` was given.
+    pub fn quiet() -> bool {
+        QUIET.load(Ordering::Relaxed)
+    }
+
+    fn target() -> ProgressDrawTarget {
+        if quiet() || !std::io::stderr().is_terminal() {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        }
+    }
+
+    /// A bar over `total` items (`unit`: "runs", "draws"): done / total, rate, ETA.
+    pub fn bar(total: u64, unit: &str) -> ProgressBar {
+        let b = ProgressBar::with_draw_target(Some(total), target());
+        let style = ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {unit}  {{per_sec}}  ETA {{eta}}  {{msg}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        b.set_style(style);
+        b
+    }
+
+    /// A bar over simulated time (`periods` control periods of `period` s).
+    pub fn sim_bar(periods: u64, period: f64) -> ProgressBar {
+        let b = ProgressBar::with_draw_target(Some(periods), target());
+        let style = ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{msg}} / {:.0} s simulated  ETA {{eta}}",
+            periods as f64 * period
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        b.set_style(style);
+        b
+    }
+
+    /// One line on stderr when bars are shown (a stage of a command that prints as it goes).
+    pub fn note(msg: &str) {
+        if !quiet() && std::io::stderr().is_terminal() {
+            eprintln!("{msg}");
+        }
+    }
+
+    /// A spinner with a message (stages of `reproduce`).
+    pub fn stages(first: &str) -> ProgressBar {
+        let b = ProgressBar::with_draw_target(None, target());
+        b.set_style(ProgressStyle::with_template("{spinner} {elapsed} {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b.set_message(first.to_string());
+        b
+    }
+
+    /// The engine observer that moves a [`sim_bar`] (every 4096 samples: no work per sample).
+    pub struct SimProgress {
+        /// The bar.
+        pub bar: ProgressBar,
+        /// Control period \[s\].
+        pub period: f64,
+        k: u64,
+    }
+
+    impl SimProgress {
+        /// Moves `bar`.
+        pub fn new(bar: ProgressBar, period: f64) -> Self {
+            Self { bar, period, k: 0 }
+        }
+    }
+
+    impl dzlab_sim::engine::Observer for SimProgress {
+        #[inline]
+        fn row(&mut self, _row: &[f64]) {
+            self.k += 1;
+            if self.k.is_multiple_of(4096) && !self.bar.is_hidden() {
+                self.bar.set_position(self.k);
+                self.bar.set_message(format!("{:.0} s", self.k as f64 * self.period));
+            }
+        }
+        fn finish(&mut self, _termination: &dzlab_sim::engine::Termination) {
+            self.bar.finish_and_clear();
+        }
+    }
+}

@@ -150,7 +150,7 @@ fn streaming_metrics_and_csv_rows_allocate_nothing_per_sample() {
             let p = path(name);
             let sc = Scenario::load(&p, &[]).unwrap();
             let set = [format!("duration={}", periods as f64 * sc.timing.control_period)];
-            let b = Scenario::load(&p, &set).unwrap().build_arm(name).unwrap();
+            let b = Scenario::load(&p, &set).unwrap().build_arm(&p.display().to_string()).unwrap();
             let mut m = OnlineMetrics::with_end(b.joints(), *b.metrics(), 1.0);
             let mut csv = Csv(None);
             let mut term = Termination::Completed;

@@ -17,7 +17,7 @@ fn path(name: &str) -> PathBuf {
 fn both(name: &str, set: &[&str], stop: Option<usize>) -> (String, String, bool) {
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
     let sc = Scenario::load(&path(name), &set).unwrap();
-    let b = sc.build_arm(name).unwrap();
+    let b = sc.build_arm(&path(name).display().to_string()).unwrap();
     let sim = *b.sim();
     let end = sim.periods as f64 * sim.control_period;
     let mut rec = TraceRecorder::default();

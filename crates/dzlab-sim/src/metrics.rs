@@ -277,12 +277,8 @@ impl OnlineMetrics {
             } else {
                 a.after_bad_t
             };
-            let steady_state_max_abs_error = a
-                .window
-                .iter()
-                .filter(|(tk, _)| *tk >= ss_from - 1e-12)
-                .map(|(_, v)| *v)
-                .fold(0.0, f64::max);
+            let steady_state_max_abs_error =
+                a.window.iter().filter(|(tk, _)| *tk >= ss_from - 1e-12).map(|(_, v)| *v).fold(0.0, f64::max);
             js.push(JointMetrics {
                 joint: j + 1,
                 convergence_time_s,

@@ -61,7 +61,8 @@ fn completed_runs_match_the_batch_metrics_bit_for_bit() {
 #[test]
 fn runs_that_stop_early_match_too() {
     // Interrupted (an observer's stop) at several points, RASMC (dead-zone window replayed) and SMC.
-    for (name, rows) in [("ffsgr_rasmc.toml", 1), ("ffsgr_rasmc.toml", 2), ("ffsgr_rasmc.toml", 7001), ("ffsgr_smc.toml", 12345)]
+    for (name, rows) in
+        [("ffsgr_rasmc.toml", 1), ("ffsgr_rasmc.toml", 2), ("ffsgr_rasmc.toml", 7001), ("ffsgr_smc.toml", 12345)]
     {
         let (batch, online, known) = both(name, &[], Some(rows));
         assert!(batch.contains("\"termination\":\"interrupted\""), "{name}: {batch}");

@@ -31,8 +31,8 @@ pub mod sweep;
 pub mod teleop_cli;
 
 use anyhow::{Context, Result, bail};
-use dzlab_sim::{Scenario, Trace};
 use dzlab_sim::metrics::RunMetrics;
+use dzlab_sim::{Scenario, Trace};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -110,9 +110,12 @@ pub fn execute_streamed(scenario: Scenario, file: &str, dir: Option<&Path>, opts
         None => None,
     };
     let mut plot = opts.plot_rows.then(stream::PlotRows::default);
-    let mut progress = opts
-        .progress
-        .then(|| stream::progress::SimProgress::new(stream::progress::sim_bar(sim.periods as u64, sim.control_period), sim.control_period));
+    let mut progress = opts.progress.then(|| {
+        stream::progress::SimProgress::new(
+            stream::progress::sim_bar(sim.periods as u64, sim.control_period),
+            sim.control_period,
+        )
+    });
     let mut interrupt = stream::Interrupt;
     let termination = {
         let mut obs: Vec<&mut dyn Observer> = vec![&mut online, &mut interrupt];

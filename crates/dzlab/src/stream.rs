@@ -132,9 +132,8 @@ struct ArrowRows {
 impl ArrowRows {
     fn start(&mut self, columns: &[String]) -> io::Result<()> {
         use arrow_schema::{DataType, Field, Schema};
-        let schema = Arc::new(Schema::new(
-            columns.iter().map(|c| Field::new(c, DataType::Float64, false)).collect::<Vec<_>>(),
-        ));
+        let schema =
+            Arc::new(Schema::new(columns.iter().map(|c| Field::new(c, DataType::Float64, false)).collect::<Vec<_>>()));
         let file = self.file.take().expect("started once");
         self.writer = Some(arrow_ipc::writer::FileWriter::try_new(file, &schema).map_err(io::Error::other)?);
         self.schema = Some(schema);
@@ -618,7 +617,10 @@ pub mod progress {
     /// A spinner with a message (stages of `reproduce`).
     pub fn stages(first: &str) -> ProgressBar {
         let b = ProgressBar::with_draw_target(None, target());
-        b.set_style(ProgressStyle::with_template("{spinner} {elapsed} {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+        b.set_style(
+            ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
         b.enable_steady_tick(std::time::Duration::from_millis(120));
         b.set_message(first.to_string());
         b

@@ -11,8 +11,8 @@
 
 use crate::StreamOptions;
 use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
-use dzlab_sim::Termination;
 use anyhow::{Context, Result, bail};
+use dzlab_sim::Termination;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;

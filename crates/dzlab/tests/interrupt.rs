@@ -70,7 +70,13 @@ fn check_trace(path: &Path) -> Vec<Vec<f64>> {
                 .split(',')
                 .map(|c| c.parse().unwrap_or_else(|_| panic!("{}: cell `{c}` is not a number", path.display())))
                 .collect();
-            assert_eq!(cells.len(), width, "{}: a row of {} cells under a header of {width}", path.display(), cells.len());
+            assert_eq!(
+                cells.len(),
+                width,
+                "{}: a row of {} cells under a header of {width}",
+                path.display(),
+                cells.len()
+            );
             cells
         })
         .collect();

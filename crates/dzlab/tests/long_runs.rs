@@ -75,7 +75,15 @@ fn the_arrow_trace_reads_back_equal_to_the_csv_trace() {
         std::fs::read(arrow_dir.join("metrics.json")).unwrap()
     );
     // Writing CSV into the Arrow folder replaces the trace: never two traces in one folder.
-    ok(&["run", "scenarios/ffsgr_rasmc.toml", "--out", arrow_dir.to_str().unwrap(), "--no-plots", "--set", "duration=1"]);
+    ok(&[
+        "run",
+        "scenarios/ffsgr_rasmc.toml",
+        "--out",
+        arrow_dir.to_str().unwrap(),
+        "--no-plots",
+        "--set",
+        "duration=1",
+    ]);
     assert!(arrow_dir.join("trace.csv").exists() && !arrow_dir.join("trace.arrow").exists());
     let _ = std::fs::remove_dir_all(&csv_dir);
     let _ = std::fs::remove_dir_all(&arrow_dir);
@@ -160,7 +168,8 @@ fn oversized_and_bad_outputs_are_refused_before_anything_runs() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("for 2 runs"), "{err}");
-    for (set, field) in [("output.trace_every=0", "output.trace_every"), ("output.format=\"parquet\"", "output.format")] {
+    for (set, field) in [("output.trace_every=0", "output.trace_every"), ("output.format=\"parquet\"", "output.format")]
+    {
         let o = dzlab(&["run", "scenarios/ffsgr_rasmc.toml", "--out", out.to_str().unwrap(), "--set", set]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");
@@ -194,7 +203,15 @@ fn a_reused_folder_keeps_only_this_runs_files() {
 fn a_closed_stdout_ends_dzlab_quietly() {
     let out = temp_dir("pipe");
     let mut child = Command::new(BIN)
-        .args(["run", "scenarios/ffsgr_rasmc.toml", "--out", out.to_str().unwrap(), "--no-plots", "--set", "duration=20"])
+        .args([
+            "run",
+            "scenarios/ffsgr_rasmc.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+            "--set",
+            "duration=20",
+        ])
         .current_dir(ROOT)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

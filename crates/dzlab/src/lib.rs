@@ -235,6 +235,9 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
     let text = any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
         dzlab_sim::ScenarioKind::Teleop => {
+            // Study B's run is held in memory: refuse one too long before it starts.
+            let (periods, cols, output) = any::prepare_text(path, &text, set)?.trace_shape(&file)?;
+            stream::check_size_of(&file, periods, cols, &output, 1, max_output_gb, false)?;
             let od = stream::OutDir::begin(out)?;
             let code = teleop_cli::run(path, out, set, plots)?;
             od.finish(true)?;

@@ -669,7 +669,16 @@ fn cost_stats(v: &mut [u32]) -> serde_json::Value {
 /// `dzlab pil`.
 pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result<ExitCode> {
     let (sc, built) = load(path, set)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // The PIL trace is held in memory (a run is paced by the link): refuse one too long to hold.
+    crate::stream::check_size(
+        &path.display().to_string(),
+        built.sim.periods,
+        built.columns().len(),
+        &Default::default(),
+        1,
+        crate::stream::DEFAULT_MAX_OUTPUT_GB,
+    )?;
+    let od = crate::stream::OutDir::begin(out)?;
     let resolved = out.join("scenario.resolved.toml");
     std::fs::write(&resolved, sc.to_toml())?;
     let run = match &opts.target {
@@ -695,6 +704,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     if opts.plots {
         crate::plots::run_plots(out, &run.finished.output.trace, run.finished.metrics.joints.len())?;
     }
+    od.finish(run.error.is_none())?;
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
     println!(

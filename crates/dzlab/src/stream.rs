@@ -389,12 +389,34 @@ pub fn check_size(
     runs: usize,
     max_gb: f64,
 ) -> Result<()> {
+    check_size_of(file, periods, columns, output, runs, max_gb, true)
+}
+
+/// As [`check_size`]; `has_output` says whether the scenario kind takes `[output]` (arm
+/// scenarios do, teleoperation files do not), which the message then suggests.
+pub fn check_size_of(
+    file: &str,
+    periods: usize,
+    columns: usize,
+    output: &OutputSpec,
+    runs: usize,
+    max_gb: f64,
+    has_output: bool,
+) -> Result<()> {
     let (rows, cols, bytes) = trace_size(periods, columns, output);
     let total = bytes * runs as f64;
     let limit = max_gb * 1e9;
     if total > limit {
         let every = (output.trace_every as f64 * total / limit).ceil().max(2.0);
         let runs_note = if runs > 1 { format!(" for {runs} runs") } else { String::new() };
+        if !has_output {
+            bail!(
+                "{file}: the trace{} would be about {} ({rows} rows x {cols} columns x ~{CSV_BYTES_PER_VALUE} bytes{runs_note}), over the limit of {}: shorten the duration or raise the limit with --max-output-gb (this kind of scenario has no [output] decimation)",
+                if runs > 1 { "s" } else { "" },
+                fmt_bytes(total),
+                fmt_bytes(limit),
+            );
+        }
         bail!(
             "{file}: the trace{} would be about {} ({rows} rows x {cols} columns x ~{} bytes{runs_note}), over the limit of {}: write every N-th sample with `--set output.trace_every={every:.0}` (or larger), use `--set output.format=\"arrow\"` (8 bytes a value), shorten the duration, or raise the limit with --max-output-gb",
             if runs > 1 { "s" } else { "" },

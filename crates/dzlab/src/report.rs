@@ -29,10 +29,10 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
         println!(
             "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
             if c.holds { "holds" } else { "FAILS" },
-            c.claim,
-            c.paper,
-            c.ours,
-            c.criterion
+            crate::tidy_numbers(&c.claim),
+            crate::tidy_numbers(&c.paper.to_string()),
+            crate::tidy_numbers(&c.ours.to_string()),
+            crate::tidy_numbers(&c.criterion)
         );
     }
     let held = claims.iter().filter(|c| c.holds).count();

@@ -609,10 +609,13 @@ pub mod progress {
     /// A bar over `total` items (`unit`: "runs", "draws"): done / total, rate, ETA.
     pub fn bar(total: u64, unit: &str) -> ProgressBar {
         let b = ProgressBar::with_draw_target(Some(total), target());
-        let style = ProgressStyle::with_template(&format!(
-            "{{bar:40}} {{pos}}/{{len}} {unit}  {{per_sec}}  ETA {{eta}}  {{msg}}"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        let style =
+            ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit}  {{rate}}  ETA {{eta}}  {{msg}}"))
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                    let r = s.per_sec();
+                    let _ = if r >= 10.0 { write!(w, "{r:.0}/s") } else { write!(w, "{r:.2}/s") };
+                });
         b.set_style(style);
         b
     }

@@ -143,8 +143,11 @@ impl Prepared {
     pub fn run_to(self, file: &str, dir: Option<&Path>, opts: &StreamOptions) -> Result<AnyRun> {
         match self {
             Self::Arm(sc) => Ok(AnyRun::Arm(execute_streamed(sc, file, dir, opts)?)),
-            t @ Self::Teleop(..) => {
-                let r = t.run(file)?;
+            Self::Teleop(scenario, path) => {
+                let b = scenario.build(&path).map_err(|e| anyhow!("{e}"))?;
+                let run = crate::stream::run_teleop(&b);
+                let (metrics, summary) = teleop_metrics(&scenario, &b, &run);
+                let r = AnyRun::Teleop { scenario, run, metrics, summary };
                 if let Some(d) = dir {
                     r.write(d)?;
                 }

@@ -274,10 +274,16 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
             let (periods, cols, output) = any::prepare_text(path, &text, set)?.trace_shape(&file)?;
             stream::check_size_of(&file, periods, cols, &output, 1, max_output_gb, false)?;
             let od = stream::OutDir::begin(out)?;
-            let code = teleop_cli::run(path, out, set, plots)?;
-            od.finish(true)?;
+            let result = teleop_cli::run(path, out, set, plots);
+            od.finish(result.is_ok() && !stream::interrupted())?;
             stream::print_outputs(out);
-            return Ok(code);
+            if stream::interrupted() {
+                if let Err(e) = &result {
+                    eprintln!("{}", one_line(e));
+                }
+                return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));
+            }
+            return result;
         }
         dzlab_sim::ScenarioKind::Arm => {}
     }

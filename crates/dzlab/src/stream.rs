@@ -80,6 +80,14 @@ impl Observer for Interrupt {
     }
 }
 
+/// Runs a teleoperation scenario (study B, held in memory) so that a SIGINT/SIGTERM stops it at
+/// the next control sample.
+pub fn run_teleop(b: &dzlab_sim::teleop::TeleopBuilt) -> dzlab_sim::teleop::run::TeleopRun {
+    let mut rec = dzlab_sim::engine::TraceRecorder::default();
+    let (termination, identification) = b.run_observed(&mut [&mut rec, &mut Interrupt]);
+    dzlab_sim::teleop::run::TeleopRun { trace: rec.into_trace(), termination, identification }
+}
+
 /// `dir/.NAME.tmp`: where `dir/NAME` is written before its rename.
 pub fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

@@ -337,7 +337,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     let text = crate::any::scenario_text(path)?;
     let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
     let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
-    let r = b.run();
+    let r = crate::stream::run_teleop(&b);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     write_trace(&out.join("trace.csv"), &r.trace)?;
     std::fs::write(out.join("scenario.resolved.toml"), sc.to_toml())?;

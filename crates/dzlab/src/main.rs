@@ -258,8 +258,16 @@ fn main() -> ExitCode {
     quiet_on_closed_stdout();
     let cli = Cli::parse();
     dzlab::stream::progress::set_quiet(cli.quiet);
-    if let Err(e) = dzlab::stream::install_interrupt_handler() {
-        eprintln!("warning: {}", dzlab::one_line(&e));
+    // The commands that stop at the next control sample and finish their files on SIGINT/SIGTERM;
+    // the others keep the default (the signal ends them at once).
+    let graceful = matches!(
+        cli.command,
+        Command::Run { .. } | Command::Compare { .. } | Command::Sweep { .. } | Command::Montecarlo { .. }
+    );
+    if graceful {
+        if let Err(e) = dzlab::stream::install_interrupt_handler() {
+            eprintln!("warning: {}", dzlab::one_line(&e));
+        }
     }
     let result = match cli.command {
         Command::Run { scenario, out, set, no_plots, max_output_gb } => {

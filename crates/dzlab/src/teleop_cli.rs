@@ -345,7 +345,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     let text = crate::any::scenario_text(path)?;
     let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
     let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
-    let r = b.run();
+    let r = crate::stream::run_teleop(&b);
     let since = crate::html::start(out)?;
     let page_metrics;
     write_trace(&out.join("trace.csv"), &r.trace)?;

@@ -1343,6 +1343,18 @@ impl Scenario {
                         &format!("hold_before + pass_duration + hold_after >= duration = {}", self.duration),
                     ));
                 }
+                // The differential IK is tabulated at every ik_step: bound the table's size (a
+                // 6-joint table of 10 million samples is ~1 GB) before computing it.
+                let samples = total / ik_step;
+                if samples > MAX_IK_SAMPLES {
+                    return Err(v.invalid(
+                        "reference.ik_step",
+                        ik_step,
+                        &format!(
+                            "a step giving at most {MAX_IK_SAMPLES:e} IK samples over hold_before + pass_duration + hold_after = {total} s (this gives {samples:.3e}): a larger ik_step or a shorter pass"
+                        ),
+                    ));
+                }
                 let line = CartesianLine {
                     start,
                     direction: *direction,
@@ -1361,6 +1373,9 @@ impl Scenario {
         }
     }
 }
+
+/// Most samples of a Cartesian-line reference's IK table (`reference.kind = "cartesian_line"`).
+pub const MAX_IK_SAMPLES: f64 = 1e7;
 
 fn plant_kind(p: &PlantSpec) -> &'static str {
     match p {

@@ -280,7 +280,9 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
             let od = stream::OutDir::begin(out)?;
             let result = teleop_cli::run(path, out, set, plots);
             od.finish(result.is_ok() && !stream::interrupted())?;
-            stream::print_outputs(out);
+            if result.is_ok() {
+                stream::print_outputs(out);
+            }
             if stream::interrupted() {
                 if let Err(e) = &result {
                     eprintln!("{}", one_line(e));
@@ -292,7 +294,8 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
         dzlab_sim::ScenarioKind::Arm => {}
     }
     let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let opts = StreamOptions { max_output_gb: None, plot_rows: plots, progress: true };
+    // A bounded in-memory copy of the trace (plots, and report.html's pose animation) even with --no-plots.
+    let opts = StreamOptions { max_output_gb: None, plot_rows: true, progress: true };
     // Refuse an oversized run before touching the folder.
     {
         let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -315,7 +318,6 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
     od.finish(!interrupted)?;
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());
-    stream::print_outputs(out);
     if interrupted {
         eprintln!(
             "{}: {}; the files in {} hold the run up to that sample",
@@ -326,6 +328,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
         return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));
     }
     if f.output.termination.kind() != "completed" {
+        // One line on stderr (the error names the trace kept), no outputs hint beside it.
         bail!(
             "{}: {} (trace kept in {})",
             path.display(),
@@ -333,6 +336,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
             out.join("trace.csv").display()
         );
     }
+    stream::print_outputs(out);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -395,7 +399,6 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
     }
     od.finish(!interrupted)?;
     println!("wrote {}", out.display());
-    stream::print_outputs(out);
     if interrupted {
         eprintln!("interrupted: the files in {} hold each run up to where it stopped", out.display());
         return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));
@@ -404,6 +407,7 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
     if !failed.is_empty() {
         bail!("runs stopped early: {}", failed.join(", "));
     }
+    stream::print_outputs(out);
     Ok(ExitCode::SUCCESS)
 }
 

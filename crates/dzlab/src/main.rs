@@ -274,10 +274,8 @@ fn main() -> ExitCode {
         cli.command,
         Command::Run { .. } | Command::Compare { .. } | Command::Sweep { .. } | Command::Montecarlo { .. }
     );
-    if graceful {
-        if let Err(e) = dzlab::stream::install_interrupt_handler() {
-            eprintln!("warning: {}", dzlab::one_line(&e));
-        }
+    if graceful && let Err(e) = dzlab::stream::install_interrupt_handler() {
+        eprintln!("warning: {}", dzlab::one_line(&e));
     }
     let result = match cli.command {
         Command::Run { scenario, out, set, no_plots, max_output_gb } => {

@@ -46,6 +46,7 @@ pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCo
     if !["ffsgr", "ffsgr-6dof", "teleop", "actor-critic"].contains(&study) {
         bail!("unknown study `{study}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`");
     }
+    let existed = out.exists();
     let od = crate::stream::OutDir::begin(out)?;
     // The studies but ffsgr print as they go: a stage line rather than a live spinner for them.
     let code = if study == "ffsgr" {
@@ -61,7 +62,15 @@ pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCo
             _ => crate::report_ac::reproduce_ac(out, inputs),
         }
     };
-    let code = code?;
+    let code = match code {
+        Ok(c) => c,
+        Err(e) => {
+            // A study refused before it wrote anything (a bad --set, a bad file): leave no folder
+            // behind that it created; anything it did write stays.
+            od.abandon(existed);
+            return Err(e);
+        }
+    };
     od.finish(true)?;
     crate::stream::print_outputs(out);
     Ok(code)

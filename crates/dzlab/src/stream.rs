@@ -489,6 +489,16 @@ impl OutDir {
         Ok(od)
     }
 
+    /// Gives up a command that failed: removes the marker, and the folder itself when this
+    /// command created it (`existed` false) and nothing else was written into it.
+    pub fn abandon(self, existed: bool) {
+        let _ = std::fs::remove_file(self.dir.join(MARKER));
+        if !existed {
+            // remove_dir only removes an empty folder
+            let _ = std::fs::remove_dir(&self.dir);
+        }
+    }
+
     /// The folder.
     pub fn path(&self) -> &Path {
         &self.dir

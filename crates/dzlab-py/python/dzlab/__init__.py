@@ -104,12 +104,16 @@ def identify(
     scenario: Union[str, "os.PathLike[str]", None] = None,
     arm: str = "master",
     out: Union[str, "os.PathLike[str]", None] = None,
+    allow_partial: bool = False,
 ) -> dict:
     """Offline dead-zone identification from arrays (``dzlab identify``'s RLS): ``t`` (n,),
     ``u`` and ``q`` (n, 2) the command held from each sample on and the measured angles. The
     stage-1 ``scenario`` gives the arm, gain, RLS and window (default: the built-in
     ``teleop_stage1.toml``); with ``out`` the parameters file is written as the command writes
-    it. Returns the estimates per joint, their 95 % half-widths, convergence and warnings."""
+    it. Returns the estimates per joint, their 95 % half-widths, convergence, each direction's
+    ``status`` (``converged``, ``not converged``, ``not excited``), ``unidentified`` and warnings.
+    A direction not identified raises :class:`DzlabError` (as ``dzlab identify`` exits 1) unless
+    ``allow_partial=True``, which returns (and writes) the result with those directions marked."""
     import numpy as np
 
     t = np.ascontiguousarray(t, dtype=np.float64)
@@ -117,7 +121,7 @@ def identify(
     q = np.ascontiguousarray(q, dtype=np.float64)
     sc = None if scenario is None else os.fspath(scenario)
     o = None if out is None else os.fspath(out)
-    return _dzlab.identify(t, u, q, sc, arm, o)
+    return _dzlab.identify(t, u, q, sc, arm, o, allow_partial)
 
 
 def reproduce(

@@ -45,41 +45,6 @@ pub fn one_line(e: &anyhow::Error) -> String {
     format!("{e:#}").replace('\n', " ")
 }
 
-/// Printed text with its float noise removed: every decimal number written with more than 12
-/// significant digits (`0.7010000000000001`, `0.004999999999999893`) is shown with 10 (`0.701`,
-/// `0.005`). For what the commands print; the files keep every digit.
-pub fn tidy_numbers(text: &str) -> String {
-    let b = text.as_bytes();
-    let (mut out, mut i) = (String::with_capacity(text.len()), 0);
-    while i < b.len() {
-        let starts = b[i].is_ascii_digit() && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'));
-        if !starts {
-            let ch = text[i..].chars().next().expect("in bounds");
-            out.push(ch);
-            i += ch.len_utf8();
-            continue;
-        }
-        let mut j = i;
-        while j < b.len() && (b[j].is_ascii_digit() || b[j] == b'.') {
-            j += 1;
-        }
-        let tok = &text[i..j];
-        let digits = tok.bytes().filter(u8::is_ascii_digit).count();
-        match tok.parse::<f64>() {
-            Ok(v) if tok.contains('.') && digits > 12 && v.is_finite() => {
-                let mag = if v == 0.0 { 0 } else { v.abs().log10().floor() as i32 };
-                let decimals = (9 - mag).max(0) as usize;
-                let s = format!("{v:.decimals$}");
-                let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-                out.push_str(&s);
-            }
-            _ => out.push_str(tok),
-        }
-        i = j;
-    }
-    out
-}
-
 /// A finished run with its metrics.
 pub struct Finished {
     /// The scenario (after overrides).
@@ -409,20 +374,4 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
     }
     stream::print_outputs(out);
     Ok(ExitCode::SUCCESS)
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn tidy_numbers_drops_float_noise_only() {
-        assert_eq!(super::tidy_numbers("ours: 0.7010000000000001 s"), "ours: 0.701 s");
-        assert_eq!(super::tidy_numbers("period 0.004999999999999893 s"), "period 0.005 s");
-        assert_eq!(super::tidy_numbers("-12.345678901234567"), "-12.3456789");
-        // Short numbers, integers, names with digits stay as written.
-        assert_eq!(
-            super::tidy_numbers("k1 = 0.001, q_1 x2 1234567890123 3.25"),
-            "k1 = 0.001, q_1 x2 1234567890123 3.25"
-        );
-        assert_eq!(super::tidy_numbers("ü 0.1000000000000000055 é"), "ü 0.1 é");
-    }
 }

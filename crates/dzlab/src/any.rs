@@ -239,7 +239,22 @@ fn joint_columns(m: &RunMetrics) -> Vec<(String, String)> {
             out.push((format!("{name}_{}", j + 1), x.to_string()));
         }
     }
+    // Added after the first six per joint (so earlier columns keep their positions): the
+    // actuator-output chattering and the convergence time in each `[metrics] bands` band.
+    for (j, jm) in m.joints.iter().enumerate() {
+        out.push((format!("chattering_tau_{}", j + 1), jm.chattering_tau.to_string()));
+        for b in &jm.convergence {
+            let t = b.time_s.map_or(String::new(), |t| t.to_string());
+            out.push((format!("{}_{}", band_column(b.band_rad), j + 1), t));
+        }
+    }
     out
+}
+
+/// The sweep/Monte Carlo column stem of the convergence time in band `band` \[rad\]:
+/// `convergence_time_s_band0.02` (the band as `f64::to_string` writes it).
+pub fn band_column(band: f64) -> String {
+    format!("convergence_time_s_band{band}")
 }
 
 impl AnyRun {

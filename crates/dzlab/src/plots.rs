@@ -167,3 +167,87 @@ pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Resu
     }
     Ok(())
 }
+
+/// Lines of one sweep plot at most (joints × values of the other axes); the rest are left out
+/// and the title says how many.
+const SWEEP_MAX_LINES: usize = 16;
+
+/// Plots of a sweep, metric against parameter: for each per-joint summary column stem
+/// (`rms_error` of `rms_error_1`, `rms_error_2`, …) one `sweep_<stem>.svg` with the first axis
+/// whose values are all numbers on x (the run index when none is) and one line per joint and
+/// combination of the other axes' values. Points without a value (a convergence time of a run
+/// that never converged) are left out. Returns the number of files written.
+pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
+    let x_axis = grid.axes.iter().position(|(_, v)| v.iter().all(|s| s.trim().parse::<f64>().is_ok()));
+    let x_label = x_axis.map_or("run".to_string(), |i| grid.axes[i].0.clone());
+    // Stems in first-seen order, each with its joint suffixes.
+    let mut stems: Vec<(String, Vec<String>)> = Vec::new();
+    for row in &grid.rows {
+        for (k, _) in &row.summary {
+            let Some((stem, j)) = k.rsplit_once('_').filter(|(_, j)| j.parse::<usize>().is_ok()) else { continue };
+            match stems.iter_mut().find(|(s, _)| s == stem) {
+                Some((_, js)) if !js.iter().any(|x| x == j) => js.push(j.to_string()),
+                Some(_) => {}
+                None => stems.push((stem.to_string(), vec![j.to_string()])),
+            }
+        }
+    }
+    let mut written = 0;
+    for (stem, joints) in &stems {
+        let mut lines: Vec<Series> = Vec::new();
+        for j in joints {
+            let col = format!("{stem}_{j}");
+            // One line per combination of the other axes' values, in grid order.
+            let mut groups: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+            for row in &grid.rows {
+                let others: Vec<String> = grid
+                    .axes
+                    .iter()
+                    .zip(&row.values)
+                    .enumerate()
+                    .filter(|(i, _)| Some(*i) != x_axis)
+                    .map(|(_, ((k, _), v))| format!("{k}={v}"))
+                    .collect();
+                let label =
+                    if others.is_empty() { format!("joint {j}") } else { format!("joint {j}, {}", others.join(", ")) };
+                let x = match x_axis {
+                    Some(i) => row.values[i].trim().parse::<f64>().unwrap_or(f64::NAN),
+                    None => row.run as f64,
+                };
+                let y = row.summary.iter().find(|(k, _)| *k == col).and_then(|(_, v)| v.parse::<f64>().ok());
+                let g = match groups.iter_mut().position(|(l, _)| *l == label) {
+                    Some(p) => &mut groups[p].1,
+                    None => {
+                        groups.push((label, Vec::new()));
+                        &mut groups.last_mut().expect("just pushed").1
+                    }
+                };
+                if let Some(y) = y.filter(|y| y.is_finite()) {
+                    g.push((x, y));
+                }
+            }
+            for (label, mut pts) in groups {
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                if !pts.is_empty() {
+                    lines.push((label, pts));
+                }
+            }
+        }
+        if lines.is_empty() {
+            continue;
+        }
+        let total = lines.len();
+        lines.truncate(SWEEP_MAX_LINES);
+        let title = if total > SWEEP_MAX_LINES {
+            format!("{stem} vs {x_label} (first {SWEEP_MAX_LINES} of {total} lines)")
+        } else {
+            format!("{stem} vs {x_label}")
+        };
+        // One point per line (a one-value axis) is drawn as a dot.
+        let scatter = lines.iter().all(|(_, p)| p.len() < 2);
+        let file = format!("sweep_{}.svg", stem.replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_"));
+        chart(&dir.join(file), &title, &x_label, stem, &lines, scatter)?;
+        written += 1;
+    }
+    Ok(written)
+}

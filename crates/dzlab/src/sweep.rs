@@ -383,6 +383,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
     write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
     crate::stream::write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
     if complete {
+        crate::plots::sweep_plots(out, &grid)?;
         crate::html::write_sweep(out, &file, &grid, since)?;
     }
     let missing: Vec<usize> = {

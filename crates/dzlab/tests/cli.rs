@@ -433,7 +433,26 @@ fn sweep_rows_equal_single_runs() {
             let swept: f64 = rows[3][col(&format!("{key}_{}", j + 1))].parse().expect("number");
             assert_eq!(swept, joint[key].as_f64().expect("number"), "{key}, joint {}", j + 1);
         }
+        let swept: f64 = rows[3][col(&format!("chattering_tau_{}", j + 1))].parse().expect("number");
+        assert_eq!(swept, joint["chattering_tau"].as_f64().expect("number"));
+        // One column per band of `[metrics] bands` (empty when the joint never converged in it).
+        for b in joint["convergence"].as_array().expect("bands") {
+            let cell = &rows[3][col(&format!("convergence_time_s_band{}_{}", b["band_rad"], j + 1))];
+            match b["time_s"].as_f64() {
+                Some(t) => assert_eq!(cell.parse::<f64>().expect("number"), t),
+                None => assert_eq!(cell, ""),
+            }
+        }
     }
+    // The metric-against-parameter plots: x is the first numeric axis, one line per joint and
+    // value of the other axis; report.html shows them.
+    let svg = std::fs::read_to_string(out.join("sweep_rms_error.svg")).expect("sweep_rms_error.svg");
+    assert!(svg.contains("rms_error vs controller.estimator.k1"), "title");
+    for label in ["joint 1, timing.control_period=0.001", "joint 2, timing.control_period=0.002"] {
+        assert!(svg.contains(label), "legend {label}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).expect("report.html");
+    assert!(html.contains("rms_error vs controller.estimator.k1"), "plot inlined in report.html");
 }
 
 /// A bad grid value stops the sweep before any run, naming the field and the combination.

@@ -668,6 +668,16 @@ pub struct RunPage<'a> {
 
 /// Writes `report.html` of one run into `dir`.
 pub fn write_run(dir: &Path, run: &RunPage, since: SystemTime) -> Result<PathBuf> {
+    write_run_with(dir, run, since, None)
+}
+
+/// [`write_run`] with one more section (`id`, title, content) after the metrics.
+fn write_run_with(
+    dir: &Path,
+    run: &RunPage,
+    since: SystemTime,
+    extra: Option<(&str, &str, &Value)>,
+) -> Result<PathBuf> {
     let mut p = Page::new(&format!("dzlab run: {}", run.name), &format!("scenario file {}", run.file));
     p.section("scenario", "Scenario");
     let mut rows = vec![("termination".to_string(), run.termination.clone())];
@@ -678,6 +688,10 @@ pub fn write_run(dir: &Path, run: &RunPage, since: SystemTime) -> Result<PathBuf
     match &run.metrics {
         m if is_run_metrics(m) => p.value(&Value::Array(vec![m.clone()])),
         m => p.value(m),
+    }
+    if let Some((id, title, v)) = extra {
+        p.section(id, title);
+        p.value(v);
     }
     if let Some(poses) = &run.poses {
         p.section("poses", "Successive poses");
@@ -749,6 +763,22 @@ pub fn write_montecarlo(dir: &Path, file: &str, summary: &Value, summary_text: &
 
 /// Writes `report.html` of `dzlab run` of an arm scenario (`file` as given) into `dir`.
 pub fn write_arm_run(dir: &Path, file: &str, f: &crate::Finished, since: SystemTime) -> Result<PathBuf> {
+    write_arm_run_with(dir, file, f, since, None)
+}
+
+/// Writes `report.html` of `dzlab pil` into `dir`: the page of [`write_arm_run`] with a section
+/// on the link and the board's cost per step (`pil.json`'s content).
+pub fn write_pil_run(dir: &Path, file: &str, f: &crate::Finished, pil: &Value, since: SystemTime) -> Result<PathBuf> {
+    write_arm_run_with(dir, file, f, since, Some(("pil", "Link and board cost (pil.json)", pil)))
+}
+
+fn write_arm_run_with(
+    dir: &Path,
+    file: &str,
+    f: &crate::Finished,
+    since: SystemTime,
+    extra: Option<(&str, &str, &Value)>,
+) -> Result<PathBuf> {
     let kin = poses::Kinematics::of(&f.scenario, file);
     let poses = kin.as_ref().and_then(|k| {
         poses::arm_runs(
@@ -764,7 +794,7 @@ pub fn write_arm_run(dir: &Path, file: &str, f: &crate::Finished, since: SystemT
         metrics: serde_json::to_value(&f.metrics)?,
         poses,
     };
-    write_run(dir, &page, since)
+    write_run_with(dir, &page, since, extra)
 }
 
 /// Writes `report.html` of `dzlab compare` of `runs` (from the files `paths`, in order; their

@@ -679,6 +679,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         crate::stream::DEFAULT_MAX_OUTPUT_GB,
     )?;
     let od = crate::stream::OutDir::begin(out)?;
+    let since = crate::html::start(out)?;
     let resolved = out.join("scenario.resolved.toml");
     std::fs::write(&resolved, sc.to_toml())?;
     let run = match &opts.target {
@@ -700,10 +701,11 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         Target::Udp(addr) => run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, opts.timeout, opts.faults),
     };
     write_run(out, &run.finished)?;
-    write_cost(out, &run, &opts.target)?;
+    let pil_json = write_cost(out, &run, &opts.target)?;
     if opts.plots {
         crate::plots::run_plots(out, &run.finished.output.trace, run.finished.metrics.joints.len())?;
     }
+    crate::html::write_pil_run(out, &path.display().to_string(), &run.finished, &pil_json, since)?;
     od.finish(run.error.is_none())?;
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
@@ -726,8 +728,8 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     Ok(ExitCode::SUCCESS)
 }
 
-/// `board_cost.csv` and `pil.json`.
-fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<()> {
+/// `board_cost.csv` and `pil.json` (returned).
+fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::Value> {
     let mut csv = String::from("k,outcome,command_ticks,step_ticks\n");
     for r in &run.records {
         let o = match r.outcome {
@@ -773,7 +775,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<()> {
         "error": run.error,
     });
     std::fs::write(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;
-    Ok(())
+    Ok(json)
 }
 
 /// The host as the controller: answers samples on UDP at `addr` with the scenario's controller

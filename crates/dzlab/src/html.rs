@@ -732,8 +732,22 @@ fn write_compare(
 
 /// Writes `report.html` of `dzlab sweep` into `dir`: the axes and sweep.csv's table (numbers to
 /// their meaningful digits), and any plots written since `since` (`--traces` folders).
-pub fn write_sweep(dir: &Path, file: &str, grid: &crate::sweep::Grid, since: SystemTime) -> Result<PathBuf> {
-    let mut p = Page::new("dzlab sweep", &format!("scenario file {file}, {} runs", grid.rows.len()));
+pub fn write_sweep(
+    dir: &Path,
+    file: &str,
+    grid: &crate::sweep::Grid,
+    total: usize,
+    since: SystemTime,
+) -> Result<PathBuf> {
+    let subtitle = if grid.rows.len() == total {
+        format!("scenario file {file}, {total} runs")
+    } else {
+        format!(
+            "scenario file {file}: interrupted, {} of {total} runs finished (continue with --resume)",
+            grid.rows.len()
+        )
+    };
+    let mut p = Page::new("dzlab sweep", &subtitle);
     p.section("axes", "Axes");
     let axes: Vec<(String, String)> = grid.axes.iter().map(|(k, v)| (k.clone(), v.join(", "))).collect();
     p.key_values(&axes);

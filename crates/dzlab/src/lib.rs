@@ -277,9 +277,8 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
         report_ac::ac_plots(out, &f.output.trace)?;
     }
-    if !interrupted {
-        html::write_arm_run(out, &file, &f, since)?;
-    }
+    // An interrupted run's page says so (its termination) and shows the metrics up to that sample.
+    html::write_arm_run(out, &file, &f, since)?;
     od.finish(!interrupted)?;
     print_table(&[&f.metrics]);
     println!("wrote {}", out.display());

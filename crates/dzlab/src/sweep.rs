@@ -384,8 +384,9 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
     crate::stream::write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
     if complete {
         crate::plots::sweep_plots(out, &grid)?;
-        crate::html::write_sweep(out, &file, &grid, since)?;
     }
+    // An interrupted sweep's page lists the finished runs and says how many are missing.
+    crate::html::write_sweep(out, &file, &grid, runs, since)?;
     let missing: Vec<usize> = {
         let have: std::collections::BTreeSet<usize> = grid.rows.iter().map(|r| r.run).collect();
         (0..runs).filter(|i| !have.contains(i)).collect()

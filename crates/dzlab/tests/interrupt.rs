@@ -139,6 +139,10 @@ fn sigint_stops_a_run_at_a_sample_with_whole_files() {
     let manifest = json(&out.join("manifest.json"));
     assert_eq!(manifest["complete"], false);
     assert!(manifest["files"].as_array().unwrap().iter().any(|f| f == "trace.csv"));
+    // report.html is the run's page (not the "not finished" placeholder), and it says where the
+    // run stopped.
+    let html = std::fs::read_to_string(out.join("report.html")).expect("report.html");
+    assert!(html.contains("interrupted at t = ") && html.contains("ffsgr_rasmc"), "report.html of the interrupted run");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -194,6 +198,11 @@ fn sigint_keeps_every_finished_sweep_run_and_resume_completes_it() {
     assert_eq!(runs.len(), finished);
     assert!(runs.windows(2).all(|w| w[0] < w[1]), "grid order: {runs:?}");
     assert_eq!(json(&out.join("sweep.json")).as_array().unwrap().len(), finished);
+    let html = std::fs::read_to_string(out.join("report.html")).expect("report.html");
+    assert!(
+        html.contains(&format!("interrupted, {finished} of 12 runs finished")),
+        "report.html of the interrupted sweep"
+    );
     // Every run folder left is whole: finished runs completed, runs cut short say interrupted.
     for d in std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()) {
         check_trace(&d.join("trace.csv"));

@@ -12,6 +12,7 @@ pub mod builtin;
 pub mod csv_input;
 pub mod discrete_control;
 pub mod engine;
+pub mod file;
 pub mod inputs;
 pub mod kind;
 pub mod metrics;

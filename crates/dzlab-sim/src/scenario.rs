@@ -279,7 +279,7 @@ pub fn read_relative(scenario_file: &str, rel: &str) -> Result<(String, String),
     }
     let path = resolve_relative(Path::new(scenario_file), rel);
     let name = path.display().to_string();
-    match std::fs::read_to_string(&path) {
+    match crate::file::read_text(&path) {
         Ok(t) => Ok((t, name)),
         Err(e) => Err(FileReadError { name, message: format!("cannot read: {e}") }),
     }
@@ -963,7 +963,7 @@ impl Scenario {
     /// validates.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::file::read_text(path)
             .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
         Self::from_toml_str(&text, &file, overrides)
     }

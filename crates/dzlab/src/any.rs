@@ -52,7 +52,7 @@ pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared>
 /// exactly (a `montecarlo` key written inside another construct), the rest of the file is
 /// re-serialised instead. A file without the table is returned as it is.
 pub fn scenario_text(path: &Path) -> Result<String> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = dzlab_sim::file::read_text(path).with_context(|| format!("{}: cannot read", path.display()))?;
     Ok(strip_montecarlo(&text))
 }
 

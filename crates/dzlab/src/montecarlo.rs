@@ -649,7 +649,7 @@ pub fn montecarlo(
     }
     start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop))?;
-    let raw = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    let raw = dzlab_sim::file::read_text(path).with_context(|| format!("{file}: cannot read"))?;
     if traces {
         let nominal = prepare_text(path, &crate::any::strip_montecarlo(&raw), set)?;
         let (periods, cols, output) = nominal.trace_shape(&file)?;

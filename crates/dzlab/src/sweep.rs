@@ -264,7 +264,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// Reads a journal: its identity line and the rows of the finished runs (a last line cut short by
 /// a crash is ignored).
 fn read_journal(path: &Path) -> Result<(serde_json::Value, Vec<GridRow>)> {
-    let text = std::fs::read_to_string(path)
+    let text = dzlab_sim::file::read_text(path)
         .with_context(|| format!("--resume: {}: cannot read (no interrupted sweep in this folder)", path.display()))?;
     let mut lines = text.lines();
     let id: serde_json::Value = lines

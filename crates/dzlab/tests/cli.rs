@@ -109,6 +109,23 @@ fn col(header: &[String], name: &str) -> usize {
 // Bad input: exit non-zero, one line on stderr, naming the file and the field (and the range).
 // ---------------------------------------------------------------------------------------------
 
+/// A scenario path to an endless source (`/dev/zero`) or a folder stops at once with one line,
+/// instead of reading forever; nothing is written.
+#[test]
+fn endless_or_folder_scenario_is_one_line() {
+    let dir = TempDir::new("endless");
+    let out = dir.join("out");
+    if cfg!(unix) {
+        let o = dzlab(&["run", "/dev/zero", "--out", out.to_str().unwrap()]);
+        assert_one_line_error(&o, &["/dev/zero: cannot read: more than 256 MiB"]);
+    }
+    let folder = dir.join("a_folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let o = dzlab(&["run", folder.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_one_line_error(&o, &["a_folder: cannot read: is a folder"]);
+    assert!(!out.exists(), "nothing written");
+}
+
 #[test]
 fn malformed_toml_is_one_line_naming_file_and_field() {
     let dir = TempDir::new("syntax");

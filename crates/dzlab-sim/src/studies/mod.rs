@@ -124,9 +124,42 @@ impl StudyInputs {
                 )));
             }
         }
+        // A study holds its runs' traces in memory: refuse overrides that make a run too long
+        // before anything runs (`dzlab run` streams a long run to disk instead).
+        'files: for f in files {
+            let Some(mut t) = f.table.clone() else { continue };
+            for a in self.set.iter().filter(|a| f.has(a)) {
+                if crate::scenario::apply_override(&mut t, a).is_err() {
+                    continue 'files; // the scenario loader reports it, with the file and field
+                }
+            }
+            let num = |k: &str| match crate::scenario::get_key(&t, k) {
+                Some(toml::Value::Float(x)) => Some(*x),
+                Some(toml::Value::Integer(i)) => Some(*i as f64),
+                _ => None,
+            };
+            if let (Some(d), Some(p)) = (num("duration"), num("timing.control_period"))
+                && p > 0.0
+                && d / p > MAX_STUDY_SAMPLES
+            {
+                return Err(ScenarioError::Override {
+                    file: format!("reproduce {study}"),
+                    assignment: self.set.join(" --set "),
+                    message: format!(
+                        "{}: {} control samples per run (duration {d} s, period {p} s); a study holds its runs in memory, at most {MAX_STUDY_SAMPLES:e} samples (run one long scenario with `dzlab run`, which streams it to disk)",
+                        f.file,
+                        (d / p).round()
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 }
+
+/// Most control samples of one run of a built-in study (its traces are held in memory): 10⁷, a
+/// 10⁴-s run at 1 kHz.
+pub const MAX_STUDY_SAMPLES: f64 = 1e7;
 
 impl ScenarioText {
     /// Whether the key of `assignment` names a value of this file.
@@ -172,5 +205,10 @@ mod tests {
         assert!(
             inputs(&[]).read("nothing.toml").unwrap_err().to_string().contains("scenarios/nothing.toml (built in)")
         );
+        // A run too long to hold in memory is refused before the study runs, with one line.
+        let e = inputs(&["duration=1e9"]).check_set("ffsgr", &[&pd, &ras]).unwrap_err().to_string();
+        assert!(e.contains("1000000000000 control samples per run") && e.contains("at most 1e7"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+        inputs(&["duration=100.0"]).check_set("ffsgr", &[&pd, &ras]).unwrap();
     }
 }

@@ -103,6 +103,10 @@ enum Command {
         /// Also write every draw's run folder (draw_000000/, ...).
         #[arg(long)]
         traces: bool,
+        /// Continue the interrupted study in DIR (the same command otherwise): only the draws
+        /// missing from its journal run; the result equals an uninterrupted study.
+        #[arg(long)]
+        resume: bool,
         /// With --traces: refuse a study whose estimated traces are over this many GB in all.
         #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
         max_output_gb: f64,
@@ -286,8 +290,9 @@ fn main() -> ExitCode {
             let opts = dzlab::sweep::SweepOptions { traces, resume, max_output_gb };
             dzlab::sweep::sweep(&scenario, &out, &set, &vary, &opts)
         }
-        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces, max_output_gb } => {
-            dzlab::montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, traces, max_output_gb)
+        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces, resume, max_output_gb } => {
+            let opts = dzlab::montecarlo::McOptions { traces, resume, max_output_gb };
+            dzlab::montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, &opts)
         }
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })

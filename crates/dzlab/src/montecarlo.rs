@@ -469,6 +469,25 @@ pub fn study(
     out: Option<&Path>,
     traces: bool,
 ) -> Result<Study> {
+    study_resumed(path, raw, set, draw_specs, draws, start, seed, out, traces, None, Vec::new())
+}
+
+/// [`study`], continuing from the rows `done` of draws already finished (they are not run again)
+/// and appending each newly finished draw's row to `journal`.
+#[allow(clippy::too_many_arguments)]
+fn study_resumed(
+    path: &Path,
+    raw: &str,
+    set: &[String],
+    draw_specs: &[String],
+    draws: u64,
+    start: u64,
+    seed: u64,
+    out: Option<&Path>,
+    traces: bool,
+    journal: Option<&crate::stream::Journal>,
+    done: Vec<Row>,
+) -> Result<Study> {
     if draws == 0 || draws > MAX_DRAWS {
         bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
     }
@@ -492,8 +511,14 @@ pub fn study(
             bail!("{file}: montecarlo key `{k}`: allowed the path of a number of the scenario (as for --set)");
         }
     }
+    let mut done: Vec<Row> = done.into_iter().filter(|r| (start..end).contains(&r.draw)).collect();
+    done.sort_by_key(|r| r.draw);
+    done.dedup_by_key(|r| r.draw);
+    let have: std::collections::BTreeSet<u64> = done.iter().map(|r| r.draw).collect();
     // Every draw's values and scenario, before anything runs.
     let prepared: Vec<(u64, Vec<f64>, Result<Prepared, String>)> = (start..end)
+        .filter(|i| !have.contains(i))
+        .collect::<Vec<_>>()
         .into_par_iter()
         .map(|i| {
             let values = draw_values(seed, i, &dists);
@@ -512,8 +537,9 @@ pub fn study(
     if out.is_none() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
+    bar.set_position(have.len() as u64);
     let opts = crate::StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
-    let rows: Vec<Option<Row>> = prepared
+    let new_rows: Vec<Option<Row>> = prepared
         .into_par_iter()
         .map(|(draw, values, sc)| {
             if crate::stream::interrupted() {
@@ -540,11 +566,16 @@ pub fn study(
                 },
                 Ok(r) => row(draw, values, &r)?,
             };
+            if let Some(j) = journal {
+                j.append(&r)?;
+            }
             Ok(Some(r))
         })
         .collect::<Result<Vec<_>>>()?;
     bar.finish_and_clear();
-    let rows: Vec<Row> = rows.into_iter().flatten().collect();
+    let mut rows: Vec<Row> = done;
+    rows.extend(new_rows.into_iter().flatten());
+    rows.sort_by_key(|r| r.draw);
     Ok(Study { file, seed, start, draws, set: set.to_vec(), dists, rows })
 }
 
@@ -630,8 +661,28 @@ impl Study {
     }
 }
 
+/// Options of `dzlab montecarlo` beyond the study's definition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct McOptions {
+    /// Also write every draw's run folder (`draw_NNNNNN/`).
+    pub traces: bool,
+    /// Continue the interrupted study in the output folder (its journal).
+    pub resume: bool,
+    /// With `traces`: the limit on the estimated traces in all \[GB\].
+    pub max_output_gb: f64,
+}
+
+/// The journal of a Monte Carlo study in progress: an identity line, then one [`Row`] (JSON) per
+/// finished draw, in the order they finished.
+pub const JOURNAL: &str = "montecarlo.journal.jsonl";
+
 /// `dzlab montecarlo FILE --draws N --seed S --out DIR [--start K] [--set …] [--draw KEY=DIST …]
-/// [--traces]`.
+/// [--traces] [--resume]`. Each finished draw is appended to the journal
+/// (`montecarlo.journal.jsonl`) as it completes; SIGINT/SIGTERM stop the draws in progress and
+/// start no more, the files then hold the finished draws (`manifest.json` says complete: false),
+/// and the same command with `--resume` runs the missing draws only. A completed study's files
+/// are in draw order and the same, resumed or not.
+#[allow(clippy::too_many_arguments)]
 pub fn montecarlo(
     path: &Path,
     out: &Path,
@@ -640,9 +691,9 @@ pub fn montecarlo(
     draws: u64,
     start: u64,
     seed: u64,
-    traces: bool,
-    max_output_gb: f64,
+    opts: &McOptions,
 ) -> Result<ExitCode> {
+    let traces = opts.traces;
     let file = path.display().to_string();
     if draws == 0 || draws > MAX_DRAWS {
         bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
@@ -653,10 +704,32 @@ pub fn montecarlo(
     if traces {
         let nominal = prepare_text(path, &crate::any::strip_montecarlo(&raw), set)?;
         let (periods, cols, output) = nominal.trace_shape(&file)?;
-        crate::stream::check_size(&file, periods, cols, &output, draws as usize, max_output_gb)?;
+        crate::stream::check_size(&file, periods, cols, &output, draws as usize, opts.max_output_gb)?;
     }
-    let od = crate::stream::OutDir::begin(out)?;
-    let s = study(path, &raw, set, draw_specs, draws, start, seed, Some(out), traces)?;
+    let id = json!({
+        "dzlab_montecarlo_journal": 1,
+        "scenario_fnv1a": format!("{:016x}", crate::stream::fnv1a(raw.as_bytes())),
+        "set": set,
+        "draw": draw_specs,
+        "draws": draws,
+        "start": start,
+        "seed": seed,
+        "traces": traces,
+    });
+    let journal_path = out.join(JOURNAL);
+    let (od, journal, done) = if opts.resume {
+        let (journal, done) = crate::stream::Journal::resume::<Row>(
+            &journal_path,
+            &id,
+            "Monte Carlo study",
+            "scenario file, --set, --draw, --draws, --start, --seed or --traces",
+        )?;
+        (crate::stream::OutDir::resume(out)?, journal, done)
+    } else {
+        let od = crate::stream::OutDir::begin(out)?;
+        (od, crate::stream::Journal::create(&journal_path, &id)?, Vec::new())
+    };
+    let s = study_resumed(path, &raw, set, draw_specs, draws, start, seed, Some(out), traces, Some(&journal), done)?;
     let complete = s.rows.len() as u64 == draws;
     write_csv(&out.join("montecarlo.csv"), &s.csv_records())?;
     crate::stream::write_atomic(&out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
@@ -666,13 +739,14 @@ pub fn montecarlo(
     print!("{text}");
     if complete {
         crate::html::write_montecarlo(out, &file, &summary, &text)?;
+        journal.remove();
     }
     od.finish(complete)?;
     println!("wrote {}", out.display());
     crate::stream::print_outputs(out);
     if !complete {
         eprintln!(
-            "interrupted: {} of {draws} draws finished; montecarlo.csv and summary.json hold those only (manifest.json says complete: false)",
+            "interrupted: {} of {draws} draws finished; montecarlo.csv and summary.json hold those only (manifest.json says complete: false); continue with the same command and --resume",
             s.rows.len()
         );
         return Ok(ExitCode::from(crate::stream::EXIT_INTERRUPTED));

@@ -699,3 +699,78 @@ pub mod progress {
         }
     }
 }
+
+/// The journal of a many-run command in progress (`sweep`, `montecarlo`): a first line with the
+/// command's identity (JSON), then one JSON record per finished run, appended (and flushed) as
+/// each finishes, from any thread. An interrupted command continues from it (`--resume`); a
+/// completed one removes it.
+pub struct Journal {
+    path: PathBuf,
+    file: std::sync::Mutex<File>,
+}
+
+impl Journal {
+    /// Starts a journal at `path` with the identity `id`.
+    pub fn create(path: &Path, id: &serde_json::Value) -> Result<Self> {
+        std::fs::write(path, serde_json::to_string(id)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Self::open(path)
+    }
+
+    /// Continues the journal at `path`: checks that it was started with the identity `id` (else
+    /// the error names the command `what` and the inputs `inputs` that must be the same) and
+    /// returns it with the records of the finished runs (a last line cut short by a crash is
+    /// ignored).
+    pub fn resume<T: serde::de::DeserializeOwned>(
+        path: &Path,
+        id: &serde_json::Value,
+        what: &str,
+        inputs: &str,
+    ) -> Result<(Self, Vec<T>)> {
+        let text = std::fs::read_to_string(path).with_context(|| {
+            format!("--resume: {}: cannot read (no interrupted {what} in this folder)", path.display())
+        })?;
+        let mut lines = text.lines();
+        let old: serde_json::Value = lines
+            .next()
+            .and_then(|l| serde_json::from_str(l).ok())
+            .with_context(|| format!("--resume: {}: not a {what} journal", path.display()))?;
+        if old != *id {
+            bail!(
+                "--resume: {} was started with another {inputs}; run the same command, or start anew without --resume",
+                path.display()
+            );
+        }
+        let rows = lines.filter_map(|l| serde_json::from_str::<T>(l).ok()).collect();
+        Ok((Self::open(path)?, rows))
+    }
+
+    fn open(path: &Path) -> Result<Self> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(Self { path: path.to_path_buf(), file: std::sync::Mutex::new(file) })
+    }
+
+    /// Appends one finished run's record (one line, flushed).
+    pub fn append<T: serde::Serialize>(&self, record: &T) -> Result<()> {
+        let line = serde_json::to_string(record)? + "\n";
+        let mut f = self.file.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        f.write_all(line.as_bytes())
+            .and_then(|()| f.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+
+    /// Removes the journal of a completed command.
+    pub fn remove(self) {
+        let Self { path, file } = self;
+        drop(file);
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// FNV-1a of `bytes` (identifies a scenario's text in a journal).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}

@@ -11,6 +11,7 @@
 
 use crate::StreamOptions;
 use crate::any::{AnyRun, Prepared, prepare_text, scenario_text};
+use crate::stream::Journal;
 use anyhow::{Context, Result, bail};
 use dzlab_sim::Termination;
 use rayon::prelude::*;
@@ -257,24 +258,6 @@ pub const JOURNAL: &str = "sweep.journal.jsonl";
 /// Whether the sweep in a folder is complete: `{"complete": …, "finished": …, "total": …}`.
 pub const STATUS: &str = "sweep.status.json";
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-}
-
-/// Reads a journal: its identity line and the rows of the finished runs (a last line cut short by
-/// a crash is ignored).
-fn read_journal(path: &Path) -> Result<(serde_json::Value, Vec<GridRow>)> {
-    let text = dzlab_sim::file::read_text(path)
-        .with_context(|| format!("--resume: {}: cannot read (no interrupted sweep in this folder)", path.display()))?;
-    let mut lines = text.lines();
-    let id: serde_json::Value = lines
-        .next()
-        .and_then(|l| serde_json::from_str(l).ok())
-        .with_context(|| format!("--resume: {}: not a sweep journal", path.display()))?;
-    let rows = lines.filter_map(|l| serde_json::from_str::<GridRow>(l).ok()).collect();
-    Ok((id, rows))
-}
-
 /// `dzlab sweep FILE --out DIR [--set …] --vary KEY=V1,V2,… [--vary …] [--traces] [--resume]`,
 /// for every scenario kind (arm, actor–critic, teleoperation). Each finished run is appended to
 /// the journal (`sweep.journal.jsonl`) as it completes; SIGINT/SIGTERM stop the runs in progress
@@ -305,37 +288,25 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
     }
     let id = serde_json::json!({
         "dzlab_sweep_journal": 1,
-        "scenario_fnv1a": format!("{:016x}", fnv1a(text.as_bytes())),
+        "scenario_fnv1a": format!("{:016x}", crate::stream::fnv1a(text.as_bytes())),
         "set": set,
         "vary": vary,
         "traces": opts.traces,
     });
     let journal_path = out.join(JOURNAL);
     let mut done: Vec<GridRow> = Vec::new();
-    let od = if opts.resume {
-        let (old, rows) = read_journal(&journal_path)?;
-        if old != id {
-            bail!(
-                "--resume: {} was started with another scenario file, --set, --vary or --traces; run the same command, or start anew without --resume",
-                journal_path.display()
-            );
-        }
+    let (od, journal) = if opts.resume {
+        let (journal, rows) =
+            Journal::resume::<GridRow>(&journal_path, &id, "sweep", "scenario file, --set, --vary or --traces")?;
         done = rows.into_iter().filter(|r| r.run < runs).collect();
         done.sort_by_key(|r| r.run);
         done.dedup_by_key(|r| r.run);
-        crate::stream::OutDir::resume(out)?
+        (crate::stream::OutDir::resume(out)?, journal)
     } else {
         let od = crate::stream::OutDir::begin(out)?;
-        std::fs::write(&journal_path, serde_json::to_string(&id)? + "\n")
-            .with_context(|| format!("cannot write {}", journal_path.display()))?;
-        od
+        (od, Journal::create(&journal_path, &id)?)
     };
     let since = crate::html::start(out)?;
-    let journal = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&journal_path)
-        .with_context(|| format!("cannot write {}", journal_path.display()))?;
-    let journal = std::sync::Mutex::new(journal);
     let have: std::collections::BTreeSet<usize> = done.iter().map(|r| r.run).collect();
     let bar = crate::stream::progress::bar(runs as u64, "runs");
     bar.set_position(have.len() as u64);
@@ -360,16 +331,8 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
                 Ok(row) => row,
                 Err(e) => return Some(Err(e)),
             };
-            let line = match serde_json::to_string(&row) {
-                Ok(l) => l + "\n",
-                Err(e) => return Some(Err(e.into())),
-            };
-            {
-                use std::io::Write;
-                let mut j = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                if let Err(e) = j.write_all(line.as_bytes()).and_then(|()| j.flush()) {
-                    return Some(Err(anyhow::anyhow!("cannot write {}: {e}", journal_path.display())));
-                }
+            if let Err(e) = journal.append(&row) {
+                return Some(Err(e));
             }
             bar.inc(1);
             Some(Ok(row))
@@ -398,9 +361,8 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
         "missing": missing,
     });
     crate::stream::write_atomic(&out.join(STATUS), serde_json::to_string_pretty(&status)? + "\n")?;
-    drop(journal);
     if complete {
-        let _ = std::fs::remove_file(&journal_path);
+        journal.remove();
     }
     od.finish(complete)?;
     print_summary(&grid);

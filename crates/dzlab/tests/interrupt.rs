@@ -1,6 +1,7 @@
 //! SIGINT mid-way through `dzlab run` and `dzlab sweep --traces` (issue 11): every file left is
 //! whole and parseable, metrics.json says interrupted, sweep.csv holds every finished run, and
-//! `--resume` completes the sweep into exactly the files of an uninterrupted one.
+//! `--resume` completes the sweep into exactly the files of an uninterrupted one; the same for a
+//! Monte Carlo study.
 //!
 //! Robust on a loaded machine: the signal is sent once the output shows the run in progress (the
 //! streamed trace has grown, the sweep journal holds finished runs), never after a fixed sleep,
@@ -230,6 +231,72 @@ fn sigint_keeps_every_finished_sweep_run_and_resume_completes_it() {
             let p = format!("run_{i:04}/{f}");
             assert_eq!(std::fs::read(out.join(&p)).unwrap(), std::fs::read(reference.join(&p)).unwrap(), "{p}");
         }
+    }
+    no_temporaries(&out);
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&reference);
+}
+
+fn montecarlo_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "montecarlo",
+        "scenarios/ffsgr_rasmc.toml",
+        "--out",
+        out,
+        "--draws",
+        "12",
+        "--seed",
+        "5",
+        "--set",
+        "duration=1000",
+        "--draw",
+        "controller.estimator.k1=uniform(0.0001,0.001)",
+    ];
+    a.extend_from_slice(extra);
+    a
+}
+
+/// SIGINT mid-way through `dzlab montecarlo`: the files hold every finished draw, in draw order;
+/// `--resume` runs the missing draws only, and the result equals an uninterrupted study's bytes.
+#[test]
+fn sigint_keeps_every_finished_draw_and_resume_completes_the_study() {
+    let out = temp_dir("mc");
+    let reference = temp_dir("mc-ref");
+    let out_s = out.to_str().unwrap();
+    let mut child = spawn(&montecarlo_args(out_s, &[]));
+    let journal = out.join("montecarlo.journal.jsonl");
+    wait_for("two finished draws in the journal", &mut child, || {
+        std::fs::read_to_string(&journal).is_ok_and(|t| t.lines().count() >= 3)
+    });
+    sigint(&child);
+    let (code, err) = finish(child);
+    assert_eq!(code, Some(130), "exit status of an interrupted study; stderr: {err}");
+    assert!(err.contains("--resume"), "stderr says how to continue: {err}");
+    no_temporaries(&out);
+    assert_eq!(json(&out.join("manifest.json"))["complete"], false);
+    let mut rd = csv::Reader::from_path(out.join("montecarlo.csv")).expect("montecarlo.csv");
+    let draws: Vec<u64> = rd.records().map(|r| r.expect("whole record")[0].parse().expect("draw")).collect();
+    assert!((2..12).contains(&draws.len()), "finished {} of 12", draws.len());
+    assert!(draws.windows(2).all(|w| w[0] < w[1]), "draw order: {draws:?}");
+    assert_eq!(json(&out.join("montecarlo.json"))["rows"].as_array().unwrap().len(), draws.len());
+    // Resumed with other inputs: refused, nothing changed.
+    let (code, err) = finish(spawn(&montecarlo_args(out_s, &["--resume", "--start", "1"])));
+    assert_ne!(code, Some(0));
+    assert!(err.contains("was started with another"), "{err}");
+
+    let args: Vec<&str> = montecarlo_args(out_s, &["--resume"]);
+    let (code, err) = finish(spawn(&args));
+    assert_eq!(code, Some(0), "resume: {err}");
+    let (code, err) = finish(spawn(&montecarlo_args(reference.to_str().unwrap(), &[])));
+    assert_eq!(code, Some(0), "reference study: {err}");
+    assert!(!journal.exists(), "a completed study drops its journal");
+    assert_eq!(json(&out.join("manifest.json"))["complete"], true);
+    for f in ["montecarlo.csv", "montecarlo.json", "summary.json"] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(reference.join(f)).unwrap(),
+            "{f} of the resumed study differs from the uninterrupted one"
+        );
     }
     no_temporaries(&out);
     let _ = std::fs::remove_dir_all(&out);

@@ -27,21 +27,28 @@ struct Cli {
     quiet: bool,
 }
 
+/// The arguments `dzlab run` and `dzlab pil` share.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Override a scenario value, e.g. `--set controller.sliding.ks=[2.0,2.0]` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Skip the SVG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario: trace.csv, metrics.json, scenario.resolved.toml and SVG plots in DIR.
     Run {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Output folder (created if missing).
-        #[arg(long)]
-        out: PathBuf,
-        /// Override a scenario value, e.g. `--set controller.sliding.ks=[2.0,2.0]` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Skip the SVG plots.
-        #[arg(long)]
-        no_plots: bool,
+        #[command(flatten)]
+        run: RunArgs,
         /// Refuse a run whose estimated trace is over this many GB (rows x columns x bytes per
         /// value), before it starts.
         #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
@@ -188,20 +195,12 @@ enum Command {
     },
     /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
     /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
-    /// Writes what `dzlab run` writes, plus board_cost.csv and pil.json.
+    /// Writes what `dzlab run` writes, plus board_cost.csv and pil.json. The scenario is a 2-link
+    /// arm (study A) with a PD or RASMC controller; the firmware is built from the resolved scenario
+    /// (`--set` included).
     Pil {
-        /// Scenario file (TOML), a 2-link arm (study A) with a PD or RASMC controller for the firmware.
-        scenario: PathBuf,
-        /// Output folder (created if missing).
-        #[arg(long)]
-        out: PathBuf,
-        /// Override a scenario value, as for `dzlab run` (repeatable); the firmware is built from
-        /// the resolved scenario.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Skip the SVG plots.
-        #[arg(long)]
-        no_plots: bool,
+        #[command(flatten)]
+        run: RunArgs,
         /// A prebuilt MPS2-AN386 firmware ELF for QEMU (default: build firmware/ from the scenario).
         #[arg(long)]
         firmware: Option<PathBuf>,
@@ -282,7 +281,7 @@ fn main() -> ExitCode {
         eprintln!("warning: {}", dzlab::one_line(&e));
     }
     let result = match cli.command {
-        Command::Run { scenario, out, set, no_plots, max_output_gb } => {
+        Command::Run { run: RunArgs { scenario, out, set, no_plots }, max_output_gb } => {
             dzlab::run_cmd(&scenario, &out, &set, !no_plots, max_output_gb)
         }
         Command::Compare { scenarios, out, max_output_gb } => dzlab::compare(&scenarios, &out, max_output_gb),
@@ -302,10 +301,7 @@ fn main() -> ExitCode {
             dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols, allow_partial)
         }
         Command::Pil {
-            scenario,
-            out,
-            set,
-            no_plots,
+            run: RunArgs { scenario, out, set, no_plots },
             firmware,
             qemu,
             port,

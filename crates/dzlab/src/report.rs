@@ -134,12 +134,45 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
         );
     }
     println!("  (* = the default scenario)");
+    println!("\nReadings of the gains the paper does not state (one run replaced at a time):");
+    println!(
+        "  {:<72} {:>9} {:>10} {:>9} {:>10} {:>10}",
+        "reading", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1"
+    );
+    for r in &study.readings {
+        let j = &r.metrics.joints;
+        println!(
+            "  {:<72} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}",
+            format!("{}{}", r.reading.label, if r.is_default { " *" } else { "" }),
+            fmt_opt(j[0].convergence_time_s),
+            j[0].steady_state_max_abs_error,
+            fmt_opt(j[1].convergence_time_s),
+            j[1].steady_state_max_abs_error,
+            j[0].chattering
+        );
+    }
+    for cr in &study.claim_readings {
+        println!("  {:<32} {}", cr.claim, cr.summary());
+    }
+    // Each claim that uses a run with readings carries its verdict under each (`readings`) and
+    // for which it holds (`readings_summary`); `holds` stays the default reading's verdict.
+    let mut claims = serde_json::to_value(&study.claims)?;
+    for c in claims.as_array_mut().into_iter().flatten() {
+        if let Some(cr) = study.claim_readings.iter().find(|x| c["id"] == x.claim.as_str()) {
+            c["readings"] = serde_json::to_value(&cr.readings)?;
+            c["readings_summary"] = json!(cr.summary());
+        }
+    }
     let mut report = json!({
         "study": "ffsgr",
         "paper": "seed 000: A Robust Adaptive Trajectory Tracking Algorithm Using SMC and Machine Learning for FFSGRs with Actuator Dead Zones, Section 4.1",
         "runs": metrics,
-        "claims": study.claims,
+        "claims": claims,
         "claims_held": format!("{held} of {}", study.claims.len()),
+        "readings": {
+            "what": "the runs whose gains the paper does not state, under each plausible reading (the scenario file's own first, marked is_default); every claim that uses such a run lists its verdict under each reading in its `readings`, the other runs at their defaults",
+            "runs": study.readings,
+        },
         "sensitivity": {
             "base": "ffsgr_rasmc",
             "what": "RASMC re-run with one open or misprinted choice changed at a time",

@@ -3,6 +3,11 @@
 //! Runs PD, SMC (switching gain sized for the worst-case dead-zone loss), the ablation "RASMC
 //! without its networks" (SMC with RASMC's small switching gain) and RASMC; checks the paper's
 //! claims; and re-runs RASMC with one open or misprinted choice changed at a time (sensitivity).
+//!
+//! Some claims hinge on a gain the paper does not state (the PD gains, the SMC switching gain):
+//! [`readings`] is the documented table of the plausible readings of each, and every claim that
+//! uses such a run is re-checked under each reading ([`ClaimReadings`]), one reading at a time,
+//! the other runs at their defaults. The default runs (and so each claim's `holds`) are unchanged.
 
 use super::{Claim, ScenarioText, StudyInputs, close};
 use crate::metrics::RunMetrics;
@@ -52,6 +57,137 @@ pub struct Variant {
     pub is_default: bool,
 }
 
+/// One plausible reading of a gain the paper leaves unstated: a run of the study ([`RUNS`])
+/// with `overrides` applied (the empty list: the scenario file as it is, the default reading).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Reading {
+    /// Stable identifier (`pd_...`, `smc_...`).
+    pub id: String,
+    /// The run it replaces (a [`RUNS`] entry).
+    pub run: String,
+    /// What the reading is.
+    pub label: String,
+    /// Why it is plausible (and how its gains were sized).
+    pub why: String,
+    /// The `--set` assignments that make it (after the user's `--set`).
+    pub overrides: Vec<String>,
+}
+
+/// The readings of the unstated gains, in report order: for each run whose gains the paper does
+/// not give, the scenario file's own choice first (no overrides), then the other plausible
+/// readings.
+///
+/// - PD (`ffsgr_pd`): the file's `k_p = 180`, `k_d = 30` with gravity compensation (the linear
+///   part of the sliding-mode law, see the file); and the literal *pure* PD (no gravity
+///   compensation) with large gains, sized so that the worst static error, (max |G₁| + the
+///   larger dead-band offset) / k_p = (60 + 15) N·m / k_p, equals one of the convergence bands:
+///   `k_p = 1500` for 0.05 rad and `k_p = 3750` for 0.02 rad; `k_d = k_p / 6` keeps the error
+///   dynamics of the sliding surface (c = 6).
+/// - SMC (`ffsgr_smc`): the file's switching gain 16 (the worst dead-zone loss plus friction
+///   plus disturbance, 15.7, rounded up) and 20.
+pub fn readings() -> Vec<Reading> {
+    let r = |id: &str, run: &str, label: &str, why: &str, o: &[&str]| Reading {
+        id: id.into(),
+        run: run.into(),
+        label: label.into(),
+        why: why.into(),
+        overrides: o.iter().map(|x| x.to_string()).collect(),
+    };
+    let pure = |kp: &str, kd: &str| {
+        [
+            format!("controller.pd.kp=[{kp}, {kp}]"),
+            format!("controller.pd.kd=[{kd}, {kd}]"),
+            "controller.pd.gravity_compensation=false".to_string(),
+        ]
+    };
+    let (p1, p2) = (pure("1500.0", "250.0"), pure("3750.0", "625.0"));
+    vec![
+        r(
+            "pd_180_30_gravity_compensated",
+            "ffsgr_pd",
+            "PD k_p = 180, k_d = 30 with gravity compensation (the scenario file)",
+            "the linear part K_g s of the sliding-mode law (31), c K_g = 180, K_g = 30, so PD, SMC and RASMC share one linear feedback",
+            &[],
+        ),
+        r(
+            "pd_pure_1500_250",
+            "ffsgr_pd",
+            "pure PD k_p = 1500, k_d = 250, no gravity compensation",
+            "the literal PD with a large gain: (max |G1| + max dead-band offset) / k_p = (60 + 15) / 1500 = 0.05 rad, the convergence band; k_d = k_p / 6 (the surface's c = 6)",
+            &p1.iter().map(String::as_str).collect::<Vec<_>>(),
+        ),
+        r(
+            "pd_pure_3750_625",
+            "ffsgr_pd",
+            "pure PD k_p = 3750, k_d = 625, no gravity compensation",
+            "the literal PD with a larger gain: (60 + 15) / 3750 = 0.02 rad, the narrower band; k_d = k_p / 6",
+            &p2.iter().map(String::as_str).collect::<Vec<_>>(),
+        ),
+        r(
+            "smc_ks_16",
+            "ffsgr_smc",
+            "SMC switching gain K_s = 16 (the scenario file)",
+            "covers the worst dead-zone loss plus friction plus disturbance: 15 + 0.2 + 0.5 = 15.7, rounded up",
+            &[],
+        ),
+        r(
+            "smc_ks_20",
+            "ffsgr_smc",
+            "SMC switching gain K_s = 20",
+            "a rounder margin above the same 15.7 N m bound",
+            &["controller.sliding.ks=[20.0, 20.0]"],
+        ),
+    ]
+}
+
+/// The run of one [`Reading`]: its metrics, summarised.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReadingRun {
+    /// The reading.
+    #[serde(flatten)]
+    pub reading: Reading,
+    /// The reading is the scenario file as it is.
+    pub is_default: bool,
+    /// The run's metrics (the project's contract).
+    pub metrics: RunMetrics,
+}
+
+/// One reading's verdict on a claim.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ReadingVerdict {
+    /// [`Reading::id`].
+    pub reading: String,
+    /// [`Reading::label`].
+    pub label: String,
+    /// Our value under the reading.
+    pub ours: serde_json::Value,
+    /// Whether the claim holds under the reading (by the claim's criterion).
+    pub holds: bool,
+}
+
+/// The verdicts of one claim under every reading of the unstated gains of the runs it uses.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ClaimReadings {
+    /// [`Claim::id`].
+    pub claim: String,
+    /// One verdict per reading of each run the claim uses (the default reading included).
+    pub readings: Vec<ReadingVerdict>,
+}
+
+impl ClaimReadings {
+    /// `"holds under every reading"`, `"fails under every reading"` or `"holds under A, B; fails
+    /// under C"`: for which reading the verdict holds.
+    pub fn summary(&self) -> String {
+        let (yes, no): (Vec<&ReadingVerdict>, Vec<&ReadingVerdict>) = self.readings.iter().partition(|r| r.holds);
+        let ids = |v: &[&ReadingVerdict]| v.iter().map(|r| r.reading.as_str()).collect::<Vec<_>>().join(", ");
+        match (yes.is_empty(), no.is_empty()) {
+            (false, true) => "holds under every reading".into(),
+            (true, _) => "fails under every reading".into(),
+            _ => format!("holds under {}; fails under {}", ids(&yes), ids(&no)),
+        }
+    }
+}
+
 /// The whole study.
 #[derive(Debug, Clone)]
 pub struct Study {
@@ -61,6 +197,10 @@ pub struct Study {
     pub claims: Vec<Claim>,
     /// Sensitivity variants.
     pub sensitivity: Vec<Variant>,
+    /// The runs of every [`readings`] entry (the default readings are the default runs).
+    pub readings: Vec<ReadingRun>,
+    /// Per claim that uses a run with readings: its verdict under each.
+    pub claim_readings: Vec<ClaimReadings>,
 }
 
 fn run_one(sc: Scenario, file: &str) -> Result<StudyRun, ScenarioError> {
@@ -163,8 +303,49 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
             })
         })
         .collect::<Result<_, ScenarioError>>()?;
-    let claims = claims(&runs);
-    Ok(Study { runs, claims, sensitivity })
+    // The readings: one run each (the default readings are the default runs, not re-run).
+    let table = readings();
+    let reading_runs: Vec<StudyRun> = table
+        .par_iter()
+        .map(|r| {
+            let i = RUNS.iter().position(|n| *n == r.run).expect("a reading names a run of the study");
+            if r.overrides.is_empty() {
+                return Ok(runs[i].clone());
+            }
+            let f = &files[i];
+            let sc = Scenario::from_toml_str(&f.text, &f.file, &inputs.overrides(f, &r.overrides))?;
+            run_one(sc, &f.file)
+        })
+        .collect::<Result<_, ScenarioError>>()?;
+    let base: Vec<(Claim, Vec<usize>)> = claims_using(&runs.iter().collect::<Vec<_>>());
+    let mut claim_readings: Vec<ClaimReadings> = Vec::new();
+    for (reading, rr) in table.iter().zip(&reading_runs) {
+        let i = RUNS.iter().position(|n| *n == reading.run).expect("a reading names a run of the study");
+        let mut with: Vec<&StudyRun> = runs.iter().collect();
+        with[i] = rr;
+        for ((default, uses), (c, _)) in base.iter().zip(claims_using(&with)) {
+            if !uses.contains(&i) {
+                continue;
+            }
+            let v = ReadingVerdict {
+                reading: reading.id.clone(),
+                label: reading.label.clone(),
+                ours: c.ours,
+                holds: c.holds,
+            };
+            match claim_readings.iter_mut().find(|x| x.claim == default.id) {
+                Some(x) => x.readings.push(v),
+                None => claim_readings.push(ClaimReadings { claim: default.id.clone(), readings: vec![v] }),
+            }
+        }
+    }
+    let readings = table
+        .into_iter()
+        .zip(reading_runs)
+        .map(|(reading, r)| ReadingRun { is_default: reading.overrides.is_empty(), reading, metrics: r.metrics })
+        .collect();
+    let claims = base.into_iter().map(|(c, _)| c).collect();
+    Ok(Study { runs, claims, sensitivity, readings, claim_readings })
 }
 
 fn max_ss(m: &RunMetrics) -> f64 {
@@ -182,60 +363,77 @@ fn rms_tau(r: &StudyRun, j: usize) -> f64 {
 
 /// The paper's claims, each with its criterion.
 pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
+    claims_using(&runs.iter().collect::<Vec<_>>()).into_iter().map(|(c, _)| c).collect()
+}
+
+/// The claims, each with the indices (in [`RUNS`]) of the runs it uses.
+fn claims_using(runs: &[&StudyRun]) -> Vec<(Claim, Vec<usize>)> {
     let (pd, smc, abl, ras) = (&runs[0].metrics, &runs[1].metrics, &runs[2].metrics, &runs[3].metrics);
     let conv = |m: &RunMetrics, j: usize| m.joints[j].convergence_time_s;
     let mut c = Vec::new();
     let tol = 0.25;
-    for (id, name, m, paper, joint) in [
-        ("convergence_joint1_pd", "PD", pd, 3.0, 0),
-        ("convergence_joint1_smc", "SMC", smc, 1.1, 0),
-        ("convergence_joint1_rasmc", "RASMC", ras, 0.8, 0),
-        ("convergence_joint2_pd", "PD", pd, 0.9, 1),
-        ("convergence_joint2_smc", "SMC", smc, 2.8, 1),
-        ("convergence_joint2_rasmc", "RASMC", ras, 6.4, 1),
+    for (id, name, m, paper, joint, run) in [
+        ("convergence_joint1_pd", "PD", pd, 3.0, 0, 0),
+        ("convergence_joint1_smc", "SMC", smc, 1.1, 0, 1),
+        ("convergence_joint1_rasmc", "RASMC", ras, 0.8, 0, 3),
+        ("convergence_joint2_pd", "PD", pd, 0.9, 1, 0),
+        ("convergence_joint2_smc", "SMC", smc, 2.8, 1, 1),
+        ("convergence_joint2_rasmc", "RASMC", ras, 6.4, 1, 3),
     ] {
-        c.push(Claim {
-            id: id.into(),
-            claim: format!("joint-{} convergence time of {name} is {paper} s (Section 4.1)", joint + 1),
-            paper: json!(paper),
-            ours: json!(conv(m, joint)),
-            criterion: format!(
-                "within ±{:.0} % of the paper's value (band {} rad)",
-                tol * 100.0,
-                runs[0].scenario.metrics.band
-            ),
-            holds: close(conv(m, joint), paper, tol),
-        });
+        c.push((
+            Claim {
+                id: id.into(),
+                claim: format!("joint-{} convergence time of {name} is {paper} s (Section 4.1)", joint + 1),
+                paper: json!(paper),
+                ours: json!(conv(m, joint)),
+                criterion: format!(
+                    "within ±{:.0} % of the paper's value (band {} rad)",
+                    tol * 100.0,
+                    runs[0].scenario.metrics.band
+                ),
+                holds: close(conv(m, joint), paper, tol),
+            },
+            vec![run],
+        ));
     }
     let order = matches!((conv(ras, 0), conv(smc, 0), conv(pd, 0)), (Some(r), Some(s), Some(p)) if r < s && s < p);
-    c.push(Claim {
-        id: "convergence_joint1_order".into(),
-        claim: "RASMC converges faster than SMC, SMC faster than PD on joint 1 (0.8 < 1.1 < 3 s)".into(),
-        paper: json!("RASMC < SMC < PD"),
-        ours: json!({"rasmc": conv(ras, 0), "smc": conv(smc, 0), "pd": conv(pd, 0)}),
-        criterion: "strict order of the joint-1 convergence times, all finite".into(),
-        holds: order,
-    });
+    c.push((
+        Claim {
+            id: "convergence_joint1_order".into(),
+            claim: "RASMC converges faster than SMC, SMC faster than PD on joint 1 (0.8 < 1.1 < 3 s)".into(),
+            paper: json!("RASMC < SMC < PD"),
+            ours: json!({"rasmc": conv(ras, 0), "smc": conv(smc, 0), "pd": conv(pd, 0)}),
+            criterion: "strict order of the joint-1 convergence times, all finite".into(),
+            holds: order,
+        },
+        vec![0, 1, 3],
+    ));
     let (a, r) = (max_ss(abl), max_ss(ras));
-    c.push(Claim {
-        id: "steady_state_error_rasmc".into(),
-        claim: "maximum steady-state error with compensation is 0.015 rad (abstract, Section 4.1)".into(),
-        paper: json!(0.015),
-        ours: json!(r),
-        criterion: "RASMC's max steady-state |e| over both joints <= 0.015 rad × 1.25".into(),
-        holds: r <= 0.015 * 1.25,
-    });
-    c.push(Claim {
-        id: "steady_state_error_reduction".into(),
-        claim: "compensation reduces the maximum steady-state error from 0.06 to 0.015 rad (4×)".into(),
-        paper: json!({"without": 0.06, "with": 0.015, "ratio": 4.0}),
-        ours: json!({"without (ablation: SMC, Ks = 1, no networks)": a, "with (RASMC)": r, "ratio": a / r}),
-        criterion: "ablation / RASMC max steady-state |e| >= 3".into(),
-        holds: a / r >= 3.0,
-    });
+    c.push((
+        Claim {
+            id: "steady_state_error_rasmc".into(),
+            claim: "maximum steady-state error with compensation is 0.015 rad (abstract, Section 4.1)".into(),
+            paper: json!(0.015),
+            ours: json!(r),
+            criterion: "RASMC's max steady-state |e| over both joints <= 0.015 rad × 1.25".into(),
+            holds: r <= 0.015 * 1.25,
+        },
+        vec![3],
+    ));
+    c.push((
+        Claim {
+            id: "steady_state_error_reduction".into(),
+            claim: "compensation reduces the maximum steady-state error from 0.06 to 0.015 rad (4×)".into(),
+            paper: json!({"without": 0.06, "with": 0.015, "ratio": 4.0}),
+            ours: json!({"without (ablation: SMC, Ks = 1, no networks)": a, "with (RASMC)": r, "ratio": a / r}),
+            criterion: "ablation / RASMC max steady-state |e| >= 3".into(),
+            holds: a / r >= 3.0,
+        },
+        vec![2, 3],
+    ));
     let (ks_smc, ks_ras) = (ks(&runs[1].scenario), ks(&runs[3].scenario));
     let (ss_smc, ss_ras) = (max_ss(smc), max_ss(ras));
-    c.push(Claim {
+    c.push((Claim {
         id: "smaller_switching_gain".into(),
         claim: "with compensation the robust (switching) gain is greatly reduced without losing tracking (Fig. 10)"
             .into(),
@@ -243,12 +441,12 @@ pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
         ours: json!({"ks_smc": ks_smc, "ks_rasmc": ks_ras, "max_ss_error_smc": ss_smc, "max_ss_error_rasmc": ss_ras}),
         criterion: "RASMC's Ks < SMC's Ks and RASMC's max steady-state |e| <= 1.25 × SMC's".into(),
         holds: ks_ras < ks_smc && ss_ras <= 1.25 * ss_smc,
-    });
+    }, vec![1, 3]));
     let ch = |m: &RunMetrics| m.joints.iter().map(|j| j.chattering).sum::<f64>();
     // The paper's Fig. 10 shows torque: the actuator output's total variation is reported beside
     // the command's (the dead zone hides command chatter inside the band).
     let ch_tau = |m: &RunMetrics| m.joints.iter().map(|j| j.chattering_tau).sum::<f64>();
-    c.push(Claim {
+    c.push((Claim {
         id: "less_chattering".into(),
         claim: "chattering is significantly weakened with compensation (Fig. 10)".into(),
         paper: json!("RASMC chattering << SMC chattering"),
@@ -256,19 +454,22 @@ pub fn claims(runs: &[StudyRun]) -> Vec<Claim> {
                      "smc_tau": ch_tau(smc), "rasmc_tau": ch_tau(ras), "ratio_smc_over_rasmc_tau": ch_tau(smc) / ch_tau(ras)}),
         criterion: "SMC's command total variation per second (both joints) >= 2 × RASMC's, and the same of the actuator torque".into(),
         holds: ch(smc) >= 2.0 * ch(ras) && ch_tau(smc) >= 2.0 * ch_tau(ras),
-    });
+    }, vec![1, 3]));
     let dz: Vec<Option<f64>> = (0..JOINTS)
         .map(|j| ras.study.get("dead_zone_estimation").and_then(|v| v[j]["steady_state_rms_error"].as_f64()))
         .collect();
-    let rel: Vec<Option<f64>> = (0..JOINTS).map(|j| dz[j].map(|e| e / rms_tau(&runs[3], j + 1).max(1e-12))).collect();
-    c.push(Claim {
-        id: "dead_zone_identified".into(),
-        claim: "the RBF estimator identifies the dead zone accurately (Fig. 8)".into(),
-        paper: json!("D^(u_C) ≈ D(u_C)"),
-        ours: json!({"steady_state_rms_error": dz, "relative_to_rms_D": rel}),
-        criterion: "steady-state RMS(D^ − D) <= 10 % of RMS(D) on both joints".into(),
-        holds: rel.iter().all(|r| r.is_some_and(|r| r <= 0.10)),
-    });
+    let rel: Vec<Option<f64>> = (0..JOINTS).map(|j| dz[j].map(|e| e / rms_tau(runs[3], j + 1).max(1e-12))).collect();
+    c.push((
+        Claim {
+            id: "dead_zone_identified".into(),
+            claim: "the RBF estimator identifies the dead zone accurately (Fig. 8)".into(),
+            paper: json!("D^(u_C) ≈ D(u_C)"),
+            ours: json!({"steady_state_rms_error": dz, "relative_to_rms_D": rel}),
+            criterion: "steady-state RMS(D^ − D) <= 10 % of RMS(D) on both joints".into(),
+            holds: rel.iter().all(|r| r.is_some_and(|r| r <= 0.10)),
+        },
+        vec![3],
+    ));
     c
 }
 

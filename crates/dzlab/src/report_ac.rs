@@ -159,6 +159,39 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     } else {
         "At the paper's settings the networks change the RMS tracking error by 1 % or more on some joint (see network_contribution).".to_string()
     };
+    // The robust comparison at both periods, from the claims (issue 10: the verdict says both).
+    let claim = |id: &str| study.claims.iter().find(|c| c.id == id);
+    let robust: Vec<String> = ["small", "large"]
+        .iter()
+        .filter_map(|d| {
+            let (c10, c1) = (claim(&format!("better_than_robust_{d}"))?, claim(&format!("better_than_robust_{d}_1ms"))?);
+            let rc = &c10.ours["robust_command"];
+            let pct = |v: &serde_json::Value| {
+                v.as_array().map_or(String::new(), |a| {
+                    a.iter().map(|x| format!("{:.0} %", 100.0 * x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" / ")
+                })
+            };
+            Some(format!(
+                "{d} disturbance: {} at T = 10 ms, where the robust law's command is at its bounds in {} of the samples (chattering {} N m/s); {} at T = 1 ms",
+                if c10.holds { "better than the robust law" } else { "not better than the robust law" },
+                pct(&rc["fraction_of_samples_at_bound"]),
+                rc["chattering_nm_per_s"]
+                    .as_array()
+                    .map_or(String::new(), |a| a.iter().map(|x| format!("{:.0}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" / ")),
+                if c1.holds { "better as well" } else { "the robust law is ahead" },
+            ))
+        })
+        .collect();
+    let verdict = format!("{verdict} Against the robust baseline — {}.", robust.join("; "));
+    let verdict_numbers = json!({
+        "max_abs_nn_nm": study.contributions[..2].iter().map(|c| c.max_abs_nn).fold(0.0, f64::max),
+        "max_abs_pd_part_nm": study.runs[0].output.trace.column("u_2").iter().fold(0.0f64, |m, x| m.max(x.abs())),
+        "max_rms_relative_difference": study.contributions[..2]
+            .iter()
+            .flat_map(|c| c.rms_error_relative.iter())
+            .fold(0.0f64, |m, x| m.max(x.abs())),
+        "max_abs_dq_rad": study.contributions[..2].iter().map(|c| c.max_abs_dq_rad).fold(0.0, f64::max),
+    });
     let unstable: Vec<&str> =
         all.iter().filter(|r| r.check.is_some_and(|c| !c.stable)).map(|r| r.name.as_str()).collect();
     println!("\n{verdict}");
@@ -175,6 +208,7 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         "network_contribution": study.contributions,
         "networks_contribute_measurably": any_measurable,
         "verdict": verdict,
+        "verdict_numbers": verdict_numbers,
         "claims": study.claims,
         "claims_held": format!("{held} of {}", study.claims.len()),
         "sensitivity": {

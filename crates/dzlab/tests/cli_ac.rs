@@ -82,6 +82,32 @@ fn reproduce_actor_critic_writes_report_with_claims() {
     assert!(r["sensitivity"]["variants"].as_array().unwrap().len() >= 10);
     assert_eq!(r["network_contribution"].as_array().unwrap().len(), 4);
     assert!(r["verdict"].is_string());
+    // "Bounded inputs" is judged against the robust baseline's torque bound and lists the bursts.
+    let claim = |id: &str| claims.iter().find(|c| c["id"] == id).unwrap_or_else(|| panic!("claim {id}"));
+    let b = claim("bounded_inputs");
+    assert_eq!(b["ours"]["bound_nm"], serde_json::json!([50.0, 50.0]));
+    assert!(b["criterion"].as_str().unwrap().contains("<= 50 N m"), "{}", b["criterion"]);
+    let max = b["ours"]["max_abs_tau_small"].as_f64().unwrap();
+    assert_eq!(b["holds"], max <= 50.0 && b["ours"]["max_abs_tau_large"].as_f64().unwrap() <= 50.0);
+    let j2 = &b["ours"]["bursts"][0]["joints"][1];
+    assert_eq!(
+        j2["max_abs_u_nm"].as_f64().unwrap().max(b["ours"]["bursts"][0]["joints"][0]["max_abs_u_nm"].as_f64().unwrap()),
+        max
+    );
+    assert!(j2["samples_above_bound"].as_u64().unwrap() > 0);
+    // "Better than the robust baseline" is made at both periods, the 10-ms one reporting how the
+    // robust law sits at its bounds.
+    for d in ["small", "large"] {
+        let (c10, c1) = (claim(&format!("better_than_robust_{d}")), claim(&format!("better_than_robust_{d}_1ms")));
+        assert_eq!(c10["ours"]["holds_at_1ms"], c1["holds"]);
+        let rc = &c10["ours"]["robust_command"];
+        for j in 0..2 {
+            let f = rc["fraction_of_samples_at_bound"][j].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&f));
+            assert!(rc["chattering_nm_per_s"][j].as_f64().unwrap() > 0.0);
+        }
+        assert!(c1["criterion"].as_str().unwrap().contains("T = 1 ms"));
+    }
     for f in
         ["ac_actor_critic_small/qhat.svg", "ac_actor_critic_large/weight_norms.svg", "compare_small/tracking_1.svg"]
     {

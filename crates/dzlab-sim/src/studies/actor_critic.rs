@@ -260,7 +260,7 @@ pub fn run_with(inputs: &StudyInputs) -> Result<AcStudy, ScenarioError> {
             });
         }
     }
-    let claims = claims(&runs, &contributions);
+    let claims = claims(&runs, &runs_1ms, &contributions);
     Ok(AcStudy { runs, runs_1ms, contributions, claims, sensitivity })
 }
 
@@ -281,43 +281,147 @@ fn value_at(r: &AcStudyRun, name: &str, at: f64) -> f64 {
     col(r, name)[i]
 }
 
-/// The paper's claims, each with its criterion.
-pub fn claims(runs: &[AcStudyRun], contributions: &[Contribution]) -> Vec<Claim> {
+/// The robust law's saturation level per joint \[N·m\] (`None` for another controller).
+fn robust_bound(r: &AcStudyRun) -> Option<Vec<f64>> {
+    r.scenario.controller.robust.as_ref().map(|x| x.saturation.clone())
+}
+
+/// How the robust law's command sits at its bounds: per joint the fraction of samples with
+/// `|u_j|` at its saturation level (within 1e-9 relative) and the chattering (Σ|Δu| / duration)
+/// \[N·m/s\].
+fn robust_at_bounds(r: &AcStudyRun) -> serde_json::Value {
+    let bound = robust_bound(r).unwrap_or_default();
+    let frac: Vec<f64> = (0..bound.len())
+        .map(|j| {
+            let u = col(r, &format!("u_{}", j + 1));
+            let at = u.iter().filter(|x| x.abs() >= bound[j] * (1.0 - 1e-9)).count();
+            at as f64 / u.len().max(1) as f64
+        })
+        .collect();
+    json!({
+        "saturation_nm": bound,
+        "fraction_of_samples_at_bound": frac,
+        "chattering_nm_per_s": r.metrics.joints.iter().map(|j| j.chattering).collect::<Vec<_>>(),
+    })
+}
+
+/// The bursts of `|u|` above `bound` in a run: per joint the largest `|u|` and its time, the
+/// samples above the bound (count, first and last time), and the RMS of `u` (the torque's scale).
+fn bursts(r: &AcStudyRun, bound: f64) -> serde_json::Value {
+    let t = col(r, "t");
+    let joints: Vec<serde_json::Value> = (1..=r.metrics.joints.len())
+        .map(|j| {
+            let u = col(r, &format!("u_{j}"));
+            let (imax, umax) =
+                u.iter().enumerate().fold((0, 0.0f64), |m, (i, x)| if x.abs() > m.1 { (i, x.abs()) } else { m });
+            let above: Vec<usize> = (0..u.len()).filter(|&i| u[i].abs() > bound).collect();
+            let rms = (u.iter().map(|x| x * x).sum::<f64>() / u.len().max(1) as f64).sqrt();
+            json!({
+                "max_abs_u_nm": umax,
+                "at_s": t.get(imax),
+                "samples_above_bound": above.len(),
+                "first_above_s": above.first().map(|&i| t[i]),
+                "last_above_s": above.last().map(|&i| t[i]),
+                "rms_u_nm": rms,
+            })
+        })
+        .collect();
+    json!({"run": r.name, "joints": joints})
+}
+
+/// The paper's claims, each with its criterion. `runs_1ms` are the same six runs at T = 1 ms
+/// (the robust comparison is made at both periods).
+pub fn claims(runs: &[AcStudyRun], runs_1ms: &[AcStudyRun], contributions: &[Contribution]) -> Vec<Claim> {
     let mut c = Vec::new();
+    let better = |ac: &AcStudyRun, other: &AcStudyRun| {
+        let (a, o) = (rms(&ac.metrics), rms(&other.metrics));
+        // A margin of 1 %: below it the difference is of the size the chaotic (unstable
+        // sampled-loop) response produces from any perturbation, not an improvement.
+        let holds = ac.metrics.termination == "completed" && a.iter().zip(&o).all(|(x, y)| *x < 0.99 * y);
+        let ours = json!({
+            "rms_error_actor_critic": a,
+            "rms_error_other": o,
+            "relative_difference": a.iter().zip(&o).map(|(x, y)| (x - y) / y).collect::<Vec<_>>(),
+            "other_termination": other.metrics.termination,
+        });
+        (ours, holds)
+    };
+    let rule = "actor-critic run completed and its RMS error is at least 1 % lower on both joints";
     for (d, dist) in ["small", "large"].iter().enumerate() {
         let (ac, pd, rb) = (&runs[3 * d], &runs[3 * d + 1], &runs[3 * d + 2]);
-        for (other, name) in [(pd, "PD"), (rb, "the robust controller")] {
-            let (a, o) = (rms(&ac.metrics), rms(&other.metrics));
-            // A margin of 1 %: below it the difference is of the size the chaotic (unstable
-            // sampled-loop) response produces from any perturbation, not an improvement.
-            let holds = ac.metrics.termination == "completed" && a.iter().zip(&o).all(|(x, y)| *x < 0.99 * y);
-            c.push(Claim {
-                id: format!("better_than_{}_{dist}", if name == "PD" { "pd" } else { "robust" }),
-                claim: format!(
-                    "the actor-critic tracks better than {name} under the {dist} disturbance (Section 5.2, Figs. 1-2)"
-                ),
-                paper: json!("smaller tracking error"),
-                ours: json!({
-                    "rms_error_actor_critic": a,
-                    "rms_error_other": o,
-                    "relative_difference": a.iter().zip(&o).map(|(x, y)| (x - y) / y).collect::<Vec<_>>(),
-                    "other_termination": other.metrics.termination,
-                }),
-                criterion: "actor-critic run completed and its RMS error is at least 1 % lower on both joints".into(),
-                holds,
-            });
-        }
+        let (ours, holds) = better(ac, pd);
+        c.push(Claim {
+            id: format!("better_than_pd_{dist}"),
+            claim: format!(
+                "the actor-critic tracks better than PD under the {dist} disturbance (Section 5.2, Figs. 1-2)"
+            ),
+            paper: json!("smaller tracking error"),
+            ours,
+            criterion: format!("{rule} (T = {} ms)", ac.scenario.timing.control_period * 1e3),
+            holds,
+        });
+        // Against the robust law, at the paper's period and at 1 ms: at T = 10 ms the robust
+        // law's command sits at its bounds (reported), at 1 ms it is not.
+        let (ac1, rb1) = (&runs_1ms[3 * d], &runs_1ms[3 * d + 2]);
+        let (mut ours, holds) = better(ac, rb);
+        let (ours1, holds1) = better(ac1, rb1);
+        ours["robust_command"] = robust_at_bounds(rb);
+        ours["holds_at_1ms"] = json!(holds1);
+        let (t10, t1) = (ac.scenario.timing.control_period * 1e3, ac1.scenario.timing.control_period * 1e3);
+        c.push(Claim {
+            id: format!("better_than_robust_{dist}"),
+            claim: format!(
+                "the actor-critic tracks better than the robust controller under the {dist} disturbance (Section 5.2, Figs. 1-2), at the paper's T = {t10} ms; better_than_robust_{dist}_1ms is the same at T = {t1} ms"
+            ),
+            paper: json!("smaller tracking error"),
+            ours,
+            criterion: format!(
+                "{rule} (T = {t10} ms); ours.robust_command reports how often the robust law's command sits at its ±{} N m bounds (joint 1 / 2) and its chattering",
+                robust_bound(rb).unwrap_or_default().iter().map(|b| b.to_string()).collect::<Vec<_>>().join(" / ")
+            ),
+            holds,
+        });
+        let mut ours1 = ours1;
+        ours1["robust_command"] = robust_at_bounds(rb1);
+        c.push(Claim {
+            id: format!("better_than_robust_{dist}_1ms"),
+            claim: format!(
+                "the actor-critic tracks better than the robust controller under the {dist} disturbance at T = {t1} ms (k_d × 10, k_p and the robust gains unchanged)"
+            ),
+            paper: json!("smaller tracking error"),
+            ours: ours1,
+            criterion: format!("{rule} (T = {t1} ms)"),
+            holds: holds1,
+        });
     }
     let ac_runs = [&runs[0], &runs[3]];
+    // "Bounded" against a bound with a meaning: the torque bound the study holds its robust
+    // baseline to (the same disturbance's `controller.robust.saturation`; the actor-critic's own
+    // actuators are unbounded, saturation = inf), a CHOICE above the large disturbance's peak.
+    let bounds: Vec<f64> = [&runs[2], &runs[5]]
+        .iter()
+        .map(|r| robust_bound(r).unwrap_or_default().into_iter().fold(f64::INFINITY, f64::min))
+        .collect();
     let max_u: Vec<f64> =
         ac_runs.iter().map(|r| (1..=2).map(|j| max_after(r, &format!("u_{j}"), 0.0)).fold(0.0, f64::max)).collect();
-    let bounded = ac_runs.iter().all(|r| r.metrics.termination == "completed") && max_u.iter().all(|u| *u <= 1000.0);
+    let bounded = ac_runs.iter().all(|r| r.metrics.termination == "completed")
+        && max_u.iter().zip(&bounds).all(|(u, b)| *u <= *b);
+    let actuator: Vec<f64> = ac_runs[0].scenario.actuator.iter().map(|a| a.saturation).collect();
     c.push(Claim {
         id: "bounded_inputs".into(),
         claim: "the actor-critic's control inputs stay bounded under both disturbances (Figs. 3-4)".into(),
         paper: json!("bounded tau"),
-        ours: json!({"max_abs_tau_small": max_u[0], "max_abs_tau_large": max_u[1]}),
-        criterion: "both runs complete (no divergence) and max |tau| <= 1000 N m".into(),
+        ours: json!({
+            "max_abs_tau_small": max_u[0],
+            "max_abs_tau_large": max_u[1],
+            "bound_nm": bounds,
+            "actuator_saturation_nm": actuator.iter().map(|x| if x.is_finite() { json!(x) } else { json!("inf") }).collect::<Vec<_>>(),
+            "bursts": ac_runs.iter().zip(&bounds).map(|(r, b)| bursts(r, *b)).collect::<Vec<_>>(),
+        }),
+        criterion: format!(
+            "both runs complete (no divergence) and max |tau| <= {} N m (small) / {} N m (large) on both joints: the torque bound the study holds the robust baseline to (controller.robust.saturation of ac_robust_small/large; the actor-critic's actuators have saturation = {:?}, no bound)",
+            bounds[0], bounds[1], actuator
+        ),
         holds: bounded,
     });
     let half = |r: &AcStudyRun| r.scenario.metrics.steady_state_start * r.scenario.duration;

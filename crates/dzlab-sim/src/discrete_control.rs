@@ -25,7 +25,7 @@
 
 use crate::scenario::{ScenarioError, Validator as V};
 use dzlab_core::control::actor_critic::{AcParams, ActorBase, MTauSource, NetworkOutput, Preview, Utility};
-use dzlab_core::control::robust_sat::{FHat, RobustState};
+use dzlab_core::control::robust_sat::{FHat, ObserverSample, RobustState};
 use dzlab_core::control::{ActorCritic, DiscretePd, Padding, RobustSat};
 use dzlab_core::dynamics::Manipulator;
 use dzlab_core::estimator::{CentreLayout, GaussianLayer, WidthConvention};
@@ -93,7 +93,7 @@ pub enum DenominatorSpec {
 }
 
 /// `[controller.learning]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearningSpec {
     /// `β_d` > 0.
@@ -108,7 +108,7 @@ pub struct LearningSpec {
     pub g2: f64,
     /// `literal` (Ŵ^{k−2}) or `current` (Ŵ^k).
     pub actor_base: ActorBaseSpec,
-    /// `nominal`, `zero`.
+    /// `"nominal"`, `"zero"` or `{ constant = [[...], ...] }` (an `n × n` matrix).
     pub m_tau: MTauSpec,
     /// `delayed` or `error_only`.
     pub utility: UtilitySpec,
@@ -126,14 +126,16 @@ pub enum ActorBaseSpec {
     Current,
 }
 
-/// `M_τ` source.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// `M_τ` source: `m_tau = "nominal"`, `"zero"`, or `m_tau = { constant = [[a, b], [c, d]] }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MTauSpec {
-    /// Nominal model.
+    /// `T² M⁻¹(ξ)` of the nominal model.
     Nominal,
     /// Zero.
     Zero,
+    /// A constant `n × n` matrix \[rad/(N·m)\], rows (e.g. `T² M⁻¹` at one pose).
+    Constant(Vec<Vec<f64>>),
 }
 
 /// Causal utility.
@@ -174,6 +176,21 @@ pub struct RobustSpec {
     pub state: RobustStateSpec,
     /// `observer` or `zero`.
     pub f_hat: FHatSpec,
+    /// `current` (default) or `previous`: the sample at which the observer evaluates the
+    /// nominal `M`, `C` and `G` ([`dzlab_core::control::robust_sat::ObserverSample`]).
+    #[serde(default)]
+    pub observer_sample: ObserverSampleSpec,
+}
+
+/// `[controller.robust] observer_sample`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverSampleSpec {
+    /// `M₀(pᵏ)`, `C₀(pᵏ, vᵏ) vᵏ`: the newest sample.
+    #[default]
+    Current,
+    /// `M₀(pᵏ⁻¹)`, `C₀(pᵏ⁻¹, vᵏ⁻¹) vᵏ⁻¹`: the start of the period over which `τᵏ⁻¹` acted.
+    Previous,
 }
 
 /// Robust state.
@@ -274,6 +291,14 @@ fn layer(v: &V, field: &str, s: &LayerSpec, dim: usize) -> Result<GaussianLayer,
         LayoutSpec::Corners => CentreLayout::Corners,
         LayoutSpec::Diagonal => CentreLayout::Diagonal,
     };
+    if s.factorised && layout != CentreLayout::Corners {
+        // The factorisation exists for the corner layout only: refuse rather than ignore it.
+        return Err(v.invalid(
+            &format!("{field}.factorised"),
+            true,
+            "false for layout = \"diagonal\" (the factorisation is of the corner layout only; true needs layout = \"corners\")",
+        ));
+    }
     if layout == CentreLayout::Corners && (dim >= usize::BITS as usize || s.nodes != 1usize << dim) {
         let want = if dim < 31 { format!("{} = 2^{dim}", 1usize << dim) } else { format!("2^{dim}") };
         return Err(v.invalid(
@@ -328,9 +353,10 @@ pub(crate) fn actor_critic<const N: usize, M: Manipulator<N> + Copy>(
         g1: l.g1,
         g2: l.g2,
     };
-    let m_tau = match l.m_tau {
+    let m_tau = match &l.m_tau {
         MTauSpec::Nominal => MTauSource::Nominal(nominal),
         MTauSpec::Zero => MTauSource::Zero,
+        MTauSpec::Constant(rows) => MTauSource::Constant(matrix::<N>(v, "controller.learning.m_tau.constant", rows)?),
     };
     let mut ac = ActorCritic::new(kp, kd, actor, critic, params, period, m_tau).map_err(|e| {
         let f = match e.field {
@@ -377,8 +403,13 @@ pub(crate) fn robust_sat<const N: usize, M: Manipulator<N> + Copy>(
         FHatSpec::Observer => FHat::Observer(nominal),
         FHatSpec::Zero => FHat::Zero,
     };
-    RobustSat::new(k11, k12, k2, sat, state, f_hat, period, padding(r.padding))
-        .map_err(|e| v.param("controller.robust", e))
+    let mut c = RobustSat::new(k11, k12, k2, sat, state, f_hat, period, padding(r.padding))
+        .map_err(|e| v.param("controller.robust", e))?;
+    c.observer_sample = match r.observer_sample {
+        ObserverSampleSpec::Current => ObserverSample::Current,
+        ObserverSampleSpec::Previous => ObserverSample::Previous,
+    };
+    Ok(c)
 }
 
 impl SampledLoopCheck {

@@ -166,3 +166,86 @@ fn bad_input_is_one_line_naming_the_field() {
     assert!(err("ac_robust_small.toml", &["controller.robust.k11=[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]"]).contains("2x3"));
     assert!(err("ac_pd_small.toml", &["controller.bogus=1"]).contains("bogus"));
 }
+
+fn columns_equal(a: &dzlab_sim::Trace, b: &dzlab_sim::Trace, names: &[&str]) -> bool {
+    names.iter().all(|n| {
+        let (x, y) = (a.column(n), b.column(n));
+        x.len() == y.len() && x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits())
+    })
+}
+
+/// A constant `M_τ` is reachable from a scenario file (issue 10): `m_tau = { constant = [...] }`.
+#[test]
+fn constant_m_tau_from_a_scenario_file() {
+    let text = std::fs::read_to_string(path("ac_actor_critic_small.toml")).unwrap();
+    let nominal = "m_tau = \"nominal\"";
+    assert!(text.contains(nominal));
+    let with = |m: &str| {
+        let t = text.replace(nominal, m);
+        let sc = Scenario::from_toml_str(&t, "constant.toml", &["duration=2.0".to_string()])
+            .unwrap_or_else(|e| panic!("{e}"));
+        sc.build_arm("constant.toml").unwrap().run().trace
+    };
+    let cols = ["q_1", "q_2", "u_1", "u_2", "nn_1", "nn_2", "wtau_norm_1"];
+    // A zero constant is the `zero` source, bit for bit; the nominal one and a nonzero constant differ.
+    let zero = with("m_tau = \"zero\"");
+    assert!(columns_equal(&with("m_tau = { constant = [[0.0, 0.0], [0.0, 0.0]] }"), &zero, &cols));
+    let c = with("m_tau = { constant = [[0.0015, -0.0005], [-0.0005, 0.0075]] }");
+    assert!(!columns_equal(&c, &zero, &["wtau_norm_1"]));
+    assert!(!columns_equal(&c, &with(nominal), &["wtau_norm_1"]));
+    // The same through --set, and the resolved scenario keeps it.
+    let (sc, _) = load(
+        "ac_actor_critic_small.toml",
+        &["controller.learning.m_tau={ constant = [[0.0015, -0.0005], [-0.0005, 0.0075]] }"],
+    );
+    assert!(sc.to_toml().contains("constant"), "{}", sc.to_toml());
+    // Bad shapes and values name the field.
+    for bad in [
+        "{ constant = [[1.0, 2.0]] }",
+        "{ constant = [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]] }",
+        "{ constant = [[nan, 0.0], [0.0, 1.0]] }",
+    ] {
+        let e = err("ac_actor_critic_small.toml", &[&format!("controller.learning.m_tau={bad}")]);
+        assert!(e.contains("controller.learning.m_tau.constant") && !e.contains('\n'), "{e}");
+    }
+}
+
+/// The robust law's observer can evaluate the nominal model at the previous sample (issue 10);
+/// the default (current sample) is the file's, bit for bit the law without the option.
+#[test]
+fn robust_observer_at_the_previous_sample() {
+    let text = std::fs::read_to_string(path("ac_robust_small.toml")).unwrap();
+    assert!(text.contains("observer_sample = \"current\" # CHOICE"), "the built-in file states the choice");
+    let cols = ["q_1", "q_2", "u_1", "u_2", "f_hat_1", "f_hat_2"];
+    let (_, cur) = load("ac_robust_small.toml", &["duration=5.0"]);
+    let (_, prev) = load("ac_robust_small.toml", &["duration=5.0", "controller.robust.observer_sample=\"previous\""]);
+    let (cur, prev) = (cur.run().trace, prev.run().trace);
+    // Without the key the default is the current sample, bit for bit.
+    let omitted = text.lines().filter(|l| !l.starts_with("observer_sample")).collect::<Vec<_>>().join("\n");
+    let sc = Scenario::from_toml_str(&omitted, "omitted.toml", &["duration=5.0".to_string()]).unwrap();
+    assert!(columns_equal(&sc.build_arm("omitted.toml").unwrap().run().trace, &cur, &cols));
+    assert!(!columns_equal(&cur, &prev, &["f_hat_1"]));
+    let e = err("ac_robust_small.toml", &["controller.robust.observer_sample=\"later\""]);
+    assert!(e.contains("observer_sample") && e.contains("ac_robust_small.toml") && !e.contains('\n'), "{e}");
+}
+
+/// `factorised = true` with diagonal centres is an error, not silently ignored (issue 10).
+#[test]
+fn factorised_diagonal_centres_are_an_error() {
+    for layer in ["actor", "critic"] {
+        let e = err("ac_actor_critic_small.toml", &[&format!("controller.{layer}.layout=\"diagonal\"")]);
+        assert!(e.contains(&format!("controller.{layer}.factorised")), "{e}");
+        assert!(e.contains("ac_actor_critic_small.toml") && e.contains("corners") && !e.contains('\n'), "{e}");
+    }
+    // With factorised = false the diagonal layout loads (the study's sensitivity row).
+    load(
+        "ac_actor_critic_small.toml",
+        &[
+            "duration=0.1",
+            "controller.actor.layout=\"diagonal\"",
+            "controller.critic.layout=\"diagonal\"",
+            "controller.actor.factorised=false",
+            "controller.critic.factorised=false",
+        ],
+    );
+}

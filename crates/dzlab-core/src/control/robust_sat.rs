@@ -33,6 +33,20 @@ pub enum FHat<M> {
     Observer(M),
 }
 
+/// At which sample the observer of [`FHat::Observer`] evaluates the nominal `M₀`, `C₀` and `G₀`
+/// (the paper does not say).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ObserverSample {
+    /// `f̂ᵏ = M₀(pᵏ)(vᵏ − vᵏ⁻¹)/T + C₀(pᵏ, vᵏ) vᵏ + G₀(pᵏ) − τᵏ⁻¹`: the model at the newest
+    /// measurement. Default.
+    #[default]
+    Current,
+    /// `f̂ᵏ = M₀(pᵏ⁻¹)(vᵏ − vᵏ⁻¹)/T + C₀(pᵏ⁻¹, vᵏ⁻¹) vᵏ⁻¹ + G₀(pᵏ⁻¹) − τᵏ⁻¹`: the model at the
+    /// start of the period over which `τᵏ⁻¹` acted (the forward-Euler residual of the discrete
+    /// model, seed 002 eq. 10).
+    Previous,
+}
+
 /// The saturated robust controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobustSat<const N: usize, M> {
@@ -48,6 +62,9 @@ pub struct RobustSat<const N: usize, M> {
     pub state: RobustState,
     /// How `f̂` is obtained.
     pub f_hat: FHat<M>,
+    /// Where the observer evaluates the nominal model ([`ObserverSample::Current`] from
+    /// [`RobustSat::new`]).
+    pub observer_sample: ObserverSample,
     /// Sample period `T` \[s\] (for the difference rate and the observer).
     pub period: f64,
     /// History before `k = 0`.
@@ -86,7 +103,7 @@ impl<const N: usize, M> RobustSat<N, M> {
             }
         }
         crate::error::positive("period", period, "> 0 (s)")?;
-        Ok(Self { k11, k12, k2, saturation, state, f_hat, period, padding })
+        Ok(Self { k11, k12, k2, saturation, state, f_hat, observer_sample: ObserverSample::Current, period, padding })
     }
 }
 
@@ -95,6 +112,8 @@ impl<const N: usize, M> RobustSat<N, M> {
 pub struct RobustSatState<const N: usize> {
     /// `eᵏ⁻¹`, `vᵏ⁻¹`, `τᵏ⁻¹`, `None` before the first sample.
     pub prev: Option<(Vector<N>, Vector<N>, Vector<N>)>,
+    /// `pᵏ⁻¹` (the measured angles of the previous sample; zero before the first).
+    pub q_prev: Vector<N>,
     /// Last `f̂`.
     pub f_hat: Vector<N>,
 }
@@ -103,7 +122,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for RobustSat<N, M> {
     type State = RobustSatState<N>;
 
     fn initial_state(&self) -> Self::State {
-        RobustSatState { prev: None, f_hat: Vector::zeros() }
+        RobustSatState { prev: None, q_prev: Vector::zeros(), f_hat: Vector::zeros() }
     }
 
     #[inline]
@@ -116,14 +135,19 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for RobustSat<N, M> {
         };
         let f_hat = match (&self.f_hat, st.prev.is_some()) {
             (FHat::Observer(m), true) => {
-                let t = m.terms(&y.q, &y.dq);
-                t.mass * (y.dq - v_prev) / self.period + t.coriolis * y.dq + t.gravity - tau_prev
+                let (q, v) = match self.observer_sample {
+                    ObserverSample::Current => (y.q, y.dq),
+                    ObserverSample::Previous => (st.q_prev, v_prev),
+                };
+                let t = m.terms(&q, &v);
+                t.mass * (y.dq - v_prev) / self.period + t.coriolis * v + t.gravity - tau_prev
             }
             _ => Vector::zeros(),
         };
         let raw = self.k11 * e + self.k12 * x2 + self.k2 * f_hat;
         let tau = Vector::<N>::from_fn(|j, _| raw[j].clamp(-self.saturation[j], self.saturation[j]));
         st.prev = Some((e, y.dq, tau));
+        st.q_prev = y.q;
         st.f_hat = f_hat;
         tau
     }
@@ -181,6 +205,50 @@ mod tests {
             assert!((u1[j] - raw[j].clamp(-5.0, 5.0)).abs() < 1e-12);
         }
         assert!((st.f_hat - f).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn observer_at_the_previous_sample() {
+        let (k11, k12, k2) = RobustSat::<2, TwoLinkInertial>::paper_gains();
+        let arm = TwoLinkInertial::seed002();
+        let mut c = RobustSat::new(
+            k11,
+            k12,
+            k2,
+            Vector::<2>::new(1e9, 1e9),
+            RobustState::ErrorAndRate,
+            FHat::Observer(arm),
+            0.01,
+            Padding::Hold,
+        )
+        .unwrap();
+        c.observer_sample = ObserverSample::Previous;
+        let mut st = c.initial_state();
+        let y0 = Sample {
+            t: 0.0,
+            q: Vector::<2>::new(1.0, 1.9),
+            dq: Vector::<2>::new(0.1, -0.2),
+            q_ref: Vector::<2>::new(1.1, 2.0),
+            dq_ref: Vector::<2>::new(0.0, 0.0),
+            ddq_ref: Vector::<2>::zeros(),
+            q_ref_ahead: None,
+        };
+        let u0 = c.update(&mut st, &y0);
+        let y1 = Sample { q: Vector::<2>::new(1.001, 1.898), dq: Vector::<2>::new(0.3, -0.1), ..y0 };
+        c.update(&mut st, &y1);
+        // M, C and G at (p⁰, v⁰), C multiplying v⁰; the difference quotient of v is unchanged.
+        let t = arm.terms(&y0.q, &y0.dq);
+        let want = t.mass * (y1.dq - y0.dq) / 0.01 + t.coriolis * y0.dq + t.gravity - u0;
+        assert!((st.f_hat - want).abs().max() < 1e-12, "{} vs {want}", st.f_hat);
+        // The default evaluates at (p¹, v¹): another value on this (non-constant M) arm.
+        c.observer_sample = ObserverSample::Current;
+        let mut sc = c.initial_state();
+        c.update(&mut sc, &y0);
+        c.update(&mut sc, &y1);
+        let t1 = arm.terms(&y1.q, &y1.dq);
+        let cur = t1.mass * (y1.dq - y0.dq) / 0.01 + t1.coriolis * y1.dq + t1.gravity - u0;
+        assert!((sc.f_hat - cur).abs().max() < 1e-12);
+        assert!((sc.f_hat - st.f_hat).abs().max() > 1e-6);
     }
 
     #[test]

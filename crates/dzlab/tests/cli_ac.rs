@@ -1,6 +1,6 @@
 //! CLI tests of study C (seed 002): `dzlab run` on an `ac_*.toml` file writes the contract outputs
 //! and warns about the sampled loop; bad input is one line naming file and field;
-//! `dzlab reproduce actor-critic` writes report.json with claims, contribution and sensitivity.
+//! `dzlab reproduce actor-critic`'s report.json: `reports.rs`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -68,50 +68,5 @@ fn bad_input_is_one_line_naming_file_and_field() {
     let _ = std::fs::remove_dir_all(out);
 }
 
-#[test]
-fn reproduce_actor_critic_writes_report_with_claims() {
-    let out = temp("repro");
-    let o = dzlab(&["reproduce", "actor-critic", "--out", out.to_str().unwrap(), "--scenarios", SCENARIOS]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(r["runs"].as_array().unwrap().len(), 6);
-    assert_eq!(r["runs_1ms"]["runs"].as_array().unwrap().len(), 6);
-    let claims = r["claims"].as_array().unwrap();
-    assert!(claims.len() >= 7 && claims.iter().all(|c| c["holds"].is_boolean()));
-    assert!(r["sensitivity"]["variants"].as_array().unwrap().len() >= 10);
-    assert_eq!(r["network_contribution"].as_array().unwrap().len(), 4);
-    assert!(r["verdict"].is_string());
-    // "Bounded inputs" is judged against the robust baseline's torque bound and lists the bursts.
-    let claim = |id: &str| claims.iter().find(|c| c["id"] == id).unwrap_or_else(|| panic!("claim {id}"));
-    let b = claim("bounded_inputs");
-    assert_eq!(b["ours"]["bound_nm"], serde_json::json!([50.0, 50.0]));
-    assert!(b["criterion"].as_str().unwrap().contains("<= 50 N m"), "{}", b["criterion"]);
-    let max = b["ours"]["max_abs_tau_small"].as_f64().unwrap();
-    assert_eq!(b["holds"], max <= 50.0 && b["ours"]["max_abs_tau_large"].as_f64().unwrap() <= 50.0);
-    let j2 = &b["ours"]["bursts"][0]["joints"][1];
-    assert_eq!(
-        j2["max_abs_u_nm"].as_f64().unwrap().max(b["ours"]["bursts"][0]["joints"][0]["max_abs_u_nm"].as_f64().unwrap()),
-        max
-    );
-    assert!(j2["samples_above_bound"].as_u64().unwrap() > 0);
-    // "Better than the robust baseline" is made at both periods, the 10-ms one reporting how the
-    // robust law sits at its bounds.
-    for d in ["small", "large"] {
-        let (c10, c1) = (claim(&format!("better_than_robust_{d}")), claim(&format!("better_than_robust_{d}_1ms")));
-        assert_eq!(c10["ours"]["holds_at_1ms"], c1["holds"]);
-        let rc = &c10["ours"]["robust_command"];
-        for j in 0..2 {
-            let f = rc["fraction_of_samples_at_bound"][j].as_f64().unwrap();
-            assert!((0.0..=1.0).contains(&f));
-            assert!(rc["chattering_nm_per_s"][j].as_f64().unwrap() > 0.0);
-        }
-        assert!(c1["criterion"].as_str().unwrap().contains("T = 1 ms"));
-    }
-    for f in
-        ["ac_actor_critic_small/qhat.svg", "ac_actor_critic_large/weight_norms.svg", "compare_small/tracking_1.svg"]
-    {
-        assert!(out.join(f).exists(), "{f}");
-    }
-    let _ = std::fs::remove_dir_all(out);
-}
+// `dzlab reproduce actor-critic`'s report is checked in `reports.rs` (built once there with the other
+// studies' reports).

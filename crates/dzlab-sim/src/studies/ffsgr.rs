@@ -403,7 +403,10 @@ fn claims_using(runs: &[&StudyRun]) -> Vec<(Claim, Vec<usize>)> {
             claim: "RASMC converges faster than SMC, SMC faster than PD on joint 1 (0.8 < 1.1 < 3 s)".into(),
             paper: json!("RASMC < SMC < PD"),
             ours: json!({"rasmc": conv(ras, 0), "smc": conv(smc, 0), "pd": conv(pd, 0)}),
-            criterion: "strict order of the joint-1 convergence times, all finite".into(),
+            criterion: format!(
+                    "strict order of the joint-1 convergence times (band {} rad), each finite (in the band from some time of the {} s run on)",
+                    runs[0].scenario.metrics.band, runs[0].scenario.duration
+                ),
             holds: order,
         },
         vec![0, 1, 3],

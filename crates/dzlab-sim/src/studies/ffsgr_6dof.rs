@@ -148,7 +148,21 @@ pub fn claims(runs: &[Run6], torque_unit: f64) -> Vec<Claim> {
         claim: "all six joints are stable under the controller (Fig. 13)".into(),
         paper: json!("stable"),
         ours: json!({"pd": pd.termination, "smc": smc.termination, "rasmc": ras.termination}),
-        criterion: "every run completes without divergence".into(),
+        criterion: {
+            // The divergence limits of each run (the files state them; one sentence when equal).
+            let lim: Vec<(f64, f64, f64)> = runs
+                .iter()
+                .map(|r| (r.scenario.duration, r.scenario.limits.max_abs_q, r.scenario.limits.max_abs_dq))
+                .collect();
+            let one = |(d, q, dq): (f64, f64, f64)| format!("its {d} s with |q_j| <= {q} rad and |dq_j| <= {dq} rad/s");
+            if lim.windows(2).all(|w| w[0] == w[1]) {
+                format!("every run (PD, SMC, RASMC) completes {} on every joint (no divergence)", one(lim[0]))
+            } else {
+                let each: Vec<String> =
+                    runs.iter().zip(&lim).map(|(r, l)| format!("{}: {}", r.name, one(*l))).collect();
+                format!("every run completes without divergence ({})", each.join("; "))
+            }
+        },
         holds: all_done,
     });
     let dz = dz_peak_error(&runs[2], torque_unit);

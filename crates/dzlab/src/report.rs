@@ -118,12 +118,12 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
     let held = crate::report::print_claims(&study.claims);
     println!("\nSensitivity of RASMC (one choice changed at a time):");
     println!(
-        "  {:<62} {:>9} {:>10} {:>9} {:>10} {:>10}",
+        "  {:<84} {:>9} {:>10} {:>9} {:>10} {:>10}",
         "variant", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1"
     );
     for v in &study.sensitivity {
         println!(
-            "  {:<62} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}{}",
+            "  {:<84} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}{}",
             format!("{}{}", v.label, if v.is_default { " *" } else { "" }),
             fmt_opt(v.joint1_convergence_time_s),
             v.joint1_steady_state_max_abs_error,

@@ -3,7 +3,26 @@
 //!
 //! - every claim carries its criterion in words and numbers (issue 10);
 //! - study C's report (what `cli_ac.rs` checked before: claims, contributions, sensitivity,
-//!   plots, and the criteria of "bounded inputs" and "better than the robust baseline").
+//!   plots, and the criteria of "bounded inputs" and "better than the robust baseline");
+//! - the README's result figures are the fresh reports' (issue 10: they cannot drift).
+//!
+//! ## How README.md quotes a report
+//!
+//! A number the README states as a result carries, right after it (its unit may come between), an
+//! HTML comment naming where it comes from: `4.6 s <!-- report:ffsgr:runs[scenario=ffsgr_rasmc].joints.0.convergence_time_s -->`.
+//! The expression is `PATH`, `PATH / PATH` or either followed by `* FACTOR` (e.g. `* 100` for a
+//! percentage); a `PATH` walks `report.json` by keys and array indices, `[key=value]` picks the
+//! array element whose `key` is `value` (compared as printed), and a key may hold spaces. The
+//! number printed before the comment must equal the value to its printed precision (`0.60` ±
+//! 0.005, `1.44e-3` ± 0.5e-5, `212` ± 0.5); `never` stands for `null` (a convergence that never
+//! happened), and a string value must be the text just before the comment. A comment right after
+//! another (only spaces between) checks the same printed figure against another key.
+//!
+//! The result paragraphs are enclosed in `<!-- report-numbers STUDY given: N N ... -->` …
+//! `<!-- /report-numbers -->`: inside, every number must be either quoted from the report as
+//! above or one of the region's `given` numbers (the paper's values, inputs, equation and joint
+//! numbers), so a new result figure without its source fails the test. Any study's report can
+//! be quoted (study B's too: add a region for it).
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -123,4 +142,293 @@ fn actor_critic_report_has_its_claims_contributions_and_plots() {
     {
         assert!(out.join(f).exists(), "{f}");
     }
+}
+
+const README: &str = include_str!("../../../README.md");
+
+/// The studies whose README result paragraphs must be quoted from their reports.
+const QUOTED: [&str; 3] = ["ffsgr", "ffsgr-6dof", "actor-critic"];
+
+/// Resolves a `report.json` path (see the file's documentation).
+fn resolve<'a>(v: &'a Value, path: &str) -> Result<&'a Value, String> {
+    let mut segs = Vec::new();
+    let (mut depth, mut start) = (0usize, 0usize);
+    for (i, ch) in path.char_indices() {
+        match ch {
+            '[' => depth += 1,
+            ']' => depth = depth.saturating_sub(1),
+            '.' if depth == 0 => {
+                segs.push(&path[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    segs.push(&path[start..]);
+    let mut cur = v;
+    for seg in segs {
+        let (name, sel) = match seg.find('[') {
+            Some(i) if seg.ends_with(']') => (&seg[..i], Some(&seg[i + 1..seg.len() - 1])),
+            _ => (seg, None),
+        };
+        if !name.is_empty() {
+            cur = match (name.parse::<usize>(), cur) {
+                (Ok(i), Value::Array(a)) => a.get(i),
+                _ => cur.get(name),
+            }
+            .ok_or_else(|| format!("`{path}`: no `{name}`"))?;
+        }
+        if let Some(sel) = sel {
+            let a = cur.as_array().ok_or_else(|| format!("`{path}`: `{seg}` is not an array"))?;
+            cur = match (sel.parse::<usize>(), sel.split_once('=')) {
+                (Ok(i), _) => a.get(i),
+                (_, Some((k, want))) => a.iter().find(|e| match &e[k] {
+                    Value::String(s) => s == want,
+                    Value::Null => false,
+                    x => x.to_string() == want,
+                }),
+                _ => None,
+            }
+            .ok_or_else(|| format!("`{path}`: no element `[{sel}]`"))?;
+        }
+    }
+    Ok(cur)
+}
+
+/// What a marker's expression evaluates to.
+#[derive(Debug, PartialEq)]
+enum Quoted {
+    Number(f64),
+    Null,
+    Text(String),
+}
+
+fn evaluate(report: &Value, expr: &str) -> Result<Quoted, String> {
+    let (body, factor) = match expr.rsplit_once(" * ") {
+        Some((b, f)) => (b, f.trim().parse::<f64>().map_err(|_| format!("`{expr}`: bad factor"))?),
+        None => (expr, 1.0),
+    };
+    let num = |p: &str| -> Result<Option<f64>, String> {
+        match resolve(report, p.trim())? {
+            Value::Null => Ok(None),
+            x => x.as_f64().map(Some).ok_or_else(|| format!("`{p}` is not a number: {x}")),
+        }
+    };
+    if let Some((a, b)) = body.split_once(" / ") {
+        let (a, b) = (num(a)?.ok_or("null numerator")?, num(b)?.ok_or("null denominator")?);
+        return Ok(Quoted::Number(a / b * factor));
+    }
+    Ok(match resolve(report, body.trim())? {
+        Value::Null => Quoted::Null,
+        Value::String(s) if factor == 1.0 => Quoted::Text(s.clone()),
+        x => Quoted::Number(x.as_f64().ok_or_else(|| format!("`{body}` is not a number: {x}"))? * factor),
+    })
+}
+
+/// The numbers of a text, as printed (`−` read as `-`); a digit run inside a word (`K1`, `G₁`
+/// is no digit) is not a number, `2026-12-15` is three.
+fn numbers(text: &str) -> Vec<String> {
+    let t: Vec<char> = text.chars().map(|c| if c == '\u{2212}' { '-' } else { c }).collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < t.len() {
+        let prev_word = i > 0 && (t[i - 1].is_alphanumeric() || t[i - 1] == '_' || t[i - 1] == '.');
+        let signed = t[i] == '-' && i + 1 < t.len() && t[i + 1].is_ascii_digit() && !prev_word;
+        if (t[i].is_ascii_digit() && !prev_word) || signed {
+            let start = i;
+            i += 1;
+            while i < t.len() && t[i].is_ascii_digit() {
+                i += 1;
+            }
+            if i + 1 < t.len() && t[i] == '.' && t[i + 1].is_ascii_digit() {
+                i += 1;
+                while i < t.len() && t[i].is_ascii_digit() {
+                    i += 1;
+                }
+            }
+            let exp_at = |j: usize| j < t.len() && t[j].is_ascii_digit();
+            if i < t.len() && t[i] == 'e' && (exp_at(i + 1) || (i + 2 < t.len() && t[i + 1] == '-' && exp_at(i + 2))) {
+                i += if t[i + 1] == '-' { 2 } else { 1 };
+                while i < t.len() && t[i].is_ascii_digit() {
+                    i += 1;
+                }
+            }
+            out.push(t[start..i].iter().collect());
+        } else {
+            // Skip the rest of a word that holds digits.
+            i += 1;
+            while i < t.len() && t[i].is_ascii_digit() && (t[i - 1].is_alphanumeric() || t[i - 1] == '_') {
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Whether `value` printed as `token` is the same figure to the token's precision.
+fn same_to_printed_precision(token: &str, value: f64) -> bool {
+    let (mant, exp) = match token.split_once('e') {
+        Some((m, e)) => (m, e.parse::<i32>().unwrap_or(0)),
+        None => (token, 0),
+    };
+    let decimals = mant.split_once('.').map_or(0, |(_, d)| d.len() as i32);
+    let printed: f64 = token.parse().unwrap_or(f64::NAN);
+    let tol = 0.5 * 10f64.powi(exp - decimals);
+    (value - printed).abs() <= tol * (1.0 + 1e-9)
+}
+
+/// The problems of the README's quotes (one line each) and the number of quotes per study.
+fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, BTreeMap<String, usize>) {
+    #[derive(Clone)]
+    enum Target {
+        Number(String),
+        Never,
+        Text,
+    }
+    let mut problems = Vec::new();
+    let mut quotes: BTreeMap<String, usize> = BTreeMap::new();
+    let mut region: Option<(String, Vec<String>)> = None;
+    let mut last: Option<Target> = None;
+    let mut rest = readme;
+    let mut line = 1usize;
+    loop {
+        let (text, comment, after) = match rest.find("<!--") {
+            Some(i) => {
+                let end = rest[i..].find("-->").map(|j| i + j).expect("an HTML comment ends");
+                (&rest[..i], Some(rest[i + 4..end].trim()), &rest[end + 3..])
+            }
+            None => (rest, None, ""),
+        };
+        rest = after;
+        let at = line;
+        line += text.matches('\n').count() + comment.map_or(0, |c| c.matches('\n').count());
+        let given = |region: &Option<(String, Vec<String>)>, n: &str, problems: &mut Vec<String>| {
+            if let Some((study, g)) = region {
+                if !g.iter().any(|x| x == n) {
+                    problems
+                        .push(format!("README line {at}: {study}: `{n}` is neither quoted from the report nor given"));
+                }
+            }
+        };
+        let is_marker = comment.is_some_and(|c| c.starts_with("report:"));
+        if !is_marker {
+            // Text not followed by a quote: every number in it must be given.
+            for n in numbers(text) {
+                given(&region, &n, &mut problems);
+            }
+            if !text.trim().is_empty() {
+                last = None;
+            }
+        }
+        match comment {
+            None => break,
+            Some(c) if c.starts_with("report-numbers ") => {
+                let spec = &c["report-numbers ".len()..];
+                let (study, g) = spec.split_once("given:").map_or((spec, ""), |(s, g)| (s, g));
+                region = Some((
+                    study.trim().to_string(),
+                    g.split_whitespace().map(|x| x.replace('\u{2212}', "-")).collect(),
+                ));
+            }
+            Some("/report-numbers") => region = None,
+            Some(c) if c.starts_with("report:") => {
+                let spec = &c["report:".len()..];
+                let Some((study, expr)) = spec.split_once(':') else {
+                    problems.push(format!("README line {at}: marker `{c}` without study"));
+                    continue;
+                };
+                let Some(report) = reports.get(study) else {
+                    problems.push(format!("README line {at}: no report `{study}`"));
+                    continue;
+                };
+                *quotes.entry(study.to_string()).or_default() += 1;
+                let value = match evaluate(report, expr) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        problems.push(format!("README line {at}: {e}"));
+                        continue;
+                    }
+                };
+                let target = if text.trim().is_empty() {
+                    last.clone()
+                } else {
+                    let words = text.trim_end().trim_end_matches(['*', '_']);
+                    match &value {
+                        Quoted::Text(s) if words.ends_with(s.as_str()) => {
+                            for n in numbers(&words[..words.len() - s.len()]) {
+                                given(&region, &n, &mut problems);
+                            }
+                            Some(Target::Text)
+                        }
+                        _ => {
+                            let ns = numbers(text);
+                            if words.split_whitespace().last() == Some("never") {
+                                ns.iter().for_each(|n| given(&region, n, &mut problems));
+                                Some(Target::Never)
+                            } else if let Some((lastn, others)) = ns.split_last() {
+                                others.iter().for_each(|n| given(&region, n, &mut problems));
+                                Some(Target::Number(lastn.clone()))
+                            } else {
+                                None
+                            }
+                        }
+                    }
+                };
+                let ok = match (&target, &value) {
+                    (Some(Target::Number(t)), Quoted::Number(v)) => same_to_printed_precision(t, *v),
+                    (Some(Target::Never), Quoted::Null) => true,
+                    (Some(Target::Text), Quoted::Text(_)) => true,
+                    _ => false,
+                };
+                if !ok {
+                    let printed = match &target {
+                        Some(Target::Number(t)) => t.clone(),
+                        Some(Target::Never) => "never".into(),
+                        Some(Target::Text) => "text".into(),
+                        None => "nothing".into(),
+                    };
+                    problems.push(format!("README line {at}: prints {printed}, report {study} `{expr}` = {value:?}"));
+                }
+                last = target;
+            }
+            Some(_) => {}
+        }
+    }
+    (problems, quotes)
+}
+
+#[test]
+fn readme_result_figures_are_the_reports() {
+    let (problems, quotes) = check_readme(README, reports());
+    assert!(problems.is_empty(), "{} README figures differ from the reports:\n{}", problems.len(), problems.join("\n"));
+    for s in QUOTED {
+        assert!(quotes.get(s).copied().unwrap_or(0) >= 2, "README quotes {s}'s report {:?} times", quotes.get(s));
+        assert!(README.contains(&format!("<!-- report-numbers {s} ")), "README has a report-numbers region for {s}");
+    }
+}
+
+/// The checker itself: a figure off by more than its printed precision, an unquoted number, a
+/// wrong `never` and a missing key are caught; a right quote passes.
+#[test]
+fn the_readme_checker_catches_drift() {
+    let r =
+        serde_json::json!({"claims": [{"id": "a", "ours": {"x": 0.006043, "t": null, "s": "4 of 8"}}], "v": [1.0, 2.0]});
+    let reports: BTreeMap<&str, Value> = [("st", r)].into_iter().collect();
+    let check = |text: &str| {
+        check_readme(&format!("<!-- report-numbers st given: 7 -->{text}<!-- /report-numbers -->"), &reports).0
+    };
+    assert!(check("at most 0.60 % <!-- report:st:claims[id=a].ours.x * 100 --> in eq. 7").is_empty());
+    assert!(
+        check("ratio 2 <!-- report:st:v.1 / v.0 --> and held: 4 of 8<!-- report:st:claims[id=a].ours.s -->").is_empty()
+    );
+    assert!(
+        check("it never <!-- report:st:claims[id=a].ours.t --><!-- report:st:claims[id=a].ours.t --> converges")
+            .is_empty()
+    );
+    assert_eq!(check("at most 0.61 % <!-- report:st:claims[id=a].ours.x * 100 -->").len(), 1);
+    // A coarser print passes (0.6 of 0.604 %); the unquoted 9 after it does not.
+    assert_eq!(check("at most 0.6 % <!-- report:st:claims[id=a].ours.x * 100 --> of 9 runs").len(), 1);
+    assert_eq!(check("at 3 s <!-- report:st:claims[id=a].ours.t -->").len(), 1);
+    assert_eq!(check("at 3 s <!-- report:st:claims[id=b].ours.t -->").len(), 1);
+    assert_eq!(numbers("K1 = 1e-5, G₁ 2026-12-15 −6 % 0.05-rad x2"), ["1e-5", "2026", "12", "15", "-6", "0.05"]);
 }

@@ -257,6 +257,20 @@ pub fn variants() -> Vec<(String, Vec<String>)> {
         set(&["controller.estimator.s_norm=\"vector\""]),
     ));
     v.push(("||W_C|| per joint (dzlab before 2026-12-15)".into(), set(&["controller.estimator.wc_norm=\"joint\""])));
+    // The rows whose verdict moves most between the two readings of ||W_C||, under the per-joint
+    // one (the rows above use the printed matrix norm).
+    let joint = "controller.estimator.wc_norm=\"joint\"".to_string();
+    let moved: Vec<(String, Vec<String>)> = v
+        .iter()
+        .filter(|(label, _)| {
+            label.starts_with("switching-term sign")
+                || label.starts_with("G1 as printed")
+                || label.starts_with("RBF width convention")
+                || label == "K1 = 0.00001, K2 = 0.000001"
+        })
+        .map(|(label, o)| (format!("{label}, ||W_C|| per joint"), o.iter().cloned().chain([joint.clone()]).collect()))
+        .collect();
+    v.extend(moved);
     v.push(("control period 1 ms (default)".into(), set(&["timing.control_period=0.001", "timing.plant_step=0.001"])));
     v.push(("control period 5 ms".into(), set(&["timing.control_period=0.005", "timing.plant_step=0.001"])));
     v.push(("control period 10 ms".into(), set(&["timing.control_period=0.01", "timing.plant_step=0.001"])));

@@ -185,7 +185,8 @@ fn resolve<'a>(v: &'a Value, path: &str) -> Result<&'a Value, String> {
                 (_, Some((k, want))) => a.iter().find(|e| match &e[k] {
                     Value::String(s) => s == want,
                     Value::Null => false,
-                    x => x.to_string() == want,
+                    Value::Bool(b) => want.parse::<bool>() == Ok(*b),
+                    x => x.as_f64().is_some_and(|v| want.parse::<f64>() == Ok(v)),
                 }),
                 _ => None,
             }
@@ -303,11 +304,10 @@ fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, 
         let at = line;
         line += text.matches('\n').count() + comment.map_or(0, |c| c.matches('\n').count());
         let given = |region: &Option<(String, Vec<String>)>, n: &str, problems: &mut Vec<String>| {
-            if let Some((study, g)) = region {
-                if !g.iter().any(|x| x == n) {
-                    problems
-                        .push(format!("README line {at}: {study}: `{n}` is neither quoted from the report nor given"));
-                }
+            if let Some((study, g)) = region
+                && !g.iter().any(|x| x == n)
+            {
+                problems.push(format!("README line {at}: {study}: `{n}` is neither quoted from the report nor given"));
             }
         };
         let is_marker = comment.is_some_and(|c| c.starts_with("report:"));
@@ -411,8 +411,7 @@ fn readme_result_figures_are_the_reports() {
 /// wrong `never` and a missing key are caught; a right quote passes.
 #[test]
 fn the_readme_checker_catches_drift() {
-    let r =
-        serde_json::json!({"claims": [{"id": "a", "ours": {"x": 0.006043, "t": null, "s": "4 of 8"}}], "v": [1.0, 2.0]});
+    let r = serde_json::json!({"claims": [{"id": "a", "ours": {"x": 0.006043, "t": null, "s": "4 of 8"}}], "v": [1.0, 2.0]});
     let reports: BTreeMap<&str, Value> = [("st", r)].into_iter().collect();
     let check = |text: &str| {
         check_readme(&format!("<!-- report-numbers st given: 7 -->{text}<!-- /report-numbers -->"), &reports).0

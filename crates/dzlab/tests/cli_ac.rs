@@ -1,6 +1,6 @@
 //! CLI tests of study C (seed 002): `dzlab run` on an `ac_*.toml` file writes the contract outputs
 //! and warns about the sampled loop; bad input is one line naming file and field;
-//! `dzlab reproduce actor-critic` writes report.json with claims, contribution and sensitivity.
+//! `dzlab reproduce actor-critic`'s report.json: `reports.rs`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -68,24 +68,5 @@ fn bad_input_is_one_line_naming_file_and_field() {
     let _ = std::fs::remove_dir_all(out);
 }
 
-#[test]
-fn reproduce_actor_critic_writes_report_with_claims() {
-    let out = temp("repro");
-    let o = dzlab(&["reproduce", "actor-critic", "--out", out.to_str().unwrap(), "--scenarios", SCENARIOS]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(r["runs"].as_array().unwrap().len(), 6);
-    assert_eq!(r["runs_1ms"]["runs"].as_array().unwrap().len(), 6);
-    let claims = r["claims"].as_array().unwrap();
-    assert!(claims.len() >= 7 && claims.iter().all(|c| c["holds"].is_boolean()));
-    assert!(r["sensitivity"]["variants"].as_array().unwrap().len() >= 10);
-    assert_eq!(r["network_contribution"].as_array().unwrap().len(), 4);
-    assert!(r["verdict"].is_string());
-    for f in
-        ["ac_actor_critic_small/qhat.svg", "ac_actor_critic_large/weight_norms.svg", "compare_small/tracking_1.svg"]
-    {
-        assert!(out.join(f).exists(), "{f}");
-    }
-    let _ = std::fs::remove_dir_all(out);
-}
+// `dzlab reproduce actor-critic`'s report is checked in `reports.rs` (built once there with the other
+// studies' reports).

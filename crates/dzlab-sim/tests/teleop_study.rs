@@ -186,3 +186,67 @@ fn stage1_params_file_loads_into_stage2() {
     assert_eq!(from_file.trace, inline_run.trace);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn study_with(set: &[&str]) -> teleop::Study {
+    let inputs =
+        dzlab_sim::studies::StudyInputs { dir: Some(scenarios()), set: set.iter().map(|s| s.to_string()).collect() };
+    teleop::run_with(&inputs).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Nothing of the study is in code: the labels, the cases, the Fig. 11 timing and the sensitivity
+/// rows' base follow the scenario files. The built-in files give the study's own labels; a `--set`
+/// of the truth, the delays, the window and a gain changes every one of them.
+#[test]
+fn labels_and_bases_follow_the_scenarios() {
+    let s = study_with(&[]);
+    assert_eq!(s.labels.truth, "Table 1 of seed 001");
+    assert_eq!(s.labels.window, "from 2 s to the end");
+    assert_eq!(s.labels.sensitivity_base, "operator on joint 2 (eq. 1), 5 ms");
+    assert!(s.stage1[0].label.contains("5000 ppr quadrature (x4), window 6"), "{}", s.stage1[0].label);
+    assert_eq!(s.fig11_case.name, "fig11_5ms_op_joint2_idz_switch");
+    assert_eq!(s.fig11.switch_time, 20.0);
+    let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();
+    assert_eq!(defaults, ["alpha_shape = 15.0 1/s"]);
+    let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
+    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=6.9".to_string()), "{:?}", half.overrides);
+
+    let s = study_with(&[
+        "master.dead_zone[0].offset_plus=20.0",
+        "mode.rls.offset0=30.0",
+        "mode.metrics_start=0.25",
+        "mode.controller.alpha_shape=[12.0, 12.0]",
+        "reproduce.delays=[0.0, 0.01, 0.02]",
+        "reproduce.claim_delay=0.01",
+        "reproduce.worst_delay=0.02",
+        "reproduce.contact_delay=0.02",
+        "reproduce.fig11.switch_time=15.0",
+        "reproduce.contact.joint=1",
+    ]);
+    assert!(s.labels.truth.contains("changed by --set"), "{}", s.labels.truth);
+    assert_eq!(s.labels.window, "from 5 s to the end");
+    assert_eq!(s.labels.sensitivity_base, "operator on joint 2 (eq. 1), 10 ms");
+    assert!(s.labels.contact.contains("slave joint 1"), "{}", s.labels.contact);
+    // Every stage-1 label states its own initial guess (the variants that set one keep theirs).
+    for v in &s.stage1 {
+        let own = if v.overrides.iter().any(|o| o.starts_with("mode.rls.offset0")) { "" } else { "h0 = 30," };
+        assert!(v.label.contains(own), "{}", v.label);
+        let truth = v.rows.iter().find(|r| r.arm == "master" && r.joint == 1 && r.parameter == "offset_plus");
+        assert_eq!(truth.unwrap().truth, 20.0);
+    }
+    assert_eq!(s.fig11_case.name, "fig11_10ms_op_joint2_idz_switch");
+    assert_eq!(s.fig11.switch_time, 15.0);
+    let mut d: Vec<u32> = s.delays.iter().map(|r| r.delay_ms).collect();
+    d.sort_unstable();
+    d.dedup();
+    assert_eq!(d, [0, 10, 20]);
+    assert!(s.cases.iter().filter(|c| c.contact).all(|c| c.torque.is_some()));
+    let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();
+    assert_eq!(defaults, ["alpha_shape = 12.0 1/s"]);
+    // The scaled-truth rows scale the scenario's own truth, on both stages.
+    let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
+    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=10".to_string()), "{:?}", half.overrides);
+    let c = s.claims.iter().find(|c| c.id == "worst_case_15ms_op_joint2").unwrap();
+    assert!(c.claim.contains("ours at 20 ms"), "{}", c.claim);
+    let c = s.claims.iter().find(|c| c.id == "torque_sync_halved").unwrap();
+    assert!(c.claim.contains("ours at 20 ms") && c.claim.contains("slave joint 1"), "{}", c.claim);
+}

@@ -10,7 +10,7 @@ use anyhow::{Context, Result, anyhow};
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::studies::teleop as teleop_study;
 use dzlab_sim::teleop::run::TeleopRun;
-use dzlab_sim::teleop::{BuiltMode, EnvironmentSpec, TeleopScenario};
+use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
 use dzlab_sim::{Scenario, ScenarioKind, Termination, Trace};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -185,8 +185,8 @@ fn teleop_metrics(
                 summary.push((format!("sync_max_deg_{}", j + 1), m.max_deg[j]));
                 summary.push((format!("sync_rms_deg_{}", j + 1), m.rms_deg[j]));
             }
-            if !matches!(c.environment, EnvironmentSpec::None) {
-                let t = teleop_study::torque_sync(&r.trace, from, sc.duration, b.windows.2);
+            if let Some(joint) = c.environment.joint() {
+                let t = teleop_study::torque_sync(&r.trace, from, sc.duration, b.windows.2, joint);
                 metrics["torque_sync"] = json!(t);
                 summary.push(("torque_sync_max_abs".into(), t.max_abs));
                 summary.push(("torque_sync_rms".into(), t.rms));

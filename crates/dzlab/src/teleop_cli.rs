@@ -150,18 +150,20 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         "cases": study.cases,
         "claims": study.claims,
         "claims_held": format!("{held} of {}", study.claims.len()),
+        "labels": study.labels,
+        "reproduce": study.spec,
         "sensitivity": {
-            "base": "teleop_stage2 (operator on joint 2, 5 ms, stage-1 estimates)",
+            "base": format!("teleop_stage2 ({}, stage-1 estimates)", study.labels.sensitivity_base),
             "variants": study.sensitivity,
         },
         "notes": [
-            "Simulation, not the paper's hardware: a small geared-motor arm (scenarios/teleop_stage*.toml states masses, lengths, drive gain and every gain the paper omits, each with its reason).",
-            "Sync error = true q_m - q_s over the metric window (from 2 s); torque-sync error = T^_h + T^_E on joint 2 from the sensor-less estimates (50-51): in steady contact the operator and the wall push against each other through the pair, so perfect torque sync is T_h = -T_E.",
+            "Simulation, not the paper's hardware: scenarios/teleop_stage*.toml state the arm, the drive gain and every gain the paper omits, each with its reason; their [reproduce] tables state what this study runs (variants, delays, operator cases, contact object, Fig. 11 timing, sensitivity rows).",
+            format!("Sync error = true q_m - q_s over the metric window ({}); torque-sync error = T^_h + T^_E on the contact joint from the sensor-less estimates (50-51): in steady contact the operator and the wall push against each other through the pair, so perfect torque sync is T_h = -T_E.", study.labels.window),
             "The estimates of (50-51) come from centred differences and refer to sample k - w (w = identification window); the T^_h - T_h error removes that lag.",
-            "In contact the IDZ makes the joint-2 commands vary 2-3x more (its jumps across the band, eq. 5, at every sign change of the desired torque) at every delay; at 0 ms the torque-sync error still halves, from 5 ms on it does not, and at 10-15 ms it grows. The cause is not isolated here (a delay-driven oscillation of the contact force is the likely one); see command_variation_per_s of the contact cases.",
+            "In contact the IDZ jumps across the band (eq. 5) at every sign change of the desired torque; command_variation_per_s of the contact cases shows how much more the commands vary with IDZ, per delay.",
             "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
-            "Stage 2 uses the estimates of the default stage-1 run; nothing is tuned per claim. The gains were fixed (scenarios/teleop_stage2.toml) before the first stage-2 run; the sensitivity rows show that alpha_shape = 10 would give IDZ-on errors at the paper's 0.6/0.65 deg level at 5 ms, at the price of larger errors without IDZ.",
-            "Claims are evaluated separately for the two operator cases (ids ending op_joint2 / op_both); the stage-1 claims for the sensor options named in `ours`."
+            "Stage 2 uses the estimates of the first stage-1 variant; nothing is tuned per claim. The sensitivity rows show how the errors with and without IDZ move with the gains.",
+            "Claims are evaluated separately for each operator case (ids ending op_NAME; the id keeps the paper's delay, the claim text names ours); the stage-1 claims for the sensor options named in `ours`."
         ],
         "simulation_wall_time_s": sim_s,
         "wall_time_s": start.elapsed().as_secs_f64(),
@@ -169,8 +171,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     crate::report::record_set(&mut report, inputs);
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     let mut shown = vec![(study.fig11_case.name.as_str(), &study.fig11_case.trace)];
-    if let Some(c) = study.cases.iter().find(|c| !c.contact && c.delay_ms == 5 && c.operator == "both" && c.idz == "on")
-    {
+    if let Some(c) = traced_case(&study) {
         shown.push((c.name.as_str(), &c.trace));
     }
     let title = "Successive poses (as Fig. 10): master (blue) and slave (red, dashed)";
@@ -178,6 +179,15 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     crate::html::write_study(out, &report, &poses, since)?;
     println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
     Ok(ExitCode::SUCCESS)
+}
+
+/// The traced stage-2 case: `[reproduce] traced_operator` with IDZ at the claim delay.
+fn traced_case(study: &Study) -> Option<&teleop::Case> {
+    let d = (study.spec.claim_delay * 1000.0).round() as u32;
+    study
+        .cases
+        .iter()
+        .find(|c| !c.contact && c.delay_ms == d && c.operator == study.spec.traced_operator && c.idz == "on")
 }
 
 fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
@@ -195,15 +205,19 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
             let d = out.join(&c.name);
             std::fs::create_dir_all(&d)?;
             write_trace(&d.join("trace.csv"), &c.trace)?;
-            stage2_plots(&d, &c.trace, "IDZ off, then on from 20 s (5 ms)")?;
-            let f9 =
-                study.cases.iter().find(|c| !c.contact && c.delay_ms == 5 && c.operator == "both" && c.idz == "on");
-            if let Some(c) = f9 {
+            stage2_plots(
+                &d,
+                &c.trace,
+                &format!("IDZ off, then on from {} s ({} ms)", study.fig11.switch_time, c.delay_ms),
+            )?;
+            if let Some(c) = traced_case(study) {
                 let d = out.join(&c.name);
                 std::fs::create_dir_all(&d)?;
                 write_trace(&d.join("trace.csv"), &c.trace)?;
-                stage2_plots(&d, &c.trace, "IDZ on, 5 ms, operator on both joints")?;
-                let times: Vec<f64> = (0..8).map(|i| 0.5 + 1.4 * i as f64).collect();
+                let op = study.spec.operator.iter().find(|o| o.name == c.operator).map_or("", |o| o.label.as_str());
+                stage2_plots(&d, &c.trace, &format!("IDZ on, {} ms, {op}", c.delay_ms))?;
+                let p = study.spec.poses;
+                let times: Vec<f64> = (0..p.count).map(|i| p.start + p.step * i as f64).collect();
                 poses_svg(&out.join("poses.svg"), &c.trace, l1, l2, &times)?;
             }
             Ok(())
@@ -215,7 +229,7 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
                 let s: Vec<Series> = study
                     .cases
                     .iter()
-                    .filter(|c| !c.contact && c.operator == "joint2" && c.idz == "on")
+                    .filter(|c| !c.contact && c.operator == study.spec.operator[0].name && c.idz == "on")
                     .map(|c| (format!("{} ms", c.delay_ms), sync_err(&c.trace, j)))
                     .collect();
                 chart(
@@ -227,16 +241,17 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
                     false,
                 )?;
             }
-            let d = out.join("contact_10ms");
+            let cd = (study.spec.contact_delay * 1000.0).round() as u32;
+            let d = out.join(format!("contact_{cd}ms"));
             std::fs::create_dir_all(&d)?;
             for idz in ["off", "on"] {
-                if let Some(c) = study.cases.iter().find(|c| c.contact && c.delay_ms == 10 && c.idz == idz) {
+                if let Some(c) = study.cases.iter().find(|c| c.contact && c.delay_ms == cd && c.idz == idz) {
                     write_trace(&d.join(format!("trace_idz_{idz}.csv")), &c.trace)?;
                     let tr = &c.trace;
                     let neg: Vec<(f64, f64)> = xy(tr, "t", "s_te_hat_2", -1.0);
                     chart(
                         &d.join(format!("torque_sync_idz_{idz}.svg")),
-                        &format!("Contact, 10 ms, IDZ {idz}: T^_h vs -T^_E (eqs. 50-51)"),
+                        &format!("Contact, {cd} ms, IDZ {idz}: T^_h vs -T^_E (eqs. 50-51)"),
                         "t [s]",
                         "torque [N m]",
                         &[
@@ -259,9 +274,10 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
 
 fn print_report(study: &Study) {
     println!("Study B: master-slave arms with dead zones (seed 001) — RLS identification, passivity SMC, IDZ, delay\n");
-    println!("Stage 1: dead-zone estimates (truth = Table 1)");
+    println!("Stage 1: dead-zone estimates (truth = {})", study.labels.truth);
+    let w = study.stage1.iter().map(|s| s.label.chars().count()).max().unwrap_or(0);
     for s in &study.stage1 {
-        println!("  {:<58} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
+        println!("  {:<w$} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
     }
     println!(
         "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10} {:>10}",
@@ -281,7 +297,7 @@ fn print_report(study: &Study) {
             r.converged_at_s.map_or("never".into(), |c| format!("{c:.2}"))
         );
     }
-    println!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, from 2 s to the end");
+    println!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, {}", study.labels.window);
     println!(
         "  {:<8} {:>6} {:>15} {:>15} {:>15} {:>15} {:>15}",
         "operator", "delay", "max off", "max on", "reduction %", "rms off", "rms on"
@@ -300,27 +316,42 @@ fn print_report(study: &Study) {
     }
     let f = &study.fig11;
     println!(
-        "\nFig. 11-like run (5 ms, IDZ on from {} s): max before {} deg, after {} deg, reduction {} %",
+        "\nFig. 11-like run ({} ms, IDZ on from {} s): max before {} deg, after {} deg, reduction {} %",
+        study.fig11_case.delay_ms,
         f.switch_time,
         fmt2(f.before.max_deg),
         fmt2(f.after.max_deg),
         fmt2(f.reduction_max_percent)
     );
-    println!("\nContact (wall on slave joint 2): torque sync T^_h + T^_E [N m]");
+    println!("\nContact ({}): torque sync T^_h + T^_E [N m]", study.labels.contact);
+    let cj = study.spec.contact.joint().unwrap_or(2) - 1;
     println!(
         "  {:>6} {:>5} {:>9} {:>9} {:>10} {:>12} {:>16}",
-        "delay", "IDZ", "max", "rms", "true rms", "T^_h err rms", "sum|du|/s m2 s2"
+        "delay",
+        "IDZ",
+        "max",
+        "rms",
+        "true rms",
+        "T^_h err rms",
+        format!("sum|du|/s m{0} s{0}", cj + 1)
     );
     for c in study.cases.iter().filter(|c| c.contact) {
         if let Some(t) = c.torque {
             let v = c.command_variation_per_s;
             println!(
                 "  {:>4}ms {:>5} {:>9.4} {:>9.4} {:>10.4} {:>12.4} {:>8.0} {:>7.0}",
-                c.delay_ms, c.idz, t.max_abs, t.rms, t.true_rms, t.th_estimation_rms, v[1], v[3]
+                c.delay_ms,
+                c.idz,
+                t.max_abs,
+                t.rms,
+                t.true_rms,
+                t.th_estimation_rms,
+                v[cj],
+                v[2 + cj]
             );
         }
     }
-    println!("\nSensitivity (operator on joint 2, 5 ms): max sync error [deg] off / on, reduction");
+    println!("\nSensitivity ({}): max sync error [deg] off / on, reduction", study.labels.sensitivity_base);
     for v in &study.sensitivity {
         println!(
             "  {:<64} off {}  on {}  red {} %{}",
@@ -393,8 +424,8 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
             let from = c.metrics_start * sc.duration;
             let m = teleop::sync_metrics(&r.trace, from, sc.duration);
             let mut metrics = json!({"scenario": sc.name, "termination": r.termination.kind(), "sync_error": m});
-            if !matches!(c.environment, dzlab_sim::teleop::EnvironmentSpec::None) {
-                metrics["torque_sync"] = json!(teleop::torque_sync(&r.trace, from, sc.duration, b.windows.2));
+            if let Some(joint) = c.environment.joint() {
+                metrics["torque_sync"] = json!(teleop::torque_sync(&r.trace, from, sc.duration, b.windows.2, joint));
             }
             std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
             if plots {

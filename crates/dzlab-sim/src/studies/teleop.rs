@@ -1,15 +1,20 @@
 //! # Study B: master–slave arms with dead zones (seed 001, Section V)
 //!
-//! 1. **Stage 1** (`teleop_stage1.toml`): identification of the eight dead zones (Table 1 as the
-//!    truth) under the PD excitation (16) with 5000-ppr quadrature encoders; plus the same with
-//!    exact angles (window 1), with ×1 decoding (window 10) and with the paper's literal sign split
-//!    (to show its bias).
+//! 1. **Stage 1** (`teleop_stage1.toml`): identification of the eight dead zones (the file's
+//!    truth) under the PD excitation (16), and the file's variants of it (encoder, window, gate,
+//!    initial guess: `[[reproduce.variant]]`).
 //! 2. **Stage 2** (`teleop_stage2.toml`, with stage 1's estimates substituted into
-//!    `[mode.estimates]`): sync error with IDZ off and on at 0/5/10/15 ms for the operator on joint
-//!    2 (eq. 1) and on both joints (Fig. 9); a Fig. 11-like run (IDZ switched on mid-run); contact
-//!    with a wall on the slave (torque-sync error, Fig. 13); a sensitivity section.
+//!    `[mode.estimates]`): sync error with IDZ off and on at the file's delays for each of its
+//!    operator cases; a Fig. 11-like run (IDZ switched on mid-run); contact with the file's object
+//!    on the slave (torque-sync error, Fig. 13); a sensitivity section.
 //!
 //! Metrics are pure functions over the finished traces ([`sync_metrics`], [`torque_sync`]).
+//!
+//! Nothing of the study lives here: the stage-1 variants come from the `[reproduce]` table of
+//! `teleop_stage1.toml` ([`Stage1Study`]); the delays, operator cases, contact object, Fig. 11
+//! timing, traced cases and sensitivity rows from the `[reproduce]` table of `teleop_stage2.toml`
+//! ([`Stage2Study`]); the printed labels are built from the resolved scenarios (after the user's
+//! `--set`), and the sensitivity rows vary the scenarios' own values (their truth, their gains).
 
 use super::{Claim, ScenarioText, StudyInputs};
 use crate::scenario::ScenarioError;
@@ -17,15 +22,12 @@ use crate::simulator::Termination;
 use crate::teleop::identify::{confidence_to_linear, to_linear};
 use crate::teleop::params::DeadZoneParams;
 use crate::teleop::run::{Identification, TeleopRun};
-use crate::teleop::{LinearDeadZone, ModeSpec, TeleopScenario};
+use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ModeSpec, TeleopScenario};
 use crate::trace::Trace;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::Path;
-
-/// Delays of the study \[ms\].
-pub const DELAYS_MS: [u32; 4] = [0, 5, 10, 15];
 
 /// Sync error of both joints over a window, in degrees.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
@@ -63,7 +65,7 @@ pub fn command_variation(tr: &Trace, from: f64, to: f64) -> [f64; 4] {
     })
 }
 
-/// Torque synchronisation on joint 2 in contact.
+/// Torque synchronisation on the contact joint.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct TorqueSync {
     /// `max |T̂_h + T̂_E|` (sensor-less, eqs. 50–51) \[N·m\]. In steady contact the operator and
@@ -79,11 +81,12 @@ pub struct TorqueSync {
     pub th_rms: f64,
 }
 
-/// Torque sync on joint 2 over rows with `t ∈ [from, to]`; `lag` = identification window.
-pub fn torque_sync(tr: &Trace, from: f64, to: f64, lag: usize) -> TorqueSync {
+/// Torque sync on `joint` (1-based, the contact object's) over rows with `t ∈ [from, to]`;
+/// `lag` = identification window.
+pub fn torque_sync(tr: &Trace, from: f64, to: f64, lag: usize, joint: usize) -> TorqueSync {
     let t = tr.column("t");
-    let (th, te, thh, teh) =
-        (tr.column("m_th_2"), tr.column("s_te_2"), tr.column("m_th_hat_2"), tr.column("s_te_hat_2"));
+    let c = |n: &str| tr.column(&format!("{n}_{joint}"));
+    let (th, te, thh, teh) = (c("m_th"), c("s_te"), c("m_th_hat"), c("s_te_hat"));
     let rows: Vec<usize> = (lag..t.len()).filter(|&k| t[k] >= from - 1e-9 && t[k] <= to + 1e-9).collect();
     let n = rows.len().max(1) as f64;
     let rms = |f: &dyn Fn(usize) -> f64| (rows.iter().map(|&k| f(k).powi(2)).sum::<f64>() / n).sqrt();
@@ -105,7 +108,7 @@ pub struct EstimateRow {
     pub joint: usize,
     /// `slope_plus`, `offset_plus`, `slope_minus`, `offset_minus`.
     pub parameter: String,
-    /// True value (Table 1).
+    /// True value (the scenario's).
     pub truth: f64,
     /// Estimate.
     pub estimate: f64,
@@ -122,8 +125,11 @@ pub struct EstimateRow {
 /// One stage-1 run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Stage1 {
-    /// What it is.
+    /// What it is: the variant's `label` from `[reproduce]`, then its resolved settings
+    /// ([`describe_stage1`]).
     pub label: String,
+    /// The variant's `id` in `[[reproduce.variant]]`.
+    pub id: String,
     /// `--set` overrides on `teleop_stage1.toml`.
     pub overrides: Vec<String>,
     /// Termination.
@@ -149,7 +155,7 @@ pub struct Case {
     pub name: String,
     /// One-way delay \[ms\].
     pub delay_ms: u32,
-    /// `joint2` or `both`.
+    /// Name of the operator case (`[[reproduce.operator]]`).
     pub operator: String,
     /// `off`, `on` or `switch`.
     pub idz: String,
@@ -190,15 +196,17 @@ pub struct DelayRow {
 pub struct Fig11 {
     /// Switch time \[s\].
     pub switch_time: f64,
-    /// Sync error from 2 s to the switch.
+    /// Settling time skipped after the start and after the switch \[s\].
+    pub settle: f64,
+    /// Sync error from `settle` to the switch.
     pub before: SyncMetrics,
-    /// Sync error from switch + 2 s to the end.
+    /// Sync error from switch + `settle` to the end.
     pub after: SyncMetrics,
     /// `1 − after/before` of the max \[%\].
     pub reduction_max_percent: [f64; 2],
 }
 
-/// Sensitivity row (operator on joint 2, 5 ms, IDZ off and on).
+/// Sensitivity row (the base operator case at the claim delay, IDZ off and on).
 #[derive(Debug, Clone, Serialize)]
 pub struct Variant {
     /// What changed.
@@ -236,29 +244,236 @@ pub struct Study {
     pub claims: Vec<Claim>,
     /// Identification window (lag of the torque estimates).
     pub lag: usize,
+    /// The stage-2 `[reproduce]` table the study ran (delays, cases, timing).
+    pub spec: Stage2Study,
+    /// Labels built from the resolved scenarios (for the printed tables).
+    pub labels: Labels,
+}
+
+/// Printed headings built from the resolved scenarios: each follows the files and the `--set`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Labels {
+    /// Where stage 1's truth comes from: the file's `[reproduce] truth_source`, or that it was
+    /// changed by `--set`.
+    pub truth: String,
+    /// Window of the sync-error metrics, e.g. `from 2 s to the end`.
+    pub window: String,
+    /// The base case of the sensitivity section, e.g. `operator on joint 2 (eq. 1), 5 ms`.
+    pub sensitivity_base: String,
+    /// The contact object, e.g. `wall on slave joint 2 at 1 rad`.
+    pub contact: String,
+}
+
+/// `[[reproduce.variant]]` of `teleop_stage1.toml`: one stage-1 run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage1Variant {
+    /// Identifier; the claims use `exact`, `x1`, `literal` and `literal_exact`.
+    pub id: String,
+    /// What the variant is (its settings are appended from the resolved scenario).
+    pub label: String,
+    /// `--set` overrides of the variant, after the user's.
+    #[serde(default)]
+    pub set: Vec<String>,
+}
+
+/// `[reproduce]` of `teleop_stage1.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage1Study {
+    /// Where the file's true dead zones come from (printed while no `--set` changes them).
+    #[serde(default)]
+    pub truth_source: String,
+    /// The stage-1 runs; the first one's estimates go to stage 2.
+    pub variant: Vec<Stage1Variant>,
+}
+
+/// `[[reproduce.operator]]`: one operator case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorCase {
+    /// Short name (in case names and claim ids).
+    pub name: String,
+    /// In words (claims, headings).
+    pub label: String,
+    /// `mode.operator.active` of the case.
+    pub active: Vec<bool>,
+}
+
+/// `[reproduce.fig11]`: the run with the IDZ switched on mid-run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fig11Spec {
+    /// Duration \[s\].
+    pub duration: f64,
+    /// IDZ on from \[s\].
+    pub switch_time: f64,
+    /// Settling skipped after the start and after the switch \[s\].
+    pub settle: f64,
+}
+
+/// `[reproduce.poses]`: times of `poses.svg`, `start + i step` for `i < count` \[s\].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PosesSpec {
+    /// \[s\]
+    pub start: f64,
+    /// \[s\]
+    pub step: f64,
+    /// Number of poses.
+    pub count: usize,
+}
+
+/// `[[reproduce.sensitivity]]`: one row or a family of rows. Exactly one of `sweep`,
+/// `scale_offsets` or `label` (with `set` and/or `stage1`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivitySpec {
+    /// A row with this label …
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// … running stage 2 with these overrides …
+    #[serde(default)]
+    pub set: Vec<String>,
+    /// … and the estimates of stage 1 run with these overrides (absent: the study's estimates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage1: Option<Vec<String>>,
+    /// Or: one row per value of this per-joint key of stage 2 (both joints set to the value), and
+    /// one for the scenario's own value (the default row).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<String>,
+    /// Values of `sweep`.
+    #[serde(default)]
+    pub values: Vec<f64>,
+    /// Unit of `sweep` (label only).
+    #[serde(default)]
+    pub unit: String,
+    /// Or: one row per factor: every dead-band offset of both files' truth scaled by it (slopes
+    /// unchanged), stage 1 re-run on the scaled truth.
+    #[serde(default)]
+    pub scale_offsets: Vec<f64>,
+}
+
+/// `[reproduce]` of `teleop_stage2.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage2Study {
+    /// One-way delays of the grid \[s\], whole milliseconds.
+    pub delays: Vec<f64>,
+    /// Delay of the paper's main claims (Figs. 9 and 11), of the Fig. 11 run and of the
+    /// sensitivity rows \[s\]; one of `delays`.
+    pub claim_delay: f64,
+    /// Delay of the worst case (Fig. 14) \[s\]; one of `delays`.
+    pub worst_delay: f64,
+    /// Delay of the torque-sync claim in contact (Fig. 13) \[s\]; one of `delays`.
+    pub contact_delay: f64,
+    /// Operator cases; the first is the base of the Fig. 11 run, the contact cases and the
+    /// sensitivity rows.
+    pub operator: Vec<OperatorCase>,
+    /// Name of the operator case whose IDZ-on run at `claim_delay` is traced (Fig. 9, poses).
+    pub traced_operator: String,
+    /// The object the slave touches in the contact cases (`[mode.environment]` form).
+    pub contact: EnvironmentSpec,
+    /// The Fig. 11 run.
+    pub fig11: Fig11Spec,
+    /// `poses.svg`.
+    pub poses: PosesSpec,
+    /// Sensitivity rows, in order.
+    pub sensitivity: Vec<SensitivitySpec>,
 }
 
 fn err(e: String) -> ScenarioError {
     ScenarioError::Invalid { file: "teleop study".into(), field: "-".into(), value: "-".into(), allowed: e }
 }
 
+fn invalid(file: &str, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
+    ScenarioError::Invalid { file: file.into(), field: field.into(), value: value.to_string(), allowed: allowed.into() }
+}
+
+/// The `[reproduce]` table of a resolved scenario as `T`.
+fn study_table<T: serde::de::DeserializeOwned>(sc: &TeleopScenario, file: &str) -> Result<T, ScenarioError> {
+    let t = sc.reproduce.clone().ok_or_else(|| {
+        invalid(file, "reproduce", "missing", "a [reproduce] table: what `dzlab reproduce teleop` runs on this file")
+    })?;
+    toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
+        file: file.into(),
+        location: String::new(),
+        message: format!("in `[reproduce]`: {}", e.message().replace('\n', " ")),
+    })
+}
+
+/// A number as its shortest exact text (`2`, `0.05`, `1e-6`).
+fn num(x: f64) -> String {
+    format!("{x}")
+}
+
+fn encoder_words(sc: &TeleopScenario) -> String {
+    let s = &sc.sensor;
+    if s.ppr == 0 {
+        "exact angles".into()
+    } else {
+        format!("{} ppr {}", s.ppr, if s.quadrature { "quadrature (x4)" } else { "without quadrature (x1)" })
+    }
+}
+
+/// Peak quantisation noise of the centred second difference, `2 D / (w T)²` \[rad/s²\] (`D` rad
+/// per count, `w` the identification window); 0 for exact angles.
+pub fn accel_noise(sc: &TeleopScenario) -> f64 {
+    let s = &sc.sensor;
+    if s.ppr == 0 {
+        return 0.0;
+    }
+    let counts = s.ppr as f64 * if s.quadrature { 4.0 } else { 1.0 };
+    let wt = s.identification_window as f64 * sc.timing.control_period;
+    2.0 * core::f64::consts::TAU / counts / (wt * wt)
+}
+
+/// The settings of a resolved stage-1 scenario that its variants change, in words: gate, initial
+/// guess, encoder, window, `min_accel` against the quantisation noise.
+pub fn describe_stage1(sc: &TeleopScenario) -> String {
+    let ModeSpec::Identification(m) = &sc.mode else { return String::new() };
+    let r = &m.rls;
+    let gate = match r.gate {
+        GateSpec::Evidence => "evidence gate",
+        GateSpec::Gated => "estimate-capped gate",
+        GateSpec::Literal => "literal sign split",
+    };
+    let mut d =
+        format!("{gate}, h0 = {}, {}, window {}", num(r.offset0), encoder_words(sc), sc.sensor.identification_window);
+    if sc.sensor.noise_std > 0.0 {
+        d += &format!(", noise {} rad", num(sc.sensor.noise_std));
+    }
+    if r.gate == GateSpec::Evidence {
+        if let Some(a) = r.min_accel {
+            d += &format!(", min_accel {}", num(a));
+            if sc.sensor.ppr > 0 {
+                d += &format!(" (q'' noise {:.2} rad/s^2)", accel_noise(sc));
+            }
+        }
+    }
+    d
+}
+
 fn stage1_run(
     inputs: &StudyInputs,
     file: &ScenarioText,
     label: &str,
+    id: &str,
     overrides: &[String],
 ) -> Result<Stage1, ScenarioError> {
     let path = Path::new(&file.file);
     let sc = TeleopScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     let b = sc.build(path)?;
     let r = b.run();
-    let id =
+    let id_res =
         r.identification.clone().ok_or_else(|| err(format!("{}: not an identification scenario", path.display())))?;
-    Ok(stage1_table(label, overrides, &b.truth, &r, &id))
+    let label = format!("{label}: {}", describe_stage1(&sc));
+    Ok(stage1_table(&label, id, overrides, &b.truth, &r, &id_res))
 }
 
 fn stage1_table(
     label: &str,
+    variant_id: &str,
     overrides: &[String],
     truth: &[[dzlab_core::actuator::DeadZone; 2]; 2],
     r: &TeleopRun,
@@ -292,6 +507,7 @@ fn stage1_table(
     let conf = |a: usize| id.confidence[a].iter().map(confidence_to_linear).collect::<Vec<LinearDeadZone>>();
     Stage1 {
         label: label.into(),
+        id: variant_id.into(),
         overrides: overrides.to_vec(),
         termination: r.termination.kind().into(),
         rows,
@@ -309,14 +525,29 @@ fn stage1_table(
     }
 }
 
-/// Overrides of one stage-2 case.
-pub fn case_overrides(delay_ms: u32, operator: &str, idz: &str, contact: bool) -> Vec<String> {
+/// `delay` \[s\] in whole milliseconds.
+fn ms(delay: f64) -> u32 {
+    (delay * 1000.0).round() as u32
+}
+
+/// The `mode.environment` override of a contact object.
+pub fn environment_override(env: &EnvironmentSpec) -> String {
+    match *env {
+        EnvironmentSpec::None => "mode.environment={ kind = \"none\" }".into(),
+        EnvironmentSpec::Wall { joint, position, stiffness, damping } => format!(
+            "mode.environment={{ kind = \"wall\", joint = {joint}, position = {position:?}, stiffness = {stiffness:?}, damping = {damping:?} }}"
+        ),
+    }
+}
+
+/// Overrides of one stage-2 case: delay \[ms\], operator's active joints, IDZ mode and (when
+/// given) the contact object.
+pub fn case_overrides(delay_ms: u32, active: &[bool], idz: &str, contact: Option<&EnvironmentSpec>) -> Vec<String> {
     let mut o = vec![format!("mode.delay={}", delay_ms as f64 / 1000.0), format!("mode.idz.mode=\"{idz}\"")];
-    o.push(format!("mode.operator.active=[{}, true]", operator == "both"));
-    if contact {
-        o.push(
-            "mode.environment={ kind = \"wall\", joint = 2, position = 1.0, stiffness = 5.0, damping = 0.05 }".into(),
-        );
+    let a: Vec<String> = active.iter().map(|x| x.to_string()).collect();
+    o.push(format!("mode.operator.active=[{}]", a.join(", ")));
+    if let Some(env) = contact {
+        o.push(environment_override(env));
     }
     o
 }
@@ -357,29 +588,31 @@ fn window(sc: &TeleopScenario) -> (f64, f64) {
     (start * sc.duration, sc.duration)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn case(
     inputs: &StudyInputs,
     file: &ScenarioText,
     est: &DeadZoneParams,
     delay_ms: u32,
-    operator: &str,
+    operator: &OperatorCase,
     idz: &str,
-    contact: bool,
+    contact: Option<&EnvironmentSpec>,
     lag: usize,
 ) -> Result<Case, ScenarioError> {
-    let o = case_overrides(delay_ms, operator, idz, contact);
+    let o = case_overrides(delay_ms, &operator.active, idz, contact);
     let (sc, r) = stage2_run(inputs, file, est, &o)?;
     let (from, to) = window(&sc);
-    let name = format!("{}_{}ms_op_{}_idz_{}", if contact { "contact" } else { "free" }, delay_ms, operator, idz);
+    let c = contact.is_some();
+    let name = format!("{}_{}ms_op_{}_idz_{}", if c { "contact" } else { "free" }, delay_ms, operator.name, idz);
     Ok(Case {
         name,
         delay_ms,
-        operator: operator.into(),
+        operator: operator.name.clone(),
         idz: idz.into(),
-        contact,
+        contact: c,
         termination: r.termination.kind().into(),
         sync: sync_metrics(&r.trace, from, to),
-        torque: contact.then(|| torque_sync(&r.trace, from, to, lag)),
+        torque: contact.and_then(|e| e.joint()).map(|j| torque_sync(&r.trace, from, to, lag, j)),
         command_variation_per_s: command_variation(&r.trace, from, to),
         trace: r.trace,
     })
@@ -389,10 +622,24 @@ fn reduction(off: &[f64; 2], on: &[f64; 2]) -> [f64; 2] {
     [100.0 * (1.0 - on[0] / off[0]), 100.0 * (1.0 - on[1] / off[1])]
 }
 
-/// Only the default stage 1 of `dir/teleop_stage1.toml`: its estimates as a parameters file.
+/// The first variant of `[reproduce]` in `teleop_stage1.toml` (or, without a `[reproduce]` table, the
+/// file as it is).
+fn default_variant(inputs: &StudyInputs, p1: &ScenarioText) -> Result<Stage1Variant, ScenarioError> {
+    let sc = TeleopScenario::from_toml_str(&p1.text, &p1.file, &inputs.overrides(p1, &[]))?;
+    if sc.reproduce.is_none() {
+        return Ok(Stage1Variant { id: "default".into(), label: "the file as it is".into(), set: vec![] });
+    }
+    let s: Stage1Study = study_table(&sc, &p1.file)?;
+    s.variant.into_iter().next().ok_or_else(|| invalid(&p1.file, "reproduce.variant", "0 entries", "at least 1"))
+}
+
+/// Only the default stage 1 of `dir/teleop_stage1.toml` (its first `[[reproduce.variant]]`): its
+/// estimates as a parameters file.
 pub fn run_stage1_only(dir: &Path) -> Result<DeadZoneParams, ScenarioError> {
     let inputs = StudyInputs::from_dir(dir);
-    Ok(stage1_run(&inputs, &inputs.read("teleop_stage1.toml")?, "default", &[])?.params)
+    let p1 = inputs.read("teleop_stage1.toml")?;
+    let v = default_variant(&inputs, &p1)?;
+    Ok(stage1_run(&inputs, &p1, &v.label, &v.id, &v.set)?.params)
 }
 
 /// Runs the study from the scenario files in `dir`.
@@ -400,74 +647,181 @@ pub fn run(dir: &Path) -> Result<Study, ScenarioError> {
     run_with(&StudyInputs::from_dir(dir))
 }
 
+/// Checks a stage-2 `[reproduce]` table against its file.
+fn check_stage2(s: &Stage2Study, file: &str) -> Result<(), ScenarioError> {
+    if s.delays.is_empty() {
+        return Err(invalid(file, "reproduce.delays", "0 entries", "at least 1 delay (s)"));
+    }
+    for (i, &d) in s.delays.iter().enumerate() {
+        if !(d.is_finite() && d >= 0.0 && ((d * 1000.0) - (d * 1000.0).round()).abs() < 1e-9) {
+            return Err(invalid(
+                file,
+                &format!("reproduce.delays[{i}]"),
+                d,
+                ">= 0, a whole number of milliseconds (s)",
+            ));
+        }
+    }
+    for (f, d) in [("claim_delay", s.claim_delay), ("worst_delay", s.worst_delay), ("contact_delay", s.contact_delay)] {
+        if !s.delays.iter().any(|&x| ms(x) == ms(d)) {
+            return Err(invalid(file, &format!("reproduce.{f}"), d, "one of reproduce.delays (s)"));
+        }
+    }
+    if s.operator.is_empty() {
+        return Err(invalid(file, "reproduce.operator", "0 entries", "at least 1 operator case"));
+    }
+    for (i, o) in s.operator.iter().enumerate() {
+        if o.active.len() != 2 {
+            return Err(invalid(
+                file,
+                &format!("reproduce.operator[{i}].active"),
+                o.active.len(),
+                "exactly 2 (one per joint)",
+            ));
+        }
+        if o.name.is_empty() || !o.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(invalid(
+                file,
+                &format!("reproduce.operator[{i}].name"),
+                &o.name,
+                "letters, digits and _ (a folder name)",
+            ));
+        }
+    }
+    if !s.operator.iter().any(|o| o.name == s.traced_operator) {
+        return Err(invalid(
+            file,
+            "reproduce.traced_operator",
+            &s.traced_operator,
+            "the name of one reproduce.operator",
+        ));
+    }
+    if matches!(s.contact, EnvironmentSpec::None) {
+        return Err(invalid(file, "reproduce.contact.kind", "\"none\"", "\"wall\" (the contact cases need an object)"));
+    }
+    let f = &s.fig11;
+    if !(f.duration.is_finite() && f.switch_time > 0.0 && f.settle >= 0.0 && f.switch_time + f.settle < f.duration) {
+        return Err(invalid(
+            file,
+            "reproduce.fig11",
+            format!("duration {}, switch_time {}, settle {}", f.duration, f.switch_time, f.settle),
+            "0 < settle + switch_time < duration, settle >= 0 (s)",
+        ));
+    }
+    for (i, r) in s.sensitivity.iter().enumerate() {
+        let kinds = r.sweep.is_some() as u8 + !r.scale_offsets.is_empty() as u8 + r.label.is_some() as u8;
+        if kinds != 1 {
+            return Err(invalid(
+                file,
+                &format!("reproduce.sensitivity[{i}]"),
+                format!("{kinds} of sweep / scale_offsets / label"),
+                "exactly one of them",
+            ));
+        }
+        if r.sweep.is_some() && r.values.is_empty() {
+            return Err(invalid(
+                file,
+                &format!("reproduce.sensitivity[{i}].values"),
+                "0 entries",
+                "at least 1 with sweep",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The dotted `key` of a resolved scenario, as TOML.
+fn value_at(sc: &TeleopScenario, key: &str) -> Option<toml::Value> {
+    let mut v = toml::Value::try_from(sc).ok()?;
+    for seg in key.split('.') {
+        v = v.get(seg)?.clone();
+    }
+    Some(v)
+}
+
+/// `[master]`/`[slave]` offsets of a resolved scenario's truth scaled by `factor` (slopes
+/// unchanged), as overrides.
+fn scaled_truth(sc: &TeleopScenario, factor: f64) -> Vec<String> {
+    let mut o = Vec::new();
+    for (arm, dz) in [("master", &sc.master.dead_zone), ("slave", &sc.slave.dead_zone)] {
+        for (j, z) in dz.iter().enumerate() {
+            o.push(format!("{arm}.dead_zone[{j}].offset_plus={}", z.offset_plus * factor));
+            o.push(format!("{arm}.dead_zone[{j}].offset_minus={}", z.offset_minus * factor));
+        }
+    }
+    o
+}
+
+/// Whether any of `set` changes the true dead zones.
+fn changes_truth(set: &[String]) -> bool {
+    set.iter().any(|a| {
+        let k = a.split('=').next().unwrap_or("").trim();
+        k.starts_with("master") || k.starts_with("slave")
+    })
+}
+
 /// Runs the study from `inputs` (a folder or the built-in files, and the user's `--set`: see
 /// [`StudyInputs`]; a key applies to the stage whose file has it, and the study's own overrides of
-/// each run — stage-1 options, delay, operator, IDZ, contact, sensitivity — come after the user's).
+/// each run — stage-1 variants, delay, operator, IDZ, contact, sensitivity — come after the
+/// user's). What it runs comes from the files' `[reproduce]` tables ([`Stage1Study`],
+/// [`Stage2Study`]).
 pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     let p1 = inputs.read("teleop_stage1.toml")?;
     let p2 = inputs.read("teleop_stage2.toml")?;
     inputs.check_set("teleop", &[&p1, &p2])?;
-    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let stage1_variants: Vec<(String, Vec<String>)> = vec![
-        ("default: evidence-gated RLS, 5000 ppr quadrature, window 6".into(), vec![]),
-        ("exact sampled angles, window 1".into(), s(&["sensor.ppr=0", "sensor.identification_window=1"])),
-        (
-            "5000 ppr without quadrature (x1), window 10, min_accel 1.5".into(),
-            s(&["sensor.quadrature=false", "sensor.identification_window=10", "mode.rls.min_accel=1.5"]),
-        ),
-        (
-            "5000 ppr without quadrature (x1), window 6, min_accel 4".into(),
-            s(&["sensor.quadrature=false", "mode.rls.min_accel=4.0"]),
-        ),
-        ("literal sign split (as printed), 5000 ppr quadrature".into(), s(&["mode.rls.gate=\"literal\""])),
-        (
-            "literal sign split, exact angles, window 1".into(),
-            s(&["mode.rls.gate=\"literal\"", "sensor.ppr=0", "sensor.identification_window=1"]),
-        ),
-        ("evidence gate, initial guess h = 0".into(), s(&["mode.rls.offset0=0"])),
-        ("evidence gate, initial guess h = 50".into(), s(&["mode.rls.offset0=50"])),
-        (
-            "estimate-capped gate (gated), initial guess h = 0".into(),
-            s(&["mode.rls.gate=\"gated\"", "mode.rls.offset0=0"]),
-        ),
-        (
-            "estimate-capped gate (gated), initial guess h = 50".into(),
-            s(&["mode.rls.gate=\"gated\"", "mode.rls.offset0=50"]),
-        ),
-        ("x1, window 6, min_accel 1 (below the x1 noise of 2.8 rad/s^2)".into(), s(&["sensor.quadrature=false"])),
-    ];
+    let base1 = TeleopScenario::from_toml_str(&p1.text, &p1.file, &inputs.overrides(&p1, &[]))?;
+    base1.build(Path::new(&p1.file))?;
+    let s1: Stage1Study = study_table(&base1, &p1.file)?;
+    if s1.variant.is_empty() {
+        return Err(invalid(&p1.file, "reproduce.variant", "0 entries", "at least 1 (the first one feeds stage 2)"));
+    }
+    for need in ["exact", "x1", "literal", "literal_exact"] {
+        if !s1.variant.iter().any(|v| v.id == need) {
+            return Err(invalid(
+                &p1.file,
+                "reproduce.variant",
+                format!("no id = \"{need}\""),
+                "variants with ids exact, x1, literal and literal_exact (the claims compare them)",
+            ));
+        }
+    }
     let stage1: Vec<Stage1> =
-        stage1_variants.par_iter().map(|(l, o)| stage1_run(inputs, &p1, l, o)).collect::<Result<_, _>>()?;
+        s1.variant.par_iter().map(|v| stage1_run(inputs, &p1, &v.label, &v.id, &v.set)).collect::<Result<_, _>>()?;
     let est = stage1[0].params.clone();
     let base2 = TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[]))?;
     base2.build(Path::new(&p2.file))?;
+    let spec: Stage2Study = study_table(&base2, &p2.file)?;
+    check_stage2(&spec, &p2.file)?;
     let lag = base2.sensor.identification_window;
+    let delays_ms: Vec<u32> = spec.delays.iter().map(|&d| ms(d)).collect();
+    let base_op = &spec.operator[0];
+    let claim_ms = ms(spec.claim_delay);
 
-    // The grid: delays × operator × IDZ, free motion and contact.
-    let mut grid: Vec<(u32, &str, &str, bool)> = Vec::new();
-    for &d in &DELAYS_MS {
-        for op in ["joint2", "both"] {
+    // The grid: delays × operator × IDZ, free motion; contact with the base operator.
+    let mut grid: Vec<(u32, &OperatorCase, &str, bool)> = Vec::new();
+    for &d in &delays_ms {
+        for op in &spec.operator {
             for idz in ["off", "on"] {
                 grid.push((d, op, idz, false));
             }
         }
         for idz in ["off", "on"] {
-            grid.push((d, "joint2", idz, true));
+            grid.push((d, base_op, idz, true));
         }
     }
     let cases: Vec<Case> = grid
         .par_iter()
-        .map(|&(d, op, idz, c)| case(inputs, &p2, &est, d, op, idz, c, lag))
+        .map(|&(d, op, idz, c)| case(inputs, &p2, &est, d, op, idz, c.then_some(&spec.contact), lag))
         .collect::<Result<_, _>>()?;
     let find = |d: u32, op: &str, idz: &str, c: bool| {
         cases.iter().find(|x| x.delay_ms == d && x.operator == op && x.idz == idz && x.contact == c).expect("case")
     };
     let mut delays = Vec::new();
-    for op in ["joint2", "both"] {
-        for &d in &DELAYS_MS {
-            let (off, on) = (find(d, op, "off", false).sync, find(d, op, "on", false).sync);
+    for op in &spec.operator {
+        for &d in &delays_ms {
+            let (off, on) = (find(d, &op.name, "off", false).sync, find(d, &op.name, "on", false).sync);
             delays.push(DelayRow {
-                operator: op.into(),
+                operator: op.name.clone(),
                 delay_ms: d,
                 off,
                 on,
@@ -477,19 +831,25 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
         }
     }
 
-    // Fig. 11: 5 ms, operator on joint 2, 40 s, IDZ on from 20 s.
-    let switch_time = 20.0;
-    let mut o = case_overrides(5, "joint2", "switch", false);
-    o.extend(s(&["duration=40.0", "mode.idz.switch_time=20.0"]));
+    // Fig. 11: the base operator at the claim delay, IDZ switched on mid-run.
+    let f = spec.fig11;
+    let mut o = case_overrides(claim_ms, &base_op.active, "switch", None);
+    o.extend([format!("duration={:?}", f.duration), format!("mode.idz.switch_time={:?}", f.switch_time)]);
     let (sc11, r11) = stage2_run(inputs, &p2, &est, &o)?;
-    let before = sync_metrics(&r11.trace, 2.0, switch_time - 0.005);
-    let after = sync_metrics(&r11.trace, switch_time + 2.0, 40.0);
-    let fig11 = Fig11 { switch_time, before, after, reduction_max_percent: reduction(&before.max_deg, &after.max_deg) };
+    let before = sync_metrics(&r11.trace, f.settle, f.switch_time - sc11.timing.control_period);
+    let after = sync_metrics(&r11.trace, f.switch_time + f.settle, f.duration);
+    let fig11 = Fig11 {
+        switch_time: f.switch_time,
+        settle: f.settle,
+        before,
+        after,
+        reduction_max_percent: reduction(&before.max_deg, &after.max_deg),
+    };
     let (f0, f1) = window(&sc11);
     let fig11_case = Case {
-        name: "fig11_5ms_op_joint2_idz_switch".into(),
-        delay_ms: 5,
-        operator: "joint2".into(),
+        name: format!("fig11_{claim_ms}ms_op_{}_idz_switch", base_op.name),
+        delay_ms: claim_ms,
+        operator: base_op.name.clone(),
         idz: "switch".into(),
         contact: false,
         termination: r11.termination.kind().into(),
@@ -499,64 +859,117 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
         trace: r11.trace,
     };
 
-    // Sensitivity: shape gain, physical dead-band size (stage 1 re-run on the scaled truth), gate.
-    let sens = sensitivity(inputs, &p1, &p2, &est, &stage1)?;
-    let claims = claims(&stage1, &delays, &fig11, &cases);
-    Ok(Study { stage1, cases, delays, fig11, fig11_case, sensitivity: sens, claims, lag })
+    let sens = sensitivity(inputs, &p1, &p2, &base1, &est, &stage1, &spec)?;
+    let claims = claims(&stage1, &delays, &fig11, &cases, &spec);
+    let (w0, _) = window(&base2);
+    let truth = if changes_truth(&inputs.overrides(&p1, &[])) {
+        format!("the dead zones of {} as changed by --set", p1.file)
+    } else if s1.truth_source.is_empty() {
+        format!("the dead zones of {}", p1.file)
+    } else {
+        s1.truth_source.clone()
+    };
+    let labels = Labels {
+        truth,
+        window: format!("from {} s to the end", num(w0)),
+        sensitivity_base: format!("{}, {claim_ms} ms", base_op.label),
+        contact: contact_words(&spec.contact),
+    };
+    Ok(Study { stage1, cases, delays, fig11, fig11_case, sensitivity: sens, claims, lag, spec, labels })
 }
 
-fn scaled_truth(factor: f64) -> Vec<String> {
-    // Table 1 offsets scaled (slopes unchanged), on both arms.
-    let offs = [[13.8, 15.25, 13.1, 5.7], [14.1, 15.15, 13.4, 5.78]];
-    let mut o = Vec::new();
-    for (a, arm) in ["master", "slave"].iter().enumerate() {
-        for j in 0..2 {
-            o.push(format!("{arm}.dead_zone[{j}].offset_plus={}", offs[a][2 * j] * factor));
-            o.push(format!("{arm}.dead_zone[{j}].offset_minus={}", offs[a][2 * j + 1] * factor));
-        }
+fn contact_words(env: &EnvironmentSpec) -> String {
+    match *env {
+        EnvironmentSpec::None => "none".into(),
+        EnvironmentSpec::Wall { joint, position, stiffness, damping } => format!(
+            "wall on slave joint {joint} at {} rad, {} N m/rad, {} N m s/rad",
+            num(position),
+            num(stiffness),
+            num(damping)
+        ),
     }
-    o
 }
 
+/// `v` as a sweep value's text: `15.0`, or `[15.0, 12.0]` when the joints differ.
+fn sweep_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Array(a) => {
+            let xs: Vec<String> = a.iter().map(|x| x.as_float().map_or(x.to_string(), |f| format!("{f:?}"))).collect();
+            if xs.windows(2).all(|w| w[0] == w[1]) && !xs.is_empty() {
+                xs[0].clone()
+            } else {
+                format!("[{}]", xs.join(", "))
+            }
+        }
+        toml::Value::Float(f) => format!("{f:?}"),
+        other => other.to_string(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn sensitivity(
     inputs: &StudyInputs,
     p1: &ScenarioText,
     p2: &ScenarioText,
+    base1: &TeleopScenario,
     est: &DeadZoneParams,
     stage1: &[Stage1],
+    spec: &Stage2Study,
 ) -> Result<Vec<Variant>, ScenarioError> {
-    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let base_op = &spec.operator[0];
+    let claim_ms = ms(spec.claim_delay);
+    let base = stage2_scenario(inputs, p2, est, &case_overrides(claim_ms, &base_op.active, "off", None))?;
     // (label, stage-2 overrides, estimates source: None = default stage 1, Some(stage-1 overrides))
     let mut v: Vec<(String, Vec<String>, Option<Vec<String>>)> = Vec::new();
-    for a in ["5.0", "10.0", "15.0", "25.0"] {
-        v.push((format!("alpha_shape = {a} 1/s"), vec![format!("mode.controller.alpha_shape=[{a}, {a}]")], None));
+    for (i, r) in spec.sensitivity.iter().enumerate() {
+        if let Some(key) = &r.sweep {
+            let own = value_at(&base, key).ok_or_else(|| {
+                invalid(&p2.file, &format!("reproduce.sensitivity[{i}].sweep"), key, "a key of the stage-2 scenario")
+            })?;
+            let per_joint = matches!(own, toml::Value::Array(_));
+            let name = key.rsplit('.').next().unwrap_or(key);
+            let unit = if r.unit.is_empty() { String::new() } else { format!(" {}", r.unit) };
+            // The file's values and the scenario's own (the default row), in ascending order.
+            let own_text = sweep_text(&own);
+            let mut rows: Vec<(f64, String, String)> = r
+                .values
+                .iter()
+                .map(|&x| {
+                    let val = if per_joint { format!("[{x:?}, {x:?}]") } else { format!("{x:?}") };
+                    (x, format!("{x:?}"), val)
+                })
+                .collect();
+            if !rows.iter().any(|(_, t, _)| *t == own_text) {
+                let x = own_text.parse::<f64>().unwrap_or(f64::INFINITY);
+                rows.push((x, own_text.clone(), own.to_string()));
+            }
+            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (_, t, val) in rows {
+                v.push((format!("{name} = {t}{unit}"), vec![format!("{key}={val}")], None));
+            }
+        } else if !r.scale_offsets.is_empty() {
+            for &f in &r.scale_offsets {
+                let o2 = scaled_truth(&base, f);
+                let o1 = scaled_truth(base1, f);
+                v.push((format!("dead-band offsets x{f} (stage 1 re-run on that truth)"), o2, Some(o1)));
+            }
+        } else if let Some(label) = &r.label {
+            v.push((label.clone(), r.set.clone(), r.stage1.clone()));
+        }
     }
-    for f in [0.5, 1.5] {
-        let o = scaled_truth(f);
-        v.push((format!("dead-band offsets x{f} (stage 1 re-run on that truth)"), o.clone(), Some(o)));
-    }
-    v.push(("IDZ from the literal-split estimates (biased)".into(), vec![], Some(s(&["mode.rls.gate=\"literal\""]))));
-    v.push(("acceleration feedback (19) off".into(), s(&["mode.controller.acceleration_feedback=false"]), None));
-    v.push((
-        "no boundary layers (eps = 1e-6: switching terms act as sign)".into(),
-        s(&["mode.controller.eps_lock=1e-6", "mode.controller.eps_shape=1e-6"]),
-        None,
-    ));
-    v.push(("exact angles (no quantisation) in stage 2".into(), s(&["sensor.ppr=0"]), None));
     // The default row is the one whose run is the base case (after the user's --set, if any).
-    let base = stage2_scenario(inputs, p2, est, &case_overrides(5, "joint2", "off", false))?;
     v.into_par_iter()
         .map(|(label, o2, est_src)| {
             let e = match &est_src {
                 None => est.clone(),
                 Some(o1) => match stage1.iter().find(|x| &x.overrides == o1) {
                     Some(x) => x.params.clone(),
-                    None => stage1_run(inputs, p1, &label, o1)?.params,
+                    None => stage1_run(inputs, p1, &label, "sensitivity", o1)?.params,
                 },
             };
-            let mut off_o = case_overrides(5, "joint2", "off", false);
+            let mut off_o = case_overrides(claim_ms, &base_op.active, "off", None);
             off_o.extend(o2.iter().cloned());
-            let mut on_o = case_overrides(5, "joint2", "on", false);
+            let mut on_o = case_overrides(claim_ms, &base_op.active, "on", None);
             on_o.extend(o2.iter().cloned());
             let (sc, roff) = stage2_run(inputs, p2, &e, &off_o)?;
             let (_, ron) = stage2_run(inputs, p2, &e, &on_o)?;
@@ -575,20 +988,29 @@ fn sensitivity(
         .collect()
 }
 
-fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case]) -> Vec<Claim> {
+fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case], spec: &Stage2Study) -> Vec<Claim> {
     let mut c = Vec::new();
-    let (d, exact, x1, lit) = (&stage1[0], &stage1[1], &stage1[2], &stage1[4]);
+    let by_id = |id: &str| stage1.iter().find(|s| s.id == id).expect("checked in run_with");
+    let (d, exact, x1, lit, lit_exact) =
+        (&stage1[0], by_id("exact"), by_id("x1"), by_id("literal"), by_id("literal_exact"));
+    let settings = |s: &Stage1| s.label.split_once(": ").map_or(s.label.clone(), |(_, b)| b.to_string());
     c.push(Claim {
         id: "estimates_converge".into(),
         claim: "the RLS estimates converge to the dead-zone parameters (Table 1, Figs. 7-8)".into(),
         paper: json!("Table 1: slopes 0.84 / 0.81, 0.60; offsets 13.8 / 15.25, 13.1 / 5.7 (master)"),
         ours: json!({
+            // Key names kept from the first report (contract); the settings say what ran.
             "max_abs_error_percent_quadrature_window6": d.max_abs_error_percent,
             "max_abs_error_percent_exact_angles": exact.max_abs_error_percent,
             "max_abs_error_percent_x1_window10": x1.max_abs_error_percent,
+            "settings": {"default": settings(d), "exact": settings(exact), "x1": settings(x1)},
             "converged_at_s": d.rows.iter().step_by(4).map(|r| r.converged_at_s).collect::<Vec<_>>(),
         }),
-        criterion: "every estimate within 5 % of the truth with 5000-ppr quantisation and within 1 % with exact angles, evidence-gated RLS, stop rule met".into(),
+        criterion: format!(
+            "every estimate within 5 % of the truth with the study's encoders ({}) and within 1 % with the `exact` variant ({}), stop rule met",
+            settings(d),
+            settings(exact)
+        ),
         holds: d.max_abs_error_percent <= 5.0
             && exact.max_abs_error_percent <= 1.0
             && d.rows.iter().all(|r| r.converged_at_s.is_some()),
@@ -599,18 +1021,20 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
             .into(),
         paper: json!("implied by Section III"),
         ours: json!({"max_abs_error_percent": lit.max_abs_error_percent,
-                     "max_abs_error_percent_exact_angles": stage1[5].max_abs_error_percent}),
+                     "max_abs_error_percent_exact_angles": lit_exact.max_abs_error_percent,
+                     "settings": {"literal": settings(lit), "literal_exact": settings(lit_exact)}}),
         criterion: "every literal-split estimate within 5 % of the truth".into(),
         holds: lit.max_abs_error_percent <= 5.0,
     });
-    for op in ["joint2", "both"] {
-        let row = |ms: u32| delays.iter().find(|r| r.operator == op && r.delay_ms == ms).expect("row");
-        let r5 = row(5);
-        let opname = if op == "joint2" { "operator on joint 2 (eq. 1)" } else { "operator on both joints (Fig. 9)" };
+    let (claim_ms, worst_ms, contact_ms) = (ms(spec.claim_delay), ms(spec.worst_delay), ms(spec.contact_delay));
+    for op in &spec.operator {
+        let row = |d: u32| delays.iter().find(|r| r.operator == op.name && r.delay_ms == d).expect("row");
+        let r5 = row(claim_ms);
+        let (opid, opname) = (&op.name, &op.label);
         c.push(Claim {
-            id: format!("sync_error_with_idz_5ms_op_{op}"),
+            id: format!("sync_error_with_idz_5ms_op_{opid}"),
             claim: format!(
-                "with IDZ the sync error is below 0.6 deg (joint 1) and 0.65 deg (joint 2) at 5 ms (Fig. 9); {opname}"
+                "with IDZ the sync error is below 0.6 deg (joint 1) and 0.65 deg (joint 2) at 5 ms (Fig. 9); ours at {claim_ms} ms, {opname}"
             ),
             paper: json!([0.6, 0.65]),
             ours: json!(r5.on.max_deg),
@@ -618,9 +1042,9 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
             holds: r5.on.max_deg[0] <= 0.6 * 1.25 && r5.on.max_deg[1] <= 0.65 * 1.25,
         });
         c.push(Claim {
-            id: format!("sync_error_without_idz_5ms_op_{op}"),
+            id: format!("sync_error_without_idz_5ms_op_{opid}"),
             claim: format!(
-                "without IDZ the max sync error is about 6 deg (joint 1) and 9 deg (joint 2) (Fig. 11); {opname}"
+                "without IDZ the max sync error is about 6 deg (joint 1) and 9 deg (joint 2) (Fig. 11); ours at {claim_ms} ms, {opname}"
             ),
             paper: json!([6.0, 9.0]),
             ours: json!(r5.off.max_deg),
@@ -631,26 +1055,35 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
             }),
         });
         c.push(Claim {
-            id: format!("idz_reduction_5ms_op_{op}"),
-            claim: format!("IDZ reduces the max sync error by 85-92 % (Section V-B, conclusion); {opname}"),
+            id: format!("idz_reduction_5ms_op_{opid}"),
+            claim: format!(
+                "IDZ reduces the max sync error by 85-92 % (Section V-B, conclusion); ours at {claim_ms} ms, {opname}"
+            ),
             paper: json!({"min_percent": 85.0, "max_percent": 92.0}),
             ours: json!(r5.reduction_max_percent),
-            criterion: "reduction of the max error >= 85 % on both joints at 5 ms".into(),
+            criterion: format!("reduction of the max error >= 85 % on both joints at {claim_ms} ms"),
             holds: r5.reduction_max_percent.iter().all(|&x| x >= 85.0),
         });
-        let on: Vec<[f64; 2]> = [5, 10, 15].iter().map(|&ms| row(ms).on.max_deg).collect();
+        let mut nonzero: Vec<u32> =
+            delays.iter().filter(|r| r.operator == op.name && r.delay_ms > 0).map(|r| r.delay_ms).collect();
+        nonzero.sort_unstable();
+        let on: Vec<[f64; 2]> = nonzero.iter().map(|&d| row(d).on.max_deg).collect();
         c.push(Claim {
-            id: format!("error_grows_with_delay_op_{op}"),
-            claim: format!("the sync error grows with the delay 5 -> 10 -> 15 ms (Fig. 14); {opname}"),
+            id: format!("error_grows_with_delay_op_{opid}"),
+            claim: format!(
+                "the sync error grows with the delay 5 -> 10 -> 15 ms (Fig. 14); ours at {nonzero:?} ms, {opname}"
+            ),
             paper: json!("increasing"),
-            ours: json!({"max_deg_at_5_10_15_ms": on}),
+            ours: json!({"max_deg_at_5_10_15_ms": on, "delays_ms": nonzero}),
             criterion: "max error with IDZ non-decreasing in the delay on both joints".into(),
-            holds: (0..2).all(|j| on[0][j] <= on[1][j] && on[1][j] <= on[2][j]),
+            holds: (0..2).all(|j| on.windows(2).all(|w| w[0][j] <= w[1][j])),
         });
-        let w = row(15).on.max_deg;
+        let w = row(worst_ms).on.max_deg;
         c.push(Claim {
-            id: format!("worst_case_15ms_op_{op}"),
-            claim: format!("at 15 ms the max errors are 1.2 deg (joint 1) and 2.1 deg (joint 2) (Fig. 14); {opname}"),
+            id: format!("worst_case_15ms_op_{opid}"),
+            claim: format!(
+                "at 15 ms the max errors are 1.2 deg (joint 1) and 2.1 deg (joint 2) (Fig. 14); ours at {worst_ms} ms, {opname}"
+            ),
             paper: json!([1.2, 2.1]),
             ours: json!(w),
             criterion: "within a factor 1.5 of the paper's value on both joints".into(),
@@ -659,7 +1092,10 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
     }
     c.push(Claim {
         id: "fig11_switch_reduction".into(),
-        claim: "switching IDZ on mid-run reduces the max sync error by about 92 % (Fig. 11: 6/9 deg -> 0.5/0.6 deg)".into(),
+        claim: format!(
+            "switching IDZ on mid-run reduces the max sync error by about 92 % (Fig. 11: 6/9 deg -> 0.5/0.6 deg); ours at {claim_ms} ms, IDZ on from {} s",
+            num(fig11.switch_time)
+        ),
         paper: json!({"before": [6.0, 9.0], "after": [0.5, 0.6], "reduction_percent": 92.0}),
         ours: json!({"before": fig11.before.max_deg, "after": fig11.after.max_deg, "reduction_percent": fig11.reduction_max_percent}),
         criterion: "reduction of the max error >= 85 % on both joints".into(),
@@ -672,17 +1108,23 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case])
             .and_then(|x| x.torque)
             .expect("contact case")
     };
-    let per_delay: Vec<serde_json::Value> = DELAYS_MS
+    let mut contact_delays: Vec<u32> =
+        cases.iter().filter(|x| x.contact && x.idz == "on").map(|x| x.delay_ms).collect();
+    contact_delays.sort_unstable();
+    let per_delay: Vec<serde_json::Value> = contact_delays
         .iter()
         .map(|&d| json!({"delay_ms": d, "rms_off": tq(d, "off").rms, "rms_on": tq(d, "on").rms, "ratio_on_over_off": tq(d, "on").rms / tq(d, "off").rms}))
         .collect();
-    let r10 = tq(10, "on").rms / tq(10, "off").rms;
+    let r10 = tq(contact_ms, "on").rms / tq(contact_ms, "off").rms;
     c.push(Claim {
         id: "torque_sync_halved".into(),
-        claim: "in contact, IDZ about halves the torque-sync error T_h vs T_E (Fig. 13, 10 ms)".into(),
+        claim: format!(
+            "in contact, IDZ about halves the torque-sync error T_h vs T_E (Fig. 13, 10 ms); ours at {contact_ms} ms, {}",
+            contact_words(&spec.contact)
+        ),
         paper: json!({"ratio_on_over_off": 0.5}),
-        ours: json!({"ratio_on_over_off_at_10ms": r10, "per_delay": per_delay}),
-        criterion: "RMS(T^_h + T^_E) with IDZ <= 0.6 x without, at 10 ms".into(),
+        ours: json!({"ratio_on_over_off_at_10ms": r10, "delay_ms": contact_ms, "per_delay": per_delay}),
+        criterion: format!("RMS(T^_h + T^_E) with IDZ <= 0.6 x without, at {contact_ms} ms"),
         holds: r10 <= 0.6,
     });
     c

@@ -65,6 +65,12 @@ pub struct TeleopScenario {
     pub mode: ModeSpec,
     /// Divergence limits.
     pub limits: LimitsSpec,
+    /// `[reproduce]`: what `dzlab reproduce teleop` runs on top of this file (its variants, delays,
+    /// contact, Fig. 11 timing, sensitivity rows: the schema is
+    /// [`crate::studies::teleop::Stage1Study`] / [`crate::studies::teleop::Stage2Study`]). Ignored
+    /// by `dzlab run`, `sweep` and `montecarlo`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reproduce: Option<toml::Table>,
 }
 
 /// `[arm]`: planar 2-link arm with point masses at the link ends (no gravity).
@@ -329,6 +335,16 @@ pub enum EnvironmentSpec {
         /// \[N·m·s/rad\] ≥ 0
         damping: f64,
     },
+}
+
+impl EnvironmentSpec {
+    /// The joint the object acts on (1-based), `None` for free motion.
+    pub fn joint(&self) -> Option<usize> {
+        match *self {
+            EnvironmentSpec::None => None,
+            EnvironmentSpec::Wall { joint, .. } => Some(joint),
+        }
+    }
 }
 
 /// Runtime form of a validated scenario.

@@ -250,3 +250,34 @@ fn labels_and_bases_follow_the_scenarios() {
     let c = s.claims.iter().find(|c| c.id == "torque_sync_halved").unwrap();
     assert!(c.claim.contains("ours at 20 ms") && c.claim.contains("slave joint 1"), "{}", c.claim);
 }
+
+/// A missing or unknown field inside `[mode]` is reported in the table that has it, with that
+/// table's line (before, every such error read "in `[mode]`").
+#[test]
+fn missing_fields_name_their_table() {
+    let cut = |name: &str, key: &str| {
+        let text = std::fs::read_to_string(scenarios().join(name)).unwrap();
+        let kept: Vec<&str> = text.lines().filter(|l| !l.trim_start().starts_with(key)).collect();
+        (kept.join("\n"), text)
+    };
+    let line_of = |text: &str, header: &str| text.lines().position(|l| l.trim() == header).unwrap() + 1;
+    let (t, _) = cut("teleop_stage2.toml", "gamma_shape");
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
+    let l = line_of(&t, "[mode.controller]");
+    assert_eq!(e, format!("s2.toml:{l}:1: missing field `gamma_shape` in `[mode.controller]`"));
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &["mode.delay=0.01".into()]).unwrap_err().to_string();
+    assert!(e.contains("missing field `gamma_shape` in `[mode.controller]`") && e.contains("--set mode.delay"), "{e}");
+    let (t, _) = cut("teleop_stage2.toml", "damping = [0.03");
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `damping` in `[mode.operator]`"), "{e}");
+    let (t, _) = cut("teleop_stage1.toml", "stop_threshold");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `stop_threshold` in `[mode.rls]`"), "{e}");
+    let (_, t) = cut("teleop_stage1.toml", "-");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &["mode.rls.bogus=1".into()]).unwrap_err().to_string();
+    assert!(e.contains("unknown field `bogus`") && e.contains("in `[mode.rls]`"), "{e}");
+    // Errors outside [mode] keep their own position.
+    let (t, _) = cut("teleop_stage1.toml", "gain = 0.015");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `gain`") && !e.contains("[mode"), "{e}");
+}

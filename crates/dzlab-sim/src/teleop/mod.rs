@@ -492,9 +492,11 @@ impl TeleopScenario {
         Ok(sc)
     }
 
-    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]).
+    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]). A schema
+    /// error inside `[mode]` (a missing or unknown field of `[mode.controller]`, `[mode.rls]`, …)
+    /// names the exact table it is in ([`mode_error`]).
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        parse_toml(text, file, overrides)
+        parse_toml(text, file, overrides).map_err(|e| mode_error(text, file, overrides).unwrap_or(e))
     }
 
     /// The scenario as TOML.
@@ -709,6 +711,53 @@ impl TeleopScenario {
             mode,
         })
     }
+}
+
+/// `[mode]` without its `kind` key, for [`mode_error`].
+#[derive(Deserialize)]
+struct ModeProbe<S> {
+    #[allow(dead_code)] // read for its errors only
+    mode: S,
+}
+
+/// The schema error of `[mode]`, located in the table it is in.
+///
+/// `[mode]` is an internally tagged enum (`kind` picks the stage), which serde reads into a
+/// buffer first: an error anywhere inside it is reported at `[mode]`, not at the table that has
+/// it (`gamma_shape` missing from `[mode.controller]` read "in `[mode]`"). This re-reads `[mode]`
+/// (with the overrides applied, `kind` removed) as the stage's own struct from text, where TOML
+/// knows every table's header, and names that header, with its line in the file when the file has
+/// it. `None` when `[mode]` itself deserializes (the error is elsewhere) or cannot be probed.
+pub fn mode_error(text: &str, file: &str, overrides: &[String]) -> Option<ScenarioError> {
+    let mut table: toml::Table = toml::from_str(text).ok()?;
+    for a in overrides {
+        crate::scenario::apply_override(&mut table, a).ok()?;
+    }
+    let mut mode = table.remove("mode")?.as_table()?.clone();
+    let kind = mode.remove("kind")?.as_str()?.to_string();
+    let mut wrapper = toml::Table::new();
+    wrapper.insert("mode".into(), toml::Value::Table(mode));
+    let probe = toml::to_string(&wrapper).ok()?;
+    let e = match kind.as_str() {
+        "identification" => toml::from_str::<ModeProbe<IdentificationSpec>>(&probe).err()?,
+        "teleoperation" => toml::from_str::<ModeProbe<TeleoperationSpec>>(&probe).err()?,
+        _ => return None,
+    };
+    // The header of the table the error is in: the nearest `[...]` line at or above its span.
+    let at = e.span().map_or(0, |s| s.start.min(probe.len()));
+    let upto = &probe[..at + probe[at..].find('\n').unwrap_or(probe.len() - at)];
+    let header = upto.lines().rev().map(str::trim).find(|l| l.starts_with('['))?.to_string();
+    let header = header.split(']').next().map(|h| format!("{h}]")).unwrap_or(header);
+    let header = if header.starts_with("[[") { format!("{header}]") } else { header };
+    let line = text.lines().position(|l| l.trim() == header);
+    let location = match (line, overrides.is_empty()) {
+        (Some(l), true) => format!(":{}:1", l + 1),
+        (Some(l), false) => format!(":{}:1 (after --set {})", l + 1, overrides.join(" --set ")),
+        (None, true) => String::new(),
+        (None, false) => format!(" (after --set {})", overrides.join(" --set ")),
+    };
+    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    Some(ScenarioError::Parse { file: file.into(), location, message: format!("{message} in `{header}`") })
 }
 
 /// `f` relative to the folder of `scenario` (absolute paths unchanged).

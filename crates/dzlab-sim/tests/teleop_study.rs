@@ -281,3 +281,79 @@ fn missing_fields_name_their_table() {
     let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
     assert!(e.contains("missing field `gain`") && !e.contains("[mode"), "{e}");
 }
+
+/// `[arm]` takes the general two-link model (centres of mass, link inertias, rotor inertias) and
+/// joint friction; point masses stay expressible in it (`lc = l`, `i = 0`), and a file with point
+/// masses only keeps the point-mass model (the frozen hashes hold its numbers bit for bit).
+#[test]
+fn arm_takes_the_general_two_link_model_and_friction() {
+    use dzlab_core::Vector;
+    use dzlab_core::dynamics::Manipulator;
+    let p = scenarios().join("teleop_stage1.toml");
+    let point = TeleopScenario::load(&p, &[]).unwrap().build(&p).unwrap();
+    assert!(matches!(point.arm.links, dzlab_sim::teleop::ArmLinks::PointMass(_)));
+    let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let same = set(&["arm.lc1=0.25", "arm.lc2=0.2", "arm.i1=0.0", "arm.i2=0.0"]);
+    let general = TeleopScenario::load(&p, &same).unwrap().build(&p).unwrap();
+    assert!(matches!(general.arm.links, dzlab_sim::teleop::ArmLinks::General { .. }));
+    let (m1, m2, l1, l2, lc1, lc2, i1, i2, r) = (0.6, 0.25, 0.25, 0.2, 0.1, 0.12, 2e-3, 8e-4, [3e-3, 1e-3]);
+    let full = set(&["arm.lc1=0.1", "arm.lc2=0.12", "arm.i1=2e-3", "arm.i2=8e-4", "arm.rotor=[3e-3, 1e-3]"]);
+    let rich = TeleopScenario::load(&p, &full).unwrap().build(&p).unwrap();
+    for q2 in [0.0, 0.7, 2.0, -2.9] {
+        let (q, dq) = (Vector::<2>::new(0.3, q2), Vector::<2>::new(-0.4, 1.1));
+        let (a, b) = (point.arm.terms(&q, &dq), general.arm.terms(&q, &dq));
+        assert!((a.mass - b.mass).abs().max() < 1e-15 && (a.coriolis - b.coriolis).abs().max() < 1e-15);
+        let tau = Vector::<2>::new(0.2, -0.05);
+        let d = point.arm.forward_dynamics(&q, &dq, &tau) - general.arm.forward_dynamics(&q, &dq, &tau);
+        assert!(d.abs().max() < 1e-12, "{d}");
+        let m = rich.arm.mass_matrix(&q);
+        let c2 = q2.cos();
+        let m22 = m2 * lc2 * lc2 + i2;
+        let m12 = m22 + m2 * l1 * lc2 * c2;
+        let m11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2;
+        assert!((m[(0, 0)] - (m11 + r[0])).abs() < 1e-15 && (m[(1, 1)] - (m22 + r[1])).abs() < 1e-15);
+        assert!((m[(0, 1)] - m12).abs() < 1e-15);
+        let _ = l2;
+    }
+    // All four of lc1, lc2, i1, i2 or none.
+    let e = TeleopScenario::load(&p, &set(&["arm.lc1=0.1"])).unwrap_err().to_string();
+    assert!(e.contains("`arm.lc2` = missing") && !e.contains('\n'), "{e}");
+    let e = TeleopScenario::load(&p, &set(&["arm.rotor=[-1e-3, 0.0]"])).unwrap_err().to_string();
+    assert!(e.contains("arm.rotor[0]"), "{e}");
+    // Friction acts on the plant and is known to the identifier's received torque: stage 1 still
+    // identifies the dead zones, and the trace differs from the frictionless one.
+    let fr = set(&["arm.friction={ coulomb = [0.02, 0.01], viscous = [0.01, 0.005] }"]);
+    let with = TeleopScenario::load(&p, &fr).unwrap().build(&p).unwrap();
+    let e = TeleopScenario::load(&p, &set(&["arm.friction={ coulomb = [-0.02, 0.0], viscous = [0.0, 0.0] }"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("arm.friction.coulomb[0]"), "{e}");
+    let (r0, r1) = (point.run(), with.run());
+    assert_ne!(r0.trace, r1.trace);
+    let id = r1.identification.unwrap();
+    for a in 0..2 {
+        for j in 0..2 {
+            let (t, e) = (with.truth[a][j], id.estimates[a][j]);
+            for (tv, ev) in [
+                (t.slope_plus, e.slope_plus),
+                (t.d_plus, e.offset_plus),
+                (t.slope_minus, e.slope_minus),
+                (-t.d_minus, e.offset_minus),
+            ] {
+                assert!(((ev - tv) / tv).abs() < 0.02, "arm {a} joint {j}: {ev} vs {tv}");
+            }
+        }
+    }
+}
+
+/// The `M_c` admissibility bound is a parameter: `(0, mc_bound)`, `mc_bound` in `(0, 2]`.
+#[test]
+fn mc_bound_is_a_parameter() {
+    let p = scenarios().join("teleop_stage2.toml");
+    // The default M_c has eigenvalues in [0.21, 1.53]: admitted below 2 and 1.6, refused below 1.4.
+    TeleopScenario::load(&p, &["mode.controller.mc_bound=1.6".into()]).unwrap();
+    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=1.4".into()]).unwrap_err().to_string();
+    assert!(e.contains("mode.controller.mc_master") && e.contains("(0, 1.4)"), "{e}");
+    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=2.5".into()]).unwrap_err().to_string();
+    assert!(e.contains("mode.controller.mc_bound") && e.contains("(0, 2]"), "{e}");
+}

@@ -153,6 +153,11 @@ pub fn mc_eigen_range<M: Manipulator<2>>(model: &M, mc: &Vector<2>) -> (f64, f64
     (lo, hi)
 }
 
+/// The stability limit of the eigenvalues of `M(q)⁻¹ M_c` under the acceleration feedback (19)
+/// with a one-sample-old `q̈`: the loop `q̈_k = (I − M⁻¹ M_c) q̈_{k−1} + …` needs them in `(0, 2)`.
+/// A scenario may demand a smaller bound (a margin).
+pub const MC_STABILITY_LIMIT: f64 = 2.0;
+
 /// Rejects an `M_c` for which the acceleration feedback (19) is unstable: every eigenvalue of
 /// `M(q)⁻¹ M_c` must lie in `(0, 2)`. `field` names the matrix in the error.
 pub fn check_mc<M: Manipulator<2>>(model: &M, mc: &Vector<2>, field: &'static str) -> Result<(), ParamError> {

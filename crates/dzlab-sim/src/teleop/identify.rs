@@ -19,7 +19,7 @@ use super::LinearDeadZone;
 use super::params::DeadZoneParams;
 use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::Vector;
-use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
+use dzlab_core::dynamics::Manipulator;
 use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
 use dzlab_core::sensor::Differentiator;
 use serde::Deserialize;
@@ -276,8 +276,8 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
 /// Settings of an offline identification.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifySettings {
-    /// The arm model.
-    pub arm: TwoLinkArm,
+    /// The arm model (rigid body and joint friction).
+    pub arm: super::TeleopArm,
     /// Drive gain \[N·m/%\].
     pub gain: f64,
     /// The estimator (gate, forgetting, initial guess).
@@ -322,7 +322,7 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         d.set_command(Vector::<JOINTS>::from(log.u[k]));
         if let Some(al) = d.aligned(k + 1) {
             let tm = s.arm.terms(&al.q, &al.dq);
-            let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / s.gain;
+            let y = s.arm.with_friction(tm.mass * al.ddq + tm.coriolis * al.dq, &al.dq) / s.gain;
             let y_floor = super::run::received_torque_floor(&tm.mass, s.min_accel, s.gain);
             for j in 0..JOINTS {
                 if s.stop_on_convergence && conv[j].is_some() {

@@ -24,8 +24,9 @@ use crate::scenario::Validator as V;
 use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, parse_toml};
 use crate::signal::JointSignals;
 use dzlab_core::actuator::DeadZone;
-use dzlab_core::control::teleop::{Drive, ExcitationPd, PassivitySmc, check_mc};
-use dzlab_core::dynamics::{G1Form, TwoLinkArm};
+use dzlab_core::actuator::Friction;
+use dzlab_core::control::teleop::{Drive, ExcitationPd, MC_STABILITY_LIMIT, PassivitySmc, mc_eigen_range};
+use dzlab_core::dynamics::{DynamicsTerms, G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
 use dzlab_core::estimator::{DeadZoneRls, Gate, Rls2};
 use dzlab_core::sensor::{Encoder, MAX_WINDOW};
 use dzlab_core::{ParamError, Vector};
@@ -73,18 +74,118 @@ pub struct TeleopScenario {
     pub reproduce: Option<toml::Table>,
 }
 
-/// `[arm]`: planar 2-link arm with point masses at the link ends (no gravity).
+/// `[arm]`: the planar 2-link arm of both sides (no gravity). With `m1, m2, l1, l2` only: point
+/// masses at the link ends ([`TwoLinkArm`], seed 000's model). With the centres of mass and link
+/// inertias (`lc1, lc2, i1, i2`, all four) and/or rotor inertias: the general two-link model
+/// ([`TwoLinkInertial`], the model of study C's `two_link_inertial` plant) with the rotor
+/// inertias added to the diagonal of `M`; point masses are `lc = l`, `i = 0` there. Joint
+/// friction (`friction`) acts on both arms and is part of the model the controllers and the
+/// identifier use (the paper's arms are known: its stage 1 identifies only the dead zones).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSpec {
-    /// \[kg\] > 0
+    /// Link masses \[kg\] > 0 (at the link ends unless `lc1`/`lc2` place them).
     pub m1: f64,
     /// \[kg\] > 0
     pub m2: f64,
-    /// \[m\] > 0
+    /// Link lengths \[m\] > 0
     pub l1: f64,
     /// \[m\] > 0
     pub l2: f64,
+    /// Joint → centre of mass of link 1 \[m\] ≥ 0 (with `lc2`, `i1`, `i2`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lc1: Option<f64>,
+    /// Joint → centre of mass of link 2 \[m\] ≥ 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lc2: Option<f64>,
+    /// Inertia of link 1 about its centre of mass \[kg·m²\] ≥ 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i1: Option<f64>,
+    /// Inertia of link 2 about its centre of mass \[kg·m²\] ≥ 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i2: Option<f64>,
+    /// Rotor inertia reflected to each joint (gear ratio² × motor inertia) \[kg·m²\] ≥ 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotor: Option<[f64; JOINTS]>,
+    /// Joint friction `F_c sgn(q̇) + F_v q̇` per joint (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<ArmFrictionSpec>,
+}
+
+/// `[arm.friction]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmFrictionSpec {
+    /// Coulomb level per joint \[N·m\] ≥ 0.
+    pub coulomb: [f64; JOINTS],
+    /// Viscous coefficient per joint \[N·m·s/rad\] ≥ 0.
+    pub viscous: [f64; JOINTS],
+}
+
+/// The rigid-body model of study B's arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArmLinks {
+    /// Point masses at the link ends.
+    PointMass(TwoLinkArm),
+    /// The general two-link model plus rotor inertias on the diagonal of `M` \[kg·m²\].
+    General {
+        /// Links.
+        links: TwoLinkInertial,
+        /// Rotor inertia per joint \[kg·m²\].
+        rotor: [f64; JOINTS],
+    },
+}
+
+/// Study B's arm (both sides): rigid body and joint friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeleopArm {
+    /// `M`, `C` (and `G = 0`: planar).
+    pub links: ArmLinks,
+    /// Joint friction; `None` without `[arm] friction`.
+    pub friction: Option<Friction<JOINTS>>,
+}
+
+impl TeleopArm {
+    /// Point masses, no friction.
+    pub const fn point_mass(arm: TwoLinkArm) -> Self {
+        Self { links: ArmLinks::PointMass(arm), friction: None }
+    }
+
+    /// `tau + F(q̇)`: a torque with the joint friction added (the model-based terms cancel it);
+    /// `tau` itself without friction (bit for bit).
+    #[inline]
+    pub fn with_friction(&self, tau: Vector<JOINTS>, dq: &Vector<JOINTS>) -> Vector<JOINTS> {
+        match &self.friction {
+            Some(f) => tau + f.torque(dq),
+            None => tau,
+        }
+    }
+}
+
+impl Manipulator<JOINTS> for TeleopArm {
+    #[inline]
+    fn terms(&self, q: &Vector<JOINTS>, dq: &Vector<JOINTS>) -> DynamicsTerms<JOINTS> {
+        match &self.links {
+            ArmLinks::PointMass(a) => a.terms(q, dq),
+            ArmLinks::General { links, rotor } => {
+                let mut t = links.terms(q, dq);
+                t.mass[(0, 0)] += rotor[0];
+                t.mass[(1, 1)] += rotor[1];
+                t
+            }
+        }
+    }
+
+    #[inline]
+    fn forward_dynamics(&self, q: &Vector<JOINTS>, dq: &Vector<JOINTS>, tau: &Vector<JOINTS>) -> Vector<JOINTS> {
+        match &self.links {
+            ArmLinks::PointMass(a) => a.forward_dynamics(q, dq, tau),
+            ArmLinks::General { .. } => {
+                let t = self.terms(q, dq);
+                dzlab_core::dynamics::solve_spd(&t.mass, &(tau - t.coriolis * dq - t.gravity))
+            }
+        }
+    }
 }
 
 /// `[drive]`.
@@ -298,6 +399,15 @@ pub struct SmcSpec {
     pub mc_slave: Vec<f64>,
     /// Apply the acceleration feedback (19–20).
     pub acceleration_feedback: bool,
+    /// Admissibility bound of `M_c` with the acceleration feedback: every eigenvalue of
+    /// `M(q)⁻¹ M_c` must lie in `(0, mc_bound)` over all poses; `(0, 2]`, default 2 (the
+    /// stability limit of (19) with a one-sample-old `q̈`).
+    #[serde(default = "mc_bound_default")]
+    pub mc_bound: f64,
+}
+
+fn mc_bound_default() -> f64 {
+    MC_STABILITY_LIMIT
 }
 
 /// `[mode.operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
@@ -353,7 +463,7 @@ pub struct TeleopBuilt {
     /// Name.
     pub name: String,
     /// Arm model (both arms).
-    pub arm: TwoLinkArm,
+    pub arm: TeleopArm,
     /// Drive.
     pub drive: Drive,
     /// True dead zones `[master, slave][joint]`.
@@ -472,6 +582,45 @@ impl V<'_> {
         }
         Ok(out)
     }
+    fn arm(&self, a: &ArmSpec) -> Result<TeleopArm, ScenarioError> {
+        let inertial = [("lc1", a.lc1), ("lc2", a.lc2), ("i1", a.i1), ("i2", a.i2)];
+        let given = inertial.iter().filter(|(_, x)| x.is_some()).count();
+        let links = if given == 0 && a.rotor.is_none() {
+            ArmLinks::PointMass(
+                TwoLinkArm::new(a.m1, a.m2, a.l1, a.l2, 0.0, G1Form::Standard).map_err(|e| self.param("arm", e))?,
+            )
+        } else {
+            if given != 0 && given != 4 {
+                let (missing, _) = inertial.iter().find(|(_, x)| x.is_none()).expect("one is missing");
+                return Err(self.invalid(
+                    &format!("arm.{missing}"),
+                    "missing",
+                    "lc1, lc2, i1 and i2 together (m, kg m^2; or none of them: point masses at the link ends)",
+                ));
+            }
+            // Point masses at the link ends in the general model: lc = l, i = 0.
+            let [lc1, lc2, i1, i2] =
+                [a.lc1.unwrap_or(a.l1), a.lc2.unwrap_or(a.l2), a.i1.unwrap_or(0.0), a.i2.unwrap_or(0.0)];
+            let links = TwoLinkInertial::new(a.m1, a.m2, a.l1, a.l2, lc1, lc2, i1, i2, 0.0)
+                .map_err(|e| self.param("arm", e))?;
+            let rotor = a.rotor.unwrap_or([0.0; JOINTS]);
+            for (j, &r) in rotor.iter().enumerate() {
+                self.nonneg(&format!("arm.rotor[{j}]"), r)?;
+            }
+            ArmLinks::General { links, rotor }
+        };
+        let friction = match &a.friction {
+            None => None,
+            Some(f) => {
+                for j in 0..JOINTS {
+                    self.nonneg(&format!("arm.friction.coulomb[{j}]"), f.coulomb[j])?;
+                    self.nonneg(&format!("arm.friction.viscous[{j}]"), f.viscous[j])?;
+                }
+                Some(Friction::new(f.coulomb, f.viscous).map_err(|e| self.param("arm.friction", e))?)
+            }
+        };
+        Ok(TeleopArm { links, friction })
+    }
     fn window(&self, field: &str, w: usize) -> Result<usize, ScenarioError> {
         if (1..=MAX_WINDOW).contains(&w) {
             Ok(w)
@@ -535,7 +684,7 @@ impl TeleopScenario {
             ));
         }
         let a = &self.arm;
-        let arm = TwoLinkArm::new(a.m1, a.m2, a.l1, a.l2, 0.0, G1Form::Standard).map_err(|e| v.param("arm", e))?;
+        let arm = v.arm(a)?;
         let drive = Drive::new(self.drive.gain, self.drive.limit).map_err(|e| v.param("drive", e))?;
         let truth = [
             v.dead_zones("master.dead_zone", &self.master.dead_zone)?,
@@ -656,9 +805,27 @@ impl TeleopScenario {
                     period,
                 };
                 smc.validate().map_err(|e| v.param("mode.controller", e))?;
+                let bound = c.mc_bound;
+                if !(bound.is_finite() && bound > 0.0 && bound <= MC_STABILITY_LIMIT) {
+                    return Err(v.invalid(
+                        "mode.controller.mc_bound",
+                        bound,
+                        "(0, 2]: the eigenvalues of M(q)^-1 M_c must stay below 2 for (19) to be stable; a smaller bound keeps a margin",
+                    ));
+                }
                 if c.acceleration_feedback {
-                    check_mc(&arm, &smc.mc_master, "mc_master").map_err(|e| v.param("mode.controller", e))?;
-                    check_mc(&arm, &smc.mc_slave, "mc_slave").map_err(|e| v.param("mode.controller", e))?;
+                    for (name, mc) in [("mc_master", &smc.mc_master), ("mc_slave", &smc.mc_slave)] {
+                        let (lo, hi) = mc_eigen_range(&arm, mc);
+                        if !(lo > 0.0 && hi < bound) {
+                            return Err(v.invalid(
+                                &format!("mode.controller.{name}"),
+                                format!("[{}, {}] (eigenvalues of M(q)^-1 M_c in [{lo:.3}, {hi:.3}])", mc[0], mc[1]),
+                                &format!(
+                                    "eigenvalues of M(q)^-1 M_c in (0, {bound}) for all poses (mode.controller.mc_bound; eq. 19 stable below 2); reduce M_c"
+                                ),
+                            ));
+                        }
+                    }
                 }
                 let o = &m.operator;
                 if o.active.len() != JOINTS {

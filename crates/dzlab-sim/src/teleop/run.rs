@@ -27,7 +27,7 @@
 //! centred differences lag by the identification window) and `idz` (0/1); `m_qref` is the
 //! operator's intended motion, `s_qref` the master's angle.
 
-use super::{BuiltMode, BuiltTeleop, EnvironmentSpec, JOINTS, TeleopBuilt};
+use super::{BuiltMode, BuiltTeleop, EnvironmentSpec, JOINTS, TeleopArm, TeleopBuilt};
 use crate::engine::rk4::{STAGE_TIME, rk4};
 use crate::engine::{self, Check, Observer, System, Termination, Timing, TraceRecorder, check_box};
 use crate::plant::State;
@@ -35,7 +35,7 @@ use crate::signal::JointSignals;
 use crate::trace::Trace;
 use dzlab_core::Vector;
 use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_feedback, interaction_torque};
-use dzlab_core::dynamics::{Manipulator, TwoLinkArm};
+use dzlab_core::dynamics::Manipulator;
 use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
 use dzlab_core::sensor::{DelayLine, Differentiator};
 use rand::SeedableRng;
@@ -167,10 +167,10 @@ pub fn columns(stage1: bool) -> Vec<String> {
 }
 
 /// One RK4 step of an arm with held drive torque `tau` and an external torque `ext(t, x)`
-/// evaluated at each stage (added to the drive torque).
+/// evaluated at each stage (added to the drive torque), less the joint friction `F(q̇)`.
 #[inline]
 fn arm_step<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
-    arm: &TwoLinkArm,
+    arm: &TeleopArm,
     t: f64,
     x: &State<JOINTS>,
     tau: &Vector<JOINTS>,
@@ -179,7 +179,11 @@ fn arm_step<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
 ) -> State<JOINTS> {
     rk4(x, h, |stage: usize, s: &State<JOINTS>| {
         let tt = t + STAGE_TIME[stage] * h;
-        arm.forward_dynamics(&s.q, &s.dq, &(tau + ext(tt, s)))
+        let applied = tau + ext(tt, s);
+        match &arm.friction {
+            Some(f) => arm.forward_dynamics(&s.q, &s.dq, &(applied - f.torque(&s.dq))),
+            None => arm.forward_dynamics(&s.q, &s.dq, &applied),
+        }
     })
 }
 
@@ -346,12 +350,12 @@ impl System for IdentificationRig<'_> {
             ctx.dv[a].push_angle(qm);
             ctx.did[a].push_angle(qm);
             let (dqm, _) = ctx.dv[a].backward();
-            let tau_des = self.pd.torque(&b.arm, &qm, &dqm, &qd, &dqd, &ddqd);
+            let tau_des = b.arm.with_friction(self.pd.torque(&b.arm, &qm, &dqm, &qd, &dqd, &ddqd), &dqm);
             let u = Vector::<JOINTS>::from_fn(|j, _| b.drive.command(tau_des[j], None));
             ctx.did[a].set_command(u);
             if let Some(al) = ctx.did[a].aligned(k + 1) {
                 let tm = b.arm.terms(&al.q, &al.dq);
-                let y = (tm.mass * al.ddq + tm.coriolis * al.dq) / b.drive.gain;
+                let y = b.arm.with_friction(tm.mass * al.ddq + tm.coriolis * al.dq, &al.dq) / b.drive.gain;
                 let y_floor = received_torque_floor(&tm.mass, self.min_accel, b.drive.gain);
                 for j in 0..JOINTS {
                     if self.stop_on_convergence && ctx.converged_at[a][j].is_some() {
@@ -478,7 +482,7 @@ impl System for TeleoperationRig<'_> {
             let out = c.smc.side_update(side, &mut ctx.sides[a], &q, &dq, &oq, &odq);
             let mut tau_des = out.tau1;
             if c.acceleration_feedback {
-                tau_des += acceleration_feedback(&b.arm, &mc[a], &q, &dq, &ddq);
+                tau_des += b.arm.with_friction(acceleration_feedback(&b.arm, &mc[a], &q, &dq, &ddq), &dq);
             }
             let u = Vector::<JOINTS>::from_fn(|j, _| {
                 b.drive.command(tau_des[j], if idz_on { Some(&c.estimates[a][j]) } else { None })
@@ -487,7 +491,10 @@ impl System for TeleoperationRig<'_> {
             ctx.did[a].set_command(applied_est);
             let that = match ctx.did[a].aligned(k + 1) {
                 Some(al) => {
-                    Vector::<JOINTS>::from_fn(|j, _| interaction_torque(&b.arm, &al.q, &al.dq, &al.ddq, j, al.u[j]))
+                    let th = Vector::<JOINTS>::from_fn(|j, _| {
+                        interaction_torque(&b.arm, &al.q, &al.dq, &al.ddq, j, al.u[j])
+                    });
+                    b.arm.with_friction(th, &al.dq)
                 }
                 None => Vector::zeros(),
             };

@@ -443,12 +443,10 @@ pub fn describe_stage1(sc: &TeleopScenario) -> String {
     if sc.sensor.noise_std > 0.0 {
         d += &format!(", noise {} rad", num(sc.sensor.noise_std));
     }
-    if r.gate == GateSpec::Evidence {
-        if let Some(a) = r.min_accel {
-            d += &format!(", min_accel {}", num(a));
-            if sc.sensor.ppr > 0 {
-                d += &format!(" (q'' noise {:.2} rad/s^2)", accel_noise(sc));
-            }
+    if let (GateSpec::Evidence, Some(a)) = (r.gate, r.min_accel) {
+        d += &format!(", min_accel {}", num(a));
+        if sc.sensor.ppr > 0 {
+            d += &format!(" (q'' noise {:.2} rad/s^2)", accel_noise(sc));
         }
     }
     d

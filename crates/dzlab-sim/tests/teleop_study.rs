@@ -186,3 +186,174 @@ fn stage1_params_file_loads_into_stage2() {
     assert_eq!(from_file.trace, inline_run.trace);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn study_with(set: &[&str]) -> teleop::Study {
+    let inputs =
+        dzlab_sim::studies::StudyInputs { dir: Some(scenarios()), set: set.iter().map(|s| s.to_string()).collect() };
+    teleop::run_with(&inputs).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Nothing of the study is in code: the labels, the cases, the Fig. 11 timing and the sensitivity
+/// rows' base follow the scenario files. The built-in files give the study's own labels; a `--set`
+/// of the truth, the delays, the window and a gain changes every one of them.
+#[test]
+fn labels_and_bases_follow_the_scenarios() {
+    let s = study_with(&[]);
+    assert_eq!(s.labels.truth, "Table 1 of seed 001");
+    assert_eq!(s.labels.window, "from 2 s to the end");
+    assert_eq!(s.labels.sensitivity_base, "operator on joint 2 (eq. 1), 5 ms");
+    assert!(s.stage1[0].label.contains("5000 ppr quadrature (x4), window 6"), "{}", s.stage1[0].label);
+    assert_eq!(s.fig11_case.name, "fig11_5ms_op_joint2_idz_switch");
+    assert_eq!(s.fig11.switch_time, 20.0);
+    let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();
+    assert_eq!(defaults, ["alpha_shape = 15.0 1/s"]);
+    let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
+    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=6.9".to_string()), "{:?}", half.overrides);
+
+    let s = study_with(&[
+        "master.dead_zone[0].offset_plus=20.0",
+        "mode.rls.offset0=30.0",
+        "mode.metrics_start=0.25",
+        "mode.controller.alpha_shape=[12.0, 12.0]",
+        "reproduce.delays=[0.0, 0.01, 0.02]",
+        "reproduce.claim_delay=0.01",
+        "reproduce.worst_delay=0.02",
+        "reproduce.contact_delay=0.02",
+        "reproduce.fig11.switch_time=15.0",
+        "reproduce.contact.joint=1",
+    ]);
+    assert!(s.labels.truth.contains("changed by --set"), "{}", s.labels.truth);
+    assert_eq!(s.labels.window, "from 5 s to the end");
+    assert_eq!(s.labels.sensitivity_base, "operator on joint 2 (eq. 1), 10 ms");
+    assert!(s.labels.contact.contains("slave joint 1"), "{}", s.labels.contact);
+    // Every stage-1 label states its own initial guess (the variants that set one keep theirs).
+    for v in &s.stage1 {
+        let own = if v.overrides.iter().any(|o| o.starts_with("mode.rls.offset0")) { "" } else { "h0 = 30," };
+        assert!(v.label.contains(own), "{}", v.label);
+        let truth = v.rows.iter().find(|r| r.arm == "master" && r.joint == 1 && r.parameter == "offset_plus");
+        assert_eq!(truth.unwrap().truth, 20.0);
+    }
+    assert_eq!(s.fig11_case.name, "fig11_10ms_op_joint2_idz_switch");
+    assert_eq!(s.fig11.switch_time, 15.0);
+    let mut d: Vec<u32> = s.delays.iter().map(|r| r.delay_ms).collect();
+    d.sort_unstable();
+    d.dedup();
+    assert_eq!(d, [0, 10, 20]);
+    assert!(s.cases.iter().filter(|c| c.contact).all(|c| c.torque.is_some()));
+    let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();
+    assert_eq!(defaults, ["alpha_shape = 12.0 1/s"]);
+    // The scaled-truth rows scale the scenario's own truth, on both stages.
+    let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
+    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=10".to_string()), "{:?}", half.overrides);
+    let c = s.claims.iter().find(|c| c.id == "worst_case_15ms_op_joint2").unwrap();
+    assert!(c.claim.contains("ours at 20 ms"), "{}", c.claim);
+    let c = s.claims.iter().find(|c| c.id == "torque_sync_halved").unwrap();
+    assert!(c.claim.contains("ours at 20 ms") && c.claim.contains("slave joint 1"), "{}", c.claim);
+}
+
+/// A missing or unknown field inside `[mode]` is reported in the table that has it, with that
+/// table's line (before, every such error read "in `[mode]`").
+#[test]
+fn missing_fields_name_their_table() {
+    let cut = |name: &str, key: &str| {
+        let text = std::fs::read_to_string(scenarios().join(name)).unwrap();
+        let kept: Vec<&str> = text.lines().filter(|l| !l.trim_start().starts_with(key)).collect();
+        (kept.join("\n"), text)
+    };
+    let line_of = |text: &str, header: &str| text.lines().position(|l| l.trim() == header).unwrap() + 1;
+    let (t, _) = cut("teleop_stage2.toml", "gamma_shape");
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
+    let l = line_of(&t, "[mode.controller]");
+    assert_eq!(e, format!("s2.toml:{l}:1: missing field `gamma_shape` in `[mode.controller]`"));
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &["mode.delay=0.01".into()]).unwrap_err().to_string();
+    assert!(e.contains("missing field `gamma_shape` in `[mode.controller]`") && e.contains("--set mode.delay"), "{e}");
+    let (t, _) = cut("teleop_stage2.toml", "damping = [0.03");
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `damping` in `[mode.operator]`"), "{e}");
+    let (t, _) = cut("teleop_stage1.toml", "stop_threshold");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `stop_threshold` in `[mode.rls]`"), "{e}");
+    let (_, t) = cut("teleop_stage1.toml", "-");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &["mode.rls.bogus=1".into()]).unwrap_err().to_string();
+    assert!(e.contains("unknown field `bogus`") && e.contains("in `[mode.rls]`"), "{e}");
+    // Errors outside [mode] keep their own position.
+    let (t, _) = cut("teleop_stage1.toml", "gain = 0.015");
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
+    assert!(e.contains("missing field `gain`") && !e.contains("[mode"), "{e}");
+}
+
+/// `[arm]` takes the general two-link model (centres of mass, link inertias, rotor inertias) and
+/// joint friction; point masses stay expressible in it (`lc = l`, `i = 0`), and a file with point
+/// masses only keeps the point-mass model (the frozen hashes hold its numbers bit for bit).
+#[test]
+fn arm_takes_the_general_two_link_model_and_friction() {
+    use dzlab_core::Vector;
+    use dzlab_core::dynamics::Manipulator;
+    let p = scenarios().join("teleop_stage1.toml");
+    let point = TeleopScenario::load(&p, &[]).unwrap().build(&p).unwrap();
+    assert!(matches!(point.arm.links, dzlab_sim::teleop::ArmLinks::PointMass(_)));
+    let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let same = set(&["arm.lc1=0.25", "arm.lc2=0.2", "arm.i1=0.0", "arm.i2=0.0"]);
+    let general = TeleopScenario::load(&p, &same).unwrap().build(&p).unwrap();
+    assert!(matches!(general.arm.links, dzlab_sim::teleop::ArmLinks::General { .. }));
+    let (m1, m2, l1, l2, lc1, lc2, i1, i2, r) = (0.6, 0.25, 0.25, 0.2, 0.1, 0.12, 2e-3, 8e-4, [3e-3, 1e-3]);
+    let full = set(&["arm.lc1=0.1", "arm.lc2=0.12", "arm.i1=2e-3", "arm.i2=8e-4", "arm.rotor=[3e-3, 1e-3]"]);
+    let rich = TeleopScenario::load(&p, &full).unwrap().build(&p).unwrap();
+    for q2 in [0.0, 0.7, 2.0, -2.9] {
+        let (q, dq) = (Vector::<2>::new(0.3, q2), Vector::<2>::new(-0.4, 1.1));
+        let (a, b) = (point.arm.terms(&q, &dq), general.arm.terms(&q, &dq));
+        assert!((a.mass - b.mass).abs().max() < 1e-15 && (a.coriolis - b.coriolis).abs().max() < 1e-15);
+        let tau = Vector::<2>::new(0.2, -0.05);
+        let d = point.arm.forward_dynamics(&q, &dq, &tau) - general.arm.forward_dynamics(&q, &dq, &tau);
+        assert!(d.abs().max() < 1e-12, "{d}");
+        let m = rich.arm.mass_matrix(&q);
+        let c2 = q2.cos();
+        let m22 = m2 * lc2 * lc2 + i2;
+        let m12 = m22 + m2 * l1 * lc2 * c2;
+        let m11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2;
+        assert!((m[(0, 0)] - (m11 + r[0])).abs() < 1e-15 && (m[(1, 1)] - (m22 + r[1])).abs() < 1e-15);
+        assert!((m[(0, 1)] - m12).abs() < 1e-15);
+        let _ = l2;
+    }
+    // All four of lc1, lc2, i1, i2 or none.
+    let e = TeleopScenario::load(&p, &set(&["arm.lc1=0.1"])).unwrap_err().to_string();
+    assert!(e.contains("`arm.lc2` = missing") && !e.contains('\n'), "{e}");
+    let e = TeleopScenario::load(&p, &set(&["arm.rotor=[-1e-3, 0.0]"])).unwrap_err().to_string();
+    assert!(e.contains("arm.rotor[0]"), "{e}");
+    // Friction acts on the plant and is known to the identifier's received torque: stage 1 still
+    // identifies the dead zones, and the trace differs from the frictionless one.
+    let fr = set(&["arm.friction={ coulomb = [0.02, 0.01], viscous = [0.01, 0.005] }"]);
+    let with = TeleopScenario::load(&p, &fr).unwrap().build(&p).unwrap();
+    let e = TeleopScenario::load(&p, &set(&["arm.friction={ coulomb = [-0.02, 0.0], viscous = [0.0, 0.0] }"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("arm.friction.coulomb[0]"), "{e}");
+    let (r0, r1) = (point.run(), with.run());
+    assert_ne!(r0.trace, r1.trace);
+    let id = r1.identification.unwrap();
+    for a in 0..2 {
+        for j in 0..2 {
+            let (t, e) = (with.truth[a][j], id.estimates[a][j]);
+            for (tv, ev) in [
+                (t.slope_plus, e.slope_plus),
+                (t.d_plus, e.offset_plus),
+                (t.slope_minus, e.slope_minus),
+                (-t.d_minus, e.offset_minus),
+            ] {
+                assert!(((ev - tv) / tv).abs() < 0.02, "arm {a} joint {j}: {ev} vs {tv}");
+            }
+        }
+    }
+}
+
+/// The `M_c` admissibility bound is a parameter: `(0, mc_bound)`, `mc_bound` in `(0, 2]`.
+#[test]
+fn mc_bound_is_a_parameter() {
+    let p = scenarios().join("teleop_stage2.toml");
+    // The default M_c has eigenvalues in [0.21, 1.53]: admitted below 2 and 1.6, refused below 1.4.
+    TeleopScenario::load(&p, &["mode.controller.mc_bound=1.6".into()]).unwrap();
+    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=1.4".into()]).unwrap_err().to_string();
+    assert!(e.contains("mode.controller.mc_master") && e.contains("(0, 1.4)"), "{e}");
+    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=2.5".into()]).unwrap_err().to_string();
+    assert!(e.contains("mode.controller.mc_bound") && e.contains("(0, 2]"), "{e}");
+}

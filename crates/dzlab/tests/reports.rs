@@ -22,7 +22,7 @@
 //! `<!-- /report-numbers -->`: inside, every number must be either quoted from the report as
 //! above or one of the region's `given` numbers (the paper's values, inputs, equation and joint
 //! numbers), so a new result figure without its source fails the test. Any study's report can
-//! be quoted (study B's too: add a region for it).
+//! be quoted; all four studies have a region.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -34,11 +34,6 @@ const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 
 /// The studies, as `dzlab reproduce` names them.
 const STUDIES: [&str; 4] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop"];
-
-/// Study B's claims whose criterion has no number yet (teleop is another helper's: listed here so
-/// that this test passes on the other studies and fails as soon as one of these gains a number —
-/// then remove it from the list).
-const TELEOP_WITHOUT_NUMBERS: [&str; 2] = ["error_grows_with_delay_op_joint2", "error_grows_with_delay_op_both"];
 
 /// The output folder of every study, built once (the four commands run concurrently).
 fn outputs() -> &'static PathBuf {
@@ -98,8 +93,7 @@ fn every_claim_states_its_criterion_in_words_and_numbers() {
             }
         }
     }
-    let pending: Vec<String> = TELEOP_WITHOUT_NUMBERS.iter().map(|id| format!("teleop/{id}")).collect();
-    assert_eq!(without, pending, "criteria without a number (the teleop list is the known rest)");
+    assert!(without.is_empty(), "criteria without a number: {without:?}");
 }
 
 #[test]
@@ -147,7 +141,7 @@ fn actor_critic_report_has_its_claims_contributions_and_plots() {
 const README: &str = include_str!("../../../README.md");
 
 /// The studies whose README result paragraphs must be quoted from their reports.
-const QUOTED: [&str; 3] = ["ffsgr", "ffsgr-6dof", "actor-critic"];
+const QUOTED: [&str; 4] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop"];
 
 /// Resolves a `report.json` path (see the file's documentation).
 fn resolve<'a>(v: &'a Value, path: &str) -> Result<&'a Value, String> {

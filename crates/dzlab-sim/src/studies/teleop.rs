@@ -1073,7 +1073,9 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             ),
             paper: json!("increasing"),
             ours: json!({"max_deg_at_5_10_15_ms": on, "delays_ms": nonzero}),
-            criterion: "max error with IDZ non-decreasing in the delay on both joints".into(),
+            criterion: format!(
+                "max error with IDZ non-decreasing over the delays {nonzero:?} ms on both joints (each value >= the one at the shorter delay, a difference of 0 deg allowed)"
+            ),
             holds: (0..2).all(|j| on.windows(2).all(|w| w[0][j] <= w[1][j])),
         });
         let w = row(worst_ms).on.max_deg;

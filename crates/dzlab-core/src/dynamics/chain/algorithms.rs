@@ -165,7 +165,7 @@ pub fn forward_kinematics<const N: usize>(model: &ChainModel<N>, data: &mut Chai
 #[inline]
 pub fn tool_placement<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) -> Se3 {
     forward_kinematics(model, data, q);
-    data.o_m_i[N - 1].compose(&model.tool)
+    data.o_m_i[model.tool_body].compose(&model.tool)
 }
 
 /// Forward kinematics, then the base-frame twist columns `S_i` (`data.s_world`).
@@ -391,5 +391,5 @@ pub fn tool_jacobian<const N: usize>(
     data: &mut ChainData<N>,
     q: &Vector<N>,
 ) -> SMatrix<f64, 6, N> {
-    jacobian(model, data, q, N - 1, &model.tool.trans)
+    jacobian(model, data, q, model.tool_body, &model.tool.trans)
 }

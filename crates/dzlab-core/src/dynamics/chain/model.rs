@@ -52,8 +52,11 @@ pub struct ChainModel<const N: usize> {
     pub velocity: [f64; N],
     /// Gravitational acceleration in the base frame \[m/s²\] (e.g. `(0, 0, −9.81)`).
     pub gravity: V3,
-    /// Tool (end-effector) frame in the frame of the last body, `N − 1`.
+    /// Tool (end-effector) frame in the frame of body `tool_body`.
     pub tool: Se3,
+    /// The body the tool frame is fixed to (`N − 1`, the last body, for serial chains; any body
+    /// of a tree).
+    pub tool_body: usize,
 }
 
 /// A chain model that failed validation. Joints are numbered from 0 (the loaders map them to
@@ -198,6 +201,7 @@ impl<const N: usize> ChainModel<N> {
             velocity: [f64::INFINITY; N],
             gravity: V3::new(0.0, 0.0, -9.81),
             tool: Se3::IDENTITY,
+            tool_body: N.saturating_sub(1),
         }
     }
 
@@ -267,6 +271,12 @@ impl<const N: usize> ChainModel<N> {
         }
         if !self.gravity.iter().all(|x| x.is_finite()) {
             return Err(ChainError::NonFinite { joint: 0, field: "gravity" });
+        }
+        if N > 0 && self.tool_body >= N {
+            return Err(ChainError::BadJointParameter { joint: N - 1, field: "tool_body (not a body of the model)" });
+        }
+        if !(self.tool.rot.iter().chain(self.tool.trans.iter()).all(|x| x.is_finite())) {
+            return Err(ChainError::NonFinite { joint: self.tool_body, field: "tool" });
         }
         // M(0) positive definite: Cholesky by hand on the stack.
         let mut data = super::ChainData::<N>::new();

@@ -44,7 +44,7 @@ use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
-use crate::urdf::{ChainDescription, DhSpec};
+use crate::urdf::{ChainDescription, DhSpec, UrdfError, UrdfOptions};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
 use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
 use dzlab_core::control::{
@@ -229,8 +229,9 @@ pub enum PlantSpec {
     Urdf {
         /// URDF path, relative to the scenario file's folder ([`resolve_relative`]).
         file: String,
-        /// Tool link (for Cartesian references): a link moving with the last joint's body.
-        /// Optional; absent = the last link of the chain.
+        /// Tool link (for Cartesian references, the tool's Jacobian and pose): any link or fixed
+        /// frame that moves. Optional; absent = the end of the unique longest chain (an error
+        /// naming the candidates when the tree has several).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tip: Option<String>,
         /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
@@ -1698,8 +1699,16 @@ impl Validator<'_> {
             message: one_line(&message),
         };
         let (text, name) = read_relative(self.file, file).map_err(|e| err(e.to_string()))?;
-        let mut desc = if tip.is_some() {
-            ChainDescription::from_urdf_str(&text, &name).map_err(|e| err(format!("{name}: {e}")))?
+        let mut desc = if let Some(tip) = tip {
+            let options = UrdfOptions { tip: tip.clone(), ..UrdfOptions::default() };
+            ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
+                UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => ScenarioError::File {
+                    file: self.file.into(),
+                    field: format!("{prefix}.tip"),
+                    message: format!("{name}: {e}"),
+                },
+                e => err(format!("{name}: {e}")),
+            })?
         } else {
             DhSpec::from_toml_str(&text, &name).map_err(|e| err(format!("{name}: {e}")))?
         };
@@ -1719,12 +1728,8 @@ impl Validator<'_> {
         for (i, &g) in gravity.iter().enumerate() {
             self.finite(&format!("{prefix}.gravity[{i}]"), g)?;
         }
-        if let Some(Some(link)) = tip {
-            desc.set_tip(link).map_err(|e| ScenarioError::File {
-                file: self.file.into(),
-                field: format!("{prefix}.tip"),
-                message: format!("{}: {e}", name),
-            })?;
+        for w in &desc.warnings {
+            eprintln!("warning: {}: {name}: {w}", self.file);
         }
         desc.armature = armature.clone();
         desc.gravity = (*gravity).into();

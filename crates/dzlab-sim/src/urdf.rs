@@ -17,7 +17,7 @@
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, DhLink, JointKind};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 /// Why a chain description was rejected. Each variant names its culprit.
@@ -82,6 +82,66 @@ pub enum UrdfError {
         /// Link.
         link: String,
     },
+    /// A body whose lumped inertia (its link and the links fixed to it) is not physical.
+    #[error("link `{link}` with the fixed links {} lumped in: inertia is not physical (negative mass, or not positive semi-definite)", lumped.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", "))]
+    BadLumpedInertia {
+        /// The body's own link.
+        link: String,
+        /// The links fixed to it.
+        lumped: Vec<String>,
+    },
+    /// The mass matrix is singular: a joint moves nothing with mass or inertia.
+    #[error(
+        "joint `{joint}`: the bodies it moves are massless (no mass or inertia off its axis): the mass matrix is singular"
+    )]
+    Massless {
+        /// Joint.
+        joint: String,
+    },
+    /// Two `<link>` elements with one name.
+    #[error("link `{link}` is defined twice")]
+    DuplicateLink {
+        /// Link.
+        link: String,
+    },
+    /// Two `<joint>` elements with one name.
+    #[error("joint `{joint}` is defined twice")]
+    DuplicateJoint {
+        /// Joint.
+        joint: String,
+    },
+    /// A `<robot>` without any `<link>`.
+    #[error("{file}: robot `{robot}` has no link")]
+    EmptyRobot {
+        /// Robot name.
+        robot: String,
+        /// File.
+        file: String,
+    },
+    /// A movable joint with `<mimic>` (one coordinate driving two joints is not modelled).
+    #[error(
+        "joint `{joint}`: <mimic joint=\"{mimicked}\"> is not supported (dzlab's chains have one coordinate per joint)"
+    )]
+    Mimic {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it follows.
+        mimicked: String,
+    },
+    /// No `tip` given and several chains are longest.
+    #[error("the tool frame is ambiguous: the longest chains end at {}; name one with `tip` in [plant]", candidates.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", "))]
+    AmbiguousTip {
+        /// The links at the ends of the longest chains.
+        candidates: Vec<String>,
+    },
+    /// A `tip` that cannot be the tool frame.
+    #[error("tip `{link}`: {what}")]
+    BadTip {
+        /// The link asked for.
+        link: String,
+        /// Why not.
+        what: String,
+    },
     /// A joint parameter out of range.
     #[error("joint `{joint}`: {what}")]
     BadJoint {
@@ -138,56 +198,157 @@ pub struct ChainDescription {
     pub velocity: Vec<f64>,
     /// Gravity in the base frame \[m/s²\].
     pub gravity: V3,
-    /// Tool frame in the last body.
+    /// Tool frame in body `tool_body`.
     pub tool: Se3,
+    /// The body the tool frame is fixed to (see [`ChainModel::tool_body`]).
+    pub tool_body: usize,
     /// Every link's frame: `(link name, moving body it belongs to (None = base), placement in that
     /// body)` (URDF only; empty for DH tables and fixed-size models). [`ChainDescription::set_tip`]
     /// picks the tool frame from it.
     pub frames: Vec<(String, Option<usize>, Se3)>,
+    /// What the loader tolerated but a user should know (one line each, naming the link or joint):
+    /// a massless link with an inertia, a movable joint without `<limit>`, an ignored `<mimic>`.
+    pub warnings: Vec<String>,
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
     Se3 { rot: rpy(p.rpy[0], p.rpy[1], p.rpy[2]), trans: V3::new(p.xyz[0], p.xyz[1], p.xyz[2]) }
 }
 
+/// The spatial inertia of one URDF link in the link frame. Only the numbers are checked here
+/// (finite, mass ≥ 0); whether the inertia is physical is checked on the lumped body.
 fn link_inertia(l: &urdf_rs::Link) -> Result<Inertia, UrdfError> {
     let i = &l.inertial;
     let t = &i.inertia;
     let ic = M3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
     let m = i.mass.value;
-    let finite = m.is_finite() && ic.iter().all(|x| x.is_finite());
-    // A body with mass needs a positive-definite inertia; a massless one a zero inertia.
-    let pd = ic.cholesky().is_some();
-    let ok = finite
-        && dzlab_core::dynamics::chain::inertia_is_physical(m, &ic)
-        && ((m > 0.0 && pd) || (m == 0.0 && ic.abs().max() == 0.0));
-    if !ok {
+    let frame = pose(&i.origin);
+    let finite = m.is_finite() && ic.iter().chain(frame.trans.iter()).all(|x| x.is_finite());
+    if !(finite && m >= 0.0) {
         return Err(UrdfError::BadInertia { link: l.name.clone() });
     }
-    let frame = pose(&i.origin);
-    Ok(Se3 { rot: M3::identity(), trans: frame.trans }.act_inertia(&Inertia::from_com(
+    // A massless link's centre of mass means nothing: its rotational inertia (if any) is kept
+    // about the link origin, as Pinocchio keeps `Inertia(0, c, I)`.
+    let com = if m > 0.0 { frame.trans } else { V3::zeros() };
+    Ok(Se3 { rot: M3::identity(), trans: com }.act_inertia(&Inertia::from_com(
         m,
         V3::zeros(),
         frame.rot * ic * frame.rot.transpose(),
     )))
 }
 
+/// What the XML pass learnt before `urdf-rs` reads the text.
+struct Scan {
+    /// The text with the visual-only elements removed.
+    text: String,
+    /// Movable joints without a `<limit>` element.
+    no_limit: Vec<String>,
+}
+
+/// Reads the XML once: rejects an empty `<robot>` and duplicate link or joint names, notes
+/// movable joints without `<limit>`, and drops what only draws the robot (`<visual>`,
+/// `<collision>`, `<material>`, `<gazebo>`, `<transmission>`), so that a `<texture/>` without a
+/// filename (iCub, Romeo) or a mesh the dynamics never use cannot fail the load.
+fn scan(text: &str, file: &str) -> Result<Scan, UrdfError> {
+    let parse = |message: String| UrdfError::Parse { file: file.into(), message: message.replace('\n', " ") };
+    let mut root: xml::Element = text.parse().map_err(|e: xml::BuilderError| parse(e.to_string()))?;
+    if root.name != "robot" {
+        return Err(parse(format!("the root element is <{}>, not <robot>", root.name)));
+    }
+    let robot = root.get_attribute("name", None).unwrap_or_default().to_string();
+    let mut links: HashSet<String> = HashSet::new();
+    let mut joints: HashSet<String> = HashSet::new();
+    let mut no_limit = Vec::new();
+    let mut kept = Vec::new();
+    for c in std::mem::take(&mut root.children) {
+        let xml::Xml::ElementNode(mut e) = c else { continue };
+        match e.name.as_str() {
+            "link" => {
+                let name = e.get_attribute("name", None).unwrap_or_default().to_string();
+                if !links.insert(name.clone()) {
+                    return Err(UrdfError::DuplicateLink { link: name });
+                }
+                e.children
+                    .retain(|c| !matches!(c, xml::Xml::ElementNode(v) if v.name == "visual" || v.name == "collision"));
+                kept.push(xml::Xml::ElementNode(e));
+            }
+            "joint" => {
+                let name = e.get_attribute("name", None).unwrap_or_default().to_string();
+                if !joints.insert(name.clone()) {
+                    return Err(UrdfError::DuplicateJoint { joint: name });
+                }
+                let movable = matches!(e.get_attribute("type", None), Some("revolute" | "prismatic"));
+                if movable && e.get_child("limit", None).is_none() {
+                    no_limit.push(name);
+                }
+                kept.push(xml::Xml::ElementNode(e));
+            }
+            _ => {}
+        }
+    }
+    if links.is_empty() {
+        return Err(UrdfError::EmptyRobot { robot, file: file.into() });
+    }
+    root.children = kept;
+    Ok(Scan { text: root.to_string(), no_limit })
+}
+
+/// How the loader treats a `<mimic>` element on a movable joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MimicPolicy {
+    /// An error naming the joint (default): dzlab's chains have one coordinate per joint.
+    #[default]
+    Reject,
+    /// The mimic joint becomes an independent joint with its own coordinate, as Pinocchio's
+    /// `buildModelFromUrdf(…, mimic=False)` (its default) builds it; a warning names each one.
+    Independent,
+}
+
+/// Options of [`ChainDescription::from_urdf_str_with`].
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct UrdfOptions {
+    /// The link (or fixed frame) that is the tool frame; `None`: the end of the unique longest
+    /// chain, i.e. the leaf link farthest from the root (joints counted, fixed ones included)
+    /// among those that move; an error naming the candidates when several are farthest.
+    pub tip: Option<String>,
+    /// What to do with `<mimic>`.
+    pub mimic: MimicPolicy,
+}
+
 impl ChainDescription {
-    /// Reads a URDF file.
+    /// Reads a URDF file (default options: the tool at the end of the unique longest chain,
+    /// `<mimic>` rejected).
     pub fn from_urdf_file(path: &Path) -> Result<Self, UrdfError> {
+        Self::from_urdf_file_with(path, &UrdfOptions::default())
+    }
+
+    /// Reads a URDF file with options.
+    pub fn from_urdf_file_with(path: &Path, options: &UrdfOptions) -> Result<Self, UrdfError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| UrdfError::Parse { file: path.display().to_string(), message: e.to_string() })?;
-        Self::from_urdf_str(&text, &path.display().to_string())
+        Self::from_urdf_str_with(&text, &path.display().to_string(), options)
     }
 
-    /// Parses URDF text (`file` names it in errors).
+    /// Parses URDF text (`file` names it in errors), default options.
     pub fn from_urdf_str(text: &str, file: &str) -> Result<Self, UrdfError> {
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| UrdfError::Parse { file: file.into(), message: e.to_string().replace('\n', " ") })?;
-        Self::from_robot(&robot)
+        Self::from_urdf_str_with(text, file, &UrdfOptions::default())
     }
 
-    fn from_robot(robot: &urdf_rs::Robot) -> Result<Self, UrdfError> {
+    /// Parses URDF text (`file` names it in errors) with options.
+    pub fn from_urdf_str_with(text: &str, file: &str, options: &UrdfOptions) -> Result<Self, UrdfError> {
+        let sc = scan(text, file)?;
+        let robot = urdf_rs::read_from_string(&sc.text)
+            .map_err(|e| UrdfError::Parse { file: file.into(), message: e.to_string().replace('\n', " ") })?;
+        let mut d = Self::from_robot(&robot, options)?;
+        for j in sc.no_limit {
+            d.warnings.push(format!(
+                "joint `{j}`: no <limit> (urdfdom and so Pinocchio reject this file): no position, effort or velocity limit"
+            ));
+        }
+        Ok(d)
+    }
+
+    fn from_robot(robot: &urdf_rs::Robot, options: &UrdfOptions) -> Result<Self, UrdfError> {
         let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
         let mut parent_joint: HashMap<&str, usize> = HashMap::new();
         for (k, j) in robot.joints.iter().enumerate() {
@@ -210,10 +371,17 @@ impl ChainDescription {
             [r] => *r,
             [a, b, ..] => return Err(UrdfError::SeveralRoots { first: a.to_string(), second: b.to_string() }),
         };
+        // Pinocchio's order: depth first from the root, the child joints of a link in the order of
+        // their names (urdfdom keeps them in a name-keyed map), so the numbering does not depend on
+        // the order of the elements in the file.
         let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
         for (k, j) in robot.joints.iter().enumerate() {
             children.entry(j.parent.link.as_str()).or_default().push(k);
         }
+        for c in children.values_mut() {
+            c.sort_by(|&a, &b| robot.joints[a].name.as_bytes().cmp(robot.joints[b].name.as_bytes()));
+        }
+        let kids = |name: &str| children.get(name).map(Vec::as_slice).unwrap_or(&[]);
         let mut d = ChainDescription {
             name: robot.name.clone(),
             joint_names: vec![],
@@ -232,84 +400,122 @@ impl ChainDescription {
             velocity: vec![],
             gravity: V3::new(0.0, 0.0, -9.81),
             tool: Se3::IDENTITY,
+            tool_body: 0,
             frames: vec![],
+            warnings: vec![],
         };
-        // Depth-first from the root: (link, moving body it belongs to, placement of link in body).
-        let mut stack: Vec<(&str, Option<usize>, Se3)> = vec![(root, None, Se3::IDENTITY)];
-        let mut visited = 0usize;
-        let mut last_link: (Option<usize>, Se3) = (None, Se3::IDENTITY);
-        while let Some((name, body, x)) = stack.pop() {
-            visited += 1;
+        // Links lumped into each body (the body's own link first).
+        let mut lumped: Vec<Vec<String>> = vec![];
+        // Depth of each link (joints from the root) and whether it has children, for the default tip.
+        let mut depth: Vec<usize> = vec![];
+        let mut leaf: Vec<bool> = vec![];
+        let mut visit = |d: &mut ChainDescription,
+                         lumped: &mut Vec<Vec<String>>,
+                         name: &str,
+                         body: Option<usize>,
+                         x: Se3,
+                         level: usize|
+         -> Result<(), UrdfError> {
             let link = links[name];
             let y = link_inertia(link)?;
             if let Some(b) = body {
+                if y.m == 0.0 && y.i_o.abs().max() > 0.0 {
+                    d.warnings.push(format!(
+                        "link `{name}`: massless with a nonzero inertia (pybullet's convention): its rotational inertia is kept and its centre of mass dropped, as Pinocchio does"
+                    ));
+                }
                 d.inertia[b] = d.inertia[b].add(&x.act_inertia(&y));
+                if lumped[b].first().map(String::as_str) != Some(name) {
+                    lumped[b].push(name.to_string());
+                }
             }
-            last_link = (body, x);
             d.frames.push((name.to_string(), body, x));
-            for &k in children.get(name).map(Vec::as_slice).unwrap_or(&[]).iter().rev() {
-                let j = &robot.joints[k];
-                let origin = x.compose(&pose(&j.origin));
-                let kind = match j.joint_type {
-                    urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
-                    urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                    urdf_rs::JointType::Fixed => {
-                        stack.push((j.child.link.as_str(), body, origin));
-                        continue;
+            depth.push(level);
+            leaf.push(kids(name).is_empty());
+            Ok(())
+        };
+        visit(&mut d, &mut lumped, root, None, Se3::IDENTITY, 0)?;
+        // Stack of (joint, body of its parent link, placement of the parent link in that body, depth).
+        let mut stack: Vec<(usize, Option<usize>, Se3, usize)> =
+            kids(root).iter().rev().map(|&k| (k, None, Se3::IDENTITY, 1)).collect();
+        while let Some((k, body, x, level)) = stack.pop() {
+            let j = &robot.joints[k];
+            let origin = x.compose(&pose(&j.origin));
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
+                urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+                urdf_rs::JointType::Fixed => None,
+                ref other => {
+                    return Err(UrdfError::UnsupportedJoint {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    });
+                }
+            };
+            let child = j.child.link.as_str();
+            let (cbody, cx) = match kind {
+                None => (body, origin),
+                Some(kind) => {
+                    if let Some(m) = &j.mimic {
+                        match options.mimic {
+                            MimicPolicy::Reject => {
+                                return Err(UrdfError::Mimic { joint: j.name.clone(), mimicked: m.joint.clone() });
+                            }
+                            MimicPolicy::Independent => d.warnings.push(format!(
+                                "joint `{}`: <mimic joint=\"{}\"> ignored, the joint has its own coordinate",
+                                j.name, m.joint
+                            )),
+                        }
                     }
-                    ref other => {
-                        return Err(UrdfError::UnsupportedJoint {
+                    let a = V3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+                    let n = a.norm();
+                    if !(n.is_finite() && n > 1e-12) {
+                        return Err(UrdfError::ZeroAxis { joint: j.name.clone() });
+                    }
+                    let lim = &j.limit;
+                    let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+                    let (lower, upper) = if continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    } else {
+                        (lim.lower, lim.upper)
+                    };
+                    if lower > upper {
+                        return Err(UrdfError::BadJoint {
                             joint: j.name.clone(),
-                            kind: format!("{other:?}").to_lowercase(),
+                            what: format!("limit lower {lower} > upper {upper}"),
                         });
                     }
-                };
-                let a = V3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-                let n = a.norm();
-                if !(n.is_finite() && n > 1e-12) {
-                    return Err(UrdfError::ZeroAxis { joint: j.name.clone() });
+                    let dyn_ = j.dynamics.clone().unwrap_or_default();
+                    if !(dyn_.damping >= 0.0 && dyn_.friction >= 0.0) {
+                        return Err(UrdfError::BadJoint {
+                            joint: j.name.clone(),
+                            what: "negative damping or friction".into(),
+                        });
+                    }
+                    let pos = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+                    let idx = d.joint_names.len();
+                    d.joint_names.push(j.name.clone());
+                    d.link_names.push(j.child.link.clone());
+                    d.parent.push(body);
+                    d.kind.push(kind);
+                    d.axis.push(a / n);
+                    d.placement.push(origin);
+                    d.inertia.push(Inertia::ZERO);
+                    d.armature.push(0.0);
+                    d.viscous.push(dyn_.damping);
+                    d.coulomb.push(dyn_.friction);
+                    d.lower.push(lower);
+                    d.upper.push(upper);
+                    d.effort.push(pos(lim.effort));
+                    d.velocity.push(pos(lim.velocity));
+                    lumped.push(vec![j.child.link.clone()]);
+                    (Some(idx), Se3::IDENTITY)
                 }
-                let lim = &j.limit;
-                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                let (lower, upper) = if continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
-                    (f64::NEG_INFINITY, f64::INFINITY)
-                } else {
-                    (lim.lower, lim.upper)
-                };
-                if lower > upper {
-                    return Err(UrdfError::BadJoint {
-                        joint: j.name.clone(),
-                        what: format!("limit lower {lower} > upper {upper}"),
-                    });
-                }
-                let dyn_ = j.dynamics.clone().unwrap_or_default();
-                if !(dyn_.damping >= 0.0 && dyn_.friction >= 0.0) {
-                    return Err(UrdfError::BadJoint {
-                        joint: j.name.clone(),
-                        what: "negative damping or friction".into(),
-                    });
-                }
-                let pos = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
-                let idx = d.joint_names.len();
-                d.joint_names.push(j.name.clone());
-                d.link_names.push(j.child.link.clone());
-                d.parent.push(body);
-                d.kind.push(kind);
-                d.axis.push(a / n);
-                d.placement.push(origin);
-                d.inertia.push(Inertia::ZERO);
-                d.armature.push(0.0);
-                d.viscous.push(dyn_.damping);
-                d.coulomb.push(dyn_.friction);
-                d.lower.push(lower);
-                d.upper.push(upper);
-                d.effort.push(pos(lim.effort));
-                d.velocity.push(pos(lim.velocity));
-                // Children are pushed after the joint is numbered: parents come first.
-                stack.push((j.child.link.as_str(), Some(idx), Se3::IDENTITY));
-            }
+            };
+            visit(&mut d, &mut lumped, child, cbody, cx, level)?;
+            stack.extend(kids(child).iter().rev().map(|&k| (k, cbody, cx, level + 1)));
         }
-        if visited != robot.links.len() {
+        if d.frames.len() != robot.links.len() {
             let unreached = robot.links.iter().find(|l| {
                 let mut n = l.name.as_str();
                 for _ in 0..=robot.links.len() {
@@ -325,9 +531,38 @@ impl ChainDescription {
         if d.joint_names.is_empty() {
             return Err(UrdfError::NoJoints);
         }
-        // The tool is the last link visited (the tip of a serial chain), if it hangs from the last body.
-        let n = d.dof();
-        d.tool = if last_link.0 == Some(n - 1) { last_link.1 } else { Se3::IDENTITY };
+        // Each lumped body must be physical (a point mass or a semidefinite inertia is; whether the
+        // chain can move is the mass-matrix test of `model`).
+        for (b, y) in d.inertia.iter().enumerate() {
+            if !dzlab_core::dynamics::chain::inertia_is_physical(y.m, &y.i_com()) {
+                let names = &lumped[b];
+                return Err(if names.len() == 1 {
+                    UrdfError::BadInertia { link: names[0].clone() }
+                } else {
+                    UrdfError::BadLumpedInertia { link: names[0].clone(), lumped: names[1..].to_vec() }
+                });
+            }
+        }
+        match &options.tip {
+            Some(tip) => d.set_tip(tip)?,
+            None => {
+                // The end of the unique longest chain: the deepest leaf link that moves.
+                let end = |i: usize| leaf[i] && d.frames[i].1.is_some();
+                let deepest = (0..d.frames.len()).filter(|&i| end(i)).map(|i| depth[i]).max().unwrap_or(0);
+                let mut ends: Vec<String> = (0..d.frames.len())
+                    .filter(|&i| end(i) && depth[i] == deepest)
+                    .map(|i| d.frames[i].0.clone())
+                    .collect();
+                ends.sort();
+                match ends.as_slice() {
+                    [one] => {
+                        let one = one.clone();
+                        d.set_tip(&one)?
+                    }
+                    _ => return Err(UrdfError::AmbiguousTip { candidates: ends }),
+                }
+            }
+        }
         Ok(d)
     }
 
@@ -372,28 +607,26 @@ impl ChainDescription {
             velocity: m.velocity.to_vec(),
             gravity: m.gravity,
             tool: m.tool,
+            tool_body: m.tool_body,
             frames: vec![],
+            warnings: vec![],
         }
     }
 
-    /// Makes the frame of link `link` the tool frame. The link must move with the last joint's
-    /// body (the link that joint moves, or one fixed to it), as the chain algorithms place the
-    /// tool in that body's frame. By default the tool is the last link of the chain.
+    /// Makes the frame of link `link` (any link, a frame fixed to a moving body included) the
+    /// tool frame. A link fixed to the base does not move and is refused.
     pub fn set_tip(&mut self, link: &str) -> Result<(), UrdfError> {
-        let n = self.dof();
         let Some((_, body, x)) = self.frames.iter().find(|(name, ..)| name == link) else {
-            return Err(UrdfError::BadJoint {
-                joint: String::new(),
-                what: format!("tip link `{link}` does not exist"),
+            return Err(UrdfError::BadTip { link: link.into(), what: "no such link in the model".into() });
+        };
+        let Some(b) = *body else {
+            return Err(UrdfError::BadTip {
+                link: link.into(),
+                what: "it is fixed to the base and does not move".into(),
             });
         };
-        if *body != Some(n - 1) {
-            return Err(UrdfError::BadJoint {
-                joint: self.joint_names[n - 1].clone(),
-                what: format!("tip link `{link}` does not move with this last joint's body"),
-            });
-        }
         self.tool = *x;
+        self.tool_body = b;
         Ok(())
     }
 
@@ -423,6 +656,7 @@ impl ChainDescription {
             velocity: arr(&self.velocity),
             gravity: self.gravity,
             tool: self.tool,
+            tool_body: self.tool_body,
         };
         m.validate().map_err(|e| chain_error(&self.joint_names, &self.link_names, e))?;
         Ok(m)
@@ -437,9 +671,7 @@ fn chain_error(joints: &[String], links: &[String], e: ChainError) -> UrdfError 
         ChainError::BadInertia { joint } => {
             UrdfError::BadInertia { link: links.get(joint).cloned().unwrap_or_else(|| format!("#{joint}")) }
         }
-        ChainError::Massless { joint } => {
-            UrdfError::BadJoint { joint: jn(joint), what: "moves no mass: the mass matrix is singular".into() }
-        }
+        ChainError::Massless { joint } => UrdfError::Massless { joint: jn(joint) },
         ChainError::BadParent { joint } => UrdfError::BadJoint { joint: jn(joint), what: "parent after child".into() },
         ChainError::NonFinite { joint, field } => {
             UrdfError::BadJoint { joint: jn(joint), what: format!("`{field}` not finite") }

@@ -231,8 +231,9 @@ fn files_are_resolved_relative_to_the_scenario() {
     assert_eq!(resolve_relative(Path::new("scenarios/a.toml"), "/abs/x.urdf"), Path::new("/abs/x.urdf"));
 }
 
-/// `tip`: the default is the last link; another link of the last body moves the tool frame; a
-/// link on another body is an error naming the field.
+/// `tip`: the default is the end of the chain; another link of the last body moves the tool
+/// frame; a link of an inner body is a tool frame too (the Jacobian of that body: the Cartesian
+/// line is then out of its reach); a link fixed to the base or no link is an error naming the field.
 #[test]
 fn tip_picks_the_tool_link() {
     let p = scenario("ffsgr6_pd.toml");
@@ -242,8 +243,10 @@ fn tip_picks_the_tool_link() {
     assert_eq!(base.run().trace.row(650), same.run().trace.row(650));
     let grinder = build(&p, &["plant.tip=\"grinder\""]).unwrap();
     assert!(err(grinder) < 1e-3);
-    let e = build(&p, &["plant.tip=\"link_1_s\""]).unwrap_err();
-    assert!(e.contains("`plant.tip`") && e.contains("link_1_s"), "{e}");
+    let inner = build(&p, &["plant.tip=\"link_1_s\""]).unwrap();
+    assert!(err(inner) > 0.1, "joint 1 alone cannot draw the line");
+    let e = build(&p, &["plant.tip=\"base_link\""]).unwrap_err();
+    assert!(e.contains("`plant.tip`") && e.contains("base_link") && e.contains("does not move"), "{e}");
     let e = build(&p, &["plant.tip=\"nope\""]).unwrap_err();
-    assert!(e.contains("`plant.tip`") && e.contains("does not exist"), "{e}");
+    assert!(e.contains("`plant.tip`") && e.contains("no such link"), "{e}");
 }

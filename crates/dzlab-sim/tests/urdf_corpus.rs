@@ -1,0 +1,250 @@
+//! Third-party URDF files against Pinocchio: every file of the `example-robot-data` package that
+//! Pinocchio loads as a fixed-base model (`tests/fixtures/urdf_corpus/`, written by its
+//! `gen_corpus.py`, which `.ci/run` also runs with `--check`) loads in dzlab too, with
+//! Pinocchio's joint order and the same tool frame; forward kinematics of every link agrees, and
+//! for models of up to 19 joints RNEA, CRBA, ABA and the tool Jacobian agree, at random states,
+//! to 1e-12 relative to the largest entry of each quantity.
+//!
+//! Pinocchio is loaded with its defaults (`mimic=False`: a mimic joint is an independent joint),
+//! so dzlab is loaded with [`MimicPolicy::Independent`] for the comparison; with its own default
+//! it must refuse those files naming a mimic joint. Where several chains are longest the fixture
+//! lists them and dzlab's default load must refuse naming the same candidates.
+
+use dzlab_core::Vector;
+use dzlab_core::dynamics::chain::spatial::{M3, Se3, V3, axis_rotation};
+use dzlab_core::dynamics::chain::{ChainData, ChainModel, JointKind, aba, crba, rnea, tool_jacobian, tool_placement};
+use dzlab_sim::urdf::{ChainDescription, MimicPolicy, UrdfError, UrdfOptions};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const REL: f64 = 1e-12;
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/urdf_corpus")
+}
+
+fn flat(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Array(a) => a.iter().flat_map(flat).collect(),
+        x => vec![x.as_f64().unwrap()],
+    }
+}
+
+fn check(what: &str, ours: &[f64], theirs: &[f64]) -> f64 {
+    assert_eq!(ours.len(), theirs.len(), "{what}");
+    let scale = theirs.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
+    let err = ours.iter().zip(theirs).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(err <= REL * scale, "{what}: max error {err:e} > {REL:e} × {scale:e}\nours   {ours:?}\ntheirs {theirs:?}");
+    err / scale
+}
+
+fn se3_flat(x: &Se3) -> Vec<f64> {
+    let mut v = x.trans.as_slice().to_vec();
+    v.extend((0..3).flat_map(|i| (0..3).map(move |j| x.rot[(i, j)])));
+    v
+}
+
+/// Forward kinematics of the description itself (runtime-sized), every body in the base frame.
+fn bodies(d: &ChainDescription, q: &[f64]) -> Vec<Se3> {
+    let mut o: Vec<Se3> = Vec::with_capacity(d.dof());
+    for i in 0..d.dof() {
+        let motion = match d.kind[i] {
+            JointKind::Revolute => Se3 { rot: axis_rotation(&d.axis[i], q[i].sin(), q[i].cos()), trans: V3::zeros() },
+            JointKind::Prismatic => Se3 { rot: M3::identity(), trans: d.axis[i] * q[i] },
+        };
+        let x = d.placement[i].compose(&motion);
+        let xo = match d.parent[i] {
+            Some(p) => o[p].compose(&x),
+            None => x,
+        };
+        o.push(xo);
+    }
+    o
+}
+
+fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> f64 {
+    let model: ChainModel<N> = d.model().unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut data = ChainData::<N>::new();
+    let vn = |v: &Value| Vector::<N>::from_iterator(flat(v));
+    let tip = fx["tip"].as_str().unwrap();
+    let mut worst = 0.0f64;
+    for (k, s) in fx["states"].as_array().unwrap().iter().enumerate() {
+        let (q, v, a, tau) = (vn(&s["q"]), vn(&s["v"]), vn(&s["a"]), vn(&s["tau"]));
+        let m = *crba(&model, &mut data, &q);
+        let rows: Vec<f64> = (0..N).flat_map(|r| (0..N).map(move |c| m[(r, c)])).collect();
+        worst = worst.max(check(&format!("{name} state {k}: CRBA"), &rows, &flat(&s["mass"])));
+        let r = rnea(&model, &mut data, &q, &v, &a).as_slice().to_vec();
+        worst = worst.max(check(&format!("{name} state {k}: RNEA"), &r, &flat(&s["rnea"])));
+        let dd = aba(&model, &mut data, &q, &v, &tau).as_slice().to_vec();
+        worst = worst.max(check(&format!("{name} state {k}: ABA"), &dd, &flat(&s["aba"])));
+        let x = tool_placement(&model, &mut data, &q);
+        worst = worst.max(check(&format!("{name} state {k}: tool `{tip}`"), &se3_flat(&x), &flat(&s["frames"][tip])));
+        let jac = tool_jacobian(&model, &mut data, &q);
+        let j: Vec<f64> = (0..6).flat_map(|i| (0..N).map(move |c| jac[(i, c)])).collect();
+        worst = worst.max(check(&format!("{name} state {k}: tool Jacobian"), &j, &flat(&s["tool_jacobian"])));
+    }
+    worst
+}
+
+fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<f64>, Vec<String>) {
+    let tip = fx["tip"].as_str().unwrap().to_string();
+    let candidates: Vec<String> =
+        fx["tip_candidates"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
+    let unphysical: Vec<String> =
+        fx["unphysical_bodies"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
+    if !unphysical.is_empty() {
+        // Pinocchio loads any numbers; dzlab refuses a body that is not physical, naming it.
+        for opts in [UrdfOptions::default(), UrdfOptions { tip: Some(tip.clone()), mimic: MimicPolicy::Independent }] {
+            match ChainDescription::from_urdf_str_with(text, name, &opts) {
+                Err(UrdfError::BadInertia { link } | UrdfError::BadLumpedInertia { link, .. }) => {
+                    assert!(unphysical.contains(&link), "{name}: `{link}` refused, not one of {unphysical:?}")
+                }
+                Err(UrdfError::Mimic { .. }) if opts.mimic == MimicPolicy::Reject => {}
+                other => panic!("{name}: bodies {unphysical:?} are not physical, yet: {other:?}"),
+            }
+        }
+        return (fx["dof"].as_u64().unwrap() as usize, None, vec![]);
+    }
+    // dzlab's own defaults: refuses a movable mimic joint by name, or an ambiguous tool frame
+    // naming the candidates, or loads with the fixture's tool frame.
+    match ChainDescription::from_urdf_str(text, name) {
+        Ok(d) => {
+            assert!(candidates.is_empty(), "{name}: loaded although the longest chains end at {candidates:?}");
+            let (_, body, x) = d.frames.iter().find(|(n, ..)| *n == tip).unwrap();
+            assert_eq!((*body, x), (Some(d.tool_body), &d.tool), "{name}: default tool frame is not `{tip}`");
+        }
+        Err(UrdfError::Mimic { joint, mimicked }) => {
+            assert!(fx["mimic"].as_u64().unwrap() > 0, "{name}: mimic error without <mimic> ({joint}, {mimicked})");
+            assert!(text.contains(&format!("joint=\"{mimicked}\"")), "{name}: {joint} does not mimic {mimicked}");
+        }
+        Err(UrdfError::AmbiguousTip { candidates: c }) => assert_eq!(c, candidates, "{name}: tip candidates"),
+        Err(e) => panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"),
+    }
+    let opts = UrdfOptions { tip: Some(tip.clone()), mimic: MimicPolicy::Independent };
+    let d = ChainDescription::from_urdf_str_with(text, name, &opts)
+        .unwrap_or_else(|e| panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"));
+    let names: Vec<&str> = fx["joint_names"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
+    assert_eq!(d.joint_names, names, "{name}: joint order differs from Pinocchio's");
+    assert_eq!(d.dof(), fx["dof"].as_u64().unwrap() as usize);
+    // Every link's frame.
+    for (k, s) in fx["states"].as_array().unwrap().iter().enumerate() {
+        let q = flat(&s["q"]);
+        let o = bodies(&d, &q);
+        let frames = s["frames"].as_object().unwrap();
+        assert_eq!(frames.len(), d.frames.len(), "{name}: number of links");
+        for (link, body, x) in &d.frames {
+            let xo = match body {
+                Some(b) => o[*b].compose(x),
+                None => *x,
+            };
+            let theirs = frames.get(link).unwrap_or_else(|| panic!("{name}: link `{link}` not in Pinocchio's frames"));
+            check(&format!("{name} state {k}: link `{link}`"), &se3_flat(&xo), &flat(theirs));
+        }
+    }
+    let worst = if fx["states"][0].get("mass").is_some() {
+        Some(match d.dof() {
+            1 => dynamics::<1>(name, &d, fx),
+            2 => dynamics::<2>(name, &d, fx),
+            3 => dynamics::<3>(name, &d, fx),
+            4 => dynamics::<4>(name, &d, fx),
+            5 => dynamics::<5>(name, &d, fx),
+            6 => dynamics::<6>(name, &d, fx),
+            7 => dynamics::<7>(name, &d, fx),
+            8 => dynamics::<8>(name, &d, fx),
+            9 => dynamics::<9>(name, &d, fx),
+            12 => dynamics::<12>(name, &d, fx),
+            13 => dynamics::<13>(name, &d, fx),
+            16 => dynamics::<16>(name, &d, fx),
+            18 => dynamics::<18>(name, &d, fx),
+            19 => dynamics::<19>(name, &d, fx),
+            n => panic!("{name}: {n} joints: add `{n} => dynamics::<{n}>` here"),
+        })
+    } else {
+        None
+    };
+    (d.dof(), worst, d.warnings)
+}
+
+fn run() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 60, "the corpus has {} files", files.len());
+    let (mut dyn_checked, mut refused, mut worst) = (0, 0, 0.0f64);
+    for json in &files {
+        let name = json.file_stem().unwrap().to_str().unwrap();
+        let fx: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+        let text = std::fs::read_to_string(json.with_extension("urdf")).unwrap();
+        let (dof, w, warnings) = one(name, &text, &fx);
+        if !fx["unphysical_bodies"].as_array().unwrap().is_empty() {
+            refused += 1;
+            println!("{name}: refused, bodies {} are not physical", fx["unphysical_bodies"]);
+            continue;
+        }
+        if let Some(w) = w {
+            dyn_checked += 1;
+            worst = worst.max(w);
+        }
+        println!(
+            "{name}: {dof} joints{}",
+            w.map(|w| format!(", dynamics within {w:.1e} relative")).unwrap_or_default()
+        );
+        for w in warnings {
+            println!("  warning: {w}");
+        }
+    }
+    println!(
+        "{} files: {} load as in Pinocchio, {dyn_checked} of them with dynamics (worst {worst:.1e} relative); {refused} refused for an unphysical inertia",
+        files.len(),
+        files.len() - refused
+    );
+    assert!(refused <= 3, "{refused} files refused");
+    assert!(dyn_checked >= 40);
+}
+
+#[test]
+fn every_file_pinocchio_loads_loads_and_agrees() {
+    // Up to 19 × 19 matrices and 101-joint trees: more stack than the test default.
+    std::thread::Builder::new().stack_size(64 << 20).spawn(run).unwrap().join().unwrap();
+}
+
+/// The package's original files (meshes, `<visual>`, `<texture/>` without a filename in iCub and
+/// Romeo, materials), when `DZLAB_ERD_ROBOTS` names the installed `robots` folder (`.ci/run`
+/// sets it; pybullet's two when `PYBULLET_DATA` names `pybullet_data`): each loads exactly as
+/// its stored, stripped copy.
+#[test]
+fn original_files_load_as_their_stripped_copies() {
+    let Some(robots) = std::env::var_os("DZLAB_ERD_ROBOTS") else {
+        println!("DZLAB_ERD_ROBOTS not set: the original files are not checked here");
+        return;
+    };
+    let mut n = 0;
+    for e in std::fs::read_dir(dir()).unwrap() {
+        let json = e.unwrap().path();
+        if json.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        let fx: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let source = fx["source"].as_str().unwrap();
+        let original = if let Some(rel) = source.strip_prefix("example-robot-data/robots/") {
+            Path::new(&robots).join(rel)
+        } else if let (Some(rel), Some(pb)) = (source.strip_prefix("pybullet_data/"), std::env::var_os("PYBULLET_DATA"))
+        {
+            Path::new(&pb).join(rel)
+        } else {
+            continue;
+        };
+        let original = std::fs::read_to_string(original).unwrap();
+        let stripped = std::fs::read_to_string(json.with_extension("urdf")).unwrap();
+        let opts = UrdfOptions { tip: Some(fx["tip"].as_str().unwrap().into()), mimic: MimicPolicy::Independent };
+        let a = ChainDescription::from_urdf_str_with(&original, source, &opts);
+        let b = ChainDescription::from_urdf_str_with(&stripped, source, &opts);
+        assert_eq!(a, b, "{source}");
+        n += 1;
+    }
+    println!("{n} original files load as their stripped copies");
+    assert!(n >= 60);
+}

@@ -4,15 +4,17 @@
 //! [`ChainModel<N>`] that the algorithms run on is made by [`ChainDescription::model`] once the
 //! number of joints is known (`match desc.dof() { 6 => …, 7 => … }`).
 //!
-//! URDF (parsed by the `urdf-rs` crate): `revolute` and `continuous` joints become revolute joints,
-//! `prismatic` prismatic ones; `fixed` joints are merged, their child links' inertias lumped into
-//! the moving body they hang from (as Pinocchio does), and the last link of the chain becomes the
-//! tool frame. `<dynamics damping friction>` become viscous and Coulomb friction; `<limit>` the
+//! URDF (parsed by the `urdf-rs` crate after an XML pass that drops visual-only elements):
+//! `revolute` and `continuous` joints become revolute joints, `prismatic` prismatic ones; `fixed`
+//! joints are merged, their child links' inertias lumped into the moving body they hang from (as
+//! Pinocchio does). Joints are numbered as Pinocchio numbers them: depth first from the root, the
+//! child joints of a link by name. The tool frame is [`UrdfOptions::tip`] or the end of the unique
+//! longest chain. `<dynamics damping friction>` become viscous and Coulomb friction; `<limit>` the
 //! position, effort and velocity limits (a zero effort or velocity means "none"). The base link is
 //! fixed to the world; gravity is `(0, 0, −9.81)` m/s². `floating`, `planar` and `spherical`
-//! joints are rejected. A link with mass needs a positive-definite rotational inertia (URDF point
-//! masses with a zero inertia are rejected; massless links need a zero inertia). Every error
-//! names the link or joint at fault.
+//! joints and `<mimic>` on a movable joint are rejected. Each lumped body must be physical (point
+//! masses and semidefinite inertias are); a massless link with an inertia keeps it, with a
+//! warning ([`ChainDescription::warnings`]). Every error names the link or joint at fault.
 
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, DhLink, JointKind};

@@ -9,11 +9,24 @@
 //! `‖P‖_F < 0.05` (the built-in `true`), joint 1 stops early on the small offsets (measured
 //! 2026-12-15: 3.1 % at h± = 5, 2.5 % at (0.7, 12 / 1.3, 6)).
 //!
-//! Measured and NOT in the grid (the gate is not yet good enough there; see the issue notes):
-//! slope 0.6 with offsets 30–35 % on both sides of both joints (joint 1: 13 % and 48 % error —
-//! joint 2's stick-slip feeds its windowed-acceleration errors into joint 1's received torque
-//! through `M₁₂`, above the quantisation floor the gate assumes), and (1.6, 2 / 1.6, 3) (joint
-//! 1: 2.7 %, i.e. 0.05 % of the drive on h⁺ = 2).
+//! Measured and NOT in the grid (2026-12-15, both guesses, worst of the 16 estimates; the errors
+//! are joint 1's, both arms alike):
+//! - slope 0.6 with offsets 30 and 35 % on both sides of both joints: 8.3 / 13.7 % (h = 30) and
+//!   20.3 / 33.4 % (h = 35). NOT a gate leak: of ~6000 windows per drive no in-band window's
+//!   `|y|` passes 0.47 × the floor (`M₁₂ q̈₂` reaches 13–22 % of the drive there, 2–3 × the
+//!   floor of ~7 %, but `M₁₁ q̈₁` cancels it: the received torque is zero), no false proof, and
+//!   the bounds stay above the truth (55 / 63 and 58 / 70). The cause is excitation: joint 1's
+//!   command jumps from inside the band to the ±100 % limit within one 60-ms window, so 94–97 % of
+//!   the admitted windows sit at τ = ±100 (only 80–156 unsaturated per direction): the data fix
+//!   `m (100 − h)` and leave the ridge `m`-vs-`h` to those few windows, the quantisation noise of
+//!   `y` (σ ≈ 1.45 % of the drive) and the prior (hence the guess dependence; errors of `m` and
+//!   `h` share their sign). Exact angles with the window of 6 still miss (3–6 %, the windowed
+//!   model's error under joint 2's stick-slip); exact angles with window 1 give < 0.05 %.
+//!   Admitting joint 1 only while joint 2's window is on its linear branch makes it worse (27–77 %).
+//! - (1.6, 2 / 1.6, 3): 2.7 % on h⁺ = 2 (0.05 % of the drive). No in-band window is admitted
+//!   (bounds 6.3 / 7.8); the admitted windows' residuals are unbiased (σ ≈ 1.3 %) but sit at
+//!   τ ≈ 10–20, and the intercept extrapolated to h = 2 over the ~1000 samples `λ = 0.999`
+//!   keeps misses by 2.7 % (exact angles: 0.25 %; `λ = 1`: 2.0 %).
 
 use dzlab_core::estimator::DirectionStatus;
 use dzlab_sim::teleop::TeleopScenario;

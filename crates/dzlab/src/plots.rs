@@ -174,12 +174,23 @@ const SWEEP_MAX_LINES: usize = 16;
 
 /// Plots of a sweep, metric against parameter: for each per-joint summary column stem
 /// (`rms_error` of `rms_error_1`, `rms_error_2`, …) one `sweep_<stem>.svg` with the first axis
-/// whose values are all numbers on x (the run index when none is) and one line per joint and
+/// whose values are all numbers on x (in log10 when they are positive and span two decades; the
+/// run index when no axis is numeric) and one line per joint and
 /// combination of the other axes' values. Points without a value (a convergence time of a run
 /// that never converged) are left out. Returns the number of files written.
 pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
     let x_axis = grid.axes.iter().position(|(_, v)| v.iter().all(|s| s.trim().parse::<f64>().is_ok()));
-    let x_label = x_axis.map_or("run".to_string(), |i| grid.axes[i].0.clone());
+    // A positive axis spanning two decades or more (gains such as 1e-4 … 1e-2) is drawn in log10.
+    let log_x = x_axis.is_some_and(|i| {
+        let v: Vec<f64> = grid.axes[i].1.iter().filter_map(|s| s.trim().parse::<f64>().ok()).collect();
+        let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        lo > 0.0 && hi / lo >= 100.0
+    });
+    let x_label = match x_axis {
+        Some(i) if log_x => format!("log10({})", grid.axes[i].0),
+        Some(i) => grid.axes[i].0.clone(),
+        None => "run".to_string(),
+    };
     // Stems in first-seen order, each with its joint suffixes.
     let mut stems: Vec<(String, Vec<String>)> = Vec::new();
     for row in &grid.rows {
@@ -211,7 +222,9 @@ pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
                 let label =
                     if others.is_empty() { format!("joint {j}") } else { format!("joint {j}, {}", others.join(", ")) };
                 let x = match x_axis {
-                    Some(i) => row.values[i].trim().parse::<f64>().unwrap_or(f64::NAN),
+                    Some(i) => {
+                        row.values[i].trim().parse::<f64>().map_or(f64::NAN, |x| if log_x { x.log10() } else { x })
+                    }
                     None => row.run as f64,
                 };
                 let y = row.summary.iter().find(|(k, _)| *k == col).and_then(|(_, v)| v.parse::<f64>().ok());

@@ -461,15 +461,15 @@ fn sweep_rows_equal_single_runs() {
             }
         }
     }
-    // The metric-against-parameter plots: x is the first numeric axis, one line per joint and
-    // value of the other axis; report.html shows them.
+    // The metric-against-parameter plots: x is the first numeric axis (k1 spans two decades, so
+    // in log10), one line per joint and value of the other axis; report.html shows them.
     let svg = std::fs::read_to_string(out.join("sweep_rms_error.svg")).expect("sweep_rms_error.svg");
-    assert!(svg.contains("rms_error vs controller.estimator.k1"), "title");
+    assert!(svg.contains("rms_error vs log10(controller.estimator.k1)"), "title");
     for label in ["joint 1, timing.control_period=0.001", "joint 2, timing.control_period=0.002"] {
         assert!(svg.contains(label), "legend {label}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).expect("report.html");
-    assert!(html.contains("rms_error vs controller.estimator.k1"), "plot inlined in report.html");
+    assert!(html.contains("rms_error vs log10(controller.estimator.k1)"), "plot inlined in report.html");
 }
 
 /// A bad grid value stops the sweep before any run, naming the field and the combination.

@@ -166,23 +166,25 @@ mod tests {
     use super::*;
     use crate::dynamics::TwoLinkInertial;
 
-    #[test]
-    fn hand_computed_law() {
+    /// The paper's gains with the observer on seed 002's arm and saturation `sat` \[N·m\].
+    fn observer_law(sat: f64) -> RobustSat<2, TwoLinkInertial> {
         let (k11, k12, k2) = RobustSat::<2, TwoLinkInertial>::paper_gains();
-        let arm = TwoLinkInertial::seed002();
-        let c = RobustSat::new(
+        RobustSat::new(
             k11,
             k12,
             k2,
-            Vector::<2>::new(5.0, 5.0),
+            Vector::<2>::new(sat, sat),
             RobustState::ErrorAndRate,
-            FHat::Observer(arm),
+            FHat::Observer(TwoLinkInertial::seed002()),
             0.01,
             Padding::Hold,
         )
-        .unwrap();
-        let mut st = c.initial_state();
-        let y0 = Sample {
+        .unwrap()
+    }
+
+    /// The first sample of both tests.
+    fn sample0() -> Sample<2> {
+        Sample {
             t: 0.0,
             q: Vector::<2>::new(1.0, 1.9),
             dq: Vector::<2>::new(0.1, -0.2),
@@ -190,7 +192,16 @@ mod tests {
             dq_ref: Vector::<2>::new(0.0, 0.0),
             ddq_ref: Vector::<2>::zeros(),
             q_ref_ahead: None,
-        };
+        }
+    }
+
+    #[test]
+    fn hand_computed_law() {
+        let (k11, k12, k2) = RobustSat::<2, TwoLinkInertial>::paper_gains();
+        let arm = TwoLinkInertial::seed002();
+        let c = observer_law(5.0);
+        let mut st = c.initial_state();
+        let y0 = sample0();
         // e = (−0.1, −0.1), ė = (0.1, −0.2), f̂ = 0 at k = 0.
         // K11 e = (1.5, 2.7); K12 ė = (−1 + 1, −0.2 + 2) = (0, 1.8).
         let u = c.update(&mut st, &y0);
@@ -209,30 +220,11 @@ mod tests {
 
     #[test]
     fn observer_at_the_previous_sample() {
-        let (k11, k12, k2) = RobustSat::<2, TwoLinkInertial>::paper_gains();
         let arm = TwoLinkInertial::seed002();
-        let mut c = RobustSat::new(
-            k11,
-            k12,
-            k2,
-            Vector::<2>::new(1e9, 1e9),
-            RobustState::ErrorAndRate,
-            FHat::Observer(arm),
-            0.01,
-            Padding::Hold,
-        )
-        .unwrap();
+        let mut c = observer_law(1e9);
         c.observer_sample = ObserverSample::Previous;
         let mut st = c.initial_state();
-        let y0 = Sample {
-            t: 0.0,
-            q: Vector::<2>::new(1.0, 1.9),
-            dq: Vector::<2>::new(0.1, -0.2),
-            q_ref: Vector::<2>::new(1.1, 2.0),
-            dq_ref: Vector::<2>::new(0.0, 0.0),
-            ddq_ref: Vector::<2>::zeros(),
-            q_ref_ahead: None,
-        };
+        let y0 = sample0();
         let u0 = c.update(&mut st, &y0);
         let y1 = Sample { q: Vector::<2>::new(1.001, 1.898), dq: Vector::<2>::new(0.3, -0.1), ..y0 };
         c.update(&mut st, &y1);

@@ -12,8 +12,8 @@
 use crate::builtin;
 use crate::kind::ScenarioKind;
 use crate::scenario::{MAX_CHAIN_JOINTS, Scenario, ScenarioError};
+use crate::teleop::TeleopScenario;
 use crate::teleop::identify::{IdentifySettings, LogColumns, identify, read_log_delimited};
-use crate::teleop::{BuiltMode, TeleopScenario};
 use crate::urdf::{ChainDescription, DhSpec};
 use dzlab_core::Vector;
 use dzlab_core::dynamics::Manipulator;
@@ -86,18 +86,7 @@ pub fn stage1_settings() -> IdentifySettings {
     let label = builtin::label(path);
     let sc = TeleopScenario::from_toml_str(text, &label, &[]).expect("the built-in stage 1 loads");
     let b = sc.build(Path::new(&label)).expect("the built-in stage 1 builds");
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
-        unreachable!("the built-in stage 1 is an identification")
-    };
-    IdentifySettings {
-        arm: b.arm,
-        gain: b.drive.gain,
-        rls,
-        window: b.windows.2,
-        stop_threshold,
-        stop_on_convergence,
-        min_accel,
-    }
+    IdentifySettings::from_built(&b).expect("the built-in stage 1 is an identification")
 }
 
 /// Parses `text` as a `dzlab identify` log (columns `t`, `u1`, `u2`, `q1`, `q2`; `delimiter`

@@ -4,8 +4,8 @@
 //! producing its tables and claims.
 
 use dzlab_sim::studies::teleop;
+use dzlab_sim::teleop::TeleopScenario;
 use dzlab_sim::teleop::identify::{IdentifySettings, LogColumns, identify, read_log};
-use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
 use std::path::{Path, PathBuf};
 
 fn scenarios() -> PathBuf {
@@ -77,18 +77,7 @@ fn identify_recovers_a_logged_noisy_run() {
     let mut csv = Vec::new();
     r.trace.write_csv(&mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
-        panic!()
-    };
-    let s = IdentifySettings {
-        arm: b.arm,
-        gain: b.drive.gain,
-        rls,
-        window: b.windows.2,
-        stop_threshold,
-        stop_on_convergence,
-        min_accel,
-    };
+    let s = IdentifySettings::from_built(&b).expect("stage 1 is an identification");
     for (a, pre) in [(0, "m"), (1, "s")] {
         let cols = LogColumns {
             time: "t".into(),

@@ -492,17 +492,8 @@ pub fn identify_settings(scenario: Option<&Path>) -> Result<IdentifySettings> {
         }
     };
     let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
-    let BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode else {
-        bail!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display());
-    };
-    Ok(IdentifySettings {
-        arm: b.arm,
-        gain: b.drive.gain,
-        rls,
-        window: b.windows.2,
-        stop_threshold,
-        stop_on_convergence,
-        min_accel,
+    IdentifySettings::from_built(&b).ok_or_else(|| {
+        anyhow!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display())
     })
 }
 

@@ -293,6 +293,26 @@ pub struct IdentifySettings {
     pub min_accel: f64,
 }
 
+impl IdentifySettings {
+    /// The settings of a built stage-1 scenario (its arm, drive gain, RLS, differentiation window
+    /// and stop rule); `None` when the scenario is not an identification.
+    pub fn from_built(b: &super::TeleopBuilt) -> Option<Self> {
+        let super::BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode
+        else {
+            return None;
+        };
+        Some(Self {
+            arm: b.arm,
+            gain: b.drive.gain,
+            rls,
+            window: b.windows.2,
+            stop_threshold,
+            stop_on_convergence,
+            min_accel,
+        })
+    }
+}
+
 /// Result of an offline identification.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentifyResult {

@@ -1,5 +1,6 @@
 //! Parameter errors raised when a model, actuator, estimator or controller is constructed.
 //! The hot path never returns errors; it only `debug_assert!`s.
+use crate::Real;
 
 use core::fmt;
 
@@ -11,14 +12,14 @@ pub struct ParamError {
     /// Name of the offending parameter (e.g. `"m1"`, `"d_plus"`).
     pub field: &'static str,
     /// The value that was rejected.
-    pub value: f64,
+    pub value: Real,
     /// Human-readable allowed range (e.g. `"> 0 (kg)"`).
     pub allowed: &'static str,
 }
 
 impl ParamError {
     /// Builds an error for `field = value`, allowed `allowed`.
-    pub const fn new(field: &'static str, value: f64, allowed: &'static str) -> Self {
+    pub const fn new(field: &'static str, value: Real, allowed: &'static str) -> Self {
         Self { field, value, allowed }
     }
 }
@@ -51,7 +52,7 @@ impl<'a> Allowed<'a> {
     /// For a value given as text (as a scenario error holds it): not finite when it reads as an
     /// infinite or NaN number (`inf`, `-inf`, `NaN`).
     pub fn of_text(value: &str, allowed: &'a str) -> Self {
-        let finite = !matches!(value.trim().parse::<f64>(), Ok(x) if !x.is_finite());
+        let finite = !matches!(value.trim().parse::<Real>(), Ok(x) if !x.is_finite());
         Self { finite, allowed }
     }
 }
@@ -74,17 +75,17 @@ impl fmt::Display for Allowed<'_> {
 impl std::error::Error for ParamError {}
 
 /// Checks `value > 0` and finite.
-pub fn positive(field: &'static str, value: f64, allowed: &'static str) -> Result<(), ParamError> {
+pub fn positive(field: &'static str, value: Real, allowed: &'static str) -> Result<(), ParamError> {
     if value.is_finite() && value > 0.0 { Ok(()) } else { Err(ParamError::new(field, value, allowed)) }
 }
 
 /// Checks `value >= 0` and finite.
-pub fn non_negative(field: &'static str, value: f64, allowed: &'static str) -> Result<(), ParamError> {
+pub fn non_negative(field: &'static str, value: Real, allowed: &'static str) -> Result<(), ParamError> {
     if value.is_finite() && value >= 0.0 { Ok(()) } else { Err(ParamError::new(field, value, allowed)) }
 }
 
 /// Checks that `value` is finite.
-pub fn finite(field: &'static str, value: f64) -> Result<(), ParamError> {
+pub fn finite(field: &'static str, value: Real) -> Result<(), ParamError> {
     if value.is_finite() { Ok(()) } else { Err(ParamError::new(field, value, "a finite number")) }
 }
 
@@ -95,11 +96,11 @@ mod tests {
 
     #[test]
     fn a_value_that_is_not_finite_is_told_so() {
-        let e = |v: f64, a: &'static str| ParamError::new("kg", v, a).to_string();
+        let e = |v: Real, a: &'static str| ParamError::new("kg", v, a).to_string();
         assert_eq!(e(-1.0, ">= 0"), "`kg` = -1: allowed >= 0");
-        assert_eq!(e(f64::INFINITY, ">= 0"), "`kg` = inf: must be finite (allowed >= 0)");
-        assert_eq!(e(f64::NEG_INFINITY, "> 0 (finite)"), "`kg` = -inf: must be finite (allowed > 0)");
-        assert_eq!(e(f64::NAN, "a finite number"), "`kg` = NaN: must be finite");
+        assert_eq!(e(Real::INFINITY, ">= 0"), "`kg` = inf: must be finite (allowed >= 0)");
+        assert_eq!(e(Real::NEG_INFINITY, "> 0 (finite)"), "`kg` = -inf: must be finite (allowed > 0)");
+        assert_eq!(e(Real::NAN, "a finite number"), "`kg` = NaN: must be finite");
         assert_eq!(Allowed::of_text("3 entries", "exactly 2").to_string(), "allowed exactly 2");
         assert_eq!(Allowed::of_text("inf", ">= 0 (kg)").to_string(), "must be finite (allowed >= 0 (kg))");
     }

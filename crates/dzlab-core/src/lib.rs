@@ -33,7 +33,21 @@ pub mod sensor;
 
 pub use error::ParamError;
 
+/// The scalar every controller, estimator and model of this crate computes in.
+///
+/// One source, two precisions (as Dimforge's `rapier3d` / `rapier3d-f64` do): this package,
+/// `dzlab-core`, is the `f64` build the simulator runs; the package `dzlab-core-f32` compiles these
+/// same files with the `f32` feature, so that a Cortex-M4F's single-precision FPU runs them in
+/// hardware. Each equation is written once, on `Real`; only [`math`]'s scalar routines have one
+/// implementation per precision (libm's `f32` functions for `f32`).
+#[cfg(not(dzlab_f32))]
+pub type Real = f64;
+/// The scalar every controller, estimator and model of this crate computes in (`f32` build, the
+/// package `dzlab-core-f32`; see the `f64` build's documentation).
+#[cfg(dzlab_f32)]
+pub type Real = f32;
+
 /// Column vector of joint quantities (dimension `N`, the number of joints).
-pub type Vector<const N: usize> = nalgebra::SVector<f64, N>;
+pub type Vector<const N: usize> = nalgebra::SVector<Real, N>;
 /// `N × N` matrix of joint quantities.
-pub type Matrix<const N: usize> = nalgebra::SMatrix<f64, N, N>;
+pub type Matrix<const N: usize> = nalgebra::SMatrix<Real, N, N>;

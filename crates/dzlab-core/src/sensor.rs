@@ -21,6 +21,7 @@
 //! - [`DelayLine`]: a fixed-capacity FIFO that returns the value pushed exactly `d` samples ago.
 //! - [`JointSensors`]: the measurement stage of an arm in the loop (encoder → velocity → delay):
 //!   what the controller sees of the plant's state `(q, q̇)` at each sample.
+use crate::Real;
 
 use crate::Vector;
 
@@ -42,13 +43,13 @@ impl Encoder {
     }
 
     /// Resolution `Δ` \[rad\] (0 for an exact sensor).
-    pub fn resolution(&self) -> f64 {
-        if self.counts_per_rev == 0 { 0.0 } else { core::f64::consts::TAU / self.counts_per_rev as f64 }
+    pub fn resolution(&self) -> Real {
+        if self.counts_per_rev == 0 { 0.0 } else { crate::math::consts::TAU / self.counts_per_rev as Real }
     }
 
     /// Measured angle `Δ floor(q / Δ)` \[rad\].
     #[inline]
-    pub fn measure(&self, q: f64) -> f64 {
+    pub fn measure(&self, q: Real) -> Real {
         if self.counts_per_rev == 0 {
             q
         } else {
@@ -66,7 +67,7 @@ const CAP: usize = 2 * MAX_WINDOW + 1;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Differentiator<const N: usize> {
     /// Sample period `T` \[s\], > 0.
-    pub period: f64,
+    pub period: Real,
     /// Window `w` \[samples\], `1 ..= MAX_WINDOW`.
     pub window: usize,
     q: [Vector<N>; CAP],
@@ -97,7 +98,7 @@ pub struct Aligned<const N: usize> {
 impl<const N: usize> Differentiator<N> {
     /// Empty history. Panics (at construction only) if `window` is outside `1..=MAX_WINDOW` or
     /// `period` is not positive; scenario validation checks both first.
-    pub fn new(period: f64, window: usize) -> Self {
+    pub fn new(period: Real, window: usize) -> Self {
         assert!((1..=MAX_WINDOW).contains(&window) && period > 0.0, "bad differentiator settings");
         Self { period, window, q: [Vector::zeros(); CAP], u: [Vector::zeros(); CAP], head: 0, filled: 0 }
     }
@@ -134,13 +135,13 @@ impl<const N: usize> Differentiator<N> {
         let w = self.window;
         if self.filled < 2 * w + 1 {
             if self.filled > w {
-                let dq = (self.q[self.head] - self.q[self.back(w)]) / (w as f64 * self.period);
+                let dq = (self.q[self.head] - self.q[self.back(w)]) / (w as Real * self.period);
                 return (dq, Vector::zeros());
             }
             return (Vector::zeros(), Vector::zeros());
         }
         let (q0, q1, q2) = (self.q[self.head], self.q[self.back(w)], self.q[self.back(2 * w)]);
-        let wt = w as f64 * self.period;
+        let wt = w as Real * self.period;
         ((q0 - q1) / wt, (q0 - q1 * 2.0 + q2) / (wt * wt))
     }
 
@@ -154,15 +155,15 @@ impl<const N: usize> Differentiator<N> {
             return None;
         }
         let (q0, q1, q2) = (self.q[self.head], self.q[self.back(w)], self.q[self.back(2 * w)]);
-        let wt = w as f64 * self.period;
+        let wt = w as Real * self.period;
         let mut ub = Vector::<N>::zeros();
-        let mut umin = Vector::<N>::from_element(f64::INFINITY);
-        let mut umax = Vector::<N>::from_element(f64::NEG_INFINITY);
-        let norm = 1.0 / (2.0 * (w * w) as f64);
+        let mut umin = Vector::<N>::from_element(Real::INFINITY);
+        let mut umax = Vector::<N>::from_element(Real::NEG_INFINITY);
+        let norm = 1.0 / (2.0 * (w * w) as Real);
         for i in 0..2 * w {
             // Interval i from t_{k−2w}: its command was set at sample k−2w+i.
             let u = self.u[self.back(2 * w - i)];
-            let weight = (2 * i.min(2 * w - 1 - i) + 1) as f64 * norm;
+            let weight = (2 * i.min(2 * w - 1 - i) + 1) as Real * norm;
             ub += u * weight;
             umin = umin.inf(&u);
             umax = umax.sup(&u);
@@ -260,17 +261,17 @@ impl JointSensors {
         if let VelocitySource::BackwardDifference { window } = velocity
             && !(1..=MAX_WINDOW).contains(&window)
         {
-            return Err(crate::ParamError { field: "velocity_window", value: window as f64, allowed: "1 ..= 31" });
+            return Err(crate::ParamError { field: "velocity_window", value: window as Real, allowed: "1 ..= 31" });
         }
         if delay > MAX_SENSOR_DELAY {
-            return Err(crate::ParamError { field: "delay_samples", value: delay as f64, allowed: "0 ..= 63" });
+            return Err(crate::ParamError { field: "delay_samples", value: delay as Real, allowed: "0 ..= 63" });
         }
         Ok(Self { encoder, velocity, delay })
     }
 
     /// The state at the start of a run with sample period `period` \[s\] and initial state
     /// `(q0, dq0)`.
-    pub fn initial_state<const N: usize>(&self, period: f64, q0: &Vector<N>, dq0: &Vector<N>) -> JointSensorsState<N> {
+    pub fn initial_state<const N: usize>(&self, period: Real, q0: &Vector<N>, dq0: &Vector<N>) -> JointSensorsState<N> {
         let diff = match self.velocity {
             VelocitySource::Exact => None,
             VelocitySource::BackwardDifference { window } => Some(Differentiator::new(period, window)),
@@ -315,14 +316,14 @@ mod tests {
                 assert_eq!(got, want, "d = {d}, k = {k}");
             }
         }
-        assert!(DelayLine::<f64, 4>::new(4, 0.0).is_none());
+        assert!(DelayLine::<Real, 4>::new(4, 0.0).is_none());
     }
 
     #[test]
     fn encoder_quantises_to_counts() {
         let e = Encoder::new(5000, false);
         let d = e.resolution();
-        assert!((d - core::f64::consts::TAU / 5000.0).abs() < 1e-15);
+        assert!((d - crate::math::consts::TAU / 5000.0).abs() < 1e-15);
         assert_eq!(e.measure(2.5 * d), 2.0 * d);
         assert_eq!(e.measure(-0.5 * d), -d);
         assert_eq!(Encoder::new(5000, true).counts_per_rev, 20000);
@@ -336,19 +337,19 @@ mod tests {
         for w in [1usize, 3, 7] {
             let mut d = Differentiator::<1>::new(t_s, w);
             for k in 0..=2 * w + 5 {
-                let t = k as f64 * t_s;
+                let t = k as Real * t_s;
                 d.push_angle(Vector::<1>::new(1.0 + 2.0 * t + 3.0 * t * t));
-                d.set_command(Vector::<1>::new(k as f64));
+                d.set_command(Vector::<1>::new(k as Real));
                 if let Some(a) = d.aligned(k + 1) {
-                    let ta = a.lag as f64 * t_s;
+                    let ta = a.lag as Real * t_s;
                     assert!((a.dq[0] - (2.0 + 6.0 * ta)).abs() < 1e-9, "w {w}");
                     assert!((a.ddq[0] - 6.0).abs() < 1e-6, "w {w}");
                     // Commands k−2w … k−1 weighted symmetrically about k−w−1/2.
-                    assert!((a.u[0] - (k as f64 - w as f64 - 0.5)).abs() < 1e-12, "w {w}: {}", a.u[0]);
-                    assert_eq!((a.u_min[0], a.u_max[0]), ((k - 2 * w) as f64, (k - 1) as f64));
+                    assert!((a.u[0] - (k as Real - w as Real - 0.5)).abs() < 1e-12, "w {w}: {}", a.u[0]);
+                    assert_eq!((a.u_min[0], a.u_max[0]), ((k - 2 * w) as Real, (k - 1) as Real));
                     let (v, acc) = d.backward();
                     assert!((acc[0] - 6.0).abs() < 1e-6);
-                    assert!((v[0] - (2.0 + 3.0 * (2.0 * t - w as f64 * t_s))).abs() < 1e-9);
+                    assert!((v[0] - (2.0 + 3.0 * (2.0 * t - w as Real * t_s))).abs() < 1e-9);
                 }
             }
         }
@@ -363,14 +364,14 @@ mod tests {
         let d = Encoder::new(100, false).resolution();
         let mut seen = [(0.0, 0.0); 6];
         for (k, slot) in seen.iter_mut().enumerate() {
-            let q = Vector::<1>::new(k as f64 * 0.1);
+            let q = Vector::<1>::new(k as Real * 0.1);
             let (qm, dqm) = s.measure(&mut st, &q, &Vector::<1>::new(10.0));
             *slot = (qm[0], dqm[0]);
         }
         // Two samples of delay: the initial measurement twice, then sample k - 2.
         assert_eq!(seen[0], (0.0, 0.0));
         assert_eq!(seen[1], (0.0, 0.0));
-        let meas = |k: usize| d * libm::floor(k as f64 * 0.1 / d);
+        let meas = |k: usize| d * libm::floor(k as Real * 0.1 / d);
         assert_eq!(seen[2].0, meas(0));
         assert_eq!(seen[4].0, meas(2));
         assert_eq!(seen[4].1, (meas(2) - meas(1)) / t);

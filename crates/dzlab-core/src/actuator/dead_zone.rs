@@ -20,6 +20,7 @@
 //! The inverse (seed 000 eq. 4, seed 001 eq. 5) maps a desired output `v` to the command that
 //! produces it: `D⁻¹(v) = d⁺ + m⁻¹(v)` for `v > 0`, `d⁻ + n⁻¹(v)` for `v < 0`, `0` for `v = 0`,
 //! so that `D(D⁻¹(v)) = v` for every `v ≠ 0` (eq. 5).
+use crate::Real;
 
 use crate::ParamError;
 use crate::error::non_negative;
@@ -48,35 +49,35 @@ pub enum NegativeBranch {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZone {
     /// Right breakpoint `d⁺` \[command unit\], ≥ 0 and ≥ `d_minus`.
-    pub d_plus: f64,
+    pub d_plus: Real,
     /// Left breakpoint `d⁻` \[command unit\], ≤ 0.
-    pub d_minus: f64,
+    pub d_minus: Real,
     /// Right slope `m⁺` \[output/command\], > 0.
-    pub slope_plus: f64,
+    pub slope_plus: Real,
     /// Left slope `m⁻` \[output/command\], > 0.
-    pub slope_minus: f64,
+    pub slope_minus: Real,
     /// Right curvature `k⁺` \[output/command²\], ≥ 0.
-    pub curvature_plus: f64,
+    pub curvature_plus: Real,
     /// Left curvature `k⁻` \[output/command²\], ≥ 0.
-    pub curvature_minus: f64,
+    pub curvature_minus: Real,
     /// Left-branch offset sign (SPEC typo fix of seed 000 eq. 50).
     pub negative_branch: NegativeBranch,
 }
 
 impl DeadZone {
     /// Linear dead zone `m±(u − d±)` with the continuous left branch.
-    pub fn linear(d_plus: f64, d_minus: f64, slope_plus: f64, slope_minus: f64) -> Result<Self, ParamError> {
+    pub fn linear(d_plus: Real, d_minus: Real, slope_plus: Real, slope_minus: Real) -> Result<Self, ParamError> {
         Self::new(d_plus, d_minus, slope_plus, slope_minus, 0.0, 0.0, NegativeBranch::Continuous)
     }
 
     /// Validated constructor.
     pub fn new(
-        d_plus: f64,
-        d_minus: f64,
-        slope_plus: f64,
-        slope_minus: f64,
-        curvature_plus: f64,
-        curvature_minus: f64,
+        d_plus: Real,
+        d_minus: Real,
+        slope_plus: Real,
+        slope_minus: Real,
+        curvature_plus: Real,
+        curvature_minus: Real,
         negative_branch: NegativeBranch,
     ) -> Result<Self, ParamError> {
         non_negative("d_plus", d_plus, ">= 0 and >= d_minus")?;
@@ -109,7 +110,7 @@ impl DeadZone {
 
     /// `D(u)`: output for command `u`.
     #[inline]
-    pub fn apply(&self, u: f64) -> f64 {
+    pub fn apply(&self, u: Real) -> Real {
         if u >= self.d_plus {
             let x = u - self.d_plus;
             self.slope_plus * x + self.curvature_plus * x * x
@@ -128,7 +129,7 @@ impl DeadZone {
     /// form; for [`NegativeBranch::AsPrinted`] it inverts the printed formula, which only
     /// reproduces `v` where the printed branch reaches it (`v ≤ 2 m⁻ d⁻`).
     #[inline]
-    pub fn inverse(&self, v: f64) -> f64 {
+    pub fn inverse(&self, v: Real) -> Real {
         if v > 0.0 {
             self.d_plus + solve_branch(self.slope_plus, self.curvature_plus, v)
         } else if v < 0.0 {
@@ -144,7 +145,7 @@ impl DeadZone {
     }
 
     /// Width of the dead band `d⁺ − d⁻` \[command unit\].
-    pub fn band_width(&self) -> f64 {
+    pub fn band_width(&self) -> Real {
         self.d_plus - self.d_minus
     }
 }
@@ -152,7 +153,7 @@ impl DeadZone {
 /// Non-negative root `y` of `m y + k y² = v` for `v ≥ 0`, `m > 0`, `k ≥ 0`, in the form that is
 /// accurate also for `k → 0`: `y = 2v / (m + √(m² + 4kv))`.
 #[inline(always)]
-fn solve_branch(m: f64, k: f64, v: f64) -> f64 {
+fn solve_branch(m: Real, k: Real, v: Real) -> Real {
     2.0 * v / (m + sqrt(m * m + 4.0 * k * v))
 }
 
@@ -167,7 +168,7 @@ pub struct InverseDeadZone {
 impl InverseDeadZone {
     /// Pre-compensated command.
     #[inline]
-    pub fn apply(&self, v: f64) -> f64 {
+    pub fn apply(&self, v: Real) -> Real {
         self.estimate.inverse(v)
     }
 }
@@ -203,7 +204,7 @@ mod tests {
         assert_eq!(DeadZone::linear(1.0, 2.0, 1.0, 1.0).unwrap_err().field, "d_minus");
         assert_eq!(DeadZone::linear(1.0, -2.0, 0.0, 1.0).unwrap_err().field, "slope_plus");
         assert_eq!(DeadZone::linear(1.0, -2.0, 1.0, -1.0).unwrap_err().field, "slope_minus");
-        assert_eq!(DeadZone::linear(1.0, -2.0, f64::NAN, 1.0).unwrap_err().field, "slope_plus");
+        assert_eq!(DeadZone::linear(1.0, -2.0, Real::NAN, 1.0).unwrap_err().field, "slope_plus");
     }
 
     fn any_dead_zone() -> impl Strategy<Value = DeadZone> {

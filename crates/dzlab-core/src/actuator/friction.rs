@@ -1,5 +1,6 @@
 //! Joint friction `F(q̇) = F_c sgn(q̇) + F_v q̇` (seed 000 eq. 48: `F_i = 0.2 sign(q̇_i)`).
 //! `sgn(0) = 0`: a joint at rest feels no Coulomb friction (no stiction model).
+use crate::Real;
 
 use crate::ParamError;
 use crate::Vector;
@@ -10,9 +11,9 @@ use crate::math::sgn;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction<const N: usize> {
     /// Coulomb level `F_c` per joint \[N·m\], ≥ 0.
-    pub coulomb: [f64; N],
+    pub coulomb: [Real; N],
     /// Viscous coefficient `F_v` per joint \[N·m·s/rad\], ≥ 0.
-    pub viscous: [f64; N],
+    pub viscous: [Real; N],
 }
 
 impl<const N: usize> Friction<N> {
@@ -20,7 +21,7 @@ impl<const N: usize> Friction<N> {
     pub const NONE: Self = Self { coulomb: [0.0; N], viscous: [0.0; N] };
 
     /// Validated constructor.
-    pub fn new(coulomb: [f64; N], viscous: [f64; N]) -> Result<Self, ParamError> {
+    pub fn new(coulomb: [Real; N], viscous: [Real; N]) -> Result<Self, ParamError> {
         for c in coulomb {
             non_negative("coulomb", c, ">= 0 (N m)")?;
         }

@@ -3,6 +3,7 @@
 //! What lies between the controller's command `u_C` and the torque `u_D` that reaches the joint
 //! (seed 000 eq. 1, 3; seed 001 eq. 4): a dead zone, then a saturation, per joint. Friction, which
 //! acts on the joint side, is modelled here too because controllers use its nominal form.
+use crate::Real;
 
 pub mod dead_zone;
 pub mod friction;
@@ -27,7 +28,7 @@ impl Actuator {
 
     /// Output torque for command `u` (same unit as `u`).
     #[inline]
-    pub fn output(&self, u: f64) -> f64 {
+    pub fn output(&self, u: Real) -> Real {
         let v = match &self.dead_zone {
             Some(dz) => dz.apply(u),
             None => u,

@@ -1,26 +1,27 @@
 //! Symmetric output saturation `sat(v) = clamp(v, −L, L)`.
+use crate::Real;
 
 use crate::ParamError;
 
 /// Symmetric saturation at `±limit` (same unit as its input). `limit = ∞` disables it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Saturation {
-    /// Saturation level, > 0 (may be `f64::INFINITY`).
-    pub limit: f64,
+    /// Saturation level, > 0 (may be `Real::INFINITY`).
+    pub limit: Real,
 }
 
 impl Saturation {
     /// No saturation.
-    pub const NONE: Self = Self { limit: f64::INFINITY };
+    pub const NONE: Self = Self { limit: Real::INFINITY };
 
     /// Validated constructor: `limit > 0` (infinity allowed).
-    pub fn new(limit: f64) -> Result<Self, ParamError> {
+    pub fn new(limit: Real) -> Result<Self, ParamError> {
         if limit > 0.0 { Ok(Self { limit }) } else { Err(ParamError::new("saturation", limit, "> 0 (inf for none)")) }
     }
 
     /// `clamp(v, −limit, limit)`.
     #[inline(always)]
-    pub fn apply(&self, v: f64) -> f64 {
+    pub fn apply(&self, v: Real) -> Real {
         v.clamp(-self.limit, self.limit)
     }
 }
@@ -37,6 +38,6 @@ mod tests {
         assert_eq!(s.apply(1.5), 1.5);
         assert_eq!(Saturation::NONE.apply(1e300), 1e300);
         assert!(Saturation::new(0.0).is_err());
-        assert!(Saturation::new(f64::NAN).is_err());
+        assert!(Saturation::new(Real::NAN).is_err());
     }
 }

@@ -24,6 +24,7 @@
 //!
 //! Weights are output-major (`w[r · N + i]`). Evaluation and update never allocate: every buffer is
 //! in the state, made once by [`Controller::initial_state`].
+use crate::Real;
 
 use super::discrete_pd::{Padding, pd_law};
 use super::{Controller, Sample};
@@ -96,19 +97,19 @@ pub enum NetworkOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AcParams {
     /// Actor learning rate `γ_τ` > 0.
-    pub gamma_tau: f64,
+    pub gamma_tau: Real,
     /// Critic learning rate `γ_d` > 0.
-    pub gamma_d: f64,
+    pub gamma_d: Real,
     /// Utility scale `β_d` > 0.
-    pub beta_d: f64,
+    pub beta_d: Real,
     /// Discount `β₀` in (0, 1).
-    pub beta0: f64,
+    pub beta0: Real,
     /// Horizon `N_a` ≥ 0.
     pub na: u32,
     /// `g₁` ≥ 0 of `e₂`.
-    pub g1: f64,
+    pub g1: Real,
     /// `g₂` ≥ 0 of `e₂`.
-    pub g2: f64,
+    pub g2: Real,
 }
 
 /// The actor–critic controller.
@@ -125,7 +126,7 @@ pub struct ActorCritic<const N: usize, M> {
     /// Learning parameters.
     pub params: AcParams,
     /// Sample period `T` \[s\].
-    pub period: f64,
+    pub period: Real,
     /// Actor update base.
     pub actor_base: ActorBase,
     /// `M_τ` in `e₁`.
@@ -149,7 +150,7 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         actor: GaussianLayer,
         critic: GaussianLayer,
         params: AcParams,
-        period: f64,
+        period: Real,
         m_tau: MTauSource<N, M>,
     ) -> Result<Self, ParamError> {
         for &k in kp.iter() {
@@ -159,10 +160,10 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
             crate::error::non_negative("kd", k, ">= 0 (N m/rad)")?;
         }
         if actor.dim() != 6 * N {
-            return Err(ParamError::new("actor.dim", actor.dim() as f64, "6 x joints (p, p-, v, v-, tau-, p_d+2)"));
+            return Err(ParamError::new("actor.dim", actor.dim() as Real, "6 x joints (p, p-, v, v-, tau-, p_d+2)"));
         }
         if critic.dim() != 5 * N {
-            return Err(ParamError::new("critic.dim", critic.dim() as f64, "5 x joints (p, p-, v, v-, tau-)"));
+            return Err(ParamError::new("critic.dim", critic.dim() as Real, "5 x joints (p, p-, v, v-, tau-)"));
         }
         crate::error::positive("gamma_tau", params.gamma_tau, "> 0")?;
         crate::error::positive("gamma_d", params.gamma_d, "> 0")?;
@@ -214,19 +215,19 @@ pub struct ActorCriticState<const N: usize> {
     pub k: u64,
     /// Actor weights, `slots × N × N_τ` (3 slots for [`ActorBase::Literal`]: slot `k mod 3` holds
     /// `Ŵ_τᵏ`).
-    pub w_tau: Vec<f64>,
+    pub w_tau: Vec<Real>,
     /// Critic weights `N × N_d`.
-    pub w_d: Vec<f64>,
+    pub w_d: Vec<Real>,
     /// Actor basis ring: slot `k mod 3` holds `S_τᵏ`.
-    s_tau: Vec<f64>,
+    s_tau: Vec<Real>,
     /// Critic basis scratch.
-    s_d: Vec<f64>,
+    s_d: Vec<Real>,
     /// Product-form actor basis ring (factorised corner layout), slot `k mod 3` = step `k`.
     fac_tau: Vec<CornerFactors>,
     /// Product-form critic basis (factorised corner layout).
     fac_d: CornerFactors,
-    z_actor: Vec<f64>,
-    z_critic: Vec<f64>,
+    z_actor: Vec<Real>,
+    z_critic: Vec<Real>,
     /// `eᵏ⁻¹, eᵏ⁻², eᵏ⁻³`.
     e_hist: [Vector<N>; 3],
     /// `M_τᵏ⁻¹, M_τᵏ⁻²`.
@@ -243,7 +244,7 @@ pub struct ActorCriticState<const N: usize> {
 }
 
 /// Slots `a` (mutable) and `b ≠ a` of a ring of `len`-value slots.
-fn ring_pair(v: &mut [f64], len: usize, a: usize, b: usize) -> (&mut [f64], &[f64]) {
+fn ring_pair(v: &mut [Real], len: usize, a: usize, b: usize) -> (&mut [Real], &[Real]) {
     debug_assert_ne!(a, b);
     if a < b {
         let (x, y) = v.split_at_mut(b * len);
@@ -254,8 +255,8 @@ fn ring_pair(v: &mut [f64], len: usize, a: usize, b: usize) -> (&mut [f64], &[f6
     }
 }
 
-fn col_norm(w: &[f64], r: usize, n: usize) -> f64 {
-    libm::sqrt(w[r * n..(r + 1) * n].iter().map(|x| x * x).sum::<f64>())
+fn col_norm(w: &[Real], r: usize, n: usize) -> Real {
+    crate::math::sqrt(w[r * n..(r + 1) * n].iter().map(|x| x * x).sum::<Real>())
 }
 
 impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
@@ -308,14 +309,14 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
             self.critic.eval_factors(&st.z_critic, &mut st.fac_d);
             self.critic.forward_factors(&st.w_d, &st.fac_d, q_hat.as_mut_slice());
         } else {
-            let out: &mut [f64; N] = q_hat.as_mut_slice().try_into().expect("N outputs");
+            let out: &mut [Real; N] = q_hat.as_mut_slice().try_into().expect("N outputs");
             self.critic.eval_forward_update(&st.z_critic, &mut st.s_d, &mut st.w_d, 0, out, None);
         }
         let r = match self.utility {
             Utility::Delayed => (e + e2p * p.g1 - e3p * p.g2) * p.beta_d,
             Utility::ErrorOnly => e * p.beta_d,
         };
-        let b_na1 = libm::pow(p.beta0, (p.na + 1) as f64);
+        let b_na1 = crate::math::pow(p.beta0, (p.na + 1) as Real);
         let e_d = q_hat - st.q_hat * p.beta0 + r * b_na1;
         if fc {
             self.critic.update_factors(&mut st.w_d, &st.fac_d, p.gamma_d, e_d.as_slice());
@@ -329,10 +330,10 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         // Actor output with Ŵ_τᵏ (20) and update (33) from S_τᵏ⁻² (slot (k+1) mod 3) into Ŵ_τᵏ⁺¹,
         // in one pass over the weights (same bits as the forward, then the update); with direct
         // evaluation the actor's basis is formed in the same pass.
-        let err: &[f64; N] = err.as_slice().try_into().expect("N outputs");
+        let err: &[Real; N] = err.as_slice().try_into().expect("N outputs");
         if self.actor.factorised() {
             self.actor.eval_factors(&st.z_actor, &mut st.fac_tau[slot_k]);
-            let out: &mut [f64; N] = nn.as_mut_slice().try_into().expect("N outputs");
+            let out: &mut [Real; N] = nn.as_mut_slice().try_into().expect("N outputs");
             let (fk, fo) = (&st.fac_tau[slot_k], &st.fac_tau[slot_old]);
             if st.k >= 2 {
                 self.actor.forward_update_factors(&mut st.w_tau, wk, fk, out, w_next, fo, p.gamma_tau, err);
@@ -342,7 +343,7 @@ impl<const N: usize, M: Manipulator<N>> ActorCritic<N, M> {
         } else {
             let (s_k, s_old) = ring_pair(&mut st.s_tau, nt, slot_k, slot_old);
             let upd = (st.k >= 2).then_some(FusedUpdate { offset: w_next, s_old, gain: p.gamma_tau, err });
-            let out: &mut [f64; N] = nn.as_mut_slice().try_into().expect("N outputs");
+            let out: &mut [Real; N] = nn.as_mut_slice().try_into().expect("N outputs");
             self.actor.eval_forward_update(&st.z_actor, s_k, &mut st.w_tau, wk, out, upd);
         }
         // Control (20).
@@ -411,7 +412,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for ActorCritic<N, M> {
         &["qhat", "nn", "wtau_norm", "wd_norm"]
     }
 
-    fn diagnostics(&self, st: &Self::State, out: &mut [f64]) {
+    fn diagnostics(&self, st: &Self::State, out: &mut [Real]) {
         let (wt, wd) = self.weight_norms(st);
         for j in 0..N {
             out[4 * j..4 * j + 4].copy_from_slice(&[st.q_hat[j], st.nn[j], wt[j], wd[j]]);
@@ -456,7 +457,7 @@ mod tests {
     }
 
     fn sample(k: usize) -> Sample<2> {
-        let t = k as f64 * 0.01;
+        let t = k as Real * 0.01;
         Sample {
             t,
             q: Vector::<2>::new(0.3 * (3.0 * t).sin(), 0.2 * (2.0 * t).cos()),
@@ -519,13 +520,13 @@ mod tests {
         ac.actor_base = ActorBase::Current;
         let mut st = ac.initial_state();
         // Hand model.
-        let gauss = |z: &[f64], l: &GaussianLayer, i: usize| {
-            let d2: f64 = (0..z.len()).map(|k| (z[k] - l.centre(i, k)).powi(2)).sum();
+        let gauss = |z: &[Real], l: &GaussianLayer, i: usize| {
+            let d2: Real = (0..z.len()).map(|k| (z[k] - l.centre(i, k)).powi(2)).sum();
             (-d2 / 2.0).exp()
         };
         let (mut wt, mut wd) = (vec![0.0; 64], vec![0.0; 32]);
-        let mut s_hist: Vec<Vec<f64>> = Vec::new();
-        let (mut eh, mut qprev) = (Vec::<f64>::new(), 0.0);
+        let mut s_hist: Vec<Vec<Real>> = Vec::new();
+        let (mut eh, mut qprev) = (Vec::<Real>::new(), 0.0);
         let (mut pprev, mut vprev, mut tprev) = (0.0, 0.0, 0.0);
         let ys = [(0.1, 0.2, 1.0, 1.1), (0.15, 0.3, 1.0, 1.2), (0.2, 0.1, 1.05, 1.3), (0.22, 0.0, 1.1, 1.3)];
         for (k, &(q, v, r, ahead)) in ys.iter().enumerate() {
@@ -547,9 +548,9 @@ mod tests {
             }
             let zc = [q, pprev, v, vprev, tprev];
             let za = [q, pprev, v, vprev, tprev, ahead];
-            let sd: Vec<f64> = (0..32).map(|i| gauss(&zc, &critic, i)).collect();
-            let sa: Vec<f64> = (0..64).map(|i| gauss(&za, &actor, i)).collect();
-            let qh: f64 = (0..32).map(|i| wd[i] * sd[i]).sum();
+            let sd: Vec<Real> = (0..32).map(|i| gauss(&zc, &critic, i)).collect();
+            let sa: Vec<Real> = (0..64).map(|i| gauss(&za, &actor, i)).collect();
+            let qh: Real = (0..32).map(|i| wd[i] * sd[i]).sum();
             let rr = 0.8 * (e + 1.0 * eh[1] - 0.5 * eh[2]);
             let ed = qh - 0.5 * qprev + 0.5f64.powi(4) * rr;
             for i in 0..32 {
@@ -557,7 +558,7 @@ mod tests {
             }
             let e1 = e + mt * (2.5 * eh[1] - 2.0 * eh[2]);
             let err = e1 - 0.8 * 0.5f64.powi(4) * qh;
-            let nn: f64 = (0..64).map(|i| wt[i] * sa[i]).sum();
+            let nn: Real = (0..64).map(|i| wt[i] * sa[i]).sum();
             s_hist.push(sa);
             if k >= 2 {
                 for i in 0..64 {

@@ -6,6 +6,7 @@
 //! `k_d T` N·m·s/rad). Gains are diagonal, stored as vectors.
 //!
 //! The one sample before `k = 0` does not exist: [`Padding`] says what `e⁻¹` is.
+use crate::Real;
 
 use super::{Controller, Sample};
 use crate::{ParamError, Vector};
@@ -23,7 +24,7 @@ pub enum Padding {
 }
 
 /// Past torques `τ⁻¹` are zero under both paddings (nothing was applied before the start).
-pub const TAU_PADDING: f64 = 0.0;
+pub const TAU_PADDING: Real = 0.0;
 
 /// The law `−k_p e − k_d (e − e_prev)`, component-wise. Shared with the actor–critic so that both
 /// compute exactly the same bits.
@@ -88,7 +89,7 @@ impl<const N: usize> Controller<N> for DiscretePd<N> {
 mod tests {
     use super::*;
 
-    fn y(q: [f64; 2], r: [f64; 2]) -> Sample<2> {
+    fn y(q: [Real; 2], r: [Real; 2]) -> Sample<2> {
         Sample {
             t: 0.0,
             q: Vector::<2>::new(q[0], q[1]),

@@ -12,6 +12,7 @@
 //!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
 //! - [`discrete_pd::DiscretePd`], [`robust_sat::RobustSat`] and (`alloc`) [`actor_critic::ActorCritic`]:
 //!   study C (seed 002), with [`sampled_loop`] for the stability of the sampled PD loop.
+use crate::Real;
 
 #[cfg(feature = "alloc")]
 pub mod actor_critic;
@@ -38,7 +39,7 @@ use crate::Vector;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample<const N: usize> {
     /// Sampling instant \[s\].
-    pub t: f64,
+    pub t: Real,
     /// Joint angles `q` \[rad\].
     pub q: Vector<N>,
     /// Joint velocities `q̇` \[rad/s\].
@@ -117,7 +118,7 @@ pub trait Controller<const N: usize> {
 
     /// Values of the diagnostic channels after the last `update` (or `command` + `adapt`), joint-major:
     /// `out[j * k + c]` is channel `c` of joint `j` (`k` channels).
-    fn diagnostics(&self, state: &Self::State, out: &mut [f64]) {
+    fn diagnostics(&self, state: &Self::State, out: &mut [Real]) {
         let _ = (state, out);
     }
 }

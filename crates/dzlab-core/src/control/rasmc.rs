@@ -4,6 +4,7 @@
 //! the RBF compensator `û_NN = Ŵ_Cᵀ ζ_C(u)` and the command `u_C = u + û_NN` (eqs. 9, 26), while the
 //! estimator `D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C)` and both weight vectors adapt by eq. (25)
 //! ([`DeadZoneNn`]). The command returned to the actuator is `u_C`.
+use crate::Real;
 
 use super::{Controller, Sample, SlidingModeLaw};
 use crate::dynamics::Manipulator;
@@ -23,7 +24,7 @@ pub struct Rasmc<const N: usize, M> {
     /// Meaning of `‖Ŵ_C‖` in eq. (25).
     pub wc_norm: WcNorm,
     /// Control sample period \[s\] over which eq. (25) is integrated, > 0.
-    pub dt: f64,
+    pub dt: Real,
 }
 
 /// RASMC state: the weights and the last sample's signals.
@@ -48,7 +49,7 @@ impl<const N: usize, M: Manipulator<N>> Rasmc<N, M> {
         nn: [DeadZoneNn; N],
         s_norm: SNorm,
         wc_norm: WcNorm,
-        dt: f64,
+        dt: Real,
     ) -> Result<Self, ParamError> {
         law.validate()?;
         for n in &nn {
@@ -124,7 +125,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
         &["u_ideal", "u_nn", "dz_hat", "s"]
     }
 
-    fn diagnostics(&self, st: &RasmcState<N>, out: &mut [f64]) {
+    fn diagnostics(&self, st: &RasmcState<N>, out: &mut [Real]) {
         for j in 0..N {
             out[4 * j] = st.u_ideal[j];
             out[4 * j + 1] = st.u_nn[j];
@@ -137,7 +138,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
 /// The exponentials of every joint's lattice exponents in one vector pass per factor (`None`
 /// stays `None`: that joint's layer takes the direct path).
 #[inline(always)]
-fn lattice_factors<const N: usize>(e: [Option<[f64; 2]>; N]) -> [Option<[f64; 2]>; N] {
+fn lattice_factors<const N: usize>(e: [Option<[Real; 2]>; N]) -> [Option<[Real; 2]>; N] {
     let a = exp_low_latency_in_range(e.map(|x| x.map_or(0.0, |v| v[0])));
     let b = exp_low_latency_in_range(e.map(|x| x.map_or(0.0, |v| v[1])));
     core::array::from_fn(|j| e[j].map(|_| [a[j], b[j]]))
@@ -160,7 +161,7 @@ mod tests {
         let (u, s) = law(SwitchingSign::Plus).ideal(&y);
         for j in 0..2 {
             // û_NN with initial weights 20: 20 Σ ζ_C(u).
-            let unn: f64 = c.iter().map(|&ci| 20.0 * (-(u[j] - ci) * (u[j] - ci) / 20000.0).exp()).sum();
+            let unn: Real = c.iter().map(|&ci| 20.0 * (-(u[j] - ci) * (u[j] - ci) / 20000.0).exp()).sum();
             assert!((uc[j] - (u[j] + unn)).abs() < 1e-10);
             assert_eq!(st.u_ideal[j], u[j]);
             assert_eq!(st.s[j], s[j]);
@@ -179,7 +180,7 @@ mod tests {
     fn joint_shared_exponentials_equal_per_joint_steps() {
         let nn = crate::estimator::dead_zone_nn::tests::nn();
         let off = crate::estimator::RbfLayer::new(
-            &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + core::f64::consts::PI],
+            &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + crate::math::consts::PI],
             &[100.0],
             crate::estimator::WidthConvention::TwoBSquared,
         )
@@ -193,8 +194,8 @@ mod tests {
         for k in 0..400 {
             let mut y = sample();
             // Sweep u through the lattice range and beyond it.
-            y.q_ref[0] += (k as f64 * 0.03).sin() * 60.0;
-            y.q_ref[1] += (k as f64 * 0.05).sin() * 30.0;
+            y.q_ref[0] += (k as Real * 0.03).sin() * 60.0;
+            y.q_ref[1] += (k as Real * 0.05).sin() * 30.0;
             let uc = r.update(&mut st, &y);
             let (u, s) = law.ideal(&y);
             match nn.compensator.lattice_exponents(u[0]) {
@@ -224,7 +225,7 @@ mod tests {
         let mut st = rm.initial_state();
         let y = sample();
         rm.command(&mut st, &y);
-        let own = |s: &DeadZoneNnState| s.w_c.iter().map(|w| w * w).sum::<f64>();
+        let own = |s: &DeadZoneNnState| s.w_c.iter().map(|w| w * w).sum::<Real>();
         let f = (own(&st.nn[0]) + own(&st.nn[1])).sqrt();
         assert!(f > 0.0 && st.nn.iter().all(|n| (n.wc_norm - f).abs() <= 1e-12 * f), "{f}");
         // Joint 2 without weights: joint 1 adapts as with its own norm, bit for bit.

@@ -5,6 +5,7 @@
 //! The paper writes `sat(K₁ eᵏ + K₂ f̂(k))` with a `K₁` of two blocks, so `x` stacks the error and a
 //! second error signal; it does not say which ([`RobustState`]), nor what observer gives `f̂`
 //! ([`FHat`]) nor the saturation level (a parameter). Error sign as in the paper, `e = p − p_d`.
+use crate::Real;
 
 use super::discrete_pd::{Padding, padded};
 use super::{Controller, Sample};
@@ -66,7 +67,7 @@ pub struct RobustSat<const N: usize, M> {
     /// [`RobustSat::new`]).
     pub observer_sample: ObserverSample,
     /// Sample period `T` \[s\] (for the difference rate and the observer).
-    pub period: f64,
+    pub period: Real,
     /// History before `k = 0`.
     pub padding: Padding,
 }
@@ -89,7 +90,7 @@ impl<const N: usize, M> RobustSat<N, M> {
         saturation: Vector<N>,
         state: RobustState,
         f_hat: FHat<M>,
-        period: f64,
+        period: Real,
         padding: Padding,
     ) -> Result<Self, ParamError> {
         for (name, m) in [("k11", &k11), ("k12", &k12), ("k2", &k2)] {
@@ -156,7 +157,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for RobustSat<N, M> {
         &["f_hat"]
     }
 
-    fn diagnostics(&self, state: &Self::State, out: &mut [f64]) {
+    fn diagnostics(&self, state: &Self::State, out: &mut [Real]) {
         out[..N].copy_from_slice(state.f_hat.as_slice());
     }
 }
@@ -167,7 +168,7 @@ mod tests {
     use crate::dynamics::TwoLinkInertial;
 
     /// The paper's gains with the observer on seed 002's arm and saturation `sat` \[N·m\].
-    fn observer_law(sat: f64) -> RobustSat<2, TwoLinkInertial> {
+    fn observer_law(sat: Real) -> RobustSat<2, TwoLinkInertial> {
         let (k11, k12, k2) = RobustSat::<2, TwoLinkInertial>::paper_gains();
         RobustSat::new(
             k11,

@@ -26,14 +26,15 @@
 //! and Jury's conditions (`P(1) = β > 0`, `−P(−1) = 4 + 2α + β > 0`, `|a₀| < 1 ⇔ α < 1`,
 //! `1 − α² > |1 − α + β|`) reduce to **`α(1 − α) > β`**, i.e. `T²/λ < (k_d − k_p)/k_d²`: about
 //! half the ZOH loop's period range ([`pd_euler_stable`], [`euler_safe_period`]).
+use crate::Real;
 
 /// The figure `k_d T² / λ` (the rough rule says unstable at ≥ 2).
-pub fn figure(kd: f64, period: f64, lambda: f64) -> f64 {
+pub fn figure(kd: Real, period: Real, lambda: Real) -> Real {
     kd * period * period / lambda
 }
 
 /// Exact Schur stability of the ZOH PD loop on inertia `lambda` (all three poles inside |z| < 1).
-pub fn pd_zoh_stable(kp: f64, kd: f64, period: f64, lambda: f64) -> bool {
+pub fn pd_zoh_stable(kp: Real, kd: Real, period: Real, lambda: Real) -> bool {
     let s = period * period / lambda;
     let (alpha, beta) = (kd * s, kp * s);
     beta > 0.0 && alpha < 2.0 && 2.0 * alpha * (2.0 - alpha) > beta * (2.0 + alpha)
@@ -41,17 +42,17 @@ pub fn pd_zoh_stable(kp: f64, kd: f64, period: f64, lambda: f64) -> bool {
 
 /// The largest stable sample period `T_max = sqrt(λ (4k_d − 2k_p) / (k_d (2k_d + k_p)))` \[s\]
 /// (`0` when `k_d ≤ k_p/2`, where no period is stable; `∞` when `k_d = 0` and `k_p = 0`).
-pub fn safe_period(kp: f64, kd: f64, lambda: f64) -> f64 {
+pub fn safe_period(kp: Real, kd: Real, lambda: Real) -> Real {
     if kd <= 0.5 * kp {
-        return if kd == 0.0 && kp == 0.0 { f64::INFINITY } else { 0.0 };
+        return if kd == 0.0 && kp == 0.0 { Real::INFINITY } else { 0.0 };
     }
     let s = (4.0 * kd - 2.0 * kp) / (kd * (2.0 * kd + kp));
-    libm::sqrt(lambda * s)
+    crate::math::sqrt(lambda * s)
 }
 
 /// Exact Schur stability of the PD loop on inertia `lambda` through seed 002's eq. (10) map
 /// (forward Euler): `α(1 − α) > β`.
-pub fn pd_euler_stable(kp: f64, kd: f64, period: f64, lambda: f64) -> bool {
+pub fn pd_euler_stable(kp: Real, kd: Real, period: Real, lambda: Real) -> bool {
     let s = period * period / lambda;
     let (alpha, beta) = (kd * s, kp * s);
     beta > 0.0 && alpha * (1.0 - alpha) > beta
@@ -59,15 +60,15 @@ pub fn pd_euler_stable(kp: f64, kd: f64, period: f64, lambda: f64) -> bool {
 
 /// The largest stable period through the eq. (10) map, `T_max = sqrt(λ (k_d − k_p) / k_d²)` \[s\]
 /// (`0` when `k_d ≤ k_p`).
-pub fn euler_safe_period(kp: f64, kd: f64, lambda: f64) -> f64 {
+pub fn euler_safe_period(kp: Real, kd: Real, lambda: Real) -> Real {
     if kd <= kp {
-        return if kd == 0.0 && kp == 0.0 { f64::INFINITY } else { 0.0 };
+        return if kd == 0.0 && kp == 0.0 { Real::INFINITY } else { 0.0 };
     }
-    libm::sqrt(lambda * (kd - kp) / (kd * kd))
+    crate::math::sqrt(lambda * (kd - kp) / (kd * kd))
 }
 
 /// Coefficients `[a₀, a₁, a₂]` of the monic characteristic cubic.
-pub fn characteristic(kp: f64, kd: f64, period: f64, lambda: f64) -> [f64; 3] {
+pub fn characteristic(kp: Real, kd: Real, period: Real, lambda: Real) -> [Real; 3] {
     let s = period * period / lambda;
     let (alpha, beta) = (kd * s, kp * s);
     [-alpha / 2.0, 1.0 + beta / 2.0, alpha / 2.0 + beta / 2.0 - 2.0]
@@ -80,13 +81,13 @@ mod tests {
 
     /// Spectral radius of the loop, from the ZOH state-space recursion itself (not the polynomial):
     /// state (p, v, e_prev), regulation to 0.
-    fn spectral_radius(kp: f64, kd: f64, t: f64, lambda: f64) -> f64 {
+    fn spectral_radius(kp: Real, kd: Real, t: Real, lambda: Real) -> Real {
         // τ = −kp p − kd (p − p_prev); p⁺ = p + T v + T²/(2λ) τ; v⁺ = v + T/λ τ; p_prev⁺ = p.
         let (a, b) = (t * t / (2.0 * lambda), t / lambda);
         let tp = -(kp + kd);
         let tq = kd;
         let m = Matrix3::new(1.0 + a * tp, t, a * tq, b * tp, 1.0, b * tq, 1.0, 0.0, 0.0);
-        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, Real::max)
     }
 
     #[test]
@@ -114,11 +115,11 @@ mod tests {
     }
 
     /// Spectral radius through the eq. (10) map: p⁺ = p + T v, v⁺ = v + (T/λ) τ.
-    fn euler_spectral_radius(kp: f64, kd: f64, t: f64, lambda: f64) -> f64 {
+    fn euler_spectral_radius(kp: Real, kd: Real, t: Real, lambda: Real) -> Real {
         let b = t / lambda;
         let (tp, tq) = (-(kp + kd), kd);
         let m = Matrix3::new(1.0, t, 0.0, b * tp, 1.0, b * tq, 1.0, 0.0, 0.0);
-        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, Real::max)
     }
 
     #[test]
@@ -154,7 +155,7 @@ mod tests {
         let (kp, kd, t, l) = (0.5, 120.0, 0.01, 0.0025);
         let [a0, a1, a2] = characteristic(kp, kd, t, l);
         let comp = Matrix3::new(-a2, -a1, -a0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-        let r1 = comp.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let r1 = comp.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, Real::max);
         assert!((r1 - spectral_radius(kp, kd, t, l)).abs() < 1e-9);
     }
 

@@ -9,6 +9,7 @@
 //! The printed sign is kept as [`SwitchingSign::AsPrinted`]. `sgn` may be replaced by a boundary
 //! layer `sat(s/φ)` ([`Switching::BoundaryLayer`]). The nominal disturbance `τ₀` of `f₀` is
 //! taken as zero (the controller is not told the disturbance).
+use crate::Real;
 
 use super::{Controller, Sample};
 use crate::actuator::Friction;
@@ -160,7 +161,7 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Smc<N, M> {
         &["s"]
     }
 
-    fn diagnostics(&self, st: &SmcState<N>, out: &mut [f64]) {
+    fn diagnostics(&self, st: &SmcState<N>, out: &mut [Real]) {
         out[..N].copy_from_slice(st.s.as_slice());
     }
 }

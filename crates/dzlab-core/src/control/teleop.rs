@@ -36,6 +36,7 @@
 //! **Stability of (19).** The acceleration feedback uses a *measured* `q̈` from a previous sample;
 //! the loop `q̈_k = (I − M⁻¹ M_c) q̈_{k−1} + …` is stable only when the eigenvalues of
 //! `M(q)⁻¹ M_c` lie in `(0, 2)` for every pose ([`check_mc`]).
+use crate::Real;
 
 use crate::actuator::DeadZone;
 use crate::dynamics::Manipulator;
@@ -46,14 +47,14 @@ use crate::{Matrix, ParamError, Vector};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drive {
     /// Torque per command unit at the joint (gearbox included) \[N·m/unit\], > 0.
-    pub gain: f64,
+    pub gain: Real,
     /// Command limit `±limit` \[unit\] (100 for percent of PWM), > 0.
-    pub limit: f64,
+    pub limit: Real,
 }
 
 impl Drive {
     /// Validated constructor.
-    pub fn new(gain: f64, limit: f64) -> Result<Self, ParamError> {
+    pub fn new(gain: Real, limit: Real) -> Result<Self, ParamError> {
         crate::error::positive("gain", gain, "> 0 (N m per command unit)")?;
         crate::error::positive("limit", limit, "> 0 (command unit)")?;
         Ok(Self { gain, limit })
@@ -62,7 +63,7 @@ impl Drive {
     /// Command for a desired joint torque `tau` \[N·m\], through the inverse dead zone `idz` when
     /// given (eq. 47), clamped to `±limit`.
     #[inline]
-    pub fn command(&self, tau: f64, idz: Option<&DeadZone>) -> f64 {
+    pub fn command(&self, tau: Real, idz: Option<&DeadZone>) -> Real {
         let v = tau / self.gain;
         let u = match idz {
             Some(d) => d.inverse(v),
@@ -73,7 +74,7 @@ impl Drive {
 
     /// Torque the joint receives for command `u` through the dead zone `dz` \[N·m\].
     #[inline]
-    pub fn torque(&self, dz: &DeadZone, u: f64) -> f64 {
+    pub fn torque(&self, dz: &DeadZone, u: Real) -> Real {
         self.gain * dz.apply(u.clamp(-self.limit, self.limit))
     }
 }
@@ -127,18 +128,18 @@ pub fn interaction_torque<const N: usize, M: Manipulator<N>>(
     dq: &Vector<N>,
     ddq: &Vector<N>,
     j: usize,
-    applied: f64,
-) -> f64 {
+    applied: Real,
+) -> Real {
     let t = model.terms(q, dq);
     (t.mass * ddq + t.coriolis * dq)[j] - applied
 }
 
 /// Eigenvalues (real, ascending) of `M(q)⁻¹ diag(mc)` over `q2 ∈ [0, 2π)` (720 poses, `q1 = 0`;
 /// the 2-link inertia depends on `q2` only): `(smallest, largest)`.
-pub fn mc_eigen_range<M: Manipulator<2>>(model: &M, mc: &Vector<2>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+pub fn mc_eigen_range<M: Manipulator<2>>(model: &M, mc: &Vector<2>) -> (Real, Real) {
+    let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
     for i in 0..720 {
-        let q2 = i as f64 * core::f64::consts::TAU / 720.0;
+        let q2 = i as Real * crate::math::consts::TAU / 720.0;
         let m = model.mass_matrix(&Vector::<2>::new(0.0, q2));
         let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
         // A = M⁻¹ Mc: tr and det in closed form.
@@ -156,7 +157,7 @@ pub fn mc_eigen_range<M: Manipulator<2>>(model: &M, mc: &Vector<2>) -> (f64, f64
 /// The stability limit of the eigenvalues of `M(q)⁻¹ M_c` under the acceleration feedback (19)
 /// with a one-sample-old `q̈`: the loop `q̈_k = (I − M⁻¹ M_c) q̈_{k−1} + …` needs them in `(0, 2)`.
 /// A scenario may demand a smaller bound (a margin).
-pub const MC_STABILITY_LIMIT: f64 = 2.0;
+pub const MC_STABILITY_LIMIT: Real = 2.0;
 
 /// Rejects an `M_c` for which the acceleration feedback (19) is unstable: every eigenvalue of
 /// `M(q)⁻¹ M_c` must lie in `(0, 2)`. `field` names the matrix in the error.
@@ -195,21 +196,21 @@ pub struct PassivitySmc<const N: usize> {
     /// `α_shape` (diagonal) \[1/s\], > 0.
     pub alpha_shape: Vector<N>,
     /// `n` > 1 (so that `G_S` contains `q_S`); `n = 3` puts the three shape poles at `−α_S`.
-    pub n: f64,
+    pub n: Real,
     /// `γ_L` \[rad/s²\] ≥ 0.
-    pub gamma_lock: f64,
+    pub gamma_lock: Real,
     /// `γ_S` \[rad/s²\] ≥ 0.
-    pub gamma_shape: f64,
+    pub gamma_shape: Real,
     /// Boundary layer `ε_L` \[rad/s\] > 0.
-    pub eps_lock: f64,
+    pub eps_lock: Real,
     /// Boundary layer `ε_S` \[rad/s\] > 0.
-    pub eps_shape: f64,
+    pub eps_shape: Real,
     /// `M_{m.c}` (diagonal) \[kg·m²\], > 0.
     pub mc_master: Vector<N>,
     /// `M_{s.c}` (diagonal) \[kg·m²\], > 0.
     pub mc_slave: Vector<N>,
     /// Sample period `T` \[s\] of the `∫ q_S` (rectangle rule).
-    pub period: f64,
+    pub period: Real,
 }
 
 /// One side's memory: its own `∫ q_S dt` \[rad·s\].
@@ -236,7 +237,7 @@ pub struct SideOutput<const N: usize> {
 
 /// `−γ G/‖G‖` outside the layer `‖G‖ > ε`, `−γ G/ε` inside (eqs. 31–32).
 #[inline]
-pub fn boundary_layer<const N: usize>(gamma: f64, eps: f64, g: &Vector<N>) -> Vector<N> {
+pub fn boundary_layer<const N: usize>(gamma: Real, eps: Real, g: &Vector<N>) -> Vector<N> {
     let norm = g.norm();
     if norm > eps { g * (-gamma / norm) } else { g * (-gamma / eps) }
 }

@@ -11,6 +11,7 @@
 //! `Lᵏ = (2+T) I − T M_ξ⁻¹ M(pᵏ) − T M_ξ⁻¹ C`, `Rᵏ = Lᵏ − I`, `M_τᵏ = T² M⁻¹(ξᵏ)`.
 //! Eq. (10) is dimensionally odd (the `(1+T)` term adds `T vᵏ` with unit rad/s·s to a velocity);
 //! it is reproduced as printed, as an option, not as the default plant.
+use crate::Real;
 
 use super::{Manipulator, solve_spd};
 use crate::{Matrix, Vector};
@@ -29,7 +30,7 @@ pub fn inverse_spd<const N: usize>(m: &Matrix<N>) -> Matrix<N> {
 
 /// `M_τᵏ = T² M⁻¹(pᵏ + T vᵏ)` (seed 002, Section 3).
 #[inline]
-pub fn m_tau<const N: usize, M: Manipulator<N>>(model: &M, p: &Vector<N>, v: &Vector<N>, period: f64) -> Matrix<N> {
+pub fn m_tau<const N: usize, M: Manipulator<N>>(model: &M, p: &Vector<N>, v: &Vector<N>, period: Real) -> Matrix<N> {
     inverse_spd(&model.mass_matrix(&(p + v * period))) * (period * period)
 }
 
@@ -38,7 +39,7 @@ pub fn l_r_terms<const N: usize, M: Manipulator<N>>(
     model: &M,
     p: &Vector<N>,
     v: &Vector<N>,
-    period: f64,
+    period: Real,
 ) -> (Matrix<N>, Matrix<N>, Matrix<N>, Vector<N>) {
     let t = model.terms(p, v);
     let mxi_inv = inverse_spd(&model.mass_matrix(&(p + v * period)));
@@ -54,7 +55,7 @@ pub fn step<const N: usize, M: Manipulator<N>>(
     v: &Vector<N>,
     tau: &Vector<N>,
     tau_d: &Vector<N>,
-    period: f64,
+    period: Real,
 ) -> (Vector<N>, Vector<N>) {
     let (_, r, m_tau, g) = l_r_terms(model, p, v, period);
     let p1 = p + v * period;
@@ -69,7 +70,7 @@ pub fn predict_two_steps<const N: usize, M: Manipulator<N>>(
     (p_prev, v_prev): (&Vector<N>, &Vector<N>),
     (tau, tau_prev): (&Vector<N>, &Vector<N>),
     (tau_d, tau_d_prev): (&Vector<N>, &Vector<N>),
-    period: f64,
+    period: Real,
 ) -> Vector<N> {
     let (l, r, mt, g) = l_r_terms(model, p, v, period);
     let (l1, r1, mt1, g1) = l_r_terms(model, p_prev, v_prev, period);

@@ -6,6 +6,7 @@
 //! `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ`
 //!
 //! `M` symmetric positive definite (Property 1), `Ṁ − 2C` skew-symmetric (Property 2).
+use crate::Real;
 
 pub mod chain;
 pub mod discrete;
@@ -148,7 +149,7 @@ pub fn solve_spd<const N: usize>(m: &Matrix<N>, b: &Vector<N>) -> Vector<N> {
         let (a, bb, d) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
         let det = a * d - bb * bb;
         if !(det > 0.0 && a > 0.0) {
-            return Vector::from_element(f64::NAN);
+            return Vector::from_element(Real::NAN);
         }
         let inv = 1.0 / det;
         let mut x = Vector::zeros();
@@ -158,6 +159,6 @@ pub fn solve_spd<const N: usize>(m: &Matrix<N>, b: &Vector<N>) -> Vector<N> {
     }
     match m.cholesky() {
         Some(ch) => ch.solve(b),
-        None => Vector::from_element(f64::NAN),
+        None => Vector::from_element(Real::NAN),
     }
 }

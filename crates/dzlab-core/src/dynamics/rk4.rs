@@ -4,6 +4,7 @@
 //! engine and the core's own tests) advances its joint state `(q, q̇)` by [`rk4`]. The input is
 //! held over the step (zero-order hold); the caller's `accel(stage, x)` returns `q̈` at the stage's
 //! state, with the stage's time `t + STAGE_TIME[stage] h` for time-dependent disturbances.
+use crate::Real;
 
 use crate::Vector;
 
@@ -17,7 +18,7 @@ pub struct State<const N: usize> {
 }
 
 /// Stage times of RK4 as fractions of the step: `t + STAGE_TIME[i] h`.
-pub const STAGE_TIME: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+pub const STAGE_TIME: [Real; 4] = [0.0, 0.5, 0.5, 1.0];
 
 /// The right-hand side of an RK4 step: `q̈` at each of the four stages. A closure
 /// `FnMut(stage, &State) -> q̈` is one; a hot plant may implement it with the stage as a constant
@@ -38,7 +39,7 @@ impl<const N: usize, F: FnMut(usize, &State<N>) -> Vector<N>> Stages<N> for F {
 /// `k₁ = f(x)`, `k₂ = f(x + h/2 k₁)`, `k₃ = f(x + h/2 k₂)`, `k₄ = f(x + h k₃)`,
 /// `x⁺ = x + h/6 (k₁ + 2 k₂ + 2 k₃ + k₄)`, with `f(q, q̇) = (q̇, accel(stage, ·))`.
 #[inline(always)]
-pub fn rk4<const N: usize>(x: &State<N>, h: f64, mut accel: impl Stages<N>) -> State<N> {
+pub fn rk4<const N: usize>(x: &State<N>, h: Real, mut accel: impl Stages<N>) -> State<N> {
     let (k1q, k1v) = (x.dq, accel.accel::<0>(x));
     let x2 = State { q: x.q + k1q * (0.5 * h), dq: x.dq + k1v * (0.5 * h) };
     let (k2q, k2v) = (x2.dq, accel.accel::<1>(&x2));
@@ -59,7 +60,7 @@ mod tests {
     #[test]
     fn harmonic_oscillator_is_fourth_order() {
         let err = |n: usize| {
-            let h = core::f64::consts::TAU / n as f64;
+            let h = crate::math::consts::TAU / n as Real;
             let mut x = State { q: Vector::<1>::new(1.0), dq: Vector::<1>::new(0.0) };
             for _ in 0..n {
                 x = rk4(&x, h, |_: usize, s: &State<1>| -s.q);

@@ -12,6 +12,7 @@
 //! SPEC typo fix: seed 000 prints `cos(q2)` in the first term of `G1`; the standard model (and the
 //! only one consistent with the potential energy of `M`) has `cos(q1)`. Both are available as
 //! [`G1Form`].
+use crate::Real;
 
 use super::{DynamicsTerms, JointTrig, Manipulator};
 use crate::error::{non_negative, positive};
@@ -31,22 +32,22 @@ pub enum G1Form {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoLinkArm {
     /// Mass at the end of link 1 \[kg\], > 0.
-    pub m1: f64,
+    pub m1: Real,
     /// Mass at the end of link 2 \[kg\], > 0.
-    pub m2: f64,
+    pub m2: Real,
     /// Length of link 1 \[m\], > 0.
-    pub l1: f64,
+    pub l1: Real,
     /// Length of link 2 \[m\], > 0.
-    pub l2: f64,
+    pub l2: Real,
     /// Gravitational acceleration \[m/s²\], ≥ 0 (seed 000 uses 10, seed 002 uses 0).
-    pub g: f64,
+    pub g: Real,
     /// First term of `G1` (SPEC typo fix).
     pub g1_form: G1Form,
 }
 
 impl TwoLinkArm {
     /// Validated constructor.
-    pub fn new(m1: f64, m2: f64, l1: f64, l2: f64, g: f64, g1_form: G1Form) -> Result<Self, ParamError> {
+    pub fn new(m1: Real, m2: Real, l1: Real, l2: Real, g: Real, g1_form: G1Form) -> Result<Self, ParamError> {
         positive("m1", m1, "> 0 (kg)")?;
         positive("m2", m2, "> 0 (kg)")?;
         positive("l1", l1, "> 0 (m)")?;

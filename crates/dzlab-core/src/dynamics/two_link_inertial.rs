@@ -8,6 +8,7 @@
 //! ```
 //! Seed 002 uses `G = 0` (`g = 0`); gravity is kept for generality. With `lc = l`, `I = 0` this is
 //! [`super::TwoLinkArm`].
+use crate::Real;
 
 use super::{DynamicsTerms, Manipulator};
 use crate::error::{non_negative, positive};
@@ -18,37 +19,37 @@ use crate::{Matrix, ParamError, Vector};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoLinkInertial {
     /// Link masses \[kg\], > 0.
-    pub m1: f64,
+    pub m1: Real,
     /// \[kg\], > 0.
-    pub m2: f64,
+    pub m2: Real,
     /// Link lengths \[m\], > 0.
-    pub l1: f64,
+    pub l1: Real,
     /// \[m\], > 0 (only enters through `lc2`; kept for completeness).
-    pub l2: f64,
+    pub l2: Real,
     /// Distances joint → centre of mass \[m\], ≥ 0.
-    pub lc1: f64,
+    pub lc1: Real,
     /// \[m\], ≥ 0.
-    pub lc2: f64,
+    pub lc2: Real,
     /// Link inertias about the centre of mass \[kg·m²\], ≥ 0.
-    pub i1: f64,
+    pub i1: Real,
     /// \[kg·m²\], ≥ 0.
-    pub i2: f64,
+    pub i2: Real,
     /// Gravity \[m/s²\], ≥ 0 (seed 002: 0).
-    pub g: f64,
+    pub g: Real,
 }
 
 impl TwoLinkInertial {
     /// Validated constructor.
     pub fn new(
-        m1: f64,
-        m2: f64,
-        l1: f64,
-        l2: f64,
-        lc1: f64,
-        lc2: f64,
-        i1: f64,
-        i2: f64,
-        g: f64,
+        m1: Real,
+        m2: Real,
+        l1: Real,
+        l2: Real,
+        lc1: Real,
+        lc2: Real,
+        i1: Real,
+        i2: Real,
+        g: Real,
     ) -> Result<Self, ParamError> {
         positive("m1", m1, "> 0 (kg)")?;
         positive("m2", m2, "> 0 (kg)")?;

@@ -19,6 +19,7 @@
 //! sum of eq. 39, or this joint's own weight vector). A single [`DeadZoneNn`] only knows its own
 //! weights; the controller that holds every joint's pair ([`crate::control::Rasmc`]) supplies the
 //! matrix norm (see [`DeadZoneNnState::wc_norm`]).
+use crate::Real;
 
 use super::rbf::{LANES, MAX_BLOCKS, MAX_NODES, RbfLayer};
 use crate::ParamError;
@@ -53,17 +54,17 @@ pub struct DeadZoneNn {
     /// Compensator layer ζ_C, on `u`.
     pub compensator: RbfLayer,
     /// Estimator learning gain `S` (> 0; eq. 52: 400).
-    pub s_gain: f64,
+    pub s_gain: Real,
     /// Compensator learning gain `T` (> 0; eq. 52: 500).
-    pub t_gain: f64,
+    pub t_gain: Real,
     /// Leakage gain `K1` (≥ 0; not given by the paper).
-    pub k1: f64,
+    pub k1: Real,
     /// Cubic leakage gain `K2` (≥ 0; not given by the paper).
-    pub k2: f64,
+    pub k2: Real,
     /// Initial estimator weights, all equal (eq. 52: 20).
-    pub w_d0: f64,
+    pub w_d0: Real,
     /// Initial compensator weights, all equal (eq. 52: 20).
-    pub w_c0: f64,
+    pub w_c0: Real,
 }
 
 /// Adapted weights of one joint, and the compensator's side of the current sample (written by
@@ -71,31 +72,31 @@ pub struct DeadZoneNn {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZoneNnState {
     /// Estimator weights `Ŵ_D`.
-    pub w_d: [f64; MAX_NODES],
+    pub w_d: [Real; MAX_NODES],
     /// Compensator weights `Ŵ_C`.
-    pub w_c: [f64; MAX_NODES],
+    pub w_c: [Real; MAX_NODES],
     /// `ζ_C(u)` of the current sample (zero beyond the nodes).
-    pub zc: [f64; MAX_NODES],
+    pub zc: [Real; MAX_NODES],
     /// `û_NN` of the current sample.
-    pub u_nn: f64,
+    pub u_nn: Real,
     /// `u_C` of the current sample.
-    pub u_c: f64,
+    pub u_c: Real,
     /// `‖Ŵ_C‖` before the current sample's update, as eq. (25)'s cubic leakage reads it:
     /// [`DeadZoneNn::compensate`] writes this joint's own norm; a controller using
     /// [`WcNorm::Matrix`] overwrites it with the Frobenius norm of every joint's weights before
     /// [`DeadZoneNn::adapt`].
-    pub wc_norm: f64,
+    pub wc_norm: Real,
 }
 
 /// Outputs of one sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct NnOutput {
     /// Compensation `û_NN(u)`.
-    pub u_nn: f64,
+    pub u_nn: Real,
     /// Command to the actuator `u_C = u + û_NN`.
-    pub u_c: f64,
+    pub u_c: Real,
     /// Estimated dead-zone output `D̂(u_C)`.
-    pub d_hat: f64,
+    pub d_hat: Real,
 }
 
 impl DeadZoneNn {
@@ -111,7 +112,7 @@ impl DeadZoneNn {
 
     /// Weights at t = 0 (the padding beyond each layer's nodes is 0 and stays 0).
     pub fn initial_state(&self) -> DeadZoneNnState {
-        let fill = |w0: f64, n: usize| core::array::from_fn(|i| if i < n { w0 } else { 0.0 });
+        let fill = |w0: Real, n: usize| core::array::from_fn(|i| if i < n { w0 } else { 0.0 });
         DeadZoneNnState {
             w_d: fill(self.w_d0, self.estimator.len()),
             w_c: fill(self.w_c0, self.compensator.len()),
@@ -127,7 +128,7 @@ impl DeadZoneNn {
     /// `s_norm` the value of `‖s‖` chosen by [`SNorm`]. Exactly [`Self::compensate`] followed by
     /// [`Self::adapt`].
     #[inline]
-    pub fn step(&self, st: &mut DeadZoneNnState, u: f64, s: f64, s_norm: f64, dt: f64) -> NnOutput {
+    pub fn step(&self, st: &mut DeadZoneNnState, u: Real, s: Real, s_norm: Real, dt: Real) -> NnOutput {
         self.compensate(st, u, self.compensator.lattice_exponents(u).map(exp_low_latency_in_range));
         let d_hat =
             self.adapt(st, s, s_norm, dt, self.estimator.lattice_exponents(st.u_c).map(exp_low_latency_in_range));
@@ -139,7 +140,7 @@ impl DeadZoneNn {
     /// the exponentials of `compensator.lattice_exponents(u)` ([`RbfLayer::eval_blocks_with_factors`]),
     /// computed by the caller so that several joints share one vector pass.
     #[inline]
-    pub fn compensate(&self, st: &mut DeadZoneNnState, u: f64, factors: Option<[f64; 2]>) -> f64 {
+    pub fn compensate(&self, st: &mut DeadZoneNnState, u: Real, factors: Option<[Real; 2]>) -> Real {
         with_blocks!(self.blocks(), B => self.compensate_blocks::<B>(st, u, factors))
     }
 
@@ -147,7 +148,7 @@ impl DeadZoneNn {
     /// eq. (25) over `dt` seconds. `factors`: the exponentials of
     /// `estimator.lattice_exponents(st.u_c)`, as for [`Self::compensate`].
     #[inline]
-    pub fn adapt(&self, st: &mut DeadZoneNnState, s: f64, s_norm: f64, dt: f64, factors: Option<[f64; 2]>) -> f64 {
+    pub fn adapt(&self, st: &mut DeadZoneNnState, s: Real, s_norm: Real, dt: Real, factors: Option<[Real; 2]>) -> Real {
         with_blocks!(self.blocks(), B => self.adapt_blocks::<B>(st, s, s_norm, dt, factors))
     }
 
@@ -160,7 +161,7 @@ impl DeadZoneNn {
     /// [`Self::compensate`] over `B` blocks ([`RbfLayer::eval_blocks`]); padding nodes have
     /// `ζ = 0` and zero weights.
     #[inline(always)]
-    fn compensate_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: f64, factors: Option<[f64; 2]>) -> f64 {
+    fn compensate_blocks<const B: usize>(&self, st: &mut DeadZoneNnState, u: Real, factors: Option<[Real; 2]>) -> Real {
         // Compensator, eq. (9): û_NN = Ŵ_Cᵀ ζ_C(u), and ‖Ŵ_C‖ (old weights).
         let zc = self.compensator.eval_blocks_with_factors::<B>(u, factors);
         let w_c = blocks::<B>(&st.w_c);
@@ -187,11 +188,11 @@ impl DeadZoneNn {
     fn adapt_blocks<const B: usize>(
         &self,
         st: &mut DeadZoneNnState,
-        s: f64,
-        s_norm: f64,
-        dt: f64,
-        factors: Option<[f64; 2]>,
-    ) -> f64 {
+        s: Real,
+        s_norm: Real,
+        dt: Real,
+        factors: Option<[Real; 2]>,
+    ) -> Real {
         let (sg, tg) = (self.s_gain, self.t_gain);
         // Estimator, eq. (9): D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C), D̂'(u_C) = Ŵ_Dᵀ ζ_D'(u_C); and the first line
         // of eq. (25), dŴ_D/dt = −S ζ_D'(u_C) û_NN s − K1 S ‖s‖ Ŵ_D, explicit Euler over dt.
@@ -222,7 +223,7 @@ impl DeadZoneNn {
     }
 
     /// `D̂(v)` with the given weights (for plotting the learned dead zone).
-    pub fn estimate(&self, st: &DeadZoneNnState, v: f64) -> f64 {
+    pub fn estimate(&self, st: &DeadZoneNnState, v: Real) -> Real {
         self.estimator.output(&st.w_d, v)
     }
 }
@@ -271,21 +272,21 @@ use with_blocks;
 
 /// The first `B` blocks of a node vector.
 #[inline(always)]
-fn blocks<const B: usize>(w: &[f64; MAX_NODES]) -> &[[f64; LANES]; B] {
+fn blocks<const B: usize>(w: &[Real; MAX_NODES]) -> &[[Real; LANES]; B] {
     let (blocks, _) = w.as_chunks::<LANES>();
     (&blocks[..B]).try_into().expect("B <= MAX_BLOCKS")
 }
 
 /// The first `B` blocks of a weight vector, mutable.
 #[inline(always)]
-fn blocks_mut<const B: usize>(w: &mut [f64; MAX_NODES]) -> &mut [[f64; LANES]; B] {
+fn blocks_mut<const B: usize>(w: &mut [Real; MAX_NODES]) -> &mut [[Real; LANES]; B] {
     let (blocks, _) = w.as_chunks_mut::<LANES>();
     (&mut blocks[..B]).try_into().expect("B <= MAX_BLOCKS")
 }
 
 /// Sum of a block's lanes, pairwise.
 #[inline(always)]
-fn hsum(a: [f64; LANES]) -> f64 {
+fn hsum(a: [Real; LANES]) -> Real {
     const { assert!(LANES == 4) };
     (a[0] + a[1]) + (a[2] + a[3])
 }
@@ -318,12 +319,12 @@ pub(crate) mod tests {
         let mut st = n.initial_state();
         let (u, s, dt) = (5.0, 0.3, 1e-3);
         let c = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
-        let g = |x: f64, ci: f64| (-(x - ci) * (x - ci) / 20000.0).exp();
-        let gd = |x: f64, ci: f64| -2.0 * (x - ci) / 20000.0 * g(x, ci);
-        let u_nn: f64 = c.iter().map(|&ci| 20.0 * g(u, ci)).sum();
+        let g = |x: Real, ci: Real| (-(x - ci) * (x - ci) / 20000.0).exp();
+        let gd = |x: Real, ci: Real| -2.0 * (x - ci) / 20000.0 * g(x, ci);
+        let u_nn: Real = c.iter().map(|&ci| 20.0 * g(u, ci)).sum();
         let u_c = u + u_nn;
-        let d_hat: f64 = c.iter().map(|&ci| 20.0 * g(u_c, ci)).sum();
-        let slope: f64 = c.iter().map(|&ci| 20.0 * gd(u_c, ci)).sum();
+        let d_hat: Real = c.iter().map(|&ci| 20.0 * g(u_c, ci)).sum();
+        let slope: Real = c.iter().map(|&ci| 20.0 * gd(u_c, ci)).sum();
         let wc_norm = (7.0f64 * 400.0).sqrt();
         let out = n.step(&mut st, u, s, s.abs(), dt);
         assert!((out.u_nn - u_nn).abs() < 1e-10);

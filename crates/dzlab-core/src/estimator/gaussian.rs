@@ -37,6 +37,7 @@
 //! `d` doubling passes (`≈ 2N` multiplications instead of `N·d` distance terms and `N`
 //! exponentials). It agrees with the direct evaluation to a few ulp (tested to 1e-12 relative).
 //! Evaluation and update never allocate; the layer itself needs `alloc` for its centre table.
+use crate::Real;
 
 use super::WidthConvention;
 use crate::ParamError;
@@ -68,7 +69,7 @@ pub enum Kernel {
 impl Kernel {
     /// The widest kernel this CPU runs (always [`Kernel::Portable`] without `std` or off x86-64).
     pub fn detect() -> Self {
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 return Self::Avx512;
@@ -84,11 +85,11 @@ impl Kernel {
     pub fn available(self) -> bool {
         match self {
             Self::Portable => true,
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Self::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Self::Avx512 => std::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+            #[cfg(not(all(feature = "std", target_arch = "x86_64", not(dzlab_f32))))]
             _ => false,
         }
     }
@@ -101,9 +102,9 @@ pub struct GaussianLayer {
     nodes: usize,
     /// Centres in blocks of [`CHUNK`] nodes, dimension-major inside a block:
     /// `centres[(b · dim + k) · CHUNK + j]` = `c_{b·CHUNK + j, k}`; the last block is padded with zeros.
-    centres: Vec<f64>,
+    centres: Vec<Real>,
     /// `1 / den` (common width).
-    inv_den: f64,
+    inv_den: Real,
     layout: CentreLayout,
     /// Use the corner factorisation (corner layout only).
     factorised: bool,
@@ -120,17 +121,17 @@ impl GaussianLayer {
         dim: usize,
         nodes: usize,
         layout: CentreLayout,
-        width: f64,
+        width: Real,
         convention: WidthConvention,
     ) -> Result<Self, ParamError> {
         if dim == 0 || dim > 30 {
-            return Err(ParamError::new("dim", dim as f64, "1..=30 inputs"));
+            return Err(ParamError::new("dim", dim as Real, "1..=30 inputs"));
         }
         if nodes == 0 {
             return Err(ParamError::new("nodes", 0.0, ">= 1"));
         }
         if layout == CentreLayout::Corners && nodes != 1usize << dim {
-            return Err(ParamError::new("nodes", nodes as f64, "2^dim for the corner layout"));
+            return Err(ParamError::new("nodes", nodes as Real, "2^dim for the corner layout"));
         }
         crate::error::positive("width", width, "> 0")?;
         let den = match convention {
@@ -149,7 +150,7 @@ impl GaussianLayer {
                         }
                     }
                     CentreLayout::Diagonal if nodes == 1 => 0.0,
-                    CentreLayout::Diagonal => -1.0 + 2.0 * i as f64 / (nodes - 1) as f64,
+                    CentreLayout::Diagonal => -1.0 + 2.0 * i as Real / (nodes - 1) as Real,
                 };
             }
         }
@@ -199,29 +200,29 @@ impl GaussianLayer {
     }
 
     /// Centre `k` of node `i`.
-    pub fn centre(&self, i: usize, k: usize) -> f64 {
+    pub fn centre(&self, i: usize, k: usize) -> Real {
         self.centres[centre_index(self.dim, i, k)]
     }
 
     /// `S(z)` into `s` (`z.len() == dim`, `s.len() == nodes`). Never allocates.
     #[inline]
-    pub fn eval(&self, z: &[f64], s: &mut [f64]) {
+    pub fn eval(&self, z: &[Real], s: &mut [Real]) {
         debug_assert_eq!(z.len(), self.dim);
         debug_assert_eq!(s.len(), self.nodes);
         if self.factorised {
             match self.kernel {
-                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
                 Kernel::Avx512 => x86::corner_avx512(z, self.inv_den, s),
-                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
                 Kernel::Avx2 => x86::corner_avx2(z, self.inv_den, s),
                 _ => corner_basis(z, self.inv_den, s),
             }
             return;
         }
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 => x86::basis_avx512(z, &self.centres, self.inv_den, s),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::basis_avx2(z, &self.centres, self.inv_den, s),
             _ => direct_basis::<GROUP_PORTABLE>(z, &self.centres, self.inv_den, s),
         }
@@ -229,12 +230,12 @@ impl GaussianLayer {
 
     /// `out_r = Σ_i w[r·N + i] s_i` for every output `r` (`w` output-major, `out.len()` outputs).
     #[inline]
-    pub fn forward(&self, w: &[f64], s: &[f64], out: &mut [f64]) {
+    pub fn forward(&self, w: &[Real], s: &[Real], out: &mut [Real]) {
         debug_assert_eq!(w.len(), self.nodes * out.len());
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 => x86::forward_avx512(w, s, out),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::forward_avx2(w, s, out),
             _ => forward_body(w, s, out),
         }
@@ -242,12 +243,12 @@ impl GaussianLayer {
 
     /// Gradient step `w[r·N + i] −= gain · s_i · err_r` (seed 002 eqs. 30, 33 with `Γ = γ I`).
     #[inline]
-    pub fn update(&self, w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    pub fn update(&self, w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
         debug_assert_eq!(w.len(), self.nodes * err.len());
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 => x86::update_avx512(w, s, gain, err),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::update_avx2(w, s, gain, err),
             _ => update_body(w, s, gain, err),
         }
@@ -264,11 +265,11 @@ impl GaussianLayer {
     #[inline]
     pub fn eval_forward_update<const NO: usize>(
         &self,
-        z: &[f64],
-        s: &mut [f64],
-        w: &mut [f64],
+        z: &[Real],
+        s: &mut [Real],
+        w: &mut [Real],
         fwd: usize,
-        out: &mut [f64; NO],
+        out: &mut [Real; NO],
         upd: Option<FusedUpdate<'_, NO>>,
     ) {
         debug_assert_eq!(z.len(), self.dim);
@@ -277,7 +278,7 @@ impl GaussianLayer {
         if let Some(u) = &upd {
             assert!(w.len() >= u.offset + NO * self.nodes && u.s_old.len() == self.nodes, "update out of range");
         }
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
         if self.kernel == Kernel::Avx512 {
             return x86::fused_avx512(z, &self.centres, self.inv_den, s, w, fwd, out, upd);
         }
@@ -301,13 +302,13 @@ pub const LO_BITS: usize = 4;
 /// `N`-vector written and read back.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CornerFactors {
-    lo: [f64; 16],
-    hi: Vec<f64>,
+    lo: [Real; 16],
+    hi: Vec<Real>,
 }
 
 impl CornerFactors {
     /// `S_i` of node `i`.
-    pub fn value(&self, i: usize, lo_len: usize) -> f64 {
+    pub fn value(&self, i: usize, lo_len: usize) -> Real {
         self.lo[i % lo_len] * self.hi[i / lo_len]
     }
 }
@@ -316,8 +317,8 @@ impl CornerFactors {
 /// coordinate −1) and `a[2k + 1] = exp(−(z_k − 1)²/den)` (+1), all `2d` exponentials in one
 /// vectorised loop (`d ≤ 30`).
 #[inline(always)]
-fn corner_exps(z: &[f64], inv_den: f64, a: &mut [f64; 60]) {
-    let mut x = [0.0f64; 60];
+fn corner_exps(z: &[Real], inv_den: Real, a: &mut [Real; 60]) {
+    let mut x = [0.0 as Real; 60];
     for (k, &zk) in z.iter().enumerate() {
         let (dm, dp) = (zk + 1.0, zk - 1.0);
         x[2 * k] = -(dm * dm) * inv_den;
@@ -332,7 +333,7 @@ fn corner_exps(z: &[f64], inv_den: f64, a: &mut [f64; 60]) {
 /// Doubling passes of the corner product into `out[..2^{a.len()/2}]` from the factor pairs `a`
 /// of [`corner_exps`]: pass `k` maps `out[l]` to `out[l] · a⁻_k` and `out[l + 2^k]` to `out[l] · a⁺_k`.
 #[inline(always)]
-fn doubling(a: &[f64], out: &mut [f64]) {
+fn doubling(a: &[Real], out: &mut [Real]) {
     out[0] = 1.0;
     let mut len = 1;
     for pair in a.chunks_exact(2) {
@@ -348,8 +349,8 @@ fn doubling(a: &[f64], out: &mut [f64]) {
 
 /// The product-form tables of `z`: `lo` over the first `lb` dimensions, `hi` over the rest.
 #[inline(always)]
-fn factors_body(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
-    let mut a = [0.0f64; 60];
+fn factors_body(z: &[Real], inv_den: Real, lb: usize, lo: &mut [Real], hi: &mut [Real]) {
+    let mut a = [0.0 as Real; 60];
     corner_exps(z, inv_den, &mut a);
     doubling(&a[..2 * lb], lo);
     doubling(&a[2 * lb..2 * z.len()], hi);
@@ -372,14 +373,14 @@ impl GaussianLayer {
 
     /// The product-form basis of `z` (corner layout; the centres' table is not used).
     #[inline]
-    pub fn eval_factors(&self, z: &[f64], f: &mut CornerFactors) {
+    pub fn eval_factors(&self, z: &[Real], f: &mut CornerFactors) {
         debug_assert_eq!(self.layout, CentreLayout::Corners);
         let lb = self.lo_bits();
         let lo = &mut f.lo[..1 << lb];
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 => x86::factors_avx512(z, self.inv_den, lb, lo, &mut f.hi),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::factors_avx2(z, self.inv_den, lb, lo, &mut f.hi),
             _ => factors_body(z, self.inv_den, lb, lo, &mut f.hi),
         }
@@ -387,14 +388,14 @@ impl GaussianLayer {
 
     /// [`GaussianLayer::forward`] with `S` in product form.
     #[inline]
-    pub fn forward_factors(&self, w: &[f64], f: &CornerFactors, out: &mut [f64]) {
+    pub fn forward_factors(&self, w: &[Real], f: &CornerFactors, out: &mut [Real]) {
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 if self.lo_len() == 16 => {
                 assert!(w.len() >= 16 * f.hi.len() * out.len(), "weights shorter than nodes x outputs");
                 x86::forward_factors_avx512(w, &f.lo, &f.hi, out)
             }
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::forward_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, out),
             _ => forward_factors_body(w, &f.lo[..self.lo_len()], &f.hi, out),
         }
@@ -402,11 +403,11 @@ impl GaussianLayer {
 
     /// [`GaussianLayer::update`] with `S` in product form.
     #[inline]
-    pub fn update_factors(&self, w: &mut [f64], f: &CornerFactors, gain: f64, err: &[f64]) {
+    pub fn update_factors(&self, w: &mut [Real], f: &CornerFactors, gain: Real, err: &[Real]) {
         match self.kernel {
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx512 => x86::update_factors_avx512(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
-            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
             Kernel::Avx2 => x86::update_factors_avx2(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
             _ => update_factors_body(w, &f.lo[..self.lo_len()], &f.hi, gain, err),
         }
@@ -422,18 +423,18 @@ impl GaussianLayer {
     #[allow(clippy::too_many_arguments)]
     pub fn forward_update_factors<const NO: usize>(
         &self,
-        w: &mut [f64],
+        w: &mut [Real],
         fwd: usize,
         f: &CornerFactors,
-        out: &mut [f64; NO],
+        out: &mut [Real; NO],
         upd: usize,
         f_old: &CornerFactors,
-        gain: f64,
-        err: &[f64; NO],
+        gain: Real,
+        err: &[Real; NO],
     ) {
         let n = self.nodes;
         assert!(w.len() >= fwd.max(upd) + NO * n, "weights out of range");
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
         if self.kernel == Kernel::Avx512 && self.lo_len() == 16 {
             return x86::forward_update_factors_avx512(w, fwd, &f.lo, &f.hi, out, upd, &f_old.lo, &f_old.hi, gain, err);
         }
@@ -447,12 +448,12 @@ impl GaussianLayer {
 /// end, so no `S` value is formed (one multiply and one add per weight). The lanes are folded by
 /// [`finish`]; every kernel does the same operations in the same order.
 #[inline(always)]
-fn forward_factors_body(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+fn forward_factors_body(w: &[Real], lo: &[Real], hi: &[Real], out: &mut [Real]) {
     let l = lo.len();
     let n = l * hi.len();
     for (r, o) in out.iter_mut().enumerate() {
         let wr = &w[r * n..(r + 1) * n];
-        let mut acc = [0.0f64; 16];
+        let mut acc = [0.0 as Real; 16];
         for (wc, &h) in wr.chunks_exact(l).zip(hi) {
             for j in 0..l {
                 acc[j] += wc[j] * h;
@@ -467,7 +468,7 @@ fn forward_factors_body(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
 
 /// Update `w_{cj} −= (g_r hi_c) lo_j`: one multiply and one subtract per weight.
 #[inline(always)]
-fn update_factors_body(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+fn update_factors_body(w: &mut [Real], lo: &[Real], hi: &[Real], gain: Real, err: &[Real]) {
     let l = lo.len();
     let n = l * hi.len();
     for (r, &e) in err.iter().enumerate() {
@@ -499,9 +500,9 @@ fn centre_index(dim: usize, i: usize, k: usize) -> usize {
 /// chunks at once give `G` independent dependency chains per lane (the distance sums and the
 /// exponential's Horner steps are serial).
 #[inline(always)]
-fn chunk_basis<const G: usize>(z: &[f64], c: &[f64], m: f64) -> [[f64; CHUNK]; G] {
+fn chunk_basis<const G: usize>(z: &[Real], c: &[Real], m: Real) -> [[Real; CHUNK]; G] {
     let block = CHUNK * z.len();
-    let mut acc = [[0.0f64; CHUNK]; G];
+    let mut acc = [[0.0 as Real; CHUNK]; G];
     for (a, blk) in acc.iter_mut().zip(c.chunks_exact(block)) {
         for (&zk, ck) in z.iter().zip(blk.chunks_exact(CHUNK)) {
             for j in 0..CHUNK {
@@ -510,7 +511,7 @@ fn chunk_basis<const G: usize>(z: &[f64], c: &[f64], m: f64) -> [[f64; CHUNK]; G
             }
         }
     }
-    let mut s = [[0.0f64; CHUNK]; G];
+    let mut s = [[0.0 as Real; CHUNK]; G];
     for (sq, a) in s.iter_mut().zip(&acc) {
         for j in 0..CHUNK {
             sq[j] = exp_vec(a[j] * m);
@@ -521,14 +522,14 @@ fn chunk_basis<const G: usize>(z: &[f64], c: &[f64], m: f64) -> [[f64; CHUNK]; G
 
 /// Chunks per group of [`chunk_basis`] for each kernel (enough independent chains to fill the
 /// pipelines without running out of vector registers: 8 zmm, 8 ymm, 4 xmm accumulators).
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
 const GROUP_AVX512: usize = 4;
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
 const GROUP_AVX2: usize = 2;
 const GROUP_PORTABLE: usize = 1;
 
 #[inline(always)]
-fn direct_basis<const G: usize>(z: &[f64], centres: &[f64], inv_den: f64, s: &mut [f64]) {
+fn direct_basis<const G: usize>(z: &[Real], centres: &[Real], inv_den: Real, s: &mut [Real]) {
     let m = -inv_den;
     let block = CHUNK * z.len();
     let n = s.len();
@@ -557,32 +558,32 @@ pub struct FusedUpdate<'a, const NO: usize> {
     /// Start of the updated weights (`NO × N`, output-major) in the weight slice.
     pub offset: usize,
     /// The basis the update uses (`N` values; e.g. `S^{k−2}`).
-    pub s_old: &'a [f64],
+    pub s_old: &'a [Real],
     /// Learning rate.
-    pub gain: f64,
+    pub gain: Real,
     /// Error per output.
-    pub err: &'a [f64; NO],
+    pub err: &'a [Real; NO],
 }
 
 /// Corner layout with a common width: `S_i = Π_k a_k^{bit_k(i)}`, `a_k^± = exp(−(z_k ∓ 1)²/den)`.
 #[inline(always)]
-fn corner_basis(z: &[f64], inv_den: f64, s: &mut [f64]) {
+fn corner_basis(z: &[Real], inv_den: Real, s: &mut [Real]) {
     factors_body(z, inv_den, 0, &mut [0.0], s)
 }
 
 /// Sixteen independent partial sums per output (two vector registers of eight), added in a fixed
 /// order: vectorisable, latency hidden, and the same bits on every kernel.
 #[inline(always)]
-fn forward_body(w: &[f64], s: &[f64], out: &mut [f64]) {
+fn forward_body(w: &[Real], s: &[Real], out: &mut [Real]) {
     let n = s.len();
     for (r, o) in out.iter_mut().enumerate() {
         let wr = &w[r * n..(r + 1) * n];
-        let mut acc = [0.0f64; 16];
+        let mut acc = [0.0 as Real; 16];
         let (wc, sc) = (wr.chunks_exact(16), s.chunks_exact(16));
         let (wt, st) = (wc.remainder(), sc.remainder());
         for (a, b) in wc.zip(sc) {
-            let a: &[f64; 16] = a.try_into().expect("chunk of 16");
-            let b: &[f64; 16] = b.try_into().expect("chunk of 16");
+            let a: &[Real; 16] = a.try_into().expect("chunk of 16");
+            let b: &[Real; 16] = b.try_into().expect("chunk of 16");
             for j in 0..16 {
                 acc[j] += a[j] * b[j];
             }
@@ -593,12 +594,12 @@ fn forward_body(w: &[f64], s: &[f64], out: &mut [f64]) {
 
 /// Folds the 16 partial sums in a fixed order and adds the tail (shared by every kernel).
 #[inline(always)]
-fn finish(acc: &[f64; 16], wt: &[f64], st: &[f64]) -> f64 {
+fn finish(acc: &[Real; 16], wt: &[Real], st: &[Real]) -> Real {
     let mut tail = 0.0;
     for (a, b) in wt.iter().zip(st) {
         tail += a * b;
     }
-    let mut h = [0.0f64; 8];
+    let mut h = [0.0 as Real; 8];
     for j in 0..8 {
         h[j] = acc[j] + acc[j + 8];
     }
@@ -606,7 +607,7 @@ fn finish(acc: &[f64; 16], wt: &[f64], st: &[f64]) -> f64 {
 }
 
 #[inline(always)]
-fn update_body(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+fn update_body(w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
     let n = s.len();
     for (r, &e) in err.iter().enumerate() {
         let g = gain * e;
@@ -616,7 +617,7 @@ fn update_body(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
     }
 }
 
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
 #[allow(unsafe_code)]
 mod x86 {
     //! The portable loop bodies recompiled with wider vector units enabled. Each `unsafe` call is
@@ -625,11 +626,11 @@ mod x86 {
     use super::*;
 
     #[target_feature(enable = "avx2,fma")]
-    fn basis_avx2_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+    fn basis_avx2_impl(z: &[Real], c: &[Real], inv_den: Real, s: &mut [Real]) {
         direct_basis::<GROUP_AVX2>(z, c, inv_den, s)
     }
     #[target_feature(enable = "avx512f")]
-    fn basis_avx512_impl(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+    fn basis_avx512_impl(z: &[Real], c: &[Real], inv_den: Real, s: &mut [Real]) {
         direct_basis::<GROUP_AVX512>(z, c, inv_den, s)
     }
     use core::arch::x86_64::*;
@@ -639,7 +640,7 @@ mod x86 {
     /// elements `i ≡ j (mod 16)` in order, with a separate multiply and add (no FMA), so the bits
     /// equal the portable kernel's.
     #[target_feature(enable = "avx2,fma")]
-    fn forward_avx2_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
+    fn forward_avx2_impl(w: &[Real], s: &[Real], out: &mut [Real]) {
         let n = s.len();
         let full = n / 16 * 16;
         for (r, o) in out.iter_mut().enumerate() {
@@ -656,7 +657,7 @@ mod x86 {
                 }
                 i += 16;
             }
-            let mut lanes = [0.0f64; 16];
+            let mut lanes = [0.0 as Real; 16];
             for (q, a) in acc.iter().enumerate() {
                 // SAFETY: lanes has 16 slots, 4 per register.
                 unsafe { _mm256_storeu_pd(lanes.as_mut_ptr().add(4 * q), *a) };
@@ -667,7 +668,7 @@ mod x86 {
 
     /// As [`forward_avx2_impl`] with two 8-lane registers.
     #[target_feature(enable = "avx512f")]
-    fn forward_avx512_impl(w: &[f64], s: &[f64], out: &mut [f64]) {
+    fn forward_avx512_impl(w: &[Real], s: &[Real], out: &mut [Real]) {
         let n = s.len();
         let full = n / 16 * 16;
         for (r, o) in out.iter_mut().enumerate() {
@@ -684,7 +685,7 @@ mod x86 {
                 }
                 i += 16;
             }
-            let mut lanes = [0.0f64; 16];
+            let mut lanes = [0.0 as Real; 16];
             // SAFETY: lanes has 16 slots.
             unsafe {
                 _mm512_storeu_pd(lanes.as_mut_ptr(), a0);
@@ -694,34 +695,34 @@ mod x86 {
         }
     }
     #[target_feature(enable = "avx2,fma")]
-    fn update_avx2_impl(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    fn update_avx2_impl(w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
         update_body(w, s, gain, err)
     }
     #[target_feature(enable = "avx512f")]
-    fn update_avx512_impl(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    fn update_avx512_impl(w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
         update_body(w, s, gain, err)
     }
 
     #[target_feature(enable = "avx2,fma")]
-    fn corner_avx2_impl(z: &[f64], inv_den: f64, s: &mut [f64]) {
+    fn corner_avx2_impl(z: &[Real], inv_den: Real, s: &mut [Real]) {
         corner_basis(z, inv_den, s)
     }
     #[target_feature(enable = "avx512f")]
-    fn corner_avx512_impl(z: &[f64], inv_den: f64, s: &mut [f64]) {
+    fn corner_avx512_impl(z: &[Real], inv_den: Real, s: &mut [Real]) {
         corner_basis(z, inv_den, s)
     }
-    pub(super) fn corner_avx2(z: &[f64], inv_den: f64, s: &mut [f64]) {
+    pub(super) fn corner_avx2(z: &[Real], inv_den: Real, s: &mut [Real]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { corner_avx2_impl(z, inv_den, s) }
     }
-    pub(super) fn corner_avx512(z: &[f64], inv_den: f64, s: &mut [f64]) {
+    pub(super) fn corner_avx512(z: &[Real], inv_den: Real, s: &mut [Real]) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { corner_avx512_impl(z, inv_den, s) }
     }
     /// [`super::forward_factors_body`] for 16-node chunks (lanes `j` in two registers, `hi[c]`
     /// broadcast), up to four outputs per pass over `hi`: the portable body's operations in its order.
     #[target_feature(enable = "avx512f")]
-    fn forward_factors_avx512_impl(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
+    fn forward_factors_avx512_impl(w: &[Real], lo: &[Real; 16], hi: &[Real], out: &mut [Real]) {
         let n = 16 * hi.len();
         let mut r0 = 0;
         while r0 < out.len() {
@@ -743,7 +744,7 @@ mod x86 {
             // SAFETY: lo has 16 entries.
             let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
             for (q, a) in acc.iter().enumerate().take(m) {
-                let mut lanes = [0.0f64; 16];
+                let mut lanes = [0.0 as Real; 16];
                 // SAFETY: lanes has 16 slots.
                 unsafe {
                     _mm512_storeu_pd(lanes.as_mut_ptr(), _mm512_mul_pd(a[0], l0));
@@ -755,13 +756,13 @@ mod x86 {
         }
     }
     #[target_feature(enable = "avx2,fma")]
-    fn forward_factors_avx2_impl(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+    fn forward_factors_avx2_impl(w: &[Real], lo: &[Real], hi: &[Real], out: &mut [Real]) {
         forward_factors_body(w, lo, hi, out)
     }
     /// [`super::update_factors_body`] for 16-node chunks: `w ← w − (g_r hi_c) lo`, the portable
     /// body's operations in its order.
     #[target_feature(enable = "avx512f")]
-    fn update_factors_avx512_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+    fn update_factors_avx512_impl(w: &mut [Real], lo: &[Real], hi: &[Real], gain: Real, err: &[Real]) {
         if lo.len() != 16 || w.len() < 16 * hi.len() * err.len() {
             return update_factors_body(w, lo, hi, gain, err);
         }
@@ -783,22 +784,22 @@ mod x86 {
         }
     }
     #[target_feature(enable = "avx2,fma")]
-    fn update_factors_avx2_impl(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+    fn update_factors_avx2_impl(w: &mut [Real], lo: &[Real], hi: &[Real], gain: Real, err: &[Real]) {
         update_factors_body(w, lo, hi, gain, err)
     }
-    pub(super) fn forward_factors_avx512(w: &[f64], lo: &[f64; 16], hi: &[f64], out: &mut [f64]) {
+    pub(super) fn forward_factors_avx512(w: &[Real], lo: &[Real; 16], hi: &[Real], out: &mut [Real]) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { forward_factors_avx512_impl(w, lo, hi, out) }
     }
-    pub(super) fn forward_factors_avx2(w: &[f64], lo: &[f64], hi: &[f64], out: &mut [f64]) {
+    pub(super) fn forward_factors_avx2(w: &[Real], lo: &[Real], hi: &[Real], out: &mut [Real]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { forward_factors_avx2_impl(w, lo, hi, out) }
     }
-    pub(super) fn update_factors_avx512(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+    pub(super) fn update_factors_avx512(w: &mut [Real], lo: &[Real], hi: &[Real], gain: Real, err: &[Real]) {
         // SAFETY: as above.
         unsafe { update_factors_avx512_impl(w, lo, hi, gain, err) }
     }
-    pub(super) fn update_factors_avx2(w: &mut [f64], lo: &[f64], hi: &[f64], gain: f64, err: &[f64]) {
+    pub(super) fn update_factors_avx2(w: &mut [Real], lo: &[Real], hi: &[Real], gain: Real, err: &[Real]) {
         // SAFETY: as above.
         unsafe { update_factors_avx2_impl(w, lo, hi, gain, err) }
     }
@@ -809,13 +810,13 @@ mod x86 {
     /// s_old`, as [`update_body`]); the lane fold and the tail as [`forward_body`].
     #[target_feature(enable = "avx512f")]
     fn fused_avx512_impl<const NO: usize>(
-        z: &[f64],
-        c: &[f64],
-        inv_den: f64,
-        s: &mut [f64],
-        w: &mut [f64],
+        z: &[Real],
+        c: &[Real],
+        inv_den: Real,
+        s: &mut [Real],
+        w: &mut [Real],
         fwd: usize,
-        out: &mut [f64; NO],
+        out: &mut [Real; NO],
         upd: Option<FusedUpdate<'_, NO>>,
     ) {
         let n = s.len();
@@ -826,7 +827,7 @@ mod x86 {
         if let Some(u) = &upd {
             assert!(w.len() >= u.offset + NO * n && u.s_old.len() >= n, "fused update out of range");
         }
-        let g: [f64; NO] = core::array::from_fn(|r| upd.map_or(0.0, |u| u.gain * u.err[r]));
+        let g: [Real; NO] = core::array::from_fn(|r| upd.map_or(0.0, |u| u.gain * u.err[r]));
         let gv: [__m512d; NO] = core::array::from_fn(|r| _mm512_set1_pd(g[r]));
         let mut acc = [[_mm512_setzero_pd(); 2]; NO];
         let wp = w.as_mut_ptr();
@@ -835,7 +836,7 @@ mod x86 {
         macro_rules! chunk {
             ($i0:expr, $vq:expr) => {{
                 let i0: usize = $i0;
-                let vq: &[f64; CHUNK] = $vq;
+                let vq: &[Real; CHUNK] = $vq;
                 // SAFETY: i0 + 16 <= full · 16 <= n = s.len(); fwd + r n + i0 + 16 <= fwd + NO n
                 // <= w.len(), and likewise for the update (asserted above).
                 unsafe {
@@ -879,7 +880,7 @@ mod x86 {
             s[t0..].copy_from_slice(&v[..n - t0]);
         }
         for (r, o) in out.iter_mut().enumerate() {
-            let mut lanes = [0.0f64; 16];
+            let mut lanes = [0.0 as Real; 16];
             // SAFETY: lanes has 16 slots.
             unsafe {
                 _mm512_storeu_pd(lanes.as_mut_ptr(), acc[r][0]);
@@ -897,13 +898,13 @@ mod x86 {
         }
     }
     pub(super) fn fused_avx512<const NO: usize>(
-        z: &[f64],
-        c: &[f64],
-        inv_den: f64,
-        s: &mut [f64],
-        w: &mut [f64],
+        z: &[Real],
+        c: &[Real],
+        inv_den: Real,
+        s: &mut [Real],
+        w: &mut [Real],
         fwd: usize,
-        out: &mut [f64; NO],
+        out: &mut [Real; NO],
         upd: Option<FusedUpdate<'_, NO>>,
     ) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
@@ -911,18 +912,18 @@ mod x86 {
     }
 
     #[target_feature(enable = "avx2,fma")]
-    fn factors_avx2_impl(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+    fn factors_avx2_impl(z: &[Real], inv_den: Real, lb: usize, lo: &mut [Real], hi: &mut [Real]) {
         factors_body(z, inv_den, lb, lo, hi)
     }
     #[target_feature(enable = "avx512f")]
-    fn factors_avx512_impl(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+    fn factors_avx512_impl(z: &[Real], inv_den: Real, lb: usize, lo: &mut [Real], hi: &mut [Real]) {
         factors_body(z, inv_den, lb, lo, hi)
     }
-    pub(super) fn factors_avx2(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+    pub(super) fn factors_avx2(z: &[Real], inv_den: Real, lb: usize, lo: &mut [Real], hi: &mut [Real]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { factors_avx2_impl(z, inv_den, lb, lo, hi) }
     }
-    pub(super) fn factors_avx512(z: &[f64], inv_den: f64, lb: usize, lo: &mut [f64], hi: &mut [f64]) {
+    pub(super) fn factors_avx512(z: &[Real], inv_den: Real, lb: usize, lo: &mut [Real], hi: &mut [Real]) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { factors_avx512_impl(z, inv_den, lb, lo, hi) }
     }
@@ -934,20 +935,20 @@ mod x86 {
     #[target_feature(enable = "avx512f")]
     #[allow(clippy::too_many_arguments)]
     fn forward_update_factors_avx512_impl<const NO: usize>(
-        w: &mut [f64],
+        w: &mut [Real],
         fwd: usize,
-        lo: &[f64; 16],
-        hi: &[f64],
-        out: &mut [f64; NO],
+        lo: &[Real; 16],
+        hi: &[Real],
+        out: &mut [Real; NO],
         upd: usize,
-        lo_old: &[f64; 16],
-        hi_old: &[f64],
-        gain: f64,
-        err: &[f64; NO],
+        lo_old: &[Real; 16],
+        hi_old: &[Real],
+        gain: Real,
+        err: &[Real; NO],
     ) {
         let n = 16 * hi.len();
         assert!(hi_old.len() == hi.len() && w.len() >= fwd.max(upd) + NO * n, "weights out of range");
-        let g: [f64; NO] = core::array::from_fn(|r| gain * err[r]);
+        let g: [Real; NO] = core::array::from_fn(|r| gain * err[r]);
         // SAFETY: lo and lo_old have 16 entries.
         let (m0, m1) = unsafe { (_mm512_loadu_pd(lo_old.as_ptr()), _mm512_loadu_pd(lo_old.as_ptr().add(8))) };
         let mut acc = [[_mm512_setzero_pd(); 2]; NO];
@@ -976,7 +977,7 @@ mod x86 {
         // SAFETY: lo has 16 entries.
         let (l0, l1) = unsafe { (_mm512_loadu_pd(lo.as_ptr()), _mm512_loadu_pd(lo.as_ptr().add(8))) };
         for (o, a) in out.iter_mut().zip(&acc) {
-            let mut lanes = [0.0f64; 16];
+            let mut lanes = [0.0 as Real; 16];
             // SAFETY: lanes has 16 slots.
             unsafe {
                 _mm512_storeu_pd(lanes.as_mut_ptr(), _mm512_mul_pd(a[0], l0));
@@ -987,42 +988,42 @@ mod x86 {
     }
     #[allow(clippy::too_many_arguments)]
     pub(super) fn forward_update_factors_avx512<const NO: usize>(
-        w: &mut [f64],
+        w: &mut [Real],
         fwd: usize,
-        lo: &[f64; 16],
-        hi: &[f64],
-        out: &mut [f64; NO],
+        lo: &[Real; 16],
+        hi: &[Real],
+        out: &mut [Real; NO],
         upd: usize,
-        lo_old: &[f64; 16],
-        hi_old: &[f64],
-        gain: f64,
-        err: &[f64; NO],
+        lo_old: &[Real; 16],
+        hi_old: &[Real],
+        gain: Real,
+        err: &[Real; NO],
     ) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { forward_update_factors_avx512_impl(w, fwd, lo, hi, out, upd, lo_old, hi_old, gain, err) }
     }
 
-    pub(super) fn basis_avx2(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+    pub(super) fn basis_avx2(z: &[Real], c: &[Real], inv_den: Real, s: &mut [Real]) {
         // SAFETY: AVX2 and FMA were detected before this kernel was selected (module docs).
         unsafe { basis_avx2_impl(z, c, inv_den, s) }
     }
-    pub(super) fn basis_avx512(z: &[f64], c: &[f64], inv_den: f64, s: &mut [f64]) {
+    pub(super) fn basis_avx512(z: &[Real], c: &[Real], inv_den: Real, s: &mut [Real]) {
         // SAFETY: AVX-512F was detected before this kernel was selected (module docs).
         unsafe { basis_avx512_impl(z, c, inv_den, s) }
     }
-    pub(super) fn forward_avx2(w: &[f64], s: &[f64], out: &mut [f64]) {
+    pub(super) fn forward_avx2(w: &[Real], s: &[Real], out: &mut [Real]) {
         // SAFETY: as above.
         unsafe { forward_avx2_impl(w, s, out) }
     }
-    pub(super) fn forward_avx512(w: &[f64], s: &[f64], out: &mut [f64]) {
+    pub(super) fn forward_avx512(w: &[Real], s: &[Real], out: &mut [Real]) {
         // SAFETY: as above.
         unsafe { forward_avx512_impl(w, s, out) }
     }
-    pub(super) fn update_avx2(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    pub(super) fn update_avx2(w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
         // SAFETY: as above.
         unsafe { update_avx2_impl(w, s, gain, err) }
     }
-    pub(super) fn update_avx512(w: &mut [f64], s: &[f64], gain: f64, err: &[f64]) {
+    pub(super) fn update_avx512(w: &mut [Real], s: &[Real], gain: Real, err: &[Real]) {
         // SAFETY: as above.
         unsafe { update_avx512_impl(w, s, gain, err) }
     }
@@ -1032,26 +1033,26 @@ mod x86 {
 mod tests {
     use super::*;
 
-    fn input(d: usize, seed: u64) -> Vec<f64> {
+    fn input(d: usize, seed: u64) -> Vec<Real> {
         let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (0..d)
             .map(|_| {
                 x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                ((x >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
+                ((x >> 11) as Real / (1u64 << 53) as Real) * 4.0 - 2.0
             })
             .collect()
     }
 
     #[test]
     fn exp_vec_matches_libm() {
-        let mut worst: f64 = 0.0;
+        let mut worst: Real = 0.0;
         for i in 0..20000 {
-            let x = -700.0 + 709.0 * i as f64 / 20000.0;
+            let x = -700.0 + 709.0 * i as Real / 20000.0;
             let (a, b) = (exp_vec(x), x.exp());
             worst = worst.max(((a - b) / b).abs());
         }
         assert!(worst < 1e-15, "worst relative error {worst}");
-        assert!(exp_vec(f64::NAN).is_nan());
+        assert!(exp_vec(Real::NAN).is_nan());
         assert_eq!(exp_vec(0.0), 1.0);
     }
 
@@ -1068,7 +1069,7 @@ mod tests {
                 g.eval(&z, &mut sg);
                 for i in 0..1 << d {
                     // Also against libm and an explicit centre loop.
-                    let d2: f64 = (0..d).map(|k| (z[k] - g.centre(i, k)).powi(2)).sum();
+                    let d2: Real = (0..d).map(|k| (z[k] - g.centre(i, k)).powi(2)).sum();
                     let exact = (-d2 / (2.0 * b * b)).exp();
                     assert!(((sf[i] - sg[i]) / sg[i]).abs() < 1e-12, "d={d} i={i}: {} vs {}", sf[i], sg[i]);
                     assert!(((sg[i] - exact) / exact).abs() < 1e-12);
@@ -1090,7 +1091,7 @@ mod tests {
             for i in 0..1 << d {
                 assert!(((fac.value(i, f.lo_len()) - s[i]) / s[i]).abs() < 1e-12);
             }
-            let mut w: Vec<f64> = (0..2 << d).map(|i| (i as f64 * 0.77).cos()).collect();
+            let mut w: Vec<Real> = (0..2 << d).map(|i| (i as Real * 0.77).cos()).collect();
             let mut w2 = w.clone();
             let (mut o1, mut o2) = ([0.0; 2], [0.0; 2]);
             let mut bits: Vec<(u64, Vec<u64>)> = Vec::new();
@@ -1124,7 +1125,7 @@ mod tests {
         let z = input(12, 7);
         let mut w = vec![0.0; 2 * 4096];
         for (i, wi) in w.iter_mut().enumerate() {
-            *wi = (i as f64 * 0.37).sin();
+            *wi = (i as Real * 0.37).sin();
         }
         let mut results = Vec::new();
         for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
@@ -1158,8 +1159,8 @@ mod tests {
             let base =
                 GaussianLayer::new(d, n, layout, 0.7, WidthConvention::TwoBSquared).unwrap().with_factorisation(false);
             let z = input(d, 11);
-            let s_old: Vec<f64> = (0..n).map(|i| (i as f64 * 0.13).cos().abs()).collect();
-            let w0: Vec<f64> = (0..4 * n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let s_old: Vec<Real> = (0..n).map(|i| (i as Real * 0.13).cos().abs()).collect();
+            let w0: Vec<Real> = (0..4 * n).map(|i| (i as Real * 0.37).sin()).collect();
             for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
                 let Ok(l) = base.clone().with_kernel(k) else { continue };
                 for offset in [2 * n, 0] {
@@ -1189,9 +1190,9 @@ mod tests {
                                 -1.0
                             }
                         }
-                        CentreLayout::Diagonal => -1.0 + 2.0 * i as f64 / (n - 1) as f64,
+                        CentreLayout::Diagonal => -1.0 + 2.0 * i as Real / (n - 1) as Real,
                     };
-                    let d2: f64 = (0..d).map(|k| (z[k] - c(k)).powi(2)).sum();
+                    let d2: Real = (0..d).map(|k| (z[k] - c(k)).powi(2)).sum();
                     let want = (-d2 / (2.0 * 0.49)).exp();
                     let mut s = vec![0.0; n];
                     l.eval(&z, &mut s);
@@ -1212,7 +1213,7 @@ mod tests {
             let (mut f, mut f_old) = (base.new_factors(), base.new_factors());
             base.eval_factors(&input(d, 5), &mut f);
             base.eval_factors(&input(d, 6), &mut f_old);
-            let w0: Vec<f64> = (0..6 * n).map(|i| (i as f64 * 0.61).cos()).collect();
+            let w0: Vec<Real> = (0..6 * n).map(|i| (i as Real * 0.61).cos()).collect();
             for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
                 let Ok(l) = base.clone().with_kernel(k) else { continue };
                 for (fwd, upd) in [(0, 4 * n), (4 * n, 2 * n), (2 * n, 2 * n)] {
@@ -1238,14 +1239,14 @@ mod tests {
         let mut s = [0.0; 5];
         l.eval(&z, &mut s);
         for i in 0..5 {
-            let c = -1.0 + 0.5 * i as f64;
+            let c = -1.0 + 0.5 * i as Real;
             let want = (-((0.2 - c).powi(2) + (-0.3 - c).powi(2))).exp();
             assert!((s[i] - want).abs() < 1e-15);
         }
         let mut w = vec![1.0; 10];
         let mut out = [0.0; 2];
         l.forward(&w, &s, &mut out);
-        assert!((out[0] - s.iter().sum::<f64>()).abs() < 1e-14);
+        assert!((out[0] - s.iter().sum::<Real>()).abs() < 1e-14);
         l.update(&mut w, &s, 0.1, &[1.0, -2.0]);
         assert!((w[3] - (1.0 - 0.1 * s[3])).abs() < 1e-15);
         assert!((w[5 + 3] - (1.0 + 0.2 * s[3])).abs() < 1e-15);

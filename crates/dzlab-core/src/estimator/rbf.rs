@@ -24,6 +24,7 @@
 //! [`RbfLayer::eval_reference`] is the reference: one libm `exp` per node. Both paths agree with it
 //! to 10⁻¹² relative (tested; the direct path to ~10⁻¹⁵, the factorisation's rounding of
 //! exponents up to 600 in magnitude costs up to ~10⁻¹³).
+use crate::Real;
 
 use crate::ParamError;
 use crate::math::{exp, exp_low_latency, exp_low_latency_in_range};
@@ -35,7 +36,7 @@ pub const MAX_NODES: usize = 32;
 pub const MAX_BLOCKS: usize = MAX_NODES / LANES;
 
 /// `B` blocks of [`LANES`] node values: node `LANES · b + l` is `[b][l]`.
-pub type Blocks<const B: usize> = [[f64; LANES]; B];
+pub type Blocks<const B: usize> = [[Real; LANES]; B];
 
 /// Nodes per evaluation block (a multiple of every vector width in use: 2 for SSE2/NEON, 4 for AVX).
 pub const LANES: usize = 4;
@@ -55,11 +56,11 @@ pub enum WidthConvention {
 pub struct RbfLayer {
     len: usize,
     /// Centres; 0 in the padding.
-    centres: [f64; MAX_NODES],
+    centres: [Real; MAX_NODES],
     /// `1 / den_i`; 0 in the padding.
-    inv_den: [f64; MAX_NODES],
+    inv_den: [Real; MAX_NODES],
     /// 1 for a node, 0 for padding.
-    mask: [f64; MAX_NODES],
+    mask: [Real; MAX_NODES],
     lattice: Option<Lattice>,
 }
 
@@ -69,7 +70,7 @@ const LATTICE_MAX_P: usize = 15;
 /// `B⁰ … B¹⁵`, each as `B^(2^m) · B^(k − 2^m)` (`2^m` the highest power of two in `k`): fourteen
 /// multiplications, at most four in sequence.
 #[inline(always)]
-fn powers(b: f64) -> [f64; LATTICE_MAX_P + 1] {
+fn powers(b: Real) -> [Real; LATTICE_MAX_P + 1] {
     let b2 = b * b;
     let b3 = b2 * b;
     let b4 = b2 * b2;
@@ -82,32 +83,32 @@ fn powers(b: f64) -> [f64; LATTICE_MAX_P + 1] {
 /// Centres `c₀ + p_i δ` with one common `a = 1/den` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Lattice {
-    c0: f64,
-    delta: f64,
-    a: f64,
+    c0: Real,
+    delta: Real,
+    a: Real,
     /// Lattice index per node (0 in the padding).
     p: [u8; MAX_NODES],
     /// `K_i = exp(−a δ² p_i²)` (0 in the padding, which makes `ζ = 0` there).
-    k: [f64; MAX_NODES],
+    k: [Real; MAX_NODES],
     /// `δ p_max`.
-    reach: f64,
+    reach: Real,
 }
 
 impl Lattice {
     /// Detects the lattice structure of ascending centres with a common width.
-    fn detect(centres: &[f64], inv_den: &[f64]) -> Option<Self> {
+    fn detect(centres: &[Real], inv_den: &[Real]) -> Option<Self> {
         let a = inv_den[0];
         if centres.len() < 3 || inv_den.iter().any(|&x| x != a) || centres.windows(2).any(|w| w[1] <= w[0]) {
             return None;
         }
         let c0 = centres[0];
         let span = centres[centres.len() - 1] - c0;
-        let min_gap = centres.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
-        let tol = 1e-12 * centres.iter().fold(1.0f64, |m, c| m.max(c.abs()));
+        let min_gap = centres.windows(2).map(|w| w[1] - w[0]).fold(Real::INFINITY, Real::min);
+        let tol = 1e-12 * centres.iter().fold(1.0 as Real, |m, c| m.max(c.abs()));
         (1..=8u32).find_map(|m| {
-            let delta = min_gap / m as f64;
+            let delta = min_gap / m as Real;
             let p_max = crate::math::round(span / delta);
-            if p_max > LATTICE_MAX_P as f64 {
+            if p_max > LATTICE_MAX_P as Real {
                 return None;
             }
             let mut l = Self { c0, delta, a, p: [0; MAX_NODES], k: [0.0; MAX_NODES], reach: delta * p_max };
@@ -126,7 +127,7 @@ impl Lattice {
     /// The exponents `(−a u², 2 a δ u)` of `A` and `B` at `x`, or `None` where a factor could leave
     /// the floating-point range (then both lie in (−600, 600)).
     #[inline(always)]
-    fn exponents(&self, x: f64) -> Option<[f64; 2]> {
+    fn exponents(&self, x: Real) -> Option<[Real; 2]> {
         let u = x - self.c0;
         let r = u.abs() + self.reach;
         // Written so that a NaN input also falls back to the direct formula.
@@ -138,7 +139,7 @@ impl Lattice {
 
     /// `ζ` of the first `B` blocks from the factors `[A, B]`.
     #[inline(always)]
-    fn eval_factored<const B: usize>(&self, [big_a, b]: [f64; 2]) -> Blocks<B> {
+    fn eval_factored<const B: usize>(&self, [big_a, b]: [Real; 2]) -> Blocks<B> {
         let pw = powers(b);
         let mut phi = [[0.0; LANES]; B];
         for (blk, out) in phi.iter_mut().enumerate() {
@@ -155,12 +156,12 @@ impl Lattice {
 impl RbfLayer {
     /// Layer with the given centres (input unit) and one width `b > 0` per node (or a single width
     /// repeated when `widths.len() == 1`).
-    pub fn new(centres: &[f64], widths: &[f64], convention: WidthConvention) -> Result<Self, ParamError> {
+    pub fn new(centres: &[Real], widths: &[Real], convention: WidthConvention) -> Result<Self, ParamError> {
         if centres.is_empty() || centres.len() > MAX_NODES {
-            return Err(ParamError::new("centres", centres.len() as f64, "1..=32 nodes"));
+            return Err(ParamError::new("centres", centres.len() as Real, "1..=32 nodes"));
         }
         if widths.len() != 1 && widths.len() != centres.len() {
-            return Err(ParamError::new("width", widths.len() as f64, "one width, or one per centre"));
+            return Err(ParamError::new("width", widths.len() as Real, "one width, or one per centre"));
         }
         let mut layer = Self {
             len: centres.len(),
@@ -198,7 +199,7 @@ impl RbfLayer {
     }
 
     /// Node centres.
-    pub fn centres(&self) -> &[f64] {
+    pub fn centres(&self) -> &[Real] {
         &self.centres[..self.len]
     }
 
@@ -217,7 +218,7 @@ impl RbfLayer {
     /// lattice path where valid, else the direct one. `B` is a constant so that the compiler
     /// unrolls the blocks and keeps them in registers.
     #[inline(always)]
-    pub fn eval_blocks<const B: usize>(&self, x: f64) -> Blocks<B> {
+    pub fn eval_blocks<const B: usize>(&self, x: Real) -> Blocks<B> {
         let factors = self.lattice_exponents(x).map(exp_low_latency_in_range);
         self.eval_blocks_with_factors::<B>(x, factors)
     }
@@ -227,14 +228,14 @@ impl RbfLayer {
     /// several layers (the joints of an arm) computes all their exponentials in one vector pass
     /// ([`crate::math::exp_low_latency_in_range`]; the exponents lie in (−600, 600)).
     #[inline(always)]
-    pub fn lattice_exponents(&self, x: f64) -> Option<[f64; 2]> {
+    pub fn lattice_exponents(&self, x: Real) -> Option<[Real; 2]> {
         self.lattice.as_ref().and_then(|l| l.exponents(x))
     }
 
     /// Second half: `ζ(x)` from `factors` = the exponentials of [`Self::lattice_exponents`]`(x)`
     /// (or `None`: the direct path).
     #[inline(always)]
-    pub fn eval_blocks_with_factors<const B: usize>(&self, x: f64, factors: Option<[f64; 2]>) -> Blocks<B> {
+    pub fn eval_blocks_with_factors<const B: usize>(&self, x: Real, factors: Option<[Real; 2]>) -> Blocks<B> {
         debug_assert!(self.blocks() <= B && LANES * B <= MAX_NODES);
         match (&self.lattice, factors) {
             (Some(l), Some(f)) => l.eval_factored::<B>(f),
@@ -244,7 +245,7 @@ impl RbfLayer {
 
     /// `ζ(x)` by the direct formula with the vectorised exponential, padding 0.
     #[inline(always)]
-    pub fn eval_blocks_direct<const B: usize>(&self, x: f64) -> Blocks<B> {
+    pub fn eval_blocks_direct<const B: usize>(&self, x: Real) -> Blocks<B> {
         let mut phi = [[0.0; LANES]; B];
         for (blk, out) in phi.iter_mut().enumerate() {
             for (l, o) in out.iter_mut().enumerate() {
@@ -258,7 +259,7 @@ impl RbfLayer {
 
     /// `ζ(x)` and `ζ'(x)`, `ζ'_i = −2 (x − c_i) / den_i · ζ_i`, in blocks (see [`Self::eval_blocks`]).
     #[inline(always)]
-    pub fn eval_blocks_with_derivative<const B: usize>(&self, x: f64) -> (Blocks<B>, Blocks<B>) {
+    pub fn eval_blocks_with_derivative<const B: usize>(&self, x: Real) -> (Blocks<B>, Blocks<B>) {
         let factors = self.lattice_exponents(x).map(exp_low_latency_in_range);
         self.eval_blocks_with_derivative_factors::<B>(x, factors)
     }
@@ -268,8 +269,8 @@ impl RbfLayer {
     #[inline(always)]
     pub fn eval_blocks_with_derivative_factors<const B: usize>(
         &self,
-        x: f64,
-        factors: Option<[f64; 2]>,
+        x: Real,
+        factors: Option<[Real; 2]>,
     ) -> (Blocks<B>, Blocks<B>) {
         let phi = self.eval_blocks_with_factors::<B>(x, factors);
         let mut dphi = [[0.0; LANES]; B];
@@ -284,13 +285,13 @@ impl RbfLayer {
 
     /// Hidden-layer outputs `ζ(x)` into `phi[..len]`.
     #[inline]
-    pub fn eval(&self, x: f64, phi: &mut [f64]) {
+    pub fn eval(&self, x: Real, phi: &mut [Real]) {
         let p = self.eval_blocks::<MAX_BLOCKS>(x);
         phi[..self.len].copy_from_slice(&p.as_flattened()[..self.len]);
     }
 
     /// `ζ(x)` by the direct formula with libm's `exp`, one call per node (the reference).
-    pub fn eval_reference(&self, x: f64, phi: &mut [f64]) {
+    pub fn eval_reference(&self, x: Real, phi: &mut [Real]) {
         for i in 0..self.len {
             let d = x - self.centres[i];
             phi[i] = exp(-d * d * self.inv_den[i]);
@@ -299,7 +300,7 @@ impl RbfLayer {
 
     /// `ζ(x)` and `ζ'(x) = dζ/dx = −2 (x − c_i) / den_i · ζ_i` into `phi` and `dphi`.
     #[inline]
-    pub fn eval_with_derivative(&self, x: f64, phi: &mut [f64], dphi: &mut [f64]) {
+    pub fn eval_with_derivative(&self, x: Real, phi: &mut [Real], dphi: &mut [Real]) {
         let (p, d) = self.eval_blocks_with_derivative::<MAX_BLOCKS>(x);
         phi[..self.len].copy_from_slice(&p.as_flattened()[..self.len]);
         dphi[..self.len].copy_from_slice(&d.as_flattened()[..self.len]);
@@ -307,7 +308,7 @@ impl RbfLayer {
 
     /// Network output `Wᵀ ζ(x)` for weights `w[..len]`.
     #[inline]
-    pub fn output(&self, w: &[f64], x: f64) -> f64 {
+    pub fn output(&self, w: &[Real], x: Real) -> Real {
         let mut phi = [0.0; MAX_NODES];
         self.eval(x, &mut phi);
         (0..self.len).map(|i| w[i] * phi[i]).sum()
@@ -319,7 +320,7 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const C: [f64; 7] = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
+    const C: [Real; 7] = [-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0];
 
     #[test]
     fn width_conventions() {
@@ -341,7 +342,7 @@ mod tests {
 
     #[test]
     fn padding_is_exactly_zero() {
-        for c in [&C[..], &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + core::f64::consts::PI][..]] {
+        for c in [&C[..], &[-50.0, -20.0, -10.0, 0.0, 10.0, 20.0, 40.0 + crate::math::consts::PI][..]] {
             let l = RbfLayer::new(c, &[100.0], WidthConvention::TwoBSquared).unwrap();
             assert_eq!(l.blocks(), 2);
             let (v, dv) = l.eval_blocks_with_derivative::<MAX_BLOCKS>(40.0);
@@ -353,9 +354,9 @@ mod tests {
     #[test]
     fn lattice_detection() {
         assert!(RbfLayer::new(&C, &[100.0], WidthConvention::TwoBSquared).unwrap().is_lattice());
-        let not = |c: &[f64], w: &[f64]| !RbfLayer::new(c, w, WidthConvention::TwoBSquared).unwrap().is_lattice();
+        let not = |c: &[Real], w: &[Real]| !RbfLayer::new(c, w, WidthConvention::TwoBSquared).unwrap().is_lattice();
         // Irrational spacing, unsorted centres, per-node widths, or p_max > 15: direct evaluation.
-        assert!(not(&[0.0, 1.0, 1.0 + core::f64::consts::PI], &[1.0]));
+        assert!(not(&[0.0, 1.0, 1.0 + crate::math::consts::PI], &[1.0]));
         assert!(not(&[0.0, 2.0, 1.0], &[1.0]));
         assert!(not(&[0.0, 1.0, 2.0], &[1.0, 2.0, 1.0]));
         assert!(not(&[0.0, 1.0, 16.0], &[1.0]));
@@ -368,7 +369,7 @@ mod tests {
         fn eval_matches_reference(x in -5000.0f64..5000.0, b in 1.0f64..300.0, conv in any::<bool>(),
                                   n in 1usize..=32, lattice in any::<bool>()) {
             let conv = if conv { WidthConvention::TwoBSquared } else { WidthConvention::BSquared };
-            let c: [f64; 32] = core::array::from_fn(|i| -160.0 + 10.0 * i as f64 + 0.37 * (i * i) as f64);
+            let c: [Real; 32] = core::array::from_fn(|i| -160.0 + 10.0 * i as Real + 0.37 * (i * i) as Real);
             let l = if lattice { RbfLayer::new(&C, &[b], conv) } else { RbfLayer::new(&c[..n], &[b], conv) }.unwrap();
             prop_assert_eq!(l.is_lattice(), lattice);
             let (mut f, mut d) = ([0.0; 32], [0.0; 32]);
@@ -395,7 +396,7 @@ mod tests {
                 prop_assert!((fd - d[i]).abs() < 1e-8, "node {i}: fd {fd} analytic {}", d[i]);
             }
             let w = [1.0, -2.0, 0.5, 3.0, 0.0, 1.0, -1.0];
-            let direct: f64 = (0..7).map(|i| w[i] * p[i]).sum();
+            let direct: Real = (0..7).map(|i| w[i] * p[i]).sum();
             prop_assert!((l.output(&w, x) - direct).abs() < 1e-12);
         }
     }

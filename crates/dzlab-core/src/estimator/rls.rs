@@ -26,6 +26,7 @@
 //! Stop rule (Fig. 3): stop when `‖P‖_F < threshold`. Under forgetting `P` does not go to zero:
 //! for a stationary regressor with `R = E[Φ Φᵀ]` it settles near `(1 − λ) R⁻¹`
 //! ([`covariance_floor`]); a threshold below that floor is never reached.
+use crate::Real;
 
 use crate::ParamError;
 
@@ -33,28 +34,28 @@ use crate::ParamError;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rls2 {
     /// Forgetting factor `λ ∈ (0, 1]` (1 = no forgetting).
-    pub lambda: f64,
+    pub lambda: Real,
 }
 
 /// Estimate and covariance of an [`Rls2`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rls2State {
     /// `Θ`.
-    pub theta: [f64; 2],
+    pub theta: [Real; 2],
     /// `P` (symmetric positive definite).
-    pub p: [[f64; 2]; 2],
+    pub p: [[Real; 2]; 2],
     /// Number of samples learnt from.
     pub samples: u64,
     /// Forgetting-weighted sum of squared a-posteriori errors `Σ λ^(k−i) ε_i²` (for the noise
     /// variance behind [`DeadZoneRls::confidence`]).
-    pub sse: f64,
+    pub sse: Real,
     /// Forgetting-weighted sample count `Σ λ^(k−i)`.
-    pub weight: f64,
+    pub weight: Real,
 }
 
 impl Rls2 {
     /// Validated constructor.
-    pub fn new(lambda: f64) -> Result<Self, ParamError> {
+    pub fn new(lambda: Real) -> Result<Self, ParamError> {
         if lambda > 0.0 && lambda <= 1.0 {
             Ok(Self { lambda })
         } else {
@@ -63,13 +64,13 @@ impl Rls2 {
     }
 
     /// State with estimate `theta0` and covariance `p0 · I`.
-    pub fn initial_state(theta0: [f64; 2], p0: f64) -> Rls2State {
+    pub fn initial_state(theta0: [Real; 2], p0: Real) -> Rls2State {
         Rls2State { theta: theta0, p: [[p0, 0.0], [0.0, p0]], samples: 0, sse: 0.0, weight: 0.0 }
     }
 
     /// One update with regressor `phi` and measurement `y`; returns the a-priori error `E`.
     #[inline]
-    pub fn update(&self, st: &mut Rls2State, phi: [f64; 2], y: f64) -> f64 {
+    pub fn update(&self, st: &mut Rls2State, phi: [Real; 2], y: Real) -> Real {
         let e = y - (phi[0] * st.theta[0] + phi[1] * st.theta[1]);
         let p = st.p;
         let pphi = [p[0][0] * phi[0] + p[0][1] * phi[1], p[1][0] * phi[0] + p[1][1] * phi[1]];
@@ -92,7 +93,7 @@ impl Rls2 {
     }
 
     /// Frobenius norm of `P` (the stop rule's figure).
-    pub fn covariance_norm(st: &Rls2State) -> f64 {
+    pub fn covariance_norm(st: &Rls2State) -> Real {
         let p = &st.p;
         crate::math::sqrt(p[0][0] * p[0][0] + p[0][1] * p[0][1] + p[1][0] * p[1][0] + p[1][1] * p[1][1])
     }
@@ -101,7 +102,7 @@ impl Rls2 {
 /// `‖(1 − λ) R⁻¹‖_F`, the level the covariance settles at under forgetting for a stationary
 /// regressor with second-moment matrix `r = E[Φ Φᵀ]` (positive definite). For `λ = 1` the floor
 /// is 0: without forgetting the covariance keeps shrinking.
-pub fn covariance_floor(lambda: f64, r: [[f64; 2]; 2]) -> f64 {
+pub fn covariance_floor(lambda: Real, r: [[Real; 2]; 2]) -> Real {
     let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
     let s = (1.0 - lambda) / det;
     let inv = [[r[1][1] * s, -r[0][1] * s], [-r[1][0] * s, r[0][0] * s]];
@@ -116,7 +117,7 @@ pub enum Gate {
     /// Learn only when `τ` is outside the current estimated band and `|q̇| ≥ min_speed` [rad/s].
     Gated {
         /// Minimum joint speed for the joint to count as responding \[rad/s\].
-        min_speed: f64,
+        min_speed: Real,
     },
     /// Learn only when the whole window lies beyond the direction's *evidence bound* and
     /// `|q̇| ≥ min_speed`. The evidence bound of the positive direction is the lowest window-top
@@ -128,7 +129,7 @@ pub enum Gate {
     /// stays above the true offset as long as noise alone never pushes `|y|` past `y_floor`.
     Evidence {
         /// Minimum joint speed for the joint to count as responding \[rad/s\].
-        min_speed: f64,
+        min_speed: Real,
     },
 }
 
@@ -169,9 +170,9 @@ pub struct DeadZoneRls {
     /// Initial guess `[m, m h]` for both directions. The gate uses the current estimate, so start
     /// from an over-estimate of the band (`h` above the true offsets): then no in-band sample is
     /// ever admitted, and the band estimate shrinks onto the truth.
-    pub theta0: [f64; 2],
+    pub theta0: [Real; 2],
     /// Initial covariance `p0 · I`, > 0.
-    pub p0: f64,
+    pub p0: Real,
 }
 
 /// State of a [`DeadZoneRls`]: one RLS per direction.
@@ -183,20 +184,20 @@ pub struct DeadZoneRlsState {
     pub minus: Rls2State,
     /// Evidence bounds `[h⁺ bound, h⁻ bound]` of [`Gate::Evidence`] (`+∞` until the first proof;
     /// the other gates leave them at `+∞`).
-    pub bound: [f64; 2],
+    pub bound: [Real; 2],
 }
 
 /// Slopes and offsets in the form of seed 001 eq. (4): `h⁺ ≥ 0`, `h⁻ ≥ 0` (band `[−h⁻, h⁺]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZoneEstimate {
     /// `m⁺`.
-    pub slope_plus: f64,
+    pub slope_plus: Real,
     /// `h⁺`.
-    pub offset_plus: f64,
+    pub offset_plus: Real,
     /// `m⁻`.
-    pub slope_minus: f64,
+    pub slope_minus: Real,
     /// `h⁻`.
-    pub offset_minus: f64,
+    pub offset_minus: Real,
 }
 
 impl DeadZoneRls {
@@ -220,12 +221,12 @@ impl DeadZoneRls {
         DeadZoneRlsState {
             plus: Rls2::initial_state(self.theta0, self.p0),
             minus: Rls2::initial_state(self.theta0, self.p0),
-            bound: [f64::INFINITY; 2],
+            bound: [Real::INFINITY; 2],
         }
     }
 
     /// Each direction's state `[positive, negative]` under the stop rule `threshold`.
-    pub fn status(st: &DeadZoneRlsState, threshold: f64) -> [DirectionStatus; 2] {
+    pub fn status(st: &DeadZoneRlsState, threshold: Real) -> [DirectionStatus; 2] {
         let one = |s: &Rls2State| {
             if s.samples == 0 {
                 DirectionStatus::NotExcited
@@ -240,7 +241,7 @@ impl DeadZoneRls {
 
     /// Current estimates.
     pub fn estimate(st: &DeadZoneRlsState) -> DeadZoneEstimate {
-        let off = |t: [f64; 2]| if t[0] != 0.0 { t[1] / t[0] } else { 0.0 };
+        let off = |t: [Real; 2]| if t[0] != 0.0 { t[1] / t[0] } else { 0.0 };
         DeadZoneEstimate {
             slope_plus: st.plus.theta[0],
             offset_plus: off(st.plus.theta),
@@ -254,7 +255,7 @@ impl DeadZoneRls {
     /// any `y ≠ 0` proves the command left the band); noisy data goes through
     /// [`update_window`](Self::update_window).
     #[inline]
-    pub fn update(&self, st: &mut DeadZoneRlsState, tau: f64, y: f64, dq: f64) -> bool {
+    pub fn update(&self, st: &mut DeadZoneRlsState, tau: Real, y: Real, dq: Real) -> bool {
         let est = Self::estimate(st);
         let (plus, minus) = match self.gate {
             Gate::Literal => (tau > 0.0, tau < 0.0),
@@ -284,18 +285,18 @@ impl DeadZoneRls {
     pub fn update_window(
         &self,
         st: &mut DeadZoneRlsState,
-        tau: f64,
-        tau_min: f64,
-        tau_max: f64,
-        y: f64,
-        y_floor: f64,
-        dq: f64,
+        tau: Real,
+        tau_min: Real,
+        tau_max: Real,
+        y: Real,
+        y_floor: Real,
+        dq: Real,
     ) -> bool {
         let est = Self::estimate(st);
         // The band used by the gate stays within [0, initial guess]: an early wild estimate can
         // neither admit in-band samples nor lock the gate shut.
-        let cap = if self.theta0[0] != 0.0 { (self.theta0[1] / self.theta0[0]).max(0.0) } else { f64::INFINITY };
-        let band = |h: f64| if h.is_finite() { h.clamp(0.0, cap) } else { cap };
+        let cap = if self.theta0[0] != 0.0 { (self.theta0[1] / self.theta0[0]).max(0.0) } else { Real::INFINITY };
+        let band = |h: Real| if h.is_finite() { h.clamp(0.0, cap) } else { cap };
         let (plus, minus) = match self.gate {
             Gate::Literal => (tau > 0.0, tau < 0.0),
             Gate::Gated { min_speed } => {
@@ -318,12 +319,12 @@ impl DeadZoneRls {
     #[inline]
     fn evidence(
         st: &mut DeadZoneRlsState,
-        min_speed: f64,
-        y_floor: f64,
-        tau_min: f64,
-        tau_max: f64,
-        y: f64,
-        dq: f64,
+        min_speed: Real,
+        y_floor: Real,
+        tau_min: Real,
+        tau_max: Real,
+        y: Real,
+        dq: Real,
     ) -> (bool, bool) {
         if y > y_floor && tau_max > 0.0 {
             st.bound[0] = st.bound[0].min(tau_max);
@@ -336,15 +337,15 @@ impl DeadZoneRls {
 
     /// Stop rule of Fig. 3: both directions' `‖P‖_F` below `threshold` (a direction never learnt
     /// from keeps `P = p0 I` and never passes). Choose `threshold` above [`covariance_floor`].
-    pub fn converged(st: &DeadZoneRlsState, threshold: f64) -> bool {
+    pub fn converged(st: &DeadZoneRlsState, threshold: Real) -> bool {
         Rls2::covariance_norm(&st.plus) < threshold && Rls2::covariance_norm(&st.minus) < threshold
     }
 
     /// Covariance-based 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` of the estimates: `σ̂² = sse / (weight −
     /// 2)` (a-posteriori errors) times `P`, `h = (m h)/m` by the delta method. `None` per direction
     /// with fewer than 3 samples.
-    pub fn confidence(st: &DeadZoneRlsState) -> [Option<f64>; 4] {
-        let one = |s: &Rls2State| -> (Option<f64>, Option<f64>) {
+    pub fn confidence(st: &DeadZoneRlsState) -> [Option<Real>; 4] {
+        let one = |s: &Rls2State| -> (Option<Real>, Option<Real>) {
             if s.samples < 3 || s.weight <= 2.0 {
                 return (None, None);
             }
@@ -372,7 +373,7 @@ mod tests {
         let rls = Rls2::new(1.0).unwrap();
         let mut st = Rls2::initial_state([0.0, 0.0], 1e6);
         for k in 0..200 {
-            let tau = 20.0 + (k as f64 * 0.37).sin() * 10.0;
+            let tau = 20.0 + (k as Real * 0.37).sin() * 10.0;
             rls.update(&mut st, [tau, -1.0], 0.84 * tau - 0.84 * 13.8);
         }
         assert!((st.theta[0] - 0.84).abs() < 1e-6, "{:?}", st.theta);
@@ -389,7 +390,7 @@ mod tests {
         let (g, l) = (mk(Gate::Gated { min_speed: 0.0 }), mk(Gate::Literal));
         let (mut sg, mut sl) = (g.initial_state(), l.initial_state());
         for k in 0..5000 {
-            let tau = 40.0 * (k as f64 * 0.01).sin();
+            let tau = 40.0 * (k as Real * 0.01).sin();
             let y = truth.apply(tau);
             g.update(&mut sg, tau, y, 1.0);
             l.update(&mut sl, tau, y, 1.0);
@@ -414,7 +415,7 @@ mod tests {
         };
         let mut st = est.initial_state();
         for k in 0..4000 {
-            let c = 45.0 * (k as f64 * 0.013).sin();
+            let c = 45.0 * (k as Real * 0.013).sin();
             let (lo, hi) = (c - 2.0, c + 2.0);
             // y of a window wholly on one branch is the branch at the mean command; a window
             // reaching more than its half-width into the band would give garbage.
@@ -443,11 +444,11 @@ mod tests {
                 DeadZoneRls { rls: Rls2::new(1.0).unwrap(), gate: Gate::Evidence { min_speed: 0.1 }, theta0, p0: 1e9 };
             let mut st = est.initial_state();
             for k in 0..6000 {
-                let c = 45.0 * (k as f64 * 0.011).sin();
+                let c = 45.0 * (k as Real * 0.011).sin();
                 let (lo, hi) = (c - 1.5, c + 1.5);
                 // In-band noise of ±0.4 (below the floor of 0.5); out of band the exact branch
                 // at the mean command (windows straddling an edge get an in-between value).
-                let wobble = 0.4 * (k as f64 * 1.7).sin();
+                let wobble = 0.4 * (k as Real * 1.7).sin();
                 let y = if lo > 31.0 || hi < -3.5 {
                     truth.apply(c)
                 } else if hi > 31.0 || lo < -3.5 {
@@ -476,7 +477,7 @@ mod tests {
         };
         let mut st = est.initial_state();
         for k in 0..1000 {
-            let c = 20.0 * (k as f64 * 0.01).sin();
+            let c = 20.0 * (k as Real * 0.01).sin();
             assert!(!est.update_window(&mut st, c, c - 1.0, c + 1.0, 0.3, 0.5, 1.0));
         }
         assert_eq!(DeadZoneRls::status(&st, 0.05), [DirectionStatus::NotExcited; 2]);

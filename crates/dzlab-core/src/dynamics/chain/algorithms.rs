@@ -5,6 +5,7 @@
 //! and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear Dyn. 16 (2021), which is
 //! also Pinocchio's `computeCoriolisMatrix`. RNEA, ABA and CRBA work in the bodies' local frames,
 //! the Coriolis matrix and the Jacobian in the base frame.
+use crate::Real;
 
 use super::spatial::{Force, Inertia, Motion, Se3, V3, skew};
 use super::{AbaData, ChainData, ChainModel, JointKind, RneaData};
@@ -22,7 +23,7 @@ fn subspace<const N: usize>(model: &ChainModel<N>, i: usize) -> Motion {
 
 /// `S_iᵀ f` without forming the product.
 #[inline(always)]
-fn project<const N: usize>(model: &ChainModel<N>, i: usize, f: &Force) -> f64 {
+fn project<const N: usize>(model: &ChainModel<N>, i: usize, f: &Force) -> Real {
     match model.kind[i] {
         JointKind::Revolute => model.axis[i].dot(&f.ang),
         JointKind::Prismatic => model.axis[i].dot(&f.lin),
@@ -211,12 +212,12 @@ pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N
 }
 
 #[inline(always)]
-fn m6(v: &Motion) -> Vector6<f64> {
+fn m6(v: &Motion) -> Vector6<Real> {
     Vector6::new(v.lin.x, v.lin.y, v.lin.z, v.ang.x, v.ang.y, v.ang.z)
 }
 
 #[inline(always)]
-fn blocks(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>) -> Matrix6<f64> {
+fn blocks(a: &Matrix3<Real>, b: &Matrix3<Real>, c: &Matrix3<Real>, d: &Matrix3<Real>) -> Matrix6<Real> {
     let mut m = Matrix6::zeros();
     m.fixed_view_mut::<3, 3>(0, 0).copy_from(a);
     m.fixed_view_mut::<3, 3>(0, 3).copy_from(b);
@@ -226,7 +227,7 @@ fn blocks(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, d: &Matrix3<f64>
 }
 
 #[inline(always)]
-fn inertia6(y: &Inertia) -> Matrix6<f64> {
+fn inertia6(y: &Inertia) -> Matrix6<Real> {
     let hx = skew(&y.h);
     blocks(&(Matrix3::identity() * y.m), &(-hx), &hx, &y.i_o)
 }
@@ -244,8 +245,8 @@ pub fn coriolis_matrix<'d, const N: usize>(
     v: &Vector<N>,
 ) -> &'d Matrix<N> {
     world_columns(model, data, q);
-    let mut icrb6 = [Matrix6::<f64>::zeros(); N];
-    let mut bcrb6 = [Matrix6::<f64>::zeros(); N];
+    let mut icrb6 = [Matrix6::<Real>::zeros(); N];
+    let mut bcrb6 = [Matrix6::<Real>::zeros(); N];
     for i in 0..N {
         let vj = data.s_world[i].scale(v[i]);
         let ov = match model.parent[i] {
@@ -368,10 +369,10 @@ pub fn jacobian<const N: usize>(
     q: &Vector<N>,
     body: usize,
     point: &V3,
-) -> SMatrix<f64, 6, N> {
+) -> SMatrix<Real, 6, N> {
     world_columns(model, data, q);
     let p = data.o_m_i[body].act_point(point);
-    let mut jac = SMatrix::<f64, 6, N>::zeros();
+    let mut jac = SMatrix::<Real, 6, N>::zeros();
     let mut j = Some(body);
     while let Some(k) = j {
         let s = &data.s_world[k];
@@ -390,6 +391,6 @@ pub fn tool_jacobian<const N: usize>(
     model: &ChainModel<N>,
     data: &mut ChainData<N>,
     q: &Vector<N>,
-) -> SMatrix<f64, 6, N> {
+) -> SMatrix<Real, 6, N> {
     jacobian(model, data, q, model.tool_body, &model.tool.trans)
 }

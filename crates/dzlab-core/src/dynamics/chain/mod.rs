@@ -25,6 +25,7 @@
 //!
 //! Conventions: see [`spatial`]. Friction (viscous, Coulomb) is stored per joint but is not a
 //! rigid-body term; plants take it from [`ChainModel::friction`].
+use crate::Real;
 
 mod algorithms;
 mod model;
@@ -92,9 +93,9 @@ pub struct AbaData<const N: usize> {
     /// `U_i = I^A_i S_i`.
     pub u_col: [Force; N],
     /// `1 / D_i`.
-    pub d_inv: [f64; N],
+    pub d_inv: [Real; N],
     /// `u_i = τ_i − S_iᵀ p^A_i`.
-    pub u: [f64; N],
+    pub u: [Real; N],
     /// Joint accelerations of the last call.
     pub ddq: Vector<N>,
 }

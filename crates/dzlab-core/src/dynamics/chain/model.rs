@@ -1,4 +1,5 @@
 //! The chain model: flat per-joint arrays, validated once at construction.
+use crate::Real;
 
 use super::spatial::{Inertia, M3, Se3, V3, axis_rotation};
 use crate::actuator::Friction;
@@ -37,19 +38,19 @@ pub struct ChainModel<const N: usize> {
     pub inertia: [Inertia; N],
     /// Armature (reflected rotor inertia) per joint \[kg·m²\] (or \[kg\] for prismatic), ≥ 0:
     /// adds `armature_i q̈_i` to the joint's torque and to `M_ii`.
-    pub armature: [f64; N],
+    pub armature: [Real; N],
     /// Viscous friction per joint \[N·m·s/rad\], ≥ 0 (used by plants, not by the rigid-body terms).
-    pub viscous: [f64; N],
+    pub viscous: [Real; N],
     /// Coulomb friction per joint \[N·m\], ≥ 0 (used by plants, not by the rigid-body terms).
-    pub coulomb: [f64; N],
+    pub coulomb: [Real; N],
     /// Lower position limit \[rad\] or \[m\] (`−∞` for none).
-    pub lower: [f64; N],
+    pub lower: [Real; N],
     /// Upper position limit (`+∞` for none), ≥ `lower`.
-    pub upper: [f64; N],
+    pub upper: [Real; N],
     /// Effort limit \[N·m\] or \[N\] (`+∞` for none), > 0.
-    pub effort: [f64; N],
+    pub effort: [Real; N],
     /// Velocity limit \[rad/s\] or \[m/s\] (`+∞` for none), > 0.
-    pub velocity: [f64; N],
+    pub velocity: [Real; N],
     /// Gravitational acceleration in the base frame \[m/s²\] (e.g. `(0, 0, −9.81)`).
     pub gravity: V3,
     /// Tool (end-effector) frame in the frame of body `tool_body`.
@@ -122,7 +123,7 @@ impl std::error::Error for ChainError {}
 
 /// Eigen-free check that a symmetric 3 × 3 matrix is positive semi-definite and satisfies the
 /// triangle inequality of principal moments (within a relative tolerance).
-pub fn inertia_is_physical(m: f64, i_c: &M3) -> bool {
+pub fn inertia_is_physical(m: Real, i_c: &M3) -> bool {
     if m.is_nan() || m < 0.0 {
         return false;
     }
@@ -132,7 +133,7 @@ pub fn inertia_is_physical(m: f64, i_c: &M3) -> bool {
     }
     // Principal minors of a symmetric PSD matrix are all >= 0.
     let (a, b, c) = (i_c[(0, 0)], i_c[(1, 1)], i_c[(2, 2)]);
-    let sq = |x: f64| x * x;
+    let sq = |x: Real| x * x;
     let minors2 = [a * b - sq(i_c[(0, 1)]), a * c - sq(i_c[(0, 2)]), b * c - sq(i_c[(1, 2)])];
     let t2 = tol * (1.0 + i_c.abs().max());
     if a < -tol
@@ -157,27 +158,27 @@ pub struct DhLink {
     /// Joint kind.
     pub kind: JointKind,
     /// Link length `a` \[m\].
-    pub a: f64,
+    pub a: Real,
     /// Link twist `α` \[rad\].
-    pub alpha: f64,
+    pub alpha: Real,
     /// Link offset `d` \[m\] (the offset at `q = 0` for prismatic joints).
-    pub d: f64,
+    pub d: Real,
     /// Joint angle offset `θ` \[rad\] at `q = 0`.
-    pub theta: f64,
+    pub theta: Real,
     /// Mass \[kg\].
-    pub mass: f64,
+    pub mass: Real,
     /// Centre of mass in frame `i` \[m\].
     pub com: V3,
     /// Rotational inertia about the centre of mass, axes of frame `i` \[kg·m²\].
     pub inertia: M3,
 }
 
-fn rot_z(t: f64) -> M3 {
+fn rot_z(t: Real) -> M3 {
     let (s, c) = sin_cos(t);
     axis_rotation(&V3::z(), s, c)
 }
 
-fn rot_x(t: f64) -> M3 {
+fn rot_x(t: Real) -> M3 {
     let (s, c) = sin_cos(t);
     axis_rotation(&V3::x(), s, c)
 }
@@ -195,10 +196,10 @@ impl<const N: usize> ChainModel<N> {
             armature: [0.0; N],
             viscous: [0.0; N],
             coulomb: [0.0; N],
-            lower: [f64::NEG_INFINITY; N],
-            upper: [f64::INFINITY; N],
-            effort: [f64::INFINITY; N],
-            velocity: [f64::INFINITY; N],
+            lower: [Real::NEG_INFINITY; N],
+            upper: [Real::INFINITY; N],
+            effort: [Real::INFINITY; N],
+            velocity: [Real::INFINITY; N],
             gravity: V3::new(0.0, 0.0, -9.81),
             tool: Se3::IDENTITY,
             tool_body: N.saturating_sub(1),
@@ -311,7 +312,7 @@ impl<const N: usize> ChainModel<N> {
     /// Joint `i`'s motion `(R, p)` relative to its frame at `q_i = 0`, composed with its placement:
     /// the placement of body `i` in its parent body at position `q_i`.
     #[inline(always)]
-    pub fn joint_placement(&self, i: usize, q: f64) -> Se3 {
+    pub fn joint_placement(&self, i: usize, q: Real) -> Se3 {
         let pl = &self.placement[i];
         match self.kind[i] {
             JointKind::Revolute => {

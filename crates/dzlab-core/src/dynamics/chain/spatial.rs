@@ -11,13 +11,14 @@
 //! - a rigid-body inertia is stored as `(m, h = m c, I_O)`, the mass, the first moment and the
 //!   rotational inertia about the frame's origin, so that addition and transformation are linear
 //!   and massless bodies need no special case: `f = m v − h × ω`, `n = I_O ω + h × v`.
+use crate::Real;
 
 use nalgebra::{Matrix3, Vector3};
 
 /// 3-vector.
-pub type V3 = Vector3<f64>;
+pub type V3 = Vector3<Real>;
 /// 3 × 3 matrix.
-pub type M3 = Matrix3<f64>;
+pub type M3 = Matrix3<Real>;
 
 /// `[a×]`, the cross-product matrix of `a`.
 #[inline(always)]
@@ -61,7 +62,7 @@ impl Motion {
 
     /// `a·self + other` componentwise helper: `self * s`.
     #[inline(always)]
-    pub fn scale(&self, s: f64) -> Motion {
+    pub fn scale(&self, s: Real) -> Motion {
         Motion { lin: self.lin * s, ang: self.ang * s }
     }
 
@@ -73,7 +74,7 @@ impl Motion {
 
     /// Pairing with a force `fᵀ m` (power).
     #[inline(always)]
-    pub fn dot(&self, f: &Force) -> f64 {
+    pub fn dot(&self, f: &Force) -> Real {
         self.lin.dot(&f.lin) + self.ang.dot(&f.ang)
     }
 }
@@ -96,7 +97,7 @@ impl Force {
 
     /// `self * s`.
     #[inline(always)]
-    pub fn scale(&self, s: f64) -> Force {
+    pub fn scale(&self, s: Real) -> Force {
         Force { lin: self.lin * s, ang: self.ang * s }
     }
 }
@@ -198,7 +199,7 @@ impl Se3 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {
     /// Mass `m` \[kg\], ≥ 0.
-    pub m: f64,
+    pub m: Real,
     /// First moment `h = m c` \[kg·m\], `c` the centre of mass.
     pub h: V3,
     /// Rotational inertia about the frame's origin `I_O = I_C − m [c×]²` \[kg·m²\].
@@ -218,13 +219,13 @@ impl Inertia {
 
     /// From mass, centre of mass and rotational inertia about the centre of mass (axes parallel
     /// to the frame's).
-    pub fn from_com(m: f64, com: V3, i_c: M3) -> Self {
+    pub fn from_com(m: Real, com: V3, i_c: M3) -> Self {
         let c = skew(&com);
         Self { m, h: com * m, i_o: i_c - c * c * m }
     }
 
     /// A point mass `m` at `com`.
-    pub fn point_mass(m: f64, com: V3) -> Self {
+    pub fn point_mass(m: Real, com: V3) -> Self {
         Self::from_com(m, com, M3::zeros())
     }
 
@@ -294,7 +295,7 @@ impl ArticulatedInertia {
 
     /// `self − u uᵀ / d` for a force-like column `u` (the articulated-body update).
     #[inline(always)]
-    pub fn sub_outer(&self, u: &Force, dinv: f64) -> ArticulatedInertia {
+    pub fn sub_outer(&self, u: &Force, dinv: Real) -> ArticulatedInertia {
         let ul = u.lin * dinv;
         let ua = u.ang * dinv;
         ArticulatedInertia {
@@ -307,7 +308,7 @@ impl ArticulatedInertia {
 
 /// Rotation about the unit axis `a` by the angle with sine `s` and cosine `c` (Rodrigues).
 #[inline(always)]
-pub fn axis_rotation(a: &V3, s: f64, c: f64) -> M3 {
+pub fn axis_rotation(a: &V3, s: Real, c: Real) -> M3 {
     let t = 1.0 - c;
     let (x, y, z) = (a.x, a.y, a.z);
     M3::new(
@@ -324,7 +325,7 @@ pub fn axis_rotation(a: &V3, s: f64, c: f64) -> M3 {
 }
 
 /// Rotation from roll–pitch–yaw angles (URDF convention: `R = Rz(yaw) Ry(pitch) Rx(roll)`).
-pub fn rpy(roll: f64, pitch: f64, yaw: f64) -> M3 {
+pub fn rpy(roll: Real, pitch: Real, yaw: Real) -> M3 {
     use crate::math::sin_cos;
     let (sr, cr) = sin_cos(roll);
     let (sp, cp) = sin_cos(pitch);

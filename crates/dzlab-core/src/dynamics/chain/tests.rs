@@ -1,11 +1,12 @@
 //! Chains against the closed-form 2-link model, and model identities on random trees.
+use crate::Real;
 
 use super::spatial::{Inertia, M3, Se3, V3, axis_rotation, rpy};
 use super::*;
 use crate::dynamics::{Manipulator, State, TwoLinkArm};
 use proptest::prelude::*;
 
-fn max_abs<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> f64 {
+fn max_abs<const R: usize, const C: usize>(m: &nalgebra::SMatrix<Real, R, C>) -> Real {
     m.abs().max()
 }
 
@@ -18,7 +19,7 @@ fn two_link_chain_matches_closed_form() {
         chain.validate().unwrap();
         let mut d = ChainData::new();
         for k in 0..50 {
-            let t = k as f64;
+            let t = k as Real;
             let q = Vector::<2>::new((1.3 * t).sin() * 3.0, (0.7 * t + 1.0).cos() * 3.0);
             let v = Vector::<2>::new((2.1 * t).cos() * 4.0, (0.3 * t).sin() * 5.0);
             let tau = Vector::<2>::new(30.0 * (0.9 * t).sin(), -10.0 * (1.9 * t).cos());
@@ -49,7 +50,7 @@ fn two_link_chain_matches_closed_form() {
 #[test]
 fn dh_planar_arm_equals_two_link_chain_kinematics() {
     let arm = TwoLinkArm::seed000();
-    let link = |a: f64, m: f64| DhLink {
+    let link = |a: Real, m: Real| DhLink {
         kind: JointKind::Revolute,
         a,
         alpha: 0.0,
@@ -94,7 +95,7 @@ fn validation_names_the_joint() {
 }
 
 /// A random physical inertia: principal moments from a random mass distribution, rotated.
-fn inertia_from(m: f64, com: [f64; 3], spread: [f64; 3], r: [f64; 3]) -> Inertia {
+fn inertia_from(m: Real, com: [Real; 3], spread: [Real; 3], r: [Real; 3]) -> Inertia {
     let (a, b, c) = (spread[0], spread[1], spread[2]);
     let diag = M3::from_diagonal(&V3::new(b + c, a + c, a + b)) * m;
     let rot = rpy(r[0], r[1], r[2]);
@@ -108,7 +109,7 @@ prop_compose! {
                tr in prop::array::uniform3(-0.5f64..0.5), m in 0.2f64..5.0, com in prop::array::uniform3(-0.3f64..0.3),
                spread in prop::array::uniform3(0.001f64..0.05), ir in prop::array::uniform3(-3.0f64..3.0),
                arm in 0.0f64..0.1, par in 0usize..100)
-               -> (JointKind, V3, Se3, Inertia, f64, usize) {
+               -> (JointKind, V3, Se3, Inertia, Real, usize) {
         let axis = V3::new(ax[0], ax[1], ax[2] + 1.5).normalize();
         (if kind == 0 { JointKind::Prismatic } else { JointKind::Revolute }, axis,
          Se3 { rot: rpy(rp[0], rp[1], rp[2]), trans: V3::new(tr[0], tr[1], tr[2]) },
@@ -140,15 +141,15 @@ fn vec5() -> impl Strategy<Value = Vector<NR>> {
 }
 
 /// Total energy `½ vᵀ M v − Σ m_i g·c_i` of the chain.
-fn energy(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>) -> f64 {
+fn energy(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>) -> Real {
     let kin = 0.5 * (v.transpose() * *crba(m, d, q) * v)[0];
     forward_kinematics(m, d, q);
-    let pot: f64 = (0..NR).map(|i| -m.inertia[i].m * m.gravity.dot(&d.o_m_i[i].act_point(&m.inertia[i].com()))).sum();
+    let pot: Real = (0..NR).map(|i| -m.inertia[i].m * m.gravity.dot(&d.o_m_i[i].act_point(&m.inertia[i].com()))).sum();
     kin + pot
 }
 
 /// One RK4 step (the core's one integrator) of the unforced chain.
-fn step(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: f64) -> (Vector<NR>, Vector<NR>) {
+fn step(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: Real) -> (Vector<NR>, Vector<NR>) {
     let z = Vector::<NR>::zeros();
     let x =
         crate::dynamics::rk4::rk4(&State { q: *q, dq: *v }, h, |_: usize, s: &State<NR>| *aba(m, d, &s.q, &s.dq, &z));
@@ -240,7 +241,7 @@ proptest! {
     fn energy_conserved_to_integrator_order(m in random_chain(), q in vec5(), v in vec5()) {
         let mut d = ChainData::new();
         let e0 = energy(&m, &mut d, &q, &v);
-        let drift = |h: f64, d: &mut ChainData<NR>| {
+        let drift = |h: Real, d: &mut ChainData<NR>| {
             let (mut qq, mut vv) = (q, v);
             let mut worst = 0.0f64;
             for _ in 0..(0.5 / h).round() as usize {

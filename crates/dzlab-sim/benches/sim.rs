@@ -80,6 +80,7 @@ fn controller_steps(c: &mut Criterion) {
             AnyController::DiscretePd(k) => bench_controller(c, id, k, &samples),
             AnyController::RobustSat(k) => bench_controller(c, id, k, &samples),
             AnyController::ActorCritic(k) => bench_controller(c, id, k.as_ref(), &samples),
+            AnyController::Single(k) => bench_controller(c, id, k.as_ref(), &samples),
         }
     }
 }

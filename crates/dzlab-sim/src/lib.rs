@@ -17,6 +17,7 @@ pub mod inputs;
 pub mod kind;
 pub mod metrics;
 pub mod plant;
+pub mod precision;
 pub mod reference;
 pub mod scenario;
 pub mod signal;

@@ -40,6 +40,7 @@ use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
+use crate::precision::{self, Precision, SingleCtl};
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
@@ -664,6 +665,11 @@ pub struct ControllerSpec {
     /// `[controller.robust]`, only for `robust_sat`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustSpec>,
+    /// Arithmetic of the controller: `"f64"` (default) or `"f32"`, the core's single-precision
+    /// build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm; see
+    /// [`crate::precision`]).
+    #[serde(default)]
+    pub precision: Precision,
 }
 
 /// Controller kinds.
@@ -1000,6 +1006,13 @@ impl Scenario {
     pub fn build_arm(&self, file: &str) -> Result<AnyBuilt, ScenarioError> {
         let v = Validator { file };
         let grid = self.grid(&v)?;
+        if self.controller.precision == Precision::F32 && !matches!(self.plant, PlantSpec::TwoLink { .. }) {
+            return Err(v.invalid(
+                "controller.precision",
+                "\"f32\"",
+                &format!("\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\")", plant_kind(&self.plant).trim_matches('"')),
+            ));
+        }
         let nominal = &self.controller.nominal.plant;
         match &self.plant {
             PlantSpec::TwoLink { .. } => {
@@ -1015,7 +1028,11 @@ impl Scenario {
                         ));
                     }
                 };
-                Ok(AnyBuilt::TwoLink(self.build_with(&v, model, nominal_model, None, grid)?))
+                let built = self.build_with(&v, model, nominal_model, None, grid)?;
+                Ok(AnyBuilt::TwoLink(match self.controller.precision {
+                    Precision::F64 => built,
+                    Precision::F32 => self.lower_to_single(&v, built)?,
+                }))
             }
             PlantSpec::TwoLinkInertial { .. } => {
                 let model = v.plant_inertial("plant", &self.plant)?;
@@ -1082,6 +1099,33 @@ impl Scenario {
                 dispatch!(1 => Chain1, 2 => Chain2, 3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
             }
         }
+    }
+
+    /// The 2-link scenario with its controller lowered to single precision ([`crate::precision`]).
+    fn lower_to_single(&self, v: &Validator, mut b: Built) -> Result<Built, ScenarioError> {
+        let single = match &b.controller {
+            AnyController::Pd(c) => precision::lower_pd(c),
+            AnyController::Smc(c) => precision::lower_smc(c),
+            AnyController::Rasmc(c) => {
+                let e = self.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
+                let convention = match e.width_convention {
+                    WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+                    WidthConventionSpec::BSquared => WidthConvention::BSquared,
+                };
+                let args = precision::LayerArgs { centres: e.centres.clone(), width: e.width, convention };
+                precision::lower_rasmc(c, &[args.clone(), args.clone(), args.clone(), args])
+            }
+            _ => {
+                return Err(v.invalid(
+                    "controller.precision",
+                    "\"f32\"",
+                    &format!("\"f64\" for kind = \"{}\" (\"f32\" runs pd, smc or rasmc)", b.kind.as_str()),
+                ));
+            }
+        }
+        .map_err(|e| v.param("controller (in f32)", e))?;
+        b.controller = AnyController::Single(Box::new(SingleCtl::new(single)));
+        Ok(b)
     }
 
     /// `(substeps, periods)` after checking the timing.
@@ -1932,6 +1976,8 @@ pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
     RobustSat(RobustSat<N, M>),
     /// Seed 002's actor–critic (boxed: its networks' state is large).
     ActorCritic(Box<ActorCritic<N, M>>),
+    /// A 2-link controller in single precision (`[controller] precision = "f32"`).
+    Single(Box<SingleCtl<N>>),
 }
 
 /// Calls `$e` with `$k` bound to the concrete controller of an [`AnyController`].
@@ -1944,6 +1990,10 @@ macro_rules! each_controller {
             AnyController::DiscretePd($k) => $e,
             AnyController::RobustSat($k) => $e,
             AnyController::ActorCritic($k) => {
+                let $k = $k.as_ref();
+                $e
+            }
+            AnyController::Single($k) => {
                 let $k = $k.as_ref();
                 $e
             }

@@ -1,5 +1,5 @@
 //! The hot loop allocates nothing: `Controller::update` (PD, SMC, RASMC as built from the study
-//! scenarios), `Plant::step_at` and `Actuator::output`, each called 1000 times, perform zero heap
+//! scenarios, in f64 and in f32), `Plant::step_at` and `Actuator::output`, each called 1000 times, perform zero heap
 //! allocations. A counting global allocator wraps `System`; counts are per thread, and everything
 //! runs in one test function, so nothing else is measured.
 
@@ -16,10 +16,10 @@ use counting_alloc::allocations_in;
 
 const CALLS: usize = 1000;
 
-fn build(name: &str) -> Built {
+fn build(name: &str, set: &[String]) -> Built {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
     let file = path.display().to_string();
-    Scenario::load(&path, &[]).unwrap_or_else(|e| panic!("{e}")).build(&file).unwrap_or_else(|e| panic!("{e}"))
+    Scenario::load(&path, set).unwrap_or_else(|e| panic!("{e}")).build(&file).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The sample at tick `k` for a state that drifts along the reference (varied inputs, so every
@@ -51,6 +51,7 @@ fn controller_allocations_any(b: &Built) -> u64 {
         AnyController::DiscretePd(c) => controller_allocations(b, c),
         AnyController::RobustSat(c) => controller_allocations(b, c),
         AnyController::ActorCritic(c) => controller_allocations(b, c.as_ref()),
+        AnyController::Single(c) => controller_allocations(b, c.as_ref()),
     }
 }
 
@@ -137,7 +138,7 @@ fn hot_loop_does_not_allocate() {
     assert!(allocations_in(|| drop(black_box(vec![1u8; 16]))) >= 1, "counting allocator is not active");
 
     for name in ["ffsgr_rasmc.toml", "ffsgr_smc.toml", "ffsgr_pd.toml"] {
-        let b = build(name);
+        let b = build(name, &[]);
         let expected = match name {
             "ffsgr_rasmc.toml" => "rasmc",
             "ffsgr_smc.toml" => "smc",
@@ -149,5 +150,9 @@ fn hot_loop_does_not_allocate() {
         assert_eq!(n, 0, "{name}: Plant::step_at allocates");
         assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()), "{name}: plant state went non-finite");
         assert_eq!(actuator_allocations(&b), 0, "{name}: Actuator::output allocates");
+        // The same controller in single precision (`dzlab-core-f32` behind the f64 loop's adapter).
+        let b = build(name, &["controller.precision=\"f32\"".into()]);
+        assert!(matches!(b.controller, AnyController::Single(_)), "{name}: f32 controller expected");
+        assert_eq!(controller_allocations_any(&b), 0, "{name} (f32): Controller::update allocates");
     }
 }

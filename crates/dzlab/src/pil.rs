@@ -480,6 +480,7 @@ fn names_and_preview(c: &AnyController) -> (&'static [&'static str], usize) {
         AnyController::DiscretePd(k) => of(k),
         AnyController::RobustSat(k) => of(k),
         AnyController::ActorCritic(k) => of(k.as_ref()),
+        AnyController::Single(k) => of(k.as_ref()),
     }
 }
 
@@ -796,6 +797,7 @@ pub fn serve_udp(
         AnyController::DiscretePd(k) => serve_with(k, socket, deadline, idle_exit, stop),
         AnyController::RobustSat(k) => serve_with(k, socket, deadline, idle_exit, stop),
         AnyController::ActorCritic(k) => serve_with(k.as_ref(), socket, deadline, idle_exit, stop),
+        AnyController::Single(k) => serve_with(k.as_ref(), socket, deadline, idle_exit, stop),
     }
 }
 

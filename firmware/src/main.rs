@@ -29,6 +29,9 @@
 //!   SysTick cost clock counts core cycles there). The M4F's FPU is single precision, so the core's
 //!   `f64` arithmetic runs in software; a Cortex-M7 with a double-precision FPU (also
 //!   `thumbv7em-none-eabihf`) runs it in hardware.
+//! - add `--features f32` (and a scenario with `[controller] precision = "f32"`) for the core's
+//!   single-precision build, `dzlab-core-f32`, on the M4F's FPU. The wire stays `f64`: each
+//!   sample is rounded to `f32` on arrival and the command widened on the way out.
 
 #![no_std]
 #![no_main]
@@ -36,18 +39,23 @@
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
-use dzlab_core::Vector;
-use dzlab_core::control::{Controller, Sample};
+#[cfg(not(feature = "f32"))]
+use dzlab_core as dz;
+#[cfg(feature = "f32")]
+use dzlab_core_f32 as dz;
+use dz::control::{Controller, Sample};
+use dz::{Real, Vector};
 use dzlab_wire::{ControllerLink, MAX_DIAG, SampleMsg};
 use panic_halt as _;
 
 mod generated {
     #![allow(unused_imports)]
-    use dzlab_core::actuator::Friction;
-    use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
-    use dzlab_core::dynamics::{G1Form, TwoLinkArm};
-    use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
-    use dzlab_core::{ParamError, Vector};
+    use super::dz;
+    use dz::actuator::Friction;
+    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+    use dz::dynamics::{G1Form, TwoLinkArm};
+    use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
+    use dz::{ParamError, Real, Vector};
     include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }
 use generated::{PERIOD, controller};
@@ -165,16 +173,23 @@ impl Clock {
     }
 }
 
+/// A wire vector (`f64`) in the core's precision: unchanged in the `f64` build, rounded (`as f32`)
+/// in the `f32` one, exactly as the simulator's `dzlab_sim::precision::lower_sample` does.
+#[inline(always)]
+fn vector(a: [f64; N]) -> Vector<N> {
+    Vector::<N>::from(a.map(|x| x as Real))
+}
+
 /// The core's sample from a wire sample.
 fn sample(s: &SampleMsg<N>) -> Sample<N> {
     Sample {
-        t: s.t,
-        q: Vector::<N>::from(s.q),
-        dq: Vector::<N>::from(s.dq),
-        q_ref: Vector::<N>::from(s.q_ref),
-        dq_ref: Vector::<N>::from(s.dq_ref),
-        ddq_ref: Vector::<N>::from(s.ddq_ref),
-        q_ref_ahead: s.q_ref_ahead.map(Vector::<N>::from),
+        t: s.t as Real,
+        q: vector(s.q),
+        dq: vector(s.dq),
+        q_ref: vector(s.q_ref),
+        dq_ref: vector(s.dq_ref),
+        ddq_ref: vector(s.ddq_ref),
+        q_ref_ahead: s.q_ref_ahead.map(vector),
     }
 }
 
@@ -193,8 +208,9 @@ fn main() -> ! {
     let ctrl = controller().unwrap_or_else(|_| halt());
     let mut state = ctrl.initial_state();
     let channels = ctrl.diagnostic_names().len().min(MAX_DIAG);
-    let mut diag = [0.0; N * MAX_DIAG];
-    let deadline = (WATCHDOG_PERIODS * PERIOD * board::CLOCK_HZ) as u64;
+    let mut diag = [0.0 as Real; N * MAX_DIAG];
+    let mut wide = [0.0f64; N * MAX_DIAG];
+    let deadline = (WATCHDOG_PERIODS * PERIOD as f64 * board::CLOCK_HZ) as u64;
     let mut link = ControllerLink::<N>::new(deadline);
     loop {
         let now = clock.now();
@@ -211,7 +227,11 @@ fn main() -> ! {
         ctrl.adapt(&mut state, &y);
         ctrl.diagnostics(&state, &mut diag[..N * channels]);
         let t2 = clock.now();
-        let reply = link.reply(s.k, [u[0], u[1]], &diag[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
+        for (w, &d) in wide.iter_mut().zip(&diag[..N * channels]) {
+            *w = d as f64; // the wire carries f64 (no-op in the f64 build)
+        }
+        let u = [u[0] as f64, u[1] as f64];
+        let reply = link.reply(s.k, u, &wide[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
         serial.write(reply.encode().as_bytes());
     }
 }

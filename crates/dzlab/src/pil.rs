@@ -523,13 +523,18 @@ fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware")
 }
 
-/// Builds the MPS2-AN386 firmware from `scenario_file`; returns the ELF.
-pub fn build_firmware(scenario_file: &Path) -> Result<PathBuf> {
+/// Builds the MPS2-AN386 firmware from `scenario_file` in the scenario's `controller.precision`
+/// (`--features mps2-an386`, plus `f32` for a single-precision controller); returns the ELF.
+pub fn build_firmware(scenario_file: &Path, precision: dzlab_sim::precision::Precision) -> Result<PathBuf> {
     let dir = firmware_dir();
     let abs =
         std::fs::canonicalize(scenario_file).with_context(|| format!("cannot find {}", scenario_file.display()))?;
+    let features = match precision {
+        dzlab_sim::precision::Precision::F64 => "mps2-an386",
+        dzlab_sim::precision::Precision::F32 => "mps2-an386,f32",
+    };
     let out = Command::new("cargo")
-        .args(["build", "--release", "--quiet", "--features", "mps2-an386"])
+        .args(["build", "--release", "--quiet", "--features", features])
         .current_dir(&dir)
         .env("DZLAB_SCENARIO", &abs)
         .env_remove("CARGO_TARGET_DIR")
@@ -687,7 +692,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         Target::Qemu { firmware, qemu } => {
             let elf = match firmware {
                 Some(f) => f.clone(),
-                None => build_firmware(&resolved)?,
+                None => build_firmware(&resolved, sc.controller.precision)?,
             };
             let (_qemu, sock) = Qemu::start(qemu, &elf)?;
             // The board's clock is virtual: its watchdog trips when the host is slow, so its safe

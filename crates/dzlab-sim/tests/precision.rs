@@ -1,0 +1,94 @@
+//! The single-precision controller (`[controller] precision = "f32"`, the core's `dzlab-core-f32`
+//! build) against the double-precision one on study A's RASMC, PD and SMC over the full 20 s, and
+//! the errors of a precision the scenario cannot run.
+//!
+//! Measured (this test prints the table; BENCHMARKS.md quotes it): RASMC's joint angles stay within
+//! 1e-4 rad of the f64 run and its commands within 2.2 N·m of ~240 N·m peaks; every metric agrees
+//! to 5e-4 relative and the convergence times are equal. PD and SMC (boundary layer) stay within
+//! 1e-8 rad and 4e-5 N·m. The bounds below are those figures with a margin of about ten.
+
+use dzlab_sim::Scenario;
+use dzlab_sim::metrics::joint_metrics;
+use dzlab_sim::scenario::{AnyController, Built};
+use std::path::Path;
+
+fn build(name: &str, set: &[&str]) -> Built {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let file = path.display().to_string();
+    Scenario::load(&path, &set).unwrap_or_else(|e| panic!("{e}")).build(&file).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn error_of(name: &str, set: &[&str]) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    Scenario::load(&path, &set).map(|_| ()).expect_err("an error").to_string()
+}
+
+/// Largest |f32 − f64| of a trace column over the run.
+fn max_diff(a: &dzlab_sim::trace::Trace, b: &dzlab_sim::trace::Trace, col: &str) -> f64 {
+    a.column(col).iter().zip(b.column(col)).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(1e-12)
+}
+
+#[test]
+fn f32_rasmc_pd_smc_track_their_f64_runs() {
+    // (scenario, bound on |Δq| [rad], bound on |Δu| [N·m], bound on metrics' relative difference)
+    for (name, dq_bound, du_bound, metric_bound) in [
+        ("ffsgr_rasmc.toml", 1e-3, 25.0, 5e-3),
+        ("ffsgr_pd.toml", 1e-7, 1e-3, 1e-6),
+        ("ffsgr_smc.toml", 1e-7, 1e-3, 1e-6),
+    ] {
+        let b64 = build(name, &[]);
+        let b32 = build(name, &["controller.precision=\"f32\""]);
+        assert!(matches!(b32.controller, AnyController::Single(_)), "{name}: f32 controller");
+        assert!(!matches!(b64.controller, AnyController::Single(_)), "{name}: f64 by default");
+        let (r64, r32) = (b64.run(), b32.run());
+        assert_eq!(r64.termination, r32.termination, "{name}");
+        assert_eq!(r64.trace.len(), r32.trace.len(), "{name}");
+        assert_eq!(r64.trace.names(), r32.trace.names(), "{name}: same columns");
+        // Not the same run: f32 rounding moves the trajectory (a test that it is not silently f64).
+        assert_ne!(r64.trace.column("u_1"), r32.trace.column("u_1"), "{name}: f32 run equals f64 bit for bit");
+        println!("{name}:");
+        for j in 1..=2 {
+            let dq = max_diff(&r64.trace, &r32.trace, &format!("q_{j}"));
+            let du = max_diff(&r64.trace, &r32.trace, &format!("u_{j}"));
+            let (m64, m32) = (joint_metrics(&r64.trace, j, &b64.metrics), joint_metrics(&r32.trace, j, &b32.metrics));
+            println!(
+                "  joint {j}: max|dq| = {dq:.3e} rad, max|du| = {du:.3e} N m; convergence {:?} vs {:?} s, \
+                 rms {:.6e} vs {:.6e}, steady-state {:.6e} vs {:.6e}, chattering {:.6e} vs {:.6e}",
+                m64.convergence_time_s,
+                m32.convergence_time_s,
+                m64.rms_error,
+                m32.rms_error,
+                m64.steady_state_max_abs_error,
+                m32.steady_state_max_abs_error,
+                m64.chattering,
+                m32.chattering
+            );
+            assert!(dq < dq_bound, "{name} joint {j}: |dq| = {dq} rad");
+            assert!(du < du_bound, "{name} joint {j}: |du| = {du} N m");
+            assert_eq!(m64.convergence_time_s, m32.convergence_time_s, "{name} joint {j}: convergence time");
+            for (what, a, b) in [
+                ("rms", m64.rms_error, m32.rms_error),
+                ("max", m64.max_abs_error, m32.max_abs_error),
+                ("energy", m64.control_energy, m32.control_energy),
+                ("chattering", m64.chattering, m32.chattering),
+            ] {
+                assert!(rel(a, b) < metric_bound, "{name} joint {j}: {what} {a} vs {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn f32_where_it_cannot_run_is_a_one_line_error() {
+    let e = error_of("ac_pd_small.toml", &["controller.precision=\"f32\""]);
+    assert!(e.contains("controller.precision") && e.contains("two_link_inertial"), "{e}");
+    let e = error_of("ffsgr_rasmc.toml", &["controller.precision=\"f16\""]);
+    assert!(e.contains("f16") && e.contains("f64") && e.contains("f32"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}

@@ -32,19 +32,23 @@ use std::{env, fs, path::Path, path::PathBuf, process};
 /// The `f64` firmware (`dzlab-core`).
 mod double {
     use super::{BuildError, Loaded};
-    use dzlab_core as dz;
     use dz::Real;
     use dz::Vector;
     use dz::actuator::Friction;
     use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
     use dz::dynamics::{G1Form, TwoLinkArm};
     use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
+    use dzlab_core as dz;
     use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec, WidthConventionSpec};
 
     include!("build/emit.rs");
 
     /// The controller of a scenario built in `f64`.
-    pub fn loaded(path: &str, built: Built, est: Option<&EstimatorSpec>) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
+    pub fn loaded(
+        path: &str,
+        built: Built,
+        est: Option<&EstimatorSpec>,
+    ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period;
         let ctrl = match built.controller {
             AnyController::Rasmc(ctrl) => ctrl,
@@ -65,20 +69,24 @@ mod double {
 /// The `f32` firmware (`dzlab-core-f32`, `--features f32`).
 mod single {
     use super::{BuildError, Loaded};
-    use dzlab_core_f32 as dz;
     use dz::Real;
     use dz::Vector;
     use dz::actuator::Friction;
     use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
     use dz::dynamics::{G1Form, TwoLinkArm};
     use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
+    use dzlab_core_f32 as dz;
     use dzlab_sim::precision::Single;
     use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec, WidthConventionSpec};
 
     include!("build/emit.rs");
 
     /// The controller of a scenario built in `f32` (the simulator's lowering of the file).
-    pub fn loaded(path: &str, built: Built, est: Option<&EstimatorSpec>) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
+    pub fn loaded(
+        path: &str,
+        built: Built,
+        est: Option<&EstimatorSpec>,
+    ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period as Real;
         let AnyController::Single(single) = built.controller else {
             unreachable!("a scenario with precision = \"f32\" builds a Single controller")
@@ -93,8 +101,8 @@ mod single {
             WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
             WidthConventionSpec::BSquared => WidthConvention::BSquared,
         };
-        let layers = layers_of(&ctrl)
-            .map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width as Real, convention });
+        let layers =
+            layers_of(&ctrl).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width as Real, convention });
         Ok(Loaded::Rasmc(ctrl, layers))
     }
 }
@@ -137,7 +145,11 @@ fn fail(message: &str) -> ! {
 fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
     let scenario = Scenario::load(Path::new(path), &[])?;
     if scenario.controller.precision != precision {
-        return Err(BuildError::Precision { file: path.into(), scenario: scenario.controller.precision, build: precision });
+        return Err(BuildError::Precision {
+            file: path.into(),
+            scenario: scenario.controller.precision,
+            build: precision,
+        });
     }
     let built = scenario.build(path)?;
     let est = scenario.controller.estimator.as_ref();

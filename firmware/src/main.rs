@@ -39,12 +39,12 @@
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
+use dz::control::{Controller, Sample};
+use dz::{Real, Vector};
 #[cfg(not(feature = "f32"))]
 use dzlab_core as dz;
 #[cfg(feature = "f32")]
 use dzlab_core_f32 as dz;
-use dz::control::{Controller, Sample};
-use dz::{Real, Vector};
 use dzlab_wire::{ControllerLink, MAX_DIAG, SampleMsg};
 use panic_halt as _;
 

@@ -252,7 +252,10 @@ pub struct LayerArgs {
 
 /// RASMC in single precision; `layers` are the arguments of its four RBF layers (estimator and
 /// compensator of joint 1, then of joint 2).
-pub fn lower_rasmc(c: &dzlab_core::control::Rasmc<2, TwoLinkArm>, layers: &[LayerArgs; 4]) -> Result<Single, ParamError> {
+pub fn lower_rasmc(
+    c: &dzlab_core::control::Rasmc<2, TwoLinkArm>,
+    layers: &[LayerArgs; 4],
+) -> Result<Single, ParamError> {
     use dzlab_core::estimator::{SNorm, WcNorm};
     let law = lower_law(&c.law)?;
     let layer = |a: &LayerArgs| {

@@ -40,8 +40,8 @@ use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
-use crate::precision::{self, Precision, SingleCtl};
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
+use crate::precision::{self, Precision, SingleCtl};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
@@ -1010,7 +1010,10 @@ impl Scenario {
             return Err(v.invalid(
                 "controller.precision",
                 "\"f32\"",
-                &format!("\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\")", plant_kind(&self.plant).trim_matches('"')),
+                &format!(
+                    "\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\")",
+                    plant_kind(&self.plant).trim_matches('"')
+                ),
             ));
         }
         let nominal = &self.controller.nominal.plant;

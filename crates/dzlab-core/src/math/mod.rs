@@ -8,10 +8,10 @@ use crate::Real;
 
 /// Mathematical constants of [`Real`] (`core::f64::consts` or `core::f32::consts`).
 pub mod consts {
-    #[cfg(not(dzlab_f32))]
-    pub use core::f64::consts::*;
     #[cfg(dzlab_f32)]
     pub use core::f32::consts::*;
+    #[cfg(not(dzlab_f32))]
+    pub use core::f64::consts::*;
 }
 
 #[cfg(not(dzlab_f32))]
@@ -57,4 +57,3 @@ pub fn sgn(x: Real) -> Real {
 pub fn sat(x: Real) -> Real {
     x.clamp(-1.0, 1.0)
 }
-

@@ -149,7 +149,13 @@ fn energy(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<
 }
 
 /// One RK4 step (the core's one integrator) of the unforced chain.
-fn step(m: &ChainModel<NR>, d: &mut ChainData<NR>, q: &Vector<NR>, v: &Vector<NR>, h: Real) -> (Vector<NR>, Vector<NR>) {
+fn step(
+    m: &ChainModel<NR>,
+    d: &mut ChainData<NR>,
+    q: &Vector<NR>,
+    v: &Vector<NR>,
+    h: Real,
+) -> (Vector<NR>, Vector<NR>) {
     let z = Vector::<NR>::zeros();
     let x =
         crate::dynamics::rk4::rk4(&State { q: *q, dq: *v }, h, |_: usize, s: &State<NR>| *aba(m, d, &s.q, &s.dq, &z));

@@ -3,9 +3,10 @@
 //! the errors of a precision the scenario cannot run.
 //!
 //! Measured (this test prints the table; BENCHMARKS.md quotes it): RASMC's joint angles stay within
-//! 1e-4 rad of the f64 run and its commands within 2.2 N·m of ~240 N·m peaks; every metric agrees
-//! to 5e-4 relative and the convergence times are equal. PD and SMC (boundary layer) stay within
-//! 1e-8 rad and 4e-5 N·m. The bounds below are those figures with a margin of about ten.
+//! 1.1e-4 rad of the f64 run and its commands within 2.2 N·m of ~240 N·m peaks; every metric agrees
+//! to 3e-3 relative and the convergence times are equal. PD and SMC (boundary layer) stay within
+//! 3e-8 rad and 5e-5 N·m. The bounds below are those figures with a margin of about ten (PD/SMC
+//! angles: four).
 
 use dzlab_sim::Scenario;
 use dzlab_sim::metrics::joint_metrics;
@@ -38,7 +39,7 @@ fn rel(a: f64, b: f64) -> f64 {
 fn f32_rasmc_pd_smc_track_their_f64_runs() {
     // (scenario, bound on |Δq| [rad], bound on |Δu| [N·m], bound on metrics' relative difference)
     for (name, dq_bound, du_bound, metric_bound) in [
-        ("ffsgr_rasmc.toml", 1e-3, 25.0, 5e-3),
+        ("ffsgr_rasmc.toml", 1e-3, 25.0, 2e-2),
         ("ffsgr_pd.toml", 1e-7, 1e-3, 1e-6),
         ("ffsgr_smc.toml", 1e-7, 1e-3, 1e-6),
     ] {
@@ -91,4 +92,50 @@ fn f32_where_it_cannot_run_is_a_one_line_error() {
     let e = error_of("ffsgr_rasmc.toml", &["controller.precision=\"f16\""]);
     assert!(e.contains("f16") && e.contains("f64") && e.contains("f32"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
+}
+
+/// The single-precision kernels of `dzlab-core-f32` (`math/single.rs`: pure-f32 `exp` and
+/// `sin_cos`, written so an M4F does not run libm's internal f64 in software) against f64.
+#[test]
+fn f32_exp_and_sin_cos_are_accurate_to_a_few_ulp() {
+    use dzlab_core_f32::math;
+    let ulp = f32::EPSILON as f64; // 2^-23: one ulp at 1, relative
+    let (mut worst_exp, mut worst_sc, mut worst_sc_far) = (0.0f64, 0.0f64, 0.0f64);
+    let mut k = 0u32;
+    loop {
+        // exp over its fast range (−87, 88), results relative to f64.
+        let x = -86.99 + 174.98 * (k as f64 / 200_000.0);
+        let xf = x as f32;
+        let e = math::exp(xf) as f64;
+        let want = (xf as f64).exp();
+        worst_exp = worst_exp.max(((e - want) / want).abs());
+        // sin/cos over |x| <= 100 (joint angles and beyond) and up to the 8192 limit.
+        for (xs, worst) in [((x / 87.0 * 100.0) as f32, &mut worst_sc), ((x / 87.0 * 8191.0) as f32, &mut worst_sc_far)]
+        {
+            let (s, c) = math::sin_cos(xs);
+            let (ws, wc) = (xs as f64).sin_cos();
+            *worst = worst.max((s as f64 - ws).abs()).max((c as f64 - wc).abs());
+        }
+        k += 1;
+        if k > 200_000 {
+            break;
+        }
+    }
+    println!(
+        "f32 kernels: exp max rel error {:.2} ulp; sin/cos max abs error {:.3e} (|x| <= 100), {:.3e} (|x| < 8192)",
+        worst_exp / ulp,
+        worst_sc,
+        worst_sc_far
+    );
+    assert!(worst_exp < 3.0 * ulp, "exp: {worst_exp}");
+    assert!(worst_sc < 2.0 * ulp, "sin_cos: {worst_sc}");
+    assert!(worst_sc_far < 2.0 * ulp, "sin_cos far: {worst_sc_far}");
+    // Outside the fast ranges: libm's (NaN, overflow, underflow, huge angles).
+    assert!(math::exp(f32::NAN).is_nan());
+    assert_eq!(math::exp(100.0), f32::INFINITY);
+    assert_eq!(math::exp(-200.0), 0.0);
+    assert_eq!(math::exp(0.0), 1.0);
+    assert_eq!(math::sin_cos(0.0), (0.0, 1.0));
+    assert_eq!(math::sin_cos(1e6), libm::sincosf(1e6));
+    assert!(math::sin_cos(f32::NAN).0.is_nan());
 }

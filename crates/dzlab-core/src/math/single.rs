@@ -1,8 +1,14 @@
 //! The `f32` scalar routines (the package `dzlab-core-f32`, for a single-precision FPU such as the
-//! Cortex-M4F's): the pure-Rust `libm` crate's `f32` functions, the same code on host and target,
-//! so the `f32` simulation and the `f32` firmware compute the same bits. The `f64` build's
-//! hand-written kernels (Cody–Waite `sin_cos`, the Estrin-form `exp`) are latency work for the
-//! host's vector units; here every routine is libm's correctly reduced single-precision one.
+//! Cortex-M4F's): pure `f32` arithmetic written here (`sin_cos`, `exp`) or the pure-Rust `libm`
+//! crate's `f32` functions, the same code on host and target, so the `f32` simulation and the
+//! `f32` firmware compute the same bits.
+//!
+//! Why `sin_cos` and `exp` are written here: libm's `sincosf` and `expf` (ports of musl) evaluate
+//! in `f64` internally, which an M4F (single-precision FPU) runs in software — measured under QEMU,
+//! the soft-`f64` calls were about half of an `f32` RASMC step. These kernels stay in `f32`
+//! (Cody–Waite reduction and short polynomials, Cephes' `sinf`/`cosf` coefficients), accurate to
+//! a few ulp (tested against `f64` in `dzlab-sim/tests/precision.rs`), and hand arguments outside
+//! their range to libm.
 
 /// floor(x)
 #[inline(always)]
@@ -10,22 +16,47 @@ pub fn floor(x: f32) -> f32 {
     libm::floorf(x)
 }
 
-/// sin(x)
+/// sin(x) ([`sin_cos`]'s first half).
 #[inline(always)]
 pub fn sin(x: f32) -> f32 {
-    libm::sinf(x)
+    sin_cos(x).0
 }
 
-/// cos(x)
+/// cos(x) ([`sin_cos`]'s second half).
 #[inline(always)]
 pub fn cos(x: f32) -> f32 {
-    libm::cosf(x)
+    sin_cos(x).1
 }
 
-/// `(sin x, cos x)` (libm's `sincosf`).
-#[inline(always)]
+/// Inputs at or above this magnitude (and non-finite ones) go to libm (Cephes' range for the
+/// three-part reduction below).
+const SIN_COS_LIMIT: f32 = 8192.0;
+
+/// `(sin x, cos x)`: `x = n π/2 + r`, `|r| ≤ π/4`, with π/2 in three parts (`n · P1` exact for
+/// `|n| < 2¹⁶`), then Cephes' minimax polynomials of `sinf`/`cosf` on `[−π/4, π/4]` and the
+/// quadrant of `n`. Pure `f32` arithmetic; `|x| ≥ 8192` or non-finite: libm's `sincosf`.
+#[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
-    libm::sincosf(x)
+    if x.abs().partial_cmp(&SIN_COS_LIMIT) != Some(core::cmp::Ordering::Less) {
+        return libm::sincosf(x);
+    }
+    const P1: f32 = 1.5703125;
+    const P2: f32 = 4.837512969970703125e-4;
+    const P3: f32 = 7.549789948768648e-8;
+    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³: adding it rounds to an integer
+    let t = x * core::f32::consts::FRAC_2_PI + SHIFT;
+    let n = t.to_bits() & 3;
+    let k = t - SHIFT;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    let z = r * r;
+    let s = r + r * z * ((-1.9515295891e-4 * z + 8.3321608736e-3) * z - 1.6666654611e-1);
+    let c = 1.0 - 0.5 * z + z * z * ((2.443315711809948e-5 * z - 1.388731625493765e-3) * z + 4.166664568298827e-2);
+    match n {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
 }
 
 /// `(sin, cos)` of two angles: two [`sin_cos`] calls.
@@ -35,34 +66,51 @@ pub fn sin_cos2(x: [f32; 2]) -> ([f32; 2], [f32; 2]) {
     ([a.0, b.0], [a.1, b.1])
 }
 
-/// e^x
-#[inline(always)]
+/// e^x: `x = n ln 2 + r`, `|r| ≤ ln2/2`, with a two-part `ln 2` (`n · LN2_HI` exact), `e^r` by
+/// its Taylor polynomial of degree 7 (truncation < 1e−8 relative), `2ⁿ` built from the exponent
+/// bits. Pure `f32` arithmetic for `−87 < x < 88` (normal results); outside (and NaN): libm's
+/// `expf`.
+#[inline]
 pub fn exp(x: f32) -> f32 {
-    libm::expf(x)
+    if !(x > -87.0 && x < 88.0) {
+        return libm::expf(x);
+    }
+    const LN2_HI: f32 = 0.693359375;
+    const LN2_LO: f32 = -2.12194440e-4;
+    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³
+    let t = x * core::f32::consts::LOG2_E + SHIFT;
+    let n = t - SHIFT;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    let ni = (t.to_bits() as i32).wrapping_sub(SHIFT.to_bits() as i32);
+    p * f32::from_bits(((ni + 127) as u32) << 23)
 }
 
-/// e^x (the `f64` build's vectorisable kernel; here libm's `expf`).
+/// e^x (the `f64` build's vectorisable kernel; here [`exp`]).
 #[inline(always)]
 pub fn exp_vec(x: f32) -> f32 {
-    libm::expf(x)
+    exp(x)
 }
 
-/// e^x (the `f64` build's low-latency kernel; here libm's `expf`).
+/// e^x (the `f64` build's low-latency kernel; here [`exp`]).
 #[inline(always)]
 pub fn exp_low_latency(x: f32) -> f32 {
-    libm::expf(x)
+    exp(x)
 }
 
 /// [`exp_low_latency`] of `L` values.
 #[inline(always)]
 pub fn exp_low_latency_lanes<const L: usize>(x: [f32; L]) -> [f32; L] {
-    x.map(libm::expf)
+    x.map(exp)
 }
 
 /// [`exp_low_latency_lanes`] for arguments the caller keeps in range (the same function in `f32`).
 #[inline(always)]
 pub fn exp_low_latency_in_range<const L: usize>(x: [f32; L]) -> [f32; L] {
-    x.map(libm::expf)
+    x.map(exp)
 }
 
 /// √x

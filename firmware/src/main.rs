@@ -180,6 +180,14 @@ fn vector(a: [f64; N]) -> Vector<N> {
     Vector::<N>::from(a.map(|x| x as Real))
 }
 
+/// A value of the core's precision as the wire's `f64` (exact: a no-op in the `f64` build, a
+/// widening in the `f32` one).
+#[inline(always)]
+#[allow(clippy::unnecessary_cast)] // `Real` is `f64` in one of the two builds
+fn wide(x: Real) -> f64 {
+    x as f64
+}
+
 /// The core's sample from a wire sample.
 fn sample(s: &SampleMsg<N>) -> Sample<N> {
     Sample {
@@ -209,8 +217,8 @@ fn main() -> ! {
     let mut state = ctrl.initial_state();
     let channels = ctrl.diagnostic_names().len().min(MAX_DIAG);
     let mut diag = [0.0 as Real; N * MAX_DIAG];
-    let mut wide = [0.0f64; N * MAX_DIAG];
-    let deadline = (WATCHDOG_PERIODS * PERIOD as f64 * board::CLOCK_HZ) as u64;
+    let mut diag_wire = [0.0f64; N * MAX_DIAG];
+    let deadline = (WATCHDOG_PERIODS * wide(PERIOD) * board::CLOCK_HZ) as u64;
     let mut link = ControllerLink::<N>::new(deadline);
     loop {
         let now = clock.now();
@@ -227,11 +235,11 @@ fn main() -> ! {
         ctrl.adapt(&mut state, &y);
         ctrl.diagnostics(&state, &mut diag[..N * channels]);
         let t2 = clock.now();
-        for (w, &d) in wide.iter_mut().zip(&diag[..N * channels]) {
-            *w = d as f64; // the wire carries f64 (no-op in the f64 build)
+        for (w, &d) in diag_wire.iter_mut().zip(&diag[..N * channels]) {
+            *w = wide(d); // the wire carries f64
         }
-        let u = [u[0] as f64, u[1] as f64];
-        let reply = link.reply(s.k, u, &wide[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
+        let u = [wide(u[0]), wide(u[1])];
+        let reply = link.reply(s.k, u, &diag_wire[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
         serial.write(reply.encode().as_bytes());
     }
 }

@@ -6,7 +6,8 @@
 //! Why `sin_cos` and `exp` are written here: libm's `sincosf` and `expf` (ports of musl) evaluate
 //! in `f64` internally, which an M4F (single-precision FPU) runs in software — measured under QEMU,
 //! the soft-`f64` calls were about half of an `f32` RASMC step. These kernels stay in `f32`
-//! (Cody–Waite reduction and short polynomials, Cephes' `sinf`/`cosf` coefficients), accurate to
+//! (Cody–Waite reduction and short polynomials, Cephes' `sinf`/`cosf` coefficients written as
+//! the shortest decimals of the same `f32` values), accurate to
 //! a few ulp (tested against `f64` in `dzlab-sim/tests/precision.rs`), and hand arguments outside
 //! their range to libm.
 
@@ -41,16 +42,16 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
         return libm::sincosf(x);
     }
     const P1: f32 = 1.5703125;
-    const P2: f32 = 4.837512969970703125e-4;
-    const P3: f32 = 7.549789948768648e-8;
+    const P2: f32 = 4.837513e-4;
+    const P3: f32 = 7.54979e-8;
     const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³: adding it rounds to an integer
     let t = x * core::f32::consts::FRAC_2_PI + SHIFT;
     let n = t.to_bits() & 3;
     let k = t - SHIFT;
     let r = ((x - k * P1) - k * P2) - k * P3;
     let z = r * r;
-    let s = r + r * z * ((-1.9515295891e-4 * z + 8.3321608736e-3) * z - 1.6666654611e-1);
-    let c = 1.0 - 0.5 * z + z * z * ((2.443315711809948e-5 * z - 1.388731625493765e-3) * z + 4.166664568298827e-2);
+    let s = r + r * z * ((-1.9515296e-4 * z + 8.332161e-3) * z - 1.6666655e-1);
+    let c = 1.0 - 0.5 * z + z * z * ((2.4433157e-5 * z - 1.3887316e-3) * z + 4.1666646e-2);
     match n {
         0 => (s, c),
         1 => (c, -s),
@@ -75,8 +76,8 @@ pub fn exp(x: f32) -> f32 {
     if !(x > -87.0 && x < 88.0) {
         return libm::expf(x);
     }
-    const LN2_HI: f32 = 0.693359375;
-    const LN2_LO: f32 = -2.12194440e-4;
+    const LN2_HI: f32 = 0.6933594; // = 355/512 exactly: n · LN2_HI is exact
+    const LN2_LO: f32 = -2.1219444e-4;
     const SHIFT: f32 = 12_582_912.0; // 1.5 · 2²³
     let t = x * core::f32::consts::LOG2_E + SHIFT;
     let n = t - SHIFT;

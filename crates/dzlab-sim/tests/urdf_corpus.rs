@@ -2,8 +2,10 @@
 //! Pinocchio loads as a fixed-base model (`tests/fixtures/urdf_corpus/`, written by its
 //! `gen_corpus.py`, which `.ci/run` also runs with `--check`) loads in dzlab too, with
 //! Pinocchio's joint order and the same tool frame; forward kinematics of every link agrees, and
-//! for models of up to 19 joints RNEA, CRBA, ABA and the tool Jacobian agree, at random states,
-//! to 1e-12 relative to the largest entry of each quantity.
+//! for every model (up to Tiago dual's 101 joints, each joint count a fixed-size instance here)
+//! RNEA, CRBA and the tool Jacobian agree, at random states, to 1e-12 relative to the largest
+//! entry of each quantity, and ABA to 1e-12 or, for an ill-conditioned mass matrix, 16 κ(M) ε
+//! (see `dynamics`).
 //!
 //! Pinocchio is loaded with its defaults (`mimic=False`: a mimic joint is an independent joint),
 //! so dzlab is loaded with [`MimicPolicy::Independent`] for the comparison; with its own default
@@ -31,10 +33,14 @@ fn flat(v: &Value) -> Vec<f64> {
 }
 
 fn check(what: &str, ours: &[f64], theirs: &[f64]) -> f64 {
+    check_within(what, ours, theirs, REL)
+}
+
+fn check_within(what: &str, ours: &[f64], theirs: &[f64], rel: f64) -> f64 {
     assert_eq!(ours.len(), theirs.len(), "{what}");
     let scale = theirs.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
     let err = ours.iter().zip(theirs).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(err <= REL * scale, "{what}: max error {err:e} > {REL:e} × {scale:e}\nours   {ours:?}\ntheirs {theirs:?}");
+    assert!(err <= rel * scale, "{what}: max error {err:e} > {rel:e} × {scale:e}\nours   {ours:?}\ntheirs {theirs:?}");
     err / scale
 }
 
@@ -62,12 +68,27 @@ fn bodies(d: &ChainDescription, q: &[f64]) -> Vec<Se3> {
     o
 }
 
-fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> f64 {
-    let model: ChainModel<N> = d.model().unwrap_or_else(|e| panic!("{name}: {e}"));
+/// The worst relative difference of the dynamics, or `Err(joint)` where dzlab refuses the
+/// dynamics because the mass matrix is singular at `joint` (q = 0 and a generic configuration):
+/// only where Pinocchio's own mass matrix is singular at its random states (its ABA gives NaN;
+/// the fixture's `mass_matrix_singular`).
+fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Result<(f64, f64), String> {
+    let singular = fx["mass_matrix_singular"].as_bool().unwrap();
+    let model: ChainModel<N> = match d.model() {
+        Ok(m) => {
+            assert!(!singular, "{name}: Pinocchio's mass matrix is singular, dzlab builds the dynamics");
+            m
+        }
+        Err(UrdfError::Massless { joint }) => {
+            assert!(singular, "{name}: dzlab refuses the dynamics (`{joint}`), Pinocchio's mass matrix is regular");
+            return Err(joint);
+        }
+        Err(e) => panic!("{name}: {e}"),
+    };
     let mut data = ChainData::<N>::new();
     let vn = |v: &Value| Vector::<N>::from_iterator(flat(v));
     let tip = fx["tip"].as_str().unwrap();
-    let mut worst = 0.0f64;
+    let (mut worst, mut worst_aba) = (0.0f64, 0.0f64);
     for (k, s) in fx["states"].as_array().unwrap().iter().enumerate() {
         let (q, v, a, tau) = (vn(&s["q"]), vn(&s["v"]), vn(&s["a"]), vn(&s["tau"]));
         let m = *crba(&model, &mut data, &q);
@@ -76,17 +97,28 @@ fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> f64
         let r = rnea(&model, &mut data, &q, &v, &a).as_slice().to_vec();
         worst = worst.max(check(&format!("{name} state {k}: RNEA"), &r, &flat(&s["rnea"])));
         let dd = aba(&model, &mut data, &q, &v, &tau).as_slice().to_vec();
-        worst = worst.max(check(&format!("{name} state {k}: ABA"), &dd, &flat(&s["aba"])));
+        // ABA solves M q̈ = τ − h: two backward-stable algorithms agree to about κ(M) ε, not better.
+        // The tolerance is 1e-12, or 16 κ(M) ε where the mass matrix is ill-conditioned (iCub's
+        // near-massless hand and neck links: κ ≈ 2.8e6, |q̈| ≈ 1e7, measured 7.4e-12).
+        let ev = nalgebra::SymmetricEigen::new(nalgebra::DMatrix::from_column_slice(N, N, m.as_slice())).eigenvalues;
+        let kappa = ev.max() / ev.min();
+        let tol = REL.max(16.0 * kappa * f64::EPSILON);
+        worst_aba = worst_aba.max(check_within(
+            &format!("{name} state {k}: ABA (κ(M) = {kappa:.2e})"),
+            &dd,
+            &flat(&s["aba"]),
+            tol,
+        ));
         let x = tool_placement(&model, &mut data, &q);
         worst = worst.max(check(&format!("{name} state {k}: tool `{tip}`"), &se3_flat(&x), &flat(&s["frames"][tip])));
         let jac = tool_jacobian(&model, &mut data, &q);
         let j: Vec<f64> = (0..6).flat_map(|i| (0..N).map(move |c| jac[(i, c)])).collect();
         worst = worst.max(check(&format!("{name} state {k}: tool Jacobian"), &j, &flat(&s["tool_jacobian"])));
     }
-    worst
+    Ok((worst, worst_aba))
 }
 
-fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<f64>, Vec<String>) {
+fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<Result<(f64, f64), String>>, Vec<String>) {
     let tip = fx["tip"].as_str().unwrap().to_string();
     let candidates: Vec<String> =
         fx["tip_candidates"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
@@ -141,7 +173,7 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<f64>, Vec<String>) 
             check(&format!("{name} state {k}: link `{link}`"), &se3_flat(&xo), &flat(theirs));
         }
     }
-    let worst = if fx["states"][0].get("mass").is_some() {
+    let worst = if fx["states"][0].get("mass").is_some() || fx["mass_matrix_singular"].as_bool().unwrap() {
         Some(match d.dof() {
             1 => dynamics::<1>(name, &d, fx),
             2 => dynamics::<2>(name, &d, fx),
@@ -157,6 +189,19 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<f64>, Vec<String>) 
             16 => dynamics::<16>(name, &d, fx),
             18 => dynamics::<18>(name, &d, fx),
             19 => dynamics::<19>(name, &d, fx),
+            23 => dynamics::<23>(name, &d, fx),
+            29 => dynamics::<29>(name, &d, fx),
+            30 => dynamics::<30>(name, &d, fx),
+            31 => dynamics::<31>(name, &d, fx),
+            32 => dynamics::<32>(name, &d, fx),
+            33 => dynamics::<33>(name, &d, fx),
+            36 => dynamics::<36>(name, &d, fx),
+            39 => dynamics::<39>(name, &d, fx),
+            43 => dynamics::<43>(name, &d, fx),
+            44 => dynamics::<44>(name, &d, fx),
+            48 => dynamics::<48>(name, &d, fx),
+            55 => dynamics::<55>(name, &d, fx),
+            101 => dynamics::<101>(name, &d, fx),
             n => panic!("{name}: {n} joints: add `{n} => dynamics::<{n}>` here"),
         })
     } else {
@@ -173,7 +218,7 @@ fn run() {
         .collect();
     files.sort();
     assert!(files.len() >= 60, "the corpus has {} files", files.len());
-    let (mut dyn_checked, mut refused, mut worst) = (0, 0, 0.0f64);
+    let (mut dyn_checked, mut refused, mut massless, mut worst) = (0, 0, 0, 0.0f64);
     for json in &files {
         let name = json.file_stem().unwrap().to_str().unwrap();
         let fx: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
@@ -184,30 +229,38 @@ fn run() {
             println!("{name}: refused, bodies {} are not physical", fx["unphysical_bodies"]);
             continue;
         }
-        if let Some(w) = w {
-            dyn_checked += 1;
-            worst = worst.max(w);
-        }
-        println!(
-            "{name}: {dof} joints{}",
-            w.map(|w| format!(", dynamics within {w:.1e} relative")).unwrap_or_default()
-        );
+        let what = match &w {
+            Some(Ok((w, wa))) => {
+                dyn_checked += 1;
+                worst = worst.max(*w);
+                format!(", dynamics within {w:.1e} relative (ABA {wa:.1e})")
+            }
+            Some(Err(joint)) => {
+                massless += 1;
+                format!(
+                    ", dynamics refused at `{joint}`: the mass matrix is singular (Pinocchio's too: its ABA gives NaN)"
+                )
+            }
+            None => String::new(),
+        };
+        println!("{name}: {dof} joints{what}");
         for w in warnings {
             println!("  warning: {w}");
         }
     }
     println!(
-        "{} files: {} load as in Pinocchio, {dyn_checked} of them with dynamics (worst {worst:.1e} relative); {refused} refused for an unphysical inertia",
+        "{} files: {} load as in Pinocchio, {dyn_checked} of them with dynamics (worst {worst:.1e} relative), {massless} with a singular mass matrix; {refused} refused for an unphysical inertia",
         files.len(),
         files.len() - refused
     );
     assert!(refused <= 3, "{refused} files refused");
-    assert!(dyn_checked >= 40);
+    assert_eq!(dyn_checked + massless, files.len() - refused, "every loaded file has its dynamics compared");
+    assert!(massless <= 1, "{massless} files with a singular mass matrix");
 }
 
 #[test]
 fn every_file_pinocchio_loads_loads_and_agrees() {
-    // Up to 19 × 19 matrices and 101-joint trees: more stack than the test default.
+    // Up to 101 × 101 matrices on the stack: more than the test default.
     std::thread::Builder::new().stack_size(64 << 20).spawn(run).unwrap().join().unwrap();
 }
 

@@ -113,7 +113,10 @@ impl fmt::Display for ChainError {
                 write!(f, "joint {joint}: body inertia is not physical (negative mass or not positive definite)")
             }
             Self::BadJointParameter { joint, field } => write!(f, "joint {joint}: `{field}` is out of range"),
-            Self::Massless { joint } => write!(f, "joint {joint}: moves no mass, the mass matrix is singular"),
+            Self::Massless { joint } => write!(
+                f,
+                "joint {joint}: moves no mass, the mass matrix is singular (at q = 0 and at a generic configuration)"
+            ),
         }
     }
 }
@@ -279,9 +282,27 @@ impl<const N: usize> ChainModel<N> {
         if !(self.tool.rot.iter().chain(self.tool.trans.iter()).all(|x| x.is_finite())) {
             return Err(ChainError::NonFinite { joint: self.tool_body, field: "tool" });
         }
-        // M(0) positive definite: Cholesky by hand on the stack.
+        // M(q) positive definite at q = 0 or, failing that, at one generic configuration: a joint
+        // that moves no mass is singular everywhere, while two axes that line up at q = 0 across
+        // massless links (iCub's neck) are singular only there. Cholesky by hand on the stack.
+        let generic = crate::Vector::<N>::from_fn(|i, _| {
+            let x = (i as Real) * 0.618_034; // golden-ratio steps: no two joints alike
+            0.3 + 0.7 * (x - crate::math::floor(x))
+        });
+        match self.first_singular_joint(&crate::Vector::<N>::zeros()) {
+            None => Ok(()),
+            Some(_) => match self.first_singular_joint(&generic) {
+                None => Ok(()),
+                Some(j) => Err(ChainError::Massless { joint: j }),
+            },
+        }
+    }
+
+    /// The first joint at which the Cholesky factorisation of `M(q)` finds no positive pivot
+    /// (relative to `1 + M_jj`), or `None` when `M(q)` is positive definite.
+    fn first_singular_joint(&self, q: &crate::Vector<N>) -> Option<usize> {
         let mut data = super::ChainData::<N>::new();
-        let mm = *super::crba(self, &mut data, &crate::Vector::<N>::zeros());
+        let mm = *super::crba(self, &mut data, q);
         let mut l = mm;
         for j in 0..N {
             let mut d = l[(j, j)];
@@ -289,7 +310,7 @@ impl<const N: usize> ChainModel<N> {
                 d -= l[(j, k)] * l[(j, k)];
             }
             if d.is_nan() || d <= 1e-12 * (1.0 + mm[(j, j)].abs()) {
-                return Err(ChainError::Massless { joint: j });
+                return Some(j);
             }
             let d = crate::math::sqrt(d);
             l[(j, j)] = d;
@@ -301,7 +322,7 @@ impl<const N: usize> ChainModel<N> {
                 l[(r, j)] = s / d;
             }
         }
-        Ok(())
+        None
     }
 
     /// The joint friction of the model as the plant's friction model.

@@ -276,3 +276,20 @@ fn axis_fast_paths_equal_rodrigues() {
         assert!((fast.rot - slow).abs().max() < 1e-15, "axis {axis}");
     }
 }
+
+/// A wrist of three revolute joints x–y–x at one point, massless links between them and one
+/// body at the end: at q = 0 the two x axes line up (the mass matrix is singular there only, as
+/// iCub's neck); validation accepts it (positive definite at a generic configuration), while a
+/// joint that moves no mass at all stays an error.
+#[test]
+fn validation_accepts_a_configuration_singular_only_at_zero() {
+    let mut c = ChainModel::<3>::serial_template();
+    c.axis = [V3::x(), V3::y(), V3::x()];
+    c.inertia[2] = Inertia::from_com(1.0, V3::zeros(), M3::from_diagonal(&V3::new(0.1, 0.2, 0.3)));
+    let mut d = ChainData::new();
+    let m0 = *crba(&c, &mut d, &Vector::<3>::zeros());
+    assert!((m0[(0, 0)] * m0[(2, 2)] - m0[(0, 2)] * m0[(2, 0)]).abs() < 1e-15, "singular at q = 0: {m0}");
+    assert_eq!(c.validate(), Ok(()));
+    c.inertia[2] = Inertia::ZERO;
+    assert_eq!(c.validate(), Err(ChainError::Massless { joint: 0 }));
+}

@@ -19,6 +19,7 @@ from conftest import read_csv, same_bits, scenario
     "name,set_",
     [
         ("ffsgr_rasmc.toml", {}),
+        ("ffsgr_rasmc.toml", {"controller.precision": "f32", "duration": 5.0}),
         ("ffsgr_smc.toml", {"controller.sliding.ks": [2.0, 2.0], "duration": 5.0}),
         ("ac_pd_small.toml", {}),
         ("teleop_stage2.toml", {"duration": 2.0}),

@@ -9,7 +9,8 @@
 //! (Cody–Waite reduction and short polynomials, Cephes' `sinf`/`cosf` coefficients written as
 //! the shortest decimals of the same `f32` values), accurate to
 //! a few ulp (tested against `f64` in `dzlab-sim/tests/precision.rs`), and hand arguments outside
-//! their range to libm.
+//! their range to libm. `sqrt` is the FPU's `vsqrt.f32` on an Arm hard-float target (libm's
+//! `sqrtf` is integer code there), libm's elsewhere: both correctly rounded, the same bits.
 
 /// floor(x)
 #[inline(always)]
@@ -114,9 +115,31 @@ pub fn exp_low_latency_in_range<const L: usize>(x: [f32; L]) -> [f32; L] {
     x.map(exp)
 }
 
-/// √x
+/// √x: libm's `sqrtf` (correctly rounded), or on an Arm hard-float target the FPU's
+/// `vsqrt.f32` (IEEE 754 correctly rounded too, so the same bits; libm's is ≈ 150 instructions of
+/// integer code on an M4F).
 #[inline(always)]
 pub fn sqrt(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+    {
+        let bits: u32;
+        // SAFETY: moves `x` into s0, takes its square root there and moves it back; s0 is
+        // declared clobbered; no memory, no stack.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::arch::asm!(
+                "vmov s0, {x}",
+                "vsqrt.f32 s0, s0",
+                "vmov {r}, s0",
+                x = in(reg) x.to_bits(),
+                r = lateout(reg) bits,
+                out("s0") _,
+                options(pure, nomem, nostack),
+            );
+        }
+        f32::from_bits(bits)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
     libm::sqrtf(x)
 }
 

@@ -181,18 +181,28 @@ impl<const N: usize> Controller<N> for SingleCtl<N> {
     }
 }
 
-/// A single-precision constructor's rejection, as the `f64` error type (the value widened): a
-/// parameter that is valid in `f64` can still fail in `f32` (e.g. one that rounds to `inf`).
-fn widen_error(e: single::ParamError) -> ParamError {
-    ParamError::new(e.field, e.value as f64, e.allowed)
+/// A single-precision constructor's rejection: a parameter that is valid in `f64` can still fail
+/// in `f32` (e.g. one that rounds to `inf`). `table` is the scenario table the parameter comes
+/// from (`controller.sliding`, …), `error` the `f64` error type (the value widened).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LowerError {
+    /// The scenario table of the parameter.
+    pub table: &'static str,
+    /// The constructor's error.
+    pub error: ParamError,
 }
 
-fn lower_arm(m: &TwoLinkArm) -> Result<SingleArm, ParamError> {
+/// `e` from the table `table`.
+fn widen_error(table: &'static str) -> impl Fn(single::ParamError) -> LowerError {
+    move |e| LowerError { table, error: ParamError::new(e.field, e.value as f64, e.allowed) }
+}
+
+fn lower_arm(m: &TwoLinkArm, table: &'static str) -> Result<SingleArm, LowerError> {
     let g1 = match m.g1_form {
         dzlab_core::dynamics::G1Form::Standard => single::dynamics::G1Form::Standard,
         dzlab_core::dynamics::G1Form::AsPrinted => single::dynamics::G1Form::AsPrinted,
     };
-    SingleArm::new(m.m1 as f32, m.m2 as f32, m.l1 as f32, m.l2 as f32, m.g as f32, g1).map_err(widen_error)
+    SingleArm::new(m.m1 as f32, m.m2 as f32, m.l1 as f32, m.l2 as f32, m.g as f32, g1).map_err(widen_error(table))
 }
 
 fn lower_array<const K: usize>(a: &[f64; K]) -> [f32; K] {
@@ -200,15 +210,16 @@ fn lower_array<const K: usize>(a: &[f64; K]) -> [f32; K] {
 }
 
 /// PD in single precision.
-pub fn lower_pd(c: &dzlab_core::control::Pd<2, TwoLinkArm>) -> Result<Single, ParamError> {
-    let gravity = c.gravity_compensation.as_ref().map(lower_arm).transpose()?;
-    let pd = single::control::Pd::new(lower_vec(&c.kp), lower_vec(&c.kd), gravity).map_err(widen_error)?;
+pub fn lower_pd(c: &dzlab_core::control::Pd<2, TwoLinkArm>) -> Result<Single, LowerError> {
+    let gravity = c.gravity_compensation.as_ref().map(|m| lower_arm(m, "controller.nominal.plant")).transpose()?;
+    let pd =
+        single::control::Pd::new(lower_vec(&c.kp), lower_vec(&c.kd), gravity).map_err(widen_error("controller.pd"))?;
     Ok(Single::Pd(pd))
 }
 
 fn lower_law(
     l: &dzlab_core::control::SlidingModeLaw<2, TwoLinkArm>,
-) -> Result<single::control::SlidingModeLaw<2, SingleArm>, ParamError> {
+) -> Result<single::control::SlidingModeLaw<2, SingleArm>, LowerError> {
     use dzlab_core::control::{Switching, SwitchingSign};
     let f = &l.nominal.friction;
     let law = single::control::SlidingModeLaw {
@@ -224,17 +235,17 @@ fn lower_law(
             SwitchingSign::AsPrinted => single::control::SwitchingSign::AsPrinted,
         },
         nominal: single::control::NominalModel {
-            model: lower_arm(&l.nominal.model)?,
+            model: lower_arm(&l.nominal.model, "controller.nominal.plant")?,
             friction: single::actuator::Friction::new(lower_array(&f.coulomb), lower_array(&f.viscous))
-                .map_err(widen_error)?,
+                .map_err(widen_error("controller.nominal.friction"))?,
         },
     };
-    law.validate().map_err(widen_error)?;
+    law.validate().map_err(widen_error("controller.sliding"))?;
     Ok(law)
 }
 
 /// SMC in single precision.
-pub fn lower_smc(c: &dzlab_core::control::Smc<2, TwoLinkArm>) -> Result<Single, ParamError> {
+pub fn lower_smc(c: &dzlab_core::control::Smc<2, TwoLinkArm>) -> Result<Single, LowerError> {
     Ok(Single::Smc(single::control::Smc { law: lower_law(&c.law)? }))
 }
 
@@ -255,7 +266,7 @@ pub struct LayerArgs {
 pub fn lower_rasmc(
     c: &dzlab_core::control::Rasmc<2, TwoLinkArm>,
     layers: &[LayerArgs; 4],
-) -> Result<Single, ParamError> {
+) -> Result<Single, LowerError> {
     use dzlab_core::estimator::{SNorm, WcNorm};
     let law = lower_law(&c.law)?;
     let layer = |a: &LayerArgs| {
@@ -264,7 +275,7 @@ pub fn lower_rasmc(
             WidthConvention::BSquared => single::estimator::WidthConvention::BSquared,
         };
         let centres: Vec<f32> = a.centres.iter().map(|&x| x as f32).collect();
-        single::estimator::RbfLayer::new(&centres, &[a.width as f32], conv).map_err(widen_error)
+        single::estimator::RbfLayer::new(&centres, &[a.width as f32], conv).map_err(widen_error("controller.estimator"))
     };
     let mut nn = [None, None];
     for j in 0..2 {
@@ -289,6 +300,7 @@ pub fn lower_rasmc(
         WcNorm::Joint => single::estimator::WcNorm::Joint,
     };
     let nn = nn.map(|n| n.expect("both joints lowered"));
-    let r = single::control::Rasmc::new(law, nn, s_norm, wc_norm, c.dt as f32).map_err(widen_error)?;
+    let r = single::control::Rasmc::new(law, nn, s_norm, wc_norm, c.dt as f32)
+        .map_err(widen_error("controller.estimator"))?;
     Ok(Single::Rasmc(Box::new(r)))
 }

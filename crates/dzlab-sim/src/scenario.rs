@@ -1126,7 +1126,10 @@ impl Scenario {
                 ));
             }
         }
-        .map_err(|e| v.param("controller (in f32)", e))?;
+        .map_err(|e| {
+            let f = if e.error.field == "control_period" { "timing".to_string() } else { e.table.to_string() };
+            v.invalid(&format!("{f}.{}", e.error.field), e.error.value, &format!("{} (in f32)", e.error.allowed))
+        })?;
         b.controller = AnyController::Single(Box::new(SingleCtl::new(single)));
         Ok(b)
     }

@@ -89,6 +89,10 @@ fn f32_rasmc_pd_smc_track_their_f64_runs() {
 fn f32_where_it_cannot_run_is_a_one_line_error() {
     let e = error_of("ac_pd_small.toml", &["controller.precision=\"f32\""]);
     assert!(e.contains("controller.precision") && e.contains("two_link_inertial"), "{e}");
+    // Valid in f64, not in f32 (rounds to infinity): the lowering's constructors say so.
+    let e = error_of("ffsgr_smc.toml", &["controller.precision=\"f32\"", "controller.sliding.ks=[1e39, 1e39]"]);
+    assert!(e.contains("`controller.sliding.ks` = inf") && e.contains("(in f32)"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
     let e = error_of("ffsgr_rasmc.toml", &["controller.precision=\"f16\""]);
     assert!(e.contains("f16") && e.contains("f64") && e.contains("f32"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");

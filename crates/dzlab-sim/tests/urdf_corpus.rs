@@ -72,7 +72,7 @@ fn bodies(d: &ChainDescription, q: &[f64]) -> Vec<Se3> {
 /// dynamics because the mass matrix is singular at `joint` (q = 0 and a generic configuration):
 /// only where Pinocchio's own mass matrix is singular at its random states (its ABA gives NaN;
 /// the fixture's `mass_matrix_singular`).
-fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Result<(f64, f64), String> {
+fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> DynamicsCheck {
     let singular = fx["mass_matrix_singular"].as_bool().unwrap();
     let model: ChainModel<N> = match d.model() {
         Ok(m) => {
@@ -118,7 +118,10 @@ fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Res
     Ok((worst, worst_aba))
 }
 
-fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<Result<(f64, f64), String>>, Vec<String>) {
+/// The worst relative differences `(all but ABA, ABA)`, or the joint where the dynamics are refused.
+type DynamicsCheck = Result<(f64, f64), String>;
+
+fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec<String>) {
     let tip = fx["tip"].as_str().unwrap().to_string();
     let candidates: Vec<String> =
         fx["tip_candidates"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();

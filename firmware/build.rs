@@ -94,7 +94,9 @@ mod single {
         let ctrl = match single.inner {
             Single::Rasmc(ctrl) => ctrl,
             Single::Pd(pd) => return Ok(Loaded::Pd(pd, period)),
-            Single::Smc(_) => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+            Single::Smc(_) | Single::ChainPd(_) | Single::ChainSmc(_) | Single::ChainRasmc(_) => {
+                return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() });
+            }
         };
         let est = est.expect("a validated RASMC has [controller.estimator]");
         let convention = match est.width_convention {

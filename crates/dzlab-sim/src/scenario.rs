@@ -666,8 +666,8 @@ pub struct ControllerSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustSpec>,
     /// Arithmetic of the controller: `"f64"` (default) or `"f32"`, the core's single-precision
-    /// build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm; see
-    /// [`crate::precision`]).
+    /// build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm and on chains;
+    /// see [`crate::precision`]).
     #[serde(default)]
     pub precision: Precision,
 }
@@ -1006,12 +1006,12 @@ impl Scenario {
     pub fn build_arm(&self, file: &str) -> Result<AnyBuilt, ScenarioError> {
         let v = Validator { file };
         let grid = self.grid(&v)?;
-        if self.controller.precision == Precision::F32 && !matches!(self.plant, PlantSpec::TwoLink { .. }) {
+        if self.controller.precision == Precision::F32 && matches!(self.plant, PlantSpec::TwoLinkInertial { .. }) {
             return Err(v.invalid(
                 "controller.precision",
                 "\"f32\"",
                 &format!(
-                    "\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\")",
+                    "\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\", \"urdf\" or \"dh\")",
                     plant_kind(&self.plant).trim_matches('"')
                 ),
             ));
@@ -1089,7 +1089,11 @@ impl Scenario {
                                     Some(d) => v.chain_model::<$n>("controller.nominal.plant", d)?,
                                     None => m,
                                 };
-                                Ok(AnyBuilt::$var(Box::new(self.build_with(&v, m, nm, Some(&m), grid)?)))
+                                let built = self.build_with(&v, m, nm, Some(&m), grid)?;
+                                Ok(AnyBuilt::$var(Box::new(match self.controller.precision {
+                                    Precision::F64 => built,
+                                    Precision::F32 => self.lower_chain_to_single(&v, built)?,
+                                })))
                             })*
                             k => Err(v.invalid(
                                 "plant.file",
@@ -1106,32 +1110,49 @@ impl Scenario {
 
     /// The 2-link scenario with its controller lowered to single precision ([`crate::precision`]).
     fn lower_to_single(&self, v: &Validator, mut b: Built) -> Result<Built, ScenarioError> {
+        use crate::precision::Single;
         let single = match &b.controller {
-            AnyController::Pd(c) => precision::lower_pd(c),
-            AnyController::Smc(c) => precision::lower_smc(c),
+            AnyController::Pd(c) => precision::lower_pd(c).map(Single::Pd),
+            AnyController::Smc(c) => precision::lower_smc(c).map(Single::Smc),
             AnyController::Rasmc(c) => {
-                let e = self.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
-                let convention = match e.width_convention {
-                    WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
-                    WidthConventionSpec::BSquared => WidthConvention::BSquared,
-                };
-                let args = precision::LayerArgs { centres: e.centres.clone(), width: e.width, convention };
-                precision::lower_rasmc(c, &[args.clone(), args.clone(), args.clone(), args])
+                precision::lower_rasmc(c, &self.layer_args(2)).map(|r| Single::Rasmc(Box::new(r)))
             }
-            _ => {
-                return Err(v.invalid(
-                    "controller.precision",
-                    "\"f32\"",
-                    &format!("\"f64\" for kind = \"{}\" (\"f32\" runs pd, smc or rasmc)", b.kind.as_str()),
-                ));
-            }
+            _ => return Err(f32_refused(v, b.kind)),
         }
-        .map_err(|e| {
-            let f = if e.error.field == "control_period" { "timing".to_string() } else { e.table.to_string() };
-            v.invalid(&format!("{f}.{}", e.error.field), e.error.value, &format!("{} (in f32)", e.error.allowed))
-        })?;
+        .map_err(|e| lower_error(v, e))?;
         b.controller = AnyController::Single(Box::new(SingleCtl::new(single)));
         Ok(b)
+    }
+
+    /// A chain scenario with its controller lowered to single precision.
+    fn lower_chain_to_single<const N: usize>(
+        &self,
+        v: &Validator,
+        mut b: ArmBuilt<N, ChainModel<N>>,
+    ) -> Result<ArmBuilt<N, ChainModel<N>>, ScenarioError> {
+        use crate::precision::Single;
+        let single = match &b.controller {
+            AnyController::Pd(c) => precision::lower_pd(c).map(|c| Single::ChainPd(Box::new(c))),
+            AnyController::Smc(c) => precision::lower_smc(c).map(|c| Single::ChainSmc(Box::new(c))),
+            AnyController::Rasmc(c) => {
+                precision::lower_rasmc(c, &self.layer_args(N)).map(|r| Single::ChainRasmc(Box::new(r)))
+            }
+            _ => return Err(f32_refused(v, b.kind)),
+        }
+        .map_err(|e| lower_error(v, e))?;
+        b.controller = AnyController::Single(Box::new(SingleCtl::new(single)));
+        Ok(b)
+    }
+
+    /// The arguments of RASMC's `2 n` RBF layers (every layer is built from the one
+    /// `[controller.estimator]`; the `f64` controller keeps `1/den`, not the width).
+    fn layer_args(&self, n: usize) -> Vec<precision::LayerArgs> {
+        let e = self.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
+        let convention = match e.width_convention {
+            WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+            WidthConventionSpec::BSquared => WidthConvention::BSquared,
+        };
+        vec![precision::LayerArgs { centres: e.centres.clone(), width: e.width, convention }; 2 * n]
     }
 
     /// `(substeps, periods)` after checking the timing.
@@ -1427,6 +1448,21 @@ impl Scenario {
 
 /// Most samples of a Cartesian-line reference's IK table (`reference.kind = "cartesian_line"`).
 pub const MAX_IK_SAMPLES: f64 = 1e7;
+
+/// `controller.precision = "f32"` for a controller kind the single-precision path does not run.
+fn f32_refused(v: &Validator, kind: ControllerKind) -> ScenarioError {
+    v.invalid(
+        "controller.precision",
+        "\"f32\"",
+        &format!("\"f64\" for kind = \"{}\" (\"f32\" runs pd, smc or rasmc)", kind.as_str()),
+    )
+}
+
+/// A parameter valid in `f64` that the single-precision constructors refuse.
+fn lower_error(v: &Validator, e: precision::LowerError) -> ScenarioError {
+    let table = if e.error.field == "control_period" { "timing" } else { e.table };
+    v.invalid(&format!("{table}.{}", e.error.field), e.error.value, &format!("{} (in f32)", e.error.allowed))
+}
 
 fn plant_kind(p: &PlantSpec) -> &'static str {
     match p {
@@ -1982,7 +2018,7 @@ pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
     RobustSat(RobustSat<N, M>),
     /// Seed 002's actor–critic (boxed: its networks' state is large).
     ActorCritic(Box<ActorCritic<N, M>>),
-    /// A 2-link controller in single precision (`[controller] precision = "f32"`).
+    /// A 2-link or chain controller in single precision (`[controller] precision = "f32"`).
     Single(Box<SingleCtl<N>>),
 }
 

@@ -71,15 +71,30 @@ fn chain_algorithms_do_not_allocate() {
 
 /// A URDF arm built from a scenario file (`scenarios/mh24_rasmc.toml`: RASMC on the 6-joint
 /// chain, actuators with a dead zone and saturation): its controller + actuators + plant hot loop
-/// allocates nothing.
+/// allocates nothing, in f64 and with the controller in f32.
 #[test]
 fn urdf_scenario_hot_loop_does_not_allocate() {
     use dzlab_sim::Scenario;
     use dzlab_sim::scenario::{AnyBuilt, AnyController};
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/mh24_rasmc.toml");
-    let b = Scenario::load(&p, &[]).unwrap().build_arm(&p.display().to_string()).unwrap();
-    let AnyBuilt::Chain6(b) = b else { panic!("a 6-joint chain expected") };
-    let AnyController::Rasmc(ctrl) = &b.controller else { panic!("RASMC expected") };
+    // f64, and the same controller in f32 (dzlab-core-f32 behind the f64 loop's adapter).
+    for set in [vec![], vec!["controller.precision=\"f32\"".to_string()]] {
+        let b = Scenario::load(&p, &set).unwrap().build_arm(&p.display().to_string()).unwrap();
+        let AnyBuilt::Chain6(b) = b else { panic!("a 6-joint chain expected") };
+        let n = match &b.controller {
+            AnyController::Rasmc(ctrl) => loop_allocations(&b, ctrl),
+            AnyController::Single(ctrl) if !set.is_empty() => loop_allocations(&b, ctrl.as_ref()),
+            _ => panic!("RASMC expected ({set:?})"),
+        };
+        assert_eq!(n, 0, "the URDF scenario's controller, actuators or plant allocate ({set:?})");
+    }
+}
+
+/// Allocations of 500 samples of `ctrl` + actuators + plant on the built URDF scenario.
+fn loop_allocations<C: dzlab_core::control::Controller<6>>(
+    b: &dzlab_sim::scenario::ArmBuilt<6, dzlab_core::dynamics::chain::ChainModel<6>>,
+    ctrl: &C,
+) -> u64 {
     let samples: Vec<_> = (0..500).map(|k| b.reference.sample(k, b.sim.control_period)).collect();
     let mut st = ctrl.initial_state();
     let mut x = b.x0;
@@ -96,6 +111,6 @@ fn urdf_scenario_hot_loop_does_not_allocate() {
             }
         }
     });
-    assert_eq!(n, 0, "the URDF scenario's controller, actuators or plant allocate");
     assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()));
+    n
 }

@@ -143,3 +143,48 @@ fn f32_exp_and_sin_cos_are_accurate_to_a_few_ulp() {
     assert_eq!(math::sin_cos(1e6), libm::sincosf(1e6));
     assert!(math::sin_cos(f32::NAN).0.is_nan());
 }
+
+/// The chains in f32: the MH-24-class arm's RASMC (6 joints) and the iiwa-class PD (7 joints),
+/// each lowered field by field to `dzlab-core-f32`'s `ChainModel`, against their f64 runs over
+/// 20 s. Measured: within 1.3e-8 rad and 2.7e-4 N·m (MH-24), 1.2e-8 rad and 3.7e-5 N·m (iiwa);
+/// equal convergence times; the bounds are about ten times those.
+#[test]
+fn f32_chains_track_their_f64_runs() {
+    use dzlab_sim::scenario::AnyBuilt;
+    // (scenario, bound on |Δq| [rad], bound on |Δu| [N·m], bound on RMS errors' relative difference)
+    for (name, dq_bound, du_bound, rms_bound) in
+        [("mh24_rasmc.toml", 1e-7, 3e-3, 1e-5), ("iiwa_pd.toml", 1e-7, 4e-4, 1e-5)]
+    {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+        let load = |set: &[String]| {
+            Scenario::load(&path, set)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .build_arm(&path.display().to_string())
+                .unwrap_or_else(|e| panic!("{e}"))
+        };
+        let (b64, b32) = (load(&[]), load(&["controller.precision=\"f32\"".to_string()]));
+        let single = |b: &AnyBuilt| match b {
+            AnyBuilt::Chain6(b) => matches!(b.controller, AnyController::Single(_)),
+            AnyBuilt::Chain7(b) => matches!(b.controller, AnyController::Single(_)),
+            _ => panic!("{name}: a 6- or 7-joint chain"),
+        };
+        assert!(single(&b32) && !single(&b64), "{name}");
+        let (r64, r32) = (b64.run(), b32.run());
+        assert_eq!(r64.termination, r32.termination, "{name}");
+        assert_eq!(r64.trace.names(), r32.trace.names(), "{name}");
+        assert_ne!(r64.trace.column("u_1"), r32.trace.column("u_1"), "{name}: f32 run equals f64 bit for bit");
+        let n = b64.joints();
+        for j in 1..=n {
+            let dq = max_diff(&r64.trace, &r32.trace, &format!("q_{j}"));
+            let du = max_diff(&r64.trace, &r32.trace, &format!("u_{j}"));
+            let (m64, m32) = (joint_metrics(&r64.trace, j, b64.metrics()), joint_metrics(&r32.trace, j, b32.metrics()));
+            println!(
+                "{name} joint {j}: max|dq| = {dq:.3e} rad, max|du| = {du:.3e} N m; convergence {:?} vs {:?} s, rms {:.6e} vs {:.6e}",
+                m64.convergence_time_s, m32.convergence_time_s, m64.rms_error, m32.rms_error
+            );
+            assert!(dq < dq_bound, "{name} joint {j}: |dq| = {dq} rad");
+            assert!(du < du_bound, "{name} joint {j}: |du| = {du} N m");
+            assert!(rel(m64.rms_error, m32.rms_error) < rms_bound, "{name} joint {j}: rms");
+        }
+    }
+}

@@ -995,8 +995,13 @@ impl Scenario {
             AnyBuilt::TwoLink(b) => Ok(b),
             other => Err(Validator { file }.invalid(
                 "plant.kind",
-                format!("a chain of {} joints", other.joints()),
-                "\"two_link\" for this caller (chains run through build_arm)",
+                match &self.plant {
+                    PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
+                        format!("{} (a chain of {} joints)", plant_kind(&self.plant), other.joints())
+                    }
+                    p => plant_kind(p).to_string(),
+                },
+                "\"two_link\" here (this command runs the 2-link arm of study A only)",
             )),
         }
     }

@@ -32,14 +32,8 @@ use std::{env, fs, path::Path, path::PathBuf, process};
 /// The `f64` firmware (`dzlab-core`).
 mod double {
     use super::{BuildError, Loaded};
-    use dz::Real;
-    use dz::Vector;
-    use dz::actuator::Friction;
-    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
-    use dz::dynamics::{G1Form, TwoLinkArm};
-    use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dzlab_core as dz;
-    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec, WidthConventionSpec};
+    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec};
 
     include!("build/emit.rs");
 
@@ -55,13 +49,7 @@ mod double {
             AnyController::Pd(pd) => return Ok(Loaded::Pd(pd, period)),
             _ => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
         };
-        let est = est.expect("a validated RASMC has [controller.estimator]");
-        let convention = match est.width_convention {
-            WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
-            WidthConventionSpec::BSquared => WidthConvention::BSquared,
-        };
-        let layers =
-            layers_of(&ctrl).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width, convention });
+        let layers = rasmc_layers(&ctrl, est.expect("a validated RASMC has [controller.estimator]"));
         Ok(Loaded::Rasmc(Box::new(ctrl), layers))
     }
 }
@@ -69,15 +57,9 @@ mod double {
 /// The `f32` firmware (`dzlab-core-f32`, `--features f32`).
 mod single {
     use super::{BuildError, Loaded};
-    use dz::Real;
-    use dz::Vector;
-    use dz::actuator::Friction;
-    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
-    use dz::dynamics::{G1Form, TwoLinkArm};
-    use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dzlab_core_f32 as dz;
     use dzlab_sim::precision::Single;
-    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec, WidthConventionSpec};
+    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec};
 
     include!("build/emit.rs");
 
@@ -98,13 +80,7 @@ mod single {
                 return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() });
             }
         };
-        let est = est.expect("a validated RASMC has [controller.estimator]");
-        let convention = match est.width_convention {
-            WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
-            WidthConventionSpec::BSquared => WidthConvention::BSquared,
-        };
-        let layers =
-            layers_of(&ctrl).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width as Real, convention });
+        let layers = rasmc_layers(&ctrl, est.expect("a validated RASMC has [controller.estimator]"));
         Ok(Loaded::Rasmc(ctrl, layers))
     }
 }

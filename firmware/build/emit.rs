@@ -4,6 +4,13 @@
 // written with `{:?}` of its own type, which parses back to the same bits as a literal of that
 // type, so the board's constructors receive exactly the values the simulator's did.
 
+use dz::Real;
+use dz::Vector;
+use dz::actuator::Friction;
+use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+use dz::dynamics::{G1Form, TwoLinkArm};
+use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
+
 /// The RASMC type the firmware runs (`main.rs` and the generated code use 2 joints).
 pub type Ctrl = Rasmc<2, TwoLinkArm>;
 /// The PD type the firmware runs.
@@ -223,4 +230,15 @@ pub fn controller() -> Result<Ctrl, ParamError> {{
         w_d0 = nn(|n| n.w_d0),
         w_c0 = nn(|n| n.w_c0),
     )
+}
+
+/// The arguments of the loaded controller's four layers: its centres, and the width and its
+/// convention from the validated `[controller.estimator]` (a built layer keeps `1/den` only).
+pub fn rasmc_layers(c: &Ctrl, est: &dzlab_sim::scenario::EstimatorSpec) -> [LayerArgs; 4] {
+    use dzlab_sim::scenario::WidthConventionSpec;
+    let convention = match est.width_convention {
+        WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+        WidthConventionSpec::BSquared => WidthConvention::BSquared,
+    };
+    layers_of(c).map(|l| LayerArgs { centres: l.centres().to_vec(), width: est.width as Real, convention })
 }

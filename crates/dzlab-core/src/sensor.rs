@@ -129,6 +129,14 @@ impl<const N: usize> Differentiator<N> {
         (self.head + CAP - i) % CAP
     }
 
+    /// Angle `i` of the aligned window, `i = 0 … 2w` from the oldest (`q_{k−2w+i}`); meaningful
+    /// once [`aligned`](Self::aligned) returns `Some`.
+    #[inline]
+    pub fn window_angle(&self, i: usize) -> Vector<N> {
+        debug_assert!(i <= 2 * self.window);
+        self.q[self.back(2 * self.window - i)]
+    }
+
     /// Backward (causal) `(q̇, q̈)` at the newest sample; zeros until `2w + 1` angles are in.
     #[inline]
     pub fn backward(&self) -> (Vector<N>, Vector<N>) {

@@ -20,7 +20,7 @@ use super::params::DeadZoneParams;
 use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::Vector;
 use dzlab_core::dynamics::Manipulator;
-use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
+use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Rls2};
 use dzlab_core::sensor::Differentiator;
 use serde::Deserialize;
 
@@ -291,13 +291,22 @@ pub struct IdentifySettings {
     /// Evidence gate's acceleration noise bound \[rad/s²\] (`mode.rls.min_accel`; 0 for the
     /// other gates).
     pub min_accel: f64,
+    /// How the window's received torque is computed (`mode.rls.received_torque`).
+    pub received_torque: ReceivedTorque,
 }
 
 impl IdentifySettings {
     /// The settings of a built stage-1 scenario (its arm, drive gain, RLS, differentiation window
     /// and stop rule); `None` when the scenario is not an identification.
     pub fn from_built(b: &super::TeleopBuilt) -> Option<Self> {
-        let super::BuiltMode::Identification { rls, stop_threshold, stop_on_convergence, min_accel, .. } = b.mode
+        let super::BuiltMode::Identification {
+            rls,
+            stop_threshold,
+            stop_on_convergence,
+            min_accel,
+            received_torque,
+            ..
+        } = b.mode
         else {
             return None;
         };
@@ -309,6 +318,7 @@ impl IdentifySettings {
             stop_threshold,
             stop_on_convergence,
             min_accel,
+            received_torque,
         })
     }
 }
@@ -341,9 +351,8 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         // The command logged at row k is the one held from t_k on.
         d.set_command(Vector::<JOINTS>::from(log.u[k]));
         if let Some(al) = d.aligned(k + 1) {
-            let tm = s.arm.terms(&al.q, &al.dq);
-            let y = s.arm.with_friction(tm.mass * al.ddq + tm.coriolis * al.dq, &al.dq) / s.gain;
-            let y_floor = super::run::received_torque_floor(&tm.mass, s.min_accel, s.gain);
+            let y = super::run::received_torque(&s.arm, s.received_torque, &d) / s.gain;
+            let y_floor = super::run::received_torque_floor(&s.arm.mass_matrix(&al.q), s.min_accel, s.gain);
             for j in 0..JOINTS {
                 if s.stop_on_convergence && conv[j].is_some() {
                     continue;

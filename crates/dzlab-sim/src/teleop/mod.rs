@@ -27,7 +27,7 @@ use dzlab_core::actuator::DeadZone;
 use dzlab_core::actuator::Friction;
 use dzlab_core::control::teleop::{Drive, ExcitationPd, MC_STABILITY_LIMIT, PassivitySmc, mc_eigen_range};
 use dzlab_core::dynamics::{DynamicsTerms, G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
-use dzlab_core::estimator::{DeadZoneRls, Gate, Rls2};
+use dzlab_core::estimator::{DeadZoneRls, Gate, ReceivedTorque, Rls2};
 use dzlab_core::sensor::{Encoder, MAX_WINDOW};
 use dzlab_core::{ParamError, Vector};
 use params::DeadZoneParams;
@@ -303,10 +303,36 @@ pub struct RlsSpec {
     /// the other gates.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_accel: Option<f64>,
+    /// How the window's received torque `y` (eq. 8) is computed from the sampled angles:
+    /// `momentum` (Euler–Lagrange form over the window: `M(q)` moves with the arm, exact for the
+    /// kernel-weighted torque; see `dzlab_core::estimator::received_torque`) or `centred`
+    /// (`M q̈ + C q̇` frozen at the window's centre: biased when another joint accelerates hard
+    /// inside the window).
+    pub received_torque: ReceivedTorqueSpec,
     /// Stop rule: `‖P‖_F` below this in both directions \[-\] > 0.
     pub stop_threshold: f64,
     /// Freeze an actuator's estimates once its stop rule is met (Fig. 3).
     pub stop_on_convergence: bool,
+}
+
+/// `[mode.rls] received_torque`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReceivedTorqueSpec {
+    /// `ReceivedTorque::Momentum`.
+    Momentum,
+    /// `ReceivedTorque::Centred`.
+    Centred,
+}
+
+impl ReceivedTorqueSpec {
+    /// The core's form.
+    pub fn form(self) -> ReceivedTorque {
+        match self {
+            Self::Momentum => ReceivedTorque::Momentum,
+            Self::Centred => ReceivedTorque::Centred,
+        }
+    }
 }
 
 /// RLS sample selection.
@@ -507,6 +533,8 @@ pub enum BuiltMode {
         stop_on_convergence: bool,
         /// Evidence gate's acceleration noise bound \[rad/s²\] (0 for the other gates).
         min_accel: f64,
+        /// How `y` is computed.
+        received_torque: ReceivedTorque,
     },
     /// Stage 2.
     Teleoperation(Box<BuiltTeleop>),
@@ -740,6 +768,7 @@ impl TeleopScenario {
                     stop_threshold,
                     stop_on_convergence: r.stop_on_convergence,
                     min_accel,
+                    received_torque: r.received_torque.form(),
                 }
             }
             ModeSpec::Teleoperation(m) => {

@@ -36,7 +36,9 @@ use crate::trace::Trace;
 use dzlab_core::Vector;
 use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_feedback, interaction_torque};
 use dzlab_core::dynamics::Manipulator;
-use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Rls2};
+use dzlab_core::estimator::{
+    DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Rls2, windowed_received_torque,
+};
 use dzlab_core::sensor::{DelayLine, Differentiator};
 use rand::SeedableRng;
 use rand::rngs::ChaCha12Rng;
@@ -248,7 +250,16 @@ impl TeleopBuilt {
     /// its identification result.
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Option<Identification>) {
         match &self.mode {
-            BuiltMode::Identification { pd, reference, q0, rls, stop_threshold, stop_on_convergence, min_accel } => {
+            BuiltMode::Identification {
+                pd,
+                reference,
+                q0,
+                rls,
+                stop_threshold,
+                stop_on_convergence,
+                min_accel,
+                received_torque,
+            } => {
                 let rig = IdentificationRig {
                     b: self,
                     pd,
@@ -258,6 +269,7 @@ impl TeleopBuilt {
                     stop_threshold: *stop_threshold,
                     stop_on_convergence: *stop_on_convergence,
                     min_accel: *min_accel,
+                    received_torque: *received_torque,
                 };
                 let mut ctx = rig.context();
                 let termination = engine::run_in(&rig, &mut ctx, observers);
@@ -299,6 +311,7 @@ pub struct IdentificationRig<'a> {
     stop_threshold: f64,
     stop_on_convergence: bool,
     min_accel: f64,
+    received_torque: ReceivedTorque,
 }
 
 /// Run state of [`IdentificationRig`].
@@ -354,9 +367,8 @@ impl System for IdentificationRig<'_> {
             let u = Vector::<JOINTS>::from_fn(|j, _| b.drive.command(tau_des[j], None));
             ctx.did[a].set_command(u);
             if let Some(al) = ctx.did[a].aligned(k + 1) {
-                let tm = b.arm.terms(&al.q, &al.dq);
-                let y = b.arm.with_friction(tm.mass * al.ddq + tm.coriolis * al.dq, &al.dq) / b.drive.gain;
-                let y_floor = received_torque_floor(&tm.mass, self.min_accel, b.drive.gain);
+                let y = received_torque(&b.arm, self.received_torque, &ctx.did[a]) / b.drive.gain;
+                let y_floor = received_torque_floor(&b.arm.mass_matrix(&al.q), self.min_accel, b.drive.gain);
                 for j in 0..JOINTS {
                     if self.stop_on_convergence && ctx.converged_at[a][j].is_some() {
                         continue;
@@ -530,6 +542,13 @@ impl System for TeleoperationRig<'_> {
     fn state(&self, ctx: &TeleoperationContext) -> (Vec<f64>, Vec<f64>) {
         arms_state(&ctx.x)
     }
+}
+
+/// The received torque `y` (eq. 8) of the differentiator's aligned window \[N·m\], friction known
+/// to the identifier included (zeros until the window is full).
+#[inline]
+pub fn received_torque(arm: &TeleopArm, how: ReceivedTorque, d: &Differentiator<JOINTS>) -> Vector<JOINTS> {
+    windowed_received_torque(how, arm, d, |v| arm.with_friction(Vector::zeros(), v)).unwrap_or_else(Vector::zeros)
 }
 
 /// The largest received torque `|y_j|` (in command units) that an error of `min_accel` \[rad/s²\]

@@ -5,28 +5,24 @@
 //!
 //! Each case puts one dead zone on all four drives (master and slave, both joints) and runs the
 //! built-in `teleop_stage1.toml` with only the truth, the guess and `stop_on_convergence = false`
-//! changed: the whole 30-s excitation is used. With the paper's freeze at the first
-//! `‖P‖_F < 0.05` (the built-in `true`), joint 1 stops early on the small offsets (measured
-//! 2026-12-15: 3.1 % at h± = 5, 2.5 % at (0.7, 12 / 1.3, 6)).
+//! changed: the whole 30-s excitation is used (the paper's freeze at the first `‖P‖_F < 0.05`,
+//! the built-in `true`, stops some drives early: see the last item below).
 //!
-//! Measured and NOT in the grid (2026-12-15, both guesses, worst of the 16 estimates; the errors
-//! are joint 1's, both arms alike):
-//! - slope 0.6 with offsets 30 and 35 % on both sides of both joints: 8.3 / 13.7 % (h = 30) and
-//!   20.3 / 33.4 % (h = 35). NOT a gate leak: of ~6000 windows per drive no in-band window's
-//!   `|y|` passes 0.47 × the floor (`M₁₂ q̈₂` reaches 13–22 % of the drive there, 2–3 × the
-//!   floor of ~7 %, but `M₁₁ q̈₁` cancels it: the received torque is zero), no false proof, and
-//!   the bounds stay above the truth (55 / 63 and 58 / 70). The cause is excitation: joint 1's
-//!   command jumps from inside the band to the ±100 % limit within one 60-ms window, so 94–97 % of
-//!   the admitted windows sit at τ = ±100 (only 80–156 unsaturated per direction): the data fix
-//!   `m (100 − h)` and leave the ridge `m`-vs-`h` to those few windows, the quantisation noise of
-//!   `y` (σ ≈ 1.45 % of the drive) and the prior (hence the guess dependence; errors of `m` and
-//!   `h` share their sign). Exact angles with the window of 6 still miss (3–6 %, the windowed
-//!   model's error under joint 2's stick-slip); exact angles with window 1 give < 0.05 %.
-//!   Admitting joint 1 only while joint 2's window is on its linear branch makes it worse (27–77 %).
-//! - (1.6, 2 / 1.6, 3): 2.7 % on h⁺ = 2 (0.05 % of the drive). No in-band window is admitted
-//!   (bounds 6.3 / 7.8); the admitted windows' residuals are unbiased (σ ≈ 1.3 %) but sit at
-//!   τ ≈ 10–20, and the intercept extrapolated to h = 2 over the ~1000 samples `λ = 0.999`
-//!   keeps misses by 2.7 % (exact angles: 0.25 %; `λ = 1`: 2.0 %).
+//! The grid holds the 12 dead zones of the first version of this test and the seven that it
+//! missed or that sit at the corners of the ranges (the last seven rows). Until 2026-12-22 the
+//! built-in stage 1 (received torque at the window's centre, 6-sample window, forgetting 0.999,
+//! w = 2 rad/s) missed slope 0.6 with offsets 30–35 % by 8–34 % (joint 1's drive saturated in
+//! 94–97 % of its windows, and the centred torque was biased 3–6 % by joint 2's slips inside
+//! the window) and (1.6, 2 / 1.6, 3) by 2.7 %. With the momentum form, no forgetting, a
+//! 10-sample window and w = 1.5 rad/s (see `teleop_stage1.toml`), measured 2026-12-22 with
+//! `stop_on_convergence = false`:
+//! - this grid: worst 0.86 % (both guesses give the same estimates: `p0 = 1e6`);
+//! - all 36 corners slopes {0.6, 1.6} × offsets {2, 3, 40} per direction: worst 1.95 %
+//!   at (0.6, 2 / 1.6, 2); 100 random dead zones (slopes U(0.6, 1.6), offsets U(2, 40)): one
+//!   miss, 2.64 % on h⁺ = 2.10 with slope 1.44. Offsets near 2 % are at the limit of the
+//!   quantised encoder (exact angles: ≤ 0.03 % on the same cases): 0.05 % of the drive on `h`.
+//! - with the paper's freeze at the first `‖P‖_F < 0.05` (the built-in `true`) one grid case
+//!   stops early: (0.6, 2 / 0.6, 2) at 7.6 %.
 
 use dzlab_core::estimator::DirectionStatus;
 use dzlab_sim::teleop::TeleopScenario;
@@ -37,7 +33,7 @@ fn scenarios() -> PathBuf {
 }
 
 /// `(m⁺, h⁺, m⁻, h⁻)`: band `[−h⁻, h⁺]` in % of the drive.
-const GRID: [(f64, f64, f64, f64); 12] = [
+const GRID: [(f64, f64, f64, f64); 19] = [
     (0.6, 2.0, 1.6, 40.0),
     (1.6, 40.0, 0.6, 2.0),
     (1.2, 25.0, 0.9, 10.0),
@@ -50,10 +46,21 @@ const GRID: [(f64, f64, f64, f64); 12] = [
     (1.1, 30.0, 0.8, 18.0),
     (1.5, 20.0, 0.65, 25.0),
     (1.25, 35.0, 0.75, 4.0),
+    (0.6, 30.0, 0.6, 30.0),
+    (0.6, 35.0, 0.6, 35.0),
+    (1.6, 2.0, 1.6, 3.0),
+    (0.6, 40.0, 0.6, 40.0),
+    (1.6, 40.0, 1.6, 40.0),
+    (1.6, 2.0, 0.6, 40.0),
+    (0.6, 40.0, 1.6, 2.0),
 ];
 
 /// Worst relative error [%] of the 16 estimates and every direction's status.
 fn run(dz: (f64, f64, f64, f64), guess: (f64, f64)) -> (f64, Vec<DirectionStatus>) {
+    run_with(dz, guess, &[])
+}
+
+fn run_with(dz: (f64, f64, f64, f64), guess: (f64, f64), extra: &[&str]) -> (f64, Vec<DirectionStatus>) {
     let (mp, hp, mm, hm) = dz;
     let mut o = vec![
         format!("mode.rls.slope0={}", guess.0),
@@ -67,6 +74,7 @@ fn run(dz: (f64, f64, f64, f64), guess: (f64, f64)) -> (f64, Vec<DirectionStatus
             }
         }
     }
+    o.extend(extra.iter().map(|s| s.to_string()));
     let p = scenarios().join("teleop_stage1.toml");
     let sc = TeleopScenario::load(&p, &o).unwrap_or_else(|e| panic!("{e}"));
     let b = sc.build(&p).unwrap();
@@ -98,6 +106,19 @@ fn evidence_gate_identifies_a_grid_of_dead_zones_from_any_guess() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// With exact angles the momentum form of the received torque identifies slope 0.6 / offset 30 %
+/// exactly, where the torque frozen at the window's centre is biased by joint 2's slips inside
+/// the window (measured 2026-12-22: 0.00 % against 0.53 %; 0.58 % against 29 % at w = 2 rad/s).
+#[test]
+fn the_momentum_form_removes_the_windowed_model_error() {
+    let dz = (0.6, 30.0, 0.6, 30.0);
+    let exact = ["sensor.ppr=0"];
+    let (momentum, _) = run_with(dz, (1.0, 0.0), &exact);
+    let (centred, _) = run_with(dz, (1.0, 0.0), &[exact[0], "mode.rls.received_torque=\"centred\""]);
+    assert!(momentum < 0.05, "momentum form: {momentum} %");
+    assert!(centred > 0.25, "centred form: {centred} %");
 }
 
 /// The estimate-capped gate of before (`gate = "gated"`) is what the evidence gate replaces: from

@@ -53,7 +53,7 @@ fn stage1_recovers_table1() {
     let exact = stage1_error(&["sensor.ppr=0", "sensor.identification_window=1"]);
     assert!(exact <= 1.0, "exact angles: {exact} %");
     let quad = stage1_error(&[]);
-    assert!(quad <= 5.0, "5000 ppr quadrature, window 6: {quad} %");
+    assert!(quad <= 5.0, "5000 ppr quadrature, window 10: {quad} %");
     // ×1 decoding has 4× the quantisation step: the evidence gate's floor follows it (peak q''
     // noise 2 D / (w T)² = 1.0 rad/s² with the 10-sample window, so min_accel 1.5, as the study's row).
     // Measured 2026-12-15: 2.1 %, but master joint 2 does not meet the stop rule within the 30 s
@@ -191,7 +191,11 @@ fn labels_and_bases_follow_the_scenarios() {
     assert_eq!(s.labels.truth, "Table 1 of seed 001");
     assert_eq!(s.labels.window, "from 2 s to the end");
     assert_eq!(s.labels.sensitivity_base, "operator on joint 2 (eq. 1), 5 ms");
-    assert!(s.stage1[0].label.contains("5000 ppr quadrature (x4), window 6"), "{}", s.stage1[0].label);
+    assert!(
+        s.stage1[0].label.contains("momentum-form torque, lambda 1, h0 = 25, 5000 ppr quadrature (x4), window 10"),
+        "{}",
+        s.stage1[0].label
+    );
     assert_eq!(s.fig11_case.name, "fig11_5ms_op_joint2_idz_switch");
     assert_eq!(s.fig11.switch_time, 20.0);
     let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();

@@ -22,7 +22,7 @@ use crate::simulator::Termination;
 use crate::teleop::identify::{confidence_to_linear, to_linear};
 use crate::teleop::params::DeadZoneParams;
 use crate::teleop::run::{Identification, TeleopRun};
-use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ModeSpec, TeleopScenario};
+use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ModeSpec, ReceivedTorqueSpec, TeleopScenario};
 use crate::trace::Trace;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -429,7 +429,8 @@ pub fn accel_noise(sc: &TeleopScenario) -> f64 {
 }
 
 /// The settings of a resolved stage-1 scenario that its variants change, in words: gate, initial
-/// guess, encoder, window, `min_accel` against the quantisation noise.
+/// guess, received-torque form, forgetting, encoder, window, `min_accel` against the quantisation
+/// noise.
 pub fn describe_stage1(sc: &TeleopScenario) -> String {
     let ModeSpec::Identification(m) = &sc.mode else { return String::new() };
     let r = &m.rls;
@@ -438,8 +439,17 @@ pub fn describe_stage1(sc: &TeleopScenario) -> String {
         GateSpec::Gated => "estimate-capped gate",
         GateSpec::Literal => "literal sign split",
     };
-    let mut d =
-        format!("{gate}, h0 = {}, {}, window {}", num(r.offset0), encoder_words(sc), sc.sensor.identification_window);
+    let torque = match r.received_torque {
+        ReceivedTorqueSpec::Momentum => "momentum-form torque",
+        ReceivedTorqueSpec::Centred => "centred torque",
+    };
+    let mut d = format!(
+        "{gate}, {torque}, lambda {}, h0 = {}, {}, window {}",
+        num(r.lambda),
+        num(r.offset0),
+        encoder_words(sc),
+        sc.sensor.identification_window
+    );
     if sc.sensor.noise_std > 0.0 {
         d += &format!(", noise {} rad", num(sc.sensor.noise_std));
     }

@@ -126,6 +126,13 @@ impl std::error::Error for ChainError {}
 
 /// Eigen-free check that a symmetric 3 × 3 matrix is positive semi-definite and satisfies the
 /// triangle inequality of principal moments (within a relative tolerance).
+///
+/// The triangle inequality is checked on the principal moments, in any frame: `I` is the inertia
+/// of some mass distribution exactly when `Σ = ½ tr(I) 𝟙 − I` (its second moment `∫ ρ r rᵀ`) is
+/// positive semi-definite, whose eigenvalues are `(b + c − a) / 2`, … for principal moments
+/// `a, b, c` (and `Σ ⪰ 0` implies `I = tr(Σ) 𝟙 − Σ ⪰ 0`). Checking the diagonal alone misses a
+/// rotated inertia whose principal moments break it (two bodies of the LAAS small Romeo of
+/// `example-robot-data`).
 pub fn inertia_is_physical(m: Real, i_c: &M3) -> bool {
     if m.is_nan() || m < 0.0 {
         return false;
@@ -134,21 +141,20 @@ pub fn inertia_is_physical(m: Real, i_c: &M3) -> bool {
     if (i_c - i_c.transpose()).abs().max() > tol {
         return false;
     }
-    // Principal minors of a symmetric PSD matrix are all >= 0.
-    let (a, b, c) = (i_c[(0, 0)], i_c[(1, 1)], i_c[(2, 2)]);
-    let sq = |x: Real| x * x;
-    let minors2 = [a * b - sq(i_c[(0, 1)]), a * c - sq(i_c[(0, 2)]), b * c - sq(i_c[(1, 2)])];
-    let t2 = tol * (1.0 + i_c.abs().max());
-    if a < -tol
-        || b < -tol
-        || c < -tol
-        || minors2.iter().any(|&x| x < -t2)
-        || i_c.determinant() < -t2 * (1.0 + i_c.abs().max())
-    {
-        return false;
-    }
-    // Triangle inequality on the diagonal (holds in any frame for a physical body).
-    a + b >= c - tol && a + c >= b - tol && b + c >= a - tol
+    // Principal moments >= -tol, and a + b >= c - tol for each ordering (Σ's eigenvalues >= -tol/2).
+    let sigma = M3::identity() * (0.5 * i_c.trace()) - i_c;
+    smallest_eigenvalue_at_least(i_c, -tol) && smallest_eigenvalue_at_least(&sigma, -0.5 * tol)
+}
+
+/// Whether the symmetric `x` has no eigenvalue below `bound`: `x − bound 𝟙` positive
+/// semi-definite, by Sylvester's criterion (every principal minor `>= 0`). Shifting first makes
+/// the tolerance one on the eigenvalues, whatever the matrix's scale.
+fn smallest_eigenvalue_at_least(x: &M3, bound: Real) -> bool {
+    let y = x - M3::identity() * bound;
+    let (a, b, c) = (y[(0, 0)], y[(1, 1)], y[(2, 2)]);
+    let sq = |v: Real| v * v;
+    let minors2 = [a * b - sq(y[(0, 1)]), a * c - sq(y[(0, 2)]), b * c - sq(y[(1, 2)])];
+    a >= 0.0 && b >= 0.0 && c >= 0.0 && minors2.iter().all(|&v| v >= 0.0) && y.determinant() >= 0.0
 }
 
 /// One row of a standard (distal) Denavit–Hartenberg table with the link's inertial data.
@@ -240,6 +246,15 @@ impl<const N: usize> ChainModel<N> {
     /// Checks the arrays: parents before children, unit-able axes, physical inertias, ranges of the
     /// joint parameters, and a mass matrix that is positive definite at `q = 0`.
     pub fn validate(&self) -> Result<(), ChainError> {
+        self.validate_accepting(|_| false)
+    }
+
+    /// As [`validate`](Self::validate), except that a body `i` with `accept_unphysical(i)` may have
+    /// a rotational inertia that is not physical ([`inertia_is_physical`]: indefinite, or against
+    /// the triangle inequality), as some third-party URDF files have and Pinocchio loads. Its
+    /// numbers must still be finite and its mass not negative, and the chain's mass matrix must be
+    /// positive definite: a model that cannot move is refused either way.
+    pub fn validate_accepting(&self, accept_unphysical: impl Fn(usize) -> bool) -> Result<(), ChainError> {
         for i in 0..N {
             if self.parent[i].is_some_and(|p| p >= i) {
                 return Err(ChainError::BadParent { joint: i });
@@ -259,7 +274,8 @@ impl<const N: usize> ChainModel<N> {
             if !(y.m.is_finite() && y.h.iter().chain(y.i_o.iter()).all(|x| x.is_finite())) {
                 return Err(ChainError::NonFinite { joint: i, field: "inertia" });
             }
-            if !inertia_is_physical(y.m, &y.i_com()) || (y.m == 0.0 && y.h.norm() > 0.0) {
+            let rotational_ok = accept_unphysical(i) || inertia_is_physical(y.m, &y.i_com());
+            if y.m < 0.0 || !rotational_ok || (y.m == 0.0 && y.h.norm() > 0.0) {
                 return Err(ChainError::BadInertia { joint: i });
             }
             let checks: [(&'static str, bool); 5] = [

@@ -94,6 +94,24 @@ fn validation_names_the_joint() {
     assert_eq!(c.validate(), Err(ChainError::Massless { joint: 1 }));
 }
 
+#[test]
+fn triangle_inequality_is_checked_on_the_principal_moments() {
+    // Principal moments 0.01, 0.01, 0.025 (0.01 + 0.01 < 0.025: no mass distribution has them),
+    // turned 45° about x: the diagonal (0.01, 0.0175, 0.0175) satisfies the inequality, the body
+    // does not.
+    let r = rpy(core::f64::consts::FRAC_PI_4 as Real, 0.0, 0.0);
+    let bad = r * M3::from_diagonal(&V3::new(0.01, 0.01, 0.025)) * r.transpose();
+    let d = bad.diagonal();
+    assert!(d[0] + d[1] >= d[2] && d[0] + d[2] >= d[1] && d[1] + d[2] >= d[0], "{d}");
+    assert!(!inertia_is_physical(1.0, &bad));
+    // The limits are physical: a lamina (a + b = c), a thin rod (0, a, a), a point mass (0).
+    for m in [V3::new(0.01, 0.015, 0.025), V3::new(0.0, 0.02, 0.02), V3::zeros()] {
+        assert!(inertia_is_physical(1.0, &(r * M3::from_diagonal(&m) * r.transpose())), "{m}");
+    }
+    // Indefinite.
+    assert!(!inertia_is_physical(1.0, &M3::from_diagonal(&V3::new(0.1, -0.01, 0.1))));
+}
+
 /// A random physical inertia: principal moments from a random mass distribution, rotated.
 fn inertia_from(m: Real, com: [Real; 3], spread: [Real; 3], r: [Real; 3]) -> Inertia {
     let (a, b, c) = (spread[0], spread[1], spread[2]);

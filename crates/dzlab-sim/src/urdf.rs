@@ -12,9 +12,13 @@
 //! longest chain. `<dynamics damping friction>` become viscous and Coulomb friction; `<limit>` the
 //! position, effort and velocity limits (a zero effort or velocity means "none"). The base link is
 //! fixed to the world; gravity is `(0, 0, −9.81)` m/s². `floating`, `planar` and `spherical`
-//! joints and `<mimic>` on a movable joint are rejected. Each lumped body must be physical (point
-//! masses and semidefinite inertias are); a massless link with an inertia keeps it, with a
-//! warning ([`ChainDescription::warnings`]). Every error names the link or joint at fault.
+//! joints and `<mimic>` on a movable joint are rejected. Each lumped body is checked for being
+//! physical (point masses and semidefinite inertias are); one that is not (an indefinite inertia,
+//! or principal moments against the triangle inequality) loads as given with a warning, as
+//! Pinocchio loads it, or is refused ([`UrdfOptions::inertia`], [`InertiaPolicy`]). A massless
+//! link with an inertia keeps it, with a warning ([`ChainDescription::warnings`]). Whatever the
+//! policy, the chain's mass matrix must be positive definite ([`ChainDescription::model`]). Every
+//! error names the link or joint at fault.
 
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, DhLink, JointKind};
@@ -78,13 +82,15 @@ pub enum UrdfError {
         /// Joint.
         joint: String,
     },
-    /// Negative mass or an inertia that is not positive (semi-)definite.
+    /// Negative mass or non-finite inertial numbers; with [`InertiaPolicy::Reject`], also an
+    /// inertia that is not positive semi-definite or against the triangle inequality.
     #[error("link `{link}`: inertia is not physical (negative mass, or inertia not positive definite)")]
     BadInertia {
         /// Link.
         link: String,
     },
-    /// A body whose lumped inertia (its link and the links fixed to it) is not physical.
+    /// With [`InertiaPolicy::Reject`]: a body whose lumped inertia (its link and the links fixed
+    /// to it) is not physical.
     #[error("link `{link}` with the fixed links {} lumped in: inertia is not physical (negative mass, or not positive semi-definite)", lumped.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", "))]
     BadLumpedInertia {
         /// The body's own link.
@@ -209,8 +215,13 @@ pub struct ChainDescription {
     /// picks the tool frame from it.
     pub frames: Vec<(String, Option<usize>, Se3)>,
     /// What the loader tolerated but a user should know (one line each, naming the link or joint):
-    /// a massless link with an inertia, a movable joint without `<limit>`, an ignored `<mimic>`.
+    /// a massless link with an inertia, a body whose inertia is not physical (loaded as given,
+    /// [`InertiaPolicy::Warn`]), a movable joint without `<limit>`, an ignored `<mimic>`.
     pub warnings: Vec<String>,
+    /// Bodies (joint indices) whose inertia is not physical and was loaded as given under
+    /// [`InertiaPolicy::Warn`]: [`ChainDescription::model`] does not refuse them for it (the mass
+    /// matrix must still be positive definite). Empty for DH tables and fixed-size models.
+    pub unphysical_bodies: Vec<usize>,
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
@@ -306,6 +317,59 @@ pub enum MimicPolicy {
     Independent,
 }
 
+/// How the loader treats a body (a link with the links fixed to it lumped in) whose inertia is not
+/// physical: a rotational inertia about the centre of mass that is not positive semi-definite, or
+/// whose principal moments break the triangle inequality (`a + b ≥ c`: no mass distribution has
+/// them). Point masses and semidefinite inertias (a thin rod) are physical and load under either
+/// policy; a negative mass or a non-finite number is an error under either.
+///
+/// The default is [`Warn`](Self::Warn): Pinocchio does not check inertias and loads such files,
+/// and third-party files have such bodies (two Romeo files of `example-robot-data`). Refusing a
+/// file Pinocchio loads is a loader failure for a lab whose models come from those files; the
+/// numbers are loaded exactly as given, so the dynamics are Pinocchio's, and the warning says
+/// which body and why. Whether the model is usable is still decided by the mass matrix
+/// ([`ChainDescription::model`] refuses one that is not positive definite), so an indefinite body
+/// that leaves the chain unable to move is refused either way. [`Reject`](Self::Reject) is for a
+/// model that must stay physical (an edit that breaks a body is then an error, not a warning).
+///
+/// In scenario files: `[plant] inertia = "warn" | "reject"` (of a `kind = "urdf"` plant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InertiaPolicy {
+    /// Load the numbers as given, as Pinocchio does, with a warning naming the link (and the
+    /// links lumped into it) and why: the smallest principal moment when it is negative, else the
+    /// triangle inequality that fails (default).
+    #[default]
+    Warn,
+    /// An error naming the link ([`UrdfError::BadInertia`], or [`UrdfError::BadLumpedInertia`]
+    /// naming the links lumped into it).
+    Reject,
+}
+
+impl InertiaPolicy {
+    /// Whether this is the default ([`InertiaPolicy::Warn`]).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// Why the rotational inertia `i_c` (about the centre of mass) is not physical, in words, from its
+/// principal moments (frame-independent): the negative one, or the triangle inequality that fails.
+fn why_unphysical(i_c: &M3) -> String {
+    let sym = (i_c + i_c.transpose()) * 0.5;
+    let mut ev: Vec<f64> = sym.symmetric_eigenvalues().iter().copied().collect();
+    ev.sort_by(f64::total_cmp);
+    let (a, b, c) = (ev[0], ev[1], ev[2]);
+    let moments = format!("principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²");
+    if a < 0.0 {
+        format!("not positive semi-definite: smallest principal moment {a:.6e} kg·m² < 0 ({moments})")
+    } else if a + b < c {
+        format!("principal moments break the triangle inequality: {a:.6e} + {b:.6e} = {:.6e} < {c:.6e} kg·m²", a + b)
+    } else {
+        format!("not positive semi-definite or against the triangle inequality within tolerance ({moments})")
+    }
+}
+
 /// Options of [`ChainDescription::from_urdf_str_with`].
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct UrdfOptions {
@@ -315,11 +379,13 @@ pub struct UrdfOptions {
     pub tip: Option<String>,
     /// What to do with `<mimic>`.
     pub mimic: MimicPolicy,
+    /// What to do with a body whose inertia is not physical (default: load it with a warning).
+    pub inertia: InertiaPolicy,
 }
 
 impl ChainDescription {
     /// Reads a URDF file (default options: the tool at the end of the unique longest chain,
-    /// `<mimic>` rejected).
+    /// `<mimic>` rejected, an unphysical inertia loaded with a warning).
     pub fn from_urdf_file(path: &Path) -> Result<Self, UrdfError> {
         Self::from_urdf_file_with(path, &UrdfOptions::default())
     }
@@ -405,6 +471,7 @@ impl ChainDescription {
             tool_body: 0,
             frames: vec![],
             warnings: vec![],
+            unphysical_bodies: vec![],
         };
         // Links lumped into each body (the body's own link first).
         let mut lumped: Vec<Vec<String>> = vec![];
@@ -533,16 +600,37 @@ impl ChainDescription {
         if d.joint_names.is_empty() {
             return Err(UrdfError::NoJoints);
         }
-        // Each lumped body must be physical (a point mass or a semidefinite inertia is; whether the
-        // chain can move is the mass-matrix test of `model`).
+        // Each lumped body is checked (a point mass or a semidefinite inertia is physical; whether
+        // the chain can move is the mass-matrix test of `model`). One that is not is refused or,
+        // under `InertiaPolicy::Warn`, loaded as given with a warning.
         for (b, y) in d.inertia.iter().enumerate() {
             if !dzlab_core::dynamics::chain::inertia_is_physical(y.m, &y.i_com()) {
                 let names = &lumped[b];
-                return Err(if names.len() == 1 {
-                    UrdfError::BadInertia { link: names[0].clone() }
-                } else {
-                    UrdfError::BadLumpedInertia { link: names[0].clone(), lumped: names[1..].to_vec() }
-                });
+                match options.inertia {
+                    InertiaPolicy::Reject => {
+                        return Err(if names.len() == 1 {
+                            UrdfError::BadInertia { link: names[0].clone() }
+                        } else {
+                            UrdfError::BadLumpedInertia { link: names[0].clone(), lumped: names[1..].to_vec() }
+                        });
+                    }
+                    InertiaPolicy::Warn => {
+                        let with = if names.len() == 1 {
+                            String::new()
+                        } else {
+                            format!(
+                                " with the fixed links {} lumped in",
+                                names[1..].iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ")
+                            )
+                        };
+                        d.warnings.push(format!(
+                            "link `{}`{with}: inertia is not physical, {}: loaded as given (as Pinocchio does)",
+                            names[0],
+                            why_unphysical(&y.i_com())
+                        ));
+                        d.unphysical_bodies.push(b);
+                    }
+                }
             }
         }
         match &options.tip {
@@ -612,6 +700,7 @@ impl ChainDescription {
             tool_body: m.tool_body,
             frames: vec![],
             warnings: vec![],
+            unphysical_bodies: vec![],
         }
     }
 
@@ -637,7 +726,9 @@ impl ChainDescription {
         self.joint_names.len()
     }
 
-    /// The fixed-size model, validated (errors name the joint or link).
+    /// The fixed-size model, validated (errors name the joint or link): a body whose inertia is
+    /// not physical is refused unless the loader accepted it ([`Self::unphysical_bodies`]); the
+    /// mass matrix must be positive definite in any case.
     pub fn model<const N: usize>(&self) -> Result<ChainModel<N>, UrdfError> {
         if self.dof() != N {
             return Err(UrdfError::WrongDof { expected: N, found: self.dof() });
@@ -660,7 +751,8 @@ impl ChainDescription {
             tool: self.tool,
             tool_body: self.tool_body,
         };
-        m.validate().map_err(|e| chain_error(&self.joint_names, &self.link_names, e))?;
+        m.validate_accepting(|i| self.unphysical_bodies.contains(&i))
+            .map_err(|e| chain_error(&self.joint_names, &self.link_names, e))?;
         Ok(m)
     }
 }

@@ -1,6 +1,6 @@
 //! Bad URDF and DH input: each a clear error naming the link or joint, never a panic.
 
-use dzlab_sim::urdf::{ChainDescription, DhSpec, UrdfError};
+use dzlab_sim::urdf::{ChainDescription, DhSpec, InertiaPolicy, UrdfError, UrdfOptions};
 
 const LINK: &str =
     r#"<inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>"#;
@@ -20,8 +20,13 @@ fn joint(name: &str, kind: &str, parent: &str, child: &str, axis: &str) -> Strin
 }
 
 fn err(text: &str) -> UrdfError {
-    let r =
-        std::panic::catch_unwind(|| ChainDescription::from_urdf_str(text, "test.urdf").and_then(|d| d.model::<2>()));
+    err_with(text, &UrdfOptions::default())
+}
+
+fn err_with(text: &str, options: &UrdfOptions) -> UrdfError {
+    let r = std::panic::catch_unwind(|| {
+        ChainDescription::from_urdf_str_with(text, "test.urdf", options).and_then(|d| d.model::<2>())
+    });
     r.expect("the loader panicked").expect_err("bad input was accepted")
 }
 
@@ -97,8 +102,13 @@ fn non_positive_definite_inertia_is_named() {
         ]
         .concat(),
     );
-    let e = err(&text);
+    // Refused under `InertiaPolicy::Reject`; the default loads it with a warning naming it.
+    let reject = UrdfOptions { inertia: InertiaPolicy::Reject, ..UrdfOptions::default() };
+    let e = err_with(&text, &reject);
     assert!(matches!(&e, UrdfError::BadInertia { link } if link == "a"), "{e}");
+    let d = ChainDescription::from_urdf_str(&text, "test.urdf").unwrap();
+    assert!(d.warnings.iter().any(|w| w.starts_with("link `a`: inertia is not physical")), "{:?}", d.warnings);
+    // A negative mass is an error under either policy.
     let neg = r#"<link name="b"><inertial><mass value="-2"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>"#;
     let text = robot(
         &[
@@ -111,6 +121,7 @@ fn non_positive_definite_inertia_is_named() {
         .concat(),
     );
     assert!(matches!(err(&text), UrdfError::BadInertia { link } if link == "b"));
+    assert!(matches!(err_with(&text, &reject), UrdfError::BadInertia { link } if link == "b"));
 }
 
 #[test]

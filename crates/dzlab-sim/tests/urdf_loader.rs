@@ -3,7 +3,7 @@
 
 use dzlab_core::Vector;
 use dzlab_core::dynamics::chain::{ChainData, ChainModel, crba};
-use dzlab_sim::urdf::{ChainDescription, MimicPolicy, UrdfError, UrdfOptions};
+use dzlab_sim::urdf::{ChainDescription, InertiaPolicy, MimicPolicy, UrdfError, UrdfOptions};
 
 fn inertial(mass: &str, i: [&str; 3]) -> String {
     format!(
@@ -181,6 +181,10 @@ fn a_chain_that_moves_nothing_says_massless() {
     assert!(e.to_string().contains("massless"), "{e}");
 }
 
+fn with_inertia(text: &str, inertia: InertiaPolicy) -> Result<ChainDescription, UrdfError> {
+    ChainDescription::from_urdf_str_with(text, "test.urdf", &UrdfOptions { inertia, ..UrdfOptions::default() })
+}
+
 #[test]
 fn unphysical_lumped_body_names_its_links() {
     // Each link alone is fine in its numbers, but the fixed child's inertia breaks the triangle
@@ -192,9 +196,90 @@ fn unphysical_lumped_body_names_its_links() {
         joint("j1", "revolute", "base", "l1", "0 0 0.3", "0 0 1"),
         joint("f", "fixed", "l1", "bad", "0 0 0", "0 0 1"),
     ]);
-    let e = load(&text).unwrap_err();
+    let e = with_inertia(&text, InertiaPolicy::Reject).unwrap_err();
     assert!(matches!(&e, UrdfError::BadLumpedInertia { link, lumped } if link == "l1" && lumped == &["bad"]), "{e}");
     assert!(e.to_string().contains("`bad`"), "{e}");
+    // The default loads it (as Pinocchio does), the warning naming both links and the inequality.
+    let d = load(&text).unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    let w = &d.warnings[0];
+    assert!(w.starts_with("link `l1` with the fixed links `bad` lumped in: inertia is not physical"), "{w}");
+    assert!(w.contains("triangle inequality"), "{w}");
+    assert_eq!(d.unphysical_bodies, [0]);
+    d.model::<1>().unwrap();
+}
+
+/// Two joints; `l2`'s rotational inertia about its centre of mass is `i` (its CoM 0.05 m off the
+/// joint, rotated by the inertial frame's rpy).
+fn indefinite_arm(i: [&str; 6]) -> String {
+    let l2 = format!(
+        r#"<link name="l2"><inertial><origin xyz="0.01 0.02 0.05" rpy="0.3 -0.2 0.1"/><mass value="2"/><inertia ixx="{}" ixy="{}" ixz="{}" iyy="{}" iyz="{}" izz="{}"/></inertial></link>"#,
+        i[0], i[1], i[2], i[3], i[4], i[5]
+    );
+    robot(&[
+        link("base"),
+        link("l1"),
+        l2,
+        joint("j1", "revolute", "base", "l1", "0 0 0.3", "0 0 1"),
+        joint("j2", "revolute", "l1", "l2", "0 0.1 0.2", "0 1 0"),
+    ])
+}
+
+#[test]
+fn indefinite_inertia_is_refused_or_loaded_as_given_with_a_warning() {
+    // ixy = 0.05 > sqrt(ixx iyy) = 0.03: eigenvalues 0.08, 0.04, -0.02: indefinite (as Romeo's hips).
+    let text = indefinite_arm(["0.03", "0.05", "0", "0.03", "0", "0.04"]);
+    let e = with_inertia(&text, InertiaPolicy::Reject).unwrap_err();
+    assert!(matches!(&e, UrdfError::BadInertia { link } if link == "l2"), "{e}");
+    assert_eq!(e.to_string().lines().count(), 1);
+    for d in [load(&text).unwrap(), with_inertia(&text, InertiaPolicy::Warn).unwrap()] {
+        assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+        let w = &d.warnings[0];
+        assert!(w.starts_with("link `l2`: inertia is not physical, not positive semi-definite"), "{w}");
+        assert!(w.contains("smallest principal moment -2.000000e-2 kg·m² < 0"), "{w}");
+        assert!(w.contains("as Pinocchio does"), "{w}");
+        assert_eq!(d.unphysical_bodies, [1]);
+        // The numbers are loaded as given: the same spatial inertia as a physical twin's, moved
+        // by the same frames, differs from it by exactly the changed entry.
+        let twin = load(&indefinite_arm(["0.03", "0.01", "0", "0.03", "0", "0.04"])).unwrap();
+        let (a, b) = (d.inertia[1].i_com(), twin.inertia[1].i_com());
+        let r = dzlab_core::dynamics::chain::spatial::rpy(0.3, -0.2, 0.1);
+        let delta = r.transpose() * (a - b) * r;
+        let expected = dzlab_core::dynamics::chain::spatial::M3::new(0.0, 0.04, 0.0, 0.04, 0.0, 0.0, 0.0, 0.0, 0.0);
+        assert!((delta - expected).abs().max() < 1e-15, "{delta}");
+        assert_eq!((d.inertia[1].m, d.inertia[1].h), (twin.inertia[1].m, twin.inertia[1].h));
+        // The chain can move (its mass matrix is positive definite), so the model is built.
+        let m: ChainModel<2> = d.model().unwrap();
+        let mm = *crba(&m, &mut ChainData::new(), &Vector::<2>::from_column_slice(&[0.4, -0.7]));
+        assert!(mm.symmetric_eigenvalues().min() > 0.0, "{mm}");
+    }
+    // The triangle inequality alone (positive moments 0.01, 0.01, 0.05: no body has them).
+    let text = indefinite_arm(["0.01", "0", "0", "0.01", "0", "0.05"]);
+    assert!(matches!(with_inertia(&text, InertiaPolicy::Reject), Err(UrdfError::BadInertia { link }) if link == "l2"));
+    let d = load(&text).unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    assert!(
+        d.warnings[0].contains("triangle inequality: 1.000000e-2 + 1.000000e-2 = 2.000000e-2 < 5.000000e-2"),
+        "{}",
+        d.warnings[0]
+    );
+    d.model::<2>().unwrap();
+}
+
+#[test]
+fn an_indefinite_body_that_makes_the_mass_matrix_indefinite_is_refused_under_either_policy() {
+    // One joint about z; the link's izz about its centre of mass is -0.1 (CoM 0.022 m off the
+    // axis: m r² = 5e-4): M = -0.0995 < 0. Loaded with the warning, but no model is built.
+    let text = robot(&[
+        link("base"),
+        link_with("l1", "1", ["0.1", "0.1", "-0.1"]),
+        joint("j1", "revolute", "base", "l1", "0 0 0.3", "0 0 1"),
+    ]);
+    let d = load(&text).unwrap();
+    assert!(d.warnings[0].contains("`l1`") && d.warnings[0].contains("not positive semi-definite"), "{:?}", d.warnings);
+    let e = d.model::<1>().unwrap_err();
+    assert!(matches!(&e, UrdfError::Massless { joint } if joint == "j1"), "{e}");
+    assert!(matches!(with_inertia(&text, InertiaPolicy::Reject), Err(UrdfError::BadInertia { link }) if link == "l1"));
 }
 
 #[test]

@@ -15,6 +15,7 @@
 //! [plant]
 //! kind = "urdf"                          # or "dh" (a DH table in TOML), or "two_link"
 //! file = "../models/mh24_class.urdf"     # relative to this scenario file
+//! inertia = "warn"                       # or "reject": a body whose inertia is not physical
 //! armature = [2.0, 2.0, 1.0, 0.3, 0.3, 0.1]
 //! gravity = [0.0, 0.0, -9.81]
 //!
@@ -45,7 +46,7 @@ use crate::precision::{self, Precision, SingleCtl};
 use crate::reference::{CartesianLine, Reference, ReferenceTable};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
-use crate::urdf::{ChainDescription, DhSpec, UrdfError, UrdfOptions};
+use crate::urdf::{ChainDescription, DhSpec, InertiaPolicy, UrdfError, UrdfOptions};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
 use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
 use dzlab_core::control::{
@@ -235,6 +236,15 @@ pub enum PlantSpec {
         /// naming the candidates when the tree has several).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tip: Option<String>,
+        /// What the loader does with a body whose inertia is not physical (indefinite, or principal
+        /// moments against the triangle inequality): `"warn"` loads the numbers as given, as
+        /// Pinocchio does, with a warning naming the link and why (the default, see
+        /// [`InertiaPolicy`]); `"reject"` refuses the file naming the link. Either way the chain's
+        /// mass matrix must be positive definite. Written out (by [`Scenario::to_toml`] and in
+        /// reports) only when it is not the default, as `tip` only when given: adding the key
+        /// left every earlier resolved scenario as it was.
+        #[serde(default, skip_serializing_if = "InertiaPolicy::is_default")]
+        inertia: InertiaPolicy,
         /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
         armature: Vec<f64>,
         /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
@@ -1779,8 +1789,10 @@ impl Validator<'_> {
     }
 
     fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
-        let (file, armature, gravity, tip) = match p {
-            PlantSpec::Urdf { file, tip, armature, gravity } => (file, armature, gravity, Some(tip)),
+        let (file, armature, gravity, urdf) = match p {
+            PlantSpec::Urdf { file, tip, inertia, armature, gravity } => {
+                (file, armature, gravity, Some((tip, *inertia)))
+            }
             PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, None),
             other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
         };
@@ -1790,8 +1802,8 @@ impl Validator<'_> {
             message: one_line(&message),
         };
         let (text, name) = read_relative(self.file, file).map_err(|e| err(e.to_string()))?;
-        let mut desc = if let Some(tip) = tip {
-            let options = UrdfOptions { tip: tip.clone(), ..UrdfOptions::default() };
+        let mut desc = if let Some((tip, inertia)) = urdf {
+            let options = UrdfOptions { tip: tip.clone(), inertia, ..UrdfOptions::default() };
             ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
                 UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => ScenarioError::File {
                     file: self.file.into(),

@@ -250,3 +250,32 @@ fn tip_picks_the_tool_link() {
     let e = build(&p, &["plant.tip=\"nope\""]).unwrap_err();
     assert!(e.contains("`plant.tip`") && e.contains("no such link"), "{e}");
 }
+
+/// `[plant] inertia`: `"warn"` (the built-in files' and the default) loads a body whose inertia
+/// is not physical as given (as Pinocchio does), `"reject"` refuses it naming the link; any other
+/// value is a one-line error listing both. Only a non-default value is written out.
+#[test]
+fn inertia_policy_is_a_plant_option() {
+    // iiwa_link_1 with izz = 0.08 > ixx + iyy = 0.0663: no body has these principal moments; the
+    // chain's mass matrix stays positive definite.
+    let text = std::fs::read_to_string(root().join("models/iiwa14_class.urdf")).unwrap();
+    let bad = text.replacen(r#"iyy="0.033" iyz="0" izz="0.0123""#, r#"iyy="0.033" iyz="0" izz="0.08""#, 1);
+    assert_ne!(bad, text);
+    let dir = temp("inertia");
+    let f = dir.join("iiwa_triangle.urdf");
+    std::fs::write(&f, bad).unwrap();
+    let file = format!("plant.file=\"{}\"", f.display());
+    let p = scenario("iiwa_pd.toml");
+    assert!(matches!(build(&p, &[&file]).unwrap(), AnyBuilt::Chain7(_)));
+    let e = build(&p, &[&file, "plant.inertia=\"reject\""]).unwrap_err();
+    assert!(!e.contains('\n') && e.contains("`plant.file`") && e.contains("`iiwa_link_1`"), "{e}");
+    assert!(e.contains("not physical"), "{e}");
+    let e = build(&p, &["plant.inertia=\"ignore\""]).unwrap_err();
+    assert!(!e.contains('\n') && e.contains("ignore") && e.contains("warn") && e.contains("reject"), "{e}");
+    // Written out when not the default, and read back the same.
+    let s = Scenario::load(&p, &[]).unwrap();
+    assert!(!s.to_toml().contains("inertia ="), "{}", s.to_toml());
+    let r = Scenario::load(&p, &["plant.inertia=\"reject\"".into()]).unwrap();
+    assert!(r.to_toml().contains("inertia = \"reject\""), "{}", r.to_toml());
+    let _ = std::fs::remove_dir_all(&dir);
+}

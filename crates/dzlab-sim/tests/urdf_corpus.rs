@@ -11,11 +11,16 @@
 //! so dzlab is loaded with [`MimicPolicy::Independent`] for the comparison; with its own default
 //! it must refuse those files naming a mimic joint. Where several chains are longest the fixture
 //! lists them and dzlab's default load must refuse naming the same candidates.
+//!
+//! Pinocchio does not check inertias: where a body's inertia is not physical (the fixture's
+//! `unphysical_bodies`, two Romeo files) dzlab's default ([`InertiaPolicy::Warn`]) loads the
+//! numbers as given with a warning naming exactly those bodies, and the file is compared like
+//! every other; [`InertiaPolicy::Reject`] refuses it naming one of them.
 
 use dzlab_core::Vector;
 use dzlab_core::dynamics::chain::spatial::{M3, Se3, V3, axis_rotation};
 use dzlab_core::dynamics::chain::{ChainData, ChainModel, JointKind, aba, crba, rnea, tool_jacobian, tool_placement};
-use dzlab_sim::urdf::{ChainDescription, MimicPolicy, UrdfError, UrdfOptions};
+use dzlab_sim::urdf::{ChainDescription, InertiaPolicy, MimicPolicy, UrdfError, UrdfOptions};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -121,30 +126,46 @@ fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Dyn
 /// The worst relative differences `(all but ABA, ABA)`, or the joint where the dynamics are refused.
 type DynamicsCheck = Result<(f64, f64), String>;
 
+/// The links named by the loader's "inertia is not physical" warnings, sorted.
+fn warned_unphysical(d: &ChainDescription) -> Vec<String> {
+    let mut v: Vec<String> = d
+        .warnings
+        .iter()
+        .filter(|w| w.contains("inertia is not physical"))
+        .map(|w| w.split('`').nth(1).unwrap().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
 fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec<String>) {
     let tip = fx["tip"].as_str().unwrap().to_string();
     let candidates: Vec<String> =
         fx["tip_candidates"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
-    let unphysical: Vec<String> =
+    let mut unphysical: Vec<String> =
         fx["unphysical_bodies"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
+    unphysical.sort();
+    let compared = UrdfOptions { tip: Some(tip.clone()), mimic: MimicPolicy::Independent, ..UrdfOptions::default() };
     if !unphysical.is_empty() {
-        // Pinocchio loads any numbers; dzlab refuses a body that is not physical, naming it.
-        for opts in [UrdfOptions::default(), UrdfOptions { tip: Some(tip.clone()), mimic: MimicPolicy::Independent }] {
+        // Pinocchio loads any numbers; with `InertiaPolicy::Reject` dzlab refuses a body that is
+        // not physical, naming it (the default loads it, below).
+        let reject = |o: &UrdfOptions| UrdfOptions { inertia: InertiaPolicy::Reject, ..o.clone() };
+        for opts in [reject(&UrdfOptions::default()), reject(&compared)] {
             match ChainDescription::from_urdf_str_with(text, name, &opts) {
                 Err(UrdfError::BadInertia { link } | UrdfError::BadLumpedInertia { link, .. }) => {
                     assert!(unphysical.contains(&link), "{name}: `{link}` refused, not one of {unphysical:?}")
                 }
                 Err(UrdfError::Mimic { .. }) if opts.mimic == MimicPolicy::Reject => {}
-                other => panic!("{name}: bodies {unphysical:?} are not physical, yet: {other:?}"),
+                other => panic!("{name}: bodies {unphysical:?} are not physical, yet with Reject: {other:?}"),
             }
         }
-        return (fx["dof"].as_u64().unwrap() as usize, None, vec![]);
     }
     // dzlab's own defaults: refuses a movable mimic joint by name, or an ambiguous tool frame
     // naming the candidates, or loads with the fixture's tool frame.
     match ChainDescription::from_urdf_str(text, name) {
         Ok(d) => {
             assert!(candidates.is_empty(), "{name}: loaded although the longest chains end at {candidates:?}");
+            assert_eq!(warned_unphysical(&d), unphysical, "{name}: bodies warned of as not physical");
             let (_, body, x) = d.frames.iter().find(|(n, ..)| *n == tip).unwrap();
             assert_eq!((*body, x), (Some(d.tool_body), &d.tool), "{name}: default tool frame is not `{tip}`");
         }
@@ -155,9 +176,9 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec
         Err(UrdfError::AmbiguousTip { candidates: c }) => assert_eq!(c, candidates, "{name}: tip candidates"),
         Err(e) => panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"),
     }
-    let opts = UrdfOptions { tip: Some(tip.clone()), mimic: MimicPolicy::Independent };
-    let d = ChainDescription::from_urdf_str_with(text, name, &opts)
+    let d = ChainDescription::from_urdf_str_with(text, name, &compared)
         .unwrap_or_else(|e| panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"));
+    assert_eq!(warned_unphysical(&d), unphysical, "{name}: bodies warned of as not physical");
     let names: Vec<&str> = fx["joint_names"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
     assert_eq!(d.joint_names, names, "{name}: joint order differs from Pinocchio's");
     assert_eq!(d.dof(), fx["dof"].as_u64().unwrap() as usize);
@@ -221,16 +242,14 @@ fn run() {
         .collect();
     files.sort();
     assert!(files.len() >= 60, "the corpus has {} files", files.len());
-    let (mut dyn_checked, mut refused, mut massless, mut worst) = (0, 0, 0, 0.0f64);
+    let (mut dyn_checked, mut unphysical, mut massless, mut worst) = (0, 0, 0, 0.0f64);
     for json in &files {
         let name = json.file_stem().unwrap().to_str().unwrap();
         let fx: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
         let text = std::fs::read_to_string(json.with_extension("urdf")).unwrap();
         let (dof, w, warnings) = one(name, &text, &fx);
         if !fx["unphysical_bodies"].as_array().unwrap().is_empty() {
-            refused += 1;
-            println!("{name}: refused, bodies {} are not physical", fx["unphysical_bodies"]);
-            continue;
+            unphysical += 1;
         }
         let what = match &w {
             Some(Ok((w, wa))) => {
@@ -252,13 +271,13 @@ fn run() {
         }
     }
     println!(
-        "{} files: {} load as in Pinocchio, {dyn_checked} of them with dynamics (worst {worst:.1e} relative), {massless} with a singular mass matrix; {refused} refused for an unphysical inertia",
+        "{} files: all load as in Pinocchio ({unphysical} with bodies whose inertia is not physical, loaded with a warning), {dyn_checked} of them with dynamics (worst {worst:.1e} relative), {massless} with a singular mass matrix",
         files.len(),
-        files.len() - refused
     );
-    assert!(refused <= 3, "{refused} files refused");
-    assert_eq!(dyn_checked + massless, files.len() - refused, "every loaded file has its dynamics compared");
-    assert!(massless <= 1, "{massless} files with a singular mass matrix");
+    assert_eq!(dyn_checked + massless, files.len(), "every file has its dynamics compared or refused as singular");
+    // The full Romeo (its fingers) and the LAAS small Romeo (its grippers) move massless links:
+    // Pinocchio's ABA gives NaN there too.
+    assert!(massless <= 2, "{massless} files with a singular mass matrix");
 }
 
 #[test]
@@ -295,7 +314,11 @@ fn original_files_load_as_their_stripped_copies() {
         };
         let original = std::fs::read_to_string(original).unwrap();
         let stripped = std::fs::read_to_string(json.with_extension("urdf")).unwrap();
-        let opts = UrdfOptions { tip: Some(fx["tip"].as_str().unwrap().into()), mimic: MimicPolicy::Independent };
+        let opts = UrdfOptions {
+            tip: Some(fx["tip"].as_str().unwrap().into()),
+            mimic: MimicPolicy::Independent,
+            ..UrdfOptions::default()
+        };
         let a = ChainDescription::from_urdf_str_with(&original, source, &opts);
         let b = ChainDescription::from_urdf_str_with(&stripped, source, &opts);
         assert_eq!(a, b, "{source}");

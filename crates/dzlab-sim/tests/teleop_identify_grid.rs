@@ -5,24 +5,25 @@
 //!
 //! Each case puts one dead zone on all four drives (master and slave, both joints) and runs the
 //! built-in `teleop_stage1.toml` with only the truth, the guess and `stop_on_convergence = false`
-//! changed: the whole 30-s excitation is used (the paper's freeze at the first `‖P‖_F < 0.05`,
+//! changed: the whole 60-s excitation is used (the paper's freeze at the first `‖P‖_F < 0.05`,
 //! the built-in `true`, stops some drives early: see the last item below).
 //!
-//! The grid holds the 12 dead zones of the first version of this test and the seven that it
-//! missed or that sit at the corners of the ranges (the last seven rows). Until 2026-12-22 the
-//! built-in stage 1 (received torque at the window's centre, 6-sample window, forgetting 0.999,
-//! w = 2 rad/s) missed slope 0.6 with offsets 30–35 % by 8–34 % (joint 1's drive saturated in
-//! 94–97 % of its windows, and the centred torque was biased 3–6 % by joint 2's slips inside
-//! the window) and (1.6, 2 / 1.6, 3) by 2.7 %. With the momentum form, no forgetting, a
-//! 10-sample window and w = 1.5 rad/s (see `teleop_stage1.toml`), measured 2026-12-22 with
+//! The grid holds the 12 dead zones of the first version of this test, the seven that it
+//! missed or that sit at the ends of the ranges, and all 36 corners: slopes {0.6, 1.6} × offsets
+//! {2, 3, 40} % per direction. Until 2026-12-22 the built-in stage 1 (received torque at the
+//! window's centre, 6-sample window, forgetting 0.999, `min_accel` 1, w = 2 rad/s, 30 s) missed
+//! slope 0.6 with offsets 30–35 % by 8–34 % (joint 1's drive saturated in 94–97 % of its windows,
+//! and the centred torque was biased 3–6 % by joint 2's slips inside the window) and
+//! (1.6, 2 / 1.6, 3) by 2.7 %. With the momentum form, no forgetting, a 10-sample window,
+//! `min_accel` 0.4, w = 1.5 rad/s and 60 s (see `teleop_stage1.toml`), measured 2026-12-22 with
 //! `stop_on_convergence = false`:
-//! - this grid: worst 0.86 % (both guesses give the same estimates: `p0 = 1e6`);
-//! - all 36 corners slopes {0.6, 1.6} × offsets {2, 3, 40} per direction: worst 1.95 %
-//!   at (0.6, 2 / 1.6, 2); 100 random dead zones (slopes U(0.6, 1.6), offsets U(2, 40)): one
-//!   miss, 2.64 % on h⁺ = 2.10 with slope 1.44. Offsets near 2 % are at the limit of the
-//!   quantised encoder (exact angles: ≤ 0.03 % on the same cases): 0.05 % of the drive on `h`.
-//! - with the paper's freeze at the first `‖P‖_F < 0.05` (the built-in `true`) one grid case
-//!   stops early: (0.6, 2 / 0.6, 2) at 7.6 %.
+//! - the 19 listed: worst 0.65 %; the 36 corners: worst 1.33 % (offsets of 2–3 % with slope 0.6
+//!   are the hardest: quantisation noise, exact angles give ≤ 0.03 %); 400 random dead zones
+//!   (slopes U(0.6, 1.6), offsets U(2, 40), not in this test): worst 0.63 %. Both guesses give
+//!   the same estimates to 4 digits (`p0 = 1e6`).
+//! - with the paper's freeze at the first `‖P‖_F < 0.05` (the built-in `true`) 10 of the 36
+//!   corners stop early and miss (worst 5.5 %, offsets of 2–3 % after 4–8 s of data): the
+//!   freeze, not the estimator, limits them.
 
 use dzlab_core::estimator::DirectionStatus;
 use dzlab_sim::teleop::TeleopScenario;
@@ -54,6 +55,21 @@ const GRID: [(f64, f64, f64, f64); 19] = [
     (1.6, 2.0, 0.6, 40.0),
     (0.6, 40.0, 1.6, 2.0),
 ];
+
+/// The 36 corners: slopes {0.6, 1.6} × offsets {2, 3, 40} % in each direction.
+fn corners() -> Vec<(f64, f64, f64, f64)> {
+    let mut v = Vec::new();
+    for mp in [0.6, 1.6] {
+        for hp in [2.0, 3.0, 40.0] {
+            for mm in [0.6, 1.6] {
+                for hm in [2.0, 3.0, 40.0] {
+                    v.push((mp, hp, mm, hm));
+                }
+            }
+        }
+    }
+    v
+}
 
 /// Worst relative error [%] of the 16 estimates and every direction's status.
 fn run(dz: (f64, f64, f64, f64), guess: (f64, f64)) -> (f64, Vec<DirectionStatus>) {
@@ -96,7 +112,7 @@ fn run_with(dz: (f64, f64, f64, f64), guess: (f64, f64), extra: &[&str]) -> (f64
 #[test]
 fn evidence_gate_identifies_a_grid_of_dead_zones_from_any_guess() {
     let mut failures = Vec::new();
-    for dz in GRID {
+    for dz in GRID.into_iter().chain(corners()) {
         let (mp, hp, mm, hm) = dz;
         for guess in [(1.0, 0.0), (2.0 * mp.max(mm), 2.0 * hp.max(hm))] {
             let (worst, status) = run(dz, guess);
@@ -110,7 +126,7 @@ fn evidence_gate_identifies_a_grid_of_dead_zones_from_any_guess() {
 
 /// With exact angles the momentum form of the received torque identifies slope 0.6 / offset 30 %
 /// exactly, where the torque frozen at the window's centre is biased by joint 2's slips inside
-/// the window (measured 2026-12-22: 0.00 % against 0.53 %; 0.58 % against 29 % at w = 2 rad/s).
+/// the window (measured 2026-12-22: 0.00 % against 0.44 %; 0.58 % against 29 % at w = 2 rad/s, 30 s).
 #[test]
 fn the_momentum_form_removes_the_windowed_model_error() {
     let dz = (0.6, 30.0, 0.6, 30.0);

@@ -58,8 +58,8 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let noisy_stage1 = d.join("stage1_noisy.toml");
     let s1 = std::fs::read_to_string(stage1()).unwrap();
-    assert!(s1.contains("\nmin_accel = 1.0 "));
-    std::fs::write(&noisy_stage1, s1.replace("\nmin_accel = 1.0 ", "\nmin_accel = 2.0 ")).unwrap();
+    assert!(s1.contains("\nmin_accel = 0.4 "));
+    std::fs::write(&noisy_stage1, s1.replace("\nmin_accel = 0.4 ", "\nmin_accel = 2.0 ")).unwrap();
     let noisy_stage1 = noisy_stage1.to_str().unwrap();
     let log = run.join("trace.csv");
     let out = d.join("params.toml");

@@ -8,6 +8,7 @@
 //! - [`pd::Pd`]: PD, optionally with nominal gravity compensation (baseline of seed 000);
 //! - [`sliding_mode::Smc`]: sliding-mode control, seed 000 eq. (31) without the networks;
 //! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator;
+//!   [`rasmc_batch::RasmcBatch`] advances 4 of them (Monte Carlo draws of the 2-link arm) together;
 //! - [`teleop`]: seed 001's PD excitation (16), passivity-based SMC in locked/shape coordinates
 //!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
 //! - [`discrete_pd::DiscretePd`], [`robust_sat::RobustSat`] and (`alloc`) [`actor_critic::ActorCritic`]:
@@ -19,6 +20,7 @@ pub mod actor_critic;
 pub mod discrete_pd;
 pub mod pd;
 pub mod rasmc;
+pub mod rasmc_batch;
 pub mod robust_sat;
 pub mod sampled_loop;
 pub mod sliding_mode;
@@ -29,6 +31,7 @@ pub use actor_critic::{ActorCritic, ActorCriticState};
 pub use discrete_pd::{DiscretePd, Padding};
 pub use pd::Pd;
 pub use rasmc::{Rasmc, RasmcState};
+pub use rasmc_batch::{BATCH, RasmcBatch, RasmcBatchState, SampleBatch};
 pub use robust_sat::{RobustSat, RobustSatState};
 pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
 

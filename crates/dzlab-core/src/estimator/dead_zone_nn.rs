@@ -268,7 +268,7 @@ macro_rules! with_blocks {
         }
     };
 }
-use with_blocks;
+pub(crate) use with_blocks;
 
 /// The first `B` blocks of a node vector.
 #[inline(always)]

@@ -65,7 +65,7 @@ pub struct RbfLayer {
 }
 
 /// Largest lattice index `p_i` of the factorised evaluation.
-const LATTICE_MAX_P: usize = 15;
+pub(crate) const LATTICE_MAX_P: usize = 15;
 
 /// `B⁰ … B¹⁵`, each as `B^(2^m) · B^(k − 2^m)` (`2^m` the highest power of two in `k`): fourteen
 /// multiplications, at most four in sequence.
@@ -82,16 +82,16 @@ fn powers(b: Real) -> [Real; LATTICE_MAX_P + 1] {
 
 /// Centres `c₀ + p_i δ` with one common `a = 1/den` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Lattice {
-    c0: Real,
-    delta: Real,
-    a: Real,
+pub(crate) struct Lattice {
+    pub(crate) c0: Real,
+    pub(crate) delta: Real,
+    pub(crate) a: Real,
     /// Lattice index per node (0 in the padding).
-    p: [u8; MAX_NODES],
+    pub(crate) p: [u8; MAX_NODES],
     /// `K_i = exp(−a δ² p_i²)` (0 in the padding, which makes `ζ = 0` there).
-    k: [Real; MAX_NODES],
+    pub(crate) k: [Real; MAX_NODES],
     /// `δ p_max`.
-    reach: Real,
+    pub(crate) reach: Real,
 }
 
 impl Lattice {
@@ -206,6 +206,25 @@ impl RbfLayer {
     /// Whether the lattice factorisation is in use (see the module docs).
     pub fn is_lattice(&self) -> bool {
         self.lattice.is_some()
+    }
+
+    /// The lattice of the factorised path, if any (read by the batched controller
+    /// [`crate::control::rasmc_batch`], which repeats this layer's arithmetic lane by lane).
+    #[inline(always)]
+    pub(crate) fn lattice(&self) -> Option<&Lattice> {
+        self.lattice.as_ref()
+    }
+
+    /// All [`MAX_NODES`] centres, 0 in the padding.
+    #[inline(always)]
+    pub(crate) fn centres_padded(&self) -> &[Real; MAX_NODES] {
+        &self.centres
+    }
+
+    /// All [`MAX_NODES`] values `1 / den_i`, 0 in the padding.
+    #[inline(always)]
+    pub(crate) fn inv_den_padded(&self) -> &[Real; MAX_NODES] {
+        &self.inv_den
     }
 
     /// Number of [`LANES`]-node blocks covering the nodes.

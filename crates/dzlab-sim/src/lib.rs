@@ -8,6 +8,7 @@
 //! Controllers and estimators come from `dzlab-core`, unchanged: the simulator calls exactly the
 //! code that firmware runs.
 
+pub mod batch;
 pub mod builtin;
 pub mod csv_input;
 pub mod discrete_control;

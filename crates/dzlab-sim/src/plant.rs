@@ -187,7 +187,7 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
 }
 
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
-const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
+pub(crate) const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
 
 /// The stages of [`Plant::step_with`] with the net inputs at `t`, `t + h/2`, `t + h`.
 struct PlainStages<'a, const N: usize, M> {

@@ -64,6 +64,70 @@ pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
     Ok(Finished { scenario, output, metrics, loop_check: built.loop_check().copied() })
 }
 
+/// Runs [`dzlab_sim::batch::BATCH`] loaded arm scenarios together when they can share the batched
+/// loop ([`dzlab_sim::batch`]: the 2-link arm under RASMC, one timing, reference, disturbance and
+/// controller structure): what as many [`execute_streamed`] calls without an output folder (no
+/// plot rows, no progress) return, bit for bit. `Ok(None)`: they cannot share it; run them one by
+/// one. A lane that stopped early is run again on its own for its steady-state window, as
+/// [`execute_streamed`] replays it.
+pub fn execute_batch(
+    scenarios: [&Scenario; dzlab_sim::batch::BATCH],
+    file: &str,
+) -> Result<Option<[Finished; dzlab_sim::batch::BATCH]>> {
+    use dzlab_sim::engine::Observer;
+    use dzlab_sim::metrics::OnlineMetrics;
+    use dzlab_sim::scenario::AnyBuilt;
+    let mut builts = Vec::with_capacity(dzlab_sim::batch::BATCH);
+    for sc in scenarios {
+        match sc.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))? {
+            AnyBuilt::TwoLink(b) => builts.push(b),
+            _ => return Ok(None),
+        }
+    }
+    let builts: [_; dzlab_sim::batch::BATCH] = builts.try_into().expect("one per scenario");
+    let mut online = builts
+        .each_ref()
+        .map(|b| OnlineMetrics::with_end(b.actuators.len(), b.metrics, b.sim.periods as f64 * b.sim.control_period));
+    const _: () = assert!(dzlab_sim::batch::BATCH == 4, "the observer lists below name four lanes");
+    let mut interrupt = [stream::Interrupt, stream::Interrupt, stream::Interrupt, stream::Interrupt];
+    let terminations = {
+        let [o0, o1, o2, o3] = &mut online;
+        let [i0, i1, i2, i3] = &mut interrupt;
+        dzlab_sim::batch::run_batch(
+            builts.each_ref(),
+            [
+                &mut [o0 as &mut dyn Observer, i0],
+                &mut [o1 as &mut dyn Observer, i1],
+                &mut [o2 as &mut dyn Observer, i2],
+                &mut [o3 as &mut dyn Observer, i3],
+            ],
+        )
+    };
+    let Some(terminations) = terminations else { return Ok(None) };
+    let mut out = Vec::with_capacity(dzlab_sim::batch::BATCH);
+    for (((sc, b), online), termination) in scenarios.into_iter().zip(&builts).zip(online).zip(terminations) {
+        if !online.window_known() {
+            let opts = StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
+            out.push(execute_streamed(sc.clone(), file, None, &opts)?);
+            continue;
+        }
+        let mut metrics = online.finish_metrics(&sc.name, b.kind.as_str(), termination.kind());
+        if let dzlab_sim::Termination::Interrupted { t } = termination {
+            metrics.interrupted_at_s = Some(t);
+        }
+        out.push(Finished {
+            scenario: sc.clone(),
+            output: dzlab_sim::RunOutput { trace: Trace::with_capacity(Vec::new(), 0), termination },
+            metrics,
+            loop_check: b.loop_check,
+        });
+    }
+    match out.try_into() {
+        Ok(runs) => Ok(Some(runs)),
+        Err(_) => unreachable!("one run per scenario"),
+    }
+}
+
 /// Writes trace.csv, metrics.json and scenario.resolved.toml of a run into `dir` (each under a
 /// temporary name renamed when complete).
 pub fn write_run(dir: &Path, f: &Finished) -> Result<()> {

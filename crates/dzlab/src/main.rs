@@ -117,6 +117,10 @@ enum Command {
         /// With --traces: refuse a study whose estimated traces are over this many GB in all.
         #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
         max_output_gb: f64,
+        /// Run every draw on its own instead of four draws together where they can share the
+        /// batched loop (2-link RASMC; the results are the same bits either way).
+        #[arg(long)]
+        no_batch: bool,
     },
     /// Run several scenarios: side-by-side metrics table, metrics.json and overlay plots in DIR.
     Compare {
@@ -289,8 +293,20 @@ fn main() -> ExitCode {
             let opts = dzlab::sweep::SweepOptions { traces, resume, max_output_gb };
             dzlab::sweep::sweep(&scenario, &out, &set, &vary, &opts)
         }
-        Command::Montecarlo { scenario, out, draws, seed, start, draw, set, traces, resume, max_output_gb } => {
-            let opts = dzlab::montecarlo::McOptions { traces, resume, max_output_gb };
+        Command::Montecarlo {
+            scenario,
+            out,
+            draws,
+            seed,
+            start,
+            draw,
+            set,
+            traces,
+            resume,
+            max_output_gb,
+            no_batch,
+        } => {
+            let opts = dzlab::montecarlo::McOptions { traces, resume, max_output_gb, batch: !no_batch };
             dzlab::montecarlo::montecarlo(&scenario, &out, &set, &draw, draws, start, seed, &opts)
         }
         Command::Reproduce { study, out, scenarios, set } => {

@@ -469,7 +469,7 @@ pub fn study(
     out: Option<&Path>,
     traces: bool,
 ) -> Result<Study> {
-    study_resumed(path, raw, set, draw_specs, draws, start, seed, out, traces, None, Vec::new())
+    study_resumed(path, raw, set, draw_specs, draws, start, seed, out, traces, None, Vec::new(), true)
 }
 
 /// [`study`], continuing from the rows `done` of draws already finished (they are not run again)
@@ -487,6 +487,7 @@ fn study_resumed(
     traces: bool,
     journal: Option<&crate::stream::Journal>,
     done: Vec<Row>,
+    batch: bool,
 ) -> Result<Study> {
     if draws == 0 || draws > MAX_DRAWS {
         bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
@@ -516,7 +517,7 @@ fn study_resumed(
     done.dedup_by_key(|r| r.draw);
     let have: std::collections::BTreeSet<u64> = done.iter().map(|r| r.draw).collect();
     // Every draw's values and scenario, before anything runs.
-    let prepared: Vec<(u64, Vec<f64>, Result<Prepared, String>)> = (start..end)
+    let prepared: Vec<PreparedDraw> = (start..end)
         .filter(|i| !have.contains(i))
         .collect::<Vec<_>>()
         .into_par_iter()
@@ -539,39 +540,66 @@ fn study_resumed(
     }
     bar.set_position(have.len() as u64);
     let opts = crate::StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
-    let new_rows: Vec<Option<Row>> = prepared
+    let finish = |draw: u64, values: Vec<f64>, run: Result<AnyRun, String>| -> Result<Option<Row>> {
+        bar.inc(1);
+        if run.as_ref().is_ok_and(|r| matches!(r.termination(), dzlab_sim::Termination::Interrupted { .. })) {
+            return Ok(None);
+        }
+        let r = match run {
+            Err(error) => Row {
+                draw,
+                values,
+                termination: "invalid".into(),
+                error: Some(error),
+                summary: Vec::new(),
+                metrics: Value::Null,
+                converged: None,
+            },
+            Ok(r) => row(draw, values, &r)?,
+        };
+        if let Some(j) = journal {
+            j.append(&r)?;
+        }
+        Ok(Some(r))
+    };
+    let single = |draw: u64, values: Vec<f64>, sc: Result<Prepared, String>| -> Result<Option<Row>> {
+        if crate::stream::interrupted() {
+            return Ok(None);
+        }
+        let dir = (traces && out.is_some()).then(|| out.unwrap_or(path).join(format!("draw_{draw:06}")));
+        let run = match sc {
+            Ok(sc) => sc.run_to(&file, dir.as_deref(), &opts).map_err(|e| crate::one_line(&e)),
+            Err(e) => Err(e),
+        };
+        finish(draw, values, run)
+    };
+    // Consecutive draws in groups of four: a group that can share the batched loop runs together
+    // (the same bits as one by one), any other draw on its own.
+    let batch = batch && !(traces && out.is_some());
+    let mut groups: Vec<Vec<PreparedDraw>> = Vec::new();
+    let mut rest = prepared.into_iter().peekable();
+    while rest.peek().is_some() {
+        groups.push(rest.by_ref().take(if batch { dzlab_sim::batch::BATCH } else { 1 }).collect());
+    }
+    let new_rows: Vec<Option<Row>> = groups
         .into_par_iter()
-        .map(|(draw, values, sc)| {
+        .map(|group| -> Result<Vec<Option<Row>>> {
             if crate::stream::interrupted() {
-                return Ok(None);
+                return Ok(Vec::new());
             }
-            let dir = (traces && out.is_some()).then(|| out.unwrap_or(path).join(format!("draw_{draw:06}")));
-            let run = match sc {
-                Ok(sc) => sc.run_to(&file, dir.as_deref(), &opts).map_err(|e| crate::one_line(&e)),
-                Err(e) => Err(e),
-            };
-            bar.inc(1);
-            if run.as_ref().is_ok_and(|r| matches!(r.termination(), dzlab_sim::Termination::Interrupted { .. })) {
-                return Ok(None);
+            if let Some(runs) = run_group(&group, &file)? {
+                return group
+                    .into_iter()
+                    .zip(runs)
+                    .map(|((draw, values, _), run)| finish(draw, values, Ok(run)))
+                    .collect();
             }
-            let r = match run {
-                Err(error) => Row {
-                    draw,
-                    values,
-                    termination: "invalid".into(),
-                    error: Some(error),
-                    summary: Vec::new(),
-                    metrics: Value::Null,
-                    converged: None,
-                },
-                Ok(r) => row(draw, values, &r)?,
-            };
-            if let Some(j) = journal {
-                j.append(&r)?;
-            }
-            Ok(Some(r))
+            group.into_iter().map(|(draw, values, sc)| single(draw, values, sc)).collect()
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect();
     bar.finish_and_clear();
     let mut rows: Vec<Row> = done;
     rows.extend(new_rows.into_iter().flatten());
@@ -670,6 +698,9 @@ pub struct McOptions {
     pub resume: bool,
     /// With `traces`: the limit on the estimated traces in all \[GB\].
     pub max_output_gb: f64,
+    /// Run four draws together where they can share the batched loop
+    /// ([`dzlab_sim::batch`]; the same bits as one by one). `false`: every draw on its own.
+    pub batch: bool,
 }
 
 /// The journal of a Monte Carlo study in progress: an identity line, then one [`Row`] (JSON) per
@@ -729,7 +760,20 @@ pub fn montecarlo(
         let od = crate::stream::OutDir::begin(out)?;
         (od, crate::stream::Journal::create(&journal_path, &id)?, Vec::new())
     };
-    let s = study_resumed(path, &raw, set, draw_specs, draws, start, seed, Some(out), traces, Some(&journal), done)?;
+    let s = study_resumed(
+        path,
+        &raw,
+        set,
+        draw_specs,
+        draws,
+        start,
+        seed,
+        Some(out),
+        traces,
+        Some(&journal),
+        done,
+        opts.batch,
+    )?;
     let complete = s.rows.len() as u64 == draws;
     write_csv(&out.join("montecarlo.csv"), &s.csv_records())?;
     crate::stream::write_atomic(&out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
@@ -759,6 +803,25 @@ pub fn montecarlo(
 }
 
 /// Whether `key` (segments as for `--set`) names a number (integer or float) in `table`.
+/// A draw before it runs: its index, its drawn values, and its scenario (or why it is invalid).
+type PreparedDraw = (u64, Vec<f64>, Result<Prepared, String>);
+
+/// Runs a group of [`dzlab_sim::batch::BATCH`] valid arm draws together when they can share the
+/// batched loop (`None`: run them one by one). Each run equals its single run bit for bit.
+fn run_group(group: &[PreparedDraw], file: &str) -> Result<Option<Vec<AnyRun>>> {
+    let scenarios: Option<Vec<&dzlab_sim::Scenario>> = group
+        .iter()
+        .map(|(_, _, sc)| match sc {
+            Ok(Prepared::Arm(s)) => Some(s),
+            _ => None,
+        })
+        .collect();
+    let Some(Ok(scenarios)) = scenarios.map(<[&dzlab_sim::Scenario; dzlab_sim::batch::BATCH]>::try_from) else {
+        return Ok(None);
+    };
+    Ok(crate::execute_batch(scenarios, file)?.map(|f| f.into_iter().map(AnyRun::Arm).collect()))
+}
+
 fn is_number(table: &toml::Table, key: &str) -> bool {
     matches!(dzlab_sim::scenario::get_key(table, key), Some(toml::Value::Float(_) | toml::Value::Integer(_)))
 }

@@ -140,6 +140,48 @@ fn draws_do_not_depend_on_threads_subsets_or_key_order() {
     assert_eq!(json(&with.join("metrics.json")), json(&without.join("metrics.json")));
 }
 
+/// Four draws at a time through the batched loop (the default) give the same files, byte for
+/// byte, as every draw on its own (`--no-batch`): 10 draws (groups of 4, 4 and a remainder of 2
+/// run singly), over the dead zones, slopes and payload, one draw diverging, one thread and two.
+#[test]
+fn batched_draws_equal_single_draws_byte_for_byte() {
+    let draws = [
+        "--draw",
+        "plant.m2=uniform(1.4,2.6)",
+        "--draw",
+        "actuator[0].dead_zone.d_plus=uniform(9.1,16.9)",
+        "--draw",
+        "actuator[1].dead_zone.d_minus=uniform(-19.5,-10.5)",
+        "--draw",
+        "actuator[0].dead_zone.slope_plus=uniform(0.7,1.3)",
+        "--draw",
+        "limits.max_abs_q=uniform(0.3,4)",
+    ];
+    let run = |tag: &str, extra: &[&str], threads: &str| {
+        let out = temp(tag);
+        let mut a = arm_args(&out, &["--draws", "10", "--seed", "7", "--set", "duration=1.5"]);
+        a.extend(draws.map(String::from));
+        a.extend(extra.iter().map(|s| s.to_string()));
+        ok(&dzlab(&a, Some(threads)));
+        out
+    };
+    let single = run("nobatch", &["--no-batch"], "2");
+    let files = ["montecarlo.csv", "montecarlo.json", "summary.json"];
+    let csv = std::fs::read_to_string(single.join("montecarlo.csv")).unwrap();
+    assert!(csv.contains(",diverged,"), "one draw should stop early (limits.max_abs_q): {csv}");
+    assert!(csv.contains(",completed,"), "{csv}");
+    for (tag, threads) in [("batch1", "1"), ("batch2", "2")] {
+        let batched = run(tag, &[], threads);
+        for f in files {
+            assert_eq!(
+                std::fs::read(single.join(f)).unwrap(),
+                std::fs::read(batched.join(f)).unwrap(),
+                "{f} differs with batching ({threads} threads)"
+            );
+        }
+    }
+}
+
 /// 400 draws: uniform(1.5, 2.5) lies in [1.5, 2.5) with mean 2 and the uniform CDF, normal(1, 0.05)
 /// has mean 1 and standard deviation 0.05. Tolerances: the mean of 400 uniform draws has standard
 /// error (1/sqrt 12)/20 = 0.0144, allowed 4 of them (0.058; a false alarm has probability 6e-5); the
@@ -335,4 +377,36 @@ fn bad_distributions_are_one_line_errors() {
     // A schema error after the table's lines are blanked still names the right line.
     std::fs::write(&file, "[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\n[timing]\nbogus = 1\n").unwrap();
     one_line_error(&args, &format!("{f}:4:"));
+}
+
+/// The batched path is taken (not silently skipped) for four draws of study A's RASMC file, and
+/// each of its runs equals `execute_streamed`'s (what `--no-batch` runs): termination and metrics.
+/// A group that cannot share the loop (here a PD draw) is `None`, and the caller runs it singly.
+#[test]
+fn four_rasmc_draws_share_the_batched_loop() {
+    use dzlab::StreamOptions;
+    let path = PathBuf::from(scenario("ffsgr_rasmc.toml"));
+    let file = path.display().to_string();
+    let load = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        dzlab_sim::Scenario::load(&path, &sets).expect("valid scenario")
+    };
+    let draws = [
+        load(&["duration=1.0"]),
+        load(&["duration=1.0", "plant.m2=2.5", "actuator[0].dead_zone.d_plus=9.5"]),
+        load(&["duration=1.0", "actuator[1].dead_zone.slope_minus=0.75"]),
+        load(&["duration=1.0", "limits.max_abs_q=0.4"]),
+    ];
+    let batched = dzlab::execute_batch([&draws[0], &draws[1], &draws[2], &draws[3]], &file)
+        .expect("valid")
+        .expect("four RASMC draws share the batched loop");
+    let opts = StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
+    for (sc, b) in draws.iter().zip(&batched) {
+        let single = dzlab::execute_streamed(sc.clone(), &file, None, &opts).expect("runs");
+        assert_eq!(b.output.termination, single.output.termination);
+        assert_eq!(serde_json::to_value(&b.metrics).unwrap(), serde_json::to_value(&single.metrics).unwrap());
+    }
+    assert_eq!(batched[3].output.termination.kind(), "diverged");
+    let pd = dzlab_sim::Scenario::load(&PathBuf::from(scenario("ffsgr_pd.toml")), &[]).expect("valid");
+    assert!(dzlab::execute_batch([&draws[0], &draws[1], &draws[2], &pd], &file).expect("valid").is_none());
 }

@@ -9,8 +9,9 @@
 //! eq. 29), the compensator `û_NN = Ŵ_Cᵀ ζ_C(u)` and command `u_C = u + û_NN` (eqs. 9, 26), the
 //! estimator `D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C)` (eq. 9) and the adaptive law (25), every lane performing
 //! the same floating-point operations in the same order as the scalar code (no fused
-//! multiply–add; `+ − × ÷ √` are exact per lane in SIMD). Only the sines and cosines of the
-//! measured angles are evaluated lane by lane by the scalar [`crate::math::sin_cos2`].
+//! multiply–add; `+ − × ÷ √` are exact per lane in SIMD). The sines and cosines of the measured
+//! angles are evaluated for all lanes at once by [`crate::math::sin_cos_lanes`] (per angle
+//! the bits of the scalar path's [`crate::math::sin_cos2`]).
 //!
 //! Arrays are joint-major: `[[Real; BATCH]; 2]` is indexed `[joint][lane]`. Units and signs as in
 //! [`Rasmc`]: angles in rad, velocities in rad/s, torques in N·m, `e = q_d − q` (eq. 27).
@@ -34,7 +35,7 @@ use crate::dynamics::{G1Form, TwoLinkArm};
 use crate::estimator::dead_zone_nn::with_blocks;
 use crate::estimator::rbf::{LANES, LATTICE_MAX_P, Lattice, MAX_BLOCKS};
 use crate::estimator::{DeadZoneNnState, MAX_NODES, SNorm, WcNorm};
-use crate::math::{exp_low_latency_in_range, sat, sgn, sin_cos2, sqrt};
+use crate::math::{exp_low_latency_in_range, sat, sgn, sin_cos_lanes, sqrt};
 
 /// Number of lanes (simulations) a [`RasmcBatch`] advances together.
 pub const BATCH: usize = 4;
@@ -399,9 +400,11 @@ impl RasmcBatch {
                 ddqs[j][l] = y.ddq_ref[j] + self.c[j][l] * de;
             }
         }
-        for l in 0..BATCH {
-            let (sv, cv) = sin_cos2([y.q[0][l], y.q[1][l]]);
-            (sn[0][l], sn[1][l], cs[0][l], cs[1][l]) = (sv[0], sv[1], cv[0], cv[1]);
+        // Every lane's and joint's sin/cos in one vector pass: per angle the bits of `sin_cos`,
+        // which are those of the scalar path's `sin_cos2` (`JointTrig::new`).
+        let (sv, cv) = sin_cos_lanes::<{ 2 * BATCH }>(core::array::from_fn(|i| y.q[i / BATCH][i % BATCH]));
+        for i in 0..2 * BATCH {
+            (sn[i / BATCH][i % BATCH], cs[i / BATCH][i % BATCH]) = (sv[i], cv[i]);
         }
         let mut u = z;
         for l in 0..BATCH {
@@ -481,7 +484,9 @@ impl RasmcBatch {
             g_d[l] = self.neg_sg[j][l] * st.u_nn[j][l] * st.s[j][l];
             leak_d[l] = self.k1sg[j][l] * sn[l];
         }
-        let x = &st.u_c[j];
+        // A copy, not a borrow of `st`: the compiler can then prove that the weight stores below do
+        // not alias it, and runs the node loop in vector registers.
+        let x: Lanes = st.u_c[j];
         let (mut acc_d, mut acc_s) = ([[0.0; BATCH]; LANES], [[0.0; BATCH]; LANES]);
         let w_d = &mut st.w_d[j];
         for b in 0..B {
@@ -491,10 +496,10 @@ impl RasmcBatch {
                 for l in 0..BATCH {
                     let z = fa[l] * k * pw[p][l];
                     let dz = -2.0 * (x[l] - c) * a * z;
-                    let w = &mut w_d[i][l];
-                    acc_d[n][l] += *w * z;
-                    acc_s[n][l] += *w * dz;
-                    *w += dt * (g_d[l] * dz - leak_d[l] * *w);
+                    let w = w_d[i][l];
+                    acc_d[n][l] += w * z;
+                    acc_s[n][l] += w * dz;
+                    w_d[i][l] = w + dt * (g_d[l] * dz - leak_d[l] * w);
                 }
             }
         }
@@ -509,8 +514,8 @@ impl RasmcBatch {
         let w_c = &mut st.w_c[j];
         for i in 0..LANES * B {
             for l in 0..BATCH {
-                let w = &mut w_c[i][l];
-                *w += dt * (g_c[l] * zc[i][l] - leak_c[l] * *w);
+                let w = w_c[i][l];
+                w_c[i][l] = w + dt * (g_c[l] * zc[i][l] - leak_c[l] * w);
             }
         }
     }

@@ -54,6 +54,27 @@ pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     ([s0, s1], [c0, c1])
 }
 
+/// `(sin, cos)` of `L` angles: the same bits as `L` [`sin_cos`] calls, written lane by lane with
+/// the branch-free quadrant selection of [`sin_cos2`], so the compiler evaluates every angle in
+/// vector registers (the batched Monte Carlo loop: both joints of four runs in two AVX2 passes).
+/// One test for the whole array on the common path; if any angle needs libm's reduction, every
+/// angle takes [`sin_cos`] (the same bits either way).
+#[inline(always)]
+pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
+    let ok = x.iter().fold(true, |a, v| a & (v.abs().partial_cmp(&SIN_COS_LIMIT) == Some(core::cmp::Ordering::Less)));
+    let (mut s, mut c) = ([0.0; L], [0.0; L]);
+    if !ok {
+        for i in 0..L {
+            (s[i], c[i]) = sin_cos(x[i]);
+        }
+        return (s, c);
+    }
+    for i in 0..L {
+        (s[i], c[i]) = select_quadrant(sin_cos_kernel(x[i]));
+    }
+    (s, c)
+}
+
 /// Inputs at or above this magnitude (and non-finite ones) go to libm's full range reduction.
 const SIN_COS_LIMIT: f64 = 1e5;
 
@@ -295,6 +316,24 @@ mod tests {
             let (s, c) = sin_cos2([x, -x]);
             assert_eq!((s[0], c[0]), sin_cos(x));
             assert_eq!((s[1], c[1]), sin_cos(-x));
+        }
+    }
+
+    #[test]
+    fn sin_cos_lanes_equals_sin_cos_calls_bit_for_bit() {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        let mut x = -1e3;
+        while x < 1e3 {
+            // The common path, and arrays where one angle sends all to the fallback.
+            for odd in [0.25 * x, 1e6 * x, f64::NAN, f64::INFINITY] {
+                let a = [x, -x * 0.7 + 0.3, x * 1e-3, -2.0 * x, 0.1, odd, x + 1.0, -x];
+                let (s, c) = sin_cos_lanes(a);
+                for i in 0..8 {
+                    let (ss, cc) = sin_cos(a[i]);
+                    assert!(same(s[i], ss) && same(c[i], cc), "lane {i}: {}", a[i]);
+                }
+            }
+            x += 0.0731;
         }
     }
 

@@ -68,6 +68,17 @@ pub fn sin_cos2(x: [f32; 2]) -> ([f32; 2], [f32; 2]) {
     ([a.0, b.0], [a.1, b.1])
 }
 
+/// `(sin, cos)` of `L` angles: `L` [`sin_cos`] calls (the `f64` build's batched form; in `f32`
+/// lane by lane).
+#[inline]
+pub fn sin_cos_lanes<const L: usize>(x: [f32; L]) -> ([f32; L], [f32; L]) {
+    let (mut s, mut c) = ([0.0; L], [0.0; L]);
+    for i in 0..L {
+        (s[i], c[i]) = sin_cos(x[i]);
+    }
+    (s, c)
+}
+
 /// e^x: `x = n ln 2 + r`, `|r| ≤ ln2/2`, with a two-part `ln 2` (`n · LN2_HI` exact), `e^r` by
 /// its Taylor polynomial of degree 7 (truncation < 1e−8 relative), `2ⁿ` built from the exponent
 /// bits. Pure `f32` arithmetic for `−87 < x < 88` (normal results); outside (and NaN): libm's

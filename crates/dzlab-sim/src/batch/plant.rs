@@ -29,7 +29,7 @@ use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
 use dzlab_core::dynamics::rk4::{Stages, rk4};
 use dzlab_core::dynamics::{G1Form, TwoLinkArm};
-use dzlab_core::math::{SHIFT_LIMIT, sgn, sin_cos_shift, sin_cos2};
+use dzlab_core::math::{SHIFT_LIMIT, sgn, sin_cos_lanes, sin_cos_shift, sin_cos2};
 
 /// Number of lanes (simulations) advanced together: four `f64`, one AVX2 register.
 pub const BATCH: usize = 4;
@@ -92,12 +92,14 @@ struct TrigBatch {
 }
 
 impl TrigBatch {
-    /// Direct evaluation, lane by lane, as `JointTrig::new` (`sin_cos2` of both joints).
+    /// Direct evaluation of every lane and joint in one vector pass ([`sin_cos_lanes`]: per angle
+    /// the bits of `sin_cos`, which are those of `JointTrig::new`'s `sin_cos2`).
     #[inline(always)]
     fn new(q: &JointLanes) -> Self {
+        let (s, c) = sin_cos_lanes::<{ 2 * BATCH }>(core::array::from_fn(|i| q[i / BATCH][i % BATCH]));
         let mut t = Self { sin: [[0.0; BATCH]; 2], cos: [[0.0; BATCH]; 2] };
-        for l in 0..BATCH {
-            t.set_direct(l, q);
+        for i in 0..2 * BATCH {
+            (t.sin[i / BATCH][i % BATCH], t.cos[i / BATCH][i % BATCH]) = (s[i], c[i]);
         }
         t
     }

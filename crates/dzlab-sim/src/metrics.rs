@@ -348,13 +348,16 @@ pub struct OnlineMetrics {
     t_last: f64,
     period: f64,
     acc: Vec<JointAcc>,
+    /// One past the last band of `settings.bands` that is not `NaN` (unused).
+    active_bands: usize,
 }
 
 impl OnlineMetrics {
     /// Metrics of `joints` joints for a run whose last sample is at `end` \[s\] (the planned
     /// duration, `periods · T`).
     pub fn with_end(joints: usize, settings: MetricSettings, end: f64) -> Self {
-        Self { settings, joints, end, rows: 0, t_first: 0.0, t_last: 0.0, period: 0.0, acc: Vec::new() }
+        let active_bands = settings.bands.iter().rposition(|b| !b.is_nan()).map_or(0, |i| i + 1);
+        Self { settings, joints, end, rows: 0, t_first: 0.0, t_last: 0.0, period: 0.0, acc: Vec::new(), active_bands }
     }
 
     /// Rows seen.
@@ -512,7 +515,9 @@ impl crate::engine::Observer for OnlineMetrics {
                 a.ever_bad = true;
                 a.after_bad_t = None;
             }
-            for (b, band) in a.bands.iter_mut().zip(s.bands) {
+            // Only up to the last configured band: an unused (NaN) band never leaves its
+            // initial `(false, false, None)`, so skipping the ones after the last is exact.
+            for (b, band) in a.bands.iter_mut().zip(s.bands).take(self.active_bands) {
                 if b.0 {
                     b.2 = Some(t);
                 }

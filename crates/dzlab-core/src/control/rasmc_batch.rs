@@ -35,7 +35,7 @@ use crate::dynamics::{G1Form, TwoLinkArm};
 use crate::estimator::dead_zone_nn::with_blocks;
 use crate::estimator::rbf::{LANES, LATTICE_MAX_P, Lattice, MAX_BLOCKS};
 use crate::estimator::{DeadZoneNnState, MAX_NODES, SNorm, WcNorm};
-use crate::math::{exp_low_latency_in_range, sat, sgn, sin_cos_lanes, sqrt};
+use crate::math::{exp_low_latency_in_range, sat, sgn, sin_cos_lanes, sqrt_lanes};
 
 /// Number of lanes (simulations) a [`RasmcBatch`] advances together.
 pub const BATCH: usize = 4;
@@ -324,7 +324,8 @@ impl RasmcBatch {
                 self.compensate_fallback(st, j, &u[j], &ok[j], fa, fb);
             }
         }
-        sqrt_out_of_line(sq.as_flattened_mut());
+        let roots = sqrt_lanes::<{ 2 * BATCH }>(core::array::from_fn(|i| sq[i / BATCH][i % BATCH]));
+        sq = core::array::from_fn(|j| core::array::from_fn(|l| roots[j * BATCH + l]));
         for j in 0..2 {
             if batched[j] {
                 st.wc_norm[j] = sq[j];
@@ -332,7 +333,7 @@ impl RasmcBatch {
         }
         // Eq. (25) as printed: the cubic leakage of every joint reads ‖Ŵ_C‖_F of the whole matrix.
         if self.wc_matrix {
-            let mut f = [0.0; BATCH];
+            let mut f: Lanes = [0.0; BATCH];
             for l in 0..BATCH {
                 let mut sq = 0.0;
                 for j in 0..2 {
@@ -340,7 +341,7 @@ impl RasmcBatch {
                 }
                 f[l] = sq;
             }
-            sqrt_out_of_line(&mut f);
+            let f = sqrt_lanes(f);
             st.wc_norm = [f; 2];
         }
         st.u_ideal = u;
@@ -354,8 +355,8 @@ impl RasmcBatch {
     pub fn adapt(&self, st: &mut RasmcBatchState) {
         let sn = if self.s_vector {
             // ‖s‖₂ as nalgebra's `norm` forms it: √(s₁² + s₂²).
-            let mut v: Lanes = core::array::from_fn(|l| st.s[0][l] * st.s[0][l] + st.s[1][l] * st.s[1][l]);
-            sqrt_out_of_line(&mut v);
+            let v: Lanes = core::array::from_fn(|l| st.s[0][l] * st.s[0][l] + st.s[1][l] * st.s[1][l]);
+            let v = sqrt_lanes(v);
             [v; 2]
         } else {
             st.s.map(|s| s.map(Real::abs))
@@ -594,17 +595,6 @@ fn powers(b: Lanes) -> [Lanes; LATTICE_MAX_P + 1] {
     let (b9, b10, b11, b12) = (m(&b8, &b), m(&b8, &b2), m(&b8, &b3), m(&b8, &b4));
     let (b13, b14, b15) = (m(&b8, &b5), m(&b8, &b6), m(&b8, &b7));
     [[1.0; BATCH], b, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12, b13, b14, b15]
-}
-
-/// `x ← √x` element by element with [`crate::math::sqrt`] (correctly rounded, the scalar code's
-/// function), deliberately not inlined: on x86-64 that `sqrt` is libm's inline-assembly legacy-SSE
-/// `sqrtsd`, which inside AVX code with live `ymm` upper halves costs a state transition per call;
-/// the call boundary makes the compiler issue `vzeroupper` once before the whole group.
-#[inline(never)]
-fn sqrt_out_of_line(x: &mut [Real]) {
-    for v in x {
-        *v = sqrt(*v);
-    }
 }
 
 /// Lane `l`'s sum of the [`LANES`] node accumulators, pairwise as `dead_zone_nn::hsum`.

@@ -244,6 +244,37 @@ pub fn sqrt(x: f64) -> f64 {
     libm::sqrt(x)
 }
 
+/// √x of `L` values, element by element, correctly rounded: the bits of [`sqrt`]. On x86-64 by
+/// SSE2's `sqrtpd`, two at a time (VEX-encoded inside AVX code, so without the SSE/AVX state
+/// transition that libm's inline-assembly `sqrtsd` costs there: the batched Monte Carlo loop);
+/// elsewhere [`sqrt`] per element.
+#[inline(always)]
+pub fn sqrt_lanes<const L: usize>(x: [f64; L]) -> [f64; L] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_cvtsd_f64, _mm_set_pd, _mm_sqrt_pd, _mm_unpackhi_pd};
+        let mut out = [0.0; L];
+        let mut i = 0;
+        while i + 1 < L {
+            // SAFETY: SSE2 is part of the x86-64 baseline (every x86-64 CPU has `sqrtpd`); the
+            // intrinsics take and return values, no memory.
+            #[allow(unsafe_code)]
+            let (a, b) = unsafe {
+                let v = _mm_sqrt_pd(_mm_set_pd(x[i + 1], x[i]));
+                (_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)))
+            };
+            (out[i], out[i + 1]) = (a, b);
+            i += 2;
+        }
+        if i < L {
+            out[i] = sqrt(x[i]);
+        }
+        out
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    x.map(sqrt)
+}
+
 /// x^y
 #[inline(always)]
 pub fn pow(x: f64, y: f64) -> f64 {
@@ -334,6 +365,20 @@ mod tests {
                 }
             }
             x += 0.0731;
+        }
+    }
+
+    #[test]
+    fn sqrt_lanes_equals_sqrt_bit_for_bit() {
+        let mut x = 1e-310;
+        while x < 1e300 {
+            let a = [x, x * 1.37, 0.0, -0.0, x * 3.1e-3, -x, f64::INFINITY, x + 1.0, 2.0 * x];
+            let r = sqrt_lanes(a);
+            for i in 0..a.len() {
+                let s = sqrt(a[i]);
+                assert!(r[i].to_bits() == s.to_bits() || (r[i].is_nan() && s.is_nan()), "{}", a[i]);
+            }
+            x *= 1.618;
         }
     }
 

@@ -79,6 +79,13 @@ pub fn sin_cos_lanes<const L: usize>(x: [f32; L]) -> ([f32; L], [f32; L]) {
     (s, c)
 }
 
+/// √x of `L` values, element by element (the `f64` build's batched form; in `f32` [`sqrt`] per
+/// element).
+#[inline]
+pub fn sqrt_lanes<const L: usize>(x: [f32; L]) -> [f32; L] {
+    x.map(sqrt)
+}
+
 /// e^x: `x = n ln 2 + r`, `|r| ≤ ln2/2`, with a two-part `ln 2` (`n · LN2_HI` exact), `e^r` by
 /// its Taylor polynomial of degree 7 (truncation < 1e−8 relative), `2ⁿ` built from the exponent
 /// bits. Pure `f32` arithmetic for `−87 < x < 88` (normal results); outside (and NaN): libm's

@@ -251,15 +251,28 @@ mod tests {
         }
     }
 
-    /// Runs four scenarios batched and one by one: the same rows (bit for bit) and terminations.
+    /// Runs four scenarios batched (the AVX2 build where the CPU has it, and the portable build)
+    /// and one by one: the same rows (bit for bit) and terminations.
     fn compare(lanes: [Built; BATCH]) -> [Termination; BATCH] {
+        let builts = [&lanes[0], &lanes[1], &lanes[2], &lanes[3]];
         let mut recs: [TraceRecorder; BATCH] = Default::default();
         let [r0, r1, r2, r3] = &mut recs;
-        let terms = run_batch(
-            [&lanes[0], &lanes[1], &lanes[2], &lanes[3]],
-            [&mut [r0 as &mut dyn Observer], &mut [r1], &mut [r2], &mut [r3]],
-        )
-        .expect("these four share the batched loop");
+        let terms = run_batch(builts, [&mut [r0 as &mut dyn Observer], &mut [r1], &mut [r2], &mut [r3]])
+            .expect("these four share the batched loop");
+        let mut portable: [TraceRecorder; BATCH] = Default::default();
+        let [p0, p1, p2, p3] = &mut portable;
+        let portable_terms = run_lanes(
+            &Lanes::new(builts).expect("shared"),
+            [&mut [p0 as &mut dyn Observer], &mut [p1], &mut [p2], &mut [p3]],
+        );
+        assert_eq!(portable_terms, terms);
+        for (rec, port) in recs.iter().zip(portable) {
+            let (a, b) = (rec.clone().into_trace(), port.into_trace());
+            assert_eq!(a.len(), b.len());
+            for k in 0..a.len() {
+                assert!(a.row(k).iter().zip(b.row(k)).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}");
+            }
+        }
         for (l, (b, rec)) in lanes.iter().zip(recs).enumerate() {
             let single = b.run();
             let batched = rec.into_trace();

@@ -666,9 +666,10 @@ fn draw_specs(dist: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
 }
 
 /// `dzlab montecarlo`: draws `start .. start + draws` with the scenario's `[montecarlo.draws]` and
-/// `dist` (which wins on the same key), in parallel.
+/// `dist` (which wins on the same key), in parallel; `batch = false` runs every draw on its own
+/// (`--no-batch`; the same bits either way).
 #[pyfunction]
-#[pyo3(signature = (scenario, draws, seed, dist=None, start=0))]
+#[pyo3(signature = (scenario, draws, seed, dist=None, start=0, batch=true))]
 fn montecarlo(
     py: Python<'_>,
     scenario: &Scenario,
@@ -676,11 +677,12 @@ fn montecarlo(
     seed: u64,
     dist: Option<&Bound<'_, PyAny>>,
     start: u64,
+    batch: bool,
 ) -> PyResult<MonteCarlo> {
     let specs = draw_specs(dist)?;
     let (path, raw, set) = (scenario.path.clone(), scenario.raw.clone(), scenario.set.clone());
     let study = py
-        .detach(move || dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false))
+        .detach(move || dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false, batch))
         .map_err(err)?;
     Ok(MonteCarlo { study })
 }

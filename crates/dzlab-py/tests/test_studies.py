@@ -53,6 +53,15 @@ def test_montecarlo_equals_cli(cli, tmp_path: Path) -> None:
     assert "convergence joint_1" in text and "95 % Wilson interval" in text
 
 
+def test_montecarlo_batched_equals_one_by_one() -> None:
+    # Nine draws: two groups of four in the batched loop and one draw on its own.
+    sc = dzlab.load(RASMC, set={"duration": 0.5})
+    batched = dzlab.montecarlo(sc, draws=9, seed=5, dist=DIST)
+    single = dzlab.montecarlo(sc, draws=9, seed=5, dist=DIST, batch=False)
+    assert batched.to_csv() == single.to_csv()
+    assert batched.rows == single.rows and batched.summary == single.summary
+
+
 def test_montecarlo_chunks_merge_into_the_whole_study() -> None:
     sc = dzlab.load(RASMC, set={"duration": 0.5})
     whole = dzlab.montecarlo(sc, draws=7, seed=3, dist=DIST)

@@ -3,8 +3,12 @@
 //! A scenario states everything of a run: plant and its parameters, friction, disturbance,
 //! reference, initial state, actuator (dead zone and saturation) per joint, controller kind, gains,
 //! the nominal model the controller believes and its estimator settings, timing, metric settings
-//! and divergence limits. Unknown keys are errors; nothing has a hidden default except the free-text
-//! `description`.
+//! and divergence limits. Unknown keys are errors. A few optional keys have a default, documented on
+//! its field (and stated in the built-in files where it matters to a result): the free-text
+//! `description`; `[output]` (every sample, CSV); `[controller] precision` (`"f64"`); a chain's
+//! `[plant] tip` (the end of the unique longest chain; an error when that is ambiguous) and
+//! `inertia` (`"warn"`); `[metrics] bands` (`[0.05, 0.02]`); and tables that only some choices
+//! need (a boundary layer only for `switching = "boundary_layer"`, …).
 //!
 //! The arm is `[plant] kind = "two_link"` (the closed form of seed 000 eq. 49) or a chain read from a
 //! file, its joint count `N` taken from the file and dispatched onto a monomorphised

@@ -457,7 +457,9 @@ pub struct Study {
 /// Runs draws `start .. start + draws` of the scenario at `path` whose text (with its
 /// `[montecarlo]` table) is `raw`: what `dzlab montecarlo` computes, without writing or printing.
 /// With `out`, the folder is created once every draw is validated and, with `traces`, each
-/// draw's run folder is written into it.
+/// draw's run folder is written into it. `batch`: run four draws together where they can share
+/// the batched loop ([`McOptions::batch`]; the same bits either way).
+#[allow(clippy::too_many_arguments)]
 pub fn study(
     path: &Path,
     raw: &str,
@@ -468,8 +470,9 @@ pub fn study(
     seed: u64,
     out: Option<&Path>,
     traces: bool,
+    batch: bool,
 ) -> Result<Study> {
-    study_resumed(path, raw, set, draw_specs, draws, start, seed, out, traces, None, Vec::new(), true)
+    study_resumed(path, raw, set, draw_specs, draws, start, seed, out, traces, None, Vec::new(), batch)
 }
 
 /// [`study`], continuing from the rows `done` of draws already finished (they are not run again)

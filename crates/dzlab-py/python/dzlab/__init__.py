@@ -89,12 +89,15 @@ def montecarlo(
     seed: int,
     dist: Union[Mapping[str, str], Sequence[str], None] = None,
     start: int = 0,
+    batch: bool = True,
 ) -> MonteCarlo:
     """``dzlab montecarlo``: draws ``start .. start + draws`` of the scenario with its
     ``[montecarlo.draws]`` table and ``dist`` (key → ``"uniform(a, b)"``, ``"normal(mu, sigma[,
     lo, hi])"`` or ``"lognormal(mu, sigma[, lo, hi])"``; it wins on the same key). Draw ``i``
-    depends on ``(seed, i, key)`` only."""
-    return _dzlab.montecarlo(scenario, draws, seed, dist, start)
+    depends on ``(seed, i, key)`` only. Draws of a 2-link RASMC file run four at a time in the
+    batched loop (the same bits as one by one); ``batch=False`` runs each on its own
+    (``--no-batch``)."""
+    return _dzlab.montecarlo(scenario, draws, seed, dist, start, batch)
 
 
 def identify(

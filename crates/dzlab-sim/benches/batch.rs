@@ -3,9 +3,10 @@
 //!
 //! - `rasmc_20s_x4_single`: one by one, each a whole `Built::run_observed` (20 s at 1 kHz, RK4),
 //!   metrics computed online as `dzlab montecarlo` does, no trace kept;
-//! - `rasmc_20s_x4_batched`: together, `dzlab_sim::batch::run_batch` (the same rows, bit for bit);
-//! - `rasmc_20s_x4_single_sim`, `rasmc_20s_x4_batched_sim`: the same without any observer (the
-//!   simulation alone: rows are formed, nothing reads them).
+//! - `rasmc_20s_x4_batched`: together, `dzlab_sim::batch::run_batch_metrics` (what `montecarlo`
+//!   runs: the same metrics, bit for bit, accumulated in the loop, structure-of-arrays);
+//! - `rasmc_20s_x4_single_sim`, `rasmc_20s_x4_batched_sim`: the simulation alone (the single runs
+//!   form their rows and nothing reads them; `run_batch` without observers forms none).
 //!
 //! Per RASMC sim-step and draw: the time divided by 4 × 20 000. Run with
 //! `cargo bench -p dzlab-sim --bench batch`.
@@ -14,8 +15,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dzlab_sim::Scenario;
-use dzlab_sim::batch::{BATCH, run_batch};
-use dzlab_sim::engine::Observer;
+use dzlab_sim::batch::{BATCH, run_batch, run_batch_metrics};
 use dzlab_sim::metrics::OnlineMetrics;
 use dzlab_sim::scenario::Built;
 use std::hint::black_box;
@@ -66,19 +66,8 @@ fn benches(c: &mut Criterion) {
     });
     c.bench_function("rasmc_20s_x4_batched", |bench| {
         bench.iter(|| {
-            let mut m = lanes.each_ref().map(metrics);
-            let [m0, m1, m2, m3] = &mut m;
-            let t = run_batch(
-                lanes.each_ref(),
-                [
-                    &mut [m0 as &mut dyn Observer],
-                    &mut [m1 as &mut dyn Observer],
-                    &mut [m2 as &mut dyn Observer],
-                    &mut [m3 as &mut dyn Observer],
-                ],
-            );
-            black_box(t.expect("the four draws share the batched loop"));
-            black_box(m.iter().map(OnlineMetrics::rows).sum::<usize>());
+            let out = run_batch_metrics(lanes.each_ref(), &|| false).expect("the four draws share the batched loop");
+            black_box(out.map(|(t, m)| (t, m.map(|m| m.rows()))));
         })
     });
 }

@@ -327,6 +327,76 @@ struct JointAcc {
     dz_ss_n: usize,
 }
 
+/// One joint's sums of a run that reached its planned end, accumulated outside [`OnlineMetrics`]
+/// (the batched loop, [`crate::batch`], structure-of-arrays) with [`OnlineMetrics`]'s arithmetic
+/// in its order; `ss_max` is the maximum of `|e|` over the rows at or after the final window start
+/// (for a completed run the window's start is known from the first row on, so no deque is needed:
+/// the maximum of a set is one of its elements, whatever order it is taken in).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct CompletedJoint {
+    pub last_bad: bool,
+    pub ever_bad: bool,
+    pub after_bad_t: Option<f64>,
+    pub bands: [(bool, bool, Option<f64>); MAX_BANDS],
+    pub chat_tau: f64,
+    pub sum_e2: f64,
+    pub max_abs: f64,
+    pub energy: f64,
+    pub chat: f64,
+    pub ss_max: f64,
+    pub dz_sum: f64,
+    pub dz_ss_sum: f64,
+    pub dz_ss_n: usize,
+}
+
+impl OnlineMetrics {
+    /// The metrics state of a run that reached its planned end `end` after `rows` rows, from its
+    /// joints' sums ([`CompletedJoint`]); `dz`: the trace has RASMC's `dz_hat` channels.
+    /// [`OnlineMetrics::finish_metrics`] then gives what the row-by-row observer gives.
+    pub(crate) fn completed(
+        settings: MetricSettings,
+        end: f64,
+        rows: usize,
+        period: f64,
+        joints: &[CompletedJoint],
+        dz: bool,
+    ) -> Self {
+        let active_bands = settings.bands.iter().rposition(|b| !b.is_nan()).map_or(0, |i| i + 1);
+        let acc = joints
+            .iter()
+            .map(|c| JointAcc {
+                q: 0,
+                qref: 0,
+                u: 0,
+                tau: 0,
+                last_bad: c.last_bad,
+                ever_bad: c.ever_bad,
+                after_bad_t: c.after_bad_t,
+                bands: c.bands,
+                chat_tau: c.chat_tau,
+                prev_tau: 0.0,
+                sum_e2: c.sum_e2,
+                max_abs: c.max_abs,
+                energy: c.energy,
+                chat: c.chat,
+                prev_u: 0.0,
+                // One record at the end, inside every window: `finish_metrics` folds it with 0.
+                window: std::collections::VecDeque::from([(end, c.ss_max)]),
+                dz: dz.then_some((0, 0)),
+                dz_sum: c.dz_sum,
+                dz_ss_sum: c.dz_ss_sum,
+                dz_ss_n: c.dz_ss_n,
+            })
+            .collect();
+        Self { settings, joints: joints.len(), end, rows, t_first: 0.0, t_last: end, period, acc, active_bands }
+    }
+
+    /// One past the last configured band (the bands a row updates).
+    pub(crate) fn active_bands(settings: &MetricSettings) -> usize {
+        settings.bands.iter().rposition(|b| !b.is_nan()).map_or(0, |i| i + 1)
+    }
+}
+
 /// The SPEC metrics computed row by row ([`crate::engine::Observer`]), bit-identical to
 /// [`RunMetrics::compute`] on the same rows, without keeping the trace: sums in the same order,
 /// the convergence time from the last sample outside the band, and the steady-state maximum as a

@@ -67,15 +67,13 @@ pub fn execute(scenario: Scenario, file: &str) -> Result<Finished> {
 /// Runs [`dzlab_sim::batch::BATCH`] loaded arm scenarios together when they can share the batched
 /// loop ([`dzlab_sim::batch`]: the 2-link arm under RASMC, one timing, reference, disturbance and
 /// controller structure): what as many [`execute_streamed`] calls without an output folder (no
-/// plot rows, no progress) return, bit for bit. `Ok(None)`: they cannot share it; run them one by
-/// one. A lane that stopped early is run again on its own for its steady-state window, as
-/// [`execute_streamed`] replays it.
+/// plot rows, no progress) return, bit for bit: the metrics are accumulated in the loop
+/// ([`dzlab_sim::batch::run_batch_metrics`]). `Ok(None)`: they cannot share it; run them one by
+/// one. A lane that stopped early (diverged, non-finite, interrupted) is run again on its own.
 pub fn execute_batch(
     scenarios: [&Scenario; dzlab_sim::batch::BATCH],
     file: &str,
 ) -> Result<Option<[Finished; dzlab_sim::batch::BATCH]>> {
-    use dzlab_sim::engine::Observer;
-    use dzlab_sim::metrics::OnlineMetrics;
     use dzlab_sim::scenario::AnyBuilt;
     let mut builts = Vec::with_capacity(dzlab_sim::batch::BATCH);
     for sc in scenarios {
@@ -85,36 +83,18 @@ pub fn execute_batch(
         }
     }
     let builts: [_; dzlab_sim::batch::BATCH] = builts.try_into().expect("one per scenario");
-    let mut online = builts
-        .each_ref()
-        .map(|b| OnlineMetrics::with_end(b.actuators.len(), b.metrics, b.sim.periods as f64 * b.sim.control_period));
-    const _: () = assert!(dzlab_sim::batch::BATCH == 4, "the observer lists below name four lanes");
-    let mut interrupt = [stream::Interrupt, stream::Interrupt, stream::Interrupt, stream::Interrupt];
-    let terminations = {
-        let [o0, o1, o2, o3] = &mut online;
-        let [i0, i1, i2, i3] = &mut interrupt;
-        dzlab_sim::batch::run_batch(
-            builts.each_ref(),
-            [
-                &mut [o0 as &mut dyn Observer, i0],
-                &mut [o1 as &mut dyn Observer, i1],
-                &mut [o2 as &mut dyn Observer, i2],
-                &mut [o3 as &mut dyn Observer, i3],
-            ],
-        )
+    let Some(lanes) = dzlab_sim::batch::run_batch_metrics(builts.each_ref(), &stream::interrupted) else {
+        return Ok(None);
     };
-    let Some(terminations) = terminations else { return Ok(None) };
     let mut out = Vec::with_capacity(dzlab_sim::batch::BATCH);
-    for (((sc, b), online), termination) in scenarios.into_iter().zip(&builts).zip(online).zip(terminations) {
-        if !online.window_known() {
+    for ((sc, b), (termination, online)) in scenarios.into_iter().zip(&builts).zip(lanes) {
+        // A lane that stopped early: its single run (the steady-state window depends on the stop).
+        let Some(online) = online else {
             let opts = StreamOptions { max_output_gb: None, plot_rows: false, progress: false };
             out.push(execute_streamed(sc.clone(), file, None, &opts)?);
             continue;
-        }
-        let mut metrics = online.finish_metrics(&sc.name, b.kind.as_str(), termination.kind());
-        if let dzlab_sim::Termination::Interrupted { t } = termination {
-            metrics.interrupted_at_s = Some(t);
-        }
+        };
+        let metrics = online.finish_metrics(&sc.name, b.kind.as_str(), termination.kind());
         out.push(Finished {
             scenario: sc.clone(),
             output: dzlab_sim::RunOutput { trace: Trace::with_capacity(Vec::new(), 0), termination },

@@ -9,6 +9,6 @@ pub mod plant;
 pub mod run;
 
 pub use plant::BATCH;
-pub use run::run_batch;
+pub use run::{run_batch, run_batch_metrics};
 
 const _: () = assert!(BATCH == dzlab_core::control::rasmc_batch::BATCH, "one lane count for plant and controller");

@@ -27,9 +27,11 @@
 
 use super::plant::{ActuatorBatch, BATCH, StateBatch, TwoLinkPlantBatch};
 use crate::engine::{Check, Observer, Termination, check_box};
+use crate::metrics::{CompletedJoint, MetricSettings, OnlineMetrics};
 use crate::plant::{Disturbance, DisturbanceSign};
 use crate::reference::ReferenceCursor;
 use crate::scenario::{AnyController, Built};
+use dzlab_core::Vector;
 use dzlab_core::control::Controller;
 use dzlab_core::control::rasmc_batch::{RasmcBatch, SampleBatch};
 
@@ -90,7 +92,155 @@ pub fn run_batch(
     if std::arch::is_x86_feature_detected!("avx2") {
         return Some(x86::run_avx2(&lanes, observers));
     }
-    Some(run_lanes(&lanes, observers))
+    Some(run_lanes_portable(&lanes, observers, None, &|| false))
+}
+
+/// Runs four 2-link RASMC scenarios together as [`run_batch`] does, without rows: each lane's
+/// SPEC metrics are accumulated in the loop, structure-of-arrays (`dzlab montecarlo`'s path).
+/// Lane `l` gets its termination and, when it ran to its planned end, the metrics state whose
+/// [`OnlineMetrics::finish_metrics`] equals, bit for bit, that of an [`OnlineMetrics`] observer
+/// of its single run; a lane that stopped early gets `None` (run it on its own: its steady-state
+/// window depends on where it stopped). `stop` is asked after every sample but the last; `true`
+/// interrupts every lane still running there. `None` as for [`run_batch`].
+pub fn run_batch_metrics(
+    builts: [&Built; BATCH],
+    stop: &dyn Fn() -> bool,
+) -> Option<[(Termination, Option<OnlineMetrics>); BATCH]> {
+    let lanes = Lanes::new(builts)?;
+    let b0 = builts[0];
+    let mut m = BatchMetrics::new(builts.map(|b| b.metrics), b0.sim.periods as f64 * b0.sim.control_period);
+    let observers: [&mut [&mut dyn Observer]; BATCH] = [&mut [], &mut [], &mut [], &mut []];
+    #[cfg(target_arch = "x86_64")]
+    let terms = if std::arch::is_x86_feature_detected!("avx2") {
+        x86::run_avx2_metrics(&lanes, observers, &mut m, stop)
+    } else {
+        run_lanes_portable(&lanes, observers, Some(&mut m), stop)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let terms = run_lanes_portable(&lanes, observers, Some(&mut m), stop);
+    let mut l = 0;
+    Some(terms.map(|t| {
+        let metrics = (t == Termination::Completed).then(|| m.lane(l));
+        l += 1;
+        (t, metrics)
+    }))
+}
+
+/// The SPEC metrics of four lanes, row by row, with [`OnlineMetrics`]'s arithmetic in its order
+/// (see [`CompletedJoint`]: exact for the lanes that run to the planned end). Each lane has its
+/// own metric settings.
+struct BatchMetrics {
+    settings: [MetricSettings; BATCH],
+    bands: [usize; BATCH],
+    end: f64,
+    /// Final steady-state window start per lane, `t_first + s (end − t_first)` with `t_first = 0`.
+    ss_from: [f64; BATCH],
+    /// Start of the `D̂ − D` steady-state sums per lane.
+    dz_from: [f64; BATCH],
+    rows: usize,
+    period: f64,
+    joints: [[CompletedJoint; BATCH]; 2],
+    prev_u: [[f64; BATCH]; 2],
+    prev_tau: [[f64; BATCH]; 2],
+}
+
+impl BatchMetrics {
+    fn new(settings: [MetricSettings; BATCH], end: f64) -> Self {
+        // The initial sums of `OnlineMetrics::start` (−0 where it starts from −0).
+        let c = CompletedJoint {
+            chat_tau: -0.0,
+            sum_e2: -0.0,
+            chat: -0.0,
+            dz_sum: -0.0,
+            dz_ss_sum: -0.0,
+            ..Default::default()
+        };
+        Self {
+            settings,
+            bands: settings.map(|s| OnlineMetrics::active_bands(&s)),
+            end,
+            ss_from: settings.map(|s| 0.0 + s.steady_state_start * (end - 0.0)),
+            dz_from: settings.map(|s| s.steady_state_start * end),
+            rows: 0,
+            period: 0.0,
+            joints: [[c; BATCH]; 2],
+            prev_u: [[0.0; BATCH]; 2],
+            prev_tau: [[0.0; BATCH]; 2],
+        }
+    }
+
+    /// `OnlineMetrics::row` for every lane: the sample at `t` with plant angles `q`, reference
+    /// `q_ref`, command `u`, actuator output `tau` and dead-zone estimate `d_hat`.
+    #[inline(always)]
+    fn row(
+        &mut self,
+        t: f64,
+        q: &[[f64; BATCH]; 2],
+        q_ref: &Vector<2>,
+        u: &[[f64; BATCH]; 2],
+        tau: &[[f64; BATCH]; 2],
+        d_hat: &[[f64; BATCH]; 2],
+    ) {
+        let k = self.rows;
+        if k == 1 {
+            self.period = t - 0.0;
+        }
+        for l in 0..BATCH {
+            let s = &self.settings[l];
+            let in_window = t >= self.ss_from[l] - 1e-12;
+            let in_dz = t >= self.dz_from[l] - 1e-12;
+            for j in 0..2 {
+                let c = &mut self.joints[j][l];
+                let e = q_ref[j] - q[j][l];
+                let abs = e.abs();
+                if c.last_bad {
+                    c.after_bad_t = Some(t);
+                }
+                c.last_bad = abs > s.band;
+                if c.last_bad {
+                    c.ever_bad = true;
+                    c.after_bad_t = None;
+                }
+                for (b, band) in c.bands.iter_mut().zip(s.bands).take(self.bands[l]) {
+                    if b.0 {
+                        b.2 = Some(t);
+                    }
+                    b.0 = abs > band;
+                    if b.0 {
+                        b.1 = true;
+                        b.2 = None;
+                    }
+                }
+                c.sum_e2 += e * e;
+                c.max_abs = f64::max(c.max_abs, abs);
+                let (uu, tt) = (u[j][l], tau[j][l]);
+                if k > 0 {
+                    let (pu, pt) = (self.prev_u[j][l], self.prev_tau[j][l]);
+                    c.energy += pu * pu * self.period;
+                    c.chat += (uu - pu).abs();
+                    c.chat_tau += (tt - pt).abs();
+                }
+                self.prev_u[j][l] = uu;
+                self.prev_tau[j][l] = tt;
+                if in_window && !abs.is_nan() {
+                    c.ss_max = f64::max(c.ss_max, abs);
+                }
+                let d = d_hat[j][l] - tt;
+                c.dz_sum += d * d;
+                if in_dz {
+                    c.dz_ss_sum += d * d;
+                    c.dz_ss_n += 1;
+                }
+            }
+        }
+        self.rows += 1;
+    }
+
+    /// Lane `l`'s metrics state (for a lane that ran to the end).
+    fn lane(&self, l: usize) -> OnlineMetrics {
+        let joints = [self.joints[0][l], self.joints[1][l]];
+        OnlineMetrics::completed(self.settings[l], self.end, self.rows, self.period, &joints, true)
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -102,21 +252,55 @@ mod x86 {
     use super::*;
 
     #[target_feature(enable = "avx2")]
-    fn run_lanes_avx2(lanes: &Lanes, observers: [&mut [&mut dyn Observer]; BATCH]) -> [Termination; BATCH] {
-        run_lanes(lanes, observers)
+    fn run_lanes_avx2(
+        lanes: &Lanes,
+        observers: [&mut [&mut dyn Observer]; BATCH],
+        metrics: Option<&mut BatchMetrics>,
+        stop: &dyn Fn() -> bool,
+    ) -> [Termination; BATCH] {
+        run_lanes(lanes, observers, metrics, stop)
     }
 
     /// Callers check `is_x86_feature_detected!("avx2")` first.
     pub(super) fn run_avx2(lanes: &Lanes, observers: [&mut [&mut dyn Observer]; BATCH]) -> [Termination; BATCH] {
         debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
         // SAFETY: the only caller, `run_batch`, has checked that the CPU supports AVX2.
-        unsafe { run_lanes_avx2(lanes, observers) }
+        unsafe { run_lanes_avx2(lanes, observers, None, &|| false) }
     }
+
+    /// [`run_avx2`] accumulating the metrics (callers check AVX2 first).
+    pub(super) fn run_avx2_metrics(
+        lanes: &Lanes,
+        observers: [&mut [&mut dyn Observer]; BATCH],
+        metrics: &mut BatchMetrics,
+        stop: &dyn Fn() -> bool,
+    ) -> [Termination; BATCH] {
+        debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+        // SAFETY: the only caller, `run_batch_metrics`, has checked that the CPU supports AVX2.
+        unsafe { run_lanes_avx2(lanes, observers, Some(metrics), stop) }
+    }
+}
+
+/// [`run_lanes`] in the portable build (SSE2, as the rest of the binary): one copy, for CPUs
+/// without AVX2 (and the tests).
+#[inline(never)]
+fn run_lanes_portable(
+    lanes: &Lanes,
+    observers: [&mut [&mut dyn Observer]; BATCH],
+    metrics: Option<&mut BatchMetrics>,
+    stop: &dyn Fn() -> bool,
+) -> [Termination; BATCH] {
+    run_lanes(lanes, observers, metrics, stop)
 }
 
 /// The loop of [`crate::engine::run_in`], four lanes at a time.
 #[inline(always)]
-fn run_lanes(lanes: &Lanes, mut observers: [&mut [&mut dyn Observer]; BATCH]) -> [Termination; BATCH] {
+fn run_lanes(
+    lanes: &Lanes,
+    mut observers: [&mut [&mut dyn Observer]; BATCH],
+    mut metrics: Option<&mut BatchMetrics>,
+    stop: &dyn Fn() -> bool,
+) -> [Termination; BATCH] {
     let b0 = lanes.builts[0];
     let timing = b0.sim.timing();
     let columns = crate::engine::arm::column_names::<2>(Controller::<2>::diagnostic_names(match &b0.controller {
@@ -162,18 +346,24 @@ fn run_lanes(lanes: &Lanes, mut observers: [&mut [&mut dyn Observer]; BATCH]) ->
                     + 0.0 * st.s[j][l];
             }
         }
+        if let Some(m) = metrics.as_deref_mut() {
+            m.row(t, &x.q, &q_ref, &u, &tau, &st.d_hat);
+        }
+        let stopped = k < timing.periods && stop();
         for l in 0..BATCH {
             if done[l].is_some() {
                 continue;
             }
-            let row = &mut rows[l];
-            row[0] = t;
-            for j in 0..2 {
-                row[1 + 5 * j..6 + 5 * j].copy_from_slice(&[x.q[j][l], x.dq[j][l], q_ref[j], u[j][l], tau[j][l]]);
-            }
-            lanes.controller.diagnostics(&st, l, &mut row[11..]);
-            for o in observers[l].iter_mut() {
-                o.row(row);
+            if !observers[l].is_empty() {
+                let row = &mut rows[l];
+                row[0] = t;
+                for j in 0..2 {
+                    row[1 + 5 * j..6 + 5 * j].copy_from_slice(&[x.q[j][l], x.dq[j][l], q_ref[j], u[j][l], tau[j][l]]);
+                }
+                lanes.controller.diagnostics(&st, l, &mut row[11..]);
+                for o in observers[l].iter_mut() {
+                    o.row(row);
+                }
             }
             if zero[l] != 0.0 {
                 done[l] = Some(Termination::NonFinite {
@@ -182,7 +372,7 @@ fn run_lanes(lanes: &Lanes, mut observers: [&mut [&mut dyn Observer]; BATCH]) ->
                     q: vec![x.q[0][l], x.q[1][l]],
                     dq: vec![x.dq[0][l], x.dq[1][l]],
                 });
-            } else if k < timing.periods && observers[l].iter().any(|o| o.stop()) {
+            } else if k < timing.periods && (stopped || observers[l].iter().any(|o| o.stop())) {
                 done[l] = Some(Termination::Interrupted { t });
             }
         }
@@ -261,9 +451,11 @@ mod tests {
             .expect("these four share the batched loop");
         let mut portable: [TraceRecorder; BATCH] = Default::default();
         let [p0, p1, p2, p3] = &mut portable;
-        let portable_terms = run_lanes(
+        let portable_terms = run_lanes_portable(
             &Lanes::new(builts).expect("shared"),
             [&mut [p0 as &mut dyn Observer], &mut [p1], &mut [p2], &mut [p3]],
+            None,
+            &|| false,
         );
         assert_eq!(portable_terms, terms);
         for (rec, port) in recs.iter().zip(portable) {
@@ -336,6 +528,45 @@ mod tests {
         assert_eq!(terms[0], Termination::Completed);
         assert!(matches!(terms[1], Termination::Diverged { .. }), "{:?}", terms[1]);
         assert!(matches!(terms[3], Termination::Diverged { .. }), "{:?}", terms[3]);
+    }
+
+    /// The metrics accumulated in the loop equal an `OnlineMetrics` observer of each single run
+    /// (every field, bit for bit: their `Debug` forms print shortest round-trip floats), for
+    /// lanes that ran to the end; a lane that stopped early gets none. With several bands, a
+    /// lane that leaves the bands late, and RASMC's dead-zone sums.
+    #[test]
+    fn metrics_in_the_loop_equal_the_online_observer() {
+        let lanes = [
+            built(&["duration=3.0"]),
+            built(&["duration=3.0", "metrics.bands=[0.3, 0.1, 0.01]", "plant.m2=2.6"]),
+            built(&["duration=3.0", "limits.max_abs_q=0.5"]),
+            built(&["duration=3.0", "metrics.steady_state_start=0.25", "actuator[0].dead_zone.d_plus=16.5"]),
+        ];
+        let out = run_batch_metrics([&lanes[0], &lanes[1], &lanes[2], &lanes[3]], &|| false).expect("shared");
+        for (l, (b, (term, m))) in lanes.iter().zip(out).enumerate() {
+            let mut online = OnlineMetrics::with_end(2, b.metrics, b.sim.periods as f64 * b.sim.control_period);
+            let single = b.run_observed(&mut [&mut online]);
+            assert_eq!(term, single, "lane {l}");
+            match m {
+                None => assert_ne!(single, Termination::Completed, "lane {l}"),
+                Some(m) => {
+                    let (a, s) =
+                        (m.finish_metrics("x", "rasmc", term.kind()), online.finish_metrics("x", "rasmc", term.kind()));
+                    assert_eq!(format!("{a:?}"), format!("{s:?}"), "lane {l}");
+                }
+            }
+        }
+        // An interrupt stops every lane still running, at the same sample.
+        let calls = std::cell::Cell::new(0);
+        let stop = || {
+            calls.set(calls.get() + 1);
+            calls.get() > 100
+        };
+        let out = run_batch_metrics([&lanes[0], &lanes[1], &lanes[0], &lanes[1]], &stop).expect("shared");
+        for (t, m) in &out {
+            assert_eq!(*t, Termination::Interrupted { t: 0.1 });
+            assert!(m.is_none());
+        }
     }
 
     /// Lanes that cannot share the loop: another controller, another timing or reference.

@@ -162,3 +162,44 @@ fn streaming_metrics_and_csv_rows_allocate_nothing_per_sample() {
         assert_flat_counted(&format!("{name} streamed"), &run);
     }
 }
+
+/// The batched Monte Carlo loop (four 2-link RASMC draws at once, `dzlab_sim::batch`), with
+/// observers and with the metrics accumulated in the loop: as many allocations for 2000 periods as
+/// for 20 (the setup's only), so nothing per sample.
+#[test]
+fn the_batched_loop_allocates_nothing_per_sample() {
+    use dzlab_sim::batch::{run_batch, run_batch_metrics};
+    use dzlab_sim::scenario::{AnyBuilt, Built};
+    let built = |periods: usize, m2: f64| -> Built {
+        let set = vec![format!("duration={}", periods as f64 * 0.001), format!("plant.m2={m2}")];
+        match Scenario::load(&path("ffsgr_rasmc.toml"), &set).unwrap().build_arm("ffsgr_rasmc.toml").unwrap() {
+            AnyBuilt::TwoLink(b) => b,
+            _ => unreachable!("a 2-link scenario"),
+        }
+    };
+    let counts = |periods: usize| {
+        let lanes = [built(periods, 2.0), built(periods, 1.5), built(periods, 2.5), built(periods, 1.8)];
+        let mut t: [Tally; 4] = Default::default();
+        let [t0, t1, t2, t3] = &mut t;
+        let mut terms = None;
+        let rows = allocations_in(|| {
+            terms = run_batch(
+                lanes.each_ref(),
+                [
+                    &mut [t0 as &mut dyn Observer],
+                    &mut [t1 as &mut dyn Observer],
+                    &mut [t2 as &mut dyn Observer],
+                    &mut [t3 as &mut dyn Observer],
+                ],
+            )
+        });
+        assert!(terms.expect("shared").iter().all(|t| *t == Termination::Completed));
+        assert!(t.iter().all(|t| t.rows == periods + 1));
+        let mut out = None;
+        let metrics = allocations_in(|| out = run_batch_metrics(lanes.each_ref(), &|| false));
+        assert!(out.expect("shared").iter().all(|(t, m)| *t == Termination::Completed && m.is_some()));
+        (rows, metrics)
+    };
+    let (short, long) = (counts(20), counts(2000));
+    assert_eq!(short, long, "allocations (rows, metrics) in 20 periods {short:?}, in 2000 {long:?}");
+}

@@ -327,6 +327,28 @@ struct JointAcc {
     dz_ss_n: usize,
 }
 
+/// One row of a convergence band's state: `last_bad` (the row is outside the band), `ever_bad`,
+/// and `after_bad_t`, the time of the first row after the last one outside (the convergence time
+/// once the run ends inside the band).
+#[inline(always)]
+pub(crate) fn band_row(
+    last_bad: &mut bool,
+    ever_bad: &mut bool,
+    after_bad_t: &mut Option<f64>,
+    abs: f64,
+    band: f64,
+    t: f64,
+) {
+    if *last_bad {
+        *after_bad_t = Some(t);
+    }
+    *last_bad = abs > band;
+    if *last_bad {
+        *ever_bad = true;
+        *after_bad_t = None;
+    }
+}
+
 /// One joint's sums of a run that reached its planned end, accumulated outside [`OnlineMetrics`]
 /// (the batched loop, [`crate::batch`], structure-of-arrays) with [`OnlineMetrics`]'s arithmetic
 /// in its order; `ss_max` is the maximum of `|e|` over the rows at or after the final window start
@@ -577,25 +599,11 @@ impl crate::engine::Observer for OnlineMetrics {
         for a in &mut self.acc {
             let e = row[a.qref] - row[a.q];
             let abs = e.abs();
-            if a.last_bad {
-                a.after_bad_t = Some(t);
-            }
-            a.last_bad = abs > s.band;
-            if a.last_bad {
-                a.ever_bad = true;
-                a.after_bad_t = None;
-            }
+            band_row(&mut a.last_bad, &mut a.ever_bad, &mut a.after_bad_t, abs, s.band, t);
             // Only up to the last configured band: an unused (NaN) band never leaves its
             // initial `(false, false, None)`, so skipping the ones after the last is exact.
             for (b, band) in a.bands.iter_mut().zip(s.bands).take(self.active_bands) {
-                if b.0 {
-                    b.2 = Some(t);
-                }
-                b.0 = abs > band;
-                if b.0 {
-                    b.1 = true;
-                    b.2 = None;
-                }
+                band_row(&mut b.0, &mut b.1, &mut b.2, abs, band, t);
             }
             a.sum_e2 += e * e;
             a.max_abs = f64::max(a.max_abs, abs);

@@ -186,6 +186,21 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     }
 }
 
+/// The signed sum-of-sines disturbance at a step's start, middle and end (`t`, `t + h/2`, `t + h`)
+/// from its oscillator bank on the half-step grid, which it advances to the next step's start.
+#[inline(always)]
+pub(crate) fn step_disturbance<const N: usize>(dist: &mut Oscillators<N>, sign: DisturbanceSign) -> [Vector<N>; 3] {
+    let d0 = dist.value();
+    dist.advance();
+    let d_mid = dist.value();
+    dist.advance();
+    let d1 = dist.value();
+    match sign {
+        DisturbanceSign::Minus => [-d0, -d_mid, -d1],
+        DisturbanceSign::Plus => [d0, d_mid, d1],
+    }
+}
+
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
 pub(crate) const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
 
@@ -247,18 +262,7 @@ impl<const N: usize, M: Manipulator<N>> ContinuousPlant<N> for Plant<N, M> {
     #[inline(always)]
     fn step(&self, dist: &mut Oscillators<N>, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         match (self.integration, self.sines()) {
-            (Integration::Continuous, Some((_, sign))) => {
-                let d0 = dist.value();
-                dist.advance();
-                let d_mid = dist.value();
-                dist.advance();
-                let d1 = dist.value();
-                let d = match sign {
-                    DisturbanceSign::Minus => [-d0, -d_mid, -d1],
-                    DisturbanceSign::Plus => [d0, d_mid, d1],
-                };
-                self.step_with(x, tau, h, &d)
-            }
+            (Integration::Continuous, Some((_, sign))) => self.step_with(x, tau, h, &step_disturbance(dist, sign)),
             _ => self.step_state_dependent(t, x, tau, h),
         }
     }

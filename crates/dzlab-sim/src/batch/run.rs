@@ -27,8 +27,8 @@
 
 use super::plant::{ActuatorBatch, BATCH, StateBatch, TwoLinkPlantBatch};
 use crate::engine::{Check, Observer, Termination, check_box};
-use crate::metrics::{CompletedJoint, MetricSettings, OnlineMetrics};
-use crate::plant::{Disturbance, DisturbanceSign};
+use crate::metrics::{CompletedJoint, MetricSettings, OnlineMetrics, band_row};
+use crate::plant::Disturbance;
 use crate::reference::ReferenceCursor;
 use crate::scenario::{AnyController, Built};
 use dzlab_core::Vector;
@@ -88,11 +88,7 @@ pub fn run_batch(
     observers: [&mut [&mut dyn Observer]; BATCH],
 ) -> Option<[Termination; BATCH]> {
     let lanes = Lanes::new(builts)?;
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        return Some(x86::run_avx2(&lanes, observers));
-    }
-    Some(run_lanes_portable(&lanes, observers, None, &|| false))
+    Some(dispatch(&lanes, observers, None, &|| false))
 }
 
 /// Runs four 2-link RASMC scenarios together as [`run_batch`] does, without rows: each lane's
@@ -110,14 +106,7 @@ pub fn run_batch_metrics(
     let b0 = builts[0];
     let mut m = BatchMetrics::new(builts.map(|b| b.metrics), b0.sim.periods as f64 * b0.sim.control_period);
     let observers: [&mut [&mut dyn Observer]; BATCH] = [&mut [], &mut [], &mut [], &mut []];
-    #[cfg(target_arch = "x86_64")]
-    let terms = if std::arch::is_x86_feature_detected!("avx2") {
-        x86::run_avx2_metrics(&lanes, observers, &mut m, stop)
-    } else {
-        run_lanes_portable(&lanes, observers, Some(&mut m), stop)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let terms = run_lanes_portable(&lanes, observers, Some(&mut m), stop);
+    let terms = dispatch(&lanes, observers, Some(&mut m), stop);
     let mut l = 0;
     Some(terms.map(|t| {
         let metrics = (t == Termination::Completed).then(|| m.lane(l));
@@ -193,23 +182,9 @@ impl BatchMetrics {
                 let c = &mut self.joints[j][l];
                 let e = q_ref[j] - q[j][l];
                 let abs = e.abs();
-                if c.last_bad {
-                    c.after_bad_t = Some(t);
-                }
-                c.last_bad = abs > s.band;
-                if c.last_bad {
-                    c.ever_bad = true;
-                    c.after_bad_t = None;
-                }
+                band_row(&mut c.last_bad, &mut c.ever_bad, &mut c.after_bad_t, abs, s.band, t);
                 for (b, band) in c.bands.iter_mut().zip(s.bands).take(self.bands[l]) {
-                    if b.0 {
-                        b.2 = Some(t);
-                    }
-                    b.0 = abs > band;
-                    if b.0 {
-                        b.1 = true;
-                        b.2 = None;
-                    }
+                    band_row(&mut b.0, &mut b.1, &mut b.2, abs, band, t);
                 }
                 c.sum_e2 += e * e;
                 c.max_abs = f64::max(c.max_abs, abs);
@@ -262,23 +237,30 @@ mod x86 {
     }
 
     /// Callers check `is_x86_feature_detected!("avx2")` first.
-    pub(super) fn run_avx2(lanes: &Lanes, observers: [&mut [&mut dyn Observer]; BATCH]) -> [Termination; BATCH] {
-        debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
-        // SAFETY: the only caller, `run_batch`, has checked that the CPU supports AVX2.
-        unsafe { run_lanes_avx2(lanes, observers, None, &|| false) }
-    }
-
-    /// [`run_avx2`] accumulating the metrics (callers check AVX2 first).
-    pub(super) fn run_avx2_metrics(
+    pub(super) fn run_avx2(
         lanes: &Lanes,
         observers: [&mut [&mut dyn Observer]; BATCH],
-        metrics: &mut BatchMetrics,
+        metrics: Option<&mut BatchMetrics>,
         stop: &dyn Fn() -> bool,
     ) -> [Termination; BATCH] {
         debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
-        // SAFETY: the only caller, `run_batch_metrics`, has checked that the CPU supports AVX2.
-        unsafe { run_lanes_avx2(lanes, observers, Some(metrics), stop) }
+        // SAFETY: the only caller, `dispatch`, has checked that the CPU supports AVX2.
+        unsafe { run_lanes_avx2(lanes, observers, metrics, stop) }
     }
+}
+
+/// [`run_lanes`] in the AVX2 build where the CPU has it, else in the portable build (the same bits).
+fn dispatch(
+    lanes: &Lanes,
+    observers: [&mut [&mut dyn Observer]; BATCH],
+    metrics: Option<&mut BatchMetrics>,
+    stop: &dyn Fn() -> bool,
+) -> [Termination; BATCH] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return x86::run_avx2(lanes, observers, metrics, stop);
+    }
+    run_lanes_portable(lanes, observers, metrics, stop)
 }
 
 /// [`run_lanes`] in the portable build (SSE2, as the rest of the binary): one copy, for CPUs
@@ -380,16 +362,7 @@ fn run_lanes(
             break;
         }
         for i in 0..timing.substeps {
-            let d0 = dist.value();
-            dist.advance();
-            let d_mid = dist.value();
-            dist.advance();
-            let d1 = dist.value();
-            let d = match sign {
-                DisturbanceSign::Minus => [-d0, -d_mid, -d1],
-                DisturbanceSign::Plus => [d0, d_mid, d1],
-            };
-            lanes.plant.step_with(&mut x, &tau, h, &d);
+            lanes.plant.step_with(&mut x, &tau, h, &crate::plant::step_disturbance(&mut dist, sign));
             // `check_box` of every lane at once (false for NaN, ±∞ and values beyond the limits
             // alike); the lanes outside, if any, then one by one as the scalar loop does.
             let mut inside = [true; BATCH];

@@ -202,7 +202,7 @@ pub(crate) fn step_disturbance<const N: usize>(dist: &mut Oscillators<N>, sign: 
 }
 
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
-pub(crate) const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
+pub const NET_OF_STAGE: [usize; 4] = [0, 1, 1, 2];
 
 /// The stages of [`Plant::step_with`] with the net inputs at `t`, `t + h/2`, `t + h`.
 struct PlainStages<'a, const N: usize, M> {

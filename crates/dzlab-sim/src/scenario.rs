@@ -43,6 +43,7 @@ use crate::discrete_control::{
 };
 use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
+use crate::engine::heap_arm::{HeapArmSystem, HeapPlant, HeapReference};
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
@@ -52,7 +53,7 @@ use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
 use crate::urdf::{ChainDescription, DhSpec, InertiaPolicy, UrdfError, UrdfOptions};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
-use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
+use dzlab_core::control::{ActorCritic, DiscretePd, PdDyn, RobustSat};
 use dzlab_core::control::{
     Controller, NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign,
 };
@@ -267,9 +268,15 @@ pub enum PlantSpec {
     SameAsPlant,
 }
 
-/// Largest joint count of a chain plant: chains are monomorphised for `N = 1 …` this (stack
-/// storage); a file with more joints is rejected with an error naming it.
+/// Largest joint count of a fixed-size chain: chains are monomorphised for `N = 1 …` this
+/// (stack storage, every controller); a file with more joints runs on the heap-sized path
+/// ([`HeapBuilt`]).
 pub const MAX_CHAIN_JOINTS: usize = 7;
+
+/// Largest joint count of a heap-sized chain: loading validates the mass matrix by a dense
+/// Cholesky factorisation, `O(n³)` (≈ 3·10⁹ operations, a few seconds, at this size); a file
+/// with more joints is rejected with an error naming it.
+pub const MAX_HEAP_JOINTS: usize = 2048;
 
 /// Resolves a path written in a scenario file: relative paths are taken from the scenario file's
 /// folder, absolute ones as they are. The one place where scenario-relative files are found.
@@ -1114,10 +1121,13 @@ impl Scenario {
                                     Precision::F32 => self.lower_chain_to_single(&v, built)?,
                                 })))
                             })*
+                            k if k <= MAX_HEAP_JOINTS => {
+                                Ok(AnyBuilt::Heap(Box::new(self.build_heap(&v, &desc, nominal_desc.as_ref(), grid)?)))
+                            }
                             k => Err(v.invalid(
                                 "plant.file",
                                 format!("{} with {k} joints", plant_file(&self.plant)),
-                                &format!("at most {MAX_CHAIN_JOINTS} movable joints"),
+                                &format!("at most {MAX_HEAP_JOINTS} movable joints"),
                             )),
                         }
                     };
@@ -1125,6 +1135,141 @@ impl Scenario {
                 dispatch!(1 => Chain1, 2 => Chain2, 3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
             }
         }
+    }
+
+    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, on the heap ([`HeapBuilt`]): PD on the
+    /// rigid-body chain, everything else of the scenario validated as for the fixed sizes; what
+    /// the heap path does not run is refused naming the field.
+    fn build_heap(
+        &self,
+        v: &Validator,
+        desc: &ChainDescription,
+        nominal_desc: Option<&ChainDescription>,
+        (substeps, periods): (usize, usize),
+    ) -> Result<HeapBuilt, ScenarioError> {
+        let n = desc.dof();
+        let beyond = |field: &str, value: String, allowed: &str| {
+            v.invalid(field, value, &format!("{allowed} for a chain of {n} joints (beyond {MAX_CHAIN_JOINTS} joints the heap-sized path runs these only)"))
+        };
+        if self.controller.kind != ControllerKind::Pd {
+            return Err(beyond("controller.kind", format!("\"{}\"", self.controller.kind.as_str()), "\"pd\""));
+        }
+        if self.controller.precision != Precision::F64 {
+            return Err(beyond("controller.precision", "\"f32\"".into(), "\"f64\""));
+        }
+        if self.timing.integration != IntegrationSpec::Rk4 {
+            return Err(beyond("timing.integration", "\"discrete_eq10\"".into(), "\"rk4\""));
+        }
+        let sensors = v.sensors(&self.sensor)?;
+        if !sensors.is_ideal() {
+            return Err(beyond(
+                "sensor",
+                "a non-ideal sensor".into(),
+                "ppr = 0, velocity = \"exact\", delay_samples = 0 (the controller reads the state)",
+            ));
+        }
+        let chain_model = |prefix: &str, d: &ChainDescription| {
+            d.model_dyn().map_err(|e| ScenarioError::File {
+                file: v.file.into(),
+                field: format!("{prefix}.file"),
+                message: e.to_string(),
+            })
+        };
+        let model = chain_model("plant", desc)?;
+        let nominal = match nominal_desc {
+            Some(d) => chain_model("controller.nominal.plant", d)?,
+            None => model.clone(),
+        };
+        let (coulomb, viscous) = v.friction_values("friction", &self.friction, n)?;
+        let (disturbance, sign) = match &self.disturbance {
+            DisturbanceSpec::Sines(s) => (v.signal_list("disturbance", s, n)?, DisturbanceSign::Minus),
+            DisturbanceSpec::Tagged(DisturbanceKindSpec::Sines { sign, joints }) => (
+                v.signal_list("disturbance.joints", joints, n)?,
+                match sign {
+                    DisturbanceSignSpec::Minus => DisturbanceSign::Minus,
+                    DisturbanceSignSpec::Plus => DisturbanceSign::Plus,
+                },
+            ),
+            DisturbanceSpec::Tagged(DisturbanceKindSpec::StateCos { .. }) => {
+                return Err(beyond("disturbance.kind", "\"state_cos\"".into(), "\"sines\""));
+            }
+        };
+        let reference = match &self.reference {
+            ReferenceSpec::Sines(s) => HeapReference { signals: v.signal_list("reference", s, n)?, recurrence: true },
+            ReferenceSpec::Tagged(ReferenceKindSpec::Sines { evaluation, joints }) => HeapReference {
+                signals: v.signal_list("reference.joints", joints, n)?,
+                recurrence: *evaluation == SinesEvaluationSpec::Recurrence,
+            },
+            ReferenceSpec::Tagged(other) => {
+                let kind = match other {
+                    ReferenceKindSpec::Table { .. } => "table",
+                    _ => "cartesian_line",
+                };
+                return Err(beyond("reference.kind", format!("\"{kind}\""), "\"sines\""));
+            }
+        };
+        let q0 = v.joint_values("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)", n)?;
+        let dq0 = v.joint_values("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)", n)?;
+        let actuators = self.actuator_list(v, n)?;
+        let metrics = self.metric_settings(v)?;
+        // The nominal friction is validated as for every kind (PD does not use it).
+        v.friction_values("controller.nominal.friction", &self.controller.nominal.friction, n)?;
+        let p = self
+            .controller
+            .pd
+            .as_ref()
+            .ok_or_else(|| v.invalid("controller.pd", "missing", "a table for kind = \"pd\""))?;
+        for t in ["sliding", "estimator", "discrete_pd", "actor", "critic", "learning", "robust"] {
+            let present = match t {
+                "sliding" => self.controller.sliding.is_some(),
+                "estimator" => self.controller.estimator.is_some(),
+                "discrete_pd" => self.controller.discrete_pd.is_some(),
+                "actor" => self.controller.actor.is_some(),
+                "critic" => self.controller.critic.is_some(),
+                "learning" => self.controller.learning.is_some(),
+                _ => self.controller.robust.is_some(),
+            };
+            if present {
+                return Err(v.invalid(&format!("controller.{t}"), "a table", "absent for kind = \"pd\""));
+            }
+        }
+        let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
+        let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
+        let controller =
+            PdDyn::new(kp, kd, p.gravity_compensation.then_some(nominal)).map_err(|e| v.param("controller.pd", e))?;
+        Ok(HeapBuilt {
+            name: self.name.clone(),
+            kind: self.controller.kind,
+            sim: SimConfig {
+                control_period: self.timing.control_period,
+                substeps,
+                periods,
+                max_abs_q: self.limits.max_abs_q,
+                max_abs_dq: self.limits.max_abs_dq,
+            },
+            plant: HeapPlant { model, coulomb, viscous, disturbance, sign },
+            actuators,
+            controller,
+            reference,
+            q0,
+            dq0,
+            metrics,
+            ik_max_error_m: None,
+            loop_check: None,
+        })
+    }
+
+    /// [`Scenario::build_arm`] forced onto the heap-sized path for a chain of any joint count
+    /// (for tests: up to [`MAX_CHAIN_JOINTS`] joints it must give the fixed-size trace bit for bit).
+    pub fn build_heap_arm(&self, file: &str) -> Result<HeapBuilt, ScenarioError> {
+        let v = Validator { file };
+        let grid = self.grid(&v)?;
+        let desc = v.chain("plant", &self.plant)?;
+        let nominal = match &self.controller.nominal.plant {
+            PlantSpec::SameAsPlant => None,
+            p => Some(v.chain("controller.nominal.plant", p)?),
+        };
+        self.build_heap(&v, &desc, nominal.as_ref(), grid)
     }
 
     /// The 2-link scenario with its controller lowered to single precision ([`crate::precision`]).
@@ -1227,10 +1372,53 @@ impl Scenario {
         let (reference, ik_max_error_m) = self.reference::<N>(v, chain, periods)?;
         let q0 = v.joint_vec::<N>("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)")?;
         let dq0 = v.joint_vec::<N>("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)")?;
-        if self.actuator.len() != N {
-            return Err(v.count_of("actuator", self.actuator.len(), N));
+        let list = self.actuator_list(v, N)?;
+        let actuators: [Actuator; N] = core::array::from_fn(|j| list[j]);
+        let metrics = self.metric_settings(v)?;
+        let sensors = v.sensors(&self.sensor)?;
+        let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
+        let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
+            (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
+                &model,
+                &nominal,
+                integration,
+                pd_gains::<N>(v, pd)?,
+                self.timing.control_period,
+                &q0,
+                (0..=periods).map(|k| reference.sample(k, self.timing.control_period).0),
+            )),
+            _ => None,
+        };
+        // The eq. (10) map is one step per control period.
+        let substeps = if integration == Integration::DiscreteEq10 { 1 } else { substeps };
+        Ok(ArmBuilt {
+            name: self.name.clone(),
+            kind: self.controller.kind,
+            sim: SimConfig {
+                control_period: self.timing.control_period,
+                substeps,
+                periods,
+                max_abs_q: self.limits.max_abs_q,
+                max_abs_dq: self.limits.max_abs_dq,
+            },
+            plant: Plant { model, friction, disturbance, integration },
+            actuators,
+            sensors,
+            controller,
+            reference,
+            x0: State { q: q0, dq: dq0 },
+            metrics,
+            ik_max_error_m,
+            loop_check,
+        })
+    }
+
+    /// The `[[actuator]]` chains, validated, for `n` joints.
+    fn actuator_list(&self, v: &Validator, n: usize) -> Result<Vec<Actuator>, ScenarioError> {
+        if self.actuator.len() != n {
+            return Err(v.count_of("actuator", self.actuator.len(), n));
         }
-        let mut actuators = [Actuator::IDEAL; N];
+        let mut actuators = vec![Actuator::IDEAL; n];
         for (j, a) in self.actuator.iter().enumerate() {
             let path = format!("actuator[{j}]");
             let saturation = Saturation::new(a.saturation).map_err(|e| v.param(&path, e))?;
@@ -1264,6 +1452,11 @@ impl Scenario {
             };
             actuators[j] = Actuator { dead_zone, saturation };
         }
+        Ok(actuators)
+    }
+
+    /// `[metrics]` and `[limits]`, validated.
+    fn metric_settings(&self, v: &Validator) -> Result<MetricSettings, ScenarioError> {
         v.positive("metrics.band", self.metrics.band)?;
         if self.metrics.bands.len() > crate::metrics::MAX_BANDS {
             return Err(v.invalid(
@@ -1281,42 +1474,7 @@ impl Scenario {
         }
         v.positive("limits.max_abs_q", self.limits.max_abs_q)?;
         v.positive("limits.max_abs_dq", self.limits.max_abs_dq)?;
-        let sensors = v.sensors(&self.sensor)?;
-        let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
-        let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
-            (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
-                &model,
-                &nominal,
-                integration,
-                pd_gains::<N>(v, pd)?,
-                self.timing.control_period,
-                &q0,
-                (0..=periods).map(|k| reference.sample(k, self.timing.control_period).0),
-            )),
-            _ => None,
-        };
-        // The eq. (10) map is one step per control period.
-        let substeps = if integration == Integration::DiscreteEq10 { 1 } else { substeps };
-        Ok(ArmBuilt {
-            name: self.name.clone(),
-            kind: self.controller.kind,
-            sim: SimConfig {
-                control_period: self.timing.control_period,
-                substeps,
-                periods,
-                max_abs_q: self.limits.max_abs_q,
-                max_abs_dq: self.limits.max_abs_dq,
-            },
-            plant: Plant { model, friction, disturbance, integration },
-            actuators,
-            sensors,
-            controller,
-            reference,
-            x0: State { q: q0, dq: dq0 },
-            metrics: MetricSettings::new(self.metrics.band, ss, &self.metrics.bands),
-            ik_max_error_m,
-            loop_check,
-        })
+        Ok(MetricSettings::new(self.metrics.band, ss, &self.metrics.bands))
     }
 
     /// The plant's disturbance.
@@ -1724,15 +1882,27 @@ impl Validator<'_> {
         min: f64,
         allowed: &str,
     ) -> Result<Vector<N>, ScenarioError> {
-        if xs.len() != N {
-            return Err(self.count_of(field, xs.len(), N));
+        Ok(Vector::<N>::from_column_slice(&self.joint_values(field, xs, min, allowed, N)?))
+    }
+
+    /// [`Self::joint_vec`] for `n` joints known at run time.
+    pub(crate) fn joint_values(
+        &self,
+        field: &str,
+        xs: &[f64],
+        min: f64,
+        allowed: &str,
+        n: usize,
+    ) -> Result<Vec<f64>, ScenarioError> {
+        if xs.len() != n {
+            return Err(self.count_of(field, xs.len(), n));
         }
         for (j, &x) in xs.iter().enumerate() {
             if !(x.is_finite() && x >= min) {
                 return Err(self.invalid(&format!("{field}[{j}]"), x, allowed));
             }
         }
-        Ok(Vector::<N>::from_column_slice(xs))
+        Ok(xs.to_vec())
     }
 
     fn positive_vec<const N: usize>(&self, field: &str, xs: &[f64]) -> Result<Vector<N>, ScenarioError> {
@@ -1853,9 +2023,16 @@ impl Validator<'_> {
     }
 
     fn friction<const N: usize>(&self, prefix: &str, f: &FrictionSpec) -> Result<Friction<N>, ScenarioError> {
-        let c = self.joint_vec::<N>(&format!("{prefix}.coulomb"), &f.coulomb, 0.0, ">= 0 (N m)")?;
-        let v = self.joint_vec::<N>(&format!("{prefix}.viscous"), &f.viscous, 0.0, ">= 0 (N m s/rad)")?;
+        let (c, v) = self.friction_values(prefix, f, N)?;
+        let (c, v) = (Vector::<N>::from_column_slice(&c), Vector::<N>::from_column_slice(&v));
         Friction::new(c.into(), v.into()).map_err(|e| self.param(prefix, e))
+    }
+
+    /// `(coulomb, viscous)` of a `[friction]` table for `n` joints, each ≥ 0.
+    fn friction_values(&self, prefix: &str, f: &FrictionSpec, n: usize) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
+        let c = self.joint_values(&format!("{prefix}.coulomb"), &f.coulomb, 0.0, ">= 0 (N m)", n)?;
+        let v = self.joint_values(&format!("{prefix}.viscous"), &f.viscous, 0.0, ">= 0 (N m s/rad)", n)?;
+        Ok((c, v))
     }
 
     pub(crate) fn signals<const N: usize>(
@@ -1863,10 +2040,21 @@ impl Validator<'_> {
         prefix: &str,
         s: &[SignalSpec],
     ) -> Result<JointSignals<N>, ScenarioError> {
-        if s.len() != N {
-            return Err(self.count_of(prefix, s.len(), N));
+        let mut list = self.signal_list(prefix, s, N)?.into_iter();
+        Ok(JointSignals(core::array::from_fn(|_| list.next().expect("one signal per joint"))))
+    }
+
+    /// One validated sum of sines per joint, for `n` joints.
+    pub(crate) fn signal_list(
+        &self,
+        prefix: &str,
+        s: &[SignalSpec],
+        n: usize,
+    ) -> Result<Vec<SumOfSines>, ScenarioError> {
+        if s.len() != n {
+            return Err(self.count_of(prefix, s.len(), n));
         }
-        let mut out = JointSignals::zero();
+        let mut out = Vec::with_capacity(n);
         for (j, sig) in s.iter().enumerate() {
             self.finite(&format!("{prefix}[{j}].offset"), sig.offset)?;
             let mut terms = Vec::with_capacity(sig.sines.len());
@@ -1877,7 +2065,7 @@ impl Validator<'_> {
                 self.finite(&format!("{p}.phase"), t.phase)?;
                 terms.push(Sine { amplitude: t.amplitude, omega: t.omega, phase: t.phase });
             }
-            out.0[j] = SumOfSines { offset: sig.offset, terms };
+            out.push(SumOfSines { offset: sig.offset, terms });
         }
         Ok(out)
     }
@@ -2133,6 +2321,67 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
     }
 }
 
+/// A validated chain scenario of any joint count on the heap ([`HeapArmSystem`]), ready to run.
+#[derive(Debug, Clone)]
+pub struct HeapBuilt {
+    /// Scenario name.
+    pub name: String,
+    /// Controller kind (`pd`).
+    pub kind: ControllerKind,
+    /// Timing.
+    pub sim: SimConfig,
+    /// True plant.
+    pub plant: HeapPlant,
+    /// Actuators, one per joint.
+    pub actuators: Vec<Actuator>,
+    /// Controller.
+    pub controller: PdDyn,
+    /// Reference.
+    pub reference: HeapReference,
+    /// Initial angles \[rad\].
+    pub q0: Vec<f64>,
+    /// Initial velocities \[rad/s\].
+    pub dq0: Vec<f64>,
+    /// Metric settings.
+    pub metrics: MetricSettings,
+    /// Always `None` (no `cartesian_line` here).
+    pub ik_max_error_m: Option<f64>,
+    /// Always `None` (no discrete PD part).
+    pub loop_check: Option<SampledLoopCheck>,
+}
+
+impl HeapBuilt {
+    fn system(&self) -> HeapArmSystem<'_> {
+        HeapArmSystem {
+            plant: &self.plant,
+            actuators: &self.actuators,
+            controller: &self.controller,
+            reference: &self.reference,
+            q0: &self.q0,
+            dq0: &self.dq0,
+            timing: self.sim.timing(),
+            limits: self.sim.limits(),
+        }
+    }
+
+    /// Runs the scenario through the engine, recording the trace.
+    pub fn run(&self) -> RunOutput {
+        let mut rec = TraceRecorder::default();
+        let termination = self.run_observed(&mut [&mut rec]);
+        RunOutput { trace: rec.into_trace(), termination }
+    }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        engine::run(&self.system(), observers)
+    }
+
+    /// The trace's column names.
+    pub fn columns(&self) -> Vec<String> {
+        crate::engine::arm::column_names_n(self.q0.len(), &[])
+    }
+}
+
 /// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
 /// type parameter (boxed: the chain variants hold their models inline). The 2-link variant is kept
 /// inline, as [`Scenario::build`] hands it out by value; one value exists per run.
@@ -2157,6 +2406,8 @@ pub enum AnyBuilt {
     Chain6(Box<ArmBuilt<6, ChainModel<6>>>),
     /// A 7-joint chain.
     Chain7(Box<ArmBuilt<7, ChainModel<7>>>),
+    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints (heap-sized, PD).
+    Heap(Box<HeapBuilt>),
 }
 
 macro_rules! each_built {
@@ -2171,6 +2422,7 @@ macro_rules! each_built {
             AnyBuilt::Chain5($b) => $e,
             AnyBuilt::Chain6($b) => $e,
             AnyBuilt::Chain7($b) => $e,
+            AnyBuilt::Heap($b) => $e,
         }
     };
 }

@@ -83,14 +83,21 @@ pub const REANCHOR_EVERY: u32 = 256;
 /// Deterministic: the same grid gives the same values.
 #[derive(Debug, Clone)]
 pub struct Oscillators<const N: usize> {
-    signals: JointSignals<N>,
+    bank: OscillatorBank,
+}
+
+/// The [`Oscillators`] of any number of joints (a heap-sized chain's): the same recurrence, the
+/// joint values written into slices of the joint count.
+#[derive(Debug, Clone)]
+pub struct OscillatorBank {
+    signals: Vec<SumOfSines>,
     dt: f64,
     n: u64,
     since_anchor: u32,
     /// Offset per joint.
-    offset: [f64; N],
+    offset: Vec<f64>,
     /// End (exclusive) of each joint's terms in `terms`.
-    ends: [usize; N],
+    ends: Vec<usize>,
     /// Per term, flattened over joints: the current `(sin θ, cos θ)`, the rotation
     /// `(sin ωΔ, cos ωΔ)` and the coefficients `a`, `a ω`, `a ω ω` (the products evaluated once,
     /// in the order direct evaluation multiplies them, so the bits are the same).
@@ -109,22 +116,22 @@ struct OscTerm {
     aww: f64,
 }
 
-impl<const N: usize> Oscillators<N> {
-    /// Bank positioned at `t = 0` on the grid of step `dt` \[s\].
-    pub fn new(signals: &JointSignals<N>, dt: f64) -> Self {
-        let terms = signals.0.iter().flat_map(|s| s.terms.iter()).map(|t| {
+impl OscillatorBank {
+    /// Bank of one signal per joint positioned at `t = 0` on the grid of step `dt` \[s\].
+    pub fn new(signals: &[SumOfSines], dt: f64) -> Self {
+        let terms = signals.iter().flat_map(|s| s.terms.iter()).map(|t| {
             let (sd, cd) = (t.omega * dt).sin_cos();
             let aw = t.amplitude * t.omega;
             OscTerm { s: 0.0, c: 0.0, sd, cd, a: t.amplitude, aw, aww: aw * t.omega }
         });
-        let mut ends = [0; N];
+        let mut ends = Vec::with_capacity(signals.len());
         let mut end = 0;
-        for j in 0..N {
-            end += signals.0[j].terms.len();
-            ends[j] = end;
+        for s in signals {
+            end += s.terms.len();
+            ends.push(end);
         }
-        let offset = core::array::from_fn(|j| signals.0[j].offset);
-        let mut o = Self { signals: signals.clone(), dt, n: 0, since_anchor: 0, offset, ends, terms: terms.collect() };
+        let offset = signals.iter().map(|s| s.offset).collect();
+        let mut o = Self { signals: signals.to_vec(), dt, n: 0, since_anchor: 0, offset, ends, terms: terms.collect() };
         o.anchor();
         o
     }
@@ -132,7 +139,7 @@ impl<const N: usize> Oscillators<N> {
     fn anchor(&mut self) {
         let t = self.n as f64 * self.dt;
         let mut k = 0;
-        for sig in &self.signals.0 {
+        for sig in &self.signals {
             for term in &sig.terms {
                 let (s, c) = (term.omega * t + term.phase).sin_cos();
                 self.terms[k].s = s;
@@ -143,18 +150,24 @@ impl<const N: usize> Oscillators<N> {
         self.since_anchor = 0;
     }
 
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.offset.len()
+    }
+
     /// Time of the current grid point \[s\].
     pub fn time(&self) -> f64 {
         self.n as f64 * self.dt
     }
 
-    /// `(x, ẋ, ẍ)` of all joints at the current grid point.
+    /// `(x, ẋ, ẍ)` of all joints at the current grid point, into slices of the joint count.
     #[inline]
-    pub fn eval(&self) -> (Vector<N>, Vector<N>, Vector<N>) {
-        let (mut x, mut dx, mut ddx) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
+    pub fn eval_into(&self, x: &mut [f64], dx: &mut [f64], ddx: &mut [f64]) {
         let mut start = 0;
-        for j in 0..N {
+        for j in 0..self.offset.len() {
             x[j] = self.offset[j];
+            dx[j] = 0.0;
+            ddx[j] = 0.0;
             for t in &self.terms[start..self.ends[j]] {
                 x[j] += t.a * t.s;
                 dx[j] += t.aw * t.c;
@@ -162,22 +175,19 @@ impl<const N: usize> Oscillators<N> {
             }
             start = self.ends[j];
         }
-        (x, dx, ddx)
     }
 
-    /// Values of all joints at the current grid point.
+    /// Values of all joints at the current grid point, into a slice of the joint count.
     #[inline]
-    pub fn value(&self) -> Vector<N> {
-        let mut x = Vector::<N>::zeros();
+    pub fn value_into(&self, x: &mut [f64]) {
         let mut start = 0;
-        for j in 0..N {
+        for j in 0..self.offset.len() {
             x[j] = self.offset[j];
             for t in &self.terms[start..self.ends[j]] {
                 x[j] += t.a * t.s;
             }
             start = self.ends[j];
         }
-        x
     }
 
     /// Moves to the next grid point.
@@ -194,6 +204,40 @@ impl<const N: usize> Oscillators<N> {
             t.s = s * t.cd + c * t.sd;
             t.c = c * t.cd - s * t.sd;
         }
+    }
+}
+
+impl<const N: usize> Oscillators<N> {
+    /// Bank positioned at `t = 0` on the grid of step `dt` \[s\].
+    pub fn new(signals: &JointSignals<N>, dt: f64) -> Self {
+        Self { bank: OscillatorBank::new(&signals.0, dt) }
+    }
+
+    /// Time of the current grid point \[s\].
+    pub fn time(&self) -> f64 {
+        self.bank.time()
+    }
+
+    /// `(x, ẋ, ẍ)` of all joints at the current grid point.
+    #[inline]
+    pub fn eval(&self) -> (Vector<N>, Vector<N>, Vector<N>) {
+        let (mut x, mut dx, mut ddx) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
+        self.bank.eval_into(x.as_mut_slice(), dx.as_mut_slice(), ddx.as_mut_slice());
+        (x, dx, ddx)
+    }
+
+    /// Values of all joints at the current grid point.
+    #[inline]
+    pub fn value(&self) -> Vector<N> {
+        let mut x = Vector::<N>::zeros();
+        self.bank.value_into(x.as_mut_slice());
+        x
+    }
+
+    /// Moves to the next grid point.
+    #[inline]
+    pub fn advance(&mut self) {
+        self.bank.advance();
     }
 }
 

@@ -21,7 +21,7 @@
 //! error names the link or joint at fault.
 
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
-use dzlab_core::dynamics::chain::{ChainError, ChainModel, DhLink, JointKind};
+use dzlab_core::dynamics::chain::{ChainError, ChainModel, ChainModelDyn, DhLink, JointKind};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -658,43 +658,39 @@ impl ChainDescription {
 
     /// A serial chain from a DH table (names `joint_1`, … and `link_1`, …).
     pub fn from_dh(name: &str, links: &[DhLink], base: Se3, tool: Se3, gravity: V3) -> Result<Self, UrdfError> {
-        fn build<const N: usize>(l: &[DhLink], b: Se3, t: Se3, g: V3) -> Result<ChainModel<N>, ChainError> {
-            let arr: [DhLink; N] = core::array::from_fn(|i| l[i]);
-            ChainModel::from_dh(&arr, b, t, g)
+        if links.is_empty() {
+            return Err(UrdfError::NoJoints);
         }
         let names: Vec<String> = (1..=links.len()).map(|i| format!("joint_{i}")).collect();
         let link_names: Vec<String> = (1..=links.len()).map(|i| format!("link_{i}")).collect();
-        let map = |e: ChainError| chain_error(&names, &link_names, e);
-        macro_rules! go {
-            ($($n:literal)*) => {
-                match links.len() {
-                    $($n => Self::from_model(name, &build::<$n>(links, base, tool, gravity).map_err(map)?),)*
-                    0 => return Err(UrdfError::NoJoints),
-                    k => return Err(UrdfError::WrongDof { expected: 12, found: k }),
-                }
-            };
-        }
-        Ok(go!(1 2 3 4 5 6 7 8 9 10 11 12))
+        let m = ChainModelDyn::from_dh(links, base, tool, gravity).map_err(|e| chain_error(&names, &link_names, e))?;
+        Ok(Self::from_model_dyn(name, &m))
     }
 
     /// The description of a fixed-size model (joint names `joint_1`, …).
     pub fn from_model<const N: usize>(name: &str, m: &ChainModel<N>) -> Self {
+        Self::from_model_dyn(name, &ChainModelDyn::from_fixed(m))
+    }
+
+    /// [`Self::from_model`] of a heap-sized model (any joint count).
+    pub fn from_model_dyn(name: &str, m: &ChainModelDyn) -> Self {
+        let n = m.dof();
         Self {
             name: name.into(),
-            joint_names: (1..=N).map(|i| format!("joint_{i}")).collect(),
-            link_names: (1..=N).map(|i| format!("link_{i}")).collect(),
-            parent: m.parent.to_vec(),
-            kind: m.kind.to_vec(),
-            axis: m.axis.to_vec(),
-            placement: m.placement.to_vec(),
-            inertia: m.inertia.to_vec(),
-            armature: m.armature.to_vec(),
-            viscous: m.viscous.to_vec(),
-            coulomb: m.coulomb.to_vec(),
-            lower: m.lower.to_vec(),
-            upper: m.upper.to_vec(),
-            effort: m.effort.to_vec(),
-            velocity: m.velocity.to_vec(),
+            joint_names: (1..=n).map(|i| format!("joint_{i}")).collect(),
+            link_names: (1..=n).map(|i| format!("link_{i}")).collect(),
+            parent: m.parent.clone(),
+            kind: m.kind.clone(),
+            axis: m.axis.clone(),
+            placement: m.placement.clone(),
+            inertia: m.inertia.clone(),
+            armature: m.armature.clone(),
+            viscous: m.viscous.clone(),
+            coulomb: m.coulomb.clone(),
+            lower: m.lower.clone(),
+            upper: m.upper.clone(),
+            effort: m.effort.clone(),
+            velocity: m.velocity.clone(),
             gravity: m.gravity,
             tool: m.tool,
             tool_body: m.tool_body,
@@ -733,20 +729,24 @@ impl ChainDescription {
         if self.dof() != N {
             return Err(UrdfError::WrongDof { expected: N, found: self.dof() });
         }
-        let arr = |v: &Vec<f64>| -> [f64; N] { core::array::from_fn(|i| v[i]) };
-        let m = ChainModel {
-            parent: core::array::from_fn(|i| self.parent[i]),
-            kind: core::array::from_fn(|i| self.kind[i]),
-            axis: core::array::from_fn(|i| self.axis[i]),
-            placement: core::array::from_fn(|i| self.placement[i]),
-            inertia: core::array::from_fn(|i| self.inertia[i]),
-            armature: arr(&self.armature),
-            viscous: arr(&self.viscous),
-            coulomb: arr(&self.coulomb),
-            lower: arr(&self.lower),
-            upper: arr(&self.upper),
-            effort: arr(&self.effort),
-            velocity: arr(&self.velocity),
+        Ok(self.model_dyn()?.to_fixed::<N>().expect("the joint count was checked"))
+    }
+
+    /// The heap-sized model (any joint count), validated as [`Self::model`] is.
+    pub fn model_dyn(&self) -> Result<ChainModelDyn, UrdfError> {
+        let m = ChainModelDyn {
+            parent: self.parent.clone(),
+            kind: self.kind.clone(),
+            axis: self.axis.clone(),
+            placement: self.placement.clone(),
+            inertia: self.inertia.clone(),
+            armature: self.armature.clone(),
+            viscous: self.viscous.clone(),
+            coulomb: self.coulomb.clone(),
+            lower: self.lower.clone(),
+            upper: self.upper.clone(),
+            effort: self.effort.clone(),
+            velocity: self.velocity.clone(),
             gravity: self.gravity,
             tool: self.tool,
             tool_body: self.tool_body,

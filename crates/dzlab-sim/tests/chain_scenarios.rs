@@ -176,8 +176,10 @@ fn chain_urdf(n: usize) -> String {
     s + "</robot>\n"
 }
 
-/// More joints than the dispatch covers: one line naming the file, the count and the maximum (no
-/// stack overflow, however long the chain).
+/// A long chain in a file made for another arm: beyond 7 joints the heap-sized path takes it
+/// (`tests/heap_chain.rs` runs 50 and 1000 joints and refuses more than `MAX_HEAP_JOINTS`); the
+/// per-joint lists of the 7-joint file then get one line naming the scenario, the field and the
+/// count the chain needs (no stack overflow, however long the chain).
 #[test]
 fn too_many_joints_is_an_error_not_an_overflow() {
     let dir = temp("long");
@@ -191,7 +193,9 @@ fn too_many_joints_is_an_error_not_an_overflow() {
         .unwrap_err();
         assert!(!e.contains('\n'), "{e}");
         assert!(
-            e.contains(&format!("long{n}.urdf")) && e.contains(&format!("{n} joints")) && e.contains("at most 7"),
+            e.contains("iiwa_pd.toml")
+                && e.contains("`friction.coulomb`")
+                && e.contains(&format!("exactly {n} (one per joint)")),
             "{e}"
         );
     }

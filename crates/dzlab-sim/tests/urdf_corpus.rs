@@ -2,8 +2,9 @@
 //! Pinocchio loads as a fixed-base model (`tests/fixtures/urdf_corpus/`, written by its
 //! `gen_corpus.py`, which `.ci/run` also runs with `--check`) loads in dzlab too, with
 //! Pinocchio's joint order and the same tool frame; forward kinematics of every link agrees, and
-//! for every model (up to Tiago dual's 101 joints, each joint count a fixed-size instance here)
-//! RNEA, CRBA and the tool Jacobian agree, at random states, to 1e-12 relative to the largest
+//! for every model (up to Tiago dual's 101 joints, the heap-sized `ChainModelDyn`; up to 7
+//! joints the fixed-size `ChainModel<N>` too, which gives the same bits) RNEA, CRBA and the tool
+//! Jacobian agree, at random states, to 1e-12 relative to the largest
 //! entry of each quantity, and ABA to 1e-12 or, for an ill-conditioned mass matrix, 16 κ(M) ε
 //! (see `dynamics`).
 //!
@@ -19,7 +20,9 @@
 
 use dzlab_core::Vector;
 use dzlab_core::dynamics::chain::spatial::{M3, Se3, V3, axis_rotation};
-use dzlab_core::dynamics::chain::{ChainData, ChainModel, JointKind, aba, crba, rnea, tool_jacobian, tool_placement};
+use dzlab_core::dynamics::chain::{
+    ChainData, ChainDataDyn, ChainModel, ChainModelDyn, JointKind, aba, crba, heap, rnea, tool_jacobian,
+};
 use dzlab_sim::urdf::{ChainDescription, InertiaPolicy, MimicPolicy, UrdfError, UrdfOptions};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -77,9 +80,9 @@ fn bodies(d: &ChainDescription, q: &[f64]) -> Vec<Se3> {
 /// dynamics because the mass matrix is singular at `joint` (q = 0 and a generic configuration):
 /// only where Pinocchio's own mass matrix is singular at its random states (its ABA gives NaN;
 /// the fixture's `mass_matrix_singular`).
-fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> DynamicsCheck {
+fn dynamics(name: &str, d: &ChainDescription, fx: &Value) -> DynamicsCheck {
     let singular = fx["mass_matrix_singular"].as_bool().unwrap();
-    let model: ChainModel<N> = match d.model() {
+    let model = match d.model_dyn() {
         Ok(m) => {
             assert!(!singular, "{name}: Pinocchio's mass matrix is singular, dzlab builds the dynamics");
             m
@@ -90,22 +93,22 @@ fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Dyn
         }
         Err(e) => panic!("{name}: {e}"),
     };
-    let mut data = ChainData::<N>::new();
-    let vn = |v: &Value| Vector::<N>::from_iterator(flat(v));
+    let n = model.dof();
+    let mut data = ChainDataDyn::new(n);
     let tip = fx["tip"].as_str().unwrap();
     let (mut worst, mut worst_aba) = (0.0f64, 0.0f64);
     for (k, s) in fx["states"].as_array().unwrap().iter().enumerate() {
-        let (q, v, a, tau) = (vn(&s["q"]), vn(&s["v"]), vn(&s["a"]), vn(&s["tau"]));
-        let m = *crba(&model, &mut data, &q);
-        let rows: Vec<f64> = (0..N).flat_map(|r| (0..N).map(move |c| m[(r, c)])).collect();
+        let (q, v, a, tau) = (flat(&s["q"]), flat(&s["v"]), flat(&s["a"]), flat(&s["tau"]));
+        let m = heap::crba(&model, &mut data, &q).clone();
+        let rows: Vec<f64> = (0..n).flat_map(|r| (0..n).map(move |c| (r, c))).map(|rc| m[rc]).collect();
         worst = worst.max(check(&format!("{name} state {k}: CRBA"), &rows, &flat(&s["mass"])));
-        let r = rnea(&model, &mut data, &q, &v, &a).as_slice().to_vec();
+        let r = heap::rnea(&model, &mut data, &q, &v, &a).to_vec();
         worst = worst.max(check(&format!("{name} state {k}: RNEA"), &r, &flat(&s["rnea"])));
-        let dd = aba(&model, &mut data, &q, &v, &tau).as_slice().to_vec();
+        let dd = heap::aba(&model, &mut data, &q, &v, &tau).to_vec();
         // ABA solves M q̈ = τ − h: two backward-stable algorithms agree to about κ(M) ε, not better.
         // The tolerance is 1e-12, or 16 κ(M) ε where the mass matrix is ill-conditioned (iCub's
         // near-massless hand and neck links: κ ≈ 2.8e6, |q̈| ≈ 1e7, measured 7.4e-12).
-        let ev = nalgebra::SymmetricEigen::new(nalgebra::DMatrix::from_column_slice(N, N, m.as_slice())).eigenvalues;
+        let ev = nalgebra::SymmetricEigen::new(m.clone()).eigenvalues;
         let kappa = ev.max() / ev.min();
         let tol = REL.max(16.0 * kappa * f64::EPSILON);
         worst_aba = worst_aba.max(check_within(
@@ -114,13 +117,61 @@ fn dynamics<const N: usize>(name: &str, d: &ChainDescription, fx: &Value) -> Dyn
             &flat(&s["aba"]),
             tol,
         ));
-        let x = tool_placement(&model, &mut data, &q);
+        let x = heap::tool_placement(&model, &mut data, &q);
         worst = worst.max(check(&format!("{name} state {k}: tool `{tip}`"), &se3_flat(&x), &flat(&s["frames"][tip])));
-        let jac = tool_jacobian(&model, &mut data, &q);
-        let j: Vec<f64> = (0..6).flat_map(|i| (0..N).map(move |c| jac[(i, c)])).collect();
+        let jac = heap::tool_jacobian(&model, &mut data, &q);
+        let j: Vec<f64> = (0..6).flat_map(|i| (0..n).map(move |c| (i, c))).map(|rc| jac[rc]).collect();
         worst = worst.max(check(&format!("{name} state {k}: tool Jacobian"), &j, &flat(&s["tool_jacobian"])));
+        // The fixed-size form (what the simulator runs up to 7 joints) gives the same bits.
+        match n {
+            1 => same_bits::<1>(name, d, &model, &q, &v, &tau),
+            2 => same_bits::<2>(name, d, &model, &q, &v, &tau),
+            3 => same_bits::<3>(name, d, &model, &q, &v, &tau),
+            4 => same_bits::<4>(name, d, &model, &q, &v, &tau),
+            5 => same_bits::<5>(name, d, &model, &q, &v, &tau),
+            6 => same_bits::<6>(name, d, &model, &q, &v, &tau),
+            7 => same_bits::<7>(name, d, &model, &q, &v, &tau),
+            _ => {}
+        }
     }
     Ok((worst, worst_aba))
+}
+
+/// The fixed-size model of the description computes the heap model's mass matrix, RNEA, ABA and
+/// tool Jacobian bit for bit.
+fn same_bits<const N: usize>(
+    name: &str,
+    d: &ChainDescription,
+    heap_model: &ChainModelDyn,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) {
+    let fixed: ChainModel<N> = d.model().unwrap();
+    let (mut fd, mut hd) = (ChainData::<N>::new(), ChainDataDyn::new(N));
+    let vn = |x: &[f64]| Vector::<N>::from_column_slice(x);
+    let bits = |x: &[f64]| x.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+    let (qn, vv, tn) = (vn(q), vn(v), vn(tau));
+    assert_eq!(
+        bits(crba(&fixed, &mut fd, &qn).as_slice()),
+        bits(heap::crba(heap_model, &mut hd, q).as_slice()),
+        "{name}: CRBA"
+    );
+    assert_eq!(
+        bits(rnea(&fixed, &mut fd, &qn, &vv, &tn).as_slice()),
+        bits(heap::rnea(heap_model, &mut hd, q, v, tau)),
+        "{name}: RNEA"
+    );
+    assert_eq!(
+        bits(aba(&fixed, &mut fd, &qn, &vv, &tn).as_slice()),
+        bits(heap::aba(heap_model, &mut hd, q, v, tau)),
+        "{name}: ABA"
+    );
+    assert_eq!(
+        bits(tool_jacobian(&fixed, &mut fd, &qn).as_slice()),
+        bits(heap::tool_jacobian(heap_model, &mut hd, q).as_slice()),
+        "{name}: Jacobian"
+    );
 }
 
 /// The worst relative differences `(all but ABA, ABA)`, or the joint where the dynamics are refused.
@@ -198,36 +249,7 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec
         }
     }
     let worst = if fx["states"][0].get("mass").is_some() || fx["mass_matrix_singular"].as_bool().unwrap() {
-        Some(match d.dof() {
-            1 => dynamics::<1>(name, &d, fx),
-            2 => dynamics::<2>(name, &d, fx),
-            3 => dynamics::<3>(name, &d, fx),
-            4 => dynamics::<4>(name, &d, fx),
-            5 => dynamics::<5>(name, &d, fx),
-            6 => dynamics::<6>(name, &d, fx),
-            7 => dynamics::<7>(name, &d, fx),
-            8 => dynamics::<8>(name, &d, fx),
-            9 => dynamics::<9>(name, &d, fx),
-            12 => dynamics::<12>(name, &d, fx),
-            13 => dynamics::<13>(name, &d, fx),
-            16 => dynamics::<16>(name, &d, fx),
-            18 => dynamics::<18>(name, &d, fx),
-            19 => dynamics::<19>(name, &d, fx),
-            23 => dynamics::<23>(name, &d, fx),
-            29 => dynamics::<29>(name, &d, fx),
-            30 => dynamics::<30>(name, &d, fx),
-            31 => dynamics::<31>(name, &d, fx),
-            32 => dynamics::<32>(name, &d, fx),
-            33 => dynamics::<33>(name, &d, fx),
-            36 => dynamics::<36>(name, &d, fx),
-            39 => dynamics::<39>(name, &d, fx),
-            43 => dynamics::<43>(name, &d, fx),
-            44 => dynamics::<44>(name, &d, fx),
-            48 => dynamics::<48>(name, &d, fx),
-            55 => dynamics::<55>(name, &d, fx),
-            101 => dynamics::<101>(name, &d, fx),
-            n => panic!("{name}: {n} joints: add `{n} => dynamics::<{n}>` here"),
-        })
+        Some(dynamics(name, &d, fx))
     } else {
         None
     };

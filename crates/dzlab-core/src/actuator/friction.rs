@@ -7,6 +7,13 @@ use crate::Vector;
 use crate::error::non_negative;
 use crate::math::sgn;
 
+/// One joint's `F_c sgn(q̇) + F_v q̇` \[N·m\] (the fixed-size [`Friction::torque`] and the
+/// heap-sized chains both evaluate it).
+#[inline(always)]
+pub fn joint_friction(coulomb: Real, viscous: Real, dq: Real) -> Real {
+    coulomb * sgn(dq) + viscous * dq
+}
+
 /// Coulomb + viscous friction per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction<const N: usize> {
@@ -34,7 +41,7 @@ impl<const N: usize> Friction<N> {
     /// `F(q̇)`, the torque friction opposes the motion with (enters eq. 1 on the left side).
     #[inline]
     pub fn torque(&self, dq: &Vector<N>) -> Vector<N> {
-        Vector::<N>::from_fn(|i, _| self.coulomb[i] * sgn(dq[i]) + self.viscous[i] * dq[i])
+        Vector::<N>::from_fn(|i, _| joint_friction(self.coulomb[i], self.viscous[i], dq[i]))
     }
 }
 

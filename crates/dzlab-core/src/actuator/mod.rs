@@ -10,7 +10,7 @@ pub mod friction;
 pub mod saturation;
 
 pub use dead_zone::{DeadZone, InverseDeadZone, NegativeBranch};
-pub use friction::Friction;
+pub use friction::{Friction, joint_friction};
 pub use saturation::Saturation;
 
 /// One joint's actuator: `τ = sat(D(u_C))`. A missing dead zone is the identity.

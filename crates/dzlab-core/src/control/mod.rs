@@ -29,7 +29,9 @@ pub mod teleop;
 #[cfg(feature = "alloc")]
 pub use actor_critic::{ActorCritic, ActorCriticState};
 pub use discrete_pd::{DiscretePd, Padding};
-pub use pd::Pd;
+#[cfg(feature = "alloc")]
+pub use pd::PdDyn;
+pub use pd::{Pd, pd_joint};
 pub use rasmc::{Rasmc, RasmcState};
 pub use rasmc_batch::{BATCH, RasmcBatch, RasmcBatchState, SampleBatch};
 pub use robust_sat::{RobustSat, RobustSatState};

@@ -6,7 +6,11 @@
 
 use super::{Controller, Sample};
 use crate::dynamics::Manipulator;
-use crate::{ParamError, Vector};
+#[cfg(feature = "alloc")]
+use crate::dynamics::chain::{ChainDataDyn, ChainModelDyn};
+use crate::{ParamError, Real, Vector};
+#[cfg(feature = "alloc")]
+use alloc::vec::Vec;
 
 /// PD controller with optional nominal gravity compensation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,10 +43,73 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Pd<N, M> {
 
     #[inline]
     fn update(&self, _: &mut (), y: &Sample<N>) -> Vector<N> {
-        let u = self.kp.component_mul(&y.error()) + self.kd.component_mul(&y.error_rate());
+        let (e, de) = (y.error(), y.error_rate());
+        let u = Vector::<N>::from_fn(|j, _| pd_joint(self.kp[j], self.kd[j], e[j], de[j]));
         match &self.gravity_compensation {
             Some(m) => u + m.gravity(&y.q),
             None => u,
+        }
+    }
+}
+
+/// One joint's `K_p e + K_d ė` (the PD law of [`Pd`] and [`PdDyn`]).
+#[inline(always)]
+pub fn pd_joint(kp: Real, kd: Real, e: Real, de: Real) -> Real {
+    kp * e + kd * de
+}
+
+/// [`Pd`] for a heap-sized chain ([`ChainModelDyn`], any joint count): the same law, joint by
+/// joint, with the nominal gravity `G₀(q)` from the heap RNEA.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct PdDyn {
+    /// Proportional gains \[N·m/rad\], ≥ 0.
+    pub kp: Vec<Real>,
+    /// Derivative gains \[N·m·s/rad\], ≥ 0.
+    pub kd: Vec<Real>,
+    /// Nominal model whose `G₀(q)` is added, or `None`.
+    pub gravity_compensation: Option<ChainModelDyn>,
+}
+
+#[cfg(feature = "alloc")]
+impl PdDyn {
+    /// Validated constructor (`kp`, `kd` and the model of one joint count).
+    pub fn new(kp: Vec<Real>, kd: Vec<Real>, gravity_compensation: Option<ChainModelDyn>) -> Result<Self, ParamError> {
+        for &k in &kp {
+            crate::error::non_negative("kp", k, ">= 0")?;
+        }
+        for &k in &kd {
+            crate::error::non_negative("kd", k, ">= 0")?;
+        }
+        let n = kp.len();
+        if kd.len() != n || gravity_compensation.as_ref().is_some_and(|m| m.dof() != n) {
+            return Err(ParamError::new("kd", kd.len() as Real, "one gain per joint of kp and of the model"));
+        }
+        Ok(Self { kp, kd, gravity_compensation })
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.kp.len()
+    }
+
+    /// The command `u` for the measured `(q, q̇)` and the reference `(q_d, q̇_d)`, into `u`;
+    /// `data` is the gravity model's workspace ([`ChainDataDyn::new`] of the joint count).
+    pub fn update_into(
+        &self,
+        data: &mut ChainDataDyn,
+        (q, dq): (&[Real], &[Real]),
+        (q_ref, dq_ref): (&[Real], &[Real]),
+        u: &mut [Real],
+    ) {
+        for j in 0..self.kp.len() {
+            u[j] = pd_joint(self.kp[j], self.kd[j], q_ref[j] - q[j], dq_ref[j] - dq[j]);
+        }
+        if let Some(m) = &self.gravity_compensation {
+            let g = crate::dynamics::chain::heap::gravity(m, data, q);
+            for (u, g) in u.iter_mut().zip(g) {
+                *u += g;
+            }
         }
     }
 }

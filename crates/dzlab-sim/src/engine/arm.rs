@@ -32,18 +32,33 @@ pub struct Limits {
 /// Trace column names for `N` joints and the controller's diagnostic channels: `t`, then per
 /// joint `q_j, dq_j, qref_j, u_j, tau_j`, then per joint every channel `name_j`.
 pub fn column_names<const N: usize>(diagnostics: &[&str]) -> Vec<String> {
+    column_names_n(N, diagnostics)
+}
+
+/// [`column_names`] for a joint count known at run time.
+pub fn column_names_n(n: usize, diagnostics: &[&str]) -> Vec<String> {
     let mut names = vec!["t".to_string()];
-    for j in 1..=N {
+    for j in 1..=n {
         for base in ["q", "dq", "qref", "u", "tau"] {
             names.push(format!("{base}_{j}"));
         }
     }
-    for j in 1..=N {
+    for j in 1..=n {
         for d in diagnostics {
             names.push(format!("{d}_{j}"));
         }
     }
     names
+}
+
+/// Whether an arm row of `n` joints is finite where it can fail: the commands `u_j`, the
+/// actuator outputs `τ_j` and the diagnostics (the state is checked after every sub-step and the
+/// reference is finite by validation).
+#[inline(always)]
+pub fn arm_row_is_finite(row: &[f64], n: usize) -> bool {
+    let (head, diag) = row.split_at(1 + 5 * n);
+    let acc = head[1..].chunks_exact(5).fold(0.0, |acc, r| acc + 0.0 * r[3] + 0.0 * r[4]);
+    acc == 0.0 && all_finite(diag)
 }
 
 /// One arm with its actuators and controller (borrowed configuration).
@@ -131,9 +146,7 @@ impl<'a, const N: usize, P: ContinuousPlant<N>, C: Controller<N>> System for Arm
     /// after every sub-step and the reference is finite by validation).
     #[inline(always)]
     fn sample_is_finite(&self, row: &[f64]) -> bool {
-        let (head, diag) = row.split_at(1 + 5 * N);
-        let acc = head[1..].chunks_exact(5).fold(0.0, |acc, r| acc + 0.0 * r[3] + 0.0 * r[4]);
-        acc == 0.0 && all_finite(diag)
+        arm_row_is_finite(row, N)
     }
 
     #[inline]

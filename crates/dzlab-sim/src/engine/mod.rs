@@ -34,6 +34,7 @@
 //! `advance` allocate nothing.
 
 pub mod arm;
+pub mod heap_arm;
 pub mod rk4;
 
 use crate::trace::Trace;

@@ -10,7 +10,7 @@
 
 use dzlab_core::Vector;
 use dzlab_core::dynamics::ChainData;
-use dzlab_core::dynamics::chain::{ChainModel, tool_placement};
+use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModel, ChainModelDyn, heap, tool_placement};
 use dzlab_sim::scenario::{AnyBuilt, PlantSpec};
 use dzlab_sim::{Scenario, Trace};
 use serde_json::json;
@@ -102,6 +102,21 @@ fn chain_fk<const N: usize>(model: ChainModel<N>) -> ChainFk {
     })
 }
 
+/// [`chain_fk`] of a heap-sized chain (more than 7 joints).
+fn heap_chain_fk(model: ChainModelDyn) -> ChainFk {
+    Box::new(move |q: &[f64]| {
+        let n = model.dof();
+        let mut data = ChainDataDyn::new(n);
+        let qv: Vec<f64> = (0..n).map(|i| q.get(i).copied().unwrap_or(0.0)).collect();
+        let tool = heap::tool_placement(&model, &mut data, &qv);
+        let mut pts = Vec::with_capacity(n + 2);
+        pts.push([0.0; 3]);
+        pts.extend(data.o_m_i.iter().map(|x| [x.trans.x, x.trans.y, x.trans.z]));
+        pts.push([tool.trans.x, tool.trans.y, tool.trans.z]);
+        pts
+    })
+}
+
 impl Kinematics {
     /// The kinematics of a scenario's plant (`file` locates the model file of a chain, as for
     /// [`Scenario::build_arm`]); `None` where the plant cannot be built.
@@ -119,6 +134,7 @@ impl Kinematics {
                     AnyBuilt::Chain5(b) => (5, chain_fk(b.plant.model)),
                     AnyBuilt::Chain6(b) => (6, chain_fk(b.plant.model)),
                     AnyBuilt::Chain7(b) => (7, chain_fk(b.plant.model)),
+                    AnyBuilt::Heap(b) => (b.q0.len(), heap_chain_fk(b.plant.model.clone())),
                     AnyBuilt::TwoLink(_) | AnyBuilt::TwoLinkInertial(_) => return None,
                 };
                 Some(Self::Chain { joints, fk })

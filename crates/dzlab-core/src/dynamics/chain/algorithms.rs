@@ -8,13 +8,15 @@
 use crate::Real;
 
 use super::spatial::{Force, Inertia, Motion, Se3, V3, skew};
+use super::view::{AbaRef, ChainRef, KinematicsRef, RneaRef};
 use super::{AbaData, ChainData, ChainModel, JointKind, RneaData};
 use crate::{Matrix, Vector};
+use core::ops::IndexMut;
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector6};
 
 /// Motion subspace `S_i` of joint `i` (a unit twist in the joint frame).
 #[inline(always)]
-fn subspace<const N: usize>(model: &ChainModel<N>, i: usize) -> Motion {
+fn subspace(model: &ChainRef, i: usize) -> Motion {
     match model.kind[i] {
         JointKind::Revolute => Motion { lin: V3::zeros(), ang: model.axis[i] },
         JointKind::Prismatic => Motion { lin: model.axis[i], ang: V3::zeros() },
@@ -23,26 +25,32 @@ fn subspace<const N: usize>(model: &ChainModel<N>, i: usize) -> Motion {
 
 /// `S_iᵀ f` without forming the product.
 #[inline(always)]
-fn project<const N: usize>(model: &ChainModel<N>, i: usize, f: &Force) -> Real {
+fn project(model: &ChainRef, i: usize, f: &Force) -> Real {
     match model.kind[i] {
         JointKind::Revolute => model.axis[i].dot(&f.ang),
         JointKind::Prismatic => model.axis[i].dot(&f.lin),
     }
 }
 
+/// RNEA over views (every algorithm of this module is written once, over [`ChainRef`] and the
+/// workspace views; the fixed-size functions below and the heap-sized ones of
+/// [`ChainModelDyn`](super::ChainModelDyn) call these). `v`, `a` unused where `use_v`, `use_a`
+/// are false.
 #[inline(always)]
-fn rnea_impl<const N: usize>(
-    model: &ChainModel<N>,
-    data: &mut RneaData<N>,
-    q: &Vector<N>,
-    v: &Vector<N>,
-    a: &Vector<N>,
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn rnea_ref(
+    model: &ChainRef,
+    data: &mut RneaRef,
+    q: &[Real],
+    v: &[Real],
+    a: &[Real],
     use_v: bool,
     use_a: bool,
     use_g: bool,
 ) {
+    let n = model.len();
     let a0 = Motion { lin: if use_g { -model.gravity } else { V3::zeros() }, ang: V3::zeros() };
-    for i in 0..N {
+    for i in 0..n {
         let x = model.joint_placement(i, q[i]);
         data.li_m_i[i] = x;
         let s = subspace(model, i);
@@ -66,7 +74,7 @@ fn rnea_impl<const N: usize>(
         }
         data.a[i] = ai;
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let f = data.f[i];
         data.tau[i] = project(model, i, &f) + if use_a { model.armature[i] * a[i] } else { 0.0 };
         if let Some(p) = model.parent[i] {
@@ -88,7 +96,7 @@ pub fn rnea<'d, const N: usize>(
     v: &Vector<N>,
     a: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, &mut data.rnea, q, v, a, true, true, true);
+    rnea_ref(&model.view(), &mut data.rnea.view_mut(), q.as_slice(), v.as_slice(), a.as_slice(), true, true, true);
     &data.rnea.tau
 }
 
@@ -100,7 +108,7 @@ pub fn nonlinear_effects<'d, const N: usize>(
     q: &Vector<N>,
     v: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, &mut data.rnea, q, v, &Vector::<N>::zeros(), true, false, true);
+    rnea_ref(&model.view(), &mut data.rnea.view_mut(), q.as_slice(), v.as_slice(), &[], true, false, true);
     &data.rnea.tau
 }
 
@@ -112,15 +120,14 @@ pub fn coriolis_torque<'d, const N: usize>(
     q: &Vector<N>,
     v: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, &mut data.rnea, q, v, &Vector::<N>::zeros(), true, false, false);
+    rnea_ref(&model.view(), &mut data.rnea.view_mut(), q.as_slice(), v.as_slice(), &[], true, false, false);
     &data.rnea.tau
 }
 
 /// Gravity torques `G(q)` (RNEA with `q̇ = q̈ = 0`). Result in `data.rnea.tau`.
 #[inline]
 pub fn gravity<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Vector<N> {
-    let z = Vector::<N>::zeros();
-    rnea_impl(model, &mut data.rnea, q, &z, &z, false, false, true);
+    rnea_ref(&model.view(), &mut data.rnea.view_mut(), q.as_slice(), &[], &[], false, false, true);
     &data.rnea.tau
 }
 
@@ -131,8 +138,7 @@ pub fn gravity_with<'d, const N: usize>(
     data: &'d mut RneaData<N>,
     q: &Vector<N>,
 ) -> &'d Vector<N> {
-    let z = Vector::<N>::zeros();
-    rnea_impl(model, data, q, &z, &z, false, false, true);
+    rnea_ref(&model.view(), &mut data.view_mut(), q.as_slice(), &[], &[], false, false, true);
     &data.tau
 }
 
@@ -145,14 +151,14 @@ pub fn rnea_with<'d, const N: usize>(
     v: &Vector<N>,
     a: &Vector<N>,
 ) -> &'d Vector<N> {
-    rnea_impl(model, data, q, v, a, true, true, true);
+    rnea_ref(&model.view(), &mut data.view_mut(), q.as_slice(), v.as_slice(), a.as_slice(), true, true, true);
     &data.tau
 }
 
-/// Forward kinematics: `data.li_m_i` (body in parent) and `data.o_m_i` (body in base) at `q`.
-#[inline]
-pub fn forward_kinematics<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
-    for i in 0..N {
+/// Forward kinematics over views: `li_m_i` (body in parent) and `o_m_i` (body in base) at `q`.
+#[inline(always)]
+pub(crate) fn forward_kinematics_ref(model: &ChainRef, data: &mut KinematicsRef, q: &[Real]) {
+    for i in 0..model.len() {
         let x = model.joint_placement(i, q[i]);
         data.li_m_i[i] = x;
         data.o_m_i[i] = match model.parent[i] {
@@ -160,6 +166,12 @@ pub fn forward_kinematics<const N: usize>(model: &ChainModel<N>, data: &mut Chai
             None => x,
         };
     }
+}
+
+/// Forward kinematics: `data.li_m_i` (body in parent) and `data.o_m_i` (body in base) at `q`.
+#[inline]
+pub fn forward_kinematics<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+    forward_kinematics_ref(&model.view(), &mut data.kinematics().0, q.as_slice());
 }
 
 /// Forward kinematics, then the placement of the tool frame of the model in the base frame.
@@ -171,9 +183,9 @@ pub fn tool_placement<const N: usize>(model: &ChainModel<N>, data: &mut ChainDat
 
 /// Forward kinematics, then the base-frame twist columns `S_i` (`data.s_world`).
 #[inline(always)]
-fn world_columns<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
-    forward_kinematics(model, data, q);
-    for i in 0..N {
+fn world_columns(model: &ChainRef, data: &mut KinematicsRef, q: &[Real]) {
+    forward_kinematics_ref(model, data, q);
+    for i in 0..model.len() {
         let x = &data.o_m_i[i];
         let a = x.rot * model.axis[i];
         data.s_world[i] = match model.kind[i] {
@@ -183,24 +195,28 @@ fn world_columns<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>,
     }
 }
 
-/// Mass matrix `M(q)` by the composite-rigid-body algorithm (armature on the diagonal), full
-/// symmetric, in `data.mass`. Composite inertias are accumulated in the bodies' local frames and
-/// each column's force is carried up to the root (Featherstone §6.2).
-#[inline]
-pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Matrix<N> {
-    for i in 0..N {
+/// CRBA over views, into any `n × n` matrix `mass`.
+#[inline(always)]
+pub(crate) fn crba_ref<M: IndexMut<(usize, usize), Output = Real>>(
+    model: &ChainRef,
+    data: &mut KinematicsRef,
+    q: &[Real],
+    mass: &mut M,
+) {
+    let n = model.len();
+    for i in 0..n {
         data.li_m_i[i] = model.joint_placement(i, q[i]);
         data.ycrb[i] = model.inertia[i];
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let mut f = data.ycrb[i].mul(&subspace(model, i));
-        data.mass[(i, i)] = project(model, i, &f) + model.armature[i];
+        mass[(i, i)] = project(model, i, &f) + model.armature[i];
         let mut j = i;
         while let Some(p) = model.parent[j] {
             f = data.li_m_i[j].act_force(&f);
             let mji = project(model, p, &f);
-            data.mass[(p, i)] = mji;
-            data.mass[(i, p)] = mji;
+            mass[(p, i)] = mji;
+            mass[(i, p)] = mji;
             j = p;
         }
         if let Some(p) = model.parent[i] {
@@ -208,6 +224,15 @@ pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N
             data.ycrb[p] = data.ycrb[p].add(&y);
         }
     }
+}
+
+/// Mass matrix `M(q)` by the composite-rigid-body algorithm (armature on the diagonal), full
+/// symmetric, in `data.mass`. Composite inertias are accumulated in the bodies' local frames and
+/// each column's force is carried up to the root (Featherstone §6.2).
+#[inline]
+pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Matrix<N> {
+    let (mut kin, mass, _) = data.kinematics();
+    crba_ref(&model.view(), &mut kin, q.as_slice(), mass);
     &data.mass
 }
 
@@ -232,22 +257,21 @@ fn inertia6(y: &Inertia) -> Matrix6<Real> {
     blocks(&(Matrix3::identity() * y.m), &(-hx), &hx, &y.i_o)
 }
 
-/// Coriolis matrix `C(q, q̇)` with `Ṁ − 2C` skew-symmetric and `C q̇` equal to the Coriolis and
-/// centripetal torques, in `data.coriolis`:
-///
-/// `C = Σ_k J_kᵀ (I_k J̇_k + B_k J_k)`, `B(I, v) = ½ [(v×*) I − I (v×) + (I v)×̄*]`,
-///
-/// all in the base frame (`J_k` the body Jacobian columns, `J̇_k` their rates `v_j × S_j`).
-pub fn coriolis_matrix<'d, const N: usize>(
-    model: &ChainModel<N>,
-    data: &'d mut ChainData<N>,
-    q: &Vector<N>,
-    v: &Vector<N>,
-) -> &'d Matrix<N> {
+/// The Coriolis matrix over views, into any `n × n` matrix `coriolis`, with `icrb6`, `bcrb6`
+/// (length `n`) as scratch.
+#[inline(always)]
+pub(crate) fn coriolis_matrix_ref<M: IndexMut<(usize, usize), Output = Real>>(
+    model: &ChainRef,
+    data: &mut KinematicsRef,
+    q: &[Real],
+    v: &[Real],
+    coriolis: &mut M,
+    icrb6: &mut [Matrix6<Real>],
+    bcrb6: &mut [Matrix6<Real>],
+) {
+    let n = model.len();
     world_columns(model, data, q);
-    let mut icrb6 = [Matrix6::<Real>::zeros(); N];
-    let mut bcrb6 = [Matrix6::<Real>::zeros(); N];
-    for i in 0..N {
+    for i in 0..n {
         let vj = data.s_world[i].scale(v[i]);
         let ov = match model.parent[i] {
             Some(p) => data.v_world[p].add(&vj),
@@ -267,19 +291,19 @@ pub fn coriolis_matrix<'d, const N: usize>(
         icrb6[i] = i6;
         bcrb6[i] = (crf * i6 - i6 * crm + bar) * 0.5;
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let si = m6(&data.s_world[i]);
         let dsi = m6(&data.ds_world[i]);
         let f = icrb6[i] * dsi + bcrb6[i] * si;
         let g1 = icrb6[i] * si;
         let g2 = bcrb6[i].tr_mul(&si);
-        data.coriolis[(i, i)] = si.dot(&f);
+        coriolis[(i, i)] = si.dot(&f);
         let mut j = i;
         while let Some(p) = model.parent[j] {
             let sp = m6(&data.s_world[p]);
             let dsp = m6(&data.ds_world[p]);
-            data.coriolis[(p, i)] = sp.dot(&f);
-            data.coriolis[(i, p)] = g1.dot(&dsp) + g2.dot(&sp);
+            coriolis[(p, i)] = sp.dot(&f);
+            coriolis[(i, p)] = g1.dot(&dsp) + g2.dot(&sp);
             j = p;
         }
         if let Some(p) = model.parent[i] {
@@ -288,20 +312,32 @@ pub fn coriolis_matrix<'d, const N: usize>(
             bcrb6[p] += bc;
         }
     }
+}
+
+/// Coriolis matrix `C(q, q̇)` with `Ṁ − 2C` skew-symmetric and `C q̇` equal to the Coriolis and
+/// centripetal torques, in `data.coriolis`:
+///
+/// `C = Σ_k J_kᵀ (I_k J̇_k + B_k J_k)`, `B(I, v) = ½ [(v×*) I − I (v×) + (I v)×̄*]`,
+///
+/// all in the base frame (`J_k` the body Jacobian columns, `J̇_k` their rates `v_j × S_j`).
+pub fn coriolis_matrix<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut ChainData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+) -> &'d Matrix<N> {
+    let mut icrb6 = [Matrix6::<Real>::zeros(); N];
+    let mut bcrb6 = [Matrix6::<Real>::zeros(); N];
+    let (mut kin, _, coriolis) = data.kinematics();
+    coriolis_matrix_ref(&model.view(), &mut kin, q.as_slice(), v.as_slice(), coriolis, &mut icrb6, &mut bcrb6);
     &data.coriolis
 }
 
-/// Forward dynamics by the articulated-body algorithm: `q̈ = M⁻¹ (τ − C q̇ − G)` (armature
-/// included), in `data.ddq`, with only the ABA's own workspace [`AbaData`].
-#[inline]
-pub fn aba_with<'d, const N: usize>(
-    model: &ChainModel<N>,
-    data: &'d mut AbaData<N>,
-    q: &Vector<N>,
-    v: &Vector<N>,
-    tau: &Vector<N>,
-) -> &'d Vector<N> {
-    for i in 0..N {
+/// ABA over views.
+#[inline(always)]
+pub(crate) fn aba_ref(model: &ChainRef, data: &mut AbaRef, q: &[Real], v: &[Real], tau: &[Real]) {
+    let n = model.len();
+    for i in 0..n {
         let x = model.joint_placement(i, q[i]);
         data.li_m_i[i] = x;
         let vj = subspace(model, i).scale(v[i]);
@@ -315,7 +351,7 @@ pub fn aba_with<'d, const N: usize>(
         data.ia[i] = y.to_articulated();
         data.pa[i] = vi.cross_force(&y.mul(&vi));
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let s = subspace(model, i);
         let u_col = data.ia[i].mul(&s);
         let d = project(model, i, &u_col) + model.armature[i];
@@ -335,7 +371,7 @@ pub fn aba_with<'d, const N: usize>(
         }
     }
     let a0 = Motion { lin: -model.gravity, ang: V3::zeros() };
-    for i in 0..N {
+    for i in 0..n {
         let ap = match model.parent[i] {
             Some(p) => data.a[p],
             None => a0,
@@ -345,6 +381,19 @@ pub fn aba_with<'d, const N: usize>(
         data.ddq[i] = qdd;
         data.a[i] = ai.add(&subspace(model, i).scale(qdd));
     }
+}
+
+/// Forward dynamics by the articulated-body algorithm: `q̈ = M⁻¹ (τ − C q̇ − G)` (armature
+/// included), in `data.ddq`, with only the ABA's own workspace [`AbaData`].
+#[inline]
+pub fn aba_with<'d, const N: usize>(
+    model: &ChainModel<N>,
+    data: &'d mut AbaData<N>,
+    q: &Vector<N>,
+    v: &Vector<N>,
+    tau: &Vector<N>,
+) -> &'d Vector<N> {
+    aba_ref(&model.view(), &mut data.view_mut(), q.as_slice(), v.as_slice(), tau.as_slice());
     &data.ddq
 }
 
@@ -360,19 +409,18 @@ pub fn aba<'d, const N: usize>(
     aba_with(model, &mut data.aba, q, v, tau)
 }
 
-/// Geometric Jacobian of a point of body `body` (coordinates `point` in the body frame), the
-/// frame "local world aligned": rows 0–2 map `q̇` to the point's linear velocity in the base
-/// frame \[m/s\], rows 3–5 to the body's angular velocity \[rad/s\]. Runs forward kinematics.
-pub fn jacobian<const N: usize>(
-    model: &ChainModel<N>,
-    data: &mut ChainData<N>,
-    q: &Vector<N>,
+/// The Jacobian over views, into any `6 × n` matrix `jac` (zeroed by the caller).
+#[inline(always)]
+pub(crate) fn jacobian_ref<M: IndexMut<(usize, usize), Output = Real>>(
+    model: &ChainRef,
+    data: &mut KinematicsRef,
+    q: &[Real],
     body: usize,
     point: &V3,
-) -> SMatrix<Real, 6, N> {
+    jac: &mut M,
+) {
     world_columns(model, data, q);
     let p = data.o_m_i[body].act_point(point);
-    let mut jac = SMatrix::<Real, 6, N>::zeros();
     let mut j = Some(body);
     while let Some(k) = j {
         let s = &data.s_world[k];
@@ -383,6 +431,20 @@ pub fn jacobian<const N: usize>(
         }
         j = model.parent[k];
     }
+}
+
+/// Geometric Jacobian of a point of body `body` (coordinates `point` in the body frame), the
+/// frame "local world aligned": rows 0–2 map `q̇` to the point's linear velocity in the base
+/// frame \[m/s\], rows 3–5 to the body's angular velocity \[rad/s\]. Runs forward kinematics.
+pub fn jacobian<const N: usize>(
+    model: &ChainModel<N>,
+    data: &mut ChainData<N>,
+    q: &Vector<N>,
+    body: usize,
+    point: &V3,
+) -> SMatrix<Real, 6, N> {
+    let mut jac = SMatrix::<Real, 6, N>::zeros();
+    jacobian_ref(&model.view(), &mut data.kinematics().0, q.as_slice(), body, point, &mut jac);
     jac
 }
 

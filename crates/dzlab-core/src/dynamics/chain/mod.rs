@@ -18,7 +18,11 @@
 //! [`rnea_with`], [`gravity_with`] and [`aba_with`] take only their own smaller workspaces
 //! ([`RneaData`], [`AbaData`]), which the `Manipulator` impl builds per call.
 //!
-//! Everything lives on the stack (`N` is a const generic): no call allocates. `ChainModel<N>`
+//! Everything lives on the stack (`N` is a const generic): no call allocates. For a joint count
+//! known only at run time (a 101-joint humanoid, a 1000-joint chain) [`heap`] (`alloc` feature)
+//! holds the same arrays in `Vec`s; both forms run the algorithms' one code, written over the
+//! borrowed views of `view` ([`ChainRef`], [`RneaRef`], [`AbaRef`], [`KinematicsRef`]), and give
+//! the same bits. `ChainModel<N>`
 //! implements [`Manipulator<N>`](super::Manipulator), so PD, SMC and RASMC drive chains unchanged;
 //! it overrides the trait's defaults with the fast algorithms (ABA for forward dynamics, RNEA for
 //! inverse dynamics and gravity).
@@ -28,15 +32,21 @@
 use crate::Real;
 
 mod algorithms;
+#[cfg(feature = "alloc")]
+pub mod heap;
 mod model;
 pub mod spatial;
+mod view;
 
 pub use algorithms::{
     aba, aba_with, coriolis_matrix, coriolis_torque, crba, forward_kinematics, gravity, gravity_with, jacobian,
     nonlinear_effects, rnea, rnea_with, tool_jacobian, tool_placement,
 };
+#[cfg(feature = "alloc")]
+pub use heap::{ChainDataDyn, ChainModelDyn};
 pub use model::{ChainError, ChainModel, DhLink, JointKind, inertia_is_physical};
 use spatial::{ArticulatedInertia, Force, Inertia, Motion, Se3};
+pub use view::{AbaRef, ChainRef, KinematicsRef, RneaRef};
 
 use super::{DynamicsTerms, Manipulator};
 use crate::{Matrix, Vector};

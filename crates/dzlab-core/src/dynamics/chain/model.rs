@@ -192,6 +192,24 @@ fn rot_x(t: Real) -> M3 {
     axis_rotation(&V3::x(), s, c)
 }
 
+/// Row `i` of a standard DH table after the previous row's post-joint transform `prev_post`:
+/// joint `i`'s placement (about its local `z`), the body's spatial inertia in the body frame, and
+/// this row's post-joint transform. Shared by [`ChainModel::from_dh`] and the heap-sized
+/// `ChainModelDyn::from_dh`.
+pub(crate) fn dh_row(i: usize, l: &DhLink, prev_post: &Se3) -> Result<(Se3, Inertia, Se3), ChainError> {
+    let rz = Se3 { rot: rot_z(l.theta), trans: V3::zeros() };
+    let tx_rx = Se3 { rot: rot_x(l.alpha), trans: V3::new(l.a, 0.0, 0.0) };
+    let tz = Se3 { rot: M3::identity(), trans: V3::new(0.0, 0.0, l.d) };
+    let (pre, post) = match l.kind {
+        JointKind::Revolute => (rz, tz.compose(&tx_rx)),
+        JointKind::Prismatic => (rz.compose(&tz), tx_rx),
+    };
+    if !inertia_is_physical(l.mass, &l.inertia) {
+        return Err(ChainError::BadInertia { joint: i });
+    }
+    Ok((prev_post.compose(&pre), post.act_inertia(&Inertia::from_com(l.mass, l.com, l.inertia)), post))
+}
+
 impl<const N: usize> ChainModel<N> {
     /// A serial chain (`parent[i] = i − 1`) with every joint revolute about its local `z`, unit
     /// placements and massless bodies; fill in the arrays, then [`ChainModel::validate`].
@@ -222,20 +240,11 @@ impl<const N: usize> ChainModel<N> {
         m.gravity = gravity;
         let mut prev_post = base;
         for (i, l) in links.iter().enumerate() {
-            let rz = Se3 { rot: rot_z(l.theta), trans: V3::zeros() };
-            let tx_rx = Se3 { rot: rot_x(l.alpha), trans: V3::new(l.a, 0.0, 0.0) };
-            let tz = Se3 { rot: M3::identity(), trans: V3::new(0.0, 0.0, l.d) };
-            let (pre, post) = match l.kind {
-                JointKind::Revolute => (rz, tz.compose(&tx_rx)),
-                JointKind::Prismatic => (rz.compose(&tz), tx_rx),
-            };
+            let (placement, inertia, post) = dh_row(i, l, &prev_post)?;
             m.kind[i] = l.kind;
             m.axis[i] = V3::z();
-            m.placement[i] = prev_post.compose(&pre);
-            if !inertia_is_physical(l.mass, &l.inertia) {
-                return Err(ChainError::BadInertia { joint: i });
-            }
-            m.inertia[i] = post.act_inertia(&Inertia::from_com(l.mass, l.com, l.inertia));
+            m.placement[i] = placement;
+            m.inertia[i] = inertia;
             prev_post = post;
         }
         m.tool = prev_post.compose(&tool);
@@ -255,90 +264,13 @@ impl<const N: usize> ChainModel<N> {
     /// numbers must still be finite and its mass not negative, and the chain's mass matrix must be
     /// positive definite: a model that cannot move is refused either way.
     pub fn validate_accepting(&self, accept_unphysical: impl Fn(usize) -> bool) -> Result<(), ChainError> {
-        for i in 0..N {
-            if self.parent[i].is_some_and(|p| p >= i) {
-                return Err(ChainError::BadParent { joint: i });
-            }
-            let n = self.axis[i].norm();
-            if !(n.is_finite() && n > 1e-12) {
-                return Err(ChainError::ZeroAxis { joint: i });
-            }
-            if (n - 1.0).abs() > 1e-9 {
-                return Err(ChainError::BadJointParameter { joint: i, field: "axis (not unit length)" });
-            }
-            let pl = &self.placement[i];
-            if !(pl.rot.iter().chain(pl.trans.iter()).all(|x| x.is_finite())) {
-                return Err(ChainError::NonFinite { joint: i, field: "placement" });
-            }
-            let y = &self.inertia[i];
-            if !(y.m.is_finite() && y.h.iter().chain(y.i_o.iter()).all(|x| x.is_finite())) {
-                return Err(ChainError::NonFinite { joint: i, field: "inertia" });
-            }
-            let rotational_ok = accept_unphysical(i) || inertia_is_physical(y.m, &y.i_com());
-            if y.m < 0.0 || !rotational_ok || (y.m == 0.0 && y.h.norm() > 0.0) {
-                return Err(ChainError::BadInertia { joint: i });
-            }
-            let checks: [(&'static str, bool); 5] = [
-                ("armature", self.armature[i] >= 0.0 && self.armature[i].is_finite()),
-                ("viscous", self.viscous[i] >= 0.0 && self.viscous[i].is_finite()),
-                ("coulomb", self.coulomb[i] >= 0.0 && self.coulomb[i].is_finite()),
-                ("limits (lower > upper)", self.lower[i] <= self.upper[i]),
-                ("effort/velocity limit", self.effort[i] > 0.0 && self.velocity[i] > 0.0),
-            ];
-            if let Some((field, _)) = checks.iter().find(|(_, ok)| !ok) {
-                return Err(ChainError::BadJointParameter { joint: i, field });
-            }
-        }
-        if !self.gravity.iter().all(|x| x.is_finite()) {
-            return Err(ChainError::NonFinite { joint: 0, field: "gravity" });
-        }
-        if N > 0 && self.tool_body >= N {
-            return Err(ChainError::BadJointParameter { joint: N - 1, field: "tool_body (not a body of the model)" });
-        }
-        if !(self.tool.rot.iter().chain(self.tool.trans.iter()).all(|x| x.is_finite())) {
-            return Err(ChainError::NonFinite { joint: self.tool_body, field: "tool" });
-        }
-        // M(q) positive definite at q = 0 or, failing that, at one generic configuration: a joint
-        // that moves no mass is singular everywhere, while two axes that line up at q = 0 across
-        // massless links (iCub's neck) are singular only there. Cholesky by hand on the stack.
-        let generic = crate::Vector::<N>::from_fn(|i, _| {
-            let x = (i as Real) * 0.618_034; // golden-ratio steps: no two joints alike
-            0.3 + 0.7 * (x - crate::math::floor(x))
-        });
-        match self.first_singular_joint(&crate::Vector::<N>::zeros()) {
-            None => Ok(()),
-            Some(_) => match self.first_singular_joint(&generic) {
-                None => Ok(()),
-                Some(j) => Err(ChainError::Massless { joint: j }),
-            },
-        }
-    }
-
-    /// The first joint at which the Cholesky factorisation of `M(q)` finds no positive pivot
-    /// (relative to `1 + M_jj`), or `None` when `M(q)` is positive definite.
-    fn first_singular_joint(&self, q: &crate::Vector<N>) -> Option<usize> {
-        let mut data = super::ChainData::<N>::new();
-        let mm = *super::crba(self, &mut data, q);
-        let mut l = mm;
-        for j in 0..N {
-            let mut d = l[(j, j)];
-            for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
-            }
-            if d.is_nan() || d <= 1e-12 * (1.0 + mm[(j, j)].abs()) {
-                return Some(j);
-            }
-            let d = crate::math::sqrt(d);
-            l[(j, j)] = d;
-            for r in j + 1..N {
-                let mut s = l[(r, j)];
-                for k in 0..j {
-                    s -= l[(r, k)] * l[(j, k)];
-                }
-                l[(r, j)] = s / d;
-            }
-        }
-        None
+        // Cholesky by hand on the stack.
+        self.view().validate_accepting(accept_unphysical, |generic| {
+            let q = crate::Vector::<N>::from_fn(|i, _| super::view::validation_q(i, generic));
+            let mm = *super::crba(self, &mut super::ChainData::<N>::new(), &q);
+            let mut l = mm;
+            super::view::first_singular_joint(N, &mm, &mut l)
+        })
     }
 
     /// The joint friction of the model as the plant's friction model.
@@ -350,32 +282,6 @@ impl<const N: usize> ChainModel<N> {
     /// the placement of body `i` in its parent body at position `q_i`.
     #[inline(always)]
     pub fn joint_placement(&self, i: usize, q: Real) -> Se3 {
-        let pl = &self.placement[i];
-        match self.kind[i] {
-            JointKind::Revolute => {
-                let (s, c) = sin_cos(q);
-                let a = &self.axis[i];
-                // An axis along ±x, ±y or ±z (the usual case) turns two columns of the placement.
-                let k = if a.y == 0.0 && a.z == 0.0 {
-                    0
-                } else if a.x == 0.0 && a.z == 0.0 {
-                    1
-                } else if a.x == 0.0 && a.y == 0.0 {
-                    2
-                } else {
-                    return Se3 { rot: pl.rot * axis_rotation(a, s, c), trans: pl.trans };
-                };
-                let s = s * a[k];
-                let (ci, cj) = ((k + 1) % 3, (k + 2) % 3);
-                let r = &pl.rot;
-                let mut out = *r;
-                for row in 0..3 {
-                    out[(row, ci)] = c * r[(row, ci)] + s * r[(row, cj)];
-                    out[(row, cj)] = -s * r[(row, ci)] + c * r[(row, cj)];
-                }
-                Se3 { rot: out, trans: pl.trans }
-            }
-            JointKind::Prismatic => Se3 { rot: pl.rot, trans: pl.trans + pl.rot * (self.axis[i] * q) },
-        }
+        self.view().joint_placement(i, q)
     }
 }

@@ -1,0 +1,215 @@
+//! # A chain of any joint count in the loop (heap-sized)
+//!
+//! [`super::arm::ArmSystem`] is monomorphised for `N = 1 …` [`crate::scenario::MAX_CHAIN_JOINTS`]
+//! joints, everything on the stack. Beyond that, [`HeapArmSystem`] runs the same sample and
+//! sub-step sequence on `Vec`s sized once from the file (a 50-joint humanoid, a 1000-joint chain):
+//! the core's heap chain ([`ChainModelDyn`]: the same rigid-body code as the fixed-size chains),
+//! the one RK4 ([`rk4_in`]), the PD law ([`PdDyn`]: the same joint law as [`dzlab_core::control::Pd`]),
+//! each joint's actuator chain, and the sum-of-sines reference and disturbance on the same
+//! oscillator banks ([`OscillatorBank`]). For a chain of up to 7 joints it therefore gives the
+//! fixed-size loop's trace bit for bit (tested); the context is allocated once before the first
+//! sample and the loop allocates nothing.
+//!
+//! What runs here: `[controller] kind = "pd"`, ideal sensors, `rk4` integration, sum-of-sines
+//! references (`recurrence` or `direct`) and disturbances; the scenario layer refuses the rest for
+//! such a chain, naming the field.
+
+use super::arm::{arm_row_is_finite, column_names_n};
+use super::{Check, System, Timing, check_box};
+use crate::engine::arm::Limits;
+use crate::plant::DisturbanceSign;
+use crate::signal::{OscillatorBank, SumOfSines};
+use dzlab_core::actuator::{Actuator, joint_friction};
+use dzlab_core::control::PdDyn;
+use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
+use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
+
+/// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
+use crate::plant::NET_OF_STAGE;
+
+/// A joint reference of sums of sines (one per joint).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeapReference {
+    /// One signal per joint.
+    pub signals: Vec<SumOfSines>,
+    /// `true`: the rotation recurrence on the control grid (as [`crate::reference::Reference::Sines`]);
+    /// `false`: direct evaluation at `k T` (as `SinesExact`).
+    pub recurrence: bool,
+}
+
+/// The heap-sized plant: `M(q) q̈ + C q̇ + G + F(q̇) = u_D ± τ_d(t)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeapPlant {
+    /// Rigid-body model (the truth).
+    pub model: ChainModelDyn,
+    /// Coulomb friction per joint \[N·m\].
+    pub coulomb: Vec<f64>,
+    /// Viscous friction per joint \[N·m·s/rad\].
+    pub viscous: Vec<f64>,
+    /// A sum of sines per joint, `τ_d(t)`.
+    pub disturbance: Vec<SumOfSines>,
+    /// Where it enters.
+    pub sign: DisturbanceSign,
+}
+
+/// A chain of any joint count with its actuators and PD controller (borrowed configuration).
+#[derive(Debug)]
+pub struct HeapArmSystem<'a> {
+    /// The plant.
+    pub plant: &'a HeapPlant,
+    /// Actuator chain per joint.
+    pub actuators: &'a [Actuator],
+    /// The controller.
+    pub controller: &'a PdDyn,
+    /// The reference.
+    pub reference: &'a HeapReference,
+    /// Initial angles \[rad\].
+    pub q0: &'a [f64],
+    /// Initial velocities \[rad/s\].
+    pub dq0: &'a [f64],
+    /// Timing.
+    pub timing: Timing,
+    /// Divergence limits.
+    pub limits: Limits,
+}
+
+/// Run state of a [`HeapArmSystem`], allocated once.
+#[derive(Debug)]
+pub struct HeapArmContext {
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    q_next: Vec<f64>,
+    dq_next: Vec<f64>,
+    tau: Vec<f64>,
+    u: Vec<f64>,
+    q_ref: Vec<f64>,
+    dq_ref: Vec<f64>,
+    ddq_ref: Vec<f64>,
+    reference: Option<OscillatorBank>,
+    k: usize,
+    disturbance: OscillatorBank,
+    net: [Vec<f64>; 3],
+    rhs: Vec<f64>,
+    rk4: Rk4Work<Vec<f64>>,
+    plant_data: ChainDataDyn,
+    controller_data: ChainDataDyn,
+}
+
+/// The RK4 stages of one plant sub-step: `q̈ = ABA(q, q̇, net_S − F(q̇))`.
+struct Stages<'a> {
+    plant: &'a HeapPlant,
+    net: &'a [Vec<f64>; 3],
+    rhs: &'a mut [f64],
+    data: &'a mut ChainDataDyn,
+}
+
+impl StagesIn<[f64]> for Stages<'_> {
+    #[inline]
+    fn accel_into<const S: usize>(&mut self, q: &[f64], dq: &[f64], out: &mut [f64]) {
+        let net = &self.net[NET_OF_STAGE[S]];
+        for j in 0..q.len() {
+            self.rhs[j] = net[j] - joint_friction(self.plant.coulomb[j], self.plant.viscous[j], dq[j]);
+        }
+        out.copy_from_slice(heap::aba(&self.plant.model, self.data, q, dq, self.rhs));
+    }
+}
+
+impl System for HeapArmSystem<'_> {
+    type Context = HeapArmContext;
+
+    fn columns(&self) -> Vec<String> {
+        column_names_n(self.q0.len(), &[])
+    }
+
+    fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    fn context(&self) -> HeapArmContext {
+        let n = self.q0.len();
+        let h = self.timing.control_period / self.timing.substeps as f64;
+        let z = || vec![0.0; n];
+        HeapArmContext {
+            q: self.q0.to_vec(),
+            dq: self.dq0.to_vec(),
+            q_next: z(),
+            dq_next: z(),
+            tau: z(),
+            u: z(),
+            q_ref: z(),
+            dq_ref: z(),
+            ddq_ref: z(),
+            reference: self
+                .reference
+                .recurrence
+                .then(|| OscillatorBank::new(&self.reference.signals, self.timing.control_period)),
+            k: 0,
+            disturbance: OscillatorBank::new(&self.plant.disturbance, 0.5 * h),
+            net: [z(), z(), z()],
+            rhs: z(),
+            rk4: Rk4Work::new(z),
+            plant_data: ChainDataDyn::new(n),
+            controller_data: ChainDataDyn::new(n),
+        }
+    }
+
+    fn sample(&self, ctx: &mut HeapArmContext, _k: usize, t: f64, row: &mut [f64]) {
+        let n = ctx.q.len();
+        match &mut ctx.reference {
+            Some(o) => {
+                o.eval_into(&mut ctx.q_ref, &mut ctx.dq_ref, &mut ctx.ddq_ref);
+                o.advance();
+            }
+            None => {
+                let tk = ctx.k as f64 * self.timing.control_period;
+                for (j, s) in self.reference.signals.iter().enumerate() {
+                    (ctx.q_ref[j], ctx.dq_ref[j], ctx.ddq_ref[j]) = s.eval(tk);
+                }
+            }
+        }
+        ctx.k += 1;
+        self.controller.update_into(&mut ctx.controller_data, (&ctx.q, &ctx.dq), (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
+        for j in 0..n {
+            ctx.tau[j] = self.actuators[j].output(ctx.u[j]);
+        }
+        row[0] = t;
+        for (j, r) in row[1..1 + 5 * n].chunks_exact_mut(5).enumerate() {
+            r.copy_from_slice(&[ctx.q[j], ctx.dq[j], ctx.q_ref[j], ctx.u[j], ctx.tau[j]]);
+        }
+    }
+
+    #[inline(always)]
+    fn sample_is_finite(&self, row: &[f64]) -> bool {
+        arm_row_is_finite(row, self.q0.len())
+    }
+
+    fn advance(&self, ctx: &mut HeapArmContext, _t: f64, h: f64) {
+        // The signed disturbance at t, t + h/2, t + h on the half-step grid (as
+        // `plant::step_disturbance`: two advances per step), and the net inputs.
+        for (i, net) in ctx.net.iter_mut().enumerate() {
+            if i > 0 {
+                ctx.disturbance.advance();
+            }
+            ctx.disturbance.value_into(net);
+            for (x, tau) in net.iter_mut().zip(&ctx.tau) {
+                let d = match self.plant.sign {
+                    DisturbanceSign::Minus => -*x,
+                    DisturbanceSign::Plus => *x,
+                };
+                *x = tau + d;
+            }
+        }
+        let mut stages = Stages { plant: self.plant, net: &ctx.net, rhs: &mut ctx.rhs, data: &mut ctx.plant_data };
+        rk4_in(&ctx.q[..], &ctx.dq[..], h, &mut stages, &mut ctx.rk4, &mut ctx.q_next[..], &mut ctx.dq_next[..]);
+        core::mem::swap(&mut ctx.q, &mut ctx.q_next);
+        core::mem::swap(&mut ctx.dq, &mut ctx.dq_next);
+    }
+
+    fn check(&self, ctx: &HeapArmContext) -> Check {
+        check_box(&ctx.q, &ctx.dq, self.limits.max_abs_q, self.limits.max_abs_dq)
+    }
+
+    fn state(&self, ctx: &HeapArmContext) -> (Vec<f64>, Vec<f64>) {
+        (ctx.q.clone(), ctx.dq.clone())
+    }
+}

@@ -1,0 +1,196 @@
+//! Chains beyond the fixed sizes (issue 9, item 4): the heap-sized path runs any joint count from
+//! a URDF or DH file, gives the fixed-size path's trace bit for bit where both exist (up to 7
+//! joints), and refuses what it does not run naming the field.
+
+use dzlab_sim::Scenario;
+use dzlab_sim::scenario::{AnyBuilt, MAX_HEAP_JOINTS};
+use dzlab_sim::trace::Trace;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dzlab-heap-chain-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn load(path: &Path, set: &[String]) -> Scenario {
+    Scenario::load(path, set).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn bits(t: &Trace) -> Vec<Vec<u64>> {
+    (0..t.len()).map(|k| t.row(k).iter().map(|x| x.to_bits()).collect()).collect()
+}
+
+/// `iiwa_pd.toml` (7 joints), and the same with Coulomb and viscous friction, a disturbance on
+/// every joint added to the input, dead zones and saturation, a directly evaluated reference, two
+/// plant sub-steps per period and no gravity compensation: the heap path's trace equals the
+/// fixed-size path's bit for bit, row by row.
+#[test]
+fn the_heap_path_equals_the_fixed_path_bit_for_bit() {
+    let file = root().join("scenarios/iiwa_pd.toml");
+    let variants: Vec<Vec<String>> = vec![
+        vec!["duration=3.0".into()],
+        vec![
+            "duration=2.0".into(),
+            "timing.plant_step=0.0005".into(),
+            "friction.coulomb=[0.5, 0.4, 0.3, 0.2, 0.1, 0.05, 0.02]".into(),
+            "friction.viscous=[1.0, 1.0, 0.5, 0.5, 0.2, 0.1, 0.05]".into(),
+            "controller.pd.gravity_compensation=false".into(),
+            "actuator[2].dead_zone={ kind = \"asymmetric\", d_plus = 2.0, d_minus = -3.0, slope_plus = 1.2, slope_minus = 0.9, curvature_plus = 0.01, curvature_minus = 0.0, negative_branch = \"continuous\" }"
+                .into(),
+            "actuator[0].saturation=60.0".into(),
+        ],
+    ];
+    for set in &variants {
+        let s = load(&file, set);
+        let name = file.display().to_string();
+        let fixed = s.build_arm(&name).unwrap();
+        assert!(matches!(fixed, AnyBuilt::Chain7(_)));
+        let heap = s.build_heap_arm(&name).unwrap();
+        let (a, b) = (fixed.run(), heap.run());
+        assert_eq!(a.termination, b.termination, "{set:?}");
+        assert_eq!(a.trace.names(), b.trace.names());
+        assert!(a.trace.len() > 1000);
+        assert_eq!(bits(&a.trace), bits(&b.trace), "{set:?}: the heap-sized trace differs from the fixed-size one");
+    }
+}
+
+/// A disturbance entering with `sign = "plus"` and a reference evaluated directly, as tagged
+/// tables, on the heap and fixed paths alike.
+#[test]
+fn tagged_disturbance_and_direct_reference_agree_too() {
+    let dir = temp("tagged");
+    let text = std::fs::read_to_string(root().join("scenarios/iiwa_pd.toml")).unwrap();
+    let text =
+        text.replace("\"../models/iiwa14_class.urdf\"", &format!("{:?}", root().join("models/iiwa14_class.urdf")));
+    // Replace the [[disturbance]] and [[reference]] lists by tagged tables.
+    let mut kept = String::new();
+    let mut skip = false;
+    for line in text.lines() {
+        if line.starts_with("[[disturbance]]") || line.starts_with("[[reference]]") {
+            skip = true;
+            continue;
+        }
+        if skip && line.starts_with('[') {
+            skip = false;
+        }
+        if !skip {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    let joints = |f: &dyn Fn(usize) -> String| (0..7).map(f).collect::<Vec<_>>().join(", ");
+    kept.push_str(&format!(
+        "[disturbance]\nkind = \"sines\"\nsign = \"plus\"\njoints = [{}]\n[reference]\nkind = \"sines\"\nevaluation = \"direct\"\njoints = [{}]\n",
+        joints(&|j| format!("{{ offset = 0.1, sines = [{{ amplitude = {}, omega = 3.0, phase = 0.5 }}] }}", 1.0 + j as f64)),
+        joints(&|j| format!("{{ offset = 0.2, sines = [{{ amplitude = 0.5, omega = {}, phase = 0.0 }}] }}", 1.0 + 0.1 * j as f64)),
+    ));
+    let path = dir.join("tagged.toml");
+    std::fs::write(&path, kept).unwrap();
+    let s = load(&path, &["duration=2.0".into()]);
+    let name = path.display().to_string();
+    let (a, b) = (s.build_arm(&name).unwrap().run(), s.build_heap_arm(&name).unwrap().run());
+    assert_eq!(a.termination.kind(), "completed");
+    assert_eq!(bits(&a.trace), bits(&b.trace));
+}
+
+/// A serial DH chain of `n` joints (links of 4 cm, axes turned by ±90°), PD with gravity
+/// compensation, at rest: the scenario text.
+fn snake(dir: &Path, n: usize, controller: &str) -> PathBuf {
+    let mut dh = String::from("name = \"snake\"\ngravity = [0.0, 0.0, -9.81]\n");
+    for i in 0..n {
+        let alpha = if i % 2 == 0 { std::f64::consts::FRAC_PI_2 } else { -std::f64::consts::FRAC_PI_2 };
+        dh.push_str(&format!(
+            "[[links]]\na = 0.04\nalpha = {alpha}\nd = 0.0\nmass = 0.1\ncom = [-0.02, 0.0, 0.0]\ninertia = [2e-6, 1.5e-5, 1.5e-5, 0.0, 0.0, 0.0]\n"
+        ));
+    }
+    std::fs::write(dir.join("snake.toml"), dh).unwrap();
+    let list = |v: &str| format!("[{}]", vec![v; n].join(", "));
+    let mut s = format!(
+        "name = \"snake{n}\"\ndescription = \"test\"\nduration = 0.05\nseed = 0\n\
+         [timing]\ncontrol_period = 0.001\nplant_step = 0.001\nintegration = \"rk4\"\n\
+         [plant]\nkind = \"dh\"\nfile = \"snake.toml\"\narmature = {}\ngravity = [0.0, 0.0, -9.81]\n\
+         [friction]\ncoulomb = {}\nviscous = {}\n",
+        list("1e-4"),
+        list("0.0"),
+        list("0.001")
+    );
+    s.push_str(&format!(
+        "[disturbance]\nkind = \"sines\"\nsign = \"minus\"\njoints = {}\n",
+        list("{ offset = 0.0, sines = [] }")
+    ));
+    s.push_str(&format!(
+        "[reference]\nkind = \"sines\"\nevaluation = \"recurrence\"\njoints = {}\n",
+        list("{ offset = 0.0, sines = [{ amplitude = 0.1, omega = 1.0, phase = 0.0 }] }")
+    ));
+    s.push_str(&format!("[initial]\nq = {}\ndq = {}\n", list("0.0"), list("0.0")));
+    for _ in 0..n {
+        s.push_str("[[actuator]]\nsaturation = inf\ndead_zone = { kind = \"none\" }\n");
+    }
+    s.push_str("[sensor]\nppr = 0\nquadrature = false\nvelocity = \"exact\"\nvelocity_window = 1\ndelay_samples = 0\n");
+    s.push_str(&format!(
+        "[controller]\nkind = \"{controller}\"\nprecision = \"f64\"\n[controller.nominal]\nplant = {{ kind = \"same_as_plant\" }}\n\
+         friction = {{ coulomb = {}, viscous = {} }}\n[controller.pd]\nkp = {}\nkd = {}\ngravity_compensation = true\n",
+        list("0.0"),
+        list("0.0"),
+        list("1.0"),
+        list("0.05")
+    ));
+    s.push_str("[metrics]\nband = 0.05\nsteady_state_start = 0.5\nbands = [0.05]\n[limits]\nmax_abs_q = 1000.0\nmax_abs_dq = 1000.0\n");
+    let path = dir.join(format!("snake{n}.toml"));
+    std::fs::write(&path, s).unwrap();
+    path
+}
+
+/// 50 and 1000 joints run (the heap path, no stack of their size); with gravity compensation of
+/// the exact model and a reference starting at rest at `q = 0`, the chain stays near it.
+#[test]
+fn fifty_and_a_thousand_joint_chains_run() {
+    let dir = temp("snakes");
+    for n in [50, 1000] {
+        let path = snake(&dir, n, "pd");
+        let s = load(&path, &[]);
+        let b = s.build_arm(&path.display().to_string()).unwrap();
+        assert!(matches!(b, AnyBuilt::Heap(_)), "{n} joints");
+        assert_eq!(b.joints(), n);
+        let out = b.run();
+        assert_eq!(out.termination.kind(), "completed", "{n}: {}", out.termination.describe());
+        assert_eq!(out.trace.len(), 51);
+        assert_eq!(out.trace.width(), 1 + 5 * n);
+        let last = out.trace.row(50);
+        let worst = (0..n).map(|j| (last[1 + 5 * j] - last[3 + 5 * j]).abs()).fold(0.0, f64::max);
+        assert!(worst < 0.01, "{n} joints: |q - q_d| up to {worst} rad after 50 ms");
+    }
+}
+
+/// What the heap path does not run is one line naming the file, the field and what is allowed;
+/// a chain beyond [`MAX_HEAP_JOINTS`] too.
+#[test]
+fn the_heap_path_refuses_what_it_does_not_run() {
+    let dir = temp("refusals");
+    let path = snake(&dir, 12, "smc");
+    let name = path.display().to_string();
+    let e = Scenario::load(&path, &[]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&format!("{name}: `controller.kind` = \"smc\": allowed \"pd\" for a chain of 12 joints")),
+        "{e}"
+    );
+    assert!(!e.contains('\n'));
+    let path = snake(&dir, 12, "pd");
+    for (set, field) in [
+        ("sensor.ppr=4096", "sensor"),
+        ("controller.precision=\"f32\"", "controller.precision"),
+        ("timing.integration=\"discrete_eq10\"", "timing.integration"),
+    ] {
+        let e = Scenario::load(&path, &[set.into()]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{name}: `{field}`")), "{set}: {e}");
+        assert!(e.contains("for a chain of 12 joints"), "{set}: {e}");
+    }
+    let big = snake(&dir, MAX_HEAP_JOINTS + 1, "pd");
+    let e = Scenario::load(&big, &[]).and_then(|s| s.build_arm(&big.display().to_string())).unwrap_err().to_string();
+    assert!(e.contains("`plant.file`") && e.contains(&format!("at most {MAX_HEAP_JOINTS} movable joints")), "{e}");
+}

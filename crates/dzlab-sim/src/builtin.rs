@@ -11,6 +11,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("models/iiwa14_class.urdf", include_str!("../../../models/iiwa14_class.urdf")),
     ("models/mh24_class.urdf", include_str!("../../../models/mh24_class.urdf")),
     ("models/planar2_dh.toml", include_str!("../../../models/planar2_dh.toml")),
+    ("models/snake50_dh.toml", include_str!("../../../models/snake50_dh.toml")),
     ("scenarios/ac_actor_critic_large.toml", include_str!("../../../scenarios/ac_actor_critic_large.toml")),
     ("scenarios/ac_actor_critic_small.toml", include_str!("../../../scenarios/ac_actor_critic_small.toml")),
     ("scenarios/ac_pd_large.toml", include_str!("../../../scenarios/ac_pd_large.toml")),
@@ -26,6 +27,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/ffsgr_smc_small_gain.toml", include_str!("../../../scenarios/ffsgr_smc_small_gain.toml")),
     ("scenarios/iiwa_pd.toml", include_str!("../../../scenarios/iiwa_pd.toml")),
     ("scenarios/mh24_rasmc.toml", include_str!("../../../scenarios/mh24_rasmc.toml")),
+    ("scenarios/snake50_pd.toml", include_str!("../../../scenarios/snake50_pd.toml")),
     ("scenarios/teleop_stage1.toml", include_str!("../../../scenarios/teleop_stage1.toml")),
     ("scenarios/teleop_stage2.toml", include_str!("../../../scenarios/teleop_stage2.toml")),
 ];
@@ -103,6 +105,9 @@ mod tests {
         assert!(get("models/mh24_class.urdf").is_some_and(|t| t.contains("<robot")));
         assert_eq!(get("scenarios/none.toml"), None);
         assert_eq!(label("scenarios/ffsgr_pd.toml"), "scenarios/ffsgr_pd.toml (built in)");
-        assert_eq!(list("models"), "models/iiwa14_class.urdf, models/mh24_class.urdf, models/planar2_dh.toml");
+        assert_eq!(
+            list("models"),
+            "models/iiwa14_class.urdf, models/mh24_class.urdf, models/planar2_dh.toml, models/snake50_dh.toml"
+        );
     }
 }

@@ -4,7 +4,7 @@
 //! actuator chain, plant sub-steps, termination checks, observers — allocates zero times per
 //! sample. Covered: study A's PD, SMC and RASMC (RASMC also behind an encoder, a differentiated
 //! velocity and a delay); RASMC on the 6-joint URDF arm and PD on the 7-joint one (behind
-//! sensors); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
+//! sensors), PD on the 50-joint DH snake (the heap-sized path); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
 //! robust controller on both plant integrations; study B's identification rig and teleoperation
 //! rig. (Counting global allocator, per thread.)
 
@@ -76,6 +76,8 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         ("ffsgr_rasmc.toml", sensing.clone()),
         ("mh24_rasmc.toml", vec![]),
         ("iiwa_pd.toml", sensing),
+        // 50 joints: the heap-sized path (its buffers sized once, at setup).
+        ("snake50_pd.toml", vec![]),
     ] {
         let run = |periods: usize, t: &mut Tally| {
             let p = path(name);
@@ -145,7 +147,7 @@ fn streaming_metrics_and_csv_rows_allocate_nothing_per_sample() {
         }
     }
 
-    for name in ["ffsgr_pd.toml", "ffsgr_smc.toml", "ffsgr_rasmc.toml", "mh24_rasmc.toml"] {
+    for name in ["ffsgr_pd.toml", "ffsgr_smc.toml", "ffsgr_rasmc.toml", "mh24_rasmc.toml", "snake50_pd.toml"] {
         let run = |periods: usize, t: &mut Tally| {
             let p = path(name);
             let sc = Scenario::load(&p, &[]).unwrap();

@@ -2,6 +2,10 @@
 //!
 //! - `rnea_{6,7}dof`, `aba_{6,7}dof`, `crba_{6,7}dof`: one call on the MH-24-class (6) and
 //!   iiwa14-class (7) arms of `models/`, cycling through 64 random states;
+//! - `rnea_7dof_heap`, `aba_7dof_heap`, `crba_7dof_heap`: the same 7-DOF calls on the heap-sized
+//!   model (`chain::heap`, `ChainModelDyn::from_fixed`): the cost of runtime-sized storage;
+//! - `rnea_50dof_heap`, `aba_50dof_heap`, `crba_50dof_heap`: the 50-joint DH snake of
+//!   `models/snake50_dh.toml` (the heap-sized path of `scenarios/snake50_pd.toml`);
 //! - `pd_loop_7dof_20s_1khz`: 20 s at 1 kHz of PD with gravity compensation (RNEA) on the 7-DOF
 //!   arm, one RK4 step (4 ABA) per control period, through `simulator::simulate` (trace recorded).
 //!   `benches/pinocchio_bench.py` runs the same loop against Pinocchio from Python.
@@ -14,11 +18,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
 use dzlab_core::control::Pd;
-use dzlab_core::dynamics::chain::{self, ChainData, ChainModel};
+use dzlab_core::dynamics::chain::{self, ChainData, ChainDataDyn, ChainModel, ChainModelDyn, heap};
 use dzlab_sim::plant::{Plant, State};
 use dzlab_sim::signal::{JointSignals, Sine, SumOfSines};
 use dzlab_sim::simulator::{SimConfig, simulate};
-use dzlab_sim::urdf::ChainDescription;
+use dzlab_sim::urdf::{ChainDescription, DhSpec};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -33,6 +37,14 @@ fn load<const N: usize>(file: &str) -> ChainModel<N> {
 
 /// Deterministic pseudo-random states in [−1, 1] (xorshift).
 fn states<const N: usize>() -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
+    states_dyn(N)
+        .into_iter()
+        .map(|(q, v, a)| (Vector::from_column_slice(&q), Vector::from_column_slice(&v), Vector::from_column_slice(&a)))
+        .collect()
+}
+
+/// The same states, `n` joints, as `Vec`s (for `n = N` the values of [`states`]).
+fn states_dyn(n: usize) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let mut s = 0x9E37_79B9_7F4A_7C15u64;
     let mut r = move || {
         s ^= s << 13;
@@ -42,12 +54,44 @@ fn states<const N: usize>() -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
     };
     (0..64)
         .map(|_| {
-            let q = Vector::<N>::from_fn(|_, _| 3.0 * r());
-            let v = Vector::<N>::from_fn(|_, _| 2.0 * r());
-            let a = Vector::<N>::from_fn(|_, _| 5.0 * r());
+            let q: Vec<f64> = (0..n).map(|_| 3.0 * r()).collect();
+            let v: Vec<f64> = (0..n).map(|_| 2.0 * r()).collect();
+            let a: Vec<f64> = (0..n).map(|_| 5.0 * r()).collect();
             (q, v, a)
         })
         .collect()
+}
+
+/// RNEA, ABA and CRBA on a heap-sized model, named `{name}_heap`.
+fn algorithms_heap(c: &mut Criterion, m: &ChainModelDyn, name: &str) {
+    let xs = states_dyn(m.dof());
+    let mut d = ChainDataDyn::new(m.dof());
+    let mut tau = vec![0.0; m.dof()];
+    let mut k = 0usize;
+    c.bench_function(&format!("rnea_{name}_heap"), |b| {
+        b.iter(|| {
+            let (q, v, a) = &xs[k & 63];
+            k += 1;
+            black_box(heap::rnea(m, &mut d, black_box(q), black_box(v), black_box(a))[0]);
+        })
+    });
+    c.bench_function(&format!("aba_{name}_heap"), |b| {
+        b.iter(|| {
+            let (q, v, a) = &xs[k & 63];
+            k += 1;
+            for (t, a) in tau.iter_mut().zip(a) {
+                *t = a * 10.0;
+            }
+            black_box(heap::aba(m, &mut d, black_box(q), black_box(v), black_box(&tau))[0]);
+        })
+    });
+    c.bench_function(&format!("crba_{name}_heap"), |b| {
+        b.iter(|| {
+            let (q, _, _) = &xs[k & 63];
+            k += 1;
+            black_box(heap::crba(m, &mut d, black_box(q))[(0, 0)]);
+        })
+    });
 }
 
 fn algorithms<const N: usize>(c: &mut Criterion, file: &str) {
@@ -108,6 +152,13 @@ fn pd_loop(c: &mut Criterion) {
 fn benches(c: &mut Criterion) {
     algorithms::<6>(c, "mh24_class.urdf");
     algorithms::<7>(c, "iiwa14_class.urdf");
+    algorithms_heap(c, &ChainModelDyn::from_fixed(&load::<7>("iiwa14_class.urdf")), "7dof");
+    let snake = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/snake50_dh.toml");
+    let text = std::fs::read_to_string(&snake).unwrap();
+    let m =
+        DhSpec::from_toml_str(&text, "snake50_dh.toml").and_then(|d| d.model_dyn()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.dof(), 50);
+    algorithms_heap(c, &m, "50dof");
     pd_loop(c);
 }
 

@@ -42,7 +42,7 @@ pub trait JointArith {
     /// `out = x + k a`.
     fn axpy(out: &mut Self, x: &Self, k: &Self, a: Real);
     /// `out = x + (k₁ + (k₂ + k₃) 2 + k₄) w`.
-    fn rk4_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real);
+    fn stage_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real);
 }
 
 impl<const N: usize> JointArith for Vector<N> {
@@ -51,7 +51,7 @@ impl<const N: usize> JointArith for Vector<N> {
         *out = x + k * a;
     }
     #[inline(always)]
-    fn rk4_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real) {
+    fn stage_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real) {
         *out = x + (k[0] + (k[1] + k[2]) * 2.0 + k[3]) * w;
     }
 }
@@ -64,7 +64,7 @@ impl JointArith for [Real] {
         }
     }
     #[inline(always)]
-    fn rk4_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real) {
+    fn stage_sum(out: &mut Self, x: &Self, k: [&Self; 4], w: Real) {
         for i in 0..out.len() {
             out[i] = x[i] + (k[0][i] + (k[1][i] + k[2][i]) * 2.0 + k[3][i]) * w;
         }
@@ -128,8 +128,8 @@ pub fn rk4_in<V: JointArith + ?Sized, A: StagesIn<V>>(
     V::axpy(d4, dq, a3, h);
     accel.accel_into::<3>(qs, d4, a4);
     let w = h / 6.0;
-    V::rk4_sum(q_out, q, [dq, d2, d3, d4], w);
-    V::rk4_sum(dq_out, dq, [a1, a2, a3, a4], w);
+    V::stage_sum(q_out, q, [dq, d2, d3, d4], w);
+    V::stage_sum(dq_out, dq, [a1, a2, a3, a4], w);
 }
 
 /// [`Stages`] as the [`StagesIn`] of a fixed-size state.

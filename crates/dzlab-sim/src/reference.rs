@@ -250,18 +250,72 @@ impl<const N: usize> ReferenceTable<N> {
     /// continuous). `time` is strictly increasing \[s\] and must cover `[0, periods T]`;
     /// `joints[j]` holds joint `j`'s values \[rad\] at those times (checked by the scenario layer).
     pub fn from_samples(time: &[f64], joints: &[Vec<f64>; N], control_period: f64, periods: usize) -> Self {
-        let ms: [Vec<f64>; N] = core::array::from_fn(|j| natural_spline(time, &joints[j]));
-        let samples = (0..=periods)
+        Self::from_table(&ReferenceTableDyn::from_samples(time, joints, control_period, periods))
+    }
+
+    /// The same table in fixed-size samples (`table.joints()` must be `N`).
+    pub fn from_table(table: &ReferenceTableDyn) -> Self {
+        assert_eq!(table.joints(), N, "ReferenceTable::from_table: joint count");
+        let samples = (0..table.len())
             .map(|k| {
-                let x = k as f64 * control_period;
-                let (mut q, mut dq, mut ddq) = (Vector::<N>::zeros(), Vector::<N>::zeros(), Vector::<N>::zeros());
-                for j in 0..N {
-                    (q[j], dq[j], ddq[j]) = spline_eval(time, &joints[j], &ms[j], x);
-                }
-                (q, dq, ddq)
+                let (q, dq, ddq) = table.row(k);
+                (Vector::from_column_slice(q), Vector::from_column_slice(dq), Vector::from_column_slice(ddq))
             })
             .collect();
         Self { samples }
+    }
+}
+
+/// A tabulated reference of any joint count (the heap-sized chains'; [`ReferenceTable`] is its
+/// fixed-size form): row `k` is the sample at `t_k = k T`, stored row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceTableDyn {
+    joints: usize,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    ddq: Vec<f64>,
+}
+
+impl ReferenceTableDyn {
+    /// Interpolates tabulated joint values onto the control grid `t_k = k T`, `k = 0 … periods`,
+    /// by a natural cubic spline per joint, as [`ReferenceTable::from_samples`] (which is this
+    /// table in fixed-size samples).
+    pub fn from_samples(time: &[f64], joints: &[Vec<f64>], control_period: f64, periods: usize) -> Self {
+        let n = joints.len();
+        let ms: Vec<Vec<f64>> = joints.iter().map(|y| natural_spline(time, y)).collect();
+        let size = (periods + 1) * n;
+        let (mut q, mut dq, mut ddq) = (vec![0.0; size], vec![0.0; size], vec![0.0; size]);
+        for k in 0..=periods {
+            let x = k as f64 * control_period;
+            for j in 0..n {
+                (q[k * n + j], dq[k * n + j], ddq[k * n + j]) = spline_eval(time, &joints[j], &ms[j], x);
+            }
+        }
+        Self { joints: n, q, dq, ddq }
+    }
+
+    /// Joints per sample.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+
+    /// Samples in the table.
+    pub fn len(&self) -> usize {
+        self.q.len().checked_div(self.joints).unwrap_or(0)
+    }
+
+    /// `true` when the table has no sample.
+    pub fn is_empty(&self) -> bool {
+        self.q.is_empty()
+    }
+
+    /// Sample `k` (the last one for `k` beyond the table): `(q_d, q̇_d, q̈_d)` of every joint.
+    #[inline]
+    pub fn row(&self, k: usize) -> (&[f64], &[f64], &[f64]) {
+        let n = self.joints;
+        let k = k.min(self.len() - 1);
+        let r = k * n..(k + 1) * n;
+        (&self.q[r.clone()], &self.dq[r.clone()], &self.ddq[r])
     }
 }
 

@@ -48,7 +48,7 @@ use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::precision::{self, Precision, SingleCtl};
-use crate::reference::{CartesianLine, Reference, ReferenceTable};
+use crate::reference::{CartesianLine, Reference, ReferenceTable, ReferenceTableDyn};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
 use crate::urdf::{ChainDescription, DhSpec, InertiaPolicy, UrdfError, UrdfOptions};
@@ -1195,17 +1195,18 @@ impl Scenario {
             }
         };
         let reference = match &self.reference {
-            ReferenceSpec::Sines(s) => HeapReference { signals: v.signal_list("reference", s, n)?, recurrence: true },
-            ReferenceSpec::Tagged(ReferenceKindSpec::Sines { evaluation, joints }) => HeapReference {
+            ReferenceSpec::Sines(s) => {
+                HeapReference::Sines { signals: v.signal_list("reference", s, n)?, recurrence: true }
+            }
+            ReferenceSpec::Tagged(ReferenceKindSpec::Sines { evaluation, joints }) => HeapReference::Sines {
                 signals: v.signal_list("reference.joints", joints, n)?,
                 recurrence: *evaluation == SinesEvaluationSpec::Recurrence,
             },
-            ReferenceSpec::Tagged(other) => {
-                let kind = match other {
-                    ReferenceKindSpec::Table { .. } => "table",
-                    _ => "cartesian_line",
-                };
-                return Err(beyond("reference.kind", format!("\"{kind}\""), "\"sines\""));
+            ReferenceSpec::Tagged(ReferenceKindSpec::Table { file, time, columns }) => {
+                HeapReference::Table(self.reference_table(v, (file, time, columns), n, periods)?)
+            }
+            ReferenceSpec::Tagged(ReferenceKindSpec::CartesianLine { .. }) => {
+                return Err(beyond("reference.kind", "\"cartesian_line\"".into(), "\"sines\" or \"table\""));
             }
         };
         let q0 = v.joint_values("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)", n)?;
@@ -1498,6 +1499,39 @@ impl Scenario {
         })
     }
 
+    /// A `kind = "table"` reference for `n` joints on the grid of `periods` control periods: the
+    /// CSV read and checked (its columns, times covering the run, strictly increasing), each
+    /// joint a natural cubic spline sampled at `k T`.
+    fn reference_table(
+        &self,
+        v: &Validator,
+        (file, time, columns): (&str, &str, &[String]),
+        n: usize,
+        periods: usize,
+    ) -> Result<ReferenceTableDyn, ScenarioError> {
+        let dt = self.timing.control_period;
+        if columns.len() != n {
+            return Err(v.count_of("reference.columns", columns.len(), n));
+        }
+        let (t, cols, name) = read_csv_columns(v, "reference.file", file, time, columns)?;
+        let end = periods as f64 * dt;
+        if t.len() < 2 || t[0] > 0.0 || t[t.len() - 1] < end * (1.0 - 1e-12) {
+            return Err(v.invalid(
+                "reference.file",
+                format!("{name} with times {:?} … {:?}", t.first(), t.last()),
+                &format!("at least 2 rows covering [0, duration = {end}] s"),
+            ));
+        }
+        if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(v.invalid(
+                &format!("reference.file `{time}` row {}", i + 2),
+                t[i + 1],
+                "strictly increasing times",
+            ));
+        }
+        Ok(ReferenceTableDyn::from_samples(&t, &cols, dt, periods))
+    }
+
     /// The reference on the grid of `periods` control periods, and the IK's largest Cartesian
     /// error \[m\] for a `cartesian_line`.
     fn reference<const N: usize>(
@@ -1520,27 +1554,8 @@ impl Scenario {
                 ))
             }
             ReferenceSpec::Tagged(ReferenceKindSpec::Table { file, time, columns }) => {
-                if columns.len() != N {
-                    return Err(v.count_of("reference.columns", columns.len(), N));
-                }
-                let (t, cols, name) = read_csv_columns(v, "reference.file", file, time, columns)?;
-                let end = periods as f64 * dt;
-                if t.len() < 2 || t[0] > 0.0 || t[t.len() - 1] < end * (1.0 - 1e-12) {
-                    return Err(v.invalid(
-                        "reference.file",
-                        format!("{name} with times {:?} … {:?}", t.first(), t.last()),
-                        &format!("at least 2 rows covering [0, duration = {end}] s"),
-                    ));
-                }
-                if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
-                    return Err(v.invalid(
-                        &format!("reference.file `{time}` row {}", i + 2),
-                        t[i + 1],
-                        "strictly increasing times",
-                    ));
-                }
-                let cols: [Vec<f64>; N] = core::array::from_fn(|j| cols[j].clone());
-                Ok((Reference::Table(ReferenceTable::from_samples(&t, &cols, dt, periods)), None))
+                let tab = self.reference_table(v, (file, time, columns), N, periods)?;
+                Ok((Reference::Table(ReferenceTable::from_table(&tab)), None))
             }
             ReferenceSpec::Tagged(ReferenceKindSpec::CartesianLine {
                 start,

@@ -59,6 +59,44 @@ fn the_heap_path_equals_the_fixed_path_bit_for_bit() {
     }
 }
 
+/// A `table` reference (a CSV of time and seven joint columns, natural cubic splines onto the
+/// control grid): the heap path samples the same table as the fixed path, bit for bit.
+#[test]
+fn a_table_reference_agrees_too() {
+    let dir = temp("table");
+    let csv = dir.join("ref.csv");
+    let mut text = String::from("t,a,b,c,d,e,f,g\n");
+    for i in 0..=45 {
+        let t = i as f64 * 0.05;
+        let row: Vec<String> =
+            (0..7).map(|j| format!("{}", 0.3 * (t * (1.0 + 0.2 * j as f64)).sin() + 0.05 * j as f64)).collect();
+        text.push_str(&format!("{t},{}\n", row.join(",")));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let file = root().join("scenarios/iiwa_pd.toml");
+    let set = vec![
+        "duration=2.0".to_string(),
+        format!(
+            "reference={{ kind = \"table\", file = {:?}, time = \"t\", columns = [\"a\", \"b\", \"c\", \"d\", \"e\", \"f\", \"g\"] }}",
+            csv.display().to_string()
+        ),
+    ];
+    let s = load(&file, &set);
+    let name = file.display().to_string();
+    let (a, b) = (s.build_arm(&name).unwrap().run(), s.build_heap_arm(&name).unwrap().run());
+    assert_eq!(a.termination.kind(), "completed");
+    assert!(a.trace.len() > 1000);
+    assert_eq!(bits(&a.trace), bits(&b.trace), "the heap path's table reference differs");
+    // The reference column is the table's spline, not a constant.
+    let qref = |k: usize| a.trace.row(k)[3];
+    assert!(
+        (qref(0) - 0.0).abs() < 1e-12 && (qref(1000) - 0.3 * 1f64.sin()).abs() < 1e-3,
+        "{} {}",
+        qref(0),
+        qref(1000)
+    );
+}
+
 /// A disturbance entering with `sign = "plus"` and a reference evaluated directly, as tagged
 /// tables, on the heap and fixed paths alike.
 #[test]

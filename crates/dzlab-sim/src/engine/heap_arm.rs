@@ -11,13 +11,14 @@
 //! sample and the loop allocates nothing.
 //!
 //! What runs here: `[controller] kind = "pd"`, ideal sensors, `rk4` integration, sum-of-sines
-//! references (`recurrence` or `direct`) and disturbances; the scenario layer refuses the rest for
+//! (`recurrence` or `direct`) and `table` references, sum-of-sines disturbances; the scenario layer refuses the rest for
 //! such a chain, naming the field.
 
 use super::arm::{arm_row_is_finite, column_names_n};
 use super::{Check, System, Timing, check_box};
 use crate::engine::arm::Limits;
 use crate::plant::DisturbanceSign;
+use crate::reference::ReferenceTableDyn;
 use crate::signal::{OscillatorBank, SumOfSines};
 use dzlab_core::actuator::{Actuator, joint_friction};
 use dzlab_core::control::PdDyn;
@@ -27,14 +28,20 @@ use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
 use crate::plant::NET_OF_STAGE;
 
-/// A joint reference of sums of sines (one per joint).
+/// A joint reference of any joint count.
 #[derive(Debug, Clone, PartialEq)]
-pub struct HeapReference {
-    /// One signal per joint.
-    pub signals: Vec<SumOfSines>,
-    /// `true`: the rotation recurrence on the control grid (as [`crate::reference::Reference::Sines`]);
-    /// `false`: direct evaluation at `k T` (as `SinesExact`).
-    pub recurrence: bool,
+pub enum HeapReference {
+    /// Sums of sines, one per joint.
+    Sines {
+        /// One signal per joint.
+        signals: Vec<SumOfSines>,
+        /// `true`: the rotation recurrence on the control grid (as
+        /// [`crate::reference::Reference::Sines`]); `false`: direct evaluation at `k T` (as
+        /// `SinesExact`).
+        recurrence: bool,
+    },
+    /// One sample per control tick (as [`crate::reference::Reference::Table`]).
+    Table(ReferenceTableDyn),
 }
 
 /// The heap-sized plant: `M(q) q̈ + C q̇ + G + F(q̇) = u_D ± τ_d(t)`.
@@ -139,10 +146,12 @@ impl System for HeapArmSystem<'_> {
             q_ref: z(),
             dq_ref: z(),
             ddq_ref: z(),
-            reference: self
-                .reference
-                .recurrence
-                .then(|| OscillatorBank::new(&self.reference.signals, self.timing.control_period)),
+            reference: match self.reference {
+                HeapReference::Sines { signals, recurrence: true } => {
+                    Some(OscillatorBank::new(signals, self.timing.control_period))
+                }
+                _ => None,
+            },
             k: 0,
             disturbance: OscillatorBank::new(&self.plant.disturbance, 0.5 * h),
             net: [z(), z(), z()],
@@ -155,16 +164,22 @@ impl System for HeapArmSystem<'_> {
 
     fn sample(&self, ctx: &mut HeapArmContext, _k: usize, t: f64, row: &mut [f64]) {
         let n = ctx.q.len();
-        match &mut ctx.reference {
-            Some(o) => {
+        match (&mut ctx.reference, self.reference) {
+            (Some(o), _) => {
                 o.eval_into(&mut ctx.q_ref, &mut ctx.dq_ref, &mut ctx.ddq_ref);
                 o.advance();
             }
-            None => {
+            (None, HeapReference::Sines { signals, .. }) => {
                 let tk = ctx.k as f64 * self.timing.control_period;
-                for (j, s) in self.reference.signals.iter().enumerate() {
+                for (j, s) in signals.iter().enumerate() {
                     (ctx.q_ref[j], ctx.dq_ref[j], ctx.ddq_ref[j]) = s.eval(tk);
                 }
+            }
+            (None, HeapReference::Table(tab)) => {
+                let (q, dq, ddq) = tab.row(ctx.k);
+                ctx.q_ref.copy_from_slice(q);
+                ctx.dq_ref.copy_from_slice(dq);
+                ctx.ddq_ref.copy_from_slice(ddq);
             }
         }
         ctx.k += 1;

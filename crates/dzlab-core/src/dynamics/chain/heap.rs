@@ -14,7 +14,7 @@ use super::ChainModel;
 use super::algorithms::{aba_ref, coriolis_matrix_ref, crba_ref, forward_kinematics_ref, jacobian_ref, rnea_ref};
 use super::model::{ChainError, DhLink, JointKind, dh_row};
 use super::spatial::{ArticulatedInertia, Force, Inertia, Motion, Se3, V3};
-use super::view::{AbaRef, ChainRef, KinematicsRef, RneaRef, first_singular_joint, validation_q};
+use super::view::{AbaRef, ChainRef, KinematicsRef, RneaRef, chain_ref, first_singular_joint, validation_q};
 use alloc::vec;
 use alloc::vec::Vec;
 use nalgebra::{DMatrix, Matrix6};
@@ -79,23 +79,7 @@ impl ChainModelDyn {
             self.velocity.len(),
         ];
         assert!(lens.iter().all(|&l| l == n), "ChainModelDyn: arrays of different lengths");
-        ChainRef {
-            parent: &self.parent,
-            kind: &self.kind,
-            axis: &self.axis,
-            placement: &self.placement,
-            inertia: &self.inertia,
-            armature: &self.armature,
-            viscous: &self.viscous,
-            coulomb: &self.coulomb,
-            lower: &self.lower,
-            upper: &self.upper,
-            effort: &self.effort,
-            velocity: &self.velocity,
-            gravity: self.gravity,
-            tool: self.tool,
-            tool_body: self.tool_body,
-        }
+        chain_ref!(self)
     }
 
     /// The heap form of a fixed-size model (same arrays).

@@ -260,27 +260,36 @@ pub struct KinematicsRef<'a> {
     pub ycrb: &'a mut [Inertia],
 }
 
+/// `ChainRef` borrowing the fields of a model that has them under the same names (the fixed-size
+/// `ChainModel<N>`'s arrays and the heap-sized `ChainModelDyn`'s `Vec`s coerce to the slices).
+macro_rules! chain_ref {
+    ($m:expr) => {
+        ChainRef {
+            parent: &$m.parent,
+            kind: &$m.kind,
+            axis: &$m.axis,
+            placement: &$m.placement,
+            inertia: &$m.inertia,
+            armature: &$m.armature,
+            viscous: &$m.viscous,
+            coulomb: &$m.coulomb,
+            lower: &$m.lower,
+            upper: &$m.upper,
+            effort: &$m.effort,
+            velocity: &$m.velocity,
+            gravity: $m.gravity,
+            tool: $m.tool,
+            tool_body: $m.tool_body,
+        }
+    };
+}
+pub(crate) use chain_ref;
+
 impl<const N: usize> ChainModel<N> {
     /// The model's arrays, borrowed.
     #[inline(always)]
     pub fn view(&self) -> ChainRef<'_> {
-        ChainRef {
-            parent: &self.parent,
-            kind: &self.kind,
-            axis: &self.axis,
-            placement: &self.placement,
-            inertia: &self.inertia,
-            armature: &self.armature,
-            viscous: &self.viscous,
-            coulomb: &self.coulomb,
-            lower: &self.lower,
-            upper: &self.upper,
-            effort: &self.effort,
-            velocity: &self.velocity,
-            gravity: self.gravity,
-            tool: self.tool,
-            tool_body: self.tool_body,
-        }
+        chain_ref!(self)
     }
 }
 

@@ -275,7 +275,8 @@ pub const MAX_CHAIN_JOINTS: usize = 7;
 
 /// Largest joint count of a heap-sized chain: loading validates the mass matrix by a dense
 /// Cholesky factorisation, `O(n³)` (≈ 3·10⁹ operations, a few seconds, at this size); a file
-/// with more joints is rejected with an error naming it.
+/// with more joints is rejected with an error naming it, counted right after parsing (before any
+/// `O(n²)` storage or `O(n³)` work).
 pub const MAX_HEAP_JOINTS: usize = 2048;
 
 /// Resolves a path written in a scenario file: relative paths are taken from the scenario file's
@@ -1991,6 +1992,19 @@ impl Validator<'_> {
             message: one_line(&message),
         };
         let (text, name) = read_relative(self.file, file).map_err(|e| err(e.to_string()))?;
+        // The joint count is bounded before anything beyond parsing (validation is O(n³) in time
+        // and O(n²) in memory: a file of 10⁵ joints would otherwise run out of memory).
+        let too_many = |n: usize| {
+            if n > MAX_HEAP_JOINTS {
+                Err(self.invalid(
+                    &format!("{prefix}.file"),
+                    format!("{file} with {n} joints"),
+                    &format!("at most {MAX_HEAP_JOINTS} movable joints"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
         let mut desc = if let Some((tip, inertia)) = urdf {
             let options = UrdfOptions { tip: tip.clone(), inertia, ..UrdfOptions::default() };
             ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
@@ -2002,9 +2016,12 @@ impl Validator<'_> {
                 e => err(format!("{name}: {e}")),
             })?
         } else {
-            DhSpec::from_toml_str(&text, &name).map_err(|e| err(format!("{name}: {e}")))?
+            let spec = DhSpec::parse(&text, &name).map_err(|e| err(format!("{name}: {e}")))?;
+            too_many(spec.links.len())?;
+            spec.description().map_err(|e| err(format!("{name}: {e}")))?
         };
         let n = desc.dof();
+        too_many(n)?;
         if armature.len() != n {
             return Err(self.invalid(
                 &format!("{prefix}.armature"),

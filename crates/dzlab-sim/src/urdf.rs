@@ -827,9 +827,15 @@ fn default_kind() -> String {
 impl DhSpec {
     /// Parses a TOML DH description (`file` names it in errors).
     pub fn from_toml_str(text: &str, file: &str) -> Result<ChainDescription, UrdfError> {
-        let spec: DhSpec = toml::from_str(text)
-            .map_err(|e| UrdfError::Parse { file: file.into(), message: e.message().replace('\n', " ") })?;
-        spec.description()
+        Self::parse(text, file)?.description()
+    }
+
+    /// The table of a TOML DH description, not yet checked as a chain (`file` names it in
+    /// errors): linear in the number of rows, so a caller can bound `links.len()` before
+    /// [`Self::description`] validates the mass matrix (`O(n³)`).
+    pub fn parse(text: &str, file: &str) -> Result<DhSpec, UrdfError> {
+        toml::from_str(text)
+            .map_err(|e| UrdfError::Parse { file: file.into(), message: e.message().replace('\n', " ") })
     }
 
     /// The chain of this table.

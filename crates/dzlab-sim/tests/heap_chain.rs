@@ -228,7 +228,16 @@ fn the_heap_path_refuses_what_it_does_not_run() {
         assert!(e.starts_with(&format!("{name}: `{field}`")), "{set}: {e}");
         assert!(e.contains("for a chain of 12 joints"), "{set}: {e}");
     }
-    let big = snake(&dir, MAX_HEAP_JOINTS + 1, "pd");
-    let e = Scenario::load(&big, &[]).and_then(|s| s.build_arm(&big.display().to_string())).unwrap_err().to_string();
-    assert!(e.contains("`plant.file`") && e.contains(&format!("at most {MAX_HEAP_JOINTS} movable joints")), "{e}");
+    // Beyond the limit, and far beyond it: refused by the count alone, before the mass-matrix
+    // validation (O(n³) time, O(n²) memory: 20 000 joints would take minutes and gigabytes).
+    for n in [MAX_HEAP_JOINTS + 1, 20_000] {
+        let big = snake(&dir, n, "pd");
+        let e =
+            Scenario::load(&big, &[]).and_then(|s| s.build_arm(&big.display().to_string())).unwrap_err().to_string();
+        assert!(
+            e.contains("`plant.file`")
+                && e.contains(&format!("with {n} joints: allowed at most {MAX_HEAP_JOINTS} movable joints")),
+            "{e}"
+        );
+    }
 }

@@ -4,8 +4,8 @@
 //! count is a run-time value (a 50- or 101-joint humanoid, a 1000-joint chain, without a stack
 //! of `N`-sized arrays); [`ChainDataDyn`] is its workspace, allocated once by
 //! [`ChainDataDyn::new`]. The functions of this module are the algorithms of the fixed-size
-//! ones, called on the heap arrays: the very same code ([`super::view`]), so for a model of `N`
-//! joints both forms give the same bits. Vectors are slices of the model's length (a slice of
+//! ones, called on the heap arrays: the very same code (written over the borrowed views,
+//! [`ChainRef`] and its workspaces), so for a model of `N` joints both forms give the same bits. Vectors are slices of the model's length (a slice of
 //! another length panics, as nalgebra's dimension checks do). After [`ChainDataDyn::new`] no call
 //! allocates.
 use crate::Real;

@@ -24,6 +24,8 @@
 use crate::Real;
 
 use crate::Vector;
+#[cfg(feature = "alloc")]
+use alloc::vec::Vec;
 
 /// Incremental encoder: quantises an angle to whole counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,14 +145,14 @@ impl<const N: usize> Differentiator<N> {
         let w = self.window;
         if self.filled < 2 * w + 1 {
             if self.filled > w {
-                let dq = (self.q[self.head] - self.q[self.back(w)]) / (w as Real * self.period);
+                let dq = backward_rate(self.q[self.head], self.q[self.back(w)], w as Real * self.period);
                 return (dq, Vector::zeros());
             }
             return (Vector::zeros(), Vector::zeros());
         }
         let (q0, q1, q2) = (self.q[self.head], self.q[self.back(w)], self.q[self.back(2 * w)]);
         let wt = w as Real * self.period;
-        ((q0 - q1) / wt, (q0 - q1 * 2.0 + q2) / (wt * wt))
+        (backward_rate(q0, q1, wt), (q0 - q1 * 2.0 + q2) / (wt * wt))
     }
 
     /// Centred estimates at sample `k − w` with the aligned command, once `2w + 1` angles and the
@@ -186,6 +188,14 @@ impl<const N: usize> Differentiator<N> {
             u_max: umax,
         })
     }
+}
+
+/// The backward difference `(q_k − q_{k−w}) / (w T)` of angles (one joint, or every joint of a
+/// vector), `wt = w T` \[s\]: the velocity estimate of [`Differentiator::backward`] and of
+/// [`JointSensorsDyn`].
+#[inline(always)]
+fn backward_rate<V: core::ops::Sub<Output = V> + core::ops::Div<Real, Output = V>>(q_new: V, q_old: V, wt: Real) -> V {
+    (q_new - q_old) / wt
 }
 
 /// Largest delay a [`DelayLine`] of capacity `CAPACITY` holds is `CAPACITY − 1` samples.
@@ -310,6 +320,93 @@ impl JointSensors {
     }
 }
 
+/// [`JointSensors`] for an arm of any joint count (heap-sized, `alloc`): the same stage, encoder
+/// → velocity → delay, on `n` joints held in `Vec`s sized once by [`JointSensorsDyn::new`]; for
+/// `n = N` it gives [`JointSensors::measure`]'s values bit for bit. [`Self::measure`] allocates
+/// nothing.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone)]
+pub struct JointSensorsDyn {
+    sensors: JointSensors,
+    n: usize,
+    wt: Real,
+    /// Measured angles of the last `2w + 1` samples, `CAP` rows of `n` (backward differences).
+    angles: Vec<Real>,
+    angle_head: usize,
+    filled: usize,
+    /// `(q_meas, q̇_meas)` of the last `delay + 1` samples, rows of `2n`.
+    line: Vec<Real>,
+    line_head: usize,
+}
+
+#[cfg(feature = "alloc")]
+impl JointSensorsDyn {
+    /// The state at the start of a run of `n = q0.len()` joints, sample period `period` \[s\],
+    /// initial state `(q0, dq0)` (as [`JointSensors::initial_state`]).
+    pub fn new(sensors: JointSensors, period: Real, q0: &[Real], dq0: &[Real]) -> Self {
+        let n = q0.len();
+        assert_eq!(dq0.len(), n, "JointSensorsDyn: q0 and dq0 of different lengths");
+        let window = match sensors.velocity {
+            VelocitySource::Exact => 0,
+            VelocitySource::BackwardDifference { window } => {
+                assert!((1..=MAX_WINDOW).contains(&window) && period > 0.0, "bad differentiator settings");
+                window
+            }
+        };
+        let rows = sensors.delay + 1;
+        let mut line = alloc::vec![0.0; rows * 2 * n];
+        for row in line.chunks_exact_mut(2 * n) {
+            for j in 0..n {
+                row[j] = sensors.encoder.measure(q0[j]);
+                row[n + j] = if window > 0 { 0.0 } else { dq0[j] };
+            }
+        }
+        Self {
+            sensors,
+            n,
+            wt: window as Real * period,
+            angles: alloc::vec![0.0; if window > 0 { CAP * n } else { 0 }],
+            angle_head: 0,
+            filled: 0,
+            line,
+            line_head: 0,
+        }
+    }
+
+    /// What the controller sees at this sample of the plant state `(q, q̇)`, written into
+    /// `(q_out, dq_out)`.
+    #[inline]
+    pub fn measure(&mut self, q: &[Real], dq: &[Real], q_out: &mut [Real], dq_out: &mut [Real]) {
+        let n = self.n;
+        let rows = self.line.len() / (2 * n).max(1);
+        self.line_head = (self.line_head + 1) % rows;
+        let head = self.line_head * 2 * n;
+        if let VelocitySource::BackwardDifference { window } = self.sensors.velocity {
+            // As Differentiator::push_angle then backward().0.
+            self.angle_head = (self.angle_head + 1) % CAP;
+            self.filled = (self.filled + 1).min(CAP);
+            let now = self.angle_head * n;
+            let old = ((self.angle_head + CAP - window) % CAP) * n;
+            for j in 0..n {
+                let q_m = self.sensors.encoder.measure(q[j]);
+                self.angles[now + j] = q_m;
+                self.line[head + j] = q_m;
+                self.line[head + n + j] =
+                    if self.filled > window { backward_rate(q_m, self.angles[old + j], self.wt) } else { 0.0 };
+            }
+        } else {
+            for j in 0..n {
+                self.line[head + j] = self.sensors.encoder.measure(q[j]);
+                self.line[head + n + j] = dq[j];
+            }
+        }
+        // As DelayLine::push: what was sent `delay` samples ago arrives now.
+        let seen = ((self.line_head + rows - self.sensors.delay) % rows) * 2 * n;
+        q_out.copy_from_slice(&self.line[seen..seen + n]);
+        dq_out.copy_from_slice(&self.line[seen + n..seen + 2 * n]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -386,5 +483,30 @@ mod tests {
         assert!(JointSensors::IDEAL.is_ideal() && !s.is_ideal());
         assert!(JointSensors::new(Encoder::EXACT, VelocitySource::Exact, 64).is_err());
         assert!(JointSensors::new(Encoder::EXACT, VelocitySource::BackwardDifference { window: 0 }, 0).is_err());
+    }
+
+    #[cfg(feature = "alloc")]
+    #[test]
+    fn heap_sized_sensors_equal_the_fixed_size_ones() {
+        for (ppr, velocity, delay) in [
+            (0, VelocitySource::Exact, 0),
+            (500, VelocitySource::Exact, 2),
+            (1000, VelocitySource::BackwardDifference { window: 1 }, 0),
+            (5000, VelocitySource::BackwardDifference { window: 3 }, 5),
+        ] {
+            let s = JointSensors::new(Encoder::new(ppr, true), velocity, delay).unwrap();
+            let (q0, dq0) = (Vector::<3>::new(0.1, -0.2, 0.3), Vector::<3>::new(1.0, 2.0, -3.0));
+            let mut fixed = s.initial_state(0.002, &q0, &dq0);
+            let mut heap = JointSensorsDyn::new(s, 0.002, q0.as_slice(), dq0.as_slice());
+            let (mut qh, mut dqh) = ([0.0; 3], [0.0; 3]);
+            for k in 0..40 {
+                let t = k as Real * 0.002;
+                let q = Vector::<3>::new(libm::sin(3.0 * t), libm::cos(2.0 * t) - 1.0, 0.3 + t);
+                let dq = Vector::<3>::new(3.0 * libm::cos(3.0 * t), -2.0 * libm::sin(2.0 * t), 1.0);
+                let (qf, dqf) = s.measure(&mut fixed, &q, &dq);
+                heap.measure(q.as_slice(), dq.as_slice(), &mut qh, &mut dqh);
+                assert_eq!((qf.as_slice(), dqf.as_slice()), (&qh[..], &dqh[..]), "{ppr} {velocity:?} {delay}, k = {k}");
+            }
+        }
     }
 }

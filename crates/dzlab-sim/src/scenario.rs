@@ -1162,13 +1162,6 @@ impl Scenario {
             return Err(beyond("timing.integration", "\"discrete_eq10\"".into(), "\"rk4\""));
         }
         let sensors = v.sensors(&self.sensor)?;
-        if !sensors.is_ideal() {
-            return Err(beyond(
-                "sensor",
-                "a non-ideal sensor".into(),
-                "ppr = 0, velocity = \"exact\", delay_samples = 0 (the controller reads the state)",
-            ));
-        }
         let chain_model = |prefix: &str, d: &ChainDescription| {
             d.model_dyn().map_err(|e| ScenarioError::File {
                 file: v.file.into(),
@@ -1251,6 +1244,7 @@ impl Scenario {
             },
             plant: HeapPlant { model, coulomb, viscous, disturbance, sign },
             actuators,
+            sensors,
             controller,
             reference,
             q0,
@@ -2366,6 +2360,8 @@ pub struct HeapBuilt {
     pub plant: HeapPlant,
     /// Actuators, one per joint.
     pub actuators: Vec<Actuator>,
+    /// The measurement stage, the same on every joint.
+    pub sensors: JointSensors,
     /// Controller.
     pub controller: PdDyn,
     /// Reference.
@@ -2387,6 +2383,7 @@ impl HeapBuilt {
         HeapArmSystem {
             plant: &self.plant,
             actuators: &self.actuators,
+            sensors: &self.sensors,
             controller: &self.controller,
             reference: &self.reference,
             q0: &self.q0,

@@ -76,8 +76,21 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         ("ffsgr_rasmc.toml", sensing.clone()),
         ("mh24_rasmc.toml", vec![]),
         ("iiwa_pd.toml", sensing),
-        // 50 joints: the heap-sized path (its buffers sized once, at setup).
+        // 50 joints: the heap-sized path (its buffers sized once, at setup), also behind sensors.
         ("snake50_pd.toml", vec![]),
+        // (Encoder and differentiated velocity, no delay: with the 3-sample delay as well the
+        // snake's light tip links under this PD diverge within 0.1 s, a fact of the loop.)
+        (
+            "snake50_pd.toml",
+            [
+                "sensor.ppr=5000",
+                "sensor.quadrature=true",
+                "sensor.velocity=\"backward_difference\"",
+                "sensor.velocity_window=2",
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
     ] {
         let run = |periods: usize, t: &mut Tally| {
             let p = path(name);

@@ -27,8 +27,9 @@ fn bits(t: &Trace) -> Vec<Vec<u64>> {
 
 /// `iiwa_pd.toml` (7 joints), and the same with Coulomb and viscous friction, a disturbance on
 /// every joint added to the input, dead zones and saturation, a directly evaluated reference, two
-/// plant sub-steps per period and no gravity compensation: the heap path's trace equals the
-/// fixed-size path's bit for bit, row by row.
+/// plant sub-steps per period and no gravity compensation, and behind sensors (encoder,
+/// differentiated velocity, delay): the heap path's trace equals the fixed-size path's bit for
+/// bit, row by row.
 #[test]
 fn the_heap_path_equals_the_fixed_path_bit_for_bit() {
     let file = root().join("scenarios/iiwa_pd.toml");
@@ -44,6 +45,16 @@ fn the_heap_path_equals_the_fixed_path_bit_for_bit() {
                 .into(),
             "actuator[0].saturation=60.0".into(),
         ],
+        // The measurement stage: quantised angles, differentiated velocities, a delay.
+        vec![
+            "duration=2.0".into(),
+            "sensor.ppr=5000".into(),
+            "sensor.quadrature=true".into(),
+            "sensor.velocity=\"backward_difference\"".into(),
+            "sensor.velocity_window=2".into(),
+            "sensor.delay_samples=3".into(),
+        ],
+        vec!["duration=1.0".into(), "sensor.ppr=2048".into(), "sensor.delay_samples=1".into()],
     ];
     for set in &variants {
         let s = load(&file, set);
@@ -220,7 +231,6 @@ fn the_heap_path_refuses_what_it_does_not_run() {
     assert!(!e.contains('\n'));
     let path = snake(&dir, 12, "pd");
     for (set, field) in [
-        ("sensor.ppr=4096", "sensor"),
         ("controller.precision=\"f32\"", "controller.precision"),
         ("timing.integration=\"discrete_eq10\"", "timing.integration"),
     ] {

@@ -10,7 +10,8 @@
 //! fixed-size loop's trace bit for bit (tested); the context is allocated once before the first
 //! sample and the loop allocates nothing.
 //!
-//! What runs here: `[controller] kind = "pd"`, ideal sensors, `rk4` integration, sum-of-sines
+//! What runs here: `[controller] kind = "pd"`, the `[sensor]` stage (encoder, exact or
+//! differentiated velocity, delay), `rk4` integration, sum-of-sines
 //! (`recurrence` or `direct`) and `table` references, sum-of-sines disturbances; the scenario layer refuses the rest for
 //! such a chain, naming the field.
 
@@ -24,6 +25,7 @@ use dzlab_core::actuator::{Actuator, joint_friction};
 use dzlab_core::control::PdDyn;
 use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
 use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
+use dzlab_core::sensor::{JointSensors, JointSensorsDyn};
 
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.
 use crate::plant::NET_OF_STAGE;
@@ -66,6 +68,8 @@ pub struct HeapArmSystem<'a> {
     pub plant: &'a HeapPlant,
     /// Actuator chain per joint.
     pub actuators: &'a [Actuator],
+    /// The measurement stage ([`JointSensors::IDEAL`]: the controller sees the plant's state).
+    pub sensors: &'a JointSensors,
     /// The controller.
     pub controller: &'a PdDyn,
     /// The reference.
@@ -94,6 +98,10 @@ pub struct HeapArmContext {
     ddq_ref: Vec<f64>,
     reference: Option<OscillatorBank>,
     k: usize,
+    /// The measurement stage's state (`None` for ideal sensors) and what it gives the controller.
+    sensors: Option<JointSensorsDyn>,
+    q_meas: Vec<f64>,
+    dq_meas: Vec<f64>,
     disturbance: OscillatorBank,
     net: [Vec<f64>; 3],
     rhs: Vec<f64>,
@@ -153,6 +161,10 @@ impl System for HeapArmSystem<'_> {
                 _ => None,
             },
             k: 0,
+            sensors: (!self.sensors.is_ideal())
+                .then(|| JointSensorsDyn::new(*self.sensors, self.timing.control_period, self.q0, self.dq0)),
+            q_meas: z(),
+            dq_meas: z(),
             disturbance: OscillatorBank::new(&self.plant.disturbance, 0.5 * h),
             net: [z(), z(), z()],
             rhs: z(),
@@ -183,7 +195,14 @@ impl System for HeapArmSystem<'_> {
             }
         }
         ctx.k += 1;
-        self.controller.update_into(&mut ctx.controller_data, (&ctx.q, &ctx.dq), (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
+        let measured = match &mut ctx.sensors {
+            None => (&ctx.q[..], &ctx.dq[..]),
+            Some(s) => {
+                s.measure(&ctx.q, &ctx.dq, &mut ctx.q_meas, &mut ctx.dq_meas);
+                (&ctx.q_meas[..], &ctx.dq_meas[..])
+            }
+        };
+        self.controller.update_into(&mut ctx.controller_data, measured, (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
         for j in 0..n {
             ctx.tau[j] = self.actuators[j].output(ctx.u[j]);
         }

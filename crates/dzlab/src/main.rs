@@ -57,7 +57,7 @@ enum Command {
     /// Run one scenario over a grid of values (the product of every `--vary`), in parallel:
     /// sweep.csv and sweep.json in DIR (per run: the values, the termination, the metrics).
     Sweep {
-        /// Scenario file (TOML), of the kinds `dzlab run` takes for one arm (study A).
+        /// Scenario file (TOML), of any kind `dzlab run` takes.
         scenario: PathBuf,
         /// Output folder (created if missing).
         #[arg(long)]

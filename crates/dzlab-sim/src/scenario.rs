@@ -1138,6 +1138,18 @@ impl Scenario {
         }
     }
 
+    /// The loop's timing and divergence limits for `substeps` plant steps per period and
+    /// `periods` control periods.
+    fn sim_config(&self, substeps: usize, periods: usize) -> SimConfig {
+        SimConfig {
+            control_period: self.timing.control_period,
+            substeps,
+            periods,
+            max_abs_q: self.limits.max_abs_q,
+            max_abs_dq: self.limits.max_abs_dq,
+        }
+    }
+
     /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, on the heap ([`HeapBuilt`]): PD on the
     /// rigid-body chain, everything else of the scenario validated as for the fixed sizes; what
     /// the heap path does not run is refused naming the field.
@@ -1235,13 +1247,7 @@ impl Scenario {
         Ok(HeapBuilt {
             name: self.name.clone(),
             kind: self.controller.kind,
-            sim: SimConfig {
-                control_period: self.timing.control_period,
-                substeps,
-                periods,
-                max_abs_q: self.limits.max_abs_q,
-                max_abs_dq: self.limits.max_abs_dq,
-            },
+            sim: self.sim_config(substeps, periods),
             plant: HeapPlant { model, coulomb, viscous, disturbance, sign },
             actuators,
             sensors,
@@ -1390,13 +1396,7 @@ impl Scenario {
         Ok(ArmBuilt {
             name: self.name.clone(),
             kind: self.controller.kind,
-            sim: SimConfig {
-                control_period: self.timing.control_period,
-                substeps,
-                periods,
-                max_abs_q: self.limits.max_abs_q,
-                max_abs_dq: self.limits.max_abs_dq,
-            },
+            sim: self.sim_config(substeps, periods),
             plant: Plant { model, friction, disturbance, integration },
             actuators,
             sensors,

@@ -14,7 +14,9 @@ use super::ChainModel;
 use super::algorithms::{aba_ref, coriolis_matrix_ref, crba_ref, forward_kinematics_ref, jacobian_ref, rnea_ref};
 use super::model::{ChainError, DhLink, JointKind, dh_row};
 use super::spatial::{ArticulatedInertia, Force, Inertia, Motion, Se3, V3};
-use super::view::{AbaRef, ChainRef, KinematicsRef, RneaRef, chain_ref, first_singular_joint, validation_q};
+use super::view::{
+    AbaRef, ChainRef, KinematicsRef, RneaRef, chain_ref, first_singular_joint, kinematics_ref, validation_q,
+};
 use alloc::vec;
 use alloc::vec::Vec;
 use nalgebra::{DMatrix, Matrix6};
@@ -287,14 +289,7 @@ impl ChainDataDyn {
     }
 
     fn kinematics(&mut self) -> KinematicsRef<'_> {
-        KinematicsRef {
-            li_m_i: &mut self.li_m_i,
-            o_m_i: &mut self.o_m_i,
-            s_world: &mut self.s_world,
-            ds_world: &mut self.ds_world,
-            v_world: &mut self.v_world,
-            ycrb: &mut self.ycrb,
-        }
+        kinematics_ref!(self)
     }
 }
 

@@ -326,21 +326,26 @@ impl<const N: usize> AbaData<N> {
     }
 }
 
+/// `KinematicsRef` borrowing the kinematic workspace of a `ChainData<N>` or a `ChainDataDyn`
+/// (the same field names; arrays and `Vec`s coerce to the slices).
+macro_rules! kinematics_ref {
+    ($d:expr) => {
+        KinematicsRef {
+            li_m_i: &mut $d.li_m_i,
+            o_m_i: &mut $d.o_m_i,
+            s_world: &mut $d.s_world,
+            ds_world: &mut $d.ds_world,
+            v_world: &mut $d.v_world,
+            ycrb: &mut $d.ycrb,
+        }
+    };
+}
+pub(crate) use kinematics_ref;
+
 impl<const N: usize> ChainData<N> {
     /// The kinematic workspace, borrowed, beside the mass and Coriolis matrices.
     #[inline(always)]
     pub fn kinematics(&mut self) -> (KinematicsRef<'_>, &mut crate::Matrix<N>, &mut crate::Matrix<N>) {
-        (
-            KinematicsRef {
-                li_m_i: &mut self.li_m_i,
-                o_m_i: &mut self.o_m_i,
-                s_world: &mut self.s_world,
-                ds_world: &mut self.ds_world,
-                v_world: &mut self.v_world,
-                ycrb: &mut self.ycrb,
-            },
-            &mut self.mass,
-            &mut self.coriolis,
-        )
+        (kinematics_ref!(self), &mut self.mass, &mut self.coriolis)
     }
 }

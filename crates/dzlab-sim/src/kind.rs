@@ -3,21 +3,32 @@
 //! Every command (`run`, `compare`, `sweep`) first asks [`ScenarioKind::detect`]; the rule is
 //! explicit and its failures are one line naming the file, the field and the allowed values:
 //!
-//! - a top-level `[mode]` table marks a teleoperation scenario (study B, [`crate::teleop`]);
-//! - otherwise the file is an arm scenario ([`crate::scenario`]): study A, the chains and
-//!   study C (`[plant] kind = "two_link_inertial"`, `[controller] kind = "actor_critic"`, …);
-//! - a top-level `study` key (study C's files before they joined the arm schema) is an error
-//!   that says how to write the file now.
+//! - every file is one schema: `[plant] kind` says what is simulated. `"master_slave"` is study
+//!   B's rig of two arms and a delayed channel ([`crate::teleop`]); every other kind is one arm
+//!   ([`crate::scenario`]): study A, the chains and study C (`[plant] kind = "two_link_inertial"`,
+//!   `[controller] kind = "actor_critic"`, …). A `kind` that is none of them is one line listing
+//!   all five; a rig controller on an arm plant (or the reverse) names the plant kind it needs;
+//! - a top-level `study` key (study C's files before they joined the schema) or `[mode]` table
+//!   (study B's before) is an error that says how to write the file now.
 
 use crate::scenario::{ScenarioError, parse_toml};
 use std::path::Path;
+
+/// `[plant] kind` of study B's rig.
+pub const RIG_PLANT: &str = "master_slave";
+/// `[plant] kind` of one arm ([`crate::scenario::PlantSpec`]).
+pub const ARM_PLANTS: [&str; 4] = ["two_link", "two_link_inertial", "urdf", "dh"];
+/// `[controller] kind` of the rig ([`crate::teleop::RigControllerKind`]).
+pub const RIG_CONTROLLERS: [&str; 2] = ["excitation_pd", "teleop_passivity"];
+/// `[controller] kind` of one arm ([`crate::scenario::ControllerKind`]).
+pub const ARM_CONTROLLERS: [&str; 6] = ["pd", "smc", "rasmc", "discrete_pd", "robust_sat", "actor_critic"];
 
 /// The kinds of scenario file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ScenarioKind {
     /// One arm, its actuators and a controller (studies A and C, URDF/DH chains).
     Arm,
-    /// Study B (seed 001): a master–slave rig or its identification stage (`[mode]`).
+    /// Study B (seed 001): a master–slave rig or its identification stage (`[plant] kind = "master_slave"`).
     Teleop,
 }
 
@@ -45,10 +56,61 @@ impl ScenarioKind {
                     .into(),
             });
         }
-        if table.get("mode").is_some_and(|m| m.is_table()) {
-            return Ok(Self::Teleop);
+        if let Some(v) = table.get("mode") {
+            return Err(ScenarioError::Invalid {
+                file: file.into(),
+                field: "mode".into(),
+                value: if v.is_table() { "a table".into() } else { v.to_string() },
+                allowed: "no `[mode]` table: study B's files are scenarios of the one schema now ([plant] kind = \"master_slave\", \
+                          [actuator] with [[actuator.master]]/[[actuator.slave]], [initial] q, [controller] kind = \
+                          \"excitation_pd\" with [[reference]] and [estimator], or \"teleop_passivity\" with [channel], \
+                          [operator], [environment], [metrics]; see scenarios/teleop_stage*.toml)"
+                    .into(),
+            });
         }
-        Ok(Self::Arm)
+        let plant_kind = table.get("plant").and_then(|p| p.get("kind")).and_then(|k| k.as_str());
+        let controller_kind = table.get("controller").and_then(|c| c.get("kind")).and_then(|k| k.as_str());
+        let kind = match plant_kind {
+            Some(RIG_PLANT) => Self::Teleop,
+            Some(k) if !ARM_PLANTS.contains(&k) => {
+                return Err(ScenarioError::Invalid {
+                    file: file.into(),
+                    field: "plant.kind".into(),
+                    value: format!("{k:?}"),
+                    allowed: format!(
+                        "one of {} (one arm) or \"{RIG_PLANT}\" (study B's master-slave rig)",
+                        ARM_PLANTS.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ")
+                    ),
+                });
+            }
+            _ => Self::Arm,
+        };
+        let rig_controller = controller_kind.is_some_and(|k| RIG_CONTROLLERS.contains(&k));
+        if kind == Self::Arm && rig_controller {
+            return Err(ScenarioError::Invalid {
+                file: file.into(),
+                field: "controller.kind".into(),
+                value: format!("{:?}", controller_kind.unwrap_or_default()),
+                allowed: format!(
+                    "a controller of one arm with [plant] kind = {:?} (\"pd\", \"smc\", \"rasmc\", \"discrete_pd\", \
+                     \"robust_sat\", \"actor_critic\"); \"excitation_pd\" and \"teleop_passivity\" need [plant] kind = \"{RIG_PLANT}\"",
+                    plant_kind.unwrap_or("?")
+                ),
+            });
+        }
+        if kind == Self::Teleop && controller_kind.is_some_and(|k| !rig_controller && ARM_CONTROLLERS.contains(&k)) {
+            return Err(ScenarioError::Invalid {
+                file: file.into(),
+                field: "controller.kind".into(),
+                value: format!("{:?}", controller_kind.unwrap_or_default()),
+                allowed: format!(
+                    "\"excitation_pd\" (stage 1) or \"teleop_passivity\" (stage 2) with [plant] kind = \"{RIG_PLANT}\"; \
+                     the one-arm controllers need an arm plant ({})",
+                    ARM_PLANTS.join(", ")
+                ),
+            });
+        }
+        Ok(kind)
     }
 
     /// The kind of the file at `path`.
@@ -67,7 +129,30 @@ mod tests {
     #[test]
     fn kinds_are_told_apart_and_a_study_key_is_named() {
         assert_eq!(ScenarioKind::detect("name = \"a\"\n", "f").unwrap(), ScenarioKind::Arm);
-        assert_eq!(ScenarioKind::detect("[mode]\nkind = \"x\"\n", "f").unwrap(), ScenarioKind::Teleop);
+        assert_eq!(ScenarioKind::detect("[plant]\nkind = \"master_slave\"\n", "f").unwrap(), ScenarioKind::Teleop);
+        assert_eq!(ScenarioKind::detect("[plant]\nkind = \"dh\"\n", "f").unwrap(), ScenarioKind::Arm);
+        let e = ScenarioKind::detect("[mode]\nkind = \"x\"\n", "f.toml").unwrap_err().to_string();
+        assert!(e.starts_with("f.toml: `mode` = a table: allowed no `[mode]` table"), "{e}");
+        assert!(e.contains("[plant] kind = \"master_slave\""), "{e}");
+        let e = ScenarioKind::detect("[plant]\nkind = \"master_slav\"\n", "f.toml").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "f.toml: `plant.kind` = \"master_slav\": allowed one of \"two_link\", \"two_link_inertial\", \"urdf\", \"dh\" \
+             (one arm) or \"master_slave\" (study B's master-slave rig)"
+        );
+        let e =
+            ScenarioKind::detect("[plant]\nkind = \"two_link\"\n[controller]\nkind = \"teleop_passivity\"\n", "f.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.starts_with("f.toml: `controller.kind` = \"teleop_passivity\": allowed a controller of one arm"),
+            "{e}"
+        );
+        assert!(e.contains("need [plant] kind = \"master_slave\""), "{e}");
+        let e = ScenarioKind::detect("[plant]\nkind = \"master_slave\"\n[controller]\nkind = \"rasmc\"\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("f.toml: `controller.kind` = \"rasmc\": allowed \"excitation_pd\" (stage 1)"), "{e}");
         let e = ScenarioKind::detect("study = \"actor_critic\"\n", "f.toml").unwrap_err().to_string();
         assert!(e.starts_with("f.toml: `study` = \"actor_critic\": allowed no `study` key"), "{e}");
         assert!(e.contains("[controller] kind = \"actor_critic\""), "{e}");

@@ -980,11 +980,31 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
             message: e.to_string(),
         })?;
     }
-    T::deserialize(table).map_err(|e| ScenarioError::Parse {
+    T::deserialize(table.clone()).map_err(|e| ScenarioError::Parse {
         file: file.to_string(),
         location: format!(" (after --set {})", overrides.join(" --set ")),
-        message: one_line(e.message()),
+        message: one_line(e.message()) + &table_of_error::<T>(&table),
     })
+}
+
+/// ` (in `[header]`)`: the table a deserialization error of `table` is in, found by reading the
+/// table back from its own TOML text (where every value has a position); empty for a top-level
+/// key or when the text cannot locate it. Names the table of an error after `--set` overrides,
+/// whose values have no position in the scenario file.
+fn table_of_error<T: serde::de::DeserializeOwned>(table: &toml::Table) -> String {
+    let Ok(probe) = toml::to_string(table) else { return String::new() };
+    let Some(at) = toml::from_str::<T>(&probe).err().and_then(|e| e.span()).map(|s| s.start.min(probe.len())) else {
+        return String::new();
+    };
+    let line_end = probe[at..].find('\n').map_or(probe.len(), |i| at + i);
+    probe[..line_end]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .and_then(|h| h.find(']').map(|i| &h[..=i + usize::from(h.starts_with("[["))]))
+        .map(|h| format!(" (in `{h}`)"))
+        .unwrap_or_default()
 }
 
 impl Scenario {

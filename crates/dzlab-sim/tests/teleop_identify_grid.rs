@@ -1,5 +1,5 @@
 //! Stage 1 must not depend on a lucky initial guess (issue 10): the evidence gate
-//! (`mode.rls.gate = "evidence"`) identifies dead zones the study does not use — offsets 2–40 %
+//! (`estimator.gate = "evidence"`) identifies dead zones the study does not use — offsets 2–40 %
 //! of the command range, slopes 0.6–1.6, asymmetric — from the initial guesses `m = 1, h = 0`
 //! and twice the truth, with the 5000-ppr quadrature encoders of the built-in stage 1.
 //!
@@ -79,14 +79,14 @@ fn run(dz: (f64, f64, f64, f64), guess: (f64, f64)) -> (f64, Vec<DirectionStatus
 fn run_with(dz: (f64, f64, f64, f64), guess: (f64, f64), extra: &[&str]) -> (f64, Vec<DirectionStatus>) {
     let (mp, hp, mm, hm) = dz;
     let mut o = vec![
-        format!("mode.rls.slope0={}", guess.0),
-        format!("mode.rls.offset0={}", guess.1),
-        "mode.rls.stop_on_convergence=false".to_string(),
+        format!("estimator.slope0={}", guess.0),
+        format!("estimator.offset0={}", guess.1),
+        "estimator.stop_on_convergence=false".to_string(),
     ];
     for arm in ["master", "slave"] {
         for j in 0..2 {
             for (k, v) in [("slope_plus", mp), ("offset_plus", hp), ("slope_minus", mm), ("offset_minus", hm)] {
-                o.push(format!("{arm}.dead_zone[{j}].{k}={v}"));
+                o.push(format!("actuator.{arm}[{j}].{k}={v}"));
             }
         }
     }
@@ -132,7 +132,7 @@ fn the_momentum_form_removes_the_windowed_model_error() {
     let dz = (0.6, 30.0, 0.6, 30.0);
     let exact = ["sensor.ppr=0"];
     let (momentum, _) = run_with(dz, (1.0, 0.0), &exact);
-    let (centred, _) = run_with(dz, (1.0, 0.0), &[exact[0], "mode.rls.received_torque=\"centred\""]);
+    let (centred, _) = run_with(dz, (1.0, 0.0), &[exact[0], "estimator.received_torque=\"centred\""]);
     assert!(momentum < 0.05, "momentum form: {momentum} %");
     assert!(centred > 0.25, "centred form: {centred} %");
 }
@@ -157,9 +157,9 @@ fn the_estimate_capped_gate_depends_on_the_guess() {
         }
         w
     };
-    assert!(worst(&["mode.rls.gate=\"gated\"", "mode.rls.offset0=0"]) > 5.0);
-    assert!(worst(&["mode.rls.offset0=0"]) < 2.0);
-    assert!(worst(&["mode.rls.offset0=50"]) < 2.0);
+    assert!(worst(&["estimator.gate=\"gated\"", "estimator.offset0=0"]) > 5.0);
+    assert!(worst(&["estimator.offset0=0"]) < 2.0);
+    assert!(worst(&["estimator.offset0=50"]) < 2.0);
 }
 
 /// A direction the excitation never drives out of its band is reported `not excited`, and its
@@ -167,7 +167,7 @@ fn the_estimate_capped_gate_depends_on_the_guess() {
 #[test]
 fn a_direction_never_excited_is_reported_and_refused() {
     let p = scenarios().join("teleop_stage1.toml");
-    let o = vec!["master.dead_zone[1].offset_minus=99".to_string()];
+    let o = vec!["actuator.master[1].offset_minus=99".to_string()];
     let sc = TeleopScenario::load(&p, &o).unwrap();
     let b = sc.build(&p).unwrap();
     let id = b.run().identification.unwrap();
@@ -177,14 +177,12 @@ fn a_direction_never_excited_is_reported_and_refused() {
     // Stage 2 with these estimates inline: refused, naming the direction.
     let p2 = scenarios().join("teleop_stage2.toml");
     let mut sc2 = TeleopScenario::load(&p2, &[]).unwrap();
-    let dzlab_sim::teleop::ModeSpec::Teleoperation(t) = &mut sc2.mode else { panic!() };
-    let mut est = t.estimates.clone().unwrap();
+    let mut est = sc2.controller.estimates.clone().unwrap();
     est.unidentified = lines.clone();
-    t.estimates = Some(est);
+    sc2.controller.estimates = Some(est);
     let e = sc2.build(&p2).unwrap_err().to_string();
     assert!(e.contains("master joint 2 negative: not excited") && e.contains("allow_unidentified"), "{e}");
     assert!(!e.contains('\n'));
-    let dzlab_sim::teleop::ModeSpec::Teleoperation(t) = &mut sc2.mode else { panic!() };
-    t.allow_unidentified = true;
+    sc2.controller.allow_unidentified = true;
     sc2.build(&p2).unwrap();
 }

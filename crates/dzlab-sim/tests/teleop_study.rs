@@ -60,10 +60,10 @@ fn stage1_recovers_table1() {
     // (the evidence gate admits fewer samples than the estimate-capped gate did), so only the
     // error is asserted here; the study reports the stop times.
     let (x1, _) =
-        stage1_result(&["sensor.quadrature=false", "sensor.identification_window=10", "mode.rls.min_accel=1.5"]);
+        stage1_result(&["sensor.quadrature=false", "sensor.identification_window=10", "estimator.min_accel=1.5"]);
     assert!(x1 <= 5.0, "5000 ppr x1, window 10: {x1} %");
     // The literal split by the sign of tau is biased, and the bias is large: it is reported.
-    let lit = stage1_error(&["mode.rls.gate=\"literal\"", "sensor.ppr=0", "sensor.identification_window=1"]);
+    let lit = stage1_error(&["estimator.gate=\"literal\"", "sensor.ppr=0", "sensor.identification_window=1"]);
     assert!(lit > 10.0, "literal split unexpectedly unbiased: {lit} %");
 }
 
@@ -71,7 +71,7 @@ fn stage1_recovers_table1() {
 fn identify_recovers_a_logged_noisy_run() {
     let p = scenarios().join("teleop_stage1.toml");
     // Analogue noise on top of quantisation: the evidence gate's floor is raised with it.
-    let sc = TeleopScenario::load(&p, &["sensor.noise_std=0.0002".into(), "mode.rls.min_accel=2".into()]).unwrap();
+    let sc = TeleopScenario::load(&p, &["sensor.noise_std=0.0002".into(), "estimator.min_accel=2".into()]).unwrap();
     let b = sc.build(&p).unwrap();
     let r = b.run();
     let mut csv = Vec::new();
@@ -110,13 +110,16 @@ fn identify_recovers_a_logged_noisy_run() {
 #[test]
 fn unstable_mc_is_rejected_with_a_clear_message() {
     let p = scenarios().join("teleop_stage2.toml");
-    let e = TeleopScenario::load(&p, &["mode.controller.mc_master=[0.5, 0.05]".into()]).unwrap_err().to_string();
-    assert!(e.contains("mode.controller.mc_master") && e.contains("(0, 2)") && e.contains("eq. 19"), "{e}");
+    let e = TeleopScenario::load(&p, &["controller.passivity.mc_master=[0.5, 0.05]".into()]).unwrap_err().to_string();
+    assert!(e.contains("controller.passivity.mc_master") && e.contains("(0, 2)") && e.contains("eq. 19"), "{e}");
     assert!(!e.contains('\n'));
     // Without the acceleration feedback the same M_c is allowed (nothing feeds back).
     TeleopScenario::load(
         &p,
-        &["mode.controller.mc_master=[0.5, 0.05]".into(), "mode.controller.acceleration_feedback=false".into()],
+        &[
+            "controller.passivity.mc_master=[0.5, 0.05]".into(),
+            "controller.passivity.acceleration_feedback=false".into(),
+        ],
     )
     .unwrap();
 }
@@ -124,12 +127,12 @@ fn unstable_mc_is_rejected_with_a_clear_message() {
 #[test]
 fn scenario_errors_name_the_field() {
     let p = scenarios().join("teleop_stage2.toml");
-    let e = TeleopScenario::load(&p, &["mode.delay=0.007".into()]).unwrap_err().to_string();
-    assert!(e.contains("mode.delay") && e.contains("whole number"), "{e}");
-    let e = TeleopScenario::load(&p, &["mode.controller.bogus=1".into()]).unwrap_err().to_string();
+    let e = TeleopScenario::load(&p, &["channel.delay=0.007".into()]).unwrap_err().to_string();
+    assert!(e.contains("channel.delay") && e.contains("whole number"), "{e}");
+    let e = TeleopScenario::load(&p, &["controller.passivity.bogus=1".into()]).unwrap_err().to_string();
     assert!(e.contains("bogus"), "{e}");
-    let e = TeleopScenario::load(&p, &["master.dead_zone[1].slope_minus=-0.6".into()]).unwrap_err().to_string();
-    assert!(e.contains("master.dead_zone[1].slope_minus"), "{e}");
+    let e = TeleopScenario::load(&p, &["actuator.master[1].slope_minus=-0.6".into()]).unwrap_err().to_string();
+    assert!(e.contains("actuator.master[1].slope_minus"), "{e}");
     let e = TeleopScenario::load(&p, &["sensor.identification_window=40".into()]).unwrap_err().to_string();
     assert!(e.contains("sensor.identification_window"), "{e}");
 }
@@ -149,7 +152,7 @@ fn study_produces_tables_and_claims() {
     assert!(s.cases.iter().filter(|c| c.contact).all(|c| c.torque.is_some()));
 }
 
-/// Stage 1's parameters file loads into a stage-2 scenario through `mode.estimates_file`
+/// Stage 1's parameters file loads into a stage-2 scenario through `controller.estimates_file`
 /// (relative to the scenario), and gives the same run as the same values inline.
 #[test]
 fn stage1_params_file_loads_into_stage2() {
@@ -158,19 +161,15 @@ fn stage1_params_file_loads_into_stage2() {
     std::fs::create_dir_all(&dir).unwrap();
     s.save(&dir.join("params.toml")).unwrap();
     let text = std::fs::read_to_string(scenarios().join("teleop_stage2.toml")).unwrap();
-    let a = text.find("\n[mode.estimates]\n").unwrap();
+    let a = text.find("\n[controller.estimates]\n").unwrap();
     let b = text.find("# The paper gives none").unwrap();
-    let file_text = format!("{}\n{}", &text[..a], &text[b..]).replace(
-        "[mode]\nkind = \"teleoperation\"\n",
-        "[mode]\nkind = \"teleoperation\"\nestimates_file = \"params.toml\"\n",
-    );
+    let file_text = format!("{}\n{}", &text[..a], &text[b..])
+        .replace("kind = \"teleop_passivity\"", "kind = \"teleop_passivity\"\nestimates_file = \"params.toml\"");
     let p = dir.join("stage2.toml");
     std::fs::write(&p, file_text).unwrap();
     let from_file = TeleopScenario::load(&p, &[]).unwrap_or_else(|e| panic!("{e}")).build(&p).unwrap().run();
     let mut inline = TeleopScenario::load(&scenarios().join("teleop_stage2.toml"), &[]).unwrap();
-    if let dzlab_sim::teleop::ModeSpec::Teleoperation(t) = &mut inline.mode {
-        t.estimates = Some(s.clone());
-    }
+    inline.controller.estimates = Some(s.clone());
     let inline_run = inline.build(&scenarios().join("teleop_stage2.toml")).unwrap().run();
     assert_eq!(from_file.trace, inline_run.trace);
     let _ = std::fs::remove_dir_all(&dir);
@@ -201,13 +200,13 @@ fn labels_and_bases_follow_the_scenarios() {
     let defaults: Vec<&str> = s.sensitivity.iter().filter(|v| v.is_default).map(|v| v.label.as_str()).collect();
     assert_eq!(defaults, ["alpha_shape = 15.0 1/s"]);
     let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
-    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=6.9".to_string()), "{:?}", half.overrides);
+    assert!(half.overrides.contains(&"actuator.master[0].offset_plus=6.9".to_string()), "{:?}", half.overrides);
 
     let s = study_with(&[
-        "master.dead_zone[0].offset_plus=20.0",
-        "mode.rls.offset0=30.0",
-        "mode.metrics_start=0.25",
-        "mode.controller.alpha_shape=[12.0, 12.0]",
+        "actuator.master[0].offset_plus=20.0",
+        "estimator.offset0=30.0",
+        "metrics.sync_start=0.25",
+        "controller.passivity.alpha_shape=[12.0, 12.0]",
         "reproduce.delays=[0.0, 0.01, 0.02]",
         "reproduce.claim_delay=0.01",
         "reproduce.worst_delay=0.02",
@@ -221,7 +220,7 @@ fn labels_and_bases_follow_the_scenarios() {
     assert!(s.labels.contact.contains("slave joint 1"), "{}", s.labels.contact);
     // Every stage-1 label states its own initial guess (the variants that set one keep theirs).
     for v in &s.stage1 {
-        let own = if v.overrides.iter().any(|o| o.starts_with("mode.rls.offset0")) { "" } else { "h0 = 30," };
+        let own = if v.overrides.iter().any(|o| o.starts_with("estimator.offset0")) { "" } else { "h0 = 30," };
         assert!(v.label.contains(own), "{}", v.label);
         let truth = v.rows.iter().find(|r| r.arm == "master" && r.joint == 1 && r.parameter == "offset_plus");
         assert_eq!(truth.unwrap().truth, 20.0);
@@ -237,15 +236,15 @@ fn labels_and_bases_follow_the_scenarios() {
     assert_eq!(defaults, ["alpha_shape = 12.0 1/s"]);
     // The scaled-truth rows scale the scenario's own truth, on both stages.
     let half = s.sensitivity.iter().find(|v| v.label.starts_with("dead-band offsets x0.5")).unwrap();
-    assert!(half.overrides.contains(&"master.dead_zone[0].offset_plus=10".to_string()), "{:?}", half.overrides);
+    assert!(half.overrides.contains(&"actuator.master[0].offset_plus=10".to_string()), "{:?}", half.overrides);
     let c = s.claims.iter().find(|c| c.id == "worst_case_15ms_op_joint2").unwrap();
     assert!(c.claim.contains("ours at 20 ms"), "{}", c.claim);
     let c = s.claims.iter().find(|c| c.id == "torque_sync_halved").unwrap();
     assert!(c.claim.contains("ours at 20 ms") && c.claim.contains("slave joint 1"), "{}", c.claim);
 }
 
-/// A missing or unknown field inside `[mode]` is reported in the table that has it, with that
-/// table's line (before, every such error read "in `[mode]`").
+/// A missing or unknown field is reported in the table that has it, with that table's line, with
+/// and without `--set` overrides (every table is a plain struct whose `kind` is a field).
 #[test]
 fn missing_fields_name_their_table() {
     let cut = |name: &str, key: &str| {
@@ -256,26 +255,59 @@ fn missing_fields_name_their_table() {
     let line_of = |text: &str, header: &str| text.lines().position(|l| l.trim() == header).unwrap() + 1;
     let (t, _) = cut("teleop_stage2.toml", "gamma_shape");
     let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
-    let l = line_of(&t, "[mode.controller]");
-    assert_eq!(e, format!("s2.toml:{l}:1: missing field `gamma_shape` in `[mode.controller]`"));
-    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &["mode.delay=0.01".into()]).unwrap_err().to_string();
-    assert!(e.contains("missing field `gamma_shape` in `[mode.controller]`") && e.contains("--set mode.delay"), "{e}");
+    let l = line_of(&t, "[controller.passivity]");
+    assert!(e.starts_with(&format!("s2.toml:{l}:1: missing field `gamma_shape`")), "{e}");
+    assert!(e.contains("[controller.passivity]") && !e.contains('\n'), "{e}");
+    let e = TeleopScenario::from_toml_str(&t, "s2.toml", &["channel.delay=0.01".into()]).unwrap_err().to_string();
+    assert!(e.contains("missing field `gamma_shape`") && e.contains("[controller.passivity]"), "{e}");
+    assert!(e.contains("--set channel.delay"), "{e}");
     let (t, _) = cut("teleop_stage2.toml", "damping = [0.03");
     let e = TeleopScenario::from_toml_str(&t, "s2.toml", &[]).unwrap_err().to_string();
-    assert!(e.contains("missing field `damping` in `[mode.operator]`"), "{e}");
+    assert!(e.contains("missing field `damping`") && e.contains("[operator]"), "{e}");
     let (t, _) = cut("teleop_stage1.toml", "stop_threshold");
     let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
-    assert!(e.contains("missing field `stop_threshold` in `[mode.rls]`"), "{e}");
+    assert!(e.contains("missing field `stop_threshold`") && e.contains("[estimator]"), "{e}");
     let (_, t) = cut("teleop_stage1.toml", "-");
-    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &["mode.rls.bogus=1".into()]).unwrap_err().to_string();
-    assert!(e.contains("unknown field `bogus`") && e.contains("in `[mode.rls]`"), "{e}");
-    // Errors outside [mode] keep their own position.
+    let e = TeleopScenario::from_toml_str(&t, "s1.toml", &["estimator.bogus=1".into()]).unwrap_err().to_string();
+    assert!(e.contains("unknown field `bogus`") && e.contains("[estimator]"), "{e}");
     let (t, _) = cut("teleop_stage1.toml", "gain = 0.015");
     let e = TeleopScenario::from_toml_str(&t, "s1.toml", &[]).unwrap_err().to_string();
-    assert!(e.contains("missing field `gain`") && !e.contains("[mode"), "{e}");
+    assert!(e.contains("missing field `gain`") && e.contains("[actuator]"), "{e}");
 }
 
-/// `[arm]` takes the general two-link model (centres of mass, link inertias, rotor inertias) and
+/// A table of the other stage, or a stage's missing table, is one line naming it and the
+/// controller kind it belongs to.
+#[test]
+fn stage_tables_belong_to_their_controller_kind() {
+    let p = scenarios().join("teleop_stage2.toml");
+    let e = TeleopScenario::load(&p, &["estimator={ kind = \"dead_zone_rls\", lambda = 1.0, p0 = 1e6, slope0 = 1.0, offset0 = 25.0, gate = \"literal\", min_speed = 0.05, received_torque = \"momentum\", stop_threshold = 0.05, stop_on_convergence = true }".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`estimator` = given") && e.contains("absent with controller.kind = \"teleop_passivity\""),
+        "{e}"
+    );
+    assert!(e.contains("belongs to controller.kind = \"excitation_pd\"") && !e.contains('\n'), "{e}");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let a = text.find("\n[channel]").unwrap();
+    let b = text.find("\n[metrics]").unwrap();
+    let no_channel = format!("{}{}", &text[..a], &text[b..]);
+    let e = TeleopScenario::from_toml_str(&no_channel, "s2.toml", &[])
+        .and_then(|sc| sc.build(std::path::Path::new("s2.toml")).map(|_| ()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("s2.toml: `channel` = missing: allowed a `[channel]` table (required with controller.kind = \"teleop_passivity\")"), "{e}");
+    let p1 = scenarios().join("teleop_stage1.toml");
+    let e = TeleopScenario::load(&p1, &["channel={ delay = 0.005 }".into()]).unwrap_err().to_string();
+    assert!(e.contains("`channel` = given") && e.contains("absent with controller.kind = \"excitation_pd\""), "{e}");
+    let e = TeleopScenario::load(&p1, &["controller.kind=\"teleop_passivity\"".into()]).unwrap_err().to_string();
+    assert!(
+        e.contains("`reference` = given") && e.contains("absent with controller.kind = \"teleop_passivity\""),
+        "{e}"
+    );
+}
+
+/// `[plant]` takes the general two-link model (centres of mass, link inertias, rotor inertias) and
 /// joint friction; point masses stay expressible in it (`lc = l`, `i = 0`), and a file with point
 /// masses only keeps the point-mass model (the frozen hashes hold its numbers bit for bit).
 #[test]
@@ -286,11 +318,11 @@ fn arm_takes_the_general_two_link_model_and_friction() {
     let point = TeleopScenario::load(&p, &[]).unwrap().build(&p).unwrap();
     assert!(matches!(point.arm.links, dzlab_sim::teleop::ArmLinks::PointMass(_)));
     let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let same = set(&["arm.lc1=0.25", "arm.lc2=0.2", "arm.i1=0.0", "arm.i2=0.0"]);
+    let same = set(&["plant.lc1=0.25", "plant.lc2=0.2", "plant.i1=0.0", "plant.i2=0.0"]);
     let general = TeleopScenario::load(&p, &same).unwrap().build(&p).unwrap();
     assert!(matches!(general.arm.links, dzlab_sim::teleop::ArmLinks::General { .. }));
     let (m1, m2, l1, l2, lc1, lc2, i1, i2, r) = (0.6, 0.25, 0.25, 0.2, 0.1, 0.12, 2e-3, 8e-4, [3e-3, 1e-3]);
-    let full = set(&["arm.lc1=0.1", "arm.lc2=0.12", "arm.i1=2e-3", "arm.i2=8e-4", "arm.rotor=[3e-3, 1e-3]"]);
+    let full = set(&["plant.lc1=0.1", "plant.lc2=0.12", "plant.i1=2e-3", "plant.i2=8e-4", "plant.rotor=[3e-3, 1e-3]"]);
     let rich = TeleopScenario::load(&p, &full).unwrap().build(&p).unwrap();
     for q2 in [0.0, 0.7, 2.0, -2.9] {
         let (q, dq) = (Vector::<2>::new(0.3, q2), Vector::<2>::new(-0.4, 1.1));
@@ -309,18 +341,18 @@ fn arm_takes_the_general_two_link_model_and_friction() {
         let _ = l2;
     }
     // All four of lc1, lc2, i1, i2 or none.
-    let e = TeleopScenario::load(&p, &set(&["arm.lc1=0.1"])).unwrap_err().to_string();
-    assert!(e.contains("`arm.lc2` = missing") && !e.contains('\n'), "{e}");
-    let e = TeleopScenario::load(&p, &set(&["arm.rotor=[-1e-3, 0.0]"])).unwrap_err().to_string();
-    assert!(e.contains("arm.rotor[0]"), "{e}");
+    let e = TeleopScenario::load(&p, &set(&["plant.lc1=0.1"])).unwrap_err().to_string();
+    assert!(e.contains("`plant.lc2` = missing") && !e.contains('\n'), "{e}");
+    let e = TeleopScenario::load(&p, &set(&["plant.rotor=[-1e-3, 0.0]"])).unwrap_err().to_string();
+    assert!(e.contains("plant.rotor[0]"), "{e}");
     // Friction acts on the plant and is known to the identifier's received torque: stage 1 still
     // identifies the dead zones, and the trace differs from the frictionless one.
-    let fr = set(&["arm.friction={ coulomb = [0.02, 0.01], viscous = [0.01, 0.005] }"]);
+    let fr = set(&["plant.friction={ coulomb = [0.02, 0.01], viscous = [0.01, 0.005] }"]);
     let with = TeleopScenario::load(&p, &fr).unwrap().build(&p).unwrap();
-    let e = TeleopScenario::load(&p, &set(&["arm.friction={ coulomb = [-0.02, 0.0], viscous = [0.0, 0.0] }"]))
+    let e = TeleopScenario::load(&p, &set(&["plant.friction={ coulomb = [-0.02, 0.0], viscous = [0.0, 0.0] }"]))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("arm.friction.coulomb[0]"), "{e}");
+    assert!(e.contains("plant.friction.coulomb[0]"), "{e}");
     let (r0, r1) = (point.run(), with.run());
     assert_ne!(r0.trace, r1.trace);
     let id = r1.identification.unwrap();
@@ -344,9 +376,9 @@ fn arm_takes_the_general_two_link_model_and_friction() {
 fn mc_bound_is_a_parameter() {
     let p = scenarios().join("teleop_stage2.toml");
     // The default M_c has eigenvalues in [0.21, 1.53]: admitted below 2 and 1.6, refused below 1.4.
-    TeleopScenario::load(&p, &["mode.controller.mc_bound=1.6".into()]).unwrap();
-    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=1.4".into()]).unwrap_err().to_string();
-    assert!(e.contains("mode.controller.mc_master") && e.contains("(0, 1.4)"), "{e}");
-    let e = TeleopScenario::load(&p, &["mode.controller.mc_bound=2.5".into()]).unwrap_err().to_string();
-    assert!(e.contains("mode.controller.mc_bound") && e.contains("(0, 2]"), "{e}");
+    TeleopScenario::load(&p, &["controller.passivity.mc_bound=1.6".into()]).unwrap();
+    let e = TeleopScenario::load(&p, &["controller.passivity.mc_bound=1.4".into()]).unwrap_err().to_string();
+    assert!(e.contains("controller.passivity.mc_master") && e.contains("(0, 1.4)"), "{e}");
+    let e = TeleopScenario::load(&p, &["controller.passivity.mc_bound=2.5".into()]).unwrap_err().to_string();
+    assert!(e.contains("controller.passivity.mc_bound") && e.contains("(0, 2]"), "{e}");
 }

@@ -614,7 +614,7 @@ fn metrics_table(runs: &[Value]) -> String {
 // ---- the commands' pages -------------------------------------------------------------------
 
 /// Name/value rows of a resolved scenario (TOML text): its top-level values and the `kind` of
-/// each table (`plant.kind`, `controller.kind`, `mode.kind`, …) and the `timing` values.
+/// each table (`plant.kind`, `controller.kind`, `estimator.kind`, …) and the `timing` values.
 pub fn scenario_summary(toml_text: &str) -> Vec<(String, String)> {
     let Ok(t) = toml::from_str::<toml::Table>(toml_text) else { return Vec::new() };
     let show = |v: &toml::Value| match v {
@@ -844,7 +844,7 @@ pub fn write_compare_runs(
     let teleops: Vec<(&str, &dzlab_sim::Trace, f64, f64)> = runs
         .iter()
         .filter_map(|r| match r {
-            AnyRun::Teleop { scenario, run, .. } => Some((r.name(), &run.trace, scenario.arm.l1, scenario.arm.l2)),
+            AnyRun::Teleop { scenario, run, .. } => Some((r.name(), &run.trace, scenario.plant.l1, scenario.plant.l2)),
             AnyRun::Arm(_) => None,
         })
         .collect();

@@ -188,7 +188,7 @@ enum Command {
         angle: Option<String>,
         /// Write the parameters file even when a direction was not identified (not excited or
         /// not converged), listing them under `unidentified` (stage 2 then refuses it unless
-        /// `mode.allow_unidentified = true`). Without it such a log exits with status 1 and
+        /// `controller.allow_unidentified = true`). Without it such a log exits with status 1 and
         /// writes nothing.
         #[arg(long)]
         allow_partial: bool,

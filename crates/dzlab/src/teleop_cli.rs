@@ -138,7 +138,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let p2 = inputs.read("teleop_stage2.toml").map_err(|e| anyhow!("{e}"))?;
     let base2 =
         TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[])).map_err(|e| anyhow!("{e}"))?;
-    write_outputs(out, &study, base2.arm.l1, base2.arm.l2)?;
+    write_outputs(out, &study, base2.plant.l1, base2.plant.l2)?;
     print_report(&study);
     let held = study.claims.iter().filter(|c| c.holds).count();
     let mut report = json!({
@@ -175,7 +175,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         shown.push((c.name.as_str(), &c.trace));
     }
     let title = "Successive poses (as Fig. 10): master (blue) and slave (red, dashed)";
-    let poses: Vec<_> = crate::html::poses::teleop(title, base2.arm.l1, base2.arm.l2, &shown).into_iter().collect();
+    let poses: Vec<_> = crate::html::poses::teleop(title, base2.plant.l1, base2.plant.l2, &shown).into_iter().collect();
     crate::html::write_study(out, &report, &poses, since)?;
     println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
     Ok(ExitCode::SUCCESS)
@@ -442,7 +442,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
         resolved: &sc.to_toml(),
         termination: r.termination.describe(),
         metrics: page_metrics,
-        poses: crate::html::poses::teleop(title, sc.arm.l1, sc.arm.l2, &[(&sc.name, &r.trace)]),
+        poses: crate::html::poses::teleop(title, sc.plant.l1, sc.plant.l2, &[(&sc.name, &r.trace)]),
     };
     crate::html::write_run(out, &page, since)?;
     println!("wrote {}", out.display());
@@ -493,7 +493,10 @@ pub fn identify_settings(scenario: Option<&Path>) -> Result<IdentifySettings> {
     };
     let b = sc.build(&scenario).map_err(|e| anyhow!("{e}"))?;
     IdentifySettings::from_built(&b).ok_or_else(|| {
-        anyhow!("{}: `mode.kind` must be \"identification\" (the RLS settings come from it)", scenario.display())
+        anyhow!(
+            "{}: `controller.kind` must be \"excitation_pd\" (stage 1: the RLS settings come from its [estimator])",
+            scenario.display()
+        )
     })
 }
 

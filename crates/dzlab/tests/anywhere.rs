@@ -120,7 +120,7 @@ fn a_set_key_no_run_of_the_study_has_is_an_error_naming_it() {
     let d = TempDir::new("bad-set");
     for (study, key) in [
         ("ffsgr", "controller.estimator.k3"),
-        ("teleop", "mode.rls.lambdaa"),
+        ("teleop", "estimator.lambdaa"),
         ("actor-critic", "controller.nope"),
         ("ffsgr-6dof", "controller.estimator.k3"),
     ] {
@@ -173,9 +173,9 @@ fn identify_without_scenario_uses_the_built_in_stage_1() {
 fn teleop_set_applies_to_the_stage_whose_file_has_the_key() {
     let d = TempDir::new("teleop-set");
     ok(&dzlab(&d.0, &["reproduce", "teleop", "--out", "a"]));
-    ok(&dzlab(&d.0, &["reproduce", "teleop", "--out", "b", "--set", "mode.controller.alpha_shape=[10.0, 10.0]"]));
+    ok(&dzlab(&d.0, &["reproduce", "teleop", "--out", "b", "--set", "controller.passivity.alpha_shape=[10.0, 10.0]"]));
     let (a, b) = (report(&d.0.join("a")), report(&d.0.join("b")));
-    // Stage 1 has no [mode.controller]: its runs are unchanged; stage 2's change.
+    // Stage 1 has no [controller.passivity]: its runs are unchanged; stage 2's change.
     assert_eq!(a["stage1"], b["stage1"]);
     assert_ne!(a["cases"], b["cases"]);
     // The sensitivity row that is now the base case is marked default.

@@ -47,11 +47,11 @@ fn sweep_teleop_stage2_rows_equal_dzlab_run() {
         "--set",
         "duration=1.0",
         "--vary",
-        "mode.delay=0.005,0.015",
+        "channel.delay=0.005,0.015",
     ]);
     ok(&o);
     let rows = csv(&out.join("sweep.csv"));
-    assert_eq!(rows[0][..4], ["run", "mode.delay", "termination", "sync_max_deg_1"]);
+    assert_eq!(rows[0][..4], ["run", "channel.delay", "termination", "sync_max_deg_1"]);
     assert_eq!(rows.len(), 3);
     let run_out = temp("run-teleop");
     ok(&dzlab(&[
@@ -63,7 +63,7 @@ fn sweep_teleop_stage2_rows_equal_dzlab_run() {
         "--set",
         "duration=1.0",
         "--set",
-        "mode.delay=0.015",
+        "channel.delay=0.015",
     ]));
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run_out.join("metrics.json")).unwrap()).unwrap();

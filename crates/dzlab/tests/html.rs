@@ -322,7 +322,7 @@ fn compare_sweep_and_montecarlo_write_reports() {
         "--set",
         "duration=2.5",
         "--vary",
-        "mode.delay=0.005,0.01",
+        "channel.delay=0.005,0.01",
     ]);
     for line in stdout.lines().filter(|l| l.contains("sync_max_deg_1")) {
         let v = line.split("sync_max_deg_1 ").nth(1).unwrap().split_whitespace().next().unwrap();

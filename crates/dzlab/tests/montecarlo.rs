@@ -265,14 +265,14 @@ fn teleop_and_actor_critic_files_work() {
             "--seed",
             "1",
             "--draw",
-            "arm.m2=normal(0.25, 0.02, 0.2, 0.3)",
+            "plant.m2=normal(0.25, 0.02, 0.2, 0.3)",
             "--draw",
-            "master.dead_zone[1].offset_plus=uniform(12, 14)",
+            "actuator.master[1].offset_plus=uniform(12, 14)",
         ],
         None,
     ));
     let csv = std::fs::read_to_string(out.join("montecarlo.csv")).unwrap();
-    assert!(csv.starts_with("draw,arm.m2,master.dead_zone[1].offset_plus,termination,sync_max_deg_1,"), "{csv}");
+    assert!(csv.starts_with("draw,plant.m2,actuator.master[1].offset_plus,termination,sync_max_deg_1,"), "{csv}");
     let r = rows(&out);
     assert_eq!(r.len(), 4);
     assert!(r.iter().all(|r| r["termination"] == "completed" && r["metrics"]["sync_error"].is_object()));

@@ -52,7 +52,7 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
         "--set",
         "sensor.noise_std=0.0002",
         "--set",
-        "mode.rls.min_accel=2",
+        "estimator.min_accel=2",
         "--no-plots",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -4,7 +4,7 @@
 //!    truth) under the PD excitation (16), and the file's variants of it (encoder, window, gate,
 //!    initial guess: `[[reproduce.variant]]`).
 //! 2. **Stage 2** (`teleop_stage2.toml`, with stage 1's estimates substituted into
-//!    `[mode.estimates]`): sync error with IDZ off and on at the file's delays for each of its
+//!    `[controller.estimates]`): sync error with IDZ off and on at the file's delays for each of its
 //!    operator cases; a Fig. 11-like run (IDZ switched on mid-run); contact with the file's object
 //!    on the slave (torque-sync error, Fig. 13); a sensitivity section.
 //!
@@ -22,7 +22,7 @@ use crate::simulator::Termination;
 use crate::teleop::identify::{confidence_to_linear, to_linear};
 use crate::teleop::params::DeadZoneParams;
 use crate::teleop::run::{Identification, TeleopRun};
-use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ModeSpec, ReceivedTorqueSpec, TeleopScenario};
+use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ReceivedTorqueSpec, RigControllerKind, TeleopScenario};
 use crate::trace::Trace;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -296,7 +296,7 @@ pub struct OperatorCase {
     pub name: String,
     /// In words (claims, headings).
     pub label: String,
-    /// `mode.operator.active` of the case.
+    /// `operator.active` of the case.
     pub active: Vec<bool>,
 }
 
@@ -372,7 +372,7 @@ pub struct Stage2Study {
     pub operator: Vec<OperatorCase>,
     /// Name of the operator case whose IDZ-on run at `claim_delay` is traced (Fig. 9, poses).
     pub traced_operator: String,
-    /// The object the slave touches in the contact cases (`[mode.environment]` form).
+    /// The object the slave touches in the contact cases (`[environment]` form).
     pub contact: EnvironmentSpec,
     /// The Fig. 11 run.
     pub fig11: Fig11Spec,
@@ -432,8 +432,7 @@ pub fn accel_noise(sc: &TeleopScenario) -> f64 {
 /// guess, received-torque form, forgetting, encoder, window, `min_accel` against the quantisation
 /// noise.
 pub fn describe_stage1(sc: &TeleopScenario) -> String {
-    let ModeSpec::Identification(m) = &sc.mode else { return String::new() };
-    let r = &m.rls;
+    let Some(r) = &sc.estimator else { return String::new() };
     let gate = match r.gate {
         GateSpec::Evidence => "evidence gate",
         GateSpec::Gated => "estimate-capped gate",
@@ -538,12 +537,12 @@ fn ms(delay: f64) -> u32 {
     (delay * 1000.0).round() as u32
 }
 
-/// The `mode.environment` override of a contact object.
+/// The `environment` override of a contact object.
 pub fn environment_override(env: &EnvironmentSpec) -> String {
     match *env {
-        EnvironmentSpec::None => "mode.environment={ kind = \"none\" }".into(),
+        EnvironmentSpec::None => "environment={ kind = \"none\" }".into(),
         EnvironmentSpec::Wall { joint, position, stiffness, damping } => format!(
-            "mode.environment={{ kind = \"wall\", joint = {joint}, position = {position:?}, stiffness = {stiffness:?}, damping = {damping:?} }}"
+            "environment={{ kind = \"wall\", joint = {joint}, position = {position:?}, stiffness = {stiffness:?}, damping = {damping:?} }}"
         ),
     }
 }
@@ -551,9 +550,9 @@ pub fn environment_override(env: &EnvironmentSpec) -> String {
 /// Overrides of one stage-2 case: delay \[ms\], operator's active joints, IDZ mode and (when
 /// given) the contact object.
 pub fn case_overrides(delay_ms: u32, active: &[bool], idz: &str, contact: Option<&EnvironmentSpec>) -> Vec<String> {
-    let mut o = vec![format!("mode.delay={}", delay_ms as f64 / 1000.0), format!("mode.idz.mode=\"{idz}\"")];
+    let mut o = vec![format!("channel.delay={}", delay_ms as f64 / 1000.0), format!("controller.idz.mode=\"{idz}\"")];
     let a: Vec<String> = active.iter().map(|x| x.to_string()).collect();
-    o.push(format!("mode.operator.active=[{}]", a.join(", ")));
+    o.push(format!("operator.active=[{}]", a.join(", ")));
     if let Some(env) = contact {
         o.push(environment_override(env));
     }
@@ -569,9 +568,9 @@ fn stage2_scenario(
     o: &[String],
 ) -> Result<TeleopScenario, ScenarioError> {
     let mut sc = TeleopScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, o))?;
-    if let ModeSpec::Teleoperation(t) = &mut sc.mode {
-        t.estimates = Some(est.clone());
-        t.estimates_file = None;
+    if sc.controller.kind == RigControllerKind::TeleopPassivity {
+        sc.controller.estimates = Some(est.clone());
+        sc.controller.estimates_file = None;
     }
     Ok(sc)
 }
@@ -589,10 +588,7 @@ fn stage2_run(
 }
 
 fn window(sc: &TeleopScenario) -> (f64, f64) {
-    let start = match &sc.mode {
-        ModeSpec::Teleoperation(t) => t.metrics_start,
-        _ => 0.0,
-    };
+    let start = sc.metrics.map_or(0.0, |m| m.sync_start);
     (start * sc.duration, sc.duration)
 }
 
@@ -747,14 +743,14 @@ fn value_at(sc: &TeleopScenario, key: &str) -> Option<toml::Value> {
     Some(v)
 }
 
-/// `[master]`/`[slave]` offsets of a resolved scenario's truth scaled by `factor` (slopes
+/// `[[actuator.master]]`/`[[actuator.slave]]` offsets of a resolved scenario's truth scaled by `factor` (slopes
 /// unchanged), as overrides.
 fn scaled_truth(sc: &TeleopScenario, factor: f64) -> Vec<String> {
     let mut o = Vec::new();
-    for (arm, dz) in [("master", &sc.master.dead_zone), ("slave", &sc.slave.dead_zone)] {
+    for (arm, dz) in [("master", &sc.actuator.master), ("slave", &sc.actuator.slave)] {
         for (j, z) in dz.iter().enumerate() {
-            o.push(format!("{arm}.dead_zone[{j}].offset_plus={}", z.offset_plus * factor));
-            o.push(format!("{arm}.dead_zone[{j}].offset_minus={}", z.offset_minus * factor));
+            o.push(format!("actuator.{arm}[{j}].offset_plus={}", z.offset_plus * factor));
+            o.push(format!("actuator.{arm}[{j}].offset_minus={}", z.offset_minus * factor));
         }
     }
     o
@@ -764,7 +760,7 @@ fn scaled_truth(sc: &TeleopScenario, factor: f64) -> Vec<String> {
 fn changes_truth(set: &[String]) -> bool {
     set.iter().any(|a| {
         let k = a.split('=').next().unwrap_or("").trim();
-        k.starts_with("master") || k.starts_with("slave")
+        k == "actuator" || k.starts_with("actuator.master") || k.starts_with("actuator.slave")
     })
 }
 
@@ -842,7 +838,7 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     // Fig. 11: the base operator at the claim delay, IDZ switched on mid-run.
     let f = spec.fig11;
     let mut o = case_overrides(claim_ms, &base_op.active, "switch", None);
-    o.extend([format!("duration={:?}", f.duration), format!("mode.idz.switch_time={:?}", f.switch_time)]);
+    o.extend([format!("duration={:?}", f.duration), format!("controller.idz.switch_time={:?}", f.switch_time)]);
     let (sc11, r11) = stage2_run(inputs, &p2, &est, &o)?;
     let before = sync_metrics(&r11.trace, f.settle, f.switch_time - sc11.timing.control_period);
     let after = sync_metrics(&r11.trace, f.switch_time + f.settle, f.duration);

@@ -288,10 +288,10 @@ pub struct IdentifySettings {
     pub stop_threshold: f64,
     /// Freeze each actuator once its stop rule holds.
     pub stop_on_convergence: bool,
-    /// Evidence gate's acceleration noise bound \[rad/s²\] (`mode.rls.min_accel`; 0 for the
+    /// Evidence gate's acceleration noise bound \[rad/s²\] (`estimator.min_accel`; 0 for the
     /// other gates).
     pub min_accel: f64,
-    /// How the window's received torque is computed (`mode.rls.received_torque`).
+    /// How the window's received torque is computed (`estimator.received_torque`).
     pub received_torque: ReceivedTorque,
 }
 

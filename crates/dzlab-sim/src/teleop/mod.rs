@@ -1,20 +1,31 @@
-//! # Study B: master–slave arms with dead zones (seed 001) — scenario schema and runs
+//! # Study B: master–slave arms with dead zones (seed 001) — the rig in the one scenario schema
 //!
-//! A teleoperation scenario (TOML, `deny_unknown_fields`, every value stated) describes two
-//! identical planar 2-DOF arms (seed 001: "the slave device including the motors is an exact
-//! replica of the master"; planar, so no gravity term, as in its eqs. 1–2), their motor drives
-//! and true dead zones, the encoders, and one of two modes:
+//! A study-B scenario is an ordinary scenario file (TOML, `deny_unknown_fields`, every value
+//! stated) whose plant is the master–slave rig: `[plant] kind = "master_slave"` — two identical
+//! planar 2-DOF arms (seed 001: "the slave device including the motors is an exact replica of the
+//! master"; planar, so no gravity term, as in its eqs. 1–2). The other tables are the arm
+//! schema's, with the rig's contents:
 //!
-//! - `[mode] kind = "identification"` — stage 1 (Fig. 3): each arm tracks sinusoids under the PD
-//!   law (16) while the sign-split RLS (7–15) estimates every actuator's dead zone from encoder
-//!   angles; the result is a [`params::DeadZoneParams`] file;
-//! - `[mode] kind = "teleoperation"` — stage 2: an operator model drives the master, the slave
-//!   optionally touches a wall, the two sides exchange their states over a delayed channel and run
-//!   the passivity-based SMC (17–46) with or without the inverse dead zone (47–49).
+//! - `[actuator]`: the motor drive of every joint (`gain`, `limit`) and the true dead zones,
+//!   `[[actuator.master]]` / `[[actuator.slave]]`, one per joint (eq. 4 notation);
+//! - `[sensor]`: the encoders and the differentiation windows;
+//! - `[initial] q`: both arms at rest in this pose;
+//! - `[controller] kind` picks the stage:
+//!   - `"excitation_pd"` — stage 1 (Fig. 3): each arm tracks `[[reference]]` under the PD law
+//!     (16) (`[controller.excitation_pd]`) while the sign-split RLS (7–15), `[estimator] kind =
+//!     "dead_zone_rls"`, estimates every actuator's dead zone from encoder angles; the result is
+//!     a [`params::DeadZoneParams`] file;
+//!   - `"teleop_passivity"` — stage 2: the passivity-based SMC (17–46, `[controller.passivity]`)
+//!     with or without the inverse dead zone (47–49, `[controller.idz]`) built from stage-1
+//!     estimates (`[controller.estimates]` or `controller.estimates_file`); an operator model
+//!     (`[operator]`) drives the master, the slave optionally touches an object
+//!     (`[environment]`), and the two sides exchange their states over the delayed `[channel]`;
+//!     `[metrics] sync_start` opens the window of the sync-error metrics.
 //!
-//! Loading is `parse → --set overrides → deserialize → validate`; every failure is a one-line
-//! [`ScenarioError`] naming the file, the field and the allowed range. Trace columns follow the
-//! SPEC contract with the prefixes `m_` (master) and `s_` (slave); see [`run`].
+//! A table of the other stage is an error naming it. Loading is `parse → --set overrides →
+//! deserialize → validate`; every failure is a one-line [`ScenarioError`] naming the file, the
+//! field and the allowed range. Trace columns follow the SPEC contract with the prefixes `m_`
+//! (master) and `s_` (slave); see [`run`].
 
 pub mod identify;
 pub mod params;
@@ -52,18 +63,35 @@ pub struct TeleopScenario {
     pub seed: u64,
     /// Controller period (seed 001: 200 Hz) and RK4 step.
     pub timing: Timing,
-    /// Both arms (identical).
-    pub arm: ArmSpec,
-    /// Motor driver of every joint.
-    pub drive: DriveSpec,
-    /// True dead zones of the master's drives, one per joint.
-    pub master: ArmDeadZones,
-    /// True dead zones of the slave's drives, one per joint.
-    pub slave: ArmDeadZones,
+    /// `[plant]`: the rig (`kind = "master_slave"`); both arms are this arm.
+    pub plant: ArmSpec,
+    /// `[actuator]`: the drives and the true dead zones of both arms.
+    pub actuator: RigActuatorSpec,
     /// Encoders and differentiation.
     pub sensor: SensorSpec,
-    /// Stage 1 or stage 2.
-    pub mode: ModeSpec,
+    /// `[initial]`: the pose both arms start in, at rest.
+    pub initial: RigInitialSpec,
+    /// `[[reference]]`: stage 1's joint reference `q_d(t)` \[rad\], the same for both arms
+    /// (`excitation_pd` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Vec<SignalSpec>>,
+    /// `[controller]`: the stage and its law.
+    pub controller: RigControllerSpec,
+    /// `[estimator]`: stage 1's dead-zone RLS (`excitation_pd` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<RlsSpec>,
+    /// `[channel]`: the communication channel of stage 2 (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel: Option<ChannelSpec>,
+    /// `[operator]`: the human operator on the master (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub operator: Option<OperatorSpec>,
+    /// `[environment]`: what the slave touches (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<EnvironmentSpec>,
+    /// `[metrics]`: the window of the sync-error metrics (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metrics: Option<RigMetricsSpec>,
     /// Divergence limits.
     pub limits: LimitsSpec,
     /// `[reproduce]`: what `dzlab reproduce teleop` runs on top of this file (its variants, delays,
@@ -74,7 +102,8 @@ pub struct TeleopScenario {
     pub reproduce: Option<toml::Table>,
 }
 
-/// `[arm]`: the planar 2-link arm of both sides (no gravity). With `m1, m2, l1, l2` only: point
+/// `[plant]` of a study-B scenario (`kind = "master_slave"`): the planar 2-link arm of both
+/// sides (no gravity). With `m1, m2, l1, l2` only: point
 /// masses at the link ends ([`TwoLinkArm`], seed 000's model). With the centres of mass and link
 /// inertias (`lc1, lc2, i1, i2`, all four) and/or rotor inertias: the general two-link model
 /// ([`TwoLinkInertial`], the model of study C's `two_link_inertial` plant) with the rotor
@@ -84,6 +113,8 @@ pub struct TeleopScenario {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSpec {
+    /// `"master_slave"`: the rig of two replica arms and the delayed channel.
+    pub kind: RigKind,
     /// Link masses \[kg\] > 0 (at the link ends unless `lc1`/`lc2` place them).
     pub m1: f64,
     /// \[kg\] > 0
@@ -112,7 +143,15 @@ pub struct ArmSpec {
     pub friction: Option<ArmFrictionSpec>,
 }
 
-/// `[arm.friction]`.
+/// `[plant] kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RigKind {
+    /// Seed 001's master–slave rig.
+    MasterSlave,
+}
+
+/// `[plant.friction]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmFrictionSpec {
@@ -141,7 +180,7 @@ pub enum ArmLinks {
 pub struct TeleopArm {
     /// `M`, `C` (and `G = 0`: planar).
     pub links: ArmLinks,
-    /// Joint friction; `None` without `[arm] friction`.
+    /// Joint friction; `None` without `[plant] friction`.
     pub friction: Option<Friction<JOINTS>>,
 }
 
@@ -188,14 +227,19 @@ impl Manipulator<JOINTS> for TeleopArm {
     }
 }
 
-/// `[drive]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[actuator]` of the rig: one drive model for every joint of both arms (the slave "including
+/// the motors is an exact replica"), and each drive's true dead zone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DriveSpec {
+pub struct RigActuatorSpec {
     /// Joint torque per command unit \[N·m/%\] > 0.
     pub gain: f64,
     /// Command limit \[%\] > 0.
     pub limit: f64,
+    /// `[[actuator.master]]`: the master's dead zones, one per joint.
+    pub master: Vec<LinearDeadZone>,
+    /// `[[actuator.slave]]`: the slave's dead zones, one per joint.
+    pub slave: Vec<LinearDeadZone>,
 }
 
 /// One drive's linear dead zone in seed 001's notation (eq. 4): band `[−h⁻, h⁺]`.
@@ -224,14 +268,6 @@ impl LinearDeadZone {
     }
 }
 
-/// `[master]` / `[slave]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArmDeadZones {
-    /// One per joint.
-    pub dead_zone: Vec<LinearDeadZone>,
-}
-
 /// `[sensor]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -251,36 +287,79 @@ pub struct SensorSpec {
     pub identification_window: usize,
 }
 
-/// `[mode]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ModeSpec {
-    /// Stage 1.
-    Identification(IdentificationSpec),
-    /// Stage 2.
-    Teleoperation(Box<TeleoperationSpec>),
-}
-
-/// Stage 1 settings.
+/// `[initial]` of the rig.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct IdentificationSpec {
+pub struct RigInitialSpec {
+    /// Initial angles of both arms \[rad\] (at rest, synchronised).
+    pub q: Vec<f64>,
+}
+
+/// `[controller]` of the rig: `kind` picks the stage; each kind reads its own tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigControllerSpec {
+    /// `excitation_pd` (stage 1) or `teleop_passivity` (stage 2).
+    pub kind: RigControllerKind,
+    /// Accept estimates whose `unidentified` list is not empty (directions stage 1 or `dzlab
+    /// identify` did not identify: their values are an initial guess or unconverged). Default
+    /// `false`: such estimates are refused, naming the directions (`teleop_passivity` only).
+    #[serde(default)]
+    pub allow_unidentified: bool,
+    /// Dead-zone estimates used by the IDZ and by (50–51): a parameters file written by stage 1
+    /// (path relative to the scenario file) …
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates_file: Option<String>,
+    /// `[controller.excitation_pd]`: eq. (16) (`excitation_pd` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excitation_pd: Option<ExcitationPdSpec>,
+    /// `[controller.passivity]`: eqs. (29–34), (45) (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub passivity: Option<SmcSpec>,
+    /// `[controller.idz]`: the inverse dead zone's schedule (`teleop_passivity` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub idz: Option<IdzSpec>,
+    /// … or `[controller.estimates]`, inline values (exactly one of the two).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<DeadZoneParams>,
+}
+
+/// `[controller] kind` of the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RigControllerKind {
+    /// Stage 1: the excitation PD (16) on each arm, the dead-zone RLS listening.
+    ExcitationPd,
+    /// Stage 2: the passivity-based synchronising SMC (17–46) with the inverse dead zone.
+    TeleopPassivity,
+}
+
+impl RigControllerKind {
+    /// The name in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::ExcitationPd => "excitation_pd",
+            Self::TeleopPassivity => "teleop_passivity",
+        }
+    }
+}
+
+/// `[controller.excitation_pd]`: the PD law (16) of stage 1.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationPdSpec {
     /// `K_p` of eq. (16) per joint \[N·m/rad\] > 0.
     pub kp: Vec<f64>,
     /// `C_D` of eq. (16) per joint \[N·m·s/rad\] > 0.
     pub cd: Vec<f64>,
-    /// Reference `q_d(t)` per joint \[rad\], the same for both arms.
-    pub reference: Vec<SignalSpec>,
-    /// Initial angles of both arms \[rad\] (at rest).
-    pub initial_q: Vec<f64>,
-    /// RLS settings.
-    pub rls: RlsSpec,
 }
 
-/// `[mode.rls]`.
+/// `[estimator]` of stage 1: the sign-split dead-zone RLS (7–15).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RlsSpec {
+    /// `"dead_zone_rls"`.
+    pub kind: EstimatorKind,
     /// Forgetting factor `λ ∈ (0, 1]`.
     pub lambda: f64,
     /// Initial covariance `p0 I`, > 0.
@@ -315,7 +394,15 @@ pub struct RlsSpec {
     pub stop_on_convergence: bool,
 }
 
-/// `[mode.rls] received_torque`.
+/// `[estimator] kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// Seed 001's sign-split RLS of the dead-zone slopes and offsets.
+    DeadZoneRls,
+}
+
+/// `[estimator] received_torque`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ReceivedTorqueSpec {
@@ -347,39 +434,23 @@ pub enum GateSpec {
     Literal,
 }
 
-/// Stage 2 settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `[channel]`: the communication channel between master and slave.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TeleoperationSpec {
-    /// One-way delay of the channel in each direction \[s\], a whole number of control periods.
+pub struct ChannelSpec {
+    /// One-way delay in each direction \[s\], a whole number of control periods.
     pub delay: f64,
-    /// Inverse dead zone.
-    pub idz: IdzSpec,
-    /// Dead-zone estimates used by the IDZ and by (50–51): a parameters file written by stage 1
-    /// (path relative to the scenario file) …
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estimates_file: Option<String>,
-    /// … or inline values (exactly one of the two).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estimates: Option<DeadZoneParams>,
-    /// Accept estimates whose `unidentified` list is not empty (directions stage 1 or `dzlab
-    /// identify` did not identify: their values are an initial guess or unconverged). Default
-    /// `false`: such estimates are refused, naming the directions.
-    #[serde(default)]
-    pub allow_unidentified: bool,
-    /// The passivity-based SMC.
-    pub controller: SmcSpec,
-    /// Human operator on the master.
-    pub operator: OperatorSpec,
-    /// Environment on the slave.
-    pub environment: EnvironmentSpec,
-    /// Initial angles of both arms \[rad\] (at rest, synchronised).
-    pub initial_q: Vec<f64>,
-    /// Start of the window of the sync-error metrics, fraction of the duration in `[0, 1)`.
-    pub metrics_start: f64,
 }
 
-/// `[mode.idz]`.
+/// `[metrics]` of stage 2.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigMetricsSpec {
+    /// Start of the window of the sync-error metrics, fraction of the duration in `[0, 1)`.
+    pub sync_start: f64,
+}
+
+/// `[controller.idz]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdzSpec {
@@ -401,7 +472,7 @@ pub enum IdzMode {
     Switch,
 }
 
-/// `[mode.controller]`: eqs. (29–34), (45).
+/// `[controller.passivity]`: eqs. (29–34), (45).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SmcSpec {
@@ -436,7 +507,7 @@ fn mc_bound_default() -> f64 {
     MC_STABILITY_LIMIT
 }
 
-/// `[mode.operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
+/// `[operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
 /// active joints, with the intended motion `q_h(t)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -453,7 +524,7 @@ pub struct OperatorSpec {
     pub intent: Vec<SignalSpec>,
 }
 
-/// `[mode.environment]`.
+/// `[environment]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EnvironmentSpec {
@@ -615,13 +686,13 @@ impl V<'_> {
         let given = inertial.iter().filter(|(_, x)| x.is_some()).count();
         let links = if given == 0 && a.rotor.is_none() {
             ArmLinks::PointMass(
-                TwoLinkArm::new(a.m1, a.m2, a.l1, a.l2, 0.0, G1Form::Standard).map_err(|e| self.param("arm", e))?,
+                TwoLinkArm::new(a.m1, a.m2, a.l1, a.l2, 0.0, G1Form::Standard).map_err(|e| self.param("plant", e))?,
             )
         } else {
             if given != 0 && given != 4 {
                 let (missing, _) = inertial.iter().find(|(_, x)| x.is_none()).expect("one is missing");
                 return Err(self.invalid(
-                    &format!("arm.{missing}"),
+                    &format!("plant.{missing}"),
                     "missing",
                     "lc1, lc2, i1 and i2 together (m, kg m^2; or none of them: point masses at the link ends)",
                 ));
@@ -630,10 +701,10 @@ impl V<'_> {
             let [lc1, lc2, i1, i2] =
                 [a.lc1.unwrap_or(a.l1), a.lc2.unwrap_or(a.l2), a.i1.unwrap_or(0.0), a.i2.unwrap_or(0.0)];
             let links = TwoLinkInertial::new(a.m1, a.m2, a.l1, a.l2, lc1, lc2, i1, i2, 0.0)
-                .map_err(|e| self.param("arm", e))?;
+                .map_err(|e| self.param("plant", e))?;
             let rotor = a.rotor.unwrap_or([0.0; JOINTS]);
             for (j, &r) in rotor.iter().enumerate() {
-                self.nonneg(&format!("arm.rotor[{j}]"), r)?;
+                self.nonneg(&format!("plant.rotor[{j}]"), r)?;
             }
             ArmLinks::General { links, rotor }
         };
@@ -641,10 +712,10 @@ impl V<'_> {
             None => None,
             Some(f) => {
                 for j in 0..JOINTS {
-                    self.nonneg(&format!("arm.friction.coulomb[{j}]"), f.coulomb[j])?;
-                    self.nonneg(&format!("arm.friction.viscous[{j}]"), f.viscous[j])?;
+                    self.nonneg(&format!("plant.friction.coulomb[{j}]"), f.coulomb[j])?;
+                    self.nonneg(&format!("plant.friction.viscous[{j}]"), f.viscous[j])?;
                 }
-                Some(Friction::new(f.coulomb, f.viscous).map_err(|e| self.param("arm.friction", e))?)
+                Some(Friction::new(f.coulomb, f.viscous).map_err(|e| self.param("plant.friction", e))?)
             }
         };
         Ok(TeleopArm { links, friction })
@@ -669,11 +740,10 @@ impl TeleopScenario {
         Ok(sc)
     }
 
-    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]). A schema
-    /// error inside `[mode]` (a missing or unknown field of `[mode.controller]`, `[mode.rls]`, …)
-    /// names the exact table it is in ([`mode_error`]).
+    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]). Every table
+    /// is a plain struct (its `kind` a field), so a schema error keeps its line and column.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        parse_toml(text, file, overrides).map_err(|e| mode_error(text, file, overrides).unwrap_or(e))
+        parse_toml(text, file, overrides)
     }
 
     /// The scenario as TOML.
@@ -711,13 +781,10 @@ impl TeleopScenario {
                 &format!("a whole number of control periods ({period} s)"),
             ));
         }
-        let a = &self.arm;
-        let arm = v.arm(a)?;
-        let drive = Drive::new(self.drive.gain, self.drive.limit).map_err(|e| v.param("drive", e))?;
-        let truth = [
-            v.dead_zones("master.dead_zone", &self.master.dead_zone)?,
-            v.dead_zones("slave.dead_zone", &self.slave.dead_zone)?,
-        ];
+        let arm = v.arm(&self.plant)?;
+        let act = &self.actuator;
+        let drive = Drive::new(act.gain, act.limit).map_err(|e| v.param("actuator", e))?;
+        let truth = [v.dead_zones("actuator.master", &act.master)?, v.dead_zones("actuator.slave", &act.slave)?];
         let s = &self.sensor;
         v.nonneg("sensor.noise_std", s.noise_std)?;
         let windows = (
@@ -728,38 +795,85 @@ impl TeleopScenario {
         let encoder = if s.ppr == 0 { Encoder::EXACT } else { Encoder::new(s.ppr, s.quadrature) };
         let limits =
             (v.pos("limits.max_abs_q", self.limits.max_abs_q)?, v.pos("limits.max_abs_dq", self.limits.max_abs_dq)?);
-        let mode = match &self.mode {
-            ModeSpec::Identification(m) => {
-                let kp = v.vec("mode.kp", &m.kp, 0.0, true)?;
-                let cd = v.vec("mode.cd", &m.cd, 0.0, true)?;
-                let reference = v.signals("mode.reference", &m.reference)?;
-                let q0 = v.vec("mode.initial_q", &m.initial_q, f64::NEG_INFINITY, false)?;
-                let r = &m.rls;
-                let rls2 = Rls2::new(r.lambda).map_err(|e| v.param("mode.rls", e))?;
-                v.pos("mode.rls.slope0", r.slope0)?;
-                v.nonneg("mode.rls.offset0", r.offset0)?;
-                v.nonneg("mode.rls.min_speed", r.min_speed)?;
-                let stop_threshold = v.pos("mode.rls.stop_threshold", r.stop_threshold)?;
+        let q0 = v.vec("initial.q", &self.initial.q, f64::NEG_INFINITY, false)?;
+        let c = &self.controller;
+        let kind = c.kind;
+        // Each stage reads its own tables; a table of the other stage is named, not ignored.
+        let stage_tables: [(&str, bool, RigControllerKind); 10] = [
+            ("reference", self.reference.is_some(), RigControllerKind::ExcitationPd),
+            ("estimator", self.estimator.is_some(), RigControllerKind::ExcitationPd),
+            ("controller.excitation_pd", c.excitation_pd.is_some(), RigControllerKind::ExcitationPd),
+            ("channel", self.channel.is_some(), RigControllerKind::TeleopPassivity),
+            ("operator", self.operator.is_some(), RigControllerKind::TeleopPassivity),
+            ("environment", self.environment.is_some(), RigControllerKind::TeleopPassivity),
+            ("metrics", self.metrics.is_some(), RigControllerKind::TeleopPassivity),
+            ("controller.passivity", c.passivity.is_some(), RigControllerKind::TeleopPassivity),
+            ("controller.idz", c.idz.is_some(), RigControllerKind::TeleopPassivity),
+            (
+                "controller.estimates",
+                c.estimates.is_some() || c.estimates_file.is_some() || c.allow_unidentified,
+                RigControllerKind::TeleopPassivity,
+            ),
+        ];
+        for (table, present, owner) in stage_tables {
+            if present && owner != kind {
+                return Err(v.invalid(
+                    table,
+                    "given",
+                    &format!(
+                        "absent with controller.kind = \"{}\" (it belongs to controller.kind = \"{}\")",
+                        kind.as_str(),
+                        owner.as_str()
+                    ),
+                ));
+            }
+        }
+        fn required<'a, T>(
+            v: &V<'_>,
+            x: &'a Option<T>,
+            table: &str,
+            kind: RigControllerKind,
+        ) -> Result<&'a T, ScenarioError> {
+            x.as_ref().ok_or_else(|| {
+                v.invalid(
+                    table,
+                    "missing",
+                    &format!("a `[{table}]` table (required with controller.kind = \"{}\")", kind.as_str()),
+                )
+            })
+        }
+        let mode = match kind {
+            RigControllerKind::ExcitationPd => {
+                let pd = required(&v, &c.excitation_pd, "controller.excitation_pd", kind)?;
+                let kp = v.vec("controller.excitation_pd.kp", &pd.kp, 0.0, true)?;
+                let cd = v.vec("controller.excitation_pd.cd", &pd.cd, 0.0, true)?;
+                let reference = v.signals("reference", required(&v, &self.reference, "reference", kind)?)?;
+                let r = required(&v, &self.estimator, "estimator", kind)?;
+                let rls2 = Rls2::new(r.lambda).map_err(|e| v.param("estimator", e))?;
+                v.pos("estimator.slope0", r.slope0)?;
+                v.nonneg("estimator.offset0", r.offset0)?;
+                v.nonneg("estimator.min_speed", r.min_speed)?;
+                let stop_threshold = v.pos("estimator.stop_threshold", r.stop_threshold)?;
                 let mut min_accel = 0.0;
                 let gate = match (r.gate, r.min_accel) {
                     (GateSpec::Evidence, Some(a)) => {
-                        min_accel = v.pos("mode.rls.min_accel", a)?;
+                        min_accel = v.pos("estimator.min_accel", a)?;
                         Gate::Evidence { min_speed: r.min_speed }
                     }
                     (GateSpec::Evidence, None) => {
                         return Err(v.invalid(
-                            "mode.rls.min_accel",
+                            "estimator.min_accel",
                             "missing",
                             "> 0 (rad/s^2, finite), required with gate = \"evidence\"",
                         ));
                     }
                     // The other gates do not use `min_accel` (a file may keep it, so that a `--set
-                    // mode.rls.gate=...` variant of an evidence-gated file stays valid).
+                    // estimator.gate=...` variant of an evidence-gated file stays valid).
                     (GateSpec::Gated, _) => Gate::Gated { min_speed: r.min_speed },
                     (GateSpec::Literal, _) => Gate::Literal,
                 };
                 let rls = DeadZoneRls { rls: rls2, gate, theta0: [r.slope0, r.slope0 * r.offset0], p0: r.p0 };
-                rls.validate().map_err(|e| v.param("mode.rls", e))?;
+                rls.validate().map_err(|e| v.param("estimator", e))?;
                 BuiltMode::Identification {
                     pd: ExcitationPd { kp, cd },
                     reference,
@@ -771,30 +885,32 @@ impl TeleopScenario {
                     received_torque: r.received_torque.form(),
                 }
             }
-            ModeSpec::Teleoperation(m) => {
-                let d = v.nonneg("mode.delay", m.delay)? / period;
+            RigControllerKind::TeleopPassivity => {
+                let ch = required(&v, &self.channel, "channel", kind)?;
+                let d = v.nonneg("channel.delay", ch.delay)? / period;
                 if (d - d.round()).abs() > 1e-9 * d.max(1.0) {
                     return Err(v.invalid(
-                        "mode.delay",
-                        m.delay,
+                        "channel.delay",
+                        ch.delay,
                         &format!("a whole number of control periods ({period} s)"),
                     ));
                 }
                 let delay = d.round() as usize;
                 if delay >= run::MAX_DELAY {
-                    return Err(v.invalid("mode.delay", m.delay, &format!("< {} control periods", run::MAX_DELAY)));
+                    return Err(v.invalid("channel.delay", ch.delay, &format!("< {} control periods", run::MAX_DELAY)));
                 }
-                let idz_from = match m.idz.mode {
+                let idz = required(&v, &c.idz, "controller.idz", kind)?;
+                let idz_from = match idz.mode {
                     IdzMode::Off => f64::INFINITY,
                     IdzMode::On => f64::NEG_INFINITY,
-                    IdzMode::Switch => v.nonneg("mode.idz.switch_time", m.idz.switch_time)?,
+                    IdzMode::Switch => v.nonneg("controller.idz.switch_time", idz.switch_time)?,
                 };
-                let est = match (&m.estimates_file, &m.estimates) {
+                let est = match (&c.estimates_file, &c.estimates) {
                     (Some(f), None) => {
                         let p = resolve(path, f);
                         DeadZoneParams::load(&p).map_err(|e| {
                             v.invalid(
-                                "mode.estimates_file",
+                                "controller.estimates_file",
                                 f,
                                 &format!("a parameters file from stage 1 or `dzlab identify` ({e})"),
                             )
@@ -803,91 +919,92 @@ impl TeleopScenario {
                     (None, Some(e)) => e.clone(),
                     _ => {
                         return Err(v.invalid(
-                            "mode.estimates",
+                            "controller.estimates",
                             "both or neither of estimates / estimates_file",
                             "exactly one of them",
                         ));
                     }
                 };
-                if !est.unidentified.is_empty() && !m.allow_unidentified {
+                if !est.unidentified.is_empty() && !c.allow_unidentified {
                     return Err(v.invalid(
-                        "mode.estimates",
+                        "controller.estimates",
                         format!("unidentified directions ({})", est.unidentified.join("; ")),
-                        "identified estimates (identify again with more excitation, or set mode.allow_unidentified = true)",
+                        "identified estimates (identify again with more excitation, or set controller.allow_unidentified = true)",
                     ));
                 }
                 let estimates = [
-                    v.dead_zones("mode.estimates.master", &est.master)?,
-                    v.dead_zones("mode.estimates.slave", &est.slave)?,
+                    v.dead_zones("controller.estimates.master", &est.master)?,
+                    v.dead_zones("controller.estimates.slave", &est.slave)?,
                 ];
-                let c = &m.controller;
+                let p = required(&v, &c.passivity, "controller.passivity", kind)?;
                 let smc = PassivitySmc {
-                    alpha_lock: v.vec("mode.controller.alpha_lock", &c.alpha_lock, 0.0, true)?,
-                    alpha_shape: v.vec("mode.controller.alpha_shape", &c.alpha_shape, 0.0, true)?,
-                    n: c.n,
-                    gamma_lock: c.gamma_lock,
-                    gamma_shape: c.gamma_shape,
-                    eps_lock: c.eps_lock,
-                    eps_shape: c.eps_shape,
-                    mc_master: v.vec("mode.controller.mc_master", &c.mc_master, 0.0, true)?,
-                    mc_slave: v.vec("mode.controller.mc_slave", &c.mc_slave, 0.0, true)?,
+                    alpha_lock: v.vec("controller.passivity.alpha_lock", &p.alpha_lock, 0.0, true)?,
+                    alpha_shape: v.vec("controller.passivity.alpha_shape", &p.alpha_shape, 0.0, true)?,
+                    n: p.n,
+                    gamma_lock: p.gamma_lock,
+                    gamma_shape: p.gamma_shape,
+                    eps_lock: p.eps_lock,
+                    eps_shape: p.eps_shape,
+                    mc_master: v.vec("controller.passivity.mc_master", &p.mc_master, 0.0, true)?,
+                    mc_slave: v.vec("controller.passivity.mc_slave", &p.mc_slave, 0.0, true)?,
                     period,
                 };
-                smc.validate().map_err(|e| v.param("mode.controller", e))?;
-                let bound = c.mc_bound;
+                smc.validate().map_err(|e| v.param("controller.passivity", e))?;
+                let bound = p.mc_bound;
                 if !(bound.is_finite() && bound > 0.0 && bound <= MC_STABILITY_LIMIT) {
                     return Err(v.invalid(
-                        "mode.controller.mc_bound",
+                        "controller.passivity.mc_bound",
                         bound,
                         "(0, 2]: the eigenvalues of M(q)^-1 M_c must stay below 2 for (19) to be stable; a smaller bound keeps a margin",
                     ));
                 }
-                if c.acceleration_feedback {
+                if p.acceleration_feedback {
                     for (name, mc) in [("mc_master", &smc.mc_master), ("mc_slave", &smc.mc_slave)] {
                         let (lo, hi) = mc_eigen_range(&arm, mc);
                         if !(lo > 0.0 && hi < bound) {
                             return Err(v.invalid(
-                                &format!("mode.controller.{name}"),
+                                &format!("controller.passivity.{name}"),
                                 format!("[{}, {}] (eigenvalues of M(q)^-1 M_c in [{lo:.3}, {hi:.3}])", mc[0], mc[1]),
                                 &format!(
-                                    "eigenvalues of M(q)^-1 M_c in (0, {bound}) for all poses (mode.controller.mc_bound; eq. 19 stable below 2); reduce M_c"
+                                    "eigenvalues of M(q)^-1 M_c in (0, {bound}) for all poses (controller.passivity.mc_bound; eq. 19 stable below 2); reduce M_c"
                                 ),
                             ));
                         }
                     }
                 }
-                let o = &m.operator;
+                let o = required(&v, &self.operator, "operator", kind)?;
                 if o.active.len() != JOINTS {
-                    return Err(v.invalid("mode.operator.active", format!("{} entries", o.active.len()), "exactly 2"));
+                    return Err(v.invalid("operator.active", format!("{} entries", o.active.len()), "exactly 2"));
                 }
-                let environment = m.environment;
+                let environment = *required(&v, &self.environment, "environment", kind)?;
                 if let EnvironmentSpec::Wall { joint, position, stiffness, damping } = environment {
                     if !(1..=JOINTS).contains(&joint) {
-                        return Err(v.invalid("mode.environment.joint", joint, "1 or 2"));
+                        return Err(v.invalid("environment.joint", joint, "1 or 2"));
                     }
                     if !position.is_finite() {
-                        return Err(v.invalid("mode.environment.position", position, "a finite angle (rad)"));
+                        return Err(v.invalid("environment.position", position, "a finite angle (rad)"));
                     }
-                    v.pos("mode.environment.stiffness", stiffness)?;
-                    v.nonneg("mode.environment.damping", damping)?;
+                    v.pos("environment.stiffness", stiffness)?;
+                    v.nonneg("environment.damping", damping)?;
                 }
-                if !(m.metrics_start.is_finite() && (0.0..1.0).contains(&m.metrics_start)) {
-                    return Err(v.invalid("mode.metrics_start", m.metrics_start, "[0, 1) (fraction of the duration)"));
+                let sync_start = required(&v, &self.metrics, "metrics", kind)?.sync_start;
+                if !(sync_start.is_finite() && (0.0..1.0).contains(&sync_start)) {
+                    return Err(v.invalid("metrics.sync_start", sync_start, "[0, 1) (fraction of the duration)"));
                 }
                 BuiltMode::Teleoperation(Box::new(BuiltTeleop {
                     delay,
                     idz_from,
                     estimates,
                     smc,
-                    acceleration_feedback: c.acceleration_feedback,
+                    acceleration_feedback: p.acceleration_feedback,
                     active: [o.active[0], o.active[1]],
-                    stiffness: v.vec("mode.operator.stiffness", &o.stiffness, 0.0, false)?,
-                    damping: v.vec("mode.operator.damping", &o.damping, 0.0, false)?,
-                    limit: v.pos("mode.operator.limit", o.limit)?,
-                    intent: v.signals("mode.operator.intent", &o.intent)?,
+                    stiffness: v.vec("operator.stiffness", &o.stiffness, 0.0, false)?,
+                    damping: v.vec("operator.damping", &o.damping, 0.0, false)?,
+                    limit: v.pos("operator.limit", o.limit)?,
+                    intent: v.signals("operator.intent", &o.intent)?,
                     environment,
-                    q0: v.vec("mode.initial_q", &m.initial_q, f64::NEG_INFINITY, false)?,
-                    metrics_start: m.metrics_start,
+                    q0,
+                    metrics_start: sync_start,
                 }))
             }
         };
@@ -907,53 +1024,6 @@ impl TeleopScenario {
             mode,
         })
     }
-}
-
-/// `[mode]` without its `kind` key, for [`mode_error`].
-#[derive(Deserialize)]
-struct ModeProbe<S> {
-    #[allow(dead_code)] // read for its errors only
-    mode: S,
-}
-
-/// The schema error of `[mode]`, located in the table it is in.
-///
-/// `[mode]` is an internally tagged enum (`kind` picks the stage), which serde reads into a
-/// buffer first: an error anywhere inside it is reported at `[mode]`, not at the table that has
-/// it (`gamma_shape` missing from `[mode.controller]` read "in `[mode]`"). This re-reads `[mode]`
-/// (with the overrides applied, `kind` removed) as the stage's own struct from text, where TOML
-/// knows every table's header, and names that header, with its line in the file when the file has
-/// it. `None` when `[mode]` itself deserializes (the error is elsewhere) or cannot be probed.
-pub fn mode_error(text: &str, file: &str, overrides: &[String]) -> Option<ScenarioError> {
-    let mut table: toml::Table = toml::from_str(text).ok()?;
-    for a in overrides {
-        crate::scenario::apply_override(&mut table, a).ok()?;
-    }
-    let mut mode = table.remove("mode")?.as_table()?.clone();
-    let kind = mode.remove("kind")?.as_str()?.to_string();
-    let mut wrapper = toml::Table::new();
-    wrapper.insert("mode".into(), toml::Value::Table(mode));
-    let probe = toml::to_string(&wrapper).ok()?;
-    let e = match kind.as_str() {
-        "identification" => toml::from_str::<ModeProbe<IdentificationSpec>>(&probe).err()?,
-        "teleoperation" => toml::from_str::<ModeProbe<TeleoperationSpec>>(&probe).err()?,
-        _ => return None,
-    };
-    // The header of the table the error is in: the nearest `[...]` line at or above its span.
-    let at = e.span().map_or(0, |s| s.start.min(probe.len()));
-    let upto = &probe[..at + probe[at..].find('\n').unwrap_or(probe.len() - at)];
-    let header = upto.lines().rev().map(str::trim).find(|l| l.starts_with('['))?.to_string();
-    let header = header.split(']').next().map(|h| format!("{h}]")).unwrap_or(header);
-    let header = if header.starts_with("[[") { format!("{header}]") } else { header };
-    let line = text.lines().position(|l| l.trim() == header);
-    let location = match (line, overrides.is_empty()) {
-        (Some(l), true) => format!(":{}:1", l + 1),
-        (Some(l), false) => format!(":{}:1 (after --set {})", l + 1, overrides.join(" --set ")),
-        (None, true) => String::new(),
-        (None, false) => format!(" (after --set {})", overrides.join(" --set ")),
-    };
-    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-    Some(ScenarioError::Parse { file: file.into(), location, message: format!("{message} in `{header}`") })
 }
 
 /// `f` relative to the folder of `scenario` (absolute paths unchanged).

@@ -1,5 +1,5 @@
 //! The dead-zone parameters file: what stage 1 and `dzlab identify` write and what stage 2 (or any
-//! teleoperation scenario, through `mode.estimates_file`) loads.
+//! teleoperation scenario, through `controller.estimates_file`) loads.
 //!
 //! ```toml
 //! source = "stage 1 of teleop_stage1.toml"
@@ -40,7 +40,7 @@ pub struct DeadZoneParams {
     pub slave_confidence: Vec<LinearDeadZone>,
     /// Directions the identification did not identify, one line each (`master joint 2 negative:
     /// not excited`): their values are the initial guess or an unconverged estimate. Stage 2
-    /// refuses a file with any unless `mode.allow_unidentified = true`.
+    /// refuses a file with any unless `controller.allow_unidentified = true`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unidentified: Vec<String>,
 }

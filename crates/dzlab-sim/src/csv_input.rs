@@ -69,14 +69,21 @@ pub fn one_line(s: &str) -> String {
     s.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
 }
 
+/// A `--delimiter` value that is not one ASCII character (other than a quote or a line break),
+/// `\t` or `tab`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--delimiter {given:?}: allowed one ASCII character other than a quote or a line break (or `tab`)")]
+pub struct DelimiterError {
+    /// The value given.
+    pub given: String,
+}
+
 /// The delimiter byte of a `--delimiter` value: one ASCII character, or `\t` / `tab`.
-pub fn parse_delimiter(s: &str) -> Result<u8, String> {
+pub fn parse_delimiter(s: &str) -> Result<u8, DelimiterError> {
     match s {
         "\\t" | "tab" | "\t" => Ok(b'\t'),
         _ if s.len() == 1 && s.is_ascii() && s != "\"" && s != "\n" && s != "\r" => Ok(s.as_bytes()[0]),
-        _ => {
-            Err(format!("--delimiter {s:?}: allowed one ASCII character other than a quote or a line break (or `tab`)"))
-        }
+        _ => Err(DelimiterError { given: s.to_string() }),
     }
 }
 

@@ -14,8 +14,9 @@ fn config() -> Config {
 }
 
 /// Rejections are one line.
-fn one_line(r: Result<(), String>) -> Result<(), TestCaseError> {
+fn one_line(r: Result<(), dzlab_sim::inputs::InputError>) -> Result<(), TestCaseError> {
     if let Err(e) = r {
+        let e = e.to_string();
         prop_assert!(!e.contains('\n') && !e.contains('\r'), "multi-line rejection: {e:?}");
         prop_assert!(!e.is_empty(), "empty rejection");
     }
@@ -205,8 +206,10 @@ proptest! {
 #[test]
 fn every_built_in_scenario_loads_through_the_entry_point() {
     for name in builtin_scenarios() {
-        assert_eq!(builtin_with_set(name, "duration=1.0"), Ok(()), "{name}");
+        if let Err(e) = builtin_with_set(name, "duration=1.0") {
+            panic!("{name}: {e}")
+        }
     }
-    assert_eq!(chain_text(builtin::get("models/mh24_class.urdf").unwrap(), true), Ok(()));
-    assert_eq!(chain_text(builtin::get("models/planar2_dh.toml").unwrap(), false), Ok(()));
+    chain_text(builtin::get("models/mh24_class.urdf").unwrap(), true).unwrap();
+    chain_text(builtin::get("models/planar2_dh.toml").unwrap(), false).unwrap();
 }

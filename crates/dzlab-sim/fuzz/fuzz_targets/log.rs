@@ -14,6 +14,7 @@ fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
     for delimiter in [b',', b';'] {
         if let Err(e) = dzlab_sim::inputs::log_text(&text, delimiter, settings) {
+            let e = e.to_string();
             assert!(!e.contains('\n') && !e.contains('\r'), "multi-line rejection: {e:?}");
         }
     }

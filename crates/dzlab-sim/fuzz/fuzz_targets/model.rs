@@ -8,6 +8,7 @@ fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
     for urdf in [true, false] {
         if let Err(e) = dzlab_sim::inputs::chain_text(&text, urdf) {
+            let e = e.to_string();
             assert!(!e.contains('\n') && !e.contains('\r'), "multi-line rejection: {e:?}");
         }
     }

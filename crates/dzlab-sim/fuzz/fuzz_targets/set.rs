@@ -10,6 +10,7 @@ fuzz_target!(|data: &[u8]| {
     let name = names[usize::from(pick) % names.len()];
     let assignment = String::from_utf8_lossy(rest);
     if let Err(e) = dzlab_sim::inputs::builtin_with_set(name, &assignment) {
+        let e = e.to_string();
         assert!(!e.contains('\n') && !e.contains('\r'), "multi-line rejection: {e:?}");
     }
 });

@@ -70,45 +70,67 @@ impl ScenarioKind {
         }
         let plant_kind = table.get("plant").and_then(|p| p.get("kind")).and_then(|k| k.as_str());
         let controller_kind = table.get("controller").and_then(|c| c.get("kind")).and_then(|k| k.as_str());
+        // A wrong `kind` is reported here, where both schemas' kinds are known, at its line and
+        // column (serde's own message would list one schema's kinds only).
+        let wrong = |table_name: &str, value: &str, allowed: String| {
+            let message = format!("`{table_name}.kind` = {value:?}: allowed {allowed}");
+            match kind_position(text, table_name) {
+                Some((l, c)) => ScenarioError::Parse { file: file.into(), location: format!(":{l}:{c}"), message },
+                None => ScenarioError::Invalid {
+                    file: file.into(),
+                    field: format!("{table_name}.kind"),
+                    value: format!("{value:?}"),
+                    allowed,
+                },
+            }
+        };
+        let list = |ks: &[&str]| ks.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
         let kind = match plant_kind {
             Some(RIG_PLANT) => Self::Teleop,
             Some(k) if !ARM_PLANTS.contains(&k) => {
-                return Err(ScenarioError::Invalid {
-                    file: file.into(),
-                    field: "plant.kind".into(),
-                    value: format!("{k:?}"),
-                    allowed: format!(
-                        "one of {} (one arm) or \"{RIG_PLANT}\" (study B's master-slave rig)",
-                        ARM_PLANTS.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ")
-                    ),
-                });
+                return Err(wrong(
+                    "plant",
+                    k,
+                    format!("one of {} (one arm) or `{RIG_PLANT}` (study B's master-slave rig)", list(&ARM_PLANTS)),
+                ));
             }
             _ => Self::Arm,
         };
-        let rig_controller = controller_kind.is_some_and(|k| RIG_CONTROLLERS.contains(&k));
-        if kind == Self::Arm && rig_controller {
-            return Err(ScenarioError::Invalid {
-                file: file.into(),
-                field: "controller.kind".into(),
-                value: format!("{:?}", controller_kind.unwrap_or_default()),
-                allowed: format!(
-                    "a controller of one arm with [plant] kind = {:?} (\"pd\", \"smc\", \"rasmc\", \"discrete_pd\", \
-                     \"robust_sat\", \"actor_critic\"); \"excitation_pd\" and \"teleop_passivity\" need [plant] kind = \"{RIG_PLANT}\"",
-                    plant_kind.unwrap_or("?")
+        let Some(ck) = controller_kind else { return Ok(kind) };
+        let rig_controller = RIG_CONTROLLERS.contains(&ck);
+        if !rig_controller && !ARM_CONTROLLERS.contains(&ck) {
+            return Err(wrong(
+                "controller",
+                ck,
+                format!(
+                    "one of {} (one arm) or {} (study B's rig, [plant] kind = \"{RIG_PLANT}\")",
+                    list(&ARM_CONTROLLERS),
+                    list(&RIG_CONTROLLERS)
                 ),
-            });
+            ));
         }
-        if kind == Self::Teleop && controller_kind.is_some_and(|k| !rig_controller && ARM_CONTROLLERS.contains(&k)) {
-            return Err(ScenarioError::Invalid {
-                file: file.into(),
-                field: "controller.kind".into(),
-                value: format!("{:?}", controller_kind.unwrap_or_default()),
-                allowed: format!(
-                    "\"excitation_pd\" (stage 1) or \"teleop_passivity\" (stage 2) with [plant] kind = \"{RIG_PLANT}\"; \
-                     the one-arm controllers need an arm plant ({})",
-                    ARM_PLANTS.join(", ")
+        if kind == Self::Arm && rig_controller {
+            return Err(wrong(
+                "controller",
+                ck,
+                format!(
+                    "a controller of one arm with [plant] kind = {:?} ({}); {} need [plant] kind = \"{RIG_PLANT}\"",
+                    plant_kind.unwrap_or("?"),
+                    list(&ARM_CONTROLLERS),
+                    list(&RIG_CONTROLLERS).replace(", ", " and ")
                 ),
-            });
+            ));
+        }
+        if kind == Self::Teleop && !rig_controller {
+            return Err(wrong(
+                "controller",
+                ck,
+                format!(
+                    "`excitation_pd` (stage 1) or `teleop_passivity` (stage 2) with [plant] kind = \"{RIG_PLANT}\"; \
+                     the one-arm controllers need an arm plant ({})",
+                    list(&ARM_PLANTS)
+                ),
+            ));
         }
         Ok(kind)
     }
@@ -120,6 +142,28 @@ impl ScenarioKind {
             .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
         Self::detect(&text, &file)
     }
+}
+
+/// Line and column (1-based) of the value of `kind` in the table `[table]` of `text`, when the file
+/// writes it as `kind = …` under that header.
+fn kind_position(text: &str, table: &str) -> Option<(usize, usize)> {
+    let header = format!("[{table}]");
+    let mut inside = false;
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            inside = t.split('#').next().is_some_and(|h| h.trim().replace(' ', "") == header);
+            continue;
+        }
+        if inside && let Some(rest) = t.strip_prefix("kind") {
+            let after = rest.trim_start();
+            if let Some(v) = after.strip_prefix('=') {
+                let col = line.len() - v.trim_start().len() + 1;
+                return Some((i + 1, col));
+            }
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -137,22 +181,33 @@ mod tests {
         let e = ScenarioKind::detect("[plant]\nkind = \"master_slav\"\n", "f.toml").unwrap_err().to_string();
         assert_eq!(
             e,
-            "f.toml: `plant.kind` = \"master_slav\": allowed one of \"two_link\", \"two_link_inertial\", \"urdf\", \"dh\" \
-             (one arm) or \"master_slave\" (study B's master-slave rig)"
+            "f.toml:2:8: `plant.kind` = \"master_slav\": allowed one of `two_link`, `two_link_inertial`, `urdf`, `dh` \
+             (one arm) or `master_slave` (study B's master-slave rig)"
         );
+        let e = ScenarioKind::detect("plant = { kind = \"x\" }\n", "f.toml").unwrap_err().to_string();
+        assert!(e.starts_with("f.toml: `plant.kind` = \"x\": allowed one of `two_link`"), "{e}");
         let e =
             ScenarioKind::detect("[plant]\nkind = \"two_link\"\n[controller]\nkind = \"teleop_passivity\"\n", "f.toml")
                 .unwrap_err()
                 .to_string();
         assert!(
-            e.starts_with("f.toml: `controller.kind` = \"teleop_passivity\": allowed a controller of one arm"),
+            e.starts_with("f.toml:4:8: `controller.kind` = \"teleop_passivity\": allowed a controller of one arm"),
             "{e}"
         );
-        assert!(e.contains("need [plant] kind = \"master_slave\""), "{e}");
+        assert!(e.contains("`excitation_pd` and `teleop_passivity` need [plant] kind = \"master_slave\""), "{e}");
         let e = ScenarioKind::detect("[plant]\nkind = \"master_slave\"\n[controller]\nkind = \"rasmc\"\n", "f.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with("f.toml: `controller.kind` = \"rasmc\": allowed \"excitation_pd\" (stage 1)"), "{e}");
+        assert!(e.starts_with("f.toml:4:8: `controller.kind` = \"rasmc\": allowed `excitation_pd` (stage 1)"), "{e}");
+        let e = ScenarioKind::detect("[plant]\nkind = \"dh\"\n[controller]\nkind = \"rasmcc\"\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "f.toml:4:8: `controller.kind` = \"rasmcc\": allowed one of `pd`, `smc`, `rasmc`, `discrete_pd`, \
+             `robust_sat`, `actor_critic` (one arm) or `excitation_pd`, `teleop_passivity` (study B's rig, \
+             [plant] kind = \"master_slave\")"
+        );
         let e = ScenarioKind::detect("study = \"actor_critic\"\n", "f.toml").unwrap_err().to_string();
         assert!(e.starts_with("f.toml: `study` = \"actor_critic\": allowed no `study` key"), "{e}");
         assert!(e.contains("[controller] kind = \"actor_critic\""), "{e}");

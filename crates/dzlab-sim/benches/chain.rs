@@ -6,6 +6,10 @@
 //!   model (`chain::heap`, `ChainModelDyn::from_fixed`): the cost of runtime-sized storage;
 //! - `rnea_50dof_heap`, `aba_50dof_heap`, `crba_50dof_heap`: the 50-joint DH snake of
 //!   `models/snake50_dh.toml` (the heap-sized path of `scenarios/snake50_pd.toml`);
+//! - `smc_step_7dof`, `smc_step_7dof_heap`, `smc_step_50dof_heap`: one sliding-mode controller
+//!   update (eqs. 27–31: CRBA, Coriolis matrix and gravity of the nominal model, the law): the
+//!   fixed-size `Smc` and the heap-sized `SmcDyn` on the 7-DOF arm (the same bits), and `SmcDyn` on
+//!   the 50-joint snake (the controller of `scenarios/snake50_smc.toml`);
 //! - `pd_loop_7dof_20s_1khz`: 20 s at 1 kHz of PD with gravity compensation (RNEA) on the 7-DOF
 //!   arm, one RK4 step (4 ABA) per control period, through `simulator::simulate` (trace recorded).
 //!   `benches/pinocchio_bench.py` runs the same loop against Pinocchio from Python.
@@ -17,7 +21,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
-use dzlab_core::control::Pd;
+use dzlab_core::control::{
+    Controller, NominalModel, Pd, Sample, SlidingModeLaw, SlidingSurface, Smc, SmcDyn, SmcDynWork, Switching,
+    SwitchingSign,
+};
 use dzlab_core::dynamics::chain::{self, ChainData, ChainDataDyn, ChainModel, ChainModelDyn, heap};
 use dzlab_sim::plant::{Plant, State};
 use dzlab_sim::signal::{JointSignals, Sine, SumOfSines};
@@ -122,6 +129,55 @@ fn algorithms<const N: usize>(c: &mut Criterion, file: &str) {
     });
 }
 
+/// One SMC update, fixed-size (7 joints) and heap-sized (7 and 50 joints), cycling through the
+/// states as references around the measured state.
+fn smc_step(c: &mut Criterion, snake: &ChainModelDyn) {
+    let mut m: ChainModel<7> = load("iiwa14_class.urdf");
+    m.armature = IIWA_ARMATURE;
+    let gains = |n: usize| (vec![10.0; n], vec![5.0; n], vec![0.5; n]);
+    let law = SlidingModeLaw {
+        surface: SlidingSurface { c: Vector::<7>::repeat(10.0) },
+        kg: Vector::<7>::repeat(5.0),
+        ks: Vector::<7>::repeat(0.5),
+        switching: Switching::BoundaryLayer(Vector::<7>::repeat(0.05)),
+        sign: SwitchingSign::Plus,
+        nominal: NominalModel { model: m, friction: dzlab_core::actuator::Friction::NONE },
+    };
+    let smc = Smc { law };
+    let xs = states::<7>();
+    let mut st = smc.initial_state();
+    let mut k = 0usize;
+    c.bench_function("smc_step_7dof", |b| {
+        b.iter(|| {
+            let (q, v, a) = &xs[k & 63];
+            k += 1;
+            let y = Sample { t: 0.0, q: *q, dq: *v, q_ref: q * 0.9, dq_ref: v * 0.9, ddq_ref: *a, q_ref_ahead: None };
+            black_box(smc.update(&mut st, black_box(&y)));
+        })
+    });
+    for (name, model) in [("7dof", ChainModelDyn::from_fixed(&m)), ("50dof", snake.clone())] {
+        let n = model.dof();
+        let smc = SmcDyn::new(gains(n), Some(vec![0.05; n]), SwitchingSign::Plus, model, (vec![0.0; n], vec![0.0; n]))
+            .unwrap();
+        let xs = states_dyn(n);
+        let refs: Vec<(Vec<f64>, Vec<f64>)> = xs
+            .iter()
+            .map(|(q, v, _)| (q.iter().map(|x| 0.9 * x).collect(), v.iter().map(|x| 0.9 * x).collect()))
+            .collect();
+        let mut w = SmcDynWork::new(n);
+        let (mut u, mut s) = (vec![0.0; n], vec![0.0; n]);
+        c.bench_function(&format!("smc_step_{name}_heap"), |b| {
+            b.iter(|| {
+                let i = k & 63;
+                k += 1;
+                let ((q, v, a), (qr, vr)) = (&xs[i], &refs[i]);
+                smc.update_into(&mut w, (black_box(q), black_box(v)), (qr, vr, a), &mut u, &mut s);
+                black_box(u[0]);
+            })
+        });
+    }
+}
+
 /// The 7-DOF PD closed loop of the bench (also used by `pinocchio_bench.py`, which mirrors it).
 pub fn pd_loop_setup() -> (ChainModel<7>, Pd<7, ChainModel<7>>, dzlab_sim::reference::Reference<7>, SimConfig, State<7>)
 {
@@ -159,6 +215,7 @@ fn benches(c: &mut Criterion) {
         DhSpec::from_toml_str(&text, "snake50_dh.toml").and_then(|d| d.model_dyn()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(m.dof(), 50);
     algorithms_heap(c, &m, "50dof");
+    smc_step(c, &m);
     pd_loop(c);
 }
 

@@ -28,6 +28,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/iiwa_pd.toml", include_str!("../../../scenarios/iiwa_pd.toml")),
     ("scenarios/mh24_rasmc.toml", include_str!("../../../scenarios/mh24_rasmc.toml")),
     ("scenarios/snake50_pd.toml", include_str!("../../../scenarios/snake50_pd.toml")),
+    ("scenarios/snake50_smc.toml", include_str!("../../../scenarios/snake50_smc.toml")),
     ("scenarios/teleop_stage1.toml", include_str!("../../../scenarios/teleop_stage1.toml")),
     ("scenarios/teleop_stage2.toml", include_str!("../../../scenarios/teleop_stage2.toml")),
 ];

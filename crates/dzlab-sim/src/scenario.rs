@@ -43,7 +43,7 @@ use crate::discrete_control::{
 };
 use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
-use crate::engine::heap_arm::{HeapArmSystem, HeapPlant, HeapReference};
+use crate::engine::heap_arm::{HeapArmSystem, HeapController, HeapPlant, HeapReference};
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
@@ -53,7 +53,7 @@ use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::simulator::{RunOutput, SimConfig};
 use crate::urdf::{ChainDescription, DhSpec, InertiaPolicy, UrdfError, UrdfOptions};
 use dzlab_core::actuator::{Actuator, DeadZone, Friction, NegativeBranch, Saturation};
-use dzlab_core::control::{ActorCritic, DiscretePd, PdDyn, RobustSat};
+use dzlab_core::control::{ActorCritic, DiscretePd, PdDyn, RobustSat, SmcDyn};
 use dzlab_core::control::{
     Controller, NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign,
 };
@@ -1184,8 +1184,9 @@ impl Scenario {
         let beyond = |field: &str, value: String, allowed: &str| {
             v.invalid(field, value, &format!("{allowed} for a chain of {n} joints (beyond {MAX_CHAIN_JOINTS} joints the heap-sized path runs these only)"))
         };
-        if self.controller.kind != ControllerKind::Pd {
-            return Err(beyond("controller.kind", format!("\"{}\"", self.controller.kind.as_str()), "\"pd\""));
+        let kind = self.controller.kind;
+        if !matches!(kind, ControllerKind::Pd | ControllerKind::Smc) {
+            return Err(beyond("controller.kind", format!("\"{}\"", kind.as_str()), "\"pd\" or \"smc\""));
         }
         if self.controller.precision != Precision::F64 {
             return Err(beyond("controller.precision", "\"f32\"".into(), "\"f64\""));
@@ -1240,14 +1241,12 @@ impl Scenario {
         let actuators = self.actuator_list(v, n)?;
         let metrics = self.metric_settings(v)?;
         // The nominal friction is validated as for every kind (PD does not use it).
-        v.friction_values("controller.nominal.friction", &self.controller.nominal.friction, n)?;
-        let p = self
-            .controller
-            .pd
-            .as_ref()
-            .ok_or_else(|| v.invalid("controller.pd", "missing", "a table for kind = \"pd\""))?;
-        for t in ["sliding", "estimator", "discrete_pd", "actor", "critic", "learning", "robust"] {
+        let nominal_friction =
+            v.friction_values("controller.nominal.friction", &self.controller.nominal.friction, n)?;
+        let own = if kind == ControllerKind::Pd { "pd" } else { "sliding" };
+        for t in ["pd", "sliding", "estimator", "discrete_pd", "actor", "critic", "learning", "robust"] {
             let present = match t {
+                "pd" => self.controller.pd.is_some(),
                 "sliding" => self.controller.sliding.is_some(),
                 "estimator" => self.controller.estimator.is_some(),
                 "discrete_pd" => self.controller.discrete_pd.is_some(),
@@ -1256,14 +1255,57 @@ impl Scenario {
                 "learning" => self.controller.learning.is_some(),
                 _ => self.controller.robust.is_some(),
             };
-            if present {
-                return Err(v.invalid(&format!("controller.{t}"), "a table", "absent for kind = \"pd\""));
+            if present && t != own {
+                return Err(v.invalid(
+                    &format!("controller.{t}"),
+                    "a table",
+                    &format!("absent for kind = \"{}\"", kind.as_str()),
+                ));
             }
         }
-        let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
-        let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
-        let controller =
-            PdDyn::new(kp, kd, p.gravity_compensation.then_some(nominal)).map_err(|e| v.param("controller.pd", e))?;
+        let controller = if kind == ControllerKind::Pd {
+            let p = self
+                .controller
+                .pd
+                .as_ref()
+                .ok_or_else(|| v.invalid("controller.pd", "missing", "a table for kind = \"pd\""))?;
+            let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
+            let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
+            HeapController::Pd(
+                PdDyn::new(kp, kd, p.gravity_compensation.then_some(nominal))
+                    .map_err(|e| v.param("controller.pd", e))?,
+            )
+        } else {
+            let sl = self
+                .controller
+                .sliding
+                .as_ref()
+                .ok_or_else(|| v.invalid("controller.sliding", "missing", "a table for kind = \"smc\""))?;
+            let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
+            let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
+            let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
+            let boundary_layer = match (sl.switching, &sl.boundary_layer) {
+                (SwitchingKind::Sign, _) => None,
+                (SwitchingKind::BoundaryLayer, Some(phi)) => {
+                    Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
+                }
+                (SwitchingKind::BoundaryLayer, None) => {
+                    return Err(v.invalid(
+                        "controller.sliding.boundary_layer",
+                        "missing",
+                        "one width > 0 per joint for switching = \"boundary_layer\"",
+                    ));
+                }
+            };
+            let sign = match sl.switching_sign {
+                SwitchingSignSpec::Plus => SwitchingSign::Plus,
+                SwitchingSignSpec::AsPrinted => SwitchingSign::AsPrinted,
+            };
+            HeapController::Smc(
+                SmcDyn::new((c, kg, ks), boundary_layer, sign, nominal, nominal_friction)
+                    .map_err(|e| v.param("controller.sliding", e))?,
+            )
+        };
         Ok(HeapBuilt {
             name: self.name.clone(),
             kind: self.controller.kind,
@@ -2372,7 +2414,7 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
 pub struct HeapBuilt {
     /// Scenario name.
     pub name: String,
-    /// Controller kind (`pd`).
+    /// Controller kind (`pd` or `smc`).
     pub kind: ControllerKind,
     /// Timing.
     pub sim: SimConfig,
@@ -2383,7 +2425,7 @@ pub struct HeapBuilt {
     /// The measurement stage, the same on every joint.
     pub sensors: JointSensors,
     /// Controller.
-    pub controller: PdDyn,
+    pub controller: HeapController,
     /// Reference.
     pub reference: HeapReference,
     /// Initial angles \[rad\].

@@ -4,7 +4,7 @@
 //! actuator chain, plant sub-steps, termination checks, observers — allocates zero times per
 //! sample. Covered: study A's PD, SMC and RASMC (RASMC also behind an encoder, a differentiated
 //! velocity and a delay); RASMC on the 6-joint URDF arm and PD on the 7-joint one (behind
-//! sensors), PD on the 50-joint DH snake (the heap-sized path); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
+//! sensors), PD and SMC on the 50-joint DH snake (the heap-sized path); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
 //! robust controller on both plant integrations; study B's identification rig and teleoperation
 //! rig. (Counting global allocator, per thread.)
 
@@ -78,6 +78,7 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         ("iiwa_pd.toml", sensing),
         // 50 joints: the heap-sized path (its buffers sized once, at setup), also behind sensors.
         ("snake50_pd.toml", vec![]),
+        ("snake50_smc.toml", vec![]),
         // (Encoder and differentiated velocity, no delay: with the 3-sample delay as well the
         // snake's light tip links under this PD diverge within 0.1 s, a fact of the loop.)
         (

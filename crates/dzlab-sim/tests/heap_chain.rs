@@ -183,20 +183,78 @@ fn snake(dir: &Path, n: usize, controller: &str) -> PathBuf {
     s.push_str("[sensor]\nppr = 0\nquadrature = false\nvelocity = \"exact\"\nvelocity_window = 1\ndelay_samples = 0\n");
     s.push_str(&format!(
         "[controller]\nkind = \"{controller}\"\nprecision = \"f64\"\n[controller.nominal]\nplant = {{ kind = \"same_as_plant\" }}\n\
-         friction = {{ coulomb = {}, viscous = {} }}\n[controller.pd]\nkp = {}\nkd = {}\ngravity_compensation = true\n",
+         friction = {{ coulomb = {}, viscous = {} }}\n",
         list("0.0"),
         list("0.0"),
-        list("1.0"),
-        list("0.05")
     ));
+    if controller == "smc" {
+        s.push_str(&format!(
+            "[controller.sliding]\nc = {}\nkg = {}\nks = {}\nswitching = \"boundary_layer\"\nboundary_layer = {}\nswitching_sign = \"plus\"\n",
+            list("20.0"),
+            list("0.05"),
+            list("0.01"),
+            list("0.1")
+        ));
+    } else {
+        s.push_str(&format!(
+            "[controller.pd]\nkp = {}\nkd = {}\ngravity_compensation = true\n",
+            list("1.0"),
+            list("0.05")
+        ));
+    }
     s.push_str("[metrics]\nband = 0.05\nsteady_state_start = 0.5\nbands = [0.05]\n[limits]\nmax_abs_q = 1000.0\nmax_abs_dq = 1000.0\n");
     let path = dir.join(format!("snake{n}.toml"));
     std::fs::write(&path, s).unwrap();
     path
 }
 
+/// `iiwa_pd.toml` under the sliding-mode law (eqs. 27–31: `f₀` from the exact nominal model,
+/// boundary layer, and the same with `sgn` as printed and nominal friction, behind sensors): the
+/// heap path's command and surface `s_j` equal the fixed-size [`dzlab_core::control::Smc`]'s bit
+/// for bit.
+#[test]
+fn the_heap_smc_equals_the_fixed_smc_bit_for_bit() {
+    let dir = temp("smc");
+    let text = std::fs::read_to_string(root().join("scenarios/iiwa_pd.toml")).unwrap();
+    let text =
+        text.replace("\"../models/iiwa14_class.urdf\"", &format!("{:?}", root().join("models/iiwa14_class.urdf")));
+    let a = text.find("[controller.pd]").unwrap();
+    let b = text.find("[metrics]").unwrap();
+    let sliding = "[controller.sliding]\nc = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]\n\
+                   kg = [30.0, 30.0, 15.0, 15.0, 5.0, 3.0, 1.0]\nks = [1.0, 1.0, 0.5, 0.5, 0.2, 0.1, 0.05]\n\
+                   switching = \"boundary_layer\"\nboundary_layer = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]\n\
+                   switching_sign = \"plus\"\n\n";
+    let smc = format!("{}{sliding}{}", &text[..a], &text[b..]).replace("kind = \"pd\"", "kind = \"smc\"");
+    let path = dir.join("iiwa_smc.toml");
+    std::fs::write(&path, smc).unwrap();
+    let name = path.display().to_string();
+    for set in [
+        vec!["duration=2.0".to_string()],
+        vec![
+            "duration=1.0".into(),
+            "controller.sliding.switching=\"sign\"".into(),
+            "controller.sliding.switching_sign=\"as_printed\"".into(),
+            "controller.nominal.friction={ coulomb = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1], viscous = [0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2] }".into(),
+            "sensor.ppr=5000".into(),
+            "sensor.velocity=\"backward_difference\"".into(),
+            "sensor.delay_samples=1".into(),
+        ],
+    ] {
+        let s = load(&path, &set);
+        let fixed = s.build_arm(&name).unwrap();
+        assert!(matches!(fixed, AnyBuilt::Chain7(_)));
+        let (a, b) = (fixed.run(), s.build_heap_arm(&name).unwrap().run());
+        assert_eq!(a.termination, b.termination, "{set:?}");
+        assert_eq!(a.trace.names(), b.trace.names());
+        assert!(a.trace.names().iter().any(|c| c == "s_7"));
+        assert!(a.trace.len() > 1000);
+        assert_eq!(bits(&a.trace), bits(&b.trace), "{set:?}: the heap SMC's trace differs from the fixed SMC's");
+    }
+}
+
 /// 50 and 1000 joints run (the heap path, no stack of their size); with gravity compensation of
-/// the exact model and a reference starting at rest at `q = 0`, the chain stays near it.
+/// the exact model and a reference starting at rest at `q = 0`, the chain stays near it. The
+/// sliding-mode law on 50 joints too.
 #[test]
 fn fifty_and_a_thousand_joint_chains_run() {
     let dir = temp("snakes");
@@ -214,6 +272,13 @@ fn fifty_and_a_thousand_joint_chains_run() {
         let worst = (0..n).map(|j| (last[1 + 5 * j] - last[3 + 5 * j]).abs()).fold(0.0, f64::max);
         assert!(worst < 0.01, "{n} joints: |q - q_d| up to {worst} rad after 50 ms");
     }
+    let path = snake(&dir, 50, "smc");
+    let out = load(&path, &[]).build_arm(&path.display().to_string()).unwrap().run();
+    assert_eq!(out.termination.kind(), "completed", "{}", out.termination.describe());
+    assert_eq!(out.trace.width(), 1 + 6 * 50);
+    let last = out.trace.row(50);
+    let worst = (0..50).map(|j| (last[1 + 5 * j] - last[3 + 5 * j]).abs()).fold(0.0, f64::max);
+    assert!(worst < 0.01, "SMC, 50 joints: |q - q_d| up to {worst} rad after 50 ms");
 }
 
 /// What the heap path does not run is one line naming the file, the field and what is allowed;
@@ -221,11 +286,13 @@ fn fifty_and_a_thousand_joint_chains_run() {
 #[test]
 fn the_heap_path_refuses_what_it_does_not_run() {
     let dir = temp("refusals");
-    let path = snake(&dir, 12, "smc");
+    let path = snake(&dir, 12, "rasmc");
     let name = path.display().to_string();
     let e = Scenario::load(&path, &[]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
     assert!(
-        e.starts_with(&format!("{name}: `controller.kind` = \"smc\": allowed \"pd\" for a chain of 12 joints")),
+        e.starts_with(&format!(
+            "{name}: `controller.kind` = \"rasmc\": allowed \"pd\" or \"smc\" for a chain of 12 joints"
+        )),
         "{e}"
     );
     assert!(!e.contains('\n'));
@@ -250,4 +317,58 @@ fn the_heap_path_refuses_what_it_does_not_run() {
             "{e}"
         );
     }
+}
+
+/// The heap chain's algorithms agree with one another beyond 7 joints: on the 50-joint snake,
+/// `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ` for `q̈ = ABA(q, q̇, τ)`, and RNEA of that `q̈` gives `τ` back.
+#[test]
+fn heap_algorithms_agree_on_fifty_joints() {
+    use dzlab_core::dynamics::chain::{ChainDataDyn, heap};
+    let text = std::fs::read_to_string(root().join("models/snake50_dh.toml")).unwrap();
+    let mut m = dzlab_sim::urdf::DhSpec::from_toml_str(&text, "snake50_dh.toml").unwrap().model_dyn().unwrap();
+    let n = m.dof();
+    m.armature = vec![1e-4; n];
+    let mut d = ChainDataDyn::new(n);
+    let q: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 0.7).sin()).collect();
+    let dq: Vec<f64> = (0..n).map(|j| 0.5 * ((j as f64) * 1.3).cos()).collect();
+    let tau: Vec<f64> = (0..n).map(|j| 0.1 * ((j as f64) * 0.4).sin()).collect();
+    let ddq = heap::aba(&m, &mut d, &q, &dq, &tau).to_vec();
+    let mass = heap::crba(&m, &mut d, &q).clone();
+    let c = heap::coriolis_matrix(&m, &mut d, &q, &dq).clone();
+    let g = heap::gravity(&m, &mut d, &q).to_vec();
+    let back = heap::rnea(&m, &mut d, &q, &dq, &ddq).to_vec();
+    let scale = tau.iter().chain(&g).fold(0.0f64, |a, x| a.max(x.abs()));
+    for i in 0..n {
+        let lhs: f64 = (0..n).map(|j| mass[(i, j)] * ddq[j] + c[(i, j)] * dq[j]).sum::<f64>() + g[i];
+        assert!((lhs - tau[i]).abs() < 1e-8 * scale, "joint {i}: M q'' + C q' + G = {lhs}, tau = {}", tau[i]);
+        assert!((back[i] - tau[i]).abs() < 1e-8 * scale, "joint {i}: RNEA(ABA) = {}, tau = {}", back[i], tau[i]);
+    }
+}
+
+/// `Ṁ − 2C` is skew (the property seed 000's sliding-mode proof uses): `Ṁ = C + Cᵀ`, with `Ṁ` by
+/// central differences along `q̇`, on the 50-joint snake.
+#[test]
+fn heap_coriolis_matrix_has_the_skew_property() {
+    use dzlab_core::dynamics::chain::{ChainDataDyn, heap};
+    let text = std::fs::read_to_string(root().join("models/snake50_dh.toml")).unwrap();
+    let m = dzlab_sim::urdf::DhSpec::from_toml_str(&text, "snake50_dh.toml").unwrap().model_dyn().unwrap();
+    let n = m.dof();
+    let mut d = ChainDataDyn::new(n);
+    let q: Vec<f64> = (0..n).map(|j| 0.3 * ((j as f64) * 0.7).sin()).collect();
+    let dq: Vec<f64> = (0..n).map(|j| 0.5 * ((j as f64) * 1.3).cos()).collect();
+    let eps = 1e-6;
+    let shifted = |s: f64| q.iter().zip(&dq).map(|(q, v)| q + s * eps * v).collect::<Vec<f64>>();
+    let mp = heap::crba(&m, &mut d, &shifted(1.0)).clone();
+    let mm = heap::crba(&m, &mut d, &shifted(-1.0)).clone();
+    let c = heap::coriolis_matrix(&m, &mut d, &q, &dq).clone();
+    let mut worst = 0.0f64;
+    let mut scale = 0.0f64;
+    for i in 0..n {
+        for j in 0..n {
+            let mdot = (mp[(i, j)] - mm[(i, j)]) / (2.0 * eps);
+            worst = worst.max((mdot - c[(i, j)] - c[(j, i)]).abs());
+            scale = scale.max(mdot.abs());
+        }
+    }
+    assert!(worst < 1e-6 * scale.max(1.0), "max |dM/dt - C - C^T| = {worst} (max |dM/dt| = {scale})");
 }

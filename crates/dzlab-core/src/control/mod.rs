@@ -36,6 +36,8 @@ pub use rasmc::{Rasmc, RasmcState};
 pub use rasmc_batch::{BATCH, RasmcBatch, RasmcBatchState, SampleBatch};
 pub use robust_sat::{RobustSat, RobustSatState};
 pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
+#[cfg(feature = "alloc")]
+pub use sliding_mode::{SmcDyn, SmcDynWork};
 
 use crate::Vector;
 

@@ -14,8 +14,12 @@ use crate::Real;
 use super::{Controller, Sample};
 use crate::actuator::Friction;
 use crate::dynamics::Manipulator;
+#[cfg(feature = "alloc")]
+use crate::dynamics::chain::{ChainDataDyn, ChainModelDyn};
 use crate::math::{sat, sgn};
 use crate::{ParamError, Vector};
+#[cfg(feature = "alloc")]
+use alloc::{vec, vec::Vec};
 
 /// Linear sliding surface `s = c e + ė` (eq. 28), `c` diagonal [1/s].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,6 +167,156 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Smc<N, M> {
 
     fn diagnostics(&self, st: &SmcState<N>, out: &mut [Real]) {
         out[..N].copy_from_slice(st.s.as_slice());
+    }
+}
+
+/// [`Smc`] for a heap-sized chain ([`ChainModelDyn`], any joint count): the same law (eqs. 27–31
+/// with the SPEC sign fix, `f₀ = M₀ q̈_s + C₀ q̇_s + G₀ + F₀(q̇)` from the heap CRBA, Coriolis
+/// matrix and RNEA), the same operations in the same order, so for a chain of up to 7 joints it
+/// gives [`Smc`]'s command bit for bit. Units and signs as [`SlidingModeLaw`]: `e = q_d − q`
+/// \[rad\], `s = c e + ė` \[rad/s\], `u` \[N·m\].
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmcDyn {
+    /// Surface slopes `c` \[1/s\], > 0, one per joint.
+    pub c: Vec<Real>,
+    /// `K_g` \[N·m·s/rad\], ≥ 0.
+    pub kg: Vec<Real>,
+    /// `K_s` \[N·m\], ≥ 0.
+    pub ks: Vec<Real>,
+    /// Boundary-layer widths `φ` \[rad/s\] (`sat(s/φ)`), or `None` for `sgn(s)`.
+    pub boundary_layer: Option<Vec<Real>>,
+    /// Sign of the switching term.
+    pub sign: SwitchingSign,
+    /// The nominal rigid-body model `M₀, C₀, G₀`.
+    pub nominal: ChainModelDyn,
+    /// The nominal friction `F₀(q̇)`: Coulomb level \[N·m\] and viscous coefficient
+    /// \[N·m·s/rad\] per joint.
+    pub friction: (Vec<Real>, Vec<Real>),
+}
+
+/// Work space of [`SmcDyn::update_into`], sized once ([`SmcDynWork::new`]).
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmcDynWork {
+    /// The nominal model's workspace.
+    pub data: ChainDataDyn,
+    dqs: Vec<Real>,
+    ddqs: Vec<Real>,
+    f0: Vec<Real>,
+}
+
+#[cfg(feature = "alloc")]
+impl SmcDynWork {
+    /// For a chain of `n` joints.
+    pub fn new(n: usize) -> Self {
+        Self { data: ChainDataDyn::new(n), dqs: vec![0.0; n], ddqs: vec![0.0; n], f0: vec![0.0; n] }
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl SmcDyn {
+    /// Validated constructor: one value per joint of the nominal model in every vector, `c > 0`,
+    /// `K_g, K_s ≥ 0`, `φ > 0`.
+    pub fn new(
+        (c, kg, ks): (Vec<Real>, Vec<Real>, Vec<Real>),
+        boundary_layer: Option<Vec<Real>>,
+        sign: SwitchingSign,
+        nominal: ChainModelDyn,
+        friction: (Vec<Real>, Vec<Real>),
+    ) -> Result<Self, ParamError> {
+        let n = nominal.dof();
+        for (name, v) in
+            [("c", &c), ("kg", &kg), ("ks", &ks), ("friction.coulomb", &friction.0), ("friction.viscous", &friction.1)]
+        {
+            if v.len() != n {
+                return Err(ParamError::new(name, v.len() as Real, "one value per joint of the nominal model"));
+            }
+        }
+        for &x in &c {
+            crate::error::positive("c", x, "> 0 (1/s)")?;
+        }
+        for &k in &kg {
+            crate::error::non_negative("kg", k, ">= 0")?;
+        }
+        for &k in &ks {
+            crate::error::non_negative("ks", k, ">= 0")?;
+        }
+        if let Some(phi) = &boundary_layer {
+            if phi.len() != n {
+                return Err(ParamError::new("phi", phi.len() as Real, "one value per joint of the nominal model"));
+            }
+            for &p in phi {
+                crate::error::positive("phi", p, "> 0 (rad/s)")?;
+            }
+        }
+        Ok(Self { c, kg, ks, boundary_layer, sign, nominal, friction })
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.c.len()
+    }
+
+    /// The command `u` and the surface `s` for the measured `(q, q̇)` and the reference
+    /// `(q_d, q̇_d, q̈_d)` (eqs. 27–31), into `u` and `s`; allocates nothing.
+    pub fn update_into(
+        &self,
+        w: &mut SmcDynWork,
+        (q, dq): (&[Real], &[Real]),
+        (q_ref, dq_ref, ddq_ref): (&[Real], &[Real], &[Real]),
+        u: &mut [Real],
+        s: &mut [Real],
+    ) {
+        let n = self.joints();
+        // Eqs. (27)–(29): s = c e + ė, q̇_s = q̇_d + c e, q̈_s = q̈_d + c ė.
+        for j in 0..n {
+            let (e, de) = (q_ref[j] - q[j], dq_ref[j] - dq[j]);
+            s[j] = self.c[j] * e + de;
+            w.dqs[j] = dq_ref[j] + self.c[j] * e;
+            w.ddqs[j] = ddq_ref[j] + self.c[j] * de;
+        }
+        // Eq. (31): f₀ = M₀ q̈_s + C₀ q̇_s + G₀ + F₀(q̇), each product summed column by column as
+        // nalgebra's matrix–vector product does for the fixed-size law.
+        let mass = crate::dynamics::chain::heap::crba(&self.nominal, &mut w.data, q);
+        mat_vec(mass, &w.ddqs, &mut w.f0);
+        let coriolis = crate::dynamics::chain::heap::coriolis_matrix(&self.nominal, &mut w.data, q, dq);
+        mat_vec_add(coriolis, &w.dqs, &w.f0, u);
+        let g = crate::dynamics::chain::heap::gravity(&self.nominal, &mut w.data, q);
+        for j in 0..n {
+            let f0 = u[j] + g[j] + crate::actuator::joint_friction(self.friction.0[j], self.friction.1[j], dq[j]);
+            let sw = self.ks[j]
+                * match &self.boundary_layer {
+                    None => sgn(s[j]),
+                    Some(phi) => sat(s[j] / phi[j]),
+                };
+            u[j] = match self.sign {
+                SwitchingSign::Plus => f0 + self.kg[j] * s[j] + sw,
+                SwitchingSign::AsPrinted => f0 + self.kg[j] * s[j] - sw,
+            };
+        }
+    }
+}
+
+/// `y = A x` (`A` square, `n × n`), column by column: `y = A₀ x₀`, then `y += A_j x_j`.
+#[cfg(feature = "alloc")]
+fn mat_vec(a: &nalgebra::DMatrix<Real>, x: &[Real], y: &mut [Real]) {
+    for (i, y) in y.iter_mut().enumerate() {
+        *y = a[(i, 0)] * x[0];
+    }
+    for (j, &xj) in x.iter().enumerate().skip(1) {
+        for (i, y) in y.iter_mut().enumerate() {
+            *y += a[(i, j)] * xj;
+        }
+    }
+}
+
+/// `out = b + A x`, with `A x` formed as [`mat_vec`] does (`b + A x` in that order).
+#[cfg(feature = "alloc")]
+fn mat_vec_add(a: &nalgebra::DMatrix<Real>, x: &[Real], b: &[Real], out: &mut [Real]) {
+    mat_vec(a, x, out);
+    for (o, &b) in out.iter_mut().zip(b) {
+        *o += b;
     }
 }
 

@@ -4,13 +4,15 @@
 //! joints, everything on the stack. Beyond that, [`HeapArmSystem`] runs the same sample and
 //! sub-step sequence on `Vec`s sized once from the file (a 50-joint humanoid, a 1000-joint chain):
 //! the core's heap chain ([`ChainModelDyn`]: the same rigid-body code as the fixed-size chains),
-//! the one RK4 ([`rk4_in`]), the PD law ([`PdDyn`]: the same joint law as [`dzlab_core::control::Pd`]),
+//! the one RK4 ([`rk4_in`]), the PD law ([`PdDyn`]: the same joint law as [`dzlab_core::control::Pd`])
+//! or the sliding-mode law ([`SmcDyn`]: [`dzlab_core::control::Smc`]'s operations on the heap
+//! chain's `M₀`, `C₀`, `G₀`),
 //! each joint's actuator chain, and the sum-of-sines reference and disturbance on the same
 //! oscillator banks ([`OscillatorBank`]). For a chain of up to 7 joints it therefore gives the
 //! fixed-size loop's trace bit for bit (tested); the context is allocated once before the first
 //! sample and the loop allocates nothing.
 //!
-//! What runs here: `[controller] kind = "pd"`, the `[sensor]` stage (encoder, exact or
+//! What runs here: `[controller] kind = "pd"` or `"smc"`, the `[sensor]` stage (encoder, exact or
 //! differentiated velocity, delay), `rk4` integration, sum-of-sines
 //! (`recurrence` or `direct`) and `table` references, sum-of-sines disturbances; the scenario layer refuses the rest for
 //! such a chain, naming the field.
@@ -22,7 +24,7 @@ use crate::plant::DisturbanceSign;
 use crate::reference::ReferenceTableDyn;
 use crate::signal::{OscillatorBank, SumOfSines};
 use dzlab_core::actuator::{Actuator, joint_friction};
-use dzlab_core::control::PdDyn;
+use dzlab_core::control::{PdDyn, SmcDyn, SmcDynWork};
 use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
 use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
 use dzlab_core::sensor::{JointSensors, JointSensorsDyn};
@@ -44,6 +46,25 @@ pub enum HeapReference {
     },
     /// One sample per control tick (as [`crate::reference::Reference::Table`]).
     Table(ReferenceTableDyn),
+}
+
+/// The controller of a heap-sized chain.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HeapController {
+    /// `kind = "pd"`.
+    Pd(PdDyn),
+    /// `kind = "smc"` (its trace adds the surface `s_j`, as the fixed-size SMC's).
+    Smc(SmcDyn),
+}
+
+impl HeapController {
+    /// The diagnostic channels it records after the base columns.
+    pub fn diagnostic_names(&self) -> &'static [&'static str] {
+        match self {
+            Self::Pd(_) => &[],
+            Self::Smc(_) => &["s"],
+        }
+    }
 }
 
 /// The heap-sized plant: `M(q) q̈ + C q̇ + G + F(q̇) = u_D ± τ_d(t)`.
@@ -71,7 +92,7 @@ pub struct HeapArmSystem<'a> {
     /// The measurement stage ([`JointSensors::IDEAL`]: the controller sees the plant's state).
     pub sensors: &'a JointSensors,
     /// The controller.
-    pub controller: &'a PdDyn,
+    pub controller: &'a HeapController,
     /// The reference.
     pub reference: &'a HeapReference,
     /// Initial angles \[rad\].
@@ -108,6 +129,9 @@ pub struct HeapArmContext {
     rk4: Rk4Work<Vec<f64>>,
     plant_data: ChainDataDyn,
     controller_data: ChainDataDyn,
+    /// SMC only: its work space and the surface `s`.
+    smc: Option<SmcDynWork>,
+    s: Vec<f64>,
 }
 
 /// The RK4 stages of one plant sub-step: `q̈ = ABA(q, q̇, net_S − F(q̇))`.
@@ -133,7 +157,7 @@ impl System for HeapArmSystem<'_> {
     type Context = HeapArmContext;
 
     fn columns(&self) -> Vec<String> {
-        column_names_n(self.q0.len(), &[])
+        column_names_n(self.q0.len(), self.controller.diagnostic_names())
     }
 
     fn timing(&self) -> Timing {
@@ -171,6 +195,8 @@ impl System for HeapArmSystem<'_> {
             rk4: Rk4Work::new(z),
             plant_data: ChainDataDyn::new(n),
             controller_data: ChainDataDyn::new(n),
+            smc: matches!(self.controller, HeapController::Smc(_)).then(|| SmcDynWork::new(n)),
+            s: z(),
         }
     }
 
@@ -202,13 +228,24 @@ impl System for HeapArmSystem<'_> {
                 (&ctx.q_meas[..], &ctx.dq_meas[..])
             }
         };
-        self.controller.update_into(&mut ctx.controller_data, measured, (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
+        match (self.controller, &mut ctx.smc) {
+            (HeapController::Pd(pd), _) => {
+                pd.update_into(&mut ctx.controller_data, measured, (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
+            }
+            (HeapController::Smc(smc), Some(w)) => {
+                smc.update_into(w, measured, (&ctx.q_ref, &ctx.dq_ref, &ctx.ddq_ref), &mut ctx.u, &mut ctx.s);
+            }
+            (HeapController::Smc(_), None) => unreachable!("the context of an SMC system has its work space"),
+        }
         for j in 0..n {
             ctx.tau[j] = self.actuators[j].output(ctx.u[j]);
         }
         row[0] = t;
         for (j, r) in row[1..1 + 5 * n].chunks_exact_mut(5).enumerate() {
             r.copy_from_slice(&[ctx.q[j], ctx.dq[j], ctx.q_ref[j], ctx.u[j], ctx.tau[j]]);
+        }
+        if let HeapController::Smc(_) = self.controller {
+            row[1 + 5 * n..1 + 6 * n].copy_from_slice(&ctx.s);
         }
     }
 

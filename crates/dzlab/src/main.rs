@@ -151,7 +151,7 @@ enum Command {
         /// Override a scenario value in every run of the study whose scenario file has that key,
         /// e.g. `--set controller.estimator.k2=1e-6` changes every RASMC run of `ffsgr` (main and
         /// sensitivity rows) and no PD or SMC run (they have no `[controller.estimator]`); for
-        /// `ffsgr-6dof` the keys are those of `ffsgr6_study.toml`. The study's own per-run
+        /// `ffsgr-6dof` those of `ffsgr6_pd/smc/rasmc.toml`. The study's own per-run
         /// variations (sensitivity/ablation rows, cases) are applied after it, so a row that sets
         /// the same key keeps its own value. A key no scenario file of the study has is an error.
         /// Repeatable, applied in order.

@@ -656,14 +656,17 @@ impl ChainDescription {
         Ok(d)
     }
 
-    /// A serial chain from a DH table (names `joint_1`, … and `link_1`, …).
+    /// A serial chain from a DH table (names `joint_1`, … and `link_1`, …). Each row is checked
+    /// here; the chain as a whole (its mass matrix) when a model is made of it ([`Self::model`],
+    /// [`Self::model_dyn`]), once, as for a URDF file.
     pub fn from_dh(name: &str, links: &[DhLink], base: Se3, tool: Se3, gravity: V3) -> Result<Self, UrdfError> {
         if links.is_empty() {
             return Err(UrdfError::NoJoints);
         }
         let names: Vec<String> = (1..=links.len()).map(|i| format!("joint_{i}")).collect();
         let link_names: Vec<String> = (1..=links.len()).map(|i| format!("link_{i}")).collect();
-        let m = ChainModelDyn::from_dh(links, base, tool, gravity).map_err(|e| chain_error(&names, &link_names, e))?;
+        let m =
+            ChainModelDyn::from_dh_rows(links, base, tool, gravity).map_err(|e| chain_error(&names, &link_names, e))?;
         Ok(Self::from_model_dyn(name, &m))
     }
 
@@ -831,8 +834,8 @@ impl DhSpec {
     }
 
     /// The table of a TOML DH description, not yet checked as a chain (`file` names it in
-    /// errors): linear in the number of rows, so a caller can bound `links.len()` before
-    /// [`Self::description`] validates the mass matrix (`O(n³)`).
+    /// errors): linear in the number of rows, so a caller can bound `links.len()` before a model
+    /// is made of it (which validates the mass matrix, `O(n³)`).
     pub fn parse(text: &str, file: &str) -> Result<DhSpec, UrdfError> {
         toml::from_str(text)
             .map_err(|e| UrdfError::Parse { file: file.into(), message: e.message().replace('\n', " ") })

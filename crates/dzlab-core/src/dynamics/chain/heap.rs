@@ -108,6 +108,14 @@ impl ChainModelDyn {
     /// The serial chain of a standard DH table of any length ([`ChainModel::from_dh`], the same
     /// rows), validated.
     pub fn from_dh(links: &[DhLink], base: Se3, tool: Se3, gravity: V3) -> Result<Self, ChainError> {
+        let m = Self::from_dh_rows(links, base, tool, gravity)?;
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// [`Self::from_dh`] without the model's validation (each row's own checks only): for a
+    /// caller that validates the model once itself (`O(n³)`: the mass matrix's factorisation).
+    pub fn from_dh_rows(links: &[DhLink], base: Se3, tool: Se3, gravity: V3) -> Result<Self, ChainError> {
         let n = links.len();
         let mut m = Self::from_fixed(&ChainModel::<0>::serial_template());
         m.parent = (0..n).map(|i| i.checked_sub(1)).collect();
@@ -130,7 +138,6 @@ impl ChainModelDyn {
             prev_post = post;
         }
         m.tool = prev_post.compose(&tool);
-        m.validate()?;
         Ok(m)
     }
 

@@ -174,9 +174,13 @@ pub(crate) fn validation_q(i: usize, generic: bool) -> Real {
     }
 }
 
-/// The first joint at which the Cholesky factorisation of the `n × n` mass matrix `mm` (copied
-/// into `l`, overwritten) finds no positive pivot (relative to `1 + M_jj`), or `None` when it is
-/// positive definite.
+/// The first joint at which the Cholesky factorisation of the symmetric `n × n` mass matrix `mm`
+/// (copied into `l`, overwritten) finds no positive pivot (relative to `1 + M_jj`), or `None` when
+/// it is positive definite.
+///
+/// The factor is kept as `Lᵀ` in the upper triangle (`l[(k, j)] = L_jk`), so every inner sum runs
+/// down a column: contiguous in nalgebra's column-major storage (a 2048-joint chain's check was
+/// dominated by strided row walks). The arithmetic is the row-wise algorithm's, term for term.
 pub(crate) fn first_singular_joint<M: IndexMut<(usize, usize), Output = Real>>(
     n: usize,
     mm: &M,
@@ -185,7 +189,7 @@ pub(crate) fn first_singular_joint<M: IndexMut<(usize, usize), Output = Real>>(
     for j in 0..n {
         let mut d = l[(j, j)];
         for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+            d -= l[(k, j)] * l[(k, j)];
         }
         if d.is_nan() || d <= 1e-12 * (1.0 + mm[(j, j)].abs()) {
             return Some(j);
@@ -193,11 +197,11 @@ pub(crate) fn first_singular_joint<M: IndexMut<(usize, usize), Output = Real>>(
         let d = crate::math::sqrt(d);
         l[(j, j)] = d;
         for r in j + 1..n {
-            let mut s = l[(r, j)];
+            let mut s = l[(j, r)];
             for k in 0..j {
-                s -= l[(r, k)] * l[(j, k)];
+                s -= l[(k, r)] * l[(k, j)];
             }
-            l[(r, j)] = s / d;
+            l[(j, r)] = s / d;
         }
     }
     None

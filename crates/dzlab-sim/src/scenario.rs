@@ -787,6 +787,15 @@ pub enum SwitchingSignSpec {
     AsPrinted,
 }
 
+impl From<SwitchingSignSpec> for SwitchingSign {
+    fn from(s: SwitchingSignSpec) -> Self {
+        match s {
+            SwitchingSignSpec::Plus => SwitchingSign::Plus,
+            SwitchingSignSpec::AsPrinted => SwitchingSign::AsPrinted,
+        }
+    }
+}
+
 /// `[controller.estimator]`: the RBF estimator/compensator pair, same layer layout for both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -1289,20 +1298,10 @@ impl Scenario {
                 (SwitchingKind::BoundaryLayer, Some(phi)) => {
                     Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
                 }
-                (SwitchingKind::BoundaryLayer, None) => {
-                    return Err(v.invalid(
-                        "controller.sliding.boundary_layer",
-                        "missing",
-                        "one width > 0 per joint for switching = \"boundary_layer\"",
-                    ));
-                }
-            };
-            let sign = match sl.switching_sign {
-                SwitchingSignSpec::Plus => SwitchingSign::Plus,
-                SwitchingSignSpec::AsPrinted => SwitchingSign::AsPrinted,
+                (SwitchingKind::BoundaryLayer, None) => return Err(v.missing_boundary_layer()),
             };
             HeapController::Smc(
-                SmcDyn::new((c, kg, ks), boundary_layer, sign, nominal, nominal_friction)
+                SmcDyn::new((c, kg, ks), boundary_layer, sl.switching_sign.into(), nominal, nominal_friction)
                     .map_err(|e| v.param("controller.sliding", e))?,
             )
         };
@@ -1929,6 +1928,15 @@ impl Validator<'_> {
         }
     }
 
+    /// `switching = "boundary_layer"` without its widths.
+    fn missing_boundary_layer(&self) -> ScenarioError {
+        self.invalid(
+            "controller.sliding.boundary_layer",
+            "missing",
+            "one width > 0 per joint for switching = \"boundary_layer\"",
+        )
+    }
+
     pub(crate) fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
         self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
     }
@@ -2280,19 +2288,10 @@ impl Validator<'_> {
             (SwitchingKind::BoundaryLayer, Some(phi)) => {
                 Switching::BoundaryLayer(self.positive_vec::<N>("controller.sliding.boundary_layer", phi)?)
             }
-            (SwitchingKind::BoundaryLayer, None) => {
-                return Err(self.invalid(
-                    "controller.sliding.boundary_layer",
-                    "missing",
-                    "one width > 0 per joint for switching = \"boundary_layer\"",
-                ));
-            }
+            (SwitchingKind::BoundaryLayer, None) => return Err(self.missing_boundary_layer()),
         };
-        let sign = match s.switching_sign {
-            SwitchingSignSpec::Plus => SwitchingSign::Plus,
-            SwitchingSignSpec::AsPrinted => SwitchingSign::AsPrinted,
-        };
-        let law = SlidingModeLaw { surface: SlidingSurface { c }, kg, ks, switching, sign, nominal };
+        let law =
+            SlidingModeLaw { surface: SlidingSurface { c }, kg, ks, switching, sign: s.switching_sign.into(), nominal };
         law.validate().map_err(|e| self.param("controller.sliding", e))?;
         Ok(law)
     }

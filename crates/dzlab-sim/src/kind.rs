@@ -18,10 +18,14 @@ use std::path::Path;
 pub const RIG_PLANT: &str = "master_slave";
 /// `[plant] kind` of one arm ([`crate::scenario::PlantSpec`]).
 pub const ARM_PLANTS: [&str; 4] = ["two_link", "two_link_inertial", "urdf", "dh"];
-/// `[controller] kind` of the rig ([`crate::teleop::RigControllerKind`]).
-pub const RIG_CONTROLLERS: [&str; 2] = ["excitation_pd", "teleop_passivity"];
-/// `[controller] kind` of one arm ([`crate::scenario::ControllerKind`]).
-pub const ARM_CONTROLLERS: [&str; 6] = ["pd", "smc", "rasmc", "discrete_pd", "robust_sat", "actor_critic"];
+/// `[controller] kind` of the rig ([`crate::teleop::RigControllerKind`]'s names).
+pub fn rig_controllers() -> [&'static str; 2] {
+    crate::teleop::RigControllerKind::ALL.map(|k| k.as_str())
+}
+/// `[controller] kind` of one arm ([`crate::scenario::ControllerKind`]'s names).
+pub fn arm_controllers() -> [&'static str; 6] {
+    crate::scenario::ControllerKind::ALL.map(|k| k.as_str())
+}
 
 /// The kinds of scenario file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +88,7 @@ impl ScenarioKind {
                 },
             }
         };
+        let (arm_controllers, rig_controllers) = (arm_controllers(), rig_controllers());
         let list = |ks: &[&str]| ks.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
         let kind = match plant_kind {
             Some(RIG_PLANT) => Self::Teleop,
@@ -97,15 +102,15 @@ impl ScenarioKind {
             _ => Self::Arm,
         };
         let Some(ck) = controller_kind else { return Ok(kind) };
-        let rig_controller = RIG_CONTROLLERS.contains(&ck);
-        if !rig_controller && !ARM_CONTROLLERS.contains(&ck) {
+        let rig_controller = rig_controllers.contains(&ck);
+        if !rig_controller && !arm_controllers.contains(&ck) {
             return Err(wrong(
                 "controller",
                 ck,
                 format!(
                     "one of {} (one arm) or {} (study B's rig, [plant] kind = \"{RIG_PLANT}\")",
-                    list(&ARM_CONTROLLERS),
-                    list(&RIG_CONTROLLERS)
+                    list(&arm_controllers),
+                    list(&rig_controllers)
                 ),
             ));
         }
@@ -116,8 +121,8 @@ impl ScenarioKind {
                 format!(
                     "a controller of one arm with [plant] kind = {:?} ({}); {} need [plant] kind = \"{RIG_PLANT}\"",
                     plant_kind.unwrap_or("?"),
-                    list(&ARM_CONTROLLERS),
-                    list(&RIG_CONTROLLERS).replace(", ", " and ")
+                    list(&arm_controllers),
+                    list(&rig_controllers).replace(", ", " and ")
                 ),
             ));
         }
@@ -169,6 +174,26 @@ fn kind_position(text: &str, table: &str) -> Option<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plant kinds listed here are the ones the arm loader's `[plant]` takes (a tag it does
+    /// not know fails as `unknown variant`), and the controller names round-trip through serde.
+    #[test]
+    fn the_kind_lists_are_the_schemas() {
+        for k in ARM_PLANTS {
+            let e = toml::from_str::<crate::scenario::PlantSpec>(&format!("kind = \"{k}\"")).unwrap_err().to_string();
+            assert!(!e.contains("unknown variant"), "{k}: {e}");
+        }
+        let e = toml::from_str::<crate::scenario::PlantSpec>("kind = \"nope\"").unwrap_err().to_string();
+        assert!(e.contains("unknown variant"), "{e}");
+        for k in crate::scenario::ControllerKind::ALL {
+            let v: crate::scenario::ControllerKind = toml::Value::String(k.as_str().into()).try_into().unwrap();
+            assert_eq!(v, k);
+        }
+        for k in crate::teleop::RigControllerKind::ALL {
+            let v: crate::teleop::RigControllerKind = toml::Value::String(k.as_str().into()).try_into().unwrap();
+            assert_eq!(v, k);
+        }
+    }
 
     #[test]
     fn kinds_are_told_apart_and_a_study_key_is_named() {

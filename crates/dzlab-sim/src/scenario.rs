@@ -713,6 +713,9 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
+    /// Every kind, in the order of the schema's documentation.
+    pub const ALL: [Self; 6] = [Self::Pd, Self::Smc, Self::Rasmc, Self::DiscretePd, Self::RobustSat, Self::ActorCritic];
+
     /// Name as written in files.
     pub fn as_str(&self) -> &'static str {
         match self {

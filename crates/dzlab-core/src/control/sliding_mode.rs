@@ -21,6 +21,55 @@ use crate::{ParamError, Vector};
 #[cfg(feature = "alloc")]
 use alloc::{vec, vec::Vec};
 
+/// Eqs. (27)–(29) for one joint: `(s, q̇_s, q̈_s) = (c e + ė, q̇_d + c e, q̈_d + c ė)` from the slope
+/// `c` \[1/s\], the errors `e = q_d − q` \[rad\] and `ė` \[rad/s\], and the reference's `q̇_d`, `q̈_d`
+/// (the surface of [`SlidingSurface`] and [`SmcDyn`]).
+#[inline(always)]
+pub fn surface_joint(c: Real, e: Real, de: Real, dq_ref: Real, ddq_ref: Real) -> (Real, Real, Real) {
+    (c * e + de, dq_ref + c * e, ddq_ref + c * de)
+}
+
+/// The switching function of one joint: `sgn(s)`, or `sat(s / φ)` with a boundary layer `φ`.
+#[inline(always)]
+pub fn switching_joint(s: Real, phi: Option<Real>) -> Real {
+    match phi {
+        None => sgn(s),
+        Some(phi) => sat(s / phi),
+    }
+}
+
+/// Eq. (31) for one joint, given its `f₀`: `f₀ + K_g s ± K_s σ` with `σ` the switching function's
+/// value (`+` by the SPEC fix, `−` as printed).
+#[inline(always)]
+pub fn sliding_command(f0: Real, kg: Real, ks: Real, s: Real, sigma: Real, sign: SwitchingSign) -> Real {
+    match sign {
+        SwitchingSign::Plus => f0 + kg * s + ks * sigma,
+        SwitchingSign::AsPrinted => f0 + kg * s - ks * sigma,
+    }
+}
+
+/// The gains' ranges (`c > 0`, `K_g ≥ 0`, `K_s ≥ 0`, `φ > 0`), for [`SlidingModeLaw`] and [`SmcDyn`].
+fn validate_gains<'a>(
+    c: impl IntoIterator<Item = &'a Real>,
+    kg: impl IntoIterator<Item = &'a Real>,
+    ks: impl IntoIterator<Item = &'a Real>,
+    phi: Option<impl IntoIterator<Item = &'a Real>>,
+) -> Result<(), ParamError> {
+    for &c in c {
+        crate::error::positive("c", c, "> 0 (1/s)")?;
+    }
+    for &k in kg {
+        crate::error::non_negative("kg", k, ">= 0")?;
+    }
+    for &k in ks {
+        crate::error::non_negative("ks", k, ">= 0")?;
+    }
+    for &p in phi.into_iter().flatten() {
+        crate::error::positive("phi", p, "> 0 (rad/s)")?;
+    }
+    Ok(())
+}
+
 /// Linear sliding surface `s = c e + ė` (eq. 28), `c` diagonal [1/s].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlidingSurface<const N: usize> {
@@ -32,13 +81,16 @@ impl<const N: usize> SlidingSurface<N> {
     /// `s = c e + ė` \[rad/s\].
     #[inline]
     pub fn s(&self, y: &Sample<N>) -> Vector<N> {
-        self.c.component_mul(&y.error()) + y.error_rate()
+        let (e, de) = (y.error(), y.error_rate());
+        Vector::<N>::from_fn(|i, _| surface_joint(self.c[i], e[i], de[i], 0.0, 0.0).0)
     }
 
     /// `(q̇_s, q̈_s) = (q̇_d + c e, q̈_d + c ė)` (eq. 29).
     #[inline]
     pub fn auxiliary(&self, y: &Sample<N>) -> (Vector<N>, Vector<N>) {
-        (y.dq_ref + self.c.component_mul(&y.error()), y.ddq_ref + self.c.component_mul(&y.error_rate()))
+        let (e, de) = (y.error(), y.error_rate());
+        let joint = |i: usize| surface_joint(self.c[i], e[i], de[i], y.dq_ref[i], y.ddq_ref[i]);
+        (Vector::<N>::from_fn(|i, _| joint(i).1), Vector::<N>::from_fn(|i, _| joint(i).2))
     }
 }
 
@@ -54,9 +106,15 @@ pub enum Switching<const N: usize> {
 impl<const N: usize> Switching<N> {
     #[inline]
     fn apply(&self, s: &Vector<N>) -> Vector<N> {
+        Vector::<N>::from_fn(|i, _| switching_joint(s[i], self.width(i)))
+    }
+
+    /// Joint `i`'s boundary-layer width, `None` for `sgn`.
+    #[inline(always)]
+    fn width(&self, i: usize) -> Option<Real> {
         match self {
-            Self::Sign => s.map(sgn),
-            Self::BoundaryLayer(phi) => Vector::<N>::from_fn(|i, _| sat(s[i] / phi[i])),
+            Self::Sign => None,
+            Self::BoundaryLayer(phi) => Some(phi[i]),
         }
     }
 }
@@ -100,21 +158,11 @@ pub struct SlidingModeLaw<const N: usize, M> {
 impl<const N: usize, M: Manipulator<N>> SlidingModeLaw<N, M> {
     /// Checks gains: `c > 0`, `K_g ≥ 0`, `K_s ≥ 0`, `φ > 0`.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for &c in self.surface.c.iter() {
-            crate::error::positive("c", c, "> 0 (1/s)")?;
-        }
-        for &k in self.kg.iter() {
-            crate::error::non_negative("kg", k, ">= 0")?;
-        }
-        for &k in self.ks.iter() {
-            crate::error::non_negative("ks", k, ">= 0")?;
-        }
-        if let Switching::BoundaryLayer(phi) = &self.switching {
-            for &p in phi.iter() {
-                crate::error::positive("phi", p, "> 0 (rad/s)")?;
-            }
-        }
-        Ok(())
+        let phi = match &self.switching {
+            Switching::Sign => None,
+            Switching::BoundaryLayer(phi) => Some(phi.iter()),
+        };
+        validate_gains(self.surface.c.iter(), self.kg.iter(), self.ks.iter(), phi)
     }
 
     /// The ideal command `u` of eq. (31) and the sliding variable `s`.
@@ -124,11 +172,8 @@ impl<const N: usize, M: Manipulator<N>> SlidingModeLaw<N, M> {
         let (dqs, ddqs) = self.surface.auxiliary(y);
         let t = self.nominal.model.terms(&y.q, &y.dq);
         let f0 = t.mass * ddqs + t.coriolis * dqs + t.gravity + self.nominal.friction.torque(&y.dq);
-        let sw = self.ks.component_mul(&self.switching.apply(&s));
-        let u = match self.sign {
-            SwitchingSign::Plus => f0 + self.kg.component_mul(&s) + sw,
-            SwitchingSign::AsPrinted => f0 + self.kg.component_mul(&s) - sw,
-        };
+        let sigma = self.switching.apply(&s);
+        let u = Vector::<N>::from_fn(|i, _| sliding_command(f0[i], self.kg[i], self.ks[i], s[i], sigma[i], self.sign));
         (u, s)
     }
 }
@@ -233,23 +278,10 @@ impl SmcDyn {
                 return Err(ParamError::new(name, v.len() as Real, "one value per joint of the nominal model"));
             }
         }
-        for &x in &c {
-            crate::error::positive("c", x, "> 0 (1/s)")?;
+        if let Some(phi) = boundary_layer.as_ref().filter(|phi| phi.len() != n) {
+            return Err(ParamError::new("phi", phi.len() as Real, "one value per joint of the nominal model"));
         }
-        for &k in &kg {
-            crate::error::non_negative("kg", k, ">= 0")?;
-        }
-        for &k in &ks {
-            crate::error::non_negative("ks", k, ">= 0")?;
-        }
-        if let Some(phi) = &boundary_layer {
-            if phi.len() != n {
-                return Err(ParamError::new("phi", phi.len() as Real, "one value per joint of the nominal model"));
-            }
-            for &p in phi {
-                crate::error::positive("phi", p, "> 0 (rad/s)")?;
-            }
-        }
+        validate_gains(&c, &kg, &ks, boundary_layer.as_ref())?;
         Ok(Self { c, kg, ks, boundary_layer, sign, nominal, friction })
     }
 
@@ -271,10 +303,8 @@ impl SmcDyn {
         let n = self.joints();
         // Eqs. (27)–(29): s = c e + ė, q̇_s = q̇_d + c e, q̈_s = q̈_d + c ė.
         for j in 0..n {
-            let (e, de) = (q_ref[j] - q[j], dq_ref[j] - dq[j]);
-            s[j] = self.c[j] * e + de;
-            w.dqs[j] = dq_ref[j] + self.c[j] * e;
-            w.ddqs[j] = ddq_ref[j] + self.c[j] * de;
+            (s[j], w.dqs[j], w.ddqs[j]) =
+                surface_joint(self.c[j], q_ref[j] - q[j], dq_ref[j] - dq[j], dq_ref[j], ddq_ref[j]);
         }
         // Eq. (31): f₀ = M₀ q̈_s + C₀ q̇_s + G₀ + F₀(q̇), each product summed column by column as
         // nalgebra's matrix–vector product does for the fixed-size law.
@@ -285,15 +315,8 @@ impl SmcDyn {
         let g = crate::dynamics::chain::heap::gravity(&self.nominal, &mut w.data, q);
         for j in 0..n {
             let f0 = u[j] + g[j] + crate::actuator::joint_friction(self.friction.0[j], self.friction.1[j], dq[j]);
-            let sw = self.ks[j]
-                * match &self.boundary_layer {
-                    None => sgn(s[j]),
-                    Some(phi) => sat(s[j] / phi[j]),
-                };
-            u[j] = match self.sign {
-                SwitchingSign::Plus => f0 + self.kg[j] * s[j] + sw,
-                SwitchingSign::AsPrinted => f0 + self.kg[j] * s[j] - sw,
-            };
+            let sigma = switching_joint(s[j], self.boundary_layer.as_ref().map(|phi| phi[j]));
+            u[j] = sliding_command(f0, self.kg[j], self.ks[j], s[j], sigma, self.sign);
         }
     }
 }

@@ -128,10 +128,16 @@ pub struct HeapArmContext {
     rhs: Vec<f64>,
     rk4: Rk4Work<Vec<f64>>,
     plant_data: ChainDataDyn,
-    controller_data: ChainDataDyn,
-    /// SMC only: its work space and the surface `s`.
-    smc: Option<SmcDynWork>,
-    s: Vec<f64>,
+    controller: ControllerWork,
+}
+
+/// The controller's workspace, of its kind.
+#[derive(Debug)]
+enum ControllerWork {
+    /// The gravity model's workspace.
+    Pd(ChainDataDyn),
+    /// The nominal model's workspace and the surface `s` (recorded).
+    Smc(SmcDynWork, Vec<f64>),
 }
 
 /// The RK4 stages of one plant sub-step: `q̈ = ABA(q, q̇, net_S − F(q̇))`.
@@ -194,9 +200,10 @@ impl System for HeapArmSystem<'_> {
             rhs: z(),
             rk4: Rk4Work::new(z),
             plant_data: ChainDataDyn::new(n),
-            controller_data: ChainDataDyn::new(n),
-            smc: matches!(self.controller, HeapController::Smc(_)).then(|| SmcDynWork::new(n)),
-            s: z(),
+            controller: match self.controller {
+                HeapController::Pd(_) => ControllerWork::Pd(ChainDataDyn::new(n)),
+                HeapController::Smc(_) => ControllerWork::Smc(SmcDynWork::new(n), z()),
+            },
         }
     }
 
@@ -228,14 +235,15 @@ impl System for HeapArmSystem<'_> {
                 (&ctx.q_meas[..], &ctx.dq_meas[..])
             }
         };
-        match (self.controller, &mut ctx.smc) {
-            (HeapController::Pd(pd), _) => {
-                pd.update_into(&mut ctx.controller_data, measured, (&ctx.q_ref, &ctx.dq_ref), &mut ctx.u);
+        let reference = (&ctx.q_ref[..], &ctx.dq_ref[..], &ctx.ddq_ref[..]);
+        match (self.controller, &mut ctx.controller) {
+            (HeapController::Pd(pd), ControllerWork::Pd(data)) => {
+                pd.update_into(data, measured, (reference.0, reference.1), &mut ctx.u);
             }
-            (HeapController::Smc(smc), Some(w)) => {
-                smc.update_into(w, measured, (&ctx.q_ref, &ctx.dq_ref, &ctx.ddq_ref), &mut ctx.u, &mut ctx.s);
+            (HeapController::Smc(smc), ControllerWork::Smc(w, s)) => {
+                smc.update_into(w, measured, reference, &mut ctx.u, s);
             }
-            (HeapController::Smc(_), None) => unreachable!("the context of an SMC system has its work space"),
+            _ => unreachable!("the context is made for its system's controller"),
         }
         for j in 0..n {
             ctx.tau[j] = self.actuators[j].output(ctx.u[j]);
@@ -244,8 +252,8 @@ impl System for HeapArmSystem<'_> {
         for (j, r) in row[1..1 + 5 * n].chunks_exact_mut(5).enumerate() {
             r.copy_from_slice(&[ctx.q[j], ctx.dq[j], ctx.q_ref[j], ctx.u[j], ctx.tau[j]]);
         }
-        if let HeapController::Smc(_) = self.controller {
-            row[1 + 5 * n..1 + 6 * n].copy_from_slice(&ctx.s);
+        if let ControllerWork::Smc(_, s) = &ctx.controller {
+            row[1 + 5 * n..1 + 6 * n].copy_from_slice(s);
         }
     }
 

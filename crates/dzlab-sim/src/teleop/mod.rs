@@ -335,6 +335,9 @@ pub enum RigControllerKind {
 }
 
 impl RigControllerKind {
+    /// Both stages.
+    pub const ALL: [Self; 2] = [Self::ExcitationPd, Self::TeleopPassivity];
+
     /// The name in files.
     pub fn as_str(self) -> &'static str {
         match self {

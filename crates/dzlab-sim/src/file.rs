@@ -37,6 +37,112 @@ pub fn read_text_limited(path: &Path, max: u64) -> std::io::Result<String> {
     })
 }
 
+/// Default limit on a scenario file \[bytes\]: 16 MiB (a scenario is a few kB; its long data live
+/// in the CSV and model files it names). `DZLAB_MAX_SCENARIO_MIB` sets another.
+pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// Most values one TOML array of a scenario may hold: 65 536 (a per-joint array holds one value
+/// a joint, at most 2 048; longer data belong in a CSV file). Checked on the text before it is
+/// parsed, so a huge array costs no memory.
+pub const MAX_ARRAY_VALUES: usize = 65_536;
+
+/// The scenario-file limit in force \[bytes\]: `DZLAB_MAX_SCENARIO_MIB` (a positive number of
+/// MiB) or [`MAX_SCENARIO_BYTES`].
+pub fn max_scenario_bytes() -> u64 {
+    std::env::var("DZLAB_MAX_SCENARIO_MIB")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|m| m.is_finite() && *m > 0.0)
+        .map_or(MAX_SCENARIO_BYTES, |m| (m * 1048576.0).min(MAX_INPUT_BYTES as f64) as u64)
+}
+
+/// A scenario file's text, at most [`max_scenario_bytes`] (the error names the limit and how to
+/// raise it).
+pub fn read_scenario(path: &Path) -> std::io::Result<String> {
+    let max = max_scenario_bytes();
+    if let Ok(m) = std::fs::metadata(path)
+        && m.is_file()
+        && m.len() > max
+    {
+        return Err(std::io::Error::other(format!(
+            "{:.1} MiB, over the scenario-file limit of {:.1} MiB (long data belong in the CSV files a scenario names; DZLAB_MAX_SCENARIO_MIB raises the limit)",
+            m.len() as f64 / 1048576.0,
+            max as f64 / 1048576.0
+        )));
+    }
+    read_text_limited(path, max)
+}
+
+/// The first TOML array in `text` holding more than `max` values: the byte offset of its `[`.
+/// A scan of the text (strings and comments skipped, inline tables not counted), before any
+/// parsing.
+pub fn oversized_array(text: &str, max: usize) -> Option<usize> {
+    let b = text.as_bytes();
+    // (offset of `[`, values so far) for arrays; `None` for an inline table.
+    let mut stack: Vec<Option<(usize, usize)>> = Vec::new();
+    let mut last = b'\n'; // last significant byte outside strings and comments
+    let mut i = 0;
+    let find = |from: usize, pat: &[u8]| -> usize {
+        b[from..].windows(pat.len()).position(|w| w == pat).map_or(b.len(), |p| from + p + pat.len())
+    };
+    while i < b.len() {
+        let c = b[i];
+        match c {
+            b'#' => {
+                i = find(i, b"\n");
+                last = b'\n';
+                continue;
+            }
+            b'"' if b[i..].starts_with(b"\"\"\"") => {
+                let mut j = i + 3;
+                loop {
+                    j = find(j, b"\"\"\"");
+                    // An escaped quote before the closing run (`\"""`) does not close it.
+                    if j >= b.len() || b[j - 4] != b'\\' {
+                        break;
+                    }
+                }
+                i = j;
+            }
+            b'"' => {
+                let mut j = i + 1;
+                while j < b.len() && b[j] != b'"' && b[j] != b'\n' {
+                    j += if b[j] == b'\\' { 2 } else { 1 };
+                }
+                i = j + 1;
+            }
+            b'\'' if b[i..].starts_with(b"\'\'\'") => i = find(i + 3, b"\'\'\'"),
+            b'\'' => i = find(i + 1, b"\'").min(find(i + 1, b"\n")),
+            b'[' if !stack.is_empty() || last == b'=' => {
+                stack.push(Some((i, 0)));
+                i += 1;
+            }
+            b'{' => {
+                stack.push(None);
+                i += 1;
+            }
+            b']' | b'}' => {
+                stack.pop();
+                i += 1;
+            }
+            b',' => {
+                if let Some(Some((at, n))) = stack.last_mut() {
+                    *n += 1;
+                    if *n >= max {
+                        return Some(*at);
+                    }
+                }
+                i += 1;
+            }
+            _ => i += 1,
+        }
+        if !c.is_ascii_whitespace() || c == b'\n' {
+            last = if c == b'\n' && stack.is_empty() { b'\n' } else { c };
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -57,6 +163,22 @@ mod tests {
         let ok = dir.join("ok.toml");
         std::fs::write(&ok, "name = \"x\"\n").unwrap();
         assert_eq!(read_text(&ok).unwrap(), "name = \"x\"\n");
+        let big = dir.join("big.toml");
+        std::fs::write(&big, vec![b'#'; (MAX_SCENARIO_BYTES + 1) as usize]).unwrap();
+        let e = read_scenario(&big).unwrap_err().to_string();
+        assert!(e.contains("over the scenario-file limit of 16.0 MiB"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_huge_array_is_found_on_the_text() {
+        let long = format!("[a]\nx = [{}]\n", vec!["1"; 100].join(", "));
+        assert_eq!(oversized_array(&long, 100), None, "100 values are allowed at 100");
+        assert_eq!(oversized_array(&long, 99), Some(8));
+        // Strings, comments, table headers and inline tables are not arrays of values.
+        let t = "[[joint]]\n# [1,2,3,4]\nname = \"[1,2,3,4]\"\nlit = '[1,2,3]'\nm = \"\"\"\n[1,2,3]\"\"\"\nk = [{a = 1, b = 2, c = 3}]\nq = [[1, 2], [3, 4]]\n";
+        assert_eq!(oversized_array(t, 3), None);
+        assert_eq!(oversized_array("x = [1, 2, 3, 4]", 3), Some(4));
+        assert_eq!(oversized_array("x = [\n 1,\n 2,\n 3,\n 4,\n]", 3), Some(4));
     }
 }

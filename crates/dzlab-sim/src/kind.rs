@@ -143,7 +143,7 @@ impl ScenarioKind {
     /// The kind of the file at `path`.
     pub fn of_file(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = crate::file::read_text(path)
+        let text = crate::file::read_scenario(path)
             .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
         Self::detect(&text, &file)
     }

@@ -943,6 +943,17 @@ pub enum ScenarioError {
     },
 }
 
+/// Prints a loader warning on stderr once per process (a command builds its scenario more than
+/// once: checks, then the run).
+fn warn_once(line: &str) {
+    static SEEN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let mut seen = SEEN.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !seen.iter().any(|s| s == line) {
+        eprintln!("{line}");
+        seen.push(line.to_string());
+    }
+}
+
 /// `s` with its line breaks as spaces: a [`ScenarioError`] is one line whatever its parts hold
 /// (a value written back from a multi-line TOML table, a file name with a newline). Text without
 /// line breaks is unchanged.
@@ -980,6 +991,30 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
         };
         ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
     };
+    // A huge array is refused on the text, before the TOML parser holds it (issue 22).
+    let max = crate::file::MAX_ARRAY_VALUES;
+    let too_long = |at: usize| {
+        let (l, c) = line_col(text, at);
+        ScenarioError::Parse {
+            file: file.to_string(),
+            location: format!(":{l}:{c}"),
+            message: format!(
+                "an array of more than {max} values; no scenario field takes that many (a per-joint array holds one value a joint; long data belong in a CSV file the scenario names)"
+            ),
+        }
+    };
+    if let Some(at) = crate::file::oversized_array(text, max) {
+        return Err(too_long(at));
+    }
+    for a in overrides {
+        if crate::file::oversized_array(&format!("v = {}", a.split_once('=').map_or("", |(_, v)| v)), max).is_some() {
+            return Err(ScenarioError::Override {
+                file: file.to_string(),
+                assignment: a.chars().take(60).collect::<String>() + "…",
+                message: format!("an array of more than {max} values; no scenario field takes that many"),
+            });
+        }
+    }
     if overrides.is_empty() {
         // Straight from the text, so schema errors keep their position.
         return toml::from_str(text).map_err(parse_err);
@@ -1024,7 +1059,7 @@ impl Scenario {
     /// validates.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = crate::file::read_text(path)
+        let text = crate::file::read_scenario(path)
             .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
         Self::from_toml_str(&text, &file, overrides)
     }
@@ -2105,7 +2140,7 @@ impl Validator<'_> {
             self.finite(&format!("{prefix}.gravity[{i}]"), g)?;
         }
         for w in &desc.warnings {
-            eprintln!("warning: {}: {name}: {w}", self.file);
+            warn_once(&format!("warning: {}: {name}: {w}", self.file));
         }
         desc.armature = armature.clone();
         desc.gravity = (*gravity).into();

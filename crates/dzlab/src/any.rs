@@ -52,13 +52,20 @@ pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared>
 /// exactly (a `montecarlo` key written inside another construct), the rest of the file is
 /// re-serialised instead. A file without the table is returned as it is.
 pub fn scenario_text(path: &Path) -> Result<String> {
-    let text = dzlab_sim::file::read_text(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = dzlab_sim::file::read_scenario(path).with_context(|| format!("{}: cannot read", path.display()))?;
     Ok(strip_montecarlo(&text))
 }
 
 /// See [`scenario_text`]. Text that is not valid TOML is returned as it is (the loader reports
 /// the syntax error with its position).
 pub fn strip_montecarlo(text: &str) -> String {
+    // Without the table's name, or with an array the loader refuses on the text, nothing to strip
+    // (and no TOML parse of a huge input).
+    if !text.contains(crate::montecarlo::TABLE)
+        || dzlab_sim::file::oversized_array(text, dzlab_sim::file::MAX_ARRAY_VALUES).is_some()
+    {
+        return text.to_string();
+    }
     let Ok(mut table) = toml::from_str::<toml::Table>(text) else { return text.to_string() };
     if table.remove(crate::montecarlo::TABLE).is_none() {
         return text.to_string();
@@ -317,13 +324,13 @@ impl AnyRun {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         crate::stream::write_trace_atomic(&dir.join("trace.csv"), self.trace())?;
         crate::stream::write_atomic(
-            &dir.join("metrics.json"),
+            dir.join("metrics.json"),
             serde_json::to_string_pretty(&self.metrics_json()?)? + "\n",
         )?;
         let resolved = match self {
             Self::Teleop { scenario, .. } => scenario.to_toml(),
             Self::Arm(_) => unreachable!("handled above"),
         };
-        crate::stream::write_atomic(&dir.join("scenario.resolved.toml"), resolved)
+        crate::stream::write_atomic(dir.join("scenario.resolved.toml"), resolved)
     }
 }

@@ -37,7 +37,7 @@ pub fn start(dir: &Path) -> Result<SystemTime> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let path = dir.join(FILE);
     let page = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dzlab: not finished</title></head>\n<body><p>This dzlab command has not finished (or was stopped): the report is written when it completes.</p></body></html>\n";
-    std::fs::write(&path, page).with_context(|| format!("cannot write {}", path.display()))?;
+    crate::stream::write_atomic(&path, page)?;
     std::fs::metadata(&path).and_then(|m| m.modified()).with_context(|| format!("cannot read {}", path.display()))
 }
 
@@ -329,9 +329,7 @@ impl Page {
     /// Writes the finished page to `dir/report.html` (under a temporary name, then renamed).
     pub fn write(self, dir: &Path) -> Result<PathBuf> {
         let path = dir.join(FILE);
-        let tmp = dir.join(format!(".{FILE}.tmp"));
-        std::fs::write(&tmp, self.finish()).with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        crate::stream::write_atomic(&path, self.finish())?;
         Ok(path)
     }
 }
@@ -346,7 +344,9 @@ fn strip_prolog(svg: &str) -> &str {
     svg.find("<svg").map_or(svg, |i| &svg[i..]).trim_end()
 }
 
-/// The SVG files under `dir` modified at or after `since`, sorted by path.
+/// The SVG files under `dir` modified at or after `since`, sorted by path; within a command's
+/// output folder, only those the command wrote itself (a file someone else put there is never
+/// inlined).
 fn svg_files(dir: &Path, since: SystemTime) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -357,7 +357,10 @@ fn svg_files(dir: &Path, since: SystemTime) -> Result<Vec<PathBuf>> {
             let Ok(meta) = e.metadata() else { continue };
             if meta.is_dir() {
                 stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "svg") && meta.modified().is_ok_and(|m| m >= since) {
+            } else if p.extension().is_some_and(|x| x == "svg")
+                && meta.modified().is_ok_and(|m| m >= since)
+                && crate::outdir::written_now(&p) != Some(false)
+            {
                 out.push(p);
             }
         }

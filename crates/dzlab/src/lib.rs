@@ -21,10 +21,51 @@
 //! Errors are [`anyhow::Error`]s whose `{:#}` form, with newlines replaced by spaces, is the
 //! command line's one-line message ([`one_line`]).
 
+/// `println!` that never panics or stops the command: a closed stdout (`dzlab … | head -1`)
+/// stops the printing, not the work (the files and the manifest are still written).
+#[macro_export]
+macro_rules! outln {
+    () => {
+        $crate::stdout_write(format_args!(""), true)
+    };
+    ($($t:tt)*) => {
+        $crate::stdout_write(format_args!($($t)*), true)
+    };
+}
+
+/// `print!` as [`outln!`] (no newline).
+#[macro_export]
+macro_rules! out {
+    ($($t:tt)*) => {
+        $crate::stdout_write(format_args!($($t)*), false)
+    };
+}
+
+/// Writes to stdout; after the first failure (a closed pipe) writes nothing more.
+#[doc(hidden)]
+pub fn stdout_write(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write as _;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static CLOSED: AtomicBool = AtomicBool::new(false);
+    if CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    // One write per call, the newline included (a line is never split around stderr's).
+    let mut line = args.to_string();
+    if newline {
+        line.push('\n');
+    }
+    let r = std::io::stdout().lock().write_all(line.as_bytes());
+    if r.is_err() {
+        CLOSED.store(true, Ordering::Relaxed);
+    }
+}
+
 pub mod any;
 pub mod html;
 pub mod montecarlo;
 pub mod numfmt;
+pub mod outdir;
 pub mod pil;
 pub mod plots;
 pub mod report;
@@ -118,8 +159,8 @@ pub fn write_run(dir: &Path, f: &Finished) -> Result<()> {
 
 /// Writes metrics.json and scenario.resolved.toml of a run into `dir` (atomically).
 pub fn write_run_meta(dir: &Path, f: &Finished) -> Result<()> {
-    stream::write_atomic(&dir.join("metrics.json"), serde_json::to_string_pretty(&f.metrics)? + "\n")?;
-    stream::write_atomic(&dir.join("scenario.resolved.toml"), f.scenario.to_toml())
+    stream::write_atomic(dir.join("metrics.json"), serde_json::to_string_pretty(&f.metrics)? + "\n")?;
+    stream::write_atomic(dir.join("scenario.resolved.toml"), f.scenario.to_toml())
 }
 
 /// How a streamed run writes and shows itself.
@@ -199,11 +240,9 @@ pub fn execute_streamed(scenario: Scenario, file: &str, dir: Option<&Path>, opts
         loop_check: built.loop_check().copied(),
     };
     if let (Some(d), Some(s)) = (dir, sink) {
+        // A trace of the other format left by an earlier run is dzlab's own file: the output
+        // folder's manifest removes it at the end of the command (if unchanged), not this write.
         s.commit()?;
-        let other = d.join(stream::other_trace_file_name(f.scenario.output.format));
-        if other.is_file() {
-            std::fs::remove_file(&other).with_context(|| format!("cannot remove {}", other.display()))?;
-        }
         write_run_meta(d, &f)?;
     }
     Ok(f)
@@ -215,13 +254,20 @@ fn fmt_opt(x: Option<f64>) -> String {
 
 /// Prints the metrics table of several runs.
 pub fn print_table(runs: &[&RunMetrics]) {
-    println!(
+    crate::outln!(
         "{:<28} {:>5} {:>10} {:>12} {:>10} {:>10} {:>12} {:>12}",
-        "run", "joint", "conv [s]", "ss max|e|", "rms e", "max|e|", "energy", "chattering"
+        "run",
+        "joint",
+        "conv [s]",
+        "ss max|e|",
+        "rms e",
+        "max|e|",
+        "energy",
+        "chattering"
     );
     for m in runs {
         for j in &m.joints {
-            println!(
+            crate::outln!(
                 "{:<28} {:>5} {:>10} {:>12.5} {:>10.5} {:>10.4} {:>12.1} {:>12.1}",
                 m.scenario,
                 j.joint,
@@ -234,7 +280,7 @@ pub fn print_table(runs: &[&RunMetrics]) {
             );
         }
         if m.termination != "completed" {
-            println!("{:<28} stopped early: {}", m.scenario, m.termination);
+            crate::outln!("{:<28} stopped early: {}", m.scenario, m.termination);
         }
     }
 }
@@ -242,11 +288,11 @@ pub fn print_table(runs: &[&RunMetrics]) {
 /// Prints metrics with one column per run and one row per metric and joint.
 pub fn print_side_by_side(runs: &[&RunMetrics]) {
     let w = runs.iter().map(|m| m.scenario.len()).max().unwrap_or(8).max(12);
-    print!("{:<34}", "metric");
+    crate::out!("{:<34}", "metric");
     for m in runs {
-        print!(" {:>w$}", m.scenario);
+        crate::out!(" {:>w$}", m.scenario);
     }
-    println!();
+    crate::outln!();
     type Get = fn(&dzlab_sim::metrics::JointMetrics) -> String;
     let rows: [(&str, Get); 6] = [
         ("convergence_time_s", |j| fmt_opt(j.convergence_time_s)),
@@ -259,18 +305,18 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
     let joints = runs.iter().map(|m| m.joints.len()).max().unwrap_or(0);
     for joint in 0..joints {
         for (name, get) in &rows {
-            print!("{:<34}", format!("{name} (joint {})", joint + 1));
+            crate::out!("{:<34}", format!("{name} (joint {})", joint + 1));
             for m in runs {
-                print!(" {:>w$}", m.joints.get(joint).map_or("-".into(), get));
+                crate::out!(" {:>w$}", m.joints.get(joint).map_or("-".into(), get));
             }
-            println!();
+            crate::outln!();
         }
     }
-    print!("{:<34}", "termination");
+    crate::out!("{:<34}", "termination");
     for m in runs {
-        print!(" {:>w$}", m.termination);
+        crate::out!(" {:>w$}", m.termination);
     }
-    println!();
+    crate::outln!();
 }
 
 /// `dzlab run FILE --out DIR [--set …] [--no-plots] [--max-output-gb X]`: runs one scenario of
@@ -317,7 +363,8 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
     }
     let since = html::start(out)?;
     let interrupted = matches!(f.output.termination, dzlab_sim::Termination::Interrupted { .. });
-    if plots && !interrupted {
+    // An interrupted run is plotted too: the plots show the part that was computed.
+    if plots {
         plots::run_plots(out, &f.output.trace, f.metrics.joints.len())?;
         report_ac::ac_plots(out, &f.output.trace)?;
     }
@@ -325,7 +372,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
     html::write_arm_run(out, &file, &f, since)?;
     od.finish(!interrupted)?;
     print_table(&[&f.metrics]);
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     if interrupted {
         eprintln!(
             "{}: {}; the files in {} hold the run up to that sample",
@@ -386,7 +433,7 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
         bail!("compare takes scenarios of one family: arm and actor-critic runs (SPEC metrics) or teleoperation runs");
     }
     let metrics = runs.iter().map(any::AnyRun::metrics_json).collect::<Result<Vec<_>>>()?;
-    stream::write_atomic(&out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
+    stream::write_atomic(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
     if arms > 0 {
         let traces: Vec<(&str, &dzlab_sim::Trace)> = runs.iter().map(|r| (r.name(), r.trace())).collect();
         let m: Vec<&RunMetrics> = runs.iter().filter_map(any::AnyRun::run_metrics).collect();
@@ -397,7 +444,7 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
         for r in &runs {
             let cols: Vec<String> =
                 r.summary_columns().iter().map(|(k, v)| format!("{k} {}", numfmt::text(v))).collect();
-            println!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
+            crate::outln!("{:<28} {}  {}", r.name(), cols.join("  "), r.termination().kind());
         }
     }
     let interrupted = stream::interrupted()
@@ -406,7 +453,7 @@ pub fn compare(paths: &[PathBuf], out: &Path, max_output_gb: f64) -> Result<Exit
         html::write_compare_runs(out, paths, &runs, &metrics, since)?;
     }
     od.finish(!interrupted)?;
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     if interrupted {
         eprintln!("interrupted: the files in {} hold each run up to where it stopped", out.display());
         return Ok(ExitCode::from(stream::EXIT_INTERRUPTED));

@@ -25,6 +25,14 @@ struct Cli {
     /// No progress bars and no hints on stderr (errors and warnings are still printed).
     #[arg(long, global = true)]
     quiet: bool,
+    /// Write into a non-empty --out folder that holds no dzlab manifest, and replace files in it
+    /// that dzlab did not write (without it both are refused; dzlab never deletes such files).
+    #[arg(long, global = true)]
+    force: bool,
+    /// When another dzlab command is writing into the same --out folder, wait for it to end
+    /// (without it the command exits 2, naming the other's PID).
+    #[arg(long, global = true)]
+    wait: bool,
 }
 
 /// The arguments `dzlab run` and `dzlab pil` share.
@@ -51,7 +59,7 @@ enum Command {
         run: RunArgs,
         /// Refuse a run whose estimated trace is over this many GB (rows x columns x bytes per
         /// value), before it starts.
-        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB, value_parser = gigabytes)]
         max_output_gb: f64,
     },
     /// Run one scenario over a grid of values (the product of every `--vary`), in parallel:
@@ -77,7 +85,7 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// With --traces: refuse a sweep whose estimated traces are over this many GB in all.
-        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB, value_parser = gigabytes)]
         max_output_gb: f64,
     },
     /// Monte Carlo study: run one scenario (any kind) for draws K..K+N of random parameter values
@@ -115,7 +123,7 @@ enum Command {
         #[arg(long)]
         resume: bool,
         /// With --traces: refuse a study whose estimated traces are over this many GB in all.
-        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB, value_parser = gigabytes)]
         max_output_gb: f64,
         /// Run every draw on its own instead of four draws together where they can share the
         /// batched loop (2-link RASMC; the results are the same bits either way).
@@ -131,7 +139,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Refuse a comparison whose estimated traces are over this many GB in all.
-        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB)]
+        #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB, value_parser = gigabytes)]
         max_output_gb: f64,
     },
     /// Reproduce a built-in study: every run, the comparison table and report.json with claims.
@@ -253,6 +261,15 @@ enum Command {
     },
 }
 
+/// `--max-output-gb`: a positive, finite number of GB (`nan`, `inf`, 0 and negatives refused).
+fn gigabytes(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("{v}: allowed a finite number of GB > 0")),
+        Err(e) => Err(format!("{s:?}: {e}; allowed a finite number of GB > 0")),
+    }
+}
+
 /// A closed stdout (`dzlab run … | head -1`) ends the process quietly instead of with the
 /// panic of `println!`.
 fn quiet_on_closed_stdout() {
@@ -275,6 +292,8 @@ fn main() -> ExitCode {
     quiet_on_closed_stdout();
     let cli = Cli::parse();
     dzlab::stream::progress::set_quiet(cli.quiet);
+    dzlab::outdir::set_force(cli.force);
+    dzlab::outdir::set_wait(cli.wait);
     // The commands that stop at the next control sample and finish their files on SIGINT/SIGTERM;
     // the others keep the default (the signal ends them at once).
     let graceful = matches!(

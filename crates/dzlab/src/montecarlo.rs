@@ -734,7 +734,7 @@ pub fn montecarlo(
     }
     start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop))?;
-    let raw = dzlab_sim::file::read_text(path).with_context(|| format!("{file}: cannot read"))?;
+    let raw = dzlab_sim::file::read_scenario(path).with_context(|| format!("{file}: cannot read"))?;
     if traces {
         let nominal = prepare_text(path, &crate::any::strip_montecarlo(&raw), set)?;
         let (periods, cols, output) = nominal.trace_shape(&file)?;
@@ -779,17 +779,29 @@ pub fn montecarlo(
     )?;
     let complete = s.rows.len() as u64 == draws;
     write_csv(&out.join("montecarlo.csv"), &s.csv_records())?;
-    crate::stream::write_atomic(&out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
-    let summary = s.summary();
-    crate::stream::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    crate::stream::write_atomic(out.join("montecarlo.json"), serde_json::to_string_pretty(&s.json())? + "\n")?;
+    let mut summary = s.summary();
+    if !complete {
+        // An interrupted study says so in its summary (a completed one's bytes are unchanged).
+        summary["partial"] = json!(true);
+        summary["draws_done"] = json!(s.rows.len());
+        summary["draws_planned"] = json!(draws);
+    }
+    crate::stream::write_atomic(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     let text = summary_text(&summary);
-    print!("{text}");
+    crate::out!("{text}");
     if complete {
         crate::html::write_montecarlo(out, &file, &summary, &text)?;
         journal.remove();
+    } else {
+        let note = format!(
+            "interrupted: {} of {draws} draws finished (the summary covers those only; continue with the same command and --resume)\n\n{text}",
+            s.rows.len()
+        );
+        crate::html::write_montecarlo(out, &file, &summary, &note)?;
     }
     od.finish(complete)?;
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     crate::stream::print_outputs(out);
     if !complete {
         eprintln!(

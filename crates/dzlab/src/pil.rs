@@ -687,7 +687,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     let od = crate::stream::OutDir::begin(out)?;
     let since = crate::html::start(out)?;
     let resolved = out.join("scenario.resolved.toml");
-    std::fs::write(&resolved, sc.to_toml())?;
+    crate::stream::write_atomic(&resolved, sc.to_toml())?;
     let run = match &opts.target {
         Target::Qemu { firmware, qemu } => {
             let elf = match firmware {
@@ -715,11 +715,14 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     od.finish(run.error.is_none())?;
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
-    println!(
+    crate::outln!(
         "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied",
-        s.samples, s.board_bad_frames, s.board_watchdog_trips, s.safe_applied
+        s.samples,
+        s.board_bad_frames,
+        s.board_watchdog_trips,
+        s.safe_applied
     );
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     if let Some(e) = &run.error {
         bail!("{}: {e} (trace kept in {})", path.display(), out.join("trace.csv").display());
     }
@@ -744,7 +747,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         };
         csv.push_str(&format!("{},{o},{},{}\n", r.k, r.cost.0, r.cost.1));
     }
-    std::fs::write(out.join("board_cost.csv"), csv)?;
+    crate::stream::write_atomic(out.join("board_cost.csv"), csv)?;
     let answered: Vec<&StepRecord> = run.records.iter().filter(|r| r.outcome == Outcome::Applied).collect();
     let mut cmd: Vec<u32> = answered.iter().map(|r| r.cost.0).collect();
     let mut step: Vec<u32> = answered.iter().map(|r| r.cost.1).collect();
@@ -780,7 +783,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
     });
-    std::fs::write(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;
+    crate::stream::write_atomic(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;
     Ok(json)
 }
 
@@ -878,9 +881,9 @@ pub fn serve(
 ) -> Result<ExitCode> {
     let (_, built) = load(path, set)?;
     let socket = UdpSocket::bind(addr).with_context(|| format!("cannot bind {addr}"))?;
-    println!("serving {} on udp {}", built.kind.as_str(), socket.local_addr()?);
+    crate::outln!("serving {} on udp {}", built.kind.as_str(), socket.local_addr()?);
     let st = serve_udp(&built, &socket, deadline, idle_exit, &|| false)?;
-    println!("link: {} good frames, {} bad frames dropped, {} watchdog trips", st.good, st.bad, st.watchdog_trips);
+    crate::outln!("link: {} good frames, {} bad frames dropped, {} watchdog trips", st.good, st.bad, st.watchdog_trips);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -964,7 +967,7 @@ mod tests {
         // wall-clock bound in a unit test fails on a loaded shared machine (21.2 ms against the
         // 2 x 10-ms bound once in CI); timing belongs in BENCHMARKS.md.
         let worst = run.records.iter().filter(|r| r.outcome == Outcome::Safe).map(|r| r.wait).max();
-        println!("flip every {flip_every}: {s:?}, largest wait for a safe command {worst:?}");
+        crate::outln!("flip every {flip_every}: {s:?}, largest wait for a safe command {worst:?}");
         let trace = &run.finished.output.trace;
         let u = (trace.index("u_1").unwrap(), trace.index("u_2").unwrap());
         for r in run.records.iter().filter(|r| r.outcome == Outcome::Safe) {

@@ -46,35 +46,39 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
     }
     let pad = ((y1 - y0) * 0.05).max(1e-9);
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut c = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| err(&e))?;
-    c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
-    for (i, (label, p)) in series.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
-        let p = decimate(p.clone(), 3000);
-        if scatter {
-            c.draw_series(p.iter().map(|&xy| Circle::new(xy, 1, color.filled())))
-                .map_err(|e| err(&e))?
-                .label(label.as_str())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
-        } else {
-            c.draw_series(LineSeries::new(p, color.stroke_width(1)))
-                .map_err(|e| err(&e))?
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    // Drawn into memory, then written as every output file is (guarded, atomic, recorded).
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 420)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(&e))?;
+        c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+        for (i, (label, p)) in series.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let p = decimate(p.clone(), 3000);
+            if scatter {
+                c.draw_series(p.iter().map(|&xy| Circle::new(xy, 1, color.filled())))
+                    .map_err(|e| err(&e))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+            } else {
+                c.draw_series(LineSeries::new(p, color.stroke_width(1)))
+                    .map_err(|e| err(&e))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            }
         }
+        c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
     }
-    c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    crate::stream::write_atomic(path, svg)
 }
 
 fn xy(trace: &Trace, x: &str, y: &str) -> Vec<(f64, f64)> {

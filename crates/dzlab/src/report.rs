@@ -24,9 +24,9 @@ mod rayon_free {
 
 /// Prints a study's claims (paper vs ours, the criterion) and returns how many hold.
 pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
-    println!("\nClaims (paper vs ours):");
+    crate::outln!("\nClaims (paper vs ours):");
     for c in claims {
-        println!(
+        crate::outln!(
             "  [{}] {}\n        paper: {}   ours: {}\n        criterion: {}",
             if c.holds { "holds" } else { "FAILS" },
             c.claim,
@@ -36,7 +36,7 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
         );
     }
     let held = claims.iter().filter(|c| c.holds).count();
-    println!("  {held} of {} claims hold in this implementation.", claims.len());
+    crate::outln!("  {held} of {} claims hold in this implementation.", claims.len());
     held
 }
 
@@ -113,16 +113,21 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
     stages.finish_and_clear();
 
     let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
-    println!("Study A: grinding robot (seed 000, Section 4.1) — PD vs SMC vs ablation vs RASMC\n");
+    crate::outln!("Study A: grinding robot (seed 000, Section 4.1) — PD vs SMC vs ablation vs RASMC\n");
     crate::print_table(&metrics);
     let held = crate::report::print_claims(&study.claims);
-    println!("\nSensitivity of RASMC (one choice changed at a time):");
-    println!(
+    crate::outln!("\nSensitivity of RASMC (one choice changed at a time):");
+    crate::outln!(
         "  {:<84} {:>9} {:>10} {:>9} {:>10} {:>10}",
-        "variant", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1"
+        "variant",
+        "conv1 [s]",
+        "ss1 [rad]",
+        "conv2 [s]",
+        "ss2 [rad]",
+        "chat1"
     );
     for v in &study.sensitivity {
-        println!(
+        crate::outln!(
             "  {:<84} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}{}",
             format!("{}{}", v.label, if v.is_default { " *" } else { "" }),
             fmt_opt(v.joint1_convergence_time_s),
@@ -133,15 +138,20 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
             if v.termination == "completed" { String::new() } else { format!("  ({})", v.termination) }
         );
     }
-    println!("  (* = the default scenario)");
-    println!("\nReadings of the gains the paper does not state (one run replaced at a time):");
-    println!(
+    crate::outln!("  (* = the default scenario)");
+    crate::outln!("\nReadings of the gains the paper does not state (one run replaced at a time):");
+    crate::outln!(
         "  {:<72} {:>9} {:>10} {:>9} {:>10} {:>10}",
-        "reading", "conv1 [s]", "ss1 [rad]", "conv2 [s]", "ss2 [rad]", "chat1"
+        "reading",
+        "conv1 [s]",
+        "ss1 [rad]",
+        "conv2 [s]",
+        "ss2 [rad]",
+        "chat1"
     );
     for r in &study.readings {
         let j = &r.metrics.joints;
-        println!(
+        crate::outln!(
             "  {:<72} {:>9} {:>10.4} {:>9} {:>10.4} {:>10.1}",
             format!("{}{}", r.reading.label, if r.is_default { " *" } else { "" }),
             fmt_opt(j[0].convergence_time_s),
@@ -152,7 +162,7 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
         );
     }
     for cr in &study.claim_readings {
-        println!("  {:<32} {}", cr.claim, cr.summary());
+        crate::outln!("  {:<32} {}", cr.claim, cr.summary());
     }
     // Each claim that uses a run with readings carries its verdict under each (`readings`) and
     // for which it holds (`readings_summary`); `holds` stays the default reading's verdict.
@@ -186,9 +196,9 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
     record_set(&mut report, inputs);
-    crate::stream::write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::stream::write_atomic(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     let runs: Vec<_> = study.runs.iter().map(|r| (r.scenario.name.as_str(), &r.scenario, &r.output.trace)).collect();
     crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, |_| String::new()), since)?;
-    println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
+    crate::outln!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

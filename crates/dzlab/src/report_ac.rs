@@ -43,10 +43,9 @@ pub fn ac_plots(dir: &Path, trace: &Trace) -> Result<()> {
 
 fn write_run(dir: &Path, trace: &Trace, metrics: &RunMetrics, scenario: &Scenario, plots_on: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let p = dir.join("trace.csv");
-    trace.write_csv(std::fs::File::create(&p).with_context(|| format!("cannot write {}", p.display()))?)?;
-    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(metrics)? + "\n")?;
-    std::fs::write(dir.join("scenario.resolved.toml"), scenario.to_toml())?;
+    crate::stream::write_trace_atomic(&dir.join("trace.csv"), trace)?;
+    crate::stream::write_atomic(dir.join("metrics.json"), serde_json::to_string_pretty(metrics)? + "\n")?;
+    crate::stream::write_atomic(dir.join("scenario.resolved.toml"), scenario.to_toml())?;
     if plots_on {
         plots::run_plots(dir, trace, JOINTS)?;
         ac_plots(dir, trace)?;
@@ -77,8 +76,11 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
                         // T = 1 ms variants: metrics and scenario only (60 001-row traces would
                         // dominate the study's wall time and size; `dzlab run` writes them).
                         std::fs::create_dir_all(&dir)?;
-                        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&r.metrics)? + "\n")?;
-                        std::fs::write(dir.join("scenario.resolved.toml"), r.scenario.to_toml())?;
+                        crate::stream::write_atomic(
+                            dir.join("metrics.json"),
+                            serde_json::to_string_pretty(&r.metrics)? + "\n",
+                        )?;
+                        crate::stream::write_atomic(dir.join("scenario.resolved.toml"), r.scenario.to_toml())?;
                         Ok(())
                     } else {
                         write_run(&dir, &r.output.trace, &r.metrics, &r.scenario, true)
@@ -92,13 +94,13 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         let r = &study.runs;
         overlay(&out.join(format!("compare_{dist}")), &[&r[3 * d], &r[3 * d + 1], &r[3 * d + 2]])?;
     }
-    println!("Study C: discrete-time actor-critic RBF control (seed 002, Section 5)\n");
-    println!(
+    crate::outln!("Study C: discrete-time actor-critic RBF control (seed 002, Section 5)\n");
+    crate::outln!(
         "Sampled-loop check of the discrete PD part (k_d (e^k - e^(k-1)) on inertia lambda_min of M(q) over q_d):"
     );
     for r in &all {
         if let Some(c) = r.check {
-            println!(
+            crate::outln!(
                 "  {:<28} k_d T^2/lambda_min = {:>6.3}  {}  safe T < {:.2} ms",
                 r.name,
                 c.figure,
@@ -107,12 +109,12 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
             );
         }
     }
-    println!();
+    crate::outln!();
     let metrics: Vec<&RunMetrics> = all.iter().map(|r| &r.metrics).collect();
     crate::print_table(&metrics);
-    println!("\nWhat the networks contribute (actor-critic minus PD, same plant, disturbance and period):");
+    crate::outln!("\nWhat the networks contribute (actor-critic minus PD, same plant, disturbance and period):");
     for c in &study.contributions {
-        println!(
+        crate::outln!(
             "  {:<44} max|dq| = {:.3e} rad  max|dtau| = {:.3e} N m  max|nn| = {:.3e} N m  dRMS = [{:+.2e}, {:+.2e}] rad  {}",
             c.label,
             c.max_abs_dq_rad,
@@ -123,16 +125,29 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
             if c.measurable { "measurable" } else { "NOT measurable" }
         );
     }
-    println!("\nClaims (paper vs ours):");
+    crate::outln!("\nClaims (paper vs ours):");
     for c in &study.claims {
-        println!("  [{}] {}\n        criterion: {}", if c.holds { "holds" } else { "FAILS" }, c.claim, c.criterion);
+        crate::outln!(
+            "  [{}] {}\n        criterion: {}",
+            if c.holds { "holds" } else { "FAILS" },
+            c.claim,
+            c.criterion
+        );
     }
     let held = study.claims.iter().filter(|c| c.holds).count();
-    println!("  {held} of {} claims hold in this implementation.", study.claims.len());
-    println!("\nSensitivity of the actor-critic (one choice changed at a time):");
-    println!("  {:<58} {:>6} {:>10} {:>10} {:>11} {:>11}", "variant", "dist", "rms1", "rms2", "max|dq|", "max|nn|");
+    crate::outln!("  {held} of {} claims hold in this implementation.", study.claims.len());
+    crate::outln!("\nSensitivity of the actor-critic (one choice changed at a time):");
+    crate::outln!(
+        "  {:<58} {:>6} {:>10} {:>10} {:>11} {:>11}",
+        "variant",
+        "dist",
+        "rms1",
+        "rms2",
+        "max|dq|",
+        "max|nn|"
+    );
     for v in &study.sensitivity {
-        println!(
+        crate::outln!(
             "  {:<58} {:>6} {:>10.5} {:>10.5} {:>11.3e} {:>11.3e}{}",
             v.label,
             v.disturbance,
@@ -194,7 +209,7 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     });
     let unstable: Vec<&str> =
         all.iter().filter(|r| r.check.is_some_and(|c| !c.stable)).map(|r| r.name.as_str()).collect();
-    println!("\n{verdict}");
+    crate::outln!("\n{verdict}");
     let mut report = json!({
         "study": "actor-critic",
         "paper": "seed 002: Yang, Yang, Chen, Annamalai (2017), Discrete-time Optimal Adaptive RBFNN Control for Robot Manipulators with Uncertain Dynamics, Neurocomputing, Section 5",
@@ -226,9 +241,9 @@ pub fn reproduce_ac(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         "simulation_wall_time_s": sim_s,
     });
     crate::report::record_set(&mut report, inputs);
-    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::stream::write_atomic(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     let runs: Vec<_> = study.runs.iter().map(|r| (r.name.as_str(), &r.scenario, &r.output.trace)).collect();
     crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, |_| String::new()), since)?;
-    println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
+    crate::outln!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

@@ -25,8 +25,8 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     for r in &study.runs {
         let dir = out.join(&r.name);
         std::fs::create_dir_all(&dir)?;
-        r.output.trace.write_csv(std::fs::File::create(dir.join("trace.csv"))?)?;
-        std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&r.metrics)? + "\n")?;
+        crate::stream::write_trace_atomic(&dir.join("trace.csv"), &r.output.trace)?;
+        crate::stream::write_atomic(dir.join("metrics.json"), serde_json::to_string_pretty(&r.metrics)? + "\n")?;
         plots::run_plots(&dir, &r.output.trace, J)?;
     }
     let traces: Vec<(&str, &Trace)> = study.runs.iter().map(|r| (r.name.as_str(), &r.output.trace)).collect();
@@ -34,8 +34,8 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     std::fs::create_dir_all(&cmp)?;
     plots::overlay_plots(&cmp, &traces, J)?;
 
-    println!("Study A, experiment: 6-joint grinding pass (seed 000, Section 4.2) — PD vs SMC vs RASMC");
-    println!(
+    crate::outln!("Study A, experiment: 6-joint grinding pass (seed 000, Section 4.2) — PD vs SMC vs RASMC");
+    crate::outln!(
         "arm {}, joint-1 dead band [{}, {}] N·m (paper limits {:?} × {} N·m), IK error ≤ {:.1e} m\n",
         match &study.runs[2].scenario.plant {
             dzlab_sim::scenario::PlantSpec::Urdf { file, .. } | dzlab_sim::scenario::PlantSpec::Dh { file, .. } =>
@@ -50,17 +50,17 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     );
     let metrics: Vec<&RunMetrics> = study.runs.iter().map(|r| &r.metrics).collect();
     crate::print_table(&metrics);
-    println!("\nSteady-state max |e| per joint [rad]:");
-    println!("  {:<14} {}", "run", (1..=J).map(|j| format!("{:>10}", format!("joint {j}"))).collect::<String>());
+    crate::outln!("\nSteady-state max |e| per joint [rad]:");
+    crate::outln!("  {:<14} {}", "run", (1..=J).map(|j| format!("{:>10}", format!("joint {j}"))).collect::<String>());
     for r in &study.runs {
         let row: String = r.metrics.joints.iter().map(|j| format!("{:>10.5}", j.steady_state_max_abs_error)).collect();
-        println!("  {:<14} {row}", r.name);
+        crate::outln!("  {:<14} {row}", r.name);
     }
     crate::report::print_claims(&study.claims);
 
     // Sensitivity of RASMC to the initial weights of joint 1's networks.
     let mut sens = Vec::new();
-    println!("\nSensitivity of RASMC to W0 (initial weights of joint 1's networks):");
+    crate::outln!("\nSensitivity of RASMC to W0 (initial weights of joint 1's networks):");
     let ras_file = ffsgr_6dof::RUNS[2];
     let default_w0 = match &study.runs[2].scenario.controller.estimator {
         Some(e) => match &e.w_d0 {
@@ -75,7 +75,7 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
         let r = ffsgr_6dof::run_one(inputs, ras_file, &set).map_err(|e| anyhow!("{e}"))?;
         let ras = &r.metrics;
         let ss: Vec<f64> = ras.joints.iter().map(|j| j.steady_state_max_abs_error).collect();
-        println!(
+        crate::outln!(
             "  W0 = {w0:>5}{}: joint-1 ss {:.5} rad, joint-4 ss {:.6} rad ({})",
             if w0 == default_w0 { " *" } else { "  " },
             ss[0],
@@ -87,10 +87,10 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     let mut report = ffsgr_6dof::report_json(&study);
     report["sensitivity"] = json!({"base": "ffsgr6_rasmc", "what": "RASMC re-run with another initial weight W0 of joint 1's networks", "variants": sens});
     report["wall_time_s"] = json!(start.elapsed().as_secs_f64());
-    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::stream::write_atomic(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     let runs: Vec<_> = study.runs.iter().map(|r| (r.name.as_str(), &r.scenario, &r.output.trace)).collect();
     let file = |i: usize| inputs.read(ffsgr_6dof::RUNS[i]).map(|f| f.file).unwrap_or_default();
     crate::html::write_study(out, &report, &crate::html::poses::study_arms(&runs, file), since)?;
-    println!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
+    crate::outln!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

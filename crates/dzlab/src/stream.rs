@@ -8,9 +8,9 @@
 //! - [`check_size`]: the output-size estimate, refused over `--max-output-gb` before anything runs.
 //! - [`install_interrupt_handler`] / [`Interrupt`]: SIGINT/SIGTERM set a flag that the engine
 //!   sees at the next control sample ([`Termination::Interrupted`]); a second signal exits at once.
-//! - [`write_atomic`] and [`OutDir`]: files written under a temporary name and renamed; a folder's
-//!   `manifest.json` lists what the last run wrote, and files an earlier manifest listed that this
-//!   run did not write are removed (anything else is left alone).
+//! - [`write_atomic`] and [`OutDir`]: files written under a temporary name and renamed, each
+//!   recorded in the command's `manifest.json` as it is written; cleaning a reused folder removes
+//!   only dzlab's own unchanged files ([`crate::outdir`] has the contract).
 //! - [`progress`]: `indicatif` bars on stderr (off when stderr is not a terminal, or `--quiet`).
 
 use anyhow::{Context, Result, bail};
@@ -23,7 +23,6 @@ use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
-use std::time::SystemTime;
 
 /// Exit status of a command stopped by SIGINT/SIGTERM (128 + SIGINT).
 pub const EXIT_INTERRUPTED: u8 = 130;
@@ -95,19 +94,47 @@ pub fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes `bytes` to `path` through a temporary file renamed when complete (a reader sees the
-/// old file or the new one, never a part).
-pub fn write_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
-    let tmp = temp_path(path);
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+/// old file or the new one, never a part; the temporary file is removed if the write fails).
+/// Refuses a file of the output folder that dzlab did not write ([`crate::outdir::guard`]) and
+/// records the file in the command's manifest ([`record`]).
+pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<()> {
+    let path = path.as_ref();
+    crate::outdir::guard(path)?;
+    crate::outdir::write_via_temp(path, &temp_path(path), bytes.as_ref())?;
+    record(path);
+    Ok(())
+}
+
+/// As [`write_atomic`], for dzlab's own bookkeeping files (the manifest): neither guarded nor
+/// recorded.
+pub(crate) fn write_atomic_unrecorded(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
+    crate::outdir::write_via_temp(path, &temp_path(path), bytes.as_ref())
 }
 
 /// Writes a trace through [`write_atomic`]'s scheme (CSV).
 pub fn write_trace_atomic(path: &Path, trace: &Trace) -> Result<()> {
+    crate::outdir::guard(path)?;
     let tmp = temp_path(path);
-    let file = File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
-    trace.write_csv(file).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    let r = File::create(&tmp).map_err(anyhow::Error::from).and_then(|file| {
+        let mut w = BufWriter::new(file);
+        trace.write_csv(&mut w)?;
+        w.flush()?;
+        Ok(())
+    });
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("cannot write {}", tmp.display())));
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    record(path);
+    Ok(())
+}
+
+/// Creates `path` for writing by hand (a file dzlab streams into): guarded as [`write_atomic`];
+/// call [`record`] once it is complete.
+pub fn create_file(path: &Path) -> Result<File> {
+    crate::outdir::guard(path)?;
+    File::create(path).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The file name of a trace in `format`.
@@ -115,15 +142,6 @@ pub fn trace_file_name(format: TraceFormat) -> &'static str {
     match format {
         TraceFormat::Csv => "trace.csv",
         TraceFormat::Arrow => "trace.arrow",
-    }
-}
-
-/// The trace file of the other format (removed when a run writes this one, so a folder never
-/// holds the traces of two runs).
-pub fn other_trace_file_name(format: TraceFormat) -> &'static str {
-    match format {
-        TraceFormat::Csv => "trace.arrow",
-        TraceFormat::Arrow => "trace.csv",
     }
 }
 
@@ -203,12 +221,23 @@ pub struct TraceSink {
     tmp: PathBuf,
     path: PathBuf,
     rows_written: u64,
+    committed: bool,
+}
+
+impl Drop for TraceSink {
+    /// A trace never committed (an error, a full disk) leaves no temporary file behind.
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 impl TraceSink {
     /// Opens the temporary file for the trace of `dir` in the format and decimation of `output`.
     pub fn create(dir: &Path, output: &OutputSpec) -> Result<Self> {
         let path = dir.join(trace_file_name(output.format));
+        crate::outdir::guard(&path)?;
         let tmp = temp_path(&path);
         let file = File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
         let w = BufWriter::with_capacity(1 << 20, file);
@@ -228,6 +257,7 @@ impl TraceSink {
             tmp,
             path,
             rows_written: 0,
+            committed: false,
         })
     }
 
@@ -251,7 +281,8 @@ impl TraceSink {
         self.rows_written
     }
 
-    /// Flushes, closes and renames the file into place; returns its path.
+    /// Flushes, closes and renames the file into place (recorded in the command's manifest);
+    /// returns its path. On an error the temporary file is removed.
     pub fn commit(mut self) -> Result<PathBuf> {
         let r = match &mut self.sink {
             Sink::Csv(_, Some(w)) => w.get_mut().flush(),
@@ -263,9 +294,12 @@ impl TraceSink {
             bail!("cannot write {}: {e}", self.tmp.display());
         }
         r.with_context(|| format!("cannot write {}", self.tmp.display()))?;
-        drop(self.sink);
+        // Close the file before the rename.
+        self.sink = Sink::Csv(None, None);
         std::fs::rename(&self.tmp, &self.path).with_context(|| format!("cannot write {}", self.path.display()))?;
-        Ok(self.path)
+        self.committed = true;
+        record(&self.path);
+        Ok(self.path.clone())
     }
 }
 
@@ -452,130 +486,7 @@ pub fn fmt_bytes(b: f64) -> String {
     }
 }
 
-/// The marker of a folder being written.
-const MARKER: &str = ".dzlab-writing";
-
-/// The manifest file name.
-pub const MANIFEST: &str = "manifest.json";
-
-/// An output folder of one command: [`begin`](Self::begin) marks the start (a marker file, whose
-/// modification time is the reference), [`finish`](Self::finish) lists every file under the
-/// folder written since (recursively; temporary and marker files excluded) into `manifest.json`,
-/// and removes the files an earlier dzlab manifest listed that this command did not write.
-/// Anything else in the folder is left alone.
-pub struct OutDir {
-    dir: PathBuf,
-    since: SystemTime,
-    carry: Vec<String>,
-}
-
-impl OutDir {
-    /// Creates `dir` if needed and marks the start of the command.
-    pub fn begin(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let marker = dir.join(MARKER);
-        std::fs::write(&marker, format!("{}\n", std::process::id()))
-            .with_context(|| format!("cannot write {}", marker.display()))?;
-        let since = std::fs::metadata(&marker).and_then(|m| m.modified()).unwrap_or_else(|_| SystemTime::now());
-        Ok(Self { dir: dir.to_path_buf(), since, carry: Vec::new() })
-    }
-
-    /// As [`begin`](Self::begin), continuing the command whose manifest is in `dir` (`--resume`):
-    /// the files it listed that still exist count as written by this command.
-    pub fn resume(dir: &Path) -> Result<Self> {
-        let carry = read_manifest(&dir.join(MANIFEST)).unwrap_or_default();
-        let mut od = Self::begin(dir)?;
-        od.carry = carry.into_iter().filter(|f| is_plain_relative(f) && dir.join(f).is_file()).collect();
-        Ok(od)
-    }
-
-    /// Gives up a command that failed: removes the marker, and the folder itself when this
-    /// command created it (`existed` false) and nothing else was written into it.
-    pub fn abandon(self, existed: bool) {
-        let _ = std::fs::remove_file(self.dir.join(MARKER));
-        if !existed {
-            // remove_dir only removes an empty folder
-            let _ = std::fs::remove_dir(&self.dir);
-        }
-    }
-
-    /// The folder.
-    pub fn path(&self) -> &Path {
-        &self.dir
-    }
-
-    /// Writes the manifest (`complete`: the command ran to its end) and removes the files of an
-    /// earlier manifest that this command did not write; returns the files written (relative).
-    pub fn finish(self, complete: bool) -> Result<Vec<String>> {
-        let mut written = Vec::new();
-        let mut stack = vec![self.dir.clone()];
-        while let Some(d) = stack.pop() {
-            let Ok(entries) = std::fs::read_dir(&d) else { continue };
-            for e in entries.flatten() {
-                let p = e.path();
-                let Ok(meta) = e.metadata() else { continue };
-                if meta.is_dir() {
-                    stack.push(p);
-                    continue;
-                }
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name == MARKER || name.ends_with(".tmp") || (d == self.dir && name == MANIFEST) {
-                    continue;
-                }
-                if meta.modified().is_ok_and(|m| m >= self.since) {
-                    let rel = p.strip_prefix(&self.dir).expect("under dir").to_string_lossy().replace('\\', "/");
-                    written.push(rel);
-                }
-            }
-        }
-        written.extend(self.carry.iter().cloned());
-        written.sort();
-        written.dedup();
-        let manifest_path = self.dir.join(MANIFEST);
-        if let Some(old) = read_manifest(&manifest_path) {
-            for f in old {
-                if written.contains(&f) || !is_plain_relative(&f) {
-                    continue;
-                }
-                let p = self.dir.join(&f);
-                if p.is_file() {
-                    let _ = std::fs::remove_file(&p);
-                    // Remove the folders this leaves empty (up to the output folder).
-                    let mut parent = p.parent();
-                    while let Some(d) = parent {
-                        if d == self.dir || std::fs::remove_dir(d).is_err() {
-                            break;
-                        }
-                        parent = d.parent();
-                    }
-                }
-            }
-        }
-        let m = serde_json::json!({
-            "written_by": "dzlab",
-            "version": env!("CARGO_PKG_VERSION"),
-            "complete": complete,
-            "files": written,
-        });
-        write_atomic(&manifest_path, serde_json::to_string_pretty(&m)? + "\n")?;
-        let _ = std::fs::remove_file(self.dir.join(MARKER));
-        Ok(written)
-    }
-}
-
-fn is_plain_relative(f: &str) -> bool {
-    let p = Path::new(f);
-    !f.is_empty() && p.components().all(|c| matches!(c, std::path::Component::Normal(_)))
-}
-
-/// The files of a dzlab manifest (`None` if absent or not one of dzlab's).
-fn read_manifest(path: &Path) -> Option<Vec<String>> {
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
-    if v.get("written_by")?.as_str()? != "dzlab" {
-        return None;
-    }
-    Some(v.get("files")?.as_array()?.iter().filter_map(|f| f.as_str().map(String::from)).collect())
-}
+pub use crate::outdir::{MANIFEST, OutDir, record};
 
 /// The file to open first in an output folder: `report.html` when there is one, else
 /// `report.json`, else `metrics.json`, else `sweep.csv`/`montecarlo.csv`/`summary.json`.
@@ -712,8 +623,10 @@ pub struct Journal {
 impl Journal {
     /// Starts a journal at `path` with the identity `id`.
     pub fn create(path: &Path, id: &serde_json::Value) -> Result<Self> {
+        crate::outdir::guard(path)?;
         std::fs::write(path, serde_json::to_string(id)? + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
+        record(path);
         Self::open(path)
     }
 
@@ -759,7 +672,9 @@ impl Journal {
         let mut f = self.file.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         f.write_all(line.as_bytes())
             .and_then(|()| f.flush())
-            .with_context(|| format!("cannot write {}", self.path.display()))
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        crate::outdir::record(&self.path);
+        Ok(())
     }
 
     /// Removes the journal of a completed command.

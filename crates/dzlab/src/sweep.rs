@@ -344,7 +344,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
     let complete = done.len() == runs;
     let grid = Grid { axes, rows: done };
     write_csv(&out.join("sweep.csv"), &grid.csv_records())?;
-    crate::stream::write_atomic(&out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
+    crate::stream::write_atomic(out.join("sweep.json"), serde_json::to_string_pretty(&grid.json())? + "\n")?;
     if complete {
         crate::plots::sweep_plots(out, &grid)?;
     }
@@ -360,7 +360,7 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
         "total": runs,
         "missing": missing,
     });
-    crate::stream::write_atomic(&out.join(STATUS), serde_json::to_string_pretty(&status)? + "\n")?;
+    crate::stream::write_atomic(out.join(STATUS), serde_json::to_string_pretty(&status)? + "\n")?;
     if complete {
         journal.remove();
     }
@@ -368,9 +368,9 @@ pub fn sweep(path: &Path, out: &Path, set: &[String], vary: &[String], opts: &Sw
     print_summary(&grid);
     let stopped = grid.rows.iter().filter(|r| r.termination != "completed").count();
     if stopped > 0 {
-        println!("{stopped} of {} runs stopped early (see the termination column)", grid.rows.len());
+        crate::outln!("{stopped} of {} runs stopped early (see the termination column)", grid.rows.len());
     }
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     crate::stream::print_outputs(out);
     if !complete {
         eprintln!(
@@ -409,7 +409,7 @@ fn print_summary(grid: &Grid) {
             ],
             None => r.summary.iter().take(2).map(|(k, v)| format!("{k} {}", crate::numfmt::text(v))).collect(),
         };
-        println!("{:>5}  {:<50} {}  {}", r.run, describe(&grid.axes, &r.values), shown.join("  "), r.termination);
+        crate::outln!("{:>5}  {:<50} {}  {}", r.run, describe(&grid.axes, &r.values), shown.join("  "), r.termination);
     }
 }
 

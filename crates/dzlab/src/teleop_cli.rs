@@ -15,8 +15,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 fn write_trace(path: &Path, tr: &Trace) -> Result<()> {
-    let f = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
-    tr.write_csv(f).with_context(|| format!("cannot write {}", path.display()))
+    crate::stream::write_trace_atomic(path, tr)
 }
 
 fn xy(tr: &Trace, x: &str, y: &str, scale: f64) -> Vec<(f64, f64)> {
@@ -122,7 +121,7 @@ pub fn poses_svg(path: &Path, tr: &Trace, l1: f64, l2: f64, times: &[f64]) -> Re
         );
     }
     s.push_str("</svg>\n");
-    std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
+    crate::stream::write_atomic(path, s)
 }
 
 fn fmt2(a: [f64; 2]) -> String {
@@ -169,7 +168,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
     crate::report::record_set(&mut report, inputs);
-    std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::stream::write_atomic(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
     let mut shown = vec![(study.fig11_case.name.as_str(), &study.fig11_case.trace)];
     if let Some(c) = traced_case(&study) {
         shown.push((c.name.as_str(), &c.trace));
@@ -177,7 +176,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let title = "Successive poses (as Fig. 10): master (blue) and slave (red, dashed)";
     let poses: Vec<_> = crate::html::poses::teleop(title, base2.plant.l1, base2.plant.l2, &shown).into_iter().collect();
     crate::html::write_study(out, &report, &poses, since)?;
-    println!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
+    crate::outln!("\nwrote {} in {:.2} s (simulation {:.2} s)", out.display(), start.elapsed().as_secs_f64(), sim_s);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -197,7 +196,7 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
     std::thread::scope(|sc| -> Result<()> {
         let h1 = sc.spawn(|| -> Result<()> {
             write_trace(&s1.join("trace.csv"), &st.trace)?;
-            st.params.save(&s1.join("params.toml"))?;
+            crate::stream::write_atomic(s1.join("params.toml"), st.params.to_toml())?;
             stage1_plots(&s1, &st.trace)
         });
         let h2 = sc.spawn(|| -> Result<()> {
@@ -273,18 +272,28 @@ fn write_outputs(out: &Path, study: &Study, l1: f64, l2: f64) -> Result<()> {
 }
 
 fn print_report(study: &Study) {
-    println!("Study B: master-slave arms with dead zones (seed 001) — RLS identification, passivity SMC, IDZ, delay\n");
-    println!("Stage 1: dead-zone estimates (truth = {})", study.labels.truth);
+    crate::outln!(
+        "Study B: master-slave arms with dead zones (seed 001) — RLS identification, passivity SMC, IDZ, delay\n"
+    );
+    crate::outln!("Stage 1: dead-zone estimates (truth = {})", study.labels.truth);
     let w = study.stage1.iter().map(|s| s.label.chars().count()).max().unwrap_or(0);
     for s in &study.stage1 {
-        println!("  {:<w$} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
+        crate::outln!("  {:<w$} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
     }
-    println!(
+    crate::outln!(
         "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10} {:>10}",
-        "arm", "joint", "parameter", "truth", "estimate", "err [%]", "±95 %", "dir ||P||", "stop [s]"
+        "arm",
+        "joint",
+        "parameter",
+        "truth",
+        "estimate",
+        "err [%]",
+        "±95 %",
+        "dir ||P||",
+        "stop [s]"
     );
     for r in &study.stage1[0].rows {
-        println!(
+        crate::outln!(
             "  {:<7} {:>5} {:<13} {:>8.3} {:>9.4} {:>8.3} {:>9} {:>10} {:>10}",
             r.arm,
             r.joint,
@@ -297,13 +306,19 @@ fn print_report(study: &Study) {
             r.converged_at_s.map_or("never".into(), |c| format!("{c:.2}"))
         );
     }
-    println!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, {}", study.labels.window);
-    println!(
+    crate::outln!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, {}", study.labels.window);
+    crate::outln!(
         "  {:<8} {:>6} {:>15} {:>15} {:>15} {:>15} {:>15}",
-        "operator", "delay", "max off", "max on", "reduction %", "rms off", "rms on"
+        "operator",
+        "delay",
+        "max off",
+        "max on",
+        "reduction %",
+        "rms off",
+        "rms on"
     );
     for r in &study.delays {
-        println!(
+        crate::outln!(
             "  {:<8} {:>4}ms {} {} {} {} {}",
             r.operator,
             r.delay_ms,
@@ -315,7 +330,7 @@ fn print_report(study: &Study) {
         );
     }
     let f = &study.fig11;
-    println!(
+    crate::outln!(
         "\nFig. 11-like run ({} ms, IDZ on from {} s): max before {} deg, after {} deg, reduction {} %",
         study.fig11_case.delay_ms,
         f.switch_time,
@@ -323,9 +338,9 @@ fn print_report(study: &Study) {
         fmt2(f.after.max_deg),
         fmt2(f.reduction_max_percent)
     );
-    println!("\nContact ({}): torque sync T^_h + T^_E [N m]", study.labels.contact);
+    crate::outln!("\nContact ({}): torque sync T^_h + T^_E [N m]", study.labels.contact);
     let cj = study.spec.contact.joint().unwrap_or(2) - 1;
-    println!(
+    crate::outln!(
         "  {:>6} {:>5} {:>9} {:>9} {:>10} {:>12} {:>16}",
         "delay",
         "IDZ",
@@ -338,7 +353,7 @@ fn print_report(study: &Study) {
     for c in study.cases.iter().filter(|c| c.contact) {
         if let Some(t) = c.torque {
             let v = c.command_variation_per_s;
-            println!(
+            crate::outln!(
                 "  {:>4}ms {:>5} {:>9.4} {:>9.4} {:>10.4} {:>12.4} {:>8.0} {:>7.0}",
                 c.delay_ms,
                 c.idz,
@@ -351,9 +366,9 @@ fn print_report(study: &Study) {
             );
         }
     }
-    println!("\nSensitivity ({}): max sync error [deg] off / on, reduction", study.labels.sensitivity_base);
+    crate::outln!("\nSensitivity ({}): max sync error [deg] off / on, reduction", study.labels.sensitivity_base);
     for v in &study.sensitivity {
-        println!(
+        crate::outln!(
             "  {:<64} off {}  on {}  red {} %{}",
             format!("{}{}", v.label, if v.is_default { " *" } else { "" }),
             fmt2(v.off.max_deg),
@@ -366,7 +381,7 @@ fn print_report(study: &Study) {
             }
         );
     }
-    println!("  (* = the default scenario)");
+    crate::outln!("  (* = the default scenario)");
     crate::report::print_claims(&study.claims);
 }
 
@@ -380,7 +395,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
     let since = crate::html::start(out)?;
     let page_metrics;
     write_trace(&out.join("trace.csv"), &r.trace)?;
-    std::fs::write(out.join("scenario.resolved.toml"), sc.to_toml())?;
+    crate::stream::write_atomic(out.join("scenario.resolved.toml"), sc.to_toml())?;
     match &b.mode {
         BuiltMode::Identification { .. } => {
             let id = r.identification.as_ref().expect("stage 1 result");
@@ -398,7 +413,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
                     .collect(),
                 unidentified: id.unidentified(),
             };
-            p.save(&out.join("params.toml"))?;
+            crate::stream::write_atomic(out.join("params.toml"), p.to_toml())?;
             page_metrics = serde_json::to_value(&p)?;
             if plots {
                 stage1_plots(out, &r.trace)?;
@@ -406,7 +421,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
             for (a, arm) in ["master", "slave"].iter().enumerate() {
                 for j in 0..2 {
                     let e = id.estimates[a][j];
-                    println!(
+                    crate::outln!(
                         "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (converged at {}; positive {}, negative {})",
                         j + 1,
                         e.slope_plus,
@@ -427,12 +442,12 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
             if let Some(joint) = c.environment.joint() {
                 metrics["torque_sync"] = json!(teleop::torque_sync(&r.trace, from, sc.duration, b.windows.2, joint));
             }
-            std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
+            crate::stream::write_atomic(out.join("metrics.json"), serde_json::to_string_pretty(&metrics)? + "\n")?;
             if plots {
                 stage2_plots(out, &r.trace, &sc.name)?;
             }
             page_metrics = metrics;
-            println!("sync error max [deg] {}  rms [deg] {}", fmt2(m.max_deg), fmt2(m.rms_deg));
+            crate::outln!("sync error max [deg] {}  rms [deg] {}", fmt2(m.max_deg), fmt2(m.rms_deg));
         }
     }
     let title = "Successive poses: master (blue) and slave (red, dashed)";
@@ -445,7 +460,7 @@ pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitC
         poses: crate::html::poses::teleop(title, sc.plant.l1, sc.plant.l2, &[(&sc.name, &r.trace)]),
     };
     crate::html::write_run(out, &page, since)?;
-    println!("wrote {}", out.display());
+    crate::outln!("wrote {}", out.display());
     if r.termination.kind() != "completed" {
         bail!("{}: {} (trace kept in {})", path.display(), r.termination.describe(), out.join("trace.csv").display());
     }
@@ -585,21 +600,27 @@ pub fn identify_cmd(
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
     let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
     let r = identify(&parsed, &settings);
-    println!(
+    crate::outln!(
         "identify {} ({} rows, period {} s, window {} samples)",
         log.display(),
         parsed.t.len(),
         crate::numfmt::num(parsed.period),
         settings.window
     );
-    println!(
+    crate::outln!(
         "  {:>5} {:>9} {:>9} {:>9} {:>9}  {:>10} {:>12}",
-        "joint", "m+", "h+", "m-", "h-", "conv [s]", "samples +/-"
+        "joint",
+        "m+",
+        "h+",
+        "m-",
+        "h-",
+        "conv [s]",
+        "samples +/-"
     );
     for j in 0..2 {
         let e = r.estimates[j];
         let c = r.confidence[j].map(|x| x.map_or("?".to_string(), |v| format!("{v:.3}")));
-        println!(
+        crate::outln!(
             "  {:>5} {:>9.4} {:>9.3} {:>9.4} {:>9.3}  {:>10} {:>6}/{:<6}",
             j + 1,
             e.slope_plus,
@@ -610,7 +631,7 @@ pub fn identify_cmd(
             r.samples[j].0,
             r.samples[j].1
         );
-        println!("  {:>5} ±{:>8} ±{:>8} ±{:>8} ±{:>8}  (95 % from the covariance)", "", c[0], c[1], c[2], c[3]);
+        crate::outln!("  {:>5} ±{:>8} ±{:>8} ±{:>8} ±{:>8}  (95 % from the covariance)", "", c[0], c[1], c[2], c[3]);
     }
     for w in &r.warnings {
         eprintln!("warning: {}: {w}", log.display());
@@ -624,11 +645,11 @@ pub fn identify_cmd(
         );
         return Ok(ExitCode::FAILURE);
     }
-    p.save(out).with_context(|| format!("cannot write {}", out.display()))?;
+    crate::stream::write_atomic(out, p.to_toml())?;
     if p.unidentified.is_empty() {
-        println!("wrote {}", out.display());
+        crate::outln!("wrote {}", out.display());
     } else {
-        println!("wrote {} (marked unidentified: {})", out.display(), p.unidentified.join("; "));
+        crate::outln!("wrote {} (marked unidentified: {})", out.display(), p.unidentified.join("; "));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -117,7 +117,7 @@ fn endless_or_folder_scenario_is_one_line() {
     let out = dir.join("out");
     if cfg!(unix) {
         let o = dzlab(&["run", "/dev/zero", "--out", out.to_str().unwrap()]);
-        assert_one_line_error(&o, &["/dev/zero: cannot read: more than 256 MiB"]);
+        assert_one_line_error(&o, &["/dev/zero: cannot read: more than 16 MiB"]);
     }
     let folder = dir.join("a_folder");
     std::fs::create_dir_all(&folder).unwrap();

@@ -78,7 +78,7 @@ impl StudyInputs {
             Some(d) => {
                 let p = d.join(name);
                 let file = p.display().to_string();
-                let text = crate::file::read_text(&p)
+                let text = crate::file::read_scenario(&p)
                     .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
                 (text, file)
             }

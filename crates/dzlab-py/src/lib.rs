@@ -4,14 +4,21 @@
 //! line calls ([`dzlab::any::prepare_text`], [`dzlab::sweep::plan`], [`dzlab::montecarlo::study`],
 //! [`dzlab::report::reproduce`], [`dzlab::teleop_cli::log_from_arrays`]), so a result is the
 //! command's result bit for bit and an error is the command's one-line message, raised as
-//! `dzlab.DzlabError` (a `ValueError`). Runs release the GIL ([`Python::detach`]). Trace columns
+//! `dzlab.DzlabError` (a `ValueError`), and so is a panic (never `PanicException`). Runs release
+//! the GIL and Ctrl-C stops them as `KeyboardInterrupt` ([`work::interruptible`]). Trace columns
 //! are not copied: the engine's row-major buffer becomes a NumPy array (rows × columns,
 //! [`IntoPyArray`]) and each column is a view into it. The Python package `dzlab` (`python/dzlab/`) wraps this module.
 
+mod work;
+
+use anyhow::Context;
 use dzlab::any::{AnyRun, Prepared, prepare_text, strip_montecarlo};
 use dzlab::montecarlo::Study;
 use dzlab::sweep::Grid;
+use dzlab::{Finished, StreamOptions};
 use dzlab_sim::Trace;
+use dzlab_sim::engine::{Observer, Termination};
+use dzlab_sim::scenario::OutputSpec;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::create_exception;
@@ -20,13 +27,14 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PySlice, PyString, PyTuple};
 use serde_json::Value;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use work::{interruptible, no_panic};
 
 create_exception!(dzlab, DzlabError, PyValueError, "A dzlab error: the command line's one-line message.");
 
 /// anyhow → `DzlabError` with the command line's one-line text.
-fn err(e: anyhow::Error) -> PyErr {
+pub(crate) fn err(e: anyhow::Error) -> PyErr {
     DzlabError::new_err(dzlab::one_line(&e))
 }
 
@@ -188,16 +196,25 @@ impl Scenario {
     /// The same scenario with more overrides (applied after these).
     #[pyo3(signature = (set))]
     fn with_set(&self, set: &Bound<'_, PyAny>) -> PyResult<Scenario> {
-        let mut all = self.set.clone();
-        all.extend(assignments(Some(set))?);
-        Scenario::new(self.path.clone(), self.raw.clone(), all).map_err(err)
+        no_panic(|| {
+            let mut all = self.set.clone();
+            all.extend(assignments(Some(set))?);
+            Scenario::new(self.path.clone(), self.raw.clone(), all).map_err(err)
+        })
     }
 
-    /// Runs it (the GIL is released while it runs).
-    fn run(&self, py: Python<'_>) -> PyResult<Run> {
-        let (p, file) = (self.prepared.clone(), self.file());
-        let r = py.detach(move || p.run(&file)).map_err(err)?;
-        Run::new(py, self.file(), r)
+    /// Runs it as `dzlab run` does (the GIL is released while it runs; Ctrl-C raises
+    /// `KeyboardInterrupt`): `[output] trace_every` decimates the trace kept (rows `0, N, 2N, …`
+    /// and the last, as trace.csv has them), `[output] format` is the file `write` writes, and a
+    /// run whose trace file would be over `max_output_gb` GB is refused before it starts, with
+    /// the command's message.
+    #[pyo3(signature = (max_output_gb = dzlab::stream::DEFAULT_MAX_OUTPUT_GB))]
+    fn run(&self, py: Python<'_>, max_output_gb: f64) -> PyResult<Run> {
+        no_panic(|| {
+            let (p, file) = (self.prepared.clone(), self.file());
+            let r = interruptible(py, move || run_any(p, &file, max_output_gb))?;
+            Run::new(py, self.file(), r)
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -208,6 +225,139 @@ impl Scenario {
         let f = py.import("dzlab._dzlab")?.getattr("_scenario")?;
         Ok((f, (self.file(), self.raw.clone(), self.set.clone())))
     }
+}
+
+/// The run of `dzlab run` without its folder: an arm scenario as [`dzlab::execute_streamed`] runs
+/// it (metrics row by row, the interrupt flag polled), its trace decimated per `[output]` in
+/// memory ([`Decimated`]); a teleoperation scenario through [`Prepared::run_to`]. Both refused
+/// first, as the command does, when the trace file would be over `max_gb` GB.
+fn run_any(p: Prepared, file: &str, max_gb: f64) -> anyhow::Result<AnyRun> {
+    match p {
+        Prepared::Arm(sc) => Ok(AnyRun::Arm(run_arm(sc, file, max_gb)?)),
+        teleop @ Prepared::Teleop(..) => {
+            let (periods, cols, output) = teleop.trace_shape(file)?;
+            dzlab::stream::check_size_of(file, periods, cols, &output, 1, max_gb, false)?;
+            teleop.run_to(file, None, &StreamOptions { max_output_gb: None, plot_rows: false, progress: false })
+        }
+    }
+}
+
+/// [`dzlab::execute_streamed`]'s run (the same observers, the same replay for the steady-state
+/// window of an early stop) with the trace kept as its `TraceSink` writes it, in memory.
+fn run_arm(scenario: dzlab_sim::Scenario, file: &str, max_gb: f64) -> anyhow::Result<Finished> {
+    use dzlab_sim::engine::StopAfter;
+    use dzlab_sim::metrics::OnlineMetrics;
+    let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let sim = *built.sim();
+    dzlab::stream::check_size(file, sim.periods, built.columns().len(), &scenario.output, 1, max_gb)?;
+    let end = sim.periods as f64 * sim.control_period;
+    let new_metrics = |end: f64| OnlineMetrics::with_end(built.joints(), *built.metrics(), end);
+    let mut online = new_metrics(end);
+    let mut kept = Decimated::new(&scenario.output, sim.periods as u64);
+    let mut interrupt = dzlab::stream::Interrupt;
+    let termination = built.run_observed(&mut [&mut online, &mut interrupt, &mut kept]);
+    if dzlab::stream::interrupted() {
+        // A Ctrl-C: the call raises KeyboardInterrupt (no replay for the metrics of a dropped run).
+        anyhow::bail!("interrupted");
+    }
+    if !online.window_known() {
+        let mut again = new_metrics(online.last_time());
+        let mut stop = StopAfter::new(online.rows());
+        built.run_observed(&mut [&mut again, &mut stop]);
+        online = again;
+    }
+    let mut metrics = online.finish_metrics(&scenario.name, built.kind().as_str(), termination.kind());
+    if let Termination::Interrupted { t } = termination {
+        metrics.interrupted_at_s = Some(t);
+    }
+    Ok(Finished {
+        scenario,
+        output: dzlab_sim::RunOutput { trace: kept.into_trace(), termination },
+        metrics,
+        loop_check: built.loop_check().copied(),
+    })
+}
+
+/// Values preallocated for a decimated trace at most (beyond, the buffer grows as it fills).
+const PREALLOCATED_VALUES: u64 = 1 << 24;
+
+/// The rows [`dzlab::stream::TraceSink`] writes (`0, N, 2N, …` for `[output] trace_every = N`,
+/// and always the last), kept in one row-major buffer.
+struct Decimated {
+    every: u64,
+    expected_rows: u64,
+    k: u64,
+    names: Vec<String>,
+    data: Vec<f64>,
+    last: Vec<f64>,
+    last_kept: bool,
+}
+
+impl Decimated {
+    fn new(output: &OutputSpec, periods: u64) -> Self {
+        Self {
+            every: output.trace_every.max(1),
+            expected_rows: output.rows(periods),
+            k: 0,
+            names: Vec::new(),
+            data: Vec::new(),
+            last: Vec::new(),
+            last_kept: true,
+        }
+    }
+
+    fn into_trace(self) -> Trace {
+        Trace::from_parts(self.names, self.data)
+    }
+}
+
+impl Observer for Decimated {
+    fn start(&mut self, columns: &[String], _rows: usize) {
+        self.names = columns.to_vec();
+        self.last = vec![0.0; columns.len()];
+        let values = self.expected_rows.saturating_mul(columns.len() as u64).min(PREALLOCATED_VALUES);
+        self.data = Vec::with_capacity(usize::try_from(values).unwrap_or(0));
+    }
+
+    #[inline]
+    fn row(&mut self, row: &[f64]) {
+        if self.k.is_multiple_of(self.every) {
+            self.data.extend_from_slice(row);
+            self.last_kept = true;
+        } else {
+            self.last.copy_from_slice(row);
+            self.last_kept = false;
+        }
+        self.k += 1;
+    }
+
+    fn finish(&mut self, _termination: &Termination) {
+        if !self.last_kept && self.k > 0 {
+            self.data.extend_from_slice(&self.last);
+            self.last_kept = true;
+        }
+    }
+}
+
+/// Writes an arm run's folder as `dzlab run` does: the trace through the command's
+/// [`dzlab::stream::TraceSink`] (`[output] format`; the rows are decimated already), the other
+/// format's trace file removed, then [`dzlab::write_run_meta`].
+fn write_arm(dir: &Path, f: &Finished, names: &[String], data: &[f64]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let format = f.scenario.output.format;
+    let mut sink = dzlab::stream::TraceSink::create(dir, &OutputSpec { trace_every: 1, format })?;
+    let w = names.len().max(1);
+    sink.start(names, data.len() / w);
+    for row in data.chunks_exact(w) {
+        sink.row(row);
+    }
+    sink.finish(&f.output.termination);
+    sink.commit()?;
+    let other = dir.join(dzlab::stream::other_trace_file_name(format));
+    if other.is_file() {
+        std::fs::remove_file(&other).with_context(|| format!("cannot remove {}", other.display()))?;
+    }
+    dzlab::write_run_meta(dir, f)
 }
 
 /// A finished run: the trace, the metrics and why it stopped.
@@ -326,20 +476,25 @@ impl Run {
         Err(DzlabError::new_err(format!("{}: {}", self.file, self.message)))
     }
 
-    /// Writes trace.csv, metrics.json and scenario.resolved.toml into `out`, as `dzlab run` (arm
-    /// runs, teleoperation stage 2) or `dzlab sweep --traces` (stage 1: its
-    /// metrics.json holds the estimates; `dzlab run` writes params.toml) write them.
+    /// Writes trace.csv (an arm run: or trace.arrow, per `[output] format`, the other one
+    /// removed), metrics.json and scenario.resolved.toml into `out`, as `dzlab run` (arm runs,
+    /// teleoperation stage 2) or `dzlab sweep --traces` (stage 1: its metrics.json holds the
+    /// estimates; `dzlab run` writes params.toml) write them.
     fn write(&self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
-        let data = self.array.bind(py).readonly().as_slice().map_err(|e| err(anyhow::anyhow!("{e}")))?.to_vec();
-        let trace = Trace::from_parts(self.names.clone(), data);
-        py.detach(|| {
-            let mut run = self.run.lock().map_err(|_| anyhow::anyhow!("run poisoned"))?;
-            let empty = std::mem::replace(trace_mut(&mut run), trace);
-            let r = run.write(&out);
-            *trace_mut(&mut run) = empty;
-            r
+        no_panic(|| {
+            let data = self.array.bind(py).readonly().as_slice().map_err(|e| err(anyhow::anyhow!("{e}")))?.to_vec();
+            interruptible(py, || {
+                let mut run = self.run.lock().map_err(|_| anyhow::anyhow!("run poisoned"))?;
+                if let AnyRun::Arm(f) = &*run {
+                    return write_arm(&out, f, &self.names, &data);
+                }
+                let trace = Trace::from_parts(self.names.clone(), data);
+                let empty = std::mem::replace(trace_mut(&mut run), trace);
+                let r = run.write(&out);
+                *trace_mut(&mut run) = empty;
+                r
+            })
         })
-        .map_err(err)
     }
 
     /// The trace as a `pandas.DataFrame` (pandas must be installed).
@@ -553,34 +708,41 @@ fn load(
     set: Option<&Bound<'_, PyAny>>,
     name: Option<String>,
 ) -> PyResult<Scenario> {
-    let set = assignments(set)?;
-    let (path, raw) = match (path, text) {
-        (Some(p), None) => {
-            let raw = std::fs::read_to_string(&p)
-                .map_err(|e| DzlabError::new_err(format!("{}: cannot read: {e}", p.display())))?;
-            (p, raw)
-        }
-        (None, Some(t)) => (PathBuf::from(name.unwrap_or_else(|| "<string>".into())), t),
-        _ => return Err(DzlabError::new_err("load: give a path or a text (not both)")),
-    };
-    Scenario::new(path, raw, set).map_err(err)
+    no_panic(|| {
+        let set = assignments(set)?;
+        let (path, raw) = match (path, text) {
+            (Some(p), None) => {
+                let raw = std::fs::read_to_string(&p)
+                    .map_err(|e| DzlabError::new_err(format!("{}: cannot read: {e}", p.display())))?;
+                (p, raw)
+            }
+            (None, Some(t)) => (PathBuf::from(name.unwrap_or_else(|| "<string>".into())), t),
+            _ => return Err(DzlabError::new_err("load: give a path or a text (not both)")),
+        };
+        Scenario::new(path, raw, set).map_err(err)
+    })
 }
 
 /// A built-in scenario file (e.g. `ffsgr_rasmc.toml`; the same files as `scenarios/`).
 #[pyfunction]
 #[pyo3(signature = (name, set=None))]
 fn builtin(name: &str, set: Option<&Bound<'_, PyAny>>) -> PyResult<Scenario> {
-    let f = dzlab_sim::studies::StudyInputs::builtin().read(name).map_err(|e| DzlabError::new_err(e.to_string()))?;
-    Scenario::new(PathBuf::from(f.file), f.text, assignments(set)?).map_err(err)
+    no_panic(|| {
+        let f =
+            dzlab_sim::studies::StudyInputs::builtin().read(name).map_err(|e| DzlabError::new_err(e.to_string()))?;
+        Scenario::new(PathBuf::from(f.file), f.text, assignments(set)?).map_err(err)
+    })
 }
 
 /// A scenario from a dict (the TOML tables as nested dicts).
 #[pyfunction]
 #[pyo3(signature = (table, set=None, name=None))]
 fn from_dict(table: &Bound<'_, PyDict>, set: Option<&Bound<'_, PyAny>>, name: Option<String>) -> PyResult<Scenario> {
-    let toml::Value::Table(t) = to_toml(table.as_any())? else { unreachable!("a dict is a table") };
-    let text = toml::to_string(&t).map_err(|e| DzlabError::new_err(format!("from_dict: {e}")))?;
-    Scenario::new(PathBuf::from(name.unwrap_or_else(|| "<dict>".into())), text, assignments(set)?).map_err(err)
+    no_panic(|| {
+        let toml::Value::Table(t) = to_toml(table.as_any())? else { unreachable!("a dict is a table") };
+        let text = toml::to_string(&t).map_err(|e| DzlabError::new_err(format!("from_dict: {e}")))?;
+        Scenario::new(PathBuf::from(name.unwrap_or_else(|| "<dict>".into())), text, assignments(set)?).map_err(err)
+    })
 }
 
 #[pyfunction]
@@ -617,7 +779,7 @@ fn vary_specs(vary: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
 fn sweep_size(py: Python<'_>, scenario: &Scenario, vary: &Bound<'_, PyAny>) -> PyResult<usize> {
     let specs = vary_specs(vary)?;
     let (path, text, set) = (scenario.path.clone(), scenario.text(), scenario.set.clone());
-    py.detach(move || dzlab::sweep::plan(&path, &text, &set, &specs, None)).map(|p| p.runs.len()).map_err(err)
+    interruptible(py, move || dzlab::sweep::plan(&path, &text, &set, &specs, None)).map(|p| p.runs.len())
 }
 
 /// `dzlab sweep`: the scenario over the product of `vary` (runs `start .. stop` of the grid, all
@@ -633,24 +795,22 @@ fn sweep(
 ) -> PyResult<SweepResult> {
     let specs = vary_specs(vary)?;
     let (path, text, set, file) = (scenario.path.clone(), scenario.text(), scenario.set.clone(), scenario.file());
-    let grid = py
-        .detach(move || -> anyhow::Result<Grid> {
-            let range = match (start, stop) {
-                (None, None) => None,
-                (a, b) => Some(a.unwrap_or(0)..b.map_or_else(|| dzlab::sweep::size(&specs), Ok)?),
-            };
-            let first = range.as_ref().map_or(0, |r| r.start);
-            let plan = dzlab::sweep::plan(&path, &text, &set, &specs, range)?;
-            Ok(dzlab::sweep::run_plan(plan, first, &file, None)?.0)
-        })
-        .map_err(err)?;
+    let grid = interruptible(py, move || -> anyhow::Result<Grid> {
+        let range = match (start, stop) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(0)..b.map_or_else(|| dzlab::sweep::size(&specs), Ok)?),
+        };
+        let first = range.as_ref().map_or(0, |r| r.start);
+        let plan = dzlab::sweep::plan(&path, &text, &set, &specs, range)?;
+        Ok(dzlab::sweep::run_plan(plan, first, &file, None)?.0)
+    })?;
     Ok(SweepResult { grid })
 }
 
 /// Joins sweeps of consecutive run ranges of one grid.
 #[pyfunction]
 fn merge_sweeps(parts: Vec<PyRef<'_, SweepResult>>) -> PyResult<SweepResult> {
-    Ok(SweepResult { grid: Grid::merge(parts.iter().map(|p| p.grid.clone()).collect()).map_err(err)? })
+    no_panic(|| Ok(SweepResult { grid: Grid::merge(parts.iter().map(|p| p.grid.clone()).collect()).map_err(err)? }))
 }
 
 /// `dist=` as `--draw KEY=DIST` specs: a dict of key → distribution string, or a list of strings.
@@ -681,16 +841,16 @@ fn montecarlo(
 ) -> PyResult<MonteCarlo> {
     let specs = draw_specs(dist)?;
     let (path, raw, set) = (scenario.path.clone(), scenario.raw.clone(), scenario.set.clone());
-    let study = py
-        .detach(move || dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false, batch))
-        .map_err(err)?;
+    let study = interruptible(py, move || {
+        dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false, batch)
+    })?;
     Ok(MonteCarlo { study })
 }
 
 /// Joins studies of consecutive draw ranges of one setup into the whole study.
 #[pyfunction]
 fn merge_montecarlo(parts: Vec<PyRef<'_, MonteCarlo>>) -> PyResult<MonteCarlo> {
-    Ok(MonteCarlo { study: Study::merge(parts.iter().map(|p| p.study.clone()).collect()).map_err(err)? })
+    no_panic(|| Ok(MonteCarlo { study: Study::merge(parts.iter().map(|p| p.study.clone()).collect()).map_err(err)? }))
 }
 
 /// Offline dead-zone identification (study B's stage-1 RLS) from arrays: `t` (n,), `u` and `q`
@@ -723,38 +883,38 @@ fn identify<'py>(
         Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
     };
     let (t, u, q) = (t.as_array().to_vec(), pairs(&u, "u")?, pairs(&q, "q")?);
-    let r = py
-        .detach(move || -> anyhow::Result<Value> {
-            let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
-            let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
-            let r = dzlab_sim::teleop::identify::identify(&log, &settings);
-            let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
-            if !p.unidentified.is_empty() && !allow_partial {
-                anyhow::bail!(
-                    "identify: not identified: {} (allow_partial=True returns and writes them marked)",
-                    p.unidentified.join("; ")
-                );
-            }
-            if let Some(out) = &out {
-                p.save(out).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
-            }
-            let joints: Vec<Value> = (0..2)
-                .map(|j| {
-                    let e = r.estimates[j];
-                    serde_json::json!({
-                        "joint": j + 1,
-                        "slope_plus": e.slope_plus, "offset_plus": e.offset_plus,
-                        "slope_minus": e.slope_minus, "offset_minus": e.offset_minus,
-                        "ci95": r.confidence[j],
-                        "converged_at_s": r.converged_at[j],
-                        "samples": [r.samples[j].0, r.samples[j].1],
-                        "status": [r.status[j][0].label(), r.status[j][1].label()],
-                    })
+    let r = interruptible(py, move || -> anyhow::Result<Value> {
+        let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
+        let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
+        let r = dzlab_sim::teleop::identify::identify(&log, &settings);
+        let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
+        if !p.unidentified.is_empty() && !allow_partial {
+            anyhow::bail!(
+                "identify: not identified: {} (allow_partial=True returns and writes them marked)",
+                p.unidentified.join("; ")
+            );
+        }
+        if let Some(out) = &out {
+            p.save(out).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        }
+        let joints: Vec<Value> = (0..2)
+            .map(|j| {
+                let e = r.estimates[j];
+                serde_json::json!({
+                    "joint": j + 1,
+                    "slope_plus": e.slope_plus, "offset_plus": e.offset_plus,
+                    "slope_minus": e.slope_minus, "offset_minus": e.offset_minus,
+                    "ci95": r.confidence[j],
+                    "converged_at_s": r.converged_at[j],
+                    "samples": [r.samples[j].0, r.samples[j].1],
+                    "status": [r.status[j][0].label(), r.status[j][1].label()],
                 })
-                .collect();
-            Ok(serde_json::json!({"period": log.period, "window": settings.window, "joints": joints, "warnings": r.warnings, "unidentified": p.unidentified}))
-        })
-        .map_err(err)?;
+            })
+            .collect();
+        Ok(
+            serde_json::json!({"period": log.period, "window": settings.window, "joints": joints, "warnings": r.warnings, "unidentified": p.unidentified}),
+        )
+    })?;
     to_py(py, &r)
 }
 
@@ -770,20 +930,24 @@ fn reproduce<'py>(
     set: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let inputs = dzlab_sim::studies::StudyInputs { dir: scenarios, set: assignments(set)? };
-    let report = py
-        .detach(move || -> anyhow::Result<Value> {
-            dzlab::report::reproduce(&study, &out, &inputs)?;
-            let p = out.join("report.json");
-            let text = std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
-            Ok(serde_json::from_str(&text)?)
-        })
-        .map_err(err)?;
+    let report = interruptible(py, move || -> anyhow::Result<Value> {
+        dzlab::report::reproduce(&study, &out, &inputs)?;
+        let p = out.join("report.json");
+        let text = std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
+        Ok(serde_json::from_str(&text)?)
+    })?;
     to_py(py, &report)
 }
 
 /// The extension module.
 #[pymodule]
 fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // NumPy's C API, loaded now: a first use later may come with a KeyboardInterrupt pending,
+    // which would fail its import (numpy panics then).
+    let py = m.py();
+    py.import("numpy")?;
+    drop(numpy::PyArray1::<f64>::zeros(py, 0, false));
+    drop(numpy::PyArray1::<i64>::zeros(py, 0, false));
     m.add("DzlabError", m.py().get_type::<DzlabError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Scenario>()?;

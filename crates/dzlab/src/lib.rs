@@ -178,7 +178,10 @@ pub fn execute_streamed(scenario: Scenario, file: &str, dir: Option<&Path>, opts
         }
         built.run_observed(&mut obs)
     };
-    if !online.window_known() {
+    // An interrupted run without a folder is not replayed (sweep and Monte Carlo drop it, the
+    // Python package raises KeyboardInterrupt): the replay would take as long as the run so far.
+    let dropped = dir.is_none() && matches!(termination, dzlab_sim::Termination::Interrupted { .. });
+    if !online.window_known() && !dropped {
         // The steady-state window of D̂ − D starts at a fraction of the stop time: replay the run
         // (deterministic) up to the same sample with that window.
         let mut again = new_metrics(online.last_time());

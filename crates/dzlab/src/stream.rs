@@ -67,6 +67,12 @@ pub fn request_interrupt() {
     flag().store(true, Ordering::Relaxed);
 }
 
+/// Clears the interrupt flag (an embedding front end that turned its own interrupt into an error,
+/// so that its next call runs).
+pub fn clear_interrupt() {
+    flag().store(false, Ordering::Relaxed);
+}
+
 /// The engine observer that stops a run at the next control sample after a signal.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Interrupt;

@@ -939,6 +939,16 @@ fn reproduce<'py>(
     to_py(py, &report)
 }
 
+/// Panics on purpose, in a call's work (`work=True`) or in its own code: for the tests that no
+/// panic reaches Python as `PanicException`.
+#[pyfunction]
+fn _panic(py: Python<'_>, work: bool) -> PyResult<()> {
+    if work {
+        return interruptible(py, || -> anyhow::Result<()> { panic!("a test panic in the work") });
+    }
+    no_panic(|| -> PyResult<()> { panic!("a test panic in the call") })
+}
+
 /// The extension module.
 #[pymodule]
 fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -968,6 +978,7 @@ fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(merge_montecarlo, m)?,
         wrap_pyfunction!(identify, m)?,
         wrap_pyfunction!(reproduce, m)?,
+        wrap_pyfunction!(_panic, m)?,
     ] {
         m.add_function(f)?;
     }

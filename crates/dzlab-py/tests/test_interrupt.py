@@ -57,6 +57,7 @@ CHILD = textwrap.dedent(
         "run": long.run,
         "sweep": lambda: dzlab.sweep(long, vary={"plant.m2": [1.5, 2.0, 2.5, 3.0]}),
         "montecarlo": lambda: dzlab.montecarlo(long, draws=8, seed=1, dist=dist),
+        "reproduce": lambda: dzlab.reproduce("ffsgr", out=os.environ["DZLAB_TEST_OUT"]),
     }
     out = []
     for c in calls:
@@ -76,7 +77,7 @@ def child(tmp_path: Path, warm: bool, *calls: str) -> list:
     script.write_text(CHILD)
     p = subprocess.run(
         [sys.executable, str(script), RASMC, "warm" if warm else "fresh", *calls],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=120, env={**os.environ, "DZLAB_TEST_OUT": str(tmp_path / "out")},
     )
     assert p.returncode == 0, p.stderr
     assert "PanicException" not in p.stderr and "panicked" not in p.stderr, p.stderr
@@ -106,6 +107,14 @@ def test_ctrl_c_in_a_fresh_interpreter(tmp_path: Path) -> None:
 def test_ctrl_c_after_runs(tmp_path: Path) -> None:
     calls = ("sweep", "run", "run")
     check(child(tmp_path, True, *calls), calls)
+
+
+def test_ctrl_c_during_reproduce_is_a_keyboard_interrupt(tmp_path: Path) -> None:
+    # The built-in studies do not poll the interrupt flag (they raise when the study returns,
+    # ffsgr's in about 0.7 s): no latency bound here, only no panic and a working next call.
+    [r] = child(tmp_path, False, "reproduce")
+    assert r["kind"] == "builtins.KeyboardInterrupt", r
+    assert r["after"] == dzlab.load(RASMC, set={"duration": 0.2}).run().metrics
 
 
 def test_no_work_thread_left_after_an_interrupted_run(tmp_path: Path) -> None:
@@ -190,3 +199,11 @@ def test_the_size_guard_refuses_with_the_cli_text(cli, tmp_path: Path) -> None:
     # The limit is the command's --max-output-gb.
     with pytest.raises(dzlab.DzlabError, match="over the limit of 1 MB"):
         dzlab.load(RASMC).run(max_output_gb=0.001)
+
+
+def test_a_panic_is_a_dzlab_error() -> None:
+    for work in (True, False):
+        with pytest.raises(dzlab.DzlabError, match="internal error .*a test panic"):
+            dzlab._dzlab._panic(work)
+    # The flag and the call counter are left as they were: the next call runs.
+    assert dzlab.load(RASMC, set={"duration": 0.1}).run().termination == "completed"

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
 import textwrap
@@ -163,17 +162,19 @@ def test_a_long_decimated_run_has_the_cli_rows_and_memory(dzlab_bin, tmp_path: P
     p = subprocess.run([sys.executable, str(script), RASMC], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     py = json.loads(p.stdout)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     out = tmp_path / "cli"
+    # The CLI's peak RSS, measured by a wrapper whose only child it is.
+    wrapper = (
+        "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, capture_output=True); "
+        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    )
     c = subprocess.run(
-        [dzlab_bin, "run", RASMC, "--out", str(out), "--no-plots", "--set", "duration=3600.0",
-         "--set", "output.trace_every=10"],
+        [sys.executable, "-c", wrapper, dzlab_bin, "run", RASMC, "--out", str(out), "--no-plots",
+         "--set", "duration=3600.0", "--set", "output.trace_every=10"],
         capture_output=True, text=True, timeout=300,
     )
     assert c.returncode == 0, c.stderr
-    cli_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    # RUSAGE_CHILDREN is the largest child so far: the CLI's unless it was below the Python one's.
-    assert cli_kb >= before
+    cli_kb = int(c.stdout)
     with open(out / "trace.csv") as f:
         cli_rows = sum(1 for _ in f) - 1
     assert py["rows"] == cli_rows == 360_001

@@ -5,7 +5,7 @@
 //! [`dzlab::report::reproduce`], [`dzlab::teleop_cli::log_from_arrays`]), so a result is the
 //! command's result bit for bit and an error is the command's one-line message, raised as
 //! `dzlab.DzlabError` (a `ValueError`), and so is a panic (never `PanicException`). Runs release
-//! the GIL and Ctrl-C stops them as `KeyboardInterrupt` ([`work::interruptible`]). Trace columns
+//! the GIL and Ctrl-C stops them as `KeyboardInterrupt` (`work::interruptible`). Trace columns
 //! are not copied: the engine's row-major buffer becomes a NumPy array (rows × columns,
 //! [`IntoPyArray`]) and each column is a view into it. The Python package `dzlab` (`python/dzlab/`) wraps this module.
 

@@ -887,6 +887,9 @@ fn identify<'py>(
         let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
         let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
         let r = dzlab_sim::teleop::identify::identify(&log, &settings);
+        if r.interrupted_at.is_some() {
+            anyhow::bail!("interrupted"); // the caller raises KeyboardInterrupt; nothing written
+        }
         let p = dzlab_sim::teleop::identify::to_params(&r, master, "dzlab.identify (Python arrays)");
         if !p.unidentified.is_empty() && !allow_partial {
             anyhow::bail!(

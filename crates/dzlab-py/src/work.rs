@@ -4,9 +4,11 @@
 //! calling thread waits for it in slices of [`POLL`]: between two slices it takes the GIL and runs
 //! Python's signal handlers ([`Python::check_signals`]; they run on the main thread only). When a
 //! handler raises (Ctrl-C: `KeyboardInterrupt`), it sets dzlab's interrupt flag
-//! ([`dzlab::stream::request_interrupt`]), which every engine loop of the library polls after each
-//! control sample (the [`dzlab::stream::Interrupt`] observer, the batched loop, the sweep and Monte
-//! Carlo schedulers), waits for the work to stop, and raises the handler's exception. The flag is
+//! ([`dzlab::stream::request_interrupt`], dzlab-sim's process-wide `engine::interrupt` flag),
+//! which every engine loop reads every few hundred control samples (a study's runs included; the
+//! [`dzlab::stream::Interrupt`] observer, the sweep and Monte Carlo schedulers after each sample
+//! or run) and so does the offline identification, waits for the work to stop, and raises the
+//! handler's exception. The flag is
 //! cleared when the last call in progress returns, so the next call runs normally. A panic of the
 //! work (or of a call's own code, [`no_panic`]) is raised as `DzlabError` with its message, never
 //! as `pyo3_runtime.PanicException`.

@@ -1,4 +1,4 @@
-"""Ctrl-C stops `run`, `sweep` and `montecarlo` within 0.5 s as `KeyboardInterrupt` (never a
+"""Ctrl-C stops `run`, `sweep`, `montecarlo`, `reproduce` and `identify` within 0.5 s as `KeyboardInterrupt` (never a
 `PanicException`), in a fresh interpreter and in one that has run before, and the next call works;
 `[output]` is honoured as `dzlab run` honours it: `trace_every` (the CLI's rows, bit for bit, and
 its memory), `format` (`Run.write` writes the CLI's bytes) and the size guard (its message)."""
@@ -57,7 +57,17 @@ CHILD = textwrap.dedent(
         "sweep": lambda: dzlab.sweep(long, vary={"plant.m2": [1.5, 2.0, 2.5, 3.0]}),
         "montecarlo": lambda: dzlab.montecarlo(long, draws=8, seed=1, dist=dist),
         "reproduce": lambda: dzlab.reproduce("ffsgr", out=os.environ["DZLAB_TEST_OUT"]),
+        # Study C: 3.7 s uninterrupted.
+        "reproduce_ac": lambda: dzlab.reproduce("actor-critic", out=os.environ["DZLAB_TEST_OUT"]),
+        "identify": lambda: dzlab.identify(*LOG),
     }
+    if "identify" in calls:
+        # 2 M samples (about 3 s of RLS): a 1-kHz log of an excited, moving pair of joints.
+        import numpy as np
+        n = 2_000_000
+        t = np.arange(n) * 1e-3
+        u = np.stack([30 * np.sin(0.7 * t), 20 * np.sin(0.9 * t + 1)], axis=1)
+        LOG = (t, u, np.stack([0.5 * np.sin(0.7 * t), 0.4 * np.sin(0.9 * t)], axis=1))
     out = []
     for c in calls:
         r = interrupted(work[c])
@@ -108,12 +118,13 @@ def test_ctrl_c_after_runs(tmp_path: Path) -> None:
     check(child(tmp_path, True, *calls), calls)
 
 
-def test_ctrl_c_during_reproduce_is_a_keyboard_interrupt(tmp_path: Path) -> None:
-    # The built-in studies do not poll the interrupt flag (they raise when the study returns,
-    # ffsgr's in about 0.7 s): no latency bound here, only no panic and a working next call.
-    [r] = child(tmp_path, False, "reproduce")
-    assert r["kind"] == "builtins.KeyboardInterrupt", r
-    assert r["after"] == dzlab.load(RASMC, set={"duration": 0.2}).run().metrics
+def test_ctrl_c_during_reproduce_and_identify(tmp_path: Path) -> None:
+    # Every engine run polls the process-wide flag (the studies' runs too) and so does the
+    # identification's RLS loop: the bound holds for them as for run.
+    calls = ("reproduce_ac", "identify", "reproduce")
+    check(child(tmp_path, False, *calls), calls)
+    # An interrupted study leaves no folder it created.
+    assert not (tmp_path / "out").exists()
 
 
 def test_no_work_thread_left_after_an_interrupted_run(tmp_path: Path) -> None:

@@ -941,6 +941,10 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+    /// A run was stopped by the process-wide interrupt request ([`crate::engine::interrupt`]),
+    /// so a study's results would be partial.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// `s` with its line breaks as spaces: a [`ScenarioError`] is one line whatever its parts hold

@@ -8,6 +8,8 @@
 //! - [`check_size`]: the output-size estimate, refused over `--max-output-gb` before anything runs.
 //! - [`install_interrupt_handler`] / [`Interrupt`]: SIGINT/SIGTERM set a flag that the engine
 //!   sees at the next control sample ([`Termination::Interrupted`]); a second signal exits at once.
+//!   It is dzlab-sim's process-wide flag ([`dzlab_sim::engine::interrupt`]), which every engine
+//!   loop also reads on its own every few hundred samples (a study's runs included).
 //! - [`write_atomic`] and [`OutDir`]: files written under a temporary name and renamed; a folder's
 //!   `manifest.json` lists what the last run wrote, and files an earlier manifest listed that this
 //!   run did not write are removed (anything else is left alone).
@@ -21,8 +23,8 @@ use dzlab_sim::trace::CsvRows;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 /// Exit status of a command stopped by SIGINT/SIGTERM (128 + SIGINT).
@@ -39,9 +41,10 @@ pub const CSV_BYTES_PER_VALUE: f64 = 20.0;
 /// Bytes per value of an Arrow trace (`Float64`).
 pub const ARROW_BYTES_PER_VALUE: f64 = 8.0;
 
+/// The interrupt flag: dzlab-sim's process-wide one ([`dzlab_sim::engine::interrupt`]), which
+/// every engine loop reads, so a signal stops a study's runs too.
 fn flag() -> &'static Arc<AtomicBool> {
-    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-    FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
+    dzlab_sim::engine::interrupt::shared()
 }
 
 /// Makes SIGINT and SIGTERM set the interrupt flag (the running commands stop at their next
@@ -59,18 +62,18 @@ pub fn install_interrupt_handler() -> Result<()> {
 
 /// Whether a SIGINT/SIGTERM arrived.
 pub fn interrupted() -> bool {
-    flag().load(Ordering::Relaxed)
+    dzlab_sim::engine::interrupt::requested()
 }
 
 /// Sets the interrupt flag (as a signal does; for tests and embedding front ends).
 pub fn request_interrupt() {
-    flag().store(true, Ordering::Relaxed);
+    dzlab_sim::engine::interrupt::request();
 }
 
 /// Clears the interrupt flag (an embedding front end that turned its own interrupt into an error,
 /// so that its next call runs).
 pub fn clear_interrupt() {
-    flag().store(false, Ordering::Relaxed);
+    dzlab_sim::engine::interrupt::clear();
 }
 
 /// The engine observer that stops a run at the next control sample after a signal.

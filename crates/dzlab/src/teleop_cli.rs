@@ -585,6 +585,9 @@ pub fn identify_cmd(
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
     let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
     let r = identify(&parsed, &settings);
+    if let Some(t) = r.interrupted_at {
+        bail!("identify: interrupted (the log was read up to t = {t} s); nothing written");
+    }
     println!(
         "identify {} ({} rows, period {} s, window {} samples)",
         log.display(),

@@ -97,7 +97,8 @@ pub fn run_batch(
 /// [`OnlineMetrics::finish_metrics`] equals, bit for bit, that of an [`OnlineMetrics`] observer
 /// of its single run; a lane that stopped early gets `None` (run it on its own: its steady-state
 /// window depends on where it stopped). `stop` is asked after every sample but the last; `true`
-/// interrupts every lane still running there. `None` as for [`run_batch`].
+/// interrupts every lane still running there (so does the process-wide
+/// [`crate::engine::interrupt`] flag, read as the scalar loop reads it). `None` as for [`run_batch`].
 pub fn run_batch_metrics(
     builts: [&Built; BATCH],
     stop: &dyn Fn() -> bool,
@@ -331,7 +332,7 @@ fn run_lanes(
         if let Some(m) = metrics.as_deref_mut() {
             m.row(t, &x.q, &q_ref, &u, &tau, &st.d_hat);
         }
-        let stopped = k < timing.periods && stop();
+        let stopped = k < timing.periods && (crate::engine::interrupt::due(k) || stop());
         for l in 0..BATCH {
             if done[l].is_some() {
                 continue;

@@ -28,13 +28,17 @@
 //!   sub-step** (NaN/∞ in the state: `NonFinite` "plant state"; a finite state outside the
 //!   system's limits: [`Termination::Diverged`]), with the time of the sub-step and the state;
 //! - **recording through observers** ([`Observer`]): the [`TraceRecorder`] is one; each sees the
-//!   column names, every row, and the termination. Metrics are pure functions over the trace.
+//!   column names, every row, and the termination. Metrics are pure functions over the trace;
+//! - **interruption**: an observer's [`Observer::stop`] after any sample, or the process-wide
+//!   [`interrupt`] flag, read every [`interrupt::EVERY`] samples (not by a replay,
+//!   [`Observer::replays`]), stops the run as [`Termination::Interrupted`].
 //!
 //! The loop allocates once (the row buffer) before the first sample; a system's `sample` and
 //! `advance` allocate nothing.
 
 pub mod arm;
 pub mod heap_arm;
+pub mod interrupt;
 pub mod rk4;
 
 use crate::trace::Trace;
@@ -180,10 +184,16 @@ pub trait Observer {
     fn stop(&self) -> bool {
         false
     }
+    /// `true` for an observer that replays a run up to a known sample ([`StopAfter`]): such a run
+    /// does not read the process-wide [`interrupt`] flag (it replays a run that flag stopped).
+    fn replays(&self) -> bool {
+        false
+    }
 }
 
 /// Stops a run after a given number of recorded rows (as [`Termination::Interrupted`]): replays
-/// a run that was interrupted, up to the same sample.
+/// a run that was interrupted, up to the same sample (the [`interrupt`] flag, still set then,
+/// does not stop the replay: [`Observer::replays`]).
 #[derive(Debug, Clone, Copy)]
 pub struct StopAfter {
     /// Rows to record before stopping.
@@ -206,6 +216,9 @@ impl Observer for StopAfter {
     #[inline]
     fn stop(&self) -> bool {
         self.seen >= self.rows
+    }
+    fn replays(&self) -> bool {
+        true
     }
 }
 
@@ -265,6 +278,7 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
     }
     let mut row = vec![0.0; columns.len()];
     let h = timing.control_period / timing.substeps as f64;
+    let poll = !observers.iter().any(|o| o.replays());
     let termination = 'run: {
         for k in 0..=timing.periods {
             let t = k as f64 * timing.control_period;
@@ -284,7 +298,7 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
             if k == timing.periods {
                 break;
             }
-            if observers.iter().any(|o| o.stop()) {
+            if (poll && interrupt::due(k)) || observers.iter().any(|o| o.stop()) {
                 break 'run Termination::Interrupted { t };
             }
             for i in 0..timing.substeps {

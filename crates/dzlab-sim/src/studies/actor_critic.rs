@@ -115,10 +115,12 @@ fn run_one(
     name: String,
     overrides: &[String],
 ) -> Result<AcStudyRun, ScenarioError> {
+    super::not_interrupted()?;
     let mut scenario = Scenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     scenario.name = name.clone();
     let built = scenario.build_arm(&file.file)?;
     let (output, metrics) = built.run_with_metrics(&name);
+    super::not_interrupted()?;
     Ok(AcStudyRun { name, scenario, output, metrics, check: built.loop_check().copied() })
 }
 

@@ -204,8 +204,10 @@ pub struct Study {
 }
 
 fn run_one(sc: Scenario, file: &str) -> Result<StudyRun, ScenarioError> {
+    super::not_interrupted()?;
     let built = sc.build(file)?;
     let output = built.run();
+    super::not_interrupted()?;
     let metrics = RunMetrics::compute(
         &sc.name,
         built.kind.as_str(),

@@ -62,10 +62,12 @@ pub struct Study6 {
 /// Loads the study file `name` (from `inputs`: a folder or the built-in copies) with the user's
 /// applicable `--set` and then the study's own `row` overrides, and runs it on the engine.
 pub fn run_one(inputs: &StudyInputs, name: &str, row: &[String]) -> Result<Run6, ScenarioError> {
+    super::not_interrupted()?;
     let f = inputs.read(name)?;
     let sc = Scenario::from_toml_str(&f.text, &f.file, &inputs.overrides(&f, row))?;
     let built = sc.build_arm(&f.file)?;
     let (output, metrics) = built.run_with_metrics(&sc.name);
+    super::not_interrupted()?;
     let max_ik_error_m = built.ik_max_error_m().unwrap_or(0.0);
     Ok(Run6 { name: sc.name.clone(), scenario: sc, output, metrics, max_ik_error_m })
 }

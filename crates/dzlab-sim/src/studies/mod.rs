@@ -27,6 +27,13 @@ pub struct Claim {
     pub holds: bool,
 }
 
+/// `Err(ScenarioError::Interrupted)` once the process-wide interrupt was requested
+/// ([`crate::engine::interrupt`]): each study asks before and after every run, so an interrupted
+/// study stops within one run's check interval and never reports runs the flag cut short.
+pub fn not_interrupted() -> Result<(), ScenarioError> {
+    if crate::engine::interrupt::requested() { Err(ScenarioError::Interrupted) } else { Ok(()) }
+}
+
 /// Relative closeness used by "≈" claims: `|ours − paper| ≤ tol · |paper|`.
 pub fn close(ours: Option<f64>, paper: f64, tol: f64) -> bool {
     ours.is_some_and(|o| (o - paper).abs() <= tol * paper.abs())

@@ -468,10 +468,12 @@ fn stage1_run(
     id: &str,
     overrides: &[String],
 ) -> Result<Stage1, ScenarioError> {
+    super::not_interrupted()?;
     let path = Path::new(&file.file);
     let sc = TeleopScenario::from_toml_str(&file.text, &file.file, &inputs.overrides(file, overrides))?;
     let b = sc.build(path)?;
     let r = b.run();
+    super::not_interrupted()?;
     let id_res =
         r.identification.clone().ok_or_else(|| err(format!("{}: not an identification scenario", path.display())))?;
     let label = format!("{label}: {}", describe_stage1(&sc));
@@ -581,9 +583,11 @@ fn stage2_run(
     est: &DeadZoneParams,
     o: &[String],
 ) -> Result<(TeleopScenario, TeleopRun), ScenarioError> {
+    super::not_interrupted()?;
     let sc = stage2_scenario(inputs, file, est, o)?;
     let b = sc.build(Path::new(&file.file))?;
     let r = b.run();
+    super::not_interrupted()?;
     Ok((sc, r))
 }
 

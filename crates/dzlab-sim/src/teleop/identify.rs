@@ -336,9 +336,15 @@ pub struct IdentifyResult {
     pub samples: [(u64, u64); JOINTS],
     /// What was learnt of each direction `[joint][plus, minus]`.
     pub status: [[DirectionStatus; 2]; JOINTS],
-    /// Warnings (directions never excited, no convergence).
+    /// Warnings (directions never excited, no convergence, interrupted).
     pub warnings: Vec<String>,
+    /// Time of the last sample learnt when the process-wide interrupt
+    /// ([`crate::engine::interrupt`]) stopped the pass early (`None`: the whole log was read).
+    pub interrupted_at: Option<f64>,
 }
+
+/// How often (in log rows, a power of two) [`identify`] reads the process-wide interrupt flag.
+pub const INTERRUPT_EVERY: usize = 4096;
 
 /// Runs the RLS over a log.
 pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
@@ -346,7 +352,12 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
     let mut st: [DeadZoneRlsState; JOINTS] = [s.rls.initial_state(); JOINTS];
     let mut conv = [None; JOINTS];
     let mut dir_conv = [[None::<f64>; 2]; JOINTS];
+    let mut interrupted_at = None;
     for k in 0..log.t.len() {
+        if k > 0 && k & (INTERRUPT_EVERY - 1) == 0 && crate::engine::interrupt::requested() {
+            interrupted_at = Some(log.t[k - 1]);
+            break;
+        }
         d.push_angle(Vector::<JOINTS>::from(log.q[k]));
         // The command logged at row k is the one held from t_k on.
         d.set_command(Vector::<JOINTS>::from(log.u[k]));
@@ -370,6 +381,9 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         }
     }
     let mut warnings = Vec::new();
+    if let Some(t) = interrupted_at {
+        warnings.push(format!("interrupted: the log was read up to t = {t} s"));
+    }
     for j in 0..JOINTS {
         for (dir, n) in [("positive", st[j].plus.samples), ("negative", st[j].minus.samples)] {
             if n == 0 {
@@ -399,6 +413,7 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
             ]
         }),
         warnings,
+        interrupted_at,
     }
 }
 

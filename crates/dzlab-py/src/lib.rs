@@ -750,6 +750,46 @@ fn _scenario(path: PathBuf, raw: String, set: Vec<String>) -> PyResult<Scenario>
     Scenario::new(path, raw, set).map_err(err)
 }
 
+/// The files `scenario` reads when it is loaded and built (a URDF or DH model, a CSV table, a
+/// stage-1 parameters file): `(path as the scenario names it, text)`, for a Dask task to carry.
+/// A scenario that does not build lists what it read up to its error.
+#[pyfunction]
+fn _files(py: Python<'_>, scenario: PyRef<'_, Scenario>) -> PyResult<Vec<(String, String)>> {
+    let (path, text, set, file) = (scenario.path.clone(), scenario.text(), scenario.set.clone(), scenario.file());
+    let files = interruptible(py, move || {
+        let ((), files) = dzlab_sim::file::record(|| {
+            if let Ok(Prepared::Arm(sc)) = prepare_text(&path, &text, &set) {
+                let _ = sc.build_arm(&file);
+            }
+        });
+        Ok(files)
+    })?;
+    Ok(files.into_iter().map(|(p, t)| (p.display().to_string(), t)).collect())
+}
+
+/// Texts standing in for files, process-wide, until `close()` ([`dzlab_sim::file::Overlay`]).
+#[pyclass(module = "dzlab._dzlab")]
+struct FileOverlay {
+    held: Mutex<Option<dzlab_sim::file::Overlay>>,
+}
+
+#[pymethods]
+impl FileOverlay {
+    /// Withdraws the texts (the files on disk are read again).
+    fn close(&self) {
+        drop(self.held.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take());
+    }
+}
+
+/// Makes `files` (`(path, text)` pairs, as [`_files`] lists them) stand in for those files until
+/// the returned object's `close()`: a Dask worker runs a scenario whose files it does not have.
+#[pyfunction]
+fn _overlay(files: Vec<(String, String)>) -> PyResult<FileOverlay> {
+    let o = dzlab_sim::file::Overlay::new(files.into_iter().map(|(p, t)| (PathBuf::from(p), t)))
+        .map_err(DzlabError::new_err)?;
+    Ok(FileOverlay { held: Mutex::new(Some(o)) })
+}
+
 #[pyfunction]
 fn _sweep_state(state: &[u8]) -> PyResult<SweepResult> {
     Ok(SweepResult { grid: serde_json::from_slice(state).map_err(|e| err(e.into()))? })
@@ -967,11 +1007,14 @@ fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Run>()?;
     m.add_class::<SweepResult>()?;
     m.add_class::<MonteCarlo>()?;
+    m.add_class::<FileOverlay>()?;
     for f in [
         wrap_pyfunction!(load, m)?,
         wrap_pyfunction!(builtin, m)?,
         wrap_pyfunction!(from_dict, m)?,
         wrap_pyfunction!(_scenario, m)?,
+        wrap_pyfunction!(_files, m)?,
+        wrap_pyfunction!(_overlay, m)?,
         wrap_pyfunction!(_sweep_state, m)?,
         wrap_pyfunction!(_montecarlo_state, m)?,
         wrap_pyfunction!(sweep_size, m)?,

@@ -62,8 +62,12 @@ impl DeadZoneParams {
     /// Reads a parameters file; the error is one line naming the file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        let text = match crate::file::overlaid(path) {
+            Some(t) => t,
+            None => std::fs::read_to_string(path)
+                .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?,
+        };
+        crate::file::note(path, &text);
         parse_toml(&text, &file, &[])
     }
 

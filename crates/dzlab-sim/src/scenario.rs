@@ -941,6 +941,10 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+    /// A run was stopped by the process-wide interrupt request ([`crate::engine::interrupt`]),
+    /// so a study's results would be partial.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Prints a loader warning on stderr once per process (a command builds its scenario more than

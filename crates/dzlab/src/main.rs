@@ -202,6 +202,15 @@ enum Command {
     /// Writes what `dzlab run` writes, plus board_cost.csv and pil.json. The scenario is a 2-link
     /// arm (study A) with a PD or RASMC controller; the firmware is built from the resolved scenario
     /// (`--set` included).
+    ///
+    /// Under QEMU (processor in the loop) time is virtual: the host waits for each reply and faults
+    /// happen only where --flip-every / --gap-at inject them, never from wall-clock slowness. A
+    /// watchdog trip of the board while the host was slow (a loaded machine) is counted in
+    /// pil.json (safe_commands_counted_not_applied), not applied, so the trace is that of `dzlab
+    /// run` whatever the load; a safe command (u = 0) is applied only as the answer to a sample
+    /// the injected faults kept from the board. On a real board (--port) or a UDP controller
+    /// (--udp), hardware in the loop, deadlines are wall-clock: a missed one is a fault, its safe
+    /// command applied and counted (safe_commands_applied).
     Pil {
         #[command(flatten)]
         run: RunArgs,
@@ -220,18 +229,21 @@ enum Command {
         /// A controller on UDP at HOST:PORT instead of QEMU (e.g. `dzlab pil-serve`).
         #[arg(long)]
         udp: Option<std::net::SocketAddr>,
-        /// Longest wait for one command, in ms.
-        #[arg(long, default_value_t = 5000)]
-        timeout_ms: u64,
+        /// Longest wait for one command, in ms; a link silent that long ends the run with an error
+        /// naming the sample [default: 30000 under QEMU (a slow reply is waited for), 5000 with
+        /// --port or --udp].
+        #[arg(long)]
+        timeout_ms: Option<u64>,
         /// Fault injection: invert every N-th byte sent.
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         flip_every: Option<u64>,
         /// Fault injection: send no sample for --gap-ms from this time, in s.
         #[arg(long)]
         gap_at: Option<f64>,
-        /// Length of the --gap-at outage, in ms.
-        #[arg(long, default_value_t = 20.0)]
-        gap_ms: f64,
+        /// Length of the --gap-at outage, in ms [default: 20] (only with --gap-at: without it
+        /// nothing is injected).
+        #[arg(long, requires = "gap_at")]
+        gap_ms: Option<f64>,
     },
     /// The host as the controller: answer samples on UDP with the scenario's controller (the
     /// `dzlab-wire` framing of `dzlab pil`), with a watchdog that sends the safe command (u = 0).
@@ -333,10 +345,11 @@ fn main() -> ExitCode {
                 (None, Some(addr)) => dzlab::pil::Target::Udp(addr),
                 (None, None) => dzlab::pil::Target::Qemu { firmware, qemu },
             };
-            let faults = dzlab::pil::Faults { flip_every, gap_from: gap_at, gap: gap_ms / 1e3 };
-            let opts =
-                dzlab::pil::PilOptions { target, timeout: Duration::from_millis(timeout_ms), faults, plots: !no_plots };
-            dzlab::pil::pil(&scenario, &out, &set, &opts)
+            let timeout = timeout_ms.map(Duration::from_millis);
+            dzlab::pil::Faults::from_options(flip_every, gap_at, gap_ms).and_then(|faults| {
+                let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots };
+                dzlab::pil::pil(&scenario, &out, &set, &opts)
+            })
         }
         Command::PilServe { scenario, udp, set, watchdog_ms, idle_exit_s } => dzlab::pil::serve(
             &scenario,

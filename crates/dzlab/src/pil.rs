@@ -15,20 +15,28 @@
 //!   -icount shift=0` with UART0 on a Unix socket. Under `-icount shift=0` every instruction
 //!   takes 1 ns of virtual time and SysTick counts the 25-MHz system clock, so one tick is 40
 //!   instructions: the cost is reported in instructions (QEMU is not cycle-accurate: this is an
-//!   instruction count, not a cycle count). The board's time is virtual, so a watchdog trip of the
-//!   board (the host was slow) is counted, not applied — unless faults are injected
-//!   (`--flip-every`, `--gap-at`), where the safe command is the answer to a lost sample.
+//!   instruction count, not a cycle count). Time is virtual ([`SafePolicy::Virtual`]): the host
+//!   waits for each reply, and faults happen only where they are injected (`--flip-every`,
+//!   `--gap-at`). The board still busy-waits for its UART while the host is slow (a loaded
+//!   machine, a stopped process), its instruction-counted clock runs on and its watchdog trips:
+//!   such a safe command, for a sample the board did receive, is counted
+//!   (`safe_commands_counted_not_applied`) and the host waits for the board's answer, so the trace
+//!   is `dzlab run`'s whatever the load. The safe command is applied only as the answer to a sample
+//!   that the injected faults kept from the board (not sent, or its frame corrupted).
 //! - **a serial port** (`--port /dev/ttyACM0 --baud 921600`): a board flashed with the same
-//!   firmware; set up with `stty` (raw, 100-ms read timeout). The board's watchdog runs in real
-//!   time, so its safe command is applied.
+//!   firmware; set up with `stty` (raw, 100-ms read timeout). This is hardware in the loop: the
+//!   board's watchdog runs on its wall clock, so a missed deadline is a fault: its safe command is
+//!   applied and counted ([`SafePolicy::Apply`]).
 //! - **UDP** (`--udp HOST:PORT`): a controller answering on UDP, e.g. `dzlab pil-serve` (the host as
-//!   the controller for a plant or lab rig that sends samples); safe commands are applied.
+//!   the controller for a plant or lab rig that sends samples); wall-clock deadlines as on a serial
+//!   port: safe commands are applied and counted.
 //!
 //! `dzlab pil-serve SCENARIO --udp ADDR` is the other end on the host: the scenario's controller
 //! behind a `dzlab_wire::ControllerLink`, with its watchdog on the host's clock.
 //!
-//! A link that stays silent past `--timeout-ms` ends the run with a non-finite command (the engine
-//! stops it) and one error line naming the sample.
+//! A link that stays silent past `--timeout-ms` (default [`QEMU_TIMEOUT`] under QEMU,
+//! [`HIL_TIMEOUT`] on a serial port or UDP) ends the run with a non-finite command (the engine stops
+//! it) and one error line naming the sample; so does a link the other end closed (QEMU exited).
 
 use crate::{Finished, write_run};
 use anyhow::{Context, Result, bail};
@@ -54,6 +62,12 @@ pub const QEMU_SYSTICK_HZ: f64 = 25e6;
 /// Instructions per SysTick tick under `-icount shift=0` (1 ns of virtual time per instruction).
 pub const QEMU_INSNS_PER_TICK: f64 = 1e9 / QEMU_SYSTICK_HZ;
 
+/// Default longest wait for one reply under QEMU: generous, as a slow reply (a loaded host) is
+/// waited for; only a board that never answers ends the run.
+pub const QEMU_TIMEOUT: Duration = Duration::from_secs(30);
+/// Default longest wait for one reply from a board on a serial port or a UDP controller.
+pub const HIL_TIMEOUT: Duration = Duration::from_secs(5);
+
 /// Bytes in, bytes out.
 pub trait Transport {
     /// Sends all of `bytes`.
@@ -78,11 +92,12 @@ impl Transport for UnixStream {
         self.write_all(bytes)
     }
     fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        match timeout_is_empty(self.read(buf))? {
-            0 if self.peer_addr().is_err() => {
-                Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the board closed the link"))
+        // A read of 0 bytes (not a timeout) is the end of the stream: QEMU closed its UART socket.
+        match self.read(buf) {
+            Ok(0) if !buf.is_empty() => {
+                Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the board closed the link (QEMU exited?)"))
             }
-            n => Ok(n),
+            r => timeout_is_empty(r),
         }
     }
 }
@@ -163,15 +178,68 @@ impl Transport for Udp {
 
 /// Faults injected on the plant's sends, for the fault test and for trying a controller's
 /// handling of them: every `flip_every`-th byte sent is inverted, and the samples whose time lies
-/// in `[gap_from, gap_from + gap)` are not sent at all (the link is down).
+/// in the outage `gap` are not sent at all (the link is down). The default injects nothing.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Faults {
     /// Invert every n-th byte sent (counting from 1), if set.
     pub flip_every: Option<u64>,
-    /// Start of the outage \[s\], if any.
-    pub gap_from: Option<f64>,
-    /// Length of the outage \[s\].
-    pub gap: f64,
+    /// The outage, if any.
+    pub gap: Option<Gap>,
+}
+
+/// An outage of the link: no sample with `t` in `[from, from + length)` is sent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gap {
+    /// Start \[s\].
+    pub from: f64,
+    /// Length \[s\].
+    pub length: f64,
+}
+
+impl Gap {
+    /// Whether the sample at `t` falls in the outage.
+    pub fn covers(&self, t: f64) -> bool {
+        t >= self.from && t < self.from + self.length
+    }
+}
+
+impl Faults {
+    /// Length of an outage given `--gap-at` and no `--gap-ms` \[ms\].
+    pub const DEFAULT_GAP_MS: f64 = 20.0;
+
+    /// The faults of `dzlab pil`'s options: `--flip-every N`, and an outage only with `--gap-at T`
+    /// (`--gap-ms`, default [`Faults::DEFAULT_GAP_MS`], is its length).
+    pub fn from_options(flip_every: Option<u64>, gap_at: Option<f64>, gap_ms: Option<f64>) -> Result<Self> {
+        let gap = match (gap_at, gap_ms) {
+            (None, None) => None,
+            (None, Some(_)) => bail!("--gap-ms is the length of the --gap-at outage: give --gap-at too"),
+            (Some(from), ms) => {
+                let ms = ms.unwrap_or(Self::DEFAULT_GAP_MS);
+                if !(from.is_finite() && from >= 0.0) {
+                    bail!("--gap-at {from}: allowed a time >= 0 s");
+                }
+                if !(ms.is_finite() && ms > 0.0) {
+                    bail!("--gap-ms {ms}: allowed > 0 ms");
+                }
+                Some(Gap { from, length: ms / 1e3 })
+            }
+        };
+        Ok(Self { flip_every, gap })
+    }
+
+    /// Whether any fault is injected.
+    pub fn any(&self) -> bool {
+        self.flip_every.is_some() || self.gap.is_some()
+    }
+
+    /// What was injected, for `pil.json`.
+    fn to_json(self) -> serde_json::Value {
+        serde_json::json!({
+            "flip_every": self.flip_every,
+            "gap_at_s": self.gap.map(|g| g.from),
+            "gap_ms": self.gap.map(|g| g.length * 1e3),
+        })
+    }
 }
 
 /// What happened to one sample, as the plant saw it.
@@ -186,10 +254,14 @@ pub enum Outcome {
 /// What to do with a safe command from the controller's watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SafePolicy {
-    /// Apply it (the link runs in real time: a board or a UDP controller).
+    /// Apply it: the link runs on wall-clock time (hardware in the loop: a board on a serial port,
+    /// a UDP controller), so a missed deadline is a fault, applied and counted.
     Apply,
-    /// Count it and wait for the answer to the sample (the board's clock is virtual: QEMU).
-    Count,
+    /// Virtual time (processor in the loop under QEMU): the safe command is applied only as the
+    /// answer to a sample the board could not read (an injected fault: not sent, or corrupted);
+    /// for a sample the board did receive, its watchdog tripped because the host was slow, so the
+    /// safe command is counted and the host waits for the board's answer.
+    Virtual,
 }
 
 /// One sample's record of the link.
@@ -238,7 +310,7 @@ impl<T: Transport> Link<T> {
         let mut buf = [0u8; MAX_FRAME];
         let bytes = &mut buf[..frame.as_bytes().len()];
         bytes.copy_from_slice(frame.as_bytes());
-        let in_gap = self.faults.gap_from.is_some_and(|g| s.t >= g && s.t < g + self.faults.gap);
+        let in_gap = self.faults.gap.is_some_and(|g| g.covers(s.t));
         // Whether the controller can read this sample: the verdict of a reader of its kind on
         // the bytes as sent (a flipped delimiter also loses the next, intact frame).
         let mut readable = false;
@@ -257,6 +329,12 @@ impl<T: Transport> Link<T> {
             self.io.send(bytes).map_err(|e| format!("sample {}: cannot send: {e}", s.k))?;
         }
         let faulted = !readable;
+        // Under virtual time the safe command answers only a sample the board cannot read; the
+        // board answers every other sample, however long the host took.
+        let apply_safe = match self.policy {
+            SafePolicy::Apply => true,
+            SafePolicy::Virtual => faulted,
+        };
         let start = Instant::now();
         loop {
             while self.pending_at < self.pending_len {
@@ -264,7 +342,7 @@ impl<T: Transport> Link<T> {
                 self.pending_at += 1;
                 let Some(c) = self.plant.push(b) else { continue };
                 if c.status.is_safe() {
-                    if self.policy == SafePolicy::Apply {
+                    if apply_safe {
                         return Ok((c, faulted));
                     }
                     self.safe_ignored += 1;
@@ -274,17 +352,19 @@ impl<T: Transport> Link<T> {
                     self.stale += 1; // an answer that came after its sample's safe command
                 }
             }
-            if start.elapsed() > self.timeout {
+            // Read before judging the deadline: after a pause of this process (a loaded machine,
+            // SIGSTOP) the answer may be waiting in the socket.
+            let n = self.io.recv(&mut self.pending).map_err(|e| format!("sample {} (t = {} s): {e}", s.k, s.t))?;
+            self.pending_at = 0;
+            self.pending_len = n;
+            if n == 0 && start.elapsed() > self.timeout {
                 return Err(format!(
-                    "sample {} (t = {} s): no command within {} ms",
+                    "sample {} (t = {} s): no command within {} ms (--timeout-ms)",
                     s.k,
                     s.t,
                     self.timeout.as_millis()
                 ));
             }
-            let n = self.io.recv(&mut self.pending).map_err(|e| format!("sample {}: {e}", s.k))?;
-            self.pending_at = 0;
-            self.pending_len = n;
         }
     }
 }
@@ -510,8 +590,9 @@ pub enum Target {
 pub struct PilOptions {
     /// The link.
     pub target: Target,
-    /// Longest wait for one command.
-    pub timeout: Duration,
+    /// Longest wait for one command (`None`: [`QEMU_TIMEOUT`] under QEMU, [`HIL_TIMEOUT`] on a
+    /// serial port or UDP).
+    pub timeout: Option<Duration>,
     /// Injected faults.
     pub faults: Faults,
     /// SVG plots.
@@ -599,7 +680,10 @@ impl Qemu {
             match listener.accept() {
                 Ok((s, _)) => {
                     s.set_nonblocking(false)?;
-                    s.set_read_timeout(Some(Duration::from_millis(1)))?;
+                    // A read returns as soon as bytes arrive; the timeout only paces the check
+                    // of `--timeout-ms` (a short one would wake this process every ms, taking
+                    // CPU from QEMU on a loaded machine).
+                    s.set_read_timeout(Some(Duration::from_millis(50)))?;
                     return Ok((q, s));
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
@@ -630,6 +714,8 @@ pub struct PilRun {
     pub summary: LinkSummary,
     /// The link's failure, if any.
     pub error: Option<String>,
+    /// The faults injected.
+    pub faults: Faults,
 }
 
 /// Runs `built` with its controller at the other end of `io`.
@@ -657,6 +743,7 @@ pub fn run_over<T: Transport>(
         records: wire.records(),
         summary: wire.summary(),
         error: wire.error(),
+        faults,
         finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
     }
 }
@@ -695,16 +782,19 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
                 None => build_firmware(&resolved, sc.controller.precision)?,
             };
             let (_qemu, sock) = Qemu::start(qemu, &elf)?;
-            // The board's clock is virtual: its watchdog trips when the host is slow, so its safe
-            // commands are counted, unless faults are injected on purpose (then they are the
-            // answer to a lost sample and are applied).
-            let policy = if opts.faults == Faults::default() { SafePolicy::Count } else { SafePolicy::Apply };
-            run_over(sc, &built, sock, policy, opts.timeout, opts.faults)
+            // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
+            // command is applied only as the answer to a sample the injected faults kept from it.
+            let timeout = opts.timeout.unwrap_or(QEMU_TIMEOUT);
+            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults)
         }
         Target::Serial { port, baud } => {
-            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, opts.timeout, opts.faults)
+            let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
+            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, timeout, opts.faults)
         }
-        Target::Udp(addr) => run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, opts.timeout, opts.faults),
+        Target::Udp(addr) => {
+            let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
+            run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults)
+        }
     };
     write_run(out, &run.finished)?;
     let pil_json = write_cost(out, &run, &opts.target)?;
@@ -749,6 +839,14 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
     let mut cmd: Vec<u32> = answered.iter().map(|r| r.cost.0).collect();
     let mut step: Vec<u32> = answered.iter().map(|r| r.cost.1).collect();
     let s = &run.summary;
+    let clock = match target {
+        Target::Qemu { .. } => {
+            "virtual (instruction-counted): the board's watchdog trips while the host was slow are counted, not applied; only injected faults are answered by the safe command"
+        }
+        Target::Serial { .. } | Target::Udp(_) => {
+            "wall clock: a missed deadline is a fault, its safe command applied and counted"
+        }
+    };
     let (link, unit) = match target {
         Target::Qemu { .. } => (
             "qemu-system-arm -M mps2-an386 -icount shift=0",
@@ -765,6 +863,8 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
     };
     let json = serde_json::json!({
         "link": link,
+        "clock": clock,
+        "faults_injected": run.faults.to_json(),
         "cost_unit": unit,
         "command_ticks": cost_stats(&mut cmd),
         "step_ticks": cost_stats(&mut step),
@@ -943,7 +1043,7 @@ mod tests {
     /// zeroes the command within one deadline; nothing panics.
     fn fault_case(flip_every: u64) -> (PilRun, dzlab_wire::LinkStats) {
         let deadline = Duration::from_millis(10);
-        let faults = Faults { flip_every: Some(flip_every), gap_from: Some(0.2), gap: 0.020 };
+        let faults = Faults { flip_every: Some(flip_every), gap: Some(Gap { from: 0.2, length: 0.020 }) };
         let (run, server, _) = over_udp(0.4, deadline, faults);
         assert_eq!(run.error, None);
         assert_eq!(run.finished.output.termination.kind(), "completed");
@@ -972,6 +1072,130 @@ mod tests {
             assert_eq!((row[u.0], row[u.1]), (0.0, 0.0), "sample {}", r.k);
         }
         (run, server)
+    }
+
+    /// A board on virtual time whose watchdog trips `trips_before` times while it waits for each
+    /// sample (the host was slow), and once per deadline while nothing arrives (a lost sample):
+    /// the firmware's loop (`ControllerLink` + the scenario's controller) without QEMU.
+    struct VirtualBoard<'a, C: Controller<N>> {
+        ctrl: &'a C,
+        state: C::State,
+        link: ControllerLink<N>,
+        now: u64,
+        deadline: u64,
+        trips_before: u32,
+        out: Vec<u8>,
+    }
+
+    impl<C: Controller<N>> VirtualBoard<'_, C> {
+        /// The board's clock runs on by one deadline (it busy-waits) and its watchdog is polled.
+        fn wait_one_deadline(&mut self) {
+            self.now += self.deadline;
+            if let Some(safe) = self.link.poll(self.now) {
+                self.out.extend_from_slice(safe.encode().as_bytes());
+            }
+        }
+    }
+
+    impl<C: Controller<N>> Transport for VirtualBoard<'_, C> {
+        fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+            for _ in 0..self.trips_before {
+                self.wait_one_deadline();
+            }
+            for &b in bytes {
+                self.now += 1;
+                let Some(s) = self.link.push(b, self.now) else { continue };
+                let y = Sample {
+                    t: s.t,
+                    q: s.q.into(),
+                    dq: s.dq.into(),
+                    q_ref: s.q_ref.into(),
+                    dq_ref: s.dq_ref.into(),
+                    ddq_ref: s.ddq_ref.into(),
+                    q_ref_ahead: s.q_ref_ahead.map(Into::into),
+                };
+                let u = self.ctrl.update(&mut self.state, &y);
+                let channels = self.ctrl.diagnostic_names().len().min(MAX_DIAG);
+                let mut diag = [0.0; N * MAX_DIAG];
+                self.ctrl.diagnostics(&self.state, &mut diag[..N * channels]);
+                let c = self.link.reply(s.k, u.into(), &diag[..N * channels], 1, 2);
+                self.out.extend_from_slice(c.encode().as_bytes());
+            }
+            Ok(())
+        }
+        fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            if self.out.is_empty() {
+                self.wait_one_deadline(); // nothing to answer: the watchdog's next deadline
+            }
+            let n = self.out.len().min(buf.len());
+            buf[..n].copy_from_slice(&self.out[..n]);
+            self.out.drain(..n);
+            Ok(n)
+        }
+    }
+
+    fn virtual_board_run(trips_before: u32, faults: Faults) -> (PilRun, dzlab_sim::RunOutput) {
+        let (sc, built) = scenario(0.3);
+        let local = built.run();
+        let AnyController::Rasmc(ctrl) = &built.controller else { panic!("ffsgr_rasmc is RASMC") };
+        let board = VirtualBoard {
+            ctrl,
+            state: ctrl.initial_state(),
+            link: ControllerLink::new(125_000),
+            now: 0,
+            deadline: 125_000,
+            trips_before,
+            out: Vec::new(),
+        };
+        let run = run_over(sc, &built, board, SafePolicy::Virtual, Duration::from_secs(10), faults);
+        (run, local)
+    }
+
+    #[test]
+    fn virtual_time_counts_the_watchdog_trips_of_a_slow_host_and_keeps_the_trace() {
+        // Two trips before every sample: what a loaded host does to the board under QEMU.
+        let (run, local) = virtual_board_run(2, Faults::default());
+        assert_eq!(run.error, None);
+        let trace = &run.finished.output.trace;
+        assert_eq!(trace.len(), local.trace.len());
+        for k in 0..trace.len() {
+            let (a, b) = (trace.row(k), local.trace.row(k));
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}: {a:?} vs {b:?}");
+        }
+        let s = run.summary;
+        assert_eq!(s.safe_applied, 0, "{s:?}");
+        // The first sample arms the watchdog: every later one comes after two trips.
+        assert_eq!(s.safe_ignored as usize, 2 * (s.samples - 1), "{s:?}");
+        assert_eq!(s.board_watchdog_trips, s.safe_ignored);
+        assert_eq!(s.stale_answers, 0);
+    }
+
+    #[test]
+    fn virtual_time_answers_only_the_injected_faults_with_the_safe_command() {
+        let faults = Faults { flip_every: Some(1000), gap: Some(Gap { from: 0.1, length: 0.020 }) };
+        let (run, _) = virtual_board_run(1, faults);
+        assert_eq!(run.error, None);
+        assert_eq!(run.finished.output.termination.kind(), "completed");
+        let s = run.summary;
+        assert!(s.expected_bad_frames > 0 && s.board_bad_frames == s.expected_bad_frames, "{s:?}");
+        // A sample is answered by the safe command exactly when the faults kept it from the board.
+        for r in &run.records {
+            assert_eq!(r.faulted, r.outcome == Outcome::Safe, "sample {}: {r:?}", r.k);
+        }
+        assert!(run.records.iter().filter(|r| (100..120).contains(&r.k)).all(|r| r.outcome == Outcome::Safe));
+        assert_eq!(s.safe_applied, s.faulted_samples);
+        assert!(s.safe_ignored > 0, "{s:?}");
+    }
+
+    #[test]
+    fn gap_ms_is_only_an_outage_with_gap_at() {
+        assert_eq!(Faults::from_options(None, None, None).unwrap(), Faults::default());
+        assert!(!Faults::default().any());
+        assert!(Faults::from_options(None, None, Some(20.0)).is_err());
+        let f = Faults::from_options(None, Some(0.1), None).unwrap();
+        assert_eq!(f.gap, Some(Gap { from: 0.1, length: 0.020 }));
+        assert!(Faults::from_options(None, Some(0.1), Some(0.0)).is_err());
+        assert!(Faults::from_options(None, Some(f64::NAN), None).is_err());
     }
 
     #[test]

@@ -78,12 +78,19 @@ pub trait Transport {
 
 fn timeout_is_empty(r: io::Result<usize>) -> io::Result<usize> {
     match r {
-        Err(e)
-            if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted) =>
-        {
-            Ok(0)
-        }
+        Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => Ok(0),
         other => other,
+    }
+}
+
+/// `read` again when it was interrupted: a socket read with a timeout fails with `EINTR` when the
+/// process is stopped and continued (SIGSTOP/SIGCONT), with the answer possibly waiting.
+fn retrying(mut read: impl FnMut() -> io::Result<usize>) -> io::Result<usize> {
+    loop {
+        match read() {
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            other => return other,
+        }
     }
 }
 
@@ -93,7 +100,7 @@ impl Transport for UnixStream {
     }
     fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         // A read of 0 bytes (not a timeout) is the end of the stream: QEMU closed its UART socket.
-        match self.read(buf) {
+        match retrying(|| self.read(buf)) {
             Ok(0) if !buf.is_empty() => {
                 Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the board closed the link (QEMU exited?)"))
             }
@@ -144,7 +151,7 @@ impl Transport for Tty {
         self.0.flush()
     }
     fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        timeout_is_empty(self.0.read(buf))
+        timeout_is_empty(retrying(|| self.0.read(buf)))
     }
 }
 
@@ -169,7 +176,7 @@ impl Transport for Udp {
         self.0.send(bytes).map(|_| ())
     }
     fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        match timeout_is_empty(self.0.recv(buf)) {
+        match timeout_is_empty(retrying(|| self.0.recv(buf))) {
             Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(0), // nobody there yet
             other => other,
         }
@@ -329,11 +336,15 @@ impl<T: Transport> Link<T> {
             self.io.send(bytes).map_err(|e| format!("sample {}: cannot send: {e}", s.k))?;
         }
         let faulted = !readable;
-        // Under virtual time the safe command answers only a sample the board cannot read; the
-        // board answers every other sample, however long the host took.
-        let apply_safe = match self.policy {
+        // Under virtual time the safe command answers only a sample the board cannot read, and
+        // only one the board sent after it had the bytes of that sample (its bad-frame counter
+        // has every bad frame sent so far: a safe command from before, queued while the host was
+        // slow, is counted like the others); the board answers every other sample, however long
+        // the host took.
+        let bad_so_far = self.sent_bad;
+        let apply_safe = |c: &CommandMsg<N>| match self.policy {
             SafePolicy::Apply => true,
-            SafePolicy::Virtual => faulted,
+            SafePolicy::Virtual => faulted && c.bad_frames.wrapping_sub(bad_so_far) as i32 >= 0,
         };
         let start = Instant::now();
         loop {
@@ -342,7 +353,7 @@ impl<T: Transport> Link<T> {
                 self.pending_at += 1;
                 let Some(c) = self.plant.push(b) else { continue };
                 if c.status.is_safe() {
-                    if apply_safe {
+                    if apply_safe(&c) {
                         return Ok((c, faulted));
                     }
                     self.safe_ignored += 1;
@@ -352,12 +363,13 @@ impl<T: Transport> Link<T> {
                     self.stale += 1; // an answer that came after its sample's safe command
                 }
             }
-            // Read before judging the deadline: after a pause of this process (a loaded machine,
-            // SIGSTOP) the answer may be waiting in the socket.
+            // The deadline is judged on a read that began after it and found nothing: after a
+            // pause of this process (a loaded machine, SIGSTOP) the answer may be waiting.
+            let past_deadline = start.elapsed() > self.timeout;
             let n = self.io.recv(&mut self.pending).map_err(|e| format!("sample {} (t = {} s): {e}", s.k, s.t))?;
             self.pending_at = 0;
             self.pending_len = n;
-            if n == 0 && start.elapsed() > self.timeout {
+            if n == 0 && past_deadline {
                 return Err(format!(
                     "sample {} (t = {} s): no command within {} ms (--timeout-ms)",
                     s.k,

@@ -1,8 +1,8 @@
 //! PIL under load (issue 22): under QEMU the board's time is virtual, so `dzlab pil` writes the
 //! same trace.csv and metrics.json as `dzlab run`, bytes for bytes, with no safe command applied,
 //! while busy processes take the CPU from it, and while the host process itself is stopped and
-//! continued (`kill -STOP`/`-CONT`: the board's watchdog trips meanwhile; those trips must be
-//! counted, not applied).
+//! continued (`kill -STOP`/`-CONT`, once for longer than `--timeout-ms`: the board's watchdog
+//! trips meanwhile; those trips must be counted, not applied, and the pause is no timeout).
 //!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (CI has both); without either the
 //! test prints why and passes.
@@ -92,12 +92,20 @@ fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
 }
 
-/// `dzlab pil` of one configuration; with `stops`, the host process is stopped that many times
-/// for 300 ms each while the link runs. Returns pil.json and the stops delivered to the process
+/// The host's stops (ms) in the run that is stopped and continued: the last one longer than that
+/// run's `--timeout-ms` ([`STOPPED_TIMEOUT_MS`]): a pause of the host is not a silent board.
+const STOPS_MS: [u64; 3] = [300, 300, 6000];
+const STOPPED_TIMEOUT_MS: &str = "5000";
+
+/// `dzlab pil` of one configuration; with `stop`, the host process is stopped for each of
+/// [`STOPS_MS`] while the link runs. Returns pil.json and the stops delivered to the process
 /// while it was alive.
-fn pil(out: &Path, scenario: &str, set: &[&str], firmware: Option<&Path>, stops: usize) -> (String, usize) {
+fn pil(out: &Path, scenario: &str, set: &[&str], firmware: Option<&Path>, stop: bool) -> (String, usize) {
     let out_s = out.display().to_string();
     let mut args = vec!["pil", scenario, "--no-plots", "--out", &out_s];
+    if stop {
+        args.extend(["--timeout-ms", STOPPED_TIMEOUT_MS]);
+    }
     for s in set {
         args.extend(["--set", s]);
     }
@@ -109,7 +117,7 @@ fn pil(out: &Path, scenario: &str, set: &[&str], firmware: Option<&Path>, stops:
     let mut child = dzlab(&args).spawn().expect("spawn dzlab pil");
     let pid = child.id();
     let mut delivered = 0;
-    if stops > 0 {
+    if stop {
         let start = Instant::now();
         while !has_child(pid)
             && child.try_wait().expect("try_wait").is_none()
@@ -118,12 +126,12 @@ fn pil(out: &Path, scenario: &str, set: &[&str], firmware: Option<&Path>, stops:
             std::thread::sleep(Duration::from_millis(10));
         }
         std::thread::sleep(Duration::from_millis(300));
-        for _ in 0..stops {
+        for ms in STOPS_MS {
             if child.try_wait().expect("try_wait").is_some() {
                 break;
             }
             signal(pid, "-STOP");
-            std::thread::sleep(Duration::from_millis(300));
+            std::thread::sleep(Duration::from_millis(ms));
             signal(pid, "-CONT");
             delivered += 1;
             std::thread::sleep(Duration::from_millis(500));
@@ -177,24 +185,24 @@ fn pil_is_dzlab_run_under_load() {
             // The first run builds firmware/ from the resolved scenario as a user's does; the
             // others reuse that ELF (the same scenario), the last of them with the host stopped
             // and continued while the link runs.
-            let stops = if r > 0 && r + 1 == *runs { 3 } else { 0 };
-            let (json, delivered) = pil(&out, scenario, set, elf.as_deref(), stops);
+            let stop = r > 0 && r + 1 == *runs;
+            let (json, delivered) = pil(&out, scenario, set, elf.as_deref(), stop);
             let what = format!("{label}, run {} of {runs}", r + 1);
             same_bytes(&out, &sim, &what);
             let (applied, counted) =
                 (count(&json, "safe_commands_applied"), count(&json, "safe_commands_counted_not_applied"));
             println!(
                 "{what} with {BUSY} busy processes{}: identical to dzlab run, {} samples, {applied} safe commands applied, {counted} watchdog trips counted (not applied), {:.1} s",
-                if stops > 0 { format!(" and {delivered} x 300-ms SIGSTOP of the host") } else { String::new() },
+                if stop { format!(" and {delivered} SIGSTOPs of the host ({STOPS_MS:?} ms)") } else { String::new() },
                 count(&json, "samples"),
                 t.elapsed().as_secs_f64()
             );
             assert_eq!(applied, 0, "{what}: {json}");
             assert_eq!(count(&json, "stale_answers"), 0, "{what}: {json}");
-            if delivered >= 2 {
-                // The first stop came while the link ran (the run lasted past a second one): the
-                // board's clock ran on for 300 ms of host time and its watchdog tripped.
-                assert!(counted > 0, "{what}: the host was stopped for 300 ms, no trip counted: {json}");
+            if delivered == STOPS_MS.len() {
+                // The stops came while the link ran (the run lasted past the last one): the
+                // board's clock ran on meanwhile and its watchdog tripped.
+                assert!(counted > 0, "{what}: the host was stopped for {STOPS_MS:?} ms, no trip counted: {json}");
             }
             if r == 0 && *runs > 1 {
                 let copy = dir.join(format!("firmware-{ci}.elf"));

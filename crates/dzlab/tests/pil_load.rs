@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 /// Simulated seconds per run: short, as a round trip under load costs tens of ms on 2 cores.
-const DURATION: &str = "duration=0.5";
+const DURATION: &str = "duration=0.3";
 /// Busy processes competing with QEMU and the host.
 const BUSY: usize = 4;
 
@@ -157,6 +157,9 @@ fn same_bytes(a: &Path, b: &Path, what: &str) {
 #[test]
 fn pil_is_dzlab_run_under_load() {
     if let Some(why) = missing_tools() {
+        // CI runs this test again in its PIL section, where the tools are installed and a skip
+        // would hide a failure: there DZLAB_PIL_REQUIRED=1 makes it an error.
+        assert!(std::env::var_os("DZLAB_PIL_REQUIRED").is_none(), "DZLAB_PIL_REQUIRED is set but {why}");
         println!("skipped: {why}");
         return;
     }

@@ -642,6 +642,19 @@ pub fn build_firmware(scenario_file: &Path, precision: dzlab_sim::precision::Pre
     Ok(dir.join("target/thumbv7em-none-eabihf/release/dzlab-firmware"))
 }
 
+/// The controller's view of a sample frame (the wire's arrays as the core's vectors).
+fn controller_sample<const N: usize>(s: &SampleMsg<N>) -> Sample<N> {
+    Sample {
+        t: s.t,
+        q: s.q.into(),
+        dq: s.dq.into(),
+        q_ref: s.q_ref.into(),
+        dq_ref: s.dq_ref.into(),
+        ddq_ref: s.ddq_ref.into(),
+        q_ref_ahead: s.q_ref_ahead.map(Into::into),
+    }
+}
+
 /// QEMU running `elf` with UART0 on a Unix socket; killed when dropped.
 pub struct Qemu {
     child: Child,
@@ -962,15 +975,7 @@ fn serve_with<C: Controller<N>>(
             let t = now();
             let Some(s) = link.push(b, t) else { continue };
             last_sample = Some(Instant::now());
-            let y = Sample {
-                t: s.t,
-                q: s.q.into(),
-                dq: s.dq.into(),
-                q_ref: s.q_ref.into(),
-                dq_ref: s.dq_ref.into(),
-                ddq_ref: s.ddq_ref.into(),
-                q_ref_ahead: s.q_ref_ahead.map(Into::into),
-            };
+            let y = controller_sample(&s);
             let u = ctrl.command(&mut state, &y);
             let t1 = now();
             ctrl.adapt(&mut state, &y);
@@ -1120,15 +1125,7 @@ mod tests {
             for &b in bytes {
                 self.now += 1;
                 let Some(s) = self.link.push(b, self.now) else { continue };
-                let y = Sample {
-                    t: s.t,
-                    q: s.q.into(),
-                    dq: s.dq.into(),
-                    q_ref: s.q_ref.into(),
-                    dq_ref: s.dq_ref.into(),
-                    ddq_ref: s.ddq_ref.into(),
-                    q_ref_ahead: s.q_ref_ahead.map(Into::into),
-                };
+                let y = controller_sample(&s);
                 let u = self.ctrl.update(&mut self.state, &y);
                 let channels = self.ctrl.diagnostic_names().len().min(MAX_DIAG);
                 let mut diag = [0.0; N * MAX_DIAG];

@@ -21,6 +21,8 @@ pub mod plant;
 pub mod precision;
 pub mod reference;
 pub mod scenario;
+pub mod servo_log;
+pub mod servo_replay;
 pub mod signal;
 pub mod simulator;
 pub mod studies;

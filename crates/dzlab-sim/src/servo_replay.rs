@@ -1,0 +1,168 @@
+//! # Closed-loop replay of a servo log
+//!
+//! Simulates the servo bench of a [`ServoLog`]: a pendulum (point mass `m` at `l`, angle 0 =
+//! hanging down, gravity torque `τ_e = −m g l sin(q + q₀)`, inertia `m l² + J_a`) driven by a
+//! [`ServoModel`]: its firmware loop turns the log's goal angle and the **simulated** angle into
+//! a voltage ([`ServoFirmware`]; `torque_enable = false` opens the bridge), the [`DcMotor`] turns
+//! it into `τ_m`, the friction budget and the stiction step give the friction
+//! ([`dzlab_core::actuator::friction_budget`]), and BAM's semi-implicit step advances the state
+//! by the grid step. This is BAM's `Simulator.rollout_log(simulate_control=True)`
+//! (Rhoban/bam `bam/simulate.py`): the simulated angle recorded at `t_k` is the one *before* the
+//! step at `t_k`, the state starts at the resampled log's first position and speed, the supply is
+//! the log's nominal `vin` (not the measured `input_volts`), and `q₀` (BAM's `q_offset`, the
+//! bench's angle error) enters gravity only.
+//!
+//! The error measure is [`ReplayTrace::mae`], `mean_k |q_sim(t_k) − q_log(t_k)|` over the
+//! resampled grid (BAM's `bam/mae.py`).
+use dzlab_core::actuator::{
+    CoulombViscousBudget, DcMotor, FrictionBudget, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget,
+    semi_implicit_step, stiction_step,
+};
+
+use crate::servo_log::UniformServoLog;
+
+/// Standard gravity \[m/s²\] (BAM's `testbench.py` uses the same).
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// BAM's speed clip in its integration step \[rad/s\].
+pub const BAM_SPEED_LIMIT: f64 = 100.0;
+
+/// A servo model: motor, firmware gain convention, friction budget, bench angle offset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoModel {
+    /// The DC motor (output-side `k_t`, armature with `gear_ratio = 1` for BAM's parameters).
+    pub motor: DcMotor,
+    /// Firmware error gain `g_e` (see [`ServoFirmware`]).
+    pub error_gain: f64,
+    /// Firmware duty limit.
+    pub max_duty: f64,
+    /// Friction budget (M1 or M6).
+    pub friction: FrictionBudgetModel,
+    /// Bench angle offset `q₀` \[rad\] added to `q` in the gravity torque (BAM's `q_offset`).
+    pub q_offset: f64,
+}
+
+impl ServoModel {
+    /// BAM's identified XL-330 M1 (Rhoban/bam `bam/params/xl330/m1.json`, commit 1b5a1ce).
+    pub fn bam_xl330_m1() -> Self {
+        Self {
+            motor: DcMotor::new(0.3866957639281311, 4.017129222290597, 0.0018141672784458866, 1.0).expect("BAM M1"),
+            error_gain: ServoFirmware::XL330_ERROR_GAIN,
+            max_duty: 1.0,
+            friction: FrictionBudgetModel::CoulombViscous(
+                CoulombViscousBudget::new(0.01283272036582759, 0.003661672282824312).expect("BAM M1"),
+            ),
+            q_offset: 0.030871000250528358,
+        }
+    }
+
+    /// BAM's identified XL-330 M6 (Rhoban/bam `bam/params/xl330/m6.json`, commit 1b5a1ce).
+    pub fn bam_xl330_m6() -> Self {
+        Self {
+            motor: DcMotor::new(0.36601349688984386, 2.8113923539223227, 0.0018077432831600838, 1.0).expect("BAM M6"),
+            error_gain: ServoFirmware::XL330_ERROR_GAIN,
+            max_duty: 1.0,
+            friction: FrictionBudgetModel::StribeckLoad(StribeckLoadBudget {
+                base: 0.004771183165566,
+                stribeck: 0.004676345799486616,
+                load_motor: 0.2667860954283698,
+                load_external: 8.515871897059342e-06,
+                load_motor_stribeck: 1.0722918395099123e-05,
+                load_external_stribeck: 0.08077928978935671,
+                quad_motor: 0.009972471242139415,
+                quad_external: 0.004902565732332559,
+                stribeck_speed: 2.890372094130307,
+                alpha: 8.683259907618984,
+                viscous: 0.005359668274599504,
+            }),
+            q_offset: 0.0271132870444849,
+        }
+    }
+}
+
+/// The pendulum bench of a log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pendulum {
+    /// Load mass `m` \[kg\].
+    pub mass: f64,
+    /// Its distance `l` from the axis \[m\].
+    pub length: f64,
+}
+
+impl Pendulum {
+    /// Gravity torque `−m g l sin q` \[N·m\] at the angle `q` \[rad\] from hanging down.
+    #[inline]
+    pub fn gravity_torque(&self, q: f64) -> f64 {
+        self.mass * -STANDARD_GRAVITY * self.length * dzlab_core::math::sin(q)
+    }
+
+    /// Inertia `m l²` about the axis \[kg·m²\].
+    #[inline]
+    pub fn inertia(&self) -> f64 {
+        self.mass * (self.length * self.length)
+    }
+}
+
+/// The simulated beside the measured angle on the replay grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayTrace {
+    /// Grid times \[s\].
+    pub t: Vec<f64>,
+    /// Simulated angle \[rad\] (before the step at `t`).
+    pub q_sim: Vec<f64>,
+    /// Measured angle, resampled \[rad\].
+    pub q_log: Vec<f64>,
+    /// Goal angle \[rad\].
+    pub goal: Vec<f64>,
+    /// Simulated firmware duty (0 while the motor is off).
+    pub duty_sim: Vec<f64>,
+    /// Measured duty.
+    pub duty_log: Vec<f64>,
+}
+
+impl ReplayTrace {
+    /// Mean absolute position error \[rad\] over the grid.
+    pub fn mae(&self) -> f64 {
+        let n = self.q_sim.len() as f64;
+        self.q_sim.iter().zip(&self.q_log).map(|(a, b)| (a - b).abs()).sum::<f64>() / n
+    }
+
+    /// Largest absolute position error \[rad\].
+    pub fn max_abs_error(&self) -> f64 {
+        self.q_sim.iter().zip(&self.q_log).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    }
+}
+
+/// Replays `log` (on its uniform grid, whose step is the integration step) with `model` on
+/// `bench`, with firmware gain `kp` and supply `v_in` \[V\] (module docs).
+pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> ReplayTrace {
+    let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
+    let dt = log.dt;
+    let inertia = bench.inertia() + model.motor.reflected_armature();
+    let n = log.samples.len();
+    let mut tr = ReplayTrace {
+        t: Vec::with_capacity(n),
+        q_sim: Vec::with_capacity(n),
+        q_log: Vec::with_capacity(n),
+        goal: Vec::with_capacity(n),
+        duty_sim: Vec::with_capacity(n),
+        duty_log: Vec::with_capacity(n),
+    };
+    let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
+    for s in &log.samples {
+        tr.t.push(s.t);
+        tr.q_sim.push(q);
+        tr.q_log.push(s.position);
+        tr.goal.push(s.goal);
+        tr.duty_log.push(s.duty);
+        let u = firmware.voltage(s.goal, q, v_in, s.torque_enable);
+        tr.duty_sim.push(u.map_or(0.0, |u| u / v_in));
+        let tau_e = bench.gravity_torque(q + model.q_offset);
+        let tau_m = model.motor.torque_or_off(u, dq);
+        let budget = model.friction.budget(tau_m, tau_e, dq);
+        let tau = tau_m + tau_e;
+        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
+        (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+    }
+    tr
+}

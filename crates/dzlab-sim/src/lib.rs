@@ -23,6 +23,7 @@ pub mod reference;
 pub mod scenario;
 pub mod servo_log;
 pub mod servo_replay;
+pub mod servo_scenario;
 pub mod signal;
 pub mod simulator;
 pub mod studies;

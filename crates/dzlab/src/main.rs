@@ -166,6 +166,18 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Replay a real servo log (BAM's raw JSON, e.g. `data/xl330-pendulum/*.json`) closed-loop
+    /// with a servo scenario (`scenarios/servo/*.toml`); writes replay.json (MAE) and replay.csv.
+    Replay {
+        /// The log (BAM raw JSON).
+        log: PathBuf,
+        /// Servo scenario (TOML: [motor], [friction], [firmware], [bench]).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Identify dead zones offline from a logged CSV (time, command and angle per joint) with the
     /// stage-1 RLS of study B; writes a parameters file.
     Identify {
@@ -331,6 +343,7 @@ fn main() -> ExitCode {
         Command::Reproduce { study, out, scenarios, set } => {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
+        Command::Replay { log, scenario, out } => dzlab::replay::replay_cmd(&log, &scenario, &out),
         Command::Identify { log, out, scenario, arm, map, time, command, angle, delimiter, allow_partial } => {
             let cols = dzlab::teleop_cli::ColumnOptions { map, time, command, angle, delimiter };
             dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols, allow_partial)

@@ -1,0 +1,52 @@
+//! `dzlab replay LOG --scenario FILE --out DIR`: replays a real servo log (BAM's raw JSON, see
+//! [`dzlab_sim::servo_log`]) closed-loop with the servo model of a servo scenario
+//! ([`dzlab_sim::servo_scenario`]) and writes, through the output-folder contract:
+//!
+//! - `DIR/replay.json`: `{"log", "scenario", "mae_rad", "max_abs_error_rad", "samples", "dt_s",
+//!   "kp", "v_in_V"}`;
+//! - `DIR/replay.csv`: `t_s, q_sim_rad, q_log_rad, goal_rad, duty_sim, duty_log` per grid sample.
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use dzlab_sim::servo_log::ServoLog;
+use dzlab_sim::servo_replay::{Pendulum, replay};
+use dzlab_sim::servo_scenario::ServoScenario;
+
+use crate::stream;
+
+/// Runs the `replay` command.
+pub fn replay_cmd(log: &Path, scenario: &Path, out: &Path) -> Result<ExitCode> {
+    let text = std::fs::read_to_string(scenario).with_context(|| format!("cannot read {}", scenario.display()))?;
+    let sc = ServoScenario::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", scenario.display()))?;
+    let (model, dt) = sc.build().map_err(|e| anyhow::anyhow!("{}: {e}", scenario.display()))?;
+    let servo_log = ServoLog::read(log)?;
+    let grid = servo_log.resample(dt);
+    let bench = Pendulum { mass: servo_log.mass, length: servo_log.length };
+    let tr = replay(&model, &bench, servo_log.kp, servo_log.vin, &grid);
+    let od = stream::OutDir::begin(out)?;
+    let summary = serde_json::json!({
+        "log": log.display().to_string(),
+        "scenario": scenario.display().to_string(),
+        "mae_rad": tr.mae(),
+        "max_abs_error_rad": tr.max_abs_error(),
+        "samples": tr.t.len(),
+        "dt_s": dt,
+        "kp": servo_log.kp,
+        "v_in_V": servo_log.vin,
+    });
+    stream::write_atomic(out.join("replay.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    let mut csv = String::from("t_s,q_sim_rad,q_log_rad,goal_rad,duty_sim,duty_log\n");
+    for k in 0..tr.t.len() {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            tr.t[k], tr.q_sim[k], tr.q_log[k], tr.goal[k], tr.duty_sim[k], tr.duty_log[k]
+        );
+    }
+    stream::write_atomic(out.join("replay.csv"), csv)?;
+    od.finish(true)?;
+    println!("{}: MAE {:.2} mrad over {} samples", log.display(), tr.mae() * 1e3, tr.t.len());
+    Ok(ExitCode::SUCCESS)
+}

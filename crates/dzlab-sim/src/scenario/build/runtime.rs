@@ -1,0 +1,300 @@
+//! The runtime of a built scenario: [`AnyController`], [`ArmBuilt`], [`HeapBuilt`], [`AnyBuilt`].
+
+use super::*;
+use crate::discrete_control::SampledLoopCheck;
+use crate::engine::TraceRecorder;
+use crate::engine::arm::ArmSystem;
+use crate::engine::heap_arm::{HeapArmSystem, HeapController, HeapPlant, HeapReference};
+use crate::engine::{self, Observer, Termination};
+use crate::metrics::MetricSettings;
+use crate::plant::{Plant, State};
+use crate::precision::SingleCtl;
+use crate::reference::Reference;
+use crate::simulator::{RunOutput, SimConfig};
+use dzlab_core::actuator::Actuator;
+use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
+use dzlab_core::control::{Controller, Pd, Rasmc, Smc};
+use dzlab_core::dynamics::chain::ChainModel;
+use dzlab_core::dynamics::{Manipulator, TwoLinkArm, TwoLinkInertial};
+use dzlab_core::sensor::JointSensors;
+
+/// The runtime controller, dispatched by enum (no `Box<dyn>` in the loop). RASMC's inline weight
+/// storage makes it the large variant; one value exists per run, so it is not boxed.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
+    /// PD.
+    Pd(Pd<N, M>),
+    /// SMC.
+    Smc(Smc<N, M>),
+    /// RASMC.
+    Rasmc(Rasmc<N, M>),
+    /// Seed 002's discrete PD.
+    DiscretePd(DiscretePd<N>),
+    /// Seed 002's saturated robust law.
+    RobustSat(RobustSat<N, M>),
+    /// Seed 002's actor–critic (boxed: its networks' state is large).
+    ActorCritic(Box<ActorCritic<N, M>>),
+    /// A 2-link or chain controller in single precision (`[controller] precision = "f32"`).
+    Single(Box<SingleCtl<N>>),
+}
+
+/// Calls `$e` with `$k` bound to the concrete controller of an [`AnyController`].
+macro_rules! each_controller {
+    ($c:expr, $k:ident => $e:expr) => {
+        match $c {
+            AnyController::Pd($k) => $e,
+            AnyController::Smc($k) => $e,
+            AnyController::Rasmc($k) => $e,
+            AnyController::DiscretePd($k) => $e,
+            AnyController::RobustSat($k) => $e,
+            AnyController::ActorCritic($k) => {
+                let $k = $k.as_ref();
+                $e
+            }
+            AnyController::Single($k) => {
+                let $k = $k.as_ref();
+                $e
+            }
+        }
+    };
+}
+
+/// A validated scenario of `N` joints on the rigid-body model `M`, ready to run.
+#[derive(Debug, Clone)]
+pub struct ArmBuilt<const N: usize, M> {
+    /// Scenario name.
+    pub name: String,
+    /// Controller kind.
+    pub kind: ControllerKind,
+    /// Timing.
+    pub sim: SimConfig,
+    /// True plant.
+    pub plant: Plant<N, M>,
+    /// Actuators.
+    pub actuators: [Actuator; N],
+    /// The measurement stage.
+    pub sensors: JointSensors,
+    /// Controller.
+    pub controller: AnyController<N, M>,
+    /// Reference.
+    pub reference: Reference<N>,
+    /// Initial state.
+    pub x0: State<N>,
+    /// Metric settings.
+    pub metrics: MetricSettings,
+    /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
+    pub ik_max_error_m: Option<f64>,
+    /// For a controller with a discrete PD part (`discrete_pd`, `actor_critic`): the stability
+    /// check of that part under the zero-order hold.
+    pub loop_check: Option<SampledLoopCheck>,
+}
+
+/// The 2-link arm's built scenario (study A).
+pub type Built = ArmBuilt<JOINTS, TwoLinkArm>;
+
+impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
+    /// Runs the scenario through the engine, recording the trace.
+    pub fn run(&self) -> RunOutput {
+        let mut rec = TraceRecorder::default();
+        let termination = self.run_observed(&mut [&mut rec]);
+        RunOutput { trace: rec.into_trace(), termination }
+    }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        fn go<const N: usize, M: Manipulator<N>, C: Controller<N>>(
+            b: &ArmBuilt<N, M>,
+            controller: &C,
+            observers: &mut [&mut dyn Observer],
+        ) -> Termination {
+            let system = ArmSystem {
+                plant: &b.plant,
+                actuators: &b.actuators,
+                sensors: &b.sensors,
+                controller,
+                reference: &b.reference,
+                x0: b.x0,
+                timing: b.sim.timing(),
+                limits: b.sim.limits(),
+            };
+            engine::run(&system, observers)
+        }
+        each_controller!(&self.controller, k => go(self, k, observers))
+    }
+
+    /// The trace's column names (as the run's first call to [`Observer::start`] gives them).
+    pub fn columns(&self) -> Vec<String> {
+        each_controller!(&self.controller, k => crate::engine::arm::column_names::<N>(k.diagnostic_names()))
+    }
+}
+
+/// A validated chain scenario of any joint count on the heap ([`HeapArmSystem`]), ready to run.
+#[derive(Debug, Clone)]
+pub struct HeapBuilt {
+    /// Scenario name.
+    pub name: String,
+    /// Controller kind (`pd` or `smc`).
+    pub kind: ControllerKind,
+    /// Timing.
+    pub sim: SimConfig,
+    /// True plant.
+    pub plant: HeapPlant,
+    /// Actuators, one per joint.
+    pub actuators: Vec<Actuator>,
+    /// The measurement stage, the same on every joint.
+    pub sensors: JointSensors,
+    /// Controller.
+    pub controller: HeapController,
+    /// Reference.
+    pub reference: HeapReference,
+    /// Initial angles \[rad\].
+    pub q0: Vec<f64>,
+    /// Initial velocities \[rad/s\].
+    pub dq0: Vec<f64>,
+    /// Metric settings.
+    pub metrics: MetricSettings,
+    /// Always `None` (no `cartesian_line` here).
+    pub ik_max_error_m: Option<f64>,
+    /// Always `None` (no discrete PD part).
+    pub loop_check: Option<SampledLoopCheck>,
+}
+
+impl HeapBuilt {
+    fn system(&self) -> HeapArmSystem<'_> {
+        HeapArmSystem {
+            plant: &self.plant,
+            actuators: &self.actuators,
+            sensors: &self.sensors,
+            controller: &self.controller,
+            reference: &self.reference,
+            q0: &self.q0,
+            dq0: &self.dq0,
+            timing: self.sim.timing(),
+            limits: self.sim.limits(),
+        }
+    }
+
+    /// Runs the scenario through the engine, recording the trace.
+    pub fn run(&self) -> RunOutput {
+        let mut rec = TraceRecorder::default();
+        let termination = self.run_observed(&mut [&mut rec]);
+        RunOutput { trace: rec.into_trace(), termination }
+    }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        engine::run(&self.system(), observers)
+    }
+
+    /// The trace's column names.
+    pub fn columns(&self) -> Vec<String> {
+        crate::engine::arm::column_names_n(self.q0.len(), &[])
+    }
+}
+
+/// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
+/// type parameter (boxed: the chain variants hold their models inline). The 2-link variant is kept
+/// inline, as [`Scenario::build`] hands it out by value; one value exists per run.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum AnyBuilt {
+    /// `[plant] kind = "two_link"`.
+    TwoLink(Built),
+    /// `[plant] kind = "two_link_inertial"` (seed 002's arm).
+    TwoLinkInertial(Box<ArmBuilt<2, TwoLinkInertial>>),
+    /// A 1-joint chain.
+    Chain1(Box<ArmBuilt<1, ChainModel<1>>>),
+    /// A 2-joint chain.
+    Chain2(Box<ArmBuilt<2, ChainModel<2>>>),
+    /// A 3-joint chain.
+    Chain3(Box<ArmBuilt<3, ChainModel<3>>>),
+    /// A 4-joint chain.
+    Chain4(Box<ArmBuilt<4, ChainModel<4>>>),
+    /// A 5-joint chain.
+    Chain5(Box<ArmBuilt<5, ChainModel<5>>>),
+    /// A 6-joint chain.
+    Chain6(Box<ArmBuilt<6, ChainModel<6>>>),
+    /// A 7-joint chain.
+    Chain7(Box<ArmBuilt<7, ChainModel<7>>>),
+    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints (heap-sized, PD).
+    Heap(Box<HeapBuilt>),
+}
+
+macro_rules! each_built {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            AnyBuilt::TwoLink($b) => $e,
+            AnyBuilt::TwoLinkInertial($b) => $e,
+            AnyBuilt::Chain1($b) => $e,
+            AnyBuilt::Chain2($b) => $e,
+            AnyBuilt::Chain3($b) => $e,
+            AnyBuilt::Chain4($b) => $e,
+            AnyBuilt::Chain5($b) => $e,
+            AnyBuilt::Chain6($b) => $e,
+            AnyBuilt::Chain7($b) => $e,
+            AnyBuilt::Heap($b) => $e,
+        }
+    };
+}
+
+impl AnyBuilt {
+    /// Runs the scenario.
+    pub fn run(&self) -> RunOutput {
+        each_built!(self, b => b.run())
+    }
+
+    /// Runs the scenario through the engine, feeding every row to `observers`.
+    pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        each_built!(self, b => b.run_observed(observers))
+    }
+
+    /// The trace's column names.
+    pub fn columns(&self) -> Vec<String> {
+        each_built!(self, b => b.columns())
+    }
+
+    /// Runs and computes the SPEC metrics (`name` = the scenario's name).
+    pub fn run_with_metrics(&self, name: &str) -> (RunOutput, crate::metrics::RunMetrics) {
+        let output = self.run();
+        let metrics = crate::metrics::RunMetrics::compute(
+            name,
+            self.kind().as_str(),
+            output.termination.kind(),
+            &output.trace,
+            self.joints(),
+            self.metrics(),
+        );
+        (output, metrics)
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        each_built!(self, b => b.actuators.len())
+    }
+
+    /// Controller kind.
+    pub fn kind(&self) -> ControllerKind {
+        each_built!(self, b => b.kind)
+    }
+
+    /// Metric settings.
+    pub fn metrics(&self) -> &MetricSettings {
+        each_built!(self, b => &b.metrics)
+    }
+
+    /// Timing and limits.
+    pub fn sim(&self) -> &SimConfig {
+        each_built!(self, b => &b.sim)
+    }
+
+    /// For a `cartesian_line` reference: the IK's largest distance from the line \[m\].
+    pub fn ik_max_error_m(&self) -> Option<f64> {
+        each_built!(self, b => b.ik_max_error_m)
+    }
+
+    /// The sampled-loop check of a discrete PD part (`discrete_pd`, `actor_critic`).
+    pub fn loop_check(&self) -> Option<&SampledLoopCheck> {
+        each_built!(self, b => b.loop_check.as_ref())
+    }
+}

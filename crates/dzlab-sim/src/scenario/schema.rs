@@ -1,0 +1,776 @@
+//! The scenario file's serde types: what a file may say, with each field's unit and range on
+//! its doc comment. No behaviour beyond (de)serialization lives here.
+
+use crate::discrete_control::{DiscretePdSpec, LayerSpec, LearningSpec, RobustSpec};
+use crate::precision::Precision;
+use crate::urdf::InertiaPolicy;
+use dzlab_core::control::SwitchingSign;
+use serde::{Deserialize, Serialize};
+
+/// A scenario as written in the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short identifier, used in reports.
+    pub name: String,
+    /// Free text: what the run is and where its values come from.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time \[s\], a whole number of control periods.
+    pub duration: f64,
+    /// Random seed (for noise and randomised studies; unused by deterministic runs).
+    pub seed: u64,
+    /// Controller period and plant step.
+    pub timing: Timing,
+    /// The true plant.
+    pub plant: PlantSpec,
+    /// The true joint friction.
+    pub friction: FrictionSpec,
+    /// External disturbance \[N·m\]: `[[disturbance]]` sums of sines per joint (seed 000's
+    /// `τ_d(t)`, on the left side of eq. 1), or one `[disturbance]` table with a `kind`
+    /// ([`DisturbanceKindSpec`]) that states where it enters.
+    pub disturbance: DisturbanceSpec,
+    /// Reference `q_d(t)` \[rad\]: `[[reference]]` sums of sines per joint, or a `[reference]`
+    /// table with `kind = "table"` (CSV) or `kind = "cartesian_line"` (differential IK).
+    pub reference: ReferenceSpec,
+    /// Initial state.
+    pub initial: InitialSpec,
+    /// Actuator per joint.
+    pub actuator: Vec<ActuatorSpec>,
+    /// What the controller measures of the state (encoder, velocity, delay), the same on every
+    /// joint.
+    pub sensor: SensorSpec,
+    /// Controller.
+    pub controller: ControllerSpec,
+    /// Metric settings.
+    pub metrics: MetricsSpec,
+    /// Divergence limits.
+    pub limits: LimitsSpec,
+    /// How the trace is written (`[output]`, optional; absent = every sample, CSV). Recorded in
+    /// the resolved scenario when it is not the default.
+    #[serde(default, skip_serializing_if = "OutputSpec::is_default")]
+    pub output: OutputSpec,
+}
+
+/// `[output]`: how the commands write the trace of a run (the metrics are always computed from
+/// every sample).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write every N-th control sample (rows `0, N, 2N, …` and always the last one), `N` in
+    /// `1 ..= 1e9`; default 1 (every sample).
+    #[serde(default = "OutputSpec::one")]
+    pub trace_every: u64,
+    /// `csv` (`trace.csv`, the default) or `arrow` (`trace.arrow`, Arrow IPC file format, one
+    /// `Float64` column per trace column; pandas: `pd.read_feather`, polars: `pl.read_ipc`).
+    #[serde(default)]
+    pub format: TraceFormat,
+}
+
+/// `[output] format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TraceFormat {
+    /// `trace.csv`.
+    #[default]
+    Csv,
+    /// `trace.arrow` (Arrow IPC file).
+    Arrow,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { trace_every: 1, format: TraceFormat::Csv }
+    }
+}
+
+impl OutputSpec {
+    fn one() -> u64 {
+        1
+    }
+
+    /// Whether this is the default (every sample, CSV).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Rows of the trace written for a run of `periods` control periods (rows `0, N, 2N, …` and
+    /// the last).
+    pub fn rows(&self, periods: u64) -> u64 {
+        let n = self.trace_every.max(1);
+        periods / n + 1 + u64::from(!periods.is_multiple_of(n))
+    }
+}
+
+/// `[timing]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Timing {
+    /// Controller sample period `T` \[s\], > 0.
+    pub control_period: f64,
+    /// RK4 step `h` \[s\], > 0, with `T / h` a whole number (the eq. 10 map steps once per `T`).
+    pub plant_step: f64,
+    /// How the plant advances: `rk4` (the continuous arm under zero-order hold, sub-steps of
+    /// `plant_step`) or `discrete_eq10` (seed 002's discrete model, one step per control period).
+    pub integration: IntegrationSpec,
+}
+
+/// `[timing] integration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegrationSpec {
+    /// RK4 sub-steps of the continuous plant.
+    Rk4,
+    /// Seed 002 eq. (10), one step per control period.
+    DiscreteEq10,
+}
+
+/// `[plant]` (also the controller's nominal model, `[controller.nominal] plant = {…}`).
+///
+/// A chain (`urdf`, `dh`) has as many joints as its file has movable joints; every per-joint
+/// vector of the scenario must then have that length. The file's own friction
+/// (`<dynamics damping friction>`) is not used: the plant's friction is `[friction]` and the
+/// controller's `[controller.nominal.friction]`, stated in the scenario. Its effort limits are not
+/// used either: each joint's saturation is `[[actuator]] saturation`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlantSpec {
+    /// Planar 2-link arm, seed 000 eqs. (47)–(49).
+    TwoLink {
+        /// \[kg\] > 0
+        m1: f64,
+        /// \[kg\] > 0
+        m2: f64,
+        /// \[m\] > 0
+        l1: f64,
+        /// \[m\] > 0
+        l2: f64,
+        /// \[m/s²\] ≥ 0
+        g: f64,
+        /// `standard` or `as_printed` (SPEC typo fix of eq. 48).
+        g1_form: G1FormSpec,
+    },
+    /// Planar 2-link arm with link centres of mass and inertias, seed 002 eq. (53).
+    TwoLinkInertial {
+        /// \[kg\] > 0
+        m1: f64,
+        /// \[kg\] > 0
+        m2: f64,
+        /// \[m\] > 0
+        l1: f64,
+        /// \[m\] > 0
+        l2: f64,
+        /// Centre of mass of link 1 from joint 1 \[m\].
+        lc1: f64,
+        /// Centre of mass of link 2 from joint 2 \[m\].
+        lc2: f64,
+        /// Link 1 inertia about its centre of mass \[kg·m²\].
+        i1: f64,
+        /// Link 2 inertia about its centre of mass \[kg·m²\].
+        i2: f64,
+        /// \[m/s²\] ≥ 0
+        g: f64,
+    },
+    /// A chain from a URDF file (see [`crate::urdf`]), 1 to [`MAX_CHAIN_JOINTS`] movable joints.
+    Urdf {
+        /// URDF path, relative to the scenario file's folder ([`resolve_relative`]).
+        file: String,
+        /// Tool link (for Cartesian references, the tool's Jacobian and pose): any link or fixed
+        /// frame that moves. Optional; absent = the end of the unique longest chain (an error
+        /// naming the candidates when the tree has several).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tip: Option<String>,
+        /// What the loader does with a body whose inertia is not physical (indefinite, or principal
+        /// moments against the triangle inequality): `"warn"` loads the numbers as given, as
+        /// Pinocchio does, with a warning naming the link and why (the default, see
+        /// [`InertiaPolicy`]); `"reject"` refuses the file naming the link. Either way the chain's
+        /// mass matrix must be positive definite. Written out (by [`Scenario::to_toml`] and in
+        /// reports) only when it is not the default, as `tip` only when given: adding the key
+        /// left every earlier resolved scenario as it was.
+        #[serde(default, skip_serializing_if = "InertiaPolicy::is_default")]
+        inertia: InertiaPolicy,
+        /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
+        armature: Vec<f64>,
+        /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
+        gravity: [f64; 3],
+    },
+    /// A chain from a DH table in TOML (see [`crate::urdf::DhSpec`]).
+    Dh {
+        /// DH file path, relative to the scenario file's folder ([`resolve_relative`]).
+        file: String,
+        /// Armature per joint \[kg·m²\] ≥ 0.
+        armature: Vec<f64>,
+        /// Gravity in the base frame \[m/s²\] (replaces the DH file's).
+        gravity: [f64; 3],
+    },
+    /// Only in `[controller.nominal]`: the nominal rigid-body model is the plant's own.
+    SameAsPlant,
+}
+
+/// `[reference]`: `[[reference]]` sums of sines per joint, or one `[reference]` table with a
+/// `kind` ([`ReferenceKindSpec`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ReferenceSpec {
+    /// `[[reference]]`, one sum of sines per joint (study A's form).
+    Sines(Vec<SignalSpec>),
+    /// `[reference]` with a `kind`.
+    Tagged(ReferenceKindSpec),
+}
+
+impl<'de> Deserialize<'de> for ReferenceSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        list_or_kind(
+            d,
+            "`[[reference]]` tables (one sum of sines per joint) or one `[reference]` table with \
+             kind = \"sines\", \"table\" or \"cartesian_line\"",
+            ReferenceSpec::Sines,
+            ReferenceSpec::Tagged,
+        )
+    }
+}
+
+/// Deserializes a key written either as an array of tables (`[[name]]`, each a `L`) or as one
+/// table with a `kind` (a `K`), into `R`.
+fn list_or_kind<'de, D, L, K, R>(
+    d: D,
+    expecting: &'static str,
+    list: fn(Vec<L>) -> R,
+    kind: fn(K) -> R,
+) -> Result<R, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    L: Deserialize<'de>,
+    K: Deserialize<'de>,
+{
+    struct V<L, K, R> {
+        expecting: &'static str,
+        list: fn(Vec<L>) -> R,
+        kind: fn(K) -> R,
+    }
+    impl<'de, L: Deserialize<'de>, K: Deserialize<'de>, R> serde::de::Visitor<'de> for V<L, K, R> {
+        type Value = R;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str(self.expecting)
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<R, A::Error> {
+            Vec::<L>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(self.list)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<R, A::Error> {
+            K::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(self.kind)
+        }
+    }
+    d.deserialize_any(V { expecting, list, kind })
+}
+
+/// `[disturbance]`: `[[disturbance]]` sums of sines per joint, or one `[disturbance]` table with a
+/// `kind` ([`DisturbanceKindSpec`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum DisturbanceSpec {
+    /// `[[disturbance]]`, one sum of sines per joint: seed 000's `τ_d(t)`, on the left side of its
+    /// eq. (1) (`M q̈ + C q̇ + G + F + τ_d = u_D`), i.e. `sign = "minus"`.
+    Sines(Vec<SignalSpec>),
+    /// `[disturbance]` with a `kind`.
+    Tagged(DisturbanceKindSpec),
+}
+
+impl<'de> Deserialize<'de> for DisturbanceSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        list_or_kind(
+            d,
+            "`[[disturbance]]` tables (one sum of sines per joint) or one `[disturbance]` table with \
+             kind = \"sines\" or \"state_cos\"",
+            DisturbanceSpec::Sines,
+            DisturbanceSpec::Tagged,
+        )
+    }
+}
+
+/// `[disturbance] kind = …`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceKindSpec {
+    /// A sum of sines per joint, `τ_d(t)`.
+    Sines {
+        /// `minus` (`u_D − τ_d`, seed 000) or `plus` (`τ + τ_d`, seed 002).
+        sign: DisturbanceSignSpec,
+        /// One signal per joint.
+        joints: Vec<SignalSpec>,
+    },
+    /// `τ_d,j = amplitude cos(omega t) cos(q_j)`, seed 002 Section 5.1.
+    StateCos {
+        /// `minus` or `plus` (seed 002 adds it to the input).
+        sign: DisturbanceSignSpec,
+        /// Amplitude \[N·m\] (finite).
+        amplitude: f64,
+        /// Frequency \[rad/s\] (finite).
+        omega: f64,
+    },
+}
+
+/// Where a disturbance enters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceSignSpec {
+    /// `u_D − τ_d` (seed 000 eq. 1: on the left side, with the load).
+    Minus,
+    /// `τ + τ_d` (seed 002 eq. 1: added to the input).
+    Plus,
+}
+
+/// How `[reference] kind = "sines"` is evaluated along the control grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SinesEvaluationSpec {
+    /// `sin_cos` at every sample (study C's files).
+    Direct,
+    /// The exact rotation recurrence (as `[[reference]]`; agrees with `direct` to ~1e-14).
+    Recurrence,
+}
+
+/// `[reference] kind = …`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceKindSpec {
+    /// Sums of sines per joint, with the evaluation stated.
+    Sines {
+        /// `direct` or `recurrence`.
+        evaluation: SinesEvaluationSpec,
+        /// One signal per joint \[rad\].
+        joints: Vec<SignalSpec>,
+    },
+    /// A CSV file (header row, comma-separated numbers) of time and joint angles, interpolated
+    /// onto the control grid by a natural cubic spline per joint (`q̇_d`, `q̈_d` its derivatives).
+    Table {
+        /// CSV path, relative to the scenario file's folder.
+        file: String,
+        /// Name of the time column \[s\] (strictly increasing, covering `[0, duration]`).
+        time: String,
+        /// Names of the joint columns \[rad\], one per joint.
+        columns: Vec<String>,
+    },
+    /// A straight tool-point line through differential IK ([`crate::reference::CartesianLine`]);
+    /// chain plants only.
+    CartesianLine {
+        /// Start configuration \[rad\], one per joint (also the run's `[initial] q`).
+        start: Vec<f64>,
+        /// Direction in the base frame (any length > 0).
+        direction: [f64; 3],
+        /// Length \[m\] > 0.
+        length: f64,
+        /// Rest before the pass \[s\] ≥ 0.
+        hold_before: f64,
+        /// Pass duration \[s\] > 0.
+        pass_duration: f64,
+        /// Rest after the pass \[s\] ≥ 0; `hold_before + pass_duration + hold_after ≥ duration`.
+        hold_after: f64,
+        /// `[k_p, k_o, λ]`: position and orientation gains \[1/s\] ≥ 0, damping ≥ 0.
+        ik_gains: [f64; 3],
+        /// IK integration step \[s\] > 0, a divisor of the control period.
+        ik_step: f64,
+    },
+}
+
+/// A per-joint value written as one number for every joint or as a list.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum PerJoint {
+    /// The same for every joint.
+    All(f64),
+    /// One per joint.
+    Each(Vec<f64>),
+}
+
+impl PerJoint {
+    pub(super) fn get(&self, j: usize) -> f64 {
+        match self {
+            Self::All(x) => *x,
+            Self::Each(v) => v[j],
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E>(self, x: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x))
+            }
+            fn visit_i64<E>(self, x: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::All(x as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PerJoint, A::Error> {
+                Vec::<f64>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(PerJoint::Each)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// First term of `G1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum G1FormSpec {
+    /// `(m1+m2) l1 g cos q1`
+    Standard,
+    /// `(m1+m2) l1 g cos q2` (seed 000 as printed)
+    AsPrinted,
+}
+
+/// Coulomb + viscous friction per joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Coulomb level per joint \[N·m\] ≥ 0.
+    pub coulomb: Vec<f64>,
+    /// Viscous coefficient per joint \[N·m·s/rad\] ≥ 0.
+    pub viscous: Vec<f64>,
+}
+
+/// A signal `offset + Σ a sin(ω t + φ)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalSpec {
+    /// Constant part.
+    pub offset: f64,
+    /// Sinusoidal terms.
+    pub sines: Vec<SineSpec>,
+}
+
+/// `a sin(ω t + φ)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineSpec {
+    /// Amplitude.
+    pub amplitude: f64,
+    /// \[rad/s\]
+    pub omega: f64,
+    /// \[rad\]
+    pub phase: f64,
+}
+
+/// `[initial]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// \[rad\]
+    pub q: Vec<f64>,
+    /// \[rad/s\]
+    pub dq: Vec<f64>,
+}
+
+/// `[sensor]`: the measurement stage between the plant and the controller
+/// ([`dzlab_core::sensor::JointSensors`]). The ideal sensor is `ppr = 0`, `velocity = "exact"`,
+/// `delay_samples = 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Encoder pulses per revolution; `0` = exact angles.
+    pub ppr: u32,
+    /// Quadrature decoding (×4 counts).
+    pub quadrature: bool,
+    /// `exact` (the plant's velocity) or `backward_difference` of the measured angles.
+    pub velocity: VelocitySpec,
+    /// Window of the backward difference \[samples\], 1 ..= 31 (validated for every `velocity`,
+    /// used by `backward_difference`).
+    pub velocity_window: usize,
+    /// Measurement delay \[control samples\], 0 ..= 63.
+    pub delay_samples: usize,
+}
+
+/// `[sensor] velocity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocitySpec {
+    /// The plant's velocity at the sample.
+    Exact,
+    /// `(q_k − q_{k−w}) / (w T)` of the measured angles.
+    BackwardDifference,
+}
+
+/// `[[actuator]]`, one per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// Dead zone.
+    pub dead_zone: DeadZoneSpec,
+    /// Output saturation level > 0 (`inf` for none).
+    pub saturation: f64,
+}
+
+/// Dead-zone model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DeadZoneSpec {
+    /// Ideal actuator.
+    None,
+    /// Asymmetric dead zone with smooth branches (see `dzlab_core::actuator::dead_zone`).
+    Asymmetric {
+        /// Right breakpoint ≥ 0.
+        d_plus: f64,
+        /// Left breakpoint ≤ 0.
+        d_minus: f64,
+        /// > 0
+        slope_plus: f64,
+        /// > 0
+        slope_minus: f64,
+        /// ≥ 0
+        curvature_plus: f64,
+        /// ≥ 0
+        curvature_minus: f64,
+        /// `continuous` (SPEC fix) or `as_printed` (seed 000 eq. 50).
+        negative_branch: NegativeBranchSpec,
+    },
+}
+
+/// Left-branch offset sign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NegativeBranchSpec {
+    /// `u − d⁻`
+    Continuous,
+    /// `u + d⁻`
+    AsPrinted,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat` or `actor_critic`.
+    pub kind: ControllerKind,
+    /// The model the controller believes (`f₀` of eq. 31, gravity compensation of PD, `M_τ` and
+    /// `f̂` of seed 002's controllers).
+    pub nominal: NominalSpec,
+    /// `[controller.pd]`, only for `kind = "pd"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pd: Option<PdSpec>,
+    /// `[controller.sliding]`, for `smc` and `rasmc`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding: Option<SlidingSpec>,
+    /// `[controller.estimator]`, only for `rasmc`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSpec>,
+    /// `[controller.discrete_pd]`, for `discrete_pd` and `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discrete_pd: Option<DiscretePdSpec>,
+    /// `[controller.actor]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actor: Option<LayerSpec>,
+    /// `[controller.critic]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic: Option<LayerSpec>,
+    /// `[controller.learning]`, only for `actor_critic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning: Option<LearningSpec>,
+    /// `[controller.robust]`, only for `robust_sat`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustSpec>,
+    /// Arithmetic of the controller: `"f64"` (default) or `"f32"`, the core's single-precision
+    /// build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm and on chains;
+    /// see [`crate::precision`]).
+    #[serde(default)]
+    pub precision: Precision,
+}
+
+/// Controller kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// PD (+ optional nominal gravity).
+    Pd,
+    /// Sliding-mode control, eq. (31).
+    Smc,
+    /// SMC + RBF dead-zone estimator/compensator.
+    Rasmc,
+    /// Seed 002's discrete PD `−k_p eᵏ − k_d (eᵏ − eᵏ⁻¹)`.
+    DiscretePd,
+    /// Seed 002's saturated robust law `sat(K₁ x + K₂ f̂)`.
+    RobustSat,
+    /// Seed 002's actor–critic RBF control, eq. (20).
+    ActorCritic,
+}
+
+impl ControllerKind {
+    /// Every kind, in the order of the schema's documentation.
+    pub const ALL: [Self; 6] = [Self::Pd, Self::Smc, Self::Rasmc, Self::DiscretePd, Self::RobustSat, Self::ActorCritic];
+
+    /// Name as written in files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Pd => "pd",
+            Self::Smc => "smc",
+            Self::Rasmc => "rasmc",
+            Self::DiscretePd => "discrete_pd",
+            Self::RobustSat => "robust_sat",
+            Self::ActorCritic => "actor_critic",
+        }
+    }
+}
+
+/// `[controller.nominal]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NominalSpec {
+    /// Nominal rigid-body model.
+    pub plant: PlantSpec,
+    /// Nominal friction `F₀`.
+    pub friction: FrictionSpec,
+}
+
+/// `[controller.pd]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdSpec {
+    /// \[N·m/rad\] ≥ 0 per joint.
+    pub kp: Vec<f64>,
+    /// \[N·m·s/rad\] ≥ 0 per joint.
+    pub kd: Vec<f64>,
+    /// Add the nominal `G₀(q)`.
+    pub gravity_compensation: bool,
+}
+
+/// `[controller.sliding]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlidingSpec {
+    /// Surface slopes `c` [1/s] > 0 per joint.
+    pub c: Vec<f64>,
+    /// `K_g` ≥ 0 per joint.
+    pub kg: Vec<f64>,
+    /// `K_s` ≥ 0 per joint.
+    pub ks: Vec<f64>,
+    /// `sign` or `boundary_layer`.
+    pub switching: SwitchingKind,
+    /// Boundary-layer widths `φ` \[rad/s\] > 0 per joint (required for `boundary_layer`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary_layer: Option<Vec<f64>>,
+    /// `plus` (SPEC fix) or `as_printed` (`−K_s sgn(s)`).
+    pub switching_sign: SwitchingSignSpec,
+}
+
+/// Switching function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchingKind {
+    /// `sgn(s)`
+    Sign,
+    /// `sat(s/φ)`
+    BoundaryLayer,
+}
+
+/// Sign of the switching term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchingSignSpec {
+    /// `+ K_s sgn(s)`
+    Plus,
+    /// `− K_s sgn(s)`
+    AsPrinted,
+}
+
+impl From<SwitchingSignSpec> for SwitchingSign {
+    fn from(s: SwitchingSignSpec) -> Self {
+        match s {
+            SwitchingSignSpec::Plus => SwitchingSign::Plus,
+            SwitchingSignSpec::AsPrinted => SwitchingSign::AsPrinted,
+        }
+    }
+}
+
+/// `[controller.estimator]`: the RBF estimator/compensator pair, same layer layout for both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Node centres (command unit), 1..=32.
+    pub centres: Vec<f64>,
+    /// Width `b` > 0.
+    pub width: f64,
+    /// `two_b_squared` or `b_squared`.
+    pub width_convention: WidthConventionSpec,
+    /// Estimator gain `S` > 0 per joint.
+    pub s_gain: Vec<f64>,
+    /// Compensator gain `T` > 0 per joint.
+    pub t_gain: Vec<f64>,
+    /// Leakage `K1` ≥ 0.
+    pub k1: f64,
+    /// Cubic leakage `K2` ≥ 0.
+    pub k2: f64,
+    /// Initial estimator weights: one value for all joints or one per joint (0 on a joint without
+    /// a dead zone keeps its weights at zero, eq. 25: pure SMC there).
+    pub w_d0: PerJoint,
+    /// Initial compensator weights, as `w_d0`.
+    pub w_c0: PerJoint,
+    /// `joint` or `vector`: meaning of `‖s‖` in eq. (25).
+    pub s_norm: SNormSpec,
+    /// `matrix` (eq. 25 as printed: `‖Ŵ_C‖_F` of every joint's compensator weights) or `joint`
+    /// (each joint's own weight vector): meaning of `‖Ŵ_C‖` in eq. (25).
+    pub wc_norm: WcNormSpec,
+}
+
+/// `‖Ŵ_C‖` of eq. (25).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WcNormSpec {
+    /// `‖Ŵ_C‖_F` of the whole weight matrix (as printed).
+    Matrix,
+    /// This joint's weight vector.
+    Joint,
+}
+
+/// Gaussian denominator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WidthConventionSpec {
+    /// `2 b²`
+    TwoBSquared,
+    /// `b²`
+    BSquared,
+}
+
+/// `‖s‖` of eq. (25).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SNormSpec {
+    /// `|s_k|`
+    Joint,
+    /// `‖s‖₂`
+    Vector,
+}
+
+/// `[metrics]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// Convergence band \[rad\] > 0 (`convergence_time_s`).
+    pub band: f64,
+    /// Steady-state window start as a fraction of the duration, in [0, 1).
+    pub steady_state_start: f64,
+    /// Bands \[rad\] (each > 0, at most 4) whose convergence times `metrics.json` lists per joint
+    /// under `convergence` (default `[0.05, 0.02]`).
+    #[serde(default = "default_bands")]
+    pub bands: Vec<f64>,
+}
+
+fn default_bands() -> Vec<f64> {
+    vec![0.05, 0.02]
+}
+
+/// `[limits]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Stop as diverged when any `|q_j|` exceeds this \[rad\] > 0.
+    pub max_abs_q: f64,
+    /// Stop as diverged when any `|q̇_j|` exceeds this \[rad/s\] > 0.
+    pub max_abs_dq: f64,
+}

@@ -1,0 +1,480 @@
+//! Ranges and cross-field rules: the [`Validator`] every scenario kind builds its errors with.
+
+use super::*;
+use crate::discrete_control::{actor_critic, discrete_pd, robust_sat};
+use crate::signal::{JointSignals, Sine, SumOfSines};
+use crate::urdf::{ChainDescription, DhSpec, UrdfError, UrdfOptions};
+use dzlab_core::actuator::Friction;
+use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching};
+use dzlab_core::dynamics::chain::ChainModel;
+use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
+use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
+use dzlab_core::sensor::{Encoder, JointSensors, VelocitySource};
+use dzlab_core::{ParamError, Vector};
+
+/// Validation context: builds errors that name the file. Shared by every scenario kind (arms
+/// here and in [`crate::discrete_control`], study B in `teleop`, which adds its own checks in its
+/// own `impl Validator` block).
+pub(crate) struct Validator<'a> {
+    /// The source named in errors.
+    pub(crate) file: &'a str,
+}
+
+impl Validator<'_> {
+    pub(crate) fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
+        ScenarioError::Invalid {
+            file: self.file.into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// `switching = "boundary_layer"` without its widths.
+    pub(super) fn missing_boundary_layer(&self) -> ScenarioError {
+        self.invalid(
+            "controller.sliding.boundary_layer",
+            "missing",
+            "one width > 0 per joint for switching = \"boundary_layer\"",
+        )
+    }
+
+    pub(crate) fn param(&self, prefix: &str, e: ParamError) -> ScenarioError {
+        self.invalid(&format!("{prefix}.{}", e.field), e.value, e.allowed)
+    }
+
+    /// `field` has `len` entries where `n` (one per joint) are needed.
+    pub(crate) fn count_of(&self, field: &str, len: usize, n: usize) -> ScenarioError {
+        self.invalid(field, format!("{len} entries"), &format!("exactly {n} (one per joint)"))
+    }
+
+    pub(crate) fn positive(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
+        if x.is_finite() && x > 0.0 { Ok(()) } else { Err(self.invalid(field, x, "> 0 (finite)")) }
+    }
+
+    pub(crate) fn finite(&self, field: &str, x: f64) -> Result<(), ScenarioError> {
+        if x.is_finite() { Ok(()) } else { Err(self.invalid(field, x, "a finite number")) }
+    }
+
+    /// A per-joint vector with every entry finite and ≥ `min`.
+    pub(crate) fn joint_vec<const N: usize>(
+        &self,
+        field: &str,
+        xs: &[f64],
+        min: f64,
+        allowed: &str,
+    ) -> Result<Vector<N>, ScenarioError> {
+        Ok(Vector::<N>::from_column_slice(&self.joint_values(field, xs, min, allowed, N)?))
+    }
+
+    /// [`Self::joint_vec`] for `n` joints known at run time.
+    pub(crate) fn joint_values(
+        &self,
+        field: &str,
+        xs: &[f64],
+        min: f64,
+        allowed: &str,
+        n: usize,
+    ) -> Result<Vec<f64>, ScenarioError> {
+        if xs.len() != n {
+            return Err(self.count_of(field, xs.len(), n));
+        }
+        for (j, &x) in xs.iter().enumerate() {
+            if !(x.is_finite() && x >= min) {
+                return Err(self.invalid(&format!("{field}[{j}]"), x, allowed));
+            }
+        }
+        Ok(xs.to_vec())
+    }
+
+    pub(super) fn positive_vec<const N: usize>(&self, field: &str, xs: &[f64]) -> Result<Vector<N>, ScenarioError> {
+        let v = self.joint_vec::<N>(field, xs, 0.0, "> 0 (finite)")?;
+        match v.iter().position(|&x| x <= 0.0) {
+            Some(j) => Err(self.invalid(&format!("{field}[{j}]"), v[j], "> 0 (finite)")),
+            None => Ok(v),
+        }
+    }
+
+    /// A [`PerJoint`] value for `n` joints, every entry finite.
+    pub(super) fn per_joint(&self, field: &str, p: &PerJoint, n: usize) -> Result<Vec<f64>, ScenarioError> {
+        match p {
+            PerJoint::Each(v) if v.len() != n => return Err(self.count_of(field, v.len(), n)),
+            _ => {}
+        }
+        let out: Vec<f64> = (0..n).map(|j| p.get(j)).collect();
+        match out.iter().position(|x| !x.is_finite()) {
+            Some(j) => Err(self.invalid(&format!("{field}[{j}]"), out[j], "a finite number")),
+            None => Ok(out),
+        }
+    }
+
+    pub(super) fn plant(&self, prefix: &str, p: &PlantSpec) -> Result<TwoLinkArm, ScenarioError> {
+        match *p {
+            PlantSpec::TwoLink { m1, m2, l1, l2, g, g1_form } => {
+                let form = match g1_form {
+                    G1FormSpec::Standard => G1Form::Standard,
+                    G1FormSpec::AsPrinted => G1Form::AsPrinted,
+                };
+                TwoLinkArm::new(m1, m2, l1, l2, g, form).map_err(|e| self.param(prefix, e))
+            }
+            ref other => Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"two_link\"")),
+        }
+    }
+
+    /// A chain plant's description: the file (relative to the scenario's folder) read, its
+    /// armature and gravity replaced by the scenario's.
+    pub(super) fn sensors(&self, s: &SensorSpec) -> Result<JointSensors, ScenarioError> {
+        if !(1..=dzlab_core::sensor::MAX_WINDOW).contains(&s.velocity_window) {
+            return Err(self.invalid("sensor.velocity_window", s.velocity_window, "1 ..= 31 (samples)"));
+        }
+        let encoder = if s.ppr == 0 { Encoder::EXACT } else { Encoder::new(s.ppr, s.quadrature) };
+        let velocity = match s.velocity {
+            VelocitySpec::Exact => VelocitySource::Exact,
+            VelocitySpec::BackwardDifference => VelocitySource::BackwardDifference { window: s.velocity_window },
+        };
+        JointSensors::new(encoder, velocity, s.delay_samples).map_err(|e| self.param("sensor", e))
+    }
+
+    pub(super) fn plant_inertial(&self, prefix: &str, p: &PlantSpec) -> Result<TwoLinkInertial, ScenarioError> {
+        match *p {
+            PlantSpec::TwoLinkInertial { m1, m2, l1, l2, lc1, lc2, i1, i2, g } => {
+                TwoLinkInertial::new(m1, m2, l1, l2, lc1, lc2, i1, i2, g).map_err(|e| self.param(prefix, e))
+            }
+            ref other => Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"two_link_inertial\"")),
+        }
+    }
+
+    pub(super) fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
+        let (file, armature, gravity, urdf) = match p {
+            PlantSpec::Urdf { file, tip, inertia, armature, gravity } => {
+                (file, armature, gravity, Some((tip, *inertia)))
+            }
+            PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, None),
+            other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
+        };
+        let err = |message: String| ScenarioError::File {
+            file: self.file.into(),
+            field: format!("{prefix}.file"),
+            message: one_line(&message),
+        };
+        let (text, name) = read_relative(self.file, file).map_err(|e| err(e.to_string()))?;
+        // The joint count is bounded before anything beyond parsing (validation is O(n³) in time
+        // and O(n²) in memory: a file of 10⁵ joints would otherwise run out of memory).
+        let too_many = |n: usize| {
+            if n > MAX_HEAP_JOINTS {
+                Err(self.invalid(
+                    &format!("{prefix}.file"),
+                    format!("{file} with {n} joints"),
+                    &format!("at most {MAX_HEAP_JOINTS} movable joints"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let mut desc = if let Some((tip, inertia)) = urdf {
+            let options = UrdfOptions { tip: tip.clone(), inertia, ..UrdfOptions::default() };
+            ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
+                UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => ScenarioError::File {
+                    file: self.file.into(),
+                    field: format!("{prefix}.tip"),
+                    message: format!("{name}: {e}"),
+                },
+                e => err(format!("{name}: {e}")),
+            })?
+        } else {
+            let spec = DhSpec::parse(&text, &name).map_err(|e| err(format!("{name}: {e}")))?;
+            too_many(spec.links.len())?;
+            spec.description().map_err(|e| err(format!("{name}: {e}")))?
+        };
+        let n = desc.dof();
+        too_many(n)?;
+        if armature.len() != n {
+            return Err(self.invalid(
+                &format!("{prefix}.armature"),
+                format!("{} entries", armature.len()),
+                &format!("exactly {n} (one per joint of {})", name),
+            ));
+        }
+        for (j, &a) in armature.iter().enumerate() {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(self.invalid(&format!("{prefix}.armature[{j}]"), a, ">= 0 (kg m^2)"));
+            }
+        }
+        for (i, &g) in gravity.iter().enumerate() {
+            self.finite(&format!("{prefix}.gravity[{i}]"), g)?;
+        }
+        for w in &desc.warnings {
+            warn_once(&format!("warning: {}: {name}: {w}", self.file));
+        }
+        desc.armature = armature.clone();
+        desc.gravity = (*gravity).into();
+        Ok(desc)
+    }
+
+    /// The fixed-size model of a chain whose joint count is `N`.
+    pub(super) fn chain_model<const N: usize>(
+        &self,
+        prefix: &str,
+        d: &ChainDescription,
+    ) -> Result<ChainModel<N>, ScenarioError> {
+        d.model::<N>().map_err(|e| ScenarioError::File {
+            file: self.file.into(),
+            field: format!("{prefix}.file"),
+            message: e.to_string(),
+        })
+    }
+
+    pub(super) fn friction<const N: usize>(
+        &self,
+        prefix: &str,
+        f: &FrictionSpec,
+    ) -> Result<Friction<N>, ScenarioError> {
+        let (c, v) = self.friction_values(prefix, f, N)?;
+        let (c, v) = (Vector::<N>::from_column_slice(&c), Vector::<N>::from_column_slice(&v));
+        Friction::new(c.into(), v.into()).map_err(|e| self.param(prefix, e))
+    }
+
+    /// `(coulomb, viscous)` of a `[friction]` table for `n` joints, each ≥ 0.
+    pub(super) fn friction_values(
+        &self,
+        prefix: &str,
+        f: &FrictionSpec,
+        n: usize,
+    ) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
+        let c = self.joint_values(&format!("{prefix}.coulomb"), &f.coulomb, 0.0, ">= 0 (N m)", n)?;
+        let v = self.joint_values(&format!("{prefix}.viscous"), &f.viscous, 0.0, ">= 0 (N m s/rad)", n)?;
+        Ok((c, v))
+    }
+
+    pub(crate) fn signals<const N: usize>(
+        &self,
+        prefix: &str,
+        s: &[SignalSpec],
+    ) -> Result<JointSignals<N>, ScenarioError> {
+        let mut list = self.signal_list(prefix, s, N)?.into_iter();
+        Ok(JointSignals(core::array::from_fn(|_| list.next().expect("one signal per joint"))))
+    }
+
+    /// One validated sum of sines per joint, for `n` joints.
+    pub(crate) fn signal_list(
+        &self,
+        prefix: &str,
+        s: &[SignalSpec],
+        n: usize,
+    ) -> Result<Vec<SumOfSines>, ScenarioError> {
+        if s.len() != n {
+            return Err(self.count_of(prefix, s.len(), n));
+        }
+        let mut out = Vec::with_capacity(n);
+        for (j, sig) in s.iter().enumerate() {
+            self.finite(&format!("{prefix}[{j}].offset"), sig.offset)?;
+            let mut terms = Vec::with_capacity(sig.sines.len());
+            for (i, t) in sig.sines.iter().enumerate() {
+                let p = format!("{prefix}[{j}].sines[{i}]");
+                self.finite(&format!("{p}.amplitude"), t.amplitude)?;
+                self.finite(&format!("{p}.omega"), t.omega)?;
+                self.finite(&format!("{p}.phase"), t.phase)?;
+                terms.push(Sine { amplitude: t.amplitude, omega: t.omega, phase: t.phase });
+            }
+            out.push(SumOfSines { offset: sig.offset, terms });
+        }
+        Ok(out)
+    }
+
+    pub(super) fn controller<const N: usize, M: Manipulator<N> + Copy>(
+        &self,
+        c: &ControllerSpec,
+        dt: f64,
+        model: M,
+    ) -> Result<AnyController<N, M>, ScenarioError> {
+        let friction = self.friction::<N>("controller.nominal.friction", &c.nominal.friction)?;
+        let nominal = NominalModel { model, friction };
+        let kind = c.kind.as_str();
+        let missing = |section: &str| {
+            self.invalid(&format!("controller.{section}"), "missing", &format!("a table for kind = \"{kind}\""))
+        };
+        // Each kind's tables; any other table present is an error naming it.
+        let present = [
+            ("pd", c.pd.is_some()),
+            ("sliding", c.sliding.is_some()),
+            ("estimator", c.estimator.is_some()),
+            ("discrete_pd", c.discrete_pd.is_some()),
+            ("actor", c.actor.is_some()),
+            ("critic", c.critic.is_some()),
+            ("learning", c.learning.is_some()),
+            ("robust", c.robust.is_some()),
+        ];
+        let used: &[&str] = match c.kind {
+            ControllerKind::Pd => &["pd"],
+            ControllerKind::Smc => &["sliding"],
+            ControllerKind::Rasmc => &["sliding", "estimator"],
+            ControllerKind::DiscretePd => &["discrete_pd"],
+            ControllerKind::RobustSat => &["robust"],
+            ControllerKind::ActorCritic => &["discrete_pd", "actor", "critic", "learning"],
+        };
+        if let Some((t, _)) = present.iter().find(|(t, p)| *p && !used.contains(t)) {
+            return Err(self.invalid(&format!("controller.{t}"), "a table", &format!("absent for kind = \"{kind}\"")));
+        }
+        let model_only =
+            matches!(c.kind, ControllerKind::DiscretePd | ControllerKind::RobustSat | ControllerKind::ActorCritic);
+        if model_only && friction != Friction::NONE {
+            return Err(self.invalid(
+                "controller.nominal.friction",
+                "non-zero",
+                &format!("zero coulomb and viscous for kind = \"{kind}\" (it uses the rigid-body model only)"),
+            ));
+        }
+        match c.kind {
+            ControllerKind::Pd => {
+                let p = c.pd.as_ref().ok_or_else(|| missing("pd"))?;
+                let kp = self.joint_vec::<N>("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
+                let kd = self.joint_vec::<N>("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
+                let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model))
+                    .map_err(|e| self.param("controller.pd", e))?;
+                Ok(AnyController::Pd(pd))
+            }
+            ControllerKind::Smc => {
+                let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
+                Ok(AnyController::Smc(Smc { law: self.sliding::<N, M>(s, nominal)? }))
+            }
+            ControllerKind::Rasmc => {
+                let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
+                let law = self.sliding::<N, M>(s, nominal)?;
+                let e = c.estimator.as_ref().ok_or_else(|| missing("estimator"))?;
+                let conv = match e.width_convention {
+                    WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+                    WidthConventionSpec::BSquared => WidthConvention::BSquared,
+                };
+                let layer =
+                    RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| self.param("controller.estimator", e))?;
+                let sg = self.positive_vec::<N>("controller.estimator.s_gain", &e.s_gain)?;
+                let tg = self.positive_vec::<N>("controller.estimator.t_gain", &e.t_gain)?;
+                let wd = self.per_joint("controller.estimator.w_d0", &e.w_d0, N)?;
+                let wc = self.per_joint("controller.estimator.w_c0", &e.w_c0, N)?;
+                let nn: [DeadZoneNn; N] = core::array::from_fn(|j| DeadZoneNn {
+                    estimator: layer,
+                    compensator: layer,
+                    s_gain: sg[j],
+                    t_gain: tg[j],
+                    k1: e.k1,
+                    k2: e.k2,
+                    w_d0: wd[j],
+                    w_c0: wc[j],
+                });
+                let s_norm = match e.s_norm {
+                    SNormSpec::Joint => SNorm::Joint,
+                    SNormSpec::Vector => SNorm::Vector,
+                };
+                let wc_norm = match e.wc_norm {
+                    WcNormSpec::Matrix => WcNorm::Matrix,
+                    WcNormSpec::Joint => WcNorm::Joint,
+                };
+                let r = Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
+                Ok(AnyController::Rasmc(r))
+            }
+            ControllerKind::DiscretePd => {
+                let s = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
+                Ok(AnyController::DiscretePd(discrete_pd::<N>(self, s)?))
+            }
+            ControllerKind::RobustSat => {
+                let r = c.robust.as_ref().ok_or_else(|| missing("robust"))?;
+                Ok(AnyController::RobustSat(robust_sat::<N, M>(self, r, dt, model)?))
+            }
+            ControllerKind::ActorCritic => {
+                let pd = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
+                let a = c.actor.as_ref().ok_or_else(|| missing("actor"))?;
+                let cr = c.critic.as_ref().ok_or_else(|| missing("critic"))?;
+                let l = c.learning.as_ref().ok_or_else(|| missing("learning"))?;
+                Ok(AnyController::ActorCritic(Box::new(actor_critic::<N, M>(self, pd, a, cr, l, dt, model)?)))
+            }
+        }
+    }
+
+    pub(super) fn sliding<const N: usize, M: Manipulator<N>>(
+        &self,
+        s: &SlidingSpec,
+        nominal: NominalModel<N, M>,
+    ) -> Result<SlidingModeLaw<N, M>, ScenarioError> {
+        let c = self.positive_vec::<N>("controller.sliding.c", &s.c)?;
+        let kg = self.joint_vec::<N>("controller.sliding.kg", &s.kg, 0.0, ">= 0")?;
+        let ks = self.joint_vec::<N>("controller.sliding.ks", &s.ks, 0.0, ">= 0")?;
+        let switching = match (s.switching, &s.boundary_layer) {
+            (SwitchingKind::Sign, _) => Switching::Sign,
+            (SwitchingKind::BoundaryLayer, Some(phi)) => {
+                Switching::BoundaryLayer(self.positive_vec::<N>("controller.sliding.boundary_layer", phi)?)
+            }
+            (SwitchingKind::BoundaryLayer, None) => return Err(self.missing_boundary_layer()),
+        };
+        let law =
+            SlidingModeLaw { surface: SlidingSurface { c }, kg, ks, switching, sign: s.switching_sign.into(), nominal };
+        law.validate().map_err(|e| self.param("controller.sliding", e))?;
+        Ok(law)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const V: Validator<'static> = Validator { file: "dir/f.toml" };
+
+    #[test]
+    pub(super) fn range_errors_are_one_line_naming_file_field_and_range() {
+        assert_eq!(
+            V.positive("timing.control_period", 0.0).unwrap_err().to_string(),
+            "dir/f.toml: `timing.control_period` = 0: allowed > 0 (finite)"
+        );
+        assert!(V.positive("duration", 1e-9).is_ok());
+        assert_eq!(
+            V.positive("duration", f64::INFINITY).unwrap_err().to_string(),
+            "dir/f.toml: `duration` = inf: must be finite (allowed > 0)"
+        );
+        assert_eq!(
+            V.finite("initial.q", f64::NAN).unwrap_err().to_string(),
+            "dir/f.toml: `initial.q` = NaN: must be finite"
+        );
+        assert_eq!(
+            V.joint_values("controller.pd.kp", &[1.0, -1.0], 0.0, ">= 0", 2).unwrap_err().to_string(),
+            "dir/f.toml: `controller.pd.kp[1]` = -1: allowed >= 0"
+        );
+        assert_eq!(
+            V.joint_values("controller.pd.kp", &[1.0, 2.0, 3.0], 0.0, ">= 0", 2).unwrap_err().to_string(),
+            "dir/f.toml: `controller.pd.kp` = 3 entries: allowed exactly 2 (one per joint)"
+        );
+        assert_eq!(V.joint_vec::<2>("controller.pd.kp", &[1.0, 0.0], 0.0, ">= 0").unwrap(), Vector::<2>::new(1.0, 0.0));
+        assert_eq!(
+            V.positive_vec::<2>("plant.armature", &[1.0, 0.0]).unwrap_err().to_string(),
+            "dir/f.toml: `plant.armature[1]` = 0: allowed > 0 (finite)"
+        );
+        assert_eq!(V.per_joint("x", &PerJoint::All(2.5), 3).unwrap(), vec![2.5; 3]);
+        assert_eq!(
+            V.per_joint("x", &PerJoint::Each(vec![1.0]), 3).unwrap_err().to_string(),
+            "dir/f.toml: `x` = 1 entries: allowed exactly 3 (one per joint)"
+        );
+    }
+
+    /// A built-in scenario with `set` applied, loaded (parse, validate, build): the error's text.
+    pub(super) fn load_error(set: &str) -> String {
+        let text = crate::builtin::get("scenarios/ffsgr_pd.toml").unwrap();
+        Scenario::from_toml_str(text, "s/ffsgr_pd.toml", &[set.to_string()]).unwrap_err().to_string()
+    }
+
+    #[test]
+    pub(super) fn scenario_ranges_are_checked_with_one_line_errors() {
+        let text = crate::builtin::get("scenarios/ffsgr_pd.toml").unwrap();
+        Scenario::from_toml_str(text, "s/ffsgr_pd.toml", &[]).expect("the built-in file is valid");
+        for (set, want) in [
+            ("sensor.delay_samples=64", "s/ffsgr_pd.toml: `sensor.delay_samples` = 64: allowed 0 ..= 63"),
+            ("timing.control_period=-0.001", "s/ffsgr_pd.toml: `timing.control_period` = -0.001: allowed > 0 (finite)"),
+            (
+                "controller.pd.kp=[180.0]",
+                "s/ffsgr_pd.toml: `controller.pd.kp` = 1 entries: allowed exactly 2 (one per joint)",
+            ),
+            ("limits.max_abs_q=0.0", "s/ffsgr_pd.toml: `limits.max_abs_q` = 0: allowed > 0 (finite)"),
+        ] {
+            let e = load_error(set);
+            assert_eq!(e, want, "--set {set}");
+            assert!(!e.contains('\n'));
+        }
+    }
+}

@@ -175,16 +175,40 @@ fn kind_position(text: &str, table: &str) -> Option<(usize, usize)> {
 mod tests {
     use super::*;
 
-    /// The plant kinds listed here are the ones the arm loader's `[plant]` takes (a tag it does
-    /// not know fails as `unknown variant`), and the controller names round-trip through serde.
+    /// The tags serde lists for an unknown variant of `T` (`expected `a` or `b``, `expected one
+    /// of `a`, `b`, `c``), in order.
+    fn serde_tags<T: serde::de::DeserializeOwned + std::fmt::Debug>(toml: &str) -> Vec<String> {
+        let e = toml::from_str::<T>(toml).unwrap_err().to_string();
+        let list = e.split("unknown variant `nope`, expected ").nth(1).unwrap_or_else(|| panic!("no tag list in {e}"));
+        let list = list.lines().next().unwrap().trim_start_matches("one of ");
+        list.split(", ").flat_map(|t| t.split(" or ")).map(|t| t.trim().trim_matches('`').to_string()).collect()
+    }
+
+    /// The plant kinds listed here are exactly the arm loader's `[plant]` tags (less
+    /// `same_as_plant`, which only `[controller.nominal] plant` takes), and the controller name
+    /// lists are exactly their schemas' tags, in order, each round-tripping through serde.
     #[test]
     fn the_kind_lists_are_the_schemas() {
+        let plants = serde_tags::<crate::scenario::PlantSpec>("kind = \"nope\"");
+        let mut expected: Vec<String> = ARM_PLANTS.iter().map(|k| k.to_string()).collect();
+        expected.push("same_as_plant".into());
+        assert_eq!(plants, expected);
         for k in ARM_PLANTS {
             let e = toml::from_str::<crate::scenario::PlantSpec>(&format!("kind = \"{k}\"")).unwrap_err().to_string();
             assert!(!e.contains("unknown variant"), "{k}: {e}");
         }
-        let e = toml::from_str::<crate::scenario::PlantSpec>("kind = \"nope\"").unwrap_err().to_string();
-        assert!(e.contains("unknown variant"), "{e}");
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Arm {
+            kind: crate::scenario::ControllerKind,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Rig {
+            kind: crate::teleop::RigControllerKind,
+        }
+        assert_eq!(serde_tags::<Arm>("kind = \"nope\""), arm_controllers().to_vec());
+        assert_eq!(serde_tags::<Rig>("kind = \"nope\""), rig_controllers().to_vec());
         for k in crate::scenario::ControllerKind::ALL {
             let v: crate::scenario::ControllerKind = toml::Value::String(k.as_str().into()).try_into().unwrap();
             assert_eq!(v, k);

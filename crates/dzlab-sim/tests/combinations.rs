@@ -166,9 +166,22 @@ fn the_sensor_stage_is_on_the_signal_path() {
         let (r, ri) = (m.joints[j].rms_error, mi.joints[j].rms_error);
         assert!((r - ri).abs() < 0.2 * ri, "joint {}: rms {r} vs ideal {ri}", j + 1);
     }
-    // The first two samples act on the initial measurement (the delay line's contents).
-    let u = out.trace.column("u_1");
-    assert!(u[0].is_finite() && u[1].is_finite());
+    // The first two samples act on the initial measurement (the delay line's contents): with
+    // exact measurements and `delay_samples = d`, sample k sees the state of sample k - d, and
+    // samples 0 .. d the initial state. A plant pushed differently from t = 0 on (1 N m more on
+    // joint 2) moves away from the first run after the first sample, so its commands equal the
+    // first run's up to sample d (which sees the state of sample 0) and differ from sample d + 1
+    // on: from sample 1 without delay, from sample 3 with 2 samples of delay.
+    for d in [0usize, 2] {
+        let delay = format!("sensor.delay_samples={d}");
+        let (a, _) = run("ffsgr_pd.toml", &t, &["duration=0.01", &delay]);
+        let (b, _) = run("ffsgr_pd.toml", &t, &["duration=0.01", &delay, "disturbance[1].offset=1.0"]);
+        let first_difference = |c: &str| a.column(c).iter().zip(&b.column(c)).position(|(x, y)| x != y);
+        for c in ["u_1", "u_2"] {
+            assert_eq!(first_difference(c), Some(d + 1), "{c}, delay {d}");
+        }
+        assert_eq!(first_difference("q_2"), Some(1), "the pushed plant moves away after sample 0");
+    }
     // Bad settings name the field.
     let file = path("ffsgr_pd.toml").display().to_string();
     let e = Scenario::from_toml_str(&toml::to_string(&t).unwrap(), &file, &["sensor.delay_samples=64".into()])

@@ -181,9 +181,21 @@ pub struct StreamOptions {
 /// sample ([`dzlab_sim::Termination::Interrupted`]; the files then hold the run up to it). The
 /// returned [`Finished`]'s trace is the bounded plot copy when `opts.plot_rows`, else empty.
 pub fn execute_streamed(scenario: Scenario, file: &str, dir: Option<&Path>, opts: &StreamOptions) -> Result<Finished> {
+    let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    execute_built(scenario, &built, file, dir, opts)
+}
+
+/// [`execute_streamed`] of a scenario already built: `built` is `scenario.build_arm(file)` (so a
+/// command that built it to check it does not build it again).
+fn execute_built(
+    scenario: Scenario,
+    built: &dzlab_sim::scenario::AnyBuilt,
+    file: &str,
+    dir: Option<&Path>,
+    opts: &StreamOptions,
+) -> Result<Finished> {
     use dzlab_sim::engine::{Observer, StopAfter};
     use dzlab_sim::metrics::OnlineMetrics;
-    let built = scenario.build_arm(file).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sim = *built.sim();
     if let Some(max) = opts.max_output_gb.filter(|_| dir.is_some()) {
         stream::check_size(file, sim.periods, built.columns().len(), &scenario.output, 1, max)?;
@@ -351,16 +363,17 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
         }
         dzlab_sim::ScenarioKind::Arm => {}
     }
-    let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // Parsed, then validated by building it (what `Scenario::from_toml_str` does), built once: the
+    // built scenario is both the size check's and the run's.
+    let sc: Scenario = dzlab_sim::scenario::parse_toml(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
     // A bounded in-memory copy of the trace (plots, and report.html's pose animation) even with --no-plots.
     let opts = StreamOptions { max_output_gb: None, plot_rows: true, progress: true };
     // Refuse an oversized run before touching the folder.
-    {
-        let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
-        stream::check_size(&file, built.sim().periods, built.columns().len(), &sc.output, 1, max_output_gb)?;
-    }
+    stream::check_size(&file, built.sim().periods, built.columns().len(), &sc.output, 1, max_output_gb)?;
     let od = stream::OutDir::begin(out)?;
-    let f = execute_streamed(sc, &file, Some(out), &opts)?;
+    let f = execute_built(sc, &built, &file, Some(out), &opts)?;
+    drop(built); // freed before the plots and the report, as when execute_streamed owned it
     if let Some(w) = f.loop_check.and_then(|c| c.warning()) {
         eprintln!("warning: {file}: {w}");
     }

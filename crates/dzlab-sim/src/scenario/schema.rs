@@ -171,9 +171,10 @@ pub enum PlantSpec {
         /// \[m/s²\] ≥ 0
         g: f64,
     },
-    /// A chain from a URDF file (see [`crate::urdf`]), 1 to [`MAX_CHAIN_JOINTS`] movable joints.
+    /// A chain from a URDF file (see [`crate::urdf`]), 1 to [`MAX_CHAIN_JOINTS`](super::MAX_CHAIN_JOINTS)
+    /// movable joints.
     Urdf {
-        /// URDF path, relative to the scenario file's folder ([`resolve_relative`]).
+        /// URDF path, relative to the scenario file's folder ([`resolve_relative`](super::resolve_relative)).
         file: String,
         /// Tool link (for Cartesian references, the tool's Jacobian and pose): any link or fixed
         /// frame that moves. Optional; absent = the end of the unique longest chain (an error
@@ -196,7 +197,7 @@ pub enum PlantSpec {
     },
     /// A chain from a DH table in TOML (see [`crate::urdf::DhSpec`]).
     Dh {
-        /// DH file path, relative to the scenario file's folder ([`resolve_relative`]).
+        /// DH file path, relative to the scenario file's folder ([`resolve_relative`](super::resolve_relative)).
         file: String,
         /// Armature per joint \[kg·m²\] ≥ 0.
         armature: Vec<f64>,

@@ -22,9 +22,10 @@ pub const EVERY: usize = 256;
 
 /// The flag itself, for a signal handler that sets it (`signal_hook::flag::register`).
 pub fn shared() -> &'static Arc<AtomicBool> {
-    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
 }
+
+static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
 /// Asks every run in the process to stop at its next check.
 pub fn request() {
@@ -34,13 +35,16 @@ pub fn request() {
 /// Withdraws the request (a front end that has turned it into its own error, so that its next
 /// call runs).
 pub fn clear() {
-    shared().store(false, Ordering::Relaxed);
+    if let Some(f) = FLAG.get() {
+        f.store(false, Ordering::Relaxed);
+    }
 }
 
-/// Whether a stop was requested.
+/// Whether a stop was requested. Never allocates: a flag not made yet was never set (a run's
+/// first read must not be its one allocation, `tests/engine_no_alloc.rs`).
 #[inline]
 pub fn requested() -> bool {
-    shared().load(Ordering::Relaxed)
+    FLAG.get().is_some_and(|f| f.load(Ordering::Relaxed))
 }
 
 /// Whether the loop at sample `k` should stop: every [`EVERY`]-th sample, the flag.

@@ -1,6 +1,6 @@
 //! # Closed-loop replay of a servo log
 //!
-//! Simulates the servo bench of a [`ServoLog`]: a pendulum (point mass `m` at `l`, angle 0 =
+//! Simulates the servo bench of a [`ServoLog`](crate::servo_log::ServoLog): a pendulum (point mass `m` at `l`, angle 0 =
 //! hanging down, gravity torque `τ_e = −m g l sin(q + q₀)`, inertia `m l² + J_a`) driven by a
 //! [`ServoModel`]: its firmware loop turns the log's goal angle and the **simulated** angle into
 //! a voltage ([`ServoFirmware`]; `torque_enable = false` opens the bridge), the [`DcMotor`] turns

@@ -56,7 +56,9 @@ CHILD = textwrap.dedent(
         "run": long.run,
         "sweep": lambda: dzlab.sweep(long, vary={"plant.m2": [1.5, 2.0, 2.5, 3.0]}),
         "montecarlo": lambda: dzlab.montecarlo(long, draws=8, seed=1, dist=dist),
-        "reproduce": lambda: dzlab.reproduce("ffsgr", out=os.environ["DZLAB_TEST_OUT"]),
+        # Study A with 60-s runs: uninterrupted it outlasts the 0.3-s timer on an idle machine too
+        # (the study as built in takes about 0.3 s, so the timer could fire after it returned).
+        "reproduce": lambda: dzlab.reproduce("ffsgr", out=os.environ["DZLAB_TEST_OUT"], set={"duration": 60.0}),
         # Study C: 3.7 s uninterrupted.
         "reproduce_ac": lambda: dzlab.reproduce("actor-critic", out=os.environ["DZLAB_TEST_OUT"]),
         "identify": lambda: dzlab.identify(*LOG),
@@ -123,8 +125,15 @@ def test_ctrl_c_during_reproduce_and_identify(tmp_path: Path) -> None:
     # identification's RLS loop: the bound holds for them as for run.
     calls = ("reproduce_ac", "identify", "reproduce")
     check(child(tmp_path, False, *calls), calls)
-    # An interrupted study leaves no folder it created.
-    assert not (tmp_path / "out").exists()
+    # An interrupted study never looks complete: stopped before it wrote anything, it leaves no
+    # folder it created; stopped after (the interrupt's timing decides), the folder's manifest
+    # lists what it wrote and says complete: false, and no report.json claims a finished study.
+    out = tmp_path / "out"
+    if out.exists():
+        m = json.loads((out / "manifest.json").read_text())
+        assert m["complete"] is False, m
+        assert all((out / f).is_file() for f in m["files"]), m
+        assert not (out / "report.json").exists()
 
 
 def test_no_work_thread_left_after_an_interrupted_run(tmp_path: Path) -> None:

@@ -33,24 +33,26 @@ use std::{env, fs, path::Path, path::PathBuf, process};
 mod double {
     use super::{BuildError, Loaded};
     use dzlab_core as dz;
-    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec};
+    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec};
 
     include!("build/emit.rs");
 
-    /// The controller of a scenario built in `f64`.
+    /// The controller of a scenario built in `f64` (`spec`: its `[controller]`, whose RASMC
+    /// variant carries the `[controller.estimator]` the layer arguments are read from).
     pub fn loaded(
         path: &str,
         built: Built,
-        est: Option<&EstimatorSpec>,
+        spec: &ControllerSpec,
     ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period;
-        let ctrl = match built.controller {
-            AnyController::Rasmc(ctrl) => ctrl,
-            AnyController::Pd(pd) => return Ok(Loaded::Pd(pd, period)),
-            _ => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
-        };
-        let layers = rasmc_layers(&ctrl, est.expect("a validated RASMC has [controller.estimator]"));
-        Ok(Loaded::Rasmc(Box::new(ctrl), layers))
+        match (built.controller, spec) {
+            (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc { estimator, .. }) => {
+                let layers = rasmc_layers(&ctrl, estimator);
+                Ok(Loaded::Rasmc(Box::new(ctrl), layers))
+            }
+            (AnyController::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
+            _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+        }
     }
 }
 
@@ -58,8 +60,8 @@ mod double {
 mod single {
     use super::{BuildError, Loaded};
     use dzlab_core_f32 as dz;
-    use dzlab_sim::precision::Single;
-    use dzlab_sim::scenario::{AnyController, Built, EstimatorSpec};
+    use dzlab_sim::precision::{Precision, Single};
+    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec};
 
     include!("build/emit.rs");
 
@@ -67,21 +69,20 @@ mod single {
     pub fn loaded(
         path: &str,
         built: Built,
-        est: Option<&EstimatorSpec>,
+        spec: &ControllerSpec,
     ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period as Real;
         let AnyController::Single(single) = built.controller else {
-            unreachable!("a scenario with precision = \"f32\" builds a Single controller")
+            return Err(BuildError::Precision { file: path.into(), scenario: spec.precision(), build: Precision::F32 });
         };
-        let ctrl = match single.inner {
-            Single::Rasmc(ctrl) => ctrl,
-            Single::Pd(pd) => return Ok(Loaded::Pd(pd, period)),
-            Single::Smc(_) | Single::ChainPd(_) | Single::ChainSmc(_) | Single::ChainRasmc(_) => {
-                return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() });
+        match (single.inner, spec) {
+            (Single::Rasmc(ctrl), ControllerSpec::Rasmc { estimator, .. }) => {
+                let layers = rasmc_layers(&ctrl, estimator);
+                Ok(Loaded::Rasmc(ctrl, layers))
             }
-        };
-        let layers = rasmc_layers(&ctrl, est.expect("a validated RASMC has [controller.estimator]"));
-        Ok(Loaded::Rasmc(ctrl, layers))
+            (Single::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
+            _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+        }
     }
 }
 
@@ -122,19 +123,18 @@ fn fail(message: &str) -> ! {
 /// by the very calls written, which must equal the simulator's controller bit for bit.
 fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
     let scenario = Scenario::load(Path::new(path), &[])?;
-    if scenario.controller.precision != precision {
+    if scenario.controller.precision() != precision {
         return Err(BuildError::Precision {
             file: path.into(),
-            scenario: scenario.controller.precision,
+            scenario: scenario.controller.precision(),
             build: precision,
         });
     }
     let built = scenario.build(path)?;
-    let est = scenario.controller.estimator.as_ref();
     let unrebuildable = || BuildError::Rebuild { file: path.into() };
     macro_rules! emit {
         ($m:ident) => {
-            match $m::loaded(path, built, est)? {
+            match $m::loaded(path, built, &scenario.controller)? {
                 Loaded::Rasmc(ctrl, layers) => {
                     if $m::rebuild(&ctrl, &layers).as_ref() != Ok(&*ctrl) {
                         return Err(unrebuildable());

@@ -11,7 +11,7 @@
 //! - a top-level `study` key (study C's files before they joined the schema) or `[mode]` table
 //!   (study B's before) is an error that says how to write the file now.
 
-use crate::scenario::{ScenarioError, parse_toml};
+use crate::scenario::{Document, ScenarioError};
 use std::path::Path;
 
 /// `[plant] kind` of study B's rig.
@@ -48,7 +48,12 @@ impl ScenarioKind {
     /// The kind of a scenario text (`file` names it in errors). A TOML syntax error is reported
     /// here, with its position.
     pub fn detect(text: &str, file: &str) -> Result<Self, ScenarioError> {
-        let table: toml::Table = parse_toml(text, file, &[])?;
+        Self::of(&Document::parse(text, file)?)
+    }
+
+    /// The kind of a parsed scenario file (its positions give the `line:col` of a wrong `kind`).
+    pub fn of(doc: &Document) -> Result<Self, ScenarioError> {
+        let (text, file, table) = (doc.text(), doc.file(), doc.table());
         if let Some(v) = table.get("study") {
             return Err(ScenarioError::Invalid {
                 file: file.into(),

@@ -187,7 +187,7 @@ fn snake(dir: &Path, n: usize, controller: &str) -> PathBuf {
         list("0.0"),
         list("0.0"),
     ));
-    if controller == "smc" {
+    if controller == "smc" || controller == "rasmc" {
         s.push_str(&format!(
             "[controller.sliding]\nc = {}\nkg = {}\nks = {}\nswitching = \"boundary_layer\"\nboundary_layer = {}\nswitching_sign = \"plus\"\n",
             list("20.0"),
@@ -195,6 +195,14 @@ fn snake(dir: &Path, n: usize, controller: &str) -> PathBuf {
             list("0.01"),
             list("0.1")
         ));
+        if controller == "rasmc" {
+            s.push_str(&format!(
+                "[controller.estimator]\ncentres = [-1.0, 0.0, 1.0]\nwidth = 1.0\nwidth_convention = \"two_b_squared\"\n\
+                 s_gain = {}\nt_gain = {}\nk1 = 0.001\nk2 = 0.001\nw_d0 = 0.0\nw_c0 = 0.0\ns_norm = \"joint\"\nwc_norm = \"matrix\"\n",
+                list("1.0"),
+                list("1.0")
+            ));
+        }
     } else {
         s.push_str(&format!(
             "[controller.pd]\nkp = {}\nkd = {}\ngravity_compensation = true\n",

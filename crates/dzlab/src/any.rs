@@ -36,10 +36,15 @@ pub fn prepare(path: &Path, set: &[String]) -> Result<Prepared> {
 pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared> {
     let e = |e: dzlab_sim::ScenarioError| anyhow!("{e}");
     let file = path.display().to_string();
-    Ok(match ScenarioKind::detect(text, &file).map_err(e)? {
-        ScenarioKind::Arm => Prepared::Arm(Scenario::from_toml_str(text, &file, set).map_err(e)?),
+    let doc = dzlab_sim::scenario::Document::parse(text, &file).map_err(e)?;
+    Ok(match ScenarioKind::of(&doc).map_err(e)? {
+        ScenarioKind::Arm => {
+            let sc: Scenario = doc.deserialize(set).map_err(e)?;
+            sc.build_arm(&file).map_err(e)?;
+            Prepared::Arm(sc)
+        }
         ScenarioKind::Teleop => {
-            let sc = TeleopScenario::from_toml_str(text, &file, set).map_err(e)?;
+            let sc: TeleopScenario = doc.deserialize(set).map_err(e)?;
             sc.build(path).map_err(e)?;
             Prepared::Teleop(sc, path.to_path_buf())
         }

@@ -342,14 +342,21 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 /// run at the next control sample: the files are finished and the exit status is 130.
 pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_gb: f64) -> Result<ExitCode> {
     let file = path.display().to_string();
-    let text = any::scenario_text(path)?;
-    match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
+    // The file is parsed once ([`Document`]): the kind, the scenario and its build come from it.
+    let text = dzlab_sim::file::read_scenario(path).with_context(|| format!("{file}: cannot read"))?;
+    let e = |e: dzlab_sim::ScenarioError| anyhow::anyhow!("{e}");
+    let mut doc = dzlab_sim::scenario::Document::parse(&text, &file).map_err(e)?;
+    doc.take(montecarlo::TABLE);
+    match dzlab_sim::ScenarioKind::of(&doc).map_err(e)? {
         dzlab_sim::ScenarioKind::Teleop => {
+            let sc: dzlab_sim::teleop::TeleopScenario = doc.deserialize(set).map_err(e)?;
+            let b = sc.build(path).map_err(e)?;
             // Study B's run is held in memory: refuse one too long before it starts.
-            let (periods, cols, output) = any::prepare_text(path, &text, set)?.trace_shape(&file)?;
-            stream::check_size_of(&file, periods, cols, &output, 1, max_output_gb, false)?;
+            let stage1 = matches!(b.mode, dzlab_sim::teleop::BuiltMode::Identification { .. });
+            let cols = dzlab_sim::teleop::run::columns(stage1).len();
+            stream::check_size_of(&file, b.periods, cols, &Default::default(), 1, max_output_gb, false)?;
             let od = stream::OutDir::begin(out)?;
-            let result = teleop_cli::run(path, out, set, plots);
+            let result = teleop_cli::run(path, &sc, &b, out, plots);
             od.finish(result.is_ok() && !stream::interrupted())?;
             if result.is_ok() {
                 stream::print_outputs(out);
@@ -364,10 +371,10 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
         }
         dzlab_sim::ScenarioKind::Arm => {}
     }
-    // Parsed, then validated by building it (what `Scenario::from_toml_str` does), built once: the
-    // built scenario is both the size check's and the run's.
-    let sc: Scenario = dzlab_sim::scenario::parse_toml(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // Parsed once, then validated by building it (what `Scenario::from_toml_str` does), built
+    // once: the built scenario is both the size check's and the run's.
+    let sc: Scenario = doc.deserialize(set).map_err(e)?;
+    let built = sc.build_arm(&file).map_err(e)?;
     // A bounded in-memory copy of the trace (plots, and report.html's pose animation) even with --no-plots.
     let opts = StreamOptions { max_output_gb: None, plot_rows: true, progress: true };
     // Refuse an oversized run before touching the folder.

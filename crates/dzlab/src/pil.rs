@@ -562,18 +562,7 @@ fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::B
 }
 
 fn names_and_preview(c: &AnyController) -> (&'static [&'static str], usize) {
-    fn of<C: Controller<N>>(k: &C) -> (&'static [&'static str], usize) {
-        (k.diagnostic_names(), k.preview_samples())
-    }
-    match c {
-        AnyController::Pd(k) => of(k),
-        AnyController::Smc(k) => of(k),
-        AnyController::Rasmc(k) => of(k),
-        AnyController::DiscretePd(k) => of(k),
-        AnyController::RobustSat(k) => of(k),
-        AnyController::ActorCritic(k) => of(k.as_ref()),
-        AnyController::Single(k) => of(k.as_ref()),
-    }
+    (c.diagnostic_names(), c.preview_samples())
 }
 
 /// Where the link goes.
@@ -804,7 +793,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         Target::Qemu { firmware, qemu } => {
             let elf = match firmware {
                 Some(f) => f.clone(),
-                None => build_firmware(&resolved, sc.controller.precision)?,
+                None => build_firmware(&resolved, sc.controller.precision())?,
             };
             let (_qemu, sock) = Qemu::start(qemu, &elf)?;
             // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
@@ -923,15 +912,7 @@ pub fn serve_udp(
     idle_exit: Option<Duration>,
     stop: &dyn Fn() -> bool,
 ) -> Result<dzlab_wire::LinkStats> {
-    match &built.controller {
-        AnyController::Pd(k) => serve_with(k, socket, deadline, idle_exit, stop),
-        AnyController::Smc(k) => serve_with(k, socket, deadline, idle_exit, stop),
-        AnyController::Rasmc(k) => serve_with(k, socket, deadline, idle_exit, stop),
-        AnyController::DiscretePd(k) => serve_with(k, socket, deadline, idle_exit, stop),
-        AnyController::RobustSat(k) => serve_with(k, socket, deadline, idle_exit, stop),
-        AnyController::ActorCritic(k) => serve_with(k.as_ref(), socket, deadline, idle_exit, stop),
-        AnyController::Single(k) => serve_with(k.as_ref(), socket, deadline, idle_exit, stop),
-    }
+    serve_with(&built.controller, socket, deadline, idle_exit, stop)
 }
 
 fn serve_with<C: Controller<N>>(

@@ -62,7 +62,7 @@ pub fn reproduce_ffsgr_6dof(out: &Path, inputs: &StudyInputs) -> Result<ExitCode
     let mut sens = Vec::new();
     crate::outln!("\nSensitivity of RASMC to W0 (initial weights of joint 1's networks):");
     let ras_file = ffsgr_6dof::RUNS[2];
-    let default_w0 = match &study.runs[2].scenario.controller.estimator {
+    let default_w0 = match study.runs[2].scenario.controller.estimator() {
         Some(e) => match &e.w_d0 {
             PerJoint::All(x) => *x,
             PerJoint::Each(v) => v.first().copied().unwrap_or(f64::NAN),

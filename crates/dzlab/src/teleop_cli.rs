@@ -7,7 +7,7 @@ use dzlab_sim::Trace;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
 use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log_delimited, to_params};
-use dzlab_sim::teleop::{BuiltMode, TeleopScenario};
+use dzlab_sim::teleop::{BuiltMode, TeleopBuilt, TeleopScenario};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -387,11 +387,9 @@ fn print_report(study: &Study) {
 
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
-pub fn run(path: &Path, out: &Path, set: &[String], plots: bool) -> Result<ExitCode> {
-    let text = crate::any::scenario_text(path)?;
-    let sc = TeleopScenario::from_toml_str(&text, &path.display().to_string(), set).map_err(|e| anyhow!("{e}"))?;
-    let b = sc.build(path).map_err(|e| anyhow!("{e}"))?;
-    let r = crate::stream::run_teleop(&b);
+/// `sc` is the file at `path` as parsed (overrides applied) and `b` its build.
+pub fn run(path: &Path, sc: &TeleopScenario, b: &TeleopBuilt, out: &Path, plots: bool) -> Result<ExitCode> {
+    let r = crate::stream::run_teleop(b);
     let since = crate::html::start(out)?;
     let page_metrics;
     write_trace(&out.join("trace.csv"), &r.trace)?;

@@ -35,8 +35,13 @@ pub enum OverrideError {
 /// `name[i]` for arrays; the value is parsed as TOML (a bare word is taken as a string).
 pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), OverrideError> {
     let (key, raw) = assignment.split_once('=').ok_or(OverrideError::NoEquals)?;
-    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
-        Ok(mut t) => t.remove("v").expect("parsed key"),
+    /// `v = <raw>`, read as one TOML key-value pair.
+    #[derive(serde::Deserialize)]
+    struct One {
+        v: toml::Value,
+    }
+    let value = match toml::from_str::<One>(&format!("v = {}", raw.trim())) {
+        Ok(One { v }) => v,
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let segments: Vec<&str> = key.trim().split('.').collect();

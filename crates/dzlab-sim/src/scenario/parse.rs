@@ -11,66 +11,126 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// How many scenario texts this process has parsed as TOML (every parse goes through
+/// [`Document::parse`]); a test reads it to hold "one command, one parse".
+pub fn text_parses() -> usize {
+    TEXT_PARSES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+static TEXT_PARSES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// A scenario file parsed once: its TOML with every value's position, and the same as a plain
+/// table (for the kind detection and `--set`). Every schema is read from it without parsing the
+/// text again; a top-level table another command owns (`[montecarlo]`) is taken out with
+/// [`Document::take`], which keeps every other position.
+#[derive(Debug, Clone)]
+pub struct Document<'a> {
+    text: &'a str,
+    file: &'a str,
+    root: toml::Spanned<toml::de::DeTable<'a>>,
+    table: toml::Table,
+}
+
+impl<'a> Document<'a> {
+    /// Parses `text` (`file` names it in errors): the size limit on arrays, then TOML syntax.
+    pub fn parse(text: &'a str, file: &'a str) -> Result<Self, ScenarioError> {
+        // A huge array is refused on the text, before the TOML parser holds it (issue 22).
+        if let Some(at) = crate::file::oversized_array(text, crate::file::MAX_ARRAY_VALUES) {
+            let (l, c) = line_col(text, at);
+            return Err(ScenarioError::Parse {
+                file: file.to_string(),
+                location: format!(":{l}:{c}"),
+                message: format!(
+                    "an array of more than {} values; no scenario field takes that many (a per-joint array holds one value a joint; long data belong in a CSV file the scenario names)",
+                    crate::file::MAX_ARRAY_VALUES
+                ),
+            });
+        }
+        TEXT_PARSES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let root = toml::de::DeTable::parse(text).map_err(|e| parse_error(text, file, e))?;
+        let table = <toml::Table as serde::Deserialize>::deserialize(toml::de::Deserializer::from(root.clone()))
+            .map_err(|e| parse_error(text, file, e))?;
+        Ok(Self { text, file, root, table })
+    }
+
+    /// The source text.
+    pub fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// The file name errors give.
+    pub fn file(&self) -> &'a str {
+        self.file
+    }
+
+    /// The document as a plain TOML table.
+    pub fn table(&self) -> &toml::Table {
+        &self.table
+    }
+
+    /// Removes the top-level key `name` (e.g. `montecarlo`), returning its value.
+    pub fn take(&mut self, name: &str) -> Option<toml::Value> {
+        self.root.get_mut().remove(name);
+        self.table.remove(name)
+    }
+
+    /// The document as `T`, after the `--set` overrides: the schema (`deny_unknown_fields`).
+    /// Errors are one line naming the file; without overrides they also give `line:col` and quote
+    /// the offending line.
+    pub fn deserialize<T: serde::de::DeserializeOwned>(&self, overrides: &[String]) -> Result<T, ScenarioError> {
+        let (file, max) = (self.file, crate::file::MAX_ARRAY_VALUES);
+        for a in overrides {
+            if crate::file::oversized_array(&format!("v = {}", a.split_once('=').map_or("", |(_, v)| v)), max).is_some()
+            {
+                return Err(ScenarioError::Override {
+                    file: file.to_string(),
+                    assignment: a.chars().take(60).collect::<String>() + "…",
+                    message: format!("an array of more than {max} values; no scenario field takes that many"),
+                });
+            }
+        }
+        if overrides.is_empty() {
+            // From the positioned document, so schema errors keep their position.
+            return T::deserialize(toml::de::Deserializer::from(self.root.clone()))
+                .map_err(|e| parse_error(self.text, file, e));
+        }
+        let mut table = self.table.clone();
+        for a in overrides {
+            apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
+                file: file.to_string(),
+                assignment: a.clone(),
+                message: e.to_string(),
+            })?;
+        }
+        T::deserialize(table.clone()).map_err(|e| ScenarioError::Parse {
+            file: file.to_string(),
+            location: format!(" (after --set {})", overrides.join(" --set ")),
+            message: one_line(e.message()) + &table_of_error::<T>(&table),
+        })
+    }
+}
+
+/// A TOML error of `text` as one line: `file:line:col: message (in `the line`)`.
+fn parse_error(text: &str, file: &str, e: toml::de::Error) -> ScenarioError {
+    let (location, snippet) = match e.span() {
+        Some(s) => {
+            let (l, c) = line_col(text, s.start);
+            let src = text.lines().nth(l - 1).unwrap_or("").trim();
+            (format!(":{l}:{c}"), format!(" (in `{src}`)"))
+        }
+        None => (String::new(), String::new()),
+    };
+    ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
+}
+
 /// Parses a scenario text into `T`: TOML syntax, then the `--set` overrides, then the schema
-/// (`deny_unknown_fields`). Errors are one line naming the file; without overrides they also give
-/// `line:col` and quote the offending line. Shared by every scenario kind.
+/// (`deny_unknown_fields`), through one [`Document`]. Shared by every scenario kind.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(
     text: &str,
     file: &str,
     overrides: &[String],
 ) -> Result<T, ScenarioError> {
-    let parse_err = |e: toml::de::Error| {
-        let (location, snippet) = match e.span() {
-            Some(s) => {
-                let (l, c) = line_col(text, s.start);
-                let src = text.lines().nth(l - 1).unwrap_or("").trim();
-                (format!(":{l}:{c}"), format!(" (in `{src}`)"))
-            }
-            None => (String::new(), String::new()),
-        };
-        ScenarioError::Parse { file: file.to_string(), location, message: one_line(e.message()) + &snippet }
-    };
-    // A huge array is refused on the text, before the TOML parser holds it (issue 22).
-    let max = crate::file::MAX_ARRAY_VALUES;
-    let too_long = |at: usize| {
-        let (l, c) = line_col(text, at);
-        ScenarioError::Parse {
-            file: file.to_string(),
-            location: format!(":{l}:{c}"),
-            message: format!(
-                "an array of more than {max} values; no scenario field takes that many (a per-joint array holds one value a joint; long data belong in a CSV file the scenario names)"
-            ),
-        }
-    };
-    if let Some(at) = crate::file::oversized_array(text, max) {
-        return Err(too_long(at));
-    }
-    for a in overrides {
-        if crate::file::oversized_array(&format!("v = {}", a.split_once('=').map_or("", |(_, v)| v)), max).is_some() {
-            return Err(ScenarioError::Override {
-                file: file.to_string(),
-                assignment: a.chars().take(60).collect::<String>() + "…",
-                message: format!("an array of more than {max} values; no scenario field takes that many"),
-            });
-        }
-    }
-    if overrides.is_empty() {
-        // Straight from the text, so schema errors keep their position.
-        return toml::from_str(text).map_err(parse_err);
-    }
-    let mut table: toml::Table = toml::from_str(text).map_err(parse_err)?;
-    for a in overrides {
-        apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
-            file: file.to_string(),
-            assignment: a.clone(),
-            message: e.to_string(),
-        })?;
-    }
-    T::deserialize(table.clone()).map_err(|e| ScenarioError::Parse {
-        file: file.to_string(),
-        location: format!(" (after --set {})", overrides.join(" --set ")),
-        message: one_line(e.message()) + &table_of_error::<T>(&table),
-    })
+    Document::parse(text, file)?.deserialize(overrides)
 }
 
 /// ` (in `[header]`)`: the table a deserialization error of `table` is in, found by reading the

@@ -543,44 +543,161 @@ pub enum NegativeBranchSpec {
     AsPrinted,
 }
 
-/// `[controller]`.
+/// `[controller]`: one variant per `kind`, each owning exactly the tables its law reads, so a
+/// parsed controller cannot lack a part nor carry another kind's table (serde names the missing
+/// or unknown table). Every variant has
+/// - `nominal`: the model the controller believes (`f₀` of eq. 31, gravity compensation of PD,
+///   `M_τ` and `f̂` of seed 002's controllers);
+/// - `precision`: arithmetic of the controller, `"f64"` (default) or `"f32"`, the core's
+///   single-precision build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm
+///   and on chains; see [`crate::precision`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerSpec {
-    /// `pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat` or `actor_critic`.
-    pub kind: ControllerKind,
-    /// The model the controller believes (`f₀` of eq. 31, gravity compensation of PD, `M_τ` and
-    /// `f̂` of seed 002's controllers).
-    pub nominal: NominalSpec,
-    /// `[controller.pd]`, only for `kind = "pd"`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pd: Option<PdSpec>,
-    /// `[controller.sliding]`, for `smc` and `rasmc`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sliding: Option<SlidingSpec>,
-    /// `[controller.estimator]`, only for `rasmc`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estimator: Option<EstimatorSpec>,
-    /// `[controller.discrete_pd]`, for `discrete_pd` and `actor_critic`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub discrete_pd: Option<DiscretePdSpec>,
-    /// `[controller.actor]`, only for `actor_critic`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actor: Option<LayerSpec>,
-    /// `[controller.critic]`, only for `actor_critic`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub critic: Option<LayerSpec>,
-    /// `[controller.learning]`, only for `actor_critic`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub learning: Option<LearningSpec>,
-    /// `[controller.robust]`, only for `robust_sat`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub robust: Option<RobustSpec>,
-    /// Arithmetic of the controller: `"f64"` (default) or `"f32"`, the core's single-precision
-    /// build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm and on chains;
-    /// see [`crate::precision`]).
-    #[serde(default)]
-    pub precision: Precision,
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// PD (+ optional nominal gravity), `[controller.pd]`.
+    Pd {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.pd]`.
+        pd: PdSpec,
+        /// `"f64"` or `"f32"`.
+        #[serde(default)]
+        precision: Precision,
+    },
+    /// Sliding-mode control, eq. (31) of seed 000, `[controller.sliding]`.
+    Smc {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.sliding]`.
+        sliding: SlidingSpec,
+        /// `"f64"` or `"f32"`.
+        #[serde(default)]
+        precision: Precision,
+    },
+    /// SMC + RBF dead-zone estimator/compensator (seed 000's RASMC), `[controller.sliding]` and
+    /// `[controller.estimator]`.
+    Rasmc {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.sliding]`.
+        sliding: SlidingSpec,
+        /// `[controller.estimator]`.
+        estimator: EstimatorSpec,
+        /// `"f64"` or `"f32"`.
+        #[serde(default)]
+        precision: Precision,
+    },
+    /// Seed 002's discrete PD `−k_p eᵏ − k_d (eᵏ − eᵏ⁻¹)`, `[controller.discrete_pd]`.
+    DiscretePd {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.discrete_pd]`.
+        discrete_pd: DiscretePdSpec,
+        /// `"f64"` only.
+        #[serde(default)]
+        precision: Precision,
+    },
+    /// Seed 002's saturated robust law `sat(K₁ x + K₂ f̂)`, `[controller.robust]`.
+    RobustSat {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.robust]`.
+        robust: RobustSpec,
+        /// `"f64"` only.
+        #[serde(default)]
+        precision: Precision,
+    },
+    /// Seed 002's actor–critic RBF control, eq. (20): `[controller.discrete_pd]` (its PD part),
+    /// `[controller.actor]`, `[controller.critic]` and `[controller.learning]`.
+    ActorCritic {
+        /// `[controller.nominal]`.
+        nominal: NominalSpec,
+        /// `[controller.discrete_pd]`.
+        discrete_pd: DiscretePdSpec,
+        /// `[controller.actor]`.
+        actor: LayerSpec,
+        /// `[controller.critic]`.
+        critic: LayerSpec,
+        /// `[controller.learning]`.
+        learning: LearningSpec,
+        /// `"f64"` only.
+        #[serde(default)]
+        precision: Precision,
+    },
+}
+
+impl ControllerSpec {
+    /// The `kind` written in the file.
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            Self::Pd { .. } => ControllerKind::Pd,
+            Self::Smc { .. } => ControllerKind::Smc,
+            Self::Rasmc { .. } => ControllerKind::Rasmc,
+            Self::DiscretePd { .. } => ControllerKind::DiscretePd,
+            Self::RobustSat { .. } => ControllerKind::RobustSat,
+            Self::ActorCritic { .. } => ControllerKind::ActorCritic,
+        }
+    }
+
+    /// `[controller.nominal]`, which every kind has.
+    pub fn nominal(&self) -> &NominalSpec {
+        match self {
+            Self::Pd { nominal, .. }
+            | Self::Smc { nominal, .. }
+            | Self::Rasmc { nominal, .. }
+            | Self::DiscretePd { nominal, .. }
+            | Self::RobustSat { nominal, .. }
+            | Self::ActorCritic { nominal, .. } => nominal,
+        }
+    }
+
+    /// `controller.precision`.
+    pub fn precision(&self) -> Precision {
+        match self {
+            Self::Pd { precision, .. }
+            | Self::Smc { precision, .. }
+            | Self::Rasmc { precision, .. }
+            | Self::DiscretePd { precision, .. }
+            | Self::RobustSat { precision, .. }
+            | Self::ActorCritic { precision, .. } => *precision,
+        }
+    }
+
+    /// Sets `controller.precision`.
+    pub fn set_precision(&mut self, p: Precision) {
+        match self {
+            Self::Pd { precision, .. }
+            | Self::Smc { precision, .. }
+            | Self::Rasmc { precision, .. }
+            | Self::DiscretePd { precision, .. }
+            | Self::RobustSat { precision, .. }
+            | Self::ActorCritic { precision, .. } => *precision = p,
+        }
+    }
+
+    /// `[controller.sliding]` of `smc` and `rasmc`.
+    pub fn sliding(&self) -> Option<&SlidingSpec> {
+        match self {
+            Self::Smc { sliding, .. } | Self::Rasmc { sliding, .. } => Some(sliding),
+            _ => None,
+        }
+    }
+
+    /// `[controller.estimator]` of `rasmc`.
+    pub fn estimator(&self) -> Option<&EstimatorSpec> {
+        match self {
+            Self::Rasmc { estimator, .. } => Some(estimator),
+            _ => None,
+        }
+    }
+
+    /// `[controller.robust]` of `robust_sat`.
+    pub fn robust(&self) -> Option<&RobustSpec> {
+        match self {
+            Self::RobustSat { robust, .. } => Some(robust),
+            _ => None,
+        }
+    }
 }
 
 /// Controller kinds.

@@ -251,8 +251,12 @@ impl Validator<'_> {
         prefix: &str,
         s: &[SignalSpec],
     ) -> Result<JointSignals<N>, ScenarioError> {
-        let mut list = self.signal_list(prefix, s, N)?.into_iter();
-        Ok(JointSignals(core::array::from_fn(|_| list.next().expect("one signal per joint"))))
+        let list = self.signal_list(prefix, s, N)?;
+        let len = list.len();
+        let joints: [_; N] = list
+            .try_into()
+            .map_err(|_| self.invalid(prefix, format!("{len} entries"), &format!("exactly {N} (one per joint)")))?;
+        Ok(JointSignals(joints))
     }
 
     /// One validated sum of sines per joint, for `n` joints.
@@ -287,60 +291,34 @@ impl Validator<'_> {
         dt: f64,
         model: M,
     ) -> Result<AnyController<N, M>, ScenarioError> {
-        let friction = self.friction::<N>("controller.nominal.friction", &c.nominal.friction)?;
+        let friction = self.friction::<N>("controller.nominal.friction", &c.nominal().friction)?;
         let nominal = NominalModel { model, friction };
-        let kind = c.kind.as_str();
-        let missing = |section: &str| {
-            self.invalid(&format!("controller.{section}"), "missing", &format!("a table for kind = \"{kind}\""))
-        };
-        // Each kind's tables; any other table present is an error naming it.
-        let present = [
-            ("pd", c.pd.is_some()),
-            ("sliding", c.sliding.is_some()),
-            ("estimator", c.estimator.is_some()),
-            ("discrete_pd", c.discrete_pd.is_some()),
-            ("actor", c.actor.is_some()),
-            ("critic", c.critic.is_some()),
-            ("learning", c.learning.is_some()),
-            ("robust", c.robust.is_some()),
-        ];
-        let used: &[&str] = match c.kind {
-            ControllerKind::Pd => &["pd"],
-            ControllerKind::Smc => &["sliding"],
-            ControllerKind::Rasmc => &["sliding", "estimator"],
-            ControllerKind::DiscretePd => &["discrete_pd"],
-            ControllerKind::RobustSat => &["robust"],
-            ControllerKind::ActorCritic => &["discrete_pd", "actor", "critic", "learning"],
-        };
-        if let Some((t, _)) = present.iter().find(|(t, p)| *p && !used.contains(t)) {
-            return Err(self.invalid(&format!("controller.{t}"), "a table", &format!("absent for kind = \"{kind}\"")));
-        }
+        let kind = c.kind();
         let model_only =
-            matches!(c.kind, ControllerKind::DiscretePd | ControllerKind::RobustSat | ControllerKind::ActorCritic);
+            matches!(kind, ControllerKind::DiscretePd | ControllerKind::RobustSat | ControllerKind::ActorCritic);
         if model_only && friction != Friction::NONE {
             return Err(self.invalid(
                 "controller.nominal.friction",
                 "non-zero",
-                &format!("zero coulomb and viscous for kind = \"{kind}\" (it uses the rigid-body model only)"),
+                &format!(
+                    "zero coulomb and viscous for kind = \"{}\" (it uses the rigid-body model only)",
+                    kind.as_str()
+                ),
             ));
         }
-        match c.kind {
-            ControllerKind::Pd => {
-                let p = c.pd.as_ref().ok_or_else(|| missing("pd"))?;
+        match c {
+            ControllerSpec::Pd { pd: p, .. } => {
                 let kp = self.joint_vec::<N>("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
                 let kd = self.joint_vec::<N>("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
                 let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model))
                     .map_err(|e| self.param("controller.pd", e))?;
                 Ok(AnyController::Pd(pd))
             }
-            ControllerKind::Smc => {
-                let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
-                Ok(AnyController::Smc(Smc { law: self.sliding::<N, M>(s, nominal)? }))
+            ControllerSpec::Smc { sliding, .. } => {
+                Ok(AnyController::Smc(Smc { law: self.sliding::<N, M>(sliding, nominal)? }))
             }
-            ControllerKind::Rasmc => {
-                let s = c.sliding.as_ref().ok_or_else(|| missing("sliding"))?;
-                let law = self.sliding::<N, M>(s, nominal)?;
-                let e = c.estimator.as_ref().ok_or_else(|| missing("estimator"))?;
+            ControllerSpec::Rasmc { sliding, estimator: e, .. } => {
+                let law = self.sliding::<N, M>(sliding, nominal)?;
                 let conv = match e.width_convention {
                     WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
                     WidthConventionSpec::BSquared => WidthConvention::BSquared,
@@ -372,19 +350,13 @@ impl Validator<'_> {
                 let r = Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
                 Ok(AnyController::Rasmc(r))
             }
-            ControllerKind::DiscretePd => {
-                let s = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
+            ControllerSpec::DiscretePd { discrete_pd: s, .. } => {
                 Ok(AnyController::DiscretePd(discrete_pd::<N>(self, s)?))
             }
-            ControllerKind::RobustSat => {
-                let r = c.robust.as_ref().ok_or_else(|| missing("robust"))?;
+            ControllerSpec::RobustSat { robust: r, .. } => {
                 Ok(AnyController::RobustSat(robust_sat::<N, M>(self, r, dt, model)?))
             }
-            ControllerKind::ActorCritic => {
-                let pd = c.discrete_pd.as_ref().ok_or_else(|| missing("discrete_pd"))?;
-                let a = c.actor.as_ref().ok_or_else(|| missing("actor"))?;
-                let cr = c.critic.as_ref().ok_or_else(|| missing("critic"))?;
-                let l = c.learning.as_ref().ok_or_else(|| missing("learning"))?;
+            ControllerSpec::ActorCritic { discrete_pd: pd, actor: a, critic: cr, learning: l, .. } => {
                 Ok(AnyController::ActorCritic(Box::new(actor_critic::<N, M>(self, pd, a, cr, l, dt, model)?)))
             }
         }

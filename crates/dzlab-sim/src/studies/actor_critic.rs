@@ -285,7 +285,7 @@ fn value_at(r: &AcStudyRun, name: &str, at: f64) -> f64 {
 
 /// The robust law's saturation level per joint \[N·m\] (`None` for another controller).
 fn robust_bound(r: &AcStudyRun) -> Option<Vec<f64>> {
-    r.scenario.controller.robust.as_ref().map(|x| x.saturation.clone())
+    r.scenario.controller.robust().map(|x| x.saturation.clone())
 }
 
 /// How the robust law's command sits at its bounds: per joint the fraction of samples with

@@ -493,5 +493,5 @@ fn claims_using(runs: &[&StudyRun]) -> Vec<(Claim, Vec<usize>)> {
 }
 
 fn ks(s: &Scenario) -> f64 {
-    s.controller.sliding.as_ref().map_or(f64::NAN, |x| x.ks[0])
+    s.controller.sliding().map_or(f64::NAN, |x| x.ks[0])
 }

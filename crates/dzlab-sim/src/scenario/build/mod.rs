@@ -44,7 +44,7 @@ impl Scenario {
     pub fn build_arm(&self, file: &str) -> Result<AnyBuilt, ScenarioError> {
         let v = Validator { file };
         let grid = self.grid(&v)?;
-        if self.controller.precision == Precision::F32 && matches!(self.plant, PlantSpec::TwoLinkInertial { .. }) {
+        if self.controller.precision() == Precision::F32 && matches!(self.plant, PlantSpec::TwoLinkInertial { .. }) {
             return Err(v.invalid(
                 "controller.precision",
                 "\"f32\"",
@@ -54,7 +54,7 @@ impl Scenario {
                 ),
             ));
         }
-        let nominal = &self.controller.nominal.plant;
+        let nominal = &self.controller.nominal().plant;
         match &self.plant {
             PlantSpec::TwoLink { .. } => {
                 let model = v.plant("plant", &self.plant)?;
@@ -70,7 +70,7 @@ impl Scenario {
                     }
                 };
                 let built = self.build_with(&v, model, nominal_model, None, grid)?;
-                Ok(AnyBuilt::TwoLink(match self.controller.precision {
+                Ok(AnyBuilt::TwoLink(match self.controller.precision() {
                     Precision::F64 => built,
                     Precision::F32 => self.lower_to_single(&v, built)?,
                 }))
@@ -128,7 +128,7 @@ impl Scenario {
                                     None => m,
                                 };
                                 let built = self.build_with(&v, m, nm, Some(&m), grid)?;
-                                Ok(AnyBuilt::$var(Box::new(match self.controller.precision {
+                                Ok(AnyBuilt::$var(Box::new(match self.controller.precision() {
                                     Precision::F64 => built,
                                     Precision::F32 => self.lower_chain_to_single(&v, built)?,
                                 })))
@@ -175,11 +175,7 @@ impl Scenario {
         let beyond = |field: &str, value: String, allowed: &str| {
             v.invalid(field, value, &format!("{allowed} for a chain of {n} joints (beyond {MAX_CHAIN_JOINTS} joints the heap-sized path runs these only)"))
         };
-        let kind = self.controller.kind;
-        if !matches!(kind, ControllerKind::Pd | ControllerKind::Smc) {
-            return Err(beyond("controller.kind", format!("\"{}\"", kind.as_str()), "\"pd\" or \"smc\""));
-        }
-        if self.controller.precision != Precision::F64 {
+        if self.controller.precision() != Precision::F64 {
             return Err(beyond("controller.precision", "\"f32\"".into(), "\"f64\""));
         }
         if self.timing.integration != IntegrationSpec::Rk4 {
@@ -233,63 +229,39 @@ impl Scenario {
         let metrics = self.metric_settings(v)?;
         // The nominal friction is validated as for every kind (PD does not use it).
         let nominal_friction =
-            v.friction_values("controller.nominal.friction", &self.controller.nominal.friction, n)?;
-        let own = if kind == ControllerKind::Pd { "pd" } else { "sliding" };
-        for t in ["pd", "sliding", "estimator", "discrete_pd", "actor", "critic", "learning", "robust"] {
-            let present = match t {
-                "pd" => self.controller.pd.is_some(),
-                "sliding" => self.controller.sliding.is_some(),
-                "estimator" => self.controller.estimator.is_some(),
-                "discrete_pd" => self.controller.discrete_pd.is_some(),
-                "actor" => self.controller.actor.is_some(),
-                "critic" => self.controller.critic.is_some(),
-                "learning" => self.controller.learning.is_some(),
-                _ => self.controller.robust.is_some(),
-            };
-            if present && t != own {
-                return Err(v.invalid(
-                    &format!("controller.{t}"),
-                    "a table",
-                    &format!("absent for kind = \"{}\"", kind.as_str()),
-                ));
+            v.friction_values("controller.nominal.friction", &self.controller.nominal().friction, n)?;
+        let controller = match &self.controller {
+            ControllerSpec::Pd { pd: p, .. } => {
+                let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
+                let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
+                HeapController::Pd(
+                    PdDyn::new(kp, kd, p.gravity_compensation.then_some(nominal))
+                        .map_err(|e| v.param("controller.pd", e))?,
+                )
             }
-        }
-        let controller = if kind == ControllerKind::Pd {
-            let p = self
-                .controller
-                .pd
-                .as_ref()
-                .ok_or_else(|| v.invalid("controller.pd", "missing", "a table for kind = \"pd\""))?;
-            let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
-            let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
-            HeapController::Pd(
-                PdDyn::new(kp, kd, p.gravity_compensation.then_some(nominal))
-                    .map_err(|e| v.param("controller.pd", e))?,
-            )
-        } else {
-            let sl = self
-                .controller
-                .sliding
-                .as_ref()
-                .ok_or_else(|| v.invalid("controller.sliding", "missing", "a table for kind = \"smc\""))?;
-            let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
-            let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
-            let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
-            let boundary_layer = match (sl.switching, &sl.boundary_layer) {
-                (SwitchingKind::Sign, _) => None,
-                (SwitchingKind::BoundaryLayer, Some(phi)) => {
-                    Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
-                }
-                (SwitchingKind::BoundaryLayer, None) => return Err(v.missing_boundary_layer()),
-            };
-            HeapController::Smc(
-                SmcDyn::new((c, kg, ks), boundary_layer, sl.switching_sign.into(), nominal, nominal_friction)
-                    .map_err(|e| v.param("controller.sliding", e))?,
-            )
+            ControllerSpec::Smc { sliding: sl, .. } => {
+                let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
+                let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
+                let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
+                let boundary_layer = match (sl.switching, &sl.boundary_layer) {
+                    (SwitchingKind::Sign, _) => None,
+                    (SwitchingKind::BoundaryLayer, Some(phi)) => {
+                        Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
+                    }
+                    (SwitchingKind::BoundaryLayer, None) => return Err(v.missing_boundary_layer()),
+                };
+                HeapController::Smc(
+                    SmcDyn::new((c, kg, ks), boundary_layer, sl.switching_sign.into(), nominal, nominal_friction)
+                        .map_err(|e| v.param("controller.sliding", e))?,
+                )
+            }
+            other => {
+                return Err(beyond("controller.kind", format!("\"{}\"", other.kind().as_str()), "\"pd\" or \"smc\""));
+            }
         };
         Ok(HeapBuilt {
             name: self.name.clone(),
-            kind: self.controller.kind,
+            kind: self.controller.kind(),
             sim: self.sim_config(substeps, periods),
             plant: HeapPlant { model, coulomb, viscous, disturbance, sign },
             actuators,
@@ -310,7 +282,7 @@ impl Scenario {
         let v = Validator { file };
         let grid = self.grid(&v)?;
         let desc = v.chain("plant", &self.plant)?;
-        let nominal = match &self.controller.nominal.plant {
+        let nominal = match &self.controller.nominal().plant {
             PlantSpec::SameAsPlant => None,
             p => Some(v.chain("controller.nominal.plant", p)?),
         };
@@ -320,11 +292,11 @@ impl Scenario {
     /// The 2-link scenario with its controller lowered to single precision ([`crate::precision`]).
     fn lower_to_single(&self, v: &Validator, mut b: Built) -> Result<Built, ScenarioError> {
         use crate::precision::Single;
-        let single = match &b.controller {
-            AnyController::Pd(c) => precision::lower_pd(c).map(Single::Pd),
-            AnyController::Smc(c) => precision::lower_smc(c).map(Single::Smc),
-            AnyController::Rasmc(c) => {
-                precision::lower_rasmc(c, &self.layer_args(2)).map(|r| Single::Rasmc(Box::new(r)))
+        let single = match (&b.controller, &self.controller) {
+            (AnyController::Pd(c), _) => precision::lower_pd(c).map(Single::Pd),
+            (AnyController::Smc(c), _) => precision::lower_smc(c).map(Single::Smc),
+            (AnyController::Rasmc(c), ControllerSpec::Rasmc { estimator, .. }) => {
+                precision::lower_rasmc(c, &layer_args(estimator, 2)).map(|r| Single::Rasmc(Box::new(r)))
             }
             _ => return Err(f32_refused(v, b.kind)),
         }
@@ -340,28 +312,17 @@ impl Scenario {
         mut b: ArmBuilt<N, ChainModel<N>>,
     ) -> Result<ArmBuilt<N, ChainModel<N>>, ScenarioError> {
         use crate::precision::Single;
-        let single = match &b.controller {
-            AnyController::Pd(c) => precision::lower_pd(c).map(|c| Single::ChainPd(Box::new(c))),
-            AnyController::Smc(c) => precision::lower_smc(c).map(|c| Single::ChainSmc(Box::new(c))),
-            AnyController::Rasmc(c) => {
-                precision::lower_rasmc(c, &self.layer_args(N)).map(|r| Single::ChainRasmc(Box::new(r)))
+        let single = match (&b.controller, &self.controller) {
+            (AnyController::Pd(c), _) => precision::lower_pd(c).map(|c| Single::ChainPd(Box::new(c))),
+            (AnyController::Smc(c), _) => precision::lower_smc(c).map(|c| Single::ChainSmc(Box::new(c))),
+            (AnyController::Rasmc(c), ControllerSpec::Rasmc { estimator, .. }) => {
+                precision::lower_rasmc(c, &layer_args(estimator, N)).map(|r| Single::ChainRasmc(Box::new(r)))
             }
             _ => return Err(f32_refused(v, b.kind)),
         }
         .map_err(|e| lower_error(v, e))?;
         b.controller = AnyController::Single(Box::new(SingleCtl::new(single)));
         Ok(b)
-    }
-
-    /// The arguments of RASMC's `2 n` RBF layers (every layer is built from the one
-    /// `[controller.estimator]`; the `f64` controller keeps `1/den`, not the width).
-    fn layer_args(&self, n: usize) -> Vec<precision::LayerArgs> {
-        let e = self.controller.estimator.as_ref().expect("a validated RASMC has [controller.estimator]");
-        let convention = match e.width_convention {
-            WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
-            WidthConventionSpec::BSquared => WidthConvention::BSquared,
-        };
-        vec![precision::LayerArgs { centres: e.centres.clone(), width: e.width, convention }; 2 * n]
     }
 
     /// `(substeps, periods)` after checking the timing.
@@ -422,8 +383,9 @@ impl Scenario {
         let metrics = self.metric_settings(v)?;
         let sensors = v.sensors(&self.sensor)?;
         let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
-        let loop_check = match (&self.controller.kind, &self.controller.discrete_pd) {
-            (ControllerKind::DiscretePd | ControllerKind::ActorCritic, Some(pd)) => Some(SampledLoopCheck::of(
+        let loop_check = match &self.controller {
+            ControllerSpec::DiscretePd { discrete_pd: pd, .. }
+            | ControllerSpec::ActorCritic { discrete_pd: pd, .. } => Some(SampledLoopCheck::of(
                 &model,
                 &nominal,
                 integration,
@@ -438,7 +400,7 @@ impl Scenario {
         let substeps = if integration == Integration::DiscreteEq10 { 1 } else { substeps };
         Ok(ArmBuilt {
             name: self.name.clone(),
-            kind: self.controller.kind,
+            kind: self.controller.kind(),
             sim: self.sim_config(substeps, periods),
             plant: Plant { model, friction, disturbance, integration },
             actuators,
@@ -751,4 +713,14 @@ fn read_csv_columns(
         }
     }
     Ok((t, cols, f))
+}
+
+/// The arguments of RASMC's `2 n` RBF layers (every layer is built from the one
+/// `[controller.estimator]`; the `f64` controller keeps `1/den`, not the width).
+fn layer_args(e: &EstimatorSpec, n: usize) -> Vec<precision::LayerArgs> {
+    let convention = match e.width_convention {
+        WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
+        WidthConventionSpec::BSquared => WidthConvention::BSquared,
+    };
+    vec![precision::LayerArgs { centres: e.centres.clone(), width: e.width, convention }; 2 * n]
 }

@@ -8,12 +8,13 @@ use crate::engine::heap_arm::{HeapArmSystem, HeapController, HeapPlant, HeapRefe
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
-use crate::precision::SingleCtl;
+use crate::precision::{SingleCtl, SingleState};
 use crate::reference::Reference;
 use crate::simulator::{RunOutput, SimConfig};
+use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
-use dzlab_core::control::{ActorCritic, DiscretePd, RobustSat};
-use dzlab_core::control::{Controller, Pd, Rasmc, Smc};
+use dzlab_core::control::{ActorCritic, ActorCriticState, DiscretePd, RasmcState, RobustSat, RobustSatState, SmcState};
+use dzlab_core::control::{Controller, Pd, Rasmc, Sample, Smc};
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm, TwoLinkInertial};
 use dzlab_core::sensor::JointSensors;
@@ -58,6 +59,107 @@ macro_rules! each_controller {
             }
         }
     };
+}
+
+/// The state of an [`AnyController`]: the state of the controller inside it.
+#[derive(Debug, Clone)]
+pub enum AnyState<const N: usize> {
+    /// PD keeps nothing.
+    Pd,
+    /// SMC's state.
+    Smc(SmcState<N>),
+    /// RASMC's weights and signals (boxed: large).
+    Rasmc(Box<RasmcState<N>>),
+    /// Seed 002's discrete PD's last error.
+    DiscretePd(<DiscretePd<N> as Controller<N>>::State),
+    /// The robust law's state.
+    RobustSat(RobustSatState<N>),
+    /// The actor–critic's networks (boxed: large).
+    ActorCritic(Box<ActorCriticState<N>>),
+    /// A single-precision controller's state.
+    Single(Box<SingleState<N>>),
+}
+
+const WRONG_STATE: &str = "an AnyState comes from its own controller's initial_state";
+
+/// One controller of any kind as one [`Controller`]: what PIL, the Python binding and a user's
+/// loop take when the kind is known only at run time. The engine itself monomorphises each kind
+/// (`each_controller!`, the same match) so its per-step calls inline; both dispatch the one
+/// enum, so a new kind is one variant here and one arm in each match.
+impl<const N: usize, M: Manipulator<N>> Controller<N> for AnyController<N, M> {
+    type State = AnyState<N>;
+
+    fn initial_state(&self) -> AnyState<N> {
+        match self {
+            AnyController::Pd(_) => AnyState::Pd,
+            AnyController::Smc(c) => AnyState::Smc(c.initial_state()),
+            AnyController::Rasmc(c) => AnyState::Rasmc(Box::new(c.initial_state())),
+            AnyController::DiscretePd(c) => AnyState::DiscretePd(c.initial_state()),
+            AnyController::RobustSat(c) => AnyState::RobustSat(c.initial_state()),
+            AnyController::ActorCritic(c) => AnyState::ActorCritic(Box::new(c.initial_state())),
+            AnyController::Single(c) => AnyState::Single(Box::new(c.initial_state())),
+        }
+    }
+
+    fn update(&self, st: &mut AnyState<N>, y: &Sample<N>) -> Vector<N> {
+        match (self, st) {
+            (AnyController::Pd(c), AnyState::Pd) => c.update(&mut (), y),
+            (AnyController::Smc(c), AnyState::Smc(s)) => c.update(s, y),
+            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.update(s, y),
+            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.update(s, y),
+            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.update(s, y),
+            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.update(s, y),
+            (AnyController::Single(c), AnyState::Single(s)) => c.update(s, y),
+            _ => unreachable!("{WRONG_STATE}"),
+        }
+    }
+
+    fn command(&self, st: &mut AnyState<N>, y: &Sample<N>) -> Vector<N> {
+        match (self, st) {
+            (AnyController::Pd(c), AnyState::Pd) => c.command(&mut (), y),
+            (AnyController::Smc(c), AnyState::Smc(s)) => c.command(s, y),
+            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.command(s, y),
+            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.command(s, y),
+            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.command(s, y),
+            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.command(s, y),
+            (AnyController::Single(c), AnyState::Single(s)) => c.command(s, y),
+            _ => unreachable!("{WRONG_STATE}"),
+        }
+    }
+
+    fn adapt(&self, st: &mut AnyState<N>, y: &Sample<N>) {
+        match (self, st) {
+            (AnyController::Pd(c), AnyState::Pd) => c.adapt(&mut (), y),
+            (AnyController::Smc(c), AnyState::Smc(s)) => c.adapt(s, y),
+            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.adapt(s, y),
+            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.adapt(s, y),
+            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.adapt(s, y),
+            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.adapt(s, y),
+            (AnyController::Single(c), AnyState::Single(s)) => c.adapt(s, y),
+            _ => unreachable!("{WRONG_STATE}"),
+        }
+    }
+
+    fn preview_samples(&self) -> usize {
+        each_controller!(self, k => k.preview_samples())
+    }
+
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        each_controller!(self, k => k.diagnostic_names())
+    }
+
+    fn diagnostics(&self, st: &AnyState<N>, out: &mut [f64]) {
+        match (self, st) {
+            (AnyController::Pd(c), AnyState::Pd) => c.diagnostics(&(), out),
+            (AnyController::Smc(c), AnyState::Smc(s)) => c.diagnostics(s, out),
+            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.diagnostics(s, out),
+            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.diagnostics(s, out),
+            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.diagnostics(s, out),
+            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.diagnostics(s, out),
+            (AnyController::Single(c), AnyState::Single(s)) => c.diagnostics(s, out),
+            _ => unreachable!("{WRONG_STATE}"),
+        }
+    }
 }
 
 /// A validated scenario of `N` joints on the rigid-body model `M`, ready to run.
@@ -296,5 +398,64 @@ impl AnyBuilt {
     /// The sampled-loop check of a discrete PD part (`discrete_pd`, `actor_critic`).
     pub fn loop_check(&self) -> Option<&SampledLoopCheck> {
         each_built!(self, b => b.loop_check.as_ref())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The engine's trace with `AnyController` run as one `Controller` equals its own per-kind
+    /// dispatch's, bit for bit.
+    fn same_trace<const N: usize, M: Manipulator<N>>(b: &ArmBuilt<N, M>, what: &str) {
+        let own = b.run();
+        let system = ArmSystem {
+            plant: &b.plant,
+            actuators: &b.actuators,
+            sensors: &b.sensors,
+            controller: &b.controller,
+            reference: &b.reference,
+            x0: b.x0,
+            timing: b.sim.timing(),
+            limits: b.sim.limits(),
+        };
+        let mut rec = TraceRecorder::default();
+        let termination = engine::run(&system, &mut [&mut rec]);
+        let one = rec.into_trace();
+        assert_eq!(termination, own.termination, "{what}");
+        assert_eq!(one.names(), own.trace.names(), "{what}");
+        assert!(own.trace.len() > 40, "{what}: {} rows", own.trace.len());
+        let bits = |t: crate::trace::Trace| t.into_parts().1.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+        assert_eq!(bits(one), bits(own.trace), "{what}");
+    }
+
+    /// The engine on `AnyController` as one `Controller` (the dispatch PIL and users take) gives
+    /// the trace of the engine's own per-kind dispatch, for every kind, f32 and a chain.
+    #[test]
+    fn any_controller_as_one_controller_runs_the_same_trace() {
+        for (file, extra) in [
+            ("scenarios/ffsgr_pd.toml", None),
+            ("scenarios/ffsgr_smc.toml", None),
+            ("scenarios/ffsgr_rasmc.toml", None),
+            ("scenarios/ffsgr_rasmc.toml", Some("controller.precision=\"f32\"")),
+            ("scenarios/ac_pd_small.toml", None),
+            ("scenarios/ac_robust_small.toml", None),
+            ("scenarios/ac_actor_critic_small.toml", None),
+            ("scenarios/ffsgr6_rasmc.toml", None),
+        ] {
+            let text = crate::builtin::get(file).unwrap();
+            let mut set = vec!["duration=0.5".to_string()];
+            set.extend(extra.map(String::from));
+            // The checkout's path, where a chain's model file is found.
+            let path = format!("{}/../../{file}", env!("CARGO_MANIFEST_DIR"));
+            let sc = Scenario::from_toml_str(text, &path, &set).unwrap();
+            let what = format!("{file} {extra:?}");
+            match sc.build_arm(&path).unwrap() {
+                AnyBuilt::TwoLink(b) => same_trace(&b, &what),
+                AnyBuilt::TwoLinkInertial(b) => same_trace(b.as_ref(), &what),
+                AnyBuilt::Chain6(b) => same_trace(b.as_ref(), &what),
+                _ => panic!("{what}: an arm of this test's list"),
+            }
+        }
     }
 }

@@ -30,10 +30,11 @@ use dzlab_core::control::{ActorCritic, DiscretePd, Padding, RobustSat};
 use dzlab_core::dynamics::Manipulator;
 use dzlab_core::estimator::{CentreLayout, GaussianLayer, WidthConvention};
 use dzlab_core::{Matrix, Vector};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// `[controller.discrete_pd]` (kinds `discrete_pd` and `actor_critic`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiscretePdSpec {
     /// `k_p` per joint \[N·m/rad\].
@@ -45,7 +46,7 @@ pub struct DiscretePdSpec {
 }
 
 /// History padding.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PaddingSpec {
     /// Repeat the first sample.
@@ -55,7 +56,7 @@ pub enum PaddingSpec {
 }
 
 /// One RBF layer.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LayerSpec {
     /// Node count (`2^inputs` for corners).
@@ -73,7 +74,7 @@ pub struct LayerSpec {
 }
 
 /// Centre layout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LayoutSpec {
     /// Corners of \[−1, 1\]^d.
@@ -83,7 +84,7 @@ pub enum LayoutSpec {
 }
 
 /// Gaussian denominator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DenominatorSpec {
     /// `2 b²`.
@@ -93,7 +94,7 @@ pub enum DenominatorSpec {
 }
 
 /// `[controller.learning]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LearningSpec {
     /// `β_d` > 0.
@@ -117,7 +118,7 @@ pub struct LearningSpec {
 }
 
 /// Actor base.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ActorBaseSpec {
     /// `Ŵ^{k−2}`.
@@ -127,7 +128,7 @@ pub enum ActorBaseSpec {
 }
 
 /// `M_τ` source: `m_tau = "nominal"`, `"zero"`, or `m_tau = { constant = [[a, b], [c, d]] }`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum MTauSpec {
     /// `T² M⁻¹(ξ)` of the nominal model.
@@ -139,7 +140,7 @@ pub enum MTauSpec {
 }
 
 /// Causal utility.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum UtilitySpec {
     /// `β_d (eᵏ + g₁ eᵏ⁻² − g₂ eᵏ⁻³)`.
@@ -149,7 +150,7 @@ pub enum UtilitySpec {
 }
 
 /// Network output.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NetworkSpec {
     /// Added to τ.
@@ -159,7 +160,7 @@ pub enum NetworkSpec {
 }
 
 /// `[controller.robust]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RobustSpec {
     /// `hold` or `zero`: histories before `k = 0`.
@@ -183,7 +184,7 @@ pub struct RobustSpec {
 }
 
 /// `[controller.robust] observer_sample`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ObserverSampleSpec {
     /// `M₀(pᵏ)`, `C₀(pᵏ, vᵏ) vᵏ`: the newest sample.
@@ -194,7 +195,7 @@ pub enum ObserverSampleSpec {
 }
 
 /// Robust state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RobustStateSpec {
     /// `[e; ė]`.
@@ -204,7 +205,7 @@ pub enum RobustStateSpec {
 }
 
 /// `f̂`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FHatSpec {
     /// Nominal one-step observer.

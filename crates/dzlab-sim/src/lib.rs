@@ -15,6 +15,7 @@ pub mod discrete_control;
 pub mod engine;
 pub mod file;
 pub mod inputs;
+pub mod json_schema;
 pub mod kind;
 pub mod metrics;
 pub mod plant;

@@ -22,10 +22,11 @@ use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::estimator::WidthConvention;
 use dzlab_core::{ParamError, Vector};
 use dzlab_core_f32 as single;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Arithmetic of the controller (`[controller] precision`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Precision {
     /// Double precision, the core as the simulator builds it (default).

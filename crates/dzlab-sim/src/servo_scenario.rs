@@ -12,50 +12,53 @@
 //! ```
 use dzlab_core::ParamError;
 use dzlab_core::actuator::{CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget};
+use schemars::JsonSchema;
 use serde::Deserialize;
 
 use crate::servo_replay::ServoModel;
 
 /// A servo replay scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ServoScenario {
     /// Its DC motor.
     pub motor: MotorSpec,
-    /// Its firmware loop's conventions (the gain `kp` comes from the log).
+    /// Its firmware loop's conventions (the gain `kp` comes from the log). Absent: every key's
+    /// default (the XL-330's).
     #[serde(default)]
     pub firmware: FirmwareSpec,
     /// Its friction budget.
     pub friction: FrictionSpec,
-    /// The bench.
+    /// The bench. Absent: every key's default.
     #[serde(default)]
     pub bench: BenchSpec,
 }
 
 /// `[motor]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MotorSpec {
-    /// `k_t` \[N·m/A\].
+    /// Torque constant `k_t` \[N·m/A\] > 0.
     pub k_t: f64,
-    /// `R` \[Ω\].
+    /// Winding resistance `R` \[Ω\] > 0.
     #[serde(rename = "R")]
     pub resistance: f64,
-    /// Armature \[kg·m²\].
+    /// Armature \[kg·m²\] ≥ 0.
     pub armature: f64,
-    /// Gear ratio (1: output-side `k_t` and armature, as BAM's).
+    /// Gear ratio \[-\] > 0 (1: output-side `k_t` and armature, as BAM's); default 1.
     #[serde(default = "one")]
     pub gear_ratio: f64,
 }
 
 /// `[firmware]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FirmwareSpec {
-    /// `g_e` (default: [`ServoFirmware::XL330_ERROR_GAIN`]).
+    /// Error gain `g_e` \[duty/rad per firmware unit of `kp`\] > 0; default the XL-330's,
+    /// `(4096 / 2π) / (256 · 885)` ([`ServoFirmware::XL330_ERROR_GAIN`]).
     #[serde(default = "xl330_gain")]
     pub error_gain: f64,
-    /// Duty limit.
+    /// Duty limit \[fraction of full PWM\] > 0; default 1.
     #[serde(default = "one")]
     pub max_duty: f64,
 }
@@ -67,13 +70,13 @@ impl Default for FirmwareSpec {
 }
 
 /// `[bench]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BenchSpec {
-    /// BAM's `q_offset` \[rad\].
+    /// BAM's `q_offset` \[rad\] (finite); default 0.
     #[serde(default)]
     pub q_offset: f64,
-    /// Resampling grid and integration step \[s\].
+    /// Resampling grid and integration step \[s\] > 0; default 0.005.
     #[serde(default = "five_ms")]
     pub dt: f64,
 }
@@ -85,41 +88,42 @@ impl Default for BenchSpec {
 }
 
 /// `[friction]`, with BAM's parameter names.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(tag = "kind", deny_unknown_fields)]
+#[schemars(rename = "ServoFrictionSpec")]
 pub enum FrictionSpec {
     /// Coulomb + viscous.
     #[serde(rename = "m1")]
     M1 {
-        /// \[N·m\].
+        /// Coulomb level \[N·m\] ≥ 0.
         friction_base: f64,
-        /// \[N·m·s/rad\].
+        /// Viscous coefficient \[N·m·s/rad\] ≥ 0.
         friction_viscous: f64,
     },
     /// Stribeck, directional load-dependent, quadratic.
     #[serde(rename = "m6")]
     M6 {
-        /// \[N·m\].
+        /// Coulomb level \[N·m\] ≥ 0.
         friction_base: f64,
-        /// \[N·m\].
+        /// Stribeck level above the Coulomb one \[N·m\] ≥ 0.
         friction_stribeck: f64,
-        /// `K_m`.
+        /// `K_m`, load dependence from the motor side \[-\] ≥ 0.
         load_friction_motor: f64,
-        /// `K_e`.
+        /// `K_e`, load dependence from the external side \[-\] ≥ 0.
         load_friction_external: f64,
-        /// `K_ms`.
+        /// `K_ms`, Stribeck load dependence, motor side \[-\] ≥ 0.
         load_friction_motor_stribeck: f64,
-        /// `K_es`.
+        /// `K_es`, Stribeck load dependence, external side \[-\] ≥ 0.
         load_friction_external_stribeck: f64,
-        /// `Q_m`.
+        /// `Q_m`, quadratic load dependence, motor side \[1/(N·m)\] ≥ 0.
         load_friction_motor_quad: f64,
-        /// `Q_e`.
+        /// `Q_e`, quadratic load dependence, external side \[1/(N·m)\] ≥ 0.
         load_friction_external_quad: f64,
-        /// \[rad/s\].
+        /// Stribeck speed \[rad/s\] > 0.
         dtheta_stribeck: f64,
-        /// Stribeck exponent.
+        /// Stribeck exponent \[-\] > 0.
         alpha: f64,
-        /// \[N·m·s/rad\].
+        /// Viscous coefficient \[N·m·s/rad\] ≥ 0.
         friction_viscous: f64,
     },
 }

@@ -22,6 +22,7 @@
 
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, ChainModelDyn, DhLink, JointKind};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -333,7 +334,7 @@ pub enum MimicPolicy {
 /// model that must stay physical (an edit that breaks a body is then an error, not a warning).
 ///
 /// In scenario files: `[plant] inertia = "warn" | "reject"` (of a `kind = "urdf"` plant).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InertiaPolicy {
     /// Load the numbers as given, as Pinocchio does, with a warning naming the link (and the

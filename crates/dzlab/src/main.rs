@@ -265,6 +265,16 @@ enum Command {
         #[arg(long, requires = "gap_at")]
         gap_ms: Option<f64>,
     },
+    /// Print the JSON Schema of the scenario format (every kind: one arm, the master-slave rig,
+    /// a servo replay; with `[montecarlo]` and `[reproduce]`) on stdout. Editors (taplo, Even
+    /// Better TOML) complete a file under scenarios/ whose first line is `#:schema
+    /// ../target/dzlab-scenario.schema.json` after `dzlab schema > target/dzlab-scenario.schema.json`.
+    Schema {
+        /// Print the scenario reference (Markdown, docs/scenario-reference.md) generated from the
+        /// schema instead.
+        #[arg(long)]
+        markdown: bool,
+    },
     /// The host as the controller: answer samples on UDP with the scenario's controller (the
     /// `dzlab-wire` framing of `dzlab pil`), with a watchdog that sends the safe command (u = 0).
     PilServe {
@@ -382,6 +392,14 @@ fn main() -> ExitCode {
                 let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots };
                 dzlab::pil::pil(&scenario, &out, &set, &opts)
             })
+        }
+        Command::Schema { markdown } => {
+            if markdown {
+                dzlab::out!("{}", dzlab_sim::json_schema::reference_markdown());
+            } else {
+                dzlab::out!("{}", dzlab_sim::json_schema::scenario_schema_text());
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::PilServe { scenario, udp, set, watchdog_ms, idle_exit_s } => dzlab::pil::serve(
             &scenario,

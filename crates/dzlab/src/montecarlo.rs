@@ -1064,6 +1064,42 @@ mod tests {
         assert_eq!(toml::from_str::<toml::Table>(&s).unwrap(), toml::from_str::<toml::Table>("name = 1").unwrap());
     }
 
+    /// The schema's `[montecarlo]` type (`dzlab schema`) accepts exactly the tables this reader
+    /// accepts, range checks aside (the schema types the table; `Dist::validate` checks `a < b`,
+    /// `sigma > 0`, …; the string form's syntax is the schema's `pattern`).
+    #[test]
+    fn the_schema_type_of_the_table_accepts_what_the_reader_accepts() {
+        use dzlab_sim::json_schema::MonteCarloSpec;
+        let cases = [
+            ("", true),
+            ("[montecarlo]", true),
+            ("[montecarlo.draws]\n\"plant.m2\" = \"uniform(1.5, 2.5)\"", true),
+            ("[montecarlo.draws]\nx = { dist = \"uniform\", a = 1, b = 2 }", true),
+            ("[montecarlo.draws]\nx = { dist = \"normal\", mu = 0.0, sigma = 1, truncate = [-1, 1.5] }", true),
+            ("[montecarlo.draws]\nx = { dist = \"lognormal\", mu = 0.0, sigma = 0.1 }", true),
+            ("[montecarlo]\ndraw = {}", false),
+            ("[montecarlo]\ndraws = 1", false),
+            ("montecarlo = 1", false),
+            ("[montecarlo.draws]\nx = 1.0", false),
+            ("[montecarlo.draws]\nx = { mu = 0.0, sigma = 1.0 }", false),
+            ("[montecarlo.draws]\nx = { dist = \"gamma\", mu = 0.0, sigma = 1.0 }", false),
+            ("[montecarlo.draws]\nx = { dist = \"uniform\", a = 1 }", false),
+            ("[montecarlo.draws]\nx = { dist = \"uniform\", a = 1, b = 2, mu = 0 }", false),
+            ("[montecarlo.draws]\nx = { dist = \"normal\", mu = 0, sigma = 1, truncate = [0, 1, 2] }", false),
+            ("[montecarlo.draws]\nx = { dist = \"normal\", mu = 0, sigma = 1, truncate = [\"a\", 1] }", false),
+        ];
+        for (text, ok) in cases {
+            let reader = file_dists(text, "f.toml");
+            let mut table: toml::Table = toml::from_str(text).unwrap();
+            let typed = match table.remove(TABLE) {
+                None => Ok(()),
+                Some(v) => v.try_into::<MonteCarloSpec>().map(|_| ()),
+            };
+            assert_eq!(reader.is_ok(), ok, "{text}: {reader:?}");
+            assert_eq!(typed.is_ok(), ok, "{text}: {typed:?}");
+        }
+    }
+
     #[test]
     fn fnv_is_the_reference_function() {
         // FNV-1a 64 test vectors.

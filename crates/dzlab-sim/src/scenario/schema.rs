@@ -5,10 +5,11 @@ use crate::discrete_control::{DiscretePdSpec, LayerSpec, LearningSpec, RobustSpe
 use crate::precision::Precision;
 use crate::urdf::InertiaPolicy;
 use dzlab_core::control::SwitchingSign;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// A scenario as written in the file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short identifier, used in reports.
@@ -18,7 +19,8 @@ pub struct Scenario {
     pub description: String,
     /// Simulated time \[s\], a whole number of control periods.
     pub duration: f64,
-    /// Random seed (for noise and randomised studies; unused by deterministic runs).
+    /// Random seed, an integer in `0 ..= 2^64 − 1` (for noise and randomised studies; unused by
+    /// deterministic runs).
     pub seed: u64,
     /// Controller period and plant step.
     pub timing: Timing,
@@ -54,7 +56,7 @@ pub struct Scenario {
 
 /// `[output]`: how the commands write the trace of a run (the metrics are always computed from
 /// every sample).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Write every N-th control sample (rows `0, N, 2N, …` and always the last one), `N` in
@@ -68,7 +70,7 @@ pub struct OutputSpec {
 }
 
 /// `[output] format`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TraceFormat {
     /// `trace.csv`.
@@ -103,7 +105,7 @@ impl OutputSpec {
 }
 
 /// `[timing]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Timing {
     /// Controller sample period `T` \[s\], > 0.
@@ -116,7 +118,7 @@ pub struct Timing {
 }
 
 /// `[timing] integration`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum IntegrationSpec {
     /// RK4 sub-steps of the continuous plant.
@@ -132,7 +134,7 @@ pub enum IntegrationSpec {
 /// (`<dynamics damping friction>`) is not used: the plant's friction is `[friction]` and the
 /// controller's `[controller.nominal.friction]`, stated in the scenario. Its effort limits are not
 /// used either: each joint's saturation is `[[actuator]] saturation`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlantSpec {
     /// Planar 2-link arm, seed 000 eqs. (47)–(49).
@@ -210,7 +212,7 @@ pub enum PlantSpec {
 
 /// `[reference]`: `[[reference]]` sums of sines per joint, or one `[reference]` table with a
 /// `kind` ([`ReferenceKindSpec`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum ReferenceSpec {
     /// `[[reference]]`, one sum of sines per joint (study A's form).
@@ -266,7 +268,7 @@ where
 
 /// `[disturbance]`: `[[disturbance]]` sums of sines per joint, or one `[disturbance]` table with a
 /// `kind` ([`DisturbanceKindSpec`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum DisturbanceSpec {
     /// `[[disturbance]]`, one sum of sines per joint: seed 000's `τ_d(t)`, on the left side of its
@@ -289,7 +291,7 @@ impl<'de> Deserialize<'de> for DisturbanceSpec {
 }
 
 /// `[disturbance] kind = …`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DisturbanceKindSpec {
     /// A sum of sines per joint, `τ_d(t)`.
@@ -311,7 +313,7 @@ pub enum DisturbanceKindSpec {
 }
 
 /// Where a disturbance enters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DisturbanceSignSpec {
     /// `u_D − τ_d` (seed 000 eq. 1: on the left side, with the load).
@@ -321,7 +323,7 @@ pub enum DisturbanceSignSpec {
 }
 
 /// How `[reference] kind = "sines"` is evaluated along the control grid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SinesEvaluationSpec {
     /// `sin_cos` at every sample (study C's files).
@@ -331,7 +333,7 @@ pub enum SinesEvaluationSpec {
 }
 
 /// `[reference] kind = …`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceKindSpec {
     /// Sums of sines per joint, with the evaluation stated.
@@ -374,7 +376,7 @@ pub enum ReferenceKindSpec {
 }
 
 /// A per-joint value written as one number for every joint or as a list.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum PerJoint {
     /// The same for every joint.
@@ -418,7 +420,7 @@ impl<'de> Deserialize<'de> for PerJoint {
 }
 
 /// First term of `G1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum G1FormSpec {
     /// `(m1+m2) l1 g cos q1`
@@ -428,7 +430,7 @@ pub enum G1FormSpec {
 }
 
 /// Coulomb + viscous friction per joint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
     /// Coulomb level per joint \[N·m\] ≥ 0.
@@ -438,46 +440,48 @@ pub struct FrictionSpec {
 }
 
 /// A signal `offset + Σ a sin(ω t + φ)`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SignalSpec {
-    /// Constant part.
+    /// Constant part, finite, in the signal's unit (\[rad\] for a reference, \[N·m\] for a
+    /// disturbance).
     pub offset: f64,
-    /// Sinusoidal terms.
+    /// Sinusoidal terms (any number, `[]` for a constant).
     pub sines: Vec<SineSpec>,
 }
 
 /// `a sin(ω t + φ)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SineSpec {
-    /// Amplitude.
+    /// Amplitude, finite, in the signal's unit (\[rad\] for a reference, \[N·m\] for a
+    /// disturbance).
     pub amplitude: f64,
-    /// \[rad/s\]
+    /// Angular frequency `ω` \[rad/s\], finite.
     pub omega: f64,
-    /// \[rad\]
+    /// Phase `φ` \[rad\], finite.
     pub phase: f64,
 }
 
 /// `[initial]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
-    /// \[rad\]
+    /// Joint angles at `t = 0` \[rad\], one per joint, finite.
     pub q: Vec<f64>,
-    /// \[rad/s\]
+    /// Joint velocities at `t = 0` \[rad/s\], one per joint, finite.
     pub dq: Vec<f64>,
 }
 
 /// `[sensor]`: the measurement stage between the plant and the controller
 /// ([`dzlab_core::sensor::JointSensors`]). The ideal sensor is `ppr = 0`, `velocity = "exact"`,
 /// `delay_samples = 0`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
-    /// Encoder pulses per revolution; `0` = exact angles.
+    /// Encoder pulses per revolution \[1/rev\], an integer ≥ 0; `0` = exact angles.
     pub ppr: u32,
-    /// Quadrature decoding (×4 counts).
+    /// Quadrature decoding (×4 counts; `true` or `false`).
     pub quadrature: bool,
     /// `exact` (the plant's velocity) or `backward_difference` of the measured angles.
     pub velocity: VelocitySpec,
@@ -489,7 +493,7 @@ pub struct SensorSpec {
 }
 
 /// `[sensor] velocity`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum VelocitySpec {
     /// The plant's velocity at the sample.
@@ -499,34 +503,34 @@ pub enum VelocitySpec {
 }
 
 /// `[[actuator]]`, one per joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSpec {
     /// Dead zone.
     pub dead_zone: DeadZoneSpec,
-    /// Output saturation level > 0 (`inf` for none).
+    /// Output saturation level \[output unit, N·m\] > 0 (`inf` for none).
     pub saturation: f64,
 }
 
 /// Dead-zone model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DeadZoneSpec {
     /// Ideal actuator.
     None,
     /// Asymmetric dead zone with smooth branches (see `dzlab_core::actuator::dead_zone`).
     Asymmetric {
-        /// Right breakpoint ≥ 0.
+        /// Right breakpoint `d⁺` \[command unit\] ≥ 0 (and ≥ `d_minus`).
         d_plus: f64,
-        /// Left breakpoint ≤ 0.
+        /// Left breakpoint `d⁻` \[command unit\] ≤ 0.
         d_minus: f64,
-        /// > 0
+        /// Right-branch slope `m⁺` \[output/command\] > 0.
         slope_plus: f64,
-        /// > 0
+        /// Left-branch slope `m⁻` \[output/command\] > 0.
         slope_minus: f64,
-        /// ≥ 0
+        /// Right-branch curvature `k⁺` \[output/command²\] ≥ 0 (0: linear branch).
         curvature_plus: f64,
-        /// ≥ 0
+        /// Left-branch curvature `k⁻` \[output/command²\] ≥ 0 (0: linear branch).
         curvature_minus: f64,
         /// `continuous` (SPEC fix) or `as_printed` (seed 000 eq. 50).
         negative_branch: NegativeBranchSpec,
@@ -534,7 +538,7 @@ pub enum DeadZoneSpec {
 }
 
 /// Left-branch offset sign.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NegativeBranchSpec {
     /// `u − d⁻`
@@ -544,7 +548,7 @@ pub enum NegativeBranchSpec {
 }
 
 /// `[controller]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
     /// `pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat` or `actor_critic`.
@@ -584,7 +588,7 @@ pub struct ControllerSpec {
 }
 
 /// Controller kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     /// PD (+ optional nominal gravity).
@@ -619,7 +623,7 @@ impl ControllerKind {
 }
 
 /// `[controller.nominal]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NominalSpec {
     /// Nominal rigid-body model.
@@ -629,7 +633,7 @@ pub struct NominalSpec {
 }
 
 /// `[controller.pd]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PdSpec {
     /// \[N·m/rad\] ≥ 0 per joint.
@@ -641,14 +645,14 @@ pub struct PdSpec {
 }
 
 /// `[controller.sliding]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SlidingSpec {
-    /// Surface slopes `c` [1/s] > 0 per joint.
+    /// Surface slopes `c` \[1/s\] > 0 per joint.
     pub c: Vec<f64>,
-    /// `K_g` ≥ 0 per joint.
+    /// `K_g` of eq. (31) per joint, ≥ 0 (finite).
     pub kg: Vec<f64>,
-    /// `K_s` ≥ 0 per joint.
+    /// Switching gain `K_s` of eq. (31) per joint \[N·m\] ≥ 0 (finite).
     pub ks: Vec<f64>,
     /// `sign` or `boundary_layer`.
     pub switching: SwitchingKind,
@@ -660,7 +664,7 @@ pub struct SlidingSpec {
 }
 
 /// Switching function.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SwitchingKind {
     /// `sgn(s)`
@@ -670,7 +674,7 @@ pub enum SwitchingKind {
 }
 
 /// Sign of the switching term.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SwitchingSignSpec {
     /// `+ K_s sgn(s)`
@@ -689,22 +693,22 @@ impl From<SwitchingSignSpec> for SwitchingSign {
 }
 
 /// `[controller.estimator]`: the RBF estimator/compensator pair, same layer layout for both.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EstimatorSpec {
-    /// Node centres (command unit), 1..=32.
+    /// Node centres \[command unit\], 1 ..= 32 of them, finite.
     pub centres: Vec<f64>,
-    /// Width `b` > 0.
+    /// Gaussian width `b` \[command unit\] > 0.
     pub width: f64,
     /// `two_b_squared` or `b_squared`.
     pub width_convention: WidthConventionSpec,
-    /// Estimator gain `S` > 0 per joint.
+    /// Estimator gain `S` > 0 per joint (finite).
     pub s_gain: Vec<f64>,
-    /// Compensator gain `T` > 0 per joint.
+    /// Compensator gain `T` > 0 per joint (finite).
     pub t_gain: Vec<f64>,
-    /// Leakage `K1` ≥ 0.
+    /// Leakage `K1` of eq. (25) ≥ 0 (finite).
     pub k1: f64,
-    /// Cubic leakage `K2` ≥ 0.
+    /// Cubic leakage `K2` of eq. (25) ≥ 0 (finite).
     pub k2: f64,
     /// Initial estimator weights: one value for all joints or one per joint (0 on a joint without
     /// a dead zone keeps its weights at zero, eq. 25: pure SMC there).
@@ -719,7 +723,7 @@ pub struct EstimatorSpec {
 }
 
 /// `‖Ŵ_C‖` of eq. (25).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum WcNormSpec {
     /// `‖Ŵ_C‖_F` of the whole weight matrix (as printed).
@@ -729,7 +733,7 @@ pub enum WcNormSpec {
 }
 
 /// Gaussian denominator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum WidthConventionSpec {
     /// `2 b²`
@@ -739,7 +743,7 @@ pub enum WidthConventionSpec {
 }
 
 /// `‖s‖` of eq. (25).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SNormSpec {
     /// `|s_k|`
@@ -749,12 +753,12 @@ pub enum SNormSpec {
 }
 
 /// `[metrics]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
     /// Convergence band \[rad\] > 0 (`convergence_time_s`).
     pub band: f64,
-    /// Steady-state window start as a fraction of the duration, in [0, 1).
+    /// Steady-state window start as a fraction of the duration \[-\], in `[0, 1)`.
     pub steady_state_start: f64,
     /// Bands \[rad\] (each > 0, at most 4) whose convergence times `metrics.json` lists per joint
     /// under `convergence` (default `[0.05, 0.02]`).
@@ -767,7 +771,7 @@ fn default_bands() -> Vec<f64> {
 }
 
 /// `[limits]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
     /// Stop as diverged when any `|q_j|` exceeds this \[rad\] > 0.

@@ -25,6 +25,7 @@ use crate::teleop::run::{Identification, TeleopRun};
 use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ReceivedTorqueSpec, RigControllerKind, TeleopScenario};
 use crate::trace::Trace;
 use rayon::prelude::*;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::Path;
@@ -265,7 +266,7 @@ pub struct Labels {
 }
 
 /// `[[reproduce.variant]]` of `teleop_stage1.toml`: one stage-1 run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Stage1Variant {
     /// Identifier; the claims use `exact`, `x1`, `literal` and `literal_exact`.
@@ -278,7 +279,7 @@ pub struct Stage1Variant {
 }
 
 /// `[reproduce]` of `teleop_stage1.toml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Stage1Study {
     /// Where the file's true dead zones come from (printed while no `--set` changes them).
@@ -289,7 +290,7 @@ pub struct Stage1Study {
 }
 
 /// `[[reproduce.operator]]`: one operator case.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperatorCase {
     /// Short name (in case names and claim ids).
@@ -301,7 +302,7 @@ pub struct OperatorCase {
 }
 
 /// `[reproduce.fig11]`: the run with the IDZ switched on mid-run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Fig11Spec {
     /// Duration \[s\].
@@ -313,7 +314,7 @@ pub struct Fig11Spec {
 }
 
 /// `[reproduce.poses]`: times of `poses.svg`, `start + i step` for `i < count` \[s\].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PosesSpec {
     /// \[s\]
@@ -326,7 +327,7 @@ pub struct PosesSpec {
 
 /// `[[reproduce.sensitivity]]`: one row or a family of rows. Exactly one of `sweep`,
 /// `scale_offsets` or `label` (with `set` and/or `stage1`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensitivitySpec {
     /// A row with this label …
@@ -355,7 +356,7 @@ pub struct SensitivitySpec {
 }
 
 /// `[reproduce]` of `teleop_stage2.toml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Stage2Study {
     /// One-way delays of the grid \[s\], whole milliseconds.
@@ -380,6 +381,18 @@ pub struct Stage2Study {
     pub poses: PosesSpec,
     /// Sensitivity rows, in order.
     pub sensitivity: Vec<SensitivitySpec>,
+}
+
+/// `[reproduce]` of a study-B file, as the JSON Schema types it (`dzlab schema`): stage 1's
+/// ([`Stage1Study`]) or stage 2's ([`Stage2Study`]). The loader keeps the table as it is written
+/// and the study reads it as the one its stage needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum ReproduceSpec {
+    /// `teleop_stage1.toml`'s: the stage-1 variants.
+    Stage1(Stage1Study),
+    /// `teleop_stage2.toml`'s: delays, operator cases, contact, Fig. 11, poses, sensitivity rows.
+    Stage2(Stage2Study),
 }
 
 fn err(e: String) -> ScenarioError {

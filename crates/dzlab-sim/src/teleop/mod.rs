@@ -42,6 +42,7 @@ use dzlab_core::estimator::{DeadZoneRls, Gate, ReceivedTorque, Rls2};
 use dzlab_core::sensor::{Encoder, MAX_WINDOW};
 use dzlab_core::{ParamError, Vector};
 use params::DeadZoneParams;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -49,7 +50,7 @@ use std::path::{Path, PathBuf};
 pub const JOINTS: usize = 2;
 
 /// A teleoperation-study scenario as written in the file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TeleopScenario {
     /// Short identifier, used in reports.
@@ -99,6 +100,7 @@ pub struct TeleopScenario {
     /// [`crate::studies::teleop::Stage1Study`] / [`crate::studies::teleop::Stage2Study`]). Ignored
     /// by `dzlab run`, `sweep` and `montecarlo`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "Option<crate::studies::teleop::ReproduceSpec>")]
     pub reproduce: Option<toml::Table>,
 }
 
@@ -110,7 +112,7 @@ pub struct TeleopScenario {
 /// inertias added to the diagonal of `M`; point masses are `lc = l`, `i = 0` there. Joint
 /// friction (`friction`) acts on both arms and is part of the model the controllers and the
 /// identifier use (the paper's arms are known: its stage 1 identifies only the dead zones).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSpec {
     /// `"master_slave"`: the rig of two replica arms and the delayed channel.
@@ -144,7 +146,7 @@ pub struct ArmSpec {
 }
 
 /// `[plant] kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RigKind {
     /// Seed 001's master–slave rig.
@@ -152,7 +154,7 @@ pub enum RigKind {
 }
 
 /// `[plant.friction]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ArmFrictionSpec {
     /// Coulomb level per joint \[N·m\] ≥ 0.
@@ -229,7 +231,7 @@ impl Manipulator<JOINTS> for TeleopArm {
 
 /// `[actuator]` of the rig: one drive model for every joint of both arms (the slave "including
 /// the motors is an exact replica"), and each drive's true dead zone.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigActuatorSpec {
     /// Joint torque per command unit \[N·m/%\] > 0.
@@ -243,7 +245,7 @@ pub struct RigActuatorSpec {
 }
 
 /// One drive's linear dead zone in seed 001's notation (eq. 4): band `[−h⁻, h⁺]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LinearDeadZone {
     /// `m⁺` > 0
@@ -268,9 +270,10 @@ impl LinearDeadZone {
     }
 }
 
-/// `[sensor]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[sensor]` of the rig: the encoders, their noise and the differentiation windows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "RigSensorSpec")]
 pub struct SensorSpec {
     /// Encoder pulses per revolution (0 = exact angles).
     pub ppr: u32,
@@ -288,7 +291,7 @@ pub struct SensorSpec {
 }
 
 /// `[initial]` of the rig.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigInitialSpec {
     /// Initial angles of both arms \[rad\] (at rest, synchronised).
@@ -296,7 +299,7 @@ pub struct RigInitialSpec {
 }
 
 /// `[controller]` of the rig: `kind` picks the stage; each kind reads its own tables.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigControllerSpec {
     /// `excitation_pd` (stage 1) or `teleop_passivity` (stage 2).
@@ -325,7 +328,7 @@ pub struct RigControllerSpec {
 }
 
 /// `[controller] kind` of the rig.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RigControllerKind {
     /// Stage 1: the excitation PD (16) on each arm, the dead-zone RLS listening.
@@ -348,7 +351,7 @@ impl RigControllerKind {
 }
 
 /// `[controller.excitation_pd]`: the PD law (16) of stage 1.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExcitationPdSpec {
     /// `K_p` of eq. (16) per joint \[N·m/rad\] > 0.
@@ -358,7 +361,7 @@ pub struct ExcitationPdSpec {
 }
 
 /// `[estimator]` of stage 1: the sign-split dead-zone RLS (7–15).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RlsSpec {
     /// `"dead_zone_rls"`.
@@ -398,7 +401,7 @@ pub struct RlsSpec {
 }
 
 /// `[estimator] kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorKind {
     /// Seed 001's sign-split RLS of the dead-zone slopes and offsets.
@@ -406,7 +409,7 @@ pub enum EstimatorKind {
 }
 
 /// `[estimator] received_torque`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ReceivedTorqueSpec {
     /// `ReceivedTorque::Momentum`.
@@ -426,7 +429,7 @@ impl ReceivedTorqueSpec {
 }
 
 /// RLS sample selection.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum GateSpec {
     /// Learn only beyond a proven bound of the band and while moving (`Gate::Evidence`).
@@ -438,7 +441,7 @@ pub enum GateSpec {
 }
 
 /// `[channel]`: the communication channel between master and slave.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelSpec {
     /// One-way delay in each direction \[s\], a whole number of control periods.
@@ -446,7 +449,7 @@ pub struct ChannelSpec {
 }
 
 /// `[metrics]` of stage 2.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigMetricsSpec {
     /// Start of the window of the sync-error metrics, fraction of the duration in `[0, 1)`.
@@ -454,7 +457,7 @@ pub struct RigMetricsSpec {
 }
 
 /// `[controller.idz]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct IdzSpec {
     /// `off`, `on` or `switch` (off before `switch_time`, on after: Fig. 11).
@@ -464,7 +467,7 @@ pub struct IdzSpec {
 }
 
 /// IDZ schedule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum IdzMode {
     /// Never.
@@ -476,7 +479,7 @@ pub enum IdzMode {
 }
 
 /// `[controller.passivity]`: eqs. (29–34), (45).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SmcSpec {
     /// `α_Lock` per joint \[1/s\] > 0.
@@ -512,7 +515,7 @@ fn mc_bound_default() -> f64 {
 
 /// `[operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
 /// active joints, with the intended motion `q_h(t)`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperatorSpec {
     /// Joints the hand acts on (seed 001 eq. 1: joint 2 only; Fig. 9: both).
@@ -528,7 +531,7 @@ pub struct OperatorSpec {
 }
 
 /// `[environment]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EnvironmentSpec {
     /// Free motion (`T_E = 0`).

@@ -16,11 +16,12 @@
 use super::LinearDeadZone;
 use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::estimator::DirectionStatus;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Estimated (or true) dead zones of both arms.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DeadZoneParams {
     /// Where the values come from.

@@ -88,11 +88,8 @@ pub enum DistTable {
 /// The JSON Schema of a scenario file (see the module doc).
 pub fn scenario_schema() -> Value {
     let mut g = SchemaSettings::draft2020_12().into_generator();
-    let kinds = [
-        g.subschema_for::<Scenario>(),
-        g.subschema_for::<TeleopScenario>(),
-        g.subschema_for::<ServoScenario>(),
-    ];
+    let kinds =
+        [g.subschema_for::<Scenario>(), g.subschema_for::<TeleopScenario>(), g.subschema_for::<ServoScenario>()];
     let montecarlo = g.subschema_for::<MonteCarloSpec>();
     let mut defs = g.take_definitions(true);
     // `[montecarlo]` is cut out of the text before the arm and rig loaders see it
@@ -318,8 +315,10 @@ fn table(md: &mut String, obj: &Value) {
         md.push_str("No keys.\n\n");
         return;
     };
-    let required: Vec<&str> =
-        obj.get("required").and_then(Value::as_array).map_or(Vec::new(), |r| r.iter().filter_map(Value::as_str).collect());
+    let required: Vec<&str> = obj
+        .get("required")
+        .and_then(Value::as_array)
+        .map_or(Vec::new(), |r| r.iter().filter_map(Value::as_str).collect());
     let tag = tag_of(obj).map(|(t, _)| t);
     if props.keys().all(|k| Some(k.as_str()) == tag) {
         md.push_str("No other keys.\n\n");
@@ -348,10 +347,9 @@ fn table(md: &mut String, obj: &Value) {
 /// (`required` keeps it), then the optional ones by name.
 fn key_order(obj: &Value) -> Vec<String> {
     let Some(props) = obj.get("properties").and_then(Value::as_object) else { return Vec::new() };
-    let required: Vec<String> = obj
-        .get("required")
-        .and_then(Value::as_array)
-        .map_or(Vec::new(), |r| r.iter().filter_map(Value::as_str).filter(|k| props.contains_key(*k)).map(String::from).collect());
+    let required: Vec<String> = obj.get("required").and_then(Value::as_array).map_or(Vec::new(), |r| {
+        r.iter().filter_map(Value::as_str).filter(|k| props.contains_key(*k)).map(String::from).collect()
+    });
     let optional = props.keys().filter(|k| !required.contains(k)).cloned().collect::<Vec<_>>();
     required.into_iter().chain(optional).collect()
 }
@@ -464,7 +462,10 @@ mod tests {
     #[test]
     fn defaults_are_written_as_toml() {
         assert_eq!(default_text(&json!([0.05, 0.02])), "`[0.05, 0.02]`");
-        assert_eq!(default_text(&json!({"format": "csv", "trace_every": 1})), "`{ format = \"csv\", trace_every = 1 }`");
+        assert_eq!(
+            default_text(&json!({"format": "csv", "trace_every": 1})),
+            "`{ format = \"csv\", trace_every = 1 }`"
+        );
         assert_eq!(default_text(&json!("")), "`\"\"` (empty)");
     }
 }

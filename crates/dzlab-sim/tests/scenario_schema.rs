@@ -81,9 +81,12 @@ fn every_table_refuses_unknown_keys_and_documents_its_keys() {
     for (path, obj) in found {
         // `[montecarlo.draws]` maps free-form key paths to distributions: it has no `properties`.
         assert_eq!(obj["additionalProperties"], Value::Bool(false), "{path} accepts unknown keys");
-        for (k, p) in obj["properties"].as_object().unwrap() {
+        let props = obj["properties"].as_object().unwrap();
+        // An externally tagged variant (`m_tau = { constant = … }`) is described by its variant.
+        let variant = props.len() == 1 && obj["description"].is_string();
+        for (k, p) in props {
             // A tag's `const` says itself; every other key has a description.
-            if p.get("const").is_none() {
+            if p.get("const").is_none() && !variant {
                 let d = p["description"].as_str().unwrap_or_default();
                 assert!(!d.trim().is_empty(), "{path}: key `{k}` has no description");
             }
@@ -173,7 +176,9 @@ fn the_montecarlo_table_type_reads_the_documented_forms() {
     );
     assert_eq!(mc.draws["plant.l1"], DistSpec::Table(DistTable::Uniform { a: 0.9, b: 1.1 }));
     // Unknown keys, in the table and in an inline distribution, are refused as `dzlab montecarlo` does.
-    for bad in ["[montecarlo]\ndraw = {}", "[montecarlo.draws]\n\"plant.m2\" = { dist = \"uniform\", a = 1, b = 2, c = 3 }"] {
+    for bad in
+        ["[montecarlo]\ndraw = {}", "[montecarlo.draws]\n\"plant.m2\" = { dist = \"uniform\", a = 1, b = 2, c = 3 }"]
+    {
         let t: toml::Table = toml::from_str(bad).unwrap();
         assert!(t["montecarlo"].clone().try_into::<MonteCarloSpec>().is_err(), "{bad}");
     }

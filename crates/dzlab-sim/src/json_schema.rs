@@ -385,8 +385,13 @@ fn type_text(s: &Value) -> String {
                 None => "array".into(),
             }
         }
-        Some("object") => match s.get("additionalProperties") {
-            Some(v) if v.is_object() => format!("table of {}", type_text(v)),
+        Some("object") => match (s.get("additionalProperties"), s.get("properties").and_then(Value::as_object)) {
+            (Some(v), _) if v.is_object() => format!("table of {}", type_text(v)),
+            // An externally tagged variant, `{ constant = … }`.
+            (_, Some(p)) if p.len() == 1 => {
+                let (k, v) = p.iter().next().expect("one key");
+                format!("table `{{ {k} = … }}`, `{k}`: {}", type_text(v))
+            }
             _ => "table".into(),
         },
         Some("string") => match s.get("pattern") {

@@ -151,6 +151,33 @@ def self_test(validator, files) -> bool:
     return ok
 
 
+def explain(e):
+    """A oneOf error of a tagged table (`kind = "two_link"`, …) as the error of the variant its tag
+    names ("not valid under any of the given schemas" names no key)."""
+    import jsonschema
+    while e.validator in ("oneOf", "anyOf") and e.context and isinstance(e.instance, dict):
+        chosen = None
+        for i, v in enumerate(e.validator_value):
+            for k, p in v.get("properties", {}).items():
+                if isinstance(p, dict) and "const" in p and e.instance.get(k) == p["const"]:
+                    chosen = i
+        subs = [c for c in e.context if c.relative_schema_path and c.relative_schema_path[0] == chosen]
+        if chosen is None or not subs:
+            break
+        e = jsonschema.exceptions.best_match(subs)
+    return e
+
+
+def file_kind(doc: dict) -> str:
+    """The root kind of a parsed file: a servo replay has [motor], the rig [plant] kind = "master_slave"."""
+    if "motor" in doc and "plant" not in doc:
+        return "ServoScenario"
+    plant = doc.get("plant")
+    if isinstance(plant, dict) and plant.get("kind") == "master_slave":
+        return "TeleopScenario"
+    return "Scenario"
+
+
 def rel(f: Path) -> str:
     try:
         return str(f.resolve().relative_to(ROOT))
@@ -183,11 +210,16 @@ def main() -> int:
     bad = 0
     for f in files:
         doc = tomllib.loads(f.read_text())
-        errors = list(validator.iter_errors(doc))
-        if errors:
+        if not validator.is_valid(doc):
             bad += 1
-            e = jsonschema.exceptions.best_match(errors)
-            print(f"{rel(f)}: does not validate: at {path_text(e.absolute_path)}: {e.message}")
+            # The root is a oneOf of the kinds, whose "not valid under any" hides the key: report
+            # against the kind the file is (as `dzlab` detects it) instead.
+            kind = file_kind(doc)
+            one = jsonschema.Draft202012Validator({"$ref": f"#/$defs/{kind}", "$defs": schema["$defs"]})
+            e = jsonschema.exceptions.best_match(one.iter_errors(doc)) or \
+                jsonschema.exceptions.best_match(validator.iter_errors(doc))
+            e = explain(e)
+            print(f"{rel(f)}: does not validate (as a {kind}): at {path_text(e.absolute_path)}: {e.message}")
     print(f"schema check: {len(files) - bad} of {len(files)} scenario files validate against `dzlab schema` "
           f"(jsonschema, Draft 2020-12)")
     return 0 if ok and bad == 0 else 1

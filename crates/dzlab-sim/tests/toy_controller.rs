@@ -75,7 +75,13 @@ fn a_controller_added_in_one_file_runs_in_the_engine() {
         assert!(peak[j] <= 150.0, "joint {}: max |u| = {} over u_max", j + 1, peak[j]);
         // It tracks, up to the offset gravity leaves without compensation: G(q)/k_p is at most
         // ((m1 + m2) l1 + m2 l2) g / k_p = 60 N m / 180 N m/rad = 0.33 rad on joint 1.
-        assert!(rms[j] < 0.34, "joint {}: rms {} (the scenario's PD with gravity compensation: {})", j + 1, rms[j], rms_pd[j]);
+        assert!(
+            rms[j] < 0.34,
+            "joint {}: rms {} (the scenario's PD with gravity compensation: {})",
+            j + 1,
+            rms[j],
+            rms_pd[j]
+        );
     }
     eprintln!("saturated PD rms {rms:?} peak |u| {peak:?}; scenario PD rms {rms_pd:?}");
 }

@@ -115,7 +115,7 @@ fn defaults_are_in_the_descriptions() {
     // Appended where the doc comment does not say it.
     let description = s["$defs"]["Scenario"]["properties"]["description"]["description"].as_str().unwrap();
     assert!(description.ends_with(" Default: `\"\"` (empty)."), "{description}");
-    let unit = s["$defs"]["Timing"]["properties"]["control_period"]["description"].as_str().unwrap();
+    let unit = s["$defs"]["TimingSpec"]["properties"]["control_period"]["description"].as_str().unwrap();
     assert_eq!(unit, "Controller sample period `T` [s], > 0.");
 }
 

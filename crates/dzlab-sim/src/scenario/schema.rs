@@ -23,7 +23,7 @@ pub struct Scenario {
     /// deterministic runs).
     pub seed: u64,
     /// Controller period and plant step.
-    pub timing: Timing,
+    pub timing: TimingSpec,
     /// The true plant.
     pub plant: PlantSpec,
     /// The true joint friction.
@@ -107,7 +107,7 @@ impl OutputSpec {
 /// `[timing]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct Timing {
+pub struct TimingSpec {
     /// Controller sample period `T` \[s\], > 0.
     pub control_period: f64,
     /// RK4 step `h` \[s\], > 0, with `T / h` a whole number (the eq. 10 map steps once per `T`).

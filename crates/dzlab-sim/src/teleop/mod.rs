@@ -32,7 +32,7 @@ pub mod params;
 pub mod run;
 
 use crate::scenario::Validator as V;
-use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, Timing, parse_toml};
+use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, TimingSpec, parse_toml};
 use crate::signal::JointSignals;
 use dzlab_core::actuator::DeadZone;
 use dzlab_core::actuator::Friction;
@@ -63,7 +63,7 @@ pub struct TeleopScenario {
     /// Seed of the encoder noise.
     pub seed: u64,
     /// Controller period (seed 001: 200 Hz) and RK4 step.
-    pub timing: Timing,
+    pub timing: TimingSpec,
     /// `[plant]`: the rig (`kind = "master_slave"`); both arms are this arm.
     pub plant: ArmSpec,
     /// `[actuator]`: the drives and the true dead zones of both arms.

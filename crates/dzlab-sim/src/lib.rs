@@ -10,6 +10,7 @@
 
 pub mod batch;
 pub mod builtin;
+pub mod cmaes;
 pub mod csv_input;
 pub mod discrete_control;
 pub mod engine;
@@ -22,6 +23,7 @@ pub mod precision;
 pub mod reference;
 pub mod scenario;
 pub mod servo_log;
+pub mod servo_fit;
 pub mod servo_replay;
 pub mod servo_scenario;
 pub mod signal;

@@ -9,8 +9,12 @@
 //! by the grid step. This is BAM's `Simulator.rollout_log(simulate_control=True)`
 //! (Rhoban/bam `bam/simulate.py`): the simulated angle recorded at `t_k` is the one *before* the
 //! step at `t_k`, the state starts at the resampled log's first position and speed, the supply is
-//! the log's nominal `vin` (not the measured `input_volts`), and `q₀` (BAM's `q_offset`, the
-//! bench's angle error) enters gravity only.
+//! the log's nominal `vin` (BAM's choice, [`Supply::Nominal`]) or, as a named option that is not
+//! BAM's, the log's measured `input_volts` at each grid sample ([`Supply::Measured`]), and `q₀`
+//! (BAM's `q_offset`, the bench's angle error) enters gravity only.
+//!
+//! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
+//! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
 //!
 //! The error measure is [`ReplayTrace::mae`], `mean_k |q_sim(t_k) − q_log(t_k)|` over the
 //! resampled grid (BAM's `bam/mae.py`).
@@ -27,6 +31,16 @@ pub const STANDARD_GRAVITY: f64 = 9.80665;
 /// BAM's speed clip in its integration step \[rad/s\].
 pub const BAM_SPEED_LIMIT: f64 = 100.0;
 
+/// Where the firmware's supply voltage `V_in` comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Supply {
+    /// The log's nominal `vin` (7.4 V on the XL-330 bench), constant: BAM's replay.
+    #[default]
+    Nominal,
+    /// The log's measured `input_volts` at each grid sample (linearly resampled).
+    Measured,
+}
+
 /// A servo model: motor, firmware gain convention, friction budget, bench angle offset.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoModel {
@@ -40,6 +54,8 @@ pub struct ServoModel {
     pub friction: FrictionBudgetModel,
     /// Bench angle offset `q₀` \[rad\] added to `q` in the gravity torque (BAM's `q_offset`).
     pub q_offset: f64,
+    /// The supply the firmware's duty multiplies.
+    pub supply: Supply,
 }
 
 impl ServoModel {
@@ -53,6 +69,7 @@ impl ServoModel {
                 CoulombViscousBudget::new(0.01283272036582759, 0.003661672282824312).expect("BAM M1"),
             ),
             q_offset: 0.030871000250528358,
+            supply: Supply::Nominal,
         }
     }
 
@@ -76,6 +93,7 @@ impl ServoModel {
                 viscous: 0.005359668274599504,
             }),
             q_offset: 0.0271132870444849,
+            supply: Supply::Nominal,
         }
     }
 }
@@ -134,11 +152,9 @@ impl ReplayTrace {
 }
 
 /// Replays `log` (on its uniform grid, whose step is the integration step) with `model` on
-/// `bench`, with firmware gain `kp` and supply `v_in` \[V\] (module docs).
+/// `bench`, with firmware gain `kp` and nominal supply `v_in` \[V\] (used when
+/// `model.supply` is [`Supply::Nominal`]; module docs).
 pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> ReplayTrace {
-    let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
-    let dt = log.dt;
-    let inertia = bench.inertia() + model.motor.reflected_armature();
     let n = log.samples.len();
     let mut tr = ReplayTrace {
         t: Vec::with_capacity(n),
@@ -148,15 +164,46 @@ pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &Un
         duty_sim: Vec::with_capacity(n),
         duty_log: Vec::with_capacity(n),
     };
-    let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
-    for s in &log.samples {
+    run(model, bench, kp, v_in, log, |s, q, duty| {
         tr.t.push(s.t);
         tr.q_sim.push(q);
         tr.q_log.push(s.position);
         tr.goal.push(s.goal);
         tr.duty_log.push(s.duty);
-        let u = firmware.voltage(s.goal, q, v_in, s.torque_enable);
-        tr.duty_sim.push(u.map_or(0.0, |u| u / v_in));
+        tr.duty_sim.push(duty);
+    });
+    tr
+}
+
+/// The position MAE \[rad\] of [`replay`] (the same value, bit for bit: the same loop, the same
+/// summation order), without recording anything: no allocation.
+pub fn replay_mae(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> f64 {
+    let mut sum = 0.0;
+    run(model, bench, kp, v_in, log, |s, q, _| sum += (q - s.position).abs());
+    sum / log.samples.len() as f64
+}
+
+/// The replay loop: `visit(sample, q_sim, duty_sim)` once per grid sample, before its step.
+#[inline]
+fn run(
+    model: &ServoModel,
+    bench: &Pendulum,
+    kp: f64,
+    v_in: f64,
+    log: &UniformServoLog,
+    mut visit: impl FnMut(&crate::servo_log::ServoSample, f64, f64),
+) {
+    let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
+    let dt = log.dt;
+    let inertia = bench.inertia() + model.motor.reflected_armature();
+    let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
+    for s in &log.samples {
+        let supply = match model.supply {
+            Supply::Nominal => v_in,
+            Supply::Measured => s.input_volts,
+        };
+        let u = firmware.voltage(s.goal, q, supply, s.torque_enable);
+        visit(s, q, u.map_or(0.0, |u| u / supply));
         let tau_e = bench.gravity_torque(q + model.q_offset);
         let tau_m = model.motor.torque_or_off(u, dq);
         let budget = model.friction.budget(tau_m, tau_e, dq);
@@ -164,5 +211,4 @@ pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &Un
         let tau_f = stiction_step(inertia, dt, dq, tau, budget);
         (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
     }
-    tr
 }

@@ -6,18 +6,39 @@
 //!
 //! ```toml
 //! [motor]      # DcMotor: k_t [N m/A], R [ohm], armature [kg m^2], gear_ratio (default 1)
-//! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1)
+//! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1),
+//!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured)
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
 //! [bench]      # q_offset [rad] (BAM's), dt [s] (grid and integration step, default 0.005)
+//! [fit]        # only for `dzlab fit`: which parameters are free, their bounds, the optimiser
 //! ```
+//!
+//! ## `[fit]` (every field required)
+//! ```toml
+//! [fit]
+//! seed = 1                       # CMA-ES seed (same seed, same logs: same bytes)
+//! generations = 300              # CMA-ES generations at most (1 ..= 100000)
+//! population = 0                 # λ; 0 = 4 + ⌊3 ln n⌋ for n free parameters (else 4 ..= 1000)
+//! sigma = 0.25                   # initial step, as a fraction of each bound's width, (0, 1]
+//! start = "least_squares"        # "scenario" (the stated values) | "least_squares" (see servo_fit)
+//! leave_one_out_generations = 60 # 0 = no leave-one-log-out refits (0 ..= 100000)
+//! [fit.free]                     # "table.field" = [lower, upper], the stated value inside
+//! "motor.k_t" = [0.1, 3.0]
+//! ```
+//! A free parameter's bounds must be finite, lower < upper, inside the parameter's own allowed
+//! range (e.g. `> 0` for `motor.R`) and hold its stated value; [`FitSpec::check`] says which
+//! field breaks which rule. The names are [`ServoScenario::parameters`].
 use dzlab_core::ParamError;
-use dzlab_core::actuator::{CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget};
-use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt;
 
-use crate::servo_replay::ServoModel;
+use dzlab_core::actuator::{CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget};
+use serde::{Deserialize, Serialize};
+
+use crate::servo_replay::{ServoModel, Supply};
 
 /// A servo replay scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoScenario {
     /// Its DC motor.
@@ -30,10 +51,13 @@ pub struct ServoScenario {
     /// The bench.
     #[serde(default)]
     pub bench: BenchSpec,
+    /// What `dzlab fit` frees (ignored by `dzlab replay`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitSpec>,
 }
 
 /// `[motor]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotorSpec {
     /// `k_t` \[N·m/A\].
@@ -49,7 +73,7 @@ pub struct MotorSpec {
 }
 
 /// `[firmware]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FirmwareSpec {
     /// `g_e` (default: [`ServoFirmware::XL330_ERROR_GAIN`]).
@@ -58,16 +82,157 @@ pub struct FirmwareSpec {
     /// Duty limit.
     #[serde(default = "one")]
     pub max_duty: f64,
+    /// Supply voltage source.
+    #[serde(default)]
+    pub supply: SupplySpec,
 }
 
 impl Default for FirmwareSpec {
     fn default() -> Self {
-        Self { error_gain: xl330_gain(), max_duty: 1.0 }
+        Self { error_gain: xl330_gain(), max_duty: 1.0, supply: SupplySpec::Nominal }
+    }
+}
+
+/// `[firmware] supply`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+pub enum SupplySpec {
+    /// The log's nominal `vin` (BAM's replay).
+    #[default]
+    #[serde(rename = "nominal")]
+    Nominal,
+    /// The log's measured `input_volts`.
+    #[serde(rename = "input_volts")]
+    InputVolts,
+}
+
+/// `[fit] start`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+pub enum FitStart {
+    /// CMA-ES starts at the scenario's stated values.
+    #[serde(rename = "scenario")]
+    Scenario,
+    /// At the linear least-squares estimate of the parameters it covers (`crate::servo_fit`),
+    /// the stated values for the others.
+    #[serde(rename = "least_squares")]
+    LeastSquares,
+}
+
+/// `[fit]` (module docs).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSpec {
+    /// CMA-ES seed.
+    pub seed: u64,
+    /// Most CMA-ES generations.
+    pub generations: usize,
+    /// Population λ (0: the default `4 + ⌊3 ln n⌋`).
+    pub population: usize,
+    /// Initial step as a fraction of each bound's width.
+    pub sigma: f64,
+    /// Where CMA-ES starts.
+    pub start: FitStart,
+    /// Generations of each warm-started leave-one-log-out refit (0: none).
+    pub leave_one_out_generations: usize,
+    /// Free parameters: `"table.field"` → `[lower, upper]` (in the parameter's unit).
+    pub free: BTreeMap<String, [f64; 2]>,
+}
+
+/// A parameter's own allowed range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// `> 0`.
+    Positive,
+    /// `>= 0`.
+    NonNegative,
+    /// Any finite number.
+    Finite,
+}
+
+impl Domain {
+    fn holds(self, x: f64) -> bool {
+        x.is_finite()
+            && match self {
+                Self::Positive => x > 0.0,
+                Self::NonNegative => x >= 0.0,
+                Self::Finite => true,
+            }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Self::Positive => "> 0",
+            Self::NonNegative => ">= 0",
+            Self::Finite => "finite",
+        }
+    }
+}
+
+/// A `[fit]` table refused: `[fit] `field`: problem` (the caller adds the file).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSpecError {
+    /// The field, e.g. `free."motor.k_t"` or `sigma`.
+    pub field: String,
+    /// What is wrong, with the allowed range.
+    pub problem: String,
+}
+
+impl fmt::Display for FitSpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[fit] `{}`: {}", self.field, self.problem)
+    }
+}
+
+impl std::error::Error for FitSpecError {}
+
+impl FitSpec {
+    /// Checks the table against the scenario `sc` it belongs to (module docs); returns the free
+    /// parameters in order with their bounds.
+    pub fn check(&self, sc: &ServoScenario) -> Result<Vec<(String, f64, f64)>, FitSpecError> {
+        let bad = |field: &str, problem: String| FitSpecError { field: field.to_string(), problem };
+        if !(1..=100_000).contains(&self.generations) {
+            return Err(bad("generations", format!("{}: allowed 1 ..= 100000", self.generations)));
+        }
+        if self.population != 0 && !(4..=1000).contains(&self.population) {
+            return Err(bad("population", format!("{}: allowed 0 (default) or 4 ..= 1000", self.population)));
+        }
+        if !(self.sigma > 0.0 && self.sigma <= 1.0) {
+            return Err(bad("sigma", format!("{}: allowed (0, 1] (a fraction of each bound's width)", self.sigma)));
+        }
+        if self.leave_one_out_generations > 100_000 {
+            return Err(bad(
+                "leave_one_out_generations",
+                format!("{}: allowed 0 ..= 100000", self.leave_one_out_generations),
+            ));
+        }
+        if self.free.is_empty() {
+            return Err(bad("free", "no free parameter: name at least one (`\"table.field\" = [lower, upper]`)".into()));
+        }
+        let known = sc.parameters();
+        let mut out = Vec::with_capacity(self.free.len());
+        for (name, &[lo, hi]) in &self.free {
+            let field = format!("free.\"{name}\"");
+            let Some(&(_, domain)) = known.iter().find(|(n, _)| n == name) else {
+                let names: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
+                return Err(bad(&field, format!("unknown parameter; allowed: {}", names.join(", "))));
+            };
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(bad(&field, format!("[{lo}, {hi}]: need finite bounds with lower < upper")));
+            }
+            if !(domain.holds(lo) && domain.holds(hi)) {
+                return Err(bad(&field, format!("[{lo}, {hi}]: both bounds must be {}", domain.describe())));
+            }
+            let v = sc.param(name).unwrap_or(f64::NAN);
+            if !(lo..=hi).contains(&v) {
+                return Err(bad(&field, format!("stated value {v} is outside its bounds [{lo}, {hi}]")));
+            }
+            out.push((name.clone(), lo, hi));
+        }
+        Ok(out)
     }
 }
 
 /// `[bench]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BenchSpec {
     /// BAM's `q_offset` \[rad\].
@@ -85,7 +250,7 @@ impl Default for BenchSpec {
 }
 
 /// `[friction]`, with BAM's parameter names.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", deny_unknown_fields)]
 pub enum FrictionSpec {
     /// Coulomb + viscous.
@@ -135,6 +300,116 @@ fn xl330_gain() -> f64 {
 }
 
 impl ServoScenario {
+    /// The parameters `[fit.free]` may name, with their allowed ranges, for this friction kind.
+    pub fn parameters(&self) -> Vec<(&'static str, Domain)> {
+        use Domain::*;
+        let mut v = vec![
+            ("motor.k_t", Positive),
+            ("motor.R", Positive),
+            ("motor.armature", NonNegative),
+            ("motor.gear_ratio", Positive),
+            ("firmware.error_gain", Positive),
+            ("firmware.max_duty", Positive),
+            ("bench.q_offset", Finite),
+        ];
+        match self.friction {
+            FrictionSpec::M1 { .. } => {
+                v.extend([("friction.friction_base", NonNegative), ("friction.friction_viscous", NonNegative)])
+            }
+            FrictionSpec::M6 { .. } => v.extend([
+                ("friction.friction_base", NonNegative),
+                ("friction.friction_stribeck", NonNegative),
+                ("friction.load_friction_motor", NonNegative),
+                ("friction.load_friction_external", NonNegative),
+                ("friction.load_friction_motor_stribeck", NonNegative),
+                ("friction.load_friction_external_stribeck", NonNegative),
+                ("friction.load_friction_motor_quad", NonNegative),
+                ("friction.load_friction_external_quad", NonNegative),
+                ("friction.dtheta_stribeck", Positive),
+                ("friction.alpha", Positive),
+                ("friction.friction_viscous", NonNegative),
+            ]),
+        }
+        v
+    }
+
+    /// The value of the parameter `name` (one of [`ServoScenario::parameters`]).
+    pub fn param(&self, name: &str) -> Option<f64> {
+        self.clone().param_mut(name).map(|x| *x)
+    }
+
+    /// Sets the parameter `name`; false if there is none of that name.
+    pub fn set_param(&mut self, name: &str, value: f64) -> bool {
+        match self.param_mut(name) {
+            Some(x) => {
+                *x = value;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn param_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "motor.k_t" => &mut self.motor.k_t,
+            "motor.R" => &mut self.motor.resistance,
+            "motor.armature" => &mut self.motor.armature,
+            "motor.gear_ratio" => &mut self.motor.gear_ratio,
+            "firmware.error_gain" => &mut self.firmware.error_gain,
+            "firmware.max_duty" => &mut self.firmware.max_duty,
+            "bench.q_offset" => &mut self.bench.q_offset,
+            _ => {
+                let field = name.strip_prefix("friction.")?;
+                match &mut self.friction {
+                    FrictionSpec::M1 { friction_base, friction_viscous } => match field {
+                        "friction_base" => friction_base,
+                        "friction_viscous" => friction_viscous,
+                        _ => return None,
+                    },
+                    FrictionSpec::M6 {
+                        friction_base,
+                        friction_stribeck,
+                        load_friction_motor,
+                        load_friction_external,
+                        load_friction_motor_stribeck,
+                        load_friction_external_stribeck,
+                        load_friction_motor_quad,
+                        load_friction_external_quad,
+                        dtheta_stribeck,
+                        alpha,
+                        friction_viscous,
+                    } => match field {
+                        "friction_base" => friction_base,
+                        "friction_stribeck" => friction_stribeck,
+                        "load_friction_motor" => load_friction_motor,
+                        "load_friction_external" => load_friction_external,
+                        "load_friction_motor_stribeck" => load_friction_motor_stribeck,
+                        "load_friction_external_stribeck" => load_friction_external_stribeck,
+                        "load_friction_motor_quad" => load_friction_motor_quad,
+                        "load_friction_external_quad" => load_friction_external_quad,
+                        "dtheta_stribeck" => dtheta_stribeck,
+                        "alpha" => alpha,
+                        "friction_viscous" => friction_viscous,
+                        _ => return None,
+                    },
+                }
+            }
+        })
+    }
+
+    /// The friction kind's name (`"m1"`, `"m6"`).
+    pub fn friction_kind(&self) -> &'static str {
+        match self.friction {
+            FrictionSpec::M1 { .. } => "m1",
+            FrictionSpec::M6 { .. } => "m6",
+        }
+    }
+
+    /// The scenario as TOML (what `dzlab fit` writes; parses back to the same values).
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
+    }
+
     /// Parses the TOML text.
     pub fn parse(text: &str) -> Result<Self, toml::de::Error> {
         toml::from_str(text)
@@ -187,6 +462,10 @@ impl ServoScenario {
             max_duty: self.firmware.max_duty,
             friction,
             q_offset: self.bench.q_offset,
+            supply: match self.firmware.supply {
+                SupplySpec::Nominal => Supply::Nominal,
+                SupplySpec::InputVolts => Supply::Measured,
+            },
         };
         Ok((model, self.bench.dt))
     }

@@ -68,6 +68,7 @@ pub mod numfmt;
 pub mod outdir;
 pub mod pil;
 pub mod plots;
+pub mod fit;
 pub mod replay;
 pub mod report;
 mod report_ac;

@@ -178,6 +178,23 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Fit a servo scenario's free parameters (its `[fit]` table) on real servo logs by CMA-ES on
+    /// the mean closed-loop replay MAE; writes scenario.toml (the fitted scenario, runnable by
+    /// `replay`) and fit.json (per-log MAE, parameters, leave-one-log-out spread, validation).
+    Fit {
+        /// The logs to fit on (BAM raw JSON).
+        #[arg(required = true)]
+        logs: Vec<PathBuf>,
+        /// Servo scenario with a [fit] table (e.g. `scenarios/servo/fit/xl330_m6.toml`).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Held-out logs: their MAE under the fitted scenario goes into fit.json.
+        #[arg(long, num_args = 1..)]
+        validate: Vec<PathBuf>,
+    },
     /// Identify dead zones offline from a logged CSV (time, command and angle per joint) with the
     /// stage-1 RLS of study B; writes a parameters file.
     Identify {
@@ -356,6 +373,7 @@ fn main() -> ExitCode {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
         Command::Replay { log, scenario, out } => dzlab::replay::replay_cmd(&log, &scenario, &out),
+        Command::Fit { logs, scenario, out, validate } => dzlab::fit::fit_cmd(&logs, &scenario, &out, &validate),
         Command::Identify { log, out, scenario, arm, map, time, command, angle, delimiter, allow_partial } => {
             let cols = dzlab::teleop_cli::ColumnOptions { map, time, command, angle, delimiter };
             dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols, allow_partial)

@@ -1,0 +1,138 @@
+//! `dzlab fit LOG... --scenario FILE --out DIR [--validate LOG...]`: fits the free parameters of a
+//! servo scenario's `[fit]` table on real servo logs ([`dzlab_sim::servo_fit`]: CMA-ES on the mean
+//! closed-loop replay MAE) and writes, through the output-folder contract:
+//!
+//! - `DIR/scenario.toml`: the complete fitted scenario (no `[fit]` table), runnable by
+//!   `dzlab replay`; its replay MAE on each log is the one `fit.json` reports, bit for bit;
+//! - `DIR/fit.json`: `{"scenario", "friction_kind", "supply", "seed", "population",
+//!   "generations_run", "evaluations", "start", "start_mean_mae_rad", "least_squares",
+//!   "parameters": [{"name", "lower", "upper", "start", "value", "loo_std", "loo_min",
+//!   "loo_max"}], "logs": [{"log", "mae_rad"}], "mean_mae_rad", "leave_one_out",
+//!   "validation": {"logs": [{"log", "mae_rad"}], "mean_mae_rad"} | null, "timing": {"fit_s",
+//!   "leave_one_out_s", "threads"}}`. Everything but `timing` is the same bytes on rerun.
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use dzlab_sim::servo_fit::{FitLog, fit, maes, mean};
+use dzlab_sim::servo_log::ServoLog;
+use dzlab_sim::servo_scenario::{FitStart, ServoScenario, SupplySpec};
+use serde_json::{Value, json};
+
+use crate::stream;
+
+fn read_logs(paths: &[PathBuf], dt: f64) -> Result<Vec<FitLog>> {
+    paths
+        .iter()
+        .map(|p| {
+            let log = ServoLog::read(p)?;
+            Ok(FitLog::new(p.display().to_string(), &log, dt))
+        })
+        .collect()
+}
+
+fn per_log(logs: &[FitLog], m: &[f64]) -> Value {
+    Value::Array(logs.iter().zip(m).map(|(l, m)| json!({"log": l.name, "mae_rad": m})).collect())
+}
+
+/// Runs the `fit` command.
+pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBuf]) -> Result<ExitCode> {
+    if logs.is_empty() {
+        bail!("no log to fit on: give at least one LOG");
+    }
+    let file = scenario.display();
+    let text = std::fs::read_to_string(scenario).with_context(|| format!("cannot read {file}"))?;
+    let sc = ServoScenario::parse(&text).map_err(|e| anyhow::anyhow!("{file}: {}", one_line(&e.to_string())))?;
+    let (_, dt) = sc.build().map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let Some(spec) = sc.fit.clone() else {
+        bail!("{file}: no [fit] table: name the free parameters and their bounds (README, `dzlab fit`)");
+    };
+    spec.check(&sc).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let train = read_logs(logs, dt)?;
+    let held_out = read_logs(validate, dt)?;
+    let od = stream::OutDir::begin(out)?;
+    let r = fit(&sc, &train).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let validation = if held_out.is_empty() {
+        Value::Null
+    } else {
+        let m = maes(&r.scenario, &held_out).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        json!({"logs": per_log(&held_out, &m), "mean_mae_rad": mean(&m)})
+    };
+    let parameters: Vec<Value> = r
+        .free
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name, "lower": p.lo, "upper": p.hi, "start": p.start, "value": p.value,
+                "loo_std": p.loo.map(|l| l.0), "loo_min": p.loo.map(|l| l.1), "loo_max": p.loo.map(|l| l.2),
+            })
+        })
+        .collect();
+    let least_squares = match (&r.least_squares, &r.least_squares_failed) {
+        (Some(ls), _) => json!({
+            "estimates": ls.estimates.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
+            "samples": ls.samples,
+            "rms_residual_Nm": ls.rms_residual,
+        }),
+        (None, Some(why)) => json!({"failed": why}),
+        (None, None) => Value::Null,
+    };
+    let leave_one_out = match &r.leave_one_out {
+        Some(l) => json!({
+            "generations": l.generations,
+            "held_out": per_log(&train, &l.held_out_mae),
+            "mean_held_out_mae_rad": mean(&l.held_out_mae),
+        }),
+        None => Value::Null,
+    };
+    let summary = json!({
+        "scenario": scenario.display().to_string(),
+        "friction_kind": sc.friction_kind(),
+        "supply": match sc.firmware.supply { SupplySpec::Nominal => "nominal", SupplySpec::InputVolts => "input_volts" },
+        "seed": spec.seed,
+        "population": r.population,
+        "generations_run": r.generations,
+        "evaluations": r.evaluations,
+        "start": match spec.start { FitStart::Scenario => "scenario", FitStart::LeastSquares => "least_squares" },
+        "start_mean_mae_rad": r.start_mean_mae,
+        "least_squares": least_squares,
+        "parameters": parameters,
+        "logs": per_log(&train, &r.maes),
+        "mean_mae_rad": r.mean_mae,
+        "leave_one_out": leave_one_out,
+        "validation": validation,
+        "timing": {
+            "fit_s": r.fit_wall_s,
+            "leave_one_out_s": r.leave_one_out.as_ref().map(|l| l.wall_s),
+            "threads": rayon::current_num_threads(),
+        },
+    });
+    let toml = r.scenario.to_toml().context("cannot write the fitted scenario as TOML")?;
+    let header = format!(
+        "# Fitted by `dzlab fit` from {file} on {} logs (seed {}): mean replay MAE {:.6} rad.\n# See fit.json beside it.\n",
+        train.len(),
+        spec.seed,
+        r.mean_mae
+    );
+    stream::write_atomic(out.join("scenario.toml"), header + &toml)?;
+    stream::write_atomic(out.join("fit.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    od.finish(true)?;
+    println!(
+        "fit {} ({} free, {} logs): mean MAE {:.2} mrad (start {:.2}) in {:.2} s",
+        sc.friction_kind(),
+        r.free.len(),
+        train.len(),
+        r.mean_mae * 1e3,
+        r.start_mean_mae * 1e3,
+        r.fit_wall_s
+    );
+    if let Some(v) = validation.get("mean_mae_rad").and_then(Value::as_f64) {
+        println!("held out ({} logs): mean MAE {:.2} mrad", held_out.len(), v * 1e3);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A TOML error on one line (the toml crate's errors span several, with a source excerpt).
+fn one_line(e: &str) -> String {
+    e.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('|') && !l.chars().all(|c| c == '^' || c == ' ')).collect::<Vec<_>>().join(" ")
+}

@@ -56,6 +56,9 @@ pub struct ServoModel {
     pub q_offset: f64,
     /// The supply the firmware's duty multiplies.
     pub supply: Supply,
+    /// Winding current limit \[A\] (`f64::INFINITY`: none, BAM's model; see
+    /// [`DcMotor::torque_current_limited`]).
+    pub current_limit: f64,
 }
 
 impl ServoModel {
@@ -70,6 +73,7 @@ impl ServoModel {
             ),
             q_offset: 0.030871000250528358,
             supply: Supply::Nominal,
+            current_limit: f64::INFINITY,
         }
     }
 
@@ -94,6 +98,7 @@ impl ServoModel {
             }),
             q_offset: 0.0271132870444849,
             supply: Supply::Nominal,
+            current_limit: f64::INFINITY,
         }
     }
 }
@@ -205,7 +210,10 @@ fn run(
         let u = firmware.voltage(s.goal, q, supply, s.torque_enable);
         visit(s, q, u.map_or(0.0, |u| u / supply));
         let tau_e = bench.gravity_torque(q + model.q_offset);
-        let tau_m = model.motor.torque_or_off(u, dq);
+        let tau_m = match u {
+            Some(u) if model.current_limit.is_finite() => model.motor.torque_current_limited(u, dq, model.current_limit),
+            u => model.motor.torque_or_off(u, dq),
+        };
         let budget = model.friction.budget(tau_m, tau_e, dq);
         let tau = tau_m + tau_e;
         let tau_f = stiction_step(inertia, dt, dq, tau, budget);

@@ -5,7 +5,8 @@
 //! schema later as one more plant kind (`[plant] kind = "servo_bench"` with these tables).
 //!
 //! ```toml
-//! [motor]      # DcMotor: k_t [N m/A], R [ohm], armature [kg m^2], gear_ratio (default 1)
+//! [motor]      # DcMotor: k_t [N m/A], R [ohm], armature [kg m^2], gear_ratio (default 1),
+//!              # current_limit [A] (optional, default none: BAM's model)
 //! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1),
 //!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured)
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
@@ -70,6 +71,9 @@ pub struct MotorSpec {
     /// Gear ratio (1: output-side `k_t` and armature, as BAM's).
     #[serde(default = "one")]
     pub gear_ratio: f64,
+    /// Winding current limit \[A\], > 0; absent: none (BAM's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_limit: Option<f64>,
 }
 
 /// `[firmware]`.
@@ -221,7 +225,9 @@ impl FitSpec {
             if !(domain.holds(lo) && domain.holds(hi)) {
                 return Err(bad(&field, format!("[{lo}, {hi}]: both bounds must be {}", domain.describe())));
             }
-            let v = sc.param(name).unwrap_or(f64::NAN);
+            let Some(v) = sc.param(name) else {
+                return Err(bad(&field, format!("not stated in the scenario: state its starting value in [{lo}, {hi}]")));
+            };
             if !(lo..=hi).contains(&v) {
                 return Err(bad(&field, format!("stated value {v} is outside its bounds [{lo}, {hi}]")));
             }
@@ -308,6 +314,7 @@ impl ServoScenario {
             ("motor.R", Positive),
             ("motor.armature", NonNegative),
             ("motor.gear_ratio", Positive),
+            ("motor.current_limit", Positive),
             ("firmware.error_gain", Positive),
             ("firmware.max_duty", Positive),
             ("bench.q_offset", Finite),
@@ -355,6 +362,7 @@ impl ServoScenario {
             "motor.R" => &mut self.motor.resistance,
             "motor.armature" => &mut self.motor.armature,
             "motor.gear_ratio" => &mut self.motor.gear_ratio,
+            "motor.current_limit" => self.motor.current_limit.as_mut()?,
             "firmware.error_gain" => &mut self.firmware.error_gain,
             "firmware.max_duty" => &mut self.firmware.max_duty,
             "bench.q_offset" => &mut self.bench.q_offset,
@@ -454,6 +462,9 @@ impl ServoScenario {
                 FrictionBudgetModel::StribeckLoad(b)
             }
         };
+        if let Some(i) = m.current_limit {
+            dzlab_core::error::positive("current_limit", i, "> 0 (A)")?;
+        }
         dzlab_core::error::finite("q_offset", self.bench.q_offset)?;
         dzlab_core::error::positive("dt", self.bench.dt, "> 0 (s)")?;
         let model = ServoModel {
@@ -466,6 +477,7 @@ impl ServoScenario {
                 SupplySpec::Nominal => Supply::Nominal,
                 SupplySpec::InputVolts => Supply::Measured,
             },
+            current_limit: m.current_limit.unwrap_or(f64::INFINITY),
         };
         Ok((model, self.bench.dt))
     }

@@ -50,6 +50,18 @@ impl DcMotor {
         self.gear_ratio * (k_t * u / r - k_t * k_t * w / r)
     }
 
+    /// Joint torque with the winding current limited to `±i_max` \[A\] (a firmware or driver
+    /// current limit, or a supply that cannot deliver more): `τ_m = N k_t clip((u − k_t N q̇)/R,
+    /// ±i_max)` \[N·m\]. Not BAM's: its voltage-controlled XL-330 has no limit
+    /// ([`DcMotor::torque`]); its current-controlled actuators clip the same way. `i_max = ∞`
+    /// gives the unlimited torque up to rounding (a different operation order).
+    #[inline]
+    pub fn torque_current_limited(&self, u: Real, dq: Real, i_max: Real) -> Real {
+        let w = self.gear_ratio * dq;
+        let i = ((u - self.k_t * w) / self.resistance).clamp(-i_max, i_max);
+        self.gear_ratio * self.k_t * i
+    }
+
     /// Joint torque when the bridge may be off: `None` = open circuit (no current, so no torque
     /// and no back-EMF braking either), `Some(u)` = [`DcMotor::torque`].
     #[inline]
@@ -82,6 +94,11 @@ mod tests {
         assert!(m.torque(0.0, 1.0) < 0.0);
         // Open circuit: nothing.
         assert_eq!(m.torque_or_off(None, 1.0), 0.0);
+        // A current limit caps the stall torque at k_t i_max, both ways, and leaves small currents.
+        assert_eq!(m.torque_current_limited(4.0, 0.0, 1.5), 0.75);
+        assert_eq!(m.torque_current_limited(-4.0, 0.0, 1.5), -0.75);
+        assert!((m.torque_current_limited(1.0, 0.0, 1.5) - m.torque(1.0, 0.0)).abs() < 1e-15);
+        assert!((m.torque_current_limited(0.0, 1.0, f64::INFINITY as Real) - m.torque(0.0, 1.0)).abs() < 1e-15);
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! The free parameters of a servo scenario's `[fit]` table ([`crate::servo_scenario`]) are fitted
 //! by minimising the **mean over the logs of the closed-loop replay position MAE**
 //! ([`crate::servo_replay::replay_mae`], BAM's own objective, `bam/fit.py`) with CMA-ES
-//! ([`crate::cmaes`]) over the box of their bounds, each parameter mapped linearly onto `[0, 1]`.
+//! ([`crate::cmaes`]) over the box of their bounds, each parameter mapped linearly onto `[0, 1]`;
+//! with `restarts = K`, K independent runs from the same start (seeds `seed + r·2³²`), the one
+//! with the lowest objective kept (the objective is rugged: stick-slip makes the replay MAE jump).
 //!
 //! - **Start.** `start = "scenario"`: the stated values. `start = "least_squares"`: the stated
 //!   values with those a linear least-squares regression covers replaced by its estimate
@@ -13,7 +15,7 @@
 //!   is the same bits whatever the thread count; CMA-ES's draws come from one stream seeded by
 //!   `[fit] seed`.
 //! - **Uncertainty.** With `leave_one_out_generations > 0`, one refit per log on the other logs,
-//!   warm-started at the full fit (step `σ/4`, seed `seed + 1 + i`, that many generations): the
+//!   warm-started at the full fit (step `σ/4`, seed `seed + (1 + i)·2⁴⁸`, that many generations): the
 //!   spread of each parameter over these refits (jackknife standard deviation
 //!   `√((L−1)/L Σ (θᵢ − θ̄)²)`, min, max), and each left-out log's MAE under the refit that did not
 //!   see it (a cross-validation figure on the training logs).
@@ -152,7 +154,7 @@ pub struct FitOutcome {
     pub mean_mae: f64,
     /// CMA-ES population.
     pub population: usize,
-    /// CMA-ES generations run.
+    /// CMA-ES generations run (by the best restart).
     pub generations: usize,
     /// Objective evaluations.
     pub evaluations: usize,
@@ -234,7 +236,16 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
     let n = x0.len();
     let population = if spec.population == 0 { CmaesConfig::default_population(n) } else { spec.population };
     let cfg = CmaesConfig { population, sigma0: spec.sigma, generations: spec.generations, tol_x: 1e-9, seed: spec.seed };
-    let best = minimize(&x0, &cfg, |p| problem.eval(p, None));
+    let mut best = minimize(&x0, &cfg, |p| problem.eval(p, None));
+    let mut evaluations = best.evaluations;
+    for r in 1..spec.restarts {
+        let cfg_r = CmaesConfig { seed: spec.seed.wrapping_add((r as u64) << 32), ..cfg };
+        let run = minimize(&x0, &cfg_r, |p| problem.eval(p, None));
+        evaluations += run.evaluations;
+        if run.f < best.f {
+            best = run;
+        }
+    }
     // CMA-ES's best point, or the start if nothing beat it.
     let x_best = if best.f <= start_mean_mae { best.x.clone() } else { x0.clone() };
     let fitted = problem.scenario_at(&x_best);
@@ -247,7 +258,7 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
         let cfg_i = CmaesConfig { sigma0: spec.sigma / 4.0, generations: spec.leave_one_out_generations, ..cfg };
         let mut held_out_mae = Vec::with_capacity(logs.len());
         for i in 0..logs.len() {
-            let r = minimize(&x_best, &CmaesConfig { seed: spec.seed.wrapping_add(1 + i as u64), ..cfg_i }, |p| {
+            let r = minimize(&x_best, &CmaesConfig { seed: spec.seed.wrapping_add((1 + i as u64) << 48), ..cfg_i }, |p| {
                 problem.eval(p, Some(i))
             });
             let sc_i = problem.scenario_at(&r.x);
@@ -286,7 +297,7 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
         maes: per_log,
         population,
         generations: best.generations,
-        evaluations: best.evaluations + 1,
+        evaluations: evaluations + 1,
         least_squares: least,
         least_squares_failed: least_failed,
         leave_one_out,

@@ -56,6 +56,9 @@ pub struct ServoModel {
     pub q_offset: f64,
     /// The supply the firmware's duty multiplies.
     pub supply: Supply,
+    /// Factor on the log's gravity torque `m g l` (1: the log's mass and length as they are, BAM's;
+    /// a fitted value stands for the bench's unstated bar and clamp mass).
+    pub gravity_scale: f64,
     /// Winding current limit \[A\] (`f64::INFINITY`: none, BAM's model; see
     /// [`DcMotor::torque_current_limited`]).
     pub current_limit: f64,
@@ -73,6 +76,7 @@ impl ServoModel {
             ),
             q_offset: 0.030871000250528358,
             supply: Supply::Nominal,
+            gravity_scale: 1.0,
             current_limit: f64::INFINITY,
         }
     }
@@ -98,6 +102,7 @@ impl ServoModel {
             }),
             q_offset: 0.0271132870444849,
             supply: Supply::Nominal,
+            gravity_scale: 1.0,
             current_limit: f64::INFINITY,
         }
     }
@@ -209,7 +214,7 @@ fn run(
         };
         let u = firmware.voltage(s.goal, q, supply, s.torque_enable);
         visit(s, q, u.map_or(0.0, |u| u / supply));
-        let tau_e = bench.gravity_torque(q + model.q_offset);
+        let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
         let tau_m = match u {
             Some(u) if model.current_limit.is_finite() => model.motor.torque_current_limited(u, dq, model.current_limit),
             u => model.motor.torque_or_off(u, dq),

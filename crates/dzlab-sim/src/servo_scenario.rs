@@ -10,7 +10,8 @@
 //! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1),
 //!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured)
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
-//! [bench]      # q_offset [rad] (BAM's), dt [s] (grid and integration step, default 0.005)
+//! [bench]      # q_offset [rad] (BAM's), dt [s] (grid and integration step, default 0.005),
+//!              # gravity_scale (factor on the log's m g l, default 1)
 //! [fit]        # only for `dzlab fit`: which parameters are free, their bounds, the optimiser
 //! ```
 //!
@@ -21,6 +22,7 @@
 //! generations = 300              # CMA-ES generations at most (1 ..= 100000)
 //! population = 0                 # λ; 0 = 4 + ⌊3 ln n⌋ for n free parameters (else 4 ..= 1000)
 //! sigma = 0.25                   # initial step, as a fraction of each bound's width, (0, 1]
+//! restarts = 1                   # independent CMA-ES runs from the start (1 ..= 64), best kept
 //! start = "least_squares"        # "scenario" (the stated values) | "least_squares" (see servo_fit)
 //! leave_one_out_generations = 60 # 0 = no leave-one-log-out refits (0 ..= 100000)
 //! [fit.free]                     # "table.field" = [lower, upper], the stated value inside
@@ -133,6 +135,8 @@ pub struct FitSpec {
     pub population: usize,
     /// Initial step as a fraction of each bound's width.
     pub sigma: f64,
+    /// Independent CMA-ES runs (seeds `seed + r·2³²`), the best on the fit logs kept.
+    pub restarts: usize,
     /// Where CMA-ES starts.
     pub start: FitStart,
     /// Generations of each warm-started leave-one-log-out refit (0: none).
@@ -202,6 +206,9 @@ impl FitSpec {
         if !(self.sigma > 0.0 && self.sigma <= 1.0) {
             return Err(bad("sigma", format!("{}: allowed (0, 1] (a fraction of each bound's width)", self.sigma)));
         }
+        if !(1..=64).contains(&self.restarts) {
+            return Err(bad("restarts", format!("{}: allowed 1 ..= 64", self.restarts)));
+        }
         if self.leave_one_out_generations > 100_000 {
             return Err(bad(
                 "leave_one_out_generations",
@@ -247,12 +254,19 @@ pub struct BenchSpec {
     /// Resampling grid and integration step \[s\].
     #[serde(default = "five_ms")]
     pub dt: f64,
+    /// Factor on the log's gravity torque `m g l`, > 0 (default 1: BAM's).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub gravity_scale: f64,
 }
 
 impl Default for BenchSpec {
     fn default() -> Self {
-        Self { q_offset: 0.0, dt: five_ms() }
+        Self { q_offset: 0.0, dt: five_ms(), gravity_scale: 1.0 }
     }
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// `[friction]`, with BAM's parameter names.
@@ -318,6 +332,7 @@ impl ServoScenario {
             ("firmware.error_gain", Positive),
             ("firmware.max_duty", Positive),
             ("bench.q_offset", Finite),
+            ("bench.gravity_scale", Positive),
         ];
         match self.friction {
             FrictionSpec::M1 { .. } => {
@@ -366,6 +381,7 @@ impl ServoScenario {
             "firmware.error_gain" => &mut self.firmware.error_gain,
             "firmware.max_duty" => &mut self.firmware.max_duty,
             "bench.q_offset" => &mut self.bench.q_offset,
+            "bench.gravity_scale" => &mut self.bench.gravity_scale,
             _ => {
                 let field = name.strip_prefix("friction.")?;
                 match &mut self.friction {
@@ -467,6 +483,7 @@ impl ServoScenario {
         }
         dzlab_core::error::finite("q_offset", self.bench.q_offset)?;
         dzlab_core::error::positive("dt", self.bench.dt, "> 0 (s)")?;
+        dzlab_core::error::positive("gravity_scale", self.bench.gravity_scale, "> 0")?;
         let model = ServoModel {
             motor,
             error_gain: self.firmware.error_gain,
@@ -477,6 +494,7 @@ impl ServoScenario {
                 SupplySpec::Nominal => Supply::Nominal,
                 SupplySpec::InputVolts => Supply::Measured,
             },
+            gravity_scale: self.bench.gravity_scale,
             current_limit: m.current_limit.unwrap_or(f64::INFINITY),
         };
         Ok((model, self.bench.dt))

@@ -166,5 +166,15 @@ fn the_fitted_model_kinds_hold_their_held_out_mae() {
     }
 }
 
-/// (fitted scenario, mean train MAE, mean held-out MAE) \[mrad\], as `dzlab fit` measured them.
-const FITTED: [(&str, f64, f64); 0] = [];
+/// (fitted scenario, mean train MAE, mean held-out MAE) \[mrad\], as `dzlab fit` measured them
+/// (`fit.json` beside each). The target is ≤ 40 mrad held out: **not reached**. BAM's own
+/// fits on the same eight logs give 48 (M6) and 66 (M1) held out.
+const FITTED: [(&str, f64, f64); 3] = [
+    // BAM's M1, fitted by dzlab: worse held out than BAM's own M1 fit (66).
+    ("scenarios/servo/fitted/xl330_m1.toml", 48.8068, 77.7282),
+    // BAM's M6, fitted by dzlab: BAM's own M6 fit gives 48 held out.
+    ("scenarios/servo/fitted/xl330_m6.toml", 30.2895, 46.8380),
+    // M6 + measured supply + current limit: the best kind by leave-one-log-out on the training
+    // logs (47.3 vs 51.8 for M6, 55.1 for M1), and no better held out than M6.
+    ("scenarios/servo/fitted/xl330_m6_vi.toml", 24.2386, 47.2971),
+];

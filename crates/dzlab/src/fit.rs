@@ -132,7 +132,12 @@ pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBu
     Ok(ExitCode::SUCCESS)
 }
 
-/// A TOML error on one line (the toml crate's errors span several, with a source excerpt).
+/// A TOML error on one line: its first line (where) and its message, without the source excerpt
+/// (`NN | text` and `| ^^^` lines) the toml crate adds.
 fn one_line(e: &str) -> String {
-    e.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('|') && !l.chars().all(|c| c == '^' || c == ' ')).collect::<Vec<_>>().join(" ")
+    let excerpt = |l: &str| {
+        let rest = l.trim_start_matches(|c: char| c.is_ascii_digit()).trim_start();
+        rest.starts_with('|')
+    };
+    e.lines().map(str::trim).filter(|l| !l.is_empty() && !excerpt(l)).collect::<Vec<_>>().join(": ")
 }

@@ -20,7 +20,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-const TRAIN: [&str; 8] = ["10h28m10", "10h28m24", "10h28m49", "10h29m04", "10h29m14", "10h29m29", "10h29m54", "10h30m10"];
+const TRAIN: [&str; 8] =
+    ["10h28m10", "10h28m24", "10h28m49", "10h29m04", "10h29m14", "10h29m29", "10h29m54", "10h30m10"];
 
 fn benches(c: &mut Criterion) {
     let logs: Vec<FitLog> = TRAIN

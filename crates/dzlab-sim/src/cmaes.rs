@@ -100,7 +100,8 @@ pub fn minimize(x0: &[f64], cfg: &CmaesConfig, mut eval: impl FnMut(&[Vec<f64>])
     let mut c = DMatrix::<f64>::identity(n, n);
     let mut p_sigma = DVector::<f64>::zeros(n);
     let mut p_c = DVector::<f64>::zeros(n);
-    let mut best = CmaesResult { x: mean.iter().copied().collect(), f: f64::INFINITY, generations: 0, evaluations: 0, sigma };
+    let mut best =
+        CmaesResult { x: mean.iter().copied().collect(), f: f64::INFINITY, generations: 0, evaluations: 0, sigma };
     let mut points: Vec<Vec<f64>> = vec![vec![0.0; n]; lambda];
     let mut steps: Vec<DVector<f64>> = vec![DVector::zeros(n); lambda];
     for g in 0..cfg.generations {
@@ -140,7 +141,8 @@ pub fn minimize(x0: &[f64], cfg: &CmaesConfig, mut eval: impl FnMut(&[Vec<f64>])
         let c_inv_sqrt_yw = &b * (b.transpose() * &y_w).component_div(&d);
         p_sigma = p_sigma * (1.0 - c_sigma) + c_inv_sqrt_yw * (c_sigma * (2.0 - c_sigma) * mu_eff).sqrt();
         let ps_norm = p_sigma.norm();
-        let h_sigma = ps_norm / (1.0 - (1.0 - c_sigma).powi(2 * (g as i32 + 1))).sqrt() < (1.4 + 2.0 / (nf + 1.0)) * chi_n;
+        let h_sigma =
+            ps_norm / (1.0 - (1.0 - c_sigma).powi(2 * (g as i32 + 1))).sqrt() < (1.4 + 2.0 / (nf + 1.0)) * chi_n;
         let h = if h_sigma { 1.0 } else { 0.0 };
         p_c = p_c * (1.0 - c_c) + &y_w * (h * (c_c * (2.0 - c_c) * mu_eff).sqrt());
         // Covariance.

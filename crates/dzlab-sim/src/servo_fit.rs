@@ -195,7 +195,8 @@ impl Problem<'_> {
     fn eval(&self, points: &[Vec<f64>], skip: Option<usize>) -> Vec<f64> {
         let models: Vec<Option<ServoModel>> =
             points.iter().map(|p| self.scenario_at(p).build().ok().map(|(m, _)| m)).collect();
-        let logs: Vec<&FitLog> = self.logs.iter().enumerate().filter(|(i, _)| Some(*i) != skip).map(|(_, l)| l).collect();
+        let logs: Vec<&FitLog> =
+            self.logs.iter().enumerate().filter(|(i, _)| Some(*i) != skip).map(|(_, l)| l).collect();
         let nl = logs.len();
         let per: Vec<f64> = (0..points.len() * nl)
             .into_par_iter()
@@ -235,7 +236,8 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
     let start_mean_mae = problem.eval(std::slice::from_ref(&x0), None)[0];
     let n = x0.len();
     let population = if spec.population == 0 { CmaesConfig::default_population(n) } else { spec.population };
-    let cfg = CmaesConfig { population, sigma0: spec.sigma, generations: spec.generations, tol_x: 1e-9, seed: spec.seed };
+    let cfg =
+        CmaesConfig { population, sigma0: spec.sigma, generations: spec.generations, tol_x: 1e-9, seed: spec.seed };
     let mut best = minimize(&x0, &cfg, |p| problem.eval(p, None));
     let mut evaluations = best.evaluations;
     for r in 1..spec.restarts {
@@ -258,9 +260,10 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
         let cfg_i = CmaesConfig { sigma0: spec.sigma / 4.0, generations: spec.leave_one_out_generations, ..cfg };
         let mut held_out_mae = Vec::with_capacity(logs.len());
         for i in 0..logs.len() {
-            let r = minimize(&x_best, &CmaesConfig { seed: spec.seed.wrapping_add((1 + i as u64) << 48), ..cfg_i }, |p| {
-                problem.eval(p, Some(i))
-            });
+            let r =
+                minimize(&x_best, &CmaesConfig { seed: spec.seed.wrapping_add((1 + i as u64) << 48), ..cfg_i }, |p| {
+                    problem.eval(p, Some(i))
+                });
             let sc_i = problem.scenario_at(&r.x);
             held_out_mae.push(sc_i.build().map_or(f64::INFINITY, |(m, _)| logs[i].mae(&m)));
             loo_values.push(problem.free.iter().map(|(name, _, _)| sc_i.param(name).unwrap_or(f64::NAN)).collect());
@@ -277,7 +280,11 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
                 let v: Vec<f64> = loo_values.iter().map(|r| r[j]).collect();
                 let m = mean(&v);
                 let ss: f64 = v.iter().map(|x| (x - m) * (x - m)).sum();
-                ((ss * (l - 1.0) / l).sqrt(), v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+                (
+                    (ss * (l - 1.0) / l).sqrt(),
+                    v.iter().copied().fold(f64::INFINITY, f64::min),
+                    v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                )
             });
             FreeParam {
                 name: name.clone(),
@@ -375,7 +382,7 @@ pub fn least_squares(sc: &ServoScenario, logs: &[FitLog]) -> Result<LeastSquares
     }
     let svd = ata.clone().svd(true, true);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
-    if !(smin > smax * 1e-12) {
+    if smin.is_nan() || smin <= smax * 1e-12 {
         return Err("rank-deficient regression (no motor-off samples to tell back-EMF from viscous friction?)".into());
     }
     let theta = svd.solve(&aty, 0.0).map_err(|e| e.to_string())?;

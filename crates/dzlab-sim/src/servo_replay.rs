@@ -216,7 +216,9 @@ fn run(
         visit(s, q, u.map_or(0.0, |u| u / supply));
         let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
         let tau_m = match u {
-            Some(u) if model.current_limit.is_finite() => model.motor.torque_current_limited(u, dq, model.current_limit),
+            Some(u) if model.current_limit.is_finite() => {
+                model.motor.torque_current_limited(u, dq, model.current_limit)
+            }
             u => model.motor.torque_or_off(u, dq),
         };
         let budget = model.friction.budget(tau_m, tau_e, dq);

@@ -216,7 +216,10 @@ impl FitSpec {
             ));
         }
         if self.free.is_empty() {
-            return Err(bad("free", "no free parameter: name at least one (`\"table.field\" = [lower, upper]`)".into()));
+            return Err(bad(
+                "free",
+                "no free parameter: name at least one (`\"table.field\" = [lower, upper]`)".into(),
+            ));
         }
         let known = sc.parameters();
         let mut out = Vec::with_capacity(self.free.len());
@@ -233,7 +236,10 @@ impl FitSpec {
                 return Err(bad(&field, format!("[{lo}, {hi}]: both bounds must be {}", domain.describe())));
             }
             let Some(v) = sc.param(name) else {
-                return Err(bad(&field, format!("not stated in the scenario: state its starting value in [{lo}, {hi}]")));
+                return Err(bad(
+                    &field,
+                    format!("not stated in the scenario: state its starting value in [{lo}, {hi}]"),
+                ));
             };
             if !(lo..=hi).contains(&v) {
                 return Err(bad(&field, format!("stated value {v} is outside its bounds [{lo}, {hi}]")));

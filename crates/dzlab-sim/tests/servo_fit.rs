@@ -10,7 +10,8 @@ use dzlab_sim::servo_scenario::ServoScenario;
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
 /// The issue's split: fit on these eight …
-const TRAIN: [&str; 8] = ["10h28m10", "10h28m24", "10h28m49", "10h29m04", "10h29m14", "10h29m29", "10h29m54", "10h30m10"];
+const TRAIN: [&str; 8] =
+    ["10h28m10", "10h28m24", "10h28m49", "10h29m04", "10h29m14", "10h29m29", "10h29m54", "10h30m10"];
 /// … validate on these four.
 const VALIDATE: [&str; 4] = ["10h28m32", "10h28m57", "10h29m21", "10h29m47"];
 
@@ -31,7 +32,8 @@ fn the_objective_is_the_replays_mae_bit_for_bit() {
     let l = log("10h28m49"); // lift_and_drop: the motor switches off
     let grid = l.resample(0.005);
     let bench = Pendulum { mass: l.mass, length: l.length };
-    for rel in ["scenarios/servo/xl330_m1.toml", "scenarios/servo/xl330_m6.toml", "scenarios/servo/fitted/xl330_m6_vi.toml"]
+    for rel in
+        ["scenarios/servo/xl330_m1.toml", "scenarios/servo/xl330_m6.toml", "scenarios/servo/fitted/xl330_m6_vi.toml"]
     {
         let (m, _) = scenario(rel).build().unwrap();
         let a = replay(&m, &bench, l.kp, l.vin, &grid).mae();
@@ -113,15 +115,31 @@ fn fit_error(edit: impl Fn(&str) -> String) -> String {
 #[test]
 fn bad_fit_tables_name_the_field_and_the_allowed_range() {
     let cases: [(&str, &str, &str); 9] = [
-        (r#""motor.k_t" = [0.1, 3.0]"#, r#""motor.kt" = [0.1, 3.0]"#, "[fit] `free.\"motor.kt\"`: unknown parameter; allowed: motor.k_t, motor.R"),
-        (r#""motor.R" = [2.0, 5.0]"#, r#""motor.R" = [5.0, 2.0]"#, "[fit] `free.\"motor.R\"`: [5, 2]: need finite bounds with lower < upper"),
-        (r#""motor.R" = [2.0, 5.0]"#, r#""motor.R" = [0.0, 5.0]"#, "[fit] `free.\"motor.R\"`: [0, 5]: both bounds must be > 0"),
+        (
+            r#""motor.k_t" = [0.1, 3.0]"#,
+            r#""motor.kt" = [0.1, 3.0]"#,
+            "[fit] `free.\"motor.kt\"`: unknown parameter; allowed: motor.k_t, motor.R",
+        ),
+        (
+            r#""motor.R" = [2.0, 5.0]"#,
+            r#""motor.R" = [5.0, 2.0]"#,
+            "[fit] `free.\"motor.R\"`: [5, 2]: need finite bounds with lower < upper",
+        ),
+        (
+            r#""motor.R" = [2.0, 5.0]"#,
+            r#""motor.R" = [0.0, 5.0]"#,
+            "[fit] `free.\"motor.R\"`: [0, 5]: both bounds must be > 0",
+        ),
         (
             r#""friction.friction_base" = [0.0, 0.2]"#,
             r#""friction.friction_base" = [-0.1, 0.2]"#,
             "[fit] `free.\"friction.friction_base\"`: [-0.1, 0.2]: both bounds must be >= 0",
         ),
-        (r#""motor.k_t" = [0.1, 3.0]"#, r#""motor.k_t" = [0.1, 1.0]"#, "[fit] `free.\"motor.k_t\"`: stated value 1.6 is outside its bounds [0.1, 1]"),
+        (
+            r#""motor.k_t" = [0.1, 3.0]"#,
+            r#""motor.k_t" = [0.1, 1.0]"#,
+            "[fit] `free.\"motor.k_t\"`: stated value 1.6 is outside its bounds [0.1, 1]",
+        ),
         (
             r#""motor.k_t" = [0.1, 3.0]"#,
             "\"motor.k_t\" = [0.1, 3.0]\n\"motor.current_limit\" = [0.5, 3.0]",

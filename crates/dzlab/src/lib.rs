@@ -62,13 +62,13 @@ pub fn stdout_write(args: std::fmt::Arguments<'_>, newline: bool) {
 }
 
 pub mod any;
+pub mod fit;
 pub mod html;
 pub mod montecarlo;
 pub mod numfmt;
 pub mod outdir;
 pub mod pil;
 pub mod plots;
-pub mod fit;
 pub mod replay;
 pub mod report;
 mod report_ac;

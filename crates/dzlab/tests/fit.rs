@@ -7,7 +7,8 @@ use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-const LOGS: [&str; 2] = ["data/xl330-pendulum/2026-01-15_10h28m24.json", "data/xl330-pendulum/2026-01-15_10h29m54.json"];
+const LOGS: [&str; 2] =
+    ["data/xl330-pendulum/2026-01-15_10h28m24.json", "data/xl330-pendulum/2026-01-15_10h29m54.json"];
 const HELD_OUT: &str = "data/xl330-pendulum/2026-01-15_10h28m32.json";
 
 fn tmp(tag: &str) -> PathBuf {
@@ -106,7 +107,11 @@ fn a_bad_fit_table_is_one_line_naming_file_and_field_and_writes_nothing() {
     let dir = tmp("bad");
     let good = std::fs::read_to_string(format!("{ROOT}/scenarios/servo/fit/xl330_m1.toml")).unwrap();
     for (from, to, want) in [
-        (r#""motor.R" = [2.0, 5.0]"#, r#""motor.R" = [-1.0, 5.0]"#, "[fit] `free.\"motor.R\"`: [-1, 5]: both bounds must be > 0"),
+        (
+            r#""motor.R" = [2.0, 5.0]"#,
+            r#""motor.R" = [-1.0, 5.0]"#,
+            "[fit] `free.\"motor.R\"`: [-1, 5]: both bounds must be > 0",
+        ),
         ("seed = 1\n", "", "missing field `seed`"),
     ] {
         let p = dir.join("bad.toml");

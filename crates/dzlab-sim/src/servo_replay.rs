@@ -13,6 +13,10 @@
 //! BAM's, the log's measured `input_volts` at each grid sample ([`Supply::Measured`]), and `q₀`
 //! (BAM's `q_offset`, the bench's angle error) enters gravity only.
 //!
+//! Two further options, off in BAM's model: a winding current limit
+//! ([`ServoModel::current_limit`], [`DcMotor::torque_current_limited`]) and a factor on the
+//! gravity torque ([`ServoModel::gravity_scale`]).
+//!
 //! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
 //! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
 //!

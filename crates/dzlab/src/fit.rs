@@ -26,7 +26,11 @@ fn read_logs(paths: &[PathBuf], dt: f64) -> Result<Vec<FitLog>> {
         .iter()
         .map(|p| {
             let log = ServoLog::read(p)?;
-            Ok(FitLog::new(p.display().to_string(), &log, dt))
+            let l = FitLog::new(p.display().to_string(), &log, dt);
+            if l.grid.samples.len() < 2 {
+                bail!("{}: {} s long: too short for the {dt} s grid (need 2 samples)", p.display(), log.samples[log.samples.len() - 1].t);
+            }
+            Ok(l)
         })
         .collect()
 }

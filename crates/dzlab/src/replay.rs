@@ -3,7 +3,8 @@
 //! ([`dzlab_sim::servo_scenario`]) and writes, through the output-folder contract:
 //!
 //! - `DIR/replay.json`: `{"log", "scenario", "mae_rad", "max_abs_error_rad", "samples", "dt_s",
-//!   "kp", "v_in_V"}`;
+//!   "kp", "v_in_V", "supply"}` (`v_in_V` the log's nominal supply; `supply` `"nominal"` when the
+//!   replay used it, `"input_volts"` when it used the measured one);
 //! - `DIR/replay.csv`: `t_s, q_sim_rad, q_log_rad, goal_rad, duty_sim, duty_log` per grid sample.
 use std::fmt::Write as _;
 use std::path::Path;
@@ -35,6 +36,10 @@ pub fn replay_cmd(log: &Path, scenario: &Path, out: &Path) -> Result<ExitCode> {
         "dt_s": dt,
         "kp": servo_log.kp,
         "v_in_V": servo_log.vin,
+        "supply": match sc.firmware.supply {
+            dzlab_sim::servo_scenario::SupplySpec::Nominal => "nominal",
+            dzlab_sim::servo_scenario::SupplySpec::InputVolts => "input_volts",
+        },
     });
     stream::write_atomic(out.join("replay.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     let mut csv = String::from("t_s,q_sim_rad,q_log_rad,goal_rad,duty_sim,duty_log\n");

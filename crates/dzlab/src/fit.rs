@@ -28,7 +28,11 @@ fn read_logs(paths: &[PathBuf], dt: f64) -> Result<Vec<FitLog>> {
             let log = ServoLog::read(p)?;
             let l = FitLog::new(p.display().to_string(), &log, dt);
             if l.grid.samples.len() < 2 {
-                bail!("{}: {} s long: too short for the {dt} s grid (need 2 samples)", p.display(), log.samples[log.samples.len() - 1].t);
+                bail!(
+                    "{}: {} s long: too short for the {dt} s grid (need 2 samples)",
+                    p.display(),
+                    log.samples[log.samples.len() - 1].t
+                );
             }
             Ok(l)
         })

@@ -134,7 +134,7 @@ fn every_scenario_file_deserializes_into_its_kind() {
             mc.try_into::<MonteCarloSpec>().unwrap_or_else(|e| panic!("{name}: [montecarlo]: {e}"));
         }
         let text = toml::to_string(&table).unwrap();
-        if f.parent().unwrap().ends_with("servo") {
+        if f.strip_prefix(root().join("scenarios")).unwrap().starts_with("servo") {
             ServoScenario::parse(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
             servo += 1;
             continue;
@@ -155,7 +155,8 @@ fn every_scenario_file_deserializes_into_its_kind() {
             }
         }
     }
-    assert!(arm >= 15 && rig == 2 && servo == 2, "arm {arm}, rig {rig}, servo {servo}");
+    // scenarios/servo/: the two BAM-parameter files, three fit scenarios, three fitted ones.
+    assert!(arm >= 15 && rig == 2 && servo == 8, "arm {arm}, rig {rig}, servo {servo}");
 }
 
 #[test]

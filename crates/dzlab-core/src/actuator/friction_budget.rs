@@ -177,11 +177,12 @@ pub fn semi_implicit_step(q: Real, dq: Real, tau: Real, inertia: Real, dt: Real,
     (q + dq * dt + 0.5 * ddq * (dt * dt), dq)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const M6_XL330: StribeckLoadBudget = StribeckLoadBudget {
+impl StribeckLoadBudget {
+    /// BAM's published M6 parameters of the ROBOTIS XL-330 (Rhoban/bam at 1b5a1ce,
+    /// `params/xl330/m6.json`; facts copied, BAM's names mapped as the struct's docs say).
+    // BAM's digits as published; the f32 build rounds them.
+    #[allow(clippy::excessive_precision)]
+    pub const XL330_BAM_M6: Self = Self {
         base: 0.004771183165566,
         stribeck: 0.004676345799486616,
         load_motor: 0.2667860954283698,
@@ -194,6 +195,13 @@ mod tests {
         alpha: 8.683259907618984,
         viscous: 0.005359668274599504,
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const M6_XL330: StribeckLoadBudget = StribeckLoadBudget::XL330_BAM_M6;
 
     #[test]
     fn no_motion_while_the_drive_cannot_exceed_the_budget() {

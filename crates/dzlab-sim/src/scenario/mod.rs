@@ -41,6 +41,7 @@ mod build;
 mod overrides;
 mod parse;
 mod schema;
+mod tagged;
 mod validate;
 
 pub use build::*;

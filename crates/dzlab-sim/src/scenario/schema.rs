@@ -1,5 +1,10 @@
 //! The scenario file's serde types: what a file may say, with each field's unit and range on
 //! its doc comment. No behaviour beyond (de)serialization lives here.
+//!
+//! The enums chosen by a `kind` key (`ControllerSpec`, `PlantSpec`, `ReferenceKindSpec`,
+//! `DisturbanceKindSpec`, `DeadZoneSpec`) are written internally tagged (`#[serde(tag = "kind")]`,
+//! also their JSON Schema) and read through an externally tagged mirror ([`super::tagged`]), so an
+//! error inside such a table keeps its own line and column.
 
 use crate::discrete_control::{DiscretePdSpec, LayerSpec, LearningSpec, RobustSpec};
 use crate::precision::Precision;
@@ -134,7 +139,7 @@ pub enum IntegrationSpec {
 /// (`<dynamics damping friction>`) is not used: the plant's friction is `[friction]` and the
 /// controller's `[controller.nominal.friction]`, stated in the scenario. Its effort limits are not
 /// used either: each joint's saturation is `[[actuator]] saturation`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlantSpec {
     /// Planar 2-link arm, seed 000 eqs. (47)–(49).
@@ -291,7 +296,7 @@ impl<'de> Deserialize<'de> for DisturbanceSpec {
 }
 
 /// `[disturbance] kind = …`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DisturbanceKindSpec {
     /// A sum of sines per joint, `τ_d(t)`.
@@ -333,7 +338,7 @@ pub enum SinesEvaluationSpec {
 }
 
 /// `[reference] kind = …`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceKindSpec {
     /// Sums of sines per joint, with the evaluation stated.
@@ -513,7 +518,7 @@ pub struct ActuatorSpec {
 }
 
 /// Dead-zone model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DeadZoneSpec {
     /// Ideal actuator.
@@ -555,7 +560,7 @@ pub enum NegativeBranchSpec {
 /// - `precision`: arithmetic of the controller, `"f64"` (default) or `"f32"`, the core's
 ///   single-precision build as a Cortex-M4F's FPU runs it (`pd`, `smc`, `rasmc` on the 2-link arm
 ///   and on chains; see [`crate::precision`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ControllerSpec {
     /// PD (+ optional nominal gravity), `[controller.pd]`.
@@ -625,6 +630,55 @@ pub enum ControllerSpec {
         /// `[controller.learning]`.
         learning: LearningSpec,
         /// `"f64"` only.
+        #[serde(default)]
+        precision: Precision,
+    },
+}
+
+/// [`ControllerSpec`] externally tagged: how it is read (`super::tagged`, which keeps the position
+/// of every error inside `[controller]`). The same variants, fields and deserialization
+/// attributes; the derive builds `ControllerSpec`'s variants from it, so a variant changed without
+/// its mirror does not compile.
+#[derive(Deserialize)]
+#[serde(remote = "ControllerSpec", rename_all = "snake_case", deny_unknown_fields)]
+pub(super) enum ControllerSpecMirror {
+    Pd {
+        nominal: NominalSpec,
+        pd: PdSpec,
+        #[serde(default)]
+        precision: Precision,
+    },
+    Smc {
+        nominal: NominalSpec,
+        sliding: SlidingSpec,
+        #[serde(default)]
+        precision: Precision,
+    },
+    Rasmc {
+        nominal: NominalSpec,
+        sliding: SlidingSpec,
+        estimator: EstimatorSpec,
+        #[serde(default)]
+        precision: Precision,
+    },
+    DiscretePd {
+        nominal: NominalSpec,
+        discrete_pd: DiscretePdSpec,
+        #[serde(default)]
+        precision: Precision,
+    },
+    RobustSat {
+        nominal: NominalSpec,
+        robust: RobustSpec,
+        #[serde(default)]
+        precision: Precision,
+    },
+    ActorCritic {
+        nominal: NominalSpec,
+        discrete_pd: DiscretePdSpec,
+        actor: LayerSpec,
+        critic: LayerSpec,
+        learning: LearningSpec,
         #[serde(default)]
         precision: Precision,
     },

@@ -1,20 +1,26 @@
 #!/usr/bin/env python3
-"""Runs every command block of README.md and checks the output the README shows (issue 22).
+"""Runs every command block of README.md and of the user guide, and checks the output they show (issues 22, 27).
 
-Usage: readme_check.py [--python PY] [--self-test] [--readme FILE] [--dzlab BIN]
+Usage: readme_check.py [--python PY] [--self-test] [--readme FILE ...] [--dzlab BIN]
                        [--replace OLD NEW ...] [--only N ...] [--skip N ...] [--list]
 
-What it does, in README order, from the repository root:
+The files: README.md, then the chapters of the user guide in the order of docs/guide/SUMMARY.md
+(every `[title](file.md)` link there; a chapter file that SUMMARY.md does not list is an error, so
+no page escapes the check). `--readme FILE` (repeatable) checks those files instead. Blocks are
+numbered 1, 2, ... over all the files in that order (`--list` shows the numbers).
+
+What it does, file by file, in each file's order, from the repository root:
   - Every fenced block is found (``` or ~~~ fences at the start of a line); its info string is
     `LANG [DIRECTIVE [REASON]]`.
   - ```sh blocks: the block's text, `\\` continuations joined into one command each, runs as one
     `bash -euo pipefail` script (so a `cd` or a variable carries to the block's next lines, not to
-    other blocks). A failing command is reported with its README line.
-  - ```python blocks run, in order, in one interpreter (`--python`, default this one) sharing one
-    namespace, as a reader pastes them into one session: the Monte Carlo block uses the `sc` of the
-    block before it. A block whose exception escapes stops the Python blocks after it.
+    other blocks). A failing command is reported with its file and line.
+  - ```python blocks of one file run, in order, in one interpreter (`--python`, default this one)
+    sharing one namespace, as a reader pastes a page's blocks into one session: the Monte Carlo
+    block uses the `sc` of the block before it. Each file has its own session. A block whose
+    exception escapes stops the Python blocks after it in its file.
   - A ```text block whose opening fence follows a runnable block's closing fence with nothing but
-    blank lines between is that block's expected stdout. It is compared line by line (trailing
+    blank lines between (in the same file) is that block's expected stdout. It is compared line by line (trailing
     spaces and trailing blank lines ignored); a line that is exactly `...` matches any number of
     lines, trycmd's convention. A mismatch prints a unified diff and fails the check.
   - `sh norun REASON` / `python norun REASON`: the block is not run, and is listed with its reason
@@ -33,19 +39,19 @@ Environment of the blocks (documented substitutions, nothing else is rewritten):
   - TMPDIR is a fresh temporary folder, removed at the end (so `mktemp -d` in a block lands
     there).
 
-Outputs: the README's commands write under out/. dzlab refuses a non-empty folder without a dzlab
+Outputs: the blocks' commands write under out/. dzlab refuses a non-empty folder without a dzlab
 manifest, so the check starts from a clean out/: if out/ (under the repository root) exists, it is
 removed when it holds nothing but dzlab output folders (each entry a directory with a
 manifest.json, no symlinks); otherwise the check stops with an error before running anything.
 The folders are left after the check for inspection.
 
 --self-test: first runs this check (a subprocess, only the blocks the expected outputs need) on a
-copy of the README with one expected-output line deliberately altered, and asserts that it fails
-on that block's output; then runs the real check.
+copy of the first file that has a checked expected output, with one expected-output line
+deliberately altered, and asserts that it fails on that block's output; then runs the real check.
 
 Exit status: 0 all blocks ran and matched; 1 a block failed or its output did not match (or the
-self-test did not see the failure it expected); 2 a usage or setup error (README malformed, out/
-holds something else).
+self-test did not see the failure it expected); 2 a usage or setup error (a file malformed, a
+chapter missing from SUMMARY.md, out/ holds something else).
 Python standard library only.
 """
 
@@ -76,9 +82,9 @@ class SetupError(Exception):
 
 @dataclass
 class Block:
-    index: int  # 1-based, over all fenced blocks
-    line: int  # README line of the opening fence (1-based)
-    end_line: int  # README line of the closing fence
+    index: int  # 1-based, over all fenced blocks of all the files checked
+    line: int  # line of the opening fence in its file (1-based)
+    end_line: int  # line of the closing fence
     info: str
     lang: str
     directive: str  # "" | "norun" | "requires=..."
@@ -86,13 +92,14 @@ class Block:
     body: list[str]
     expected: Block | None = None  # the ```text block right after it
     expected_of: Block | None = None  # for a ```text block: the block it is the output of
+    file: str = "README.md"  # the file, as shown (relative to the repository root when inside it)
 
     @property
     def body_line(self) -> int:
         return self.line + 1
 
     def label(self) -> str:
-        return f"block {self.index} (README.md:{self.line}, ```{self.lang}{' ' + self.directive if self.directive else ''})"
+        return f"block {self.index} ({self.file}:{self.line}, ```{self.lang}{' ' + self.directive if self.directive else ''})"
 
 
 @dataclass
@@ -109,7 +116,8 @@ class Result:
 FENCE = re.compile(r"^( {0,3})(`{3,}|~{3,})(.*)$")
 
 
-def parse(text: str) -> list[Block]:
+def parse(text: str, file: str = "README.md", first_index: int = 1) -> list[Block]:
+    """The fenced blocks of one file, numbered from `first_index`."""
     lines = text.split("\n")
     blocks: list[Block] = []
     i = 0
@@ -130,7 +138,7 @@ def parse(text: str) -> list[Block]:
             body.append(lines[i][len(indent):] if lines[i].startswith(indent) else lines[i].lstrip())
             i += 1
         if i >= len(lines):
-            raise SetupError(f"README line {start + 1}: fenced block never closed")
+            raise SetupError(f"{file} line {start + 1}: fenced block never closed")
         parts = info.split(None, 1)
         lang = parts[0] if parts else ""
         rest = parts[1] if len(parts) > 1 else ""
@@ -142,10 +150,11 @@ def parse(text: str) -> list[Block]:
             else:
                 reason = rest
         if directive == "norun" and not reason:
-            raise SetupError(f"README line {start + 1}: ```{info}: norun needs a reason in the info string")
+            raise SetupError(f"{file} line {start + 1}: ```{info}: norun needs a reason in the info string")
         if directive.startswith("requires=") and not directive[len("requires="):]:
-            raise SetupError(f"README line {start + 1}: ```{info}: requires= names no program")
-        blocks.append(Block(len(blocks) + 1, start + 1, i + 1, info, lang, directive, reason, body))
+            raise SetupError(f"{file} line {start + 1}: ```{info}: requires= names no program")
+        blocks.append(Block(first_index + len(blocks), start + 1, i + 1, info, lang, directive, reason, body,
+                            file=file))
         i += 1
     # Expected outputs: a ```text block right after a sh/python block (only blank lines between).
     for prev, b in zip(blocks, blocks[1:]):
@@ -196,9 +205,9 @@ def substitute(text: str, dzlab: Path, replace: list[tuple[str, str]]) -> tuple[
 
 
 def sh_script(b: Block, text: str) -> str:
-    """The block as one bash script: continuations joined, each command tagged with its README line."""
+    """The block as one bash script: continuations joined, each command tagged with its file's line."""
     src = text.split("\n")
-    out = ['trap \'echo "README.md:$__readme_line: command failed (exit $?)" >&2\' ERR']
+    out = [f'trap \'echo "{b.file}:$__readme_line: command failed (exit $?)" >&2\' ERR']
     k = 0
     while k < len(src):
         first = k
@@ -226,8 +235,8 @@ for b in blocks:
     os.close(fd)
     ok, t0 = True, time.perf_counter()
     try:
-        # Padded so that tracebacks give README.md line numbers.
-        exec(compile("\n" * (b["line"] - 1) + b["code"], "README.md", "exec"), g)
+        # Padded so that tracebacks give the file's line numbers.
+        exec(compile("\n" * (b["line"] - 1) + b["code"], b["file"], "exec"), g)
     except (Exception, SystemExit):
         ok = False
         sys.stdout.flush()
@@ -262,10 +271,49 @@ def clean_out(root: Path) -> None:
     print(f"removed {out} (dzlab output folders only) to start clean")
 
 
+GUIDE = ROOT / "docs" / "guide"
+SUMMARY_LINK = re.compile(r"\]\(([^)#\s]+\.md)(?:#[^)]*)?\)")
+
+
+def shown(path: Path) -> str:
+    """A file's name as the check prints it: relative to the repository root when inside it."""
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path.resolve())
+
+
+def default_files() -> list[Path]:
+    """README.md, then every chapter of docs/guide/SUMMARY.md in its order (each once)."""
+    files = [ROOT / "README.md"]
+    summary = GUIDE / "SUMMARY.md"
+    if not summary.is_file():
+        return files
+    listed: list[Path] = []
+    for m in SUMMARY_LINK.finditer(summary.read_text(encoding="utf-8")):
+        p = (GUIDE / m.group(1)).resolve()
+        if not p.is_file():
+            raise SetupError(f"{shown(summary)}: `{m.group(1)}` does not exist")
+        if p not in listed:
+            listed.append(p)
+    unlisted = sorted(shown(p) for p in GUIDE.glob("*.md") if p.name != "SUMMARY.md" and p.resolve() not in listed)
+    if unlisted:
+        raise SetupError(f"{shown(summary)} does not list {', '.join(unlisted)}: add the chapter (its blocks run)")
+    return files + listed
+
+
+def parse_files(paths: list[Path]) -> list[Block]:
+    """The blocks of every file, numbered over all of them in order."""
+    blocks: list[Block] = []
+    for p in paths:
+        blocks += parse(p.read_text(encoding="utf-8"), shown(p), len(blocks) + 1)
+    return blocks
+
+
 def run_check(args: argparse.Namespace) -> int:
     root = ROOT
-    readme = Path(args.readme).resolve()
-    blocks = parse(readme.read_text(encoding="utf-8"))
+    files = [Path(f).resolve() for f in args.readme] if args.readme else default_files()
+    blocks = parse_files(files)
     dzlab = Path(args.dzlab).resolve()
     python = Path(args.python).absolute()
     only = set(args.only or [])
@@ -277,8 +325,8 @@ def run_check(args: argparse.Namespace) -> int:
         if args.only_checked:
             if b.expected is not None:
                 selected.add(b.index)
-                if b.lang == "python":  # the session's earlier blocks define its names
-                    selected |= {p.index for p in blocks if p.lang == "python" and p.index < b.index}
+                if b.lang == "python":  # the session's earlier blocks (same file) define its names
+                    selected |= {p.index for p in blocks if p.lang == "python" and p.file == b.file and p.index < b.index}
         elif not only or b.index in only:
             selected.add(b.index)
 
@@ -320,18 +368,18 @@ def run_check(args: argparse.Namespace) -> int:
         env["TMPDIR"] = str(blocktmp)
         env.pop("PYTHONPATH", None)
 
-        py_blocks = [b for b in blocks if b.lang == "python" and b.index not in results]
         py_done: dict[int, Result] = {}
-        py_started = False
+        py_started: set[str] = set()
         for b in blocks:
             if b.lang not in RUNNABLE or b.index in results:
                 continue
             if b.lang == "sh":
                 results[b.index] = run_sh(b, root, env, dzlab, args.replace, args.timeout, tmpdir)
             else:
-                if not py_started:  # the whole session once, at its first block's turn
-                    py_started = True
-                    py_done = run_python(py_blocks, root, env, python, dzlab, args.replace, args.timeout, tmpdir)
+                if b.file not in py_started:  # the file's whole session once, at its first block's turn
+                    py_started.add(b.file)
+                    py_blocks = [p for p in blocks if p.lang == "python" and p.file == b.file and p.index not in results]
+                    py_done.update(run_python(py_blocks, root, env, python, dzlab, args.replace, args.timeout, tmpdir))
                 results[b.index] = py_done[b.index]
             r = results[b.index]
             if r.status == "ok" and b.expected is not None:
@@ -341,7 +389,7 @@ def run_check(args: argparse.Namespace) -> int:
                 show_failure(r)
     total = time.perf_counter() - t_all
 
-    print("\n== README blocks")
+    print(f"\n== blocks of {', '.join(dict.fromkeys(b.file for b in blocks))}")
     for b in blocks:
         print("  " + describe(b, results.get(b.index)))
     failed = [r for r in results.values() if r.status in ("failed", "mismatch")]
@@ -349,7 +397,7 @@ def run_check(args: argparse.Namespace) -> int:
     skipped = [r for r in results.values() if r.status == "skipped"]
     checked = [r for r in ran if r.block.expected is not None]
     print(
-        f"README check: {len(ran)} blocks run ({len(checked)} with expected output), {len(skipped)} skipped "
+        f"README and guide check: {len(ran)} blocks run ({len(checked)} with expected output), {len(skipped)} skipped "
         f"(listed above with their reasons), {len(failed)} failed; {total:.1f} s"
     )
     return 1 if failed else 0
@@ -404,15 +452,16 @@ def run_python(blocks: list[Block], root: Path, env: dict, python: Path, dzlab: 
     for b in blocks:
         code, done = substitute("\n".join(b.body), dzlab, replace)
         subs[b.index] = done
-        spec.append({"index": b.index, "line": b.body_line, "code": code + "\n",
+        spec.append({"index": b.index, "line": b.body_line, "code": code + "\n", "file": b.file,
                      "stdout": str(tmpdir / f"block{b.index}.out")})
-    (tmpdir / "py.json").write_text(json.dumps(spec))
+    session = blocks[0].index if blocks else 0  # one session per file: its files named by its first block
+    (tmpdir / f"py{session}.json").write_text(json.dumps(spec))
     (tmpdir / "driver.py").write_text(PY_DRIVER)
-    status_file = tmpdir / "py.status"
+    status_file = tmpdir / f"py{session}.status"
     t0 = time.perf_counter()
     note = ""
     try:
-        p = subprocess.run([str(python), str(tmpdir / "driver.py"), str(tmpdir / "py.json"), str(status_file)],
+        p = subprocess.run([str(python), str(tmpdir / "driver.py"), str(tmpdir / f"py{session}.json"), str(status_file)],
                            cwd=root, env=env, capture_output=True, text=True, timeout=timeout)
         stderr = p.stderr
         if p.returncode != 0:
@@ -440,7 +489,9 @@ def run_python(blocks: list[Block], root: Path, env: dict, python: Path, dzlab: 
             out[b.index] = Result(b, "failed", s["seconds"], "exception (traceback below)", stdout, stderr,
                                   subs[b.index])
     # The session's own stderr (warnings) goes with the last block that ran, when it failed.
-    print(f"(Python session: {len(statuses)} of {len(blocks)} blocks, {wall:.2f} s wall, interpreter start included)")
+    where = blocks[0].file if blocks else "?"
+    print(f"(Python session of {where}: {len(statuses)} of {len(blocks)} blocks, {wall:.2f} s wall, "
+          "interpreter start included)")
     return out
 
 
@@ -452,8 +503,8 @@ def check_output(r: Result) -> None:
     if match_lines(want, got):
         return
     r.status = "mismatch"
-    r.note = f"{MISMATCH}: stdout differs from block {exp.index} (README.md:{exp.line})"
-    diff = difflib.unified_diff(want, got, f"README.md:{exp.line + 1} (expected; `...` = any lines)",
+    r.note = f"{MISMATCH}: stdout differs from block {exp.index} ({exp.file}:{exp.line})"
+    diff = difflib.unified_diff(want, got, f"{exp.file}:{exp.line + 1} (expected; `...` = any lines)",
                                 f"stdout of block {r.block.index}", lineterm="")
     r.stderr = "\n".join(diff) + "\n" + r.stderr
 
@@ -472,15 +523,19 @@ def show_failure(r: Result) -> None:
 
 
 def self_test(args: argparse.Namespace) -> int:
-    """The check on a README with one expected line altered must fail on that output."""
-    readme = Path(args.readme).resolve()
-    text = readme.read_text(encoding="utf-8")
-    blocks = parse(text)
-    targets = [b for b in blocks if b.expected_of is not None and b.expected_of.directive == ""]
-    if not targets:
-        print("self-test: the README has no checked expected output", file=sys.stderr)
+    """The check on a file with one expected line altered must fail on that output."""
+    files = [Path(f).resolve() for f in args.readme] if args.readme else default_files()
+    exp, readme = None, None
+    for f in files:
+        targets = [b for b in parse(f.read_text(encoding="utf-8"), shown(f))
+                   if b.expected_of is not None and b.expected_of.directive == ""]
+        if targets:
+            exp, readme = targets[0], f
+            break
+    if exp is None or readme is None:
+        print(f"self-test: none of {', '.join(shown(f) for f in files)} has a checked expected output", file=sys.stderr)
         return 1
-    exp = targets[0]
+    text = readme.read_text(encoding="utf-8")
     k = next((i for i, s in enumerate(exp.body) if s.strip() and s.strip() != "..."), None)
     if k is None:
         print(f"self-test: block {exp.index} has no literal line to alter", file=sys.stderr)
@@ -490,25 +545,26 @@ def self_test(args: argparse.Namespace) -> int:
     original = lines[at]
     lines[at] = original + "  <- deliberately wrong (readme_check.py --self-test)"
     with tempfile.TemporaryDirectory(prefix="readme-selftest-") as tmp:
-        altered = Path(tmp) / "README.md"
+        altered = Path(tmp) / readme.name
         altered.write_text("\n".join(lines), encoding="utf-8")
         cmd = [sys.executable, str(Path(__file__).resolve()), "--readme", str(altered), "--python", args.python,
                "--dzlab", args.dzlab, "--only-checked", "--timeout", str(args.timeout)]
         for old, new in args.replace:
             cmd += ["--replace", old, new]
-        print(f"== self-test: README.md:{at + 1} altered ({original.strip()[:60]!r} + a suffix); "
+        print(f"== self-test: {exp.file}:{at + 1} altered ({original.strip()[:60]!r} + a suffix); "
               f"the check must fail on block {exp.expected_of.index}'s output")
         t0 = time.perf_counter()
         p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
         dt = time.perf_counter() - t0
-    wanted = f"block {exp.expected_of.index} (README.md:{exp.expected_of.line}"
+    # The subprocess checks the altered file alone, numbered from 1 as parse() above numbered it.
+    wanted = f"block {exp.expected_of.index} ({shown(altered)}:{exp.expected_of.line}"
     saw = [s for s in p.stdout.splitlines() if MISMATCH in s and wanted in s]
     if p.returncode == 1 and saw:
         print(f"self-test passed in {dt:.1f} s: exit status 1, {saw[0].strip()}")
         return 0
     print(p.stdout[-6000:])
     print(p.stderr[-3000:], file=sys.stderr)
-    print(f"self-test FAILED: the altered README gave exit status {p.returncode} "
+    print(f"self-test FAILED: the altered {exp.file} gave exit status {p.returncode} "
           f"and {'no' if not saw else 'a'} mismatch line for block {exp.expected_of.index}")
     return 1
 
@@ -519,7 +575,8 @@ def main() -> int:
                     "(a venv with the dzlab wheel); its directory goes first on PATH")
     ap.add_argument("--dzlab", default=str(ROOT / "target" / "release" / "dzlab"),
                     help=f"the binary that {PLACEHOLDER} stands for")
-    ap.add_argument("--readme", default=str(ROOT / "README.md"))
+    ap.add_argument("--readme", action="append", metavar="FILE",
+                    help="check this file (repeatable) instead of README.md and the chapters of docs/guide/SUMMARY.md")
     ap.add_argument("--replace", nargs=2, action="append", default=[], metavar=("OLD", "NEW"),
                     help="a literal replacement in every block (printed when made)")
     ap.add_argument("--only", type=int, action="append", help="run only block N (repeatable; see --list)")

@@ -23,7 +23,7 @@
 //!
 //! - `cargo build --release --features mps2-an386`: QEMU's MPS2-AN386 (`qemu-system-arm -M
 //!   mps2-an386`, memory map in `memory-mps2-an386.x`), CMSDK UART0 at `0x4000_4000`, SysTick at
-//!   the 25-MHz system clock. `dzlab pil` runs this build (see the README).
+//!   the 25-MHz system clock. `dzlab pil` runs this build (see docs/guide/pil.md).
 //! - `cargo build --release`: an STM32F4-class layout (`memory-stm32f4.x`: 512 KiB flash, 128 KiB RAM);
 //!   its serial port is the two functions of [`board`] to fill in with the board's UART (the
 //!   SysTick cost clock counts core cycles there). The M4F's FPU is single precision, so the core's

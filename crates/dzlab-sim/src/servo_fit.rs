@@ -79,7 +79,9 @@ pub enum FitError {
 impl std::fmt::Display for FitError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::NoFitTable => f.write_str("no [fit] table: name the free parameters and their bounds (see README)"),
+            Self::NoFitTable => f.write_str(
+                "no [fit] table: name the free parameters and their bounds (see docs/guide/identification.md)",
+            ),
             Self::Spec(e) => write!(f, "{e}"),
             Self::Param(e) => write!(f, "{e}"),
             Self::NoLogs => f.write_str("no log to fit on"),

@@ -53,7 +53,9 @@ pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBu
     let sc = ServoScenario::parse(&text).map_err(|e| anyhow::anyhow!("{file}: {}", one_line(&e.to_string())))?;
     let (_, dt) = sc.build().map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let Some(spec) = sc.fit.clone() else {
-        bail!("{file}: no [fit] table: name the free parameters and their bounds (README, `dzlab fit`)");
+        bail!(
+            "{file}: no [fit] table: name the free parameters and their bounds (docs/guide/identification.md, `dzlab fit`)"
+        );
     };
     spec.check(&sc).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let train = read_logs(logs, dt)?;

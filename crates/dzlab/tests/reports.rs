@@ -4,11 +4,14 @@
 //! - every claim carries its criterion in words and numbers (issue 10);
 //! - study C's report (what `cli_ac.rs` checked before: claims, contributions, sensitivity,
 //!   plots, and the criteria of "bounded inputs" and "better than the robust baseline");
-//! - the README's result figures are the fresh reports' (issue 10: they cannot drift).
+//! - the result figures of README.md and of the user guide's chapters (`docs/guide/*.md`) are the
+//!   fresh reports' (issue 10: they cannot drift).
 //!
-//! ## How README.md quotes a report
+//! ## How README.md and the guide quote a report
 //!
-//! A number the README states as a result carries, right after it (its unit may come between), an
+//! The rules below hold in README.md and in every chapter of `docs/guide/` (each file read at test
+//! time, so a new chapter is checked without being listed here; a region does not span files). A
+//! number the README or a chapter states as a result carries, right after it (its unit may come between), an
 //! HTML comment naming where it comes from: `4.6 s <!-- report:ffsgr:runs[scenario=ffsgr_rasmc].joints.0.convergence_time_s -->`.
 //! The expression is `PATH`, `PATH / PATH` or either followed by `* FACTOR` (e.g. `* 100` for a
 //! percentage); a `PATH` walks `report.json` by keys and array indices, `[key=value]` picks the
@@ -22,7 +25,7 @@
 //! `<!-- /report-numbers -->`: inside, every number must be either quoted from the report as
 //! above or one of the region's `given` numbers (the paper's values, inputs, equation and joint
 //! numbers), so a new result figure without its source fails the test. Any study's report can
-//! be quoted; all four studies have a region.
+//! be quoted; all four studies have a region (in README.md or a chapter) and at least two quotes.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -138,9 +141,29 @@ fn actor_critic_report_has_its_claims_contributions_and_plots() {
     }
 }
 
-const README: &str = include_str!("../../../README.md");
+/// README.md and every chapter of the user guide (`docs/guide/*.md`, sorted by name), as
+/// (path from the repository root, text): the files whose result figures are checked.
+fn documents() -> Vec<(String, String)> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut files = vec!["README.md".to_string()];
+    let mut chapters: Vec<String> = std::fs::read_dir(root.join("docs/guide"))
+        .expect("docs/guide")
+        .map(|e| e.expect("docs/guide entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".md"))
+        .map(|n| format!("docs/guide/{n}"))
+        .collect();
+    chapters.sort();
+    files.extend(chapters);
+    files
+        .into_iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(root.join(&f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+            (f, text)
+        })
+        .collect()
+}
 
-/// The studies whose README result paragraphs must be quoted from their reports.
+/// The studies whose result paragraphs (README.md or the guide) must be quoted from their reports.
 const QUOTED: [&str; 4] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop"];
 
 /// Resolves a `report.json` path (see the file's documentation).
@@ -272,8 +295,9 @@ fn same_to_printed_precision(token: &str, value: f64) -> bool {
     (value - printed).abs() <= tol * (1.0 + 1e-9)
 }
 
-/// The problems of the README's quotes (one line each) and the number of quotes per study.
-fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, BTreeMap<String, usize>) {
+/// The problems of one file's quotes (one line each, naming `file` and the line) and the number of
+/// quotes per study.
+fn check_readme(file: &str, readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, BTreeMap<String, usize>) {
     #[derive(Clone)]
     enum Target {
         Number(String),
@@ -301,7 +325,7 @@ fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, 
             if let Some((study, g)) = region
                 && !g.iter().any(|x| x == n)
             {
-                problems.push(format!("README line {at}: {study}: `{n}` is neither quoted from the report nor given"));
+                problems.push(format!("{file} line {at}: {study}: `{n}` is neither quoted from the report nor given"));
             }
         };
         let is_marker = comment.is_some_and(|c| c.starts_with("report:"));
@@ -328,18 +352,18 @@ fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, 
             Some(c) if c.starts_with("report:") => {
                 let spec = &c["report:".len()..];
                 let Some((study, expr)) = spec.split_once(':') else {
-                    problems.push(format!("README line {at}: marker `{c}` without study"));
+                    problems.push(format!("{file} line {at}: marker `{c}` without study"));
                     continue;
                 };
                 let Some(report) = reports.get(study) else {
-                    problems.push(format!("README line {at}: no report `{study}`"));
+                    problems.push(format!("{file} line {at}: no report `{study}`"));
                     continue;
                 };
                 *quotes.entry(study.to_string()).or_default() += 1;
                 let value = match evaluate(report, expr) {
                     Ok(v) => v,
                     Err(e) => {
-                        problems.push(format!("README line {at}: {e}"));
+                        problems.push(format!("{file} line {at}: {e}"));
                         continue;
                     }
                 };
@@ -381,23 +405,39 @@ fn check_readme(readme: &str, reports: &BTreeMap<&str, Value>) -> (Vec<String>, 
                         Some(Target::Text) => "text".into(),
                         None => "nothing".into(),
                     };
-                    problems.push(format!("README line {at}: prints {printed}, report {study} `{expr}` = {value:?}"));
+                    problems.push(format!("{file} line {at}: prints {printed}, report {study} `{expr}` = {value:?}"));
                 }
                 last = target;
             }
             Some(_) => {}
         }
     }
+    if let Some((study, _)) = region {
+        problems
+            .push(format!("{file}: the report-numbers region of {study} is not closed (`<!-- /report-numbers -->`)"));
+    }
     (problems, quotes)
 }
 
 #[test]
 fn readme_result_figures_are_the_reports() {
-    let (problems, quotes) = check_readme(README, reports());
-    assert!(problems.is_empty(), "{} README figures differ from the reports:\n{}", problems.len(), problems.join("\n"));
+    let docs = documents();
+    let (mut problems, mut quotes) = (Vec::new(), BTreeMap::<String, usize>::new());
+    for (file, text) in &docs {
+        let (p, q) = check_readme(file, text, reports());
+        problems.extend(p);
+        for (s, n) in q {
+            *quotes.entry(s).or_default() += n;
+        }
+    }
+    let files = docs.iter().map(|(f, _)| f.as_str()).collect::<Vec<_>>().join(", ");
+    assert!(problems.is_empty(), "{} figures differ from the reports:\n{}", problems.len(), problems.join("\n"));
     for s in QUOTED {
-        assert!(quotes.get(s).copied().unwrap_or(0) >= 2, "README quotes {s}'s report {:?} times", quotes.get(s));
-        assert!(README.contains(&format!("<!-- report-numbers {s} ")), "README has a report-numbers region for {s}");
+        assert!(quotes.get(s).copied().unwrap_or(0) >= 2, "{files}: {s}'s report quoted {:?} times", quotes.get(s));
+        assert!(
+            docs.iter().any(|(_, t)| t.contains(&format!("<!-- report-numbers {s} "))),
+            "no report-numbers region for {s} in {files}"
+        );
     }
 }
 
@@ -408,7 +448,7 @@ fn the_readme_checker_catches_drift() {
     let r = serde_json::json!({"claims": [{"id": "a", "ours": {"x": 0.006043, "t": null, "s": "4 of 8"}}], "v": [1.0, 2.0]});
     let reports: BTreeMap<&str, Value> = [("st", r)].into_iter().collect();
     let check = |text: &str| {
-        check_readme(&format!("<!-- report-numbers st given: 7 -->{text}<!-- /report-numbers -->"), &reports).0
+        check_readme("t.md", &format!("<!-- report-numbers st given: 7 -->{text}<!-- /report-numbers -->"), &reports).0
     };
     assert!(check("at most 0.60 % <!-- report:st:claims[id=a].ours.x * 100 --> in eq. 7").is_empty());
     assert!(
@@ -423,5 +463,7 @@ fn the_readme_checker_catches_drift() {
     assert_eq!(check("at most 0.6 % <!-- report:st:claims[id=a].ours.x * 100 --> of 9 runs").len(), 1);
     assert_eq!(check("at 3 s <!-- report:st:claims[id=a].ours.t -->").len(), 1);
     assert_eq!(check("at 3 s <!-- report:st:claims[id=b].ours.t -->").len(), 1);
+    // A region is closed in its own file.
+    assert_eq!(check_readme("t.md", "<!-- report-numbers st given: 7 -->7", &reports).0.len(), 1);
     assert_eq!(numbers("K1 = 1e-5, G₁ 2026-12-15 −6 % 0.05-rad x2"), ["1e-5", "2026", "12", "15", "-6", "0.05"]);
 }

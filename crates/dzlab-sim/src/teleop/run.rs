@@ -585,7 +585,7 @@ mod tests {
         let mean = x.iter().sum::<f64>() / x.len() as f64;
         let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (x.len() - 1) as f64;
         assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.04, "mean {mean} var {var}");
-        // The stream is pinned (README, "Study B"): a change of generator or of rand's ChaCha12
+        // The stream is pinned (docs/guide/study-b-teleop.md, encoder noise): a change of generator or of rand's ChaCha12
         // would change noisy traces, and must be deliberate.
         assert_eq!(draws(1, 0, 0, 3).iter().map(|v| v.to_bits()).collect::<Vec<_>>(), PINNED);
     }

@@ -13,9 +13,15 @@
 //! BAM's, the log's measured `input_volts` at each grid sample ([`Supply::Measured`]), and `q₀`
 //! (BAM's `q_offset`, the bench's angle error) enters gravity only.
 //!
-//! Two further options, off in BAM's model: a winding current limit
-//! ([`ServoModel::current_limit`], [`DcMotor::torque_current_limited`]) and a factor on the
-//! gravity torque ([`ServoModel::gravity_scale`]).
+//! Further options, all off in BAM's model (and then the same bits as without them): a winding
+//! current limit ([`ServoModel::current_limit`], [`DcMotor::torque_current_limited`]), a factor on
+//! the gravity torque ([`ServoModel::gravity_scale`]), a lead of the angle the firmware sees
+//! ([`ServoModel::position_lead`], [`ServoFirmware::seen_position`]), a delay of the goal
+//! ([`ServoModel::goal_delay`]: the goal at `t_k − τ_g`, linearly interpolated between grid
+//! samples, the first sample's before the start), sub-steps ([`ServoModel::substeps`]: the grid
+//! step split into `N` equal steps, the firmware's duty recomputed from the simulated state at each,
+//! the goal and supply held over the grid step; `N = 1` is BAM's), and a winding resistance that
+//! follows the log's temperature ([`ServoModel::resistance_temp_coeff`], [`DcMotor::resistance_at`]).
 //!
 //! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
 //! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
@@ -66,6 +72,18 @@ pub struct ServoModel {
     /// Winding current limit \[A\] (`f64::INFINITY`: none, BAM's model; see
     /// [`DcMotor::torque_current_limited`]).
     pub current_limit: f64,
+    /// Lead `τ` \[s\] of the angle the firmware sees, `q + τ q̇` (0: BAM's law; see
+    /// [`ServoFirmware::seen_position`]).
+    pub position_lead: f64,
+    /// Delay `τ_g` ≥ 0 \[s\] of the goal the firmware acts on (0: none, BAM's).
+    pub goal_delay: f64,
+    /// Integration sub-steps per grid step, ≥ 1 (1: BAM's single step).
+    pub substeps: usize,
+    /// Temperature coefficient `α` ≥ 0 \[1/K\] of the winding resistance, with the log's `temp` as
+    /// the winding temperature (0: constant `R`, BAM's; see [`DcMotor::resistance_at`]).
+    pub resistance_temp_coeff: f64,
+    /// Temperature \[°C\] at which the motor's `R` holds (used only when `α ≠ 0`).
+    pub reference_temperature: f64,
 }
 
 impl ServoModel {
@@ -82,6 +100,11 @@ impl ServoModel {
             supply: Supply::Nominal,
             gravity_scale: 1.0,
             current_limit: f64::INFINITY,
+            position_lead: 0.0,
+            goal_delay: 0.0,
+            substeps: 1,
+            resistance_temp_coeff: 0.0,
+            reference_temperature: 25.0,
         }
     }
 
@@ -96,6 +119,11 @@ impl ServoModel {
             supply: Supply::Nominal,
             gravity_scale: 1.0,
             current_limit: f64::INFINITY,
+            position_lead: 0.0,
+            goal_delay: 0.0,
+            substeps: 1,
+            resistance_temp_coeff: 0.0,
+            reference_temperature: 25.0,
         }
     }
 }
@@ -197,25 +225,48 @@ fn run(
 ) {
     let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
     let dt = log.dt;
+    let n_sub = model.substeps.max(1);
+    let h = dt / n_sub as f64;
     let inertia = bench.inertia() + model.motor.reflected_armature();
+    // The goal delay in grid steps: whole steps `lag`, fraction `frac` of the next one back.
+    let lag_steps = model.goal_delay / dt;
+    let (lag, frac) = (lag_steps.floor() as usize, lag_steps - lag_steps.floor());
+    let goal_at = |k: usize| -> f64 {
+        if model.goal_delay == 0.0 {
+            return log.samples[k].goal;
+        }
+        let g = |i: usize| log.samples[i].goal;
+        let a = k.saturating_sub(lag);
+        let b = k.saturating_sub(lag + 1);
+        g(a) + (g(b) - g(a)) * frac
+    };
     let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
-    for s in &log.samples {
+    for (k, s) in log.samples.iter().enumerate() {
         let supply = match model.supply {
             Supply::Nominal => v_in,
             Supply::Measured => s.input_volts,
         };
-        let u = firmware.voltage(s.goal, q, supply, s.torque_enable);
-        visit(s, q, u.map_or(0.0, |u| u / supply));
-        let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
-        let tau_m = match u {
-            Some(u) if model.current_limit.is_finite() => {
-                model.motor.torque_current_limited(u, dq, model.current_limit)
-            }
-            u => model.motor.torque_or_off(u, dq),
+        let motor = DcMotor {
+            resistance: model.motor.resistance_at(s.temp, model.resistance_temp_coeff, model.reference_temperature),
+            ..model.motor
         };
-        let budget = model.friction.budget(tau_m, tau_e, dq);
-        let tau = tau_m + tau_e;
-        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
-        (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+        let goal = goal_at(k);
+        let lead = model.position_lead;
+        let mut u = firmware.voltage(goal, ServoFirmware::seen_position(q, dq, lead), supply, s.torque_enable);
+        visit(s, q, u.map_or(0.0, |u| u / supply));
+        for j in 0..n_sub {
+            if j > 0 {
+                u = firmware.voltage(goal, ServoFirmware::seen_position(q, dq, lead), supply, s.torque_enable);
+            }
+            let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
+            let tau_m = match u {
+                Some(u) if model.current_limit.is_finite() => motor.torque_current_limited(u, dq, model.current_limit),
+                u => motor.torque_or_off(u, dq),
+            };
+            let budget = model.friction.budget(tau_m, tau_e, dq);
+            let tau = tau_m + tau_e;
+            let tau_f = stiction_step(inertia, h, dq, tau, budget);
+            (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, h, BAM_SPEED_LIMIT);
+        }
     }
 }

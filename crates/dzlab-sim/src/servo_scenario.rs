@@ -6,12 +6,16 @@
 //!
 //! ```toml
 //! [motor]      # DcMotor: k_t [N m/A], R [ohm], armature [kg m^2], gear_ratio (default 1),
-//!              # current_limit [A] (optional, default none: BAM's model)
+//!              # current_limit [A] (optional, default none: BAM's model),
+//!              # resistance_temp_coeff [1/K] (default 0: constant R, BAM's),
+//!              # reference_temperature [°C] (where R holds, default 25)
 //! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1),
-//!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured)
+//!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured),
+//!              # position_lead [s] (default 0), goal_delay [s] (default 0)
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
-//! [bench]      # q_offset [rad] (BAM's), dt [s] (grid and integration step, default 0.005),
-//!              # gravity_scale (factor on the log's m g l, default 1)
+//! [bench]      # q_offset [rad] (BAM's), dt [s] (grid step, default 0.005),
+//!              # gravity_scale (factor on the log's m g l, default 1),
+//!              # substeps (integration steps per grid step, default 1: BAM's)
 //! [fit]        # only for `dzlab fit`: which parameters are free, their bounds, the optimiser
 //! ```
 //!
@@ -78,6 +82,14 @@ pub struct MotorSpec {
     /// Winding current limit \[A\], > 0; absent: none (BAM's model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_limit: Option<f64>,
+    /// Temperature coefficient `α` of `R` \[1/K\], in \[0, 0.01\] (copper ≈ 0.0039): the
+    /// resistance at the log's temperature `T` is `R (1 + α (T − T_ref))`; default 0 (constant `R`,
+    /// BAM's).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub resistance_temp_coeff: f64,
+    /// `T_ref` \[°C\], in \[−40, 125\]: the temperature at which `R` holds; default 25.
+    #[serde(default = "t25", skip_serializing_if = "is_t25")]
+    pub reference_temperature: f64,
 }
 
 /// `[firmware]`.
@@ -94,11 +106,25 @@ pub struct FirmwareSpec {
     /// Supply voltage source.
     #[serde(default)]
     pub supply: SupplySpec,
+    /// Lead `τ` \[s\] of the angle the loop sees, `q + τ q̇` (the logged PWM matches `τ ≈ 2–3 ms`
+    /// on the XL-330 logs), in \[−0.05, 0.05\]; default 0 (BAM's law).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub position_lead: f64,
+    /// Delay `τ_g` \[s\] of the goal the loop acts on (linear between grid samples), in
+    /// \[0, 0.1\]; default 0 (BAM's).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub goal_delay: f64,
 }
 
 impl Default for FirmwareSpec {
     fn default() -> Self {
-        Self { error_gain: xl330_gain(), max_duty: 1.0, supply: SupplySpec::Nominal }
+        Self {
+            error_gain: xl330_gain(),
+            max_duty: 1.0,
+            supply: SupplySpec::Nominal,
+            position_lead: 0.0,
+            goal_delay: 0.0,
+        }
     }
 }
 
@@ -152,7 +178,7 @@ pub struct FitSpec {
 }
 
 /// The fittable parameters of every servo scenario (names as `[fit.free]` keys).
-const COMMON_PARAMETERS: [(&str, Domain); 9] = [
+const COMMON_PARAMETERS: [(&str, Domain); 13] = [
     ("motor.k_t", Domain::Positive),
     ("motor.R", Domain::Positive),
     ("motor.armature", Domain::NonNegative),
@@ -162,6 +188,10 @@ const COMMON_PARAMETERS: [(&str, Domain); 9] = [
     ("firmware.max_duty", Domain::Positive),
     ("bench.q_offset", Domain::Finite),
     ("bench.gravity_scale", Domain::Positive),
+    ("firmware.position_lead", Domain::Finite),
+    ("firmware.goal_delay", Domain::NonNegative),
+    ("motor.resistance_temp_coeff", Domain::NonNegative),
+    ("motor.reference_temperature", Domain::Finite),
 ];
 
 /// The fittable parameters of `[friction] kind = "m1"`.
@@ -320,16 +350,35 @@ pub struct BenchSpec {
     /// Factor on the log's gravity torque `m g l`, > 0 (default 1: BAM's).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub gravity_scale: f64,
+    /// Integration steps per grid step, 1 ..= 100 (the firmware's duty recomputed at each from the
+    /// simulated state, goal and supply held); default 1 (BAM's).
+    #[serde(default = "one_step", skip_serializing_if = "is_one_step")]
+    pub substeps: usize,
 }
 
 impl Default for BenchSpec {
     fn default() -> Self {
-        Self { q_offset: 0.0, dt: five_ms(), gravity_scale: 1.0 }
+        Self { q_offset: 0.0, dt: five_ms(), gravity_scale: 1.0, substeps: 1 }
     }
 }
 
 fn is_one(x: &f64) -> bool {
     *x == 1.0
+}
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+fn t25() -> f64 {
+    25.0
+}
+fn is_t25(x: &f64) -> bool {
+    *x == 25.0
+}
+fn one_step() -> usize {
+    1
+}
+fn is_one_step(x: &usize) -> bool {
+    *x == 1
 }
 
 /// `[friction]`, with BAM's parameter names.
@@ -421,6 +470,10 @@ impl ServoScenario {
             "firmware.max_duty" => &mut self.firmware.max_duty,
             "bench.q_offset" => &mut self.bench.q_offset,
             "bench.gravity_scale" => &mut self.bench.gravity_scale,
+            "firmware.position_lead" => &mut self.firmware.position_lead,
+            "firmware.goal_delay" => &mut self.firmware.goal_delay,
+            "motor.resistance_temp_coeff" => &mut self.motor.resistance_temp_coeff,
+            "motor.reference_temperature" => &mut self.motor.reference_temperature,
             _ => {
                 let field = name.strip_prefix("friction.")?;
                 match &mut self.friction {
@@ -523,6 +576,18 @@ impl ServoScenario {
         dzlab_core::error::finite("q_offset", self.bench.q_offset)?;
         dzlab_core::error::positive("dt", self.bench.dt, "> 0 (s)")?;
         dzlab_core::error::positive("gravity_scale", self.bench.gravity_scale, "> 0")?;
+        let within = |name: &'static str, x: f64, lo: f64, hi: f64, range: &'static str| {
+            if x.is_finite() && (lo..=hi).contains(&x) {
+                Ok(())
+            } else {
+                Err(ParamError::new(name, x, range))
+            }
+        };
+        within("position_lead", self.firmware.position_lead, -0.05, 0.05, "in [-0.05, 0.05] (s)")?;
+        within("goal_delay", self.firmware.goal_delay, 0.0, 0.1, "in [0, 0.1] (s)")?;
+        within("resistance_temp_coeff", m.resistance_temp_coeff, 0.0, 0.01, "in [0, 0.01] (1/K)")?;
+        within("reference_temperature", m.reference_temperature, -40.0, 125.0, "in [-40, 125] (degC)")?;
+        within("substeps", self.bench.substeps as f64, 1.0, 100.0, "in 1 ..= 100")?;
         let model = ServoModel {
             motor,
             error_gain: self.firmware.error_gain,
@@ -535,6 +600,11 @@ impl ServoScenario {
             },
             gravity_scale: self.bench.gravity_scale,
             current_limit: m.current_limit.unwrap_or(f64::INFINITY),
+            position_lead: self.firmware.position_lead,
+            goal_delay: self.firmware.goal_delay,
+            substeps: self.bench.substeps,
+            resistance_temp_coeff: m.resistance_temp_coeff,
+            reference_temperature: m.reference_temperature,
         };
         Ok((model, self.bench.dt))
     }

@@ -72,6 +72,16 @@ impl DcMotor {
         }
     }
 
+    /// The winding resistance at the winding temperature `temp` \[°C\]: `R (1 + α (T − T_ref))`
+    /// \[Ω\], the linear law of a metal's resistance (copper: `α ≈ 0.0039 /K` near 20 °C; CRC
+    /// Handbook of Chemistry and Physics, "Electrical resistivity of pure metals"), with `R` this
+    /// motor's resistance at `t_ref` \[°C\] and `alpha` = `α` \[1/K\] ≥ 0. Exactly `R` when `α = 0`.
+    /// Not BAM's (its R is one constant). The caller keeps `1 + α (T − T_ref) > 0`.
+    #[inline]
+    pub fn resistance_at(&self, temp: Real, alpha: Real, t_ref: Real) -> Real {
+        if alpha == 0.0 { self.resistance } else { self.resistance * (1.0 + alpha * (temp - t_ref)) }
+    }
+
     /// The armature reflected to the joint, `N² J_m` \[kg·m²\].
     #[inline]
     pub fn reflected_armature(&self) -> Real {
@@ -99,6 +109,9 @@ mod tests {
         assert_eq!(m.torque_current_limited(-4.0, 0.0, 1.5), -0.75);
         assert!((m.torque_current_limited(1.0, 0.0, 1.5) - m.torque(1.0, 0.0)).abs() < 1e-15);
         assert!((m.torque_current_limited(0.0, 1.0, f64::INFINITY as Real) - m.torque(0.0, 1.0)).abs() < 1e-15);
+        // Resistance with temperature: R itself without a coefficient, +3.9 % at 10 K above T_ref.
+        assert_eq!(m.resistance_at(40.0, 0.0, 25.0), 2.0);
+        assert!((m.resistance_at(35.0, 0.0039, 25.0) - 2.078).abs() < 1e-6);
     }
 
     #[test]

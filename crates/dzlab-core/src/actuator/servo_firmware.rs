@@ -13,6 +13,13 @@
 //! off: no torque at all, not a zero voltage).
 //!
 //! Sign convention: a positive error `q_goal − q` gives a positive duty, which drives `q` up.
+//!
+//! ## The angle the loop sees ([`ServoFirmware::seen_position`])
+//! On the XL-330 logs of `data/xl330-pendulum/` the logged PWM register is matched best (residual
+//! 0.5–3 counts against 0.7–15 for the plain law) by `k_p g_e (q_goal − (q + τ q̇))` with
+//! `τ ≈ 2–3 ms`, slope 1.00: the firmware's position sample leads the logged one by a few ms (or,
+//! the same to first order, it adds a small D term proportional to `k_p`). A replay may model that
+//! lead `τ` \[s\] by the first-order extrapolation `q + τ q̇`; `τ = 0` is BAM's law.
 use crate::Real;
 
 use crate::ParamError;
@@ -54,6 +61,14 @@ impl ServoFirmware {
         ((goal - q) * self.kp * self.error_gain).clamp(-self.max_duty, self.max_duty)
     }
 
+    /// The angle the firmware's loop sees, `q + τ q̇` \[rad\], when its position sample leads the
+    /// modelled angle `q` \[rad\] (speed `dq` \[rad/s\]) by `lead` = `τ` \[s\] (module docs; a negative
+    /// `τ` is a lag, to first order). Exactly `q` when `τ = 0`.
+    #[inline]
+    pub fn seen_position(q: Real, dq: Real, lead: Real) -> Real {
+        if lead == 0.0 { q } else { q + lead * dq }
+    }
+
     /// The winding voltage `duty · V_in` \[V\] for the supply `v_in` \[V\], or `None` when
     /// `torque_enable` is false (bridge open).
     #[inline]
@@ -78,5 +93,8 @@ mod tests {
         assert_eq!(f.voltage(1.0, 0.0, 7.4, true), Some(7.4));
         assert_eq!(f.voltage(1.0, 0.0, 7.4, false), None);
         assert!(ServoFirmware::xl330(0.0).is_err());
+        // The seen angle: q itself without a lead, extrapolated along q̇ with one.
+        assert_eq!(ServoFirmware::seen_position(0.25, 3.0, 0.0), 0.25);
+        assert!((ServoFirmware::seen_position(0.25, 3.0, 0.002) - 0.256).abs() < 1e-6);
     }
 }

@@ -155,8 +155,8 @@ fn every_scenario_file_deserializes_into_its_kind() {
             }
         }
     }
-    // scenarios/servo/: the two BAM-parameter files, three fit scenarios, three fitted ones.
-    assert!(arm >= 15 && rig == 2 && servo == 8, "arm {arm}, rig {rig}, servo {servo}");
+    // scenarios/servo/: the two BAM-parameter files, four fit scenarios, four fitted ones.
+    assert!(arm >= 15 && rig == 2 && servo == 10, "arm {arm}, rig {rig}, servo {servo}");
 }
 
 #[test]

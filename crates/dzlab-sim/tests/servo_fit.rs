@@ -187,7 +187,7 @@ fn the_fitted_model_kinds_hold_their_held_out_mae() {
 /// (fitted scenario, mean train MAE, mean held-out MAE) \[mrad\], as `dzlab fit` measured them
 /// (`fit.json` beside each). The target is ≤ 40 mrad held out: **not reached**. BAM's own
 /// fits on the same eight logs give 48 (M6) and 66 (M1) held out.
-const FITTED: [(&str, f64, f64); 3] = [
+const FITTED: [(&str, f64, f64); 4] = [
     // BAM's M1, fitted by dzlab: worse held out than BAM's own M1 fit (66).
     ("scenarios/servo/fitted/xl330_m1.toml", 48.8068, 77.7282),
     // BAM's M6, fitted by dzlab: BAM's own M6 fit gives 48 held out.
@@ -195,4 +195,8 @@ const FITTED: [(&str, f64, f64); 3] = [
     // M6 + measured supply + current limit: the best kind by leave-one-log-out on the training
     // logs (47.3 vs 51.8 for M6, 55.1 for M1), and no better held out than M6.
     ("scenarios/servo/fitted/xl330_m6_vi.toml", 24.2386, 47.2971),
+    // … + a fitted goal delay (3.8–13 ms over seeds 1–5): the best kind by the mean leave-one-log-out
+    // MAE over seeds 1–5 (48.4 vs 50.6 for M6 + supply + limit); seed 1 here: leave-one-out 40.1,
+    // held out 49.9 (over seeds 1–5: 51.0, against 52.7).
+    ("scenarios/servo/fitted/xl330_m6_vi_gd.toml", 23.8396, 49.8717),
 ];

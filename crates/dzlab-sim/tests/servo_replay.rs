@@ -6,7 +6,7 @@
 //! `bam/process.py` at 5 ms, constant 7.4 V). The target is 1 mrad; dzlab's replay is the
 //! same computation in the same floating-point order, so it is held here to the figures' own
 //! precision: within 0.05 mrad (half their last digit) of each, for both models.
-use dzlab_sim::servo_log::ServoLog;
+use dzlab_sim::servo_log::{ServoLog, UniformServoLog};
 use dzlab_sim::servo_replay::{Pendulum, ServoModel, replay};
 
 /// (log, BAM M1 MAE, BAM M6 MAE) \[mrad\].
@@ -62,4 +62,45 @@ fn the_twelve_logs_read_and_resample() {
         // lift_and_drop logs switch the motor off.
         assert_eq!(log.trajectory == "lift_and_drop", grid.samples.iter().any(|s| !s.torque_enable), "{name}");
     }
+}
+
+/// The options beside BAM's model (`ServoModel::{goal_delay, position_lead, substeps,
+/// resistance_temp_coeff}`): off, they are BAM's replay bit for bit (the frozen figures above
+/// and the fitted scenarios' tests hold that); on, each does what it says.
+#[test]
+fn the_replay_options_do_what_they_say() {
+    let log = ServoLog::read(log_path("2026-01-15_10h29m14")).unwrap();
+    let grid = log.resample(0.005);
+    let bench = Pendulum { mass: log.mass, length: log.length };
+    let m6 = ServoModel::bam_xl330_m6();
+    let run = |m: &ServoModel, g: &UniformServoLog| replay(m, &bench, log.kp, log.vin, g);
+    let plain = run(&m6, &grid);
+    // A goal delay of exactly one grid step is the replay of the log with its goals shifted by one
+    // sample (the first repeated), bit for bit.
+    let mut shifted = grid.clone();
+    for k in 1..shifted.samples.len() {
+        shifted.samples[k].goal = grid.samples[k - 1].goal;
+    }
+    let (one_step, by_hand) = (run(&ServoModel { goal_delay: 0.005, ..m6 }, &grid), run(&m6, &shifted));
+    assert_eq!((&one_step.q_sim, &one_step.duty_sim), (&by_hand.q_sim, &by_hand.duty_sim));
+    assert_ne!(one_step.q_sim, plain.q_sim);
+    // A position lead: the first sample's duty is k_p g_e (goal − (q + τ q̇)) of the log's start.
+    let tau = 0.003;
+    let led = run(&ServoModel { position_lead: tau, ..m6 }, &grid);
+    let s0 = grid.samples[0];
+    let want = (log.kp * m6.error_gain * (s0.goal - (s0.position + tau * s0.speed))).clamp(-1.0, 1.0);
+    assert!((led.duty_sim[0] - want).abs() < 1e-12);
+    assert_ne!(led.q_sim, plain.q_sim);
+    // Sub-steps and a temperature coefficient change the trajectory, not the recorded grid.
+    for m in [ServoModel { substeps: 4, ..m6 }, ServoModel { resistance_temp_coeff: 0.0039, ..m6 }] {
+        let r = run(&m, &grid);
+        assert_eq!((r.t.len(), &r.q_log), (plain.t.len(), &plain.q_log));
+        assert_ne!(r.q_sim, plain.q_sim);
+    }
+    // A temperature coefficient at the log's own temperature as T_ref changes nothing at that
+    // temperature: a log held at T_ref replays as BAM's.
+    let mut flat = grid.clone();
+    flat.samples.iter_mut().for_each(|s| s.temp = 30.0);
+    let warm = ServoModel { resistance_temp_coeff: 0.0039, reference_temperature: 30.0, ..m6 };
+    assert_eq!(run(&warm, &flat).q_sim, run(&m6, &flat).q_sim);
 }

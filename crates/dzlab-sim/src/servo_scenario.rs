@@ -577,11 +577,7 @@ impl ServoScenario {
         dzlab_core::error::positive("dt", self.bench.dt, "> 0 (s)")?;
         dzlab_core::error::positive("gravity_scale", self.bench.gravity_scale, "> 0")?;
         let within = |name: &'static str, x: f64, lo: f64, hi: f64, range: &'static str| {
-            if x.is_finite() && (lo..=hi).contains(&x) {
-                Ok(())
-            } else {
-                Err(ParamError::new(name, x, range))
-            }
+            if x.is_finite() && (lo..=hi).contains(&x) { Ok(()) } else { Err(ParamError::new(name, x, range)) }
         };
         within("position_lead", self.firmware.position_lead, -0.05, 0.05, "in [-0.05, 0.05] (s)")?;
         within("goal_delay", self.firmware.goal_delay, 0.0, 0.1, "in [0, 0.1] (s)")?;

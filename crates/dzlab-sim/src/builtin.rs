@@ -1,6 +1,6 @@
 //! # Built-in files
 //!
-//! Every scenario file of `scenarios/` and every arm model of `models/`, embedded in the binary
+//! Every file of `scenarios/` (its subfolders included: the servo files) and every arm model of `models/`, embedded in the binary
 //! (`include_str!`), so the built-in studies (`dzlab reproduce`) and `dzlab identify` run from any
 //! working directory. Looked up by their path relative to the repository root, e.g.
 //! `get("scenarios/ffsgr_pd.toml")` or `get("models/mh24_class.urdf")`. A test checks that this
@@ -12,6 +12,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("models/mh24_class.urdf", include_str!("../../../models/mh24_class.urdf")),
     ("models/planar2_dh.toml", include_str!("../../../models/planar2_dh.toml")),
     ("models/snake50_dh.toml", include_str!("../../../models/snake50_dh.toml")),
+    ("models/xl330_pendulum.urdf", include_str!("../../../models/xl330_pendulum.urdf")),
     ("scenarios/ac_actor_critic_large.toml", include_str!("../../../scenarios/ac_actor_critic_large.toml")),
     ("scenarios/ac_actor_critic_small.toml", include_str!("../../../scenarios/ac_actor_critic_small.toml")),
     ("scenarios/ac_pd_large.toml", include_str!("../../../scenarios/ac_pd_large.toml")),
@@ -27,6 +28,21 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/ffsgr_smc_small_gain.toml", include_str!("../../../scenarios/ffsgr_smc_small_gain.toml")),
     ("scenarios/iiwa_pd.toml", include_str!("../../../scenarios/iiwa_pd.toml")),
     ("scenarios/mh24_rasmc.toml", include_str!("../../../scenarios/mh24_rasmc.toml")),
+    ("scenarios/servo/compensation/pd.toml", include_str!("../../../scenarios/servo/compensation/pd.toml")),
+    ("scenarios/servo/compensation/rasmc.toml", include_str!("../../../scenarios/servo/compensation/rasmc.toml")),
+    ("scenarios/servo/compensation/smc.toml", include_str!("../../../scenarios/servo/compensation/smc.toml")),
+    ("scenarios/servo/compensation/study.toml", include_str!("../../../scenarios/servo/compensation/study.toml")),
+    ("scenarios/servo/fit/xl330_m1.toml", include_str!("../../../scenarios/servo/fit/xl330_m1.toml")),
+    ("scenarios/servo/fit/xl330_m6.toml", include_str!("../../../scenarios/servo/fit/xl330_m6.toml")),
+    ("scenarios/servo/fit/xl330_m6_vi.toml", include_str!("../../../scenarios/servo/fit/xl330_m6_vi.toml")),
+    ("scenarios/servo/fitted/xl330_m1.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m1.fit.json")),
+    ("scenarios/servo/fitted/xl330_m1.toml", include_str!("../../../scenarios/servo/fitted/xl330_m1.toml")),
+    ("scenarios/servo/fitted/xl330_m6.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6.fit.json")),
+    ("scenarios/servo/fitted/xl330_m6.toml", include_str!("../../../scenarios/servo/fitted/xl330_m6.toml")),
+    ("scenarios/servo/fitted/xl330_m6_vi.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6_vi.fit.json")),
+    ("scenarios/servo/fitted/xl330_m6_vi.toml", include_str!("../../../scenarios/servo/fitted/xl330_m6_vi.toml")),
+    ("scenarios/servo/xl330_m1.toml", include_str!("../../../scenarios/servo/xl330_m1.toml")),
+    ("scenarios/servo/xl330_m6.toml", include_str!("../../../scenarios/servo/xl330_m6.toml")),
     ("scenarios/snake50_pd.toml", include_str!("../../../scenarios/snake50_pd.toml")),
     ("scenarios/snake50_smc.toml", include_str!("../../../scenarios/snake50_smc.toml")),
     ("scenarios/teleop_stage1.toml", include_str!("../../../scenarios/teleop_stage1.toml")),
@@ -84,11 +100,14 @@ mod tests {
     fn embedded_files_are_exactly_the_folders_contents() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let mut on_disk = Vec::new();
-        for folder in ["models", "scenarios"] {
-            for e in std::fs::read_dir(root.join(folder)).expect("folder") {
+        let mut stack: Vec<String> = vec!["models".into(), "scenarios".into()];
+        while let Some(folder) = stack.pop() {
+            for e in std::fs::read_dir(root.join(&folder)).expect("folder") {
                 let p = e.expect("entry").path();
-                if p.is_file() {
-                    let name = p.file_name().unwrap().to_str().unwrap().to_string();
+                let name = p.file_name().unwrap().to_str().unwrap().to_string();
+                if p.is_dir() {
+                    stack.push(format!("{folder}/{name}"));
+                } else if p.is_file() {
                     on_disk.push((format!("{folder}/{name}"), std::fs::read_to_string(&p).expect("text file")));
                 }
             }
@@ -108,7 +127,7 @@ mod tests {
         assert_eq!(label("scenarios/ffsgr_pd.toml"), "scenarios/ffsgr_pd.toml (built in)");
         assert_eq!(
             list("models"),
-            "models/iiwa14_class.urdf, models/mh24_class.urdf, models/planar2_dh.toml, models/snake50_dh.toml"
+            "models/iiwa14_class.urdf, models/mh24_class.urdf, models/planar2_dh.toml, models/snake50_dh.toml, models/xl330_pendulum.urdf"
         );
     }
 }

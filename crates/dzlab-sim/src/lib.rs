@@ -25,6 +25,7 @@ pub mod reference;
 pub mod scenario;
 pub mod servo_fit;
 pub mod servo_log;
+pub mod servo_plant;
 pub mod servo_replay;
 pub mod servo_scenario;
 pub mod signal;

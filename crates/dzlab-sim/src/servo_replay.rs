@@ -100,6 +100,33 @@ impl ServoModel {
     }
 }
 
+impl ServoModel {
+    /// The joint's inertia on `bench`: `m l² + N² J_m` \[kg·m²\].
+    #[inline]
+    pub fn inertia(&self, bench: &Pendulum) -> f64 {
+        bench.inertia() + self.motor.reflected_armature()
+    }
+
+    /// One step of the servo on `bench` from `(q, q̇)` \[rad, rad/s\] over `dt` \[s\] with the
+    /// winding voltage `u` \[V\] (`None`: bridge open), `inertia` = [`ServoModel::inertia`]:
+    /// gravity `τ_e = −m g l sin(q + q₀) · gravity_scale`, the motor's `τ_m` (current-limited if
+    /// the model says so), the friction budget and the stiction step, then BAM's semi-implicit
+    /// step (module docs). The one servo step: [`replay`] and the compensation study's plant
+    /// ([`crate::servo_plant::ServoPlant`]) both take it. Returns `(q', q̇')`.
+    #[inline]
+    pub fn step(&self, bench: &Pendulum, inertia: f64, dt: f64, q: f64, dq: f64, u: Option<f64>) -> (f64, f64) {
+        let tau_e = bench.gravity_torque(q + self.q_offset) * self.gravity_scale;
+        let tau_m = match u {
+            Some(u) if self.current_limit.is_finite() => self.motor.torque_current_limited(u, dq, self.current_limit),
+            u => self.motor.torque_or_off(u, dq),
+        };
+        let budget = self.friction.budget(tau_m, tau_e, dq);
+        let tau = tau_m + tau_e;
+        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
+        semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT)
+    }
+}
+
 /// The pendulum bench of a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pendulum {
@@ -197,7 +224,7 @@ fn run(
 ) {
     let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
     let dt = log.dt;
-    let inertia = bench.inertia() + model.motor.reflected_armature();
+    let inertia = model.inertia(bench);
     let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
     for s in &log.samples {
         let supply = match model.supply {
@@ -206,16 +233,6 @@ fn run(
         };
         let u = firmware.voltage(s.goal, q, supply, s.torque_enable);
         visit(s, q, u.map_or(0.0, |u| u / supply));
-        let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
-        let tau_m = match u {
-            Some(u) if model.current_limit.is_finite() => {
-                model.motor.torque_current_limited(u, dq, model.current_limit)
-            }
-            u => model.motor.torque_or_off(u, dq),
-        };
-        let budget = model.friction.budget(tau_m, tau_e, dq);
-        let tau = tau_m + tau_e;
-        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
-        (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+        (q, dq) = model.step(bench, inertia, dt, q, dq, u);
     }
 }

@@ -73,6 +73,7 @@ pub mod replay;
 pub mod report;
 mod report_ac;
 mod report_chain;
+mod report_servo;
 pub mod stream;
 pub mod sweep;
 pub mod teleop_cli;

@@ -8,6 +8,7 @@
 //!   scenario files are embedded: it runs from any folder)
 //! - `dzlab reproduce actor-critic --out DIR` (study C; `dzlab run` also takes its `ac_*.toml` files)
 //! - `dzlab reproduce ffsgr-6dof --out DIR` (the 6-joint grinding pass on a chain)
+//! - `dzlab reproduce servo --out DIR` (issue 24: compensators on the identified XL-330 servo)
 //! - `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml]` (study B)
 //! - `dzlab pil SCENARIO.toml --out DIR [--set ...] [--port TTY --baud B | --udp ADDR]`
 //!   (processor-in-the-loop, see `pil.rs`) and `dzlab pil-serve SCENARIO.toml --udp ADDR`
@@ -147,7 +148,8 @@ enum Command {
     /// from any folder; `--scenarios DIR` reads them from DIR instead.
     Reproduce {
         /// Study name: `ffsgr` (seed 000, grinding robot), `ffsgr-6dof` (its 6-joint experiment),
-        /// `teleop` (seed 001, master-slave arms) or `actor-critic` (seed 002).
+        /// `teleop` (seed 001, master-slave arms), `actor-critic` (seed 002) or `servo` (issue 24:
+        /// PD/SMC/RASMC vs the firmware loop on the identified XL-330 servo).
         study: String,
         /// Output folder.
         #[arg(long)]

@@ -43,8 +43,8 @@ pub fn print_claims(claims: &[dzlab_sim::studies::Claim]) -> usize {
 /// Runs a built-in study from `inputs` (the scenario files: a folder or the built-in copies; the
 /// user's `--set`).
 pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
-    if !["ffsgr", "ffsgr-6dof", "teleop", "actor-critic"].contains(&study) {
-        bail!("unknown study `{study}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`");
+    if !["ffsgr", "ffsgr-6dof", "teleop", "actor-critic", "servo"].contains(&study) {
+        bail!("unknown study `{study}`: allowed `ffsgr`, `ffsgr-6dof`, `teleop`, `actor-critic`, `servo`");
     }
     let existed = out.exists();
     let od = crate::stream::OutDir::begin(out)?;
@@ -59,6 +59,7 @@ pub fn reproduce(study: &str, out: &Path, inputs: &StudyInputs) -> Result<ExitCo
         match study {
             "ffsgr-6dof" => crate::report_chain::reproduce_ffsgr_6dof(out, inputs),
             "teleop" => crate::teleop_cli::reproduce(out, inputs),
+            "servo" => crate::report_servo::reproduce(out, inputs),
             _ => crate::report_ac::reproduce_ac(out, inputs),
         }
     };

@@ -13,6 +13,8 @@
 //!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
 //! - [`discrete_pd::DiscretePd`], [`robust_sat::RobustSat`] and (`alloc`) [`actor_critic::ActorCritic`]:
 //!   study C (seed 002), with [`sampled_loop`] for the stability of the sampled PD loop.
+//! - [`servo_drive::FirmwareLoop`] and [`servo_drive::VoltageDrive`]: a servo in PWM mode, its own
+//!   firmware loop or a torque law behind the nominal motor inverse (issue 24).
 use crate::Real;
 
 #[cfg(feature = "alloc")]
@@ -23,6 +25,7 @@ pub mod rasmc;
 pub mod rasmc_batch;
 pub mod robust_sat;
 pub mod sampled_loop;
+pub mod servo_drive;
 pub mod sliding_mode;
 pub mod teleop;
 
@@ -35,6 +38,7 @@ pub use pd::{Pd, pd_joint};
 pub use rasmc::{Rasmc, RasmcState};
 pub use rasmc_batch::{BATCH, RasmcBatch, RasmcBatchState, SampleBatch};
 pub use robust_sat::{RobustSat, RobustSatState};
+pub use servo_drive::{FirmwareLoop, VoltageDrive, motor_inverse};
 pub use sliding_mode::{NominalModel, SlidingModeLaw, SlidingSurface, Smc, SmcState, Switching, SwitchingSign};
 #[cfg(feature = "alloc")]
 pub use sliding_mode::{SmcDyn, SmcDynWork};

@@ -4,6 +4,7 @@
 pub mod actor_critic;
 pub mod ffsgr;
 pub mod ffsgr_6dof;
+pub mod servo_compensation;
 pub mod teleop;
 
 use crate::scenario::{ScenarioError, has_key};

@@ -43,7 +43,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         study.spec.montecarlo.draws
     );
     crate::outln!("Tracking MAE [rad] on the fitted model (Monte Carlo median [p10, p90]):");
-    crate::outln!("  {:<16} {}", "controller", study.spec.case.iter().map(|c| format!("{:>32}", c.name)).collect::<String>());
+    crate::outln!("  {:<16} {}", "controller", study.spec.case.iter().map(|c| format!("{:>34}", c.name)).collect::<String>());
     for ctl in &study.controllers {
         let mut row = String::new();
         for c in &study.spec.case {
@@ -58,9 +58,14 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
                 ),
                 _ => format!("{mae:.4}"),
             };
-            row.push_str(&format!("{cell:>32}"));
+            row.push_str(&format!("{cell:>34}"));
         }
         crate::outln!("  {ctl:<16} {row}");
+    }
+    crate::outln!("\nSensitivity of RASMC to its initial weights W0 (tracking MAE [rad] on the fitted model):");
+    for (w0, m) in &study.sensitivity {
+        let cells: String = m.iter().map(|x| format!("{x:>12.4}")).collect();
+        crate::outln!("  W0 = {w0:<6} {cells}");
     }
     crate::report::print_claims(&study.claims);
     let mut report = servo_compensation::report_json(&study);

@@ -196,9 +196,14 @@ pub struct ServoStudy {
     pub montecarlo: Vec<McRow>,
     /// The drawn parameters' names and ranges `(name, lo, hi)`.
     pub mc_ranges: Vec<(String, f64, f64)>,
+    /// RASMC's tracking MAE per case \[rad\] for each initial weight of [`SENSITIVITY_W0`].
+    pub sensitivity: Vec<(f64, Vec<f64>)>,
     /// Claims.
     pub claims: Vec<Claim>,
 }
+
+/// The initial weights `W0` (both networks) of RASMC's sensitivity rows.
+pub const SENSITIVITY_W0: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.5];
 
 fn invalid(file: &str, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
     ScenarioError::Invalid { file: file.into(), field: field.into(), value: value.to_string(), allowed: allowed.into() }
@@ -428,8 +433,25 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
             });
         }
     }
+    // Sensitivity of RASMC (the last file) to its initial weights, on the fitted model.
+    let (t, f) = texts.last().expect("controllers is non-empty");
+    let plant = ServoPlant { model, bench: Pendulum { mass: spec.bench.mass, length: spec.bench.length } };
+    let act = [Actuator { dead_zone: None, saturation: Saturation { limit: spec.supply } }];
+    let mut sensitivity = Vec::new();
+    for &w0 in &SENSITIVITY_W0 {
+        let mut set = inputs.set.clone();
+        set.push(format!("controller.estimator.w_d0=[{w0:?}]"));
+        set.push(format!("controller.estimator.w_c0=[{w0:?}]"));
+        let mut maes = Vec::new();
+        for case in &spec.case {
+            let b = build_case(t, f, case, &set)?;
+            maes.push(tracking_mae(&simulate(&b, &plant, &act, &VoltageDrive::new(b.controller.clone(), drive))));
+        }
+        sensitivity.push((w0, maes));
+    }
+    super::not_interrupted()?;
     let claims = claims(&spec, &runs, &controllers, &montecarlo, draws);
-    Ok(ServoStudy { spec, file, model, runs, controllers, montecarlo, mc_ranges, claims })
+    Ok(ServoStudy { spec, file, model, runs, controllers, montecarlo, mc_ranges, sensitivity, claims })
 }
 
 /// The fitted parameters' leave-one-log-out ranges `(name, loo_min, loo_max)` from `fit.json`,
@@ -606,6 +628,18 @@ pub fn report_json(s: &ServoStudy) -> serde_json::Value {
             "distribution": "each fitted parameter uniform and independent in its leave-one-log-out range [loo_min, loo_max] of fit.json",
             "ranges": s.mc_ranges.iter().map(|(n, lo, hi)| json!({"name": n, "lo": lo, "hi": hi})).collect::<Vec<_>>(),
             "rows": mc,
+        },
+        "best_per_case": s.spec.case.iter().map(|c| {
+            let best = s.runs.iter().filter(|r| r.case == c.name && !r.controller.ends_with("_f32"))
+                .min_by(|a, b| a.mae_rad.total_cmp(&b.mae_rad));
+            json!({"case": c.name, "controller": best.map(|r| r.controller.clone()), "tracking_mae_rad": best.map(|r| r.mae_rad)})
+        }).collect::<Vec<_>>(),
+        "sensitivity": {
+            "what": "RASMC rerun on the fitted model with another initial weight W0 of both networks (w_d0 = w_c0)",
+            "rows": s.sensitivity.iter().map(|(w0, m)| json!({
+                "w0": w0,
+                "tracking_mae_rad": s.spec.case.iter().zip(m).map(|(c, x)| json!({"case": c.name, "mae_rad": x})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
         },
         "claims": s.claims,
     })

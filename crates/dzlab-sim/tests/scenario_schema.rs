@@ -7,6 +7,7 @@
 use dzlab_sim::json_schema::{DistSpec, DistTable, MonteCarloSpec, reference_markdown, scenario_schema_text};
 use dzlab_sim::scenario::parse_toml;
 use dzlab_sim::servo_scenario::ServoScenario;
+use dzlab_sim::studies::servo_compensation::CompensationSpec;
 use dzlab_sim::studies::teleop::ReproduceSpec;
 use dzlab_sim::teleop::TeleopScenario;
 use dzlab_sim::{Scenario, ScenarioKind};
@@ -125,7 +126,7 @@ fn every_scenario_file_deserializes_into_its_kind() {
     scenario_files(&root().join("scenarios"), &mut files);
     files.sort();
     assert!(files.len() >= 20, "{files:?}");
-    let (mut arm, mut rig, mut servo) = (0, 0, 0);
+    let (mut arm, mut rig, mut servo, mut comp) = (0, 0, 0, 0);
     for f in &files {
         let text = std::fs::read_to_string(f).unwrap();
         let name = f.display().to_string();
@@ -134,7 +135,18 @@ fn every_scenario_file_deserializes_into_its_kind() {
             mc.try_into::<MonteCarloSpec>().unwrap_or_else(|e| panic!("{name}: [montecarlo]: {e}"));
         }
         let text = toml::to_string(&table).unwrap();
-        if f.strip_prefix(root().join("scenarios")).unwrap().starts_with("servo") {
+        let rel = f.strip_prefix(root().join("scenarios")).unwrap();
+        if rel.starts_with("servo/compensation") {
+            // Issue 24's compensation study: its study file, and its controllers as arm scenarios.
+            if rel.ends_with("study.toml") {
+                toml::from_str::<CompensationSpec>(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+            } else {
+                parse_toml::<Scenario>(&text, &name, &[]).unwrap();
+            }
+            comp += 1;
+            continue;
+        }
+        if rel.starts_with("servo") {
             ServoScenario::parse(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
             servo += 1;
             continue;
@@ -155,8 +167,9 @@ fn every_scenario_file_deserializes_into_its_kind() {
             }
         }
     }
-    // scenarios/servo/: the two BAM-parameter files, three fit scenarios, three fitted ones.
-    assert!(arm >= 15 && rig == 2 && servo == 8, "arm {arm}, rig {rig}, servo {servo}");
+    // scenarios/servo/: the two BAM-parameter files, three fit scenarios, three fitted ones; and
+    // scenarios/servo/compensation/: the study file and its three controller files.
+    assert!(arm >= 15 && rig == 2 && servo == 8 && comp == 4, "arm {arm}, rig {rig}, servo {servo}, compensation {comp}");
 }
 
 #[test]

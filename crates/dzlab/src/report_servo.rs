@@ -40,7 +40,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         study.spec.servo,
         study.runs[0].output.trace.column("t").get(1).copied().unwrap_or(f64::NAN),
         study.spec.supply,
-        study.spec.montecarlo.draws
+        study.spec.uncertainty.draws
     );
     crate::outln!("Tracking MAE [rad] on the fitted model (Monte Carlo median [p10, p90]):");
     crate::outln!("  {:<16} {}", "controller", study.spec.case.iter().map(|c| format!("{:>34}", c.name)).collect::<String>());

@@ -22,7 +22,7 @@
 //!
 //! **Cases.** Each `[[case]]` of the study file replaces the controller files' `[[reference]]`.
 //!
-//! **Monte Carlo.** `[montecarlo] draws` servo models whose every fitted parameter is drawn
+//! **Monte Carlo.** `[uncertainty] draws` servo models whose every fitted parameter is drawn
 //! uniformly and independently in its leave-one-log-out range `[loo_min, loo_max]` of the fit's
 //! `fit.json` (the spread of the refits that each left one log out: how well the eight logs pin
 //! the parameter down), seeded (ChaCha12, one stream per draw). Every controller runs every case
@@ -95,7 +95,7 @@ pub struct CompensationSpec {
     /// The reference cases.
     pub case: Vec<CaseSpec>,
     /// Monte Carlo over the fitted parameters.
-    pub montecarlo: McSpec,
+    pub uncertainty: McSpec,
 }
 
 /// `[bench]`.
@@ -141,7 +141,7 @@ pub struct CaseSpec {
     pub reference: toml::Value,
 }
 
-/// `[montecarlo]`.
+/// `[uncertainty]`: the Monte Carlo over the fitted parameters.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct McSpec {
@@ -209,8 +209,9 @@ fn invalid(file: &str, field: &str, value: impl ToString, allowed: &str) -> Scen
     ScenarioError::Invalid { file: file.into(), field: field.into(), value: value.to_string(), allowed: allowed.into() }
 }
 
-/// One controller file, built for one case: the 1-joint chain scenario.
-fn build_case(
+/// One controller file (`text`, named `file`), built for one case (its reference replacing the
+/// file's) with those of `overrides` whose key the file has: the 1-joint chain scenario.
+pub fn build_case(
     text: &str,
     file: &str,
     case: &CaseSpec,
@@ -229,8 +230,9 @@ fn build_case(
     }
 }
 
-/// Runs `controller` on the servo `plant` with the scenario `b`'s reference, sensor, timing, limits.
-fn simulate<C: Controller<1>>(b: &ArmBuilt<1, ChainModel<1>>, plant: &ServoPlant, act: &[Actuator; 1], c: &C) -> RunOutput {
+/// Runs `c` (commanding volts) on the servo `plant` through the actuator chain `act`, with the
+/// scenario `b`'s reference, sensor, initial state, timing and limits, on the engine.
+pub fn simulate<C: Controller<1>>(b: &ArmBuilt<1, ChainModel<1>>, plant: &ServoPlant, act: &[Actuator; 1], c: &C) -> RunOutput {
     let system = ArmSystem {
         plant,
         actuators: act,
@@ -309,8 +311,8 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
     if spec.case.is_empty() {
         return Err(invalid(&file, "case", "none", "at least one [[case]]"));
     }
-    if spec.montecarlo.draws > 10_000 {
-        return Err(invalid(&file, "montecarlo.draws", spec.montecarlo.draws, "0 ..= 10000"));
+    if spec.uncertainty.draws > 10_000 {
+        return Err(invalid(&file, "uncertainty.draws", spec.uncertainty.draws, "0 ..= 10000"));
     }
     if spec.controllers.is_empty() {
         return Err(invalid(&file, "controllers", "[]", "the torque-law scenario files (pd, smc, rasmc)"));
@@ -401,9 +403,9 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
     }
 
     // Monte Carlo: the f64 controllers on drawn models (a thread per draw chunk).
-    let draws = spec.montecarlo.draws;
+    let draws = spec.uncertainty.draws;
     let models: Vec<ServoModel> = (0..draws)
-        .map(|i| draw_model(&servo_sc, &mc_ranges, spec.montecarlo.seed, i as u64, &servo_file))
+        .map(|i| draw_model(&servo_sc, &mc_ranges, spec.uncertainty.seed, i as u64, &servo_file))
         .collect::<Result<_, _>>()?;
     let per_draw: Vec<Vec<Vec<f64>>> = {
         use rayon::prelude::*;
@@ -623,8 +625,8 @@ pub fn report_json(s: &ServoStudy) -> serde_json::Value {
         "controllers": s.controllers,
         "runs": runs,
         "montecarlo": {
-            "draws": s.spec.montecarlo.draws,
-            "seed": s.spec.montecarlo.seed,
+            "draws": s.spec.uncertainty.draws,
+            "seed": s.spec.uncertainty.seed,
             "distribution": "each fitted parameter uniform and independent in its leave-one-log-out range [loo_min, loo_max] of fit.json",
             "ranges": s.mc_ranges.iter().map(|(n, lo, hi)| json!({"name": n, "lo": lo, "hi": hi})).collect::<Vec<_>>(),
             "rows": mc,

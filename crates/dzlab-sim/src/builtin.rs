@@ -39,7 +39,10 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/servo/fitted/xl330_m1.toml", include_str!("../../../scenarios/servo/fitted/xl330_m1.toml")),
     ("scenarios/servo/fitted/xl330_m6.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6.fit.json")),
     ("scenarios/servo/fitted/xl330_m6.toml", include_str!("../../../scenarios/servo/fitted/xl330_m6.toml")),
-    ("scenarios/servo/fitted/xl330_m6_vi.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6_vi.fit.json")),
+    (
+        "scenarios/servo/fitted/xl330_m6_vi.fit.json",
+        include_str!("../../../scenarios/servo/fitted/xl330_m6_vi.fit.json"),
+    ),
     ("scenarios/servo/fitted/xl330_m6_vi.toml", include_str!("../../../scenarios/servo/fitted/xl330_m6_vi.toml")),
     ("scenarios/servo/xl330_m1.toml", include_str!("../../../scenarios/servo/xl330_m1.toml")),
     ("scenarios/servo/xl330_m6.toml", include_str!("../../../scenarios/servo/xl330_m6.toml")),

@@ -169,7 +169,10 @@ fn every_scenario_file_deserializes_into_its_kind() {
     }
     // scenarios/servo/: the two BAM-parameter files, three fit scenarios, three fitted ones; and
     // scenarios/servo/compensation/: the study file and its three controller files.
-    assert!(arm >= 15 && rig == 2 && servo == 8 && comp == 4, "arm {arm}, rig {rig}, servo {servo}, compensation {comp}");
+    assert!(
+        arm >= 15 && rig == 2 && servo == 8 && comp == 4,
+        "arm {arm}, rig {rig}, servo {servo}, compensation {comp}"
+    );
 }
 
 #[test]

@@ -43,11 +43,16 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
         study.spec.uncertainty.draws
     );
     crate::outln!("Tracking MAE [rad] on the fitted model (Monte Carlo median [p10, p90]):");
-    crate::outln!("  {:<16} {}", "controller", study.spec.case.iter().map(|c| format!("{:>34}", c.name)).collect::<String>());
+    crate::outln!(
+        "  {:<16} {}",
+        "controller",
+        study.spec.case.iter().map(|c| format!("{:>34}", c.name)).collect::<String>()
+    );
     for ctl in &study.controllers {
         let mut row = String::new();
         for c in &study.spec.case {
-            let mae = study.runs.iter().find(|r| r.case == c.name && &r.controller == ctl).map_or(f64::NAN, |r| r.mae_rad);
+            let mae =
+                study.runs.iter().find(|r| r.case == c.name && &r.controller == ctl).map_or(f64::NAN, |r| r.mae_rad);
             let mc = study.montecarlo.iter().find(|m| m.case == c.name && &m.controller == ctl);
             let cell = match mc {
                 Some(m) if !m.mae_rad.is_empty() => format!(

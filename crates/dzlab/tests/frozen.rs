@@ -19,7 +19,7 @@ const HASHES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frozen_hashes.t
 const NOT_RUNNABLE: &[&str] = &[];
 
 /// The built-in studies.
-const STUDIES: &[&str] = &["ffsgr", "ffsgr-6dof", "teleop", "actor-critic"];
+const STUDIES: &[&str] = &["ffsgr", "ffsgr-6dof", "teleop", "actor-critic", "servo"];
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

@@ -1,5 +1,5 @@
-//! The built reports of the four studies (`dzlab reproduce ffsgr | ffsgr-6dof | actor-critic |
-//! teleop`), each run once for the whole file:
+//! The built reports of the five studies (`dzlab reproduce ffsgr | ffsgr-6dof | actor-critic |
+//! teleop | servo`), each run once for the whole file:
 //!
 //! - every claim carries its criterion in words and numbers (issue 10);
 //! - study C's report (what `cli_ac.rs` checked before: claims, contributions, sensitivity,
@@ -33,7 +33,7 @@ use std::sync::OnceLock;
 const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 
 /// The studies, as `dzlab reproduce` names them.
-const STUDIES: [&str; 4] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop"];
+const STUDIES: [&str; 5] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop", "servo"];
 
 /// The output folder of every study, built once (the four commands run concurrently).
 fn outputs() -> &'static PathBuf {
@@ -141,7 +141,7 @@ fn actor_critic_report_has_its_claims_contributions_and_plots() {
 const README: &str = include_str!("../../../README.md");
 
 /// The studies whose README result paragraphs must be quoted from their reports.
-const QUOTED: [&str; 4] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop"];
+const QUOTED: [&str; 5] = ["ffsgr", "ffsgr-6dof", "actor-critic", "teleop", "servo"];
 
 /// Resolves a `report.json` path (see the file's documentation).
 fn resolve<'a>(v: &'a Value, path: &str) -> Result<&'a Value, String> {

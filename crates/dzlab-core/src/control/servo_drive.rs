@@ -135,7 +135,11 @@ mod tests {
     struct Unit;
     impl Manipulator<1> for Unit {
         fn terms(&self, _: &Vector<1>, _: &Vector<1>) -> DynamicsTerms<1> {
-            DynamicsTerms { mass: Matrix::<1>::identity(), coriolis: Matrix::<1>::zeros(), gravity: Vector::<1>::zeros() }
+            DynamicsTerms {
+                mass: Matrix::<1>::identity(),
+                coriolis: Matrix::<1>::zeros(),
+                gravity: Vector::<1>::zeros(),
+            }
         }
     }
 

@@ -219,20 +219,26 @@ pub fn build_case(
 ) -> Result<Box<ArmBuilt<1, ChainModel<1>>>, ScenarioError> {
     let mut table: toml::Table =
         toml::from_str(text).map_err(|e| invalid(file, "(file)", e.message(), "a TOML arm scenario"))?;
-    let overrides: Vec<String> =
-        overrides.iter().filter(|a| crate::scenario::has_key(&table, a)).cloned().collect();
+    let overrides: Vec<String> = overrides.iter().filter(|a| crate::scenario::has_key(&table, a)).cloned().collect();
     table.insert("reference".into(), case.reference.clone());
     let text = toml::to_string(&table).map_err(|e| invalid(file, "reference", e, "a TOML value"))?;
     let sc = Scenario::from_toml_str(&text, file, &overrides)?;
     match sc.build_arm(file)? {
         AnyBuilt::Chain1(b) => Ok(b),
-        other => Err(invalid(file, "plant.file", format!("{} joints", other.joints()), "a 1-joint chain (the pendulum)")),
+        other => {
+            Err(invalid(file, "plant.file", format!("{} joints", other.joints()), "a 1-joint chain (the pendulum)"))
+        }
     }
 }
 
 /// Runs `c` (commanding volts) on the servo `plant` through the actuator chain `act`, with the
 /// scenario `b`'s reference, sensor, initial state, timing and limits, on the engine.
-pub fn simulate<C: Controller<1>>(b: &ArmBuilt<1, ChainModel<1>>, plant: &ServoPlant, act: &[Actuator; 1], c: &C) -> RunOutput {
+pub fn simulate<C: Controller<1>>(
+    b: &ArmBuilt<1, ChainModel<1>>,
+    plant: &ServoPlant,
+    act: &[Actuator; 1],
+    c: &C,
+) -> RunOutput {
     let system = ArmSystem {
         plant,
         actuators: act,
@@ -293,8 +299,8 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
     super::not_interrupted()?;
     let sf = inputs.read(STUDY_FILE)?;
     let file = sf.file.clone();
-    let spec: CompensationSpec =
-        toml::from_str(&sf.text).map_err(|e| invalid(&file, "(file)", e.message().trim(), "the study schema (docs/servo_compensation.md)"))?;
+    let spec: CompensationSpec = toml::from_str(&sf.text)
+        .map_err(|e| invalid(&file, "(file)", e.message().trim(), "the study schema (docs/servo_compensation.md)"))?;
     if !(spec.supply.is_finite() && spec.supply > 0.0) {
         return Err(invalid(&file, "supply", spec.supply, "> 0 (V)"));
     }
@@ -318,14 +324,13 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
         return Err(invalid(&file, "controllers", "[]", "the torque-law scenario files (pd, smc, rasmc)"));
     }
     // The servo model and its fit.
-    let (servo_text, servo_file) =
-        crate::scenario::read_relative(&file, &spec.servo).map_err(|e| invalid(&file, "servo", e, "a readable servo scenario"))?;
+    let (servo_text, servo_file) = crate::scenario::read_relative(&file, &spec.servo)
+        .map_err(|e| invalid(&file, "servo", e, "a readable servo scenario"))?;
     let servo_sc = ServoScenario::parse(&servo_text)
         .map_err(|e| invalid(&servo_file, "(file)", e.message().trim(), "a servo scenario (scenarios/servo/)"))?;
-    let (model, dt) =
-        servo_sc.build().map_err(|e| invalid(&servo_file, e.field, e.value, e.allowed))?;
-    let (fit_text, fit_file) =
-        crate::scenario::read_relative(&file, &spec.fit).map_err(|e| invalid(&file, "fit", e, "a readable fit.json"))?;
+    let (model, dt) = servo_sc.build().map_err(|e| invalid(&servo_file, e.field, e.value, e.allowed))?;
+    let (fit_text, fit_file) = crate::scenario::read_relative(&file, &spec.fit)
+        .map_err(|e| invalid(&file, "fit", e, "a readable fit.json"))?;
     let mc_ranges = loo_ranges(&fit_text, &fit_file, &servo_sc)?;
 
     // The controller files, one build per case.
@@ -337,9 +342,9 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
     }
     // The user's --set: each must name a value of at least one controller file.
     for a in &inputs.set {
-        let known = texts.iter().any(|(t, _)| {
-            toml::from_str::<toml::Table>(t).is_ok_and(|tb| crate::scenario::has_key(&tb, a))
-        });
+        let known = texts
+            .iter()
+            .any(|(t, _)| toml::from_str::<toml::Table>(t).is_ok_and(|tb| crate::scenario::has_key(&tb, a)));
         if !known {
             return Err(ScenarioError::Override {
                 file: format!("reproduce {STUDY}"),
@@ -377,7 +382,12 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
     for cc in &cases {
         for (_, b) in &cc.laws {
             if b.sim.timing().periods != duration || b.x0 != x0 {
-                return Err(invalid(&file, "controllers", &b.name, "files with the same duration, timing and [initial] state"));
+                return Err(invalid(
+                    &file,
+                    "controllers",
+                    &b.name,
+                    "files with the same duration, timing and [initial] state",
+                ));
             }
         }
     }
@@ -395,8 +405,7 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
         controllers = res.iter().map(|r| r.0.clone()).collect();
         for (name, output, kind, _) in res {
             let full = format!("{}/{}", cc.case, name);
-            let metrics =
-                RunMetrics::compute(&full, kind, output.termination.kind(), &output.trace, 1, &first.metrics);
+            let metrics = RunMetrics::compute(&full, kind, output.termination.kind(), &output.trace, 1, &first.metrics);
             let mae_rad = tracking_mae(&output);
             runs.push(ServoRun { name: full, case: cc.case.clone(), controller: name, output, metrics, mae_rad });
         }
@@ -463,12 +472,15 @@ fn loo_ranges(text: &str, file: &str, sc: &ServoScenario) -> Result<Vec<(String,
     let params = v["parameters"].as_array().ok_or_else(|| invalid(file, "parameters", "missing", "a list"))?;
     let mut out = Vec::new();
     for (i, p) in params.iter().enumerate() {
-        let name = p["name"].as_str().ok_or_else(|| invalid(file, &format!("parameters[{i}].name"), "missing", "a string"))?;
+        let name =
+            p["name"].as_str().ok_or_else(|| invalid(file, &format!("parameters[{i}].name"), "missing", "a string"))?;
         if sc.param(name).is_none() {
             return Err(invalid(file, &format!("parameters[{i}].name"), name, "a parameter of the servo scenario"));
         }
         let num = |k: &str| {
-            p[k].as_f64().filter(|x| x.is_finite()).ok_or_else(|| invalid(file, &format!("parameters[{i}].{k}"), &p[k], "a finite number"))
+            p[k].as_f64()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| invalid(file, &format!("parameters[{i}].{k}"), &p[k], "a finite number"))
         };
         let (lo, hi) = (num("loo_min")?, num("loo_max")?);
         if lo > hi {
@@ -493,7 +505,9 @@ fn draw_model(
         let x = if hi > lo { Uniform::new_inclusive(*lo, *hi).expect("finite range").sample(&mut rng) } else { *lo };
         s.set_param(name, x);
     }
-    s.build().map(|m| m.0).map_err(|e| invalid(file, e.field, e.value, &format!("{} (Monte Carlo draw {i})", e.allowed)))
+    s.build()
+        .map(|m| m.0)
+        .map_err(|e| invalid(file, e.field, e.value, &format!("{} (Monte Carlo draw {i})", e.allowed)))
 }
 
 /// The `q`-th quantile (0 ..= 1) of `v` by linear interpolation between order statistics (NaN
@@ -514,7 +528,13 @@ fn mae_of(runs: &[ServoRun], case: &str, controller: &str) -> f64 {
 }
 
 /// The study's claims, each a measurable check with its threshold ([`thresholds`]).
-pub fn claims(spec: &CompensationSpec, runs: &[ServoRun], controllers: &[String], mc: &[McRow], draws: usize) -> Vec<Claim> {
+pub fn claims(
+    spec: &CompensationSpec,
+    runs: &[ServoRun],
+    controllers: &[String],
+    mc: &[McRow],
+    draws: usize,
+) -> Vec<Claim> {
     let fw = controllers.iter().filter(|c| c.starts_with("firmware_")).last().cloned().unwrap_or_default();
     let cases: Vec<&str> = spec.case.iter().map(|c| c.name.as_str()).collect();
     let red = |a: &str, b: &str| -> Vec<(String, f64, f64, f64)> {
@@ -554,7 +574,9 @@ pub fn claims(spec: &CompensationSpec, runs: &[ServoRun], controllers: &[String]
         (0..draws)
             .filter(|&i| {
                 cases.iter().all(|c| {
-                    let m = |k: &str| mc.iter().find(|r| r.case == *c && r.controller == k).map_or(f64::NAN, |r| r.mae_rad[i]);
+                    let m = |k: &str| {
+                        mc.iter().find(|r| r.case == *c && r.controller == k).map_or(f64::NAN, |r| r.mae_rad[i])
+                    };
                     m("rasmc") < m(&fw)
                 })
             })
@@ -569,8 +591,10 @@ pub fn claims(spec: &CompensationSpec, runs: &[ServoRun], controllers: &[String]
         criterion: format!("fraction ≥ {} (no draws: fails)", thresholds::MC_WIN_FRACTION),
         holds: win >= thresholds::MC_WIN_FRACTION,
     });
-    let d: Vec<(String, f64)> =
-        cases.iter().map(|c| (c.to_string(), (mae_of(runs, c, "rasmc_f32") - mae_of(runs, c, "rasmc")).abs())).collect();
+    let d: Vec<(String, f64)> = cases
+        .iter()
+        .map(|c| (c.to_string(), (mae_of(runs, c, "rasmc_f32") - mae_of(runs, c, "rasmc")).abs()))
+        .collect();
     out.push(Claim {
         id: "rasmc_f32_matches_f64".into(),
         claim: "the RASMC torque law computed in single precision (the core's f32 build, as a Cortex-M4F runs it; `[controller] precision = \"f32\"`) tracks as the f64 one on the servo".into(),
@@ -589,6 +613,7 @@ pub fn report_json(s: &ServoStudy) -> serde_json::Value {
         .iter()
         .map(|r| {
             json!({
+                "run": r.name,
                 "case": r.case,
                 "controller": r.controller,
                 "termination": r.metrics.termination,
@@ -605,6 +630,7 @@ pub fn report_json(s: &ServoStudy) -> serde_json::Value {
         .iter()
         .map(|r| {
             json!({
+                "run": format!("{}/{}", r.case, r.controller),
                 "case": r.case,
                 "controller": r.controller,
                 "median_mae_rad": quantile(&r.mae_rad, 0.5),

@@ -588,7 +588,7 @@ pub fn claims(
         claim: format!("RASMC's advantage over {fw} survives the fitted parameters' uncertainty (Monte Carlo over their leave-one-log-out ranges)"),
         paper: json!(format!("RASMC better on every case in at least {:.0} % of the draws", 100.0 * thresholds::MC_WIN_FRACTION)),
         ours: json!({"draws": draws, "fraction_rasmc_better_on_every_case": win}),
-        criterion: format!("fraction ≥ {} (no draws: fails)", thresholds::MC_WIN_FRACTION),
+        criterion: format!("the fraction of draws in which RASMC is better on every case is at least {} (with no draws the claim fails)", thresholds::MC_WIN_FRACTION),
         holds: win >= thresholds::MC_WIN_FRACTION,
     });
     let d: Vec<(String, f64)> = cases

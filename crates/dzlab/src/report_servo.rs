@@ -1,8 +1,8 @@
 //! `dzlab reproduce servo --out DIR`: issue 24's compensation study on the identified XL-330
 //! servo (see `dzlab_sim::studies::servo_compensation` and docs/servo_compensation.md). Writes
 //! `DIR/CASE/CONTROLLER/{trace.csv, metrics.json, tracking_1.svg, …}` for every run on the fitted
-//! model, `DIR/CASE/compare/` overlays, and `DIR/report.json` (runs, Monte Carlo percentiles,
-//! claims).
+//! model, `DIR/CASE/compare/` overlays, `DIR/report.json` (runs, Monte Carlo percentiles,
+//! claims) and `DIR/report.html`.
 
 use crate::plots;
 use anyhow::{Result, anyhow};
@@ -19,6 +19,7 @@ use std::time::Instant;
 pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     let start = Instant::now();
     let study = servo_compensation::run(inputs).map_err(|e| anyhow!("{e}"))?;
+    let since = crate::html::start(out)?;
     for r in &study.runs {
         let dir = out.join(&r.case).join(&r.controller);
         std::fs::create_dir_all(&dir)?;
@@ -77,6 +78,7 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
     crate::report::record_set(&mut report, inputs);
     report["wall_time_s"] = json!(start.elapsed().as_secs_f64());
     crate::stream::write_atomic(out.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    crate::html::write_study(out, &report, &[], since)?;
     crate::outln!("\nwrote {} in {:.2} s", out.display(), start.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

@@ -123,6 +123,7 @@ fn a_set_key_no_run_of_the_study_has_is_an_error_naming_it() {
         ("teleop", "estimator.lambdaa"),
         ("actor-critic", "controller.nope"),
         ("ffsgr-6dof", "controller.estimator.k3"),
+        ("servo", "controller.estimator.k3"),
     ] {
         let o = dzlab(&d.0, &["reproduce", study, "--out", "z", "--set", &format!("{key}=1.0")]);
         assert!(!o.status.success(), "{study}: should fail");

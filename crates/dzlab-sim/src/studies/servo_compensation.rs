@@ -349,7 +349,11 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
             return Err(ScenarioError::Override {
                 file: format!("reproduce {STUDY}"),
                 assignment: a.clone(),
-                message: format!("names no field of the study's controller files ({})", spec.controllers.join(", ")),
+                message: format!(
+                    "`{}` names no field of any scenario file of the study ({})",
+                    a.split_once('=').map_or(a.as_str(), |(k, _)| k.trim()),
+                    texts.iter().map(|(_, f)| f.as_str()).collect::<Vec<_>>().join(", ")
+                ),
             });
         }
     }
@@ -535,7 +539,7 @@ pub fn claims(
     mc: &[McRow],
     draws: usize,
 ) -> Vec<Claim> {
-    let fw = controllers.iter().filter(|c| c.starts_with("firmware_")).last().cloned().unwrap_or_default();
+    let fw = controllers.iter().rfind(|c| c.starts_with("firmware_")).cloned().unwrap_or_default();
     let cases: Vec<&str> = spec.case.iter().map(|c| c.name.as_str()).collect();
     let red = |a: &str, b: &str| -> Vec<(String, f64, f64, f64)> {
         cases

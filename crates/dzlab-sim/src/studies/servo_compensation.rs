@@ -267,7 +267,8 @@ struct CaseControllers {
     laws: Vec<(String, Box<ArmBuilt<1, ChainModel<1>>>)>,
 }
 
-/// Runs every controller of `cc` on `model`; `with_f32`: also the f32 twin (named `*_f32`).
+/// Runs the firmware baselines (gains of the study file) and every torque law of `cc` (behind the
+/// nominal motor inverse `drive`) on the servo `model`: `(name, output, controller kind, firmware kp or 0)`.
 fn run_case(
     spec: &CompensationSpec,
     cc: &CaseControllers,

@@ -128,6 +128,49 @@ impl ServoModel {
     }
 }
 
+impl ServoModel {
+    /// The joint's inertia on `bench`: `m l² + N² J_m` \[kg·m²\].
+    #[inline]
+    pub fn inertia(&self, bench: &Pendulum) -> f64 {
+        bench.inertia() + self.motor.reflected_armature()
+    }
+
+    /// One step of the servo on `bench` from `(q, q̇)` \[rad, rad/s\] over `dt` \[s\] with the
+    /// winding voltage `u` \[V\] (`None`: bridge open), `inertia` = [`ServoModel::inertia`]:
+    /// gravity `τ_e = −m g l sin(q + q₀) · gravity_scale`, the motor's `τ_m` (current-limited if
+    /// the model says so), the friction budget and the stiction step, then BAM's semi-implicit
+    /// step (module docs). The one servo step: [`replay`] and the compensation study's plant
+    /// ([`crate::servo_plant::ServoPlant`]) both take it. Returns `(q', q̇')`.
+    #[inline]
+    pub fn step(&self, bench: &Pendulum, inertia: f64, dt: f64, q: f64, dq: f64, u: Option<f64>) -> (f64, f64) {
+        self.step_with(&self.motor, bench, inertia, dt, q, dq, u)
+    }
+
+    /// [`ServoModel::step`] with `motor` in place of the model's own (the replay's winding
+    /// resistance at the log's temperature, [`DcMotor::resistance_at`]).
+    #[inline]
+    pub fn step_with(
+        &self,
+        motor: &DcMotor,
+        bench: &Pendulum,
+        inertia: f64,
+        dt: f64,
+        q: f64,
+        dq: f64,
+        u: Option<f64>,
+    ) -> (f64, f64) {
+        let tau_e = bench.gravity_torque(q + self.q_offset) * self.gravity_scale;
+        let tau_m = match u {
+            Some(u) if self.current_limit.is_finite() => motor.torque_current_limited(u, dq, self.current_limit),
+            u => motor.torque_or_off(u, dq),
+        };
+        let budget = self.friction.budget(tau_m, tau_e, dq);
+        let tau = tau_m + tau_e;
+        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
+        semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT)
+    }
+}
+
 /// The pendulum bench of a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pendulum {
@@ -227,7 +270,7 @@ fn run(
     let dt = log.dt;
     let n_sub = model.substeps.max(1);
     let h = dt / n_sub as f64;
-    let inertia = bench.inertia() + model.motor.reflected_armature();
+    let inertia = model.inertia(bench);
     // The goal delay in grid steps: whole steps `lag`, fraction `frac` of the next one back.
     let lag_steps = model.goal_delay / dt;
     let (lag, frac) = (lag_steps.floor() as usize, lag_steps - lag_steps.floor());
@@ -258,15 +301,7 @@ fn run(
             if j > 0 {
                 u = firmware.voltage(goal, ServoFirmware::seen_position(q, dq, lead), supply, s.torque_enable);
             }
-            let tau_e = bench.gravity_torque(q + model.q_offset) * model.gravity_scale;
-            let tau_m = match u {
-                Some(u) if model.current_limit.is_finite() => motor.torque_current_limited(u, dq, model.current_limit),
-                u => motor.torque_or_off(u, dq),
-            };
-            let budget = model.friction.budget(tau_m, tau_e, dq);
-            let tau = tau_m + tau_e;
-            let tau_f = stiction_step(inertia, h, dq, tau, budget);
-            (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, h, BAM_SPEED_LIMIT);
+            (q, dq) = model.step_with(&motor, bench, inertia, h, q, dq, u);
         }
     }
 }

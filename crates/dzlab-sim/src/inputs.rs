@@ -65,7 +65,9 @@ pub fn builtin_with_set(name: &str, assignment: &str) -> Result<(), InputError> 
 
 /// Names of the built-in scenarios (`scenarios/NAME`).
 pub fn builtin_scenarios() -> Vec<&'static str> {
-    builtin::FILES.iter().filter_map(|(p, _)| p.strip_prefix("scenarios/")).collect()
+    // The top-level files: the arm and rig scenarios this entry point reads. `scenarios/servo/`
+    // (servo replay/fit files, fit.json, the compensation study) has schemas of its own.
+    builtin::FILES.iter().filter_map(|(p, _)| p.strip_prefix("scenarios/")).filter(|p| !p.contains('/')).collect()
 }
 
 fn load(text: &str, file: &str, set: &[String]) -> Result<(), InputError> {

@@ -169,7 +169,10 @@ def explain(e):
 
 
 def file_kind(doc: dict) -> str:
-    """The root kind of a parsed file: a servo replay has [motor], the rig [plant] kind = "master_slave"."""
+    """The root kind of a parsed file: a servo replay has [motor], the rig [plant] kind = "master_slave",
+    study D's study file [[case]] and `controllers`."""
+    if "case" in doc and "controllers" in doc:
+        return "ServoCompensationStudy"
     if "motor" in doc and "plant" not in doc:
         return "ServoScenario"
     plant = doc.get("plant")

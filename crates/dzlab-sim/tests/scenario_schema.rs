@@ -55,7 +55,10 @@ fn the_schema_is_json_with_one_root_kind_per_loader() {
     let s = schema();
     assert_eq!(s["$schema"], "https://json-schema.org/draft/2020-12/schema");
     let kinds: Vec<&str> = s["oneOf"].as_array().unwrap().iter().map(|k| k["$ref"].as_str().unwrap()).collect();
-    assert_eq!(kinds, ["#/$defs/Scenario", "#/$defs/TeleopScenario", "#/$defs/ServoScenario"]);
+    assert_eq!(
+        kinds,
+        ["#/$defs/Scenario", "#/$defs/TeleopScenario", "#/$defs/ServoScenario", "#/$defs/ServoCompensationStudy"]
+    );
     // `[montecarlo]` on the two kinds whose loaders strip it, `[reproduce]` typed on the rig.
     for k in ["Scenario", "TeleopScenario"] {
         assert_eq!(s["$defs"][k]["properties"]["montecarlo"]["$ref"], "#/$defs/MonteCarloSpec", "{k}");

@@ -48,6 +48,7 @@ use dzlab_core::dynamics::chain::ChainModel;
 use rand::SeedableRng;
 use rand::rngs::ChaCha12Rng;
 use rand_distr::{Distribution, Uniform};
+use schemars::JsonSchema;
 use serde::Deserialize;
 use serde_json::json;
 
@@ -70,9 +71,10 @@ pub mod thresholds {
     pub const F32_MAE_DIFF: f64 = 1e-3;
 }
 
-/// `study.toml`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// `study.toml` of `dzlab reproduce servo` (`scenarios/servo/compensation/study.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoCompensationStudy")]
 pub struct CompensationSpec {
     /// Study name.
     pub name: String,
@@ -99,8 +101,9 @@ pub struct CompensationSpec {
 }
 
 /// `[bench]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoStudyBench")]
 pub struct BenchSpec {
     /// Load mass \[kg\] > 0.
     pub mass: f64,
@@ -109,8 +112,9 @@ pub struct BenchSpec {
 }
 
 /// `[firmware]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoStudyFirmware")]
 pub struct FirmwareSpec {
     /// Register gains `k_p` > 0 of the baseline runs (the last is "the stiffest", used by the
     /// claims).
@@ -118,8 +122,9 @@ pub struct FirmwareSpec {
 }
 
 /// `[drive]`: the nominal motor of [`VoltageDrive`].
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoStudyDrive")]
 pub struct DriveSpec {
     /// `k_t` \[N·m/A\] > 0.
     pub k_t: f64,
@@ -130,20 +135,23 @@ pub struct DriveSpec {
 }
 
 /// `[[case]]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoStudyCase")]
 pub struct CaseSpec {
     /// Case name (a folder name).
     pub name: String,
     /// What it tests.
     pub description: String,
     /// The reference: `[[reference]]`'s array (one sum of sines), as in an arm scenario.
+    #[schemars(with = "crate::scenario::ReferenceSpec")]
     pub reference: toml::Value,
 }
 
 /// `[uncertainty]`: the Monte Carlo over the fitted parameters.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "ServoStudyUncertainty")]
 pub struct McSpec {
     /// Number of draws (0 ..= 10000; 0 = none).
     pub draws: usize,

@@ -33,7 +33,7 @@ use std::{env, fs, path::Path, path::PathBuf, process};
 mod double {
     use super::{BuildError, Loaded};
     use dzlab_core as dz;
-    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec};
+    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec, RasmcController};
 
     include!("build/emit.rs");
 
@@ -46,7 +46,7 @@ mod double {
     ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period;
         match (built.controller, spec) {
-            (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc { estimator, .. }) => {
+            (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
                 let layers = rasmc_layers(&ctrl, estimator);
                 Ok(Loaded::Rasmc(Box::new(ctrl), layers))
             }
@@ -61,7 +61,7 @@ mod single {
     use super::{BuildError, Loaded};
     use dzlab_core_f32 as dz;
     use dzlab_sim::precision::{Precision, Single};
-    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec};
+    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec, RasmcController};
 
     include!("build/emit.rs");
 
@@ -76,7 +76,7 @@ mod single {
             return Err(BuildError::Precision { file: path.into(), scenario: spec.precision(), build: Precision::F32 });
         };
         match (single.inner, spec) {
-            (Single::Rasmc(ctrl), ControllerSpec::Rasmc { estimator, .. }) => {
+            (Single::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
                 let layers = rasmc_layers(&ctrl, estimator);
                 Ok(Loaded::Rasmc(ctrl, layers))
             }

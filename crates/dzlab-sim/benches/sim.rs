@@ -75,12 +75,8 @@ fn controller_steps(c: &mut Criterion) {
         let samples = recorded_samples(&b);
         match &b.controller {
             AnyController::Pd(k) => bench_controller(c, id, k, &samples),
-            AnyController::Smc(k) => bench_controller(c, id, k, &samples),
             AnyController::Rasmc(k) => bench_controller(c, id, k, &samples),
-            AnyController::DiscretePd(k) => bench_controller(c, id, k, &samples),
-            AnyController::RobustSat(k) => bench_controller(c, id, k, &samples),
-            AnyController::ActorCritic(k) => bench_controller(c, id, k.as_ref(), &samples),
-            AnyController::Single(k) => bench_controller(c, id, k.as_ref(), &samples),
+            _ => unreachable!("{name} is a pd or rasmc scenario"),
         }
     }
 }

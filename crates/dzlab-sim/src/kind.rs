@@ -23,8 +23,8 @@ pub fn rig_controllers() -> [&'static str; 2] {
     crate::teleop::RigControllerKind::ALL.map(|k| k.as_str())
 }
 /// `[controller] kind` of one arm ([`crate::scenario::ControllerKind`]'s names).
-pub fn arm_controllers() -> [&'static str; 6] {
-    crate::scenario::ControllerKind::ALL.map(|k| k.as_str())
+pub fn arm_controllers() -> Vec<&'static str> {
+    crate::scenario::ControllerKind::ALL.iter().map(|k| k.as_str()).collect()
 }
 
 /// The kinds of scenario file.
@@ -214,7 +214,7 @@ mod tests {
         }
         assert_eq!(serde_tags::<Arm>("kind = \"nope\""), arm_controllers().to_vec());
         assert_eq!(serde_tags::<Rig>("kind = \"nope\""), rig_controllers().to_vec());
-        for k in crate::scenario::ControllerKind::ALL {
+        for &k in crate::scenario::ControllerKind::ALL {
             let v: crate::scenario::ControllerKind = toml::Value::String(k.as_str().into()).try_into().unwrap();
             assert_eq!(v, k);
         }
@@ -256,11 +256,15 @@ mod tests {
         let e = ScenarioKind::detect("[plant]\nkind = \"dh\"\n[controller]\nkind = \"rasmcc\"\n", "f.toml")
             .unwrap_err()
             .to_string();
+        // The arm kinds are the registry's (`scenario::controllers`), in its order: the papers' six first.
+        let arms = arm_controllers().iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+        assert!(arms.starts_with("`pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat`, `actor_critic`"), "{arms}");
         assert_eq!(
             e,
-            "f.toml:4:8: `controller.kind` = \"rasmcc\": allowed one of `pd`, `smc`, `rasmc`, `discrete_pd`, \
-             `robust_sat`, `actor_critic` (one arm) or `excitation_pd`, `teleop_passivity` (study B's rig, \
-             [plant] kind = \"master_slave\")"
+            format!(
+                "f.toml:4:8: `controller.kind` = \"rasmcc\": allowed one of {arms} (one arm) or `excitation_pd`, \
+                 `teleop_passivity` (study B's rig, [plant] kind = \"master_slave\")"
+            )
         );
         let e = ScenarioKind::detect("study = \"actor_critic\"\n", "f.toml").unwrap_err().to_string();
         assert!(e.starts_with("f.toml: `study` = \"actor_critic\": allowed no `study` key"), "{e}");

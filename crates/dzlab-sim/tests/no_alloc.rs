@@ -43,16 +43,10 @@ fn controller_allocations<C: Controller<2>>(b: &Built, c: &C) -> u64 {
     })
 }
 
+/// The built controller of any kind, through `AnyController`'s own `Controller` dispatch (which
+/// allocates nothing itself: its states are inline), so a kind added to the registry is covered.
 fn controller_allocations_any(b: &Built) -> u64 {
-    match &b.controller {
-        AnyController::Pd(c) => controller_allocations(b, c),
-        AnyController::Smc(c) => controller_allocations(b, c),
-        AnyController::Rasmc(c) => controller_allocations(b, c),
-        AnyController::DiscretePd(c) => controller_allocations(b, c),
-        AnyController::RobustSat(c) => controller_allocations(b, c),
-        AnyController::ActorCritic(c) => controller_allocations(b, c.as_ref()),
-        AnyController::Single(c) => controller_allocations(b, c.as_ref()),
-    }
+    controller_allocations(b, &b.controller)
 }
 
 /// Allocations of `CALLS` RK4 steps, and the final state.

@@ -5,7 +5,8 @@
 //!
 //! Files this controller touches: **this one**. A law used from Rust needs nothing else: the
 //! engine takes any `Controller` (`ArmSystem::controller`). Making it a scenario `kind` (so a
-//! TOML file can name it) touches four more, listed in CONTRIBUTING.md ("Add a controller").
+//! TOML file can name it) is three files: the kind's own file, a registry line and the regenerated
+//! reference, as `scenario/controllers/saturated_p.rs` shows (CONTRIBUTING.md, "Add a controller").
 
 use dzlab_core::Vector;
 use dzlab_core::control::{Controller, Sample};

@@ -133,3 +133,45 @@ pub trait Controller<const N: usize> {
         let _ = (state, out);
     }
 }
+
+/// A boxed controller is that controller (a large one, e.g. the actor–critic's networks, is kept
+/// on the heap by the simulator's dispatch); every call forwards.
+#[cfg(feature = "alloc")]
+impl<const N: usize, C: Controller<N> + ?Sized> Controller<N> for alloc::boxed::Box<C> {
+    type State = C::State;
+
+    #[inline]
+    fn initial_state(&self) -> C::State {
+        (**self).initial_state()
+    }
+
+    #[inline]
+    fn update(&self, state: &mut C::State, y: &Sample<N>) -> Vector<N> {
+        (**self).update(state, y)
+    }
+
+    #[inline]
+    fn command(&self, state: &mut C::State, y: &Sample<N>) -> Vector<N> {
+        (**self).command(state, y)
+    }
+
+    #[inline]
+    fn adapt(&self, state: &mut C::State, y: &Sample<N>) {
+        (**self).adapt(state, y)
+    }
+
+    #[inline]
+    fn preview_samples(&self) -> usize {
+        (**self).preview_samples()
+    }
+
+    #[inline]
+    fn diagnostic_names(&self) -> &'static [&'static str] {
+        (**self).diagnostic_names()
+    }
+
+    #[inline]
+    fn diagnostics(&self, state: &C::State, out: &mut [Real]) {
+        (**self).diagnostics(state, out)
+    }
+}

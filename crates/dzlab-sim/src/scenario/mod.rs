@@ -38,6 +38,7 @@
 //! [`ScenarioError`] whose `Display` is one line naming the file, the field and the allowed range.
 
 mod build;
+pub mod controllers;
 mod overrides;
 mod parse;
 mod schema;
@@ -45,10 +46,13 @@ mod tagged;
 mod validate;
 
 pub use build::*;
+pub use controllers::{ActorCriticController, DiscretePdController, PdController, RasmcController};
+pub use controllers::{AnyController, AnyState, ControllerKind, ControllerKindSpec, ControllerSpec};
+pub use controllers::{RobustSatController, SaturatedPController, SmcController};
 pub use overrides::*;
 pub use parse::*;
 pub use schema::*;
-pub(crate) use validate::Validator;
+pub use validate::Validator;
 
 use std::path::{Path, PathBuf};
 

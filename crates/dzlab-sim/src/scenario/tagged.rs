@@ -19,6 +19,7 @@
 //! enums keep `#[serde(tag = "kind")]` for writing (`scenario.resolved.toml`) and for the JSON
 //! Schema.
 
+use super::controllers::{ControllerSpec, ControllerSpecMirror};
 use super::schema::*;
 use crate::urdf::InertiaPolicy;
 use serde::de::{self, DeserializeSeed, Deserializer, EnumAccess, IntoDeserializer, MapAccess, VariantAccess, Visitor};
@@ -133,8 +134,9 @@ impl<'de, M: MapAccess<'de>> VariantAccess<'de> for Content<M> {
         }
     }
 
-    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, _seed: T) -> Result<T::Value, M::Error> {
-        Err(de::Error::custom("a table with `kind` holds a struct variant"))
+    /// A variant holding one struct (`[controller]`'s kinds): the struct read from the table.
+    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, seed: T) -> Result<T::Value, M::Error> {
+        seed.deserialize(de::value::MapAccessDeserializer::new(self.0))
     }
 
     fn tuple_variant<V: Visitor<'de>>(self, _len: usize, _visitor: V) -> Result<V::Value, M::Error> {
@@ -207,8 +209,8 @@ kind_first! {
 }
 
 // The mirrors: the same variants, fields and deserialization attributes as the enums in
-// `schema.rs` (documented there), externally tagged. `ControllerSpec`'s is in `schema.rs`, below
-// the enum, so that a new controller kind is written in one file.
+// `schema.rs` (documented there), externally tagged. `ControllerSpec`'s is generated with it from the
+// registry of controller kinds (`super::controllers`).
 
 #[derive(Deserialize)]
 #[serde(remote = "PlantSpec", rename_all = "snake_case", deny_unknown_fields)]
@@ -297,7 +299,7 @@ enum DeadZoneSpecMirror {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Scenario, ScenarioError};
+    use super::super::{ControllerKind, Scenario, ScenarioError};
 
     const RASMC: &str = include_str!("../../../../scenarios/ffsgr_rasmc.toml");
 
@@ -338,12 +340,10 @@ mod tests {
         let text = RASMC.replace("kind = \"rasmc\"", "kind = \"rasmcc\"");
         let (location, message) = error_of(&text, &[]);
         assert_eq!(location, format!(":{}:8", line_of(&text, "kind = \"rasmcc\"")), "{message}");
-        assert!(
-            message.starts_with(
-                "unknown variant `rasmcc`, expected one of `pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat`, `actor_critic`"
-            ),
-            "{message}"
-        );
+        // Every kind of the registry (`super::controllers`), in its order.
+        let kinds = ControllerKind::ALL.iter().map(|k| format!("`{}`", k.as_str())).collect::<Vec<_>>().join(", ");
+        assert!(kinds.starts_with("`pd`, `smc`, `rasmc`, `discrete_pd`, `robust_sat`, `actor_critic`"), "{kinds}");
+        assert!(message.starts_with(&format!("unknown variant `rasmcc`, expected one of {kinds}")), "{message}");
         // A table of another kind is refused, naming the allowed tables.
         let text = RASMC.replace("kind = \"rasmc\"", "kind = \"smc\"");
         let (_, message) = error_of(&text, &[]);

@@ -1,21 +1,20 @@
 //! Ranges and cross-field rules: the [`Validator`] every scenario kind builds its errors with.
 
 use super::*;
-use crate::discrete_control::{actor_critic, discrete_pd, robust_sat};
 use crate::signal::{JointSignals, Sine, SumOfSines};
 use crate::urdf::{ChainDescription, DhSpec, UrdfError, UrdfOptions};
 use dzlab_core::actuator::Friction;
-use dzlab_core::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching};
+use dzlab_core::control::{NominalModel, SlidingModeLaw, SlidingSurface, Switching};
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{G1Form, Manipulator, TwoLinkArm, TwoLinkInertial};
-use dzlab_core::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
 use dzlab_core::sensor::{Encoder, JointSensors, VelocitySource};
 use dzlab_core::{ParamError, Vector};
 
 /// Validation context: builds errors that name the file. Shared by every scenario kind (arms
 /// here and in [`crate::discrete_control`], study B in `teleop`, which adds its own checks in its
-/// own `impl Validator` block).
-pub(crate) struct Validator<'a> {
+/// own `impl Validator` block). Public because a controller kind's
+/// [`ControllerKindSpec::build`](super::ControllerKindSpec::build) takes it; only the crate makes one.
+pub struct Validator<'a> {
     /// The source named in errors.
     pub(crate) file: &'a str,
 }
@@ -293,73 +292,17 @@ impl Validator<'_> {
     ) -> Result<AnyController<N, M>, ScenarioError> {
         let friction = self.friction::<N>("controller.nominal.friction", &c.nominal().friction)?;
         let nominal = NominalModel { model, friction };
-        let kind = c.kind();
-        let model_only =
-            matches!(kind, ControllerKind::DiscretePd | ControllerKind::RobustSat | ControllerKind::ActorCritic);
-        if model_only && friction != Friction::NONE {
+        if !c.uses_nominal_friction() && friction != Friction::NONE {
             return Err(self.invalid(
                 "controller.nominal.friction",
                 "non-zero",
                 &format!(
                     "zero coulomb and viscous for kind = \"{}\" (it uses the rigid-body model only)",
-                    kind.as_str()
+                    c.kind().as_str()
                 ),
             ));
         }
-        match c {
-            ControllerSpec::Pd { pd: p, .. } => {
-                let kp = self.joint_vec::<N>("controller.pd.kp", &p.kp, 0.0, ">= 0")?;
-                let kd = self.joint_vec::<N>("controller.pd.kd", &p.kd, 0.0, ">= 0")?;
-                let pd = Pd::new(kp, kd, p.gravity_compensation.then_some(model))
-                    .map_err(|e| self.param("controller.pd", e))?;
-                Ok(AnyController::Pd(pd))
-            }
-            ControllerSpec::Smc { sliding, .. } => {
-                Ok(AnyController::Smc(Smc { law: self.sliding::<N, M>(sliding, nominal)? }))
-            }
-            ControllerSpec::Rasmc { sliding, estimator: e, .. } => {
-                let law = self.sliding::<N, M>(sliding, nominal)?;
-                let conv = match e.width_convention {
-                    WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
-                    WidthConventionSpec::BSquared => WidthConvention::BSquared,
-                };
-                let layer =
-                    RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| self.param("controller.estimator", e))?;
-                let sg = self.positive_vec::<N>("controller.estimator.s_gain", &e.s_gain)?;
-                let tg = self.positive_vec::<N>("controller.estimator.t_gain", &e.t_gain)?;
-                let wd = self.per_joint("controller.estimator.w_d0", &e.w_d0, N)?;
-                let wc = self.per_joint("controller.estimator.w_c0", &e.w_c0, N)?;
-                let nn: [DeadZoneNn; N] = core::array::from_fn(|j| DeadZoneNn {
-                    estimator: layer,
-                    compensator: layer,
-                    s_gain: sg[j],
-                    t_gain: tg[j],
-                    k1: e.k1,
-                    k2: e.k2,
-                    w_d0: wd[j],
-                    w_c0: wc[j],
-                });
-                let s_norm = match e.s_norm {
-                    SNormSpec::Joint => SNorm::Joint,
-                    SNormSpec::Vector => SNorm::Vector,
-                };
-                let wc_norm = match e.wc_norm {
-                    WcNormSpec::Matrix => WcNorm::Matrix,
-                    WcNormSpec::Joint => WcNorm::Joint,
-                };
-                let r = Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| self.param("controller.estimator", e))?;
-                Ok(AnyController::Rasmc(r))
-            }
-            ControllerSpec::DiscretePd { discrete_pd: s, .. } => {
-                Ok(AnyController::DiscretePd(discrete_pd::<N>(self, s)?))
-            }
-            ControllerSpec::RobustSat { robust: r, .. } => {
-                Ok(AnyController::RobustSat(robust_sat::<N, M>(self, r, dt, model)?))
-            }
-            ControllerSpec::ActorCritic { discrete_pd: pd, actor: a, critic: cr, learning: l, .. } => {
-                Ok(AnyController::ActorCritic(Box::new(actor_critic::<N, M>(self, pd, a, cr, l, dt, model)?)))
-            }
-        }
+        c.build(self, dt, nominal)
     }
 
     pub(super) fn sliding<const N: usize, M: Manipulator<N>>(

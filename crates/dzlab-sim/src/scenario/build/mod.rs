@@ -231,7 +231,7 @@ impl Scenario {
         let nominal_friction =
             v.friction_values("controller.nominal.friction", &self.controller.nominal().friction, n)?;
         let controller = match &self.controller {
-            ControllerSpec::Pd { pd: p, .. } => {
+            ControllerSpec::Pd(PdController { pd: p, .. }) => {
                 let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
                 let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
                 HeapController::Pd(
@@ -239,7 +239,7 @@ impl Scenario {
                         .map_err(|e| v.param("controller.pd", e))?,
                 )
             }
-            ControllerSpec::Smc { sliding: sl, .. } => {
+            ControllerSpec::Smc(SmcController { sliding: sl, .. }) => {
                 let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
                 let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
                 let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
@@ -295,7 +295,7 @@ impl Scenario {
         let single = match (&b.controller, &self.controller) {
             (AnyController::Pd(c), _) => precision::lower_pd(c).map(Single::Pd),
             (AnyController::Smc(c), _) => precision::lower_smc(c).map(Single::Smc),
-            (AnyController::Rasmc(c), ControllerSpec::Rasmc { estimator, .. }) => {
+            (AnyController::Rasmc(c), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
                 precision::lower_rasmc(c, &layer_args(estimator, 2)).map(|r| Single::Rasmc(Box::new(r)))
             }
             _ => return Err(f32_refused(v, b.kind)),
@@ -315,7 +315,7 @@ impl Scenario {
         let single = match (&b.controller, &self.controller) {
             (AnyController::Pd(c), _) => precision::lower_pd(c).map(|c| Single::ChainPd(Box::new(c))),
             (AnyController::Smc(c), _) => precision::lower_smc(c).map(|c| Single::ChainSmc(Box::new(c))),
-            (AnyController::Rasmc(c), ControllerSpec::Rasmc { estimator, .. }) => {
+            (AnyController::Rasmc(c), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
                 precision::lower_rasmc(c, &layer_args(estimator, N)).map(|r| Single::ChainRasmc(Box::new(r)))
             }
             _ => return Err(f32_refused(v, b.kind)),
@@ -384,8 +384,8 @@ impl Scenario {
         let sensors = v.sensors(&self.sensor)?;
         let controller = v.controller::<N, M>(&self.controller, self.timing.control_period, nominal)?;
         let loop_check = match &self.controller {
-            ControllerSpec::DiscretePd { discrete_pd: pd, .. }
-            | ControllerSpec::ActorCritic { discrete_pd: pd, .. } => Some(SampledLoopCheck::of(
+            ControllerSpec::DiscretePd(DiscretePdController { discrete_pd: pd, .. })
+            | ControllerSpec::ActorCritic(ActorCriticController { discrete_pd: pd, .. }) => Some(SampledLoopCheck::of(
                 &model,
                 &nominal,
                 integration,

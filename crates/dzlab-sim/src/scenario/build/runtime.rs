@@ -1,4 +1,5 @@
-//! The runtime of a built scenario: [`AnyController`], [`ArmBuilt`], [`HeapBuilt`], [`AnyBuilt`].
+//! The runtime of a built scenario: [`ArmBuilt`], [`HeapBuilt`], [`AnyBuilt`] (the controller,
+//! [`AnyController`], is generated with the kinds in [`crate::scenario::controllers`]).
 
 use super::*;
 use crate::discrete_control::SampledLoopCheck;
@@ -8,159 +9,14 @@ use crate::engine::heap_arm::{HeapArmSystem, HeapController, HeapPlant, HeapRefe
 use crate::engine::{self, Observer, Termination};
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
-use crate::precision::{SingleCtl, SingleState};
 use crate::reference::Reference;
+use crate::scenario::controllers::each_controller;
 use crate::simulator::{RunOutput, SimConfig};
-use dzlab_core::Vector;
 use dzlab_core::actuator::Actuator;
-use dzlab_core::control::{ActorCritic, ActorCriticState, DiscretePd, RasmcState, RobustSat, RobustSatState, SmcState};
-use dzlab_core::control::{Controller, Pd, Rasmc, Sample, Smc};
+use dzlab_core::control::Controller;
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::dynamics::{Manipulator, TwoLinkArm, TwoLinkInertial};
 use dzlab_core::sensor::JointSensors;
-
-/// The runtime controller, dispatched by enum (no `Box<dyn>` in the loop). RASMC's inline weight
-/// storage makes it the large variant; one value exists per run, so it is not boxed.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, PartialEq)]
-pub enum AnyController<const N: usize = JOINTS, M = TwoLinkArm> {
-    /// PD.
-    Pd(Pd<N, M>),
-    /// SMC.
-    Smc(Smc<N, M>),
-    /// RASMC.
-    Rasmc(Rasmc<N, M>),
-    /// Seed 002's discrete PD.
-    DiscretePd(DiscretePd<N>),
-    /// Seed 002's saturated robust law.
-    RobustSat(RobustSat<N, M>),
-    /// Seed 002's actor–critic (boxed: its networks' state is large).
-    ActorCritic(Box<ActorCritic<N, M>>),
-    /// A 2-link or chain controller in single precision (`[controller] precision = "f32"`).
-    Single(Box<SingleCtl<N>>),
-}
-
-/// Calls `$e` with `$k` bound to the concrete controller of an [`AnyController`].
-macro_rules! each_controller {
-    ($c:expr, $k:ident => $e:expr) => {
-        match $c {
-            AnyController::Pd($k) => $e,
-            AnyController::Smc($k) => $e,
-            AnyController::Rasmc($k) => $e,
-            AnyController::DiscretePd($k) => $e,
-            AnyController::RobustSat($k) => $e,
-            AnyController::ActorCritic($k) => {
-                let $k = $k.as_ref();
-                $e
-            }
-            AnyController::Single($k) => {
-                let $k = $k.as_ref();
-                $e
-            }
-        }
-    };
-}
-
-/// The state of an [`AnyController`]: the state of the controller inside it.
-#[derive(Debug, Clone)]
-pub enum AnyState<const N: usize> {
-    /// PD keeps nothing.
-    Pd,
-    /// SMC's state.
-    Smc(SmcState<N>),
-    /// RASMC's weights and signals (boxed: large).
-    Rasmc(Box<RasmcState<N>>),
-    /// Seed 002's discrete PD's last error.
-    DiscretePd(<DiscretePd<N> as Controller<N>>::State),
-    /// The robust law's state.
-    RobustSat(RobustSatState<N>),
-    /// The actor–critic's networks (boxed: large).
-    ActorCritic(Box<ActorCriticState<N>>),
-    /// A single-precision controller's state.
-    Single(Box<SingleState<N>>),
-}
-
-const WRONG_STATE: &str = "an AnyState comes from its own controller's initial_state";
-
-/// One controller of any kind as one [`Controller`]: what PIL, the Python binding and a user's
-/// loop take when the kind is known only at run time. The engine itself monomorphises each kind
-/// (`each_controller!`, the same match) so its per-step calls inline; both dispatch the one
-/// enum, so a new kind is one variant here and one arm in each match.
-impl<const N: usize, M: Manipulator<N>> Controller<N> for AnyController<N, M> {
-    type State = AnyState<N>;
-
-    fn initial_state(&self) -> AnyState<N> {
-        match self {
-            AnyController::Pd(_) => AnyState::Pd,
-            AnyController::Smc(c) => AnyState::Smc(c.initial_state()),
-            AnyController::Rasmc(c) => AnyState::Rasmc(Box::new(c.initial_state())),
-            AnyController::DiscretePd(c) => AnyState::DiscretePd(c.initial_state()),
-            AnyController::RobustSat(c) => AnyState::RobustSat(c.initial_state()),
-            AnyController::ActorCritic(c) => AnyState::ActorCritic(Box::new(c.initial_state())),
-            AnyController::Single(c) => AnyState::Single(Box::new(c.initial_state())),
-        }
-    }
-
-    fn update(&self, st: &mut AnyState<N>, y: &Sample<N>) -> Vector<N> {
-        match (self, st) {
-            (AnyController::Pd(c), AnyState::Pd) => c.update(&mut (), y),
-            (AnyController::Smc(c), AnyState::Smc(s)) => c.update(s, y),
-            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.update(s, y),
-            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.update(s, y),
-            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.update(s, y),
-            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.update(s, y),
-            (AnyController::Single(c), AnyState::Single(s)) => c.update(s, y),
-            _ => unreachable!("{WRONG_STATE}"),
-        }
-    }
-
-    fn command(&self, st: &mut AnyState<N>, y: &Sample<N>) -> Vector<N> {
-        match (self, st) {
-            (AnyController::Pd(c), AnyState::Pd) => c.command(&mut (), y),
-            (AnyController::Smc(c), AnyState::Smc(s)) => c.command(s, y),
-            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.command(s, y),
-            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.command(s, y),
-            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.command(s, y),
-            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.command(s, y),
-            (AnyController::Single(c), AnyState::Single(s)) => c.command(s, y),
-            _ => unreachable!("{WRONG_STATE}"),
-        }
-    }
-
-    fn adapt(&self, st: &mut AnyState<N>, y: &Sample<N>) {
-        match (self, st) {
-            (AnyController::Pd(c), AnyState::Pd) => c.adapt(&mut (), y),
-            (AnyController::Smc(c), AnyState::Smc(s)) => c.adapt(s, y),
-            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.adapt(s, y),
-            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.adapt(s, y),
-            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.adapt(s, y),
-            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.adapt(s, y),
-            (AnyController::Single(c), AnyState::Single(s)) => c.adapt(s, y),
-            _ => unreachable!("{WRONG_STATE}"),
-        }
-    }
-
-    fn preview_samples(&self) -> usize {
-        each_controller!(self, k => k.preview_samples())
-    }
-
-    fn diagnostic_names(&self) -> &'static [&'static str] {
-        each_controller!(self, k => k.diagnostic_names())
-    }
-
-    fn diagnostics(&self, st: &AnyState<N>, out: &mut [f64]) {
-        match (self, st) {
-            (AnyController::Pd(c), AnyState::Pd) => c.diagnostics(&(), out),
-            (AnyController::Smc(c), AnyState::Smc(s)) => c.diagnostics(s, out),
-            (AnyController::Rasmc(c), AnyState::Rasmc(s)) => c.diagnostics(s, out),
-            (AnyController::DiscretePd(c), AnyState::DiscretePd(s)) => c.diagnostics(s, out),
-            (AnyController::RobustSat(c), AnyState::RobustSat(s)) => c.diagnostics(s, out),
-            (AnyController::ActorCritic(c), AnyState::ActorCritic(s)) => c.diagnostics(s, out),
-            (AnyController::Single(c), AnyState::Single(s)) => c.diagnostics(s, out),
-            _ => unreachable!("{WRONG_STATE}"),
-        }
-    }
-}
 
 /// A validated scenario of `N` joints on the rigid-body model `M`, ready to run.
 #[derive(Debug, Clone)]

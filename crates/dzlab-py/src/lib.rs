@@ -933,6 +933,7 @@ fn identify<'py>(
     let r = interruptible(py, move || -> anyhow::Result<Value> {
         let settings = dzlab::teleop_cli::identify_settings(scenario.as_deref())?;
         let log = dzlab::teleop_cli::log_from_arrays(&t, &u, &q)?;
+        dzlab_sim::teleop::identify::check_length(&log, "identify", settings.window)?;
         let r = dzlab_sim::teleop::identify::identify(&log, &settings);
         if r.interrupted_at.is_some() {
             anyhow::bail!("interrupted"); // the caller raises KeyboardInterrupt; nothing written

@@ -6,7 +6,9 @@ use anyhow::{Context, Result, anyhow, bail};
 use dzlab_sim::Trace;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
-use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log_delimited, to_params};
+use dzlab_sim::teleop::identify::{
+    IdentifySettings, Log, LogColumns, MIN_ROWS, check_length, identify, read_log_delimited, to_params,
+};
 use dzlab_sim::teleop::{BuiltMode, TeleopBuilt, TeleopScenario};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -535,8 +537,11 @@ pub fn log_from_arrays(t: &[f64], u: &[[f64; 2]], q: &[[f64; 2]]) -> Result<Log>
             bail!("identify: t[{k}] = {} does not increase (t[{}] = {})", t[k], k - 1, t[k - 1]);
         }
     }
-    if t.len() < 3 {
-        bail!("identify: {} samples; need at least 3", t.len());
+    if t.len() < MIN_ROWS {
+        bail!(
+            "identify: too short ({} rows, needs at least {MIN_ROWS}: the sample period is the median of the time steps)",
+            t.len()
+        );
     }
     let d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let mut sorted = d.clone();
@@ -597,6 +602,7 @@ pub fn identify_cmd(
     let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
     let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
+    check_length(&parsed, &log.display().to_string(), settings.window).map_err(|e| anyhow!(e))?;
     let r = identify(&parsed, &settings);
     if let Some(t) = r.interrupted_at {
         bail!("identify: interrupted (the log was read up to t = {t} s); nothing written");

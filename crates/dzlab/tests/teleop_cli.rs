@@ -2,7 +2,8 @@
 //! dead-zone parameters (within 5 %, with quantisation and noise); bad logs exit non-zero with a
 //! message naming the line and the column; a direction not identified (never excited, or the stop
 //! rule never met) exits 1 unless `--allow-partial`, which writes the file with it marked; a
-//! byte-order mark, quoted fields and `--delimiter ';'` read the same log.
+//! byte-order mark, quoted fields and `--delimiter ';'` read the same log; a duplicated column
+//! name, a wrong delimiter (hinted) and a log shorter than one window are one-line errors.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -124,6 +125,20 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     let e = bad("time.csv", &(lines.join("\n") + "\n"), &[]);
     assert!(e.contains("line 11, column `t`"), "{e}");
 
+    // A name the header holds twice (issue 25: the first was used silently): both positions.
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let itau = header.iter().position(|c| *c == "m_tau_1").unwrap();
+    lines[0] = lines[0].replacen("m_tau_1", "m_u_1", 1);
+    let e = bad("duplicate.csv", &(lines.join("\n") + "\n"), &[]);
+    let iu1 = header.iter().position(|c| *c == "m_u_1").unwrap();
+    let (a, b) = (iu1.min(itau) + 1, iu1.max(itau) + 1);
+    assert!(e.contains(&format!("column `m_u_1` appears more than once (columns {a} and {b})")), "{e}");
+    // Three rows: too short for one differentiation window (2 x 10 + 1), not "not excited".
+    let short: Vec<&str> = text.lines().take(4).collect();
+    let e = bad("short.csv", &(short.join("\n") + "\n"), &[]);
+    assert!(e.contains("too short (3 rows, needs at least 21"), "{e}");
+
     // A direction never excited: the time column (never negative) as both commands. An error
     // (exit 1, nothing written) unless --allow-partial, which writes the file marked.
     let w_toml = d.join("w.toml");
@@ -176,6 +191,7 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     // Read with the default delimiter, the `;` file is one column: one line saying what was read.
     let e = bad("semicolon2.csv", &(semi.join("\n") + "\n"), &[]);
     assert!(e.contains("line 1 (header): column `t` not found; the header has t;\"m_q_1\";"), "{e}");
+    assert!(e.trim_end().ends_with("the header line looks `;`-delimited (try --delimiter ';')"), "{e}");
     let e = bad("delim.csv", &text, &["--delimiter", ";;"]);
     assert!(e.contains("--delimiter \";;\": allowed one ASCII character"), "{e}");
     let _ = std::fs::remove_dir_all(&d);

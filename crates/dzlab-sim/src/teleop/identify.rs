@@ -9,8 +9,11 @@
 //! The log is read with the `csv` crate: a UTF-8 byte-order mark, quoted headers and fields, and
 //! another delimiter (`dzlab identify --delimiter ';'`) are accepted. Bad input stops with a
 //! one-line message naming the file, the line (1-based, the header's line counts) and the
-//! column: a missing column, a ragged row, a non-numeric or non-finite cell, time not strictly
-//! increasing, or sampling that is not uniform (the differences assume a fixed period). A direction
+//! column: a missing column (with a `--delimiter` hint when the header line looks split by
+//! another delimiter, [`delimiter_hint`]), a mapped column name the header holds twice (both
+//! positions named), a ragged row, a non-numeric or non-finite cell, time not strictly
+//! increasing, sampling that is not uniform (the differences assume a fixed period), or fewer rows
+//! than one differentiation window ([`check_length`]: "too short", not "not excited"). A direction
 //! never excited or never converged is reported per direction ([`IdentifyResult::status`]) and
 //! listed in the parameters file's `unidentified` (stage 2 refuses such a file unless told).
 
@@ -68,8 +71,9 @@ pub enum LogError {
         /// Source.
         file: String,
     },
-    /// A mapped column is not in the header.
-    #[error("{file}: line {row} (header): column `{column}` not found; the header has {header}")]
+    /// A mapped column is not in the header. `hint` (empty, or starting with `; `) says which
+    /// other delimiter the header line appears to use, when one is found ([`delimiter_hint`]).
+    #[error("{file}: line {row} (header): column `{column}` not found; the header has {header}{hint}")]
     MissingColumn {
         /// Source.
         file: String,
@@ -79,6 +83,25 @@ pub enum LogError {
         column: String,
         /// The header as read.
         header: String,
+        /// A `--delimiter` hint (empty when none applies).
+        hint: String,
+    },
+    /// A mapped column's name is in the header more than once (the log is ambiguous: which
+    /// column holds it?).
+    #[error(
+        "{file}: line {row} (header): column `{column}` appears more than once (columns {first} and {second}); rename one of them"
+    )]
+    DuplicateColumn {
+        /// Source.
+        file: String,
+        /// Line of the header (1-based).
+        row: usize,
+        /// The column name.
+        column: String,
+        /// First position (1-based).
+        first: usize,
+        /// Second position (1-based).
+        second: usize,
     },
     /// A row with another cell count than the header.
     #[error("{file}: line {row}: {cells} cells, the header has {expected}")]
@@ -130,13 +153,18 @@ pub enum LogError {
         /// What the CSV reader found, on one line.
         message: String,
     },
-    /// Fewer than three data rows.
-    #[error("{file}: {rows} data rows; need at least 3")]
+    /// Fewer data rows than the reading ([`MIN_ROWS`]: the sample period) or the identification
+    /// ([`min_rows`]: one differentiation window) needs.
+    #[error("{file}: too short ({rows} rows, needs at least {needed}: {why})")]
     TooShort {
         /// Source.
         file: String,
         /// Data rows.
         rows: usize,
+        /// Rows needed.
+        needed: usize,
+        /// What needs them.
+        why: String,
     },
     /// Non-uniform sampling.
     #[error(
@@ -198,12 +226,26 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
     }
     let header_line = header.position().map_or(1, |p| lines.of(p));
     let find = |c: &str| {
-        names.iter().position(|n| *n == c).ok_or_else(|| LogError::MissingColumn {
-            file: file.clone(),
-            row: header_line,
-            column: crate::csv_input::one_line(c),
-            header: crate::csv_input::one_line(&names.join(&char::from(delimiter).to_string())),
-        })
+        let mut at = names.iter().enumerate().filter(|(_, n)| **n == c).map(|(i, _)| i);
+        let Some(i) = at.next() else {
+            return Err(LogError::MissingColumn {
+                file: file.clone(),
+                row: header_line,
+                column: crate::csv_input::one_line(c),
+                header: crate::csv_input::one_line(&names.join(&char::from(delimiter).to_string())),
+                hint: delimiter_hint(&names, delimiter, c),
+            });
+        };
+        match at.next() {
+            Some(k) => Err(LogError::DuplicateColumn {
+                file: file.clone(),
+                row: header_line,
+                column: crate::csv_input::one_line(c),
+                first: i + 1,
+                second: k + 1,
+            }),
+            None => Ok(i),
+        }
     };
     let it = find(&cols.time)?;
     let iu: Vec<usize> = cols.command.iter().map(|c| find(c)).collect::<Result<_, _>>()?;
@@ -254,8 +296,13 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
         q.push([num(iq[0])?, num(iq[1])?]);
         rows.push(row);
     }
-    if t.len() < 3 {
-        return Err(LogError::TooShort { file, rows: t.len() });
+    if t.len() < MIN_ROWS {
+        return Err(LogError::TooShort {
+            file,
+            rows: t.len(),
+            needed: MIN_ROWS,
+            why: "the sample period is the median of the time steps".into(),
+        });
     }
     let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let mut sorted = d.clone();
@@ -271,6 +318,56 @@ pub fn read_log_delimited(text: &str, file: &str, cols: &LogColumns, delimiter: 
         });
     }
     Ok(Log { t, u, q, period })
+}
+
+/// Fewest data rows [`read_log_delimited`] accepts (two time steps, for the sample period).
+pub const MIN_ROWS: usize = 3;
+
+/// Delimiters [`delimiter_hint`] looks for, each with the `--delimiter` argument that selects it.
+const OTHER_DELIMITERS: [(char, &str); 5] = [(',', "','"), (';', "';'"), ('\t', "tab"), ('|', "'|'"), (' ', "' '")];
+
+/// When `column` is not among the header's `names` (read with `delimiter`): a hint naming the
+/// delimiter the header line appears to use instead, as ``"; the header line looks `;`-delimited
+/// (try --delimiter ';')"``, or `""` when none is found. A delimiter is found when splitting the
+/// header's fields further by it gives more fields, one of them `column`; failing that, when the
+/// whole header was read as one field, the first other delimiter that splits it is named.
+pub fn delimiter_hint(names: &[&str], delimiter: u8, column: &str) -> String {
+    let others = || OTHER_DELIMITERS.iter().filter(|(c, _)| *c != char::from(delimiter));
+    let split =
+        |c: char| -> Vec<&str> { names.iter().flat_map(|n| n.split(c)).map(|f| f.trim().trim_matches('"')).collect() };
+    let found = others()
+        .find(|(c, _)| {
+            let f = split(*c);
+            f.len() > names.len() && f.contains(&column)
+        })
+        .or_else(|| if names.len() == 1 { others().find(|(c, _)| split(*c).len() > 1) } else { None });
+    match found {
+        Some(('\t', arg)) => format!("; the header line looks tab-delimited (try --delimiter {arg})"),
+        Some((c, arg)) => format!("; the header line looks `{c}`-delimited (try --delimiter {arg})"),
+        None => String::new(),
+    }
+}
+
+/// Fewest data rows [`identify`] needs with a differentiation window of `window` samples: one
+/// centred window, `2 window + 1` angles (fewer give no sample to learn from at all).
+pub fn min_rows(window: usize) -> usize {
+    2 * window + 1
+}
+
+/// `Err(TooShort)` when `log` has fewer rows than [`min_rows`]`(window)` (`file` names it);
+/// `dzlab identify` and the Python `identify` check it before [`identify`], which would otherwise
+/// report every direction "not excited".
+pub fn check_length(log: &Log, file: &str, window: usize) -> Result<(), LogError> {
+    let needed = min_rows(window);
+    if log.t.len() < needed {
+        return Err(LogError::TooShort {
+            file: file.to_string(),
+            rows: log.t.len(),
+            needed,
+            why: format!("one centred differentiation window of 2 x {window} + 1 samples"),
+        });
+    }
+    Ok(())
 }
 
 /// Settings of an offline identification.
@@ -497,6 +594,47 @@ mod tests {
         assert_eq!(read_log_delimited(semi, "log.csv", &cols(), b';').unwrap(), plain);
         // Read with the wrong delimiter, the header is one column, and the message says what it read.
         let e = read_log(semi, "log.csv", &cols()).unwrap_err().to_string();
-        assert_eq!(e, "log.csv: line 1 (header): column `t` not found; the header has t;u1;u2;q1;q2");
+        assert_eq!(
+            e,
+            "log.csv: line 1 (header): column `t` not found; the header has t;u1;u2;q1;q2; the header line looks `;`-delimited (try --delimiter ';')"
+        );
+    }
+
+    #[test]
+    fn a_wrong_delimiter_is_named_a_duplicate_column_and_a_short_log_are_errors() {
+        let rows = "0\t1\t2\t3\t4\n0.005\t1\t2\t3\t4\n0.01\t1\t2\t3\t4\n";
+        let e = read_log(&format!("t\tu1\tu2\tq1\tq2\n{rows}"), "log.csv", &cols()).unwrap_err().to_string();
+        assert!(e.ends_with("; the header line looks tab-delimited (try --delimiter tab)"), "{e}");
+        // A comma file read with `;`: the hint names `,`.
+        let comma = "t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n0.01,1,2,3,4\n";
+        let e = read_log_delimited(comma, "log.csv", &cols(), b';').unwrap_err().to_string();
+        assert!(e.ends_with("the header line looks `,`-delimited (try --delimiter ',')"), "{e}");
+        // A column truly missing from a well-read header: no hint.
+        let e = read_log("t,u1,u2,q1,x\n0,1,2,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
+        assert_eq!(e, "log.csv: line 1 (header): column `q2` not found; the header has t,u1,u2,q1,x");
+        // A mapped name twice (issue 25: the first was used silently): both positions named.
+        let e = read_log("t,u1,u2,q1,u1,q2\n0,1,2,3,4,5\n", "log.csv", &cols()).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "log.csv: line 1 (header): column `u1` appears more than once (columns 2 and 5); rename one of them"
+        );
+        // An unmapped name twice is no ambiguity.
+        assert!(
+            read_log("t,u1,u2,q1,q2,x,x\n0,1,2,3,4,5,6\n0.005,1,2,3,4,5,6\n0.01,1,2,3,4,5,6\n", "log.csv", &cols())
+                .is_ok()
+        );
+        // Too short: for the period, then for one differentiation window (w = 10: 21 rows).
+        let e = read_log("t,u1,u2,q1,q2\n0,1,2,3,4\n0.005,1,2,3,4\n", "log.csv", &cols()).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "log.csv: too short (2 rows, needs at least 3: the sample period is the median of the time steps)"
+        );
+        let log = read_log(comma, "log.csv", &cols()).unwrap();
+        let e = check_length(&log, "log.csv", 10).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "log.csv: too short (3 rows, needs at least 21: one centred differentiation window of 2 x 10 + 1 samples)"
+        );
+        assert!(check_length(&log, "log.csv", 1).is_ok());
     }
 }

@@ -467,3 +467,59 @@ fn the_readme_checker_catches_drift() {
     assert_eq!(check_readme("t.md", "<!-- report-numbers st given: 7 -->7", &reports).0.len(), 1);
     assert_eq!(numbers("K1 = 1e-5, G₁ 2026-12-15 −6 % 0.05-rad x2"), ["1e-5", "2026", "12", "15", "-6", "0.05"]);
 }
+
+/// Study A's readings labels are built from the runs as resolved (issue 25: with `--set
+/// controller.pd.kp=[1000,1000]` they still said `k_p = 180`); the default report's labels are the
+/// shipped files' values.
+#[test]
+fn ffsgr_readings_labels_are_the_resolved_parameters() {
+    let labels = |r: &Value| -> Vec<(String, String)> {
+        r["readings"]["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| (x["id"].as_str().unwrap().to_string(), x["label"].as_str().unwrap().to_string()))
+            .collect()
+    };
+    let default = labels(&reports()["ffsgr"]);
+    let want = |id: &str, l: &[(String, String)]| l.iter().find(|(i, _)| i == id).unwrap().1.clone();
+    assert_eq!(
+        want("pd_180_30_gravity_compensated", &default),
+        "PD k_p = 180, k_d = 30 with gravity compensation (the scenario file)"
+    );
+    assert_eq!(want("smc_ks_16", &default), "SMC switching gain K_s = 16 (the scenario file)");
+    let out = outputs().join("ffsgr-set");
+    let o = Command::new(BIN)
+        .args(["reproduce", "ffsgr", "--out", out.to_str().unwrap(), "--quiet"])
+        .args(["--set", "controller.pd.kp=[1000,1000]", "--set", "controller.sliding.ks=[18,17]"])
+        .output()
+        .expect("run dzlab");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let set = labels(&r);
+    let pd = want("pd_180_30_gravity_compensated", &set);
+    assert_eq!(pd, "PD k_p = 1000, k_d = 30 with gravity compensation (the scenario file with --set)");
+    assert_eq!(want("smc_ks_16", &set), "SMC switching gain K_s = [18, 17] (the scenario file with --set)");
+    // A reading's own overrides come after the user's: its label is what it ran.
+    assert_eq!(want("pd_pure_1500_250", &set), "pure PD k_p = 1500, k_d = 250, no gravity compensation");
+    assert_eq!(want("smc_ks_20", &set), want("smc_ks_20", &default));
+    // The claims' verdicts under each reading carry the same labels; so does the HTML report.
+    let verdicts: Vec<&str> = r["claims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["readings"].as_array().into_iter().flatten())
+        .filter(|v| v["reading"] == "pd_180_30_gravity_compensated")
+        .map(|v| v["label"].as_str().unwrap())
+        .collect();
+    assert!(!verdicts.is_empty() && verdicts.iter().all(|l| *l == pd), "{verdicts:?}");
+    let why =
+        r["readings"]["runs"].as_array().unwrap().iter().find(|x| x["id"] == "pd_180_30_gravity_compensated").unwrap()
+            ["why"]
+            .as_str()
+            .unwrap()
+            .to_string();
+    assert!(why.contains("not the linear part") && why.contains("c K_g = 180"), "{why}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("PD k_p = 1000, k_d = 30") && !html.contains("k_p = 180"), "report.html");
+}

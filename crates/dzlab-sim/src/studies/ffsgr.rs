@@ -11,7 +11,7 @@
 
 use super::{Claim, ScenarioText, StudyInputs, close};
 use crate::metrics::RunMetrics;
-use crate::scenario::{JOINTS, Scenario, ScenarioError};
+use crate::scenario::{ControllerSpec, DeadZoneSpec, DisturbanceSpec, JOINTS, Scenario, ScenarioError};
 use crate::simulator::RunOutput;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -75,7 +75,9 @@ pub struct Reading {
 
 /// The readings of the unstated gains, in report order: for each run whose gains the paper does
 /// not give, the scenario file's own choice first (no overrides), then the other plausible
-/// readings.
+/// readings. The labels (and the `why` of the file's own readings) here are those of the shipped
+/// scenario files; [`run_with`] rebuilds them from each reading's resolved scenario
+/// ([`relabel`]), so a `--set` or another `--scenarios` folder is what the report says.
 ///
 /// - PD (`ffsgr_pd`): the file's `k_p = 180`, `k_d = 30` with gravity compensation (the linear
 ///   part of the sliding-mode law, see the file); and the literal *pure* PD (no gravity
@@ -138,6 +140,142 @@ pub fn readings() -> Vec<Reading> {
             &["controller.sliding.ks=[20.0, 20.0]"],
         ),
     ]
+}
+
+/// `v` per joint as written in a label: one number when every joint has it (`180`), else the list
+/// (`[1000, 180]`). (Rust's shortest round-trip form: `180`, `0.5`.)
+fn per_joint(v: &[f64]) -> String {
+    match v {
+        [first, rest @ ..] if rest.iter().all(|x| x == first) => format!("{first}"),
+        _ => format!("[{}]", v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// `x` rounded to 1e-9 for a label (`15 + 0.2 + 0.5` prints `15.7`, not a representation error).
+fn shown(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// The label of a PD run from its resolved `[controller.pd]`: `PD k_p = …, k_d = … with gravity
+/// compensation`, or `pure PD k_p = …, k_d = …, no gravity compensation`.
+pub fn pd_label(s: &Scenario) -> String {
+    match &s.controller {
+        ControllerSpec::Pd { pd, .. } if pd.gravity_compensation => {
+            format!("PD k_p = {}, k_d = {} with gravity compensation", per_joint(&pd.kp), per_joint(&pd.kd))
+        }
+        ControllerSpec::Pd { pd, .. } => {
+            format!("pure PD k_p = {}, k_d = {}, no gravity compensation", per_joint(&pd.kp), per_joint(&pd.kd))
+        }
+        other => format!("controller.kind = {:?} (not PD)", other.kind()),
+    }
+}
+
+/// The label of an SMC run from its resolved `[controller.sliding]`: `SMC switching gain K_s = …`.
+pub fn smc_label(s: &Scenario) -> String {
+    match s.controller.sliding() {
+        Some(sl) => format!("SMC switching gain K_s = {}", per_joint(&sl.ks)),
+        None => format!("controller.kind = {:?} (no switching gain)", s.controller.kind()),
+    }
+}
+
+/// The bound a switching gain must cover on the worst joint, `(dead-zone loss, friction,
+/// disturbance)` \[N·m\], from the resolved scenario: the larger dead-band breakpoint
+/// `max(d⁺, −d⁻)` (the command lost inside the band), the Coulomb level, and the disturbance's
+/// `|offset| + Σ |a|`. `None` when the scenario has another dead-zone or disturbance form.
+fn switching_bound(s: &Scenario) -> Option<(f64, f64, f64)> {
+    let mut dz = 0.0_f64;
+    for a in &s.actuator {
+        match a.dead_zone {
+            DeadZoneSpec::Asymmetric { d_plus, d_minus, .. } => dz = dz.max(d_plus).max(-d_minus),
+            DeadZoneSpec::None => {}
+        }
+    }
+    let fr = s.friction.coulomb.iter().copied().fold(0.0, f64::max);
+    let DisturbanceSpec::Sines(d) = &s.disturbance else { return None };
+    let dist =
+        d.iter().map(|x| x.offset.abs() + x.sines.iter().map(|w| w.amplitude.abs()).sum::<f64>()).fold(0.0, f64::max);
+    Some((dz, fr, dist))
+}
+
+/// The `why` of an SMC reading under its resolved scenario: how its `K_s` compares with the
+/// worst dead-zone loss plus friction plus disturbance ([`switching_bound`]); `default` is the
+/// file's own reading (the others were sized as a margin above the bound).
+fn smc_why(s: &Scenario, default: bool) -> String {
+    let ks = s.controller.sliding().map_or(f64::NAN, |x| x.ks.iter().copied().fold(f64::INFINITY, f64::min));
+    let Some((dz, fr, dist)) = switching_bound(s) else {
+        return format!("K_s = {ks} (the scenario as run; its dead zone or disturbance has no closed-form bound here)");
+    };
+    let sum = shown(dz + fr + dist);
+    let terms = format!("{} + {} + {} = {sum}", shown(dz), shown(fr), shown(dist));
+    match (default, ks >= sum) {
+        (true, true) if ks == sum.ceil() => {
+            format!("covers the worst dead-zone loss plus friction plus disturbance: {terms}, rounded up")
+        }
+        (true, true) => format!("covers the worst dead-zone loss plus friction plus disturbance: {terms}"),
+        (false, true) => format!("a rounder margin above the same {sum} N m bound"),
+        (_, false) => format!(
+            "below the worst dead-zone loss plus friction plus disturbance: {terms} (K_s = {ks} does not cover it)"
+        ),
+    }
+}
+
+/// The `why` of the file's own PD reading under the resolved PD and SMC scenarios: whether its
+/// gains are the linear part `K_g s` of the sliding-mode law (31), `k_p = c K_g`, `k_d = K_g`.
+fn pd_why(pd: &Scenario, smc: &Scenario) -> String {
+    let (ControllerSpec::Pd { pd: g, .. }, Some(sl)) = (&pd.controller, smc.controller.sliding()) else {
+        return "the scenario as run (no sliding-mode law to compare its gains with)".into();
+    };
+    let ckg: Vec<f64> = sl.c.iter().zip(&sl.kg).map(|(c, k)| c * k).collect();
+    let linear = format!(
+        "the linear part K_g s of the sliding-mode law (31), c K_g = {}, K_g = {}",
+        per_joint(&ckg),
+        per_joint(&sl.kg)
+    );
+    if g.kp == ckg && g.kd == sl.kg {
+        format!("{linear}, so PD, SMC and RASMC share one linear feedback")
+    } else {
+        format!(
+            "the scenario as run; its gains are not {linear}, so PD does not share SMC's and RASMC's linear feedback"
+        )
+    }
+}
+
+/// [`readings`]'s `table` with each label (and each SMC reading's `why`, and the PD file
+/// reading's) rebuilt from the resolved scenario of its run (`runs[i]`, one per table entry);
+/// `pd` and `smc` are the study's default PD and SMC runs; `with_set[i]` says the user's `--set`
+/// touched that reading's file (its own reading is then "the scenario file with --set").
+pub fn relabel(
+    table: &[Reading],
+    runs: &[&Scenario],
+    pd: &Scenario,
+    smc: &Scenario,
+    with_set: &[bool],
+) -> Vec<Reading> {
+    table
+        .iter()
+        .zip(runs)
+        .zip(with_set)
+        .map(|((r, sc), set)| {
+            let mut r = r.clone();
+            let default = r.overrides.is_empty();
+            let own = if *set { " (the scenario file with --set)" } else { " (the scenario file)" };
+            let suffix = if default { own } else { "" };
+            match r.run.as_str() {
+                "ffsgr_pd" => {
+                    r.label = format!("{}{suffix}", pd_label(sc));
+                    if default {
+                        r.why = pd_why(pd, smc);
+                    }
+                }
+                "ffsgr_smc" => {
+                    r.label = format!("{}{suffix}", smc_label(sc));
+                    r.why = smc_why(sc, default);
+                }
+                _ => {}
+            }
+            r
+        })
+        .collect()
 }
 
 /// The run of one [`Reading`]: its metrics, summarised.
@@ -333,6 +471,16 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
             run_one(sc, &f.file)
         })
         .collect::<Result<_, ScenarioError>>()?;
+    // Every label from the scenario as run (issue 25: a `--set` of the PD gains was not in them).
+    let with_set: Vec<bool> = table
+        .iter()
+        .map(|r| {
+            let i = RUNS.iter().position(|n| *n == r.run).expect("a reading names a run of the study");
+            !inputs.overrides(&files[i], &[]).is_empty()
+        })
+        .collect();
+    let scenarios: Vec<&Scenario> = reading_runs.iter().map(|r| &r.scenario).collect();
+    let table = relabel(&table, &scenarios, &runs[0].scenario, &runs[1].scenario, &with_set);
     let base: Vec<(Claim, Vec<usize>)> = claims_using(&runs.iter().collect::<Vec<_>>());
     let mut claim_readings: Vec<ClaimReadings> = Vec::new();
     for (reading, rr) in table.iter().zip(&reading_runs) {

@@ -164,7 +164,8 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
             "In contact the IDZ jumps across the band (eq. 5) at every sign change of the desired torque; command_variation_per_s of the contact cases shows how much more the commands vary with IDZ, per delay.",
             "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
             "Stage 2 uses the estimates of the first stage-1 variant; nothing is tuned per claim. The sensitivity rows show how the errors with and without IDZ move with the gains.",
-            "Claims are evaluated separately for each operator case (ids ending op_NAME; the id keeps the paper's delay, the claim text names ours); the stage-1 claims for the sensor options named in `ours`."
+            "Claims are evaluated separately for each operator case (ids ending op_NAME; the id keeps the paper's delay, the claim text names ours); the stage-1 claims for the sensor options named in `ours`.",
+            "Deprecated key: estimates_converge's ours.max_abs_error_percent_quadrature_window6 (its window 6 is stale: the default window is 10) holds the same value as ours.max_abs_error_percent_default and is removed in the next release (docs/guide/outputs.md, Deprecated report keys)."
         ],
         "simulation_wall_time_s": sim_s,
         "wall_time_s": start.elapsed().as_secs_f64(),

@@ -1020,7 +1020,11 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
         claim: "the RLS estimates converge to the dead-zone parameters (Table 1, Figs. 7-8)".into(),
         paper: json!("Table 1: slopes 0.84 / 0.81, 0.60; offsets 13.8 / 15.25, 13.1 / 5.7 (master)"),
         ours: json!({
-            // Key names kept from the first report (contract); the settings say what ran.
+            // The error of the study's own settings (`settings.default` says what ran).
+            "max_abs_error_percent_default": d.max_abs_error_percent,
+            // Deprecated (issue 25): the same value under its first name, whose "window6" is stale
+            // (the default window is 10). Kept for one release: report.json keys are a contract
+            // (docs/guide/outputs.md, "Deprecated report keys"); remove in the next.
             "max_abs_error_percent_quadrature_window6": d.max_abs_error_percent,
             "max_abs_error_percent_exact_angles": exact.max_abs_error_percent,
             "max_abs_error_percent_x1_window10": x1.max_abs_error_percent,

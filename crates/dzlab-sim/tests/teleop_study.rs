@@ -382,3 +382,33 @@ fn mc_bound_is_a_parameter() {
     let e = TeleopScenario::load(&p, &["controller.passivity.mc_bound=2.5".into()]).unwrap_err().to_string();
     assert!(e.contains("controller.passivity.mc_bound") && e.contains("(0, 2]"), "{e}");
 }
+
+/// The claims' tolerances are the files' `[reproduce] tolerances` (issue 25: they were constants
+/// of `studies/teleop.rs`): a `--set` of one changes that claim's criterion and verdict only, and
+/// a value outside its range is a one-line error naming the field.
+#[test]
+fn claim_tolerances_come_from_the_reproduce_tables() {
+    let base = study_with(&[]);
+    let set = study_with(&["reproduce.tolerances.reduction_percent=50.0", "reproduce.tolerances.exact_percent=0.001"]);
+    for (a, b) in base.claims.iter().zip(&set.claims) {
+        assert_eq!((&a.id, &a.ours), (&b.id, &b.ours), "the runs are the same");
+        if a.id.starts_with("idz_reduction") || a.id == "fig11_switch_reduction" {
+            assert!(a.criterion.contains(">= 85 %") && b.criterion.contains(">= 50 %"), "{}", b.criterion);
+            // Both operator cases reduce the max error by more than 80 % (the report): 50 holds.
+            assert!(b.holds, "{}: {}", b.id, b.criterion);
+        } else if a.id == "estimates_converge" {
+            assert!(a.criterion.contains("within 1 % with") && b.criterion.contains("within 0.001 % with"));
+            // exact angles leave 0.007 % (the report): above 0.001 %.
+            assert!(a.holds && !b.holds, "{}", b.criterion);
+        } else {
+            assert_eq!((&a.criterion, a.holds), (&b.criterion, b.holds), "{}", a.id);
+        }
+    }
+    let inputs = dzlab_sim::studies::StudyInputs {
+        dir: Some(scenarios()),
+        set: vec!["reproduce.tolerances.magnitude_factor=0.5".into()],
+    };
+    let Err(e) = teleop::run_with(&inputs) else { panic!("a factor below 1 is refused") };
+    let e = e.to_string();
+    assert!(e.contains("reproduce.tolerances.magnitude_factor") && e.contains(">= 1") && !e.contains('\n'), "{e}");
+}

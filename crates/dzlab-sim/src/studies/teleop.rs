@@ -287,6 +287,70 @@ pub struct Stage1Study {
     pub truth_source: String,
     /// The stage-1 runs; the first one's estimates go to stage 2.
     pub variant: Vec<Stage1Variant>,
+    /// The stage-1 claims' tolerances (absent: the defaults, which the shipped file states).
+    #[serde(default)]
+    pub tolerances: Stage1Tolerances,
+}
+
+/// `[reproduce.tolerances]` of `teleop_stage1.toml`: how close the stage-1 claims want the
+/// estimates to Table 1 (the largest relative error over every slope and offset of both arms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Stage1Tolerances {
+    /// `estimates_converge`: the first variant's (the study's encoders) largest error \[%\],
+    /// `0 < x ≤ 100`. Default 5.
+    pub estimate_percent: f64,
+    /// `estimates_converge`: the `exact` variant's largest error \[%\], `0 < x ≤ 100`. Default 1.
+    pub exact_percent: f64,
+    /// `literal_split_recovers_table1`: the `literal` variant's largest error \[%\],
+    /// `0 < x ≤ 100`. Default 5.
+    pub literal_percent: f64,
+}
+
+impl Default for Stage1Tolerances {
+    fn default() -> Self {
+        Self { estimate_percent: 5.0, exact_percent: 1.0, literal_percent: 5.0 }
+    }
+}
+
+/// `[reproduce.tolerances]` of `teleop_stage2.toml`: the stage-2 claims' criteria.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Stage2Tolerances {
+    /// `sync_error_with_idz_*`: our max sync error with IDZ may be the paper's bound times this
+    /// factor, `≥ 1`. Default 1.25.
+    pub sync_bound_factor: f64,
+    /// `sync_error_without_idz_*`, `worst_case_15ms_*`: ours within this factor of the paper's
+    /// value either way (`p / f ≤ ours ≤ p f`), `≥ 1`. Default 1.5.
+    pub magnitude_factor: f64,
+    /// `idz_reduction_*`, `fig11_switch_reduction`: the least reduction of the max sync error
+    /// \[%\] on both joints (the paper's 85-92 % range's low end), `0 < x ≤ 100`. Default 85.
+    pub reduction_percent: f64,
+    /// `torque_sync_halved`: the largest ratio RMS(T̂_h + T̂_E) with IDZ / without (the paper's
+    /// "about half", 0.5, with a margin), `> 0`. Default 0.6.
+    pub torque_ratio: f64,
+}
+
+impl Default for Stage2Tolerances {
+    fn default() -> Self {
+        Self { sync_bound_factor: 1.25, magnitude_factor: 1.5, reduction_percent: 85.0, torque_ratio: 0.6 }
+    }
+}
+
+/// Checks `(field, value, allowed)` triples of tolerances: the first outside its range is the
+/// error (`percent`: `0 < x ≤ 100`; `factor`: `x ≥ 1`; `positive`: `x > 0`; all finite).
+fn check_tolerances(file: &str, checks: &[(&str, f64, &str)]) -> Result<(), ScenarioError> {
+    for &(field, x, kind) in checks {
+        let (ok, allowed) = match kind {
+            "percent" => (x > 0.0 && x <= 100.0, "0 < x <= 100 (%)"),
+            "factor" => (x >= 1.0 && x.is_finite(), ">= 1, finite"),
+            _ => (x > 0.0 && x.is_finite(), "> 0, finite"),
+        };
+        if !ok {
+            return Err(invalid(file, &format!("reproduce.tolerances.{field}"), x, allowed));
+        }
+    }
+    Ok(())
 }
 
 /// `[[reproduce.operator]]`: one operator case.
@@ -381,6 +445,9 @@ pub struct Stage2Study {
     pub poses: PosesSpec,
     /// Sensitivity rows, in order.
     pub sensitivity: Vec<SensitivitySpec>,
+    /// The stage-2 claims' tolerances (absent: the defaults, which the shipped file states).
+    #[serde(default)]
+    pub tolerances: Stage2Tolerances,
 }
 
 /// `[reproduce]` of a study-B file, as the JSON Schema types it (`dzlab schema`): stage 1's
@@ -793,6 +860,15 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     let base1 = TeleopScenario::from_toml_str(&p1.text, &p1.file, &inputs.overrides(&p1, &[]))?;
     base1.build(Path::new(&p1.file))?;
     let s1: Stage1Study = study_table(&base1, &p1.file)?;
+    let t1 = s1.tolerances;
+    check_tolerances(
+        &p1.file,
+        &[
+            ("estimate_percent", t1.estimate_percent, "percent"),
+            ("exact_percent", t1.exact_percent, "percent"),
+            ("literal_percent", t1.literal_percent, "percent"),
+        ],
+    )?;
     if s1.variant.is_empty() {
         return Err(invalid(&p1.file, "reproduce.variant", "0 entries", "at least 1 (the first one feeds stage 2)"));
     }
@@ -813,6 +889,16 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     base2.build(Path::new(&p2.file))?;
     let spec: Stage2Study = study_table(&base2, &p2.file)?;
     check_stage2(&spec, &p2.file)?;
+    let t2 = spec.tolerances;
+    check_tolerances(
+        &p2.file,
+        &[
+            ("sync_bound_factor", t2.sync_bound_factor, "factor"),
+            ("magnitude_factor", t2.magnitude_factor, "factor"),
+            ("reduction_percent", t2.reduction_percent, "percent"),
+            ("torque_ratio", t2.torque_ratio, "positive"),
+        ],
+    )?;
     let lag = base2.sensor.identification_window;
     let delays_ms: Vec<u32> = spec.delays.iter().map(|&d| ms(d)).collect();
     let base_op = &spec.operator[0];
@@ -881,7 +967,7 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     };
 
     let sens = sensitivity(inputs, &p1, &p2, &base1, &est, &stage1, &spec)?;
-    let claims = claims(&stage1, &delays, &fig11, &cases, &spec);
+    let claims = claims(&stage1, &t1, &delays, &fig11, &cases, &spec);
     let (w0, _) = window(&base2);
     let truth = if changes_truth(&inputs.overrides(&p1, &[])) {
         format!("the dead zones of {} as changed by --set", p1.file)
@@ -1009,7 +1095,15 @@ fn sensitivity(
         .collect()
 }
 
-fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case], spec: &Stage2Study) -> Vec<Claim> {
+fn claims(
+    stage1: &[Stage1],
+    t1: &Stage1Tolerances,
+    delays: &[DelayRow],
+    fig11: &Fig11,
+    cases: &[Case],
+    spec: &Stage2Study,
+) -> Vec<Claim> {
+    let t2 = &spec.tolerances;
     let mut c = Vec::new();
     let by_id = |id: &str| stage1.iter().find(|s| s.id == id).expect("checked in run_with");
     let (d, exact, x1, lit, lit_exact) =
@@ -1032,12 +1126,14 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             "converged_at_s": d.rows.iter().step_by(4).map(|r| r.converged_at_s).collect::<Vec<_>>(),
         }),
         criterion: format!(
-            "every estimate within 5 % of the truth with the study's encoders ({}) and within 1 % with the `exact` variant ({}), stop rule met",
+            "every estimate within {} % of the truth with the study's encoders ({}) and within {} % with the `exact` variant ({}), stop rule met",
+            num(t1.estimate_percent),
             settings(d),
+            num(t1.exact_percent),
             settings(exact)
         ),
-        holds: d.max_abs_error_percent <= 5.0
-            && exact.max_abs_error_percent <= 1.0
+        holds: d.max_abs_error_percent <= t1.estimate_percent
+            && exact.max_abs_error_percent <= t1.exact_percent
             && d.rows.iter().all(|r| r.converged_at_s.is_some()),
     });
     c.push(Claim {
@@ -1048,8 +1144,8 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
         ours: json!({"max_abs_error_percent": lit.max_abs_error_percent,
                      "max_abs_error_percent_exact_angles": lit_exact.max_abs_error_percent,
                      "settings": {"literal": settings(lit), "literal_exact": settings(lit_exact)}}),
-        criterion: "every literal-split estimate within 5 % of the truth".into(),
-        holds: lit.max_abs_error_percent <= 5.0,
+        criterion: format!("every literal-split estimate within {} % of the truth", num(t1.literal_percent)),
+        holds: lit.max_abs_error_percent <= t1.literal_percent,
     });
     let (claim_ms, worst_ms, contact_ms) = (ms(spec.claim_delay), ms(spec.worst_delay), ms(spec.contact_delay));
     for op in &spec.operator {
@@ -1063,8 +1159,8 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             ),
             paper: json!([0.6, 0.65]),
             ours: json!(r5.on.max_deg),
-            criterion: "max |q_m - q_s| per joint <= the paper's value x 1.25".into(),
-            holds: r5.on.max_deg[0] <= 0.6 * 1.25 && r5.on.max_deg[1] <= 0.65 * 1.25,
+            criterion: format!("max |q_m - q_s| per joint <= the paper's value x {}", num(t2.sync_bound_factor)),
+            holds: r5.on.max_deg[0] <= 0.6 * t2.sync_bound_factor && r5.on.max_deg[1] <= 0.65 * t2.sync_bound_factor,
         });
         c.push(Claim {
             id: format!("sync_error_without_idz_5ms_op_{opid}"),
@@ -1073,10 +1169,10 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             ),
             paper: json!([6.0, 9.0]),
             ours: json!(r5.off.max_deg),
-            criterion: "within a factor 1.5 of the paper's value on both joints".into(),
+            criterion: format!("within a factor {} of the paper's value on both joints", num(t2.magnitude_factor)),
             holds: (0..2).all(|j| {
-                let (o, p) = (r5.off.max_deg[j], [6.0, 9.0][j]);
-                o >= p / 1.5 && o <= p * 1.5
+                let (o, p, f) = (r5.off.max_deg[j], [6.0, 9.0][j], t2.magnitude_factor);
+                o >= p / f && o <= p * f
             }),
         });
         c.push(Claim {
@@ -1086,8 +1182,11 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             ),
             paper: json!({"min_percent": 85.0, "max_percent": 92.0}),
             ours: json!(r5.reduction_max_percent),
-            criterion: format!("reduction of the max error >= 85 % on both joints at {claim_ms} ms"),
-            holds: r5.reduction_max_percent.iter().all(|&x| x >= 85.0),
+            criterion: format!(
+                "reduction of the max error >= {} % on both joints at {claim_ms} ms",
+                num(t2.reduction_percent)
+            ),
+            holds: r5.reduction_max_percent.iter().all(|&x| x >= t2.reduction_percent),
         });
         let mut nonzero: Vec<u32> =
             delays.iter().filter(|r| r.operator == op.name && r.delay_ms > 0).map(|r| r.delay_ms).collect();
@@ -1113,8 +1212,11 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
             ),
             paper: json!([1.2, 2.1]),
             ours: json!(w),
-            criterion: "within a factor 1.5 of the paper's value on both joints".into(),
-            holds: (0..2).all(|j| w[j] >= [1.2, 2.1][j] / 1.5 && w[j] <= [1.2, 2.1][j] * 1.5),
+            criterion: format!("within a factor {} of the paper's value on both joints", num(t2.magnitude_factor)),
+            holds: (0..2).all(|j| {
+                let (p, f) = ([1.2, 2.1][j], t2.magnitude_factor);
+                w[j] >= p / f && w[j] <= p * f
+            }),
         });
     }
     c.push(Claim {
@@ -1125,8 +1227,8 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
         ),
         paper: json!({"before": [6.0, 9.0], "after": [0.5, 0.6], "reduction_percent": 92.0}),
         ours: json!({"before": fig11.before.max_deg, "after": fig11.after.max_deg, "reduction_percent": fig11.reduction_max_percent}),
-        criterion: "reduction of the max error >= 85 % on both joints".into(),
-        holds: fig11.reduction_max_percent.iter().all(|&x| x >= 85.0),
+        criterion: format!("reduction of the max error >= {} % on both joints", num(t2.reduction_percent)),
+        holds: fig11.reduction_max_percent.iter().all(|&x| x >= t2.reduction_percent),
     });
     let tq = |d: u32, idz: &str| {
         cases
@@ -1151,8 +1253,8 @@ fn claims(stage1: &[Stage1], delays: &[DelayRow], fig11: &Fig11, cases: &[Case],
         ),
         paper: json!({"ratio_on_over_off": 0.5}),
         ours: json!({"ratio_on_over_off_at_10ms": r10, "delay_ms": contact_ms, "per_delay": per_delay}),
-        criterion: format!("RMS(T^_h + T^_E) with IDZ <= 0.6 x without, at {contact_ms} ms"),
-        holds: r10 <= 0.6,
+        criterion: format!("RMS(T^_h + T^_E) with IDZ <= {} x without, at {contact_ms} ms", num(t2.torque_ratio)),
+        holds: r10 <= t2.torque_ratio,
     });
     c
 }

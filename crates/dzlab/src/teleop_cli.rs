@@ -6,7 +6,9 @@ use anyhow::{Context, Result, anyhow, bail};
 use dzlab_sim::Trace;
 use dzlab_sim::studies::StudyInputs;
 use dzlab_sim::studies::teleop::{self, Study};
-use dzlab_sim::teleop::identify::{IdentifySettings, Log, LogColumns, identify, read_log_delimited, to_params};
+use dzlab_sim::teleop::identify::{
+    IdentifySettings, Log, LogColumns, MIN_ROWS, check_length, identify, read_log_delimited, to_params,
+};
 use dzlab_sim::teleop::{BuiltMode, TeleopBuilt, TeleopScenario};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -162,7 +164,8 @@ pub fn reproduce(out: &Path, inputs: &StudyInputs) -> Result<ExitCode> {
             "In contact the IDZ jumps across the band (eq. 5) at every sign change of the desired torque; command_variation_per_s of the contact cases shows how much more the commands vary with IDZ, per delay.",
             "gamma_L is deliberately below the bound of tau_Lock.E: the proof's condition gamma_L > delta_L.E would hold the pair still against the operator.",
             "Stage 2 uses the estimates of the first stage-1 variant; nothing is tuned per claim. The sensitivity rows show how the errors with and without IDZ move with the gains.",
-            "Claims are evaluated separately for each operator case (ids ending op_NAME; the id keeps the paper's delay, the claim text names ours); the stage-1 claims for the sensor options named in `ours`."
+            "Claims are evaluated separately for each operator case (ids ending op_NAME; the id keeps the paper's delay, the claim text names ours); the stage-1 claims for the sensor options named in `ours`.",
+            "Deprecated key: estimates_converge's ours.max_abs_error_percent_quadrature_window6 (its window 6 is stale: the default window is 10) holds the same value as ours.max_abs_error_percent_default and is removed in the next release (docs/guide/outputs.md, Deprecated report keys)."
         ],
         "simulation_wall_time_s": sim_s,
         "wall_time_s": start.elapsed().as_secs_f64(),
@@ -535,8 +538,11 @@ pub fn log_from_arrays(t: &[f64], u: &[[f64; 2]], q: &[[f64; 2]]) -> Result<Log>
             bail!("identify: t[{k}] = {} does not increase (t[{}] = {})", t[k], k - 1, t[k - 1]);
         }
     }
-    if t.len() < 3 {
-        bail!("identify: {} samples; need at least 3", t.len());
+    if t.len() < MIN_ROWS {
+        bail!(
+            "identify: too short ({} rows, needs at least {MIN_ROWS}: the sample period is the median of the time steps)",
+            t.len()
+        );
     }
     let d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let mut sorted = d.clone();
@@ -597,6 +603,7 @@ pub fn identify_cmd(
     let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
     let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
+    check_length(&parsed, &log.display().to_string(), settings.window).map_err(|e| anyhow!(e))?;
     let r = identify(&parsed, &settings);
     if let Some(t) = r.interrupted_at {
         bail!("identify: interrupted (the log was read up to t = {t} s); nothing written");

@@ -14,7 +14,12 @@
 //! answers with a command frame holding `u`, the diagnostics, its link counters and the cost of the
 //! step in SysTick ticks (core clock). Bad frames are dropped and counted; when no good sample has
 //! arrived for [`WATCHDOG_PERIODS`] control periods the board sends the safe command (`u = 0`),
-//! counted, and again every further deadline (the controller state is left as it was). Everything
+//! counted, and again every further deadline (the controller state is left as it was). A sample
+//! whose frame is good but holds a NaN, `±inf` or a value beyond [`SAMPLE_LIMIT`] is refused
+//! (`dzlab-wire`'s "Safe inputs"): never fed to the controller, counted in every later command,
+//! answered at once by the safe command (`u = 0`) for its `k`, the controller state held; a
+//! non-finite `u` from the controller is held the same way, so no non-finite command leaves the
+//! board. Everything
 //! is the core and the wire crate, unchanged; nothing allocates (the core is built without
 //! `alloc`).
 //!
@@ -66,6 +71,11 @@ const N: usize = 2;
 /// The watchdog's deadline in control periods: this long without a good sample and the board
 /// sends the safe command.
 pub const WATCHDOG_PERIODS: f64 = 5.0;
+
+/// Bound on every value of a sample, SI units (rad, rad/s, rad/s², s): a sample holding a value
+/// with `|x| >` this, or a non-finite one, is refused. `dzlab-wire`'s default, the one `dzlab pil`
+/// checks its stream against.
+pub const SAMPLE_LIMIT: f64 = dzlab_wire::SAMPLE_LIMIT;
 
 #[cfg(feature = "mps2-an386")]
 mod board {
@@ -219,9 +229,10 @@ fn main() -> ! {
     let mut diag = [0.0 as Real; N * MAX_DIAG];
     let mut diag_wire = [0.0f64; N * MAX_DIAG];
     let deadline = (WATCHDOG_PERIODS * wide(PERIOD) * board::CLOCK_HZ) as u64;
-    let mut link = ControllerLink::<N>::new(deadline);
+    let mut link = ControllerLink::<N>::with_limit(deadline, SAMPLE_LIMIT);
     loop {
         let now = clock.now();
+        // The answer to a sample just refused, or the watchdog's safe command.
         if let Some(safe) = link.poll(now) {
             serial.write(safe.encode().as_bytes());
             continue;

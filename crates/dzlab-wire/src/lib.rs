@@ -7,8 +7,8 @@
 //!   `q̇_d`, `q̈_d` and optionally the preview `q_d(t + nT)` — the fields of
 //!   `dzlab_core::control::Sample`;
 //! - a **command** (controller → plant): the command `u` for sample `k`, the controller's
-//!   diagnostic channels, its link counters (bad frames, watchdog trips) and the cost of the step
-//!   on the controller's clock.
+//!   diagnostic channels, its link counters (bad frames, watchdog trips, rejected samples, held
+//!   commands) and the cost of the step on the controller's clock.
 //!
 //! ## Layout (the one place it is written down)
 //!
@@ -21,7 +21,7 @@
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 0 | 1 | version, [`VERSION`] (= 1) |
+//! | 0 | 1 | version, [`VERSION`] (= 2; version 1 had no counters at 32 and 36 of the command) |
 //! | 1 | 1 | kind: `0x53` (`'S'`) sample, `0x43` (`'C'`) command |
 //! | 2 | 1 | `n`: joints, `1 ..=` [`MAX_JOINTS`] |
 //! | 3 | 1 | sample: flags (bit 0: preview present; other bits 0) · command: `d`, diagnostic channels per joint, `0 ..=` [`MAX_DIAG`] |
@@ -40,30 +40,47 @@
 //! | 20 + 32 n | 8 n | `q̈_d` \[rad/s²\] |
 //! | 20 + 40 n | 8 n | preview `q_d(t + nT)` \[rad\], only with flag bit 0 |
 //!
-//! Command body (payload length `32 + 8 n + 8 n d`):
+//! Command body (payload length `40 + 8 n + 8 n d`):
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 12 | 1 | status: bit 0 [`Status::SAFE`] (a watchdog's safe command, `u = 0`); other bits 0 |
+//! | 12 | 1 | status: bit 0 [`Status::SAFE`] (a safe command, `u = 0`), bit 1 [`Status::REFUSED`] (with bit 0: the answer to sample `k`, refused, see below); other bits 0 |
 //! | 13 | 3 | reserved, 0 |
 //! | 16 | 4 | bad frames the controller has dropped (u32, wrapping) |
 //! | 20 | 4 | watchdog trips so far (u32, wrapping) |
 //! | 24 | 4 | cost of `command` (computing `u`) in controller clock ticks (u32) |
 //! | 28 | 4 | cost of the whole step (`command` + `adapt` + diagnostics), ticks (u32) |
-//! | 32 | 8 n | `u` (the command entering the actuator) |
-//! | 32 + 8 n | 8 n d | diagnostics, joint-major: channel `c` of joint `j` at index `j d + c` |
+//! | 32 | 4 | samples refused so far for a value out of range (u32, wrapping) |
+//! | 36 | 4 | commands held so far: the controller's `u` was not finite (u32, wrapping) |
+//! | 40 | 8 n | `u` (the command entering the actuator) |
+//! | 40 + 8 n | 8 n d | diagnostics, joint-major: channel `c` of joint `j` at index `j d + c` |
 //!
 //! A frame whose COBS is malformed, whose payload has another length than its header implies,
 //! whose CRC, version, kind, joint count, flags, status or reserved bytes are wrong, or that is
 //! longer than [`MAX_FRAME`] is rejected with a [`WireError`]; nothing in here panics on any
 //! input (property-tested and fuzzed, see `fuzz/`).
 //!
+//! ## Safe inputs
+//!
+//! A frame can be well formed, its CRC right, and still hold a value no controller should see: a
+//! NaN, `±inf`, or `1e308` from a broken sensor or a bug in the plant. The controller end refuses
+//! such a sample: every value of the sample (`t`, `q`, `q̇`, `q_d`, `q̇_d`, `q̈_d`, the preview)
+//! must be finite with `|x| ≤ limit` ([`SampleMsg::in_range`]; `limit` is the link's stated
+//! parameter, [`SAMPLE_LIMIT`] = 10⁶ in SI units — rad, rad/s, rad/s², s — unless the board
+//! states another with [`ControllerLink::with_limit`]). A refused sample is never handed to the
+//! controller; it is counted (offset 32 of every later command) and answered at once by the safe
+//! command for its `k`, status [`Status::SAFE`] `|` [`Status::REFUSED`], `u = 0` (the controller's
+//! state is held as it was). Likewise a controller whose `u` is not finite: [`ControllerLink::reply`]
+//! sends the refused safe command instead, counted at offset 36 — no non-finite `u` leaves the
+//! controller end.
+//!
 //! ## The two ends
 //!
 //! [`ControllerLink`] is the controller's end: it turns received bytes into samples, drops and
-//! counts bad frames (and samples whose `seq` does not advance), and runs the [`Watchdog`]: when no
-//! good sample has arrived for one deadline it hands out the safe command (`u = 0`, status
-//! [`Status::SAFE`]), counted, and again after every further deadline of silence.
+//! counts bad frames (and samples whose `seq` does not advance), refuses samples out of range (see
+//! above), and runs the [`Watchdog`]: when no good sample has arrived for one deadline it hands out
+//! the safe command (`u = 0`, status [`Status::SAFE`]), counted, and again after every further
+//! deadline of silence.
 //! [`PlantLink`] is the plant's end: it numbers the samples and decodes the commands.
 //! Time is a `u64` tick count of the caller's clock (SysTick on the board, `Instant` on the host).
 #![no_std]
@@ -71,7 +88,12 @@
 use crc::{CRC_32_ISO_HDLC, Crc};
 
 /// Protocol version written into every frame; a frame of another version is rejected.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
+/// Default bound on every value of a sample, in SI units (rad, rad/s, rad/s², s): a sample holding
+/// a value with `|x| >` this, or a non-finite one, is refused by [`ControllerLink`]. 10⁶ is far
+/// beyond any joint angle, speed, acceleration or run time of an arm (11.6 days) and far below where
+/// `f32` (the single-precision board) or the controller's products overflow.
+pub const SAMPLE_LIMIT: f64 = 1e6;
 /// Most joints a frame can carry.
 pub const MAX_JOINTS: usize = 7;
 /// Most diagnostic channels per joint a command can carry.
@@ -83,7 +105,7 @@ pub const KIND_COMMAND: u8 = b'C';
 
 const HEADER: usize = 12;
 const SAMPLE_FIXED: usize = HEADER + 8;
-const COMMAND_FIXED: usize = HEADER + 20;
+const COMMAND_FIXED: usize = HEADER + 28;
 const CRC_LEN: usize = 4;
 
 /// Payload length of a sample of `n` joints (without the CRC).
@@ -153,6 +175,8 @@ pub enum WireError {
     Length(usize),
     /// The sequence number did not advance (a stale or repeated frame).
     Stale(u32),
+    /// A well-formed sample holding a non-finite value or one beyond the link's limit.
+    OutOfRange,
 }
 
 impl core::fmt::Display for WireError {
@@ -169,6 +193,7 @@ impl core::fmt::Display for WireError {
             Self::Reserved => f.write_str("unknown flag/status bits or non-zero reserved bytes"),
             Self::Length(l) => write!(f, "payload of {l} bytes does not match its header"),
             Self::Stale(s) => write!(f, "stale sequence number {s}"),
+            Self::OutOfRange => f.write_str("sample value non-finite or out of range"),
         }
     }
 }
@@ -178,11 +203,24 @@ impl core::fmt::Display for WireError {
 pub struct Status(pub u8);
 
 impl Status {
-    /// The watchdog's safe command (`u = 0`): no good sample arrived for one deadline.
+    /// A safe command (`u = 0`): from the watchdog (no good sample arrived for one deadline), or,
+    /// with [`Status::REFUSED`], the answer to a refused sample.
     pub const SAFE: u8 = 1;
+    /// Set with [`Status::SAFE`] only: the answer to sample `k`, which the controller end refused
+    /// (a value non-finite or beyond its limit), or whose command came out non-finite.
+    pub const REFUSED: u8 = 2;
     /// Whether this is a safe command.
     pub fn is_safe(self) -> bool {
         self.0 & Self::SAFE != 0
+    }
+    /// Whether this is the safe answer to a refused sample.
+    pub fn is_refused(self) -> bool {
+        self.0 & Self::REFUSED != 0
+    }
+    /// Whether the bits are a valid status: no unknown bit, and [`Status::REFUSED`] only with
+    /// [`Status::SAFE`].
+    fn valid(bits: u8) -> bool {
+        bits & !(Self::SAFE | Self::REFUSED) == 0 && (bits & Self::REFUSED == 0 || bits & Self::SAFE != 0)
     }
 }
 
@@ -226,6 +264,10 @@ pub struct CommandMsg<const N: usize> {
     pub cost_command: u32,
     /// Ticks spent on the whole step.
     pub cost_step: u32,
+    /// Samples refused so far (a value non-finite or beyond the limit).
+    pub rejected_samples: u32,
+    /// Commands held so far (the controller's `u` was not finite; the safe command went instead).
+    pub held_commands: u32,
     /// The command.
     pub u: [f64; N],
     /// Diagnostic channels per joint (`0 ..=` [`MAX_DIAG`]).
@@ -303,6 +345,18 @@ fn finish(raw: &mut [u8; MAX_RAW], len: usize) -> Frame {
 }
 
 impl<const N: usize> SampleMsg<N> {
+    /// Whether every value of the sample (`t`, `q`, `q̇`, `q_d`, `q̇_d`, `q̈_d` and the preview, if
+    /// any) is finite with `|x| ≤ limit` (SI units). `false` for any NaN or `±inf`, whatever
+    /// `limit` (a NaN `limit` refuses every sample).
+    pub fn in_range(&self, limit: f64) -> bool {
+        // `-limit <= x && x <= limit` is false for a NaN `x` (or `limit`) and for `±inf` when
+        // `limit` is finite; an infinite `limit` still refuses the infinities (`is_finite`).
+        let ok = |x: &f64| x.is_finite() && -limit <= *x && *x <= limit;
+        ok(&self.t)
+            && [&self.q, &self.dq, &self.q_ref, &self.dq_ref, &self.ddq_ref].iter().all(|v| v.iter().all(ok))
+            && self.q_ref_ahead.as_ref().is_none_or(|p| p.iter().all(ok))
+    }
+
     /// The frame of this sample.
     pub fn encode(&self) -> Frame {
         const { assert!(N >= 1 && N <= MAX_JOINTS) };
@@ -337,6 +391,8 @@ impl<const N: usize> CommandMsg<N> {
             watchdog_trips: 0,
             cost_command: 0,
             cost_step: 0,
+            rejected_samples: 0,
+            held_commands: 0,
             u,
             n_diag: 0,
             diag: [0.0; MAX_JOINTS * MAX_DIAG],
@@ -362,8 +418,16 @@ impl<const N: usize> CommandMsg<N> {
         w.u8(d as u8);
         w.u32(self.seq);
         w.u32(self.k);
-        w.bytes(&[self.status.0 & Status::SAFE, 0, 0, 0]);
-        for v in [self.bad_frames, self.watchdog_trips, self.cost_command, self.cost_step] {
+        let status = if Status::valid(self.status.0) { self.status.0 } else { self.status.0 & Status::SAFE };
+        w.bytes(&[status, 0, 0, 0]);
+        for v in [
+            self.bad_frames,
+            self.watchdog_trips,
+            self.cost_command,
+            self.cost_step,
+            self.rejected_samples,
+            self.held_commands,
+        ] {
             w.u32(v);
         }
         w.f64s(&self.u);
@@ -432,7 +496,7 @@ impl<const N: usize> Message<N> {
                     return Err(WireError::Length(payload.len()));
                 }
                 let status = r.u8();
-                if status & !Status::SAFE != 0 || r.u8() != 0 || r.u8() != 0 || r.u8() != 0 {
+                if !Status::valid(status) || r.u8() != 0 || r.u8() != 0 || r.u8() != 0 {
                     return Err(WireError::Reserved);
                 }
                 let mut m = CommandMsg::new(k, [0.0; N]);
@@ -442,6 +506,8 @@ impl<const N: usize> Message<N> {
                 m.watchdog_trips = r.u32();
                 m.cost_command = r.u32();
                 m.cost_step = r.u32();
+                m.rejected_samples = r.u32();
+                m.held_commands = r.u32();
                 r.f64s(&mut m.u);
                 m.n_diag = x;
                 r.f64s(&mut m.diag[..N * x as usize]);
@@ -516,6 +582,12 @@ pub struct LinkStats {
     pub bad: u32,
     /// Watchdog trips (controller end only).
     pub watchdog_trips: u32,
+    /// Well-formed samples refused for a value non-finite or beyond the limit (controller end
+    /// only; not in `good` or `bad`).
+    pub rejected_samples: u32,
+    /// Commands held: the controller's `u` was not finite, the safe command went instead
+    /// (controller end only).
+    pub held_commands: u32,
 }
 
 /// A deadline on the time since the last good frame. Armed by the first frame, good
@@ -577,11 +649,21 @@ pub struct ControllerLink<const N: usize> {
     seq: u32,
     last_seq: Option<u32>,
     last_k: u32,
+    limit: f64,
+    /// The `k` of a refused sample whose safe answer [`ControllerLink::poll`] has yet to hand out.
+    refused: Option<u32>,
 }
 
 impl<const N: usize> ControllerLink<N> {
-    /// A link whose watchdog trips after `deadline` ticks without a good sample.
+    /// A link whose watchdog trips after `deadline` ticks without a good sample, refusing samples
+    /// beyond [`SAMPLE_LIMIT`].
     pub fn new(deadline: u64) -> Self {
+        Self::with_limit(deadline, SAMPLE_LIMIT)
+    }
+
+    /// A link as [`ControllerLink::new`] that refuses every sample holding a value non-finite or
+    /// with `|x| > limit` (SI units; see the module overview, "Safe inputs").
+    pub fn with_limit(deadline: u64, limit: f64) -> Self {
         Self {
             reader: FrameReader::new(),
             watchdog: Watchdog::new(deadline),
@@ -589,7 +671,14 @@ impl<const N: usize> ControllerLink<N> {
             seq: 0,
             last_seq: None,
             last_k: 0,
+            limit,
+            refused: None,
         }
+    }
+
+    /// The bound on a sample's values (SI units).
+    pub fn limit(&self) -> f64 {
+        self.limit
     }
 
     /// Counters so far.
@@ -603,9 +692,21 @@ impl<const N: usize> ControllerLink<N> {
     }
 
     /// Feeds one received byte at time `now`; returns a good sample when a frame completes. A bad
-    /// frame, a command, or a sample whose `seq` does not advance is dropped and counted.
+    /// frame, a command, or a sample whose `seq` does not advance is dropped and counted. A
+    /// sample holding a value out of range ([`SampleMsg::in_range`]) is refused: counted, not
+    /// returned, its safe answer handed out by the next [`ControllerLink::poll`] (call it before
+    /// the next byte); the watchdog is armed, not fed.
     pub fn push(&mut self, byte: u8, now: u64) -> Option<SampleMsg<N>> {
         match self.reader.push::<N>(byte)? {
+            Ok(Message::Sample(s))
+                if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) && !s.in_range(self.limit) =>
+            {
+                self.last_seq = Some(s.seq); // an authentic frame (its CRC holds): its number is spent
+                self.stats.rejected_samples = self.stats.rejected_samples.wrapping_add(1);
+                self.refused = Some(s.k);
+                self.watchdog.arm(now);
+                None
+            }
             Ok(Message::Sample(s)) if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) => {
                 self.last_seq = Some(s.seq);
                 self.last_k = s.k;
@@ -621,9 +722,13 @@ impl<const N: usize> ControllerLink<N> {
         }
     }
 
-    /// The watchdog at `now`: the safe command to send when a deadline has passed without a good
-    /// sample (counted), else `None`.
+    /// The safe command to send now, if any: the answer to a sample just refused (status
+    /// [`Status::SAFE`] `|` [`Status::REFUSED`], its `k`), else the watchdog's at `now` when a
+    /// deadline has passed without a good sample (counted), else `None`.
     pub fn poll(&mut self, now: u64) -> Option<CommandMsg<N>> {
+        if let Some(k) = self.refused.take() {
+            return Some(self.refusal(k));
+        }
         if !self.watchdog.poll(now) {
             return None;
         }
@@ -634,8 +739,17 @@ impl<const N: usize> ControllerLink<N> {
     }
 
     /// The reply to sample `k`: command `u`, diagnostics (joint-major, at most `N *`
-    /// [`MAX_DIAG`] values; `diag.len()` must be a multiple of `N`) and costs in ticks.
+    /// [`MAX_DIAG`] values; `diag.len()` must be a multiple of `N`) and costs in ticks. A `u`
+    /// with a non-finite entry is held: the reply is the refused safe command for `k` (`u = 0`,
+    /// no diagnostics, costs kept), counted in [`LinkStats::held_commands`].
     pub fn reply(&mut self, k: u32, u: [f64; N], diag: &[f64], cost_command: u32, cost_step: u32) -> CommandMsg<N> {
+        if !u.iter().all(|x| x.is_finite()) {
+            self.stats.held_commands = self.stats.held_commands.wrapping_add(1);
+            let mut c = self.refusal(k);
+            c.cost_command = cost_command;
+            c.cost_step = cost_step;
+            return c;
+        }
         let mut c = CommandMsg::new(k, u);
         let d = (diag.len() / N).min(MAX_DIAG);
         c.n_diag = d as u8;
@@ -645,11 +759,20 @@ impl<const N: usize> ControllerLink<N> {
         self.stamp(c)
     }
 
+    /// The safe answer to sample `k`, refused (numbered and counted).
+    fn refusal(&mut self, k: u32) -> CommandMsg<N> {
+        let mut c = CommandMsg::new(k, [0.0; N]);
+        c.status = Status(Status::SAFE | Status::REFUSED);
+        self.stamp(c)
+    }
+
     fn stamp(&mut self, mut c: CommandMsg<N>) -> CommandMsg<N> {
         c.seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
         c.bad_frames = self.stats.bad;
         c.watchdog_trips = self.stats.watchdog_trips;
+        c.rejected_samples = self.stats.rejected_samples;
+        c.held_commands = self.stats.held_commands;
         c
     }
 }
@@ -739,7 +862,7 @@ mod tests {
         let n = corncobs::decode_in_place(&mut raw).unwrap();
         let raw = &raw[..n];
         assert_eq!(raw.len(), sample_len(2, false) + 4);
-        assert_eq!(&raw[..4], &[1, b'S', 2, 0]);
+        assert_eq!(&raw[..4], &[2, b'S', 2, 0]);
         assert_eq!(&raw[4..8], &7u32.to_le_bytes());
         assert_eq!(&raw[8..12], &42u32.to_le_bytes());
         assert_eq!(&raw[12..20], &0.042f64.to_le_bytes());
@@ -764,11 +887,120 @@ mod tests {
         let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
         let n = corncobs::decode_in_place(&mut raw).unwrap();
         assert_eq!(n, command_len(2, 4) + 4);
-        assert_eq!(&raw[..4], &[1, b'C', 2, 4]);
+        assert_eq!(&raw[..4], &[2, b'C', 2, 4]);
         assert_eq!(&raw[24..28], &100u32.to_le_bytes());
         assert_eq!(&raw[28..32], &250u32.to_le_bytes());
-        assert_eq!(&raw[32..40], &1.25f64.to_le_bytes());
-        assert_eq!(&raw[48..56], &1.0f64.to_le_bytes());
+        assert_eq!(&raw[32..40], &[0; 8], "no sample refused, no command held");
+        assert_eq!(&raw[40..48], &1.25f64.to_le_bytes());
+        assert_eq!(&raw[56..64], &1.0f64.to_le_bytes());
+    }
+
+    /// Feeds one frame; returns the sample it gave, if any.
+    fn feed(ctrl: &mut ControllerLink<2>, f: &Frame, now: u64) -> Option<SampleMsg<2>> {
+        f.as_bytes().iter().filter_map(|&b| ctrl.push(b, now)).next()
+    }
+
+    #[test]
+    fn samples_out_of_range_are_refused_counted_and_answered_safe() {
+        // Every field, each kind of bad value; |x| = SAMPLE_LIMIT itself is accepted.
+        type Poke = fn(&mut SampleMsg<2>, f64);
+        let fields: [(&str, Poke); 7] = [
+            ("t", |s, x| s.t = x),
+            ("q_1", |s, x| s.q[0] = x),
+            ("dq_2", |s, x| s.dq[1] = x),
+            ("q_ref_1", |s, x| s.q_ref[0] = x),
+            ("dq_ref_2", |s, x| s.dq_ref[1] = x),
+            ("ddq_ref_1", |s, x| s.ddq_ref[0] = x),
+            ("preview_2", |s, x| s.q_ref_ahead = Some([0.0, x])),
+        ];
+        let bad =
+            [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, SAMPLE_LIMIT * (1.0 + f64::EPSILON)];
+        let mut plant = PlantLink::<2>::new();
+        let mut ctrl = ControllerLink::<2>::new(5);
+        let mut refused = 0;
+        for (name, poke) in fields {
+            for x in bad {
+                let mut s = sample();
+                s.k = 1000 + refused;
+                poke(&mut s, x);
+                assert!(!s.in_range(SAMPLE_LIMIT), "{name} = {x}");
+                assert_eq!(feed(&mut ctrl, &plant.sample(s), 0), None, "{name} = {x} reached the controller");
+                refused += 1;
+                assert_eq!(ctrl.stats().rejected_samples, refused);
+                let c = ctrl.poll(0).expect("a refused sample is answered at once");
+                assert!(c.status.is_safe() && c.status.is_refused(), "{name} = {x}: {c:?}");
+                assert_eq!(
+                    (c.k, c.u, c.rejected_samples, c.watchdog_trips),
+                    (1000 + refused - 1, [0.0; 2], refused, 0)
+                );
+                assert_eq!(ctrl.poll(0), None, "answered once");
+                // The answer survives the wire.
+                let mut r = FrameReader::new();
+                let back = c.encode().as_bytes().iter().filter_map(|&b| r.push::<2>(b)).next();
+                assert_eq!(back, Some(Ok(Message::Command(c))));
+            }
+            let mut edge = sample();
+            poke(&mut edge, -SAMPLE_LIMIT);
+            assert!(feed(&mut ctrl, &plant.sample(edge), 0).is_some(), "{name} = -limit is in range");
+        }
+        let st = ctrl.stats();
+        assert_eq!((st.good, st.bad, st.rejected_samples), (7, 0, 7 * bad.len() as u32));
+        // A stated, tighter limit.
+        let mut tight = ControllerLink::<2>::with_limit(5, 1.0);
+        assert_eq!(tight.limit(), 1.0);
+        assert_eq!(feed(&mut tight, &plant.sample(sample()), 0), None, "q_ref_1 = 2 rad > 1");
+        assert!(tight.poll(0).is_some_and(|c| c.status.is_refused()));
+    }
+
+    #[test]
+    fn a_refused_sample_arms_but_does_not_feed_the_watchdog() {
+        let mut plant = PlantLink::<2>::new();
+        let mut ctrl = ControllerLink::<2>::new(5);
+        assert!(feed(&mut ctrl, &plant.sample(sample()), 10).is_some());
+        let mut s = sample();
+        s.q[0] = f64::NAN;
+        assert_eq!(feed(&mut ctrl, &plant.sample(s), 12), None);
+        assert!(ctrl.poll(12).is_some_and(|c| c.status.is_refused()));
+        let trip = ctrl.poll(15).expect("the deadline counts from the last good sample, at 10");
+        assert!(trip.status.is_safe() && !trip.status.is_refused());
+        assert_eq!((trip.k, trip.watchdog_trips, trip.rejected_samples), (42, 1, 1));
+        // A replay of the refused frame is stale (its seq was spent), not refused again.
+        let mut stale = ControllerLink::<2>::new(5);
+        let mut p2 = PlantLink::<2>::new();
+        let f = p2.sample(s);
+        assert_eq!(feed(&mut stale, &f, 0), None);
+        assert_eq!(feed(&mut stale, &f, 0), None);
+        assert_eq!((stale.stats().rejected_samples, stale.stats().bad), (1, 1));
+    }
+
+    #[test]
+    fn a_non_finite_command_is_held() {
+        let mut ctrl = ControllerLink::<2>::new(5);
+        for (i, u) in [[f64::NAN, 1.0], [0.0, f64::INFINITY], [f64::NEG_INFINITY, 0.0]].into_iter().enumerate() {
+            let c = ctrl.reply(7, u, &[1.0, 2.0], 3, 4);
+            assert!(c.status.is_safe() && c.status.is_refused());
+            assert_eq!((c.k, c.u, c.n_diag, c.held_commands, c.cost_step), (7, [0.0; 2], 0, i as u32 + 1, 4));
+        }
+        let c = ctrl.reply(8, [f64::MAX, -0.0], &[], 3, 4);
+        assert!(!c.status.is_safe(), "a finite u, however large, goes out");
+        assert_eq!((c.u[0], c.held_commands), (f64::MAX, 3));
+        assert_eq!(ctrl.stats().held_commands, 3);
+    }
+
+    #[test]
+    fn refused_without_safe_is_not_a_status() {
+        let mut c = CommandMsg::<2>::new(1, [0.0; 2]);
+        c.status = Status(Status::SAFE | Status::REFUSED);
+        let mut raw = c.encode().as_bytes().to_vec();
+        raw.pop();
+        let n = corncobs::decode_in_place(&mut raw).unwrap();
+        let raw = &mut raw[..n];
+        assert_eq!(raw[12], 3);
+        raw[12] = Status::REFUSED;
+        let len = raw.len() - 4;
+        let crc = CRC32.checksum(&raw[..len]);
+        raw[len..].copy_from_slice(&crc.to_le_bytes());
+        assert_eq!(Message::<2>::decode(raw), Err(WireError::Reserved));
     }
 
     #[test]
@@ -794,7 +1026,7 @@ mod tests {
         assert_eq!(got(&mut ctrl, &f0), 1);
         assert_eq!(got(&mut ctrl, &f1), 1);
         assert_eq!(got(&mut ctrl, &f0), 0, "a replayed frame is stale");
-        assert_eq!(ctrl.stats(), LinkStats { good: 2, bad: 1, watchdog_trips: 0 });
+        assert_eq!(ctrl.stats(), LinkStats { good: 2, bad: 1, ..LinkStats::default() });
     }
 
     #[test]

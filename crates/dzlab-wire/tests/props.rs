@@ -40,19 +40,23 @@ fn sample<const N: usize>() -> impl Strategy<Value = SampleMsg<N>> {
 }
 
 fn command<const N: usize>() -> impl Strategy<Value = CommandMsg<N>> {
-    (any::<[u32; 6]>(), any::<bool>(), arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG))
-        .prop_map(|(w, safe, u, d, diag)| {
+    (any::<[u32; 8]>(), 0u8..3, arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG)).prop_map(
+        |(w, status, u, d, diag)| {
             let mut c = CommandMsg::new(w[1], u);
             c.seq = w[0];
             c.bad_frames = w[2];
             c.watchdog_trips = w[3];
             c.cost_command = w[4];
             c.cost_step = w[5];
-            c.status.0 = safe as u8;
+            c.rejected_samples = w[6];
+            c.held_commands = w[7];
+            // none, safe (watchdog), safe and refused
+            c.status.0 = [0, 1, 3][status as usize];
             c.n_diag = d as u8;
             c.diag[..N * d].copy_from_slice(&diag[..N * d]);
             c
-        })
+        },
+    )
 }
 
 /// Every frame the reader completes from `bytes`.
@@ -85,6 +89,8 @@ fn same_command<const N: usize>(a: &CommandMsg<N>, b: &CommandMsg<N>) -> bool {
             c.watchdog_trips,
             c.cost_command,
             c.cost_step,
+            c.rejected_samples,
+            c.held_commands,
             c.n_diag as u32,
         ]
         .into_iter()

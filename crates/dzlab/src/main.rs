@@ -283,6 +283,12 @@ enum Command {
         /// nothing is injected).
         #[arg(long, requires = "gap_at")]
         gap_ms: Option<f64>,
+        /// Fault injection: T=VALUE puts VALUE (nan, inf, -inf or a number) into the frame of the
+        /// first sample at or after T s in place of q_1 (a well-formed frame, CRC right; the
+        /// plant's state is untouched). The board refuses a non-finite value or one beyond
+        /// 1e6 (dzlab_wire::SAMPLE_LIMIT): counted, u = 0 for that sample. Repeatable.
+        #[arg(long, value_name = "T=VALUE")]
+        poison: Vec<String>,
     },
     /// Print the JSON Schema of the scenario format (every kind: one arm, the master-slave rig,
     /// a servo replay; with `[montecarlo]` and `[reproduce]`) on stdout. Editors (taplo, Even
@@ -401,6 +407,7 @@ fn main() -> ExitCode {
             flip_every,
             gap_at,
             gap_ms,
+            poison,
         } => {
             let target = match (port, udp) {
                 (Some(port), _) => dzlab::pil::Target::Serial { port, baud },
@@ -408,7 +415,7 @@ fn main() -> ExitCode {
                 (None, None) => dzlab::pil::Target::Qemu { firmware, qemu },
             };
             let timeout = timeout_ms.map(Duration::from_millis);
-            dzlab::pil::Faults::from_options(flip_every, gap_at, gap_ms).and_then(|faults| {
+            dzlab::pil::Faults::from_options(flip_every, gap_at, gap_ms, &poison).and_then(|faults| {
                 let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots };
                 dzlab::pil::pil(&scenario, &out, &set, &opts)
             })

@@ -45,7 +45,9 @@ use dzlab_core::control::{Controller, Sample};
 use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::scenario::AnyController;
-use dzlab_wire::{CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_FRAME, PlantLink, SampleMsg};
+use dzlab_wire::{
+    CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_FRAME, Message, PlantLink, SAMPLE_LIMIT, SampleMsg,
+};
 use std::cell::RefCell;
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, UdpSocket};
@@ -184,14 +186,42 @@ impl Transport for Udp {
 }
 
 /// Faults injected on the plant's sends, for the fault test and for trying a controller's
-/// handling of them: every `flip_every`-th byte sent is inverted, and the samples whose time lies
-/// in the outage `gap` are not sent at all (the link is down). The default injects nothing.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// handling of them: every `flip_every`-th byte sent is inverted, the samples whose time lies
+/// in the outage `gap` are not sent at all (the link is down), and each [`Poison`] puts a value
+/// into one sample's frame (well formed, CRC right). The default injects nothing.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Faults {
     /// Invert every n-th byte sent (counting from 1), if set.
     pub flip_every: Option<u64>,
     /// The outage, if any.
     pub gap: Option<Gap>,
+    /// Values put into sample frames, in order of time.
+    pub poison: Vec<Poison>,
+}
+
+/// A value put into the frame of the first sample at or after `at` in place of its `q_1` (the
+/// frame only: the plant's state and the trace are untouched, as with a sensor glitch). Two
+/// poisons that fall on one sample: the later one's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Poison {
+    /// Time \[s\].
+    pub at: f64,
+    /// The value of `q_1` in the frame \[rad\]: NaN, `±inf`, or any number.
+    pub value: f64,
+}
+
+impl Poison {
+    /// Parses `--poison T=VALUE` (`VALUE`: `nan`, `inf`, `-inf` or a number).
+    pub fn parse(text: &str) -> Result<Self> {
+        let bad = || anyhow::anyhow!("--poison {text}: allowed T=VALUE, a time >= 0 s and nan, inf, -inf or a number");
+        let (at, value) = text.split_once('=').ok_or_else(bad)?;
+        let at: f64 = at.trim().parse().map_err(|_| bad())?;
+        let value: f64 = value.trim().parse().map_err(|_| bad())?;
+        if !(at.is_finite() && at >= 0.0) {
+            return Err(bad());
+        }
+        Ok(Self { at, value })
+    }
 }
 
 /// An outage of the link: no sample with `t` in `[from, from + length)` is sent.
@@ -214,9 +244,17 @@ impl Faults {
     /// Length of an outage given `--gap-at` and no `--gap-ms` \[ms\].
     pub const DEFAULT_GAP_MS: f64 = 20.0;
 
-    /// The faults of `dzlab pil`'s options: `--flip-every N`, and an outage only with `--gap-at T`
-    /// (`--gap-ms`, default [`Faults::DEFAULT_GAP_MS`], is its length).
-    pub fn from_options(flip_every: Option<u64>, gap_at: Option<f64>, gap_ms: Option<f64>) -> Result<Self> {
+    /// The faults of `dzlab pil`'s options: `--flip-every N`, an outage only with `--gap-at T`
+    /// (`--gap-ms`, default [`Faults::DEFAULT_GAP_MS`], is its length), and each `--poison
+    /// T=VALUE`.
+    pub fn from_options(
+        flip_every: Option<u64>,
+        gap_at: Option<f64>,
+        gap_ms: Option<f64>,
+        poison: &[String],
+    ) -> Result<Self> {
+        let mut poison = poison.iter().map(|p| Poison::parse(p)).collect::<Result<Vec<_>>>()?;
+        poison.sort_by(|a, b| a.at.total_cmp(&b.at));
         let gap = match (gap_at, gap_ms) {
             (None, None) => None,
             (None, Some(_)) => bail!("--gap-ms is the length of the --gap-at outage: give --gap-at too"),
@@ -231,20 +269,23 @@ impl Faults {
                 Some(Gap { from, length: ms / 1e3 })
             }
         };
-        Ok(Self { flip_every, gap })
+        Ok(Self { flip_every, gap, poison })
     }
 
     /// Whether any fault is injected.
     pub fn any(&self) -> bool {
-        self.flip_every.is_some() || self.gap.is_some()
+        self.flip_every.is_some() || self.gap.is_some() || !self.poison.is_empty()
     }
 
-    /// What was injected, for `pil.json`.
-    fn to_json(self) -> serde_json::Value {
+    /// What was injected, for `pil.json` (a poison's value as text: JSON has no NaN).
+    fn to_json(&self) -> serde_json::Value {
+        let poison: Vec<_> =
+            self.poison.iter().map(|p| serde_json::json!({ "at_s": p.at, "q_1": format!("{:?}", p.value) })).collect();
         serde_json::json!({
             "flip_every": self.flip_every,
             "gap_at_s": self.gap.map(|g| g.from),
             "gap_ms": self.gap.map(|g| g.length * 1e3),
+            "poison": poison,
         })
     }
 }
@@ -256,6 +297,9 @@ pub enum Outcome {
     Applied,
     /// The watchdog's safe command (`u = 0`) was applied.
     Safe,
+    /// The controller refused the sample (a value non-finite or beyond its limit) or held its
+    /// non-finite command: its safe answer (`u = 0`) for this sample was applied.
+    Refused,
 }
 
 /// What to do with a safe command from the controller's watchdog.
@@ -280,8 +324,9 @@ pub struct StepRecord {
     pub cost: (u32, u32),
     /// What was applied.
     pub outcome: Outcome,
-    /// Whether the sample could not reach the controller intact: not sent (outage), or its frame
-    /// (or the delimiter before it) corrupted by fault injection.
+    /// Whether the sample could not reach the controller intact: not sent (outage), its frame
+    /// (or the delimiter before it) corrupted by fault injection, or a value put into it
+    /// (`--poison`) that the controller must refuse (non-finite or beyond [`SAMPLE_LIMIT`]).
     pub faulted: bool,
     /// Host wall time from sending the sample to the command that was applied.
     pub wait: Duration,
@@ -302,6 +347,12 @@ struct Link<T> {
     /// reader of the controller's kind: the bad frames the controller must report.
     sent_reader: FrameReader,
     sent_bad: u32,
+    /// Samples in that stream the controller must refuse (out of [`SAMPLE_LIMIT`]).
+    sent_rejected: u32,
+    /// The next of `faults.poison` to put into a sample.
+    poison_next: usize,
+    /// Commands received (applied or not) with a non-finite `u`.
+    nonfinite_received: u32,
     last: Option<CommandMsg<N>>,
     diag: [f64; N * MAX_DIAG],
     safe_ignored: u32,
@@ -312,15 +363,23 @@ struct Link<T> {
 
 impl<T: Transport> Link<T> {
     /// Sends sample `s` (with faults) and waits for the command to apply.
-    fn round_trip(&mut self, s: SampleMsg<N>) -> Result<(CommandMsg<N>, bool), String> {
+    fn round_trip(&mut self, mut s: SampleMsg<N>) -> Result<(CommandMsg<N>, bool), String> {
+        while let Some(p) = self.faults.poison.get(self.poison_next)
+            && s.t >= p.at
+        {
+            s.q[0] = p.value;
+            self.poison_next += 1;
+        }
         let frame = self.plant.sample(s);
         let mut buf = [0u8; MAX_FRAME];
         let bytes = &mut buf[..frame.as_bytes().len()];
         bytes.copy_from_slice(frame.as_bytes());
         let in_gap = self.faults.gap.is_some_and(|g| g.covers(s.t));
         // Whether the controller can read this sample: the verdict of a reader of its kind on
-        // the bytes as sent (a flipped delimiter also loses the next, intact frame).
+        // the bytes as sent (a flipped delimiter also loses the next, intact frame), and whether
+        // it must refuse what it read (the check of `ControllerLink` at the board's limit).
         let mut readable = false;
+        let mut refusable = false;
         if !in_gap {
             for b in bytes.iter_mut() {
                 self.bytes_sent += 1;
@@ -329,13 +388,18 @@ impl<T: Transport> Link<T> {
                 }
                 match self.sent_reader.push::<N>(*b) {
                     Some(Err(_)) => self.sent_bad += 1,
+                    Some(Ok(Message::Sample(m))) if !m.in_range(SAMPLE_LIMIT) => {
+                        self.sent_rejected += 1;
+                        readable = true;
+                        refusable = true;
+                    }
                     Some(Ok(_)) => readable = true,
                     None => {}
                 }
             }
             self.io.send(bytes).map_err(|e| format!("sample {}: cannot send: {e}", s.k))?;
         }
-        let faulted = !readable;
+        let faulted = !readable || refusable;
         // Under virtual time the safe command answers only a sample the board cannot read, and
         // only one the board sent after it had the bytes of that sample (its bad-frame counter
         // has every bad frame sent so far: a safe command from before, queued while the host was
@@ -352,7 +416,16 @@ impl<T: Transport> Link<T> {
                 let b = self.pending[self.pending_at];
                 self.pending_at += 1;
                 let Some(c) = self.plant.push(b) else { continue };
-                if c.status.is_safe() {
+                if !c.u.iter().all(|x| x.is_finite()) {
+                    self.nonfinite_received += 1;
+                }
+                if c.status.is_refused() {
+                    // The board's answer to a sample it refused: this sample's, or a late one.
+                    if c.k == s.k {
+                        return Ok((c, faulted));
+                    }
+                    self.stale += 1;
+                } else if c.status.is_safe() {
                     if apply_safe(&c) {
                         return Ok((c, faulted));
                     }
@@ -416,6 +489,9 @@ impl<T: Transport> WireController<T> {
                 bytes_sent: 0,
                 sent_reader: FrameReader::new(),
                 sent_bad: 0,
+                sent_rejected: 0,
+                poison_next: 0,
+                nonfinite_received: 0,
                 last: None,
                 diag: [0.0; N * MAX_DIAG],
                 safe_ignored: 0,
@@ -446,8 +522,13 @@ impl<T: Transport> WireController<T> {
             board_bad_frames: l.last.map_or(0, |c| c.bad_frames),
             board_watchdog_trips: l.last.map_or(0, |c| c.watchdog_trips),
             expected_bad_frames: l.sent_bad,
+            board_rejected_samples: l.last.map_or(0, |c| c.rejected_samples),
+            board_held_commands: l.last.map_or(0, |c| c.held_commands),
+            expected_rejected_samples: l.sent_rejected,
             host_bad_frames: l.plant.stats().bad,
             safe_applied: l.records.iter().filter(|r| r.outcome == Outcome::Safe).count(),
+            refused_applied: l.records.iter().filter(|r| r.outcome == Outcome::Refused).count(),
+            nonfinite_received: l.nonfinite_received,
             safe_ignored: l.safe_ignored,
             stale_answers: l.stale,
             faulted_samples: l.records.iter().filter(|r| r.faulted).count(),
@@ -467,10 +548,22 @@ pub struct LinkSummary {
     /// Bad frames in the byte stream the plant sent (after fault injection), by a reader of the
     /// controller's kind: what `board_bad_frames` must equal.
     pub expected_bad_frames: u32,
+    /// Samples the controller end refused (a value non-finite or beyond its limit), as it
+    /// reported in its last command.
+    pub board_rejected_samples: u32,
+    /// Non-finite commands the controller end held (sent the safe command instead), as reported.
+    pub board_held_commands: u32,
+    /// Samples in the stream the plant sent that the controller must refuse (out of
+    /// [`SAMPLE_LIMIT`]): what `board_rejected_samples` must equal.
+    pub expected_rejected_samples: u32,
     /// Commands the plant end dropped.
     pub host_bad_frames: u32,
-    /// Samples whose safe command was applied.
+    /// Samples whose safe command was applied (the watchdog's).
     pub safe_applied: usize,
+    /// Samples answered by the controller's refusal (`u = 0`), applied.
+    pub refused_applied: usize,
+    /// Commands received (applied or not) whose `u` was not finite.
+    pub nonfinite_received: u32,
     /// Safe commands counted and not applied (virtual-time board).
     pub safe_ignored: u32,
     /// Answers that arrived after their sample's safe command (dropped).
@@ -505,6 +598,7 @@ impl<T: Transport> Controller<N> for WireController<T> {
         match l.round_trip(s) {
             Ok((c, faulted)) => {
                 let safe = c.status.is_safe();
+                let refused = c.status.is_refused();
                 let d = c.diagnostics();
                 let width = self.names.len() * N;
                 l.diag = [0.0; N * MAX_DIAG];
@@ -521,7 +615,13 @@ impl<T: Transport> Controller<N> for WireController<T> {
                 l.records.push(StepRecord {
                     k,
                     cost: (c.cost_command, c.cost_step),
-                    outcome: if safe { Outcome::Safe } else { Outcome::Applied },
+                    outcome: if refused {
+                        Outcome::Refused
+                    } else if safe {
+                        Outcome::Safe
+                    } else {
+                        Outcome::Applied
+                    },
                     faulted,
                     wait: start.elapsed(),
                 });
@@ -742,7 +842,7 @@ pub fn run_over<T: Transport>(
     faults: Faults,
 ) -> PilRun {
     let (names, preview) = names_and_preview(&built.controller);
-    let wire = WireController::new(io, names, preview, timeout, policy, faults, built.sim.periods);
+    let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods);
     let output =
         dzlab_sim::simulator::simulate(&built.sim, &built.plant, &built.actuators, &wire, &built.reference, built.x0);
     let metrics = RunMetrics::compute(
@@ -799,15 +899,15 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
             // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
             // command is applied only as the answer to a sample the injected faults kept from it.
             let timeout = opts.timeout.unwrap_or(QEMU_TIMEOUT);
-            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults)
+            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults.clone())
         }
         Target::Serial { port, baud } => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, timeout, opts.faults)
+            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, timeout, opts.faults.clone())
         }
         Target::Udp(addr) => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults)
+            run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults.clone())
         }
     };
     write_run(out, &run.finished)?;
@@ -820,11 +920,13 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
     crate::outln!(
-        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied",
+        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied, refused {} samples and held {} non-finite commands",
         s.samples,
         s.board_bad_frames,
         s.board_watchdog_trips,
-        s.safe_applied
+        s.safe_applied,
+        s.board_rejected_samples,
+        s.board_held_commands
     );
     crate::outln!("wrote {}", out.display());
     if let Some(e) = &run.error {
@@ -848,6 +950,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         let o = match r.outcome {
             Outcome::Applied => "applied",
             Outcome::Safe => "safe",
+            Outcome::Refused => "refused",
         };
         csv.push_str(&format!("{},{o},{},{}\n", r.k, r.cost.0, r.cost.1));
     }
@@ -891,6 +994,11 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "expected_bad_frames": s.expected_bad_frames,
         "plant_bad_frames": s.host_bad_frames,
         "safe_commands_applied": s.safe_applied,
+        "controller_rejected_samples": s.board_rejected_samples,
+        "expected_rejected_samples": s.expected_rejected_samples,
+        "controller_held_commands": s.board_held_commands,
+        "refused_samples_applied": s.refused_applied,
+        "nonfinite_commands_received": s.nonfinite_received,
         "safe_commands_counted_not_applied": s.safe_ignored,
         "stale_answers": s.stale_answers,
         "faulted_samples": s.faulted_samples,
@@ -954,7 +1062,13 @@ fn serve_with<C: Controller<N>>(
         peer = Some(from);
         for &b in &buf[..n] {
             let t = now();
-            let Some(s) = link.push(b, t) else { continue };
+            let Some(s) = link.push(b, t) else {
+                // The answer to a sample just refused (out of range), at once.
+                if let Some(c) = link.poll(t) {
+                    socket.send_to(c.encode().as_bytes(), from)?;
+                }
+                continue;
+            };
             last_sample = Some(Instant::now());
             let y = controller_sample(&s);
             let u = ctrl.command(&mut state, &y);
@@ -1044,7 +1158,8 @@ mod tests {
     /// zeroes the command within one deadline; nothing panics.
     fn fault_case(flip_every: u64) -> (PilRun, dzlab_wire::LinkStats) {
         let deadline = Duration::from_millis(10);
-        let faults = Faults { flip_every: Some(flip_every), gap: Some(Gap { from: 0.2, length: 0.020 }) };
+        let faults =
+            Faults { flip_every: Some(flip_every), gap: Some(Gap { from: 0.2, length: 0.020 }), ..Faults::default() };
         let (run, server, _) = over_udp(0.4, deadline, faults);
         assert_eq!(run.error, None);
         assert_eq!(run.finished.output.termination.kind(), "completed");
@@ -1105,7 +1220,13 @@ mod tests {
             }
             for &b in bytes {
                 self.now += 1;
-                let Some(s) = self.link.push(b, self.now) else { continue };
+                let Some(s) = self.link.push(b, self.now) else {
+                    // As the firmware: poll before the next byte (a refused sample's answer).
+                    if let Some(c) = self.link.poll(self.now) {
+                        self.out.extend_from_slice(c.encode().as_bytes());
+                    }
+                    continue;
+                };
                 let y = controller_sample(&s);
                 let u = self.ctrl.update(&mut self.state, &y);
                 let channels = self.ctrl.diagnostic_names().len().min(MAX_DIAG);
@@ -1165,7 +1286,8 @@ mod tests {
 
     #[test]
     fn virtual_time_answers_only_the_injected_faults_with_the_safe_command() {
-        let faults = Faults { flip_every: Some(1000), gap: Some(Gap { from: 0.1, length: 0.020 }) };
+        let faults =
+            Faults { flip_every: Some(1000), gap: Some(Gap { from: 0.1, length: 0.020 }), ..Faults::default() };
         let (run, _) = virtual_board_run(1, faults);
         assert_eq!(run.error, None);
         assert_eq!(run.finished.output.termination.kind(), "completed");
@@ -1181,14 +1303,59 @@ mod tests {
     }
 
     #[test]
+    fn a_poisoned_sample_is_refused_counted_and_answered_with_u_0() {
+        // NaN, +inf and -1e308 are refused; 0.5 rad is a plausible (wrong) angle: it reaches the
+        // controller.
+        let poison: Vec<String> = ["0.1=inf", "0.05=nan", "0.15=-1e308", "0.2=0.5"].map(String::from).into();
+        let faults = Faults::from_options(None, None, None, &poison).unwrap();
+        assert_eq!(faults.poison.iter().map(|p| p.at).collect::<Vec<_>>(), [0.05, 0.1, 0.15, 0.2], "sorted");
+        let (run, local) = virtual_board_run(0, faults);
+        assert_eq!(run.error, None);
+        assert_eq!(run.finished.output.termination.kind(), "completed");
+        let s = run.summary;
+        assert_eq!((s.board_rejected_samples, s.expected_rejected_samples, s.refused_applied), (3, 3, 3), "{s:?}");
+        assert_eq!((s.nonfinite_received, s.board_held_commands, s.safe_applied, s.stale_answers), (0, 0, 0, 0));
+        let refused: Vec<&StepRecord> = run.records.iter().filter(|r| r.outcome == Outcome::Refused).collect();
+        assert!(refused.iter().all(|r| r.faulted));
+        assert_eq!(run.records.iter().filter(|r| r.faulted).count(), 3, "0.5 rad is no fault");
+        let ks: Vec<u32> = refused.iter().map(|r| r.k).collect();
+        for (k, at) in ks.iter().zip([0.05, 0.1, 0.15]) {
+            assert!((*k as f64 * 1e-3 - at).abs() < 1.5e-3, "refused sample {k} for a poison at {at} s");
+        }
+        // Before the first poison the trace is dzlab run's; at each refused sample u = 0.
+        let trace = &run.finished.output.trace;
+        for k in 0..ks[0] as usize {
+            let (a, b) = (trace.row(k), local.trace.row(k));
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}");
+        }
+        let u = (trace.index("u_1").unwrap(), trace.index("u_2").unwrap());
+        for &k in &ks {
+            assert_eq!((trace.row(k as usize)[u.0], trace.row(k as usize)[u.1]), (0.0, 0.0), "sample {k}");
+            assert_ne!(trace.row(k as usize + 1)[u.0], 0.0, "sample {} after the refusal is answered again", k + 1);
+        }
+        let json = run.faults.to_json();
+        assert_eq!(json["poison"][0]["q_1"], "NaN");
+        assert_eq!(json["poison"][2]["q_1"], "-1e308");
+    }
+
+    #[test]
+    fn poison_options_name_the_allowed_form() {
+        for bad in ["0.1", "x=nan", "-1=nan", "inf=1", "0.1=abc"] {
+            let e = Faults::from_options(None, None, None, &[bad.into()]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("--poison {bad}: allowed T=VALUE")), "{e}");
+        }
+        assert!(Faults::from_options(None, None, None, &["0=-inf".into()]).unwrap().any());
+    }
+
+    #[test]
     fn gap_ms_is_only_an_outage_with_gap_at() {
-        assert_eq!(Faults::from_options(None, None, None).unwrap(), Faults::default());
+        assert_eq!(Faults::from_options(None, None, None, &[]).unwrap(), Faults::default());
         assert!(!Faults::default().any());
-        assert!(Faults::from_options(None, None, Some(20.0)).is_err());
-        let f = Faults::from_options(None, Some(0.1), None).unwrap();
+        assert!(Faults::from_options(None, None, Some(20.0), &[]).is_err());
+        let f = Faults::from_options(None, Some(0.1), None, &[]).unwrap();
         assert_eq!(f.gap, Some(Gap { from: 0.1, length: 0.020 }));
-        assert!(Faults::from_options(None, Some(0.1), Some(0.0)).is_err());
-        assert!(Faults::from_options(None, Some(f64::NAN), None).is_err());
+        assert!(Faults::from_options(None, Some(0.1), Some(0.0), &[]).is_err());
+        assert!(Faults::from_options(None, Some(f64::NAN), None, &[]).is_err());
     }
 
     #[test]

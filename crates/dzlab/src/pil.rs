@@ -424,7 +424,7 @@ impl<T: Transport> Link<T> {
                     if c.k == s.k {
                         return Ok((c, faulted));
                     }
-                    self.stale += 1;
+                    self.stale += 1; // dropped: a refusal of another sample
                 } else if c.status.is_safe() {
                     if apply_safe(&c) {
                         return Ok((c, faulted));
@@ -433,7 +433,9 @@ impl<T: Transport> Link<T> {
                 } else if c.k == s.k {
                     return Ok((c, faulted));
                 } else {
-                    self.stale += 1; // an answer that came after its sample's safe command
+                    // Dropped: an answer for another sample (one that came after its sample's safe
+                    // command, or a board out of step with this run).
+                    self.stale += 1;
                 }
             }
             // The deadline is judged on a read that began after it and found nothing: after a
@@ -556,7 +558,8 @@ pub struct LinkSummary {
     /// Samples in the stream the plant sent that the controller must refuse (out of
     /// [`SAMPLE_LIMIT`]): what `board_rejected_samples` must equal.
     pub expected_rejected_samples: u32,
-    /// Commands the plant end dropped.
+    /// Command frames the plant end dropped (malformed, wrong CRC/header/length, or a `seq`
+    /// that does not advance).
     pub host_bad_frames: u32,
     /// Samples whose safe command was applied (the watchdog's).
     pub safe_applied: usize,
@@ -566,10 +569,22 @@ pub struct LinkSummary {
     pub nonfinite_received: u32,
     /// Safe commands counted and not applied (virtual-time board).
     pub safe_ignored: u32,
-    /// Answers that arrived after their sample's safe command (dropped).
+    /// Good command frames for another sample than the one waiting (`k` does not match: an
+    /// answer that came after its sample's safe command, a refusal of another sample, a board out
+    /// of step), dropped.
     pub stale_answers: u32,
     /// Samples sent corrupted or not sent (fault injection).
     pub faulted_samples: usize,
+}
+
+impl LinkSummary {
+    /// Every command the plant received and neither applied nor counted as a watchdog trip of a
+    /// slow host ([`LinkSummary::safe_ignored`]): the frames it dropped
+    /// ([`LinkSummary::host_bad_frames`]) and the answers for another sample
+    /// ([`LinkSummary::stale_answers`]).
+    pub fn dropped_commands(&self) -> u32 {
+        self.host_bad_frames.wrapping_add(self.stale_answers)
+    }
 }
 
 impl<T: Transport> Controller<N> for WireController<T> {
@@ -920,13 +935,16 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
     crate::outln!(
-        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied, refused {} samples and held {} non-finite commands",
+        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied, refused {} samples and held {} non-finite commands; host dropped {} commands ({} for another sample, {} bad frames)",
         s.samples,
         s.board_bad_frames,
         s.board_watchdog_trips,
         s.safe_applied,
         s.board_rejected_samples,
-        s.board_held_commands
+        s.board_held_commands,
+        s.dropped_commands(),
+        s.stale_answers,
+        s.host_bad_frames
     );
     crate::outln!("wrote {}", out.display());
     if let Some(e) = &run.error {
@@ -1001,6 +1019,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "nonfinite_commands_received": s.nonfinite_received,
         "safe_commands_counted_not_applied": s.safe_ignored,
         "stale_answers": s.stale_answers,
+        "dropped_commands": s.dropped_commands(),
         "faulted_samples": s.faulted_samples,
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
@@ -1200,6 +1219,9 @@ mod tests {
         now: u64,
         deadline: u64,
         trips_before: u32,
+        /// Every n-th sample (at `k % n == 1`) the board first sends two stray commands: a good
+        /// frame answering another sample, and a corrupted one.
+        stray_every: Option<u32>,
         out: Vec<u8>,
     }
 
@@ -1227,6 +1249,13 @@ mod tests {
                     }
                     continue;
                 };
+                if self.stray_every.is_some_and(|n| s.k % n == 1) {
+                    let stray = self.link.reply(s.k + 1000, [1.0; N], &[], 1, 2);
+                    self.out.extend_from_slice(stray.encode().as_bytes());
+                    let mut bad = self.link.reply(s.k, [2.0; N], &[], 1, 2).encode().as_bytes().to_vec();
+                    bad[5] = if bad[5] == 0xff { 0xfe } else { 0xff }; // non-zero: still one frame
+                    self.out.extend_from_slice(&bad);
+                }
                 let y = controller_sample(&s);
                 let u = self.ctrl.update(&mut self.state, &y);
                 let channels = self.ctrl.diagnostic_names().len().min(MAX_DIAG);
@@ -1249,6 +1278,14 @@ mod tests {
     }
 
     fn virtual_board_run(trips_before: u32, faults: Faults) -> (PilRun, dzlab_sim::RunOutput) {
+        virtual_board_run_with(trips_before, faults, None)
+    }
+
+    fn virtual_board_run_with(
+        trips_before: u32,
+        faults: Faults,
+        stray_every: Option<u32>,
+    ) -> (PilRun, dzlab_sim::RunOutput) {
         let (sc, built) = scenario(0.3);
         let local = built.run();
         let AnyController::Rasmc(ctrl) = &built.controller else { panic!("ffsgr_rasmc is RASMC") };
@@ -1259,6 +1296,7 @@ mod tests {
             now: 0,
             deadline: 125_000,
             trips_before,
+            stray_every,
             out: Vec::new(),
         };
         let run = run_over(sc, &built, board, SafePolicy::Virtual, Duration::from_secs(10), faults);
@@ -1336,6 +1374,22 @@ mod tests {
         let json = run.faults.to_json();
         assert_eq!(json["poison"][0]["q_1"], "NaN");
         assert_eq!(json["poison"][2]["q_1"], "-1e308");
+    }
+
+    #[test]
+    fn commands_for_another_sample_and_bad_command_frames_are_dropped_and_counted() {
+        let (run, local) = virtual_board_run_with(0, Faults::default(), Some(50));
+        assert_eq!(run.error, None);
+        let trace = &run.finished.output.trace;
+        assert_eq!(trace.len(), local.trace.len());
+        for k in 0..trace.len() {
+            let (a, b) = (trace.row(k), local.trace.row(k));
+            assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}: a stray command was applied");
+        }
+        let s = run.summary;
+        // Samples 1, 51, ..., 251 of 0 ..= 300: six of each stray.
+        assert_eq!((s.stale_answers, s.host_bad_frames, s.dropped_commands()), (6, 6, 12), "{s:?}");
+        assert_eq!((s.safe_applied, s.safe_ignored), (0, 0));
     }
 
     #[test]

@@ -18,6 +18,11 @@
 //! (`Pd::new` with the gains and the nominal model). A bad file stops the build with the
 //! simulator's one-line error (file and field), and so does a controller other than RASMC or PD.
 //!
+//! **Identity.** `controller.rs` also gets `IDENTITY`, `dzlab_wire::identity_of` of the resolved
+//! controller and its control period (the value `dzlab pil` computes from the scenario it runs),
+//! `PERIOD_S` and `KIND`: the board's answer to the session hello (`dzlab-wire`, "Session
+//! handshake").
+//!
 //! **Precision.** Without features the board runs the core in `f64` (`dzlab-core`, software
 //! floating point on the M4F); with `--features f32` it runs the core's single-precision build
 //! (`dzlab-core-f32`, the M4F's FPU), and the scenario must say so (`[controller] precision =
@@ -131,6 +136,12 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
         });
     }
     let built = scenario.build(path)?;
+    let identity = format!(
+        "\n/// `dzlab_wire::identity_of(&(&controller, control_period))` of the resolved controller.\npub const IDENTITY: u64 = {:#x};\n/// The scenario's control period [s].\npub const PERIOD_S: f64 = {:?};\n/// The controller kind.\npub const KIND: &str = {:?};\n",
+        dzlab_wire::identity_of(&(&built.controller, built.sim.control_period)),
+        built.sim.control_period,
+        built.kind.as_str()
+    );
     let unrebuildable = || BuildError::Rebuild { file: path.into() };
     macro_rules! emit {
         ($m:ident) => {
@@ -150,10 +161,11 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
             }
         };
     }
-    Ok(match precision {
+    let code = match precision {
         Precision::F64 => emit!(double),
         Precision::F32 => emit!(single),
-    })
+    };
+    Ok(code + &identity)
 }
 
 /// Why the build stops.

@@ -19,7 +19,9 @@
 //! (`dzlab-wire`'s "Safe inputs"): never fed to the controller, counted in every later command,
 //! answered at once by the safe command (`u = 0`) for its `k`, the controller state held; a
 //! non-finite `u` from the controller is held the same way, so no non-finite command leaves the
-//! board. Everything
+//! board. Before the first sample the host's hello is answered with this build's identity
+//! (`build.rs`: the hash of the resolved controller, its precision, period and kind), so a board
+//! flashed from another scenario is refused before it runs. Everything
 //! is the core and the wire crate, unchanged; nothing allocates (the core is built without
 //! `alloc`).
 //!
@@ -50,7 +52,7 @@ use dz::{Real, Vector};
 use dzlab_core as dz;
 #[cfg(feature = "f32")]
 use dzlab_core_f32 as dz;
-use dzlab_wire::{ControllerLink, MAX_DIAG, SampleMsg};
+use dzlab_wire::{ControllerLink, IdentityMsg, MAX_DIAG, SampleMsg};
 use panic_halt as _;
 
 mod generated {
@@ -63,7 +65,7 @@ mod generated {
     use dz::{ParamError, Real, Vector};
     include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }
-use generated::{PERIOD, controller};
+use generated::{IDENTITY, KIND, PERIOD, PERIOD_S, controller};
 
 /// Joints of the generated controller.
 const N: usize = 2;
@@ -238,7 +240,22 @@ fn main() -> ! {
             continue;
         }
         let Some(byte) = serial.read() else { continue };
-        let Some(s) = link.push(byte, now) else { continue };
+        let Some(s) = link.push(byte, now) else {
+            // The session hello: answer with what this build runs (the host compares).
+            if link.take_hello().is_some() {
+                let id = link.identity(IdentityMsg {
+                    seq: 0,
+                    identity: IDENTITY,
+                    precision: (8 * core::mem::size_of::<Real>()) as u8,
+                    n_diag: channels as u8,
+                    period: PERIOD_S,
+                    limit: SAMPLE_LIMIT,
+                    kind: IdentityMsg::kind_field(KIND),
+                });
+                serial.write(id.encode::<N>().as_bytes());
+            }
+            continue;
+        };
         let y = sample(&s);
         let t0 = clock.now();
         let u = ctrl.command(&mut state, &y);

@@ -60,6 +60,43 @@
 //! longer than [`MAX_FRAME`] is rejected with a [`WireError`]; nothing in here panics on any
 //! input (property-tested and fuzzed, see `fuzz/`).
 //!
+//! ## Session handshake: is the board running this scenario's controller?
+//!
+//! Before its first sample the plant sends a **hello** carrying the identity of the controller it
+//! expects; the controller end answers with an **identity** frame describing the controller it
+//! runs. The plant compares and refuses a board that runs another controller before any sample
+//! is sent (`dzlab pil`: one line naming what differs, exit 2).
+//!
+//! The identity is [`identity_of`]: FNV-1a (64-bit) of the `{:?}` (Debug) text of the value
+//! `(controller, control_period)`, where `controller` is the resolved runtime controller
+//! (`dzlab_sim`'s `AnyController`: its kind, every parameter and gain, the nominal model, the
+//! estimator, and its precision, as the `Single` variant) and `control_period` the scenario's
+//! \[s\] (`f64`). The firmware's `build.rs` computes it from the same resolved controller it writes
+//! out; the host from the one it loads. One parameter changed, one bit of a gain, or another
+//! precision gives another identity (up to FNV's collisions, 2⁻⁶⁴ for unrelated texts).
+//!
+//! Hello (plant → controller), payload length 20:
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 12 | header: version, kind `0x48` (`'H'`), `n`, 0, `seq` (the plant's, as a sample's), `k` = 0 |
+//! | 12 | 8 | the identity the plant expects (u64) |
+//!
+//! Identity (controller → plant), payload length 48:
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 12 | header: version, kind `0x49` (`'I'`), `n`, `d` (its diagnostic channels per joint), `seq` (the controller's, as a command's), `k` = 0 |
+//! | 12 | 8 | the identity of the controller it runs (u64) |
+//! | 20 | 1 | its precision: 64 (`f64`) or 32 (`f32`) |
+//! | 21 | 3 | reserved, 0 |
+//! | 24 | 8 | its control period \[s\] (`f64`, as the scenario states it) |
+//! | 32 | 8 | its sample limit (see "Safe inputs" below; SI units) |
+//! | 40 | 8 | its controller kind, ASCII, zero-padded (`rasmc`, `pd`) |
+//!
+//! A hello is answered each time it arrives (the controller end's counters and state are not
+//! reset); it is neither a good nor a bad frame, and does not arm the watchdog.
+//!
 //! ## Safe inputs
 //!
 //! A frame can be well formed, its CRC right, and still hold a value no controller should see: a
@@ -102,6 +139,30 @@ pub const MAX_DIAG: usize = 4;
 pub const KIND_SAMPLE: u8 = b'S';
 /// Kind byte of a command.
 pub const KIND_COMMAND: u8 = b'C';
+/// Kind byte of a hello (plant → controller, session handshake).
+pub const KIND_HELLO: u8 = b'H';
+/// Kind byte of an identity (controller → plant, the answer to a hello).
+pub const KIND_IDENTITY: u8 = b'I';
+const HELLO_LEN: usize = HEADER + 8;
+const IDENTITY_LEN: usize = HEADER + 36;
+
+/// FNV-1a, 64-bit (Fowler–Noll–Vo; offset basis 0xcbf29ce484222325, prime 0x100000001b3) of the
+/// `{:?}` text of `value`, written as it is formatted (no allocation): the identity of a
+/// controller (module overview, "Session handshake").
+pub fn identity_of<T: core::fmt::Debug + ?Sized>(value: &T) -> u64 {
+    struct Fnv(u64);
+    impl core::fmt::Write for Fnv {
+        fn write_str(&mut self, s: &str) -> core::fmt::Result {
+            for &b in s.as_bytes() {
+                self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            Ok(())
+        }
+    }
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    let _ = core::fmt::write(&mut h, format_args!("{value:?}"));
+    h.0
+}
 
 const HEADER: usize = 12;
 const SAMPLE_FIXED: usize = HEADER + 8;
@@ -276,6 +337,51 @@ pub struct CommandMsg<const N: usize> {
     pub diag: [f64; MAX_JOINTS * MAX_DIAG],
 }
 
+/// The plant's hello: the identity of the controller it expects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HelloMsg {
+    /// Frame counter of the sender.
+    pub seq: u32,
+    /// The identity expected ([`identity_of`]).
+    pub identity: u64,
+}
+
+/// The controller end's identity: what it runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentityMsg {
+    /// Frame counter of the sender.
+    pub seq: u32,
+    /// The identity of its controller ([`identity_of`]).
+    pub identity: u64,
+    /// Its precision in bits: 64 or 32.
+    pub precision: u8,
+    /// Its diagnostic channels per joint.
+    pub n_diag: u8,
+    /// Its control period \[s\].
+    pub period: f64,
+    /// Its bound on sample values (SI units).
+    pub limit: f64,
+    /// Its controller kind, ASCII, zero-padded.
+    pub kind: [u8; 8],
+}
+
+impl IdentityMsg {
+    /// The kind as text (up to the first zero byte; `?` if it is not UTF-8).
+    pub fn kind_str(&self) -> &str {
+        let end = self.kind.iter().position(|&b| b == 0).unwrap_or(8);
+        core::str::from_utf8(&self.kind[..end]).unwrap_or("?")
+    }
+
+    /// `name` as the zero-padded kind field (cut at 8 bytes).
+    pub fn kind_field(name: &str) -> [u8; 8] {
+        let mut k = [0u8; 8];
+        for (d, s) in k.iter_mut().zip(name.bytes()) {
+            *d = s;
+        }
+        k
+    }
+}
+
 /// Either message. Not boxed: the crate has no allocator, and one message exists at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[allow(clippy::large_enum_variant)]
@@ -284,6 +390,43 @@ pub enum Message<const N: usize> {
     Sample(SampleMsg<N>),
     /// Controller → plant.
     Command(CommandMsg<N>),
+    /// Plant → controller, before the first sample.
+    Hello(HelloMsg),
+    /// Controller → plant, the answer to a hello.
+    Identity(IdentityMsg),
+}
+
+impl HelloMsg {
+    /// The frame of this hello for an `N`-joint link.
+    pub fn encode<const N: usize>(&self) -> Frame {
+        const { assert!(N >= 1 && N <= MAX_JOINTS) };
+        let mut raw = [0u8; MAX_RAW];
+        let mut w = Writer { buf: &mut raw, at: 0 };
+        w.bytes(&[VERSION, KIND_HELLO, N as u8, 0]);
+        w.u32(self.seq);
+        w.u32(0);
+        w.bytes(&self.identity.to_le_bytes());
+        let len = w.at;
+        finish(&mut raw, len)
+    }
+}
+
+impl IdentityMsg {
+    /// The frame of this identity for an `N`-joint link (`n_diag` cut at [`MAX_DIAG`]).
+    pub fn encode<const N: usize>(&self) -> Frame {
+        const { assert!(N >= 1 && N <= MAX_JOINTS) };
+        let mut raw = [0u8; MAX_RAW];
+        let mut w = Writer { buf: &mut raw, at: 0 };
+        w.bytes(&[VERSION, KIND_IDENTITY, N as u8, self.n_diag.min(MAX_DIAG as u8)]);
+        w.u32(self.seq);
+        w.u32(0);
+        w.bytes(&self.identity.to_le_bytes());
+        w.bytes(&[self.precision, 0, 0, 0]);
+        w.f64s(&[self.period, self.limit]);
+        w.bytes(&self.kind);
+        let len = w.at;
+        finish(&mut raw, len)
+    }
 }
 
 struct Writer<'a> {
@@ -513,6 +656,42 @@ impl<const N: usize> Message<N> {
                 r.f64s(&mut m.diag[..N * x as usize]);
                 Ok(Message::Command(m))
             }
+            KIND_HELLO | KIND_IDENTITY => {
+                let want = if kind == KIND_HELLO { HELLO_LEN } else { IDENTITY_LEN };
+                if payload.len() != want {
+                    return Err(WireError::Length(payload.len()));
+                }
+                if k != 0 || (kind == KIND_HELLO && x != 0) {
+                    return Err(WireError::Reserved);
+                }
+                let mut id = [0u8; 8];
+                id.copy_from_slice(&payload[12..20]);
+                let identity = u64::from_le_bytes(id);
+                if kind == KIND_HELLO {
+                    return Ok(Message::Hello(HelloMsg { seq, identity }));
+                }
+                if x as usize > MAX_DIAG {
+                    return Err(WireError::Diagnostics(x));
+                }
+                r.at = 20;
+                let precision = r.u8();
+                if !matches!(precision, 32 | 64) || r.u8() != 0 || r.u8() != 0 || r.u8() != 0 {
+                    return Err(WireError::Reserved);
+                }
+                let mut pl = [0.0; 2];
+                r.f64s(&mut pl);
+                let mut kind = [0u8; 8];
+                kind.copy_from_slice(&payload[40..48]);
+                Ok(Message::Identity(IdentityMsg {
+                    seq,
+                    identity,
+                    precision,
+                    n_diag: x,
+                    period: pl[0],
+                    limit: pl[1],
+                    kind,
+                }))
+            }
             other => Err(WireError::Kind(other)),
         }
     }
@@ -652,6 +831,8 @@ pub struct ControllerLink<const N: usize> {
     limit: f64,
     /// The `k` of a refused sample whose safe answer [`ControllerLink::poll`] has yet to hand out.
     refused: Option<u32>,
+    /// The identity asked for by a hello not yet answered.
+    hello: Option<u64>,
 }
 
 impl<const N: usize> ControllerLink<N> {
@@ -673,6 +854,7 @@ impl<const N: usize> ControllerLink<N> {
             last_k: 0,
             limit,
             refused: None,
+            hello: None,
         }
     }
 
@@ -705,6 +887,10 @@ impl<const N: usize> ControllerLink<N> {
                 self.stats.rejected_samples = self.stats.rejected_samples.wrapping_add(1);
                 self.refused = Some(s.k);
                 self.watchdog.arm(now);
+                None
+            }
+            Ok(Message::Hello(h)) => {
+                self.hello = Some(h.identity);
                 None
             }
             Ok(Message::Sample(s)) if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) => {
@@ -759,6 +945,19 @@ impl<const N: usize> ControllerLink<N> {
         self.stamp(c)
     }
 
+    /// The identity the plant expects, if a hello has arrived since the last call: answer it with
+    /// [`ControllerLink::identity`] (the comparison is the plant's).
+    pub fn take_hello(&mut self) -> Option<u64> {
+        self.hello.take()
+    }
+
+    /// The answer to a hello: `id` numbered (`seq`) as this end's frames are.
+    pub fn identity(&mut self, mut id: IdentityMsg) -> IdentityMsg {
+        id.seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        id
+    }
+
     /// The safe answer to sample `k`, refused (numbered and counted).
     fn refusal(&mut self, k: u32) -> CommandMsg<N> {
         let mut c = CommandMsg::new(k, [0.0; N]);
@@ -795,6 +994,13 @@ impl<const N: usize> PlantLink<N> {
     /// Counters so far (`bad`: commands dropped here).
     pub fn stats(&self) -> LinkStats {
         self.stats
+    }
+
+    /// The hello expecting `identity`, numbered as the samples are.
+    pub fn hello(&mut self, identity: u64) -> Frame {
+        let h = HelloMsg { seq: self.seq, identity };
+        self.seq = self.seq.wrapping_add(1);
+        h.encode::<N>()
     }
 
     /// Numbers a sample (`seq` is overwritten) and encodes it.
@@ -971,6 +1177,47 @@ mod tests {
         assert_eq!(feed(&mut stale, &f, 0), None);
         assert_eq!(feed(&mut stale, &f, 0), None);
         assert_eq!((stale.stats().rejected_samples, stale.stats().bad), (1, 1));
+    }
+
+    #[test]
+    fn hello_and_identity_round_trip_in_the_documented_layout() {
+        let mut plant = PlantLink::<2>::new();
+        let mut ctrl = ControllerLink::<2>::new(5);
+        let id = identity_of(&("rasmc", 0.001f64));
+        assert_ne!(id, identity_of(&("rasmc", 0.002f64)));
+        let f = plant.hello(id);
+        let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
+        let n = corncobs::decode_in_place(&mut raw).unwrap();
+        assert_eq!(n, 20 + 4);
+        assert_eq!(&raw[..4], &[2, b'H', 2, 0]);
+        assert_eq!(&raw[12..20], &id.to_le_bytes());
+        assert!(f.as_bytes().iter().all(|&b| ctrl.push(b, 0).is_none()));
+        assert_eq!(ctrl.stats(), LinkStats::default(), "a hello is neither good nor bad");
+        assert_eq!(ctrl.poll(1000), None, "nor does it arm the watchdog");
+        assert_eq!(ctrl.take_hello(), Some(id));
+        assert_eq!(ctrl.take_hello(), None);
+        let me = IdentityMsg {
+            seq: 0,
+            identity: id,
+            precision: 32,
+            n_diag: 4,
+            period: 0.001,
+            limit: SAMPLE_LIMIT,
+            kind: IdentityMsg::kind_field("rasmc"),
+        };
+        let m = ctrl.identity(me);
+        let f = m.encode::<2>();
+        let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
+        let n = corncobs::decode_in_place(&mut raw).unwrap();
+        assert_eq!(n, 48 + 4);
+        assert_eq!(&raw[..4], &[2, b'I', 2, 4]);
+        assert_eq!(raw[20], 32);
+        assert_eq!(&raw[24..32], &0.001f64.to_le_bytes());
+        assert_eq!(&raw[40..48], b"rasmc\0\0\0");
+        assert_eq!(frames(f.as_bytes()), [Some(Ok(Message::Identity(m)))]);
+        assert_eq!(m.kind_str(), "rasmc");
+        // The next command is numbered after it.
+        assert_eq!(ctrl.reply(0, [0.0; 2], &[], 0, 0).seq, m.seq + 1);
     }
 
     #[test]

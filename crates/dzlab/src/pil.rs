@@ -46,7 +46,8 @@ use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::scenario::AnyController;
 use dzlab_wire::{
-    CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_FRAME, Message, PlantLink, SAMPLE_LIMIT, SampleMsg,
+    CommandMsg, ControllerLink, FrameReader, IdentityMsg, MAX_DIAG, MAX_FRAME, Message, PlantLink, SAMPLE_LIMIT,
+    SampleMsg,
 };
 use std::cell::RefCell;
 use std::io::{self, Read, Write};
@@ -347,8 +348,11 @@ struct Link<T> {
     /// reader of the controller's kind: the bad frames the controller must report.
     sent_reader: FrameReader,
     sent_bad: u32,
-    /// Samples in that stream the controller must refuse (out of [`SAMPLE_LIMIT`]).
+    /// Samples in that stream the controller must refuse (out of `limit`).
     sent_rejected: u32,
+    /// The controller's bound on sample values, as its identity states it ([`SAMPLE_LIMIT`]
+    /// until then).
+    limit: f64,
     /// The next of `faults.poison` to put into a sample.
     poison_next: usize,
     /// Commands received (applied or not) with a non-finite `u`.
@@ -362,6 +366,36 @@ struct Link<T> {
 }
 
 impl<T: Transport> Link<T> {
+    /// The session handshake: sends the hello expecting `identity` (intact: no fault is injected
+    /// into it) and waits for the controller's identity frame (other frames before it are
+    /// skipped).
+    fn handshake(&mut self, identity: u64) -> Result<IdentityMsg, String> {
+        let hello = self.plant.hello(identity);
+        self.io.send(hello.as_bytes()).map_err(|e| format!("session hello: cannot send: {e}"))?;
+        let mut reader = FrameReader::new();
+        let start = Instant::now();
+        loop {
+            while self.pending_at < self.pending_len {
+                let b = self.pending[self.pending_at];
+                self.pending_at += 1;
+                if let Some(Ok(Message::Identity(id))) = reader.push::<N>(b) {
+                    return Ok(id);
+                }
+            }
+            let past_deadline = start.elapsed() > self.timeout;
+            let n = self.io.recv(&mut self.pending).map_err(|e| format!("session hello: {e}"))?;
+            self.pending_at = 0;
+            self.pending_len = n;
+            if n == 0 && past_deadline {
+                return Err(format!(
+                    "no answer to the session hello within {} ms (--timeout-ms): no board, or firmware older than dzlab-wire version {}",
+                    self.timeout.as_millis(),
+                    dzlab_wire::VERSION
+                ));
+            }
+        }
+    }
+
     /// Sends sample `s` (with faults) and waits for the command to apply.
     fn round_trip(&mut self, mut s: SampleMsg<N>) -> Result<(CommandMsg<N>, bool), String> {
         while let Some(p) = self.faults.poison.get(self.poison_next)
@@ -388,7 +422,7 @@ impl<T: Transport> Link<T> {
                 }
                 match self.sent_reader.push::<N>(*b) {
                     Some(Err(_)) => self.sent_bad += 1,
-                    Some(Ok(Message::Sample(m))) if !m.in_range(SAMPLE_LIMIT) => {
+                    Some(Ok(Message::Sample(m))) if !m.in_range(self.limit) => {
                         self.sent_rejected += 1;
                         readable = true;
                         refusable = true;
@@ -492,6 +526,7 @@ impl<T: Transport> WireController<T> {
                 sent_reader: FrameReader::new(),
                 sent_bad: 0,
                 sent_rejected: 0,
+                limit: SAMPLE_LIMIT,
                 poison_next: 0,
                 nonfinite_received: 0,
                 last: None,
@@ -661,6 +696,53 @@ impl<T: Transport> Controller<N> for WireController<T> {
     fn diagnostics(&self, _: &(), out: &mut [f64]) {
         out.copy_from_slice(&self.link.borrow().diag[..out.len()]);
     }
+}
+
+/// The identity of `built`'s controller, as the firmware's `build.rs` computes it from the same
+/// resolved scenario (`dzlab_wire::identity_of` of the controller and the control period), with
+/// its precision, diagnostic channels, period, kind and [`SAMPLE_LIMIT`]: what the board must
+/// answer the hello with (`seq` 0).
+pub fn expected_identity(built: &dzlab_sim::scenario::Built) -> IdentityMsg {
+    let precision = if matches!(built.controller, AnyController::Single(_)) { 32 } else { 64 };
+    IdentityMsg {
+        seq: 0,
+        identity: dzlab_wire::identity_of(&(&built.controller, built.sim.control_period)),
+        precision,
+        n_diag: built.controller.diagnostic_names().len().min(MAX_DIAG) as u8,
+        period: built.sim.control_period,
+        limit: SAMPLE_LIMIT,
+        kind: IdentityMsg::kind_field(built.kind.as_str()),
+    }
+}
+
+/// What differs between the board's identity and the scenario's, in one line, or `None` when
+/// they are the same controller (the limit is the board's to state, not compared).
+pub fn identity_mismatch(board: &IdentityMsg, want: &IdentityMsg) -> Option<String> {
+    let mut diffs = Vec::new();
+    if board.kind != want.kind {
+        diffs.push(format!("controller kind: firmware {}, scenario {}", board.kind_str(), want.kind_str()));
+    }
+    if board.precision != want.precision {
+        diffs.push(format!("controller.precision: firmware f{}, scenario f{}", board.precision, want.precision));
+    }
+    if board.period.to_bits() != want.period.to_bits() {
+        diffs.push(format!("control period: firmware {} s, scenario {} s", board.period, want.period));
+    }
+    if board.n_diag != want.n_diag {
+        diffs.push(format!("diagnostic channels: firmware {}, scenario {}", board.n_diag, want.n_diag));
+    }
+    if diffs.is_empty() && board.identity != want.identity {
+        diffs.push(format!(
+            "a controller parameter (same kind, precision and period; identity: firmware {:#018x}, scenario {:#018x}; the board sends only the hash)",
+            board.identity, want.identity
+        ));
+    }
+    (!diffs.is_empty()).then(|| {
+        format!(
+            "the board runs another controller than the scenario's, refused before the first sample: {} (rebuild the firmware from this scenario)",
+            diffs.join("; ")
+        )
+    })
 }
 
 /// The resolved 2-link scenario of `path` with `set`, as `dzlab run` loads it.
@@ -845,9 +927,13 @@ pub struct PilRun {
     pub error: Option<String>,
     /// The faults injected.
     pub faults: Faults,
+    /// The board's answer to the session hello.
+    pub board: IdentityMsg,
 }
 
-/// Runs `built` with its controller at the other end of `io`.
+/// Runs `built` with its controller at the other end of `io`, after the session handshake: an
+/// error (one line) when the board does not answer it or runs another controller
+/// ([`identity_mismatch`]), before any sample is sent.
 pub fn run_over<T: Transport>(
     sc: Scenario,
     built: &dzlab_sim::scenario::Built,
@@ -855,9 +941,14 @@ pub fn run_over<T: Transport>(
     policy: SafePolicy,
     timeout: Duration,
     faults: Faults,
-) -> PilRun {
+) -> Result<PilRun, String> {
     let (names, preview) = names_and_preview(&built.controller);
     let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods);
+    let board = wire.link.borrow_mut().handshake(expected_identity(built).identity)?;
+    if let Some(diff) = identity_mismatch(&board, &expected_identity(built)) {
+        return Err(diff);
+    }
+    wire.link.borrow_mut().limit = board.limit;
     let output =
         dzlab_sim::simulator::simulate(&built.sim, &built.plant, &built.actuators, &wire, &built.reference, built.x0);
     let metrics = RunMetrics::compute(
@@ -868,13 +959,14 @@ pub fn run_over<T: Transport>(
         built.actuators.len(),
         &built.metrics,
     );
-    PilRun {
+    Ok(PilRun {
         records: wire.records(),
         summary: wire.summary(),
         error: wire.error(),
         faults,
+        board,
         finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
-    }
+    })
 }
 
 /// Cost statistics over the answered samples, in board ticks.
@@ -925,6 +1017,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
             run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults.clone())
         }
     };
+    let run = run.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     write_run(out, &run.finished)?;
     let pil_json = write_cost(out, &run, &opts.target)?;
     if opts.plots {
@@ -1023,6 +1116,14 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "faulted_samples": s.faulted_samples,
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
+        "board_identity": {
+            "identity": format!("{:#018x}", run.board.identity),
+            "kind": run.board.kind_str(),
+            "precision": format!("f{}", run.board.precision),
+            "period_s": run.board.period,
+            "diagnostic_channels": run.board.n_diag,
+            "sample_limit": run.board.limit,
+        },
     });
     crate::stream::write_atomic(out.join("pil.json"), serde_json::to_string_pretty(&json)? + "\n")?;
     Ok(json)
@@ -1039,11 +1140,12 @@ pub fn serve_udp(
     idle_exit: Option<Duration>,
     stop: &dyn Fn() -> bool,
 ) -> Result<dzlab_wire::LinkStats> {
-    serve_with(&built.controller, socket, deadline, idle_exit, stop)
+    serve_with(&built.controller, expected_identity(built), socket, deadline, idle_exit, stop)
 }
 
 fn serve_with<C: Controller<N>>(
     ctrl: &C,
+    identity: IdentityMsg,
     socket: &UdpSocket,
     deadline: Duration,
     idle_exit: Option<Duration>,
@@ -1082,9 +1184,12 @@ fn serve_with<C: Controller<N>>(
         for &b in &buf[..n] {
             let t = now();
             let Some(s) = link.push(b, t) else {
-                // The answer to a sample just refused (out of range), at once.
+                // The answer to a sample just refused (out of range), at once; the session hello.
                 if let Some(c) = link.poll(t) {
                     socket.send_to(c.encode().as_bytes(), from)?;
+                }
+                if link.take_hello().is_some() {
+                    socket.send_to(link.identity(identity).encode::<N>().as_bytes(), from)?;
                 }
                 continue;
             };
@@ -1150,7 +1255,8 @@ mod tests {
                 SafePolicy::Apply,
                 Duration::from_secs(10),
                 faults,
-            );
+            )
+            .unwrap();
             stop.store(true, Ordering::Relaxed);
             (run, server.join().unwrap(), local)
         })
@@ -1222,6 +1328,8 @@ mod tests {
         /// Every n-th sample (at `k % n == 1`) the board first sends two stray commands: a good
         /// frame answering another sample, and a corrupted one.
         stray_every: Option<u32>,
+        /// What it answers the hello with.
+        identity: IdentityMsg,
         out: Vec<u8>,
     }
 
@@ -1243,9 +1351,14 @@ mod tests {
             for &b in bytes {
                 self.now += 1;
                 let Some(s) = self.link.push(b, self.now) else {
-                    // As the firmware: poll before the next byte (a refused sample's answer).
+                    // As the firmware: poll before the next byte (a refused sample's answer), and
+                    // answer the session hello.
                     if let Some(c) = self.link.poll(self.now) {
                         self.out.extend_from_slice(c.encode().as_bytes());
+                    }
+                    if self.link.take_hello().is_some() {
+                        let id = self.link.identity(self.identity);
+                        self.out.extend_from_slice(id.encode::<N>().as_bytes());
                     }
                     continue;
                 };
@@ -1297,9 +1410,10 @@ mod tests {
             deadline: 125_000,
             trips_before,
             stray_every,
+            identity: expected_identity(&built),
             out: Vec::new(),
         };
-        let run = run_over(sc, &built, board, SafePolicy::Virtual, Duration::from_secs(10), faults);
+        let run = run_over(sc, &built, board, SafePolicy::Virtual, Duration::from_secs(10), faults).unwrap();
         (run, local)
     }
 
@@ -1390,6 +1504,38 @@ mod tests {
         // Samples 1, 51, ..., 251 of 0 ..= 300: six of each stray.
         assert_eq!((s.stale_answers, s.host_bad_frames, s.dropped_commands()), (6, 6, 12), "{s:?}");
         assert_eq!((s.safe_applied, s.safe_ignored), (0, 0));
+    }
+
+    #[test]
+    fn the_identity_check_names_what_differs() {
+        let (_, rasmc) = scenario(0.1);
+        let want = expected_identity(&rasmc);
+        assert_eq!(identity_mismatch(&want, &want), None);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ffsgr_rasmc.toml");
+        let other = |set: &str| expected_identity(&load(&path, &["duration=0.1".into(), set.into()]).unwrap().1);
+        let kg = other("controller.sliding.kg=[35.0, 30.0]");
+        assert!(identity_mismatch(&kg, &want).unwrap().contains(": a controller parameter (same kind"));
+        let f32 = other(r#"controller.precision="f32""#);
+        assert!(identity_mismatch(&f32, &want).unwrap().contains("controller.precision: firmware f32, scenario f64"));
+        assert_eq!(other("duration=0.2").identity, want.identity, "the run's length is not the controller's");
+        let pd_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ffsgr_pd.toml");
+        let pd = expected_identity(&load(&pd_path, &[]).unwrap().1);
+        let msg = identity_mismatch(&pd, &want).unwrap();
+        assert!(msg.contains("controller kind: firmware pd, scenario rasmc"), "{msg}");
+        // A board that never answers the hello is an error naming it, not a hang.
+        let (sc, built) = scenario(0.01);
+        struct Mute;
+        impl Transport for Mute {
+            fn send(&mut self, _: &[u8]) -> io::Result<()> {
+                Ok(())
+            }
+            fn recv(&mut self, _: &mut [u8]) -> io::Result<usize> {
+                std::thread::sleep(Duration::from_millis(1));
+                Ok(0)
+            }
+        }
+        let e = run_over(sc, &built, Mute, SafePolicy::Virtual, Duration::from_millis(20), Faults::default()).err();
+        assert!(e.unwrap().starts_with("no answer to the session hello within 20 ms"));
     }
 
     #[test]

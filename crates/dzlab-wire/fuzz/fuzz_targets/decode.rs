@@ -12,12 +12,18 @@ fn check<const N: usize>(data: &[u8]) {
             let frame = match &m {
                 Message::Sample(s) => s.encode(),
                 Message::Command(c) => c.encode(),
+                Message::Hello(h) => h.encode::<N>(),
+                Message::Identity(i) => i.encode::<N>(),
             };
             let mut again = FrameReader::new();
             let back = frame.as_bytes().iter().filter_map(|&b| again.push::<N>(b)).next();
             let same = match (&m, back) {
                 (Message::Sample(a), Some(Ok(Message::Sample(b)))) => a.encode().as_bytes() == b.encode().as_bytes(),
                 (Message::Command(a), Some(Ok(Message::Command(b)))) => a.encode().as_bytes() == b.encode().as_bytes(),
+                (Message::Hello(a), Some(Ok(Message::Hello(b)))) => a == &b,
+                (Message::Identity(a), Some(Ok(Message::Identity(b)))) => {
+                    a.encode::<N>().as_bytes() == b.encode::<N>().as_bytes()
+                }
                 _ => false,
             };
             assert!(same, "{m:?} does not round-trip");

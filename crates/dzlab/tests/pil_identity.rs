@@ -1,0 +1,85 @@
+//! The session handshake's identity check (issue 26), under QEMU: a firmware built from a scenario
+//! that differs from the host's in one parameter (`controller.sliding.kg = [35, 30]` against
+//! `[30, 30]`) is refused before the first sample, exit 2, one line saying what differs; a
+//! firmware built in f64 against an f32 scenario likewise, naming `controller.precision`. The
+//! firmware built from the very scenario runs (the handshake passes).
+//!
+//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (CI's PIL section has both and
+//! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+const DURATION: &str = "duration=0.05";
+const KG: &str = "controller.sliding.kg=[35.0, 30.0]";
+
+/// Why the test cannot run here, if it cannot.
+fn missing_tools() -> Option<String> {
+    let qemu = Command::new("qemu-system-arm").arg("--version").stdout(Stdio::null()).stderr(Stdio::null()).status();
+    if !qemu.is_ok_and(|s| s.success()) {
+        return Some("qemu-system-arm is not installed (apt-get install qemu-system-arm)".into());
+    }
+    let sysroot =
+        Command::new("rustc").args(["--print", "sysroot"]).current_dir(Path::new(ROOT).join("firmware")).output();
+    let Ok(out) = sysroot else { return Some("rustc not found".into()) };
+    let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib/rustlib/thumbv7em-none-eabihf");
+    if !lib.is_dir() {
+        return Some(
+            "the thumbv7em-none-eabihf target is not installed (rustup target add thumbv7em-none-eabihf)".into(),
+        );
+    }
+    None
+}
+
+fn pil(out: &Path, set: &[&str], firmware: Option<&Path>) -> Output {
+    let mut c = Command::new(BIN);
+    c.args(["pil", "scenarios/ffsgr_rasmc.toml", "--no-plots", "--out"]).arg(out);
+    for s in set {
+        c.args(["--set", s]);
+    }
+    if let Some(f) = firmware {
+        c.arg("--firmware").arg(f);
+    }
+    c.current_dir(ROOT).stdin(Stdio::null()).output().expect("run dzlab pil")
+}
+
+#[test]
+fn a_firmware_of_another_controller_is_refused_before_the_first_sample() {
+    if let Some(why) = missing_tools() {
+        assert!(std::env::var_os("DZLAB_PIL_REQUIRED").is_none(), "DZLAB_PIL_REQUIRED is set but {why}");
+        println!("skipped: {why}");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("dzlab-pil-identity-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // The firmware of kg = [35, 30], built by dzlab pil from that scenario: the handshake passes.
+    let out = pil(&dir.join("kg35"), &[DURATION, KG], None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json = std::fs::read_to_string(dir.join("kg35/pil.json")).unwrap();
+    assert!(json.contains("\"board_identity\""), "{json}");
+    let elf = dir.join("kg35.elf");
+    std::fs::copy(Path::new(ROOT).join("firmware/target/thumbv7em-none-eabihf/release/dzlab-firmware"), &elf).unwrap();
+    // Against the scenario's kg = [30, 30]: refused, exit 2, no sample run.
+    for (label, set, says) in [
+        ("kg = [30, 30]", vec![DURATION], "refused before the first sample: a controller parameter"),
+        (
+            "f32 scenario",
+            vec![DURATION, KG, r#"controller.precision="f32""#],
+            "refused before the first sample: controller.precision: firmware f64, scenario f32",
+        ),
+    ] {
+        let o = dir.join(label.replace([' ', '[', ']', ',', '='], "_"));
+        let out = pil(&o, &set, Some(&elf));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{label}: {err}");
+        let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(lines.len(), 1, "{label}: one line: {err}");
+        assert!(lines[0].contains(says), "{label}: {err}");
+        assert!(!o.join("trace.csv").exists(), "{label}: a sample ran");
+        println!("{label}: {}", lines[0]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

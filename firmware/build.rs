@@ -21,7 +21,8 @@
 //! **Identity.** `controller.rs` also gets `IDENTITY`, `dzlab_wire::identity_of` of the resolved
 //! controller and its control period (the value `dzlab pil` computes from the scenario it runs),
 //! `PERIOD_S` and `KIND`: the board's answer to the session hello (`dzlab-wire`, "Session
-//! handshake").
+//! handshake"). It also gets `SCENARIO_TOML`, the resolved scenario between markers (kept in
+//! flash, ≈ 2 KB), from which `dzlab pil --firmware ELF` names a differing parameter.
 //!
 //! **Precision.** Without features the board runs the core in `f64` (`dzlab-core`, software
 //! floating point on the M4F); with `--features f32` it runs the core's single-precision build
@@ -136,6 +137,17 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
         });
     }
     let built = scenario.build(path)?;
+    // The resolved scenario, kept in flash between markers: `dzlab pil --firmware ELF` reads it
+    // back from the ELF to name the parameter that differs when the identities do.
+    let mut text = b"DZLAB-SCENARIO-TOML<<".to_vec();
+    text.extend_from_slice(scenario.to_toml().as_bytes());
+    text.extend_from_slice(b">>DZLAB-SCENARIO-TOML");
+    let bytes: Vec<String> = text.iter().map(|b| b.to_string()).collect();
+    let embedded = format!(
+        "\n/// The resolved scenario of this build (TOML between markers), kept for `dzlab pil`.\n#[used]\n#[allow(dead_code)]\npub static SCENARIO_TOML: [u8; {}] = [{}];\n",
+        text.len(),
+        bytes.join(",")
+    );
     let identity = format!(
         "\n/// `dzlab_wire::identity_of(&(&controller, control_period))` of the resolved controller.\npub const IDENTITY: u64 = {:#x};\n/// The scenario's control period [s].\npub const PERIOD_S: f64 = {:?};\n/// The controller kind.\npub const KIND: &str = {:?};\n",
         dzlab_wire::identity_of(&(&built.controller, built.sim.control_period)),
@@ -165,7 +177,7 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
         Precision::F64 => emit!(double),
         Precision::F32 => emit!(single),
     };
-    Ok(code + &identity)
+    Ok(code + &identity + &embedded)
 }
 
 /// Why the build stops.

@@ -745,6 +745,41 @@ pub fn identity_mismatch(board: &IdentityMsg, want: &IdentityMsg) -> Option<Stri
     })
 }
 
+/// The resolved scenario a firmware ELF was built from (`build.rs` keeps it in flash between
+/// markers), if the file holds one.
+fn embedded_scenario(elf: &[u8]) -> Option<String> {
+    const BEGIN: &[u8] = b"DZLAB-SCENARIO-TOML<<";
+    const END: &[u8] = b">>DZLAB-SCENARIO-TOML";
+    let at = elf.windows(BEGIN.len()).position(|w| w == BEGIN)? + BEGIN.len();
+    let len = elf[at..].windows(END.len()).position(|w| w == END)?;
+    String::from_utf8(elf[at..at + len].to_vec()).ok()
+}
+
+/// The leaves under `[controller]` that differ between two resolved scenarios (TOML), as
+/// `controller.sliding.kg: firmware [35.0, 30.0], scenario [30.0, 30.0]`.
+fn controller_differences(firmware: &str, scenario: &str) -> Vec<String> {
+    fn walk(path: &str, a: Option<&toml::Value>, b: Option<&toml::Value>, out: &mut Vec<String>) {
+        match (a, b) {
+            (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+                for k in keys {
+                    walk(&format!("{path}.{k}"), x.get(k), y.get(k), out);
+                }
+            }
+            (x, y) if x != y => {
+                let show = |v: Option<&toml::Value>| v.map_or("(absent)".to_string(), |v| v.to_string());
+                out.push(format!("{path}: firmware {}, scenario {}", show(x), show(y)));
+            }
+            _ => {}
+        }
+    }
+    let parse = |t: &str| toml::from_str::<toml::Value>(t).ok();
+    let (Some(a), Some(b)) = (parse(firmware), parse(scenario)) else { return Vec::new() };
+    let mut out = Vec::new();
+    walk("controller", a.get("controller"), b.get("controller"), &mut out);
+    out
+}
+
 /// The resolved 2-link scenario of `path` with `set`, as `dzlab run` loads it.
 fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::Built)> {
     let file = path.display().to_string();
@@ -995,7 +1030,8 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     let od = crate::stream::OutDir::begin(out)?;
     let since = crate::html::start(out)?;
     let resolved = out.join("scenario.resolved.toml");
-    crate::stream::write_atomic(&resolved, sc.to_toml())?;
+    let sc_text = sc.to_toml();
+    crate::stream::write_atomic(&resolved, &sc_text)?;
     let run = match &opts.target {
         Target::Qemu { firmware, qemu } => {
             let elf = match firmware {
@@ -1017,7 +1053,19 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
             run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults.clone())
         }
     };
-    let run = run.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let run = run.map_err(|e| {
+        // A refused prebuilt firmware: name the parameters that differ, from the scenario it holds.
+        let named = match &opts.target {
+            Target::Qemu { firmware: Some(f), .. } if e.contains("refused before the first sample") => std::fs::read(f)
+                .ok()
+                .and_then(|elf| embedded_scenario(&elf))
+                .map(|fw| controller_differences(&fw, &sc_text))
+                .filter(|d| !d.is_empty())
+                .map(|d| format!("; the ELF was built from: {}", d.join("; "))),
+            _ => None,
+        };
+        anyhow::anyhow!("{}: {e}{}", path.display(), named.unwrap_or_default())
+    })?;
     write_run(out, &run.finished)?;
     let pil_json = write_cost(out, &run, &opts.target)?;
     if opts.plots {

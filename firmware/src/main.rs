@@ -14,7 +14,14 @@
 //! answers with a command frame holding `u`, the diagnostics, its link counters and the cost of the
 //! step in SysTick ticks (core clock). Bad frames are dropped and counted; when no good sample has
 //! arrived for [`WATCHDOG_PERIODS`] control periods the board sends the safe command (`u = 0`),
-//! counted, and again every further deadline (the controller state is left as it was). Everything
+//! counted, and again every further deadline (the controller state is left as it was). A sample
+//! whose frame is good but holds a NaN, `±inf` or a value beyond [`SAMPLE_LIMIT`] is refused
+//! (`dzlab-wire`'s "Safe inputs"): never fed to the controller, counted in every later command,
+//! answered at once by the safe command (`u = 0`) for its `k`, the controller state held; a
+//! non-finite `u` from the controller is held the same way, so no non-finite command leaves the
+//! board. Before the first sample the host's hello is answered with this build's identity
+//! (`build.rs`: the hash of the resolved controller, its precision, period and kind), so a board
+//! flashed from another scenario is refused before it runs. Everything
 //! is the core and the wire crate, unchanged; nothing allocates (the core is built without
 //! `alloc`).
 //!
@@ -45,7 +52,7 @@ use dz::{Real, Vector};
 use dzlab_core as dz;
 #[cfg(feature = "f32")]
 use dzlab_core_f32 as dz;
-use dzlab_wire::{ControllerLink, MAX_DIAG, SampleMsg};
+use dzlab_wire::{ControllerLink, IdentityMsg, MAX_DIAG, SampleMsg};
 use panic_halt as _;
 
 mod generated {
@@ -58,7 +65,7 @@ mod generated {
     use dz::{ParamError, Real, Vector};
     include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }
-use generated::{PERIOD, controller};
+use generated::{IDENTITY, KIND, PERIOD, PERIOD_S, controller};
 
 /// Joints of the generated controller.
 const N: usize = 2;
@@ -66,6 +73,11 @@ const N: usize = 2;
 /// The watchdog's deadline in control periods: this long without a good sample and the board
 /// sends the safe command.
 pub const WATCHDOG_PERIODS: f64 = 5.0;
+
+/// Bound on every value of a sample, SI units (rad, rad/s, rad/s², s): a sample holding a value
+/// with `|x| >` this, or a non-finite one, is refused. `dzlab-wire`'s default, the one `dzlab pil`
+/// checks its stream against.
+pub const SAMPLE_LIMIT: f64 = dzlab_wire::SAMPLE_LIMIT;
 
 #[cfg(feature = "mps2-an386")]
 mod board {
@@ -219,15 +231,31 @@ fn main() -> ! {
     let mut diag = [0.0 as Real; N * MAX_DIAG];
     let mut diag_wire = [0.0f64; N * MAX_DIAG];
     let deadline = (WATCHDOG_PERIODS * wide(PERIOD) * board::CLOCK_HZ) as u64;
-    let mut link = ControllerLink::<N>::new(deadline);
+    let mut link = ControllerLink::<N>::with_limit(deadline, SAMPLE_LIMIT);
     loop {
         let now = clock.now();
+        // The answer to a sample just refused, or the watchdog's safe command.
         if let Some(safe) = link.poll(now) {
             serial.write(safe.encode().as_bytes());
             continue;
         }
         let Some(byte) = serial.read() else { continue };
-        let Some(s) = link.push(byte, now) else { continue };
+        let Some(s) = link.push(byte, now) else {
+            // The session hello: answer with what this build runs (the host compares).
+            if link.take_hello().is_some() {
+                let id = link.identity(IdentityMsg {
+                    seq: 0,
+                    identity: IDENTITY,
+                    precision: (8 * core::mem::size_of::<Real>()) as u8,
+                    n_diag: channels as u8,
+                    period: PERIOD_S,
+                    limit: SAMPLE_LIMIT,
+                    kind: IdentityMsg::kind_field(KIND),
+                });
+                serial.write(id.encode::<N>().as_bytes());
+            }
+            continue;
+        };
         let y = sample(&s);
         let t0 = clock.now();
         let u = ctrl.command(&mut state, &y);

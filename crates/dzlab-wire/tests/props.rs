@@ -2,7 +2,8 @@
 //! is never accepted, and no byte stream makes the reader panic.
 
 use dzlab_wire::{
-    CommandMsg, ControllerLink, FrameReader, MAX_DIAG, MAX_JOINTS, Message, PlantLink, SampleMsg, WireError,
+    CommandMsg, ControllerLink, FrameReader, HelloMsg, IdentityMsg, MAX_DIAG, MAX_JOINTS, Message, PlantLink,
+    SampleMsg, WireError,
 };
 use proptest::prelude::*;
 
@@ -40,19 +41,23 @@ fn sample<const N: usize>() -> impl Strategy<Value = SampleMsg<N>> {
 }
 
 fn command<const N: usize>() -> impl Strategy<Value = CommandMsg<N>> {
-    (any::<[u32; 6]>(), any::<bool>(), arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG))
-        .prop_map(|(w, safe, u, d, diag)| {
+    (any::<[u32; 8]>(), 0u8..3, arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG)).prop_map(
+        |(w, status, u, d, diag)| {
             let mut c = CommandMsg::new(w[1], u);
             c.seq = w[0];
             c.bad_frames = w[2];
             c.watchdog_trips = w[3];
             c.cost_command = w[4];
             c.cost_step = w[5];
-            c.status.0 = safe as u8;
+            c.rejected_samples = w[6];
+            c.held_commands = w[7];
+            // none, safe (watchdog), safe and refused
+            c.status.0 = [0, 1, 3][status as usize];
             c.n_diag = d as u8;
             c.diag[..N * d].copy_from_slice(&diag[..N * d]);
             c
-        })
+        },
+    )
 }
 
 /// Every frame the reader completes from `bytes`.
@@ -85,6 +90,8 @@ fn same_command<const N: usize>(a: &CommandMsg<N>, b: &CommandMsg<N>) -> bool {
             c.watchdog_trips,
             c.cost_command,
             c.cost_step,
+            c.rejected_samples,
+            c.held_commands,
             c.n_diag as u32,
         ]
         .into_iter()
@@ -123,6 +130,21 @@ proptest! {
         }
         match read::<MAX_JOINTS>(c7.encode().as_bytes()).as_slice() {
             [Ok(Message::Command(d))] => prop_assert!(same_command(d, &c7)),
+            other => prop_assert!(false, "{other:?}"),
+        }
+    }
+
+    /// The handshake's two messages round-trip bit for bit (the floats by their bits).
+    #[test]
+    fn hello_and_identity_round_trip(seq in any::<u32>(), id in any::<u64>(), wide in any::<bool>(), d in 0..=MAX_DIAG as u8, period in f64_bits(), limit in f64_bits(), kind in any::<[u8; 8]>()) {
+        let h = HelloMsg { seq, identity: id };
+        prop_assert_eq!(read::<2>(h.encode::<2>().as_bytes()), vec![Ok(Message::Hello(h))]);
+        let i = IdentityMsg { seq, identity: id, precision: if wide { 64 } else { 32 }, n_diag: d, period, limit, kind };
+        match read::<MAX_JOINTS>(i.encode::<MAX_JOINTS>().as_bytes()).as_slice() {
+            [Ok(Message::Identity(b))] => {
+                prop_assert_eq!((b.seq, b.identity, b.precision, b.n_diag, b.kind), (i.seq, i.identity, i.precision, i.n_diag, i.kind));
+                prop_assert_eq!((b.period.to_bits(), b.limit.to_bits()), (period.to_bits(), limit.to_bits()));
+            }
             other => prop_assert!(false, "{other:?}"),
         }
     }

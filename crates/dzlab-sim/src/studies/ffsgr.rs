@@ -11,7 +11,7 @@
 
 use super::{Claim, ScenarioText, StudyInputs, close};
 use crate::metrics::RunMetrics;
-use crate::scenario::{ControllerSpec, DeadZoneSpec, DisturbanceSpec, JOINTS, Scenario, ScenarioError};
+use crate::scenario::{ControllerSpec, DeadZoneSpec, DisturbanceSpec, JOINTS, PdController, Scenario, ScenarioError};
 use crate::simulator::RunOutput;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -160,10 +160,10 @@ fn shown(x: f64) -> f64 {
 /// compensation`, or `pure PD k_p = …, k_d = …, no gravity compensation`.
 pub fn pd_label(s: &Scenario) -> String {
     match &s.controller {
-        ControllerSpec::Pd { pd, .. } if pd.gravity_compensation => {
+        ControllerSpec::Pd(PdController { pd, .. }) if pd.gravity_compensation => {
             format!("PD k_p = {}, k_d = {} with gravity compensation", per_joint(&pd.kp), per_joint(&pd.kd))
         }
-        ControllerSpec::Pd { pd, .. } => {
+        ControllerSpec::Pd(PdController { pd, .. }) => {
             format!("pure PD k_p = {}, k_d = {}, no gravity compensation", per_joint(&pd.kp), per_joint(&pd.kd))
         }
         other => format!("controller.kind = {:?} (not PD)", other.kind()),
@@ -222,7 +222,7 @@ fn smc_why(s: &Scenario, default: bool) -> String {
 /// The `why` of the file's own PD reading under the resolved PD and SMC scenarios: whether its
 /// gains are the linear part `K_g s` of the sliding-mode law (31), `k_p = c K_g`, `k_d = K_g`.
 fn pd_why(pd: &Scenario, smc: &Scenario) -> String {
-    let (ControllerSpec::Pd { pd: g, .. }, Some(sl)) = (&pd.controller, smc.controller.sliding()) else {
+    let (ControllerSpec::Pd(PdController { pd: g, .. }), Some(sl)) = (&pd.controller, smc.controller.sliding()) else {
         return "the scenario as run (no sliding-mode law to compare its gains with)".into();
     };
     let ckg: Vec<f64> = sl.c.iter().zip(&sl.kg).map(|(c, k)| c * k).collect();

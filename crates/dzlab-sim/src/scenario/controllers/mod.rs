@@ -2,11 +2,11 @@
 //!
 //! A controller kind is one file here: its `[controller]` table as a struct (serde, its JSON
 //! Schema from the doc comments) and its [`ControllerKindSpec`] impl, which names the core law it
-//! builds and builds it from the validated table. The list in [`controller_kinds!`] (below) is the
+//! builds and builds it from the validated table. The list in `controller_kinds!` (below) is the
 //! only other place a kind is named: from it come the file format's [`ControllerSpec`] (with the
-//! externally tagged mirror [`super::tagged`] reads it through), [`ControllerKind`], the runtime
+//! externally tagged mirror `scenario/tagged.rs` reads it through), [`ControllerKind`], the runtime
 //! [`AnyController`] / [`AnyState`] and their [`Controller`] dispatch, and
-//! [`ControllerSpec::build`]. So adding a kind touches its own file and this one (a `mod` line and
+//! `ControllerSpec::build`. So adding a kind touches its own file and this one (a `mod` line and
 //! a registry line); the law itself lives in the core (`dzlab_core::control`) when it runs on the
 //! board, or in the kind's file when it is simulator-only (the toy [`saturated_p`] is; see
 //! `CONTRIBUTING.md`).
@@ -231,7 +231,7 @@ macro_rules! controller_enums {
 
         /// One controller of any kind as one [`Controller`]: what PIL, the Python binding and a
         /// user's loop take when the kind is known only at run time. The engine itself
-        /// monomorphises each kind ([`each_controller!`], the same variants) so its per-step calls
+        /// monomorphises each kind (`each_controller!`, the same variants) so its per-step calls
         /// inline.
         impl<const N: usize, M: Manipulator<N>> Controller<N> for AnyController<N, M> {
             type State = AnyState<N>;
@@ -286,7 +286,7 @@ macro_rules! controller_enums {
     };
 }
 
-/// The match arms of [`each_controller!`] from the registry.
+/// The match arms of `each_controller!` from the registry.
 macro_rules! each_controller_match {
     (($c:expr, $k:ident, $e:expr) $($(#[$doc:meta])* $V:ident $name:literal $S:ident,)*) => {
         match $c {

@@ -119,7 +119,13 @@ def test_a_scheduler_without_dzlab_and_a_worker_without_dzlab(tmp_path: Path) ->
             # Now only a worker without dzlab.
             good = set(client.scheduler_info()["workers"])
             client.retire_workers(list(good), close_workers=True)
-            procs[1].wait(timeout=60)
+            try:
+                procs[1].wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                # A retired worker without a nanny does not always exit on a loaded machine (seen
+                # once in CI): what follows needs it gone, not its own exit, so stop it.
+                procs[1].terminate()
+                procs[1].wait(timeout=20)
             procs.append(dask_cli("worker", worker, tmp_path, dzlab_ok=False))
             client.wait_for_workers(1, timeout=60)
             [bad] = set(client.scheduler_info()["workers"]) - good

@@ -36,6 +36,10 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/servo/fit/xl330_m6.toml", include_str!("../../../scenarios/servo/fit/xl330_m6.toml")),
     ("scenarios/servo/fit/xl330_m6_vi.toml", include_str!("../../../scenarios/servo/fit/xl330_m6_vi.toml")),
     ("scenarios/servo/fit/xl330_m6_vi_gd.toml", include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd.toml")),
+    (
+        "scenarios/servo/fit/xl330_m6_vi_gd_off.toml",
+        include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_off.toml"),
+    ),
     ("scenarios/servo/fitted/xl330_m1.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m1.fit.json")),
     ("scenarios/servo/fitted/xl330_m1.toml", include_str!("../../../scenarios/servo/fitted/xl330_m1.toml")),
     ("scenarios/servo/fitted/xl330_m6.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6.fit.json")),

@@ -15,7 +15,8 @@
 //!
 //! Further options, all off in BAM's model (and then the same bits as without them): a winding
 //! current limit ([`ServoModel::current_limit`], [`DcMotor::torque_current_limited`]), a factor on
-//! the gravity torque ([`ServoModel::gravity_scale`]), a lead of the angle the firmware sees
+//! the gravity torque ([`ServoModel::gravity_scale`]), a friction budget of its own while the bridge is
+//! open ([`ServoModel::friction_off`]), a lead of the angle the firmware sees
 //! ([`ServoModel::position_lead`], [`ServoFirmware::seen_position`]), a delay of the goal
 //! ([`ServoModel::goal_delay`]: the goal at `t_k − τ_g`, linearly interpolated between grid
 //! samples, the first sample's before the start), sub-steps ([`ServoModel::substeps`]: the grid
@@ -62,6 +63,9 @@ pub struct ServoModel {
     pub max_duty: f64,
     /// Friction budget (M1 or M6).
     pub friction: FrictionBudgetModel,
+    /// Friction budget while the bridge is open (`torque_enable = false`: the gearbox backdriven
+    /// by the load alone); `None`: [`ServoModel::friction`] in both states (BAM's model).
+    pub friction_off: Option<FrictionBudgetModel>,
     /// Bench angle offset `q₀` \[rad\] added to `q` in the gravity torque (BAM's `q_offset`).
     pub q_offset: f64,
     /// The supply the firmware's duty multiplies.
@@ -96,6 +100,7 @@ impl ServoModel {
             friction: FrictionBudgetModel::CoulombViscous(
                 CoulombViscousBudget::new(0.01283272036582759, 0.003661672282824312).expect("BAM M1"),
             ),
+            friction_off: None,
             q_offset: 0.030871000250528358,
             supply: Supply::Nominal,
             gravity_scale: 1.0,
@@ -115,6 +120,7 @@ impl ServoModel {
             error_gain: ServoFirmware::XL330_ERROR_GAIN,
             max_duty: 1.0,
             friction: FrictionBudgetModel::StribeckLoad(StribeckLoadBudget::XL330_BAM_M6),
+            friction_off: None,
             q_offset: 0.0271132870444849,
             supply: Supply::Nominal,
             gravity_scale: 1.0,
@@ -138,7 +144,8 @@ impl ServoModel {
     /// One step of the servo on `bench` from `(q, q̇)` \[rad, rad/s\] over `dt` \[s\] with the
     /// winding voltage `u` \[V\] (`None`: bridge open), `inertia` = [`ServoModel::inertia`]:
     /// gravity `τ_e = −m g l sin(q + q₀) · gravity_scale`, the motor's `τ_m` (current-limited if
-    /// the model says so), the friction budget and the stiction step, then BAM's semi-implicit
+    /// the model says so), the friction budget (the off-state one while the bridge is open, if
+    /// the model has one) and the stiction step, then BAM's semi-implicit
     /// step (module docs). The one servo step: [`replay`] and the compensation study's plant
     /// ([`crate::servo_plant::ServoPlant`]) both take it. Returns `(q', q̇')`.
     #[inline]
@@ -164,7 +171,11 @@ impl ServoModel {
             Some(u) if self.current_limit.is_finite() => motor.torque_current_limited(u, dq, self.current_limit),
             u => motor.torque_or_off(u, dq),
         };
-        let budget = self.friction.budget(tau_m, tau_e, dq);
+        let friction = match (u, &self.friction_off) {
+            (None, Some(off)) => off,
+            _ => &self.friction,
+        };
+        let budget = friction.budget(tau_m, tau_e, dq);
         let tau = tau_m + tau_e;
         let tau_f = stiction_step(inertia, dt, dq, tau, budget);
         semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT)

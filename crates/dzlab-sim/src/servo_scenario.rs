@@ -13,6 +13,8 @@
 //!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured),
 //!              # position_lead [s] (default 0), goal_delay [s] (default 0)
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
+//! [friction_off] # optional, as [friction]: the budget while torque_enable = false (default:
+//!              # [friction] in both states, BAM's)
 //! [bench]      # q_offset [rad] (BAM's), dt [s] (grid step, default 0.005),
 //!              # gravity_scale (factor on the log's m g l, default 1),
 //!              # substeps (integration steps per grid step, default 1: BAM's)
@@ -57,6 +59,11 @@ pub struct ServoScenario {
     pub firmware: FirmwareSpec,
     /// Its friction budget.
     pub friction: FrictionSpec,
+    /// Its friction budget while the motor is off (`torque_enable = false`: the bridge open, the
+    /// gearbox backdriven by the load alone), any kind of `[friction]`. Absent: `[friction]` in
+    /// both states (BAM's model). Not BAM's: a named option (docs/guide/identification.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_off: Option<FrictionSpec>,
     /// The bench. Absent: every key's default.
     #[serde(default)]
     pub bench: BenchSpec,
@@ -213,11 +220,36 @@ const M6_PARAMETERS: [(&str, Domain); 11] = [
     ("friction.friction_viscous", Domain::NonNegative),
 ];
 
+/// The fittable parameters of `[friction_off] kind = "m1"`.
+const M1_OFF_PARAMETERS: [(&str, Domain); 2] =
+    [("friction_off.friction_base", Domain::NonNegative), ("friction_off.friction_viscous", Domain::NonNegative)];
+
+/// The fittable parameters of `[friction_off] kind = "m6"`.
+const M6_OFF_PARAMETERS: [(&str, Domain); 11] = [
+    ("friction_off.friction_base", Domain::NonNegative),
+    ("friction_off.friction_stribeck", Domain::NonNegative),
+    ("friction_off.load_friction_motor", Domain::NonNegative),
+    ("friction_off.load_friction_external", Domain::NonNegative),
+    ("friction_off.load_friction_motor_stribeck", Domain::NonNegative),
+    ("friction_off.load_friction_external_stribeck", Domain::NonNegative),
+    ("friction_off.load_friction_motor_quad", Domain::NonNegative),
+    ("friction_off.load_friction_external_quad", Domain::NonNegative),
+    ("friction_off.dtheta_stribeck", Domain::Positive),
+    ("friction_off.alpha", Domain::Positive),
+    ("friction_off.friction_viscous", Domain::NonNegative),
+];
+
 /// JSON Schema of `[fit.free]`: keys are the fittable parameters' names (of any friction kind;
 /// the loader checks the file's own kind), values `[lower, upper]`.
 fn free_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
-    let mut names: Vec<&str> =
-        COMMON_PARAMETERS.iter().chain(&M1_PARAMETERS).chain(&M6_PARAMETERS).map(|(n, _)| *n).collect();
+    let mut names: Vec<&str> = COMMON_PARAMETERS
+        .iter()
+        .chain(&M1_PARAMETERS)
+        .chain(&M6_PARAMETERS)
+        .chain(&M1_OFF_PARAMETERS)
+        .chain(&M6_OFF_PARAMETERS)
+        .map(|(n, _)| *n)
+        .collect();
     names.sort_unstable();
     names.dedup();
     schemars::json_schema!({
@@ -422,6 +454,83 @@ pub enum FrictionSpec {
     },
 }
 
+impl FrictionSpec {
+    /// The validated budget.
+    pub fn build(&self) -> Result<FrictionBudgetModel, ParamError> {
+        Ok(match *self {
+            FrictionSpec::M1 { friction_base, friction_viscous } => {
+                FrictionBudgetModel::CoulombViscous(CoulombViscousBudget::new(friction_base, friction_viscous)?)
+            }
+            FrictionSpec::M6 {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+            } => {
+                let b = StribeckLoadBudget {
+                    base: friction_base,
+                    stribeck: friction_stribeck,
+                    load_motor: load_friction_motor,
+                    load_external: load_friction_external,
+                    load_motor_stribeck: load_friction_motor_stribeck,
+                    load_external_stribeck: load_friction_external_stribeck,
+                    quad_motor: load_friction_motor_quad,
+                    quad_external: load_friction_external_quad,
+                    stribeck_speed: dtheta_stribeck,
+                    alpha,
+                    viscous: friction_viscous,
+                };
+                b.validate()?;
+                FrictionBudgetModel::StribeckLoad(b)
+            }
+        })
+    }
+
+    /// The coefficient named `field` (BAM's name, without the table).
+    fn field_mut(&mut self, field: &str) -> Option<&mut f64> {
+        Some(match self {
+            FrictionSpec::M1 { friction_base, friction_viscous } => match field {
+                "friction_base" => friction_base,
+                "friction_viscous" => friction_viscous,
+                _ => return None,
+            },
+            FrictionSpec::M6 {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+            } => match field {
+                "friction_base" => friction_base,
+                "friction_stribeck" => friction_stribeck,
+                "load_friction_motor" => load_friction_motor,
+                "load_friction_external" => load_friction_external,
+                "load_friction_motor_stribeck" => load_friction_motor_stribeck,
+                "load_friction_external_stribeck" => load_friction_external_stribeck,
+                "load_friction_motor_quad" => load_friction_motor_quad,
+                "load_friction_external_quad" => load_friction_external_quad,
+                "dtheta_stribeck" => dtheta_stribeck,
+                "alpha" => alpha,
+                "friction_viscous" => friction_viscous,
+                _ => return None,
+            },
+        })
+    }
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -439,6 +548,11 @@ impl ServoScenario {
         v.extend_from_slice(match self.friction {
             FrictionSpec::M1 { .. } => &M1_PARAMETERS,
             FrictionSpec::M6 { .. } => &M6_PARAMETERS,
+        });
+        v.extend_from_slice(match self.friction_off {
+            None => &[],
+            Some(FrictionSpec::M1 { .. }) => &M1_OFF_PARAMETERS[..],
+            Some(FrictionSpec::M6 { .. }) => &M6_OFF_PARAMETERS[..],
         });
         v
     }
@@ -475,39 +589,10 @@ impl ServoScenario {
             "motor.resistance_temp_coeff" => &mut self.motor.resistance_temp_coeff,
             "motor.reference_temperature" => &mut self.motor.reference_temperature,
             _ => {
-                let field = name.strip_prefix("friction.")?;
-                match &mut self.friction {
-                    FrictionSpec::M1 { friction_base, friction_viscous } => match field {
-                        "friction_base" => friction_base,
-                        "friction_viscous" => friction_viscous,
-                        _ => return None,
-                    },
-                    FrictionSpec::M6 {
-                        friction_base,
-                        friction_stribeck,
-                        load_friction_motor,
-                        load_friction_external,
-                        load_friction_motor_stribeck,
-                        load_friction_external_stribeck,
-                        load_friction_motor_quad,
-                        load_friction_external_quad,
-                        dtheta_stribeck,
-                        alpha,
-                        friction_viscous,
-                    } => match field {
-                        "friction_base" => friction_base,
-                        "friction_stribeck" => friction_stribeck,
-                        "load_friction_motor" => load_friction_motor,
-                        "load_friction_external" => load_friction_external,
-                        "load_friction_motor_stribeck" => load_friction_motor_stribeck,
-                        "load_friction_external_stribeck" => load_friction_external_stribeck,
-                        "load_friction_motor_quad" => load_friction_motor_quad,
-                        "load_friction_external_quad" => load_friction_external_quad,
-                        "dtheta_stribeck" => dtheta_stribeck,
-                        "alpha" => alpha,
-                        "friction_viscous" => friction_viscous,
-                        _ => return None,
-                    },
+                if let Some(field) = name.strip_prefix("friction.") {
+                    self.friction.field_mut(field)?
+                } else {
+                    self.friction_off.as_mut()?.field_mut(name.strip_prefix("friction_off.")?)?
                 }
             }
         })
@@ -536,39 +621,19 @@ impl ServoScenario {
         let m = &self.motor;
         let motor = DcMotor::new(m.k_t, m.resistance, m.armature, m.gear_ratio)?;
         ServoFirmware::new(1.0, self.firmware.error_gain, self.firmware.max_duty)?;
-        let friction = match self.friction {
-            FrictionSpec::M1 { friction_base, friction_viscous } => {
-                FrictionBudgetModel::CoulombViscous(CoulombViscousBudget::new(friction_base, friction_viscous)?)
-            }
-            FrictionSpec::M6 {
-                friction_base,
-                friction_stribeck,
-                load_friction_motor,
-                load_friction_external,
-                load_friction_motor_stribeck,
-                load_friction_external_stribeck,
-                load_friction_motor_quad,
-                load_friction_external_quad,
-                dtheta_stribeck,
-                alpha,
-                friction_viscous,
-            } => {
-                let b = StribeckLoadBudget {
-                    base: friction_base,
-                    stribeck: friction_stribeck,
-                    load_motor: load_friction_motor,
-                    load_external: load_friction_external,
-                    load_motor_stribeck: load_friction_motor_stribeck,
-                    load_external_stribeck: load_friction_external_stribeck,
-                    quad_motor: load_friction_motor_quad,
-                    quad_external: load_friction_external_quad,
-                    stribeck_speed: dtheta_stribeck,
-                    alpha,
-                    viscous: friction_viscous,
-                };
-                b.validate()?;
-                FrictionBudgetModel::StribeckLoad(b)
-            }
+        let friction = self.friction.build()?;
+        // An off-state budget's refusal names its own table's field (`friction_off.alpha`).
+        let friction_off = match &self.friction_off {
+            None => None,
+            Some(f) => Some(f.build().map_err(|e| {
+                let off = M6_OFF_PARAMETERS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .find(|n| n.strip_prefix("friction_off.") == Some(e.field));
+                let mut e = e;
+                e.field = off.unwrap_or(e.field);
+                e
+            })?),
         };
         if let Some(i) = m.current_limit {
             dzlab_core::error::positive("current_limit", i, "> 0 (A)")?;
@@ -589,6 +654,7 @@ impl ServoScenario {
             error_gain: self.firmware.error_gain,
             max_duty: self.firmware.max_duty,
             friction,
+            friction_off,
             q_offset: self.bench.q_offset,
             supply: match self.firmware.supply {
                 SupplySpec::Nominal => Supply::Nominal,
@@ -619,5 +685,68 @@ mod tests {
             let (got, dt) = ServoScenario::parse(&text).unwrap().build().unwrap();
             assert_eq!((got, dt), (want, 0.005), "{f}");
         }
+    }
+
+    const M6_OFF: &str = r#"
+[motor]
+k_t = 0.366
+R = 2.81
+armature = 0.0018
+[friction]
+kind = "m6"
+friction_base = 0.0048
+friction_stribeck = 0.0047
+load_friction_motor = 0.27
+load_friction_external = 0.0
+load_friction_motor_stribeck = 0.0
+load_friction_external_stribeck = 0.08
+load_friction_motor_quad = 0.01
+load_friction_external_quad = 0.005
+dtheta_stribeck = 2.9
+alpha = 8.7
+friction_viscous = 0.0054
+[friction_off]
+kind = "m1"
+friction_base = 1.0
+friction_viscous = 0.0
+"#;
+
+    #[test]
+    fn the_off_state_budget_holds_only_while_the_bridge_is_open() {
+        let sc = ServoScenario::parse(M6_OFF).unwrap();
+        let (m, dt) = sc.build().unwrap();
+        assert!(matches!(m.friction_off, Some(FrictionBudgetModel::CoulombViscous(_))));
+        let bench = crate::servo_replay::Pendulum { mass: 0.49, length: 0.1 };
+        let j = m.inertia(&bench);
+        // Released at 0.5 rad with the motor off: a 1 N m budget holds it (gravity 0.23 N m).
+        assert_eq!(m.step(&bench, j, dt, 0.5, 0.0, None), (0.5, 0.0));
+        // Without the off-state budget ([friction] in both states, BAM's) it falls.
+        let bam = ServoModel { friction_off: None, ..m };
+        assert!(bam.step(&bench, j, dt, 0.5, 0.0, None).1 < 0.0);
+        // With the motor on, [friction] acts: the same step as the model without friction_off.
+        assert_eq!(m.step(&bench, j, dt, 0.5, 0.0, Some(1.0)), bam.step(&bench, j, dt, 0.5, 0.0, Some(1.0)));
+        // Its coefficients are fittable under their own table's name.
+        let names: Vec<&str> = sc.parameters().iter().map(|(n, _)| *n).collect();
+        assert!(names.contains(&"friction_off.friction_base") && names.contains(&"friction_off.friction_viscous"));
+        assert!(!names.contains(&"friction_off.alpha"));
+        let mut sc2 = sc.clone();
+        assert!(sc2.set_param("friction_off.friction_base", 0.25));
+        assert_eq!(sc2.param("friction_off.friction_base"), Some(0.25));
+        assert_eq!(sc2.param("friction.friction_base"), Some(0.0048));
+        // The written scenario reads back the same.
+        assert_eq!(ServoScenario::parse(&sc2.to_toml().unwrap()).unwrap(), sc2);
+    }
+
+    #[test]
+    fn a_bad_off_state_coefficient_is_named_in_its_own_table() {
+        let text = M6_OFF.replace(
+            "[friction_off]\nkind = \"m1\"\nfriction_base = 1.0",
+            "[friction_off]\nkind = \"m1\"\nfriction_base = -1.0",
+        );
+        let e = ServoScenario::parse(&text).unwrap().build().unwrap_err();
+        assert_eq!((e.field, e.value), ("friction_off.friction_base", -1.0));
+        // [friction]'s own refusal keeps its name.
+        let text = M6_OFF.replace("alpha = 8.7", "alpha = 0.0");
+        assert_eq!(ServoScenario::parse(&text).unwrap().build().unwrap_err().field, "alpha");
     }
 }

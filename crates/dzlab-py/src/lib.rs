@@ -25,7 +25,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PySlice, PyString, PyTuple};
+use pyo3::types::{IntoPyDict, PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PySlice, PyString, PyTuple};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -60,8 +60,18 @@ fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// A Python value as TOML (bool, int, float, str, list/tuple, dict).
+/// Whether `v` is a NumPy scalar or array (`np.float64(3.0)`, `np.int64(7)`, `np.bool_`, an
+/// `ndarray`): its type's module is `numpy`.
+fn is_numpy(v: &Bound<'_, PyAny>) -> bool {
+    v.get_type().module().is_ok_and(|m| m.to_str().is_ok_and(|m| m == "numpy"))
+}
+
+/// A Python value as TOML (bool, int, float, str, list/tuple, dict; a NumPy scalar or array as its
+/// `tolist()`: an int64 stays an integer, an array becomes a (nested) list).
 fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if is_numpy(v) {
+        return to_toml(&v.call_method0("tolist")?);
+    }
     if let Ok(b) = v.cast::<PyBool>() {
         return Ok(toml::Value::Boolean(b.is_true()));
     }
@@ -362,10 +372,11 @@ fn write_arm(dir: &Path, f: &Finished, names: &[String], data: &[f64]) -> anyhow
 #[pyclass(frozen, module = "dzlab._dzlab")]
 struct Run {
     file: String,
-    /// The run, its trace moved out into `array` (the column names stay).
-    run: Mutex<AnyRun>,
+    /// The run, its trace moved out into `array` (the column names stay); `None` in a Run restored
+    /// from a pickle (it has the trace and metrics, and `write` refuses).
+    run: Mutex<Option<AnyRun>>,
     name: String,
-    termination: &'static str,
+    termination: String,
     message: String,
     names: Vec<String>,
     /// The trace, rows × columns, owning the buffer the engine recorded into.
@@ -396,9 +407,9 @@ impl Run {
         Ok(Run {
             file,
             name: run.name().to_string(),
-            termination: run.termination().kind(),
+            termination: run.termination().kind().to_string(),
             message: run.termination().describe(),
-            run: Mutex::new(run),
+            run: Mutex::new(Some(run)),
             names,
             array,
             trace: PyOnceLock::new(),
@@ -442,7 +453,8 @@ impl Run {
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let m = self.metrics.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
-            let v = self.run.lock().map_err(|_| DzlabError::new_err("run poisoned"))?.metrics_json().map_err(err)?;
+            let run = self.run.lock().map_err(|_| DzlabError::new_err("run poisoned"))?;
+            let v = run.as_ref().ok_or_else(|| DzlabError::new_err("run: no metrics"))?.metrics_json().map_err(err)?;
             Ok(to_py(py, &v)?.unbind())
         })?;
         Ok(m.bind(py).clone())
@@ -450,8 +462,8 @@ impl Run {
 
     /// `"completed"`, `"diverged"` or `"non_finite"`.
     #[getter]
-    fn termination(&self) -> &'static str {
-        self.termination
+    fn termination(&self) -> String {
+        self.termination.clone()
     }
 
     /// Why it stopped, in words (with the time and state for an early stop).
@@ -484,16 +496,23 @@ impl Run {
             interruptible(py, || {
                 // The CLI's output-folder contract: refusals, lock, manifest of what was written.
                 let od = dzlab::outdir::OutDir::begin(&out)?;
-                let mut run = self.run.lock().map_err(|_| anyhow::anyhow!("run poisoned"))?;
+                let mut guard = self.run.lock().map_err(|_| anyhow::anyhow!("run poisoned"))?;
+                let Some(run) = guard.as_mut() else {
+                    anyhow::bail!(
+                        "{}: a Run restored from a pickle keeps its trace and metrics, not what write() needs: \
+                         write it where it ran, or run the scenario again",
+                        self.file
+                    );
+                };
                 if let AnyRun::Arm(f) = &*run {
                     write_arm(&out, f, &self.names, &data)?;
                     od.finish(true)?;
                     return Ok(());
                 }
                 let trace = Trace::from_parts(self.names.clone(), data);
-                let empty = std::mem::replace(trace_mut(&mut run), trace);
+                let empty = std::mem::replace(trace_mut(run), trace);
                 let r = run.write(&out);
-                *trace_mut(&mut run) = empty;
+                *trace_mut(run) = empty;
                 r?;
                 od.finish(true)?;
                 Ok(())
@@ -515,6 +534,28 @@ impl Run {
 
     fn __repr__(&self, py: Python<'_>) -> String {
         format!("<dzlab.Run {}: {} rows, {}>", self.name, self.__len__(py), self.termination)
+    }
+
+    /// Pickles (Dask, multiprocessing) as its trace array, columns, metrics, termination and
+    /// message; the restored Run has them all, and its `write` refuses (it needs the run itself).
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<
+        Reduced<'py, (String, String, String, String, Vec<String>, Bound<'py, PyArray2<f64>>, Bound<'py, PyAny>)>,
+    > {
+        let f = py.import("dzlab._dzlab")?.getattr("_run_state")?;
+        let state = (
+            self.file.clone(),
+            self.name.clone(),
+            self.termination.clone(),
+            self.message.clone(),
+            self.names.clone(),
+            self.array.bind(py).clone(),
+            self.metrics(py)?,
+        );
+        Ok((f, state))
     }
 }
 
@@ -609,6 +650,8 @@ fn csv_writer() -> csv::Writer<Vec<u8>> {
 #[pyclass(frozen, module = "dzlab._dzlab")]
 struct MonteCarlo {
     study: Study,
+    /// The scenario file's text (with its `[montecarlo]` table), for `rerun`.
+    raw: Option<String>,
 }
 
 #[pymethods]
@@ -699,9 +742,82 @@ impl MonteCarlo {
         )
     }
 
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, (Bound<'py, PyBytes>,)>> {
+    /// The draws that did not complete, in draw order: `{"draw", "termination", "why"}` (`why`:
+    /// the loader's message of an `invalid` draw, else where the run stopped). `rerun(draw)` runs
+    /// one again with its trace.
+    #[getter]
+    fn failed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let v: Vec<Value> = self
+            .study
+            .rows
+            .iter()
+            .filter(|r| r.termination != "completed")
+            .map(|r| {
+                let why = match (&r.error, r.metrics.get("duration_s").and_then(Value::as_f64)) {
+                    (Some(e), _) => e.clone(),
+                    (None, Some(t)) => format!("{} after {t} s simulated", r.termination),
+                    (None, None) => r.termination.clone(),
+                };
+                serde_json::json!({"draw": r.draw, "termination": r.termination, "why": why})
+            })
+            .collect();
+        to_py(py, &Value::Array(v))
+    }
+
+    /// Per joint (`"joint_1"`, …; arm kinds), the draws whose joint converged (summary.json's
+    /// `convergence` rates count them).
+    #[getter]
+    fn converged_draws<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let joints = self.study.rows.iter().filter_map(|r| r.converged.as_ref().map(Vec::len)).max().unwrap_or(0);
+        (0..joints)
+            .map(|j| {
+                let draws = self
+                    .study
+                    .rows
+                    .iter()
+                    .filter(|r| {
+                        r.termination != "invalid" && r.converged.as_ref().is_some_and(|c| c.get(j) == Some(&true))
+                    })
+                    .map(|r| r.draw)
+                    .collect();
+                (format!("joint_{}", j + 1), draws)
+            })
+            .collect::<Vec<(String, Vec<u64>)>>()
+            .into_py_dict(py)
+    }
+
+    /// Per metric of summary.json's `metrics`, the draws its count, quantiles and mean are taken
+    /// over: the draws that ran and have a value (a convergence time: those that converged).
+    #[getter]
+    fn quantile_draws<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.study.quantile_draws().into_py_dict(py)
+    }
+
+    /// Draw `draw` again, alone and with its trace, as `dzlab montecarlo FILE --start DRAW --draws
+    /// 1 --traces` runs it (the same drawn values and overrides): its metrics are the draw's row's.
+    #[pyo3(signature = (draw, max_output_gb = dzlab::stream::DEFAULT_MAX_OUTPUT_GB))]
+    fn rerun(&self, py: Python<'_>, draw: i128, max_output_gb: f64) -> PyResult<Run> {
+        no_panic(|| {
+            let s = &self.study;
+            let last = s.start + s.draws - 1;
+            let draw = in_range("draw", draw, s.start, last)?;
+            let raw = self.raw.clone().ok_or_else(|| DzlabError::new_err("rerun: this study has no scenario text"))?;
+            let (file, set, dists, seed) = (s.file.clone(), s.set.clone(), s.dists.clone(), s.seed);
+            let f = file.clone();
+            let r = interruptible(py, move || {
+                // The study's message of a draw it could not make (its row's `error`).
+                let values = dzlab::montecarlo::draw_values(seed, draw, &dists).map_err(anyhow::Error::msg)?;
+                let sets = dzlab::montecarlo::draw_overrides(&set, &dists, &values);
+                let p = prepare_text(Path::new(&f), &strip_montecarlo(&raw), &sets)?;
+                run_any(p, &f, max_output_gb)
+            })?;
+            Run::new(py, file, r)
+        })
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py, (Bound<'py, PyBytes>, Option<String>)>> {
         let state = serde_json::to_vec(&self.study).map_err(|e| err(e.into()))?;
-        Ok((py.import("dzlab._dzlab")?.getattr("_montecarlo_state")?, (PyBytes::new(py, &state),)))
+        Ok((py.import("dzlab._dzlab")?.getattr("_montecarlo_state")?, (PyBytes::new(py, &state), self.raw.clone())))
     }
 }
 
@@ -739,6 +855,13 @@ fn builtin(name: &str, set: Option<&Bound<'_, PyAny>>) -> PyResult<Scenario> {
             dzlab_sim::studies::StudyInputs::builtin().read(name).map_err(|e| DzlabError::new_err(e.to_string()))?;
         Scenario::new(PathBuf::from(f.file), f.text, assignments(set)?).map_err(err)
     })
+}
+
+/// The names of the built-in scenarios `builtin` loads (the top-level files of `scenarios/`,
+/// embedded in the module: [`dzlab_sim::inputs::builtin_scenarios`]), sorted.
+#[pyfunction]
+fn scenarios() -> Vec<&'static str> {
+    dzlab_sim::inputs::builtin_scenarios()
 }
 
 /// A scenario from a dict (the TOML tables as nested dicts).
@@ -803,8 +926,43 @@ fn _sweep_state(state: &[u8]) -> PyResult<SweepResult> {
 }
 
 #[pyfunction]
-fn _montecarlo_state(state: &[u8]) -> PyResult<MonteCarlo> {
-    Ok(MonteCarlo { study: serde_json::from_slice(state).map_err(|e| err(e.into()))? })
+#[pyo3(signature = (state, raw=None))]
+fn _montecarlo_state(state: &[u8], raw: Option<String>) -> PyResult<MonteCarlo> {
+    Ok(MonteCarlo { study: serde_json::from_slice(state).map_err(|e| err(e.into()))?, raw })
+}
+
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn _run_state(
+    py: Python<'_>,
+    file: String,
+    name: String,
+    termination: String,
+    message: String,
+    names: Vec<String>,
+    array: Bound<'_, PyArray2<f64>>,
+    metrics: Bound<'_, PyAny>,
+) -> PyResult<Run> {
+    if array.shape()[1] != names.len() {
+        return Err(DzlabError::new_err(format!(
+            "Run state: {} columns named, the array has {}",
+            names.len(),
+            array.shape()[1]
+        )));
+    }
+    let r = Run {
+        file,
+        run: Mutex::new(None),
+        name,
+        termination,
+        message,
+        names,
+        array: array.unbind(),
+        trace: PyOnceLock::new(),
+        metrics: PyOnceLock::new(),
+    };
+    let _ = r.metrics.set(py, metrics.unbind());
+    Ok(r)
 }
 
 /// `vary=` as `KEY=V1,V2,...` specs: a dict of key → list of values, or a list of strings.
@@ -872,6 +1030,25 @@ fn draw_specs(dist: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     dist.try_iter()?.map(|a| a?.extract::<String>()).collect()
 }
 
+/// An integer argument `name` in `lo ..= hi` (a negative or too large one named, with its range).
+fn in_range(name: &str, v: i128, lo: u64, hi: u64) -> PyResult<u64> {
+    u64::try_from(v)
+        .ok()
+        .filter(|x| (lo..=hi).contains(x))
+        .ok_or_else(|| DzlabError::new_err(format!("{name} = {v}: allowed {lo} ..= {hi}")))
+}
+
+/// `montecarlo`'s `draws` (1 ..= [`dzlab::montecarlo::MAX_DRAWS`]), `start` and `seed` (≥ 0)
+/// checked; `dzlab.distributed.montecarlo` checks them with it before it splits the draws.
+#[pyfunction]
+fn _montecarlo_args(draws: i128, start: i128, seed: i128) -> PyResult<(u64, u64, u64)> {
+    Ok((
+        in_range("draws", draws, 1, dzlab::montecarlo::MAX_DRAWS)?,
+        in_range("start", start, 0, u64::MAX)?,
+        in_range("seed", seed, 0, u64::MAX)?,
+    ))
+}
+
 /// `dzlab montecarlo`: draws `start .. start + draws` with the scenario's `[montecarlo.draws]` and
 /// `dist` (which wins on the same key), in parallel; `batch = false` runs every draw on its own
 /// (`--no-batch`; the same bits either way).
@@ -880,24 +1057,29 @@ fn draw_specs(dist: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
 fn montecarlo(
     py: Python<'_>,
     scenario: &Scenario,
-    draws: u64,
-    seed: u64,
+    draws: i128,
+    seed: i128,
     dist: Option<&Bound<'_, PyAny>>,
-    start: u64,
+    start: i128,
     batch: bool,
 ) -> PyResult<MonteCarlo> {
+    let (draws, start, seed) = _montecarlo_args(draws, start, seed)?;
     let specs = draw_specs(dist)?;
     let (path, raw, set) = (scenario.path.clone(), scenario.raw.clone(), scenario.set.clone());
+    let text = raw.clone();
     let study = interruptible(py, move || {
-        dzlab::montecarlo::study(&path, &raw, &set, &specs, draws, start, seed, None, false, batch)
+        dzlab::montecarlo::study(&path, &text, &set, &specs, draws, start, seed, None, false, batch)
     })?;
-    Ok(MonteCarlo { study })
+    Ok(MonteCarlo { study, raw: Some(raw) })
 }
 
 /// Joins studies of consecutive draw ranges of one setup into the whole study.
 #[pyfunction]
 fn merge_montecarlo(parts: Vec<PyRef<'_, MonteCarlo>>) -> PyResult<MonteCarlo> {
-    no_panic(|| Ok(MonteCarlo { study: Study::merge(parts.iter().map(|p| p.study.clone()).collect()).map_err(err)? }))
+    no_panic(|| {
+        let raw = parts.iter().find_map(|p| p.raw.clone());
+        Ok(MonteCarlo { study: Study::merge(parts.iter().map(|p| p.study.clone()).collect()).map_err(err)?, raw })
+    })
 }
 
 /// Offline dead-zone identification (study B's stage-1 RLS) from arrays: `t` (n,), `u` and `q`
@@ -969,19 +1151,22 @@ fn identify<'py>(
     to_py(py, &r)
 }
 
-/// `dzlab reproduce STUDY --out OUT [--scenarios DIR] [--set ...]`: runs a built-in study (it prints
-/// the command's table), writes its files and returns report.json.
+/// `dzlab reproduce STUDY --out OUT [--scenarios DIR] [--set ...]`: runs a built-in study, writes
+/// its files and returns report.json. `quiet = false` prints what the command prints (its tables
+/// on stdout, where the outputs are on stderr); by default nothing but warnings.
 #[pyfunction]
-#[pyo3(signature = (study, out, scenarios=None, set=None))]
+#[pyo3(signature = (study, out, scenarios=None, set=None, quiet=true))]
 fn reproduce<'py>(
     py: Python<'py>,
     study: String,
     out: PathBuf,
     scenarios: Option<PathBuf>,
     set: Option<&Bound<'py, PyAny>>,
+    quiet: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let inputs = dzlab_sim::studies::StudyInputs { dir: scenarios, set: assignments(set)? };
     let report = interruptible(py, move || -> anyhow::Result<Value> {
+        let _hush = quiet.then(dzlab::stream::progress::Hush::begin);
         dzlab::report::reproduce(&study, &out, &inputs)?;
         let p = out.join("report.json");
         let text = std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))?;
@@ -1025,6 +1210,9 @@ fn _dzlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(_overlay, m)?,
         wrap_pyfunction!(_sweep_state, m)?,
         wrap_pyfunction!(_montecarlo_state, m)?,
+        wrap_pyfunction!(_montecarlo_args, m)?,
+        wrap_pyfunction!(_run_state, m)?,
+        wrap_pyfunction!(scenarios, m)?,
         wrap_pyfunction!(sweep_size, m)?,
         wrap_pyfunction!(sweep, m)?,
         wrap_pyfunction!(merge_sweeps, m)?,

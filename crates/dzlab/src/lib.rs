@@ -41,13 +41,14 @@ macro_rules! out {
     };
 }
 
-/// Writes to stdout; after the first failure (a closed pipe) writes nothing more.
+/// Writes to stdout; after the first failure (a closed pipe) writes nothing more, and nothing
+/// while a [`stream::progress::Hush`] is alive.
 #[doc(hidden)]
 pub fn stdout_write(args: std::fmt::Arguments<'_>, newline: bool) {
     use std::io::Write as _;
     use std::sync::atomic::{AtomicBool, Ordering};
     static CLOSED: AtomicBool = AtomicBool::new(false);
-    if CLOSED.load(Ordering::Relaxed) {
+    if CLOSED.load(Ordering::Relaxed) || stream::progress::hushed() {
         return;
     }
     // One write per call, the newline included (a line is never split around stderr's).

@@ -71,7 +71,7 @@ pub const TABLE: &str = "montecarlo";
 
 /// Most draws one invocation may ask for (every row is kept in memory until the files are written;
 /// split a larger study with `--start`).
-const MAX_DRAWS: u64 = 1_000_000;
+pub const MAX_DRAWS: u64 = 1_000_000;
 
 /// Least probability a truncation interval must hold (rejection sampling draws 1/p times on
 /// average).
@@ -342,6 +342,14 @@ pub fn draw_values(seed: u64, draw: u64, dists: &[(String, Dist)]) -> Result<Vec
     dists.iter().map(|(k, d)| d.sample(&mut stream(seed, draw, k)).map_err(|m| format!("{k}: {m}"))).collect()
 }
 
+/// The overrides of draw `draw`'s scenario: `set`, then each drawn value as `KEY=VALUE` (shortest
+/// round-trip digits, so the scenario gets the drawn bits), in the order of `dists`.
+pub fn draw_overrides(set: &[String], dists: &[(String, Dist)], values: &[f64]) -> Vec<String> {
+    let mut sets = set.to_vec();
+    sets.extend(dists.iter().zip(values).map(|((k, _), x)| format!("{k}={x:?}")));
+    sets
+}
+
 /// `Wilson` 95 % interval of `k` successes in `n` trials (`None` for `n = 0`).
 pub fn wilson(k: u64, n: u64) -> Option<(f64, f64)> {
     if n == 0 {
@@ -527,9 +535,7 @@ fn study_resumed(
         .map(|i| {
             let values = draw_values(seed, i, &dists);
             let sc = values.as_ref().map_err(String::clone).and_then(|v| {
-                let mut sets = set.to_vec();
-                sets.extend(dists.iter().zip(v).map(|((k, _), x)| format!("{k}={x:?}")));
-                prepare_text(path, &text, &sets).map_err(|e| crate::one_line(&e))
+                prepare_text(path, &text, &draw_overrides(set, &dists, v)).map_err(|e| crate::one_line(&e))
             });
             (i, values.unwrap_or_else(|_| vec![f64::NAN; dists.len()]), sc)
         })
@@ -664,6 +670,12 @@ impl Study {
             out.push(rec);
         }
         out
+    }
+
+    /// Per summary column, the draws its quantiles (summary.json's `metrics`) are taken over: those
+    /// that ran and have a value (a convergence time: those that converged in that band).
+    pub fn quantile_draws(&self) -> Vec<(String, Vec<u64>)> {
+        metric_values(&self.rows).into_iter().map(|(k, v)| (k, v.into_iter().map(|(d, _)| d).collect())).collect()
     }
 
     /// Joins studies of consecutive draw ranges of one setup (same file, seed, overrides and
@@ -854,6 +866,24 @@ fn row(draw: u64, values: Vec<f64>, r: &AnyRun) -> Result<Row> {
     })
 }
 
+/// Per summary column (in [`column_names`] order), the `(draw, value)` pairs its quantiles in
+/// summary.json are taken over: the draws that ran (not `invalid`) whose cell is a number (an empty
+/// cell is a convergence time never reached).
+fn metric_values(rows: &[Row]) -> Vec<(String, Vec<(u64, f64)>)> {
+    let ran: Vec<&Row> = rows.iter().filter(|r| r.termination != "invalid").collect();
+    column_names(rows)
+        .into_iter()
+        .map(|name| {
+            let v = ran
+                .iter()
+                .filter_map(|r| r.summary.iter().find(|(k, _)| *k == name).map(|(_, s)| (r.draw, s)))
+                .filter_map(|(d, s)| s.parse::<f64>().ok().map(|x| (d, x)))
+                .collect();
+            (name, v)
+        })
+        .collect()
+}
+
 /// The union of the rows' summary column names, in first-seen order.
 fn column_names(rows: &[Row]) -> Vec<String> {
     let mut names: Vec<String> = Vec::new();
@@ -905,12 +935,8 @@ fn summarize(mut header: Value, dists: &[(String, Dist)], rows: &[Row]) -> Value
     }
     header["drawn"] = Value::Object(values);
     let mut metrics = serde_json::Map::new();
-    for name in column_names(rows) {
-        let v: Vec<f64> = ran
-            .iter()
-            .filter_map(|r| r.summary.iter().find(|(k, _)| *k == name))
-            .filter_map(|(_, s)| s.parse::<f64>().ok())
-            .collect();
+    for (name, v) in metric_values(rows) {
+        let v: Vec<f64> = v.into_iter().map(|(_, x)| x).collect();
         metrics.insert(name, stats(&v));
     }
     header["metrics"] = Value::Object(metrics);

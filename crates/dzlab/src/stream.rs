@@ -522,7 +522,7 @@ pub mod progress {
     //! global `--quiet`.
     use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
     use std::io::IsTerminal;
-    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
     static QUIET: AtomicBool = AtomicBool::new(false);
 
@@ -531,9 +531,37 @@ pub mod progress {
         QUIET.store(q, Ordering::Relaxed);
     }
 
-    /// Whether `--quiet` was given.
+    /// Calls in progress that print nothing ([`Hush`]).
+    static HUSHED: AtomicUsize = AtomicUsize::new(0);
+
+    /// While alive, nothing is printed on stdout ([`crate::outln!`], [`crate::out!`]) and, as with
+    /// `--quiet`, no bars or hints on stderr (warnings still are): a library caller's quiet call
+    /// (`dzlab.reproduce` from Python). Process-wide: output of other calls in progress at the same
+    /// time is silenced too.
+    pub struct Hush(());
+
+    impl Hush {
+        /// Silences the output until dropped.
+        pub fn begin() -> Self {
+            HUSHED.fetch_add(1, Ordering::Relaxed);
+            Hush(())
+        }
+    }
+
+    impl Drop for Hush {
+        fn drop(&mut self) {
+            HUSHED.fetch_sub(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Whether a [`Hush`] is alive.
+    pub fn hushed() -> bool {
+        HUSHED.load(Ordering::Relaxed) > 0
+    }
+
+    /// Whether `--quiet` was given (or a [`Hush`] is alive).
     pub fn quiet() -> bool {
-        QUIET.load(Ordering::Relaxed)
+        QUIET.load(Ordering::Relaxed) || hushed()
     }
 
     fn target() -> ProgressDrawTarget {

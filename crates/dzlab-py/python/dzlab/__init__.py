@@ -32,6 +32,7 @@ from ._dzlab import (
     from_dict,
     merge_montecarlo,
     merge_sweeps,
+    scenarios,
 )
 
 __all__ = [
@@ -50,6 +51,7 @@ __all__ = [
     "merge_sweeps",
     "montecarlo",
     "reproduce",
+    "scenarios",
     "sweep",
 ]
 
@@ -59,17 +61,30 @@ Set = Union[Mapping[str, Any], Sequence[str], None]
 def load(source: Union[str, "os.PathLike[str]", Mapping[str, Any]], set: Set = None) -> Scenario:
     """Loads and validates a scenario of any kind, with the overrides ``set``.
 
-    ``source`` is a path (``str`` or ``os.PathLike``), a dict of the TOML tables, or a TOML text
-    (a ``str`` that is not an existing file and contains ``=``). ``set`` maps key paths as
-    ``dzlab run --set`` takes them (``"actuator[0].dead_zone.d_plus"``) to values: numbers,
-    bools, lists and dicts become TOML, a ``str`` is taken as ``--set`` takes its text (TOML, or a
-    bare string). A list of ``"KEY=VALUE"`` strings works too.
+    ``source`` is a path (``str`` or ``os.PathLike``), a dict of the TOML tables, or a TOML text: a
+    ``str`` that is not an existing file and either spans several lines or contains ``=`` but no
+    path separator and no ``.toml`` ending. Any other ``str`` is a path, and a path that does not
+    exist raises :class:`DzlabError` naming it (``dzlab run``'s message). ``set`` maps key paths as
+    ``dzlab run --set`` takes them (``"actuator[0].dead_zone.d_plus"``) to values: numbers, bools,
+    lists, dicts and NumPy scalars and arrays (``np.float64(3.0)``, ``np.array([1.0, 2.0])``, as
+    their ``tolist()``) become TOML, a ``str`` is taken as ``--set`` takes its text (TOML, or a bare
+    string). A list of ``"KEY=VALUE"`` strings works too.
     """
     if isinstance(source, Mapping):
         return from_dict(dict(source), set=set)
-    if isinstance(source, str) and not os.path.exists(source) and "=" in source:
+    if isinstance(source, str) and _is_text(source):
         return _dzlab.load(text=source, set=set)
     return _dzlab.load(path=os.fspath(source), set=set)
+
+
+def _is_text(source: str) -> bool:
+    """Whether :func:`load` takes the ``str`` ``source`` as a TOML text rather than a path."""
+    if os.path.exists(source):
+        return False
+    if "\n" in source:
+        return True
+    path_like = "/" in source or os.sep in source or source.rstrip().lower().endswith(".toml")
+    return "=" in source and not path_like
 
 
 def loads(text: str, set: Set = None, name: str = "<string>") -> Scenario:
@@ -96,7 +111,13 @@ def montecarlo(
     lo, hi])"`` or ``"lognormal(mu, sigma[, lo, hi])"``; it wins on the same key). Draw ``i``
     depends on ``(seed, i, key)`` only. Draws of a 2-link RASMC file run four at a time in the
     batched loop (the same bits as one by one); ``batch=False`` runs each on its own
-    (``--no-batch``)."""
+    (``--no-batch``). ``draws`` is in ``1 ..= 1_000_000``, ``start`` and ``seed`` are ``>= 0``
+    (else :class:`DzlabError` naming the argument and its range).
+
+    The result names the draws that did not complete (``mc.failed``: draw, termination, why), the
+    draws each metric's quantiles cover (``mc.quantile_draws``; a convergence time's: the draws
+    that converged, also ``mc.converged_draws``), and ``mc.rerun(i)`` runs draw ``i`` again with its
+    trace, as ``dzlab montecarlo FILE --start i --draws 1 --traces`` does."""
     return _dzlab.montecarlo(scenario, draws, seed, dist, start, batch)
 
 
@@ -132,8 +153,11 @@ def reproduce(
     out: Union[str, "os.PathLike[str]"],
     scenarios: Union[str, "os.PathLike[str]", None] = None,
     set: Set = None,
+    quiet: bool = True,
 ) -> dict:
     """``dzlab reproduce STUDY --out OUT``: runs a built-in study (``ffsgr``, ``ffsgr-6dof``,
-    ``teleop``, ``actor-critic``), writes its files and returns ``report.json``."""
+    ``teleop``, ``actor-critic``, ``servo``), writes its files and returns ``report.json``.
+    Quiet by default (warnings only); ``quiet=False`` prints the command's tables (stdout) and
+    where the outputs are (stderr), as ``dzlab reproduce`` does."""
     sc = None if scenarios is None else os.fspath(scenarios)
-    return _dzlab.reproduce(study, os.fspath(out), sc, set)
+    return _dzlab.reproduce(study, os.fspath(out), sc, set, quiet)

@@ -39,7 +39,11 @@ class Scenario:
         (:class:`DzlabError`, the command's message)."""
 
 class Run:
-    """A finished run: ``trace`` (trace.csv's columns), ``metrics`` (metrics.json), ``termination``."""
+    """A finished run: ``trace`` (trace.csv's columns), ``metrics`` (metrics.json), ``termination``.
+
+    A Run pickles (Dask, multiprocessing): the restored one has the same trace, columns, metrics,
+    termination and message; its :meth:`write` raises :class:`DzlabError` (it needs the run
+    itself, which is not pickled)."""
 
     @property
     def trace(self) -> Dict[str, npt.NDArray[np.float64]]: ...
@@ -61,7 +65,8 @@ class Run:
         """Raises :class:`DzlabError` unless the run completed."""
     def write(self, out: Union[str, PathLike[str]]) -> None:
         """Writes trace.csv (or trace.arrow, per ``[output] format``), metrics.json and
-        scenario.resolved.toml into ``out``: the bytes ``dzlab run --no-plots`` writes."""
+        scenario.resolved.toml into ``out``: the bytes ``dzlab run --no-plots`` writes. A Run
+        restored from a pickle refuses (:class:`DzlabError`)."""
     def to_pandas(self) -> Any: ...
     def __len__(self) -> int: ...
 
@@ -90,11 +95,30 @@ class MonteCarlo:
     def draws(self) -> int: ...
     @property
     def seed(self) -> int: ...
+    @property
+    def failed(self) -> List[Dict[str, Any]]:
+        """The draws that did not complete, in draw order: ``{"draw": int, "termination": str,
+        "why": str}`` (``why``: the loader's message of an ``invalid`` draw, else
+        ``"diverged after T s simulated"`` and the like). :meth:`rerun` runs one again."""
+    @property
+    def converged_draws(self) -> Dict[str, List[int]]:
+        """Per joint (``"joint_1"``, ...; arm scenarios), the draws whose joint converged: the
+        ``count`` of ``summary["convergence"]``."""
+    @property
+    def quantile_draws(self) -> Dict[str, List[int]]:
+        """Per metric of ``summary["metrics"]``, the draws its count, p05/p50/p95 and mean are
+        taken over: those that ran (not ``invalid``) and have a value. A convergence time has one
+        only where that joint converged, so its quantiles cover the converged draws only."""
+    def rerun(self, draw: int, max_output_gb: float = 2.0) -> Run:
+        """Runs draw ``draw`` (in ``start .. start + draws``) again, alone and with its trace, as
+        ``dzlab montecarlo FILE --start DRAW --draws 1 --traces`` does: the same drawn values and
+        overrides, so its metrics are the draw's row's (``rows``). An ``invalid`` draw raises its
+        :class:`DzlabError`."""
     def to_pandas(self) -> Any: ...
     def to_csv(self) -> str: ...
     def write(self, out: Union[str, PathLike[str]]) -> None:
-        """Writes trace.csv (or trace.arrow, per ``[output] format``), metrics.json and
-        scenario.resolved.toml into ``out``: the bytes ``dzlab run --no-plots`` writes."""
+        """Writes montecarlo.csv, montecarlo.json and summary.json into ``out``, as ``dzlab
+        montecarlo`` does."""
     def __len__(self) -> int: ...
 
 def load(
@@ -103,14 +127,20 @@ def load(
     set: _Set = None,
     name: Optional[str] = None,
 ) -> Scenario: ...
-def builtin(name: str, set: _Set = None) -> Scenario: ...
+def builtin(name: str, set: _Set = None) -> Scenario:
+    """A built-in scenario by file name (one of :func:`scenarios`), e.g. ``"ffsgr_rasmc.toml"``."""
+def scenarios() -> List[str]:
+    """The names of the built-in scenarios, sorted: the top-level files of the repository's
+    ``scenarios/`` embedded in the module (what :func:`builtin` loads)."""
 def from_dict(table: Mapping[str, Any], set: _Set = None, name: Optional[str] = None) -> Scenario: ...
 def sweep_size(scenario: Scenario, vary: _Vary) -> int: ...
 def sweep(scenario: Scenario, vary: _Vary, start: Optional[int] = None, stop: Optional[int] = None) -> SweepResult: ...
 def merge_sweeps(parts: Sequence[SweepResult]) -> SweepResult: ...
 def montecarlo(
     scenario: Scenario, draws: int, seed: int, dist: _Dist = None, start: int = 0, batch: bool = True
-) -> MonteCarlo: ...
+) -> MonteCarlo:
+    """``draws`` in ``1 ..= 1_000_000``, ``start`` and ``seed`` ``>= 0``; else :class:`DzlabError`
+    naming the argument and its range."""
 def merge_montecarlo(parts: Sequence[MonteCarlo]) -> MonteCarlo: ...
 def identify(
     t: npt.NDArray[np.float64],
@@ -121,4 +151,7 @@ def identify(
     out: Optional[str] = None,
     allow_partial: bool = False,
 ) -> Dict[str, Any]: ...
-def reproduce(study: str, out: str, scenarios: Optional[str] = None, set: _Set = None) -> Dict[str, Any]: ...
+def reproduce(
+    study: str, out: str, scenarios: Optional[str] = None, set: _Set = None, quiet: bool = True
+) -> Dict[str, Any]:
+    """Quiet by default (warnings only); ``quiet=False`` prints what ``dzlab reproduce`` prints."""

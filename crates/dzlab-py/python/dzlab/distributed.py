@@ -170,6 +170,7 @@ def montecarlo(
     about four chunks per worker) to the workers of ``client`` and merged: equal to the local
     study bit for bit. A bad setup raises the command's :class:`dzlab.DzlabError` from the
     workers."""
+    draws, start, seed = _dzlab._montecarlo_args(draws, start, seed)  # DzlabError naming a bad one
     dist = None if dist is None else (dict(dist) if isinstance(dist, Mapping) else list(dist))
     size = chunk or _default_chunk(draws, client)
     files = _dzlab._files(scenario)

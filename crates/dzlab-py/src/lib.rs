@@ -63,7 +63,7 @@ fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
 /// Whether `v` is a NumPy scalar or array (`np.float64(3.0)`, `np.int64(7)`, `np.bool_`, an
 /// `ndarray`): its type's module is `numpy`.
 fn is_numpy(v: &Bound<'_, PyAny>) -> bool {
-    v.get_type().module().is_ok_and(|m| m.to_str().is_ok_and(|m| m == "numpy"))
+    v.get_type().module().is_ok_and(|m| m.to_cow().is_ok_and(|m| m == "numpy"))
 }
 
 /// A Python value as TOML (bool, int, float, str, list/tuple, dict; a NumPy scalar or array as its
@@ -79,7 +79,7 @@ fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
         return Ok(toml::Value::Integer(v.extract()?));
     }
     if let Ok(s) = v.cast::<PyString>() {
-        return Ok(toml::Value::String(s.to_str()?.to_string()));
+        return Ok(toml::Value::String(s.to_cow()?.into_owned()));
     }
     if let Ok(d) = v.cast::<PyDict>() {
         let mut t = toml::Table::new();
@@ -101,7 +101,7 @@ fn to_toml(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
 /// bare string, as on the command line), anything else as its TOML form.
 fn toml_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
     if let Ok(s) = v.cast::<PyString>() {
-        return Ok(s.to_str()?.to_string());
+        return Ok(s.to_cow()?.into_owned());
     }
     Ok(match to_toml(v)? {
         // Shortest round-trip digits; TOML needs a point or an exponent in a float.

@@ -169,3 +169,20 @@ def test_montecarlo_names_failed_draws_and_reruns_one_exactly(cli, tmp_path: Pat
     assert str(e.value) == rows[bad]["error"]
     with pytest.raises(dzlab.DzlabError, match=r"draw = 12: allowed 0 \.\.= 11"):
         mc.rerun(12)
+
+
+def _run_in_child(sc: dzlab.Scenario) -> dzlab.Run:
+    return sc.run()
+
+
+def test_a_run_comes_back_from_a_process_pool() -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    sc = dzlab.load(PD, set={"duration": 0.5})
+    local = sc.run()
+    # spawn: a fresh interpreter imports dzlab and sends the Run back pickled.
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        remote = pool.submit(_run_in_child, sc).result()
+    assert remote.columns == local.columns and same_bits(remote.array, local.array)
+    assert remote.metrics == local.metrics

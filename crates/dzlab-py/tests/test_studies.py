@@ -143,3 +143,13 @@ def test_dask_errors_are_the_cli_errors(client) -> None:
     with pytest.raises(dzlab.DzlabError) as remote:
         dzlab.distributed.montecarlo(sc, draws=2, seed=1, dist={"plant.m2": "uniform(2, 1)"}, client=client)
     assert str(remote.value) == str(local.value)
+
+
+def test_a_run_comes_back_from_a_dask_worker(client) -> None:
+    # The Run is pickled on the worker and restored here: the same trace and metrics.
+    sc = dzlab.load(scenario("ffsgr_pd.toml"), set={"duration": 0.5})
+    local = sc.run()
+    remote = client.submit(lambda s: s.run(), sc, pure=False).result()
+    assert isinstance(remote, dzlab.Run) and remote.columns == local.columns
+    assert np.array_equal(remote.array.view(np.uint64), local.array.view(np.uint64))
+    assert remote.metrics == local.metrics and remote.termination == local.termination

@@ -62,6 +62,7 @@ pub fn stdout_write(args: std::fmt::Arguments<'_>, newline: bool) {
 }
 
 pub mod any;
+pub mod cli_reference;
 pub mod fit;
 pub mod html;
 pub mod montecarlo;

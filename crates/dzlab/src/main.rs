@@ -13,7 +13,7 @@
 //! - `dzlab pil SCENARIO.toml --out DIR [--set ...] [--port TTY --baud B | --udp ADDR]`
 //!   (processor-in-the-loop, see `pil.rs`) and `dzlab pil-serve SCENARIO.toml --udp ADDR`
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -300,6 +300,10 @@ enum Command {
         #[arg(long)]
         markdown: bool,
     },
+    /// Print the CLI reference (Markdown, docs/guide/cli-reference.md) generated from this
+    /// command line's definition (hidden: for the docs).
+    #[command(hide = true)]
+    CliReference,
     /// The host as the controller: answer samples on UDP with the scenario's controller (the
     /// `dzlab-wire` framing of `dzlab pil`), with a watchdog that sends the safe command (u = 0).
     PilServe {
@@ -426,6 +430,10 @@ fn main() -> ExitCode {
             } else {
                 dzlab::out!("{}", dzlab_sim::json_schema::scenario_schema_text());
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::CliReference => {
+            dzlab::out!("{}", dzlab::cli_reference::markdown(&Cli::command()));
             Ok(ExitCode::SUCCESS)
         }
         Command::PilServe { scenario, udp, set, watchdog_ms, idle_exit_s } => dzlab::pil::serve(

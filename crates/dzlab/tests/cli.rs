@@ -484,3 +484,37 @@ fn sweep_rejects_a_bad_value_before_running() {
     assert!(err.contains("controller.estimator.k1") && err.contains(">= 0") && err.contains("k1=-1"), "{err}");
     assert!(!out.join("sweep.csv").exists());
 }
+
+/// Issue 27: docs/guide/cli-reference.md is what the hidden `dzlab cli-reference` prints from the
+/// clap definition: every visible command with its options, their help texts and defaults.
+#[test]
+fn the_committed_cli_reference_is_the_generated_one() {
+    let o = dzlab(&["cli-reference"]);
+    assert!(o.status.success(), "dzlab cli-reference failed: {}", stderr(&o));
+    let generated = String::from_utf8(o.stdout).expect("UTF-8");
+    // Every visible command has its section, and an option's help text and default are there.
+    let help = dzlab(&["help"]);
+    let help = String::from_utf8_lossy(&help.stdout).into_owned();
+    let commands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(commands.len() >= 10, "`dzlab help` lists {commands:?}");
+    for c in &commands {
+        assert!(generated.contains(&format!("\n## `dzlab {c}`\n")), "no section for `dzlab {c}`");
+    }
+    assert!(!generated.contains("cli-reference`\n"), "the hidden command has a section");
+    assert!(generated.contains("- `--start <START>` (default `0`): First draw index"), "{generated}");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/guide/cli-reference.md");
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "{} is not the CLI reference generated from the clap definition: regenerate it with \
+         `cargo run --release -p dzlab -- cli-reference > docs/guide/cli-reference.md`",
+        path.display()
+    );
+}

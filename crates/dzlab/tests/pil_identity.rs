@@ -9,31 +9,15 @@
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (CI's PIL section has both and
 //! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
+
+mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 const DURATION: &str = "duration=0.05";
 const KG: &str = "controller.sliding.kg=[35.0, 30.0]";
-
-/// Why the test cannot run here, if it cannot.
-fn missing_tools() -> Option<String> {
-    let qemu = Command::new("qemu-system-arm").arg("--version").stdout(Stdio::null()).stderr(Stdio::null()).status();
-    if !qemu.is_ok_and(|s| s.success()) {
-        return Some("qemu-system-arm is not installed (apt-get install qemu-system-arm)".into());
-    }
-    let sysroot =
-        Command::new("rustc").args(["--print", "sysroot"]).current_dir(Path::new(ROOT).join("firmware")).output();
-    let Ok(out) = sysroot else { return Some("rustc not found".into()) };
-    let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib/rustlib/thumbv7em-none-eabihf");
-    if !lib.is_dir() {
-        return Some(
-            "the thumbv7em-none-eabihf target is not installed (rustup target add thumbv7em-none-eabihf)".into(),
-        );
-    }
-    None
-}
 
 fn pil(out: &Path, set: &[&str], firmware: Option<&Path>) -> Output {
     let mut c = Command::new(BIN);
@@ -49,9 +33,7 @@ fn pil(out: &Path, set: &[&str], firmware: Option<&Path>) -> Output {
 
 #[test]
 fn a_firmware_of_another_controller_is_refused_before_the_first_sample() {
-    if let Some(why) = missing_tools() {
-        assert!(std::env::var_os("DZLAB_PIL_REQUIRED").is_none(), "DZLAB_PIL_REQUIRED is set but {why}");
-        println!("skipped: {why}");
+    if !common::pil_tools_present() {
         return;
     }
     let dir = std::env::temp_dir().join(format!("dzlab-pil-identity-{}", std::process::id()));

@@ -11,31 +11,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 /// Simulated seconds per run: short, as a round trip under load costs tens of ms on 2 cores.
 const DURATION: &str = "duration=0.3";
 /// Busy processes competing with QEMU and the host.
 const BUSY: usize = 4;
-
-/// Why the test cannot run here, if it cannot.
-fn missing_tools() -> Option<String> {
-    let qemu = Command::new("qemu-system-arm").arg("--version").stdout(Stdio::null()).stderr(Stdio::null()).status();
-    if !qemu.is_ok_and(|s| s.success()) {
-        return Some("qemu-system-arm is not installed (apt-get install qemu-system-arm)".into());
-    }
-    // The sysroot of the toolchain that builds firmware/ (its own folder, so its overrides count).
-    let sysroot =
-        Command::new("rustc").args(["--print", "sysroot"]).current_dir(Path::new(ROOT).join("firmware")).output();
-    let Ok(out) = sysroot else { return Some("rustc not found".into()) };
-    let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib/rustlib/thumbv7em-none-eabihf");
-    if !lib.is_dir() {
-        return Some(
-            "the thumbv7em-none-eabihf target is not installed (rustup target add thumbv7em-none-eabihf)".into(),
-        );
-    }
-    None
-}
 
 /// Busy loops, killed (by their ids) and reaped when dropped, the test failing or not.
 struct Busy(Vec<Child>);
@@ -156,11 +139,7 @@ fn same_bytes(a: &Path, b: &Path, what: &str) {
 
 #[test]
 fn pil_is_dzlab_run_under_load() {
-    if let Some(why) = missing_tools() {
-        // CI runs this test again in its PIL section, where the tools are installed and a skip
-        // would hide a failure: there DZLAB_PIL_REQUIRED=1 makes it an error.
-        assert!(std::env::var_os("DZLAB_PIL_REQUIRED").is_none(), "DZLAB_PIL_REQUIRED is set but {why}");
-        println!("skipped: {why}");
+    if !common::pil_tools_present() {
         return;
     }
     let dir = temp_dir();

@@ -9,16 +9,22 @@
 //!   "parameters": [{"name", "lower", "upper", "start", "value", "loo_std", "loo_min",
 //!   "loo_max"}], "logs": [{"log", "mae_rad"}], "mean_mae_rad", "leave_one_out",
 //!   "validation": {"logs": [{"log", "mae_rad"}], "mean_mae_rad"} | null, "timing": {"fit_s",
-//!   "leave_one_out_s", "threads"}}`. Everything but `timing` is the same bytes on rerun.
+//!   "leave_one_out_s", "threads"}}`. Everything but `timing` is the same bytes on rerun;
+//! - `DIR/train_LOG.svg` and `DIR/validation_LOG.svg`: each log's measured angle beside the
+//!   fitted scenario's replay (`LOG` the file stem), and `DIR/report.html`: the per-log MAE table
+//!   (train, leave-one-out, held out), the parameters with their leave-one-out spread, and these
+//!   overlays.
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use dzlab_sim::servo_fit::{FitLog, fit, maes, mean};
 use dzlab_sim::servo_log::ServoLog;
+use dzlab_sim::servo_replay::replay;
 use dzlab_sim::servo_scenario::{FitStart, ServoScenario, SupplySpec};
 use serde_json::{Value, json};
 
+use crate::html::{self, Page};
 use crate::stream;
 
 fn read_logs(paths: &[PathBuf], dt: f64) -> Result<Vec<FitLog>> {
@@ -61,6 +67,7 @@ pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBu
     let train = read_logs(logs, dt)?;
     let held_out = read_logs(validate, dt)?;
     let od = stream::OutDir::begin(out)?;
+    let since = html::start(out)?;
     let r = fit(&sc, &train).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let validation = if held_out.is_empty() {
         Value::Null
@@ -126,6 +133,7 @@ pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBu
     );
     stream::write_atomic(out.join("scenario.toml"), header + &toml)?;
     stream::write_atomic(out.join("fit.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    fit_page(out, &file.to_string(), &summary, &r.scenario, &train, &held_out, since)?;
     od.finish(true)?;
     println!(
         "fit {} ({} free, {} logs): mean MAE {:.2} mrad (start {:.2}) in {:.2} s",
@@ -140,6 +148,87 @@ pub fn fit_cmd(logs: &[PathBuf], scenario: &Path, out: &Path, validate: &[PathBu
         println!("held out ({} logs): mean MAE {:.2} mrad", held_out.len(), v * 1e3);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The overlays of the fitted scenario on every log and `report.html` (see the module's docs).
+fn fit_page(
+    out: &Path,
+    file: &str,
+    summary: &Value,
+    fitted: &ServoScenario,
+    train: &[FitLog],
+    held_out: &[FitLog],
+    since: std::time::SystemTime,
+) -> Result<()> {
+    let (model, _) = fitted.build().map_err(|e| anyhow::anyhow!("{file}: the fitted scenario: {e}"))?;
+    for (set, logs) in [("train", train), ("validation", held_out)] {
+        for l in logs {
+            let tr = replay(&model, &l.bench, l.kp, l.vin, &l.grid);
+            let name = crate::replay::log_name(Path::new(&l.name));
+            let title = format!("{set}: {name}, MAE {:.1} mrad", tr.mae() * 1e3);
+            crate::replay::angle_plot(&out.join(format!("{set}_{name}.svg")), &title, &tr)?;
+        }
+    }
+    let mrad = |v: Option<&Value>| v.and_then(Value::as_f64).map_or_else(String::new, |v| format!("{:.1}", v * 1e3));
+    let mut page = Page::new("dzlab fit", &format!("scenario file {file}"));
+    page.section("summary", "Summary");
+    let loo = summary["leave_one_out"].get("mean_held_out_mae_rad");
+    page.key_values(&[
+        ("friction kind".into(), summary["friction_kind"].as_str().unwrap_or("").into()),
+        ("supply".into(), summary["supply"].as_str().unwrap_or("").into()),
+        ("seed".into(), summary["seed"].to_string()),
+        ("train logs, mean MAE [mrad]".into(), mrad(summary.get("mean_mae_rad"))),
+        ("leave-one-log-out, mean held-out MAE [mrad]".into(), mrad(loo)),
+        ("validation logs, mean MAE [mrad]".into(), mrad(summary["validation"].get("mean_mae_rad"))),
+        ("start, mean MAE [mrad]".into(), mrad(summary.get("start_mean_mae_rad"))),
+    ]);
+    page.section("plots", "Measured vs fitted replay, per log");
+    page.plots(out, since)?;
+    page.section("logs", "MAE per log");
+    let mut rows = Vec::new();
+    let empty = Vec::new();
+    let loo_logs = summary["leave_one_out"].get("held_out").and_then(Value::as_array).unwrap_or(&empty);
+    for (i, l) in summary["logs"].as_array().unwrap_or(&empty).iter().enumerate() {
+        let name = crate::replay::log_name(Path::new(l["log"].as_str().unwrap_or("")));
+        rows.push(vec![
+            name,
+            "train".into(),
+            mrad(l.get("mae_rad")),
+            mrad(loo_logs.get(i).and_then(|h| h.get("mae_rad"))),
+        ]);
+    }
+    for l in summary["validation"].get("logs").and_then(Value::as_array).unwrap_or(&empty) {
+        let name = crate::replay::log_name(Path::new(l["log"].as_str().unwrap_or("")));
+        rows.push(vec![name, "validation".into(), mrad(l.get("mae_rad")), String::new()]);
+    }
+    let header = ["log", "set", "MAE [mrad]", "left out of the fit: MAE [mrad]"].map(String::from);
+    page.table("fit-logs", &header, &rows);
+    page.section("parameters", "Parameters");
+    let num = |v: &Value| v.as_f64().map_or_else(String::new, |v| format!("{v:.6}"));
+    let rows: Vec<Vec<String>> = summary["parameters"]
+        .as_array()
+        .unwrap_or(&empty)
+        .iter()
+        .map(|p| {
+            vec![
+                p["name"].as_str().unwrap_or("").to_string(),
+                num(&p["lower"]),
+                num(&p["upper"]),
+                num(&p["start"]),
+                num(&p["value"]),
+                num(&p["loo_std"]),
+                num(&p["loo_min"]),
+                num(&p["loo_max"]),
+            ]
+        })
+        .collect();
+    let header =
+        ["parameter", "lower", "upper", "start", "fitted", "leave-one-out std", "min", "max"].map(String::from);
+    page.table("fit-params", &header, &rows);
+    page.section("details", "fit.json");
+    page.value(summary);
+    page.write(out)?;
+    Ok(())
 }
 
 /// A TOML error on one line: its first line (where) and its message, without the source excerpt

@@ -169,7 +169,8 @@ enum Command {
         set: Vec<String>,
     },
     /// Replay a real servo log (BAM's raw JSON, e.g. `data/xl330-pendulum/*.json`) closed-loop
-    /// with a servo scenario (`scenarios/servo/*.toml`); writes replay.json (MAE) and replay.csv.
+    /// with a servo scenario (`scenarios/servo/*.toml`); writes replay.json (MAE), replay.csv, the
+    /// angle/error/duty plots and report.html.
     Replay {
         /// The log (BAM raw JSON).
         log: PathBuf,
@@ -182,7 +183,8 @@ enum Command {
     },
     /// Fit a servo scenario's free parameters (its `[fit]` table) on real servo logs by CMA-ES on
     /// the mean closed-loop replay MAE; writes scenario.toml (the fitted scenario, runnable by
-    /// `replay`) and fit.json (per-log MAE, parameters, leave-one-log-out spread, validation).
+    /// `replay`), fit.json (per-log MAE, parameters, leave-one-log-out spread, validation) and
+    /// report.html (one measured-vs-fitted overlay per log).
     Fit {
         /// The logs to fit on (BAM raw JSON).
         #[arg(required = true)]

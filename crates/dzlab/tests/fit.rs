@@ -57,9 +57,16 @@ fn fit_writes_a_replayable_scenario_and_is_the_same_bytes_on_rerun() {
         let o = fit(&sc, out);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    for f in ["scenario.toml", "fit.json", "manifest.json"] {
+    for f in ["scenario.toml", "fit.json", "manifest.json", "report.html"] {
         assert!(a.join(f).is_file(), "{f}");
     }
+    // report.html: one overlay per log, train and held out, each inlined, and the per-log table.
+    let page = std::fs::read_to_string(a.join("report.html")).unwrap();
+    for f in ["train_2026-01-15_10h28m24.svg", "train_2026-01-15_10h29m54.svg", "validation_2026-01-15_10h28m32.svg"] {
+        assert!(a.join(f).is_file(), "{f}");
+        assert!(page.contains(&format!("data-src=\"{f}\"")), "{f} not in report.html");
+    }
+    assert!(page.contains(r#"<table class="fit-logs">"#) && page.contains(r#"<table class="fit-params">"#));
     assert_eq!(std::fs::read(a.join("scenario.toml")).unwrap(), std::fs::read(b.join("scenario.toml")).unwrap());
     let (mut ja, mut jb) = (json(&a.join("fit.json")), json(&b.join("fit.json")));
     assert!(ja["timing"]["fit_s"].as_f64().unwrap() > 0.0);

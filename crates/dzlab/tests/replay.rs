@@ -28,5 +28,21 @@ fn replay_writes_the_mae_and_both_traces() {
     assert_eq!(csv.lines().count(), n + 1);
     assert!(csv.starts_with("t_s,q_sim_rad,q_log_rad,goal_rad,duty_sim,duty_log\n"));
     assert!(out.join("manifest.json").is_file());
+    // report.html inlines the three plots, each drawn from the log (a polyline of many points),
+    // and shows replay.json's MAE.
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for f in ["angle.svg", "error.svg", "duty.svg"] {
+        let svg = std::fs::read_to_string(out.join(f)).unwrap();
+        // The longest polyline (the axes and ticks are polylines of two points).
+        let longest = svg
+            .split("<polyline")
+            .skip(1)
+            .filter_map(|p| p.split("points=\"").nth(1)?.split('"').next())
+            .map(|p| p.split_whitespace().count())
+            .max();
+        assert!(longest > Some(100), "{f}: longest polyline {longest:?}");
+        assert!(page.contains(&format!("data-src=\"{f}\"")), "{f} not in report.html");
+    }
+    assert!(page.contains(&format!("{}", j["mae_rad"].as_f64().unwrap()).as_str()[..6]), "MAE not on the page");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -26,7 +26,7 @@
 //! [`Observer::stop`] interrupts its own lane.
 
 use super::plant::{ActuatorBatch, BATCH, StateBatch, TwoLinkPlantBatch};
-use crate::engine::{Check, Observer, Termination, check_box};
+use crate::engine::{Observer, Termination, check_box, rules};
 use crate::metrics::{CompletedJoint, MetricSettings, OnlineMetrics, band_row};
 use crate::plant::Disturbance;
 use crate::reference::ReferenceCursor;
@@ -348,16 +348,10 @@ fn run_lanes(
                     o.row(row);
                 }
             }
-            if zero[l] != 0.0 {
-                done[l] = Some(Termination::NonFinite {
-                    t,
-                    what: "sample (command, actuator output or diagnostic)",
-                    q: vec![x.q[0][l], x.q[1][l]],
-                    dq: vec![x.dq[0][l], x.dq[1][l]],
-                });
-            } else if k < timing.periods && (stopped || observers[l].iter().any(|o| o.stop())) {
-                done[l] = Some(Termination::Interrupted { t });
-            }
+            let state = || (vec![x.q[0][l], x.q[1][l]], vec![x.dq[0][l], x.dq[1][l]]);
+            done[l] = rules::after_sample(zero[l] == 0.0, t, state).or_else(|| {
+                rules::interrupted(k, timing.periods, t, || stopped || observers[l].iter().any(|o| o.stop()))
+            });
         }
         if k == timing.periods || done.iter().all(Option::is_some) {
             break;
@@ -380,12 +374,8 @@ fn run_lanes(
                     continue;
                 }
                 let (q, dq) = ([x.q[0][l], x.q[1][l]], [x.dq[0][l], x.dq[1][l]]);
-                let ts = t + (i + 1) as f64 * h;
-                let (qv, dqv) = (q.to_vec(), dq.to_vec());
-                done[l] = Some(match check_box(&q, &dq, limits[l].max_abs_q, limits[l].max_abs_dq) {
-                    Check::Diverged => Termination::Diverged { t: ts, q: qv, dq: dqv },
-                    _ => Termination::NonFinite { t: ts, what: "plant state", q: qv, dq: dqv },
-                });
+                let check = check_box(&q, &dq, limits[l].max_abs_q, limits[l].max_abs_dq);
+                done[l] = rules::after_substep(check, rules::substep_end(t, i, h), || (q.to_vec(), dq.to_vec()));
             }
         }
     }

@@ -130,6 +130,54 @@ pub enum Check {
     NonFinite,
 }
 
+/// The termination rules of the module docs, written once: [`run_in`] and the four-lane batch
+/// loop (`batch::run`, which steps four runs at once and must stop each exactly where [`run_in`]
+/// would) both decide with these. Each takes the state as a closure, called only when the run
+/// stops (nothing is allocated on the common path).
+pub mod rules {
+    use super::{Check, Termination};
+
+    /// After sample `k` at `t`: a non-finite value in the recorded row (`row_finite` false)
+    /// stops the run at `t`.
+    #[inline(always)]
+    pub fn after_sample(row_finite: bool, t: f64, state: impl FnOnce() -> (Vec<f64>, Vec<f64>)) -> Option<Termination> {
+        (!row_finite).then(|| {
+            let (q, dq) = state();
+            Termination::NonFinite { t, what: "sample (command, actuator output or diagnostic)", q, dq }
+        })
+    }
+
+    /// After sample `k` of `periods` at `t`, once its row is recorded: a requested stop (the
+    /// interrupt flag, an observer's `stop`) ends the run at `t`, except after the last sample,
+    /// where the run is complete (and `requested` is not asked).
+    #[inline(always)]
+    pub fn interrupted(k: usize, periods: usize, t: f64, requested: impl FnOnce() -> bool) -> Option<Termination> {
+        (k < periods && requested()).then_some(Termination::Interrupted { t })
+    }
+
+    /// The time at the end of sub-step `i` (from 0) of the period starting at `t`, `h` long.
+    #[inline(always)]
+    pub fn substep_end(t: f64, i: usize, h: f64) -> f64 {
+        t + (i + 1) as f64 * h
+    }
+
+    /// After a plant sub-step ending at `ts` whose state checked `check`: a finite state outside
+    /// the limits has diverged, a NaN/∞ is a non-finite plant state.
+    #[inline(always)]
+    pub fn after_substep(check: Check, ts: f64, state: impl FnOnce() -> (Vec<f64>, Vec<f64>)) -> Option<Termination> {
+        match check {
+            Check::Inside => None,
+            c => {
+                let (q, dq) = state();
+                Some(match c {
+                    Check::Diverged => Termination::Diverged { t: ts, q, dq },
+                    _ => Termination::NonFinite { t: ts, what: "plant state", q, dq },
+                })
+            }
+        }
+    }
+}
+
 /// A closed loop, as immutable configuration; its run state is [`System::Context`].
 pub trait System {
     /// Everything one run changes: plant state, controller state, filters, delay lines, noise.
@@ -286,33 +334,21 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
             for o in observers.iter_mut() {
                 o.row(&row);
             }
-            if !system.sample_is_finite(&row) {
-                let (q, dq) = system.state(ctx);
-                break 'run Termination::NonFinite {
-                    t,
-                    what: "sample (command, actuator output or diagnostic)",
-                    q,
-                    dq,
-                };
+            if let Some(stop) = rules::after_sample(system.sample_is_finite(&row), t, || system.state(ctx)) {
+                break 'run stop;
             }
             if k == timing.periods {
                 break;
             }
-            if (poll && interrupt::due(k)) || observers.iter().any(|o| o.stop()) {
-                break 'run Termination::Interrupted { t };
+            let requested = || (poll && interrupt::due(k)) || observers.iter().any(|o| o.stop());
+            if let Some(stop) = rules::interrupted(k, timing.periods, t, requested) {
+                break 'run stop;
             }
             for i in 0..timing.substeps {
                 system.advance(ctx, t + i as f64 * h, h);
-                match system.check(ctx) {
-                    Check::Inside => {}
-                    c => {
-                        let ts = t + (i + 1) as f64 * h;
-                        let (q, dq) = system.state(ctx);
-                        break 'run match c {
-                            Check::Diverged => Termination::Diverged { t: ts, q, dq },
-                            _ => Termination::NonFinite { t: ts, what: "plant state", q, dq },
-                        };
-                    }
+                let check = system.check(ctx);
+                if let Some(stop) = rules::after_substep(check, rules::substep_end(t, i, h), || system.state(ctx)) {
+                    break 'run stop;
                 }
             }
         }
@@ -349,5 +385,42 @@ pub fn check_box(q: &[f64], dq: &[f64], max_abs_q: f64, max_abs_dq: f64) -> Chec
         Check::Diverged
     } else {
         Check::NonFinite
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rules_stop_where_the_module_docs_say() {
+        let state = || (vec![1.0], vec![2.0]);
+        assert_eq!(rules::after_sample(true, 0.5, || unreachable!("state asked on the common path")), None);
+        assert_eq!(
+            rules::after_sample(false, 0.5, state),
+            Some(Termination::NonFinite {
+                t: 0.5,
+                what: "sample (command, actuator output or diagnostic)",
+                q: vec![1.0],
+                dq: vec![2.0]
+            })
+        );
+        // A stop asked for before the last sample interrupts; after the last one it is not asked.
+        assert_eq!(rules::interrupted(3, 10, 0.3, || true), Some(Termination::Interrupted { t: 0.3 }));
+        assert_eq!(rules::interrupted(3, 10, 0.3, || false), None);
+        assert_eq!(rules::interrupted(10, 10, 1.0, || unreachable!("asked after the last sample")), None);
+        let ts = rules::substep_end(0.25, 1, 0.125);
+        assert_eq!(ts, 0.5);
+        assert_eq!(rules::after_substep(Check::Inside, ts, || unreachable!()), None);
+        assert_eq!(
+            rules::after_substep(Check::Diverged, ts, state),
+            Some(Termination::Diverged { t: 0.5, q: vec![1.0], dq: vec![2.0] })
+        );
+        assert_eq!(
+            rules::after_substep(Check::NonFinite, ts, state),
+            Some(Termination::NonFinite { t: 0.5, what: "plant state", q: vec![1.0], dq: vec![2.0] })
+        );
+        assert_eq!(check_box(&[0.5], &[f64::NAN], 1.0, 1.0), Check::NonFinite);
+        assert_eq!(check_box(&[1.5], &[0.0], 1.0, 1.0), Check::Diverged);
     }
 }

@@ -291,6 +291,28 @@ fn scan(text: &str, file: &str) -> Result<Scan, UrdfError> {
                 if !joints.insert(name.clone()) {
                     return Err(UrdfError::DuplicateJoint { joint: name });
                 }
+                // A repeated element (two `<axis>`, two `<limit>`) would otherwise be a parser
+                // error that names no joint.
+                for tag in [
+                    "parent",
+                    "child",
+                    "origin",
+                    "axis",
+                    "limit",
+                    "dynamics",
+                    "mimic",
+                    "calibration",
+                    "safety_controller",
+                ] {
+                    let count =
+                        e.children.iter().filter(|c| matches!(c, xml::Xml::ElementNode(v) if v.name == tag)).count();
+                    if count > 1 {
+                        return Err(UrdfError::BadJoint {
+                            joint: name,
+                            what: format!("{count} <{tag}> elements (a joint has at most one)"),
+                        });
+                    }
+                }
                 let movable = matches!(e.get_attribute("type", None), Some("revolute" | "prismatic"));
                 if movable && e.get_child("limit", None).is_none() {
                     no_limit.push(name);
@@ -549,12 +571,16 @@ impl ChainDescription {
                     } else {
                         (lim.lower, lim.upper)
                     };
-                    if lower > upper {
-                        return Err(UrdfError::BadJoint {
-                            joint: j.name.clone(),
-                            what: format!("limit lower {lower} > upper {upper}"),
-                        });
-                    }
+                    // Bullet's convention (pybullet_data's files): lower > upper means no limit.
+                    let (lower, upper) = if lower > upper {
+                        d.warnings.push(format!(
+                            "joint `{}`: limit lower {lower} > upper {upper}: read as unlimited (Bullet's convention)",
+                            j.name
+                        ));
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    } else {
+                        (lower, upper)
+                    };
                     let dyn_ = j.dynamics.clone().unwrap_or_default();
                     if !(dyn_.damping >= 0.0 && dyn_.friction >= 0.0) {
                         return Err(UrdfError::BadJoint {

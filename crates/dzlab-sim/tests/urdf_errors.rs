@@ -208,3 +208,34 @@ mass = 2.0
         DhSpec::from_toml_str(&text.replace("mass = 2.0", "mass = 2.0\nkind = \"spherical\""), "arm.toml").unwrap_err();
     assert!(matches!(&e, UrdfError::UnsupportedJoint { joint, .. } if joint == "joint_2"), "{e}");
 }
+
+/// Issue 25: a joint with two `<axis>` (or two `<limit>`) elements is an error naming the joint,
+/// not a parser message that names none.
+#[test]
+fn a_repeated_joint_element_names_the_joint() {
+    for (tag, extra) in
+        [("axis", r#"<axis xyz="1 0 0"/>"#), ("limit", r#"<limit lower="-2" upper="2" effort="1" velocity="1"/>"#)]
+    {
+        let text = good().replace(r#"<axis xyz="0 1 0"/>"#, &format!(r#"<axis xyz="0 1 0"/>{extra}"#));
+        assert!(text.contains(extra));
+        let e = err(&text);
+        assert!(matches!(&e, UrdfError::BadJoint { joint, .. } if joint == "j2"), "{e:?}");
+        assert_eq!(e.to_string(), format!("joint `j2`: 2 <{tag}> elements (a joint has at most one)"));
+    }
+}
+
+/// Issue 25: Bullet's `lower > upper` (pybullet_data's "unlimited") loads as an unlimited joint
+/// with a warning naming the joint.
+#[test]
+fn bullets_unlimited_convention_loads_with_a_warning() {
+    let text = good().replacen(r#"<limit lower="-1" upper="1""#, r#"<limit lower="1" upper="-1""#, 1);
+    let d = ChainDescription::from_urdf_str(&text, "test.urdf").unwrap();
+    assert_eq!((d.lower[0], d.upper[0]), (f64::NEG_INFINITY, f64::INFINITY));
+    assert_eq!((d.lower[1], d.upper[1]), (-1.0, 1.0));
+    assert!(
+        d.warnings.iter().any(|w| w == "joint `j1`: limit lower 1 > upper -1: read as unlimited (Bullet's convention)"),
+        "{:?}",
+        d.warnings
+    );
+    d.model::<2>().unwrap();
+}

@@ -52,7 +52,7 @@ pub use controllers::{RobustSatController, SaturatedPController, SmcController};
 pub use overrides::*;
 pub use parse::*;
 pub use schema::*;
-pub use validate::Validator;
+pub use validate::{MASS_MATRIX_CONDITION_WARNING, Validator, mass_matrix_warning, spd_condition_number};
 
 use std::path::{Path, PathBuf};
 

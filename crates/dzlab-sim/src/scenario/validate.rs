@@ -19,7 +19,48 @@ pub struct Validator<'a> {
     pub(crate) file: &'a str,
 }
 
+/// The condition number above which `M(q0)` draws a warning: beyond 1e12 the solve
+/// `M q̈ = τ − …` of every plant step keeps fewer than 4 significant digits of `q̈` (double
+/// precision has ~16), so a run from there can diverge for numerical reasons alone (iCub at
+/// q = 0: κ ≈ 1.8e17).
+pub const MASS_MATRIX_CONDITION_WARNING: f64 = 1e12;
+
+/// The 2-norm condition number of a symmetric matrix (`λ_max / λ_min` of its eigenvalues'
+/// magnitudes); `∞` when it is singular or not positive definite.
+pub fn spd_condition_number(m: nalgebra::DMatrix<f64>) -> f64 {
+    let e = m.symmetric_eigen().eigenvalues;
+    let (lo, hi) = e.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &l| (lo.min(l), hi.max(l.abs())));
+    if lo > 0.0 { hi / lo } else { f64::INFINITY }
+}
+
+/// The warning line for a mass matrix at the initial state, `m` (n × n, column-major), of the
+/// scenario `file`, when its condition number exceeds [`MASS_MATRIX_CONDITION_WARNING`].
+pub fn mass_matrix_warning(file: &str, n: usize, m: &[f64]) -> Option<String> {
+    let kappa = spd_condition_number(nalgebra::DMatrix::from_column_slice(n, n, m));
+    if kappa <= MASS_MATRIX_CONDITION_WARNING {
+        return None;
+    }
+    let what = if kappa.is_finite() {
+        format!("ill-conditioned (condition number {kappa:.2e} > {MASS_MATRIX_CONDITION_WARNING:.0e})")
+    } else {
+        "singular or not positive definite".to_string()
+    };
+    Some(format!(
+        "warning: {file}: the mass matrix M(q) at initial.q is {what}: each plant step solves M q̈ = τ with \
+         few correct digits, and the run may diverge for numerical reasons alone; start from another \
+         initial.q (away from the singular pose)"
+    ))
+}
+
 impl Validator<'_> {
+    /// Warns (once per message, on stderr) when the plant's mass matrix at the initial state,
+    /// `m` (n × n, column-major), is ill-conditioned ([`mass_matrix_warning`]).
+    pub(crate) fn warn_ill_conditioned(&self, n: usize, m: &[f64]) {
+        if let Some(w) = mass_matrix_warning(self.file, n, m) {
+            super::warn_once(&w);
+        }
+    }
+
     pub(crate) fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
         ScenarioError::Invalid {
             file: self.file.into(),
@@ -366,6 +407,43 @@ mod tests {
             V.per_joint("x", &PerJoint::Each(vec![1.0]), 3).unwrap_err().to_string(),
             "dir/f.toml: `x` = 1 entries: allowed exactly 3 (one per joint)"
         );
+    }
+
+    /// κ(M(q0)): iCub at q = 0 (the whole 32-joint tree, its fingers in line) is far beyond the
+    /// bound and warns; the iiwa model at q = 0 and a diagonal matrix do not; a singular or
+    /// indefinite matrix is ∞.
+    #[test]
+    fn an_ill_conditioned_mass_matrix_at_the_initial_state_warns() {
+        use dzlab_core::dynamics::chain::heap::{ChainDataDyn, crba};
+        let kappa_at_zero = |path: &str| {
+            let text = std::fs::read_to_string(path).unwrap();
+            let options = crate::urdf::UrdfOptions { tip: Some("l_gripper".into()), ..Default::default() };
+            let options = if path.contains("icub") { options } else { Default::default() };
+            let d = crate::urdf::ChainDescription::from_urdf_str_with(&text, path, &options).unwrap();
+            let model = d.model_dyn().unwrap();
+            let mut data = ChainDataDyn::new(d.dof());
+            let m = crba(&model, &mut data, &vec![0.0; d.dof()]).clone();
+            (d.dof(), m)
+        };
+        let root = env!("CARGO_MANIFEST_DIR");
+        let (n, m) = kappa_at_zero(&format!("{root}/tests/fixtures/urdf_corpus/icub.urdf"));
+        assert_eq!(n, 32);
+        let kappa = spd_condition_number(m.clone());
+        assert!(kappa > 1e15, "iCub at q = 0: κ = {kappa:e}");
+        let w = mass_matrix_warning("s/icub.toml", n, m.as_slice()).expect("a warning");
+        assert!(w.starts_with("warning: s/icub.toml: the mass matrix M(q) at initial.q is ill-conditioned"), "{w}");
+        let (n, m) = kappa_at_zero(&format!("{root}/../../models/iiwa14_class.urdf"));
+        let kappa = spd_condition_number(m.clone());
+        assert!(kappa < MASS_MATRIX_CONDITION_WARNING, "iiwa at q = 0: κ = {kappa:e}");
+        assert_eq!(mass_matrix_warning("s/iiwa.toml", n, m.as_slice()), None);
+        let diag = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 0.5]));
+        assert_eq!(spd_condition_number(diag), 4.0);
+        let singular = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(spd_condition_number(singular.clone()), f64::INFINITY);
+        let w = mass_matrix_warning("f.toml", 2, singular.as_slice()).unwrap();
+        assert!(w.contains("singular or not positive definite"), "{w}");
+        let indefinite = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+        assert_eq!(spd_condition_number(indefinite), f64::INFINITY);
     }
 
     /// A built-in scenario with `set` applied, loaded (parse, validate, build): the error's text.

@@ -225,6 +225,11 @@ impl Scenario {
         };
         let q0 = v.joint_values("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)", n)?;
         let dq0 = v.joint_values("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)", n)?;
+        {
+            let mut data = dzlab_core::dynamics::chain::heap::ChainDataDyn::new(n);
+            let m = dzlab_core::dynamics::chain::heap::crba(&model, &mut data, &q0);
+            v.warn_ill_conditioned(n, m.as_slice());
+        }
         let actuators = self.actuator_list(v, n)?;
         let metrics = self.metric_settings(v)?;
         // The nominal friction is validated as for every kind (PD does not use it).
@@ -378,6 +383,7 @@ impl Scenario {
         let (reference, ik_max_error_m) = self.reference::<N>(v, chain, periods)?;
         let q0 = v.joint_vec::<N>("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)")?;
         let dq0 = v.joint_vec::<N>("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)")?;
+        v.warn_ill_conditioned(N, model.mass_matrix(&q0).as_slice());
         let list = self.actuator_list(v, N)?;
         let actuators: [Actuator; N] = core::array::from_fn(|j| list[j]);
         let metrics = self.metric_settings(v)?;

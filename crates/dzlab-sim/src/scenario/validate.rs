@@ -33,6 +33,24 @@ pub fn spd_condition_number(m: nalgebra::DMatrix<f64>) -> f64 {
     if lo > 0.0 { hi / lo } else { f64::INFINITY }
 }
 
+/// One warning line per joint of `desc` whose initial angle `q0[j]` is outside `[lower, upper]`
+/// (none when `q0` does not have one entry per joint: the length is refused elsewhere).
+pub fn joint_limit_warnings(file: &str, desc: &crate::urdf::ChainDescription, q0: &[f64]) -> Vec<String> {
+    if q0.len() != desc.dof() {
+        return Vec::new();
+    }
+    (0..q0.len())
+        .filter(|&j| !(desc.lower[j]..=desc.upper[j]).contains(&q0[j]))
+        .map(|j| {
+            format!(
+                "warning: {file}: `initial.q[{j}]` = {} is outside joint `{}`'s position limits [{}, {}] \
+                 (the model's <limit>): dzlab does not enforce them, the run starts there",
+                q0[j], desc.joint_names[j], desc.lower[j], desc.upper[j]
+            )
+        })
+        .collect()
+}
+
 /// The warning line for a mass matrix at the initial state, `m` (n × n, column-major), of the
 /// scenario `file`, when its condition number exceeds [`MASS_MATRIX_CONDITION_WARNING`].
 pub fn mass_matrix_warning(file: &str, n: usize, m: &[f64]) -> Option<String> {
@@ -53,6 +71,15 @@ pub fn mass_matrix_warning(file: &str, n: usize, m: &[f64]) -> Option<String> {
 }
 
 impl Validator<'_> {
+    /// Warns (once per message, on stderr) for each joint whose `initial.q` lies outside the
+    /// chain's position limits (the URDF's `<limit lower upper>`): dzlab does not enforce them,
+    /// so the run starts there as written ([`joint_limit_warnings`]).
+    pub(crate) fn warn_beyond_joint_limits(&self, desc: &crate::urdf::ChainDescription, q0: &[f64]) {
+        for w in joint_limit_warnings(self.file, desc, q0) {
+            super::warn_once(&w);
+        }
+    }
+
     /// Warns (once per message, on stderr) when the plant's mass matrix at the initial state,
     /// `m` (n × n, column-major), is ill-conditioned ([`mass_matrix_warning`]).
     pub(crate) fn warn_ill_conditioned(&self, n: usize, m: &[f64]) {
@@ -444,6 +471,29 @@ mod tests {
         assert!(w.contains("singular or not positive definite"), "{w}");
         let indefinite = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
         assert_eq!(spd_condition_number(indefinite), f64::INFINITY);
+    }
+
+    /// An initial angle beyond the URDF's limits is named (joint, value, limits), one line each.
+    #[test]
+    fn an_initial_state_beyond_the_joint_limits_warns() {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/iiwa14_class.urdf")).unwrap();
+        let d = crate::urdf::ChainDescription::from_urdf_str(&text, "iiwa14_class.urdf").unwrap();
+        let n = d.dof();
+        assert!(joint_limit_warnings("s.toml", &d, &vec![0.0; n]).is_empty());
+        let mut q0 = vec![0.0; n];
+        q0[1] = d.upper[1] + 0.1;
+        let w = joint_limit_warnings("s.toml", &d, &q0);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with(&format!(
+                "warning: s.toml: `initial.q[1]` = {} is outside joint `{}`'s position limits [",
+                q0[1], d.joint_names[1]
+            )),
+            "{}",
+            w[0]
+        );
+        assert!(joint_limit_warnings("s.toml", &d, &[0.0]).is_empty(), "a wrong length is refused elsewhere");
     }
 
     /// A built-in scenario with `set` applied, loaded (parse, validate, build): the error's text.

@@ -97,6 +97,7 @@ impl Scenario {
             )),
             PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
                 let desc = v.chain("plant", &self.plant)?;
+                v.warn_beyond_joint_limits(&desc, &self.initial.q);
                 let nominal_desc = match nominal {
                     PlantSpec::SameAsPlant => None,
                     PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
@@ -287,6 +288,7 @@ impl Scenario {
         let v = Validator { file };
         let grid = self.grid(&v)?;
         let desc = v.chain("plant", &self.plant)?;
+        v.warn_beyond_joint_limits(&desc, &self.initial.q);
         let nominal = match &self.controller.nominal().plant {
             PlantSpec::SameAsPlant => None,
             p => Some(v.chain("controller.nominal.plant", p)?),

@@ -14,18 +14,29 @@ into DIR) and these checks on the DOM it dumps:
     <path> with a non-empty d (or, for scatter plots, <circle> marks); at least one plot when
     the folder has SVG files;
   - every figure.poses (arm animation) was built by the script: its SVG has one polyline.arm per
-    arm with non-empty points, and data-frames >= 2.
+    arm with non-empty points, and data-frames >= 2;
+  - layout at a 1400 px wide window, every <details> opened: no element is wider than 1400 px
+    and the page does not scroll sideways (a measuring script is added to a copy of the page,
+    which records what it finds on <html>; the copy is removed);
+  - a Monte Carlo page (a folder with summary.json and montecarlo.csv): its failure rate, a
+    histogram per metric (at least one) and a failure scatter per drawn parameter, each drawn;
+  - a sweep page (a folder with sweep.csv) with runs that have no value in a per-joint column
+    (never converged, non-finite) or that stopped early: the plot of each such column marks
+    them, with the count in its legend ("no value: ... (N)", "run stopped early: ... (M)").
 Python standard library only. Exit status 1 with a line per failure.
 """
 
 import argparse
 import concurrent.futures
+import csv
 import json
+import math
 import os
 import re
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from html.parser import HTMLParser
 
@@ -39,6 +50,7 @@ class Dom(HTMLParser):
         self.claims = []  # (id, verdict)
         self.plots = []  # dicts: src, polylines, paths, circles
         self.poses = []  # dicts: frames, arms (points lengths)
+        self.failure_rate = None  # data-failed, data-draws of p.failure-rate
         self._fig = None  # current figure dict
         self._fig_kind = None
         self._depth = 0  # figure nesting depth (figures do not nest, but be safe)
@@ -52,13 +64,21 @@ class Dom(HTMLParser):
         elif tag == "figure":
             cls = (a.get("class") or "").split()
             if "plot" in cls:
-                self._fig, self._fig_kind = {"src": a.get("data-src", "?"), "polylines": 0, "paths": 0, "circles": 0}, "plot"
+                self._fig, self._fig_kind = {
+                    "src": a.get("data-src", "?"), "classes": cls, "polylines": 0, "paths": 0, "circles": 0, "text": [],
+                }, "plot"
                 self.plots.append(self._fig)
             elif "poses" in cls:
                 self._fig, self._fig_kind = {"id": a.get("id", "?"), "frames": a.get("data-frames"), "arms": []}, "poses"
                 self.poses.append(self._fig)
+        elif tag == "p" and "failure-rate" in (a.get("class") or "").split():
+            self.failure_rate = (a.get("data-failed"), a.get("data-draws"))
         elif self._fig is not None:
             self._mark(tag, a)
+
+    def handle_data(self, data):
+        if self._fig is not None and self._fig_kind == "plot":
+            self._fig["text"].append(data)
 
     def handle_startendtag(self, tag, attrs):
         if self._fig is not None:
@@ -89,25 +109,139 @@ def chromium():
     sys.exit("check_html: no chromium on PATH (apt-get install chromium)")
 
 
+# The layout limit: the window is this wide and no element may be wider.
+WIDTH = 1400
+
+# Added to a copy of the page (after its own script): opens every <details>, then records on
+# <html> the elements wider than WIDTH (the outermost of each nest, at most 12) and the page's
+# scroll width.
+MEASURE = """<script>(function(){
+var W=%d;document.querySelectorAll('details').forEach(function(d){d.open=true;});
+function name(e){var s=e.tagName.toLowerCase();if(e.id){s+='#'+e.id;}
+ var c=e.getAttribute('class');if(c){s+='.'+c.trim().split(/\\s+/).join('.');}
+ var src=e.closest('[data-src]');if(src){s+=' in '+src.getAttribute('data-src');}return s;}
+var wide=[],n=0;document.body.querySelectorAll('*').forEach(function(e){
+ var w=e.getBoundingClientRect().width;if(w>W+0.5){n++;
+  var p=e.parentElement;if(!p||p.getBoundingClientRect().width<=W+0.5){wide.push(name(e)+' '+Math.round(w)+' px');}}});
+var r=document.documentElement;r.setAttribute('data-wide-count',n);r.setAttribute('data-wide',wide.slice(0,12).join(' | '));
+r.setAttribute('data-scroll-width',Math.max(r.scrollWidth,document.body.scrollWidth));r.setAttribute('data-inner-width',window.innerWidth);
+})();</script>""" % WIDTH
+
+
+def chromium_run(browser, url, shot):
+    cmd = [
+        browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--mute-audio",
+        "--disable-extensions", "--disable-background-networking", f"--window-size={WIDTH},2400",
+        "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
+    ]
+    if shot:
+        cmd.append("--screenshot=" + shot)
+    return subprocess.run(cmd + ["--dump-dom", url], capture_output=True, text=True, timeout=120)
+
+
+def layout(browser, report):
+    """Loads a copy of the page with MEASURE added; returns a list of errors."""
+    with open(report, encoding="utf-8") as f:
+        html = f.read()
+    i = html.rfind("</body>")
+    copy = os.path.join(os.path.dirname(report), f".check_html_layout_{os.getpid()}_{threading.get_ident()}.html")
+    with open(copy, "w", encoding="utf-8") as f:
+        f.write(html[:i] + MEASURE + html[i:])
+    try:
+        p = chromium_run(browser, "file://" + copy, None)
+    finally:
+        os.remove(copy)
+    dom = Dom()
+    dom.feed(p.stdout)
+    a = dom.html_attrs
+    if "data-wide-count" not in a:
+        return [f"layout: the measuring script did not run (chromium exited {p.returncode})"]
+    errors = []
+    if int(a.get("data-inner-width") or 0) != WIDTH:
+        errors.append(f"layout: the window is {a.get('data-inner-width')} px wide, not {WIDTH}")
+    if int(a["data-wide-count"]):
+        errors.append(f"layout: {a['data-wide-count']} elements wider than {WIDTH} px: {a.get('data-wide')}")
+    if int(a.get("data-scroll-width") or 0) > WIDTH:
+        errors.append(f"layout: the page scrolls sideways ({a['data-scroll-width']} px wide)")
+    return errors
+
+
+def montecarlo_checks(folder, dom):
+    """The Monte Carlo page's parts; a list of errors."""
+    errors = []
+    with open(os.path.join(folder, "summary.json"), encoding="utf-8") as f:
+        summary = json.load(f)
+    if dom.failure_rate is None:
+        errors.append("montecarlo: no failure rate (p.failure-rate)")
+    hists = [f for f in dom.plots if "histogram" in f["classes"]]
+    scatters = [f for f in dom.plots if "failure-scatter" in f["classes"]]
+    metrics = [k for k, v in (summary.get("metrics") or {}).items() if (v or {}).get("count")]
+    if not hists or len(hists) != len(metrics):
+        errors.append(f"montecarlo: {len(hists)} histograms for {len(metrics)} metrics with values")
+    dists = list((summary.get("distributions") or {}).keys())
+    if not scatters or len(scatters) != len(dists):
+        errors.append(f"montecarlo: {len(scatters)} failure scatters for {len(dists)} drawn parameters")
+    for f in scatters:
+        if not f["circles"]:
+            errors.append(f"montecarlo: failure scatter {f['src']} has no marks")
+    return errors
+
+
+def sweep_checks(folder, dom):
+    """A sweep's runs without a value or stopped early are marked on its plots; a list of errors."""
+    with open(os.path.join(folder, "sweep.csv"), encoding="utf-8", newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return []
+    stems = {}
+    for col in rows[0].keys():
+        m = re.fullmatch(r"(.+)_(\d+)", col or "")
+        if m:
+            stems.setdefault(m.group(1), []).append(col)
+    errors = []
+    for stem, cols in stems.items():
+        def finite(v):
+            try:
+                return math.isfinite(float(v))
+            except ValueError:
+                return False
+        no_value = sum(1 for r in rows for c in cols if not finite(r[c]))
+        stopped = sum(len(cols) for r in rows if r["termination"] != "completed")
+        if not (no_value or stopped):
+            continue
+        src = "sweep_" + re.sub(r"[^A-Za-z0-9.]", "_", stem) + ".svg"
+        fig = next((f for f in dom.plots if f["src"] == src), None)
+        if fig is None:
+            errors.append(f"sweep: no plot {src} though {no_value} cells have no value and {stopped} stopped early")
+            continue
+        text = " ".join(fig["text"])
+        if "first " in text and " lines)" in text:
+            continue  # a truncated plot shows the first lines' marks only
+        for what, n in (("no value:", no_value), ("run stopped early:", stopped)):
+            m = re.search(re.escape(what) + r"[^()]*\((\d+)\)", text)
+            if n and (not m or int(m.group(1)) != n):
+                errors.append(f"sweep: {src} should mark {n} runs as '{what}' ({m.group(0) if m else 'no legend entry'})")
+    return errors
+
+
 def check(browser, report, shots):
     report = os.path.abspath(report)
     folder = os.path.dirname(report)
     name = os.path.basename(folder) or "report"
     shot = os.path.join(shots, name + ".png")
-    cmd = [
-        browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--mute-audio",
-        "--disable-extensions", "--disable-background-networking", "--window-size=1280,2400",
-        "--enable-logging=stderr", "--v=0",
-        "--screenshot=" + shot, "--dump-dom", "file://" + report,
-    ]
     start = time.monotonic()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    secs = time.monotonic() - start
+    p = chromium_run(browser, "file://" + report, shot)
     errors = []
     if p.returncode != 0:
         errors.append(f"chromium exited {p.returncode}: {p.stderr.strip()[-400:]}")
     dom = Dom()
     dom.feed(p.stdout)
+    errors.extend(layout(browser, report))
+    secs = time.monotonic() - start
+    if os.path.exists(os.path.join(folder, "summary.json")) and os.path.exists(os.path.join(folder, "montecarlo.csv")):
+        errors.extend(montecarlo_checks(folder, dom))
+    if os.path.exists(os.path.join(folder, "sweep.csv")):
+        errors.extend(sweep_checks(folder, dom))
     if dom.html_attrs.get("data-ready") != "1":
         errors.append("the page's script did not finish (no data-ready=\"1\" on <html>)")
     if "data-errors" in dom.html_attrs:

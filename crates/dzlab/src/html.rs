@@ -73,6 +73,7 @@ table table{margin:0;font-size:12px}
 .muted{color:#888}
 .scroll{overflow-x:auto}
 details{margin:6px 0}summary{cursor:pointer;font-weight:600}
+table.failed code{font-size:12px;overflow-wrap:anywhere;word-break:break-all}
 pre{background:#f6f6f8;padding:8px;overflow-x:auto;font-size:12px}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 figure{margin:0;border:1px solid #e2e2e2;background:#fff}
@@ -298,6 +299,29 @@ impl Page {
             self.para("No plots were drawn by this command.");
         }
         Ok(count)
+    }
+
+    /// Inlines the SVG files `files` (under `dir`) as one block of plots, each `figure.plot` with
+    /// `class` added. Returns how many.
+    pub fn figures(&mut self, dir: &Path, files: &[PathBuf], class: &str) -> Result<usize> {
+        if files.is_empty() {
+            self.para("No plot: no draw has a value.");
+            return Ok(0);
+        }
+        self.body.push_str(r#"<div class="plots">"#);
+        for f in files {
+            let svg = std::fs::read_to_string(f).with_context(|| format!("cannot read {}", f.display()))?;
+            let rel = f.strip_prefix(dir).unwrap_or(f).to_string_lossy().replace('\\', "/");
+            let _ = writeln!(
+                self.body,
+                r#"<figure class="plot {c}" data-src="{r}">{}<figcaption>{r}</figcaption></figure>"#,
+                strip_prolog(&svg),
+                c = esc(class),
+                r = esc(&rel)
+            );
+        }
+        self.body.push_str("</div>\n");
+        Ok(files.len())
     }
 
     /// An animation of successive poses (a stick figure per arm, a slider and play/pause).
@@ -767,14 +791,93 @@ pub fn write_sweep(
     p.write(dir)
 }
 
-/// Writes `report.html` of `dzlab montecarlo` into `dir`: the printed summary table and
-/// summary.json's content.
-pub fn write_montecarlo(dir: &Path, file: &str, summary: &Value, summary_text: &str) -> Result<PathBuf> {
-    let mut p = Page::new("dzlab montecarlo", &format!("scenario file {file}"));
+/// What report.html of `dzlab montecarlo` shows.
+pub struct McPage<'a> {
+    /// The scenario file as given.
+    pub file: &'a str,
+    /// summary.json's content.
+    pub summary: &'a Value,
+    /// The summary as printed.
+    pub summary_text: &'a str,
+    /// The failure rate (`count`, `of`, `rate`, `ci95` as summary.json's rates): the draws whose
+    /// termination is not `completed`, over all draws.
+    pub failure: Value,
+    /// The failed draws, in draw order.
+    pub failed: &'a [crate::montecarlo::FailedDraw],
+    /// The histograms' SVG files (one per metric).
+    pub histograms: &'a [PathBuf],
+    /// The failure scatters' SVG files (one per drawn parameter).
+    pub scatters: &'a [PathBuf],
+}
+
+/// Failed draws listed on the page at most (the others are in montecarlo.csv).
+const MAX_FAILED_LISTED: usize = 500;
+
+/// Writes `report.html` of `dzlab montecarlo` into `dir`: the printed summary, the failure rate
+/// with its 95 % Wilson interval, failure against each drawn parameter, a histogram of each
+/// metric, the failed draws with the command that reruns each, and summary.json's content.
+pub fn write_montecarlo(dir: &Path, mc: &McPage) -> Result<PathBuf> {
+    let mut p = Page::new("dzlab montecarlo", &format!("scenario file {}", mc.file));
     p.section("summary", "Summary");
-    let _ = writeln!(p.body, "<pre>{}</pre>", esc(summary_text));
+    let _ = writeln!(p.body, "<pre>{}</pre>", esc(mc.summary_text));
+    p.section("failure", "Failure rate");
+    let f = &mc.failure;
+    let mut kinds: Vec<(String, usize)> = Vec::new();
+    for d in mc.failed {
+        match kinds.iter_mut().find(|(k, _)| *k == d.termination) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((d.termination.clone(), 1)),
+        }
+    }
+    let kinds = if kinds.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", kinds.iter().map(|(k, n)| format!("{k}: {n}")).collect::<Vec<_>>().join(", "))
+    };
+    let ci = f["ci95"].as_array().map_or("-".to_string(), |a| {
+        format!("[{:.4}, {:.4}]", a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN))
+    });
+    let rate = f["rate"].as_f64().map_or("-".to_string(), |r| format!("{r:.4}"));
+    let _ = writeln!(
+        p.body,
+        r#"<p class="failure-rate" data-failed="{k}" data-draws="{n}">{k} of {n} draws failed{kinds}: failure rate <b>{rate}</b>, 95 % Wilson score interval <b>{ci}</b>. A draw fails when its run does not complete (it diverged, went non-finite, or its drawn scenario is invalid).</p>"#,
+        k = f["count"],
+        n = f["of"],
+        kinds = esc(&kinds),
+    );
+    p.section("failure-vs", "Failure vs each drawn parameter");
+    p.figures(dir, mc.scatters, "failure-scatter")?;
+    p.section("histograms", "Histograms of the metrics");
+    p.para("Over the draws that ran and have a value (a convergence time: the draws that converged).");
+    p.figures(dir, mc.histograms, "histogram")?;
+    p.section("failed", "Failed draws");
+    if mc.failed.is_empty() {
+        p.para("No draw failed.");
+    } else {
+        p.body.push_str(
+            r#"<div class="scroll"><table class="failed"><thead><tr><th>draw</th><th>termination</th><th>why</th><th>rerun it alone, with its trace</th></tr></thead><tbody>"#,
+        );
+        for d in mc.failed.iter().take(MAX_FAILED_LISTED) {
+            let _ = write!(
+                p.body,
+                r#"<tr data-draw="{}"><td class="n">{}</td><td>{}</td><td>{}</td><td><code>{}</code></td></tr>"#,
+                d.draw,
+                d.draw,
+                esc(&d.termination),
+                esc(&d.why),
+                esc(&d.command)
+            );
+        }
+        p.body.push_str("</tbody></table></div>\n");
+        if mc.failed.len() > MAX_FAILED_LISTED {
+            p.para(&format!(
+                "The first {MAX_FAILED_LISTED} of {} failed draws are listed; montecarlo.csv has every draw.",
+                mc.failed.len()
+            ));
+        }
+    }
     p.section("details", "summary.json");
-    p.value(summary);
+    p.value(mc.summary);
     p.write(dir)
 }
 

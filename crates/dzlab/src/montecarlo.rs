@@ -350,7 +350,13 @@ pub fn draw_overrides(set: &[String], dists: &[(String, Dist)], values: &[f64]) 
     sets
 }
 
-/// `Wilson` 95 % interval of `k` successes in `n` trials (`None` for `n = 0`).
+/// `Wilson` 95 % interval of `k` successes in `n` trials (`None` for `n = 0`): with `p = k/n` and
+/// `z = 1.959964` (the normal's 97.5 % quantile), the bounds are
+/// `(p + z²/2n ± z √(p(1-p)/n + z²/4n²)) / (1 + z²/n)` — the score interval of E. B. Wilson,
+/// "Probable inference, the law of succession, and statistical inference", J. Amer. Statist.
+/// Assoc. 22 (1927) 209–212; see also Brown, Cai & DasGupta, "Interval estimation for a binomial
+/// proportion", Statist. Sci. 16 (2001) 101–133, eq. (4). Every rate of summary.json and the
+/// failure rate of report.html use this one function.
 pub fn wilson(k: u64, n: u64) -> Option<(f64, f64)> {
     if n == 0 {
         return None;
@@ -803,14 +809,14 @@ pub fn montecarlo(
     let text = summary_text(&summary);
     crate::out!("{text}");
     if complete {
-        crate::html::write_montecarlo(out, &file, &summary, &text)?;
+        write_page(out, &s, draw_specs, &summary, &text)?;
         journal.remove();
     } else {
         let note = format!(
             "interrupted: {} of {draws} draws finished (the summary covers those only; continue with the same command and --resume)\n\n{text}",
             s.rows.len()
         );
-        crate::html::write_montecarlo(out, &file, &summary, &note)?;
+        write_page(out, &s, draw_specs, &summary, &note)?;
     }
     od.finish(complete)?;
     crate::outln!("wrote {}", out.display());
@@ -827,6 +833,171 @@ pub fn montecarlo(
         bail!("every draw is invalid; draw {}: {}", rows[0].draw, rows[0].error.as_deref().unwrap_or(""));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A draw that did not complete, as report.html lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailedDraw {
+    /// Draw index.
+    pub draw: u64,
+    /// `diverged`, `non_finite` or `invalid`.
+    pub termination: String,
+    /// The loader's message of an invalid draw, else where the run stopped.
+    pub why: String,
+    /// The command line that runs this draw again, alone and with its trace.
+    pub command: String,
+}
+
+/// A word as a POSIX shell reads it back: as it is when it holds only safe characters, else in
+/// single quotes (a `'` inside as `'\''`).
+pub fn shell_quote(w: &str) -> String {
+    let safe = |c: char| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c);
+    if !w.is_empty() && w.chars().all(safe) { w.to_string() } else { format!("'{}'", w.replace('\'', "'\\''")) }
+}
+
+/// The command that runs draw `draw` of study `s` again, alone and with its trace, into
+/// `out` + `_draw_NNNNNN` (beside the study's folder): `dzlab montecarlo FILE --seed S --start
+/// DRAW --draws 1` with the study's `--set` and `--draw` (`draw_specs`), `--traces`. Draw `i`
+/// depends on `(seed, i, key)` only, so it is the study's draw bit for bit.
+pub fn rerun_command(s: &Study, draw_specs: &[String], draw: u64, out: &Path) -> String {
+    let name = out.file_name().map_or("montecarlo".into(), |n| n.to_string_lossy().into_owned());
+    let dir = out.with_file_name(format!("{name}_draw_{draw:06}"));
+    let mut w: Vec<String> = vec!["dzlab".into(), "montecarlo".into(), s.file.clone()];
+    w.extend(["--seed".into(), s.seed.to_string(), "--start".into(), draw.to_string(), "--draws".into(), "1".into()]);
+    for a in &s.set {
+        w.extend(["--set".into(), a.clone()]);
+    }
+    for d in draw_specs {
+        w.extend(["--draw".into(), d.clone()]);
+    }
+    w.extend(["--traces".into(), "--out".into(), dir.display().to_string()]);
+    w.iter().map(|x| shell_quote(x)).collect::<Vec<_>>().join(" ")
+}
+
+/// The draws of `s` that did not complete, in draw order, each with its rerun command.
+pub fn failed_draws(s: &Study, draw_specs: &[String], out: &Path) -> Vec<FailedDraw> {
+    s.rows
+        .iter()
+        .filter(|r| r.termination != "completed")
+        .map(|r| {
+            let why = match (&r.error, r.metrics.get("duration_s").and_then(Value::as_f64)) {
+                (Some(e), _) => e.clone(),
+                (None, Some(t)) => format!("{} after {t} s simulated", r.termination),
+                (None, None) => r.termination.clone(),
+            };
+            FailedDraw {
+                draw: r.draw,
+                termination: r.termination.clone(),
+                why,
+                command: rerun_command(s, draw_specs, r.draw, out),
+            }
+        })
+        .collect()
+}
+
+/// Bins of x with the fraction of its points that are `true`: `(centre, rate)` per non-empty
+/// bin, at most `max_bins` equal-width bins over the finite x (one bin when they are all equal).
+pub fn binned_rate(points: &[(f64, bool)], max_bins: usize) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, bool)> = points.iter().copied().filter(|(x, _)| x.is_finite()).collect();
+    let Some(lo) = pts.iter().map(|p| p.0).reduce(f64::min) else { return Vec::new() };
+    let hi = pts.iter().map(|p| p.0).fold(lo, f64::max);
+    let k = if hi > lo { ((pts.len() as f64).sqrt().ceil() as usize).clamp(1, max_bins.max(1)) } else { 1 };
+    let w = if hi > lo { (hi - lo) / k as f64 } else { 1.0 };
+    let mut bins = vec![(0usize, 0usize); k];
+    for &(x, f) in &pts {
+        let i = (((x - lo) / w).floor() as usize).min(k - 1);
+        bins[i].0 += 1;
+        bins[i].1 += usize::from(f);
+    }
+    bins.iter()
+        .enumerate()
+        .filter(|(_, b)| b.0 > 0)
+        .map(|(i, &(n, f))| (if hi > lo { lo + (i as f64 + 0.5) * w } else { lo }, f as f64 / n as f64))
+        .collect()
+}
+
+/// Bins of the failure-rate line of a failure scatter.
+const RATE_BINS: usize = 10;
+
+/// The plots of report.html: a histogram per metric (the draws that ran and have a value) and,
+/// per drawn parameter, failure (1) or completion (0) against its value with the failure rate
+/// per bin. Returns (histograms, scatters), the files written into `out`.
+fn page_plots(s: &Study, out: &Path) -> Result<(Vec<std::path::PathBuf>, Vec<std::path::PathBuf>)> {
+    use crate::plots::{ALERT, Layer, Style, file_stem};
+    let mut hists = Vec::new();
+    for (name, v) in metric_values(&s.rows) {
+        let v: Vec<f64> = v.into_iter().map(|(_, x)| x).collect();
+        let path = out.join(format!("hist_{}.svg", file_stem(&name)));
+        let title = format!("{name}: {} draws", v.iter().filter(|x| x.is_finite()).count());
+        if crate::plots::histogram(&path, &title, &name, &v)? {
+            hists.push(path);
+        }
+    }
+    let mut scatters = Vec::new();
+    let failed = |r: &Row| r.termination != "completed";
+    // A deterministic vertical jitter in [-0.06, 0.06] (the golden-ratio sequence of the draw
+    // index) keeps coincident marks apart.
+    let jitter = |d: u64| ((d as f64 * 0.618_033_988_749_895).fract() - 0.5) * 0.12;
+    for (i, (key, _)) in s.dists.iter().enumerate() {
+        let pts: Vec<(f64, bool)> = s.rows.iter().map(|r| (r.values[i], failed(r))).collect();
+        let mark = |f: bool| -> Vec<(f64, f64)> {
+            s.rows
+                .iter()
+                .filter(|r| failed(r) == f)
+                .map(|r| (r.values[i], f64::from(u8::from(f)) + jitter(r.draw)))
+                .collect()
+        };
+        let nf = pts.iter().filter(|p| p.1).count();
+        let layers = [
+            Layer { label: "completed (0)".into(), points: mark(false), style: Style::Dots, color: None },
+            Layer {
+                label: "failed: diverged, non-finite or invalid (1)".into(),
+                points: mark(true),
+                style: Style::Dots,
+                color: Some(ALERT),
+            },
+            Layer {
+                label: format!("failure rate per bin ({RATE_BINS} bins at most)"),
+                points: binned_rate(&pts, RATE_BINS),
+                style: Style::LineMarkers,
+                color: Some(RGB_BLACK),
+            },
+        ];
+        let path = out.join(format!("failure_{}.svg", file_stem(key)));
+        let title = format!("failure vs {key}: {nf} of {} draws failed", pts.len());
+        if crate::plots::layered(
+            &path,
+            &title,
+            key,
+            "failed (1) / completed (0)",
+            &layers,
+            Some((-0.15, 1.15)),
+            (900, 380),
+        )? {
+            scatters.push(path);
+        }
+    }
+    Ok((hists, scatters))
+}
+
+const RGB_BLACK: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
+
+/// Draws the page's plots and writes report.html of study `s` into `out`.
+fn write_page(out: &Path, s: &Study, draw_specs: &[String], summary: &Value, text: &str) -> Result<()> {
+    let (histograms, scatters) = page_plots(s, out)?;
+    let failed = failed_draws(s, draw_specs, out);
+    let n = s.rows.len() as u64;
+    let page = crate::html::McPage {
+        file: &s.file,
+        summary,
+        summary_text: text,
+        failure: rate(failed.len() as u64, n),
+        failed: &failed,
+        histograms: &histograms,
+        scatters: &scatters,
+    };
+    crate::html::write_montecarlo(out, &page)?;
+    Ok(())
 }
 
 /// Whether `key` (segments as for `--set`) names a number (integer or float) in `table`.
@@ -1008,6 +1179,43 @@ mod tests {
         let (a, b) = wilson(10, 10).unwrap();
         assert!((b - 1.0).abs() < 1e-12 && (a - 0.722_467).abs() < 1e-6, "{a} {b}");
         assert!(wilson(0, 0).is_none());
+    }
+
+    #[test]
+    fn binned_rate_is_the_failed_fraction_per_bin() {
+        // 9 points over [0, 8]: ⌈√9⌉ = 3 bins of width 8/3; [0, 2.67) holds 0, 1, 2 (1 failed),
+        // [2.67, 5.33) holds 3, 4, 5 (3 failed), the last holds 6, 7, 8 (none failed).
+        let pts: Vec<(f64, bool)> = (0..9).map(|i| (f64::from(i), i == 1 || (3..=5).contains(&i))).collect();
+        let r = binned_rate(&pts, 10);
+        assert_eq!(r.len(), 3);
+        let w = 8.0 / 3.0;
+        for ((c, rate), (want_c, want_rate)) in r.iter().zip([(0.5 * w, 1.0 / 3.0), (1.5 * w, 1.0), (2.5 * w, 0.0)]) {
+            assert!((c - want_c).abs() < 1e-12 && (rate - want_rate).abs() < 1e-12, "{r:?}");
+        }
+        assert_eq!(binned_rate(&[(2.0, true), (2.0, false), (f64::NAN, true)], 10), vec![(2.0, 0.5)]);
+        assert!(binned_rate(&[], 10).is_empty());
+    }
+
+    #[test]
+    fn rerun_commands_quote_what_the_shell_would_split() {
+        assert_eq!(shell_quote("plant.m2=1.5"), "plant.m2=1.5");
+        assert_eq!(shell_quote("plant.m2=uniform(1.5, 2.5)"), "'plant.m2=uniform(1.5, 2.5)'");
+        assert_eq!(shell_quote("it's"), "'it'\\''s'");
+        assert_eq!(shell_quote(""), "''");
+        let s = Study {
+            file: "scenarios/a b.toml".into(),
+            seed: 7,
+            start: 0,
+            draws: 10,
+            set: vec!["duration=1.5".into()],
+            dists: Vec::new(),
+            rows: Vec::new(),
+        };
+        assert_eq!(
+            rerun_command(&s, &["plant.m2=uniform(1.5,2.5)".into()], 6, Path::new("out/mc")),
+            "dzlab montecarlo 'scenarios/a b.toml' --seed 7 --start 6 --draws 1 --set duration=1.5 --draw \
+             'plant.m2=uniform(1.5,2.5)' --traces --out out/mc_draw_000006"
+        );
     }
 
     #[test]

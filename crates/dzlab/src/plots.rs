@@ -179,9 +179,12 @@ const SWEEP_MAX_LINES: usize = 16;
 /// Plots of a sweep, metric against parameter: for each per-joint summary column stem
 /// (`rms_error` of `rms_error_1`, `rms_error_2`, …) one `sweep_<stem>.svg` with the first axis
 /// whose values are all numbers on x (in log10 when they are positive and span two decades; the
-/// run index when no axis is numeric) and one line per joint and
-/// combination of the other axes' values. Points without a value (a convergence time of a run
-/// that never converged) are left out. Returns the number of files written.
+/// run index when no axis is numeric) and one line per joint and combination of the other axes'
+/// values, with a marker at every grid point. Every run is shown: a run without a value (a
+/// convergence time never reached, a non-finite metric) is a cross at the top edge of the plot
+/// ("no value"), a run that stopped early (diverged, non-finite) a red ring at its value (or at
+/// the top edge); the lines join completed runs with values only, and break at the others.
+/// Returns the number of files written.
 pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
     let x_axis = grid.axes.iter().position(|(_, v)| v.iter().all(|s| s.trim().parse::<f64>().is_ok()));
     // A positive axis spanning two decades or more (gains such as 1e-4 … 1e-2) is drawn in log10.
@@ -207,13 +210,16 @@ pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
             }
         }
     }
+    /// One line: its label, its points (x, y; NaN y where the line breaks), and the runs set
+    /// apart: (x, y or NaN, stopped early).
+    type Group = (String, Vec<(f64, f64)>, Vec<(f64, f64, bool)>);
     let mut written = 0;
     for (stem, joints) in &stems {
-        let mut lines: Vec<Series> = Vec::new();
+        let mut lines: Vec<Group> = Vec::new();
         for j in joints {
             let col = format!("{stem}_{j}");
             // One line per combination of the other axes' values, in grid order.
-            let mut groups: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+            let mut groups: Vec<Group> = Vec::new();
             for row in &grid.rows {
                 let others: Vec<String> = grid
                     .axes
@@ -231,23 +237,27 @@ pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
                     }
                     None => row.run as f64,
                 };
-                let y = row.summary.iter().find(|(k, _)| *k == col).and_then(|(_, v)| v.parse::<f64>().ok());
-                let g = match groups.iter_mut().position(|(l, _)| *l == label) {
-                    Some(p) => &mut groups[p].1,
+                let Some(cell) = row.summary.iter().find(|(k, _)| *k == col).map(|(_, v)| v) else { continue };
+                let y = cell.parse::<f64>().ok().filter(|y| y.is_finite());
+                let stopped = row.termination != "completed";
+                let g = match groups.iter_mut().position(|(l, _, _)| *l == label) {
+                    Some(p) => &mut groups[p],
                     None => {
-                        groups.push((label, Vec::new()));
-                        &mut groups.last_mut().expect("just pushed").1
+                        groups.push((label, Vec::new(), Vec::new()));
+                        groups.last_mut().expect("just pushed")
                     }
                 };
-                if let Some(y) = y.filter(|y| y.is_finite()) {
-                    g.push((x, y));
+                match y {
+                    Some(y) if !stopped => g.1.push((x, y)),
+                    _ => {
+                        g.1.push((x, f64::NAN));
+                        g.2.push((x, y.unwrap_or(f64::NAN), stopped));
+                    }
                 }
             }
-            for (label, mut pts) in groups {
+            for (label, mut pts, apart) in groups {
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                if !pts.is_empty() {
-                    lines.push((label, pts));
-                }
+                lines.push((label, pts, apart));
             }
         }
         if lines.is_empty() {
@@ -255,16 +265,300 @@ pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
         }
         let total = lines.len();
         lines.truncate(SWEEP_MAX_LINES);
+        // The y range of the values (completed or not), then a top edge above it for the runs
+        // without a value.
+        let ys = lines
+            .iter()
+            .flat_map(|(_, p, a)| p.iter().map(|q| q.1).chain(a.iter().map(|q| q.1)))
+            .filter(|y| y.is_finite());
+        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+        let (lo, hi) = if lo > hi {
+            (0.0, 1.0)
+        } else if hi > lo {
+            (lo, hi)
+        } else {
+            (lo - 0.5 * lo.abs().max(1e-9), hi + 0.5 * hi.abs().max(1e-9))
+        };
+        let span = hi - lo;
+        let missing = lines.iter().flat_map(|l| &l.2).filter(|a| !a.1.is_finite()).count();
+        let edge = if missing > 0 { hi + 0.1 * span } else { hi };
+        let y_range = (lo - 0.05 * span, edge + 0.05 * span);
+        let at = |y: f64| if y.is_finite() { y } else { edge };
+        let no_value: Vec<(f64, f64)> =
+            lines.iter().flat_map(|l| &l.2).filter(|a| !a.1.is_finite()).map(|a| (a.0, edge)).collect();
+        let stopped: Vec<(f64, f64)> =
+            lines.iter().flat_map(|l| &l.2).filter(|a| a.2).map(|a| (a.0, at(a.1))).collect();
+        let mut layers: Vec<Layer> = lines
+            .into_iter()
+            .filter(|(_, p, _)| p.iter().any(|q| q.1.is_finite()))
+            .map(|(label, points, _)| Layer { label, points, style: Style::LineMarkers, color: None })
+            .collect();
+        if !no_value.is_empty() {
+            layers.push(Layer {
+                label: format!("no value: not converged / non-finite ({}), at the top edge", no_value.len()),
+                points: no_value,
+                style: Style::Crosses,
+                color: Some(ALERT),
+            });
+        }
+        if !stopped.is_empty() {
+            layers.push(Layer {
+                label: format!("run stopped early: diverged / non-finite ({})", stopped.len()),
+                points: stopped,
+                style: Style::Rings,
+                color: Some(ALERT),
+            });
+        }
         let title = if total > SWEEP_MAX_LINES {
             format!("{stem} vs {x_label} (first {SWEEP_MAX_LINES} of {total} lines)")
         } else {
             format!("{stem} vs {x_label}")
         };
-        // One point per line (a one-value axis) is drawn as a dot.
-        let scatter = lines.iter().all(|(_, p)| p.len() < 2);
-        let file = format!("sweep_{}.svg", stem.replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_"));
-        chart(&dir.join(file), &title, &x_label, stem, &lines, scatter)?;
-        written += 1;
+        let file = format!("sweep_{}.svg", file_stem(stem));
+        if layered(&dir.join(file), &title, &x_label, stem, &layers, Some(y_range), (900, 420))? {
+            written += 1;
+        }
     }
     Ok(written)
+}
+
+// ---- layered charts: lines with markers, dots, hollow marks; histograms ----------------------
+
+/// How a [`Layer`] is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Style {
+    /// Lines through the points with a filled marker at each; a non-finite y breaks the line.
+    LineMarkers,
+    /// Small filled dots (a scatter).
+    Dots,
+    /// Hollow rings (runs set apart: stopped early, …).
+    Rings,
+    /// Crosses (points without a value, drawn at an edge).
+    Crosses,
+}
+
+/// One legend entry of a [`layered`] chart.
+#[derive(Debug, Clone)]
+pub struct Layer {
+    /// Legend label.
+    pub label: String,
+    /// Points (x, y).
+    pub points: Vec<(f64, f64)>,
+    /// How they are drawn.
+    pub style: Style,
+    /// Colour (`None`: the palette's next colour).
+    pub color: Option<RGBColor>,
+}
+
+/// Marks set apart (failed draws, runs that stopped early or never converged).
+pub const ALERT: RGBColor = RGBColor(214, 39, 40);
+
+/// Most points one layer draws (every k-th beyond).
+const MAX_POINTS: usize = 3000;
+
+/// The extent of the finite points of `layers`, each axis widened when empty or flat.
+fn extent<'a>(pts: impl Iterator<Item = &'a (f64, f64)>) -> Option<(f64, f64, f64, f64)> {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return None;
+    }
+    let widen = |a: f64, b: f64| if b > a { (a, b) } else { (a - 0.5 * a.abs().max(1.0), b + 0.5 * b.abs().max(1.0)) };
+    let (x0, x1) = widen(x0, x1);
+    let (y0, y1) = widen(y0, y1);
+    Some((x0, x1, y0, y1))
+}
+
+/// Draws `layers` into an SVG file of `size` pixels: `y_range` fixes the y axis (else the
+/// points' extent, padded 5 %). Returns whether anything was drawn (no finite point: no file).
+pub fn layered(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    layers: &[Layer],
+    y_range: Option<(f64, f64)>,
+    size: (u32, u32),
+) -> Result<bool> {
+    let Some((x0, x1, mut y0, mut y1)) = extent(layers.iter().flat_map(|l| l.points.iter())) else { return Ok(false) };
+    match y_range {
+        Some((a, b)) => (y0, y1) = (a, b),
+        None => {
+            let pad = ((y1 - y0) * 0.05).max(1e-9);
+            (y0, y1) = (y0 - pad, y1 + pad);
+        }
+    }
+    let xpad = (x1 - x0) * 0.03;
+    let (x0, x1) = (x0 - xpad, x1 + xpad);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(&e))?;
+        c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+        // The palette without its red (kept for the marks set apart, [`ALERT`]).
+        let palette: Vec<RGBColor> = COLORS.iter().copied().filter(|c| *c != ALERT).collect();
+        let mut next = 0;
+        for l in layers {
+            let color = l.color.unwrap_or_else(|| {
+                next += 1;
+                palette[(next - 1) % palette.len()]
+            });
+            let pts: Vec<(f64, f64)> = l.points.iter().copied().filter(|(x, _)| x.is_finite()).collect();
+            let label = l.label.as_str();
+            match l.style {
+                Style::LineMarkers => {
+                    // Segments between non-finite y values; the legend entry on the markers.
+                    let mut seg: Vec<(f64, f64)> = Vec::new();
+                    for &(x, y) in pts.iter().chain(std::iter::once(&(0.0, f64::NAN))) {
+                        if y.is_finite() {
+                            seg.push((x, y));
+                        } else if !seg.is_empty() {
+                            c.draw_series(LineSeries::new(std::mem::take(&mut seg), color.stroke_width(1)))
+                                .map_err(|e| err(&e))?;
+                        }
+                    }
+                    let marks = decimate(pts.into_iter().filter(|(_, y)| y.is_finite()).collect(), MAX_POINTS);
+                    c.draw_series(marks.iter().map(|&xy| Circle::new(xy, 3, color.filled())))
+                        .map_err(|e| err(&e))?
+                        .label(label)
+                        .legend(move |(x, y)| {
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (20, 0)], color)
+                                + Circle::new((10, 0), 3, color.filled())
+                        });
+                }
+                Style::Dots => {
+                    let p = decimate(pts.into_iter().filter(|(_, y)| y.is_finite()).collect(), MAX_POINTS);
+                    c.draw_series(p.iter().map(|&xy| Circle::new(xy, 2, color.filled())))
+                        .map_err(|e| err(&e))?
+                        .label(label)
+                        .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+                }
+                Style::Rings => {
+                    let p = decimate(pts.into_iter().filter(|(_, y)| y.is_finite()).collect(), MAX_POINTS);
+                    c.draw_series(p.iter().map(|&xy| Circle::new(xy, 6, color.stroke_width(2))))
+                        .map_err(|e| err(&e))?
+                        .label(label)
+                        .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.stroke_width(2)));
+                }
+                Style::Crosses => {
+                    let p = decimate(pts.into_iter().filter(|(_, y)| y.is_finite()).collect(), MAX_POINTS);
+                    c.draw_series(p.iter().map(|&xy| Cross::new(xy, 5, color.stroke_width(2))))
+                        .map_err(|e| err(&e))?
+                        .label(label)
+                        .legend(move |(x, y)| Cross::new((x + 10, y), 5, color.stroke_width(2)));
+                }
+            }
+        }
+        c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    crate::stream::write_atomic(path, svg)?;
+    Ok(true)
+}
+
+/// Most bins of a [`histogram`].
+pub const MAX_BINS: usize = 40;
+
+/// Equal-width bins of the finite `values`: `(lo, hi, count)` each, ⌈√n⌉ bins (1 ..= `max_bins`)
+/// from the least to the greatest value (the last bin holds its upper edge). All values equal:
+/// one bin of width 1 centred on the value. No finite value: no bin.
+pub fn histogram_bins(values: &[f64], max_bins: usize) -> Vec<(f64, f64, usize)> {
+    let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    let Some(lo) = v.iter().copied().reduce(f64::min) else { return Vec::new() };
+    let hi = v.iter().copied().fold(lo, f64::max);
+    if hi <= lo {
+        return vec![(lo - 0.5, lo + 0.5, v.len())];
+    }
+    let k = ((v.len() as f64).sqrt().ceil() as usize).clamp(1, max_bins.max(1));
+    let w = (hi - lo) / k as f64;
+    let mut counts = vec![0usize; k];
+    for x in &v {
+        let i = (((x - lo) / w).floor() as usize).min(k - 1);
+        counts[i] += 1;
+    }
+    counts
+        .into_iter()
+        .enumerate()
+        .map(|(i, n)| (lo + i as f64 * w, if i + 1 == k { hi } else { lo + (i + 1) as f64 * w }, n))
+        .collect()
+}
+
+/// A histogram of the finite `values` ([`histogram_bins`]) into an SVG file: filled bars and
+/// their outline. Returns whether it was drawn (no finite value: no file).
+pub fn histogram(path: &Path, title: &str, x_label: &str, values: &[f64]) -> Result<bool> {
+    let bins = histogram_bins(values, MAX_BINS);
+    let (Some(first), Some(last)) = (bins.first(), bins.last()) else { return Ok(false) };
+    let (x0, x1) = (first.0, last.1);
+    let top = bins.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.08;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (600, 360)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(x0..x1, 0.0..top)
+            .map_err(|e| err(&e))?;
+        c.configure_mesh().x_desc(x_label).y_desc("draws").draw().map_err(|e| err(&e))?;
+        let fill = COLORS[0].mix(0.45);
+        c.draw_series(
+            bins.iter().filter(|b| b.2 > 0).map(|&(a, b, n)| Rectangle::new([(a, 0.0), (b, n as f64)], fill.filled())),
+        )
+        .map_err(|e| err(&e))?;
+        // The outline: a step line over the bars.
+        let mut outline = vec![(x0, 0.0)];
+        for &(a, b, n) in &bins {
+            outline.push((a, n as f64));
+            outline.push((b, n as f64));
+        }
+        outline.push((x1, 0.0));
+        c.draw_series(LineSeries::new(outline, COLORS[0].stroke_width(1))).map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    crate::stream::write_atomic(path, svg)?;
+    Ok(true)
+}
+
+/// A file-name-safe form of a key or metric name.
+pub fn file_stem(name: &str) -> String {
+    name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_bins_count_every_finite_value_once() {
+        // 9 values, 3 bins of width (9 - 0) / 3 = 3: [0, 3) holds 0, 1, 2; [3, 6) holds 3, 4, 5;
+        // [6, 9] holds 6, 7, 9 (the last bin keeps its upper edge).
+        let v = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 9.0, f64::NAN, f64::INFINITY];
+        let b = histogram_bins(&v, 40);
+        assert_eq!(b, vec![(0.0, 3.0, 3), (3.0, 6.0, 3), (6.0, 9.0, 3)]);
+        // ⌈√10⌉ = 4 bins, capped at max_bins.
+        let ten: Vec<f64> = (0..10).map(f64::from).collect();
+        assert_eq!(histogram_bins(&ten, 40).len(), 4);
+        assert_eq!(histogram_bins(&ten, 2).len(), 2);
+        assert_eq!(histogram_bins(&ten, 2).iter().map(|b| b.2).sum::<usize>(), 10);
+        // Equal values: one bin of width 1 around them; nothing finite: no bin.
+        assert_eq!(histogram_bins(&[2.0, 2.0], 40), vec![(1.5, 2.5, 2)]);
+        assert!(histogram_bins(&[f64::NAN], 40).is_empty());
+    }
 }

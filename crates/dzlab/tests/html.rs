@@ -213,7 +213,8 @@ fn check_poses(p: &serde_json::Value, joints: usize, what: &str) -> usize {
 fn check_page(dir: &Path, what: &str) -> String {
     let html = read_html(dir);
     assert_self_contained(&html, what);
-    let plots = html.matches(r#"<figure class="plot""#).count();
+    // `class="plot"`, or "plot" with more classes (`plot histogram`).
+    let plots = html.matches(r#"<figure class="plot""#).count() + html.matches(r#"<figure class="plot "#).count();
     assert_eq!(plots, svg_count(dir), "{what}: one inlined plot per SVG file written");
     assert_eq!(check_svgs(&html, what), plots, "{what}: every plot an inline SVG");
     html
@@ -348,5 +349,150 @@ fn compare_sweep_and_montecarlo_write_reports() {
     ]);
     let html = check_page(&mc, "montecarlo");
     assert!(html.contains("completion"));
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// The words of a command line as a POSIX shell splits them (single quotes only, as
+/// `dzlab::montecarlo::shell_quote` writes them).
+fn shell_words(line: &str) -> Vec<String> {
+    let (mut words, mut cur, mut quoted, mut any) = (Vec::new(), String::new(), false, false);
+    for c in line.chars() {
+        match c {
+            '\'' => {
+                quoted = !quoted;
+                any = true;
+            }
+            ' ' if !quoted => {
+                if any || !cur.is_empty() {
+                    words.push(std::mem::take(&mut cur));
+                }
+                any = false;
+            }
+            c => cur.push(c),
+        }
+    }
+    if any || !cur.is_empty() {
+        words.push(cur);
+    }
+    words
+}
+
+/// The text of an HTML fragment without its tags, entities decoded (the few `esc` writes).
+fn unescape(s: &str) -> String {
+    s.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&#39;", "'").replace("&amp;", "&")
+}
+
+/// A Monte Carlo study with failing draws (limits.max_abs_q drawn low enough that some runs
+/// stop): the page has the failure rate with its Wilson interval (the same numbers as
+/// summary.json's rates), a histogram per metric with values, a failure scatter per drawn
+/// parameter, and one row per failed draw whose command reruns exactly that draw.
+#[test]
+fn montecarlo_page_has_histograms_failure_scatters_and_rerun_commands() {
+    let tmp = temp_dir("mcfail");
+    let mc = tmp.join("mc");
+    dzlab(&[
+        "montecarlo",
+        "scenarios/ffsgr_rasmc.toml",
+        "--out",
+        mc.to_str().unwrap(),
+        "--draws",
+        "12",
+        "--seed",
+        "7",
+        "--set",
+        "duration=1.5",
+        "--draw",
+        "plant.m2=uniform(1.4, 2.6)",
+        "--draw",
+        "limits.max_abs_q=uniform(0.3,4)",
+    ]);
+    let html = check_page(&mc, "montecarlo with failures");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(mc.join("summary.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(mc.join("montecarlo.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    let failed: Vec<&str> = rows.iter().copied().filter(|r| !r.contains(",completed,")).collect();
+    assert!(!failed.is_empty() && failed.len() < rows.len(), "some draws fail, not all: {csv}");
+    // The failure rate: k of n, and the complement of the completion rate's interval (every draw
+    // is valid here, so failure = 1 - completion over the same draws).
+    let fr = html.split(r#"<p class="failure-rate""#).nth(1).expect("failure rate paragraph");
+    assert!(fr.contains(&format!(r#"data-failed="{}" data-draws="12""#, failed.len())), "{fr}");
+    let ci = summary["rates"]["completion"]["ci95"].as_array().unwrap();
+    let (lo, hi) = (1.0 - ci[1].as_f64().unwrap(), 1.0 - ci[0].as_f64().unwrap());
+    assert!(fr.contains(&format!("95 % Wilson score interval <b>[{lo:.4}, {hi:.4}]</b>")), "{fr}");
+    // A histogram per metric with values, a failure scatter per drawn parameter, each drawn.
+    let with_values =
+        summary["metrics"].as_object().unwrap().values().filter(|m| m["count"].as_u64() > Some(0)).count();
+    assert!(with_values > 0);
+    assert_eq!(html.matches(r#"<figure class="plot histogram""#).count(), with_values);
+    assert_eq!(html.matches(r#"<figure class="plot failure-scatter""#).count(), 2);
+    for key in ["plant.m2", "limits.max_abs_q"] {
+        let fig = html.split(&format!(r#"data-src="failure_{key}.svg""#)).nth(1).expect("scatter of {key}");
+        let fig = &fig[..fig.find("</figure>").unwrap()];
+        // Every draw is a mark (12) plus the legend's and the failure-rate line's markers.
+        assert!(fig.matches("<circle").count() >= 12, "{key}: {}", fig.matches("<circle").count());
+        assert!(fig.contains(&format!("{} of 12 draws failed", failed.len())), "{key}");
+    }
+    // The failed draws' list: one row each, in draw order, with a command that reruns it.
+    let listed = attribute_values(&html, "data-draw");
+    let want: Vec<String> = failed.iter().map(|r| r.split(',').next().unwrap().to_string()).collect();
+    assert_eq!(listed, want);
+    let row = html.split(&format!(r#"<tr data-draw="{}">"#, want[0])).nth(1).unwrap();
+    let code = &row[row.find("<code>").unwrap() + 6..row.find("</code>").unwrap()];
+    let words = shell_words(&unescape(code));
+    assert_eq!(words[..2], ["dzlab", "montecarlo"], "{code}");
+    assert!(words.iter().any(|w| w == "plant.m2=uniform(1.4, 2.6)"), "the --draw spec as given: {words:?}");
+    let out = words.last().unwrap().clone();
+    assert!(out.ends_with(&format!("mc_draw_{:06}", want[0].parse::<u64>().unwrap())), "{out}");
+    dzlab(&words[1..].iter().map(String::as_str).collect::<Vec<_>>());
+    let again = std::fs::read_to_string(Path::new(&out).join("montecarlo.csv")).unwrap();
+    assert_eq!(again.lines().nth(1), Some(failed[0]), "the rerun is the study's draw");
+    assert!(Path::new(&out).join(format!("draw_{:06}", want[0].parse::<u64>().unwrap())).join("trace.csv").exists());
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// A sweep whose grid has runs that stop early (limits.max_abs_q = 0.5) and a completed run that
+/// never converges: every run is a mark on the plots, the ones set apart in the legend with
+/// their count, none dropped.
+#[test]
+fn sweep_plots_mark_every_run_and_show_the_ones_without_a_value() {
+    let tmp = temp_dir("sweepnc");
+    let sw = tmp.join("sweep");
+    dzlab(&[
+        "sweep",
+        "scenarios/ffsgr_rasmc.toml",
+        "--out",
+        sw.to_str().unwrap(),
+        "--set",
+        "duration=1.0",
+        "--vary",
+        "limits.max_abs_q=0.5,4",
+        "--vary",
+        "controller.estimator.k1=0.0001,0.001",
+    ]);
+    let html = check_page(&sw, "sweep with stopped runs");
+    let csv = std::fs::read_to_string(sw.join("sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let stopped = rows.iter().filter(|r| r[col("termination")] != "completed").count();
+    assert!(stopped > 0 && stopped < rows.len(), "{csv}");
+    let cols: Vec<usize> = ["convergence_time_s_1", "convergence_time_s_2"].iter().map(|c| col(c)).collect();
+    let no_value = rows.iter().flat_map(|r| cols.iter().map(move |&c| r[c])).filter(|v| v.is_empty()).count();
+    assert!(no_value > 0, "some run never converges: {csv}");
+    let fig = |src: &str| {
+        let f = html.split(&format!(r#"data-src="{src}""#)).nth(1).unwrap_or_else(|| panic!("{src} inlined"));
+        f[..f.find("</figure>").unwrap()].to_string()
+    };
+    let conv = fig("sweep_convergence_time_s.svg");
+    assert!(conv.contains(&format!("no value: not converged / non-finite ({no_value}), at the top edge")), "{conv}");
+    assert!(conv.contains(&format!("run stopped early: diverged / non-finite ({})", 2 * stopped)));
+    // rms_error has a value in every run: markers at every grid point (2 lines per joint, 2
+    // joints: 4 lines of 2 points; the stopped runs as rings, not joined), no "no value" entry.
+    let rms = fig("sweep_rms_error.svg");
+    assert!(!rms.contains("no value:"));
+    assert!(rms.contains(&format!("run stopped early: diverged / non-finite ({})", 2 * stopped)));
+    assert!(rms.matches("<circle").count() >= 2 * rows.len(), "a marker per run and joint");
     let _ = std::fs::remove_dir_all(&tmp);
 }

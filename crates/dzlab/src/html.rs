@@ -57,16 +57,23 @@ pub fn esc(s: &str) -> String {
     out
 }
 
+/// The page's style. Layout: nothing may be wider than the window (1 400 px in the CI check,
+/// `.ci/check_html.py`): table cells and preformatted text wrap, anywhere if they must (a table's
+/// columns keep their full width while it fits; a long identifier breaks only when it does not;
+/// numbers never break, and a table of many columns is split, [`Page::table`]), plots scale down
+/// to their box.
 const STYLE: &str = r#"
 body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:1280px;padding:0 16px 48px;color:#1d1d1f;line-height:1.4}
 h1{font-size:1.6em;margin:18px 0 4px}h2{font-size:1.25em;margin:28px 0 8px;border-bottom:1px solid #ddd;padding-bottom:4px}h3{font-size:1.05em;margin:16px 0 6px}
 .sub{color:#555;margin:0 0 12px}
 nav a{margin-right:12px}
 table{border-collapse:collapse;margin:6px 0 12px;font-size:13px}
-th,td{border:1px solid #d0d0d0;padding:3px 7px;vertical-align:top;text-align:left}
+th,td{border:1px solid #d0d0d0;padding:3px 7px;vertical-align:top;text-align:left;overflow-wrap:anywhere}
 th{background:#f2f2f4;position:sticky;top:0}
 td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
-table.kv th{position:static;text-align:left;white-space:nowrap}
+caption{text-align:left;font-size:12px;color:#555;padding:2px 0}
+table.sweep th,table.sweep td{overflow-wrap:break-word}
+table.kv th{position:static;text-align:left}
 tr.holds td{background:#e7f5ea}tr.fails td{background:#fdeaea}
 td.verdict{font-weight:600;white-space:nowrap}tr.holds td.verdict{color:#116329}tr.fails td.verdict{color:#a40e26}
 table table{margin:0;font-size:12px}
@@ -74,7 +81,7 @@ table table{margin:0;font-size:12px}
 .scroll{overflow-x:auto}
 details{margin:6px 0}summary{cursor:pointer;font-weight:600}
 table.failed code{font-size:12px;overflow-wrap:anywhere;word-break:break-all}
-pre{background:#f6f6f8;padding:8px;overflow-x:auto;font-size:12px}
+pre{background:#f6f6f8;padding:8px;font-size:12px;white-space:pre-wrap;overflow-wrap:anywhere}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 figure{margin:0;border:1px solid #e2e2e2;background:#fff}
 figure.plot{flex:1 1 560px;max-width:900px}
@@ -186,22 +193,32 @@ impl Page {
         self.body.push_str("</table>\n");
     }
 
-    /// A table of text cells (numbers already formatted); `class` on the `<table>`.
+    /// A table of text cells (numbers already formatted); `class` on the `<table>`. Over
+    /// [`MAX_COLUMNS`] columns it is split so that it fits the page: the leading columns up to
+    /// `termination` (or the first) head every part, the others go by joint (the `_N` suffix of
+    /// their name, unsuffixed ones first), at most [`MAX_COLUMNS`] columns a part.
     pub fn table(&mut self, class: &str, header: &[String], rows: &[Vec<String>]) {
-        let _ = write!(self.body, r#"<div class="scroll"><table class="{}"><thead><tr>"#, esc(class));
-        for h in header {
-            let _ = write!(self.body, "<th>{}</th>", esc(h));
-        }
-        self.body.push_str("</tr></thead><tbody>\n");
-        for r in rows {
-            self.body.push_str("<tr>");
-            for c in r {
-                let cls = if looks_numeric(c) { r#" class="n""# } else { "" };
-                let _ = write!(self.body, "<td{cls}>{}</td>", esc(c));
+        for (caption, cols) in column_groups(header) {
+            let _ = write!(self.body, r#"<div class="scroll"><table class="{}">"#, esc(class));
+            if !caption.is_empty() {
+                let _ = write!(self.body, "<caption>{}</caption>", esc(&caption));
             }
-            self.body.push_str("</tr>\n");
+            self.body.push_str("<thead><tr>");
+            for &i in &cols {
+                let _ = write!(self.body, "<th>{}</th>", breakable(&header[i]));
+            }
+            self.body.push_str("</tr></thead><tbody>\n");
+            for r in rows {
+                self.body.push_str("<tr>");
+                for &i in &cols {
+                    let c = r.get(i).map_or("", String::as_str);
+                    let cls = if looks_numeric(c) { r#" class="n""# } else { "" };
+                    let _ = write!(self.body, "<td{cls}>{}</td>", esc(c));
+                }
+                self.body.push_str("</tr>\n");
+            }
+            self.body.push_str("</tbody></table></div>\n");
         }
-        self.body.push_str("</tbody></table></div>\n");
     }
 
     /// The claims table of `report.json`: claim (and id), paper, ours, criterion, verdict; each row
@@ -356,6 +373,44 @@ impl Page {
         crate::stream::write_atomic(&path, self.finish())?;
         Ok(path)
     }
+}
+
+/// Most columns of one table of [`Page::table`].
+pub const MAX_COLUMNS: usize = 14;
+
+/// The parts of a table of [`Page::table`]: a caption and the column indices of each.
+fn column_groups(header: &[String]) -> Vec<(String, Vec<usize>)> {
+    if header.len() <= MAX_COLUMNS {
+        return vec![(String::new(), (0..header.len()).collect())];
+    }
+    let keys = header.iter().position(|h| h == "termination").map_or(1, |i| i + 1).min(MAX_COLUMNS / 2);
+    let joint = |h: &str| h.rsplit_once('_').and_then(|(_, j)| j.parse::<usize>().ok());
+    let mut groups: Vec<(Option<usize>, Vec<usize>)> = Vec::new();
+    for (i, h) in header.iter().enumerate().skip(keys) {
+        let j = joint(h);
+        match groups.iter_mut().find(|(g, _)| *g == j) {
+            Some((_, v)) => v.push(i),
+            None => groups.push((j, vec![i])),
+        }
+    }
+    groups.sort_by_key(|(j, _)| j.map_or(0, |j| j + 1));
+    let per = MAX_COLUMNS - keys;
+    let mut out = Vec::new();
+    for (j, cols) in groups {
+        let name = j.map_or("other columns".to_string(), |j| format!("joint {j} (columns ending _{j})"));
+        let parts = cols.len().div_ceil(per);
+        for (k, chunk) in cols.chunks(per).enumerate() {
+            let caption = if parts > 1 { format!("{name}, part {} of {parts}", k + 1) } else { name.clone() };
+            out.push((caption, (0..keys).chain(chunk.iter().copied()).collect()));
+        }
+    }
+    out
+}
+
+/// A header name, escaped, with a line-break opportunity after each `_` and `.` (long metric
+/// names wrap there rather than anywhere).
+fn breakable(name: &str) -> String {
+    esc(name).replace('_', "_<wbr>").replace('.', ".<wbr>")
 }
 
 /// Whether a cell's text is a number (right-aligned).
@@ -1056,6 +1111,35 @@ mod tests {
         assert!(html.contains(r#"data-claim="x&quot;y""#));
         assert!(html.contains("v: 0.701"));
         assert!(html.contains(r#"<tr class="holds""#));
+    }
+
+    #[test]
+    fn wide_tables_split_by_joint_under_their_key_columns() {
+        let h = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let narrow = h(&["run", "a", "termination", "x_1"]);
+        assert_eq!(column_groups(&narrow), vec![(String::new(), vec![0, 1, 2, 3])]);
+        // 3 key columns, 1 unsuffixed, 7 of joint 1, 7 of joint 2: 18 > 14 columns.
+        let mut wide = h(&["run", "a", "termination", "wall"]);
+        for j in 1..=2 {
+            wide.extend((0..7).map(|k| format!("m{k}_{j}")));
+        }
+        let g = column_groups(&wide);
+        assert_eq!(g.len(), 3, "{g:?}");
+        assert_eq!(g[0], ("other columns".to_string(), vec![0, 1, 2, 3]));
+        assert_eq!(g[1].1, [0, 1, 2].into_iter().chain(4..11).collect::<Vec<_>>());
+        assert!(g[2].0.starts_with("joint 2"));
+        // Every column in exactly one part besides the keys, none over the limit.
+        let mut seen: Vec<usize> = g.iter().flat_map(|(_, c)| c.iter().copied().filter(|&i| i > 2)).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (3..wide.len()).collect::<Vec<_>>());
+        assert!(g.iter().all(|(_, c)| c.len() <= MAX_COLUMNS));
+        // A joint with more columns than fit is cut into parts.
+        let many: Vec<String> =
+            ["run", "termination"].iter().map(|s| s.to_string()).chain((0..20).map(|k| format!("m{k}_1"))).collect();
+        let g = column_groups(&many);
+        assert_eq!(g.len(), 2);
+        assert_eq!(g[1].0, "joint 1 (columns ending _1), part 2 of 2");
+        assert_eq!(breakable("a_b.c<"), "a_<wbr>b.<wbr>c&lt;");
     }
 
     #[test]

@@ -15,8 +15,9 @@ into DIR) and these checks on the DOM it dumps:
     the folder has SVG files;
   - every figure.poses (arm animation) was built by the script: its SVG has one polyline.arm per
     arm with non-empty points, and data-frames >= 2;
-  - layout at a 1400 px wide window, every <details> opened: no element is wider than 1400 px
-    and the page does not scroll sideways (a measuring script is added to a copy of the page,
+  - layout at a 1400 px wide window, every <details> opened: no element is wider than 1400 px,
+    the page does not scroll sideways, and every text of a plot (tick labels, axis names,
+    legends, titles) is rendered at 11 px or more (a measuring script is added to a copy of the page,
     which records what it finds on <html>; the copy is removed);
   - a Monte Carlo page (a folder with summary.json and montecarlo.csv): its failure rate, a
     histogram per metric (at least one) and a failure scatter per drawn parameter, each drawn;
@@ -125,7 +126,15 @@ var wide=[],n=0;document.body.querySelectorAll('*').forEach(function(e){
   var p=e.parentElement;if(!p||p.getBoundingClientRect().width<=W+0.5){wide.push(name(e)+' '+Math.round(w)+' px');}}});
 var r=document.documentElement;r.setAttribute('data-wide-count',n);r.setAttribute('data-wide',wide.slice(0,12).join(' | '));
 r.setAttribute('data-scroll-width',Math.max(r.scrollWidth,document.body.scrollWidth));r.setAttribute('data-inner-width',window.innerWidth);
+var minf=Infinity,at='';document.querySelectorAll('figure.plot svg text').forEach(function(t){
+ var m=t.getScreenCTM(),txt=t.textContent.trim();if(!m||!txt){return;}
+ var px=parseFloat(getComputedStyle(t).fontSize)*Math.hypot(m.a,m.b);
+ if(px<minf){minf=px;var f=t.closest('[data-src]');at=(f?f.getAttribute('data-src'):'?')+': '+txt.slice(0,40);}});
+if(minf<Infinity){r.setAttribute('data-min-font',minf.toFixed(2));r.setAttribute('data-min-font-at',at);}
 })();</script>""" % WIDTH
+
+# Least rendered size of a plot's text (tick labels, axis names, legends) at the WIDTH window.
+MIN_FONT_PX = 11
 
 
 def chromium_run(browser, url, shot):
@@ -163,6 +172,10 @@ def layout(browser, report):
         errors.append(f"layout: {a['data-wide-count']} elements wider than {WIDTH} px: {a.get('data-wide')}")
     if int(a.get("data-scroll-width") or 0) > WIDTH:
         errors.append(f"layout: the page scrolls sideways ({a['data-scroll-width']} px wide)")
+    if a.get("data-min-font") and float(a["data-min-font"]) < MIN_FONT_PX:
+        errors.append(
+            f"layout: plot text rendered at {a['data-min-font']} px (< {MIN_FONT_PX}): {a.get('data-min-font-at')}"
+        )
     return errors
 
 

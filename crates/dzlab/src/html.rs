@@ -84,7 +84,7 @@ table.failed code{font-size:12px;overflow-wrap:anywhere;word-break:break-all}
 pre{background:#f6f6f8;padding:8px;font-size:12px;white-space:pre-wrap;overflow-wrap:anywhere}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 figure{margin:0;border:1px solid #e2e2e2;background:#fff}
-figure.plot{flex:1 1 560px;max-width:900px}
+figure.plot{flex:1 1 560px;max-width:720px}
 figure svg{display:block;max-width:100%;height:auto}
 figcaption{font-size:12px;color:#555;padding:2px 6px}
 figure.poses{padding:6px}

@@ -972,7 +972,7 @@ fn page_plots(s: &Study, out: &Path) -> Result<(Vec<std::path::PathBuf>, Vec<std
             "failed (1) / completed (0)",
             &layers,
             Some((-0.15, 1.15)),
-            (900, 380),
+            crate::plots::CHART_SIZE,
         )? {
             scatters.push(path);
         }

@@ -19,6 +19,24 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
+/// Size of a chart, in SVG pixels. report.html shows two charts a row on a 1 400 px window (about
+/// 620 px wide each, [`FONT`]'s text at 11 px or more: `.ci/check_html.py` checks it).
+pub const CHART_SIZE: (u32, u32) = (700, 380);
+
+/// Size of a histogram, in SVG pixels.
+pub const HISTOGRAM_SIZE: (u32, u32) = (600, 340);
+
+/// Tick labels, axis names and legends (plotters sizes: the SVG's font-size is this / 1.24, 12.9
+/// px; at 620/700 of its size, 11.4 px on the page).
+const FONT: u32 = 16;
+
+/// Chart titles.
+const TITLE_FONT: u32 = 18;
+
+/// Room for the x tick labels and axis name, and the y ones.
+const X_LABEL_AREA: u32 = 48;
+const Y_LABEL_AREA: u32 = 72;
+
 /// Keeps at most `max` points by taking every k-th (plots stay small and fast).
 fn decimate(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
     if points.len() <= max {
@@ -49,17 +67,25 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
     // Drawn into memory, then written as every output file is (guarded, atomic, recorded).
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 420)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+            .caption(title, ("sans-serif", TITLE_FONT))
             .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| err(&e))?;
-        c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+        c.configure_mesh()
+            .label_style(("sans-serif", FONT))
+            .axis_desc_style(("sans-serif", FONT))
+            .x_labels(7)
+            .y_labels(7)
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()
+            .map_err(|e| err(&e))?;
         for (i, (label, p)) in series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let p = decimate(p.clone(), 3000);
@@ -75,7 +101,12 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             }
         }
-        c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        c.configure_series_labels()
+            .label_font(("sans-serif", FONT))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
     crate::stream::write_atomic(path, svg)
@@ -315,7 +346,7 @@ pub fn sweep_plots(dir: &Path, grid: &crate::sweep::Grid) -> Result<usize> {
             format!("{stem} vs {x_label}")
         };
         let file = format!("sweep_{}.svg", file_stem(stem));
-        if layered(&dir.join(file), &title, &x_label, stem, &layers, Some(y_range), (900, 420))? {
+        if layered(&dir.join(file), &title, &x_label, stem, &layers, Some(y_range), CHART_SIZE)? {
             written += 1;
         }
     }
@@ -401,13 +432,21 @@ pub fn layered(
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+            .caption(title, ("sans-serif", TITLE_FONT))
             .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| err(&e))?;
-        c.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+        c.configure_mesh()
+            .label_style(("sans-serif", FONT))
+            .axis_desc_style(("sans-serif", FONT))
+            .x_labels(7)
+            .y_labels(7)
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()
+            .map_err(|e| err(&e))?;
         // The palette without its red (kept for the marks set apart, [`ALERT`]).
         let palette: Vec<RGBColor> = COLORS.iter().copied().filter(|c| *c != ALERT).collect();
         let mut next = 0;
@@ -463,7 +502,12 @@ pub fn layered(
                 }
             }
         }
-        c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        c.configure_series_labels()
+            .label_font(("sans-serif", FONT))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
     crate::stream::write_atomic(path, svg)?;
@@ -506,17 +550,25 @@ pub fn histogram(path: &Path, title: &str, x_label: &str, values: &[f64]) -> Res
     let top = bins.iter().map(|b| b.2).max().unwrap_or(1).max(1) as f64 * 1.08;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (600, 360)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, HISTOGRAM_SIZE).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+            .caption(title, ("sans-serif", TITLE_FONT))
             .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(x0..x1, 0.0..top)
             .map_err(|e| err(&e))?;
-        c.configure_mesh().x_desc(x_label).y_desc("draws").draw().map_err(|e| err(&e))?;
+        c.configure_mesh()
+            .label_style(("sans-serif", FONT))
+            .axis_desc_style(("sans-serif", FONT))
+            .x_labels(7)
+            .y_labels(7)
+            .x_desc(x_label)
+            .y_desc("draws")
+            .draw()
+            .map_err(|e| err(&e))?;
         let fill = COLORS[0].mix(0.45);
         c.draw_series(
             bins.iter().filter(|b| b.2 > 0).map(|&(a, b, n)| Rectangle::new([(a, 0.0), (b, n as f64)], fill.filled())),

@@ -92,18 +92,22 @@ pub fn poses_svg(path: &Path, tr: &Trace, l1: f64, l2: f64, times: &[f64]) -> Re
     let cols = ["m_q_1", "m_q_2", "s_q_1", "s_q_2"].map(|c| tr.column(c));
     let cell = 180.0;
     let n = times.len();
-    let (w, h) = (cell * n as f64, cell + 40.0);
+    // At most four poses a row (the figure stays 720 px wide: its text readable on the page).
+    let per_row = n.clamp(1, 4);
+    let rows = n.div_ceil(per_row).max(1);
+    let row_h = cell + 24.0;
+    let (w, h) = (cell * per_row as f64, 30.0 + row_h * rows as f64);
     let scale = 0.42 * cell / (l1 + l2);
     let mut s = String::new();
     let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#);
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(
         s,
-        r#"<text x="8" y="16" font-family="sans-serif" font-size="13">Successive poses: master (blue, solid) and slave (red, dashed)</text>"#
+        r#"<text x="8" y="16" font-family="sans-serif" font-size="15">Successive poses: master (blue, solid) and slave (red, dashed)</text>"#
     );
     for (i, &ti) in times.iter().enumerate() {
         let k = t.iter().position(|&x| x >= ti - 1e-9).unwrap_or(t.len().saturating_sub(1));
-        let (ox, oy) = (cell * i as f64 + cell / 2.0, 30.0 + cell / 2.0);
+        let (ox, oy) = (cell * (i % per_row) as f64 + cell / 2.0, 30.0 + row_h * (i / per_row) as f64 + cell / 2.0);
         let _ = writeln!(s, r#"<circle cx="{ox}" cy="{oy}" r="3" fill="black"/>"#);
         for (a, (color, dash)) in [("#1f77b4", ""), ("#d62728", r#" stroke-dasharray="5,3""#)].iter().enumerate() {
             let (q1, q2) = (cols[2 * a][k], cols[2 * a + 1][k]);
@@ -116,9 +120,9 @@ pub fn poses_svg(path: &Path, tr: &Trace, l1: f64, l2: f64, times: &[f64]) -> Re
         }
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{:.1}" font-family="sans-serif" font-size="12">t = {:.1} s</text>"#,
-            ox - 22.0,
-            h - 8.0,
+            r#"<text x="{:.1}" y="{:.1}" font-family="sans-serif" font-size="14">t = {:.1} s</text>"#,
+            ox - 26.0,
+            oy + cell / 2.0 + 16.0,
             t[k]
         );
     }

@@ -52,8 +52,11 @@
 //! columns as `sweep.csv` has, `error`), `montecarlo.json` (the same with the full metrics),
 //! `summary.json` (per summary column: count, min, 5/25/50/75/95 % quantiles, max, mean, std;
 //! the completion / divergence / non-finite rates over the draws that ran and the invalid rate over
-//! all draws, and for arm kinds the convergence rate per joint, each with a 95 % Wilson interval)
-//! and, with `--traces`, each draw's run folder (`draw_000000/`, …).
+//! all draws, and for arm kinds the convergence rate per joint, each with a 95 % Wilson interval),
+//! `report.html` with its plots (`hist_<metric>.svg`: a histogram per metric; `failure_<key>.svg`:
+//! failure against each drawn value, with the failure rate per bin; and the failed draws, each with
+//! the command that reruns it, [`rerun_command`]) and, with `--traces`, each draw's run folder
+//! (`draw_000000/`, …).
 
 use crate::any::{AnyRun, Prepared, prepare_text};
 use anyhow::{Context, Result, anyhow, bail};

@@ -20,7 +20,7 @@ const COLORS: [RGBColor; 8] = [
 ];
 
 /// Size of a chart, in SVG pixels. report.html shows two charts a row on a 1 400 px window (about
-/// 620 px wide each, [`FONT`]'s text at 11 px or more: `.ci/check_html.py` checks it).
+/// 620 px wide each, the text of `FONT` at 11 px or more: `.ci/check_html.py` checks it).
 pub const CHART_SIZE: (u32, u32) = (700, 380);
 
 /// Size of a histogram, in SVG pixels.

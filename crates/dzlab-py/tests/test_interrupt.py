@@ -43,6 +43,12 @@ CHILD = textwrap.dedent(
             kind = type(e).__module__ + "." + type(e).__qualname__
         late = time.perf_counter() - sent[0] if sent else None
         timer.join()
+        # Thread.join() returns before the timer's OS thread has exited: wait (at most 2 s) until
+        # /proc/self/task no longer lists it, so that the count below is only what dzlab left
+        # (seen once in CI: the timer counted as a thread left behind).
+        end = time.perf_counter() + 2.0
+        while str(timer.native_id) in os.listdir("/proc/self/task") and time.perf_counter() < end:
+            time.sleep(0.005)
         return {"kind": kind, "latency": late}
 
     rasmc, warm, calls = sys.argv[1], sys.argv[2] == "warm", sys.argv[3:]

@@ -5,7 +5,7 @@
 //! serial chains (`dzlab_core::dynamics::chain::forward_kinematics` on the plant's own model: the
 //! base, every joint frame's origin and the tool point, projected onto the page by a fixed
 //! axonometric view, azimuth [`AZIMUTH_DEG`], elevation [`ELEVATION_DEG`], z up). The page gets
-//! at most [`MAX_FRAMES`] frames of 2-D points as JSON; a small script in the page only maps
+//! [`FRAMES_PER_SECOND`] frames per simulated second (at most [`MAX_FRAMES`]) of 2-D points as JSON; a small script in the page only maps
 //! them to pixels and moves them.
 
 use dzlab_core::Vector;
@@ -15,8 +15,12 @@ use dzlab_sim::scenario::{AnyBuilt, PlantSpec};
 use dzlab_sim::{Scenario, Trace};
 use serde_json::json;
 
-/// Most frames one animation holds (decimated evenly in time).
-pub const MAX_FRAMES: usize = 200;
+/// Frames per simulated second of an animation (issue 27: a fixed 200 frames aliased long runs):
+/// 25, a film's rate, several frames per period of the studies' references (≤ 1 Hz).
+pub const FRAMES_PER_SECOND: f64 = 25.0;
+/// Most frames one animation holds (a run longer than 120 s is decimated evenly to this, to keep
+/// the page small: ~18 numbers a frame for 7 joints).
+pub const MAX_FRAMES: usize = 3000;
 /// Azimuth of the view of a chain, from the base x axis towards y \[deg\].
 pub const AZIMUTH_DEG: f64 = 35.0;
 /// Elevation of the view of a chain above the base xy plane \[deg\].
@@ -173,12 +177,18 @@ fn project(p: [f64; 3]) -> [f64; 2] {
     [dot(right), dot(up)]
 }
 
-/// Frame times: evenly spaced from 0 to the latest end of `traces`, at most [`MAX_FRAMES`] and
-/// no more than the longest trace has rows.
+/// Frame times: evenly spaced from 0 to the latest end of `traces`, [`FRAMES_PER_SECOND`] per
+/// simulated second (at least 2, at most [`MAX_FRAMES`]) and no more than the longest trace has
+/// rows.
 pub fn frame_times(traces: &[&Trace]) -> Vec<f64> {
     let end = traces.iter().filter_map(|tr| tr.column("t").last().copied()).fold(0.0f64, f64::max);
     let rows = traces.iter().map(|tr| tr.len()).max().unwrap_or(0);
-    let n = rows.min(MAX_FRAMES);
+    let wanted = if end.is_finite() && end > 0.0 {
+        ((end * FRAMES_PER_SECOND).ceil() as usize).saturating_add(1).clamp(2, MAX_FRAMES)
+    } else {
+        2
+    };
+    let n = rows.min(wanted);
     match n {
         0 => Vec::new(),
         1 => vec![0.0],
@@ -338,15 +348,34 @@ mod tests {
             tr.push(&[t, t, 0.0]);
         }
         let times = frame_times(&[&tr]);
-        assert_eq!(times.len(), MAX_FRAMES);
+        // 10 s at 25 frames a second: 251 frames, 0.04 s apart.
+        assert_eq!(times.len(), 251);
         assert_eq!(*times.last().unwrap(), 10.0);
+        assert!((times[1] - 0.04).abs() < 1e-12);
         let k = Kinematics::Planar { l1: 1.0, l2: 1.0 };
         let a = track(&k, &tr, "q_", &times, "arm", ARM, false).unwrap();
-        assert_eq!(a.frames.len(), MAX_FRAMES);
+        assert_eq!(a.frames.len(), 251);
         // Last frame: q1 = 10 rad, q2 = 0: the tip at 2 (cos 10, sin 10).
         let f = a.frames.last().unwrap();
         assert!((f[4] - round(2.0 * 10f64.cos())).abs() < 1e-12 && (f[5] - round(2.0 * 10f64.sin())).abs() < 1e-12);
         assert!(track(&k, &tr, "qref_", &times, "ref", REFERENCE, true).is_none());
+    }
+
+    /// The frame count follows the duration: a 1-hour run is capped at MAX_FRAMES, a run with
+    /// fewer rows than that gets one frame a row, a 0.1-s run 4 (2.5 frame intervals rounded up to 3).
+    #[test]
+    fn frames_follow_the_duration_up_to_a_cap() {
+        let trace = |end: f64, rows: usize| {
+            let mut tr = Trace::with_capacity(vec!["t".into(), "q_1".into(), "q_2".into()], rows);
+            for k in 0..rows {
+                tr.push(&[end * k as f64 / (rows - 1) as f64, 0.0, 0.0]);
+            }
+            tr
+        };
+        assert_eq!(frame_times(&[&trace(3600.0, 36_001)]).len(), MAX_FRAMES);
+        assert_eq!(frame_times(&[&trace(3600.0, 500)]).len(), 500);
+        assert_eq!(frame_times(&[&trace(0.1, 101)]).len(), 4);
+        assert_eq!(frame_times(&[&trace(60.0, 6001)]).len(), 1501);
     }
 
     #[test]

@@ -21,7 +21,10 @@
 //! non-finite `u` from the controller is held the same way, so no non-finite command leaves the
 //! board. Before the first sample the host's hello is answered with this build's identity
 //! (`build.rs`: the hash of the resolved controller, its precision, period and kind), so a board
-//! flashed from another scenario is refused before it runs. Everything
+//! flashed from another scenario is refused before it runs; a hello with a new session id starts
+//! a session — the link's sequence state and counters and the controller's state start afresh —
+//! so a second run against a board that was never reset, or one the board joins late, runs as on
+//! a freshly started board. Everything
 //! is the core and the wire crate, unchanged; nothing allocates (the core is built without
 //! `alloc`).
 //!
@@ -241,8 +244,13 @@ fn main() -> ! {
         }
         let Some(byte) = serial.read() else { continue };
         let Some(s) = link.push(byte, now) else {
-            // The session hello: answer with what this build runs (the host compares).
-            if link.take_hello().is_some() {
+            // The session hello: answer with what this build runs (the host compares); a new
+            // session (the link's sequence state and counters already reset) starts the
+            // controller from its initial state, as a freshly started board.
+            if let Some(hello) = link.take_hello() {
+                if hello.new {
+                    state = ctrl.initial_state();
+                }
                 let id = link.identity(IdentityMsg {
                     seq: 0,
                     identity: IDENTITY,
@@ -251,6 +259,7 @@ fn main() -> ! {
                     period: PERIOD_S,
                     limit: SAMPLE_LIMIT,
                     kind: IdentityMsg::kind_field(KIND),
+                    session: 0, // the link writes the session's id
                 });
                 serial.write(id.encode::<N>().as_bytes());
             }

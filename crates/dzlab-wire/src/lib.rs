@@ -21,7 +21,7 @@
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 0 | 1 | version, [`VERSION`] (= 2; version 1 had no counters at 32 and 36 of the command) |
+//! | 0 | 1 | version, [`VERSION`] (= 3; version 2 had no session id in the hello and the identity, version 1 no counters at 32 and 36 of the command) |
 //! | 1 | 1 | kind: `0x53` (`'S'`) sample, `0x43` (`'C'`) command |
 //! | 2 | 1 | `n`: joints, `1 ..=` [`MAX_JOINTS`] |
 //! | 3 | 1 | sample: flags (bit 0: preview present; other bits 0) · command: `d`, diagnostic channels per joint, `0 ..=` [`MAX_DIAG`] |
@@ -75,14 +75,15 @@
 //! out; the host from the one it loads. One parameter changed, one bit of a gain, or another
 //! precision gives another identity (up to FNV's collisions, 2⁻⁶⁴ for unrelated texts).
 //!
-//! Hello (plant → controller), payload length 20:
+//! Hello (plant → controller), payload length 24:
 //!
 //! | offset | size | field |
 //! |---|---|---|
 //! | 0 | 12 | header: version, kind `0x48` (`'H'`), `n`, 0, `seq` (the plant's, as a sample's), `k` = 0 |
 //! | 12 | 8 | the identity the plant expects (u64) |
+//! | 20 | 4 | the session id (u32, not 0): the plant picks a new one for each run |
 //!
-//! Identity (controller → plant), payload length 48:
+//! Identity (controller → plant), payload length 52:
 //!
 //! | offset | size | field |
 //! |---|---|---|
@@ -92,10 +93,20 @@
 //! | 21 | 3 | reserved, 0 |
 //! | 24 | 8 | its control period \[s\] (`f64`, as the scenario states it) |
 //! | 32 | 8 | its sample limit (see "Safe inputs" below; SI units) |
-//! | 40 | 8 | its controller kind, ASCII, zero-padded (`rasmc`, `pd`) |
+//! | 40 | 8 | its controller kind, ASCII, zero-padded (`rasmc`, `pd`, `smc`) |
+//! | 48 | 4 | the session id of the hello it answers (u32) |
 //!
-//! A hello is answered each time it arrives (the controller end's counters and state are not
-//! reset); it is neither a good nor a bad frame, and does not arm the watchdog.
+//! A hello is answered each time it arrives; it is neither a good nor a bad frame, and does not
+//! arm the watchdog. A hello whose session id differs from the controller end's current one
+//! **starts a session**: [`ControllerLink`] forgets the sequence state of the last one (the last
+//! `seq` and `k`, a refusal not yet answered), disarms its watchdog and sets its counters to zero,
+//! and [`ControllerLink::take_hello`] says the session is new, so the board starts its controller
+//! from its initial state. A second run against a board that was never reset, or a run that a
+//! board joins late, is thus the same as a run on a freshly started board. A hello repeating the
+//! current session id (the plant resends its hello until the identity answers it: a board that
+//! opens its port late misses the first ones) is answered again and resets nothing. The plant
+//! takes only the identity echoing its own session id; one from an earlier hello or an earlier
+//! run is skipped, as is every identity frame after the handshake.
 //!
 //! ## Safe inputs
 //!
@@ -125,7 +136,7 @@
 use crc::{CRC_32_ISO_HDLC, Crc};
 
 /// Protocol version written into every frame; a frame of another version is rejected.
-pub const VERSION: u8 = 2;
+pub const VERSION: u8 = 3;
 /// Default bound on every value of a sample, in SI units (rad, rad/s, rad/s², s): a sample holding
 /// a value with `|x| >` this, or a non-finite one, is refused by [`ControllerLink`]. 10⁶ is far
 /// beyond any joint angle, speed, acceleration or run time of an arm (11.6 days) and far below where
@@ -143,8 +154,8 @@ pub const KIND_COMMAND: u8 = b'C';
 pub const KIND_HELLO: u8 = b'H';
 /// Kind byte of an identity (controller → plant, the answer to a hello).
 pub const KIND_IDENTITY: u8 = b'I';
-const HELLO_LEN: usize = HEADER + 8;
-const IDENTITY_LEN: usize = HEADER + 36;
+const HELLO_LEN: usize = HEADER + 12;
+const IDENTITY_LEN: usize = HEADER + 40;
 
 /// FNV-1a, 64-bit (Fowler–Noll–Vo; offset basis 0xcbf29ce484222325, prime 0x100000001b3) of the
 /// `{:?}` text of `value`, written as it is formatted (no allocation): the identity of a
@@ -344,6 +355,8 @@ pub struct HelloMsg {
     pub seq: u32,
     /// The identity expected ([`identity_of`]).
     pub identity: u64,
+    /// The session id (not 0): a new one starts a session on the controller end.
+    pub session: u32,
 }
 
 /// The controller end's identity: what it runs.
@@ -363,6 +376,8 @@ pub struct IdentityMsg {
     pub limit: f64,
     /// Its controller kind, ASCII, zero-padded.
     pub kind: [u8; 8],
+    /// The session id of the hello this answers.
+    pub session: u32,
 }
 
 impl IdentityMsg {
@@ -406,6 +421,7 @@ impl HelloMsg {
         w.u32(self.seq);
         w.u32(0);
         w.bytes(&self.identity.to_le_bytes());
+        w.u32(self.session);
         let len = w.at;
         finish(&mut raw, len)
     }
@@ -424,6 +440,7 @@ impl IdentityMsg {
         w.bytes(&[self.precision, 0, 0, 0]);
         w.f64s(&[self.period, self.limit]);
         w.bytes(&self.kind);
+        w.u32(self.session);
         let len = w.at;
         finish(&mut raw, len)
     }
@@ -668,7 +685,12 @@ impl<const N: usize> Message<N> {
                 id.copy_from_slice(&payload[12..20]);
                 let identity = u64::from_le_bytes(id);
                 if kind == KIND_HELLO {
-                    return Ok(Message::Hello(HelloMsg { seq, identity }));
+                    r.at = 20;
+                    let session = r.u32();
+                    if session == 0 {
+                        return Err(WireError::Reserved);
+                    }
+                    return Ok(Message::Hello(HelloMsg { seq, identity, session }));
                 }
                 if x as usize > MAX_DIAG {
                     return Err(WireError::Diagnostics(x));
@@ -682,6 +704,8 @@ impl<const N: usize> Message<N> {
                 r.f64s(&mut pl);
                 let mut kind = [0u8; 8];
                 kind.copy_from_slice(&payload[40..48]);
+                r.at = 48;
+                let session = r.u32();
                 Ok(Message::Identity(IdentityMsg {
                     seq,
                     identity,
@@ -690,6 +714,7 @@ impl<const N: usize> Message<N> {
                     period: pl[0],
                     limit: pl[1],
                     kind,
+                    session,
                 }))
             }
             other => Err(WireError::Kind(other)),
@@ -831,8 +856,22 @@ pub struct ControllerLink<const N: usize> {
     limit: f64,
     /// The `k` of a refused sample whose safe answer [`ControllerLink::poll`] has yet to hand out.
     refused: Option<u32>,
-    /// The identity asked for by a hello not yet answered.
-    hello: Option<u64>,
+    /// The hello not yet answered, and whether it started a session.
+    hello: Option<(HelloMsg, bool)>,
+    /// The current session id (`None` before the first hello).
+    session: Option<u32>,
+}
+
+/// A hello received by the controller end ([`ControllerLink::take_hello`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SessionStart {
+    /// The identity the plant expects.
+    pub identity: u64,
+    /// Its session id (echoed in the identity).
+    pub session: u32,
+    /// Whether it started a session: the link's sequence state and counters were reset, and the
+    /// controller must start from its initial state.
+    pub new: bool,
 }
 
 impl<const N: usize> ControllerLink<N> {
@@ -855,6 +894,7 @@ impl<const N: usize> ControllerLink<N> {
             limit,
             refused: None,
             hello: None,
+            session: None,
         }
     }
 
@@ -890,7 +930,19 @@ impl<const N: usize> ControllerLink<N> {
                 None
             }
             Ok(Message::Hello(h)) => {
-                self.hello = Some(h.identity);
+                let new = self.session != Some(h.session);
+                if new {
+                    // A session starts: nothing of the last one counts (module overview).
+                    self.session = Some(h.session);
+                    self.last_seq = None;
+                    self.last_k = 0;
+                    self.refused = None;
+                    self.stats = LinkStats::default();
+                    self.watchdog = Watchdog::new(self.watchdog.deadline());
+                }
+                // A repeat of a hello of the same session not yet answered keeps its `new`.
+                let new = new || self.hello.is_some_and(|(_, n)| n);
+                self.hello = Some((h, new));
                 None
             }
             Ok(Message::Sample(s)) if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) => {
@@ -945,14 +997,22 @@ impl<const N: usize> ControllerLink<N> {
         self.stamp(c)
     }
 
-    /// The identity the plant expects, if a hello has arrived since the last call: answer it with
-    /// [`ControllerLink::identity`] (the comparison is the plant's).
-    pub fn take_hello(&mut self) -> Option<u64> {
-        self.hello.take()
+    /// The hello that has arrived since the last call, if any: answer it with
+    /// [`ControllerLink::identity`] (the comparison is the plant's); when it started a session
+    /// ([`SessionStart::new`]), restart the controller from its initial state first.
+    pub fn take_hello(&mut self) -> Option<SessionStart> {
+        self.hello.take().map(|(h, new)| SessionStart { identity: h.identity, session: h.session, new })
     }
 
-    /// The answer to a hello: `id` numbered (`seq`) as this end's frames are.
+    /// The current session id (`None` before the first hello).
+    pub fn session(&self) -> Option<u32> {
+        self.session
+    }
+
+    /// The answer to a hello: `id` numbered (`seq`) as this end's frames are, with the current
+    /// session id.
     pub fn identity(&mut self, mut id: IdentityMsg) -> IdentityMsg {
+        id.session = self.session.unwrap_or(0);
         id.seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
         id
@@ -997,8 +1057,8 @@ impl<const N: usize> PlantLink<N> {
     }
 
     /// The hello expecting `identity`, numbered as the samples are.
-    pub fn hello(&mut self, identity: u64) -> Frame {
-        let h = HelloMsg { seq: self.seq, identity };
+    pub fn hello(&mut self, identity: u64, session: u32) -> Frame {
+        let h = HelloMsg { seq: self.seq, identity, session };
         self.seq = self.seq.wrapping_add(1);
         h.encode::<N>()
     }
@@ -1011,7 +1071,8 @@ impl<const N: usize> PlantLink<N> {
     }
 
     /// Feeds one received byte; returns a good command when a frame completes. A bad frame, a
-    /// sample, or a command whose `seq` does not advance is dropped and counted.
+    /// sample, or a command whose `seq` does not advance is dropped and counted; an identity (the
+    /// answer to a repeated hello, after the handshake) is skipped, not counted.
     pub fn push(&mut self, byte: u8) -> Option<CommandMsg<N>> {
         match self.reader.push::<N>(byte)? {
             Ok(Message::Command(c)) if self.last_seq.is_none_or(|l| c.seq.wrapping_sub(l) as i32 > 0) => {
@@ -1019,6 +1080,7 @@ impl<const N: usize> PlantLink<N> {
                 self.stats.good = self.stats.good.wrapping_add(1);
                 Some(c)
             }
+            Ok(Message::Identity(_)) => None,
             _ => {
                 self.stats.bad = self.stats.bad.wrapping_add(1);
                 None
@@ -1068,7 +1130,7 @@ mod tests {
         let n = corncobs::decode_in_place(&mut raw).unwrap();
         let raw = &raw[..n];
         assert_eq!(raw.len(), sample_len(2, false) + 4);
-        assert_eq!(&raw[..4], &[2, b'S', 2, 0]);
+        assert_eq!(&raw[..4], &[VERSION, b'S', 2, 0]);
         assert_eq!(&raw[4..8], &7u32.to_le_bytes());
         assert_eq!(&raw[8..12], &42u32.to_le_bytes());
         assert_eq!(&raw[12..20], &0.042f64.to_le_bytes());
@@ -1093,7 +1155,7 @@ mod tests {
         let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
         let n = corncobs::decode_in_place(&mut raw).unwrap();
         assert_eq!(n, command_len(2, 4) + 4);
-        assert_eq!(&raw[..4], &[2, b'C', 2, 4]);
+        assert_eq!(&raw[..4], &[VERSION, b'C', 2, 4]);
         assert_eq!(&raw[24..28], &100u32.to_le_bytes());
         assert_eq!(&raw[28..32], &250u32.to_le_bytes());
         assert_eq!(&raw[32..40], &[0; 8], "no sample refused, no command held");
@@ -1185,16 +1247,17 @@ mod tests {
         let mut ctrl = ControllerLink::<2>::new(5);
         let id = identity_of(&("rasmc", 0.001f64));
         assert_ne!(id, identity_of(&("rasmc", 0.002f64)));
-        let f = plant.hello(id);
+        let f = plant.hello(id, 0xABCD_0123);
         let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
         let n = corncobs::decode_in_place(&mut raw).unwrap();
-        assert_eq!(n, 20 + 4);
-        assert_eq!(&raw[..4], &[2, b'H', 2, 0]);
+        assert_eq!(n, 24 + 4);
+        assert_eq!(&raw[..4], &[3, b'H', 2, 0]);
         assert_eq!(&raw[12..20], &id.to_le_bytes());
+        assert_eq!(&raw[20..24], &0xABCD_0123u32.to_le_bytes());
         assert!(f.as_bytes().iter().all(|&b| ctrl.push(b, 0).is_none()));
         assert_eq!(ctrl.stats(), LinkStats::default(), "a hello is neither good nor bad");
         assert_eq!(ctrl.poll(1000), None, "nor does it arm the watchdog");
-        assert_eq!(ctrl.take_hello(), Some(id));
+        assert_eq!(ctrl.take_hello(), Some(SessionStart { identity: id, session: 0xABCD_0123, new: true }));
         assert_eq!(ctrl.take_hello(), None);
         let me = IdentityMsg {
             seq: 0,
@@ -1204,13 +1267,15 @@ mod tests {
             period: 0.001,
             limit: SAMPLE_LIMIT,
             kind: IdentityMsg::kind_field("rasmc"),
+            session: 0,
         };
         let m = ctrl.identity(me);
         let f = m.encode::<2>();
         let mut raw = f.as_bytes()[..f.as_bytes().len() - 1].to_vec();
         let n = corncobs::decode_in_place(&mut raw).unwrap();
-        assert_eq!(n, 48 + 4);
-        assert_eq!(&raw[..4], &[2, b'I', 2, 4]);
+        assert_eq!(n, 52 + 4);
+        assert_eq!(&raw[..4], &[3, b'I', 2, 4]);
+        assert_eq!(&raw[48..52], &0xABCD_0123u32.to_le_bytes(), "the session it answers");
         assert_eq!(raw[20], 32);
         assert_eq!(&raw[24..32], &0.001f64.to_le_bytes());
         assert_eq!(&raw[40..48], b"rasmc\0\0\0");
@@ -1334,5 +1399,71 @@ mod tests {
         assert_eq!(errs, 1);
         let f = sample().encode();
         assert_eq!(f.as_bytes().iter().filter_map(|&b| r.push::<2>(b)).next(), Some(Ok(Message::Sample(sample()))));
+    }
+
+    fn feed_bytes(link: &mut ControllerLink<2>, bytes: &[u8], now: u64) -> Option<SampleMsg<2>> {
+        let mut got = None;
+        for &b in bytes {
+            if let Some(s) = link.push(b, now) {
+                got = Some(s);
+            }
+        }
+        got
+    }
+
+    fn identity_msg(session: u32) -> IdentityMsg {
+        IdentityMsg { seq: 0, identity: 9, precision: 64, n_diag: 0, period: 1e-3, limit: 1e6, kind: [0; 8], session }
+    }
+
+    /// A new session id resets the board's sequence state and counters; a repeated one does not;
+    /// without the new hello the second run's samples are stale.
+    #[test]
+    fn a_new_session_resets_the_sequence_state() {
+        let mut board = ControllerLink::<2>::new(10);
+        let mut run1 = PlantLink::<2>::new();
+        assert_eq!(feed_bytes(&mut board, run1.hello(9, 1).as_bytes(), 0), None);
+        assert_eq!(board.take_hello(), Some(SessionStart { identity: 9, session: 1, new: true }));
+        assert_eq!(board.identity(identity_msg(0)).session, 1);
+        for _ in 0..5 {
+            assert!(feed_bytes(&mut board, run1.sample(sample()).as_bytes(), 1).is_some());
+        }
+        assert_eq!(feed_bytes(&mut board, &[1, 0], 1), None); // a bad frame, counted
+        assert_eq!((board.stats().good, board.stats().bad), (5, 1));
+        // Run 2 on a fresh plant end: its `seq` starts again at 0.
+        let mut run2 = PlantLink::<2>::new();
+        let mut stale = run2.clone();
+        let _ = stale.hello(9, 1);
+        assert_eq!(
+            feed_bytes(&mut board.clone(), stale.sample(sample()).as_bytes(), 2),
+            None,
+            "without a new session: stale"
+        );
+        assert_eq!(feed_bytes(&mut board, run2.hello(9, 2).as_bytes(), 2), None);
+        // A repeated hello of the new session before it is answered: still a new session.
+        assert_eq!(feed_bytes(&mut board, run2.hello(9, 2).as_bytes(), 2), None);
+        assert_eq!(board.take_hello(), Some(SessionStart { identity: 9, session: 2, new: true }));
+        assert_eq!(board.stats(), LinkStats::default());
+        assert_eq!(board.watchdog().elapsed(3), None, "disarmed until the session's first frame");
+        assert!(feed_bytes(&mut board, run2.sample(sample()).as_bytes(), 3).is_some());
+        // A hello repeating the current session id resets nothing.
+        assert_eq!(feed_bytes(&mut board, run2.hello(9, 2).as_bytes(), 4), None);
+        assert_eq!(board.take_hello(), Some(SessionStart { identity: 9, session: 2, new: false }));
+        assert_eq!(board.stats().good, 1);
+        assert!(feed_bytes(&mut board, run2.sample(sample()).as_bytes(), 5).is_some());
+        // Session id 0 is not a session.
+        assert_eq!(
+            frames(HelloMsg { seq: 0, identity: 9, session: 0 }.encode::<2>().as_bytes()),
+            [Some(Err(WireError::Reserved))]
+        );
+    }
+
+    /// The plant end skips identities after the handshake (answers to repeated hellos).
+    #[test]
+    fn the_plant_skips_late_identities() {
+        let mut plant = PlantLink::<2>::new();
+        for &b in identity_msg(3).encode::<2>().as_bytes() {
+            assert_eq!(plant.push(b), None);
+        }
+        assert_eq!(plant.stats(), LinkStats::default());
     }
 }

@@ -136,13 +136,13 @@ proptest! {
 
     /// The handshake's two messages round-trip bit for bit (the floats by their bits).
     #[test]
-    fn hello_and_identity_round_trip(seq in any::<u32>(), id in any::<u64>(), wide in any::<bool>(), d in 0..=MAX_DIAG as u8, period in f64_bits(), limit in f64_bits(), kind in any::<[u8; 8]>()) {
-        let h = HelloMsg { seq, identity: id };
+    fn hello_and_identity_round_trip(seq in any::<u32>(), id in any::<u64>(), session in 1..=u32::MAX, wide in any::<bool>(), d in 0..=MAX_DIAG as u8, period in f64_bits(), limit in f64_bits(), kind in any::<[u8; 8]>()) {
+        let h = HelloMsg { seq, identity: id, session };
         prop_assert_eq!(read::<2>(h.encode::<2>().as_bytes()), vec![Ok(Message::Hello(h))]);
-        let i = IdentityMsg { seq, identity: id, precision: if wide { 64 } else { 32 }, n_diag: d, period, limit, kind };
+        let i = IdentityMsg { seq, identity: id, precision: if wide { 64 } else { 32 }, n_diag: d, period, limit, kind, session };
         match read::<MAX_JOINTS>(i.encode::<MAX_JOINTS>().as_bytes()).as_slice() {
             [Ok(Message::Identity(b))] => {
-                prop_assert_eq!((b.seq, b.identity, b.precision, b.n_diag, b.kind), (i.seq, i.identity, i.precision, i.n_diag, i.kind));
+                prop_assert_eq!((b.seq, b.identity, b.precision, b.n_diag, b.kind, b.session), (i.seq, i.identity, i.precision, i.n_diag, i.kind, i.session));
                 prop_assert_eq!((b.period.to_bits(), b.limit.to_bits()), (period.to_bits(), limit.to_bits()));
             }
             other => prop_assert!(false, "{other:?}"),

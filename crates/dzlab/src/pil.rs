@@ -70,6 +70,19 @@ pub const QEMU_INSNS_PER_TICK: f64 = 1e9 / QEMU_SYSTICK_HZ;
 pub const QEMU_TIMEOUT: Duration = Duration::from_secs(30);
 /// Default longest wait for one reply from a board on a serial port or a UDP controller.
 pub const HIL_TIMEOUT: Duration = Duration::from_secs(5);
+/// How often the session hello is repeated until the board answers it.
+pub const HELLO_RESEND: Duration = Duration::from_millis(100);
+
+/// A new session id (not 0) for one run: the wall clock's nanoseconds mixed with the process id
+/// (a board that ran the last session must see another id, so that it starts afresh).
+pub fn new_session_id() -> u32 {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
+    x ^= x >> 33; // splitmix64's finaliser: nearby clocks give unrelated ids
+    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    (x as u32).max(1)
+}
 
 /// Bytes in, bytes out.
 pub trait Transport {
@@ -363,22 +376,32 @@ struct Link<T> {
     stale: u32,
     records: Vec<StepRecord>,
     error: Option<String>,
+    /// Hellos sent in the handshake.
+    hellos_sent: u32,
 }
 
 impl<T: Transport> Link<T> {
-    /// The session handshake: sends the hello expecting `identity` (intact: no fault is injected
-    /// into it) and waits for the controller's identity frame (other frames before it are
-    /// skipped).
-    fn handshake(&mut self, identity: u64) -> Result<IdentityMsg, String> {
-        let hello = self.plant.hello(identity);
-        self.io.send(hello.as_bytes()).map_err(|e| format!("session hello: cannot send: {e}"))?;
+    /// The session handshake: sends the hello expecting `identity` in session `session` (intact:
+    /// no fault is injected into it), again every [`HELLO_RESEND`] until the controller's
+    /// identity frame for this session arrives (a board that opens its port late misses the
+    /// first hellos; other frames, and identities of another session, are skipped).
+    fn handshake(&mut self, identity: u64, session: u32) -> Result<IdentityMsg, String> {
         let mut reader = FrameReader::new();
         let start = Instant::now();
+        let mut sent: Option<Instant> = None;
         loop {
+            if sent.is_none_or(|t| t.elapsed() >= HELLO_RESEND) {
+                let hello = self.plant.hello(identity, session);
+                self.io.send(hello.as_bytes()).map_err(|e| format!("session hello: cannot send: {e}"))?;
+                self.hellos_sent += 1;
+                sent = Some(Instant::now());
+            }
             while self.pending_at < self.pending_len {
                 let b = self.pending[self.pending_at];
                 self.pending_at += 1;
-                if let Some(Ok(Message::Identity(id))) = reader.push::<N>(b) {
+                if let Some(Ok(Message::Identity(id))) = reader.push::<N>(b)
+                    && id.session == session
+                {
                     return Ok(id);
                 }
             }
@@ -535,6 +558,7 @@ impl<T: Transport> WireController<T> {
                 stale: 0,
                 records: Vec::with_capacity(periods + 1),
                 error: None,
+                hellos_sent: 0,
             }),
             names,
             preview,
@@ -569,6 +593,7 @@ impl<T: Transport> WireController<T> {
             safe_ignored: l.safe_ignored,
             stale_answers: l.stale,
             faulted_samples: l.records.iter().filter(|r| r.faulted).count(),
+            hellos_sent: l.hellos_sent,
         }
     }
 }
@@ -610,6 +635,8 @@ pub struct LinkSummary {
     pub stale_answers: u32,
     /// Samples sent corrupted or not sent (fault injection).
     pub faulted_samples: usize,
+    /// Hellos the plant sent before the board answered (1 unless the board joined late).
+    pub hellos_sent: u32,
 }
 
 impl LinkSummary {
@@ -712,6 +739,7 @@ pub fn expected_identity(built: &dzlab_sim::scenario::Built) -> IdentityMsg {
         period: built.sim.control_period,
         limit: SAMPLE_LIMIT,
         kind: IdentityMsg::kind_field(built.kind.as_str()),
+        session: 0,
     }
 }
 
@@ -979,7 +1007,7 @@ pub fn run_over<T: Transport>(
 ) -> Result<PilRun, String> {
     let (names, preview) = names_and_preview(&built.controller);
     let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods);
-    let board = wire.link.borrow_mut().handshake(expected_identity(built).identity)?;
+    let board = wire.link.borrow_mut().handshake(expected_identity(built).identity, new_session_id())?;
     if let Some(diff) = identity_mismatch(&board, &expected_identity(built)) {
         return Err(diff);
     }
@@ -1164,6 +1192,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "faulted_samples": s.faulted_samples,
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
+        "hellos_sent": s.hellos_sent,
         "board_identity": {
             "identity": format!("{:#018x}", run.board.identity),
             "kind": run.board.kind_str(),
@@ -1236,7 +1265,10 @@ fn serve_with<C: Controller<N>>(
                 if let Some(c) = link.poll(t) {
                     socket.send_to(c.encode().as_bytes(), from)?;
                 }
-                if link.take_hello().is_some() {
+                if let Some(hello) = link.take_hello() {
+                    if hello.new {
+                        state = ctrl.initial_state(); // a new session starts the controller afresh
+                    }
                     socket.send_to(link.identity(identity).encode::<N>().as_bytes(), from)?;
                 }
                 continue;
@@ -1404,7 +1436,10 @@ mod tests {
                     if let Some(c) = self.link.poll(self.now) {
                         self.out.extend_from_slice(c.encode().as_bytes());
                     }
-                    if self.link.take_hello().is_some() {
+                    if let Some(hello) = self.link.take_hello() {
+                        if hello.new {
+                            self.state = self.ctrl.initial_state();
+                        }
                         let id = self.link.identity(self.identity);
                         self.out.extend_from_slice(id.encode::<N>().as_bytes());
                     }

@@ -40,8 +40,10 @@
 //!   `f64` arithmetic runs in software; a Cortex-M7 with a double-precision FPU (also
 //!   `thumbv7em-none-eabihf`) runs it in hardware.
 //! - add `--features f32` (and a scenario with `[controller] precision = "f32"`) for the core's
-//!   single-precision build, `dzlab-core-f32`, on the M4F's FPU. The wire stays `f64`: each
-//!   sample is rounded to `f32` on arrival and the command widened on the way out.
+//!   single-precision build, `dzlab-core-f32`, on the M4F's FPU. The full frames stay `f64`: each
+//!   sample is rounded to `f32` on arrival and the command widened on the way out; compact
+//!   samples (`dzlab pil --frame compact`, `dzlab-wire`'s "Compact frames") carry `f32` and are
+//!   answered in kind by `dzlab-wire`, with nothing lost.
 
 #![no_std]
 #![no_main]

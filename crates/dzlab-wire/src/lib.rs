@@ -122,6 +122,65 @@
 //! sends the refused safe command instead, counted at offset 36 — no non-finite `u` leaves the
 //! controller end.
 //!
+//! ## Compact frames: 1 kHz on a serial port
+//!
+//! A full round trip of a 2-joint arm is a 106-byte sample and a 126-byte command (4 diagnostic
+//! channels): 232 bytes, 2.52 ms at 921 600 baud (8N1: 10 bits a byte) — more than a 1-ms control
+//! period. An `f32` controller loses nothing if the values travel as `f32` (the board rounds each
+//! sample value to `f32` on arrival anyway, and its `u` and diagnostics are `f32`), so the plant may
+//! send **compact** samples (kind `0x73`, `'s'`); the controller end answers each in kind, with a
+//! compact command (`0x63`, `'c'`). Both have a CRC-16 (CRC-16/IBM-3740, alias CCITT-FALSE:
+//! polynomial 0x1021, initial 0xFFFF, little-endian) instead of the CRC-32, and no `seq`: `k`
+//! numbers the frames (a sample's `k` must advance; a command's must not go back, as a safe
+//! command repeats the last `k`). COBS and the delimiter are as above.
+//!
+//! Compact sample (payload `12 + 20 n`, `+ 4 n` with the preview):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 4 | version, `0x73`, `n`, flags: bit 0 preview present, bit 1 **diagnostics wanted** in the command; other bits 0 |
+//! | 4 | 4 | `k` (u32) |
+//! | 8 | 4 | `t` \[s\] (`f32`) |
+//! | 12 | 4 n each | `q`, `q̇`, `q_d`, `q̇_d`, `q̈_d` (`f32`), then the preview if flagged |
+//!
+//! Compact command (payload `18 + 4 n + 4 n d`):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 4 | version, `0x63`, `n`, `d` (0 unless the sample asked for the diagnostics) |
+//! | 4 | 4 | `k` (u32) |
+//! | 8 | 1 | status, as in the full command |
+//! | 9 | 1 | counter slot, `= k %` [`COUNTER_SLOTS`]: 0 bad frames, 1 watchdog trips, 2 refused samples, 3 held commands |
+//! | 10 | 2 | cost of `command`, ticks (u16, saturated at 65 535) |
+//! | 12 | 2 | cost of the whole step, ticks (u16, saturated) |
+//! | 14 | 4 | the counter of the slot (u32) |
+//! | 18 | 4 n | `u` (`f32`) |
+//! | 18 + 4 n | 4 n d | diagnostics (`f32`), joint-major |
+//!
+//! Each counter is thus refreshed every fourth command; [`PlantLink`] keeps the last value heard
+//! of each. The costs fit a `u16` for a single-precision controller (≈ 2 000 instructions a
+//! step); a saturated 65 535 means "at least".
+//!
+//! Budget ([`round_trip_bytes`]; frame bytes with COBS and delimiter, 2 joints, no preview, 8N1):
+//!
+//! | frames | sample + command | 115 200 baud | 921 600 baud | 2 000 000 baud |
+//! |---|---|---|---|---|
+//! | full, 4 diagnostic channels | 106 + 126 = 232 B | 20.1 ms | 2.52 ms | 1.16 ms |
+//! | full, no diagnostics | 106 + 62 = 168 B | 14.6 ms | 1.82 ms | 0.84 ms |
+//! | compact, 4 diagnostic channels | 56 + 62 = 118 B | 10.2 ms | 1.28 ms | 0.59 ms |
+//! | compact, no diagnostics | 56 + 30 = 86 B | 7.5 ms | **0.93 ms** | 0.43 ms |
+//!
+//! At 921 600 baud only the compact frame without diagnostics fits a 1-ms period, with 0.07 ms
+//! left for the board's step and the host's turnaround; the plant asks for the diagnostics in
+//! every `m`-th sample only (`dzlab pil --frame compact --diag-every m`: a round trip of 1.28 ms
+//! on those). The sample and the command travel on separate wires (full duplex), so each
+//! direction alone uses 0.61 ms and 0.33 ms of the period; it is the lock-step round trip that
+//! has to fit.
+//!
+//! The price: a corrupted compact frame passes CRC-16 once in 65 536 random corruptions (every
+//! burst of up to 16 bits is caught; a test tries every single-byte change), against once in
+//! 4·10⁹ for CRC-32.
+//!
 //! ## The two ends
 //!
 //! [`ControllerLink`] is the controller's end: it turns received bytes into samples, drops and
@@ -134,6 +193,27 @@
 #![no_std]
 
 use crc::{CRC_32_ISO_HDLC, Crc};
+
+mod compact;
+pub use compact::{
+    COUNTER_SLOTS, KIND_COMMAND_COMPACT, KIND_SAMPLE_COMPACT, compact_command_len, compact_sample_len, frame_bytes,
+    round_trip_bytes,
+};
+
+/// How a sample or command is laid out on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Format {
+    /// `f64` values, CRC-32, every counter and cost in every command (the layout above).
+    #[default]
+    Full,
+    /// `f32` values, CRC-16, one counter per command (module overview, "Compact frames"). In a
+    /// sample, `diagnostics` asks for the controller's diagnostics in its command; in a command,
+    /// it says whether it carries them.
+    Compact {
+        /// Diagnostics asked for (sample) or carried (command).
+        diagnostics: bool,
+    },
+}
 
 /// Protocol version written into every frame; a frame of another version is rejected.
 pub const VERSION: u8 = 3;
@@ -317,6 +397,8 @@ pub struct SampleMsg<const N: usize> {
     pub ddq_ref: [f64; N],
     /// Reference preview \[rad\], if the plant sends one.
     pub q_ref_ahead: Option<[f64; N]>,
+    /// Its layout on the wire ([`Format::Full`] unless the plant sends compact frames).
+    pub format: Format,
 }
 
 /// A command of an `N`-joint controller (controller → plant).
@@ -346,6 +428,8 @@ pub struct CommandMsg<const N: usize> {
     pub n_diag: u8,
     /// Diagnostics, joint-major (`diag[j * n_diag + c]`); entries past `N * n_diag` are zero.
     pub diag: [f64; MAX_JOINTS * MAX_DIAG],
+    /// Its layout on the wire (the controller end answers in the format of the sample).
+    pub format: Format,
 }
 
 /// The plant's hello: the identity of the controller it expects.
@@ -495,12 +579,24 @@ impl Reader<'_> {
     }
 }
 
-/// Appends the CRC and COBS-encodes `raw[..len]` into a frame.
+/// Appends the CRC-32 and COBS-encodes `raw[..len]` into a frame.
 fn finish(raw: &mut [u8; MAX_RAW], len: usize) -> Frame {
-    let crc = CRC32.checksum(&raw[..len]);
-    raw[len..len + CRC_LEN].copy_from_slice(&crc.to_le_bytes());
+    finish_with(raw, len, false)
+}
+
+/// Appends the CRC (CRC-16 for a compact frame, else CRC-32) and COBS-encodes `raw[..len]`.
+fn finish_with(raw: &mut [u8; MAX_RAW], len: usize, compact: bool) -> Frame {
+    let end = if compact {
+        let crc = compact::CRC16.checksum(&raw[..len]).to_le_bytes();
+        raw[len..len + compact::CRC16_LEN].copy_from_slice(&crc);
+        len + compact::CRC16_LEN
+    } else {
+        let crc = CRC32.checksum(&raw[..len]).to_le_bytes();
+        raw[len..len + CRC_LEN].copy_from_slice(&crc);
+        len + CRC_LEN
+    };
     let mut frame = Frame { bytes: [0; MAX_FRAME], len: 0 };
-    frame.len = corncobs::encode_buf(&raw[..len + CRC_LEN], &mut frame.bytes);
+    frame.len = corncobs::encode_buf(&raw[..end], &mut frame.bytes);
     frame
 }
 
@@ -517,9 +613,12 @@ impl<const N: usize> SampleMsg<N> {
             && self.q_ref_ahead.as_ref().is_none_or(|p| p.iter().all(ok))
     }
 
-    /// The frame of this sample.
+    /// The frame of this sample, in its [`SampleMsg::format`].
     pub fn encode(&self) -> Frame {
         const { assert!(N >= 1 && N <= MAX_JOINTS) };
+        if let Format::Compact { diagnostics } = self.format {
+            return self.encode_compact(diagnostics);
+        }
         let mut raw = [0u8; MAX_RAW];
         let mut w = Writer { buf: &mut raw, at: 0 };
         w.u8(VERSION);
@@ -556,6 +655,7 @@ impl<const N: usize> CommandMsg<N> {
             u,
             n_diag: 0,
             diag: [0.0; MAX_JOINTS * MAX_DIAG],
+            format: Format::Full,
         }
     }
 
@@ -564,11 +664,14 @@ impl<const N: usize> CommandMsg<N> {
         &self.diag[..N * self.n_diag as usize]
     }
 
-    /// The frame of this command. `n_diag` must be `≤` [`MAX_DIAG`] (checked in debug builds;
-    /// larger values are written as [`MAX_DIAG`]).
+    /// The frame of this command, in its [`CommandMsg::format`]. `n_diag` must be `≤`
+    /// [`MAX_DIAG`] (checked in debug builds; larger values are written as [`MAX_DIAG`]).
     pub fn encode(&self) -> Frame {
         const { assert!(N >= 1 && N <= MAX_JOINTS) };
         debug_assert!(self.n_diag as usize <= MAX_DIAG);
+        if matches!(self.format, Format::Compact { .. }) {
+            return self.encode_compact();
+        }
         let d = (self.n_diag as usize).min(MAX_DIAG);
         let mut raw = [0u8; MAX_RAW];
         let mut w = Writer { buf: &mut raw, at: 0 };
@@ -601,11 +704,19 @@ impl<const N: usize> Message<N> {
     /// Decodes one un-stuffed payload with its CRC (what is between two delimiters, after COBS
     /// decoding). Checks the CRC first, then every header field and the length.
     pub fn decode(raw: &[u8]) -> Result<Self, WireError> {
-        if raw.len() < HEADER + CRC_LEN {
+        // A compact frame (its kind byte says so) has a CRC-16 and a shorter header.
+        let compact = raw.len() > 1 && matches!(raw[1], KIND_SAMPLE_COMPACT | KIND_COMMAND_COMPACT);
+        let (header, crc_len) = if compact { (compact::COMPACT_HEADER, compact::CRC16_LEN) } else { (HEADER, CRC_LEN) };
+        if raw.len() < header + crc_len {
             return Err(WireError::TooShort);
         }
-        let (payload, crc) = raw.split_at(raw.len() - CRC_LEN);
-        if CRC32.checksum(payload).to_le_bytes() != crc {
+        let (payload, crc) = raw.split_at(raw.len() - crc_len);
+        let crc_ok = if compact {
+            compact::CRC16.checksum(payload).to_le_bytes() == crc
+        } else {
+            CRC32.checksum(payload).to_le_bytes() == crc
+        };
+        if !crc_ok {
             return Err(WireError::Crc);
         }
         let mut r = Reader { buf: payload, at: 0 };
@@ -615,6 +726,9 @@ impl<const N: usize> Message<N> {
         }
         if n as usize != N {
             return Err(WireError::Joints(n));
+        }
+        if compact {
+            return compact::decode::<N>(payload, kind, x, r.u32());
         }
         let (seq, k) = (r.u32(), r.u32());
         match kind {
@@ -637,6 +751,7 @@ impl<const N: usize> Message<N> {
                     dq_ref: [0.0; N],
                     ddq_ref: [0.0; N],
                     q_ref_ahead: None,
+                    format: Format::Full,
                 };
                 for v in [&mut m.q, &mut m.dq, &mut m.q_ref, &mut m.dq_ref, &mut m.ddq_ref] {
                     r.f64s(v);
@@ -860,6 +975,8 @@ pub struct ControllerLink<const N: usize> {
     hello: Option<(HelloMsg, bool)>,
     /// The current session id (`None` before the first hello).
     session: Option<u32>,
+    /// The format of the last sample: commands answer in it.
+    format: Format,
 }
 
 /// A hello received by the controller end ([`ControllerLink::take_hello`]).
@@ -895,6 +1012,7 @@ impl<const N: usize> ControllerLink<N> {
             refused: None,
             hello: None,
             session: None,
+            format: Format::Full,
         }
     }
 
@@ -924,6 +1042,7 @@ impl<const N: usize> ControllerLink<N> {
                 if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) && !s.in_range(self.limit) =>
             {
                 self.last_seq = Some(s.seq); // an authentic frame (its CRC holds): its number is spent
+                self.format = s.format;
                 self.stats.rejected_samples = self.stats.rejected_samples.wrapping_add(1);
                 self.refused = Some(s.k);
                 self.watchdog.arm(now);
@@ -948,6 +1067,7 @@ impl<const N: usize> ControllerLink<N> {
             Ok(Message::Sample(s)) if self.last_seq.is_none_or(|l| s.seq.wrapping_sub(l) as i32 > 0) => {
                 self.last_seq = Some(s.seq);
                 self.last_k = s.k;
+                self.format = s.format;
                 self.stats.good = self.stats.good.wrapping_add(1);
                 self.watchdog.feed(now);
                 Some(s)
@@ -989,7 +1109,9 @@ impl<const N: usize> ControllerLink<N> {
             return c;
         }
         let mut c = CommandMsg::new(k, u);
-        let d = (diag.len() / N).min(MAX_DIAG);
+        // A compact sample that did not ask for the diagnostics gets none.
+        let d =
+            if self.format == (Format::Compact { diagnostics: false }) { 0 } else { (diag.len() / N).min(MAX_DIAG) };
         c.n_diag = d as u8;
         c.diag[..N * d].copy_from_slice(&diag[..N * d]);
         c.cost_command = cost_command;
@@ -1026,6 +1148,10 @@ impl<const N: usize> ControllerLink<N> {
     }
 
     fn stamp(&mut self, mut c: CommandMsg<N>) -> CommandMsg<N> {
+        c.format = match self.format {
+            Format::Full => Format::Full,
+            Format::Compact { .. } => Format::Compact { diagnostics: c.n_diag > 0 },
+        };
         c.seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
         c.bad_frames = self.stats.bad;
@@ -1043,12 +1169,20 @@ pub struct PlantLink<const N: usize> {
     stats: LinkStats,
     seq: u32,
     last_seq: Option<u32>,
+    /// The controller's counters as last heard (a compact command carries one of them).
+    counters: [u32; COUNTER_SLOTS as usize],
 }
 
 impl<const N: usize> PlantLink<N> {
     /// A fresh link.
     pub fn new() -> Self {
-        Self { reader: FrameReader::new(), stats: LinkStats::default(), seq: 0, last_seq: None }
+        Self {
+            reader: FrameReader::new(),
+            stats: LinkStats::default(),
+            seq: 0,
+            last_seq: None,
+            counters: [0; COUNTER_SLOTS as usize],
+        }
     }
 
     /// Counters so far (`bad`: commands dropped here).
@@ -1072,12 +1206,29 @@ impl<const N: usize> PlantLink<N> {
 
     /// Feeds one received byte; returns a good command when a frame completes. A bad frame, a
     /// sample, or a command whose `seq` does not advance is dropped and counted; an identity (the
-    /// answer to a repeated hello, after the handshake) is skipped, not counted.
+    /// answer to a repeated hello, after the handshake) is skipped, not counted. A compact
+    /// command is numbered by its `k`, which a safe command repeats: its `k` must not go back.
+    /// Its counters are the controller's as last heard: the one it carries, the others from
+    /// earlier commands.
     pub fn push(&mut self, byte: u8) -> Option<CommandMsg<N>> {
         match self.reader.push::<N>(byte)? {
-            Ok(Message::Command(c)) if self.last_seq.is_none_or(|l| c.seq.wrapping_sub(l) as i32 > 0) => {
+            Ok(Message::Command(mut c))
+                if self.last_seq.is_none_or(|l| {
+                    let ahead = c.seq.wrapping_sub(l) as i32;
+                    ahead > 0 || (ahead == 0 && c.format != Format::Full)
+                }) =>
+            {
                 self.last_seq = Some(c.seq);
                 self.stats.good = self.stats.good.wrapping_add(1);
+                if c.format == Format::Full {
+                    self.counters = c.counters();
+                } else {
+                    let slot = (c.k % COUNTER_SLOTS) as usize;
+                    self.counters[slot] = c.counters()[slot];
+                    for (i, &v) in self.counters.iter().enumerate() {
+                        c.set_counter(i, v);
+                    }
+                }
                 Some(c)
             }
             Ok(Message::Identity(_)) => None,
@@ -1108,6 +1259,7 @@ mod tests {
             dq_ref: [0.3, 0.4],
             ddq_ref: [-1.0, f64::MIN_POSITIVE],
             q_ref_ahead: None,
+            format: Format::Full,
         }
     }
 

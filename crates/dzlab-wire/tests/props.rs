@@ -2,8 +2,8 @@
 //! is never accepted, and no byte stream makes the reader panic.
 
 use dzlab_wire::{
-    CommandMsg, ControllerLink, FrameReader, HelloMsg, IdentityMsg, MAX_DIAG, MAX_JOINTS, Message, PlantLink,
-    SampleMsg, WireError,
+    COUNTER_SLOTS, CommandMsg, ControllerLink, Format, FrameReader, HelloMsg, IdentityMsg, MAX_DIAG, MAX_JOINTS,
+    Message, PlantLink, SampleMsg, WireError,
 };
 use proptest::prelude::*;
 
@@ -37,6 +37,7 @@ fn sample<const N: usize>() -> impl Strategy<Value = SampleMsg<N>> {
             dq_ref,
             ddq_ref,
             q_ref_ahead,
+            format: Format::Full,
         })
 }
 
@@ -103,8 +104,49 @@ fn same_command<const N: usize>(a: &CommandMsg<N>, b: &CommandMsg<N>) -> bool {
     bits(a) == bits(b)
 }
 
+/// The bits of every value as the `f32` board sees it (`x as f32`), with the header fields.
+fn f32_view_sample<const N: usize>(s: &SampleMsg<N>) -> Vec<u32> {
+    let mut v = vec![s.k, (s.t as f32).to_bits(), s.q_ref_ahead.is_some() as u32];
+    for x in [&s.q, &s.dq, &s.q_ref, &s.dq_ref, &s.ddq_ref].into_iter().chain(s.q_ref_ahead.as_ref()) {
+        v.extend(x.iter().map(|f| (*f as f32).to_bits()));
+    }
+    v
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    /// Compact frames: what the `f32` board sees of a sample (every value rounded to `f32`) and
+    /// of a command (`u`, the diagnostics, the costs up to 65 535, the counter of its slot) is
+    /// the same after the round trip, bit for bit.
+    #[test]
+    fn compact_frames_round_trip_in_f32(mut s in sample::<2>(), mut s7 in sample::<MAX_JOINTS>(), diagnostics in any::<bool>(), mut c in command::<2>()) {
+        s.format = Format::Compact { diagnostics };
+        match read::<2>(s.encode().as_bytes()).as_slice() {
+            [Ok(Message::Sample(d))] => {
+                prop_assert_eq!(f32_view_sample(d), f32_view_sample(&s));
+                prop_assert_eq!((d.seq, d.format), (s.k, s.format));
+            }
+            other => prop_assert!(false, "{other:?}"),
+        }
+        s7.format = Format::Compact { diagnostics };
+        match read::<MAX_JOINTS>(s7.encode().as_bytes()).as_slice() {
+            [Ok(Message::Sample(d))] => prop_assert_eq!(f32_view_sample(d), f32_view_sample(&s7)),
+            other => prop_assert!(false, "{other:?}"),
+        }
+        c.format = Format::Compact { diagnostics: c.n_diag > 0 };
+        match read::<2>(c.encode().as_bytes()).as_slice() {
+            [Ok(Message::Command(d))] => {
+                let slot = (c.k % COUNTER_SLOTS) as usize;
+                prop_assert_eq!((d.k, d.seq, d.status, d.n_diag, d.format), (c.k, c.k, c.status, c.n_diag, c.format));
+                prop_assert_eq!((d.cost_command, d.cost_step), (c.cost_command.min(65535), c.cost_step.min(65535)));
+                prop_assert_eq!(d.counters()[slot], c.counters()[slot]);
+                let f = |m: &CommandMsg<2>| m.u.iter().chain(m.diagnostics()).map(|x| (*x as f32).to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(f(d), f(&c));
+            }
+            other => prop_assert!(false, "{other:?}"),
+        }
+    }
 
     #[test]
     fn samples_round_trip(s2 in sample::<2>(), s7 in sample::<MAX_JOINTS>(), s1 in sample::<1>()) {
@@ -165,7 +207,7 @@ proptest! {
                 continue; // two flips cancelled out
             }
             // A fixed good frame follows.
-            let good = SampleMsg::<2> { seq: 1, k: 2, t: 0.5, q: [1.0; 2], dq: [2.0; 2], q_ref: [3.0; 2], dq_ref: [4.0; 2], ddq_ref: [5.0; 2], q_ref_ahead: None };
+            let good = SampleMsg::<2> { seq: 1, k: 2, t: 0.5, q: [1.0; 2], dq: [2.0; 2], q_ref: [3.0; 2], dq_ref: [4.0; 2], ddq_ref: [5.0; 2], q_ref_ahead: None, format: Format::Full };
             let mut stream = bad.clone();
             stream.extend_from_slice(good.encode().as_bytes());
             let got = read::<2>(&stream);

@@ -291,6 +291,16 @@ enum Command {
         /// 1e6 (dzlab_wire::SAMPLE_LIMIT): counted, u = 0 for that sample. Repeatable.
         #[arg(long, value_name = "T=VALUE")]
         poison: Vec<String>,
+        /// Frames on the wire: `full` (f64 values, CRC-32) or `compact` (f32 values, CRC-16, one
+        /// link counter per command: 86 bytes a round trip for 2 joints, 0.93 ms at 921 600 baud;
+        /// only for an f32 controller, which loses nothing by it). See dzlab-wire, "Compact frames".
+        #[arg(long, value_enum, default_value_t = dzlab::pil::FrameChoice::Full)]
+        frame: dzlab::pil::FrameChoice,
+        /// With --frame compact: ask for the controller's diagnostics in every N-th command only
+        /// (the trace holds each diagnostic value until the next; 1: every command, the trace
+        /// is dzlab run's).
+        #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), requires = "frame")]
+        diag_every: u32,
     },
     /// Print the JSON Schema of the scenario format (every kind: one arm, the master-slave rig,
     /// a servo replay; with `[montecarlo]` and `[reproduce]`) on stdout. Editors (taplo, Even
@@ -414,6 +424,8 @@ fn main() -> ExitCode {
             gap_at,
             gap_ms,
             poison,
+            frame,
+            diag_every,
         } => {
             let target = match (port, udp) {
                 (Some(port), _) => dzlab::pil::Target::Serial { port, baud },
@@ -422,7 +434,7 @@ fn main() -> ExitCode {
             };
             let timeout = timeout_ms.map(Duration::from_millis);
             dzlab::pil::Faults::from_options(flip_every, gap_at, gap_ms, &poison).and_then(|faults| {
-                let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots };
+                let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots, frame, diag_every };
                 dzlab::pil::pil(&scenario, &out, &set, &opts)
             })
         }

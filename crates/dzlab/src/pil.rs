@@ -46,8 +46,8 @@ use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
 use dzlab_sim::scenario::AnyController;
 use dzlab_wire::{
-    CommandMsg, ControllerLink, FrameReader, IdentityMsg, MAX_DIAG, MAX_FRAME, Message, PlantLink, SAMPLE_LIMIT,
-    SampleMsg,
+    CommandMsg, ControllerLink, Format, FrameReader, IdentityMsg, MAX_DIAG, MAX_FRAME, Message, PlantLink,
+    SAMPLE_LIMIT, SampleMsg,
 };
 use std::cell::RefCell;
 use std::io::{self, Read, Write};
@@ -378,6 +378,8 @@ struct Link<T> {
     error: Option<String>,
     /// Hellos sent in the handshake.
     hellos_sent: u32,
+    /// The frames sent.
+    format: WireFormat,
 }
 
 impl<T: Transport> Link<T> {
@@ -534,6 +536,7 @@ impl<T: Transport> WireController<T> {
         policy: SafePolicy,
         faults: Faults,
         periods: usize,
+        format: WireFormat,
     ) -> Self {
         Self {
             link: RefCell::new(Link {
@@ -559,6 +562,7 @@ impl<T: Transport> WireController<T> {
                 records: Vec::with_capacity(periods + 1),
                 error: None,
                 hellos_sent: 0,
+                format,
             }),
             names,
             preview,
@@ -670,7 +674,9 @@ impl<T: Transport> Controller<N> for WireController<T> {
             dq_ref: y.dq_ref.into(),
             ddq_ref: y.ddq_ref.into(),
             q_ref_ahead: y.q_ref_ahead.map(Into::into),
+            format: l.format.of_sample(k),
         };
+        let wants_diag = s.format != (Format::Compact { diagnostics: false });
         let start = Instant::now();
         match l.round_trip(s) {
             Ok((c, faulted)) => {
@@ -678,8 +684,12 @@ impl<T: Transport> Controller<N> for WireController<T> {
                 let refused = c.status.is_refused();
                 let d = c.diagnostics();
                 let width = self.names.len() * N;
-                l.diag = [0.0; N * MAX_DIAG];
-                if !safe {
+                if safe {
+                    l.diag = [0.0; N * MAX_DIAG];
+                } else if !wants_diag {
+                    // A compact command without diagnostics: the last values are held.
+                } else {
+                    l.diag = [0.0; N * MAX_DIAG];
                     if d.len() != width {
                         l.error = Some(format!(
                             "sample {k}: the controller sent {} diagnostic values, this scenario's controller has {width}",
@@ -858,6 +868,52 @@ pub struct PilOptions {
     pub faults: Faults,
     /// SVG plots.
     pub plots: bool,
+    /// Frames on the wire.
+    pub frame: FrameChoice,
+    /// With compact frames: the diagnostics in every `diag_every`-th command only (≥ 1).
+    pub diag_every: u32,
+}
+
+impl PilOptions {
+    /// The frames to send.
+    pub fn wire_format(&self) -> WireFormat {
+        WireFormat { frame: self.frame, diag_every: self.diag_every.max(1) }
+    }
+}
+
+/// The frames a run sends: `--frame` and `--diag-every`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WireFormat {
+    /// Full or compact frames.
+    pub frame: FrameChoice,
+    /// With compact frames, the diagnostics are asked for in every `diag_every`-th sample
+    /// (`k % diag_every == 0`); the trace holds the last values between.
+    pub diag_every: u32,
+}
+
+impl Default for WireFormat {
+    fn default() -> Self {
+        Self { frame: FrameChoice::Full, diag_every: 1 }
+    }
+}
+
+impl WireFormat {
+    /// The format of sample `k`.
+    fn of_sample(&self, k: u32) -> Format {
+        match self.frame {
+            FrameChoice::Full => Format::Full,
+            FrameChoice::Compact => Format::Compact { diagnostics: k.is_multiple_of(self.diag_every.max(1)) },
+        }
+    }
+}
+
+/// `--frame`: the layout of the samples and commands on the wire (`dzlab-wire`, "Compact frames").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrameChoice {
+    /// `f64` values, CRC-32, every counter in every command.
+    Full,
+    /// `f32` values, CRC-16, one counter per command; for a single-precision controller.
+    Compact,
 }
 
 /// The firmware folder of this checkout.
@@ -992,6 +1048,8 @@ pub struct PilRun {
     pub faults: Faults,
     /// The board's answer to the session hello.
     pub board: IdentityMsg,
+    /// The frames sent.
+    pub format: WireFormat,
 }
 
 /// Runs `built` with its controller at the other end of `io`, after the session handshake: an
@@ -1004,9 +1062,16 @@ pub fn run_over<T: Transport>(
     policy: SafePolicy,
     timeout: Duration,
     faults: Faults,
+    format: WireFormat,
 ) -> Result<PilRun, String> {
+    if format.frame == FrameChoice::Compact && !matches!(built.controller, AnyController::Single(_)) {
+        return Err(
+            "--frame compact carries f32 values: it needs an f32 controller (controller.precision = \"f32\"); this one is f64"
+                .into(),
+        );
+    }
     let (names, preview) = names_and_preview(&built.controller);
-    let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods);
+    let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
     let board = wire.link.borrow_mut().handshake(expected_identity(built).identity, new_session_id())?;
     if let Some(diff) = identity_mismatch(&board, &expected_identity(built)) {
         return Err(diff);
@@ -1028,6 +1093,7 @@ pub fn run_over<T: Transport>(
         error: wire.error(),
         faults,
         board,
+        format,
         finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
     })
 }
@@ -1041,6 +1107,39 @@ fn cost_stats(v: &mut [u32]) -> serde_json::Value {
     let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
     let mean = v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
     serde_json::json!({ "min": v[0], "median": q(0.5), "p99": q(0.99), "max": v[v.len() - 1], "mean": mean })
+}
+
+/// `pil.json`'s `wire`: the frames sent, their bytes and time on a serial line at three baud
+/// rates (computed: `dzlab_wire::round_trip_bytes`, 10 bits a byte), and the host's measured wall
+/// time per round trip (sample sent to command applied; over a pseudo-terminal or a socket there
+/// is no baud rate, so this is the software's share only).
+fn wire_json(run: &PilRun) -> serde_json::Value {
+    let channels = run.board.n_diag as usize;
+    let fmt = match run.format.frame {
+        FrameChoice::Full => Format::Full,
+        FrameChoice::Compact => Format::Compact { diagnostics: false },
+    };
+    let (sample, plain) = dzlab_wire::round_trip_bytes(fmt, N, 0);
+    let (_, with_diag) = dzlab_wire::round_trip_bytes(fmt, N, channels);
+    let ms = |bytes: usize, baud: f64| bytes as f64 * 10.0 / baud * 1e3;
+    let at = |cmd: usize| {
+        serde_json::json!({
+            "115200": ms(sample + cmd, 115_200.0),
+            "921600": ms(sample + cmd, 921_600.0),
+            "2000000": ms(sample + cmd, 2_000_000.0),
+        })
+    };
+    let mut us: Vec<u32> = run.records.iter().map(|r| r.wait.as_micros().min(u32::MAX as u128) as u32).collect();
+    let period = run.board.period;
+    let over = run.records.iter().filter(|r| r.wait.as_secs_f64() > period).count();
+    serde_json::json!({
+        "frame": match run.format.frame { FrameChoice::Full => "full", FrameChoice::Compact => "compact" },
+        "diag_every": run.format.diag_every,
+        "bytes": { "sample": sample, "command": plain, "command_with_diagnostics": with_diag },
+        "round_trip_ms_on_a_serial_line": { "without_diagnostics": at(plain), "with_diagnostics": at(with_diag) },
+        "host_round_trip_us": cost_stats(&mut us),
+        "host_round_trips_over_the_period": over,
+    })
 }
 
 /// `dzlab pil`.
@@ -1070,15 +1169,31 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
             // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
             // command is applied only as the answer to a sample the injected faults kept from it.
             let timeout = opts.timeout.unwrap_or(QEMU_TIMEOUT);
-            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults.clone())
+            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults.clone(), opts.wire_format())
         }
         Target::Serial { port, baud } => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(sc, &built, Tty::open(port, *baud)?, SafePolicy::Apply, timeout, opts.faults.clone())
+            run_over(
+                sc,
+                &built,
+                Tty::open(port, *baud)?,
+                SafePolicy::Apply,
+                timeout,
+                opts.faults.clone(),
+                opts.wire_format(),
+            )
         }
         Target::Udp(addr) => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(sc, &built, Udp::connect(*addr)?, SafePolicy::Apply, timeout, opts.faults.clone())
+            run_over(
+                sc,
+                &built,
+                Udp::connect(*addr)?,
+                SafePolicy::Apply,
+                timeout,
+                opts.faults.clone(),
+                opts.wire_format(),
+            )
         }
     };
     let run = run.map_err(|e| {
@@ -1193,6 +1308,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
         "hellos_sent": s.hellos_sent,
+        "wire": wire_json(run),
         "board_identity": {
             "identity": format!("{:#018x}", run.board.identity),
             "kind": run.board.kind_str(),
@@ -1335,6 +1451,7 @@ mod tests {
                 SafePolicy::Apply,
                 Duration::from_secs(10),
                 faults,
+                WireFormat::default(),
             )
             .unwrap();
             stop.store(true, Ordering::Relaxed);
@@ -1483,8 +1600,21 @@ mod tests {
         stray_every: Option<u32>,
     ) -> (PilRun, dzlab_sim::RunOutput) {
         let (sc, built) = scenario(0.3);
-        let local = built.run();
         let AnyController::Rasmc(ctrl) = &built.controller else { panic!("ffsgr_rasmc is RASMC") };
+        virtual_board_over(sc, &built, ctrl, trips_before, faults, stray_every, WireFormat::default())
+    }
+
+    /// A run of `built` against a virtual board running `ctrl`.
+    fn virtual_board_over<C: Controller<N>>(
+        sc: Scenario,
+        built: &dzlab_sim::scenario::Built,
+        ctrl: &C,
+        trips_before: u32,
+        faults: Faults,
+        stray_every: Option<u32>,
+        format: WireFormat,
+    ) -> (PilRun, dzlab_sim::RunOutput) {
+        let local = built.run();
         let board = VirtualBoard {
             ctrl,
             state: ctrl.initial_state(),
@@ -1493,11 +1623,61 @@ mod tests {
             deadline: 125_000,
             trips_before,
             stray_every,
-            identity: expected_identity(&built),
+            identity: expected_identity(built),
             out: Vec::new(),
         };
-        let run = run_over(sc, &built, board, SafePolicy::Virtual, Duration::from_secs(10), faults).unwrap();
+        let run = run_over(sc, built, board, SafePolicy::Virtual, Duration::from_secs(10), faults, format).unwrap();
         (run, local)
+    }
+
+    /// Compact frames with an f32 controller: the trace is `dzlab run`'s bit for bit (f32 values
+    /// lose nothing); with the diagnostics in every 4th command only, every column but the
+    /// diagnostics is still the same, and those hold the last value heard. An f64 controller is
+    /// refused.
+    #[test]
+    fn compact_frames_give_the_f32_trace() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ffsgr_rasmc.toml");
+        let (sc, built) = load(&path, &["duration=0.2".into(), r#"controller.precision="f32""#.into()]).unwrap();
+        let compact = |diag_every| WireFormat { frame: FrameChoice::Compact, diag_every };
+        for diag_every in [1, 4] {
+            let (run, local) = virtual_board_over(
+                sc.clone(),
+                &built,
+                &built.controller,
+                0,
+                Faults::default(),
+                None,
+                compact(diag_every),
+            );
+            assert_eq!(run.error, None);
+            assert_eq!(run.summary.dropped_commands(), 0);
+            let (trace, names) = (&run.finished.output.trace, built.columns());
+            assert_eq!(trace.len(), local.trace.len());
+            let first_diag = names.len() - built.controller.diagnostic_names().len() * N;
+            assert!(first_diag < names.len());
+            for (c, name) in names.iter().enumerate() {
+                let diag = c >= first_diag;
+                for k in 0..trace.len() {
+                    let (a, b) = (trace.row(k)[c], local.trace.row(k)[c]);
+                    if diag_every == 1 || !diag || k.is_multiple_of(4) {
+                        assert_eq!(a.to_bits(), b.to_bits(), "diag_every {diag_every}: {name} at row {k}");
+                    }
+                }
+            }
+        }
+        struct Silent;
+        impl Transport for Silent {
+            fn send(&mut self, _: &[u8]) -> io::Result<()> {
+                Ok(())
+            }
+            fn recv(&mut self, _: &mut [u8]) -> io::Result<usize> {
+                Ok(0)
+            }
+        }
+        let (sc, built) = scenario(0.01);
+        let e =
+            run_over(sc, &built, Silent, SafePolicy::Virtual, Duration::from_millis(20), Faults::default(), compact(1));
+        assert!(e.err().unwrap().contains("needs an f32 controller"));
     }
 
     #[test]
@@ -1617,7 +1797,16 @@ mod tests {
                 Ok(0)
             }
         }
-        let e = run_over(sc, &built, Mute, SafePolicy::Virtual, Duration::from_millis(20), Faults::default()).err();
+        let e = run_over(
+            sc,
+            &built,
+            Mute,
+            SafePolicy::Virtual,
+            Duration::from_millis(20),
+            Faults::default(),
+            WireFormat::default(),
+        )
+        .err();
         assert!(e.unwrap().starts_with("no answer to the session hello within 20 ms"));
     }
 

@@ -19,6 +19,9 @@ into DIR) and these checks on the DOM it dumps:
     the page does not scroll sideways, and every text of a plot (tick labels, axis names,
     legends, titles) is rendered at 11 px or more (a measuring script is added to a copy of the page,
     which records what it finds on <html>; the copy is removed);
+  - pan/zoom: every figure.plot has its handlers (data-zoom="1"); on the first plot of the page,
+    dispatched pointer events drag a box (the viewBox shrinks to it), shift-drag (it pans) and a
+    double-click (it is back where it started);
   - a Monte Carlo page (a folder with summary.json and montecarlo.csv): its failure rate, a
     histogram per metric (at least one) and a failure scatter per drawn parameter, each drawn;
   - a sweep page (a folder with sweep.csv) with runs that have no value in a per-joint column
@@ -131,6 +134,15 @@ var minf=Infinity,at='';document.querySelectorAll('figure.plot svg text').forEac
  var px=parseFloat(getComputedStyle(t).fontSize)*Math.hypot(m.a,m.b);
  if(px<minf){minf=px;var f=t.closest('[data-src]');at=(f?f.getAttribute('data-src'):'?')+': '+txt.slice(0,40);}});
 if(minf<Infinity){r.setAttribute('data-min-font',minf.toFixed(2));r.setAttribute('data-min-font-at',at);}
+var plots=document.querySelectorAll('figure.plot'),noz=0;plots.forEach(function(f){if(f.getAttribute('data-zoom')!=='1'){noz++;}});
+r.setAttribute('data-zoomless',noz);r.setAttribute('data-plot-count',plots.length);
+var f=plots[0],svg=f&&f.querySelector('svg');if(svg){
+ svg.scrollIntoView();var b=svg.getBoundingClientRect(),home=svg.getAttribute('viewBox');
+ function ev(t,x,y,sh){svg.dispatchEvent(new PointerEvent(t,{bubbles:true,clientX:b.left+x*b.width,clientY:b.top+y*b.height,button:0,pointerId:1,shiftKey:!!sh}));}
+ ev('pointerdown',0.3,0.3);ev('pointermove',0.5,0.6);ev('pointerup',0.5,0.6);var zoomed=svg.getAttribute('viewBox');
+ ev('pointerdown',0.5,0.5,true);ev('pointermove',0.6,0.5,true);ev('pointerup',0.6,0.5,true);var panned=svg.getAttribute('viewBox');
+ svg.dispatchEvent(new MouseEvent('dblclick',{bubbles:true}));
+ r.setAttribute('data-zoom-test',[home,zoomed,panned,svg.getAttribute('viewBox')].join('|'));}
 })();</script>""" % WIDTH
 
 # Least rendered size of a plot's text (tick labels, axis names, legends) at the WIDTH window.
@@ -172,6 +184,20 @@ def layout(browser, report):
         errors.append(f"layout: {a['data-wide-count']} elements wider than {WIDTH} px: {a.get('data-wide')}")
     if int(a.get("data-scroll-width") or 0) > WIDTH:
         errors.append(f"layout: the page scrolls sideways ({a['data-scroll-width']} px wide)")
+    if int(a.get("data-zoomless") or 0):
+        errors.append(f"zoom: {a['data-zoomless']} plots without the pan/zoom handlers (no data-zoom=\"1\")")
+    if int(a.get("data-plot-count") or 0) and "data-zoom-test" not in a:
+        errors.append("zoom: the first plot has no SVG to zoom")
+    if "data-zoom-test" in a:
+        home, zoomed, panned, back = [[float(x) for x in v.split()] for v in a["data-zoom-test"].split("|")]
+        # A box over 20 % x 30 % of the plot: the viewBox shrinks to it; a pan moves it left; a
+        # double-click puts it back.
+        if not (zoomed[2] < 0.3 * home[2] and zoomed[3] < 0.4 * home[3]):
+            errors.append(f"zoom: a dragged box did not zoom the first plot (viewBox {home} -> {zoomed})")
+        elif not (panned[0] < zoomed[0] and panned[2:] == zoomed[2:]):
+            errors.append(f"zoom: shift-drag did not pan the first plot ({zoomed} -> {panned})")
+        if back != home:
+            errors.append(f"zoom: double-click did not reset the first plot ({back} != {home})")
     if a.get("data-min-font") and float(a["data-min-font"]) < MIN_FONT_PX:
         errors.append(
             f"layout: plot text rendered at {a['data-min-font']} px (< {MIN_FONT_PX}): {a.get('data-min-font-at')}"

@@ -85,7 +85,8 @@ pre{background:#f6f6f8;padding:8px;font-size:12px;white-space:pre-wrap;overflow-
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 figure{margin:0;border:1px solid #e2e2e2;background:#fff}
 figure.plot{flex:1 1 560px;max-width:720px}
-figure svg{display:block;max-width:100%;height:auto}
+figure svg{display:block;max-width:100%;height:auto;user-select:none}
+p.zoom-hint{font-size:12px;color:#555;margin:2px 0}
 figcaption{font-size:12px;color:#555;padding:2px 6px}
 figure.poses{padding:6px}
 .controls{display:flex;gap:10px;align-items:center;font-size:13px;padding:4px 0}
@@ -98,6 +99,45 @@ const ERROR_HOOK: &str = r#"(function(){var e=[];function rec(m){e.push(String(m
 window.addEventListener('error',function(ev){rec((ev.message||'error')+(ev.filename?' at '+ev.filename+':'+ev.lineno:''));});
 window.addEventListener('unhandledrejection',function(ev){rec('unhandled rejection: '+ev.reason);});
 var ce=console.error;console.error=function(){rec(Array.prototype.join.call(arguments,' '));return ce.apply(console,arguments);};})();"#;
+
+/// Pan and zoom for every `figure.plot` (offline, no library): drag a box to zoom into it,
+/// shift-drag to pan, shift-wheel to zoom about the pointer, double-click to go back. It moves
+/// the SVG's `viewBox`, so the picture (ticks and labels too) is magnified, not redrawn; the
+/// figure gets `data-zoom="1"` once the handlers are on and `data-zoomed="1"` while zoomed.
+const ZOOM_JS: &str = r#"(function(){
+var NS='http://www.w3.org/2000/svg';
+function pt(svg,x,y){var p=svg.createSVGPoint();p.x=x;p.y=y;return p.matrixTransform(svg.getScreenCTM().inverse());}
+function get(svg){var v=svg.viewBox.baseVal;return [v.x,v.y,v.width,v.height];}
+function set(fig,svg,v,home){svg.setAttribute('viewBox',v.join(' '));
+ if(v.join()==home.join()){fig.removeAttribute('data-zoomed');}else{fig.setAttribute('data-zoomed','1');}}
+function setup(fig){
+ var svg=fig.querySelector('svg');if(!svg){return;}
+ if(!svg.getAttribute('viewBox')){var w=parseFloat(svg.getAttribute('width')),h=parseFloat(svg.getAttribute('height'));
+  if(!(w>0&&h>0)){return;}svg.setAttribute('viewBox','0 0 '+w+' '+h);}
+ var home=get(svg),drag=null,box=null;
+ svg.style.cursor='crosshair';svg.style.touchAction='none';
+ svg.addEventListener('pointerdown',function(e){if(e.button!==0){return;}e.preventDefault();
+  var p=pt(svg,e.clientX,e.clientY);drag={x:p.x,y:p.y,cx:e.clientX,cy:e.clientY,v:get(svg),pan:e.shiftKey};
+  try{svg.setPointerCapture(e.pointerId);}catch(_){}
+  if(!drag.pan){box=document.createElementNS(NS,'rect');box.setAttribute('fill','rgba(30,100,200,0.12)');
+   box.setAttribute('stroke','#1e64c8');box.setAttribute('vector-effect','non-scaling-stroke');svg.appendChild(box);}});
+ svg.addEventListener('pointermove',function(e){if(!drag){return;}
+  if(drag.pan){var r=svg.getBoundingClientRect(),v=drag.v,s=Math.max(v[2]/r.width,v[3]/r.height);
+   set(fig,svg,[v[0]-(e.clientX-drag.cx)*s,v[1]-(e.clientY-drag.cy)*s,v[2],v[3]],home);return;}
+  var p=pt(svg,e.clientX,e.clientY);box.setAttribute('x',Math.min(p.x,drag.x));box.setAttribute('y',Math.min(p.y,drag.y));
+  box.setAttribute('width',Math.abs(p.x-drag.x));box.setAttribute('height',Math.abs(p.y-drag.y));});
+ svg.addEventListener('pointerup',function(e){if(!drag){return;}
+  if(!drag.pan){var p=pt(svg,e.clientX,e.clientY),w=Math.abs(p.x-drag.x),h=Math.abs(p.y-drag.y);box.remove();box=null;
+   if(w>home[2]/100&&h>home[3]/100){set(fig,svg,[Math.min(p.x,drag.x),Math.min(p.y,drag.y),w,h],home);}}
+  drag=null;});
+ svg.addEventListener('wheel',function(e){if(!e.shiftKey){return;}e.preventDefault();
+  var d=e.deltaY||e.deltaX,f=d>0?1.25:0.8,p=pt(svg,e.clientX,e.clientY),v=get(svg);
+  set(fig,svg,[p.x-(p.x-v[0])*f,p.y-(p.y-v[1])*f,v[2]*f,v[3]*f],home);},{passive:false});
+ svg.addEventListener('dblclick',function(){set(fig,svg,home,home);});
+ fig.setAttribute('data-zoom','1');
+}
+document.querySelectorAll('figure.plot').forEach(setup);
+})();"#;
 
 /// Draws and animates every `figure.poses` from the JSON beside it (see [`poses::Poses::json`]).
 const POSES_JS: &str = r#"(function(){
@@ -155,6 +195,8 @@ pub struct Page {
     nav: Vec<(String, String)>,
     body: String,
     poses: usize,
+    /// Whether the line saying how to zoom the plots is on the page.
+    zoom_hint: bool,
 }
 
 impl Page {
@@ -165,7 +207,7 @@ impl Page {
             let _ = writeln!(body, r#"<p class="sub">{}</p>"#, esc(subtitle));
         }
         body.push_str("<!--nav-->\n");
-        Self { title: title.to_string(), nav: Vec::new(), body, poses: 0 }
+        Self { title: title.to_string(), nav: Vec::new(), body, poses: 0, zoom_hint: false }
     }
 
     /// A section heading (`id` is its anchor, listed in the page's navigation bar).
@@ -289,6 +331,9 @@ impl Page {
             _ => 2,
         };
         groups.sort_by(|a, b| (rank(&a.0), &a.0).cmp(&(rank(&b.0), &b.0)));
+        if !groups.is_empty() {
+            self.zoom_hint();
+        }
         let mut count = 0;
         for (group, files) in &groups {
             let open = if rank(group) < 2 { " open" } else { "" };
@@ -325,6 +370,7 @@ impl Page {
             self.para("No plot: no draw has a value.");
             return Ok(0);
         }
+        self.zoom_hint();
         self.body.push_str(r#"<div class="plots">"#);
         for f in files {
             let svg = std::fs::read_to_string(f).with_context(|| format!("cannot read {}", f.display()))?;
@@ -339,6 +385,16 @@ impl Page {
         }
         self.body.push_str("</div>\n");
         Ok(files.len())
+    }
+
+    /// Once per page, before the first plots: how to zoom them ([`ZOOM_JS`]).
+    fn zoom_hint(&mut self) {
+        if !self.zoom_hint {
+            self.body.push_str(
+                "<p class=\"zoom-hint\">Plots: drag a box to zoom in, shift-drag to pan, shift-wheel to zoom about the pointer, double-click to reset.</p>\n",
+            );
+            self.zoom_hint = true;
+        }
     }
 
     /// An animation of successive poses (a stick figure per arm, a slider and play/pause).
@@ -362,7 +418,7 @@ impl Page {
             self.nav.iter().map(|(id, t)| format!(r##"<a href="#{}">{}</a>"##, esc(id), esc(t))).collect();
         let body = self.body.replacen("<!--nav-->", &format!("<nav>{nav}</nav>"), 1);
         format!(
-            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n<script>{ERROR_HOOK}</script>\n<style>{STYLE}</style>\n</head>\n<body>\n{body}<script>{POSES_JS}</script>\n</body>\n</html>\n",
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n<script>{ERROR_HOOK}</script>\n<style>{STYLE}</style>\n</head>\n<body>\n{body}<script>{ZOOM_JS}</script>\n<script>{POSES_JS}</script>\n</body>\n</html>\n",
             esc(&self.title)
         )
     }

@@ -74,7 +74,7 @@ td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 caption{text-align:left;font-size:12px;color:#555;padding:2px 0}
 table.sweep th,table.sweep td{overflow-wrap:break-word}
 table.kv th{position:static;text-align:left}
-tr.holds td{background:#e7f5ea}tr.fails td{background:#fdeaea}
+tr.holds td{background:#e7f5ea}tr.fails td{background:#fdeaea}tr.best td{background:#e7f5ea;font-weight:600}
 td.verdict{font-weight:600;white-space:nowrap}tr.holds td.verdict{color:#116329}tr.fails td.verdict{color:#a40e26}
 table table{margin:0;font-size:12px}
 .muted{color:#888}
@@ -198,6 +198,11 @@ impl Page {
     /// `termination` (or the first) head every part, the others go by joint (the `_N` suffix of
     /// their name, unsuffixed ones first), at most [`MAX_COLUMNS`] columns a part.
     pub fn table(&mut self, class: &str, header: &[String], rows: &[Vec<String>]) {
+        self.table_marked(class, header, rows, None);
+    }
+
+    /// As [`Page::table`], row `marked` (if any) highlighted (`<tr class="best">`).
+    pub fn table_marked(&mut self, class: &str, header: &[String], rows: &[Vec<String>], marked: Option<usize>) {
         for (caption, cols) in column_groups(header) {
             let _ = write!(self.body, r#"<div class="scroll"><table class="{}">"#, esc(class));
             if !caption.is_empty() {
@@ -208,8 +213,8 @@ impl Page {
                 let _ = write!(self.body, "<th>{}</th>", breakable(&header[i]));
             }
             self.body.push_str("</tr></thead><tbody>\n");
-            for r in rows {
-                self.body.push_str("<tr>");
+            for (k, r) in rows.iter().enumerate() {
+                self.body.push_str(if marked == Some(k) { r#"<tr class="best">"# } else { "<tr>" });
                 for &i in &cols {
                     let c = r.get(i).map_or("", String::as_str);
                     let cls = if looks_numeric(c) { r#" class="n""# } else { "" };
@@ -219,6 +224,15 @@ impl Page {
             }
             self.body.push_str("</tbody></table></div>\n");
         }
+    }
+
+    /// A list of links, `(href, text)`, both escaped (relative links to pages beside this one).
+    pub fn links(&mut self, links: &[(String, String)]) {
+        self.body.push_str(r#"<ul class="links">"#);
+        for (href, text) in links {
+            let _ = write!(self.body, r#"<li><a href="{}">{}</a></li>"#, esc(href), esc(text));
+        }
+        self.body.push_str("</ul>\n");
     }
 
     /// The claims table of `report.json`: claim (and id), paper, ours, criterion, verdict; each row

@@ -184,14 +184,17 @@ enum Command {
     /// Fit a servo scenario's free parameters (its `[fit]` table) on real servo logs by CMA-ES on
     /// the mean closed-loop replay MAE; writes scenario.toml (the fitted scenario, runnable by
     /// `replay`), fit.json (per-log MAE, parameters, leave-one-log-out spread, validation) and
-    /// report.html (one measured-vs-fitted overlay per log).
+    /// report.html (one measured-vs-fitted overlay per log). With several --scenario (model
+    /// kinds), each kind's outputs go into DIR/STEM/ and DIR gets kinds.json and a report.html
+    /// with the kinds side by side.
     Fit {
         /// The logs to fit on (BAM raw JSON).
         #[arg(required = true)]
         logs: Vec<PathBuf>,
-        /// Servo scenario with a [fit] table (e.g. `scenarios/servo/fit/xl330_m6.toml`).
-        #[arg(long)]
-        scenario: PathBuf,
+        /// Servo scenario with a [fit] table (e.g. `scenarios/servo/fit/xl330_m6.toml`). Give it
+        /// once per model kind to compare kinds on the same logs (their file stems must differ).
+        #[arg(long, required = true)]
+        scenario: Vec<PathBuf>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,

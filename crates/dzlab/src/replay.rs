@@ -23,7 +23,7 @@ use crate::plots::{Series, chart};
 use crate::stream;
 
 /// `(t, v)` pairs of two equally long columns.
-fn pairs(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
+pub(crate) fn pairs(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
     t.iter().copied().zip(v.iter().copied()).collect()
 }
 

@@ -1,7 +1,8 @@
 //! `dzlab fit`: a short fit of two real XL-330 logs writes scenario.toml, fit.json (with the
 //! held-out MAE of `--validate`) and the manifest; `dzlab replay` of the written scenario gives
 //! the MAE fit.json reports; a rerun is the same bytes (fit.json but its `timing`); a bad `[fit]`
-//! table is one line naming file and field, and nothing is written.
+//! table is one line naming file and field, and nothing is written. With several `--scenario`:
+//! each kind in DIR/STEM/ as its own fit, and kinds.json and report.html side by side.
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -130,6 +131,148 @@ fn a_bad_fit_table_is_one_line_naming_file_and_field_and_writes_nothing() {
         let line = err.trim_end();
         assert!(!line.contains('\n'), "{err}");
         assert!(line.contains(&p.display().to_string()) && line.contains(want), "{err}");
+        assert!(!out.exists(), "nothing written");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A shipped fit scenario shortened to a few generations, written as `dir/STEM.toml`.
+fn short_copy(dir: &Path, shipped: &str, stem: &str) -> PathBuf {
+    let text = std::fs::read_to_string(format!("{ROOT}/scenarios/servo/fit/{shipped}")).unwrap();
+    let mut n = 0;
+    let text: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("generations = ") {
+                n += 1;
+                "generations = 8".to_string()
+            } else if l.starts_with("leave_one_out_generations = ") {
+                n += 1;
+                "leave_one_out_generations = 2".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .map(|l| l + "\n")
+        .collect();
+    assert_eq!(n, 2, "{shipped}: both generation counts shortened");
+    let p = dir.join(format!("{stem}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn fit_kinds(scenarios: &[&Path], out: &Path) -> Output {
+    let mut c = Command::new(BIN);
+    c.arg("fit").args(LOGS);
+    for s in scenarios {
+        c.arg("--scenario").arg(s);
+    }
+    c.arg("--out").arg(out).args(["--validate", HELD_OUT]).current_dir(ROOT).output().expect("run dzlab")
+}
+
+fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
+    v.as_object_mut().unwrap().remove("timing");
+    v
+}
+
+/// Several `--scenario`: each kind's outputs in DIR/STEM/ (the same as its own single fit), and
+/// DIR/kinds.json and DIR/report.html with the kinds side by side.
+#[test]
+fn several_kinds_fit_side_by_side_each_in_its_own_folder() {
+    let dir = tmp("kinds");
+    let m1 = short_copy(&dir, "xl330_m1.toml", "m1");
+    let m6 = short_copy(&dir, "xl330_m6_vi.toml", "m6_vi");
+    let out = dir.join("kinds");
+    let o = fit_kinds(&[&m1, &m6], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Each kind's folder holds what a single fit writes; the top holds no fit.json of its own.
+    assert!(!out.join("fit.json").exists() && !out.join("scenario.toml").exists());
+    let kinds = json(&out.join("kinds.json"));
+    let best = kinds["best_validation"].as_str().unwrap().to_string();
+    let mut lowest = (f64::INFINITY, String::new());
+    for (k, sc) in [("m1", &m1), ("m6_vi", &m6)] {
+        let sub = out.join(k);
+        for f in [
+            "scenario.toml",
+            "fit.json",
+            "report.html",
+            "train_2026-01-15_10h28m24.svg",
+            "validation_2026-01-15_10h28m32.svg",
+        ] {
+            assert!(sub.join(f).is_file(), "{k}/{f}");
+        }
+        let single = dir.join(format!("single_{k}"));
+        let o = fit(sc, &single);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            std::fs::read(sub.join("scenario.toml")).unwrap(),
+            std::fs::read(single.join("scenario.toml")).unwrap()
+        );
+        let fj = without_timing(json(&sub.join("fit.json")));
+        assert_eq!(fj, without_timing(json(&single.join("fit.json"))), "{k}: fit.json as its own fit's");
+        // kinds.json's row is that fit.json's figures.
+        let row = kinds["kinds"].as_array().unwrap().iter().find(|r| r["kind"] == k).unwrap();
+        assert_eq!(row["scenario"].as_str().unwrap(), sc.display().to_string());
+        assert_eq!(row["dir"], k);
+        assert_eq!(row["train_mean_mae_rad"], fj["mean_mae_rad"]);
+        assert_eq!(row["logs"], fj["logs"]);
+        assert_eq!(row["leave_one_out_mean_mae_rad"], fj["leave_one_out"]["mean_held_out_mae_rad"]);
+        assert_eq!(row["leave_one_out"], fj["leave_one_out"]["held_out"]);
+        assert_eq!(row["validation_mean_mae_rad"], fj["validation"]["mean_mae_rad"]);
+        assert_eq!(row["validation"], fj["validation"]["logs"]);
+        let names: Vec<&serde_json::Value> = fj["parameters"].as_array().unwrap().iter().map(|p| &p["name"]).collect();
+        assert_eq!(row["free_parameters"].as_array().unwrap().iter().collect::<Vec<_>>(), names);
+        assert!(row["timing"]["fit_s"].as_f64().unwrap() > 0.0);
+        let v = row["validation_mean_mae_rad"].as_f64().unwrap();
+        if v < lowest.0 {
+            lowest = (v, k.to_string());
+        }
+    }
+    assert_eq!(best, lowest.1, "best_validation is the kind with the lowest held-out MAE");
+    assert_eq!(kinds["train_logs"].as_array().unwrap().len(), 2);
+    assert_eq!(kinds["validation_logs"][0], HELD_OUT);
+    // The manifest of DIR lists the kinds' files too.
+    let manifest = json(&out.join("manifest.json"));
+    let files: Vec<&str> = manifest["files"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    for f in ["kinds.json", "report.html", "m1/fit.json", "m6_vi/scenario.toml", "validation_2026-01-15_10h28m32.svg"] {
+        assert!(files.contains(&f), "{f} not in the manifest: {files:?}");
+    }
+    // report.html: the kinds table with the best held-out row marked, links, one overlay per held-out log.
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains(r#"<table class="fit-kinds">"#), "no kinds table");
+    let marked = page.split(r#"<tr class="best">"#).nth(1).expect("a marked row");
+    assert!(marked.split("</tr>").next().unwrap().contains(&format!("{best} (best held out)")), "{marked}");
+    assert_eq!(page.matches(r#"<tr class="best">"#).count(), 1);
+    assert!(page.contains(r#"href="m1/report.html""#) && page.contains(r#"href="m6_vi/report.html""#));
+    assert!(page.contains(r#"data-src="validation_2026-01-15_10h28m32.svg""#));
+    let svg = std::fs::read_to_string(out.join("validation_2026-01-15_10h28m32.svg")).unwrap();
+    assert!(svg.contains("measured q") && svg.contains("m1 (") && svg.contains("m6_vi ("), "every kind's replay");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Two scenarios with the same stem, or a missing one, are one line naming it; nothing is written.
+#[test]
+fn several_kinds_bad_input_is_one_line_and_writes_nothing() {
+    let dir = tmp("kinds-bad");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    let one = short_copy(&a, "xl330_m1.toml", "same");
+    let two = short_copy(&b, "xl330_m1.toml", "same");
+    let missing = dir.join("missing.toml");
+    for (scenarios, want) in [
+        (vec![&one, &two], vec![one.display().to_string(), two.display().to_string(), "same file stem `same`".into()]),
+        (vec![&one, &missing], vec![format!("cannot read {}", missing.display())]),
+    ] {
+        let out = dir.join("out");
+        let o = fit_kinds(&scenarios.iter().map(|p| p.as_path()).collect::<Vec<_>>(), &out);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        let line = err.trim_end();
+        assert!(!line.contains('\n'), "{err}");
+        for w in &want {
+            assert!(line.contains(w.as_str()), "{w} not in: {err}");
+        }
         assert!(!out.exists(), "nothing written");
     }
     let _ = std::fs::remove_dir_all(&dir);

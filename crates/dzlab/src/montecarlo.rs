@@ -60,298 +60,19 @@
 
 use crate::any::{AnyRun, Prepared, prepare_text};
 use anyhow::{Context, Result, anyhow, bail};
-use rand::SeedableRng;
-use rand::rngs::ChaCha12Rng;
-use rand_distr::{Distribution, LogNormal, Normal, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::path::Path;
 use std::process::ExitCode;
 
-/// The scenario table holding the distributions.
-pub const TABLE: &str = "montecarlo";
-
 /// Most draws one invocation may ask for (every row is kept in memory until the files are written;
 /// split a larger study with `--start`).
 pub const MAX_DRAWS: u64 = 1_000_000;
 
-/// Least probability a truncation interval must hold (rejection sampling draws 1/p times on
-/// average).
-const MIN_MASS: f64 = 1e-3;
-
-/// Redraws before a truncated draw gives up (at `MIN_MASS` the chance of reaching it is e^-1000).
-const MAX_TRIES: usize = 1_000_000;
-
-/// The distributions' names and arguments, for messages.
-const ALLOWED: &str = "uniform(a, b), normal(mu, sigma[, lo, hi]), lognormal(mu, sigma[, lo, hi])";
-
-/// One parameter's distribution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Dist {
-    /// Uniform on `[a, b)`.
-    Uniform {
-        /// Lower bound.
-        a: f64,
-        /// Upper bound.
-        b: f64,
-    },
-    /// Normal, optionally truncated to `[lo, hi]`.
-    Normal {
-        /// Mean.
-        mu: f64,
-        /// Standard deviation.
-        sigma: f64,
-        /// Truncation interval.
-        truncate: Option<(f64, f64)>,
-    },
-    /// `exp(N(mu, sigma))`, optionally truncated (on the value) to `[lo, hi]`.
-    LogNormal {
-        /// Mean of the underlying normal.
-        mu: f64,
-        /// Standard deviation of the underlying normal.
-        sigma: f64,
-        /// Truncation interval of the value.
-        truncate: Option<(f64, f64)>,
-    },
-}
-
-/// Standard normal CDF.
-fn phi(x: f64) -> f64 {
-    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
-}
-
-impl Dist {
-    /// Checks the ranges; the message is `field = value: allowed …`.
-    fn validate(&self) -> Result<(), String> {
-        let finite = |name: &str, x: f64| {
-            if x.is_finite() { Ok(()) } else { Err(format!("{name} = {x}: must be finite")) }
-        };
-        let (mu, sigma, truncate, log) = match *self {
-            Self::Uniform { a, b } => {
-                finite("a", a)?;
-                finite("b", b)?;
-                if a >= b {
-                    return Err(format!("b = {b}: allowed > a = {a}"));
-                }
-                return Ok(());
-            }
-            Self::Normal { mu, sigma, truncate } => (mu, sigma, truncate, false),
-            Self::LogNormal { mu, sigma, truncate } => (mu, sigma, truncate, true),
-        };
-        finite("mu", mu)?;
-        if !(sigma.is_finite() && sigma > 0.0) {
-            let allowed = dzlab_core::error::Allowed { finite: sigma.is_finite(), allowed: "> 0 (finite)" };
-            return Err(format!("sigma = {sigma}: {allowed}"));
-        }
-        if let Some((lo, hi)) = truncate {
-            if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(format!("truncate = [{lo}, {hi}]: allowed lo < hi"));
-            }
-            if log && lo < 0.0 {
-                return Err(format!("truncate = [{lo}, {hi}]: allowed 0 <= lo < hi (a lognormal is positive)"));
-            }
-            let (l, h) = if log { (lo.ln(), hi.ln()) } else { (lo, hi) };
-            let mass = phi((h - mu) / sigma) - phi((l - mu) / sigma);
-            if mass.is_nan() || mass < MIN_MASS {
-                return Err(format!(
-                    "truncate = [{lo}, {hi}]: holds {mass:.2e} of the distribution; allowed an interval holding at \
-                     least {MIN_MASS} of it"
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    /// One value from `rng`.
-    fn sample(&self, rng: &mut ChaCha12Rng) -> Result<f64, String> {
-        enum Sampler {
-            U(Uniform<f64>),
-            N(Normal<f64>),
-            L(LogNormal<f64>),
-        }
-        let (truncate, sampler) = match *self {
-            Self::Uniform { a, b } => (None, Sampler::U(Uniform::new(a, b).map_err(|e| e.to_string())?)),
-            Self::Normal { mu, sigma, truncate } => {
-                (truncate, Sampler::N(Normal::new(mu, sigma).map_err(|e| e.to_string())?))
-            }
-            Self::LogNormal { mu, sigma, truncate } => {
-                (truncate, Sampler::L(LogNormal::new(mu, sigma).map_err(|e| e.to_string())?))
-            }
-        };
-        let value = |rng: &mut ChaCha12Rng| match &sampler {
-            Sampler::U(d) => d.sample(rng),
-            Sampler::N(d) => d.sample(rng),
-            Sampler::L(d) => d.sample(rng),
-        };
-        for _ in 0..MAX_TRIES {
-            let x = value(rng);
-            if x.is_finite() && truncate.is_none_or(|(lo, hi)| (lo..=hi).contains(&x)) {
-                return Ok(x);
-            }
-        }
-        Err(format!("no value inside the truncation interval after {MAX_TRIES} tries"))
-    }
-
-    /// The string form.
-    fn describe(&self) -> String {
-        let t = |t: Option<(f64, f64)>| t.map_or(String::new(), |(lo, hi)| format!(", {lo}, {hi}"));
-        match *self {
-            Self::Uniform { a, b } => format!("uniform({a}, {b})"),
-            Self::Normal { mu, sigma, truncate } => format!("normal({mu}, {sigma}{})", t(truncate)),
-            Self::LogNormal { mu, sigma, truncate } => format!("lognormal({mu}, {sigma}{})", t(truncate)),
-        }
-    }
-
-    /// Parses the string form `name(x, y[, lo, hi])` (not validated).
-    fn parse(s: &str) -> Result<Self, String> {
-        let s = s.trim();
-        let bad = || format!("`{s}`: expected one of {ALLOWED}");
-        let (name, rest) = s.split_once('(').ok_or_else(bad)?;
-        let args = rest.trim_end().strip_suffix(')').ok_or_else(bad)?;
-        let args = args
-            .split(',')
-            .map(|a| a.trim().parse::<f64>().map_err(|_| format!("`{s}`: `{}` is not a number", a.trim())))
-            .collect::<Result<Vec<f64>, String>>()?;
-        let name = name.trim();
-        let truncated = |args: &[f64]| match args.len() {
-            2 => Ok(None),
-            4 => Ok(Some((args[2], args[3]))),
-            n => Err(format!("`{s}`: {name} takes 2 or 4 arguments (mu, sigma[, lo, hi]), got {n}")),
-        };
-        match name {
-            "uniform" if args.len() == 2 => Ok(Self::Uniform { a: args[0], b: args[1] }),
-            "uniform" => Err(format!("`{s}`: uniform takes 2 arguments (a, b), got {}", args.len())),
-            "normal" => Ok(Self::Normal { mu: args[0], sigma: args[1], truncate: truncated(&args)? }),
-            "lognormal" => Ok(Self::LogNormal { mu: args[0], sigma: args[1], truncate: truncated(&args)? }),
-            _ => Err(format!("unknown distribution `{name}`: allowed {ALLOWED}")),
-        }
-    }
-
-    /// Parses a TOML value: the string form, or `{ dist = "…", a, b | mu, sigma[, truncate] }`.
-    fn from_toml(v: &toml::Value) -> Result<Self, String> {
-        let t = match v {
-            toml::Value::String(s) => return Self::parse(s),
-            toml::Value::Table(t) => t,
-            other => return Err(format!("{other}: expected a string such as \"normal(1.0, 0.1)\" or an inline table")),
-        };
-        let num = |k: &str| -> Result<f64, String> {
-            match t.get(k) {
-                Some(toml::Value::Float(x)) => Ok(*x),
-                Some(toml::Value::Integer(i)) => Ok(*i as f64),
-                Some(other) => Err(format!("{k} = {other}: allowed a number")),
-                None => Err(format!("{k}: missing")),
-            }
-        };
-        let name = match t.get("dist") {
-            Some(toml::Value::String(s)) => s.as_str(),
-            _ => return Err(format!("dist: missing or not a string; allowed {ALLOWED}")),
-        };
-        let allowed: &[&str] = match name {
-            "uniform" => &["dist", "a", "b"],
-            "normal" | "lognormal" => &["dist", "mu", "sigma", "truncate"],
-            _ => return Err(format!("dist = \"{name}\": unknown distribution; allowed {ALLOWED}")),
-        };
-        if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
-            return Err(format!("{k}: unknown field of a {name} distribution; allowed {}", allowed.join(", ")));
-        }
-        let truncate = match t.get("truncate") {
-            None => None,
-            Some(toml::Value::Array(a)) if a.len() == 2 => {
-                let x = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
-                match (x(&a[0]), x(&a[1])) {
-                    (Some(lo), Some(hi)) => Some((lo, hi)),
-                    _ => return Err("truncate: allowed [lo, hi], two numbers".into()),
-                }
-            }
-            Some(_) => return Err("truncate: allowed [lo, hi], two numbers".into()),
-        };
-        Ok(match name {
-            "uniform" => Self::Uniform { a: num("a")?, b: num("b")? },
-            "normal" => Self::Normal { mu: num("mu")?, sigma: num("sigma")?, truncate },
-            _ => Self::LogNormal { mu: num("mu")?, sigma: num("sigma")?, truncate },
-        })
-    }
-}
-
-/// FNV-1a, 64 bits (stable, so a key's stream never changes).
-fn fnv1a64(s: &str) -> u64 {
-    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-}
-
-/// The generator of draw `draw`'s value of `key` (see the module doc).
-pub fn stream(seed: u64, draw: u64, key: &str) -> ChaCha12Rng {
-    let mut k = [0u8; 32];
-    k[..8].copy_from_slice(&seed.to_le_bytes());
-    k[8..16].copy_from_slice(&fnv1a64(key).to_le_bytes());
-    k[16..].copy_from_slice(b"dzlab-montecarlo");
-    let mut rng = ChaCha12Rng::from_seed(k);
-    rng.set_stream(draw);
-    rng
-}
-
-/// Reads `[montecarlo]` of a scenario text: the key paths and their distributions, sorted by key.
-fn file_dists(text: &str, file: &str) -> Result<Vec<(String, Dist)>> {
-    // The loader has reported syntax errors already.
-    let Ok(mut table) = toml::from_str::<toml::Table>(text) else { return Ok(Vec::new()) };
-    let Some(mc) = table.remove(TABLE) else { return Ok(Vec::new()) };
-    let toml::Value::Table(mut mc) = mc else { bail!("{file}: `{TABLE}`: allowed a table with a `draws` table") };
-    let draws = mc.remove("draws");
-    if let Some(k) = mc.keys().next() {
-        bail!("{file}: `{TABLE}.{k}`: unknown key; allowed draws");
-    }
-    let Some(draws) = draws else { return Ok(Vec::new()) };
-    let toml::Value::Table(draws) = draws else {
-        bail!("{file}: `{TABLE}.draws`: allowed a table of \"key.path\" = \"distribution\"")
-    };
-    draws
-        .iter()
-        .map(|(k, v)| {
-            let d = Dist::from_toml(v)
-                .and_then(|d| d.validate().map(|()| d))
-                .map_err(|m| anyhow!("{file}: `{TABLE}.draws.\"{k}\"`: {m}"))?;
-            Ok((k.trim().to_string(), d))
-        })
-        .collect()
-}
-
-/// Parses one `--draw KEY=DIST`.
-fn cli_dist(spec: &str) -> Result<(String, Dist)> {
-    let (key, dist) = spec.split_once('=').ok_or_else(|| {
-        anyhow!("--draw {spec}: expected KEY=DIST, e.g. plant.m2=uniform(1.5,2.5); DIST one of {ALLOWED}")
-    })?;
-    let key = key.trim();
-    if key.is_empty() {
-        bail!("--draw {spec}: empty key");
-    }
-    let d = Dist::parse(dist).and_then(|d| d.validate().map(|()| d)).map_err(|m| anyhow!("--draw {spec}: {m}"))?;
-    Ok((key.to_string(), d))
-}
-
-/// The file's distributions, then the command line's (replacing a key's, or added after): the
-/// order of the columns.
-fn merge(mut dists: Vec<(String, Dist)>, cli: Vec<(String, Dist)>) -> Vec<(String, Dist)> {
-    for (k, d) in cli {
-        match dists.iter_mut().find(|(x, _)| *x == k) {
-            Some(slot) => slot.1 = d,
-            None => dists.push((k, d)),
-        }
-    }
-    dists
-}
-
-/// The values of draw `draw`, in the order of `dists`.
-pub fn draw_values(seed: u64, draw: u64, dists: &[(String, Dist)]) -> Result<Vec<f64>, String> {
-    dists.iter().map(|(k, d)| d.sample(&mut stream(seed, draw, k)).map_err(|m| format!("{k}: {m}"))).collect()
-}
-
-/// The overrides of draw `draw`'s scenario: `set`, then each drawn value as `KEY=VALUE` (shortest
-/// round-trip digits, so the scenario gets the drawn bits), in the order of `dists`.
-pub fn draw_overrides(set: &[String], dists: &[(String, Dist)], values: &[f64]) -> Vec<String> {
-    let mut sets = set.to_vec();
-    sets.extend(dists.iter().zip(values).map(|((k, _), x)| format!("{k}={x:?}")));
-    sets
-}
+pub use dzlab_sim::scenario::overrides::draw::{
+    ALLOWED, Dist, TABLE, cli_dist, draw_overrides, draw_values, file_dists, merge as merge_dists, stream,
+};
 
 /// `Wilson` 95 % interval of `k` successes in `n` trials (`None` for `n = 0`): with `p = k/n` and
 /// `z = 1.959964` (the normal's 97.5 % quantile), the bounds are
@@ -514,11 +235,11 @@ fn study_resumed(
     }
     let end = start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
     let file = path.display().to_string();
-    let cli = draw_specs.iter().map(|s| cli_dist(s)).collect::<Result<Vec<_>>>()?;
+    let cli = draw_specs.iter().map(|s| cli_dist(s)).collect::<Result<Vec<_>, String>>().map_err(anyhow::Error::msg)?;
     let text = crate::any::strip_montecarlo(raw);
     // The nominal scenario must load (a syntax error is reported here, with its position).
     prepare_text(path, &text, set)?;
-    let dists = merge(file_dists(raw, &file)?, cli);
+    let dists = merge_dists(file_dists(raw, &file).map_err(anyhow::Error::msg)?, cli);
     if dists.is_empty() {
         bail!("{file}: no distributions: give a [{TABLE}.draws] table or --draw KEY=DIST ({ALLOWED})");
     }
@@ -754,7 +475,7 @@ pub fn montecarlo(
         bail!("--draws {draws}: allowed 1 ..= {MAX_DRAWS}");
     }
     start.checked_add(draws).ok_or_else(|| anyhow!("--start {start} + --draws {draws} overflows"))?;
-    draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop))?;
+    draw_specs.iter().try_for_each(|s| cli_dist(s).map(drop)).map_err(anyhow::Error::msg)?;
     let raw = dzlab_sim::file::read_scenario(path).with_context(|| format!("{file}: cannot read"))?;
     if traces {
         let nominal = prepare_text(path, &crate::any::strip_montecarlo(&raw), set)?;
@@ -1243,50 +964,6 @@ mod tests {
     }
 
     #[test]
-    fn distributions_parse_validate_and_name_the_range() {
-        assert_eq!(Dist::parse("uniform(1.5, 2.5)").unwrap(), Dist::Uniform { a: 1.5, b: 2.5 });
-        assert_eq!(
-            Dist::parse(" normal(13, 2, 9, 17) ").unwrap(),
-            Dist::Normal { mu: 13.0, sigma: 2.0, truncate: Some((9.0, 17.0)) }
-        );
-        let err = |s: &str| Dist::parse(s).and_then(|d| d.validate()).unwrap_err();
-        assert!(err("normal(1, -0.1)").contains("sigma = -0.1: allowed > 0"));
-        assert!(err("uniform(2, 1)").contains("allowed > a = 2"));
-        assert!(err("gauss(1, 2)").contains("allowed uniform(a, b), normal"));
-        assert!(err("normal(1, 2, 3)").contains("2 or 4 arguments"));
-        assert!(err("lognormal(0, 1, -1, 2)").contains("0 <= lo"));
-        assert!(err("normal(0, 1, 10, 11)").contains("holds"));
-        assert!(err("normal(0, x)").contains("`x` is not a number"));
-        let t: toml::Table =
-            toml::from_str("d = { dist = \"lognormal\", mu = 0, sigma = 0.05, truncate = [0.9, 1.1] }").unwrap();
-        assert_eq!(
-            Dist::from_toml(&t["d"]).unwrap(),
-            Dist::LogNormal { mu: 0.0, sigma: 0.05, truncate: Some((0.9, 1.1)) }
-        );
-        let t: toml::Table = toml::from_str("d = { dist = \"uniform\", a = 0, b = 1, mu = 2 }").unwrap();
-        assert!(Dist::from_toml(&t["d"]).unwrap_err().contains("mu: unknown field"));
-    }
-
-    #[test]
-    fn a_draw_depends_on_seed_draw_and_key_only() {
-        let d = Dist::Normal { mu: 0.0, sigma: 1.0, truncate: None };
-        let a = vec![("x".to_string(), d), ("y".to_string(), d)];
-        let b = vec![("y".to_string(), d)];
-        let va = draw_values(7, 3, &a).unwrap();
-        let vb = draw_values(7, 3, &b).unwrap();
-        assert_eq!(va[1], vb[0], "another key changes nothing");
-        assert_ne!(va[0], va[1], "keys have their own streams");
-        assert_ne!(draw_values(7, 4, &b).unwrap(), vb, "draws have their own streams");
-        assert_ne!(draw_values(8, 3, &b).unwrap(), vb, "seeds have their own streams");
-        // Truncated draws stay inside.
-        let t = Dist::Normal { mu: 0.0, sigma: 1.0, truncate: Some((-0.5, 0.2)) };
-        for i in 0..200 {
-            let x = t.sample(&mut stream(1, i, "k")).unwrap();
-            assert!((-0.5..=0.2).contains(&x));
-        }
-    }
-
-    #[test]
     fn the_montecarlo_table_is_stripped_keeping_line_numbers() {
         use crate::any::strip_montecarlo;
         let text = "name = \"a\"\n[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\n[plant]\nm2 = 2.0\n\
@@ -1335,13 +1012,5 @@ mod tests {
             assert_eq!(reader.is_ok(), ok, "{text}: {reader:?}");
             assert_eq!(typed.is_ok(), ok, "{text}: {typed:?}");
         }
-    }
-
-    #[test]
-    fn fnv_is_the_reference_function() {
-        // FNV-1a 64 test vectors.
-        assert_eq!(fnv1a64(""), 0xcbf2_9ce4_8422_2325);
-        assert_eq!(fnv1a64("a"), 0xaf63_dc4c_8601_ec8c);
-        assert_eq!(fnv1a64("foobar"), 0x8594_4171_f739_67e8);
     }
 }

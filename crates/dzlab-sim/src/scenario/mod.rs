@@ -39,7 +39,7 @@
 
 mod build;
 pub mod controllers;
-mod overrides;
+pub mod overrides;
 mod parse;
 mod schema;
 mod tagged;

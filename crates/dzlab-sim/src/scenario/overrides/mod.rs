@@ -1,4 +1,8 @@
-//! `--set key.path=value`: edits of the parsed TOML table before the schema reads it.
+//! Overrides of a scenario: `--set key.path=value` (edits of the parsed TOML table before the
+//! schema reads it, here) and `--draw KEY=DIST` with `[montecarlo.draws]` (the distributions whose
+//! draws become `--set` overrides, [`draw`]).
+
+pub mod draw;
 
 /// Why a `--set key.path=value` assignment cannot be applied.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

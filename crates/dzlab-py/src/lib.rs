@@ -751,14 +751,8 @@ impl MonteCarlo {
             .study
             .rows
             .iter()
-            .filter(|r| r.termination != "completed")
-            .map(|r| {
-                let why = match (&r.error, r.metrics.get("duration_s").and_then(Value::as_f64)) {
-                    (Some(e), _) => e.clone(),
-                    (None, Some(t)) => format!("{} after {t} s simulated", r.termination),
-                    (None, None) => r.termination.clone(),
-                };
-                serde_json::json!({"draw": r.draw, "termination": r.termination, "why": why})
+            .filter_map(|r| {
+                r.why_failed().map(|why| serde_json::json!({"draw": r.draw, "termination": r.termination, "why": why}))
             })
             .collect();
         to_py(py, &Value::Array(v))

@@ -602,21 +602,30 @@ pub fn rerun_command(s: &Study, draw_specs: &[String], draw: u64, out: &Path) ->
 pub fn failed_draws(s: &Study, draw_specs: &[String], out: &Path) -> Vec<FailedDraw> {
     s.rows
         .iter()
-        .filter(|r| r.termination != "completed")
-        .map(|r| {
-            let why = match (&r.error, r.metrics.get("duration_s").and_then(Value::as_f64)) {
-                (Some(e), _) => e.clone(),
-                (None, Some(t)) => format!("{} after {t} s simulated", r.termination),
-                (None, None) => r.termination.clone(),
-            };
-            FailedDraw {
+        .filter_map(|r| {
+            r.why_failed().map(|why| FailedDraw {
                 draw: r.draw,
                 termination: r.termination.clone(),
                 why,
                 command: rerun_command(s, draw_specs, r.draw, out),
-            }
+            })
         })
         .collect()
+}
+
+impl Row {
+    /// Why this draw did not complete (`None` when it did): the loader's message of an `invalid`
+    /// draw, else where the run stopped (`diverged after 3.2 s simulated`).
+    pub fn why_failed(&self) -> Option<String> {
+        if self.termination == "completed" {
+            return None;
+        }
+        Some(match (&self.error, self.metrics.get("duration_s").and_then(Value::as_f64)) {
+            (Some(e), _) => e.clone(),
+            (None, Some(t)) => format!("{} after {t} s simulated", self.termination),
+            (None, None) => self.termination.clone(),
+        })
+    }
 }
 
 /// Bins of x with the fraction of its points that are `true`: `(centre, rate)` per non-empty

@@ -46,6 +46,55 @@ fn decimate(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
     points.into_iter().step_by(k).collect()
 }
 
+/// A chart of [`frame`]: f64 on both axes, into an SVG string.
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The chart of every dzlab plot on `root`: the title, the x range `x` and y range `y`, and a
+/// mesh of 7 labelled ticks on each axis with the axis names (the one set-up of [`chart`],
+/// [`layered`] and [`histogram`]).
+fn frame<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, 'b>> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut c = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", TITLE_FONT))
+        .margin(10)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| err(&e))?;
+    c.configure_mesh()
+        .label_style(("sans-serif", FONT))
+        .axis_desc_style(("sans-serif", FONT))
+        .x_labels(7)
+        .y_labels(7)
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(c)
+}
+
+/// The legend box of a chart whose series have labels.
+fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, path: &Path) -> Result<()> {
+    c.configure_series_labels()
+        .label_font(("sans-serif", FONT))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("plot {}: {e}", path.display()))
+}
+
 /// Draws `series` as lines (or dots, `scatter`) into an SVG file.
 pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], scatter: bool) -> Result<()> {
     let pts = series.iter().flat_map(|(_, p)| p.iter());
@@ -69,23 +118,7 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
     {
         let root = SVGBackend::with_string(&mut svg, CHART_SIZE).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", TITLE_FONT))
-            .margin(10)
-            .x_label_area_size(X_LABEL_AREA)
-            .y_label_area_size(Y_LABEL_AREA)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| err(&e))?;
-        c.configure_mesh()
-            .label_style(("sans-serif", FONT))
-            .axis_desc_style(("sans-serif", FONT))
-            .x_labels(7)
-            .y_labels(7)
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .draw()
-            .map_err(|e| err(&e))?;
+        let mut c = frame(&root, path, title, (x_label, y_label), x0..x1, y0..y1)?;
         for (i, (label, p)) in series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let p = decimate(p.clone(), 3000);
@@ -101,12 +134,7 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             }
         }
-        c.configure_series_labels()
-            .label_font(("sans-serif", FONT))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&mut c, path)?;
         root.present().map_err(|e| err(&e))?;
     }
     crate::stream::write_atomic(path, svg)
@@ -430,23 +458,7 @@ pub fn layered(
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", TITLE_FONT))
-            .margin(10)
-            .x_label_area_size(X_LABEL_AREA)
-            .y_label_area_size(Y_LABEL_AREA)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| err(&e))?;
-        c.configure_mesh()
-            .label_style(("sans-serif", FONT))
-            .axis_desc_style(("sans-serif", FONT))
-            .x_labels(7)
-            .y_labels(7)
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .draw()
-            .map_err(|e| err(&e))?;
+        let mut c = frame(&root, path, title, (x_label, y_label), x0..x1, y0..y1)?;
         // The palette without its red (kept for the marks set apart, [`ALERT`]).
         let palette: Vec<RGBColor> = COLORS.iter().copied().filter(|c| *c != ALERT).collect();
         let mut next = 0;
@@ -502,12 +514,7 @@ pub fn layered(
                 }
             }
         }
-        c.configure_series_labels()
-            .label_font(("sans-serif", FONT))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&mut c, path)?;
         root.present().map_err(|e| err(&e))?;
     }
     crate::stream::write_atomic(path, svg)?;
@@ -552,23 +559,7 @@ pub fn histogram(path: &Path, title: &str, x_label: &str, values: &[f64]) -> Res
     {
         let root = SVGBackend::with_string(&mut svg, HISTOGRAM_SIZE).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", TITLE_FONT))
-            .margin(10)
-            .x_label_area_size(X_LABEL_AREA)
-            .y_label_area_size(Y_LABEL_AREA)
-            .build_cartesian_2d(x0..x1, 0.0..top)
-            .map_err(|e| err(&e))?;
-        c.configure_mesh()
-            .label_style(("sans-serif", FONT))
-            .axis_desc_style(("sans-serif", FONT))
-            .x_labels(7)
-            .y_labels(7)
-            .x_desc(x_label)
-            .y_desc("draws")
-            .draw()
-            .map_err(|e| err(&e))?;
+        let mut c = frame(&root, path, title, (x_label, "draws"), x0..x1, 0.0..top)?;
         let fill = COLORS[0].mix(0.45);
         c.draw_series(
             bins.iter().filter(|b| b.2 > 0).map(|&(a, b, n)| Rectangle::new([(a, 0.0), (b, n as f64)], fill.filled())),

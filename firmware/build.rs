@@ -15,8 +15,10 @@
 //!    host by the very calls it writes and checks it equals the simulator's.
 //!
 //! A PD scenario (`kind = "pd"`, with or without gravity compensation) is written the same way
-//! (`Pd::new` with the gains and the nominal model). A bad file stops the build with the
-//! simulator's one-line error (file and field), and so does a controller other than RASMC or PD.
+//! (`Pd::new` with the gains and the nominal model), and so is an SMC scenario (`kind = "smc"`: eq. 31
+//! without the networks, `Smc { law }` with the law's nominal model through the core's validating
+//! constructors). A bad file stops the build with the simulator's one-line error (file and
+//! field), and so does a controller other than RASMC, SMC or PD.
 //!
 //! **Identity.** `controller.rs` also gets `IDENTITY`, `dzlab_wire::identity_of` of the resolved
 //! controller and its control period (the value `dzlab pil` computes from the scenario it runs),
@@ -49,7 +51,7 @@ mod double {
         path: &str,
         built: Built,
         spec: &ControllerSpec,
-    ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
+    ) -> Result<Loaded<Ctrl, PdCtrl, SmcCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period;
         match (built.controller, spec) {
             (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
@@ -57,6 +59,7 @@ mod double {
                 Ok(Loaded::Rasmc(Box::new(ctrl), layers))
             }
             (AnyController::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
+            (AnyController::Smc(smc), _) => Ok(Loaded::Smc(smc, period)),
             _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
         }
     }
@@ -76,7 +79,7 @@ mod single {
         path: &str,
         built: Built,
         spec: &ControllerSpec,
-    ) -> Result<Loaded<Ctrl, PdCtrl, LayerArgs, Real>, BuildError> {
+    ) -> Result<Loaded<Ctrl, PdCtrl, SmcCtrl, LayerArgs, Real>, BuildError> {
         let period = built.sim.control_period as Real;
         let AnyController::Single(single) = built.controller else {
             return Err(BuildError::Precision { file: path.into(), scenario: spec.precision(), build: Precision::F32 });
@@ -87,16 +90,19 @@ mod single {
                 Ok(Loaded::Rasmc(ctrl, layers))
             }
             (Single::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
+            (Single::Smc(smc), _) => Ok(Loaded::Smc(smc, period)),
             _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
         }
     }
 }
 
-/// A scenario's controller, as loaded (`C`: the RASMC type, `P`: the PD type, `L`: layer
-/// arguments, `R`: the float of one precision, in which the PD's control period is written).
-enum Loaded<C, P, L, R> {
+/// A scenario's controller, as loaded (`C`: the RASMC type, `P`: the PD type, `S`: the SMC
+/// type, `L`: layer arguments, `R`: the float of one precision, in which the PD's and the SMC's
+/// control period is written).
+enum Loaded<C, P, S, L, R> {
     Rasmc(Box<C>, [L; 4]),
     Pd(P, R),
+    Smc(S, R),
 }
 
 fn main() {
@@ -170,6 +176,12 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
                     }
                     $m::source_pd(path, &pd, period)
                 }
+                Loaded::Smc(smc, period) => {
+                    if $m::rebuild_smc(&smc).as_ref() != Ok(&smc) {
+                        return Err(unrebuildable());
+                    }
+                    $m::source_smc(path, &smc, period)
+                }
             }
         };
     }
@@ -186,8 +198,8 @@ enum BuildError {
     /// The scenario failed to load or validate (the simulator's one-line message).
     #[error(transparent)]
     Scenario(#[from] dzlab_sim::ScenarioError),
-    /// Neither a RASMC nor a PD scenario.
-    #[error("{file}: the controller is {kind}; the firmware runs rasmc or pd")]
+    /// Not a RASMC, SMC or PD scenario.
+    #[error("{file}: the controller is {kind}; the firmware runs rasmc, smc or pd")]
     NotRasmc {
         /// Scenario file.
         file: String,

@@ -1,7 +1,7 @@
 //! # dzlab on a Cortex-M4F
 //!
 //! The controller of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31
-//! with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; a PD scenario works too), exactly
+//! with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; a PD or SMC one too), exactly
 //! the controller the simulator builds from that file — `build.rs` loads and validates it with the
 //! simulator's own code (`dzlab_sim::Scenario`, a build-dependency compiled for the host) and
 //! writes the core constructor calls of the resulting controller, every gain, the nominal model
@@ -59,7 +59,7 @@ mod generated {
     #![allow(unused_imports)]
     use super::dz;
     use dz::actuator::Friction;
-    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign};
     use dz::dynamics::{G1Form, TwoLinkArm};
     use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dz::{ParamError, Real, Vector};

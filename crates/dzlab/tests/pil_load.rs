@@ -145,10 +145,11 @@ fn pil_is_dzlab_run_under_load() {
     let dir = temp_dir();
     // (label, scenario, --set values, runs)
     let f32_set = r#"controller.precision="f32""#;
-    let cases: [(&str, &str, Vec<&str>, usize); 3] = [
+    let cases: [(&str, &str, Vec<&str>, usize); 4] = [
         ("f64 RASMC", "scenarios/ffsgr_rasmc.toml", vec![DURATION], 3),
         ("f32 RASMC", "scenarios/ffsgr_rasmc.toml", vec![DURATION, f32_set], 1),
         ("f64 PD", "scenarios/ffsgr_pd.toml", vec![DURATION], 1),
+        ("f64 SMC", "scenarios/ffsgr_smc.toml", vec![DURATION], 1),
     ];
     let busy = Busy::start(BUSY);
     let t0 = Instant::now();

@@ -2,7 +2,8 @@
 //!
 //! 1. puts the board's memory layout where the linker (driven by cortex-m-rt's `link.x`) finds it
 //!    as `memory.x`: `memory-stm32f4.x` (an STM32F4-class part) by default (no file named `memory.x` lives in this folder: the linker would find it before `OUT_DIR`), `memory-mps2-an386.x` with the
-//!    `mps2-an386` feature (QEMU's MPS2-AN386 board, for processor-in-the-loop runs);
+//!    `mps2-an386` feature (QEMU's MPS2-AN386 board, for processor-in-the-loop runs); with the
+//!    `stm32f4` feature (a real STM32F405/407) it also links defmt's `defmt.x`;
 //! 2. loads the scenario (default `../scenarios/ffsgr_rasmc.toml`, or the file named by the
 //!    `DZLAB_SCENARIO` environment variable) with the simulator's own code,
 //!    `dzlab_sim::Scenario::load` then `Scenario::build` (the same parsing and validation as
@@ -111,6 +112,10 @@ fn main() {
         if env::var_os("CARGO_FEATURE_MPS2_AN386").is_some() { "memory-mps2-an386.x" } else { "memory-stm32f4.x" };
     fs::copy(memory, out.join("memory.x")).expect("copy the memory layout");
     println!("cargo:rustc-link-search={}", out.display());
+    if env::var_os("CARGO_FEATURE_STM32F4").is_some() {
+        // defmt's linker script (from the defmt crate's build), for its interned strings.
+        println!("cargo:rustc-link-arg=-Tdefmt.x");
+    }
     println!("cargo:rerun-if-changed=memory-stm32f4.x");
     println!("cargo:rerun-if-changed=memory-mps2-an386.x");
     println!("cargo:rerun-if-changed=build/emit.rs");

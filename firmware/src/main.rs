@@ -36,6 +36,11 @@
 //!   SysTick cost clock counts core cycles there). The M4F's FPU is single precision, so the core's
 //!   `f64` arithmetic runs in software; a Cortex-M7 with a double-precision FPU (also
 //!   `thumbv7em-none-eabihf`) runs it in hardware.
+//! - `cargo build --release --features stm32f4`: a real STM32F405/407 ([`stm32f4`]): clocks to
+//!   168 MHz from an 8-MHz crystal, USART2 (PA2/PA3) at 921 600 baud 8N1 by interrupts, the
+//!   control step in TIM2's interrupt every control period, the DWT cycle counter as the cost
+//!   clock, a deadline-miss counter, a panic report on the serial port and defmt logging over RTT
+//!   (flash and read it with probe-rs: docs/guide/pil.md, "A real STM32F4 board").
 //! - add `--features f32` (and a scenario with `[controller] precision = "f32"`) for the core's
 //!   single-precision build, `dzlab-core-f32`, on the M4F's FPU. The wire stays `f64`: each
 //!   sample is rounded to `f32` on arrival and the command widened on the way out.
@@ -43,8 +48,14 @@
 #![no_std]
 #![no_main]
 
+#[cfg(all(feature = "mps2-an386", feature = "stm32f4"))]
+compile_error!("the features `mps2-an386` and `stm32f4` are two boards: pick one");
+
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m::peripheral::SYST;
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m::peripheral::syst::SystClkSource;
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m_rt::entry;
 use dz::control::{Controller, Sample};
 use dz::{Real, Vector};
@@ -53,7 +64,13 @@ use dzlab_core as dz;
 #[cfg(feature = "f32")]
 use dzlab_core_f32 as dz;
 use dzlab_wire::{ControllerLink, IdentityMsg, MAX_DIAG, SampleMsg};
+#[cfg(not(feature = "stm32f4"))]
 use panic_halt as _;
+
+// The STM32F405/407 board: its own entry, interrupts and panic handler around the same
+// controller, link and step (`--features stm32f4`).
+#[cfg(feature = "stm32f4")]
+mod stm32f4;
 
 mod generated {
     #![allow(unused_imports)]
@@ -129,7 +146,7 @@ mod board {
     }
 }
 
-#[cfg(not(feature = "mps2-an386"))]
+#[cfg(not(any(feature = "mps2-an386", feature = "stm32f4")))]
 mod board {
     //! An STM32F4-class board: fill in the two functions with the board's UART (e.g. USART2 on
     //! the ST-LINK virtual COM port of a Nucleo board, 921600 baud). As shipped they receive
@@ -162,11 +179,13 @@ mod board {
 
 /// SysTick (24-bit, counting down at the core clock) extended to a 64-bit tick count; call
 /// [`Clock::now`] at least once per 2²⁴ ticks.
+#[cfg(not(feature = "stm32f4"))]
 struct Clock {
     last: u32,
     total: u64,
 }
 
+#[cfg(not(feature = "stm32f4"))]
 impl Clock {
     fn new(mut syst: SYST) -> Self {
         syst.set_clock_source(SystClkSource::Core);
@@ -220,6 +239,7 @@ fn halt() -> ! {
     }
 }
 
+#[cfg(not(feature = "stm32f4"))]
 #[entry]
 fn main() -> ! {
     let core = cortex_m::Peripherals::take().unwrap_or_else(|| halt());

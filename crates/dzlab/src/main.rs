@@ -241,7 +241,7 @@ enum Command {
     /// Processor-in-the-loop: the plant on the host, the scenario's controller on a board (QEMU's
     /// MPS2-AN386 by default, a serial port, or a UDP controller), one round trip per sample.
     /// Writes what `dzlab run` writes, plus board_cost.csv and pil.json. The scenario is a 2-link
-    /// arm (study A) with a PD or RASMC controller; the firmware is built from the resolved scenario
+    /// arm (study A) with a PD, SMC or RASMC controller; the firmware is built from the resolved scenario
     /// (`--set` included).
     ///
     /// Under QEMU (processor in the loop) time is virtual: the host waits for each reply and faults

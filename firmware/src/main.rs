@@ -1,7 +1,7 @@
 //! # dzlab on a Cortex-M4F
 //!
 //! The controller of a dzlab scenario (default `scenarios/ffsgr_rasmc.toml`: seed 000's eq. 31
-//! with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; a PD scenario works too), exactly
+//! with the RBF dead-zone estimator/compensator, eqs. 9, 25, 26; a PD or SMC one too), exactly
 //! the controller the simulator builds from that file — `build.rs` loads and validates it with the
 //! simulator's own code (`dzlab_sim::Scenario`, a build-dependency compiled for the host) and
 //! writes the core constructor calls of the resulting controller, every gain, the nominal model
@@ -39,6 +39,11 @@
 //!   SysTick cost clock counts core cycles there). The M4F's FPU is single precision, so the core's
 //!   `f64` arithmetic runs in software; a Cortex-M7 with a double-precision FPU (also
 //!   `thumbv7em-none-eabihf`) runs it in hardware.
+//! - `cargo build --release --features stm32f4`: a real STM32F405/407 ([`stm32f4`]): clocks to
+//!   168 MHz from an 8-MHz crystal, USART2 (PA2/PA3) at 921 600 baud 8N1 by interrupts, the
+//!   control step in TIM2's interrupt every control period, the DWT cycle counter as the cost
+//!   clock, a deadline-miss counter, a panic report on the serial port and defmt logging over RTT
+//!   (flash and read it with probe-rs: docs/guide/pil.md, "A real STM32F4 board").
 //! - add `--features f32` (and a scenario with `[controller] precision = "f32"`) for the core's
 //!   single-precision build, `dzlab-core-f32`, on the M4F's FPU. The full frames stay `f64`: each
 //!   sample is rounded to `f32` on arrival and the command widened on the way out; compact
@@ -48,8 +53,14 @@
 #![no_std]
 #![no_main]
 
+#[cfg(all(feature = "mps2-an386", feature = "stm32f4"))]
+compile_error!("the features `mps2-an386` and `stm32f4` are two boards: pick one");
+
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m::peripheral::SYST;
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m::peripheral::syst::SystClkSource;
+#[cfg(not(feature = "stm32f4"))]
 use cortex_m_rt::entry;
 use dz::control::{Controller, Sample};
 use dz::{Real, Vector};
@@ -58,13 +69,19 @@ use dzlab_core as dz;
 #[cfg(feature = "f32")]
 use dzlab_core_f32 as dz;
 use dzlab_wire::{ControllerLink, IdentityMsg, MAX_DIAG, SampleMsg};
+#[cfg(not(feature = "stm32f4"))]
 use panic_halt as _;
+
+// The STM32F405/407 board: its own entry, interrupts and panic handler around the same
+// controller, link and step (`--features stm32f4`).
+#[cfg(feature = "stm32f4")]
+mod stm32f4;
 
 mod generated {
     #![allow(unused_imports)]
     use super::dz;
     use dz::actuator::Friction;
-    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Switching, SwitchingSign};
+    use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign};
     use dz::dynamics::{G1Form, TwoLinkArm};
     use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dz::{ParamError, Real, Vector};
@@ -134,7 +151,7 @@ mod board {
     }
 }
 
-#[cfg(not(feature = "mps2-an386"))]
+#[cfg(not(any(feature = "mps2-an386", feature = "stm32f4")))]
 mod board {
     //! An STM32F4-class board: fill in the two functions with the board's UART (e.g. USART2 on
     //! the ST-LINK virtual COM port of a Nucleo board, 921600 baud). As shipped they receive
@@ -167,11 +184,13 @@ mod board {
 
 /// SysTick (24-bit, counting down at the core clock) extended to a 64-bit tick count; call
 /// [`Clock::now`] at least once per 2²⁴ ticks.
+#[cfg(not(feature = "stm32f4"))]
 struct Clock {
     last: u32,
     total: u64,
 }
 
+#[cfg(not(feature = "stm32f4"))]
 impl Clock {
     fn new(mut syst: SYST) -> Self {
         syst.set_clock_source(SystClkSource::Core);
@@ -225,6 +244,7 @@ fn halt() -> ! {
     }
 }
 
+#[cfg(not(feature = "stm32f4"))]
 #[entry]
 fn main() -> ! {
     let core = cortex_m::Peripherals::take().unwrap_or_else(|| halt());

@@ -50,7 +50,7 @@ use core::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use cortex_m::peripheral::{DWT, NVIC};
 use cortex_m_rt::{ExceptionFrame, entry, exception};
 use defmt_rtt as _;
-use dzlab_wire::CommandMsg;
+use dzlab_wire::{CommandMsg, Status};
 
 use super::generated::Ctrl;
 use super::{
@@ -433,7 +433,10 @@ impl App {
                 }
                 // The session hello: answer with what this build runs (as `main()` in main.rs).
                 None => {
-                    if self.link.take_hello().is_some() {
+                    if let Some(hello) = self.link.take_hello() {
+                        if hello.new {
+                            self.state = self.ctrl.initial_state(); // a new session (main.rs)
+                        }
                         let id = self.link.identity(identity(self.channels));
                         send(id.encode::<N>().as_bytes());
                     }
@@ -444,7 +447,11 @@ impl App {
             send(safe.encode().as_bytes());
         }
         if let Some(s) = newest {
-            let reply = self.step(&s);
+            let mut reply = self.step(&s);
+            // SAFETY: TIM2's status register, read only.
+            if unsafe { rd(TIM2_SR) } & TIM_UIF != 0 {
+                reply.status.0 |= Status::LATE; // the next period began during this step
+            }
             send(reply.encode().as_bytes());
             self.steps += 1;
         }
@@ -504,6 +511,7 @@ fn identity(channels: usize) -> IdentityMsg {
         period: PERIOD_S,
         limit: SAMPLE_LIMIT,
         kind: IdentityMsg::kind_field(KIND),
+        session: 0, // the link writes the session's id
     }
 }
 

@@ -44,7 +44,7 @@
 //!
 //! | offset | size | field |
 //! |---|---|---|
-//! | 12 | 1 | status: bit 0 [`Status::SAFE`] (a safe command, `u = 0`), bit 1 [`Status::REFUSED`] (with bit 0: the answer to sample `k`, refused, see below); other bits 0 |
+//! | 12 | 1 | status: bit 0 [`Status::SAFE`] (a safe command, `u = 0`), bit 1 [`Status::REFUSED`] (with bit 0: the answer to sample `k`, refused, see below), bit 2 [`Status::LATE`] (its step missed the control period's deadline); other bits 0 |
 //! | 13 | 3 | reserved, 0 |
 //! | 16 | 4 | bad frames the controller has dropped (u32, wrapping) |
 //! | 20 | 4 | watchdog trips so far (u32, wrapping) |
@@ -361,6 +361,10 @@ impl Status {
     /// Set with [`Status::SAFE`] only: the answer to sample `k`, which the controller end refused
     /// (a value non-finite or beyond its limit), or whose command came out non-finite.
     pub const REFUSED: u8 = 2;
+    /// The step that computed this command missed its deadline: it was not done when the next
+    /// control period began (a board with a timer-driven loop sets it, the STM32F4 build; a
+    /// board answering each sample as it comes never does).
+    pub const LATE: u8 = 4;
     /// Whether this is a safe command.
     pub fn is_safe(self) -> bool {
         self.0 & Self::SAFE != 0
@@ -372,7 +376,11 @@ impl Status {
     /// Whether the bits are a valid status: no unknown bit, and [`Status::REFUSED`] only with
     /// [`Status::SAFE`].
     fn valid(bits: u8) -> bool {
-        bits & !(Self::SAFE | Self::REFUSED) == 0 && (bits & Self::REFUSED == 0 || bits & Self::SAFE != 0)
+        bits & !(Self::SAFE | Self::REFUSED | Self::LATE) == 0 && (bits & Self::REFUSED == 0 || bits & Self::SAFE != 0)
+    }
+    /// Whether the step behind this command missed its deadline ([`Status::LATE`]).
+    pub fn is_late(self) -> bool {
+        self.0 & Self::LATE != 0
     }
 }
 

@@ -42,7 +42,7 @@ fn sample<const N: usize>() -> impl Strategy<Value = SampleMsg<N>> {
 }
 
 fn command<const N: usize>() -> impl Strategy<Value = CommandMsg<N>> {
-    (any::<[u32; 8]>(), 0u8..3, arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG)).prop_map(
+    (any::<[u32; 8]>(), 0u8..6, arr::<N>(), 0..=MAX_DIAG, proptest::collection::vec(f64_bits(), N * MAX_DIAG)).prop_map(
         |(w, status, u, d, diag)| {
             let mut c = CommandMsg::new(w[1], u);
             c.seq = w[0];
@@ -52,8 +52,8 @@ fn command<const N: usize>() -> impl Strategy<Value = CommandMsg<N>> {
             c.cost_step = w[5];
             c.rejected_samples = w[6];
             c.held_commands = w[7];
-            // none, safe (watchdog), safe and refused
-            c.status.0 = [0, 1, 3][status as usize];
+            // none, safe (watchdog), safe and refused; each also late
+            c.status.0 = [0, 1, 3, 4, 5, 7][status as usize];
             c.n_diag = d as u8;
             c.diag[..N * d].copy_from_slice(&diag[..N * d]);
             c

@@ -378,6 +378,8 @@ struct Link<T> {
     error: Option<String>,
     /// Hellos sent in the handshake.
     hellos_sent: u32,
+    /// Commands applied whose step missed its deadline on the board (status `LATE`).
+    late_steps: u32,
     /// The frames sent.
     format: WireFormat,
 }
@@ -562,6 +564,7 @@ impl<T: Transport> WireController<T> {
                 records: Vec::with_capacity(periods + 1),
                 error: None,
                 hellos_sent: 0,
+                late_steps: 0,
                 format,
             }),
             names,
@@ -598,6 +601,7 @@ impl<T: Transport> WireController<T> {
             stale_answers: l.stale,
             faulted_samples: l.records.iter().filter(|r| r.faulted).count(),
             hellos_sent: l.hellos_sent,
+            late_steps: l.late_steps,
         }
     }
 }
@@ -641,6 +645,9 @@ pub struct LinkSummary {
     pub faulted_samples: usize,
     /// Hellos the plant sent before the board answered (1 unless the board joined late).
     pub hellos_sent: u32,
+    /// Commands applied whose step missed its deadline on the board (`dzlab_wire::Status::LATE`;
+    /// only a board with a timer-driven loop reports it).
+    pub late_steps: u32,
 }
 
 impl LinkSummary {
@@ -712,6 +719,9 @@ impl<T: Transport> Controller<N> for WireController<T> {
                     faulted,
                     wait: start.elapsed(),
                 });
+                if c.status.is_late() {
+                    l.late_steps += 1;
+                }
                 l.last = Some(c);
                 Vector::from(c.u)
             }
@@ -1219,13 +1229,14 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
     crate::print_table(&[&run.finished.metrics]);
     let s = &run.summary;
     crate::outln!(
-        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied, refused {} samples and held {} non-finite commands; host dropped {} commands ({} for another sample, {} bad frames)",
+        "link: {} samples, controller dropped {} bad frames, {} watchdog trips, {} safe commands applied, refused {} samples and held {} non-finite commands, {} steps late; host dropped {} commands ({} for another sample, {} bad frames)",
         s.samples,
         s.board_bad_frames,
         s.board_watchdog_trips,
         s.safe_applied,
         s.board_rejected_samples,
         s.board_held_commands,
+        s.late_steps,
         s.dropped_commands(),
         s.stale_answers,
         s.host_bad_frames
@@ -1308,6 +1319,7 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
         "faulted_samples_applied": run.records.iter().filter(|r| r.faulted && r.outcome == Outcome::Applied).count(),
         "error": run.error,
         "hellos_sent": s.hellos_sent,
+        "late_steps": s.late_steps,
         "wire": wire_json(run),
         "board_identity": {
             "identity": format!("{:#018x}", run.board.identity),

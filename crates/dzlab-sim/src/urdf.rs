@@ -12,7 +12,8 @@
 //! longest chain. `<dynamics damping friction>` become viscous and Coulomb friction; `<limit>` the
 //! position, effort and velocity limits (a zero effort or velocity means "none"). The base link is
 //! fixed to the world; gravity is `(0, 0, −9.81)` m/s². `floating`, `planar` and `spherical`
-//! joints and `<mimic>` on a movable joint are rejected. Each lumped body is checked for being
+//! joints are rejected; a `<mimic>` on a movable joint couples it to its primary joint by default
+//! (no coordinate of its own, [`MimicPolicy`]). Each lumped body is checked for being
 //! physical (point masses and semidefinite inertias are); one that is not (an indefinite inertia,
 //! or principal moments against the triangle inequality) loads as given with a warning, as
 //! Pinocchio loads it, or is refused ([`UrdfOptions::inertia`], [`InertiaPolicy`]). A massless
@@ -20,6 +21,7 @@
 //! policy, the chain's mass matrix must be positive definite ([`ChainDescription::model`]). Every
 //! error names the link or joint at fault.
 
+use dzlab_core::dynamics::chain::coupled::Coupling;
 use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, ChainModelDyn, DhLink, JointKind};
 use schemars::JsonSchema;
@@ -127,10 +129,8 @@ pub enum UrdfError {
         /// File.
         file: String,
     },
-    /// A movable joint with `<mimic>` (one coordinate driving two joints is not modelled).
-    #[error(
-        "joint `{joint}`: <mimic joint=\"{mimicked}\"> is not supported (dzlab's chains have one coordinate per joint)"
-    )]
+    /// A movable joint with `<mimic>` under [`MimicPolicy::Reject`].
+    #[error("joint `{joint}`: <mimic joint=\"{mimicked}\"> refused (mimic = \"reject\"; \"coupled\" follows it)")]
     Mimic {
         /// The mimic joint.
         joint: String,
@@ -223,6 +223,9 @@ pub struct ChainDescription {
     /// [`InertiaPolicy::Warn`]: [`ChainDescription::model`] does not refuse them for it (the mass
     /// matrix must still be positive definite). Empty for DH tables and fixed-size models.
     pub unphysical_bodies: Vec<usize>,
+    /// The mimic joints ([`MimicPolicy::Coupled`]): each follows another joint and has no
+    /// coordinate of its own ([`Self::coordinates`], [`Self::coupling`]). Empty otherwise.
+    pub mimic: Vec<MimicJoint>,
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
@@ -329,15 +332,47 @@ fn scan(text: &str, file: &str) -> Result<Scan, UrdfError> {
     Ok(Scan { text: root.to_string(), no_limit })
 }
 
-/// How the loader treats a `<mimic>` element on a movable joint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How the loader treats a `<mimic joint multiplier offset>` element on a movable joint.
+///
+/// In scenario files: `[plant] mimic = "coupled" | "independent" | "reject"` (of a `kind = "urdf"`
+/// plant; default `"coupled"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum MimicPolicy {
-    /// An error naming the joint (default): dzlab's chains have one coordinate per joint.
+    /// The mimic joint follows its primary joint, `q = multiplier · q_primary + offset`, and has
+    /// no coordinate of its own (default), as Pinocchio's `buildModelFromUrdf(…, mimic=True)`
+    /// builds it: the chain's coordinates are its other movable joints, in model order
+    /// ([`ChainDescription::coordinates`]), and its dynamics are those of the full chain reduced
+    /// by the constant coupling ([`dzlab_core::dynamics::chain::coupled`]). The primary must be a
+    /// movable joint that is not itself a mimic joint.
     #[default]
-    Reject,
+    Coupled,
     /// The mimic joint becomes an independent joint with its own coordinate, as Pinocchio's
     /// `buildModelFromUrdf(…, mimic=False)` (its default) builds it; a warning names each one.
     Independent,
+    /// An error naming the joint.
+    Reject,
+}
+
+impl MimicPolicy {
+    /// Whether this is the default ([`MimicPolicy::Coupled`]).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// A mimic joint of a chain loaded with [`MimicPolicy::Coupled`]: joint `joint` (full model
+/// index) is `multiplier · q[primary] + offset`, `primary` a full model index too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MimicJoint {
+    /// The mimic joint.
+    pub joint: usize,
+    /// The joint it follows.
+    pub primary: usize,
+    /// Multiplier.
+    pub multiplier: f64,
+    /// Offset \[rad or m\].
+    pub offset: f64,
 }
 
 /// How the loader treats a body (a link with the links fixed to it lumped in) whose inertia is not
@@ -408,7 +443,7 @@ pub struct UrdfOptions {
 
 impl ChainDescription {
     /// Reads a URDF file (default options: the tool at the end of the unique longest chain,
-    /// `<mimic>` rejected, an unphysical inertia loaded with a warning).
+    /// `<mimic>` coupled, an unphysical inertia loaded with a warning).
     pub fn from_urdf_file(path: &Path) -> Result<Self, UrdfError> {
         Self::from_urdf_file_with(path, &UrdfOptions::default())
     }
@@ -495,7 +530,10 @@ impl ChainDescription {
             frames: vec![],
             warnings: vec![],
             unphysical_bodies: vec![],
+            mimic: vec![],
         };
+        // Mimic joints under `MimicPolicy::Coupled`: (joint index, primary's name, multiplier, offset).
+        let mut mimics: Vec<(usize, String, f64, f64)> = vec![];
         // Links lumped into each body (the body's own link first).
         let mut lumped: Vec<Vec<String>> = vec![];
         // Depth of each link (joints from the root) and whether it has children, for the default tip.
@@ -557,6 +595,16 @@ impl ChainDescription {
                                 "joint `{}`: <mimic joint=\"{}\"> ignored, the joint has its own coordinate",
                                 j.name, m.joint
                             )),
+                            MimicPolicy::Coupled => {
+                                let (mult, off) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+                                if !(mult.is_finite() && off.is_finite()) {
+                                    return Err(UrdfError::BadJoint {
+                                        joint: j.name.clone(),
+                                        what: "<mimic> multiplier or offset not finite".into(),
+                                    });
+                                }
+                                mimics.push((d.joint_names.len(), m.joint.clone(), mult, off));
+                            }
                         }
                     }
                     let a = V3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
@@ -626,6 +674,17 @@ impl ChainDescription {
         }
         if d.joint_names.is_empty() {
             return Err(UrdfError::NoJoints);
+        }
+        for (joint, primary, multiplier, offset) in &mimics {
+            let name = &d.joint_names[*joint];
+            let bad = |what: String| UrdfError::BadJoint { joint: name.clone(), what };
+            let Some(p) = d.joint_names.iter().position(|n| n == primary) else {
+                return Err(bad(format!("<mimic joint=\"{primary}\">: no movable joint of that name")));
+            };
+            if mimics.iter().any(|m| m.0 == p) {
+                return Err(bad(format!("<mimic joint=\"{primary}\">: that joint is itself a mimic joint")));
+            }
+            d.mimic.push(MimicJoint { joint: *joint, primary: p, multiplier: *multiplier, offset: *offset });
         }
         // Each lumped body is checked (a point mass or a semidefinite inertia is physical; whether
         // the chain can move is the mass-matrix test of `model`). One that is not is refused or,
@@ -727,6 +786,7 @@ impl ChainDescription {
             frames: vec![],
             warnings: vec![],
             unphysical_bodies: vec![],
+            mimic: vec![],
         }
     }
 
@@ -747,9 +807,36 @@ impl ChainDescription {
         Ok(())
     }
 
-    /// Number of movable joints.
+    /// Number of movable joints (mimic joints included).
     pub fn dof(&self) -> usize {
         self.joint_names.len()
+    }
+
+    /// The joints that are coordinates (full model indices, in model order): every movable joint
+    /// but the mimic joints ([`Self::mimic`]).
+    pub fn coordinates(&self) -> Vec<usize> {
+        (0..self.dof()).filter(|j| !self.mimic.iter().any(|m| m.joint == *j)).collect()
+    }
+
+    /// The coupling of the full chain's joints to [`Self::coordinates`] (`q_full = G q + o`); for a
+    /// chain without mimic joints, the identity.
+    pub fn coupling(&self) -> Coupling {
+        let coords = self.coordinates();
+        let index = |j: usize| coords.iter().position(|&c| c == j).expect("a coordinate");
+        let n = self.dof();
+        let mut c =
+            Coupling { source: vec![0; n], multiplier: vec![1.0; n], offset: vec![0.0; n], coordinates: coords.len() };
+        for j in 0..n {
+            match self.mimic.iter().find(|m| m.joint == j) {
+                Some(m) => {
+                    c.source[j] = index(m.primary);
+                    c.multiplier[j] = m.multiplier;
+                    c.offset[j] = m.offset;
+                }
+                None => c.source[j] = index(j),
+            }
+        }
+        c
     }
 
     /// The fixed-size model, validated (errors name the joint or link): a body whose inertia is

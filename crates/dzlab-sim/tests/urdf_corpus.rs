@@ -9,8 +9,15 @@
 //! (see `dynamics`).
 //!
 //! Pinocchio is loaded with its defaults (`mimic=False`: a mimic joint is an independent joint),
-//! so dzlab is loaded with [`MimicPolicy::Independent`] for the comparison; with its own default
-//! it must refuse those files naming a mimic joint. Where several chains are longest the fixture
+//! so dzlab is loaded with [`MimicPolicy::Independent`] for that comparison; with
+//! [`MimicPolicy::Reject`] it must refuse those files naming a mimic joint. Every file with
+//! `<mimic>` is also compared in reduced coordinates against Pinocchio's mimic model
+//! (`mimic=True`, the fixture's `mimic_model`) with dzlab's default, [`MimicPolicy::Coupled`]:
+//! the same coordinates and mimic joints, and CRBA, RNEA, the bias and the forward dynamics at
+//! random states to 1e-12 relative (Pinocchio's ABA refuses mimic joints: the reference is the
+//! solve of its own mimic CRBA and bias). Where Pinocchio refuses its mimic model (a primary after
+//! its mimic joint in the tree: Talos full, Romeo, Alex psyonic) dzlab couples the joints all the
+//! same; there is no reference to compare with. Where several chains are longest the fixture
 //! lists them and dzlab's default load must refuse naming the same candidates.
 //!
 //! Pinocchio does not check inertias: where a body's inertia is not physical (the fixture's
@@ -21,7 +28,7 @@
 use dzlab_core::Vector;
 use dzlab_core::dynamics::chain::spatial::{M3, Se3, V3, axis_rotation};
 use dzlab_core::dynamics::chain::{
-    ChainData, ChainDataDyn, ChainModel, ChainModelDyn, JointKind, aba, crba, heap, rnea, tool_jacobian,
+    ChainData, ChainDataDyn, ChainModel, ChainModelDyn, JointKind, aba, coupled, crba, heap, rnea, tool_jacobian,
 };
 use dzlab_sim::urdf::{ChainDescription, InertiaPolicy, MimicPolicy, UrdfError, UrdfOptions};
 use serde_json::Value;
@@ -206,13 +213,12 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec
                 Err(UrdfError::BadInertia { link } | UrdfError::BadLumpedInertia { link, .. }) => {
                     assert!(unphysical.contains(&link), "{name}: `{link}` refused, not one of {unphysical:?}")
                 }
-                Err(UrdfError::Mimic { .. }) if opts.mimic == MimicPolicy::Reject => {}
                 other => panic!("{name}: bodies {unphysical:?} are not physical, yet with Reject: {other:?}"),
             }
         }
     }
-    // dzlab's own defaults: refuses a movable mimic joint by name, or an ambiguous tool frame
-    // naming the candidates, or loads with the fixture's tool frame.
+    // dzlab's own defaults: refuses an ambiguous tool frame naming the candidates, or loads
+    // with the fixture's tool frame (mimic joints coupled).
     match ChainDescription::from_urdf_str(text, name) {
         Ok(d) => {
             assert!(candidates.is_empty(), "{name}: loaded although the longest chains end at {candidates:?}");
@@ -220,12 +226,23 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec
             let (_, body, x) = d.frames.iter().find(|(n, ..)| *n == tip).unwrap();
             assert_eq!((*body, x), (Some(d.tool_body), &d.tool), "{name}: default tool frame is not `{tip}`");
         }
+        Err(UrdfError::AmbiguousTip { candidates: c }) => assert_eq!(c, candidates, "{name}: tip candidates"),
+        // Pinocchio refuses its mimic model of this file too.
+        Err(UrdfError::BadJoint { what, .. })
+            if what.contains("<mimic") && fx["mimic_model"].get("refused").is_some_and(|r| !r.is_null()) => {}
+        Err(e) => panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"),
+    }
+    // With mimic = reject: refused naming a movable mimic joint, or loaded as with independent.
+    let reject = UrdfOptions { mimic: MimicPolicy::Reject, ..compared.clone() };
+    match ChainDescription::from_urdf_str_with(text, name, &reject) {
         Err(UrdfError::Mimic { joint, mimicked }) => {
             assert!(fx["mimic"].as_u64().unwrap() > 0, "{name}: mimic error without <mimic> ({joint}, {mimicked})");
             assert!(text.contains(&format!("joint=\"{mimicked}\"")), "{name}: {joint} does not mimic {mimicked}");
         }
-        Err(UrdfError::AmbiguousTip { candidates: c }) => assert_eq!(c, candidates, "{name}: tip candidates"),
-        Err(e) => panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"),
+        Ok(d) => assert!(
+            d.mimic.is_empty() && ChainDescription::from_urdf_str_with(text, name, &compared).unwrap().mimic.is_empty()
+        ),
+        Err(e) => panic!("{name}: {e}"),
     }
     let d = ChainDescription::from_urdf_str_with(text, name, &compared)
         .unwrap_or_else(|e| panic!("{name}: Pinocchio loads this file, dzlab does not: {e}"));
@@ -256,6 +273,83 @@ fn one(name: &str, text: &str, fx: &Value) -> (usize, Option<DynamicsCheck>, Vec
     (d.dof(), worst, d.warnings)
 }
 
+/// The coupled load (dzlab's default) against Pinocchio's mimic model: `None` without `<mimic>`,
+/// `Some(None)` where Pinocchio refuses its mimic model, else the worst relative difference of
+/// (CRBA, RNEA, bias; forward dynamics) and the number of mimic joints.
+fn mimic_model(name: &str, text: &str, fx: &Value) -> Option<Option<(f64, f64, usize)>> {
+    let mm = fx.get("mimic_model")?;
+    let opts = UrdfOptions { tip: Some(fx["tip"].as_str().unwrap().into()), ..UrdfOptions::default() };
+    assert_eq!(opts.mimic, MimicPolicy::Coupled, "the default");
+    let d = ChainDescription::from_urdf_str_with(text, name, &opts);
+    if let Some(why) = mm.get("refused") {
+        // Pinocchio: "The parent joint of the mimic joint is not in the kinematic tree".
+        match d {
+            Err(UrdfError::BadJoint { joint, what }) if what.contains("no movable joint of that name") => {
+                println!("  mimic model refused by both: Pinocchio {why}; dzlab `{joint}`: {what}");
+            }
+            // A primary after its mimic joint in the tree order (Romeo, Talos full): Pinocchio
+            // refuses it, dzlab's coupling does not depend on the order (no reference here).
+            Ok(d) if d.mimic.iter().any(|m| m.primary > m.joint) => {
+                println!(
+                    "  mimic model refused by Pinocchio ({why}): a primary after its mimic joint; dzlab couples it"
+                )
+            }
+            Ok(_) => panic!("{name}: Pinocchio refuses its mimic model ({why}), dzlab loads it"),
+            Err(e) => panic!("{name}: Pinocchio refuses its mimic model ({why}), dzlab: {e}"),
+        }
+        return Some(None);
+    }
+    let d = d.unwrap_or_else(|e| panic!("{name}: {e}"));
+    let coords: Vec<&str> = d.coordinates().iter().map(|&j| d.joint_names[j].as_str()).collect();
+    let theirs: Vec<&str> = mm["coordinates"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
+    assert_eq!(coords, theirs, "{name}: the coordinates of the mimic model");
+    let mimics: Vec<(String, String, f64, f64)> = d
+        .mimic
+        .iter()
+        .map(|m| (d.joint_names[m.joint].clone(), d.joint_names[m.primary].clone(), m.multiplier, m.offset))
+        .collect();
+    let theirs: Vec<(String, String, f64, f64)> = mm["mimics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            (
+                m[0].as_str().unwrap().into(),
+                m[1].as_str().unwrap().into(),
+                m[2].as_f64().unwrap(),
+                m[3].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(mimics, theirs, "{name}: the mimic joints (joint, primary, multiplier, offset)");
+    let model = d.model_dyn().unwrap_or_else(|e| panic!("{name}: {e}"));
+    let c = d.coupling();
+    let r = c.coordinates;
+    let mut data = coupled::CoupledData::new(&c);
+    let (mut worst, mut worst_aba) = (0.0f64, 0.0f64);
+    for (k, s) in mm["states"].as_array().unwrap().iter().enumerate() {
+        let (q, v, a, tau) = (flat(&s["q"]), flat(&s["v"]), flat(&s["a"]), flat(&s["tau"]));
+        let m = coupled::crba(&model, &c, &mut data, &q).clone();
+        let rows: Vec<f64> = (0..r).flat_map(|i| (0..r).map(move |j| (i, j))).map(|ij| m[ij]).collect();
+        worst = worst.max(check(&format!("{name} mimic state {k}: CRBA"), &rows, &flat(&s["mass"])));
+        let x = coupled::rnea(&model, &c, &mut data, &q, &v, &a).to_vec();
+        worst = worst.max(check(&format!("{name} mimic state {k}: RNEA"), &x, &flat(&s["rnea"])));
+        let x = coupled::bias(&model, &c, &mut data, &q, &v).to_vec();
+        worst = worst.max(check(&format!("{name} mimic state {k}: bias"), &x, &flat(&s["bias"])));
+        let x = coupled::aba(&model, &c, &mut data, &q, &v, &tau).to_vec();
+        let ev = nalgebra::SymmetricEigen::new(m).eigenvalues;
+        let kappa = ev.max() / ev.min();
+        let tol = REL.max(16.0 * kappa * f64::EPSILON);
+        worst_aba = worst_aba.max(check_within(
+            &format!("{name} mimic state {k}: forward dynamics (κ(M) = {kappa:.2e})"),
+            &x,
+            &flat(&s["aba"]),
+            tol,
+        ));
+    }
+    Some(Some((worst, worst_aba, d.mimic.len())))
+}
+
 fn run() {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir())
         .unwrap()
@@ -265,6 +359,7 @@ fn run() {
     files.sort();
     assert!(files.len() >= 60, "the corpus has {} files", files.len());
     let (mut dyn_checked, mut unphysical, mut massless, mut worst) = (0, 0, 0, 0.0f64);
+    let (mut mimic_checked, mut mimic_refused, mut worst_mimic) = (0, 0, 0.0f64);
     for json in &files {
         let name = json.file_stem().unwrap().to_str().unwrap();
         let fx: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
@@ -288,6 +383,20 @@ fn run() {
             None => String::new(),
         };
         println!("{name}: {dof} joints{what}");
+        match mimic_model(name, &text, &fx) {
+            Some(Some((w, wa, n))) => {
+                mimic_checked += 1;
+                worst_mimic = worst_mimic.max(w.max(wa));
+                println!(
+                    "  mimic model ({n} mimic joints coupled): within {w:.1e} relative (forward dynamics {wa:.1e})"
+                )
+            }
+            Some(None) => {
+                mimic_refused += 1;
+                println!("  mimic model: no Pinocchio reference")
+            }
+            None => {}
+        }
         for w in warnings {
             println!("  warning: {w}");
         }
@@ -297,6 +406,13 @@ fn run() {
         files.len(),
     );
     assert_eq!(dyn_checked + massless, files.len(), "every file has its dynamics compared or refused as singular");
+    println!(
+        "mimic models: {mimic_checked} files against Pinocchio's (worst {worst_mimic:.1e} relative), {mimic_refused} refused by Pinocchio"
+    );
+    let with_mimic =
+        files.iter().filter(|j| std::fs::read_to_string(j.with_extension("urdf")).unwrap().contains("<mimic")).count();
+    assert_eq!(mimic_checked + mimic_refused, with_mimic, "every file with <mimic> has a mimic model reference");
+    assert!(mimic_checked >= 5, "{mimic_checked} mimic models compared");
     // The full Romeo (its fingers) and the LAAS small Romeo (its grippers) move massless links:
     // Pinocchio's ABA gives NaN there too.
     assert!(massless <= 2, "{massless} files with a singular mass matrix");

@@ -283,10 +283,32 @@ fn an_indefinite_body_that_makes_the_mass_matrix_indefinite_is_refused_under_eit
 }
 
 #[test]
-fn mimic_is_rejected_by_name_or_independent_on_request() {
+fn mimic_is_coupled_by_default_rejected_by_name_or_independent_on_request() {
     let mut p = arm_parts();
-    p[8] = p[8].replace("</joint>", r#"<mimic joint="j2" multiplier="-1" offset="0"/></joint>"#);
-    let e = load(&robot(&p)).unwrap_err();
+    p[8] = p[8].replace("</joint>", r#"<mimic joint="j2" multiplier="-1.5" offset="0.25"/></joint>"#);
+    // Coupled (the default): j3 = -1.5 j2 + 0.25, two coordinates.
+    let d = load(&robot(&p)).unwrap();
+    assert_eq!(d.dof(), 3);
+    assert_eq!(d.coordinates(), vec![0, 1]);
+    let c = d.coupling();
+    assert_eq!(
+        (c.source.clone(), c.multiplier.clone(), c.offset.clone()),
+        (vec![0, 1, 1], vec![1.0, 1.0, -1.5], vec![0.0, 0.0, 0.25])
+    );
+    let mut full = [0.0; 3];
+    c.expand_q(&[0.5, 0.2], &mut full);
+    assert_eq!(full, [0.5, 0.2, -1.5 * 0.2 + 0.25]);
+    // A primary that is missing or itself a mimic joint: an error naming the mimic joint.
+    let mut bad = arm_parts();
+    bad[8] = bad[8].replace("</joint>", r#"<mimic joint="nope"/></joint>"#);
+    let e = load(&robot(&bad)).unwrap_err();
+    assert!(matches!(&e, UrdfError::BadJoint { joint, what } if joint == "j3" && what.contains("nope")), "{e}");
+    let mut bad = p.clone();
+    bad[7] = bad[7].replace("</joint>", r#"<mimic joint="j1"/></joint>"#);
+    let e = load(&robot(&bad)).unwrap_err();
+    assert!(matches!(&e, UrdfError::BadJoint { what, .. } if what.contains("itself a mimic")), "{e}");
+    let reject = UrdfOptions { mimic: MimicPolicy::Reject, ..UrdfOptions::default() };
+    let e = ChainDescription::from_urdf_str_with(&robot(&p), "t", &reject).unwrap_err();
     assert!(matches!(&e, UrdfError::Mimic { joint, mimicked } if joint == "j3" && mimicked == "j2"), "{e}");
     assert_eq!(e.to_string().lines().count(), 1);
     let opts = UrdfOptions { mimic: MimicPolicy::Independent, ..UrdfOptions::default() };

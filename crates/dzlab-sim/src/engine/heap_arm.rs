@@ -12,7 +12,12 @@
 //! fixed-size loop's trace bit for bit (tested); the context is allocated once before the first
 //! sample and the loop allocates nothing.
 //!
-//! What runs here: `[controller] kind = "pd"` or `"smc"`, the `[sensor]` stage (encoder, exact or
+//! A chain with mimic joints ([`HeapPlant::coupling`]) runs here whatever its size, in reduced
+//! coordinates: the plant's `q̈ = M_r⁻¹ (τ − F − h_r)` and PD's gravity term `G_r` come from
+//! [`dzlab_core::dynamics::chain::coupled`] (the full chain reduced by the constant coupling),
+//! with its workspace allocated with the context.
+//!
+//! What runs here: `[controller] kind = "pd"` or `"smc"` (`"pd"` only with mimic joints), the `[sensor]` stage (encoder, exact or
 //! differentiated velocity, delay), `rk4` integration, sum-of-sines
 //! (`recurrence` or `direct`) and `table` references, sum-of-sines disturbances; the scenario layer refuses the rest for
 //! such a chain, naming the field.
@@ -25,6 +30,7 @@ use crate::reference::ReferenceTableDyn;
 use crate::signal::{OscillatorBank, SumOfSines};
 use dzlab_core::actuator::{Actuator, joint_friction};
 use dzlab_core::control::{PdDyn, SmcDyn, SmcDynWork};
+use dzlab_core::dynamics::chain::coupled::{self, CoupledData, Coupling};
 use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
 use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
 use dzlab_core::sensor::{JointSensors, JointSensorsDyn};
@@ -55,13 +61,22 @@ pub enum HeapController {
     Pd(PdDyn),
     /// `kind = "smc"` (its trace adds the surface `s_j`, as the fixed-size SMC's).
     Smc(SmcDyn),
+    /// `kind = "pd"` on a chain with mimic joints: the PD law (`pd`, without a gravity model of
+    /// its own) plus, with gravity compensation, the nominal model's `G_r(q)` in reduced
+    /// coordinates.
+    PdCoupled {
+        /// The joint law.
+        pd: PdDyn,
+        /// The nominal full chain and its coupling, or `None` (no gravity compensation).
+        gravity: Option<Box<(ChainModelDyn, Coupling)>>,
+    },
 }
 
 impl HeapController {
     /// The diagnostic channels it records after the base columns.
     pub fn diagnostic_names(&self) -> &'static [&'static str] {
         match self {
-            Self::Pd(_) => &[],
+            Self::Pd(_) | Self::PdCoupled { .. } => &[],
             Self::Smc(_) => &["s"],
         }
     }
@@ -70,8 +85,10 @@ impl HeapController {
 /// The heap-sized plant: `M(q) q̈ + C q̇ + G + F(q̇) = u_D ± τ_d(t)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeapPlant {
-    /// Rigid-body model (the truth).
+    /// Rigid-body model (the truth): the full chain, mimic joints included.
     pub model: ChainModelDyn,
+    /// The mimic joints' coupling to the coordinates (`None`: every joint is a coordinate).
+    pub coupling: Option<Coupling>,
     /// Coulomb friction per joint \[N·m\].
     pub coulomb: Vec<f64>,
     /// Viscous friction per joint \[N·m·s/rad\].
@@ -128,6 +145,7 @@ pub struct HeapArmContext {
     rhs: Vec<f64>,
     rk4: Rk4Work<Vec<f64>>,
     plant_data: ChainDataDyn,
+    plant_coupled: Option<CoupledData>,
     controller: ControllerWork,
 }
 
@@ -138,6 +156,8 @@ enum ControllerWork {
     Pd(ChainDataDyn),
     /// The nominal model's workspace and the surface `s` (recorded).
     Smc(SmcDynWork, Vec<f64>),
+    /// The reduced gravity's workspace (gravity compensation on a chain with mimic joints).
+    PdCoupled(Option<CoupledData>),
 }
 
 /// The RK4 stages of one plant sub-step: `q̈ = ABA(q, q̇, net_S − F(q̇))`.
@@ -146,6 +166,7 @@ struct Stages<'a> {
     net: &'a [Vec<f64>; 3],
     rhs: &'a mut [f64],
     data: &'a mut ChainDataDyn,
+    coupled: Option<&'a mut CoupledData>,
 }
 
 impl StagesIn<[f64]> for Stages<'_> {
@@ -155,7 +176,10 @@ impl StagesIn<[f64]> for Stages<'_> {
         for j in 0..q.len() {
             self.rhs[j] = net[j] - joint_friction(self.plant.coulomb[j], self.plant.viscous[j], dq[j]);
         }
-        out.copy_from_slice(heap::aba(&self.plant.model, self.data, q, dq, self.rhs));
+        match (&self.plant.coupling, &mut self.coupled) {
+            (Some(c), Some(w)) => out.copy_from_slice(coupled::aba(&self.plant.model, c, w, q, dq, self.rhs)),
+            _ => out.copy_from_slice(heap::aba(&self.plant.model, self.data, q, dq, self.rhs)),
+        }
     }
 }
 
@@ -199,9 +223,13 @@ impl System for HeapArmSystem<'_> {
             net: [z(), z(), z()],
             rhs: z(),
             rk4: Rk4Work::new(z),
-            plant_data: ChainDataDyn::new(n),
+            plant_data: ChainDataDyn::new(self.plant.model.dof()),
+            plant_coupled: self.plant.coupling.as_ref().map(CoupledData::new),
             controller: match self.controller {
                 HeapController::Pd(_) => ControllerWork::Pd(ChainDataDyn::new(n)),
+                HeapController::PdCoupled { gravity, .. } => {
+                    ControllerWork::PdCoupled(gravity.as_ref().map(|g| CoupledData::new(&g.1)))
+                }
                 HeapController::Smc(_) => ControllerWork::Smc(SmcDynWork::new(n), z()),
             },
         }
@@ -239,6 +267,14 @@ impl System for HeapArmSystem<'_> {
         match (self.controller, &mut ctx.controller) {
             (HeapController::Pd(pd), ControllerWork::Pd(data)) => {
                 pd.update_into(data, measured, (reference.0, reference.1), &mut ctx.u);
+            }
+            (HeapController::PdCoupled { pd, gravity }, ControllerWork::PdCoupled(w)) => {
+                pd.update_into(&mut ctx.plant_data, measured, (reference.0, reference.1), &mut ctx.u);
+                if let (Some(g), Some(w)) = (gravity, w) {
+                    for (u, g) in ctx.u.iter_mut().zip(coupled::gravity(&g.0, &g.1, w, measured.0)) {
+                        *u += g;
+                    }
+                }
             }
             (HeapController::Smc(smc), ControllerWork::Smc(w, s)) => {
                 smc.update_into(w, measured, reference, &mut ctx.u, s);
@@ -278,7 +314,13 @@ impl System for HeapArmSystem<'_> {
                 *x = tau + d;
             }
         }
-        let mut stages = Stages { plant: self.plant, net: &ctx.net, rhs: &mut ctx.rhs, data: &mut ctx.plant_data };
+        let mut stages = Stages {
+            plant: self.plant,
+            net: &ctx.net,
+            rhs: &mut ctx.rhs,
+            data: &mut ctx.plant_data,
+            coupled: ctx.plant_coupled.as_mut(),
+        };
         rk4_in(&ctx.q[..], &ctx.dq[..], h, &mut stages, &mut ctx.rk4, &mut ctx.q_next[..], &mut ctx.dq_next[..]);
         core::mem::swap(&mut ctx.q, &mut ctx.q_next);
         core::mem::swap(&mut ctx.dq, &mut ctx.dq_next);

@@ -7,7 +7,7 @@
 //! error inside such a table keeps its own line and column.
 
 use super::controllers::ControllerSpec;
-use crate::urdf::InertiaPolicy;
+use crate::urdf::{InertiaPolicy, MimicPolicy};
 use dzlab_core::control::SwitchingSign;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -196,7 +196,18 @@ pub enum PlantSpec {
         /// left every earlier resolved scenario as it was.
         #[serde(default, skip_serializing_if = "InertiaPolicy::is_default")]
         inertia: InertiaPolicy,
-        /// Armature (reflected rotor inertia) per joint \[kg·m²\] ≥ 0 (not part of URDF).
+        /// What the loader does with a `<mimic joint multiplier offset>` on a movable joint:
+        /// `"coupled"` (the default) makes it follow its primary joint, `q = multiplier ·
+        /// q_primary + offset`, with no coordinate of its own, as Pinocchio's mimic joints: the
+        /// scenario's per-joint vectors (`initial.q`, gains, `armature`, …) and the trace have one
+        /// entry per coordinate (the movable joints that are not mimic joints, in model order), and
+        /// the dynamics are the full chain's reduced by the coupling (`M_r = Gᵀ M G`, `h_r = Gᵀ h`,
+        /// see [`crate::urdf::MimicPolicy`]); such a chain runs on the heap-sized path (PD).
+        /// `"independent"`: the mimic joint is a joint of its own (Pinocchio's `mimic=False`), with
+        /// a warning. `"reject"`: an error naming the joint. Written out only when not the default.
+        #[serde(default, skip_serializing_if = "MimicPolicy::is_default")]
+        mimic: MimicPolicy,
+        /// Armature (reflected rotor inertia) per coordinate \[kg·m²\] ≥ 0 (not part of URDF).
         armature: Vec<f64>,
         /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
         gravity: [f64; 3],

@@ -21,7 +21,7 @@
 
 use super::controllers::{ControllerSpec, ControllerSpecMirror};
 use super::schema::*;
-use crate::urdf::InertiaPolicy;
+use crate::urdf::{InertiaPolicy, MimicPolicy};
 use serde::de::{self, DeserializeSeed, Deserializer, EnumAccess, IntoDeserializer, MapAccess, VariantAccess, Visitor};
 use serde::{Deserialize, forward_to_deserialize_any};
 
@@ -240,6 +240,8 @@ enum PlantSpecMirror {
         tip: Option<String>,
         #[serde(default)]
         inertia: InertiaPolicy,
+        #[serde(default)]
+        mimic: MimicPolicy,
         armature: Vec<f64>,
         gravity: [f64; 3],
     },

@@ -33,19 +33,22 @@ pub fn spd_condition_number(m: nalgebra::DMatrix<f64>) -> f64 {
     if lo > 0.0 { hi / lo } else { f64::INFINITY }
 }
 
-/// One warning line per joint of `desc` whose initial angle `q0[j]` is outside `[lower, upper]`
-/// (none when `q0` does not have one entry per joint: the length is refused elsewhere).
+/// One warning line per coordinate of `desc` (its joints but the mimic joints) whose initial angle
+/// `q0[i]` is outside its joint's `[lower, upper]` (none when `q0` does not have one entry per
+/// coordinate: the length is refused elsewhere).
 pub fn joint_limit_warnings(file: &str, desc: &crate::urdf::ChainDescription, q0: &[f64]) -> Vec<String> {
-    if q0.len() != desc.dof() {
+    let coordinates = desc.coordinates();
+    if q0.len() != coordinates.len() {
         return Vec::new();
     }
     (0..q0.len())
-        .filter(|&j| !(desc.lower[j]..=desc.upper[j]).contains(&q0[j]))
-        .map(|j| {
+        .filter(|&i| !(desc.lower[coordinates[i]]..=desc.upper[coordinates[i]]).contains(&q0[i]))
+        .map(|i| {
+            let j = coordinates[i];
             format!(
-                "warning: {file}: `initial.q[{j}]` = {} is outside joint `{}`'s position limits [{}, {}] \
+                "warning: {file}: `initial.q[{i}]` = {} is outside joint `{}`'s position limits [{}, {}] \
                  (the model's <limit>): dzlab does not enforce them, the run starts there",
-                q0[j], desc.joint_names[j], desc.lower[j], desc.upper[j]
+                q0[i], desc.joint_names[j], desc.lower[j], desc.upper[j]
             )
         })
         .collect()
@@ -213,8 +216,8 @@ impl Validator<'_> {
 
     pub(super) fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
         let (file, armature, gravity, urdf) = match p {
-            PlantSpec::Urdf { file, tip, inertia, armature, gravity } => {
-                (file, armature, gravity, Some((tip, *inertia)))
+            PlantSpec::Urdf { file, tip, inertia, mimic, armature, gravity } => {
+                (file, armature, gravity, Some((tip, *inertia, *mimic)))
             }
             PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, None),
             other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
@@ -238,8 +241,8 @@ impl Validator<'_> {
                 Ok(())
             }
         };
-        let mut desc = if let Some((tip, inertia)) = urdf {
-            let options = UrdfOptions { tip: tip.clone(), inertia, ..UrdfOptions::default() };
+        let mut desc = if let Some((tip, inertia, mimic)) = urdf {
+            let options = UrdfOptions { tip: tip.clone(), inertia, mimic };
             ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
                 UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => ScenarioError::File {
                     file: self.file.into(),
@@ -253,14 +256,20 @@ impl Validator<'_> {
             too_many(spec.links.len())?;
             spec.description().map_err(|e| err(format!("{name}: {e}")))?
         };
-        let n = desc.dof();
-        too_many(n)?;
+        too_many(desc.dof())?;
+        // One entry per coordinate: the movable joints but the mimic joints (which follow theirs).
+        let coordinates = desc.coordinates();
+        let n = coordinates.len();
         if armature.len() != n {
-            return Err(self.invalid(
-                &format!("{prefix}.armature"),
-                format!("{} entries", armature.len()),
-                &format!("exactly {n} (one per joint of {})", name),
-            ));
+            let what = if desc.mimic.is_empty() {
+                format!("exactly {n} (one per joint of {name})")
+            } else {
+                format!(
+                    "exactly {n} (one per coordinate of {name}: its {} mimic joints follow theirs)",
+                    desc.mimic.len()
+                )
+            };
+            return Err(self.invalid(&format!("{prefix}.armature"), format!("{} entries", armature.len()), &what));
         }
         for (j, &a) in armature.iter().enumerate() {
             if !(a.is_finite() && a >= 0.0) {
@@ -273,7 +282,11 @@ impl Validator<'_> {
         for w in &desc.warnings {
             warn_once(&format!("warning: {}: {name}: {w}", self.file));
         }
-        desc.armature = armature.clone();
+        // A coordinate's armature sits on its own joint (a mimic joint's is 0).
+        desc.armature = vec![0.0; desc.dof()];
+        for (&j, &a) in coordinates.iter().zip(armature) {
+            desc.armature[j] = a;
+        }
         desc.gravity = (*gravity).into();
         Ok(desc)
     }

@@ -106,12 +106,17 @@ fn chain_fk<const N: usize>(model: ChainModel<N>) -> ChainFk {
     })
 }
 
-/// [`chain_fk`] of a heap-sized chain (more than 7 joints).
-fn heap_chain_fk(model: ChainModelDyn) -> ChainFk {
+/// [`chain_fk`] of a heap-sized chain (more than 7 joints, or with mimic joints: `q` is then the
+/// coordinates, expanded to every joint by the coupling).
+fn heap_chain_fk(model: ChainModelDyn, coupling: Option<dzlab_core::dynamics::chain::coupled::Coupling>) -> ChainFk {
     Box::new(move |q: &[f64]| {
         let n = model.dof();
         let mut data = ChainDataDyn::new(n);
-        let qv: Vec<f64> = (0..n).map(|i| q.get(i).copied().unwrap_or(0.0)).collect();
+        let mut qv: Vec<f64> = (0..n).map(|i| q.get(i).copied().unwrap_or(0.0)).collect();
+        if let Some(c) = &coupling {
+            let r: Vec<f64> = (0..c.coordinates).map(|i| q.get(i).copied().unwrap_or(0.0)).collect();
+            c.expand_q(&r, &mut qv);
+        }
         let tool = heap::tool_placement(&model, &mut data, &qv);
         let mut pts = Vec::with_capacity(n + 2);
         pts.push([0.0; 3]);
@@ -138,7 +143,7 @@ impl Kinematics {
                     AnyBuilt::Chain5(b) => (5, chain_fk(b.plant.model)),
                     AnyBuilt::Chain6(b) => (6, chain_fk(b.plant.model)),
                     AnyBuilt::Chain7(b) => (7, chain_fk(b.plant.model)),
-                    AnyBuilt::Heap(b) => (b.q0.len(), heap_chain_fk(b.plant.model.clone())),
+                    AnyBuilt::Heap(b) => (b.q0.len(), heap_chain_fk(b.plant.model.clone(), b.plant.coupling.clone())),
                     AnyBuilt::TwoLink(_) | AnyBuilt::TwoLinkInertial(_) => return None,
                 };
                 Some(Self::Chain { joints, fk })

@@ -33,6 +33,8 @@ use crate::Real;
 
 mod algorithms;
 #[cfg(feature = "alloc")]
+pub mod coupled;
+#[cfg(feature = "alloc")]
 pub mod heap;
 mod model;
 pub mod spatial;

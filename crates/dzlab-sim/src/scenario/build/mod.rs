@@ -102,6 +102,13 @@ impl Scenario {
                     PlantSpec::SameAsPlant => None,
                     PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
                         let d = v.chain("controller.nominal.plant", nominal)?;
+                        if d.coupling() != desc.coupling() {
+                            return Err(v.invalid(
+                                "controller.nominal.plant.file",
+                                "a chain with other mimic joints",
+                                "a chain with the plant's mimic joints (the same coupling)",
+                            ));
+                        }
                         if d.dof() != desc.dof() {
                             return Err(v.invalid(
                                 "controller.nominal.plant.file",
@@ -119,6 +126,10 @@ impl Scenario {
                         ));
                     }
                 };
+                // A chain with mimic joints runs in reduced coordinates on the heap-sized path.
+                if !desc.mimic.is_empty() && desc.dof() <= MAX_HEAP_JOINTS {
+                    return Ok(AnyBuilt::Heap(Box::new(self.build_heap(&v, &desc, nominal_desc.as_ref(), grid)?)));
+                }
                 macro_rules! dispatch {
                     ($($n:literal => $var:ident),*) => {
                         match desc.dof() {
@@ -172,9 +183,15 @@ impl Scenario {
         nominal_desc: Option<&ChainDescription>,
         (substeps, periods): (usize, usize),
     ) -> Result<HeapBuilt, ScenarioError> {
-        let n = desc.dof();
+        // One entry per coordinate (the joints but the mimic joints).
+        let n = desc.coordinates().len();
+        let coupling = (!desc.mimic.is_empty()).then(|| desc.coupling());
         let beyond = |field: &str, value: String, allowed: &str| {
-            v.invalid(field, value, &format!("{allowed} for a chain of {n} joints (beyond {MAX_CHAIN_JOINTS} joints the heap-sized path runs these only)"))
+            if coupling.is_some() {
+                v.invalid(field, value, &format!("{allowed} for a chain with mimic joints (it runs on the heap-sized path, which runs these only)"))
+            } else {
+                v.invalid(field, value, &format!("{allowed} for a chain of {n} joints (beyond {MAX_CHAIN_JOINTS} joints the heap-sized path runs these only)"))
+            }
         };
         if self.controller.precision() != Precision::F64 {
             return Err(beyond("controller.precision", "\"f32\"".into(), "\"f64\""));
@@ -226,10 +243,18 @@ impl Scenario {
         };
         let q0 = v.joint_values("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)", n)?;
         let dq0 = v.joint_values("initial.dq", &self.initial.dq, f64::NEG_INFINITY, "a finite velocity (rad/s)", n)?;
-        {
-            let mut data = dzlab_core::dynamics::chain::heap::ChainDataDyn::new(n);
-            let m = dzlab_core::dynamics::chain::heap::crba(&model, &mut data, &q0);
-            v.warn_ill_conditioned(n, m.as_slice());
+        match &coupling {
+            None => {
+                let mut data = dzlab_core::dynamics::chain::heap::ChainDataDyn::new(n);
+                let m = dzlab_core::dynamics::chain::heap::crba(&model, &mut data, &q0);
+                v.warn_ill_conditioned(n, m.as_slice());
+            }
+            Some(c) => {
+                use dzlab_core::dynamics::chain::coupled;
+                let mut data = coupled::CoupledData::new(c);
+                let m = coupled::crba(&model, c, &mut data, &q0);
+                v.warn_ill_conditioned(n, m.as_slice());
+            }
         }
         let actuators = self.actuator_list(v, n)?;
         let metrics = self.metric_settings(v)?;
@@ -237,6 +262,17 @@ impl Scenario {
         let nominal_friction =
             v.friction_values("controller.nominal.friction", &self.controller.nominal().friction, n)?;
         let controller = match &self.controller {
+            ControllerSpec::Pd(PdController { pd: p, .. }) if coupling.is_some() => {
+                let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
+                let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
+                HeapController::PdCoupled {
+                    pd: PdDyn::new(kp, kd, None).map_err(|e| v.param("controller.pd", e))?,
+                    gravity: p.gravity_compensation.then(|| Box::new((nominal, coupling.clone().expect("a coupling")))),
+                }
+            }
+            ControllerSpec::Smc(_) if coupling.is_some() => {
+                return Err(beyond("controller.kind", "\"smc\"".into(), "\"pd\""));
+            }
             ControllerSpec::Pd(PdController { pd: p, .. }) => {
                 let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
                 let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
@@ -269,7 +305,7 @@ impl Scenario {
             name: self.name.clone(),
             kind: self.controller.kind(),
             sim: self.sim_config(substeps, periods),
-            plant: HeapPlant { model, coulomb, viscous, disturbance, sign },
+            plant: HeapPlant { model, coupling, coulomb, viscous, disturbance, sign },
             actuators,
             sensors,
             controller,

@@ -114,3 +114,34 @@ fn loop_allocations<C: dzlab_core::control::Controller<6>>(
     assert!(x.q.iter().chain(x.dq.iter()).all(|v| v.is_finite()));
     n
 }
+
+/// The reduced dynamics of a chain with a mimic joint (example-robot-data's Panda: 9 joints, 8
+/// coordinates) allocate nothing once their workspace is built: CRBA, RNEA, bias, gravity and
+/// the forward dynamics of `dynamics::chain::coupled`.
+#[test]
+fn coupled_chain_dynamics_do_not_allocate() {
+    use dzlab_core::dynamics::chain::coupled;
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/urdf_corpus/panda.urdf");
+    let opts = dzlab_sim::urdf::UrdfOptions { tip: Some("panda_hand_tcp".into()), ..Default::default() };
+    let d = ChainDescription::from_urdf_file_with(&p, &opts).unwrap();
+    let (m, c) = (d.model_dyn().unwrap(), d.coupling());
+    assert_eq!((m.dof(), c.coordinates), (9, 8));
+    let mut w = coupled::CoupledData::new(&c);
+    let (mut q, mut v) = (vec![0.0; 8], vec![0.0; 8]);
+    let n = allocations_in(|| {
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            for i in 0..8 {
+                q[i] = (t + i as f64).sin() * 0.02;
+                v[i] = (2.0 * t - i as f64).cos();
+            }
+            black_box(coupled::crba(&m, &c, &mut w, &q));
+            black_box(coupled::rnea(&m, &c, &mut w, &q, &v, &v));
+            black_box(coupled::bias(&m, &c, &mut w, &q, &v));
+            black_box(coupled::gravity(&m, &c, &mut w, &q));
+            black_box(coupled::aba(&m, &c, &mut w, &q, &v, &v));
+        }
+    });
+    assert_eq!(n, 0, "the coupled chain's dynamics allocate");
+    assert!(w.out.iter().all(|x| x.is_finite()));
+}

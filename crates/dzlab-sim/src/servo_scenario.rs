@@ -201,43 +201,47 @@ const COMMON_PARAMETERS: [(&str, Domain); 13] = [
     ("motor.reference_temperature", Domain::Finite),
 ];
 
+/// The fittable parameters of an M1 friction table (`[friction]` or `[friction_off]`, the
+/// prefix), each with its domain.
+macro_rules! m1_parameters {
+    ($table:literal) => {
+        [
+            (concat!($table, ".friction_base"), Domain::NonNegative),
+            (concat!($table, ".friction_viscous"), Domain::NonNegative),
+        ]
+    };
+}
+
+/// The fittable parameters of an M6 friction table (`[friction]` or `[friction_off]`).
+macro_rules! m6_parameters {
+    ($table:literal) => {
+        [
+            (concat!($table, ".friction_base"), Domain::NonNegative),
+            (concat!($table, ".friction_stribeck"), Domain::NonNegative),
+            (concat!($table, ".load_friction_motor"), Domain::NonNegative),
+            (concat!($table, ".load_friction_external"), Domain::NonNegative),
+            (concat!($table, ".load_friction_motor_stribeck"), Domain::NonNegative),
+            (concat!($table, ".load_friction_external_stribeck"), Domain::NonNegative),
+            (concat!($table, ".load_friction_motor_quad"), Domain::NonNegative),
+            (concat!($table, ".load_friction_external_quad"), Domain::NonNegative),
+            (concat!($table, ".dtheta_stribeck"), Domain::Positive),
+            (concat!($table, ".alpha"), Domain::Positive),
+            (concat!($table, ".friction_viscous"), Domain::NonNegative),
+        ]
+    };
+}
+
 /// The fittable parameters of `[friction] kind = "m1"`.
-const M1_PARAMETERS: [(&str, Domain); 2] =
-    [("friction.friction_base", Domain::NonNegative), ("friction.friction_viscous", Domain::NonNegative)];
+const M1_PARAMETERS: [(&str, Domain); 2] = m1_parameters!("friction");
 
 /// The fittable parameters of `[friction] kind = "m6"`.
-const M6_PARAMETERS: [(&str, Domain); 11] = [
-    ("friction.friction_base", Domain::NonNegative),
-    ("friction.friction_stribeck", Domain::NonNegative),
-    ("friction.load_friction_motor", Domain::NonNegative),
-    ("friction.load_friction_external", Domain::NonNegative),
-    ("friction.load_friction_motor_stribeck", Domain::NonNegative),
-    ("friction.load_friction_external_stribeck", Domain::NonNegative),
-    ("friction.load_friction_motor_quad", Domain::NonNegative),
-    ("friction.load_friction_external_quad", Domain::NonNegative),
-    ("friction.dtheta_stribeck", Domain::Positive),
-    ("friction.alpha", Domain::Positive),
-    ("friction.friction_viscous", Domain::NonNegative),
-];
+const M6_PARAMETERS: [(&str, Domain); 11] = m6_parameters!("friction");
 
 /// The fittable parameters of `[friction_off] kind = "m1"`.
-const M1_OFF_PARAMETERS: [(&str, Domain); 2] =
-    [("friction_off.friction_base", Domain::NonNegative), ("friction_off.friction_viscous", Domain::NonNegative)];
+const M1_OFF_PARAMETERS: [(&str, Domain); 2] = m1_parameters!("friction_off");
 
 /// The fittable parameters of `[friction_off] kind = "m6"`.
-const M6_OFF_PARAMETERS: [(&str, Domain); 11] = [
-    ("friction_off.friction_base", Domain::NonNegative),
-    ("friction_off.friction_stribeck", Domain::NonNegative),
-    ("friction_off.load_friction_motor", Domain::NonNegative),
-    ("friction_off.load_friction_external", Domain::NonNegative),
-    ("friction_off.load_friction_motor_stribeck", Domain::NonNegative),
-    ("friction_off.load_friction_external_stribeck", Domain::NonNegative),
-    ("friction_off.load_friction_motor_quad", Domain::NonNegative),
-    ("friction_off.load_friction_external_quad", Domain::NonNegative),
-    ("friction_off.dtheta_stribeck", Domain::Positive),
-    ("friction_off.alpha", Domain::Positive),
-    ("friction_off.friction_viscous", Domain::NonNegative),
-];
+const M6_OFF_PARAMETERS: [(&str, Domain); 11] = m6_parameters!("friction_off");
 
 /// JSON Schema of `[fit.free]`: keys are the fittable parameters' names (of any friction kind;
 /// the loader checks the file's own kind), values `[lower, upper]`.

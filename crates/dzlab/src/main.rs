@@ -304,6 +304,11 @@ enum Command {
         /// is dzlab run's).
         #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), requires = "frame")]
         diag_every: u32,
+        /// With --port or --udp: the board runs on virtual time (an emulator, e.g. QEMU behind a
+        /// pseudo-terminal), so its watchdog trips while the host is slow are counted, not
+        /// applied, as under QEMU (a real board's deadlines are wall-clock: leave it off).
+        #[arg(long)]
+        virtual_time: bool,
     },
     /// Print the JSON Schema of the scenario format (every kind: one arm, the master-slave rig,
     /// a servo replay; with `[montecarlo]` and `[reproduce]`) on stdout. Editors (taplo, Even
@@ -429,6 +434,7 @@ fn main() -> ExitCode {
             poison,
             frame,
             diag_every,
+            virtual_time,
         } => {
             let target = match (port, udp) {
                 (Some(port), _) => dzlab::pil::Target::Serial { port, baud },
@@ -437,7 +443,15 @@ fn main() -> ExitCode {
             };
             let timeout = timeout_ms.map(Duration::from_millis);
             dzlab::pil::Faults::from_options(flip_every, gap_at, gap_ms, &poison).and_then(|faults| {
-                let opts = dzlab::pil::PilOptions { target, timeout, faults, plots: !no_plots, frame, diag_every };
+                let opts = dzlab::pil::PilOptions {
+                    target,
+                    timeout,
+                    faults,
+                    plots: !no_plots,
+                    frame,
+                    diag_every,
+                    virtual_time,
+                };
                 dzlab::pil::pil(&scenario, &out, &set, &opts)
             })
         }

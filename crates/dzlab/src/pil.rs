@@ -882,9 +882,19 @@ pub struct PilOptions {
     pub frame: FrameChoice,
     /// With compact frames: the diagnostics in every `diag_every`-th command only (≥ 1).
     pub diag_every: u32,
+    /// `--virtual-time`: the board behind `--port`/`--udp` runs on virtual time (an emulator, as
+    /// QEMU behind a pseudo-terminal): its watchdog trips while the host is slow are counted, not
+    /// applied, as under `dzlab pil`'s own QEMU.
+    pub virtual_time: bool,
 }
 
 impl PilOptions {
+    /// How a safe command is taken from a board on `--port`/`--udp`: applied (wall clock), or,
+    /// with `--virtual-time`, only as the answer to an injected fault.
+    fn hil_policy(&self) -> SafePolicy {
+        if self.virtual_time { SafePolicy::Virtual } else { SafePolicy::Apply }
+    }
+
     /// The frames to send.
     pub fn wire_format(&self) -> WireFormat {
         WireFormat { frame: self.frame, diag_every: self.diag_every.max(1) }
@@ -1187,7 +1197,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
                 sc,
                 &built,
                 Tty::open(port, *baud)?,
-                SafePolicy::Apply,
+                opts.hil_policy(),
                 timeout,
                 opts.faults.clone(),
                 opts.wire_format(),
@@ -1199,7 +1209,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
                 sc,
                 &built,
                 Udp::connect(*addr)?,
-                SafePolicy::Apply,
+                opts.hil_policy(),
                 timeout,
                 opts.faults.clone(),
                 opts.wire_format(),
@@ -1220,7 +1230,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         anyhow::anyhow!("{}: {e}{}", path.display(), named.unwrap_or_default())
     })?;
     write_run(out, &run.finished)?;
-    let pil_json = write_cost(out, &run, &opts.target)?;
+    let pil_json = write_cost(out, &run, &opts.target, opts.virtual_time)?;
     if opts.plots {
         crate::plots::run_plots(out, &run.finished.output.trace, run.finished.metrics.joints.len())?;
     }
@@ -1257,7 +1267,7 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
 }
 
 /// `board_cost.csv` and `pil.json` (returned).
-fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::Value> {
+fn write_cost(out: &Path, run: &PilRun, target: &Target, virtual_time: bool) -> Result<serde_json::Value> {
     let mut csv = String::from("k,outcome,command_ticks,step_ticks\n");
     for r in &run.records {
         let o = match r.outcome {
@@ -1275,6 +1285,9 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target) -> Result<serde_json::V
     let clock = match target {
         Target::Qemu { .. } => {
             "virtual (instruction-counted): the board's watchdog trips while the host was slow are counted, not applied; only injected faults are answered by the safe command"
+        }
+        Target::Serial { .. } | Target::Udp(_) if virtual_time => {
+            "virtual (--virtual-time, an emulated board behind the port): the board's watchdog trips while the host was slow are counted, not applied; only injected faults are answered by the safe command"
         }
         Target::Serial { .. } | Target::Udp(_) => {
             "wall clock: a missed deadline is a fault, its safe command applied and counted"

@@ -7,6 +7,12 @@
 //! go through its monitor): the host repeats its hello until the board answers, and the board
 //! joins the session.
 //!
+//! QEMU's board runs on virtual time (`-icount shift=0`: its watchdog deadline is 5 ms of
+//! instructions, which a slow host on a loaded machine exceeds now and then), so the runs pass
+//! `--virtual-time`: a watchdog trip of a slow host is counted, not applied, as `dzlab pil`'s own
+//! QEMU runs do. Without it a trip's safe command was applied in one of two CI runs and the
+//! trace differed.
+//!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (CI's PIL section has both and
 //! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
 
@@ -112,12 +118,12 @@ fn two_runs_on_one_unreset_board_and_a_late_board_join_the_session() {
     // Run 1: the board starts 0.5 s after the host has opened the port and sent its first hello.
     let opened = Instant::now();
     let late = start_later(monitor, Duration::from_millis(500));
-    let one = dzlab(&["pil", SCENARIO, "--port", &pts], &dir.join("one"));
+    let one = dzlab(&["pil", SCENARIO, "--port", &pts, "--virtual-time"], &dir.join("one"));
     late.join().unwrap();
     assert!(one.status.success(), "late board: {}", String::from_utf8_lossy(&one.stderr));
     assert!(opened.elapsed() >= Duration::from_millis(500));
     // Run 2 against the same board, never reset: a new session.
-    let two = dzlab(&["pil", SCENARIO, "--port", &pts], &dir.join("two"));
+    let two = dzlab(&["pil", SCENARIO, "--port", &pts, "--virtual-time"], &dir.join("two"));
     assert!(two.status.success(), "second run: {}", String::from_utf8_lossy(&two.stderr));
     for run in ["one", "two"] {
         let out = dir.join(run);

@@ -918,6 +918,14 @@ impl Default for WireFormat {
 }
 
 impl WireFormat {
+    /// Why `built`'s controller cannot use these frames, if it cannot: compact frames carry f32
+    /// values, so they need an f32 controller.
+    fn refusal(&self, built: &dzlab_sim::scenario::Built) -> Option<String> {
+        (self.frame == FrameChoice::Compact && !matches!(built.controller, AnyController::Single(_))).then(|| {
+            "--frame compact carries f32 values: it needs an f32 controller (controller.precision = \"f32\"); this one is f64".into()
+        })
+    }
+
     /// The format of sample `k`.
     fn of_sample(&self, k: u32) -> Format {
         match self.frame {
@@ -1084,11 +1092,8 @@ pub fn run_over<T: Transport>(
     faults: Faults,
     format: WireFormat,
 ) -> Result<PilRun, String> {
-    if format.frame == FrameChoice::Compact && !matches!(built.controller, AnyController::Single(_)) {
-        return Err(
-            "--frame compact carries f32 values: it needs an f32 controller (controller.precision = \"f32\"); this one is f64"
-                .into(),
-        );
+    if let Some(why) = format.refusal(built) {
+        return Err(why);
     }
     let (names, preview) = names_and_preview(&built.controller);
     let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
@@ -1165,6 +1170,10 @@ fn wire_json(run: &PilRun) -> serde_json::Value {
 /// `dzlab pil`.
 pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result<ExitCode> {
     let (sc, built) = load(path, set)?;
+    // Refused before the output folder is touched (run_over checks it again for its other callers).
+    if let Some(why) = opts.wire_format().refusal(&built) {
+        bail!("{}: {why}", path.display());
+    }
     // The PIL trace is held in memory (a run is paced by the link): refuse one too long to hold.
     crate::stream::check_size(
         &path.display().to_string(),

@@ -79,6 +79,12 @@ CHILD = textwrap.dedent(
     out = []
     for c in calls:
         r = interrupted(work[c])
+        # A joined thread can stay listed in /proc/self/task for a moment after join() returned
+        # (the kernel reaps it after it wakes the joiner; seen once in CI after `reproduce`: one
+        # task more than Rayon's pool): a thread left behind is one still listed 2 s later.
+        end = time.perf_counter() + 2.0
+        while tasks() - before > (os.cpu_count() or 1) and time.perf_counter() < end:
+            time.sleep(0.005)
         r["threads_left"] = tasks() - before
         # The next call works and gives what a clean process gives.
         r["after"] = short.run().metrics

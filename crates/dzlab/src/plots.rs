@@ -37,13 +37,43 @@ const TITLE_FONT: u32 = 18;
 const X_LABEL_AREA: u32 = 48;
 const Y_LABEL_AREA: u32 = 72;
 
-/// Keeps at most `max` points by taking every k-th (plots stay small and fast).
+/// Keeps at most `max` points by taking every k-th (plots stay small and fast). For markers;
+/// a line keeps its extremes with [`envelope`].
 fn decimate(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
     if points.len() <= max {
         return points;
     }
     let k = points.len().div_ceil(max);
     points.into_iter().step_by(k).collect()
+}
+
+/// At most about `max` points of a line: the points in buckets of k consecutive samples, each
+/// bucket kept as its least and its greatest y, in time order (a min–max envelope, as
+/// oscilloscopes and MATLAB's large-data plots decimate). Taking every k-th sample instead
+/// aliases a chattering command (a sign flip each sample) into a false slow wave; the envelope
+/// draws it as the band it is. Non-finite points are kept (they break the line).
+fn envelope(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max {
+        return points.to_vec();
+    }
+    let k = points.len().div_ceil(max / 2).max(2);
+    let mut out = Vec::with_capacity(2 * points.len().div_ceil(k));
+    for b in points.chunks(k) {
+        let finite = || b.iter().enumerate().filter(|(_, p)| p.1.is_finite());
+        let lo = finite().min_by(|a, c| a.1.1.total_cmp(&c.1.1));
+        let hi = finite().max_by(|a, c| a.1.1.total_cmp(&c.1.1));
+        match (lo, hi) {
+            (Some((i, &a)), Some((j, &c))) => {
+                if i <= j {
+                    out.extend([a, c]);
+                } else {
+                    out.extend([c, a]);
+                }
+            }
+            _ => out.push(b[0]),
+        }
+    }
+    out
 }
 
 /// A chart of [`frame`]: f64 on both axes, into an SVG string.
@@ -121,7 +151,7 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
         let mut c = frame(&root, path, title, (x_label, y_label), x0..x1, y0..y1)?;
         for (i, (label, p)) in series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
-            let p = decimate(p.clone(), 3000);
+            let p = if scatter { decimate(p.clone(), 3000) } else { envelope(p, 3000) };
             if scatter {
                 c.draw_series(p.iter().map(|&xy| Circle::new(xy, 1, color.filled())))
                     .map_err(|e| err(&e))?
@@ -135,6 +165,56 @@ pub fn chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[S
             }
         }
         legend(&mut c, path)?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    crate::stream::write_atomic(path, svg)
+}
+
+/// Height of one panel of [`panels`], in SVG pixels.
+pub const PANEL_HEIGHT: u32 = 200;
+
+/// Draws each of `series` in a panel of its own, stacked top to bottom in the series' order (small
+/// multiples, as MATLAB's `stackedplot`): one x range for all, each panel its own y range and
+/// the series' label as its title, in the series' colour of the overlays. Where one run's command
+/// chatters over the whole range an overlay hides every other run under it; here each stays
+/// visible, and the y ticks give each its scale. Nothing finite in a series: its panel says so.
+pub fn panels(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<()> {
+    let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, _) in series.iter().flat_map(|(_, p)| p.iter()).filter(finite) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+    }
+    if !x0.is_finite() || series.is_empty() {
+        return Ok(());
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    let head = 34;
+    let n = series.len() as u32;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (CHART_SIZE.0, head + n * PANEL_HEIGHT)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("plot {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let body = root.titled(title, ("sans-serif", TITLE_FONT)).map_err(|e| err(&e))?;
+        for (i, ((label, p), area)) in series.iter().zip(body.split_evenly((series.len(), 1))).enumerate() {
+            let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &(_, y) in p.iter().filter(finite) {
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+            let none = !y0.is_finite();
+            if none {
+                (y0, y1) = (-1.0, 1.0);
+            }
+            let pad = ((y1 - y0) * 0.05).max(1e-9);
+            let name = if none { format!("{label} (no finite value)") } else { label.clone() };
+            let mut c = frame(&area, path, &name, (x_label, y_label), x0..x1, (y0 - pad)..(y1 + pad))?;
+            let color = COLORS[i % COLORS.len()];
+            c.draw_series(LineSeries::new(envelope(p, 3000), color.stroke_width(1))).map_err(|e| err(&e))?;
+        }
         root.present().map_err(|e| err(&e))?;
     }
     crate::stream::write_atomic(path, svg)
@@ -201,7 +281,8 @@ pub fn run_plots(dir: &Path, trace: &Trace, joints: usize) -> Result<()> {
     Ok(())
 }
 
-/// Overlay plots of several runs: tracking, error and command per joint.
+/// Plots of several runs: per joint the tracking and the error overlaid, and the commands in
+/// small multiples ([`panels`]).
 pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Result<()> {
     for j in 1..=joints {
         let mut track: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), xy(t, "t", &format!("q_{j}")))).collect();
@@ -218,14 +299,15 @@ pub fn overlay_plots(dir: &Path, runs: &[(&str, &Trace)], joints: usize) -> Resu
             &err,
             false,
         )?;
+        // The commands in small multiples: one run's chattering command covers the others in
+        // an overlay (study C's robust law, at its ±50 N m bounds every sample).
         let cmd: Vec<Series> = runs.iter().map(|(n, t)| (n.to_string(), xy(t, "t", &format!("u_{j}")))).collect();
-        chart(
+        panels(
             &dir.join(format!("command_{j}.svg")),
-            &format!("Joint {j}: command u"),
+            &format!("Joint {j}: command u, one panel per run"),
             "t [s]",
             "u [N m]",
             &cmd,
-            false,
         )?;
     }
     Ok(())
@@ -603,5 +685,50 @@ mod tests {
         // Equal values: one bin of width 1 around them; nothing finite: no bin.
         assert_eq!(histogram_bins(&[2.0, 2.0], 40), vec![(1.5, 2.5, 2)]);
         assert!(histogram_bins(&[f64::NAN], 40).is_empty());
+    }
+
+    #[test]
+    fn envelope_keeps_a_chattering_line_as_its_band() {
+        // A command flipping sign every sample, 10 000 samples: every k-th sample (k even) is +1
+        // only, a flat line that hides the chattering; the envelope keeps ±1 in every bucket.
+        let p: Vec<(f64, f64)> = (0..10_000).map(|i| (f64::from(i), if i % 2 == 0 { 1.0 } else { -1.0 })).collect();
+        assert!(decimate(p.clone(), 3000).iter().all(|&(_, y)| y == 1.0));
+        let e = envelope(&p, 3000);
+        assert!(e.len() <= 3000, "{}", e.len());
+        for pair in e.chunks(2) {
+            let mut ys = [pair[0].1, pair[1].1];
+            ys.sort_by(f64::total_cmp);
+            assert_eq!(ys, [-1.0, 1.0]);
+        }
+        // In time order, the first and last samples' buckets covered, a peak kept exactly.
+        assert!(e.windows(2).all(|w| w[0].0 < w[1].0));
+        let mut spike = p.clone();
+        spike[4321].1 = 7.5;
+        assert!(envelope(&spike, 3000).contains(&(4321.0, 7.5)));
+        // Short lines are as they are.
+        assert_eq!(envelope(&p[..100], 3000), p[..100].to_vec());
+    }
+
+    #[test]
+    fn panels_draw_one_titled_panel_per_run() {
+        let dir = std::env::temp_dir().join(format!("dzlab-panels-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.svg");
+        let runs: Vec<Series> = vec![
+            ("run_a".into(), (0..50).map(|i| (f64::from(i), f64::from(i).sin())).collect()),
+            ("run_b".into(), (0..50).map(|i| (f64::from(i), 50.0 * f64::from(i % 2))).collect()),
+            ("run_c".into(), vec![(0.0, f64::NAN)]),
+        ];
+        panels(&path, "Joint 1: command u", "t [s]", "u [N m]", &runs).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(svg.starts_with(&format!("<svg width=\"{}\" height=\"{}\"", CHART_SIZE.0, 34 + 3 * PANEL_HEIGHT)));
+        for t in ["run_a", "run_b", "run_c (no finite value)", "Joint 1: command u"] {
+            assert!(svg.contains(&format!("\n{t}\n")), "{t}");
+        }
+        // Each panel its own y scale: run_b's panel is labelled up to 50, run_a's in halves (on
+        // one shared scale of [-1, 50] a tick at 0.5 would not exist).
+        assert!(svg.contains("\n50.0\n"));
+        assert!(svg.contains("\n0.5\n"));
     }
 }

@@ -7,7 +7,7 @@
 //! diagnostics are `f32` values, exact in `f32`.
 
 use crate::{
-    CommandMsg, Format, MAX_DIAG, MAX_JOINTS, MAX_RAW, Message, SampleMsg, Status, VERSION, WireError, Writer,
+    CommandMsg, Format, MAX_DIAG, MAX_JOINTS, MAX_RAW, Message, Reader, SampleMsg, Status, VERSION, WireError, Writer,
     finish_with,
 };
 use crc::{CRC_16_IBM_3740, Crc};
@@ -61,27 +61,6 @@ pub const fn round_trip_bytes(format: Format, n: usize, d: usize) -> (usize, usi
     }
 }
 
-fn f32s(w: &mut Writer<'_>, v: &[f64]) {
-    for &x in v {
-        w.bytes(&(x as f32).to_bits().to_le_bytes());
-    }
-}
-
-fn read_f32s(buf: &[u8], at: &mut usize, out: &mut [f64]) {
-    for x in out {
-        let mut b = [0; 4];
-        b.copy_from_slice(&buf[*at..*at + 4]);
-        *at += 4;
-        *x = f64::from(f32::from_bits(u32::from_le_bytes(b)));
-    }
-}
-
-fn u32_at(buf: &[u8], at: usize) -> u32 {
-    let mut b = [0; 4];
-    b.copy_from_slice(&buf[at..at + 4]);
-    u32::from_le_bytes(b)
-}
-
 impl<const N: usize> SampleMsg<N> {
     /// The compact frame of this sample (values rounded to `f32`); `diagnostics`: whether its
     /// command is to carry the controller's diagnostics.
@@ -90,12 +69,12 @@ impl<const N: usize> SampleMsg<N> {
         let mut w = Writer { buf: &mut raw, at: 0 };
         w.bytes(&[VERSION, KIND_SAMPLE_COMPACT, N as u8, self.q_ref_ahead.is_some() as u8 | (diagnostics as u8) << 1]);
         w.u32(self.k);
-        f32s(&mut w, &[self.t]);
+        w.f32s(&[self.t]);
         for v in [&self.q, &self.dq, &self.q_ref, &self.dq_ref, &self.ddq_ref] {
-            f32s(&mut w, v);
+            w.f32s(v);
         }
         if let Some(p) = &self.q_ref_ahead {
-            f32s(&mut w, p);
+            w.f32s(p);
         }
         let len = w.at;
         finish_with(&mut raw, len, true)
@@ -117,8 +96,8 @@ impl<const N: usize> CommandMsg<N> {
         w.bytes(&(self.cost_command.min(u16::MAX as u32) as u16).to_le_bytes());
         w.bytes(&(self.cost_step.min(u16::MAX as u32) as u16).to_le_bytes());
         w.u32(self.counters()[slot as usize]);
-        f32s(&mut w, &self.u);
-        f32s(&mut w, &self.diag[..N * d]);
+        w.f32s(&self.u);
+        w.f32s(&self.diag[..N * d]);
         let len = w.at;
         finish_with(&mut raw, len, true)
     }
@@ -144,7 +123,7 @@ impl<const N: usize> CommandMsg<N> {
 /// `x` the flags or `d` byte, `k` read).
 pub(crate) fn decode<const N: usize>(payload: &[u8], kind: u8, x: u8, k: u32) -> Result<Message<N>, WireError> {
     debug_assert!(N <= MAX_JOINTS);
-    let mut at = COMPACT_HEADER;
+    let mut r = Reader { buf: payload, at: COMPACT_HEADER };
     if kind == KIND_SAMPLE_COMPACT {
         if x > 3 {
             return Err(WireError::Reserved);
@@ -154,7 +133,7 @@ pub(crate) fn decode<const N: usize>(payload: &[u8], kind: u8, x: u8, k: u32) ->
             return Err(WireError::Length(payload.len()));
         }
         let mut t = [0.0];
-        read_f32s(payload, &mut at, &mut t);
+        r.f32s(&mut t);
         let mut m = SampleMsg {
             seq: k,
             k,
@@ -168,11 +147,11 @@ pub(crate) fn decode<const N: usize>(payload: &[u8], kind: u8, x: u8, k: u32) ->
             format: Format::Compact { diagnostics: x & 2 == 2 },
         };
         for v in [&mut m.q, &mut m.dq, &mut m.q_ref, &mut m.dq_ref, &mut m.ddq_ref] {
-            read_f32s(payload, &mut at, v);
+            r.f32s(v);
         }
         if preview {
             let mut p = [0.0; N];
-            read_f32s(payload, &mut at, &mut p);
+            r.f32s(&mut p);
             m.q_ref_ahead = Some(p);
         }
         return Ok(Message::Sample(m));
@@ -193,11 +172,12 @@ pub(crate) fn decode<const N: usize>(payload: &[u8], kind: u8, x: u8, k: u32) ->
     m.status = Status(status);
     m.cost_command = u32::from(u16::from_le_bytes([payload[10], payload[11]]));
     m.cost_step = u32::from(u16::from_le_bytes([payload[12], payload[13]]));
-    m.set_counter(slot as usize, u32_at(payload, 14));
-    at = COMPACT_COMMAND_FIXED;
-    read_f32s(payload, &mut at, &mut m.u);
+    r.at = 14;
+    m.set_counter(slot as usize, r.u32());
+    debug_assert_eq!(r.at, COMPACT_COMMAND_FIXED);
+    r.f32s(&mut m.u);
     m.n_diag = x;
-    read_f32s(payload, &mut at, &mut m.diag[..N * x as usize]);
+    r.f32s(&mut m.diag[..N * x as usize]);
     m.format = Format::Compact { diagnostics: x > 0 };
     Ok(Message::Command(m))
 }

@@ -559,6 +559,12 @@ impl Writer<'_> {
             self.bytes(&x.to_bits().to_le_bytes());
         }
     }
+    /// `v` rounded to `f32`, 4 bytes each (the compact frames' values).
+    fn f32s(&mut self, v: &[f64]) {
+        for &x in v {
+            self.bytes(&(x as f32).to_bits().to_le_bytes());
+        }
+    }
 }
 
 struct Reader<'a> {
@@ -572,17 +578,24 @@ impl Reader<'_> {
         self.buf[self.at - 1]
     }
     fn u32(&mut self) -> u32 {
-        let mut b = [0; 4];
-        b.copy_from_slice(&self.buf[self.at..self.at + 4]);
-        self.at += 4;
-        u32::from_le_bytes(b)
+        u32::from_le_bytes(self.array())
+    }
+    /// The next `B` bytes.
+    fn array<const B: usize>(&mut self) -> [u8; B] {
+        let mut b = [0; B];
+        b.copy_from_slice(&self.buf[self.at..self.at + B]);
+        self.at += B;
+        b
     }
     fn f64s(&mut self, out: &mut [f64]) {
         for x in out {
-            let mut b = [0; 8];
-            b.copy_from_slice(&self.buf[self.at..self.at + 8]);
-            self.at += 8;
-            *x = f64::from_bits(u64::from_le_bytes(b));
+            *x = f64::from_bits(u64::from_le_bytes(self.array()));
+        }
+    }
+    /// `f32` values (the compact frames'), widened to `f64` exactly.
+    fn f32s(&mut self, out: &mut [f64]) {
+        for x in out {
+            *x = f64::from(f32::from_bits(u32::from_le_bytes(self.array())));
         }
     }
 }

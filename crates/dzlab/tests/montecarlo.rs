@@ -370,7 +370,10 @@ fn bad_distributions_are_one_line_errors() {
     one_line_error(&args, &format!("{f}: `montecarlo.samples`: unknown key; allowed draws"));
     std::fs::write(&file, text + "\n[montecarlo.draws]\n\"plant.m2\" = { dist = \"normal\", mu = 2, sd = 1 }\n")
         .unwrap();
-    one_line_error(&args, "sd: unknown field of a normal distribution; allowed dist, mu, sigma, truncate");
+    one_line_error(
+        &args,
+        &format!("{f}: `montecarlo.draws.\"plant.m2\"`: unknown field `sd`, expected one of `mu`, `sigma`, `truncate`"),
+    );
     // A syntax error keeps its position, [montecarlo] table or not.
     std::fs::write(&file, "name = \"x\"\n[montecarlo.draws]\n\"plant.m2\" = \"uniform(1, 2)\"\nduration = \n").unwrap();
     one_line_error(&args, &format!("{f}:4:"));

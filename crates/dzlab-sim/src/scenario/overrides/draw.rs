@@ -4,6 +4,7 @@
 //! other overrides of a scenario, before anything runs; a bad distribution is one line naming the
 //! file (or `--draw`), the key and the allowed range.
 
+use crate::json_schema::DistTable;
 use rand::SeedableRng;
 use rand::rngs::ChaCha12Rng;
 use rand_distr::{Distribution, LogNormal, Normal, Uniform};
@@ -164,49 +165,29 @@ impl Dist {
         }
     }
 
-    /// Parses a TOML value: the string form, or `{ dist = "…", a, b | mu, sigma[, truncate] }`.
+    /// Parses a TOML value: the string form, or `{ dist = "…", a, b | mu, sigma[, truncate] }`
+    /// (the inline table read through the schema's own type, [`DistTable`]: one definition of
+    /// its fields for the JSON Schema and the parser).
     pub fn from_toml(v: &toml::Value) -> Result<Self, String> {
-        let t = match v {
-            toml::Value::String(s) => return Self::parse(s),
-            toml::Value::Table(t) => t,
-            other => return Err(format!("{other}: expected a string such as \"normal(1.0, 0.1)\" or an inline table")),
-        };
-        let num = |k: &str| -> Result<f64, String> {
-            match t.get(k) {
-                Some(toml::Value::Float(x)) => Ok(*x),
-                Some(toml::Value::Integer(i)) => Ok(*i as f64),
-                Some(other) => Err(format!("{k} = {other}: allowed a number")),
-                None => Err(format!("{k}: missing")),
+        match v {
+            toml::Value::String(s) => Self::parse(s),
+            toml::Value::Table(t) if !t.contains_key("dist") => Err(format!("dist: missing; allowed {ALLOWED}")),
+            toml::Value::Table(_) => {
+                // serde's message names the field and the allowed ones ("unknown field `sd`,
+                // expected one of `mu`, `sigma`, `truncate`").
+                let t: DistTable =
+                    v.clone().try_into().map_err(|e: toml::de::Error| e.message().trim_end().to_string())?;
+                let pair = |t: Option<[f64; 2]>| t.map(|[lo, hi]| (lo, hi));
+                Ok(match t {
+                    DistTable::Uniform { a, b } => Self::Uniform { a, b },
+                    DistTable::Normal { mu, sigma, truncate } => Self::Normal { mu, sigma, truncate: pair(truncate) },
+                    DistTable::Lognormal { mu, sigma, truncate } => {
+                        Self::LogNormal { mu, sigma, truncate: pair(truncate) }
+                    }
+                })
             }
-        };
-        let name = match t.get("dist") {
-            Some(toml::Value::String(s)) => s.as_str(),
-            _ => return Err(format!("dist: missing or not a string; allowed {ALLOWED}")),
-        };
-        let allowed: &[&str] = match name {
-            "uniform" => &["dist", "a", "b"],
-            "normal" | "lognormal" => &["dist", "mu", "sigma", "truncate"],
-            _ => return Err(format!("dist = \"{name}\": unknown distribution; allowed {ALLOWED}")),
-        };
-        if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
-            return Err(format!("{k}: unknown field of a {name} distribution; allowed {}", allowed.join(", ")));
+            other => Err(format!("{other}: expected a string such as \"normal(1.0, 0.1)\" or an inline table")),
         }
-        let truncate = match t.get("truncate") {
-            None => None,
-            Some(toml::Value::Array(a)) if a.len() == 2 => {
-                let x = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
-                match (x(&a[0]), x(&a[1])) {
-                    (Some(lo), Some(hi)) => Some((lo, hi)),
-                    _ => return Err("truncate: allowed [lo, hi], two numbers".into()),
-                }
-            }
-            Some(_) => return Err("truncate: allowed [lo, hi], two numbers".into()),
-        };
-        Ok(match name {
-            "uniform" => Self::Uniform { a: num("a")?, b: num("b")? },
-            "normal" => Self::Normal { mu: num("mu")?, sigma: num("sigma")?, truncate },
-            _ => Self::LogNormal { mu: num("mu")?, sigma: num("sigma")?, truncate },
-        })
     }
 }
 
@@ -317,7 +298,11 @@ mod tests {
             Dist::LogNormal { mu: 0.0, sigma: 0.05, truncate: Some((0.9, 1.1)) }
         );
         let t: toml::Table = toml::from_str("d = { dist = \"uniform\", a = 0, b = 1, mu = 2 }").unwrap();
-        assert!(Dist::from_toml(&t["d"]).unwrap_err().contains("mu: unknown field"));
+        assert_eq!(Dist::from_toml(&t["d"]).unwrap_err(), "unknown field `mu`, expected `a` or `b`");
+        let t: toml::Table = toml::from_str("d = { dist = \"gauss\", mu = 0 }").unwrap();
+        assert!(Dist::from_toml(&t["d"]).unwrap_err().contains("expected one of `uniform`, `normal`, `lognormal`"));
+        let t: toml::Table = toml::from_str("d = { dist = \"normal\", mu = 0 }").unwrap();
+        assert_eq!(Dist::from_toml(&t["d"]).unwrap_err(), "missing field `sigma`");
     }
 
     #[test]

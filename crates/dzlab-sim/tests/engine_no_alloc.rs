@@ -4,7 +4,7 @@
 //! actuator chain, plant sub-steps, termination checks, observers — allocates zero times per
 //! sample. Covered: study A's PD, SMC and RASMC (RASMC also behind an encoder, a differentiated
 //! velocity and a delay); RASMC on the 6-joint URDF arm and PD on the 7-joint one (behind
-//! sensors), PD and SMC on the 50-joint DH snake (the heap-sized path); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
+//! sensors), PD, SMC and RASMC on the 50-joint DH snake (the heap-sized path); study C's actor–critic (factorised and direct evaluation), discrete PD and saturated
 //! robust controller on both plant integrations; study B's identification rig and teleoperation
 //! rig. (Counting global allocator, per thread.)
 
@@ -79,6 +79,20 @@ fn the_loop_allocates_nothing_per_sample_for_every_kind() {
         // 50 joints: the heap-sized path (its buffers sized once, at setup), also behind sensors.
         ("snake50_pd.toml", vec![]),
         ("snake50_smc.toml", vec![]),
+        // RASMC on the heap path: the sliding-mode law of snake50_smc.toml and a pair of RBF
+        // networks per joint, its weights and workspace allocated with the controller's state.
+        (
+            "snake50_smc.toml",
+            vec![
+                "controller.kind=\"rasmc\"".to_string(),
+                format!(
+                    "controller.estimator={{ centres = [-2.0, -1.0, 0.0, 1.0, 2.0], width = 1.0, \
+                     width_convention = \"two_b_squared\", s_gain = [{0}], t_gain = [{0}], k1 = 0.001, k2 = 0.001, \
+                     w_d0 = 0.1, w_c0 = 0.1, s_norm = \"vector\", wc_norm = \"matrix\" }}",
+                    vec!["10.0"; 50].join(", ")
+                ),
+            ],
+        ),
         // (Encoder and differentiated velocity, no delay: with the 3-sample delay as well the
         // snake's light tip links under this PD diverge within 0.1 s, a fact of the loop.)
         (

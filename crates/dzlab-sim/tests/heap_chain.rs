@@ -203,6 +203,12 @@ fn snake(dir: &Path, n: usize, controller: &str) -> PathBuf {
                 list("1.0")
             ));
         }
+    } else if controller == "discrete_pd" {
+        s.push_str(&format!(
+            "[controller.discrete_pd]\nkp = {}\nkd = {}\npadding = \"hold\"\n",
+            list("1.0"),
+            list("0.05")
+        ));
     } else {
         s.push_str(&format!(
             "[controller.pd]\nkp = {}\nkd = {}\ngravity_compensation = true\n",
@@ -294,24 +300,26 @@ fn fifty_and_a_thousand_joint_chains_run() {
 #[test]
 fn the_heap_path_refuses_what_it_does_not_run() {
     let dir = temp("refusals");
-    let path = snake(&dir, 12, "rasmc");
+    let path = snake(&dir, 12, "discrete_pd");
     let name = path.display().to_string();
     let e = Scenario::load(&path, &[]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
     assert!(
         e.starts_with(&format!(
-            "{name}: `controller.kind` = \"rasmc\": allowed \"pd\" or \"smc\" for a chain of 12 joints"
+            "{name}: `controller.kind` = \"discrete_pd\": allowed \"pd\", \"smc\" or \"rasmc\" for a chain of 12 joints"
         )),
         "{e}"
     );
     assert!(!e.contains('\n'));
-    let path = snake(&dir, 12, "pd");
-    for (set, field) in [
-        ("controller.precision=\"f32\"", "controller.precision"),
-        ("timing.integration=\"discrete_eq10\"", "timing.integration"),
-    ] {
-        let e = Scenario::load(&path, &[set.into()]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
-        assert!(e.starts_with(&format!("{name}: `{field}`")), "{set}: {e}");
-        assert!(e.contains("for a chain of 12 joints"), "{set}: {e}");
+    for kind in ["pd", "rasmc"] {
+        let path = snake(&dir, 12, kind);
+        for (set, field) in [
+            ("controller.precision=\"f32\"", "controller.precision"),
+            ("timing.integration=\"discrete_eq10\"", "timing.integration"),
+        ] {
+            let e = Scenario::load(&path, &[set.into()]).and_then(|s| s.build_arm(&name)).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{name}: `{field}`")), "{kind} {set}: {e}");
+            assert!(e.contains("for a chain of 12 joints"), "{kind} {set}: {e}");
+        }
     }
     // Beyond the limit, and far beyond it: refused by the count alone, before the mass-matrix
     // validation (O(n³) time, O(n²) memory: 20 000 joints would take minutes and gigabytes).

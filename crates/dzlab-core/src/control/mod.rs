@@ -7,7 +7,8 @@
 //!
 //! - [`pd::Pd`]: PD, optionally with nominal gravity compensation (baseline of seed 000);
 //! - [`sliding_mode::Smc`]: sliding-mode control, seed 000 eq. (31) without the networks;
-//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator;
+//! - [`rasmc::Rasmc`]: robust adaptive SMC = eq. (31) + the RBF dead-zone estimator/compensator
+//!   (and `alloc`'s [`rasmc::RasmcDyn`], the same for a heap-sized chain);
 //!   [`rasmc_batch::RasmcBatch`] advances 4 of them (Monte Carlo draws of the 2-link arm) together;
 //! - [`teleop`]: seed 001's PD excitation (16), passivity-based SMC in locked/shape coordinates
 //!   (17–46), the drive with its inverse dead zone (47–49) and the interaction torques (50–51).
@@ -36,6 +37,8 @@ pub use discrete_pd::{DiscretePd, Padding};
 pub use pd::PdDyn;
 pub use pd::{Pd, pd_joint};
 pub use rasmc::{Rasmc, RasmcState};
+#[cfg(feature = "alloc")]
+pub use rasmc::{RasmcDyn, RasmcDynState};
 pub use rasmc_batch::{BATCH, RasmcBatch, RasmcBatchState, SampleBatch};
 pub use robust_sat::{RobustSat, RobustSatState};
 pub use servo_drive::{FirmwareLoop, VoltageDrive, motor_inverse};

@@ -4,13 +4,26 @@
 //! the RBF compensator `û_NN = Ŵ_Cᵀ ζ_C(u)` and the command `u_C = u + û_NN` (eqs. 9, 26), while the
 //! estimator `D̂(u_C) = Ŵ_Dᵀ ζ_D(u_C)` and both weight vectors adapt by eq. (25)
 //! ([`DeadZoneNn`]). The command returned to the actuator is `u_C`.
+//!
+//! [`Rasmc`] runs on the core's fixed-size types (`N` joints on the stack); [`RasmcDyn`] (`alloc`)
+//! is the same controller for a heap-sized chain of any joint count: the ideal law of
+//! [`super::SmcDyn`] and the same joint loops ([`compensate_joints`], [`adapt_joints`]), so for a
+//! chain of up to 7 joints it gives [`Rasmc`]'s command, weights and diagnostics bit for bit.
 use crate::Real;
 
 use super::{Controller, Sample, SlidingModeLaw};
+#[cfg(feature = "alloc")]
+use super::{SmcDyn, SmcDynWork};
 use crate::dynamics::Manipulator;
 use crate::estimator::{DeadZoneNn, DeadZoneNnState, SNorm, WcNorm};
 use crate::math::exp_low_latency_in_range;
 use crate::{ParamError, Vector};
+#[cfg(feature = "alloc")]
+use alloc::{vec, vec::Vec};
+
+/// The trace's diagnostic channels of RASMC, per joint: the ideal command `u` (eq. 31), the
+/// compensation `û_NN`, the dead-zone estimate `D̂(u_C)` and the sliding variable `s`.
+pub const DIAGNOSTICS: &[&str] = &["u_ideal", "u_nn", "dz_hat", "s"];
 
 /// RASMC configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,21 +99,15 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
         let (u, s) = self.law.ideal(y);
         let factors = lattice_factors::<N>(core::array::from_fn(|j| self.nn[j].compensator.lattice_exponents(u[j])));
         let mut u_c = Vector::<N>::zeros();
-        for j in 0..N {
-            u_c[j] = self.nn[j].compensate(&mut st.nn[j], u[j], factors[j]);
-            st.u_nn[j] = st.nn[j].u_nn;
-        }
-        // Eq. (25) as printed: the cubic leakage of every joint reads ‖Ŵ_C‖_F of the whole matrix.
-        if self.wc_norm == WcNorm::Matrix {
-            let mut sq = 0.0;
-            for j in 0..N {
-                sq += st.nn[j].wc_norm * st.nn[j].wc_norm;
-            }
-            let f = crate::math::sqrt(sq);
-            for j in 0..N {
-                st.nn[j].wc_norm = f;
-            }
-        }
+        compensate_joints(
+            &self.nn,
+            &mut st.nn,
+            self.wc_norm,
+            u.as_slice(),
+            |j, _| factors[j],
+            u_c.as_mut_slice(),
+            st.u_nn.as_mut_slice(),
+        );
         st.u_ideal = u;
         st.s = s;
         u_c
@@ -109,29 +116,200 @@ impl<const N: usize, M: Manipulator<N>> Controller<N> for Rasmc<N, M> {
     /// The estimators (9) and the adaptive law (25) for the sample of the last `command`.
     #[inline]
     fn adapt(&self, st: &mut RasmcState<N>, _: &Sample<N>) {
-        let s_vec_norm = st.s.norm();
         let factors =
             lattice_factors::<N>(core::array::from_fn(|j| self.nn[j].estimator.lattice_exponents(st.nn[j].u_c)));
-        for j in 0..N {
-            let sn = match self.s_norm {
-                SNorm::Joint => st.s[j].abs(),
-                SNorm::Vector => s_vec_norm,
-            };
-            st.d_hat[j] = self.nn[j].adapt(&mut st.nn[j], st.s[j], sn, self.dt, factors[j]);
-        }
+        adapt_joints(
+            &self.nn,
+            &mut st.nn,
+            (self.s_norm, self.dt),
+            st.s.as_slice(),
+            |j, _| factors[j],
+            st.d_hat.as_mut_slice(),
+        );
     }
 
     fn diagnostic_names(&self) -> &'static [&'static str] {
-        &["u_ideal", "u_nn", "dz_hat", "s"]
+        DIAGNOSTICS
     }
 
     fn diagnostics(&self, st: &RasmcState<N>, out: &mut [Real]) {
-        for j in 0..N {
-            out[4 * j] = st.u_ideal[j];
-            out[4 * j + 1] = st.u_nn[j];
-            out[4 * j + 2] = st.d_hat[j];
-            out[4 * j + 3] = st.s[j];
+        write_diagnostics([&st.u_ideal, &st.u_nn, &st.d_hat, &st.s].map(|v| v.as_slice()), out);
+    }
+}
+
+/// The command side of one sample on every joint: `û_NN = Ŵ_Cᵀ ζ_C(u)` (eq. 9) and `u_C = u + û_NN`
+/// (eq. 26) into `u_c` and `u_nn`, each joint's pair by [`DeadZoneNn::compensate`]; then, for
+/// [`WcNorm::Matrix`], eq. (25) as printed: every joint's cubic leakage reads `‖Ŵ_C‖_F` of the whole
+/// weight matrix (the joints' own norms summed in joint order). `factors(j, u_j)`: the exponentials
+/// of joint `j`'s compensator lattice exponents of `u_j` (one vector pass for all joints, or joint
+/// by joint: the same bits).
+#[inline(always)]
+pub fn compensate_joints(
+    nn: &[DeadZoneNn],
+    st: &mut [DeadZoneNnState],
+    wc_norm: WcNorm,
+    u: &[Real],
+    factors: impl Fn(usize, Real) -> Option<[Real; 2]>,
+    u_c: &mut [Real],
+    u_nn: &mut [Real],
+) {
+    for j in 0..nn.len() {
+        u_c[j] = nn[j].compensate(&mut st[j], u[j], factors(j, u[j]));
+        u_nn[j] = st[j].u_nn;
+    }
+    if wc_norm == WcNorm::Matrix {
+        let mut sq = 0.0;
+        for n in st.iter() {
+            sq += n.wc_norm * n.wc_norm;
         }
+        let f = crate::math::sqrt(sq);
+        for n in st.iter_mut() {
+            n.wc_norm = f;
+        }
+    }
+}
+
+/// The learning side of the sample begun by [`compensate_joints`] on every joint: `D̂(u_C)` (eq. 9)
+/// into `d_hat` and eq. (25) over `dt` seconds, each joint's pair by [`DeadZoneNn::adapt`] with its
+/// sliding variable `s_j` and `‖s‖` as [`SNorm`] says (`|s_j|`, or [`s_vector_norm`] of the whole
+/// `s`). `factors(j, u_C,j)`: the exponentials of joint `j`'s estimator lattice exponents of `u_C,j`.
+#[inline(always)]
+pub fn adapt_joints(
+    nn: &[DeadZoneNn],
+    st: &mut [DeadZoneNnState],
+    (s_norm, dt): (SNorm, Real),
+    s: &[Real],
+    factors: impl Fn(usize, Real) -> Option<[Real; 2]>,
+    d_hat: &mut [Real],
+) {
+    let s_vec_norm = s_vector_norm(s);
+    for j in 0..nn.len() {
+        let sn = match s_norm {
+            SNorm::Joint => s[j].abs(),
+            SNorm::Vector => s_vec_norm,
+        };
+        let f = factors(j, st[j].u_c);
+        d_hat[j] = nn[j].adapt(&mut st[j], s[j], sn, dt, f);
+    }
+}
+
+/// `‖s‖₂` of eq. (25) as printed ([`SNorm::Vector`]): `√(s₁² + s₂² + …)`, summed in joint order
+/// from the first square, for [`Rasmc`] and [`RasmcDyn`] alike (the bits of nalgebra's `norm` of a
+/// vector of 1 to 7 entries but 4, which nalgebra sums as `(s₁² + s₃²) + (s₂² + s₄²)`).
+#[inline(always)]
+pub fn s_vector_norm(s: &[Real]) -> Real {
+    let Some((first, rest)) = s.split_first() else { return 0.0 };
+    let mut sq = first * first;
+    for x in rest {
+        sq += x * x;
+    }
+    crate::math::sqrt(sq)
+}
+
+/// The diagnostics of [`DIAGNOSTICS`] into `out`, four per joint: `[u_ideal, u_nn, d_hat, s]`.
+#[inline(always)]
+fn write_diagnostics([u_ideal, u_nn, d_hat, s]: [&[Real]; 4], out: &mut [Real]) {
+    for (j, o) in out[..4 * s.len()].chunks_exact_mut(4).enumerate() {
+        o.copy_from_slice(&[u_ideal[j], u_nn[j], d_hat[j], s[j]]);
+    }
+}
+
+/// [`Rasmc`] for a heap-sized chain (any joint count): the sliding-mode law of [`SmcDyn`] (eqs.
+/// 27–31 on the heap chain's `M₀`, `C₀`, `G₀`) followed by the same joint loops as [`Rasmc`]
+/// ([`compensate_joints`], [`adapt_joints`]: eqs. 9, 25, 26), each joint's exponentials taken on
+/// its own (the bits of [`Rasmc`]'s shared vector pass). Everything it needs per sample is
+/// allocated by [`Self::initial_state`]; a sample allocates nothing.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct RasmcDyn {
+    /// Ideal law (31).
+    pub law: SmcDyn,
+    /// Estimator/compensator pair per joint.
+    pub nn: Vec<DeadZoneNn>,
+    /// Meaning of `‖s‖` in eq. (25).
+    pub s_norm: SNorm,
+    /// Meaning of `‖Ŵ_C‖` in eq. (25).
+    pub wc_norm: WcNorm,
+    /// Control sample period \[s\] over which eq. (25) is integrated, > 0.
+    pub dt: Real,
+}
+
+/// State of a [`RasmcDyn`] ([`RasmcState`] on the heap) and the ideal law's workspace.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct RasmcDynState {
+    /// Weights per joint.
+    pub nn: Vec<DeadZoneNnState>,
+    /// Last ideal command `u`.
+    pub u_ideal: Vec<Real>,
+    /// Last compensation `û_NN`.
+    pub u_nn: Vec<Real>,
+    /// Last dead-zone estimate `D̂(u_C)`.
+    pub d_hat: Vec<Real>,
+    /// Last sliding variable `s`.
+    pub s: Vec<Real>,
+    /// The nominal model's workspace.
+    pub work: SmcDynWork,
+}
+
+#[cfg(feature = "alloc")]
+impl RasmcDyn {
+    /// Validated constructor: one pair of networks per joint of the law, each validated, `dt > 0`.
+    pub fn new(law: SmcDyn, nn: Vec<DeadZoneNn>, s_norm: SNorm, wc_norm: WcNorm, dt: Real) -> Result<Self, ParamError> {
+        if nn.len() != law.joints() {
+            return Err(ParamError::new("nn", nn.len() as Real, "one estimator/compensator pair per joint"));
+        }
+        for n in &nn {
+            n.validate()?;
+        }
+        crate::error::positive("control_period", dt, "> 0 (s)")?;
+        Ok(Self { law, nn, s_norm, wc_norm, dt })
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.nn.len()
+    }
+
+    /// Weights at t = 0 and the workspace (the one allocation of a run).
+    pub fn initial_state(&self) -> RasmcDynState {
+        let n = self.joints();
+        RasmcDynState {
+            nn: self.nn.iter().map(DeadZoneNn::initial_state).collect(),
+            u_ideal: vec![0.0; n],
+            u_nn: vec![0.0; n],
+            d_hat: vec![0.0; n],
+            s: vec![0.0; n],
+            work: SmcDynWork::new(n),
+        }
+    }
+
+    /// The law (31) and the compensators (9, 26) for the measured `(q, q̇)` and the reference
+    /// `(q_d, q̇_d, q̈_d)`: `u_C` into `u_c`, the weights untouched (as [`Controller::command`]).
+    pub fn command_into(
+        &self,
+        st: &mut RasmcDynState,
+        measured: (&[Real], &[Real]),
+        reference: (&[Real], &[Real], &[Real]),
+        u_c: &mut [Real],
+    ) {
+        self.law.update_into(&mut st.work, measured, reference, &mut st.u_ideal, &mut st.s);
+        let nn = &self.nn;
+        let factors = |j: usize, u: Real| nn[j].compensator.lattice_exponents(u).map(exp_low_latency_in_range);
+        compensate_joints(nn, &mut st.nn, self.wc_norm, &st.u_ideal, factors, u_c, &mut st.u_nn);
+    }
+
+    /// The estimators (9) and the adaptive law (25) for the sample of the last
+    /// [`Self::command_into`] (as [`Controller::adapt`]).
+    pub fn adapt(&self, st: &mut RasmcDynState) {
+        let nn = &self.nn;
+        let factors = |j: usize, u_c: Real| nn[j].estimator.lattice_exponents(u_c).map(exp_low_latency_in_range);
+        adapt_joints(nn, &mut st.nn, (self.s_norm, self.dt), &st.s, factors, &mut st.d_hat);
+    }
+
+    /// The diagnostics of [`DIAGNOSTICS`], four per joint, into `out` (as [`Controller::diagnostics`]).
+    pub fn diagnostics_into(&self, st: &RasmcDynState, out: &mut [Real]) {
+        write_diagnostics([&st.u_ideal[..], &st.u_nn, &st.d_hat, &st.s], out);
     }
 }
 

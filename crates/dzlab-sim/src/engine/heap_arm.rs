@@ -5,8 +5,9 @@
 //! sub-step sequence on `Vec`s sized once from the file (a 50-joint humanoid, a 1000-joint chain):
 //! the core's heap chain ([`ChainModelDyn`]: the same rigid-body code as the fixed-size chains),
 //! the one RK4 ([`rk4_in`]), the PD law ([`PdDyn`]: the same joint law as [`dzlab_core::control::Pd`])
-//! or the sliding-mode law ([`SmcDyn`]: [`dzlab_core::control::Smc`]'s operations on the heap
-//! chain's `M₀`, `C₀`, `G₀`),
+//! the sliding-mode law ([`SmcDyn`]: [`dzlab_core::control::Smc`]'s operations on the heap
+//! chain's `M₀`, `C₀`, `G₀`) or RASMC ([`RasmcDyn`]: that law and
+//! [`dzlab_core::control::Rasmc`]'s joint loops of the RBF networks),
 //! each joint's actuator chain, and the sum-of-sines reference and disturbance on the same
 //! oscillator banks ([`OscillatorBank`]). For a chain of up to 7 joints it therefore gives the
 //! fixed-size loop's trace bit for bit (tested); the context is allocated once before the first
@@ -17,7 +18,7 @@
 //! [`dzlab_core::dynamics::chain::coupled`] (the full chain reduced by the constant coupling),
 //! with its workspace allocated with the context.
 //!
-//! What runs here: `[controller] kind = "pd"` or `"smc"` (`"pd"` only with mimic joints), the `[sensor]` stage (encoder, exact or
+//! What runs here: `[controller] kind = "pd"`, `"smc"` or `"rasmc"` (`"pd"` only with mimic joints), the `[sensor]` stage (encoder, exact or
 //! differentiated velocity, delay), `rk4` integration, sum-of-sines
 //! (`recurrence` or `direct`) and `table` references, sum-of-sines disturbances; the scenario layer refuses the rest for
 //! such a chain, naming the field.
@@ -29,7 +30,7 @@ use crate::plant::DisturbanceSign;
 use crate::reference::ReferenceTableDyn;
 use crate::signal::{OscillatorBank, SumOfSines};
 use dzlab_core::actuator::{Actuator, joint_friction};
-use dzlab_core::control::{PdDyn, SmcDyn, SmcDynWork};
+use dzlab_core::control::{PdDyn, RasmcDyn, RasmcDynState, SmcDyn, SmcDynWork};
 use dzlab_core::dynamics::chain::coupled::{self, CoupledData, Coupling};
 use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
 use dzlab_core::dynamics::rk4::{Rk4Work, StagesIn, rk4_in};
@@ -61,6 +62,9 @@ pub enum HeapController {
     Pd(PdDyn),
     /// `kind = "smc"` (its trace adds the surface `s_j`, as the fixed-size SMC's).
     Smc(SmcDyn),
+    /// `kind = "rasmc"` (its trace adds `u_ideal_j`, `u_nn_j`, `dz_hat_j`, `s_j`, as the
+    /// fixed-size RASMC's).
+    Rasmc(Box<RasmcDyn>),
     /// `kind = "pd"` on a chain with mimic joints: the PD law (`pd`, without a gravity model of
     /// its own) plus, with gravity compensation, the nominal model's `G_r(q)` in reduced
     /// coordinates.
@@ -78,6 +82,7 @@ impl HeapController {
         match self {
             Self::Pd(_) | Self::PdCoupled { .. } => &[],
             Self::Smc(_) => &["s"],
+            Self::Rasmc(_) => dzlab_core::control::rasmc::DIAGNOSTICS,
         }
     }
 }
@@ -158,6 +163,8 @@ enum ControllerWork {
     Smc(SmcDynWork, Vec<f64>),
     /// The reduced gravity's workspace (gravity compensation on a chain with mimic joints).
     PdCoupled(Option<CoupledData>),
+    /// The weights, the last sample's signals (recorded) and the nominal model's workspace.
+    Rasmc(Box<RasmcDynState>),
 }
 
 /// The RK4 stages of one plant sub-step: `q̈ = ABA(q, q̇, net_S − F(q̇))`.
@@ -231,6 +238,7 @@ impl System for HeapArmSystem<'_> {
                     ControllerWork::PdCoupled(gravity.as_ref().map(|g| CoupledData::new(&g.1)))
                 }
                 HeapController::Smc(_) => ControllerWork::Smc(SmcDynWork::new(n), z()),
+                HeapController::Rasmc(r) => ControllerWork::Rasmc(Box::new(r.initial_state())),
             },
         }
     }
@@ -279,17 +287,26 @@ impl System for HeapArmSystem<'_> {
             (HeapController::Smc(smc), ControllerWork::Smc(w, s)) => {
                 smc.update_into(w, measured, reference, &mut ctx.u, s);
             }
+            (HeapController::Rasmc(r), ControllerWork::Rasmc(st)) => {
+                r.command_into(st, measured, reference, &mut ctx.u);
+            }
             _ => unreachable!("the context is made for its system's controller"),
         }
         for j in 0..n {
             ctx.tau[j] = self.actuators[j].output(ctx.u[j]);
         }
+        // RASMC learns after the command has gone out (the fixed-size loop's order).
+        if let (HeapController::Rasmc(r), ControllerWork::Rasmc(st)) = (self.controller, &mut ctx.controller) {
+            r.adapt(st);
+        }
         row[0] = t;
         for (j, r) in row[1..1 + 5 * n].chunks_exact_mut(5).enumerate() {
             r.copy_from_slice(&[ctx.q[j], ctx.dq[j], ctx.q_ref[j], ctx.u[j], ctx.tau[j]]);
         }
-        if let ControllerWork::Smc(_, s) = &ctx.controller {
-            row[1 + 5 * n..1 + 6 * n].copy_from_slice(s);
+        match (self.controller, &ctx.controller) {
+            (_, ControllerWork::Smc(_, s)) => row[1 + 5 * n..1 + 6 * n].copy_from_slice(s),
+            (HeapController::Rasmc(r), ControllerWork::Rasmc(st)) => r.diagnostics_into(st, &mut row[1 + 5 * n..]),
+            _ => {}
         }
     }
 

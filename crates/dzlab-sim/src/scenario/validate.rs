@@ -158,7 +158,12 @@ impl Validator<'_> {
     }
 
     pub(super) fn positive_vec<const N: usize>(&self, field: &str, xs: &[f64]) -> Result<Vector<N>, ScenarioError> {
-        let v = self.joint_vec::<N>(field, xs, 0.0, "> 0 (finite)")?;
+        Ok(Vector::<N>::from_column_slice(&self.positive_values(field, xs, N)?))
+    }
+
+    /// [`Self::positive_vec`] for `n` joints known at run time.
+    pub(super) fn positive_values(&self, field: &str, xs: &[f64], n: usize) -> Result<Vec<f64>, ScenarioError> {
+        let v = self.joint_values(field, xs, 0.0, "> 0 (finite)", n)?;
         match v.iter().position(|&x| x <= 0.0) {
             Some(j) => Err(self.invalid(&format!("{field}[{j}]"), v[j], "> 0 (finite)")),
             None => Ok(v),

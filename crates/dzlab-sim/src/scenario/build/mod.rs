@@ -10,7 +10,7 @@ use crate::reference::{CartesianLine, Reference, ReferenceTable, ReferenceTableD
 use crate::simulator::SimConfig;
 use crate::urdf::ChainDescription;
 use dzlab_core::actuator::{Actuator, DeadZone, NegativeBranch, Saturation};
-use dzlab_core::control::{PdDyn, SmcDyn};
+use dzlab_core::control::{PdDyn, RasmcDyn, SmcDyn};
 use dzlab_core::dynamics::Manipulator;
 use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::estimator::WidthConvention;
@@ -173,9 +173,10 @@ impl Scenario {
         }
     }
 
-    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, on the heap ([`HeapBuilt`]): PD on the
-    /// rigid-body chain, everything else of the scenario validated as for the fixed sizes; what
-    /// the heap path does not run is refused naming the field.
+    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, on the heap ([`HeapBuilt`]): PD, SMC or
+    /// RASMC (PD only with mimic joints) on the rigid-body chain, everything else of the scenario
+    /// validated as for the fixed sizes; what the heap path does not run is refused naming the
+    /// field.
     fn build_heap(
         &self,
         v: &Validator,
@@ -270,9 +271,6 @@ impl Scenario {
                     gravity: p.gravity_compensation.then(|| Box::new((nominal, coupling.clone().expect("a coupling")))),
                 }
             }
-            ControllerSpec::Smc(_) if coupling.is_some() => {
-                return Err(beyond("controller.kind", "\"smc\"".into(), "\"pd\""));
-            }
             ControllerSpec::Pd(PdController { pd: p, .. }) => {
                 let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
                 let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
@@ -281,24 +279,27 @@ impl Scenario {
                         .map_err(|e| v.param("controller.pd", e))?,
                 )
             }
-            ControllerSpec::Smc(SmcController { sliding: sl, .. }) => {
-                let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
-                let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
-                let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
-                let boundary_layer = match (sl.switching, &sl.boundary_layer) {
-                    (SwitchingKind::Sign, _) => None,
-                    (SwitchingKind::BoundaryLayer, Some(phi)) => {
-                        Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
-                    }
-                    (SwitchingKind::BoundaryLayer, None) => return Err(v.missing_boundary_layer()),
-                };
-                HeapController::Smc(
-                    SmcDyn::new((c, kg, ks), boundary_layer, sl.switching_sign.into(), nominal, nominal_friction)
-                        .map_err(|e| v.param("controller.sliding", e))?,
-                )
+            ControllerSpec::Smc(_) | ControllerSpec::Rasmc(_) if coupling.is_some() => {
+                let kind = format!("\"{}\"", self.controller.kind().as_str());
+                return Err(beyond("controller.kind", kind, "\"pd\""));
+            }
+            ControllerSpec::Smc(SmcController { sliding, .. }) => {
+                HeapController::Smc(heap_sliding(v, sliding, n, nominal, nominal_friction)?)
+            }
+            ControllerSpec::Rasmc(r @ RasmcController { sliding, .. }) => {
+                let law = heap_sliding(v, sliding, n, nominal, nominal_friction)?;
+                let (nn, s_norm, wc_norm) = r.networks(v, n)?;
+                HeapController::Rasmc(Box::new(
+                    RasmcDyn::new(law, nn, s_norm, wc_norm, self.timing.control_period)
+                        .map_err(|e| v.param("controller.estimator", e))?,
+                ))
             }
             other => {
-                return Err(beyond("controller.kind", format!("\"{}\"", other.kind().as_str()), "\"pd\" or \"smc\""));
+                return Err(beyond(
+                    "controller.kind",
+                    format!("\"{}\"", other.kind().as_str()),
+                    "\"pd\", \"smc\" or \"rasmc\"",
+                ));
             }
         };
         Ok(HeapBuilt {
@@ -757,6 +758,29 @@ fn read_csv_columns(
         }
     }
     Ok((t, cols, f))
+}
+
+/// The sliding-mode law (eqs. 27–31) of a heap-sized chain of `n` coordinates from
+/// `[controller.sliding]`, on the nominal model and friction (SMC's, and RASMC's ideal law).
+fn heap_sliding(
+    v: &Validator,
+    sl: &SlidingSpec,
+    n: usize,
+    nominal: dzlab_core::dynamics::chain::ChainModelDyn,
+    nominal_friction: (Vec<f64>, Vec<f64>),
+) -> Result<SmcDyn, ScenarioError> {
+    let c = v.joint_values("controller.sliding.c", &sl.c, 0.0, "> 0 (1/s)", n)?;
+    let kg = v.joint_values("controller.sliding.kg", &sl.kg, 0.0, ">= 0", n)?;
+    let ks = v.joint_values("controller.sliding.ks", &sl.ks, 0.0, ">= 0", n)?;
+    let boundary_layer = match (sl.switching, &sl.boundary_layer) {
+        (SwitchingKind::Sign, _) => None,
+        (SwitchingKind::BoundaryLayer, Some(phi)) => {
+            Some(v.joint_values("controller.sliding.boundary_layer", phi, 0.0, "> 0 (rad/s)", n)?)
+        }
+        (SwitchingKind::BoundaryLayer, None) => return Err(v.missing_boundary_layer()),
+    };
+    SmcDyn::new((c, kg, ks), boundary_layer, sl.switching_sign.into(), nominal, nominal_friction)
+        .map_err(|e| v.param("controller.sliding", e))
 }
 
 /// The arguments of RASMC's `2 n` RBF layers (every layer is built from the one

@@ -92,7 +92,7 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
 pub struct HeapBuilt {
     /// Scenario name.
     pub name: String,
-    /// Controller kind (`pd` or `smc`).
+    /// Controller kind (`pd`, `smc` or `rasmc`).
     pub kind: ControllerKind,
     /// Timing.
     pub sim: SimConfig,
@@ -147,7 +147,7 @@ impl HeapBuilt {
 
     /// The trace's column names.
     pub fn columns(&self) -> Vec<String> {
-        crate::engine::arm::column_names_n(self.q0.len(), &[])
+        crate::engine::arm::column_names_n(self.q0.len(), self.controller.diagnostic_names())
     }
 }
 
@@ -175,7 +175,8 @@ pub enum AnyBuilt {
     Chain6(Box<ArmBuilt<6, ChainModel<6>>>),
     /// A 7-joint chain.
     Chain7(Box<ArmBuilt<7, ChainModel<7>>>),
-    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints (heap-sized, PD).
+    /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, or one with mimic joints (heap-sized:
+    /// PD, SMC or RASMC).
     Heap(Box<HeapBuilt>),
 }
 

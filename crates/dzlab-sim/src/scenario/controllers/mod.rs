@@ -12,7 +12,7 @@
 //! `CONTRIBUTING.md`).
 //!
 //! Paths that take only some kinds match on the variants they take and refuse the others by name
-//! (the f32 lowering: `pd`, `smc`, `rasmc`; the heap-sized chains: `pd`, `smc`; the firmware:
+//! (the f32 lowering: `pd`, `smc`, `rasmc`; the heap-sized chains: `pd`, `smc`, `rasmc`; the firmware:
 //! `pd`, `rasmc`).
 
 mod actor_critic;

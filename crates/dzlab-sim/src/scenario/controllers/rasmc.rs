@@ -37,27 +37,40 @@ impl ControllerKindSpec for RasmcController {
         dt: f64,
         nominal: NominalModel<N, M>,
     ) -> Result<Rasmc<N, M>, ScenarioError> {
-        let e = &self.estimator;
         let law = v.sliding::<N, M>(&self.sliding, nominal)?;
+        let (nn, s_norm, wc_norm) = self.networks(v, N)?;
+        let nn: [DeadZoneNn; N] = core::array::from_fn(|j| nn[j]);
+        Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| v.param("controller.estimator", e))
+    }
+}
+
+impl RasmcController {
+    /// `[controller.estimator]` validated for `n` joints: one estimator/compensator pair per
+    /// joint (every layer built from the one table), and the meanings of `‖s‖` and `‖Ŵ_C‖`. The
+    /// fixed-size [`Rasmc`] and the heap-sized [`dzlab_core::control::RasmcDyn`] both take these.
+    pub(crate) fn networks(&self, v: &Validator, n: usize) -> Result<(Vec<DeadZoneNn>, SNorm, WcNorm), ScenarioError> {
+        let e = &self.estimator;
         let conv = match e.width_convention {
             WidthConventionSpec::TwoBSquared => WidthConvention::TwoBSquared,
             WidthConventionSpec::BSquared => WidthConvention::BSquared,
         };
         let layer = RbfLayer::new(&e.centres, &[e.width], conv).map_err(|e| v.param("controller.estimator", e))?;
-        let sg = v.positive_vec::<N>("controller.estimator.s_gain", &e.s_gain)?;
-        let tg = v.positive_vec::<N>("controller.estimator.t_gain", &e.t_gain)?;
-        let wd = v.per_joint("controller.estimator.w_d0", &e.w_d0, N)?;
-        let wc = v.per_joint("controller.estimator.w_c0", &e.w_c0, N)?;
-        let nn: [DeadZoneNn; N] = core::array::from_fn(|j| DeadZoneNn {
-            estimator: layer,
-            compensator: layer,
-            s_gain: sg[j],
-            t_gain: tg[j],
-            k1: e.k1,
-            k2: e.k2,
-            w_d0: wd[j],
-            w_c0: wc[j],
-        });
+        let sg = v.positive_values("controller.estimator.s_gain", &e.s_gain, n)?;
+        let tg = v.positive_values("controller.estimator.t_gain", &e.t_gain, n)?;
+        let wd = v.per_joint("controller.estimator.w_d0", &e.w_d0, n)?;
+        let wc = v.per_joint("controller.estimator.w_c0", &e.w_c0, n)?;
+        let nn = (0..n)
+            .map(|j| DeadZoneNn {
+                estimator: layer,
+                compensator: layer,
+                s_gain: sg[j],
+                t_gain: tg[j],
+                k1: e.k1,
+                k2: e.k2,
+                w_d0: wd[j],
+                w_c0: wc[j],
+            })
+            .collect();
         let s_norm = match e.s_norm {
             SNormSpec::Joint => SNorm::Joint,
             SNormSpec::Vector => SNorm::Vector,
@@ -66,6 +79,6 @@ impl ControllerKindSpec for RasmcController {
             WcNormSpec::Matrix => WcNorm::Matrix,
             WcNormSpec::Joint => WcNorm::Joint,
         };
-        Rasmc::new(law, nn, s_norm, wc_norm, dt).map_err(|e| v.param("controller.estimator", e))
+        Ok((nn, s_norm, wc_norm))
     }
 }

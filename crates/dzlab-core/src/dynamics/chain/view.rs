@@ -287,6 +287,8 @@ macro_rules! chain_ref {
         }
     };
 }
+// Used by heap.rs too (the `alloc` feature); without it only here.
+#[cfg(feature = "alloc")]
 pub(crate) use chain_ref;
 
 impl<const N: usize> ChainModel<N> {
@@ -344,6 +346,7 @@ macro_rules! kinematics_ref {
         }
     };
 }
+#[cfg(feature = "alloc")]
 pub(crate) use kinematics_ref;
 
 impl<const N: usize> ChainData<N> {

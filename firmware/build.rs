@@ -42,26 +42,35 @@ use std::{env, fs, path::Path, path::PathBuf, process};
 mod double {
     use super::{BuildError, Loaded};
     use dzlab_core as dz;
-    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec, RasmcController};
+    use dzlab_sim::scenario::{AnyBuilt, AnyController, ArmBuilt, ControllerSpec, RasmcController};
 
     include!("build/emit.rs");
 
-    /// The controller of a scenario built in `f64` (`spec`: its `[controller]`, whose RASMC
-    /// variant carries the `[controller.estimator]` the layer arguments are read from).
-    pub fn loaded(
-        path: &str,
-        built: Built,
-        spec: &ControllerSpec,
-    ) -> Result<Loaded<Ctrl, PdCtrl, SmcCtrl, LayerArgs, Real>, BuildError> {
-        let period = built.sim.control_period;
-        match (built.controller, spec) {
-            (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
-                let layers = rasmc_layers(&ctrl, estimator);
-                Ok(Loaded::Rasmc(Box::new(ctrl), layers))
-            }
-            (AnyController::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
-            (AnyController::Smc(smc), _) => Ok(Loaded::Smc(smc, period)),
-            _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+    /// The controller of an arm scenario built in `f64`, written out (`spec`: its `[controller]`,
+    /// whose RASMC variant carries the `[controller.estimator]` the layer arguments are read from):
+    /// the 2-link arm or a 1-joint chain.
+    pub fn code(path: &str, built: AnyBuilt, spec: &ControllerSpec) -> Result<String, BuildError> {
+        fn of<const N: usize, M: ModelText<N>>(
+            path: &str,
+            built: ArmBuilt<N, M>,
+            spec: &ControllerSpec,
+        ) -> Result<String, BuildError> {
+            let period = built.sim.control_period;
+            let loaded = match (built.controller, spec) {
+                (AnyController::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
+                    let layers = rasmc_layers(&ctrl, estimator);
+                    Loaded::Rasmc(Box::new(ctrl), layers)
+                }
+                (AnyController::Pd(pd), _) => Loaded::Pd(pd, period),
+                (AnyController::Smc(smc), _) => Loaded::Smc(smc, period),
+                _ => return Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+            };
+            emit(path, loaded)
+        }
+        match built {
+            AnyBuilt::TwoLink(b) => of(path, b, spec),
+            AnyBuilt::Chain1(b) => of(path, *b, spec),
+            other => Err(BuildError::Arm { file: path.into(), joints: other.joints() }),
         }
     }
 }
@@ -71,37 +80,54 @@ mod single {
     use super::{BuildError, Loaded};
     use dzlab_core_f32 as dz;
     use dzlab_sim::precision::{Precision, Single};
-    use dzlab_sim::scenario::{AnyController, Built, ControllerSpec, RasmcController};
+    use dzlab_sim::scenario::{AnyBuilt, AnyController, ControllerKind, ControllerSpec, RasmcController};
 
     include!("build/emit.rs");
 
-    /// The controller of a scenario built in `f32` (the simulator's lowering of the file).
-    pub fn loaded(
-        path: &str,
-        built: Built,
-        spec: &ControllerSpec,
-    ) -> Result<Loaded<Ctrl, PdCtrl, SmcCtrl, LayerArgs, Real>, BuildError> {
-        let period = built.sim.control_period as Real;
-        let AnyController::Single(single) = built.controller else {
-            return Err(BuildError::Precision { file: path.into(), scenario: spec.precision(), build: Precision::F32 });
-        };
-        match (single.inner, spec) {
-            (Single::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
-                let layers = rasmc_layers(&ctrl, estimator);
-                Ok(Loaded::Rasmc(ctrl, layers))
+    /// The controller of an arm scenario built in `f32` (the simulator's lowering of the file),
+    /// written out: the 2-link arm or a 1-joint chain.
+    pub fn code(path: &str, built: AnyBuilt, spec: &ControllerSpec) -> Result<String, BuildError> {
+        let not_f32 = || BuildError::Precision { file: path.into(), scenario: spec.precision(), build: Precision::F32 };
+        let not_rasmc = |kind: ControllerKind| BuildError::NotRasmc { file: path.into(), kind: kind.as_str() };
+        match built {
+            AnyBuilt::TwoLink(b) => {
+                let period = b.sim.control_period as Real;
+                let AnyController::Single(single) = b.controller else { return Err(not_f32()) };
+                let loaded = match (single.inner, spec) {
+                    (Single::Rasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
+                        let layers = rasmc_layers(&ctrl, estimator);
+                        Loaded::Rasmc(ctrl, layers)
+                    }
+                    (Single::Pd(pd), _) => Loaded::Pd(pd, period),
+                    (Single::Smc(smc), _) => Loaded::Smc(smc, period),
+                    _ => return Err(not_rasmc(b.kind)),
+                };
+                emit::<2, TwoLinkArm>(path, loaded)
             }
-            (Single::Pd(pd), _) => Ok(Loaded::Pd(pd, period)),
-            (Single::Smc(smc), _) => Ok(Loaded::Smc(smc, period)),
-            _ => Err(BuildError::NotRasmc { file: path.into(), kind: built.kind.as_str() }),
+            AnyBuilt::Chain1(b) => {
+                let period = b.sim.control_period as Real;
+                let AnyController::Single(single) = b.controller else { return Err(not_f32()) };
+                let loaded = match (single.inner, spec) {
+                    (Single::ChainRasmc(ctrl), ControllerSpec::Rasmc(RasmcController { estimator, .. })) => {
+                        let layers = rasmc_layers(&ctrl, estimator);
+                        Loaded::Rasmc(ctrl, layers)
+                    }
+                    (Single::ChainPd(pd), _) => Loaded::Pd(*pd, period),
+                    (Single::ChainSmc(smc), _) => Loaded::Smc(*smc, period),
+                    _ => return Err(not_rasmc(b.kind)),
+                };
+                emit::<1, ChainModel<1>>(path, loaded)
+            }
+            other => Err(BuildError::Arm { file: path.into(), joints: other.joints() }),
         }
     }
 }
 
 /// A scenario's controller, as loaded (`C`: the RASMC type, `P`: the PD type, `S`: the SMC
-/// type, `L`: layer arguments, `R`: the float of one precision, in which the PD's and the SMC's
-/// control period is written).
+/// type, `L`: layer arguments (two a joint), `R`: the float of one precision, in which the PD's
+/// and the SMC's control period is written).
 enum Loaded<C, P, S, L, R> {
-    Rasmc(Box<C>, [L; 4]),
+    Rasmc(Box<C>, Vec<L>),
     Pd(P, R),
     Smc(S, R),
 }
@@ -147,7 +173,7 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
             build: precision,
         });
     }
-    let built = scenario.build(path)?;
+    let built = scenario.build_arm(path)?;
     // The resolved scenario, kept in flash between markers: `dzlab pil --firmware ELF` reads it
     // back from the ELF to name the parameter that differs when the identities do.
     let mut text = b"DZLAB-SCENARIO-TOML<<".to_vec();
@@ -161,40 +187,27 @@ fn generate(path: &str, precision: Precision) -> Result<String, BuildError> {
     );
     let identity = format!(
         "\n/// `dzlab_wire::identity_of(&(&controller, control_period))` of the resolved controller.\npub const IDENTITY: u64 = {:#x};\n/// The scenario's control period [s].\npub const PERIOD_S: f64 = {:?};\n/// The controller kind.\npub const KIND: &str = {:?};\n",
-        dzlab_wire::identity_of(&(&built.controller, built.sim.control_period)),
-        built.sim.control_period,
-        built.kind.as_str()
+        identity_of(&built),
+        built.sim().control_period,
+        built.kind().as_str()
     );
-    let unrebuildable = || BuildError::Rebuild { file: path.into() };
-    macro_rules! emit {
-        ($m:ident) => {
-            match $m::loaded(path, built, &scenario.controller)? {
-                Loaded::Rasmc(ctrl, layers) => {
-                    if $m::rebuild(&ctrl, &layers).as_ref() != Ok(&*ctrl) {
-                        return Err(unrebuildable());
-                    }
-                    $m::source(path, &ctrl, &layers)
-                }
-                Loaded::Pd(pd, period) => {
-                    if $m::rebuild_pd(&pd).as_ref() != Ok(&pd) {
-                        return Err(unrebuildable());
-                    }
-                    $m::source_pd(path, &pd, period)
-                }
-                Loaded::Smc(smc, period) => {
-                    if $m::rebuild_smc(&smc).as_ref() != Ok(&smc) {
-                        return Err(unrebuildable());
-                    }
-                    $m::source_smc(path, &smc, period)
-                }
-            }
-        };
-    }
     let code = match precision {
-        Precision::F64 => emit!(double),
-        Precision::F32 => emit!(single),
+        Precision::F64 => double::code(path, built, &scenario.controller)?,
+        Precision::F32 => single::code(path, built, &scenario.controller)?,
     };
     Ok(code + &identity + &embedded)
+}
+
+/// `dzlab_wire::identity_of(&(&controller, control_period))` of a built arm scenario's controller
+/// (what `dzlab pil` computes from the scenario it runs).
+fn identity_of(built: &dzlab_sim::scenario::AnyBuilt) -> u64 {
+    use dzlab_sim::scenario::AnyBuilt;
+    match built {
+        AnyBuilt::TwoLink(b) => dzlab_wire::identity_of(&(&b.controller, b.sim.control_period)),
+        AnyBuilt::Chain1(b) => dzlab_wire::identity_of(&(&b.controller, b.sim.control_period)),
+        // Refused by `code` (the message names the joint count).
+        _ => 0,
+    }
 }
 
 /// Why the build stops.
@@ -210,6 +223,16 @@ enum BuildError {
         file: String,
         /// Its controller kind.
         kind: &'static str,
+    },
+    /// Not the 2-link arm or a 1-joint chain.
+    #[error(
+        "{file}: field `plant`: an arm of {joints} joints (or a 2-joint chain); the firmware runs the 2-link arm (`kind = \"two_link\"`) or a 1-joint chain"
+    )]
+    Arm {
+        /// Scenario file.
+        file: String,
+        /// Its joint count.
+        joints: usize,
     },
     /// The scenario's precision is not this build's.
     #[error(

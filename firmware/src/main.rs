@@ -79,18 +79,23 @@ mod stm32f4;
 
 mod generated {
     #![allow(unused_imports)]
+    // The scenario's values, written to parse back to the same bits: a URDF joint limit of
+    // ±3.14159 is the file's number, not an approximation of π to replace.
+    #![allow(clippy::approx_constant)]
     use super::dz;
     use dz::actuator::Friction;
     use dz::control::{NominalModel, Pd, Rasmc, SlidingModeLaw, SlidingSurface, Smc, Switching, SwitchingSign};
+    use dz::dynamics::chain::spatial::{Inertia, M3, Se3, V3};
+    use dz::dynamics::chain::{ChainModel, JointKind};
     use dz::dynamics::{G1Form, TwoLinkArm};
     use dz::estimator::{DeadZoneNn, RbfLayer, SNorm, WcNorm, WidthConvention};
     use dz::{ParamError, Real, Vector};
     include!(concat!(env!("OUT_DIR"), "/controller.rs"));
 }
+// Joints of the generated controller: the scenario's (`build.rs` writes it: 2 for the 2-link
+// arm, 1 for a 1-joint chain).
+use generated::N;
 use generated::{IDENTITY, KIND, PERIOD, PERIOD_S, controller};
-
-/// Joints of the generated controller.
-const N: usize = 2;
 
 /// The watchdog's deadline in control periods: this long without a good sample and the board
 /// sends the safe command.
@@ -297,7 +302,7 @@ fn main() -> ! {
         for (w, &d) in diag_wire.iter_mut().zip(&diag[..N * channels]) {
             *w = wide(d); // the wire carries f64
         }
-        let u = [wide(u[0]), wide(u[1])];
+        let u: [f64; N] = core::array::from_fn(|i| wide(u[i]));
         let reply = link.reply(s.k, u, &diag_wire[..N * channels], (t1 - t0) as u32, (t2 - t0) as u32);
         serial.write(reply.encode().as_bytes());
     }

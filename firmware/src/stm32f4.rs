@@ -496,7 +496,7 @@ impl App {
         for (w, &d) in self.diag_wire.iter_mut().zip(&self.diag[..N * self.channels]) {
             *w = wide(d); // the wire carries f64
         }
-        let u = [wide(u[0]), wide(u[1])];
+        let u: [f64; N] = core::array::from_fn(|i| wide(u[i]));
         self.link.reply(s.k, u, &self.diag_wire[..N * self.channels], cost_command, cost_step)
     }
 }

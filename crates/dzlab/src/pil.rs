@@ -42,11 +42,12 @@ use crate::{Finished, write_run};
 use anyhow::{Context, Result, bail};
 use dzlab_core::Vector;
 use dzlab_core::control::{Controller, Sample};
+use dzlab_core::dynamics::Manipulator;
 use dzlab_sim::Scenario;
 use dzlab_sim::metrics::RunMetrics;
-use dzlab_sim::scenario::AnyController;
+use dzlab_sim::scenario::{AnyBuilt, AnyController, ArmBuilt};
 use dzlab_wire::{
-    CommandMsg, ControllerLink, Format, FrameReader, IdentityMsg, MAX_DIAG, MAX_FRAME, Message, PlantLink,
+    CommandMsg, ControllerLink, Format, FrameReader, IdentityMsg, MAX_DIAG, MAX_FRAME, MAX_JOINTS, Message, PlantLink,
     SAMPLE_LIMIT, SampleMsg,
 };
 use std::cell::RefCell;
@@ -57,8 +58,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
-/// Joints of the arms that run over the wire (the 2-link arm of study A; the firmware is 2-joint).
-pub const N: usize = 2;
+/// The joint counts that run over the wire: the 2-link arm of study A (2) and a 1-joint chain
+/// (the XL-330 pendulum of the servo compensation study, `scenarios/servo/compensation/`). The
+/// host side is generic in the joint count `N`; the firmware's `build.rs` writes its `N` from the
+/// scenario.
+pub const PIL_JOINTS: [usize; 2] = [1, 2];
 
 /// SysTick clock of QEMU's MPS2-AN386 (its 25-MHz system clock) \[Hz\].
 pub const QEMU_SYSTICK_HZ: f64 = 25e6;
@@ -346,8 +350,8 @@ pub struct StepRecord {
     pub wait: Duration,
 }
 
-/// The plant's side of the link with its counters.
-struct Link<T> {
+/// The plant's side of the link with its counters (`N` joints).
+struct Link<T, const N: usize> {
     io: T,
     plant: PlantLink<N>,
     pending: [u8; 4096],
@@ -371,7 +375,7 @@ struct Link<T> {
     /// Commands received (applied or not) with a non-finite `u`.
     nonfinite_received: u32,
     last: Option<CommandMsg<N>>,
-    diag: [f64; N * MAX_DIAG],
+    diag: [f64; MAX_JOINTS * MAX_DIAG],
     safe_ignored: u32,
     stale: u32,
     records: Vec<StepRecord>,
@@ -384,7 +388,7 @@ struct Link<T> {
     format: WireFormat,
 }
 
-impl<T: Transport> Link<T> {
+impl<T: Transport, const N: usize> Link<T, N> {
     /// The session handshake: sends the hello expecting `identity` in session `session` (intact:
     /// no fault is injected into it), again every [`HELLO_RESEND`] until the controller's
     /// identity frame for this session arrives (a board that opens its port late misses the
@@ -521,13 +525,13 @@ impl<T: Transport> Link<T> {
 /// diagnostics are the remote controller's. Its own state is nothing; the link (I/O, counters,
 /// per-step record) sits behind a `RefCell`, as `Controller` takes `&self`. A failed link gives a
 /// NaN command, which stops the engine; the message is kept for [`WireController::error`].
-pub struct WireController<T> {
-    link: RefCell<Link<T>>,
+pub struct WireController<T, const N: usize> {
+    link: RefCell<Link<T, N>>,
     names: &'static [&'static str],
     preview: usize,
 }
 
-impl<T: Transport> WireController<T> {
+impl<T: Transport, const N: usize> WireController<T, N> {
     /// A controller behind `io`, reporting the diagnostic channels `names` (those of the
     /// controller on the other end) and asking for `preview` samples of reference preview.
     pub fn new(
@@ -558,7 +562,7 @@ impl<T: Transport> WireController<T> {
                 poison_next: 0,
                 nonfinite_received: 0,
                 last: None,
-                diag: [0.0; N * MAX_DIAG],
+                diag: [0.0; MAX_JOINTS * MAX_DIAG],
                 safe_ignored: 0,
                 stale: 0,
                 records: Vec::with_capacity(periods + 1),
@@ -660,7 +664,7 @@ impl LinkSummary {
     }
 }
 
-impl<T: Transport> Controller<N> for WireController<T> {
+impl<T: Transport, const N: usize> Controller<N> for WireController<T, N> {
     type State = ();
 
     fn initial_state(&self) {}
@@ -692,11 +696,11 @@ impl<T: Transport> Controller<N> for WireController<T> {
                 let d = c.diagnostics();
                 let width = self.names.len() * N;
                 if safe {
-                    l.diag = [0.0; N * MAX_DIAG];
+                    l.diag = [0.0; MAX_JOINTS * MAX_DIAG];
                 } else if !wants_diag {
                     // A compact command without diagnostics: the last values are held.
                 } else {
-                    l.diag = [0.0; N * MAX_DIAG];
+                    l.diag = [0.0; MAX_JOINTS * MAX_DIAG];
                     if d.len() != width {
                         l.error = Some(format!(
                             "sample {k}: the controller sent {} diagnostic values, this scenario's controller has {width}",
@@ -749,7 +753,7 @@ impl<T: Transport> Controller<N> for WireController<T> {
 /// resolved scenario (`dzlab_wire::identity_of` of the controller and the control period), with
 /// its precision, diagnostic channels, period, kind and [`SAMPLE_LIMIT`]: what the board must
 /// answer the hello with (`seq` 0).
-pub fn expected_identity(built: &dzlab_sim::scenario::Built) -> IdentityMsg {
+pub fn expected_identity<const N: usize, M: Manipulator<N> + std::fmt::Debug>(built: &ArmBuilt<N, M>) -> IdentityMsg {
     let precision = if matches!(built.controller, AnyController::Single(_)) { 32 } else { 64 };
     IdentityMsg {
         seq: 0,
@@ -828,20 +832,36 @@ fn controller_differences(firmware: &str, scenario: &str) -> Vec<String> {
     out
 }
 
-/// The resolved 2-link scenario of `path` with `set`, as `dzlab run` loads it.
-fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::Built)> {
+/// The resolved arm scenario of `path` with `set`, as `dzlab run` loads it.
+fn load_arm(path: &Path, set: &[String]) -> Result<(Scenario, AnyBuilt)> {
     let file = path.display().to_string();
     let text = crate::any::scenario_text(path)?;
     match dzlab_sim::ScenarioKind::detect(&text, &file).map_err(|e| anyhow::anyhow!("{e}"))? {
         dzlab_sim::ScenarioKind::Arm => {}
-        other => bail!("{file}: pil runs 2-link arm scenarios (study A), not {other:?} files"),
+        other => bail!("{file}: pil runs arm scenarios (the 2-link arm, a 1-joint chain), not {other:?} files"),
     }
     let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let built = sc.build(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((sc, built))
+    let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    match built {
+        AnyBuilt::TwoLink(_) | AnyBuilt::Chain1(_) => Ok((sc, built)),
+        other => bail!(
+            "{file}: pil runs the 2-link arm (plant kind = \"two_link\") or a 1-joint chain; this arm has {} joints{}",
+            other.joints(),
+            if matches!(other, AnyBuilt::TwoLinkInertial(_)) { " (two_link_inertial)" } else { "" }
+        ),
+    }
 }
 
-fn names_and_preview(c: &AnyController) -> (&'static [&'static str], usize) {
+/// The resolved 2-link scenario of `path` with `set`, as `dzlab run` loads it.
+#[cfg(test)]
+fn load(path: &Path, set: &[String]) -> Result<(Scenario, dzlab_sim::scenario::Built)> {
+    match load_arm(path, set)? {
+        (sc, AnyBuilt::TwoLink(b)) => Ok((sc, b)),
+        _ => bail!("{}: not the 2-link arm", path.display()),
+    }
+}
+
+fn names_and_preview<const N: usize, M: Manipulator<N>>(c: &AnyController<N, M>) -> (&'static [&'static str], usize) {
     (c.diagnostic_names(), c.preview_samples())
 }
 
@@ -920,7 +940,7 @@ impl Default for WireFormat {
 impl WireFormat {
     /// Why `built`'s controller cannot use these frames, if it cannot: compact frames carry f32
     /// values, so they need an f32 controller.
-    fn refusal(&self, built: &dzlab_sim::scenario::Built) -> Option<String> {
+    fn refusal<const N: usize, M>(&self, built: &ArmBuilt<N, M>) -> Option<String> {
         (self.frame == FrameChoice::Compact && !matches!(built.controller, AnyController::Single(_))).then(|| {
             "--frame compact carries f32 values: it needs an f32 controller (controller.precision = \"f32\"); this one is f64".into()
         })
@@ -973,6 +993,34 @@ pub fn build_firmware(scenario_file: &Path, precision: dzlab_sim::precision::Pre
         bail!("firmware build from {}: {line}", abs.display());
     }
     Ok(dir.join("target/thumbv7em-none-eabihf/release/dzlab-firmware"))
+}
+
+/// The resolved scenario `text` of the file `scenario` with every relative `file` (a URDF model,
+/// a table) made absolute against that file's folder, for a build that reads it from elsewhere
+/// (`build.rs` loads `DIR/scenario.resolved.toml`); `None` when it names no relative file.
+fn with_absolute_files(text: &str, scenario: &Path) -> Option<String> {
+    fn walk(v: &mut toml::Value, base: &Path, changed: &mut bool) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t.iter_mut() {
+                    match x {
+                        toml::Value::String(f) if k == "file" && Path::new(f.as_str()).is_relative() => {
+                            let p = base.join(f.as_str());
+                            *f = std::fs::canonicalize(&p).unwrap_or(p).display().to_string();
+                            *changed = true;
+                        }
+                        _ => walk(x, base, changed),
+                    }
+                }
+            }
+            toml::Value::Array(a) => a.iter_mut().for_each(|x| walk(x, base, changed)),
+            _ => {}
+        }
+    }
+    let mut v = toml::from_str::<toml::Value>(text).ok()?;
+    let mut changed = false;
+    walk(&mut v, scenario.parent().unwrap_or(Path::new("")), &mut changed);
+    changed.then(|| toml::to_string(&v).ok()).flatten()
 }
 
 /// The controller's view of a sample frame (the wire's arrays as the core's vectors).
@@ -1078,14 +1126,16 @@ pub struct PilRun {
     pub board: IdentityMsg,
     /// The frames sent.
     pub format: WireFormat,
+    /// Joints of the arm.
+    pub joints: usize,
 }
 
 /// Runs `built` with its controller at the other end of `io`, after the session handshake: an
 /// error (one line) when the board does not answer it or runs another controller
 /// ([`identity_mismatch`]), before any sample is sent.
-pub fn run_over<T: Transport>(
+pub fn run_over<T: Transport, const N: usize, M: Manipulator<N> + std::fmt::Debug>(
     sc: Scenario,
-    built: &dzlab_sim::scenario::Built,
+    built: &ArmBuilt<N, M>,
     io: T,
     policy: SafePolicy,
     timeout: Duration,
@@ -1096,14 +1146,26 @@ pub fn run_over<T: Transport>(
         return Err(why);
     }
     let (names, preview) = names_and_preview(&built.controller);
-    let wire = WireController::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
+    let wire =
+        WireController::<T, N>::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
     let board = wire.link.borrow_mut().handshake(expected_identity(built).identity, new_session_id())?;
     if let Some(diff) = identity_mismatch(&board, &expected_identity(built)) {
         return Err(diff);
     }
     wire.link.borrow_mut().limit = board.limit;
-    let output =
-        dzlab_sim::simulator::simulate(&built.sim, &built.plant, &built.actuators, &wire, &built.reference, built.x0);
+    // The engine as `dzlab run` drives it (`ArmBuilt::run`), the sensor stage included, with the
+    // board as the controller.
+    let system = dzlab_sim::engine::arm::ArmSystem {
+        plant: &built.plant,
+        actuators: &built.actuators,
+        sensors: &built.sensors,
+        controller: &wire,
+        reference: &built.reference,
+        x0: built.x0,
+        timing: built.sim.timing(),
+        limits: built.sim.limits(),
+    };
+    let output = dzlab_sim::engine::simulate(&system);
     let metrics = RunMetrics::compute(
         &sc.name,
         built.kind.as_str(),
@@ -1119,6 +1181,7 @@ pub fn run_over<T: Transport>(
         faults,
         board,
         format,
+        joints: N,
         finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
     })
 }
@@ -1144,8 +1207,8 @@ fn wire_json(run: &PilRun) -> serde_json::Value {
         FrameChoice::Full => Format::Full,
         FrameChoice::Compact => Format::Compact { diagnostics: false },
     };
-    let (sample, plain) = dzlab_wire::round_trip_bytes(fmt, N, 0);
-    let (_, with_diag) = dzlab_wire::round_trip_bytes(fmt, N, channels);
+    let (sample, plain) = dzlab_wire::round_trip_bytes(fmt, run.joints, 0);
+    let (_, with_diag) = dzlab_wire::round_trip_bytes(fmt, run.joints, channels);
     let ms = |bytes: usize, baud: f64| bytes as f64 * 10.0 / baud * 1e3;
     let at = |cmd: usize| {
         serde_json::json!({
@@ -1167,17 +1230,32 @@ fn wire_json(run: &PilRun) -> serde_json::Value {
     })
 }
 
+/// `expr` with `b` bound to the [`ArmBuilt`] inside `built` (an [`AnyBuilt`] of a joint count
+/// that runs over the wire, as [`load_arm`] returns it).
+macro_rules! with_arm {
+    ($built:expr, $b:ident => $e:expr) => {
+        match $built {
+            AnyBuilt::TwoLink($b) => $e,
+            AnyBuilt::Chain1($b) => {
+                let $b = &**$b;
+                $e
+            }
+            other => unreachable!("load_arm refuses an arm of {} joints", other.joints()),
+        }
+    };
+}
+
 /// `dzlab pil`.
 pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result<ExitCode> {
-    let (sc, built) = load(path, set)?;
+    let (sc, built) = load_arm(path, set)?;
     // Refused before the output folder is touched (run_over checks it again for its other callers).
-    if let Some(why) = opts.wire_format().refusal(&built) {
+    if let Some(why) = with_arm!(&built, b => opts.wire_format().refusal(b)) {
         bail!("{}: {why}", path.display());
     }
     // The PIL trace is held in memory (a run is paced by the link): refuse one too long to hold.
     crate::stream::check_size(
         &path.display().to_string(),
-        built.sim.periods,
+        built.sim().periods,
         built.columns().len(),
         &Default::default(),
         1,
@@ -1192,37 +1270,34 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
         Target::Qemu { firmware, qemu } => {
             let elf = match firmware {
                 Some(f) => f.clone(),
-                None => build_firmware(&resolved, sc.controller.precision())?,
+                None => match with_absolute_files(&sc_text, path) {
+                    // A scenario naming a model file (a URDF chain): build.rs reads the file from
+                    // a folder of its own, where its relative paths are those of the scenario.
+                    Some(text) => {
+                        let dir = TempDir(std::env::temp_dir().join(format!("dzlab-fw-{}", new_session_id())));
+                        std::fs::create_dir_all(&dir.0)?;
+                        let file = dir.0.join("scenario.resolved.toml");
+                        std::fs::write(&file, text)?;
+                        build_firmware(&file, sc.controller.precision())?
+                    }
+                    None => build_firmware(&resolved, sc.controller.precision())?,
+                },
             };
             let (_qemu, sock) = Qemu::start(qemu, &elf)?;
             // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
             // command is applied only as the answer to a sample the injected faults kept from it.
             let timeout = opts.timeout.unwrap_or(QEMU_TIMEOUT);
-            run_over(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults.clone(), opts.wire_format())
+            with_arm!(&built, b => run_over(sc, b, sock, SafePolicy::Virtual, timeout, opts.faults.clone(), opts.wire_format()))
         }
         Target::Serial { port, baud } => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(
-                sc,
-                &built,
-                Tty::open(port, *baud)?,
-                opts.hil_policy(),
-                timeout,
-                opts.faults.clone(),
-                opts.wire_format(),
-            )
+            let io = Tty::open(port, *baud)?;
+            with_arm!(&built, b => run_over(sc, b, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format()))
         }
         Target::Udp(addr) => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
-            run_over(
-                sc,
-                &built,
-                Udp::connect(*addr)?,
-                opts.hil_policy(),
-                timeout,
-                opts.faults.clone(),
-                opts.wire_format(),
-            )
+            let io = Udp::connect(*addr)?;
+            with_arm!(&built, b => run_over(sc, b, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format()))
         }
     };
     let run = run.map_err(|e| {
@@ -1360,8 +1435,8 @@ fn write_cost(out: &Path, run: &PilRun, target: &Target, virtual_time: bool) -> 
 /// (watchdog deadline `deadline` on the host clock) until `stop` returns true or, with
 /// `idle_exit`, nothing has arrived for that long after the first sample. Returns the link's
 /// counters.
-pub fn serve_udp(
-    built: &dzlab_sim::scenario::Built,
+pub fn serve_udp<const N: usize, M: Manipulator<N> + std::fmt::Debug>(
+    built: &ArmBuilt<N, M>,
     socket: &UdpSocket,
     deadline: Duration,
     idle_exit: Option<Duration>,
@@ -1370,7 +1445,7 @@ pub fn serve_udp(
     serve_with(&built.controller, expected_identity(built), socket, deadline, idle_exit, stop)
 }
 
-fn serve_with<C: Controller<N>>(
+fn serve_with<const N: usize, C: Controller<N>>(
     ctrl: &C,
     identity: IdentityMsg,
     socket: &UdpSocket,
@@ -1386,7 +1461,7 @@ fn serve_with<C: Controller<N>>(
     let mut link = ControllerLink::<N>::new(deadline.as_nanos() as u64);
     let mut state = ctrl.initial_state();
     let channels = ctrl.diagnostic_names().len().min(MAX_DIAG);
-    let mut diag = [0.0; N * MAX_DIAG];
+    let mut diag = [0.0; MAX_JOINTS * MAX_DIAG];
     let mut buf = [0u8; 2048];
     let mut peer: Option<SocketAddr> = None;
     let mut last_sample: Option<Instant> = None;
@@ -1445,10 +1520,10 @@ pub fn serve(
     deadline: Duration,
     idle_exit: Option<Duration>,
 ) -> Result<ExitCode> {
-    let (_, built) = load(path, set)?;
+    let (_, built) = load_arm(path, set)?;
     let socket = UdpSocket::bind(addr).with_context(|| format!("cannot bind {addr}"))?;
-    crate::outln!("serving {} on udp {}", built.kind.as_str(), socket.local_addr()?);
-    let st = serve_udp(&built, &socket, deadline, idle_exit, &|| false)?;
+    crate::outln!("serving {} on udp {}", built.kind().as_str(), socket.local_addr()?);
+    let st = with_arm!(&built, b => serve_udp(b, &socket, deadline, idle_exit, &|| false))?;
     crate::outln!("link: {} good frames, {} bad frames dropped, {} watchdog trips", st.good, st.bad, st.watchdog_trips);
     Ok(ExitCode::SUCCESS)
 }
@@ -1456,6 +1531,9 @@ pub fn serve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Joints of the 2-link arm these tests run.
+    const N: usize = 2;
     use std::sync::atomic::{AtomicBool, Ordering};
 
     fn scenario(duration: f64) -> (Scenario, dzlab_sim::scenario::Built) {

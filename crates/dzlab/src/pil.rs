@@ -576,6 +576,19 @@ impl<T: Transport, const N: usize> WireController<T, N> {
         }
     }
 
+    /// The session handshake (a new session id) with the board, which must answer with `want`'s
+    /// controller: the board's identity, or one line saying why not (no answer within the
+    /// timeout, or [`identity_mismatch`]). Then the link checks the sent samples against the
+    /// board's own limit. Call it once, before the first sample.
+    pub fn connect(&self, want: &IdentityMsg) -> Result<IdentityMsg, String> {
+        let board = self.link.borrow_mut().handshake(want.identity, new_session_id())?;
+        if let Some(diff) = identity_mismatch(&board, want) {
+            return Err(diff);
+        }
+        self.link.borrow_mut().limit = board.limit;
+        Ok(board)
+    }
+
     /// Why the link failed, if it did.
     pub fn error(&self) -> Option<String> {
         self.link.borrow().error.clone()
@@ -1148,11 +1161,7 @@ pub fn run_over<T: Transport, const N: usize, M: Manipulator<N> + std::fmt::Debu
     let (names, preview) = names_and_preview(&built.controller);
     let wire =
         WireController::<T, N>::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
-    let board = wire.link.borrow_mut().handshake(expected_identity(built).identity, new_session_id())?;
-    if let Some(diff) = identity_mismatch(&board, &expected_identity(built)) {
-        return Err(diff);
-    }
-    wire.link.borrow_mut().limit = board.limit;
+    let board = wire.connect(&expected_identity(built))?;
     // The engine as `dzlab run` drives it (`ArmBuilt::run`), the sensor stage included, with the
     // board as the controller.
     let system = dzlab_sim::engine::arm::ArmSystem {

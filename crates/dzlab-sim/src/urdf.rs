@@ -13,7 +13,10 @@
 //! position, effort and velocity limits (a zero effort or velocity means "none"). The base link is
 //! fixed to the world; gravity is `(0, 0, −9.81)` m/s². `floating`, `planar` and `spherical`
 //! joints are rejected; a `<mimic>` on a movable joint couples it to its primary joint by default
-//! (no coordinate of its own, [`MimicPolicy`]). Each lumped body is checked for being
+//! (no coordinate of its own, [`MimicPolicy`]). A sub-chain ([`UrdfOptions::base`] with
+//! [`UrdfOptions::tip`]) keeps only the joints of the path from base to tip; every other movable
+//! joint is locked at [`UrdfOptions::locked`]'s value (0 by default) and merged like a fixed
+//! joint, as Pinocchio's `buildReducedModel`. Each lumped body is checked for being
 //! physical (point masses and semidefinite inertias are); one that is not (an indefinite inertia,
 //! or principal moments against the triangle inequality) loads as given with a warning, as
 //! Pinocchio loads it, or is refused ([`UrdfOptions::inertia`], [`InertiaPolicy`]). A massless
@@ -22,11 +25,11 @@
 //! error names the link or joint at fault.
 
 use dzlab_core::dynamics::chain::coupled::Coupling;
-use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, rpy};
+use dzlab_core::dynamics::chain::spatial::{Inertia, M3, Se3, V3, axis_rotation, rpy};
 use dzlab_core::dynamics::chain::{ChainError, ChainModel, ChainModelDyn, DhLink, JointKind};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
 
 /// Why a chain description was rejected. Each variant names its culprit.
@@ -151,7 +154,31 @@ pub enum UrdfError {
         /// Why not.
         what: String,
     },
-    /// A joint parameter out of range.
+    /// A `base` (sub-chain selection) that cannot start the simulated chain.
+    #[error("base `{link}`: {what}")]
+    BadBase {
+        /// The link asked for.
+        link: String,
+        /// Why not.
+        what: String,
+    },
+    /// A `locked` entry (sub-chain selection) that cannot be locked.
+    #[error("locked joint `{joint}`: {what}")]
+    BadLocked {
+        /// The joint named.
+        joint: String,
+        /// Why not.
+        what: String,
+    },
+    /// A `<link>` element that cannot be read.
+    #[error("link `{link}`: {what}")]
+    BadLink {
+        /// Link.
+        link: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// A joint parameter out of range, or a `<joint>` element that cannot be read.
     #[error("joint `{joint}`: {what}")]
     BadJoint {
         /// Joint.
@@ -332,6 +359,26 @@ fn scan(text: &str, file: &str) -> Result<Scan, UrdfError> {
     Ok(Scan { text: root.to_string(), no_limit })
 }
 
+/// When `urdf-rs` refuses the (scanned) text, the first `<joint>` or `<link>` it refuses on its
+/// own, as an error naming it (a `type="revolutee"`, an `<axis xyz="1 0">`, a `<limit>` without
+/// `velocity`, a joint without `<parent>`), so the parser's message is tied to its element.
+fn element_at_fault(text: &str) -> Option<UrdfError> {
+    let root: xml::Element = text.parse().ok()?;
+    for c in &root.children {
+        let xml::Xml::ElementNode(e) = c else { continue };
+        let alone = format!("<robot name=\"r\">{e}</robot>");
+        let Err(err) = urdf_rs::read_from_string(&alone) else { continue };
+        let name = e.get_attribute("name", None).unwrap_or_default().to_string();
+        let what = format!("cannot read it: {}", err.to_string().replace('\n', " "));
+        match e.name.as_str() {
+            "joint" => return Some(UrdfError::BadJoint { joint: name, what }),
+            "link" => return Some(UrdfError::BadLink { link: name, what }),
+            _ => {}
+        }
+    }
+    None
+}
+
 /// How the loader treats a `<mimic joint multiplier offset>` element on a movable joint.
 ///
 /// In scenario files: `[plant] mimic = "coupled" | "independent" | "reject"` (of a `kind = "urdf"`
@@ -429,16 +476,182 @@ fn why_unphysical(i_c: &M3) -> String {
 }
 
 /// Options of [`ChainDescription::from_urdf_str_with`].
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct UrdfOptions {
     /// The link (or fixed frame) that is the tool frame; `None`: the end of the unique longest
     /// chain, i.e. the leaf link farthest from the root (joints counted, fixed ones included)
-    /// among those that move; an error naming the candidates when several are farthest.
+    /// among those that move; an error naming the candidates when several are farthest. With
+    /// [`Self::base`], also the end of the simulated path (required then).
     pub tip: Option<String>,
+    /// Sub-chain selection: the link where the simulated chain starts. `Some`: the chain is the
+    /// path from `base` down to [`Self::tip`] (which must lie strictly below it); every movable
+    /// joint off that path (above `base`, on other branches, below `tip`) is locked at its value
+    /// in [`Self::locked`] (0 when not named) and becomes a fixed joint, so the bodies behind it
+    /// are merged rigidly into the body they hang from (fixed to the world above `base`), as
+    /// Pinocchio's `buildReducedModel` does. The chain stays in the root link's frame (gravity,
+    /// tool pose), as in Pinocchio's reduced model. Mimic joints ([`MimicPolicy::Coupled`]) follow
+    /// their primary: one whose primary is locked is locked at `multiplier · value + offset`,
+    /// one whose primary is on the path is kept (it moves with it). `None`: the whole tree.
+    pub base: Option<String>,
+    /// The locked joints' values by joint name \[rad or m\] (only with [`Self::base`]): a
+    /// movable joint off the path that is not a coupled mimic joint; the joints not named are
+    /// locked at 0.
+    pub locked: BTreeMap<String, f64>,
     /// What to do with `<mimic>`.
     pub mimic: MimicPolicy,
     /// What to do with a body whose inertia is not physical (default: load it with a warning).
     pub inertia: InertiaPolicy,
+}
+
+/// The joints that the sub-chain selection ([`UrdfOptions::base`]) locks, by index in
+/// `robot.joints`, with the value each is locked at (empty without `base`). Checks `base`, `tip`
+/// and `locked`, each error naming the field's value and what is allowed.
+fn sub_chain_locks(
+    robot: &urdf_rs::Robot,
+    parent_joint: &HashMap<&str, usize>,
+    root: &str,
+    options: &UrdfOptions,
+) -> Result<HashMap<usize, f64>, UrdfError> {
+    let Some(base) = options.base.as_deref() else {
+        if let Some(name) = options.locked.keys().next() {
+            return Err(UrdfError::BadLocked {
+                joint: name.clone(),
+                what:
+                    "`locked` needs `base` and `tip` (it gives the values of the joints off the path from base to tip)"
+                        .into(),
+            });
+        }
+        return Ok(HashMap::new());
+    };
+    let quoted = |names: &mut Vec<&str>| {
+        names.sort_unstable();
+        names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    };
+    let has_link = |name: &str| robot.links.iter().any(|l| l.name == name);
+    let all_links = || quoted(&mut robot.links.iter().map(|l| l.name.as_str()).collect());
+    if !has_link(base) {
+        return Err(UrdfError::BadBase {
+            link: base.into(),
+            what: format!("no such link in the model (its links: {})", all_links()),
+        });
+    }
+    let Some(tip) = options.tip.as_deref() else {
+        return Err(UrdfError::BadBase {
+            link: base.into(),
+            what: "`base` needs `tip`: the simulated chain is the path from base down to tip".into(),
+        });
+    };
+    if !has_link(tip) {
+        return Err(UrdfError::BadTip {
+            link: tip.into(),
+            what: format!("no such link in the model (its links: {})", all_links()),
+        });
+    }
+    // The path: the joints from tip up to base.
+    if tip == base {
+        return Err(UrdfError::BadTip {
+            link: tip.into(),
+            what: "it is the base itself: the path from base to tip has no joint".into(),
+        });
+    }
+    let mut path: HashSet<usize> = HashSet::new();
+    let mut n = tip;
+    while n != base {
+        match parent_joint.get(n) {
+            Some(&k) if path.len() <= robot.joints.len() => {
+                path.insert(k);
+                n = robot.joints[k].parent.link.as_str();
+            }
+            Some(_) => return Err(UrdfError::Loop { link: n.into() }),
+            None => {
+                return Err(UrdfError::BadTip {
+                    link: tip.into(),
+                    what: format!(
+                        "it is not below base `{base}` (the path from the root `{root}` to `{tip}` does not pass through it): the tip must be a link under the base"
+                    ),
+                });
+            }
+        }
+    }
+    use urdf_rs::JointType as T;
+    let movable = |j: &urdf_rs::Joint| matches!(j.joint_type, T::Revolute | T::Continuous | T::Prismatic);
+    if !path.iter().any(|&k| movable(&robot.joints[k])) {
+        return Err(UrdfError::BadTip {
+            link: tip.into(),
+            what: format!("the path from base `{base}` to it has no movable joint"),
+        });
+    }
+    let index: HashMap<&str, usize> = robot.joints.iter().enumerate().map(|(k, j)| (j.name.as_str(), k)).collect();
+    // A coupled mimic joint's (primary index, multiplier, offset); the primary must be a movable
+    // joint that is not itself a mimic joint (the errors of the whole-tree load).
+    let coupled = |k: usize| -> Result<Option<(usize, f64, f64)>, UrdfError> {
+        let j = &robot.joints[k];
+        let (Some(m), MimicPolicy::Coupled) = (&j.mimic, options.mimic) else { return Ok(None) };
+        let bad = |what: String| UrdfError::BadJoint { joint: j.name.clone(), what };
+        let p = match index.get(m.joint.as_str()) {
+            Some(&p) if movable(&robot.joints[p]) => p,
+            _ => return Err(bad(format!("<mimic joint=\"{}\">: no movable joint of that name", m.joint))),
+        };
+        if robot.joints[p].mimic.is_some() {
+            return Err(bad(format!("<mimic joint=\"{}\">: that joint is itself a mimic joint", m.joint)));
+        }
+        Ok(Some((p, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))))
+    };
+    // `locked` names movable joints off the path that are not coupled mimic joints.
+    let mut lockable = vec![];
+    for (k, j) in robot.joints.iter().enumerate() {
+        if movable(j) && !path.contains(&k) && coupled(k)?.is_none() {
+            lockable.push(j.name.as_str());
+        }
+    }
+    let lockable = quoted(&mut lockable);
+    for (name, &value) in &options.locked {
+        let bad = |what: String| UrdfError::BadLocked { joint: name.clone(), what };
+        let Some(&k) = index.get(name.as_str()) else {
+            return Err(bad(format!("no such joint in the model (the joints that can be locked: {lockable})")));
+        };
+        let j = &robot.joints[k];
+        if path.contains(&k) {
+            return Err(bad(format!(
+                "it is on the path from base `{base}` to tip `{tip}`, the simulated chain (the joints that can be locked: {lockable})"
+            )));
+        }
+        if !movable(j) {
+            return Err(bad(format!(
+                "it is a {} joint, nothing to lock (the joints that can be locked: {lockable})",
+                format!("{:?}", j.joint_type).to_lowercase()
+            )));
+        }
+        if let Some((p, ..)) = coupled(k)? {
+            return Err(bad(format!(
+                "it is a mimic joint of `{}` (mimic = \"coupled\"): it follows that joint; lock `{}` instead",
+                robot.joints[p].name, robot.joints[p].name
+            )));
+        }
+        if !value.is_finite() {
+            return Err(bad(format!("value {value} is not finite (rad, or m for a prismatic joint)")));
+        }
+    }
+    let value_of = |k: usize| options.locked.get(&robot.joints[k].name).copied().unwrap_or(0.0);
+    let mut locks = HashMap::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        if !movable(j) {
+            continue;
+        }
+        match coupled(k)? {
+            // A mimic joint moves with its primary when that is simulated, else it is locked
+            // where its primary is.
+            Some((p, _, _)) if path.contains(&p) => {}
+            Some((p, m, o)) => {
+                locks.insert(k, m * value_of(p) + o);
+            }
+            None if path.contains(&k) => {}
+            None => {
+                locks.insert(k, value_of(k));
+            }
+        }
+    }
+    Ok(locks)
 }
 
 impl ChainDescription {
@@ -463,8 +676,10 @@ impl ChainDescription {
     /// Parses URDF text (`file` names it in errors) with options.
     pub fn from_urdf_str_with(text: &str, file: &str, options: &UrdfOptions) -> Result<Self, UrdfError> {
         let sc = scan(text, file)?;
-        let robot = urdf_rs::read_from_string(&sc.text)
-            .map_err(|e| UrdfError::Parse { file: file.into(), message: e.to_string().replace('\n', " ") })?;
+        let robot = urdf_rs::read_from_string(&sc.text).map_err(|e| {
+            element_at_fault(&sc.text)
+                .unwrap_or_else(|| UrdfError::Parse { file: file.into(), message: e.to_string().replace('\n', " ") })
+        })?;
         let mut d = Self::from_robot(&robot, options)?;
         for j in sc.no_limit {
             d.warnings.push(format!(
@@ -508,6 +723,7 @@ impl ChainDescription {
             c.sort_by(|&a, &b| robot.joints[a].name.as_bytes().cmp(robot.joints[b].name.as_bytes()));
         }
         let kids = |name: &str| children.get(name).map(Vec::as_slice).unwrap_or(&[]);
+        let locks = sub_chain_locks(robot, &parent_joint, root, options)?;
         let mut d = ChainDescription {
             name: robot.name.clone(),
             joint_names: vec![],
@@ -570,7 +786,7 @@ impl ChainDescription {
             kids(root).iter().rev().map(|&k| (k, None, Se3::IDENTITY, 1)).collect();
         while let Some((k, body, x, level)) = stack.pop() {
             let j = &robot.joints[k];
-            let origin = x.compose(&pose(&j.origin));
+            let mut origin = x.compose(&pose(&j.origin));
             let kind = match j.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
                 urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
@@ -581,6 +797,36 @@ impl ChainDescription {
                         kind: format!("{other:?}").to_lowercase(),
                     });
                 }
+            };
+            // A joint the sub-chain selection locks is a fixed joint at its locked value.
+            let kind = match (kind, locks.get(&k)) {
+                (Some(kind), Some(&value)) => {
+                    let a = V3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+                    let n = a.norm();
+                    if !(n.is_finite() && n > 1e-12) {
+                        return Err(UrdfError::ZeroAxis { joint: j.name.clone() });
+                    }
+                    let a = a / n;
+                    let motion = match kind {
+                        JointKind::Revolute => {
+                            let (s, c) = value.sin_cos();
+                            Se3 { rot: axis_rotation(&a, s, c), trans: V3::zeros() }
+                        }
+                        JointKind::Prismatic => Se3 { rot: M3::identity(), trans: a * value },
+                    };
+                    origin = origin.compose(&motion);
+                    let (lo, up) = (j.limit.lower, j.limit.upper);
+                    let limited =
+                        j.joint_type != urdf_rs::JointType::Continuous && lo <= up && !(lo == 0.0 && up == 0.0);
+                    if limited && !(lo..=up).contains(&value) {
+                        d.warnings.push(format!(
+                            "joint `{}`: locked at {value}, outside its position limits [{lo}, {up}] (the model's <limit>)",
+                            j.name
+                        ));
+                    }
+                    None
+                }
+                (kind, _) => kind,
             };
             let child = j.child.link.as_str();
             let (cbody, cx) = match kind {

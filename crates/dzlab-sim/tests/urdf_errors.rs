@@ -239,3 +239,36 @@ fn bullets_unlimited_convention_loads_with_a_warning() {
     );
     d.model::<2>().unwrap();
 }
+
+/// Issue 25: a `<joint>` (or `<link>`) element the URDF parser refuses is an error naming it, not
+/// a parser message that names none: a misspelt type, an axis of two numbers, a `<limit>` that
+/// is not a number, a joint without `<parent>`, a link whose mass is not a number.
+#[test]
+fn an_unreadable_joint_or_link_element_names_it() {
+    let cases = [
+        (r#"type="revolute"><parent link="a"/>"#, r#"type="revolutee"><parent link="a"/>"#),
+        (r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 1"/>"#),
+        (
+            r#"<parent link="a"/><child link="b"/><origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="-1""#,
+            r#"<parent link="a"/><child link="b"/><origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="minus one""#,
+        ),
+        (r#"<parent link="a"/><child link="b"/>"#, r#"<child link="b"/>"#),
+    ];
+    for (from, to) in cases {
+        let text = good().replacen(from, to, 1);
+        assert_ne!(text, good(), "{from}");
+        let e = err(&text);
+        assert!(matches!(&e, UrdfError::BadJoint { joint, .. } if joint == "j2"), "{to}: {e:?}");
+        let m = e.to_string();
+        assert!(m.starts_with("joint `j2`: cannot read it: ") && !m.contains('\n'), "{m}");
+    }
+    let text = good().replacen(
+        r#"<link name="b"><inertial><mass value="1"/>"#,
+        r#"<link name="b"><inertial><mass value="heavy"/>"#,
+        1,
+    );
+    assert_ne!(text, good());
+    let e = err(&text);
+    assert!(matches!(&e, UrdfError::BadLink { link, .. } if link == "b"), "{e:?}");
+    assert!(e.to_string().starts_with("link `b`: cannot read it: "), "{e}");
+}

@@ -11,6 +11,7 @@ use crate::urdf::{InertiaPolicy, MimicPolicy};
 use dzlab_core::control::SwitchingSign;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// A scenario as written in the file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -184,9 +185,32 @@ pub enum PlantSpec {
         file: String,
         /// Tool link (for Cartesian references, the tool's Jacobian and pose): any link or fixed
         /// frame that moves. Optional; absent = the end of the unique longest chain (an error
-        /// naming the candidates when the tree has several).
+        /// naming the candidates when the tree has several). Without `base` it picks only the
+        /// tool frame (the whole tree is simulated); with `base` it is also the end of the
+        /// simulated path and required.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tip: Option<String>,
+        /// Sub-chain selection (one arm of a two-arm robot): the link where the simulated chain
+        /// starts. Optional; absent = the whole tree. Given: the chain is the kinematic path from
+        /// `base` down to `tip` (a link strictly below `base`; `tip` is then required), and every
+        /// other movable joint of the tree (above `base`, on the other branches, below `tip`) is
+        /// locked at its value in `locked` and becomes a fixed joint: the bodies behind it are
+        /// merged rigidly into the link they hang from, their inertia counted there (fixed to the
+        /// world above `base`), as Pinocchio's `buildReducedModel`. The chain stays in the root
+        /// link's frame (`gravity`, the tool pose). A coupled mimic joint whose primary is locked
+        /// is locked at `multiplier · value + offset`; one whose primary is on the path moves
+        /// with it. The per-joint vectors have one entry per joint of the path (mimic joints
+        /// excepted). Written out only when given.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        base: Option<String>,
+        /// The locked joints' configuration (with `base` only): `{ joint_name = value, … }`
+        /// \[rad, or m for a prismatic joint\], each a movable joint off the path from `base` to
+        /// `tip` that is not a coupled mimic joint (a joint of the path, an unknown name or a
+        /// mimic joint is an error naming the joints that can be locked). Default: empty, every
+        /// joint off the path locked at 0. A value outside the joint's `<limit>` draws a warning.
+        /// Written out only when not empty.
+        #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+        locked: BTreeMap<String, f64>,
         /// What the loader does with a body whose inertia is not physical (indefinite, or principal
         /// moments against the triangle inequality): `"warn"` loads the numbers as given, as
         /// Pinocchio does, with a warning naming the link and why (the default, see
@@ -209,7 +233,8 @@ pub enum PlantSpec {
         mimic: MimicPolicy,
         /// Armature (reflected rotor inertia) per coordinate \[kg·m²\] ≥ 0 (not part of URDF).
         armature: Vec<f64>,
-        /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`.
+        /// Gravity in the base frame \[m/s²\], e.g. `[0.0, 0.0, -9.81]`: the URDF's root link's
+        /// frame (with `base` too).
         gravity: [f64; 3],
     },
     /// A chain from a DH table in TOML (see [`crate::urdf::DhSpec`]).

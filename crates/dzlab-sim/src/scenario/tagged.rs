@@ -239,6 +239,10 @@ enum PlantSpecMirror {
         #[serde(default)]
         tip: Option<String>,
         #[serde(default)]
+        base: Option<String>,
+        #[serde(default)]
+        locked: std::collections::BTreeMap<String, f64>,
+        #[serde(default)]
         inertia: InertiaPolicy,
         #[serde(default)]
         mimic: MimicPolicy,

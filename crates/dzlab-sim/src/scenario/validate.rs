@@ -216,8 +216,8 @@ impl Validator<'_> {
 
     pub(super) fn chain(&self, prefix: &str, p: &PlantSpec) -> Result<ChainDescription, ScenarioError> {
         let (file, armature, gravity, urdf) = match p {
-            PlantSpec::Urdf { file, tip, inertia, mimic, armature, gravity } => {
-                (file, armature, gravity, Some((tip, *inertia, *mimic)))
+            PlantSpec::Urdf { file, tip, base, locked, inertia, mimic, armature, gravity } => {
+                (file, armature, gravity, Some((tip, base, locked, *inertia, *mimic)))
             }
             PlantSpec::Dh { file, armature, gravity } => (file, armature, gravity, None),
             other => return Err(self.invalid(&format!("{prefix}.kind"), plant_kind(other), "\"urdf\" or \"dh\"")),
@@ -241,15 +241,16 @@ impl Validator<'_> {
                 Ok(())
             }
         };
-        let mut desc = if let Some((tip, inertia, mimic)) = urdf {
-            let options = UrdfOptions { tip: tip.clone(), inertia, mimic };
-            ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| match e {
-                UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => ScenarioError::File {
-                    file: self.file.into(),
-                    field: format!("{prefix}.tip"),
-                    message: format!("{name}: {e}"),
-                },
-                e => err(format!("{name}: {e}")),
+        let mut desc = if let Some((tip, base, locked, inertia, mimic)) = urdf {
+            let options = UrdfOptions { tip: tip.clone(), base: base.clone(), locked: locked.clone(), inertia, mimic };
+            ChainDescription::from_urdf_str_with(&text, &name, &options).map_err(|e| {
+                let field = match &e {
+                    UrdfError::BadTip { .. } | UrdfError::AmbiguousTip { .. } => format!("{prefix}.tip"),
+                    UrdfError::BadBase { .. } => format!("{prefix}.base"),
+                    UrdfError::BadLocked { joint, .. } => format!("{prefix}.locked.{joint}"),
+                    _ => return err(format!("{name}: {e}")),
+                };
+                ScenarioError::File { file: self.file.into(), field, message: one_line(&format!("{name}: {e}")) }
             })?
         } else {
             let spec = DhSpec::parse(&text, &name).map_err(|e| err(format!("{name}: {e}")))?;

@@ -40,6 +40,14 @@ pub const FILES: &[(&str, &str)] = &[
         "scenarios/servo/fit/xl330_m6_vi_gd_off.toml",
         include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_off.toml"),
     ),
+    (
+        "scenarios/servo/fit/xl330_m6_vi_gd_quad.toml",
+        include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_quad.toml"),
+    ),
+    (
+        "scenarios/servo/fit/xl330_m6_vi_gd_static.toml",
+        include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_static.toml"),
+    ),
     ("scenarios/servo/fitted/xl330_m1.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m1.fit.json")),
     ("scenarios/servo/fitted/xl330_m1.toml", include_str!("../../../scenarios/servo/fitted/xl330_m1.toml")),
     ("scenarios/servo/fitted/xl330_m6.fit.json", include_str!("../../../scenarios/servo/fitted/xl330_m6.fit.json")),

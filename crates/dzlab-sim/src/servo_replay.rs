@@ -22,7 +22,9 @@
 //! samples, the first sample's before the start), sub-steps ([`ServoModel::substeps`]: the grid
 //! step split into `N` equal steps, the firmware's duty recomputed from the simulated state at each,
 //! the goal and supply held over the grid step; `N = 1` is BAM's), and a winding resistance that
-//! follows the log's temperature ([`ServoModel::resistance_temp_coeff`], [`DcMotor::resistance_at`]).
+//! follows the log's temperature ([`ServoModel::resistance_temp_coeff`], [`DcMotor::resistance_at`]),
+//! and a static (breakaway) friction above the kinetic budget while the joint is stuck
+//! ([`ServoModel::static_friction`], [`StaticFriction`]: a stuck state, `q̇ = 0` exactly).
 //!
 //! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
 //! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
@@ -30,8 +32,8 @@
 //! The error measure is [`ReplayTrace::mae`], `mean_k |q_sim(t_k) − q_log(t_k)|` over the
 //! resampled grid (BAM's `bam/mae.py`).
 use dzlab_core::actuator::{
-    CoulombViscousBudget, DcMotor, FrictionBudget, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget,
-    semi_implicit_step, stiction_step,
+    CoulombViscousBudget, DcMotor, FrictionBudget, FrictionBudgetModel, ServoFirmware, StaticFriction,
+    StribeckLoadBudget, breakaway_step, semi_implicit_step, stiction_step,
 };
 
 use crate::servo_log::UniformServoLog;
@@ -88,6 +90,10 @@ pub struct ServoModel {
     pub resistance_temp_coeff: f64,
     /// Temperature \[°C\] at which the motor's `R` holds (used only when `α ≠ 0`).
     pub reference_temperature: f64,
+    /// Static (breakaway) friction excess while the joint is stuck, on top of the budget in
+    /// force ([`StaticFriction`]; [`StaticFriction::NONE`]: no stuck state, BAM's model). It
+    /// acts with the motor on and off.
+    pub static_friction: StaticFriction,
 }
 
 impl ServoModel {
@@ -110,6 +116,7 @@ impl ServoModel {
             substeps: 1,
             resistance_temp_coeff: 0.0,
             reference_temperature: 25.0,
+            static_friction: StaticFriction::NONE,
         }
     }
 
@@ -130,6 +137,7 @@ impl ServoModel {
             substeps: 1,
             resistance_temp_coeff: 0.0,
             reference_temperature: 25.0,
+            static_friction: StaticFriction::NONE,
         }
     }
 }
@@ -145,7 +153,8 @@ impl ServoModel {
     /// winding voltage `u` \[V\] (`None`: bridge open), `inertia` = [`ServoModel::inertia`]:
     /// gravity `τ_e = −m g l sin(q + q₀) · gravity_scale`, the motor's `τ_m` (current-limited if
     /// the model says so), the friction budget (the off-state one while the bridge is open, if
-    /// the model has one) and the stiction step, then BAM's semi-implicit
+    /// the model has one) and the stiction step (with the stuck state of
+    /// [`ServoModel::static_friction`] when it has one), then BAM's semi-implicit
     /// step (module docs). The one servo step: [`replay`] and the compensation study's plant
     /// ([`crate::servo_plant::ServoPlant`]) both take it. Returns `(q', q̇')`.
     #[inline]
@@ -177,8 +186,16 @@ impl ServoModel {
         };
         let budget = friction.budget(tau_m, tau_e, dq);
         let tau = tau_m + tau_e;
-        let tau_f = stiction_step(inertia, dt, dq, tau, budget);
-        semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT)
+        if self.static_friction.is_none() {
+            let tau_f = stiction_step(inertia, dt, dq, tau, budget);
+            return semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+        }
+        // A stuck state: stuck iff q̇ = 0, the static excess on top while stuck, and a step that
+        // sticks ends at q̇ = 0 exactly (`breakaway_step`).
+        let excess = self.static_friction.excess(tau_m, tau_e);
+        let (tau_f, sticks) = breakaway_step(inertia, dt, dq, tau, budget, excess);
+        let (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+        (q, if sticks { 0.0 } else { dq })
     }
 }
 

@@ -15,6 +15,8 @@
 //! [friction]   # kind = "m1" | "m6" and BAM's parameter names
 //! [friction_off] # optional, as [friction]: the budget while torque_enable = false (default:
 //!              # [friction] in both states, BAM's)
+//! [static_friction] # optional: base [N m], load_motor, load_external (each default 0): the
+//!              # breakaway excess while the joint is stuck (default: none, BAM's)
 //! [bench]      # q_offset [rad] (BAM's), dt [s] (grid step, default 0.005),
 //!              # gravity_scale (factor on the log's m g l, default 1),
 //!              # substeps (integration steps per grid step, default 1: BAM's)
@@ -42,7 +44,9 @@ use schemars::JsonSchema;
 use std::collections::BTreeMap;
 use std::fmt;
 
-use dzlab_core::actuator::{CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StribeckLoadBudget};
+use dzlab_core::actuator::{
+    CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StaticFriction, StribeckLoadBudget,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::servo_replay::{ServoModel, Supply};
@@ -64,6 +68,11 @@ pub struct ServoScenario {
     /// both states (BAM's model). Not BAM's: a named option (docs/guide/identification.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_off: Option<FrictionSpec>,
+    /// A static (breakaway) friction while the joint is stuck, on top of the budget in force.
+    /// Absent: none (BAM's model, no stuck state). Not BAM's: a named option
+    /// (docs/guide/identification.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub static_friction: Option<StaticFrictionSpec>,
     /// The bench. Absent: every key's default.
     #[serde(default)]
     pub bench: BenchSpec,
@@ -133,6 +142,25 @@ impl Default for FirmwareSpec {
             goal_delay: 0.0,
         }
     }
+}
+
+/// `[static_friction]`: the breakaway excess `Δτ_st = base + |load_external · τ_e − load_motor · τ_m|`
+/// added to the friction budget while the joint is stuck (its speed exactly 0; a step the budget
+/// stops ends stuck), so a stuck joint breaks away only when the drive exceeds the kinetic budget
+/// at rest plus this excess; moving, the kinetic budget alone acts
+/// ([`dzlab_core::actuator::StaticFriction`]).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StaticFrictionSpec {
+    /// `F_st` \[N·m\] ≥ 0; default 0.
+    #[serde(default)]
+    pub base: f64,
+    /// `K_st,m` \[-\] ≥ 0, per N·m of motor torque; default 0.
+    #[serde(default)]
+    pub load_motor: f64,
+    /// `K_st,e` \[-\] ≥ 0, per N·m of external (gravity) torque; default 0.
+    #[serde(default)]
+    pub load_external: f64,
 }
 
 /// `[firmware] supply`.
@@ -243,6 +271,13 @@ const M1_OFF_PARAMETERS: [(&str, Domain); 2] = m1_parameters!("friction_off");
 /// The fittable parameters of `[friction_off] kind = "m6"`.
 const M6_OFF_PARAMETERS: [(&str, Domain); 11] = m6_parameters!("friction_off");
 
+/// The fittable parameters of `[static_friction]`.
+const STATIC_PARAMETERS: [(&str, Domain); 3] = [
+    ("static_friction.base", Domain::NonNegative),
+    ("static_friction.load_motor", Domain::NonNegative),
+    ("static_friction.load_external", Domain::NonNegative),
+];
+
 /// JSON Schema of `[fit.free]`: keys are the fittable parameters' names (of any friction kind;
 /// the loader checks the file's own kind), values `[lower, upper]`.
 fn free_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
@@ -252,6 +287,7 @@ fn free_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
         .chain(&M6_PARAMETERS)
         .chain(&M1_OFF_PARAMETERS)
         .chain(&M6_OFF_PARAMETERS)
+        .chain(&STATIC_PARAMETERS)
         .map(|(n, _)| *n)
         .collect();
     names.sort_unstable();
@@ -558,6 +594,9 @@ impl ServoScenario {
             Some(FrictionSpec::M1 { .. }) => &M1_OFF_PARAMETERS[..],
             Some(FrictionSpec::M6 { .. }) => &M6_OFF_PARAMETERS[..],
         });
+        if self.static_friction.is_some() {
+            v.extend_from_slice(&STATIC_PARAMETERS);
+        }
         v
     }
 
@@ -592,6 +631,9 @@ impl ServoScenario {
             "firmware.goal_delay" => &mut self.firmware.goal_delay,
             "motor.resistance_temp_coeff" => &mut self.motor.resistance_temp_coeff,
             "motor.reference_temperature" => &mut self.motor.reference_temperature,
+            "static_friction.base" => &mut self.static_friction.as_mut()?.base,
+            "static_friction.load_motor" => &mut self.static_friction.as_mut()?.load_motor,
+            "static_friction.load_external" => &mut self.static_friction.as_mut()?.load_external,
             _ => {
                 if let Some(field) = name.strip_prefix("friction.") {
                     self.friction.field_mut(field)?
@@ -639,6 +681,14 @@ impl ServoScenario {
                 e
             })?),
         };
+        let static_friction = match &self.static_friction {
+            None => StaticFriction::NONE,
+            Some(s) => {
+                let s = StaticFriction { base: s.base, load_motor: s.load_motor, load_external: s.load_external };
+                s.validate()?;
+                s
+            }
+        };
         if let Some(i) = m.current_limit {
             dzlab_core::error::positive("current_limit", i, "> 0 (A)")?;
         }
@@ -671,6 +721,7 @@ impl ServoScenario {
             substeps: self.bench.substeps,
             resistance_temp_coeff: m.resistance_temp_coeff,
             reference_temperature: m.reference_temperature,
+            static_friction,
         };
         Ok((model, self.bench.dt))
     }
@@ -749,6 +800,13 @@ friction_viscous = 0.0
         );
         let e = ServoScenario::parse(&text).unwrap().build().unwrap_err();
         assert_eq!((e.field, e.value), ("friction_off.friction_base", -1.0));
+        // A static friction's refusal names its table.
+        let text = format!("{M6_OFF}[static_friction]\nload_motor = -0.1\n");
+        let e = ServoScenario::parse(&text).unwrap().build().unwrap_err();
+        assert_eq!((e.field, e.value), ("static_friction.load_motor", -0.1));
+        let text = format!("{M6_OFF}[static_friction]\nload_motor = 0.1\n");
+        let (m, _) = ServoScenario::parse(&text).unwrap().build().unwrap();
+        assert_eq!((m.static_friction.load_motor, m.static_friction.base), (0.1, 0.0));
         // [friction]'s own refusal keeps its name.
         let text = M6_OFF.replace("alpha = 8.7", "alpha = 0.0");
         assert_eq!(ServoScenario::parse(&text).unwrap().build().unwrap_err().field, "alpha");

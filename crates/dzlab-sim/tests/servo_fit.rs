@@ -43,12 +43,20 @@ fn the_objective_is_the_replays_mae_bit_for_bit() {
 
 #[test]
 fn the_shipped_fit_scenarios_state_the_xl330_gain_and_check() {
-    for f in ["xl330_m1", "xl330_m6"] {
+    for f in ["xl330_m1", "xl330_m6", "xl330_m6_vi_gd_quad", "xl330_m6_vi_gd_static"] {
         let sc = scenario(&format!("scenarios/servo/fit/{f}.toml"));
         assert_eq!(sc.firmware.error_gain, ServoFirmware::XL330_ERROR_GAIN, "{f}");
         let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
         assert!(free.len() >= 6, "{f}");
     }
+    // The static friction's three coefficients are free, and its stated values reach the model.
+    let sc = scenario("scenarios/servo/fit/xl330_m6_vi_gd_static.toml");
+    let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
+    for name in ["static_friction.base", "static_friction.load_motor", "static_friction.load_external"] {
+        assert!(free.iter().any(|(n, _, _)| n == name), "{name}");
+    }
+    let (m, _) = sc.build().unwrap();
+    assert_eq!((m.static_friction.base, m.static_friction.load_motor), (0.02, 0.2));
 }
 
 /// A short fit: 2 logs, few generations, leave-one-out on.

@@ -104,3 +104,84 @@ fn the_replay_options_do_what_they_say() {
     let warm = ServoModel { resistance_temp_coeff: 0.0039, reference_temperature: 30.0, ..m6 };
     assert_eq!(run(&warm, &flat).q_sim, run(&m6, &flat).q_sim);
 }
+
+/// The static (breakaway) friction's stuck state in the f64 and the f32 core: the same sticking
+/// and breakaway decisions, the friction torques within single precision.
+#[test]
+fn the_static_friction_sticks_and_breaks_away_alike_in_f64_and_f32() {
+    use dzlab_core::actuator as a64;
+    use dzlab_core_f32::actuator as a32;
+    let m6_32 = {
+        let b = a64::StribeckLoadBudget::XL330_BAM_M6;
+        a32::StribeckLoadBudget {
+            base: b.base as f32,
+            stribeck: b.stribeck as f32,
+            load_motor: b.load_motor as f32,
+            load_external: b.load_external as f32,
+            load_motor_stribeck: b.load_motor_stribeck as f32,
+            load_external_stribeck: b.load_external_stribeck as f32,
+            quad_motor: b.quad_motor as f32,
+            quad_external: b.quad_external as f32,
+            stribeck_speed: b.stribeck_speed as f32,
+            alpha: b.alpha as f32,
+            viscous: b.viscous as f32,
+        }
+    };
+    let st64 = a64::StaticFriction { base: 0.01, load_motor: 0.4, load_external: 0.1 };
+    let st32 = a32::StaticFriction { base: 0.01, load_motor: 0.4, load_external: 0.1 };
+    let (j, dt) = (0.0067, 0.005);
+    let tau_e = -0.25; // gravity at about 0.55 rad
+    let (mut held, mut broke) = (0, 0);
+    for i in 0..=60 {
+        let tau_m = 0.01 * i as f64; // 0 ..= 0.6 N m, the motor driving against gravity
+        for dq in [0.0, 0.02, -0.3] {
+            use a32::FrictionBudget as _;
+            use a64::FrictionBudget as _;
+            let net = tau_m + tau_e;
+            let k64 = a64::StribeckLoadBudget::XL330_BAM_M6.budget(tau_m, tau_e, dq);
+            let (f64_, s64) = a64::breakaway_step(j, dt, dq, net, k64, st64.excess(tau_m, tau_e));
+            let (tm, te, dq32) = (tau_m as f32, tau_e as f32, dq as f32);
+            let k32 = m6_32.budget(tm, te, dq32);
+            let (f32_, s32) = a32::breakaway_step(j as f32, dt as f32, dq32, tm + te, k32, st32.excess(tm, te));
+            // Away from the breakaway threshold itself (where rounding may decide), the same decision.
+            let budget = if dq == 0.0 { k64 + st64.excess(tau_m, tau_e) } else { k64 };
+            let margin = ((j / dt) * dq + net).abs() - budget;
+            if margin.abs() > 1e-5 {
+                assert_eq!(s64, s32, "tau_m {tau_m}, dq {dq}");
+            }
+            assert!((f64_ - f32_ as f64).abs() < 1e-5, "tau_m {tau_m}, dq {dq}: {f64_} vs {f32_}");
+            if dq == 0.0 {
+                // Stuck: it holds while the drive is within the static budget, breaks away above it.
+                assert_eq!(s64, net.abs() <= budget, "tau_m {tau_m}");
+                if s64 { held += 1 } else { broke += 1 }
+            }
+        }
+    }
+    // Both regimes are met on this sweep, and the static excess holds where M6 alone would not.
+    assert!(held > 0 && broke > 0, "held {held}, broke {broke}");
+    use a64::FrictionBudget as _;
+    let tau_m = 0.45;
+    let kin = a64::StribeckLoadBudget::XL330_BAM_M6.budget(tau_m, tau_e, 0.0);
+    assert!(tau_m + tau_e > kin && tau_m + tau_e <= kin + st64.excess(tau_m, tau_e));
+}
+
+/// A servo model with a static friction replays a log with a stuck state; without one (and with
+/// one of all zeros) it is BAM's model bit for bit.
+#[test]
+fn a_static_friction_locks_the_replay_and_none_changes_nothing() {
+    use dzlab_core::actuator::StaticFriction;
+    let log = ServoLog::read(log_path("2026-01-15_10h28m57")).unwrap();
+    let grid = log.resample(0.005);
+    let bench = Pendulum { mass: log.mass, length: log.length };
+    let m6 = ServoModel::bam_xl330_m6();
+    let run = |m: &ServoModel| replay(m, &bench, log.kp, log.vin, &grid);
+    let plain = run(&m6);
+    let zero = ServoModel { static_friction: StaticFriction { base: 0.0, load_motor: 0.0, load_external: 0.0 }, ..m6 };
+    assert_eq!(run(&zero).q_sim, plain.q_sim);
+    let st = ServoModel { static_friction: StaticFriction { base: 0.0, load_motor: 0.4, load_external: 0.0 }, ..m6 };
+    let locked = run(&st);
+    assert_ne!(locked.q_sim, plain.q_sim);
+    // More samples held exactly still than under M6 alone.
+    let still = |q: &[f64]| q.windows(2).filter(|w| w[0] == w[1]).count();
+    assert!(still(&locked.q_sim) > still(&plain.q_sim), "{} vs {}", still(&locked.q_sim), still(&plain.q_sim));
+}

@@ -166,6 +166,71 @@ pub fn stiction_step(inertia: Real, dt: Real, dq: Real, tau_net: Real, budget: R
     -sgn(tau_stop) * tau_stop.abs().min(budget)
 }
 
+/// A **static** (breakaway) friction budget beside a kinetic one: the extra torque friction can
+/// deliver while the joint is *stuck* (at rest at the step's start), on top of the kinetic budget
+/// `τ_f,max` of any [`FrictionBudget`]. Not BAM's (its budgets have no stuck state); off when all
+/// three coefficients are 0 ([`StaticFriction::NONE`]).
+///
+/// `Δτ_st = F_st + |K_st,e τ_e − K_st,m τ_m|`, so the budget while stuck is
+/// `τ_f,max(τ_m, τ_e, 0) + Δτ_st` and, once moving, `τ_f,max(τ_m, τ_e, q̇)` alone: breakaway
+/// versus kinetic friction, with a load-dependent breakaway (directional as M6's load term: while
+/// the motor drives against the load, `τ_m` and `τ_e` of opposite signs, it is
+/// `F_st + K_st,m |τ_m| + K_st,e |τ_e|`: a gearbox that locks harder the more torque it carries).
+///
+/// The sticking logic ([`breakaway_step`]): the joint is stuck when its speed at the step's
+/// start is exactly 0 (the state starts so when it starts at rest, and a step that sticks ends
+/// with `q̇ = 0` exactly). Stuck, it stays stuck while `|τ_m + τ_e|` cannot exceed the static
+/// budget, and breaks away above it with the static budget as its friction in that step. Moving,
+/// the kinetic budget alone stops it (the [`stiction_step`] rule), which makes it stuck again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticFriction {
+    /// `F_st` \[N·m\] ≥ 0, constant breakaway excess.
+    pub base: Real,
+    /// `K_st,m` ≥ 0, breakaway excess per N·m of motor torque.
+    pub load_motor: Real,
+    /// `K_st,e` ≥ 0, breakaway excess per N·m of external torque.
+    pub load_external: Real,
+}
+
+impl StaticFriction {
+    /// No static excess: the kinetic budget at rest holds a stuck joint (BAM's model).
+    pub const NONE: Self = Self { base: 0.0, load_motor: 0.0, load_external: 0.0 };
+
+    /// Checks every coefficient ≥ 0.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("static_friction.base", self.base, ">= 0 (N m)")?;
+        non_negative("static_friction.load_motor", self.load_motor, ">= 0")?;
+        non_negative("static_friction.load_external", self.load_external, ">= 0")
+    }
+
+    /// Whether it adds nothing (all coefficients 0).
+    #[inline]
+    pub fn is_none(&self) -> bool {
+        self.base == 0.0 && self.load_motor == 0.0 && self.load_external == 0.0
+    }
+
+    /// The excess `Δτ_st = F_st + |K_st,e τ_e − K_st,m τ_m|` ≥ 0 \[N·m\] while stuck.
+    #[inline]
+    pub fn excess(&self, tau_m: Real, tau_e: Real) -> Real {
+        self.base + (tau_e * self.load_external - tau_m * self.load_motor).abs()
+    }
+}
+
+/// The friction step with a stuck state ([`StaticFriction`]'s sticking logic): for a joint of
+/// inertia `inertia` \[kg·m²\] at speed `dq` \[rad/s\] (stuck iff `dq == 0`), net drive `tau_net`
+/// (motor + external, \[N·m\]), the kinetic budget `kinetic` (≥ 0, evaluated at `dq`) and the
+/// static excess `excess` (≥ 0, [`StaticFriction::excess`]) over the step `dt` \[s\]: returns
+/// `(τ_f, sticks)`, `τ_f` as [`stiction_step`]'s with the budget `kinetic + excess` while stuck
+/// and `kinetic` while moving, and `sticks` true when the budget stops the joint within the step
+/// (`|τ_stop| ≤ budget`); the caller then sets the new speed to exactly 0.
+#[inline]
+pub fn breakaway_step(inertia: Real, dt: Real, dq: Real, tau_net: Real, kinetic: Real, excess: Real) -> (Real, bool) {
+    debug_assert!(inertia > 0.0 && dt > 0.0 && kinetic >= 0.0 && excess >= 0.0);
+    let budget = if dq == 0.0 { kinetic + excess } else { kinetic };
+    let tau_stop = (inertia / dt) * dq + tau_net;
+    (-sgn(tau_stop) * tau_stop.abs().min(budget), tau_stop.abs() <= budget)
+}
+
 /// BAM's integration step (`bam/simulate.py`, `Simulator.step`): `q̈ = τ / J`,
 /// `q̇' = clip(q̇ + q̈ Δt, ±q̇_max)`, `q' = q + q̇' Δt + ½ q̈ Δt²` (the new speed in the position
 /// update: semi-implicit). Returns `(q', q̇')` for the total torque `tau` (friction included)
@@ -228,6 +293,44 @@ mod tests {
         let f = stiction_step(j, dt, dq, 0.0, m1.budget(0.0, 0.0, dq));
         let (_, dq1) = semi_implicit_step(0.0, dq, f, j, dt, 100.0);
         assert_eq!(dq1, 0.0);
+    }
+
+    #[test]
+    fn a_stuck_joint_holds_below_the_static_budget_and_breaks_away_above_it() {
+        let (j, dt) = (0.01, 0.005);
+        // Kinetic budget 0.05 N m; static excess 0.02 + 0.5 |τ_m| with the motor against the load.
+        let kin = CoulombViscousBudget::new(0.05, 0.0).unwrap();
+        let st = StaticFriction { base: 0.02, load_motor: 0.5, load_external: 0.0 };
+        st.validate().unwrap();
+        assert!(StaticFriction::NONE.is_none() && !st.is_none());
+        let tau_e = -0.1;
+        let step = |q: Real, dq: Real, tau_m: Real| {
+            let net = tau_m + tau_e;
+            let (f, sticks) = breakaway_step(j, dt, dq, net, kin.budget(tau_m, tau_e, dq), st.excess(tau_m, tau_e));
+            let (q, dq) = semi_implicit_step(q, dq, net + f, j, dt, 100.0);
+            (q, if sticks { 0.0 } else { dq }, f, sticks)
+        };
+        // τ_m = 0.3: net 0.2, static budget 0.05 + 0.02 + 0.15 = 0.22 > 0.2: it holds, step after step.
+        let (mut q, mut dq) = (0.3, 0.0);
+        for _ in 0..100 {
+            let (q1, dq1, f, sticks) = step(q, dq, 0.3);
+            assert!(sticks && (f + 0.2).abs() < 1e-12);
+            (q, dq) = (q1, dq1);
+        }
+        assert_eq!((q, dq), (0.3, 0.0));
+        // The kinetic budget alone (0.05) would not hold it: the static excess does.
+        assert!(stiction_step(j, dt, 0.0, 0.2, kin.budget(0.3, tau_e, 0.0)).abs() < 0.2);
+        // τ_m = 0.4: net 0.3 > 0.05 + 0.02 + 0.2 = 0.27: it breaks away, the static budget its friction.
+        let (q1, dq1, f, sticks) = step(0.3, 0.0, 0.4);
+        assert!(!sticks && (f + 0.27).abs() < 1e-12 && dq1 > 0.0 && q1 > 0.3);
+        // Moving, only the kinetic budget acts (0.05), so at τ_m = 0.3 it keeps going.
+        let (_, dq2, f, sticks) = step(q1, dq1, 0.3);
+        assert!(!sticks && (f + 0.05).abs() < 1e-12 && dq2 > dq1);
+        // No static excess: the same torque as the plain stiction step.
+        for (dq, net) in [(0.0, 0.04), (0.0, 0.2), (0.3, -0.1), (-0.01, 0.02)] {
+            let b = kin.budget(0.0, 0.0, dq);
+            assert_eq!(breakaway_step(j, dt, dq, net, b, 0.0).0, stiction_step(j, dt, dq, net, b));
+        }
     }
 
     #[test]

@@ -18,7 +18,8 @@ pub use dc_motor::DcMotor;
 pub use dead_zone::{DeadZone, InverseDeadZone, NegativeBranch};
 pub use friction::{Friction, joint_friction};
 pub use friction_budget::{
-    CoulombViscousBudget, FrictionBudget, FrictionBudgetModel, StribeckLoadBudget, semi_implicit_step, stiction_step,
+    CoulombViscousBudget, FrictionBudget, FrictionBudgetModel, StaticFriction, StribeckLoadBudget, breakaway_step,
+    semi_implicit_step, stiction_step,
 };
 pub use saturation::Saturation;
 pub use servo_firmware::ServoFirmware;

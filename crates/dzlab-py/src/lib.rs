@@ -1078,8 +1078,9 @@ fn merge_montecarlo(parts: Vec<PyRef<'_, MonteCarlo>>) -> PyResult<MonteCarlo> {
 
 /// Offline dead-zone identification (study B's stage-1 RLS) from arrays: `t` (n,), `u` and `q`
 /// (n, 2): the command held from each sample on and the measured angle of both joints. Raises
-/// `DzlabError` when a direction was not identified (not excited or not converged), as `dzlab
-/// identify` exits non-zero, unless `allow_partial=True` (the result's `unidentified` lists them,
+/// `DzlabError` when a direction was not identified (not excited, drive saturated, interval too
+/// wide: its 95 % interval not within `estimator.identified_within`), as `dzlab identify` exits
+/// non-zero, unless `allow_partial=True` (the result's `unidentified` lists them,
 /// and so does the file written to `out`).
 #[pyfunction]
 #[pyo3(signature = (t, u, q, scenario=None, arm="master", out=None, allow_partial=false))]
@@ -1135,6 +1136,13 @@ fn identify<'py>(
                     "converged_at_s": r.converged_at[j],
                     "samples": [r.samples[j].0, r.samples[j].1],
                     "status": [r.status[j][0].label(), r.status[j][1].label()],
+                    "identified": [r.verdicts[j][0].status.identified(), r.verdicts[j][1].status.identified()],
+                    "reason": [
+                        dzlab_sim::teleop::params::reason(&r.verdicts[j][0]),
+                        dzlab_sim::teleop::params::reason(&r.verdicts[j][1]),
+                    ],
+                    "half_width_percent": [r.verdicts[j][0].half_width_percent, r.verdicts[j][1].half_width_percent],
+                    "saturated_percent": [r.verdicts[j][0].saturated_percent, r.verdicts[j][1].saturated_percent],
                 })
             })
             .collect();

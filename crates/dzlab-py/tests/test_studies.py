@@ -92,7 +92,10 @@ def test_identify_from_arrays_equals_cli(cli, tmp_path: Path) -> None:
     assert len(r["joints"]) == 2 and r["period"] > 0
     for j, e in enumerate(r["joints"]):
         assert e["slope_plus"] == want["master"][j]["slope_plus"]
-        assert e["status"] == ["converged", "converged"]
+        assert e["status"] == ["identified", "identified"]
+        assert e["identified"] == [True, True]
+        assert all(h <= 2.0 for h in e["half_width_percent"]) and all(s >= 0.0 for s in e["saturated_percent"])
+        assert all(x.startswith("identified (95 %") for x in e["reason"])
     assert r["unidentified"] == []
     with pytest.raises(dzlab.DzlabError, match="does not increase"):
         dzlab.identify(tr["t"][::-1].copy(), u, q)

@@ -87,7 +87,7 @@ fn identify_recovers_a_logged_noisy_run() {
         let log = read_log(&text, "trace.csv", &cols).unwrap();
         let res = identify(&log, &s);
         // Every direction excited; the stop rule (‖P‖ < 0.05) may not hold under this noise,
-        // which is then a warning and a `not converged` status, never a silent default.
+        // which is then a warning (the verdict is the interval's, never a silent default).
         for j in 0..2 {
             assert!(!res.status[j].contains(&dzlab_core::estimator::DirectionStatus::NotExcited), "{:?}", res.status);
         }
@@ -145,6 +145,22 @@ fn study_produces_tables_and_claims() {
     assert!(s.claims.len() >= 10);
     let conv = s.claims.iter().find(|c| c.id == "estimates_converge").unwrap();
     assert!(conv.holds, "{:?}", conv.ours);
+    // Issue 25: the verdicts. Table 1 with the study's encoders: all eight directions identified;
+    // the literal split (biased by in-band samples) is not, and the sensitivity row built on it
+    // runs with its estimates allowed and lists them.
+    assert!(s.stage1[0].unidentified.is_empty(), "{:?}", s.stage1[0].unidentified);
+    assert_eq!(s.stage1[0].verdicts.len(), 8);
+    assert!(s.stage1[0].verdicts.iter().all(|v| v.identified && v.half_width_percent.is_some_and(|h| h <= 2.0)));
+    let literal = s.stage1.iter().find(|x| x.id == "literal").unwrap();
+    assert!(!literal.unidentified.is_empty() && literal.max_abs_error_percent > 2.0);
+    let row = s.sensitivity.iter().find(|v| v.label.contains("literal")).unwrap();
+    assert_eq!(row.estimates_unidentified, literal.unidentified);
+    assert!(
+        s.sensitivity
+            .iter()
+            .filter(|v| !v.label.contains("offsets") && !v.label.contains("literal"))
+            .all(|v| v.estimates_unidentified.is_empty())
+    );
     // IDZ helps at every delay of the paper's operator case on joint 2 (the RMS sync error).
     for r in s.delays.iter().filter(|r| r.operator == "joint2") {
         assert!(r.on.rms_deg[1] < r.off.rms_deg[1], "{} ms: {:?} vs {:?}", r.delay_ms, r.on, r.off);

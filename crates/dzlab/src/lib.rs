@@ -345,6 +345,20 @@ pub fn print_side_by_side(runs: &[&RunMetrics]) {
 /// estimated trace is over `max_output_gb` is refused before it starts. SIGINT/SIGTERM stop the
 /// run at the next control sample: the files are finished and the exit status is 130.
 pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_gb: f64) -> Result<ExitCode> {
+    run_cmd_with(path, out, set, plots, max_output_gb, false)
+}
+
+/// [`run_cmd`] with `dzlab run --allow-partial`: a study-B stage-1 run with a direction not
+/// identified exits 0 instead of 1 (its params.toml lists the direction under `unidentified`
+/// either way).
+pub fn run_cmd_with(
+    path: &Path,
+    out: &Path,
+    set: &[String],
+    plots: bool,
+    max_output_gb: f64,
+    allow_partial: bool,
+) -> Result<ExitCode> {
     let file = path.display().to_string();
     // The file is parsed once ([`Document`]): the kind, the scenario and its build come from it.
     let text = dzlab_sim::file::read_scenario(path).with_context(|| format!("{file}: cannot read"))?;
@@ -360,7 +374,7 @@ pub fn run_cmd(path: &Path, out: &Path, set: &[String], plots: bool, max_output_
             let cols = dzlab_sim::teleop::run::columns(stage1).len();
             stream::check_size_of(&file, b.periods, cols, &Default::default(), 1, max_output_gb, false)?;
             let od = stream::OutDir::begin(out)?;
-            let result = teleop_cli::run(path, &sc, &b, out, plots);
+            let result = teleop_cli::run(path, &sc, &b, out, plots, allow_partial);
             od.finish(result.is_ok() && !stream::interrupted())?;
             if result.is_ok() {
                 stream::print_outputs(out);

@@ -62,6 +62,12 @@ enum Command {
         /// value), before it starts.
         #[arg(long, value_name = "GB", default_value_t = dzlab::stream::DEFAULT_MAX_OUTPUT_GB, value_parser = gigabytes)]
         max_output_gb: f64,
+        /// Stage-1 (identification) scenarios of study B: exit 0 even when a direction is not
+        /// identified (its 95 % interval not within `estimator.identified_within`); params.toml
+        /// lists such directions under `unidentified` either way. Without it such a run exits
+        /// with status 1 (after writing its outputs).
+        #[arg(long)]
+        allow_partial: bool,
     },
     /// Run one scenario over a grid of values (the product of every `--vary`), in parallel:
     /// sweep.csv and sweep.json in DIR (per run: the values, the termination, the metrics).
@@ -230,10 +236,11 @@ enum Command {
         /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master).
         #[arg(long)]
         angle: Option<String>,
-        /// Write the parameters file even when a direction was not identified (not excited or
-        /// not converged), listing them under `unidentified` (stage 2 then refuses it unless
-        /// `controller.allow_unidentified = true`). Without it such a log exits with status 1 and
-        /// writes nothing.
+        /// Write the parameters file even when a direction was not identified (its 95 % interval
+        /// not within `estimator.identified_within` of the stage-1 scenario: not excited, drive
+        /// saturated, interval too wide), listing them under `unidentified` (stage 2 then refuses
+        /// it unless `controller.allow_unidentified = true`). Without it such a log exits with
+        /// status 1 and writes nothing.
         #[arg(long)]
         allow_partial: bool,
         /// Field delimiter of the log: one ASCII character (`';'` for a European spreadsheet's
@@ -387,8 +394,8 @@ fn main() -> ExitCode {
         eprintln!("warning: {}", dzlab::one_line(&e));
     }
     let result = match cli.command {
-        Command::Run { run: RunArgs { scenario, out, set, no_plots }, max_output_gb } => {
-            dzlab::run_cmd(&scenario, &out, &set, !no_plots, max_output_gb)
+        Command::Run { run: RunArgs { scenario, out, set, no_plots }, max_output_gb, allow_partial } => {
+            dzlab::run_cmd_with(&scenario, &out, &set, !no_plots, max_output_gb, allow_partial)
         }
         Command::Compare { scenarios, out, max_output_gb } => dzlab::compare(&scenarios, &out, max_output_gb),
         Command::Sweep { scenario, out, vary, set, traces, resume, max_output_gb } => {

@@ -285,7 +285,14 @@ fn print_report(study: &Study) {
     crate::outln!("Stage 1: dead-zone estimates (truth = {})", study.labels.truth);
     let w = study.stage1.iter().map(|s| s.label.chars().count()).max().unwrap_or(0);
     for s in &study.stage1 {
-        crate::outln!("  {:<w$} max |error| {:>7.3} %   ({})", s.label, s.max_abs_error_percent, s.termination);
+        let n = s.verdicts.iter().filter(|v| v.identified).count();
+        crate::outln!(
+            "  {:<w$} max |error| {:>7.3} %   {n} of {} directions identified   ({})",
+            s.label,
+            s.max_abs_error_percent,
+            s.verdicts.len(),
+            s.termination
+        );
     }
     crate::outln!(
         "\n  {:<7} {:>5} {:<13} {:>8} {:>9} {:>8} {:>9} {:>10} {:>10}",
@@ -312,6 +319,10 @@ fn print_report(study: &Study) {
             r.direction_converged_at_s.map_or("never".into(), |c| format!("{c:.2}")),
             r.converged_at_s.map_or("never".into(), |c| format!("{c:.2}"))
         );
+    }
+    crate::outln!("\n  Verdicts ({}):", study.stage1[0].label);
+    for v in &study.stage1[0].verdicts {
+        crate::outln!("  {:<7} {:>5} {:<9} {}", v.arm, v.joint, v.direction, v.reason);
     }
     crate::outln!("\nSync error |q_m - q_s| [deg] per joint (1 2), IDZ off vs on, {}", study.labels.window);
     crate::outln!(
@@ -395,10 +406,18 @@ fn print_report(study: &Study) {
 /// `dzlab run` of a teleoperation scenario: trace.csv, scenario.resolved.toml, params.toml
 /// (stage 1) or metrics.json (stage 2), plots.
 /// `sc` is the file at `path` as parsed (overrides applied) and `b` its build.
-pub fn run(path: &Path, sc: &TeleopScenario, b: &TeleopBuilt, out: &Path, plots: bool) -> Result<ExitCode> {
+pub fn run(
+    path: &Path,
+    sc: &TeleopScenario,
+    b: &TeleopBuilt,
+    out: &Path,
+    plots: bool,
+    allow_partial: bool,
+) -> Result<ExitCode> {
     let r = crate::stream::run_teleop(b);
     let since = crate::html::start(out)?;
     let page_metrics;
+    let mut unidentified = Vec::new();
     write_trace(&out.join("trace.csv"), &r.trace)?;
     crate::stream::write_atomic(out.join("scenario.resolved.toml"), sc.to_toml())?;
     match &b.mode {
@@ -427,18 +446,20 @@ pub fn run(path: &Path, sc: &TeleopScenario, b: &TeleopBuilt, out: &Path, plots:
                 for j in 0..2 {
                     let e = id.estimates[a][j];
                     crate::outln!(
-                        "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (converged at {}; positive {}, negative {})",
+                        "{arm} joint {}: m+ {:.4} h+ {:.3} m- {:.4} h- {:.3} (stop rule met at {})",
                         j + 1,
                         e.slope_plus,
                         e.offset_plus,
                         e.slope_minus,
                         e.offset_minus,
                         id.converged_at[a][j].map_or("never".into(), |t| format!("{t:.2} s")),
-                        id.status[a][j][0].label(),
-                        id.status[a][j][1].label()
                     );
+                    for (k, dir) in ["positive", "negative"].into_iter().enumerate() {
+                        crate::outln!("  {dir}: {}", dzlab_sim::teleop::params::reason(&id.verdicts[a][j][k]));
+                    }
                 }
             }
+            unidentified = id.unidentified();
         }
         BuiltMode::Teleoperation(c) => {
             let from = c.metrics_start * sc.duration;
@@ -468,6 +489,14 @@ pub fn run(path: &Path, sc: &TeleopScenario, b: &TeleopBuilt, out: &Path, plots:
     crate::outln!("wrote {}", out.display());
     if r.termination.kind() != "completed" {
         bail!("{}: {} (trace kept in {})", path.display(), r.termination.describe(), out.join("trace.csv").display());
+    }
+    if !unidentified.is_empty() && !allow_partial {
+        eprintln!(
+            "error: {}: not identified: {} (params.toml lists them under `unidentified`; --allow-partial exits 0)",
+            path.display(),
+            unidentified.join("; ")
+        );
+        return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -644,6 +673,9 @@ pub fn identify_cmd(
             r.samples[j].1
         );
         crate::outln!("  {:>5} ±{:>8} ±{:>8} ±{:>8} ±{:>8}  (95 % from the covariance)", "", c[0], c[1], c[2], c[3]);
+        for (k, dir) in ["positive", "negative"].into_iter().enumerate() {
+            crate::outln!("  {:>5} {dir}: {}", "", dzlab_sim::teleop::params::reason(&r.verdicts[j][k]));
+        }
     }
     for w in &r.warnings {
         eprintln!("warning: {}: {w}", log.display());

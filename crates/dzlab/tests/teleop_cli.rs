@@ -1,9 +1,11 @@
 //! `dzlab` on study B: `run` of a stage-1 scenario writes a log that `identify` turns back into the
 //! dead-zone parameters (within 5 %, with quantisation and noise); bad logs exit non-zero with a
-//! message naming the line and the column; a direction not identified (never excited, or the stop
-//! rule never met) exits 1 unless `--allow-partial`, which writes the file with it marked; a
+//! message naming the line and the column; a direction not identified (never excited, its
+//! interval too wide, its drive saturated) exits 1 unless `--allow-partial`, which writes the file with it marked; a
 //! byte-order mark, quoted fields and `--delimiter ';'` read the same log; a duplicated column
-//! name, a wrong delimiter (hinted) and a log shorter than one window are one-line errors.
+//! name, a wrong delimiter (hinted) and a log shorter than one window are one-line errors. A
+//! stage-1 run with a direction not identified (slope 0.5, offsets 45 %: the drive saturates)
+//! exits 1 unless `--allow-partial`, and so does `identify` on its log (issue 25).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -55,6 +57,9 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
         "--set",
         "estimator.min_accel=2",
         "--no-plots",
+        // Under this noise a direction's interval may or may not be within 2 % (issue 25: the run
+        // then exits 1); the exit codes are tested on a deterministic case below.
+        "--allow-partial",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let noisy_stage1 = d.join("stage1_noisy.toml");
@@ -195,6 +200,73 @@ fn identify_recovers_a_dzlab_run_log_and_rejects_bad_logs() {
     let e = bad("delim.csv", &text, &["--delimiter", ";;"]);
     assert!(e.contains("--delimiter \";;\": allowed one ASCII character"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 25: master joint 1 with slope 0.5 and offsets of 45 % saturates its drive in almost every
+/// window beyond the band: `dzlab run` of stage 1 says which directions are not identified and
+/// why, exits 1 (outputs written, params.toml marked) unless `--allow-partial`; `dzlab identify` on
+/// that log exits 1 and writes nothing unless `--allow-partial`; the built-in stage 1 exits 0.
+#[test]
+fn stage1_and_identify_exit_1_when_a_direction_is_not_identified() {
+    let d = tmp("verdict");
+    let weak = [
+        "--set",
+        "actuator.master[0].slope_plus=0.5",
+        "--set",
+        "actuator.master[0].offset_plus=45",
+        "--set",
+        "actuator.master[0].slope_minus=0.5",
+        "--set",
+        "actuator.master[0].offset_minus=45",
+    ];
+    let run = d.join("run");
+    let s1 = stage1();
+    let args = [&["run", &s1, "--out", run.to_str().unwrap(), "--no-plots"][..], &weak[..]].concat();
+    let o = dzlab(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("not identified: master joint 1 positive: drive saturated"), "{e}");
+    assert!(e.contains("master joint 1 negative: drive saturated") && e.contains("--allow-partial"), "{e}");
+    // The other drives are identified and not listed.
+    assert!(!e.contains("master joint 2") && !e.contains("slave"), "{e}");
+    let params = std::fs::read_to_string(run.join("params.toml")).unwrap();
+    assert!(params.contains("unidentified") && params.contains("master joint 1 positive: drive saturated"), "{params}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("positive: identified (95 %"), "{out}");
+    let o = dzlab(&[&args[..], &["--allow-partial"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // `identify` on the run's log, with the stage-1 file's settings: the same verdict.
+    let log = run.join("trace.csv");
+    let out_toml = d.join("params.toml");
+    let id = ["identify", "--log", log.to_str().unwrap(), "--out", out_toml.to_str().unwrap(), "--scenario", &s1];
+    let o = dzlab(&id);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("master joint 1 positive: drive saturated") && !out_toml.exists(), "{e}");
+    let o = dzlab(&[&id[..], &["--allow-partial"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&out_toml).unwrap().contains("master joint 1 positive: drive saturated"));
+    // The slave's log of the same run: every direction identified, exit 0.
+    let slave = d.join("slave.toml");
+    let o = dzlab(&[
+        "identify",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        slave.to_str().unwrap(),
+        "--scenario",
+        &s1,
+        "--arm",
+        "slave",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!std::fs::read_to_string(&slave).unwrap().contains("unidentified"));
+
+    // The built-in stage 1 (Table 1): every direction identified, exit 0.
+    let o = dzlab(&["run", &s1, "--out", d.join("table1").to_str().unwrap(), "--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!std::fs::read_to_string(d.join("table1/params.toml")).unwrap().contains("unidentified"));
 }
 
 #[test]

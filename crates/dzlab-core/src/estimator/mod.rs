@@ -21,4 +21,7 @@ pub use dead_zone_nn::{DeadZoneNn, DeadZoneNnState, NnOutput, SNorm, WcNorm};
 pub use gaussian::{CentreLayout, GaussianLayer, Kernel};
 pub use rbf::{MAX_NODES, RbfLayer, WidthConvention};
 pub use received_torque::{ReceivedTorque, windowed_received_torque};
-pub use rls::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Gate, Rls2, Rls2State};
+pub use rls::{
+    DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, Gate, Rls2, Rls2State, SATURATED_MAJORITY,
+    Verdict, Z95,
+};

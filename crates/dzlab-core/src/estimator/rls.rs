@@ -133,31 +133,84 @@ pub enum Gate {
     },
 }
 
-/// What stage 1 learnt of one direction of one dead zone.
+/// The verdict on one direction of one dead zone ([`DeadZoneRls::verdicts`]).
+///
+/// Until issue 25 this was the stop rule's state (`converged` when `‖P‖_F` fell below the
+/// threshold): a statement about the covariance's size alone, unscaled by the residuals and blind
+/// to *which* combination of slope and offset the data pinned down, so that estimates 18 % off
+/// read `converged`. The verdict is now the estimator's own confidence interval against a stated
+/// relative bound.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DirectionStatus {
-    /// The stop rule held (`‖P‖_F` below the threshold).
-    Converged,
-    /// Samples were learnt from, but the stop rule never held.
-    NotConverged,
-    /// No sample was ever learnt from: the estimate is the initial guess.
+    /// The 95 % half-widths of both the slope and the offset are within the bound (relative to
+    /// the estimates).
+    Identified,
+    /// No window (or fewer than 3) was learnt from: the estimate is the initial guess.
     NotExcited,
+    /// The interval is too wide (or there is none) and the drive was at its limit in most
+    /// windows beyond the band ([`Verdict::saturated_percent`] ≥ [`SATURATED_MAJORITY`]):
+    /// those windows were excluded from, or carry one regressor value only into, the
+    /// regression.
+    Saturated,
+    /// The interval is wider than the bound.
+    IntervalTooWide,
+    /// The estimated offset lies beyond the innermost command of a window learnt from
+    /// ([`DeadZoneRlsState::edge`]): by the fit's own account it learnt from windows inside the
+    /// band, where `y = 0` does not follow the linear branch, so the estimate is biased whatever
+    /// its interval says (the literal split; the estimate-capped gate from a guess below the
+    /// truth). The evidence gate admits only windows beyond a proven bound of the band.
+    InsideBand,
 }
 
 impl DirectionStatus {
-    /// Lower-case label (`converged`, `not converged`, `not excited`).
+    /// Lower-case label (`identified`, `not excited`, `drive saturated`, `interval too wide`,
+    /// `learnt inside its band`).
     pub fn label(self) -> &'static str {
         match self {
-            Self::Converged => "converged",
-            Self::NotConverged => "not converged",
+            Self::Identified => "identified",
             Self::NotExcited => "not excited",
+            Self::Saturated => "drive saturated",
+            Self::IntervalTooWide => "interval too wide",
+            Self::InsideBand => "learnt inside its band",
         }
     }
 
-    /// True for [`Converged`](Self::Converged).
+    /// True for [`Identified`](Self::Identified).
     pub fn identified(self) -> bool {
-        self == Self::Converged
+        self == Self::Identified
     }
+}
+
+/// Share of a direction's windows beyond the band with the drive at its limit \[%\] from which a
+/// direction that is not identified is reported [`DirectionStatus::Saturated`] rather than
+/// [`DirectionStatus::IntervalTooWide`].
+pub const SATURATED_MAJORITY: Real = 50.0;
+
+/// Two-sided 95 % quantile of the normal distribution (the half-widths of
+/// [`DeadZoneRls::confidence`]).
+pub const Z95: Real = 1.96;
+
+/// The verdict on one direction, with what it rests on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    /// Identified, or why not.
+    pub status: DirectionStatus,
+    /// The larger of the slope's and the offset's 95 % half-width relative to its estimate \[%\]
+    /// (`None` with fewer than 3 windows learnt from).
+    pub half_width_percent: Option<Real>,
+    /// The bound the half-widths were held to \[%\].
+    pub bound_percent: Real,
+    /// Windows learnt from.
+    pub samples: u64,
+    /// Windows beyond the band with the drive at its limit (excluded from the regression when
+    /// the estimator excludes them).
+    pub saturated: u64,
+    /// `100 · saturated / (saturated + windows learnt from)` \[%\] (0 when both are 0): the
+    /// share of the direction's windows beyond the band in which the drive saturated.
+    pub saturated_percent: Real,
+    /// The estimated offset \[command unit\] and the innermost command learnt from
+    /// ([`DeadZoneRlsState::edge`]).
+    pub offset_and_edge: [Real; 2],
 }
 
 /// Sign-split RLS estimator of one actuator's linear dead zone (eqs. 7–15).
@@ -185,6 +238,14 @@ pub struct DeadZoneRlsState {
     /// Evidence bounds `[h⁺ bound, h⁻ bound]` of [`Gate::Evidence`] (`+∞` until the first proof;
     /// the other gates leave them at `+∞`).
     pub bound: [Real; 2],
+    /// Windows the gate admitted `[positive, negative]` with the drive at its limit somewhere in
+    /// the window ([`DeadZoneRls::update_window_drive`]; the other updates leave them at 0).
+    pub saturated: [u64; 2],
+    /// The innermost command of any window learnt from `[positive, negative]`: the lowest
+    /// `τ_min` of the positive direction's windows, the lowest `−τ_max` of the negative's (`+∞`
+    /// before the first). An estimated offset above it says that the fit learnt from windows
+    /// inside its own band ([`DirectionStatus::InsideBand`]).
+    pub edge: [Real; 2],
 }
 
 /// Slopes and offsets in the form of seed 001 eq. (4): `h⁺ ≥ 0`, `h⁻ ≥ 0` (band `[−h⁻, h⁺]`).
@@ -222,21 +283,53 @@ impl DeadZoneRls {
             plus: Rls2::initial_state(self.theta0, self.p0),
             minus: Rls2::initial_state(self.theta0, self.p0),
             bound: [Real::INFINITY; 2],
+            saturated: [0; 2],
+            edge: [Real::INFINITY; 2],
         }
     }
 
-    /// Each direction's state `[positive, negative]` under the stop rule `threshold`.
-    pub fn status(st: &DeadZoneRlsState, threshold: Real) -> [DirectionStatus; 2] {
-        let one = |s: &Rls2State| {
-            if s.samples == 0 {
-                DirectionStatus::NotExcited
-            } else if Rls2::covariance_norm(s) < threshold {
-                DirectionStatus::Converged
-            } else {
-                DirectionStatus::NotConverged
+    /// The verdict on each direction `[positive, negative]`: [`DirectionStatus::Identified`]
+    /// when the 95 % half-widths of [`confidence`](Self::confidence) (the RLS covariance `P`
+    /// scaled by the residual variance) of both the slope and the offset are within
+    /// `bound_percent` of their estimates; otherwise not excited (fewer than 3 windows learnt
+    /// from and none saturated), drive saturated (the interval too wide or missing and at least
+    /// [`SATURATED_MAJORITY`] % of the direction's windows beyond the band at the drive's limit),
+    /// or interval too wide; and, before all of these, `learnt inside its band` when the estimated
+    /// offset lies beyond the innermost command of a window learnt from (a biased fit, whatever
+    /// its interval: [`DirectionStatus::InsideBand`]).
+    pub fn verdicts(st: &DeadZoneRlsState, bound_percent: Real) -> [Verdict; 2] {
+        let c = Self::confidence(st);
+        let e = Self::estimate(st);
+        let one = |s: &Rls2State, sat: u64, hw: [Option<Real>; 2], est: [Real; 2], edge: Real| {
+            let rel = |h: Option<Real>, x: Real| h.map(|h| if x != 0.0 { 100.0 * h / x.abs() } else { Real::INFINITY });
+            let half_width_percent = match (rel(hw[0], est[0]), rel(hw[1], est[1])) {
+                (Some(a), Some(b)) => Some(if a.is_nan() || b.is_nan() { Real::INFINITY } else { a.max(b) }),
+                _ => None,
+            };
+            let total = sat + s.samples;
+            let saturated_percent = if total > 0 { 100.0 * sat as Real / total as Real } else { 0.0 };
+            let inside = s.samples > 0 && est[1] > edge;
+            let status = match half_width_percent {
+                _ if inside => DirectionStatus::InsideBand,
+                Some(h) if h <= bound_percent => DirectionStatus::Identified,
+                _ if sat > 0 && saturated_percent >= SATURATED_MAJORITY => DirectionStatus::Saturated,
+                None => DirectionStatus::NotExcited,
+                Some(_) => DirectionStatus::IntervalTooWide,
+            };
+            Verdict {
+                status,
+                half_width_percent,
+                bound_percent,
+                samples: s.samples,
+                saturated: sat,
+                saturated_percent,
+                offset_and_edge: [est[1], edge],
             }
         };
-        [one(&st.plus), one(&st.minus)]
+        [
+            one(&st.plus, st.saturated[0], [c[0], c[1]], [e.slope_plus, e.offset_plus], st.edge[0]),
+            one(&st.minus, st.saturated[1], [c[2], c[3]], [e.slope_minus, e.offset_minus], st.edge[1]),
+        ]
     }
 
     /// Current estimates.
@@ -265,12 +358,7 @@ impl DeadZoneRls {
             }
             Gate::Evidence { min_speed } => Self::evidence(st, min_speed, 0.0, tau, tau, y, dq),
         };
-        if plus {
-            self.rls.update(&mut st.plus, [tau, -1.0], y);
-        } else if minus {
-            self.rls.update(&mut st.minus, [tau, 1.0], y);
-        }
-        plus || minus
+        Self::learn(&self.rls, st, plus, minus, tau, tau, tau, y)
     }
 
     /// One time-aligned window (see [`crate::sensor::Differentiator::aligned`]): weighted command
@@ -292,23 +380,91 @@ impl DeadZoneRls {
         y_floor: Real,
         dq: Real,
     ) -> bool {
+        // The band used by the gate stays within [0, initial guess] (see `admit`): an early wild
+        // estimate can neither admit in-band samples nor lock the gate shut.
+        let (plus, minus) = self.admit(st, tau, tau_min, tau_max, y_floor, y, dq);
+        Self::learn(&self.rls, st, plus, minus, tau, tau_min, tau_max, y)
+    }
+
+    /// [`update_window`](Self::update_window) for a drive with command limit `±limit`: a window
+    /// the gate admits with a command at the limit (`tau_max ≥ limit` or `tau_min ≤ −limit`) is
+    /// counted in [`DeadZoneRlsState::saturated`] and, when `exclude_saturated`, not learnt from.
+    /// Such a window is linear in `τ̄` only if the drive's limit is a clean clamp of the command
+    /// (the simulator's, not a real drive's current or voltage limit), and windows parked at the
+    /// limit all carry the one regressor `[±limit, ∓1]`: they pin `m (limit − h)` and shrink
+    /// `‖P‖_F` while leaving `m` and `h` apart to the few other windows. Returns whether the
+    /// sample was learnt from.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn update_window_drive(
+        &self,
+        st: &mut DeadZoneRlsState,
+        tau: Real,
+        tau_min: Real,
+        tau_max: Real,
+        y: Real,
+        y_floor: Real,
+        dq: Real,
+        limit: Real,
+        exclude_saturated: bool,
+    ) -> bool {
+        let (plus, minus) = self.admit(st, tau, tau_min, tau_max, y_floor, y, dq);
+        let saturated = tau_max >= limit || tau_min <= -limit;
+        if (plus || minus) && saturated {
+            st.saturated[if plus { 0 } else { 1 }] += 1;
+            if exclude_saturated {
+                return false;
+            }
+        }
+        Self::learn(&self.rls, st, plus, minus, tau, tau_min, tau_max, y)
+    }
+
+    /// The gate of [`update_window`](Self::update_window): `(plus, minus)` (the evidence gate's
+    /// bounds tightened first).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn admit(
+        &self,
+        st: &mut DeadZoneRlsState,
+        tau: Real,
+        tau_min: Real,
+        tau_max: Real,
+        y_floor: Real,
+        y: Real,
+        dq: Real,
+    ) -> (bool, bool) {
         let est = Self::estimate(st);
-        // The band used by the gate stays within [0, initial guess]: an early wild estimate can
-        // neither admit in-band samples nor lock the gate shut.
         let cap = if self.theta0[0] != 0.0 { (self.theta0[1] / self.theta0[0]).max(0.0) } else { Real::INFINITY };
         let band = |h: Real| if h.is_finite() { h.clamp(0.0, cap) } else { cap };
-        let (plus, minus) = match self.gate {
+        match self.gate {
             Gate::Literal => (tau > 0.0, tau < 0.0),
             Gate::Gated { min_speed } => {
                 let moving = dq.abs() >= min_speed;
                 (moving && tau_min > band(est.offset_plus), moving && tau_max < -band(est.offset_minus))
             }
             Gate::Evidence { min_speed } => Self::evidence(st, min_speed, y_floor, tau_min, tau_max, y, dq),
-        };
+        }
+    }
+
+    /// The RLS update of the direction admitted, and its [`DeadZoneRlsState::edge`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn learn(
+        rls: &Rls2,
+        st: &mut DeadZoneRlsState,
+        plus: bool,
+        minus: bool,
+        tau: Real,
+        tau_min: Real,
+        tau_max: Real,
+        y: Real,
+    ) -> bool {
         if plus {
-            self.rls.update(&mut st.plus, [tau, -1.0], y);
+            rls.update(&mut st.plus, [tau, -1.0], y);
+            st.edge[0] = st.edge[0].min(tau_min);
         } else if minus {
-            self.rls.update(&mut st.minus, [tau, 1.0], y);
+            rls.update(&mut st.minus, [tau, 1.0], y);
+            st.edge[1] = st.edge[1].min(-tau_max);
         }
         plus || minus
     }
@@ -341,9 +497,27 @@ impl DeadZoneRls {
         Rls2::covariance_norm(&st.plus) < threshold && Rls2::covariance_norm(&st.minus) < threshold
     }
 
-    /// Covariance-based 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` of the estimates: `σ̂² = sse / (weight −
-    /// 2)` (a-posteriori errors) times `P`, `h = (m h)/m` by the delta method. `None` per direction
-    /// with fewer than 3 samples.
+    /// Covariance-based 95 % half-widths `[m⁺, h⁺, m⁻, h⁻]` of the estimates, the interval the
+    /// verdicts ([`verdicts`](Self::verdicts)) are built on. Per direction, with `Θ = [m, m h]`:
+    ///
+    /// ```text
+    /// Cov(Θ̂) ≈ σ̂² P,   σ̂² = Σ λ^(k−i) ε_i² / (Σ λ^(k−i) − 2)
+    /// half-width(m) = 1.96 √(σ̂² P₁₁)
+    /// half-width(h) = 1.96 √(σ̂² (P₂₂ − 2 h P₁₂ + h² P₁₁)) / |m|      (h = Θ₂/Θ₁, delta method)
+    /// ```
+    ///
+    /// `P` is the RLS matrix, `(p0⁻¹ I + Σ λ^(k−i) Φ_i Φ_iᵀ)⁻¹`, and `ε_i` the a-posteriori errors
+    /// ([`Rls2State::sse`], [`Rls2State::weight`]; two parameters, hence `− 2`). This is the
+    /// least-squares covariance `σ² (Σ Φ Φᵀ)⁻¹` for `y = Φᵀ Θ + e` with white `e` of variance
+    /// `σ²` (Åström & Wittenmark, *Adaptive Control*, 2nd ed., 1995, §2.2: the covariance of
+    /// the least-squares estimate and its recursive computation with `P`; Ljung, *System
+    /// Identification: Theory for the User*, 2nd ed., 1999, ch. 9 for the covariance of the
+    /// estimate and §11.2 for the recursive algorithm), with the prior `p0` negligible once data
+    /// dominate. It is
+    /// only as honest as its assumptions: windows that overlap correlate the errors of
+    /// neighbouring samples, and a biased regressor (in-band samples of the literal split) is no
+    /// variance at all — the grid of `crates/dzlab-sim/tests/teleop_verdicts.rs` measures how
+    /// the bound holds on study B's rig. `None` per direction with fewer than 3 samples.
     pub fn confidence(st: &DeadZoneRlsState) -> [Option<Real>; 4] {
         let one = |s: &Rls2State| -> (Option<Real>, Option<Real>) {
             if s.samples < 3 || s.weight <= 2.0 {
@@ -354,7 +528,7 @@ impl DeadZoneRls {
             let h = if m != 0.0 { s.theta[1] / m } else { 0.0 };
             let vm = var * s.p[0][0];
             let vh = var * (s.p[1][1] - 2.0 * h * s.p[0][1] + h * h * s.p[0][0]) / (m * m);
-            (Some(1.96 * crate::math::sqrt(vm.max(0.0))), Some(1.96 * crate::math::sqrt(vh.max(0.0))))
+            (Some(Z95 * crate::math::sqrt(vm.max(0.0))), Some(Z95 * crate::math::sqrt(vh.max(0.0))))
         };
         let (a, b) = one(&st.plus);
         let (c, d) = one(&st.minus);
@@ -400,6 +574,10 @@ mod tests {
         assert!((eg.slope_minus - 0.81).abs() < 1e-3 && (eg.offset_minus - 15.25).abs() < 1e-2, "{eg:?}");
         let el = DeadZoneRls::estimate(&sl);
         assert!((el.offset_plus - 13.8).abs() > 0.5, "literal split should be biased: {el:?}");
+        // Its verdict says so, whatever its interval: the fit learnt from windows inside its band.
+        let v = DeadZoneRls::verdicts(&sl, 2.0);
+        assert_eq!(v.map(|v| v.status), [DirectionStatus::InsideBand; 2], "{v:?}");
+        assert!(v[0].offset_and_edge[0] > v[0].offset_and_edge[1]);
     }
 
     /// The windowed update on exact synthetic windows recovers both directions; a window that
@@ -466,7 +644,7 @@ mod tests {
                 "{:?}",
                 st.bound
             );
-            assert_eq!(DeadZoneRls::status(&st, 1.0), [DirectionStatus::Converged; 2]);
+            assert_eq!(DeadZoneRls::verdicts(&st, 2.0).map(|v| v.status), [DirectionStatus::Identified; 2]);
         }
         // Never driven past the band: nothing learnt, reported not excited.
         let est = DeadZoneRls {
@@ -480,7 +658,7 @@ mod tests {
             let c = 20.0 * (k as Real * 0.01).sin();
             assert!(!est.update_window(&mut st, c, c - 1.0, c + 1.0, 0.3, 0.5, 1.0));
         }
-        assert_eq!(DeadZoneRls::status(&st, 0.05), [DirectionStatus::NotExcited; 2]);
+        assert_eq!(DeadZoneRls::verdicts(&st, 2.0).map(|v| v.status), [DirectionStatus::NotExcited; 2]);
     }
 
     #[test]

@@ -134,8 +134,13 @@ def identify(
     ``u`` and ``q`` (n, 2) the command held from each sample on and the measured angles. The
     stage-1 ``scenario`` gives the arm, gain, RLS and window (default: the built-in
     ``teleop_stage1.toml``); with ``out`` the parameters file is written as the command writes
-    it. Returns the estimates per joint, their 95 % half-widths, convergence, each direction's
-    ``status`` (``converged``, ``not converged``, ``not excited``), ``unidentified`` and warnings.
+    it. Returns the estimates per joint, their 95 % half-widths, the stop rule's time, each
+    direction's verdict: ``status`` (``identified``, ``not excited``, ``drive saturated``,
+    ``interval too wide``, ``learnt inside its band``), ``identified``, ``reason`` (one line),
+    ``half_width_percent`` (the larger relative 95 % half-width of slope and offset) and
+    ``saturated_percent``; then
+    ``unidentified`` and warnings. A direction is identified only when its 95 % interval is within
+    the stage-1 scenario's ``estimator.identified_within`` (default 2 %).
     A direction not identified raises :class:`DzlabError` (as ``dzlab identify`` exits 1) unless
     ``allow_partial=True``, which returns (and writes) the result with those directions marked."""
     import numpy as np

@@ -121,6 +121,37 @@ pub struct EstimateRow {
     pub direction_converged_at_s: Option<f64>,
     /// Time the actuator's stop rule (both directions) first held \[s\].
     pub converged_at_s: Option<f64>,
+    /// Whether this parameter's direction is identified (its 95 % interval within
+    /// `estimator.identified_within`; see [`VerdictRow`]).
+    pub identified: bool,
+}
+
+/// The verdict on one direction of one drive (issue 25): identified only when the 95 %
+/// half-widths from the RLS covariance are within the bound.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct VerdictRow {
+    /// `master` / `slave`.
+    pub arm: String,
+    /// Joint (1-based).
+    pub joint: usize,
+    /// `positive` / `negative`.
+    pub direction: String,
+    /// `identified`, `not excited`, `drive saturated`, `interval too wide`.
+    pub status: String,
+    /// `status == "identified"`.
+    pub identified: bool,
+    /// The verdict on one line, with the figures it rests on.
+    pub reason: String,
+    /// The larger of the slope's and the offset's 95 % half-width relative to its estimate \[%\].
+    pub half_width_percent: Option<f64>,
+    /// The bound \[%\] (`estimator.identified_within`).
+    pub bound_percent: f64,
+    /// Windows learnt from.
+    pub samples: u64,
+    /// Windows beyond the band with the drive at its limit.
+    pub saturated: u64,
+    /// Their share of the direction's windows beyond the band \[%\].
+    pub saturated_percent: f64,
 }
 
 /// One stage-1 run.
@@ -141,6 +172,11 @@ pub struct Stage1 {
     pub max_abs_error_percent: f64,
     /// Samples learnt `[arm][joint] = (plus, minus)`.
     pub samples: [[(u64, u64); 2]; 2],
+    /// The verdict on every direction (master joint 1 positive, negative, joint 2 …, slave …).
+    pub verdicts: Vec<VerdictRow>,
+    /// The directions not identified, one line each (the parameters file's `unidentified`);
+    /// empty when every direction is identified.
+    pub unidentified: Vec<String>,
     /// The estimates as a parameters file.
     #[serde(skip)]
     pub params: DeadZoneParams,
@@ -224,6 +260,10 @@ pub struct Variant {
     pub termination: (String, String),
     /// Is the default.
     pub is_default: bool,
+    /// The directions its stage-1 estimates leave unidentified (rows whose estimates come from
+    /// another stage-1 run: the literal split, a rescaled truth): the study runs such a row with
+    /// `controller.allow_unidentified = true` and says so here; empty otherwise.
+    pub estimates_unidentified: Vec<String>,
 }
 
 /// The whole study.
@@ -587,11 +627,33 @@ fn stage1_table(
                     confidence_95: id.confidence[a][j][i],
                     direction_converged_at_s: id.direction_converged_at[a][j][i / 2],
                     converged_at_s: id.converged_at[a][j],
+                    identified: id.verdicts[a][j][i / 2].status.identified(),
                 });
             }
         }
     }
     let max_abs_error_percent = rows.iter().map(|r| r.error_percent.abs()).fold(0.0, f64::max);
+    let mut verdicts = Vec::new();
+    for (a, arm) in ["master", "slave"].iter().enumerate() {
+        for j in 0..2 {
+            for (k, dir) in ["positive", "negative"].into_iter().enumerate() {
+                let v = id.verdicts[a][j][k];
+                verdicts.push(VerdictRow {
+                    arm: arm.to_string(),
+                    joint: j + 1,
+                    direction: dir.into(),
+                    status: v.status.label().into(),
+                    identified: v.status.identified(),
+                    reason: crate::teleop::params::reason(&v),
+                    half_width_percent: v.half_width_percent,
+                    bound_percent: v.bound_percent,
+                    samples: v.samples,
+                    saturated: v.saturated,
+                    saturated_percent: v.saturated_percent,
+                });
+            }
+        }
+    }
     let lin = |a: usize| id.estimates[a].iter().map(to_linear).collect::<Vec<LinearDeadZone>>();
     let conf = |a: usize| id.confidence[a].iter().map(confidence_to_linear).collect::<Vec<LinearDeadZone>>();
     Stage1 {
@@ -602,6 +664,8 @@ fn stage1_table(
         rows,
         max_abs_error_percent,
         samples: id.samples,
+        verdicts,
+        unidentified: id.unidentified(),
         params: DeadZoneParams {
             source: format!("dzlab stage 1 ({label})"),
             master: lin(0),
@@ -1074,10 +1138,18 @@ fn sensitivity(
                     None => stage1_run(inputs, p1, &label, "sensitivity", o1)?.params,
                 },
             };
+            // A row whose estimates come from another stage 1 (the literal split, a rescaled
+            // truth) shows what those estimates do, identified or not: allowed, and listed.
+            let allow: Vec<String> = match (&est_src, e.unidentified.is_empty()) {
+                (Some(_), false) => vec!["controller.allow_unidentified=true".into()],
+                _ => vec![],
+            };
             let mut off_o = case_overrides(claim_ms, &base_op.active, "off", None);
             off_o.extend(o2.iter().cloned());
+            off_o.extend(allow.iter().cloned());
             let mut on_o = case_overrides(claim_ms, &base_op.active, "on", None);
             on_o.extend(o2.iter().cloned());
+            on_o.extend(allow.iter().cloned());
             let (sc, roff) = stage2_run(inputs, p2, &e, &off_o)?;
             let (_, ron) = stage2_run(inputs, p2, &e, &on_o)?;
             let (from, to) = window(&sc);
@@ -1090,6 +1162,7 @@ fn sensitivity(
                 on,
                 reduction_max_percent: reduction(&off.max_deg, &on.max_deg),
                 termination: (roff.termination.kind().into(), ron.termination.kind().into()),
+                estimates_unidentified: if est_src.is_some() { e.unidentified.clone() } else { vec![] },
             })
         })
         .collect()
@@ -1124,9 +1197,12 @@ fn claims(
             "max_abs_error_percent_x1_window10": x1.max_abs_error_percent,
             "settings": {"default": settings(d), "exact": settings(exact), "x1": settings(x1)},
             "converged_at_s": d.rows.iter().step_by(4).map(|r| r.converged_at_s).collect::<Vec<_>>(),
+            // Issue 25: the verdicts (95 % interval within the bound), not the stop rule, decide.
+            "unidentified_default": d.unidentified,
+            "unidentified_exact": exact.unidentified,
         }),
         criterion: format!(
-            "every estimate within {} % of the truth with the study's encoders ({}) and within {} % with the `exact` variant ({}), stop rule met",
+            "every estimate within {} % of the truth with the study's encoders ({}) and within {} % with the `exact` variant ({}), every direction of both identified (95 % interval within the bound)",
             num(t1.estimate_percent),
             settings(d),
             num(t1.exact_percent),
@@ -1134,7 +1210,8 @@ fn claims(
         ),
         holds: d.max_abs_error_percent <= t1.estimate_percent
             && exact.max_abs_error_percent <= t1.exact_percent
-            && d.rows.iter().all(|r| r.converged_at_s.is_some()),
+            && d.unidentified.is_empty()
+            && exact.unidentified.is_empty(),
     });
     c.push(Claim {
         id: "literal_split_recovers_table1".into(),

@@ -13,9 +13,12 @@
 //! another delimiter, [`delimiter_hint`]), a mapped column name the header holds twice (both
 //! positions named), a ragged row, a non-numeric or non-finite cell, time not strictly
 //! increasing, sampling that is not uniform (the differences assume a fixed period), or fewer rows
-//! than one differentiation window ([`check_length`]: "too short", not "not excited"). A direction
-//! never excited or never converged is reported per direction ([`IdentifyResult::status`]) and
-//! listed in the parameters file's `unidentified` (stage 2 refuses such a file unless told).
+//! than one differentiation window ([`check_length`]: "too short", not "not excited"). Each
+//! direction gets a verdict ([`IdentifyResult::verdicts`], [`DeadZoneRls::verdicts`]): identified
+//! only when its 95 % interval is within `estimator.identified_within` of the estimates; one not
+//! identified (not excited, drive saturated, interval too wide) is listed with its reason in the
+//! parameters file's `unidentified` (stage 2 refuses such a file unless told). Windows with a
+//! command at the drive's limit (`actuator.limit`) are counted and, by default, left out.
 
 use super::JOINTS;
 use super::LinearDeadZone;
@@ -23,7 +26,9 @@ use super::params::DeadZoneParams;
 use crate::scenario::{ScenarioError, parse_toml};
 use dzlab_core::Vector;
 use dzlab_core::dynamics::Manipulator;
-use dzlab_core::estimator::{DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Rls2};
+use dzlab_core::estimator::{
+    DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Verdict,
+};
 use dzlab_core::sensor::Differentiator;
 use serde::Deserialize;
 
@@ -390,6 +395,13 @@ pub struct IdentifySettings {
     pub min_accel: f64,
     /// How the window's received torque is computed (`estimator.received_torque`).
     pub received_torque: ReceivedTorque,
+    /// The drive's command limit `±limit` (`actuator.limit`): a window with a command at it is
+    /// saturated.
+    pub limit: f64,
+    /// Leave saturated windows out of the regression (`estimator.saturated = "exclude"`).
+    pub exclude_saturated: bool,
+    /// The verdict's bound on the relative 95 % half-widths \[%\] (`estimator.identified_within`).
+    pub identified_within: f64,
 }
 
 impl IdentifySettings {
@@ -402,6 +414,8 @@ impl IdentifySettings {
             stop_on_convergence,
             min_accel,
             received_torque,
+            exclude_saturated,
+            identified_within,
             ..
         } = b.mode
         else {
@@ -416,6 +430,9 @@ impl IdentifySettings {
             stop_on_convergence,
             min_accel,
             received_torque,
+            limit: b.drive.limit,
+            exclude_saturated,
+            identified_within,
         })
     }
 }
@@ -431,7 +448,9 @@ pub struct IdentifyResult {
     pub converged_at: [Option<f64>; JOINTS],
     /// Samples learnt `(plus, minus)` per joint.
     pub samples: [(u64, u64); JOINTS],
-    /// What was learnt of each direction `[joint][plus, minus]`.
+    /// The verdict on each direction `[joint][plus, minus]` ([`DeadZoneRls::verdicts`]).
+    pub verdicts: [[Verdict; 2]; JOINTS],
+    /// `verdicts`' status alone.
     pub status: [[DirectionStatus; 2]; JOINTS],
     /// Warnings (directions never excited, no convergence, interrupted).
     pub warnings: Vec<String>,
@@ -448,7 +467,6 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
     let mut d = Differentiator::<JOINTS>::new(log.period, s.window);
     let mut st: [DeadZoneRlsState; JOINTS] = [s.rls.initial_state(); JOINTS];
     let mut conv = [None; JOINTS];
-    let mut dir_conv = [[None::<f64>; 2]; JOINTS];
     let mut interrupted_at = None;
     for k in 0..log.t.len() {
         if k > 0 && k & (INTERRUPT_EVERY - 1) == 0 && crate::engine::interrupt::requested() {
@@ -465,14 +483,19 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
                 if s.stop_on_convergence && conv[j].is_some() {
                     continue;
                 }
-                s.rls.update_window(&mut st[j], al.u[j], al.u_min[j], al.u_max[j], y[j], y_floor[j], al.dq[j]);
+                s.rls.update_window_drive(
+                    &mut st[j],
+                    al.u[j],
+                    al.u_min[j],
+                    al.u_max[j],
+                    y[j],
+                    y_floor[j],
+                    al.dq[j],
+                    s.limit,
+                    s.exclude_saturated,
+                );
                 if conv[j].is_none() && DeadZoneRls::converged(&st[j], s.stop_threshold) {
                     conv[j] = Some(log.t[k]);
-                }
-                for (d, r) in [&st[j].plus, &st[j].minus].into_iter().enumerate() {
-                    if dir_conv[j][d].is_none() && Rls2::covariance_norm(r) < s.stop_threshold {
-                        dir_conv[j][d] = Some(log.t[k]);
-                    }
                 }
             }
         }
@@ -503,12 +526,8 @@ pub fn identify(log: &Log, s: &IdentifySettings) -> IdentifyResult {
         confidence: core::array::from_fn(|j| DeadZoneRls::confidence(&st[j])),
         converged_at: conv,
         samples: core::array::from_fn(|j| (st[j].plus.samples, st[j].minus.samples)),
-        status: core::array::from_fn(|j| {
-            [
-                super::run::direction_status(st[j].plus.samples, dir_conv[j][0]),
-                super::run::direction_status(st[j].minus.samples, dir_conv[j][1]),
-            ]
-        }),
+        verdicts: core::array::from_fn(|j| DeadZoneRls::verdicts(&st[j], s.identified_within)),
+        status: core::array::from_fn(|j| DeadZoneRls::verdicts(&st[j], s.identified_within).map(|v| v.status)),
         warnings,
         interrupted_at,
     }
@@ -540,7 +559,7 @@ pub fn to_params(r: &IdentifyResult, arm_is_master: bool, source: &str) -> DeadZ
         slave: vec![],
         master_confidence: vec![],
         slave_confidence: vec![],
-        unidentified: super::params::unidentified_lines(if arm_is_master { "master" } else { "slave" }, &r.status),
+        unidentified: super::params::unidentified_lines(if arm_is_master { "master" } else { "slave" }, &r.verdicts),
     };
     if arm_is_master {
         (p.master, p.master_confidence) = (est, conf);

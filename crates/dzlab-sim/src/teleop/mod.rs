@@ -305,8 +305,9 @@ pub struct RigControllerSpec {
     /// `excitation_pd` (stage 1) or `teleop_passivity` (stage 2).
     pub kind: RigControllerKind,
     /// Accept estimates whose `unidentified` list is not empty (directions stage 1 or `dzlab
-    /// identify` did not identify: their values are an initial guess or unconverged). Default
-    /// `false`: such estimates are refused, naming the directions (`teleop_passivity` only).
+    /// identify` did not identify: their 95 % interval is not within the bound, or they were
+    /// never excited). Default `false`: such estimates are refused, naming the directions
+    /// (`teleop_passivity` only).
     #[serde(default)]
     pub allow_unidentified: bool,
     /// Dead-zone estimates used by the IDZ and by (50–51): a parameters file written by stage 1
@@ -358,6 +359,19 @@ pub struct ExcitationPdSpec {
     pub kp: Vec<f64>,
     /// `C_D` of eq. (16) per joint \[N·m·s/rad\] > 0.
     pub cd: Vec<f64>,
+    /// Factor on the amplitude of every `[[reference]]` sinusoid (the excitation) > 0, default
+    /// 1: lower it when a direction is reported `drive saturated` (the arm then needs less torque
+    /// to follow, so the PD command stays within `actuator.limit` more often).
+    #[serde(default = "one")]
+    pub excitation_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn two() -> f64 {
+    2.0
 }
 
 /// `[estimator]` of stage 1: the sign-split dead-zone RLS (7–15).
@@ -398,6 +412,31 @@ pub struct RlsSpec {
     pub stop_threshold: f64,
     /// Freeze an actuator's estimates once its stop rule is met (Fig. 3).
     pub stop_on_convergence: bool,
+    /// The verdict's bound \[%\] > 0, default 2: a direction is `identified` only when the 95 %
+    /// half-widths of its slope and its offset (the RLS covariance `P` scaled by the residual
+    /// variance, `dzlab_core::estimator::DeadZoneRls::confidence`) are both within this share of
+    /// their estimates; otherwise `not identified` with the reason (not excited, drive saturated
+    /// X % of the window, interval too wide). The stop rule only freezes; it no longer decides.
+    #[serde(default = "two")]
+    pub identified_within: f64,
+    /// Windows beyond the band with the drive at `actuator.limit` somewhere in the window:
+    /// `exclude` (default) leaves them out of the regression, `include` learns from them as from
+    /// any other (exact only for a drive whose limit is a clean clamp of the command). Either
+    /// way they are counted, and a direction not identified with most of its windows saturated is
+    /// reported `drive saturated`.
+    #[serde(default)]
+    pub saturated: SaturatedSpec,
+}
+
+/// `[estimator] saturated`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SaturatedSpec {
+    /// Leave windows with the drive at its limit out of the regression.
+    #[default]
+    Exclude,
+    /// Learn from them.
+    Include,
 }
 
 /// `[estimator] kind`.
@@ -612,6 +651,10 @@ pub enum BuiltMode {
         min_accel: f64,
         /// How `y` is computed.
         received_torque: ReceivedTorque,
+        /// Leave windows with the drive at its limit out of the regression.
+        exclude_saturated: bool,
+        /// The verdict's bound on the relative 95 % half-widths \[%\].
+        identified_within: f64,
     },
     /// Stage 2.
     Teleoperation(Box<BuiltTeleop>),
@@ -853,8 +896,15 @@ impl TeleopScenario {
                 let pd = required(&v, &c.excitation_pd, "controller.excitation_pd", kind)?;
                 let kp = v.vec("controller.excitation_pd.kp", &pd.kp, 0.0, true)?;
                 let cd = v.vec("controller.excitation_pd.cd", &pd.cd, 0.0, true)?;
-                let reference = v.signals("reference", required(&v, &self.reference, "reference", kind)?)?;
+                let mut reference = v.signals("reference", required(&v, &self.reference, "reference", kind)?)?;
+                let scale = v.pos("controller.excitation_pd.excitation_scale", pd.excitation_scale)?;
+                for s in reference.0.iter_mut() {
+                    for term in s.terms.iter_mut() {
+                        term.amplitude *= scale;
+                    }
+                }
                 let r = required(&v, &self.estimator, "estimator", kind)?;
+                let identified_within = v.pos("estimator.identified_within", r.identified_within)?;
                 let rls2 = Rls2::new(r.lambda).map_err(|e| v.param("estimator", e))?;
                 v.pos("estimator.slope0", r.slope0)?;
                 v.nonneg("estimator.offset0", r.offset0)?;
@@ -889,6 +939,8 @@ impl TeleopScenario {
                     stop_on_convergence: r.stop_on_convergence,
                     min_accel,
                     received_torque: r.received_torque.form(),
+                    exclude_saturated: r.saturated == SaturatedSpec::Exclude,
+                    identified_within,
                 }
             }
             RigControllerKind::TeleopPassivity => {

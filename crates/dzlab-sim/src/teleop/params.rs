@@ -15,7 +15,7 @@
 
 use super::LinearDeadZone;
 use crate::scenario::{ScenarioError, parse_toml};
-use dzlab_core::estimator::DirectionStatus;
+use dzlab_core::estimator::{DirectionStatus, Verdict};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,24 +39,70 @@ pub struct DeadZoneParams {
     /// 95 % half-widths of the slave's estimates, if known.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub slave_confidence: Vec<LinearDeadZone>,
-    /// Directions the identification did not identify, one line each (`master joint 2 negative:
-    /// not excited`): their values are the initial guess or an unconverged estimate. Stage 2
-    /// refuses a file with any unless `controller.allow_unidentified = true`.
+    /// Directions the identification did not identify, one line each with the reason (`master
+    /// joint 2 negative: not excited`, `… drive saturated 92 % of the window (…)`, `… interval
+    /// too wide (95 % ±3.1 %, bound ±2.0 %)`): their 95 % interval is not within
+    /// `estimator.identified_within` of the estimates (or there is none). Stage 2 refuses a file
+    /// with any unless `controller.allow_unidentified = true`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unidentified: Vec<String>,
 }
 
-/// The `unidentified` lines of one arm's directions (`status[joint] = [positive, negative]`).
-pub fn unidentified_lines(arm: &str, status: &[[DirectionStatus; 2]]) -> Vec<String> {
+/// The `unidentified` lines of one arm's directions (`verdicts[joint] = [positive, negative]`):
+/// `master joint 1 positive: drive saturated 92 % of the window (…)`, one per direction not
+/// identified ([`reason`]).
+pub fn unidentified_lines(arm: &str, verdicts: &[[Verdict; 2]]) -> Vec<String> {
     let mut out = Vec::new();
-    for (j, s) in status.iter().enumerate() {
-        for (d, dir) in s.iter().zip(["positive", "negative"]) {
-            if !d.identified() {
-                out.push(format!("{arm} joint {} {dir}: {}", j + 1, d.label()));
+    for (j, s) in verdicts.iter().enumerate() {
+        for (v, dir) in s.iter().zip(["positive", "negative"]) {
+            if !v.status.identified() {
+                out.push(format!("{arm} joint {} {dir}: {}", j + 1, reason(v)));
             }
         }
     }
     out
+}
+
+/// A verdict on one line: `identified (95 % ±0.31 % within the bound ±2.0 %)`, `not excited`,
+/// `drive saturated 92 % of the window (5400 of 5870 windows beyond the band at the drive's
+/// limit; 95 % ±14 %, bound ±2.0 %)`, `interval too wide (95 % ±3.1 %, bound ±2.0 %)`,
+/// `learnt inside its band (…)`.
+pub fn reason(v: &Verdict) -> String {
+    let hw = match v.half_width_percent {
+        Some(h) => format!("95 % ±{}", pct(h)),
+        None => "no interval: fewer than 3 windows learnt from".into(),
+    };
+    let b = pct(v.bound_percent);
+    match v.status {
+        DirectionStatus::Identified => format!("identified ({hw} within the bound ±{b})"),
+        DirectionStatus::NotExcited => "not excited".into(),
+        DirectionStatus::Saturated => format!(
+            "drive saturated {} of the window ({} of {} windows beyond the band at the drive's limit; {hw}, bound ±{b})",
+            pct(v.saturated_percent),
+            v.saturated,
+            v.saturated + v.samples,
+        ),
+        DirectionStatus::IntervalTooWide => format!("interval too wide ({hw}, bound ±{b})"),
+        DirectionStatus::InsideBand => format!(
+            "learnt inside its band (estimated offset {:.3} beyond the innermost window learnt from, {:.3}: in-band windows bias the fit; {hw})",
+            v.offset_and_edge[0], v.offset_and_edge[1]
+        ),
+    }
+}
+
+/// `x %` with 2 decimals below 1, 1 below 10, none above (`0.31 %`, `3.1 %`, `92 %`).
+pub fn pct(x: f64) -> String {
+    if !x.is_finite() {
+        return "inf %".into();
+    }
+    let d = if x.abs() >= 10.0 {
+        0
+    } else if x.abs() >= 1.0 {
+        1
+    } else {
+        2
+    };
+    format!("{x:.d$} %")
 }
 
 impl DeadZoneParams {

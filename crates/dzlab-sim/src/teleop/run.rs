@@ -37,7 +37,8 @@ use dzlab_core::Vector;
 use dzlab_core::control::teleop::{ExcitationPd, Side, SideState, acceleration_feedback, interaction_torque};
 use dzlab_core::dynamics::Manipulator;
 use dzlab_core::estimator::{
-    DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Rls2, windowed_received_torque,
+    DeadZoneEstimate, DeadZoneRls, DeadZoneRlsState, DirectionStatus, ReceivedTorque, Rls2, Verdict,
+    windowed_received_torque,
 };
 use dzlab_core::sensor::{DelayLine, Differentiator};
 use rand::SeedableRng;
@@ -60,26 +61,19 @@ pub struct Identification {
     pub direction_converged_at: [[[Option<f64>; 2]; JOINTS]; 2],
     /// Samples learnt from `(plus, minus)`.
     pub samples: [[(u64, u64); JOINTS]; 2],
-    /// What stage 1 learnt of each direction `[arm][joint][plus, minus]`: converged when its
-    /// `‖P‖_F` ever fell below the threshold, not excited when no sample was admitted.
+    /// The verdict on each direction `[arm][joint][plus, minus]` ([`DeadZoneRls::verdicts`]):
+    /// identified when the 95 % half-widths are within `estimator.identified_within`.
+    pub verdicts: [[[Verdict; 2]; JOINTS]; 2],
+    /// `verdicts`' status alone.
     pub status: [[[DirectionStatus; 2]; JOINTS]; 2],
 }
 
 impl Identification {
-    /// The `unidentified` lines of both arms (empty when every direction converged).
+    /// The `unidentified` lines of both arms (empty when every direction is identified).
     pub fn unidentified(&self) -> Vec<String> {
-        let mut v = super::params::unidentified_lines("master", &self.status[0]);
-        v.extend(super::params::unidentified_lines("slave", &self.status[1]));
+        let mut v = super::params::unidentified_lines("master", &self.verdicts[0]);
+        v.extend(super::params::unidentified_lines("slave", &self.verdicts[1]));
         v
-    }
-}
-
-/// A direction's status from its sample count and the first time its stop rule held.
-pub fn direction_status(samples: u64, converged_at: Option<f64>) -> DirectionStatus {
-    match (samples, converged_at) {
-        (0, _) => DirectionStatus::NotExcited,
-        (_, Some(_)) => DirectionStatus::Converged,
-        (_, None) => DirectionStatus::NotConverged,
     }
 }
 
@@ -259,6 +253,8 @@ impl TeleopBuilt {
                 stop_on_convergence,
                 min_accel,
                 received_torque,
+                exclude_saturated,
+                identified_within,
             } => {
                 let rig = IdentificationRig {
                     b: self,
@@ -270,6 +266,7 @@ impl TeleopBuilt {
                     stop_on_convergence: *stop_on_convergence,
                     min_accel: *min_accel,
                     received_torque: *received_torque,
+                    exclude_saturated: *exclude_saturated,
                 };
                 let mut ctx = rig.context();
                 let termination = engine::run_in(&rig, &mut ctx, observers);
@@ -282,14 +279,11 @@ impl TeleopBuilt {
                     samples: core::array::from_fn(|a| {
                         core::array::from_fn(|j| (st[a][j].plus.samples, st[a][j].minus.samples))
                     }),
+                    verdicts: core::array::from_fn(|a| {
+                        core::array::from_fn(|j| DeadZoneRls::verdicts(&st[a][j], *identified_within))
+                    }),
                     status: core::array::from_fn(|a| {
-                        core::array::from_fn(|j| {
-                            let c = ctx.direction_converged_at[a][j];
-                            [
-                                direction_status(st[a][j].plus.samples, c[0]),
-                                direction_status(st[a][j].minus.samples, c[1]),
-                            ]
-                        })
+                        core::array::from_fn(|j| DeadZoneRls::verdicts(&st[a][j], *identified_within).map(|v| v.status))
                     }),
                 };
                 (termination, Some(identification))
@@ -312,6 +306,7 @@ pub struct IdentificationRig<'a> {
     stop_on_convergence: bool,
     min_accel: f64,
     received_torque: ReceivedTorque,
+    exclude_saturated: bool,
 }
 
 /// Run state of [`IdentificationRig`].
@@ -374,7 +369,17 @@ impl System for IdentificationRig<'_> {
                         continue;
                     }
                     let st = &mut ctx.rls[a][j];
-                    rls.update_window(st, al.u[j], al.u_min[j], al.u_max[j], y[j], y_floor[j], al.dq[j]);
+                    rls.update_window_drive(
+                        st,
+                        al.u[j],
+                        al.u_min[j],
+                        al.u_max[j],
+                        y[j],
+                        y_floor[j],
+                        al.dq[j],
+                        b.drive.limit,
+                        self.exclude_saturated,
+                    );
                     if ctx.converged_at[a][j].is_none() && DeadZoneRls::converged(st, stop_threshold) {
                         ctx.converged_at[a][j] = Some(t);
                     }

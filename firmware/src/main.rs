@@ -106,6 +106,21 @@ pub const WATCHDOG_PERIODS: f64 = 5.0;
 /// checks its stream against.
 pub const SAMPLE_LIMIT: f64 = dzlab_wire::SAMPLE_LIMIT;
 
+/// This build's answer to the session hello (the link numbers it and writes the session's id),
+/// `channels` diagnostic channels a joint: the identity the host compares with its own scenario's.
+fn identity(channels: usize) -> IdentityMsg {
+    IdentityMsg {
+        seq: 0,
+        identity: IDENTITY,
+        precision: (8 * core::mem::size_of::<Real>()) as u8,
+        n_diag: channels as u8,
+        period: PERIOD_S,
+        limit: SAMPLE_LIMIT,
+        kind: IdentityMsg::kind_field(KIND),
+        session: 0, // the link writes the session's id
+    }
+}
+
 #[cfg(feature = "mps2-an386")]
 mod board {
     //! QEMU's MPS2-AN386: CMSDK APB UART0 (registers `DATA` 0x00, `STATE` 0x04 with bit 0 TX
@@ -278,16 +293,7 @@ fn main() -> ! {
                 if hello.new {
                     state = ctrl.initial_state();
                 }
-                let id = link.identity(IdentityMsg {
-                    seq: 0,
-                    identity: IDENTITY,
-                    precision: (8 * core::mem::size_of::<Real>()) as u8,
-                    n_diag: channels as u8,
-                    period: PERIOD_S,
-                    limit: SAMPLE_LIMIT,
-                    kind: IdentityMsg::kind_field(KIND),
-                    session: 0, // the link writes the session's id
-                });
+                let id = link.identity(identity(channels));
                 serial.write(id.encode::<N>().as_bytes());
             }
             continue;

@@ -54,7 +54,7 @@ use dzlab_wire::{CommandMsg, Status};
 
 use super::generated::Ctrl;
 use super::{
-    Controller, ControllerLink, IDENTITY, IdentityMsg, KIND, MAX_DIAG, N, PERIOD, PERIOD_S, Real, SAMPLE_LIMIT,
+    Controller, ControllerLink, IDENTITY, KIND, MAX_DIAG, N, PERIOD, PERIOD_S, Real, SAMPLE_LIMIT,
     SampleMsg, WATCHDOG_PERIODS, controller, halt, sample, wide,
 };
 
@@ -437,7 +437,7 @@ impl App {
                         if hello.new {
                             self.state = self.ctrl.initial_state(); // a new session (main.rs)
                         }
-                        let id = self.link.identity(identity(self.channels));
+                        let id = self.link.identity(super::identity(self.channels));
                         send(id.encode::<N>().as_bytes());
                     }
                 }
@@ -498,20 +498,6 @@ impl App {
         }
         let u: [f64; N] = core::array::from_fn(|i| wide(u[i]));
         self.link.reply(s.k, u, &self.diag_wire[..N * self.channels], cost_command, cost_step)
-    }
-}
-
-/// This build's answer to the hello (numbered by the link).
-fn identity(channels: usize) -> IdentityMsg {
-    IdentityMsg {
-        seq: 0,
-        identity: IDENTITY,
-        precision: (8 * core::mem::size_of::<Real>()) as u8,
-        n_diag: channels as u8,
-        period: PERIOD_S,
-        limit: SAMPLE_LIMIT,
-        kind: IdentityMsg::kind_field(KIND),
-        session: 0, // the link writes the session's id
     }
 }
 

@@ -54,8 +54,8 @@ use dzlab_wire::{CommandMsg, Status};
 
 use super::generated::Ctrl;
 use super::{
-    Controller, ControllerLink, IDENTITY, KIND, MAX_DIAG, N, PERIOD, PERIOD_S, Real, SAMPLE_LIMIT,
-    SampleMsg, WATCHDOG_PERIODS, controller, halt, sample, wide,
+    Controller, ControllerLink, IDENTITY, KIND, MAX_DIAG, N, PERIOD, PERIOD_S, Real, SAMPLE_LIMIT, SampleMsg,
+    WATCHDOG_PERIODS, controller, halt, sample, wide,
 };
 
 /// Baud rate of USART2 (8N1).

@@ -23,6 +23,17 @@ pub enum OverrideError {
     /// An index into something that is not an array.
     #[error("`{0}` is not an array")]
     NotAnArray(String),
+    /// A value that starts like a TOML number, string, array or inline table and does not parse
+    /// as one (a bare word is taken as a string; this is not one).
+    #[error(
+        "`{raw}` is not a TOML value ({reason}); write numbers as 1.5 or 2e-3, arrays as [1, 2], tables as {{ key = 1 }}, strings as \"text\""
+    )]
+    BadValue {
+        /// The value as given.
+        raw: String,
+        /// The TOML parser's message, first line.
+        reason: String,
+    },
     /// An index past the end.
     #[error("index {index} out of range for `{name}` (length {len})")]
     OutOfRange {
@@ -44,9 +55,17 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), O
     struct One {
         v: toml::Value,
     }
-    let value = match toml::from_str::<One>(&format!("v = {}", raw.trim())) {
+    let raw = raw.trim();
+    let value = match toml::from_str::<One>(&format!("v = {raw}")) {
         Ok(One { v }) => v,
-        Err(_) => toml::Value::String(raw.trim().to_string()),
+        // A value that starts like a number, a quoted string, an array or an inline table was
+        // meant as TOML: say why it is not, rather than take it as a string the schema then
+        // refuses with "invalid type: string".
+        Err(e) if raw.starts_with(|c: char| c.is_ascii_digit() || "+-.[{\"'".contains(c)) => {
+            let reason = e.message().lines().next().unwrap_or("").trim().to_string();
+            return Err(OverrideError::BadValue { raw: raw.to_string(), reason });
+        }
+        Err(_) => toml::Value::String(raw.to_string()),
     };
     let segments: Vec<&str> = key.trim().split('.').collect();
     if segments.iter().any(|s| s.is_empty()) {
@@ -163,6 +182,25 @@ mod tests {
         assert_eq!(t["initial"]["q"], toml::Value::Array(vec![0.5.into(), (-0.5).into()]));
         apply_override(&mut t, "duration=true").unwrap();
         assert_eq!(t["duration"], toml::Value::Boolean(true));
+    }
+
+    #[test]
+    fn a_value_meant_as_toml_that_is_not_is_an_error_naming_it() {
+        let mut t = table(TEXT);
+        let before = t.clone();
+        for a in ["plant.locked={head_pan=1e999}", "initial.q=[0.5, ", "duration=1.5.2", "name=\"open"] {
+            match apply_override(&mut t, a) {
+                Err(OverrideError::BadValue { raw, reason }) => {
+                    assert_eq!(raw, a.split_once('=').unwrap().1.trim(), "{a}");
+                    assert!(!reason.is_empty(), "{a}: the parser's reason is kept");
+                }
+                other => panic!("{a}: {other:?}"),
+            }
+        }
+        assert_eq!(t, before, "nothing applied");
+        // A bare word (no digit, sign, quote or bracket first) is still a string.
+        apply_override(&mut t, "controller.kind=smc_2").unwrap();
+        assert_eq!(t["controller"]["kind"], toml::Value::String("smc_2".into()));
     }
 
     #[test]

@@ -28,6 +28,18 @@ pub enum DisturbanceSign {
     Plus,
 }
 
+impl DisturbanceSign {
+    /// `τ_d` as it enters, `−τ_d` or `τ_d` (negation is exact): the one place the sign is
+    /// applied, for a joint vector or one joint (the heap-sized chains).
+    #[inline(always)]
+    pub fn apply<T: core::ops::Neg<Output = T>>(self, d: T) -> T {
+        match self {
+            Self::Plus => d,
+            Self::Minus => -d,
+        }
+    }
+}
+
 /// An external joint disturbance \[N·m\].
 #[derive(Debug, Clone, PartialEq)]
 pub enum Disturbance<const N: usize> {
@@ -65,10 +77,7 @@ impl<const N: usize> Disturbance<N> {
                 (q.map(|x| c * x.cos()), *sign)
             }
         };
-        match sign {
-            DisturbanceSign::Plus => d,
-            DisturbanceSign::Minus => -d,
-        }
+        sign.apply(d)
     }
 }
 
@@ -122,18 +131,20 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
         self.acceleration_with(x, &(tau + self.disturbance.signed(t, &x.q)))
     }
 
-    /// `q̈` for a net input `u_D ± τ_d` already evaluated.
+    /// `q̈` for a net input `u_D ± τ_d` already evaluated: the plant's right-hand side, eq. (1)
+    /// `M q̈ + C q̇ + G = (u_D ± τ_d) − F(q̇)` solved for `q̈` — friction by the core's one
+    /// [`Friction::input`], the rigid body by the model's one forward dynamics (for the 2-link
+    /// arm [`dzlab_core::dynamics::TwoLinkCoefficients::forward_dynamics`], which the four-lane
+    /// batch calls per lane; for a chain its ABA, which the heap-sized chain shares).
     #[inline(always)]
     fn acceleration_with(&self, x: &State<N>, net: &Vector<N>) -> Vector<N> {
-        let rhs = net - self.friction.torque(&x.dq);
-        self.model.forward_dynamics(&x.q, &x.dq, &rhs)
+        self.model.forward_dynamics(&x.q, &x.dq, &self.friction.input(net, &x.dq))
     }
 
     /// The same with the joint sines and cosines of `x.q` given.
     #[inline(always)]
     fn acceleration_trig(&self, trig: &JointTrig<N>, x: &State<N>, net: &Vector<N>) -> Vector<N> {
-        let rhs = net - self.friction.torque(&x.dq);
-        self.model.forward_dynamics_trig(trig, &x.dq, &rhs)
+        self.model.forward_dynamics_trig(trig, &x.dq, &self.friction.input(net, &x.dq))
     }
 
     /// One step of length `h` \[s\] from `(t, x)` with the held input `tau` (an RK4 step, or
@@ -170,7 +181,7 @@ impl<const N: usize, M: Manipulator<N>> Plant<N, M> {
     #[inline]
     fn step_state_dependent(&self, t: f64, x: &State<N>, tau: &Vector<N>, h: f64) -> State<N> {
         let frictionless = self.friction == Friction::NONE;
-        let input = |dq: &Vector<N>, net: Vector<N>| if frictionless { net } else { net - self.friction.torque(dq) };
+        let input = |dq: &Vector<N>, net: Vector<N>| if frictionless { net } else { self.friction.input(&net, dq) };
         match self.integration {
             Integration::Continuous => rk4(x, h, |stage: usize, s: &State<N>| {
                 let ts = t + STAGE_TIME[stage] * h;
@@ -195,10 +206,7 @@ pub(crate) fn step_disturbance<const N: usize>(dist: &mut Oscillators<N>, sign: 
     let d_mid = dist.value();
     dist.advance();
     let d1 = dist.value();
-    match sign {
-        DisturbanceSign::Minus => [-d0, -d_mid, -d1],
-        DisturbanceSign::Plus => [d0, d_mid, d1],
-    }
+    [d0, d_mid, d1].map(|d| sign.apply(d))
 }
 
 /// Which of the three net inputs (at `t`, `t + h/2`, `t + h`) RK4 stage `S` uses.

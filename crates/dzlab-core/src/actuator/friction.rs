@@ -14,6 +14,15 @@ pub fn joint_friction(coulomb: Real, viscous: Real, dq: Real) -> Real {
     coulomb * sgn(dq) + viscous * dq
 }
 
+/// One joint's drive less its friction, `u − F(q̇)` \[N·m\]: what is left of the net joint input
+/// `u` (the actuator output `u_D` with the disturbance, seed 000 eq. 1) to drive the rigid body,
+/// `M q̈ + C q̇ + G = u − F(q̇)`. The one writing of it: the fixed-size plant ([`Friction::input`]),
+/// the heap-sized chains and the four-lane batch evaluate it per joint.
+#[inline(always)]
+pub fn less_friction(u: Real, coulomb: Real, viscous: Real, dq: Real) -> Real {
+    u - joint_friction(coulomb, viscous, dq)
+}
+
 /// Coulomb + viscous friction per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction<const N: usize> {
@@ -42,6 +51,12 @@ impl<const N: usize> Friction<N> {
     #[inline]
     pub fn torque(&self, dq: &Vector<N>) -> Vector<N> {
         Vector::<N>::from_fn(|i, _| joint_friction(self.coulomb[i], self.viscous[i], dq[i]))
+    }
+
+    /// `u − F(q̇)` per joint ([`less_friction`]).
+    #[inline(always)]
+    pub fn input(&self, u: &Vector<N>, dq: &Vector<N>) -> Vector<N> {
+        Vector::<N>::from_fn(|i, _| less_friction(u[i], self.coulomb[i], self.viscous[i], dq[i]))
     }
 }
 

@@ -16,7 +16,7 @@ pub mod servo_firmware;
 
 pub use dc_motor::DcMotor;
 pub use dead_zone::{DeadZone, InverseDeadZone, NegativeBranch};
-pub use friction::{Friction, joint_friction};
+pub use friction::{Friction, joint_friction, less_friction};
 pub use friction_budget::{
     CoulombViscousBudget, FrictionBudget, FrictionBudgetModel, StaticFriction, StribeckLoadBudget, breakaway_step,
     semi_implicit_step, stiction_step,

@@ -16,7 +16,7 @@ mod two_link_inertial;
 
 pub use chain::{ChainData, ChainModel};
 pub use rk4::State;
-pub use two_link::{G1Form, TwoLinkArm};
+pub use two_link::{G1Form, TwoLinkArm, TwoLinkCoefficients, TwoLinkTerms};
 pub use two_link_inertial::TwoLinkInertial;
 
 use crate::{Matrix, Vector};
@@ -31,6 +31,18 @@ pub struct DynamicsTerms<const N: usize> {
     pub coriolis: Matrix<N>,
     /// Gravity torque `G(q)` \[N·m\].
     pub gravity: Vector<N>,
+}
+
+impl<const N: usize> DynamicsTerms<N> {
+    /// Forward dynamics from the terms: `q̈ = M⁻¹ (τ − C q̇ − G)` (seed 000 eq. 1 solved for `q̈`;
+    /// `τ` is what drives the rigid body, the plant's friction already taken off). The one
+    /// writing of it for every model that forms its `M`, `C`, `G` as matrices (the default
+    /// [`Manipulator::forward_dynamics`], the teleoperation rig's rotor-augmented arms); the 2-link
+    /// arm's closed form is [`TwoLinkCoefficients::forward_dynamics`], a chain's is its ABA.
+    #[inline(always)]
+    pub fn forward(&self, dq: &Vector<N>, tau: &Vector<N>) -> Vector<N> {
+        solve_spd(&self.mass, &(tau - self.coriolis * dq - self.gravity))
+    }
 }
 
 /// Joint angles with the sine and cosine of each: what a model whose terms are trigonometric
@@ -102,8 +114,7 @@ pub trait Manipulator<const N: usize> {
     #[inline(always)]
     fn forward_dynamics_trig(&self, trig: &JointTrig<N>, dq: &Vector<N>, tau: &Vector<N>) -> Vector<N> {
         if Self::USES_JOINT_TRIG {
-            let t = self.terms_trig(trig, dq);
-            solve_spd(&t.mass, &(tau - t.coriolis * dq - t.gravity))
+            self.terms_trig(trig, dq).forward(dq, tau)
         } else {
             self.forward_dynamics(&trig.q, dq, tau)
         }
@@ -133,8 +144,7 @@ pub trait Manipulator<const N: usize> {
     /// Forward dynamics `q̈ = M⁻¹ (τ − C q̇ − G)`. Returns NaN when `M` is not positive definite,
     /// so that the simulator's non-finite check stops the run.
     fn forward_dynamics(&self, q: &Vector<N>, dq: &Vector<N>, tau: &Vector<N>) -> Vector<N> {
-        let t = self.terms(q, dq);
-        solve_spd(&t.mass, &(tau - t.coriolis * dq - t.gravity))
+        self.terms(q, dq).forward(dq, tau)
     }
 }
 
@@ -146,19 +156,28 @@ pub fn solve_spd<const N: usize>(m: &Matrix<N>, b: &Vector<N>) -> Vector<N> {
         return b / m[(0, 0)];
     }
     if N == 2 {
-        let (a, bb, d) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
-        let det = a * d - bb * bb;
-        if !(det > 0.0 && a > 0.0) {
-            return Vector::from_element(Real::NAN);
-        }
-        let inv = 1.0 / det;
+        let x2 = solve_spd2(m[(0, 0)], m[(0, 1)], m[(1, 1)], [b[0], b[1]]);
         let mut x = Vector::zeros();
-        x[0] = (d * b[0] - bb * b[1]) * inv;
-        x[1] = (a * b[1] - bb * b[0]) * inv;
+        (x[0], x[1]) = (x2[0], x2[1]);
         return x;
     }
     match m.cholesky() {
         Some(ch) => ch.solve(b),
         None => Vector::from_element(Real::NAN),
     }
+}
+
+/// The closed 2 × 2 form of [`solve_spd`]: `M x = b` for `M = [[m11, m12], [m12, m22]]`, both
+/// entries NaN unless `det M > 0` and `m11 > 0` (Sylvester's criterion; so that the simulator's
+/// non-finite check stops a run whose `M` lost definiteness). Written as a select, without an
+/// early return, so that the four-lane batch ([`TwoLinkCoefficients::forward_dynamics`] once per
+/// lane) vectorises; the bits are those of either form.
+#[inline(always)]
+pub fn solve_spd2(m11: Real, m12: Real, m22: Real, b: [Real; 2]) -> [Real; 2] {
+    let det = m11 * m22 - m12 * m12;
+    let spd = (det > 0.0) & (m11 > 0.0);
+    let inv = 1.0 / det;
+    let x0 = (m22 * b[0] - m12 * b[1]) * inv;
+    let x1 = (m11 * b[1] - m12 * b[0]) * inv;
+    [if spd { x0 } else { Real::NAN }, if spd { x1 } else { Real::NAN }]
 }

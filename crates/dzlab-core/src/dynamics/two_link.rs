@@ -62,6 +62,118 @@ impl TwoLinkArm {
     }
 }
 
+impl TwoLinkArm {
+    /// The products of the parameters that eq. (48) uses ([`TwoLinkCoefficients`]).
+    #[inline(always)]
+    pub fn coefficients(&self) -> TwoLinkCoefficients {
+        TwoLinkCoefficients::new(self)
+    }
+}
+
+/// The products of a [`TwoLinkArm`]'s parameters that seed 000 eq. (48) uses, each formed as the
+/// left-to-right prefix of the printed expression (`M11 = (m1+m2) l1² + m2 l2² + 2 m2 l1 l2 cos q2`
+/// is `m11_const + b2 cos q2`, `G1 = g1_coef cos q1 + g2_coef cos(q1+q2)`, …), so that a caller
+/// that forms them once (the simulator's four-lane batch, per lane) gets the bits of forming
+/// them at every evaluation (this arm's [`Manipulator`] methods).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoLinkCoefficients {
+    /// `(m1+m2) l1 l1 + m2 l2 l2` \[kg·m²\]: the constant part of `M11`.
+    pub m11_const: Real,
+    /// `a = m2 l2 l2` \[kg·m²\] `= M22`.
+    pub a: Real,
+    /// `b = m2 l1 l2` \[kg·m²\].
+    pub b: Real,
+    /// `2 b` \[kg·m²\].
+    pub b2: Real,
+    /// `(m1+m2) l1 g` \[N·m\]: the coefficient of `G1`'s first term.
+    pub g1_coef: Real,
+    /// `m2 l2 g` \[N·m\]: the coefficient of `cos(q1+q2)` in `G1` and `G2`.
+    pub g2_coef: Real,
+    /// `G1`'s first term.
+    pub g1_form: G1Form,
+}
+
+/// `M(q)`, `C(q, q̇)`, `G(q)` of seed 000 eq. (48) at one state, entry by entry (`M21 = M12`,
+/// `C22 = 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoLinkTerms {
+    /// `M11`.
+    pub m11: Real,
+    /// `M12 = M21`.
+    pub m12: Real,
+    /// `M22`.
+    pub m22: Real,
+    /// `C11 = −h q̇2`.
+    pub c11: Real,
+    /// `C12 = −h (q̇1 + q̇2)`.
+    pub c12: Real,
+    /// `C21 = h q̇1`.
+    pub c21: Real,
+    /// `G1`.
+    pub g1: Real,
+    /// `G2`.
+    pub g2: Real,
+}
+
+impl TwoLinkCoefficients {
+    /// The products of `arm`'s parameters.
+    #[inline(always)]
+    pub fn new(arm: &TwoLinkArm) -> Self {
+        let TwoLinkArm { m1, m2, l1, l2, g, g1_form } = *arm;
+        let a = m2 * l2 * l2;
+        let b = m2 * l1 * l2;
+        Self {
+            m11_const: (m1 + m2) * l1 * l1 + a,
+            a,
+            b,
+            b2: 2.0 * b,
+            g1_coef: (m1 + m2) * l1 * g,
+            g2_coef: m2 * l2 * g,
+            g1_form,
+        }
+    }
+
+    /// Seed 000 eq. (48) at the joint sines `sin = [sin q1, sin q2]`, cosines `cos` and
+    /// velocities `dq` \[rad/s\]: the one writing of the 2-link arm's `M`, `C` and `G`.
+    #[inline(always)]
+    pub fn terms(&self, sin: [Real; 2], cos: [Real; 2], dq: [Real; 2]) -> TwoLinkTerms {
+        let [s1, s2] = sin;
+        let [c1, c2] = cos;
+        // cos(q1 + q2) from the two sincos pairs: one trig call fewer per evaluation.
+        let c12 = c1 * c2 - s1 * s2;
+        let (a, b) = (self.a, self.b);
+        let h = b * s2;
+        let first = match self.g1_form {
+            G1Form::Standard => c1,
+            G1Form::AsPrinted => c2,
+        };
+        let g2 = self.g2_coef * c12;
+        TwoLinkTerms {
+            m11: self.m11_const + self.b2 * c2,
+            m12: a + b * c2,
+            m22: a,
+            c11: -h * dq[1],
+            c12: -h * (dq[0] + dq[1]),
+            c21: h * dq[0],
+            g1: self.g1_coef * first + g2,
+            g2,
+        }
+    }
+
+    /// `q̈ = M⁻¹ (τ − C q̇ − G)` (seed 000 eq. 1 solved for `q̈`, eq. 48's terms) with `C q̇`
+    /// written out (`C22 = 0`) and the 2 × 2 solve in closed form ([`super::solve_spd2`], NaN
+    /// unless `M` is positive definite). `tau` is the torque on the rigid body \[N·m\] (the
+    /// plant's friction already taken off). The one 2-link forward dynamics: this arm's
+    /// [`Manipulator::forward_dynamics_trig`] and the simulator's four-lane batch (per lane) call it.
+    #[inline(always)]
+    pub fn forward_dynamics(&self, sin: [Real; 2], cos: [Real; 2], dq: [Real; 2], tau: [Real; 2]) -> [Real; 2] {
+        let t = self.terms(sin, cos, dq);
+        let rhs0 = (tau[0] - (t.c11 * dq[0] + t.c12 * dq[1])) - t.g1;
+        let rhs1 = (tau[1] - t.c21 * dq[0]) - t.g2;
+        super::solve_spd2(t.m11, t.m12, t.m22, [rhs0, rhs1])
+    }
+}
+
 impl Manipulator<2> for TwoLinkArm {
     const USES_JOINT_TRIG: bool = true;
 
@@ -72,24 +184,12 @@ impl Manipulator<2> for TwoLinkArm {
 
     #[inline(always)]
     fn terms_trig(&self, trig: &JointTrig<2>, dq: &Vector<2>) -> DynamicsTerms<2> {
-        let Self { m1, m2, l1, l2, g, g1_form } = *self;
-        let (s1, s2, c1, c2) = (trig.sin[0], trig.sin[1], trig.cos[0], trig.cos[1]);
-        // cos(q1 + q2) from the two sincos pairs: one trig call fewer per evaluation.
-        let c12 = c1 * c2 - s1 * s2;
-        let a = m2 * l2 * l2;
-        let b = m2 * l1 * l2;
-        let m11 = (m1 + m2) * l1 * l1 + a + 2.0 * b * c2;
-        let m12 = a + b * c2;
-        let h = b * s2;
-        let mass = Matrix::<2>::new(m11, m12, m12, a);
-        let coriolis = Matrix::<2>::new(-h * dq[1], -h * (dq[0] + dq[1]), h * dq[0], 0.0);
-        let first = match g1_form {
-            G1Form::Standard => c1,
-            G1Form::AsPrinted => c2,
-        };
-        let g2 = m2 * l2 * g * c12;
-        let gravity = Vector::<2>::new((m1 + m2) * l1 * g * first + g2, g2);
-        DynamicsTerms { mass, coriolis, gravity }
+        let t = self.coefficients().terms([trig.sin[0], trig.sin[1]], [trig.cos[0], trig.cos[1]], [dq[0], dq[1]]);
+        DynamicsTerms {
+            mass: Matrix::<2>::new(t.m11, t.m12, t.m12, t.m22),
+            coriolis: Matrix::<2>::new(t.c11, t.c12, t.c21, 0.0),
+            gravity: Vector::<2>::new(t.g1, t.g2),
+        }
     }
 
     #[inline(always)]
@@ -97,17 +197,16 @@ impl Manipulator<2> for TwoLinkArm {
         self.forward_dynamics_trig(&JointTrig::new(q), dq, tau)
     }
 
-    /// `q̈ = M⁻¹ (τ − C q̇ − G)` with `C q̇` written out (`C₂₂ = 0`) and the 2 × 2 solve in closed
-    /// form; inlined into every RK4 stage.
+    /// [`TwoLinkCoefficients::forward_dynamics`]; inlined into every RK4 stage.
     #[inline(always)]
     fn forward_dynamics_trig(&self, trig: &JointTrig<2>, dq: &Vector<2>, tau: &Vector<2>) -> Vector<2> {
-        let t = self.terms_trig(trig, dq);
-        let c = &t.coriolis;
-        let rhs = Vector::<2>::new(
-            (tau[0] - (c[(0, 0)] * dq[0] + c[(0, 1)] * dq[1])) - t.gravity[0],
-            (tau[1] - c[(1, 0)] * dq[0]) - t.gravity[1],
+        let x = self.coefficients().forward_dynamics(
+            [trig.sin[0], trig.sin[1]],
+            [trig.cos[0], trig.cos[1]],
+            [dq[0], dq[1]],
+            [tau[0], tau[1]],
         );
-        super::solve_spd(&t.mass, &rhs)
+        Vector::<2>::new(x[0], x[1])
     }
 }
 

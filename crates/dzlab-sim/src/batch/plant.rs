@@ -14,22 +14,23 @@
 //! [`Plant::step_with`] of lane `l`'s plant. There is no second integrator: the batch is viewed as
 //! one `State<8>` (`q = [q₁ of lanes 0…3, q₂ of lanes 0…3]`, likewise `q̇`) and stepped by the core's
 //! one [`rk4`] with `N = 2·BATCH`, whose element-wise vector arithmetic is exactly the per-lane
-//! arithmetic of `rk4::<2>`. The stages ([`Stages`]) mirror `plant.rs`'s `TrigStages` operation by
-//! operation, in the same order (no reassociation, no `mul_add`): the joint trig of the step's start
-//! ([`sin_cos2`] per lane), shifted to each later stage's angles by [`sin_cos_shift`] with the
-//! per-lane fallback of [`dzlab_core::dynamics::JointTrig::at`] (a lane any of whose joints moved
-//! more than [`SHIFT_LIMIT`], or NaN, is evaluated directly), then `terms_trig`,
-//! `forward_dynamics_trig` and `solve_spd`'s closed 2 × 2 form with its NaN rule. Per-lane constant
-//! products of the parameters (`m₂ l₂²`, `(m₁+m₂) l₁ g`, …) are formed once in [`TwoLinkPlantBatch::new`]
-//! exactly as the scalar expressions' left-to-right prefixes, so they carry the same bits.
+//! arithmetic of `rk4::<2>`. There is no second right-hand side either: the stages ([`Stages`])
+//! are `plant.rs`'s `TrigStages` per lane — the joint trig of the step's start ([`sin_cos2`] per
+//! lane), shifted to each later stage's angles by [`sin_cos_shift`] with the per-lane fallback of
+//! [`dzlab_core::dynamics::JointTrig::at`] (a lane any of whose joints moved more than
+//! [`SHIFT_LIMIT`], or NaN, is evaluated directly), then, per lane, the core's one
+//! [`less_friction`] and [`TwoLinkCoefficients::forward_dynamics`] (eq. 48's terms and the closed
+//! 2 × 2 solve with its NaN rule), the functions the scalar `TwoLinkArm` calls. The per-lane
+//! [`TwoLinkCoefficients`] (`m₂ l₂²`, `(m₁+m₂) l₁ g`, …) are formed once in
+//! [`TwoLinkPlantBatch::new`] by the same `TwoLinkCoefficients::new`, so they carry the same bits.
 
 use crate::plant::{Disturbance, DisturbanceSign, Integration, NET_OF_STAGE, Plant, State};
 use crate::signal::JointSignals;
 use dzlab_core::Vector;
-use dzlab_core::actuator::Actuator;
+use dzlab_core::actuator::{Actuator, less_friction};
 use dzlab_core::dynamics::rk4::{Stages, rk4};
-use dzlab_core::dynamics::{G1Form, TwoLinkArm};
-use dzlab_core::math::{SHIFT_LIMIT, sgn, sin_cos_lanes, sin_cos_shift, sin_cos2};
+use dzlab_core::dynamics::{G1Form, TwoLinkArm, TwoLinkCoefficients};
+use dzlab_core::math::{SHIFT_LIMIT, sin_cos_lanes, sin_cos_shift, sin_cos2};
 
 /// Number of lanes (simulations) advanced together: four `f64`, one AVX2 register.
 pub const BATCH: usize = 4;
@@ -175,19 +176,22 @@ mod counts {
 
 /// [`BATCH`] lanes of `Plant<2, TwoLinkArm>` (study A's plant of seed 000) with per-lane
 /// parameters and friction, shared disturbance and `G1Form`, stepped together by RK4.
+///
+/// The per-lane constants are the fields of [`TwoLinkCoefficients`], stored structure-of-arrays
+/// (one `[f64; BATCH]` per field, so that the lanes' loads are one vector load each).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoLinkPlantBatch {
-    /// `(m₁+m₂) l₁ l₁ + m₂ l₂ l₂` \[kg·m²\]: the constant part of `M₁₁`.
+    /// [`TwoLinkCoefficients::m11_const`] per lane \[kg·m²\].
     m11_const: [f64; BATCH],
-    /// `a = m₂ l₂ l₂` \[kg·m²\] = `M₂₂`.
+    /// [`TwoLinkCoefficients::a`] per lane \[kg·m²\].
     a: [f64; BATCH],
-    /// `b = m₂ l₁ l₂` \[kg·m²\].
+    /// [`TwoLinkCoefficients::b`] per lane \[kg·m²\].
     b: [f64; BATCH],
-    /// `2 b` \[kg·m²\].
+    /// [`TwoLinkCoefficients::b2`] per lane \[kg·m²\].
     b2: [f64; BATCH],
-    /// `(m₁+m₂) l₁ g` \[N·m\]: the coefficient of `G₁`'s first term.
+    /// [`TwoLinkCoefficients::g1_coef`] per lane \[N·m\].
     g1_coef: [f64; BATCH],
-    /// `m₂ l₂ g` \[N·m\]: the coefficient of `cos(q₁+q₂)` in `G₁` and `G₂`.
+    /// [`TwoLinkCoefficients::g2_coef`] per lane \[N·m\].
     g2_coef: [f64; BATCH],
     /// Coulomb levels `F_c` \[N·m\], `[joint][lane]`.
     coulomb: JointLanes,
@@ -218,16 +222,16 @@ impl TwoLinkPlantBatch {
                 return None;
             }
         }
-        // Each product exactly as the left-to-right prefix of `TwoLinkArm::terms_trig`'s expressions.
-        let per = |f: &dyn Fn(&TwoLinkArm) -> f64| core::array::from_fn(|l| f(&lanes[l].model));
-        let a = per(&|m| m.m2 * m.l2 * m.l2);
+        // Each lane's products as the scalar arm forms them (the one `TwoLinkCoefficients::new`).
+        let k: [TwoLinkCoefficients; BATCH] = core::array::from_fn(|l| lanes[l].model.coefficients());
+        let per = |f: fn(&TwoLinkCoefficients) -> f64| core::array::from_fn(|l| f(&k[l]));
         Some(Self {
-            m11_const: per(&|m| (m.m1 + m.m2) * m.l1 * m.l1 + m.m2 * m.l2 * m.l2),
-            a,
-            b: per(&|m| m.m2 * m.l1 * m.l2),
-            b2: per(&|m| 2.0 * (m.m2 * m.l1 * m.l2)),
-            g1_coef: per(&|m| (m.m1 + m.m2) * m.l1 * m.g),
-            g2_coef: per(&|m| m.m2 * m.l2 * m.g),
+            m11_const: per(|k| k.m11_const),
+            a: per(|k| k.a),
+            b: per(|k| k.b),
+            b2: per(|k| k.b2),
+            g1_coef: per(|k| k.g1_coef),
+            g2_coef: per(|k| k.g2_coef),
             coulomb: core::array::from_fn(|j| core::array::from_fn(|l| lanes[l].friction.coulomb[j])),
             viscous: core::array::from_fn(|j| core::array::from_fn(|l| lanes[l].friction.viscous[j])),
             g1_form,
@@ -261,39 +265,38 @@ impl TwoLinkPlantBatch {
         x.dq = unflat(&y.dq);
     }
 
-    /// `q̈` of every lane: `M⁻¹ (net − F(q̇) − C q̇ − G)` with the joint trig given, operation by
-    /// operation as `Plant::acceleration_trig` → `TwoLinkArm::forward_dynamics_trig` → `solve_spd`.
+    /// Lane `l`'s [`TwoLinkCoefficients`], gathered from the structure-of-arrays fields.
+    #[inline(always)]
+    fn coefficients(&self, l: usize) -> TwoLinkCoefficients {
+        TwoLinkCoefficients {
+            m11_const: self.m11_const[l],
+            a: self.a[l],
+            b: self.b[l],
+            b2: self.b2[l],
+            g1_coef: self.g1_coef[l],
+            g2_coef: self.g2_coef[l],
+            g1_form: self.g1_form,
+        }
+    }
+
+    /// `q̈` of every lane, `M⁻¹ (net − F(q̇) − C q̇ − G)` with the joint trig given: per lane the
+    /// scalar plant's own right-hand side (`Plant::acceleration_trig`), [`less_friction`] per
+    /// joint then [`TwoLinkCoefficients::forward_dynamics`] (seed 000 eqs. 1, 48), nothing
+    /// rewritten here. Inlined, the lane loop is one 4-wide pass.
     #[inline(always)]
     fn acceleration(&self, t: &TrigBatch, dq: &JointLanes, net: &JointLanes) -> JointLanes {
         let mut out = [[0.0; BATCH]; 2];
-        let as_printed = self.g1_form == G1Form::AsPrinted;
         for l in 0..BATCH {
-            let (dq0, dq1) = (dq[0][l], dq[1][l]);
-            // rhs = net − F(q̇), F = F_c sgn(q̇) + F_v q̇.
-            let r0 = net[0][l] - (self.coulomb[0][l] * sgn(dq0) + self.viscous[0][l] * dq0);
-            let r1 = net[1][l] - (self.coulomb[1][l] * sgn(dq1) + self.viscous[1][l] * dq1);
-            // terms_trig.
-            let (s1, s2, c1, c2) = (t.sin[0][l], t.sin[1][l], t.cos[0][l], t.cos[1][l]);
-            let c12 = c1 * c2 - s1 * s2;
-            let (a, b) = (self.a[l], self.b[l]);
-            let m11 = self.m11_const[l] + self.b2[l] * c2;
-            let m12 = a + b * c2;
-            let h = b * s2;
-            let (c00, c01, c10) = (-h * dq1, -h * (dq0 + dq1), h * dq0);
-            let first = if as_printed { c2 } else { c1 };
-            let g2 = self.g2_coef[l] * c12;
-            let g1 = self.g1_coef[l] * first + g2;
-            // forward_dynamics_trig's right-hand side.
-            let b0 = (r0 - (c00 * dq0 + c01 * dq1)) - g1;
-            let b1 = (r1 - c10 * dq0) - g2;
-            // solve_spd, N = 2: M = [[m11, m12], [m12, a]]; NaN unless det > 0 and m11 > 0.
-            let det = m11 * a - m12 * m12;
-            let spd = (det > 0.0) & (m11 > 0.0);
-            let inv = 1.0 / det;
-            let x0 = (a * b0 - m12 * b1) * inv;
-            let x1 = (m11 * b1 - m12 * b0) * inv;
-            out[0][l] = if spd { x0 } else { f64::NAN };
-            out[1][l] = if spd { x1 } else { f64::NAN };
+            let dq_l = [dq[0][l], dq[1][l]];
+            let rhs: [f64; 2] =
+                core::array::from_fn(|j| less_friction(net[j][l], self.coulomb[j][l], self.viscous[j][l], dq_l[j]));
+            let x = self.coefficients(l).forward_dynamics(
+                [t.sin[0][l], t.sin[1][l]],
+                [t.cos[0][l], t.cos[1][l]],
+                dq_l,
+                rhs,
+            );
+            (out[0][l], out[1][l]) = (x[0], x[1]);
         }
         out
     }

@@ -29,7 +29,7 @@ use crate::engine::arm::Limits;
 use crate::plant::DisturbanceSign;
 use crate::reference::ReferenceTableDyn;
 use crate::signal::{OscillatorBank, SumOfSines};
-use dzlab_core::actuator::{Actuator, joint_friction};
+use dzlab_core::actuator::{Actuator, less_friction};
 use dzlab_core::control::{PdDyn, RasmcDyn, RasmcDynState, SmcDyn, SmcDynWork};
 use dzlab_core::dynamics::chain::coupled::{self, CoupledData, Coupling};
 use dzlab_core::dynamics::chain::{ChainDataDyn, ChainModelDyn, heap};
@@ -180,8 +180,10 @@ impl StagesIn<[f64]> for Stages<'_> {
     #[inline]
     fn accel_into<const S: usize>(&mut self, q: &[f64], dq: &[f64], out: &mut [f64]) {
         let net = &self.net[NET_OF_STAGE[S]];
+        // Eq. (1)'s drive less friction, the core's one `less_friction` per joint (as the
+        // fixed-size plant's `Friction::input`), then the chain's ABA.
         for j in 0..q.len() {
-            self.rhs[j] = net[j] - joint_friction(self.plant.coulomb[j], self.plant.viscous[j], dq[j]);
+            self.rhs[j] = less_friction(net[j], self.plant.coulomb[j], self.plant.viscous[j], dq[j]);
         }
         match (&self.plant.coupling, &mut self.coupled) {
             (Some(c), Some(w)) => out.copy_from_slice(coupled::aba(&self.plant.model, c, w, q, dq, self.rhs)),
@@ -324,11 +326,7 @@ impl System for HeapArmSystem<'_> {
             }
             ctx.disturbance.value_into(net);
             for (x, tau) in net.iter_mut().zip(&ctx.tau) {
-                let d = match self.plant.sign {
-                    DisturbanceSign::Minus => -*x,
-                    DisturbanceSign::Plus => *x,
-                };
-                *x = tau + d;
+                *x = tau + self.plant.sign.apply(*x);
             }
         }
         let mut stages = Stages {

@@ -221,10 +221,7 @@ impl Manipulator<JOINTS> for TeleopArm {
     fn forward_dynamics(&self, q: &Vector<JOINTS>, dq: &Vector<JOINTS>, tau: &Vector<JOINTS>) -> Vector<JOINTS> {
         match &self.links {
             ArmLinks::PointMass(a) => a.forward_dynamics(q, dq, tau),
-            ArmLinks::General { .. } => {
-                let t = self.terms(q, dq);
-                dzlab_core::dynamics::solve_spd(&t.mass, &(tau - t.coriolis * dq - t.gravity))
-            }
+            ArmLinks::General { .. } => self.terms(q, dq).forward(dq, tau),
         }
     }
 }

@@ -177,7 +177,7 @@ fn arm_step<F: Fn(f64, &State<JOINTS>) -> Vector<JOINTS>>(
         let tt = t + STAGE_TIME[stage] * h;
         let applied = tau + ext(tt, s);
         match &arm.friction {
-            Some(f) => arm.forward_dynamics(&s.q, &s.dq, &(applied - f.torque(&s.dq))),
+            Some(f) => arm.forward_dynamics(&s.q, &s.dq, &f.input(&applied, &s.dq)),
             None => arm.forward_dynamics(&s.q, &s.dq, &applied),
         }
     })

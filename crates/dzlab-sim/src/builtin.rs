@@ -32,6 +32,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/servo/compensation/rasmc.toml", include_str!("../../../scenarios/servo/compensation/rasmc.toml")),
     ("scenarios/servo/compensation/smc.toml", include_str!("../../../scenarios/servo/compensation/smc.toml")),
     ("scenarios/servo/compensation/study.toml", include_str!("../../../scenarios/servo/compensation/study.toml")),
+    ("scenarios/servo/fit/xl330_lugre.toml", include_str!("../../../scenarios/servo/fit/xl330_lugre.toml")),
     ("scenarios/servo/fit/xl330_m1.toml", include_str!("../../../scenarios/servo/fit/xl330_m1.toml")),
     ("scenarios/servo/fit/xl330_m6.toml", include_str!("../../../scenarios/servo/fit/xl330_m6.toml")),
     ("scenarios/servo/fit/xl330_m6_vi.toml", include_str!("../../../scenarios/servo/fit/xl330_m6_vi.toml")),

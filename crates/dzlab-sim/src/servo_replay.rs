@@ -26,6 +26,12 @@
 //! and a static (breakaway) friction above the kinetic budget while the joint is stuck
 //! ([`ServoModel::static_friction`], [`StaticFriction`]: a stuck state, `q̇ = 0` exactly).
 //!
+//! A LuGre friction ([`FrictionBudgetModel::LuGre`], [`dzlab_core::actuator::lugre`]) carries a
+//! bristle state `z` (0, unloaded, at the log's start) and takes its own implicit step
+//! ([`LuGre::step`](dzlab_core::actuator::LuGre::step)) in place of the stiction step and BAM's semi-implicit one: that is
+//! [`ServoModel::step_state`]; [`ServoModel::step`] (stateless) would restart the bristle at each
+//! step, so the compensation study's plant refuses it.
+//!
 //! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
 //! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
 //!
@@ -175,6 +181,25 @@ impl ServoModel {
         dq: f64,
         u: Option<f64>,
     ) -> (f64, f64) {
+        let (q, dq, _) = self.step_state(motor, bench, inertia, dt, q, dq, 0.0, u);
+        (q, dq)
+    }
+
+    /// [`ServoModel::step_with`] with the friction's state `z` \[rad\] (a LuGre bristle's
+    /// deflection; unused and returned as it is by the other kinds): returns `(q', q̇', z')`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_state(
+        &self,
+        motor: &DcMotor,
+        bench: &Pendulum,
+        inertia: f64,
+        dt: f64,
+        q: f64,
+        dq: f64,
+        z: f64,
+        u: Option<f64>,
+    ) -> (f64, f64, f64) {
         let tau_e = bench.gravity_torque(q + self.q_offset) * self.gravity_scale;
         let tau_m = match u {
             Some(u) if self.current_limit.is_finite() => motor.torque_current_limited(u, dq, self.current_limit),
@@ -184,18 +209,22 @@ impl ServoModel {
             (None, Some(off)) => off,
             _ => &self.friction,
         };
+        if let FrictionBudgetModel::LuGre(l) = friction {
+            return l.step(inertia, dt, q, dq, z, tau_m, tau_e, BAM_SPEED_LIMIT);
+        }
         let budget = friction.budget(tau_m, tau_e, dq);
         let tau = tau_m + tau_e;
         if self.static_friction.is_none() {
             let tau_f = stiction_step(inertia, dt, dq, tau, budget);
-            return semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+            let (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
+            return (q, dq, z);
         }
         // A stuck state: stuck iff q̇ = 0, the static excess on top while stuck, and a step that
         // sticks ends at q̇ = 0 exactly (`breakaway_step`).
         let excess = self.static_friction.excess(tau_m, tau_e);
         let (tau_f, sticks) = breakaway_step(inertia, dt, dq, tau, budget, excess);
         let (q, dq) = semi_implicit_step(q, dq, tau + tau_f, inertia, dt, BAM_SPEED_LIMIT);
-        (q, if sticks { 0.0 } else { dq })
+        (q, if sticks { 0.0 } else { dq }, z)
     }
 }
 
@@ -311,7 +340,7 @@ fn run(
         let b = k.saturating_sub(lag + 1);
         g(a) + (g(b) - g(a)) * frac
     };
-    let (mut q, mut dq) = (log.samples[0].position, log.samples[0].speed);
+    let (mut q, mut dq, mut z) = (log.samples[0].position, log.samples[0].speed, 0.0);
     for (k, s) in log.samples.iter().enumerate() {
         let supply = match model.supply {
             Supply::Nominal => v_in,
@@ -329,7 +358,7 @@ fn run(
             if j > 0 {
                 u = firmware.voltage(goal, ServoFirmware::seen_position(q, dq, lead), supply, s.torque_enable);
             }
-            (q, dq) = model.step_with(&motor, bench, inertia, h, q, dq, u);
+            (q, dq, z) = model.step_state(&motor, bench, inertia, h, q, dq, z, u);
         }
     }
 }

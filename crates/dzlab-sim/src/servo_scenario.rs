@@ -12,7 +12,8 @@
 //! [firmware]   # error_gain (default: the XL-330's), max_duty (default 1),
 //!              # supply = "nominal" (the log's vin, BAM's; default) | "input_volts" (measured),
 //!              # position_lead [s] (default 0), goal_delay [s] (default 0)
-//! [friction]   # kind = "m1" | "m6" and BAM's parameter names
+//! [friction]   # kind = "m1" | "m6" and BAM's parameter names, or "lugre": M6's names plus
+//!              # sigma_0 [N m/rad], sigma_1 [N m s/rad] (a bristle state over M6's curve)
 //! [friction_off] # optional, as [friction]: the budget while torque_enable = false (default:
 //!              # [friction] in both states, BAM's)
 //! [static_friction] # optional: base [N m], load_motor, load_external (each default 0): the
@@ -45,7 +46,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 use dzlab_core::actuator::{
-    CoulombViscousBudget, DcMotor, FrictionBudgetModel, ServoFirmware, StaticFriction, StribeckLoadBudget,
+    CoulombViscousBudget, DcMotor, FrictionBudgetModel, LuGre, ServoFirmware, StaticFriction, StribeckLoadBudget,
 };
 use serde::{Deserialize, Serialize};
 
@@ -64,7 +65,7 @@ pub struct ServoScenario {
     /// Its friction budget.
     pub friction: FrictionSpec,
     /// Its friction budget while the motor is off (`torque_enable = false`: the bridge open, the
-    /// gearbox backdriven by the load alone), any kind of `[friction]`. Absent: `[friction]` in
+    /// gearbox backdriven by the load alone), kind `m1` or `m6`. Absent: `[friction]` in
     /// both states (BAM's model). Not BAM's: a named option (docs/guide/identification.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_off: Option<FrictionSpec>,
@@ -259,6 +260,10 @@ macro_rules! m6_parameters {
     };
 }
 
+/// The fittable parameters of `[friction] kind = "lugre"` beyond M6's.
+const LUGRE_PARAMETERS: [(&str, Domain); 2] =
+    [("friction.sigma_0", Domain::Positive), ("friction.sigma_1", Domain::NonNegative)];
+
 /// The fittable parameters of `[friction] kind = "m1"`.
 const M1_PARAMETERS: [(&str, Domain); 2] = m1_parameters!("friction");
 
@@ -288,6 +293,7 @@ fn free_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
         .chain(&M1_OFF_PARAMETERS)
         .chain(&M6_OFF_PARAMETERS)
         .chain(&STATIC_PARAMETERS)
+        .chain(&LUGRE_PARAMETERS)
         .map(|(n, _)| *n)
         .collect();
     names.sort_unstable();
@@ -492,6 +498,39 @@ pub enum FrictionSpec {
         /// Viscous coefficient \[N·m·s/rad\] ≥ 0.
         friction_viscous: f64,
     },
+    /// LuGre (Canudas de Wit et al. 1995): a bristle state `z` with `ż = v − σ₀|v| z / g`,
+    /// `F = σ₀ z + σ₁ ż + σ₂ v`, whose curve `g` is M6's budget without its viscous part and
+    /// `σ₂` M6's viscous coefficient ([`dzlab_core::actuator::lugre`]). Not BAM's; only in
+    /// `[friction]`, without `[static_friction]`.
+    #[serde(rename = "lugre")]
+    LuGre {
+        /// Coulomb level \[N·m\] ≥ 0.
+        friction_base: f64,
+        /// Stribeck level above the Coulomb one \[N·m\] ≥ 0.
+        friction_stribeck: f64,
+        /// `K_m`, load dependence from the motor side \[-\] ≥ 0.
+        load_friction_motor: f64,
+        /// `K_e`, load dependence from the external side \[-\] ≥ 0.
+        load_friction_external: f64,
+        /// `K_ms`, Stribeck load dependence, motor side \[-\] ≥ 0.
+        load_friction_motor_stribeck: f64,
+        /// `K_es`, Stribeck load dependence, external side \[-\] ≥ 0.
+        load_friction_external_stribeck: f64,
+        /// `Q_m`, quadratic load dependence, motor side \[1/(N·m)\] ≥ 0.
+        load_friction_motor_quad: f64,
+        /// `Q_e`, quadratic load dependence, external side \[1/(N·m)\] ≥ 0.
+        load_friction_external_quad: f64,
+        /// Stribeck speed \[rad/s\] > 0.
+        dtheta_stribeck: f64,
+        /// Stribeck exponent \[-\] > 0.
+        alpha: f64,
+        /// Viscous coefficient `σ₂` \[N·m·s/rad\] ≥ 0.
+        friction_viscous: f64,
+        /// Bristle stiffness `σ₀` \[N·m/rad\] > 0.
+        sigma_0: f64,
+        /// Bristle damping `σ₁` \[N·m·s/rad\] ≥ 0.
+        sigma_1: f64,
+    },
 }
 
 impl FrictionSpec {
@@ -530,6 +569,38 @@ impl FrictionSpec {
                 b.validate()?;
                 FrictionBudgetModel::StribeckLoad(b)
             }
+            FrictionSpec::LuGre {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+                sigma_0,
+                sigma_1,
+            } => {
+                let curve = StribeckLoadBudget {
+                    base: friction_base,
+                    stribeck: friction_stribeck,
+                    load_motor: load_friction_motor,
+                    load_external: load_friction_external,
+                    load_motor_stribeck: load_friction_motor_stribeck,
+                    load_external_stribeck: load_friction_external_stribeck,
+                    quad_motor: load_friction_motor_quad,
+                    quad_external: load_friction_external_quad,
+                    stribeck_speed: dtheta_stribeck,
+                    alpha,
+                    viscous: friction_viscous,
+                };
+                let l = LuGre { curve, sigma0: sigma_0, sigma1: sigma_1 };
+                l.validate()?;
+                FrictionBudgetModel::LuGre(l)
+            }
         })
     }
 
@@ -567,6 +638,36 @@ impl FrictionSpec {
                 "friction_viscous" => friction_viscous,
                 _ => return None,
             },
+            FrictionSpec::LuGre {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+                sigma_0,
+                sigma_1,
+            } => match field {
+                "friction_base" => friction_base,
+                "friction_stribeck" => friction_stribeck,
+                "load_friction_motor" => load_friction_motor,
+                "load_friction_external" => load_friction_external,
+                "load_friction_motor_stribeck" => load_friction_motor_stribeck,
+                "load_friction_external_stribeck" => load_friction_external_stribeck,
+                "load_friction_motor_quad" => load_friction_motor_quad,
+                "load_friction_external_quad" => load_friction_external_quad,
+                "dtheta_stribeck" => dtheta_stribeck,
+                "alpha" => alpha,
+                "friction_viscous" => friction_viscous,
+                "sigma_0" => sigma_0,
+                "sigma_1" => sigma_1,
+                _ => return None,
+            },
         })
     }
 }
@@ -587,10 +688,13 @@ impl ServoScenario {
         let mut v = COMMON_PARAMETERS.to_vec();
         v.extend_from_slice(match self.friction {
             FrictionSpec::M1 { .. } => &M1_PARAMETERS,
-            FrictionSpec::M6 { .. } => &M6_PARAMETERS,
+            FrictionSpec::M6 { .. } | FrictionSpec::LuGre { .. } => &M6_PARAMETERS,
         });
+        if matches!(self.friction, FrictionSpec::LuGre { .. }) {
+            v.extend_from_slice(&LUGRE_PARAMETERS);
+        }
         v.extend_from_slice(match self.friction_off {
-            None => &[],
+            None | Some(FrictionSpec::LuGre { .. }) => &[],
             Some(FrictionSpec::M1 { .. }) => &M1_OFF_PARAMETERS[..],
             Some(FrictionSpec::M6 { .. }) => &M6_OFF_PARAMETERS[..],
         });
@@ -644,11 +748,12 @@ impl ServoScenario {
         })
     }
 
-    /// The friction kind's name (`"m1"`, `"m6"`).
+    /// The friction kind's name (`"m1"`, `"m6"`, `"lugre"`).
     pub fn friction_kind(&self) -> &'static str {
         match self.friction {
             FrictionSpec::M1 { .. } => "m1",
             FrictionSpec::M6 { .. } => "m6",
+            FrictionSpec::LuGre { .. } => "lugre",
         }
     }
 
@@ -681,6 +786,18 @@ impl ServoScenario {
                 e
             })?),
         };
+        // LuGre's bristle state is integrated by its own step, which has no off-state budget and
+        // no stuck state: refused rather than ignored.
+        if matches!(self.friction_off, Some(FrictionSpec::LuGre { .. })) {
+            return Err(ParamError::new(
+                "friction_off.kind",
+                f64::NAN,
+                "\"m1\" or \"m6\" (\"lugre\" only in [friction])",
+            ));
+        }
+        if matches!(friction, FrictionBudgetModel::LuGre(_)) && self.static_friction.is_some() {
+            return Err(ParamError::new("static_friction", f64::NAN, "absent with [friction] kind = \"lugre\""));
+        }
         let static_friction = match &self.static_friction {
             None => StaticFriction::NONE,
             Some(s) => {
@@ -807,6 +924,30 @@ friction_viscous = 0.0
         let text = format!("{M6_OFF}[static_friction]\nload_motor = 0.1\n");
         let (m, _) = ServoScenario::parse(&text).unwrap().build().unwrap();
         assert_eq!((m.static_friction.load_motor, m.static_friction.base), (0.1, 0.0));
+        // A LuGre friction only in [friction], and without a stuck state.
+        let lugre = "[friction]\nkind = \"lugre\"\nfriction_base = 0.0048\nfriction_stribeck = 0.0047\n\
+            load_friction_motor = 0.27\nload_friction_external = 0.0\nload_friction_motor_stribeck = 0.0\n\
+            load_friction_external_stribeck = 0.08\nload_friction_motor_quad = 0.01\n\
+            load_friction_external_quad = 0.005\ndtheta_stribeck = 2.9\nalpha = 8.7\n\
+            friction_viscous = 0.0054\nsigma_0 = 200.0\nsigma_1 = 0.5\n";
+        let m6_block = &M6_OFF[M6_OFF.find("[friction]").unwrap()..M6_OFF.find("[friction_off]").unwrap()];
+        let text = M6_OFF.replace(m6_block, lugre);
+        let sc = ServoScenario::parse(&text).unwrap();
+        assert_eq!(sc.friction_kind(), "lugre");
+        let names: Vec<&str> = sc.parameters().iter().map(|(n, _)| *n).collect();
+        assert!(names.contains(&"friction.sigma_0") && names.contains(&"friction.alpha"));
+        let (m, _) = sc.build().unwrap();
+        assert!(matches!(m.friction, FrictionBudgetModel::LuGre(l) if l.sigma0 == 200.0 && l.sigma1 == 0.5));
+        let e = ServoScenario::parse(&format!("{text}[static_friction]\nbase = 0.1\n")).unwrap().build().unwrap_err();
+        assert_eq!(e.field, "static_friction");
+        let off = format!(
+            "{}[friction_off]\n{}",
+            M6_OFF.replace(&M6_OFF[M6_OFF.find("[friction_off]").unwrap()..], ""),
+            &lugre["[friction]\n".len()..]
+        );
+        assert_eq!(ServoScenario::parse(&off).unwrap().build().unwrap_err().field, "friction_off.kind");
+        let e = ServoScenario::parse(&text.replace("sigma_0 = 200.0", "sigma_0 = 0.0")).unwrap().build().unwrap_err();
+        assert_eq!(e.field, "sigma_0");
         // [friction]'s own refusal keeps its name.
         let text = M6_OFF.replace("alpha = 8.7", "alpha = 0.0");
         assert_eq!(ServoScenario::parse(&text).unwrap().build().unwrap_err().field, "alpha");

@@ -32,9 +32,12 @@ fn the_objective_is_the_replays_mae_bit_for_bit() {
     let l = log("10h28m49"); // lift_and_drop: the motor switches off
     let grid = l.resample(0.005);
     let bench = Pendulum { mass: l.mass, length: l.length };
-    for rel in
-        ["scenarios/servo/xl330_m1.toml", "scenarios/servo/xl330_m6.toml", "scenarios/servo/fitted/xl330_m6_vi.toml"]
-    {
+    for rel in [
+        "scenarios/servo/xl330_m1.toml",
+        "scenarios/servo/xl330_m6.toml",
+        "scenarios/servo/fitted/xl330_m6_vi.toml",
+        "scenarios/servo/fit/xl330_lugre.toml",
+    ] {
         let (m, _) = scenario(rel).build().unwrap();
         let a = replay(&m, &bench, l.kp, l.vin, &grid).mae();
         assert_eq!(a.to_bits(), replay_mae(&m, &bench, l.kp, l.vin, &grid).to_bits(), "{rel}");
@@ -43,7 +46,7 @@ fn the_objective_is_the_replays_mae_bit_for_bit() {
 
 #[test]
 fn the_shipped_fit_scenarios_state_the_xl330_gain_and_check() {
-    for f in ["xl330_m1", "xl330_m6", "xl330_m6_vi_gd_quad", "xl330_m6_vi_gd_static"] {
+    for f in ["xl330_m1", "xl330_m6", "xl330_m6_vi_gd_quad", "xl330_m6_vi_gd_static", "xl330_lugre"] {
         let sc = scenario(&format!("scenarios/servo/fit/{f}.toml"));
         assert_eq!(sc.firmware.error_gain, ServoFirmware::XL330_ERROR_GAIN, "{f}");
         let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
@@ -57,6 +60,13 @@ fn the_shipped_fit_scenarios_state_the_xl330_gain_and_check() {
     }
     let (m, _) = sc.build().unwrap();
     assert_eq!((m.static_friction.base, m.static_friction.load_motor), (0.02, 0.2));
+    // The LuGre kind frees its bristle's stiffness and damping beside M6's coefficients.
+    let sc = scenario("scenarios/servo/fit/xl330_lugre.toml");
+    assert_eq!(sc.friction_kind(), "lugre");
+    let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
+    for name in ["friction.sigma_0", "friction.sigma_1", "friction.load_friction_external_quad"] {
+        assert!(free.iter().any(|(n, _, _)| n == name), "{name}");
+    }
 }
 
 /// A short fit: 2 logs, few generations, leave-one-out on.

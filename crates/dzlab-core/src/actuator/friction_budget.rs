@@ -143,6 +143,10 @@ pub enum FrictionBudgetModel {
     CoulombViscous(CoulombViscousBudget),
     /// BAM's M6.
     StribeckLoad(StribeckLoadBudget),
+    /// LuGre over M6's curve ([`crate::actuator::lugre`]): a bristle state, integrated by
+    /// [`LuGre::step`](crate::actuator::LuGre::step), not by the stiction step. As a budget it is
+    /// its steady-state curve, M6's.
+    LuGre(crate::actuator::LuGre),
 }
 
 impl FrictionBudget for FrictionBudgetModel {
@@ -151,6 +155,7 @@ impl FrictionBudget for FrictionBudgetModel {
         match self {
             Self::CoulombViscous(b) => b.budget(tau_m, tau_e, dq),
             Self::StribeckLoad(b) => b.budget(tau_m, tau_e, dq),
+            Self::LuGre(l) => l.curve.budget(tau_m, tau_e, dq),
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod dc_motor;
 pub mod dead_zone;
 pub mod friction;
 pub mod friction_budget;
+pub mod lugre;
 pub mod saturation;
 pub mod servo_firmware;
 
@@ -21,6 +22,7 @@ pub use friction_budget::{
     CoulombViscousBudget, FrictionBudget, FrictionBudgetModel, StaticFriction, StribeckLoadBudget, breakaway_step,
     semi_implicit_step, stiction_step,
 };
+pub use lugre::LuGre;
 pub use saturation::Saturation;
 pub use servo_firmware::ServoFirmware;
 

@@ -351,6 +351,14 @@ pub fn run(inputs: &StudyInputs) -> Result<ServoStudy, ScenarioError> {
             return Err(invalid(&servo_file, field, value, "its default (this study's plant does not model it)"));
         }
     }
+    if servo_sc.friction_kind() == "lugre" {
+        return Err(invalid(
+            &servo_file,
+            "friction.kind",
+            "lugre",
+            "\"m1\" or \"m6\" (this study's plant has no bristle state)",
+        ));
+    }
     let (fit_text, fit_file) = crate::scenario::read_relative(&file, &spec.fit)
         .map_err(|e| invalid(&file, "fit", e, "a readable fit.json"))?;
     let mc_ranges = loo_ranges(&fit_text, &fit_file, &servo_sc)?;

@@ -265,7 +265,7 @@ fn run_arm(scenario: dzlab_sim::Scenario, file: &str, max_gb: f64) -> anyhow::Re
     let mut online = new_metrics(end);
     let mut kept = Decimated::new(&scenario.output, sim.periods as u64);
     let mut interrupt = dzlab::stream::Interrupt;
-    let termination = built.run_observed(&mut [&mut online, &mut interrupt, &mut kept]);
+    let (termination, crossings) = built.run_watched(&mut [&mut online, &mut interrupt, &mut kept]);
     if dzlab::stream::interrupted() {
         // A Ctrl-C: the call raises KeyboardInterrupt (no replay for the metrics of a dropped run).
         anyhow::bail!("interrupted");
@@ -280,6 +280,7 @@ fn run_arm(scenario: dzlab_sim::Scenario, file: &str, max_gb: f64) -> anyhow::Re
     if let Termination::Interrupted { t } = termination {
         metrics.interrupted_at_s = Some(t);
     }
+    metrics.joint_limits = crossings;
     Ok(Finished {
         scenario,
         output: dzlab_sim::RunOutput { trace: kept.into_trace(), termination },

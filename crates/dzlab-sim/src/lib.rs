@@ -16,6 +16,7 @@ pub mod discrete_control;
 pub mod engine;
 pub mod file;
 pub mod inputs;
+pub mod joint_limits;
 pub mod json_schema;
 pub mod kind;
 pub mod metrics;

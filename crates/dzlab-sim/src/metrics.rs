@@ -242,7 +242,7 @@ pub struct RunMetrics {
     pub controller: String,
     /// Simulated duration covered by the trace \[s\].
     pub duration_s: f64,
-    /// `completed`, `non_finite`, `diverged` or `interrupted`.
+    /// `completed`, `non_finite`, `diverged`, `joint_limit` or `interrupted`.
     pub termination: String,
     /// For an interrupted run: the time of its last sample \[s\] (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -252,6 +252,10 @@ pub struct RunMetrics {
     /// Study-specific metrics (e.g. `dead_zone_estimation`).
     #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
     pub study: serde_json::Map<String, serde_json::Value>,
+    /// The first sample at which each joint was outside its position limits, in time order
+    /// (`[limits] joints = "warn"` or `"stop"`; absent when no joint left them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_limits: Vec<crate::joint_limits::JointLimitCrossing>,
 }
 
 impl RunMetrics {
@@ -294,6 +298,7 @@ impl RunMetrics {
             duration_s,
             termination: termination.into(),
             interrupted_at_s: None,
+            joint_limits: Vec::new(),
             joints: js,
             study,
         }
@@ -539,6 +544,7 @@ impl OnlineMetrics {
             duration_s: if n > 0 { self.t_last } else { 0.0 },
             termination: termination.into(),
             interrupted_at_s: None,
+            joint_limits: Vec::new(),
             joints: js,
             study,
         }

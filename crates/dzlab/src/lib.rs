@@ -223,7 +223,7 @@ fn execute_built(
         )
     });
     let mut interrupt = stream::Interrupt;
-    let termination = {
+    let (termination, crossings) = {
         let mut obs: Vec<&mut dyn Observer> = vec![&mut online, &mut interrupt];
         if let Some(s) = &mut sink {
             obs.push(s);
@@ -234,8 +234,15 @@ fn execute_built(
         if let Some(p) = &mut progress {
             obs.push(p);
         }
-        built.run_observed(&mut obs)
+        built.run_watched(&mut obs)
     };
+    // `[limits] joints = "warn"`: one line per joint that left its position limits (a stop says
+    // so in its termination).
+    if !matches!(termination, dzlab_sim::Termination::JointLimit { .. }) {
+        for c in &crossings {
+            eprintln!("{}", c.warning(file));
+        }
+    }
     // An interrupted run without a folder is not replayed (sweep and Monte Carlo drop it, the
     // Python package raises KeyboardInterrupt): the replay would take as long as the run so far.
     let dropped = dir.is_none() && matches!(termination, dzlab_sim::Termination::Interrupted { .. });
@@ -252,6 +259,7 @@ fn execute_built(
     if let dzlab_sim::Termination::Interrupted { t } = termination {
         metrics.interrupted_at_s = Some(t);
     }
+    metrics.joint_limits = crossings;
     let trace = plot.map_or_else(|| Trace::with_capacity(Vec::new(), 0), stream::PlotRows::into_trace);
     let f = Finished {
         scenario,

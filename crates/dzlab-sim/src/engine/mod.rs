@@ -27,6 +27,10 @@
 //!   diagnostic stops the run as [`Termination::NonFinite`] at `t_k`) and after **every plant
 //!   sub-step** (NaN/∞ in the state: `NonFinite` "plant state"; a finite state outside the
 //!   system's limits: [`Termination::Diverged`]), with the time of the sub-step and the state;
+//!   and, on every recorded row (the last included), a joint beyond its position limits under
+//!   `[limits] joints = "stop"` ([`Observer::limit_stop`], the watch of
+//!   [`crate::joint_limits`]) stops the run as [`Termination::JointLimit`] at `t_k`, the trace
+//!   ending with that sample;
 //! - **recording through observers** ([`Observer`]): the [`TraceRecorder`] is one; each sees the
 //!   column names, every row, and the termination. Metrics are pure functions over the trace;
 //! - **interruption**: an observer's [`Observer::stop`] after any sample, or the process-wide
@@ -68,6 +72,24 @@ pub enum Termination {
         /// State `q̇` at detection.
         dq: Vec<f64>,
     },
+    /// A joint's position was beyond its limits at a recorded sample (`[limits] joints = "stop"`,
+    /// [`Observer::limit_stop`]); the trace ends with that sample.
+    JointLimit {
+        /// Time of the sample \[s\].
+        t: f64,
+        /// The joint's name (the model's).
+        joint: String,
+        /// Its position there \[rad\] or \[m\].
+        value: f64,
+        /// Its lower position limit.
+        lower: f64,
+        /// Its upper position limit.
+        upper: f64,
+        /// State `q` at the sample.
+        q: Vec<f64>,
+        /// State `q̇` at the sample.
+        dq: Vec<f64>,
+    },
     /// An observer asked the run to stop ([`Observer::stop`]: a SIGINT/SIGTERM, an output that
     /// could not be written); the trace ends with the sample at `t`.
     Interrupted {
@@ -77,12 +99,14 @@ pub enum Termination {
 }
 
 impl Termination {
-    /// Short name for reports: `completed`, `non_finite`, `diverged`, `interrupted`.
+    /// Short name for reports: `completed`, `non_finite`, `diverged`, `joint_limit`,
+    /// `interrupted`.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Completed => "completed",
             Self::NonFinite { .. } => "non_finite",
             Self::Diverged { .. } => "diverged",
+            Self::JointLimit { .. } => "joint_limit",
             Self::Interrupted { .. } => "interrupted",
         }
     }
@@ -91,7 +115,10 @@ impl Termination {
     pub fn time(&self) -> Option<f64> {
         match self {
             Self::Completed => None,
-            Self::NonFinite { t, .. } | Self::Diverged { t, .. } | Self::Interrupted { t } => Some(*t),
+            Self::NonFinite { t, .. }
+            | Self::Diverged { t, .. }
+            | Self::JointLimit { t, .. }
+            | Self::Interrupted { t } => Some(*t),
         }
     }
 
@@ -103,6 +130,10 @@ impl Termination {
                 format!("stopped at t = {t:.6} s: non-finite {what}; q = {q:?}, dq = {dq:?}")
             }
             Self::Diverged { t, q, dq } => format!("stopped at t = {t:.6} s: state diverged; q = {q:?}, dq = {dq:?}"),
+            Self::JointLimit { t, joint, value, lower, upper, q, dq } => format!(
+                "stopped at t = {t:.6} s: joint `{joint}` at {value} is outside its position limits [{lower}, {upper}] \
+                 (the model's <limit>; [limits] joints = \"stop\"); q = {q:?}, dq = {dq:?}"
+            ),
             Self::Interrupted { t } => format!("interrupted at t = {t:.6} s"),
         }
     }
@@ -130,12 +161,26 @@ pub enum Check {
     NonFinite,
 }
 
+/// A joint beyond its position limits at a recorded sample, as an observer that watches them
+/// reports it ([`Observer::limit_stop`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitStop<'a> {
+    /// The joint's name.
+    pub joint: &'a str,
+    /// Its position \[rad\] or \[m\].
+    pub value: f64,
+    /// Its lower position limit.
+    pub lower: f64,
+    /// Its upper position limit.
+    pub upper: f64,
+}
+
 /// The termination rules of the module docs, written once: [`run_in`] and the four-lane batch
 /// loop (`batch::run`, which steps four runs at once and must stop each exactly where [`run_in`]
 /// would) both decide with these. Each takes the state as a closure, called only when the run
 /// stops (nothing is allocated on the common path).
 pub mod rules {
-    use super::{Check, Termination};
+    use super::{Check, LimitStop, Termination};
 
     /// After sample `k` at `t`: a non-finite value in the recorded row (`row_finite` false)
     /// stops the run at `t`.
@@ -144,6 +189,28 @@ pub mod rules {
         (!row_finite).then(|| {
             let (q, dq) = state();
             Termination::NonFinite { t, what: "sample (command, actuator output or diagnostic)", q, dq }
+        })
+    }
+
+    /// After sample `k` at `t`, once its row is recorded (the last sample included): a joint
+    /// beyond its position limits that an observer stops at (`stop`) ends the run at `t`.
+    #[inline(always)]
+    pub fn joint_limit(
+        stop: Option<LimitStop<'_>>,
+        t: f64,
+        state: impl FnOnce() -> (Vec<f64>, Vec<f64>),
+    ) -> Option<Termination> {
+        stop.map(|s| {
+            let (q, dq) = state();
+            Termination::JointLimit {
+                t,
+                joint: s.joint.to_string(),
+                value: s.value,
+                lower: s.lower,
+                upper: s.upper,
+                q,
+                dq,
+            }
         })
     }
 
@@ -231,6 +298,13 @@ pub trait Observer {
     #[inline]
     fn stop(&self) -> bool {
         false
+    }
+    /// Asked after every recorded sample (the last included): a joint beyond its position limits
+    /// that stops the run there as [`Termination::JointLimit`] (the watch of
+    /// [`crate::joint_limits`] under `[limits] joints = "stop"`). Must not allocate.
+    #[inline]
+    fn limit_stop(&self) -> Option<LimitStop<'_>> {
+        None
     }
     /// `true` for an observer that replays a run up to a known sample ([`StopAfter`]): such a run
     /// does not read the process-wide [`interrupt`] flag (it replays a run that flag stopped).
@@ -337,6 +411,10 @@ pub fn run_in<S: System>(system: &S, ctx: &mut S::Context, observers: &mut [&mut
             if let Some(stop) = rules::after_sample(system.sample_is_finite(&row), t, || system.state(ctx)) {
                 break 'run stop;
             }
+            let limit = observers.iter().find_map(|o| o.limit_stop());
+            if let Some(stop) = rules::joint_limit(limit, t, || system.state(ctx)) {
+                break 'run stop;
+            }
             if k == timing.periods {
                 break;
             }
@@ -419,6 +497,27 @@ mod tests {
         assert_eq!(
             rules::after_substep(Check::NonFinite, ts, state),
             Some(Termination::NonFinite { t: 0.5, what: "plant state", q: vec![1.0], dq: vec![2.0] })
+        );
+        assert_eq!(rules::joint_limit(None, 0.5, || unreachable!("state asked on the common path")), None);
+        let at = LimitStop { joint: "j2", value: 2.5, lower: -2.0, upper: 2.0 };
+        let stop = rules::joint_limit(Some(at), 0.5, state).expect("a stop");
+        assert_eq!(
+            stop,
+            Termination::JointLimit {
+                t: 0.5,
+                joint: "j2".into(),
+                value: 2.5,
+                lower: -2.0,
+                upper: 2.0,
+                q: vec![1.0],
+                dq: vec![2.0]
+            }
+        );
+        assert_eq!(stop.kind(), "joint_limit");
+        assert!(
+            stop.describe().contains("joint `j2` at 2.5 is outside its position limits [-2, 2]"),
+            "{}",
+            stop.describe()
         );
         assert_eq!(check_box(&[0.5], &[f64::NAN], 1.0, 1.0), Check::NonFinite);
         assert_eq!(check_box(&[1.5], &[0.0], 1.0, 1.0), Check::Diverged);

@@ -8,7 +8,8 @@
 //! `description`; `[output]` (every sample, CSV); `[controller] precision` (`"f64"`); a chain's
 //! `[plant] tip` (the end of the unique longest chain; an error when that is ambiguous), `base`
 //! (absent: the whole tree; given: only the path from it to `tip`), `locked` (the joints off that
-//! path at 0), `mimic` (`"coupled"`) and `inertia` (`"warn"`); `[metrics] bands` (`[0.05, 0.02]`); and tables that only some choices
+//! path at 0), `mimic` (`"coupled"`) and `inertia` (`"warn"`); `[metrics] bands` (`[0.05, 0.02]`);
+//! `[limits] joints` (`"warn"`, [`crate::joint_limits`]); and tables that only some choices
 //! need (a boundary layer only for `switching = "boundary_layer"`, …).
 //!
 //! The arm is `[plant] kind = "two_link"` (the closed form of seed 000 eq. 49) or a chain read from a

@@ -7,6 +7,7 @@
 //! error inside such a table keeps its own line and column.
 
 use super::controllers::ControllerSpec;
+use crate::joint_limits::JointLimitMode;
 use crate::urdf::{InertiaPolicy, MimicPolicy};
 use dzlab_core::control::SwitchingSign;
 use schemars::JsonSchema;
@@ -743,4 +744,14 @@ pub struct LimitsSpec {
     pub max_abs_q: f64,
     /// Stop as diverged when any `|q̇_j|` exceeds this \[rad/s\] > 0.
     pub max_abs_dq: f64,
+    /// What a run does when a joint is outside its position limits (a `kind = "urdf"` plant's
+    /// `<limit lower upper>`), checked at every control sample: `"warn"` (default: the run goes on
+    /// unchanged; the first crossing of each joint is printed and listed in `metrics.json` under
+    /// `joint_limits`), `"stop"` (the run stops at that sample, termination `"joint_limit"`, the
+    /// outputs kept up to it) or `"ignore"` (nothing checked, no warning for an initial state
+    /// beyond them either). The 2-link arms and `kind = "dh"` tables have no position limits:
+    /// `"warn"` and `"ignore"` then check nothing, `"stop"` is refused for a 2-link arm.
+    /// Recorded in the resolved scenario when it is not the default.
+    #[serde(default, skip_serializing_if = "JointLimitMode::is_default")]
+    pub joints: JointLimitMode,
 }

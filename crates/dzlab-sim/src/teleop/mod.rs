@@ -844,6 +844,13 @@ impl TeleopScenario {
         let encoder = if s.ppr == 0 { Encoder::EXACT } else { Encoder::new(s.ppr, s.quadrature) };
         let limits =
             (v.pos("limits.max_abs_q", self.limits.max_abs_q)?, v.pos("limits.max_abs_dq", self.limits.max_abs_dq)?);
+        if self.limits.joints == crate::joint_limits::JointLimitMode::Stop {
+            return Err(v.invalid(
+                "limits.joints",
+                "\"stop\"",
+                "\"warn\" or \"ignore\" for study B (its 2-link arms have no position limits, so a run could never stop at one)",
+            ));
+        }
         let q0 = v.vec("initial.q", &self.initial.q, f64::NEG_INFINITY, false)?;
         let c = &self.controller;
         let kind = c.kind;

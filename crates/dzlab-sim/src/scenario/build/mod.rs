@@ -3,6 +3,7 @@
 use super::*;
 use crate::discrete_control::{SampledLoopCheck, pd_gains};
 use crate::engine::heap_arm::{HeapController, HeapPlant, HeapReference};
+use crate::joint_limits::{JointLimitMode, JointLimits};
 use crate::metrics::MetricSettings;
 use crate::plant::{Disturbance, DisturbanceSign, Integration, Plant, State};
 use crate::precision::{self, Precision, SingleCtl};
@@ -55,6 +56,18 @@ impl Scenario {
             ));
         }
         let nominal = &self.controller.nominal().plant;
+        if self.limits.joints == JointLimitMode::Stop
+            && matches!(self.plant, PlantSpec::TwoLink { .. } | PlantSpec::TwoLinkInertial { .. })
+        {
+            return Err(v.invalid(
+                "limits.joints",
+                "\"stop\"",
+                &format!(
+                    "\"warn\" or \"ignore\" for plant kind = {} (it has no position limits, so a run could never stop at one: only a kind = \"urdf\" plant's <limit> elements give them)",
+                    plant_kind(&self.plant)
+                ),
+            ));
+        }
         match &self.plant {
             PlantSpec::TwoLink { .. } => {
                 let model = v.plant("plant", &self.plant)?;
@@ -97,7 +110,10 @@ impl Scenario {
             )),
             PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
                 let desc = v.chain("plant", &self.plant)?;
-                v.warn_beyond_joint_limits(&desc, &self.initial.q);
+                if self.limits.joints != JointLimitMode::Ignore {
+                    v.warn_beyond_joint_limits(&desc, &self.initial.q);
+                }
+                let joint_limits = JointLimits::of(&desc, self.limits.joints);
                 let nominal_desc = match nominal {
                     PlantSpec::SameAsPlant => None,
                     PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
@@ -130,6 +146,10 @@ impl Scenario {
                 if !desc.mimic.is_empty() && desc.dof() <= MAX_HEAP_JOINTS {
                     return Ok(AnyBuilt::Heap(Box::new(self.build_heap(&v, &desc, nominal_desc.as_ref(), grid)?)));
                 }
+                let with_limits = |mut b: AnyBuilt| {
+                    b.set_joint_limits(joint_limits.clone());
+                    b
+                };
                 macro_rules! dispatch {
                     ($($n:literal => $var:ident),*) => {
                         match desc.dof() {
@@ -140,10 +160,10 @@ impl Scenario {
                                     None => m,
                                 };
                                 let built = self.build_with(&v, m, nm, Some(&m), grid)?;
-                                Ok(AnyBuilt::$var(Box::new(match self.controller.precision() {
+                                Ok(with_limits(AnyBuilt::$var(Box::new(match self.controller.precision() {
                                     Precision::F64 => built,
                                     Precision::F32 => self.lower_chain_to_single(&v, built)?,
-                                })))
+                                }))))
                             })*
                             k if k <= MAX_HEAP_JOINTS => {
                                 Ok(AnyBuilt::Heap(Box::new(self.build_heap(&v, &desc, nominal_desc.as_ref(), grid)?)))
@@ -316,6 +336,7 @@ impl Scenario {
             metrics,
             ik_max_error_m: None,
             loop_check: None,
+            joint_limits: JointLimits::of(desc, self.limits.joints),
         })
     }
 
@@ -325,7 +346,9 @@ impl Scenario {
         let v = Validator { file };
         let grid = self.grid(&v)?;
         let desc = v.chain("plant", &self.plant)?;
-        v.warn_beyond_joint_limits(&desc, &self.initial.q);
+        if self.limits.joints != JointLimitMode::Ignore {
+            v.warn_beyond_joint_limits(&desc, &self.initial.q);
+        }
         let nominal = match &self.controller.nominal().plant {
             PlantSpec::SameAsPlant => None,
             p => Some(v.chain("controller.nominal.plant", p)?),
@@ -456,6 +479,7 @@ impl Scenario {
             metrics,
             ik_max_error_m,
             loop_check,
+            joint_limits: None,
         })
     }
 

@@ -7,6 +7,7 @@ use crate::engine::TraceRecorder;
 use crate::engine::arm::ArmSystem;
 use crate::engine::heap_arm::{HeapArmSystem, HeapController, HeapPlant, HeapReference};
 use crate::engine::{self, Observer, Termination};
+use crate::joint_limits::{JointLimitCrossing, JointLimits};
 use crate::metrics::MetricSettings;
 use crate::plant::{Plant, State};
 use crate::reference::Reference;
@@ -46,6 +47,9 @@ pub struct ArmBuilt<const N: usize, M> {
     /// For a controller with a discrete PD part (`discrete_pd`, `actor_critic`): the stability
     /// check of that part under the zero-order hold.
     pub loop_check: Option<SampledLoopCheck>,
+    /// A chain's joint position limits under `[limits] joints = "warn" | "stop"` (`None`: nothing
+    /// to check — `"ignore"`, a 2-link arm, a chain without limits).
+    pub joint_limits: Option<JointLimits>,
 }
 
 /// The 2-link arm's built scenario (study A).
@@ -59,8 +63,19 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
         RunOutput { trace: rec.into_trace(), termination }
     }
 
-    /// Runs the scenario through the engine, feeding every row to `observers`.
+    /// Runs the scenario through the engine, feeding every row to `observers` (and to the watch
+    /// of the joint position limits, [`crate::joint_limits`], whose crossings are dropped: see
+    /// [`Self::run_watched`]).
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
+        self.run_watched(observers).0
+    }
+
+    /// [`Self::run_observed`], and the first crossing of each joint that left its position limits.
+    pub fn run_watched(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Vec<JointLimitCrossing>) {
+        watched(self.joint_limits.as_ref(), observers, |obs| self.run_engine(obs))
+    }
+
+    fn run_engine(&self, observers: &mut [&mut dyn Observer]) -> Termination {
         fn go<const N: usize, M: Manipulator<N>, C: Controller<N>>(
             b: &ArmBuilt<N, M>,
             controller: &C,
@@ -116,6 +131,8 @@ pub struct HeapBuilt {
     pub ik_max_error_m: Option<f64>,
     /// Always `None` (no discrete PD part).
     pub loop_check: Option<SampledLoopCheck>,
+    /// The joint position limits under `[limits] joints = "warn" | "stop"` (see [`ArmBuilt`]).
+    pub joint_limits: Option<JointLimits>,
 }
 
 impl HeapBuilt {
@@ -140,15 +157,40 @@ impl HeapBuilt {
         RunOutput { trace: rec.into_trace(), termination }
     }
 
-    /// Runs the scenario through the engine, feeding every row to `observers`.
+    /// Runs the scenario through the engine, feeding every row to `observers` (see
+    /// [`ArmBuilt::run_observed`]).
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
-        engine::run(&self.system(), observers)
+        self.run_watched(observers).0
+    }
+
+    /// [`Self::run_observed`], and the first crossing of each joint that left its position limits.
+    pub fn run_watched(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Vec<JointLimitCrossing>) {
+        watched(self.joint_limits.as_ref(), observers, |obs| engine::run(&self.system(), obs))
     }
 
     /// The trace's column names.
     pub fn columns(&self) -> Vec<String> {
         crate::engine::arm::column_names_n(self.q0.len(), self.controller.diagnostic_names())
     }
+}
+
+/// Runs `run` with `observers`, and first the watch of `limits` when there is one.
+fn watched(
+    limits: Option<&JointLimits>,
+    observers: &mut [&mut dyn Observer],
+    run: impl FnOnce(&mut [&mut dyn Observer]) -> Termination,
+) -> (Termination, Vec<JointLimitCrossing>) {
+    let Some(limits) = limits else {
+        return (run(observers), Vec::new());
+    };
+    let mut watch = limits.watch();
+    let termination = {
+        let mut all: Vec<&mut dyn Observer> = Vec::with_capacity(observers.len() + 1);
+        all.push(&mut watch);
+        all.extend(observers.iter_mut().map(|o| &mut **o as &mut dyn Observer));
+        run(&mut all)
+    };
+    (termination, watch.crossings())
 }
 
 /// A built scenario of any arm: the closed-form 2-link arm, or a chain with its joint count as a
@@ -208,15 +250,34 @@ impl AnyBuilt {
         each_built!(self, b => b.run_observed(observers))
     }
 
+    /// [`Self::run_observed`], and the first crossing of each joint that left its position limits
+    /// (`[limits] joints = "warn" | "stop"`, [`crate::joint_limits`]).
+    pub fn run_watched(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Vec<JointLimitCrossing>) {
+        each_built!(self, b => b.run_watched(observers))
+    }
+
+    /// The joint position limits the runs check (`None`: none).
+    pub fn joint_limits(&self) -> Option<&JointLimits> {
+        each_built!(self, b => b.joint_limits.as_ref())
+    }
+
+    /// Sets the joint position limits the runs check.
+    pub fn set_joint_limits(&mut self, limits: Option<JointLimits>) {
+        each_built!(self, b => b.joint_limits = limits)
+    }
+
     /// The trace's column names.
     pub fn columns(&self) -> Vec<String> {
         each_built!(self, b => b.columns())
     }
 
-    /// Runs and computes the SPEC metrics (`name` = the scenario's name).
+    /// Runs and computes the SPEC metrics (`name` = the scenario's name), with the joint
+    /// position-limit crossings.
     pub fn run_with_metrics(&self, name: &str) -> (RunOutput, crate::metrics::RunMetrics) {
-        let output = self.run();
-        let metrics = crate::metrics::RunMetrics::compute(
+        let mut rec = TraceRecorder::default();
+        let (termination, crossings) = self.run_watched(&mut [&mut rec]);
+        let output = RunOutput { trace: rec.into_trace(), termination };
+        let mut metrics = crate::metrics::RunMetrics::compute(
             name,
             self.kind().as_str(),
             output.termination.kind(),
@@ -224,6 +285,7 @@ impl AnyBuilt {
             self.joints(),
             self.metrics(),
         );
+        metrics.joint_limits = crossings;
         (output, metrics)
     }
 

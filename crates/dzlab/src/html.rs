@@ -1149,6 +1149,39 @@ pub fn write_study(dir: &Path, report: &Value, poses: &[Poses], since: SystemTim
             Some(v) => p.value(v),
             None => p.value(s),
         }
+        // Study A's 2×2 of width convention × G1 form: each claim's verdict per pair, and the
+        // choice (or pair of choices) that decides each flipped claim.
+        if let Some(t) = s.get("width_convention_x_g1_form") {
+            p.para("Width convention × G1 form: every run under each pair of choices, each claim's verdict per pair.");
+            if let Some(w) = t.get("what") {
+                p.para(&numfmt::json(w));
+            }
+            if let Some(cs) = t.get("combinations").and_then(Value::as_array) {
+                let rows: Vec<Value> = cs
+                    .iter()
+                    .map(|c| {
+                        let mut row = serde_json::Map::new();
+                        row.insert("width_convention".into(), c["width_convention"].clone());
+                        row.insert("g1_form".into(), c["g1_form"].clone());
+                        row.insert("is_default".into(), c["is_default"].clone());
+                        for v in c["claims"].as_array().into_iter().flatten() {
+                            let id = v["claim"].as_str().unwrap_or_default().to_string();
+                            let verdict = if v["holds"] == Value::Bool(true) { "holds" } else { "fails" };
+                            row.insert(id, Value::String(verdict.into()));
+                        }
+                        Value::Object(row)
+                    })
+                    .collect();
+                p.value(&Value::Array(rows));
+            }
+            match t.get("flipped").and_then(Value::as_array) {
+                Some(f) if !f.is_empty() => {
+                    p.para("Flipped claims and the choice that decides each:");
+                    p.value(&Value::Array(f.clone()));
+                }
+                _ => p.para("No claim's verdict differs between the four pairs."),
+            }
+        }
     }
     if let Some(n) = report.get("notes").and_then(Value::as_array) {
         p.section("notes", "Notes");

@@ -140,6 +140,20 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
         );
     }
     crate::outln!("  (* = the default scenario)");
+    crate::outln!("\nWidth convention × G1 form (every run; claims held per pair):");
+    for c in &study.width_g1.combinations {
+        let held = c.claims.iter().filter(|v| v.holds).count();
+        crate::outln!(
+            "  width {:<14} G1 {:<11} {held} of {} claims hold{}",
+            c.width_convention,
+            c.g1_form,
+            c.claims.len(),
+            if c.is_default { " *" } else { "" }
+        );
+    }
+    for f in &study.width_g1.flipped {
+        crate::outln!("  {:<32} decided by {}", f.claim, f.summary);
+    }
     crate::outln!("\nReadings of the gains the paper does not state (one run replaced at a time):");
     crate::outln!(
         "  {:<72} {:>9} {:>10} {:>9} {:>10} {:>10}",
@@ -188,6 +202,7 @@ fn reproduce_ffsgr(out: &Path, inputs: &StudyInputs, stages: &indicatif::Progres
             "base": "ffsgr_rasmc",
             "what": "RASMC re-run with one open or misprinted choice changed at a time",
             "variants": study.sensitivity,
+            "width_convention_x_g1_form": study.width_g1,
         },
         "notes": [
             "The paper gives no K1, K2, PD gains, SMC gain, nominal model, RBF width convention or exact reference; the scenario files state and justify each choice.",

@@ -523,3 +523,65 @@ fn ffsgr_readings_labels_are_the_resolved_parameters() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("PD k_p = 1000, k_d = 30") && !html.contains("k_p = 180"), "report.html");
 }
+
+/// Study A's sensitivity section has the 2×2 of width convention × G1 form (issue 25): the four
+/// pairs, each with every claim's verdict; the default pair's verdicts are the report's claims;
+/// each flipped claim is one whose verdicts differ, with the choice or pair that decides it.
+#[test]
+fn ffsgr_sensitivity_has_the_width_g1_two_by_two() {
+    let r = &reports()["ffsgr"];
+    let t = &r["sensitivity"]["width_convention_x_g1_form"];
+    let combos = t["combinations"].as_array().expect("combinations");
+    let pairs: Vec<(&str, &str)> =
+        combos.iter().map(|c| (c["width_convention"].as_str().unwrap(), c["g1_form"].as_str().unwrap())).collect();
+    assert_eq!(
+        pairs,
+        [
+            ("two_b_squared", "standard"),
+            ("b_squared", "standard"),
+            ("two_b_squared", "as_printed"),
+            ("b_squared", "as_printed")
+        ]
+    );
+    let claims = r["claims"].as_array().unwrap();
+    let default: Vec<&Value> = combos.iter().filter(|c| c["is_default"] == true).collect();
+    assert_eq!(default.len(), 1, "one pair is the scenario files as run");
+    assert_eq!(default[0]["width_convention"], "two_b_squared");
+    let verdicts = |c: &Value| -> Vec<(String, bool)> {
+        c["claims"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| (v["claim"].as_str().unwrap().to_string(), v["holds"] == true))
+            .collect()
+    };
+    let own: Vec<(String, bool)> =
+        claims.iter().map(|c| (c["id"].as_str().unwrap().to_string(), c["holds"] == true)).collect();
+    assert_eq!(verdicts(default[0]), own, "the default pair gives the report's verdicts");
+    let flipped = t["flipped"].as_array().expect("flipped");
+    for (k, (id, _)) in own.iter().enumerate() {
+        let h: Vec<bool> = combos.iter().map(|c| verdicts(c)[k].1).collect();
+        let f = flipped.iter().find(|f| f["claim"] == id.as_str());
+        assert_eq!(f.is_some(), h.iter().any(|&x| x != h[0]), "{id}: listed as flipped iff its verdicts differ: {h:?}");
+        let Some(f) = f else { continue };
+        let by = f["decided_by"].as_str().unwrap();
+        // h = [(w0,g0), (w1,g0), (w0,g1), (w1,g1)]
+        let expected = if h[0] == h[2] && h[1] == h[3] {
+            "width_convention"
+        } else if h[0] == h[1] && h[2] == h[3] {
+            "g1_form"
+        } else if h.iter().filter(|&&x| x).count() % 2 == 1 {
+            "pair"
+        } else {
+            "both"
+        };
+        assert_eq!(by, expected, "{id}: {h:?}");
+        assert!(!f["summary"].as_str().unwrap().is_empty());
+        if by == "pair" {
+            let p = &f["pair"];
+            let i = pairs.iter().position(|&(w, g)| p["width_convention"] == w && p["g1_form"] == g).unwrap();
+            assert_eq!(p["holds"] == true, h[i]);
+            assert_eq!(h.iter().filter(|&&x| x == h[i]).count(), 1, "{id}: the pair's verdict is the odd one");
+        }
+    }
+}

@@ -326,6 +326,140 @@ impl ClaimReadings {
     }
 }
 
+/// The two SPEC ambiguities of the 2×2 ([`WidthG1`]): the RBF width convention of RASMC's
+/// estimator (`[controller.estimator] width_convention`) and the form of `G1`'s first term
+/// (`[plant] g1_form`, in the plant and the nominal model of every run).
+pub const WIDTH_CONVENTIONS: [&str; 2] = ["two_b_squared", "b_squared"];
+/// The `G1` forms of the 2×2 (see [`WIDTH_CONVENTIONS`]).
+pub const G1_FORMS: [&str; 2] = ["standard", "as_printed"];
+
+/// One claim's verdict under one combination of the 2×2.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ComboVerdict {
+    /// [`Claim::id`].
+    pub claim: String,
+    /// Our value under the combination.
+    pub ours: serde_json::Value,
+    /// Whether the claim holds under it (by the claim's criterion).
+    pub holds: bool,
+}
+
+/// One cell of the 2×2: every run of the study under one width convention and one `G1` form.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Combination {
+    /// `[controller.estimator] width_convention` of the RASMC run (the other runs have no
+    /// estimator).
+    pub width_convention: String,
+    /// `[plant] g1_form` (and `controller.nominal.plant.g1_form`) of every run.
+    pub g1_form: String,
+    /// The `--set` assignments of RASMC's file (after the user's); the PD, SMC and ablation runs
+    /// take the `g1_form` ones.
+    pub overrides: Vec<String>,
+    /// The combination of the scenario files as run (the study's own claims).
+    pub is_default: bool,
+    /// Every claim's verdict, in the claims' order.
+    pub claims: Vec<ComboVerdict>,
+}
+
+/// A claim whose verdict is not the same in the four cells, and the choice(s) that decide it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FlippedClaim {
+    /// [`Claim::id`].
+    pub claim: String,
+    /// `"width_convention"` (it alone decides), `"g1_form"` (it alone decides), `"pair"` (one
+    /// pair of choices gives the other verdict, either choice alone does not) or `"both"` (the
+    /// verdict depends on both choices otherwise).
+    pub decided_by: String,
+    /// For `"pair"`: the pair that gives the odd verdict, `{width_convention, g1_form, holds}`.
+    pub pair: Option<serde_json::Value>,
+    /// In words.
+    pub summary: String,
+}
+
+/// The 2×2 of width convention × `G1` form (issue 25): the four combinations with each claim's
+/// verdict, and the claims whose verdict flips with the choice that decides each.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct WidthG1 {
+    /// What the table is.
+    pub what: String,
+    /// The four combinations: `(width, g1)` in the order `(two_b_squared, standard)`,
+    /// `(b_squared, standard)`, `(two_b_squared, as_printed)`, `(b_squared, as_printed)`.
+    pub combinations: Vec<Combination>,
+    /// The claims whose verdict differs between the combinations.
+    pub flipped: Vec<FlippedClaim>,
+}
+
+/// Which choice decides a claim whose verdicts `h[w][g]` (width index, `G1` index into
+/// [`WIDTH_CONVENTIONS`] and [`G1_FORMS`]) are not all equal; `None` when they are.
+pub fn decide(claim: &str, h: [[bool; 2]; 2]) -> Option<FlippedClaim> {
+    let verdict = |b: bool| if b { "holds" } else { "fails" };
+    let all = [h[0][0], h[0][1], h[1][0], h[1][1]];
+    if all.iter().all(|&x| x == all[0]) {
+        return None;
+    }
+    let (w, g) = (WIDTH_CONVENTIONS, G1_FORMS);
+    let f = |decided_by: &str, pair: Option<serde_json::Value>, summary: String| {
+        Some(FlippedClaim { claim: claim.into(), decided_by: decided_by.into(), pair, summary })
+    };
+    if h[0][0] == h[0][1] && h[1][0] == h[1][1] {
+        return f(
+            "width_convention",
+            None,
+            format!(
+                "the width convention alone: {} with {}, {} with {} (either G1 form)",
+                verdict(h[0][0]),
+                w[0],
+                verdict(h[1][0]),
+                w[1]
+            ),
+        );
+    }
+    if h[0][0] == h[1][0] && h[0][1] == h[1][1] {
+        return f(
+            "g1_form",
+            None,
+            format!(
+                "the G1 form alone: {} with {}, {} with {} (either width convention)",
+                verdict(h[0][0]),
+                g[0],
+                verdict(h[0][1]),
+                g[1]
+            ),
+        );
+    }
+    // Three cells agree: the fourth is the pair that decides.
+    for (wi, gi) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+        let odd = h[wi][gi];
+        let others = [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().filter(|&c| c != (wi, gi));
+        if others.clone().all(|(a, b)| h[a][b] != odd) {
+            return f(
+                "pair",
+                Some(json!({"width_convention": w[wi], "g1_form": g[gi], "holds": odd})),
+                format!(
+                    "the pair width {} with G1 {}: it {} there; either choice alone keeps \"{}\"",
+                    w[wi],
+                    g[gi],
+                    verdict(odd),
+                    verdict(!odd)
+                ),
+            );
+        }
+    }
+    f(
+        "both",
+        None,
+        format!(
+            "both choices: {} with ({}, {}) and ({}, {}), {} with the two other pairs",
+            verdict(h[0][0]),
+            w[0],
+            g[0],
+            w[1],
+            g[1],
+            verdict(!h[0][0])
+        ),
+    )
+}
+
 /// The whole study.
 #[derive(Debug, Clone)]
 pub struct Study {
@@ -339,6 +473,8 @@ pub struct Study {
     pub readings: Vec<ReadingRun>,
     /// Per claim that uses a run with readings: its verdict under each.
     pub claim_readings: Vec<ClaimReadings>,
+    /// The 2×2 of width convention × `G1` form.
+    pub width_g1: WidthG1,
 }
 
 fn run_one(sc: Scenario, file: &str) -> Result<StudyRun, ScenarioError> {
@@ -508,8 +644,86 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
         .zip(reading_runs)
         .map(|(reading, r)| ReadingRun { is_default: reading.overrides.is_empty(), reading, metrics: r.metrics })
         .collect();
-    let claims = base.into_iter().map(|(c, _)| c).collect();
-    Ok(Study { runs, claims, sensitivity, readings, claim_readings })
+    let claims: Vec<Claim> = base.into_iter().map(|(c, _)| c).collect();
+    let width_g1 = width_g1(inputs, &files, &runs, &claims)?;
+    Ok(Study { runs, claims, sensitivity, readings, claim_readings, width_g1 })
+}
+
+/// The overrides of the run `sc` for the cell `(width, g1)` of the 2×2: the `G1` form in the
+/// plant and (when it is a 2-link model of its own) the nominal model of every run, the width
+/// convention in a RASMC run's estimator.
+fn cell_overrides(sc: &Scenario, width: &str, g1: &str) -> Vec<String> {
+    let mut o = vec![format!("plant.g1_form=\"{g1}\"")];
+    if matches!(sc.controller.nominal().plant, crate::scenario::PlantSpec::TwoLink { .. }) {
+        o.push(format!("controller.nominal.plant.g1_form=\"{g1}\""));
+    }
+    if matches!(sc.controller, ControllerSpec::Rasmc(_)) {
+        o.push(format!("controller.estimator.width_convention=\"{width}\""));
+    }
+    o
+}
+
+/// The 2×2 of width convention × `G1` form: each cell's runs (a run whose resolved scenario is a
+/// default run's is that run, not re-run; the PD, SMC and ablation runs of one `G1` form are
+/// shared by both widths), each claim's verdict per cell, and the claims that flip.
+fn width_g1(
+    inputs: &StudyInputs,
+    files: &[ScenarioText],
+    runs: &[StudyRun],
+    claims: &[Claim],
+) -> Result<WidthG1, ScenarioError> {
+    let cells: Vec<(&str, &str)> =
+        G1_FORMS.iter().flat_map(|g| WIDTH_CONVENTIONS.iter().map(move |w| (*w, *g))).collect();
+    // Every distinct scenario of the cells, run once.
+    let mut todo: Vec<(usize, Scenario)> = Vec::new();
+    let mut cell_runs: Vec<[Option<usize>; 4]> = Vec::new(); // index into `todo`, None = the default run
+    for &(w, g) in &cells {
+        let mut idx = [None; 4];
+        for (i, f) in files.iter().enumerate() {
+            let o = cell_overrides(&runs[i].scenario, w, g);
+            let sc = Scenario::from_toml_str(&f.text, &f.file, &inputs.overrides(f, &o))?;
+            if sc == runs[i].scenario {
+                continue;
+            }
+            idx[i] = Some(match todo.iter().position(|(j, s)| *j == i && *s == sc) {
+                Some(k) => k,
+                None => {
+                    todo.push((i, sc));
+                    todo.len() - 1
+                }
+            });
+        }
+        cell_runs.push(idx);
+    }
+    let extra: Vec<StudyRun> =
+        todo.into_par_iter().map(|(i, sc)| run_one(sc, &files[i].file)).collect::<Result<_, ScenarioError>>()?;
+    let mut combinations = Vec::new();
+    for (&(w, g), idx) in cells.iter().zip(&cell_runs) {
+        let with: Vec<&StudyRun> = (0..4).map(|i| idx[i].map_or(&runs[i], |k| &extra[k])).collect();
+        let verdicts: Vec<ComboVerdict> = claims_using(&with)
+            .into_iter()
+            .map(|(c, _)| ComboVerdict { claim: c.id, ours: c.ours, holds: c.holds })
+            .collect();
+        combinations.push(Combination {
+            width_convention: w.into(),
+            g1_form: g.into(),
+            overrides: cell_overrides(&runs[3].scenario, w, g),
+            is_default: idx.iter().all(Option::is_none),
+            claims: verdicts,
+        });
+    }
+    let holds = |cell: usize, k: usize| combinations[cell].claims[k].holds;
+    // cells: 0 = (w0, g0), 1 = (w1, g0), 2 = (w0, g1), 3 = (w1, g1).
+    let flipped = claims
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| decide(&c.id, [[holds(0, k), holds(2, k)], [holds(1, k), holds(3, k)]]))
+        .collect();
+    Ok(WidthG1 {
+        what: "every run re-run under each pair of the two SPEC ambiguities that interact — the RBF width convention of RASMC's estimator (two_b_squared: exp(-(x-c)^2/(2b^2)), b_squared: exp(-(x-c)^2/b^2)) and G1's first term (standard: cos q1, as_printed: cos q2, in the plant and the nominal model of every run) — with each claim's verdict per pair; `flipped` names, for each claim whose verdict is not the same in the four, the choice or the pair of choices that decides it".into(),
+        combinations,
+        flipped,
+    })
 }
 
 fn max_ss(m: &RunMetrics) -> f64 {
@@ -642,4 +856,31 @@ fn claims_using(runs: &[&StudyRun]) -> Vec<(Claim, Vec<usize>)> {
 
 fn ks(s: &Scenario) -> f64 {
     s.controller.sliding().map_or(f64::NAN, |x| x.ks[0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decide;
+
+    #[test]
+    fn decide_names_the_choice_or_the_pair() {
+        // h[width][g1]
+        assert_eq!(decide("c", [[true, true], [true, true]]), None);
+        let d = decide("c", [[true, true], [false, false]]).unwrap();
+        assert_eq!(d.decided_by, "width_convention");
+        assert!(d.summary.contains("holds with two_b_squared, fails with b_squared"), "{}", d.summary);
+        let d = decide("c", [[true, false], [true, false]]).unwrap();
+        assert_eq!(d.decided_by, "g1_form");
+        assert!(d.summary.contains("holds with standard, fails with as_printed"), "{}", d.summary);
+        // Only b² with the printed G1 fails: the pair decides.
+        let d = decide("c", [[true, true], [true, false]]).unwrap();
+        assert_eq!(d.decided_by, "pair");
+        let p = d.pair.unwrap();
+        assert_eq!((p["width_convention"].as_str(), p["g1_form"].as_str()), (Some("b_squared"), Some("as_printed")));
+        assert_eq!(p["holds"], false);
+        assert!(d.summary.contains("either choice alone keeps \"holds\""), "{}", d.summary);
+        let d = decide("c", [[true, false], [false, true]]).unwrap();
+        assert_eq!(d.decided_by, "both");
+        assert!(d.pair.is_none());
+    }
 }

@@ -481,7 +481,9 @@ pub struct UrdfOptions {
     /// The link (or fixed frame) that is the tool frame; `None`: the end of the unique longest
     /// chain, i.e. the leaf link farthest from the root (joints counted, fixed ones included)
     /// among those that move; an error naming the candidates when several are farthest. With
-    /// [`Self::base`], also the end of the simulated path (required then).
+    /// [`Self::base`], also the end of the simulated path; `None` there: the one chain end under
+    /// `base` (the one leaf link below it whose path from `base` has a movable joint), an error
+    /// naming the candidates when it has several.
     pub tip: Option<String>,
     /// Sub-chain selection: the link where the simulated chain starts. `Some`: the chain is the
     /// path from `base` down to [`Self::tip`] (which must lie strictly below it); every movable
@@ -503,25 +505,66 @@ pub struct UrdfOptions {
     pub inertia: InertiaPolicy,
 }
 
+/// The default tip of a sub-chain (`base` without `tip`): the one chain end under `base`, i.e.
+/// the one leaf link below it whose path from `base` has a movable joint; an error naming the
+/// candidates when there are several (or saying that none moves).
+fn default_sub_chain_tip(robot: &urdf_rs::Robot, base: &str) -> Result<String, UrdfError> {
+    use urdf_rs::JointType as T;
+    let movable = |j: &urdf_rs::Joint| matches!(j.joint_type, T::Revolute | T::Continuous | T::Prismatic);
+    let mut ends: Vec<&str> = Vec::new();
+    let mut stack = vec![(base, false)];
+    let mut visited = 0;
+    while let Some((link, moves)) = stack.pop() {
+        visited += 1;
+        if visited > robot.links.len() {
+            return Err(UrdfError::Loop { link: link.into() });
+        }
+        let mut leaf = true;
+        for j in robot.joints.iter().filter(|j| j.parent.link == link) {
+            leaf = false;
+            stack.push((j.child.link.as_str(), moves || movable(j)));
+        }
+        if leaf && moves {
+            ends.push(link);
+        }
+    }
+    ends.sort_unstable();
+    match ends.as_slice() {
+        [one] => Ok(one.to_string()),
+        [] => Err(UrdfError::BadBase {
+            link: base.into(),
+            what: "no movable joint below it, so no chain to simulate (and no default `tip`)".into(),
+        }),
+        several => Err(UrdfError::BadBase {
+            link: base.into(),
+            what: format!(
+                "without `tip`, the tip is the one chain end under base, and it has {}: {}; name one with `tip` in [plant]",
+                several.len(),
+                several.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ")
+            ),
+        }),
+    }
+}
+
 /// The joints that the sub-chain selection ([`UrdfOptions::base`]) locks, by index in
-/// `robot.joints`, with the value each is locked at (empty without `base`). Checks `base`, `tip`
-/// and `locked`, each error naming the field's value and what is allowed.
+/// `robot.joints`, with the value each is locked at (empty without `base`), and the tip
+/// ([`UrdfOptions::tip`], or without it the one chain end under `base`,
+/// [`default_sub_chain_tip`]; `None` without `base`). Checks `base`, `tip` and `locked`, each
+/// error naming the field's value and what is allowed.
 fn sub_chain_locks(
     robot: &urdf_rs::Robot,
     parent_joint: &HashMap<&str, usize>,
     root: &str,
     options: &UrdfOptions,
-) -> Result<HashMap<usize, f64>, UrdfError> {
+) -> Result<(HashMap<usize, f64>, Option<String>), UrdfError> {
     let Some(base) = options.base.as_deref() else {
         if let Some(name) = options.locked.keys().next() {
             return Err(UrdfError::BadLocked {
                 joint: name.clone(),
-                what:
-                    "`locked` needs `base` and `tip` (it gives the values of the joints off the path from base to tip)"
-                        .into(),
+                what: "`locked` needs `base` (it gives the values of the joints off the path from base to tip)".into(),
             });
         }
-        return Ok(HashMap::new());
+        return Ok((HashMap::new(), None));
     };
     let quoted = |names: &mut Vec<&str>| {
         names.sort_unstable();
@@ -535,12 +578,11 @@ fn sub_chain_locks(
             what: format!("no such link in the model (its links: {})", all_links()),
         });
     }
-    let Some(tip) = options.tip.as_deref() else {
-        return Err(UrdfError::BadBase {
-            link: base.into(),
-            what: "`base` needs `tip`: the simulated chain is the path from base down to tip".into(),
-        });
+    let tip = match &options.tip {
+        Some(t) => t.clone(),
+        None => default_sub_chain_tip(robot, base)?,
     };
+    let tip = tip.as_str();
     if !has_link(tip) {
         return Err(UrdfError::BadTip {
             link: tip.into(),
@@ -651,7 +693,7 @@ fn sub_chain_locks(
             }
         }
     }
-    Ok(locks)
+    Ok((locks, Some(tip.to_string())))
 }
 
 impl ChainDescription {
@@ -723,7 +765,7 @@ impl ChainDescription {
             c.sort_by(|&a, &b| robot.joints[a].name.as_bytes().cmp(robot.joints[b].name.as_bytes()));
         }
         let kids = |name: &str| children.get(name).map(Vec::as_slice).unwrap_or(&[]);
-        let locks = sub_chain_locks(robot, &parent_joint, root, options)?;
+        let (locks, sub_chain_tip) = sub_chain_locks(robot, &parent_joint, root, options)?;
         let mut d = ChainDescription {
             name: robot.name.clone(),
             joint_names: vec![],
@@ -965,7 +1007,7 @@ impl ChainDescription {
                 }
             }
         }
-        match &options.tip {
+        match sub_chain_tip.as_ref().or(options.tip.as_ref()) {
             Some(tip) => d.set_tip(tip)?,
             None => {
                 // The end of the unique longest chain: the deepest leaf link that moves.

@@ -248,13 +248,48 @@ fn a_wrong_base_tip_or_locked_joint_is_refused_naming_the_field() {
     };
     let e = ChainDescription::from_urdf_file_with(&path, &no_base).unwrap_err();
     assert!(matches!(&e, UrdfError::BadLocked { joint, .. } if joint == "head_pan"), "{e}");
-    assert!(e.to_string().contains("`locked` needs `base` and `tip`"), "{e}");
+    assert!(e.to_string().contains("`locked` needs `base`"), "{e}");
+    // `base` without `tip` under which the subtree has several chain ends: one line naming them.
     let no_tip = UrdfOptions { base: Some("torso".into()), ..UrdfOptions::default() };
     let e = ChainDescription::from_urdf_file_with(&path, &no_tip).unwrap_err();
-    assert!(e.to_string().contains("`base` needs `tip`"), "{e}");
+    assert!(matches!(&e, UrdfError::BadBase { link, .. } if link == "torso"), "{e}");
+    let e = e.to_string();
+    assert!(!e.contains('\n'), "{e}");
+    assert!(e.contains("the one chain end under base, and it has 23:"), "{e}");
+    for end in ["`left_gripper`", "`right_gripper`", "`l_gripper_l_finger_tip`", "`head_camera_link`"] {
+        assert!(e.contains(end), "names {end}: {e}");
+    }
+    assert!(e.contains("name one with `tip` in [plant]"), "{e}");
     // A non-finite locked value.
     let e = refused(&["plant.locked.head_pan=nan"]);
     assert!(e.contains("`plant.locked.head_pan`") && e.contains("not finite"), "{e}");
+}
+
+/// `base` without `tip` where the subtree under `base` has one chain end: that end is the tip, the
+/// same chain as naming it (Talos's left leg from `leg_left_1_link` ends at `left_sole_link`).
+#[test]
+fn base_without_tip_takes_the_one_chain_end_under_it() {
+    let path = fixtures().join("urdf_corpus/talos_full_v2.urdf");
+    let base = Some("leg_left_1_link".to_string());
+    let implicit = UrdfOptions { base: base.clone(), ..UrdfOptions::default() };
+    let explicit = UrdfOptions { base, tip: Some("left_sole_link".into()), ..UrdfOptions::default() };
+    let a = ChainDescription::from_urdf_file_with(&path, &implicit).unwrap_or_else(|e| panic!("{e}"));
+    let b = ChainDescription::from_urdf_file_with(&path, &explicit).unwrap_or_else(|e| panic!("{e}"));
+    let names = |d: &ChainDescription| d.coordinates().iter().map(|&j| d.joint_names[j].clone()).collect::<Vec<_>>();
+    assert_eq!(
+        names(&a),
+        ["leg_left_2_joint", "leg_left_3_joint", "leg_left_4_joint", "leg_left_5_joint", "leg_left_6_joint"]
+    );
+    assert_eq!(names(&a), names(&b));
+    assert_eq!((a.tool, a.tool_body), (b.tool, b.tool_body), "the same tool frame");
+    let (ma, mb) = (a.model_dyn().unwrap(), b.model_dyn().unwrap());
+    let q = [0.1, -0.2, 0.3, -0.4, 0.5];
+    let (mut da, mut db) = (ChainDataDyn::new(5), ChainDataDyn::new(5));
+    assert_eq!(heap::crba(&ma, &mut da, &q).as_slice(), heap::crba(&mb, &mut db, &q).as_slice());
+    // A base whose subtree has no movable joint: no default tip, said in one line.
+    let fixed = UrdfOptions { base: Some("left_sole_link".into()), ..UrdfOptions::default() };
+    let e = ChainDescription::from_urdf_file_with(&path, &fixed).unwrap_err().to_string();
+    assert!(e.contains("base `left_sole_link`: no movable joint below it"), "{e}");
 }
 
 #[test]

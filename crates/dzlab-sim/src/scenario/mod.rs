@@ -7,7 +7,8 @@
 //! its field (and stated in the built-in files where it matters to a result): the free-text
 //! `description`; `[output]` (every sample, CSV); `[controller] precision` (`"f64"`); a chain's
 //! `[plant] tip` (the end of the unique longest chain; an error when that is ambiguous), `base`
-//! (absent: the whole tree; given: only the path from it to `tip`), `locked` (the joints off that
+//! (absent: the whole tree; given: only the path from it to `tip`, whose default is then the one
+//! chain end under `base`), `locked` (the joints off that
 //! path at 0), `mimic` (`"coupled"`) and `inertia` (`"warn"`); `[metrics] bands` (`[0.05, 0.02]`);
 //! `[limits] joints` (`"warn"`, [`crate::joint_limits`]); and tables that only some choices
 //! need (a boundary layer only for `switching = "boundary_layer"`, …).

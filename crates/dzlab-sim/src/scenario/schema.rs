@@ -188,12 +188,15 @@ pub enum PlantSpec {
         /// frame that moves. Optional; absent = the end of the unique longest chain (an error
         /// naming the candidates when the tree has several). Without `base` it picks only the
         /// tool frame (the whole tree is simulated); with `base` it is also the end of the
-        /// simulated path and required.
+        /// simulated path, and absent there = the one chain end under `base` (the one leaf link
+        /// below it whose path from `base` has a movable joint; an error naming the candidates
+        /// when it has several).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tip: Option<String>,
         /// Sub-chain selection (one arm of a two-arm robot): the link where the simulated chain
         /// starts. Optional; absent = the whole tree. Given: the chain is the kinematic path from
-        /// `base` down to `tip` (a link strictly below `base`; `tip` is then required), and every
+        /// `base` down to `tip` (a link strictly below `base`; absent: the one chain end under
+        /// `base`), and every
         /// other movable joint of the tree (above `base`, on the other branches, below `tip`) is
         /// locked at its value in `locked` and becomes a fixed joint: the bodies behind it are
         /// merged rigidly into the link they hang from, their inertia counted there (fixed to the

@@ -7,6 +7,7 @@
 //! error inside such a table keeps its own line and column.
 
 use super::controllers::ControllerSpec;
+use crate::joint_limits::JointLimitMode;
 use crate::urdf::{InertiaPolicy, MimicPolicy};
 use dzlab_core::control::SwitchingSign;
 use schemars::JsonSchema;
@@ -187,12 +188,15 @@ pub enum PlantSpec {
         /// frame that moves. Optional; absent = the end of the unique longest chain (an error
         /// naming the candidates when the tree has several). Without `base` it picks only the
         /// tool frame (the whole tree is simulated); with `base` it is also the end of the
-        /// simulated path and required.
+        /// simulated path, and absent there = the one chain end under `base` (the one leaf link
+        /// below it whose path from `base` has a movable joint; an error naming the candidates
+        /// when it has several).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tip: Option<String>,
         /// Sub-chain selection (one arm of a two-arm robot): the link where the simulated chain
         /// starts. Optional; absent = the whole tree. Given: the chain is the kinematic path from
-        /// `base` down to `tip` (a link strictly below `base`; `tip` is then required), and every
+        /// `base` down to `tip` (a link strictly below `base`; absent: the one chain end under
+        /// `base`), and every
         /// other movable joint of the tree (above `base`, on the other branches, below `tip`) is
         /// locked at its value in `locked` and becomes a fixed joint: the bodies behind it are
         /// merged rigidly into the link they hang from, their inertia counted there (fixed to the
@@ -743,4 +747,14 @@ pub struct LimitsSpec {
     pub max_abs_q: f64,
     /// Stop as diverged when any `|q̇_j|` exceeds this \[rad/s\] > 0.
     pub max_abs_dq: f64,
+    /// What a run does when a joint is outside its position limits (a `kind = "urdf"` plant's
+    /// `<limit lower upper>`), checked at every control sample: `"warn"` (default: the run goes on
+    /// unchanged; the first crossing of each joint is printed and listed in `metrics.json` under
+    /// `joint_limits`), `"stop"` (the run stops at that sample, termination `"joint_limit"`, the
+    /// outputs kept up to it) or `"ignore"` (nothing checked, no warning for an initial state
+    /// beyond them either). The 2-link arms and `kind = "dh"` tables have no position limits:
+    /// `"warn"` and `"ignore"` then check nothing, `"stop"` is refused for a 2-link arm.
+    /// Recorded in the resolved scenario when it is not the default.
+    #[serde(default, skip_serializing_if = "JointLimitMode::is_default")]
+    pub joints: JointLimitMode,
 }

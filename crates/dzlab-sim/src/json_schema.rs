@@ -112,6 +112,16 @@ pub fn scenario_schema() -> Value {
             .into();
         props.insert("montecarlo".into(), mc);
     }
+    // `[reproduce]` of a rig file is the stage's table, as the loader reads it
+    // (`TeleopScenario::from_document`): the properties say "either", this says which.
+    let rig = defs.get_mut("TeleopScenario").and_then(Value::as_object_mut).expect("$defs/TeleopScenario");
+    let reproduce = |def: &str| json!({"properties": {"reproduce": {"$ref": format!("#/$defs/{def}")}}});
+    rig.insert(
+        "if".into(),
+        json!({"properties": {"controller": {"properties": {"kind": {"const": "excitation_pd"}}, "required": ["kind"]}}, "required": ["controller"]}),
+    );
+    rig.insert("then".into(), reproduce("Stage1Study"));
+    rig.insert("else".into(), reproduce("Stage2Study"));
     let mut root = json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "dzlab scenario",

@@ -42,7 +42,11 @@ fn objects<'a>(v: &'a Value, path: String, out: &mut Vec<(String, &'a Value)>) {
                 out.push((path.clone(), v));
             }
             for (k, x) in o {
-                objects(x, format!("{path}/{k}"), out);
+                // `if`/`then`/`else` (the rig's `[reproduce]` by `controller.kind`) constrain the
+                // same table their object closes, so they are not tables of their own.
+                if !matches!(k.as_str(), "if" | "then" | "else") {
+                    objects(x, format!("{path}/{k}"), out);
+                }
             }
         }
         Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| objects(x, format!("{path}/{i}"), out)),
@@ -65,6 +69,11 @@ fn the_schema_is_json_with_one_root_kind_per_loader() {
     }
     assert!(s["$defs"]["ServoScenario"]["properties"].get("montecarlo").is_none());
     assert_eq!(s["$defs"]["TeleopScenario"]["properties"]["reproduce"]["$ref"], "#/$defs/ReproduceSpec");
+    // … and which of the two forms by the stage, as the loader reads it.
+    let rig = &s["$defs"]["TeleopScenario"];
+    assert_eq!(rig["if"]["properties"]["controller"]["properties"]["kind"]["const"], "excitation_pd");
+    assert_eq!(rig["then"]["properties"]["reproduce"]["$ref"], "#/$defs/Stage1Study");
+    assert_eq!(rig["else"]["properties"]["reproduce"]["$ref"], "#/$defs/Stage2Study");
     // No `null` anywhere: TOML has none, an `Option` is an optional key.
     let text = scenario_schema_text();
     assert!(!text.contains("\"null\""), "a nullable type left in the schema");
@@ -161,8 +170,8 @@ fn every_scenario_file_deserializes_into_its_kind() {
             }
             ScenarioKind::Teleop => {
                 let sc = TeleopScenario::from_toml_str(&text, &name, &[]).unwrap();
-                if let Some(t) = sc.reproduce {
-                    let r: ReproduceSpec = toml::Value::Table(t).try_into().unwrap_or_else(|e| panic!("{name}: {e}"));
+                // `[reproduce]` is read at load as the stage's table (issue 23).
+                if let Some(r) = sc.reproduce {
                     let stage1 = name.ends_with("teleop_stage1.toml");
                     assert_eq!(matches!(r, ReproduceSpec::Stage1(_)), stage1, "{name}: [reproduce] of the other stage");
                 }

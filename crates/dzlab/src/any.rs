@@ -44,7 +44,7 @@ pub fn prepare_text(path: &Path, text: &str, set: &[String]) -> Result<Prepared>
             Prepared::Arm(sc)
         }
         ScenarioKind::Teleop => {
-            let sc: TeleopScenario = doc.deserialize(set).map_err(e)?;
+            let sc = TeleopScenario::from_document(&doc, set).map_err(e)?;
             sc.build(path).map_err(e)?;
             Prepared::Teleop(sc, path.to_path_buf())
         }

@@ -367,7 +367,7 @@ pub fn run_cmd_with(
     doc.take(montecarlo::TABLE);
     match dzlab_sim::ScenarioKind::of(&doc).map_err(e)? {
         dzlab_sim::ScenarioKind::Teleop => {
-            let sc: dzlab_sim::teleop::TeleopScenario = doc.deserialize(set).map_err(e)?;
+            let sc = dzlab_sim::teleop::TeleopScenario::from_document(&doc, set).map_err(e)?;
             let b = sc.build(path).map_err(e)?;
             // Study B's run is held in memory: refuse one too long before it starts.
             let stage1 = matches!(b.mode, dzlab_sim::teleop::BuiltMode::Identification { .. });

@@ -110,6 +110,41 @@ impl<'a> Document<'a> {
     }
 }
 
+impl Document<'_> {
+    /// The top-level table `key` alone as `T` (`None` when the document has no such key), after
+    /// the `--set` overrides: for a table whose schema depends on another part of the document
+    /// (study B's `[reproduce]`, whose form is the stage's), read once the rest is known. Errors
+    /// are as [`Document::deserialize`]'s: without overrides they give `line:col` in the file and
+    /// quote the line; after overrides they name the overrides and the table.
+    pub fn part<T: serde::de::DeserializeOwned>(
+        &self,
+        key: &str,
+        overrides: &[String],
+    ) -> Result<Option<T>, ScenarioError> {
+        let file = self.file;
+        if overrides.is_empty() {
+            let Some(v) = self.root.get_ref().get(key) else { return Ok(None) };
+            return T::deserialize(toml::de::ValueDeserializer::from(v.clone()))
+                .map(Some)
+                .map_err(|e| parse_error(self.text, file, e));
+        }
+        let mut table = self.table.clone();
+        for a in overrides {
+            apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
+                file: file.to_string(),
+                assignment: a.clone(),
+                message: e.to_string(),
+            })?;
+        }
+        let Some(v) = table.remove(key) else { return Ok(None) };
+        T::deserialize(v).map(Some).map_err(|e| ScenarioError::Parse {
+            file: file.to_string(),
+            location: format!(" (after --set {})", overrides.join(" --set ")),
+            message: format!("{} (in `[{key}]`)", one_line(e.message())),
+        })
+    }
+}
+
 /// A TOML error of `text` as one line: `file:line:col: message (in `the line`)`.
 fn parse_error(text: &str, file: &str, e: toml::de::Error) -> ScenarioError {
     let (location, snippet) = match e.span() {

@@ -22,7 +22,9 @@ use crate::simulator::Termination;
 use crate::teleop::identify::{confidence_to_linear, to_linear};
 use crate::teleop::params::DeadZoneParams;
 use crate::teleop::run::{Identification, TeleopRun};
-use crate::teleop::{EnvironmentSpec, GateSpec, LinearDeadZone, ReceivedTorqueSpec, RigControllerKind, TeleopScenario};
+use crate::teleop::{
+    EnvironmentSpec, GateSpec, LinearDeadZone, OperatorSpec, ReceivedTorqueSpec, RigControllerKind, TeleopScenario,
+};
 use crate::trace::Trace;
 use rayon::prelude::*;
 use schemars::JsonSchema;
@@ -479,6 +481,14 @@ pub struct Stage2Study {
     pub traced_operator: String,
     /// The object the slave touches in the contact cases (`[environment]` form).
     pub contact: EnvironmentSpec,
+    /// `[reproduce.contact_operator]`: the operator of the contact cases, a whole `[operator]`
+    /// table (active joints, stiffness, damping, limit, intended motion — the hand target —,
+    /// ramp, damping form), as `dzlab run` takes it with a wall; the cases are then named
+    /// `op_contact`. Absent (default): the first operator case's `active` on the file's own
+    /// `[operator]`, i.e. the free-motion operator pressing into the object (what the study ran
+    /// before this key existed, so the report holds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_operator: Option<OperatorSpec>,
     /// The Fig. 11 run.
     pub fig11: Fig11Spec,
     /// `poses.svg`.
@@ -490,16 +500,51 @@ pub struct Stage2Study {
     pub tolerances: Stage2Tolerances,
 }
 
-/// `[reproduce]` of a study-B file, as the JSON Schema types it (`dzlab schema`): stage 1's
-/// ([`Stage1Study`]) or stage 2's ([`Stage2Study`]). The loader keeps the table as it is written
-/// and the study reads it as the one its stage needs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// `[reproduce]` of a study-B file: stage 1's ([`Stage1Study`], with `controller.kind =
+/// "excitation_pd"`) or stage 2's ([`Stage2Study`], with `"teleop_passivity"`). The loader
+/// ([`TeleopScenario::from_document`]) reads the table as the one the file's stage names, so its
+/// errors are that table's (an unknown key is named with the allowed ones and its line); the JSON
+/// Schema picks the same by `controller.kind` (`if`/`then`/`else`).
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum ReproduceSpec {
     /// `teleop_stage1.toml`'s: the stage-1 variants.
     Stage1(Stage1Study),
     /// `teleop_stage2.toml`'s: delays, operator cases, contact, Fig. 11, poses, sensitivity rows.
     Stage2(Stage2Study),
+}
+
+impl ReproduceSpec {
+    /// Checks the table's ranges (tolerances; stage 2's delays, operator cases, contact object
+    /// and operator, Fig. 11 timing, sensitivity rows), naming the `reproduce.…` field.
+    pub fn check(&self, file: &str) -> Result<(), ScenarioError> {
+        match self {
+            Self::Stage1(s1) => {
+                let t1 = s1.tolerances;
+                check_tolerances(
+                    file,
+                    &[
+                        ("estimate_percent", t1.estimate_percent, "percent"),
+                        ("exact_percent", t1.exact_percent, "percent"),
+                        ("literal_percent", t1.literal_percent, "percent"),
+                    ],
+                )
+            }
+            Self::Stage2(s2) => {
+                check_stage2(s2, file)?;
+                let t2 = s2.tolerances;
+                check_tolerances(
+                    file,
+                    &[
+                        ("sync_bound_factor", t2.sync_bound_factor, "factor"),
+                        ("magnitude_factor", t2.magnitude_factor, "factor"),
+                        ("reduction_percent", t2.reduction_percent, "percent"),
+                        ("torque_ratio", t2.torque_ratio, "positive"),
+                    ],
+                )
+            }
+        }
+    }
 }
 
 fn err(e: String) -> ScenarioError {
@@ -510,16 +555,40 @@ fn invalid(file: &str, field: &str, value: impl ToString, allowed: &str) -> Scen
     ScenarioError::Invalid { file: file.into(), field: field.into(), value: value.to_string(), allowed: allowed.into() }
 }
 
-/// The `[reproduce]` table of a resolved scenario as `T`.
-fn study_table<T: serde::de::DeserializeOwned>(sc: &TeleopScenario, file: &str) -> Result<T, ScenarioError> {
-    let t = sc.reproduce.clone().ok_or_else(|| {
-        invalid(file, "reproduce", "missing", "a [reproduce] table: what `dzlab reproduce teleop` runs on this file")
-    })?;
-    toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
-        file: file.into(),
-        location: String::new(),
-        message: format!("in `[reproduce]`: {}", e.message().replace('\n', " ")),
-    })
+/// The stage-1 `[reproduce]` table of a resolved scenario (read and checked at load).
+fn stage1_spec(sc: &TeleopScenario, file: &str) -> Result<Stage1Study, ScenarioError> {
+    match &sc.reproduce {
+        Some(ReproduceSpec::Stage1(s)) => Ok(s.clone()),
+        Some(ReproduceSpec::Stage2(_)) => Err(wrong_stage(file, RigControllerKind::ExcitationPd)),
+        None => Err(no_table(file)),
+    }
+}
+
+/// The stage-2 `[reproduce]` table of a resolved scenario (read and checked at load).
+fn stage2_spec(sc: &TeleopScenario, file: &str) -> Result<Stage2Study, ScenarioError> {
+    match &sc.reproduce {
+        Some(ReproduceSpec::Stage2(s)) => Ok(s.clone()),
+        Some(ReproduceSpec::Stage1(_)) => Err(wrong_stage(file, RigControllerKind::TeleopPassivity)),
+        None => Err(no_table(file)),
+    }
+}
+
+fn no_table(file: &str) -> ScenarioError {
+    invalid(file, "reproduce", "missing", "a [reproduce] table: what `dzlab reproduce teleop` runs on this file")
+}
+
+fn wrong_stage(file: &str, want: RigControllerKind) -> ScenarioError {
+    let other = RigControllerKind::ALL.into_iter().find(|k| *k != want).unwrap_or(want);
+    invalid(
+        file,
+        "controller.kind",
+        format!("\"{}\"", other.as_str()),
+        &format!(
+            "\"{}\" (this file is the study's stage {})",
+            want.as_str(),
+            if want == RigControllerKind::ExcitationPd { 1 } else { 2 }
+        ),
+    )
 }
 
 /// A number as its shortest exact text (`2`, `0.05`, `1e-6`).
@@ -729,10 +798,53 @@ fn stage2_run(
 ) -> Result<(TeleopScenario, TeleopRun), ScenarioError> {
     super::not_interrupted()?;
     let sc = stage2_scenario(inputs, file, est, o)?;
+    run_scenario(file, sc)
+}
+
+fn run_scenario(file: &ScenarioText, sc: TeleopScenario) -> Result<(TeleopScenario, TeleopRun), ScenarioError> {
     let b = sc.build(Path::new(&file.file))?;
     let r = b.run();
     super::not_interrupted()?;
     Ok((sc, r))
+}
+
+/// The operator case of the contact cases and the `[operator]` table they run with:
+/// `[reproduce.contact_operator]` (case `contact`), or the first operator case on the file's own
+/// `[operator]` (`None`).
+pub fn contact_operator(spec: &Stage2Study) -> (OperatorCase, Option<&OperatorSpec>) {
+    match &spec.contact_operator {
+        Some(op) => (
+            OperatorCase {
+                name: "contact".into(),
+                label: "the contact operator ([reproduce.contact_operator])".into(),
+                active: op.active.clone(),
+            },
+            Some(op),
+        ),
+        None => (spec.operator[0].clone(), None),
+    }
+}
+
+/// The scenario of one stage-2 case: the file with the user's overrides, then the case's (delay,
+/// the operator case's active joints, IDZ mode and, in contact, the object), `est` as its
+/// estimates, and in contact `hand` (the contact operator, when set) as its `[operator]`.
+#[allow(clippy::too_many_arguments)]
+pub fn case_scenario(
+    inputs: &StudyInputs,
+    file: &ScenarioText,
+    est: &DeadZoneParams,
+    delay_ms: u32,
+    operator: &OperatorCase,
+    idz: &str,
+    contact: Option<&EnvironmentSpec>,
+    hand: Option<&OperatorSpec>,
+) -> Result<TeleopScenario, ScenarioError> {
+    let o = case_overrides(delay_ms, &operator.active, idz, contact);
+    let mut sc = stage2_scenario(inputs, file, est, &o)?;
+    if let (Some(_), Some(h)) = (contact, hand) {
+        sc.operator = Some(h.clone());
+    }
+    Ok(sc)
 }
 
 fn window(sc: &TeleopScenario) -> (f64, f64) {
@@ -749,10 +861,12 @@ fn case(
     operator: &OperatorCase,
     idz: &str,
     contact: Option<&EnvironmentSpec>,
+    hand: Option<&OperatorSpec>,
     lag: usize,
 ) -> Result<Case, ScenarioError> {
-    let o = case_overrides(delay_ms, &operator.active, idz, contact);
-    let (sc, r) = stage2_run(inputs, file, est, &o)?;
+    super::not_interrupted()?;
+    let sc = case_scenario(inputs, file, est, delay_ms, operator, idz, contact, hand)?;
+    let (sc, r) = run_scenario(file, sc)?;
     let (from, to) = window(&sc);
     let c = contact.is_some();
     let name = format!("{}_{}ms_op_{}_idz_{}", if c { "contact" } else { "free" }, delay_ms, operator.name, idz);
@@ -781,7 +895,7 @@ fn default_variant(inputs: &StudyInputs, p1: &ScenarioText) -> Result<Stage1Vari
     if sc.reproduce.is_none() {
         return Ok(Stage1Variant { id: "default".into(), label: "the file as it is".into(), set: vec![] });
     }
-    let s: Stage1Study = study_table(&sc, &p1.file)?;
+    let s = stage1_spec(&sc, &p1.file)?;
     s.variant.into_iter().next().ok_or_else(|| invalid(&p1.file, "reproduce.variant", "0 entries", "at least 1"))
 }
 
@@ -847,6 +961,9 @@ fn check_stage2(s: &Stage2Study, file: &str) -> Result<(), ScenarioError> {
             &s.traced_operator,
             "the name of one reproduce.operator",
         ));
+    }
+    if let Some(op) = &s.contact_operator {
+        crate::teleop::check_operator(file, "reproduce.contact_operator", op)?;
     }
     if matches!(s.contact, EnvironmentSpec::None) {
         return Err(invalid(file, "reproduce.contact.kind", "\"none\"", "\"wall\" (the contact cases need an object)"));
@@ -923,16 +1040,8 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     inputs.check_set("teleop", &[&p1, &p2])?;
     let base1 = TeleopScenario::from_toml_str(&p1.text, &p1.file, &inputs.overrides(&p1, &[]))?;
     base1.build(Path::new(&p1.file))?;
-    let s1: Stage1Study = study_table(&base1, &p1.file)?;
+    let s1 = stage1_spec(&base1, &p1.file)?;
     let t1 = s1.tolerances;
-    check_tolerances(
-        &p1.file,
-        &[
-            ("estimate_percent", t1.estimate_percent, "percent"),
-            ("exact_percent", t1.exact_percent, "percent"),
-            ("literal_percent", t1.literal_percent, "percent"),
-        ],
-    )?;
     if s1.variant.is_empty() {
         return Err(invalid(&p1.file, "reproduce.variant", "0 entries", "at least 1 (the first one feeds stage 2)"));
     }
@@ -951,24 +1060,15 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     let est = stage1[0].params.clone();
     let base2 = TeleopScenario::from_toml_str(&p2.text, &p2.file, &inputs.overrides(&p2, &[]))?;
     base2.build(Path::new(&p2.file))?;
-    let spec: Stage2Study = study_table(&base2, &p2.file)?;
-    check_stage2(&spec, &p2.file)?;
-    let t2 = spec.tolerances;
-    check_tolerances(
-        &p2.file,
-        &[
-            ("sync_bound_factor", t2.sync_bound_factor, "factor"),
-            ("magnitude_factor", t2.magnitude_factor, "factor"),
-            ("reduction_percent", t2.reduction_percent, "percent"),
-            ("torque_ratio", t2.torque_ratio, "positive"),
-        ],
-    )?;
+    let spec = stage2_spec(&base2, &p2.file)?;
     let lag = base2.sensor.identification_window;
     let delays_ms: Vec<u32> = spec.delays.iter().map(|&d| ms(d)).collect();
     let base_op = &spec.operator[0];
     let claim_ms = ms(spec.claim_delay);
 
-    // The grid: delays × operator × IDZ, free motion; contact with the base operator.
+    // The grid: delays × operator × IDZ, free motion; contact with the contact operator (by
+    // default the base operator case).
+    let (contact_op, hand) = contact_operator(&spec);
     let mut grid: Vec<(u32, &OperatorCase, &str, bool)> = Vec::new();
     for &d in &delays_ms {
         for op in &spec.operator {
@@ -977,12 +1077,14 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
             }
         }
         for idz in ["off", "on"] {
-            grid.push((d, base_op, idz, true));
+            grid.push((d, &contact_op, idz, true));
         }
     }
     let cases: Vec<Case> = grid
         .par_iter()
-        .map(|&(d, op, idz, c)| case(inputs, &p2, &est, d, op, idz, c.then_some(&spec.contact), lag))
+        .map(|&(d, op, idz, c)| {
+            case(inputs, &p2, &est, d, op, idz, c.then_some(&spec.contact), hand.filter(|_| c), lag)
+        })
         .collect::<Result<_, _>>()?;
     let find = |d: u32, op: &str, idz: &str, c: bool| {
         cases.iter().find(|x| x.delay_ms == d && x.operator == op && x.idz == idz && x.contact == c).expect("case")
@@ -1044,9 +1146,19 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
         truth,
         window: format!("from {} s to the end", num(w0)),
         sensitivity_base: format!("{}, {claim_ms} ms", base_op.label),
-        contact: contact_words(&spec.contact),
+        contact: contact_text(&spec),
     };
     Ok(Study { stage1, cases, delays, fig11, fig11_case, sensitivity: sens, claims, lag, spec, labels })
+}
+
+/// The contact object in words, and the contact operator when `[reproduce.contact_operator]` sets
+/// one.
+fn contact_text(spec: &Stage2Study) -> String {
+    let w = contact_words(&spec.contact);
+    match spec.contact_operator {
+        Some(_) => format!("{w}; the contact operator of [reproduce.contact_operator]"),
+        None => w,
+    }
 }
 
 fn contact_words(env: &EnvironmentSpec) -> String {
@@ -1326,7 +1438,7 @@ fn claims(
         id: "torque_sync_halved".into(),
         claim: format!(
             "in contact, IDZ about halves the torque-sync error T_h vs T_E (Fig. 13, 10 ms); ours at {contact_ms} ms, {}",
-            contact_words(&spec.contact)
+            contact_text(spec)
         ),
         paper: json!({"ratio_on_over_off": 0.5}),
         ours: json!({"ratio_on_over_off_at_10ms": r10, "delay_ms": contact_ms, "per_delay": per_delay}),
@@ -1339,4 +1451,48 @@ fn claims(
 /// Termination kind of a run, for reports.
 pub fn termination_kind(t: &Termination) -> &'static str {
     t.kind()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::teleop::{BuiltMode, HandDamping};
+
+    #[test]
+    fn the_contact_cases_run_with_the_contact_operator_when_one_is_set() {
+        let inputs = StudyInputs::builtin();
+        let p2 = inputs.read("teleop_stage2.toml").unwrap();
+        let extra = "\n[reproduce.contact_operator]\nactive = [false, true]\nstiffness = [0.6, 0.8]\ndamping = [0.03, 0.02]\nlimit = 0.6\nramp = 1.0\ndamping_form = \"absolute\"\nintent = [{ offset = 0.0, sines = [] }, { offset = 1.3, sines = [] }]\n";
+        let file = ScenarioText { text: format!("{}{extra}", p2.text), file: p2.file.clone(), table: None };
+        let base = TeleopScenario::from_toml_str(&file.text, &file.file, &[]).unwrap();
+        let spec = stage2_spec(&base, &file.file).unwrap();
+        let op = spec.contact_operator.clone().expect("read from the file");
+        assert_eq!((op.stiffness.clone(), op.ramp, op.damping_form), (vec![0.6, 0.8], 1.0, HandDamping::Absolute));
+        let est = base.controller.estimates.clone().unwrap();
+        let (case_op, hand) = contact_operator(&spec);
+        assert_eq!((case_op.name.as_str(), case_op.active.clone()), ("contact", vec![false, true]));
+        // The contact case runs with it: its [operator] is the table, so is the built hand.
+        let sc = case_scenario(&inputs, &file, &est, 10, &case_op, "on", Some(&spec.contact), hand).unwrap();
+        assert_eq!(sc.operator.as_ref(), Some(&op));
+        assert_eq!(sc.environment, Some(spec.contact));
+        let b = sc.build(Path::new(&file.file)).unwrap();
+        let BuiltMode::Teleoperation(c) = &b.mode else { panic!("stage 2") };
+        assert_eq!(c.intent.eval(5.0).0[1], 1.3, "the contact hand target");
+        assert_eq!((c.ramp, c.damping_form, c.stiffness[1]), (1.0, HandDamping::Absolute, 0.8));
+        // A free-motion case of the same study keeps the file's [operator].
+        let free = case_scenario(&inputs, &file, &est, 10, &spec.operator[0], "on", None, hand).unwrap();
+        assert_eq!(free.operator, base.operator);
+        // Without the table (the shipped file): the first operator case on the file's [operator].
+        let base0 = TeleopScenario::from_toml_str(&p2.text, &p2.file, &[]).unwrap();
+        let spec0 = stage2_spec(&base0, &p2.file).unwrap();
+        let (op0, hand0) = contact_operator(&spec0);
+        assert_eq!((&op0, hand0), (&spec0.operator[0], None));
+        let sc0 = case_scenario(&inputs, &p2, &est, 10, &op0, "on", Some(&spec0.contact), hand0).unwrap();
+        let (o, file_op) = (sc0.operator.unwrap(), base0.operator.unwrap());
+        assert_eq!(o.active, spec0.operator[0].active);
+        assert_eq!((o.stiffness, o.intent), (file_op.stiffness, file_op.intent));
+        // The report's label names a contact operator only when one is set.
+        assert!(contact_text(&spec).ends_with("; the contact operator of [reproduce.contact_operator]"));
+        assert_eq!(contact_text(&spec0), contact_words(&spec0.contact));
+    }
 }

@@ -32,8 +32,9 @@ pub mod params;
 pub mod run;
 
 use crate::scenario::Validator as V;
-use crate::scenario::{LimitsSpec, ScenarioError, SignalSpec, TimingSpec, parse_toml};
+use crate::scenario::{Document, LimitsSpec, ScenarioError, SignalSpec, TimingSpec};
 use crate::signal::JointSignals;
+use crate::studies::teleop::{ReproduceSpec, Stage1Study, Stage2Study};
 use dzlab_core::actuator::DeadZone;
 use dzlab_core::actuator::Friction;
 use dzlab_core::control::teleop::{Drive, ExcitationPd, MC_STABILITY_LIMIT, PassivitySmc, mc_eigen_range};
@@ -95,13 +96,26 @@ pub struct TeleopScenario {
     pub metrics: Option<RigMetricsSpec>,
     /// Divergence limits.
     pub limits: LimitsSpec,
-    /// `[reproduce]`: what `dzlab reproduce teleop` runs on top of this file (its variants, delays,
-    /// contact, Fig. 11 timing, sensitivity rows: the schema is
-    /// [`crate::studies::teleop::Stage1Study`] / [`crate::studies::teleop::Stage2Study`]). Ignored
-    /// by `dzlab run`, `sweep` and `montecarlo`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// `[reproduce]`: what `dzlab reproduce teleop` runs on top of this file. Its form is the
+    /// stage's: with `controller.kind = "excitation_pd"` a
+    /// [`crate::studies::teleop::Stage1Study`] (the stage-1 variants, the claims' tolerances),
+    /// with `"teleop_passivity"` a [`crate::studies::teleop::Stage2Study`] (delays, operator
+    /// cases, contact object and operator, Fig. 11 timing, sensitivity rows, tolerances). Read and
+    /// checked when the file is loaded, by every command (an unknown key is an error naming it,
+    /// with its line); only `dzlab reproduce teleop` runs it.
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "reproduce_later")]
     #[schemars(with = "Option<crate::studies::teleop::ReproduceSpec>")]
-    pub reproduce: Option<toml::Table>,
+    pub reproduce: Option<ReproduceSpec>,
+}
+
+/// `[reproduce]` in the derived `Deserialize` of [`TeleopScenario`]: accepted as any value and
+/// left `None`, because its form depends on `controller.kind`, which serde has not necessarily
+/// read yet. [`TeleopScenario::from_document`] (the one loader: `load`, `from_toml_str`, `dzlab
+/// run`, `sweep`, `compare`) reads it afterwards as the stage's table, from the positioned
+/// document, so its errors keep their line and column.
+fn reproduce_later<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<ReproduceSpec>, D::Error> {
+    serde::de::IgnoredAny::deserialize(d)?;
+    Ok(None)
 }
 
 /// `[plant]` of a study-B scenario (`kind = "master_slave"`): the planar 2-link arm of both
@@ -546,6 +560,37 @@ pub struct SmcSpec {
     /// stability limit of (19) with a one-sample-old `q̈`).
     #[serde(default = "mc_bound_default")]
     pub mc_bound: f64,
+    /// What the acceleration feedback (19–20) uses before the causal `q̈` exists: the second
+    /// difference over `w = sensor.acceleration_window` samples needs `2w + 1` angles, so for
+    /// the first `2w` samples (`t < 2wT`) there is no measured `q̈`. The paper does not say.
+    /// `zero` (default): `q̈ = 0` there, so `τ_{i.2} = C(q, q̇) q̇` (both arms start at rest,
+    /// where `q̈ = 0` is the true value at `t = 0`; dzlab's behaviour from the start, kept so
+    /// results stay as they were); `feedback_off`: no `τ_{i.2}` at all until `q̈` exists (as with
+    /// `acceleration_feedback = false` for those samples).
+    #[serde(default)]
+    pub acceleration_startup: AccelerationStartup,
+}
+
+/// `[controller.passivity] acceleration_startup`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationStartup {
+    /// `q̈ = 0` in (19–20) until the window is full.
+    #[default]
+    Zero,
+    /// No acceleration feedback until the window is full.
+    FeedbackOff,
+}
+
+/// `[operator] damping_form`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HandDamping {
+    /// `B (q̇_h − q̇_m)`: the hand damps the motion relative to its intended motion.
+    #[default]
+    Relative,
+    /// `−B q̇_m`: the hand damps the master's absolute velocity.
+    Absolute,
 }
 
 fn mc_bound_default() -> f64 {
@@ -553,7 +598,9 @@ fn mc_bound_default() -> f64 {
 }
 
 /// `[operator]`: `T_h,j = clamp(K (q_h,j − q_m,j) + B (q̇_h,j − q̇_m,j), ±limit)` on the
-/// active joints, with the intended motion `q_h(t)`.
+/// active joints, with the intended motion `q_h(t)` (`damping_form` and `ramp` name the other
+/// readings: `−B q̇_m`, and a hand target that moves from the initial pose to `q_h` over `ramp`
+/// seconds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperatorSpec {
@@ -567,6 +614,19 @@ pub struct OperatorSpec {
     pub limit: f64,
     /// Intended motion per joint \[rad\].
     pub intent: Vec<SignalSpec>,
+    /// Hand-target ramp \[s\] ≥ 0: the hand pulls towards `q_0 + s(t) (q_h(t) − q_0)` (`q_0` =
+    /// `initial.q`, `s = min(t / ramp, 1)`, target velocity `s q̇_h + (q_h − q_0) / ramp` while
+    /// `t < ramp`), so a motion that does not start at the initial pose is taken up gradually.
+    /// Default 0: `q_h(t)` itself from `t = 0` (the paper states no start-up; the built-in
+    /// intent starts at the initial pose, so there is no jump to ramp).
+    #[serde(default)]
+    pub ramp: f64,
+    /// The hand's damping term: `relative` (default), `B (q̇_h − q̇_m)`, the spring–damper
+    /// towards the intended motion (with `q_h` it moves with, the hand does not brake the motion
+    /// it intends; dzlab's reading from the start, kept so results stay as they were), or
+    /// `absolute`, `−B q̇_m` (a hand that damps every motion of the master, intended or not).
+    #[serde(default)]
+    pub damping_form: HandDamping,
 }
 
 /// `[environment]`.
@@ -683,6 +743,12 @@ pub struct BuiltTeleop {
     pub limit: f64,
     /// Intended motion.
     pub intent: JointSignals<JOINTS>,
+    /// Hand-target ramp \[s\] (0: none).
+    pub ramp: f64,
+    /// Hand damping form.
+    pub damping_form: HandDamping,
+    /// Acceleration feedback before the causal `q̈` exists.
+    pub acceleration_startup: AccelerationStartup,
     /// Environment.
     pub environment: EnvironmentSpec,
     /// Initial angles.
@@ -769,6 +835,20 @@ impl V<'_> {
         };
         Ok(TeleopArm { links, friction })
     }
+    /// An `[operator]` table (`prefix`: where it is written) validated.
+    fn operator(&self, prefix: &str, o: &OperatorSpec) -> Result<Hand, ScenarioError> {
+        if o.active.len() != JOINTS {
+            return Err(self.invalid(&format!("{prefix}.active"), format!("{} entries", o.active.len()), "exactly 2"));
+        }
+        Ok(Hand {
+            active: [o.active[0], o.active[1]],
+            stiffness: self.vec(&format!("{prefix}.stiffness"), &o.stiffness, 0.0, false)?,
+            damping: self.vec(&format!("{prefix}.damping"), &o.damping, 0.0, false)?,
+            limit: self.pos(&format!("{prefix}.limit"), o.limit)?,
+            intent: self.signals(&format!("{prefix}.intent"), &o.intent)?,
+            ramp: self.nonneg(&format!("{prefix}.ramp"), o.ramp)?,
+        })
+    }
     fn window(&self, field: &str, w: usize) -> Result<usize, ScenarioError> {
         if (1..=MAX_WINDOW).contains(&w) {
             Ok(w)
@@ -776,6 +856,22 @@ impl V<'_> {
             Err(self.invalid(field, w, &format!("1 ..= {MAX_WINDOW} (samples)")))
         }
     }
+}
+
+/// A validated `[operator]`.
+struct Hand {
+    active: [bool; JOINTS],
+    stiffness: Vector<JOINTS>,
+    damping: Vector<JOINTS>,
+    limit: f64,
+    intent: JointSignals<JOINTS>,
+    ramp: f64,
+}
+
+/// Checks an `[operator]` table written at `prefix` of `file` (e.g.
+/// `reproduce.contact_operator`) as the rig's `[operator]` is checked.
+pub fn check_operator(file: &str, prefix: &str, o: &OperatorSpec) -> Result<(), ScenarioError> {
+    V { file }.operator(prefix, o).map(|_| ())
 }
 
 impl TeleopScenario {
@@ -789,15 +885,77 @@ impl TeleopScenario {
         Ok(sc)
     }
 
-    /// Parses and deserializes (no range validation; see [`TeleopScenario::build`]). Every table
-    /// is a plain struct (its `kind` a field), so a schema error keeps its line and column.
+    /// Parses and deserializes (no range validation of the rig; see [`TeleopScenario::build`]).
+    /// Every table is a plain struct (its `kind` a field), so a schema error keeps its line and
+    /// column.
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        parse_toml(text, file, overrides)
+        Self::from_document(&Document::parse(text, file)?, overrides)
+    }
+
+    /// The scenario of a parsed document with `overrides` applied: every table, then
+    /// `[reproduce]` as the table of the stage `controller.kind` names ([`Stage1Study`] or
+    /// [`Stage2Study`], `deny_unknown_fields`), with its ranges checked
+    /// ([`ReproduceSpec::check`]). So a misspelt key anywhere in the file, `[reproduce]` included,
+    /// is an error with the file, `line:col`, the key and the allowed ones, before any command
+    /// writes anything.
+    pub fn from_document(doc: &Document<'_>, overrides: &[String]) -> Result<Self, ScenarioError> {
+        let mut sc: Self = doc.deserialize(overrides)?;
+        // A table of the other stage is named first (a `--set controller.kind=…` that switches
+        // the stage reads as that, not as an unknown key of the other stage's `[reproduce]`).
+        sc.check_stage_tables(&V { file: doc.file() })?;
+        sc.reproduce = match sc.controller.kind {
+            RigControllerKind::ExcitationPd => {
+                doc.part::<Stage1Study>("reproduce", overrides)?.map(ReproduceSpec::Stage1)
+            }
+            RigControllerKind::TeleopPassivity => {
+                doc.part::<Stage2Study>("reproduce", overrides)?.map(ReproduceSpec::Stage2)
+            }
+        };
+        if let Some(r) = &sc.reproduce {
+            r.check(doc.file())?;
+        }
+        Ok(sc)
     }
 
     /// The scenario as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("scenario serializes")
+    }
+
+    /// Each stage reads its own tables; a table of the other stage is named, not ignored.
+    fn check_stage_tables(&self, v: &V<'_>) -> Result<(), ScenarioError> {
+        let c = &self.controller;
+        let kind = c.kind;
+        let stage_tables: [(&str, bool, RigControllerKind); 10] = [
+            ("reference", self.reference.is_some(), RigControllerKind::ExcitationPd),
+            ("estimator", self.estimator.is_some(), RigControllerKind::ExcitationPd),
+            ("controller.excitation_pd", c.excitation_pd.is_some(), RigControllerKind::ExcitationPd),
+            ("channel", self.channel.is_some(), RigControllerKind::TeleopPassivity),
+            ("operator", self.operator.is_some(), RigControllerKind::TeleopPassivity),
+            ("environment", self.environment.is_some(), RigControllerKind::TeleopPassivity),
+            ("metrics", self.metrics.is_some(), RigControllerKind::TeleopPassivity),
+            ("controller.passivity", c.passivity.is_some(), RigControllerKind::TeleopPassivity),
+            ("controller.idz", c.idz.is_some(), RigControllerKind::TeleopPassivity),
+            (
+                "controller.estimates",
+                c.estimates.is_some() || c.estimates_file.is_some() || c.allow_unidentified,
+                RigControllerKind::TeleopPassivity,
+            ),
+        ];
+        for (table, present, owner) in stage_tables {
+            if present && owner != kind {
+                return Err(v.invalid(
+                    table,
+                    "given",
+                    &format!(
+                        "absent with controller.kind = \"{}\" (it belongs to controller.kind = \"{}\")",
+                        kind.as_str(),
+                        owner.as_str()
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Validates and builds. `path` locates the scenario (for `estimates_file`).
@@ -847,36 +1005,7 @@ impl TeleopScenario {
         let q0 = v.vec("initial.q", &self.initial.q, f64::NEG_INFINITY, false)?;
         let c = &self.controller;
         let kind = c.kind;
-        // Each stage reads its own tables; a table of the other stage is named, not ignored.
-        let stage_tables: [(&str, bool, RigControllerKind); 10] = [
-            ("reference", self.reference.is_some(), RigControllerKind::ExcitationPd),
-            ("estimator", self.estimator.is_some(), RigControllerKind::ExcitationPd),
-            ("controller.excitation_pd", c.excitation_pd.is_some(), RigControllerKind::ExcitationPd),
-            ("channel", self.channel.is_some(), RigControllerKind::TeleopPassivity),
-            ("operator", self.operator.is_some(), RigControllerKind::TeleopPassivity),
-            ("environment", self.environment.is_some(), RigControllerKind::TeleopPassivity),
-            ("metrics", self.metrics.is_some(), RigControllerKind::TeleopPassivity),
-            ("controller.passivity", c.passivity.is_some(), RigControllerKind::TeleopPassivity),
-            ("controller.idz", c.idz.is_some(), RigControllerKind::TeleopPassivity),
-            (
-                "controller.estimates",
-                c.estimates.is_some() || c.estimates_file.is_some() || c.allow_unidentified,
-                RigControllerKind::TeleopPassivity,
-            ),
-        ];
-        for (table, present, owner) in stage_tables {
-            if present && owner != kind {
-                return Err(v.invalid(
-                    table,
-                    "given",
-                    &format!(
-                        "absent with controller.kind = \"{}\" (it belongs to controller.kind = \"{}\")",
-                        kind.as_str(),
-                        owner.as_str()
-                    ),
-                ));
-            }
-        }
+        self.check_stage_tables(&v)?;
         fn required<'a, T>(
             v: &V<'_>,
             x: &'a Option<T>,
@@ -1031,9 +1160,7 @@ impl TeleopScenario {
                     }
                 }
                 let o = required(&v, &self.operator, "operator", kind)?;
-                if o.active.len() != JOINTS {
-                    return Err(v.invalid("operator.active", format!("{} entries", o.active.len()), "exactly 2"));
-                }
+                let hand = v.operator("operator", o)?;
                 let environment = *required(&v, &self.environment, "environment", kind)?;
                 if let EnvironmentSpec::Wall { joint, position, stiffness, damping } = environment {
                     if !(1..=JOINTS).contains(&joint) {
@@ -1055,11 +1182,14 @@ impl TeleopScenario {
                     estimates,
                     smc,
                     acceleration_feedback: p.acceleration_feedback,
-                    active: [o.active[0], o.active[1]],
-                    stiffness: v.vec("operator.stiffness", &o.stiffness, 0.0, false)?,
-                    damping: v.vec("operator.damping", &o.damping, 0.0, false)?,
-                    limit: v.pos("operator.limit", o.limit)?,
-                    intent: v.signals("operator.intent", &o.intent)?,
+                    active: hand.active,
+                    stiffness: hand.stiffness,
+                    damping: hand.damping,
+                    limit: hand.limit,
+                    intent: hand.intent,
+                    ramp: hand.ramp,
+                    damping_form: o.damping_form,
+                    acceleration_startup: p.acceleration_startup,
                     environment,
                     q0,
                     metrics_start: sync_start,
@@ -1088,4 +1218,113 @@ impl TeleopScenario {
 pub fn resolve(scenario: &Path, f: &str) -> PathBuf {
     let p = Path::new(f);
     if p.is_absolute() { p.to_path_buf() } else { scenario.parent().unwrap_or(Path::new(".")).join(p) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn builtin(name: &str) -> (&'static str, String) {
+        let path = format!("scenarios/{name}");
+        (crate::builtin::get(&path).expect("built in"), crate::builtin::label(&path))
+    }
+
+    /// `(line, col)` (1-based) of the first occurrence of `needle` in `text`.
+    fn position(text: &str, needle: &str) -> String {
+        let at = text.find(needle).unwrap_or_else(|| panic!("{needle} not in the text"));
+        let line = text[..at].matches('\n').count() + 1;
+        let col = at - text[..at].rfind('\n').map_or(0, |i| i + 1) + 1;
+        format!(":{line}:{col}")
+    }
+
+    #[test]
+    fn every_builtin_rig_file_parses_with_its_stage_reproduce_table() {
+        let mut rigs = 0;
+        for (path, text) in crate::builtin::FILES {
+            let Some(name) = path.strip_prefix("scenarios/") else { continue };
+            if name.contains('/') || !name.ends_with(".toml") {
+                continue;
+            }
+            let label = crate::builtin::label(path);
+            if crate::kind::ScenarioKind::detect(text, &label).unwrap() != crate::kind::ScenarioKind::Teleop {
+                continue;
+            }
+            let sc = TeleopScenario::from_toml_str(text, &label, &[]).unwrap_or_else(|e| panic!("{e}"));
+            match (sc.controller.kind, &sc.reproduce) {
+                (RigControllerKind::ExcitationPd, Some(ReproduceSpec::Stage1(s))) => assert!(!s.variant.is_empty()),
+                (RigControllerKind::TeleopPassivity, Some(ReproduceSpec::Stage2(s))) => {
+                    assert!(!s.delays.is_empty());
+                    assert_eq!(
+                        s.contact_operator, None,
+                        "{name}: the shipped contact cases use the free-motion operator"
+                    );
+                }
+                (k, r) => panic!("{name}: {k:?} with {r:?}"),
+            }
+            rigs += 1;
+        }
+        assert_eq!(rigs, 2, "teleop_stage1.toml and teleop_stage2.toml");
+    }
+
+    #[test]
+    fn a_misspelt_reproduce_key_is_named_with_its_line_and_column_at_load() {
+        // Stage 2, a top-level key of [reproduce].
+        let (text, file) = builtin("teleop_stage2.toml");
+        let bad = text.replace("claim_delay = 0.005", "claim_delai = 0.005");
+        let e = TeleopScenario::from_toml_str(&bad, &file, &[]).unwrap_err();
+        let ScenarioError::Parse { location, message, .. } = &e else { panic!("{e:?}") };
+        assert_eq!(location, &position(&bad, "claim_delai"));
+        assert!(message.starts_with("unknown field `claim_delai`, expected one of"), "{message}");
+        assert!(message.contains("`claim_delay`") && message.contains("`contact_operator`"), "{message}");
+        assert!(e.to_string().starts_with(&format!("{file}{location}: unknown field `claim_delai`")), "{e}");
+        // Stage 2, inside [[reproduce.operator]].
+        let bad =
+            text.replacen("label = \"operator on joint 2 (eq. 1)\"", "lable = \"operator on joint 2 (eq. 1)\"", 1);
+        let e = TeleopScenario::from_toml_str(&bad, &file, &[]).unwrap_err();
+        let ScenarioError::Parse { location, message, .. } = &e else { panic!("{e:?}") };
+        assert_eq!(location, &position(&bad, "lable"));
+        assert!(message.starts_with("unknown field `lable`, expected one of `name`, `label`, `active`"), "{message}");
+        // Stage 1: its own table's fields are the allowed ones.
+        let (text1, file1) = builtin("teleop_stage1.toml");
+        let bad = text1.replace("truth_source =", "truth_sorce =");
+        let e = TeleopScenario::from_toml_str(&bad, &file1, &[]).unwrap_err();
+        let ScenarioError::Parse { location, message, .. } = &e else { panic!("{e:?}") };
+        assert_eq!(location, &position(&bad, "truth_sorce"));
+        assert!(message.contains("expected one of `truth_source`, `variant`, `tolerances`"), "{message}");
+        // The stage decides the form: stage 2's keys are unknown in a stage-1 file.
+        let bad = text1.replace("truth_source =", "delays = [0.0]\ntruth_source =");
+        let e = TeleopScenario::from_toml_str(&bad, &file1, &[]).unwrap_err().to_string();
+        assert!(e.contains(&position(&bad, "delays = [0.0]")) && e.contains("unknown field `delays`"), "{e}");
+        // After --set: the overrides and the table are named.
+        let e = TeleopScenario::from_toml_str(text, &file, &["reproduce.claim_delai=0.005".into()]).unwrap_err();
+        let ScenarioError::Parse { location, message, .. } = &e else { panic!("{e:?}") };
+        assert_eq!(location, " (after --set reproduce.claim_delai=0.005)");
+        assert!(
+            message.starts_with("unknown field `claim_delai`") && message.ends_with("(in `[reproduce]`)"),
+            "{message}"
+        );
+        assert!(!e.to_string().contains('\n'));
+    }
+
+    #[test]
+    fn reproduce_ranges_are_checked_at_load() {
+        let (text, file) = builtin("teleop_stage2.toml");
+        let e = TeleopScenario::from_toml_str(text, &file, &["reproduce.tolerances.torque_ratio=-1.0".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`reproduce.tolerances.torque_ratio` = -1"), "{e}");
+        let e = TeleopScenario::from_toml_str(text, &file, &["reproduce.claim_delay=0.007".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`reproduce.claim_delay` = 0.007") && e.contains("one of reproduce.delays"), "{e}");
+        // The contact operator is checked as an [operator] table, named where it is written.
+        let with = format!(
+            "{text}\n[reproduce.contact_operator]\nactive = [false, true]\nstiffness = [0.6, -0.4]\ndamping = [0.03, 0.02]\nlimit = 0.6\nintent = [{{ offset = 0.0, sines = [] }}, {{ offset = 1.2, sines = [] }}]\n"
+        );
+        let e = TeleopScenario::from_toml_str(&with, &file, &[]).unwrap_err().to_string();
+        assert!(e.contains("`reproduce.contact_operator.stiffness[1]` = -0.4"), "{e}");
+        let e =
+            TeleopScenario::from_toml_str(text, &file, &["operator.ramp=-1.0".into()]).unwrap().build(Path::new(&file));
+        assert!(e.unwrap_err().to_string().contains("`operator.ramp` = -1"));
+    }
 }

@@ -27,7 +27,9 @@
 //! centred differences lag by the identification window) and `idz` (0/1); `m_qref` is the
 //! operator's intended motion, `s_qref` the master's angle.
 
-use super::{BuiltMode, BuiltTeleop, EnvironmentSpec, JOINTS, TeleopArm, TeleopBuilt};
+use super::{
+    AccelerationStartup, BuiltMode, BuiltTeleop, EnvironmentSpec, HandDamping, JOINTS, TeleopArm, TeleopBuilt,
+};
 use crate::engine::rk4::{STAGE_TIME, rk4};
 use crate::engine::{self, Check, Observer, System, Termination, Timing, TraceRecorder, check_box};
 use crate::plant::State;
@@ -193,13 +195,30 @@ fn arms_state(x: &[State<JOINTS>; 2]) -> (Vec<f64>, Vec<f64>) {
     (x.iter().flat_map(|s| s.q.iter().copied()).collect(), x.iter().flat_map(|s| s.dq.iter().copied()).collect())
 }
 
+/// The hand target `(q, q̇)` at `t` \[rad, rad/s\]: the intended motion `q_h(t)`, or during
+/// `[operator] ramp` the ramp from the initial pose to it (see `OperatorSpec::ramp`).
+#[inline]
+pub fn hand_target(c: &BuiltTeleop, t: f64) -> (Vector<JOINTS>, Vector<JOINTS>) {
+    let (qh, dqh, _) = c.intent.eval(t);
+    if c.ramp > 0.0 && t < c.ramp {
+        let s = (t / c.ramp).max(0.0);
+        let dev = qh - c.q0;
+        (c.q0 + dev * s, dqh * s + dev / c.ramp)
+    } else {
+        (qh, dqh)
+    }
+}
+
 /// Operator torque on the master (see `OperatorSpec`).
 #[inline]
 pub fn operator_torque(c: &BuiltTeleop, t: f64, x: &State<JOINTS>) -> Vector<JOINTS> {
-    let (qh, dqh, _) = c.intent.eval(t);
+    let (qh, dqh) = hand_target(c, t);
     Vector::<JOINTS>::from_fn(|j, _| {
         if c.active[j] {
-            let f = c.stiffness[j] * (qh[j] - x.q[j]) + c.damping[j] * (dqh[j] - x.dq[j]);
+            let f = match c.damping_form {
+                HandDamping::Relative => c.stiffness[j] * (qh[j] - x.q[j]) + c.damping[j] * (dqh[j] - x.dq[j]),
+                HandDamping::Absolute => c.stiffness[j] * (qh[j] - x.q[j]) - c.damping[j] * x.dq[j],
+            };
             f.clamp(-c.limit, c.limit)
         } else {
             0.0
@@ -489,7 +508,10 @@ impl System for TeleoperationRig<'_> {
         let at_slave = ctx.m_to_s.push(pack(&meas[0]));
         let at_master = ctx.s_to_m.push(pack(&meas[1]));
         let idz_on = t >= c.idz_from;
-        let (qh, _, _) = c.intent.eval(t);
+        // (19–20) with q̈ = 0 before the causal window holds 2w + 1 angles, or not at all then.
+        let feedback =
+            c.acceleration_feedback && (c.acceleration_startup == AccelerationStartup::Zero || k >= 2 * b.windows.1);
+        let (qh, _) = hand_target(c, t);
         let th = operator_torque(c, t, &ctx.x[0]);
         let te = environment_torque(&c.environment, &ctx.x[1]);
         for a in 0..2 {
@@ -498,7 +520,7 @@ impl System for TeleoperationRig<'_> {
             let (q, dq, ddq) = meas[a];
             let out = c.smc.side_update(side, &mut ctx.sides[a], &q, &dq, &oq, &odq);
             let mut tau_des = out.tau1;
-            if c.acceleration_feedback {
+            if feedback {
                 tau_des += b.arm.with_friction(acceleration_feedback(&b.arm, &mc[a], &q, &dq, &ddq), &dq);
             }
             let u = Vector::<JOINTS>::from_fn(|j, _| {
@@ -596,4 +618,89 @@ mod tests {
     }
 
     const PINNED: [u64; 3] = [4606012371820786490, 4605953284032622273, 13833323674440981369];
+
+    /// The built-in stage 2 with `set`, built.
+    fn stage2(set: &[&str]) -> TeleopBuilt {
+        let path = "scenarios/teleop_stage2.toml";
+        let (text, file) = (crate::builtin::get(path).unwrap(), crate::builtin::label(path));
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let sc = super::super::TeleopScenario::from_toml_str(text, &file, &set).unwrap_or_else(|e| panic!("{e}"));
+        sc.build(std::path::Path::new(&file)).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn teleop(b: &TeleopBuilt) -> &BuiltTeleop {
+        match &b.mode {
+            BuiltMode::Teleoperation(c) => &**c,
+            BuiltMode::Identification { .. } => panic!("stage 2"),
+        }
+    }
+
+    #[test]
+    fn absolute_hand_damping_is_minus_b_times_the_master_velocity() {
+        let both = "operator.active=[true, true]";
+        let (abs, rel) = (stage2(&[both, "operator.damping_form=\"absolute\""]), stage2(&[both]));
+        let (ca, cr) = (teleop(&abs), teleop(&rel));
+        assert_eq!((ca.damping_form, cr.damping_form), (HandDamping::Absolute, HandDamping::Relative));
+        // A known state, within the torque bound (0.6 N m): k = [0.6, 0.4], b = [0.03, 0.02].
+        let x = State { q: Vector::<JOINTS>::new(0.1, 0.6), dq: Vector::<JOINTS>::new(0.3, -0.2) };
+        let t = 1.0;
+        let (qh, dqh, _) = ca.intent.eval(t);
+        let want = [0.6 * (qh[0] - 0.1) - 0.03 * 0.3, 0.4 * (qh[1] - 0.6) + 0.02 * 0.2];
+        let got = operator_torque(ca, t, &x);
+        for j in 0..JOINTS {
+            assert!(want[j].abs() < 0.6, "unclamped: {want:?}");
+            assert!((got[j] - want[j]).abs() < 1e-15, "joint {j}: {} vs {}", got[j], want[j]);
+        }
+        // The relative form adds B q̇_h: the two differ by exactly that.
+        let r = operator_torque(cr, t, &x);
+        assert!(((r[0] - got[0]) - 0.03 * dqh[0]).abs() < 1e-15 && ((r[1] - got[1]) - 0.02 * dqh[1]).abs() < 1e-15);
+        assert!(dqh.norm() > 0.1, "the intended motion moves at t = 1 s");
+    }
+
+    #[test]
+    fn the_hand_target_ramps_from_the_initial_pose() {
+        // Start away from the intended motion's start (0, 0.5 rad), ramp over 2 s.
+        let start = "initial.q=[0.3, -0.2]";
+        let b = stage2(&[start, "operator.ramp=2.0"]);
+        let c = teleop(&b);
+        let q0 = Vector::<JOINTS>::new(0.3, -0.2);
+        assert_eq!(hand_target(c, 0.0).0, q0, "at t = 0 the target is the initial pose");
+        let (qh, dqh, _) = c.intent.eval(1.0);
+        let (q, dq) = hand_target(c, 1.0);
+        assert!((q - (q0 + (qh - q0) * 0.5)).norm() < 1e-15, "half way at t = ramp / 2");
+        assert!((dq - (dqh * 0.5 + (qh - q0) / 2.0)).norm() < 1e-15, "its velocity");
+        let (qh, dqh, _) = c.intent.eval(2.5);
+        assert_eq!(hand_target(c, 2.5), (qh, dqh), "the intended motion itself after the ramp");
+        // Without a ramp the target is the intended motion from t = 0.
+        let b0 = stage2(&[start]);
+        let (qh0, _, _) = teleop(&b0).intent.eval(0.0);
+        assert_eq!(hand_target(teleop(&b0), 0.0).0, qh0);
+        assert_ne!(qh0, q0);
+        // The trace's m_qref (the hand target on the active joint 2) ramps.
+        let tr = b.run().trace;
+        let (t, qref) = (tr.column("t"), tr.column("m_qref_2"));
+        assert_eq!(qref[0], -0.2);
+        let k = t.iter().position(|&x| x >= 1.0 - 1e-12).unwrap();
+        let (qh, _, _) = c.intent.eval(t[k]);
+        assert!((qref[k] - (-0.2 + (qh[1] + 0.2) * t[k] / 2.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn feedback_off_at_startup_applies_no_acceleration_feedback_until_the_window_is_full() {
+        // Exact angles, so the arms' first motion shows in q̇ (and in C(q, q̇) q̇) at once.
+        let base = ["sensor.ppr=0", "duration=0.1"];
+        let run = |extra: &str| stage2(&[base[0], base[1], extra]).run().trace;
+        let off = run("controller.passivity.acceleration_startup=\"feedback_off\"");
+        let none = run("controller.passivity.acceleration_feedback=false");
+        let zero = run("controller.passivity.acceleration_startup=\"zero\"");
+        let w = 2; // sensor.acceleration_window of the built-in file
+        let u = ["m_u_1", "m_u_2", "s_u_1", "s_u_2"];
+        let rows = |tr: &Trace, k: usize| u.iter().map(|c| tr.column(c)[k]).collect::<Vec<f64>>();
+        for k in 0..2 * w {
+            assert_eq!(rows(&off, k), rows(&none, k), "sample {k}: no feedback before q̈ exists");
+        }
+        assert_ne!(rows(&off, 2 * w), rows(&none, 2 * w), "the feedback starts at sample 2w");
+        // The default uses q̈ = 0, i.e. C(q, q̇) q̇, before then: not the same commands.
+        assert!((1..2 * w).any(|k| rows(&zero, k) != rows(&none, k)), "q̈ = 0 still feeds back C q̇");
+    }
 }

@@ -262,16 +262,17 @@ impl Scenario {
         // The nominal friction is validated as for every kind (PD does not use it).
         let nominal_friction =
             v.friction_values("controller.nominal.friction", &self.controller.nominal().friction, n)?;
-        let controller = match &self.controller {
-            ControllerSpec::Pd(PdController { pd: p, .. }) if coupling.is_some() => {
+        // The coupling goes with the controller that needs it: the match binds it.
+        let controller = match (&self.controller, &coupling) {
+            (ControllerSpec::Pd(PdController { pd: p, .. }), Some(c)) => {
                 let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
                 let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
                 HeapController::PdCoupled {
                     pd: PdDyn::new(kp, kd, None).map_err(|e| v.param("controller.pd", e))?,
-                    gravity: p.gravity_compensation.then(|| Box::new((nominal, coupling.clone().expect("a coupling")))),
+                    gravity: p.gravity_compensation.then(|| Box::new((nominal, c.clone()))),
                 }
             }
-            ControllerSpec::Pd(PdController { pd: p, .. }) => {
+            (ControllerSpec::Pd(PdController { pd: p, .. }), None) => {
                 let kp = v.joint_values("controller.pd.kp", &p.kp, 0.0, ">= 0", n)?;
                 let kd = v.joint_values("controller.pd.kd", &p.kd, 0.0, ">= 0", n)?;
                 HeapController::Pd(
@@ -279,14 +280,14 @@ impl Scenario {
                         .map_err(|e| v.param("controller.pd", e))?,
                 )
             }
-            ControllerSpec::Smc(_) | ControllerSpec::Rasmc(_) if coupling.is_some() => {
+            (ControllerSpec::Smc(_) | ControllerSpec::Rasmc(_), Some(_)) => {
                 let kind = format!("\"{}\"", self.controller.kind().as_str());
                 return Err(beyond("controller.kind", kind, "\"pd\""));
             }
-            ControllerSpec::Smc(SmcController { sliding, .. }) => {
+            (ControllerSpec::Smc(SmcController { sliding, .. }), None) => {
                 HeapController::Smc(heap_sliding(v, sliding, n, nominal, nominal_friction)?)
             }
-            ControllerSpec::Rasmc(r @ RasmcController { sliding, .. }) => {
+            (ControllerSpec::Rasmc(r @ RasmcController { sliding, .. }), None) => {
                 let law = heap_sliding(v, sliding, n, nominal, nominal_friction)?;
                 let (nn, s_norm, wc_norm) = r.networks(v, n)?;
                 HeapController::Rasmc(Box::new(
@@ -294,7 +295,7 @@ impl Scenario {
                         .map_err(|e| v.param("controller.estimator", e))?,
                 ))
             }
-            other => {
+            (other, _) => {
                 return Err(beyond(
                     "controller.kind",
                     format!("\"{}\"", other.kind().as_str()),

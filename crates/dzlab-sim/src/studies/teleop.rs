@@ -505,6 +505,7 @@ pub struct Stage2Study {
 /// ([`TeleopScenario::from_document`]) reads the table as the one the file's stage names, so its
 /// errors are that table's (an unknown key is named with the allowed ones and its line); the JSON
 /// Schema picks the same by `controller.kind` (`if`/`then`/`else`).
+#[allow(clippy::large_enum_variant)] // one value per scenario file, so not boxed
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum ReproduceSpec {

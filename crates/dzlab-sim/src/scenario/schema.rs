@@ -543,13 +543,72 @@ pub enum VelocitySpec {
 }
 
 /// `[[actuator]]`, one per joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+///
+/// `kind = "torque"` (the default): the controller's command goes through the dead zone and the
+/// saturation to the joint as a torque. `kind = "servo"` (issue 24): the joint is driven by a
+/// servo in PWM (voltage) mode, the plant a 1-joint pendulum chain: the controller's torque
+/// request `τ` becomes a winding voltage by the nominal motor inverse of `[actuator.drive]`,
+/// `u = R τ / (N k_t) + k_t N q̇` ([`dzlab_core::control::VoltageDrive`]); the dead zone and the
+/// saturation (`±V_in`, in volts) act on that voltage; the servo's DC motor (`[actuator.motor]`),
+/// friction budget (`[actuator.friction]`, with the optional `[actuator.friction_off]` and
+/// `[actuator.static_friction]`) and `[actuator.bench]` move the pendulum by the servo's own step
+/// ([`crate::servo_plant::ServoPlant`], the step of `dzlab replay`). These tables are those of a
+/// servo replay scenario (`scenarios/servo/*.toml`, the same types); the servo's firmware loop
+/// (`[firmware]` there) is not part of voltage mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSpec {
-    /// Dead zone.
+    /// `torque` (default) or `servo`.
+    #[serde(default, skip_serializing_if = "ActuatorKindSpec::is_torque")]
+    pub kind: ActuatorKindSpec,
+    /// Dead zone (on the voltage for a servo).
     pub dead_zone: DeadZoneSpec,
-    /// Output saturation level \[output unit, N·m\] > 0 (`inf` for none).
+    /// Output saturation level \[output unit: N·m, or V for a servo (the supply `V_in`)\] > 0
+    /// (`inf` for none).
     pub saturation: f64,
+    /// `kind = "servo"` only (required there): the nominal motor whose inverse turns the
+    /// controller's torque request into a voltage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<crate::studies::servo_compensation::DriveSpec>,
+    /// `kind = "servo"` only (required there): the servo's DC motor, as a servo scenario's
+    /// `[motor]` (its `resistance_temp_coeff` must be 0 here: no temperature).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor: Option<crate::servo_scenario::MotorSpec>,
+    /// `kind = "servo"` only (required there): its friction budget, as a servo scenario's
+    /// `[friction]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<crate::servo_scenario::FrictionSpec>,
+    /// `kind = "servo"` only, optional: its budget with the bridge open (as a servo scenario's
+    /// `[friction_off]`; the motor is always on in voltage mode, so it never acts here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_off: Option<crate::servo_scenario::FrictionSpec>,
+    /// `kind = "servo"` only, optional: its breakaway friction while stuck (as a servo
+    /// scenario's `[static_friction]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub static_friction: Option<crate::servo_scenario::StaticFrictionSpec>,
+    /// `kind = "servo"` only, optional (absent: every key's default): `q_offset` (in gravity),
+    /// `gravity_scale`, and `dt`, the step the servo model was identified with, which must equal
+    /// `timing.plant_step` (`substeps` must be 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bench: Option<crate::servo_scenario::BenchSpec>,
+}
+
+/// `[[actuator]] kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorKindSpec {
+    /// Dead zone and saturation on the controller's torque.
+    #[default]
+    Torque,
+    /// A servo in voltage mode on a 1-joint pendulum (see [`ActuatorSpec`]).
+    Servo,
+}
+
+impl ActuatorKindSpec {
+    /// Whether this is the default, `torque`.
+    pub fn is_torque(&self) -> bool {
+        *self == Self::Torque
+    }
 }
 
 /// Dead-zone model.

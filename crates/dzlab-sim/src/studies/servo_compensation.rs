@@ -121,8 +121,9 @@ pub struct FirmwareSpec {
     pub kp: Vec<f64>,
 }
 
-/// `[drive]`: the nominal motor of [`VoltageDrive`].
-#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
+/// `[drive]`: the nominal motor of [`VoltageDrive`] (also an arm scenario's `[actuator.drive]`
+/// for `[[actuator]] kind = "servo"`).
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(rename = "ServoStudyDrive")]
 pub struct DriveSpec {

@@ -137,6 +137,7 @@ impl Kinematics {
             PlantSpec::Urdf { .. } | PlantSpec::Dh { .. } => {
                 let (joints, fk) = match scenario.build_arm(file).ok()? {
                     AnyBuilt::Chain1(b) => (1, chain_fk(b.plant.model)),
+                    AnyBuilt::Servo(s) => (1, chain_fk(s.arm.plant.model)),
                     AnyBuilt::Chain2(b) => (2, chain_fk(b.plant.model)),
                     AnyBuilt::Chain3(b) => (3, chain_fk(b.plant.model)),
                     AnyBuilt::Chain4(b) => (4, chain_fk(b.plant.model)),

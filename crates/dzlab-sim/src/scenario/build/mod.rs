@@ -16,8 +16,10 @@ use dzlab_core::dynamics::chain::ChainModel;
 use dzlab_core::estimator::WidthConvention;
 
 mod runtime;
+mod servo;
 
 pub use runtime::*;
+pub use servo::ServoBuilt;
 
 impl Scenario {
     /// Validates and builds the runtime objects of a 2-link scenario (`[plant] kind =
@@ -51,6 +53,17 @@ impl Scenario {
                 &format!(
                     "\"f64\" for plant kind = \"{}\" (\"f32\" runs on plant kind = \"two_link\", \"urdf\" or \"dh\")",
                     plant_kind(&self.plant).trim_matches('"')
+                ),
+            ));
+        }
+        self.check_torque_actuators(&v)?;
+        if self.servo_actuator().is_some() && !matches!(self.plant, PlantSpec::Urdf { .. } | PlantSpec::Dh { .. }) {
+            return Err(v.invalid(
+                "actuator[0].kind",
+                "\"servo\"",
+                &format!(
+                    "\"torque\" for plant kind = {} (a servo actuator drives a 1-joint pendulum chain: kind = \"urdf\" or \"dh\")",
+                    plant_kind(&self.plant)
                 ),
             ));
         }
@@ -126,6 +139,30 @@ impl Scenario {
                         ));
                     }
                 };
+                // A servo actuator: the 1-joint pendulum chain, the servo as its plant.
+                if let Some(j) = self.servo_actuator() {
+                    if desc.dof() != 1 || !desc.mimic.is_empty() || j != 0 {
+                        return Err(v.invalid(
+                            &format!("actuator[{j}].kind"),
+                            "\"servo\"",
+                            &format!(
+                                "\"torque\" on a chain of {} joints (a servo actuator drives a 1-joint pendulum chain)",
+                                desc.dof()
+                            ),
+                        ));
+                    }
+                    let m = v.chain_model::<1>("plant", &desc)?;
+                    let nm = match &nominal_desc {
+                        Some(d) => v.chain_model::<1>("controller.nominal.plant", d)?,
+                        None => m,
+                    };
+                    let built = self.build_with(&v, m, nm, Some(&m), grid)?;
+                    let arm = match self.controller.precision() {
+                        Precision::F64 => built,
+                        Precision::F32 => self.lower_chain_to_single(&v, built)?,
+                    };
+                    return Ok(AnyBuilt::Servo(Box::new(self.servo_stage(&v, &desc, arm)?)));
+                }
                 // A chain with mimic joints runs in reduced coordinates on the heap-sized path.
                 if !desc.mimic.is_empty() && desc.dof() <= MAX_HEAP_JOINTS {
                     return Ok(AnyBuilt::Heap(Box::new(self.build_heap(&v, &desc, nominal_desc.as_ref(), grid)?)));
@@ -196,6 +233,9 @@ impl Scenario {
         };
         if self.controller.precision() != Precision::F64 {
             return Err(beyond("controller.precision", "\"f32\"".into(), "\"f64\""));
+        }
+        if let Some(j) = self.servo_actuator() {
+            return Err(beyond(&format!("actuator[{j}].kind"), "\"servo\"".into(), "\"torque\""));
         }
         if self.timing.integration != IntegrationSpec::Rk4 {
             return Err(beyond("timing.integration", "\"discrete_eq10\"".into(), "\"rk4\""));

@@ -178,6 +178,9 @@ pub enum AnyBuilt {
     /// A chain of more than [`MAX_CHAIN_JOINTS`] joints, or one with mimic joints (heap-sized:
     /// PD, SMC or RASMC).
     Heap(Box<HeapBuilt>),
+    /// A 1-joint pendulum chain driven by `[[actuator]] kind = "servo"` (voltage mode): the
+    /// servo is the plant ([`ServoBuilt`]).
+    Servo(Box<ServoBuilt>),
 }
 
 macro_rules! each_built {
@@ -193,6 +196,10 @@ macro_rules! each_built {
             AnyBuilt::Chain6($b) => $e,
             AnyBuilt::Chain7($b) => $e,
             AnyBuilt::Heap($b) => $e,
+            AnyBuilt::Servo(s) => {
+                let $b = &s.arm;
+                $e
+            }
         }
     };
 }
@@ -200,12 +207,18 @@ macro_rules! each_built {
 impl AnyBuilt {
     /// Runs the scenario.
     pub fn run(&self) -> RunOutput {
-        each_built!(self, b => b.run())
+        match self {
+            AnyBuilt::Servo(s) => s.run(),
+            _ => each_built!(self, b => b.run()),
+        }
     }
 
     /// Runs the scenario through the engine, feeding every row to `observers`.
     pub fn run_observed(&self, observers: &mut [&mut dyn Observer]) -> Termination {
-        each_built!(self, b => b.run_observed(observers))
+        match self {
+            AnyBuilt::Servo(s) => s.run_observed(observers),
+            _ => each_built!(self, b => b.run_observed(observers)),
+        }
     }
 
     /// The trace's column names.

@@ -70,6 +70,8 @@ mod double {
         match built {
             AnyBuilt::TwoLink(b) => of(path, b, spec),
             AnyBuilt::Chain1(b) => of(path, *b, spec),
+            // A servo-driven pendulum: the board runs the torque law (the motor inverse is the host's).
+            AnyBuilt::Servo(b) => of(path, b.arm, spec),
             other => Err(BuildError::Arm { file: path.into(), joints: other.joints() }),
         }
     }
@@ -104,7 +106,13 @@ mod single {
                 };
                 emit::<2, TwoLinkArm>(path, loaded)
             }
-            AnyBuilt::Chain1(b) => {
+            AnyBuilt::Chain1(_) | AnyBuilt::Servo(_) => {
+                // A servo-driven pendulum: the board runs the torque law (the motor inverse is the host's).
+                let b = match built {
+                    AnyBuilt::Chain1(b) => *b,
+                    AnyBuilt::Servo(s) => s.arm,
+                    _ => unreachable!("matched above"),
+                };
                 let period = b.sim.control_period as Real;
                 let AnyController::Single(single) = b.controller else { return Err(not_f32()) };
                 let loaded = match (single.inner, spec) {
@@ -205,6 +213,7 @@ fn identity_of(built: &dzlab_sim::scenario::AnyBuilt) -> u64 {
     match built {
         AnyBuilt::TwoLink(b) => dzlab_wire::identity_of(&(&b.controller, b.sim.control_period)),
         AnyBuilt::Chain1(b) => dzlab_wire::identity_of(&(&b.controller, b.sim.control_period)),
+        AnyBuilt::Servo(s) => dzlab_wire::identity_of(&(&s.arm.controller, s.arm.sim.control_period)),
         // Refused by `code` (the message names the joint count).
         _ => 0,
     }

@@ -652,6 +652,21 @@ impl ServoScenario {
         }
     }
 
+    /// What the model's friction is, as `fit.json` and `kinds.json` name it: the `[friction]`
+    /// kind ([`ServoScenario::friction_kind`]), then `+off_KIND` with a `[friction_off]` budget
+    /// and `+static` with a `[static_friction]` table (e.g. `"m6+static"`).
+    pub fn fitted_kind(&self) -> String {
+        let mut k = self.friction_kind().to_string();
+        if let Some(off) = &self.friction_off {
+            let off = ServoScenario { friction: off.clone(), ..self.clone() };
+            k.push_str(&format!("+off_{}", off.friction_kind()));
+        }
+        if self.static_friction.is_some() {
+            k.push_str("+static");
+        }
+        k
+    }
+
     /// The scenario as TOML (what `dzlab fit` writes; parses back to the same values).
     pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
         toml::to_string(self)

@@ -105,7 +105,14 @@ struct Fitted {
 }
 
 /// Runs the `fit` command: one kind per `--scenario` (module docs).
-pub fn fit_cmd(logs: &[PathBuf], scenarios: &[PathBuf], out: &Path, validate: &[PathBuf]) -> Result<ExitCode> {
+/// `seed` (`--seed`), when given, replaces every scenario's `[fit] seed`.
+pub fn fit_cmd(
+    logs: &[PathBuf],
+    scenarios: &[PathBuf],
+    out: &Path,
+    validate: &[PathBuf],
+    seed: Option<u64>,
+) -> Result<ExitCode> {
     if logs.is_empty() {
         bail!("no log to fit on: give at least one LOG");
     }
@@ -134,7 +141,11 @@ pub fn fit_cmd(logs: &[PathBuf], scenarios: &[PathBuf], out: &Path, validate: &[
                 );
             }
         }
-        checked.push((p.clone(), stem, read_scenario(p)?));
+        let (mut sc, dt) = read_scenario(p)?;
+        if let (Some(seed), Some(f)) = (seed, sc.fit.as_mut()) {
+            f.seed = seed;
+        }
+        checked.push((p.clone(), stem, (sc, dt)));
     }
     let train_logs = load_logs(logs)?;
     let held_out_logs = load_logs(validate)?;
@@ -173,7 +184,7 @@ fn print_fit(prefix: &str, kind: &Kind, f: &Fitted) {
     let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     println!(
         "{prefix}fit {} ({} free, {} logs): mean MAE {:.2} mrad (start {:.2}) in {:.2} s",
-        kind.sc.friction_kind(),
+        kind.sc.fitted_kind(),
         f.free,
         kind.train.len(),
         num(&s["mean_mae_rad"]) * 1e3,
@@ -228,7 +239,7 @@ fn fit_one(kind: &Kind, out: &Path) -> Result<Fitted> {
     };
     let summary = json!({
         "scenario": scenario.display().to_string(),
-        "friction_kind": sc.friction_kind(),
+        "friction_kind": sc.fitted_kind(),
         "supply": match sc.firmware.supply { SupplySpec::Nominal => "nominal", SupplySpec::InputVolts => "input_volts" },
         "seed": spec.seed,
         "population": r.population,

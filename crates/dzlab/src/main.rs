@@ -207,6 +207,10 @@ enum Command {
         /// Held-out logs: their MAE under the fitted scenario goes into fit.json.
         #[arg(long, num_args = 1..)]
         validate: Vec<PathBuf>,
+        /// CMA-ES seed, in place of every scenario's `[fit] seed` (fit.json's `seed` and the
+        /// fitted scenario's header say which was used).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Identify dead zones offline from a logged CSV (time, command and angle per joint) with the
     /// stage-1 RLS of study B; writes a parameters file.
@@ -422,7 +426,9 @@ fn main() -> ExitCode {
             dzlab::report::reproduce(&study, &out, &dzlab_sim::studies::StudyInputs { dir: scenarios, set })
         }
         Command::Replay { log, scenario, out } => dzlab::replay::replay_cmd(&log, &scenario, &out),
-        Command::Fit { logs, scenario, out, validate } => dzlab::fit::fit_cmd(&logs, &scenario, &out, &validate),
+        Command::Fit { logs, scenario, out, validate, seed } => {
+            dzlab::fit::fit_cmd(&logs, &scenario, &out, &validate, seed)
+        }
         Command::Identify { log, out, scenario, arm, map, time, command, angle, delimiter, allow_partial } => {
             let cols = dzlab::teleop_cli::ColumnOptions { map, time, command, angle, delimiter };
             dzlab::teleop_cli::identify_cmd(&log, &out, scenario.as_deref(), &arm, cols, allow_partial)

@@ -856,7 +856,7 @@ fn load_arm(path: &Path, set: &[String]) -> Result<(Scenario, AnyBuilt)> {
     let sc = Scenario::from_toml_str(&text, &file, set).map_err(|e| anyhow::anyhow!("{e}"))?;
     let built = sc.build_arm(&file).map_err(|e| anyhow::anyhow!("{e}"))?;
     match built {
-        AnyBuilt::TwoLink(_) | AnyBuilt::Chain1(_) => Ok((sc, built)),
+        AnyBuilt::TwoLink(_) | AnyBuilt::Chain1(_) | AnyBuilt::Servo(_) => Ok((sc, built)),
         other => bail!(
             "{file}: pil runs the 2-link arm (plant kind = \"two_link\") or a 1-joint chain; this arm has {} joints{}",
             other.joints(),
@@ -1249,9 +1249,70 @@ macro_rules! with_arm {
                 let $b = &**$b;
                 $e
             }
+            AnyBuilt::Servo(s) => {
+                let $b = &s.arm;
+                $e
+            }
             other => unreachable!("load_arm refuses an arm of {} joints", other.joints()),
         }
     };
+}
+
+/// [`run_over`] for any arm [`load_arm`] returns; a servo-driven pendulum ([`run_over_servo`])
+/// keeps the servo as its plant.
+fn run_over_any<T: Transport>(
+    sc: Scenario,
+    built: &AnyBuilt,
+    io: T,
+    policy: SafePolicy,
+    timeout: Duration,
+    faults: Faults,
+    format: WireFormat,
+) -> Result<PilRun, String> {
+    match built {
+        AnyBuilt::Servo(s) => run_over_servo(sc, s, io, policy, timeout, faults, format),
+        _ => with_arm!(built, b => run_over(sc, b, io, policy, timeout, faults, format)),
+    }
+}
+
+/// [`run_over`] for an arm driven by `[[actuator]] kind = "servo"`: the board runs the torque law,
+/// the host the nominal motor inverse ([`dzlab_core::control::VoltageDrive`], f64, as `dzlab
+/// run`) and the servo plant, so the trace is `dzlab run`'s when the board's law is the
+/// simulator's.
+pub fn run_over_servo<T: Transport>(
+    sc: Scenario,
+    built: &dzlab_sim::scenario::ServoBuilt,
+    io: T,
+    policy: SafePolicy,
+    timeout: Duration,
+    faults: Faults,
+    format: WireFormat,
+) -> Result<PilRun, String> {
+    let arm = &built.arm;
+    if let Some(why) = format.refusal(arm) {
+        return Err(why);
+    }
+    let (names, preview) = names_and_preview(&arm.controller);
+    let wire =
+        WireController::<T, 1>::new(io, names, preview, timeout, policy, faults.clone(), arm.sim.periods, format);
+    let board = wire.connect(&expected_identity(arm))?;
+    let drive = dzlab_core::control::VoltageDrive::new(wire, built.drive);
+    let mut rec = dzlab_sim::engine::TraceRecorder::default();
+    let termination = built.run_with(&drive, &mut [&mut rec]);
+    let output = dzlab_sim::RunOutput { trace: rec.into_trace(), termination };
+    let wire = drive.torque;
+    let metrics =
+        RunMetrics::compute(&sc.name, arm.kind.as_str(), output.termination.kind(), &output.trace, 1, &arm.metrics);
+    Ok(PilRun {
+        records: wire.records(),
+        summary: wire.summary(),
+        error: wire.error(),
+        faults,
+        board,
+        format,
+        joints: 1,
+        finished: Finished { scenario: sc, output, metrics, loop_check: arm.loop_check },
+    })
 }
 
 /// `dzlab pil`.
@@ -1296,17 +1357,17 @@ pub fn pil(path: &Path, out: &Path, set: &[String], opts: &PilOptions) -> Result
             // Virtual time: the board's watchdog trips while the host is slow are counted; a safe
             // command is applied only as the answer to a sample the injected faults kept from it.
             let timeout = opts.timeout.unwrap_or(QEMU_TIMEOUT);
-            with_arm!(&built, b => run_over(sc, b, sock, SafePolicy::Virtual, timeout, opts.faults.clone(), opts.wire_format()))
+            run_over_any(sc, &built, sock, SafePolicy::Virtual, timeout, opts.faults.clone(), opts.wire_format())
         }
         Target::Serial { port, baud } => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
             let io = Tty::open(port, *baud)?;
-            with_arm!(&built, b => run_over(sc, b, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format()))
+            run_over_any(sc, &built, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format())
         }
         Target::Udp(addr) => {
             let timeout = opts.timeout.unwrap_or(HIL_TIMEOUT);
             let io = Udp::connect(*addr)?;
-            with_arm!(&built, b => run_over(sc, b, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format()))
+            run_over_any(sc, &built, io, opts.hil_policy(), timeout, opts.faults.clone(), opts.wire_format())
         }
     };
     let run = run.map_err(|e| {

@@ -5,25 +5,18 @@
 //! `trace.csv` and `metrics.json` byte for byte, with no safe command applied and no command
 //! dropped. 1 s simulated (201 samples, t = 0 … 1 s at the servo's 5-ms period), one firmware build.
 //!
-//! Then the same board on the study's plant (`dzlab reproduce servo`): the identified XL-330
-//! servo (`ServoPlant` of the study's fitted model) behind the study's nominal motor inverse
-//! (`VoltageDrive`, on the host, f64 as in the study) with the board's torque law inside it, on
-//! the study's sine case: the trace is the study's own run of the f32 RASMC (its
-//! `servo_compensation::simulate`), bit for bit.
+//! Then the same board on the identified servo, through the CLI: `scenarios/xl330_pendulum.toml`
+//! (`[[actuator]] kind = "servo"`: the study's fitted servo behind the nominal motor inverse, the
+//! study's sine case of RASMC; the same torque law, so the ELF just built serves, `--firmware`):
+//! `dzlab pil` runs the motor inverse and the servo plant on the host and gives `dzlab run`'s
+//! `trace.csv` and `metrics.json` byte for byte. (`dzlab run` of that file is the study's own run
+//! bit for bit: `crates/dzlab-sim/tests/servo_actuator.rs`.)
 //!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (CI's PIL section has both and
 //! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
 
-use dzlab::pil::{Faults, Qemu, SafePolicy, WireController, WireFormat, expected_identity};
-use dzlab_core::actuator::{Actuator, DcMotor, Saturation};
-use dzlab_core::control::{Controller, VoltageDrive};
-use dzlab_sim::servo_plant::ServoPlant;
-use dzlab_sim::servo_replay::Pendulum;
-use dzlab_sim::servo_scenario::ServoScenario;
-use dzlab_sim::studies::servo_compensation::{CompensationSpec, build_case, simulate};
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::Duration;
 
 mod common;
 
@@ -32,19 +25,17 @@ const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 const SCENARIO: &str = "scenarios/servo/compensation/rasmc.toml";
 
 fn dzlab(cmd: &str, out: &Path) {
-    let args = [
-        cmd,
-        SCENARIO,
-        "--no-plots",
-        "--set",
-        "duration=1.0",
-        "--set",
-        r#"controller.precision="f32""#,
-        "--out",
-        &out.display().to_string(),
-    ];
+    dzlab_on(cmd, SCENARIO, &[], out);
+}
+
+/// `dzlab CMD SCENARIO` for 1 s of the f32 controller, with `extra` arguments.
+fn dzlab_on(cmd: &str, scenario: &str, extra: &[&str], out: &Path) {
+    let mut args = vec![cmd, scenario, "--no-plots", "--set", "duration=1.0", "--set", r#"controller.precision="f32""#];
+    args.extend_from_slice(extra);
+    let out = out.display().to_string();
+    args.extend_from_slice(&["--out", &out]);
     let run = Command::new(BIN)
-        .args(args)
+        .args(&args)
         .current_dir(ROOT)
         .stdin(Stdio::null())
         .stderr(Stdio::piped())
@@ -89,55 +80,38 @@ fn the_f32_rasmc_of_the_servo_study_on_the_board_gives_dzlab_runs_trace() {
         "f32 RASMC of the 1-joint XL-330 pendulum, 1 s: identical to dzlab run, {:.1} s",
         t.elapsed().as_secs_f64()
     );
-    let _ = std::fs::remove_dir_all(&dir);
 
     // The same firmware (the ELF `dzlab pil` just built; the handshake checks it runs this
-    // controller) on the study's servo plant.
+    // controller) on the identified servo: scenarios/xl330_pendulum.toml through the CLI.
     let t = std::time::Instant::now();
-    let folder = Path::new(ROOT).join("scenarios/servo/compensation");
-    let text = |p: &Path| std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let spec: CompensationSpec = toml::from_str(&text(&folder.join("study.toml"))).expect("study.toml");
-    let (model, _) = ServoScenario::parse(&text(&folder.join(&spec.servo))).expect("servo file").build().unwrap();
-    let plant = ServoPlant { model, bench: Pendulum { mass: spec.bench.mass, length: spec.bench.length } };
-    let act = [Actuator { dead_zone: None, saturation: Saturation { limit: spec.supply } }];
-    let drive = DcMotor::new(spec.drive.k_t, spec.drive.resistance, 0.0, spec.drive.gear_ratio).unwrap();
-    let case = spec.case.iter().find(|c| c.name == "sine").expect("the study's sine case");
-    let file = folder.join("rasmc.toml");
-    let set = ["duration=1.0".to_string(), r#"controller.precision="f32""#.to_string()];
-    let b = build_case(&text(&file), &file.display().to_string(), case, &set).expect("the case");
-    let study = simulate(&b, &plant, &act, &VoltageDrive::new(b.controller.clone(), drive));
     let elf = Path::new(ROOT).join("firmware/target/thumbv7em-none-eabihf/release/dzlab-firmware");
-    let (_qemu, sock) = Qemu::start("qemu-system-arm", &elf).expect("start QEMU");
-    let (names, preview) = (b.controller.diagnostic_names(), b.controller.preview_samples());
-    let wire = WireController::<_, 1>::new(
-        sock,
-        names,
-        preview,
-        Duration::from_secs(30),
-        SafePolicy::Virtual,
-        Faults::default(),
-        b.sim.periods,
-        WireFormat::default(),
-    );
-    wire.connect(&expected_identity(&*b)).expect("the board runs the case's controller");
-    let on_board = VoltageDrive::new(wire, drive);
-    let board = simulate(&b, &plant, &act, &on_board);
-    let wire = on_board.torque;
-    assert_eq!(wire.error(), None);
-    assert_eq!(board.termination.kind(), "completed");
-    assert_eq!(study.termination.kind(), "completed");
-    let (study_names, study_data) = study.trace.into_parts();
-    let (board_names, board_data) = board.trace.into_parts();
-    assert_eq!(board_names, study_names);
-    assert_eq!(board_data.len(), study_data.len());
-    let differ = board_data.iter().zip(&study_data).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
-    assert_eq!(differ, 0, "{differ} trace values differ from the study's run");
-    let s = wire.summary();
-    assert_eq!(s.samples, board_data.len() / board_names.len(), "a sample per row");
-    assert_eq!((s.safe_applied, s.dropped_commands(), s.board_bad_frames), (0, 0, 0), "{s:?}");
+    let elf = elf.display().to_string();
+    let (pil, sim) = (dir.join("servo_pil"), dir.join("servo_sim"));
+    let servo = "scenarios/xl330_pendulum.toml";
+    dzlab_on("pil", servo, &["--firmware", &elf], &pil);
+    dzlab_on("run", servo, &[], &sim);
+    let trace = read(&pil, "trace.csv");
+    assert!(trace == read(&sim, "trace.csv"), "{servo}: trace.csv differs from dzlab run's");
+    assert!(read(&pil, "metrics.json") == read(&sim, "metrics.json"), "{servo}: metrics.json differs from dzlab run's");
+    let text = String::from_utf8(trace).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&read(&pil, "pil.json")).unwrap();
+    assert_eq!(json["board_identity"]["precision"], "f32", "{json}");
+    assert_eq!(json["board_identity"]["kind"], "rasmc", "{json}");
+    let samples = json["samples"].as_u64().unwrap_or_else(|| panic!("no samples: {json}"));
+    assert_eq!(samples as usize, text.lines().count() - 1, "a sample per trace row");
+    assert_eq!(samples, 201, "1 s at 5 ms");
+    for key in ["safe_commands_applied", "dropped_commands", "controller_bad_frames", "nonfinite_commands_received"] {
+        assert_eq!(json[key], 0, "{key}: {json}");
+    }
+    // The servo, not the rigid pendulum: the voltage command saturates at ±V_in = 7.4 V in the
+    // first samples (the rigid run's torque saturation is 0.88 N m).
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let tau = header.iter().position(|h| *h == "tau_1").expect("tau_1");
+    let first: Vec<f64> = text.lines().nth(1).unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(first[tau], 7.4, "{header:?} {first:?}");
     println!(
-        "the same board on the study's identified servo (sine case, 1 s, {} samples): the study's trace bit for bit, {:.1} s",
-        s.samples,
+        "the same board on the identified servo ({servo}, 1 s, {samples} samples): dzlab run's trace byte for byte, {:.1} s",
         t.elapsed().as_secs_f64()
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -277,3 +277,40 @@ fn several_kinds_bad_input_is_one_line_and_writes_nothing() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--seed N` replaces the file's `[fit] seed` (the same bytes as the file stating it, other
+/// values with another seed), and `friction_kind` names what was fitted: `m6+static` for the
+/// kind with a `[static_friction]` table.
+#[test]
+fn seed_overrides_the_file_and_friction_kind_names_the_static_friction() {
+    let dir = tmp("seed");
+    let sc = short_copy(&dir, "xl330_m6_vi_gd_static.toml", "static");
+    assert!(std::fs::read_to_string(&sc).unwrap().contains("\nseed = 1\n"));
+    let run = |out: &Path, seed: Option<&str>| {
+        let mut c = Command::new(BIN);
+        c.arg("fit").args(LOGS).arg("--scenario").arg(&sc).arg("--out").arg(out);
+        if let Some(s) = seed {
+            c.args(["--seed", s]);
+        }
+        let o = c.current_dir(ROOT).output().expect("run dzlab");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        json(&out.join("fit.json"))
+    };
+    let file = run(&dir.join("file"), None);
+    let one = run(&dir.join("one"), Some("1"));
+    let seven = run(&dir.join("seven"), Some("7"));
+    assert_eq!(file["friction_kind"], "m6+static", "{}", file["friction_kind"]);
+    assert_eq!((file["seed"].as_u64(), one["seed"].as_u64(), seven["seed"].as_u64()), (Some(1), Some(1), Some(7)));
+    // --seed 1 is the file's own seed: the same fit.
+    let (file, one, seven) = (without_timing(file), without_timing(one), without_timing(seven));
+    let stripped = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("scenario");
+        v
+    };
+    assert_eq!(stripped(file.clone()), stripped(one.clone()));
+    // Seed 7 is another CMA-ES stream: other fitted values.
+    assert_ne!(one["parameters"], seven["parameters"]);
+    let header = std::fs::read_to_string(dir.join("seven/scenario.toml")).unwrap();
+    assert!(header.lines().next().unwrap().contains("(seed 7)"), "{header}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -246,6 +246,28 @@ macro_rules! each_built {
     };
 }
 
+/// [`each_built!`] with the arm borrowed mutably.
+macro_rules! each_built_mut {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            AnyBuilt::Servo(s) => {
+                let $b = &mut s.arm;
+                $e
+            }
+            AnyBuilt::TwoLink($b) => $e,
+            AnyBuilt::TwoLinkInertial($b) => $e,
+            AnyBuilt::Chain1($b) => $e,
+            AnyBuilt::Chain2($b) => $e,
+            AnyBuilt::Chain3($b) => $e,
+            AnyBuilt::Chain4($b) => $e,
+            AnyBuilt::Chain5($b) => $e,
+            AnyBuilt::Chain6($b) => $e,
+            AnyBuilt::Chain7($b) => $e,
+            AnyBuilt::Heap($b) => $e,
+        }
+    };
+}
+
 impl AnyBuilt {
     /// Runs the scenario.
     pub fn run(&self) -> RunOutput {
@@ -266,7 +288,11 @@ impl AnyBuilt {
     /// [`Self::run_observed`], and the first crossing of each joint that left its position limits
     /// (`[limits] joints = "warn" | "stop"`, [`crate::joint_limits`]).
     pub fn run_watched(&self, observers: &mut [&mut dyn Observer]) -> (Termination, Vec<JointLimitCrossing>) {
-        each_built!(self, b => b.run_watched(observers))
+        match self {
+            // The servo runs its own plant (not the arm's rigid pendulum), watched the same way.
+            AnyBuilt::Servo(s) => watched(s.arm.joint_limits.as_ref(), observers, |obs| s.run_observed(obs)),
+            _ => each_built!(self, b => b.run_watched(observers)),
+        }
     }
 
     /// The joint position limits the runs check (`None`: none).
@@ -276,7 +302,7 @@ impl AnyBuilt {
 
     /// Sets the joint position limits the runs check.
     pub fn set_joint_limits(&mut self, limits: Option<JointLimits>) {
-        each_built!(self, b => b.joint_limits = limits)
+        each_built_mut!(self, b => b.joint_limits = limits)
     }
 
     /// The trace's column names.

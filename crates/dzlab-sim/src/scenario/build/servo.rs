@@ -154,6 +154,13 @@ impl Scenario {
             .build()
             .map_err(|e| v.invalid(&format!("actuator[0].{}", servo_field(&sc, e.field)), e.value, e.allowed))?;
         // What the servo plant does not model is refused, not ignored.
+        if sc.friction_kind() == "lugre" {
+            return Err(v.invalid(
+                "actuator[0].friction.kind",
+                "\"lugre\"",
+                "\"m1\" or \"m6\" (the servo plant carries no bristle state; `dzlab replay`/`fit` do)",
+            ));
+        }
         if model.resistance_temp_coeff != 0.0 {
             return Err(v.invalid(
                 "actuator[0].motor.resistance_temp_coeff",

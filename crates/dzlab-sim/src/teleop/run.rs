@@ -630,7 +630,7 @@ mod tests {
 
     fn teleop(b: &TeleopBuilt) -> &BuiltTeleop {
         match &b.mode {
-            BuiltMode::Teleoperation(c) => &**c,
+            BuiltMode::Teleoperation(c) => c,
             BuiltMode::Identification { .. } => panic!("stage 2"),
         }
     }

@@ -225,8 +225,11 @@ pub enum AnyBuilt {
     Servo(Box<ServoBuilt>),
 }
 
+/// Runs `$e` with `$b` bound to the built arm of every variant (the servo's `arm`: its
+/// controller, sensor, reference, timing; not what runs). `each_built!(@mut x, b => ...)` borrows
+/// it mutably.
 macro_rules! each_built {
-    ($self:expr, $b:ident => $e:expr) => {
+    ($(@$m:tt)? $self:expr, $b:ident => $e:expr) => {
         match $self {
             AnyBuilt::TwoLink($b) => $e,
             AnyBuilt::TwoLinkInertial($b) => $e,
@@ -239,31 +242,9 @@ macro_rules! each_built {
             AnyBuilt::Chain7($b) => $e,
             AnyBuilt::Heap($b) => $e,
             AnyBuilt::Servo(s) => {
-                let $b = &s.arm;
+                let $b = &$($m)? s.arm;
                 $e
             }
-        }
-    };
-}
-
-/// [`each_built!`] with the arm borrowed mutably.
-macro_rules! each_built_mut {
-    ($self:expr, $b:ident => $e:expr) => {
-        match $self {
-            AnyBuilt::Servo(s) => {
-                let $b = &mut s.arm;
-                $e
-            }
-            AnyBuilt::TwoLink($b) => $e,
-            AnyBuilt::TwoLinkInertial($b) => $e,
-            AnyBuilt::Chain1($b) => $e,
-            AnyBuilt::Chain2($b) => $e,
-            AnyBuilt::Chain3($b) => $e,
-            AnyBuilt::Chain4($b) => $e,
-            AnyBuilt::Chain5($b) => $e,
-            AnyBuilt::Chain6($b) => $e,
-            AnyBuilt::Chain7($b) => $e,
-            AnyBuilt::Heap($b) => $e,
         }
     };
 }
@@ -302,7 +283,7 @@ impl AnyBuilt {
 
     /// Sets the joint position limits the runs check.
     pub fn set_joint_limits(&mut self, limits: Option<JointLimits>) {
-        each_built_mut!(self, b => b.joint_limits = limits)
+        each_built!(@mut self, b => b.joint_limits = limits)
     }
 
     /// The trace's column names.

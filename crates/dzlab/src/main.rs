@@ -226,18 +226,24 @@ enum Command {
         #[arg(long)]
         scenario: Option<PathBuf>,
         /// Which arm the log is of (`master` or `slave`): the key written and the default columns.
+        /// `both`: the master and the slave from the one log, both keys in one file (what stage 2
+        /// loads); then `--command`, `--angle` and the `--map` lists name four columns, the
+        /// master's joints 1 and 2, then the slave's.
         #[arg(long, default_value = "master")]
         arm: String,
-        /// Column mapping file (TOML: `time = "t"`, `command = ["u1", "u2"]`, `angle = ["q1", "q2"]`).
+        /// Column mapping file (TOML: `time = "t"`, `command = ["u1", "u2"]`, `angle = ["q1", "q2"]`;
+        /// four names in each list with `--arm both`).
         #[arg(long)]
         map: Option<PathBuf>,
         /// Time column (default `t`).
         #[arg(long)]
         time: Option<String>,
-        /// Command columns, comma-separated (default `m_u_1,m_u_2` for the master).
+        /// Command columns, comma-separated (default `m_u_1,m_u_2` for the master, `s_u_1,s_u_2`
+        /// for the slave, `m_u_1,m_u_2,s_u_1,s_u_2` for both).
         #[arg(long)]
         command: Option<String>,
-        /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master).
+        /// Angle columns, comma-separated (default `m_qmeas_1,m_qmeas_2` for the master,
+        /// `s_qmeas_1,s_qmeas_2` for the slave, all four for both).
         #[arg(long)]
         angle: Option<String>,
         /// Write the parameters file even when a direction was not identified (its 95 % interval

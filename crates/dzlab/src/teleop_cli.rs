@@ -501,20 +501,24 @@ pub fn run(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Column mapping from `--map`, or from flags, or the defaults for a dzlab stage-1 trace.
+/// Column mapping from `--map`, or from flags, or the defaults for a dzlab stage-1 trace, for the
+/// arms `prefixes` (`["m"]`, `["s"]` or `["m", "s"]`): one [`LogColumns`] per arm. With two arms
+/// the map's and the flags' `command` and `angle` lists hold four names, the master's joints 1
+/// and 2 then the slave's.
 fn columns(
     map: Option<&Path>,
     time: Option<String>,
     command: Option<String>,
     angle: Option<String>,
-    prefix: &str,
-) -> Result<LogColumns> {
+    prefixes: &[&str],
+) -> Result<Vec<LogColumns>> {
+    let n = 2 * prefixes.len();
     let mut cols = match map {
         Some(p) => LogColumns::load(p).map_err(|e| anyhow!(e))?,
         None => LogColumns {
             time: "t".into(),
-            command: vec![format!("{prefix}_u_1"), format!("{prefix}_u_2")],
-            angle: vec![format!("{prefix}_qmeas_1"), format!("{prefix}_qmeas_2")],
+            command: prefixes.iter().flat_map(|p| [format!("{p}_u_1"), format!("{p}_u_2")]).collect(),
+            angle: prefixes.iter().flat_map(|p| [format!("{p}_qmeas_1"), format!("{p}_qmeas_2")]).collect(),
         },
     };
     let split = |s: String| s.split(',').map(|x| x.trim().to_string()).collect::<Vec<_>>();
@@ -527,7 +531,26 @@ fn columns(
     if let Some(a) = angle {
         cols.angle = split(a);
     }
-    Ok(cols)
+    if prefixes.len() == 1 {
+        return Ok(vec![cols]);
+    }
+    let from = map.map_or("--command/--angle".to_string(), |p| format!("{} (or --command/--angle)", p.display()));
+    for (what, names) in [("command", &cols.command), ("angle", &cols.angle)] {
+        if names.len() != n {
+            bail!(
+                "--arm both: {from} gives {} {what} columns ({}): allowed {n}, the master's joints 1 and 2 then the slave's",
+                names.len(),
+                names.join(",")
+            );
+        }
+    }
+    Ok((0..prefixes.len())
+        .map(|a| LogColumns {
+            time: cols.time.clone(),
+            command: cols.command[2 * a..2 * a + 2].to_vec(),
+            angle: cols.angle[2 * a..2 * a + 2].to_vec(),
+        })
+        .collect())
 }
 
 /// The identification settings of a stage-1 scenario (default: the built-in
@@ -613,9 +636,12 @@ impl Default for ColumnOptions {
     }
 }
 
-/// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml] [--delimiter ';']
-/// [--allow-partial]` (default scenario: the built-in `scenarios/teleop_stage1.toml`). A direction
-/// not identified exits 1 and writes nothing unless `allow_partial`.
+/// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml] [--arm
+/// master|slave|both] [--delimiter ';'] [--allow-partial]` (default scenario: the built-in
+/// `scenarios/teleop_stage1.toml`). `--arm both` identifies the master and the slave from the
+/// one log (each arm's columns, [`columns`]) and writes both arms' keys into one file, the form
+/// stage 2 loads. A direction (of either arm) not identified exits 1 and writes nothing unless
+/// `allow_partial`.
 pub fn identify_cmd(
     log: &Path,
     out: &Path,
@@ -627,27 +653,80 @@ pub fn identify_cmd(
     let ColumnOptions { map, time, command, angle, delimiter } = o;
     let delimiter = dzlab_sim::csv_input::parse_delimiter(&delimiter).map_err(|e| anyhow!(e))?;
     let map = map.as_deref();
-    let master = match arm {
-        "master" => true,
-        "slave" => false,
-        other => bail!("--arm {other}: allowed `master` or `slave`"),
+    let arms: &[(&str, &str)] = match arm {
+        "master" => &[("master", "m")],
+        "slave" => &[("slave", "s")],
+        "both" => &[("master", "m"), ("slave", "s")],
+        other => bail!("--arm {other}: allowed `master`, `slave` or `both`"),
     };
     let settings = identify_settings(scenario)?;
-    let cols = columns(map, time, command, angle, if master { "m" } else { "s" })?;
+    let prefixes: Vec<&str> = arms.iter().map(|a| a.1).collect();
+    let cols = columns(map, time, command, angle, &prefixes)?;
     let text = std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
-    let parsed = read_log_delimited(&text, &log.display().to_string(), &cols, delimiter).map_err(|e| anyhow!(e))?;
-    check_length(&parsed, &log.display().to_string(), settings.window).map_err(|e| anyhow!(e))?;
-    let r = identify(&parsed, &settings);
-    if let Some(t) = r.interrupted_at {
-        bail!("identify: interrupted (the log was read up to t = {t} s); nothing written");
+    let file = log.display().to_string();
+    // Every arm's columns are read (and the log's length checked) before any is identified.
+    let mut parsed = Vec::new();
+    for c in &cols {
+        let p = read_log_delimited(&text, &file, c, delimiter).map_err(|e| anyhow!(e))?;
+        check_length(&p, &file, settings.window).map_err(|e| anyhow!(e))?;
+        parsed.push(p);
+    }
+    let mut results = Vec::new();
+    for p in &parsed {
+        let r = identify(p, &settings);
+        if let Some(t) = r.interrupted_at {
+            bail!("identify: interrupted (the log was read up to t = {t} s); nothing written");
+        }
+        results.push(r);
     }
     crate::outln!(
         "identify {} ({} rows, period {} s, window {} samples)",
         log.display(),
-        parsed.t.len(),
-        crate::numfmt::num(parsed.period),
+        parsed[0].t.len(),
+        crate::numfmt::num(parsed[0].period),
         settings.window
     );
+    for ((name, _), r) in arms.iter().zip(&results) {
+        if arms.len() > 1 {
+            crate::outln!("  {name}");
+        }
+        print_identified(r);
+    }
+    for r in &results {
+        for w in &r.warnings {
+            eprintln!("warning: {}: {w}", log.display());
+        }
+    }
+    let source = if arms.len() > 1 {
+        format!("dzlab identify --log {} --arm both", log.display())
+    } else {
+        format!("dzlab identify --log {}", log.display())
+    };
+    let mut p = to_params(&results[0], arms[0].0 == "master", &source);
+    if let Some(r) = results.get(1) {
+        let s = to_params(r, false, &source);
+        (p.slave, p.slave_confidence) = (s.slave, s.slave_confidence);
+        p.unidentified.extend(s.unidentified);
+    }
+    if !p.unidentified.is_empty() && !allow_partial {
+        eprintln!(
+            "error: {}: not identified: {} (wrote nothing; --allow-partial writes the file with these directions marked unidentified)",
+            log.display(),
+            p.unidentified.join("; ")
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    crate::stream::write_atomic(out, p.to_toml())?;
+    if p.unidentified.is_empty() {
+        crate::outln!("wrote {}", out.display());
+    } else {
+        crate::outln!("wrote {} (marked unidentified: {})", out.display(), p.unidentified.join("; "));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One arm's estimates, 95 % half-widths and verdicts, a table row pair per joint.
+fn print_identified(r: &dzlab_sim::teleop::identify::IdentifyResult) {
     crate::outln!(
         "  {:>5} {:>9} {:>9} {:>9} {:>9}  {:>10} {:>12}",
         "joint",
@@ -677,23 +756,4 @@ pub fn identify_cmd(
             crate::outln!("  {:>5} {dir}: {}", "", dzlab_sim::teleop::params::reason(&r.verdicts[j][k]));
         }
     }
-    for w in &r.warnings {
-        eprintln!("warning: {}: {w}", log.display());
-    }
-    let p = to_params(&r, master, &format!("dzlab identify --log {}", log.display()));
-    if !p.unidentified.is_empty() && !allow_partial {
-        eprintln!(
-            "error: {}: not identified: {} (wrote nothing; --allow-partial writes the file with these directions marked unidentified)",
-            log.display(),
-            p.unidentified.join("; ")
-        );
-        return Ok(ExitCode::FAILURE);
-    }
-    crate::stream::write_atomic(out, p.to_toml())?;
-    if p.unidentified.is_empty() {
-        crate::outln!("wrote {}", out.display());
-    } else {
-        crate::outln!("wrote {} (marked unidentified: {})", out.display(), p.unidentified.join("; "));
-    }
-    Ok(ExitCode::SUCCESS)
 }

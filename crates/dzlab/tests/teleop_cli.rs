@@ -5,7 +5,8 @@
 //! byte-order mark, quoted fields and `--delimiter ';'` read the same log; a duplicated column
 //! name, a wrong delimiter (hinted) and a log shorter than one window are one-line errors. A
 //! stage-1 run with a direction not identified (slope 0.5, offsets 45 %: the drive saturates)
-//! exits 1 unless `--allow-partial`, and so does `identify` on its log (issue 25).
+//! exits 1 unless `--allow-partial`, and so does `identify` on its log (issue 25). `identify --arm
+//! both` writes both arms into one file, which stage 2 runs from.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -263,10 +264,159 @@ fn stage1_and_identify_exit_1_when_a_direction_is_not_identified() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!std::fs::read_to_string(&slave).unwrap().contains("unidentified"));
 
+    // Both arms in one file: the master's saturated directions (and only they) exit 1, nothing
+    // written; --allow-partial writes both arms' keys with the master's directions marked.
+    let both = d.join("both.toml");
+    let id = [
+        "identify",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        both.to_str().unwrap(),
+        "--scenario",
+        &s1,
+        "--arm",
+        "both",
+    ];
+    let o = dzlab(&id);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("master joint 1 positive: drive saturated") && !e.contains("slave joint") && !both.exists(),
+        "{e}"
+    );
+    let o = dzlab(&[&id[..], &["--allow-partial"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = std::fs::read_to_string(&both).unwrap();
+    assert!(p.contains("[[master]]") && p.contains("[[slave]]"), "{p}");
+    assert!(p.contains("master joint 1 negative: drive saturated") && !p.contains("slave joint"), "{p}");
+
     // The built-in stage 1 (Table 1): every direction identified, exit 0.
     let o = dzlab(&["run", &s1, "--out", d.join("table1").to_str().unwrap(), "--no-plots"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!std::fs::read_to_string(d.join("table1/params.toml")).unwrap().contains("unidentified"));
+}
+
+/// The `[[key]]` entries of a parameters file: `(key, field, value)` in file order.
+fn entries(text: &str) -> Vec<(String, String, f64)> {
+    let mut key = String::new();
+    let mut out = Vec::new();
+    for l in text.lines() {
+        if let Some(k) = l.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
+            key = k.to_string();
+        } else if let Some((f, v)) = l.split_once(" = ")
+            && !key.is_empty()
+        {
+            out.push((key.clone(), f.to_string(), v.parse().unwrap()));
+        }
+    }
+    out
+}
+
+/// Issue 25, "identify writes one arm, stage 2 needs both": `identify --arm both` reads the
+/// master's and the slave's columns of one stage-1 log and writes both arms' keys into one file,
+/// each arm's entries the same bits as `--arm master` / `--arm slave` give, the estimates those of
+/// the run's own RLS (to rounding: the log's text), every direction's verdict printed; stage 2
+/// runs from that file (`controller.estimates_file`). A one-arm file is refused by stage 2 with a
+/// line naming the missing key and `--arm both`; a missing slave column is one line naming the
+/// file and the column, nothing written; `--command` with two names under `--arm both` names the
+/// four it needs.
+#[test]
+fn identify_both_arms_in_one_file_feeds_stage2() {
+    let d = tmp("both");
+    let run = d.join("s1");
+    let s1 = stage1();
+    let o = dzlab(&["run", &s1, "--out", run.to_str().unwrap(), "--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = run.join("trace.csv");
+    let identify = |out: &Path, arm: &str| -> Output {
+        dzlab(&[
+            "identify",
+            "--log",
+            log.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--scenario",
+            &s1,
+            "--arm",
+            arm,
+        ])
+    };
+    let both = d.join("both.toml");
+    let o = identify(&both, "both");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("  master\n") && stdout.contains("  slave\n"), "{stdout}");
+    assert_eq!(stdout.matches("positive: identified (95 %").count(), 4, "{stdout}");
+    assert_eq!(stdout.matches("negative: identified (95 %").count(), 4, "{stdout}");
+    let text = std::fs::read_to_string(&both).unwrap();
+    assert!(!text.contains("unidentified"), "{text}");
+    let all = entries(&text);
+    for (arm, keys) in [("master", ["master", "master_confidence"]), ("slave", ["slave", "slave_confidence"])] {
+        let one = d.join(format!("{arm}.toml"));
+        let o = identify(&one, arm);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mine: Vec<_> = all.iter().filter(|e| keys.contains(&e.0.as_str())).cloned().collect();
+        assert_eq!(mine.len(), 16, "{text}");
+        assert_eq!(mine, entries(&std::fs::read_to_string(&one).unwrap()), "{arm}");
+    }
+    let online = entries(&std::fs::read_to_string(run.join("params.toml")).unwrap());
+    assert_eq!(online.len(), all.len());
+    for (a, b) in all.iter().zip(&online) {
+        assert_eq!((&a.0, &a.1), (&b.0, &b.1));
+        assert!((a.2 - b.2).abs() <= 1e-9 * b.2.abs(), "{a:?} vs the run's {b:?}");
+    }
+
+    // Stage 2 from the file (2 s of it), and refusing a one-arm file.
+    let t = std::fs::read_to_string(Path::new(SCENARIOS).join("teleop_stage2.toml")).unwrap();
+    let (a, b) = (t.find("\n[controller.estimates]\n").unwrap(), t.find("# The paper gives none").unwrap());
+    let stage2 = |file: &str| -> PathBuf {
+        let p = d.join(format!("stage2_{file}"));
+        let text = format!("{}\n{}", &t[..a], &t[b..]).replacen(
+            "kind = \"teleop_passivity\"",
+            &format!("kind = \"teleop_passivity\"\nestimates_file = \"{file}\""),
+            1,
+        );
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let s2 = stage2("both.toml");
+    let out2 = d.join("s2");
+    let o = dzlab(&["run", s2.to_str().unwrap(), "--out", out2.to_str().unwrap(), "--no-plots", "--set", "duration=2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resolved = std::fs::read_to_string(out2.join("scenario.resolved.toml")).unwrap();
+    assert!(resolved.contains("estimates_file = \"both.toml\""), "{resolved}");
+    assert!(std::fs::read_to_string(out2.join("metrics.json")).unwrap().contains("\"termination\": \"completed\""));
+    let s2m = stage2("master.toml");
+    let o = dzlab(&["run", s2m.to_str().unwrap(), "--out", d.join("s2m").to_str().unwrap(), "--no-plots"]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains("master.toml (no [[slave]] estimates") && e.contains("--arm both"), "{e}");
+
+    // A log without the slave's s_u_2: one line naming the file and the column; nothing written.
+    let missing = d.join("no_slave.csv");
+    std::fs::write(&missing, std::fs::read_to_string(&log).unwrap().replacen(",s_u_2,", ",s_u_X,", 1)).unwrap();
+    let out = d.join("never.toml");
+    let o = dzlab(&["identify", "--log", missing.to_str().unwrap(), "--out", out.to_str().unwrap(), "--arm", "both"]);
+    assert!(!o.status.success() && !out.exists());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains(&format!("{}: line 1 (header): column `s_u_2` not found", missing.display())), "{e}");
+    // Two command names under --arm both: the four it reads named.
+    let args = ["identify", "--log", log.to_str().unwrap(), "--out", out.to_str().unwrap(), "--arm", "both"];
+    let o = dzlab(&[&args[..], &["--command", "m_u_1,m_u_2"]].concat());
+    assert!(!o.status.success() && !out.exists());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("2 command columns (m_u_1,m_u_2): allowed 4, the master's joints 1 and 2 then the slave's"),
+        "{e}"
+    );
+    // ... and four, in that order, read the same columns as the defaults.
+    let o = dzlab(&[&args[..], &["--command", "m_u_1,m_u_2,s_u_1,s_u_2"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(entries(&std::fs::read_to_string(&out).unwrap()), all);
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]

@@ -1099,13 +1099,24 @@ impl TeleopScenario {
                 let est = match (&c.estimates_file, &c.estimates) {
                     (Some(f), None) => {
                         let p = resolve(path, f);
-                        DeadZoneParams::load(&p).map_err(|e| {
+                        let est = DeadZoneParams::load(&p).map_err(|e| {
                             v.invalid(
                                 "controller.estimates_file",
                                 f,
                                 &format!("a parameters file from stage 1 or `dzlab identify` ({e})"),
                             )
-                        })?
+                        })?;
+                        // A one-arm `dzlab identify` file: say how to get both arms in one.
+                        for (arm, d) in [("master", &est.master), ("slave", &est.slave)] {
+                            if d.is_empty() {
+                                return Err(v.invalid(
+                                    "controller.estimates_file",
+                                    format!("{f} (no [[{arm}]] estimates: one arm's file)"),
+                                    "a file with both arms' estimates (stage 1's params.toml, or `dzlab identify --arm both` on a log of both arms)",
+                                ));
+                            }
+                        }
+                        est
                     }
                     (None, Some(e)) => e.clone(),
                     _ => {

@@ -17,7 +17,9 @@
 //! The limits are checked on the recorded samples (`t_k = k T`, the plant's state `q` of each trace
 //! row), one test per coordinate: a joint that leaves its range and comes back between two
 //! samples is not seen. A chain's coordinates are checked (the movable joints that are not coupled
-//! mimic joints). The 2-link arms and a `kind = "dh"` table have no position limits: there the
+//! mimic joints), and so is each coupled mimic joint against its own `<limit>`, at its position
+//! `q = multiplier · q_primary + offset` (its warning and its stop name it and the joint it
+//! follows; its `joint_limits` entry has a `mimic` object). The 2-link arms and a `kind = "dh"` table have no position limits: there the
 //! table is accepted, `"warn"` and `"ignore"` have nothing to check, and `"stop"` is refused for a
 //! 2-link arm (it could never stop).
 //!
@@ -67,6 +69,25 @@ pub struct JointLimits {
     pub lower: Vec<f64>,
     /// Upper limits (`+∞` for none).
     pub upper: Vec<f64>,
+    /// The coupled mimic joints with a limit, each checked at its own position.
+    pub mimic: Vec<MimicLimit>,
+}
+
+/// A coupled mimic joint's position limits: `q = multiplier · q[coordinate] + offset`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimicLimit {
+    /// The mimic joint's name (the model's).
+    pub name: String,
+    /// The primary joint's index in [`JointLimits::names`] (trace column `q_{coordinate+1}`).
+    pub coordinate: usize,
+    /// `<mimic multiplier>`.
+    pub multiplier: f64,
+    /// `<mimic offset>` \[rad or m\].
+    pub offset: f64,
+    /// Its lower limit (`−∞` for none).
+    pub lower: f64,
+    /// Its upper limit (`+∞` for none).
+    pub upper: f64,
 }
 
 impl JointLimits {
@@ -79,15 +100,43 @@ impl JointLimits {
         let c = desc.coordinates();
         let lower: Vec<f64> = c.iter().map(|&j| desc.lower[j]).collect();
         let upper: Vec<f64> = c.iter().map(|&j| desc.upper[j]).collect();
-        if lower.iter().chain(&upper).all(|x| x.is_infinite()) {
+        let mimic: Vec<MimicLimit> = desc
+            .mimic
+            .iter()
+            .filter(|m| desc.lower[m.joint].is_finite() || desc.upper[m.joint].is_finite())
+            .filter_map(|m| {
+                Some(MimicLimit {
+                    name: desc.joint_names[m.joint].clone(),
+                    coordinate: c.iter().position(|&j| j == m.primary)?,
+                    multiplier: m.multiplier,
+                    offset: m.offset,
+                    lower: desc.lower[m.joint],
+                    upper: desc.upper[m.joint],
+                })
+            })
+            .collect();
+        if mimic.is_empty() && lower.iter().chain(&upper).all(|x| x.is_infinite()) {
             return None;
         }
-        Some(Self { mode, names: c.iter().map(|&j| desc.joint_names[j].clone()).collect(), lower, upper })
+        Some(Self { mode, names: c.iter().map(|&j| desc.joint_names[j].clone()).collect(), lower, upper, mimic })
     }
 
     /// A fresh watch for one run.
     pub fn watch(&self) -> JointLimitWatch<'_> {
-        JointLimitWatch { limits: self, columns: Vec::new(), first: Vec::with_capacity(self.names.len()), t_col: 0 }
+        let n = self.names.len() + self.mimic.len();
+        JointLimitWatch { limits: self, columns: Vec::new(), first: Vec::with_capacity(n), t_col: 0 }
+    }
+
+    /// Entry `i` of the checked joints (the coordinates, then the mimic joints): name, lower,
+    /// upper.
+    fn entry(&self, i: usize) -> (&str, f64, f64) {
+        match i.checked_sub(self.names.len()) {
+            None => (&self.names[i], self.lower[i], self.upper[i]),
+            Some(k) => {
+                let m = &self.mimic[k];
+                (&m.name, m.lower, m.upper)
+            }
+        }
     }
 }
 
@@ -107,18 +156,38 @@ pub struct JointLimitCrossing {
     pub lower: Option<f64>,
     /// Its upper limit (`null` for none).
     pub upper: Option<f64>,
+    /// For a coupled mimic joint: the joint it follows (whose coordinate `coordinate` is) and how
+    /// (absent for a coordinate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mimic: Option<MimicOf>,
+}
+
+/// How a mimic joint follows its primary: `q = multiplier · q_primary + offset`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MimicOf {
+    /// The primary joint's name.
+    pub joint: String,
+    /// `<mimic multiplier>`.
+    pub multiplier: f64,
+    /// `<mimic offset>`.
+    pub offset: f64,
 }
 
 impl JointLimitCrossing {
     /// The warning line `dzlab run` prints for it (`file`: the scenario).
     pub fn warning(&self, file: &str) -> String {
         let b = |x: Option<f64>, inf: &str| x.map_or(inf.to_string(), |v| v.to_string());
+        let which = match &self.mimic {
+            None => format!("joint `{}` (q_{})", self.joint, self.coordinate),
+            Some(m) => format!(
+                "mimic joint `{}` ({} · q_{} + {}, q_{} = `{}`)",
+                self.joint, m.multiplier, self.coordinate, m.offset, self.coordinate, m.joint
+            ),
+        };
         format!(
-            "warning: {file}: at t = {:.6} s joint `{}` (q_{}) = {} is outside its position limits [{}, {}] \
+            "warning: {file}: at t = {:.6} s {which} = {} is outside its position limits [{}, {}] \
              (the model's <limit>; [limits] joints = \"warn\": the run goes on, dzlab does not model joint stops)",
             self.t,
-            self.joint,
-            self.coordinate,
             self.value,
             b(self.lower, "-inf"),
             b(self.upper, "inf")
@@ -146,13 +215,22 @@ impl JointLimitWatch<'_> {
         let finite = |x: f64| x.is_finite().then_some(x);
         self.first
             .iter()
-            .map(|&(j, t, value)| JointLimitCrossing {
-                t,
-                joint: l.names[j].clone(),
-                coordinate: j + 1,
-                value,
-                lower: finite(l.lower[j]),
-                upper: finite(l.upper[j]),
+            .map(|&(j, t, value)| {
+                let (name, lower, upper) = l.entry(j);
+                let m = j.checked_sub(l.names.len()).map(|k| &l.mimic[k]);
+                JointLimitCrossing {
+                    t,
+                    joint: name.to_string(),
+                    coordinate: m.map_or(j, |m| m.coordinate) + 1,
+                    value,
+                    lower: finite(lower),
+                    upper: finite(upper),
+                    mimic: m.map(|m| MimicOf {
+                        joint: l.names[m.coordinate].clone(),
+                        multiplier: m.multiplier,
+                        offset: m.offset,
+                    }),
+                }
             })
             .collect()
     }
@@ -177,6 +255,14 @@ impl Observer for JointLimitWatch<'_> {
                 self.first.push((j, row[self.t_col], q));
             }
         }
+        let n = l.names.len();
+        for (k, m) in l.mimic.iter().enumerate() {
+            let Some(&c) = self.columns.get(m.coordinate) else { continue };
+            let q = m.multiplier * row[c] + m.offset;
+            if q.is_finite() && !(m.lower..=m.upper).contains(&q) && !self.first.iter().any(|f| f.0 == n + k) {
+                self.first.push((n + k, row[self.t_col], q));
+            }
+        }
     }
 
     #[inline]
@@ -184,11 +270,9 @@ impl Observer for JointLimitWatch<'_> {
         if self.limits.mode != JointLimitMode::Stop {
             return None;
         }
-        self.first.first().map(|&(j, _, value)| LimitStop {
-            joint: &self.limits.names[j],
-            value,
-            lower: self.limits.lower[j],
-            upper: self.limits.upper[j],
+        self.first.first().map(|&(j, _, value)| {
+            let (joint, lower, upper) = self.limits.entry(j);
+            LimitStop { joint, value, lower, upper }
         })
     }
 }
@@ -203,6 +287,7 @@ mod tests {
             names: vec!["a".into(), "b".into()],
             lower: vec![-1.0, f64::NEG_INFINITY],
             upper: vec![1.0, 0.5],
+            mimic: vec![],
         }
     }
 

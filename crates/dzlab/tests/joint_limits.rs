@@ -7,7 +7,8 @@
 //! - `"stop"`: the run stops at the first sample beyond the limit (exit 2, an error line naming the
 //!   joint, the value, the limits and the time), the trace ending with that sample;
 //! - `"ignore"`: no warning, no `joint_limits` key;
-//! - `"stop"` on the 2-link arm is refused (exit 2) naming the field and the allowed values.
+//! - `"stop"` on the 2-link arm is refused (exit 2) naming the field and the allowed values;
+//! - a coupled mimic joint is checked against its own limits (`tests/fixtures/mimic_past_limit.toml`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -137,4 +138,68 @@ fn stop_on_the_two_link_arm_is_refused_naming_the_field() {
     assert!(e.contains("ffsgr_pd.toml") && e.contains("sometimes"), "{e}");
     assert!(e.contains("ignore") && e.contains("warn") && e.contains("stop"), "names the allowed values: {e}");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A coupled mimic joint is checked against its own `<limit>` at its position `m · q + o`
+/// (`tests/fixtures/mimic_past_limit.toml`, 1.5 s): `follower` = 2 `drive` + 0.1 leaves [-1, 1]
+/// while `drive` stays within [-3, 3]. Under "warn" one warning names the mimic joint, its
+/// formula and the joint it follows, and `metrics.json` lists it (with a `mimic` object); under
+/// "stop" the run ends at that sample naming the mimic joint.
+#[test]
+fn a_mimic_joint_is_checked_against_its_own_limits() {
+    const MIMIC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/mimic_past_limit.toml");
+    let go = |tag: &str, set: &[&str]| -> (PathBuf, Output) {
+        let out = std::env::temp_dir().join(format!("dzlab_joint_limits_mimic_{tag}_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let mut cmd = Command::new(BIN);
+        cmd.args(["run", MIMIC, "--out"]).arg(&out).arg("--no-plots");
+        for s in set {
+            cmd.args(["--set", s]);
+        }
+        (out.clone(), cmd.output().expect("run dzlab"))
+    };
+    let (warn_dir, o) = go("warn", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = trace(&warn_dir);
+    assert_eq!(rows.len(), 1501, "a completed 1.5 s run at 1 kHz");
+    assert!(rows.iter().all(|&(_, q)| (-3.0..=3.0).contains(&q)), "the primary `drive` stays within its limits");
+    let follower = |q: f64| 2.0 * q + 0.1;
+    let first = rows.iter().position(|&(_, q)| follower(q) > 1.0).expect("the mimic joint passes its upper limit");
+    let (t_cross, q_cross) = rows[first];
+    assert!((0.7..1.0).contains(&t_cross), "crossing at {t_cross}");
+    let value = follower(q_cross);
+    let e = stderr(&o);
+    let warnings: Vec<&str> = e.lines().filter(|l| l.contains("outside its position limits")).collect();
+    assert_eq!(warnings.len(), 1, "one warning, for the mimic joint only: {e}");
+    assert!(
+        warnings[0].contains(&format!(
+            "at t = {t_cross:.6} s mimic joint `follower` (2 · q_1 + 0.1, q_1 = `drive`) = {value} is outside its position limits [-1, 1]"
+        )),
+        "{}",
+        warnings[0]
+    );
+    let m = metrics(&warn_dir);
+    let c = m["joint_limits"].as_array().expect("joint_limits listed");
+    assert_eq!(c.len(), 1);
+    assert_eq!(c[0]["joint"], "follower");
+    assert_eq!(c[0]["coordinate"], 1);
+    assert_eq!((c[0]["t"].as_f64(), c[0]["value"].as_f64()), (Some(t_cross), Some(value)));
+    assert_eq!((c[0]["lower"].as_f64(), c[0]["upper"].as_f64()), (Some(-1.0), Some(1.0)));
+    assert_eq!(c[0]["mimic"], serde_json::json!({"joint": "drive", "multiplier": 2.0, "offset": 0.1}));
+
+    let (stop_dir, o) = go("stop", &["limits.joints=\"stop\""]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    let line = e.lines().find(|l| l.contains("stopped at")).unwrap_or_else(|| panic!("{e}"));
+    assert!(
+        line.contains(&format!(
+            "stopped at t = {t_cross:.6} s: joint `follower` at {value} is outside its position limits [-1, 1]"
+        )),
+        "{line}"
+    );
+    let stopped = trace(&stop_dir);
+    assert_eq!(stopped[..], rows[..=first], "the same run up to the crossing sample");
+    for d in [warn_dir, stop_dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

@@ -1143,6 +1143,28 @@ pub struct PilRun {
     pub joints: usize,
 }
 
+impl PilRun {
+    /// The run `finished` with the board behind `wire`: its records, link counters and failure.
+    fn new<T: Transport, const N: usize>(
+        wire: &WireController<T, N>,
+        faults: Faults,
+        board: IdentityMsg,
+        format: WireFormat,
+        finished: Finished,
+    ) -> Self {
+        PilRun {
+            records: wire.records(),
+            summary: wire.summary(),
+            error: wire.error(),
+            faults,
+            board,
+            format,
+            joints: N,
+            finished,
+        }
+    }
+}
+
 /// Runs `built` with its controller at the other end of `io`, after the session handshake: an
 /// error (one line) when the board does not answer it or runs another controller
 /// ([`identity_mismatch`]), before any sample is sent.
@@ -1155,13 +1177,7 @@ pub fn run_over<T: Transport, const N: usize, M: Manipulator<N> + std::fmt::Debu
     faults: Faults,
     format: WireFormat,
 ) -> Result<PilRun, String> {
-    if let Some(why) = format.refusal(built) {
-        return Err(why);
-    }
-    let (names, preview) = names_and_preview(&built.controller);
-    let wire =
-        WireController::<T, N>::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
-    let board = wire.connect(&expected_identity(built))?;
+    let (wire, board) = connect_wire(built, io, policy, timeout, &faults, format)?;
     // The engine as `dzlab run` drives it (`ArmBuilt::run`), the sensor stage included, with the
     // board as the controller.
     let system = dzlab_sim::engine::arm::ArmSystem {
@@ -1183,16 +1199,13 @@ pub fn run_over<T: Transport, const N: usize, M: Manipulator<N> + std::fmt::Debu
         built.actuators.len(),
         &built.metrics,
     );
-    Ok(PilRun {
-        records: wire.records(),
-        summary: wire.summary(),
-        error: wire.error(),
+    Ok(PilRun::new(
+        &wire,
         faults,
         board,
         format,
-        joints: N,
-        finished: Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
-    })
+        Finished { scenario: sc, output, metrics, loop_check: built.loop_check },
+    ))
 }
 
 /// Cost statistics over the answered samples, in board ticks.
@@ -1289,13 +1302,7 @@ pub fn run_over_servo<T: Transport>(
     format: WireFormat,
 ) -> Result<PilRun, String> {
     let arm = &built.arm;
-    if let Some(why) = format.refusal(arm) {
-        return Err(why);
-    }
-    let (names, preview) = names_and_preview(&arm.controller);
-    let wire =
-        WireController::<T, 1>::new(io, names, preview, timeout, policy, faults.clone(), arm.sim.periods, format);
-    let board = wire.connect(&expected_identity(arm))?;
+    let (wire, board) = connect_wire(arm, io, policy, timeout, &faults, format)?;
     let drive = dzlab_core::control::VoltageDrive::new(wire, built.drive);
     let mut rec = dzlab_sim::engine::TraceRecorder::default();
     let termination = built.run_with(&drive, &mut [&mut rec]);
@@ -1303,16 +1310,34 @@ pub fn run_over_servo<T: Transport>(
     let wire = drive.torque;
     let metrics =
         RunMetrics::compute(&sc.name, arm.kind.as_str(), output.termination.kind(), &output.trace, 1, &arm.metrics);
-    Ok(PilRun {
-        records: wire.records(),
-        summary: wire.summary(),
-        error: wire.error(),
+    Ok(PilRun::new(
+        &wire,
         faults,
         board,
         format,
-        joints: 1,
-        finished: Finished { scenario: sc, output, metrics, loop_check: arm.loop_check },
-    })
+        Finished { scenario: sc, output, metrics, loop_check: arm.loop_check },
+    ))
+}
+
+/// The host end of a PIL run of `built`'s controller over `io`, after the session handshake
+/// ([`WireController::connect`]), and the board's identity; an error (one line) when `format`
+/// cannot carry the controller's values or the board does not answer as `built`'s controller.
+fn connect_wire<T: Transport, const N: usize, M: Manipulator<N> + std::fmt::Debug>(
+    built: &ArmBuilt<N, M>,
+    io: T,
+    policy: SafePolicy,
+    timeout: Duration,
+    faults: &Faults,
+    format: WireFormat,
+) -> Result<(WireController<T, N>, IdentityMsg), String> {
+    if let Some(why) = format.refusal(built) {
+        return Err(why);
+    }
+    let (names, preview) = names_and_preview(&built.controller);
+    let wire =
+        WireController::<T, N>::new(io, names, preview, timeout, policy, faults.clone(), built.sim.periods, format);
+    let board = wire.connect(&expected_identity(built))?;
+    Ok((wire, board))
 }
 
 /// `dzlab pil`.

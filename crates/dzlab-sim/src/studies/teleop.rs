@@ -826,23 +826,35 @@ pub fn contact_operator(spec: &Stage2Study) -> (OperatorCase, Option<&OperatorSp
     }
 }
 
+/// One stage-2 case of the grid: delay × operator case × IDZ mode, free or in contact.
+#[derive(Debug, Clone, Copy)]
+pub struct CaseSpec<'a> {
+    /// The channel's delay (ms).
+    pub delay_ms: u32,
+    /// The operator case (its active joints).
+    pub operator: &'a OperatorCase,
+    /// The IDZ mode (`"off"`, `"on"`).
+    pub idz: &'a str,
+    /// The object in contact (`None`: free motion).
+    pub contact: Option<&'a EnvironmentSpec>,
+    /// The contact operator (`[reproduce.contact_operator]`), when set: the `[operator]` of a
+    /// contact case.
+    pub hand: Option<&'a OperatorSpec>,
+}
+
 /// The scenario of one stage-2 case: the file with the user's overrides, then the case's (delay,
 /// the operator case's active joints, IDZ mode and, in contact, the object), `est` as its
-/// estimates, and in contact `hand` (the contact operator, when set) as its `[operator]`.
-#[allow(clippy::too_many_arguments)]
+/// estimates, and in contact the case's `hand` (the contact operator, when set) as its
+/// `[operator]`.
 pub fn case_scenario(
     inputs: &StudyInputs,
     file: &ScenarioText,
     est: &DeadZoneParams,
-    delay_ms: u32,
-    operator: &OperatorCase,
-    idz: &str,
-    contact: Option<&EnvironmentSpec>,
-    hand: Option<&OperatorSpec>,
+    case: &CaseSpec,
 ) -> Result<TeleopScenario, ScenarioError> {
-    let o = case_overrides(delay_ms, &operator.active, idz, contact);
+    let o = case_overrides(case.delay_ms, &case.operator.active, case.idz, case.contact);
     let mut sc = stage2_scenario(inputs, file, est, &o)?;
-    if let (Some(_), Some(h)) = (contact, hand) {
+    if let (Some(_), Some(h)) = (case.contact, case.hand) {
         sc.operator = Some(h.clone());
     }
     Ok(sc)
@@ -853,20 +865,16 @@ fn window(sc: &TeleopScenario) -> (f64, f64) {
     (start * sc.duration, sc.duration)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn case(
     inputs: &StudyInputs,
     file: &ScenarioText,
     est: &DeadZoneParams,
-    delay_ms: u32,
-    operator: &OperatorCase,
-    idz: &str,
-    contact: Option<&EnvironmentSpec>,
-    hand: Option<&OperatorSpec>,
+    spec: &CaseSpec,
     lag: usize,
 ) -> Result<Case, ScenarioError> {
     super::not_interrupted()?;
-    let sc = case_scenario(inputs, file, est, delay_ms, operator, idz, contact, hand)?;
+    let &CaseSpec { delay_ms, operator, idz, contact, .. } = spec;
+    let sc = case_scenario(inputs, file, est, spec)?;
     let (sc, r) = run_scenario(file, sc)?;
     let (from, to) = window(&sc);
     let c = contact.is_some();
@@ -1070,23 +1078,18 @@ pub fn run_with(inputs: &StudyInputs) -> Result<Study, ScenarioError> {
     // The grid: delays × operator × IDZ, free motion; contact with the contact operator (by
     // default the base operator case).
     let (contact_op, hand) = contact_operator(&spec);
-    let mut grid: Vec<(u32, &OperatorCase, &str, bool)> = Vec::new();
-    for &d in &delays_ms {
-        for op in &spec.operator {
+    let mut grid: Vec<CaseSpec> = Vec::new();
+    for &delay_ms in &delays_ms {
+        for operator in &spec.operator {
             for idz in ["off", "on"] {
-                grid.push((d, op, idz, false));
+                grid.push(CaseSpec { delay_ms, operator, idz, contact: None, hand: None });
             }
         }
         for idz in ["off", "on"] {
-            grid.push((d, &contact_op, idz, true));
+            grid.push(CaseSpec { delay_ms, operator: &contact_op, idz, contact: Some(&spec.contact), hand });
         }
     }
-    let cases: Vec<Case> = grid
-        .par_iter()
-        .map(|&(d, op, idz, c)| {
-            case(inputs, &p2, &est, d, op, idz, c.then_some(&spec.contact), hand.filter(|_| c), lag)
-        })
-        .collect::<Result<_, _>>()?;
+    let cases: Vec<Case> = grid.par_iter().map(|c| case(inputs, &p2, &est, c, lag)).collect::<Result<_, _>>()?;
     let find = |d: u32, op: &str, idz: &str, c: bool| {
         cases.iter().find(|x| x.delay_ms == d && x.operator == op && x.idz == idz && x.contact == c).expect("case")
     };
@@ -1473,7 +1476,13 @@ mod tests {
         let (case_op, hand) = contact_operator(&spec);
         assert_eq!((case_op.name.as_str(), case_op.active.clone()), ("contact", vec![false, true]));
         // The contact case runs with it: its [operator] is the table, so is the built hand.
-        let sc = case_scenario(&inputs, &file, &est, 10, &case_op, "on", Some(&spec.contact), hand).unwrap();
+        let sc = case_scenario(
+            &inputs,
+            &file,
+            &est,
+            &CaseSpec { delay_ms: 10, operator: &case_op, idz: "on", contact: Some(&spec.contact), hand },
+        )
+        .unwrap();
         assert_eq!(sc.operator.as_ref(), Some(&op));
         assert_eq!(sc.environment, Some(spec.contact));
         let b = sc.build(Path::new(&file.file)).unwrap();
@@ -1481,14 +1490,26 @@ mod tests {
         assert_eq!(c.intent.eval(5.0).0[1], 1.3, "the contact hand target");
         assert_eq!((c.ramp, c.damping_form, c.stiffness[1]), (1.0, HandDamping::Absolute, 0.8));
         // A free-motion case of the same study keeps the file's [operator].
-        let free = case_scenario(&inputs, &file, &est, 10, &spec.operator[0], "on", None, hand).unwrap();
+        let free = case_scenario(
+            &inputs,
+            &file,
+            &est,
+            &CaseSpec { delay_ms: 10, operator: &spec.operator[0], idz: "on", contact: None, hand },
+        )
+        .unwrap();
         assert_eq!(free.operator, base.operator);
         // Without the table (the shipped file): the first operator case on the file's [operator].
         let base0 = TeleopScenario::from_toml_str(&p2.text, &p2.file, &[]).unwrap();
         let spec0 = stage2_spec(&base0, &p2.file).unwrap();
         let (op0, hand0) = contact_operator(&spec0);
         assert_eq!((&op0, hand0), (&spec0.operator[0], None));
-        let sc0 = case_scenario(&inputs, &p2, &est, 10, &op0, "on", Some(&spec0.contact), hand0).unwrap();
+        let sc0 = case_scenario(
+            &inputs,
+            &p2,
+            &est,
+            &CaseSpec { delay_ms: 10, operator: &op0, idz: "on", contact: Some(&spec0.contact), hand: hand0 },
+        )
+        .unwrap();
         let (o, file_op) = (sc0.operator.unwrap(), base0.operator.unwrap());
         assert_eq!(o.active, spec0.operator[0].active);
         assert_eq!((o.stiffness, o.intent), (file_op.stiffness, file_op.intent));

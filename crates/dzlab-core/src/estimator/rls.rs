@@ -380,10 +380,8 @@ impl DeadZoneRls {
         y_floor: Real,
         dq: Real,
     ) -> bool {
-        // The band used by the gate stays within [0, initial guess] (see `admit`): an early wild
-        // estimate can neither admit in-band samples nor lock the gate shut.
-        let (plus, minus) = self.admit(st, tau, tau_min, tau_max, y_floor, y, dq);
-        Self::learn(&self.rls, st, plus, minus, tau, tau_min, tau_max, y)
+        // No drive limit: only a window with an infinite command would count as saturated.
+        self.update_window_drive(st, tau, tau_min, tau_max, y, y_floor, dq, Real::INFINITY, false)
     }
 
     /// [`update_window`](Self::update_window) for a drive with command limit `±limit`: a window
@@ -408,6 +406,8 @@ impl DeadZoneRls {
         limit: Real,
         exclude_saturated: bool,
     ) -> bool {
+        // The band used by the gate stays within [0, initial guess] (see `admit`): an early wild
+        // estimate can neither admit in-band samples nor lock the gate shut.
         let (plus, minus) = self.admit(st, tau, tau_min, tau_max, y_floor, y, dq);
         let saturated = tau_max >= limit || tau_min <= -limit;
         if (plus || minus) && saturated {
@@ -541,6 +541,11 @@ mod tests {
     use super::*;
     use crate::actuator::DeadZone;
 
+    /// The dead-zone estimator with `gate`, without forgetting (λ = 1).
+    fn without_forgetting(gate: Gate, theta0: [Real; 2], p0: Real) -> DeadZoneRls {
+        DeadZoneRls { rls: Rls2::new(1.0).unwrap(), gate, theta0, p0 }
+    }
+
     /// RLS recovers exact synthetic data of a line.
     #[test]
     fn recovers_exact_parameters() {
@@ -585,12 +590,7 @@ mod tests {
     #[test]
     fn windowed_gate_recovers_exact_synthetic_data() {
         let truth = DeadZone::linear(13.1, -5.7, 0.81, 0.601).unwrap();
-        let est = DeadZoneRls {
-            rls: Rls2::new(1.0).unwrap(),
-            gate: Gate::Gated { min_speed: 0.1 },
-            theta0: [1.0, 25.0],
-            p0: 1e6,
-        };
+        let est = without_forgetting(Gate::Gated { min_speed: 0.1 }, [1.0, 25.0], 1e6);
         let mut st = est.initial_state();
         for k in 0..4000 {
             let c = 45.0 * (k as Real * 0.013).sin();
@@ -618,8 +618,7 @@ mod tests {
         for theta0 in [[1.0, 0.0], [2.9, 2.9 * 62.0], [0.0, 0.0]] {
             // p0 large: the prior's pull towards θ₀ (weight 1/p0) is negligible, so any error left
             // would be the gate's.
-            let est =
-                DeadZoneRls { rls: Rls2::new(1.0).unwrap(), gate: Gate::Evidence { min_speed: 0.1 }, theta0, p0: 1e9 };
+            let est = without_forgetting(Gate::Evidence { min_speed: 0.1 }, theta0, 1e9);
             let mut st = est.initial_state();
             for k in 0..6000 {
                 let c = 45.0 * (k as Real * 0.011).sin();
@@ -647,12 +646,7 @@ mod tests {
             assert_eq!(DeadZoneRls::verdicts(&st, 2.0).map(|v| v.status), [DirectionStatus::Identified; 2]);
         }
         // Never driven past the band: nothing learnt, reported not excited.
-        let est = DeadZoneRls {
-            rls: Rls2::new(1.0).unwrap(),
-            gate: Gate::Evidence { min_speed: 0.0 },
-            theta0: [1.0, 0.0],
-            p0: 1e3,
-        };
+        let est = without_forgetting(Gate::Evidence { min_speed: 0.0 }, [1.0, 0.0], 1e3);
         let mut st = est.initial_state();
         for k in 0..1000 {
             let c = 20.0 * (k as Real * 0.01).sin();

@@ -94,19 +94,31 @@ impl<'a> Document<'a> {
             return T::deserialize(toml::de::Deserializer::from(self.root.clone()))
                 .map_err(|e| parse_error(self.text, file, e));
         }
+        let table = self.overridden(overrides)?;
+        T::deserialize(table.clone())
+            .map_err(|e| self.after_overrides(overrides, one_line(e.message()) + &table_of_error::<T>(&table)))
+    }
+
+    /// The plain table with the `--set` overrides applied; an error names the override that failed.
+    fn overridden(&self, overrides: &[String]) -> Result<toml::Table, ScenarioError> {
         let mut table = self.table.clone();
         for a in overrides {
             apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
-                file: file.to_string(),
+                file: self.file.to_string(),
                 assignment: a.clone(),
                 message: e.to_string(),
             })?;
         }
-        T::deserialize(table.clone()).map_err(|e| ScenarioError::Parse {
-            file: file.to_string(),
+        Ok(table)
+    }
+
+    /// A schema error `message` of the overridden table, naming the overrides.
+    fn after_overrides(&self, overrides: &[String], message: String) -> ScenarioError {
+        ScenarioError::Parse {
+            file: self.file.to_string(),
             location: format!(" (after --set {})", overrides.join(" --set ")),
-            message: one_line(e.message()) + &table_of_error::<T>(&table),
-        })
+            message,
+        }
     }
 }
 
@@ -128,20 +140,10 @@ impl Document<'_> {
                 .map(Some)
                 .map_err(|e| parse_error(self.text, file, e));
         }
-        let mut table = self.table.clone();
-        for a in overrides {
-            apply_override(&mut table, a).map_err(|e| ScenarioError::Override {
-                file: file.to_string(),
-                assignment: a.clone(),
-                message: e.to_string(),
-            })?;
-        }
-        let Some(v) = table.remove(key) else { return Ok(None) };
-        T::deserialize(v).map(Some).map_err(|e| ScenarioError::Parse {
-            file: file.to_string(),
-            location: format!(" (after --set {})", overrides.join(" --set ")),
-            message: format!("{} (in `[{key}]`)", one_line(e.message())),
-        })
+        let Some(v) = self.overridden(overrides)?.remove(key) else { return Ok(None) };
+        T::deserialize(v)
+            .map(Some)
+            .map_err(|e| self.after_overrides(overrides, format!("{} (in `[{key}]`)", one_line(e.message()))))
     }
 }
 

@@ -23,26 +23,11 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-const REL: f64 = 1e-12;
+mod pinocchio_fixture;
+use pinocchio_fixture::{assert_coupling, check, flat};
 
 fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
-}
-
-fn flat(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(a) => a.iter().flat_map(flat).collect(),
-        x => vec![x.as_f64().expect("a number")],
-    }
-}
-
-/// The worst error relative to the largest entry of Pinocchio's quantity; fails beyond [`REL`].
-fn check(what: &str, ours: &[f64], theirs: &[f64]) -> f64 {
-    assert_eq!(ours.len(), theirs.len(), "{what}");
-    let scale = theirs.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
-    let err = ours.iter().zip(theirs).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(err <= REL * scale, "{what}: max error {err:e} > {REL:e} × {scale:e}\nours   {ours:?}\ntheirs {theirs:?}");
-    err / scale
 }
 
 fn options(case: &Value) -> UrdfOptions {
@@ -71,28 +56,7 @@ fn reduced_chains_agree_with_pinocchios_build_reduced_model() {
         let name = case["name"].as_str().unwrap();
         let desc = load(case);
         // Pinocchio's coordinates (in its order) and mimic joints.
-        let coords: Vec<&str> = desc.coordinates().iter().map(|&j| desc.joint_names[j].as_str()).collect();
-        let theirs: Vec<&str> = case["coordinates"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
-        assert_eq!(coords, theirs, "{name}: coordinates");
-        let mimics: Vec<(String, String, f64, f64)> = desc
-            .mimic
-            .iter()
-            .map(|m| (desc.joint_names[m.joint].clone(), desc.joint_names[m.primary].clone(), m.multiplier, m.offset))
-            .collect();
-        let theirs: Vec<(String, String, f64, f64)> = case["mimics"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| {
-                (
-                    m[0].as_str().unwrap().into(),
-                    m[1].as_str().unwrap().into(),
-                    m[2].as_f64().unwrap(),
-                    m[3].as_f64().unwrap(),
-                )
-            })
-            .collect();
-        assert_eq!(mimics, theirs, "{name}: mimic joints");
+        assert_coupling(name, &desc, case);
         let model = desc.model_dyn().unwrap_or_else(|e| panic!("{name}: {e}"));
         let c = desc.coupling();
         let (n, r) = (desc.dof(), c.coordinates);

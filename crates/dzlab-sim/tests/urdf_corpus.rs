@@ -34,29 +34,11 @@ use dzlab_sim::urdf::{ChainDescription, InertiaPolicy, MimicPolicy, UrdfError, U
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-const REL: f64 = 1e-12;
+mod pinocchio_fixture;
+use pinocchio_fixture::{REL, assert_coupling, check, check_within, flat};
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/urdf_corpus")
-}
-
-fn flat(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(a) => a.iter().flat_map(flat).collect(),
-        x => vec![x.as_f64().unwrap()],
-    }
-}
-
-fn check(what: &str, ours: &[f64], theirs: &[f64]) -> f64 {
-    check_within(what, ours, theirs, REL)
-}
-
-fn check_within(what: &str, ours: &[f64], theirs: &[f64], rel: f64) -> f64 {
-    assert_eq!(ours.len(), theirs.len(), "{what}");
-    let scale = theirs.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
-    let err = ours.iter().zip(theirs).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(err <= rel * scale, "{what}: max error {err:e} > {rel:e} × {scale:e}\nours   {ours:?}\ntheirs {theirs:?}");
-    err / scale
 }
 
 fn se3_flat(x: &Se3) -> Vec<f64> {
@@ -300,28 +282,7 @@ fn mimic_model(name: &str, text: &str, fx: &Value) -> Option<Option<(f64, f64, u
         return Some(None);
     }
     let d = d.unwrap_or_else(|e| panic!("{name}: {e}"));
-    let coords: Vec<&str> = d.coordinates().iter().map(|&j| d.joint_names[j].as_str()).collect();
-    let theirs: Vec<&str> = mm["coordinates"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
-    assert_eq!(coords, theirs, "{name}: the coordinates of the mimic model");
-    let mimics: Vec<(String, String, f64, f64)> = d
-        .mimic
-        .iter()
-        .map(|m| (d.joint_names[m.joint].clone(), d.joint_names[m.primary].clone(), m.multiplier, m.offset))
-        .collect();
-    let theirs: Vec<(String, String, f64, f64)> = mm["mimics"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| {
-            (
-                m[0].as_str().unwrap().into(),
-                m[1].as_str().unwrap().into(),
-                m[2].as_f64().unwrap(),
-                m[3].as_f64().unwrap(),
-            )
-        })
-        .collect();
-    assert_eq!(mimics, theirs, "{name}: the mimic joints (joint, primary, multiplier, offset)");
+    assert_coupling(&format!("{name} (mimic model)"), &d, mm);
     let model = d.model_dyn().unwrap_or_else(|e| panic!("{name}: {e}"));
     let c = d.coupling();
     let r = c.coordinates;

@@ -10,27 +10,14 @@
 //! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 
 mod common;
+use common::dzlab_ok as dzlab;
 
-const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 /// Simulated seconds per run (300 samples at 1 kHz).
 const DURATION: &str = "duration=0.3";
 /// The poisons: (time \[s\], value of `q_1` in the frame), each refused by the board.
 const POISON: [(&str, &str); 3] = [("0.1", "nan"), ("0.15", "inf"), ("0.2", "-1e308")];
-
-fn dzlab(args: &[String]) {
-    let out = Command::new(BIN)
-        .args(args)
-        .current_dir(ROOT)
-        .stdin(Stdio::null())
-        .stderr(Stdio::piped())
-        .output()
-        .expect("run dzlab");
-    assert!(out.status.success(), "dzlab {}: {}\n{}", args.join(" "), out.status, String::from_utf8_lossy(&out.stderr));
-}
 
 fn args(cmd: &str, out: &Path, set: &[&str]) -> Vec<String> {
     let mut a: Vec<String> =

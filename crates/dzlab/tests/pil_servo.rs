@@ -16,12 +16,10 @@
 //! sets `DZLAB_PIL_REQUIRED=1`); without either the test prints why and passes.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 
 mod common;
+use common::ROOT;
 
-const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 const SCENARIO: &str = "scenarios/servo/compensation/rasmc.toml";
 
 fn dzlab(cmd: &str, out: &Path) {
@@ -34,14 +32,7 @@ fn dzlab_on(cmd: &str, scenario: &str, extra: &[&str], out: &Path) {
     args.extend_from_slice(extra);
     let out = out.display().to_string();
     args.extend_from_slice(&["--out", &out]);
-    let run = Command::new(BIN)
-        .args(&args)
-        .current_dir(ROOT)
-        .stdin(Stdio::null())
-        .stderr(Stdio::piped())
-        .output()
-        .expect("run dzlab");
-    assert!(run.status.success(), "dzlab {}: {}\n{}", args.join(" "), run.status, String::from_utf8_lossy(&run.stderr));
+    common::dzlab_ok(&args);
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Helpers shared by the PIL integration tests (`pil_load.rs`, `pil_identity.rs`,
-//! `pil_safe_inputs.rs`): whether QEMU and the Cortex-M target are there to run them.
+//! `pil_safe_inputs.rs`, `pil_servo.rs`, `pil_session.rs`): whether QEMU and the Cortex-M target
+//! are there to run them, and a `dzlab` run that must succeed.
 //!
 //! Each test file includes it with `mod common;` and compiles its own copy, so an item one of
 //! them does not use would warn there (the Rust book's `tests/common` pattern).
@@ -10,7 +11,24 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// The repository root.
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+
+/// The `dzlab` binary under test.
+pub const BIN: &str = env!("CARGO_BIN_EXE_dzlab");
+
+/// Runs `dzlab ARGS` in the repository root (stdin closed) and fails, with its status and
+/// stderr, unless it succeeds.
+pub fn dzlab_ok<S: AsRef<str>>(args: &[S]) {
+    let args: Vec<&str> = args.iter().map(AsRef::as_ref).collect();
+    let run = Command::new(BIN)
+        .args(&args)
+        .current_dir(ROOT)
+        .stdin(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run dzlab");
+    assert!(run.status.success(), "dzlab {}: {}\n{}", args.join(" "), run.status, String::from_utf8_lossy(&run.stderr));
+}
 
 /// Why a PIL test cannot run here, if it cannot: `qemu-system-arm` missing, or the
 /// `thumbv7em-none-eabihf` target missing from the toolchain that builds `firmware/`.

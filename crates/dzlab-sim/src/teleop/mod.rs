@@ -97,10 +97,9 @@ pub struct TeleopScenario {
     /// Divergence limits.
     pub limits: LimitsSpec,
     /// `[reproduce]`: what `dzlab reproduce teleop` runs on top of this file. Its form is the
-    /// stage's: with `controller.kind = "excitation_pd"` a
-    /// [`crate::studies::teleop::Stage1Study`] (the stage-1 variants, the claims' tolerances),
-    /// with `"teleop_passivity"` a [`crate::studies::teleop::Stage2Study`] (delays, operator
-    /// cases, contact object and operator, Fig. 11 timing, sensitivity rows, tolerances). Read and
+    /// stage's: with `controller.kind = "excitation_pd"` stage 1's table (the stage-1 variants,
+    /// the claims' tolerances), with `"teleop_passivity"` stage 2's (delays, operator cases,
+    /// contact object and operator, Fig. 11 timing, sensitivity rows, tolerances). Read and
     /// checked when the file is loaded, by every command (an unknown key is an error naming it,
     /// with its line); only `dzlab reproduce teleop` runs it.
     #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "reproduce_later")]

@@ -196,8 +196,16 @@ fn world_columns(model: &ChainRef, data: &mut KinematicsRef, q: &[Real]) {
 }
 
 /// CRBA over views, into any `n × n` matrix `mass`.
+///
+/// A serial chain of up to `2B` joints (the fixed-size path: `B = N`) takes Pinocchio's backward
+/// pass: at joint `i` every column `c ≥ i`, `F_c = X … Ycrb_c S_c`, is projected on `S_i` and
+/// carried to the parent together, two columns per step in the lanes of one register
+/// ([`crba_chain`]); a tree, or a longer chain, goes column by column ([`crba_by_column`]). Every
+/// column goes through the same operations in the same order either way (those of
+/// [`Inertia::mul`], [`Se3::act_force`] and the dot product of `project`), so both give the same
+/// bits.
 #[inline(always)]
-pub(crate) fn crba_ref<M: IndexMut<(usize, usize), Output = Real>>(
+pub(crate) fn crba_ref<M: IndexMut<(usize, usize), Output = Real>, const B: usize>(
     model: &ChainRef,
     data: &mut KinematicsRef,
     q: &[Real],
@@ -208,6 +216,91 @@ pub(crate) fn crba_ref<M: IndexMut<(usize, usize), Output = Real>>(
         data.li_m_i[i] = model.joint_placement(i, q[i]);
         data.ycrb[i] = model.inertia[i];
     }
+    let chain = model.parent.iter().enumerate().all(|(i, p)| *p == i.checked_sub(1));
+    if chain && n <= 2 * B {
+        crba_chain::<M, B>(model, data, mass);
+    } else {
+        crba_by_column(model, data, mass);
+    }
+}
+
+/// Two lanes of `(m_0 v_0 + m_1 v_1) + m_2 v_2`: a row of nalgebra's `Matrix3 * Vector3`, in its
+/// order, for two vectors at once.
+#[inline(always)]
+fn row2(m0: Real, m1: Real, m2: Real, v0: [Real; 2], v1: [Real; 2], v2: [Real; 2]) -> [Real; 2] {
+    [(m0 * v0[0] + m1 * v1[0]) + m2 * v2[0], (m0 * v0[1] + m1 * v1[1]) + m2 * v2[1]]
+}
+
+/// Two lanes of `x + (p u − q w)`: a row of the angular part of [`Se3::act_force`],
+/// `R n + t × (R f)`, in its order.
+#[inline(always)]
+fn add_cross2(x: [Real; 2], p: Real, u: [Real; 2], q: Real, w: [Real; 2]) -> [Real; 2] {
+    [x[0] + (p * u[0] - q * w[0]), x[1] + (p * u[1] - q * w[1])]
+}
+
+/// The backward pass of [`crba_ref`] for a serial chain (`parent[i] = i − 1`) of `n ≤ 2B`
+/// joints. Column `c`'s force is held in lane `c % 2` of pair `c / 2`: `fl[r][c / 2]`,
+/// `fa[r][c / 2]` its linear and angular components. At joint `i` the pairs from `i / 2` on are
+/// carried to the parent; a lane of a column below `i` (not yet formed) or beyond `n` (padding)
+/// is carried too, and overwritten or never read.
+#[inline(always)]
+fn crba_chain<M: IndexMut<(usize, usize), Output = Real>, const B: usize>(
+    model: &ChainRef,
+    data: &mut KinematicsRef,
+    mass: &mut M,
+) {
+    let n = model.len();
+    let mut fl = [[[0.0; 2]; B]; 3];
+    let mut fa = [[[0.0; 2]; B]; 3];
+    let pairs = n.div_ceil(2);
+    for i in (0..n).rev() {
+        let y = data.ycrb[i];
+        let f = y.mul(&subspace(model, i));
+        let (pi, li) = (i / 2, i % 2);
+        for r in 0..3 {
+            fl[r][pi][li] = f.lin[r];
+            fa[r][pi][li] = f.ang[r];
+        }
+        let a = model.axis[i];
+        let s = match model.kind[i] {
+            JointKind::Revolute => &fa,
+            JointKind::Prismatic => &fl,
+        };
+        let col = |c: usize| (a.x * s[0][c / 2][c % 2] + a.y * s[1][c / 2][c % 2]) + a.z * s[2][c / 2][c % 2];
+        mass[(i, i)] = col(i) + model.armature[i];
+        for c in i + 1..n {
+            let m = col(c);
+            mass[(i, c)] = m;
+            mass[(c, i)] = m;
+        }
+        if i == 0 {
+            break;
+        }
+        let x = data.li_m_i[i];
+        data.ycrb[i - 1] = data.ycrb[i - 1].add(&x.act_inertia(&y));
+        let (r, t) = (&x.rot, &x.trans);
+        for k in pi..pairs {
+            let (l0, l1, l2) = (fl[0][k], fl[1][k], fl[2][k]);
+            let (g0, g1, g2) = (fa[0][k], fa[1][k], fa[2][k]);
+            let n0 = row2(r[(0, 0)], r[(0, 1)], r[(0, 2)], l0, l1, l2);
+            let n1 = row2(r[(1, 0)], r[(1, 1)], r[(1, 2)], l0, l1, l2);
+            let n2 = row2(r[(2, 0)], r[(2, 1)], r[(2, 2)], l0, l1, l2);
+            fa[0][k] = add_cross2(row2(r[(0, 0)], r[(0, 1)], r[(0, 2)], g0, g1, g2), t.y, n2, t.z, n1);
+            fa[1][k] = add_cross2(row2(r[(1, 0)], r[(1, 1)], r[(1, 2)], g0, g1, g2), t.z, n0, t.x, n2);
+            fa[2][k] = add_cross2(row2(r[(2, 0)], r[(2, 1)], r[(2, 2)], g0, g1, g2), t.x, n1, t.y, n0);
+            (fl[0][k], fl[1][k], fl[2][k]) = (n0, n1, n2);
+        }
+    }
+}
+
+/// The CRBA's backward pass column by column (each column's force carried to the root before the
+/// next), after the forward pass of [`crba_ref`]: any tree, any size.
+fn crba_by_column<M: IndexMut<(usize, usize), Output = Real>>(
+    model: &ChainRef,
+    data: &mut KinematicsRef,
+    mass: &mut M,
+) {
+    let n = model.len();
     for i in (0..n).rev() {
         let mut f = data.ycrb[i].mul(&subspace(model, i));
         mass[(i, i)] = project(model, i, &f) + model.armature[i];
@@ -228,12 +321,45 @@ pub(crate) fn crba_ref<M: IndexMut<(usize, usize), Output = Real>>(
 
 /// Mass matrix `M(q)` by the composite-rigid-body algorithm (armature on the diagonal), full
 /// symmetric, in `data.mass`. Composite inertias are accumulated in the bodies' local frames and
-/// each column's force is carried up to the root (Featherstone §6.2).
+/// each column's force is carried up to the root (Featherstone §6.2); on a serial chain the
+/// columns travel together, two per register, as in Pinocchio's backward pass, and on x86-64
+/// with AVX2 the function runs as a copy compiled for it (the same operations, the same bits).
 #[inline]
 pub fn crba<'d, const N: usize>(model: &ChainModel<N>, data: &'d mut ChainData<N>, q: &Vector<N>) -> &'d Matrix<N> {
-    let (mut kin, mass, _) = data.kinematics();
-    crba_ref(&model.view(), &mut kin, q.as_slice(), mass);
+    #[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
+    if std::is_x86_feature_detected!("avx2") {
+        x86::crba_avx2(model, data, q);
+        return &data.mass;
+    }
+    crba_fixed(model, data, q);
     &data.mass
+}
+
+#[inline(always)]
+fn crba_fixed<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+    let (mut kin, mass, _) = data.kinematics();
+    crba_ref::<_, N>(&model.view(), &mut kin, q.as_slice(), mass);
+}
+
+#[cfg(all(feature = "std", target_arch = "x86_64", not(dzlab_f32)))]
+#[allow(unsafe_code)]
+mod x86 {
+    //! [`super::crba_fixed`] recompiled with AVX2 enabled (wider registers, three-operand
+    //! instructions). No fused multiply–add: every operation rounds as in the baseline build, so
+    //! the bits are the same.
+    use super::*;
+
+    #[target_feature(enable = "avx2")]
+    fn crba_avx2_impl<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+        crba_fixed(model, data, q);
+    }
+
+    /// Callers check `is_x86_feature_detected!("avx2")` first.
+    #[inline(always)]
+    pub(super) fn crba_avx2<const N: usize>(model: &ChainModel<N>, data: &mut ChainData<N>, q: &Vector<N>) {
+        // SAFETY: the caller has confirmed AVX2 at run time.
+        unsafe { crba_avx2_impl(model, data, q) }
+    }
 }
 
 #[inline(always)]

@@ -346,7 +346,7 @@ pub fn aba<'d>(model: &ChainModelDyn, data: &'d mut ChainDataDyn, q: &[Real], v:
 pub fn crba<'d>(model: &ChainModelDyn, data: &'d mut ChainDataDyn, q: &[Real]) -> &'d DMatrix<Real> {
     let m = sized(model, data, &[q]);
     let mut mass = core::mem::replace(&mut data.mass, DMatrix::zeros(0, 0));
-    crba_ref(&m, &mut data.kinematics(), q, &mut mass);
+    crba_ref::<_, 16>(&m, &mut data.kinematics(), q, &mut mass);
     data.mass = mass;
     &data.mass
 }

@@ -311,3 +311,40 @@ fn validation_accepts_a_configuration_singular_only_at_zero() {
     c.inertia[2] = Inertia::ZERO;
     assert_eq!(c.validate(), Err(ChainError::Massless { joint: 0 }));
 }
+
+fn same_bits(a: &[Real], b: &[Real]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The CRBA's serial-chain backward pass (columns two per register, Pinocchio's order; on
+    /// x86-64 with AVX2 the copy compiled for it) gives the bits of the column-by-column pass that
+    /// trees take: the mass matrix and every composite inertia, for axes along ±x, ±y, ±z and
+    /// general ones, revolute and prismatic.
+    #[test]
+    fn crba_chain_pass_has_the_column_pass_bits(mut m in random_chain(), q in vec5(), snap in prop::array::uniform5(0usize..9)) {
+        for i in 0..NR {
+            m.parent[i] = i.checked_sub(1);
+            if snap[i] < 6 {
+                let mut a = V3::zeros();
+                a[snap[i] % 3] = if snap[i] < 3 { 1.0 } else { -1.0 };
+                m.axis[i] = a;
+            }
+        }
+        let mut d = ChainData::new();
+        let fast = *crba(&m, &mut d, &q);
+        let mut by_column = ChainData::<NR>::new();
+        {
+            // B = 0: no chain fits the paired pass, so it goes column by column.
+            let (mut kin, mass, _) = by_column.kinematics();
+            super::algorithms::crba_ref::<_, 0>(&m.view(), &mut kin, q.as_slice(), mass);
+        }
+        prop_assert!(same_bits(fast.as_slice(), by_column.mass.as_slice()), "{} vs {}", fast, by_column.mass);
+        for (a, b) in d.ycrb.iter().zip(&by_column.ycrb) {
+            prop_assert!(same_bits(&[a.m], &[b.m]) && same_bits(a.h.as_slice(), b.h.as_slice()));
+            prop_assert!(same_bits(a.i_o.as_slice(), b.i_o.as_slice()));
+        }
+    }
+}

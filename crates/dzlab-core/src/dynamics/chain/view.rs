@@ -10,10 +10,23 @@
 use crate::Real;
 
 use super::model::{ChainError, JointKind, inertia_is_physical};
-use super::spatial::{ArticulatedInertia, Force, Inertia, Motion, Se3, V3, axis_rotation};
+use super::spatial::{ArticulatedInertia, Force, Inertia, M3, Motion, Se3, V3, axis_rotation};
 use super::{AbaData, ChainData, ChainModel, RneaData};
 use crate::math::sin_cos;
 use core::ops::IndexMut;
+
+/// `r` with its columns `CI`, `CJ` turned by the angle of sine `s` and cosine `c` (`r` times a
+/// rotation about the third base axis); the column indices are constants, so each case compiles
+/// to straight-line code.
+#[inline(always)]
+fn turn_columns<const CI: usize, const CJ: usize>(r: &M3, s: Real, c: Real) -> M3 {
+    let mut out = *r;
+    for row in 0..3 {
+        out[(row, CI)] = c * r[(row, CI)] + s * r[(row, CJ)];
+        out[(row, CJ)] = -s * r[(row, CI)] + c * r[(row, CJ)];
+    }
+    out
+}
 
 /// The per-joint arrays of a chain model, borrowed (see [`ChainModel`] for each field's meaning
 /// and units). Every slice has the model's joint count.
@@ -84,14 +97,12 @@ impl<'a> ChainRef<'a> {
                     return Se3 { rot: pl.rot * axis_rotation(a, s, c), trans: pl.trans };
                 };
                 let s = s * a[k];
-                let (ci, cj) = ((k + 1) % 3, (k + 2) % 3);
-                let r = &pl.rot;
-                let mut out = *r;
-                for row in 0..3 {
-                    out[(row, ci)] = c * r[(row, ci)] + s * r[(row, cj)];
-                    out[(row, cj)] = -s * r[(row, ci)] + c * r[(row, cj)];
-                }
-                Se3 { rot: out, trans: pl.trans }
+                let rot = match k {
+                    0 => turn_columns::<1, 2>(&pl.rot, s, c),
+                    1 => turn_columns::<2, 0>(&pl.rot, s, c),
+                    _ => turn_columns::<0, 1>(&pl.rot, s, c),
+                };
+                Se3 { rot, trans: pl.trans }
             }
             JointKind::Prismatic => Se3 { rot: pl.rot, trans: pl.trans + pl.rot * (self.axis[i] * q) },
         }

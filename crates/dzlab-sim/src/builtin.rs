@@ -46,6 +46,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_quad.toml"),
     ),
     (
+        "scenarios/servo/fit/xl330_m6_vi_gd_quad_windows.toml",
+        include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_quad_windows.toml"),
+    ),
+    (
         "scenarios/servo/fit/xl330_m6_vi_gd_static.toml",
         include_str!("../../../scenarios/servo/fit/xl330_m6_vi_gd_static.toml"),
     ),

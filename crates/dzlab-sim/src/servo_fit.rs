@@ -19,6 +19,16 @@
 //!   spread of each parameter over these refits (jackknife standard deviation
 //!   `√((L−1)/L Σ (θᵢ − θ̄)²)`, min, max), and each left-out log's MAE under the refit that did not
 //!   see it (a cross-validation figure on the training logs).
+//! - **Objective.** `objective = "replay"` (default): the mean full-replay MAE above.
+//!   `"windows"` (multiple shooting): the mean over the logs of
+//!   [`windows_mae`](crate::servo_replay::windows_mae), each log cut into consecutive windows of
+//!   `window` seconds (rounded to whole grid steps), each replayed from the logged state at its
+//!   start. `"windows_then_replay"`: the windows objective for `generations`, then a CMA-ES run on
+//!   the replay objective warm-started at its optimum (step `σ/4`, seed `seed + 3·2⁴⁰`,
+//!   `refine_generations`), kept if it beats that optimum's replay MAE. The start point is kept
+//!   over CMA-ES's best when it is better by the objective of the last stage; the leave-one-out
+//!   refits minimise that last stage's objective. Every reported MAE (per log, leave-one-out,
+//!   held out) is the full closed-loop replay's whatever the objective.
 use std::time::Instant;
 
 use dzlab_core::ParamError;
@@ -27,8 +37,41 @@ use rayon::prelude::*;
 
 use crate::cmaes::{CmaesConfig, minimize};
 use crate::servo_log::{ServoLog, UniformServoLog};
-use crate::servo_replay::{Pendulum, STANDARD_GRAVITY, ServoModel, Supply, replay_mae};
-use crate::servo_scenario::{FitSpecError, FitStart, FrictionSpec, ServoScenario};
+use crate::servo_replay::{Pendulum, STANDARD_GRAVITY, ServoModel, Supply, WindowSpeed, replay_mae, windows_mae};
+use crate::servo_scenario::{
+    FitObjective, FitSpec, FitSpecError, FitStart, FrictionSpec, ServoScenario, WindowSpeedSpec,
+};
+
+/// What one log contributes to the fit's objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// Its full closed-loop replay MAE.
+    Replay,
+    /// Its [`windows_mae`] with windows of `steps` grid samples starting at `speed`.
+    Windows {
+        /// Window length in grid samples.
+        steps: usize,
+        /// The speed each window starts from.
+        speed: WindowSpeed,
+    },
+}
+
+impl Objective {
+    /// The objective of the first (windowed) stage of `spec` on the grid `dt` \[s\]
+    /// ([`Objective::Replay`] for `objective = "replay"`).
+    pub fn first_stage(spec: &FitSpec, dt: f64) -> Self {
+        match (spec.objective, spec.window) {
+            (FitObjective::Replay, _) | (_, None) => Self::Replay,
+            (_, Some(w)) => Self::Windows {
+                steps: ((w / dt).round() as usize).max(2),
+                speed: match spec.window_speed.unwrap_or_default() {
+                    WindowSpeedSpec::Log => WindowSpeed::Log,
+                    WindowSpeedSpec::Difference => WindowSpeed::Difference,
+                },
+            },
+        }
+    }
+}
 
 /// One log, ready to be replayed.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,6 +103,16 @@ impl FitLog {
     /// The replay MAE \[rad\] of `model` on this log.
     pub fn mae(&self, model: &ServoModel) -> f64 {
         replay_mae(model, &self.bench, self.kp, self.vin, &self.grid)
+    }
+
+    /// This log's objective value \[rad\] for `model`.
+    pub fn objective(&self, model: &ServoModel, objective: Objective) -> f64 {
+        match objective {
+            Objective::Replay => self.mae(model),
+            Objective::Windows { steps, speed } => {
+                windows_mae(model, &self.bench, self.kp, self.vin, &self.grid, steps, speed)
+            }
+        }
     }
 }
 
@@ -168,6 +221,10 @@ pub struct FitOutcome {
     pub leave_one_out: Option<LeaveOneOut>,
     /// Wall time of the main fit \[s\] (start point, CMA-ES, final replay).
     pub fit_wall_s: f64,
+    /// With a windows objective: the mean windowed objective \[rad\] at the fitted point.
+    pub windows_mean: Option<f64>,
+    /// With `"windows_then_replay"`: generations the refinement ran, and whether it was kept.
+    pub refine: Option<(usize, bool)>,
 }
 
 /// The problem in unit-box coordinates.
@@ -193,8 +250,8 @@ impl Problem<'_> {
             .collect()
     }
 
-    /// Mean MAE of each point over the logs, without log `skip`.
-    fn eval(&self, points: &[Vec<f64>], skip: Option<usize>) -> Vec<f64> {
+    /// Mean objective of each point over the logs, without log `skip`.
+    fn eval(&self, points: &[Vec<f64>], skip: Option<usize>, objective: Objective) -> Vec<f64> {
         let models: Vec<Option<ServoModel>> =
             points.iter().map(|p| self.scenario_at(p).build().ok().map(|(m, _)| m)).collect();
         let logs: Vec<&FitLog> =
@@ -202,7 +259,7 @@ impl Problem<'_> {
         let nl = logs.len();
         let per: Vec<f64> = (0..points.len() * nl)
             .into_par_iter()
-            .map(|j| models[j / nl].as_ref().map_or(f64::INFINITY, |m| logs[j % nl].mae(m)))
+            .map(|j| models[j / nl].as_ref().map_or(f64::INFINITY, |m| logs[j % nl].objective(m, objective)))
             .collect();
         per.chunks(nl).map(mean).collect()
     }
@@ -235,25 +292,51 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
     }
     let problem = Problem { base, free, logs };
     let x0 = problem.unit(&problem.base);
-    let start_mean_mae = problem.eval(std::slice::from_ref(&x0), None)[0];
+    let start_mean_mae = problem.eval(std::slice::from_ref(&x0), None, Objective::Replay)[0];
+    let first = Objective::first_stage(&spec, sc.bench.dt);
+    let mut evaluations = 0;
+    let start_first = if first == Objective::Replay {
+        start_mean_mae
+    } else {
+        evaluations += 1;
+        problem.eval(std::slice::from_ref(&x0), None, first)[0]
+    };
     let n = x0.len();
     let population = if spec.population == 0 { CmaesConfig::default_population(n) } else { spec.population };
     let cfg =
         CmaesConfig { population, sigma0: spec.sigma, generations: spec.generations, tol_x: 1e-9, seed: spec.seed };
-    let mut best = minimize(&x0, &cfg, |p| problem.eval(p, None));
-    let mut evaluations = best.evaluations;
+    let mut best = minimize(&x0, &cfg, |p| problem.eval(p, None, first));
+    evaluations += best.evaluations;
     for r in 1..spec.restarts {
         let cfg_r = CmaesConfig { seed: spec.seed.wrapping_add((r as u64) << 32), ..cfg };
-        let run = minimize(&x0, &cfg_r, |p| problem.eval(p, None));
+        let run = minimize(&x0, &cfg_r, |p| problem.eval(p, None, first));
         evaluations += run.evaluations;
         if run.f < best.f {
             best = run;
         }
     }
     // CMA-ES's best point, or the start if nothing beat it.
-    let x_best = if best.f <= start_mean_mae { best.x.clone() } else { x0.clone() };
+    let mut x_best = if best.f <= start_first { best.x.clone() } else { x0.clone() };
+    // The replay refinement of "windows_then_replay", warm-started at the windowed optimum.
+    let mut last = first;
+    let mut refine = None;
+    if let (FitObjective::WindowsThenReplay, Some(g)) = (spec.objective, spec.refine_generations) {
+        last = Objective::Replay;
+        let at_windows = problem.eval(std::slice::from_ref(&x_best), None, Objective::Replay)[0];
+        let cfg_r =
+            CmaesConfig { sigma0: spec.sigma / 4.0, generations: g, seed: spec.seed.wrapping_add(3 << 40), ..cfg };
+        let r = minimize(&x_best, &cfg_r, |p| problem.eval(p, None, Objective::Replay));
+        evaluations += 1 + r.evaluations;
+        let kept = r.f <= at_windows;
+        if kept {
+            x_best = r.x;
+        }
+        refine = Some((r.generations, kept));
+    }
     let fitted = problem.scenario_at(&x_best);
     let per_log = maes(&fitted, logs).map_err(FitError::Param)?;
+    let windows_mean =
+        (first != Objective::Replay).then(|| problem.eval(std::slice::from_ref(&x_best), None, first)[0]);
     let fit_wall_s = t0.elapsed().as_secs_f64();
 
     let mut loo_values: Vec<Vec<f64>> = Vec::new();
@@ -264,7 +347,7 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
         for i in 0..logs.len() {
             let r =
                 minimize(&x_best, &CmaesConfig { seed: spec.seed.wrapping_add((1 + i as u64) << 48), ..cfg_i }, |p| {
-                    problem.eval(p, Some(i))
+                    problem.eval(p, Some(i), last)
                 });
             let sc_i = problem.scenario_at(&r.x);
             held_out_mae.push(sc_i.build().map_or(f64::INFINITY, |(m, _)| logs[i].mae(&m)));
@@ -311,6 +394,8 @@ pub fn fit(sc: &ServoScenario, logs: &[FitLog]) -> Result<FitOutcome, FitError> 
         least_squares_failed: least_failed,
         leave_one_out,
         fit_wall_s,
+        windows_mean,
+        refine,
     })
 }
 

@@ -34,6 +34,9 @@
 //!
 //! [`replay`] records the traces; [`replay_mae`] computes only the MAE, with the same loop (the
 //! same bits) and no allocation at all: it is the fit's objective (`crate::servo_fit`).
+//! [`replay_windows`] and [`windows_mae`] are the same loop over consecutive windows, each
+//! started from the logged state (multiple shooting, the fit's `"windows"` objective); one window
+//! over the whole log is [`replay`].
 //!
 //! The error measure is [`ReplayTrace::mae`], `mean_k |q_sim(t_k) − q_log(t_k)|` over the
 //! resampled grid (BAM's `bam/mae.py`).
@@ -283,8 +286,61 @@ impl ReplayTrace {
 
 /// Replays `log` (on its uniform grid, whose step is the integration step) with `model` on
 /// `bench`, with firmware gain `kp` and nominal supply `v_in` \[V\] (used when
-/// `model.supply` is [`Supply::Nominal`]; module docs).
+/// `model.supply` is [`Supply::Nominal`]; module docs): one window over the whole log from its
+/// first sample's position and speed ([`replay_windows`]).
 pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> ReplayTrace {
+    replay_windows(model, bench, kp, v_in, log, usize::MAX, WindowSpeed::Log)
+}
+
+/// The position MAE \[rad\] of [`replay`] (the same value, bit for bit: the same loop, the same
+/// summation order), without recording anything: no allocation.
+pub fn replay_mae(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> f64 {
+    windows_mae(model, bench, kp, v_in, log, usize::MAX, WindowSpeed::Log)
+}
+
+/// The speed a window of [`replay_windows`] starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WindowSpeed {
+    /// The log's own `speed` at the window's first sample (the servo's estimate, resampled): what
+    /// [`replay`] starts from.
+    #[default]
+    Log,
+    /// The centred difference of the resampled positions, `(q_{k+1} − q_{k−1}) / (2 dt)`; the
+    /// one-sided difference at the log's first and last sample.
+    Difference,
+}
+
+impl WindowSpeed {
+    /// The speed \[rad/s\] at grid sample `k` of `log`.
+    pub fn at(self, log: &UniformServoLog, k: usize) -> f64 {
+        let s = &log.samples;
+        match self {
+            Self::Log => s[k].speed,
+            Self::Difference => {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(s.len() - 1));
+                if a == b { 0.0 } else { (s[b].position - s[a].position) / ((b - a) as f64 * log.dt) }
+            }
+        }
+    }
+}
+
+/// Multiple shooting: `log` split into consecutive windows of `steps` grid samples (the last
+/// one shorter if `steps` does not divide the log), each replayed closed-loop as [`replay`] does
+/// but from the **logged** state at its first sample: `q` the logged (resampled) angle, `q̇` by
+/// `speed`, a LuGre bristle unloaded (`z = 0`, as at the start of [`replay`]), a static
+/// friction's stuck state iff that speed is 0. The goal delay reads the logged goals before the
+/// window (its delay line holds the log's own goals), the supply and temperature are the log's
+/// at each sample. The traces are those of the windows one after the other; with `steps` ≥ the
+/// log's length and [`WindowSpeed::Log`] this is [`replay`], bit for bit.
+pub fn replay_windows(
+    model: &ServoModel,
+    bench: &Pendulum,
+    kp: f64,
+    v_in: f64,
+    log: &UniformServoLog,
+    steps: usize,
+    speed: WindowSpeed,
+) -> ReplayTrace {
     let n = log.samples.len();
     let mut tr = ReplayTrace {
         t: Vec::with_capacity(n),
@@ -294,7 +350,7 @@ pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &Un
         duty_sim: Vec::with_capacity(n),
         duty_log: Vec::with_capacity(n),
     };
-    run(model, bench, kp, v_in, log, |s, q, duty| {
+    run_windows(model, bench, kp, v_in, log, steps, speed, |s, q, duty| {
         tr.t.push(s.t);
         tr.q_sim.push(q);
         tr.q_log.push(s.position);
@@ -305,22 +361,59 @@ pub fn replay(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &Un
     tr
 }
 
-/// The position MAE \[rad\] of [`replay`] (the same value, bit for bit: the same loop, the same
-/// summation order), without recording anything: no allocation.
-pub fn replay_mae(model: &ServoModel, bench: &Pendulum, kp: f64, v_in: f64, log: &UniformServoLog) -> f64 {
-    let mut sum = 0.0;
-    run(model, bench, kp, v_in, log, |s, q, _| sum += (q - s.position).abs());
-    sum / log.samples.len() as f64
-}
-
-/// The replay loop: `visit(sample, q_sim, duty_sim)` once per grid sample, before its step.
-#[inline]
-fn run(
+/// The MAE \[rad\] of [`replay_windows`] (the same bits, no allocation): the absolute error
+/// summed over every window's samples, over the log's samples (each window weighted by its
+/// number of samples). The `"windows"` fit objective (`crate::servo_fit`).
+pub fn windows_mae(
     model: &ServoModel,
     bench: &Pendulum,
     kp: f64,
     v_in: f64,
     log: &UniformServoLog,
+    steps: usize,
+    speed: WindowSpeed,
+) -> f64 {
+    let mut sum = 0.0;
+    run_windows(model, bench, kp, v_in, log, steps, speed, |s, q, _| sum += (q - s.position).abs());
+    sum / log.samples.len() as f64
+}
+
+/// The windows of [`replay_windows`], one [`run_range`] each.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn run_windows(
+    model: &ServoModel,
+    bench: &Pendulum,
+    kp: f64,
+    v_in: f64,
+    log: &UniformServoLog,
+    steps: usize,
+    speed: WindowSpeed,
+    mut visit: impl FnMut(&crate::servo_log::ServoSample, f64, f64),
+) {
+    let n = log.samples.len();
+    let steps = steps.max(1);
+    let mut k0 = 0;
+    while k0 < n {
+        let k1 = k0.saturating_add(steps).min(n);
+        let start = (log.samples[k0].position, speed.at(log, k0));
+        run_range(model, bench, kp, v_in, log, k0..k1, start, &mut visit);
+        k0 = k1;
+    }
+}
+
+/// The replay loop over the grid samples `range` from the state `(q, q̇)` at its first sample
+/// (a LuGre bristle unloaded): `visit(sample, q_sim, duty_sim)` once per sample, before its step.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn run_range(
+    model: &ServoModel,
+    bench: &Pendulum,
+    kp: f64,
+    v_in: f64,
+    log: &UniformServoLog,
+    range: std::ops::Range<usize>,
+    (q0, dq0): (f64, f64),
     mut visit: impl FnMut(&crate::servo_log::ServoSample, f64, f64),
 ) {
     let firmware = ServoFirmware { kp, error_gain: model.error_gain, max_duty: model.max_duty };
@@ -340,8 +433,9 @@ fn run(
         let b = k.saturating_sub(lag + 1);
         g(a) + (g(b) - g(a)) * frac
     };
-    let (mut q, mut dq, mut z) = (log.samples[0].position, log.samples[0].speed, 0.0);
-    for (k, s) in log.samples.iter().enumerate() {
+    let (mut q, mut dq, mut z) = (q0, dq0, 0.0);
+    let k0 = range.start;
+    for (k, s) in log.samples[range].iter().enumerate().map(|(i, s)| (k0 + i, s)) {
         let supply = match model.supply {
             Supply::Nominal => v_in,
             Supply::Measured => s.input_volts,

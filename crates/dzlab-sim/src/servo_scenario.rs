@@ -24,7 +24,7 @@
 //! [fit]        # only for `dzlab fit`: which parameters are free, their bounds, the optimiser
 //! ```
 //!
-//! ## `[fit]` (every field required)
+//! ## `[fit]` (every field required but `objective` and its fields)
 //! ```toml
 //! [fit]
 //! seed = 1                       # CMA-ES seed (same seed, same logs: same bytes)
@@ -34,6 +34,11 @@
 //! restarts = 1                   # independent CMA-ES runs from the start (1 ..= 64), best kept
 //! start = "least_squares"        # "scenario" (the stated values) | "least_squares" (see servo_fit)
 //! leave_one_out_generations = 60 # 0 = no leave-one-log-out refits (0 ..= 100000)
+//! objective = "replay"           # optional: "replay" (default, BAM's) | "windows" (multiple
+//!                                # shooting) | "windows_then_replay" (see servo_fit)
+//! window = 2.0                   # s, only with the windows objectives (>= 2 grid steps)
+//! window_speed = "log"           # optional, windows only: "log" (default) | "difference"
+//! refine_generations = 200       # only with "windows_then_replay" (1 ..= 100000)
 //! [fit.free]                     # "table.field" = [lower, upper], the stated value inside
 //! "motor.k_t" = [0.1, 3.0]
 //! ```
@@ -188,8 +193,39 @@ pub enum FitStart {
     LeastSquares,
 }
 
+/// `[fit] objective`: what CMA-ES minimises (`crate::servo_fit`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
+pub enum FitObjective {
+    /// The mean over the logs of the full closed-loop replay MAE (BAM's; default).
+    #[default]
+    #[serde(rename = "replay")]
+    Replay,
+    /// Multiple shooting: each log split into consecutive windows of `window` seconds, each
+    /// replayed closed-loop from the logged state at its start; the mean over the logs of the
+    /// absolute error summed over all windows' samples over the log's samples.
+    #[serde(rename = "windows")]
+    Windows,
+    /// `"windows"` for `generations`, then `refine_generations` more with `"replay"`, warm-started
+    /// at the windowed optimum.
+    #[serde(rename = "windows_then_replay")]
+    WindowsThenReplay,
+}
+
+/// `[fit] window_speed`: the joint speed a window's replay starts from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
+pub enum WindowSpeedSpec {
+    /// The log's own `speed` (the servo's estimate, resampled), as the full replay starts (default).
+    #[default]
+    #[serde(rename = "log")]
+    Log,
+    /// The centred difference of the resampled positions, `(q_{k+1} − q_{k−1}) / (2 dt)`
+    /// (one-sided at the log's ends).
+    #[serde(rename = "difference")]
+    Difference,
+}
+
 /// `[fit]`: which parameters `dzlab fit` frees, their bounds, and the optimiser's settings
-/// (every field required).
+/// (every field required but `objective` and the fields only it uses).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FitSpec {
@@ -207,6 +243,20 @@ pub struct FitSpec {
     pub start: FitStart,
     /// Generations of each warm-started leave-one-log-out refit, 0 ..= 100000 (0: none).
     pub leave_one_out_generations: usize,
+    /// The objective (default `"replay"`, BAM's).
+    #[serde(default, skip_serializing_if = "is_replay")]
+    pub objective: FitObjective,
+    /// Window length \[s\] of the `"windows"` objectives (required by them, refused otherwise): at
+    /// least two grid steps, rounded to whole grid steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<f64>,
+    /// The speed each window starts from (only with a `"windows"` objective; default `"log"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_speed: Option<WindowSpeedSpec>,
+    /// Generations of the replay refinement, 1 ..= 100000 (required by
+    /// `"windows_then_replay"`, refused otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_generations: Option<usize>,
     /// Free parameters: `"table.field"` → `[lower, upper]` (in the parameter's unit; finite,
     /// lower < upper, inside the parameter's own range, holding its stated value).
     #[schemars(schema_with = "free_schema")]
@@ -380,6 +430,35 @@ impl FitSpec {
                 format!("{}: allowed 0 ..= 100000", self.leave_one_out_generations),
             ));
         }
+        let windows = self.objective != FitObjective::Replay;
+        match self.window {
+            None if windows => {
+                return Err(bad("window", "required by this objective: the window length in seconds".into()));
+            }
+            Some(_) if !windows => {
+                return Err(bad("window", "only with objective = \"windows\" or \"windows_then_replay\"".into()));
+            }
+            Some(w) if !(w.is_finite() && w >= 2.0 * sc.bench.dt) => {
+                return Err(bad("window", format!("{w}: allowed >= 2 grid steps ({} s), finite", 2.0 * sc.bench.dt)));
+            }
+            _ => {}
+        }
+        if self.window_speed.is_some() && !windows {
+            return Err(bad("window_speed", "only with objective = \"windows\" or \"windows_then_replay\"".into()));
+        }
+        let refine = self.objective == FitObjective::WindowsThenReplay;
+        match self.refine_generations {
+            None if refine => {
+                return Err(bad("refine_generations", "required by objective = \"windows_then_replay\"".into()));
+            }
+            Some(_) if !refine => {
+                return Err(bad("refine_generations", "only with objective = \"windows_then_replay\"".into()));
+            }
+            Some(g) if !(1..=100_000).contains(&g) => {
+                return Err(bad("refine_generations", format!("{g}: allowed 1 ..= 100000")));
+            }
+            _ => {}
+        }
         if self.free.is_empty() {
             return Err(bad(
                 "free",
@@ -440,6 +519,9 @@ impl Default for BenchSpec {
     }
 }
 
+fn is_replay(x: &FitObjective) -> bool {
+    *x == FitObjective::Replay
+}
 fn is_one(x: &f64) -> bool {
     *x == 1.0
 }

@@ -179,10 +179,10 @@ fn every_scenario_file_deserializes_into_its_kind() {
             }
         }
     }
-    // scenarios/servo/: the two BAM-parameter files, eight fit scenarios, four fitted ones; and
+    // scenarios/servo/: the two BAM-parameter files, nine fit scenarios, four fitted ones; and
     // scenarios/servo/compensation/: the study file and its three controller files.
     assert!(
-        arm >= 15 && rig == 2 && servo == 14 && comp == 4,
+        arm >= 15 && rig == 2 && servo == 15 && comp == 4,
         "arm {arm}, rig {rig}, servo {servo}, compensation {comp}"
     );
 }

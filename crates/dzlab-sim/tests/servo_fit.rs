@@ -4,8 +4,8 @@
 use dzlab_core::actuator::ServoFirmware;
 use dzlab_sim::servo_fit::{FitLog, fit, least_squares, maes, mean};
 use dzlab_sim::servo_log::ServoLog;
-use dzlab_sim::servo_replay::{Pendulum, replay, replay_mae};
-use dzlab_sim::servo_scenario::ServoScenario;
+use dzlab_sim::servo_replay::{Pendulum, WindowSpeed, replay, replay_mae, replay_windows, windows_mae};
+use dzlab_sim::servo_scenario::{FitObjective, ServoScenario};
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
@@ -45,13 +45,134 @@ fn the_objective_is_the_replays_mae_bit_for_bit() {
 }
 
 #[test]
+fn one_window_over_the_whole_log_is_the_replay_bit_for_bit() {
+    let l = log("10h28m49");
+    let grid = l.resample(0.005);
+    let bench = Pendulum { mass: l.mass, length: l.length };
+    let n = grid.samples.len();
+    for rel in [
+        "scenarios/servo/xl330_m6.toml",
+        "scenarios/servo/fit/xl330_m6_vi_gd_quad.toml", // goal delay, measured supply, current limit
+        "scenarios/servo/fit/xl330_m6_vi_gd_static.toml", // a stuck state
+        "scenarios/servo/fit/xl330_lugre.toml",         // a bristle state
+    ] {
+        let (m, _) = scenario(rel).build().unwrap();
+        let full = replay(&m, &bench, l.kp, l.vin, &grid);
+        for steps in [n, n + 7, usize::MAX] {
+            assert_eq!(replay_windows(&m, &bench, l.kp, l.vin, &grid, steps, WindowSpeed::Log), full, "{rel}");
+            let w = windows_mae(&m, &bench, l.kp, l.vin, &grid, steps, WindowSpeed::Log);
+            assert_eq!(w.to_bits(), replay_mae(&m, &bench, l.kp, l.vin, &grid).to_bits(), "{rel}");
+        }
+    }
+}
+
+#[test]
+fn each_window_starts_from_the_logged_state() {
+    let l = log("10h29m54"); // lift_and_drop: torque on and off
+    let grid = l.resample(0.005);
+    let bench = Pendulum { mass: l.mass, length: l.length };
+    let n = grid.samples.len();
+    let (m, _) = scenario("scenarios/servo/fit/xl330_lugre.toml").build().unwrap();
+    let full = replay(&m, &bench, l.kp, l.vin, &grid);
+    for speed in [WindowSpeed::Log, WindowSpeed::Difference] {
+        for steps in [2, 37, 400] {
+            let tr = replay_windows(&m, &bench, l.kp, l.vin, &grid, steps, speed);
+            assert_eq!((tr.t.len(), &tr.q_log, &tr.t), (n, &full.q_log, &full.t));
+            for k in 0..n {
+                if k % steps == 0 {
+                    // The window's first sample is the logged angle: no error there.
+                    assert_eq!(tr.q_sim[k], grid.samples[k].position, "{k}");
+                } else {
+                    assert!(tr.q_sim[k].is_finite());
+                }
+            }
+            let w = windows_mae(&m, &bench, l.kp, l.vin, &grid, steps, speed);
+            assert_eq!(w.to_bits(), tr.mae().to_bits(), "{steps} {speed:?}");
+            // Restarting from the log keeps each window close to it: far below the full replay.
+            assert!(w < full.mae(), "{steps} {speed:?}: {w} !< {}", full.mae());
+        }
+        // The first window is the full replay's first samples when it starts from the same speed.
+        if speed == WindowSpeed::Log {
+            let tr = replay_windows(&m, &bench, l.kp, l.vin, &grid, 400, speed);
+            assert_eq!(tr.q_sim[..400], full.q_sim[..400]);
+            assert_ne!(tr.q_sim[400..], full.q_sim[400..]);
+        }
+    }
+    // The centred difference of the resampled angles, one-sided at the ends.
+    let q = |k: usize| grid.samples[k].position;
+    assert_eq!(WindowSpeed::Difference.at(&grid, 5), (q(6) - q(4)) / (2.0 * 0.005));
+    assert_eq!(WindowSpeed::Difference.at(&grid, 0), (q(1) - q(0)) / 0.005);
+    assert_eq!(WindowSpeed::Difference.at(&grid, n - 1), (q(n - 1) - q(n - 2)) / 0.005);
+    assert_eq!(WindowSpeed::Log.at(&grid, 5), grid.samples[5].speed);
+}
+
+#[test]
+fn a_windows_fit_with_one_window_is_the_replay_fit_and_reruns_the_same_bits() {
+    let logs = fit_logs(&["10h28m24", "10h29m54"]);
+    let mut sc = scenario("scenarios/servo/fit/xl330_m6.toml");
+    short(&mut sc);
+    let strip = |mut o: dzlab_sim::servo_fit::FitOutcome| {
+        o.fit_wall_s = 0.0;
+        if let Some(l) = o.leave_one_out.as_mut() {
+            l.wall_s = 0.0;
+        }
+        o
+    };
+    let replay_fit = strip(fit(&sc, &logs).unwrap());
+    // A window longer than every log: one window, the replay objective.
+    let f = sc.fit.as_mut().unwrap();
+    f.objective = FitObjective::Windows;
+    f.window = Some(1.0e4);
+    let one = strip(fit(&sc, &logs).unwrap());
+    assert_eq!(one.windows_mean, Some(one.mean_mae));
+    assert_eq!(one.evaluations, replay_fit.evaluations + 1); // the start's windowed objective
+    assert_eq!(
+        dzlab_sim::servo_fit::FitOutcome { windows_mean: None, evaluations: replay_fit.evaluations, ..one },
+        replay_fit
+    );
+    // Half-second windows: another optimum, the same bits on rerun; the reported MAEs are the
+    // full replays' of the fitted scenario.
+    sc.fit.as_mut().unwrap().window = Some(0.5);
+    let a = strip(fit(&sc, &logs).unwrap());
+    assert_eq!(a, strip(fit(&sc, &logs).unwrap()));
+    assert_ne!(a.scenario, replay_fit.scenario);
+    assert_eq!(maes(&a.scenario, &logs).unwrap(), a.maes);
+    assert!(a.windows_mean.unwrap() < a.mean_mae);
+    assert!(a.leave_one_out.as_ref().is_some_and(|l| l.held_out_mae.len() == 2));
+    // Then the replay refinement: kept only if it lowers the replay MAE of the windowed optimum.
+    let f = sc.fit.as_mut().unwrap();
+    f.objective = FitObjective::WindowsThenReplay;
+    f.refine_generations = Some(6);
+    let b = strip(fit(&sc, &logs).unwrap());
+    assert_eq!(b, strip(fit(&sc, &logs).unwrap()));
+    let (_, kept) = b.refine.unwrap();
+    assert!(b.mean_mae <= a.mean_mae, "{} !<= {}", b.mean_mae, a.mean_mae);
+    assert_eq!(kept, b.scenario != a.scenario);
+}
+
+#[test]
 fn the_shipped_fit_scenarios_state_the_xl330_gain_and_check() {
-    for f in ["xl330_m1", "xl330_m6", "xl330_m6_vi_gd_quad", "xl330_m6_vi_gd_static", "xl330_lugre"] {
+    for f in [
+        "xl330_m1",
+        "xl330_m6",
+        "xl330_m6_vi_gd_quad",
+        "xl330_m6_vi_gd_quad_windows",
+        "xl330_m6_vi_gd_static",
+        "xl330_lugre",
+    ] {
         let sc = scenario(&format!("scenarios/servo/fit/{f}.toml"));
         assert_eq!(sc.firmware.error_gain, ServoFirmware::XL330_ERROR_GAIN, "{f}");
         let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
         assert!(free.len() >= 6, "{f}");
     }
+    // The windows file is the quad file's model and bounds with a 2-s multiple-shooting objective.
+    let (quad, windows) = (
+        scenario("scenarios/servo/fit/xl330_m6_vi_gd_quad.toml"),
+        scenario("scenarios/servo/fit/xl330_m6_vi_gd_quad_windows.toml"),
+    );
+    let (q, w) = (quad.fit.as_ref().unwrap(), windows.fit.as_ref().unwrap());
+    assert_eq!((w.objective, w.window, q.objective), (FitObjective::Windows, Some(2.0), FitObjective::Replay));
+    assert_eq!((&w.free, quad.build().unwrap()), (&q.free, windows.build().unwrap()));
     // The static friction's three coefficients are free, and its stated values reach the model.
     let sc = scenario("scenarios/servo/fit/xl330_m6_vi_gd_static.toml");
     let free = sc.fit.as_ref().unwrap().check(&sc).unwrap();
@@ -171,6 +292,19 @@ fn bad_fit_tables_name_the_field_and_the_allowed_range() {
         let e = fit_error(|t| t.replace(from, to));
         assert!(e.starts_with(want), "{to}: got {e}");
         assert!(!e.contains('\n'), "{e}");
+    }
+    // The windows objectives' fields: required by them, refused without them.
+    let windows: [(&str, &str); 6] = [
+        ("objective = \"windows\"", "[fit] `window`: required by this objective"),
+        ("window = 1.0", "[fit] `window`: only with objective = \"windows\""),
+        ("objective = \"windows\"\nwindow = 0.005", "[fit] `window`: 0.005: allowed >= 2 grid steps (0.01 s)"),
+        ("window_speed = \"difference\"", "[fit] `window_speed`: only with objective"),
+        ("objective = \"windows_then_replay\"\nwindow = 1.0", "[fit] `refine_generations`: required by"),
+        ("objective = \"windows\"\nwindow = 1.0\nrefine_generations = 5", "[fit] `refine_generations`: only with"),
+    ];
+    for (add, want) in windows {
+        let e = fit_error(|t| t.replace("seed = 1\n", &format!("seed = 1\n{add}\n")));
+        assert!(e.starts_with(want), "{add}: got {e}");
     }
     // A missing field is the TOML reader's error, naming it.
     let e = fit_error(|t| t.replace("seed = 1\n", ""));

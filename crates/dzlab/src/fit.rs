@@ -9,7 +9,9 @@
 //!   "parameters": [{"name", "lower", "upper", "start", "value", "loo_std", "loo_min",
 //!   "loo_max"}], "logs": [{"log", "mae_rad"}], "mean_mae_rad", "leave_one_out",
 //!   "validation": {"logs": [{"log", "mae_rad"}], "mean_mae_rad"} | null, "timing": {"fit_s",
-//!   "leave_one_out_s", "threads"}}`. Everything but `timing` is the same bytes on rerun;
+//!   "leave_one_out_s", "threads"}}`, and with a windows `[fit] objective` only, `"objective":
+//!   {"kind", "window_s", "window_speed", "windows_mean_rad", "refine_generations_run",
+//!   "refine_kept"}`. Everything but `timing` is the same bytes on rerun;
 //! - `DIR/train_LOG.svg` and `DIR/validation_LOG.svg`: each log's measured angle beside the
 //!   fitted scenario's replay (`LOG` the file stem), and `DIR/report.html`: the per-log MAE table
 //!   (train, leave-one-out, held out), the parameters with their leave-one-out spread, and these
@@ -38,7 +40,7 @@ use anyhow::{Context, Result, bail};
 use dzlab_sim::servo_fit::{FitLog, fit, maes, mean};
 use dzlab_sim::servo_log::ServoLog;
 use dzlab_sim::servo_replay::{ReplayTrace, replay};
-use dzlab_sim::servo_scenario::{FitStart, ServoScenario, SupplySpec};
+use dzlab_sim::servo_scenario::{FitObjective, FitStart, ServoScenario, SupplySpec, WindowSpeedSpec};
 use serde_json::{Value, json};
 
 use crate::html::{self, Page};
@@ -237,7 +239,7 @@ fn fit_one(kind: &Kind, out: &Path) -> Result<Fitted> {
         }),
         None => Value::Null,
     };
-    let summary = json!({
+    let mut summary = json!({
         "scenario": scenario.display().to_string(),
         "friction_kind": sc.fitted_kind(),
         "supply": match sc.firmware.supply { SupplySpec::Nominal => "nominal", SupplySpec::InputVolts => "input_volts" },
@@ -259,6 +261,23 @@ fn fit_one(kind: &Kind, out: &Path) -> Result<Fitted> {
             "threads": rayon::current_num_threads(),
         },
     });
+    if spec.objective != FitObjective::Replay {
+        // Only with a windows objective: the replay objective's fit.json stays as it was.
+        summary["objective"] = json!({
+            "kind": match spec.objective {
+                FitObjective::Windows => "windows",
+                _ => "windows_then_replay",
+            },
+            "window_s": spec.window,
+            "window_speed": match spec.window_speed.unwrap_or_default() {
+                WindowSpeedSpec::Log => "log",
+                WindowSpeedSpec::Difference => "difference",
+            },
+            "windows_mean_rad": r.windows_mean,
+            "refine_generations_run": r.refine.map(|(g, _)| g),
+            "refine_kept": r.refine.map(|(_, k)| k),
+        });
+    }
     let toml = r.scenario.to_toml().context("cannot write the fitted scenario as TOML")?;
     let header = format!(
         "# Fitted by `dzlab fit` from {file} on {} logs (seed {}): mean replay MAE {:.6} rad.\n# See fit.json beside it.\n",

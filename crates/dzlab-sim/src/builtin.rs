@@ -70,6 +70,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("scenarios/teleop_stage1.toml", include_str!("../../../scenarios/teleop_stage1.toml")),
     ("scenarios/teleop_stage2.toml", include_str!("../../../scenarios/teleop_stage2.toml")),
     ("scenarios/xl330_pendulum.toml", include_str!("../../../scenarios/xl330_pendulum.toml")),
+    ("scenarios/xl330_pendulum_firmware.toml", include_str!("../../../scenarios/xl330_pendulum_firmware.toml")),
 ];
 
 /// The text of the built-in file at `path` (relative to the repository root, `/`-separated).

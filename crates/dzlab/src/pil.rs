@@ -1289,6 +1289,13 @@ pub fn run_over_servo<T: Transport>(
     format: WireFormat,
 ) -> Result<PilRun, String> {
     let arm = &built.arm;
+    let dzlab_sim::scenario::ServoMode::Voltage { drive } = built.mode else {
+        return Err(format!(
+            "{}: the servo is in position mode ([actuator.firmware]): its own firmware loop runs in the simulated servo, \
+             there is no controller for the board (PIL runs a servo in voltage mode)",
+            sc.name
+        ));
+    };
     if let Some(why) = format.refusal(arm) {
         return Err(why);
     }
@@ -1296,7 +1303,7 @@ pub fn run_over_servo<T: Transport>(
     let wire =
         WireController::<T, 1>::new(io, names, preview, timeout, policy, faults.clone(), arm.sim.periods, format);
     let board = wire.connect(&expected_identity(arm))?;
-    let drive = dzlab_core::control::VoltageDrive::new(wire, built.drive);
+    let drive = dzlab_core::control::VoltageDrive::new(wire, drive);
     let mut rec = dzlab_sim::engine::TraceRecorder::default();
     let termination = built.run_with(&drive, &mut [&mut rec]);
     let output = dzlab_sim::RunOutput { trace: rec.into_trace(), termination };

@@ -51,7 +51,7 @@ mod validate;
 pub use build::*;
 pub use controllers::{ActorCriticController, DiscretePdController, PdController, RasmcController};
 pub use controllers::{AnyController, AnyState, ControllerKind, ControllerKindSpec, ControllerSpec};
-pub use controllers::{RobustSatController, SaturatedPController, SmcController};
+pub use controllers::{GoalController, RobustSatController, SaturatedPController, SmcController};
 pub use overrides::*;
 pub use parse::*;
 pub use schema::*;

@@ -270,7 +270,7 @@ impl<'de> Deserialize<'de> for ReferenceSpec {
         list_or_kind(
             d,
             "`[[reference]]` tables (one sum of sines per joint) or one `[reference]` table with \
-             kind = \"sines\", \"table\" or \"cartesian_line\"",
+             kind = \"sines\", \"table\", \"cartesian_line\" or \"log\"",
             ReferenceSpec::Sines,
             ReferenceSpec::Tagged,
         )
@@ -417,6 +417,31 @@ pub enum ReferenceKindSpec {
         /// IK integration step \[s\] > 0, a divisor of the control period.
         ik_step: f64,
     },
+    /// A real servo log (BAM's raw JSON, [`crate::servo_log`]), resampled onto the control grid
+    /// by linear interpolation as `dzlab replay` does ([`crate::servo_log::ServoLog::resample`]):
+    /// its goal angle is `q_d` (`q̇_d = q̈_d = 0`: the firmware reads the goal only), and its
+    /// `torque_enable` and measured `input_volts` at each control sample go to the servo stage
+    /// (`torque_enable = false`: the bridge open; `input_volts`: the supply when
+    /// `actuator.firmware.supply = "input_volts"`). Only with a servo actuator in position mode
+    /// (`[actuator.firmware]`, `[controller] kind = "goal"`); `duration` at most the log's grid,
+    /// `(n − 1) T` for its `n` samples.
+    Log {
+        /// The log's path, relative to the scenario file's folder.
+        file: String,
+        /// Where the run starts: `"log"` (the log's first resampled angle and speed, as `dzlab
+        /// replay`; `[initial]` is then not used) or `"scenario"` (`[initial]`).
+        initial: LogInitialSpec,
+    },
+}
+
+/// `[reference] kind = "log"`: `initial`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LogInitialSpec {
+    /// The log's first resampled sample (angle, speed).
+    Log,
+    /// The scenario's `[initial]`.
+    Scenario,
 }
 
 /// A per-joint value written as one number for every joint or as a list.
@@ -557,15 +582,23 @@ pub enum VelocitySpec {
 /// friction budget (`[actuator.friction]`, with the optional `[actuator.friction_off]` and
 /// `[actuator.static_friction]`) and `[actuator.bench]` move the pendulum by the servo's own step
 /// ([`crate::servo_plant::ServoPlant`], the step of `dzlab replay`). These tables are those of a
-/// servo replay scenario (`scenarios/servo/*.toml`, the same types); the servo's firmware loop
-/// (`[firmware]` there) is not part of voltage mode.
+/// servo replay scenario (`scenarios/servo/*.toml`, the same types).
+///
+/// A servo stage with `[actuator.firmware]` is in **position mode**: its input is a goal angle
+/// \[rad\], not a torque, and the servo's own firmware loop runs inside it at every plant step,
+/// `u = V_in · clip(k_p g_e (goal − (q + τ q̇)), ±d_max)` on the simulated state
+/// ([`dzlab_core::actuator::ServoFirmware`], the law of `dzlab replay`), `torque_enable = false`
+/// (a `[reference] kind = "log"`'s) opening the bridge. The controller is then `kind = "goal"`
+/// (the reference passed through as the goal), there is no `[actuator.drive]`, the dead zone is
+/// `none`, and `saturation` is the nominal supply `V_in` \[V\] (`firmware.supply = "nominal"`;
+/// the goal itself is not clipped).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSpec {
     /// `torque` (default) or `servo`.
     #[serde(default, skip_serializing_if = "ActuatorKindSpec::is_torque")]
     pub kind: ActuatorKindSpec,
-    /// Dead zone (on the voltage for a servo).
+    /// Dead zone (on the voltage for a servo; `none` in position mode).
     pub dead_zone: DeadZoneSpec,
     /// Output saturation level \[output unit: N·m, or V for a servo (the supply `V_in`)\] > 0
     /// (`inf` for none).
@@ -595,6 +628,24 @@ pub struct ActuatorSpec {
     /// `timing.plant_step` (`substeps` must be 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bench: Option<crate::servo_scenario::BenchSpec>,
+    /// `kind = "servo"` only, optional: the servo's firmware position loop; present, the stage is
+    /// in position mode (see above).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub firmware: Option<ActuatorFirmwareSpec>,
+}
+
+/// `[actuator.firmware]`: the servo's firmware position loop in a servo stage (position mode).
+/// The same keys as a servo scenario's `[firmware]` ([`crate::servo_scenario::FirmwareSpec`],
+/// with its defaults), and the gain `kp` (which `dzlab replay` takes from the log).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ActuatorFirmwareSpec {
+    /// Position gain `k_p` in the firmware's units (the `Position P Gain` register) > 0.
+    pub kp: f64,
+    /// The law's conventions: `error_gain`, `max_duty`, `supply` (`"nominal"`: the actuator's
+    /// `saturation`; `"input_volts"`: a `[reference] kind = "log"`'s measured supply),
+    /// `position_lead`, `goal_delay` (0 here).
+    #[serde(flatten)]
+    pub law: crate::servo_scenario::FirmwareSpec,
 }
 
 /// `[[actuator]] kind`.

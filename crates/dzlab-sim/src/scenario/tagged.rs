@@ -286,6 +286,10 @@ enum ReferenceKindSpecMirror {
         ik_gains: [f64; 3],
         ik_step: f64,
     },
+    Log {
+        file: String,
+        initial: LogInitialSpec,
+    },
 }
 
 #[derive(Deserialize)]

@@ -10,6 +10,7 @@ use crate::precision::{self, Precision, SingleCtl};
 use crate::reference::{CartesianLine, Reference, ReferenceTable, ReferenceTableDyn};
 use crate::simulator::SimConfig;
 use crate::urdf::ChainDescription;
+use dzlab_core::Vector;
 use dzlab_core::actuator::{Actuator, DeadZone, NegativeBranch, Saturation};
 use dzlab_core::control::{PdDyn, RasmcDyn, SmcDyn};
 use dzlab_core::dynamics::Manipulator;
@@ -20,7 +21,7 @@ mod runtime;
 mod servo;
 
 pub use runtime::*;
-pub use servo::ServoBuilt;
+pub use servo::{ServoBuilt, ServoMode};
 
 impl Scenario {
     /// Validates and builds the runtime objects of a 2-link scenario (`[plant] kind =
@@ -58,6 +59,7 @@ impl Scenario {
             ));
         }
         self.check_torque_actuators(&v)?;
+        self.check_position_mode(&v)?;
         if self.servo_actuator().is_some() && !matches!(self.plant, PlantSpec::Urdf { .. } | PlantSpec::Dh { .. }) {
             return Err(v.invalid(
                 "actuator[0].kind",
@@ -300,6 +302,9 @@ impl Scenario {
             }
             ReferenceSpec::Tagged(ReferenceKindSpec::CartesianLine { .. }) => {
                 return Err(beyond("reference.kind", "\"cartesian_line\"".into(), "\"sines\" or \"table\""));
+            }
+            ReferenceSpec::Tagged(ReferenceKindSpec::Log { .. }) => {
+                return Err(beyond("reference.kind", "\"log\"".into(), "\"sines\" or \"table\""));
             }
         };
         let q0 = v.joint_values("initial.q", &self.initial.q, f64::NEG_INFINITY, "a finite angle (rad)", n)?;
@@ -666,6 +671,13 @@ impl Scenario {
             ReferenceSpec::Tagged(ReferenceKindSpec::Table { file, time, columns }) => {
                 let tab = self.reference_table(v, (file, time, columns), N, periods)?;
                 Ok((Reference::Table(ReferenceTable::from_table(&tab)), None))
+            }
+            ReferenceSpec::Tagged(ReferenceKindSpec::Log { .. }) => {
+                // Only with a servo stage in position mode (checked by `build_arm`): its goal.
+                let (_, grid) = self.servo_log(v)?.expect("a log reference");
+                let zero = Vector::<N>::zeros();
+                let samples = grid.samples.iter().map(|s| (Vector::<N>::from_element(s.goal), zero, zero)).collect();
+                Ok((Reference::Table(ReferenceTable { samples }), None))
             }
             ReferenceSpec::Tagged(ReferenceKindSpec::CartesianLine {
                 start,

@@ -76,24 +76,23 @@ impl<const N: usize, M: Manipulator<N>> ArmBuilt<N, M> {
     }
 
     fn run_engine(&self, observers: &mut [&mut dyn Observer]) -> Termination {
-        fn go<const N: usize, M: Manipulator<N>, C: Controller<N>>(
-            b: &ArmBuilt<N, M>,
-            controller: &C,
-            observers: &mut [&mut dyn Observer],
-        ) -> Termination {
-            let system = ArmSystem {
-                plant: &b.plant,
-                actuators: &b.actuators,
-                sensors: &b.sensors,
-                controller,
-                reference: &b.reference,
-                x0: b.x0,
-                timing: b.sim.timing(),
-                limits: b.sim.limits(),
-            };
-            engine::run(&system, observers)
+        each_controller!(&self.controller, k => engine::run(&self.system_with(&self.plant, k), observers))
+    }
+
+    /// The engine's system of this scenario with `plant` and `controller` in place of its own
+    /// (its actuators, sensor, reference, initial state, timing and limits): the one
+    /// constructor of its [`ArmSystem`] (the servo stage's plants run through it too).
+    pub(crate) fn system_with<'a, P, C>(&'a self, plant: &'a P, controller: &'a C) -> ArmSystem<'a, N, P, C> {
+        ArmSystem {
+            plant,
+            actuators: &self.actuators,
+            sensors: &self.sensors,
+            controller,
+            reference: &self.reference,
+            x0: self.x0,
+            timing: self.sim.timing(),
+            limits: self.sim.limits(),
         }
-        each_controller!(&self.controller, k => go(self, k, observers))
     }
 
     /// The trace's column names (as the run's first call to [`Observer::start`] gives them).

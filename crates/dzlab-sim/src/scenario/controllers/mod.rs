@@ -17,6 +17,7 @@
 
 mod actor_critic;
 mod discrete_pd;
+mod goal;
 mod pd;
 mod rasmc;
 mod robust_sat;
@@ -25,6 +26,7 @@ mod smc;
 
 pub use actor_critic::ActorCriticController;
 pub use discrete_pd::DiscretePdController;
+pub use goal::GoalController;
 pub use pd::PdController;
 pub use rasmc::RasmcController;
 pub use robust_sat::RobustSatController;
@@ -111,6 +113,9 @@ macro_rules! controller_kinds {
             /// A saturated proportional law `u = sat(k_p e)` (the toy kind of `CONTRIBUTING.md`),
             /// `[controller.saturated_p]`.
             SaturatedP "saturated_p" SaturatedPController,
+            /// The reference passed through as the goal, `u = q_d`, for a servo stage in position
+            /// mode (`[actuator.firmware]`: the servo's own loop closes the loop); no table.
+            Goal "goal" GoalController,
         }
     };
 }

@@ -474,86 +474,63 @@ pub enum FrictionSpec {
     },
     /// Stribeck, directional load-dependent, quadratic.
     #[serde(rename = "m6")]
-    M6(StribeckLoadSpec),
+    M6 {
+        /// Coulomb level \[N·m\] ≥ 0.
+        friction_base: f64,
+        /// Stribeck level above the Coulomb one \[N·m\] ≥ 0.
+        friction_stribeck: f64,
+        /// `K_m`, load dependence from the motor side \[-\] ≥ 0.
+        load_friction_motor: f64,
+        /// `K_e`, load dependence from the external side \[-\] ≥ 0.
+        load_friction_external: f64,
+        /// `K_ms`, Stribeck load dependence, motor side \[-\] ≥ 0.
+        load_friction_motor_stribeck: f64,
+        /// `K_es`, Stribeck load dependence, external side \[-\] ≥ 0.
+        load_friction_external_stribeck: f64,
+        /// `Q_m`, quadratic load dependence, motor side \[1/(N·m)\] ≥ 0.
+        load_friction_motor_quad: f64,
+        /// `Q_e`, quadratic load dependence, external side \[1/(N·m)\] ≥ 0.
+        load_friction_external_quad: f64,
+        /// Stribeck speed \[rad/s\] > 0.
+        dtheta_stribeck: f64,
+        /// Stribeck exponent \[-\] > 0.
+        alpha: f64,
+        /// Viscous coefficient \[N·m·s/rad\] ≥ 0.
+        friction_viscous: f64,
+    },
     /// LuGre (Canudas de Wit et al. 1995): a bristle state `z` with `ż = v − σ₀|v| z / g`,
     /// `F = σ₀ z + σ₁ ż + σ₂ v`, whose curve `g` is M6's budget without its viscous part and
     /// `σ₂` M6's viscous coefficient ([`dzlab_core::actuator::lugre`]). Not BAM's; only in
     /// `[friction]`, without `[static_friction]`.
     #[serde(rename = "lugre")]
     LuGre {
-        /// M6's coefficients: the curve `g` and the viscous coefficient `σ₂` (`friction_viscous`).
-        #[serde(flatten)]
-        curve: StribeckLoadSpec,
+        /// Coulomb level \[N·m\] ≥ 0.
+        friction_base: f64,
+        /// Stribeck level above the Coulomb one \[N·m\] ≥ 0.
+        friction_stribeck: f64,
+        /// `K_m`, load dependence from the motor side \[-\] ≥ 0.
+        load_friction_motor: f64,
+        /// `K_e`, load dependence from the external side \[-\] ≥ 0.
+        load_friction_external: f64,
+        /// `K_ms`, Stribeck load dependence, motor side \[-\] ≥ 0.
+        load_friction_motor_stribeck: f64,
+        /// `K_es`, Stribeck load dependence, external side \[-\] ≥ 0.
+        load_friction_external_stribeck: f64,
+        /// `Q_m`, quadratic load dependence, motor side \[1/(N·m)\] ≥ 0.
+        load_friction_motor_quad: f64,
+        /// `Q_e`, quadratic load dependence, external side \[1/(N·m)\] ≥ 0.
+        load_friction_external_quad: f64,
+        /// Stribeck speed \[rad/s\] > 0.
+        dtheta_stribeck: f64,
+        /// Stribeck exponent \[-\] > 0.
+        alpha: f64,
+        /// Viscous coefficient `σ₂` \[N·m·s/rad\] ≥ 0.
+        friction_viscous: f64,
         /// Bristle stiffness `σ₀` \[N·m/rad\] > 0.
         sigma_0: f64,
         /// Bristle damping `σ₁` \[N·m·s/rad\] ≥ 0.
         sigma_1: f64,
     },
-}
-
-/// M6's coefficients, BAM's names: `[friction] kind = "m6"`, and the curve of `kind = "lugre"`.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct StribeckLoadSpec {
-    /// Coulomb level \[N·m\] ≥ 0.
-    pub friction_base: f64,
-    /// Stribeck level above the Coulomb one \[N·m\] ≥ 0.
-    pub friction_stribeck: f64,
-    /// `K_m`, load dependence from the motor side \[-\] ≥ 0.
-    pub load_friction_motor: f64,
-    /// `K_e`, load dependence from the external side \[-\] ≥ 0.
-    pub load_friction_external: f64,
-    /// `K_ms`, Stribeck load dependence, motor side \[-\] ≥ 0.
-    pub load_friction_motor_stribeck: f64,
-    /// `K_es`, Stribeck load dependence, external side \[-\] ≥ 0.
-    pub load_friction_external_stribeck: f64,
-    /// `Q_m`, quadratic load dependence, motor side \[1/(N·m)\] ≥ 0.
-    pub load_friction_motor_quad: f64,
-    /// `Q_e`, quadratic load dependence, external side \[1/(N·m)\] ≥ 0.
-    pub load_friction_external_quad: f64,
-    /// Stribeck speed \[rad/s\] > 0.
-    pub dtheta_stribeck: f64,
-    /// Stribeck exponent \[-\] > 0.
-    pub alpha: f64,
-    /// Viscous coefficient \[N·m·s/rad\] ≥ 0 (LuGre's `σ₂`).
-    pub friction_viscous: f64,
-}
-
-impl StribeckLoadSpec {
-    /// The budget these coefficients name (not validated).
-    fn budget(&self) -> StribeckLoadBudget {
-        StribeckLoadBudget {
-            base: self.friction_base,
-            stribeck: self.friction_stribeck,
-            load_motor: self.load_friction_motor,
-            load_external: self.load_friction_external,
-            load_motor_stribeck: self.load_friction_motor_stribeck,
-            load_external_stribeck: self.load_friction_external_stribeck,
-            quad_motor: self.load_friction_motor_quad,
-            quad_external: self.load_friction_external_quad,
-            stribeck_speed: self.dtheta_stribeck,
-            alpha: self.alpha,
-            viscous: self.friction_viscous,
-        }
-    }
-
-    /// The coefficient named `field` (BAM's name).
-    fn field_mut(&mut self, field: &str) -> Option<&mut f64> {
-        Some(match field {
-            "friction_base" => &mut self.friction_base,
-            "friction_stribeck" => &mut self.friction_stribeck,
-            "load_friction_motor" => &mut self.load_friction_motor,
-            "load_friction_external" => &mut self.load_friction_external,
-            "load_friction_motor_stribeck" => &mut self.load_friction_motor_stribeck,
-            "load_friction_external_stribeck" => &mut self.load_friction_external_stribeck,
-            "load_friction_motor_quad" => &mut self.load_friction_motor_quad,
-            "load_friction_external_quad" => &mut self.load_friction_external_quad,
-            "dtheta_stribeck" => &mut self.dtheta_stribeck,
-            "alpha" => &mut self.alpha,
-            "friction_viscous" => &mut self.friction_viscous,
-            _ => return None,
-        })
-    }
 }
 
 impl FrictionSpec {
@@ -563,13 +540,64 @@ impl FrictionSpec {
             FrictionSpec::M1 { friction_base, friction_viscous } => {
                 FrictionBudgetModel::CoulombViscous(CoulombViscousBudget::new(friction_base, friction_viscous)?)
             }
-            FrictionSpec::M6(ref m6) => {
-                let b = m6.budget();
+            FrictionSpec::M6 {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+            } => {
+                let b = StribeckLoadBudget {
+                    base: friction_base,
+                    stribeck: friction_stribeck,
+                    load_motor: load_friction_motor,
+                    load_external: load_friction_external,
+                    load_motor_stribeck: load_friction_motor_stribeck,
+                    load_external_stribeck: load_friction_external_stribeck,
+                    quad_motor: load_friction_motor_quad,
+                    quad_external: load_friction_external_quad,
+                    stribeck_speed: dtheta_stribeck,
+                    alpha,
+                    viscous: friction_viscous,
+                };
                 b.validate()?;
                 FrictionBudgetModel::StribeckLoad(b)
             }
-            FrictionSpec::LuGre { ref curve, sigma_0, sigma_1 } => {
-                let l = LuGre { curve: curve.budget(), sigma0: sigma_0, sigma1: sigma_1 };
+            FrictionSpec::LuGre {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+                sigma_0,
+                sigma_1,
+            } => {
+                let curve = StribeckLoadBudget {
+                    base: friction_base,
+                    stribeck: friction_stribeck,
+                    load_motor: load_friction_motor,
+                    load_external: load_friction_external,
+                    load_motor_stribeck: load_friction_motor_stribeck,
+                    load_external_stribeck: load_friction_external_stribeck,
+                    quad_motor: load_friction_motor_quad,
+                    quad_external: load_friction_external_quad,
+                    stribeck_speed: dtheta_stribeck,
+                    alpha,
+                    viscous: friction_viscous,
+                };
+                let l = LuGre { curve, sigma0: sigma_0, sigma1: sigma_1 };
                 l.validate()?;
                 FrictionBudgetModel::LuGre(l)
             }
@@ -584,11 +612,61 @@ impl FrictionSpec {
                 "friction_viscous" => friction_viscous,
                 _ => return None,
             },
-            FrictionSpec::M6(m6) => m6.field_mut(field)?,
-            FrictionSpec::LuGre { curve, sigma_0, sigma_1 } => match field {
+            FrictionSpec::M6 {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+            } => match field {
+                "friction_base" => friction_base,
+                "friction_stribeck" => friction_stribeck,
+                "load_friction_motor" => load_friction_motor,
+                "load_friction_external" => load_friction_external,
+                "load_friction_motor_stribeck" => load_friction_motor_stribeck,
+                "load_friction_external_stribeck" => load_friction_external_stribeck,
+                "load_friction_motor_quad" => load_friction_motor_quad,
+                "load_friction_external_quad" => load_friction_external_quad,
+                "dtheta_stribeck" => dtheta_stribeck,
+                "alpha" => alpha,
+                "friction_viscous" => friction_viscous,
+                _ => return None,
+            },
+            FrictionSpec::LuGre {
+                friction_base,
+                friction_stribeck,
+                load_friction_motor,
+                load_friction_external,
+                load_friction_motor_stribeck,
+                load_friction_external_stribeck,
+                load_friction_motor_quad,
+                load_friction_external_quad,
+                dtheta_stribeck,
+                alpha,
+                friction_viscous,
+                sigma_0,
+                sigma_1,
+            } => match field {
+                "friction_base" => friction_base,
+                "friction_stribeck" => friction_stribeck,
+                "load_friction_motor" => load_friction_motor,
+                "load_friction_external" => load_friction_external,
+                "load_friction_motor_stribeck" => load_friction_motor_stribeck,
+                "load_friction_external_stribeck" => load_friction_external_stribeck,
+                "load_friction_motor_quad" => load_friction_motor_quad,
+                "load_friction_external_quad" => load_friction_external_quad,
+                "dtheta_stribeck" => dtheta_stribeck,
+                "alpha" => alpha,
+                "friction_viscous" => friction_viscous,
                 "sigma_0" => sigma_0,
                 "sigma_1" => sigma_1,
-                f => curve.field_mut(f)?,
+                _ => return None,
             },
         })
     }

@@ -161,6 +161,9 @@ fn bad_firmware_input_is_one_line_naming_the_file_and_the_field() {
     assert!(e.contains("`actuator[0].firmware.error_gain` = -1"), "{e}");
     let e = error_of(&fw, &path, &["actuator[0].firmware.goal_delay=0.01"]);
     assert!(e.contains("`actuator[0].firmware.goal_delay` = 0.01"), "{e}");
+    // An unknown key in the firmware table.
+    let e = error_of(&fw, &path, &["actuator[0].firmware.kd=1.0"]);
+    assert!(e.contains("`actuator[0].firmware.kd`") && e.contains("one of kp"), "{e}");
     // The measured supply needs a log; position mode has no motor inverse and takes kind = "goal".
     let e = error_of(&fw, &path, &["actuator[0].firmware.supply=\"input_volts\""]);
     assert!(e.contains("`actuator[0].firmware.supply`") && e.contains("kind = \"log\""), "{e}");

@@ -638,6 +638,7 @@ pub struct ActuatorSpec {
 /// The same keys as a servo scenario's `[firmware]` ([`crate::servo_scenario::FirmwareSpec`],
 /// with its defaults), and the gain `kp` (which `dzlab replay` takes from the log).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct ActuatorFirmwareSpec {
     /// Position gain `k_p` in the firmware's units (the `Position P Gain` register) > 0.
     pub kp: f64,
@@ -646,6 +647,11 @@ pub struct ActuatorFirmwareSpec {
     /// `position_lead`, `goal_delay` (0 here).
     #[serde(flatten)]
     pub law: crate::servo_scenario::FirmwareSpec,
+    /// Any other key (a flattened table's `deny_unknown_fields` does not act): refused by the
+    /// build, naming it.
+    #[serde(flatten, default, skip_serializing_if = "BTreeMap::is_empty")]
+    #[schemars(skip)]
+    pub unknown: BTreeMap<String, toml::Value>,
 }
 
 /// `[[actuator]] kind`.

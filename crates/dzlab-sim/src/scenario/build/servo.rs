@@ -303,6 +303,13 @@ impl Scenario {
             (Some(drive), _) => ServoMode::Voltage { drive },
             (None, None) => unreachable!("a servo stage without a drive has [actuator.firmware]"),
             (None, Some(f)) => {
+                if let Some(k) = f.unknown.keys().next() {
+                    return Err(v.invalid(
+                        &format!("actuator[0].firmware.{k}"),
+                        "a key",
+                        "one of kp, error_gain, max_duty, supply, position_lead, goal_delay",
+                    ));
+                }
                 // error_gain and max_duty are the model's, validated above: only kp can be refused.
                 let firmware = ServoFirmware::new(f.kp, model.error_gain, model.max_duty)
                     .map_err(|e| v.invalid(&format!("actuator[0].firmware.{}", e.field), e.value, e.allowed))?;

@@ -1302,8 +1302,15 @@ pub fn run_over_servo<T: Transport>(
     format: WireFormat,
 ) -> Result<PilRun, String> {
     let arm = &built.arm;
+    let dzlab_sim::scenario::ServoMode::Voltage { drive } = built.mode else {
+        return Err(format!(
+            "{}: the servo is in position mode ([actuator.firmware]): its own firmware loop runs in the simulated servo, \
+             there is no controller for the board (PIL runs a servo in voltage mode)",
+            sc.name
+        ));
+    };
     let (wire, board) = connect_wire(arm, io, policy, timeout, &faults, format)?;
-    let drive = dzlab_core::control::VoltageDrive::new(wire, built.drive);
+    let drive = dzlab_core::control::VoltageDrive::new(wire, drive);
     let mut rec = dzlab_sim::engine::TraceRecorder::default();
     let termination = built.run_with(&drive, &mut [&mut rec]);
     let output = dzlab_sim::RunOutput { trace: rec.into_trace(), termination };

@@ -21,7 +21,7 @@
 //!   see it (a cross-validation figure on the training logs).
 //! - **Objective.** `objective = "replay"` (default): the mean full-replay MAE above.
 //!   `"windows"` (multiple shooting): the mean over the logs of
-//!   [`windows_mae`](crate::servo_replay::windows_mae), each log cut into consecutive windows of
+//!   [`windows_mae`], each log cut into consecutive windows of
 //!   `window` seconds (rounded to whole grid steps), each replayed from the logged state at its
 //!   start. `"windows_then_replay"`: the windows objective for `generations`, then a CMA-ES run on
 //!   the replay objective warm-started at its optimum (step `σ/4`, seed `seed + 3·2⁴⁰`,

@@ -639,7 +639,7 @@ impl Default for ColumnOptions {
 /// `dzlab identify --log FILE.csv --out params.toml [--scenario STAGE1.toml] [--arm
 /// master|slave|both] [--delimiter ';'] [--allow-partial]` (default scenario: the built-in
 /// `scenarios/teleop_stage1.toml`). `--arm both` identifies the master and the slave from the
-/// one log (each arm's columns, [`columns`]) and writes both arms' keys into one file, the form
+/// one log (each arm's columns, as `columns` picks them) and writes both arms' keys into one file, the form
 /// stage 2 loads. A direction (of either arm) not identified exits 1 and writes nothing unless
 /// `allow_partial`.
 pub fn identify_cmd(

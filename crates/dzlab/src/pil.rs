@@ -473,7 +473,9 @@ impl<T: Transport, const N: usize> Link<T, N> {
         let bad_so_far = self.sent_bad;
         let apply_safe = |c: &CommandMsg<N>| match self.policy {
             SafePolicy::Apply => true,
-            SafePolicy::Virtual => faulted && c.bad_frames.wrapping_sub(bad_so_far) as i32 >= 0,
+            // A sample the board read but must refuse is answered by its refusal (above), never
+            // by a watchdog trip that a slow host let happen while it waited for it.
+            SafePolicy::Virtual => !readable && c.bad_frames.wrapping_sub(bad_so_far) as i32 >= 0,
         };
         let start = Instant::now();
         loop {
